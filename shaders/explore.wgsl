@@ -1,0 +1,661 @@
+// raffaello explorer: the 161 constraints and the mu1 cost of `src/constraints.rs` in f32,
+// for every (cell, sample), reduced per cell.
+//
+// Layout: one workgroup of WG threads per cell; the selected samples are strided over the
+// threads (thread t takes positions t, t + WG, ...), each thread keeps running maxima, and a
+// shared-memory tree reduction produces the cell's summary. Host mirrors of every struct are in
+// `src/explore/layout.rs` (checked against this file by naga in a unit test).
+//
+// The f64 reference is mirrored step by step (scene_at -> Mounts::flange_targets ->
+// Arm::ik_stateless -> robot_state (FK, IVK, reach) -> Evaluator::rows / capsules / mu1 ->
+// summarize), with the same branch policy and clamping. Differences, all for f32 accuracy:
+//  * the two-point angular velocities use `rel - I` from the host and form
+//    `B_{k+} rel B_{k-}^T - I = S + E' + S E'` (S = Rot(s_F, x2 (tau_+ - tau_-)) - I,
+//    E' = B_{k-} (rel - I) B_{k-}^T) before the logarithm, which is the same rotation without
+//    the cancellation of `R - I` in f32;
+//  * sin, cos, atan2 (and asin, acos through atan2) are implemented here with range reduction
+//    and minimax polynomials (about 1-2 ulp), so that results do not depend on the driver's
+//    built-ins (Vulkan allows 2^-11 absolute error for sin/cos).
+
+const PI: f32 = 3.14159265358979;
+const HALF_PI: f32 = 1.57079632679490;
+const TWO_PI: f32 = 6.28318530717959;
+const WG: u32 = 64u;
+const NEG_BIG: f32 = -3.40282347e38;
+const NONE: u32 = 0xffffffffu;
+
+struct Params {
+    lamp_p: vec4<f32>,
+    lamp_s: vec4<f32>,
+    lamp_b: vec4<f32>,
+    scales: vec4<f32>,
+    base_r: array<mat3x3<f32>, 2>,
+    base_p: array<vec4<f32>, 2>,
+    base_inv_r: array<mat3x3<f32>, 2>,
+    base_inv_p: array<vec4<f32>, 2>,
+    cam_inv_r: mat3x3<f32>,
+    cam_inv_p: vec4<f32>,
+    fit_r: mat3x3<f32>,
+    fit_p: vec4<f32>,
+    tool_r: mat3x3<f32>,
+    tool_p: vec4<f32>,
+    tool_rt_x: vec4<f32>,
+    joint_origin: array<vec4<f32>, 6>,
+    joint_axis: array<vec4<f32>, 6>,
+    joint_lim: array<vec4<f32>, 6>,
+    geo0: vec4<f32>,
+    geo1: vec4<f32>,
+    planes: array<vec4<f32>, 6>,
+    lim: vec4<f32>,
+    misc: vec4<f32>,
+    radii: vec4<f32>,
+    misc2: vec4<f32>,
+    misc3: vec4<f32>,
+}
+
+struct Chunk {
+    n_samples: u32,
+    n_cells: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+struct SampleRec {
+    pc: mat3x3<f32>,
+    pt: mat3x3<f32>,
+    e_scene: mat3x3<f32>,
+    e_camera: mat3x3<f32>,
+    e_target: mat3x3<f32>,
+    ar: vec4<f32>,
+    av: vec4<f32>,
+    stencil: vec4<f32>,
+}
+
+struct CellOut {
+    group_max: array<f32, 8>,
+    worst_row: u32,
+    worst_pos: u32,
+    infeasible: u32,
+    cost: f32,
+}
+
+@group(0) @binding(0) var<uniform> P: Params;
+@group(0) @binding(1) var<uniform> C: Chunk;
+@group(0) @binding(2) var<storage, read> samples: array<SampleRec>;
+@group(0) @binding(3) var<storage, read> cells: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> out: array<CellOut>;
+
+// ---------------------------------------------------------------- math
+
+// sin and cos of x (|x| up to ~1e4) by Cody-Waite reduction to [-pi/4, pi/4].
+fn sincos(x: f32) -> vec2<f32> {
+    let n = round(x * 0.636619772367581);
+    var r = x - n * 1.5703125;
+    r = r - n * 4.83751296997070e-4;
+    r = r - n * 7.54978995489e-8;
+    let z = r * r;
+    let s = r + r * z * (-1.6666654611e-1 + z * (8.3321608736e-3 + z * -1.9515295891e-4));
+    let c = 1.0 - 0.5 * z + z * z * (4.166664568298827e-2 + z * (-1.388731625493765e-3 + z * 2.443315711809948e-5));
+    let q = i32(n) & 3;
+    if q == 0 {
+        return vec2<f32>(s, c);
+    } else if q == 1 {
+        return vec2<f32>(c, -s);
+    } else if q == 2 {
+        return vec2<f32>(-s, -c);
+    }
+    return vec2<f32>(-c, s);
+}
+
+// atan of t in [0, 1].
+fn atan01(t: f32) -> f32 {
+    var y0 = 0.0;
+    var u = t;
+    if t > 0.414213562373095 {
+        y0 = 0.785398163397448;
+        u = (t - 1.0) / (t + 1.0);
+    }
+    let z = u * u;
+    return y0 + (((8.05374449538e-2 * z - 1.38776856032e-1) * z + 1.99777106478e-1) * z - 3.33329491539e-1) * z * u + u;
+}
+
+fn atan2_(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    if ax == 0.0 && ay == 0.0 {
+        if x < 0.0 {
+            return PI;
+        }
+        return 0.0;
+    }
+    var a: f32;
+    if ay <= ax {
+        a = atan01(ay / ax);
+    } else {
+        a = HALF_PI - atan01(ax / ay);
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 {
+        a = -a;
+    }
+    return a;
+}
+
+fn asin_(k: f32) -> f32 {
+    return atan2_(k, sqrt(max((1.0 - k) * (1.0 + k), 0.0)));
+}
+
+fn acos_(r: f32) -> f32 {
+    return atan2_(sqrt(max((1.0 - r) * (1.0 + r), 0.0)), r);
+}
+
+// (-pi, pi]
+fn wrap_pi(a: f32) -> f32 {
+    let y = a + PI;
+    var x = y - TWO_PI * floor(y / TWO_PI) - PI;
+    if x <= -PI {
+        x = x + TWO_PI;
+    }
+    return x;
+}
+
+fn skew(v: vec3<f32>) -> mat3x3<f32> {
+    return mat3x3<f32>(vec3<f32>(0.0, v.z, -v.y), vec3<f32>(-v.z, 0.0, v.x), vec3<f32>(v.y, -v.x, 0.0));
+}
+
+const I3: mat3x3<f32> = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
+
+fn rodrigues(k: vec3<f32>, b: f32) -> mat3x3<f32> {
+    let kx = skew(k);
+    let sc = sincos(b);
+    return I3 + kx * sc.x + (kx * kx) * (1.0 - sc.y);
+}
+
+// Rotation vector of I + d (rotation::log written on R - I).
+fn log_id_plus(d: mat3x3<f32>) -> vec3<f32> {
+    let w = 0.5 * vec3<f32>(d[1][2] - d[2][1], d[2][0] - d[0][2], d[0][1] - d[1][0]);
+    let s = length(w);
+    let c = 1.0 + 0.5 * (d[0][0] + d[1][1] + d[2][2]);
+    let psi = atan2_(s, c);
+    if s < 1e-6 && c < 0.0 {
+        // rotation by ~pi: axis from the symmetric part (I + d + I)/2
+        var b = I3 + d * 0.5;
+        var best = 0;
+        if b[1][1] > b[best][best] {
+            best = 1;
+        }
+        if b[2][2] > b[best][best] {
+            best = 2;
+        }
+        let col = b[best];
+        return col / length(col) * psi;
+    }
+    if s < 1e-30 {
+        return w;
+    }
+    return w * (psi / s);
+}
+
+// ---------------------------------------------------------------- geometry
+
+struct Capsule {
+    a: vec3<f32>,
+    b: vec3<f32>,
+    r: f32,
+}
+
+// constraints::segment_distance (Ericson §5.1.9).
+fn segment_distance(p1: vec3<f32>, q1: vec3<f32>, p2: vec3<f32>, q2: vec3<f32>) -> f32 {
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = dot(d1, d1);
+    let e = dot(d2, d2);
+    let f = dot(d2, r);
+    let EPS = 1e-18;
+    var s = 0.0;
+    var t = 0.0;
+    if a <= EPS && e <= EPS {
+        return length(r);
+    }
+    if a <= EPS {
+        s = 0.0;
+        t = clamp(f / e, 0.0, 1.0);
+    } else {
+        let c = dot(d1, r);
+        if e <= EPS {
+            t = 0.0;
+            s = clamp(-c / a, 0.0, 1.0);
+        } else {
+            let b = dot(d1, d2);
+            let denom = a * e - b * b;
+            var s0 = 0.0;
+            if denom > EPS {
+                s0 = clamp((b * f - c * e) / denom, 0.0, 1.0);
+            }
+            var t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t0 = 0.0;
+                s0 = clamp(-c / a, 0.0, 1.0);
+            } else if t0 > 1.0 {
+                t0 = 1.0;
+                s0 = clamp((b - c) / a, 0.0, 1.0);
+            }
+            s = s0;
+            t = t0;
+        }
+    }
+    return length((p1 + d1 * s) - (p2 + d2 * t));
+}
+
+fn capsule_distance(x: Capsule, y: Capsule) -> f32 {
+    return segment_distance(x.a, x.b, y.a, y.b) - x.r - y.r;
+}
+
+// ---------------------------------------------------------------- kinematics
+
+fn joint_rot(i: u32, q: f32) -> mat3x3<f32> {
+    return rodrigues(P.joint_axis[i].xyz, q);
+}
+
+// kinematics::solve3_regularised
+fn solve3(c0: vec3<f32>, c1: vec3<f32>, c2: vec3<f32>, b: vec3<f32>, eps: f32) -> vec3<f32> {
+    let det = dot(c0, cross(c1, c2));
+    let inv = det / (det * det + eps * eps);
+    return vec3<f32>(dot(b, cross(c1, c2)), dot(c0, cross(b, c2)), dot(c0, cross(c1, b))) * inv;
+}
+
+// manipulability_of(a).mu1 (sym3_eigenvalues, floor on the smallest eigenvalue)
+fn mu1_of(m: mat3x3<f32>) -> f32 {
+    let p1 = m[1][0] * m[1][0] + m[2][0] * m[2][0] + m[2][1] * m[2][1];
+    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+    let p2 = (m[0][0] - q) * (m[0][0] - q) + (m[1][1] - q) * (m[1][1] - q) + (m[2][2] - q) * (m[2][2] - q) + 2.0 * p1;
+    let p = sqrt(p2 / 6.0);
+    var emin = q;
+    var emax = q;
+    if p >= 1e-30 {
+        let bm = (m - I3 * q) * (1.0 / p);
+        let r = clamp(determinant(bm) / 2.0, -1.0, 1.0);
+        let phi = acos_(r) / 3.0;
+        let e1 = q + 2.0 * p * sincos(phi).y;
+        let e3 = q + 2.0 * p * sincos(phi + 2.09439510239320).y;
+        let e2 = 3.0 * q - e1 - e3;
+        emin = min(e1, min(e2, e3));
+        emax = max(e1, max(e2, e3));
+    }
+    let lmin = max(emin, P.misc3.y);
+    let lmax = max(emax, lmin);
+    return sqrt(lmax / lmin);
+}
+
+struct Robot {
+    q: array<f32, 6>,
+    qd: array<f32, 6>,
+    reach: f32,
+    mu: f32,
+    // joint-frame origins 0..5 and flange origin, in base_link
+    jp: array<vec3<f32>, 6>,
+    fl: vec3<f32>,
+}
+
+// Arm::ik_stateless + mapping::robot_state + Evaluator::mu1 for a flange target in base_link.
+fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> Robot {
+    var o: Robot;
+    let d1 = P.geo0.x;
+    let a1 = P.geo0.y;
+    let a2 = P.geo0.z;
+    let l = P.geo0.w;
+    let fx = P.geo1.x;
+    let fz = P.geo1.y;
+    let d6 = P.geo1.z;
+    let alpha = P.geo1.w;
+    let s0 = P.joint_axis[0].w;
+    let s1 = P.joint_axis[1].w;
+    let s2 = P.joint_axis[2].w;
+    // wrist_centre_of
+    let wc = tp - (tr * P.tool_rt_x.xyz) * d6;
+    // position_ik(wc, Righty, Up, q1_ref = 0)
+    let rxy = sqrt(wc.x * wc.x + wc.y * wc.y);
+    var phi = 0.0;
+    if rxy >= 1e-12 {
+        phi = atan2_(wc.y, wc.x);
+    }
+    let rho = rxy - a1;
+    let h = wc.z - d1;
+    let dd = rho * rho + h * h;
+    let k = (dd - a2 * a2 - l * l) / (2.0 * a2 * l);
+    let kc = clamp(k, -1.0, 1.0);
+    let q3r = asin_(kc) - alpha;
+    let sc3 = sincos(q3r);
+    let ux = fx * sc3.y - fz * sc3.x;
+    let uz = a2 + fx * sc3.x + fz * sc3.y;
+    let q2r = wrap_pi(atan2_(rho, h) - atan2_(ux, uz));
+    o.q[0] = s0 * phi;
+    o.q[1] = s1 * q2r;
+    o.q[2] = -s2 * q3r;
+    // FK chain for joints 1-3 (its rotation is r03 of wrist_branches)
+    var rot = I3;
+    var pos = vec3<f32>(0.0);
+    var axes: array<vec3<f32>, 6>;
+    for (var i = 0u; i < 3u; i = i + 1u) {
+        pos = pos + rot * P.joint_origin[i].xyz;
+        axes[i] = rot * P.joint_axis[i].xyz;
+        rot = rot * joint_rot(i, o.q[i]);
+        o.jp[i] = pos;
+    }
+    // wrist_branches(flange, q123, 0) and wrist_ik(r36, 0)
+    let r06 = tr * transpose(P.tool_r);
+    let m = transpose(rot) * r06;
+    let sb = sqrt(m[0][1] * m[0][1] + m[0][2] * m[0][2]);
+    let b = atan2_(sb, m[0][0]);
+    var a = 0.0;
+    var c = 0.0;
+    if sb > 1e-12 {
+        a = atan2_(m[0][1], -m[0][2]);
+        if m[0][0] >= 0.0 {
+            c = wrap_pi(atan2_(m[1][2] - m[2][1], m[1][1] + m[2][2]) - a);
+        } else {
+            c = wrap_pi(a - atan2_(m[1][2] + m[2][1], m[1][1] - m[2][2]));
+        }
+    } else {
+        let sum = atan2_(m[1][2], m[1][1]);
+        a = 0.0; // sign[3] * q4_ref with q4_ref = 0
+        c = wrap_pi(sum - a);
+    }
+    let w = vec3<f32>(wrap_pi(P.joint_axis[3].w * a), P.joint_axis[4].w * b, wrap_pi(P.joint_axis[5].w * c));
+    let f = vec3<f32>(wrap_pi(w.x + PI), -w.y, wrap_pi(w.z + PI));
+    var br0 = w;
+    var br1 = f;
+    if abs(w.y) < 1e-12 {
+        br1 = vec3<f32>(w.x, -w.y, w.z);
+    } else if w.y > 0.0 {
+        br0 = f;
+        br1 = w;
+    }
+    var wq = br1;
+    if P.misc2.z < 0.0 {
+        wq = br0;
+    }
+    o.q[3] = wq.x;
+    o.q[4] = wq.y;
+    o.q[5] = wq.z;
+    // rest of the FK chain
+    for (var i = 3u; i < 6u; i = i + 1u) {
+        pos = pos + rot * P.joint_origin[i].xyz;
+        axes[i] = rot * P.joint_axis[i].xyz;
+        rot = rot * joint_rot(i, o.q[i]);
+        o.jp[i] = pos;
+    }
+    let flr = rot * P.tool_r;
+    o.fl = rot * P.tool_p.xyz + pos;
+    // reach: wrist centre of the target from the shoulder point of q1
+    let c1 = sincos(s0 * o.q[0]);
+    o.reach = length(wc - vec3<f32>(a1 * c1.y, a1 * c1.x, d1));
+    // ivk_of
+    let pw = o.jp[4];
+    let vw = tv + cross(tw, pw - o.fl);
+    let q123 = solve3(cross(axes[0], pw - o.jp[0]), cross(axes[1], pw - o.jp[1]), cross(axes[2], pw - o.jp[2]), vw, P.misc2.w);
+    let rhs = tw - (axes[0] * q123.x + axes[1] * q123.y + axes[2] * q123.z);
+    let q456 = solve3(axes[3], axes[4], axes[5], rhs, P.misc3.x);
+    o.qd[0] = q123.x;
+    o.qd[1] = q123.y;
+    o.qd[2] = q123.z;
+    o.qd[3] = q456.x;
+    o.qd[4] = q456.y;
+    o.qd[5] = q456.z;
+    // mu1 of the geometric Jacobian blocks
+    let kind = P.misc2.y;
+    var av = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var aw = av;
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        let z = axes[i];
+        let v = cross(z, o.fl - o.jp[i]);
+        av = av + mat3x3<f32>(v * v.x, v * v.y, v * v.z);
+        aw = aw + mat3x3<f32>(z * z.x, z * z.y, z * z.z);
+    }
+    if kind < 0.5 {
+        o.mu = mu1_of(av);
+    } else if kind < 1.5 {
+        o.mu = mu1_of(aw);
+    } else {
+        o.mu = 0.5 * (mu1_of(av) + mu1_of(aw));
+    }
+    return o;
+}
+
+// ---------------------------------------------------------------- per-thread accumulators
+
+var<private> acc_g: array<f32, 7>;
+var<private> acc_best: f32;
+var<private> acc_row: u32;
+var<private> acc_pos: u32;
+var<private> acc_inf: u32;
+var<private> acc_cost: f32;
+var<private> smax: f32;
+var<private> cur_pos: u32;
+
+fn push(v: f32, row: u32, grp: u32) {
+    if v > acc_g[grp] {
+        acc_g[grp] = v;
+    }
+    if v > smax {
+        smax = v;
+    }
+    if v > acc_best {
+        acc_best = v;
+        acc_row = row;
+        acc_pos = cur_pos;
+    }
+}
+
+fn robot_caps(i: u32, r: Robot, cam_p: vec3<f32>, tgt_r: mat3x3<f32>, tgt_p: vec3<f32>) -> array<Capsule, 6> {
+    let br = P.base_r[i];
+    let bp = P.base_p[i].xyz;
+    let j1 = br * r.jp[0] + bp;
+    let sh = br * r.jp[1] + bp;
+    let el = br * r.jp[2] + bp;
+    let wc = br * r.jp[4] + bp;
+    let fl = br * r.fl + bp;
+    var pay: Capsule;
+    if i == 0u {
+        pay = Capsule(fl, cam_p, P.misc.w);
+    } else {
+        let x = tgt_r[0];
+        pay = Capsule(tgt_p - x * P.misc.y, tgt_p + x * P.misc.y, P.misc.z);
+    }
+    return array<Capsule, 6>(
+        Capsule(bp, bp + vec3<f32>(0.0, 0.0, P.geo0.x - P.radii.y), P.radii.x),
+        Capsule(j1, sh, P.radii.y),
+        Capsule(sh, el, P.radii.z),
+        Capsule(el, wc, P.radii.w),
+        Capsule(wc, fl, P.misc2.x),
+        pay,
+    );
+}
+
+// One sample of one cell: every row pushed in row order; returns 0.5 (mu_1 + mu_2).
+fn eval_sample(x: vec3<f32>, rec: SampleRec) -> f32 {
+    // --- scene_at (LegX, B, the two-point angular velocities)
+    let sf = P.lamp_s.xyz;
+    let kx = skew(sf);
+    let kx2 = kx * kx;
+    let dist = P.lamp_p.w + (x.z - 0.2) / 0.8 * (P.lamp_s.w - P.lamp_p.w);
+    let p_t = P.lamp_p.xyz - sf * dist;
+    let sc = sincos(x.x + x.y * rec.ar.w);
+    let b = I3 + kx * sc.x + kx2 * (1.0 - sc.y);
+    let scm = sincos(x.x + x.y * rec.stencil.x);
+    let bm = I3 + kx * scm.x + kx2 * (1.0 - scm.y);
+    let dl = x.y * rec.stencil.y;
+    let scd = sincos(dl);
+    let sh = sincos(0.5 * dl).x;
+    let s_rel = kx * scd.x + kx2 * (2.0 * sh * sh);
+    let bmt = transpose(bm);
+    let es = bm * rec.e_scene * bmt;
+    let ec = bm * rec.e_camera * bmt;
+    let et = bm * rec.e_target * bmt;
+    let inv_dt = rec.stencil.z;
+    let w_scene = log_id_plus(s_rel + es + s_rel * es) * inv_dt;
+    let w_c = log_id_plus(s_rel + ec + s_rel * ec) * inv_dt;
+    let w_t = log_id_plus(s_rel + et + s_rel * et) * inv_dt;
+    let rr = b * rec.ar.xyz;
+    let cam_r = b * rec.pc;
+    let cam_p = p_t + rr * P.scales.x;
+    let tgt_r = b * rec.pt;
+    let v_cam = (b * rec.av.xyz + cross(w_scene, rr)) * P.scales.z;
+    let w_cam = w_c * P.scales.w;
+    let w_tgt = w_t * P.scales.w;
+
+    // --- Mounts::flange_targets
+    let e1r = cam_r * P.cam_inv_r;
+    let e1p = cam_r * P.cam_inv_p.xyz + cam_p;
+    let v1 = v_cam + cross(w_cam, e1p - cam_p);
+    let e2r = tgt_r * P.fit_r;
+    let e2p = tgt_r * P.fit_p.xyz + p_t;
+    let v2 = cross(w_tgt, e2p - p_t);
+    let bi0 = P.base_inv_r[0];
+    let bi1 = P.base_inv_r[1];
+    var r1 = solve_robot(bi0 * e1r, bi0 * e1p + P.base_inv_p[0].xyz, bi0 * v1, bi0 * w_cam);
+    var r2 = solve_robot(bi1 * e2r, bi1 * e2p + P.base_inv_p[1].xyz, bi1 * v2, bi1 * w_tgt);
+
+    // --- Evaluator::rows, in row order
+    var row = 0u;
+    for (var j = 0u; j < 6u; j = j + 1u) {
+        push(r1.q[j] - P.joint_lim[j].y, row, 0u);
+        push(P.joint_lim[j].x - r1.q[j], row + 1u, 0u);
+        row = row + 2u;
+    }
+    for (var j = 0u; j < 6u; j = j + 1u) {
+        push(r2.q[j] - P.joint_lim[j].y, row, 0u);
+        push(P.joint_lim[j].x - r2.q[j], row + 1u, 0u);
+        row = row + 2u;
+    }
+    for (var j = 0u; j < 6u; j = j + 1u) {
+        push(r1.qd[j] - P.joint_lim[j].z, row, 1u);
+        push(-r1.qd[j] - P.joint_lim[j].z, row + 1u, 1u);
+        row = row + 2u;
+    }
+    for (var j = 0u; j < 6u; j = j + 1u) {
+        push(r2.qd[j] - P.joint_lim[j].z, row, 1u);
+        push(-r2.qd[j] - P.joint_lim[j].z, row + 1u, 1u);
+        row = row + 2u;
+    }
+    push(r1.reach - P.lim.y, row, 2u);
+    push(P.lim.x - r1.reach, row + 1u, 2u);
+    push(r2.reach - P.lim.y, row + 2u, 2u);
+    push(P.lim.x - r2.reach, row + 3u, 2u);
+    row = row + 4u;
+    var c1 = robot_caps(0u, r1, cam_p, tgt_r, p_t);
+    var c2 = robot_caps(1u, r2, cam_p, tgt_r, p_t);
+    let mr = P.lim.w;
+    let md = P.misc.x;
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        for (var j = 0u; j < 6u; j = j + 1u) {
+            push(mr - capsule_distance(c1[i], c2[j]), row, 3u);
+            row = row + 1u;
+        }
+    }
+    for (var rb = 0u; rb < 2u; rb = rb + 1u) {
+        for (var i = 1u; i < 6u; i = i + 1u) {
+            var cp: Capsule;
+            if rb == 0u {
+                cp = c1[i];
+            } else {
+                cp = c2[i];
+            }
+            for (var pl = 0u; pl < 6u; pl = pl + 1u) {
+                let n = P.planes[pl].xyz;
+                let off = P.planes[pl].w;
+                let sd = min(dot(n, cp.a) - off, dot(n, cp.b) - off);
+                push(cp.r + md - sd, row, 4u);
+                row = row + 1u;
+            }
+        }
+    }
+    let lamp = Capsule(P.lamp_p.xyz, P.lamp_b.xyz, P.lamp_b.w);
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        push(md - capsule_distance(c1[i], lamp), row, 5u);
+        row = row + 1u;
+    }
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        push(md - capsule_distance(c2[i], lamp), row, 5u);
+        row = row + 1u;
+    }
+    push(P.lim.z - rec.av.w, row, 6u);
+    return 0.5 * (r1.mu + r2.mu);
+}
+
+// ---------------------------------------------------------------- reduction
+
+var<workgroup> sh_g: array<f32, 448>; // 7 * WG
+var<workgroup> sh_best: array<f32, WG>;
+var<workgroup> sh_row: array<u32, WG>;
+var<workgroup> sh_pos: array<u32, WG>;
+var<workgroup> sh_inf: array<u32, WG>;
+var<workgroup> sh_cost: array<f32, WG>;
+
+@compute @workgroup_size(64, 1, 1)
+fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let cell = wid.x;
+    if cell >= C.n_cells {
+        return;
+    }
+    let x = cells[cell].xyz;
+    for (var g = 0u; g < 7u; g = g + 1u) {
+        acc_g[g] = NEG_BIG;
+    }
+    acc_best = NEG_BIG;
+    acc_row = 0u;
+    acc_pos = NONE;
+    acc_inf = 0u;
+    acc_cost = 0.0;
+    for (var k = lid; k < C.n_samples; k = k + WG) {
+        cur_pos = k;
+        smax = NEG_BIG;
+        acc_cost = acc_cost + eval_sample(x, samples[k]);
+        if smax > 0.0 {
+            acc_inf = acc_inf + 1u;
+        }
+    }
+    for (var g = 0u; g < 7u; g = g + 1u) {
+        sh_g[g * WG + lid] = acc_g[g];
+    }
+    sh_best[lid] = acc_best;
+    sh_row[lid] = acc_row;
+    sh_pos[lid] = acc_pos;
+    sh_inf[lid] = acc_inf;
+    sh_cost[lid] = acc_cost;
+    workgroupBarrier();
+    for (var stride = WG / 2u; stride > 0u; stride = stride / 2u) {
+        if lid < stride {
+            let o = lid + stride;
+            for (var g = 0u; g < 7u; g = g + 1u) {
+                sh_g[g * WG + lid] = max(sh_g[g * WG + lid], sh_g[g * WG + o]);
+            }
+            // Earliest sample position wins ties (as the sequential reference).
+            let vb = sh_best[o];
+            let va = sh_best[lid];
+            if vb > va || (vb == va && sh_pos[o] < sh_pos[lid]) {
+                sh_best[lid] = vb;
+                sh_row[lid] = sh_row[o];
+                sh_pos[lid] = sh_pos[o];
+            }
+            sh_inf[lid] = sh_inf[lid] + sh_inf[o];
+            sh_cost[lid] = sh_cost[lid] + sh_cost[o];
+        }
+        workgroupBarrier();
+    }
+    if lid == 0u {
+        var r: CellOut;
+        for (var g = 0u; g < 7u; g = g + 1u) {
+            r.group_max[g] = sh_g[g * WG];
+        }
+        r.group_max[7] = sh_best[0];
+        r.worst_row = sh_row[0];
+        r.worst_pos = select(sh_pos[0], 0u, sh_pos[0] == NONE);
+        r.infeasible = sh_inf[0];
+        r.cost = sh_cost[0] / f32(max(C.n_samples, 1u));
+        out[cell] = r;
+    }
+}

@@ -1,0 +1,472 @@
+//! The 161 constraints per sample and the manipulability cost (f64 reference evaluator).
+//!
+//! Every row has the form `g <= 0` and a stable name. Groups, in row order (DESIGN §6, thesis
+//! table 1 margins from [`crate::facility::Margins`], each applied exactly once):
+//!
+//! | rows    | group        | g                                                                  | unit  |
+//! |---------|--------------|--------------------------------------------------------------------|-------|
+//! | 0–23    | joint angle  | `q - (upper - m_q)`, `(lower + m_q) - q`, 2 robots x 6 joints      | rad   |
+//! | 24–47   | joint speed  | `±qdot - (vmax - m_v)`, per facility second                        | rad/s |
+//! | 48–51   | reach        | `d - (r_max - m_d)`, `(r_min + m_d) - d`, d = shoulder→wrist centre | m     |
+//! | 52–87   | robot-robot  | `r_a + r_b + m_r - dist(a, b)`, 6 x 6 capsules                     | m     |
+//! | 88–147  | robot-cage   | `r + m_d - min signed distance to plane`, 2 x 5 moving x 6 planes  | m     |
+//! | 148–159 | robot-lamp   | `r + r_L + m_d - dist(capsule, lamp)`, 2 x 6                       | m     |
+//! | 160     | no-shadow    | `phase_min - phase`                                                | rad   |
+//!
+//! Capsules per robot: base column (fixed), turret (joint 1 axis → shoulder), upper arm
+//! (shoulder → elbow), forearm (elbow → wrist centre), wrist (wrist centre → flange), payload
+//! (camera body: flange → lens; mockup: a capsule along T's x axis bounding the ellipsoid with
+//! semi-axes `dL (a, b, c)`: radius `dL max(b, c)`, half-length `dL (a - max(b, c))`).
+//! Where IK has no solution the arm is evaluated at the nearest reachable configuration and the
+//! reach rows carry the violation, so every value is finite and continuous in x.
+//!
+//! Cost: mean over samples and both robots of `mu1` of `A_v`, `A_w` or their mean
+//! ([`crate::facility::CostKind`]).
+
+use crate::facility::{CostKind, Facility, CAGE_PLANES};
+use crate::kinematics::{manipulability, Arm};
+use crate::mapping::{robots_stateless, scene_at, LegData, LegX, Mounts, RobotState, ScenePose};
+use nalgebra::Vector3;
+
+/// Rows per sample.
+pub const ROWS: usize = 161;
+
+/// Constraint groups (row ranges in [`GROUP_RANGES`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Group {
+    JointAngle,
+    JointSpeed,
+    Reach,
+    RobotRobot,
+    RobotCage,
+    RobotLamp,
+    NoShadow,
+}
+
+/// Number of groups.
+pub const GROUPS: usize = 7;
+
+/// Group names as used in CSV headers.
+pub const GROUP_NAMES: [&str; GROUPS] = [
+    "joint_angle",
+    "joint_speed",
+    "reach",
+    "robot_robot",
+    "robot_cage",
+    "robot_lamp",
+    "no_shadow",
+];
+
+/// Row ranges of the groups.
+pub const GROUP_RANGES: [(usize, usize); GROUPS] = [
+    (0, 24),
+    (24, 48),
+    (48, 52),
+    (52, 88),
+    (88, 148),
+    (148, 160),
+    (160, 161),
+];
+
+/// Group of row `i`.
+pub fn group_of(i: usize) -> usize {
+    GROUP_RANGES
+        .iter()
+        .position(|(a, b)| i >= *a && i < *b)
+        .expect("row < 161")
+}
+
+/// Capsule names per robot, in order.
+pub const CAPSULES: [&str; 6] = ["base", "turret", "upper_arm", "forearm", "wrist", "payload"];
+
+/// The 161 row names, in row order.
+pub fn names() -> Vec<String> {
+    let mut v = Vec::with_capacity(ROWS);
+    for r in 1..=2 {
+        for j in 1..=6 {
+            v.push(format!("robot{r}.joint{j}.upper"));
+            v.push(format!("robot{r}.joint{j}.lower"));
+        }
+    }
+    for r in 1..=2 {
+        for j in 1..=6 {
+            v.push(format!("robot{r}.joint{j}.speed_pos"));
+            v.push(format!("robot{r}.joint{j}.speed_neg"));
+        }
+    }
+    for r in 1..=2 {
+        v.push(format!("robot{r}.reach.max"));
+        v.push(format!("robot{r}.reach.min"));
+    }
+    for a in CAPSULES {
+        for b in CAPSULES {
+            v.push(format!("robots.robot1.{a}.robot2.{b}"));
+        }
+    }
+    for r in 1..=2 {
+        for c in &CAPSULES[1..] {
+            for p in CAGE_PLANES {
+                v.push(format!("cage.{p}.robot{r}.{c}"));
+            }
+        }
+    }
+    for r in 1..=2 {
+        for c in CAPSULES {
+            v.push(format!("lamp.robot{r}.{c}"));
+        }
+    }
+    v.push("no_shadow.phase".into());
+    v
+}
+
+/// A capsule: segment `a`–`b` and radius [m].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capsule {
+    pub a: Vector3<f64>,
+    pub b: Vector3<f64>,
+    pub r: f64,
+}
+
+/// Distance between two segments (Ericson, Real-Time Collision Detection §5.1.9); continuous.
+pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>, q2: &Vector3<f64>) -> f64 {
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = d1.dot(&d1);
+    let e = d2.dot(&d2);
+    let f = d2.dot(&r);
+    const EPS: f64 = 1e-18;
+    let (s, t);
+    if a <= EPS && e <= EPS {
+        return r.norm();
+    }
+    if a <= EPS {
+        s = 0.0;
+        t = (f / e).clamp(0.0, 1.0);
+    } else {
+        let c = d1.dot(&r);
+        if e <= EPS {
+            t = 0.0;
+            s = (-c / a).clamp(0.0, 1.0);
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let mut s0 = if denom > EPS { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t0 = 0.0;
+                s0 = (-c / a).clamp(0.0, 1.0);
+            } else if t0 > 1.0 {
+                t0 = 1.0;
+                s0 = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            s = s0;
+            t = t0;
+        }
+    }
+    ((p1 + d1 * s) - (p2 + d2 * t)).norm()
+}
+
+/// Capsule-capsule surface distance (negative when they overlap).
+pub fn capsule_distance(x: &Capsule, y: &Capsule) -> f64 {
+    segment_distance(&x.a, &x.b, &y.a, &y.b) - x.r - y.r
+}
+
+/// Fixed per-evaluation data derived from the facility (margins, radii, planes, lamp capsule).
+#[derive(Debug, Clone)]
+pub struct Evaluator {
+    pub arm: Arm,
+    pub fac: Facility,
+    pub scale: f64,
+    pub mounts: Mounts,
+    pub planes: [(Vector3<f64>, f64); 6],
+    pub lamp: Capsule,
+    /// Joint limits with the angle margin applied: (lower + m, upper - m).
+    pub q_lim: [(f64, f64); 6],
+    /// Speed limits with the margin applied.
+    pub v_lim: [f64; 6],
+    /// Reach window with the margin applied: (r_min + m, r_max - m).
+    pub reach_lim: (f64, f64),
+    pub phase_min: f64,
+    /// Mockup capsule in T: half-length along x and radius.
+    pub mockup_half: f64,
+    pub mockup_radius: f64,
+}
+
+impl Evaluator {
+    /// Build for a facility (rail already resolved), a length scale and the leg's hemisphere.
+    pub fn new(fac: &Facility, scale: f64, hemisphere: f64) -> Self {
+        let arm = Arm::gp12();
+        let m = &fac.margins;
+        let mq = m.joint_angle_deg.to_radians();
+        let mut q_lim = [(0.0, 0.0); 6];
+        let mut v_lim = [0.0; 6];
+        for (i, j) in arm.spec.joints.iter().enumerate() {
+            q_lim[i] = (j.lower + mq, j.upper - mq);
+            v_lim[i] = j.max_speed - m.joint_speed;
+        }
+        let (rmin, rmax) = arm.reach_bounds();
+        let s = fac.lamp_axis();
+        let pl = fac.lamp_position();
+        let [a, b, c] = fac.mockup.semi_axes;
+        let rad = b.max(c);
+        Self {
+            mounts: Mounts::new(fac, hemisphere, scale),
+            planes: fac.cage.planes(),
+            lamp: Capsule {
+                a: pl,
+                b: pl + s * fac.lamp.length,
+                r: fac.lamp.radius,
+            },
+            q_lim,
+            v_lim,
+            reach_lim: (rmin + m.distance, rmax - m.distance),
+            phase_min: m.phase_deg.to_radians(),
+            mockup_half: (a - rad).max(0.0) * scale,
+            mockup_radius: rad * scale,
+            arm,
+            fac: fac.clone(),
+            scale,
+        }
+    }
+
+    /// The six capsules of robot `i` (0 or 1) in F.
+    pub fn capsules(&self, i: usize, st: &RobotState, s: &ScenePose) -> [Capsule; 6] {
+        let base = &self.mounts.base[i];
+        let f = &st.frames;
+        let l = &self.fac.links;
+        let to_f = |p: &Vector3<f64>| base.apply(p);
+        let o = base.p;
+        let j1 = to_f(&f.joints[0].p);
+        let sh = to_f(&f.joints[1].p);
+        let el = to_f(&f.joints[2].p);
+        let wc = to_f(&f.wrist_centre());
+        let fl = to_f(&f.flange.p);
+        let payload = if i == 0 {
+            Capsule {
+                a: fl,
+                b: s.camera.p,
+                r: self.fac.camera_mount.body_radius,
+            }
+        } else {
+            let x = s.target.r.column(0).into_owned();
+            Capsule {
+                a: s.target.p - x * self.mockup_half,
+                b: s.target.p + x * self.mockup_half,
+                r: self.mockup_radius,
+            }
+        };
+        [
+            Capsule {
+                a: o,
+                b: o + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret),
+                r: l.base,
+            },
+            Capsule { a: j1, b: sh, r: l.turret },
+            Capsule { a: sh, b: el, r: l.upper_arm },
+            Capsule { a: el, b: wc, r: l.forearm },
+            Capsule { a: wc, b: fl, r: l.wrist },
+            payload,
+        ]
+    }
+
+    /// mu1 of one robot for the configured cost kind.
+    pub fn mu1(&self, st: &RobotState) -> f64 {
+        let m = manipulability(&self.arm.jacobian_of(&st.frames));
+        match self.fac.cost {
+            CostKind::Linear => m.linear.mu1,
+            CostKind::Angular => m.angular.mu1,
+            CostKind::Both => 0.5 * (m.linear.mu1 + m.angular.mu1),
+        }
+    }
+
+    /// All 161 rows at one sample given the robots' states; returns the per-robot mu1 too.
+    pub fn rows(&self, s: &ScenePose, robots: &[RobotState; 2], phase: f64, g: &mut [f64; ROWS]) -> [f64; 2] {
+        let mut i = 0;
+        for st in robots {
+            for j in 0..6 {
+                g[i] = st.q[j] - self.q_lim[j].1;
+                g[i + 1] = self.q_lim[j].0 - st.q[j];
+                i += 2;
+            }
+        }
+        for st in robots {
+            for j in 0..6 {
+                g[i] = st.qd[j] - self.v_lim[j];
+                g[i + 1] = -st.qd[j] - self.v_lim[j];
+                i += 2;
+            }
+        }
+        for st in robots {
+            g[i] = st.reach - self.reach_lim.1;
+            g[i + 1] = self.reach_lim.0 - st.reach;
+            i += 2;
+        }
+        let caps = [self.capsules(0, &robots[0], s), self.capsules(1, &robots[1], s)];
+        let mr = self.fac.margins.robot;
+        let md = self.fac.margins.distance;
+        for a in &caps[0] {
+            for b in &caps[1] {
+                g[i] = mr - capsule_distance(a, b);
+                i += 1;
+            }
+        }
+        for cs in &caps {
+            for c in &cs[1..] {
+                for (n, off) in &self.planes {
+                    let sd = (n.dot(&c.a) - off).min(n.dot(&c.b) - off);
+                    g[i] = c.r + md - sd;
+                    i += 1;
+                }
+            }
+        }
+        for cs in &caps {
+            for c in cs {
+                g[i] = md - capsule_distance(c, &self.lamp);
+                i += 1;
+            }
+        }
+        g[i] = self.phase_min - phase;
+        debug_assert_eq!(i + 1, ROWS);
+        [self.mu1(&robots[0]), self.mu1(&robots[1])]
+    }
+
+    /// Evaluate sample k of a leg for x with the stateless IK policy (what the explorer does).
+    pub fn sample(&self, d: &LegData, lx: &LegX, k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
+        let s = scene_at(d, lx, k, self.scale, self.fac.time_scale);
+        let t = self.mounts.flange_targets(&s);
+        let robots = robots_stateless(&self.arm, &self.fac, &t);
+        self.rows(&s, &robots, d.phase[k], g)
+    }
+}
+
+/// Worst value per group, overall worst, infeasible sample count and cost for one x over a leg.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CellSummary {
+    pub group_max: [f64; GROUPS],
+    pub g_max: f64,
+    /// Row index of the overall worst value and the sample where it occurs.
+    pub worst_row: usize,
+    pub worst_sample: usize,
+    pub infeasible_samples: u32,
+    pub cost: f64,
+}
+
+impl CellSummary {
+    pub fn feasible(&self) -> bool {
+        self.g_max <= 0.0
+    }
+}
+
+/// Reduce a leg for one x (stateless IK) to its [`CellSummary`]; `samples` selects a subset
+/// (downsampling) or `None` for all.
+pub fn summarize(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>) -> CellSummary {
+    let lx = LegX::new(&ev.fac, x);
+    let mut out = CellSummary {
+        group_max: [f64::NEG_INFINITY; GROUPS],
+        g_max: f64::NEG_INFINITY,
+        worst_row: 0,
+        worst_sample: 0,
+        infeasible_samples: 0,
+        cost: 0.0,
+    };
+    let mut g = [0.0; ROWS];
+    let mut n = 0usize;
+    let all: Vec<usize>;
+    let idx = match samples {
+        Some(s) => s,
+        None => {
+            all = (0..d.len()).collect();
+            &all
+        }
+    };
+    for &k in idx {
+        let mu = ev.sample(d, &lx, k, &mut g);
+        out.cost += 0.5 * (mu[0] + mu[1]);
+        n += 1;
+        let mut sample_max = f64::NEG_INFINITY;
+        for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
+            for (r, &v) in g[*a..*b].iter().enumerate() {
+                if v > out.group_max[gi] {
+                    out.group_max[gi] = v;
+                }
+                if v > sample_max {
+                    sample_max = v;
+                }
+                if v > out.g_max {
+                    out.g_max = v;
+                    out.worst_row = a + r;
+                    out.worst_sample = k;
+                }
+            }
+        }
+        if sample_max > 0.0 {
+            out.infeasible_samples += 1;
+        }
+    }
+    out.cost /= n.max(1) as f64;
+    out
+}
+
+/// Every row at every sample of a leg for one x (stateless IK), row-major `[sample][row]`.
+pub fn evaluate_leg(ev: &Evaluator, d: &LegData, x: [f64; 3]) -> (Vec<[f64; ROWS]>, Vec<[f64; 2]>) {
+    let lx = LegX::new(&ev.fac, x);
+    let mut rows = vec![[0.0; ROWS]; d.len()];
+    let mut mu = Vec::with_capacity(d.len());
+    for (k, g) in rows.iter_mut().enumerate() {
+        mu.push(ev.sample(d, &lx, k, g));
+    }
+    (rows, mu)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn there_are_161_unique_names() {
+        let n = names();
+        assert_eq!(n.len(), ROWS);
+        let set: std::collections::HashSet<_> = n.iter().collect();
+        assert_eq!(set.len(), ROWS);
+        for (g, (a, b)) in GROUP_RANGES.iter().enumerate() {
+            assert_eq!(group_of(*a), g);
+            assert_eq!(group_of(b - 1), g);
+        }
+        assert_eq!(GROUP_RANGES[GROUPS - 1].1, ROWS);
+    }
+
+    #[test]
+    fn segment_distance_against_brute_force() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..300 {
+            let p: Vec<Vector3<f64>> = (0..4).map(|_| Vector3::new(rnd(), rnd(), rnd())).collect();
+            let d = segment_distance(&p[0], &p[1], &p[2], &p[3]);
+            let mut best = f64::INFINITY;
+            let n = 200;
+            for i in 0..=n {
+                let a = p[0] + (p[1] - p[0]) * (i as f64 / n as f64);
+                // exact distance from a point to the second segment
+                let ab = p[3] - p[2];
+                let t = ((a - p[2]).dot(&ab) / ab.dot(&ab)).clamp(0.0, 1.0);
+                best = best.min((a - (p[2] + ab * t)).norm());
+            }
+            assert!(d <= best + 1e-12, "analytic {d} > sampled {best}");
+            assert!(best - d < 2e-2, "analytic {d} far below sampled {best}");
+        }
+        // parallel segments
+        let d = segment_distance(
+            &Vector3::zeros(),
+            &Vector3::x(),
+            &Vector3::new(0.5, 1.0, 0.0),
+            &Vector3::new(2.0, 1.0, 0.0),
+        );
+        assert!((d - 1.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,883 @@
+//! Dataset export: synthetic frames, labels, pose lists and robot job files.
+
+/// Yaskawa INFORM job-file conversion (part of the facility configuration).
+///
+/// THE DEFAULTS ARE PLACEHOLDERS: pulses per degree and zero offsets per axis must be read from
+/// the robot controller (parameters of the specific GP12 units) before any job file is run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JobConfig {
+    /// Encoder pulses per degree for axes S, L, U, R, B, T (placeholder values).
+    pub pulses_per_degree: [f64; 6],
+    /// Pulse count at joint angle zero for each axis (placeholder values).
+    pub zero_offset_pulses: [i64; 6],
+    /// Joint speed used between capture poses, percent of the maximum (VJ).
+    pub speed_percent: f64,
+}
+
+impl Default for JobConfig {
+    fn default() -> Self {
+        Self {
+            pulses_per_degree: [1000.0; 6],
+            zero_offset_pulses: [0; 6],
+            speed_percent: 5.0,
+        }
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Export (`raffaello dataset MAPDIR --out DIR [--every K]`).
+//
+// Input: `MAPDIR/legs/<ID>/{trajectory.csv, facility.toml, solution.json}` from the mapping stage.
+// Output (all written atomically, deterministic: same input, same bytes):
+//
+// - `frames/<leg>_<k:05>.png`  synthetic frame of sample k (camera model, Lambert-lit mockup, LEDs)
+// - `labels/<leg>_<k:05>.json` per-frame label (SPEED+-style keys, see [`FrameLabel`])
+// - `labels.json`              every label in one list (SPEED+ `train.json` layout)
+// - `camera.json`              OpenCV `cameraMatrix` / `distCoeffs` and the image size
+// - `poses.csv`                one line per frame for static-pose acquisition
+// - `jobs/<leg>_R1.JBI`, `jobs/<leg>_R2.JBI`  Yaskawa INFORM jobs, one MOVJ + dwell per frame
+// - `summary.json`             [`DatasetSummary`]
+//
+// SPEED / SPEED+ pose convention (checked against the ESA/Stanford `speed-utils` `project()`:
+// `p_cam = quat2dcm(q)^T p_body + r`, where `quat2dcm` returns the transpose of the Hamilton
+// rotation matrix): `q_vbs2tango_true` is the Hamilton, scalar-first quaternion whose rotation
+// matrix maps target-body coordinates to camera coordinates, i.e. `C_CT` in this crate's notation
+// (`v_C = C_CT v_T`); equivalently `quat2dcm(q) = C_TC` is the passive rotation from the camera
+// ("vbs") frame to the target ("tango") frame. `r_Vo2To_vbs_true` is the target origin relative to
+// the camera origin, in C. So a target point projects with `p_C = C_CT p_T + r`.
+// ------------------------------------------------------------------------------------------------
+
+use crate::camera::{observe, render_frame_with, CameraModel, LedSpec, Observation, RenderOptions};
+use crate::facility::{Facility, FacilityError};
+use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
+use crate::kinematics::{Joints, GP12};
+use crate::mapping::payload_poses;
+use crate::rotation::{angle_between, matrix_to_quat, quat_to_matrix, quat_wxyz, Pose};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::path::{Path, PathBuf};
+
+/// The warning carried by every job file and by the summary.
+pub const PLACEHOLDER_WARNING: &str = "PLACEHOLDER CONVERSION: the pulses per degree and zero \
+offsets used to write the INFORM job files are PLACEHOLDERS (facility [job] section); they must \
+be read from the robot controller of each GP12 unit before any job file is loaded or run.";
+
+/// Why an export failed. Every variant names the file; those about one value give the 1-based
+/// line number too.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// Writing output failed.
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// An input file or folder could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The map folder holds no leg.
+    #[error("{}: no legs found (expected legs/<ID>/trajectory.csv)", path.display())]
+    NoLegs { path: PathBuf },
+    /// A required column is missing from the header.
+    #[error("{}:{line}: missing column `{column}`", path.display())]
+    MissingColumn {
+        path: PathBuf,
+        line: usize,
+        column: String,
+    },
+    /// A field that is not a finite number.
+    #[error("{}:{line}: column `{column}`: bad number `{value}`", path.display())]
+    BadNumber {
+        path: PathBuf,
+        line: usize,
+        column: String,
+        value: String,
+    },
+    /// A malformed line (missing fields, a non-unit quaternion, CSV syntax).
+    #[error("{}:{line}: {message}", path.display())]
+    BadLine {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    /// `solution.json` is not valid JSON or lacks a key.
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Solution {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
+    /// `facility.toml` could not be loaded.
+    #[error(transparent)]
+    Facility(#[from] FacilityError),
+    /// A configuration that cannot be exported (camera, job conversion, legs that disagree).
+    #[error("{}: {message}", path.display())]
+    Invalid { path: PathBuf, message: String },
+    /// `--every 0`.
+    #[error("--every must be at least 1, got {0}")]
+    Every(usize),
+}
+
+/// One line of a leg's `trajectory.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryRow {
+    /// 1-based line in the file.
+    pub line: usize,
+    pub t_mission: f64,
+    pub t_facility: f64,
+    /// Robot 1 (camera) and robot 2 (mockup) joints [rad].
+    pub q1: Joints,
+    pub q2: Joints,
+    /// Commanded camera C in F and target T in F (the mapping's poses, before IK).
+    pub camera: Pose,
+    pub target: Pose,
+    /// Phase angle of the mission sample [deg].
+    pub phase_deg: f64,
+}
+
+/// The columns [`read_trajectory`] needs (others may be present and are ignored).
+pub fn required_columns() -> Vec<String> {
+    let mut c = vec!["t_mission".to_string(), "t_facility".to_string()];
+    for r in 1..=2 {
+        for j in 1..=6 {
+            c.push(format!("q{r}_{j}"));
+        }
+    }
+    for p in ["cam", "tgt"] {
+        for s in ["x", "y", "z", "qw", "qx", "qy", "qz"] {
+            c.push(format!("{p}_{s}"));
+        }
+    }
+    c.push("phase_deg".into());
+    c
+}
+
+/// Largest accepted deviation of a pose quaternion's norm from 1.
+pub const QUAT_NORM_TOL: f64 = 1e-6;
+
+/// Read a leg's `trajectory.csv` (header names as written by the mapping stage).
+pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> {
+    let text = std::fs::read_to_string(path).map_err(|e| DatasetError::Read {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let mut rd = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let csv_err = |e: csv::Error| {
+        let line = e.position().map(|p| p.line() as usize).unwrap_or(1);
+        DatasetError::BadLine {
+            path: path.to_path_buf(),
+            line,
+            message: e.to_string(),
+        }
+    };
+    let header = rd.headers().map_err(csv_err)?.clone();
+    let mut idx = Vec::new();
+    for col in required_columns() {
+        match header.iter().position(|h| h == col) {
+            Some(i) => idx.push(i),
+            None => {
+                return Err(DatasetError::MissingColumn {
+                    path: path.to_path_buf(),
+                    line: 1,
+                    column: col,
+                })
+            }
+        }
+    }
+    let names = required_columns();
+    let mut rows = Vec::new();
+    for rec in rd.records() {
+        let rec = rec.map_err(csv_err)?;
+        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+        if rec.len() == 1 && rec.get(0) == Some("") {
+            continue;
+        }
+        let mut v = [0.0; 33];
+        for (n, (&i, name)) in idx.iter().zip(&names).enumerate() {
+            let field = rec.get(i).ok_or_else(|| DatasetError::BadLine {
+                path: path.to_path_buf(),
+                line,
+                message: format!("{} fields, column `{name}` is field {}", rec.len(), i + 1),
+            })?;
+            v[n] = field
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| DatasetError::BadNumber {
+                    path: path.to_path_buf(),
+                    line,
+                    column: name.clone(),
+                    value: field.to_string(),
+                })?;
+        }
+        let pose = |o: usize, prefix: &str| -> Result<Pose, DatasetError> {
+            let q = nalgebra::Quaternion::new(v[o + 3], v[o + 4], v[o + 5], v[o + 6]);
+            let n = q.norm();
+            if (n - 1.0).abs() > QUAT_NORM_TOL {
+                return Err(DatasetError::BadLine {
+                    path: path.to_path_buf(),
+                    line,
+                    message: format!("quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"),
+                });
+            }
+            Ok(Pose::new(
+                quat_to_matrix(&UnitQuaternion::from_quaternion(q)),
+                Vector3::new(v[o], v[o + 1], v[o + 2]),
+            ))
+        };
+        let mut q1 = [0.0; 6];
+        let mut q2 = [0.0; 6];
+        q1.copy_from_slice(&v[2..8]);
+        q2.copy_from_slice(&v[8..14]);
+        rows.push(TrajectoryRow {
+            line,
+            t_mission: v[0],
+            t_facility: v[1],
+            q1,
+            q2,
+            camera: pose(14, "cam")?,
+            target: pose(21, "tgt")?,
+            phase_deg: v[28],
+        });
+    }
+    if rows.is_empty() {
+        return Err(DatasetError::BadLine {
+            path: path.to_path_buf(),
+            line: 2,
+            message: "no samples".into(),
+        });
+    }
+    Ok(rows)
+}
+
+/// What the export needs from a leg's `solution.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SolutionInfo {
+    /// Leg id (`"leg"`; the folder name when absent).
+    pub leg: String,
+    /// Decision vector, when given.
+    pub x: Option<[f64; 3]>,
+    /// Length scale dL.
+    pub scale: f64,
+    /// Camera hemisphere of the leg (+1 north, -1 south): decides the plug side.
+    pub hemisphere: f64,
+}
+
+/// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south").
+pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, DatasetError> {
+    let text = std::fs::read_to_string(path).map_err(|e| DatasetError::Read {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let err = |line: Option<usize>, message: String| DatasetError::Solution {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(Some(e.line()), e.to_string()))?;
+    let num = |key: &str| -> Result<f64, DatasetError> {
+        match v.get(key) {
+            None => Err(err(None, format!("key `{key}`: missing"))),
+            Some(x) => x
+                .as_f64()
+                .filter(|f| f.is_finite())
+                .ok_or_else(|| err(None, format!("key `{key}`: expected a number, got {x}"))),
+        }
+    };
+    let scale = num("scale")?;
+    if !(scale > 0.0) {
+        return Err(err(None, format!("key `scale`: must be > 0, got {scale}")));
+    }
+    let hemisphere = match v.get("hemisphere") {
+        Some(serde_json::Value::String(s)) if s.eq_ignore_ascii_case("north") => 1.0,
+        Some(serde_json::Value::String(s)) if s.eq_ignore_ascii_case("south") => -1.0,
+        Some(_) => {
+            let h = num("hemisphere")?;
+            if h == 0.0 {
+                return Err(err(None, "key `hemisphere`: must be +1 (north) or -1 (south)".into()));
+            }
+            h.signum()
+        }
+        None => return Err(err(None, "key `hemisphere`: missing".into())),
+    };
+    let leg = match v.get("leg") {
+        None | Some(serde_json::Value::Null) => default_leg.to_string(),
+        Some(serde_json::Value::String(s)) => s.clone(),
+        Some(other) => other.to_string(),
+    };
+    let x = match v.get("x") {
+        None | Some(serde_json::Value::Null) => None,
+        Some(serde_json::Value::Array(a)) if a.len() == 3 && a.iter().all(|e| e.as_f64().is_some()) => {
+            Some([a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()])
+        }
+        Some(other) => return Err(err(None, format!("key `x`: expected three numbers, got {other}"))),
+    };
+    Ok(SolutionInfo {
+        leg,
+        x,
+        scale,
+        hemisphere,
+    })
+}
+
+/// A leg id as it appears in file names: ASCII letters, digits, `.`, `-` and `_` kept, anything
+/// else replaced by `_`.
+pub fn file_stem(leg: &str) -> String {
+    let s: String = leg
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') { c } else { '_' })
+        .collect();
+    if s.is_empty() {
+        "leg".into()
+    } else {
+        s
+    }
+}
+
+/// INFORM job name for a leg and robot: `LEG<id>_R<i>`, upper case, characters other than
+/// letters and digits replaced by `_`, at most 32 characters (the controller's limit).
+pub fn job_name(leg: &str, robot: usize) -> String {
+    let id: String = leg
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' })
+        .collect();
+    let suffix = format!("_R{robot}");
+    let mut name = format!("LEG{id}");
+    name.truncate(32 - suffix.len());
+    name + &suffix
+}
+
+impl JobConfig {
+    /// Check the conversion parameters.
+    pub fn validate(&self) -> Result<(), String> {
+        if !self.pulses_per_degree.iter().all(|p| p.is_finite() && *p != 0.0) {
+            return Err(format!("job.pulses_per_degree must be finite and non-zero, got {:?}", self.pulses_per_degree));
+        }
+        if !(0.01..=100.0).contains(&self.speed_percent) {
+            return Err(format!("job.speed_percent must be in [0.01, 100], got {}", self.speed_percent));
+        }
+        Ok(())
+    }
+
+    /// Encoder pulses of a joint vector [rad]: `round(deg * pulses_per_degree + zero_offset)` per
+    /// axis (S, L, U, R, B, T). PLACEHOLDER conversion: see [`JobConfig`].
+    pub fn pulses(&self, q: &Joints) -> [i64; 6] {
+        let mut p = [0i64; 6];
+        for i in 0..6 {
+            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i] + self.zero_offset_pulses[i] as f64).round() as i64;
+        }
+        p
+    }
+}
+
+/// Comment lines (each at most 32 characters, the INFORM comment limit) carrying the placeholder
+/// warning.
+pub const JOB_WARNING_LINES: [&str; 6] = [
+    "!!! WARNING: PLACEHOLDERS !!!",
+    "PULSES/DEG AND ZERO OFFSETS",
+    "ARE PLACEHOLDERS (RAFFAELLO).",
+    "READ THEM FROM THE ROBOT",
+    "CONTROLLER BEFORE RUNNING.",
+    "!!! DO NOT RUN AS IS !!!",
+];
+
+/// A Yaskawa INFORM job (`.JBI`, CRLF line endings): one pulse position per joint vector, each
+/// reached by `MOVJ C<n> VJ=<speed> PL=0` (exact stop) and followed by `TIMER T=<dwell_s>` for
+/// the exposure. `extra_comments` are added after the warning (each cut to 32 characters).
+/// The `///DATE` line is fixed (2000/01/01 00:00) so that the output is deterministic.
+pub fn job_file(
+    name: &str,
+    joints: &[Joints],
+    cfg: &JobConfig,
+    dwell_s: f64,
+    extra_comments: &[String],
+) -> Result<String, String> {
+    cfg.validate()?;
+    if !(0.01..=655.35).contains(&dwell_s) {
+        return Err(format!("dwell {dwell_s} s is outside the TIMER range [0.01, 655.35] s"));
+    }
+    if joints.len() > 9999 {
+        return Err(format!("{} positions, at most 9999 fit in one job", joints.len()));
+    }
+    let mut l: Vec<String> = vec![
+        "/JOB".into(),
+        format!("//NAME {name}"),
+        "//POS".into(),
+        format!("///NPOS {},0,0,0,0,0", joints.len()),
+        "///TOOL 0".into(),
+        "///POSTYPE PULSE".into(),
+        "///PULSE".into(),
+    ];
+    for (n, q) in joints.iter().enumerate() {
+        let p = cfg.pulses(q);
+        if p.iter().any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64) {
+            return Err(format!("position {n}: pulses {p:?} overflow"));
+        }
+        l.push(format!("C{n:05}={},{},{},{},{},{}", p[0], p[1], p[2], p[3], p[4], p[5]));
+    }
+    l.push("//INST".into());
+    l.push("///DATE 2000/01/01 00:00".into());
+    l.push("///COMM PLACEHOLDER PULSES".into());
+    l.push("///ATTR SC,RW".into());
+    l.push("///GROUP1 RB1".into());
+    l.push("NOP".into());
+    for w in JOB_WARNING_LINES {
+        l.push(format!("'{w}"));
+    }
+    for c in extra_comments {
+        let c: String = c.chars().filter(|c| c.is_ascii() && !c.is_ascii_control()).take(32).collect();
+        l.push(format!("'{c}"));
+    }
+    for n in 0..joints.len() {
+        l.push(format!("MOVJ C{n:05} VJ={:.2} PL=0", cfg.speed_percent));
+        l.push(format!("TIMER T={dwell_s:.2}"));
+    }
+    l.push("END".into());
+    Ok(l.join("\r\n") + "\r\n")
+}
+
+/// Export settings beyond the folders.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExportOptions {
+    /// Export every K-th sample of each leg (samples 0, K, 2K, ...).
+    pub every: usize,
+    /// LED pattern in T [m, facility scale]; `None`: [`LedSpec::default_pattern`] of each leg's
+    /// scaled mockup.
+    pub leds: Option<Vec<LedSpec>>,
+    pub render: RenderOptions,
+    /// Render and write the PNG frames (labels, poses and jobs are written either way).
+    pub frames: bool,
+    /// Dwell at each capture pose in the job files [s].
+    pub dwell_s: f64,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        Self {
+            every: 1,
+            leds: None,
+            render: RenderOptions::default(),
+            frames: true,
+            dwell_s: 2.0,
+        }
+    }
+}
+
+/// An LED in a label.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LedLabel {
+    pub index: usize,
+    /// Projected pixel (distorted, OpenCV pixel convention), `null` behind the camera.
+    pub px: Option<[f64; 2]>,
+    pub visible: bool,
+}
+
+/// Per-frame label. Keys `filename`, `q_vbs2tango_true`, `r_Vo2To_vbs_true` follow SPEED/SPEED+
+/// (see the module comment for the exact convention).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FrameLabel {
+    /// Image file name (in `frames/`).
+    pub filename: String,
+    /// Hamilton, scalar-first quaternion of `C_CT` (target-body to camera coordinates).
+    pub q_vbs2tango_true: [f64; 4],
+    /// Target origin relative to the camera, in C [m, facility scale].
+    #[serde(rename = "r_Vo2To_vbs_true")]
+    pub r_vo2to_vbs_true: [f64; 3],
+    /// The same at mission scale (`r_Vo2To_vbs_true / dL`) [m].
+    #[serde(rename = "r_Vo2To_vbs_mission")]
+    pub r_vo2to_vbs_mission: [f64; 3],
+    pub leg: String,
+    /// Sample index in the leg (0-based, the `k` of the file name).
+    pub sample: usize,
+    /// Mission time [s] and facility time [s].
+    pub t_mission: f64,
+    pub t_facility: f64,
+    /// Unit direction from the target towards the lamp (the Sun), in C.
+    pub sun_dir_cam: [f64; 3],
+    /// Phase angle [deg] of the digital-twin poses (angle between target-to-camera and the lamp
+    /// axis).
+    pub phase_deg: f64,
+    /// Phase angle [deg] of the mission sample (trajectory.csv).
+    pub phase_deg_mission: f64,
+    /// Joint angles [rad] of robot 1 (camera) and robot 2 (mockup), axes S, L, U, R, B, T.
+    pub joints_robot1: [f64; 6],
+    pub joints_robot2: [f64; 6],
+    /// Digital-twin poses in the facility frame F: origin [m] and scalar-first quaternion of
+    /// `C_FC` / `C_FT`.
+    pub camera_position_facility: [f64; 3],
+    pub camera_quaternion_facility: [f64; 4],
+    pub target_position_facility: [f64; 3],
+    pub target_quaternion_facility: [f64; 4],
+    /// Length scale dL.
+    pub length_scale: f64,
+    /// Projected target centre [px] and its distance from the principal point [px].
+    pub centre_px: Option<[f64; 2]>,
+    pub pointing_error_px: Option<f64>,
+    pub leds: Vec<LedLabel>,
+}
+
+/// Per-leg results of an export.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LegSummary {
+    pub leg: String,
+    /// Folder name under `legs/`.
+    pub folder: String,
+    pub samples: usize,
+    pub frames: usize,
+    pub scale: f64,
+    pub hemisphere: f64,
+    pub x: Option<[f64; 3]>,
+    /// Consistency check over every sample: FK of the mapped joints (digital twin) against the
+    /// commanded `cam_*` / `tgt_*` columns — largest position [m] and attitude [rad] difference.
+    pub camera_position_diff_m: f64,
+    pub camera_attitude_diff_rad: f64,
+    pub target_position_diff_m: f64,
+    pub target_attitude_diff_rad: f64,
+    /// Largest pointing error over the exported frames [px] (`null` if the target centre was
+    /// behind the camera in any of them).
+    pub max_pointing_error_px: Option<f64>,
+    /// Fewest and most LEDs visible in one frame.
+    pub min_visible_leds: usize,
+    pub max_visible_leds: usize,
+    /// Exported joint vectors outside the GP12 URDF limits ("sample k robot i joint j: ...").
+    pub joint_limit_violations: Vec<String>,
+    /// Job files written (relative to the output folder).
+    pub jobs: [String; 2],
+}
+
+/// What [`export`] wrote and checked (also written to `summary.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DatasetSummary {
+    /// [`PLACEHOLDER_WARNING`]: the job files' pulse conversion is a placeholder.
+    pub warning: String,
+    pub every: usize,
+    pub frames: usize,
+    pub image_size: [u32; 2],
+    pub legs: Vec<LegSummary>,
+    /// Largest FK-vs-commanded differences over all legs (position [m], attitude [rad]).
+    pub max_position_diff_m: f64,
+    pub max_attitude_diff_rad: f64,
+    pub max_pointing_error_px: Option<f64>,
+    pub joint_limit_violations: usize,
+    /// Pixels of the camera whose undistortion did not converge (rendered black).
+    pub undistort_failures: usize,
+    /// Lighting model of the frames.
+    pub lighting: String,
+}
+
+struct LegInput {
+    folder: String,
+    facility: Facility,
+    facility_path: PathBuf,
+    solution: SolutionInfo,
+    rows: Vec<TrajectoryRow>,
+}
+
+fn list_legs(map_dir: &Path) -> Result<Vec<(String, PathBuf)>, DatasetError> {
+    let legs_dir = map_dir.join("legs");
+    let rd = std::fs::read_dir(&legs_dir).map_err(|e| DatasetError::Read {
+        path: legs_dir.clone(),
+        source: e,
+    })?;
+    let mut out = Vec::new();
+    for e in rd {
+        let e = e.map_err(|e| DatasetError::Read {
+            path: legs_dir.clone(),
+            source: e,
+        })?;
+        let p = e.path();
+        if p.is_dir() && p.join("trajectory.csv").is_file() {
+            out.push((e.file_name().to_string_lossy().into_owned(), p));
+        }
+    }
+    out.sort();
+    if out.is_empty() {
+        return Err(DatasetError::NoLegs { path: legs_dir });
+    }
+    Ok(out)
+}
+
+fn v3a(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Export the dataset of a mapped mission with default options (see [`export_with`]).
+pub fn export(map_dir: &Path, out: &Path, every: usize) -> Result<DatasetSummary, DatasetError> {
+    export_with(
+        map_dir,
+        out,
+        &ExportOptions {
+            every,
+            ..ExportOptions::default()
+        },
+    )
+}
+
+/// Export frames, labels, camera calibration, pose list and job files of every leg in
+/// `map_dir/legs/` (sorted by folder name) to `out`.
+///
+/// Poses come from the digital twin — FK of both robots' mapped joints through the camera mount
+/// and the mockup plug ([`payload_poses`]) with each leg's resolved `facility.toml`, scale and
+/// hemisphere — not from the commanded `cam_*` / `tgt_*` columns; the largest difference between
+/// the two is reported per leg. The Sun is the lamp axis `s_F` (collimated). Files of an earlier
+/// export into the same folder that this export does not write are left in place.
+pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<DatasetSummary, DatasetError> {
+    if opts.every == 0 {
+        return Err(DatasetError::Every(0));
+    }
+    // Read and check everything before writing anything.
+    let mut legs = Vec::new();
+    for (folder, dir) in list_legs(map_dir)? {
+        let facility_path = dir.join("facility.toml");
+        let facility = Facility::load(&facility_path)?;
+        facility
+            .camera
+            .validate()
+            .map_err(|m| DatasetError::Invalid { path: facility_path.clone(), message: format!("[camera]: {m}") })?;
+        facility
+            .job
+            .validate()
+            .map_err(|m| DatasetError::Invalid { path: facility_path.clone(), message: m })?;
+        let solution = read_solution(&dir.join("solution.json"), &folder)?;
+        let rows = read_trajectory(&dir.join("trajectory.csv"))?;
+        legs.push(LegInput {
+            folder,
+            facility,
+            facility_path,
+            solution,
+            rows,
+        });
+    }
+    let camera: CameraModel = legs[0].facility.camera.clone();
+    for l in &legs[1..] {
+        if l.facility.camera != camera {
+            return Err(DatasetError::Invalid {
+                path: l.facility_path.clone(),
+                message: format!("[camera] differs from the one of leg `{}`: one dataset needs one camera", legs[0].folder),
+            });
+        }
+    }
+    let mut stems: Vec<String> = legs.iter().map(|l| file_stem(&l.solution.leg)).collect();
+    stems.sort();
+    if let Some(w) = stems.windows(2).find(|w| w[0] == w[1]) {
+        return Err(DatasetError::Invalid {
+            path: map_dir.join("legs"),
+            message: format!("two legs share the id `{}`", w[0]),
+        });
+    }
+
+    for sub in ["frames", "labels", "jobs"] {
+        create_dir_all(&out.join(sub))?;
+    }
+    let rays = if opts.frames { Some(camera.ray_table()) } else { None };
+    let mut all_labels = Vec::new();
+    let mut pose_rows: Vec<Vec<String>> = Vec::new();
+    let mut leg_summaries = Vec::new();
+
+    for leg in &legs {
+        let fac = &leg.facility;
+        let sol = &leg.solution;
+        let stem = file_stem(&sol.leg);
+        let s_f = fac.lamp_axis();
+        let a = fac.mockup.semi_axes;
+        let semi = [a[0] * sol.scale, a[1] * sol.scale, a[2] * sol.scale];
+        let leds = opts.leds.clone().unwrap_or_else(|| LedSpec::default_pattern(semi));
+
+        let twin: Vec<(Pose, Pose)> = leg
+            .rows
+            .iter()
+            .map(|r| payload_poses(fac, sol.scale, sol.hemisphere, &r.q1, &r.q2))
+            .collect();
+        let (mut dpc, mut dac, mut dpt, mut dat) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for (r, (c, t)) in leg.rows.iter().zip(&twin) {
+            dpc = dpc.max((c.p - r.camera.p).norm());
+            dac = dac.max(angle_between(&c.r, &r.camera.r));
+            dpt = dpt.max((t.p - r.target.p).norm());
+            dat = dat.max(angle_between(&t.r, &r.target.r));
+        }
+
+        let mut q1s = Vec::new();
+        let mut q2s = Vec::new();
+        let mut violations = Vec::new();
+        let mut max_pe: Option<f64> = Some(0.0);
+        let (mut min_leds, mut max_leds) = (usize::MAX, 0usize);
+        let mut n_frames = 0;
+        for (k, (row, (cam, tgt))) in leg.rows.iter().zip(&twin).enumerate().step_by(opts.every) {
+            let name = format!("{stem}_{k:05}");
+            let obs: Observation = if let Some(rays) = &rays {
+                let f = render_frame_with(rays, &opts.render, cam, tgt, semi, &s_f, &leds);
+                f.write_png(&out.join("frames").join(format!("{name}.png")))?;
+                Observation {
+                    centre_px: f.centre_px,
+                    pointing_error_px: f.pointing_error_px,
+                    boresight_angle: f.boresight_angle,
+                    leds: f.leds,
+                }
+            } else {
+                observe(&camera, cam, tgt, semi, &leds)
+            };
+            max_pe = match (max_pe, obs.pointing_error_px) {
+                (Some(m), Some(e)) => Some(m.max(e)),
+                _ => None,
+            };
+            let nv = obs.leds.iter().filter(|l| l.visible).count();
+            min_leds = min_leds.min(nv);
+            max_leds = max_leds.max(nv);
+
+            let c_t = cam.inverse().compose(tgt);
+            let r_c = c_t.p;
+            let sun_c = cam.r.transpose() * s_f;
+            let los = (cam.p - tgt.p).normalize();
+            let phase = los.cross(&s_f).norm().atan2(los.dot(&s_f)).to_degrees();
+            for (robot, q) in [(1, &row.q1), (2, &row.q2)] {
+                for (j, spec) in GP12.joints.iter().enumerate() {
+                    if q[j] < spec.lower || q[j] > spec.upper {
+                        violations.push(format!(
+                            "sample {k} robot {robot} joint {}: {:.4} deg outside [{:.4}, {:.4}] deg",
+                            j + 1,
+                            q[j].to_degrees(),
+                            spec.lower.to_degrees(),
+                            spec.upper.to_degrees()
+                        ));
+                    }
+                }
+            }
+            let label = FrameLabel {
+                filename: format!("{name}.png"),
+                q_vbs2tango_true: quat_wxyz(&matrix_to_quat(&c_t.r)),
+                r_vo2to_vbs_true: v3a(&r_c),
+                r_vo2to_vbs_mission: v3a(&(r_c / sol.scale)),
+                leg: sol.leg.clone(),
+                sample: k,
+                t_mission: row.t_mission,
+                t_facility: row.t_facility,
+                sun_dir_cam: v3a(&sun_c),
+                phase_deg: phase,
+                phase_deg_mission: row.phase_deg,
+                joints_robot1: row.q1,
+                joints_robot2: row.q2,
+                camera_position_facility: v3a(&cam.p),
+                camera_quaternion_facility: quat_wxyz(&matrix_to_quat(&cam.r)),
+                target_position_facility: v3a(&tgt.p),
+                target_quaternion_facility: quat_wxyz(&matrix_to_quat(&tgt.r)),
+                length_scale: sol.scale,
+                centre_px: obs.centre_px,
+                pointing_error_px: obs.pointing_error_px,
+                leds: obs
+                    .leds
+                    .iter()
+                    .map(|l| LedLabel {
+                        index: l.index,
+                        px: l.pixel,
+                        visible: l.visible,
+                    })
+                    .collect(),
+            };
+            write_json(&out.join("labels").join(format!("{name}.json")), &label)?;
+            let mut pr = vec![label.filename.clone(), sol.leg.clone(), k.to_string(), fmt_f64(row.t_mission), fmt_f64(row.t_facility)];
+            pr.extend(row.q1.iter().chain(&row.q2).map(|q| fmt_f64(q.to_degrees())));
+            pr.extend(label.camera_position_facility.iter().chain(&label.camera_quaternion_facility).map(|v| fmt_f64(*v)));
+            pr.extend(label.target_position_facility.iter().chain(&label.target_quaternion_facility).map(|v| fmt_f64(*v)));
+            pose_rows.push(pr);
+            all_labels.push(label);
+            q1s.push(row.q1);
+            q2s.push(row.q2);
+            n_frames += 1;
+        }
+
+        let mut jobs = [String::new(), String::new()];
+        for (i, qs) in [&q1s, &q2s].into_iter().enumerate() {
+            let robot = i + 1;
+            let mut comments = vec![
+                format!("LEG {} ROBOT {robot}", sol.leg),
+                format!("{} POSES, EVERY {}", qs.len(), opts.every),
+                format!("FRAMES {stem}_NNNNN (K=SAMPLE)"),
+            ];
+            if robot == 1 {
+                comments.push(format!("RAIL AT {:.4} M (NOT IN JOB)", fac.rail.position));
+                comments.push("CARRIES THE CAMERA".into());
+            } else {
+                comments.push("CARRIES THE MOCKUP".into());
+                comments.push(format!("PLUG ON {} POLE", if sol.hemisphere >= 0.0 { "SOUTH" } else { "NORTH" }));
+            }
+            let text = job_file(&job_name(&sol.leg, robot), qs, &fac.job, opts.dwell_s, &comments)
+                .map_err(|m| DatasetError::Invalid { path: leg.facility_path.clone(), message: format!("[job]: {m}") })?;
+            let rel = format!("jobs/{stem}_R{robot}.JBI");
+            write_atomic(&out.join(&rel), text.as_bytes())?;
+            jobs[i] = rel;
+        }
+
+        leg_summaries.push(LegSummary {
+            leg: sol.leg.clone(),
+            folder: leg.folder.clone(),
+            samples: leg.rows.len(),
+            frames: n_frames,
+            scale: sol.scale,
+            hemisphere: sol.hemisphere,
+            x: sol.x,
+            camera_position_diff_m: dpc,
+            camera_attitude_diff_rad: dac,
+            target_position_diff_m: dpt,
+            target_attitude_diff_rad: dat,
+            max_pointing_error_px: max_pe,
+            min_visible_leds: if n_frames == 0 { 0 } else { min_leds },
+            max_visible_leds: max_leds,
+            joint_limit_violations: violations,
+            jobs,
+        });
+    }
+
+    write_json(
+        &out.join("camera.json"),
+        &serde_json::json!({
+            "cameraMatrix": camera.camera_matrix(),
+            "distCoeffs": camera.dist_coeffs(),
+            "Nu": camera.width,
+            "Nv": camera.height,
+            "fx": camera.fx,
+            "fy": camera.fy,
+            "ccx": camera.cx,
+            "ccy": camera.cy,
+            "units": "fx, fy, ccx, ccy in pixels; distCoeffs OpenCV order k1, k2, p1, p2, k3",
+            "frame": "OpenCV: x right, y down, z along the boresight; pixel (0, 0) is the centre of the top-left pixel",
+        }),
+    )?;
+    write_json(&out.join("labels.json"), &all_labels)?;
+    let mut header: Vec<String> = ["frame", "leg", "k", "t_mission", "t_facility"].iter().map(|s| s.to_string()).collect();
+    for r in 1..=2 {
+        for j in ["s", "l", "u", "r", "b", "t"] {
+            header.push(format!("r{r}_{j}_deg"));
+        }
+    }
+    for p in ["cam", "tgt"] {
+        for s in ["x", "y", "z", "qw", "qx", "qy", "qz"] {
+            header.push(format!("{p}_{s}"));
+        }
+    }
+    let header_ref: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    write_csv(&out.join("poses.csv"), &header_ref, pose_rows)?;
+
+    let fold = |f: fn(&LegSummary) -> f64| leg_summaries.iter().map(f).fold(0.0, f64::max);
+    let summary = DatasetSummary {
+        warning: PLACEHOLDER_WARNING.into(),
+        every: opts.every,
+        frames: all_labels.len(),
+        image_size: [camera.width, camera.height],
+        max_position_diff_m: fold(|l| l.camera_position_diff_m.max(l.target_position_diff_m)),
+        max_attitude_diff_rad: fold(|l| l.camera_attitude_diff_rad.max(l.target_attitude_diff_rad)),
+        max_pointing_error_px: leg_summaries
+            .iter()
+            .try_fold(0.0f64, |m, l| l.max_pointing_error_px.map(|e| m.max(e))),
+        joint_limit_violations: leg_summaries.iter().map(|l| l.joint_limit_violations.len()).sum(),
+        undistort_failures: rays.as_ref().map(|r| r.failures).unwrap_or(0),
+        lighting: "collimated lamp along s_F (lamp axis), Lambertian mockup, no ambient unless configured, black background, no cast shadows from the robots".into(),
+        legs: leg_summaries,
+    };
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}

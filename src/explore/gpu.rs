@@ -1,0 +1,440 @@
+//! GPU backend of the explorer: `shaders/explore.wgsl` through wgpu.
+//!
+//! One workgroup of [`super::layout::WORKGROUP_SIZE`] threads per cell; the selected samples are strided over
+//! the threads and reduced in shared memory to a [`CellSummary`] (f32 on the device, widened to
+//! f64 here). Per-sample x-independent data come from [`LegData`] ([`GpuSample`]), evaluator and
+//! facility constants from [`Evaluator`] ([`GpuParams`]); buffer layouts are in
+//! [`super::layout`].
+//!
+//! Chunking: a grid is dispatched in chunks of at most
+//! `min(max_compute_workgroups_per_dimension, max_storage_buffer_binding_size / 48,
+//! max_buffer_size / 48, CELL_SAMPLE_BUDGET / n_samples)` cells (48 bytes = one [`GpuCellOut`];
+//! the budget bounds the work of one submission so that no chunk runs long enough to trip a
+//! driver watchdog), each chunk one submission followed by a read-back.
+
+use super::layout::{
+    cell_of, samples_of, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, SHADER_SOURCE,
+};
+use crate::constraints::{CellSummary, Evaluator, GROUPS};
+use crate::mapping::LegData;
+use std::mem::size_of;
+
+/// Cell-samples per submission (bounds the duration of one dispatch).
+pub const CELL_SAMPLE_BUDGET: usize = 1 << 22;
+
+/// Errors of the GPU backend.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("cannot open a device on adapter {adapter}: {source}")]
+    Device {
+        adapter: String,
+        #[source]
+        source: wgpu::RequestDeviceError,
+    },
+    #[error("shader or pipeline rejected by the device: {0}")]
+    Pipeline(String),
+    #[error("sample index {index} is outside the leg ({len} samples)")]
+    SampleIndex { index: usize, len: usize },
+    #[error("{n} samples ({bytes} bytes) exceed the adapter's storage binding limit of {limit} bytes")]
+    TooManySamples { n: usize, bytes: u64, limit: u64 },
+    #[error("device poll failed: {0}")]
+    Poll(#[from] wgpu::PollError),
+    #[error("buffer mapping failed: {0}")]
+    Map(#[from] wgpu::BufferAsyncError),
+    #[error("mapped range unavailable: {0}")]
+    MapRange(#[from] wgpu::MapRangeError),
+    #[error("device error during evaluation: {0}")]
+    Device2(String),
+    #[error("the map callback never ran")]
+    MapLost,
+}
+
+/// What the explorer runs on (for reports and benchmarks).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    /// True for a CPU (software) adapter such as lavapipe or llvmpipe.
+    pub software: bool,
+}
+
+/// A storage/readback buffer that only grows.
+struct Grow {
+    buf: wgpu::Buffer,
+    cap: u64,
+    usage: wgpu::BufferUsages,
+    label: &'static str,
+}
+
+impl Grow {
+    fn new(device: &wgpu::Device, label: &'static str, usage: wgpu::BufferUsages, cap: u64) -> Self {
+        let cap = cap.max(256);
+        Self {
+            buf: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: cap,
+                usage,
+                mapped_at_creation: false,
+            }),
+            cap,
+            usage,
+            label,
+        }
+    }
+
+    /// Make room for `bytes`; true when the buffer was replaced.
+    fn ensure(&mut self, device: &wgpu::Device, bytes: u64) -> bool {
+        if bytes <= self.cap {
+            return false;
+        }
+        let cap = bytes.next_power_of_two().max(256);
+        *self = Self::new(device, self.label, self.usage, cap);
+        true
+    }
+}
+
+/// The GPU explorer: device, pipeline and reusable buffers.
+pub struct GpuExplorer {
+    #[allow(dead_code)]
+    instance: wgpu::Instance,
+    adapter: wgpu::Adapter,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    params: wgpu::Buffer,
+    chunk: wgpu::Buffer,
+    samples: Grow,
+    cells: Grow,
+    out: Grow,
+    readback: Grow,
+    bind_group: Option<wgpu::BindGroup>,
+    max_chunk_cells: usize,
+    max_sample_bytes: u64,
+}
+
+fn is_software(info: &wgpu::AdapterInfo) -> bool {
+    info.device_type == wgpu::DeviceType::Cpu
+}
+
+/// Pick an adapter: a hardware one if any exists (high performance first), else any adapter
+/// unless `hardware_only`.
+async fn pick_adapter(instance: &wgpu::Instance, hardware_only: bool) -> Option<wgpu::Adapter> {
+    let requested = instance
+        .request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        })
+        .await
+        .ok();
+    if let Some(a) = &requested {
+        if !is_software(&a.get_info()) {
+            return requested;
+        }
+    }
+    let all = instance.enumerate_adapters(wgpu::Backends::all()).await;
+    let rank = |a: &wgpu::Adapter| {
+        let i = a.get_info();
+        let t = match i.device_type {
+            wgpu::DeviceType::DiscreteGpu => 0,
+            wgpu::DeviceType::IntegratedGpu => 1,
+            wgpu::DeviceType::VirtualGpu => 2,
+            wgpu::DeviceType::Other => 3,
+            wgpu::DeviceType::Cpu => 4,
+        };
+        // Vulkan before the others at equal type (lavapipe before GL llvmpipe).
+        let b = if i.backend == wgpu::Backend::Vulkan { 0 } else { 1 };
+        (t, b)
+    };
+    let best = all.into_iter().min_by_key(rank);
+    match best {
+        Some(a) if !is_software(&a.get_info()) => Some(a),
+        _ if hardware_only => None,
+        Some(a) if requested.is_none() => Some(a),
+        Some(a) => {
+            // Prefer the enumerated adapter when it is Vulkan and the requested one is not.
+            let r = requested.expect("checked");
+            if a.get_info().backend == wgpu::Backend::Vulkan && r.get_info().backend != wgpu::Backend::Vulkan {
+                Some(a)
+            } else {
+                Some(r)
+            }
+        }
+        None => requested,
+    }
+}
+
+impl GpuExplorer {
+    /// Open the best adapter (`None` when there is none, or only software ones and
+    /// `hardware_only`), create the device with the adapter's own limits and build the pipeline.
+    pub fn new(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
+        pollster::block_on(Self::new_async(hardware_only))
+    }
+
+    async fn new_async(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+        let Some(adapter) = pick_adapter(&instance, hardware_only).await else {
+            return Ok(None);
+        };
+        let info = adapter.get_info();
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("raffaello explorer"),
+                required_features: wgpu::Features::empty(),
+                required_limits: adapter.limits(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| GpuError::Device {
+                adapter: info.name.clone(),
+                source: e,
+            })?;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("explore.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(SHADER_SOURCE.into()),
+        });
+        let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let uniform = |binding: u32| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("explore layout"),
+            entries: &[uniform(0), uniform(1), storage(2, true), storage(3, true), storage(4, false)],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("explore pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("explore"),
+            layout: Some(&pl),
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = scope.pop().await {
+            return Err(GpuError::Pipeline(e.to_string()));
+        }
+        let lim = device.limits();
+        let out_sz = size_of::<GpuCellOut>() as u64;
+        let binding = (lim.max_storage_buffer_binding_size as u64).min(lim.max_buffer_size);
+        let max_chunk_cells = (lim.max_compute_workgroups_per_dimension as u64)
+            .min(binding / out_sz)
+            .min(binding / size_of::<GpuCell>() as u64)
+            .max(1) as usize;
+        let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("explore params"),
+            size: size_of::<GpuParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let chunk = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("explore chunk"),
+            size: size_of::<GpuChunk>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let samples = Grow::new(&device, "explore samples", st, 512 * size_of::<GpuSample>() as u64);
+        let cells = Grow::new(&device, "explore cells", st, 4096 * size_of::<GpuCell>() as u64);
+        let out = Grow::new(
+            &device,
+            "explore out",
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            4096 * out_sz,
+        );
+        let readback = Grow::new(
+            &device,
+            "explore readback",
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            4096 * out_sz,
+        );
+        Ok(Some(GpuExplorer {
+            instance,
+            adapter,
+            device,
+            queue,
+            pipeline,
+            layout,
+            params,
+            chunk,
+            samples,
+            cells,
+            out,
+            readback,
+            bind_group: None,
+            max_chunk_cells,
+            max_sample_bytes: binding,
+        }))
+    }
+
+    /// The adapter in use.
+    pub fn info(&self) -> AdapterSummary {
+        let i = self.adapter.get_info();
+        AdapterSummary {
+            name: i.name.clone(),
+            backend: format!("{:?}", i.backend),
+            device_type: format!("{:?}", i.device_type),
+            software: is_software(&i),
+        }
+    }
+
+    /// Most cells per dispatch for `n_samples` samples (the chunking rule of the module doc).
+    pub fn chunk_cells(&self, n_samples: usize) -> usize {
+        self.max_chunk_cells
+            .min((CELL_SAMPLE_BUDGET / n_samples.max(1)).max(1))
+            .max(1)
+    }
+
+    /// Lower the number of cells per dispatch (at least 1), e.g. to exercise the chunking in
+    /// tests; it never rises above the limit derived from the device.
+    pub fn limit_chunk_cells(&mut self, cells: usize) {
+        self.max_chunk_cells = self.max_chunk_cells.min(cells.max(1));
+    }
+
+    fn bind_group(&mut self) -> wgpu::BindGroup {
+        if self.bind_group.is_none() {
+            fn e(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+                wgpu::BindGroupEntry {
+                    binding,
+                    resource: buffer.as_entire_binding(),
+                }
+            }
+            self.bind_group = Some(self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("explore bind group"),
+                layout: &self.layout,
+                entries: &[
+                    e(0, &self.params),
+                    e(1, &self.chunk),
+                    e(2, &self.samples.buf),
+                    e(3, &self.cells.buf),
+                    e(4, &self.out.buf),
+                ],
+            }));
+        }
+        self.bind_group.clone().expect("just built")
+    }
+
+    /// Summaries of every cell over the samples `samples` (indices into `d`; all of them when
+    /// not downsampling), as [`crate::constraints::summarize`] computes them in f64.
+    pub fn evaluate(
+        &mut self,
+        ev: &Evaluator,
+        d: &LegData,
+        cells: &[[f64; 3]],
+        samples: &[usize],
+    ) -> Result<Vec<CellSummary>, GpuError> {
+        if let Some(&index) = samples.iter().find(|&&k| k >= d.len()) {
+            return Err(GpuError::SampleIndex { index, len: d.len() });
+        }
+        if cells.is_empty() {
+            return Ok(Vec::new());
+        }
+        if samples.is_empty() {
+            let empty = CellSummary {
+                group_max: [f64::NEG_INFINITY; GROUPS],
+                g_max: f64::NEG_INFINITY,
+                worst_row: 0,
+                worst_sample: 0,
+                infeasible_samples: 0,
+                cost: 0.0,
+            };
+            return Ok(vec![empty; cells.len()]);
+        }
+        let recs = samples_of(d, samples);
+        let sample_bytes = std::mem::size_of_val(recs.as_slice()) as u64;
+        if sample_bytes > self.max_sample_bytes {
+            return Err(GpuError::TooManySamples {
+                n: samples.len(),
+                bytes: sample_bytes,
+                limit: self.max_sample_bytes,
+            });
+        }
+        let chunk = self.chunk_cells(samples.len()).min(cells.len());
+        let out_sz = size_of::<GpuCellOut>() as u64;
+        let mut grown = self.samples.ensure(&self.device, sample_bytes);
+        grown |= self.cells.ensure(&self.device, chunk as u64 * size_of::<GpuCell>() as u64);
+        grown |= self.out.ensure(&self.device, chunk as u64 * out_sz);
+        self.readback.ensure(&self.device, chunk as u64 * out_sz);
+        if grown {
+            self.bind_group = None;
+        }
+        let bg = self.bind_group();
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.queue
+            .write_buffer(&self.params, 0, bytemuck::bytes_of(&GpuParams::from_evaluator(ev)));
+        self.queue.write_buffer(&self.samples.buf, 0, bytemuck::cast_slice(&recs));
+        let mut result = Vec::with_capacity(cells.len());
+        for part in cells.chunks(chunk) {
+            let xs: Vec<GpuCell> = part.iter().map(cell_of).collect();
+            self.queue.write_buffer(&self.cells.buf, 0, bytemuck::cast_slice(&xs));
+            let c = GpuChunk {
+                n_samples: samples.len() as u32,
+                n_cells: part.len() as u32,
+                ..Default::default()
+            };
+            self.queue.write_buffer(&self.chunk, 0, bytemuck::bytes_of(&c));
+            let bytes = part.len() as u64 * out_sz;
+            let mut enc = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("explore") });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("explore"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bg, &[]);
+                pass.dispatch_workgroups(part.len() as u32, 1, 1);
+            }
+            enc.copy_buffer_to_buffer(&self.out.buf, 0, &self.readback.buf, 0, bytes);
+            self.queue.submit([enc.finish()]);
+            let slice = self.readback.buf.slice(..bytes);
+            let (tx, rx) = std::sync::mpsc::channel();
+            slice.map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+            self.device.poll(wgpu::PollType::wait_indefinitely())?;
+            rx.recv().map_err(|_| GpuError::MapLost)??;
+            {
+                let view = slice.get_mapped_range()?;
+                let outs: &[GpuCellOut] = bytemuck::cast_slice(&view);
+                result.extend(outs.iter().map(|o| o.to_summary(samples)));
+            }
+            self.readback.buf.unmap();
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Device2(e.to_string()));
+        }
+        Ok(result)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn workgroup_size_is_a_power_of_two() {
+        // The shared-memory tree reduction halves the stride.
+        assert!(crate::explore::layout::WORKGROUP_SIZE.is_power_of_two());
+    }
+}

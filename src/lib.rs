@@ -1,0 +1,24 @@
+//! raffaello — dynamics-consistent mapping of spacecraft proximity-operation trajectories into
+//! the RAFFAELLO two-robot testbed (two Yaskawa GP12 arms, a static lamp as the Sun).
+//!
+//! Pipeline (see `README.md`): mission → legs → explore (GPU/CPU grid over x = (x1, x2, x3)) →
+//! seed → refine (SQP, clarabel) → slicer → validate → camera/dataset export.
+//!
+//! Conventions used everywhere: SI units (m, s, rad); `C_AB` maps B-coordinates to A
+//! (`v_A = C_AB v_B`); quaternions are Hamilton, scalar-first `(w, x, y, z)`.
+
+pub mod camera;
+pub mod constraints;
+pub mod dataset;
+pub mod explore;
+pub mod facility;
+pub mod io;
+pub mod kinematics;
+pub mod mapping;
+pub mod mission;
+pub mod optimize;
+pub mod pipeline;
+pub mod plot;
+pub mod rotation;
+pub mod snapshot;
+pub mod validate;

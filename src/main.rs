@@ -1,0 +1,296 @@
+//! `raffaello` command line: parse arguments, call the library, print results or errors.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use raffaello::pipeline;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "raffaello", version, about = "Map spacecraft proximity-operation trajectories into the RAFFAELLO two-robot testbed")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// The built-in Itokawa mission at 1/2000 with the default facility, end to end.
+    Demo {
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        /// Explorer backend: auto, gpu or cpu.
+        #[arg(long, default_value = "auto")]
+        backend: String,
+    },
+    /// GP12 kinematics (JSON on stdout; radians and metres).
+    Kin {
+        #[command(subcommand)]
+        cmd: KinCmd,
+    },
+    /// Mission inputs.
+    Mission {
+        #[command(subcommand)]
+        cmd: MissionCmd,
+    },
+    /// Split a mission into legs; writes legs.json and legs.png.
+    Legs {
+        mission: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Facility configuration.
+    Facility {
+        #[command(subcommand)]
+        cmd: FacilityCmd,
+    },
+    /// The 161 constraints per sample.
+    Constraints {
+        #[command(subcommand)]
+        cmd: ConstraintsCmd,
+    },
+    /// Map one leg at a given x without optimising.
+    MapAt {
+        mission: PathBuf,
+        #[arg(long)]
+        leg: String,
+        /// x1 [rad], x2 [rad/s facility], x3 [-] in [0.2, 1].
+        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["X1", "X2", "X3"])]
+        x: Vec<f64>,
+        /// Length scale, e.g. 1/2000.
+        #[arg(long)]
+        scale: String,
+        #[arg(long)]
+        facility: Option<PathBuf>,
+        /// Use the higher-order finite-difference scheme for angular velocities.
+        #[arg(long)]
+        higher_order: bool,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Feasibility-domain explorer over (x1, x2, x3).
+    Explore {
+        mission: PathBuf,
+        #[arg(long)]
+        leg: String,
+        /// Length scale, e.g. 1/2000 (ignored with --compare-scales).
+        #[arg(long, default_value = "1/2000")]
+        scale: String,
+        /// Grid N1xN2xN3 over x1, x2, x3.
+        #[arg(long, default_value = "72x3x33")]
+        grid: String,
+        /// Half-range of x2 [rad per facility second].
+        #[arg(long, default_value_t = 0.02)]
+        x2_max: f64,
+        #[arg(long, default_value = "auto")]
+        backend: String,
+        /// Evaluate on M samples (both ends kept).
+        #[arg(long)]
+        downsample: Option<usize>,
+        /// Comma-separated scales drawn side by side, e.g. 1/2000,1/669.
+        #[arg(long)]
+        compare_scales: Option<String>,
+        #[arg(long)]
+        facility: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Map every leg: explore, seed, refine (SQP), slice, validate.
+    Map {
+        mission: PathBuf,
+        #[arg(long, default_value = "1/2000")]
+        scale: String,
+        #[arg(long)]
+        facility: Option<PathBuf>,
+        #[arg(long)]
+        downsample: Option<usize>,
+        #[arg(long, default_value = "auto")]
+        backend: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Render the digital twin of a mapped leg at one sample.
+    Snapshot {
+        /// Folder written by `map` or `map-at`.
+        dir: PathBuf,
+        #[arg(long)]
+        leg: String,
+        #[arg(long)]
+        sample: usize,
+    },
+    /// Synthetic frames, labels, pose lists and robot job files from a mapped folder.
+    Dataset {
+        map_dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum KinCmd {
+    /// Flange (tool0) pose in base_link for joints Q1..Q6 [rad].
+    Fk {
+        #[arg(num_args = 6, allow_negative_numbers = true)]
+        q: Vec<f64>,
+    },
+    /// Every IK solution for position X Y Z [m] and quaternion QW QX QY QZ.
+    Ik {
+        #[arg(num_args = 7, allow_negative_numbers = true)]
+        pose: Vec<f64>,
+    },
+    /// Geometric Jacobian and manipulability indicators for joints Q1..Q6 [rad].
+    Jac {
+        #[arg(num_args = 6, allow_negative_numbers = true)]
+        q: Vec<f64>,
+    },
+}
+
+#[derive(Subcommand)]
+enum MissionCmd {
+    /// Write the built-in demo mission as CSV.
+    Demo {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "itokawa")]
+        body: String,
+    },
+}
+
+#[derive(Subcommand)]
+enum FacilityCmd {
+    /// Print the built-in default facility (TOML).
+    Default,
+}
+
+#[derive(Subcommand)]
+enum ConstraintsCmd {
+    /// Print the 161 constraint names, one per line.
+    List,
+}
+
+fn finite<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N]> {
+    let a: [f64; N] = v
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("{what}: expected {N} numbers, got {}", v.len()))?;
+    if let Some(bad) = a.iter().find(|x| !x.is_finite()) {
+        anyhow::bail!("{what}: every value must be a finite number, got {bad}");
+    }
+    Ok(a)
+}
+
+fn print_json(v: &serde_json::Value) {
+    println!("{}", serde_json::to_string_pretty(v).expect("json"));
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Demo { out, backend } => {
+            let report = raffaello::pipeline::demo(&out, &backend).context("demo failed")?;
+            println!("{report}");
+        }
+        Cmd::Kin { cmd } => match cmd {
+            KinCmd::Fk { q } => print_json(&pipeline::kin_fk(finite::<6>(&q, "joints")?)),
+            KinCmd::Ik { pose } => print_json(&pipeline::kin_ik(finite::<7>(&pose, "pose")?)?),
+            KinCmd::Jac { q } => print_json(&pipeline::kin_jac(finite::<6>(&q, "joints")?)),
+        },
+        Cmd::Mission { cmd } => match cmd {
+            MissionCmd::Demo { out, body } => {
+                let body: raffaello::mission::demo::Body = body.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
+                let (n, e) = pipeline::mission_demo(&out, body)?;
+                println!("wrote {} ({n} samples, {e} injected events)", out.display());
+            }
+        },
+        Cmd::Legs { mission, out } => {
+            let table = pipeline::legs(&mission, &out)?;
+            print!("{table}");
+            println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
+        }
+        Cmd::Facility { cmd: FacilityCmd::Default } => print!("{}", raffaello::facility::Facility::default().to_toml()),
+        Cmd::Constraints { cmd: ConstraintsCmd::List } => {
+            for n in raffaello::constraints::names() {
+                println!("{n}");
+            }
+        }
+        Cmd::MapAt {
+            mission,
+            leg,
+            x,
+            scale,
+            facility,
+            higher_order,
+            out,
+        } => {
+            let x = finite::<3>(&x, "--x")?;
+            let scale = pipeline::parse_scale(&scale)?;
+            let scheme = if higher_order {
+                raffaello::mapping::DiffScheme::HigherOrder
+            } else {
+                raffaello::mapping::DiffScheme::Thesis
+            };
+            let r = pipeline::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, &out)?;
+            print_json(&serde_json::to_value(&r)?);
+        }
+        Cmd::Explore {
+            mission,
+            leg,
+            scale,
+            grid,
+            x2_max,
+            backend,
+            downsample,
+            compare_scales,
+            facility,
+            out,
+        } => {
+            let req = pipeline::ExploreRequest {
+                mission,
+                leg,
+                scales: match compare_scales {
+                    Some(list) => list.split(',').map(pipeline::parse_scale).collect::<Result<Vec<_>, _>>()?,
+                    None => vec![pipeline::parse_scale(&scale)?],
+                },
+                grid,
+                x2_max,
+                backend: backend.parse()?,
+                downsample,
+                facility,
+                out,
+            };
+            let text = pipeline::explore_cmd(&req)?;
+            print!("{text}");
+        }
+        Cmd::Map {
+            mission,
+            scale,
+            facility,
+            downsample,
+            backend,
+            out,
+        } => {
+            let scale = pipeline::parse_scale(&scale)?;
+            let text = pipeline::map_cmd(&mission, scale, facility.as_deref(), downsample, backend.parse()?, &out)?;
+            print!("{text}");
+        }
+        Cmd::Snapshot { dir, leg, sample } => {
+            let text = pipeline::snapshot(&dir, &leg, sample)?;
+            print!("{text}");
+        }
+        Cmd::Dataset { map_dir, out, every } => {
+            if every == 0 {
+                anyhow::bail!("--every must be at least 1");
+            }
+            let s = raffaello::dataset::export(&map_dir, &out, every)?;
+            print_json(&serde_json::to_value(&s)?);
+        }
+    }
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

@@ -1,0 +1,436 @@
+//! Trajectory mapping into the facility (thesis §2.2, DESIGN §5) for a decision vector
+//! x = (x1 [rad], x2 [rad per facility second], x3 [-] in [0.2, 1]).
+//!
+//! Per sample k (mission time t_k, facility time `tau_k = dT (t_k - t_0)`):
+//! `A_k` is the smallest rotation with `A_k s_k = s_F` (Rodrigues; Taylor form below 1e-6 rad; a
+//! fixed perpendicular axis when anti-parallel), `B_k = Rot(s_F, x1 + x2 tau_k)`, `R_k = B_k A_k`.
+//! Target centre `p_T = p_L - d(x3) s_F` (fixed over the leg), target attitude `C_FT = R_k C_NT`,
+//! camera `p_C = p_T + dL R_k r_k`, `C_FC = R_k C_NC`. Velocities by the transport theorem:
+//! `dp_C/dtau = (dL/dT) (R_k v_k + W_k x R_k r_k)` with `W_k` the angular velocity of R (per mission
+//! second) from finite differences of the rotation sequence — thesis eq. 3, central inside the
+//! leg, one-sided at its ends ([`DiffScheme::Thesis`]) or a higher-order Fornberg stencil on the
+//! rotation logarithm ([`DiffScheme::HigherOrder`]). Payload angular velocities come from the same
+//! scheme on `C_FC` and `C_FT`.
+//!
+//! Everything that does not depend on x (A_k applied to positions, velocities, attitudes; the
+//! relative rotations that the difference scheme needs) is computed once in [`LegData`]; the GPU
+//! explorer uploads the same data.
+
+use crate::facility::Facility;
+use crate::kinematics::{Arm, FkFrames, IkFailure, IkTracker, Joints};
+use crate::mission::Sample;
+use crate::rotation::{align, log, quat_to_matrix, rodrigues, AlignCase, Pose};
+use nalgebra::{Matrix3, Vector3};
+
+/// Finite-difference scheme for the angular velocities of the rotation sequences.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DiffScheme {
+    /// Thesis eq. 3: `log(R_{k+1} R_{k-1}^T) / (t_{k+1} - t_{k-1})` inside the leg, forward/backward
+    /// first-order differences at its two ends.
+    #[default]
+    Thesis,
+    /// Fornberg weights on `phi_j = log(R_{k+j} R_k^T)` over five neighbours (fourth order inside
+    /// on uniform steps, third order one-sided at the ends).
+    HigherOrder,
+}
+
+/// Facility-frame state of the two payloads at one sample.
+#[derive(Debug, Clone, Copy)]
+pub struct ScenePose {
+    /// Scene rotation `R_k`.
+    pub r: Matrix3<f64>,
+    /// Camera C in F.
+    pub camera: Pose,
+    /// Target T in F.
+    pub target: Pose,
+    /// Camera velocity [m per facility second].
+    pub v_camera: Vector3<f64>,
+    /// Camera and target angular velocities [rad per facility second], in F.
+    pub w_camera: Vector3<f64>,
+    pub w_target: Vector3<f64>,
+    /// Scene angular velocity `W_k` [rad per mission second], in F.
+    pub w_scene: Vector3<f64>,
+}
+
+/// x-independent precomputation for one leg.
+#[derive(Debug, Clone)]
+pub struct LegData {
+    pub t: Vec<f64>,
+    /// Facility time [s].
+    pub tau: Vec<f64>,
+    /// `A_k`.
+    pub a: Vec<Matrix3<f64>>,
+    /// `A_k r_k` [m, mission scale], `A_k v_k` [m/s].
+    pub ar: Vec<Vector3<f64>>,
+    pub av: Vec<Vector3<f64>>,
+    /// `A_k C_NC,k` and `A_k C_NT,k`.
+    pub pc: Vec<Matrix3<f64>>,
+    pub pt: Vec<Matrix3<f64>>,
+    /// Two-point stencil of the thesis scheme: neighbours (minus, plus) and their time span.
+    pub stencil: Vec<(usize, usize, f64)>,
+    /// `A_{k+} A_{k-}^T`, `P^C_{k+} P^C_{k-}^T`, `P^T_{k+} P^T_{k-}^T` for the thesis scheme.
+    pub rel_scene: Vec<Matrix3<f64>>,
+    pub rel_camera: Vec<Matrix3<f64>>,
+    pub rel_target: Vec<Matrix3<f64>>,
+    /// Phase angle [rad] (angle between r_k and s_k): a natural constraint, independent of x.
+    pub phase: Vec<f64>,
+    /// Camera hemisphere of the leg (+1 north, -1 south), decides the plug side.
+    pub hemisphere: f64,
+    /// How many samples used each case of the Sun alignment.
+    pub align_small_angle: usize,
+    pub align_antiparallel: usize,
+}
+
+/// Mapping settings that are not facility properties.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MapSettings {
+    /// Length scale dL [-].
+    pub scale: f64,
+    pub scheme: DiffScheme,
+}
+
+impl LegData {
+    /// Precompute a leg. `hemisphere` is the camera's side for the whole leg (+1 north).
+    pub fn new(samples: &[Sample], fac: &Facility, hemisphere: f64) -> Self {
+        let n = samples.len();
+        let s_f = fac.lamp_axis();
+        let t0 = samples.first().map(|s| s.t).unwrap_or(0.0);
+        let mut d = LegData {
+            t: Vec::with_capacity(n),
+            tau: Vec::with_capacity(n),
+            a: Vec::with_capacity(n),
+            ar: Vec::with_capacity(n),
+            av: Vec::with_capacity(n),
+            pc: Vec::with_capacity(n),
+            pt: Vec::with_capacity(n),
+            stencil: Vec::with_capacity(n),
+            rel_scene: Vec::with_capacity(n),
+            rel_camera: Vec::with_capacity(n),
+            rel_target: Vec::with_capacity(n),
+            phase: Vec::with_capacity(n),
+            hemisphere,
+            align_small_angle: 0,
+            align_antiparallel: 0,
+        };
+        for s in samples {
+            let (a, case) = align(&s.sun, &s_f);
+            match case {
+                AlignCase::SmallAngle => d.align_small_angle += 1,
+                AlignCase::AntiParallel => d.align_antiparallel += 1,
+                AlignCase::Rodrigues => {}
+            }
+            d.t.push(s.t);
+            d.tau.push(fac.time_scale * (s.t - t0));
+            d.ar.push(a * s.r);
+            d.av.push(a * s.v);
+            d.pc.push(a * quat_to_matrix(&s.q_nc));
+            d.pt.push(a * quat_to_matrix(&s.q_nt));
+            d.a.push(a);
+            let c = s.r.normalize().dot(&s.sun).clamp(-1.0, 1.0);
+            d.phase.push(s.r.normalize().cross(&s.sun).norm().atan2(c));
+        }
+        for k in 0..n {
+            let (m, p) = if n < 2 {
+                (k, k)
+            } else if k == 0 {
+                (0, 1)
+            } else if k == n - 1 {
+                (n - 2, n - 1)
+            } else {
+                (k - 1, k + 1)
+            };
+            let dt = if m == p { 1.0 } else { d.t[p] - d.t[m] };
+            d.stencil.push((m, p, dt));
+            d.rel_scene.push(d.a[p] * d.a[m].transpose());
+            d.rel_camera.push(d.pc[p] * d.pc[m].transpose());
+            d.rel_target.push(d.pt[p] * d.pt[m].transpose());
+        }
+        d
+    }
+
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+}
+
+/// x-dependent quantities that are constant over a leg.
+#[derive(Debug, Clone, Copy)]
+pub struct LegX {
+    pub x: [f64; 3],
+    pub s_f: Vector3<f64>,
+    pub p_t: Vector3<f64>,
+}
+
+impl LegX {
+    pub fn new(fac: &Facility, x: [f64; 3]) -> Self {
+        Self {
+            x,
+            s_f: fac.lamp_axis(),
+            p_t: fac.target_centre(fac.distance_of(x[2])),
+        }
+    }
+    /// Free rotation `B` at facility time `tau`.
+    pub fn b(&self, tau: f64) -> Matrix3<f64> {
+        rodrigues(&self.s_f, self.x[0] + self.x[1] * tau)
+    }
+}
+
+/// Scene pose at sample k with the thesis' two-point scheme (what the explorer and the
+/// constraints use; the GPU shader mirrors it).
+pub fn scene_at(d: &LegData, lx: &LegX, k: usize, scale: f64, time_scale: f64) -> ScenePose {
+    let b = lx.b(d.tau[k]);
+    let (m, p, dt) = d.stencil[k];
+    let (bm, bp) = (lx.b(d.tau[m]), lx.b(d.tau[p]));
+    let w_of = |rel: &Matrix3<f64>| log(&(bp * rel * bm.transpose())) / dt;
+    let w_scene = w_of(&d.rel_scene[k]);
+    let w_c = w_of(&d.rel_camera[k]);
+    let w_t = w_of(&d.rel_target[k]);
+    assemble(d, lx, k, b, w_scene, w_c, w_t, scale, time_scale)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn assemble(
+    d: &LegData,
+    lx: &LegX,
+    k: usize,
+    b: Matrix3<f64>,
+    w_scene: Vector3<f64>,
+    w_c: Vector3<f64>,
+    w_t: Vector3<f64>,
+    scale: f64,
+    time_scale: f64,
+) -> ScenePose {
+    let rr = b * d.ar[k];
+    ScenePose {
+        r: b * d.a[k],
+        camera: Pose::new(b * d.pc[k], lx.p_t + rr * scale),
+        target: Pose::new(b * d.pt[k], lx.p_t),
+        v_camera: (b * d.av[k] + w_scene.cross(&rr)) * (scale / time_scale),
+        w_camera: w_c / time_scale,
+        w_target: w_t / time_scale,
+        w_scene,
+    }
+}
+
+/// Fornberg finite-difference weights for the first derivative at `z` from nodes `x`.
+pub fn fornberg_first_derivative(z: f64, x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let mut c = vec![vec![0.0; 2]; n];
+    let mut c1 = 1.0;
+    let mut c4 = x[0] - z;
+    c[0][0] = 1.0;
+    for i in 1..n {
+        let mn = i.min(1);
+        let mut c2 = 1.0;
+        let c5 = c4;
+        c4 = x[i] - z;
+        for j in 0..i {
+            let c3 = x[i] - x[j];
+            c2 *= c3;
+            if j == i - 1 {
+                for kk in (1..=mn).rev() {
+                    c[i][kk] = c1 * (kk as f64 * c[i - 1][kk - 1] - c5 * c[i - 1][kk]) / c2;
+                }
+                c[i][0] = -c1 * c5 * c[i - 1][0] / c2;
+            }
+            for kk in (1..=mn).rev() {
+                c[j][kk] = (c4 * c[j][kk] - kk as f64 * c[j][kk - 1]) / c3;
+            }
+            c[j][0] = c4 * c[j][0] / c3;
+        }
+        c1 = c2;
+    }
+    c.iter().map(|r| r[1]).collect()
+}
+
+/// Angular velocity of a rotation sequence at `k` by Fornberg weights on the logarithm of the
+/// relative rotations (five nodes, shifted inwards near the ends).
+fn angular_velocity_high_order(rot: &[Matrix3<f64>], t: &[f64], k: usize) -> Vector3<f64> {
+    let n = rot.len();
+    let w = 5.min(n);
+    let start = k.saturating_sub(w / 2).min(n - w);
+    let nodes: Vec<f64> = (start..start + w).map(|j| t[j]).collect();
+    let weights = fornberg_first_derivative(t[k], &nodes);
+    let rk_t = rot[k].transpose();
+    let mut acc = Vector3::zeros();
+    for (i, j) in (start..start + w).enumerate() {
+        if j != k {
+            acc += log(&(rot[j] * rk_t)) * weights[i];
+        }
+    }
+    acc
+}
+
+/// Facility poses and twists of every sample of a leg for one x.
+pub fn scene(d: &LegData, fac: &Facility, x: [f64; 3], set: &MapSettings) -> Vec<ScenePose> {
+    let lx = LegX::new(fac, x);
+    match set.scheme {
+        DiffScheme::Thesis => (0..d.len())
+            .map(|k| scene_at(d, &lx, k, set.scale, fac.time_scale))
+            .collect(),
+        DiffScheme::HigherOrder => {
+            let bs: Vec<Matrix3<f64>> = d.tau.iter().map(|&tau| lx.b(tau)).collect();
+            let rs: Vec<Matrix3<f64>> = (0..d.len()).map(|k| bs[k] * d.a[k]).collect();
+            let cs: Vec<Matrix3<f64>> = (0..d.len()).map(|k| bs[k] * d.pc[k]).collect();
+            let ts: Vec<Matrix3<f64>> = (0..d.len()).map(|k| bs[k] * d.pt[k]).collect();
+            (0..d.len())
+                .map(|k| {
+                    let ws = angular_velocity_high_order(&rs, &d.t, k);
+                    let wc = angular_velocity_high_order(&cs, &d.t, k);
+                    let wt = angular_velocity_high_order(&ts, &d.t, k);
+                    assemble(d, &lx, k, bs[k], ws, wc, wt, set.scale, fac.time_scale)
+                })
+                .collect()
+        }
+    }
+}
+
+/// Flange pose and twist of one robot in its `base_link`.
+#[derive(Debug, Clone, Copy)]
+pub struct FlangeTarget {
+    pub pose: Pose,
+    pub v: Vector3<f64>,
+    pub w: Vector3<f64>,
+}
+
+/// Precomputed mount and base transforms.
+#[derive(Debug, Clone, Copy)]
+pub struct Mounts {
+    pub base: [Pose; 2],
+    pub base_inv: [Pose; 2],
+    /// Camera C in robot 1's flange.
+    pub camera_in_flange: Pose,
+    /// Robot 2's flange in T for this leg's hemisphere and scale.
+    pub flange_in_target: Pose,
+}
+
+impl Mounts {
+    pub fn new(fac: &Facility, hemisphere: f64, scale: f64) -> Self {
+        let base = [fac.base_pose(1), fac.base_pose(2)];
+        Self {
+            base,
+            base_inv: [base[0].inverse(), base[1].inverse()],
+            camera_in_flange: fac.camera_in_flange(),
+            flange_in_target: fac.flange_in_target(hemisphere, scale),
+        }
+    }
+
+    /// Flange targets of robot 1 (camera) and robot 2 (mockup), in their base frames.
+    pub fn flange_targets(&self, s: &ScenePose) -> [FlangeTarget; 2] {
+        // Robot 1: E1 = C * (C in E1)^-1.
+        let e1 = s.camera.compose(&self.camera_in_flange.inverse());
+        let v1 = s.v_camera + s.w_camera.cross(&(e1.p - s.camera.p));
+        // Robot 2: E2 = T * (E2 in T); the target centre does not move.
+        let e2 = s.target.compose(&self.flange_in_target);
+        let v2 = s.w_target.cross(&(e2.p - s.target.p));
+        let to_base = |i: usize, e: Pose, v: Vector3<f64>, w: Vector3<f64>| FlangeTarget {
+            pose: self.base_inv[i].compose(&e),
+            v: self.base_inv[i].r * v,
+            w: self.base_inv[i].r * w,
+        };
+        [to_base(0, e1, v1, s.w_camera), to_base(1, e2, v2, s.w_target)]
+    }
+}
+
+/// Joint-space solution of one robot at one sample.
+#[derive(Debug, Clone, Copy)]
+pub struct RobotState {
+    pub q: Joints,
+    pub qd: Joints,
+    pub frames: FkFrames,
+    /// Distance from the shoulder point (for this q1) to the wrist centre the flange target asks
+    /// for [m]; the reachability rows use it, so they stay meaningful where IK fails.
+    pub reach: f64,
+    pub failure: Option<IkFailure>,
+}
+
+/// Solve one robot at one sample from its flange target (IK given, IVK and FK here).
+pub fn robot_state(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<IkFailure>) -> RobotState {
+    let frames = arm.fk_frames(&q);
+    let qd = arm.ivk_of(&frames, &t.v, &t.w);
+    let reach = (arm.wrist_centre_of(&t.pose) - arm.shoulder_point(q[0])).norm();
+    RobotState {
+        q,
+        qd,
+        frames,
+        reach,
+        failure,
+    }
+}
+
+/// Stateless per-sample IK (explorer policy) for both robots.
+pub fn robots_stateless(arm: &Arm, fac: &Facility, targets: &[FlangeTarget; 2]) -> [RobotState; 2] {
+    let f = |t: &FlangeTarget| {
+        let (q, _) = arm.ik_stateless(&t.pose, &fac.wrist);
+        robot_state(arm, t, q, None)
+    };
+    [f(&targets[0]), f(&targets[1])]
+}
+
+/// The joint-space solution of a whole leg (continuity IK), for the mapping output.
+#[derive(Debug, Clone)]
+pub struct LegSolution {
+    pub scene: Vec<ScenePose>,
+    pub robots: Vec<[RobotState; 2]>,
+    /// Samples where IK failed: (sample, robot 1 or 2, why).
+    pub failures: Vec<(usize, usize, IkFailure)>,
+}
+
+/// Map a leg for one x with the continuity-preserving IK.
+pub fn solve_leg(d: &LegData, fac: &Facility, x: [f64; 3], set: &MapSettings) -> LegSolution {
+    let arm = Arm::gp12();
+    let mounts = Mounts::new(fac, d.hemisphere, set.scale);
+    let scene = scene(d, fac, x, set);
+    let mut trackers = [IkTracker::new(fac.wrist), IkTracker::new(fac.wrist)];
+    let mut robots = Vec::with_capacity(scene.len());
+    let mut failures = Vec::new();
+    for (k, s) in scene.iter().enumerate() {
+        let targets = mounts.flange_targets(s);
+        let mut pair = Vec::with_capacity(2);
+        for i in 0..2 {
+            let (q, fail) = trackers[i].next(&arm, &targets[i].pose);
+            if let Some(f) = fail {
+                failures.push((k, i + 1, f));
+            }
+            pair.push(robot_state(&arm, &targets[i], q, fail));
+        }
+        robots.push([pair[0], pair[1]]);
+    }
+    LegSolution {
+        scene,
+        robots,
+        failures,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fornberg_weights_central_five_point() {
+        let w = fornberg_first_derivative(0.0, &[-2.0, -1.0, 0.0, 1.0, 2.0]);
+        let expect = [1.0 / 12.0, -2.0 / 3.0, 0.0, 2.0 / 3.0, -1.0 / 12.0];
+        for (a, b) in w.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-14, "{w:?}");
+        }
+    }
+}
+
+/// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of
+/// robot 1 through the camera mount, FK of robot 2 through the plug), for a facility whose rail
+/// position is already resolved, the leg's hemisphere (+1 north) and length scale.
+pub fn payload_poses(fac: &Facility, scale: f64, hemisphere: f64, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
+    let arm = Arm::gp12();
+    let mounts = Mounts::new(fac, hemisphere, scale);
+    let e1 = mounts.base[0].compose(&arm.fk(q1));
+    let e2 = mounts.base[1].compose(&arm.fk(q2));
+    let camera = e1.compose(&mounts.camera_in_flange);
+    let target = e2.compose(&mounts.flange_in_target.inverse());
+    (camera, target)
+}

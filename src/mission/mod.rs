@@ -1,0 +1,272 @@
+//! Mission model: the input trajectory in the target-centred inertial frame N.
+//!
+//! A [`Sample`] holds time `t` [s], camera position `r` [m] and velocity `v` [m/s] relative to the
+//! target centre in N, camera attitude `C_NC` and target attitude `C_NT` (unit quaternions,
+//! Hamilton, scalar-first), and the unit Sun direction `s` (from the target towards the Sun) in N.
+//! Camera frame C is OpenCV (x right, y down, z boresight); target frame T has z on the north pole.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// One input sample (frames and units in the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub t: f64,
+    pub r: Vector3<f64>,
+    pub v: Vector3<f64>,
+    /// `C_NC`: camera attitude.
+    pub q_nc: UnitQuaternion<f64>,
+    /// `C_NT`: target attitude.
+    pub q_nt: UnitQuaternion<f64>,
+    /// Unit vector from the target towards the Sun, in N.
+    pub sun: Vector3<f64>,
+}
+
+/// A whole mission: samples strictly increasing in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    /// Human-readable name (file stem or generator name).
+    pub name: String,
+    pub samples: Vec<Sample>,
+}
+
+pub mod ccsds;
+pub mod csv;
+pub mod demo;
+pub mod legs;
+pub mod plot;
+
+pub use legs::{
+    find_leg, legs_table, segment, write_legs_json, Hemisphere, Leg, LegEnd, SegmentConfig,
+};
+
+use std::path::{Path, PathBuf};
+
+/// Largest accepted deviation of a quaternion norm (or of the Sun vector norm) from 1. Inputs
+/// within it are normalised; inputs outside it are rejected ([`MissionError::QuatNorm`],
+/// [`MissionError::SunNorm`]).
+pub const QUAT_NORM_TOL: f64 = 1e-6;
+
+/// Fewest samples a mission may have (finite differences need three).
+pub const MIN_SAMPLES: usize = 3;
+
+/// Below this deviation of the norm from 1 a vector is taken as already unit and its bits are
+/// kept, so that writing and re-reading a mission is exact (normalising is not idempotent in
+/// floating point).
+pub(crate) const UNIT_EXACT: f64 = 1e-15;
+
+/// Why a mission file was rejected. Every variant names the file; those about one value also
+/// give the 1-based line number and the field (CSV column or CCSDS keyword / data column).
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    /// The file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing output failed.
+    #[error(transparent)]
+    Write(#[from] crate::io::IoError),
+    /// Wrong or missing header line.
+    #[error("{}:{line}: field `{field}`: bad header: {message}", path.display())]
+    Header {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        message: String,
+    },
+    /// A data line with a missing or an extra column.
+    #[error("{}:{line}: field `{field}`: {message}", path.display())]
+    Columns {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        message: String,
+    },
+    /// A value that is not a finite number (NaN, inf, garbage).
+    #[error("{}:{line}: field `{field}`: `{value}` is not a finite number", path.display())]
+    NotFinite {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        value: String,
+    },
+    /// Time not strictly increasing (unsorted or duplicate).
+    #[error("{}:{line}: field `{field}`: time {t} s is not after the previous sample's {prev} s ({kind})", path.display())]
+    Time {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        t: f64,
+        prev: f64,
+        kind: &'static str,
+    },
+    /// Quaternion norm farther than [`QUAT_NORM_TOL`] from 1.
+    #[error("{}:{line}: field `{field}`: quaternion norm {norm} differs from 1 by more than {tol}", path.display(), tol = QUAT_NORM_TOL)]
+    QuatNorm {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        norm: f64,
+    },
+    /// Sun vector norm farther than [`QUAT_NORM_TOL`] from 1.
+    #[error("{}:{line}: field `{field}`: Sun vector norm {norm} differs from 1 by more than {tol}", path.display(), tol = QUAT_NORM_TOL)]
+    SunNorm {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        norm: f64,
+    },
+    /// Fewer than [`MIN_SAMPLES`] samples.
+    #[error("{}:{line}: field `{field}`: {count} samples, at least {min} needed", path.display(), min = MIN_SAMPLES)]
+    TooFewSamples {
+        path: PathBuf,
+        /// Last line read.
+        line: usize,
+        field: String,
+        count: usize,
+    },
+    /// A CCSDS syntax or content error.
+    #[error("{}:{line}: field `{field}`: {message}", path.display())]
+    Ccsds {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        message: String,
+    },
+    /// An orbit epoch outside the span of an attitude or Sun file.
+    #[error("{}:{line}: field `EPOCH`: epoch {epoch} is outside the span {span} of {}", path.display(), other.display())]
+    OutOfSpan {
+        path: PathBuf,
+        line: usize,
+        epoch: String,
+        other: PathBuf,
+        /// `"first .. last"` epochs of the other file.
+        span: String,
+    },
+    /// A bad CCSDS manifest.
+    #[error("{}: manifest: {message}", path.display())]
+    Manifest { path: PathBuf, message: String },
+    /// A file type `load` does not know.
+    #[error("{}: unknown mission file type (expected .csv or .toml)", path.display())]
+    UnknownFormat { path: PathBuf },
+}
+
+/// Load a mission: `.csv` ([`csv::read`]) or `.toml` CCSDS manifest ([`ccsds::load`]).
+/// The mission name is the file stem.
+pub fn load(path: &Path) -> Result<Mission, MissionError> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("csv") => csv::read(path),
+        Some("toml") => ccsds::load(path),
+        _ => Err(MissionError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// File stem of `path` as a mission name.
+pub(crate) fn stem_name(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mission".into())
+}
+
+/// Read a whole text file.
+pub(crate) fn read_text(path: &Path) -> Result<String, MissionError> {
+    std::fs::read_to_string(path).map_err(|source| MissionError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Check a unit quaternion `(w, x, y, z)` and normalise it within [`QUAT_NORM_TOL`].
+pub(crate) fn unit_quat(
+    q: [f64; 4],
+    path: &Path,
+    line: usize,
+    field: &str,
+) -> Result<UnitQuaternion<f64>, MissionError> {
+    let raw = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
+    let norm = raw.norm();
+    if !norm.is_finite() || (norm - 1.0).abs() > QUAT_NORM_TOL {
+        return Err(MissionError::QuatNorm {
+            path: path.to_path_buf(),
+            line,
+            field: field.to_string(),
+            norm,
+        });
+    }
+    if (norm - 1.0).abs() <= UNIT_EXACT {
+        Ok(UnitQuaternion::new_unchecked(raw))
+    } else {
+        Ok(UnitQuaternion::new_normalize(raw))
+    }
+}
+
+/// Check a unit Sun vector and normalise it within [`QUAT_NORM_TOL`].
+pub(crate) fn unit_sun(
+    s: Vector3<f64>,
+    path: &Path,
+    line: usize,
+    field: &str,
+) -> Result<Vector3<f64>, MissionError> {
+    let norm = s.norm();
+    if !norm.is_finite() || (norm - 1.0).abs() > QUAT_NORM_TOL {
+        return Err(MissionError::SunNorm {
+            path: path.to_path_buf(),
+            line,
+            field: field.to_string(),
+            norm,
+        });
+    }
+    if (norm - 1.0).abs() <= UNIT_EXACT {
+        Ok(s)
+    } else {
+        Ok(s / norm)
+    }
+}
+
+/// Check that times strictly increase; `lines[k]` is the line of sample `k`.
+pub(crate) fn check_times(
+    samples: &[Sample],
+    lines: &[usize],
+    path: &Path,
+    field: &str,
+) -> Result<(), MissionError> {
+    for k in 1..samples.len() {
+        let (prev, t) = (samples[k - 1].t, samples[k].t);
+        if t <= prev {
+            return Err(MissionError::Time {
+                path: path.to_path_buf(),
+                line: lines.get(k).copied().unwrap_or(0),
+                field: field.to_string(),
+                t,
+                prev,
+                kind: if t == prev { "duplicate" } else { "unsorted" },
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Check the sample count.
+pub(crate) fn check_count(
+    n: usize,
+    path: &Path,
+    last_line: usize,
+    field: &str,
+) -> Result<(), MissionError> {
+    if n < MIN_SAMPLES {
+        return Err(MissionError::TooFewSamples {
+            path: path.to_path_buf(),
+            line: last_line,
+            field: field.to_string(),
+            count: n,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,129 @@
+//! Figure of the segmented trajectory (thesis fig. 2): the camera path in N [km] in 3-D,
+//! northern legs red, southern legs blue, diamond markers at the cuts (first sample of every
+//! leg after the first), the target centre as a black dot and its pole (at the first sample)
+//! as a green segment. plotters draws its second coordinate vertically, so the N axes are passed
+//! as (x_N, z_N, y_N): z_N is up in the figure.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::legs::{Hemisphere, Leg};
+use super::Mission;
+use crate::plot::{render_png, PlotError, FONT};
+
+/// Draw the 3-D leg plot to `path` (PNG, 1200 x 1000 px), atomically.
+pub fn legs_png(m: &Mission, legs: &[Leg], path: &Path) -> Result<(), PlotError> {
+    let km: Vec<(f64, f64, f64)> = m
+        .samples
+        .iter()
+        .map(|s| (s.r.x / 1e3, s.r.z / 1e3, s.r.y / 1e3))
+        .collect();
+    if km.is_empty() {
+        return Err(PlotError::new(path, "mission has no samples"));
+    }
+    // Equal-aspect cube around the trajectory and the origin.
+    let mut lo = [0.0f64; 3];
+    let mut hi = [0.0f64; 3];
+    for p in &km {
+        for (j, c) in [p.0, p.1, p.2].into_iter().enumerate() {
+            lo[j] = lo[j].min(c);
+            hi[j] = hi[j].max(c);
+        }
+    }
+    let half = (0..3)
+        .map(|j| hi[j] - lo[j])
+        .fold(0.0f64, f64::max)
+        .max(1e-3)
+        * 0.55;
+    let mid: Vec<f64> = (0..3).map(|j| 0.5 * (lo[j] + hi[j])).collect();
+    let range = |j: usize| (mid[j] - half)..(mid[j] + half);
+    let title = format!("{}: {} legs ({} samples)", m.name, legs.len(), km.len());
+
+    render_png(path, (1200, 1000), |root| {
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 28))
+            .margin(20)
+            .build_cartesian_3d(range(0), range(1), range(2))?;
+        chart.with_projection(|mut p| {
+            p.pitch = 0.45;
+            p.yaw = 0.7;
+            p.scale = 0.85;
+            p.into_matrix()
+        });
+        chart
+            .configure_axes()
+            .label_style((FONT, 14))
+            .max_light_lines(4)
+            .draw()?;
+        // Axis titles at the far end of each axis.
+        let (x0, y0, z0) = (range(0).start, range(1).start, range(2).start);
+        let (x1, y1, z1) = (range(0).end, range(1).end, range(2).end);
+        let ts = TextStyle::from((FONT, 18).into_font()).color(&BLACK);
+        chart.draw_series([
+            Text::new("x_N [km]", (x1, y0, z0), ts.clone()),
+            Text::new("z_N [km]", (x0, y1, z0), ts.clone()),
+            Text::new("y_N [km]", (x0, y0, z1), ts.clone()),
+        ])?;
+        let mut labelled = [false, false];
+        for leg in legs {
+            let end = (leg.end + 1).min(km.len());
+            let pts = km.get(leg.start..end).unwrap_or(&[]).to_vec();
+            let (color, name, slot) = match leg.hemisphere {
+                Hemisphere::North => (RED, "northern legs", 0),
+                Hemisphere::South => (BLUE, "southern legs", 1),
+            };
+            let series = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
+            if !labelled[slot] {
+                labelled[slot] = true;
+                series.label(name).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+                });
+            }
+        }
+        let cuts: Vec<(f64, f64, f64)> = legs
+            .iter()
+            .skip(1)
+            .filter_map(|l| km.get(l.start).copied())
+            .collect();
+        chart
+            .draw_series(cuts.into_iter().map(|p| {
+                EmptyElement::at(p)
+                    + Polygon::new(vec![(0, -7), (6, 0), (0, 7), (-6, 0)], BLACK.filled())
+            }))?
+            .label("cuts (manoeuvre / hemisphere change)")
+            .legend(|(x, y)| {
+                Polygon::new(
+                    vec![(x + 12, y - 6), (x + 17, y), (x + 12, y + 6), (x + 7, y)],
+                    BLACK.filled(),
+                )
+            });
+        let pole = m.samples[0].q_nt * nalgebra::Vector3::z() * (0.4 * half);
+        let green = RGBColor(0, 150, 0);
+        chart
+            .draw_series(LineSeries::new(
+                [(0.0, 0.0, 0.0), (pole.x, pole.z, pole.y)],
+                green.stroke_width(3),
+            ))?
+            .label("target pole (north)")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], green.stroke_width(3))
+            });
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (0.0, 0.0, 0.0),
+                5,
+                BLACK.filled(),
+            )))?
+            .label("target centre")
+            .legend(|(x, y)| Circle::new((x + 12, y), 4, BLACK.filled()));
+        chart
+            .configure_series_labels()
+            .label_font((FONT, 16))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
+        Ok(())
+    })
+}

@@ -1,0 +1,352 @@
+//! Trust-region SQP for small, smooth, black-box problems with many inequality constraints.
+//!
+//! The refine stage chooses a 3-vector `x = (x1, x2, x3)` per trajectory leg by minimising a
+//! smooth cost subject to up to ~50 000 smooth inequality constraints `g_i(x) <= 0` and box
+//! bounds. Evaluations are expensive (0.1–1 ms for *all* constraints at once) and no analytic
+//! derivatives exist, so the method is built around three facts:
+//!
+//! * **tiny dimension** — derivatives by central finite differences (2n evaluations, run in
+//!   parallel with rayon), dense quasi-Newton Hessian (damped BFGS), dense `n x n` algebra;
+//! * **many constraints, few of them matter** — only the *near-active* constraints are
+//!   linearised (see [`SqpSettings::active_band`]); constraints that the linear model proves to
+//!   stay clear of zero over the whole trust region are left out of the QP, and any constraint
+//!   that a rejected trial point reveals as violated is added back;
+//! * **robustness over speed** — every QP is solved by Clarabel's interior-point method, a box
+//!   trust region (scaled per component by the bound ranges) globalises the steps with the
+//!   `l1` exact-penalty merit function, and an *elastic* QP takes over whenever the
+//!   linearisation is inconsistent, so the solver always returns a [`SqpStatus`] instead of
+//!   failing.
+//!
+//! The API follows Clarabel.rs: a [`Problem`] trait describes the model, [`SqpSettings`] holds
+//! every tunable with a documented default, and [`sqp`] returns an [`SqpResult`] whose
+//! [`SqpStatus`] is plain data — the solver never panics on numerical trouble.
+//!
+//! # Algorithm (one iteration)
+//!
+//! At the iterate `x` with cost `f`, constraints `g`, gradient `∇f`, Jacobian `J`, BFGS matrix
+//! `B`, trust radius `Δ` (relative) and penalty `μ`:
+//!
+//! 1. select the linearised set `A` (near-active, previously active, or forced);
+//! 2. solve the QP
+//!    `min ½ dᵀBd + ∇fᵀd  s.t.  g_i + ∇g_iᵀd <= 0 (i ∈ A),  lo <= x + d <= hi,  |d_j| <= Δ·s_j`
+//!    where `s_j` is the bound range of component `j`;
+//! 3. if it is infeasible, solve the *elastic* QP
+//!    `min ½ dᵀBd + ∇fᵀd + μ Σ t_i  s.t.  g_i + ∇g_iᵀd <= t_i,  t >= 0` (same boxes),
+//!    raising `μ` until the step achieves a fair share of the best possible linearised
+//!    violation reduction (steering); if even the best reduction is zero, `x` is a stationary
+//!    point of the violation and the run ends with [`SqpStatus::ConvergedInfeasible`];
+//! 4. update `μ >= 1.5 max λ_i` from the QP multipliers (plain QP);
+//! 5. compare the actual reduction of the merit `φ(x) = f(x) + μ Σ_i max(0, g_i(x))` with the
+//!    reduction predicted by the `l1` QP model; accept if the ratio is `>= acceptance_ratio`,
+//!    otherwise try one second-order correction (Maratos effect), otherwise shrink `Δ`;
+//! 6. on acceptance recompute derivatives and update `B` with Powell-damped BFGS on the
+//!    Lagrangian gradient difference.
+//!
+//! Convergence is declared when the iterate is feasible (`max g <= feasibility_tol`), the QP
+//! step is not held back by the trust region, and either the scaled KKT residual of the QP
+//! solution is below `kkt_tol` or the scaled step is below `step_tol`.
+//!
+//! # Example
+//!
+//! ```
+//! use raffaello::optimize::{sqp, Evaluation, Problem, SqpSettings, SqpStatus};
+//!
+//! /// min (x0-2)² + (x1-1)²  s.t.  x0² + x1² <= 1
+//! struct Disc;
+//! impl Problem for Disc {
+//!     fn dim(&self) -> usize { 2 }
+//!     fn lower(&self) -> Vec<f64> { vec![-2.0, -2.0] }
+//!     fn upper(&self) -> Vec<f64> { vec![2.0, 2.0] }
+//!     fn eval(&self, x: &[f64]) -> Evaluation {
+//!         Evaluation {
+//!             cost: (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2),
+//!             g: vec![x[0] * x[0] + x[1] * x[1] - 1.0],
+//!         }
+//!     }
+//! }
+//!
+//! let r = sqp(&Disc, &[0.0, 0.0], &SqpSettings::default());
+//! assert_eq!(r.status, SqpStatus::Converged);
+//! let s = 5f64.sqrt();
+//! assert!((r.x[0] - 2.0 / s).abs() < 1e-6 && (r.x[1] - 1.0 / s).abs() < 1e-6);
+//! ```
+
+mod fd;
+pub mod leg;
+pub mod problems;
+mod qp;
+mod solver;
+
+use serde::{Deserialize, Serialize};
+
+pub use fd::{finite_difference_jacobian, FdJacobian};
+pub use solver::sqp;
+
+/// A smooth optimisation problem `min cost(x) s.t. g(x) <= 0, lower <= x <= upper`.
+///
+/// The evaluator is a black box: one call returns the cost and *all* constraint values.
+/// It must be `Sync` because finite-difference evaluations run in parallel (rayon).
+pub trait Problem: Sync {
+    /// Number of variables `n`.
+    fn dim(&self) -> usize;
+    /// Lower bounds (length `n`; `f64::NEG_INFINITY` allowed).
+    fn lower(&self) -> Vec<f64>;
+    /// Upper bounds (length `n`; `f64::INFINITY` allowed).
+    fn upper(&self) -> Vec<f64>;
+    /// Cost and constraint values at `x` (always called with `lower <= x <= upper`).
+    /// Every call must return the same number of constraints. Non-finite values are
+    /// tolerated at trial points (the step is rejected) but not at the start point.
+    fn eval(&self, x: &[f64]) -> Evaluation;
+    /// Human-readable name of constraint `i` (used in verbose output only).
+    fn constraint_name(&self, i: usize) -> String {
+        format!("g[{i}]")
+    }
+}
+
+/// Result of one evaluation of a [`Problem`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Objective value.
+    pub cost: f64,
+    /// Constraint values; `g_i <= 0` is feasible.
+    pub g: Vec<f64>,
+}
+
+impl Evaluation {
+    /// `true` if the cost and every constraint value are finite.
+    pub fn is_finite(&self) -> bool {
+        self.cost.is_finite() && self.g.iter().all(|v| v.is_finite())
+    }
+
+    /// `(max(0, max_i g_i), argmax_i g_i)`; `(0, 0)` without constraints.
+    pub fn max_violation(&self) -> (f64, usize) {
+        let mut worst = 0;
+        let mut gmax = f64::NEG_INFINITY;
+        for (i, &v) in self.g.iter().enumerate() {
+            if v > gmax {
+                gmax = v;
+                worst = i;
+            }
+        }
+        (gmax.max(0.0), worst)
+    }
+
+    /// `Σ_i max(0, g_i)` (the `l1` violation used by the merit function).
+    pub fn l1_violation(&self) -> f64 {
+        self.g.iter().map(|v| v.max(0.0)).sum()
+    }
+}
+
+/// Settings of [`sqp`]. Every field has a default (see [`SqpSettings::default`]); with
+/// `#[serde(default)]` a partial TOML/JSON table only overrides what it names.
+///
+/// | field | default | meaning |
+/// |---|---|---|
+/// | `max_iterations` | 100 | QP subproblems (accepted or rejected) before [`SqpStatus::IterationLimit`] |
+/// | `kkt_tol` | 1e-6 | scaled KKT residual `max(‖(B d)∘s‖∞, max λ_i·|g_i|) / (1 + |f|)` |
+/// | `step_tol` | 1e-9 | scaled step `‖d ./ s‖∞` below which a feasible iterate has converged |
+/// | `feasibility_tol` | 1e-6 | an iterate is feasible if `max_i g_i <= feasibility_tol` |
+/// | `infeasibility_tol` | 1e-7 | violation-stationarity threshold for [`SqpStatus::ConvergedInfeasible`] |
+/// | `fd_step` | 6e-6 | relative finite-difference step, `h_j = fd_step·max(1, |x_j|)` |
+/// | `parallel_fd` | true | run the 2n finite-difference evaluations in parallel (rayon) |
+/// | `active_band` | 0.1 | near-active band (constraint units), see below |
+/// | `initial_trust_radius` | 0.1 | relative box radius: `|d_j| <= Δ·s_j` |
+/// | `min_trust_radius` | 1e-10 | below this [`SqpStatus::TrustRegionCollapsed`] |
+/// | `max_trust_radius` | 1.0 | cap on `Δ` |
+/// | `acceptance_ratio` | 1e-4 | accept a step if `ared/pred >= acceptance_ratio` |
+/// | `shrink_ratio` | 0.25 | ratio below which `Δ` shrinks |
+/// | `expand_ratio` | 0.75 | ratio above which `Δ` doubles (if the step hit the radius) |
+/// | `initial_penalty` | 1.0 | initial `μ` of the `l1` merit |
+/// | `max_penalty` | 1e10 | cap on `μ` |
+/// | `constraint_generation` | true | QP over the candidates by adding violated rows to the near-active ones |
+/// | `elastic_mode` | true | solve the elastic QP when the linearised QP is infeasible |
+/// | `second_order_correction` | true | one SOC step after a rejected step that violated constraints |
+/// | `bfgs_damping` | 0.2 | Powell damping threshold `θ` (`sᵀy >= θ sᵀBs` enforced) |
+/// | `initial_hessian` | 1.0 | `B0 = initial_hessian·I`, rescaled by `yᵀy/sᵀy` at the first update |
+/// | `qp_max_iterations` | 200 | Clarabel iteration limit per QP |
+/// | `qp_tol` | 1e-9 | Clarabel gap and feasibility tolerances |
+/// | `verbose` | false | print one line per iteration to stderr |
+///
+/// **Scaling.** `s_j = upper_j − lower_j` for finite bounds, otherwise `max(1, |x0_j|)`.
+/// The trust region and the convergence tests use the scaled step `d_j / s_j`, so the
+/// defaults work unchanged for `x1 ∈ [−2π, 2π]`, `x3 ∈ [0.2, 1]`.
+///
+/// **Finite differences.** Derivatives are central differences
+/// `(F(x+h e_j) − F(x−h e_j)) / 2h`: with `n = 3` and a black-box evaluator that returns all
+/// constraints at once, the 2n = 6 extra evaluations per accepted iterate are cheap compared
+/// with the accuracy they buy (`O(h²)` truncation error, ~1e-10 relative with the default
+/// `h ≈ ε^{1/3}`, versus ~1e-8 for forward differences), and the 2n evaluations are
+/// independent, so they run in parallel. Near a bound the stencil is shifted inside the box
+/// (second-order one-sided formula on the same number of evaluations), so the evaluator is
+/// never called outside `[lower, upper]`.
+///
+/// **Near-active constraints.** Constraint `i` is linearised if
+/// `g_i + Σ_j |∂g_i/∂x_j|·Δ·s_j > −active_band` (its linear model can get within the band of
+/// zero somewhere in the trust region — this includes every `g_i > −active_band`), or it had a
+/// positive multiplier in the previous QP, or it was violated at a rejected trial point from
+/// the current iterate. Set `active_band = f64::INFINITY` to linearise everything.
+/// With `constraint_generation` (default) Clarabel first sees only the candidates with
+/// `g_i > −active_band` (plus kept/forced rows); every other candidate that the QP solution
+/// violates is added and the QP re-solved, so the final QP solution is that of the QP over
+/// all candidates while the QP size stays near the number of truly active constraints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SqpSettings {
+    /// Maximum number of QP subproblems (accepted or rejected steps). Default 100.
+    pub max_iterations: usize,
+    /// Scaled KKT tolerance. Default 1e-6.
+    pub kkt_tol: f64,
+    /// Scaled step tolerance. Default 1e-9.
+    pub step_tol: f64,
+    /// Feasibility tolerance on `max_i g_i`. Default 1e-6.
+    pub feasibility_tol: f64,
+    /// Stationarity tolerance of the violation (locally infeasible problems). Default 1e-7.
+    pub infeasibility_tol: f64,
+    /// Relative central-difference step. Default 6e-6 (≈ cube root of machine epsilon).
+    pub fd_step: f64,
+    /// Evaluate the finite-difference stencil in parallel with rayon. Default true.
+    pub parallel_fd: bool,
+    /// Near-active band in constraint units. Default 0.1.
+    pub active_band: f64,
+    /// Initial relative trust radius. Default 0.1.
+    pub initial_trust_radius: f64,
+    /// Minimum relative trust radius. Default 1e-10.
+    pub min_trust_radius: f64,
+    /// Maximum relative trust radius. Default 1.0.
+    pub max_trust_radius: f64,
+    /// Step acceptance threshold on `ared/pred`. Default 1e-4.
+    pub acceptance_ratio: f64,
+    /// Shrink the radius below this ratio. Default 0.25.
+    pub shrink_ratio: f64,
+    /// Expand the radius above this ratio. Default 0.75.
+    pub expand_ratio: f64,
+    /// Initial `l1` penalty parameter. Default 1.0.
+    pub initial_penalty: f64,
+    /// Largest `l1` penalty parameter. Default 1e10.
+    pub max_penalty: f64,
+    /// Constraint generation inside each QP (start from the near-active rows, add violated
+    /// candidates, re-solve; same solution, much smaller QPs). Default true.
+    pub constraint_generation: bool,
+    /// Use the elastic QP when the linearised QP is infeasible. Default true.
+    pub elastic_mode: bool,
+    /// Try one second-order correction after a rejected step. Default true.
+    pub second_order_correction: bool,
+    /// Powell damping threshold. Default 0.2.
+    pub bfgs_damping: f64,
+    /// Initial Hessian multiple of the identity. Default 1.0.
+    pub initial_hessian: f64,
+    /// Clarabel iteration limit per QP. Default 200.
+    pub qp_max_iterations: u32,
+    /// Clarabel tolerances. Default 1e-9.
+    pub qp_tol: f64,
+    /// Print iterations to stderr. Default false.
+    pub verbose: bool,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 100,
+            kkt_tol: 1e-6,
+            step_tol: 1e-9,
+            feasibility_tol: 1e-6,
+            infeasibility_tol: 1e-7,
+            fd_step: 6e-6,
+            parallel_fd: true,
+            active_band: 0.1,
+            initial_trust_radius: 0.1,
+            min_trust_radius: 1e-10,
+            max_trust_radius: 1.0,
+            acceptance_ratio: 1e-4,
+            shrink_ratio: 0.25,
+            expand_ratio: 0.75,
+            initial_penalty: 1.0,
+            max_penalty: 1e10,
+            constraint_generation: true,
+            elastic_mode: true,
+            second_order_correction: true,
+            bfgs_damping: 0.2,
+            initial_hessian: 1.0,
+            qp_max_iterations: 200,
+            qp_tol: 1e-9,
+            verbose: false,
+        }
+    }
+}
+
+/// Why [`sqp`] stopped. Statuses are results, never panics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SqpStatus {
+    /// Feasible first-order (KKT) point within the tolerances.
+    Converged,
+    /// Stationary point of the constraint violation with `max g > feasibility_tol`: the problem
+    /// is locally infeasible. `x` minimises the `l1` violation locally; see `max_violation`.
+    ConvergedInfeasible,
+    /// `max_iterations` QP subproblems were solved without convergence.
+    IterationLimit,
+    /// The trust radius fell below `min_trust_radius` (no acceptable step; often noise).
+    TrustRegionCollapsed,
+    /// Clarabel failed on a QP subproblem (message: the QP status or setup error).
+    QpFailure(String),
+    /// The start point (or a finite-difference stencil) produced a non-finite value.
+    NonFiniteEvaluation,
+    /// Inconsistent input (dimensions, bounds, settings).
+    InvalidInput(String),
+}
+
+/// One line of the iteration log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationLog {
+    /// Iteration (QP subproblem) index, from 0.
+    pub iteration: usize,
+    /// Cost at the iterate (after the step if it was accepted).
+    pub cost: f64,
+    /// `max(0, max_i g_i)` at the iterate (after the step if accepted).
+    pub max_violation: f64,
+    /// Scaled step `‖d ./ s‖∞` of the QP step (0 if no step was tried).
+    pub step_norm: f64,
+    /// Relative trust radius used by this QP.
+    pub trust_radius: f64,
+    /// Merit `f + μ Σ max(0, g_i)` at the iterate (after the step if accepted).
+    pub merit: f64,
+    /// Penalty parameter `μ`.
+    pub penalty: f64,
+    /// Number of linearised constraints in the QP.
+    pub linearised: usize,
+    /// The elastic QP was used.
+    pub elastic: bool,
+    /// The step was accepted.
+    pub accepted: bool,
+    /// `ared / pred` (NaN if not computed).
+    pub ratio: f64,
+    /// The accepted step came from the second-order correction.
+    pub second_order_correction: bool,
+    /// Seconds spent in Clarabel during this iteration.
+    pub qp_seconds: f64,
+}
+
+/// Outcome of [`sqp`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SqpResult {
+    /// Final iterate (always within the bounds).
+    pub x: Vec<f64>,
+    /// Cost at `x`.
+    pub cost: f64,
+    /// `max(0, max_i g_i(x))`.
+    pub max_violation: f64,
+    /// `argmax_i g_i(x)` (the most violated, or least slack, constraint).
+    pub worst_index: usize,
+    /// Why the run stopped.
+    pub status: SqpStatus,
+    /// Number of QP subproblems solved.
+    pub iterations: usize,
+    /// Number of calls of [`Problem::eval`].
+    pub evaluations: usize,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// One entry per iteration.
+    pub log: Vec<IterationLog>,
+}
+
+#[cfg(test)]
+mod tests;

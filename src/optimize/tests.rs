@@ -1,0 +1,160 @@
+//! Unit tests of the SQP building blocks and of the solver on the standard problems.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::problems::*;
+use super::qp::{QpData, QpMode, QpOutcome};
+use super::solver::damped_bfgs;
+use super::*;
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn settings_defaults_and_serde_roundtrip() {
+    let s = SqpSettings::default();
+    assert_eq!(s.max_iterations, 100);
+    assert_eq!(s.initial_trust_radius, 0.1);
+    let json = serde_json::to_string(&s).unwrap();
+    let back: SqpSettings = serde_json::from_str(&json).unwrap();
+    assert_eq!(s, back);
+    // partial tables keep the defaults
+    let partial: SqpSettings = serde_json::from_str(r#"{"max_iterations": 7, "verbose": true}"#).unwrap();
+    assert_eq!(partial.max_iterations, 7);
+    assert!(partial.verbose);
+    assert_eq!(partial.kkt_tol, s.kkt_tol);
+}
+
+#[test]
+fn finite_differences_are_accurate_and_stay_in_bounds() {
+    struct P;
+    impl Problem for P {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn lower(&self) -> Vec<f64> {
+            vec![0.0, -1.0]
+        }
+        fn upper(&self) -> Vec<f64> {
+            vec![1.0, 1.0]
+        }
+        fn eval(&self, x: &[f64]) -> Evaluation {
+            assert!(x[0] >= 0.0 && x[0] <= 1.0 && x[1] >= -1.0 && x[1] <= 1.0, "outside bounds: {x:?}");
+            Evaluation { cost: x[0].exp() * x[1].sin(), g: vec![x[0] * x[0] * x[1], x[1].cos()] }
+        }
+    }
+    for x in [[0.3, 0.2], [0.0, 1.0], [1.0, -1.0]] {
+        let fd = finite_difference_jacobian(&P, &x, 6e-6).unwrap();
+        let gf = [x[0].exp() * x[1].sin(), x[0].exp() * x[1].cos()];
+        let jac = [2.0 * x[0] * x[1], x[0] * x[0], 0.0, -x[1].sin()];
+        assert!(dist(&fd.cost_gradient, &gf) < 1e-8, "{:?} vs {gf:?}", fd.cost_gradient);
+        assert!(dist(&fd.jacobian, &jac) < 1e-8, "{:?} vs {jac:?}", fd.jacobian);
+        assert_eq!(fd.evaluations, 5);
+    }
+}
+
+#[test]
+fn damped_bfgs_keeps_positive_definite() {
+    let mut b = DMatrix::<f64>::identity(3, 3);
+    // negative curvature: plain BFGS would lose definiteness
+    let s = DVector::from_vec(vec![1.0, 0.5, -0.2]);
+    let y = DVector::from_vec(vec![-1.0, 0.1, 0.3]);
+    assert!(damped_bfgs(&mut b, &s, &y, 0.2));
+    let eig = b.clone().symmetric_eigen().eigenvalues;
+    assert!(eig.iter().all(|&e| e > 0.0), "{eig}");
+    // secant equation holds for positive curvature
+    let mut b = DMatrix::<f64>::identity(2, 2);
+    let s = DVector::from_vec(vec![1.0, 0.0]);
+    let y = DVector::from_vec(vec![3.0, 1.0]);
+    assert!(damped_bfgs(&mut b, &s, &y, 0.2));
+    assert!(((&b * &s) - &y).norm() < 1e-12);
+}
+
+#[test]
+fn qp_plain_elastic_and_infeasible() {
+    // min ½|d|² + (-1,-1)ᵀd  s.t.  d1 + d2 <= 0.5 (c = -0.5), |d| <= 2
+    let b = DMatrix::<f64>::identity(2, 2);
+    let grad = [-1.0, -1.0];
+    let jac = [1.0, 1.0];
+    let du = [2.0, 2.0];
+    let dl = [-2.0, -2.0];
+    let c = [-0.5];
+    let qp = QpData { b: &b, grad: &grad, jac: &jac, c: &c, du: &du, dl: &dl };
+    match qp.solve(QpMode::Plain, 200, 1e-9) {
+        QpOutcome::Solved(s) => {
+            assert!(dist(&s.d, &[0.25, 0.25]) < 1e-7, "{:?}", s.d);
+            assert!((s.lambda[0] - 0.75).abs() < 1e-6, "{:?}", s.lambda);
+        }
+        _ => panic!("plain QP should solve"),
+    }
+    // infeasible linearisation: d1 + d2 <= -10 within |d| <= 2
+    let c = [10.0];
+    let qp = QpData { b: &b, grad: &grad, jac: &jac, c: &c, du: &du, dl: &dl };
+    assert!(matches!(qp.solve(QpMode::Plain, 200, 1e-9), QpOutcome::Infeasible));
+    match qp.solve(QpMode::Elastic { cost_weight: 0.0, rho: 1.0 }, 200, 1e-9) {
+        QpOutcome::Solved(s) => assert!((qp.linear_violation(&s.d) - 6.0).abs() < 1e-6),
+        _ => panic!("feasibility LP should solve"),
+    }
+}
+
+fn check(p: &TestProblem, tol_x: f64, tol_f: f64) -> SqpResult {
+    let verbose = std::env::var("SQP_VERBOSE").is_ok();
+    let r = sqp(p, &p.x0, &SqpSettings { verbose, ..SqpSettings::default() });
+    assert_eq!(r.status, SqpStatus::Converged, "{}: {:?}", p.name, r);
+    assert!(r.max_violation <= 1e-6, "{}: violation {}", p.name, r.max_violation);
+    assert!(dist(&r.x, &p.x_star) < tol_x, "{}: x {:?} vs {:?}", p.name, r.x, p.x_star);
+    assert!((r.cost - p.f_star).abs() < tol_f, "{}: f {} vs {}", p.name, r.cost, p.f_star);
+    r
+}
+
+#[test]
+fn solves_hs21() {
+    check(&hs21(), 1e-6, 1e-8);
+}
+
+#[test]
+fn solves_hs35() {
+    check(&hs35(), 1e-5, 1e-8);
+}
+
+#[test]
+fn solves_hs43() {
+    check(&hs43(), 1e-5, 1e-7);
+}
+
+#[test]
+fn solves_hs71_inequality() {
+    check(&hs71_inequality(), 1e-5, 1e-6);
+}
+
+#[test]
+fn solves_rosenbrock_disc() {
+    check(&rosenbrock_disc(), 1e-5, 1e-6);
+}
+
+#[test]
+fn solves_far_disc_through_elastic_mode() {
+    let r = check(&far_disc(), 1e-6, 1e-8);
+    assert!(r.log.iter().any(|l| l.elastic), "elastic mode expected");
+}
+
+#[test]
+fn reports_local_infeasibility() {
+    let p = disjoint_discs();
+    let r = sqp(&p, &p.x0, &SqpSettings::default());
+    assert_eq!(r.status, SqpStatus::ConvergedInfeasible, "{r:?}");
+    assert!(dist(&r.x, &p.x_star) < 1e-3, "{:?}", r.x);
+    assert!((r.max_violation - 1.25).abs() < 1e-4, "{}", r.max_violation);
+}
+
+#[test]
+fn constraint_generation_matches_full_qp() {
+    let p = leg_like(6);
+    let a = sqp(&p, &p.x0, &SqpSettings::default());
+    let b = sqp(&p, &p.x0, &SqpSettings { constraint_generation: false, ..SqpSettings::default() });
+    assert_eq!(a.status, SqpStatus::Converged);
+    assert_eq!(b.status, SqpStatus::Converged);
+    assert!(dist(&a.x, &b.x) < 1e-6, "{:?} vs {:?}", a.x, b.x);
+    assert!(a.log.iter().zip(&b.log).all(|(u, v)| u.linearised <= v.linearised));
+}

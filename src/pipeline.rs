@@ -1,0 +1,951 @@
+//! The commands of the program as library functions: load and check inputs first, then compute,
+//! then write every product atomically. `main.rs` only parses arguments and prints.
+
+use crate::constraints::{names, Evaluator, ROWS};
+use crate::facility::{Facility, FacilityError};
+use crate::io::{write_atomic, write_csv, write_json, IoError};
+use crate::kinematics::GP12;
+use crate::mapping::{solve_leg, DiffScheme, LegData, LegSolution, MapSettings};
+use crate::mission::legs::{find_leg, segment, Leg, SegmentConfig};
+use crate::mission::{Mission, MissionError};
+use crate::plot::{render_lines, LinePanel, PlotError, Series};
+use crate::rotation::{matrix_to_quat, quat_wxyz};
+use crate::validate::{inverse_map, ValidationSeries, ValidationSummary};
+use std::path::{Path, PathBuf};
+
+/// Errors of the commands.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Mission(#[from] MissionError),
+    #[error(transparent)]
+    Facility(#[from] FacilityError),
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error(transparent)]
+    Explore(#[from] crate::explore::ExploreError),
+    #[error("{file}: no leg `{id}`; the legs are: {available}")]
+    NoSuchLeg {
+        file: PathBuf,
+        id: String,
+        available: String,
+    },
+    #[error("invalid length scale `{0}`: give a positive number such as 1/2000 or 0.0005")]
+    BadScale(String),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Parse a length scale: `1/2000`, `0.0005` or `5e-4`.
+pub fn parse_scale(s: &str) -> Result<f64, PipelineError> {
+    let v = if let Some((a, b)) = s.split_once('/') {
+        let a: f64 = a.trim().parse().map_err(|_| PipelineError::BadScale(s.into()))?;
+        let b: f64 = b.trim().parse().map_err(|_| PipelineError::BadScale(s.into()))?;
+        a / b
+    } else {
+        s.trim().parse().map_err(|_| PipelineError::BadScale(s.into()))?
+    };
+    if !(v.is_finite() && v > 0.0) {
+        return Err(PipelineError::BadScale(s.into()));
+    }
+    Ok(v)
+}
+
+/// Human form of a scale: `1/2000`.
+pub fn scale_label(s: f64) -> String {
+    let inv = 1.0 / s;
+    if (inv - inv.round()).abs() < 1e-6 * inv {
+        format!("1/{}", inv.round())
+    } else {
+        format!("{s}")
+    }
+}
+
+/// Facility from a file or the built-in default.
+pub fn load_facility(path: Option<&Path>) -> Result<Facility, PipelineError> {
+    Ok(match path {
+        Some(p) => Facility::load(p)?,
+        None => Facility::default(),
+    })
+}
+
+/// A loaded mission with its legs.
+pub struct LoadedMission {
+    pub path: PathBuf,
+    pub mission: Mission,
+    pub legs: Vec<Leg>,
+}
+
+/// Load and segment a mission file.
+pub fn load_mission(path: &Path) -> Result<LoadedMission, PipelineError> {
+    let mission = crate::mission::load(path)?;
+    let legs = segment(&mission, &SegmentConfig::default());
+    Ok(LoadedMission {
+        path: path.to_path_buf(),
+        mission,
+        legs,
+    })
+}
+
+impl LoadedMission {
+    pub fn leg(&self, id: &str) -> Result<&Leg, PipelineError> {
+        find_leg(&self.legs, id).ok_or_else(|| PipelineError::NoSuchLeg {
+            file: self.path.clone(),
+            id: id.into(),
+            available: self.legs.iter().map(|l| l.id.as_str()).collect::<Vec<_>>().join(", "),
+        })
+    }
+}
+
+/// The worst constraint of a mapped leg.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WorstConstraint {
+    pub name: String,
+    pub value: f64,
+    pub sample: usize,
+}
+
+/// The full check of a joint solution: all 161 rows at every sample, with continuity IK.
+#[derive(Debug, Clone)]
+pub struct LegCheck {
+    /// max over rows per sample.
+    pub g_max: Vec<f64>,
+    pub mu1: Vec<[f64; 2]>,
+    pub worst: WorstConstraint,
+    pub cost: f64,
+    pub infeasible_samples: usize,
+}
+
+/// Evaluate every row of a continuity-IK solution.
+pub fn check_solution(ev: &Evaluator, d: &LegData, sol: &LegSolution) -> LegCheck {
+    let mut g = [0.0; ROWS];
+    let mut out = LegCheck {
+        g_max: Vec::with_capacity(d.len()),
+        mu1: Vec::with_capacity(d.len()),
+        worst: WorstConstraint {
+            name: String::new(),
+            value: f64::NEG_INFINITY,
+            sample: 0,
+        },
+        cost: 0.0,
+        infeasible_samples: 0,
+    };
+    let mut worst_row = 0;
+    for k in 0..d.len() {
+        let mu = ev.rows(&sol.scene[k], &sol.robots[k], d.phase[k], &mut g);
+        let (mut m, mut mi) = (f64::NEG_INFINITY, 0);
+        for (i, &v) in g.iter().enumerate() {
+            if v > m {
+                m = v;
+                mi = i;
+            }
+        }
+        if m > out.worst.value {
+            out.worst.value = m;
+            out.worst.sample = k;
+            worst_row = mi;
+        }
+        if m > 0.0 {
+            out.infeasible_samples += 1;
+        }
+        out.cost += 0.5 * (mu[0] + mu[1]);
+        out.g_max.push(m);
+        out.mu1.push(mu);
+    }
+    out.cost /= d.len().max(1) as f64;
+    out.worst.name = names()[worst_row].clone();
+    out
+}
+
+/// Leading columns of `trajectory.csv`.
+pub fn trajectory_header() -> Vec<String> {
+    let mut h: Vec<String> = vec!["t_mission".into(), "t_facility".into()];
+    for pre in ["q1", "q2", "dq1", "dq2"] {
+        for j in 1..=6 {
+            h.push(format!("{pre}_{j}"));
+        }
+    }
+    for s in [
+        "cam_x", "cam_y", "cam_z", "cam_qw", "cam_qx", "cam_qy", "cam_qz", "tgt_x", "tgt_y", "tgt_z", "tgt_qw", "tgt_qx", "tgt_qy",
+        "tgt_qz", "phase_deg", "mu1_r1", "mu1_r2", "g_max",
+    ] {
+        h.push(s.into());
+    }
+    h
+}
+
+/// Everything `map-at` and `map` write for one leg.
+pub struct LegProducts<'a> {
+    pub leg: &'a Leg,
+    pub samples: &'a [crate::mission::Sample],
+    pub data: &'a LegData,
+    pub facility: &'a Facility,
+    pub x: [f64; 3],
+    pub settings: MapSettings,
+    pub solution: &'a LegSolution,
+    pub check: &'a LegCheck,
+    pub validation: &'a ValidationSeries,
+}
+
+/// Write `dir/legs/ID/{trajectory.csv, facility.toml, validation.csv, *.png}`; returns the folder.
+pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, PipelineError> {
+    let ld = dir.join("legs").join(&p.leg.id);
+    crate::io::create_dir_all(&ld)?;
+    let rows = (0..p.data.len()).map(|k| {
+        let [r1, r2] = &p.solution.robots[k];
+        let s = &p.solution.scene[k];
+        let mut r: Vec<String> = vec![format!("{}", p.data.t[k]), format!("{}", p.data.tau[k])];
+        for v in r1.q.iter().chain(r2.q.iter()).chain(r1.qd.iter()).chain(r2.qd.iter()) {
+            r.push(format!("{v}"));
+        }
+        for pose in [&s.camera, &s.target] {
+            for v in pose.p.iter() {
+                r.push(format!("{v}"));
+            }
+            for v in quat_wxyz(&matrix_to_quat(&pose.r)) {
+                r.push(format!("{v}"));
+            }
+        }
+        r.push(format!("{}", p.data.phase[k].to_degrees()));
+        r.push(format!("{}", p.check.mu1[k][0]));
+        r.push(format!("{}", p.check.mu1[k][1]));
+        r.push(format!("{}", p.check.g_max[k]));
+        r
+    });
+    let header = trajectory_header();
+    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    write_csv(&ld.join("trajectory.csv"), &hdr, rows)?;
+    let fac_text = format!(
+        "# Resolved facility configuration used for leg {} at length scale {} (rail at {} m).\n{}",
+        p.leg.id,
+        scale_label(p.settings.scale),
+        p.facility.rail.position,
+        p.facility.to_toml()
+    );
+    write_atomic(&ld.join("facility.toml"), fac_text.as_bytes())?;
+    let v = p.validation;
+    let vrows = (0..p.data.len()).map(|k| {
+        vec![
+            k.to_string(),
+            format!("{}", p.data.t[k]),
+            format!("{}", v.position[k]),
+            format!("{}", v.velocity[k]),
+            format!("{}", v.velocity_relative[k]),
+            format!("{}", v.camera_attitude[k]),
+            format!("{}", v.target_attitude[k]),
+            format!("{}", v.sun[k]),
+        ]
+    });
+    write_csv(
+        &ld.join("validation.csv"),
+        &[
+            "sample",
+            "t_mission",
+            "position_err_m",
+            "velocity_err_mps",
+            "velocity_err_rel",
+            "camera_attitude_err_rad",
+            "target_attitude_err_rad",
+            "sun_err_rad",
+        ],
+        vrows,
+    )?;
+    plot_validation(&ld.join("validation.png"), &p.leg.id, v)?;
+    for r in 0..2 {
+        plot_joints(&ld.join(format!("joints_robot{}.png", r + 1)), p, r)?;
+    }
+    Ok(ld)
+}
+
+fn plot_validation(path: &Path, id: &str, v: &ValidationSeries) -> Result<(), PlotError> {
+    let idx = |s: &[f64]| s.iter().enumerate().map(|(i, &e)| (i as f64, e.max(1e-300))).collect::<Vec<_>>();
+    let one = |title: &str, y: &str, s: &[f64], c: usize| LinePanel {
+        title: title.into(),
+        x_label: "sample".into(),
+        y_label: y.into(),
+        series: vec![Series {
+            label: title.into(),
+            points: idx(s),
+            color: c,
+            dashed: false,
+        }],
+        log_y: true,
+    };
+    render_lines(
+        path,
+        &[
+            one("camera position error |r - r_in| (N)", "m", &v.position, 0),
+            one("camera velocity error |v - v_in| (N)", "m/s", &v.velocity, 3),
+            one("camera attitude error", "rad", &v.camera_attitude, 2),
+            one("target attitude error", "rad", &v.target_attitude, 4),
+        ],
+        2,
+        2,
+        &format!("Leg {id}: inverse-map validation against the input"),
+    )
+}
+
+fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> {
+    let tau = &p.data.tau;
+    let mut panels = Vec::new();
+    let m_q = p.facility.margins.joint_angle_deg;
+    let m_v = p.facility.margins.joint_speed;
+    for (kind, unit) in [("angle", "deg"), ("speed", "rad/s")] {
+        for j in 0..6 {
+            let spec = &GP12.joints[j];
+            let series_pts: Vec<(f64, f64)> = (0..tau.len())
+                .map(|k| {
+                    let st = &p.solution.robots[k][r];
+                    (tau[k], if kind == "angle" { st.q[j].to_degrees() } else { st.qd[j] })
+                })
+                .collect();
+            let (lo, hi, mlo, mhi) = if kind == "angle" {
+                let (l, u) = (spec.lower.to_degrees(), spec.upper.to_degrees());
+                (l, u, l + m_q, u - m_q)
+            } else {
+                (-spec.max_speed, spec.max_speed, -spec.max_speed + m_v, spec.max_speed - m_v)
+            };
+            let t0 = tau.first().copied().unwrap_or(0.0);
+            let t1 = tau.last().copied().unwrap_or(1.0);
+            let line = |v: f64, c: usize| Series {
+                label: String::new(),
+                points: vec![(t0, v), (t1, v)],
+                color: c,
+                dashed: true,
+            };
+            panels.push(LinePanel {
+                title: format!("joint {} {kind}", j + 1),
+                x_label: "facility time [s]".into(),
+                y_label: unit.into(),
+                series: vec![
+                    Series {
+                        label: format!("q{}", j + 1),
+                        points: series_pts,
+                        color: 0,
+                        dashed: false,
+                    },
+                    line(lo, 3),
+                    line(hi, 3),
+                    line(mlo, 1),
+                    line(mhi, 1),
+                ],
+                log_y: false,
+            });
+        }
+    }
+    render_lines(
+        path,
+        &panels,
+        2,
+        6,
+        &format!(
+            "Leg {}: robot {} ({}) joint angles and speeds; limits red dashed, limits with margins orange dashed",
+            p.leg.id,
+            r + 1,
+            if r == 0 { "camera" } else { "mockup" }
+        ),
+    )
+}
+
+/// What `map-at` computed.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MapAtReport {
+    pub leg: String,
+    pub x: [f64; 3],
+    pub scale: f64,
+    pub hemisphere: f64,
+    pub time_scale: f64,
+    pub samples: usize,
+    pub cost: f64,
+    pub worst: WorstConstraint,
+    pub infeasible_samples: usize,
+    pub ik_failures: usize,
+    pub validation: ValidationSummary,
+    pub folder: PathBuf,
+}
+
+/// Map one leg at a given x (no optimisation) and write its products.
+#[allow(clippy::too_many_arguments)]
+pub fn map_at(
+    mission: &Path,
+    leg_id: &str,
+    x: [f64; 3],
+    scale: f64,
+    facility: Option<&Path>,
+    scheme: DiffScheme,
+    out: &Path,
+) -> Result<MapAtReport, PipelineError> {
+    for (i, v) in x.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(PipelineError::Invalid(format!("x{} must be a finite number, got {v}", i + 1)));
+        }
+    }
+    if !(0.2..=1.0).contains(&x[2]) {
+        return Err(PipelineError::Invalid(format!("x3 must lie in [0.2, 1], got {}", x[2])));
+    }
+    let lm = load_mission(mission)?;
+    let leg = lm.leg(leg_id)?.clone();
+    let fac = load_facility(facility)?.resolved_for(scale);
+    let samples = leg.samples(&lm.mission);
+    let set = MapSettings { scale, scheme };
+    let d = LegData::new(samples, &fac, leg.hemisphere.sign());
+    let sol = solve_leg(&d, &fac, x, &set);
+    let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
+    let check = check_solution(&ev, &d, &sol);
+    let validation = inverse_map(samples, &d, &fac, x, &set, &sol);
+    let folder = write_leg_products(
+        out,
+        &LegProducts {
+            leg: &leg,
+            samples,
+            data: &d,
+            facility: &fac,
+            x,
+            settings: set,
+            solution: &sol,
+            check: &check,
+            validation: &validation,
+        },
+    )?;
+    let report = MapAtReport {
+        leg: leg.id.clone(),
+        x,
+        scale,
+        hemisphere: leg.hemisphere.sign(),
+        time_scale: fac.time_scale,
+        samples: d.len(),
+        cost: check.cost,
+        worst: check.worst.clone(),
+        infeasible_samples: check.infeasible_samples,
+        ik_failures: sol.failures.len(),
+        validation: validation.summary(),
+        folder: folder.clone(),
+    };
+    write_json(&folder.join("solution.json"), &report)?;
+    Ok(report)
+}
+
+/// `kin fk`: flange pose in `base_link` as JSON.
+pub fn kin_fk(q: [f64; 6]) -> serde_json::Value {
+    let arm = crate::kinematics::Arm::gp12();
+    let f = arm.fk(&q);
+    let r: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| f.r[(i, j)]).collect()).collect();
+    serde_json::json!({
+        "position": [f.p.x, f.p.y, f.p.z],
+        "rotation": r,
+        "quaternion": quat_wxyz(&matrix_to_quat(&f.r)),
+    })
+}
+
+/// Validate a pose given as position and scalar-first quaternion (norm within 1e-6 of one).
+pub fn pose_from_args(v: [f64; 7]) -> Result<crate::rotation::Pose, PipelineError> {
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(PipelineError::Invalid(format!("every pose value must be a finite number, got {v:?}")));
+    }
+    let q = nalgebra::Quaternion::new(v[3], v[4], v[5], v[6]);
+    let n = q.norm();
+    if (n - 1.0).abs() > crate::mission::QUAT_NORM_TOL {
+        return Err(PipelineError::Invalid(format!(
+            "quaternion (w, x, y, z) = ({}, {}, {}, {}) has norm {n}, not 1 (tolerance {})",
+            v[3],
+            v[4],
+            v[5],
+            v[6],
+            crate::mission::QUAT_NORM_TOL
+        )));
+    }
+    let uq = nalgebra::UnitQuaternion::from_quaternion(q);
+    Ok(crate::rotation::Pose::new(
+        crate::rotation::quat_to_matrix(&uq),
+        nalgebra::Vector3::new(v[0], v[1], v[2]),
+    ))
+}
+
+/// `kin ik`: every IK solution as JSON.
+pub fn kin_ik(v: [f64; 7]) -> Result<serde_json::Value, PipelineError> {
+    let pose = pose_from_args(v)?;
+    let arm = crate::kinematics::Arm::gp12();
+    let sols: Vec<serde_json::Value> = arm
+        .ik_all(&pose)
+        .iter()
+        .map(|s| serde_json::json!({"branch": s.branch(), "joints": s.joints}))
+        .collect();
+    Ok(serde_json::json!({ "solutions": sols }))
+}
+
+/// `kin jac`: Jacobian, indicators and singularity proximity as JSON.
+pub fn kin_jac(q: [f64; 6]) -> serde_json::Value {
+    let arm = crate::kinematics::Arm::gp12();
+    let j = arm.jacobian(&q);
+    let m = crate::kinematics::manipulability(&j);
+    let rows: Vec<Vec<f64>> = (0..6).map(|i| (0..6).map(|c| j[(i, c)]).collect()).collect();
+    let (pv, pw) = crate::kinematics::singularity_proximity(&m);
+    serde_json::json!({
+        "jacobian": rows,
+        "mu1_v": m.linear.mu1, "mu2_v": m.linear.mu2, "mu3_v": m.linear.mu3,
+        "mu1_w": m.angular.mu1, "mu2_w": m.angular.mu2, "mu3_w": m.angular.mu3,
+        "singularity_proximity": {"linear": pv, "angular": pw,
+            "meaning": "1/mu1: 1 = isotropic, 0 = singular"},
+    })
+}
+
+/// `mission demo`: write the built-in mission as CSV; returns the number of samples and events.
+pub fn mission_demo(out: &Path, body: crate::mission::demo::Body) -> Result<(usize, usize), PipelineError> {
+    let dm = crate::mission::demo::demo(body);
+    crate::mission::csv::write(out, &dm.mission)?;
+    Ok((dm.mission.samples.len(), dm.events.len()))
+}
+
+/// `legs`: segment a mission, write `legs.json` and `legs.png` into `out`; returns the table.
+pub fn legs(mission: &Path, out: &Path) -> Result<String, PipelineError> {
+    let lm = load_mission(mission)?;
+    crate::io::create_dir_all(out)?;
+    crate::mission::write_legs_json(&out.join("legs.json"), &lm.mission, &lm.legs)?;
+    crate::mission::plot::legs_png(&lm.mission, &lm.legs, &out.join("legs.png"))?;
+    Ok(crate::mission::legs_table(&lm.legs, &lm.mission))
+}
+
+/// What `explore` needs.
+pub struct ExploreRequest {
+    pub mission: PathBuf,
+    pub leg: String,
+    pub scales: Vec<f64>,
+    pub grid: String,
+    pub x2_max: f64,
+    pub backend: crate::explore::Backend,
+    pub downsample: Option<usize>,
+    pub facility: Option<PathBuf>,
+    pub out: PathBuf,
+}
+
+/// Summary of one explored scale (the `summary.json`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ExploreSummary {
+    pub mission: String,
+    pub leg: String,
+    pub scale: f64,
+    pub scale_label: String,
+    pub rail_position: f64,
+    pub grid: crate::explore::Grid,
+    pub backend: crate::explore::BackendInfo,
+    pub cells: usize,
+    pub samples: usize,
+    pub samples_used: usize,
+    pub feasible_cells: usize,
+    pub feasible_fraction: f64,
+    pub best_cells: Vec<crate::explore::Seed>,
+    /// Wall time of the grid evaluation [s] (the only field that differs between identical runs).
+    pub seconds: f64,
+    pub cell_samples_per_second: f64,
+}
+
+fn progress_bar(len: u64, msg: String) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::new(len);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} cells ({eta})")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    pb.set_message(msg);
+    pb
+}
+
+/// Explore one leg at one scale and write grid.csv, summary.json and the heatmaps into `dir`.
+#[allow(clippy::too_many_arguments)]
+pub fn explore_one(
+    engine: &mut crate::explore::Engine,
+    lm: &LoadedMission,
+    leg: &Leg,
+    fac0: &Facility,
+    scale: f64,
+    grid: crate::explore::Grid,
+    downsample: Option<usize>,
+    dir: &Path,
+) -> Result<(ExploreSummary, crate::explore::Exploration), PipelineError> {
+    let fac = fac0.resolved_for(scale);
+    let d = LegData::new(leg.samples(&lm.mission), &fac, leg.hemisphere.sign());
+    let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
+    let pb = progress_bar(grid.cells() as u64, format!("leg {} at {}", leg.id, scale_label(scale)));
+    let ex = crate::explore::explore(engine, &ev, &d, grid, downsample, &|done| pb.set_position(done as u64))?;
+    pb.finish_and_clear();
+    let best = crate::explore::seeds(&grid, &ex.cells, 4);
+    crate::io::create_dir_all(dir)?;
+    let header = crate::explore::Exploration::csv_header();
+    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    write_csv(&dir.join("grid.csv"), &hdr, ex.csv_rows())?;
+    let feasible_cells = ex.cells.iter().filter(|c| c.feasible()).count();
+    let summary = ExploreSummary {
+        mission: lm.mission.name.clone(),
+        leg: leg.id.clone(),
+        scale,
+        scale_label: scale_label(scale),
+        rail_position: fac.rail.position,
+        grid,
+        backend: ex.backend.clone(),
+        cells: grid.cells(),
+        samples: d.len(),
+        samples_used: ex.samples_used,
+        feasible_cells,
+        feasible_fraction: ex.feasible_fraction(),
+        best_cells: best.clone(),
+        seconds: ex.seconds,
+        cell_samples_per_second: (grid.cells() * ex.samples_used) as f64 / ex.seconds.max(1e-12),
+    };
+    write_json(&dir.join("summary.json"), &summary)?;
+    for i2 in slices(&grid, &best) {
+        let label = format!("leg {} at {}", leg.id, scale_label(scale));
+        let (dom, cost) = ex.slice_panels(i2, &label, &best);
+        crate::plot::render_heatmaps(
+            &dir.join(format!("domain_x2_{i2}.png")),
+            &[dom],
+            &format!("Feasible domain (thesis fig. 8) — {label}, rail at {} m", fac.rail.position),
+        )?;
+        crate::plot::render_heatmaps(&dir.join(format!("cost_x2_{i2}.png")), &[cost], &format!("Cost domain (thesis fig. 9) — {label}"))?;
+    }
+    Ok((summary, ex))
+}
+
+/// x2 slices worth drawing: the middle one (x2 = 0 for odd counts) and the best seed's.
+fn slices(grid: &crate::explore::Grid, best: &[crate::explore::Seed]) -> Vec<usize> {
+    let mut v = vec![grid.n2 / 2];
+    if let Some(s) = best.first() {
+        let (_, i2, _) = grid.unindex(s.cell);
+        if !v.contains(&i2) {
+            v.push(i2);
+        }
+    }
+    v
+}
+
+/// `explore`: one scale, or several side by side with `--compare-scales`.
+pub fn explore_cmd(req: &ExploreRequest) -> Result<String, PipelineError> {
+    let grid = crate::explore::Grid::parse(&req.grid, req.x2_max)?;
+    let lm = load_mission(&req.mission)?;
+    let leg = lm.leg(&req.leg)?.clone();
+    let fac = load_facility(req.facility.as_deref())?;
+    let mut engine = crate::explore::Engine::new(req.backend)?;
+    let info = engine.info();
+    let mut text = format!("backend: {} — {}\n", info.kind, info.adapter);
+    let mut results = Vec::new();
+    for &scale in &req.scales {
+        let dir = if req.scales.len() == 1 {
+            req.out.clone()
+        } else {
+            req.out.join(format!("scale_1_{}", (1.0 / scale).round()))
+        };
+        let (s, ex) = explore_one(&mut engine, &lm, &leg, &fac, scale, grid, req.downsample, &dir)?;
+        text.push_str(&format!(
+            "leg {} at {} (rail {} m): {} cells x {} samples in {:.2} s; feasible fraction {:.2} % ({} cells)\n",
+            s.leg,
+            s.scale_label,
+            s.rail_position,
+            s.cells,
+            s.samples_used,
+            s.seconds,
+            100.0 * s.feasible_fraction,
+            s.feasible_cells
+        ));
+        for b in &s.best_cells {
+            text.push_str(&format!(
+                "  best cell x = ({:.4}, {:.5}, {:.4}) feasible={} cost={:.4} g_max={:.4} basin={} cells\n",
+                b.x[0], b.x[1], b.x[2], b.feasible, b.cost, b.g_max, b.basin_cells
+            ));
+        }
+        text.push_str(&format!("  wrote {}\n", dir.display()));
+        results.push((s, ex));
+    }
+    if results.len() > 1 {
+        let i2 = grid.n2 / 2;
+        let panels: Vec<_> = results
+            .iter()
+            .map(|(s, ex)| {
+                let label = format!("{} (rail {} m)", s.scale_label, s.rail_position);
+                ex.slice_panels(i2, &label, &s.best_cells).0
+            })
+            .collect();
+        let path = req.out.join("compare_scales.png");
+        let title = results
+            .iter()
+            .map(|(s, _)| format!("{}: {:.1} % feasible", s.scale_label, 100.0 * s.feasible_fraction))
+            .collect::<Vec<_>>()
+            .join("   vs   ");
+        crate::plot::render_heatmaps(&path, &panels, &format!("Leg {}: {title}", leg.id))?;
+        let cmp: Vec<serde_json::Value> = results
+            .iter()
+            .map(|(s, _)| serde_json::json!({"scale": s.scale_label, "rail_position": s.rail_position, "feasible_fraction": s.feasible_fraction, "feasible_cells": s.feasible_cells, "cells": s.cells}))
+            .collect();
+        write_json(&req.out.join("compare_scales.json"), &cmp)?;
+        text.push_str(&format!("side by side: {}\n", path.display()));
+    }
+    Ok(text)
+}
+
+/// `solution.json` of a mapped (sub-)leg.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MapLegReport {
+    pub leg: String,
+    /// The leg it was cut from (itself when not sliced).
+    pub parent: String,
+    pub start_sample: usize,
+    pub end_sample: usize,
+    pub x: [f64; 3],
+    pub scale: f64,
+    pub hemisphere: f64,
+    pub time_scale: f64,
+    pub rail_position: f64,
+    pub samples: usize,
+    pub status: crate::optimize::SqpStatus,
+    /// Cost and worst constraint of the final joint solution (continuity IK, every sample).
+    pub cost: f64,
+    pub worst: WorstConstraint,
+    pub feasible: bool,
+    pub infeasible_samples: usize,
+    pub ik_failures: usize,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub seconds: f64,
+    pub seed: crate::explore::Seed,
+    pub samples_used: usize,
+    pub resolved_on_all: bool,
+    pub sub_legs: Vec<String>,
+    pub validation: ValidationSummary,
+}
+
+/// Settings of `map`.
+#[derive(Debug, Clone)]
+pub struct MapOptions {
+    pub refine: crate::optimize::leg::RefineSettings,
+}
+
+/// Map every leg of a loaded mission into `out`; returns the reports of the mapped pieces.
+pub fn map_mission(
+    lm: &LoadedMission,
+    fac0: &Facility,
+    scale: f64,
+    engine: &mut crate::explore::Engine,
+    opts: &MapOptions,
+    out: &Path,
+) -> Result<Vec<MapLegReport>, PipelineError> {
+    let fac = fac0.resolved_for(scale);
+    let set = MapSettings {
+        scale,
+        scheme: DiffScheme::Thesis,
+    };
+    let mut reports = Vec::new();
+    let pb = indicatif::ProgressBar::new(lm.legs.len() as u64);
+    pb.set_style(indicatif::ProgressStyle::with_template("mapping [{bar:40}] {pos}/{len} legs {msg}").expect("template"));
+    for leg in &lm.legs {
+        pb.set_message(leg.id.clone());
+        let all = leg.samples(&lm.mission);
+        let hem = leg.hemisphere.sign();
+        let ev = Evaluator::new(&fac, scale, hem);
+        let make = |a: usize, b: usize| LegData::new(&all[a..b], &fac, hem);
+        let mut nodes = Vec::new();
+        let t0 = std::time::Instant::now();
+        let leaves = crate::optimize::leg::slice_and_refine(engine, &ev, &leg.id, (0, all.len()), &make, &opts.refine, &mut nodes)?;
+        let _ = t0;
+        for leaf in &leaves {
+            let sub = Leg {
+                id: leaf.id.clone(),
+                start: leg.start + leaf.start,
+                end: leg.start + leaf.end,
+                ..leg.clone()
+            };
+            let samples = &all[leaf.start..leaf.end];
+            let d = LegData::new(samples, &fac, hem);
+            let x = leaf.refinement.x;
+            let sol = solve_leg(&d, &fac, x, &set);
+            let check = check_solution(&ev, &d, &sol);
+            let validation = inverse_map(samples, &d, &fac, x, &set, &sol);
+            let folder = write_leg_products(
+                out,
+                &LegProducts {
+                    leg: &sub,
+                    samples,
+                    data: &d,
+                    facility: &fac,
+                    x,
+                    settings: set,
+                    solution: &sol,
+                    check: &check,
+                    validation: &validation,
+                },
+            )?;
+            let r = &leaf.refinement;
+            let sub_legs = nodes.iter().find(|n| n.id == leg.id).map(|n| n.sub_legs.clone()).unwrap_or_default();
+            let report = MapLegReport {
+                leg: sub.id.clone(),
+                parent: leg.id.clone(),
+                start_sample: sub.start,
+                end_sample: sub.end,
+                x,
+                scale,
+                hemisphere: hem,
+                time_scale: fac.time_scale,
+                rail_position: fac.rail.position,
+                samples: d.len(),
+                status: r.status.clone(),
+                cost: check.cost,
+                worst: check.worst.clone(),
+                feasible: check.worst.value <= 0.0,
+                infeasible_samples: check.infeasible_samples,
+                ik_failures: sol.failures.len(),
+                iterations: r.iterations,
+                evaluations: r.evaluations,
+                seconds: r.seconds,
+                seed: r.seed.clone(),
+                samples_used: r.samples_used,
+                resolved_on_all: r.resolved_on_all,
+                sub_legs: if leaf.id == leg.id { vec![] } else { sub_legs },
+                validation: validation.summary(),
+            };
+            write_json(&folder.join("solution.json"), &report)?;
+            reports.push(report);
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(reports)
+}
+
+/// The per-leg table printed by `map` and `demo`.
+pub fn map_table(reports: &[MapLegReport]) -> String {
+    let mut s = format!(
+        "{:<10} {:>7} {:>9} {:>9} {:>6} {:>7} {:>9}  {:<22} {:>9} {:>7}  {}\n",
+        "leg", "samples", "x1[deg]", "x2[r/s]", "x3", "cost", "g_max", "status", "worst", "time[s]", "worst constraint"
+    );
+    for r in reports {
+        s.push_str(&format!(
+            "{:<10} {:>7} {:>9.2} {:>9.5} {:>6.3} {:>7.4} {:>9.2e}  {:<22} {:>9} {:>7.3}  {}\n",
+            r.leg,
+            r.samples,
+            r.x[0].to_degrees(),
+            r.x[1],
+            r.x[2],
+            r.cost,
+            r.worst.value,
+            format!("{:?}", r.status),
+            if r.feasible { "feasible" } else { "VIOLATED" },
+            r.seconds,
+            r.worst.name
+        ));
+    }
+    s
+}
+
+/// `map`: every leg of a mission file.
+pub fn map_cmd(
+    mission: &Path,
+    scale: f64,
+    facility: Option<&Path>,
+    downsample: Option<usize>,
+    backend: crate::explore::Backend,
+    out: &Path,
+) -> Result<String, PipelineError> {
+    let lm = load_mission(mission)?;
+    let fac = load_facility(facility)?;
+    let mut engine = crate::explore::Engine::new(backend)?;
+    let mut opts = MapOptions {
+        refine: crate::optimize::leg::RefineSettings::default(),
+    };
+    opts.refine.downsample = downsample;
+    let t0 = std::time::Instant::now();
+    let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, out)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let feasible = reports.iter().filter(|r| r.feasible).count();
+    write_json(
+        &out.join("summary.json"),
+        &serde_json::json!({
+            "mission": lm.mission.name, "scale": scale, "scale_label": scale_label(scale),
+            "backend": engine.info(), "legs": lm.legs.len(), "mapped_pieces": reports.len(),
+            "feasible_pieces": feasible, "seconds": secs, "pieces": reports,
+        }),
+    )?;
+    let mut text = map_table(&reports);
+    text.push_str(&format!(
+        "{} legs -> {} mapped pieces, {} feasible on every sample; {:.2} s; wrote {}\n",
+        lm.legs.len(),
+        reports.len(),
+        feasible,
+        secs,
+        out.display()
+    ));
+    Ok(text)
+}
+
+/// `demo`: the built-in Itokawa mission at 1/2000 with the default facility, end to end.
+pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
+    let t0 = std::time::Instant::now();
+    crate::io::create_dir_all(out)?;
+    let backend: crate::explore::Backend = backend.parse()?;
+    let mission_path = out.join("mission.csv");
+    mission_demo(&mission_path, crate::mission::demo::Body::Itokawa)?;
+    let legs_text = legs(&mission_path, out)?;
+    let lm = load_mission(&mission_path)?;
+    let fac = Facility::default();
+    let mut engine = crate::explore::Engine::new(backend)?;
+    let scale = 1.0 / 2000.0;
+    // Explorer maps (x2 = 0 slice, thesis figs. 8-9) of every leg, on 60 samples.
+    let grid = crate::explore::Grid::new(72, 1, 33, 0.0)?;
+    let mut explore_lines = String::new();
+    for leg in &lm.legs {
+        let dir = out.join("explore").join(&leg.id);
+        let (s, _) = explore_one(&mut engine, &lm, leg, &fac, scale, grid, Some(60), &dir)?;
+        explore_lines.push_str(&format!("  leg {:<5} feasible fraction {:>5.1} %\n", leg.id, 100.0 * s.feasible_fraction));
+    }
+    // The thesis' central comparison on the longest leg.
+    let longest = lm.legs.iter().max_by_key(|l| (l.len(), std::cmp::Reverse(l.start))).expect("legs").id.clone();
+    let cmp = explore_cmd(&ExploreRequest {
+        mission: mission_path.clone(),
+        leg: longest.clone(),
+        scales: vec![1.0 / 2000.0, 1.0 / 669.0],
+        grid: "72x1x33".into(),
+        x2_max: 0.0,
+        backend,
+        downsample: Some(60),
+        facility: None,
+        out: out.join("compare").join(&longest),
+    })?;
+    let opts = MapOptions {
+        refine: crate::optimize::leg::RefineSettings::default(),
+    };
+    let map_dir = out.join("map");
+    let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, &map_dir)?;
+    let feasible = reports.iter().filter(|r| r.feasible).count();
+    let secs = t0.elapsed().as_secs_f64();
+    write_json(
+        &map_dir.join("summary.json"),
+        &serde_json::json!({"mission": lm.mission.name, "scale": scale, "scale_label": scale_label(scale),
+            "backend": engine.info(), "legs": lm.legs.len(), "mapped_pieces": reports.len(),
+            "feasible_pieces": feasible, "pieces": reports}),
+    )?;
+    let info = engine.info();
+    Ok(format!(
+        "raffaello demo — custom mission around 25143 Itokawa at 1/2000, default facility (assumed)\n\n\
+         Legs:\n{legs_text}\nExplorer ({} — {}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
+         Scale comparison on leg {longest}:\n{cmp}\nMapping (seed, SQP, slicer, continuity IK, validation):\n{}\n\
+         {} legs -> {} mapped pieces, {} feasible on every sample. Total {:.1} s.\n\n\
+         Where everything is:\n  {}/mission.csv            the mission\n  {}/legs.json, legs.png    segmentation (fig. 2)\n  \
+         {}/explore/ID/            grid.csv, summary.json, domain/cost heatmaps (figs. 8-9)\n  {}/compare/{longest}/       1/2000 vs 1/669\n  \
+         {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n",
+        info.kind,
+        info.adapter,
+        map_table(&reports),
+        lm.legs.len(),
+        reports.len(),
+        feasible,
+        secs,
+        out.display(),
+        out.display(),
+        out.display(),
+        out.display(),
+        out.display()
+    ))
+}
+
+/// `snapshot`: render the digital twin of a mapped leg at one sample.
+pub fn snapshot(dir: &Path, leg: &str, sample: usize) -> Result<String, PipelineError> {
+    crate::snapshot::render(dir, leg, sample).map_err(|e| PipelineError::Invalid(e.to_string()))
+}

@@ -1,0 +1,199 @@
+//! Digital-twin snapshot (thesis fig. 7): the facility at one sample of a mapped leg — cage, both
+//! arms as their collision capsules, lamp, mockup, camera frustum — drawn from above (x–y) and
+//! from the side (x–z), with the five most critical constraints of that sample.
+//!
+//! Input: a folder written by `map` or `map-at` (`legs/ID/trajectory.csv`, `facility.toml`,
+//! `solution.json`). The poses are recomputed by FK of the mapped joints.
+
+use crate::constraints::{names, Capsule, Evaluator, ROWS};
+use crate::facility::Facility;
+use crate::kinematics::{Arm, Joints};
+use crate::mapping::{RobotState, ScenePose};
+use crate::plot::{render_png, series_color, FONT};
+use nalgebra::Vector3;
+use std::path::{Path, PathBuf};
+
+/// Snapshot errors name the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SnapshotError {
+    #[error("{path}: {message}")]
+    Input { path: PathBuf, message: String },
+    #[error(transparent)]
+    Facility(#[from] crate::facility::FacilityError),
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
+}
+
+fn input(path: &Path, message: impl Into<String>) -> SnapshotError {
+    SnapshotError::Input {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// One row of `trajectory.csv` as needed here.
+struct Row {
+    q: [Joints; 2],
+    qd: [Joints; 2],
+    phase: f64,
+    t: f64,
+}
+
+fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
+    let mut rd = csv::Reader::from_path(path).map_err(|e| input(path, e.to_string()))?;
+    let header = rd.headers().map_err(|e| input(path, e.to_string()))?.clone();
+    let col = |name: &str| header.iter().position(|h| h == name).ok_or_else(|| input(path, format!("missing column `{name}`")));
+    let mut idx = Vec::new();
+    for pre in ["q1", "q2", "dq1", "dq2"] {
+        for j in 1..=6 {
+            idx.push(col(&format!("{pre}_{j}"))?);
+        }
+    }
+    let phase_i = col("phase_deg")?;
+    let t_i = col("t_mission")?;
+    let n = rd.records().count();
+    let mut rd = csv::Reader::from_path(path).map_err(|e| input(path, e.to_string()))?;
+    let rec = rd
+        .records()
+        .nth(k)
+        .ok_or_else(|| input(path, format!("sample {k} does not exist: the leg has {n} samples (0..{})", n.saturating_sub(1))))?
+        .map_err(|e| input(path, e.to_string()))?;
+    let num = |i: usize| -> Result<f64, SnapshotError> {
+        let s = rec.get(i).unwrap_or("");
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| input(path, format!("line {}: field `{}`: `{s}` is not a finite number", k + 2, &header[i])))
+    };
+    let mut v = [0.0; 24];
+    for (a, &i) in idx.iter().enumerate() {
+        v[a] = num(i)?;
+    }
+    let j = |o: usize| -> Joints { [v[o], v[o + 1], v[o + 2], v[o + 3], v[o + 4], v[o + 5]] };
+    Ok(Row {
+        q: [j(0), j(6)],
+        qd: [j(12), j(18)],
+        phase: num(phase_i)?.to_radians(),
+        t: num(t_i)?,
+    })
+}
+
+/// Render `dir/legs/ID/snapshot_K.png`; returns a text report with the five most critical rows.
+pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> {
+    let ld = dir.join("legs").join(leg);
+    let sol_path = ld.join("solution.json");
+    let sol_text = std::fs::read_to_string(&sol_path).map_err(|e| input(&sol_path, e.to_string()))?;
+    let sol: serde_json::Value = serde_json::from_str(&sol_text).map_err(|e| input(&sol_path, e.to_string()))?;
+    let get = |name: &str| sol.get(name).and_then(|v| v.as_f64()).ok_or_else(|| input(&sol_path, format!("missing number `{name}`")));
+    let scale = get("scale")?;
+    let hem = get("hemisphere")?;
+    let fac = Facility::load(&ld.join("facility.toml"))?;
+    let row = read_row(&ld.join("trajectory.csv"), k)?;
+    let arm = Arm::gp12();
+    let ev = Evaluator::new(&fac, scale, hem);
+    let (camera, target) = crate::mapping::payload_poses(&fac, scale, hem, &row.q[0], &row.q[1]);
+    let state = |i: usize| {
+        let frames = arm.fk_frames(&row.q[i]);
+        let reach = (frames.wrist_centre() - arm.shoulder_point(row.q[i][0])).norm();
+        RobotState {
+            q: row.q[i],
+            qd: row.qd[i],
+            frames,
+            reach,
+            failure: None,
+        }
+    };
+    let robots = [state(0), state(1)];
+    let scene = ScenePose {
+        r: nalgebra::Matrix3::identity(),
+        camera,
+        target,
+        v_camera: Vector3::zeros(),
+        w_camera: Vector3::zeros(),
+        w_target: Vector3::zeros(),
+        w_scene: Vector3::zeros(),
+    };
+    let mut g = [0.0; ROWS];
+    ev.rows(&scene, &robots, row.phase, &mut g);
+    let mut order: Vec<usize> = (0..ROWS).collect();
+    order.sort_by(|a, b| g[*b].total_cmp(&g[*a]));
+    let nm = names();
+    let mut text = format!("leg {leg}, sample {k} (t = {} s): five most critical constraints (g <= 0 is satisfied)\n", row.t);
+    for &i in order.iter().take(5) {
+        text.push_str(&format!("  {:<40} {:>+10.4}\n", nm[i], g[i]));
+    }
+    let caps = [ev.capsules(0, &robots[0], &scene), ev.capsules(1, &robots[1], &scene)];
+    let path = ld.join(format!("snapshot_{k}.png"));
+    draw(&path, &fac, &caps, &ev.lamp, &camera, leg, k)?;
+    text.push_str(&format!("wrote {}\n", path.display()));
+    Ok(text)
+}
+
+fn draw(
+    path: &Path,
+    fac: &Facility,
+    caps: &[[Capsule; 6]; 2],
+    lamp: &Capsule,
+    camera: &crate::rotation::Pose,
+    leg: &str,
+    k: usize,
+) -> Result<(), SnapshotError> {
+    use plotters::prelude::*;
+    let c = &fac.cage;
+    let half_fov = (fac.camera.width as f64 / 2.0 / fac.camera.fx).atan();
+    render_png(path, (1400, 620), |root| {
+        let root = root.titled(
+            &format!("Digital twin, leg {leg} sample {k}: robot 1 (camera, blue), robot 2 (mockup, orange), lamp (gold)"),
+            (FONT, 20),
+        )?;
+        let (a, b) = root.split_horizontally(800);
+        let views: [(&DrawingArea<_, _>, usize, usize, &str, (f64, f64), (f64, f64)); 2] = [
+            (&a, 0, 1, "top view (x-y)", (c.x[0], c.x[1]), (c.y[0], c.y[1])),
+            (&b, 0, 2, "side view (x-z)", (c.x[0], c.x[1]), (c.z[0], c.z[1])),
+        ];
+        for (area, i, j, title, xr, yr) in views {
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, (FONT, 16))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(45)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
+            chart
+                .configure_mesh()
+                .x_desc(if i == 0 { "x [m]" } else { "" })
+                .y_desc(if j == 1 { "y [m]" } else { "z [m]" })
+                .label_style((FONT, 12))
+                .draw()?;
+            let px_per_m = (chart.plotting_area().dim_in_pixel().0 as f64) / (xr.1 - xr.0);
+            let seg = |cap: &Capsule, color: RGBColor| {
+                let w = ((2.0 * cap.r * px_per_m).round() as u32).max(1);
+                PathElement::new(vec![(cap.a[i], cap.a[j]), (cap.b[i], cap.b[j])], color.mix(0.55).stroke_width(w))
+            };
+            for (r, robot) in caps.iter().enumerate() {
+                let color = series_color(r);
+                chart.draw_series(robot.iter().map(|cap| seg(cap, color)))?;
+                chart.draw_series(robot.iter().flat_map(|cap| {
+                    let w = ((2.0 * cap.r * px_per_m).round() as i32).max(2) / 2;
+                    [
+                        Circle::new((cap.a[i], cap.a[j]), w, color.mix(0.55).filled()),
+                        Circle::new((cap.b[i], cap.b[j]), w, color.mix(0.55).filled()),
+                    ]
+                }))?;
+            }
+            chart.draw_series(std::iter::once(seg(lamp, RGBColor(218, 165, 32))))?;
+            // camera frustum (boresight +z of C), 0.6 m long
+            let o = camera.p;
+            let mut lines = Vec::new();
+            for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let d = Vector3::new(sx * half_fov.tan(), sy * half_fov.tan(), 1.0) * 0.6;
+                let p = camera.apply(&d);
+                lines.push(PathElement::new(vec![(o[i], o[j]), (p[i], p[j])], BLACK.stroke_width(1)));
+            }
+            chart.draw_series(lines)?;
+            let bore = camera.apply(&Vector3::new(0.0, 0.0, 0.6));
+            chart.draw_series(std::iter::once(PathElement::new(vec![(o[i], o[j]), (bore[i], bore[j])], RED.stroke_width(2))))?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}

@@ -1,0 +1,258 @@
+//! camera integration tests.
+
+use nalgebra::{Matrix3, Vector3};
+use raffaello::camera::{observe, render_frame, render_frame_with, CameraModel, LedSpec, RenderOptions};
+use raffaello::rotation::{rodrigues, Pose};
+
+/// The camera of the hand-computed cases.
+fn hand_camera() -> CameraModel {
+    CameraModel {
+        fx: 800.0,
+        fy: 820.0,
+        cx: 320.0,
+        cy: 240.0,
+        width: 640,
+        height: 480,
+        k1: 0.1,
+        k2: 0.01,
+        p1: 0.001,
+        p2: 0.002,
+        k3: 0.001,
+    }
+}
+
+#[test]
+fn projection_matches_hand_computed_opencv_cases() {
+    let cam = hand_camera();
+    // Case 1: P = (0.2, -0.1, 1.0). x = 0.2, y = -0.1, r2 = 0.05,
+    // R = 1 + 0.1*0.05 + 0.01*0.0025 + 0.001*0.000125 = 1.005025125,
+    // xd = 0.2 R + 2*0.001*0.2*(-0.1) + 0.002*(0.05 + 2*0.04)  = 0.201225025,
+    // yd = -0.1 R + 0.001*(0.05 + 2*0.01) + 2*0.002*0.2*(-0.1) = -0.1005125125,
+    // u = 800 xd + 320 = 480.98002, v = 820 yd + 240 = 157.57973975.
+    let p = cam.project(Vector3::new(0.2, -0.1, 1.0)).unwrap();
+    assert!((p[0] - 480.98002).abs() < 1e-9, "{p:?}");
+    assert!((p[1] - 157.57973975).abs() < 1e-9, "{p:?}");
+    // Case 2: P = (0.6, 0.3, 2.0). x = 0.3, y = 0.15, r2 = 0.1125,
+    // R = 1 + 0.01125 + 0.0001265625 + 0.000001423828125 = 1.011377986328125,
+    // xd = 0.3 R + 2*0.001*0.045 + 0.002*(0.1125 + 0.18)  = 0.3040883958984375,
+    // yd = 0.15 R + 0.001*(0.1125 + 0.045) + 2*0.002*0.045 = 0.15204419794921875,
+    // u = 563.27071671875, v = 364.676242318359375.
+    let p = cam.project(Vector3::new(0.6, 0.3, 2.0)).unwrap();
+    assert!((p[0] - 563.27071671875).abs() < 1e-9, "{p:?}");
+    assert!((p[1] - 364.676242318359375).abs() < 1e-9, "{p:?}");
+    // Projection is homogeneous in depth.
+    let q = cam.project(Vector3::new(0.3, 0.15, 1.0)).unwrap();
+    assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
+    // The optical axis hits the principal point; behind or in the camera plane: None.
+    assert_eq!(cam.project(Vector3::new(0.0, 0.0, 3.0)), Some([320.0, 240.0]));
+    assert_eq!(cam.project(Vector3::new(0.1, 0.1, -1.0)), None);
+    assert_eq!(cam.project(Vector3::new(0.1, 0.1, 0.0)), None);
+}
+
+#[test]
+fn opencv_matrices_are_in_opencv_order() {
+    let cam = hand_camera();
+    assert_eq!(cam.camera_matrix(), [[800.0, 0.0, 320.0], [0.0, 820.0, 240.0], [0.0, 0.0, 1.0]]);
+    assert_eq!(cam.dist_coeffs(), [0.1, 0.01, 0.001, 0.002, 0.001]);
+    assert!(cam.validate().is_ok());
+    assert!(CameraModel { fx: 0.0, ..cam.clone() }.validate().is_err());
+    assert!(CameraModel { width: 0, ..cam }.validate().is_err());
+}
+
+#[test]
+fn distort_undistort_round_trip_on_a_grid() {
+    for cam in [hand_camera(), CameraModel::default()] {
+        // Ideal normalised grid covering the field of view (and beyond its corners).
+        let (hx, hy) = (0.6 * cam.width as f64 / cam.fx, 0.6 * cam.height as f64 / cam.fy);
+        let mut worst = 0.0f64;
+        for i in 0..=40 {
+            for j in 0..=40 {
+                let x = -hx + 2.0 * hx * i as f64 / 40.0;
+                let y = -hy + 2.0 * hy * j as f64 / 40.0;
+                let d = cam.distort(x, y);
+                let u = cam.undistort(d[0], d[1]);
+                assert!(u.converged, "({x}, {y}): {u:?}");
+                worst = worst.max((u.x - x).abs()).max((u.y - y).abs());
+            }
+        }
+        assert!(worst < 1e-9, "worst ideal-coordinate error {worst}");
+        // Every pixel centre: pixel -> ray -> project back to the same pixel.
+        let mut worst_px = 0.0f64;
+        for v in (0..cam.height).step_by(7) {
+            for u in (0..cam.width).step_by(7) {
+                let (ray, und) = cam.pixel_ray(u as f64, v as f64);
+                assert!(und.converged, "pixel ({u}, {v}): {und:?}");
+                assert!(und.residual < 1e-12);
+                let p = cam.project(ray).unwrap();
+                worst_px = worst_px.max((p[0] - u as f64).abs()).max((p[1] - v as f64).abs());
+            }
+        }
+        assert!(worst_px < 1e-9, "worst pixel error {worst_px}");
+    }
+}
+
+#[test]
+fn undistort_reports_points_outside_the_invertible_region() {
+    // Strong barrel: xd = x (1 - 0.5 x^2) on y = 0 never exceeds sqrt(2/3) (1 - 1/3) = 0.544.
+    let cam = CameraModel {
+        k1: -0.5,
+        k2: 0.0,
+        p1: 0.0,
+        p2: 0.0,
+        k3: 0.0,
+        ..hand_camera()
+    };
+    let bad = cam.undistort(0.7, 0.0);
+    assert!(!bad.converged, "{bad:?}");
+    let good = cam.undistort(0.3, 0.1);
+    assert!(good.converged && good.iterations > 0 && good.residual < 1e-14, "{good:?}");
+    let d = cam.distort(good.x, good.y);
+    assert!((d[0] - 0.3).abs() < 1e-14 && (d[1] - 0.1).abs() < 1e-14);
+}
+
+/// 128 x 128 camera with the principal point on pixel (64, 64).
+fn small_camera() -> CameraModel {
+    CameraModel {
+        fx: 200.0,
+        fy: 200.0,
+        cx: 64.0,
+        cy: 64.0,
+        width: 128,
+        height: 128,
+        ..CameraModel::default()
+    }
+}
+
+/// Camera at the origin of F looking along +x_F, image "up" = +z_F; target at (1, 0, 0) with
+/// T = F.
+fn scene() -> (Pose, Pose, [f64; 3]) {
+    let c_fc = Matrix3::from_columns(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
+    (
+        Pose::new(c_fc, Vector3::zeros()),
+        Pose::new(Matrix3::identity(), Vector3::new(1.0, 0.0, 0.0)),
+        [0.1, 0.08, 0.06],
+    )
+}
+
+fn no_marker() -> RenderOptions {
+    RenderOptions {
+        centre_marker: false,
+        ..RenderOptions::default()
+    }
+}
+
+#[test]
+fn rendered_frame_is_lambert_lit_and_reports_pointing() {
+    let cam = small_camera();
+    let rays = cam.ray_table();
+    assert_eq!(rays.failures, 0);
+    let (c, t, a) = scene();
+    // Lamp behind the camera (phase 0): the pixel on the axis sees the normal -x_T head on.
+    let f = render_frame_with(&rays, &no_marker(), &c, &t, a, &-Vector3::x(), &[]);
+    assert!(f.pointing_error_px.unwrap() < 1e-9);
+    assert!(f.boresight_angle < 1e-12);
+    let full = (0.85f64 * 255.0).round() as u8;
+    assert_eq!(f.pixel(64, 64), [full; 3]);
+    for (u, v) in [(0, 0), (127, 0), (0, 127), (127, 127)] {
+        assert_eq!(f.pixel(u, v), [0, 0, 0], "background at ({u}, {v})");
+    }
+    // Silhouette of the ellipsoid seen along its x axis from distance 1: semi-axes
+    // b / sqrt(1 - a^2) and c / sqrt(1 - a^2), about pi * 16.1 * 12.1 px.
+    let k = 200.0 / (1.0f64 - 0.01).sqrt();
+    let expect = std::f64::consts::PI * (k * 0.08) * (k * 0.06);
+    assert!((f.target_pixels as f64 / expect - 1.0).abs() < 0.1, "{} vs {expect}", f.target_pixels);
+    // Lamp at 45 deg above the camera side: the axis pixel gets albedo cos(45 deg).
+    let s = Vector3::new(-1.0, 0.0, 1.0).normalize();
+    let f = render_frame_with(&rays, &no_marker(), &c, &t, a, &s, &[]);
+    let g = (0.85f64 * 255.0 / 2f64.sqrt()).round() as u8;
+    assert_eq!(f.pixel(64, 64), [g; 3]);
+    // Lamp overhead (phase 90 deg): the upper half (smaller v, +z_F) is lit, the lower is dark.
+    let f = render_frame_with(&rays, &no_marker(), &c, &t, a, &Vector3::z(), &[]);
+    assert!(f.pixel(64, 56)[0] > 0);
+    assert_eq!(f.pixel(64, 72), [0, 0, 0]);
+    // Grey copy and PNG output.
+    assert_eq!(f.gray().len(), 128 * 128);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.png");
+    f.write_png(&path).unwrap();
+    let dec = png::Decoder::new(std::fs::File::open(&path).unwrap());
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (128, 128));
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    assert_eq!(&buf[..info.buffer_size()], &f.rgb[..]);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary file left behind");
+}
+
+#[test]
+fn pointing_error_is_the_distance_from_the_principal_point() {
+    let cam = small_camera();
+    let (c, t, a) = scene();
+    // Turn the camera by a small yaw: the centre moves off the principal point.
+    let yaw = rodrigues(&Vector3::z(), 0.05);
+    let c2 = Pose::new(yaw * c.r, c.p);
+    let obs = observe(&cam, &c2, &t, a, &[]);
+    let p_c = c2.inverse().apply(&t.p);
+    let px = cam.project(p_c).unwrap();
+    let e = ((px[0] - 64.0).powi(2) + (px[1] - 64.0).powi(2)).sqrt();
+    assert!((obs.pointing_error_px.unwrap() - e).abs() < 1e-12);
+    assert!(e > 5.0);
+    assert!((obs.boresight_angle - 0.05).abs() < 1e-12);
+    // Target behind the camera: no pointing error.
+    let behind = Pose::new(t.r, Vector3::new(-1.0, 0.0, 0.0));
+    assert_eq!(observe(&cam, &c, &behind, a, &[]).pointing_error_px, None);
+}
+
+#[test]
+fn leds_on_the_far_side_are_hidden_and_markers_are_drawn() {
+    let cam = small_camera();
+    let (c, t, a) = scene();
+    let leds = LedSpec::default_pattern(a);
+    assert!((4..=6).contains(&leds.len()));
+    // Every LED sits just outside the ellipsoid.
+    for l in &leds {
+        let p = Vector3::from(l.position);
+        let s = p.component_div(&Vector3::from(a)).norm();
+        assert!(s > 1.0 && s < 1.05, "{l:?}");
+    }
+    // The camera looks along +x_T: the -x LEDs face it, the +x LEDs are behind the body.
+    let f = render_frame(&cam, &c, &t, a, &-Vector3::x(), &leds);
+    for o in &f.leds {
+        let minus_x = leds[o.index].position[0] < 0.0;
+        assert_eq!(o.visible, minus_x, "{o:?}");
+        if o.visible {
+            let px = o.pixel.unwrap();
+            assert_eq!(f.pixel(px[0].round() as u32, px[1].round() as u32), [255, 255, 255]);
+        }
+    }
+    assert_eq!(f.visible_leds(), leds.iter().filter(|l| l.position[0] < 0.0).count());
+    // An omnidirectional LED right behind the body is hidden; one beside it is seen.
+    let hidden = LedSpec {
+        position: [0.2, 0.0, 0.0],
+        ..LedSpec::default()
+    };
+    let beside = LedSpec {
+        position: [0.0, 0.0, 0.1],
+        ..LedSpec::default()
+    };
+    let obs = observe(&cam, &c, &t, a, &[hidden, beside]);
+    assert!(!obs.leds[0].visible && obs.leds[1].visible, "{:?}", obs.leds);
+    // The default options draw the red centre marker on the principal point.
+    assert_eq!(f.pixel(64, 64), [255, 0, 0]);
+    assert_eq!(f.pixel(70, 64), [255, 0, 0]);
+}
+
+#[test]
+fn default_size_frame_renders_quickly() {
+    let cam = CameraModel::default();
+    let (c, t, a) = scene();
+    let start = std::time::Instant::now();
+    let f = render_frame(&cam, &c, &t, a, &-Vector3::x(), &LedSpec::default_pattern(a));
+    let dt = start.elapsed();
+    assert_eq!(f.rgb.len(), 1024 * 1024 * 3);
+    assert_eq!(f.undistort_failures, 0);
+    assert!(f.target_pixels > 1000);
+    // Generous bound for a loaded 2-core debug-ish build (opt-level 2).
+    assert!(dt.as_secs_f64() < 10.0, "{dt:?}");
+}

@@ -1,0 +1,270 @@
+//! GPU explorer (f32 WGSL) against the f64 CPU reference `constraints::summarize`.
+//!
+//! Without an adapter the tests print "skipped: no adapter" and pass, unless
+//! `RAFFAELLO_REQUIRE_ADAPTER=1`, which makes them fail.
+//!
+//! Tolerances (f32 against f64, stated once here):
+//! - classification: every cell with `|g_max| >= CLASS_BAND` is feasible on both or on neither;
+//! - `g_max` and every group maximum: `|gpu - cpu| <= ABS_TOL + REL_TOL |cpu|` where the CPU value
+//!   is finite and moderate (`|cpu| <= MODERATE`; joint speeds near singularities are not);
+//! - cost: relative difference `<= COST_RTOL` where the CPU cost is moderate (`<= MODERATE_COST`).
+
+use raffaello::constraints::{summarize, CellSummary, Evaluator, GROUPS, GROUP_NAMES};
+use raffaello::explore::gpu::GpuExplorer;
+use raffaello::facility::Facility;
+use raffaello::mapping::LegData;
+use raffaello::mission::demo::{demo, Body};
+use raffaello::mission::legs::segment;
+use raffaello::mission::SegmentConfig;
+
+const CLASS_BAND: f64 = 1e-3;
+const ABS_TOL: f64 = 2e-3;
+const REL_TOL: f64 = 1e-3;
+const MODERATE: f64 = 50.0;
+const COST_RTOL: f64 = 1e-3;
+const MODERATE_COST: f64 = 1e3;
+
+fn explorer() -> Option<GpuExplorer> {
+    let required = std::env::var("RAFFAELLO_REQUIRE_ADAPTER").map(|v| v == "1").unwrap_or(false);
+    match GpuExplorer::new(false) {
+        Ok(Some(g)) => {
+            let i = g.info();
+            println!("adapter: {} ({}, {}, software: {})", i.name, i.backend, i.device_type, i.software);
+            Some(g)
+        }
+        Ok(None) => {
+            assert!(!required, "RAFFAELLO_REQUIRE_ADAPTER=1 but no wgpu adapter was found");
+            println!("skipped: no adapter");
+            None
+        }
+        Err(e) => {
+            assert!(!required, "RAFFAELLO_REQUIRE_ADAPTER=1 but the adapter failed: {e}");
+            println!("skipped: no adapter ({e})");
+            None
+        }
+    }
+}
+
+/// xorshift64*, uniform in [0, 1).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn cell(&mut self) -> [f64; 3] {
+        let pi = std::f64::consts::PI;
+        [-pi + 2.0 * pi * self.next(), -0.02 + 0.04 * self.next(), 0.2 + 0.8 * self.next()]
+    }
+}
+
+struct Case {
+    ev: Evaluator,
+    d: LegData,
+    label: String,
+}
+
+/// The demo legs at `scale` (first leg and the first leg of the other hemisphere).
+fn cases(scale: f64) -> Vec<Case> {
+    let m = demo(Body::Itokawa).mission;
+    let legs = segment(&m, &SegmentConfig::default());
+    let fac = Facility::default().resolved_for(scale);
+    let mut picked = vec![&legs[0]];
+    if let Some(l) = legs.iter().find(|l| l.hemisphere != legs[0].hemisphere) {
+        picked.push(l);
+    }
+    picked
+        .into_iter()
+        .map(|leg| {
+            let h = leg.hemisphere.sign();
+            Case {
+                ev: Evaluator::new(&fac, scale, h),
+                d: LegData::new(leg.samples(&m), &fac, h),
+                label: format!("1/{:.0} leg {} ({}, {} samples)", 1.0 / scale, leg.id, leg.hemisphere, leg.len()),
+            }
+        })
+        .collect()
+}
+
+/// Worst difference of one quantity and where it occurred.
+#[derive(Default)]
+struct Worst {
+    diff: f64,
+    cell: usize,
+    gpu: f64,
+    cpu: f64,
+    compared: usize,
+}
+
+impl Worst {
+    fn see(&mut self, c: usize, gpu: f64, cpu: f64, d: f64) {
+        self.compared += 1;
+        if d > self.diff || self.compared == 1 {
+            *self = Worst {
+                diff: d,
+                cell: c,
+                gpu,
+                cpu,
+                compared: self.compared,
+            };
+        }
+    }
+}
+
+/// Compare and print; returns the failures.
+fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSummary]) -> Vec<String> {
+    assert_eq!(gpu.len(), cpu.len());
+    let mut fails = Vec::new();
+    let mut g_max = Worst::default();
+    let mut groups: Vec<Worst> = (0..GROUPS).map(|_| Worst::default()).collect();
+    let mut cost = Worst::default();
+    let mut misclassified_in_band = 0;
+    let (mut same_row, mut same_sample, mut inf_diff) = (0, 0, 0u32);
+    let moderate = |v: f64| v.is_finite() && v.abs() <= MODERATE;
+    let tol = |v: f64| ABS_TOL + REL_TOL * v.abs();
+    for (c, (g, r)) in gpu.iter().zip(cpu).enumerate() {
+        if g.feasible() != r.feasible() {
+            if r.g_max.abs() >= CLASS_BAND {
+                fails.push(format!(
+                    "{label}: cell {c} x={:?} classified differently: gpu g_max {} cpu {}",
+                    cells[c], g.g_max, r.g_max
+                ));
+            } else {
+                misclassified_in_band += 1;
+            }
+        }
+        if moderate(r.g_max) {
+            let d = (g.g_max - r.g_max).abs();
+            g_max.see(c, g.g_max, r.g_max, d);
+            if !(d <= tol(r.g_max)) {
+                fails.push(format!("{label}: cell {c} x={:?} g_max gpu {} cpu {}", cells[c], g.g_max, r.g_max));
+            }
+        }
+        for k in 0..GROUPS {
+            if moderate(r.group_max[k]) {
+                let d = (g.group_max[k] - r.group_max[k]).abs();
+                groups[k].see(c, g.group_max[k], r.group_max[k], d);
+                if !(d <= tol(r.group_max[k])) {
+                    fails.push(format!(
+                        "{label}: cell {c} x={:?} {} gpu {} cpu {}",
+                        cells[c], GROUP_NAMES[k], g.group_max[k], r.group_max[k]
+                    ));
+                }
+            }
+        }
+        if r.cost.is_finite() && r.cost <= MODERATE_COST {
+            let d = (g.cost - r.cost).abs() / r.cost.abs().max(1.0);
+            cost.see(c, g.cost, r.cost, d);
+            if !(d <= COST_RTOL) {
+                fails.push(format!("{label}: cell {c} x={:?} cost gpu {} cpu {}", cells[c], g.cost, r.cost));
+            }
+        }
+        same_row += (g.worst_row == r.worst_row) as usize;
+        same_sample += (g.worst_sample == r.worst_sample) as usize;
+        inf_diff = inf_diff.max(g.infeasible_samples.abs_diff(r.infeasible_samples));
+    }
+    let n = cpu.len();
+    let feasible = cpu.iter().filter(|c| c.feasible()).count();
+    println!("{label}: {n} cells, {feasible} feasible (cpu); {misclassified_in_band} classified differently inside |g_max| < {CLASS_BAND}");
+    let show = |name: &str, w: &Worst, unit: &str| {
+        println!(
+            "  worst {name:<12} diff {:.3e}{unit} at cell {} x={:?} (gpu {:.7e}, cpu {:.7e}; {} compared)",
+            w.diff,
+            w.cell,
+            cells.get(w.cell).copied().unwrap_or_default(),
+            w.gpu,
+            w.cpu,
+            w.compared
+        );
+    };
+    show("g_max", &g_max, "");
+    for k in 0..GROUPS {
+        show(GROUP_NAMES[k], &groups[k], "");
+    }
+    show("cost", &cost, " (rel)");
+    println!(
+        "  worst row equal in {same_row}/{n}, worst sample equal in {same_sample}/{n}, max |infeasible_samples diff| {inf_diff}"
+    );
+    fails
+}
+
+fn parity(scale: f64, n_cells: usize, seed: u64) {
+    let Some(mut gpu) = explorer() else { return };
+    let mut rng = Rng(seed);
+    let mut fails = Vec::new();
+    for case in cases(scale) {
+        let cells: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.cell()).collect();
+        let all: Vec<usize> = (0..case.d.len()).collect();
+        let t = std::time::Instant::now();
+        let g = gpu.evaluate(&case.ev, &case.d, &cells, &all).expect("gpu evaluate");
+        let tg = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let c: Vec<CellSummary> = cells.iter().map(|x| summarize(&case.ev, &case.d, *x, None)).collect();
+        let tc = t.elapsed().as_secs_f64();
+        println!("{}: gpu {tg:.2} s, cpu (1 thread) {tc:.2} s", case.label);
+        fails.extend(compare(&case.label, &cells, &g, &c));
+    }
+    for f in fails.iter().take(20) {
+        println!("FAIL {f}");
+    }
+    assert!(fails.is_empty(), "{} parity failures (first above)", fails.len());
+}
+
+#[test]
+fn gpu_matches_cpu_reference_at_1_2000() {
+    parity(1.0 / 2000.0, 192, 0x5eed_2000);
+}
+
+#[test]
+fn gpu_matches_cpu_reference_at_1_669() {
+    parity(1.0 / 669.0, 192, 0x5eed_0669);
+}
+
+/// Downsampled subsets, chunked dispatches and an empty subset give what the reference gives.
+#[test]
+fn gpu_subsets_and_chunks() {
+    let Some(mut gpu) = explorer() else { return };
+    let case = cases(1.0 / 2000.0).remove(0);
+    let mut rng = Rng(7);
+    let cells: Vec<[f64; 3]> = (0..37).map(|_| rng.cell()).collect();
+    let n = case.d.len();
+    let subset: Vec<usize> = (0..n).step_by(5).chain([n - 1]).collect();
+    let whole = gpu.evaluate(&case.ev, &case.d, &cells, &subset).unwrap();
+    let cpu: Vec<CellSummary> = cells
+        .iter()
+        .map(|x| summarize(&case.ev, &case.d, *x, Some(&subset)))
+        .collect();
+    let fails = compare(&format!("{} subset of {}", case.label, subset.len()), &cells, &whole, &cpu);
+    assert!(fails.is_empty(), "{fails:#?}");
+    for (g, c) in whole.iter().zip(&cpu) {
+        assert!(subset.contains(&g.worst_sample), "worst sample {} not in the subset", g.worst_sample);
+        assert_eq!(g.worst_row < 161, c.worst_row < 161);
+    }
+    gpu.limit_chunk_cells(5);
+    let chunked = gpu.evaluate(&case.ev, &case.d, &cells, &subset).unwrap();
+    assert_eq!(chunked, whole, "chunked dispatch differs");
+    let none = gpu.evaluate(&case.ev, &case.d, &cells, &[]).unwrap();
+    let none_cpu = summarize(&case.ev, &case.d, cells[0], Some(&[]));
+    assert_eq!(none[0], none_cpu);
+    assert!(gpu.evaluate(&case.ev, &case.d, &cells, &[n]).is_err());
+    assert!(gpu.evaluate(&case.ev, &case.d, &[], &subset).unwrap().is_empty());
+}
+
+#[test]
+fn zz_debug_single() {
+    let Some(mut gpu) = explorer() else { return };
+    let case = cases(1.0 / 2000.0).remove(0);
+    let x = [0.3, 0.0, 0.6];
+    let k = 10;
+    let g = gpu.evaluate(&case.ev, &case.d, &[x], &[k]).unwrap();
+    let c = summarize(&case.ev, &case.d, x, Some(&[k]));
+    println!("gpu {:?}\ncpu {:?}", g[0], c);
+    let lx = raffaello::mapping::LegX::new(&case.ev.fac, x);
+    let s = raffaello::mapping::scene_at(&case.d, &lx, k, case.ev.scale, case.ev.fac.time_scale);
+    let t = case.ev.mounts.flange_targets(&s);
+    let r = raffaello::mapping::robots_stateless(&case.ev.arm, &case.ev.fac, &t);
+    for st in &r { println!("q {:?}\nqd {:?} mu {}", st.q, st.qd, case.ev.mu1(st)); }
+    println!("w_scene {:?} w_c {:?} v_c {:?}", s.w_scene, s.w_camera, s.v_camera);
+}
