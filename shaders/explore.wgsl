@@ -261,29 +261,57 @@ fn joint_rot(i: u32, q: f32) -> mat3x3<f32> {
 }
 
 // kinematics::solve3_regularised
-fn solve3(c0: vec3<f32>, c1: vec3<f32>, c2: vec3<f32>, b: vec3<f32>, eps: f32) -> vec3<f32> {
-    let det = dot(c0, cross(c1, c2));
+// `det` is det[c0 c1 c2], passed in from its closed form (see solve_robot).
+fn solve3(c0: vec3<f32>, c1: vec3<f32>, c2: vec3<f32>, b: vec3<f32>, det: f32, eps: f32) -> vec3<f32> {
     let inv = det / (det * det + eps * eps);
     return vec3<f32>(dot(b, cross(c1, c2)), dot(c0, cross(b, c2)), dot(c0, cross(c1, b))) * inv;
 }
 
-// manipulability_of(a).mu1 (sym3_eigenvalues, floor on the smallest eigenvalue)
-fn mu1_of(m: mat3x3<f32>) -> f32 {
+// manipulability_of(J J^T).mu1 for the six columns c of one Jacobian block. The reference takes
+// the eigenvalues of A = J J^T in closed form (sym3_eigenvalues); in f32 that loses the smallest
+// one below ~1e-7 lmax, which out-of-reach (stretched-arm) configurations reach (mu1 ~ 1e3-1e4).
+// Here lmax comes from the same closed form on A, and the two others from the invariants
+// c2 = sum_{i<j} |c_i x c_j|^2 = l1 l2 + l1 l3 + l2 l3 and c3 = sum_{i<j<k} det(c_i c_j c_k)^2
+// = l1 l2 l3 (Cauchy-Binet), which f32 gets to relative accuracy from the columns:
+// p = lmid lmin = c3 / lmax, s = lmid + lmin = (c2 - p) / lmax, lmid = (s + sqrt(s^2 - 4p)) / 2,
+// lmin = p / lmid. The floor and the clamping of the reference follow.
+fn mu1_of(c: array<vec3<f32>, 6>) -> f32 {
+    var m = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    for (var i = 0u; i < 6u; i = i + 1u) {
+        let v = c[i];
+        m = m + mat3x3<f32>(v * v.x, v * v.y, v * v.z);
+    }
     let p1 = m[1][0] * m[1][0] + m[2][0] * m[2][0] + m[2][1] * m[2][1];
     let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
     let p2 = (m[0][0] - q) * (m[0][0] - q) + (m[1][1] - q) * (m[1][1] - q) + (m[2][2] - q) * (m[2][2] - q) + 2.0 * p1;
     let p = sqrt(p2 / 6.0);
-    var emin = q;
     var emax = q;
     if p >= 1e-30 {
         let bm = (m - I3 * q) * (1.0 / p);
         let r = clamp(determinant(bm) / 2.0, -1.0, 1.0);
         let phi = acos_(r) / 3.0;
-        let e1 = q + 2.0 * p * sincos(phi).y;
-        let e3 = q + 2.0 * p * sincos(phi + 2.09439510239320).y;
-        let e2 = 3.0 * q - e1 - e3;
-        emin = min(e1, min(e2, e3));
-        emax = max(e1, max(e2, e3));
+        emax = q + 2.0 * p * sincos(phi).y;
+    }
+    var c2 = 0.0;
+    var c3 = 0.0;
+    for (var j = 0u; j < 6u; j = j + 1u) {
+        for (var k = j + 1u; k < 6u; k = k + 1u) {
+            let x = cross(c[j], c[k]);
+            c2 = c2 + dot(x, x);
+            for (var i = 0u; i < j; i = i + 1u) {
+                let d = dot(c[i], x);
+                c3 = c3 + d * d;
+            }
+        }
+    }
+    var emin = 0.0;
+    if emax > 0.0 {
+        let pp = c3 / emax;
+        let ss = max((c2 - pp) / emax, 0.0);
+        let emid = 0.5 * (ss + sqrt(max(ss * ss - 4.0 * pp, 0.0)));
+        if emid > 0.0 {
+            emin = pp / emid;
+        }
     }
     let lmin = max(emin, P.misc3.y);
     let lmax = max(emax, lmin);
@@ -393,34 +421,39 @@ fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> 
     // reach: wrist centre of the target from the shoulder point of q1
     let c1 = sincos(s0 * o.q[0]);
     o.reach = length(wc - vec3<f32>(a1 * c1.y, a1 * c1.x, d1));
-    // ivk_of
+    // ivk_of. The two determinants come from their closed forms (checked against the cross
+    // products in f64 by a unit test of layout.rs): det_arm = sign * r * a2 * L * cos(q3' + alpha)
+    // with r the signed horizontal distance of the wrist centre from the joint-1 axis and
+    // cos(q3' + alpha) = sqrt(1 - kc^2); det_wrist = sign * sin(q5). Formed from the cross
+    // products in f32 they would carry ~1e-7 of noise, which the 1e-9 regularisation does not
+    // absorb: at the clamped (stretched or folded) configurations that out-of-reach targets get,
+    // the f64 reference sees det ~ 1e-17 and returns ~0 speeds, f32 noise would give ~1e8.
     let pw = o.jp[4];
+    let r_signed = pw.x * c1.y + pw.y * c1.x;
+    let det_arm = P.misc3.z * r_signed * a2 * l * sqrt(max((1.0 - kc) * (1.0 + kc), 0.0));
+    let det_wrist = P.misc3.w * sincos(o.q[4]).x;
     let vw = tv + cross(tw, pw - o.fl);
-    let q123 = solve3(cross(axes[0], pw - o.jp[0]), cross(axes[1], pw - o.jp[1]), cross(axes[2], pw - o.jp[2]), vw, P.misc2.w);
+    let q123 = solve3(cross(axes[0], pw - o.jp[0]), cross(axes[1], pw - o.jp[1]), cross(axes[2], pw - o.jp[2]), vw, det_arm, P.misc2.w);
     let rhs = tw - (axes[0] * q123.x + axes[1] * q123.y + axes[2] * q123.z);
-    let q456 = solve3(axes[3], axes[4], axes[5], rhs, P.misc3.x);
+    let q456 = solve3(axes[3], axes[4], axes[5], rhs, det_wrist, P.misc3.x);
     o.qd[0] = q123.x;
     o.qd[1] = q123.y;
     o.qd[2] = q123.z;
     o.qd[3] = q456.x;
     o.qd[4] = q456.y;
     o.qd[5] = q456.z;
-    // mu1 of the geometric Jacobian blocks
+    // mu1 of the geometric Jacobian blocks (columns z_i x (p_e - p_i) and z_i)
     let kind = P.misc2.y;
-    var av = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
-    var aw = av;
+    var jv: array<vec3<f32>, 6>;
     for (var i = 0u; i < 6u; i = i + 1u) {
-        let z = axes[i];
-        let v = cross(z, o.fl - o.jp[i]);
-        av = av + mat3x3<f32>(v * v.x, v * v.y, v * v.z);
-        aw = aw + mat3x3<f32>(z * z.x, z * z.y, z * z.z);
+        jv[i] = cross(axes[i], o.fl - o.jp[i]);
     }
     if kind < 0.5 {
-        o.mu = mu1_of(av);
+        o.mu = mu1_of(jv);
     } else if kind < 1.5 {
-        o.mu = mu1_of(aw);
+        o.mu = mu1_of(axes);
     } else {
-        o.mu = 0.5 * (mu1_of(av) + mu1_of(aw));
+        o.mu = 0.5 * (mu1_of(jv) + mu1_of(axes));
     }
     return o;
 }

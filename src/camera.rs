@@ -2,6 +2,17 @@
 //!
 //! Frame C is OpenCV's (x right, y down, z along the boresight); pixel coordinates have their
 //! origin at the centre of the top-left pixel.
+//!
+//! Projection is OpenCV's `projectPoints` with zero extrinsics: `(x, y) = (X/Z, Y/Z)`, Brown–Conrady
+//! distortion ([`CameraModel::distort`]), then `u = fx xd + cx`, `v = fy yd + cy` (no skew).
+//! [`CameraModel::undistort`] inverts the distortion by Newton's method and reports convergence.
+//!
+//! The synthetic frame ([`render_frame`], thesis fig. 3) ray-casts every pixel: the undistorted
+//! viewing ray is intersected with the mockup ellipsoid (semi-axes along the target frame T, scaled
+//! by dL), shaded Lambertian with the lamp direction (collimated), on a black background; LEDs fixed
+//! in T are bright discs where visible; the projected target centre is marked with a red cross and
+//! its distance from the principal point is the pointing error [px]. Not modelled: the robots, the
+//! plug, cast shadows, the lamp's finite distance, blur and noise.
 
 /// Intrinsics and distortion of the navigation camera (part of the facility configuration).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -76,7 +87,11 @@ pub struct Undistorted {
 impl CameraModel {
     /// OpenCV `cameraMatrix` `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]` (rows).
     pub fn camera_matrix(&self) -> [[f64; 3]; 3] {
-        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+        [
+            [self.fx, 0.0, self.cx],
+            [0.0, self.fy, self.cy],
+            [0.0, 0.0, 1.0],
+        ]
     }
 
     /// OpenCV `distCoeffs` in OpenCV order `(k1, k2, p1, p2, k3)`.
@@ -86,15 +101,23 @@ impl CameraModel {
 
     /// Check that the intrinsics describe a usable camera.
     pub fn validate(&self) -> Result<(), String> {
-        let all = [self.fx, self.fy, self.cx, self.cy, self.k1, self.k2, self.p1, self.p2, self.k3];
+        let all = [
+            self.fx, self.fy, self.cx, self.cy, self.k1, self.k2, self.p1, self.p2, self.k3,
+        ];
         if !all.iter().all(|v| v.is_finite()) {
             return Err(format!("camera parameters must be finite, got {self:?}"));
         }
         if !(self.fx > 0.0 && self.fy > 0.0) {
-            return Err(format!("focal lengths must be > 0, got fx = {}, fy = {}", self.fx, self.fy));
+            return Err(format!(
+                "focal lengths must be > 0, got fx = {}, fy = {}",
+                self.fx, self.fy
+            ));
         }
         if self.width == 0 || self.height == 0 {
-            return Err(format!("image size must be > 0, got {} x {}", self.width, self.height));
+            return Err(format!(
+                "image size must be > 0, got {} x {}",
+                self.width, self.height
+            ));
         }
         Ok(())
     }
@@ -119,8 +142,14 @@ impl CameraModel {
         let d = self.distort(x, y);
         let off = 2.0 * x * y * dr + 2.0 * self.p1 * x + 2.0 * self.p2 * y;
         let j = [
-            [radial + 2.0 * x * x * dr + 2.0 * self.p1 * y + 6.0 * self.p2 * x, off],
-            [off, radial + 2.0 * y * y * dr + 6.0 * self.p1 * y + 2.0 * self.p2 * x],
+            [
+                radial + 2.0 * x * x * dr + 2.0 * self.p1 * y + 6.0 * self.p2 * x,
+                off,
+            ],
+            [
+                off,
+                radial + 2.0 * y * y * dr + 6.0 * self.p1 * y + 2.0 * self.p2 * x,
+            ],
         ];
         (d, j)
     }
@@ -191,7 +220,7 @@ impl CameraModel {
     /// `None` when the point is not in front of the camera (`z <= 0`). Points far outside the
     /// field of view are projected by the same polynomial, as OpenCV does; check the image bounds.
     pub fn project(&self, p_c: Vector3<f64>) -> Option<[f64; 2]> {
-        if !(p_c.z > 0.0) {
+        if p_c.z.is_nan() || p_c.z <= 0.0 {
             return None;
         }
         let d = self.distort(p_c.x / p_c.z, p_c.y / p_c.z);
@@ -208,7 +237,10 @@ impl CameraModel {
     /// Whether pixel coordinates lie on the sensor (pixel centres at integers, so the sensor spans
     /// `[-0.5, width - 0.5] x [-0.5, height - 0.5]`).
     pub fn in_image(&self, px: [f64; 2]) -> bool {
-        px[0] >= -0.5 && px[1] >= -0.5 && px[0] <= self.width as f64 - 0.5 && px[1] <= self.height as f64 - 0.5
+        px[0] >= -0.5
+            && px[1] >= -0.5
+            && px[0] <= self.width as f64 - 0.5
+            && px[1] <= self.height as f64 - 0.5
     }
 
     /// Viewing rays of every pixel centre (row-major), computed once and reused for many frames.
@@ -383,7 +415,9 @@ impl Frame {
     pub fn gray(&self) -> Vec<u8> {
         self.rgb
             .chunks_exact(3)
-            .map(|c| (0.299 * c[0] as f64 + 0.587 * c[1] as f64 + 0.114 * c[2] as f64).round() as u8)
+            .map(|c| {
+                (0.299 * c[0] as f64 + 0.587 * c[1] as f64 + 0.114 * c[2] as f64).round() as u8
+            })
             .collect()
     }
 
@@ -431,7 +465,11 @@ fn ray_ellipsoid(o: &Vector3<f64>, d: &Vector3<f64>, a: &Vector3<f64>) -> Option
     let sq = disc.sqrt();
     // Numerically stable roots.
     let q = -(qb + qb.signum() * sq);
-    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (q / qa, qc / q) };
+    let (t0, t1) = if q == 0.0 {
+        (0.0, 0.0)
+    } else {
+        (q / qa, qc / q)
+    };
     Some((t0.min(t1), t0.max(t1)))
 }
 
@@ -464,7 +502,8 @@ pub fn observe(
     let o = target_pose.inverse().compose(camera_pose).p;
     let centre_c = c_t.p;
     let centre_px = model.project(centre_c);
-    let pointing_error_px = centre_px.map(|p| ((p[0] - model.cx).powi(2) + (p[1] - model.cy).powi(2)).sqrt());
+    let pointing_error_px =
+        centre_px.map(|p| ((p[0] - model.cx).powi(2) + (p[1] - model.cy).powi(2)).sqrt());
     let boresight_angle = (centre_c.z / centre_c.norm()).clamp(-1.0, 1.0).acos();
     let leds = leds
         .iter()
@@ -513,7 +552,15 @@ pub fn render_frame(
     sun_dir: &Vector3<f64>,
     leds: &[LedSpec],
 ) -> Frame {
-    render_frame_with(&model.ray_table(), &RenderOptions::default(), camera_pose, target_pose, semi_axes, sun_dir, leds)
+    render_frame_with(
+        &model.ray_table(),
+        &RenderOptions::default(),
+        camera_pose,
+        target_pose,
+        semi_axes,
+        sun_dir,
+        leds,
+    )
 }
 
 /// Render a synthetic frame by ray casting: for each pixel centre the undistorted viewing ray
@@ -562,7 +609,11 @@ pub fn render_frame_with(
                     let p = o + d * t0;
                     let n = p.component_div(&a2).normalize();
                     let lambert = n.dot(&s_t).max(0.0);
-                    let level = if lambert > 0.0 { opts.albedo * lambert + opts.ambient } else { opts.ambient };
+                    let level = if lambert > 0.0 {
+                        opts.albedo * lambert + opts.ambient
+                    } else {
+                        opts.ambient
+                    };
                     let g = (255.0 * level.clamp(0.0, 1.0)).round() as u8;
                     row[3 * u..3 * u + 3].copy_from_slice(&[g, g, g]);
                 }
@@ -643,7 +694,10 @@ mod tests {
                 let d = cam.distort(x, y);
                 let u = cam.undistort(d[0], d[1]);
                 assert!(u.converged, "{x} {y}: {u:?}");
-                assert!((u.x - x).abs() < 1e-12 && (u.y - y).abs() < 1e-12, "{x} {y}: {u:?}");
+                assert!(
+                    (u.x - x).abs() < 1e-12 && (u.y - y).abs() < 1e-12,
+                    "{x} {y}: {u:?}"
+                );
             }
         }
     }
@@ -659,7 +713,9 @@ mod tests {
             ..CameraModel::default()
         };
         assert_eq!(cam.distort(0.1, -0.2), [0.1, -0.2]);
-        let p = CameraModel::default().project(Vector3::new(0.0, 0.0, 2.0)).unwrap();
+        let p = CameraModel::default()
+            .project(Vector3::new(0.0, 0.0, 2.0))
+            .unwrap();
         assert_eq!(p, [511.5, 511.5]);
         assert!(cam.project(Vector3::new(0.0, 0.0, -1.0)).is_none());
         assert!(cam.project(Vector3::new(1.0, 0.0, 0.0)).is_none());
@@ -667,7 +723,15 @@ mod tests {
 
     #[test]
     fn ray_table_rays_reproject_to_their_pixels() {
-        let cam = CameraModel { width: 64, height: 48, cx: 31.5, cy: 23.5, fx: 60.0, fy: 60.0, ..CameraModel::default() };
+        let cam = CameraModel {
+            width: 64,
+            height: 48,
+            cx: 31.5,
+            cy: 23.5,
+            fx: 60.0,
+            fy: 60.0,
+            ..CameraModel::default()
+        };
         let t = cam.ray_table();
         assert_eq!(t.failures, 0);
         for (i, r) in t.rays.iter().enumerate() {

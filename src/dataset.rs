@@ -1,4 +1,32 @@
 //! Dataset export: synthetic frames, labels, pose lists and robot job files.
+//!
+//! Export (`raffaello dataset MAPDIR --out DIR [--every K]`).
+//!
+//! Input: `MAPDIR/legs/<ID>/{trajectory.csv, facility.toml, solution.json}` from the mapping stage.
+//! Output (all written atomically, deterministic: same input, same bytes):
+//!
+//! - `frames/<leg>_<k:05>.png`  synthetic frame of sample k (camera model, Lambert-lit mockup, LEDs)
+//! - `labels/<leg>_<k:05>.json` per-frame label (SPEED+-style keys, see [`FrameLabel`])
+//! - `labels.json`              every label in one list (SPEED+ `train.json` layout)
+//! - `camera.json`              OpenCV `cameraMatrix` / `distCoeffs` and the image size
+//! - `poses.csv`                one line per frame for static-pose acquisition
+//! - `jobs/<leg>_R1.JBI`, `jobs/<leg>_R2.JBI`  Yaskawa INFORM jobs, one MOVJ + dwell per frame
+//! - `summary.json`             [`DatasetSummary`]
+//!
+//! SPEED / SPEED+ pose convention (checked against the ESA/Stanford `speed-utils` `project()`:
+//! `p_cam = quat2dcm(q)^T p_body + r`, where `quat2dcm` returns the transpose of the Hamilton
+//! rotation matrix): `q_vbs2tango_true` is the Hamilton, scalar-first quaternion whose rotation
+//! matrix maps target-body coordinates to camera coordinates, i.e. `C_CT` in this crate's notation
+//! (`v_C = C_CT v_T`); equivalently `quat2dcm(q) = C_TC` is the passive rotation from the camera
+//! ("vbs") frame to the target ("tango") frame. `r_Vo2To_vbs_true` is the target origin relative to
+//! the camera origin, in C. So a target point projects with `p_C = C_CT p_T + r`.
+//!
+//! Poses are those of the digital twin: FK of both robots' mapped joints through the camera mount
+//! and the mockup plug ([`payload_poses`]), not the commanded `cam_*` / `tgt_*` columns (their
+//! largest difference is reported per leg as a consistency check). Units: metres and radians in
+//! labels (`r_Vo2To_vbs_true` at facility scale, `r_Vo2To_vbs_mission = r_Vo2To_vbs_true / dL`),
+//! degrees only in `poses.csv`, `phase_deg` and the job files; times in seconds. The Sun direction
+//! is the lamp axis `s_F` (from the scene towards the lamp), taken as collimated.
 
 /// Yaskawa INFORM job-file conversion (part of the facility configuration).
 ///
@@ -24,29 +52,6 @@ impl Default for JobConfig {
         }
     }
 }
-
-// ------------------------------------------------------------------------------------------------
-// Export (`raffaello dataset MAPDIR --out DIR [--every K]`).
-//
-// Input: `MAPDIR/legs/<ID>/{trajectory.csv, facility.toml, solution.json}` from the mapping stage.
-// Output (all written atomically, deterministic: same input, same bytes):
-//
-// - `frames/<leg>_<k:05>.png`  synthetic frame of sample k (camera model, Lambert-lit mockup, LEDs)
-// - `labels/<leg>_<k:05>.json` per-frame label (SPEED+-style keys, see [`FrameLabel`])
-// - `labels.json`              every label in one list (SPEED+ `train.json` layout)
-// - `camera.json`              OpenCV `cameraMatrix` / `distCoeffs` and the image size
-// - `poses.csv`                one line per frame for static-pose acquisition
-// - `jobs/<leg>_R1.JBI`, `jobs/<leg>_R2.JBI`  Yaskawa INFORM jobs, one MOVJ + dwell per frame
-// - `summary.json`             [`DatasetSummary`]
-//
-// SPEED / SPEED+ pose convention (checked against the ESA/Stanford `speed-utils` `project()`:
-// `p_cam = quat2dcm(q)^T p_body + r`, where `quat2dcm` returns the transpose of the Hamilton
-// rotation matrix): `q_vbs2tango_true` is the Hamilton, scalar-first quaternion whose rotation
-// matrix maps target-body coordinates to camera coordinates, i.e. `C_CT` in this crate's notation
-// (`v_C = C_CT v_T`); equivalently `quat2dcm(q) = C_TC` is the passive rotation from the camera
-// ("vbs") frame to the target ("tango") frame. `r_Vo2To_vbs_true` is the target origin relative to
-// the camera origin, in C. So a target point projects with `p_C = C_CT p_T + r`.
-// ------------------------------------------------------------------------------------------------
 
 use crate::camera::{observe, render_frame_with, CameraModel, LedSpec, Observation, RenderOptions};
 use crate::facility::{Facility, FacilityError};
@@ -222,7 +227,9 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> 
                 return Err(DatasetError::BadLine {
                     path: path.to_path_buf(),
                     line,
-                    message: format!("quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"),
+                    message: format!(
+                        "quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"
+                    ),
                 });
             }
             Ok(Pose::new(
@@ -279,7 +286,8 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
         line,
         message,
     };
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(Some(e.line()), e.to_string()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| err(Some(e.line()), e.to_string()))?;
     let num = |key: &str| -> Result<f64, DatasetError> {
         match v.get(key) {
             None => Err(err(None, format!("key `{key}`: missing"))),
@@ -290,7 +298,7 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
         }
     };
     let scale = num("scale")?;
-    if !(scale > 0.0) {
+    if scale <= 0.0 {
         return Err(err(None, format!("key `scale`: must be > 0, got {scale}")));
     }
     let hemisphere = match v.get("hemisphere") {
@@ -299,7 +307,10 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
         Some(_) => {
             let h = num("hemisphere")?;
             if h == 0.0 {
-                return Err(err(None, "key `hemisphere`: must be +1 (north) or -1 (south)".into()));
+                return Err(err(
+                    None,
+                    "key `hemisphere`: must be +1 (north) or -1 (south)".into(),
+                ));
             }
             h.signum()
         }
@@ -312,10 +323,21 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
     };
     let x = match v.get("x") {
         None | Some(serde_json::Value::Null) => None,
-        Some(serde_json::Value::Array(a)) if a.len() == 3 && a.iter().all(|e| e.as_f64().is_some()) => {
-            Some([a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()])
+        Some(serde_json::Value::Array(a))
+            if a.len() == 3 && a.iter().all(|e| e.as_f64().is_some()) =>
+        {
+            Some([
+                a[0].as_f64().unwrap(),
+                a[1].as_f64().unwrap(),
+                a[2].as_f64().unwrap(),
+            ])
         }
-        Some(other) => return Err(err(None, format!("key `x`: expected three numbers, got {other}"))),
+        Some(other) => {
+            return Err(err(
+                None,
+                format!("key `x`: expected three numbers, got {other}"),
+            ))
+        }
     };
     Ok(SolutionInfo {
         leg,
@@ -330,7 +352,13 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
 pub fn file_stem(leg: &str) -> String {
     let s: String = leg
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     if s.is_empty() {
         "leg".into()
@@ -344,7 +372,13 @@ pub fn file_stem(leg: &str) -> String {
 pub fn job_name(leg: &str, robot: usize) -> String {
     let id: String = leg
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_uppercase()
+            } else {
+                '_'
+            }
+        })
         .collect();
     let suffix = format!("_R{robot}");
     let mut name = format!("LEG{id}");
@@ -355,11 +389,21 @@ pub fn job_name(leg: &str, robot: usize) -> String {
 impl JobConfig {
     /// Check the conversion parameters.
     pub fn validate(&self) -> Result<(), String> {
-        if !self.pulses_per_degree.iter().all(|p| p.is_finite() && *p != 0.0) {
-            return Err(format!("job.pulses_per_degree must be finite and non-zero, got {:?}", self.pulses_per_degree));
+        if !self
+            .pulses_per_degree
+            .iter()
+            .all(|p| p.is_finite() && *p != 0.0)
+        {
+            return Err(format!(
+                "job.pulses_per_degree must be finite and non-zero, got {:?}",
+                self.pulses_per_degree
+            ));
         }
         if !(0.01..=100.0).contains(&self.speed_percent) {
-            return Err(format!("job.speed_percent must be in [0.01, 100], got {}", self.speed_percent));
+            return Err(format!(
+                "job.speed_percent must be in [0.01, 100], got {}",
+                self.speed_percent
+            ));
         }
         Ok(())
     }
@@ -369,7 +413,9 @@ impl JobConfig {
     pub fn pulses(&self, q: &Joints) -> [i64; 6] {
         let mut p = [0i64; 6];
         for i in 0..6 {
-            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i] + self.zero_offset_pulses[i] as f64).round() as i64;
+            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i]
+                + self.zero_offset_pulses[i] as f64)
+                .round() as i64;
         }
         p
     }
@@ -399,10 +445,15 @@ pub fn job_file(
 ) -> Result<String, String> {
     cfg.validate()?;
     if !(0.01..=655.35).contains(&dwell_s) {
-        return Err(format!("dwell {dwell_s} s is outside the TIMER range [0.01, 655.35] s"));
+        return Err(format!(
+            "dwell {dwell_s} s is outside the TIMER range [0.01, 655.35] s"
+        ));
     }
     if joints.len() > 9999 {
-        return Err(format!("{} positions, at most 9999 fit in one job", joints.len()));
+        return Err(format!(
+            "{} positions, at most 9999 fit in one job",
+            joints.len()
+        ));
     }
     let mut l: Vec<String> = vec![
         "/JOB".into(),
@@ -415,10 +466,15 @@ pub fn job_file(
     ];
     for (n, q) in joints.iter().enumerate() {
         let p = cfg.pulses(q);
-        if p.iter().any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64) {
+        if p.iter()
+            .any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64)
+        {
             return Err(format!("position {n}: pulses {p:?} overflow"));
         }
-        l.push(format!("C{n:05}={},{},{},{},{},{}", p[0], p[1], p[2], p[3], p[4], p[5]));
+        l.push(format!(
+            "C{n:05}={},{},{},{},{},{}",
+            p[0], p[1], p[2], p[3], p[4], p[5]
+        ));
     }
     l.push("//INST".into());
     l.push("///DATE 2000/01/01 00:00".into());
@@ -430,7 +486,11 @@ pub fn job_file(
         l.push(format!("'{w}"));
     }
     for c in extra_comments {
-        let c: String = c.chars().filter(|c| c.is_ascii() && !c.is_ascii_control()).take(32).collect();
+        let c: String = c
+            .chars()
+            .filter(|c| c.is_ascii() && !c.is_ascii_control())
+            .take(32)
+            .collect();
         l.push(format!("'{c}"));
     }
     for n in 0..joints.len() {
@@ -626,7 +686,11 @@ pub fn export(map_dir: &Path, out: &Path, every: usize) -> Result<DatasetSummary
 /// hemisphere — not from the commanded `cam_*` / `tgt_*` columns; the largest difference between
 /// the two is reported per leg. The Sun is the lamp axis `s_F` (collimated). Files of an earlier
 /// export into the same folder that this export does not write are left in place.
-pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<DatasetSummary, DatasetError> {
+pub fn export_with(
+    map_dir: &Path,
+    out: &Path,
+    opts: &ExportOptions,
+) -> Result<DatasetSummary, DatasetError> {
     if opts.every == 0 {
         return Err(DatasetError::Every(0));
     }
@@ -638,11 +702,14 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         facility
             .camera
             .validate()
-            .map_err(|m| DatasetError::Invalid { path: facility_path.clone(), message: format!("[camera]: {m}") })?;
-        facility
-            .job
-            .validate()
-            .map_err(|m| DatasetError::Invalid { path: facility_path.clone(), message: m })?;
+            .map_err(|m| DatasetError::Invalid {
+                path: facility_path.clone(),
+                message: format!("[camera]: {m}"),
+            })?;
+        facility.job.validate().map_err(|m| DatasetError::Invalid {
+            path: facility_path.clone(),
+            message: m,
+        })?;
         let solution = read_solution(&dir.join("solution.json"), &folder)?;
         let rows = read_trajectory(&dir.join("trajectory.csv"))?;
         legs.push(LegInput {
@@ -658,7 +725,10 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         if l.facility.camera != camera {
             return Err(DatasetError::Invalid {
                 path: l.facility_path.clone(),
-                message: format!("[camera] differs from the one of leg `{}`: one dataset needs one camera", legs[0].folder),
+                message: format!(
+                    "[camera] differs from the one of leg `{}`: one dataset needs one camera",
+                    legs[0].folder
+                ),
             });
         }
     }
@@ -674,7 +744,11 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     for sub in ["frames", "labels", "jobs"] {
         create_dir_all(&out.join(sub))?;
     }
-    let rays = if opts.frames { Some(camera.ray_table()) } else { None };
+    let rays = if opts.frames {
+        Some(camera.ray_table())
+    } else {
+        None
+    };
     let mut all_labels = Vec::new();
     let mut pose_rows: Vec<Vec<String>> = Vec::new();
     let mut leg_summaries = Vec::new();
@@ -686,7 +760,10 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         let s_f = fac.lamp_axis();
         let a = fac.mockup.semi_axes;
         let semi = [a[0] * sol.scale, a[1] * sol.scale, a[2] * sol.scale];
-        let leds = opts.leds.clone().unwrap_or_else(|| LedSpec::default_pattern(semi));
+        let leds = opts
+            .leds
+            .clone()
+            .unwrap_or_else(|| LedSpec::default_pattern(semi));
 
         let twin: Vec<(Pose, Pose)> = leg
             .rows
@@ -779,10 +856,33 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                     .collect(),
             };
             write_json(&out.join("labels").join(format!("{name}.json")), &label)?;
-            let mut pr = vec![label.filename.clone(), sol.leg.clone(), k.to_string(), fmt_f64(row.t_mission), fmt_f64(row.t_facility)];
-            pr.extend(row.q1.iter().chain(&row.q2).map(|q| fmt_f64(q.to_degrees())));
-            pr.extend(label.camera_position_facility.iter().chain(&label.camera_quaternion_facility).map(|v| fmt_f64(*v)));
-            pr.extend(label.target_position_facility.iter().chain(&label.target_quaternion_facility).map(|v| fmt_f64(*v)));
+            let mut pr = vec![
+                label.filename.clone(),
+                sol.leg.clone(),
+                k.to_string(),
+                fmt_f64(row.t_mission),
+                fmt_f64(row.t_facility),
+            ];
+            pr.extend(
+                row.q1
+                    .iter()
+                    .chain(&row.q2)
+                    .map(|q| fmt_f64(q.to_degrees())),
+            );
+            pr.extend(
+                label
+                    .camera_position_facility
+                    .iter()
+                    .chain(&label.camera_quaternion_facility)
+                    .map(|v| fmt_f64(*v)),
+            );
+            pr.extend(
+                label
+                    .target_position_facility
+                    .iter()
+                    .chain(&label.target_quaternion_facility)
+                    .map(|v| fmt_f64(*v)),
+            );
             pose_rows.push(pr);
             all_labels.push(label);
             q1s.push(row.q1);
@@ -803,10 +903,26 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 comments.push("CARRIES THE CAMERA".into());
             } else {
                 comments.push("CARRIES THE MOCKUP".into());
-                comments.push(format!("PLUG ON {} POLE", if sol.hemisphere >= 0.0 { "SOUTH" } else { "NORTH" }));
+                comments.push(format!(
+                    "PLUG ON {} POLE",
+                    if sol.hemisphere >= 0.0 {
+                        "SOUTH"
+                    } else {
+                        "NORTH"
+                    }
+                ));
             }
-            let text = job_file(&job_name(&sol.leg, robot), qs, &fac.job, opts.dwell_s, &comments)
-                .map_err(|m| DatasetError::Invalid { path: leg.facility_path.clone(), message: format!("[job]: {m}") })?;
+            let text = job_file(
+                &job_name(&sol.leg, robot),
+                qs,
+                &fac.job,
+                opts.dwell_s,
+                &comments,
+            )
+            .map_err(|m| DatasetError::Invalid {
+                path: leg.facility_path.clone(),
+                message: format!("[job]: {m}"),
+            })?;
             let rel = format!("jobs/{stem}_R{robot}.JBI");
             write_atomic(&out.join(&rel), text.as_bytes())?;
             jobs[i] = rel;
@@ -848,7 +964,10 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         }),
     )?;
     write_json(&out.join("labels.json"), &all_labels)?;
-    let mut header: Vec<String> = ["frame", "leg", "k", "t_mission", "t_facility"].iter().map(|s| s.to_string()).collect();
+    let mut header: Vec<String> = ["frame", "leg", "k", "t_mission", "t_facility"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     for r in 1..=2 {
         for j in ["s", "l", "u", "r", "b", "t"] {
             header.push(format!("r{r}_{j}_deg"));

@@ -430,6 +430,8 @@ impl Facility {
         if self.wrist.q5_sign.abs() != 1.0 || self.wrist.direction.abs() != 1.0 {
             return Err(bad("wrist", "q5_sign and direction must be +1 or -1".into()));
         }
+        self.camera.validate().map_err(|m| bad("camera", m))?;
+        self.job.validate().map_err(|m| bad("job", m))?;
         Ok(())
     }
 

@@ -21,7 +21,7 @@
 //! the angular velocity gives joints 4–6), two 3x3 solves that equal `J^-1 [v; w]` wherever J is
 //! invertible and stay finite near singularities (Tikhonov-regularised determinant).
 
-use crate::rotation::{rodrigues, rpy, Pose};
+use crate::rotation::{rpy, Pose};
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use std::f64::consts::PI;
 
@@ -307,6 +307,8 @@ pub struct Arm {
     /// Length of the forearm offset vector and its angle `atan2(fz, fx)`.
     l: f64,
     alpha: f64,
+    /// `[a]x` and `[a]x^2` of every joint axis (Rodrigues without rebuilding them per call).
+    axis_k: [(Matrix3<f64>, Matrix3<f64>); 6],
 }
 
 impl Default for Arm {
@@ -335,8 +337,13 @@ impl Arm {
         for i in 0..6 {
             sign[i] = v3(spec.joints[i].axis).dot(&ref_axes[i]).signum();
         }
+        let axis_k = std::array::from_fn(|i| {
+            let k = crate::rotation::skew(&v3(spec.joints[i].axis));
+            (k, k * k)
+        });
         Ok(Self {
             spec,
+            axis_k,
             tool: spec.tool(),
             sign,
             l: geo.fx.hypot(geo.fz),
@@ -375,7 +382,9 @@ impl Arm {
     }
 
     fn joint_rot(&self, i: usize, q: f64) -> Matrix3<f64> {
-        rodrigues(&v3(self.spec.joints[i].axis), q)
+        let (s, c) = q.sin_cos();
+        let (k, k2) = &self.axis_k[i];
+        Matrix3::identity() + k * s + k2 * (1.0 - c)
     }
 
     /// Forward kinematics of every joint frame and the flange, in `base_link`.
@@ -740,6 +749,13 @@ impl IkTracker {
             pref,
             prev: None,
         }
+    }
+
+    /// A tracker that continues from known joints (e.g. the robot's current configuration).
+    pub fn starting_at(pref: WristPreference, q: Joints) -> Self {
+        let mut t = Self::new(pref);
+        t.prev = Some(q);
+        t
     }
 
     /// Forget the previous sample (start of a new trajectory).

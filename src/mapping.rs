@@ -19,7 +19,7 @@
 use crate::facility::Facility;
 use crate::kinematics::{Arm, FkFrames, IkFailure, IkTracker, Joints};
 use crate::mission::Sample;
-use crate::rotation::{align, log, quat_to_matrix, rodrigues, AlignCase, Pose};
+use crate::rotation::{align, log, quat_to_matrix, AlignCase, Pose};
 use nalgebra::{Matrix3, Vector3};
 
 /// Finite-difference scheme for the angular velocities of the rotation sequences.
@@ -164,19 +164,27 @@ pub struct LegX {
     pub x: [f64; 3],
     pub s_f: Vector3<f64>,
     pub p_t: Vector3<f64>,
+    /// `[s_F]x` and `[s_F]x^2`.
+    k: Matrix3<f64>,
+    k2: Matrix3<f64>,
 }
 
 impl LegX {
     pub fn new(fac: &Facility, x: [f64; 3]) -> Self {
+        let s_f = fac.lamp_axis();
+        let k = crate::rotation::skew(&s_f);
         Self {
             x,
-            s_f: fac.lamp_axis(),
+            s_f,
             p_t: fac.target_centre(fac.distance_of(x[2])),
+            k,
+            k2: k * k,
         }
     }
-    /// Free rotation `B` at facility time `tau`.
+    /// Free rotation `B = Rot(s_F, x1 + x2 tau)` at facility time `tau` (Rodrigues).
     pub fn b(&self, tau: f64) -> Matrix3<f64> {
-        rodrigues(&self.s_f, self.x[0] + self.x[1] * tau)
+        let (s, c) = (self.x[0] + self.x[1] * tau).sin_cos();
+        Matrix3::identity() + self.k * s + self.k2 * (1.0 - c)
     }
 }
 
@@ -303,8 +311,9 @@ pub struct FlangeTarget {
 pub struct Mounts {
     pub base: [Pose; 2],
     pub base_inv: [Pose; 2],
-    /// Camera C in robot 1's flange.
+    /// Camera C in robot 1's flange, and its inverse.
     pub camera_in_flange: Pose,
+    pub flange_in_camera: Pose,
     /// Robot 2's flange in T for this leg's hemisphere and scale.
     pub flange_in_target: Pose,
 }
@@ -316,6 +325,7 @@ impl Mounts {
             base,
             base_inv: [base[0].inverse(), base[1].inverse()],
             camera_in_flange: fac.camera_in_flange(),
+            flange_in_camera: fac.camera_in_flange().inverse(),
             flange_in_target: fac.flange_in_target(hemisphere, scale),
         }
     }
@@ -323,7 +333,7 @@ impl Mounts {
     /// Flange targets of robot 1 (camera) and robot 2 (mockup), in their base frames.
     pub fn flange_targets(&self, s: &ScenePose) -> [FlangeTarget; 2] {
         // Robot 1: E1 = C * (C in E1)^-1.
-        let e1 = s.camera.compose(&self.camera_in_flange.inverse());
+        let e1 = s.camera.compose(&self.flange_in_camera);
         let v1 = s.v_camera + s.w_camera.cross(&(e1.p - s.camera.p));
         // Robot 2: E2 = T * (E2 in T); the target centre does not move.
         let e2 = s.target.compose(&self.flange_in_target);

@@ -146,6 +146,23 @@ pub struct HeatmapPanel {
     pub marks: Vec<(usize, usize)>,
 }
 
+impl HeatmapPanel {
+    /// Position of `v` on the colour map: linear for viridis; for the diverging map, negative
+    /// values are scaled by `|vmin|` and positive ones by `vmax` so that zero is always white.
+    pub fn normalise(&self, v: f64) -> f64 {
+        match self.palette {
+            Colors::Viridis => (v - self.vmin) / (self.vmax - self.vmin).max(1e-300),
+            Colors::Diverging => {
+                if v < 0.0 {
+                    0.5 - 0.5 * v / self.vmin.min(-1e-300)
+                } else {
+                    0.5 + 0.5 * v / self.vmax.max(1e-300)
+                }
+            }
+        }
+    }
+}
+
 /// Render panels side by side (one row) with a colour bar each.
 pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Result<(), PlotError> {
     use plotters::prelude::*;
@@ -171,13 +188,7 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
                 .draw()?;
             let dx = (panel.x_range.1 - panel.x_range.0) / panel.nx as f64;
             let dy = (panel.y_range.1 - panel.y_range.0) / panel.ny as f64;
-            let norm = |v: f64| match panel.palette {
-                Colors::Viridis => (v - panel.vmin) / (panel.vmax - panel.vmin).max(1e-300),
-                Colors::Diverging => {
-                    let m = panel.vmax.abs().max(panel.vmin.abs()).max(1e-300);
-                    0.5 + 0.5 * v / m
-                }
-            };
+            let norm = |v: f64| panel.normalise(v);
             chart.draw_series((0..panel.ny).flat_map(|iy| (0..panel.nx).map(move |ix| (ix, iy))).map(|(ix, iy)| {
                 let i = ix + panel.nx * iy;
                 let masked = panel.masked.as_ref().is_some_and(|m| m[i]);
@@ -196,14 +207,7 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
                 Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], BLACK.stroke_width(2))
             }))?;
             // colour bar
-            let (lo, hi) = match panel.palette {
-                Colors::Viridis => (panel.vmin, panel.vmax),
-                Colors::Diverging => {
-                    let m = panel.vmax.abs().max(panel.vmin.abs());
-                    (-m, m)
-                }
-            };
-            let hi = if hi > lo { hi } else { lo + 1.0 };
+            let (lo, hi) = (panel.vmin, if panel.vmax > panel.vmin { panel.vmax } else { panel.vmin + 1.0 });
             let mut cb = ChartBuilder::on(&bar)
                 .margin_top(40)
                 .margin_bottom(55)
@@ -221,8 +225,7 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             cb.draw_series((0..steps).map(|i| {
                 let a = lo + (hi - lo) * i as f64 / steps as f64;
                 let b = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
-                let t = (i as f64 + 0.5) / steps as f64;
-                Rectangle::new([(0.0, a), (1.0, b)], panel.palette.color(t).filled())
+                Rectangle::new([(0.0, a), (1.0, b)], panel.palette.color(panel.normalise(0.5 * (a + b))).filled())
             }))?;
         }
         Ok(())

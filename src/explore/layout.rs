@@ -81,7 +81,8 @@ pub struct GpuParams {
     pub radii: [f32; 4],
     /// wrist radius, cost kind (0 linear, 1 angular, 2 both), wrist q5 sign, IVK eps (arm).
     pub misc2: [f32; 4],
-    /// IVK eps (wrist), mu eigenvalue floor, unused, unused.
+    /// IVK eps (wrist), mu eigenvalue floor, sign of the closed-form arm determinant, sign of
+    /// the closed-form wrist determinant (see [`ivk_det_signs`]).
     pub misc3: [f32; 4],
 }
 
@@ -238,9 +239,51 @@ impl GpuParams {
                 fac.wrist.q5_sign as f32,
                 IVK_EPS_ARM as f32,
             ],
-            misc3: [IVK_EPS_WRIST as f32, MU_EIG_FLOOR as f32, 0.0, 0.0],
+            misc3: {
+                let (sa, sw) = ivk_det_signs(arm);
+                [IVK_EPS_WRIST as f32, MU_EIG_FLOOR as f32, sa as f32, sw as f32]
+            },
         }
     }
+}
+
+/// Closed forms of the two IVK determinants of [`crate::kinematics::Arm::ivk_of`], which the
+/// shader uses instead of the f32 cross products (whose noise, ~1e-7, the 1e-9 regularisation
+/// would not absorb at singular configurations):
+///
+/// - arm: `det[z_i x (p_w - p_i)]_{i=1..3} = s_a r a2 L cos(q3' + alpha)`, with `r` the signed
+///   horizontal distance of the wrist centre from the joint-1 axis along the arm plane
+///   (azimuth `sign_1 q1`), `q3' = -sign_3 q3` the reference-axis elbow angle;
+/// - wrist: `det[z_4 z_5 z_6] = s_w sin(q5)`.
+///
+/// Returns `(s_a, s_w)`, read off the arm at a generic configuration; a unit test checks both
+/// identities at random configurations in f64.
+pub fn ivk_det_signs(arm: &crate::kinematics::Arm) -> (f64, f64) {
+    let q = [0.1, 0.4, 0.3, 0.2, -0.7, 0.5];
+    let (da, fa, dw, fw) = ivk_dets(arm, &q);
+    ((da / fa).signum(), (dw / fw).signum())
+}
+
+/// (cross-product arm det, closed form without sign, wrist det, closed form without sign).
+fn ivk_dets(arm: &crate::kinematics::Arm, q: &[f64; 6]) -> (f64, f64, f64, f64) {
+    let f = arm.fk_frames(q);
+    let pw = f.wrist_centre();
+    let c = |i: usize| f.axes[i].cross(&(pw - f.joints[i].p));
+    let da = c(0).dot(&c(1).cross(&c(2)));
+    let dw = f.axes[3].dot(&f.axes[4].cross(&f.axes[5]));
+    let g = &arm.geo;
+    let l = g.fx.hypot(g.fz);
+    let alpha = g.fz.atan2(g.fx);
+    let sg = |i: usize| {
+        let a = arm.spec.joints[i].axis;
+        let r = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]][i];
+        (a[0] * r[0] + a[1] * r[1] + a[2] * r[2]).signum()
+    };
+    let az = sg(0) * q[0];
+    let r = pw.x * az.cos() + pw.y * az.sin();
+    let q3r = -sg(2) * q[2];
+    let fa = r * g.a2 * l * (q3r + alpha).cos();
+    (da, fa, dw, q[4].sin())
 }
 
 impl GpuSample {
@@ -387,6 +430,25 @@ mod tests {
         check_struct!(module, lay, "CellOut", GpuCellOut, [
             group_max, worst_row, worst_pos, infeasible, cost,
         ]);
+    }
+
+    #[test]
+    fn closed_form_ivk_determinants() {
+        let arm = crate::kinematics::Arm::gp12();
+        let (sa, sw) = ivk_det_signs(&arm);
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..1000 {
+            let q = [3.0 * rnd(), 2.0 * rnd(), 2.5 * rnd(), 3.0 * rnd(), 3.0 * rnd(), 3.0 * rnd()];
+            let (da, fa, dw, fw) = ivk_dets(&arm, &q);
+            assert!((da - sa * fa).abs() < 1e-12, "arm {da} vs {}", sa * fa);
+            assert!((dw - sw * fw).abs() < 1e-12, "wrist {dw} vs {}", sw * fw);
+        }
     }
 
     #[test]

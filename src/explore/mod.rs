@@ -382,8 +382,10 @@ impl Exploration {
                 mask.push(!c.feasible());
             }
         }
-        let lim = gv.iter().cloned().filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs())).max(1e-6);
-        let lim = lim.min(0.5);
+        // Diverging scale: blue down to the most feasible cell, red up to the worst (capped at
+        // 0.5 so that the structure near zero stays visible).
+        let gmin = gv.iter().cloned().filter(|v| v.is_finite()).fold(0.0f64, f64::min).min(-1e-6);
+        let gmax = gv.iter().cloned().filter(|v| v.is_finite()).fold(0.0f64, f64::max).clamp(1e-6, 0.5);
         let feasible_costs: Vec<f64> = cv.iter().zip(&mask).filter(|(_, m)| !**m).map(|(c, _)| *c).collect();
         let (cmin, cmax) = if feasible_costs.is_empty() {
             (cv.iter().cloned().fold(f64::INFINITY, f64::min), cv.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
@@ -415,8 +417,8 @@ impl Exploration {
             x_range,
             y_range,
             values: gv,
-            vmin: -lim,
-            vmax: lim,
+            vmin: gmin,
+            vmax: gmax,
             palette: Colors::Diverging,
             masked: None,
             marks: marks.clone(),

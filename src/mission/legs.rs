@@ -28,19 +28,21 @@
 //!
 //! where `h_k = t_k - t_{k-1}`, `a_k` is the smaller of the one-sided finite-difference
 //! accelerations `|v_{k-1} - v_{k-2}| / h` and `|v_{k+1} - v_k| / h` (a jump next to k spoils
-//! at most one of them; the left one uses only the current arc) — the smooth trend the
-//! polynomial might miss on a coarse grid; it grows with the step, so a coarse resampling does
-//! not raise false alarms), and the median of all left residuals over the mission estimates the
+//! at most one of them; the left one uses only the current arc). This term bounds the smooth
+//! trend the polynomial might miss on a coarse grid and grows with the step, so a coarse
+//! resampling does not raise false alarms. The median of all left residuals over the mission estimates the
 //! noise / quantisation level of the input velocities. Requiring both sides keeps the sample
 //! after a jump (whose left fit is contaminated) from being flagged too. The estimated jump is
 //! the mean of the two one-sided estimates. A manoeuvre flagged at sample k starts a new arc at
 //! k (sample k carries the post-manoeuvre velocity).
 //!
 //! Defaults (see [`SegmentConfig`]): `dv_floor = 1 mm/s`, `accel_factor = 3`,
-//! `noise_factor = 20`, `fit_order = 2`. The demo's manoeuvres are a few cm/s against smooth
-//! residuals below 1e-6 m/s, so detection has margin at 30 s, 60 s and 120 s sampling. With
-//! real ephemerides the floor must exceed the velocity quantisation of the file (an OEM written
-//! in km/s with 6 decimals carries 1 mm/s steps); the noise term covers that automatically.
+//! `noise_factor = 20`, `fit_order = 2`. On the demo (Itokawa) the smooth quadratic
+//! prediction residual is below 1e-10 / 1e-9 / 8e-9 m/s at 30 / 60 / 120 s sampling and
+//! `3 a h` below 3e-4 m/s at 60 s, so the 1 mm/s floor governs; the injected manoeuvres are
+//! 5–8 cm/s, a margin above 50. With real ephemerides the floor must exceed the velocity
+//! quantisation of the file (an OEM written in km/s with 6 decimals carries 1 mm/s steps); the
+//! noise term raises the threshold automatically when the input is noisy.
 //!
 //! # Numbering
 //!

@@ -27,6 +27,8 @@ pub struct LegProblem<'a> {
     pub data: &'a LegData,
     pub samples: Vec<usize>,
     pub x2_max: f64,
+    /// Added to every row so that a converged solution is strictly inside (default 1e-6).
+    pub backoff: f64,
 }
 
 impl Problem for LegProblem<'_> {
@@ -47,7 +49,9 @@ impl Problem for LegProblem<'_> {
         for (i, &k) in self.samples.iter().enumerate() {
             let mu = self.ev.sample(self.data, &lx, k, &mut rows);
             cost += 0.5 * (mu[0] + mu[1]);
-            g[i * ROWS..(i + 1) * ROWS].copy_from_slice(&rows);
+            for (dst, v) in g[i * ROWS..(i + 1) * ROWS].iter_mut().zip(rows.iter()) {
+                *dst = v + self.backoff;
+            }
         }
         Evaluation {
             cost: cost / self.samples.len().max(1) as f64,
@@ -72,6 +76,9 @@ pub struct RefineSettings {
     pub downsample: Option<usize>,
     /// Shortest leg the slicer may produce (default 20 samples).
     pub min_slice: usize,
+    /// Back-off added to every row inside the SQP so that active rows end strictly negative
+    /// (default 1e-6, in the rows' units).
+    pub backoff: f64,
     pub sqp: SqpSettings,
 }
 
@@ -83,6 +90,7 @@ impl Default for RefineSettings {
             seeds: 2,
             downsample: None,
             min_slice: 20,
+            backoff: 1e-6,
             sqp: SqpSettings {
                 max_iterations: 60,
                 ..SqpSettings::default()
@@ -134,6 +142,7 @@ pub fn refine_leg(engine: &mut Engine, ev: &Evaluator, d: &LegData, set: &Refine
             data: d,
             samples,
             x2_max: set.grid.x2_max,
+            backoff: set.backoff,
         };
         sqp(&p, &x0, &set.sqp)
     };
@@ -157,7 +166,7 @@ pub fn refine_leg(engine: &mut Engine, ev: &Evaluator, d: &LegData, set: &Refine
     let mut x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
     let mut check = summarize(ev, d, x, None);
     let mut resolved = false;
-    if used.len() < d.len() && check.g_max > set.sqp.feasibility_tol {
+    if used.len() < d.len() && check.g_max > 0.0 {
         let r2 = run(x, (0..d.len()).collect());
         attempts.push((r2.x.clone(), r2.cost, r2.max_violation, r2.status.clone()));
         r = SqpResult {
@@ -176,7 +185,7 @@ pub fn refine_leg(engine: &mut Engine, ev: &Evaluator, d: &LegData, set: &Refine
         g_max: check.g_max,
         worst_name: names()[check.worst_row].clone(),
         worst_sample: check.worst_sample,
-        feasible: check.g_max <= set.sqp.feasibility_tol,
+        feasible: check.g_max <= 0.0,
         iterations: r.iterations,
         evaluations: r.evaluations,
         seconds: t0.elapsed().as_secs_f64(),

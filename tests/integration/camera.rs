@@ -1,7 +1,9 @@
 //! camera integration tests.
 
 use nalgebra::{Matrix3, Vector3};
-use raffaello::camera::{observe, render_frame, render_frame_with, CameraModel, LedSpec, RenderOptions};
+use raffaello::camera::{
+    observe, render_frame, render_frame_with, CameraModel, LedSpec, RenderOptions,
+};
 use raffaello::rotation::{rodrigues, Pose};
 
 /// The camera of the hand-computed cases.
@@ -44,7 +46,10 @@ fn projection_matches_hand_computed_opencv_cases() {
     let q = cam.project(Vector3::new(0.3, 0.15, 1.0)).unwrap();
     assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
     // The optical axis hits the principal point; behind or in the camera plane: None.
-    assert_eq!(cam.project(Vector3::new(0.0, 0.0, 3.0)), Some([320.0, 240.0]));
+    assert_eq!(
+        cam.project(Vector3::new(0.0, 0.0, 3.0)),
+        Some([320.0, 240.0])
+    );
     assert_eq!(cam.project(Vector3::new(0.1, 0.1, -1.0)), None);
     assert_eq!(cam.project(Vector3::new(0.1, 0.1, 0.0)), None);
 }
@@ -52,10 +57,18 @@ fn projection_matches_hand_computed_opencv_cases() {
 #[test]
 fn opencv_matrices_are_in_opencv_order() {
     let cam = hand_camera();
-    assert_eq!(cam.camera_matrix(), [[800.0, 0.0, 320.0], [0.0, 820.0, 240.0], [0.0, 0.0, 1.0]]);
+    assert_eq!(
+        cam.camera_matrix(),
+        [[800.0, 0.0, 320.0], [0.0, 820.0, 240.0], [0.0, 0.0, 1.0]]
+    );
     assert_eq!(cam.dist_coeffs(), [0.1, 0.01, 0.001, 0.002, 0.001]);
     assert!(cam.validate().is_ok());
-    assert!(CameraModel { fx: 0.0, ..cam.clone() }.validate().is_err());
+    assert!(CameraModel {
+        fx: 0.0,
+        ..cam.clone()
+    }
+    .validate()
+    .is_err());
     assert!(CameraModel { width: 0, ..cam }.validate().is_err());
 }
 
@@ -63,7 +76,10 @@ fn opencv_matrices_are_in_opencv_order() {
 fn distort_undistort_round_trip_on_a_grid() {
     for cam in [hand_camera(), CameraModel::default()] {
         // Ideal normalised grid covering the field of view (and beyond its corners).
-        let (hx, hy) = (0.6 * cam.width as f64 / cam.fx, 0.6 * cam.height as f64 / cam.fy);
+        let (hx, hy) = (
+            0.6 * cam.width as f64 / cam.fx,
+            0.6 * cam.height as f64 / cam.fy,
+        );
         let mut worst = 0.0f64;
         for i in 0..=40 {
             for j in 0..=40 {
@@ -84,7 +100,9 @@ fn distort_undistort_round_trip_on_a_grid() {
                 assert!(und.converged, "pixel ({u}, {v}): {und:?}");
                 assert!(und.residual < 1e-12);
                 let p = cam.project(ray).unwrap();
-                worst_px = worst_px.max((p[0] - u as f64).abs()).max((p[1] - v as f64).abs());
+                worst_px = worst_px
+                    .max((p[0] - u as f64).abs())
+                    .max((p[1] - v as f64).abs());
             }
         }
         assert!(worst_px < 1e-9, "worst pixel error {worst_px}");
@@ -105,7 +123,10 @@ fn undistort_reports_points_outside_the_invertible_region() {
     let bad = cam.undistort(0.7, 0.0);
     assert!(!bad.converged, "{bad:?}");
     let good = cam.undistort(0.3, 0.1);
-    assert!(good.converged && good.iterations > 0 && good.residual < 1e-14, "{good:?}");
+    assert!(
+        good.converged && good.iterations > 0 && good.residual < 1e-14,
+        "{good:?}"
+    );
     let d = cam.distort(good.x, good.y);
     assert!((d[0] - 0.3).abs() < 1e-14 && (d[1] - 0.1).abs() < 1e-14);
 }
@@ -160,7 +181,11 @@ fn rendered_frame_is_lambert_lit_and_reports_pointing() {
     // b / sqrt(1 - a^2) and c / sqrt(1 - a^2), about pi * 16.1 * 12.1 px.
     let k = 200.0 / (1.0f64 - 0.01).sqrt();
     let expect = std::f64::consts::PI * (k * 0.08) * (k * 0.06);
-    assert!((f.target_pixels as f64 / expect - 1.0).abs() < 0.1, "{} vs {expect}", f.target_pixels);
+    assert!(
+        (f.target_pixels as f64 / expect - 1.0).abs() < 0.1,
+        "{} vs {expect}",
+        f.target_pixels
+    );
     // Lamp at 45 deg above the camera side: the axis pixel gets albedo cos(45 deg).
     let s = Vector3::new(-1.0, 0.0, 1.0).normalize();
     let f = render_frame_with(&rays, &no_marker(), &c, &t, a, &s, &[]);
@@ -182,7 +207,11 @@ fn rendered_frame_is_lambert_lit_and_reports_pointing() {
     assert_eq!((info.width, info.height), (128, 128));
     assert_eq!(info.color_type, png::ColorType::Rgb);
     assert_eq!(&buf[..info.buffer_size()], &f.rgb[..]);
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary file left behind");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "temporary file left behind"
+    );
 }
 
 #[test]
@@ -223,10 +252,16 @@ fn leds_on_the_far_side_are_hidden_and_markers_are_drawn() {
         assert_eq!(o.visible, minus_x, "{o:?}");
         if o.visible {
             let px = o.pixel.unwrap();
-            assert_eq!(f.pixel(px[0].round() as u32, px[1].round() as u32), [255, 255, 255]);
+            assert_eq!(
+                f.pixel(px[0].round() as u32, px[1].round() as u32),
+                [255, 255, 255]
+            );
         }
     }
-    assert_eq!(f.visible_leds(), leds.iter().filter(|l| l.position[0] < 0.0).count());
+    assert_eq!(
+        f.visible_leds(),
+        leds.iter().filter(|l| l.position[0] < 0.0).count()
+    );
     // An omnidirectional LED right behind the body is hidden; one beside it is seen.
     let hidden = LedSpec {
         position: [0.2, 0.0, 0.0],
@@ -237,7 +272,11 @@ fn leds_on_the_far_side_are_hidden_and_markers_are_drawn() {
         ..LedSpec::default()
     };
     let obs = observe(&cam, &c, &t, a, &[hidden, beside]);
-    assert!(!obs.leds[0].visible && obs.leds[1].visible, "{:?}", obs.leds);
+    assert!(
+        !obs.leds[0].visible && obs.leds[1].visible,
+        "{:?}",
+        obs.leds
+    );
     // The default options draw the red centre marker on the principal point.
     assert_eq!(f.pixel(64, 64), [255, 0, 0]);
     assert_eq!(f.pixel(70, 64), [255, 0, 0]);
@@ -248,7 +287,14 @@ fn default_size_frame_renders_quickly() {
     let cam = CameraModel::default();
     let (c, t, a) = scene();
     let start = std::time::Instant::now();
-    let f = render_frame(&cam, &c, &t, a, &-Vector3::x(), &LedSpec::default_pattern(a));
+    let f = render_frame(
+        &cam,
+        &c,
+        &t,
+        a,
+        &-Vector3::x(),
+        &LedSpec::default_pattern(a),
+    );
     let dt = start.elapsed();
     assert_eq!(f.rgb.len(), 1024 * 1024 * 3);
     assert_eq!(f.undistort_failures, 0);

@@ -39,7 +39,7 @@ fn group_max(g: &[f64; ROWS], grp: usize) -> f64 {
 
 /// A comfortable pose for both robots (arms raised towards each other, well inside the cage).
 fn nominal() -> [Joints; 2] {
-    [[0.0, 0.1, 0.2, 0.0, -0.6, 0.0], [0.0, 0.1, 0.2, 0.0, -0.6, 0.0]]
+    [[0.0, -0.4, -0.3, 0.0, -0.6, 0.0], [0.0, -0.4, -0.3, 0.0, -0.6, 0.0]]
 }
 
 #[test]
@@ -86,16 +86,15 @@ fn each_group_has_a_violating_and_a_satisfying_case() {
     q[1][1] = 1.2;
     eval(q, 0.1, 1.0, &mut g);
     assert!(group_max(&g, 3) > 0.0);
-    // Cage: robot 1 bending backwards down to the floor.
+    // Cage: robot 1 leaning forward with the forearm pointing down into the floor.
     let mut q = base;
-    q[0][1] = -1.5;
-    q[0][2] = -1.4;
+    q[0][1] = 1.5;
+    q[0][2] = -0.07;
     eval(q, 0.1, 1.0, &mut g);
     assert!(group_max(&g, 4) > 0.0);
-    // Lamp: robot 1 turned towards the lamp (+y side, behind the scene).
+    // Lamp: robot 1 stretched towards the lamp (68 deg to +y, 29 deg up from its shoulder).
     let mut q = base;
-    q[0][0] = 1.3;
-    q[0][1] = 0.6;
+    q[0] = [1.19, 1.06, 1.268, 0.0, 0.0, 0.0];
     eval(q, 0.1, 1.0, &mut g);
     assert!(group_max(&g, 5) > 0.0, "lamp rows {}", group_max(&g, 5));
     // No-shadow: phase 10 deg < 20 deg.

@@ -8,6 +8,14 @@
 //! - `g_max` and every group maximum: `|gpu - cpu| <= ABS_TOL + REL_TOL |cpu|` where the CPU value
 //!   is finite and moderate (`|cpu| <= MODERATE`; joint speeds near singularities are not);
 //! - cost: relative difference `<= COST_RTOL` where the CPU cost is moderate (`<= MODERATE_COST`).
+//!
+//! Joint speeds (and so `g_max`) are compared only on cells where no sample is out of reach
+//! (CPU reach group <= 0). At an out-of-reach sample the reference evaluates the arm at the
+//! clamped (stretched or folded) configuration, where the IVK arm determinant is exactly zero
+//! in exact arithmetic and ~1e-17 of rounding noise in f64; `solve3_regularised` with
+//! eps = 1e-9 turns that noise into `det / eps^2 ~ O(10)` and joint speeds of O(0.1-30) rad/s
+//! whose value and sign are rounding artefacts. The shader uses the determinant's closed form
+//! (exactly 0 there, so those speeds are ~0). Every other group is compared on every cell.
 
 use raffaello::constraints::{summarize, CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use raffaello::explore::gpu::GpuExplorer;
@@ -23,6 +31,9 @@ const REL_TOL: f64 = 1e-3;
 const MODERATE: f64 = 50.0;
 const COST_RTOL: f64 = 1e-3;
 const MODERATE_COST: f64 = 1e3;
+/// Group indices (constraints::GROUP_NAMES).
+const JOINT_SPEED: usize = 1;
+const REACH: usize = 2;
 
 fn explorer() -> Option<GpuExplorer> {
     let required = std::env::var("RAFFAELLO_REQUIRE_ADAPTER").map(|v| v == "1").unwrap_or(false);
@@ -124,7 +135,11 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
     let (mut same_row, mut same_sample, mut inf_diff) = (0, 0, 0u32);
     let moderate = |v: f64| v.is_finite() && v.abs() <= MODERATE;
     let tol = |v: f64| ABS_TOL + REL_TOL * v.abs();
+    let mut ivk_defined = 0;
     for (c, (g, r)) in gpu.iter().zip(cpu).enumerate() {
+        // No out-of-reach sample: joint speeds are well defined (module doc).
+        let speeds = r.group_max[REACH] <= 0.0;
+        ivk_defined += speeds as usize;
         if g.feasible() != r.feasible() {
             if r.g_max.abs() >= CLASS_BAND {
                 fails.push(format!(
@@ -135,7 +150,7 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
                 misclassified_in_band += 1;
             }
         }
-        if moderate(r.g_max) {
+        if speeds && moderate(r.g_max) {
             let d = (g.g_max - r.g_max).abs();
             g_max.see(c, g.g_max, r.g_max, d);
             if !(d <= tol(r.g_max)) {
@@ -143,7 +158,7 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
             }
         }
         for k in 0..GROUPS {
-            if moderate(r.group_max[k]) {
+            if moderate(r.group_max[k]) && (speeds || k != JOINT_SPEED) {
                 let d = (g.group_max[k] - r.group_max[k]).abs();
                 groups[k].see(c, g.group_max[k], r.group_max[k], d);
                 if !(d <= tol(r.group_max[k])) {
@@ -167,7 +182,10 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
     }
     let n = cpu.len();
     let feasible = cpu.iter().filter(|c| c.feasible()).count();
-    println!("{label}: {n} cells, {feasible} feasible (cpu); {misclassified_in_band} classified differently inside |g_max| < {CLASS_BAND}");
+    println!(
+        "{label}: {n} cells, {feasible} feasible (cpu), {ivk_defined} with every sample in reach; \
+         {misclassified_in_band} classified differently inside |g_max| < {CLASS_BAND}"
+    );
     let show = |name: &str, w: &Worst, unit: &str| {
         println!(
             "  worst {name:<12} diff {:.3e}{unit} at cell {} x={:?} (gpu {:.7e}, cpu {:.7e}; {} compared)",
@@ -190,12 +208,33 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
     fails
 }
 
+/// Up to `max` cells of a coarse x2 = 0 scan (48 x 9) where every sample is in reach, nearest
+/// to the feasibility boundary first, so that joint speeds and the classification are tested
+/// where they matter.
+fn reachable_cells(case: &Case, max: usize) -> Vec<[f64; 3]> {
+    let pi = std::f64::consts::PI;
+    let sub: Vec<usize> = (0..case.d.len()).step_by(4).collect();
+    let mut found: Vec<(f64, [f64; 3])> = Vec::new();
+    for i1 in 0..48 {
+        for i3 in 0..9 {
+            let x = [-pi + 2.0 * pi * (i1 as f64 + 0.5) / 48.0, 0.0, 0.2 + 0.1 * i3 as f64];
+            let s = summarize(&case.ev, &case.d, x, Some(&sub));
+            if s.group_max[REACH] <= 0.0 {
+                found.push((s.g_max.abs(), x));
+            }
+        }
+    }
+    found.sort_by(|a, b| a.0.total_cmp(&b.0));
+    found.into_iter().take(max).map(|(_, x)| x).collect()
+}
+
 fn parity(scale: f64, n_cells: usize, seed: u64) {
     let Some(mut gpu) = explorer() else { return };
     let mut rng = Rng(seed);
     let mut fails = Vec::new();
     for case in cases(scale) {
-        let cells: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.cell()).collect();
+        let mut cells: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.cell()).collect();
+        cells.extend(reachable_cells(&case, 64));
         let all: Vec<usize> = (0..case.d.len()).collect();
         let t = std::time::Instant::now();
         let g = gpu.evaluate(&case.ev, &case.d, &cells, &all).expect("gpu evaluate");
@@ -252,19 +291,3 @@ fn gpu_subsets_and_chunks() {
     assert!(gpu.evaluate(&case.ev, &case.d, &[], &subset).unwrap().is_empty());
 }
 
-#[test]
-fn zz_debug_single() {
-    let Some(mut gpu) = explorer() else { return };
-    let case = cases(1.0 / 2000.0).remove(0);
-    let x = [0.3, 0.0, 0.6];
-    let k = 10;
-    let g = gpu.evaluate(&case.ev, &case.d, &[x], &[k]).unwrap();
-    let c = summarize(&case.ev, &case.d, x, Some(&[k]));
-    println!("gpu {:?}\ncpu {:?}", g[0], c);
-    let lx = raffaello::mapping::LegX::new(&case.ev.fac, x);
-    let s = raffaello::mapping::scene_at(&case.d, &lx, k, case.ev.scale, case.ev.fac.time_scale);
-    let t = case.ev.mounts.flange_targets(&s);
-    let r = raffaello::mapping::robots_stateless(&case.ev.arm, &case.ev.fac, &t);
-    for st in &r { println!("q {:?}\nqd {:?} mu {}", st.q, st.qd, case.ev.mu1(st)); }
-    println!("w_scene {:?} w_c {:?} v_c {:?}", s.w_scene, s.w_camera, s.v_camera);
-}

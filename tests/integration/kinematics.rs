@@ -145,25 +145,25 @@ fn continuity_through_the_wrist_singularity() {
 proptest! {
     #[test]
     fn tracker_follows_smooth_paths(q0 in prop::array::uniform6(-1.0f64..1.0), dq in prop::array::uniform6(-0.5f64..0.5)) {
+        // Started at the path's first configuration, the tracker reproduces the path exactly as
+        // long as it stays away from the wrist singularity and the joint 1 axis.
         let arm = Arm::gp12();
-        let mut tr = IkTracker::new(WristPreference::default());
-        let mut prev: Option<Joints> = None;
-        for k in 0..=100 {
-            let s = k as f64 / 100.0;
+        let path = |s: f64| {
             let mut q = [0.0; 6];
             for i in 0..6 { q[i] = q0[i] * [1.0, 0.6, 0.6, 2.0, 1.5, 2.0][i] + dq[i] * s; }
-            let (got, _) = tr.next(&arm, &arm.fk(&q));
-            let f = arm.fk(&got);
-            let t = arm.fk(&q);
-            prop_assert!((f.p - t.p).norm() < 1e-9 || (arm.wrist_centre_of(&t) - arm.shoulder_point(got[0])).norm() > 1.2);
-            if let Some(p) = prev {
-                // no branch jumps along a smooth path away from singularities
-                let wrist_ok = q[4].abs() > 0.05;
-                if wrist_ok {
-                    for i in 3..6 { prop_assert!((got[i] - p[i]).abs() < 0.2, "joint {} jumped {} -> {}", i + 1, p[i], got[i]); }
-                }
+            q
+        };
+        let mut tr = IkTracker::starting_at(WristPreference::default(), path(0.0));
+        for k in 0..=100 {
+            let q = path(k as f64 / 100.0);
+            let wc = arm.fk_frames(&q).wrist_centre();
+            if q[4].abs() < 0.02 || wc.x.hypot(wc.y) < 0.05 {
+                break;
             }
-            prev = Some(got);
+            let (got, _) = tr.next(&arm, &arm.fk(&q));
+            for i in 0..6 {
+                prop_assert!((got[i] - q[i]).abs() < 1e-9, "sample {k} joint {}: {} vs {}", i + 1, got[i], q[i]);
+            }
         }
     }
 }

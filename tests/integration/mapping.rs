@@ -64,12 +64,26 @@ proptest! {
 #[test]
 fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     let (m, legs) = mission();
-    let leg = legs.iter().max_by_key(|l| l.len()).unwrap();
+    // Leg 5.1 of the demo has a large feasible region; take its best cell of a coarse grid.
+    let leg = legs.iter().find(|l| l.id == "5.1").unwrap();
     let samples = leg.samples(m);
     let scale = 1.0 / 2000.0;
     let fac = Facility::default().resolved_for(scale);
     let d = LegData::new(samples, &fac, leg.hemisphere.sign());
-    let x = [0.4, 0.004, 0.6];
+    let ev = raffaello::constraints::Evaluator::new(&fac, scale, leg.hemisphere.sign());
+    let mut x = [0.0; 3];
+    let mut best = f64::INFINITY;
+    for i in 0..36 {
+        for j in 0..9 {
+            let c = [-3.1 + 6.2 * i as f64 / 36.0, 0.001, 0.2 + 0.1 * j as f64];
+            let s = raffaello::constraints::summarize(&ev, &d, c, None);
+            if s.g_max < best {
+                best = s.g_max;
+                x = c;
+            }
+        }
+    }
+    assert!(best < 0.0, "no feasible cell on leg 5.1: {best}");
     let mut errs = Vec::new();
     for scheme in [DiffScheme::Thesis, DiffScheme::HigherOrder] {
         let set = MapSettings { scale, scheme };
