@@ -43,7 +43,15 @@ fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
     let (ev, d) = setup();
-    let cells: Vec<[f64; 3]> = (0..256).map(|i| [-3.1 + 6.2 * (i as f64) / 256.0, 0.0, 0.2 + 0.8 * ((i * 7) % 17) as f64 / 16.0]).collect();
+    let cells: Vec<[f64; 3]> = (0..256)
+        .map(|i| {
+            [
+                -3.1 + 6.2 * (i as f64) / 256.0,
+                0.0,
+                0.2 + 0.8 * ((i * 7) % 17) as f64 / 16.0,
+            ]
+        })
+        .collect();
     let run_one = |x: &[f64; 3]| {
         let lx = LegX::new(&ev.fac, *x);
         let mut g = [0.0; ROWS];
@@ -60,7 +68,10 @@ fn main() {
     let t = std::time::Instant::now();
     let s2: f64 = cells.par_iter().map(run_one).sum();
     let all = n / t.elapsed().as_secs_f64();
-    assert!((s1 - s2).abs() <= 1e-9 * s1.abs(), "parallel evaluation must equal serial: {s1} vs {s2}");
+    assert!(
+        (s1 - s2).abs() <= 1e-9 * s1.abs(),
+        "parallel evaluation must equal serial: {s1} vs {s2}"
+    );
     let v = serde_json::json!({
         "machine": common::machine(),
         "samples_per_leg": d.len(),

@@ -58,7 +58,10 @@ fn main() {
     };
     let adapter = gpu.as_ref().map(|g| g.info());
     match &adapter {
-        Some(a) => println!("gpu adapter: {} ({}, {}, software: {})", a.name, a.backend, a.device_type, a.software),
+        Some(a) => println!(
+            "gpu adapter: {} ({}, {}, software: {})",
+            a.name, a.backend, a.device_type, a.software
+        ),
         None => println!("gpu: skipped: no adapter"),
     }
 
@@ -126,7 +129,9 @@ fn main() {
     });
     println!("{line}");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/bench");
-    if let Err(e) = std::fs::create_dir_all(&dir).and_then(|_| std::fs::write(dir.join("explore.json"), format!("{line}\n"))) {
+    if let Err(e) =
+        std::fs::create_dir_all(&dir).and_then(|_| std::fs::write(dir.join("explore.json"), format!("{line}\n")))
+    {
         eprintln!("cannot write results/bench/explore.json: {e}");
     }
 }

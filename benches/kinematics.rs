@@ -15,7 +15,9 @@ fn bench(c: &mut Criterion) {
     g.sample_size(30).measurement_time(std::time::Duration::from_secs(2));
     g.bench_function("fk", |b| b.iter(|| arm.fk(black_box(&q))));
     g.bench_function("ik_all_branches", |b| b.iter(|| arm.ik_all(black_box(&pose))));
-    g.bench_function("ik_stateless", |b| b.iter(|| arm.ik_stateless(black_box(&pose), &Default::default())));
+    g.bench_function("ik_stateless", |b| {
+        b.iter(|| arm.ik_stateless(black_box(&pose), &Default::default()))
+    });
     g.bench_function("jacobian", |b| b.iter(|| arm.jacobian(black_box(&q))));
     g.finish();
 }
@@ -29,10 +31,34 @@ fn main() {
     let arm = Arm::gp12();
     let q = [0.3, 0.2, -0.4, 1.0, -0.7, 2.5];
     let pose = arm.fk(&q);
-    let fk = common::per_call(|| drop(black_box(arm.fk(black_box(&q)))), 20000, 15);
-    let ik = common::per_call(|| drop(black_box(arm.ik_all(black_box(&pose)))), 20000, 15);
-    let iks = common::per_call(|| drop(black_box(arm.ik_stateless(black_box(&pose), &Default::default()))), 20000, 15);
-    let jac = common::per_call(|| drop(black_box(arm.jacobian(black_box(&q)))), 20000, 15);
+    let fk = common::per_call(
+        || {
+            black_box(arm.fk(black_box(&q)));
+        },
+        20000,
+        15,
+    );
+    let ik = common::per_call(
+        || {
+            black_box(arm.ik_all(black_box(&pose)));
+        },
+        20000,
+        15,
+    );
+    let iks = common::per_call(
+        || {
+            black_box(arm.ik_stateless(black_box(&pose), &Default::default()));
+        },
+        20000,
+        15,
+    );
+    let jac = common::per_call(
+        || {
+            black_box(arm.jacobian(black_box(&q)));
+        },
+        20000,
+        15,
+    );
     let n = arm.ik_all(&pose).len();
     let v = serde_json::json!({
         "machine": common::machine(),

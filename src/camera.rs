@@ -87,11 +87,7 @@ pub struct Undistorted {
 impl CameraModel {
     /// OpenCV `cameraMatrix` `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]` (rows).
     pub fn camera_matrix(&self) -> [[f64; 3]; 3] {
-        [
-            [self.fx, 0.0, self.cx],
-            [0.0, self.fy, self.cy],
-            [0.0, 0.0, 1.0],
-        ]
+        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
     }
 
     /// OpenCV `distCoeffs` in OpenCV order `(k1, k2, p1, p2, k3)`.
@@ -114,10 +110,7 @@ impl CameraModel {
             ));
         }
         if self.width == 0 || self.height == 0 {
-            return Err(format!(
-                "image size must be > 0, got {} x {}",
-                self.width, self.height
-            ));
+            return Err(format!("image size must be > 0, got {} x {}", self.width, self.height));
         }
         Ok(())
     }
@@ -142,14 +135,8 @@ impl CameraModel {
         let d = self.distort(x, y);
         let off = 2.0 * x * y * dr + 2.0 * self.p1 * x + 2.0 * self.p2 * y;
         let j = [
-            [
-                radial + 2.0 * x * x * dr + 2.0 * self.p1 * y + 6.0 * self.p2 * x,
-                off,
-            ],
-            [
-                off,
-                radial + 2.0 * y * y * dr + 6.0 * self.p1 * y + 2.0 * self.p2 * x,
-            ],
+            [radial + 2.0 * x * x * dr + 2.0 * self.p1 * y + 6.0 * self.p2 * x, off],
+            [off, radial + 2.0 * y * y * dr + 6.0 * self.p1 * y + 2.0 * self.p2 * x],
         ];
         (d, j)
     }
@@ -237,10 +224,7 @@ impl CameraModel {
     /// Whether pixel coordinates lie on the sensor (pixel centres at integers, so the sensor spans
     /// `[-0.5, width - 0.5] x [-0.5, height - 0.5]`).
     pub fn in_image(&self, px: [f64; 2]) -> bool {
-        px[0] >= -0.5
-            && px[1] >= -0.5
-            && px[0] <= self.width as f64 - 0.5
-            && px[1] <= self.height as f64 - 0.5
+        px[0] >= -0.5 && px[1] >= -0.5 && px[0] <= self.width as f64 - 0.5 && px[1] <= self.height as f64 - 0.5
     }
 
     /// Viewing rays of every pixel centre (row-major), computed once and reused for many frames.
@@ -415,9 +399,7 @@ impl Frame {
     pub fn gray(&self) -> Vec<u8> {
         self.rgb
             .chunks_exact(3)
-            .map(|c| {
-                (0.299 * c[0] as f64 + 0.587 * c[1] as f64 + 0.114 * c[2] as f64).round() as u8
-            })
+            .map(|c| (0.299 * c[0] as f64 + 0.587 * c[1] as f64 + 0.114 * c[2] as f64).round() as u8)
             .collect()
     }
 
@@ -465,11 +447,7 @@ fn ray_ellipsoid(o: &Vector3<f64>, d: &Vector3<f64>, a: &Vector3<f64>) -> Option
     let sq = disc.sqrt();
     // Numerically stable roots.
     let q = -(qb + qb.signum() * sq);
-    let (t0, t1) = if q == 0.0 {
-        (0.0, 0.0)
-    } else {
-        (q / qa, qc / q)
-    };
+    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (q / qa, qc / q) };
     Some((t0.min(t1), t0.max(t1)))
 }
 
@@ -502,8 +480,7 @@ pub fn observe(
     let o = target_pose.inverse().compose(camera_pose).p;
     let centre_c = c_t.p;
     let centre_px = model.project(centre_c);
-    let pointing_error_px =
-        centre_px.map(|p| ((p[0] - model.cx).powi(2) + (p[1] - model.cy).powi(2)).sqrt());
+    let pointing_error_px = centre_px.map(|p| ((p[0] - model.cx).powi(2) + (p[1] - model.cy).powi(2)).sqrt());
     let boresight_angle = (centre_c.z / centre_c.norm()).clamp(-1.0, 1.0).acos();
     let leds = leds
         .iter()
@@ -694,10 +671,7 @@ mod tests {
                 let d = cam.distort(x, y);
                 let u = cam.undistort(d[0], d[1]);
                 assert!(u.converged, "{x} {y}: {u:?}");
-                assert!(
-                    (u.x - x).abs() < 1e-12 && (u.y - y).abs() < 1e-12,
-                    "{x} {y}: {u:?}"
-                );
+                assert!((u.x - x).abs() < 1e-12 && (u.y - y).abs() < 1e-12, "{x} {y}: {u:?}");
             }
         }
     }
@@ -713,9 +687,7 @@ mod tests {
             ..CameraModel::default()
         };
         assert_eq!(cam.distort(0.1, -0.2), [0.1, -0.2]);
-        let p = CameraModel::default()
-            .project(Vector3::new(0.0, 0.0, 2.0))
-            .unwrap();
+        let p = CameraModel::default().project(Vector3::new(0.0, 0.0, 2.0)).unwrap();
         assert_eq!(p, [511.5, 511.5]);
         assert!(cam.project(Vector3::new(0.0, 0.0, -1.0)).is_none());
         assert!(cam.project(Vector3::new(1.0, 0.0, 0.0)).is_none());

@@ -58,15 +58,8 @@ pub const GROUP_NAMES: [&str; GROUPS] = [
 ];
 
 /// Row ranges of the groups.
-pub const GROUP_RANGES: [(usize, usize); GROUPS] = [
-    (0, 24),
-    (24, 48),
-    (48, 52),
-    (52, 88),
-    (88, 148),
-    (148, 160),
-    (160, 161),
-];
+pub const GROUP_RANGES: [(usize, usize); GROUPS] =
+    [(0, 24), (24, 48), (48, 52), (52, 88), (88, 148), (148, 160), (160, 161)];
 
 /// Group of row `i`.
 pub fn group_of(i: usize) -> usize {
@@ -151,7 +144,11 @@ pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>,
         } else {
             let b = d1.dot(&d2);
             let denom = a * e - b * b;
-            let mut s0 = if denom > EPS { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut s0 = if denom > EPS {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let mut t0 = (b * s0 + f) / e;
             if t0 < 0.0 {
                 t0 = 0.0;
@@ -262,10 +259,26 @@ impl Evaluator {
                 b: o + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret),
                 r: l.base,
             },
-            Capsule { a: j1, b: sh, r: l.turret },
-            Capsule { a: sh, b: el, r: l.upper_arm },
-            Capsule { a: el, b: wc, r: l.forearm },
-            Capsule { a: wc, b: fl, r: l.wrist },
+            Capsule {
+                a: j1,
+                b: sh,
+                r: l.turret,
+            },
+            Capsule {
+                a: sh,
+                b: el,
+                r: l.upper_arm,
+            },
+            Capsule {
+                a: el,
+                b: wc,
+                r: l.forearm,
+            },
+            Capsule {
+                a: wc,
+                b: fl,
+                r: l.wrist,
+            },
             payload,
         ]
     }

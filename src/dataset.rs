@@ -86,11 +86,7 @@ pub enum DatasetError {
     NoLegs { path: PathBuf },
     /// A required column is missing from the header.
     #[error("{}:{line}: missing column `{column}`", path.display())]
-    MissingColumn {
-        path: PathBuf,
-        line: usize,
-        column: String,
-    },
+    MissingColumn { path: PathBuf, line: usize, column: String },
     /// A field that is not a finite number.
     #[error("{}:{line}: column `{column}`: bad number `{value}`", path.display())]
     BadNumber {
@@ -227,9 +223,7 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> 
                 return Err(DatasetError::BadLine {
                     path: path.to_path_buf(),
                     line,
-                    message: format!(
-                        "quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"
-                    ),
+                    message: format!("quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"),
                 });
             }
             Ok(Pose::new(
@@ -286,8 +280,7 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
         line,
         message,
     };
-    let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| err(Some(e.line()), e.to_string()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(Some(e.line()), e.to_string()))?;
     let num = |key: &str| -> Result<f64, DatasetError> {
         match v.get(key) {
             None => Err(err(None, format!("key `{key}`: missing"))),
@@ -307,10 +300,7 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
         Some(_) => {
             let h = num("hemisphere")?;
             if h == 0.0 {
-                return Err(err(
-                    None,
-                    "key `hemisphere`: must be +1 (north) or -1 (south)".into(),
-                ));
+                return Err(err(None, "key `hemisphere`: must be +1 (north) or -1 (south)".into()));
             }
             h.signum()
         }
@@ -323,21 +313,10 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
     };
     let x = match v.get("x") {
         None | Some(serde_json::Value::Null) => None,
-        Some(serde_json::Value::Array(a))
-            if a.len() == 3 && a.iter().all(|e| e.as_f64().is_some()) =>
-        {
-            Some([
-                a[0].as_f64().unwrap(),
-                a[1].as_f64().unwrap(),
-                a[2].as_f64().unwrap(),
-            ])
+        Some(serde_json::Value::Array(a)) if a.len() == 3 && a.iter().all(|e| e.as_f64().is_some()) => {
+            Some([a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()])
         }
-        Some(other) => {
-            return Err(err(
-                None,
-                format!("key `x`: expected three numbers, got {other}"),
-            ))
-        }
+        Some(other) => return Err(err(None, format!("key `x`: expected three numbers, got {other}"))),
     };
     Ok(SolutionInfo {
         leg,
@@ -389,11 +368,7 @@ pub fn job_name(leg: &str, robot: usize) -> String {
 impl JobConfig {
     /// Check the conversion parameters.
     pub fn validate(&self) -> Result<(), String> {
-        if !self
-            .pulses_per_degree
-            .iter()
-            .all(|p| p.is_finite() && *p != 0.0)
-        {
+        if !self.pulses_per_degree.iter().all(|p| p.is_finite() && *p != 0.0) {
             return Err(format!(
                 "job.pulses_per_degree must be finite and non-zero, got {:?}",
                 self.pulses_per_degree
@@ -413,9 +388,7 @@ impl JobConfig {
     pub fn pulses(&self, q: &Joints) -> [i64; 6] {
         let mut p = [0i64; 6];
         for i in 0..6 {
-            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i]
-                + self.zero_offset_pulses[i] as f64)
-                .round() as i64;
+            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i] + self.zero_offset_pulses[i] as f64).round() as i64;
         }
         p
     }
@@ -445,15 +418,10 @@ pub fn job_file(
 ) -> Result<String, String> {
     cfg.validate()?;
     if !(0.01..=655.35).contains(&dwell_s) {
-        return Err(format!(
-            "dwell {dwell_s} s is outside the TIMER range [0.01, 655.35] s"
-        ));
+        return Err(format!("dwell {dwell_s} s is outside the TIMER range [0.01, 655.35] s"));
     }
     if joints.len() > 9999 {
-        return Err(format!(
-            "{} positions, at most 9999 fit in one job",
-            joints.len()
-        ));
+        return Err(format!("{} positions, at most 9999 fit in one job", joints.len()));
     }
     let mut l: Vec<String> = vec![
         "/JOB".into(),
@@ -466,15 +434,10 @@ pub fn job_file(
     ];
     for (n, q) in joints.iter().enumerate() {
         let p = cfg.pulses(q);
-        if p.iter()
-            .any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64)
-        {
+        if p.iter().any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64) {
             return Err(format!("position {n}: pulses {p:?} overflow"));
         }
-        l.push(format!(
-            "C{n:05}={},{},{},{},{},{}",
-            p[0], p[1], p[2], p[3], p[4], p[5]
-        ));
+        l.push(format!("C{n:05}={},{},{},{},{},{}", p[0], p[1], p[2], p[3], p[4], p[5]));
     }
     l.push("//INST".into());
     l.push("///DATE 2000/01/01 00:00".into());
@@ -686,11 +649,7 @@ pub fn export(map_dir: &Path, out: &Path, every: usize) -> Result<DatasetSummary
 /// hemisphere — not from the commanded `cam_*` / `tgt_*` columns; the largest difference between
 /// the two is reported per leg. The Sun is the lamp axis `s_F` (collimated). Files of an earlier
 /// export into the same folder that this export does not write are left in place.
-pub fn export_with(
-    map_dir: &Path,
-    out: &Path,
-    opts: &ExportOptions,
-) -> Result<DatasetSummary, DatasetError> {
+pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<DatasetSummary, DatasetError> {
     if opts.every == 0 {
         return Err(DatasetError::Every(0));
     }
@@ -699,13 +658,10 @@ pub fn export_with(
     for (folder, dir) in list_legs(map_dir)? {
         let facility_path = dir.join("facility.toml");
         let facility = Facility::load(&facility_path)?;
-        facility
-            .camera
-            .validate()
-            .map_err(|m| DatasetError::Invalid {
-                path: facility_path.clone(),
-                message: format!("[camera]: {m}"),
-            })?;
+        facility.camera.validate().map_err(|m| DatasetError::Invalid {
+            path: facility_path.clone(),
+            message: format!("[camera]: {m}"),
+        })?;
         facility.job.validate().map_err(|m| DatasetError::Invalid {
             path: facility_path.clone(),
             message: m,
@@ -744,11 +700,7 @@ pub fn export_with(
     for sub in ["frames", "labels", "jobs"] {
         create_dir_all(&out.join(sub))?;
     }
-    let rays = if opts.frames {
-        Some(camera.ray_table())
-    } else {
-        None
-    };
+    let rays = if opts.frames { Some(camera.ray_table()) } else { None };
     let mut all_labels = Vec::new();
     let mut pose_rows: Vec<Vec<String>> = Vec::new();
     let mut leg_summaries = Vec::new();
@@ -760,10 +712,7 @@ pub fn export_with(
         let s_f = fac.lamp_axis();
         let a = fac.mockup.semi_axes;
         let semi = [a[0] * sol.scale, a[1] * sol.scale, a[2] * sol.scale];
-        let leds = opts
-            .leds
-            .clone()
-            .unwrap_or_else(|| LedSpec::default_pattern(semi));
+        let leds = opts.leds.clone().unwrap_or_else(|| LedSpec::default_pattern(semi));
 
         let twin: Vec<(Pose, Pose)> = leg
             .rows
@@ -863,12 +812,7 @@ pub fn export_with(
                 fmt_f64(row.t_mission),
                 fmt_f64(row.t_facility),
             ];
-            pr.extend(
-                row.q1
-                    .iter()
-                    .chain(&row.q2)
-                    .map(|q| fmt_f64(q.to_degrees())),
-            );
+            pr.extend(row.q1.iter().chain(&row.q2).map(|q| fmt_f64(q.to_degrees())));
             pr.extend(
                 label
                     .camera_position_facility
@@ -905,23 +849,14 @@ pub fn export_with(
                 comments.push("CARRIES THE MOCKUP".into());
                 comments.push(format!(
                     "PLUG ON {} POLE",
-                    if sol.hemisphere >= 0.0 {
-                        "SOUTH"
-                    } else {
-                        "NORTH"
-                    }
+                    if sol.hemisphere >= 0.0 { "SOUTH" } else { "NORTH" }
                 ));
             }
-            let text = job_file(
-                &job_name(&sol.leg, robot),
-                qs,
-                &fac.job,
-                opts.dwell_s,
-                &comments,
-            )
-            .map_err(|m| DatasetError::Invalid {
-                path: leg.facility_path.clone(),
-                message: format!("[job]: {m}"),
+            let text = job_file(&job_name(&sol.leg, robot), qs, &fac.job, opts.dwell_s, &comments).map_err(|m| {
+                DatasetError::Invalid {
+                    path: leg.facility_path.clone(),
+                    message: format!("[job]: {m}"),
+                }
             })?;
             let rel = format!("jobs/{stem}_R{robot}.JBI");
             write_atomic(&out.join(&rel), text.as_bytes())?;

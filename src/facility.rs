@@ -21,10 +21,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum FacilityError {
     #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{path}: field `{field}`: {message}")]
@@ -351,7 +348,11 @@ impl Facility {
             message,
         };
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        for (name, a) in [("cage.x", self.cage.x), ("cage.y", self.cage.y), ("cage.z", self.cage.z)] {
+        for (name, a) in [
+            ("cage.x", self.cage.x),
+            ("cage.y", self.cage.y),
+            ("cage.z", self.cage.z),
+        ] {
             if !finite(&a) || a[0] >= a[1] {
                 return Err(bad(name, format!("needs min < max, got {a:?}")));
             }
@@ -372,59 +373,92 @@ impl Facility {
         if !finite(&r.axis) || v3(r.axis).norm() < 1e-9 {
             return Err(bad("rail.axis", format!("must be a non-zero vector, got {:?}", r.axis)));
         }
-        if !(r.travel >= 0.0) {
+        if r.travel.is_nan() || r.travel < 0.0 {
             return Err(bad("rail.travel", format!("must be >= 0, got {}", r.travel)));
         }
-        for (name, p) in [("rail.position", r.position), ("rail.large_scale_position", r.large_scale_position)] {
+        for (name, p) in [
+            ("rail.position", r.position),
+            ("rail.large_scale_position", r.large_scale_position),
+        ] {
             if !(0.0..=r.travel).contains(&p) {
-                return Err(bad(name, format!("{p} m is outside the rail travel [0, {}] m", r.travel)));
+                return Err(bad(
+                    name,
+                    format!("{p} m is outside the rail travel [0, {}] m", r.travel),
+                ));
             }
         }
-        for (name, rail_pos) in [("robot1.position", r.position), ("robot1.position", r.large_scale_position)] {
+        for (name, rail_pos) in [
+            ("robot1.position", r.position),
+            ("robot1.position", r.large_scale_position),
+        ] {
             let p = self.base_position(1, rail_pos);
             if !self.cage.contains(&p) {
-                return Err(bad(name, format!("base at {:?} (rail at {rail_pos} m) is outside the cage", p.as_slice())));
+                return Err(bad(
+                    name,
+                    format!("base at {:?} (rail at {rail_pos} m) is outside the cage", p.as_slice()),
+                ));
             }
         }
         let p2 = self.base_position(2, 0.0);
         if !self.cage.contains(&p2) {
-            return Err(bad("robot2.position", format!("base at {:?} is outside the cage", p2.as_slice())));
+            return Err(bad(
+                "robot2.position",
+                format!("base at {:?} is outside the cage", p2.as_slice()),
+            ));
         }
         for rail_pos in [0.0, r.travel] {
             let d = (self.base_position(1, rail_pos) - p2).norm();
             if d < 2.0 * self.links.base {
                 return Err(bad(
                     "robot1.position",
-                    format!("bases overlap: {d:.3} m apart (rail at {rail_pos} m), need at least {:.3} m", 2.0 * self.links.base),
+                    format!(
+                        "bases overlap: {d:.3} m apart (rail at {rail_pos} m), need at least {:.3} m",
+                        2.0 * self.links.base
+                    ),
                 ));
             }
         }
         if !finite(&self.lamp.axis) || v3(self.lamp.axis).norm() < 1e-9 {
-            return Err(bad("lamp.axis", format!("must be a non-zero vector, got {:?}", self.lamp.axis)));
+            return Err(bad(
+                "lamp.axis",
+                format!("must be a non-zero vector, got {:?}", self.lamp.axis),
+            ));
         }
         if !finite(&self.lamp.position) || !self.cage.contains(&v3(self.lamp.position)) {
-            return Err(bad("lamp.position", format!("{:?} is outside the cage", self.lamp.position)));
+            return Err(bad(
+                "lamp.position",
+                format!("{:?} is outside the cage", self.lamp.position),
+            ));
         }
         if !(self.lamp.radius >= 0.0 && self.lamp.length >= 0.0) {
             return Err(bad("lamp.radius", "radius and length must be >= 0".into()));
         }
         let [dmin, dmax] = self.target_distance;
         if !(dmin > 0.0 && dmin < dmax && dmax.is_finite()) {
-            return Err(bad("target_distance", format!("needs 0 < d_min < d_max, got [{dmin}, {dmax}]")));
+            return Err(bad(
+                "target_distance",
+                format!("needs 0 < d_min < d_max, got [{dmin}, {dmax}]"),
+            ));
         }
         for d in [dmin, dmax] {
             let p = self.target_centre(d);
             if !self.cage.contains(&p) {
-                return Err(bad("target_distance", format!("target at d = {d} m, {:?}, is outside the cage", p.as_slice())));
+                return Err(bad(
+                    "target_distance",
+                    format!("target at d = {d} m, {:?}, is outside the cage", p.as_slice()),
+                ));
             }
         }
         if !(self.time_scale > 0.0 && self.time_scale.is_finite()) {
             return Err(bad("time_scale", format!("must be > 0, got {}", self.time_scale)));
         }
         if !(self.mockup.semi_axes.iter().all(|a| *a > 0.0 && a.is_finite())) {
-            return Err(bad("mockup.semi_axes", format!("must be positive, got {:?}", self.mockup.semi_axes)));
+            return Err(bad(
+                "mockup.semi_axes",
+                format!("must be positive, got {:?}", self.mockup.semi_axes),
+            ));
         }
-        if !(self.mockup.plug_length >= 0.0) {
+        if self.mockup.plug_length.is_nan() || self.mockup.plug_length < 0.0 {
             return Err(bad("mockup.plug_length", "must be >= 0".into()));
         }
         if self.wrist.q5_sign.abs() != 1.0 || self.wrist.direction.abs() != 1.0 {
@@ -462,7 +496,11 @@ impl Facility {
 
     /// Pose of `base_link` of robot `i` in F (robot 1 with the configured `rail.position`).
     pub fn base_pose(&self, robot: usize) -> Pose {
-        let yaw = if robot == 1 { self.robot1.yaw_deg } else { self.robot2.yaw_deg };
+        let yaw = if robot == 1 {
+            self.robot1.yaw_deg
+        } else {
+            self.robot2.yaw_deg
+        };
         Pose::new(
             rodrigues(&Vector3::z(), yaw.to_radians()),
             self.base_position(robot, self.rail.position),
@@ -506,7 +544,10 @@ impl Facility {
         if hemisphere >= 0.0 {
             Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, -c))
         } else {
-            Pose::new(Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)), Vector3::new(0.0, 0.0, c))
+            Pose::new(
+                Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)),
+                Vector3::new(0.0, 0.0, c),
+            )
         }
     }
 }
@@ -543,7 +584,9 @@ mod tests {
             ("bogus = 1\n", "bogus"),
         ];
         for (text, needle) in cases {
-            let e = Facility::from_toml(text, Path::new("fac.toml")).unwrap_err().to_string();
+            let e = Facility::from_toml(text, Path::new("fac.toml"))
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("fac.toml") && e.contains(needle), "{text:?}: {e}");
         }
     }

@@ -70,8 +70,7 @@ where
 
 /// Serialize `value` as pretty JSON to `path`, atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), IoError> {
-    let text = serde_json::to_string_pretty(value)
-        .map_err(|e| IoError::new(path, std::io::Error::other(e)))?;
+    let text = serde_json::to_string_pretty(value).map_err(|e| IoError::new(path, std::io::Error::other(e)))?;
     write_atomic(path, (text + "\n").as_bytes())
 }
 

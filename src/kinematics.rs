@@ -50,7 +50,9 @@ pub struct ArmSpec {
     pub tool_rpy: [f64; 3],
 }
 
-/// The Yaskawa GP12 from the ROS-Industrial `motoman_gp12_support` URDF (DESIGN §4).
+/// The Yaskawa GP12 from the ROS-Industrial `motoman_gp12_support` URDF (DESIGN §4). The limits
+/// are the URDF's rounded values (e.g. -1.5708, not -pi/2), kept as published.
+#[allow(clippy::approx_constant)]
 pub const GP12: ArmSpec = ArmSpec {
     name: "Yaskawa GP12",
     joints: [
@@ -362,11 +364,9 @@ impl Arm {
         // reach^2 = a2^2 + L^2 + 2 a2 L sin(q3 + alpha)
         let (lo, hi) = (self.spec.joints[2].lower, self.spec.joints[2].upper);
         let f = |q3: f64| {
-            (self.geo.a2 * self.geo.a2
-                + self.l * self.l
-                + 2.0 * self.geo.a2 * self.l * (q3 + self.alpha).sin())
-            .max(0.0)
-            .sqrt()
+            (self.geo.a2 * self.geo.a2 + self.l * self.l + 2.0 * self.geo.a2 * self.l * (q3 + self.alpha).sin())
+                .max(0.0)
+                .sqrt()
         };
         let mut rmin = f(lo).min(f(hi));
         let mut rmax = f(lo).max(f(hi));
@@ -427,13 +427,7 @@ impl Arm {
     /// Position IK for a wrist centre. When the wrist centre is out of reach the angles of the
     /// nearest reachable configuration (arm stretched or folded towards it) are returned with
     /// `reachable = false`: every output is finite and continuous.
-    pub fn position_ik(
-        &self,
-        wc: &Vector3<f64>,
-        shoulder: Shoulder,
-        elbow: Elbow,
-        q1_ref: f64,
-    ) -> PositionIk {
+    pub fn position_ik(&self, wc: &Vector3<f64>, shoulder: Shoulder, elbow: Elbow, q1_ref: f64) -> PositionIk {
         let g = &self.geo;
         let rxy = wc.x.hypot(wc.y);
         let phi = if rxy < 1e-12 {
@@ -502,12 +496,7 @@ impl Arm {
 
     /// Both wrist branches for a flange pose and joints 1–3: `[noflip, flip]`, principal values.
     /// `noflip` has `q5 <= 0` for the GP12 axis signs.
-    pub fn wrist_branches(
-        &self,
-        flange: &Pose,
-        q123: (f64, f64, f64),
-        q4_ref: f64,
-    ) -> [[f64; 3]; 2] {
+    pub fn wrist_branches(&self, flange: &Pose, q123: (f64, f64, f64), q4_ref: f64) -> [[f64; 3]; 2] {
         let r06 = flange.r * self.tool.r.transpose();
         let r36 = self.r03(q123.0, q123.1, q123.2).transpose() * r06;
         let w = self.wrist_ik(&r36, q4_ref);
@@ -634,9 +623,9 @@ fn w_is_singular(br: &[[f64; 3]; 2]) -> bool {
 }
 
 /// Regularisation of the arm (joints 1–3) determinant in IVK [m^3].
-pub const IVK_EPS_ARM: f64 = 1e-9;
+pub const IVK_EPS_ARM: f64 = 1e-6;
 /// Regularisation of the wrist (joints 4–6) determinant in IVK [-].
-pub const IVK_EPS_WRIST: f64 = 1e-9;
+pub const IVK_EPS_WRIST: f64 = 1e-6;
 
 /// Solve `A x = b` by Cramer's rule with `1/det` replaced by `det/(det^2 + eps^2)`: exact to
 /// relative `(eps/det)^2` away from singularity, finite and smooth everywhere.
@@ -805,16 +794,9 @@ impl IkTracker {
                         }
                     }
                 }
-                let (_, mut q, p) = best.expect("four candidates");
-                // Keep joints 4 and 6 inside their limits if a 2 pi shift allows it.
-                for i in [3usize, 5] {
-                    while q[i] > lim[i].1 && q[i] - 2.0 * PI >= lim[i].0 {
-                        q[i] -= 2.0 * PI;
-                    }
-                    while q[i] < lim[i].0 && q[i] + 2.0 * PI <= lim[i].1 {
-                        q[i] += 2.0 * PI;
-                    }
-                }
+                // No 2 pi shifts to stay inside the limits: that would be a full turn of the
+                // joint between two samples. A joint that winds past its limit is reported.
+                let (_, q, p) = best.expect("four candidates");
                 (q, p)
             }
         };
@@ -869,10 +851,7 @@ mod tests {
     use super::*;
 
     fn pose_err(a: &Pose, b: &Pose) -> (f64, f64) {
-        (
-            (a.p - b.p).norm(),
-            crate::rotation::angle_between(&a.r, &b.r),
-        )
+        ((a.p - b.p).norm(), crate::rotation::angle_between(&a.r, &b.r))
     }
 
     #[test]
@@ -890,12 +869,9 @@ mod tests {
         let q = [0.3, 0.2, -0.4, 1.0, -0.7, 2.5];
         let sols = arm.ik_all(&arm.fk(&q));
         assert!(sols.len() >= 4, "{} solutions", sols.len());
-        let found = sols.iter().any(|s| {
-            s.joints
-                .iter()
-                .zip(q.iter())
-                .all(|(a, b)| (a - b).abs() < 1e-9)
-        });
+        let found = sols
+            .iter()
+            .any(|s| s.joints.iter().zip(q.iter()).all(|(a, b)| (a - b).abs() < 1e-9));
         assert!(found, "{sols:#?}");
         for s in &sols {
             let (ep, er) = pose_err(&arm.fk(&s.joints), &arm.fk(&q));

@@ -6,7 +6,11 @@ use raffaello::pipeline;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "raffaello", version, about = "Map spacecraft proximity-operation trajectories into the RAFFAELLO two-robot testbed")]
+#[command(
+    name = "raffaello",
+    version,
+    about = "Map spacecraft proximity-operation trajectories into the RAFFAELLO two-robot testbed"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -117,6 +121,18 @@ enum Cmd {
         #[arg(long)]
         sample: usize,
     },
+    /// FK(IK) on random poses and the thesis' IVK integration check.
+    ValidateKinematics {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 100_000)]
+        poses: usize,
+    },
+    /// Markdown tables comparing two `map` runs.
+    Table {
+        #[command(subcommand)]
+        cmd: TableCmd,
+    },
     /// Synthetic frames, labels, pose lists and robot job files from a mapped folder.
     Dataset {
         map_dir: PathBuf,
@@ -144,6 +160,16 @@ enum KinCmd {
         #[arg(num_args = 6, allow_negative_numbers = true)]
         q: Vec<f64>,
     },
+}
+
+#[derive(Subcommand)]
+enum TableCmd {
+    /// Two scales (e.g. 1/2000 and 1/669): per leg status, x, cost, worst constraint, time.
+    Scales { a: PathBuf, b: PathBuf },
+    /// Full against downsampled (thesis table 2).
+    Downsampling { full: PathBuf, downsampled: PathBuf },
+    /// Feasible fractions from `explore --compare-scales` folders, one per leg.
+    Fractions { dirs: Vec<PathBuf> },
 }
 
 #[derive(Subcommand)]
@@ -206,8 +232,12 @@ fn run(cli: Cli) -> Result<()> {
             print!("{table}");
             println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
         }
-        Cmd::Facility { cmd: FacilityCmd::Default } => print!("{}", raffaello::facility::Facility::default().to_toml()),
-        Cmd::Constraints { cmd: ConstraintsCmd::List } => {
+        Cmd::Facility {
+            cmd: FacilityCmd::Default,
+        } => print!("{}", raffaello::facility::Facility::default().to_toml()),
+        Cmd::Constraints {
+            cmd: ConstraintsCmd::List,
+        } => {
             for n in raffaello::constraints::names() {
                 println!("{n}");
             }
@@ -247,7 +277,10 @@ fn run(cli: Cli) -> Result<()> {
                 mission,
                 leg,
                 scales: match compare_scales {
-                    Some(list) => list.split(',').map(pipeline::parse_scale).collect::<Result<Vec<_>, _>>()?,
+                    Some(list) => list
+                        .split(',')
+                        .map(pipeline::parse_scale)
+                        .collect::<Result<Vec<_>, _>>()?,
                     None => vec![pipeline::parse_scale(&scale)?],
                 },
                 grid,
@@ -276,6 +309,14 @@ fn run(cli: Cli) -> Result<()> {
             let text = pipeline::snapshot(&dir, &leg, sample)?;
             print!("{text}");
         }
+        Cmd::ValidateKinematics { out, poses } => print!("{}", pipeline::validate_kinematics(&out, poses)?),
+        Cmd::Table { cmd } => match cmd {
+            TableCmd::Scales { a, b } => print!("{}", pipeline::table_scales(&a, &b)?),
+            TableCmd::Downsampling { full, downsampled } => {
+                print!("{}", pipeline::table_downsampling(&full, &downsampled)?)
+            }
+            TableCmd::Fractions { dirs } => print!("{}", pipeline::table_fractions(&dirs)?),
+        },
         Cmd::Dataset { map_dir, out, every } => {
             if every == 0 {
                 anyhow::bail!("--every must be at least 1");

@@ -418,6 +418,19 @@ pub fn solve_leg(d: &LegData, fac: &Facility, x: [f64; 3], set: &MapSettings) ->
     }
 }
 
+/// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of
+/// robot 1 through the camera mount, FK of robot 2 through the plug), for a facility whose rail
+/// position is already resolved, the leg's hemisphere (+1 north) and length scale.
+pub fn payload_poses(fac: &Facility, scale: f64, hemisphere: f64, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
+    let arm = Arm::gp12();
+    let mounts = Mounts::new(fac, hemisphere, scale);
+    let e1 = mounts.base[0].compose(&arm.fk(q1));
+    let e2 = mounts.base[1].compose(&arm.fk(q2));
+    let camera = e1.compose(&mounts.camera_in_flange);
+    let target = e2.compose(&mounts.flange_in_target.inverse());
+    (camera, target)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -430,17 +443,4 @@ mod tests {
             assert!((a - b).abs() < 1e-14, "{w:?}");
         }
     }
-}
-
-/// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of
-/// robot 1 through the camera mount, FK of robot 2 through the plug), for a facility whose rail
-/// position is already resolved, the leg's hemisphere (+1 north) and length scale.
-pub fn payload_poses(fac: &Facility, scale: f64, hemisphere: f64, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
-    let arm = Arm::gp12();
-    let mounts = Mounts::new(fac, hemisphere, scale);
-    let e1 = mounts.base[0].compose(&arm.fk(q1));
-    let e2 = mounts.base[1].compose(&arm.fk(q2));
-    let camera = e1.compose(&mounts.camera_in_flange);
-    let target = e2.compose(&mounts.flange_in_target.inverse());
-    (camera, target)
 }

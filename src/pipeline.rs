@@ -168,8 +168,24 @@ pub fn trajectory_header() -> Vec<String> {
         }
     }
     for s in [
-        "cam_x", "cam_y", "cam_z", "cam_qw", "cam_qx", "cam_qy", "cam_qz", "tgt_x", "tgt_y", "tgt_z", "tgt_qw", "tgt_qx", "tgt_qy",
-        "tgt_qz", "phase_deg", "mu1_r1", "mu1_r2", "g_max",
+        "cam_x",
+        "cam_y",
+        "cam_z",
+        "cam_qw",
+        "cam_qx",
+        "cam_qy",
+        "cam_qz",
+        "tgt_x",
+        "tgt_y",
+        "tgt_z",
+        "tgt_qw",
+        "tgt_qx",
+        "tgt_qy",
+        "tgt_qz",
+        "phase_deg",
+        "mu1_r1",
+        "mu1_r2",
+        "g_max",
     ] {
         h.push(s.into());
     }
@@ -260,7 +276,12 @@ pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, Pipeli
 }
 
 fn plot_validation(path: &Path, id: &str, v: &ValidationSeries) -> Result<(), PlotError> {
-    let idx = |s: &[f64]| s.iter().enumerate().map(|(i, &e)| (i as f64, e.max(1e-300))).collect::<Vec<_>>();
+    let idx = |s: &[f64]| {
+        s.iter()
+            .enumerate()
+            .map(|(i, &e)| (i as f64, e.max(1e-300)))
+            .collect::<Vec<_>>()
+    };
     let one = |title: &str, y: &str, s: &[f64], c: usize| LinePanel {
         title: title.into(),
         x_label: "sample".into(),
@@ -298,14 +319,26 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
             let series_pts: Vec<(f64, f64)> = (0..tau.len())
                 .map(|k| {
                     let st = &p.solution.robots[k][r];
-                    (tau[k], if kind == "angle" { st.q[j].to_degrees() } else { st.qd[j] })
+                    (
+                        tau[k],
+                        if kind == "angle" {
+                            st.q[j].to_degrees()
+                        } else {
+                            st.qd[j]
+                        },
+                    )
                 })
                 .collect();
             let (lo, hi, mlo, mhi) = if kind == "angle" {
                 let (l, u) = (spec.lower.to_degrees(), spec.upper.to_degrees());
                 (l, u, l + m_q, u - m_q)
             } else {
-                (-spec.max_speed, spec.max_speed, -spec.max_speed + m_v, spec.max_speed - m_v)
+                (
+                    -spec.max_speed,
+                    spec.max_speed,
+                    -spec.max_speed + m_v,
+                    spec.max_speed - m_v,
+                )
             };
             let t0 = tau.first().copied().unwrap_or(0.0);
             let t1 = tau.last().copied().unwrap_or(1.0);
@@ -335,11 +368,12 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
             });
         }
     }
+    // Rows: angles of joints 1-3, 4-6, then speeds of joints 1-3, 4-6.
     render_lines(
         path,
         &panels,
-        2,
-        6,
+        4,
+        3,
         &format!(
             "Leg {}: robot {} ({}) joint angles and speeds; limits red dashed, limits with margins orange dashed",
             p.leg.id,
@@ -379,7 +413,10 @@ pub fn map_at(
 ) -> Result<MapAtReport, PipelineError> {
     for (i, v) in x.iter().enumerate() {
         if !v.is_finite() {
-            return Err(PipelineError::Invalid(format!("x{} must be a finite number, got {v}", i + 1)));
+            return Err(PipelineError::Invalid(format!(
+                "x{} must be a finite number, got {v}",
+                i + 1
+            )));
         }
     }
     if !(0.2..=1.0).contains(&x[2]) {
@@ -442,7 +479,9 @@ pub fn kin_fk(q: [f64; 6]) -> serde_json::Value {
 /// Validate a pose given as position and scalar-first quaternion (norm within 1e-6 of one).
 pub fn pose_from_args(v: [f64; 7]) -> Result<crate::rotation::Pose, PipelineError> {
     if v.iter().any(|x| !x.is_finite()) {
-        return Err(PipelineError::Invalid(format!("every pose value must be a finite number, got {v:?}")));
+        return Err(PipelineError::Invalid(format!(
+            "every pose value must be a finite number, got {v:?}"
+        )));
     }
     let q = nalgebra::Quaternion::new(v[3], v[4], v[5], v[6]);
     let n = q.norm();
@@ -600,9 +639,16 @@ pub fn explore_one(
         crate::plot::render_heatmaps(
             &dir.join(format!("domain_x2_{i2}.png")),
             &[dom],
-            &format!("Feasible domain (thesis fig. 8) — {label}, rail at {} m", fac.rail.position),
+            &format!(
+                "Feasible domain (thesis fig. 8) — {label}, rail at {} m",
+                fac.rail.position
+            ),
         )?;
-        crate::plot::render_heatmaps(&dir.join(format!("cost_x2_{i2}.png")), &[cost], &format!("Cost domain (thesis fig. 9) — {label}"))?;
+        crate::plot::render_heatmaps(
+            &dir.join(format!("cost_x2_{i2}.png")),
+            &[cost],
+            &format!("Cost domain (thesis fig. 9) — {label}"),
+        )?;
     }
     Ok((summary, ex))
 }
@@ -735,7 +781,9 @@ pub fn map_mission(
     };
     let mut reports = Vec::new();
     let pb = indicatif::ProgressBar::new(lm.legs.len() as u64);
-    pb.set_style(indicatif::ProgressStyle::with_template("mapping [{bar:40}] {pos}/{len} legs {msg}").expect("template"));
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("mapping [{bar:40}] {pos}/{len} legs {msg}").expect("template"),
+    );
     for leg in &lm.legs {
         pb.set_message(leg.id.clone());
         let all = leg.samples(&lm.mission);
@@ -744,7 +792,15 @@ pub fn map_mission(
         let make = |a: usize, b: usize| LegData::new(&all[a..b], &fac, hem);
         let mut nodes = Vec::new();
         let t0 = std::time::Instant::now();
-        let leaves = crate::optimize::leg::slice_and_refine(engine, &ev, &leg.id, (0, all.len()), &make, &opts.refine, &mut nodes)?;
+        let leaves = crate::optimize::leg::slice_and_refine(
+            engine,
+            &ev,
+            &leg.id,
+            (0, all.len()),
+            &make,
+            &opts.refine,
+            &mut nodes,
+        )?;
         let _ = t0;
         for leaf in &leaves {
             let sub = Leg {
@@ -774,7 +830,11 @@ pub fn map_mission(
                 },
             )?;
             let r = &leaf.refinement;
-            let sub_legs = nodes.iter().find(|n| n.id == leg.id).map(|n| n.sub_legs.clone()).unwrap_or_default();
+            let sub_legs = nodes
+                .iter()
+                .find(|n| n.id == leg.id)
+                .map(|n| n.sub_legs.clone())
+                .unwrap_or_default();
             let report = MapLegReport {
                 leg: sub.id.clone(),
                 parent: leg.id.clone(),
@@ -893,10 +953,20 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
     for leg in &lm.legs {
         let dir = out.join("explore").join(&leg.id);
         let (s, _) = explore_one(&mut engine, &lm, leg, &fac, scale, grid, Some(60), &dir)?;
-        explore_lines.push_str(&format!("  leg {:<5} feasible fraction {:>5.1} %\n", leg.id, 100.0 * s.feasible_fraction));
+        explore_lines.push_str(&format!(
+            "  leg {:<5} feasible fraction {:>5.1} %\n",
+            leg.id,
+            100.0 * s.feasible_fraction
+        ));
     }
     // The thesis' central comparison on the longest leg.
-    let longest = lm.legs.iter().max_by_key(|l| (l.len(), std::cmp::Reverse(l.start))).expect("legs").id.clone();
+    let longest = lm
+        .legs
+        .iter()
+        .max_by_key(|l| (l.len(), std::cmp::Reverse(l.start)))
+        .expect("legs")
+        .id
+        .clone();
     let cmp = explore_cmd(&ExploreRequest {
         mission: mission_path.clone(),
         leg: longest.clone(),
@@ -948,4 +1018,222 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
 /// `snapshot`: render the digital twin of a mapped leg at one sample.
 pub fn snapshot(dir: &Path, leg: &str, sample: usize) -> Result<String, PipelineError> {
     crate::snapshot::render(dir, leg, sample).map_err(|e| PipelineError::Invalid(e.to_string()))
+}
+
+/// `validate-kinematics`: FK(IK) on random poses and the IVK integration check, with a plot.
+pub fn validate_kinematics(out: &Path, poses: usize) -> Result<String, PipelineError> {
+    crate::io::create_dir_all(out)?;
+    let t0 = std::time::Instant::now();
+    let fk = crate::validate::fk_ik_check(poses, 0x5EED_2026);
+    let fk_s = t0.elapsed().as_secs_f64();
+    let way = crate::validate::default_waypoints();
+    let mut runs = Vec::new();
+    for n in [250usize, 1000, 4000] {
+        let c = crate::validate::ivk_integration_check(&way, n);
+        runs.push(c);
+    }
+    let best = runs.last().expect("runs");
+    let series: Vec<Series> = (0..6)
+        .map(|j| Series {
+            label: format!("joint {}", j + 1),
+            points: best.series.iter().map(|(t, e)| (*t, e[j].abs().max(1e-20))).collect(),
+            color: j,
+            dashed: false,
+        })
+        .collect();
+    render_lines(
+        &out.join("ivk_integration_error.png"),
+        &[LinePanel {
+            title: format!(
+                "|integral of IVK speeds - IK angle|, {} intervals, 5-point Gauss-Legendre",
+                best.samples
+            ),
+            x_label: "time [s]".into(),
+            y_label: "deg".into(),
+            series,
+            log_y: true,
+        }],
+        1,
+        1,
+        "Jacobian validation (thesis §3.1): spline through task-space waypoints",
+    )?;
+    let ivk: Vec<serde_json::Value> = runs
+        .iter()
+        .map(|r| serde_json::json!({"intervals": r.samples, "max_error_deg": r.max_error_deg}))
+        .collect();
+    let v = serde_json::json!({
+        "fk_ik": {"poses": fk.poses, "solutions_checked": fk.solutions, "position_max_m": fk.position_max,
+                  "attitude_max_rad": fk.attitude_max, "target": 1e-12, "seed": "0x5EED2026"},
+        "ivk_integration": {"waypoints": way.len(), "runs": ivk, "target_deg": 1e-7, "thesis_deg": 1e-5},
+    });
+    write_json(&out.join("kinematics.json"), &v)?;
+    let mut text = format!(
+        "FK(IK): {} random poses, {} solutions: worst position {:.2e} m, attitude {:.2e} rad (target 1e-12) [{:.1} s]\n",
+        fk.poses, fk.solutions, fk.position_max, fk.attitude_max, fk_s
+    );
+    for r in &runs {
+        text.push_str(&format!(
+            "IVK integrated vs IK: {} intervals: max error {:.2e} deg (target 1e-7, thesis 1e-5)\n",
+            r.samples, r.max_error_deg
+        ));
+    }
+    text.push_str(&format!(
+        "wrote {}/kinematics.json and ivk_integration_error.png\n",
+        out.display()
+    ));
+    Ok(text)
+}
+
+fn read_summary(dir: &Path) -> Result<serde_json::Value, PipelineError> {
+    let p = dir.join("summary.json");
+    let t = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
+    serde_json::from_str(&t).map_err(|e| PipelineError::Invalid(format!("{}: {e}", p.display())))
+}
+
+fn pieces(v: &serde_json::Value) -> Vec<serde_json::Value> {
+    v["pieces"].as_array().cloned().unwrap_or_default()
+}
+
+/// Markdown table of two `map` runs at different scales (thesis: every leg maps at 1/2000, a
+/// small feasible region at 1/669).
+pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
+    let (sa, sb) = (read_summary(a)?, read_summary(b)?);
+    let mut s = String::new();
+    for (sum, dir) in [(&sa, a), (&sb, b)] {
+        let ps = pieces(sum);
+        let feasible = ps.iter().filter(|p| p["feasible"].as_bool() == Some(true)).count();
+        s.push_str(&format!(
+            "\n### {} ({}; rail at {} m)\n\n{} legs -> {} mapped pieces, {} feasible on every sample; total {:.2} s\n\n",
+            sum["scale_label"].as_str().unwrap_or("?"),
+            dir.display(),
+            ps.first().and_then(|p| p["rail_position"].as_f64()).unwrap_or(0.0),
+            sum["legs"],
+            ps.len(),
+            feasible,
+            sum["seconds"].as_f64().unwrap_or(0.0)
+        ));
+        s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 | cost | worst constraint | value | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for p in &ps {
+            s.push_str(&format!(
+                "| {} | {} | {} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
+                p["leg"].as_str().unwrap_or(""),
+                p["samples"],
+                p["status"]
+                    .as_str()
+                    .map(String::from)
+                    .unwrap_or_else(|| p["status"].to_string()),
+                p["x"][0].as_f64().unwrap_or(0.0).to_degrees(),
+                p["x"][1].as_f64().unwrap_or(0.0),
+                p["x"][2].as_f64().unwrap_or(0.0),
+                p["cost"].as_f64().unwrap_or(0.0),
+                p["worst"]["name"].as_str().unwrap_or(""),
+                p["worst"]["value"].as_f64().unwrap_or(0.0),
+                if p["feasible"].as_bool() == Some(true) {
+                    "yes"
+                } else {
+                    "**no**"
+                },
+                p["seconds"].as_f64().unwrap_or(0.0)
+            ));
+        }
+    }
+    Ok(s)
+}
+
+/// Markdown table of a full and a downsampled `map` run (thesis table 2).
+pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineError> {
+    let (sf, sd) = (read_summary(full)?, read_summary(ds)?);
+    let (pf, pd) = (pieces(&sf), pieces(&sd));
+    let mut s = String::from(
+        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change | max abs dx (x1 deg, x2, x3) | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for a in &pf {
+        let id = a["leg"].as_str().unwrap_or("");
+        let Some(b) = pd.iter().find(|p| p["leg"].as_str() == Some(id)) else {
+            s.push_str(&format!(
+                "| {id} | {} -> (sliced differently) | | | | | | |\n",
+                a["samples"]
+            ));
+            continue;
+        };
+        let (tf, td) = (
+            a["seconds"].as_f64().unwrap_or(0.0),
+            b["seconds"].as_f64().unwrap_or(0.0),
+        );
+        let dx = |i: usize| (a["x"][i].as_f64().unwrap_or(0.0) - b["x"][i].as_f64().unwrap_or(0.0)).abs();
+        let mut d1 = dx(0).to_degrees();
+        if d1 > 180.0 {
+            d1 = 360.0 - d1;
+        }
+        s.push_str(&format!(
+            "| {id} | {} -> {} | {:.3} | {:.3} | {:+.1} % | {:.3}, {:.2e}, {:.3} | {} | {} |\n",
+            a["samples"],
+            b["samples_used"],
+            tf,
+            td,
+            100.0 * (td - tf) / tf.max(1e-12),
+            d1,
+            dx(1),
+            dx(2),
+            if b["feasible"].as_bool() == Some(true) {
+                "yes"
+            } else {
+                "**no**"
+            },
+            if b["resolved_on_all"].as_bool() == Some(true) {
+                "yes"
+            } else {
+                "no"
+            },
+        ));
+    }
+    Ok(s)
+}
+
+/// Markdown table of the feasible fractions written by `explore --compare-scales` into each of
+/// `dirs` (one folder per leg).
+pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
+    let mut rows = Vec::new();
+    let mut scales: Vec<String> = Vec::new();
+    for d in dirs {
+        let p = d.join("compare_scales.json");
+        let t = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
+        let v: Vec<serde_json::Value> =
+            serde_json::from_str(&t).map_err(|e| PipelineError::Invalid(format!("{}: {e}", p.display())))?;
+        let leg = d
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        for e in &v {
+            let s = e["scale"].as_str().unwrap_or("?").to_string();
+            if !scales.contains(&s) {
+                scales.push(s);
+            }
+        }
+        rows.push((leg, v));
+    }
+    let mut out = String::from("| leg |");
+    for s in &scales {
+        out.push_str(&format!(" feasible at {s} |"));
+    }
+    out.push_str("\n|---|");
+    out.push_str(&"---|".repeat(scales.len()));
+    out.push('\n');
+    for (leg, v) in &rows {
+        out.push_str(&format!("| {leg} |"));
+        for s in &scales {
+            match v.iter().find(|e| e["scale"].as_str() == Some(s.as_str())) {
+                Some(e) => out.push_str(&format!(
+                    " {:.2} % ({} of {} cells, rail {} m) |",
+                    100.0 * e["feasible_fraction"].as_f64().unwrap_or(0.0),
+                    e["feasible_cells"],
+                    e["cells"],
+                    e["rail_position"]
+                )),
+                None => out.push_str(" - |"),
+            }
+        }
+        out.push('\n');
+    }
+    Ok(out)
 }

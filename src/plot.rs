@@ -15,10 +15,7 @@ static FONT_ONCE: Once = Once::new();
 pub fn ensure_font() {
     FONT_ONCE.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
-        for style in [
-            plotters::style::FontStyle::Normal,
-            plotters::style::FontStyle::Bold,
-        ] {
+        for style in [plotters::style::FontStyle::Normal, plotters::style::FontStyle::Bold] {
             let _ = plotters::style::register_font(FONT, style, bytes);
         }
     });
@@ -45,10 +42,7 @@ impl PlotError {
 pub fn render_png<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
 where
     F: FnOnce(
-        plotters::drawing::DrawingArea<
-            plotters::prelude::BitMapBackend<'_>,
-            plotters::coord::Shift,
-        >,
+        plotters::drawing::DrawingArea<plotters::prelude::BitMapBackend<'_>, plotters::coord::Shift>,
     ) -> Result<(), Box<dyn std::error::Error>>,
 {
     use plotters::prelude::*;
@@ -189,25 +183,36 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             let dx = (panel.x_range.1 - panel.x_range.0) / panel.nx as f64;
             let dy = (panel.y_range.1 - panel.y_range.0) / panel.ny as f64;
             let norm = |v: f64| panel.normalise(v);
-            chart.draw_series((0..panel.ny).flat_map(|iy| (0..panel.nx).map(move |ix| (ix, iy))).map(|(ix, iy)| {
-                let i = ix + panel.nx * iy;
-                let masked = panel.masked.as_ref().is_some_and(|m| m[i]);
-                let color = if masked {
-                    RGBColor(190, 190, 190)
-                } else {
-                    panel.palette.color(norm(panel.values[i]))
-                };
-                let x0 = panel.x_range.0 + dx * ix as f64;
-                let y0 = panel.y_range.0 + dy * iy as f64;
-                Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], color.filled())
-            }))?;
+            chart.draw_series(
+                (0..panel.ny)
+                    .flat_map(|iy| (0..panel.nx).map(move |ix| (ix, iy)))
+                    .map(|(ix, iy)| {
+                        let i = ix + panel.nx * iy;
+                        let masked = panel.masked.as_ref().is_some_and(|m| m[i]);
+                        let color = if masked {
+                            RGBColor(190, 190, 190)
+                        } else {
+                            panel.palette.color(norm(panel.values[i]))
+                        };
+                        let x0 = panel.x_range.0 + dx * ix as f64;
+                        let y0 = panel.y_range.0 + dy * iy as f64;
+                        Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], color.filled())
+                    }),
+            )?;
             chart.draw_series(panel.marks.iter().map(|&(ix, iy)| {
                 let x0 = panel.x_range.0 + dx * ix as f64;
                 let y0 = panel.y_range.0 + dy * iy as f64;
                 Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], BLACK.stroke_width(2))
             }))?;
             // colour bar
-            let (lo, hi) = (panel.vmin, if panel.vmax > panel.vmin { panel.vmax } else { panel.vmin + 1.0 });
+            let (lo, hi) = (
+                panel.vmin,
+                if panel.vmax > panel.vmin {
+                    panel.vmax
+                } else {
+                    panel.vmin + 1.0
+                },
+            );
             let mut cb = ChartBuilder::on(&bar)
                 .margin_top(40)
                 .margin_bottom(55)
@@ -225,7 +230,10 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             cb.draw_series((0..steps).map(|i| {
                 let a = lo + (hi - lo) * i as f64 / steps as f64;
                 let b = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
-                Rectangle::new([(0.0, a), (1.0, b)], panel.palette.color(panel.normalise(0.5 * (a + b))).filled())
+                Rectangle::new(
+                    [(0.0, a), (1.0, b)],
+                    panel.palette.color(panel.normalise(0.5 * (a + b))).filled(),
+                )
             }))?;
         }
         Ok(())
@@ -273,7 +281,7 @@ pub struct LinePanel {
 /// Render line panels in a grid of `rows x cols`.
 pub fn render_lines(path: &Path, panels: &[LinePanel], rows: usize, cols: usize, title: &str) -> Result<(), PlotError> {
     use plotters::prelude::*;
-    let size = (560 * cols as u32, 380 * rows as u32 + 40);
+    let size = (440 * cols as u32, 300 * rows as u32 + 40);
     render_png(path, size, |root| {
         let root = root.titled(title, (FONT, 22))?;
         let areas = root.split_evenly((rows, cols));
@@ -315,13 +323,23 @@ pub fn render_lines(path: &Path, panels: &[LinePanel], rows: usize, cols: usize,
                     .draw()?;
                 for s in &panel.series {
                     let c = series_color(s.color);
-                    let data: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.1 > 0.0 && p.1.is_finite()).collect();
+                    let data: Vec<(f64, f64)> = s
+                        .points
+                        .iter()
+                        .copied()
+                        .filter(|p| p.1 > 0.0 && p.1.is_finite())
+                        .collect();
                     chart
                         .draw_series(LineSeries::new(data, c.stroke_width(2)))?
                         .label(s.label.as_str())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
                 }
-                chart.configure_series_labels().label_font((FONT, 12)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+                chart
+                    .configure_series_labels()
+                    .label_font((FONT, 12))
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()?;
             } else {
                 let pad = ((y1 - y0) * 0.05).max(1e-12);
                 let mut chart = ChartBuilder::on(area)
@@ -349,7 +367,12 @@ pub fn render_lines(path: &Path, panels: &[LinePanel], rows: usize, cols: usize,
                             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
                     }
                 }
-                chart.configure_series_labels().label_font((FONT, 12)).background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+                chart
+                    .configure_series_labels()
+                    .label_font((FONT, 12))
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()?;
             }
         }
         Ok(())

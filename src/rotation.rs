@@ -42,10 +42,7 @@ pub fn align(a: &Vector3<f64>, b: &Vector3<f64>) -> (Matrix3<f64>, AlignCase) {
     let angle = s.atan2(c);
     if angle < ALIGN_SMALL_ANGLE {
         let ux = skew(&u);
-        (
-            Matrix3::identity() + ux + 0.5 * ux * ux,
-            AlignCase::SmallAngle,
-        )
+        (Matrix3::identity() + ux + 0.5 * ux * ux, AlignCase::SmallAngle)
     } else if std::f64::consts::PI - angle < ALIGN_ANTIPARALLEL {
         // Fixed perpendicular axis: the cross product with the coordinate axis least aligned
         // with `a`.
@@ -65,11 +62,7 @@ pub fn align(a: &Vector3<f64>, b: &Vector3<f64>) -> (Matrix3<f64>, AlignCase) {
 
 /// Rotation vector (axis * angle, angle in [0, pi]) of a rotation matrix.
 pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
-    let w = Vector3::new(
-        r[(2, 1)] - r[(1, 2)],
-        r[(0, 2)] - r[(2, 0)],
-        r[(1, 0)] - r[(0, 1)],
-    ) * 0.5;
+    let w = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
     let s = w.norm();
     let c = 0.5 * (r.trace() - 1.0);
     let psi = s.atan2(c);
@@ -126,10 +119,7 @@ mod tests {
     fn align_maps_a_to_b_in_every_case() {
         let cases = [
             (Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0)),
-            (
-                Vector3::new(1.0, 0.0, 0.0),
-                Vector3::new(1.0, 1e-8, 0.0).normalize(),
-            ),
+            (Vector3::new(1.0, 0.0, 0.0), Vector3::new(1.0, 1e-8, 0.0).normalize()),
             (Vector3::new(0.0, 0.0, 1.0), Vector3::new(0.0, 0.0, -1.0)),
             (Vector3::new(0.3, -0.2, 0.9).normalize(), Vector3::x()),
         ];

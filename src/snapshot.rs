@@ -42,7 +42,12 @@ struct Row {
 fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
     let mut rd = csv::Reader::from_path(path).map_err(|e| input(path, e.to_string()))?;
     let header = rd.headers().map_err(|e| input(path, e.to_string()))?.clone();
-    let col = |name: &str| header.iter().position(|h| h == name).ok_or_else(|| input(path, format!("missing column `{name}`")));
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| input(path, format!("missing column `{name}`")))
+    };
     let mut idx = Vec::new();
     for pre in ["q1", "q2", "dq1", "dq2"] {
         for j in 1..=6 {
@@ -56,14 +61,24 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
     let rec = rd
         .records()
         .nth(k)
-        .ok_or_else(|| input(path, format!("sample {k} does not exist: the leg has {n} samples (0..{})", n.saturating_sub(1))))?
+        .ok_or_else(|| {
+            input(
+                path,
+                format!(
+                    "sample {k} does not exist: the leg has {n} samples (0..{})",
+                    n.saturating_sub(1)
+                ),
+            )
+        })?
         .map_err(|e| input(path, e.to_string()))?;
     let num = |i: usize| -> Result<f64, SnapshotError> {
         let s = rec.get(i).unwrap_or("");
-        s.parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| input(path, format!("line {}: field `{}`: `{s}` is not a finite number", k + 2, &header[i])))
+        s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+            input(
+                path,
+                format!("line {}: field `{}`: `{s}` is not a finite number", k + 2, &header[i]),
+            )
+        })
     };
     let mut v = [0.0; 24];
     for (a, &i) in idx.iter().enumerate() {
@@ -84,7 +99,11 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     let sol_path = ld.join("solution.json");
     let sol_text = std::fs::read_to_string(&sol_path).map_err(|e| input(&sol_path, e.to_string()))?;
     let sol: serde_json::Value = serde_json::from_str(&sol_text).map_err(|e| input(&sol_path, e.to_string()))?;
-    let get = |name: &str| sol.get(name).and_then(|v| v.as_f64()).ok_or_else(|| input(&sol_path, format!("missing number `{name}`")));
+    let get = |name: &str| {
+        sol.get(name)
+            .and_then(|v| v.as_f64())
+            .ok_or_else(|| input(&sol_path, format!("missing number `{name}`")))
+    };
     let scale = get("scale")?;
     let hem = get("hemisphere")?;
     let fac = Facility::load(&ld.join("facility.toml"))?;
@@ -118,7 +137,10 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     let mut order: Vec<usize> = (0..ROWS).collect();
     order.sort_by(|a, b| g[*b].total_cmp(&g[*a]));
     let nm = names();
-    let mut text = format!("leg {leg}, sample {k} (t = {} s): five most critical constraints (g <= 0 is satisfied)\n", row.t);
+    let mut text = format!(
+        "leg {leg}, sample {k} (t = {} s): five most critical constraints (g <= 0 is satisfied)\n",
+        row.t
+    );
     for &i in order.iter().take(5) {
         text.push_str(&format!("  {:<40} {:>+10.4}\n", nm[i], g[i]));
     }
@@ -143,11 +165,21 @@ fn draw(
     let half_fov = (fac.camera.width as f64 / 2.0 / fac.camera.fx).atan();
     render_png(path, (1400, 620), |root| {
         let root = root.titled(
-            &format!("Digital twin, leg {leg} sample {k}: robot 1 (camera, blue), robot 2 (mockup, orange), lamp (gold)"),
+            &format!(
+                "Digital twin, leg {leg} sample {k}: robot 1 (camera, blue), robot 2 (mockup, orange), lamp (gold)"
+            ),
             (FONT, 20),
         )?;
         let (a, b) = root.split_horizontally(800);
-        let views: [(&DrawingArea<_, _>, usize, usize, &str, (f64, f64), (f64, f64)); 2] = [
+        type View<'a, 'b> = (
+            &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+            usize,
+            usize,
+            &'a str,
+            (f64, f64),
+            (f64, f64),
+        );
+        let views: [View; 2] = [
             (&a, 0, 1, "top view (x-y)", (c.x[0], c.x[1]), (c.y[0], c.y[1])),
             (&b, 0, 2, "side view (x-z)", (c.x[0], c.x[1]), (c.z[0], c.z[1])),
         ];
@@ -167,7 +199,10 @@ fn draw(
             let px_per_m = (chart.plotting_area().dim_in_pixel().0 as f64) / (xr.1 - xr.0);
             let seg = |cap: &Capsule, color: RGBColor| {
                 let w = ((2.0 * cap.r * px_per_m).round() as u32).max(1);
-                PathElement::new(vec![(cap.a[i], cap.a[j]), (cap.b[i], cap.b[j])], color.mix(0.55).stroke_width(w))
+                PathElement::new(
+                    vec![(cap.a[i], cap.a[j]), (cap.b[i], cap.b[j])],
+                    color.mix(0.55).stroke_width(w),
+                )
             };
             for (r, robot) in caps.iter().enumerate() {
                 let color = series_color(r);
@@ -187,11 +222,17 @@ fn draw(
             for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 let d = Vector3::new(sx * half_fov.tan(), sy * half_fov.tan(), 1.0) * 0.6;
                 let p = camera.apply(&d);
-                lines.push(PathElement::new(vec![(o[i], o[j]), (p[i], p[j])], BLACK.stroke_width(1)));
+                lines.push(PathElement::new(
+                    vec![(o[i], o[j]), (p[i], p[j])],
+                    BLACK.stroke_width(1),
+                ));
             }
             chart.draw_series(lines)?;
             let bore = camera.apply(&Vector3::new(0.0, 0.0, 0.6));
-            chart.draw_series(std::iter::once(PathElement::new(vec![(o[i], o[j]), (bore[i], bore[j])], RED.stroke_width(2))))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(o[i], o[j]), (bore[i], bore[j])],
+                RED.stroke_width(2),
+            )))?;
         }
         Ok(())
     })?;

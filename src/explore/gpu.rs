@@ -12,9 +12,7 @@
 //! the budget bounds the work of one submission so that no chunk runs long enough to trip a
 //! driver watchdog), each chunk one submission followed by a read-back.
 
-use super::layout::{
-    cell_of, samples_of, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, SHADER_SOURCE,
-};
+use super::layout::{cell_of, samples_of, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, SHADER_SOURCE};
 use crate::constraints::{CellSummary, Evaluator, GROUPS};
 use crate::mapping::LegData;
 use std::mem::size_of;
@@ -43,8 +41,8 @@ pub enum GpuError {
     Map(#[from] wgpu::BufferAsyncError),
     #[error("mapped range unavailable: {0}")]
     MapRange(#[from] wgpu::MapRangeError),
-    #[error("device error during evaluation: {0}")]
-    Device2(String),
+    #[error("device validation error during evaluation: {0}")]
+    Validation(String),
     #[error("the map callback never ran")]
     MapLost,
 }
@@ -173,8 +171,21 @@ impl GpuExplorer {
     }
 
     async fn new_async(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
-        let Some(adapter) = pick_adapter(&instance, hardware_only).await else {
+        // Primary backends (Vulkan, Metal, DX12) first; GL only as a fallback, because probing
+        // EGL prints noise on headless machines and GL adapters are slower. `WGPU_BACKEND`
+        // overrides the choice.
+        let from_env = std::env::var_os("WGPU_BACKEND").is_some();
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
+        if !from_env {
+            desc.backends = wgpu::Backends::PRIMARY;
+        }
+        let mut instance = wgpu::Instance::new(desc);
+        let mut picked = pick_adapter(&instance, hardware_only).await;
+        if picked.is_none() && !from_env {
+            instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+            picked = pick_adapter(&instance, hardware_only).await;
+        }
+        let Some(adapter) = picked else {
             return Ok(None);
         };
         let info = adapter.get_info();
@@ -217,7 +228,13 @@ impl GpuExplorer {
         };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("explore layout"),
-            entries: &[uniform(0), uniform(1), storage(2, true), storage(3, true), storage(4, false)],
+            entries: &[
+                uniform(0),
+                uniform(1),
+                storage(2, true),
+                storage(3, true),
+                storage(4, false),
+            ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("explore pipeline layout"),
@@ -237,7 +254,7 @@ impl GpuExplorer {
         }
         let lim = device.limits();
         let out_sz = size_of::<GpuCellOut>() as u64;
-        let binding = (lim.max_storage_buffer_binding_size as u64).min(lim.max_buffer_size);
+        let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
         let max_chunk_cells = (lim.max_compute_workgroups_per_dimension as u64)
             .min(binding / out_sz)
             .min(binding / size_of::<GpuCell>() as u64)
@@ -373,7 +390,9 @@ impl GpuExplorer {
         let chunk = self.chunk_cells(samples.len()).min(cells.len());
         let out_sz = size_of::<GpuCellOut>() as u64;
         let mut grown = self.samples.ensure(&self.device, sample_bytes);
-        grown |= self.cells.ensure(&self.device, chunk as u64 * size_of::<GpuCell>() as u64);
+        grown |= self
+            .cells
+            .ensure(&self.device, chunk as u64 * size_of::<GpuCell>() as u64);
         grown |= self.out.ensure(&self.device, chunk as u64 * out_sz);
         self.readback.ensure(&self.device, chunk as u64 * out_sz);
         if grown {
@@ -383,7 +402,8 @@ impl GpuExplorer {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.queue
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&GpuParams::from_evaluator(ev)));
-        self.queue.write_buffer(&self.samples.buf, 0, bytemuck::cast_slice(&recs));
+        self.queue
+            .write_buffer(&self.samples.buf, 0, bytemuck::cast_slice(&recs));
         let mut result = Vec::with_capacity(cells.len());
         for part in cells.chunks(chunk) {
             let xs: Vec<GpuCell> = part.iter().map(cell_of).collect();
@@ -424,7 +444,7 @@ impl GpuExplorer {
             self.readback.buf.unmap();
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Device2(e.to_string()));
+            return Err(GpuError::Validation(e.to_string()));
         }
         Ok(result)
     }

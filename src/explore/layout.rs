@@ -276,7 +276,14 @@ fn ivk_dets(arm: &crate::kinematics::Arm, q: &[f64; 6]) -> (f64, f64, f64, f64) 
     let alpha = g.fz.atan2(g.fx);
     let sg = |i: usize| {
         let a = arm.spec.joints[i].axis;
-        let r = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]][i];
+        let r = [
+            [0.0, 0.0, 1.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+        ][i];
         (a[0] * r[0] + a[1] * r[1] + a[2] * r[2]).signum()
     };
     let az = sg(0) * q[0];
@@ -370,10 +377,8 @@ mod tests {
         let module = naga::front::wgsl::parse_str(SHADER_SOURCE).unwrap_or_else(|e| {
             panic!("{}", e.emit_to_string(SHADER_SOURCE));
         });
-        let mut v = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::empty(),
-        );
+        let mut v =
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
         if let Err(e) = v.validate(&module) {
             panic!("{}", e.emit_to_string(SHADER_SOURCE));
         }
@@ -402,7 +407,12 @@ mod tests {
     fn shader_validates_with_naga() {
         let (module, _) = parsed();
         assert!(module.entry_points.iter().any(|e| e.name == "main"));
-        let wg = module.entry_points.iter().find(|e| e.name == "main").unwrap().workgroup_size;
+        let wg = module
+            .entry_points
+            .iter()
+            .find(|e| e.name == "main")
+            .unwrap()
+            .workgroup_size;
         assert_eq!(wg, [WORKGROUP_SIZE, 1, 1]);
     }
 
@@ -418,18 +428,55 @@ mod tests {
     #[test]
     fn wgsl_layouts_match_host() {
         let (module, lay) = parsed();
-        check_struct!(module, lay, "Params", GpuParams, [
-            lamp_p, lamp_s, lamp_b, scales, base_r, base_p, base_inv_r, base_inv_p, cam_inv_r,
-            cam_inv_p, fit_r, fit_p, tool_r, tool_p, tool_rt_x, joint_origin, joint_axis,
-            joint_lim, geo0, geo1, planes, lim, misc, radii, misc2, misc3,
-        ]);
+        check_struct!(
+            module,
+            lay,
+            "Params",
+            GpuParams,
+            [
+                lamp_p,
+                lamp_s,
+                lamp_b,
+                scales,
+                base_r,
+                base_p,
+                base_inv_r,
+                base_inv_p,
+                cam_inv_r,
+                cam_inv_p,
+                fit_r,
+                fit_p,
+                tool_r,
+                tool_p,
+                tool_rt_x,
+                joint_origin,
+                joint_axis,
+                joint_lim,
+                geo0,
+                geo1,
+                planes,
+                lim,
+                misc,
+                radii,
+                misc2,
+                misc3,
+            ]
+        );
         check_struct!(module, lay, "Chunk", GpuChunk, [n_samples, n_cells, pad0, pad1]);
-        check_struct!(module, lay, "SampleRec", GpuSample, [
-            pc, pt, e_scene, e_camera, e_target, ar, av, stencil,
-        ]);
-        check_struct!(module, lay, "CellOut", GpuCellOut, [
-            group_max, worst_row, worst_pos, infeasible, cost,
-        ]);
+        check_struct!(
+            module,
+            lay,
+            "SampleRec",
+            GpuSample,
+            [pc, pt, e_scene, e_camera, e_target, ar, av, stencil,]
+        );
+        check_struct!(
+            module,
+            lay,
+            "CellOut",
+            GpuCellOut,
+            [group_max, worst_row, worst_pos, infeasible, cost,]
+        );
     }
 
     #[test]
@@ -444,7 +491,14 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
         for _ in 0..1000 {
-            let q = [3.0 * rnd(), 2.0 * rnd(), 2.5 * rnd(), 3.0 * rnd(), 3.0 * rnd(), 3.0 * rnd()];
+            let q = [
+                3.0 * rnd(),
+                2.0 * rnd(),
+                2.5 * rnd(),
+                3.0 * rnd(),
+                3.0 * rnd(),
+                3.0 * rnd(),
+            ];
             let (da, fa, dw, fw) = ivk_dets(&arm, &q);
             assert!((da - sa * fa).abs() < 1e-12, "arm {da} vs {}", sa * fa);
             assert!((dw - sw * fw).abs() < 1e-12, "wrist {dw} vs {}", sw * fw);
@@ -471,7 +525,10 @@ mod tests {
         };
         let s = out.to_summary(&[3, 7]);
         assert_eq!(s.group_max[0], f64::NEG_INFINITY);
-        assert_eq!((s.g_max, s.worst_row, s.worst_sample, s.infeasible_samples), (6.0, 160, 7, 2));
+        assert_eq!(
+            (s.g_max, s.worst_row, s.worst_sample, s.infeasible_samples),
+            (6.0, 160, 7, 2)
+        );
         assert_eq!(cell_of(&c[0])[1], -0.01f32);
     }
 }

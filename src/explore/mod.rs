@@ -181,7 +181,7 @@ impl Engine {
                 let i = g.info();
                 BackendInfo {
                     kind: "gpu".into(),
-                    adapter: format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type),
+                    adapter: format!("{} ({}, {})", i.name, i.backend, i.device_type),
                     software: i.software,
                 }
             }
@@ -308,7 +308,10 @@ pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
     } else {
         for c in 0..n {
             let g = cells[c].g_max;
-            if neighbours(c).iter().all(|&nb| cells[nb].g_max > g || (cells[nb].g_max == g && nb > c)) {
+            if neighbours(c)
+                .iter()
+                .all(|&nb| cells[nb].g_max > g || (cells[nb].g_max == g && nb > c))
+            {
                 out.push(Seed {
                     cell: c,
                     x: points[c],
@@ -345,7 +348,11 @@ impl Exploration {
     pub fn csv_header() -> Vec<String> {
         let mut h: Vec<String> = vec!["x1".into(), "x2".into(), "x3".into()];
         h.extend(GROUP_NAMES.iter().map(|s| s.to_string()));
-        h.extend(["g_max", "infeasible_samples", "cost", "feasible"].iter().map(|s| s.to_string()));
+        h.extend(
+            ["g_max", "infeasible_samples", "cost", "feasible"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
         h
     }
 
@@ -368,7 +375,12 @@ impl Exploration {
     }
 
     /// Heatmap panels of one x2 slice: (feasible domain as g_max, cost with infeasible masked).
-    pub fn slice_panels(&self, i2: usize, label: &str, seeds: &[Seed]) -> (crate::plot::HeatmapPanel, crate::plot::HeatmapPanel) {
+    pub fn slice_panels(
+        &self,
+        i2: usize,
+        label: &str,
+        seeds: &[Seed],
+    ) -> (crate::plot::HeatmapPanel, crate::plot::HeatmapPanel) {
         use crate::plot::{Colors, HeatmapPanel};
         let g = &self.grid;
         let mut gv = Vec::with_capacity(g.n1 * g.n3);
@@ -384,11 +396,24 @@ impl Exploration {
         }
         // Diverging scale: blue down to the most feasible cell, red up to the worst (capped at
         // 0.5 so that the structure near zero stays visible).
-        let gmin = gv.iter().cloned().filter(|v| v.is_finite()).fold(0.0f64, f64::min).min(-1e-6);
-        let gmax = gv.iter().cloned().filter(|v| v.is_finite()).fold(0.0f64, f64::max).clamp(1e-6, 0.5);
+        let gmin = gv
+            .iter()
+            .cloned()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::min)
+            .min(-1e-6);
+        let gmax = gv
+            .iter()
+            .cloned()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max)
+            .clamp(1e-6, 0.5);
         let feasible_costs: Vec<f64> = cv.iter().zip(&mask).filter(|(_, m)| !**m).map(|(c, _)| *c).collect();
         let (cmin, cmax) = if feasible_costs.is_empty() {
-            (cv.iter().cloned().fold(f64::INFINITY, f64::min), cv.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
+            (
+                cv.iter().cloned().fold(f64::INFINITY, f64::min),
+                cv.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            )
         } else {
             (
                 feasible_costs.iter().cloned().fold(f64::INFINITY, f64::min),
@@ -408,7 +433,10 @@ impl Exploration {
         let x2 = g.x2(i2);
         let feasible = mask.iter().filter(|m| !**m).count() as f64 / mask.len() as f64;
         let dom = HeatmapPanel {
-            title: format!("{label} feasible domain, x2 = {x2:.4} rad/s ({:.1} % feasible)", 100.0 * feasible),
+            title: format!(
+                "{label} feasible domain, x2 = {x2:.4} rad/s ({:.1} % feasible)",
+                100.0 * feasible
+            ),
             x_label: "x1 [deg]".into(),
             y_label: "x3 [-]".into(),
             colorbar_label: "worst constraint g_max (blue = feasible)".into(),

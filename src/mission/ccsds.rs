@@ -292,14 +292,8 @@ impl Meta {
             .map(|(_, v, l)| (v.as_str(), *l))
     }
     fn need(&self, k: &str, path: &Path) -> Result<(&str, usize), MissionError> {
-        self.get(k).ok_or_else(|| {
-            ccsds_err(
-                path,
-                self.line,
-                k,
-                format!("missing keyword {k} in META block"),
-            )
-        })
+        self.get(k)
+            .ok_or_else(|| ccsds_err(path, self.line, k, format!("missing keyword {k} in META block")))
     }
 }
 
@@ -336,9 +330,7 @@ fn parse_epoch_field(s: &str, path: &Path, line: usize) -> Result<Epoch, Mission
             path,
             line,
             "EPOCH",
-            format!(
-                "`{s}` is not a CCSDS epoch (YYYY-MM-DDThh:mm:ss[.fff] or YYYY-DDDThh:mm:ss[.fff])"
-            ),
+            format!("`{s}` is not a CCSDS epoch (YYYY-MM-DDThh:mm:ss[.fff] or YYYY-DDDThh:mm:ss[.fff])"),
         )
     })
 }
@@ -348,14 +340,7 @@ fn check_version(text: &str, path: &Path, key: &str) -> Result<(String, usize), 
         match classify(raw) {
             Kvn::Blank | Kvn::Comment => continue,
             Kvn::Keyword(k, v) if k == key => return Ok((v.to_string(), i + 1)),
-            _ => {
-                return Err(ccsds_err(
-                    path,
-                    i + 1,
-                    key,
-                    format!("the first keyword must be {key}"),
-                ))
-            }
+            _ => return Err(ccsds_err(path, i + 1, key, format!("the first keyword must be {key}"))),
         }
     }
     Err(ccsds_err(path, 1, key, format!("empty file: no {key}")))
@@ -394,10 +379,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
             (St::Cov, _) => {}
             (St::Header | St::Data, Kvn::Other("META_START")) => {
                 st = St::Meta;
-                meta = Meta {
-                    line,
-                    keys: Vec::new(),
-                };
+                meta = Meta { line, keys: Vec::new() };
             }
             (St::Header, Kvn::Keyword(..)) => {}
             (St::Meta, Kvn::Keyword(k, v)) => meta.keys.push((k.to_string(), v.to_string(), line)),
@@ -416,10 +398,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                             path,
                             fl,
                             "REF_FRAME",
-                            format!(
-                                "segment frame {} differs from the first segment's {}",
-                                this.1, prev.1
-                            ),
+                            format!("segment frame {} differs from the first segment's {}", this.1, prev.1),
                         ));
                     }
                     if prev.0 != this.0 {
@@ -427,10 +406,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                             path,
                             meta.line,
                             "CENTER_NAME",
-                            format!(
-                                "segment centre {} differs from the first segment's {}",
-                                this.0, prev.0
-                            ),
+                            format!("segment centre {} differs from the first segment's {}", this.0, prev.0),
                         ));
                     }
                     if prev.2 != this.2 {
@@ -454,7 +430,15 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
             (St::Data, Kvn::Other(t)) => {
                 let f: Vec<&str> = t.split_whitespace().collect();
                 if f.len() != 7 && f.len() != 10 {
-                    return Err(ccsds_err(path, line, "DATA", format!("{} fields, expected `epoch x y z vx vy vz` (7) or with accelerations (10)", f.len())));
+                    return Err(ccsds_err(
+                        path,
+                        line,
+                        "DATA",
+                        format!(
+                            "{} fields, expected `epoch x y z vx vy vz` (7) or with accelerations (10)",
+                            f.len()
+                        ),
+                    ));
                 }
                 let epoch = parse_epoch_field(f[0], path, line)?;
                 const NAMES: [&str; 6] = ["X", "Y", "Z", "X_DOT", "Y_DOT", "Z_DOT"];
@@ -480,33 +464,16 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                 segment_first = false;
             }
             (St::Header, Kvn::Other(t)) => {
-                return Err(ccsds_err(
-                    path,
-                    line,
-                    t,
-                    "expected a header keyword or META_START",
-                ))
+                return Err(ccsds_err(path, line, t, "expected a header keyword or META_START"))
             }
             (St::Meta, Kvn::Other(t)) => {
-                return Err(ccsds_err(
-                    path,
-                    line,
-                    t,
-                    "expected a metadata keyword or META_STOP",
-                ))
+                return Err(ccsds_err(path, line, t, "expected a metadata keyword or META_STOP"))
             }
-            (St::Data, Kvn::Keyword(k, _)) => {
-                return Err(ccsds_err(path, line, k, "keyword outside a META block"))
-            }
+            (St::Data, Kvn::Keyword(k, _)) => return Err(ccsds_err(path, line, k, "keyword outside a META block")),
         }
     }
     if st == St::Meta {
-        return Err(ccsds_err(
-            path,
-            meta.line,
-            "META_STOP",
-            "META block not closed",
-        ));
+        return Err(ccsds_err(path, meta.line, "META_STOP", "META block not closed"));
     }
     if st == St::Cov {
         return Err(ccsds_err(
@@ -517,12 +484,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
         ));
     }
     let Some((center_name, ref_frame, time_system)) = frame else {
-        return Err(ccsds_err(
-            path,
-            text.lines().count().max(1),
-            "META_START",
-            "no segment",
-        ));
+        return Err(ccsds_err(path, text.lines().count().max(1), "META_START", "no segment"));
     };
     Ok(Oem {
         path: path.to_path_buf(),
@@ -569,10 +531,7 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
             (_, Kvn::Blank | Kvn::Comment) => {}
             (St::Header | St::Between, Kvn::Other("META_START")) => {
                 st = St::Meta;
-                meta = Meta {
-                    line,
-                    keys: Vec::new(),
-                };
+                meta = Meta { line, keys: Vec::new() };
             }
             (St::Header, Kvn::Keyword(..)) => {}
             (St::Meta, Kvn::Keyword(k, v)) => meta.keys.push((k.to_string(), v.to_string(), line)),
@@ -587,9 +546,7 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                             path,
                             tl,
                             "TIME_SYSTEM",
-                            format!(
-                                "segment time system {ts} differs from the first segment's {prev}"
-                            ),
+                            format!("segment time system {ts} differs from the first segment's {prev}"),
                         ));
                     }
                 }
@@ -668,10 +625,7 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                         path,
                         line,
                         "DATA",
-                        format!(
-                            "{} fields, expected `epoch` and 4 quaternion components",
-                            f.len()
-                        ),
+                        format!("{} fields, expected `epoch` and 4 quaternion components", f.len()),
                     ));
                 }
                 let epoch = parse_epoch_field(f[0], path, line)?;
@@ -700,29 +654,12 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                 segment_first = false;
             }
             (St::Header, Kvn::Other(t)) => {
-                return Err(ccsds_err(
-                    path,
-                    line,
-                    t,
-                    "expected a header keyword or META_START",
-                ))
+                return Err(ccsds_err(path, line, t, "expected a header keyword or META_START"))
             }
             (St::Meta, Kvn::Other(t)) => {
-                return Err(ccsds_err(
-                    path,
-                    line,
-                    t,
-                    "expected a metadata keyword or META_STOP",
-                ))
+                return Err(ccsds_err(path, line, t, "expected a metadata keyword or META_STOP"))
             }
-            (St::Between, Kvn::Other(t)) => {
-                return Err(ccsds_err(
-                    path,
-                    line,
-                    t,
-                    "expected DATA_START or META_START",
-                ))
-            }
+            (St::Between, Kvn::Other(t)) => return Err(ccsds_err(path, line, t, "expected DATA_START or META_START")),
             (St::Between | St::Data, Kvn::Keyword(k, _)) => {
                 return Err(ccsds_err(path, line, k, "keyword outside a META block"))
             }
@@ -730,14 +667,7 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
     }
     let end = text.lines().count().max(1);
     match st {
-        St::Meta => {
-            return Err(ccsds_err(
-                path,
-                meta.line,
-                "META_STOP",
-                "META block not closed",
-            ))
-        }
+        St::Meta => return Err(ccsds_err(path, meta.line, "META_STOP", "META block not closed")),
         St::Data => return Err(ccsds_err(path, end, "DATA_STOP", "DATA block not closed")),
         _ => {}
     }
@@ -757,10 +687,7 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
 
 impl Aem {
     /// The records as `C_N,body`, with N the frame named `n_frame` (module doc).
-    pub fn c_n_body(
-        &self,
-        n_frame: &str,
-    ) -> Result<Vec<(Epoch, UnitQuaternion<f64>)>, MissionError> {
+    pub fn c_n_body(&self, n_frame: &str) -> Result<Vec<(Epoch, UnitQuaternion<f64>)>, MissionError> {
         let n = frame_key(n_frame);
         self.records
             .iter()
@@ -775,7 +702,10 @@ impl Aem {
                         &self.path,
                         r.line,
                         "REF_FRAME_A",
-                        format!("neither REF_FRAME_A nor REF_FRAME_B ({} / {}) is the camera OEM frame {n}", a.src, a.dst),
+                        format!(
+                            "neither REF_FRAME_A nor REF_FRAME_B ({} / {}) is the camera OEM frame {n}",
+                            a.src, a.dst
+                        ),
                     ))
                 }
             })
@@ -804,16 +734,10 @@ fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, u: f64) -> UnitQuater
         b.into_inner()
     };
     let b = UnitQuaternion::new_unchecked(qb);
-    a.try_slerp(&b, u, 1e-12)
-        .unwrap_or(if u < 0.5 { *a } else { b })
+    a.try_slerp(&b, u, 1e-12).unwrap_or(if u < 0.5 { *a } else { b })
 }
 
-fn out_of_span<T>(
-    cam: &Oem,
-    rec: &Record<State>,
-    other: &Path,
-    recs: &[Record<T>],
-) -> MissionError {
+fn out_of_span<T>(cam: &Oem, rec: &Record<State>, other: &Path, recs: &[Record<T>]) -> MissionError {
     MissionError::OutOfSpan {
         path: cam.path.clone(),
         line: rec.line,
@@ -828,13 +752,7 @@ fn out_of_span<T>(
 }
 
 /// Combine parsed files into a mission (module doc); `name` becomes the mission name.
-pub fn assemble(
-    name: &str,
-    cam: &Oem,
-    cam_att: &Aem,
-    tgt_att: &Aem,
-    sun: &Oem,
-) -> Result<Mission, MissionError> {
+pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) -> Result<Mission, MissionError> {
     let Some(first) = cam.records.first() else {
         return Err(MissionError::TooFewSamples {
             path: cam.path.clone(),
@@ -855,11 +773,7 @@ pub fn assemble(
             &tgt_att.time_system,
             tgt_att.records.first().map_or(1, |r| r.line),
         ),
-        (
-            &sun.path,
-            &sun.time_system,
-            sun.records.first().map_or(1, |r| r.line),
-        ),
+        (&sun.path, &sun.time_system, sun.records.first().map_or(1, |r| r.line)),
     ] {
         if *ts != cam.time_system {
             return Err(ccsds_err(
@@ -875,10 +789,7 @@ pub fn assemble(
             &sun.path,
             1,
             "REF_FRAME",
-            format!(
-                "{} differs from the camera OEM's {}",
-                sun.ref_frame, cam.ref_frame
-            ),
+            format!("{} differs from the camera OEM's {}", sun.ref_frame, cam.ref_frame),
         ));
     }
     if sun.center_name != cam.center_name {
@@ -894,24 +805,15 @@ pub fn assemble(
     }
     let qc = cam_att.c_n_body(&cam.ref_frame)?;
     let qt = tgt_att.c_n_body(&cam.ref_frame)?;
-    let rel = |v: &[(Epoch, UnitQuaternion<f64>)]| -> Vec<f64> {
-        v.iter().map(|x| x.0.seconds_since(&e0)).collect()
-    };
+    let rel = |v: &[(Epoch, UnitQuaternion<f64>)]| -> Vec<f64> { v.iter().map(|x| x.0.seconds_since(&e0)).collect() };
     let (tc, tt) = (rel(&qc), rel(&qt));
-    let ts: Vec<f64> = sun
-        .records
-        .iter()
-        .map(|r| r.epoch.seconds_since(&e0))
-        .collect();
+    let ts: Vec<f64> = sun.records.iter().map(|r| r.epoch.seconds_since(&e0)).collect();
     let mut samples = Vec::with_capacity(cam.records.len());
     for rec in &cam.records {
         let t = rec.epoch.seconds_since(&e0);
-        let (jc, uc) = bracket(&tc, t)
-            .ok_or_else(|| out_of_span(cam, rec, &cam_att.path, &cam_att.records))?;
-        let (jt, ut) = bracket(&tt, t)
-            .ok_or_else(|| out_of_span(cam, rec, &tgt_att.path, &tgt_att.records))?;
-        let (js, us) =
-            bracket(&ts, t).ok_or_else(|| out_of_span(cam, rec, &sun.path, &sun.records))?;
+        let (jc, uc) = bracket(&tc, t).ok_or_else(|| out_of_span(cam, rec, &cam_att.path, &cam_att.records))?;
+        let (jt, ut) = bracket(&tt, t).ok_or_else(|| out_of_span(cam, rec, &tgt_att.path, &tgt_att.records))?;
+        let (js, us) = bracket(&ts, t).ok_or_else(|| out_of_span(cam, rec, &sun.path, &sun.records))?;
         let q_nc = slerp(&qc[jc].1, &qc[(jc + 1).min(qc.len() - 1)].1, uc);
         let q_nt = slerp(&qt[jt].1, &qt[(jt + 1).min(qt.len() - 1)].1, ut);
         let sa = sun.records[js].value.r;
@@ -919,12 +821,7 @@ pub fn assemble(
         let s = sa * (1.0 - us) + sb * us;
         let norm = s.norm();
         if !(norm > 0.0 && norm.is_finite()) {
-            return Err(ccsds_err(
-                &sun.path,
-                sun.records[js].line,
-                "X",
-                "Sun position is zero",
-            ));
+            return Err(ccsds_err(&sun.path, sun.records[js].line, "X", "Sun position is zero"));
         }
         samples.push(Sample {
             t,

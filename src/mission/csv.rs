@@ -31,8 +31,8 @@ use super::{Mission, MissionError, Sample};
 
 /// The column names, in order.
 pub const HEADER: [&str; 18] = [
-    "t", "rx", "ry", "rz", "vx", "vy", "vz", "qc_w", "qc_x", "qc_y", "qc_z", "qt_w", "qt_x",
-    "qt_y", "qt_z", "sx", "sy", "sz",
+    "t", "rx", "ry", "rz", "vx", "vy", "vz", "qc_w", "qc_x", "qc_y", "qc_z", "qt_w", "qt_x", "qt_y", "qt_z", "sx",
+    "sy", "sz",
 ];
 
 /// Read and validate a mission CSV file; the mission name is the file stem.
@@ -91,10 +91,7 @@ fn check_header(fields: &[&str], path: &Path, line: usize) -> Result<(), Mission
         match fields.get(k) {
             None => return Err(err(want, format!("missing column `{want}`"))),
             Some(got) if got != want => {
-                return Err(err(
-                    want,
-                    format!("column {} is `{got}`, expected `{want}`", k + 1),
-                ))
+                return Err(err(want, format!("column {} is `{got}`, expected `{want}`", k + 1)))
             }
             Some(_) => {}
         }
@@ -133,11 +130,7 @@ fn parse_row(fields: &[&str], path: &Path, line: usize) -> Result<Sample, Missio
         return Err(MissionError::Columns {
             path: path.to_path_buf(),
             line,
-            message: format!(
-                "extra column ({} columns, expected {})",
-                fields.len(),
-                HEADER.len()
-            ),
+            message: format!("extra column ({} columns, expected {})", fields.len(), HEADER.len()),
             field,
         });
     }
@@ -159,12 +152,7 @@ fn parse_row(fields: &[&str], path: &Path, line: usize) -> Result<Sample, Missio
 }
 
 /// Parse a finite `f64`, naming the file, line and field on failure.
-pub(crate) fn parse_finite(
-    s: &str,
-    path: &Path,
-    line: usize,
-    field: &str,
-) -> Result<f64, MissionError> {
+pub(crate) fn parse_finite(s: &str, path: &Path, line: usize, field: &str) -> Result<f64, MissionError> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(MissionError::NotFinite {
@@ -179,11 +167,7 @@ pub(crate) fn parse_finite(
 /// Render a mission as CSV text (a comment line with the name, the header, one line per sample).
 pub fn to_string(m: &Mission) -> String {
     let mut out = String::with_capacity(64 + m.samples.len() * 300);
-    let name: String = m
-        .name
-        .chars()
-        .filter(|c| *c != '\n' && *c != '\r')
-        .collect();
+    let name: String = m.name.chars().filter(|c| *c != '\n' && *c != '\r').collect();
     let _ = writeln!(out, "# raffaello mission: {name}");
     let _ = writeln!(
         out,
@@ -193,8 +177,8 @@ pub fn to_string(m: &Mission) -> String {
     out.push('\n');
     for s in &m.samples {
         let vals = [
-            s.t, s.r.x, s.r.y, s.r.z, s.v.x, s.v.y, s.v.z, s.q_nc.w, s.q_nc.i, s.q_nc.j, s.q_nc.k,
-            s.q_nt.w, s.q_nt.i, s.q_nt.j, s.q_nt.k, s.sun.x, s.sun.y, s.sun.z,
+            s.t, s.r.x, s.r.y, s.r.z, s.v.x, s.v.y, s.v.z, s.q_nc.w, s.q_nc.i, s.q_nc.j, s.q_nc.k, s.q_nt.w, s.q_nt.i,
+            s.q_nt.j, s.q_nt.k, s.sun.x, s.sun.y, s.sun.z,
         ];
         for (k, v) in vals.iter().enumerate() {
             if k > 0 {

@@ -178,11 +178,7 @@ impl Body {
                 break;
             }
         }
-        let pf = Vector3::new(
-            k.a * (ea.cos() - k.e),
-            k.a * (1.0 - k.e * k.e).sqrt() * ea.sin(),
-            0.0,
-        );
+        let pf = Vector3::new(k.a * (ea.cos() - k.e), k.a * (1.0 - k.e * k.e).sqrt() * ea.sin(), 0.0);
         let ecl = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k.raan)
             * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), k.i)
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k.argp);
@@ -220,11 +216,7 @@ pub enum DemoEvent {
     /// post-manoeuvre velocity; `dv` [m/s] in N.
     Manoeuvre { index: usize, t: f64, dv: [f64; 3] },
     /// Equator crossing: sample `index` is the first in hemisphere `to`.
-    EquatorCrossing {
-        index: usize,
-        t: f64,
-        to: Hemisphere,
-    },
+    EquatorCrossing { index: usize, t: f64, to: Hemisphere },
 }
 
 impl DemoEvent {
@@ -264,13 +256,7 @@ fn rk4(gm: f64, r: Vector3<f64>, v: Vector3<f64>, h: f64) -> (Vector3<f64>, Vect
 }
 
 /// Propagate `n` samples of `steps` RK4 steps each; returns the states at samples 1..=n.
-fn propagate(
-    gm: f64,
-    r0: Vector3<f64>,
-    v0: Vector3<f64>,
-    n: usize,
-    steps: usize,
-) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+fn propagate(gm: f64, r0: Vector3<f64>, v0: Vector3<f64>, n: usize, steps: usize) -> Vec<(Vector3<f64>, Vector3<f64>)> {
     let (mut r, mut v) = (r0, v0);
     let mut out = Vec::with_capacity(n);
     for _ in 0..n {
@@ -346,11 +332,7 @@ pub fn demo_sampled(body: Body, sample_dt: f64) -> Option<DemoMission> {
     }
     let steps = steps as usize;
     let arc_steps = (SAMPLE_DT / RK4_STEP) as usize;
-    if WAYPOINTS
-        .iter()
-        .skip(1)
-        .any(|w| (w.3 * arc_steps) % steps != 0)
-    {
+    if WAYPOINTS.iter().skip(1).any(|w| (w.3 * arc_steps) % steps != 0) {
         return None;
     }
     Some(build(body, steps))

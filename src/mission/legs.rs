@@ -241,11 +241,7 @@ pub fn detect_manoeuvres(m: &Mission, cfg: &SegmentConfig) -> Vec<Manoeuvre> {
         .filter(|e| e.is_finite())
         .collect();
     res.sort_by(f64::total_cmp);
-    let median = if res.is_empty() {
-        0.0
-    } else {
-        res[res.len() / 2]
-    };
+    let median = if res.is_empty() { 0.0 } else { res[res.len() / 2] };
     let noise = cfg.noise_factor * median;
 
     let acc = |a: usize, b: usize| -> f64 {
@@ -259,8 +255,7 @@ pub fn detect_manoeuvres(m: &Mission, cfg: &SegmentConfig) -> Vec<Manoeuvre> {
     let mut out = Vec::new();
     let mut arc_start = 0;
     for k in 1..n {
-        let (Some(el), Some(er)) = (left_residual(m, k, arc_start, d), right_residual(m, k, d))
-        else {
+        let (Some(el), Some(er)) = (left_residual(m, k, arc_start, d), right_residual(m, k, d)) else {
             continue;
         };
         let h = s[k].t - s[k - 1].t;
@@ -477,10 +472,7 @@ mod tests {
         assert_eq!(legs[0].hemisphere, Hemisphere::South);
         assert_eq!(legs[1].hemisphere, Hemisphere::North);
         // Without the jump it is a hemisphere change inside arc 1.
-        let legs = segment(
-            &line(60, 1470.0, usize::MAX, 0.0),
-            &SegmentConfig::default(),
-        );
+        let legs = segment(&line(60, 1470.0, usize::MAX, 0.0), &SegmentConfig::default());
         assert_eq!(legs[1].id, "1.2");
         assert_eq!(legs[0].ended_by, LegEnd::HemisphereChange);
     }

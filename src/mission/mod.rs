@@ -35,9 +35,7 @@ pub mod demo;
 pub mod legs;
 pub mod plot;
 
-pub use legs::{
-    find_leg, legs_table, segment, write_legs_json, Hemisphere, Leg, LegEnd, SegmentConfig,
-};
+pub use legs::{find_leg, legs_table, segment, write_legs_json, Hemisphere, Leg, LegEnd, SegmentConfig};
 
 use std::path::{Path, PathBuf};
 
@@ -156,9 +154,7 @@ pub enum MissionError {
 /// Load a mission: `.csv` ([`csv::read`]) or `.toml` CCSDS manifest ([`ccsds::load`]).
 /// The mission name is the file stem.
 pub fn load(path: &Path) -> Result<Mission, MissionError> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
     match ext.as_deref() {
         Some("csv") => csv::read(path),
         Some("toml") => ccsds::load(path),
@@ -208,12 +204,7 @@ pub(crate) fn unit_quat(
 }
 
 /// Check a unit Sun vector and normalise it within [`QUAT_NORM_TOL`].
-pub(crate) fn unit_sun(
-    s: Vector3<f64>,
-    path: &Path,
-    line: usize,
-    field: &str,
-) -> Result<Vector3<f64>, MissionError> {
+pub(crate) fn unit_sun(s: Vector3<f64>, path: &Path, line: usize, field: &str) -> Result<Vector3<f64>, MissionError> {
     let norm = s.norm();
     if !norm.is_finite() || (norm - 1.0).abs() > QUAT_NORM_TOL {
         return Err(MissionError::SunNorm {
@@ -231,12 +222,7 @@ pub(crate) fn unit_sun(
 }
 
 /// Check that times strictly increase; `lines[k]` is the line of sample `k`.
-pub(crate) fn check_times(
-    samples: &[Sample],
-    lines: &[usize],
-    path: &Path,
-    field: &str,
-) -> Result<(), MissionError> {
+pub(crate) fn check_times(samples: &[Sample], lines: &[usize], path: &Path, field: &str) -> Result<(), MissionError> {
     for k in 1..samples.len() {
         let (prev, t) = (samples[k - 1].t, samples[k].t);
         if t <= prev {
@@ -254,12 +240,7 @@ pub(crate) fn check_times(
 }
 
 /// Check the sample count.
-pub(crate) fn check_count(
-    n: usize,
-    path: &Path,
-    last_line: usize,
-    field: &str,
-) -> Result<(), MissionError> {
+pub(crate) fn check_count(n: usize, path: &Path, last_line: usize, field: &str) -> Result<(), MissionError> {
     if n < MIN_SAMPLES {
         return Err(MissionError::TooFewSamples {
             path: path.to_path_buf(),

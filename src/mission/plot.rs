@@ -31,11 +31,7 @@ pub fn legs_png(m: &Mission, legs: &[Leg], path: &Path) -> Result<(), PlotError>
             hi[j] = hi[j].max(c);
         }
     }
-    let half = (0..3)
-        .map(|j| hi[j] - lo[j])
-        .fold(0.0f64, f64::max)
-        .max(1e-3)
-        * 0.55;
+    let half = (0..3).map(|j| hi[j] - lo[j]).fold(0.0f64, f64::max).max(1e-3) * 0.55;
     let mid: Vec<f64> = (0..3).map(|j| 0.5 * (lo[j] + hi[j])).collect();
     let range = |j: usize| (mid[j] - half)..(mid[j] + half);
     let title = format!("{}: {} legs ({} samples)", m.name, legs.len(), km.len());
@@ -76,21 +72,18 @@ pub fn legs_png(m: &Mission, legs: &[Leg], path: &Path) -> Result<(), PlotError>
             let series = chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
             if !labelled[slot] {
                 labelled[slot] = true;
-                series.label(name).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
-                });
+                series
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
             }
         }
-        let cuts: Vec<(f64, f64, f64)> = legs
-            .iter()
-            .skip(1)
-            .filter_map(|l| km.get(l.start).copied())
-            .collect();
+        let cuts: Vec<(f64, f64, f64)> = legs.iter().skip(1).filter_map(|l| km.get(l.start).copied()).collect();
         chart
-            .draw_series(cuts.into_iter().map(|p| {
-                EmptyElement::at(p)
-                    + Polygon::new(vec![(0, -7), (6, 0), (0, 7), (-6, 0)], BLACK.filled())
-            }))?
+            .draw_series(
+                cuts.into_iter().map(|p| {
+                    EmptyElement::at(p) + Polygon::new(vec![(0, -7), (6, 0), (0, 7), (-6, 0)], BLACK.filled())
+                }),
+            )?
             .label("cuts (manoeuvre / hemisphere change)")
             .legend(|(x, y)| {
                 Polygon::new(
@@ -106,15 +99,9 @@ pub fn legs_png(m: &Mission, legs: &[Leg], path: &Path) -> Result<(), PlotError>
                 green.stroke_width(3),
             ))?
             .label("target pole (north)")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], green.stroke_width(3))
-            });
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], green.stroke_width(3)));
         chart
-            .draw_series(std::iter::once(Circle::new(
-                (0.0, 0.0, 0.0),
-                5,
-                BLACK.filled(),
-            )))?
+            .draw_series(std::iter::once(Circle::new((0.0, 0.0, 0.0), 5, BLACK.filled())))?
             .label("target centre")
             .legend(|(x, y)| Circle::new((x + 12, y), 4, BLACK.filled()));
         chart

@@ -41,7 +41,11 @@ impl Stencil {
             let range = hi[j] - lo[j];
             if range <= 0.0 {
                 // fixed variable: derivative is irrelevant
-                weights.push(Weights { w0: 0.0, w1: 0.0, w2: 0.0 });
+                weights.push(Weights {
+                    w0: 0.0,
+                    w1: 0.0,
+                    w2: 0.0,
+                });
                 points.push(x.to_vec());
                 points.push(x.to_vec());
                 continue;
@@ -50,11 +54,35 @@ impl Stencil {
                 h = range / 4.0;
             }
             let (a, b, w) = if x[j] + h <= hi[j] && x[j] - h >= lo[j] {
-                (h, -h, Weights { w0: 0.0, w1: 0.5 / h, w2: -0.5 / h })
+                (
+                    h,
+                    -h,
+                    Weights {
+                        w0: 0.0,
+                        w1: 0.5 / h,
+                        w2: -0.5 / h,
+                    },
+                )
             } else if x[j] + 2.0 * h <= hi[j] {
-                (h, 2.0 * h, Weights { w0: -1.5 / h, w1: 2.0 / h, w2: -0.5 / h })
+                (
+                    h,
+                    2.0 * h,
+                    Weights {
+                        w0: -1.5 / h,
+                        w1: 2.0 / h,
+                        w2: -0.5 / h,
+                    },
+                )
             } else {
-                (-h, -2.0 * h, Weights { w0: 1.5 / h, w1: -2.0 / h, w2: 0.5 / h })
+                (
+                    -h,
+                    -2.0 * h,
+                    Weights {
+                        w0: 1.5 / h,
+                        w1: -2.0 / h,
+                        w2: 0.5 / h,
+                    },
+                )
             };
             weights.push(w);
             let mut p1 = x.to_vec();
@@ -82,9 +110,8 @@ impl Stencil {
 
     /// Cost gradient, given the cost `f0` at the centre.
     pub(crate) fn cost_gradient(&self, f0: f64, out: &mut [f64]) {
-        for j in 0..self.n {
-            let w = self.weights[j];
-            out[j] = w.w0 * f0 + w.w1 * self.evals[2 * j].cost + w.w2 * self.evals[2 * j + 1].cost;
+        for (j, (o, w)) in out.iter_mut().zip(self.weights.iter()).take(self.n).enumerate() {
+            *o = w.w0 * f0 + w.w1 * self.evals[2 * j].cost + w.w2 * self.evals[2 * j + 1].cost;
         }
     }
 
@@ -137,5 +164,10 @@ pub fn finite_difference_jacobian<P: Problem>(p: &P, x: &[f64], rel_step: f64) -
     let mut jacobian = Vec::new();
     st.jacobian(&at.g, &mut jacobian);
     let evaluations = st.evaluations() + 1;
-    Some(FdJacobian { at, cost_gradient, jacobian, evaluations })
+    Some(FdJacobian {
+        at,
+        cost_gradient,
+        jacobian,
+        evaluations,
+    })
 }

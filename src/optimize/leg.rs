@@ -129,7 +129,12 @@ fn wrap_x1(x: f64) -> f64 {
 }
 
 /// Refine one leg: seed on the coarse grid, SQP from each seed, keep the best.
-pub fn refine_leg(engine: &mut Engine, ev: &Evaluator, d: &LegData, set: &RefineSettings) -> Result<LegRefinement, ExploreError> {
+pub fn refine_leg(
+    engine: &mut Engine,
+    ev: &Evaluator,
+    d: &LegData,
+    set: &RefineSettings,
+) -> Result<LegRefinement, ExploreError> {
     let t0 = std::time::Instant::now();
     let seed_idx = downsample_indices(d.len(), Some(set.seed_samples));
     let points = set.grid.points();
@@ -154,8 +159,17 @@ pub fn refine_leg(engine: &mut Engine, ev: &Evaluator, d: &LegData, set: &Refine
         let better = match &best {
             None => true,
             Some((b, _)) => {
-                let (fa, fb) = (r.max_violation <= set.sqp.feasibility_tol, b.max_violation <= set.sqp.feasibility_tol);
-                (fa && !fb) || (fa == fb && if fa { r.cost < b.cost } else { r.max_violation < b.max_violation })
+                let (fa, fb) = (
+                    r.max_violation <= set.sqp.feasibility_tol,
+                    b.max_violation <= set.sqp.feasibility_tol,
+                );
+                (fa && !fb)
+                    || (fa == fb
+                        && if fa {
+                            r.cost < b.cost
+                        } else {
+                            r.max_violation < b.max_violation
+                        })
             }
         };
         if better {
@@ -248,6 +262,14 @@ where
     });
     // The two halves share the cut sample so the sliced trajectory covers every sample.
     let mut leaves = slice_and_refine(engine, ev, &ids[0], (range.0, mid + 1), make_data, set, nodes)?;
-    leaves.extend(slice_and_refine(engine, ev, &ids[1], (mid, range.1), make_data, set, nodes)?);
+    leaves.extend(slice_and_refine(
+        engine,
+        ev,
+        &ids[1],
+        (mid, range.1),
+        make_data,
+        set,
+        nodes,
+    )?);
     Ok(leaves)
 }

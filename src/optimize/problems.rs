@@ -31,8 +31,27 @@ pub struct TestProblem {
 
 impl TestProblem {
     #[allow(clippy::too_many_arguments)]
-    fn new(name: &'static str, lower: Vec<f64>, upper: Vec<f64>, x0: Vec<f64>, x_star: Vec<f64>, f_star: f64, cost: Scalar, constraints: Vec<Scalar>) -> Self {
-        Self { name, lower, upper, x0, x_star, f_star, infeasible: false, cost, constraints }
+    fn new(
+        name: &'static str,
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+        x0: Vec<f64>,
+        x_star: Vec<f64>,
+        f_star: f64,
+        cost: Scalar,
+        constraints: Vec<Scalar>,
+    ) -> Self {
+        Self {
+            name,
+            lower,
+            upper,
+            x0,
+            x_star,
+            f_star,
+            infeasible: false,
+            cost,
+            constraints,
+        }
     }
     /// Cost at `x`.
     pub fn cost(&self, x: &[f64]) -> f64 {
@@ -59,7 +78,10 @@ impl Problem for TestProblem {
         self.upper.clone()
     }
     fn eval(&self, x: &[f64]) -> Evaluation {
-        Evaluation { cost: self.cost(x), g: self.constraints.iter().map(|c| c(x)).collect() }
+        Evaluation {
+            cost: self.cost(x),
+            g: self.constraints.iter().map(|c| c(x)).collect(),
+        }
     }
     fn constraint_name(&self, i: usize) -> String {
         format!("{}.g[{i}]", self.name)
@@ -94,7 +116,10 @@ pub fn hs35() -> TestProblem {
         vec![4.0 / 3.0, 7.0 / 9.0, 4.0 / 9.0],
         1.0 / 9.0,
         Box::new(|x| {
-            9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2] + 2.0 * x[0] * x[0] + 2.0 * x[1] * x[1] + x[2] * x[2]
+            9.0 - 8.0 * x[0] - 6.0 * x[1] - 4.0 * x[2]
+                + 2.0 * x[0] * x[0]
+                + 2.0 * x[1] * x[1]
+                + x[2] * x[2]
                 + 2.0 * x[0] * x[1]
                 + 2.0 * x[0] * x[2]
         }),
@@ -117,9 +142,7 @@ pub fn hs43() -> TestProblem {
                 + 7.0 * x[3]
         }),
         vec![
-            Box::new(|x| {
-                x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[0] - x[1] + x[2] - x[3] - 8.0
-            }),
+            Box::new(|x| x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[0] - x[1] + x[2] - x[3] - 8.0),
             Box::new(|x| x[0] * x[0] + 2.0 * x[1] * x[1] + x[2] * x[2] + 2.0 * x[3] * x[3] - x[0] - x[3] - 10.0),
             Box::new(|x| 2.0 * x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + 2.0 * x[0] - x[1] - x[3] - 5.0),
         ],
@@ -172,7 +195,9 @@ pub fn redundant_sphere(copies: usize, halfplanes: usize) -> TestProblem {
     let mut cons: Vec<Scalar> = Vec::with_capacity(copies + halfplanes);
     for k in 0..copies {
         let sk = 0.5 + 1.5 * k as f64 / (copies.max(2) - 1) as f64;
-        cons.push(Box::new(move |x: &[f64]| sk * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2] - 1.0)));
+        cons.push(Box::new(move |x: &[f64]| {
+            sk * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2] - 1.0)
+        }));
     }
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     for k in 0..halfplanes {
@@ -236,7 +261,15 @@ pub fn disjoint_discs() -> TestProblem {
 
 /// The feasible test problems with known optima, at moderate size.
 pub fn standard_set() -> Vec<TestProblem> {
-    vec![hs21(), hs35(), hs43(), hs71_inequality(), rosenbrock_disc(), redundant_sphere(1000, 4000), far_disc()]
+    vec![
+        hs21(),
+        hs35(),
+        hs43(),
+        hs71_inequality(),
+        rosenbrock_disc(),
+        redundant_sphere(1000, 4000),
+        far_disc(),
+    ]
 }
 
 /// A refine-stage look-alike (no known closed-form optimum): `x = (x1, x2, x3)` with

@@ -20,7 +20,11 @@ pub(crate) fn damped_bfgs(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f6
         return false;
     }
     let sy = s.dot(y);
-    let theta = if sy >= theta_min * sbs { 1.0 } else { (1.0 - theta_min) * sbs / (sbs - sy) };
+    let theta = if sy >= theta_min * sbs {
+        1.0
+    } else {
+        (1.0 - theta_min) * sbs / (sbs - sy)
+    };
     let r = y * theta + &bs * (1.0 - theta);
     let sr = s.dot(&r);
     if !(sr > 0.0) || !sr.is_finite() {
@@ -77,7 +81,14 @@ impl WorkingSet {
     }
 
     fn data<'a>(&'a self, b: &'a DMatrix<f64>, grad: &'a [f64], du: &'a [f64], dl: &'a [f64]) -> QpData<'a> {
-        QpData { b, grad, jac: &self.jac, c: &self.c, du, dl }
+        QpData {
+            b,
+            grad,
+            jac: &self.jac,
+            c: &self.c,
+            du,
+            dl,
+        }
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -146,7 +157,12 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
     };
     if x0.len() != n || lo.len() != n || hi.len() != n {
         return invalid(
-            format!("dimension mismatch: dim {n}, x0 {}, lower {}, upper {}", x0.len(), lo.len(), hi.len()),
+            format!(
+                "dimension mismatch: dim {n}, x0 {}, lower {}, upper {}",
+                x0.len(),
+                lo.len(),
+                hi.len()
+            ),
             x0.to_vec(),
         );
     }
@@ -156,10 +172,15 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
     if x0.iter().any(|v| !v.is_finite()) {
         return invalid("non-finite start point".into(), x0.to_vec());
     }
-    if !(s.initial_trust_radius > 0.0 && s.min_trust_radius > 0.0 && s.max_trust_radius >= s.initial_trust_radius)
-        || !(s.fd_step > 0.0)
+    if !(s.initial_trust_radius > 0.0
+        && s.min_trust_radius > 0.0
+        && s.max_trust_radius >= s.initial_trust_radius
+        && s.fd_step > 0.0)
     {
-        return invalid("trust radii and fd_step must be positive, max >= initial".into(), x0.to_vec());
+        return invalid(
+            "trust radii and fd_step must be positive, max >= initial".into(),
+            x0.to_vec(),
+        );
     }
 
     let scale: Vec<f64> = (0..n)
@@ -205,7 +226,13 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
     let mut pending: Option<Pending> = None;
     let mut keep = vec![false; m]; // positive multiplier in the last QP
     let mut forced = vec![false; m]; // violated at a rejected trial point from this iterate
-    let mut ws = WorkingSet { candidates: Vec::new(), active: Vec::new(), in_work: vec![false; m], jac: Vec::new(), c: Vec::new() };
+    let mut ws = WorkingSet {
+        candidates: Vec::new(),
+        active: Vec::new(),
+        in_work: vec![false; m],
+        jac: Vec::new(),
+        c: Vec::new(),
+    };
     let mut c_soc: Vec<f64> = Vec::new();
     let mut du = vec![0.0; n];
     let mut dl = vec![0.0; n];
@@ -296,7 +323,19 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                 }
                 elastic = true;
                 // best achievable linearised violation (feasibility LP)
-                let feas = match ws.solve(&b, &grad, &jac_all, &ev.g, &du, &dl, QpMode::Elastic { cost_weight: 0.0, rho: 1.0 }, s) {
+                let feas = match ws.solve(
+                    &b,
+                    &grad,
+                    &jac_all,
+                    &ev.g,
+                    &du,
+                    &dl,
+                    QpMode::Elastic {
+                        cost_weight: 0.0,
+                        rho: 1.0,
+                    },
+                    s,
+                ) {
                     QpOutcome::Solved(f) => f,
                     QpOutcome::Infeasible => {
                         status = SqpStatus::QpFailure("elastic feasibility QP reported infeasible".into());
@@ -332,7 +371,19 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                 // steering: raise μ until the step achieves a tenth of the best reduction
                 let mut chosen = None;
                 loop {
-                    match ws.solve(&b, &grad, &jac_all, &ev.g, &du, &dl, QpMode::Elastic { cost_weight: 1.0, rho: mu }, s) {
+                    match ws.solve(
+                        &b,
+                        &grad,
+                        &jac_all,
+                        &ev.g,
+                        &du,
+                        &dl,
+                        QpMode::Elastic {
+                            cost_weight: 1.0,
+                            rho: mu,
+                        },
+                        s,
+                    ) {
                         QpOutcome::Solved(sol) => {
                             let vd = ws.data(&b, &grad, &du, &dl).linear_violation(&sol.d);
                             let enough = v0 - vd >= 0.1 * (v0 - v_best);
@@ -375,7 +426,12 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
         let kkt = {
             let bd = &b * DVector::from_column_slice(d);
             let stat = (0..n).map(|j| (bd[j] * scale[j]).abs()).fold(0.0, f64::max);
-            let comp = sol.lambda.iter().zip(&ws.c).map(|(l, c)| (l * c).abs()).fold(0.0, f64::max);
+            let comp = sol
+                .lambda
+                .iter()
+                .zip(&ws.c)
+                .map(|(l, c)| (l * c).abs())
+                .fold(0.0, f64::max);
             stat.max(comp) / (1.0 + ev.cost.abs())
         };
         let mut entry = IterationLog {
@@ -400,10 +456,7 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
         // `Converged` from `kkt_ok_here`.
         kkt_ok_here |= kkt_ok;
         let clean = maxg <= 0.01 * s.feasibility_tol;
-        if !elastic
-            && feasible
-            && ((kkt_ok && clean) || (!tr_active && step_norm <= s.step_tol) || precision_limit)
-        {
+        if !elastic && feasible && ((kkt_ok && clean) || (!tr_active && step_norm <= s.step_tol) || precision_limit) {
             status = SqpStatus::Converged;
             log.push(entry);
             break;
@@ -437,7 +490,14 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                             let row = &ws.jac[a * n..(a + 1) * n];
                             c_soc.push(et.g[i] - row.iter().zip(d.iter()).map(|(u, v)| u * v).sum::<f64>());
                         }
-                        let qs = QpData { b: &b, grad: &grad, jac: &ws.jac, c: &c_soc, du: &du, dl: &dl };
+                        let qs = QpData {
+                            b: &b,
+                            grad: &grad,
+                            jac: &ws.jac,
+                            c: &c_soc,
+                            du: &du,
+                            dl: &dl,
+                        };
                         if let QpOutcome::Solved(ss) = qs.solve(QpMode::Plain, s.qp_max_iterations, s.qp_tol) {
                             let xs: Vec<f64> = (0..n).map(|j| (x[j] + ss.d[j]).clamp(lo[j], hi[j])).collect();
                             let es = p.eval(&xs);
@@ -473,7 +533,11 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                     }
                 }
                 let sv: Vec<f64> = (0..n).map(|j| xn[j] - x[j]).collect();
-                pending = Some(Pending { s: sv, grad_lagrangian_old: gl, multipliers: mult });
+                pending = Some(Pending {
+                    s: sv,
+                    grad_lagrangian_old: gl,
+                    multipliers: mult,
+                });
                 let sn = scaled_norm(&dn, &scale);
                 if ratio >= s.expand_ratio && sn >= 0.99 * delta {
                     delta = (2.0 * delta).min(s.max_trust_radius);
@@ -515,13 +579,23 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                 if entry.elastic { "E" } else { "" },
                 entry.ratio,
                 entry.qp_seconds,
-                if entry.second_order_correction { " soc" } else if entry.accepted { "" } else { " rejected" }
+                if entry.second_order_correction {
+                    " soc"
+                } else if entry.accepted {
+                    ""
+                } else {
+                    " rejected"
+                }
             );
         }
         let entry_accepted = entry.accepted;
         log.push(entry);
         if delta < s.min_trust_radius {
-            status = if kkt_ok_here && !entry_accepted { SqpStatus::Converged } else { SqpStatus::TrustRegionCollapsed };
+            status = if kkt_ok_here && !entry_accepted {
+                SqpStatus::Converged
+            } else {
+                SqpStatus::TrustRegionCollapsed
+            };
             break;
         }
     }

@@ -40,8 +40,14 @@ fn finite_differences_are_accurate_and_stay_in_bounds() {
             vec![1.0, 1.0]
         }
         fn eval(&self, x: &[f64]) -> Evaluation {
-            assert!(x[0] >= 0.0 && x[0] <= 1.0 && x[1] >= -1.0 && x[1] <= 1.0, "outside bounds: {x:?}");
-            Evaluation { cost: x[0].exp() * x[1].sin(), g: vec![x[0] * x[0] * x[1], x[1].cos()] }
+            assert!(
+                x[0] >= 0.0 && x[0] <= 1.0 && x[1] >= -1.0 && x[1] <= 1.0,
+                "outside bounds: {x:?}"
+            );
+            Evaluation {
+                cost: x[0].exp() * x[1].sin(),
+                g: vec![x[0] * x[0] * x[1], x[1].cos()],
+            }
         }
     }
     for x in [[0.3, 0.2], [0.0, 1.0], [1.0, -1.0]] {
@@ -80,7 +86,14 @@ fn qp_plain_elastic_and_infeasible() {
     let du = [2.0, 2.0];
     let dl = [-2.0, -2.0];
     let c = [-0.5];
-    let qp = QpData { b: &b, grad: &grad, jac: &jac, c: &c, du: &du, dl: &dl };
+    let qp = QpData {
+        b: &b,
+        grad: &grad,
+        jac: &jac,
+        c: &c,
+        du: &du,
+        dl: &dl,
+    };
     match qp.solve(QpMode::Plain, 200, 1e-9) {
         QpOutcome::Solved(s) => {
             assert!(dist(&s.d, &[0.25, 0.25]) < 1e-7, "{:?}", s.d);
@@ -90,9 +103,23 @@ fn qp_plain_elastic_and_infeasible() {
     }
     // infeasible linearisation: d1 + d2 <= -10 within |d| <= 2
     let c = [10.0];
-    let qp = QpData { b: &b, grad: &grad, jac: &jac, c: &c, du: &du, dl: &dl };
+    let qp = QpData {
+        b: &b,
+        grad: &grad,
+        jac: &jac,
+        c: &c,
+        du: &du,
+        dl: &dl,
+    };
     assert!(matches!(qp.solve(QpMode::Plain, 200, 1e-9), QpOutcome::Infeasible));
-    match qp.solve(QpMode::Elastic { cost_weight: 0.0, rho: 1.0 }, 200, 1e-9) {
+    match qp.solve(
+        QpMode::Elastic {
+            cost_weight: 0.0,
+            rho: 1.0,
+        },
+        200,
+        1e-9,
+    ) {
         QpOutcome::Solved(s) => assert!((qp.linear_violation(&s.d) - 6.0).abs() < 1e-6),
         _ => panic!("feasibility LP should solve"),
     }
@@ -100,11 +127,30 @@ fn qp_plain_elastic_and_infeasible() {
 
 fn check(p: &TestProblem, tol_x: f64, tol_f: f64) -> SqpResult {
     let verbose = std::env::var("SQP_VERBOSE").is_ok();
-    let r = sqp(p, &p.x0, &SqpSettings { verbose, ..SqpSettings::default() });
+    let r = sqp(
+        p,
+        &p.x0,
+        &SqpSettings {
+            verbose,
+            ..SqpSettings::default()
+        },
+    );
     assert_eq!(r.status, SqpStatus::Converged, "{}: {:?}", p.name, r);
     assert!(r.max_violation <= 1e-6, "{}: violation {}", p.name, r.max_violation);
-    assert!(dist(&r.x, &p.x_star) < tol_x, "{}: x {:?} vs {:?}", p.name, r.x, p.x_star);
-    assert!((r.cost - p.f_star).abs() < tol_f, "{}: f {} vs {}", p.name, r.cost, p.f_star);
+    assert!(
+        dist(&r.x, &p.x_star) < tol_x,
+        "{}: x {:?} vs {:?}",
+        p.name,
+        r.x,
+        p.x_star
+    );
+    assert!(
+        (r.cost - p.f_star).abs() < tol_f,
+        "{}: f {} vs {}",
+        p.name,
+        r.cost,
+        p.f_star
+    );
     r
 }
 
@@ -152,7 +198,14 @@ fn reports_local_infeasibility() {
 fn constraint_generation_matches_full_qp() {
     let p = leg_like(6);
     let a = sqp(&p, &p.x0, &SqpSettings::default());
-    let b = sqp(&p, &p.x0, &SqpSettings { constraint_generation: false, ..SqpSettings::default() });
+    let b = sqp(
+        &p,
+        &p.x0,
+        &SqpSettings {
+            constraint_generation: false,
+            ..SqpSettings::default()
+        },
+    );
     assert_eq!(a.status, SqpStatus::Converged);
     assert_eq!(b.status, SqpStatus::Converged);
     assert!(dist(&a.x, &b.x) < 1e-6, "{:?} vs {:?}", a.x, b.x);

@@ -1,9 +1,7 @@
 //! camera integration tests.
 
 use nalgebra::{Matrix3, Vector3};
-use raffaello::camera::{
-    observe, render_frame, render_frame_with, CameraModel, LedSpec, RenderOptions,
-};
+use raffaello::camera::{observe, render_frame, render_frame_with, CameraModel, LedSpec, RenderOptions};
 use raffaello::rotation::{rodrigues, Pose};
 
 /// The camera of the hand-computed cases.
@@ -38,18 +36,15 @@ fn projection_matches_hand_computed_opencv_cases() {
     // R = 1 + 0.01125 + 0.0001265625 + 0.000001423828125 = 1.011377986328125,
     // xd = 0.3 R + 2*0.001*0.045 + 0.002*(0.1125 + 0.18)  = 0.3040883958984375,
     // yd = 0.15 R + 0.001*(0.1125 + 0.045) + 2*0.002*0.045 = 0.15204419794921875,
-    // u = 563.27071671875, v = 364.676242318359375.
+    // u = 563.27071671875, v = 364.676_242_318_359_4.
     let p = cam.project(Vector3::new(0.6, 0.3, 2.0)).unwrap();
     assert!((p[0] - 563.27071671875).abs() < 1e-9, "{p:?}");
-    assert!((p[1] - 364.676242318359375).abs() < 1e-9, "{p:?}");
+    assert!((p[1] - 364.676_242_318_359_4).abs() < 1e-9, "{p:?}");
     // Projection is homogeneous in depth.
     let q = cam.project(Vector3::new(0.3, 0.15, 1.0)).unwrap();
     assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
     // The optical axis hits the principal point; behind or in the camera plane: None.
-    assert_eq!(
-        cam.project(Vector3::new(0.0, 0.0, 3.0)),
-        Some([320.0, 240.0])
-    );
+    assert_eq!(cam.project(Vector3::new(0.0, 0.0, 3.0)), Some([320.0, 240.0]));
     assert_eq!(cam.project(Vector3::new(0.1, 0.1, -1.0)), None);
     assert_eq!(cam.project(Vector3::new(0.1, 0.1, 0.0)), None);
 }
@@ -63,12 +58,7 @@ fn opencv_matrices_are_in_opencv_order() {
     );
     assert_eq!(cam.dist_coeffs(), [0.1, 0.01, 0.001, 0.002, 0.001]);
     assert!(cam.validate().is_ok());
-    assert!(CameraModel {
-        fx: 0.0,
-        ..cam.clone()
-    }
-    .validate()
-    .is_err());
+    assert!(CameraModel { fx: 0.0, ..cam.clone() }.validate().is_err());
     assert!(CameraModel { width: 0, ..cam }.validate().is_err());
 }
 
@@ -76,10 +66,7 @@ fn opencv_matrices_are_in_opencv_order() {
 fn distort_undistort_round_trip_on_a_grid() {
     for cam in [hand_camera(), CameraModel::default()] {
         // Ideal normalised grid covering the field of view (and beyond its corners).
-        let (hx, hy) = (
-            0.6 * cam.width as f64 / cam.fx,
-            0.6 * cam.height as f64 / cam.fy,
-        );
+        let (hx, hy) = (0.6 * cam.width as f64 / cam.fx, 0.6 * cam.height as f64 / cam.fy);
         let mut worst = 0.0f64;
         for i in 0..=40 {
             for j in 0..=40 {
@@ -100,9 +87,7 @@ fn distort_undistort_round_trip_on_a_grid() {
                 assert!(und.converged, "pixel ({u}, {v}): {und:?}");
                 assert!(und.residual < 1e-12);
                 let p = cam.project(ray).unwrap();
-                worst_px = worst_px
-                    .max((p[0] - u as f64).abs())
-                    .max((p[1] - v as f64).abs());
+                worst_px = worst_px.max((p[0] - u as f64).abs()).max((p[1] - v as f64).abs());
             }
         }
         assert!(worst_px < 1e-9, "worst pixel error {worst_px}");
@@ -252,16 +237,10 @@ fn leds_on_the_far_side_are_hidden_and_markers_are_drawn() {
         assert_eq!(o.visible, minus_x, "{o:?}");
         if o.visible {
             let px = o.pixel.unwrap();
-            assert_eq!(
-                f.pixel(px[0].round() as u32, px[1].round() as u32),
-                [255, 255, 255]
-            );
+            assert_eq!(f.pixel(px[0].round() as u32, px[1].round() as u32), [255, 255, 255]);
         }
     }
-    assert_eq!(
-        f.visible_leds(),
-        leds.iter().filter(|l| l.position[0] < 0.0).count()
-    );
+    assert_eq!(f.visible_leds(), leds.iter().filter(|l| l.position[0] < 0.0).count());
     // An omnidirectional LED right behind the body is hidden; one beside it is seen.
     let hidden = LedSpec {
         position: [0.2, 0.0, 0.0],
@@ -272,11 +251,7 @@ fn leds_on_the_far_side_are_hidden_and_markers_are_drawn() {
         ..LedSpec::default()
     };
     let obs = observe(&cam, &c, &t, a, &[hidden, beside]);
-    assert!(
-        !obs.leds[0].visible && obs.leds[1].visible,
-        "{:?}",
-        obs.leds
-    );
+    assert!(!obs.leds[0].visible && obs.leds[1].visible, "{:?}", obs.leds);
     // The default options draw the red centre marker on the principal point.
     assert_eq!(f.pixel(64, 64), [255, 0, 0]);
     assert_eq!(f.pixel(70, 64), [255, 0, 0]);
@@ -287,14 +262,7 @@ fn default_size_frame_renders_quickly() {
     let cam = CameraModel::default();
     let (c, t, a) = scene();
     let start = std::time::Instant::now();
-    let f = render_frame(
-        &cam,
-        &c,
-        &t,
-        a,
-        &-Vector3::x(),
-        &LedSpec::default_pattern(a),
-    );
+    let f = render_frame(&cam, &c, &t, a, &-Vector3::x(), &LedSpec::default_pattern(a));
     let dt = start.elapsed();
     assert_eq!(f.rgb.len(), 1024 * 1024 * 3);
     assert_eq!(f.undistort_failures, 0);

@@ -15,24 +15,49 @@ fn ok(out: &std::process::Output) -> String {
 }
 
 fn fails(out: &std::process::Output) -> String {
-    assert_eq!(out.status.code(), Some(2), "expected exit 2, stdout: {}", String::from_utf8_lossy(&out.stdout));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "expected exit 2, stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 #[test]
 fn kin_fk_ik_jac() {
     let dir = tempfile::tempdir().unwrap();
-    let v: serde_json::Value = serde_json::from_str(&ok(&run_in(dir.path(), &["kin", "fk", "0", "0", "0", "0", "0", "0"]))).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&run_in(dir.path(), &["kin", "fk", "0", "0", "0", "0", "0", "0"]))).unwrap();
     let p = v["position"].as_array().unwrap();
     assert!((p[0].as_f64().unwrap() - 0.895).abs() < 1e-12 && (p[2].as_f64().unwrap() - 1.264).abs() < 1e-12);
-    let q = v["quaternion"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap().to_string()).collect::<Vec<_>>();
-    let mut args = vec!["kin".to_string(), "ik".into(), "0.895".into(), "0".into(), "1.264".into()];
+    let q = v["quaternion"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap().to_string())
+        .collect::<Vec<_>>();
+    let mut args = vec![
+        "kin".to_string(),
+        "ik".into(),
+        "0.895".into(),
+        "0".into(),
+        "1.264".into(),
+    ];
     args.extend(q);
     let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
     let ik: serde_json::Value = serde_json::from_str(&ok(&run_in(dir.path(), &a))).unwrap();
     let sols = ik["solutions"].as_array().unwrap();
-    assert!(sols.iter().any(|s| s["joints"].as_array().unwrap().iter().all(|j| j.as_f64().unwrap().abs() < 1e-9)));
-    let jac: serde_json::Value = serde_json::from_str(&ok(&run_in(dir.path(), &["kin", "jac", "0.1", "0.2", "0.3", "0.4", "0.5", "0.6"]))).unwrap();
+    assert!(sols.iter().any(|s| s["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|j| j.as_f64().unwrap().abs() < 1e-9)));
+    let jac: serde_json::Value = serde_json::from_str(&ok(&run_in(
+        dir.path(),
+        &["kin", "jac", "0.1", "0.2", "0.3", "0.4", "0.5", "0.6"],
+    )))
+    .unwrap();
     assert_eq!(jac["jacobian"].as_array().unwrap().len(), 6);
     assert!(jac["mu1_v"].as_f64().unwrap() >= 1.0);
 }
@@ -43,7 +68,10 @@ fn kin_rejects_bad_arguments() {
     fails(&run_in(dir.path(), &["kin", "fk", "0", "0", "0", "0", "0"]));
     let e = fails(&run_in(dir.path(), &["kin", "fk", "0", "0", "NaN", "0", "0", "0"]));
     assert!(e.contains("finite"), "{e}");
-    let e = fails(&run_in(dir.path(), &["kin", "ik", "0.9", "0", "1.2", "1", "0.5", "0", "0"]));
+    let e = fails(&run_in(
+        dir.path(),
+        &["kin", "ik", "0.9", "0", "1.2", "1", "0.5", "0", "0"],
+    ));
     assert!(e.contains("norm"), "{e}");
 }
 
@@ -68,7 +96,12 @@ fn mission_legs_map_at_explore_snapshot() {
     assert!(d.join("legs/legs.json").exists() && d.join("legs/legs.png").exists());
 
     // map-at: the trajectory has exactly the documented leading columns and t_mission = input t.
-    let r = ok(&run_in(d, &["map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0.0", "0.7", "--scale", "1/2000", "--out", "mapped"]));
+    let r = ok(&run_in(
+        d,
+        &[
+            "map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0.0", "0.7", "--scale", "1/2000", "--out", "mapped",
+        ],
+    ));
     let rep: serde_json::Value = serde_json::from_str(&r).unwrap();
     assert_eq!(rep["samples"].as_u64().unwrap(), 183);
     let traj = fs::read_to_string(d.join("mapped/legs/5.1/trajectory.csv")).unwrap();
@@ -80,7 +113,14 @@ fn mission_legs_map_at_explore_snapshot() {
     let leg = raffaello::mission::legs::find_leg(&legs, "5.1").unwrap();
     let first: f64 = traj.lines().nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
     assert_eq!(first, m.samples[leg.start].t);
-    for f in ["facility.toml", "validation.csv", "validation.png", "joints_robot1.png", "joints_robot2.png", "solution.json"] {
+    for f in [
+        "facility.toml",
+        "validation.csv",
+        "validation.png",
+        "joints_robot1.png",
+        "joints_robot2.png",
+        "solution.json",
+    ] {
         assert!(d.join("mapped/legs/5.1").join(f).exists(), "{f}");
     }
     let snap = ok(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "10"]));
@@ -91,7 +131,23 @@ fn mission_legs_map_at_explore_snapshot() {
 
     // explore on the CPU backend twice: identical grid files; summary names the backend.
     for out in ["ex1", "ex2"] {
-        ok(&run_in(d, &["explore", "m.csv", "--leg", "5.1", "--grid", "8x1x3", "--backend", "cpu", "--downsample", "20", "--out", out]));
+        ok(&run_in(
+            d,
+            &[
+                "explore",
+                "m.csv",
+                "--leg",
+                "5.1",
+                "--grid",
+                "8x1x3",
+                "--backend",
+                "cpu",
+                "--downsample",
+                "20",
+                "--out",
+                out,
+            ],
+        ));
     }
     let g1 = fs::read(d.join("ex1/grid.csv")).unwrap();
     assert_eq!(g1, fs::read(d.join("ex2/grid.csv")).unwrap());
@@ -102,7 +158,10 @@ fn mission_legs_map_at_explore_snapshot() {
     assert!(d.join("ex1/domain_x2_0.png").exists() && d.join("ex1/cost_x2_0.png").exists());
 
     // A grid of zero cells and an unknown leg are clear errors.
-    let e = fails(&run_in(d, &["explore", "m.csv", "--leg", "5.1", "--grid", "0x1x3", "--out", "bad"]));
+    let e = fails(&run_in(
+        d,
+        &["explore", "m.csv", "--leg", "5.1", "--grid", "0x1x3", "--out", "bad"],
+    ));
     assert!(e.contains("at least one cell"), "{e}");
     let e = fails(&run_in(d, &["explore", "m.csv", "--leg", "9.9", "--out", "bad"]));
     assert!(e.contains("no leg `9.9`") && e.contains("5.1"), "{e}");
@@ -116,12 +175,24 @@ fn bad_mission_is_rejected_and_nothing_is_written() {
     ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
     let text = fs::read_to_string(d.join("m.csv")).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
-    let i = lines.iter().position(|l| !l.starts_with('#') && !l.starts_with("t,")).unwrap() + 4;
+    let i = lines
+        .iter()
+        .position(|l| !l.starts_with('#') && !l.starts_with("t,"))
+        .unwrap()
+        + 4;
     let mut fields: Vec<String> = lines[i].split(',').map(String::from).collect();
     fields[5] = "NaN".into();
     lines[i] = fields.join(",");
     fs::write(d.join("bad.csv"), lines.join("\n") + "\n").unwrap();
-    let e = fails(&run_in(d, &["map-at", "bad.csv", "--leg", "1.1", "--x", "0", "0", "0.5", "--scale", "1/2000", "--out", "o"]));
-    assert!(e.contains("bad.csv") && e.contains(&format!(":{}", i + 1)) && e.contains("vy"), "{e}");
+    let e = fails(&run_in(
+        d,
+        &[
+            "map-at", "bad.csv", "--leg", "1.1", "--x", "0", "0", "0.5", "--scale", "1/2000", "--out", "o",
+        ],
+    ));
+    assert!(
+        e.contains("bad.csv") && e.contains(&format!(":{}", i + 1)) && e.contains("vy"),
+        "{e}"
+    );
     assert!(!d.join("o").exists());
 }

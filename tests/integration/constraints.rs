@@ -1,6 +1,7 @@
 //! Constraints: per-group violated/satisfied cases, continuity across the IK-failure boundary,
 //! margins applied exactly once.
 
+use nalgebra::Vector3;
 use raffaello::constraints::{names, summarize, Evaluator, GROUP_RANGES, ROWS};
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, Joints};
@@ -8,11 +9,14 @@ use raffaello::mapping::{robot_state, FlangeTarget, LegData, LegX, RobotState, S
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
 use raffaello::rotation::Pose;
-use nalgebra::Vector3;
 
 fn state(arm: &Arm, q: Joints, qd_scale: f64) -> RobotState {
     let f = arm.fk(&q);
-    let t = FlangeTarget { pose: f, v: Vector3::new(0.0, 0.0, 0.0), w: Vector3::new(0.0, 0.0, 0.0) };
+    let t = FlangeTarget {
+        pose: f,
+        v: Vector3::new(0.0, 0.0, 0.0),
+        w: Vector3::new(0.0, 0.0, 0.0),
+    };
     let mut s = robot_state(arm, &t, q, None);
     s.qd = [qd_scale; 6];
     s
@@ -65,13 +69,21 @@ fn each_group_has_a_violating_and_a_satisfying_case() {
     // Satisfying case for every group at once.
     eval(base, 0.1, 1.0, &mut g);
     for grp in 0..7 {
-        assert!(group_max(&g, grp) < 0.0, "group {grp} violated in the nominal case: {}", group_max(&g, grp));
+        assert!(
+            group_max(&g, grp) < 0.0,
+            "group {grp} violated in the nominal case: {}",
+            group_max(&g, grp)
+        );
     }
     // Joint angle: joint 5 of robot 1 within 2 deg of its limit (margin 5 deg).
     let mut q = base;
     q[0][4] = arm.spec.joints[4].upper - 2f64.to_radians();
     eval(q, 0.1, 1.0, &mut g);
-    assert!((g[8] - 3f64.to_radians()).abs() < 1e-12, "robot1.joint5.upper = {}", g[8]);
+    assert!(
+        (g[8] - 3f64.to_radians()).abs() < 1e-12,
+        "robot1.joint5.upper = {}",
+        g[8]
+    );
     // Joint speed: 0.5 rad/s below the max speed of joint 1 violates by 0.5 (margin 1 rad/s).
     eval(base, arm.spec.joints[0].max_speed - 0.5, 1.0, &mut g);
     assert!((g[24] - 0.5).abs() < 1e-12, "robot1.joint1.speed_pos = {}", g[24]);
@@ -150,7 +162,11 @@ fn summary_matches_the_rows() {
     let x = [1.0, 0.0, 0.5];
     let (rows, _) = raffaello::constraints::evaluate_leg(&ev, &d, x);
     let s = summarize(&ev, &d, x, None);
-    let gmax = rows.iter().flat_map(|r| r.iter()).cloned().fold(f64::NEG_INFINITY, f64::max);
+    let gmax = rows
+        .iter()
+        .flat_map(|r| r.iter())
+        .cloned()
+        .fold(f64::NEG_INFINITY, f64::max);
     assert_eq!(s.g_max, gmax);
     let infeasible = rows.iter().filter(|r| r.iter().any(|v| *v > 0.0)).count() as u32;
     assert_eq!(s.infeasible_samples, infeasible);

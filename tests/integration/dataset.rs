@@ -49,10 +49,7 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
     let mounts = raffaello::mapping::Mounts::new(&fac, hemisphere, SCALE);
     let p_t = fac.target_centre(fac.distance_of(0.6));
     let mut tr = [IkTracker::new(fac.wrist), IkTracker::new(fac.wrist)];
-    let mut leg = Leg {
-        q1: vec![],
-        q2: vec![],
-    };
+    let mut leg = Leg { q1: vec![], q2: vec![] };
     let mut text = String::from("t_mission,t_facility");
     for r in ["q1", "q2", "dq1", "dq2"] {
         for j in 1..=6 {
@@ -69,10 +66,7 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
         let e2 = mounts.base_inv[1].compose(&tgt.compose(&mounts.flange_in_target));
         let (q1, f1) = tr[0].next(&arm, &e1);
         let (q2, f2) = tr[1].next(&arm, &e2);
-        assert!(
-            f1.is_none() && f2.is_none(),
-            "test scene out of reach: {f1:?} {f2:?}"
-        );
+        assert!(f1.is_none() && f2.is_none(), "test scene out of reach: {f1:?} {f2:?}");
         let (c, t) = payload_poses(&fac, SCALE, hemisphere, &q1, &q2);
         assert!((c.p - cam.p).norm() < 1e-9 && angle_between(&c.r, &cam.r) < 1e-9);
         assert!((t.p - tgt.p).norm() < 1e-9 && angle_between(&t.r, &tgt.r) < 1e-9);
@@ -86,11 +80,7 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
             row.extend(quat_wxyz(&matrix_to_quat(&p.r)));
         }
         row.extend([phase, 1.5, 1.7, -0.1, 42.0]);
-        text += &row
-            .iter()
-            .map(|v| format!("{v}"))
-            .collect::<Vec<_>>()
-            .join(",");
+        text += &row.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(",");
         text += "\n";
         leg.q1.push(q1);
         leg.q2.push(q2);
@@ -113,13 +103,7 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
 fn build_map(root: &Path) -> (PathBuf, Leg, Leg) {
     let map = root.join("map");
     let a = write_leg(&map, "2.1", 1.0, Matrix3::identity(), 5);
-    let b = write_leg(
-        &map,
-        "2.2",
-        -1.0,
-        rodrigues(&Vector3::x(), std::f64::consts::PI),
-        3,
-    );
+    let b = write_leg(&map, "2.2", -1.0, rodrigues(&Vector3::x(), std::f64::consts::PI), 3);
     (map, a, b)
 }
 
@@ -143,10 +127,7 @@ fn labels_agree_with_the_poses_they_came_from() {
     assert_eq!(s.legs.len(), 2);
     assert_eq!(s.legs[0].leg, "2.1");
     assert_eq!(s.legs[1].hemisphere, -1.0);
-    assert!(
-        s.max_position_diff_m < 1e-12 && s.max_attitude_diff_rad < 1e-9,
-        "{s:?}"
-    );
+    assert!(s.max_position_diff_m < 1e-12 && s.max_attitude_diff_rad < 1e-9, "{s:?}");
     assert!(s.warning.contains("PLACEHOLDER"));
     assert_eq!(s.joint_limit_violations, 0);
     assert_eq!(s.undistort_failures, 0);
@@ -155,10 +136,7 @@ fn labels_agree_with_the_poses_they_came_from() {
 
     let fac = facility();
     let mut n = 0;
-    for (id, leg, hemi, ks) in [
-        ("2.1", &leg_a, 1.0, vec![0, 2, 4]),
-        ("2.2", &leg_b, -1.0, vec![0, 2]),
-    ] {
+    for (id, leg, hemi, ks) in [("2.1", &leg_a, 1.0, vec![0, 2, 4]), ("2.2", &leg_b, -1.0, vec![0, 2])] {
         for k in ks {
             let name = format!("{id}_{k:05}");
             assert!(out.join("frames").join(format!("{name}.png")).is_file());
@@ -193,11 +171,7 @@ fn labels_agree_with_the_poses_they_came_from() {
             let cpx: [f64; 2] = arr(&l["centre_px"]);
             assert!((px[0] - cpx[0]).abs() < 1e-9 && (px[1] - cpx[1]).abs() < 1e-9);
             assert!(l["t_facility"].as_f64().unwrap() == 0.6 * k as f64);
-            assert!(l["leds"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|o| o["visible"] == true));
+            assert!(l["leds"].as_array().unwrap().iter().any(|o| o["visible"] == true));
             n += 1;
         }
     }
@@ -212,10 +186,7 @@ fn labels_agree_with_the_poses_they_came_from() {
     assert_eq!(cj["cameraMatrix"][0][2].as_f64().unwrap(), 63.5);
     assert_eq!(cj["cameraMatrix"][2], serde_json::json!([0.0, 0.0, 1.0]));
     assert_eq!(arr::<5>(&cj["distCoeffs"]), fac.camera.dist_coeffs());
-    assert_eq!(
-        (cj["Nu"].as_u64(), cj["Nv"].as_u64()),
-        (Some(128), Some(128))
-    );
+    assert_eq!((cj["Nu"].as_u64(), cj["Nv"].as_u64()), (Some(128), Some(128)));
     // poses.csv: one line per frame, joints in degrees.
     let poses = std::fs::read_to_string(out.join("poses.csv")).unwrap();
     let lines: Vec<&str> = poses.lines().collect();
@@ -288,27 +259,17 @@ fn job_files_have_the_inform_structure() {
         let nop = lines.iter().position(|l| *l == "NOP").unwrap();
         assert!(nop > 11 && lines[nop - 1] == "///GROUP1 RB1");
         assert!(
-            lines
-                .iter()
-                .any(|l| l.starts_with('\'') && l.contains("PLACEHOLDER")),
+            lines.iter().any(|l| l.starts_with('\'') && l.contains("PLACEHOLDER")),
             "no loud warning"
         );
         // Comments fit the controller's 32-character limit.
-        assert!(lines
-            .iter()
-            .filter(|l| l.starts_with('\''))
-            .all(|l| l.len() <= 33));
-        let movj: Vec<usize> = (0..lines.len())
-            .filter(|&i| lines[i].starts_with("MOVJ"))
-            .collect();
+        assert!(lines.iter().filter(|l| l.starts_with('\'')).all(|l| l.len() <= 33));
+        let movj: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].starts_with("MOVJ")).collect();
         assert_eq!(movj.len(), 3, "NPOS must equal the MOVJ count");
         for (n, &i) in movj.iter().enumerate() {
             assert_eq!(lines[i], format!("MOVJ C{n:05} VJ=5.00 PL=0"));
             assert!(lines[i].ends_with(" PL=0"));
-            assert!(
-                lines[i + 1].starts_with("TIMER T="),
-                "dwell after every stop"
-            );
+            assert!(lines[i + 1].starts_with("TIMER T="), "dwell after every stop");
         }
         assert!(movj[0] > nop);
         assert_eq!(*lines.last().unwrap(), "END");
@@ -351,10 +312,7 @@ fn all_files(root: &Path) -> Vec<(PathBuf, Vec<u8>)> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                out.push((
-                    p.strip_prefix(root).unwrap().to_path_buf(),
-                    std::fs::read(&p).unwrap(),
-                ));
+                out.push((p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
             }
         }
     }
@@ -425,10 +383,7 @@ fn commanded_vs_twin_difference_is_reported() {
 fn edit_csv(map: &Path, f: impl Fn(&mut Vec<Vec<String>>)) {
     let p = map.join("legs/2.1/trajectory.csv");
     let text = std::fs::read_to_string(&p).unwrap();
-    let mut rows: Vec<Vec<String>> = text
-        .lines()
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect();
+    let mut rows: Vec<Vec<String>> = text.lines().map(|l| l.split(',').map(String::from).collect()).collect();
     f(&mut rows);
     let out: Vec<String> = rows.iter().map(|r| r.join(",")).collect();
     std::fs::write(&p, out.join("\n") + "\n").unwrap();

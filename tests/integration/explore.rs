@@ -36,11 +36,16 @@ const JOINT_SPEED: usize = 1;
 const REACH: usize = 2;
 
 fn explorer() -> Option<GpuExplorer> {
-    let required = std::env::var("RAFFAELLO_REQUIRE_ADAPTER").map(|v| v == "1").unwrap_or(false);
+    let required = std::env::var("RAFFAELLO_REQUIRE_ADAPTER")
+        .map(|v| v == "1")
+        .unwrap_or(false);
     match GpuExplorer::new(false) {
         Ok(Some(g)) => {
             let i = g.info();
-            println!("adapter: {} ({}, {}, software: {})", i.name, i.backend, i.device_type, i.software);
+            println!(
+                "adapter: {} ({}, {}, software: {})",
+                i.name, i.backend, i.device_type, i.software
+            );
             Some(g)
         }
         Ok(None) => {
@@ -67,7 +72,11 @@ impl Rng {
     }
     fn cell(&mut self) -> [f64; 3] {
         let pi = std::f64::consts::PI;
-        [-pi + 2.0 * pi * self.next(), -0.02 + 0.04 * self.next(), 0.2 + 0.8 * self.next()]
+        [
+            -pi + 2.0 * pi * self.next(),
+            -0.02 + 0.04 * self.next(),
+            0.2 + 0.8 * self.next(),
+        ]
     }
 }
 
@@ -93,7 +102,13 @@ fn cases(scale: f64) -> Vec<Case> {
             Case {
                 ev: Evaluator::new(&fac, scale, h),
                 d: LegData::new(leg.samples(&m), &fac, h),
-                label: format!("1/{:.0} leg {} ({}, {} samples)", 1.0 / scale, leg.id, leg.hemisphere, leg.len()),
+                label: format!(
+                    "1/{:.0} leg {} ({}, {} samples)",
+                    1.0 / scale,
+                    leg.id,
+                    leg.hemisphere,
+                    leg.len()
+                ),
             }
         })
         .collect()
@@ -153,15 +168,18 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
         if speeds && moderate(r.g_max) {
             let d = (g.g_max - r.g_max).abs();
             g_max.see(c, g.g_max, r.g_max, d);
-            if !(d <= tol(r.g_max)) {
-                fails.push(format!("{label}: cell {c} x={:?} g_max gpu {} cpu {}", cells[c], g.g_max, r.g_max));
+            if d.is_nan() || d > tol(r.g_max) {
+                fails.push(format!(
+                    "{label}: cell {c} x={:?} g_max gpu {} cpu {}",
+                    cells[c], g.g_max, r.g_max
+                ));
             }
         }
         for k in 0..GROUPS {
             if moderate(r.group_max[k]) && (speeds || k != JOINT_SPEED) {
                 let d = (g.group_max[k] - r.group_max[k]).abs();
                 groups[k].see(c, g.group_max[k], r.group_max[k], d);
-                if !(d <= tol(r.group_max[k])) {
+                if d.is_nan() || d > tol(r.group_max[k]) {
                     fails.push(format!(
                         "{label}: cell {c} x={:?} {} gpu {} cpu {}",
                         cells[c], GROUP_NAMES[k], g.group_max[k], r.group_max[k]
@@ -172,8 +190,11 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
         if r.cost.is_finite() && r.cost <= MODERATE_COST {
             let d = (g.cost - r.cost).abs() / r.cost.abs().max(1.0);
             cost.see(c, g.cost, r.cost, d);
-            if !(d <= COST_RTOL) {
-                fails.push(format!("{label}: cell {c} x={:?} cost gpu {} cpu {}", cells[c], g.cost, r.cost));
+            if d.is_nan() || d > COST_RTOL {
+                fails.push(format!(
+                    "{label}: cell {c} x={:?} cost gpu {} cpu {}",
+                    cells[c], g.cost, r.cost
+                ));
             }
         }
         same_row += (g.worst_row == r.worst_row) as usize;
@@ -275,10 +296,19 @@ fn gpu_subsets_and_chunks() {
         .iter()
         .map(|x| summarize(&case.ev, &case.d, *x, Some(&subset)))
         .collect();
-    let fails = compare(&format!("{} subset of {}", case.label, subset.len()), &cells, &whole, &cpu);
+    let fails = compare(
+        &format!("{} subset of {}", case.label, subset.len()),
+        &cells,
+        &whole,
+        &cpu,
+    );
     assert!(fails.is_empty(), "{fails:#?}");
     for (g, c) in whole.iter().zip(&cpu) {
-        assert!(subset.contains(&g.worst_sample), "worst sample {} not in the subset", g.worst_sample);
+        assert!(
+            subset.contains(&g.worst_sample),
+            "worst sample {} not in the subset",
+            g.worst_sample
+        );
         assert_eq!(g.worst_row < 161, c.worst_row < 161);
     }
     gpu.limit_chunk_cells(5);
@@ -290,4 +320,3 @@ fn gpu_subsets_and_chunks() {
     assert!(gpu.evaluate(&case.ev, &case.d, &cells, &[n]).is_err());
     assert!(gpu.evaluate(&case.ev, &case.d, &[], &subset).unwrap().is_empty());
 }
-

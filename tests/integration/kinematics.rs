@@ -36,12 +36,10 @@ fn fk_of_ik_reproduces_1e5_random_poses() {
         if !sols.is_empty() {
             solved += 1;
         }
-        if sols.iter().any(|s| {
-            s.joints
-                .iter()
-                .zip(q.iter())
-                .all(|(a, b)| (a - b).abs() < 1e-7)
-        }) {
+        if sols
+            .iter()
+            .any(|s| s.joints.iter().zip(q.iter()).all(|(a, b)| (a - b).abs() < 1e-7))
+        {
             generator_found += 1;
         }
         for s in &sols {

@@ -103,7 +103,10 @@ fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     let n = thesis.velocity.len();
     let interior = thesis.velocity[3..n - 3].iter().cloned().fold(0.0, f64::max);
     let ends = thesis.velocity[0].max(thesis.velocity[n - 1]);
-    println!("thesis scheme: ends {ends:.3e}, interior max {interior:.3e}; higher order: max {:.3e}", high.summary().velocity_max);
+    println!(
+        "thesis scheme: ends {ends:.3e}, interior max {interior:.3e}; higher order: max {:.3e}",
+        high.summary().velocity_max
+    );
     // ...largest at the leg ends with one-sided differences...
     assert!(ends > interior, "ends {ends:e} vs interior {interior:e}");
     // ...and lower with the higher-order option.
@@ -122,7 +125,7 @@ fn anti_parallel_sun_is_handled() {
     }
     let d = LegData::new(&samples, &fac, leg.hemisphere.sign());
     assert_eq!(d.align_antiparallel, 3);
-    for k in 0..3 {
-        assert!((d.a[k] * samples[k].sun - fac.lamp_axis()).norm() < 1e-12);
+    for (a, s) in d.a.iter().zip(&samples).take(3) {
+        assert!((a * s.sun - fac.lamp_axis()).norm() < 1e-12);
     }
 }

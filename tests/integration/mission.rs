@@ -7,9 +7,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{UnitQuaternion, Vector3};
 use raffaello::mission::demo::{demo, demo_sampled, Body, DemoEvent, DemoMission};
 use raffaello::mission::legs::{detect_manoeuvres, hemisphere_changes, pole_z};
-use raffaello::mission::{
-    self, ccsds, csv, Hemisphere, LegEnd, Mission, MissionError, SegmentConfig,
-};
+use raffaello::mission::{self, ccsds, csv, Hemisphere, LegEnd, Mission, MissionError, SegmentConfig};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -49,12 +47,7 @@ fn csv_fixture_loads_and_normalises_within_tolerance() {
     // qc_w = 0.5000001 is within QUAT_NORM_TOL and is normalised.
     assert!((m.samples[3].q_nc.coords.norm() - 1.0).abs() < 1e-15);
     let s = &m.samples[0];
-    assert_close(
-        &(s.q_nc * Vector3::z()),
-        &-s.r.normalize(),
-        1e-15,
-        "boresight",
-    );
+    assert_close(&(s.q_nc * Vector3::z()), &-s.r.normalize(), 1e-15, "boresight");
 }
 
 const GOOD: &str = "t,rx,ry,rz,vx,vy,vz,qc_w,qc_x,qc_y,qc_z,qt_w,qt_x,qt_y,qt_z,sx,sy,sz
@@ -117,43 +110,13 @@ fn csv_bad_inputs_name_file_line_and_field() {
             "column 19",
             "extra column",
         ),
-        (
-            "NaN",
-            set_field(3, 5, "NaN"),
-            3,
-            "vy",
-            "not a finite number",
-        ),
-        (
-            "inf",
-            set_field(4, 1, "inf"),
-            4,
-            "rx",
-            "not a finite number",
-        ),
-        (
-            "garbage",
-            set_field(2, 0, "zero"),
-            2,
-            "t",
-            "not a finite number",
-        ),
-        (
-            "empty value",
-            set_field(2, 17, ""),
-            2,
-            "sz",
-            "not a finite number",
-        ),
+        ("NaN", set_field(3, 5, "NaN"), 3, "vy", "not a finite number"),
+        ("inf", set_field(4, 1, "inf"), 4, "rx", "not a finite number"),
+        ("garbage", set_field(2, 0, "zero"), 2, "t", "not a finite number"),
+        ("empty value", set_field(2, 17, ""), 2, "sz", "not a finite number"),
         ("unsorted", set_field(4, 0, "30"), 4, "t", "unsorted"),
         ("duplicate", set_field(4, 0, "60"), 4, "t", "duplicate"),
-        (
-            "camera quaternion",
-            set_field(3, 7, "0.6"),
-            3,
-            "qc",
-            "quaternion norm",
-        ),
+        ("camera quaternion", set_field(3, 7, "0.6"), 3, "qc", "quaternion norm"),
         (
             "target quaternion",
             set_field(5, 11, "1.00001"),
@@ -161,13 +124,7 @@ fn csv_bad_inputs_name_file_line_and_field() {
             "qt",
             "quaternion norm",
         ),
-        (
-            "sun not unit",
-            set_field(2, 16, "1.1"),
-            2,
-            "s",
-            "Sun vector norm",
-        ),
+        ("sun not unit", set_field(2, 16, "1.1"), 2, "s", "Sun vector norm"),
         (
             "too few",
             GOOD.lines().take(3).collect::<Vec<_>>().join("\n"),
@@ -175,13 +132,7 @@ fn csv_bad_inputs_name_file_line_and_field() {
             "t",
             "2 samples, at least 3",
         ),
-        (
-            "no header",
-            "# only a comment\n".to_string(),
-            1,
-            "t",
-            "no header",
-        ),
+        ("no header", "# only a comment\n".to_string(), 1, "t", "no header"),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (what, text, line, field, fragment) in cases {
@@ -196,14 +147,8 @@ fn csv_bad_inputs_name_file_line_and_field() {
             msg.contains(&format!("{}:{line}:", p.display())),
             "{what}: file/line missing in `{msg}`"
         );
-        assert!(
-            msg.contains(&format!("`{field}`")),
-            "{what}: field missing in `{msg}`"
-        );
-        assert!(
-            msg.contains(fragment),
-            "{what}: `{fragment}` missing in `{msg}`"
-        );
+        assert!(msg.contains(&format!("`{field}`")), "{what}: field missing in `{msg}`");
+        assert!(msg.contains(fragment), "{what}: `{fragment}` missing in `{msg}`");
         assert!(!out.exists(), "{what}: nothing may be written");
     }
     // The unmodified text is accepted.
@@ -215,9 +160,7 @@ fn csv_bad_inputs_name_file_line_and_field() {
         mission::load(Path::new("x.json")),
         Err(MissionError::UnknownFormat { .. })
     ));
-    let e = mission::load(&dir.path().join("absent.csv"))
-        .unwrap_err()
-        .to_string();
+    let e = mission::load(&dir.path().join("absent.csv")).unwrap_err().to_string();
     assert!(e.contains("absent.csv"), "{e}");
 }
 
@@ -231,27 +174,12 @@ fn ccsds_handmade_case_gives_the_right_frames() {
     assert_eq!(t, vec![0.0, 60.0, 120.0, 180.0, 240.0]);
     // km -> m; the second segment's state replaces the shared boundary epoch.
     assert_close(&m.samples[2].r, &Vector3::new(1000.0, 12.0, 0.0), 1e-9, "r");
-    assert_close(
-        &m.samples[1].v,
-        &Vector3::new(0.0, 0.1, 0.0),
-        1e-12,
-        "v before",
-    );
-    assert_close(
-        &m.samples[2].v,
-        &Vector3::new(0.0, 0.2, 0.0),
-        1e-12,
-        "v after",
-    );
+    assert_close(&m.samples[1].v, &Vector3::new(0.0, 0.1, 0.0), 1e-12, "v before");
+    assert_close(&m.samples[2].v, &Vector3::new(0.0, 0.2, 0.0), 1e-12, "v after");
     for s in &m.samples {
         // C_NC: boresight z_C at the target, x_C along +y_N, y_C along -z_N.
         let tol = if s.t == 0.0 { 1e-12 } else { 0.04 };
-        assert_close(
-            &(s.q_nc * Vector3::z()),
-            &-s.r.normalize(),
-            tol,
-            "boresight",
-        );
+        assert_close(&(s.q_nc * Vector3::z()), &-s.r.normalize(), tol, "boresight");
         assert_close(&(s.q_nc * Vector3::x()), &Vector3::y(), 1e-12, "x_C");
         assert_close(&(s.q_nc * Vector3::y()), &-Vector3::z(), 1e-12, "y_C");
         // C_NT = Rz(90 deg * t / 240 s), from a B2A scalar-last AEM v2.
@@ -292,30 +220,10 @@ fn ccsds_quaternion_conventions_hand_made() {
     // Body frame turned +90 deg about z from N: C_NB x = y_N. Every spelling below says so.
     let h = std::f64::consts::FRAC_1_SQRT_2;
     let cases = [
-        (
-            ("EME2000", "SC_BODY"),
-            "A2B",
-            "LAST",
-            format!("0 0 {h} {h}"),
-        ),
-        (
-            ("EME2000", "SC_BODY"),
-            "A2B",
-            "FIRST",
-            format!("{h} 0 0 {h}"),
-        ),
-        (
-            ("EME2000", "SC_BODY"),
-            "B2A",
-            "LAST",
-            format!("0 0 -{h} {h}"),
-        ),
-        (
-            ("SC_BODY", "EME2000"),
-            "A2B",
-            "LAST",
-            format!("0 0 -{h} {h}"),
-        ),
+        (("EME2000", "SC_BODY"), "A2B", "LAST", format!("0 0 {h} {h}")),
+        (("EME2000", "SC_BODY"), "A2B", "FIRST", format!("{h} 0 0 {h}")),
+        (("EME2000", "SC_BODY"), "B2A", "LAST", format!("0 0 -{h} {h}")),
+        (("SC_BODY", "EME2000"), "A2B", "LAST", format!("0 0 -{h} {h}")),
         (("SC_BODY", "J2000"), "B2A", "FIRST", format!("{h} 0 0 {h}")),
     ];
     for (frames, dir, qtype, q) in cases {
@@ -324,12 +232,7 @@ fn ccsds_quaternion_conventions_hand_made() {
         let c = a.c_n_body("EME2000").unwrap();
         assert_eq!(c.len(), 2);
         let x = c[0].1 * Vector3::x();
-        assert_close(
-            &x,
-            &Vector3::y(),
-            1e-12,
-            &format!("{frames:?} {dir} {qtype}"),
-        );
+        assert_close(&x, &Vector3::y(), 1e-12, &format!("{frames:?} {dir} {qtype}"));
     }
     // Neither frame is N.
     let text = aem(("ICRF", "SC_BODY"), "A2B", "LAST", &format!("0 0 {h} {h}"));
@@ -337,10 +240,7 @@ fn ccsds_quaternion_conventions_hand_made() {
         .unwrap()
         .c_n_body("EME2000")
         .unwrap_err();
-    assert!(
-        e.to_string().contains("case.aem:18: field `REF_FRAME_A`"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("case.aem:18: field `REF_FRAME_A`"), "{e}");
 }
 
 #[test]
@@ -396,11 +296,7 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
             "bad.oem:22: field `Y`",
         ),
         (
-            oem.replacen(
-                "0.0001 0.000000\n2025-03-01T12:01",
-                "0.0001\n2025-03-01T12:01",
-                1,
-            ),
+            oem.replacen("0.0001 0.000000\n2025-03-01T12:01", "0.0001\n2025-03-01T12:01", 1),
             "bad.oem:21: field `DATA`",
         ),
         (
@@ -430,13 +326,7 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
 /// Copy the hand-made set into a temporary folder with one file replaced.
 fn handmade_with(file: &str, edit: impl Fn(String) -> String) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
-    for f in [
-        "handmade.toml",
-        "camera.oem",
-        "camera.aem",
-        "target.aem",
-        "sun.oem",
-    ] {
+    for f in ["handmade.toml", "camera.oem", "camera.aem", "target.aem", "sun.oem"] {
         let mut text = std::fs::read_to_string(data(&format!("ccsds/{f}"))).unwrap();
         if f == file {
             text = edit(text);
@@ -456,30 +346,17 @@ fn ccsds_epoch_outside_attitude_span_is_an_error() {
     let msg = e.to_string();
     println!("{msg}");
     let cam = dir.path().join("camera.oem");
-    assert!(
-        msg.contains(&format!("{}:49: field `EPOCH`", cam.display())),
-        "{msg}"
-    );
+    assert!(msg.contains(&format!("{}:49: field `EPOCH`", cam.display())), "{msg}");
     assert!(msg.contains("2025-060T12:04:00.000"), "{msg}");
     assert!(msg.contains("target.aem"), "{msg}");
 
-    let (_d, p) = handmade_with("sun.oem", |t| {
-        t.replace("CENTER_NAME = ITOKAWA", "CENTER_NAME = SUN")
-    });
+    let (_d, p) = handmade_with("sun.oem", |t| t.replace("CENTER_NAME = ITOKAWA", "CENTER_NAME = SUN"));
     let msg = mission::load(&p).unwrap_err().to_string();
-    assert!(
-        msg.contains("sun.oem") && msg.contains("CENTER_NAME"),
-        "{msg}"
-    );
+    assert!(msg.contains("sun.oem") && msg.contains("CENTER_NAME"), "{msg}");
 
-    let (_d, p) = handmade_with("camera.aem", |t| {
-        t.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TDB")
-    });
+    let (_d, p) = handmade_with("camera.aem", |t| t.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TDB"));
     let msg = mission::load(&p).unwrap_err().to_string();
-    assert!(
-        msg.contains("camera.aem") && msg.contains("TIME_SYSTEM"),
-        "{msg}"
-    );
+    assert!(msg.contains("camera.aem") && msg.contains("TIME_SYSTEM"), "{msg}");
 
     let (_d, p) = handmade_with("handmade.toml", |t| t + "extra_key = 1\n");
     let msg = mission::load(&p).unwrap_err().to_string();
@@ -520,15 +397,9 @@ fn demo_is_deterministic_and_physical() {
         let (dmin, dmax) = d
             .iter()
             .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
-        println!(
-            "{body}: {} samples, distance {dmin:.0}..{dmax:.0} m",
-            m.samples.len()
-        );
+        println!("{body}: {} samples, distance {dmin:.0}..{dmax:.0} m", m.samples.len());
         assert!(dmin >= 600.0 && dmax <= 3000.0);
-        let within = d
-            .iter()
-            .filter(|&&x| (1000.0..=2500.0).contains(&x))
-            .count();
+        let within = d.iter().filter(|&&x| (1000.0..=2500.0).contains(&x)).count();
         assert!(within as f64 >= 0.9 * d.len() as f64);
         for s in &m.samples {
             assert!(
@@ -618,11 +489,10 @@ fn segmentation_finds_exactly_the_injected_events() {
         let hem: BTreeSet<usize> = hemisphere_changes(&d.mission, &cfg).into_iter().collect();
         assert_eq!(hem, eq, "{body}: equator crossings");
         // Estimated jumps match the injected ones.
-        for (x, e) in det.iter().zip(
-            d.events
-                .iter()
-                .filter(|e| matches!(e, DemoEvent::Manoeuvre { .. })),
-        ) {
+        for (x, e) in det
+            .iter()
+            .zip(d.events.iter().filter(|e| matches!(e, DemoEvent::Manoeuvre { .. })))
+        {
             if let DemoEvent::Manoeuvre { dv, .. } = e {
                 let err = (Vector3::from(x.dv) - Vector3::from(*dv)).norm();
                 assert!(err < 1e-6, "{body}: dv estimate off by {err}");
@@ -663,9 +533,7 @@ fn subsample(m: &Mission, keep: impl Fn(usize) -> bool) -> (Mission, Vec<usize>)
 /// First index of each sign change of the pole coordinate.
 fn crossings(m: &Mission) -> BTreeSet<usize> {
     (1..m.samples.len())
-        .filter(|&k| {
-            Hemisphere::of_z(pole_z(&m.samples[k - 1])) != Hemisphere::of_z(pole_z(&m.samples[k]))
-        })
+        .filter(|&k| Hemisphere::of_z(pole_z(&m.samples[k - 1])) != Hemisphere::of_z(pole_z(&m.samples[k])))
         .collect()
 }
 
@@ -693,19 +561,9 @@ fn segmentation_is_robust_to_the_sampling_step() {
     ];
     for (what, keep) in variants {
         let (m, idx) = subsample(&fine.mission, &keep);
-        let expect_man: BTreeSet<usize> = man30
-            .iter()
-            .filter_map(|k| idx.iter().position(|i| i == k))
-            .collect();
-        assert_eq!(
-            expect_man.len(),
-            man30.len(),
-            "{what}: manoeuvre samples must be kept"
-        );
-        let found: BTreeSet<usize> = detect_manoeuvres(&m, &cfg)
-            .iter()
-            .map(|x| x.index)
-            .collect();
+        let expect_man: BTreeSet<usize> = man30.iter().filter_map(|k| idx.iter().position(|i| i == k)).collect();
+        assert_eq!(expect_man.len(), man30.len(), "{what}: manoeuvre samples must be kept");
+        let found: BTreeSet<usize> = detect_manoeuvres(&m, &cfg).iter().map(|x| x.index).collect();
         assert_eq!(found, expect_man, "{what}: manoeuvres");
         let hem: BTreeSet<usize> = hemisphere_changes(&m, &cfg).into_iter().collect();
         assert_eq!(hem, crossings(&m), "{what}: crossings");
@@ -781,8 +639,7 @@ fn legs_outputs_table_json_and_png() {
     let dir = tempfile::tempdir().unwrap();
     let pj = dir.path().join("legs.json");
     mission::write_legs_json(&pj, &d.mission, &legs).unwrap();
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&pj).unwrap()).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&pj).unwrap()).unwrap();
     assert_eq!(v["mission"], "demo-itokawa");
     assert_eq!(v["legs"].as_array().unwrap().len(), legs.len());
     assert_eq!(v["legs"][0]["id"], "1.1");

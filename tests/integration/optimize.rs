@@ -10,7 +10,10 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
 }
 
 fn settings() -> SqpSettings {
-    SqpSettings { verbose: std::env::var("SQP_VERBOSE").is_ok(), ..SqpSettings::default() }
+    SqpSettings {
+        verbose: std::env::var("SQP_VERBOSE").is_ok(),
+        ..SqpSettings::default()
+    }
 }
 
 fn solve(p: &TestProblem) -> SqpResult {
@@ -33,8 +36,20 @@ fn solve(p: &TestProblem) -> SqpResult {
 fn assert_optimal(p: &TestProblem, r: &SqpResult) {
     assert_eq!(r.status, SqpStatus::Converged, "{}: {r:?}", p.name);
     assert!(r.max_violation <= 1e-6, "{}: violation {}", p.name, r.max_violation);
-    assert!(dist(&r.x, &p.x_star) <= 1e-5, "{}: x {:?} vs {:?}", p.name, r.x, p.x_star);
-    assert!((r.cost - p.f_star).abs() <= 1e-6 * (1.0 + p.f_star.abs()), "{}: f {} vs {}", p.name, r.cost, p.f_star);
+    assert!(
+        dist(&r.x, &p.x_star) <= 1e-5,
+        "{}: x {:?} vs {:?}",
+        p.name,
+        r.x,
+        p.x_star
+    );
+    assert!(
+        (r.cost - p.f_star).abs() <= 1e-6 * (1.0 + p.f_star.abs()),
+        "{}: f {} vs {}",
+        p.name,
+        r.cost,
+        p.f_star
+    );
 }
 
 #[test]
@@ -63,7 +78,14 @@ fn optimize_elastic_mode_recovers_from_infeasible_linearisation() {
     assert_optimal(&p, &r);
     assert!(r.log[0].elastic, "first QP must be elastic");
     // without elastic mode the same start is a reported QP failure, not a panic
-    let r = sqp(&p, &p.x0, &SqpSettings { elastic_mode: false, ..settings() });
+    let r = sqp(
+        &p,
+        &p.x0,
+        &SqpSettings {
+            elastic_mode: false,
+            ..settings()
+        },
+    );
     assert!(matches!(r.status, SqpStatus::QpFailure(_)), "{:?}", r.status);
 }
 
@@ -80,7 +102,14 @@ fn optimize_reports_local_infeasibility_with_violation() {
 #[test]
 fn optimize_iteration_limit_is_a_status() {
     let p = problems::rosenbrock_disc();
-    let r = sqp(&p, &p.x0, &SqpSettings { max_iterations: 3, ..settings() });
+    let r = sqp(
+        &p,
+        &p.x0,
+        &SqpSettings {
+            max_iterations: 3,
+            ..settings()
+        },
+    );
     assert_eq!(r.status, SqpStatus::IterationLimit);
     assert_eq!(r.iterations, 3);
     assert_eq!(r.log.len(), 3);
@@ -108,7 +137,10 @@ impl Problem for Nan {
         let bad = x[0] > self.cut;
         let v = |y: f64| if bad { f64::NAN } else { y };
         // min (x0-1)² + (x1-1)² s.t. x0 + x1 <= 1  →  (0.5, 0.5)
-        Evaluation { cost: v((x[0] - 1.0).powi(2) + (x[1] - 1.0).powi(2)), g: vec![v(x[0] + x[1] - 1.0)] }
+        Evaluation {
+            cost: v((x[0] - 1.0).powi(2) + (x[1] - 1.0).powi(2)),
+            g: vec![v(x[0] + x[1] - 1.0)],
+        }
     }
 }
 
@@ -118,7 +150,14 @@ fn optimize_non_finite_values_are_statuses() {
     let r = sqp(&Nan { cut: -10.0 }, &[0.0, 0.0], &settings());
     assert_eq!(r.status, SqpStatus::NonFiniteEvaluation);
     // NaN region next to the path: trial points there are rejected, the run still converges
-    let r = sqp(&Nan { cut: 0.7 }, &[-2.0, 2.5], &SqpSettings { initial_trust_radius: 0.5, ..settings() });
+    let r = sqp(
+        &Nan { cut: 0.7 },
+        &[-2.0, 2.5],
+        &SqpSettings {
+            initial_trust_radius: 0.5,
+            ..settings()
+        },
+    );
     assert_eq!(r.status, SqpStatus::Converged, "{r:?}");
     assert!(dist(&r.x, &[0.5, 0.5]) < 1e-6, "{:?}", r.x);
     // inconsistent input
@@ -151,7 +190,10 @@ fn optimize_leg_like_problem_beats_grid_search() {
     }
     assert!(best.0.is_finite());
     let r = sqp(&p, &best.1, &settings());
-    eprintln!("leg_like: grid best {:.6} at {:?}; sqp {:?} {:.8} at {:?}, {} it, {} evals", best.0, best.1, r.status, r.cost, r.x, r.iterations, r.evaluations);
+    eprintln!(
+        "leg_like: grid best {:.6} at {:?}; sqp {:?} {:.8} at {:?}, {} it, {} evals",
+        best.0, best.1, r.status, r.cost, r.x, r.iterations, r.evaluations
+    );
     assert_eq!(r.status, SqpStatus::Converged, "{r:?}");
     assert!(r.max_violation <= 1e-6);
     assert!(r.cost <= best.0 + 1e-12);

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Run the benchmarks and write their figures, with the machine and the adapter, to
+# results/bench/*.json (each bench writes its own file), plus the end-to-end demo time.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mkdir -p results/bench
+for b in kinematics constraints explore optimize; do
+  echo "+ cargo bench --bench $b" >&2
+  cargo bench --bench "$b" -- --warm-up-time 1 > "results/bench/$b.log" 2>&1 || { tail -30 "results/bench/$b.log"; exit 1; }
+done
+cargo build --release --quiet
+out=$(mktemp -d)
+start=$(date +%s.%N)
+target/release/raffaello demo --out "$out/demo" > "$out/demo.txt" 2>/dev/null
+end=$(date +%s.%N)
+secs=$(echo "$end - $start" | bc -l)
+cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+backend=$(grep -m1 '^Explorer' "$out/demo.txt" || true)
+printf '{\n  "demo_seconds": %.3f,\n  "target_seconds": 30,\n  "cpu": "%s",\n  "threads": %s,\n  "explorer": "%s"\n}\n' \
+  "$secs" "$cpu" "$(nproc)" "${backend//\"/}" > results/bench/demo.json
+cat results/bench/demo.json
+rm -rf "$out"

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Regenerate results/reference and results/README.md from a clean checkout:
+# the demo mission mapped at 1/2000 (no rail) and 1/669 (rail), the downsampling table, the
+# per-leg feasible fractions at both scales, and the kinematic validation figures.
+# Benchmarks are separate: scripts/bench.sh (writes results/bench/*.json).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+B="$PWD/target/release/raffaello"
+R=results/reference
+rm -rf "$R"
+mkdir -p "$R"
+M="$R/itokawa.csv"
+BACKEND="${RAFFAELLO_BACKEND:-cpu}"   # the CPU path is the f64 reference
+
+run() { echo "+ raffaello $*" >&2; "$B" "$@"; }
+
+run mission demo --out "$M" > "$R/mission.txt"
+run legs "$M" --out "$R/legs" > "$R/legs/legs.txt"
+run validate-kinematics --out "$R/kinematics" > "$R/kinematics/kinematics.txt"
+run map "$M" --scale 1/2000 --backend "$BACKEND" --out "$R/map_1_2000" > "$R/map_1_2000/table.txt"
+run map "$M" --scale 1/669 --backend "$BACKEND" --out "$R/map_1_669" > "$R/map_1_669/table.txt"
+run map "$M" --scale 1/2000 --downsample 54 --backend "$BACKEND" --out "$R/map_1_2000_ds54" > "$R/map_1_2000_ds54/table.txt"
+legs=$(sed -n 's/^\([0-9][0-9.]*\) .*/\1/p' "$R/legs/legs.txt")
+dirs=()
+for leg in $legs; do
+  run explore "$M" --leg "$leg" --grid 72x1x33 --x2-max 0 --downsample 60 --backend "$BACKEND" \
+    --compare-scales 1/2000,1/669 --out "$R/explore/$leg" > "$R/explore/$leg.txt"
+  dirs+=("$R/explore/$leg")
+done
+run table scales "$R/map_1_2000" "$R/map_1_669" > "$R/scales.md"
+run table downsampling "$R/map_1_2000" "$R/map_1_2000_ds54" > "$R/downsampling.md"
+run table fractions "${dirs[@]}" > "$R/fractions.md"
+run dataset "$R/map_1_2000" --out "$R/dataset_1_2000" --every 60 > "$R/dataset_1_2000.json"
+
+# Keep the folder small: full per-leg products for two legs, summaries for all.
+for d in "$R"/map_*/legs/*; do
+  case "$(basename "$d")" in 2.2|5.1) ;; *) rm -f "$d"/trajectory.csv "$d"/joints_robot*.png ;; esac
+done
+for d in "$R"/explore/*/scale_*; do
+  case "$d" in */5.1/*) ;; *) rm -f "$d"/grid.csv "$d"/domain_x2_*.png "$d"/cost_x2_*.png ;; esac
+done
+find "$R"/dataset_1_2000/frames -type f ! -name "5.1_*" -delete
+
+scripts/results_readme.sh > results/README.md
+echo "regenerated $R and results/README.md" >&2
