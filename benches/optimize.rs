@@ -66,11 +66,18 @@ fn fd_gradient(f: &dyn Fn(&[f64]) -> f64, x: &[f64], g: &mut [f64]) {
 }
 
 fn peer_bounds(p: &TestProblem) -> Vec<(f64, f64)> {
-    p.lower.iter().zip(&p.upper).map(|(l, u)| (l.max(-1e10), u.min(1e10))).collect()
+    p.lower
+        .iter()
+        .zip(&p.upper)
+        .map(|(l, u)| (l.max(-1e10), u.min(1e10)))
+        .collect()
 }
 
 fn start(p: &TestProblem) -> Vec<f64> {
-    p.x0.iter().enumerate().map(|(j, v)| v.clamp(p.lower[j], p.upper[j])).collect()
+    p.x0.iter()
+        .enumerate()
+        .map(|(j, v)| v.clamp(p.lower[j], p.upper[j]))
+        .collect()
 }
 
 struct Outcome {
@@ -87,7 +94,13 @@ fn violation(p: &TestProblem, x: &[f64]) -> f64 {
 
 fn run_sqp(p: &TestProblem) -> Outcome {
     let r = sqp(p, &p.x0, &SqpSettings::default());
-    Outcome { status: format!("{:?}", r.status), x: r.x, cost: r.cost, violation: r.max_violation, evals: r.evaluations }
+    Outcome {
+        status: format!("{:?}", r.status),
+        x: r.x,
+        cost: r.cost,
+        violation: r.max_violation,
+        evals: r.evaluations,
+    }
 }
 
 fn run_slsqp(p: &TestProblem) -> Outcome {
@@ -110,12 +123,22 @@ fn run_slsqp(p: &TestProblem) -> Outcome {
             }
         })
         .collect();
-    let stop = slsqp::StopTols { ftol_rel: 1e-12, xtol_rel: 1e-10, ..Default::default() };
+    let stop = slsqp::StopTols {
+        ftol_rel: 1e-12,
+        xtol_rel: 1e-10,
+        ..Default::default()
+    };
     let (status, x) = match slsqp::minimize(cost, &start(p), &peer_bounds(p), &cons, (), 2000, Some(stop)) {
         Ok((s, x, _)) => (format!("{s:?}"), x),
         Err((s, x, _)) => (format!("Err({s:?})"), x),
     };
-    Outcome { status, cost: p.cost(&x), violation: violation(p, &x).max(0.0), evals: calls.get(), x }
+    Outcome {
+        status,
+        cost: p.cost(&x),
+        violation: violation(p, &x).max(0.0),
+        evals: calls.get(),
+        x,
+    }
 }
 
 fn run_cobyla(p: &TestProblem) -> Outcome {
@@ -125,14 +148,34 @@ fn run_cobyla(p: &TestProblem) -> Outcome {
         p.cost(x)
     };
     // COBYLA wants c(x) >= 0
-    let cons: Vec<_> = (0..p.num_constraints()).map(|i| move |x: &[f64], _: &mut ()| -p.constraint(i, x)).collect();
-    let stop = cobyla::StopTols { ftol_rel: 1e-12, xtol_rel: 1e-10, ..Default::default() };
-    let (status, x) =
-        match cobyla::minimize(cost, &start(p), &peer_bounds(p), &cons, (), 5000, cobyla::RhoBeg::All(0.1), Some(stop)) {
-            Ok((s, x, _)) => (format!("{s:?}"), x),
-            Err((s, x, _)) => (format!("Err({s:?})"), x),
-        };
-    Outcome { status, cost: p.cost(&x), violation: violation(p, &x).max(0.0), evals: calls.get(), x }
+    let cons: Vec<_> = (0..p.num_constraints())
+        .map(|i| move |x: &[f64], _: &mut ()| -p.constraint(i, x))
+        .collect();
+    let stop = cobyla::StopTols {
+        ftol_rel: 1e-12,
+        xtol_rel: 1e-10,
+        ..Default::default()
+    };
+    let (status, x) = match cobyla::minimize(
+        cost,
+        &start(p),
+        &peer_bounds(p),
+        &cons,
+        (),
+        5000,
+        cobyla::RhoBeg::All(0.1),
+        Some(stop),
+    ) {
+        Ok((s, x, _)) => (format!("{s:?}"), x),
+        Err((s, x, _)) => (format!("Err({s:?})"), x),
+    };
+    Outcome {
+        status,
+        cost: p.cost(&x),
+        violation: violation(p, &x).max(0.0),
+        evals: calls.get(),
+        x,
+    }
 }
 
 fn bench_problems() -> Vec<TestProblem> {
@@ -148,12 +191,20 @@ fn accuracy_table(ps: &[TestProblem]) {
     );
     for p in ps {
         let reference = run_sqp(p);
-        for (name, run) in [("sqp", run_sqp as fn(&TestProblem) -> Outcome), ("slsqp", run_slsqp), ("cobyla", run_cobyla)] {
+        for (name, run) in [
+            ("sqp", run_sqp as fn(&TestProblem) -> Outcome),
+            ("slsqp", run_slsqp),
+            ("cobyla", run_cobyla),
+        ] {
             let t = Instant::now();
             let o = run(p);
             let ms = t.elapsed().as_secs_f64() * 1e3;
             // problems without a closed-form optimum are compared with sqp's solution
-            let (xs, fs) = if p.f_star.is_finite() { (p.x_star.clone(), p.f_star) } else { (reference.x.clone(), reference.cost) };
+            let (xs, fs) = if p.f_star.is_finite() {
+                (p.x_star.clone(), p.f_star)
+            } else {
+                (reference.x.clone(), reference.cost)
+            };
             eprintln!(
                 "{:<18} {:<7} {:<26} {:>9.1e} {:>9.1e} {:>9.1e} {:>7} {:>9.2}",
                 p.name,
@@ -193,8 +244,10 @@ criterion_group! {
 // ---------------------------------------------------------------------------------------------
 
 const SCALE: f64 = 1.0 / 2000.0;
-/// Legs of the peer comparison (demo mission, Itokawa, default segmentation).
-const PEER_LEGS: [&str; 3] = ["2.2", "5.1", "6.2"];
+/// Legs of the peer comparison (demo mission, Itokawa, default segmentation). The optima of
+/// 2.2, 5.1 and 6.2 are interior (worst row about -0.08 at the solution); 3.2 (two seeds) and
+/// 6.1 end on an active row (robot2.reach.max), 6.1 with sqp's trust region collapsing.
+const PEER_LEGS: [&str; 5] = ["2.2", "5.1", "6.2", "3.2", "6.1"];
 /// Leg of the target figure (212 samples).
 const TARGET_LEG: &str = "6.2";
 /// Runs of the target figure (median reported).
@@ -248,7 +301,13 @@ struct Cache<'a> {
 
 impl<'a> Cache<'a> {
     fn new(c: &'a Counted<'a>, rel_step: f64) -> Self {
-        Self { lo: c.lower(), hi: c.upper(), c, rel_step, entry: RefCell::new(None) }
+        Self {
+            lo: c.lower(),
+            hi: c.upper(),
+            c,
+            rel_step,
+            entry: RefCell::new(None),
+        }
     }
 
     /// The peers may step a rounding error outside the box; the problem is evaluated inside.
@@ -298,12 +357,21 @@ impl<'a> Cache<'a> {
     }
 
     /// Run `f` on the (cached) evaluation at x and, if `want_grad`, its derivatives.
-    fn with<R>(&self, x: &[f64], want_grad: bool, f: impl FnOnce(&Evaluation, Option<&(Vec<f64>, Vec<f64>)>) -> R) -> R {
+    fn with<R>(
+        &self,
+        x: &[f64],
+        want_grad: bool,
+        f: impl FnOnce(&Evaluation, Option<&(Vec<f64>, Vec<f64>)>) -> R,
+    ) -> R {
         let xc = self.clamp(x);
         let key = xc.map(f64::to_bits);
         let mut slot = self.entry.borrow_mut();
         if slot.as_ref().is_none_or(|e| e.key != key) {
-            *slot = Some(Entry { key, at: self.c.eval(&xc), grad: None });
+            *slot = Some(Entry {
+                key,
+                at: self.c.eval(&xc),
+                grad: None,
+            });
         }
         let e = slot.as_mut().expect("filled");
         if want_grad && e.grad.is_none() {
@@ -331,12 +399,26 @@ struct LegOutcome {
 
 fn leg_problem<'a>(ev: &'a Evaluator, d: &'a LegData, set: &RefineSettings) -> Counted<'a> {
     Counted {
-        p: LegProblem { ev, data: d, samples: (0..d.len()).collect(), x2_max: set.grid.x2_max, backoff: set.backoff },
+        p: LegProblem {
+            ev,
+            data: d,
+            samples: (0..d.len()).collect(),
+            x2_max: set.grid.x2_max,
+            backoff: set.backoff,
+        },
         n: AtomicUsize::new(0),
     }
 }
 
-fn finish(ev: &Evaluator, d: &LegData, set: &RefineSettings, status: String, x: &[f64], evals: usize, seconds: f64) -> LegOutcome {
+fn finish(
+    ev: &Evaluator,
+    d: &LegData,
+    set: &RefineSettings,
+    status: String,
+    x: &[f64],
+    evals: usize,
+    seconds: f64,
+) -> LegOutcome {
     let c = leg_problem(ev, d, set);
     let lo = c.lower();
     let hi = c.upper();
@@ -360,7 +442,10 @@ fn leg_sqp(ev: &Evaluator, d: &LegData, set: &RefineSettings, x0: [f64; 3]) -> L
     let r = sqp(&c, &x0, &set.sqp);
     let s = t.elapsed().as_secs_f64();
     assert_eq!(r.evaluations, c.evaluations(), "sqp's evaluation count");
-    LegOutcome { iterations: Some(r.iterations), ..finish(ev, d, set, format!("{:?}", r.status), &r.x, c.evaluations(), s) }
+    LegOutcome {
+        iterations: Some(r.iterations),
+        ..finish(ev, d, set, format!("{:?}", r.status), &r.x, c.evaluations(), s)
+    }
 }
 
 fn leg_bounds(c: &Counted) -> Vec<(f64, f64)> {
@@ -393,7 +478,11 @@ fn leg_slsqp(ev: &Evaluator, d: &LegData, set: &RefineSettings, x0: [f64; 3]) ->
             }
         })
         .collect();
-    let stop = slsqp::StopTols { ftol_rel: 1e-12, xtol_rel: 1e-10, ..Default::default() };
+    let stop = slsqp::StopTols {
+        ftol_rel: 1e-12,
+        xtol_rel: 1e-10,
+        ..Default::default()
+    };
     let (status, x) = match slsqp::minimize(cost, &x0, &leg_bounds(&c), &cons, (), 300, Some(stop)) {
         Ok((s, x, _)) => (format!("{s:?}"), x),
         Err((s, x, _)) => (format!("Err({s:?})"), x),
@@ -459,7 +548,10 @@ fn peer_legs(legs: &[&str]) -> serde_json::Value {
     );
     for id in legs {
         let Some(leg) = all.iter().find(|l| l.id == *id) else {
-            eprintln!("leg {id} not in the demo mission (legs: {:?})", all.iter().map(|l| l.id.as_str()).collect::<Vec<_>>());
+            eprintln!(
+                "leg {id} not in the demo mission (legs: {:?})",
+                all.iter().map(|l| l.id.as_str()).collect::<Vec<_>>()
+            );
             continue;
         };
         let hem = leg.hemisphere.sign();
@@ -468,7 +560,9 @@ fn peer_legs(legs: &[&str]) -> serde_json::Value {
         // seeds exactly as refine_leg computes them
         let seed_idx = downsample_indices(d.len(), Some(set.seed_samples));
         let t = Instant::now();
-        let cells = engine.evaluate(&ev, &d, &set.grid.points(), &seed_idx, &|_| {}).expect("seeding grid");
+        let cells = engine
+            .evaluate(&ev, &d, &set.grid.points(), &seed_idx, &|_| {})
+            .expect("seeding grid");
         let seed_list: Vec<Seed> = seeds(&set.grid, &cells, set.seeds.max(1));
         let seeding_seconds = t.elapsed().as_secs_f64();
         eprintln!(
@@ -540,13 +634,25 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
     let fac = Facility::default().resolved_for(SCALE);
     let hem = leg.hemisphere.sign();
     let samples = leg.samples(&m);
-    let map = MapSettings { scale: SCALE, scheme: DiffScheme::Thesis };
+    let map = MapSettings {
+        scale: SCALE,
+        scheme: DiffScheme::Thesis,
+    };
     let mut engine = Engine::new(Backend::Cpu).expect("cpu engine");
     let mut variants = serde_json::Map::new();
-    eprintln!("target: seed + refine + validate leg {id} ({} samples), median of {runs} runs, target <= 0.3 s", samples.len());
+    eprintln!(
+        "target: seed + refine + validate leg {id} ({} samples), median of {runs} runs, target <= 0.3 s",
+        samples.len()
+    );
     for (name, set) in [
         ("full", RefineSettings::default()),
-        ("downsample_54", RefineSettings { downsample: Some(54), ..Default::default() }),
+        (
+            "downsample_54",
+            RefineSettings {
+                downsample: Some(54),
+                ..Default::default()
+            },
+        ),
     ] {
         let (mut t_setup, mut t_refine, mut t_val, mut t_total) = (vec![], vec![], vec![], vec![]);
         let mut last = None;
@@ -569,7 +675,11 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
         }
         let (r, check, vs, d, ev) = last.expect("runs >= 1");
         // the downsampled phase's solutions (one per seed) on all samples
-        let n_seeds = if r.resolved_on_all { r.attempts.len() - 1 } else { r.attempts.len() };
+        let n_seeds = if r.resolved_on_all {
+            r.attempts.len() - 1
+        } else {
+            r.attempts.len()
+        };
         let ds_gmax: Vec<f64> = r.attempts[..n_seeds]
             .iter()
             .map(|(x, ..)| {
@@ -603,7 +713,11 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
             vs.camera_attitude_max.max(vs.target_attitude_max)
         );
         if set.downsample.is_some() {
-            eprintln!("  downsampled solutions (per seed) on all {} samples: g_max {:?}", d.len(), ds_gmax);
+            eprintln!(
+                "  downsampled solutions (per seed) on all {} samples: g_max {:?}",
+                d.len(),
+                ds_gmax
+            );
         }
         variants.insert(
             name.into(),
@@ -630,12 +744,15 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
 fn main() {
     // `cargo bench` passes --bench; under `cargo test --benches` run a short smoke version and
     // leave the results file alone.
-    if std::env::var("SURVEY").is_ok() { survey(); return; }
     let full = std::env::args().any(|a| a == "--bench");
     benches();
     Criterion::default().configure_from_args().final_summary();
     let t = Instant::now();
-    let legs = if full { peer_legs(&PEER_LEGS) } else { peer_legs(&PEER_LEGS[..1]) };
+    let legs = if full {
+        peer_legs(&PEER_LEGS)
+    } else {
+        peer_legs(&PEER_LEGS[..1])
+    };
     let tgt = target(TARGET_LEG, if full { TARGET_RUNS } else { 1 });
     eprintln!("real-problem section: {:.1} s", t.elapsed().as_secs_f64());
     if full {
@@ -654,19 +771,5 @@ fn main() {
             "target": tgt,
         });
         common::write("optimize", &v);
-    }
-}
-#[allow(dead_code)]
-fn survey() {
-    let m = demo(Body::Itokawa).mission;
-    let all = segment(&m, &SegmentConfig::default());
-    let fac = Facility::default().resolved_for(SCALE);
-    let mut engine = Engine::new(Backend::Cpu).expect("cpu engine");
-    for leg in &all {
-        let hem = leg.hemisphere.sign();
-        let d = LegData::new(leg.samples(&m), &fac, hem);
-        let ev = Evaluator::new(&fac, SCALE, hem);
-        let r = refine_leg(&mut engine, &ev, &d, &RefineSettings::default()).unwrap();
-        eprintln!("SURVEY {} n={} status={:?} g_max={:.2e} worst={} feasible={} attempts={} evals={} t={:.0}ms", leg.id, d.len(), r.status, r.g_max, r.worst_name, r.feasible, r.attempts.len(), r.evaluations, r.seconds*1e3);
     }
 }

@@ -14,6 +14,7 @@ M="$R/itokawa.csv"
 BACKEND="${RAFFAELLO_BACKEND:-cpu}"   # the CPU path is the f64 reference
 
 run() { echo "+ raffaello $*" >&2; "$B" "$@"; }
+mkdir -p "$R/legs" "$R/kinematics" "$R/map_1_2000" "$R/map_1_669" "$R/map_1_2000_ds54" "$R/explore"
 
 run mission demo --out "$M" > "$R/mission.txt"
 run legs "$M" --out "$R/legs" > "$R/legs/legs.txt"
@@ -35,7 +36,10 @@ run dataset "$R/map_1_2000" --out "$R/dataset_1_2000" --every 60 > "$R/dataset_1
 
 # Keep the folder small: full per-leg products for two legs, summaries for all.
 for d in "$R"/map_*/legs/*; do
-  case "$(basename "$d")" in 2.2|5.1) ;; *) rm -f "$d"/trajectory.csv "$d"/joints_robot*.png ;; esac
+  case "$d" in
+    "$R"/map_1_2000/legs/2.2|"$R"/map_1_2000/legs/5.1) ;;
+    *) rm -f "$d"/trajectory.csv "$d"/joints_robot*.png "$d"/validation.png "$d"/validation.csv ;;
+  esac
 done
 for d in "$R"/explore/*/scale_*; do
   case "$d" in */5.1/*) ;; *) rm -f "$d"/grid.csv "$d"/domain_x2_*.png "$d"/cost_x2_*.png ;; esac

@@ -1057,6 +1057,7 @@ pub fn validate_kinematics(out: &Path, poses: usize) -> Result<String, PipelineE
         1,
         "Jacobian validation (thesis §3.1): spline through task-space waypoints",
     )?;
+    singularity_map(&out.join("singularity_proximity.png"))?;
     let ivk: Vec<serde_json::Value> = runs
         .iter()
         .map(|r| serde_json::json!({"intervals": r.samples, "max_error_deg": r.max_error_deg}))
@@ -1078,7 +1079,7 @@ pub fn validate_kinematics(out: &Path, poses: usize) -> Result<String, PipelineE
         ));
     }
     text.push_str(&format!(
-        "wrote {}/kinematics.json and ivk_integration_error.png\n",
+        "wrote {}/kinematics.json, ivk_integration_error.png and singularity_proximity.png\n",
         out.display()
     ));
     Ok(text)
@@ -1145,13 +1146,13 @@ pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineErro
     let (sf, sd) = (read_summary(full)?, read_summary(ds)?);
     let (pf, pd) = (pieces(&sf), pieces(&sd));
     let mut s = String::from(
-        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change | max abs dx (x1 deg, x2, x3) | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|\n",
+        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change | max abs dx (x1 deg, x2, x3) | full feasible | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for a in &pf {
         let id = a["leg"].as_str().unwrap_or("");
         let Some(b) = pd.iter().find(|p| p["leg"].as_str() == Some(id)) else {
             s.push_str(&format!(
-                "| {id} | {} -> (sliced differently) | | | | | | |\n",
+                "| {id} | {} -> (sliced differently) | | | | | | | |\n",
                 a["samples"]
             ));
             continue;
@@ -1166,7 +1167,7 @@ pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineErro
             d1 = 360.0 - d1;
         }
         s.push_str(&format!(
-            "| {id} | {} -> {} | {:.3} | {:.3} | {:+.1} % | {:.3}, {:.2e}, {:.3} | {} | {} |\n",
+            "| {id} | {} -> {} | {:.3} | {:.3} | {:+.1} % | {:.3}, {:.2e}, {:.3} | {} | {} | {} |\n",
             a["samples"],
             b["samples_used"],
             tf,
@@ -1175,6 +1176,11 @@ pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineErro
             d1,
             dx(1),
             dx(2),
+            if a["feasible"].as_bool() == Some(true) {
+                "yes"
+            } else {
+                "no"
+            },
             if b["feasible"].as_bool() == Some(true) {
                 "yes"
             } else {
@@ -1236,4 +1242,49 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
         out.push('\n');
     }
     Ok(out)
+}
+
+/// Singularity-proximity figure: `1/mu1` of `A_v` and `A_w` over (q3, q5) with the other joints
+/// at (0, 0.3, ., 0, ., 0): the elbow singularity (forearm aligned with the upper arm) and the
+/// wrist singularity (q5 = 0) appear as dark bands.
+pub fn singularity_map(path: &Path) -> Result<(), PipelineError> {
+    use crate::plot::{Colors, HeatmapPanel};
+    let arm = crate::kinematics::Arm::gp12();
+    let (n3, n5) = (181usize, 181usize);
+    let l3 = GP12.joints[2];
+    let l5 = GP12.joints[4];
+    let mut lin = Vec::with_capacity(n3 * n5);
+    let mut ang = Vec::with_capacity(n3 * n5);
+    for i5 in 0..n5 {
+        for i3 in 0..n3 {
+            let q3 = l3.lower + (l3.upper - l3.lower) * (i3 as f64 + 0.5) / n3 as f64;
+            let q5 = l5.lower + (l5.upper - l5.lower) * (i5 as f64 + 0.5) / n5 as f64;
+            let m = crate::kinematics::manipulability(&arm.jacobian(&[0.0, 0.3, q3, 0.0, q5, 0.0]));
+            let (pv, pw) = crate::kinematics::singularity_proximity(&m);
+            lin.push(pv);
+            ang.push(pw);
+        }
+    }
+    let panel = |title: &str, values: Vec<f64>| HeatmapPanel {
+        title: title.into(),
+        x_label: "q3 [deg]".into(),
+        y_label: "q5 [deg]".into(),
+        colorbar_label: "1/mu1 (0 = singular)".into(),
+        nx: n3,
+        ny: n5,
+        x_range: (l3.lower.to_degrees(), l3.upper.to_degrees()),
+        y_range: (l5.lower.to_degrees(), l5.upper.to_degrees()),
+        values,
+        vmin: 0.0,
+        vmax: 1.0,
+        palette: Colors::Viridis,
+        masked: None,
+        marks: vec![],
+    };
+    crate::plot::render_heatmaps(
+        path,
+        &[panel("linear: 1/mu1(A_v)", lin), panel("angular: 1/mu1(A_w)", ang)],
+        "GP12 singularity proximity over (q3, q5), q2 = 0.3 rad, q1 = q4 = q6 = 0",
+    )?;
+    Ok(())
 }

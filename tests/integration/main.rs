@@ -11,3 +11,4 @@ mod kinematics;
 mod mapping;
 mod mission;
 mod optimize;
+mod refine;
