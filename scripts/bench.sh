@@ -8,6 +8,8 @@ for b in kinematics constraints explore optimize; do
   echo "+ cargo bench --bench $b" >&2
   cargo bench --bench "$b" -- --warm-up-time 1 > "results/bench/$b.log" 2>&1 || { tail -30 "results/bench/$b.log"; exit 1; }
 done
+# GPU-vs-CPU parity on the available adapter (worst differences and where).
+RAFFAELLO_REQUIRE_ADAPTER=1 cargo test --release --test integration explore -- --nocapture > results/bench/parity.txt 2>&1 || true
 cargo build --release --quiet
 out=$(mktemp -d)
 start=$(date +%s.%N)

@@ -28,6 +28,12 @@ $(cat $R/kinematics/kinematics.txt)
 
 ![IVK integration error]($(basename $R)/kinematics/ivk_integration_error.png)
 
+Singularity proximity (\`1/mu1\` of \`A_v\` and \`A_w\`; the thesis' indicators). Note that \`mu1(A_w)\`
+does not vanish at the wrist singularity q5 = 0 (the six joint axes still span 3-D rotations); the
+joint-speed rows, through IVK, are what flag it along a trajectory.
+
+![singularity proximity]($(basename $R)/kinematics/singularity_proximity.png)
+
 ## Legs (thesis fig. 2)
 
 \`raffaello legs $R/itokawa.csv --out $R/legs\`
@@ -83,6 +89,12 @@ $(json results/bench/constraints.json)
 
 Explorer backends (cell-samples per second):
 $(json results/bench/explore.json)
+
+GPU (WGSL) against the f64 CPU reference on seeded grids, on the software adapter
+(\`RAFFAELLO_REQUIRE_ADAPTER=1 cargo test --release --test integration explore -- --nocapture\`):
+\`\`\`
+$(cat results/bench/parity.txt 2>/dev/null | grep -iE "worst|parity|adapter|cells" | head -40 || echo "not run")
+\`\`\`
 
 Optimizer (SQP against slsqp and cobyla on the same legs from the same seeds; one-leg timing):
 $(json results/bench/optimize.json)

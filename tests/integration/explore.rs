@@ -10,12 +10,12 @@
 //! - cost: relative difference `<= COST_RTOL` where the CPU cost is moderate (`<= MODERATE_COST`).
 //!
 //! Joint speeds (and so `g_max`) are compared only on cells where no sample is out of reach
-//! (CPU reach group <= 0). At an out-of-reach sample the reference evaluates the arm at the
-//! clamped (stretched or folded) configuration, where the IVK arm determinant is exactly zero
-//! in exact arithmetic and ~1e-17 of rounding noise in f64; `solve3_regularised` with
-//! eps = 1e-9 turns that noise into `det / eps^2 ~ O(10)` and joint speeds of O(0.1-30) rad/s
-//! whose value and sign are rounding artefacts. The shader uses the determinant's closed form
-//! (exactly 0 there, so those speeds are ~0). Every other group is compared on every cell.
+//! (CPU reach group <= 0). At and near an out-of-reach sample the arm is evaluated at (or close
+//! to) the stretched/folded configuration, where the IVK arm determinant vanishes: the reference
+//! regularises it (`kinematics::IVK_EPS_ARM` = 1e-6 m^3) and the shader uses its closed form, and
+//! in f32 the ill-conditioned joint speeds there differ by up to a few per cent (measured 1–4 %
+//! on out-of-reach cells). Those speeds have no physical meaning; every other group is compared
+//! on every cell.
 
 use raffaello::constraints::{summarize, CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use raffaello::explore::gpu::GpuExplorer;
@@ -152,7 +152,7 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
     let tol = |v: f64| ABS_TOL + REL_TOL * v.abs();
     let mut ivk_defined = 0;
     for (c, (g, r)) in gpu.iter().zip(cpu).enumerate() {
-        // No out-of-reach sample: joint speeds are well defined (module doc).
+        // No out-of-reach sample: joint speeds are well conditioned (module doc).
         let speeds = r.group_max[REACH] <= 0.0;
         ivk_defined += speeds as usize;
         if g.feasible() != r.feasible() {
