@@ -1119,10 +1119,7 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
                 "| {} | {} | {} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
                 p["leg"].as_str().unwrap_or(""),
                 p["samples"],
-                p["status"]
-                    .as_str()
-                    .map(String::from)
-                    .unwrap_or_else(|| p["status"].to_string()),
+                status_text(&p["status"]),
                 p["x"][0].as_f64().unwrap_or(0.0).to_degrees(),
                 p["x"][1].as_f64().unwrap_or(0.0),
                 p["x"][2].as_f64().unwrap_or(0.0),
@@ -1287,4 +1284,17 @@ pub fn singularity_map(path: &Path) -> Result<(), PipelineError> {
         "GP12 singularity proximity over (q3, q5), q2 = 0.3 rad, q1 = q4 = q6 = 0",
     )?;
     Ok(())
+}
+
+/// A serialised `SqpStatus` as short text: `Converged`, `QpFailure: message`.
+fn status_text(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Object(m) => m
+            .iter()
+            .map(|(k, v)| format!("{k}: {}", v.as_str().map(String::from).unwrap_or_else(|| v.to_string())))
+            .collect::<Vec<_>>()
+            .join(", "),
+        other => other.to_string(),
+    }
 }
