@@ -342,8 +342,15 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                         break;
                     }
                     QpOutcome::Failed(msg) => {
-                        status = SqpStatus::QpFailure(msg);
-                        break;
+                        // A numerical failure of Clarabel on the elastic LP (e.g. a spurious
+                        // DualInfeasible on a degenerate LP): retry with a smaller trust region
+                        // before giving up.
+                        delta *= 0.25;
+                        if delta < s.min_trust_radius {
+                            status = SqpStatus::QpFailure(msg);
+                            break;
+                        }
+                        continue;
                     }
                 };
                 let v_best = ws.data(&b, &grad, &du, &dl).linear_violation(&feas.d);
@@ -370,6 +377,7 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                 }
                 // steering: raise μ until the step achieves a tenth of the best reduction
                 let mut chosen = None;
+                let mut retry: Option<String> = None;
                 loop {
                     match ws.solve(
                         &b,
@@ -398,14 +406,23 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                             break;
                         }
                         QpOutcome::Failed(msg) => {
-                            status = SqpStatus::QpFailure(msg);
+                            retry = Some(msg);
                             break;
                         }
                     }
                 }
-                match chosen {
-                    Some(sol) => sol,
-                    None => break,
+                match (chosen, retry) {
+                    (Some(sol), _) => sol,
+                    (None, Some(msg)) => {
+                        // Numerical failure of the elastic QP: retry with a smaller trust region.
+                        delta *= 0.25;
+                        if delta < s.min_trust_radius {
+                            status = SqpStatus::QpFailure(msg);
+                            break;
+                        }
+                        continue;
+                    }
+                    (None, None) => break,
                 }
             }
         };
