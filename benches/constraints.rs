@@ -2,6 +2,8 @@
 //! Target: at least 1 million per second on the 2-core machine. Writes results/bench/constraints.json.
 
 use criterion::{black_box, criterion_group, Criterion};
+#[allow(unused_imports)]
+use raffaello::constraints::summarize;
 use raffaello::constraints::{Evaluator, ROWS};
 use raffaello::facility::Facility;
 use raffaello::mapping::{LegData, LegX};
@@ -52,14 +54,10 @@ fn main() {
             ]
         })
         .collect();
+    // What the explorer does per cell: every sample of the leg, reduced (constraints::summarize).
     let run_one = |x: &[f64; 3]| {
-        let lx = LegX::new(&ev.fac, *x);
-        let mut g = [0.0; ROWS];
-        let mut acc = 0.0;
-        for k in 0..d.len() {
-            acc += ev.sample(&d, &lx, k, &mut g)[0] + g[0];
-        }
-        acc
+        let c = raffaello::constraints::summarize(&ev, &d, *x, None);
+        c.cost + c.g_max
     };
     let n = (cells.len() * d.len()) as f64;
     let t = std::time::Instant::now();

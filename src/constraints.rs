@@ -25,8 +25,8 @@
 
 use crate::facility::{CostKind, Facility, CAGE_PLANES};
 use crate::kinematics::{manipulability, Arm};
-use crate::mapping::{robots_stateless, scene_at, LegData, LegX, Mounts, RobotState, ScenePose};
-use nalgebra::Vector3;
+use crate::mapping::{robots_stateless, scene_at, scene_at_with, LegData, LegX, Mounts, RobotState, ScenePose};
+use nalgebra::{Matrix3, Vector3};
 
 /// Rows per sample.
 pub const ROWS: usize = 161;
@@ -124,9 +124,21 @@ pub struct Capsule {
 pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>, q2: &Vector3<f64>) -> f64 {
     let d1 = q1 - p1;
     let d2 = q2 - p2;
+    segment_distance_pre(p1, &d1, d1.dot(&d1), p2, &d2, d2.dot(&d2))
+}
+
+/// [`segment_distance`] with each segment given as start, direction `d = q - p` and `|d|^2`
+/// (precomputed once per capsule when a capsule enters several pairs).
+#[inline]
+pub fn segment_distance_pre(
+    p1: &Vector3<f64>,
+    d1: &Vector3<f64>,
+    a: f64,
+    p2: &Vector3<f64>,
+    d2: &Vector3<f64>,
+    e: f64,
+) -> f64 {
     let r = p1 - p2;
-    let a = d1.dot(&d1);
-    let e = d2.dot(&d2);
     let f = d2.dot(&r);
     const EPS: f64 = 1e-18;
     let (s, t);
@@ -142,7 +154,7 @@ pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>,
             t = 0.0;
             s = (-c / a).clamp(0.0, 1.0);
         } else {
-            let b = d1.dot(&d2);
+            let b = d1.dot(d2);
             let denom = a * e - b * b;
             let mut s0 = if denom > EPS {
                 ((b * f - c * e) / denom).clamp(0.0, 1.0)
@@ -161,7 +173,31 @@ pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>,
             t = t0;
         }
     }
-    ((p1 + d1 * s) - (p2 + d2 * t)).norm()
+    (r + d1 * s - d2 * t).norm()
+}
+
+/// A capsule with its direction and squared length precomputed.
+#[derive(Debug, Clone, Copy)]
+struct PreCapsule {
+    a: Vector3<f64>,
+    d: Vector3<f64>,
+    dd: f64,
+    r: f64,
+}
+
+impl PreCapsule {
+    fn new(c: &Capsule) -> Self {
+        let d = c.b - c.a;
+        Self {
+            a: c.a,
+            d,
+            dd: d.dot(&d),
+            r: c.r,
+        }
+    }
+    fn distance(&self, o: &PreCapsule) -> f64 {
+        segment_distance_pre(&self.a, &self.d, self.dd, &o.a, &o.d, o.dd) - self.r - o.r
+    }
 }
 
 /// Capsule-capsule surface distance (negative when they overlap).
@@ -316,11 +352,16 @@ impl Evaluator {
             i += 2;
         }
         let caps = [self.capsules(0, &robots[0], s), self.capsules(1, &robots[1], s)];
+        let pre = [
+            caps[0].map(|c| PreCapsule::new(&c)),
+            caps[1].map(|c| PreCapsule::new(&c)),
+        ];
+        let lamp = PreCapsule::new(&self.lamp);
         let mr = self.fac.margins.robot;
         let md = self.fac.margins.distance;
-        for a in &caps[0] {
-            for b in &caps[1] {
-                g[i] = mr - capsule_distance(a, b);
+        for a in &pre[0] {
+            for b in &pre[1] {
+                g[i] = mr - a.distance(b);
                 i += 1;
             }
         }
@@ -333,9 +374,9 @@ impl Evaluator {
                 }
             }
         }
-        for cs in &caps {
+        for cs in &pre {
             for c in cs {
-                g[i] = md - capsule_distance(c, &self.lamp);
+                g[i] = md - c.distance(&lamp);
                 i += 1;
             }
         }
@@ -347,6 +388,18 @@ impl Evaluator {
     /// Evaluate sample k of a leg for x with the stateless IK policy (what the explorer does).
     pub fn sample(&self, d: &LegData, lx: &LegX, k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
         let s = scene_at(d, lx, k, self.scale, self.fac.time_scale);
+        self.sample_at_scene(d, &s, k, g)
+    }
+
+    /// [`Evaluator::sample`] with every free rotation `B_k` of the leg precomputed (`bs[k]`).
+    pub fn sample_with(&self, d: &LegData, lx: &LegX, bs: &[Matrix3<f64>], k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
+        let (m, p, _) = d.stencil[k];
+        let s = scene_at_with(d, lx, k, &bs[k], &bs[m], &bs[p], self.scale, self.fac.time_scale);
+        self.sample_at_scene(d, &s, k, g)
+    }
+
+    fn sample_at_scene(&self, d: &LegData, s: &ScenePose, k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
+        let s = *s;
         let t = self.mounts.flange_targets(&s);
         let robots = robots_stateless(&self.arm, &self.fac, &t);
         self.rows(&s, &robots, d.phase[k], g)
@@ -371,6 +424,23 @@ impl CellSummary {
     }
 }
 
+/// Every free rotation `B_k` that the samples `idx` and their stencil neighbours need, computed
+/// once per x (entries no sample needs stay zero).
+pub fn free_rotations(d: &LegData, lx: &LegX, idx: &[usize]) -> Vec<Matrix3<f64>> {
+    let mut bs = vec![Matrix3::zeros(); d.len()];
+    let mut have = vec![false; d.len()];
+    for &k in idx {
+        let (m, p, _) = d.stencil[k];
+        for j in [k, m, p] {
+            if !have[j] {
+                bs[j] = lx.b(d.tau[j]);
+                have[j] = true;
+            }
+        }
+    }
+    bs
+}
+
 /// Reduce a leg for one x (stateless IK) to its [`CellSummary`]; `samples` selects a subset
 /// (downsampling) or `None` for all.
 pub fn summarize(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>) -> CellSummary {
@@ -393,8 +463,9 @@ pub fn summarize(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usi
             &all
         }
     };
+    let bs = free_rotations(d, &lx, idx);
     for &k in idx {
-        let mu = ev.sample(d, &lx, k, &mut g);
+        let mu = ev.sample_with(d, &lx, &bs, k, &mut g);
         out.cost += 0.5 * (mu[0] + mu[1]);
         n += 1;
         let mut sample_max = f64::NEG_INFINITY;

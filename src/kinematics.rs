@@ -429,7 +429,7 @@ impl Arm {
     /// `reachable = false`: every output is finite and continuous.
     pub fn position_ik(&self, wc: &Vector3<f64>, shoulder: Shoulder, elbow: Elbow, q1_ref: f64) -> PositionIk {
         let g = &self.geo;
-        let rxy = wc.x.hypot(wc.y);
+        let rxy = (wc.x * wc.x + wc.y * wc.y).sqrt();
         let phi = if rxy < 1e-12 {
             self.sign[0] * q1_ref
         } else {
@@ -471,7 +471,7 @@ impl Arm {
     fn wrist_ik(&self, r36: &Matrix3<f64>, q4_ref: f64) -> [f64; 3] {
         // r36 = Rx(a) Ry(b) Rx(c) in the reference axes; q4 = s4 a, q5 = s5 b, q6 = s6 c.
         let m = r36;
-        let sb = m[(1, 0)].hypot(m[(2, 0)]);
+        let sb = (m[(1, 0)] * m[(1, 0)] + m[(2, 0)] * m[(2, 0)]).sqrt();
         let b = sb.atan2(m[(0, 0)]);
         let (a, c);
         if sb > 1e-12 {
@@ -657,9 +657,10 @@ pub fn sym3_eigenvalues(m: &Matrix3<f64>) -> [f64; 3] {
     let e1 = q + 2.0 * p * phi.cos();
     let e3 = q + 2.0 * p * (phi + 2.0 * PI / 3.0).cos();
     let e2 = 3.0 * q - e1 - e3;
-    let mut e = [e3, e2, e1];
-    e.sort_by(|a, b| a.total_cmp(b));
-    e
+    // e3 <= e2 <= e1 analytically; enforce the order against rounding without a sort.
+    let lo = e3.min(e2).min(e1);
+    let hi = e1.max(e2).max(e3);
+    [lo, 3.0 * q - lo - hi, hi]
 }
 
 /// Smallest eigenvalue used in mu1/mu2 (keeps them finite at exact singularities).

@@ -191,9 +191,34 @@ impl LegX {
 /// Scene pose at sample k with the thesis' two-point scheme (what the explorer and the
 /// constraints use; the GPU shader mirrors it).
 pub fn scene_at(d: &LegData, lx: &LegX, k: usize, scale: f64, time_scale: f64) -> ScenePose {
-    let b = lx.b(d.tau[k]);
-    let (m, p, dt) = d.stencil[k];
-    let (bm, bp) = (lx.b(d.tau[m]), lx.b(d.tau[p]));
+    let (m, p, _) = d.stencil[k];
+    scene_at_with(
+        d,
+        lx,
+        k,
+        &lx.b(d.tau[k]),
+        &lx.b(d.tau[m]),
+        &lx.b(d.tau[p]),
+        scale,
+        time_scale,
+    )
+}
+
+/// [`scene_at`] with the free rotations `B` at sample k and at its two stencil neighbours given
+/// (callers that sweep a whole leg compute every `B_k` once).
+#[allow(clippy::too_many_arguments)]
+pub fn scene_at_with(
+    d: &LegData,
+    lx: &LegX,
+    k: usize,
+    b: &Matrix3<f64>,
+    bm: &Matrix3<f64>,
+    bp: &Matrix3<f64>,
+    scale: f64,
+    time_scale: f64,
+) -> ScenePose {
+    let (bm, bp, b) = (*bm, *bp, *b);
+    let dt = d.stencil[k].2;
     let w_of = |rel: &Matrix3<f64>| log(&(bp * rel * bm.transpose())) / dt;
     let w_scene = w_of(&d.rel_scene[k]);
     let w_c = w_of(&d.rel_camera[k]);
@@ -256,11 +281,12 @@ pub fn fornberg_first_derivative(z: f64, x: &[f64]) -> Vec<f64> {
     c.iter().map(|r| r[1]).collect()
 }
 
-/// Angular velocity of a rotation sequence at `k` by Fornberg weights on the logarithm of the
-/// relative rotations (five nodes, shifted inwards near the ends).
-fn angular_velocity_high_order(rot: &[Matrix3<f64>], t: &[f64], k: usize) -> Vector3<f64> {
+/// Angular velocity of a rotation sequence at sample `k` (spatial, per unit of `t`) by Fornberg
+/// weights of a `w`-point stencil on the logarithms `log(R_j R_k^T)` (shifted inwards near the
+/// ends). The higher-order scheme uses five points; validation uses seven as its reference.
+pub fn angular_velocity_stencil(rot: &[Matrix3<f64>], t: &[f64], k: usize, w: usize) -> Vector3<f64> {
     let n = rot.len();
-    let w = 5.min(n);
+    let w = w.min(n).max(2);
     let start = k.saturating_sub(w / 2).min(n - w);
     let nodes: Vec<f64> = (start..start + w).map(|j| t[j]).collect();
     let weights = fornberg_first_derivative(t[k], &nodes);
@@ -288,9 +314,9 @@ pub fn scene(d: &LegData, fac: &Facility, x: [f64; 3], set: &MapSettings) -> Vec
             let ts: Vec<Matrix3<f64>> = (0..d.len()).map(|k| bs[k] * d.pt[k]).collect();
             (0..d.len())
                 .map(|k| {
-                    let ws = angular_velocity_high_order(&rs, &d.t, k);
-                    let wc = angular_velocity_high_order(&cs, &d.t, k);
-                    let wt = angular_velocity_high_order(&ts, &d.t, k);
+                    let ws = angular_velocity_stencil(&rs, &d.t, k, 5);
+                    let wc = angular_velocity_stencil(&cs, &d.t, k, 5);
+                    let wt = angular_velocity_stencil(&ts, &d.t, k, 5);
                     assemble(d, &lx, k, bs[k], ws, wc, wt, set.scale, fac.time_scale)
                 })
                 .collect()

@@ -383,6 +383,53 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
     )
 }
 
+/// One leg mapped at a given x: what [`map_and_write`] computed and where it wrote it.
+pub struct MappedLeg {
+    pub folder: PathBuf,
+    pub data: LegData,
+    pub solution: LegSolution,
+    pub check: LegCheck,
+    pub validation: ValidationSeries,
+}
+
+/// Joint solution (continuity IK), the check of all 161 rows at every sample and the inverse-map
+/// validation of one leg at `x`, written under `out/legs/ID`.
+pub fn map_and_write(
+    out: &Path,
+    leg: &Leg,
+    samples: &[crate::mission::Sample],
+    fac: &Facility,
+    ev: &Evaluator,
+    x: [f64; 3],
+    set: MapSettings,
+) -> Result<MappedLeg, PipelineError> {
+    let data = LegData::new(samples, fac, leg.hemisphere.sign());
+    let solution = solve_leg(&data, fac, x, &set);
+    let check = check_solution(ev, &data, &solution);
+    let validation = inverse_map(samples, &data, fac, x, &set, &solution);
+    let folder = write_leg_products(
+        out,
+        &LegProducts {
+            leg,
+            samples,
+            data: &data,
+            facility: fac,
+            x,
+            settings: set,
+            solution: &solution,
+            check: &check,
+            validation: &validation,
+        },
+    )?;
+    Ok(MappedLeg {
+        folder,
+        data,
+        solution,
+        check,
+        validation,
+    })
+}
+
 /// What `map-at` computed.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct MapAtReport {
@@ -427,25 +474,14 @@ pub fn map_at(
     let fac = load_facility(facility)?.resolved_for(scale);
     let samples = leg.samples(&lm.mission);
     let set = MapSettings { scale, scheme };
-    let d = LegData::new(samples, &fac, leg.hemisphere.sign());
-    let sol = solve_leg(&d, &fac, x, &set);
     let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
-    let check = check_solution(&ev, &d, &sol);
-    let validation = inverse_map(samples, &d, &fac, x, &set, &sol);
-    let folder = write_leg_products(
-        out,
-        &LegProducts {
-            leg: &leg,
-            samples,
-            data: &d,
-            facility: &fac,
-            x,
-            settings: set,
-            solution: &sol,
-            check: &check,
-            validation: &validation,
-        },
-    )?;
+    let MappedLeg {
+        folder,
+        data: d,
+        solution: sol,
+        check,
+        validation,
+    } = map_and_write(out, &leg, samples, &fac, &ev, x, set)?;
     let report = MapAtReport {
         leg: leg.id.clone(),
         x,
@@ -757,6 +793,8 @@ pub struct MapLegReport {
     pub resolved_on_all: bool,
     pub sub_legs: Vec<String>,
     pub validation: ValidationSummary,
+    /// SQP iteration log of the accepted run.
+    pub iteration_log: Vec<crate::optimize::IterationLog>,
 }
 
 /// Settings of `map`.
@@ -810,25 +848,14 @@ pub fn map_mission(
                 ..leg.clone()
             };
             let samples = &all[leaf.start..leaf.end];
-            let d = LegData::new(samples, &fac, hem);
             let x = leaf.refinement.x;
-            let sol = solve_leg(&d, &fac, x, &set);
-            let check = check_solution(&ev, &d, &sol);
-            let validation = inverse_map(samples, &d, &fac, x, &set, &sol);
-            let folder = write_leg_products(
-                out,
-                &LegProducts {
-                    leg: &sub,
-                    samples,
-                    data: &d,
-                    facility: &fac,
-                    x,
-                    settings: set,
-                    solution: &sol,
-                    check: &check,
-                    validation: &validation,
-                },
-            )?;
+            let MappedLeg {
+                folder,
+                data: d,
+                solution: sol,
+                check,
+                validation,
+            } = map_and_write(out, &sub, samples, &fac, &ev, x, set)?;
             let r = &leaf.refinement;
             let sub_legs = nodes
                 .iter()
@@ -860,6 +887,7 @@ pub fn map_mission(
                 resolved_on_all: r.resolved_on_all,
                 sub_legs: if leaf.id == leg.id { vec![] } else { sub_legs },
                 validation: validation.summary(),
+                iteration_log: r.log.clone(),
             };
             write_json(&folder.join("solution.json"), &report)?;
             reports.push(report);
@@ -920,7 +948,7 @@ pub fn map_cmd(
         &serde_json::json!({
             "mission": lm.mission.name, "scale": scale, "scale_label": scale_label(scale),
             "backend": engine.info(), "legs": lm.legs.len(), "mapped_pieces": reports.len(),
-            "feasible_pieces": feasible, "seconds": secs, "pieces": reports,
+            "feasible_pieces": feasible, "seconds": secs, "pieces": pieces_without_logs(&reports),
         }),
     )?;
     let mut text = map_table(&reports);
@@ -989,7 +1017,7 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
         &map_dir.join("summary.json"),
         &serde_json::json!({"mission": lm.mission.name, "scale": scale, "scale_label": scale_label(scale),
             "backend": engine.info(), "legs": lm.legs.len(), "mapped_pieces": reports.len(),
-            "feasible_pieces": feasible, "pieces": reports}),
+            "feasible_pieces": feasible, "pieces": pieces_without_logs(&reports)}),
     )?;
     let info = engine.info();
     Ok(format!(
@@ -1297,4 +1325,18 @@ fn status_text(v: &serde_json::Value) -> String {
             .join(", "),
         other => other.to_string(),
     }
+}
+
+/// Reports for `summary.json`: the iteration logs stay in each leg's `solution.json`.
+fn pieces_without_logs(reports: &[MapLegReport]) -> Vec<serde_json::Value> {
+    reports
+        .iter()
+        .map(|r| {
+            let mut v = serde_json::to_value(r).unwrap_or_default();
+            if let Some(o) = v.as_object_mut() {
+                o.remove("iteration_log");
+            }
+            v
+        })
+        .collect()
 }

@@ -16,9 +16,9 @@
 
 use crate::facility::Facility;
 use crate::kinematics::{Arm, IkTracker, Joints, WristPreference};
-use crate::mapping::{fornberg_first_derivative, LegData, LegSolution, LegX, MapSettings, Mounts};
+use crate::mapping::{angular_velocity_stencil, LegData, LegSolution, LegX, MapSettings, Mounts};
 use crate::mission::Sample;
-use crate::rotation::{angle_between, log, quat_to_matrix, rodrigues, Pose};
+use crate::rotation::{angle_between, quat_to_matrix, rodrigues, Pose};
 use nalgebra::{Matrix3, Vector3};
 
 /// Per-sample errors of the inverse map against the input.
@@ -74,24 +74,8 @@ impl ValidationSeries {
 
 /// Angular velocity of a rotation sequence at every sample by a `w`-point Fornberg stencil on the
 /// rotation logarithm (shifted inwards at the ends).
-pub fn angular_velocity_stencil(rot: &[Matrix3<f64>], t: &[f64], w: usize) -> Vec<Vector3<f64>> {
-    let n = rot.len();
-    let w = w.min(n).max(2);
-    (0..n)
-        .map(|k| {
-            let start = k.saturating_sub(w / 2).min(n - w);
-            let nodes: Vec<f64> = (start..start + w).map(|j| t[j]).collect();
-            let weights = fornberg_first_derivative(t[k], &nodes);
-            let rk_t = rot[k].transpose();
-            let mut acc = Vector3::zeros();
-            for (i, j) in (start..start + w).enumerate() {
-                if j != k {
-                    acc += log(&(rot[j] * rk_t)) * weights[i];
-                }
-            }
-            acc
-        })
-        .collect()
+pub fn angular_velocity_series(rot: &[Matrix3<f64>], t: &[f64], w: usize) -> Vec<Vector3<f64>> {
+    (0..rot.len()).map(|k| angular_velocity_stencil(rot, t, k, w)).collect()
 }
 
 /// Map a joint solution back to N and compare with the input samples.
@@ -107,7 +91,7 @@ pub fn inverse_map(
     let mounts = Mounts::new(fac, d.hemisphere, set.scale);
     let lx = LegX::new(fac, x);
     let rs: Vec<Matrix3<f64>> = (0..d.len()).map(|k| lx.b(d.tau[k]) * d.a[k]).collect();
-    let w_ref = angular_velocity_stencil(&rs, &d.t, 7);
+    let w_ref = angular_velocity_series(&rs, &d.t, 7);
     let s_f = fac.lamp_axis();
     let mut out = ValidationSeries::default();
     for (k, s) in samples.iter().enumerate() {

@@ -16,7 +16,7 @@
 //! if the check fails, refine again on all samples from the downsampled solution.
 
 use super::{sqp, Evaluation, Problem, SqpResult, SqpSettings, SqpStatus};
-use crate::constraints::{names, summarize, CellSummary, Evaluator, ROWS};
+use crate::constraints::{free_rotations, names, summarize, CellSummary, Evaluator, ROWS};
 use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
 use crate::mapping::{LegData, LegX};
 use std::f64::consts::PI;
@@ -46,8 +46,9 @@ impl Problem for LegProblem<'_> {
         let mut g = vec![0.0; ROWS * self.samples.len()];
         let mut cost = 0.0;
         let mut rows = [0.0; ROWS];
+        let bs = free_rotations(self.data, &lx, &self.samples);
         for (i, &k) in self.samples.iter().enumerate() {
-            let mu = self.ev.sample(self.data, &lx, k, &mut rows);
+            let mu = self.ev.sample_with(self.data, &lx, &bs, k, &mut rows);
             cost += 0.5 * (mu[0] + mu[1]);
             for (dst, v) in g[i * ROWS..(i + 1) * ROWS].iter_mut().zip(rows.iter()) {
                 *dst = v + self.backoff;
@@ -122,6 +123,8 @@ pub struct LegRefinement {
     pub resolved_on_all: bool,
     /// Every seed's SQP outcome (x, cost, max violation, status).
     pub attempts: Vec<(Vec<f64>, f64, f64, SqpStatus)>,
+    /// Iteration log of the SQP run that produced `x`.
+    pub log: Vec<super::IterationLog>,
 }
 
 fn wrap_x1(x: f64) -> f64 {
@@ -207,6 +210,7 @@ pub fn refine_leg(
         samples_used: used.len(),
         resolved_on_all: resolved,
         attempts,
+        log: r.log.clone(),
     })
 }
 
