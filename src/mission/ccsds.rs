@@ -285,6 +285,42 @@ struct Meta {
 }
 
 impl Meta {
+    /// A keyword with two allowed values: `true` for `values.0`, `false` for `values.1`;
+    /// required when `required` (AEM 1.0), otherwise `default` when absent.
+    fn choice(
+        &self,
+        key: &str,
+        values: (&str, &str),
+        required: bool,
+        default: bool,
+        path: &Path,
+    ) -> Result<bool, MissionError> {
+        match self.get(key) {
+            Some((v, l)) => {
+                let u = v.to_ascii_uppercase();
+                if u == values.0 {
+                    Ok(true)
+                } else if u == values.1 {
+                    Ok(false)
+                } else {
+                    Err(ccsds_err(
+                        path,
+                        l,
+                        key,
+                        format!("`{v}` (expected {} or {})", values.0, values.1),
+                    ))
+                }
+            }
+            None if required => Err(ccsds_err(
+                path,
+                self.line,
+                key,
+                format!("missing keyword {key} (required in AEM 1.0)"),
+            )),
+            None => Ok(default),
+        }
+    }
+
     fn get(&self, k: &str) -> Option<(&str, usize)> {
         self.keys
             .iter()
@@ -560,52 +596,8 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                         format!("`{at}` is not supported (only QUATERNION)"),
                     ));
                 }
-                let qt = match meta.get("QUATERNION_TYPE") {
-                    Some((v, l)) => match v.to_ascii_uppercase().as_str() {
-                        "FIRST" => true,
-                        "LAST" => false,
-                        _ => {
-                            return Err(ccsds_err(
-                                path,
-                                l,
-                                "QUATERNION_TYPE",
-                                format!("`{v}` (expected FIRST or LAST)"),
-                            ))
-                        }
-                    },
-                    None if v1 => {
-                        return Err(ccsds_err(
-                            path,
-                            meta.line,
-                            "QUATERNION_TYPE",
-                            "missing keyword QUATERNION_TYPE (required in AEM 1.0)",
-                        ))
-                    }
-                    None => false,
-                };
-                let a2b = match meta.get("ATTITUDE_DIR") {
-                    Some((v, l)) => match v.to_ascii_uppercase().as_str() {
-                        "A2B" => true,
-                        "B2A" => false,
-                        _ => {
-                            return Err(ccsds_err(
-                                path,
-                                l,
-                                "ATTITUDE_DIR",
-                                format!("`{v}` (expected A2B or B2A)"),
-                            ))
-                        }
-                    },
-                    None if v1 => {
-                        return Err(ccsds_err(
-                            path,
-                            meta.line,
-                            "ATTITUDE_DIR",
-                            "missing keyword ATTITUDE_DIR (required in AEM 1.0)",
-                        ))
-                    }
-                    None => true,
-                };
+                let qt = meta.choice("QUATERNION_TYPE", ("FIRST", "LAST"), v1, false, path)?;
+                let a2b = meta.choice("ATTITUDE_DIR", ("A2B", "B2A"), v1, true, path)?;
                 let (a, b) = (frame_key(a), frame_key(b));
                 seg = Some(if a2b { (qt, a, b) } else { (qt, b, a) });
                 st = St::Between;

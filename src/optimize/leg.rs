@@ -180,6 +180,22 @@ pub fn refine_leg(
         }
     }
     let (mut r, seed) = best.expect("at least one seed");
+    // A run that stalled (trust region collapsed, iteration limit) is restarted once from where it
+    // stopped with a fresh quasi-Newton matrix; the better of the two is kept.
+    if matches!(r.status, SqpStatus::TrustRegionCollapsed | SqpStatus::IterationLimit) {
+        let x0 = [r.x[0], r.x[1], r.x[2]];
+        let r2 = run(x0, used.clone());
+        attempts.push((r2.x.clone(), r2.cost, r2.max_violation, r2.status.clone()));
+        let tol = set.sqp.feasibility_tol;
+        let better = (r2.max_violation <= tol && (r.max_violation > tol || r2.cost < r.cost))
+            || (r.max_violation > tol && r2.max_violation < r.max_violation);
+        let (it, ev) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
+        if better {
+            r = r2;
+        }
+        r.iterations = it;
+        r.evaluations = ev;
+    }
     let mut x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
     let mut check = summarize(ev, d, x, None);
     let mut resolved = false;

@@ -196,3 +196,28 @@ fn bad_mission_is_rejected_and_nothing_is_written() {
     );
     assert!(!d.join("o").exists());
 }
+
+#[test]
+fn map_at_is_deterministic() {
+    // Same input and configuration give the same files, byte for byte.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
+    let args = [
+        "map-at", "m.csv", "--leg", "4.2", "--x", "2.9", "-0.0017", "0.63", "--scale", "1/2000", "--out", "o",
+    ];
+    ok(&run_in(d, &args));
+    let leg = d.join("o/legs/4.2");
+    let mut names: Vec<_> = fs::read_dir(&leg).unwrap().map(|e| e.unwrap().file_name()).collect();
+    names.sort();
+    let first: Vec<Vec<u8>> = names.iter().map(|n| fs::read(leg.join(n)).unwrap()).collect();
+    ok(&run_in(d, &args));
+    for (n, bytes) in names.iter().zip(&first) {
+        assert_eq!(
+            &fs::read(leg.join(n)).unwrap(),
+            bytes,
+            "{n:?} differs between two identical runs"
+        );
+    }
+    assert!(names.len() >= 7, "{names:?}");
+}
