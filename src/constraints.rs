@@ -522,13 +522,8 @@ mod tests {
 
     #[test]
     fn segment_distance_against_brute_force() {
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = crate::rng::XorShift64::new(12345);
+        let mut rnd = || rng.uniform(-1.0, 1.0);
         for _ in 0..300 {
             let p: Vec<Vector3<f64>> = (0..4).map(|_| Vector3::new(rnd(), rnd(), rnd())).collect();
             let d = segment_distance(&p[0], &p[1], &p[2], &p[3]);

@@ -137,13 +137,7 @@ pub struct FkIkCheck {
 /// FK(IK(p)) = p on `n` random reachable poses (joints uniform in the limits, seeded).
 pub fn fk_ik_check(n: usize, seed: u64) -> FkIkCheck {
     let arm = Arm::gp12();
-    let mut rng = seed | 1;
-    let mut next = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = crate::rng::XorShift64::new(seed | 1);
     let mut out = FkIkCheck {
         poses: n,
         solutions: 0,
@@ -154,7 +148,7 @@ pub fn fk_ik_check(n: usize, seed: u64) -> FkIkCheck {
     for _ in 0..n {
         let mut q = [0.0; 6];
         for i in 0..6 {
-            q[i] = lim[i].0 + (lim[i].1 - lim[i].0) * next();
+            q[i] = rng.uniform(lim[i].0, lim[i].1);
         }
         let p = arm.fk(&q);
         for s in arm.ik_all(&p) {

@@ -483,13 +483,8 @@ mod tests {
     fn closed_form_ivk_determinants() {
         let arm = crate::kinematics::Arm::gp12();
         let (sa, sw) = ivk_det_signs(&arm);
-        let mut seed = 99u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = crate::rng::XorShift64::new(99);
+        let mut rnd = || rng.uniform(-1.0, 1.0);
         for _ in 0..1000 {
             let q = [
                 3.0 * rnd(),

@@ -2,21 +2,16 @@
 
 use proptest::prelude::*;
 use raffaello::kinematics::{Arm, IkTracker, Joints, WristPreference};
+use raffaello::rng::XorShift64;
 use raffaello::rotation::angle_between;
 
-/// Deterministic xorshift for large seeded batches.
-struct Rng(u64);
+/// Deterministic seeded joints inside the limits.
+struct Rng(XorShift64);
 impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
     fn joints(&mut self, arm: &Arm) -> Joints {
         let mut q = [0.0; 6];
         for (i, (lo, hi)) in arm.spec.limits().iter().enumerate() {
-            q[i] = lo + (hi - lo) * self.next();
+            q[i] = self.0.uniform(*lo, *hi);
         }
         q
     }
@@ -25,7 +20,7 @@ impl Rng {
 #[test]
 fn fk_of_ik_reproduces_1e5_random_poses() {
     let arm = Arm::gp12();
-    let mut rng = Rng(0x9E3779B97F4A7C15);
+    let mut rng = Rng(XorShift64::new(0x9E3779B97F4A7C15));
     let (mut worst_p, mut worst_r, mut n, mut solved) = (0.0f64, 0.0f64, 0, 0usize);
     let mut generator_found = 0usize;
     while n < 100_000 {
@@ -68,7 +63,7 @@ fn unreachable_pose_gives_no_solution() {
 #[test]
 fn jacobian_matches_central_differences_of_fk() {
     let arm = Arm::gp12();
-    let mut rng = Rng(42);
+    let mut rng = Rng(XorShift64::new(42));
     let mut worst = 0.0f64;
     for _ in 0..200 {
         let q = rng.joints(&arm);
@@ -95,7 +90,7 @@ fn jacobian_matches_central_differences_of_fk() {
 #[test]
 fn ivk_inverts_the_jacobian() {
     let arm = Arm::gp12();
-    let mut rng = Rng(7);
+    let mut rng = Rng(XorShift64::new(7));
     for _ in 0..500 {
         let q = rng.joints(&arm);
         if q[4].abs() < 0.05 {
