@@ -132,11 +132,16 @@ fn run_slsqp(p: &TestProblem) -> Outcome {
         Ok((s, x, _)) => (format!("{s:?}"), x),
         Err((s, x, _)) => (format!("Err({s:?})"), x),
     };
+    peer_outcome(p, status, x, calls.get())
+}
+
+/// Outcome of a peer run, measured on the problem itself.
+fn peer_outcome(p: &TestProblem, status: String, x: Vec<f64>, evals: usize) -> Outcome {
     Outcome {
         status,
         cost: p.cost(&x),
         violation: violation(p, &x).max(0.0),
-        evals: calls.get(),
+        evals,
         x,
     }
 }
@@ -169,13 +174,7 @@ fn run_cobyla(p: &TestProblem) -> Outcome {
         Ok((s, x, _)) => (format!("{s:?}"), x),
         Err((s, x, _)) => (format!("Err({s:?})"), x),
     };
-    Outcome {
-        status,
-        cost: p.cost(&x),
-        violation: violation(p, &x).max(0.0),
-        evals: calls.get(),
-        x,
-    }
+    peer_outcome(p, status, x, calls.get())
 }
 
 fn bench_problems() -> Vec<TestProblem> {

@@ -200,11 +200,6 @@ impl PreCapsule {
     }
 }
 
-/// Capsule-capsule surface distance (negative when they overlap).
-pub fn capsule_distance(x: &Capsule, y: &Capsule) -> f64 {
-    segment_distance(&x.a, &x.b, &y.a, &y.b) - x.r - y.r
-}
-
 /// Fixed per-evaluation data derived from the facility (margins, radii, planes, lamp capsule).
 #[derive(Debug, Clone)]
 pub struct Evaluator {

@@ -22,7 +22,7 @@
 //! invertible and stay finite near singularities (Tikhonov-regularised determinant).
 
 use crate::rotation::{rpy, Pose};
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector3};
 use std::f64::consts::PI;
 
 /// One revolute joint as in the URDF.
@@ -352,11 +352,6 @@ impl Arm {
             alpha: geo.fz.atan2(geo.fx),
             geo,
         })
-    }
-
-    /// Reach of the wrist centre from the shoulder allowed by geometry alone: `[|a2 - L|, a2 + L]`.
-    pub fn reach_bounds_geometric(&self) -> (f64, f64) {
-        ((self.geo.a2 - self.l).abs(), self.geo.a2 + self.l)
     }
 
     /// Reach range allowed by the joint 3 limits (elbow-up branch): `[r_min, r_max]` [m].
@@ -840,11 +835,6 @@ pub fn unwrap_near(a: f64, reference: f64, direction: f64) -> f64 {
         }
     }
     c
-}
-
-/// Twist of a 6-vector `[v; w]` convenience.
-pub fn twist(v: &Vector3<f64>, w: &Vector3<f64>) -> Vector6<f64> {
-    Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
 }
 
 #[cfg(test)]

@@ -385,18 +385,33 @@ pub struct RobotState {
     pub failure: Option<IkFailure>,
 }
 
+impl RobotState {
+    /// State from joints and joint speeds; `reach` is measured from the shoulder point of `q` to
+    /// the wrist centre `wc` (the one the flange target asks for, or FK's own).
+    pub fn new(
+        frames: FkFrames,
+        q: Joints,
+        qd: Joints,
+        wc: &nalgebra::Vector3<f64>,
+        failure: Option<IkFailure>,
+    ) -> Self {
+        // The shoulder point (joint 2 axis) is the origin of joint frame 2.
+        let reach = (wc - frames.joints[1].p).norm();
+        Self {
+            q,
+            qd,
+            frames,
+            reach,
+            failure,
+        }
+    }
+}
+
 /// Solve one robot at one sample from its flange target (IK given, IVK and FK here).
 pub fn robot_state(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<IkFailure>) -> RobotState {
     let frames = arm.fk_frames(&q);
     let qd = arm.ivk_of(&frames, &t.v, &t.w);
-    let reach = (arm.wrist_centre_of(&t.pose) - arm.shoulder_point(q[0])).norm();
-    RobotState {
-        q,
-        qd,
-        frames,
-        reach,
-        failure,
-    }
+    RobotState::new(frames, q, qd, &arm.wrist_centre_of(&t.pose), failure)
 }
 
 /// Stateless per-sample IK (explorer policy) for both robots.

@@ -703,11 +703,17 @@ fn slices(grid: &crate::explore::Grid, best: &[crate::explore::Seed]) -> Vec<usi
 
 /// `explore`: one scale, or several side by side with `--compare-scales`.
 pub fn explore_cmd(req: &ExploreRequest) -> Result<String, PipelineError> {
+    crate::explore::Grid::parse(&req.grid, req.x2_max)?;
+    let mut engine = crate::explore::Engine::new(req.backend)?;
+    explore_with(&mut engine, req)
+}
+
+/// [`explore_cmd`] on an engine the caller keeps (one wgpu context for several explorations).
+pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -> Result<String, PipelineError> {
     let grid = crate::explore::Grid::parse(&req.grid, req.x2_max)?;
     let lm = load_mission(&req.mission)?;
     let leg = lm.leg(&req.leg)?.clone();
     let fac = load_facility(req.facility.as_deref())?;
-    let mut engine = crate::explore::Engine::new(req.backend)?;
     let info = engine.info();
     let mut text = format!("backend: {} — {}\n", info.kind, info.adapter);
     let mut results = Vec::new();
@@ -717,7 +723,7 @@ pub fn explore_cmd(req: &ExploreRequest) -> Result<String, PipelineError> {
         } else {
             req.out.join(format!("scale_1_{}", (1.0 / scale).round()))
         };
-        let (s, ex) = explore_one(&mut engine, &lm, &leg, &fac, scale, grid, req.downsample, &dir)?;
+        let (s, ex) = explore_one(engine, &lm, &leg, &fac, scale, grid, req.downsample, &dir)?;
         text.push_str(&format!(
             "leg {} at {} (rail {} m): {} cells x {} samples in {:.2} s; feasible fraction {:.2} % ({} cells)\n",
             s.leg,
@@ -995,17 +1001,20 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
         .expect("legs")
         .id
         .clone();
-    let cmp = explore_cmd(&ExploreRequest {
-        mission: mission_path.clone(),
-        leg: longest.clone(),
-        scales: vec![1.0 / 2000.0, 1.0 / 669.0],
-        grid: "72x1x33".into(),
-        x2_max: 0.0,
-        backend,
-        downsample: Some(60),
-        facility: None,
-        out: out.join("compare").join(&longest),
-    })?;
+    let cmp = explore_with(
+        &mut engine,
+        &ExploreRequest {
+            mission: mission_path.clone(),
+            leg: longest.clone(),
+            scales: vec![1.0 / 2000.0, 1.0 / 669.0],
+            grid: "72x1x33".into(),
+            x2_max: 0.0,
+            backend,
+            downsample: Some(60),
+            facility: None,
+            out: out.join("compare").join(&longest),
+        },
+    )?;
     let opts = MapOptions {
         refine: crate::optimize::leg::RefineSettings::default(),
     };

@@ -113,14 +113,8 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     let (camera, target) = crate::mapping::payload_poses(&fac, scale, hem, &row.q[0], &row.q[1]);
     let state = |i: usize| {
         let frames = arm.fk_frames(&row.q[i]);
-        let reach = (frames.wrist_centre() - arm.shoulder_point(row.q[i][0])).norm();
-        RobotState {
-            q: row.q[i],
-            qd: row.qd[i],
-            frames,
-            reach,
-            failure: None,
-        }
+        let wc = frames.wrist_centre();
+        RobotState::new(frames, row.q[i], row.qd[i], &wc, None)
     };
     let robots = [state(0), state(1)];
     let scene = ScenePose {
