@@ -1,14 +1,14 @@
-//! Sample evaluations per second (161 rows and the cost), one core and all cores.
-//! Target: at least 1 million per second on the 2-core machine. Writes results/bench/constraints.json.
+//! Sample evaluations per second of the verdict (the continuous joint path and the 161 rows and
+//! the cost at every sample of a leg, `verdict::summarize`), one core and all cores.
+//! Writes results/bench/constraints.json.
 
 use criterion::{black_box, criterion_group, Criterion};
-#[allow(unused_imports)]
-use raffaello::constraints::summarize;
-use raffaello::constraints::{Evaluator, ROWS};
+use raffaello::constraints::Evaluator;
 use raffaello::facility::Facility;
-use raffaello::mapping::{LegData, LegX};
+use raffaello::mapping::LegData;
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
+use raffaello::verdict::summarize;
 use rayon::prelude::*;
 
 #[path = "common.rs"]
@@ -25,16 +25,10 @@ fn setup() -> (Evaluator, LegData) {
 
 fn bench(c: &mut Criterion) {
     let (ev, d) = setup();
-    let lx = LegX::new(&ev.fac, [2.7, 0.001, 0.6]);
-    let mut g = [0.0; ROWS];
     let mut grp = c.benchmark_group("constraints");
-    grp.sample_size(30).measurement_time(std::time::Duration::from_secs(2));
-    grp.bench_function("sample_161_rows_and_cost", |b| {
-        let mut k = 0;
-        b.iter(|| {
-            k = (k + 1) % d.len();
-            ev.sample(&d, &lx, black_box(k), &mut g)
-        })
+    grp.sample_size(20).measurement_time(std::time::Duration::from_secs(3));
+    grp.bench_function("leg_verdict_one_cell", |b| {
+        b.iter(|| summarize(&ev, &d, black_box([2.7, 0.001, 0.6]), None))
     });
     grp.finish();
 }
@@ -54,9 +48,9 @@ fn main() {
             ]
         })
         .collect();
-    // What the explorer does per cell: every sample of the leg, reduced (constraints::summarize).
+    // What the explorer does per cell: every sample of the leg, reduced (verdict::summarize).
     let run_one = |x: &[f64; 3]| {
-        let c = raffaello::constraints::summarize(&ev, &d, *x, None);
+        let c = summarize(&ev, &d, *x, None);
         c.cost + c.g_max
     };
     let n = (cells.len() * d.len()) as f64;

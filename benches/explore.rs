@@ -1,11 +1,11 @@
 //! Explorer throughput in cell-samples per second: the WGSL shader on the best wgpu adapter
 //! (hardware if any, else Mesa's software adapters) and the f64 CPU reference
-//! (`constraints::summarize` over the cells with rayon), on a 32x3x17 grid over the demo leg
+//! (`verdict::summarize` over the cells with rayon), on a 32x3x17 grid over the demo leg
 //! closest to 200 samples at 1/2000. Kept short (10 samples, ~3 s each) for 2-core CI machines.
 //! `cargo bench --bench explore` also writes one JSON line to `results/bench/explore.json`.
 
 use criterion::{Criterion, Throughput};
-use raffaello::constraints::{summarize, CellSummary, Evaluator};
+use raffaello::constraints::{CellSummary, Evaluator};
 use raffaello::explore::gpu::GpuExplorer;
 use raffaello::explore::Grid;
 use raffaello::facility::Facility;
@@ -13,6 +13,7 @@ use raffaello::mapping::LegData;
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::segment;
 use raffaello::mission::SegmentConfig;
+use raffaello::verdict::summarize;
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::time::{Duration, Instant};

@@ -2,7 +2,7 @@
 //! Writes results/bench/kinematics.json.
 
 use criterion::{black_box, criterion_group, Criterion};
-use raffaello::kinematics::Arm;
+use raffaello::kinematics::{Arm, IkTracker};
 
 #[path = "common.rs"]
 mod common;
@@ -15,9 +15,8 @@ fn bench(c: &mut Criterion) {
     g.sample_size(30).measurement_time(std::time::Duration::from_secs(2));
     g.bench_function("fk", |b| b.iter(|| arm.fk(black_box(&q))));
     g.bench_function("ik_all_branches", |b| b.iter(|| arm.ik_all(black_box(&pose))));
-    g.bench_function("ik_stateless", |b| {
-        b.iter(|| arm.ik_stateless(black_box(&pose), &Default::default()))
-    });
+    let mut tr = IkTracker::starting_at(Default::default(), q);
+    g.bench_function("ik_path_step", |b| b.iter(|| tr.next(&arm, black_box(&pose))));
     g.bench_function("jacobian", |b| b.iter(|| arm.jacobian(black_box(&q))));
     g.finish();
 }
@@ -45,9 +44,10 @@ fn main() {
         20000,
         15,
     );
+    let mut tr = IkTracker::starting_at(Default::default(), q);
     let iks = common::per_call(
         || {
-            black_box(arm.ik_stateless(black_box(&pose), &Default::default()));
+            black_box(tr.next(&arm, black_box(&pose)));
         },
         20000,
         15,
@@ -65,7 +65,7 @@ fn main() {
         "fk_ns": fk * 1e9,
         "ik_all_branches_ns": ik * 1e9,
         "ik_all_branches_solutions": n,
-        "ik_stateless_ns": iks * 1e9,
+        "ik_path_step_ns": iks * 1e9,
         "jacobian_ns": jac * 1e9,
         "target_ik_ns": 1000.0,
     });

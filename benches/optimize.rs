@@ -29,10 +29,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
-use raffaello::constraints::{summarize, Evaluator};
+use raffaello::constraints::Evaluator;
 use raffaello::explore::{downsample_indices, seeds, Backend, Engine, Seed};
 use raffaello::facility::Facility;
-use raffaello::mapping::{solve_leg, DiffScheme, LegData, MapSettings};
+use raffaello::mapping::{DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
 use raffaello::optimize::leg::{refine_leg, LegProblem, RefineSettings};
@@ -40,6 +40,7 @@ use raffaello::optimize::problems::{self, TestProblem};
 use raffaello::optimize::{sqp, Evaluation, Problem, SqpSettings};
 use raffaello::pipeline::check_solution;
 use raffaello::validate::inverse_map;
+use raffaello::verdict::{solve_leg, summarize, BranchChoice};
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -404,6 +405,7 @@ fn leg_problem<'a>(ev: &'a Evaluator, d: &'a LegData, set: &RefineSettings) -> C
             samples: (0..d.len()).collect(),
             x2_max: set.grid.x2_max,
             backoff: set.backoff,
+            choice: BranchChoice::Best,
         },
         n: AtomicUsize::new(0),
     }
@@ -662,8 +664,8 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
             let t1 = Instant::now();
             let r = refine_leg(&mut engine, &ev, &d, &set).expect("refine");
             let t2 = Instant::now();
-            let sol = solve_leg(&d, &fac, r.x, &map);
-            let check = check_solution(&ev, &d, &sol);
+            let sol = solve_leg(&ev, &d, r.x, &map);
+            let check = check_solution(&sol);
             let val = inverse_map(samples, &d, &fac, r.x, &map, &sol);
             let t3 = Instant::now();
             t_setup.push((t1 - t0).as_secs_f64());
@@ -674,12 +676,8 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
         }
         let (r, check, vs, d, ev) = last.expect("runs >= 1");
         // the downsampled phase's solutions (one per seed) on all samples
-        let n_seeds = if r.resolved_on_all {
-            r.attempts.len() - 1
-        } else {
-            r.attempts.len()
-        };
-        let ds_gmax: Vec<f64> = r.attempts[..n_seeds]
+        let ds_gmax: Vec<f64> = r
+            .attempts
             .iter()
             .map(|(x, ..)| {
                 let wrap = (x[0] + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;

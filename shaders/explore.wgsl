@@ -1,14 +1,18 @@
 // raffaello explorer: the 161 constraints and the mu1 cost of `src/constraints.rs` in f32,
 // for every (cell, sample), reduced per cell.
 //
-// Layout: one workgroup of WG threads per cell; the selected samples are strided over the
-// threads (thread t takes positions t, t + WG, ...), each thread keeps running maxima, and a
-// shared-memory tree reduction produces the cell's summary. Host mirrors of every struct are in
-// `src/explore/layout.rs` (checked against this file by naga in a unit test).
+// Layout: one thread per cell (WG cells per workgroup). Each thread walks the selected samples in
+// order along both robots' continuous joint paths, as src/verdict.rs does: pass 1 tracks the
+// paths from both wrist branches at the first sample and chooses each robot's start (and the 2 pi
+// multiples of joints 4 and 6) by the verdict's key; pass 2 walks the chosen paths again and
+// evaluates every row (joint-speed rows with the chord speeds of the path), reduced per cell.
+// Host mirrors of every struct are in `src/explore/layout.rs` (checked against this file by naga
+// in a unit test); the constants WG, ROWS, GROUPS, G_*, R_*, X3_LO, X3_HI and NAN_VIOLATION are
+// generated there from the one constraint layout and prepended to this file.
 //
-// The f64 reference is mirrored step by step (scene_at -> Mounts::flange_targets ->
-// Arm::ik_stateless -> robot_state (FK, IVK, reach) -> Evaluator::rows / capsules / mu1 ->
-// summarize), with the same branch policy and clamping. Differences, all for f32 accuracy:
+// The f64 reference is mirrored step by step (scene_at -> Mounts::flange_targets -> ik_sample ->
+// track / continue_path -> robot_state (FK, IVK, reach) -> Evaluator::rows / capsules / mu1 ->
+// PathEval::summary), with the same branch policy and clamping. Differences, all for f32 accuracy:
 //  * the two-point angular velocities use `rel - I` from the host and form
 //    `B_{k+} rel B_{k-}^T - I = S + E' + S E'` (S = Rot(s_F, x2 (tau_+ - tau_-)) - I,
 //    E' = B_{k-} (rel - I) B_{k-}^T) before the logarithm, which is the same rotation without
@@ -20,7 +24,6 @@
 const PI: f32 = 3.14159265358979;
 const HALF_PI: f32 = 1.57079632679490;
 const TWO_PI: f32 = 6.28318530717959;
-const WG: u32 = 64u;
 const NEG_BIG: f32 = -3.40282347e38;
 const NONE: u32 = 0xffffffffu;
 
@@ -51,12 +54,14 @@ struct Params {
     radii: vec4<f32>,
     misc2: vec4<f32>,
     misc3: vec4<f32>,
+    path: vec4<f32>,
 }
 
 struct Chunk {
     n_samples: u32,
     n_cells: u32,
-    pad0: u32,
+    // sample position whose rows go to `dbg` (per-row parity checks), NONE otherwise
+    debug_pos: u32,
     pad1: u32,
 }
 
@@ -77,6 +82,12 @@ struct CellOut {
     worst_pos: u32,
     infeasible: u32,
     cost: f32,
+    // start branch per robot (bit r: robot r+1 starts flipped) and the 2 pi multiples of joints 4, 6
+    start: u32,
+    pad0: u32,
+    k4: vec2<i32>,
+    k6: vec2<i32>,
+    pad1: vec2<u32>,
 }
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -84,6 +95,7 @@ struct CellOut {
 @group(0) @binding(2) var<storage, read> samples: array<SampleRec>;
 @group(0) @binding(3) var<storage, read> cells: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> out: array<CellOut>;
+@group(0) @binding(5) var<storage, read_write> dbg: array<f32>;
 
 // ---------------------------------------------------------------- math
 
@@ -318,19 +330,19 @@ fn mu1_of(c: array<vec3<f32>, 6>) -> f32 {
     return sqrt(lmax / lmin);
 }
 
-struct Robot {
-    q: array<f32, 6>,
-    qd: array<f32, 6>,
-    reach: f32,
-    mu: f32,
-    // joint-frame origins 0..5 and flange origin, in base_link
-    jp: array<vec3<f32>, 6>,
-    fl: vec3<f32>,
+// Path-independent IK of one robot at one sample (verdict.rs `ik_sample`): position IK
+// (righty, elbow up), both wrist branches at principal values, and what the evaluation reuses.
+struct Ik {
+    q123: vec3<f32>,
+    br0: vec3<f32>,
+    br1: vec3<f32>,
+    // wrist centre asked for by the flange target (base_link), clamped asin argument
+    wc: vec3<f32>,
+    kc: f32,
 }
 
-// Arm::ik_stateless + mapping::robot_state + Evaluator::mu1 for a flange target in base_link.
-fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> Robot {
-    var o: Robot;
+fn ik_robot(tr: mat3x3<f32>, tp: vec3<f32>) -> Ik {
+    var o: Ik;
     let d1 = P.geo0.x;
     let a1 = P.geo0.y;
     let a2 = P.geo0.z;
@@ -360,18 +372,13 @@ fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> 
     let ux = fx * sc3.y - fz * sc3.x;
     let uz = a2 + fx * sc3.x + fz * sc3.y;
     let q2r = wrap_pi(atan2_(rho, h) - atan2_(ux, uz));
-    o.q[0] = s0 * phi;
-    o.q[1] = s1 * q2r;
-    o.q[2] = -s2 * q3r;
-    // FK chain for joints 1-3 (its rotation is r03 of wrist_branches)
+    o.q123 = vec3<f32>(s0 * phi, s1 * q2r, -s2 * q3r);
+    o.wc = wc;
+    o.kc = kc;
+    // r03 of wrist_branches
     var rot = I3;
-    var pos = vec3<f32>(0.0);
-    var axes: array<vec3<f32>, 6>;
     for (var i = 0u; i < 3u; i = i + 1u) {
-        pos = pos + rot * P.joint_origin[i].xyz;
-        axes[i] = rot * P.joint_axis[i].xyz;
-        rot = rot * joint_rot(i, o.q[i]);
-        o.jp[i] = pos;
+        rot = rot * joint_rot(i, o.q123[i]);
     }
     // wrist_branches(flange, q123, 0) and wrist_ik(r36, 0)
     let r06 = tr * transpose(P.tool_r);
@@ -394,33 +401,135 @@ fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> 
     }
     let w = vec3<f32>(wrap_pi(P.joint_axis[3].w * a), P.joint_axis[4].w * b, wrap_pi(P.joint_axis[5].w * c));
     let f = vec3<f32>(wrap_pi(w.x + PI), -w.y, wrap_pi(w.z + PI));
-    var br0 = w;
-    var br1 = f;
+    o.br0 = w;
+    o.br1 = f;
     if abs(w.y) < 1e-12 {
-        br1 = vec3<f32>(w.x, -w.y, w.z);
+        o.br1 = vec3<f32>(w.x, -w.y, w.z);
     } else if w.y > 0.0 {
-        br0 = f;
-        br1 = w;
+        o.br0 = f;
+        o.br1 = w;
     }
-    var wq = br1;
-    if P.misc2.z < 0.0 {
-        wq = br0;
+    return o;
+}
+
+// kinematics::unwrap_near: a + 2 pi k nearest to the reference; exact ties in `dir`.
+fn unwrap_near(a: f32, r: f32, dir: f32) -> f32 {
+    let k = round((r - a) / TWO_PI);
+    let c = a + TWO_PI * k;
+    let d = c - r;
+    if abs(abs(d) - PI) < 1e-12 {
+        var alt = c + TWO_PI;
+        if d > 0.0 {
+            alt = c - TWO_PI;
+        }
+        if (alt - r) * dir > 0.0 {
+            return alt;
+        }
     }
-    o.q[3] = wq.x;
-    o.q[4] = wq.y;
-    o.q[5] = wq.z;
-    // rest of the FK chain
-    for (var i = 3u; i < 6u; i = i + 1u) {
+    return c;
+}
+
+// One robot's state on one continuous path.
+struct PathState {
+    q: array<f32, 6>,
+    label: u32,
+}
+
+fn branch_of(ik: Ik, b: u32) -> vec3<f32> {
+    if b == 0u {
+        return ik.br0;
+    }
+    return ik.br1;
+}
+
+// Start of a path (principal values) from branch b.
+fn path_start(ik: Ik, b: u32) -> PathState {
+    var s: PathState;
+    let w = branch_of(ik, b);
+    s.q = array<f32, 6>(ik.q123.x, ik.q123.y, ik.q123.z, w.x, w.y, w.z);
+    s.label = b;
+    return s;
+}
+
+// kinematics::continue_path.
+fn path_step(ik: Ik, p: PathState, dir: f32) -> PathState {
+    var s: PathState;
+    var best = vec3<f32>(0.0);
+    var best_d = 3.40282347e38;
+    var best_l = p.label;
+    for (var n = 0u; n < 2u; n = n + 1u) {
+        var b = p.label;
+        if n == 1u {
+            b = 1u - p.label;
+        }
+        let w = branch_of(ik, b);
+        let c = vec3<f32>(unwrap_near(w.x, p.q[3], dir), w.y, unwrap_near(w.z, p.q[5], dir));
+        let dv = c - vec3<f32>(p.q[3], p.q[4], p.q[5]);
+        let d = dot(dv, dv);
+        if d < best_d {
+            best_d = d;
+            best = c;
+            best_l = b;
+        }
+    }
+    s.q = array<f32, 6>(
+        unwrap_near(ik.q123.x, p.q[0], dir),
+        unwrap_near(ik.q123.y, p.q[1], dir),
+        unwrap_near(ik.q123.z, p.q[2], dir),
+        best.x,
+        best.y,
+        best.z,
+    );
+    s.label = best_l;
+    return s;
+}
+
+// verdict::best_multiple: (k, worst row) for a joint spanning [qmin, qmax] against [lo, up].
+fn best_multiple(qmin: f32, qmax: f32, lo: f32, up: f32) -> vec2<f32> {
+    let kc = ((lo + up) - (qmin + qmax)) / (2.0 * TWO_PI);
+    let a = floor(kc);
+    let b = ceil(kc);
+    let wa = max(qmax + TWO_PI * a - up, lo - qmin - TWO_PI * a);
+    let wb = max(qmax + TWO_PI * b - up, lo - qmin - TWO_PI * b);
+    if wb < wa || (wb == wa && abs(b) < abs(a)) {
+        return vec2<f32>(b, wb);
+    }
+    return vec2<f32>(a, wa);
+}
+
+struct Robot {
+    q: array<f32, 6>,
+    qd: array<f32, 6>,
+    reach: f32,
+    mu: f32,
+    // joint-frame origins 0..5 and flange origin, in base_link
+    jp: array<vec3<f32>, 6>,
+    fl: vec3<f32>,
+}
+
+// mapping::robot_state (FK, IVK, reach) + Evaluator::mu1 for the joints q of the path at a
+// flange target in base_link (ik: its path-independent IK).
+fn eval_robot(q: array<f32, 6>, ik: Ik, tv: vec3<f32>, tw: vec3<f32>) -> Robot {
+    var o: Robot;
+    o.q = q;
+    let d1 = P.geo0.x;
+    let a1 = P.geo0.y;
+    let a2 = P.geo0.z;
+    let l = P.geo0.w;
+    let s0 = P.joint_axis[0].w;
+    var rot = I3;
+    var pos = vec3<f32>(0.0);
+    var axes: array<vec3<f32>, 6>;
+    for (var i = 0u; i < 6u; i = i + 1u) {
         pos = pos + rot * P.joint_origin[i].xyz;
         axes[i] = rot * P.joint_axis[i].xyz;
         rot = rot * joint_rot(i, o.q[i]);
         o.jp[i] = pos;
     }
-    let flr = rot * P.tool_r;
     o.fl = rot * P.tool_p.xyz + pos;
     // reach: wrist centre of the target from the shoulder point of q1
     let c1 = sincos(s0 * o.q[0]);
-    o.reach = length(wc - vec3<f32>(a1 * c1.y, a1 * c1.x, d1));
+    o.reach = length(ik.wc - vec3<f32>(a1 * c1.y, a1 * c1.x, d1));
     // ivk_of. The two determinants come from their closed forms (checked against the cross
     // products in f64 by a unit test of layout.rs): det_arm = sign * r * a2 * L * cos(q3' + alpha)
     // with r the signed horizontal distance of the wrist centre from the joint-1 axis and
@@ -428,6 +537,7 @@ fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> 
     // products in f32 they would carry ~1e-7 of noise, which the 1e-9 regularisation does not
     // absorb: at the clamped (stretched or folded) configurations that out-of-reach targets get,
     // the f64 reference sees det ~ 1e-17 and returns ~0 speeds, f32 noise would give ~1e8.
+    let kc = ik.kc;
     let pw = o.jp[4];
     let r_signed = pw.x * c1.y + pw.y * c1.x;
     let det_arm = P.misc3.z * r_signed * a2 * l * sqrt(max((1.0 - kc) * (1.0 + kc), 0.0));
@@ -460,7 +570,7 @@ fn solve_robot(tr: mat3x3<f32>, tp: vec3<f32>, tv: vec3<f32>, tw: vec3<f32>) -> 
 
 // ---------------------------------------------------------------- per-thread accumulators
 
-var<private> acc_g: array<f32, 7>;
+var<private> acc_g: array<f32, GROUPS>;
 var<private> acc_best: f32;
 var<private> acc_row: u32;
 var<private> acc_pos: u32;
@@ -468,8 +578,18 @@ var<private> acc_inf: u32;
 var<private> acc_cost: f32;
 var<private> smax: f32;
 var<private> cur_pos: u32;
+var<private> cur_cell: u32;
 
-fn push(v: f32, row: u32, grp: u32) {
+// NaN test that no compiler may fold away (WGSL lets implementations assume finite floats).
+fn is_nan_bits(v: f32) -> bool {
+    return (bitcast<u32>(v) & 0x7fffffffu) > 0x7f800000u;
+}
+
+fn push(v0: f32, row: u32, grp: u32) {
+    let v = select(v0, NAN_VIOLATION, is_nan_bits(v0));
+    if C.debug_pos == cur_pos {
+        dbg[cur_cell * ROWS + row] = v;
+    }
     if v > acc_g[grp] {
         acc_g[grp] = v;
     }
@@ -508,13 +628,29 @@ fn robot_caps(i: u32, r: Robot, cam_p: vec3<f32>, tgt_r: mat3x3<f32>, tgt_p: vec
     );
 }
 
-// One sample of one cell: every row pushed in row order; returns 0.5 (mu_1 + mu_2).
-fn eval_sample(x: vec3<f32>, rec: SampleRec) -> f32 {
+// Facility poses and flange targets of one sample for x (scene_at + Mounts::flange_targets),
+// both robots' targets in their base_link.
+struct Targets {
+    cam_p: vec3<f32>,
+    tgt_r: mat3x3<f32>,
+    p_t: vec3<f32>,
+    t1r: mat3x3<f32>,
+    t1p: vec3<f32>,
+    t1v: vec3<f32>,
+    t1w: vec3<f32>,
+    t2r: mat3x3<f32>,
+    t2p: vec3<f32>,
+    t2v: vec3<f32>,
+    t2w: vec3<f32>,
+}
+
+fn targets_of(x: vec3<f32>, rec: SampleRec) -> Targets {
+    var o: Targets;
     // --- scene_at (LegX, B, the two-point angular velocities)
     let sf = P.lamp_s.xyz;
     let kx = skew(sf);
     let kx2 = kx * kx;
-    let dist = P.lamp_p.w + (x.z - 0.2) / 0.8 * (P.lamp_s.w - P.lamp_p.w);
+    let dist = P.lamp_p.w + (x.z - X3_LO) / (X3_HI - X3_LO) * (P.lamp_s.w - P.lamp_p.w);
     let p_t = P.lamp_p.xyz - sf * dist;
     let sc = sincos(x.x + x.y * rec.ar.w);
     let b = I3 + kx * sc.x + kx2 * (1.0 - sc.y);
@@ -539,6 +675,9 @@ fn eval_sample(x: vec3<f32>, rec: SampleRec) -> f32 {
     let v_cam = (b * rec.av.xyz + cross(w_scene, rr)) * P.scales.z;
     let w_cam = w_c * P.scales.w;
     let w_tgt = w_t * P.scales.w;
+    o.cam_p = cam_p;
+    o.tgt_r = tgt_r;
+    o.p_t = p_t;
 
     // --- Mounts::flange_targets
     let e1r = cam_r * P.cam_inv_r;
@@ -549,93 +688,190 @@ fn eval_sample(x: vec3<f32>, rec: SampleRec) -> f32 {
     let v2 = cross(w_tgt, e2p - p_t);
     let bi0 = P.base_inv_r[0];
     let bi1 = P.base_inv_r[1];
-    var r1 = solve_robot(bi0 * e1r, bi0 * e1p + P.base_inv_p[0].xyz, bi0 * v1, bi0 * w_cam);
-    var r2 = solve_robot(bi1 * e2r, bi1 * e2p + P.base_inv_p[1].xyz, bi1 * v2, bi1 * w_tgt);
+    o.t1r = bi0 * e1r;
+    o.t1p = bi0 * e1p + P.base_inv_p[0].xyz;
+    o.t1v = bi0 * v1;
+    o.t1w = bi0 * w_cam;
+    o.t2r = bi1 * e2r;
+    o.t2p = bi1 * e2p + P.base_inv_p[1].xyz;
+    o.t2v = bi1 * v2;
+    o.t2w = bi1 * w_tgt;
+    return o;
+}
 
-    // --- Evaluator::rows, in row order
-    var row = 0u;
+// Every row of one sample, pushed in row order (constraints::Evaluator::rows with the chord
+// speeds of the path); returns 0.5 (mu_1 + mu_2).
+fn push_rows(t: Targets, r1: Robot, r2: Robot, c1: array<f32, 6>, c2: array<f32, 6>, phase: f32) -> f32 {
+    var row = R_JOINT_ANGLE;
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(r1.q[j] - P.joint_lim[j].y, row, 0u);
-        push(P.joint_lim[j].x - r1.q[j], row + 1u, 0u);
+        push(r1.q[j] - P.joint_lim[j].y, row, G_JOINT_ANGLE);
+        push(P.joint_lim[j].x - r1.q[j], row + 1u, G_JOINT_ANGLE);
         row = row + 2u;
     }
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(r2.q[j] - P.joint_lim[j].y, row, 0u);
-        push(P.joint_lim[j].x - r2.q[j], row + 1u, 0u);
+        push(r2.q[j] - P.joint_lim[j].y, row, G_JOINT_ANGLE);
+        push(P.joint_lim[j].x - r2.q[j], row + 1u, G_JOINT_ANGLE);
+        row = row + 2u;
+    }
+    row = R_JOINT_SPEED;
+    for (var j = 0u; j < 6u; j = j + 1u) {
+        push(max(r1.qd[j], c1[j]) - P.joint_lim[j].z, row, G_JOINT_SPEED);
+        push(max(-r1.qd[j], -c1[j]) - P.joint_lim[j].z, row + 1u, G_JOINT_SPEED);
         row = row + 2u;
     }
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(r1.qd[j] - P.joint_lim[j].z, row, 1u);
-        push(-r1.qd[j] - P.joint_lim[j].z, row + 1u, 1u);
+        push(max(r2.qd[j], c2[j]) - P.joint_lim[j].z, row, G_JOINT_SPEED);
+        push(max(-r2.qd[j], -c2[j]) - P.joint_lim[j].z, row + 1u, G_JOINT_SPEED);
         row = row + 2u;
     }
-    for (var j = 0u; j < 6u; j = j + 1u) {
-        push(r2.qd[j] - P.joint_lim[j].z, row, 1u);
-        push(-r2.qd[j] - P.joint_lim[j].z, row + 1u, 1u);
-        row = row + 2u;
-    }
-    push(r1.reach - P.lim.y, row, 2u);
-    push(P.lim.x - r1.reach, row + 1u, 2u);
-    push(r2.reach - P.lim.y, row + 2u, 2u);
-    push(P.lim.x - r2.reach, row + 3u, 2u);
-    row = row + 4u;
-    var c1 = robot_caps(0u, r1, cam_p, tgt_r, p_t);
-    var c2 = robot_caps(1u, r2, cam_p, tgt_r, p_t);
+    row = R_REACH;
+    push(r1.reach - P.lim.y, row, G_REACH);
+    push(P.lim.x - r1.reach, row + 1u, G_REACH);
+    push(r2.reach - P.lim.y, row + 2u, G_REACH);
+    push(P.lim.x - r2.reach, row + 3u, G_REACH);
+    var k1 = robot_caps(0u, r1, t.cam_p, t.tgt_r, t.p_t);
+    var k2 = robot_caps(1u, r2, t.cam_p, t.tgt_r, t.p_t);
     let mr = P.lim.w;
     let md = P.misc.x;
+    row = R_ROBOT_ROBOT;
     for (var i = 0u; i < 6u; i = i + 1u) {
         for (var j = 0u; j < 6u; j = j + 1u) {
-            push(mr - capsule_distance(c1[i], c2[j]), row, 3u);
+            push(mr - capsule_distance(k1[i], k2[j]), row, G_ROBOT_ROBOT);
             row = row + 1u;
         }
     }
+    row = R_ROBOT_CAGE;
     for (var rb = 0u; rb < 2u; rb = rb + 1u) {
         for (var i = 1u; i < 6u; i = i + 1u) {
             var cp: Capsule;
             if rb == 0u {
-                cp = c1[i];
+                cp = k1[i];
             } else {
-                cp = c2[i];
+                cp = k2[i];
             }
             for (var pl = 0u; pl < 6u; pl = pl + 1u) {
                 let n = P.planes[pl].xyz;
                 let off = P.planes[pl].w;
                 let sd = min(dot(n, cp.a) - off, dot(n, cp.b) - off);
-                push(cp.r + md - sd, row, 4u);
+                push(cp.r + md - sd, row, G_ROBOT_CAGE);
                 row = row + 1u;
             }
         }
     }
+    row = R_ROBOT_LAMP;
     let lamp = Capsule(P.lamp_p.xyz, P.lamp_b.xyz, P.lamp_b.w);
     for (var i = 0u; i < 6u; i = i + 1u) {
-        push(md - capsule_distance(c1[i], lamp), row, 5u);
+        push(md - capsule_distance(k1[i], lamp), row, G_ROBOT_LAMP);
         row = row + 1u;
     }
     for (var i = 0u; i < 6u; i = i + 1u) {
-        push(md - capsule_distance(c2[i], lamp), row, 5u);
+        push(md - capsule_distance(k2[i], lamp), row, G_ROBOT_LAMP);
         row = row + 1u;
     }
-    push(P.lim.z - rec.av.w, row, 6u);
+    push(P.lim.z - phase, R_NO_SHADOW, G_NO_SHADOW);
     return 0.5 * (r1.mu + r2.mu);
 }
 
-// ---------------------------------------------------------------- reduction
+// Per-(robot, start branch) statistics of pass 1: joint 4-6 spans and the worst chord-speed row.
+struct Stats {
+    lo: vec3<f32>,
+    hi: vec3<f32>,
+    chord: f32,
+}
 
-var<workgroup> sh_g: array<f32, 448>; // 7 * WG
-var<workgroup> sh_best: array<f32, WG>;
-var<workgroup> sh_row: array<u32, WG>;
-var<workgroup> sh_pos: array<u32, WG>;
-var<workgroup> sh_inf: array<u32, WG>;
-var<workgroup> sh_cost: array<f32, WG>;
+// The verdict's selection key of one start (verdict.rs `wrist_key`): (key, angle, k4, k6).
+fn wrist_key(st: Stats) -> vec4<f32> {
+    let m4 = best_multiple(st.lo.x, st.hi.x, P.joint_lim[3].x, P.joint_lim[3].y);
+    let w5 = max(st.hi.y - P.joint_lim[4].y, P.joint_lim[4].x - st.lo.y);
+    let m6 = best_multiple(st.lo.z, st.hi.z, P.joint_lim[5].x, P.joint_lim[5].y);
+    var angle = max(max(m4.y, w5), m6.y);
+    angle = select(angle, NAN_VIOLATION, is_nan_bits(angle));
+    let chord = select(st.chord, NAN_VIOLATION, is_nan_bits(st.chord));
+    return vec4<f32>(max(angle, chord), angle, m4.x, m6.x);
+}
 
-@compute @workgroup_size(64, 1, 1)
-fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let cell = wid.x;
+fn stats_update(st: Stats, q: array<f32, 6>, prev: array<f32, 6>, dt: f32, first: bool) -> Stats {
+    var o = st;
+    let w = vec3<f32>(q[3], q[4], q[5]);
+    o.lo = min(o.lo, w);
+    o.hi = max(o.hi, w);
+    if !first {
+        for (var j = 3u; j < 6u; j = j + 1u) {
+            o.chord = max(o.chord, abs((q[j] - prev[j]) / dt) - P.joint_lim[j].z);
+        }
+    }
+    return o;
+}
+
+// ---------------------------------------------------------------- main: one thread per cell
+
+@compute @workgroup_size(WG, 1, 1)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cell = gid.x;
     if cell >= C.n_cells {
         return;
     }
+    cur_cell = cell;
     let x = cells[cell].xyz;
-    for (var g = 0u; g < 7u; g = g + 1u) {
+    let n = C.n_samples;
+    let dir = P.path.y;
+    var pref = 1u;
+    if P.path.x < 0.0 {
+        pref = 0u;
+    }
+    // Pass 1: both robots' paths from both start branches; spans and chord speeds.
+    var ps: array<PathState, 4>; // robot r, start b at index 2 r + b
+    var stt: array<Stats, 4>;
+    for (var i = 0u; i < 4u; i = i + 1u) {
+        stt[i].lo = vec3<f32>(3.40282347e38);
+        stt[i].hi = vec3<f32>(-3.40282347e38);
+        stt[i].chord = -3.40282347e38;
+    }
+    for (var k = 0u; k < n; k = k + 1u) {
+        let rec = samples[k];
+        let t = targets_of(x, rec);
+        var dt = 1.0;
+        if k > 0u {
+            dt = rec.ar.w - samples[k - 1u].ar.w;
+        }
+        for (var r = 0u; r < 2u; r = r + 1u) {
+            var ik: Ik;
+            if r == 0u {
+                ik = ik_robot(t.t1r, t.t1p);
+            } else {
+                ik = ik_robot(t.t2r, t.t2p);
+            }
+            for (var b = 0u; b < 2u; b = b + 1u) {
+                let i = 2u * r + b;
+                let prev = ps[i];
+                if k == 0u {
+                    ps[i] = path_start(ik, b);
+                } else {
+                    ps[i] = path_step(ik, prev, dir);
+                }
+                stt[i] = stats_update(stt[i], ps[i].q, prev.q, dt, k == 0u);
+            }
+        }
+    }
+    // Choose each robot's start: the preferred branch unless the other has a smaller key.
+    var start: array<u32, 2>;
+    var k4: array<f32, 2>;
+    var k6: array<f32, 2>;
+    for (var r = 0u; r < 2u; r = r + 1u) {
+        let kp = wrist_key(stt[2u * r + pref]);
+        let ko = wrist_key(stt[2u * r + 1u - pref]);
+        if ko.x < kp.x || (ko.x == kp.x && ko.y < kp.y) {
+            start[r] = 1u - pref;
+            k4[r] = ko.z;
+            k6[r] = ko.w;
+        } else {
+            start[r] = pref;
+            k4[r] = kp.z;
+            k6[r] = kp.w;
+        }
+    }
+    // Pass 2: the chosen paths again (the same arithmetic, so the same joints), every row.
+    for (var g = 0u; g < GROUPS; g = g + 1u) {
         acc_g[g] = NEG_BIG;
     }
     acc_best = NEG_BIG;
@@ -643,52 +879,60 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     acc_pos = NONE;
     acc_inf = 0u;
     acc_cost = 0.0;
-    for (var k = lid; k < C.n_samples; k = k + WG) {
+    var cur: array<PathState, 2>;
+    var qprev: array<array<f32, 6>, 2>;
+    for (var k = 0u; k < n; k = k + 1u) {
+        let rec = samples[k];
+        let t = targets_of(x, rec);
+        var dt = 1.0;
+        if k > 0u {
+            dt = rec.ar.w - samples[k - 1u].ar.w;
+        }
+        let ik1 = ik_robot(t.t1r, t.t1p);
+        let ik2 = ik_robot(t.t2r, t.t2p);
+        if k == 0u {
+            cur[0] = path_start(ik1, start[0]);
+            cur[1] = path_start(ik2, start[1]);
+        } else {
+            cur[0] = path_step(ik1, cur[0], dir);
+            cur[1] = path_step(ik2, cur[1], dir);
+        }
+        var q1 = cur[0].q;
+        var q2 = cur[1].q;
+        q1[3] = q1[3] + TWO_PI * k4[0];
+        q1[5] = q1[5] + TWO_PI * k6[0];
+        q2[3] = q2[3] + TWO_PI * k4[1];
+        q2[5] = q2[5] + TWO_PI * k6[1];
+        let r1 = eval_robot(q1, ik1, t.t1v, t.t1w);
+        let r2 = eval_robot(q2, ik2, t.t2v, t.t2w);
+        var c1 = r1.qd;
+        var c2 = r2.qd;
+        if k > 0u {
+            for (var j = 0u; j < 6u; j = j + 1u) {
+                c1[j] = (q1[j] - qprev[0][j]) / dt;
+                c2[j] = (q2[j] - qprev[1][j]) / dt;
+            }
+        }
+        qprev[0] = q1;
+        qprev[1] = q2;
         cur_pos = k;
         smax = NEG_BIG;
-        acc_cost = acc_cost + eval_sample(x, samples[k]);
+        acc_cost = acc_cost + push_rows(t, r1, r2, c1, c2, rec.av.w);
         if smax > 0.0 {
             acc_inf = acc_inf + 1u;
         }
     }
-    for (var g = 0u; g < 7u; g = g + 1u) {
-        sh_g[g * WG + lid] = acc_g[g];
+    var o: CellOut;
+    for (var g = 0u; g < GROUPS; g = g + 1u) {
+        o.group_max[g] = acc_g[g];
     }
-    sh_best[lid] = acc_best;
-    sh_row[lid] = acc_row;
-    sh_pos[lid] = acc_pos;
-    sh_inf[lid] = acc_inf;
-    sh_cost[lid] = acc_cost;
-    workgroupBarrier();
-    for (var stride = WG / 2u; stride > 0u; stride = stride / 2u) {
-        if lid < stride {
-            let o = lid + stride;
-            for (var g = 0u; g < 7u; g = g + 1u) {
-                sh_g[g * WG + lid] = max(sh_g[g * WG + lid], sh_g[g * WG + o]);
-            }
-            // Earliest sample position wins ties (as the sequential reference).
-            let vb = sh_best[o];
-            let va = sh_best[lid];
-            if vb > va || (vb == va && sh_pos[o] < sh_pos[lid]) {
-                sh_best[lid] = vb;
-                sh_row[lid] = sh_row[o];
-                sh_pos[lid] = sh_pos[o];
-            }
-            sh_inf[lid] = sh_inf[lid] + sh_inf[o];
-            sh_cost[lid] = sh_cost[lid] + sh_cost[o];
-        }
-        workgroupBarrier();
-    }
-    if lid == 0u {
-        var r: CellOut;
-        for (var g = 0u; g < 7u; g = g + 1u) {
-            r.group_max[g] = sh_g[g * WG];
-        }
-        r.group_max[7] = sh_best[0];
-        r.worst_row = sh_row[0];
-        r.worst_pos = select(sh_pos[0], 0u, sh_pos[0] == NONE);
-        r.infeasible = sh_inf[0];
-        r.cost = sh_cost[0] / f32(max(C.n_samples, 1u));
-        out[cell] = r;
-    }
+    o.group_max[GROUPS] = acc_best;
+    o.worst_row = acc_row;
+    o.worst_pos = select(acc_pos, 0u, acc_pos == NONE);
+    o.infeasible = acc_inf;
+    o.cost = acc_cost / f32(max(n, 1u));
+    o.start = start[0] | (start[1] << 1u);
+    o.k4 = vec2<i32>(i32(k4[0]), i32(k4[1]));
+    o.k6 = vec2<i32>(i32(k6[0]), i32(k6[1]));
+    out[cell] = o;
 }

@@ -25,13 +25,10 @@
 
 use crate::facility::{CostKind, Facility, CAGE_PLANES};
 use crate::kinematics::{manipulability, Arm};
-use crate::mapping::{robots_stateless, scene_at, scene_at_with, LegData, LegX, Mounts, RobotState, ScenePose};
-use nalgebra::{Matrix3, Vector3};
+use crate::mapping::{Mounts, RobotState, ScenePose};
+use nalgebra::Vector3;
 
-/// Rows per sample.
-pub const ROWS: usize = 161;
-
-/// Constraint groups (row ranges in [`GROUP_RANGES`]).
+/// Constraint groups, in row order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum Group {
     JointAngle,
@@ -43,23 +40,96 @@ pub enum Group {
     NoShadow,
 }
 
-/// Number of groups.
-pub const GROUPS: usize = 7;
+/// One constraint group of the layout: name (CSV headers, shader constants), rows per sample and
+/// the unit of its g values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GroupSpec {
+    pub group: Group,
+    pub name: &'static str,
+    pub rows: usize,
+    pub unit: &'static str,
+}
 
-/// Group names as used in CSV headers.
-pub const GROUP_NAMES: [&str; GROUPS] = [
-    "joint_angle",
-    "joint_speed",
-    "reach",
-    "robot_robot",
-    "robot_cage",
-    "robot_lamp",
-    "no_shadow",
+/// The constraint layout, defined once: every count, range and name below (and the shader's
+/// group constants, [`crate::explore::layout::shader_source`]) derives from this table.
+pub const LAYOUT: [GroupSpec; 7] = [
+    GroupSpec {
+        group: Group::JointAngle,
+        name: "joint_angle",
+        rows: 24,
+        unit: "rad",
+    },
+    GroupSpec {
+        group: Group::JointSpeed,
+        name: "joint_speed",
+        rows: 24,
+        unit: "rad/s",
+    },
+    GroupSpec {
+        group: Group::Reach,
+        name: "reach",
+        rows: 4,
+        unit: "m",
+    },
+    GroupSpec {
+        group: Group::RobotRobot,
+        name: "robot_robot",
+        rows: 36,
+        unit: "m",
+    },
+    GroupSpec {
+        group: Group::RobotCage,
+        name: "robot_cage",
+        rows: 60,
+        unit: "m",
+    },
+    GroupSpec {
+        group: Group::RobotLamp,
+        name: "robot_lamp",
+        rows: 12,
+        unit: "m",
+    },
+    GroupSpec {
+        group: Group::NoShadow,
+        name: "no_shadow",
+        rows: 1,
+        unit: "rad",
+    },
 ];
 
-/// Row ranges of the groups.
-pub const GROUP_RANGES: [(usize, usize); GROUPS] =
-    [(0, 24), (24, 48), (48, 52), (52, 88), (88, 148), (148, 160), (160, 161)];
+/// Number of groups.
+pub const GROUPS: usize = LAYOUT.len();
+
+const fn group_names() -> [&'static str; GROUPS] {
+    let mut out = [""; GROUPS];
+    let mut i = 0;
+    while i < GROUPS {
+        out[i] = LAYOUT[i].name;
+        i += 1;
+    }
+    out
+}
+
+const fn group_ranges() -> [(usize, usize); GROUPS] {
+    let mut out = [(0, 0); GROUPS];
+    let mut i = 0;
+    let mut a = 0;
+    while i < GROUPS {
+        out[i] = (a, a + LAYOUT[i].rows);
+        a += LAYOUT[i].rows;
+        i += 1;
+    }
+    out
+}
+
+/// Group names as used in CSV headers.
+pub const GROUP_NAMES: [&str; GROUPS] = group_names();
+
+/// Row ranges of the groups, end exclusive.
+pub const GROUP_RANGES: [(usize, usize); GROUPS] = group_ranges();
+
+/// Rows per sample.
+pub const ROWS: usize = GROUP_RANGES[GROUPS - 1].1;
 
 /// Group of row `i`.
 pub fn group_of(i: usize) -> usize {
@@ -325,7 +395,17 @@ impl Evaluator {
     }
 
     /// All 161 rows at one sample given the robots' states; returns the per-robot mu1 too.
-    pub fn rows(&self, s: &ScenePose, robots: &[RobotState; 2], phase: f64, g: &mut [f64; ROWS]) -> [f64; 2] {
+    /// `chord` holds each robot's mean joint speed since the previous sample of its path
+    /// (`(q_k - q_{k-1}) / dtau`, [`crate::verdict`]); the speed rows take the larger of it and
+    /// the IVK speed, so a jump between samples cannot pass.
+    pub fn rows(
+        &self,
+        s: &ScenePose,
+        robots: &[RobotState; 2],
+        phase: f64,
+        chord: Option<&[[f64; 6]; 2]>,
+        g: &mut [f64; ROWS],
+    ) -> [f64; 2] {
         let mut i = 0;
         for st in robots {
             for j in 0..6 {
@@ -334,10 +414,15 @@ impl Evaluator {
                 i += 2;
             }
         }
-        for st in robots {
+        debug_assert_eq!(i, GROUP_RANGES[1].0);
+        for (r, st) in robots.iter().enumerate() {
             for j in 0..6 {
-                g[i] = st.qd[j] - self.v_lim[j];
-                g[i + 1] = -st.qd[j] - self.v_lim[j];
+                let (up, down) = match chord {
+                    Some(c) => (st.qd[j].max(c[r][j]), (-st.qd[j]).max(-c[r][j])),
+                    None => (st.qd[j], -st.qd[j]),
+                };
+                g[i] = up - self.v_lim[j];
+                g[i + 1] = down - self.v_lim[j];
                 i += 2;
             }
         }
@@ -379,26 +464,6 @@ impl Evaluator {
         debug_assert_eq!(i + 1, ROWS);
         [self.mu1(&robots[0]), self.mu1(&robots[1])]
     }
-
-    /// Evaluate sample k of a leg for x with the stateless IK policy (what the explorer does).
-    pub fn sample(&self, d: &LegData, lx: &LegX, k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
-        let s = scene_at(d, lx, k, self.scale, self.fac.time_scale);
-        self.sample_at_scene(d, &s, k, g)
-    }
-
-    /// [`Evaluator::sample`] with every free rotation `B_k` of the leg precomputed (`bs[k]`).
-    pub fn sample_with(&self, d: &LegData, lx: &LegX, bs: &[Matrix3<f64>], k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
-        let (m, p, _) = d.stencil[k];
-        let s = scene_at_with(d, lx, k, &bs[k], &bs[m], &bs[p], self.scale, self.fac.time_scale);
-        self.sample_at_scene(d, &s, k, g)
-    }
-
-    fn sample_at_scene(&self, d: &LegData, s: &ScenePose, k: usize, g: &mut [f64; ROWS]) -> [f64; 2] {
-        let s = *s;
-        let t = self.mounts.flange_targets(&s);
-        let robots = robots_stateless(&self.arm, &self.fac, &t);
-        self.rows(&s, &robots, d.phase[k], g)
-    }
 }
 
 /// Worst value per group, overall worst, infeasible sample count and cost for one x over a leg.
@@ -417,85 +482,6 @@ impl CellSummary {
     pub fn feasible(&self) -> bool {
         self.g_max <= 0.0
     }
-}
-
-/// Every free rotation `B_k` that the samples `idx` and their stencil neighbours need, computed
-/// once per x (entries no sample needs stay zero).
-pub fn free_rotations(d: &LegData, lx: &LegX, idx: &[usize]) -> Vec<Matrix3<f64>> {
-    let mut bs = vec![Matrix3::zeros(); d.len()];
-    let mut have = vec![false; d.len()];
-    for &k in idx {
-        let (m, p, _) = d.stencil[k];
-        for j in [k, m, p] {
-            if !have[j] {
-                bs[j] = lx.b(d.tau[j]);
-                have[j] = true;
-            }
-        }
-    }
-    bs
-}
-
-/// Reduce a leg for one x (stateless IK) to its [`CellSummary`]; `samples` selects a subset
-/// (downsampling) or `None` for all.
-pub fn summarize(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>) -> CellSummary {
-    let lx = LegX::new(&ev.fac, x);
-    let mut out = CellSummary {
-        group_max: [f64::NEG_INFINITY; GROUPS],
-        g_max: f64::NEG_INFINITY,
-        worst_row: 0,
-        worst_sample: 0,
-        infeasible_samples: 0,
-        cost: 0.0,
-    };
-    let mut g = [0.0; ROWS];
-    let mut n = 0usize;
-    let all: Vec<usize>;
-    let idx = match samples {
-        Some(s) => s,
-        None => {
-            all = (0..d.len()).collect();
-            &all
-        }
-    };
-    let bs = free_rotations(d, &lx, idx);
-    for &k in idx {
-        let mu = ev.sample_with(d, &lx, &bs, k, &mut g);
-        out.cost += 0.5 * (mu[0] + mu[1]);
-        n += 1;
-        let mut sample_max = f64::NEG_INFINITY;
-        for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
-            for (r, &v) in g[*a..*b].iter().enumerate() {
-                if v > out.group_max[gi] {
-                    out.group_max[gi] = v;
-                }
-                if v > sample_max {
-                    sample_max = v;
-                }
-                if v > out.g_max {
-                    out.g_max = v;
-                    out.worst_row = a + r;
-                    out.worst_sample = k;
-                }
-            }
-        }
-        if sample_max > 0.0 {
-            out.infeasible_samples += 1;
-        }
-    }
-    out.cost /= n.max(1) as f64;
-    out
-}
-
-/// Every row at every sample of a leg for one x (stateless IK), row-major `[sample][row]`.
-pub fn evaluate_leg(ev: &Evaluator, d: &LegData, x: [f64; 3]) -> (Vec<[f64; ROWS]>, Vec<[f64; 2]>) {
-    let lx = LegX::new(&ev.fac, x);
-    let mut rows = vec![[0.0; ROWS]; d.len()];
-    let mut mu = Vec::with_capacity(d.len());
-    for (k, g) in rows.iter_mut().enumerate() {
-        mu.push(ev.sample(d, &lx, k, g));
-    }
-    (rows, mu)
 }
 
 #[cfg(test)]

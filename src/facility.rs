@@ -517,10 +517,10 @@ impl Facility {
         v3(self.lamp.position)
     }
 
-    /// Target distance from the lamp for `x3` in [0.2, 1] (thesis: `d_min + (x3 - 0.2)/0.8 (d_max - d_min)`).
+    /// Target distance from the lamp for `x3` ([`crate::mapping::distance_of_x3`]).
     pub fn distance_of(&self, x3: f64) -> f64 {
         let [dmin, dmax] = self.target_distance;
-        dmin + (x3 - 0.2) / 0.8 * (dmax - dmin)
+        crate::mapping::distance_of_x3(x3, dmin, dmax)
     }
 
     /// Target centre `p_L - d s_F`.

@@ -555,17 +555,6 @@ impl Arm {
         out
     }
 
-    /// Stateless IK used per sample by the explorer (CPU and GPU alike): righty, elbow up, the wrist
-    /// branch whose q5 has the preferred sign, principal q4 and q6. Out-of-reach poses give the
-    /// nearest reachable configuration. Returns joints and the position information.
-    pub fn ik_stateless(&self, flange: &Pose, pref: &WristPreference) -> (Joints, PositionIk) {
-        let wc = self.wrist_centre_of(flange);
-        let p = self.position_ik(&wc, Shoulder::Righty, Elbow::Up, 0.0);
-        let br = self.wrist_branches(flange, (p.q1, p.q2, p.q3), 0.0);
-        let w = if pref.q5_sign < 0.0 { br[0] } else { br[1] };
-        ([p.q1, p.q2, p.q3, w[0], w[1], w[2]], p)
-    }
-
     /// Geometric Jacobian at the flange in `base_link`: rows `[v; w]`.
     pub fn jacobian(&self, q: &Joints) -> Matrix6<f64> {
         self.jacobian_of(&self.fk_frames(q))
@@ -706,15 +695,56 @@ pub fn singularity_proximity(m: &ManipulabilityPair) -> (f64, f64) {
     (1.0 / m.linear.mu1, 1.0 / m.angular.mu1)
 }
 
-/// Continuity-preserving IK along a trajectory (thesis §2.1): righty and elbow-up for joints 1–3
-/// by default; the wrist branch and the 2 pi multiples of joints 4 and 6 nearest to the previous
-/// sample; the preferred wrist direction breaks ties.
+/// One step of a continuous joint path (the verdict's rule, [`crate::verdict`]): joints 1–3
+/// unwrapped to the 2 pi multiple nearest the previous sample; of the two wrist branches `br`
+/// (principal values), the one nearest the previous sample after unwrapping q4 and q6 (squared
+/// distance over joints 4–6), the previous branch `label` keeping ties. Returns the joints and
+/// the branch index taken.
+pub fn continue_path(
+    q123: [f64; 3],
+    br: &[[f64; 3]; 2],
+    prev: &Joints,
+    label: usize,
+    direction: f64,
+) -> (Joints, usize) {
+    let mut best = [0.0; 3];
+    let mut best_d = f64::INFINITY;
+    let mut best_l = label;
+    for b in [label, 1 - label] {
+        let w = br[b];
+        let c = [
+            unwrap_near(w[0], prev[3], direction),
+            w[1],
+            unwrap_near(w[2], prev[5], direction),
+        ];
+        let d = (c[0] - prev[3]).powi(2) + (c[1] - prev[4]).powi(2) + (c[2] - prev[5]).powi(2);
+        if d < best_d {
+            best_d = d;
+            best = c;
+            best_l = b;
+        }
+    }
+    (
+        [
+            unwrap_near(q123[0], prev[0], direction),
+            unwrap_near(q123[1], prev[1], direction),
+            unwrap_near(q123[2], prev[2], direction),
+            best[0],
+            best[1],
+            best[2],
+        ],
+        best_l,
+    )
+}
+
+/// Continuity-preserving IK along a trajectory streamed sample by sample (thesis §2.1), with the
+/// verdict's rule ([`continue_path`]): righty and elbow-up for joints 1–3, the wrist branch and
+/// the 2 pi multiples nearest the previous sample. The first sample takes the preferred wrist
+/// branch (`q5_sign`) at principal values, or continues from given joints.
 #[derive(Debug, Clone)]
 pub struct IkTracker {
-    pub shoulder: Shoulder,
-    pub elbow: Elbow,
     pub pref: WristPreference,
-    prev: Option<Joints>,
+    prev: Option<(Joints, usize)>,
 }
 
 /// Why a sample of a trajectory has no IK solution.
@@ -722,25 +752,22 @@ pub struct IkTracker {
 pub enum IkFailure {
     /// The wrist centre is outside the arm's geometric reach: distance from the shoulder [m].
     OutOfReach { reach: f64 },
-    /// Reachable, but a joint of the kept branch is out of its limits.
+    /// Reachable, but a joint of the path is outside its hard (URDF) limits.
     JointLimit { joint: usize, value: f64 },
 }
 
 impl IkTracker {
     pub fn new(pref: WristPreference) -> Self {
-        Self {
-            shoulder: Shoulder::Righty,
-            elbow: Elbow::Up,
-            pref,
-            prev: None,
-        }
+        Self { pref, prev: None }
     }
 
     /// A tracker that continues from known joints (e.g. the robot's current configuration).
     pub fn starting_at(pref: WristPreference, q: Joints) -> Self {
-        let mut t = Self::new(pref);
-        t.prev = Some(q);
-        t
+        let label = if q[4] > 0.0 { 1 } else { 0 };
+        Self {
+            pref,
+            prev: Some((q, label)),
+        }
     }
 
     /// Forget the previous sample (start of a new trajectory).
@@ -752,56 +779,23 @@ impl IkTracker {
     /// still returned (second element) so that callers can keep going and report.
     pub fn next(&mut self, arm: &Arm, flange: &Pose) -> (Joints, Option<IkFailure>) {
         let wc = arm.wrist_centre_of(flange);
-        let q1_ref = self.prev.map(|q| q[0]).unwrap_or(0.0);
-        let q4_ref = self.prev.map(|q| q[3]).unwrap_or(0.0);
-        let lim = arm.spec.limits();
-        let (q, p) = match self.prev {
+        let p = arm.position_ik(&wc, Shoulder::Righty, Elbow::Up, 0.0);
+        let br = arm.wrist_branches(flange, (p.q1, p.q2, p.q3), 0.0);
+        let (q, label) = match self.prev {
             None => {
-                // Preferred shoulder unless only the other one is inside the joint limits.
-                let first = |sh| {
-                    let p = arm.position_ik(&wc, sh, self.elbow, q1_ref);
-                    let br = arm.wrist_branches(flange, (p.q1, p.q2, p.q3), q4_ref);
-                    let w = if self.pref.q5_sign < 0.0 { br[0] } else { br[1] };
-                    ([p.q1, p.q2, p.q3, w[0], w[1], w[2]], p)
-                };
-                let inside = |q: &Joints| (0..6).all(|i| q[i] >= lim[i].0 && q[i] <= lim[i].1);
-                let a = first(self.shoulder);
-                let b = first(other_shoulder(self.shoulder));
-                if !inside(&a.0) && inside(&b.0) {
-                    b
-                } else {
-                    a
-                }
+                let b = if self.pref.q5_sign < 0.0 { 0 } else { 1 };
+                let w = br[b];
+                ([p.q1, p.q2, p.q3, w[0], w[1], w[2]], b)
             }
-            Some(prev) => {
-                // The shoulder label flips when the wrist centre crosses the joint 1 axis, so
-                // both shoulder solutions compete by distance; the elbow branch is kept.
-                let mut best: Option<(f64, Joints, PositionIk)> = None;
-                for sh in [self.shoulder, other_shoulder(self.shoulder)] {
-                    let p = arm.position_ik(&wc, sh, self.elbow, q1_ref);
-                    let br = arm.wrist_branches(flange, (p.q1, p.q2, p.q3), q4_ref);
-                    for w in br.iter() {
-                        let q4 = unwrap_near(w[0], prev[3], self.pref.direction);
-                        let q6 = unwrap_near(w[2], prev[5], self.pref.direction);
-                        let cand = [p.q1, p.q2, p.q3, q4, w[1], q6];
-                        let d: f64 = (0..6).map(|i| (cand[i] - prev[i]).powi(2)).sum();
-                        if best.as_ref().is_none_or(|(bd, _, _)| d < bd - 1e-12) {
-                            best = Some((d, cand, p));
-                        }
-                    }
-                }
-                // No 2 pi shifts to stay inside the limits: that would be a full turn of the
-                // joint between two samples. A joint that winds past its limit is reported.
-                let (_, q, p) = best.expect("four candidates");
-                (q, p)
-            }
+            Some((prev, label)) => continue_path([p.q1, p.q2, p.q3], &br, &prev, label, self.pref.direction),
         };
-        self.prev = Some(q);
+        self.prev = Some((q, label));
         if !p.reachable {
             return (q, Some(IkFailure::OutOfReach { reach: p.reach }));
         }
+        let lim = arm.spec.limits();
         for i in 0..6 {
-            if q[i] < lim[i].0 || q[i] > lim[i].1 {
+            if !(q[i] >= lim[i].0 && q[i] <= lim[i].1) {
                 return (
                     q,
                     Some(IkFailure::JointLimit {
@@ -812,13 +806,6 @@ impl IkTracker {
             }
         }
         (q, None)
-    }
-}
-
-fn other_shoulder(s: Shoulder) -> Shoulder {
-    match s {
-        Shoulder::Righty => Shoulder::Lefty,
-        Shoulder::Lefty => Shoulder::Righty,
     }
 }
 

@@ -23,3 +23,4 @@ pub mod rng;
 pub mod rotation;
 pub mod snapshot;
 pub mod validate;
+pub mod verdict;

@@ -17,10 +17,20 @@
 //! explorer uploads the same data.
 
 use crate::facility::Facility;
-use crate::kinematics::{Arm, FkFrames, IkFailure, IkTracker, Joints};
+use crate::kinematics::{Arm, FkFrames, IkFailure, Joints};
 use crate::mission::Sample;
 use crate::rotation::{align, log, quat_to_matrix, AlignCase, Pose};
 use nalgebra::{Matrix3, Vector3};
+
+/// Range of x3 [-]: the target distance from the lamp runs from `d_min` at the lower end to
+/// `d_max` at the upper end ([`Facility::distance_of`]). The one home of this bound: the
+/// explorer grid, the SQP bounds, `map-at` and the shader (generated constants) use it.
+pub const X3_RANGE: (f64, f64) = (0.2, 1.0);
+
+/// Target distance from the lamp for x3: `d_min + (x3 - x3_lo) / (x3_hi - x3_lo) (d_max - d_min)`.
+pub fn distance_of_x3(x3: f64, d_min: f64, d_max: f64) -> f64 {
+    d_min + (x3 - X3_RANGE.0) / (X3_RANGE.1 - X3_RANGE.0) * (d_max - d_min)
+}
 
 /// Finite-difference scheme for the angular velocities of the rotation sequences.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
@@ -412,51 +422,6 @@ pub fn robot_state(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<IkFai
     let frames = arm.fk_frames(&q);
     let qd = arm.ivk_of(&frames, &t.v, &t.w);
     RobotState::new(frames, q, qd, &arm.wrist_centre_of(&t.pose), failure)
-}
-
-/// Stateless per-sample IK (explorer policy) for both robots.
-pub fn robots_stateless(arm: &Arm, fac: &Facility, targets: &[FlangeTarget; 2]) -> [RobotState; 2] {
-    let f = |t: &FlangeTarget| {
-        let (q, _) = arm.ik_stateless(&t.pose, &fac.wrist);
-        robot_state(arm, t, q, None)
-    };
-    [f(&targets[0]), f(&targets[1])]
-}
-
-/// The joint-space solution of a whole leg (continuity IK), for the mapping output.
-#[derive(Debug, Clone)]
-pub struct LegSolution {
-    pub scene: Vec<ScenePose>,
-    pub robots: Vec<[RobotState; 2]>,
-    /// Samples where IK failed: (sample, robot 1 or 2, why).
-    pub failures: Vec<(usize, usize, IkFailure)>,
-}
-
-/// Map a leg for one x with the continuity-preserving IK.
-pub fn solve_leg(d: &LegData, fac: &Facility, x: [f64; 3], set: &MapSettings) -> LegSolution {
-    let arm = Arm::gp12();
-    let mounts = Mounts::new(fac, d.hemisphere, set.scale);
-    let scene = scene(d, fac, x, set);
-    let mut trackers = [IkTracker::new(fac.wrist), IkTracker::new(fac.wrist)];
-    let mut robots = Vec::with_capacity(scene.len());
-    let mut failures = Vec::new();
-    for (k, s) in scene.iter().enumerate() {
-        let targets = mounts.flange_targets(s);
-        let mut pair = Vec::with_capacity(2);
-        for i in 0..2 {
-            let (q, fail) = trackers[i].next(&arm, &targets[i].pose);
-            if let Some(f) = fail {
-                failures.push((k, i + 1, f));
-            }
-            pair.push(robot_state(&arm, &targets[i], q, fail));
-        }
-        robots.push([pair[0], pair[1]]);
-    }
-    LegSolution {
-        scene,
-        robots,
-        failures,
-    }
 }
 
 /// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of

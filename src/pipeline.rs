@@ -1,16 +1,17 @@
 //! The commands of the program as library functions: load and check inputs first, then compute,
 //! then write every product atomically. `main.rs` only parses arguments and prints.
 
-use crate::constraints::{names, Evaluator, ROWS};
+use crate::constraints::{names, Evaluator};
 use crate::facility::{Facility, FacilityError};
 use crate::io::{write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::GP12;
-use crate::mapping::{solve_leg, DiffScheme, LegData, LegSolution, MapSettings};
+use crate::mapping::{DiffScheme, LegData, MapSettings};
 use crate::mission::legs::{find_leg, segment, Leg, SegmentConfig};
 use crate::mission::{Mission, MissionError};
 use crate::plot::{render_lines, LinePanel, PlotError, Series};
 use crate::rotation::{matrix_to_quat, quat_wxyz};
 use crate::validate::{inverse_map, ValidationSeries, ValidationSummary};
+use crate::verdict::{PathEval, StartBranch};
 use std::path::{Path, PathBuf};
 
 /// Errors of the commands.
@@ -107,56 +108,37 @@ pub struct WorstConstraint {
     pub sample: usize,
 }
 
-/// The full check of a joint solution: all 161 rows at every sample, with continuity IK.
+/// The verdict on a mapped leg, per sample and overall ([`crate::verdict`]).
 #[derive(Debug, Clone)]
 pub struct LegCheck {
-    /// max over rows per sample.
+    /// max over rows per sample (NaN counted as violated).
     pub g_max: Vec<f64>,
     pub mu1: Vec<[f64; 2]>,
     pub worst: WorstConstraint,
     pub cost: f64,
     pub infeasible_samples: usize,
+    /// Start branch of each robot's path.
+    pub branch: [StartBranch; 2],
+    /// (sample, robot) pairs with an IK failure.
+    pub ik_failures: usize,
 }
 
-/// Evaluate every row of a continuity-IK solution.
-pub fn check_solution(ev: &Evaluator, d: &LegData, sol: &LegSolution) -> LegCheck {
-    let mut g = [0.0; ROWS];
-    let mut out = LegCheck {
-        g_max: Vec::with_capacity(d.len()),
-        mu1: Vec::with_capacity(d.len()),
+/// Reduce the verdict of a whole leg to its check.
+pub fn check_solution(sol: &PathEval) -> LegCheck {
+    let s = sol.summary();
+    LegCheck {
+        g_max: sol.sample_max(),
+        mu1: sol.mu.clone(),
         worst: WorstConstraint {
-            name: String::new(),
-            value: f64::NEG_INFINITY,
-            sample: 0,
+            name: names()[s.worst_row].clone(),
+            value: s.g_max,
+            sample: s.worst_sample,
         },
-        cost: 0.0,
-        infeasible_samples: 0,
-    };
-    let mut worst_row = 0;
-    for k in 0..d.len() {
-        let mu = ev.rows(&sol.scene[k], &sol.robots[k], d.phase[k], &mut g);
-        let (mut m, mut mi) = (f64::NEG_INFINITY, 0);
-        for (i, &v) in g.iter().enumerate() {
-            if v > m {
-                m = v;
-                mi = i;
-            }
-        }
-        if m > out.worst.value {
-            out.worst.value = m;
-            out.worst.sample = k;
-            worst_row = mi;
-        }
-        if m > 0.0 {
-            out.infeasible_samples += 1;
-        }
-        out.cost += 0.5 * (mu[0] + mu[1]);
-        out.g_max.push(m);
-        out.mu1.push(mu);
+        cost: s.cost,
+        infeasible_samples: s.infeasible_samples as usize,
+        branch: sol.branch,
+        ik_failures: sol.failures.len(),
     }
-    out.cost /= d.len().max(1) as f64;
-    out.worst.name = names()[worst_row].clone();
-    out
 }
 
 /// Leading columns of `trajectory.csv`.
@@ -200,7 +182,7 @@ pub struct LegProducts<'a> {
     pub facility: &'a Facility,
     pub x: [f64; 3],
     pub settings: MapSettings,
-    pub solution: &'a LegSolution,
+    pub solution: &'a PathEval,
     pub check: &'a LegCheck,
     pub validation: &'a ValidationSeries,
 }
@@ -387,7 +369,7 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
 pub struct MappedLeg {
     pub folder: PathBuf,
     pub data: LegData,
-    pub solution: LegSolution,
+    pub solution: PathEval,
     pub check: LegCheck,
     pub validation: ValidationSeries,
 }
@@ -404,8 +386,8 @@ pub fn map_and_write(
     set: MapSettings,
 ) -> Result<MappedLeg, PipelineError> {
     let data = LegData::new(samples, fac, leg.hemisphere.sign());
-    let solution = solve_leg(&data, fac, x, &set);
-    let check = check_solution(ev, &data, &solution);
+    let solution = crate::verdict::solve_leg(ev, &data, x, &set);
+    let check = check_solution(&solution);
     let validation = inverse_map(samples, &data, fac, x, &set, &solution);
     let folder = write_leg_products(
         out,
@@ -443,6 +425,8 @@ pub struct MapAtReport {
     pub worst: WorstConstraint,
     pub infeasible_samples: usize,
     pub ik_failures: usize,
+    /// Start branch of each robot's joint path (the verdict's choice).
+    pub branch: [StartBranch; 2],
     pub validation: ValidationSummary,
     pub folder: PathBuf,
 }
@@ -466,8 +450,12 @@ pub fn map_at(
             )));
         }
     }
-    if !(0.2..=1.0).contains(&x[2]) {
-        return Err(PipelineError::Invalid(format!("x3 must lie in [0.2, 1], got {}", x[2])));
+    let (x3_lo, x3_hi) = crate::mapping::X3_RANGE;
+    if !(x3_lo..=x3_hi).contains(&x[2]) {
+        return Err(PipelineError::Invalid(format!(
+            "x3 must lie in [{x3_lo}, {x3_hi}], got {}",
+            x[2]
+        )));
     }
     let lm = load_mission(mission)?;
     let leg = lm.leg(leg_id)?.clone();
@@ -478,7 +466,7 @@ pub fn map_at(
     let MappedLeg {
         folder,
         data: d,
-        solution: sol,
+        solution: _,
         check,
         validation,
     } = map_and_write(out, &leg, samples, &fac, &ev, x, set)?;
@@ -492,7 +480,8 @@ pub fn map_at(
         cost: check.cost,
         worst: check.worst.clone(),
         infeasible_samples: check.infeasible_samples,
-        ik_failures: sol.failures.len(),
+        ik_failures: check.ik_failures,
+        branch: check.branch,
         validation: validation.summary(),
         folder: folder.clone(),
     };
@@ -784,7 +773,11 @@ pub struct MapLegReport {
     pub time_scale: f64,
     pub rail_position: f64,
     pub samples: usize,
+    /// The verdict's outcome of the refinement (what to act on) and the SQP's own status.
+    pub outcome: crate::optimize::leg::Outcome,
     pub status: crate::optimize::SqpStatus,
+    /// Start branch of each robot's joint path.
+    pub branch: [StartBranch; 2],
     /// Cost and worst constraint of the final joint solution (continuity IK, every sample).
     pub cost: f64,
     pub worst: WorstConstraint,
@@ -858,7 +851,7 @@ pub fn map_mission(
             let MappedLeg {
                 folder,
                 data: d,
-                solution: sol,
+                solution: _,
                 check,
                 validation,
             } = map_and_write(out, &sub, samples, &fac, &ev, x, set)?;
@@ -879,12 +872,14 @@ pub fn map_mission(
                 time_scale: fac.time_scale,
                 rail_position: fac.rail.position,
                 samples: d.len(),
+                outcome: r.outcome,
                 status: r.status.clone(),
+                branch: check.branch,
                 cost: check.cost,
                 worst: check.worst.clone(),
                 feasible: check.worst.value <= 0.0,
                 infeasible_samples: check.infeasible_samples,
-                ik_failures: sol.failures.len(),
+                ik_failures: check.ik_failures,
                 iterations: r.iterations,
                 evaluations: r.evaluations,
                 seconds: r.seconds,
@@ -904,6 +899,18 @@ pub fn map_mission(
     Ok(reports)
 }
 
+/// The outcome of a mapped piece as table text: the verdict's outcome, with the SQP status when
+/// the SQP did not converge (`feasible (IterationLimit)`).
+fn outcome_text(r: &MapLegReport) -> String {
+    use crate::optimize::{leg::Outcome, SqpStatus};
+    match (&r.outcome, &r.status) {
+        (Outcome::Converged, _) => "converged".into(),
+        (o, SqpStatus::QpFailure(_)) => format!("{} (QpFailure)", o.label()),
+        (o, SqpStatus::InvalidInput(_)) => format!("{} (InvalidInput)", o.label()),
+        (o, st) => format!("{} ({st:?})", o.label()),
+    }
+}
+
 /// The per-leg table printed by `map` and `demo`.
 pub fn map_table(reports: &[MapLegReport]) -> String {
     let mut s = format!(
@@ -920,7 +927,7 @@ pub fn map_table(reports: &[MapLegReport]) -> String {
             r.x[2],
             r.cost,
             r.worst.value,
-            format!("{:?}", r.status),
+            outcome_text(r),
             if r.feasible { "feasible" } else { "VIOLATED" },
             r.seconds,
             r.worst.name

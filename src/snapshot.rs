@@ -35,6 +35,8 @@ fn input(path: &Path, message: impl Into<String>) -> SnapshotError {
 struct Row {
     q: [Joints; 2],
     qd: [Joints; 2],
+    /// Mean joint speed since the previous sample (the verdict's chord speed), if any.
+    chord: Option<[Joints; 2]>,
     phase: f64,
     t: f64,
 }
@@ -56,40 +58,62 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
     }
     let phase_i = col("phase_deg")?;
     let t_i = col("t_mission")?;
-    let n = rd.records().count();
-    let mut rd = csv::Reader::from_path(path).map_err(|e| input(path, e.to_string()))?;
-    let rec = rd
+    let tau_i = col("t_facility")?;
+    let records: Vec<csv::StringRecord> = rd
         .records()
-        .nth(k)
-        .ok_or_else(|| {
-            input(
-                path,
-                format!(
-                    "sample {k} does not exist: the leg has {n} samples (0..{})",
-                    n.saturating_sub(1)
-                ),
-            )
-        })?
+        .take(k + 1)
+        .collect::<Result<_, _>>()
         .map_err(|e| input(path, e.to_string()))?;
-    let num = |i: usize| -> Result<f64, SnapshotError> {
-        let s = rec.get(i).unwrap_or("");
-        s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-            input(
-                path,
-                format!("line {}: field `{}`: `{s}` is not a finite number", k + 2, &header[i]),
-            )
-        })
-    };
-    let mut v = [0.0; 24];
-    for (a, &i) in idx.iter().enumerate() {
-        v[a] = num(i)?;
+    if records.len() <= k {
+        let n = csv::Reader::from_path(path)
+            .map_err(|e| input(path, e.to_string()))?
+            .records()
+            .count();
+        return Err(input(
+            path,
+            format!(
+                "sample {k} does not exist: the leg has {n} samples (0..{})",
+                n.saturating_sub(1)
+            ),
+        ));
     }
-    let j = |o: usize| -> Joints { [v[o], v[o + 1], v[o + 2], v[o + 3], v[o + 4], v[o + 5]] };
+    let parse = |line: usize| -> Result<([f64; 24], f64, f64, f64), SnapshotError> {
+        let rec = &records[line];
+        let num = |i: usize| -> Result<f64, SnapshotError> {
+            let s = rec.get(i).unwrap_or("");
+            s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                input(
+                    path,
+                    format!(
+                        "line {}: field `{}`: `{s}` is not a finite number",
+                        line + 2,
+                        &header[i]
+                    ),
+                )
+            })
+        };
+        let mut v = [0.0; 24];
+        for (a, &i) in idx.iter().enumerate() {
+            v[a] = num(i)?;
+        }
+        Ok((v, num(phase_i)?, num(t_i)?, num(tau_i)?))
+    };
+    let (v, phase, t, tau) = parse(k)?;
+    let j = |v: &[f64; 24], o: usize| -> Joints { [v[o], v[o + 1], v[o + 2], v[o + 3], v[o + 4], v[o + 5]] };
+    let chord = if k > 0 {
+        let (p, _, _, tau_p) = parse(k - 1)?;
+        let dt = tau - tau_p;
+        let c = |o: usize| -> Joints { std::array::from_fn(|i| (v[o + i] - p[o + i]) / dt) };
+        Some([c(0), c(6)])
+    } else {
+        None
+    };
     Ok(Row {
-        q: [j(0), j(6)],
-        qd: [j(12), j(18)],
-        phase: num(phase_i)?.to_radians(),
-        t: num(t_i)?,
+        q: [j(&v, 0), j(&v, 6)],
+        qd: [j(&v, 12), j(&v, 18)],
+        chord,
+        phase: phase.to_radians(),
+        t,
     })
 }
 
@@ -126,8 +150,9 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         w_target: Vector3::zeros(),
         w_scene: Vector3::zeros(),
     };
-    let mut g = [0.0; ROWS];
-    ev.rows(&scene, &robots, row.phase, &mut g);
+    let mut g = [0.0f64; ROWS];
+    // The verdict's rows at this sample: the mapped path's joints, IVK speeds and chord speeds.
+    ev.rows(&scene, &robots, row.phase, row.chord.as_ref(), &mut g);
     let mut order: Vec<usize> = (0..ROWS).collect();
     order.sort_by(|a, b| g[*b].total_cmp(&g[*a]));
     let nm = names();

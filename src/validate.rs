@@ -16,9 +16,10 @@
 
 use crate::facility::Facility;
 use crate::kinematics::{Arm, IkTracker, Joints, WristPreference};
-use crate::mapping::{angular_velocity_stencil, LegData, LegSolution, LegX, MapSettings, Mounts};
+use crate::mapping::{angular_velocity_stencil, LegData, LegX, MapSettings, Mounts};
 use crate::mission::Sample;
 use crate::rotation::{angle_between, quat_to_matrix, rodrigues, Pose};
+use crate::verdict::PathEval;
 use nalgebra::{Matrix3, Vector3};
 
 /// Per-sample errors of the inverse map against the input.
@@ -85,7 +86,7 @@ pub fn inverse_map(
     fac: &Facility,
     x: [f64; 3],
     set: &MapSettings,
-    sol: &LegSolution,
+    sol: &PathEval,
 ) -> ValidationSeries {
     let arm = Arm::gp12();
     let mounts = Mounts::new(fac, d.hemisphere, set.scale);

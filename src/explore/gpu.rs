@@ -1,19 +1,23 @@
 //! GPU backend of the explorer: `shaders/explore.wgsl` through wgpu.
 //!
-//! One workgroup of [`super::layout::WORKGROUP_SIZE`] threads per cell; the selected samples are strided over
-//! the threads and reduced in shared memory to a [`CellSummary`] (f32 on the device, widened to
-//! f64 here). Per-sample x-independent data come from [`LegData`] ([`GpuSample`]), evaluator and
+//! One thread per cell, [`super::layout::WORKGROUP_SIZE`] cells per workgroup: each thread walks
+//! the selected samples in order along both robots' continuous joint paths (the verdict,
+//! [`crate::verdict`]: a first pass over the samples chooses each robot's start branch, a second
+//! evaluates every row on the chosen paths) and writes its cell's [`CellSummary`] (f32 on the
+//! device, widened to f64 here). Per-sample x-independent data come from [`LegData`] ([`GpuSample`]), evaluator and
 //! facility constants from [`Evaluator`] ([`GpuParams`]); buffer layouts are in
 //! [`super::layout`].
 //!
 //! Chunking: a grid is dispatched in chunks of at most
-//! `min(max_compute_workgroups_per_dimension, max_storage_buffer_binding_size / 48,
-//! max_buffer_size / 48, CELL_SAMPLE_BUDGET / n_samples)` cells (48 bytes = one [`GpuCellOut`];
+//! `min(WG max_compute_workgroups_per_dimension, max_storage_buffer_binding_size / 80,
+//! max_buffer_size / 80, CELL_SAMPLE_BUDGET / n_samples)` cells (80 bytes = one [`GpuCellOut`];
 //! the budget bounds the work of one submission so that no chunk runs long enough to trip a
 //! driver watchdog), each chunk one submission followed by a read-back.
 
-use super::layout::{cell_of, samples_of, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, SHADER_SOURCE};
-use crate::constraints::{CellSummary, Evaluator, GROUPS};
+use super::layout::{
+    cell_of, samples_of, shader_source, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, NO_DEBUG, WORKGROUP_SIZE,
+};
+use crate::constraints::{CellSummary, Evaluator, GROUPS, ROWS};
 use crate::mapping::LegData;
 use std::mem::size_of;
 
@@ -107,6 +111,8 @@ pub struct GpuExplorer {
     cells: Grow,
     out: Grow,
     readback: Grow,
+    dbg: Grow,
+    dbg_readback: Grow,
     bind_group: Option<wgpu::BindGroup>,
     max_chunk_cells: usize,
     max_sample_bytes: u64,
@@ -204,7 +210,7 @@ impl GpuExplorer {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("explore.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(SHADER_SOURCE.into()),
+            source: wgpu::ShaderSource::Wgsl(shader_source().into()),
         });
         let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
             binding,
@@ -234,6 +240,7 @@ impl GpuExplorer {
                 storage(2, true),
                 storage(3, true),
                 storage(4, false),
+                storage(5, false),
             ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -255,8 +262,9 @@ impl GpuExplorer {
         let lim = device.limits();
         let out_sz = size_of::<GpuCellOut>() as u64;
         let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
-        let max_chunk_cells = (lim.max_compute_workgroups_per_dimension as u64)
+        let max_chunk_cells = (lim.max_compute_workgroups_per_dimension as u64 * WORKGROUP_SIZE as u64)
             .min(binding / out_sz)
+            .min(binding / (ROWS * 4) as u64)
             .min(binding / size_of::<GpuCell>() as u64)
             .max(1) as usize;
         let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
@@ -286,6 +294,19 @@ impl GpuExplorer {
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             4096 * out_sz,
         );
+        // Per-row debug output: 161 rows per cell, only written when a chunk asks for a sample.
+        let dbg = Grow::new(
+            &device,
+            "explore rows",
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            (ROWS * 4) as u64,
+        );
+        let dbg_readback = Grow::new(
+            &device,
+            "explore rows readback",
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            (ROWS * 4) as u64,
+        );
         Ok(Some(GpuExplorer {
             instance,
             adapter,
@@ -299,6 +320,8 @@ impl GpuExplorer {
             cells,
             out,
             readback,
+            dbg,
+            dbg_readback,
             bind_group: None,
             max_chunk_cells,
             max_sample_bytes: binding,
@@ -346,6 +369,7 @@ impl GpuExplorer {
                     e(2, &self.samples.buf),
                     e(3, &self.cells.buf),
                     e(4, &self.out.buf),
+                    e(5, &self.dbg.buf),
                 ],
             }));
         }
@@ -353,7 +377,7 @@ impl GpuExplorer {
     }
 
     /// Summaries of every cell over the samples `samples` (indices into `d`; all of them when
-    /// not downsampling), as [`crate::constraints::summarize`] computes them in f64.
+    /// not downsampling), as [`crate::verdict::summarize`] computes them in f64.
     pub fn evaluate(
         &mut self,
         ev: &Evaluator,
@@ -361,13 +385,10 @@ impl GpuExplorer {
         cells: &[[f64; 3]],
         samples: &[usize],
     ) -> Result<Vec<CellSummary>, GpuError> {
-        if let Some(&index) = samples.iter().find(|&&k| k >= d.len()) {
-            return Err(GpuError::SampleIndex { index, len: d.len() });
-        }
-        if cells.is_empty() {
-            return Ok(Vec::new());
-        }
         if samples.is_empty() {
+            if let Some(&index) = samples.iter().find(|&&k| k >= d.len()) {
+                return Err(GpuError::SampleIndex { index, len: d.len() });
+            }
             let empty = CellSummary {
                 group_max: [f64::NEG_INFINITY; GROUPS],
                 g_max: f64::NEG_INFINITY,
@@ -377,6 +398,27 @@ impl GpuExplorer {
                 cost: 0.0,
             };
             return Ok(vec![empty; cells.len()]);
+        }
+        let (outs, _) = self.evaluate_raw(ev, d, cells, samples, None)?;
+        Ok(outs.iter().map(|o| o.to_summary(samples)).collect())
+    }
+
+    /// The shader's raw per-cell output (with each robot's start branch) and, when `debug_pos`
+    /// names a position in `samples`, the 161 rows of every cell at that sample (row-major, one
+    /// block of 161 per cell; NaN already counted as [`crate::verdict::NAN_VIOLATION`]).
+    pub fn evaluate_raw(
+        &mut self,
+        ev: &Evaluator,
+        d: &LegData,
+        cells: &[[f64; 3]],
+        samples: &[usize],
+        debug_pos: Option<usize>,
+    ) -> Result<(Vec<GpuCellOut>, Vec<f32>), GpuError> {
+        if let Some(&index) = samples.iter().find(|&&k| k >= d.len()) {
+            return Err(GpuError::SampleIndex { index, len: d.len() });
+        }
+        if cells.is_empty() || samples.is_empty() {
+            return Ok((vec![GpuCellOut::default(); cells.len()], Vec::new()));
         }
         let recs = samples_of(d, samples);
         let sample_bytes = std::mem::size_of_val(recs.as_slice()) as u64;
@@ -389,12 +431,17 @@ impl GpuExplorer {
         }
         let chunk = self.chunk_cells(samples.len()).min(cells.len());
         let out_sz = size_of::<GpuCellOut>() as u64;
+        let row_bytes = (ROWS * 4) as u64;
         let mut grown = self.samples.ensure(&self.device, sample_bytes);
         grown |= self
             .cells
             .ensure(&self.device, chunk as u64 * size_of::<GpuCell>() as u64);
         grown |= self.out.ensure(&self.device, chunk as u64 * out_sz);
         self.readback.ensure(&self.device, chunk as u64 * out_sz);
+        if debug_pos.is_some() {
+            grown |= self.dbg.ensure(&self.device, chunk as u64 * row_bytes);
+            self.dbg_readback.ensure(&self.device, chunk as u64 * row_bytes);
+        }
         if grown {
             self.bind_group = None;
         }
@@ -405,16 +452,19 @@ impl GpuExplorer {
         self.queue
             .write_buffer(&self.samples.buf, 0, bytemuck::cast_slice(&recs));
         let mut result = Vec::with_capacity(cells.len());
+        let mut rows = Vec::new();
         for part in cells.chunks(chunk) {
             let xs: Vec<GpuCell> = part.iter().map(cell_of).collect();
             self.queue.write_buffer(&self.cells.buf, 0, bytemuck::cast_slice(&xs));
             let c = GpuChunk {
                 n_samples: samples.len() as u32,
                 n_cells: part.len() as u32,
+                debug_pos: debug_pos.map(|p| p as u32).unwrap_or(NO_DEBUG),
                 ..Default::default()
             };
             self.queue.write_buffer(&self.chunk, 0, bytemuck::bytes_of(&c));
             let bytes = part.len() as u64 * out_sz;
+            let dbytes = part.len() as u64 * row_bytes;
             let mut enc = self
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("explore") });
@@ -425,36 +475,57 @@ impl GpuExplorer {
                 });
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, &bg, &[]);
-                pass.dispatch_workgroups(part.len() as u32, 1, 1);
+                pass.dispatch_workgroups((part.len() as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
             }
             enc.copy_buffer_to_buffer(&self.out.buf, 0, &self.readback.buf, 0, bytes);
+            if debug_pos.is_some() {
+                enc.copy_buffer_to_buffer(&self.dbg.buf, 0, &self.dbg_readback.buf, 0, dbytes);
+            }
             self.queue.submit([enc.finish()]);
             let slice = self.readback.buf.slice(..bytes);
             let (tx, rx) = std::sync::mpsc::channel();
             slice.map_async(wgpu::MapMode::Read, move |r| {
                 let _ = tx.send(r);
             });
+            let drx = if debug_pos.is_some() {
+                let dslice = self.dbg_readback.buf.slice(..dbytes);
+                let (tx, rx) = std::sync::mpsc::channel();
+                dslice.map_async(wgpu::MapMode::Read, move |r| {
+                    let _ = tx.send(r);
+                });
+                Some((dslice, rx))
+            } else {
+                None
+            };
             self.device.poll(wgpu::PollType::wait_indefinitely())?;
             rx.recv().map_err(|_| GpuError::MapLost)??;
             {
                 let view = slice.get_mapped_range()?;
                 let outs: &[GpuCellOut] = bytemuck::cast_slice(&view);
-                result.extend(outs.iter().map(|o| o.to_summary(samples)));
+                result.extend_from_slice(outs);
             }
             self.readback.buf.unmap();
+            if let Some((dslice, drx)) = drx {
+                drx.recv().map_err(|_| GpuError::MapLost)??;
+                {
+                    let view = dslice.get_mapped_range()?;
+                    rows.extend_from_slice(bytemuck::cast_slice::<u8, f32>(&view));
+                }
+                self.dbg_readback.buf.unmap();
+            }
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Validation(e.to_string()));
         }
-        Ok(result)
+        Ok((result, rows))
     }
 }
 
 #[cfg(test)]
 mod tests {
     #[test]
-    fn workgroup_size_is_a_power_of_two() {
-        // The shared-memory tree reduction halves the stride.
-        assert!(crate::explore::layout::WORKGROUP_SIZE.is_power_of_two());
+    fn workgroup_size_is_a_multiple_of_the_simd_width() {
+        // One thread per cell: a multiple of 32 keeps full warps / wavefronts on hardware.
+        assert_eq!(crate::explore::layout::WORKGROUP_SIZE % 32, 0);
     }
 }

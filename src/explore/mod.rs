@@ -12,8 +12,9 @@
 pub mod gpu;
 pub mod layout;
 
-use crate::constraints::{summarize, CellSummary, Evaluator, GROUPS, GROUP_NAMES};
+use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use crate::mapping::LegData;
+use crate::verdict::summarize;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -81,10 +82,11 @@ impl Grid {
         }
     }
     pub fn x3(&self, k: usize) -> f64 {
+        let (lo, hi) = crate::mapping::X3_RANGE;
         if self.n3 == 1 {
-            0.6
+            0.5 * (lo + hi)
         } else {
-            0.2 + 0.8 * k as f64 / (self.n3 - 1) as f64
+            lo + (hi - lo) * k as f64 / (self.n3 - 1) as f64
         }
     }
 
@@ -427,7 +429,8 @@ impl Exploration {
                 (j2 == i2).then_some((i1, i3))
             })
             .collect();
-        let dx3 = if g.n3 > 1 { 0.8 / (g.n3 - 1) as f64 } else { 0.8 };
+        let x3_span = crate::mapping::X3_RANGE.1 - crate::mapping::X3_RANGE.0;
+        let dx3 = if g.n3 > 1 { x3_span / (g.n3 - 1) as f64 } else { x3_span };
         let x_range = (-180.0, 180.0);
         let y_range = (g.x3(0) - dx3 / 2.0, g.x3(g.n3 - 1) + dx3 / 2.0);
         let x2 = g.x2(i2);

@@ -2,7 +2,7 @@
 //! of x = (x1, x2, x3), the slicer for legs without a feasible solution, and downsampling.
 //!
 //! Problem: minimise the mean mu1 over the leg subject to the 161 rows at every sample in use
-//! (stateless IK policy, the explorer's), with bounds x1 in [-2 pi, 2 pi] (periodic; wrapped into
+//! (the verdict's continuous joint path, [`crate::verdict`]), with bounds x1 in [-2 pi, 2 pi] (periodic; wrapped into
 //! [-pi, pi) afterwards), x2 in [-x2_max, x2_max] and x3 in [0.2, 1]. Gradients: central finite
 //! differences inside [`sqp`] — the dimension is 3, the evaluator is a black box with branch
 //! logic, and the 6 extra evaluations per iteration run in parallel.
@@ -16,12 +16,14 @@
 //! if the check fails, refine again on all samples from the downsampled solution.
 
 use super::{sqp, Evaluation, Problem, SqpResult, SqpSettings, SqpStatus};
-use crate::constraints::{free_rotations, names, summarize, CellSummary, Evaluator, ROWS};
+use crate::constraints::{names, CellSummary, Evaluator, ROWS};
 use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
-use crate::mapping::{LegData, LegX};
+use crate::mapping::LegData;
+use crate::verdict::{evaluate, sanitize, BranchChoice, StartBranch};
 use std::f64::consts::PI;
 
-/// One leg's optimisation problem over a subset of its samples.
+/// One leg's optimisation problem over a subset of its samples, on the verdict's rows
+/// ([`crate::verdict`]) with the start branch of each robot's path held near given joints.
 pub struct LegProblem<'a> {
     pub ev: &'a Evaluator,
     pub data: &'a LegData,
@@ -29,6 +31,8 @@ pub struct LegProblem<'a> {
     pub x2_max: f64,
     /// Added to every row so that a converged solution is strictly inside (default 1e-6).
     pub backoff: f64,
+    /// The start branch during this run (held fixed so that the rows stay smooth in x).
+    pub choice: BranchChoice,
 }
 
 impl Problem for LegProblem<'_> {
@@ -36,26 +40,21 @@ impl Problem for LegProblem<'_> {
         3
     }
     fn lower(&self) -> Vec<f64> {
-        vec![-2.0 * PI, -self.x2_max, 0.2]
+        let (lo, _) = X_BOUNDS_SQP;
+        vec![lo[0], -self.x2_max, lo[2]]
     }
     fn upper(&self) -> Vec<f64> {
-        vec![2.0 * PI, self.x2_max, 1.0]
+        let (_, hi) = X_BOUNDS_SQP;
+        vec![hi[0], self.x2_max, hi[2]]
     }
     fn eval(&self, x: &[f64]) -> Evaluation {
-        let lx = LegX::new(&self.ev.fac, [x[0], x[1], x[2]]);
-        let mut g = vec![0.0; ROWS * self.samples.len()];
-        let mut cost = 0.0;
-        let mut rows = [0.0; ROWS];
-        let bs = free_rotations(self.data, &lx, &self.samples);
-        for (i, &k) in self.samples.iter().enumerate() {
-            let mu = self.ev.sample_with(self.data, &lx, &bs, k, &mut rows);
-            cost += 0.5 * (mu[0] + mu[1]);
-            for (dst, v) in g[i * ROWS..(i + 1) * ROWS].iter_mut().zip(rows.iter()) {
-                *dst = v + self.backoff;
-            }
+        let e = evaluate(self.ev, self.data, [x[0], x[1], x[2]], Some(&self.samples), self.choice);
+        let mut g = Vec::with_capacity(ROWS * e.rows.len());
+        for r in &e.rows {
+            g.extend(r.iter().map(|v| sanitize(*v) + self.backoff));
         }
         Evaluation {
-            cost: cost / self.samples.len().max(1) as f64,
+            cost: e.summary().cost,
             g,
         }
     }
@@ -63,6 +62,13 @@ impl Problem for LegProblem<'_> {
         format!("sample {}: {}", self.samples[i / ROWS], names()[i % ROWS])
     }
 }
+
+/// Bounds of x inside the SQP: x1 over two turns (periodic, wrapped afterwards), x3 over
+/// [`crate::mapping::X3_RANGE`]; x2 from the grid's `x2_max`.
+const X_BOUNDS_SQP: ([f64; 3], [f64; 3]) = (
+    [-2.0 * PI, 0.0, crate::mapping::X3_RANGE.0],
+    [2.0 * PI, 0.0, crate::mapping::X3_RANGE.1],
+);
 
 /// Settings of the refine stage (defaults documented per field).
 #[derive(Debug, Clone, serde::Serialize)]
@@ -100,18 +106,50 @@ impl Default for RefineSettings {
     }
 }
 
+/// What a refined (sub-)leg is, on the verdict over every sample ([`crate::verdict`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Every row holds on every sample, and the SQP converged to a KKT point.
+    Converged,
+    /// Every row holds on every sample; the SQP stopped before convergence (`status` says why):
+    /// feasible, possibly not optimal.
+    Feasible,
+    /// Every row holds at the best feasible seed and no SQP run improved on it: the seed is
+    /// returned (`status` is the SQP's).
+    SeedKept,
+    /// Some row is violated on some sample (`g_max`, `worst_name` say which and by how much).
+    Infeasible,
+}
+
+impl Outcome {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Outcome::Converged => "converged",
+            Outcome::Feasible => "feasible",
+            Outcome::SeedKept => "seed-kept",
+            Outcome::Infeasible => "infeasible",
+        }
+    }
+}
+
 /// Result of refining one (sub-)leg.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LegRefinement {
     /// x with x1 wrapped into [-pi, pi).
     pub x: [f64; 3],
+    /// The verdict's outcome (what a user acts on).
+    pub outcome: Outcome,
+    /// The SQP's own status for the run that produced `x`.
     pub status: SqpStatus,
     pub cost: f64,
-    /// Worst row over all samples (stateless policy) and where.
+    /// Worst row over all samples (the verdict) and where.
     pub g_max: f64,
     pub worst_name: String,
     pub worst_sample: usize,
     pub feasible: bool,
+    /// Start branch of each robot's path at `x` (the verdict's choice).
+    pub branch: [StartBranch; 2],
     pub iterations: usize,
     pub evaluations: usize,
     pub seconds: f64,
@@ -121,7 +159,7 @@ pub struct LegRefinement {
     pub samples_used: usize,
     /// The downsampled solution failed on all samples and was re-solved on all.
     pub resolved_on_all: bool,
-    /// Every seed's SQP outcome (x, cost, max violation, status).
+    /// Every SQP run (x, cost, max violation on its own rows, status).
     pub attempts: Vec<(Vec<f64>, f64, f64, SqpStatus)>,
     /// Iteration log of the SQP run that produced `x`.
     pub log: Vec<super::IterationLog>,
@@ -131,7 +169,31 @@ fn wrap_x1(x: f64) -> f64 {
     (x + PI).rem_euclid(2.0 * PI) - PI
 }
 
-/// Refine one leg: seed on the coarse grid, SQP from each seed, keep the best.
+/// `a` is a better verdict than `b`: feasible first, then lower cost; among infeasible ones, the
+/// smaller worst violation.
+fn better(a: &CellSummary, b: &CellSummary) -> bool {
+    match (a.feasible(), b.feasible()) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => a.cost < b.cost,
+        (false, false) => a.g_max < b.g_max,
+    }
+}
+
+/// Start joints of both robots' paths (the first evaluated sample).
+fn start_joints(e: &crate::verdict::PathEval) -> [crate::kinematics::Joints; 2] {
+    match e.robots.first() {
+        Some(r) => [r[0].q, r[1].q],
+        None => [[0.0; 6]; 2],
+    }
+}
+
+/// Refine one leg: seed on the coarse grid, SQP from each seed, keep the best on the verdict.
+///
+/// Each SQP run holds the start branch of both paths at the verdict's choice at its start point,
+/// so that the rows stay smooth; at its result the other branches are re-checked and, where the
+/// verdict takes another start there, the run is repeated once from that start. The result is
+/// never worse than the best seed that is feasible on every sample.
 pub fn refine_leg(
     engine: &mut Engine,
     ev: &Evaluator,
@@ -144,81 +206,106 @@ pub fn refine_leg(
     let cells: Vec<CellSummary> = engine.evaluate(ev, d, &points, &seed_idx, &|_| {})?;
     let seed_list = seeds(&set.grid, &cells, set.seeds.max(1));
     let used = downsample_indices(d.len(), set.downsample);
-    let run = |x0: [f64; 3], samples: Vec<usize>| -> SqpResult {
+    let all: Vec<usize> = (0..d.len()).collect();
+    let judge = |x: [f64; 3], samples: &[usize]| evaluate(ev, d, x, Some(samples), BranchChoice::Best);
+    let sqp_held = |x0: [f64; 3], samples: &[usize], start: [crate::kinematics::Joints; 2]| -> SqpResult {
         let p = LegProblem {
             ev,
             data: d,
-            samples,
+            samples: samples.to_vec(),
             x2_max: set.grid.x2_max,
             backoff: set.backoff,
+            choice: BranchChoice::Near(start),
         };
         sqp(&p, &x0, &set.sqp)
     };
-    let mut best: Option<(SqpResult, Seed)> = None;
     let mut attempts = Vec::new();
-    for s in &seed_list {
-        let r = run(s.x, used.clone());
+    let mut run = |x0: [f64; 3], samples: &[usize]| -> SqpResult {
+        let start = start_joints(&judge(x0, samples));
+        let mut r = sqp_held(x0, samples, start);
         attempts.push((r.x.clone(), r.cost, r.max_violation, r.status.clone()));
-        let better = match &best {
-            None => true,
-            Some((b, _)) => {
-                let (fa, fb) = (
-                    r.max_violation <= set.sqp.feasibility_tol,
-                    b.max_violation <= set.sqp.feasibility_tol,
-                );
-                (fa && !fb)
-                    || (fa == fb
-                        && if fa {
-                            r.cost < b.cost
-                        } else {
-                            r.max_violation < b.max_violation
-                        })
+        let xr = [r.x[0], r.x[1], r.x[2]];
+        let held = evaluate(ev, d, xr, Some(samples), BranchChoice::Near(start));
+        let free = judge(xr, samples);
+        if free.branch != held.branch {
+            let r2 = sqp_held(xr, samples, start_joints(&free));
+            attempts.push((r2.x.clone(), r2.cost, r2.max_violation, r2.status.clone()));
+            let x2 = [r2.x[0], r2.x[1], r2.x[2]];
+            let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
+            if better(&judge(x2, samples).summary(), &free.summary()) {
+                r = r2;
             }
-        };
-        if better {
-            best = Some((r, s.clone()));
+            r.iterations = it;
+            r.evaluations = evs;
+        }
+        r
+    };
+    let x_of = |r: &SqpResult| [wrap_x1(r.x[0]), r.x[1], r.x[2]];
+    let mut best: Option<(SqpResult, Seed, CellSummary)> = None;
+    for s in &seed_list {
+        let r = run(s.x, &used);
+        let v = judge(x_of(&r), &all).summary();
+        if best.as_ref().is_none_or(|(_, _, bv)| better(&v, bv)) {
+            best = Some((r, s.clone(), v));
         }
     }
-    let (mut r, seed) = best.expect("at least one seed");
+    let (mut r, seed, mut check) = best.expect("at least one seed");
     // A run that stalled (trust region collapsed, iteration limit) is restarted once from where it
     // stopped with a fresh quasi-Newton matrix; the better of the two is kept.
     if matches!(r.status, SqpStatus::TrustRegionCollapsed | SqpStatus::IterationLimit) {
-        let x0 = [r.x[0], r.x[1], r.x[2]];
-        let r2 = run(x0, used.clone());
-        attempts.push((r2.x.clone(), r2.cost, r2.max_violation, r2.status.clone()));
-        let tol = set.sqp.feasibility_tol;
-        let better = (r2.max_violation <= tol && (r.max_violation > tol || r2.cost < r.cost))
-            || (r.max_violation > tol && r2.max_violation < r.max_violation);
-        let (it, ev) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
-        if better {
+        let r2 = run(x_of(&r), &used);
+        let v2 = judge(x_of(&r2), &all).summary();
+        let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
+        if better(&v2, &check) {
             r = r2;
+            check = v2;
         }
         r.iterations = it;
-        r.evaluations = ev;
+        r.evaluations = evs;
     }
-    let mut x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
-    let mut check = summarize(ev, d, x, None);
     let mut resolved = false;
-    if used.len() < d.len() && check.g_max > 0.0 {
-        let r2 = run(x, (0..d.len()).collect());
-        attempts.push((r2.x.clone(), r2.cost, r2.max_violation, r2.status.clone()));
+    if used.len() < d.len() && !check.feasible() {
+        let r2 = run(x_of(&r), &all);
         r = SqpResult {
             iterations: r.iterations + r2.iterations,
             evaluations: r.evaluations + r2.evaluations,
             ..r2
         };
-        x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
-        check = summarize(ev, d, x, None);
+        check = judge(x_of(&r), &all).summary();
         resolved = true;
     }
+    let mut x = x_of(&r);
+    let mut outcome = match (check.feasible(), &r.status) {
+        (true, SqpStatus::Converged) => Outcome::Converged,
+        (true, _) => Outcome::Feasible,
+        (false, _) => Outcome::Infeasible,
+    };
+    // Never worse than the best seed that is feasible on every sample.
+    let mut best_seed: Option<([f64; 3], CellSummary)> = None;
+    for s in &seed_list {
+        let v = judge(s.x, &all).summary();
+        if v.feasible() && best_seed.as_ref().is_none_or(|(_, b)| v.cost < b.cost) {
+            best_seed = Some((s.x, v));
+        }
+    }
+    if let Some((sx, sv)) = best_seed {
+        if better(&sv, &check) {
+            x = sx;
+            check = sv;
+            outcome = Outcome::SeedKept;
+        }
+    }
+    let branch = judge(x, &all).branch;
     Ok(LegRefinement {
         x,
+        outcome,
         status: r.status.clone(),
         cost: check.cost,
         g_max: check.g_max,
         worst_name: names()[check.worst_row].clone(),
         worst_sample: check.worst_sample,
-        feasible: check.g_max <= 0.0,
+        feasible: check.feasible(),
+        branch,
         iterations: r.iterations,
         evaluations: r.evaluations,
         seconds: t0.elapsed().as_secs_f64(),

@@ -2,13 +2,14 @@
 //! margins applied exactly once.
 
 use nalgebra::Vector3;
-use raffaello::constraints::{names, summarize, Evaluator, GROUP_RANGES, ROWS};
+use raffaello::constraints::{names, Evaluator, GROUP_RANGES, ROWS};
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, Joints};
-use raffaello::mapping::{robot_state, FlangeTarget, LegData, LegX, RobotState, ScenePose};
+use raffaello::mapping::{robot_state, FlangeTarget, LegData, RobotState, ScenePose};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
 use raffaello::rotation::Pose;
+use raffaello::verdict::{evaluate, summarize, BranchChoice};
 
 fn state(arm: &Arm, q: Joints, qd_scale: f64) -> RobotState {
     let f = arm.fk(&q);
@@ -64,7 +65,7 @@ fn each_group_has_a_violating_and_a_satisfying_case() {
     let eval = |q: [Joints; 2], qd: f64, phase: f64, g: &mut [f64; ROWS]| {
         let r = [state(&arm, q[0], qd), state(&arm, q[1], qd)];
         let s = scene_for(&ev, &r);
-        ev.rows(&s, &r, phase, g);
+        ev.rows(&s, &r, phase, None, g);
     };
     // Satisfying case for every group at once.
     eval(base, 0.1, 1.0, &mut g);
@@ -128,11 +129,9 @@ fn values_are_finite_and_continuous_across_the_ik_failure_boundary() {
     let mut prev: Option<[f64; ROWS]> = None;
     let mut crossed = false;
     let mut worst_jump = 0.0f64;
-    let mut g = [0.0; ROWS];
     for i in 0..=400 {
         let x1 = -3.0 + 6.0 * i as f64 / 400.0;
-        let lx = LegX::new(&fac, [x1, 0.0, 0.6]);
-        ev.sample(&d, &lx, 10, &mut g);
+        let g = evaluate(&ev, &d, [x1, 0.0, 0.6], Some(&[10]), BranchChoice::Best).rows[0];
         assert!(g.iter().all(|v| v.is_finite()));
         if let Some(p) = prev {
             if (p[48] > 0.0) != (g[48] > 0.0) || (p[50] > 0.0) != (g[50] > 0.0) {
@@ -147,7 +146,8 @@ fn values_are_finite_and_continuous_across_the_ik_failure_boundary() {
     }
     println!("largest row change per 0.86 deg step of x1: {worst_jump:.4}");
     assert!(crossed, "the sweep never crossed the reach boundary");
-    // Wrist branch changes of the stateless policy may jump joints 4/6 by pi; nothing else jumps.
+    // The verdict may switch the start branch of a one-sample path (joints 4/6 by pi); nothing
+    // else jumps.
     assert!(worst_jump < 2.0 * std::f64::consts::PI + 0.1);
 }
 
@@ -160,7 +160,7 @@ fn summary_matches_the_rows() {
     let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere.sign());
     let ev = Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere.sign());
     let x = [1.0, 0.0, 0.5];
-    let (rows, _) = raffaello::constraints::evaluate_leg(&ev, &d, x);
+    let rows = evaluate(&ev, &d, x, None, BranchChoice::Best).rows;
     let s = summarize(&ev, &d, x, None);
     let gmax = rows
         .iter()

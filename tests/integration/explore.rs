@@ -1,4 +1,4 @@
-//! GPU explorer (f32 WGSL) against the f64 CPU reference `constraints::summarize`.
+//! GPU explorer (f32 WGSL) against the f64 CPU reference `verdict::summarize`.
 //!
 //! Without an adapter the tests print "skipped: no adapter" and pass, unless
 //! `RAFFAELLO_REQUIRE_ADAPTER=1`, which makes them fail.
@@ -17,13 +17,14 @@
 //! on out-of-reach cells). Those speeds have no physical meaning; every other group is compared
 //! on every cell.
 
-use raffaello::constraints::{summarize, CellSummary, Evaluator, GROUPS, GROUP_NAMES};
+use raffaello::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use raffaello::explore::gpu::GpuExplorer;
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::segment;
 use raffaello::mission::SegmentConfig;
+use raffaello::verdict::summarize;
 
 const CLASS_BAND: f64 = 1e-3;
 const ABS_TOL: f64 = 2e-3;

@@ -12,3 +12,4 @@ mod mapping;
 mod mission;
 mod optimize;
 mod refine;
+mod verdict;

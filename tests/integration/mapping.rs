@@ -2,12 +2,13 @@
 
 use proptest::prelude::*;
 use raffaello::facility::Facility;
-use raffaello::mapping::{scene, solve_leg, DiffScheme, LegData, MapSettings};
+use raffaello::mapping::{scene, DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
 use raffaello::mission::Mission;
 use raffaello::rotation::{angle_between, quat_to_matrix};
 use raffaello::validate::inverse_map;
+use raffaello::verdict::solve_leg;
 use std::sync::OnceLock;
 
 fn mission() -> &'static (Mission, Vec<raffaello::mission::legs::Leg>) {
@@ -76,7 +77,7 @@ fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     for i in 0..36 {
         for j in 0..9 {
             let c = [-3.1 + 6.2 * i as f64 / 36.0, 0.001, 0.2 + 0.1 * j as f64];
-            let s = raffaello::constraints::summarize(&ev, &d, c, None);
+            let s = raffaello::verdict::summarize(&ev, &d, c, None);
             if s.g_max < best {
                 best = s.g_max;
                 x = c;
@@ -87,7 +88,7 @@ fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     let mut errs = Vec::new();
     for scheme in [DiffScheme::Thesis, DiffScheme::HigherOrder] {
         let set = MapSettings { scale, scheme };
-        let sol = solve_leg(&d, &fac, x, &set);
+        let sol = solve_leg(&ev, &d, x, &set);
         let v = inverse_map(samples, &d, &fac, x, &set, &sol);
         let s = v.summary();
         println!("{scheme:?}: position {:.2e} m, velocity {:.2e} m/s (rel {:.2e}) at sample {}, camera att {:.2e} rad, target att {:.2e} rad, sun {:.2e} rad; IK failures {}",

@@ -1,15 +1,16 @@
 //! Leg refinement: SQP against brute force, the slicer on an infeasible leg, downsampling, and
 //! the final check of every mapped sample.
 
-use raffaello::constraints::{summarize, Evaluator};
+use raffaello::constraints::Evaluator;
 use raffaello::explore::{Backend, Engine, Grid};
 use raffaello::facility::Facility;
-use raffaello::mapping::{solve_leg, DiffScheme, LegData, MapSettings};
+use raffaello::mapping::{DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, Leg, SegmentConfig};
 use raffaello::mission::Mission;
 use raffaello::optimize::leg::{refine_leg, slice_and_refine, RefineSettings};
 use raffaello::pipeline::check_solution;
+use raffaello::verdict::{solve_leg, summarize};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
@@ -137,15 +138,15 @@ fn downsampled_solution_holds_on_every_sample_and_mapped_samples_satisfy_all_row
     assert!(r.feasible && all.g_max <= 0.0, "g_max on all samples {}", all.g_max);
     // The joint solution with the continuity IK satisfies all 161 rows at every sample.
     let sol = solve_leg(
+        &ev,
         &d,
-        &fac,
         r.x,
         &MapSettings {
             scale,
             scheme: DiffScheme::Thesis,
         },
     );
-    let check = check_solution(&ev, &d, &sol);
+    let check = check_solution(&sol);
     assert!(
         sol.failures.is_empty(),
         "{:?}",

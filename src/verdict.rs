@@ -1,0 +1,434 @@
+//! The one verdict for a candidate x (DESIGN §6 "One verdict"): the continuous joint path of both
+//! robots over a leg, in sample order, and the 161 rows evaluated on it. The explorer (CPU),
+//! the WGSL shader (which mirrors this file), the SQP (values and finite-difference gradients),
+//! downsampling, the slicer, `map-at`, `map`, the snapshot and the dataset all judge x here.
+//!
+//! Path, per robot, over the evaluated samples `k_0 < k_1 < ...` of the leg:
+//! * joints 1–3: the closed-form righty / elbow-up solution, unwrapped to the 2 pi multiple
+//!   nearest the previous sample (the arm does not jump a turn between samples);
+//! * wrist: of the two wrist branches (principal values), the one nearest the previous sample
+//!   after unwrapping q4 and q6 (squared distance over joints 4–6; the previous branch keeps
+//!   ties); unwrap ties go in the preferred direction ([`crate::kinematics::WristPreference`]);
+//! * start: a choice. With [`BranchChoice::Best`] both wrist branches are tried at the first
+//!   sample; for each the 2 pi multiples `k4`, `k6` of joints 4 and 6 are chosen (exactly: the
+//!   worst joint-angle row is a max of two linear functions of k) and the start whose key
+//!   `(max(worst joint-angle row, worst chord-speed row), worst joint-angle row)` over joints 4–6 is
+//!   smaller wins (the preferred q5 sign on ties). Every other row does not depend on the start
+//!   (the flipped wrist has the same FK positions and the same `J J^T`). With
+//!   [`BranchChoice::Near`] the path starts at the branch and multiples nearest given joints,
+//!   which keeps the rows smooth in x during one SQP run.
+//!
+//! Joint-speed rows: `max(IVK speed at k, chord speed (q_k - q_{k-1}) / (tau_k - tau_{k-1}))`
+//! against the limit, so a jump between samples that IVK does not see cannot pass. Reduction: NaN
+//! in any row counts as violated ([`NAN_VIOLATION`]). IK failure means one thing: out of reach, or
+//! a joint of the path outside its hard (URDF) limits, per (sample, robot).
+//!
+//! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
+
+use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_RANGES, ROWS};
+use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder};
+use crate::mapping::{robot_state, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose};
+use nalgebra::Matrix3;
+use std::f64::consts::PI;
+
+/// The value a NaN row takes in every reduction (CPU and shader): violated, and finite in f32 and
+/// in JSON.
+pub const NAN_VIOLATION: f64 = 1e30;
+
+/// A row value as the reductions see it: NaN becomes [`NAN_VIOLATION`].
+#[inline]
+pub fn sanitize(v: f64) -> f64 {
+    if v.is_nan() {
+        NAN_VIOLATION
+    } else {
+        v
+    }
+}
+
+/// The start branch a path took, per robot: the wrist branch at the first sample and the 2 pi
+/// multiples of joints 4 and 6 relative to their principal values there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct StartBranch {
+    /// The flipped wrist (`q5 > 0` for the GP12 axis signs) at the first sample.
+    pub flip: bool,
+    pub k4: i32,
+    pub k6: i32,
+}
+
+impl StartBranch {
+    /// Label such as `noflip`, `flip-q4+1`.
+    pub fn label(&self) -> String {
+        let mut s = String::from(if self.flip { "flip" } else { "noflip" });
+        if self.k4 != 0 {
+            s.push_str(&format!("-q4{:+}", self.k4));
+        }
+        if self.k6 != 0 {
+            s.push_str(&format!("-q6{:+}", self.k6));
+        }
+        s
+    }
+}
+
+/// How the start of each robot's path is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BranchChoice {
+    /// The start with the best worst branch-dependent row (the verdict).
+    Best,
+    /// The branch and 2 pi multiples nearest these start joints (robot 1, robot 2): held fixed
+    /// during one SQP run so that the rows stay smooth in x.
+    Near([Joints; 2]),
+}
+
+/// Everything the verdict computed for one x over the evaluated samples.
+#[derive(Debug, Clone)]
+pub struct PathEval {
+    /// Leg sample indices evaluated, increasing.
+    pub samples: Vec<usize>,
+    pub scene: Vec<ScenePose>,
+    /// Both robots on their continuous paths (joints, IVK speeds, frames, reach).
+    pub robots: Vec<[RobotState; 2]>,
+    /// The 161 rows per evaluated sample (NaN kept as computed; reductions sanitise).
+    pub rows: Vec<[f64; ROWS]>,
+    /// mu1 of robot 1 and robot 2 per evaluated sample.
+    pub mu: Vec<[f64; 2]>,
+    pub branch: [StartBranch; 2],
+    /// IK failures: (leg sample index, robot 1 or 2, why).
+    pub failures: Vec<(usize, usize, IkFailure)>,
+}
+
+impl PathEval {
+    /// Reduce to the explorer's cell summary (worst per group, overall worst and where — the
+    /// earliest sample and the lowest row on ties — infeasible samples, mean cost).
+    pub fn summary(&self) -> CellSummary {
+        let mut out = CellSummary {
+            group_max: [f64::NEG_INFINITY; GROUPS],
+            g_max: f64::NEG_INFINITY,
+            worst_row: 0,
+            worst_sample: 0,
+            infeasible_samples: 0,
+            cost: 0.0,
+        };
+        for (i, g) in self.rows.iter().enumerate() {
+            let mut sample_max = f64::NEG_INFINITY;
+            for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
+                for (r, &v) in g[*a..*b].iter().enumerate() {
+                    let v = sanitize(v);
+                    if v > out.group_max[gi] {
+                        out.group_max[gi] = v;
+                    }
+                    if v > sample_max {
+                        sample_max = v;
+                    }
+                    if v > out.g_max {
+                        out.g_max = v;
+                        out.worst_row = a + r;
+                        out.worst_sample = self.samples[i];
+                    }
+                }
+            }
+            if sample_max > 0.0 {
+                out.infeasible_samples += 1;
+            }
+            out.cost += 0.5 * (self.mu[i][0] + self.mu[i][1]);
+        }
+        out.cost /= self.rows.len().max(1) as f64;
+        out
+    }
+
+    /// Worst row value at each evaluated sample (sanitised).
+    pub fn sample_max(&self) -> Vec<f64> {
+        self.rows
+            .iter()
+            .map(|g| g.iter().map(|v| sanitize(*v)).fold(f64::NEG_INFINITY, f64::max))
+            .collect()
+    }
+}
+
+/// The path-independent IK data of one robot at one sample.
+#[derive(Debug, Clone, Copy)]
+struct IkSample {
+    q123: [f64; 3],
+    /// Wrist branches `[noflip, flip]`, principal values.
+    br: [[f64; 3]; 2],
+    reachable: bool,
+    reach: f64,
+}
+
+fn ik_sample(ev: &Evaluator, t: &FlangeTarget) -> IkSample {
+    let arm = &ev.arm;
+    let wc = arm.wrist_centre_of(&t.pose);
+    let p = arm.position_ik(&wc, Shoulder::Righty, Elbow::Up, 0.0);
+    let br = arm.wrist_branches(&t.pose, (p.q1, p.q2, p.q3), 0.0);
+    IkSample {
+        q123: [p.q1, p.q2, p.q3],
+        br,
+        reachable: p.reachable,
+        reach: p.reach,
+    }
+}
+
+/// One robot's continuous path from a start (wrist branch index and the joints the start is
+/// unwrapped towards: `None` = principal values).
+fn track(ik: &[IkSample], start_branch: usize, start_ref: Option<&Joints>, dir: f64) -> Vec<Joints> {
+    let mut out: Vec<Joints> = Vec::with_capacity(ik.len());
+    let mut label = start_branch;
+    for (i, s) in ik.iter().enumerate() {
+        let q = if i == 0 {
+            let w = s.br[start_branch];
+            let mut q = [s.q123[0], s.q123[1], s.q123[2], w[0], w[1], w[2]];
+            if let Some(r) = start_ref {
+                q[3] = unwrap_near(q[3], r[3], dir);
+                q[5] = unwrap_near(q[5], r[5], dir);
+            }
+            q
+        } else {
+            let (q, l) = continue_path(s.q123, &s.br, &out[i - 1], label, dir);
+            label = l;
+            q
+        };
+        out.push(q);
+    }
+    out
+}
+
+/// The 2 pi multiple k minimising `max(hi + 2 pi k - up, lo - (lo_q + 2 pi k))` for a path whose
+/// joint spans `[qmin, qmax]` against the (margin) limits `[lo, up]`; returns (k, worst row).
+pub fn best_multiple(qmin: f64, qmax: f64, lo: f64, up: f64) -> (i32, f64) {
+    let worst = |k: f64| (qmax + 2.0 * PI * k - up).max(lo - qmin - 2.0 * PI * k);
+    let kc = ((lo + up) - (qmin + qmax)) / (4.0 * PI);
+    if !kc.is_finite() {
+        return (0, worst(0.0));
+    }
+    let (a, b) = (kc.floor(), kc.ceil());
+    let (wa, wb) = (worst(a), worst(b));
+    let pick = if wb < wa || (wb == wa && b.abs() < a.abs()) {
+        b
+    } else {
+        a
+    };
+    (pick as i32, worst(pick))
+}
+
+/// Worst joint-angle row and worst chord-speed row over joints 4–6 of a path (k4 = k6 = 0
+/// applied), with the k4, k6 that minimise the joint-angle rows.
+fn wrist_key(ev: &Evaluator, path: &[Joints], tau: &[f64]) -> (f64, f64, i32, i32) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for q in path {
+        for j in 0..3 {
+            lo[j] = lo[j].min(q[3 + j]);
+            hi[j] = hi[j].max(q[3 + j]);
+        }
+    }
+    let (k4, w4) = best_multiple(lo[0], hi[0], ev.q_lim[3].0, ev.q_lim[3].1);
+    let w5 = (hi[1] - ev.q_lim[4].1).max(ev.q_lim[4].0 - lo[1]);
+    let (k6, w6) = best_multiple(lo[2], hi[2], ev.q_lim[5].0, ev.q_lim[5].1);
+    let mut chord = f64::NEG_INFINITY;
+    for i in 1..path.len() {
+        let dt = tau[i] - tau[i - 1];
+        for j in 3..6 {
+            chord = chord.max(((path[i][j] - path[i - 1][j]) / dt).abs() - ev.v_lim[j]);
+        }
+    }
+    (sanitize(w4.max(w5).max(w6)), sanitize(chord), k4, k6)
+}
+
+/// Evaluate x on the leg with the thesis' two-point scheme (what the explorer, the SQP and the
+/// slicer use); `samples` selects a subset (downsampling), `None` takes every sample.
+pub fn evaluate(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>, choice: BranchChoice) -> PathEval {
+    let all: Vec<usize>;
+    let idx = match samples {
+        Some(s) => s,
+        None => {
+            all = (0..d.len()).collect();
+            &all
+        }
+    };
+    let lx = LegX::new(&ev.fac, x);
+    let bs = free_rotations(d, &lx, idx);
+    let scene: Vec<ScenePose> = idx
+        .iter()
+        .map(|&k| {
+            let (m, p, _) = d.stencil[k];
+            scene_at_with(d, &lx, k, &bs[k], &bs[m], &bs[p], ev.scale, ev.fac.time_scale)
+        })
+        .collect();
+    evaluate_scenes(ev, d, idx.to_vec(), scene, choice)
+}
+
+/// Evaluate the path and the rows for given scene poses (one per sample in `samples`, e.g. from
+/// the higher-order difference scheme of `map-at`).
+pub fn evaluate_scenes(
+    ev: &Evaluator,
+    d: &LegData,
+    samples: Vec<usize>,
+    scene: Vec<ScenePose>,
+    choice: BranchChoice,
+) -> PathEval {
+    let n = samples.len();
+    let tau: Vec<f64> = samples.iter().map(|&k| d.tau[k]).collect();
+    let targets: Vec<[FlangeTarget; 2]> = scene.iter().map(|s| ev.mounts.flange_targets(s)).collect();
+    let dir = ev.fac.wrist.direction;
+    let preferred = if ev.fac.wrist.q5_sign < 0.0 { 0 } else { 1 };
+    let mut paths: [Vec<Joints>; 2] = [Vec::new(), Vec::new()];
+    let mut branch = [StartBranch::default(); 2];
+    let mut ik_all: [Vec<IkSample>; 2] = [Vec::new(), Vec::new()];
+    for r in 0..2 {
+        let ik: Vec<IkSample> = targets.iter().map(|t| ik_sample(ev, &t[r])).collect();
+        if n == 0 {
+            ik_all[r] = ik;
+            continue;
+        }
+        let (path, sb) = match choice {
+            BranchChoice::Best => {
+                let mut best: Option<((f64, f64), Vec<Joints>, StartBranch)> = None;
+                for b in [preferred, 1 - preferred] {
+                    let mut p = track(&ik, b, None, dir);
+                    let (angle, chord, k4, k6) = wrist_key(ev, &p, &tau);
+                    let key = (angle.max(chord), angle);
+                    if best.as_ref().is_none_or(|(bk, _, _)| key < *bk) {
+                        for q in p.iter_mut() {
+                            q[3] += 2.0 * PI * k4 as f64;
+                            q[5] += 2.0 * PI * k6 as f64;
+                        }
+                        best = Some((key, p, StartBranch { flip: b == 1, k4, k6 }));
+                    }
+                }
+                let (_, p, sb) = best.expect("two candidates");
+                (p, sb)
+            }
+            BranchChoice::Near(start) => {
+                let s = &start[r];
+                let s0 = &ik[0];
+                let dist = |b: usize| {
+                    let w = s0.br[b];
+                    (unwrap_near(w[0], s[3], dir) - s[3]).powi(2)
+                        + (w[1] - s[4]).powi(2)
+                        + (unwrap_near(w[2], s[5], dir) - s[5]).powi(2)
+                };
+                let b = if dist(1) < dist(0) { 1 } else { 0 };
+                let p = track(&ik, b, Some(s), dir);
+                let k4 = ((p[0][3] - s0.br[b][0]) / (2.0 * PI)).round() as i32;
+                let k6 = ((p[0][5] - s0.br[b][2]) / (2.0 * PI)).round() as i32;
+                (p, StartBranch { flip: b == 1, k4, k6 })
+            }
+        };
+        paths[r] = path;
+        branch[r] = sb;
+        ik_all[r] = ik;
+    }
+    let hard = ev.arm.spec.limits();
+    let mut robots = Vec::with_capacity(n);
+    let mut rows = Vec::with_capacity(n);
+    let mut mu = Vec::with_capacity(n);
+    let mut failures = Vec::new();
+    for i in 0..n {
+        let mut pair = [None, None];
+        let mut chord = [[0.0; 6]; 2];
+        for r in 0..2 {
+            let q = paths[r][i];
+            let ik = &ik_all[r][i];
+            let fail = if !ik.reachable {
+                Some(IkFailure::OutOfReach { reach: ik.reach })
+            } else {
+                (0..6)
+                    .find(|&j| !(q[j] >= hard[j].0 && q[j] <= hard[j].1))
+                    .map(|j| IkFailure::JointLimit {
+                        joint: j + 1,
+                        value: q[j],
+                    })
+            };
+            if let Some(f) = fail {
+                failures.push((samples[i], r + 1, f));
+            }
+            let st = robot_state(&ev.arm, &targets[i][r], q, fail);
+            chord[r] = if i == 0 {
+                st.qd
+            } else {
+                let dt = tau[i] - tau[i - 1];
+                std::array::from_fn(|j| (q[j] - paths[r][i - 1][j]) / dt)
+            };
+            pair[r] = Some(st);
+        }
+        let pair = [pair[0].expect("robot 1"), pair[1].expect("robot 2")];
+        let mut g = [0.0; ROWS];
+        let m = ev.rows(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut g);
+        robots.push(pair);
+        rows.push(g);
+        mu.push(m);
+    }
+    PathEval {
+        samples,
+        scene,
+        robots,
+        rows,
+        mu,
+        branch,
+        failures,
+    }
+}
+
+/// The verdict of a whole leg as `map-at` and `map` judge it: every sample, the scene poses by
+/// the settings' difference scheme.
+pub fn solve_leg(ev: &Evaluator, d: &LegData, x: [f64; 3], set: &MapSettings) -> PathEval {
+    let scene = crate::mapping::scene(d, &ev.fac, x, set);
+    evaluate_scenes(ev, d, (0..d.len()).collect(), scene, BranchChoice::Best)
+}
+
+/// Every free rotation `B_k` that the samples `idx` and their stencil neighbours need, computed
+/// once per x (entries no sample needs stay zero).
+pub fn free_rotations(d: &LegData, lx: &LegX, idx: &[usize]) -> Vec<Matrix3<f64>> {
+    let mut bs = vec![Matrix3::zeros(); d.len()];
+    let mut have = vec![false; d.len()];
+    for &k in idx {
+        let (m, p, _) = d.stencil[k];
+        for j in [k, m, p] {
+            if !have[j] {
+                bs[j] = lx.b(d.tau[j]);
+                have[j] = true;
+            }
+        }
+    }
+    bs
+}
+
+/// The verdict reduced to a cell summary (the explorer's CPU path).
+pub fn summarize(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>) -> CellSummary {
+    evaluate(ev, d, x, samples, BranchChoice::Best).summary()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn best_multiple_centres_the_path_in_the_limits() {
+        // A path spanning [2.5, 3.5] against [-3.4, 3.4]: k = 0 is worst 0.1, k = -1 puts it at
+        // [-3.78, -2.78]: worst 0.38. k = 0 wins.
+        let (k, w) = best_multiple(2.5, 3.5, -3.4, 3.4);
+        assert_eq!(k, 0);
+        assert!((w - 0.1).abs() < 1e-12);
+        // Entirely beyond the upper limit: shift down one turn.
+        let (k, w) = best_multiple(4.0, 4.5, -3.4, 3.4);
+        assert_eq!(k, -1);
+        assert!((w - (-3.4 - (4.0 - 2.0 * PI))).abs() < 1e-12 || w <= 0.0);
+        // Exhaustive check of optimality over a range of spans.
+        for i in 0..200 {
+            let qmin = -10.0 + 0.1 * i as f64;
+            for span in [0.0, 0.5, 3.0, 7.0] {
+                let qmax = qmin + span;
+                let (k, w) = best_multiple(qmin, qmax, -3.4, 3.4);
+                for kk in -5..=5 {
+                    let wk = (qmax + 2.0 * PI * kk as f64 - 3.4).max(-3.4 - qmin - 2.0 * PI * kk as f64);
+                    assert!(w <= wk + 1e-12, "k={k} w={w} but k={kk} gives {wk}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nan_counts_as_violated() {
+        assert_eq!(sanitize(f64::NAN), NAN_VIOLATION);
+        assert_eq!(sanitize(-1.0), -1.0);
+    }
+}
