@@ -457,7 +457,16 @@ fn path_step(ik: Ik, p: PathState, dir: f32) -> PathState {
     var best = vec3<f32>(0.0);
     var best_d = 3.40282347e38;
     var best_l = p.label;
+    if abs(ik.br0.y) < 1e-12 && abs(ik.br1.y) < 1e-12 {
+        // wrist singularity: q4 stays, q6 takes the determined s4 q4 + s6 q6
+        let s46 = P.joint_axis[3].w * P.joint_axis[5].w;
+        best = vec3<f32>(p.q[3], ik.br0.y, unwrap_near(ik.br0.z - s46 * p.q[3], p.q[5], dir));
+        best_d = 0.0;
+    }
     for (var n = 0u; n < 2u; n = n + 1u) {
+        if best_d == 0.0 {
+            break;
+        }
         var b = p.label;
         if n == 1u {
             b = 1u - p.label;

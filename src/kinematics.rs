@@ -413,6 +413,12 @@ impl Arm {
         flange.p - x6 * self.geo.d6
     }
 
+    /// `s4 s6`: the product of the signs of joints 4 and 6 against their reference axes. At the
+    /// wrist singularity only `s4 q4 + s6 q6` is determined ([`continue_path`]).
+    pub fn wrist_sign_product(&self) -> f64 {
+        self.sign[3] * self.sign[5]
+    }
+
     /// Shoulder point (joint 2 axis) for joint 1 angle `q1`.
     pub fn shoulder_point(&self, q1: f64) -> Vector3<f64> {
         let c = self.sign[0] * q1;
@@ -698,19 +704,30 @@ pub fn singularity_proximity(m: &ManipulabilityPair) -> (f64, f64) {
 /// One step of a continuous joint path (the verdict's rule, [`crate::verdict`]): joints 1–3
 /// unwrapped to the 2 pi multiple nearest the previous sample; of the two wrist branches `br`
 /// (principal values), the one nearest the previous sample after unwrapping q4 and q6 (squared
-/// distance over joints 4–6), the previous branch `label` keeping ties. Returns the joints and
-/// the branch index taken.
+/// distance over joints 4–6), the previous branch `label` keeping ties. At the wrist singularity
+/// (`q5 = 0`, where only `s4 q4 + s6 q6` is determined and the branches were solved with
+/// `q4_ref = 0`) q4 stays at the previous sample and q6 takes the rest: `s46 = s4 s6` is the
+/// product of the two axis signs ([`Arm::wrist_sign_product`]). Returns the joints and the
+/// branch index taken.
 pub fn continue_path(
     q123: [f64; 3],
     br: &[[f64; 3]; 2],
     prev: &Joints,
     label: usize,
     direction: f64,
+    s46: f64,
 ) -> (Joints, usize) {
     let mut best = [0.0; 3];
     let mut best_d = f64::INFINITY;
     let mut best_l = label;
+    if br[0][1].abs() < 1e-12 && br[1][1].abs() < 1e-12 {
+        best = [prev[3], br[0][1], unwrap_near(br[0][2] - s46 * prev[3], prev[5], direction)];
+        best_d = 0.0;
+    }
     for b in [label, 1 - label] {
+        if best_d == 0.0 {
+            break;
+        }
         let w = br[b];
         let c = [
             unwrap_near(w[0], prev[3], direction),
@@ -787,7 +804,14 @@ impl IkTracker {
                 let w = br[b];
                 ([p.q1, p.q2, p.q3, w[0], w[1], w[2]], b)
             }
-            Some((prev, label)) => continue_path([p.q1, p.q2, p.q3], &br, &prev, label, self.pref.direction),
+            Some((prev, label)) => continue_path(
+                [p.q1, p.q2, p.q3],
+                &br,
+                &prev,
+                label,
+                self.pref.direction,
+                arm.wrist_sign_product(),
+            ),
         };
         self.prev = Some((q, label));
         if !p.reachable {

@@ -9,6 +9,8 @@
 //! * wrist: of the two wrist branches (principal values), the one nearest the previous sample
 //!   after unwrapping q4 and q6 (squared distance over joints 4–6; the previous branch keeps
 //!   ties); unwrap ties go in the preferred direction ([`crate::kinematics::WristPreference`]);
+//!   at the wrist singularity q4 stays and q6 takes the determined sum
+//!   ([`crate::kinematics::continue_path`]);
 //! * start: a choice. With [`BranchChoice::Best`] both wrist branches are tried at the first
 //!   sample; for each the 2 pi multiples `k4`, `k6` of joints 4 and 6 are chosen (exactly: the
 //!   worst joint-angle row is a max of two linear functions of k) and the start whose key
@@ -169,7 +171,7 @@ fn ik_sample(ev: &Evaluator, t: &FlangeTarget) -> IkSample {
 
 /// One robot's continuous path from a start (wrist branch index and the joints the start is
 /// unwrapped towards: `None` = principal values).
-fn track(ik: &[IkSample], start_branch: usize, start_ref: Option<&Joints>, dir: f64) -> Vec<Joints> {
+fn track(ik: &[IkSample], start_branch: usize, start_ref: Option<&Joints>, dir: f64, s46: f64) -> Vec<Joints> {
     let mut out: Vec<Joints> = Vec::with_capacity(ik.len());
     let mut label = start_branch;
     for (i, s) in ik.iter().enumerate() {
@@ -182,7 +184,7 @@ fn track(ik: &[IkSample], start_branch: usize, start_ref: Option<&Joints>, dir: 
             }
             q
         } else {
-            let (q, l) = continue_path(s.q123, &s.br, &out[i - 1], label, dir);
+            let (q, l) = continue_path(s.q123, &s.br, &out[i - 1], label, dir, s46);
             label = l;
             q
         };
@@ -269,6 +271,7 @@ pub fn evaluate_scenes(
     let tau: Vec<f64> = samples.iter().map(|&k| d.tau[k]).collect();
     let targets: Vec<[FlangeTarget; 2]> = scene.iter().map(|s| ev.mounts.flange_targets(s)).collect();
     let dir = ev.fac.wrist.direction;
+    let s46 = ev.arm.wrist_sign_product();
     let preferred = if ev.fac.wrist.q5_sign < 0.0 { 0 } else { 1 };
     let mut paths: [Vec<Joints>; 2] = [Vec::new(), Vec::new()];
     let mut branch = [StartBranch::default(); 2];
@@ -283,7 +286,7 @@ pub fn evaluate_scenes(
             BranchChoice::Best => {
                 let mut best: Option<((f64, f64), Vec<Joints>, StartBranch)> = None;
                 for b in [preferred, 1 - preferred] {
-                    let mut p = track(&ik, b, None, dir);
+                    let mut p = track(&ik, b, None, dir, s46);
                     let (angle, chord, k4, k6) = wrist_key(ev, &p, &tau);
                     let key = (angle.max(chord), angle);
                     if best.as_ref().is_none_or(|(bk, _, _)| key < *bk) {
@@ -307,7 +310,7 @@ pub fn evaluate_scenes(
                         + (unwrap_near(w[2], s[5], dir) - s[5]).powi(2)
                 };
                 let b = if dist(1) < dist(0) { 1 } else { 0 };
-                let p = track(&ik, b, Some(s), dir);
+                let p = track(&ik, b, Some(s), dir, s46);
                 let k4 = ((p[0][3] - s0.br[b][0]) / (2.0 * PI)).round() as i32;
                 let k6 = ((p[0][5] - s0.br[b][2]) / (2.0 * PI)).round() as i32;
                 (p, StartBranch { flip: b == 1, k4, k6 })

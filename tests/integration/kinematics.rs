@@ -146,6 +146,16 @@ proptest! {
             for i in 0..6 { q[i] = q0[i] * [1.0, 0.6, 0.6, 2.0, 1.5, 2.0][i] + dq[i] * s; }
             q
         };
+        // The path rule keeps righty / elbow-up (thesis): paths that start on another
+        // shoulder or elbow branch are not this tracker's.
+        let q = path(0.0);
+        let p0 = arm.position_ik(
+            &arm.fk_frames(&q).wrist_centre(),
+            raffaello::kinematics::Shoulder::Righty,
+            raffaello::kinematics::Elbow::Up,
+            0.0,
+        );
+        prop_assume!((p0.q1 - q[0]).abs() < 1e-9 && (p0.q2 - q[1]).abs() < 1e-9 && (p0.q3 - q[2]).abs() < 1e-9);
         let mut tr = IkTracker::starting_at(WristPreference::default(), path(0.0));
         for k in 0..=100 {
             let q = path(k as f64 / 100.0);

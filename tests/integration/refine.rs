@@ -8,7 +8,7 @@ use raffaello::mapping::{DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, Leg, SegmentConfig};
 use raffaello::mission::Mission;
-use raffaello::optimize::leg::{refine_leg, slice_and_refine, RefineSettings};
+use raffaello::optimize::leg::{refine_leg, slice_and_refine, Outcome, RefineSettings};
 use raffaello::pipeline::check_solution;
 use raffaello::verdict::{solve_leg, summarize};
 use rayon::prelude::*;
@@ -109,6 +109,70 @@ fn an_infeasible_leg_is_reported_and_sliced() {
     // The leaves cover the whole leg.
     assert_eq!(leaves.first().unwrap().start, 0);
     assert_eq!(leaves.last().unwrap().end, all.len());
+    // The slicer decides on the verdict that is reported: every node's refinement is the
+    // validator's verdict on that node's samples, and a node is cut exactly when that verdict is
+    // infeasible and the node is long enough.
+    for n in &nodes {
+        let d = make(n.start, n.end);
+        let v = solve_leg(
+            &ev,
+            &d,
+            n.refinement.x,
+            &MapSettings {
+                scale,
+                scheme: DiffScheme::Thesis,
+            },
+        )
+        .summary();
+        assert_eq!(v.g_max, n.refinement.g_max, "node {}", n.id);
+        assert_eq!(v.feasible(), n.refinement.feasible, "node {}", n.id);
+        let cut = !n.sub_legs.is_empty();
+        assert_eq!(cut, !v.feasible() && n.end - n.start >= 2 * set.min_slice, "node {}", n.id);
+        if !n.refinement.feasible {
+            assert_ne!(n.refinement.outcome, Outcome::Converged, "a violated piece is never Converged");
+        }
+    }
+}
+
+#[test]
+fn refinement_is_never_worse_than_the_best_feasible_seed() {
+    let (m, _) = mission();
+    let scale = 1.0 / 2000.0;
+    let fac = Facility::default().resolved_for(scale);
+    let set = RefineSettings::default();
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let mut with_feasible_seed = 0;
+    for id in ["4.2", "5.1", "6.2"] {
+        let l = leg(id);
+        let d = LegData::new(l.samples(m), &fac, l.hemisphere.sign());
+        let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
+        let r = refine_leg(&mut engine, &ev, &d, &set).unwrap();
+        // The seeds refine_leg starts from, judged on every sample.
+        let idx = raffaello::explore::downsample_indices(d.len(), Some(set.seed_samples));
+        let cells = engine.evaluate(&ev, &d, &set.grid.points(), &idx, &|_| {}).unwrap();
+        let seeds = raffaello::explore::seeds(&set.grid, &cells, set.seeds);
+        let best_seed = seeds
+            .iter()
+            .map(|s| summarize(&ev, &d, s.x, None))
+            .filter(|v| v.feasible())
+            .map(|v| v.cost)
+            .fold(f64::INFINITY, f64::min);
+        println!(
+            "leg {id}: outcome {:?} ({:?}), cost {:.5}, best feasible seed {best_seed:.5}, branch {} / {}",
+            r.outcome,
+            r.status,
+            r.cost,
+            r.branch[0].label(),
+            r.branch[1].label()
+        );
+        assert_eq!(r.feasible, summarize(&ev, &d, r.x, None).feasible());
+        if best_seed.is_finite() {
+            with_feasible_seed += 1;
+            assert!(r.feasible, "leg {id}: a feasible seed existed but the piece is infeasible");
+            assert!(r.cost <= best_seed + 1e-12, "leg {id}: {} worse than the seed {best_seed}", r.cost);
+        }
+    }
+    assert!(with_feasible_seed >= 2, "the test needs legs with feasible seeds");
 }
 
 #[test]
