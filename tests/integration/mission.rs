@@ -246,11 +246,11 @@ fn ccsds_quaternion_conventions_hand_made() {
 #[test]
 fn ccsds_bad_inputs_name_file_line_and_field() {
     let h = std::f64::consts::FRAC_1_SQRT_2;
-    let good = aem(("EME2000", "SC"), "A2B", "LAST", &format!("0 0 {h} {h}"));
+    let good = aem(("EME2000", "SC_BODY_1"), "A2B", "LAST", &format!("0 0 {h} {h}"));
     let p = Path::new("bad.aem");
     let cases: Vec<(String, &str)> = vec![
         (
-            good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = EULER_ANGLE"),
+            good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = SPIN"),
             "bad.aem:14: field `ATTITUDE_TYPE`",
         ),
         (
@@ -306,7 +306,7 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
         (
             oem.replacen(
                 "REF_FRAME = EME2000\nTIME_SYSTEM = UTC\nSTART_TIME = 2025-060",
-                "REF_FRAME = ICRF\nTIME_SYSTEM = UTC\nSTART_TIME = 2025-060",
+                "REF_FRAME = ITRF2014\nTIME_SYSTEM = UTC\nSTART_TIME = 2025-060",
                 1,
             ),
             "field `REF_FRAME`",

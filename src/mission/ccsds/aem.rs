@@ -1,0 +1,468 @@
+//! AEM reader (CCSDS 504.0-B, KVN, versions 1.0 and 2.0); layout and rules in the parent doc.
+
+use std::path::Path;
+
+use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
+
+use super::frames::{self, FrameKind};
+use super::kvn::{self, any, classify, err, only, Block, Key, Line};
+use super::{header_checks, merged, parse_epoch_at, segment_meta, Aem, AemQuat, AemSegment, Record, QUAT_TOL};
+use crate::mission::MissionError;
+
+const HEADER: [Key; 6] = [
+    any("CCSDS_AEM_VERS"),
+    any("CREATION_DATE"),
+    any("ORIGINATOR"),
+    only("MESSAGE_ID", 2, 9, "added in ADM 2.0"),
+    only("CLASSIFICATION", 2, 9, "added in ADM 2.0"),
+    any("COMMENT"),
+];
+
+const META: [Key; 17] = [
+    any("OBJECT_NAME"),
+    any("OBJECT_ID"),
+    any("CENTER_NAME"),
+    any("REF_FRAME_A"),
+    any("REF_FRAME_B"),
+    only(
+        "ATTITUDE_DIR",
+        1,
+        1,
+        "ADM 2.0 dropped it: the rotation is always from REF_FRAME_A to REF_FRAME_B",
+    ),
+    any("TIME_SYSTEM"),
+    any("START_TIME"),
+    any("USEABLE_START_TIME"),
+    any("USEABLE_STOP_TIME"),
+    any("STOP_TIME"),
+    any("ATTITUDE_TYPE"),
+    only(
+        "QUATERNION_TYPE",
+        1,
+        1,
+        "ADM 2.0 dropped it: quaternions are always written Q1 Q2 Q3 QC",
+    ),
+    any("EULER_ROT_SEQ"),
+    only("RATE_FRAME", 1, 1, "ADM 2.0 replaced it by ANGVEL_FRAME"),
+    only("ANGVEL_FRAME", 2, 9, "added in ADM 2.0 (version 1.0 has RATE_FRAME)"),
+    any("INTERPOLATION_METHOD"),
+];
+
+const META_EXTRA: [Key; 1] = [any("INTERPOLATION_DEGREE")];
+
+/// The attitude types of the ADM, with the data columns after the epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum AttType {
+    /// `QUATERNION`, `QUATERNION/DERIVATIVE` (4 derivative columns), `QUATERNION/RATE`
+    /// (v1, 3 Euler rates), `QUATERNION/ANGVEL` (v2, 3 angular velocity components).
+    Quaternion { extra: usize },
+    /// `EULER_ANGLE`, `EULER_ANGLE/RATE` (v1), `EULER_ANGLE/DERIVATIVE` and `/ANGVEL` (v2).
+    Euler { extra: usize },
+}
+
+fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
+    let u = value.trim().to_ascii_uppercase();
+    let (t, name, from, to) = match u.as_str() {
+        "QUATERNION" => (AttType::Quaternion { extra: 0 }, "QUATERNION", 1, 9),
+        "QUATERNION/DERIVATIVE" => (AttType::Quaternion { extra: 4 }, "QUATERNION/DERIVATIVE", 1, 9),
+        "QUATERNION/RATE" => (AttType::Quaternion { extra: 3 }, "QUATERNION/RATE", 1, 1),
+        "QUATERNION/ANGVEL" => (AttType::Quaternion { extra: 3 }, "QUATERNION/ANGVEL", 2, 9),
+        "EULER_ANGLE" => (AttType::Euler { extra: 0 }, "EULER_ANGLE", 1, 9),
+        "EULER_ANGLE/RATE" => (AttType::Euler { extra: 3 }, "EULER_ANGLE/RATE", 1, 1),
+        "EULER_ANGLE/DERIVATIVE" => (AttType::Euler { extra: 3 }, "EULER_ANGLE/DERIVATIVE", 2, 9),
+        "EULER_ANGLE/ANGVEL" => (AttType::Euler { extra: 3 }, "EULER_ANGLE/ANGVEL", 2, 9),
+        "SPIN" | "SPIN/NUTATION" | "SPIN/NUTATION_MOM" => {
+            return Err(format!(
+                "{u} is not supported: a spin-axis attitude gives the spin phase at each epoch, and this reader \
+                 does not rebuild the full rotation from it (use QUATERNION or EULER_ANGLE)"
+            ))
+        }
+        _ => return Err(format!("`{value}` is not an ADM attitude type")),
+    };
+    if v < from || v > to {
+        let alt = match name {
+            "QUATERNION/RATE" => " (ADM 2.0 has QUATERNION/ANGVEL)",
+            "EULER_ANGLE/RATE" => " (ADM 2.0 has EULER_ANGLE/DERIVATIVE)",
+            "QUATERNION/ANGVEL" => " (ADM 1.0 has QUATERNION/RATE)",
+            "EULER_ANGLE/DERIVATIVE" => " (ADM 1.0 has EULER_ANGLE/RATE)",
+            _ => "",
+        };
+        return Err(format!("{name} is not an attitude type of ADM version {v}.0{alt}"));
+    }
+    Ok((t, name))
+}
+
+/// `EULER_ROT_SEQ` as three axis indices (0 = x): digits (`312`) or letters (`ZXY`), adjacent
+/// axes different (the 12 Euler and Tait–Bryan sequences).
+fn rot_seq(s: &str) -> Option<[usize; 3]> {
+    let b = s.trim().as_bytes();
+    if b.len() != 3 {
+        return None;
+    }
+    let mut axes = [0; 3];
+    for (k, c) in b.iter().enumerate() {
+        axes[k] = match c.to_ascii_uppercase() {
+            b'1' | b'X' => 0,
+            b'2' | b'Y' => 1,
+            b'3' | b'Z' => 2,
+            _ => return None,
+        };
+    }
+    (axes[0] != axes[1] && axes[1] != axes[2]).then_some(axes)
+}
+
+/// Normalise a quaternion `(w, x, y, z)` within [`QUAT_TOL`] of unit norm.
+fn unit(wxyz: [f64; 4], path: &Path, line: usize) -> Result<UnitQuaternion<f64>, MissionError> {
+    let q = Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
+    let n = q.norm();
+    if !(n.is_finite() && (n - 1.0).abs() <= QUAT_TOL) {
+        return Err(err(
+            path,
+            line,
+            "quaternion",
+            format!("quaternion norm {n} differs from 1 by more than {QUAT_TOL}"),
+        ));
+    }
+    Ok(UnitQuaternion::new_normalize(q))
+}
+
+/// The frames of one segment: (source, destination) of the rotation, and which is the body.
+struct Frames {
+    src: String,
+    dst: String,
+}
+
+fn segment_frames(meta: &Block, v: u8, path: &Path) -> Result<Frames, MissionError> {
+    let a = meta.need("REF_FRAME_A", path)?;
+    let b = meta.need("REF_FRAME_B", path)?;
+    let (ka, kb) = (frames::classify(&a.value), frames::classify(&b.value));
+    for (e, k) in [(a, &ka), (b, &kb)] {
+        match k {
+            FrameKind::Unknown => {
+                return Err(err(
+                    path,
+                    e.line,
+                    &e.key,
+                    format!(
+                        "`{}` is not a reference frame or spacecraft body frame of the ADM",
+                        e.value
+                    ),
+                ))
+            }
+            FrameKind::Rotating(_) | FrameKind::OrbitRelative => {
+                return Err(err(
+                    path,
+                    e.line,
+                    &e.key,
+                    frames::not_inertial_reason(&e.value).unwrap_or_default(),
+                ))
+            }
+            _ => {}
+        }
+    }
+    match (&ka, &kb) {
+        (FrameKind::Body, FrameKind::Body) => {
+            return Err(err(
+                path,
+                b.line,
+                "REF_FRAME_B",
+                "both REF_FRAME_A and REF_FRAME_B are spacecraft body frames: one must be a reference frame",
+            ))
+        }
+        (FrameKind::Inertial(_), FrameKind::Inertial(_)) => {
+            return Err(err(
+                path,
+                b.line,
+                "REF_FRAME_B",
+                "neither REF_FRAME_A nor REF_FRAME_B is a spacecraft body frame",
+            ))
+        }
+        _ => {}
+    }
+    let a2b = if v == 1 {
+        let d = meta.need("ATTITUDE_DIR", path)?;
+        match d.value.to_ascii_uppercase().as_str() {
+            "A2B" => true,
+            "B2A" => false,
+            _ => {
+                return Err(err(
+                    path,
+                    d.line,
+                    "ATTITUDE_DIR",
+                    format!("`{}` (expected A2B or B2A)", d.value),
+                ))
+            }
+        }
+    } else {
+        true
+    };
+    let (fa, fb) = (frames::key(&a.value), frames::key(&b.value));
+    Ok(if a2b {
+        Frames { src: fa, dst: fb }
+    } else {
+        Frames { src: fb, dst: fa }
+    })
+}
+
+/// Hamilton quaternion of an active rotation by `angle` about axis `k`.
+fn axis_rot(k: usize, angle: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Unit::new_unchecked(Vector3::ith(k, 1.0)), angle)
+}
+
+/// Parse an AEM (KVN); `path` is used in messages.
+pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let (v, version, vline) = kvn::version(text, "CCSDS_AEM_VERS", &[1, 2], path)?;
+    let meta_table: Vec<Key> = META.iter().chain(META_EXTRA.iter()).copied().collect();
+    #[derive(PartialEq)]
+    enum St {
+        Header,
+        Meta,
+        Between,
+        Data,
+        After,
+    }
+    struct Layout {
+        ty: AttType,
+        scalar_first: bool,
+        seq: [usize; 3],
+        frames: Frames,
+    }
+    let mut st = St::Header;
+    let mut header = Block::new(vline, "header");
+    let mut meta = Block::new(0, "META block");
+    let mut segments: Vec<AemSegment> = Vec::new();
+    let mut layout: Option<Layout> = None;
+    let n_lines = text.lines().count().max(1);
+    for (i, raw) in text.lines().enumerate().skip(vline) {
+        let line = i + 1;
+        match (&st, classify(raw)) {
+            (_, Line::Blank | Line::Comment) => {}
+            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, &HEADER, "AEM", v, path)?,
+            (St::Header | St::After, Line::Other("META_START")) => {
+                if st == St::Header {
+                    header_checks(&header, path)?;
+                }
+                meta = Block::new(line, "META block");
+                st = St::Meta;
+            }
+            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, &meta_table, "AEM", v, path)?,
+            (St::Meta, Line::Other("META_STOP")) => {
+                let sm = segment_meta(&meta, false, path)?;
+                let frames = segment_frames(&meta, v, path)?;
+                let at = meta.need("ATTITUDE_TYPE", path)?;
+                let (ty, ty_name) = att_type(&at.value, v).map_err(|m| err(path, at.line, "ATTITUDE_TYPE", m))?;
+                let because = format!("ATTITUDE_TYPE = {ty_name}");
+                let mut scalar_first = false;
+                let mut seq = [2, 1, 0];
+                match ty {
+                    AttType::Quaternion { .. } => {
+                        if v == 1 {
+                            let q = meta.need_because("QUATERNION_TYPE", &because, path)?;
+                            scalar_first = match q.value.to_ascii_uppercase().as_str() {
+                                "FIRST" => true,
+                                "LAST" => false,
+                                _ => {
+                                    return Err(err(
+                                        path,
+                                        q.line,
+                                        "QUATERNION_TYPE",
+                                        format!("`{}` (expected FIRST or LAST)", q.value),
+                                    ))
+                                }
+                            };
+                        }
+                        if let Some(e) = meta.get("EULER_ROT_SEQ") {
+                            if rot_seq(&e.value).is_none() {
+                                return Err(err(
+                                    path,
+                                    e.line,
+                                    "EULER_ROT_SEQ",
+                                    format!("`{}` is not a rotation sequence", e.value),
+                                ));
+                            }
+                        }
+                    }
+                    AttType::Euler { .. } => {
+                        if let Some(q) = meta.get("QUATERNION_TYPE") {
+                            return Err(err(
+                                path,
+                                q.line,
+                                "QUATERNION_TYPE",
+                                format!("not allowed with {because}"),
+                            ));
+                        }
+                        let e = meta.need_because("EULER_ROT_SEQ", &because, path)?;
+                        seq = rot_seq(&e.value).ok_or_else(|| {
+                            err(
+                                path,
+                                e.line,
+                                "EULER_ROT_SEQ",
+                                format!("`{}` is not a rotation sequence (three axes such as 312 or ZXY, adjacent axes different)", e.value),
+                            )
+                        })?;
+                    }
+                }
+                if ty_name.ends_with("/ANGVEL") {
+                    meta.need_because("ANGVEL_FRAME", &because, path)?;
+                }
+                if let Some(e) = meta.get("RATE_FRAME") {
+                    let u = e.value.to_ascii_uppercase();
+                    if u != "REF_FRAME_A" && u != "REF_FRAME_B" {
+                        return Err(err(
+                            path,
+                            e.line,
+                            "RATE_FRAME",
+                            format!("`{}` (expected REF_FRAME_A or REF_FRAME_B)", e.value),
+                        ));
+                    }
+                }
+                if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
+                    if e.value.parse::<u32>().is_err() {
+                        return Err(err(
+                            path,
+                            e.line,
+                            "INTERPOLATION_DEGREE",
+                            format!("`{}` is not a whole number", e.value),
+                        ));
+                    }
+                }
+                segments.push(AemSegment {
+                    meta: sm,
+                    attitude_type: ty_name.to_string(),
+                    records: Vec::new(),
+                });
+                layout = Some(Layout {
+                    ty,
+                    scalar_first,
+                    seq,
+                    frames,
+                });
+                st = St::Between;
+            }
+            (St::Between, Line::Other("DATA_START")) => st = St::Data,
+            (St::Data, Line::Other("DATA_STOP")) => {
+                let seg = segments.last().expect("segment");
+                if seg.records.is_empty() {
+                    return Err(err(path, line, "DATA_STOP", "data block without attitude lines"));
+                }
+                st = St::After;
+            }
+            (St::Data, Line::Other(t)) => {
+                let lay = layout.as_ref().expect("layout set at META_STOP");
+                let seg = segments.last_mut().expect("segment");
+                let f: Vec<&str> = t.split_whitespace().collect();
+                let (base, extra, what) = match lay.ty {
+                    AttType::Quaternion { extra } => (4, extra, "4 quaternion components"),
+                    AttType::Euler { extra } => (3, extra, "3 Euler angles"),
+                };
+                if f.len() != 1 + base + extra {
+                    return Err(err(
+                        path,
+                        line,
+                        "DATA",
+                        format!(
+                            "{} fields, expected the epoch, {what}{} for {}",
+                            f.len(),
+                            if extra > 0 {
+                                format!(" and {extra} rate columns")
+                            } else {
+                                String::new()
+                            },
+                            seg.attitude_type
+                        ),
+                    ));
+                }
+                let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
+                let q = match lay.ty {
+                    AttType::Quaternion { .. } => {
+                        let names = if lay.scalar_first {
+                            ["QC", "Q1", "Q2", "Q3"]
+                        } else {
+                            ["Q1", "Q2", "Q3", "QC"]
+                        };
+                        let mut x = [0.0; 4];
+                        for k in 0..4 {
+                            x[k] = kvn::number(f[k + 1], path, line, names[k])?;
+                        }
+                        let wxyz = if lay.scalar_first { x } else { [x[3], x[0], x[1], x[2]] };
+                        unit(wxyz, path, line)?
+                    }
+                    AttType::Euler { .. } => {
+                        let mut a = [0.0; 3];
+                        for k in 0..3 {
+                            a[k] = kvn::number(f[k + 1], path, line, &format!("ANGLE_{}", k + 1))?.to_radians();
+                        }
+                        axis_rot(lay.seq[0], a[0]) * axis_rot(lay.seq[1], a[1]) * axis_rot(lay.seq[2], a[2])
+                    }
+                };
+                for k in 0..extra {
+                    kvn::number(f[1 + base + k], path, line, &format!("RATE_{}", k + 1))?;
+                }
+                let rec = Record {
+                    epoch,
+                    epoch_text: f[0].to_string(),
+                    line,
+                    value: AemQuat {
+                        q,
+                        src: lay.frames.src.clone(),
+                        dst: lay.frames.dst.clone(),
+                    },
+                };
+                super::push_sorted(&mut seg.records, rec, path)?;
+            }
+            (St::Header, Line::Other(t)) => return Err(err(path, line, t, "expected a header keyword or META_START")),
+            (St::Meta, Line::Other(t)) => return Err(err(path, line, t, "expected a metadata keyword or META_STOP")),
+            (St::Between, Line::Other(t)) => return Err(err(path, line, t, "expected DATA_START")),
+            (St::After, Line::Other(t)) => {
+                return Err(err(path, line, t, "expected META_START or the end of the file"))
+            }
+            (St::Between | St::After, Line::Keyword(k, _)) => {
+                return Err(err(path, line, k, "keyword outside a META block"))
+            }
+            (St::Data, Line::Keyword(k, _)) => {
+                return Err(err(path, line, k, "keyword inside attitude data (DATA_STOP missing?)"))
+            }
+        }
+    }
+    match st {
+        St::Header => return Err(err(path, n_lines, "META_START", "no segment")),
+        St::Meta => return Err(err(path, meta.line, "META_STOP", "META block not closed")),
+        St::Between => return Err(err(path, n_lines, "DATA_START", "segment without a data block")),
+        St::Data => return Err(err(path, n_lines, "DATA_STOP", "DATA block not closed")),
+        St::After => {}
+    }
+    let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
+    Ok(Aem {
+        path: path.to_path_buf(),
+        version,
+        time_system: segments[0].meta.time_system.name().to_string(),
+        records,
+        segments,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_sequences() {
+        assert_eq!(rot_seq("312"), Some([2, 0, 1]));
+        assert_eq!(rot_seq("zxz"), Some([2, 0, 2]));
+        assert_eq!(rot_seq("113"), None);
+        assert_eq!(rot_seq("12"), None);
+        assert_eq!(rot_seq("1X4"), None);
+    }
+
+    #[test]
+    fn euler_composition_is_intrinsic() {
+        // ZYX (90, 0, 0) and XYZ (0, 0, 90) are both a +90 deg turn about z.
+        let h = std::f64::consts::FRAC_PI_2;
+        let a = axis_rot(2, h) * axis_rot(1, 0.0) * axis_rot(0, 0.0);
+        assert!(((a * Vector3::x()) - Vector3::y()).norm() < 1e-15);
+        // 3-1-3 with (90, 90, 0): R = Rz(90) Rx(90), so z_B = Rz(90) (Rx(90) z) = Rz(90) (-y) = x.
+        let b = axis_rot(2, h) * axis_rot(0, h) * axis_rot(2, 0.0);
+        assert!(((b * Vector3::z()) - Vector3::x()).norm() < 1e-15);
+    }
+}

@@ -1,0 +1,376 @@
+//! OEM reader (CCSDS 502.0-B, KVN, versions 1.0 to 3.0); layout and rules in the parent doc.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use super::kvn::{self, any, classify, err, only, Block, Key, Line};
+use super::{frames, header_checks, merged, parse_epoch_at, segment_meta, Covariance, Oem, OemSegment, Record, State};
+use crate::mission::MissionError;
+
+const HEADER: [Key; 6] = [
+    any("CCSDS_OEM_VERS"),
+    any("CREATION_DATE"),
+    any("ORIGINATOR"),
+    only("MESSAGE_ID", 3, 9, "added in ODM 3.0"),
+    only("CLASSIFICATION", 3, 9, "added in ODM 3.0"),
+    any("COMMENT"),
+];
+
+const META: [Key; 12] = [
+    any("OBJECT_NAME"),
+    any("OBJECT_ID"),
+    any("CENTER_NAME"),
+    any("REF_FRAME"),
+    only("REF_FRAME_EPOCH", 2, 9, "added in ODM 2.0"),
+    any("TIME_SYSTEM"),
+    any("START_TIME"),
+    any("USEABLE_START_TIME"),
+    any("USEABLE_STOP_TIME"),
+    any("STOP_TIME"),
+    any("INTERPOLATION"),
+    any("INTERPOLATION_DEGREE"),
+];
+
+const COV: [Key; 2] = [any("EPOCH"), any("COV_REF_FRAME")];
+
+const STATE: [&str; 6] = ["X", "Y", "Z", "X_DOT", "Y_DOT", "Z_DOT"];
+
+/// Relative slack on `|C_ij| <= sqrt(C_ii C_jj)` for rounded covariance values.
+const CORR_SLACK: f64 = 1e-3;
+
+/// A covariance matrix being read: its `EPOCH` entry, frame and rows so far.
+struct CovRead {
+    line: usize,
+    epoch: Option<(hifitime::Epoch, String, usize)>,
+    frame: Option<String>,
+    rows: Vec<(Vec<f64>, usize)>,
+}
+
+impl CovRead {
+    fn finish(self, at: usize, path: &Path) -> Result<Covariance, MissionError> {
+        let Some((epoch, epoch_text, _)) = self.epoch else {
+            return Err(err(path, self.line, "EPOCH", "covariance matrix without EPOCH"));
+        };
+        if self.rows.len() != 6 {
+            return Err(err(
+                path,
+                at,
+                "COVARIANCE",
+                format!("covariance matrix has {} of its 6 lower-triangle rows", self.rows.len()),
+            ));
+        }
+        let mut m = [[0.0; 6]; 6];
+        for (i, (row, _)) in self.rows.iter().enumerate() {
+            for (j, &x) in row.iter().enumerate() {
+                m[i][j] = x;
+                m[j][i] = x;
+            }
+        }
+        for (i, (_, line)) in self.rows.iter().enumerate() {
+            let name = format!("C{}_{}", STATE[i], STATE[i]);
+            if m[i][i] < 0.0 {
+                return Err(err(path, *line, &name, format!("negative variance {}", m[i][i])));
+            }
+            for j in 0..i {
+                let bound = (m[i][i] * m[j][j]).sqrt() * (1.0 + CORR_SLACK);
+                if m[i][j].abs() > bound {
+                    return Err(err(
+                        path,
+                        *line,
+                        &format!("C{}_{}", STATE[i], STATE[j]),
+                        format!(
+                            "|{:e}| exceeds sqrt(C{a}_{a} C{b}_{b}) = {:e}: not a covariance (correlation above 1)",
+                            m[i][j],
+                            bound / (1.0 + CORR_SLACK),
+                            a = STATE[i],
+                            b = STATE[j],
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(Covariance {
+            line: self.line,
+            epoch,
+            epoch_text,
+            frame: self.frame,
+            matrix: m,
+        })
+    }
+}
+
+/// Parse an OEM (KVN); `path` is used in messages.
+pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let (v, version, vline) = kvn::version(text, "CCSDS_OEM_VERS", &[1, 2, 3], path)?;
+    #[derive(PartialEq)]
+    enum St {
+        Header,
+        Meta,
+        Data,
+        Cov,
+        AfterCov,
+    }
+    let mut st = St::Header;
+    let mut header = Block::new(vline, "header");
+    let mut meta = Block::new(0, "META block");
+    let mut segments: Vec<OemSegment> = Vec::new();
+    let mut cov: Option<CovRead> = None;
+    let n_lines = text.lines().count().max(1);
+    let finish_segment = |segments: &mut Vec<OemSegment>, path: &Path| -> Result<(), MissionError> {
+        if let Some(s) = segments.last() {
+            if s.records.is_empty() {
+                return Err(err(
+                    path,
+                    s.meta.meta_line,
+                    "DATA",
+                    "segment without ephemeris data lines",
+                ));
+            }
+        }
+        Ok(())
+    };
+    for (i, raw) in text.lines().enumerate().skip(vline) {
+        let line = i + 1;
+        let l = classify(raw);
+        match (&st, l) {
+            (_, Line::Blank | Line::Comment) => {}
+            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, &HEADER, "OEM", v, path)?,
+            (St::Header | St::Data | St::AfterCov, Line::Other("META_START")) => {
+                if st == St::Header {
+                    header_checks(&header, path)?;
+                } else {
+                    finish_segment(&mut segments, path)?;
+                }
+                meta = Block::new(line, "META block");
+                st = St::Meta;
+            }
+            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, &META, "OEM", v, path)?,
+            (St::Meta, Line::Other("META_STOP")) => {
+                let sm = segment_meta(&meta, true, path)?;
+                let f = meta.need("REF_FRAME", path)?;
+                if let Some(why) = frames::not_inertial_reason(&f.value) {
+                    return Err(err(path, f.line, "REF_FRAME", why));
+                }
+                if let Some(e) = meta.get("REF_FRAME_EPOCH") {
+                    parse_epoch_at(&e.value, sm.time_system, path, e.line, "REF_FRAME_EPOCH")?;
+                }
+                if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
+                    if e.value.parse::<u32>().is_err() {
+                        return Err(err(
+                            path,
+                            e.line,
+                            "INTERPOLATION_DEGREE",
+                            format!("`{}` is not a whole number", e.value),
+                        ));
+                    }
+                }
+                segments.push(OemSegment {
+                    ref_frame: frames::key(&f.value),
+                    ref_frame_line: f.line,
+                    meta: sm,
+                    records: Vec::new(),
+                    covariances: Vec::new(),
+                });
+                st = St::Data;
+            }
+            (St::Data, Line::Other("COVARIANCE_START")) => {
+                if v < 2 {
+                    return Err(err(
+                        path,
+                        line,
+                        "COVARIANCE_START",
+                        "covariance blocks are an ODM 2.0 addition, not allowed in OEM 1.0",
+                    ));
+                }
+                finish_segment(&mut segments, path)?;
+                st = St::Cov;
+            }
+            (St::Data, Line::Other(t)) => {
+                let seg = segments.last_mut().expect("a segment is open in Data");
+                let f: Vec<&str> = t.split_whitespace().collect();
+                if f.len() == 1 && f[0].bytes().all(|b| b.is_ascii_uppercase() || b == b'_') {
+                    return Err(err(
+                        path,
+                        line,
+                        t,
+                        "not an OEM block marker (expected META_START or COVARIANCE_START)",
+                    ));
+                }
+                if f.len() != 7 && f.len() != 10 {
+                    return Err(err(
+                        path,
+                        line,
+                        "DATA",
+                        format!(
+                            "{} fields, expected `epoch x y z vx vy vz` (7) or with accelerations (10)",
+                            f.len()
+                        ),
+                    ));
+                }
+                if f.len() == 10 && v < 2 {
+                    return Err(err(
+                        path,
+                        line,
+                        "DATA",
+                        "accelerations are an ODM 2.0 addition, not allowed in OEM 1.0",
+                    ));
+                }
+                let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
+                let mut x = [0.0; 6];
+                for k in 0..6 {
+                    x[k] = kvn::number(f[k + 1], path, line, STATE[k])? * 1e3;
+                }
+                for (k, name) in ["X_DDOT", "Y_DDOT", "Z_DDOT"].iter().enumerate() {
+                    if let Some(s) = f.get(7 + k) {
+                        kvn::number(s, path, line, name)?;
+                    }
+                }
+                let rec = Record {
+                    epoch,
+                    epoch_text: f[0].to_string(),
+                    line,
+                    value: State {
+                        r: Vector3::new(x[0], x[1], x[2]),
+                        v: Vector3::new(x[3], x[4], x[5]),
+                    },
+                };
+                super::push_sorted(&mut seg.records, rec, path)?;
+            }
+            (St::Data, Line::Keyword(k, _)) => {
+                return Err(err(
+                    path,
+                    line,
+                    k,
+                    "keyword inside ephemeris data (a new segment starts with META_START)",
+                ))
+            }
+            (St::Cov, Line::Other("COVARIANCE_STOP")) => {
+                let c = cov
+                    .take()
+                    .ok_or_else(|| err(path, line, "COVARIANCE_STOP", "empty covariance block"))?;
+                let c = c.finish(line, path)?;
+                segments.last_mut().expect("segment").covariances.push(c);
+                st = St::AfterCov;
+            }
+            (St::Cov, Line::Keyword(k, val)) => {
+                let ts = segments.last().expect("segment").meta.time_system;
+                // Unknown keywords and empty values are refused by the table.
+                Block::new(line, "covariance block").push(k, val, line, &COV, "OEM", v, path)?;
+                if k == "EPOCH" {
+                    if let Some(c) = cov.take() {
+                        let c = c.finish(line, path)?;
+                        segments.last_mut().expect("segment").covariances.push(c);
+                    }
+                    let e = parse_epoch_at(val, ts, path, line, "EPOCH")?;
+                    cov = Some(CovRead {
+                        line,
+                        epoch: Some((e, val.to_string(), line)),
+                        frame: None,
+                        rows: Vec::new(),
+                    });
+                } else {
+                    let c = cov
+                        .as_mut()
+                        .ok_or_else(|| err(path, line, k, "a covariance matrix starts with EPOCH"))?;
+                    if !c.rows.is_empty() {
+                        return Err(err(
+                            path,
+                            line,
+                            k,
+                            format!(
+                                "keyword inside a covariance matrix (row {} of 6 expected)",
+                                c.rows.len() + 1
+                            ),
+                        ));
+                    }
+                    if c.frame.is_some() {
+                        return Err(err(path, line, k, "repeated keyword in a covariance matrix"));
+                    }
+                    if matches!(
+                        frames::classify(val),
+                        frames::FrameKind::Unknown | frames::FrameKind::Body
+                    ) {
+                        return Err(err(
+                            path,
+                            line,
+                            k,
+                            format!("`{val}` is not a covariance reference frame of the ODM"),
+                        ));
+                    }
+                    c.frame = Some(val.to_ascii_uppercase());
+                }
+            }
+            (St::Cov, Line::Other(t)) => {
+                let c = cov
+                    .as_mut()
+                    .ok_or_else(|| err(path, line, "EPOCH", "a covariance matrix starts with EPOCH"))?;
+                let row = c.rows.len();
+                let f: Vec<&str> = t.split_whitespace().collect();
+                if row == 6 {
+                    return Err(err(
+                        path,
+                        line,
+                        "COVARIANCE",
+                        "a 7th row: a covariance matrix has 6 lower-triangle rows (a new one starts with EPOCH)",
+                    ));
+                }
+                if f.len() != row + 1 {
+                    return Err(err(
+                        path,
+                        line,
+                        "COVARIANCE",
+                        format!(
+                            "row {} of the lower triangle has {} values, expected {}",
+                            row + 1,
+                            f.len(),
+                            row + 1
+                        ),
+                    ));
+                }
+                let mut vals = Vec::with_capacity(f.len());
+                for (j, s) in f.iter().enumerate() {
+                    vals.push(kvn::number(s, path, line, &format!("C{}_{}", STATE[row], STATE[j]))?);
+                }
+                c.rows.push((vals, line));
+            }
+            (St::Header, Line::Other(t)) => return Err(err(path, line, t, "expected a header keyword or META_START")),
+            (St::Meta, Line::Other(t)) => return Err(err(path, line, t, "expected a metadata keyword or META_STOP")),
+            (St::AfterCov, Line::Keyword(k, _)) => {
+                return Err(err(
+                    path,
+                    line,
+                    k,
+                    "after COVARIANCE_STOP only a new segment (META_START) may follow",
+                ))
+            }
+            (St::AfterCov, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    t,
+                    "after COVARIANCE_STOP only a new segment (META_START) may follow",
+                ))
+            }
+        }
+    }
+    match st {
+        St::Header => return Err(err(path, n_lines, "META_START", "no segment")),
+        St::Meta => return Err(err(path, meta.line, "META_STOP", "META block not closed")),
+        St::Cov => return Err(err(path, n_lines, "COVARIANCE_STOP", "covariance block not closed")),
+        St::Data => finish_segment(&mut segments, path)?,
+        St::AfterCov => {}
+    }
+    let first = &segments[0];
+    let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
+    Ok(Oem {
+        path: path.to_path_buf(),
+        version,
+        center_name: first.meta.center_name.clone().unwrap_or_default(),
+        ref_frame: first.ref_frame.clone(),
+        time_system: first.meta.time_system.name().to_string(),
+        records,
+        segments,
+    })
+}
