@@ -4,6 +4,7 @@ mod common;
 
 mod camera;
 mod cli;
+mod conformance;
 mod constraints;
 mod dataset;
 mod explore;

@@ -362,8 +362,9 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                         line,
                         "DATA",
                         format!(
-                            "{} fields, expected the epoch, {what}{} for {}",
+                            "{} fields, expected {}: the epoch, {what}{} for {}",
                             f.len(),
+                            1 + base + extra,
                             if extra > 0 {
                                 format!(" and {extra} rate columns")
                             } else {
@@ -411,11 +412,30 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                 };
                 super::push_sorted(&mut seg.records, rec, path)?;
             }
-            (St::Header, Line::Other(t)) => return Err(err(path, line, t, "expected a header keyword or META_START")),
-            (St::Meta, Line::Other(t)) => return Err(err(path, line, t, "expected a metadata keyword or META_STOP")),
-            (St::Between, Line::Other(t)) => return Err(err(path, line, t, "expected DATA_START")),
+            (St::Header, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected a header keyword or META_START",
+                ))
+            }
+            (St::Meta, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected a metadata keyword or META_STOP",
+                ))
+            }
+            (St::Between, Line::Other(t)) => return Err(err(path, line, kvn::first_word(t), "expected DATA_START")),
             (St::After, Line::Other(t)) => {
-                return Err(err(path, line, t, "expected META_START or the end of the file"))
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected META_START or the end of the file",
+                ))
             }
             (St::Between | St::After, Line::Keyword(k, _)) => {
                 return Err(err(path, line, k, "keyword outside a META block"))

@@ -234,6 +234,11 @@ pub(super) fn version(text: &str, key: &str, allowed: &[u8], path: &Path) -> Res
     Err(err(path, 1, key, format!("empty file: no {key}")))
 }
 
+/// The first whitespace-separated word of a line (the field named for a misplaced line).
+pub(super) fn first_word(t: &str) -> &str {
+    t.split_whitespace().next().unwrap_or(t)
+}
+
 /// Parse a finite number of a data line (field name for messages).
 pub(super) fn number(s: &str, path: &Path, line: usize, field: &str) -> Result<f64, MissionError> {
     match s.parse::<f64>() {

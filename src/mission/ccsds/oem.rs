@@ -194,7 +194,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                     return Err(err(
                         path,
                         line,
-                        t,
+                        kvn::first_word(t),
                         "not an OEM block marker (expected META_START or COVARIANCE_START)",
                     ));
                 }
@@ -335,8 +335,22 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                 }
                 c.rows.push((vals, line));
             }
-            (St::Header, Line::Other(t)) => return Err(err(path, line, t, "expected a header keyword or META_START")),
-            (St::Meta, Line::Other(t)) => return Err(err(path, line, t, "expected a metadata keyword or META_STOP")),
+            (St::Header, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected a header keyword or META_START",
+                ))
+            }
+            (St::Meta, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected a metadata keyword or META_STOP",
+                ))
+            }
             (St::AfterCov, Line::Keyword(k, _)) => {
                 return Err(err(
                     path,
@@ -349,7 +363,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                 return Err(err(
                     path,
                     line,
-                    t,
+                    kvn::first_word(t),
                     "after COVARIANCE_STOP only a new segment (META_START) may follow",
                 ))
             }
