@@ -145,16 +145,14 @@ pub enum MissionError {
     },
     /// An orbit epoch in a gap between two segments of an attitude or Sun file (segments are
     /// never interpolated across).
-    #[error("{}:{line}: field `EPOCH`: epoch {epoch} falls in a gap of {}, between the {before} and the {after}; segments are not interpolated across", path.display(), other.display())]
+    #[error("{}:{line}: field `EPOCH`: epoch {epoch} falls in a gap of {}, {between}; segments are not interpolated across", path.display(), other.display())]
     Gap {
         path: PathBuf,
         line: usize,
         epoch: String,
         other: PathBuf,
-        /// The segment that ends before the epoch.
-        before: String,
-        /// The segment that starts after it.
-        after: String,
+        /// `"between the segment ... and the segment ..."`.
+        between: String,
     },
     /// A bad CCSDS manifest.
     #[error("{}: manifest: {message}", path.display())]

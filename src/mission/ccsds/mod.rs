@@ -390,7 +390,7 @@ fn merged<'a, T: Clone + 'a>(segs: impl Iterator<Item = (&'a SegmentMeta, &'a [R
             }
         }
     }
-    out.sort_by(|a, b| a.epoch.cmp(&b.epoch));
+    out.sort_by_key(|a| a.epoch);
     out
 }
 
@@ -503,8 +503,7 @@ fn sample_at<T>(
             line: rec.line,
             epoch: rec.epoch_text.clone(),
             other: other.to_path_buf(),
-            before,
-            after,
+            between: format!("between the {before} and the {after}"),
         }),
         Lookup::Outside => Err(MissionError::OutOfSpan {
             path: cam.path.clone(),
@@ -582,7 +581,7 @@ pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) 
     // A gap in the camera OEM: the samples on either side would be joined.
     let cam_segs: Vec<_> = cam.segments.iter().map(|s| (&s.meta, s.records.as_slice())).collect();
     let mut covs: Vec<(Epoch, Epoch)> = cam_segs.iter().filter_map(|(m, r)| coverage(m, r)).collect();
-    covs.sort_by(|a, b| a.0.cmp(&b.0));
+    covs.sort_by_key(|a| a.0);
     let mut reach = covs.first().map(|c| c.1);
     for c in covs.iter().skip(1) {
         let end = reach.expect("set");
