@@ -233,3 +233,54 @@ fn mixed_frames_are_valid_but_not_converted() {
         "{e}"
     );
 }
+
+#[test]
+fn damaged_copies_never_panic_and_errors_point_inside_the_file() {
+    // Every valid file with one line deleted, or two neighbouring lines swapped.
+    let mut runs = 0;
+    let mut rejected = 0;
+    for kind in ["oem", "aem"] {
+        let mut files: Vec<_> = std::fs::read_dir(dir().join(kind))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        for path in files {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let lines: Vec<&str> = text.lines().collect();
+            for i in 0..lines.len() {
+                for swap in [false, true] {
+                    if swap && i + 1 == lines.len() {
+                        continue;
+                    }
+                    let mut l = lines.clone();
+                    if swap {
+                        l.swap(i, i + 1);
+                    } else {
+                        l.remove(i);
+                    }
+                    let damaged = l.join("\n");
+                    let r = if kind == "oem" {
+                        ccsds::parse_oem(&damaged, &path).map(|_| ())
+                    } else {
+                        ccsds::parse_aem(&damaged, &path).map(|_| ())
+                    };
+                    runs += 1;
+                    if let Err(e) = r {
+                        rejected += 1;
+                        let msg = e.to_string();
+                        let prefix = format!("{}:", path.display());
+                        let line: usize = msg
+                            .strip_prefix(&prefix)
+                            .and_then(|s| s.split(':').next())
+                            .and_then(|s| s.parse().ok())
+                            .unwrap_or_else(|| panic!("no line in `{msg}`"));
+                        assert!(line >= 1 && line <= l.len().max(1), "line {line} of {}: {msg}", l.len());
+                    }
+                }
+            }
+        }
+    }
+    println!("{runs} damaged copies, {rejected} rejected");
+    assert!(runs > 900 && rejected > runs / 4, "{runs} {rejected}");
+}

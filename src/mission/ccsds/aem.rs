@@ -284,14 +284,6 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
                         }
                     }
                     AttType::Euler { .. } => {
-                        if let Some(q) = meta.get("QUATERNION_TYPE") {
-                            return Err(err(
-                                path,
-                                q.line,
-                                "QUATERNION_TYPE",
-                                format!("not allowed with {because}"),
-                            ));
-                        }
                         let e = meta.need_because("EULER_ROT_SEQ", &because, path)?;
                         seq = rot_seq(&e.value).ok_or_else(|| {
                             err(
