@@ -106,7 +106,8 @@
 
 use std::path::{Path, PathBuf};
 
-use hifitime::{Epoch, Unit};
+pub use hifitime::Epoch;
+use hifitime::Unit;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Deserialize;
 

@@ -39,19 +39,17 @@ const STATE: [&str; 6] = ["X", "Y", "Z", "X_DOT", "Y_DOT", "Z_DOT"];
 /// Relative slack on `|C_ij| <= sqrt(C_ii C_jj)` for rounded covariance values.
 const CORR_SLACK: f64 = 1e-3;
 
-/// A covariance matrix being read: its `EPOCH` entry, frame and rows so far.
+/// A covariance matrix being read: the line of its `EPOCH`, the epoch, frame and rows so far.
 struct CovRead {
     line: usize,
-    epoch: Option<(hifitime::Epoch, String, usize)>,
+    epoch: (hifitime::Epoch, String),
     frame: Option<String>,
     rows: Vec<(Vec<f64>, usize)>,
 }
 
 impl CovRead {
     fn finish(self, at: usize, path: &Path) -> Result<Covariance, MissionError> {
-        let Some((epoch, epoch_text, _)) = self.epoch else {
-            return Err(err(path, self.line, "EPOCH", "covariance matrix without EPOCH"));
-        };
+        let (epoch, epoch_text) = self.epoch;
         if self.rows.len() != 6 {
             return Err(err(
                 path,
@@ -266,7 +264,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                     let e = parse_epoch_at(val, ts, path, line, "EPOCH")?;
                     cov = Some(CovRead {
                         line,
-                        epoch: Some((e, val.to_string(), line)),
+                        epoch: (e, val.to_string()),
                         frame: None,
                         rows: Vec::new(),
                     });
