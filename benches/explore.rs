@@ -34,7 +34,7 @@ fn main() {
         .iter()
         .min_by_key(|l| (l.len() as i64 - 200).abs())
         .expect("demo has legs");
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let h = leg.hemisphere.sign();
     let ev = Evaluator::new(&fac, scale, h);
     let d = LegData::new(leg.samples(&m), &fac, h);

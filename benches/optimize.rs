@@ -539,7 +539,7 @@ fn outcome_json(o: &LegOutcome) -> serde_json::Value {
 fn peer_legs(legs: &[&str]) -> serde_json::Value {
     let m = demo(Body::Itokawa).mission;
     let all = segment(&m, &SegmentConfig::default());
-    let fac = Facility::default().resolved_for(SCALE);
+    let fac = Facility::default();
     let set = RefineSettings::default();
     let mut engine = Engine::new(Backend::Cpu).expect("cpu engine");
     let mut out = Vec::new();
@@ -632,7 +632,7 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
     let m = demo(Body::Itokawa).mission;
     let all = segment(&m, &SegmentConfig::default());
     let leg = all.iter().find(|l| l.id == id).expect("target leg").clone();
-    let fac = Facility::default().resolved_for(SCALE);
+    let fac = Facility::default();
     let hem = leg.hemisphere.sign();
     let samples = leg.samples(&m);
     let map = MapSettings {

@@ -90,7 +90,8 @@ impl Default for RobotBase {
     }
 }
 
-/// Robot 1's linear rail.
+/// Robot 1's linear rail: a machine axis, so its position is a per-leg decision of the setup
+/// planner (`raffaello plan`, [`crate::plan`]) within `[0, travel]`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Rail {
@@ -98,12 +99,11 @@ pub struct Rail {
     pub axis: [f64; 3],
     /// Travel [m]: positions in `[0, travel]`.
     pub travel: f64,
-    /// Rail position used for scales at or below `large_scale_threshold` [m].
+    /// Rail position used when no plan chooses one (`map`, `explore`, `map-at` without `--plan`)
+    /// [m].
     pub position: f64,
-    /// Rail position used for coarser length scales (e.g. 1/669) [m].
-    pub large_scale_position: f64,
-    /// Length scales strictly greater than this use `large_scale_position`.
-    pub large_scale_threshold: f64,
+    /// Rail positions the planner tries for every leg [m] (default: both ends and the middle).
+    pub candidates: Vec<f64>,
 }
 
 impl Default for Rail {
@@ -112,10 +112,70 @@ impl Default for Rail {
             axis: [-1.0, 0.0, 0.0],
             travel: 2.0,
             position: 0.0,
-            large_scale_position: 1.0,
-            large_scale_threshold: 1.0 / 1000.0,
+            candidates: vec![0.0, 1.0, 2.0],
         }
     }
+}
+
+/// One possible lamp pose: where the lamp stands and the point it is aimed at.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LampStand {
+    pub name: String,
+    /// Centre of the emitting face in F [m].
+    pub position: [f64; 3],
+    /// The point the lamp axis passes through [m] (the axis `s_F` points from it to the lamp).
+    pub aim: [f64; 3],
+}
+
+/// A parametric family of lamp poses (DESIGN §12): azimuth `phi` about a vertical line through
+/// `centre`, horizontal distance from that line and height above the floor, each
+/// `[first, last, step]`; every pose aimed at `aim`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LampFamily {
+    /// Foot of the vertical line [m] (default: midway between the robot bases, on the floor).
+    #[serde(default)]
+    pub centre: Option<[f64; 3]>,
+    /// Azimuth from +x towards +y [deg]: first, last, step.
+    pub azimuth_deg: [f64; 3],
+    /// Horizontal distance from the line [m]: first, last, step.
+    pub distance: [f64; 3],
+    /// Height of the lamp [m]: first, last, step.
+    pub height: [f64; 3],
+    /// Aim point [m] (default: on the line at the lamp's own height, so the axis is horizontal).
+    #[serde(default)]
+    pub aim: Option<[f64; 3]>,
+}
+
+impl Default for LampFamily {
+    fn default() -> Self {
+        Self {
+            centre: None,
+            azimuth_deg: [0.0, 330.0, 30.0],
+            distance: [1.6, 2.2, 0.3],
+            height: [0.9, 1.5, 0.3],
+            aim: None,
+        }
+    }
+}
+
+/// Where the lamp may stand (`[lamp_poses]`): named stands, a family, or both. A facility file
+/// that sets `[lamp]` and no `[lamp_poses]` offers its single lamp (a family of one); the
+/// built-in facility offers [`LampFamily::default`]. The `[lamp]` pose is always a candidate.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LampPoses {
+    pub stands: Vec<LampStand>,
+    pub family: Option<LampFamily>,
+}
+
+/// A resolved lamp pose: position and unit axis `s_F` (from the scene towards the lamp).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LampPose {
+    pub name: String,
+    pub position: [f64; 3],
+    pub axis: [f64; 3],
 }
 
 /// The static lamp (the Sun).
@@ -266,6 +326,8 @@ pub struct Facility {
     pub robot2: RobotBase,
     pub rail: Rail,
     pub lamp: Lamp,
+    /// The lamp poses the setup planner may choose from (`None`: only `[lamp]`).
+    pub lamp_poses: Option<LampPoses>,
     /// Target distance from the lamp `[d_min, d_max]` [m].
     pub target_distance: [f64; 2],
     pub margins: Margins,
@@ -297,6 +359,10 @@ impl Default for Facility {
             },
             rail: Rail::default(),
             lamp: Lamp::default(),
+            lamp_poses: Some(LampPoses {
+                stands: Vec::new(),
+                family: Some(LampFamily::default()),
+            }),
             target_distance: [1.2, 2.0],
             margins: Margins::default(),
             camera_mount: CameraMount::default(),
@@ -327,10 +393,16 @@ impl Facility {
 
     /// Parse and validate TOML text (`path` is used in messages).
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, FacilityError> {
-        let f: Facility = toml::from_str(text).map_err(|e| FacilityError::Parse {
+        let mut f: Facility = toml::from_str(text).map_err(|e| FacilityError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
+        // A file that places its own lamp and names no lamp poses offers that lamp alone.
+        if let Ok(toml::Value::Table(t)) = text.parse::<toml::Value>() {
+            if t.contains_key("lamp") && !t.contains_key("lamp_poses") {
+                f.lamp_poses = None;
+            }
+        }
         f.validate(path)?;
         Ok(f)
     }
@@ -376,21 +448,26 @@ impl Facility {
         if r.travel.is_nan() || r.travel < 0.0 {
             return Err(bad("rail.travel", format!("must be >= 0, got {}", r.travel)));
         }
-        for (name, p) in [
-            ("rail.position", r.position),
-            ("rail.large_scale_position", r.large_scale_position),
-        ] {
-            if !(0.0..=r.travel).contains(&p) {
+        if r.candidates.is_empty() {
+            return Err(bad("rail.candidates", "needs at least one rail position".into()));
+        }
+        let mut positions = vec![("rail.position".to_string(), r.position)];
+        positions.extend(
+            r.candidates
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (format!("rail.candidates[{i}]"), *p)),
+        );
+        for (name, p) in &positions {
+            if !(0.0..=r.travel).contains(p) {
                 return Err(bad(
                     name,
                     format!("{p} m is outside the rail travel [0, {}] m", r.travel),
                 ));
             }
         }
-        for (name, rail_pos) in [
-            ("robot1.position", r.position),
-            ("robot1.position", r.large_scale_position),
-        ] {
+        for (_, rail_pos) in positions {
+            let name = "robot1.position";
             let p = self.base_position(1, rail_pos);
             if !self.cage.contains(&p) {
                 return Err(bad(
@@ -466,23 +543,168 @@ impl Facility {
         }
         self.camera.validate().map_err(|m| bad("camera", m))?;
         self.job.validate().map_err(|m| bad("job", m))?;
+        let (_, dropped) = self.lamp_candidates(path)?;
+        if let Some(LampPoses { stands, family: Some(_) }) = &self.lamp_poses {
+            let (all, _) = self.lamp_candidates(path)?;
+            if all.len() == 1 + stands.len() && dropped > 0 {
+                return Err(bad(
+                    "lamp_poses.family",
+                    format!("none of its {dropped} poses fits the facility (cage, robot bases, target range)"),
+                ));
+            }
+        }
         Ok(())
     }
 
-    /// Rail position used at length scale `scale`.
-    pub fn rail_position_for(&self, scale: f64) -> f64 {
-        if scale > self.rail.large_scale_threshold {
-            self.rail.large_scale_position
-        } else {
-            self.rail.position
-        }
+    /// A copy with the lamp at `lamp` and the rail at `rail` [m]: the setup of one leg.
+    pub fn with_setup(&self, lamp: &LampPose, rail: f64) -> Facility {
+        let mut f = self.clone();
+        f.lamp.position = lamp.position;
+        f.lamp.axis = lamp.axis;
+        f.rail.position = rail;
+        f
     }
 
-    /// A copy whose `rail.position` is the one used at `scale` (the resolved configuration).
-    pub fn resolved_for(&self, scale: f64) -> Facility {
-        let mut f = self.clone();
-        f.rail.position = self.rail_position_for(scale);
-        f
+    /// Why a lamp pose does not fit this facility (`None`: it fits): the lamp body inside the
+    /// cage, clear of both robot bases (robot 1 over its whole rail travel), and the target
+    /// centre inside the cage over the whole target-distance range.
+    pub fn lamp_pose_problem(&self, l: &LampPose) -> Option<String> {
+        let p = v3(l.position);
+        let a = v3(l.axis);
+        let r = self.lamp.radius;
+        let c = &self.cage;
+        let inside = |q: &Vector3<f64>, m: f64| {
+            q.x >= c.x[0] + m && q.x <= c.x[1] - m && q.y >= c.y[0] + m && q.y <= c.y[1] - m && q.z >= c.z[0] && q.z <= c.z[1] - m
+        };
+        for q in [p, p + a * self.lamp.length] {
+            if !inside(&q, r) {
+                return Some(format!("the lamp body at {:?} leaves the cage", [q.x, q.y, q.z]));
+            }
+        }
+        let clear = self.links.base + r;
+        let seg_dist = |a0: Vector3<f64>, b0: Vector3<f64>| {
+            let (a2, b2, p2) = (a0.xy(), b0.xy(), p.xy());
+            let d = b2 - a2;
+            let t = if d.norm_squared() > 0.0 {
+                ((p2 - a2).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p2 - (a2 + d * t)).norm()
+        };
+        let r1 = seg_dist(self.base_position(1, 0.0), self.base_position(1, self.rail.travel));
+        let r2 = seg_dist(self.base_position(2, 0.0), self.base_position(2, 0.0));
+        if r1.min(r2) < clear {
+            return Some(format!(
+                "the lamp stands {:.2} m from a robot base (needs {clear:.2} m)",
+                r1.min(r2)
+            ));
+        }
+        for d in self.target_distance {
+            let t = p - a * d;
+            if !inside(&t, 0.0) {
+                return Some(format!(
+                    "the target at d = {d} m from the lamp, {:?}, leaves the cage",
+                    [t.x, t.y, t.z]
+                ));
+            }
+        }
+        None
+    }
+
+    /// Every lamp pose the planner may choose: `[lamp]` first, then the named stands (each must
+    /// fit, else an error naming its field), then the family's poses that fit (the number dropped
+    /// is returned too).
+    pub fn lamp_candidates(&self, path: &Path) -> Result<(Vec<LampPose>, usize), FacilityError> {
+        let bad = |field: String, message: String| FacilityError::Invalid {
+            path: path.to_path_buf(),
+            field,
+            message,
+        };
+        let mut out = vec![self.lamp_pose()];
+        let mut dropped = 0;
+        let Some(lp) = &self.lamp_poses else {
+            return Ok((out, 0));
+        };
+        let pose = |name: String, position: [f64; 3], aim: [f64; 3]| -> Option<LampPose> {
+            let d = v3(position) - v3(aim);
+            let n = d.norm();
+            if !(n.is_finite() && n > 1e-9 * (1.0 + v3(position).norm())) {
+                return None;
+            }
+            Some(LampPose {
+                name,
+                position,
+                axis: (d / n).into(),
+            })
+        };
+        for (i, st) in lp.stands.iter().enumerate() {
+            let field = format!("lamp_poses.stands[{i}]");
+            if !(st.position.iter().chain(&st.aim).all(|v| v.is_finite())) {
+                return Err(bad(field, "position and aim must be finite".into()));
+            }
+            let Some(l) = pose(st.name.clone(), st.position, st.aim) else {
+                return Err(bad(format!("{field}.aim"), "the aim point coincides with the position".into()));
+            };
+            if let Some(why) = self.lamp_pose_problem(&l) {
+                return Err(bad(format!("{field}.position"), format!("stand `{}`: {why}", st.name)));
+            }
+            out.push(l);
+        }
+        if let Some(f) = &lp.family {
+            let range = |field: &str, r: [f64; 3]| -> Result<Vec<f64>, FacilityError> {
+                let [a, b, step] = r;
+                if !(a.is_finite() && b.is_finite() && step.is_finite() && step > 0.0 && a <= b) {
+                    return Err(bad(
+                        format!("lamp_poses.family.{field}"),
+                        format!("needs [first, last, step] with first <= last and step > 0, got {r:?}"),
+                    ));
+                }
+                let n = ((b - a) / step + 1e-9).floor() as usize;
+                if n > 10_000 {
+                    return Err(bad(format!("lamp_poses.family.{field}"), format!("{} values is too many", n + 1)));
+                }
+                Ok((0..=n).map(|k| a + step * k as f64).collect())
+            };
+            let az = range("azimuth_deg", f.azimuth_deg)?;
+            let dist = range("distance", f.distance)?;
+            let height = range("height", f.height)?;
+            let centre = f.centre.unwrap_or_else(|| {
+                let m = (self.base_position(1, self.rail.position) + self.base_position(2, 0.0)) * 0.5;
+                [m.x, m.y, 0.0]
+            });
+            for (field, v) in [("centre", Some(centre)), ("aim", f.aim)] {
+                if let Some(v) = v {
+                    if !v.iter().all(|x| x.is_finite()) {
+                        return Err(bad(format!("lamp_poses.family.{field}"), format!("must be finite, got {v:?}")));
+                    }
+                }
+            }
+            for &h in &height {
+                for &d in &dist {
+                    for &phi in &az {
+                        let (sn, cs) = phi.to_radians().sin_cos();
+                        let position = [centre[0] + d * cs, centre[1] + d * sn, h];
+                        let aim = f.aim.unwrap_or([centre[0], centre[1], h]);
+                        let name = format!("az{phi:.0}-d{d:.2}-h{h:.2}");
+                        match pose(name, position, aim) {
+                            Some(l) if self.lamp_pose_problem(&l).is_none() => out.push(l),
+                            _ => dropped += 1,
+                        }
+                    }
+                }
+            }
+        }
+        Ok((out, dropped))
+    }
+
+    /// The lamp pose of `[lamp]`.
+    pub fn lamp_pose(&self) -> LampPose {
+        LampPose {
+            name: "lamp".into(),
+            position: self.lamp.position,
+            axis: self.lamp_axis().into(),
+        }
     }
 
     /// Base origin of robot `i` (1 or 2) with robot 1's rail at `rail_pos`.

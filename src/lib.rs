@@ -18,6 +18,7 @@ pub mod mapping;
 pub mod mission;
 pub mod optimize;
 pub mod pipeline;
+pub mod plan;
 pub mod plot;
 pub mod rng;
 pub mod rotation;

@@ -98,6 +98,27 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Choose the lamp pose and robot 1's rail position of every leg (setup planner).
+    Plan {
+        /// Mission file (CSV or CCSDS manifest TOML).
+        mission: PathBuf,
+        /// Length scale, e.g. 1/2000.
+        #[arg(long, default_value = "1/2000")]
+        scale: String,
+        /// Facility TOML (its [lamp_poses] and rail.candidates are the choices).
+        #[arg(long)]
+        facility: Option<PathBuf>,
+        /// auto, gpu or cpu.
+        #[arg(long, default_value = "auto")]
+        backend: String,
+        /// Also check the setups screening rejects on every sample (slower; reports how many
+        /// it dropped).
+        #[arg(long)]
+        audit: bool,
+        /// Output folder: plan.json, plan.md, plan_top.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Map every leg: explore, seed, refine (SQP), slice, validate.
     Map {
         mission: PathBuf,
@@ -105,6 +126,9 @@ enum Cmd {
         scale: String,
         #[arg(long)]
         facility: Option<PathBuf>,
+        /// A plan.json from `raffaello plan`: each leg's lamp pose and rail position.
+        #[arg(long)]
+        plan: Option<PathBuf>,
         #[arg(long)]
         downsample: Option<usize>,
         #[arg(long, default_value = "auto")]
@@ -293,16 +317,37 @@ fn run(cli: Cli) -> Result<()> {
             let text = pipeline::explore_cmd(&req)?;
             print!("{text}");
         }
+        Cmd::Plan {
+            mission,
+            scale,
+            facility,
+            backend,
+            audit,
+            out,
+        } => {
+            let scale = pipeline::parse_scale(&scale)?;
+            let text = pipeline::plan_cmd(&mission, scale, facility.as_deref(), backend.parse()?, audit, &out)?;
+            print!("{text}");
+        }
         Cmd::Map {
             mission,
             scale,
             facility,
+            plan,
             downsample,
             backend,
             out,
         } => {
             let scale = pipeline::parse_scale(&scale)?;
-            let text = pipeline::map_cmd(&mission, scale, facility.as_deref(), downsample, backend.parse()?, &out)?;
+            let text = pipeline::map_cmd(
+                &mission,
+                scale,
+                facility.as_deref(),
+                plan.as_deref(),
+                downsample,
+                backend.parse()?,
+                &out,
+            )?;
             print!("{text}");
         }
         Cmd::Snapshot { dir, leg, sample } => {

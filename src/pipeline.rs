@@ -35,6 +35,8 @@ pub enum PipelineError {
     },
     #[error("invalid length scale `{0}`: give a positive number such as 1/2000 or 0.0005")]
     BadScale(String),
+    #[error(transparent)]
+    Plan(#[from] crate::plan::PlanError),
     #[error("{0}")]
     Invalid(String),
 }
@@ -168,6 +170,13 @@ pub fn trajectory_header() -> Vec<String> {
         "mu1_r1",
         "mu1_r2",
         "g_max",
+        "lamp_x",
+        "lamp_y",
+        "lamp_z",
+        "lamp_axis_x",
+        "lamp_axis_y",
+        "lamp_axis_z",
+        "rail",
     ] {
         h.push(s.into());
     }
@@ -210,6 +219,12 @@ pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, Pipeli
         r.push(format!("{}", p.check.mu1[k][0]));
         r.push(format!("{}", p.check.mu1[k][1]));
         r.push(format!("{}", p.check.g_max[k]));
+        // The leg's setup (constant over the leg): lamp pose in F [m] and robot 1's rail [m].
+        let axis = p.facility.lamp_axis();
+        for v in p.facility.lamp.position.iter().chain(axis.iter()) {
+            r.push(format!("{v}"));
+        }
+        r.push(format!("{}", p.facility.rail.position));
         r
     });
     let header = trajectory_header();
@@ -459,7 +474,7 @@ pub fn map_at(
     }
     let lm = load_mission(mission)?;
     let leg = lm.leg(leg_id)?.clone();
-    let fac = load_facility(facility)?.resolved_for(scale);
+    let fac = load_facility(facility)?;
     let samples = leg.samples(&lm.mission);
     let set = MapSettings { scale, scheme };
     let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
@@ -628,7 +643,7 @@ pub fn explore_one(
     downsample: Option<usize>,
     dir: &Path,
 ) -> Result<(ExploreSummary, crate::explore::Exploration), PipelineError> {
-    let fac = fac0.resolved_for(scale);
+    let fac = fac0.clone();
     let d = LegData::new(leg.samples(&lm.mission), &fac, leg.hemisphere.sign());
     let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
     let pb = progress_bar(grid.cells() as u64, format!("leg {} at {}", leg.id, scale_label(scale)));
@@ -797,9 +812,11 @@ pub struct MapLegReport {
 }
 
 /// Settings of `map`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct MapOptions {
     pub refine: crate::optimize::leg::RefineSettings,
+    /// Per-leg lamp pose and rail position (`map --plan`); `None`: the facility's own setup.
+    pub plan: Option<crate::plan::Plan>,
 }
 
 /// Map every leg of a loaded mission into `out`; returns the reports of the mapped pieces.
@@ -811,7 +828,21 @@ pub fn map_mission(
     opts: &MapOptions,
     out: &Path,
 ) -> Result<Vec<MapLegReport>, PipelineError> {
-    let fac = fac0.resolved_for(scale);
+    if let Some(p) = &opts.plan {
+        if (p.scale - scale).abs() > 1e-12 * scale {
+            return Err(PipelineError::Invalid(format!(
+                "the plan was made at {} but the map runs at {}",
+                scale_label(p.scale),
+                scale_label(scale)
+            )));
+        }
+        if let Some(l) = lm.legs.iter().find(|l| !p.legs.iter().any(|q| q.leg == l.id)) {
+            return Err(PipelineError::Invalid(format!(
+                "the plan has no setup for leg {} (was it made for another mission?)",
+                l.id
+            )));
+        }
+    }
     let set = MapSettings {
         scale,
         scheme: DiffScheme::Thesis,
@@ -825,6 +856,11 @@ pub fn map_mission(
         pb.set_message(leg.id.clone());
         let all = leg.samples(&lm.mission);
         let hem = leg.hemisphere.sign();
+        // The leg's setup: the planned lamp pose and rail position, or the facility's own.
+        let fac = match &opts.plan {
+            Some(p) => p.facility_for(fac0, &leg.id).expect("checked above"),
+            None => fac0.clone(),
+        };
         let ev = Evaluator::new(&fac, scale, hem);
         let make = |a: usize, b: usize| LegData::new(&all[a..b], &fac, hem);
         let mut nodes = Vec::new();
@@ -914,12 +950,12 @@ fn outcome_text(r: &MapLegReport) -> String {
 /// The per-leg table printed by `map` and `demo`.
 pub fn map_table(reports: &[MapLegReport]) -> String {
     let mut s = format!(
-        "{:<10} {:>7} {:>9} {:>9} {:>6} {:>7} {:>9}  {:<22} {:>9} {:>7}  {}\n",
+        "{:<10} {:>7} {:>9} {:>9} {:>6} {:>7} {:>9}  {:<34} {:>9} {:>7}  {}\n",
         "leg", "samples", "x1[deg]", "x2[r/s]", "x3", "cost", "g_max", "status", "worst", "time[s]", "worst constraint"
     );
     for r in reports {
         s.push_str(&format!(
-            "{:<10} {:>7} {:>9.2} {:>9.5} {:>6.3} {:>7.4} {:>9.2e}  {:<22} {:>9} {:>7.3}  {}\n",
+            "{:<10} {:>7} {:>9.2} {:>9.5} {:>6.3} {:>7.4} {:>9.2e}  {:<34} {:>9} {:>7.3}  {}\n",
             r.leg,
             r.samples,
             r.x[0].to_degrees(),
@@ -937,10 +973,12 @@ pub fn map_table(reports: &[MapLegReport]) -> String {
 }
 
 /// `map`: every leg of a mission file.
+#[allow(clippy::too_many_arguments)]
 pub fn map_cmd(
     mission: &Path,
     scale: f64,
     facility: Option<&Path>,
+    plan: Option<&Path>,
     downsample: Option<usize>,
     backend: crate::explore::Backend,
     out: &Path,
@@ -950,6 +988,10 @@ pub fn map_cmd(
     let mut engine = crate::explore::Engine::new(backend)?;
     let mut opts = MapOptions {
         refine: crate::optimize::leg::RefineSettings::default(),
+        plan: match plan {
+            Some(p) => Some(crate::plan::Plan::load(p)?),
+            None => None,
+        },
     };
     opts.refine.downsample = downsample;
     let t0 = std::time::Instant::now();
@@ -974,6 +1016,60 @@ pub fn map_cmd(
         out.display()
     ));
     Ok(text)
+}
+
+/// Plan the setups of every leg, with progress on stderr; returns the plan.
+pub fn plan_mission(
+    lm: &LoadedMission,
+    fac: &Facility,
+    scale: f64,
+    engine: &mut crate::explore::Engine,
+    set: &crate::plan::PlanSettings,
+) -> Result<crate::plan::Plan, PipelineError> {
+    let t0 = std::time::Instant::now();
+    let p = crate::plan::plan(engine, &lm.mission, &lm.legs, fac, scale, set, &|done, total| {
+        eprintln!(
+            "plan: {done}/{total} legs screened ({:.1} s)",
+            t0.elapsed().as_secs_f64()
+        );
+    })?;
+    Ok(p)
+}
+
+/// Write `plan.json`, `plan.md` and `plan_top.png` into `out`.
+pub fn write_plan(out: &Path, p: &crate::plan::Plan, fac: &Facility) -> Result<(), PipelineError> {
+    crate::io::create_dir_all(out)?;
+    write_json(&out.join("plan.json"), p)?;
+    crate::io::write_atomic(&out.join("plan.md"), crate::plan::markdown(p).as_bytes())?;
+    crate::plan::plot_top_view(&out.join("plan_top.png"), p, fac)?;
+    Ok(())
+}
+
+/// `plan`: choose the lamp pose and the rail position of every leg.
+pub fn plan_cmd(
+    mission: &Path,
+    scale: f64,
+    facility: Option<&Path>,
+    backend: crate::explore::Backend,
+    audit: bool,
+    out: &Path,
+) -> Result<String, PipelineError> {
+    let lm = load_mission(mission)?;
+    let fac = load_facility(facility)?;
+    let mut engine = crate::explore::Engine::new(backend)?;
+    let set = crate::plan::PlanSettings {
+        audit,
+        ..Default::default()
+    };
+    let p = plan_mission(&lm, &fac, scale, &mut engine, &set)?;
+    write_plan(out, &p, &fac)?;
+    let o = out.display();
+    Ok(format!(
+        "{}\nwrote {o}/plan.json, {o}/plan.md, {o}/plan_top.png\nnext: raffaello map {} --scale {} --plan {o}/plan.json --out MAPDIR\n",
+        crate::plan::markdown(&p),
+        mission.display(),
+        scale_label(scale),
+    ))
 }
 
 /// `demo`: the built-in Itokawa mission at 1/2000 with the default facility, end to end.
@@ -1022,11 +1118,35 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
             out: out.join("compare").join(&longest),
         },
     )?;
+    // The setup of every leg (lamp pose, rail), then the mapping on it.
+    let plan = plan_mission(&lm, &fac, scale, &mut engine, &crate::plan::PlanSettings::default())?;
+    write_plan(&out.join("plan"), &plan, &fac)?;
+    let lamps_used = {
+        let mut v: Vec<usize> = plan.legs.iter().map(|l| l.lamp).collect();
+        v.sort();
+        v.dedup();
+        v.len()
+    };
+    let plan_line = format!(
+        "{} of {} legs have a feasible setup; {} lamp pose(s) used, {} lamp move(s); planned in {:.1} s
+",
+        plan.legs.len() - plan.legs_unmappable,
+        plan.legs.len(),
+        lamps_used,
+        plan.lamp_moves,
+        plan.timing.total
+    );
     let opts = MapOptions {
         refine: crate::optimize::leg::RefineSettings::default(),
+        plan: Some(plan),
     };
     let map_dir = out.join("map");
     let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, &map_dir)?;
+    let legs_mapped = lm
+        .legs
+        .iter()
+        .filter(|l| reports.iter().any(|r| r.leg == l.id && r.feasible))
+        .count();
     let feasible = reports.iter().filter(|r| r.feasible).count();
     let secs = t0.elapsed().as_secs_f64();
     write_json(
@@ -1039,10 +1159,12 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
     Ok(format!(
         "raffaello demo — custom mission around 25143 Itokawa at 1/2000, default facility (assumed)\n\n\
          Legs:\n{legs_text}\nExplorer ({} — {}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
-         Scale comparison on leg {longest}:\n{cmp}\nMapping (seed, SQP, slicer, continuity IK, validation):\n{}\n\
-         {} legs -> {} mapped pieces, {} feasible on every sample. Total {:.1} s.\n\n\
+         Scale comparison on leg {longest}:\n{cmp}\nSetup plan (lamp pose and rail per leg):\n{plan_line}\n\
+         Mapping (seed, SQP, slicer, continuity IK, validation) on the planned setups:\n{}\n\
+         {} legs -> {} mapped pieces, {} feasible on every sample; {legs_mapped} of {} legs mapped whole; {} lamp move(s). Total {:.1} s.\n\n\
          Where everything is:\n  {}/mission.csv            the mission\n  {}/legs.json, legs.png    segmentation (fig. 2)\n  \
          {}/explore/ID/            grid.csv, summary.json, domain/cost heatmaps (figs. 8-9)\n  {}/compare/{longest}/       1/2000 vs 1/669\n  \
+         {}/plan/                  plan.json, plan.md, plan_top.png (lamp pose and rail per leg)\n  \
          {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n",
         info.kind,
         info.adapter,
@@ -1050,7 +1172,10 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
         lm.legs.len(),
         reports.len(),
         feasible,
+        lm.legs.len(),
+        opts.plan.as_ref().map(|p| p.lamp_moves).unwrap_or(0),
         secs,
+        out.display(),
         out.display(),
         out.display(),
         out.display(),

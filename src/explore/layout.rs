@@ -592,7 +592,7 @@ mod tests {
     #[test]
     fn conversions_from_evaluator_and_leg() {
         use crate::facility::Facility;
-        let fac = Facility::default().resolved_for(1.0 / 2000.0);
+        let fac = Facility::default();
         let ev = Evaluator::new(&fac, 1.0 / 2000.0, 1.0);
         let p = GpuParams::from_evaluator(&ev);
         assert_eq!(p.scales[0], (1.0f64 / 2000.0) as f32);

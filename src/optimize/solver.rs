@@ -573,6 +573,16 @@ pub fn sqp<P: Problem>(p: &P, x0: &[f64], s: &SqpSettings) -> SqpResult {
                 entry.merit = merit(&ev, mu);
             }
             None => {
+                // A rejected step of the elastic QP below the step tolerance: the linearised
+                // violation cannot be reduced at the resolution of the model (finite-difference
+                // noise dominates), so an infeasible iterate is a stationary point of the
+                // violation. Before this test such runs shrank the trust radius to zero and
+                // ended `TrustRegionCollapsed`, a status nobody can act on.
+                if elastic && !feasible && step_norm <= s.step_tol {
+                    status = SqpStatus::ConvergedInfeasible;
+                    log.push(entry);
+                    break;
+                }
                 delta = 0.25 * step_norm.min(delta);
                 if let Some(et) = trial_violated {
                     for i in 0..m {

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 const SCALE: f64 = 0.0005;
 
 fn facility() -> Facility {
-    let mut fac = Facility::default().resolved_for(SCALE);
+    let mut fac = Facility::default();
     let f = 64.0 / 15f64.to_radians().tan();
     fac.camera = CameraModel {
         fx: f,

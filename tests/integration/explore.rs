@@ -91,7 +91,7 @@ struct Case {
 fn cases(scale: f64) -> Vec<Case> {
     let m = demo(Body::Itokawa).mission;
     let legs = segment(&m, &SegmentConfig::default());
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let mut picked = vec![&legs[0]];
     if let Some(l) = legs.iter().find(|l| l.hemisphere != legs[0].hemisphere) {
         picked.push(l);

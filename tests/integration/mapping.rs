@@ -28,7 +28,7 @@ proptest! {
         let leg = &legs[leg_pick % legs.len()];
         let samples = leg.samples(m);
         let scale = 1.0 / inv;
-        let fac = Facility::default().resolved_for(scale);
+        let fac = Facility::default();
         let d = LegData::new(samples, &fac, leg.hemisphere.sign());
         let set = MapSettings { scale, scheme: DiffScheme::Thesis };
         let sc = scene(&d, &fac, [x1, x2, x3], &set);
@@ -69,7 +69,7 @@ fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     let leg = legs.iter().find(|l| l.id == "5.1").unwrap();
     let samples = leg.samples(m);
     let scale = 1.0 / 2000.0;
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let d = LegData::new(samples, &fac, leg.hemisphere.sign());
     let ev = raffaello::constraints::Evaluator::new(&fac, scale, leg.hemisphere.sign());
     let mut x = [0.0; 3];

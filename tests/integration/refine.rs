@@ -34,7 +34,7 @@ fn sqp_reaches_the_brute_force_optimum() {
     let l = leg("5.1");
     let samples = &l.samples(m)[..40];
     let scale = 1.0 / 2000.0;
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let d = LegData::new(samples, &fac, l.hemisphere.sign());
     let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
     let fine = Grid::new(360, 1, 81, 0.0).unwrap();
@@ -84,7 +84,7 @@ fn an_infeasible_leg_is_reported_and_sliced() {
     let l = leg("1.2");
     let all = l.samples(m);
     let scale = 1.0 / 669.0;
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
     let set = RefineSettings {
         min_slice: 40,
@@ -138,7 +138,7 @@ fn an_infeasible_leg_is_reported_and_sliced() {
 fn refinement_is_never_worse_than_the_best_feasible_seed() {
     let (m, _) = mission();
     let scale = 1.0 / 2000.0;
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let set = RefineSettings::default();
     let mut engine = Engine::new(Backend::Cpu).unwrap();
     let mut with_feasible_seed = 0;
@@ -181,7 +181,7 @@ fn downsampled_solution_holds_on_every_sample_and_mapped_samples_satisfy_all_row
     let l = leg("4.2");
     let samples = l.samples(m);
     let scale = 1.0 / 2000.0;
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let d = LegData::new(samples, &fac, l.hemisphere.sign());
     let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
     let mut engine = Engine::new(Backend::Cpu).unwrap();

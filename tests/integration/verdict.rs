@@ -46,7 +46,7 @@ struct Case {
 }
 
 fn case(m: &Mission, leg: &Leg, scale: f64) -> Case {
-    let fac = Facility::default().resolved_for(scale);
+    let fac = Facility::default();
     let d = LegData::new(leg.samples(m), &fac, leg.hemisphere.sign());
     let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
     Case { ev, d, fac, scale }

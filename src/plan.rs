@@ -1,0 +1,645 @@
+//! Setup planner (DESIGN §12, `raffaello plan`): the lamp pose and robot 1's rail position chosen
+//! per leg for a whole mission.
+//!
+//! Candidates: the facility's lamp poses ([`Facility::lamp_candidates`]: named stands and/or a
+//! family over azimuth, distance and height, each aimed at a point; the `[lamp]` pose is always
+//! one) and its rail positions (`rail.candidates`, m). Scores, for every (leg, lamp, rail) on the
+//! one verdict ([`crate::verdict`]):
+//! 1. screening: the explorer on a coarse grid over (x1, x3) at x2 = 0 and a downsampled leg
+//!    (both ends kept), giving the feasible fraction and the best cells;
+//! 2. verification: the best screened cells (lowest cost among feasible, else least violation)
+//!    re-evaluated on every sample; the verified best gives the leg's cost (mean mu1) and margin
+//!    (`-g_max`, m/rad/rad s^-1 as the worst row's unit).
+//!
+//! Assignment: legs are in mission order, so lamp poses `c_1..c_L` minimising, lexicographically,
+//! (legs without a verified feasible cell, lamp moves `#{l : c_l != c_(l-1)}`, summed cost) come
+//! from a dynamic programme over the candidates, O(L C^2), exact. The rail moves under program
+//! control, so it is free per leg: each (leg, lamp) takes its best rail.
+//!
+//! Screening is a relaxation in the samples: a cell feasible on every sample is feasible on any
+//! subset (the subset's rows are a subset of the rows, and its chord speeds are means of the full
+//! path's). It is not one in x: a feasible region narrower than the grid spacing is missed. The
+//! planner reports how many screened-infeasible setups a full-sample check of the same coarse grid
+//! would have kept (`dropped_by_screening`) when asked to (`PlanSettings::audit`).
+
+use crate::constraints::{CellSummary, Evaluator};
+use crate::explore::{downsample_indices, Engine, ExploreError, Grid};
+use crate::facility::{Facility, LampPose};
+use crate::mapping::LegData;
+use crate::mission::legs::Leg;
+use crate::mission::Mission;
+use crate::verdict::summarize;
+
+/// Planner errors.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error(transparent)]
+    Explore(#[from] ExploreError),
+    #[error(transparent)]
+    Facility(#[from] crate::facility::FacilityError),
+    #[error("the mission has no legs to plan")]
+    NoLegs,
+    #[error("{path}: {message}")]
+    Read { path: std::path::PathBuf, message: String },
+}
+
+/// Planner settings (defaults documented per field).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PlanSettings {
+    /// Screening grid over x (default 24x1x7 at x2 = 0: 15 deg in x1, 0.133 in x3).
+    pub grid: Grid,
+    /// Samples per leg in screening (default 16, both ends kept).
+    pub screen_samples: usize,
+    /// Screened cells verified on every sample per (leg, lamp, rail) (default 3).
+    pub verify_cells: usize,
+    /// Also evaluate the screening grid on every sample for the setups screening rejects, and
+    /// count those that had a feasible cell (default false: it costs a full evaluation).
+    pub audit: bool,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        Self {
+            grid: Grid::new(24, 1, 7, 0.0).expect("valid grid"),
+            screen_samples: 16,
+            verify_cells: 3,
+            audit: false,
+        }
+    }
+}
+
+/// The score of one (leg, lamp, rail).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetupScore {
+    pub rail: f64,
+    /// Feasible fraction of the screening grid (downsampled leg).
+    pub screened_fraction: f64,
+    /// The verified best cell: feasible on every sample?
+    pub feasible: bool,
+    pub x: [f64; 3],
+    /// Mean mu1 at `x` (every sample).
+    pub cost: f64,
+    /// `-g_max` at `x` (positive: inside every limit).
+    pub margin: f64,
+    /// The worst row at `x`.
+    pub worst: String,
+}
+
+/// What the plan chose for one leg.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LegPlan {
+    pub leg: String,
+    pub samples: usize,
+    /// Index into [`Plan::lamps`].
+    pub lamp: usize,
+    pub lamp_name: String,
+    pub rail: f64,
+    pub feasible: bool,
+    pub screened_fraction: f64,
+    pub x: [f64; 3],
+    pub cost: f64,
+    pub margin: f64,
+    /// Why the leg cannot be mapped with any candidate (empty when it can).
+    pub reason: String,
+}
+
+/// Wall time per stage [s].
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PlanTiming {
+    pub candidates: f64,
+    pub screening: f64,
+    pub verification: f64,
+    pub assignment: f64,
+    pub audit: f64,
+    pub total: f64,
+}
+
+/// `plan.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Plan {
+    pub mission: String,
+    pub scale: f64,
+    pub lamps: Vec<LampPose>,
+    /// Family candidates dropped for their geometry (outside the cage, on a robot base, target
+    /// range leaving the cage).
+    pub lamps_dropped: usize,
+    pub rails: Vec<f64>,
+    pub legs: Vec<LegPlan>,
+    pub legs_unmappable: usize,
+    pub lamp_moves: usize,
+    pub total_cost: f64,
+    pub backend: String,
+    /// (leg, lamp, rail) setups evaluated, and cell-sample evaluations in screening.
+    pub setups: usize,
+    pub screening_evaluations: u64,
+    /// Setups screening rejected that a full-sample check of the same grid keeps (audit only).
+    pub dropped_by_screening: Option<usize>,
+    pub timing: PlanTiming,
+}
+
+impl Plan {
+    /// The facility of leg `id` under this plan (lamp pose and rail position set).
+    pub fn facility_for(&self, base: &Facility, id: &str) -> Option<Facility> {
+        let lp = self.legs.iter().find(|l| l.leg == id)?;
+        Some(base.with_setup(&self.lamps[lp.lamp], lp.rail))
+    }
+
+    /// Read `plan.json`.
+    pub fn load(path: &std::path::Path) -> Result<Plan, PlanError> {
+        let text = std::fs::read_to_string(path).map_err(|e| PlanError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        serde_json::from_str(&text).map_err(|e| PlanError::Read {
+            path: path.to_path_buf(),
+            message: format!("line {}: {e}", e.line()),
+        })
+    }
+}
+
+/// Lexicographic objective of an assignment: (unmappable legs, lamp moves, summed cost).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Objective {
+    pub unmappable: usize,
+    pub moves: usize,
+    pub cost: f64,
+}
+
+impl Objective {
+    fn key(&self) -> (usize, usize, f64) {
+        (self.unmappable, self.moves, self.cost)
+    }
+    fn less(&self, o: &Objective) -> bool {
+        self.key().partial_cmp(&o.key()) == Some(std::cmp::Ordering::Less)
+    }
+}
+
+/// Exact assignment of one candidate per leg by dynamic programming. `score[l][c]` is
+/// `Some(cost)` when leg `l` maps with candidate `c`, `None` when it does not. Ties go to the
+/// lower candidate index (earlier legs first), so the result is deterministic.
+pub fn assign(score: &[Vec<Option<f64>>]) -> (Vec<usize>, Objective) {
+    let legs = score.len();
+    if legs == 0 {
+        return (
+            Vec::new(),
+            Objective {
+                unmappable: 0,
+                moves: 0,
+                cost: 0.0,
+            },
+        );
+    }
+    let c = score[0].len();
+    let step = |s: Option<f64>| match s {
+        Some(v) => (0usize, v),
+        None => (1usize, 0.0),
+    };
+    let mut best: Vec<Objective> = (0..c)
+        .map(|j| {
+            let (u, v) = step(score[0][j]);
+            Objective {
+                unmappable: u,
+                moves: 0,
+                cost: v,
+            }
+        })
+        .collect();
+    let mut back: Vec<Vec<usize>> = vec![vec![0; c]];
+    for row in score.iter().skip(1) {
+        let mut next = Vec::with_capacity(c);
+        let mut from = Vec::with_capacity(c);
+        for (j, s) in row.iter().enumerate() {
+            let (u, v) = step(*s);
+            let mut bo: Option<(Objective, usize)> = None;
+            for (i, prev) in best.iter().enumerate() {
+                let o = Objective {
+                    unmappable: prev.unmappable + u,
+                    moves: prev.moves + (i != j) as usize,
+                    cost: prev.cost + v,
+                };
+                if bo.as_ref().is_none_or(|(b, _)| o.less(b)) {
+                    bo = Some((o, i));
+                }
+            }
+            let (o, i) = bo.expect("at least one candidate");
+            next.push(o);
+            from.push(i);
+        }
+        best = next;
+        back.push(from);
+    }
+    let (mut j, obj) = best
+        .iter()
+        .enumerate()
+        .fold(None::<(usize, Objective)>, |acc, (j, o)| match acc {
+            Some((_, b)) if !o.less(&b) => acc,
+            _ => Some((j, *o)),
+        })
+        .expect("at least one candidate");
+    let mut out = vec![0; legs];
+    for l in (0..legs).rev() {
+        out[l] = j;
+        j = back[l][j];
+    }
+    (out, obj)
+}
+
+/// Plan every leg of a mission at length scale `scale`. `progress(done, total)` is called per
+/// leg.
+pub fn plan(
+    engine: &mut Engine,
+    mission: &Mission,
+    legs: &[Leg],
+    fac: &Facility,
+    scale: f64,
+    set: &PlanSettings,
+    progress: &dyn Fn(usize, usize),
+) -> Result<Plan, PlanError> {
+    if legs.is_empty() {
+        return Err(PlanError::NoLegs);
+    }
+    let t0 = std::time::Instant::now();
+    let (lamps, dropped) = fac.lamp_candidates(std::path::Path::new("facility"))?;
+    let rails = fac.rail.candidates.clone();
+    let mut timing = PlanTiming {
+        candidates: t0.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let points = set.grid.points();
+    let mut scores: Vec<Vec<SetupScore>> = Vec::with_capacity(legs.len());
+    let mut evaluations = 0u64;
+    let mut setups = 0usize;
+    let mut dropped_by_screening = 0usize;
+    for (li, leg) in legs.iter().enumerate() {
+        let samples = leg.samples(mission);
+        let hem = leg.hemisphere.sign();
+        let idx = downsample_indices(samples.len(), Some(set.screen_samples));
+        let mut per_lamp = Vec::with_capacity(lamps.len());
+        for lamp in &lamps {
+            let mut best: Option<SetupScore> = None;
+            for &rail in &rails {
+                setups += 1;
+                let f = fac.with_setup(lamp, rail);
+                // The leg data depend on the lamp axis only; the evaluator on the whole setup.
+                let d = LegData::new(samples, &f, hem);
+                let ev = Evaluator::new(&f, scale, hem);
+                let ts = std::time::Instant::now();
+                let cells = engine.evaluate(&ev, &d, &points, &idx, &|_| {})?;
+                evaluations += (points.len() * idx.len()) as u64;
+                timing.screening += ts.elapsed().as_secs_f64();
+                let tv = std::time::Instant::now();
+                let fraction = cells.iter().filter(|c| c.feasible()).count() as f64 / cells.len().max(1) as f64;
+                let s = verify(&ev, &d, &points, &cells, set.verify_cells, rail, fraction);
+                timing.verification += tv.elapsed().as_secs_f64();
+                if set.audit && fraction == 0.0 {
+                    let ta = std::time::Instant::now();
+                    let all: Vec<usize> = (0..d.len()).collect();
+                    let full = engine.evaluate(&ev, &d, &points, &all, &|_| {})?;
+                    dropped_by_screening += full.iter().any(|c| c.feasible()) as usize;
+                    timing.audit += ta.elapsed().as_secs_f64();
+                }
+                if best.as_ref().is_none_or(|b| better(&s, b)) {
+                    best = Some(s);
+                }
+            }
+            per_lamp.push(best.expect("at least one rail position"));
+        }
+        scores.push(per_lamp);
+        progress(li + 1, legs.len());
+    }
+    let ta = std::time::Instant::now();
+    let table: Vec<Vec<Option<f64>>> = scores
+        .iter()
+        .map(|row| row.iter().map(|s| s.feasible.then_some(s.cost)).collect())
+        .collect();
+    let (choice, obj) = assign(&table);
+    timing.assignment = ta.elapsed().as_secs_f64();
+    let leg_plans: Vec<LegPlan> = legs
+        .iter()
+        .zip(&choice)
+        .zip(&scores)
+        .map(|((leg, &c), row)| {
+            let s = &row[c];
+            let reason = if s.feasible {
+                String::new()
+            } else {
+                // The least-violating candidate says why.
+                let least = row
+                    .iter()
+                    .min_by(|a, b| (-a.margin).total_cmp(&(-b.margin)))
+                    .expect("candidates");
+                format!(
+                    "no lamp pose and rail position has a cell feasible on every sample; least violation {:.3} ({}) with the best candidate",
+                    -least.margin, least.worst
+                )
+            };
+            LegPlan {
+                leg: leg.id.clone(),
+                samples: leg.len(),
+                lamp: c,
+                lamp_name: lamps[c].name.clone(),
+                rail: s.rail,
+                feasible: s.feasible,
+                screened_fraction: s.screened_fraction,
+                x: s.x,
+                cost: s.cost,
+                margin: s.margin,
+                reason,
+            }
+        })
+        .collect();
+    timing.total = t0.elapsed().as_secs_f64();
+    Ok(Plan {
+        mission: mission.name.clone(),
+        scale,
+        lamps,
+        lamps_dropped: dropped,
+        rails,
+        legs: leg_plans,
+        legs_unmappable: obj.unmappable,
+        lamp_moves: obj.moves,
+        total_cost: obj.cost,
+        backend: engine.info().adapter,
+        setups,
+        screening_evaluations: evaluations,
+        dropped_by_screening: set.audit.then_some(dropped_by_screening),
+        timing,
+    })
+}
+
+/// Feasible first, then lower cost; among infeasible ones the larger margin.
+fn better(a: &SetupScore, b: &SetupScore) -> bool {
+    match (a.feasible, b.feasible) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => a.cost < b.cost,
+        (false, false) => a.margin > b.margin,
+    }
+}
+
+/// Verify the best screened cells on every sample.
+fn verify(
+    ev: &Evaluator,
+    d: &LegData,
+    points: &[[f64; 3]],
+    cells: &[CellSummary],
+    n: usize,
+    rail: f64,
+    fraction: f64,
+) -> SetupScore {
+    let mut order: Vec<usize> = (0..cells.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (ca, cb) = (&cells[a], &cells[b]);
+        match (ca.feasible(), cb.feasible()) {
+            (true, false) => std::cmp::Ordering::Less,
+            (false, true) => std::cmp::Ordering::Greater,
+            (true, true) => ca.cost.total_cmp(&cb.cost).then(a.cmp(&b)),
+            (false, false) => ca.g_max.total_cmp(&cb.g_max).then(a.cmp(&b)),
+        }
+    });
+    let mut best: Option<SetupScore> = None;
+    for &c in order.iter().take(n.max(1)) {
+        let v = summarize(ev, d, points[c], None);
+        let s = SetupScore {
+            rail,
+            screened_fraction: fraction,
+            feasible: v.feasible(),
+            x: points[c],
+            cost: v.cost,
+            margin: -v.g_max,
+            worst: crate::constraints::names()[v.worst_row].clone(),
+        };
+        if best.as_ref().is_none_or(|b| better(&s, b)) {
+            best = Some(s);
+        }
+    }
+    best.expect("at least one cell")
+}
+
+/// `plan.md`: one row per leg.
+pub fn markdown(p: &Plan) -> String {
+    let mut s = format!(
+        "# Setup plan — {} at 1/{:.0}\n\n{} legs: {} mapped on every sample, {} unmappable; {} lamp moves; summed cost {:.4}.\n\
+         {} lamp candidates ({} dropped for their geometry) x {} rail positions; {} setups screened in {:.1} s \
+         (screening {:.1} s, verification {:.1} s).\n\n\
+         | leg | samples | lamp pose | lamp position [m] | rail [m] | screened feasible [%] | x1 [deg] | x3 [-] | cost [-] | margin | reason |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        p.mission,
+        1.0 / p.scale,
+        p.legs.len(),
+        p.legs.len() - p.legs_unmappable,
+        p.legs_unmappable,
+        p.lamp_moves,
+        p.total_cost,
+        p.lamps.len(),
+        p.lamps_dropped,
+        p.rails.len(),
+        p.setups,
+        p.timing.total,
+        p.timing.screening,
+        p.timing.verification,
+    );
+    for l in &p.legs {
+        let lp = &p.lamps[l.lamp].position;
+        s.push_str(&format!(
+            "| {} | {} | {} | ({:.2}, {:.2}, {:.2}) | {:.2} | {:.1} | {:.1} | {:.3} | {:.4} | {:+.4} | {} |\n",
+            l.leg,
+            l.samples,
+            l.lamp_name,
+            lp[0],
+            lp[1],
+            lp[2],
+            l.rail,
+            100.0 * l.screened_fraction,
+            l.x[0].to_degrees(),
+            l.x[2],
+            l.cost,
+            l.margin,
+            if l.reason.is_empty() { "-" } else { &l.reason },
+        ));
+    }
+    if let Some(d) = p.dropped_by_screening {
+        s.push_str(&format!(
+            "\nScreening audit: {d} of the setups screening rejected have a feasible cell on every sample of the same grid.\n"
+        ));
+    }
+    s
+}
+
+/// Top view of the cage with the lamp poses the plan uses and the legs each one serves.
+pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result<(), crate::plot::PlotError> {
+    use crate::plot::{render_png, series_color, FONT};
+    use plotters::prelude::*;
+    let c = &fac.cage;
+    let used: Vec<usize> = {
+        let mut v: Vec<usize> = p.legs.iter().map(|l| l.lamp).collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    render_png(path, (1400, 1000), |root| {
+        let (plot, legend) = root.split_horizontally(980);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(
+                format!(
+                    "Setup plan, top view: {} lamp pose(s), {} move(s), {} of {} legs mapped",
+                    used.len(),
+                    p.lamp_moves,
+                    p.legs.len() - p.legs_unmappable,
+                    p.legs.len()
+                ),
+                (FONT, 22),
+            )
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(55)
+            .build_cartesian_2d(c.x[0]..c.x[1], c.y[0]..c.y[1])?;
+        chart
+            .configure_mesh()
+            .x_desc("x [m] (facility frame F)")
+            .y_desc("y [m]")
+            .label_style((FONT, 16))
+            .draw()?;
+        // Cage outline, robot bases (robot 1 over its rail travel).
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(c.x[0], c.y[0]), (c.x[1], c.y[0]), (c.x[1], c.y[1]), (c.x[0], c.y[1]), (c.x[0], c.y[0])],
+            BLACK.stroke_width(3),
+        )))?;
+        let r1a = fac.base_position(1, 0.0);
+        let r1b = fac.base_position(1, fac.rail.travel);
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(r1a.x, r1a.y), (r1b.x, r1b.y)],
+            RGBColor(120, 120, 120).stroke_width(8),
+        )))?;
+        for (robot, label) in [(1usize, "robot 1 (camera, on rail)"), (2, "robot 2 (mockup)")] {
+            let b = fac.base_position(robot, if robot == 1 { fac.rail.position } else { 0.0 });
+            let color = series_color(robot - 1);
+            chart
+                .draw_series(std::iter::once(Circle::new((b.x, b.y), 14, color.filled())))?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x, y), 6, color.filled()));
+        }
+        // Every candidate (grey), the used ones coloured with their axis.
+        chart.draw_series(
+            p.lamps
+                .iter()
+                .map(|l| Circle::new((l.position[0], l.position[1]), 4, RGBColor(170, 170, 170).filled())),
+        )?;
+        for (k, &u) in used.iter().enumerate() {
+            let l = &p.lamps[u];
+            let color = series_color(k + 2);
+            let legs: Vec<&str> = p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.as_str()).collect();
+            let tip = (l.position[0] - 0.6 * l.axis[0], l.position[1] - 0.6 * l.axis[1]);
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(l.position[0], l.position[1]), tip],
+                color.stroke_width(4),
+            )))?;
+            chart
+                .draw_series(std::iter::once(Circle::new((l.position[0], l.position[1]), 10, color.filled())))?
+                .label(format!("{}: legs {}", l.name, legs.join(", ")))
+                .legend(move |(x, y)| Circle::new((x, y), 6, color.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, 14))
+            .draw()?;
+        let style = TextStyle::from((FONT, 15).into_font());
+        let mut y = 30;
+        legend.draw(&Text::new("Legs (lamp pose, rail [m])", (10, y), style.clone()))?;
+        for l in &p.legs {
+            y += 24;
+            legend.draw(&Text::new(
+                format!(
+                    "{:<8} {:<18} {:.2} {}",
+                    l.leg,
+                    l.lamp_name,
+                    l.rail,
+                    if l.feasible { "" } else { "UNMAPPABLE" }
+                ),
+                (10, y),
+                style.clone(),
+            ))?;
+        }
+        y += 36;
+        legend.draw(&Text::new("grey dots: every lamp candidate", (10, y), style.clone()))?;
+        legend.draw(&Text::new("arrows: lamp axis towards the scene", (10, y + 22), style))?;
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(score: &[Vec<Option<f64>>]) -> Objective {
+        let (l, c) = (score.len(), score[0].len());
+        let mut best: Option<Objective> = None;
+        for code in 0..c.pow(l as u32) {
+            let mut a = Vec::with_capacity(l);
+            let mut k = code;
+            for _ in 0..l {
+                a.push(k % c);
+                k /= c;
+            }
+            let mut o = Objective {
+                unmappable: 0,
+                moves: 0,
+                cost: 0.0,
+            };
+            for (i, &j) in a.iter().enumerate() {
+                match score[i][j] {
+                    Some(v) => o.cost += v,
+                    None => o.unmappable += 1,
+                }
+                if i > 0 && a[i - 1] != j {
+                    o.moves += 1;
+                }
+            }
+            if best.as_ref().is_none_or(|b| o.less(b)) {
+                best = Some(o);
+            }
+        }
+        best.expect("assignments")
+    }
+
+    #[test]
+    fn dynamic_programme_equals_brute_force_on_4_legs_and_3_candidates() {
+        let mut rng = crate::rng::XorShift64::new(2026);
+        for _ in 0..500 {
+            let score: Vec<Vec<Option<f64>>> = (0..4)
+                .map(|_| {
+                    (0..3)
+                        .map(|_| (rng.uniform(0.0, 1.0) < 0.6).then(|| (rng.uniform(1.0, 3.0) * 8.0).round() / 8.0))
+                        .collect()
+                })
+                .collect();
+            let (a, o) = assign(&score);
+            let b = brute(&score);
+            assert_eq!(o.key(), b.key(), "{score:?}: dp {a:?}");
+            // The assignment achieves its objective.
+            let mut check = Objective {
+                unmappable: 0,
+                moves: 0,
+                cost: 0.0,
+            };
+            for (i, &j) in a.iter().enumerate() {
+                match score[i][j] {
+                    Some(v) => check.cost += v,
+                    None => check.unmappable += 1,
+                }
+                check.moves += (i > 0 && a[i - 1] != j) as usize;
+            }
+            assert_eq!(check.key(), o.key());
+        }
+    }
+
+    #[test]
+    fn one_candidate_never_moves() {
+        let (a, o) = assign(&[vec![Some(1.0)], vec![None], vec![Some(2.0)]]);
+        assert_eq!(a, vec![0, 0, 0]);
+        assert_eq!((o.unmappable, o.moves, o.cost), (1, 0, 3.0));
+    }
+}
