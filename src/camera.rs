@@ -112,6 +112,7 @@ impl CameraModel {
         if self.width == 0 || self.height == 0 {
             return Err(format!("image size must be > 0, got {} x {}", self.width, self.height));
         }
+        crate::limits::check_image(self.width as u64, self.height as u64, "width/height").map_err(|e| e.to_string())?;
         Ok(())
     }
 

@@ -17,19 +17,166 @@ use crate::rotation::{rodrigues, rpy, Pose};
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
 
-/// Facility configuration errors name the file and the field.
+/// Facility configuration errors name the file, the line (when the value is in the file) and
+/// the field.
 #[derive(Debug, thiserror::Error)]
 pub enum FacilityError {
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
-    #[error("{path}: {message}")]
-    Parse { path: PathBuf, message: String },
-    #[error("{path}: field `{field}`: {message}")]
+    #[error("{}{}: {message}", path.display(), at_line(*line))]
+    Parse {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
+    #[error("{}{}: field `{field}`: {message}", path.display(), at_line(*line))]
     Invalid {
         path: PathBuf,
+        /// 1-based line of the value in the file; `None` when the field keeps its default.
+        line: Option<usize>,
         field: String,
         message: String,
     },
+}
+
+fn at_line(line: Option<usize>) -> String {
+    line.map(|l| format!(":{l}")).unwrap_or_default()
+}
+
+/// Physical ranges of the facility (every length in metres).
+pub mod range {
+    /// Largest coordinate or extent in the lab [m].
+    pub const LAB: f64 = 100.0;
+    /// Largest link, lamp or camera-body radius and plug or lamp length [m].
+    pub const PART: f64 = 10.0;
+    /// Largest |angle| [deg] of a yaw or roll-pitch-yaw entry.
+    pub const ANGLE_DEG: f64 = 360.0;
+    /// Largest semi-axis of the real body [m] (a body of 10 000 km).
+    pub const BODY: f64 = 1e7;
+    /// Largest facility-per-mission time ratio [-].
+    pub const TIME_SCALE: f64 = 1e3;
+    /// Largest joint speed margin [rad/s].
+    pub const JOINT_SPEED: f64 = 100.0;
+}
+
+/// 1-based line of byte offset `at` in `text`.
+fn line_at(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// The TOML document with spans, for line numbers of fields.
+struct Spans<'a> {
+    text: &'a str,
+    doc: Option<toml_edit::ImDocument<&'a str>>,
+}
+
+impl Spans<'_> {
+    /// Line of the value of `field` (dotted path, e.g. `lamp.axis`), when the file has it.
+    fn line(&self, field: &str) -> Option<usize> {
+        let doc = self.doc.as_ref()?;
+        let mut table: &dyn toml_edit::TableLike = doc.as_table();
+        let keys: Vec<&str> = field.split('.').collect();
+        let mut best = None;
+        for (i, k) in keys.iter().enumerate() {
+            let item = table.get(k)?;
+            if let Some(sp) = item.span() {
+                best = Some(line_at(self.text, sp.start));
+            }
+            if i + 1 < keys.len() {
+                table = item.as_table_like()?;
+            }
+        }
+        best
+    }
+}
+
+/// Every float in the document must be finite; names the first that is not.
+fn check_finite_items(
+    table: &dyn toml_edit::TableLike,
+    prefix: &str,
+    text: &str,
+    path: &Path,
+) -> Result<(), FacilityError> {
+    fn value(v: &toml_edit::Value, field: &str, text: &str, path: &Path) -> Result<(), FacilityError> {
+        match v {
+            toml_edit::Value::Float(f) if !f.value().is_finite() => Err(FacilityError::Invalid {
+                path: path.to_path_buf(),
+                line: v.span().map(|s| line_at(text, s.start)),
+                field: field.to_string(),
+                message: format!("`{}` is not a finite number", f.value()),
+            }),
+            toml_edit::Value::Array(a) => a.iter().try_for_each(|x| value(x, field, text, path)),
+            toml_edit::Value::InlineTable(t) => check_finite_items(t, field, text, path),
+            _ => Ok(()),
+        }
+    }
+    for (k, item) in table.iter() {
+        let field = if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match item {
+            toml_edit::Item::Value(v) => value(v, &field, text, path)?,
+            toml_edit::Item::Table(t) => check_finite_items(t, &field, text, path)?,
+            toml_edit::Item::ArrayOfTables(a) => {
+                for t in a.iter() {
+                    check_finite_items(t, &field, text, path)?;
+                }
+            }
+            toml_edit::Item::None => {}
+        }
+    }
+    Ok(())
+}
+
+/// Fixed-size arrays must have exactly the length of the configuration type (serde would
+/// silently drop extra entries): compared with the shape of the default configuration.
+fn check_array_lengths(
+    table: &dyn toml_edit::TableLike,
+    shape: &toml::Table,
+    prefix: &str,
+    text: &str,
+    path: &Path,
+) -> Result<(), FacilityError> {
+    for (k, item) in table.iter() {
+        let field = if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (shape.get(k), item) {
+            (Some(toml::Value::Array(want)), toml_edit::Item::Value(toml_edit::Value::Array(got)))
+                if got.len() != want.len() =>
+            {
+                return Err(FacilityError::Invalid {
+                    path: path.to_path_buf(),
+                    line: item.span().map(|s| line_at(text, s.start)),
+                    field,
+                    message: format!("expected exactly {} numbers, got {}", want.len(), got.len()),
+                });
+            }
+            (Some(toml::Value::Table(sub)), _) => {
+                if let Some(t) = item.as_table_like() {
+                    check_array_lengths(t, sub, &field, text, path)?;
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Unit vector of `a`, normalised with a relative test (divided by its largest component
+/// first, so tiny and huge finite vectors normalise without underflow or overflow); `None`
+/// when `a` is zero or not finite.
+pub fn unit_vector(a: [f64; 3]) -> Option<Vector3<f64>> {
+    let m = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !(m.is_finite() && m > 0.0) || a.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let v = v3(a) / m;
+    Some(v / v.norm())
 }
 
 /// Axis-aligned safety cage [m] (six planes: floor, ceiling, four walls).
@@ -318,20 +465,41 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 impl Facility {
     /// Load a TOML file; every field not given keeps its default.
     pub fn load(path: &Path) -> Result<Self, FacilityError> {
-        let text = std::fs::read_to_string(path).map_err(|e| FacilityError::Io {
+        let bytes = std::fs::read(path).map_err(|e| FacilityError::Io {
             path: path.to_path_buf(),
             source: e,
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            FacilityError::Parse {
+                path: path.to_path_buf(),
+                line: Some(line_at(&String::from_utf8_lossy(&e.as_bytes()[..at]), at)),
+                message: format!("invalid UTF-8 at byte {at}; the file must be UTF-8 text"),
+            }
         })?;
         Self::from_toml(&text, path)
     }
 
-    /// Parse and validate TOML text (`path` is used in messages).
+    /// Parse and validate TOML text (`path` is used in messages). Every error names the file,
+    /// the line of the value (toml spans) and the field.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, FacilityError> {
-        let f: Facility = toml::from_str(text).map_err(|e| FacilityError::Parse {
+        let parse_err = |span: Option<std::ops::Range<usize>>, message: &str| FacilityError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        f.validate(path)?;
+            line: span.map(|s| line_at(text, s.start)),
+            message: message.trim_end().to_string(),
+        };
+        let doc = toml_edit::ImDocument::parse(text).map_err(|e| parse_err(e.span(), e.message()))?;
+        check_finite_items(doc.as_table(), "", text, path)?;
+        let shape = toml::Table::try_from(Facility::default()).expect("default facility serialises");
+        check_array_lengths(doc.as_table(), &shape, "", text, path)?;
+        let f: Facility = toml::from_str(text).map_err(|e| parse_err(e.span(), e.message()))?;
+        f.validate_spans(
+            path,
+            &Spans {
+                text,
+                doc: Some(doc),
+            },
+        )?;
         Ok(f)
     }
 
@@ -342,39 +510,88 @@ impl Facility {
 
     /// Check the geometry; `path` names the source in the error.
     pub fn validate(&self, path: &Path) -> Result<(), FacilityError> {
+        self.validate_spans(path, &Spans { text: "", doc: None })
+    }
+
+    /// Every number finite and in its physical range ([`range`]), vectors normalisable, the
+    /// geometry consistent (bases, lamp and targets inside the cage).
+    fn validate_spans(&self, path: &Path, spans: &Spans) -> Result<(), FacilityError> {
         let bad = |field: &str, message: String| FacilityError::Invalid {
             path: path.to_path_buf(),
+            line: spans.line(field),
             field: field.into(),
             message,
         };
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        // `lo <= v <= hi` (NaN fails).
+        let within = |field: &str, v: f64, lo: f64, hi: f64, unit: &str| {
+            if v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(bad(field, format!("{v} {unit} is outside [{lo}, {hi}] {unit}")))
+            }
+        };
+        let coords = |field: &str, a: &[f64]| {
+            if a.iter().all(|x| x.is_finite() && x.abs() <= range::LAB) {
+                Ok(())
+            } else {
+                Err(bad(
+                    field,
+                    format!("{a:?}: every coordinate must be a finite number within ±{} m", range::LAB),
+                ))
+            }
+        };
         for (name, a) in [
             ("cage.x", self.cage.x),
             ("cage.y", self.cage.y),
             ("cage.z", self.cage.z),
         ] {
-            if !finite(&a) || a[0] >= a[1] {
+            coords(name, &a)?;
+            if a[0] >= a[1] {
                 return Err(bad(name, format!("needs min < max, got {a:?}")));
             }
         }
+        for (name, b) in [("robot1", &self.robot1), ("robot2", &self.robot2)] {
+            coords(&format!("{name}.position"), &b.position)?;
+            within(
+                &format!("{name}.yaw_deg"),
+                b.yaw_deg,
+                -range::ANGLE_DEG,
+                range::ANGLE_DEG,
+                "deg",
+            )?;
+        }
         let m = &self.margins;
+        within("margins.joint_angle_deg", m.joint_angle_deg, 0.0, 90.0, "deg")?;
+        within("margins.joint_speed", m.joint_speed, 0.0, range::JOINT_SPEED, "rad/s")?;
+        within("margins.distance", m.distance, 0.0, range::PART, "m")?;
+        within("margins.robot", m.robot, 0.0, range::PART, "m")?;
+        within("margins.phase_deg", m.phase_deg, 0.0, 180.0, "deg")?;
+        let l = &self.links;
         for (name, v) in [
-            ("margins.joint_angle_deg", m.joint_angle_deg),
-            ("margins.joint_speed", m.joint_speed),
-            ("margins.distance", m.distance),
-            ("margins.robot", m.robot),
-            ("margins.phase_deg", m.phase_deg),
+            ("links.base", l.base),
+            ("links.turret", l.turret),
+            ("links.upper_arm", l.upper_arm),
+            ("links.forearm", l.forearm),
+            ("links.wrist", l.wrist),
         ] {
-            if !v.is_finite() || v < 0.0 {
-                return Err(bad(name, format!("must be a non-negative number, got {v}")));
+            if !(v > 0.0 && v <= range::PART) {
+                return Err(bad(name, format!("radius {v} m must lie in (0, {}] m", range::PART)));
             }
         }
         let r = &self.rail;
-        if !finite(&r.axis) || v3(r.axis).norm() < 1e-9 {
-            return Err(bad("rail.axis", format!("must be a non-zero vector, got {:?}", r.axis)));
+        if unit_vector(r.axis).is_none() {
+            return Err(bad(
+                "rail.axis",
+                format!("must be a finite non-zero vector, got {:?}", r.axis),
+            ));
         }
-        if r.travel.is_nan() || r.travel < 0.0 {
-            return Err(bad("rail.travel", format!("must be >= 0, got {}", r.travel)));
+        within("rail.travel", r.travel, 0.0, range::LAB, "m")?;
+        if !(r.large_scale_threshold > 0.0 && r.large_scale_threshold <= 1.0) {
+            return Err(bad(
+                "rail.large_scale_threshold",
+                format!("length scale {} must lie in (0, 1]", r.large_scale_threshold),
+            ));
         }
         for (name, p) in [
             ("rail.position", r.position),
@@ -418,10 +635,10 @@ impl Facility {
                 ));
             }
         }
-        if !finite(&self.lamp.axis) || v3(self.lamp.axis).norm() < 1e-9 {
+        if unit_vector(self.lamp.axis).is_none() {
             return Err(bad(
                 "lamp.axis",
-                format!("must be a non-zero vector, got {:?}", self.lamp.axis),
+                format!("must be a finite non-zero vector, got {:?}", self.lamp.axis),
             ));
         }
         if !finite(&self.lamp.position) || !self.cage.contains(&v3(self.lamp.position)) {
@@ -430,14 +647,13 @@ impl Facility {
                 format!("{:?} is outside the cage", self.lamp.position),
             ));
         }
-        if !(self.lamp.radius >= 0.0 && self.lamp.length >= 0.0) {
-            return Err(bad("lamp.radius", "radius and length must be >= 0".into()));
-        }
+        within("lamp.radius", self.lamp.radius, 0.0, range::PART, "m")?;
+        within("lamp.length", self.lamp.length, 0.0, range::PART, "m")?;
         let [dmin, dmax] = self.target_distance;
-        if !(dmin > 0.0 && dmin < dmax && dmax.is_finite()) {
+        if !(dmin > 0.0 && dmin < dmax && dmax <= range::LAB) {
             return Err(bad(
                 "target_distance",
-                format!("needs 0 < d_min < d_max, got [{dmin}, {dmax}]"),
+                format!("needs 0 < d_min < d_max <= {} m, got [{dmin}, {dmax}]", range::LAB),
             ));
         }
         for d in [dmin, dmax] {
@@ -449,18 +665,37 @@ impl Facility {
                 ));
             }
         }
-        if !(self.time_scale > 0.0 && self.time_scale.is_finite()) {
-            return Err(bad("time_scale", format!("must be > 0, got {}", self.time_scale)));
-        }
-        if !(self.mockup.semi_axes.iter().all(|a| *a > 0.0 && a.is_finite())) {
+        if !(self.time_scale > 0.0 && self.time_scale <= range::TIME_SCALE) {
             return Err(bad(
-                "mockup.semi_axes",
-                format!("must be positive, got {:?}", self.mockup.semi_axes),
+                "time_scale",
+                format!("must lie in (0, {}], got {}", range::TIME_SCALE, self.time_scale),
             ));
         }
-        if self.mockup.plug_length.is_nan() || self.mockup.plug_length < 0.0 {
-            return Err(bad("mockup.plug_length", "must be >= 0".into()));
+        if !(self.mockup.semi_axes.iter().all(|a| *a > 0.0 && *a <= range::BODY)) {
+            return Err(bad(
+                "mockup.semi_axes",
+                format!(
+                    "must be positive and at most {} m, got {:?}",
+                    range::BODY,
+                    self.mockup.semi_axes
+                ),
+            ));
         }
+        within("mockup.plug_length", self.mockup.plug_length, 0.0, range::PART, "m")?;
+        let cm = &self.camera_mount;
+        if !cm.translation.iter().all(|x| x.is_finite() && x.abs() <= range::PART) {
+            return Err(bad(
+                "camera_mount.translation",
+                format!("{:?}: must be finite and within ±{} m", cm.translation, range::PART),
+            ));
+        }
+        if !cm.rpy_deg.iter().all(|x| x.is_finite() && x.abs() <= range::ANGLE_DEG) {
+            return Err(bad(
+                "camera_mount.rpy_deg",
+                format!("{:?}: must be finite and within ±{} deg", cm.rpy_deg, range::ANGLE_DEG),
+            ));
+        }
+        within("camera_mount.body_radius", cm.body_radius, 0.0, range::PART, "m")?;
         if self.wrist.q5_sign.abs() != 1.0 || self.wrist.direction.abs() != 1.0 {
             return Err(bad("wrist", "q5_sign and direction must be +1 or -1".into()));
         }
@@ -488,7 +723,7 @@ impl Facility {
     /// Base origin of robot `i` (1 or 2) with robot 1's rail at `rail_pos`.
     pub fn base_position(&self, robot: usize, rail_pos: f64) -> Vector3<f64> {
         if robot == 1 {
-            v3(self.robot1.position) + v3(self.rail.axis).normalize() * rail_pos
+            v3(self.robot1.position) + unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros) * rail_pos
         } else {
             v3(self.robot2.position)
         }
@@ -509,7 +744,7 @@ impl Facility {
 
     /// Unit lamp axis `s_F`.
     pub fn lamp_axis(&self) -> Vector3<f64> {
-        v3(self.lamp.axis).normalize()
+        unit_vector(self.lamp.axis).unwrap_or_else(Vector3::z)
     }
 
     /// Lamp position `p_L`.

@@ -1,5 +1,7 @@
 //! File output that never leaves a half-written file behind: every writer renders into a
 //! temporary file in the destination folder and renames it over the target (atomic on POSIX).
+//! A command that writes a folder of files does so as one transaction ([`OutputSet`]): into a
+//! staging folder beside the target, renamed into place only when everything succeeded.
 
 use std::fs;
 use std::io::Write;
@@ -52,7 +54,17 @@ where
             create_dir_all(parent)?;
         }
     }
+    if let Ok(m) = fs::symlink_metadata(path) {
+        if m.file_type().is_symlink() || !m.is_file() {
+            let what = if m.file_type().is_symlink() { "a symbolic link" } else { "not a regular file" };
+            return Err(IoError::new(
+                path,
+                std::io::Error::other(format!("is {what}; refusing to replace it")),
+            ));
+        }
+    }
     let tmp = temp_path(path);
+    register_cleanup(&tmp);
     let result = (|| {
         let file = fs::File::create(&tmp)?;
         let mut w = std::io::BufWriter::new(file);
@@ -61,6 +73,7 @@ where
         file.sync_all()?;
         fs::rename(&tmp, path)
     })();
+    unregister_cleanup(&tmp);
     if let Err(e) = result {
         let _ = fs::remove_file(&tmp);
         return Err(IoError::new(path, e));
@@ -97,6 +110,292 @@ where
 /// Format a float for CSV output: shortest representation that round-trips (deterministic).
 pub fn fmt_f64(v: f64) -> String {
     format!("{v}")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Transactional output sets.
+// ---------------------------------------------------------------------------------------------
+
+/// Paths removed when the process is stopped by Ctrl-C / SIGTERM (staging folders, lock files,
+/// temporary files of in-flight atomic writes).
+static CLEANUP: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn register_cleanup(p: &Path) {
+    if let Ok(mut v) = CLEANUP.lock() {
+        v.push(p.to_path_buf());
+    }
+}
+
+fn unregister_cleanup(p: &Path) {
+    if let Ok(mut v) = CLEANUP.lock() {
+        if let Some(i) = v.iter().rposition(|x| x == p) {
+            v.remove(i);
+        }
+    }
+}
+
+/// Remove every registered staging folder, lock and temporary file (called by the signal
+/// handler before the process exits).
+pub fn cleanup_all() {
+    let paths: Vec<PathBuf> = match CLEANUP.lock() {
+        Ok(mut v) => std::mem::take(&mut *v),
+        Err(_) => return,
+    };
+    // Staging folders and temporaries first, locks last (reverse registration order).
+    for p in paths.iter().rev() {
+        match fs::symlink_metadata(p) {
+            Ok(m) if m.is_dir() => {
+                let _ = fs::remove_dir_all(p);
+            }
+            Ok(_) => {
+                let _ = fs::remove_file(p);
+            }
+            Err(_) => {}
+        }
+    }
+}
+
+/// Install a Ctrl-C / SIGTERM handler that removes the staging folders, locks and temporary
+/// files of this process and exits with status 130. Call once, from `main`.
+pub fn install_signal_cleanup() {
+    let _ = ctrlc::set_handler(|| {
+        cleanup_all();
+        eprintln!("interrupted: staging folder removed, no output written");
+        std::process::exit(130);
+    });
+}
+
+/// Why an output set could not be started or committed.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error("{}: is a symbolic link; refusing to write output through it", .0.display())]
+    Symlink(PathBuf),
+    #[error("{}: exists and is not a folder (a file, device or socket); give a folder path for --out", .0.display())]
+    NotAFolder(PathBuf),
+    #[error("{}: exists and is not a regular file (a folder, device or socket); refusing to replace it", .0.display())]
+    NotAFile(PathBuf),
+    #[error("{}: folder is not empty; pass --force to replace the whole output set", .0.display())]
+    NotEmpty(PathBuf),
+    #[error("{}: another run (pid {pid}) is writing this folder (lock {})", target.display(), lock.display())]
+    Locked { target: PathBuf, lock: PathBuf, pid: String },
+}
+
+/// Refuse to replace `path` when it exists and is a symbolic link or not a regular file.
+pub fn check_file_target(path: &Path) -> Result<(), OutputError> {
+    match fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => Err(OutputError::Symlink(path.to_path_buf())),
+        Ok(m) if !m.is_file() => Err(OutputError::NotAFile(path.to_path_buf())),
+        _ => Ok(()),
+    }
+}
+
+fn sibling(target: &Path, suffix: &str) -> PathBuf {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    target.with_file_name(format!(".{name}.{suffix}"))
+}
+
+fn pid_alive(pid: &str) -> bool {
+    match pid.trim().parse::<u32>() {
+        Ok(p) if p == std::process::id() => true,
+        Ok(p) => {
+            if Path::new("/proc/self").exists() {
+                Path::new(&format!("/proc/{p}")).exists()
+            } else {
+                true // cannot tell: treat the lock as held
+            }
+        }
+        Err(_) => false,
+    }
+}
+
+/// A set of output files written as one transaction: the command writes into a staging folder
+/// beside the target (`.NAME.staging-PID`), and [`OutputSet::commit`] renames it into place.
+/// A lock file `.NAME.lock` (holding the pid) keeps a second run from writing the same target;
+/// a lock whose process is gone is taken over. Dropping an uncommitted set (error, panic
+/// unwinding) removes the staging folder and the lock; Ctrl-C / SIGTERM does the same through
+/// [`install_signal_cleanup`]. A non-empty target is refused unless `force`, which replaces the
+/// whole set; symbolic links, files and devices as targets are refused.
+#[derive(Debug)]
+pub struct OutputSet {
+    target: PathBuf,
+    staging: PathBuf,
+    lock: PathBuf,
+    force: bool,
+    done: bool,
+}
+
+impl OutputSet {
+    /// Check the target, take the lock and create an empty staging folder.
+    pub fn begin(target: &Path, force: bool) -> Result<Self, OutputError> {
+        let target = if target.as_os_str().is_empty() {
+            PathBuf::from(".")
+        } else {
+            target.to_path_buf()
+        };
+        // `x/.` or `x/..` have no usable file name: resolve them.
+        let target = if target.file_name().is_none() {
+            fs::canonicalize(&target).map_err(|e| IoError::new(&target, e))?
+        } else {
+            target
+        };
+        Self::check_target(&target, force)?;
+        if let Some(parent) = target.parent() {
+            if !parent.as_os_str().is_empty() {
+                create_dir_all(parent)?;
+            }
+        }
+        let lock = sibling(&target, "lock");
+        Self::take_lock(&target, &lock)?;
+        let staging = sibling(&target, &format!("staging-{}", std::process::id()));
+        let mut set = Self {
+            target,
+            staging: staging.clone(),
+            lock,
+            force,
+            done: false,
+        };
+        if fs::symlink_metadata(&staging).is_ok() {
+            fs::remove_dir_all(&staging).map_err(|e| IoError::new(&staging, e))?;
+        }
+        register_cleanup(&staging);
+        if let Err(e) = fs::create_dir(&staging) {
+            set.done = false;
+            return Err(IoError::new(&staging, e).into());
+        }
+        Ok(set)
+    }
+
+    fn check_target(target: &Path, force: bool) -> Result<(), OutputError> {
+        match fs::symlink_metadata(target) {
+            Ok(m) if m.file_type().is_symlink() => Err(OutputError::Symlink(target.to_path_buf())),
+            Ok(m) if !m.is_dir() => Err(OutputError::NotAFolder(target.to_path_buf())),
+            Ok(_) => {
+                let mut it = fs::read_dir(target).map_err(|e| IoError::new(target, e))?;
+                if it.next().is_some() && !force {
+                    Err(OutputError::NotEmpty(target.to_path_buf()))
+                } else {
+                    Ok(())
+                }
+            }
+            Err(_) => Ok(()),
+        }
+    }
+
+    fn take_lock(target: &Path, lock: &Path) -> Result<(), OutputError> {
+        for _ in 0..2 {
+            match fs::OpenOptions::new().write(true).create_new(true).open(lock) {
+                Ok(mut f) => {
+                    register_cleanup(lock);
+                    f.write_all(format!("{}\n", std::process::id()).as_bytes())
+                        .map_err(|e| IoError::new(lock, e))?;
+                    return Ok(());
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid = fs::read_to_string(lock).unwrap_or_default();
+                    if pid_alive(&pid) {
+                        return Err(OutputError::Locked {
+                            target: target.to_path_buf(),
+                            lock: lock.to_path_buf(),
+                            pid: pid.trim().to_string(),
+                        });
+                    }
+                    // Stale lock of a process that is gone (killed with SIGKILL): take it over.
+                    let _ = fs::remove_file(lock);
+                }
+                Err(e) => return Err(IoError::new(lock, e).into()),
+            }
+        }
+        Err(OutputError::Locked {
+            target: target.to_path_buf(),
+            lock: lock.to_path_buf(),
+            pid: "?".into(),
+        })
+    }
+
+    /// The staging folder the command writes into.
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// The final folder.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// The final location of a path inside the staging folder (other paths unchanged).
+    pub fn final_path(&self, p: &Path) -> PathBuf {
+        match p.strip_prefix(&self.staging) {
+            Ok(rel) if rel.as_os_str().is_empty() => self.target.clone(),
+            Ok(rel) => self.target.join(rel),
+            Err(_) => p.to_path_buf(),
+        }
+    }
+
+    /// Replace the staging folder's path by the target's in text meant for the user.
+    pub fn final_text(&self, text: &str) -> String {
+        text.replace(&*self.staging.to_string_lossy(), &self.target.to_string_lossy())
+    }
+
+    /// Rename the staging folder into place (replacing the old set under `force`) and release
+    /// the lock. Returns the final folder.
+    pub fn commit(mut self) -> Result<PathBuf, OutputError> {
+        Self::check_target(&self.target, self.force)?;
+        let io = |p: &Path, e| OutputError::Io(IoError::new(p, e));
+        let old = sibling(&self.target, &format!("old-{}", std::process::id()));
+        let had_old = match fs::symlink_metadata(&self.target) {
+            Ok(_) => {
+                // Empty folder: just remove it; a used one (only with --force): move it aside.
+                if fs::remove_dir(&self.target).is_err() {
+                    if fs::symlink_metadata(&old).is_ok() {
+                        fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
+                    }
+                    fs::rename(&self.target, &old).map_err(|e| io(&self.target, e))?;
+                    register_cleanup(&old);
+                    true
+                } else {
+                    false
+                }
+            }
+            Err(_) => false,
+        };
+        if let Err(e) = fs::rename(&self.staging, &self.target) {
+            if had_old {
+                let _ = fs::rename(&old, &self.target);
+                unregister_cleanup(&old);
+            }
+            return Err(io(&self.target, e));
+        }
+        unregister_cleanup(&self.staging);
+        if had_old {
+            let _ = fs::remove_dir_all(&old);
+            unregister_cleanup(&old);
+        }
+        if let Some(parent) = self.target.parent() {
+            if let Ok(d) = fs::File::open(if parent.as_os_str().is_empty() { Path::new(".") } else { parent }) {
+                let _ = d.sync_all();
+            }
+        }
+        let _ = fs::remove_file(&self.lock);
+        unregister_cleanup(&self.lock);
+        self.done = true;
+        Ok(self.target.clone())
+    }
+}
+
+impl Drop for OutputSet {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = fs::remove_dir_all(&self.staging);
+            unregister_cleanup(&self.staging);
+            let _ = fs::remove_file(&self.lock);
+            unregister_cleanup(&self.lock);
+        }
+    }
 }
 
 #[cfg(test)]

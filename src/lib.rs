@@ -14,6 +14,7 @@ pub mod explore;
 pub mod facility;
 pub mod io;
 pub mod kinematics;
+pub mod limits;
 pub mod mapping;
 pub mod mission;
 pub mod optimize;

@@ -3,7 +3,9 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use raffaello::pipeline;
-use std::path::PathBuf;
+use raffaello::io::OutputSet;
+use raffaello::limits;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
 #[command(
@@ -14,6 +16,9 @@ use std::path::PathBuf;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+    /// Replace a non-empty output folder (the whole set is replaced, never mixed).
+    #[arg(long, global = true)]
+    force: bool,
 }
 
 #[derive(Subcommand)]
@@ -205,14 +210,47 @@ fn finite<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N]> {
     Ok(a)
 }
 
+/// Most poses `validate-kinematics --poses` takes.
+const MAX_POSES: usize = 10_000_000;
+
 fn print_json(v: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(v).expect("json"));
 }
 
+/// The error and its causes on one line, each cause once (a cause whose text the message
+/// already contains, such as the OS error inside an I/O message, is not repeated).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if out.contains(&s) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&s);
+    }
+    out
+}
+
+/// Run `f` on the staging folder of the output set `out`, then commit it (transactional
+/// output, [`raffaello::io::OutputSet`]); text the command returns names the final folder.
+fn in_output_set<T>(out: &Path, force: bool, f: impl FnOnce(&Path) -> Result<T>) -> Result<(T, OutputSet)> {
+    let set = OutputSet::begin(out, force)?;
+    let v = f(set.path())?;
+    Ok((v, set))
+}
+
 fn run(cli: Cli) -> Result<()> {
+    let force = cli.force;
     match cli.cmd {
         Cmd::Demo { out, backend } => {
-            let report = raffaello::pipeline::demo(&out, &backend).context("demo failed")?;
+            let (report, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::pipeline::demo(o, &backend).context("demo failed")?)
+            })?;
+            let report = set.final_text(&report);
+            set.commit()?;
             println!("{report}");
         }
         Cmd::Kin { cmd } => match cmd {
@@ -228,7 +266,8 @@ fn run(cli: Cli) -> Result<()> {
             }
         },
         Cmd::Legs { mission, out } => {
-            let table = pipeline::legs(&mission, &out)?;
+            let (table, set) = in_output_set(&out, force, |o| Ok(pipeline::legs(&mission, o)?))?;
+            set.commit()?;
             print!("{table}");
             println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
         }
@@ -252,13 +291,20 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let x = finite::<3>(&x, "--x")?;
-            let scale = pipeline::parse_scale(&scale)?;
+            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
             let scheme = if higher_order {
                 raffaello::mapping::DiffScheme::HigherOrder
             } else {
                 raffaello::mapping::DiffScheme::Thesis
             };
-            let r = pipeline::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, &out)?;
+            let (mut r, set) = in_output_set(&out, force, |o| {
+                Ok(pipeline::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, o)?)
+            })?;
+            // The report names the final folder, not the staging one.
+            let staged = r.folder.clone();
+            r.folder = set.final_path(&staged);
+            raffaello::io::write_json(&staged.join("solution.json"), &r)?;
+            set.commit()?;
             print_json(&serde_json::to_value(&r)?);
         }
         Cmd::Explore {
@@ -273,24 +319,32 @@ fn run(cli: Cli) -> Result<()> {
             facility,
             out,
         } => {
-            let req = pipeline::ExploreRequest {
-                mission,
-                leg,
-                scales: match compare_scales {
-                    Some(list) => list
-                        .split(',')
-                        .map(pipeline::parse_scale)
-                        .collect::<Result<Vec<_>, _>>()?,
-                    None => vec![pipeline::parse_scale(&scale)?],
-                },
-                grid,
-                x2_max,
-                backend: backend.parse()?,
-                downsample,
-                facility,
-                out,
+            limits::check_grid(&grid)?;
+            let downsample = limits::check_downsample(downsample)?;
+            let scales = match compare_scales {
+                Some(list) => list
+                    .split(',')
+                    .map(|s| Ok(limits::check_scale(pipeline::parse_scale(s)?, "--compare-scales")?))
+                    .collect::<Result<Vec<_>>>()?,
+                None => vec![limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?],
             };
-            let text = pipeline::explore_cmd(&req)?;
+            let backend = backend.parse()?;
+            let (text, set) = in_output_set(&out, force, |o| {
+                let req = pipeline::ExploreRequest {
+                    mission,
+                    leg,
+                    scales,
+                    grid,
+                    x2_max,
+                    backend,
+                    downsample,
+                    facility,
+                    out: o.to_path_buf(),
+                };
+                Ok(pipeline::explore_cmd(&req)?)
+            })?;
+            let text = set.final_text(&text);
+            set.commit()?;
             print!("{text}");
         }
         Cmd::Map {
@@ -301,15 +355,29 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             out,
         } => {
-            let scale = pipeline::parse_scale(&scale)?;
-            let text = pipeline::map_cmd(&mission, scale, facility.as_deref(), downsample, backend.parse()?, &out)?;
+            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
+            let downsample = limits::check_downsample(downsample)?;
+            let backend = backend.parse()?;
+            let (text, set) = in_output_set(&out, force, |o| {
+                Ok(pipeline::map_cmd(&mission, scale, facility.as_deref(), downsample, backend, o)?)
+            })?;
+            let text = set.final_text(&text);
+            set.commit()?;
             print!("{text}");
         }
         Cmd::Snapshot { dir, leg, sample } => {
             let text = pipeline::snapshot(&dir, &leg, sample)?;
             print!("{text}");
         }
-        Cmd::ValidateKinematics { out, poses } => print!("{}", pipeline::validate_kinematics(&out, poses)?),
+        Cmd::ValidateKinematics { out, poses } => {
+            if !(1..=MAX_POSES).contains(&poses) {
+                anyhow::bail!("--poses: {poses} must lie in 1..={MAX_POSES}");
+            }
+            let (text, set) = in_output_set(&out, force, |o| Ok(pipeline::validate_kinematics(o, poses)?))?;
+            let text = set.final_text(&text);
+            set.commit()?;
+            print!("{text}");
+        }
         Cmd::Table { cmd } => match cmd {
             TableCmd::Scales { a, b } => print!("{}", pipeline::table_scales(&a, &b)?),
             TableCmd::Downsampling { full, downsampled } => {
@@ -321,7 +389,8 @@ fn run(cli: Cli) -> Result<()> {
             if every == 0 {
                 anyhow::bail!("--every must be at least 1");
             }
-            let s = raffaello::dataset::export(&map_dir, &out, every)?;
+            let (s, set) = in_output_set(&out, force, |o| Ok(raffaello::dataset::export(&map_dir, o, every)?))?;
+            set.commit()?;
             print_json(&serde_json::to_value(&s)?);
         }
     }
@@ -330,8 +399,9 @@ fn run(cli: Cli) -> Result<()> {
 
 fn main() {
     let cli = Cli::parse();
+    raffaello::io::install_signal_cleanup();
     if let Err(e) = run(cli) {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_text(&e));
         std::process::exit(2);
     }
 }

@@ -75,22 +75,37 @@ pub fn load_facility(path: Option<&Path>) -> Result<Facility, PipelineError> {
 pub struct LoadedMission {
     pub path: PathBuf,
     pub mission: Mission,
+    /// The mappable legs (at least [`crate::mission::legs::MIN_LEG_SAMPLES`] samples).
     pub legs: Vec<Leg>,
+    /// Legs too short to map, with the reason in [`Leg::unmappable`] (never mapped or explored).
+    pub unmappable: Vec<Leg>,
 }
 
-/// Load and segment a mission file.
+/// Load and segment a mission file; short legs go to [`LoadedMission::unmappable`].
 pub fn load_mission(path: &Path) -> Result<LoadedMission, PipelineError> {
     let mission = crate::mission::load(path)?;
-    let legs = segment(&mission, &SegmentConfig::default());
+    let (legs, unmappable) = segment(&mission, &SegmentConfig::default())
+        .into_iter()
+        .partition(|l| l.mappable());
     Ok(LoadedMission {
         path: path.to_path_buf(),
         mission,
         legs,
+        unmappable,
     })
 }
 
 impl LoadedMission {
     pub fn leg(&self, id: &str) -> Result<&Leg, PipelineError> {
+        if let Some(l) = find_leg(&self.unmappable, id) {
+            return Err(PipelineError::Invalid(format!(
+                "{}: leg `{id}` (samples {}..{}) cannot be mapped: {}",
+                self.path.display(),
+                l.start,
+                l.end,
+                l.unmappable.as_deref().unwrap_or("too short")
+            )));
+        }
         find_leg(&self.legs, id).ok_or_else(|| PipelineError::NoSuchLeg {
             file: self.path.clone(),
             id: id.into(),
@@ -577,9 +592,12 @@ pub fn mission_demo(out: &Path, body: crate::mission::demo::Body) -> Result<(usi
 pub fn legs(mission: &Path, out: &Path) -> Result<String, PipelineError> {
     let lm = load_mission(mission)?;
     crate::io::create_dir_all(out)?;
-    crate::mission::write_legs_json(&out.join("legs.json"), &lm.mission, &lm.legs)?;
-    crate::mission::plot::legs_png(&lm.mission, &lm.legs, &out.join("legs.png"))?;
-    Ok(crate::mission::legs_table(&lm.legs, &lm.mission))
+    // Every leg, the unmappable ones included (they carry their reason).
+    let mut all: Vec<Leg> = lm.legs.iter().chain(&lm.unmappable).cloned().collect();
+    all.sort_by_key(|l| l.start);
+    crate::mission::write_legs_json(&out.join("legs.json"), &lm.mission, &all)?;
+    crate::mission::plot::legs_png(&lm.mission, &all, &out.join("legs.png"))?;
+    Ok(crate::mission::legs_table(&all, &lm.mission))
 }
 
 /// What `explore` needs.
@@ -1122,14 +1140,77 @@ pub fn validate_kinematics(out: &Path, poses: usize) -> Result<String, PipelineE
     Ok(text)
 }
 
-fn read_summary(dir: &Path) -> Result<serde_json::Value, PipelineError> {
-    let p = dir.join("summary.json");
-    let t = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
-    serde_json::from_str(&t).map_err(|e| PipelineError::Invalid(format!("{}: {e}", p.display())))
+/// `summary.json` of a `map` run, as the tables read it (typed: a file of another schema is
+/// an error naming the file, line and field, never an empty table).
+#[derive(Debug, serde::Deserialize)]
+struct SummaryDoc {
+    scale_label: String,
+    legs: usize,
+    #[serde(deserialize_with = "nullable_f64")]
+    seconds: f64,
+    pieces: Vec<PieceDoc>,
 }
 
-fn pieces(v: &serde_json::Value) -> Vec<serde_json::Value> {
-    v["pieces"].as_array().cloned().unwrap_or_default()
+/// One mapped piece of a `summary.json`.
+#[derive(Debug, serde::Deserialize)]
+struct PieceDoc {
+    leg: String,
+    samples: usize,
+    samples_used: usize,
+    status: serde_json::Value,
+    x: [f64; 3],
+    #[serde(deserialize_with = "nullable_f64")]
+    cost: f64,
+    worst: WorstDoc,
+    feasible: bool,
+    #[serde(deserialize_with = "nullable_f64")]
+    seconds: f64,
+    rail_position: f64,
+    resolved_on_all: bool,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct WorstDoc {
+    name: String,
+    #[serde(deserialize_with = "nullable_f64")]
+    value: f64,
+}
+
+/// One entry of `compare_scales.json`.
+#[derive(Debug, serde::Deserialize)]
+struct FractionDoc {
+    scale: String,
+    rail_position: f64,
+    feasible_fraction: f64,
+    feasible_cells: usize,
+    cells: usize,
+}
+
+/// A number that JSON writes as `null` when it is not finite.
+fn nullable_f64<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Read and deserialise a JSON file of a known schema.
+fn read_json_doc<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T, PipelineError> {
+    let bytes = std::fs::read(p).map_err(|e| IoError::new(p, e))?;
+    let t = crate::mission::utf8_text(bytes, p)?;
+    serde_json::from_str(&t).map_err(|e| {
+        PipelineError::Invalid(format!(
+            "{}:{}: not a raffaello file of the expected kind: {e}",
+            p.display(),
+            e.line()
+        ))
+    })
+}
+
+fn read_summary(dir: &Path) -> Result<SummaryDoc, PipelineError> {
+    read_json_doc(&dir.join("summary.json"))
+}
+
+/// A JSON number as serde_json prints it (`1.0`, not `1`), so the tables keep their text.
+fn json_num(v: f64) -> serde_json::Value {
+    serde_json::json!(v)
 }
 
 /// Markdown table of two `map` runs at different scales (thesis: every leg maps at 1/2000, a
@@ -1138,37 +1219,33 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
     let (sa, sb) = (read_summary(a)?, read_summary(b)?);
     let mut s = String::new();
     for (sum, dir) in [(&sa, a), (&sb, b)] {
-        let ps = pieces(sum);
-        let feasible = ps.iter().filter(|p| p["feasible"].as_bool() == Some(true)).count();
+        let ps = &sum.pieces;
+        let feasible = ps.iter().filter(|p| p.feasible).count();
         s.push_str(&format!(
             "\n### {} ({}; rail at {} m)\n\n{} legs -> {} mapped pieces, {} feasible on every sample; total {:.2} s\n\n",
-            sum["scale_label"].as_str().unwrap_or("?"),
+            sum.scale_label,
             dir.display(),
-            ps.first().and_then(|p| p["rail_position"].as_f64()).unwrap_or(0.0),
-            sum["legs"],
+            ps.first().map_or(0.0, |p| p.rail_position),
+            sum.legs,
             ps.len(),
             feasible,
-            sum["seconds"].as_f64().unwrap_or(0.0)
+            sum.seconds
         ));
         s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 | cost | worst constraint | value | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-        for p in &ps {
+        for p in ps {
             s.push_str(&format!(
                 "| {} | {} | {} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
-                p["leg"].as_str().unwrap_or(""),
-                p["samples"],
-                status_text(&p["status"]),
-                p["x"][0].as_f64().unwrap_or(0.0).to_degrees(),
-                p["x"][1].as_f64().unwrap_or(0.0),
-                p["x"][2].as_f64().unwrap_or(0.0),
-                p["cost"].as_f64().unwrap_or(0.0),
-                p["worst"]["name"].as_str().unwrap_or(""),
-                p["worst"]["value"].as_f64().unwrap_or(0.0),
-                if p["feasible"].as_bool() == Some(true) {
-                    "yes"
-                } else {
-                    "**no**"
-                },
-                p["seconds"].as_f64().unwrap_or(0.0)
+                p.leg,
+                p.samples,
+                status_text(&p.status),
+                p.x[0].to_degrees(),
+                p.x[1],
+                p.x[2],
+                p.cost,
+                p.worst.name,
+                p.worst.value,
+                if p.feasible { "yes" } else { "**no**" },
+                p.seconds
             ));
         }
     }
@@ -1178,53 +1255,38 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
 /// Markdown table of a full and a downsampled `map` run (thesis table 2).
 pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineError> {
     let (sf, sd) = (read_summary(full)?, read_summary(ds)?);
-    let (pf, pd) = (pieces(&sf), pieces(&sd));
+    let (pf, pd) = (&sf.pieces, &sd.pieces);
     let mut s = String::from(
         "| leg | samples (full -> DS) | time full [s] | time DS [s] | change | max abs dx (x1 deg, x2, x3) | full feasible | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|---|\n",
     );
-    for a in &pf {
-        let id = a["leg"].as_str().unwrap_or("");
-        let Some(b) = pd.iter().find(|p| p["leg"].as_str() == Some(id)) else {
+    for a in pf {
+        let id = a.leg.as_str();
+        let Some(b) = pd.iter().find(|p| p.leg == id) else {
             s.push_str(&format!(
                 "| {id} | {} -> (sliced differently) | | | | | | | |\n",
-                a["samples"]
+                a.samples
             ));
             continue;
         };
-        let (tf, td) = (
-            a["seconds"].as_f64().unwrap_or(0.0),
-            b["seconds"].as_f64().unwrap_or(0.0),
-        );
-        let dx = |i: usize| (a["x"][i].as_f64().unwrap_or(0.0) - b["x"][i].as_f64().unwrap_or(0.0)).abs();
+        let (tf, td) = (a.seconds, b.seconds);
+        let dx = |i: usize| (a.x[i] - b.x[i]).abs();
         let mut d1 = dx(0).to_degrees();
         if d1 > 180.0 {
             d1 = 360.0 - d1;
         }
         s.push_str(&format!(
             "| {id} | {} -> {} | {:.3} | {:.3} | {:+.1} % | {:.3}, {:.2e}, {:.3} | {} | {} | {} |\n",
-            a["samples"],
-            b["samples_used"],
+            a.samples,
+            b.samples_used,
             tf,
             td,
             100.0 * (td - tf) / tf.max(1e-12),
             d1,
             dx(1),
             dx(2),
-            if a["feasible"].as_bool() == Some(true) {
-                "yes"
-            } else {
-                "no"
-            },
-            if b["feasible"].as_bool() == Some(true) {
-                "yes"
-            } else {
-                "**no**"
-            },
-            if b["resolved_on_all"].as_bool() == Some(true) {
-                "yes"
-            } else {
-                "no"
-            },
+            if a.feasible { "yes" } else { "no" },
+            if b.feasible { "yes" } else { "**no**" },
+            if b.resolved_on_all { "yes" } else { "no" },
         ));
     }
     Ok(s)
@@ -1236,18 +1298,14 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
     let mut rows = Vec::new();
     let mut scales: Vec<String> = Vec::new();
     for d in dirs {
-        let p = d.join("compare_scales.json");
-        let t = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
-        let v: Vec<serde_json::Value> =
-            serde_json::from_str(&t).map_err(|e| PipelineError::Invalid(format!("{}: {e}", p.display())))?;
+        let v: Vec<FractionDoc> = read_json_doc(&d.join("compare_scales.json"))?;
         let leg = d
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         for e in &v {
-            let s = e["scale"].as_str().unwrap_or("?").to_string();
-            if !scales.contains(&s) {
-                scales.push(s);
+            if !scales.contains(&e.scale) {
+                scales.push(e.scale.clone());
             }
         }
         rows.push((leg, v));
@@ -1262,13 +1320,13 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
     for (leg, v) in &rows {
         out.push_str(&format!("| {leg} |"));
         for s in &scales {
-            match v.iter().find(|e| e["scale"].as_str() == Some(s.as_str())) {
+            match v.iter().find(|e| &e.scale == s) {
                 Some(e) => out.push_str(&format!(
                     " {:.2} % ({} of {} cells, rail {} m) |",
-                    100.0 * e["feasible_fraction"].as_f64().unwrap_or(0.0),
-                    e["feasible_cells"],
-                    e["cells"],
-                    e["rail_position"]
+                    100.0 * e.feasible_fraction,
+                    e.feasible_cells,
+                    e.cells,
+                    json_num(e.rail_position)
                 )),
                 None => out.push_str(" - |"),
             }

@@ -16,7 +16,9 @@
 //! Validation (every error names the file, the 1-based line and the field): exact header,
 //! exactly 18 columns per line, finite numbers, strictly increasing `t`, quaternion and Sun
 //! norms within [`QUAT_NORM_TOL`](super::QUAT_NORM_TOL) of 1 (normalised when within it),
-//! at least [`MIN_SAMPLES`](super::MIN_SAMPLES) samples.
+//! at least [`MIN_SAMPLES`](super::MIN_SAMPLES) samples, and the physical ranges of
+//! [`check_samples`](super::check_samples) (no `r = 0`, no overflowing values, no vanishing
+//! time steps). Lines may end in `\n`, `\r\n` or a lone `\r`; the file must be UTF-8.
 //!
 //! Writing uses Rust's shortest round-trip float formatting (`{}`), so `read(write(m)) == m`
 //! bit for bit, and goes through [`crate::io::write_atomic`]: a failed write leaves no file.
@@ -48,7 +50,7 @@ pub fn parse(text: &str, path: &Path, name: &str) -> Result<Mission, MissionErro
     let mut samples = Vec::new();
     let mut lines = Vec::new();
     let mut last_line = 0;
-    for (i, raw) in text.lines().enumerate() {
+    for (i, raw) in super::text_lines(text).enumerate() {
         let line = i + 1;
         last_line = line;
         let trimmed = raw.trim();
@@ -74,6 +76,7 @@ pub fn parse(text: &str, path: &Path, name: &str) -> Result<Mission, MissionErro
     }
     check_times(&samples, &lines, path, "t")?;
     check_count(samples.len(), path, last_line, "t")?;
+    super::check_samples(&samples, Some(&lines), path)?;
     Ok(Mission {
         name: name.to_string(),
         samples,

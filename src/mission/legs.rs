@@ -150,9 +150,33 @@ pub struct Leg {
     pub end: usize,
     pub hemisphere: Hemisphere,
     pub ended_by: LegEnd,
+    /// Why the leg cannot be mapped (fewer than [`MIN_LEG_SAMPLES`] samples); `None` when it can.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unmappable: Option<String>,
+}
+
+/// Fewest samples of a mappable leg: the finite differences of the mapping (velocities,
+/// angular velocities, joint speeds) need three. Shorter legs — a manoeuvre on the last or
+/// next-to-last sample, two manoeuvres on consecutive samples — are kept as data with
+/// [`Leg::unmappable`] set and are never mapped or explored.
+pub const MIN_LEG_SAMPLES: usize = 3;
+
+/// The reason a leg of `n` samples cannot be mapped, if any.
+pub fn unmappable_reason(n: usize) -> Option<String> {
+    (n < MIN_LEG_SAMPLES).then(|| {
+        format!(
+            "{n} sample{}: the mapping's finite differences need at least {MIN_LEG_SAMPLES}",
+            if n == 1 { "" } else { "s" }
+        )
+    })
 }
 
 impl Leg {
+    /// True when the leg has enough samples to be mapped.
+    pub fn mappable(&self) -> bool {
+        self.unmappable.is_none()
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.end.saturating_sub(self.start)
@@ -336,6 +360,7 @@ pub fn segment(m: &Mission, cfg: &SegmentConfig) -> Vec<Leg> {
             end,
             hemisphere: Hemisphere::of_z(z),
             ended_by: by,
+            unmappable: unmappable_reason(end - start),
         });
     };
     for (k, by) in cuts {
@@ -373,13 +398,17 @@ pub fn legs_table(legs: &[Leg], m: &Mission) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<8} {:>8} {:>12.1} {:>12.1} {:<10} {}",
+            "{:<8} {:>8} {:>12.1} {:>12.1} {:<10} {}{}",
             l.id,
             l.len(),
             t0,
             t1,
             l.hemisphere.to_string(),
-            l.ended_by
+            l.ended_by,
+            l.unmappable
+                .as_ref()
+                .map(|r| format!("  (unmappable: {r})"))
+                .unwrap_or_default()
         );
     }
     out
@@ -450,6 +479,21 @@ mod tests {
         Mission {
             name: "line".into(),
             samples,
+        }
+    }
+
+    #[test]
+    fn short_legs_are_marked_unmappable() {
+        // A manoeuvre on the last sample leaves a 1-sample leg; on the next-to-last, 2 samples.
+        for (jump, n) in [(59, 1), (58, 2)] {
+            let legs = segment(&line(60, 5000.0, jump, 0.05), &SegmentConfig::default());
+            let last = legs.last().unwrap();
+            assert_eq!(last.len(), n, "{legs:?}");
+            assert!(!last.mappable());
+            assert!(last.unmappable.as_ref().unwrap().contains("at least 3"));
+            assert!(legs[..legs.len() - 1].iter().all(|l| l.mappable()));
+            let table = legs_table(&legs, &line(60, 5000.0, jump, 0.05));
+            assert!(table.contains("unmappable"), "{table}");
         }
     }
 

@@ -149,6 +149,134 @@ pub enum MissionError {
     /// A file type `load` does not know.
     #[error("{}: unknown mission file type (expected .csv or .toml)", path.display())]
     UnknownFormat { path: PathBuf },
+    /// Bytes that are not UTF-8 text.
+    #[error("{}:{line}: invalid UTF-8 at byte {byte} (column {column}); the file must be UTF-8 text", path.display())]
+    Encoding {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        /// 0-based byte offset in the file.
+        byte: usize,
+    },
+    /// A finite value outside its physical range (sample-level checks, [`check_samples`]).
+    #[error("{}{}: field `{field}`: {message}", path.display(), match line { Some(l) => format!(":{l}"), None => format!(" (sample {sample})") })]
+    Range {
+        path: PathBuf,
+        /// 1-based line, when the reader knows it.
+        line: Option<usize>,
+        /// 0-based sample index.
+        sample: usize,
+        field: String,
+        message: String,
+    },
+}
+
+/// Smallest accepted camera range `|r|` [m]: the camera is never at the target centre (the
+/// phase angle and the pointing direction are undefined there).
+pub const MIN_RANGE: f64 = 1e-3;
+/// Largest accepted camera range `|r|` [m] (about 7 AU).
+pub const MAX_RANGE: f64 = 1e12;
+/// Largest accepted relative speed `|v|` [m/s].
+pub const MAX_SPEED: f64 = 1e5;
+/// Largest accepted `|t|` [s] (about 32 000 years).
+pub const MAX_TIME: f64 = 1e12;
+/// Smallest accepted time step [s] (finite differences divide by it).
+pub const MIN_STEP: f64 = 1e-6;
+
+/// Sample-level physical checks, shared by every reader: every value finite, the range in
+/// `[MIN_RANGE, MAX_RANGE]`, the speed at most [`MAX_SPEED`], `|t| <= MAX_TIME`, steps of at
+/// least [`MIN_STEP`], unit quaternions and a unit Sun vector. `lines[k]`, when given, is the
+/// line of sample `k`.
+pub fn check_samples(samples: &[Sample], lines: Option<&[usize]>, path: &Path) -> Result<(), MissionError> {
+    for (k, s) in samples.iter().enumerate() {
+        let err = |field: &str, message: String| MissionError::Range {
+            path: path.to_path_buf(),
+            line: lines.and_then(|l| l.get(k).copied()),
+            sample: k,
+            field: field.to_string(),
+            message,
+        };
+        let vals = [
+            ("t", s.t),
+            ("rx", s.r.x),
+            ("ry", s.r.y),
+            ("rz", s.r.z),
+            ("vx", s.v.x),
+            ("vy", s.v.y),
+            ("vz", s.v.z),
+            ("qc", s.q_nc.w + s.q_nc.i + s.q_nc.j + s.q_nc.k),
+            ("qt", s.q_nt.w + s.q_nt.i + s.q_nt.j + s.q_nt.k),
+            ("s", s.sun.x + s.sun.y + s.sun.z),
+        ];
+        for (name, v) in vals {
+            if !v.is_finite() {
+                return Err(err(name, format!("{v} is not a finite number")));
+            }
+        }
+        if s.t.abs() > MAX_TIME {
+            return Err(err("t", format!("time {} s is beyond ±{MAX_TIME:e} s", s.t)));
+        }
+        let r = s.r.amax();
+        let range = if r > 0.0 { r * (s.r / r).norm() } else { 0.0 };
+        if !(MIN_RANGE..=MAX_RANGE).contains(&range) {
+            return Err(err(
+                "r",
+                format!(
+                    "camera range |r| = {range:e} m must lie in [{MIN_RANGE:e}, {MAX_RANGE:e}] m (r = 0 is the target centre)"
+                ),
+            ));
+        }
+        let v = s.v.amax();
+        let speed = if v > 0.0 { v * (s.v / v).norm() } else { 0.0 };
+        if speed > MAX_SPEED {
+            return Err(err(
+                "v",
+                format!("speed |v| = {speed:e} m/s is above {MAX_SPEED:e} m/s"),
+            ));
+        }
+        for (name, q) in [("qc", &s.q_nc), ("qt", &s.q_nt)] {
+            if (q.norm() - 1.0).abs() > QUAT_NORM_TOL {
+                return Err(err(name, format!("quaternion norm {} is not 1", q.norm())));
+            }
+        }
+        if (s.sun.norm() - 1.0).abs() > QUAT_NORM_TOL {
+            return Err(err("s", format!("Sun vector norm {} is not 1", s.sun.norm())));
+        }
+        if k > 0 {
+            let dt = s.t - samples[k - 1].t;
+            if dt > 0.0 && dt < MIN_STEP {
+                return Err(err(
+                    "t",
+                    format!("time step {dt:e} s after the previous sample is below {MIN_STEP:e} s"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Lines of `text` split at `\n`, `\r\n` or a lone `\r` (classic Mac line endings), so that
+/// line numbers are right whatever the line ending.
+pub fn text_lines(text: &str) -> impl Iterator<Item = &str> {
+    let mut rest = Some(text);
+    std::iter::from_fn(move || {
+        let t = rest?;
+        match t.find(['\n', '\r']) {
+            Some(i) => {
+                let skip = if t[i..].starts_with("\r\n") { 2 } else { 1 };
+                rest = Some(&t[i + skip..]);
+                Some(&t[..i])
+            }
+            None => {
+                rest = None;
+                if t.is_empty() {
+                    None
+                } else {
+                    Some(t)
+                }
+            }
+        }
+    })
 }
 
 /// Load a mission: `.csv` ([`csv::read`]) or `.toml` CCSDS manifest ([`ccsds::load`]).
@@ -157,7 +285,11 @@ pub fn load(path: &Path) -> Result<Mission, MissionError> {
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
     match ext.as_deref() {
         Some("csv") => csv::read(path),
-        Some("toml") => ccsds::load(path),
+        Some("toml") => {
+            let m = ccsds::load(path)?;
+            check_samples(&m.samples, None, path)?;
+            Ok(m)
+        }
         _ => Err(MissionError::UnknownFormat {
             path: path.to_path_buf(),
         }),
@@ -171,11 +303,29 @@ pub(crate) fn stem_name(path: &Path) -> String {
         .unwrap_or_else(|| "mission".into())
 }
 
-/// Read a whole text file.
+/// Read a whole text file; bytes that are not UTF-8 are reported with their line and column.
 pub(crate) fn read_text(path: &Path) -> Result<String, MissionError> {
-    std::fs::read_to_string(path).map_err(|source| MissionError::Read {
+    let bytes = std::fs::read(path).map_err(|source| MissionError::Read {
         path: path.to_path_buf(),
         source,
+    })?;
+    utf8_text(bytes, path)
+}
+
+/// Bytes as UTF-8 text, or [`MissionError::Encoding`] naming the line and column of the first
+/// bad byte.
+pub fn utf8_text(bytes: Vec<u8>, path: &Path) -> Result<String, MissionError> {
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let head = &e.as_bytes()[..at];
+        let line = head.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = head.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        MissionError::Encoding {
+            path: path.to_path_buf(),
+            line,
+            column: at - line_start + 1,
+            byte: at,
+        }
     })
 }
 
