@@ -14,15 +14,18 @@ M="$R/itokawa.csv"
 BACKEND="${RAFFAELLO_BACKEND:-cpu}"   # the CPU path is the f64 reference
 
 run() { echo "+ raffaello $*" >&2; "$B" "$@"; }
-mkdir -p "$R/legs" "$R/kinematics" "$R/map_1_2000" "$R/map_1_669" "$R/map_1_2000_ds54" "$R/explore"
+# Each command writes its folder as one transaction (staging folder renamed into place) and
+# refuses a non-empty target: the printed table goes beside the folder first, then into it.
+into() { mv "$R/$1.txt" "$R/$1/$2"; }
+mkdir -p "$R/explore"
 
 run mission demo --out "$M" > "$R/mission.txt"
-run legs "$M" --out "$R/legs" > "$R/legs/legs.txt"
-run validate-kinematics --out "$R/kinematics" > "$R/kinematics/kinematics.txt"
-run map "$M" --scale 1/2000 --backend "$BACKEND" --out "$R/map_1_2000" > "$R/map_1_2000/table.txt"
-run map "$M" --scale 1/669 --backend "$BACKEND" --out "$R/map_1_669" > "$R/map_1_669/table.txt"
-run map "$M" --scale 1/2000 --downsample 54 --backend "$BACKEND" --out "$R/map_1_2000_ds54" > "$R/map_1_2000_ds54/table.txt"
-legs=$(sed -n 's/^\([0-9][0-9.]*\) .*/\1/p' "$R/legs/legs.txt")
+run legs "$M" --out "$R/legs" > "$R/legs.txt" && into legs legs.txt
+run validate-kinematics --out "$R/kinematics" > "$R/kinematics.txt" && into kinematics kinematics.txt
+run map "$M" --scale 1/2000 --backend "$BACKEND" --out "$R/map_1_2000" > "$R/map_1_2000.txt" && into map_1_2000 table.txt
+run map "$M" --scale 1/669 --backend "$BACKEND" --out "$R/map_1_669" > "$R/map_1_669.txt" && into map_1_669 table.txt
+run map "$M" --scale 1/2000 --downsample 54 --backend "$BACKEND" --out "$R/map_1_2000_ds54" > "$R/map_1_2000_ds54.txt" && into map_1_2000_ds54 table.txt
+legs=$(sed -n '/unmappable/!s/^\([0-9][0-9.]*\) .*/\1/p' "$R/legs/legs.txt")
 dirs=()
 for leg in $legs; do
   run explore "$M" --leg "$leg" --grid 72x1x33 --x2-max 0 --downsample 60 --backend "$BACKEND" \

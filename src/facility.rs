@@ -90,6 +90,27 @@ impl Spans<'_> {
     }
 }
 
+/// Dotted path of the innermost key whose value spans byte `at` (for serde errors, which give
+/// a span but not the field).
+fn field_at(table: &dyn toml_edit::TableLike, prefix: &str, at: usize) -> Option<String> {
+    for (k, item) in table.iter() {
+        let field = if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        if let Some(t) = item.as_table_like() {
+            if let Some(f) = field_at(t, &field, at) {
+                return Some(f);
+            }
+        }
+        if item.span().is_some_and(|s| s.contains(&at)) {
+            return Some(field);
+        }
+    }
+    None
+}
+
 /// Every float in the document must be finite; names the first that is not.
 fn check_finite_items(
     table: &dyn toml_edit::TableLike,
@@ -492,7 +513,13 @@ impl Facility {
         check_finite_items(doc.as_table(), "", text, path)?;
         let shape = toml::Table::try_from(Facility::default()).expect("default facility serialises");
         check_array_lengths(doc.as_table(), &shape, "", text, path)?;
-        let f: Facility = toml::from_str(text).map_err(|e| parse_err(e.span(), e.message()))?;
+        let f: Facility = toml::from_str(text).map_err(|e| {
+            let field = e.span().and_then(|sp| field_at(doc.as_table(), "", sp.start));
+            match field {
+                Some(f) => parse_err(e.span(), &format!("field `{f}`: {}", e.message())),
+                None => parse_err(e.span(), e.message()),
+            }
+        })?;
         f.validate_spans(
             path,
             &Spans {
@@ -698,6 +725,14 @@ impl Facility {
         within("camera_mount.body_radius", cm.body_radius, 0.0, range::PART, "m")?;
         if self.wrist.q5_sign.abs() != 1.0 || self.wrist.direction.abs() != 1.0 {
             return Err(bad("wrist", "q5_sign and direction must be +1 or -1".into()));
+        }
+        for (name, v) in [("camera.width", self.camera.width), ("camera.height", self.camera.height)] {
+            if v == 0 || v as u64 > crate::limits::MAX_IMAGE_SIDE {
+                return Err(bad(
+                    name,
+                    format!("{v} px must lie in 1..={}", crate::limits::MAX_IMAGE_SIDE),
+                ));
+            }
         }
         self.camera.validate().map_err(|m| bad("camera", m))?;
         self.job.validate().map_err(|m| bad("job", m))?;

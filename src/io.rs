@@ -178,7 +178,7 @@ pub enum OutputError {
     NotAFile(PathBuf),
     #[error("{}: folder is not empty; pass --force to replace the whole output set", .0.display())]
     NotEmpty(PathBuf),
-    #[error("{}: another run (pid {pid}) is writing this folder (lock {})", target.display(), lock.display())]
+    #[error("{}: another run (pid {pid}) is writing this folder (lock {}; remove it if no such run is active)", target.display(), lock.display())]
     Locked { target: PathBuf, lock: PathBuf, pid: String },
 }
 
@@ -203,8 +203,15 @@ fn pid_alive(pid: &str) -> bool {
     match pid.trim().parse::<u32>() {
         Ok(p) if p == std::process::id() => true,
         Ok(p) => {
-            if Path::new("/proc/self").exists() {
-                Path::new(&format!("/proc/{p}")).exists()
+            if Path::new("/proc/self/stat").exists() {
+                // Gone, or a zombie (killed, not yet reaped): the lock is stale.
+                match fs::read_to_string(format!("/proc/{p}/stat")) {
+                    Ok(stat) => !matches!(
+                        stat.rsplit(')').next().and_then(|r| r.split_whitespace().next()),
+                        Some("Z" | "X")
+                    ),
+                    Err(_) => false,
+                }
             } else {
                 true // cannot tell: treat the lock as held
             }
@@ -304,8 +311,14 @@ impl OutputSet {
                             pid: pid.trim().to_string(),
                         });
                     }
-                    // Stale lock of a process that is gone (killed with SIGKILL): take it over.
+                    // Stale lock of a process that is gone (killed with SIGKILL): take it over
+                    // and remove what that run left beside the target.
                     let _ = fs::remove_file(lock);
+                    if let Ok(p) = pid.trim().parse::<u32>() {
+                        for left in [sibling(target, &format!("staging-{p}")), sibling(target, &format!("old-{p}"))] {
+                            let _ = fs::remove_dir_all(left);
+                        }
+                    }
                 }
                 Err(e) => return Err(IoError::new(lock, e).into()),
             }

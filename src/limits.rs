@@ -58,7 +58,13 @@ pub fn check_grid(spec: &str) -> Result<[usize; 3], LimitError> {
                 format!("`{}` (N{}) is not a positive whole number in `{spec}`", p.trim(), k + 1),
             )
         })?;
-        if n[k] == 0 || n[k] > MAX_GRID_AXIS {
+        if n[k] == 0 {
+            return Err(err(
+                "--grid",
+                format!("N{} = 0 in `{spec}`: the grid needs at least one cell along each axis", k + 1),
+            ));
+        }
+        if n[k] > MAX_GRID_AXIS {
             return Err(err(
                 "--grid",
                 format!("N{} = {} must lie in 1..={MAX_GRID_AXIS}", k + 1, n[k]),
@@ -112,8 +118,17 @@ pub fn check_scale(scale: f64, field: &str) -> Result<f64, LimitError> {
     } else {
         Err(err(
             field,
-            format!("length scale {scale} must lie in (0, 1], e.g. 1/2000"),
+            format!("length scale {} must lie in (0, 1], e.g. 1/2000", short(scale)),
         ))
+    }
+}
+
+/// A number in plain notation when moderate, in exponent notation otherwise.
+fn short(v: f64) -> String {
+    if v == 0.0 || (1e-6..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
 

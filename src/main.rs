@@ -405,3 +405,147 @@ fn main() {
         std::process::exit(2);
     }
 }
+
+/// Fuzzing of the argument parser: proptest-driven mutations of the argument vectors in
+/// `tests/data/fuzz/cli/args.txt` (arguments replaced, inserted, deleted, duplicated or
+/// byte-mutated, with boundary tokens), parsed with `try_parse_from`; what parses then goes
+/// through the same value checks as `run` (limits, finite numbers, scales). Executions per run:
+/// `RAFFAELLO_FUZZ_CASES` (default 300); `scripts/fuzz.sh` runs many more.
+#[cfg(test)]
+mod fuzz_args {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, TestRunner};
+
+    const SEEDS: &str = include_str!("../tests/data/fuzz/cli/args.txt");
+    const TOKENS: &[&str] = &[
+        "--out", "--force", "--grid", "0x0x0", "4294967296x4294967296x1", "5000x500x500", "--scale", "1e300", "nan",
+        "-inf", "inf", "--x", "--", "-", "", "--downsample", "0", "1", "18446744073709551616", "-1", "--leg", "--help",
+        "--version", "é", "\u{0}", "=", "--out=", "map", "explore", "kin", "fk", "ik", "--compare-scales", ",,", "1/0",
+        "--poses", "--every", "--sample", "--backend", "gpu", "--x2-max", "1e308",
+    ];
+
+    /// The value checks `run` applies before doing any work.
+    fn check_values(cli: &Cli) {
+        match &cli.cmd {
+            Cmd::Kin { cmd } => {
+                let _ = match cmd {
+                    KinCmd::Fk { q } | KinCmd::Jac { q } => finite::<6>(q, "joints").map(|_| ()),
+                    KinCmd::Ik { pose } => finite::<7>(pose, "pose").map(|_| ()),
+                };
+            }
+            Cmd::MapAt { x, scale, .. } => {
+                let _ = finite::<3>(x, "--x");
+                if let Ok(s) = pipeline::parse_scale(scale) {
+                    let _ = limits::check_scale(s, "--scale");
+                }
+            }
+            Cmd::Explore {
+                grid,
+                scale,
+                downsample,
+                compare_scales,
+                x2_max,
+                ..
+            } => {
+                if let Ok(n) = limits::check_grid(grid) {
+                    let _ = raffaello::explore::Grid::new(n[0], n[1], n[2], *x2_max);
+                }
+                let _ = limits::check_downsample(*downsample);
+                for s in std::iter::once(scale.as_str()).chain(compare_scales.iter().flat_map(|c| c.split(','))) {
+                    if let Ok(v) = pipeline::parse_scale(s) {
+                        let _ = limits::check_scale(v, "--scale");
+                    }
+                }
+            }
+            Cmd::Map { scale, downsample, .. } => {
+                let _ = pipeline::parse_scale(scale).map(|s| limits::check_scale(s, "--scale"));
+                let _ = limits::check_downsample(*downsample);
+            }
+            Cmd::Mission {
+                cmd: MissionCmd::Demo { body, .. },
+            } => {
+                let _ = body.parse::<raffaello::mission::demo::Body>();
+            }
+            _ => {}
+        }
+    }
+
+    fn apply(mut argv: Vec<String>, muts: &[(u8, usize, usize, u8)]) -> Vec<String> {
+        for &(kind, pos, tok, byte) in muts {
+            let n = argv.len();
+            let at = if n == 0 { 0 } else { pos % n };
+            let t = TOKENS[tok].to_string();
+            match kind {
+                0 if n > 0 => argv[at] = t,
+                1 => argv.insert(pos % (n + 1), t),
+                2 if n > 0 => {
+                    argv.remove(at);
+                }
+                3 if n > 0 => {
+                    let mut s: Vec<char> = argv[at].chars().collect();
+                    let i = (pos / 7) % (s.len() + 1);
+                    s.insert(i, byte as char);
+                    argv[at] = s.into_iter().collect();
+                }
+                4 if n > 0 => {
+                    let a = argv[at].clone();
+                    argv.insert(at, a);
+                }
+                _ => {}
+            }
+        }
+        argv
+    }
+
+    #[test]
+    fn fuzz_cli_parser() {
+        let seeds: Vec<Vec<String>> = SEEDS
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+            .map(|l| l.split(' ').map(String::from).collect())
+            .collect();
+        for s in &seeds {
+            let cli = Cli::try_parse_from(std::iter::once("raffaello".to_string()).chain(s.clone()))
+                .unwrap_or_else(|e| panic!("seed {s:?} must parse: {e}"));
+            check_values(&cli);
+        }
+        let cases = std::env::var("RAFFAELLO_FUZZ_CASES")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(300);
+        let mut runner = TestRunner::new(Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        let parsed = std::cell::Cell::new(0u64);
+        let t0 = std::time::Instant::now();
+        let strat = (
+            any::<usize>(),
+            prop::collection::vec((0u8..5, any::<usize>(), 0..TOKENS.len(), any::<u8>()), 1..6),
+        );
+        let result = runner.run(&strat, |(k, muts)| {
+            let argv = apply(seeds[k % seeds.len()].clone(), &muts);
+            match Cli::try_parse_from(std::iter::once("raffaello".to_string()).chain(argv)) {
+                Ok(cli) => {
+                    parsed.set(parsed.get() + 1);
+                    check_values(&cli);
+                }
+                Err(e) => {
+                    let _ = e.render().to_string();
+                }
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            panic!("fuzz cli: finding: {e}");
+        }
+        println!(
+            "fuzz cli: {cases} executions, {} parsed, {} rejected by the parser, 0 panics, {:.1} s",
+            parsed.get(),
+            cases as u64 - parsed.get(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
+}

@@ -211,7 +211,9 @@ fn map_at_is_deterministic() {
     let mut names: Vec<_> = fs::read_dir(&leg).unwrap().map(|e| e.unwrap().file_name()).collect();
     names.sort();
     let first: Vec<Vec<u8>> = names.iter().map(|n| fs::read(leg.join(n)).unwrap()).collect();
-    ok(&run_in(d, &args));
+    // The second run replaces the whole set (a non-empty folder needs --force).
+    let again: Vec<&str> = args.iter().copied().chain(["--force"]).collect();
+    ok(&run_in(d, &again));
     for (n, bytes) in names.iter().zip(&first) {
         assert_eq!(
             &fs::read(leg.join(n)).unwrap(),
