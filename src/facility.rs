@@ -61,7 +61,11 @@ pub mod range {
 
 /// 1-based line of byte offset `at` in `text`.
 fn line_at(text: &str, at: usize) -> usize {
-    text.as_bytes()[..at.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 /// The TOML document with spans, for line numbers of fields.
@@ -520,13 +524,7 @@ impl Facility {
                 None => parse_err(e.span(), e.message()),
             }
         })?;
-        f.validate_spans(
-            path,
-            &Spans {
-                text,
-                doc: Some(doc),
-            },
-        )?;
+        f.validate_spans(path, &Spans { text, doc: Some(doc) })?;
         Ok(f)
     }
 
@@ -564,7 +562,10 @@ impl Facility {
             } else {
                 Err(bad(
                     field,
-                    format!("{a:?}: every coordinate must be a finite number within ±{} m", range::LAB),
+                    format!(
+                        "{a:?}: every coordinate must be a finite number within ±{} m",
+                        range::LAB
+                    ),
                 ))
             }
         };
@@ -726,7 +727,10 @@ impl Facility {
         if self.wrist.q5_sign.abs() != 1.0 || self.wrist.direction.abs() != 1.0 {
             return Err(bad("wrist", "q5_sign and direction must be +1 or -1".into()));
         }
-        for (name, v) in [("camera.width", self.camera.width), ("camera.height", self.camera.height)] {
+        for (name, v) in [
+            ("camera.width", self.camera.width),
+            ("camera.height", self.camera.height),
+        ] {
             if v == 0 || v as u64 > crate::limits::MAX_IMAGE_SIDE {
                 return Err(bad(
                     name,
@@ -859,5 +863,56 @@ mod tests {
                 .to_string();
             assert!(e.contains("fac.toml") && e.contains(needle), "{text:?}: {e}");
         }
+    }
+
+    #[test]
+    fn errors_name_the_line_and_arrays_have_their_exact_length() {
+        let cases = [
+            (
+                "note = \"a\"\n\n[lamp]\nradius = nan\n",
+                "fac.toml:4: field `lamp.radius`",
+            ),
+            (
+                "target_distance = [1.2, 1.5, 2.0]\n",
+                "fac.toml:1: field `target_distance`: expected exactly 2",
+            ),
+            ("[cage]\nx = [1.0]\n", "fac.toml:2: field `cage.x`: expected exactly 2"),
+            ("links = { base = -0.2 }\n", "fac.toml:1: field `links.base`"),
+            (
+                "[mockup]\nsemi_axes = [1, 2, \"x\"]\n",
+                "fac.toml:2: field `mockup.semi_axes`",
+            ),
+            (
+                "[camera_mount]\n\nbody_radius = -0.3\n",
+                "fac.toml:3: field `camera_mount.body_radius`",
+            ),
+            (
+                "[rail]\nlarge_scale_threshold = 2.0\n",
+                "fac.toml:2: field `rail.large_scale_threshold`",
+            ),
+        ];
+        for (text, needle) in cases {
+            let e = Facility::from_toml(text, Path::new("fac.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn axes_normalise_with_a_relative_test() {
+        for a in [[1e-10, 0.0, 0.0], [1e200, 1e200, 0.0], [5e-324, 0.0, 0.0]] {
+            let u = unit_vector(a).unwrap();
+            assert!((u.norm() - 1.0).abs() < 1e-15, "{a:?}");
+        }
+        for a in [[0.0; 3], [f64::NAN, 0.0, 1.0], [f64::INFINITY, 0.0, 0.0]] {
+            assert!(unit_vector(a).is_none(), "{a:?}");
+        }
+        let f = Facility::from_toml(
+            "[lamp]\naxis = [-1e-10, 1.7320508075688772e-10, 0]\n",
+            Path::new("f.toml"),
+        )
+        .unwrap();
+        assert!((f.lamp_axis() - Facility::default().lamp_axis()).norm() < 1e-12);
     }
 }

@@ -56,7 +56,11 @@ where
     }
     if let Ok(m) = fs::symlink_metadata(path) {
         if m.file_type().is_symlink() || !m.is_file() {
-            let what = if m.file_type().is_symlink() { "a symbolic link" } else { "not a regular file" };
+            let what = if m.file_type().is_symlink() {
+                "a symbolic link"
+            } else {
+                "not a regular file"
+            };
             return Err(IoError::new(
                 path,
                 std::io::Error::other(format!("is {what}; refusing to replace it")),
@@ -179,7 +183,11 @@ pub enum OutputError {
     #[error("{}: folder is not empty; pass --force to replace the whole output set", .0.display())]
     NotEmpty(PathBuf),
     #[error("{}: another run (pid {pid}) is writing this folder (lock {}; remove it if no such run is active)", target.display(), lock.display())]
-    Locked { target: PathBuf, lock: PathBuf, pid: String },
+    Locked {
+        target: PathBuf,
+        lock: PathBuf,
+        pid: String,
+    },
 }
 
 /// Refuse to replace `path` when it exists and is a symbolic link or not a regular file.
@@ -315,7 +323,10 @@ impl OutputSet {
                     // and remove what that run left beside the target.
                     let _ = fs::remove_file(lock);
                     if let Ok(p) = pid.trim().parse::<u32>() {
-                        for left in [sibling(target, &format!("staging-{p}")), sibling(target, &format!("old-{p}"))] {
+                        for left in [
+                            sibling(target, &format!("staging-{p}")),
+                            sibling(target, &format!("old-{p}")),
+                        ] {
                             let _ = fs::remove_dir_all(left);
                         }
                     }
@@ -389,7 +400,11 @@ impl OutputSet {
             unregister_cleanup(&old);
         }
         if let Some(parent) = self.target.parent() {
-            if let Ok(d) = fs::File::open(if parent.as_os_str().is_empty() { Path::new(".") } else { parent }) {
+            if let Ok(d) = fs::File::open(if parent.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                parent
+            }) {
                 let _ = d.sync_all();
             }
         }
@@ -430,5 +445,79 @@ mod tests {
         assert_eq!(fs::read_to_string(&p).unwrap(), "two");
         let names: Vec<_> = fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1, "temporary file left behind");
+    }
+
+    fn names(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn output_set_commits_whole_sets_and_leaves_nothing_on_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out");
+        // A dropped (failed) set leaves neither the target nor a staging folder or lock.
+        {
+            let set = OutputSet::begin(&target, false).unwrap();
+            write_atomic(&set.path().join("a.txt"), b"1").unwrap();
+            assert_eq!(
+                names(dir.path()),
+                [".out.lock", &format!(".out.staging-{}", std::process::id())]
+            );
+        }
+        assert!(names(dir.path()).is_empty());
+        // Commit renames the staging folder into place.
+        let set = OutputSet::begin(&target, false).unwrap();
+        write_atomic(&set.path().join("a.txt"), b"1").unwrap();
+        write_atomic(&set.path().join("sub/b.txt"), b"2").unwrap();
+        assert_eq!(set.final_path(&set.path().join("sub")), target.join("sub"));
+        assert_eq!(set.commit().unwrap(), target);
+        assert_eq!(names(dir.path()), ["out"]);
+        assert_eq!(names(&target), ["a.txt", "sub"]);
+        // A used target is refused without force; with force the old set is replaced whole.
+        assert!(matches!(
+            OutputSet::begin(&target, false),
+            Err(OutputError::NotEmpty(_))
+        ));
+        let set = OutputSet::begin(&target, true).unwrap();
+        write_atomic(&set.path().join("c.txt"), b"3").unwrap();
+        set.commit().unwrap();
+        assert_eq!(names(&target), ["c.txt"]);
+        assert_eq!(names(dir.path()), ["out"]);
+        // An empty existing folder is fine without force.
+        let empty = dir.path().join("empty");
+        fs::create_dir(&empty).unwrap();
+        let set = OutputSet::begin(&empty, false).unwrap();
+        write_atomic(&set.path().join("x"), b"x").unwrap();
+        set.commit().unwrap();
+        assert_eq!(names(&empty), ["x"]);
+    }
+
+    #[test]
+    fn output_set_refuses_links_files_and_a_held_lock() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("f");
+        fs::write(&file, b"keep").unwrap();
+        assert!(matches!(OutputSet::begin(&file, true), Err(OutputError::NotAFolder(_))));
+        let link = dir.path().join("l");
+        std::os::unix::fs::symlink(dir.path(), &link).unwrap();
+        assert!(matches!(OutputSet::begin(&link, true), Err(OutputError::Symlink(_))));
+        assert!(write_atomic(&link, b"x").is_err());
+        assert!(check_file_target(&link).is_err());
+        let target = dir.path().join("out");
+        let first = OutputSet::begin(&target, false).unwrap();
+        match OutputSet::begin(&target, true) {
+            Err(OutputError::Locked { pid, .. }) => assert_eq!(pid, std::process::id().to_string()),
+            other => panic!("{other:?}"),
+        }
+        drop(first);
+        // A stale lock (no such process) is taken over.
+        fs::write(dir.path().join(".out.lock"), "4294967295\n").unwrap();
+        OutputSet::begin(&target, false).unwrap().commit().unwrap();
+        assert_eq!(fs::read_to_string(&file).unwrap(), "keep");
     }
 }

@@ -61,7 +61,10 @@ pub fn check_grid(spec: &str) -> Result<[usize; 3], LimitError> {
         if n[k] == 0 {
             return Err(err(
                 "--grid",
-                format!("N{} = 0 in `{spec}`: the grid needs at least one cell along each axis", k + 1),
+                format!(
+                    "N{} = 0 in `{spec}`: the grid needs at least one cell along each axis",
+                    k + 1
+                ),
             ));
         }
         if n[k] > MAX_GRID_AXIS {
@@ -150,7 +153,14 @@ mod tests {
     #[test]
     fn grid_limits() {
         assert_eq!(check_grid("72x3x33").unwrap(), [72, 3, 33]);
-        for bad in ["5000x500x500", "4294967296x4294967296x1", "0x1x1", "1x1", "axbxc", "-1x2x3"] {
+        for bad in [
+            "5000x500x500",
+            "4294967296x4294967296x1",
+            "0x1x1",
+            "1x1",
+            "axbxc",
+            "-1x2x3",
+        ] {
             let e = check_grid(bad).unwrap_err();
             assert_eq!(e.field, "--grid", "{bad}");
         }

@@ -2,9 +2,9 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use raffaello::pipeline;
 use raffaello::io::OutputSet;
 use raffaello::limits;
+use raffaello::pipeline;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
@@ -298,7 +298,15 @@ fn run(cli: Cli) -> Result<()> {
                 raffaello::mapping::DiffScheme::Thesis
             };
             let (mut r, set) = in_output_set(&out, force, |o| {
-                Ok(pipeline::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, o)?)
+                Ok(pipeline::map_at(
+                    &mission,
+                    &leg,
+                    x,
+                    scale,
+                    facility.as_deref(),
+                    scheme,
+                    o,
+                )?)
             })?;
             // The report names the final folder, not the staging one.
             let staged = r.folder.clone();
@@ -359,7 +367,14 @@ fn run(cli: Cli) -> Result<()> {
             let downsample = limits::check_downsample(downsample)?;
             let backend = backend.parse()?;
             let (text, set) = in_output_set(&out, force, |o| {
-                Ok(pipeline::map_cmd(&mission, scale, facility.as_deref(), downsample, backend, o)?)
+                Ok(pipeline::map_cmd(
+                    &mission,
+                    scale,
+                    facility.as_deref(),
+                    downsample,
+                    backend,
+                    o,
+                )?)
             })?;
             let text = set.final_text(&text);
             set.commit()?;
@@ -410,7 +425,7 @@ fn main() {
 /// `tests/data/fuzz/cli/args.txt` (arguments replaced, inserted, deleted, duplicated or
 /// byte-mutated, with boundary tokens), parsed with `try_parse_from`; what parses then goes
 /// through the same value checks as `run` (limits, finite numbers, scales). Executions per run:
-/// `RAFFAELLO_FUZZ_CASES` (default 300); `scripts/fuzz.sh` runs many more.
+/// `RAFFAELLO_FUZZ_CASES` (default 3000); `scripts/fuzz.sh` runs many more.
 #[cfg(test)]
 mod fuzz_args {
     use super::*;
@@ -419,10 +434,48 @@ mod fuzz_args {
 
     const SEEDS: &str = include_str!("../tests/data/fuzz/cli/args.txt");
     const TOKENS: &[&str] = &[
-        "--out", "--force", "--grid", "0x0x0", "4294967296x4294967296x1", "5000x500x500", "--scale", "1e300", "nan",
-        "-inf", "inf", "--x", "--", "-", "", "--downsample", "0", "1", "18446744073709551616", "-1", "--leg", "--help",
-        "--version", "é", "\u{0}", "=", "--out=", "map", "explore", "kin", "fk", "ik", "--compare-scales", ",,", "1/0",
-        "--poses", "--every", "--sample", "--backend", "gpu", "--x2-max", "1e308",
+        "--out",
+        "--force",
+        "--grid",
+        "0x0x0",
+        "4294967296x4294967296x1",
+        "5000x500x500",
+        "--scale",
+        "1e300",
+        "nan",
+        "-inf",
+        "inf",
+        "--x",
+        "--",
+        "-",
+        "",
+        "--downsample",
+        "0",
+        "1",
+        "18446744073709551616",
+        "-1",
+        "--leg",
+        "--help",
+        "--version",
+        "é",
+        "\u{0}",
+        "=",
+        "--out=",
+        "map",
+        "explore",
+        "kin",
+        "fk",
+        "ik",
+        "--compare-scales",
+        ",,",
+        "1/0",
+        "--poses",
+        "--every",
+        "--sample",
+        "--backend",
+        "gpu",
+        "--x2-max",
+        "1e308",
     ];
 
     /// The value checks `run` applies before doing any work.
@@ -513,7 +566,7 @@ mod fuzz_args {
         let cases = std::env::var("RAFFAELLO_FUZZ_CASES")
             .ok()
             .and_then(|s| s.parse().ok())
-            .unwrap_or(300);
+            .unwrap_or(3000);
         let mut runner = TestRunner::new(Config {
             cases,
             failure_persistence: None,
@@ -523,7 +576,7 @@ mod fuzz_args {
         let t0 = std::time::Instant::now();
         let strat = (
             any::<usize>(),
-            prop::collection::vec((0u8..5, any::<usize>(), 0..TOKENS.len(), any::<u8>()), 1..6),
+            prop::collection::vec((0u8..5, any::<usize>(), 0..TOKENS.len(), any::<u8>()), 1..4),
         );
         let result = runner.run(&strat, |(k, muts)| {
             let argv = apply(seeds[k % seeds.len()].clone(), &muts);

@@ -31,7 +31,11 @@ fn fails(out: &Output) -> String {
 /// The demo mission CSV in `d` (`m.csv`), as lines.
 fn demo(d: &Path) -> Vec<String> {
     ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
-    fs::read_to_string(d.join("m.csv")).unwrap().lines().map(String::from).collect()
+    fs::read_to_string(d.join("m.csv"))
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect()
 }
 
 /// Index of the first data line.
@@ -89,9 +93,14 @@ fn one_sample_leg_is_unmappable_not_a_panic() {
     // map-at on the short leg: a clear error, no panic (was exit 101 at mapping.rs:291).
     let e = fails(&run_in(
         d,
-        &["map-at", &m, "--leg", "2.1", "--x", "0", "0", "0.6", "--scale", "1/2000", "--out", "o"],
+        &[
+            "map-at", &m, "--leg", "2.1", "--x", "0", "0", "0.6", "--scale", "1/2000", "--out", "o",
+        ],
     ));
-    assert!(e.contains("short.csv") && e.contains("`2.1`") && e.contains("cannot be mapped"), "{e}");
+    assert!(
+        e.contains("short.csv") && e.contains("`2.1`") && e.contains("cannot be mapped"),
+        "{e}"
+    );
     assert!(!d.join("o").exists());
     // map maps the mappable leg and writes a complete set.
     ok(&run_in(d, &["map", &m, "--backend", "cpu", "--out", "mp"]));
@@ -106,7 +115,10 @@ fn grid_and_image_sizes_are_limited_before_allocating() {
     let d = dir.path();
     demo(d);
     for grid in ["5000x500x500", "4294967296x4294967296x1"] {
-        let e = fails(&run_in(d, &["explore", "m.csv", "--leg", "5.1", "--grid", grid, "--out", "x"]));
+        let e = fails(&run_in(
+            d,
+            &["explore", "m.csv", "--leg", "5.1", "--grid", grid, "--out", "x"],
+        ));
         assert!(e.contains("--grid"), "{e}");
     }
     assert!(!d.join("x").exists());
@@ -114,8 +126,20 @@ fn grid_and_image_sizes_are_limited_before_allocating() {
     let e = fails(&run_in(
         d,
         &[
-            "map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0", "0.7", "--scale", "1/2000", "--facility", "f.toml",
-            "--out", "o",
+            "map-at",
+            "m.csv",
+            "--leg",
+            "5.1",
+            "--x",
+            "2.79",
+            "0",
+            "0.7",
+            "--scale",
+            "1/2000",
+            "--facility",
+            "f.toml",
+            "--out",
+            "o",
         ],
     ));
     assert!(e.contains("f.toml:2") && e.contains("camera.width"), "{e}");
@@ -134,7 +158,11 @@ fn overflowing_and_degenerate_missions_are_rejected_with_line_and_field() {
         };
         let (big, lb) = with_field(&lines, 6, 1, "1e308");
         let (fast, lf) = with_field(&lines, 7, 5, "1e200");
-        vec![("r0.csv", r0, l0, "`r`"), ("big.csv", big, lb, "`r`"), ("fast.csv", fast, lf, "`v`")]
+        vec![
+            ("r0.csv", r0, l0, "`r`"),
+            ("big.csv", big, lb, "`r`"),
+            ("fast.csv", fast, lf, "`v`"),
+        ]
     };
     for (name, text, line, field) in cases {
         write_lines(&d.join(name), &text);
@@ -151,7 +179,10 @@ fn overflowing_and_degenerate_missions_are_rejected_with_line_and_field() {
     }
     write_lines(&d.join("dt.csv"), &tiny);
     let e = fails(&run_in(d, &["legs", "dt.csv", "--out", "l"]));
-    assert!(e.contains("dt.csv:3:") && e.contains("`t`") && e.contains("time step"), "{e}");
+    assert!(
+        e.contains("dt.csv:3:") && e.contains("`t`") && e.contains("time step"),
+        "{e}"
+    );
     assert!(!d.join("l").exists());
 }
 
@@ -193,7 +224,11 @@ fn facility_numbers_are_finite_in_range_and_named_with_their_line() {
         ("[mockup]\nplug_length = inf\n", 2, "mockup.plug_length"),
         ("[rail]\ntravel = inf\n", 2, "rail.travel"),
         ("[rail]\nlarge_scale_threshold = nan\n", 2, "rail.large_scale_threshold"),
-        ("note = \"x\"\ntarget_distance = [1.2, 1.5, 2.0]\n", 2, "target_distance"),
+        (
+            "note = \"x\"\ntarget_distance = [1.2, 1.5, 2.0]\n",
+            2,
+            "target_distance",
+        ),
         ("[lamp]\naxis = [0.0, 0.0, 0.0]\n", 2, "lamp.axis"),
         ("time_scale = \"fast\"\n", 1, "time_scale"),
     ];
@@ -203,8 +238,20 @@ fn facility_numbers_are_finite_in_range_and_named_with_their_line() {
         let e = fails(&run_in(
             d,
             &[
-                "map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0", "0.7", "--scale", "1/2000", "--facility", &name,
-                "--out", "o",
+                "map-at",
+                "m.csv",
+                "--leg",
+                "5.1",
+                "--x",
+                "2.79",
+                "0",
+                "0.7",
+                "--scale",
+                "1/2000",
+                "--facility",
+                &name,
+                "--out",
+                "o",
             ],
         ));
         assert!(
@@ -214,15 +261,30 @@ fn facility_numbers_are_finite_in_range_and_named_with_their_line() {
     }
     // A tiny but non-zero lamp axis and one whose norm overflows are directions, not errors:
     // the mapping runs and writes finite numbers only.
-    for (k, axis) in ["[-1e-10, 1.7320508e-10, 0]", "[-1e200, 1.7320508e200, 0]"].iter().enumerate() {
+    for (k, axis) in ["[-1e-10, 1.7320508e-10, 0]", "[-1e200, 1.7320508e200, 0]"]
+        .iter()
+        .enumerate()
+    {
         let name = format!("axis{k}.toml");
         let out = format!("axis{k}");
         fs::write(d.join(&name), format!("[lamp]\naxis = {axis}\n")).unwrap();
         ok(&run_in(
             d,
             &[
-                "map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0", "0.7", "--scale", "1/2000", "--facility", &name,
-                "--out", &out,
+                "map-at",
+                "m.csv",
+                "--leg",
+                "5.1",
+                "--x",
+                "2.79",
+                "0",
+                "0.7",
+                "--scale",
+                "1/2000",
+                "--facility",
+                &name,
+                "--out",
+                &out,
             ],
         ));
         let traj = fs::read_to_string(d.join(&out).join("legs/5.1/trajectory.csv")).unwrap();
@@ -238,14 +300,19 @@ fn scale_and_downsample_out_of_range_are_rejected() {
     for s in ["1e300", "0", "-1/2000", "2", "1/0"] {
         let e = fails(&run_in(
             d,
-            &["map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0", "0.7", "--scale", s, "--out", "o"],
+            &[
+                "map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0", "0.7", "--scale", s, "--out", "o",
+            ],
         ));
         assert!(e.contains("scale"), "{s}: {e}");
     }
     for m in ["0", "1"] {
         let e = fails(&run_in(d, &["map", "m.csv", "--downsample", m, "--out", "o"]));
         assert!(e.contains("--downsample"), "{e}");
-        let e = fails(&run_in(d, &["explore", "m.csv", "--leg", "5.1", "--downsample", m, "--out", "o"]));
+        let e = fails(&run_in(
+            d,
+            &["explore", "m.csv", "--leg", "5.1", "--downsample", m, "--out", "o"],
+        ));
         assert!(e.contains("--downsample"), "{e}");
     }
     assert!(!d.join("o").exists());
@@ -257,8 +324,18 @@ fn table_rejects_wrong_schema_json() {
     let d = dir.path();
     for (sub, file, text, needle) in [
         ("a", "summary.json", "{\"x\": 1}", "missing field"),
-        ("b", "summary.json", "{\"scale_label\": \"1/2\", \"legs\": 1, \"seconds\": 1, \"pieces\": 3}", "invalid type"),
-        ("c", "compare_scales.json", "[{\"scale\": \"1/2000\"}]", "missing field `rail_position`"),
+        (
+            "b",
+            "summary.json",
+            "{\"scale_label\": \"1/2\", \"legs\": 1, \"seconds\": 1, \"pieces\": 3}",
+            "invalid type",
+        ),
+        (
+            "c",
+            "compare_scales.json",
+            "[{\"scale\": \"1/2000\"}]",
+            "missing field `rail_position`",
+        ),
     ] {
         fs::create_dir(d.join(sub)).unwrap();
         fs::write(d.join(sub).join(file), text).unwrap();
@@ -295,7 +372,9 @@ fn output_sets_are_transactional() {
     // A run that fails after it started leaves neither a target nor a staging folder or lock.
     let e = fails(&run_in(
         d,
-        &["map-at", "m.csv", "--leg", "9.9", "--x", "0", "0", "0.6", "--scale", "1/2000", "--out", "failed"],
+        &[
+            "map-at", "m.csv", "--leg", "9.9", "--x", "0", "0", "0.6", "--scale", "1/2000", "--out", "failed",
+        ],
     ));
     assert!(e.contains("no leg `9.9`"), "{e}");
     assert!(!d.join("failed").exists());
@@ -335,7 +414,10 @@ fn start_long_run(d: &Path, out: &str) -> std::process::Child {
 }
 
 fn signal(child: &std::process::Child, sig: &str) {
-    let st = Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap();
+    let st = Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(st.success());
 }
 
@@ -376,7 +458,10 @@ fn clearer_errors() {
     bytes[at] = 0xff;
     fs::write(d.join("bad.csv"), &bytes).unwrap();
     let e = fails(&run_in(d, &["legs", "bad.csv", "--out", "l"]));
-    assert!(e.contains(&format!("bad.csv:{}:", h + 3)) && e.contains("invalid UTF-8"), "{e}");
+    assert!(
+        e.contains(&format!("bad.csv:{}:", h + 3)) && e.contains("invalid UTF-8"),
+        "{e}"
+    );
     assert_eq!(e.matches("invalid UTF-8").count(), 1, "said once: {e}");
     // An OS error is printed once.
     let e = fails(&run_in(d, &["legs", "missing.csv", "--out", "l"]));
@@ -395,8 +480,20 @@ fn clearer_errors() {
     let e = fails(&run_in(
         d,
         &[
-            "map-at", "m.csv", "--leg", "5.1", "--x", "2.79", "0", "0.7", "--scale", "1/2000", "--facility", "f.toml",
-            "--out", "o",
+            "map-at",
+            "m.csv",
+            "--leg",
+            "5.1",
+            "--x",
+            "2.79",
+            "0",
+            "0.7",
+            "--scale",
+            "1/2000",
+            "--facility",
+            "f.toml",
+            "--out",
+            "o",
         ],
     ));
     assert!(e.contains("f.toml:2:") && e.contains("UTF-8"), "{e}");

@@ -20,10 +20,51 @@ use std::time::{Duration, Instant};
 
 /// Tokens spliced into inputs: boundary numbers, separators, line endings.
 pub const TOKENS: &[&str] = &[
-    "nan", "NaN", "inf", "-inf", "1e308", "-1e308", "1e-300", "1e306", "0", "-0", "0.0", "1", "-1", "4294967296",
-    "18446744073709551616", "9999999999", "", ",", ",,", "\n", "\r", "\r\n", "#", "\"", "[", "]", "=", "{", "}", ".",
-    "x", "1/0", "0x10", "\u{feff}", "\u{ff}", "é", " ", "\t", "META_START", "META_STOP", "DATA_START", "DATA_STOP",
-    "CENTER_NAME =", "EPOCH =", "2025-03-01T12:00:00.000",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e-300",
+    "1e306",
+    "0",
+    "-0",
+    "0.0",
+    "1",
+    "-1",
+    "4294967296",
+    "18446744073709551616",
+    "9999999999",
+    "",
+    ",",
+    ",,",
+    "\n",
+    "\r",
+    "\r\n",
+    "#",
+    "\"",
+    "[",
+    "]",
+    "=",
+    "{",
+    "}",
+    ".",
+    "x",
+    "1/0",
+    "0x10",
+    "\u{feff}",
+    "\u{ff}",
+    "é",
+    " ",
+    "\t",
+    "META_START",
+    "META_STOP",
+    "DATA_START",
+    "DATA_STOP",
+    "CENTER_NAME =",
+    "EPOCH =",
+    "2025-03-01T12:00:00.000",
 ];
 
 /// One mutation: kind, position, byte, token index.
@@ -103,9 +144,13 @@ pub fn cases_or(default: u32) -> u32 {
         .unwrap_or(default)
 }
 
-/// Executions per target of the file-based targets (default 300).
+/// Executions of the file-based CCSDS target: `RAFFAELLO_FUZZ_CASES_CCSDS`, else
+/// `RAFFAELLO_FUZZ_CASES`, else 300.
 pub fn cases() -> u32 {
-    cases_or(300)
+    std::env::var("RAFFAELLO_FUZZ_CASES_CCSDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| cases_or(300))
 }
 
 /// Outcome counts of one target.
@@ -200,7 +245,10 @@ fn csv_exec(path: &Path, bytes: &[u8]) -> bool {
         }
         Err(e) => {
             let msg = e.to_string();
-            assert!(msg.starts_with(&*path.to_string_lossy()), "error must name the file: {msg}");
+            assert!(
+                msg.starts_with(&*path.to_string_lossy()),
+                "error must name the file: {msg}"
+            );
             false
         }
     }
@@ -212,7 +260,10 @@ fn facility_exec(path: &Path, bytes: &[u8]) -> bool {
     match raffaello::facility::Facility::from_toml(&text, path) {
         Ok(f) => {
             let s = f.lamp_axis();
-            assert!(s.iter().all(|x| x.is_finite()) && (s.norm() - 1.0).abs() < 1e-12, "{s:?}");
+            assert!(
+                s.iter().all(|x| x.is_finite()) && (s.norm() - 1.0).abs() < 1e-12,
+                "{s:?}"
+            );
             for r in [1, 2] {
                 let p = f.base_pose(r);
                 assert!(p.p.iter().all(|x| x.is_finite()));
@@ -223,7 +274,10 @@ fn facility_exec(path: &Path, bytes: &[u8]) -> bool {
         }
         Err(e) => {
             let msg = e.to_string();
-            assert!(msg.contains(&*path.to_string_lossy()), "error must name the file: {msg}");
+            assert!(
+                msg.contains(&*path.to_string_lossy()),
+                "error must name the file: {msg}"
+            );
             false
         }
     }

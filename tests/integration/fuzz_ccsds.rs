@@ -6,8 +6,8 @@
 use super::fuzz::{cases, mutate, mutations, Tally, HANG};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use std::path::Path;
 use std::cell::RefCell;
+use std::path::Path;
 use std::time::Instant;
 
 const FILES: [&str; 5] = ["camera.oem", "camera.aem", "target.aem", "sun.oem", "handmade.toml"];
