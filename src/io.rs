@@ -138,9 +138,26 @@ fn unregister_cleanup(p: &Path) {
     }
 }
 
+/// An old set moved aside by a `--force` commit in progress: `(moved, target)`. Put back if
+/// the process is stopped before the new set is in place.
+static RESTORE: std::sync::Mutex<Option<(PathBuf, PathBuf)>> = std::sync::Mutex::new(None);
+
+fn set_restore(v: Option<(PathBuf, PathBuf)>) {
+    if let Ok(mut r) = RESTORE.lock() {
+        *r = v;
+    }
+}
+
 /// Remove every registered staging folder, lock and temporary file (called by the signal
 /// handler before the process exits).
 pub fn cleanup_all() {
+    if let Ok(mut r) = RESTORE.lock() {
+        if let Some((old, target)) = r.take() {
+            if fs::symlink_metadata(&target).is_err() {
+                let _ = fs::rename(&old, &target);
+            }
+        }
+    }
     let paths: Vec<PathBuf> = match CLEANUP.lock() {
         Ok(mut v) => std::mem::take(&mut *v),
         Err(_) => return,
@@ -182,6 +199,8 @@ pub enum OutputError {
     NotAFile(PathBuf),
     #[error("{}: folder is not empty; pass --force to replace the whole output set", .0.display())]
     NotEmpty(PathBuf),
+    #[error("{}: is the working folder or one above it; give a folder of its own for the output", .0.display())]
+    ContainsCwd(PathBuf),
     #[error("{}: another run (pid {pid}) is writing this folder (lock {}; remove it if no such run is active)", target.display(), lock.display())]
     Locked {
         target: PathBuf,
@@ -286,6 +305,12 @@ impl OutputSet {
     }
 
     fn check_target(target: &Path, force: bool) -> Result<(), OutputError> {
+        // Replacing the working folder or one above it would delete the inputs beside it.
+        if let (Ok(t), Ok(cwd)) = (fs::canonicalize(target), std::env::current_dir()) {
+            if cwd.starts_with(&t) {
+                return Err(OutputError::ContainsCwd(target.to_path_buf()));
+            }
+        }
         match fs::symlink_metadata(target) {
             Ok(m) if m.file_type().is_symlink() => Err(OutputError::Symlink(target.to_path_buf())),
             Ok(m) if !m.is_dir() => Err(OutputError::NotAFolder(target.to_path_buf())),
@@ -323,11 +348,15 @@ impl OutputSet {
                     // and remove what that run left beside the target.
                     let _ = fs::remove_file(lock);
                     if let Ok(p) = pid.trim().parse::<u32>() {
-                        for left in [
-                            sibling(target, &format!("staging-{p}")),
-                            sibling(target, &format!("old-{p}")),
-                        ] {
-                            let _ = fs::remove_dir_all(left);
+                        let _ = fs::remove_dir_all(sibling(target, &format!("staging-{p}")));
+                        // A set moved aside by a commit that was cut short goes back in place.
+                        let old = sibling(target, &format!("old-{p}"));
+                        if fs::symlink_metadata(&old).is_ok() {
+                            if fs::symlink_metadata(target).is_err() {
+                                let _ = fs::rename(&old, target);
+                            } else {
+                                let _ = fs::remove_dir_all(&old);
+                            }
                         }
                     }
                 }
@@ -378,8 +407,11 @@ impl OutputSet {
                     if fs::symlink_metadata(&old).is_ok() {
                         fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
                     }
-                    fs::rename(&self.target, &old).map_err(|e| io(&self.target, e))?;
-                    register_cleanup(&old);
+                    set_restore(Some((old.clone(), self.target.clone())));
+                    if let Err(e) = fs::rename(&self.target, &old) {
+                        set_restore(None);
+                        return Err(io(&self.target, e));
+                    }
                     true
                 } else {
                     false
@@ -390,14 +422,14 @@ impl OutputSet {
         if let Err(e) = fs::rename(&self.staging, &self.target) {
             if had_old {
                 let _ = fs::rename(&old, &self.target);
-                unregister_cleanup(&old);
             }
+            set_restore(None);
             return Err(io(&self.target, e));
         }
+        set_restore(None);
         unregister_cleanup(&self.staging);
         if had_old {
             let _ = fs::remove_dir_all(&old);
-            unregister_cleanup(&old);
         }
         if let Some(parent) = self.target.parent() {
             if let Ok(d) = fs::File::open(if parent.as_os_str().is_empty() {

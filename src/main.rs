@@ -247,7 +247,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
         Cmd::Demo { out, backend } => {
             let (report, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::pipeline::demo(o, &backend).context("demo failed")?)
+                raffaello::pipeline::demo(o, &backend).context("demo failed")
             })?;
             let report = set.final_text(&report);
             set.commit()?;

@@ -369,6 +369,10 @@ fn output_sets_are_transactional() {
         .collect();
     names.sort();
     assert_eq!(names, ["legs.json", "legs.png"]);
+    // --force never replaces the working folder (it holds the inputs).
+    let e = fails(&run_in(d, &["legs", "m.csv", "--out", ".", "--force"]));
+    assert!(e.contains("working folder"), "{e}");
+    assert!(d.join("m.csv").exists());
     // A run that fails after it started leaves neither a target nor a staging folder or lock.
     let e = fails(&run_in(
         d,
