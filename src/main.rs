@@ -2,8 +2,10 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use raffaello::io::OutputSet;
+use raffaello::limits;
 use raffaello::pipeline;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
 #[command(
@@ -14,6 +16,9 @@ use std::path::PathBuf;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+    /// Replace a non-empty output folder (the whole set is replaced, never mixed).
+    #[arg(long, global = true)]
+    force: bool,
 }
 
 #[derive(Subcommand)]
@@ -229,14 +234,47 @@ fn finite<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N]> {
     Ok(a)
 }
 
+/// Most poses `validate-kinematics --poses` takes.
+const MAX_POSES: usize = 10_000_000;
+
 fn print_json(v: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(v).expect("json"));
 }
 
+/// The error and its causes on one line, each cause once (a cause whose text the message
+/// already contains, such as the OS error inside an I/O message, is not repeated).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if out.contains(&s) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&s);
+    }
+    out
+}
+
+/// Run `f` on the staging folder of the output set `out`, then commit it (transactional
+/// output, [`raffaello::io::OutputSet`]); text the command returns names the final folder.
+fn in_output_set<T>(out: &Path, force: bool, f: impl FnOnce(&Path) -> Result<T>) -> Result<(T, OutputSet)> {
+    let set = OutputSet::begin(out, force)?;
+    let v = f(set.path())?;
+    Ok((v, set))
+}
+
 fn run(cli: Cli) -> Result<()> {
+    let force = cli.force;
     match cli.cmd {
         Cmd::Demo { out, backend } => {
-            let report = raffaello::pipeline::demo(&out, &backend).context("demo failed")?;
+            let (report, set) = in_output_set(&out, force, |o| {
+                raffaello::pipeline::demo(o, &backend).context("demo failed")
+            })?;
+            let report = set.final_text(&report);
+            set.commit()?;
             println!("{report}");
         }
         Cmd::Kin { cmd } => match cmd {
@@ -252,7 +290,8 @@ fn run(cli: Cli) -> Result<()> {
             }
         },
         Cmd::Legs { mission, out } => {
-            let table = pipeline::legs(&mission, &out)?;
+            let (table, set) = in_output_set(&out, force, |o| Ok(pipeline::legs(&mission, o)?))?;
+            set.commit()?;
             print!("{table}");
             println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
         }
@@ -276,13 +315,28 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let x = finite::<3>(&x, "--x")?;
-            let scale = pipeline::parse_scale(&scale)?;
+            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
             let scheme = if higher_order {
                 raffaello::mapping::DiffScheme::HigherOrder
             } else {
                 raffaello::mapping::DiffScheme::Thesis
             };
-            let r = pipeline::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, &out)?;
+            let (mut r, set) = in_output_set(&out, force, |o| {
+                Ok(pipeline::map_at(
+                    &mission,
+                    &leg,
+                    x,
+                    scale,
+                    facility.as_deref(),
+                    scheme,
+                    o,
+                )?)
+            })?;
+            // The report names the final folder, not the staging one.
+            let staged = r.folder.clone();
+            r.folder = set.final_path(&staged);
+            raffaello::io::write_json(&staged.join("solution.json"), &r)?;
+            set.commit()?;
             print_json(&serde_json::to_value(&r)?);
         }
         Cmd::Explore {
@@ -297,24 +351,32 @@ fn run(cli: Cli) -> Result<()> {
             facility,
             out,
         } => {
-            let req = pipeline::ExploreRequest {
-                mission,
-                leg,
-                scales: match compare_scales {
-                    Some(list) => list
-                        .split(',')
-                        .map(pipeline::parse_scale)
-                        .collect::<Result<Vec<_>, _>>()?,
-                    None => vec![pipeline::parse_scale(&scale)?],
-                },
-                grid,
-                x2_max,
-                backend: backend.parse()?,
-                downsample,
-                facility,
-                out,
+            limits::check_grid(&grid)?;
+            let downsample = limits::check_downsample(downsample)?;
+            let scales = match compare_scales {
+                Some(list) => list
+                    .split(',')
+                    .map(|s| Ok(limits::check_scale(pipeline::parse_scale(s)?, "--compare-scales")?))
+                    .collect::<Result<Vec<_>>>()?,
+                None => vec![limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?],
             };
-            let text = pipeline::explore_cmd(&req)?;
+            let backend = backend.parse()?;
+            let (text, set) = in_output_set(&out, force, |o| {
+                let req = pipeline::ExploreRequest {
+                    mission,
+                    leg,
+                    scales,
+                    grid,
+                    x2_max,
+                    backend,
+                    downsample,
+                    facility,
+                    out: o.to_path_buf(),
+                };
+                Ok(pipeline::explore_cmd(&req)?)
+            })?;
+            let text = set.final_text(&text);
+            set.commit()?;
             print!("{text}");
         }
         Cmd::Plan {
@@ -325,8 +387,13 @@ fn run(cli: Cli) -> Result<()> {
             audit,
             out,
         } => {
-            let scale = pipeline::parse_scale(&scale)?;
-            let text = pipeline::plan_cmd(&mission, scale, facility.as_deref(), backend.parse()?, audit, &out)?;
+            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
+            let backend = backend.parse()?;
+            let (text, set) = in_output_set(&out, force, |o| {
+                Ok(pipeline::plan_cmd(&mission, scale, facility.as_deref(), backend, audit, o)?)
+            })?;
+            let text = set.final_text(&text);
+            set.commit()?;
             print!("{text}");
         }
         Cmd::Map {
@@ -338,23 +405,37 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             out,
         } => {
-            let scale = pipeline::parse_scale(&scale)?;
-            let text = pipeline::map_cmd(
-                &mission,
-                scale,
-                facility.as_deref(),
-                plan.as_deref(),
-                downsample,
-                backend.parse()?,
-                &out,
-            )?;
+            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
+            let downsample = limits::check_downsample(downsample)?;
+            let backend = backend.parse()?;
+            let (text, set) = in_output_set(&out, force, |o| {
+                Ok(pipeline::map_cmd(
+                    &mission,
+                    scale,
+                    facility.as_deref(),
+                    plan.as_deref(),
+                    downsample,
+                    backend,
+                    o,
+                )?)
+            })?;
+            let text = set.final_text(&text);
+            set.commit()?;
             print!("{text}");
         }
         Cmd::Snapshot { dir, leg, sample } => {
             let text = pipeline::snapshot(&dir, &leg, sample)?;
             print!("{text}");
         }
-        Cmd::ValidateKinematics { out, poses } => print!("{}", pipeline::validate_kinematics(&out, poses)?),
+        Cmd::ValidateKinematics { out, poses } => {
+            if !(1..=MAX_POSES).contains(&poses) {
+                anyhow::bail!("--poses: {poses} must lie in 1..={MAX_POSES}");
+            }
+            let (text, set) = in_output_set(&out, force, |o| Ok(pipeline::validate_kinematics(o, poses)?))?;
+            let text = set.final_text(&text);
+            set.commit()?;
+            print!("{text}");
+        }
         Cmd::Table { cmd } => match cmd {
             TableCmd::Scales { a, b } => print!("{}", pipeline::table_scales(&a, &b)?),
             TableCmd::Downsampling { full, downsampled } => {
@@ -366,7 +447,8 @@ fn run(cli: Cli) -> Result<()> {
             if every == 0 {
                 anyhow::bail!("--every must be at least 1");
             }
-            let s = raffaello::dataset::export(&map_dir, &out, every)?;
+            let (s, set) = in_output_set(&out, force, |o| Ok(raffaello::dataset::export(&map_dir, o, every)?))?;
+            set.commit()?;
             print_json(&serde_json::to_value(&s)?);
         }
     }
@@ -375,8 +457,191 @@ fn run(cli: Cli) -> Result<()> {
 
 fn main() {
     let cli = Cli::parse();
+    raffaello::io::install_signal_cleanup();
     if let Err(e) = run(cli) {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_text(&e));
         std::process::exit(2);
+    }
+}
+
+/// Fuzzing of the argument parser: proptest-driven mutations of the argument vectors in
+/// `tests/data/fuzz/cli/args.txt` (arguments replaced, inserted, deleted, duplicated or
+/// byte-mutated, with boundary tokens), parsed with `try_parse_from`; what parses then goes
+/// through the same value checks as `run` (limits, finite numbers, scales). Executions per run:
+/// `RAFFAELLO_FUZZ_CASES` (default 3000); `scripts/fuzz.sh` runs many more.
+#[cfg(test)]
+mod fuzz_args {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, TestRunner};
+
+    const SEEDS: &str = include_str!("../tests/data/fuzz/cli/args.txt");
+    const TOKENS: &[&str] = &[
+        "--out",
+        "--force",
+        "--grid",
+        "0x0x0",
+        "4294967296x4294967296x1",
+        "5000x500x500",
+        "--scale",
+        "1e300",
+        "nan",
+        "-inf",
+        "inf",
+        "--x",
+        "--",
+        "-",
+        "",
+        "--downsample",
+        "0",
+        "1",
+        "18446744073709551616",
+        "-1",
+        "--leg",
+        "--help",
+        "--version",
+        "é",
+        "\u{0}",
+        "=",
+        "--out=",
+        "map",
+        "explore",
+        "kin",
+        "fk",
+        "ik",
+        "--compare-scales",
+        ",,",
+        "1/0",
+        "--poses",
+        "--every",
+        "--sample",
+        "--backend",
+        "gpu",
+        "--x2-max",
+        "1e308",
+    ];
+
+    /// The value checks `run` applies before doing any work.
+    fn check_values(cli: &Cli) {
+        match &cli.cmd {
+            Cmd::Kin { cmd } => {
+                let _ = match cmd {
+                    KinCmd::Fk { q } | KinCmd::Jac { q } => finite::<6>(q, "joints").map(|_| ()),
+                    KinCmd::Ik { pose } => finite::<7>(pose, "pose").map(|_| ()),
+                };
+            }
+            Cmd::MapAt { x, scale, .. } => {
+                let _ = finite::<3>(x, "--x");
+                if let Ok(s) = pipeline::parse_scale(scale) {
+                    let _ = limits::check_scale(s, "--scale");
+                }
+            }
+            Cmd::Explore {
+                grid,
+                scale,
+                downsample,
+                compare_scales,
+                x2_max,
+                ..
+            } => {
+                if let Ok(n) = limits::check_grid(grid) {
+                    let _ = raffaello::explore::Grid::new(n[0], n[1], n[2], *x2_max);
+                }
+                let _ = limits::check_downsample(*downsample);
+                for s in std::iter::once(scale.as_str()).chain(compare_scales.iter().flat_map(|c| c.split(','))) {
+                    if let Ok(v) = pipeline::parse_scale(s) {
+                        let _ = limits::check_scale(v, "--scale");
+                    }
+                }
+            }
+            Cmd::Map { scale, downsample, .. } => {
+                let _ = pipeline::parse_scale(scale).map(|s| limits::check_scale(s, "--scale"));
+                let _ = limits::check_downsample(*downsample);
+            }
+            Cmd::Mission {
+                cmd: MissionCmd::Demo { body, .. },
+            } => {
+                let _ = body.parse::<raffaello::mission::demo::Body>();
+            }
+            _ => {}
+        }
+    }
+
+    fn apply(mut argv: Vec<String>, muts: &[(u8, usize, usize, u8)]) -> Vec<String> {
+        for &(kind, pos, tok, byte) in muts {
+            let n = argv.len();
+            let at = if n == 0 { 0 } else { pos % n };
+            let t = TOKENS[tok].to_string();
+            match kind {
+                0 if n > 0 => argv[at] = t,
+                1 => argv.insert(pos % (n + 1), t),
+                2 if n > 0 => {
+                    argv.remove(at);
+                }
+                3 if n > 0 => {
+                    let mut s: Vec<char> = argv[at].chars().collect();
+                    let i = (pos / 7) % (s.len() + 1);
+                    s.insert(i, byte as char);
+                    argv[at] = s.into_iter().collect();
+                }
+                4 if n > 0 => {
+                    let a = argv[at].clone();
+                    argv.insert(at, a);
+                }
+                _ => {}
+            }
+        }
+        argv
+    }
+
+    #[test]
+    fn fuzz_cli_parser() {
+        let seeds: Vec<Vec<String>> = SEEDS
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+            .map(|l| l.split(' ').map(String::from).collect())
+            .collect();
+        for s in &seeds {
+            let cli = Cli::try_parse_from(std::iter::once("raffaello".to_string()).chain(s.clone()))
+                .unwrap_or_else(|e| panic!("seed {s:?} must parse: {e}"));
+            check_values(&cli);
+        }
+        let cases = std::env::var("RAFFAELLO_FUZZ_CASES")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(3000);
+        let mut runner = TestRunner::new(Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        let parsed = std::cell::Cell::new(0u64);
+        let t0 = std::time::Instant::now();
+        let strat = (
+            any::<usize>(),
+            prop::collection::vec((0u8..5, any::<usize>(), 0..TOKENS.len(), any::<u8>()), 1..4),
+        );
+        let result = runner.run(&strat, |(k, muts)| {
+            let argv = apply(seeds[k % seeds.len()].clone(), &muts);
+            match Cli::try_parse_from(std::iter::once("raffaello".to_string()).chain(argv)) {
+                Ok(cli) => {
+                    parsed.set(parsed.get() + 1);
+                    check_values(&cli);
+                }
+                Err(e) => {
+                    let _ = e.render().to_string();
+                }
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            panic!("fuzz cli: finding: {e}");
+        }
+        println!(
+            "fuzz cli: {cases} executions, {} parsed, {} rejected by the parser, 0 panics, {:.1} s",
+            parsed.get(),
+            cases as u64 - parsed.get(),
+            t0.elapsed().as_secs_f64()
+        );
     }
 }
