@@ -280,6 +280,9 @@ pub struct Facility {
     pub wrist: WristPreference,
     pub camera: CameraModel,
     pub job: JobConfig,
+    /// Robot-controller pulse calibration and I/O for the coordinated INFORM job (optional).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<crate::facility_pulses::ControllerCalibration>,
 }
 
 impl Default for Facility {
@@ -307,6 +310,7 @@ impl Default for Facility {
             wrist: WristPreference::default(),
             camera: CameraModel::default(),
             job: JobConfig::default(),
+            controller: None,
         }
     }
 }

@@ -140,6 +140,32 @@ enum Cmd {
         out: PathBuf,
         #[arg(long, default_value_t = 1)]
         every: usize,
+        /// Write the coordinated INFORM jobs (robot/) even with placeholder pulse calibration.
+        #[arg(long)]
+        allow_placeholder_pulses: bool,
+    },
+    /// Timed joint trajectories (ROS JointTrajectory YAML, CSV) and the coordinated INFORM job
+    /// of every mapped piece.
+    Robot {
+        map_dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Camera trigger every K samples.
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+        /// Write the INFORM jobs (marked DO NOT RUN) even with placeholder pulse calibration.
+        #[arg(long)]
+        allow_placeholder_pulses: bool,
+    },
+    /// The whole cell (two GP12, the rail, lamp, cage, camera, mockup mount) as one URDF.
+    Urdf {
+        #[arg(long)]
+        facility: Option<PathBuf>,
+        /// Also add the mockup at this length scale (e.g. 1/2000) as a link.
+        #[arg(long)]
+        scale: Option<String>,
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -317,12 +343,55 @@ fn run(cli: Cli) -> Result<()> {
             }
             TableCmd::Fractions { dirs } => print!("{}", pipeline::table_fractions(&dirs)?),
         },
-        Cmd::Dataset { map_dir, out, every } => {
+        Cmd::Dataset {
+            map_dir,
+            out,
+            every,
+            allow_placeholder_pulses,
+        } => {
             if every == 0 {
                 anyhow::bail!("--every must be at least 1");
             }
             let s = raffaello::dataset::export(&map_dir, &out, every)?;
             print_json(&serde_json::to_value(&s)?);
+            let policy = if allow_placeholder_pulses {
+                raffaello::robot_export::JobPolicy::AllowPlaceholder
+            } else {
+                raffaello::robot_export::JobPolicy::SkipPlaceholder
+            };
+            let r = raffaello::robot_export::export_all(&map_dir, &out.join("robot"), every, policy)?;
+            if let Some(why) = &r.jobs_skipped {
+                eprintln!("note: coordinated INFORM jobs not written: {why}");
+            }
+        }
+        Cmd::Robot {
+            map_dir,
+            out,
+            every,
+            allow_placeholder_pulses,
+        } => {
+            if every == 0 {
+                anyhow::bail!("--every must be at least 1");
+            }
+            let policy = if allow_placeholder_pulses {
+                raffaello::robot_export::JobPolicy::AllowPlaceholder
+            } else {
+                raffaello::robot_export::JobPolicy::Require
+            };
+            let r = raffaello::robot_export::export_all(&map_dir, &out, every, policy)?;
+            print_json(&serde_json::to_value(&r)?);
+        }
+        Cmd::Urdf { facility, scale, out } => {
+            let fac = pipeline::load_facility(facility.as_deref())?;
+            let mockup = match scale {
+                Some(s) => Some(raffaello::urdf::MockupPlacement {
+                    scale: pipeline::parse_scale(&s)?,
+                    hemisphere: 1.0,
+                }),
+                None => None,
+            };
+            let path = raffaello::urdf::write(&fac, mockup.as_ref(), &out)?;
+            println!("wrote {}", path.display());
         }
     }
     Ok(())

@@ -12,3 +12,5 @@ mod mapping;
 mod mission;
 mod optimize;
 mod refine;
+mod robot;
+mod urdf;

@@ -1,0 +1,227 @@
+//! Robot-controller calibration for the INFORM jobs: encoder pulses per degree and zero pulses
+//! of every axis of both GP12, pulses per millimetre of robot 1's rail, and the I/O numbers the
+//! jobs use. It is the optional `[controller]` table of the facility file.
+//!
+//! Conversion (per axis): `pulses = round(deg(q) * pulses_per_degree + zero_pulses)`; the rail:
+//! `pulses = round(1000 * s[m] * pulses_per_mm + zero_pulses)`. These numbers belong to the
+//! specific controller (its ALL.PRM / RC.PRM parameters); they are not derivable from the URDF.
+//! Without the table, or with the legacy placeholder values (1000 pulses per degree on every
+//! axis) or no `source`, the calibration is a PLACEHOLDER and [`check`] refuses it unless the
+//! caller allows placeholders explicitly.
+
+use crate::kinematics::Joints;
+
+/// The legacy placeholder value (pulses per degree, pulses per mm).
+pub const PLACEHOLDER_PULSES: f64 = 1000.0;
+
+/// The `[controller]` table.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerCalibration {
+    /// Where the numbers were read (e.g. "YRC1000 #1234 ALL.PRM, 2026-11-02"). Empty: placeholder.
+    pub source: String,
+    /// Pulses per degree of robot 1's axes S, L, U, R, B, T.
+    pub r1_pulses_per_degree: [f64; 6],
+    /// Pulses at joint angle zero of robot 1's axes.
+    pub r1_zero_pulses: [i64; 6],
+    pub r2_pulses_per_degree: [f64; 6],
+    pub r2_zero_pulses: [i64; 6],
+    /// Pulses per millimetre of the rail (base axis of robot 1's group).
+    pub rail_pulses_per_mm: f64,
+    /// Pulses at rail position 0.
+    pub rail_zero_pulses: i64,
+    /// The rail's speed at VJ = 100 [m/s] (controller parameter).
+    pub rail_max_speed: f64,
+    /// Universal output number pulsed at every frame pose (camera trigger), `OT#(n)`.
+    pub camera_output: u32,
+    /// Universal input the job waits for before the first motion (camera ready), `IN#(n)`; 0: none.
+    pub ready_input: u32,
+    /// Position level `PL` of the motion lines between poses (0 = exact stop ... 8).
+    pub position_level: u8,
+}
+
+impl Default for ControllerCalibration {
+    fn default() -> Self {
+        Self {
+            source: String::new(),
+            r1_pulses_per_degree: [PLACEHOLDER_PULSES; 6],
+            r1_zero_pulses: [0; 6],
+            r2_pulses_per_degree: [PLACEHOLDER_PULSES; 6],
+            r2_zero_pulses: [0; 6],
+            rail_pulses_per_mm: PLACEHOLDER_PULSES,
+            rail_zero_pulses: 0,
+            rail_max_speed: 1.0,
+            camera_output: 1,
+            ready_input: 1,
+            position_level: 3,
+        }
+    }
+}
+
+/// Why a calibration cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    #[error("[controller]: {0}")]
+    Invalid(String),
+    #[error(
+        "[controller]: the pulse calibration is a placeholder ({0}); put the controller's values in the \
+         facility file's [controller] table (with `source`), or pass --allow-placeholder-pulses to write \
+         jobs marked DO NOT RUN"
+    )]
+    Placeholder(String),
+}
+
+impl ControllerCalibration {
+    /// Why this calibration is a placeholder, or `None` when it names a source and no axis has
+    /// the legacy placeholder value.
+    pub fn placeholder_reason(&self) -> Option<String> {
+        if self.source.trim().is_empty() {
+            return Some("no `source`".into());
+        }
+        let all = self.r1_pulses_per_degree.iter().chain(&self.r2_pulses_per_degree);
+        if all.clone().any(|p| *p == PLACEHOLDER_PULSES) || self.rail_pulses_per_mm == PLACEHOLDER_PULSES {
+            return Some(format!("an axis has the placeholder value {PLACEHOLDER_PULSES}"));
+        }
+        None
+    }
+
+    /// Finite, non-zero factors, a positive rail speed, a valid PL and output number.
+    pub fn validate(&self) -> Result<(), CalibrationError> {
+        let bad = |m: String| Err(CalibrationError::Invalid(m));
+        for (name, v) in [
+            ("r1_pulses_per_degree", &self.r1_pulses_per_degree),
+            ("r2_pulses_per_degree", &self.r2_pulses_per_degree),
+        ] {
+            if !v.iter().all(|p| p.is_finite() && *p != 0.0) {
+                return bad(format!("field `{name}`: must be finite and non-zero, got {v:?}"));
+            }
+        }
+        if !(self.rail_pulses_per_mm.is_finite() && self.rail_pulses_per_mm != 0.0) {
+            return bad(format!(
+                "field `rail_pulses_per_mm`: must be finite and non-zero, got {}",
+                self.rail_pulses_per_mm
+            ));
+        }
+        if !(self.rail_max_speed > 0.0 && self.rail_max_speed.is_finite()) {
+            return bad(format!(
+                "field `rail_max_speed`: must be > 0, got {}",
+                self.rail_max_speed
+            ));
+        }
+        if self.position_level > 8 {
+            return bad(format!(
+                "field `position_level`: must be 0..=8, got {}",
+                self.position_level
+            ));
+        }
+        if self.camera_output == 0 {
+            return bad("field `camera_output`: output numbers start at 1".into());
+        }
+        Ok(())
+    }
+
+    /// Pulses of robot `robot` (1 or 2) at joints `q` [rad].
+    pub fn pulses(&self, robot: usize, q: &Joints) -> [i64; 6] {
+        let (k, z) = if robot == 1 {
+            (&self.r1_pulses_per_degree, &self.r1_zero_pulses)
+        } else {
+            (&self.r2_pulses_per_degree, &self.r2_zero_pulses)
+        };
+        std::array::from_fn(|i| (q[i].to_degrees() * k[i] + z[i] as f64).round() as i64)
+    }
+
+    /// Pulses of the rail at position `s` [m].
+    pub fn rail_pulses(&self, s: f64) -> i64 {
+        (s * 1000.0 * self.rail_pulses_per_mm + self.rail_zero_pulses as f64).round() as i64
+    }
+}
+
+/// The calibration to use: the facility's table (or the placeholder default when absent),
+/// validated; a placeholder is refused unless `allow_placeholder`. Returns it with the
+/// placeholder reason (when allowed through).
+pub fn check(
+    table: Option<&ControllerCalibration>,
+    allow_placeholder: bool,
+) -> Result<(ControllerCalibration, Option<String>), CalibrationError> {
+    let cal = table.cloned().unwrap_or_default();
+    cal.validate()?;
+    let reason = match (table, cal.placeholder_reason()) {
+        (None, _) => Some("no [controller] table in the facility file".to_string()),
+        (Some(_), r) => r,
+    };
+    if let Some(r) = &reason {
+        if !allow_placeholder {
+            return Err(CalibrationError::Placeholder(r.clone()));
+        }
+    }
+    Ok((cal, reason))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn real() -> ControllerCalibration {
+        ControllerCalibration {
+            source: "test controller".into(),
+            r1_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
+            r2_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
+            rail_pulses_per_mm: 200.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn placeholders_are_refused_unless_allowed() {
+        let e = check(None, false).unwrap_err().to_string();
+        assert!(
+            e.contains("placeholder") && e.contains("--allow-placeholder-pulses"),
+            "{e}"
+        );
+        let (_, why) = check(None, true).unwrap();
+        assert!(why.unwrap().contains("no [controller]"));
+        let mut c = real();
+        c.r2_pulses_per_degree[4] = PLACEHOLDER_PULSES;
+        assert!(matches!(check(Some(&c), false), Err(CalibrationError::Placeholder(_))));
+        c = real();
+        c.source = " ".into();
+        assert!(matches!(check(Some(&c), false), Err(CalibrationError::Placeholder(_))));
+        assert_eq!(check(Some(&real()), false).unwrap().1, None);
+    }
+
+    #[test]
+    fn invalid_values_name_the_field() {
+        let mut c = real();
+        c.rail_pulses_per_mm = 0.0;
+        assert!(check(Some(&c), true)
+            .unwrap_err()
+            .to_string()
+            .contains("rail_pulses_per_mm"));
+        c = real();
+        c.position_level = 9;
+        assert!(check(Some(&c), true)
+            .unwrap_err()
+            .to_string()
+            .contains("position_level"));
+    }
+
+    #[test]
+    fn pulse_conversion() {
+        let mut c = real();
+        c.r1_zero_pulses = [10, 0, 0, 0, 0, -5];
+        let p = c.pulses(
+            1,
+            &[
+                1f64.to_radians(),
+                0.0,
+                -2f64.to_radians(),
+                0.0,
+                0.0,
+                0.5f64.to_radians(),
+            ],
+        );
+        assert_eq!(p, [1445, 0, -2600, 0, 0, 245]);
+        c.rail_zero_pulses = 7;
+        assert_eq!(c.rail_pulses(0.25), 50_007);
+    }
+}

@@ -1,0 +1,302 @@
+//! One coordinated Yaskawa INFORM job (`.JBI`) per mapped piece that replays its timing on both
+//! robots and the rail.
+//!
+//! Control groups: `R1` with the rail as its base axis (`///GROUP1 RB1,BS1`), `R2`
+//! (`///GROUP2 RB2`). Every sample k is one robot position `C` per robot (pulses, robot 2's
+//! after the `///RB2` marker) and one base position `BC` (rail pulses); sample k+1 is reached by
+//! one line that starts both groups together:
+//!
+//! ```text
+//! MOVJ C<k+1> BC<k+1> VJ=<v1> PL=<pl> +MOVJ C<n+k+1> VJ=<v2> PL=<pl>
+//! ```
+//!
+//! Per-segment speed from the mapped timing: joint interpolation moves every axis of a group so
+//! that the slowest-limited axis runs at VJ percent of its maximum speed, so a segment of duration
+//! `dt = t_{k+1} - t_k` needs `VJ = 100 max_j |dq_j| / (vmax_j dt)` (j over the group's axes, the
+//! rail with `rail_max_speed`; `vmax_j` = the GP12's published maximum joint speeds). VJ has a
+//! 0.01 % resolution, coarse for the slow mapped motions (VJ ~ 0.1 %: up to 10 % per segment),
+//! so VJ is rounded up and each segment aims at the mapped arrival time of its end sample: the
+//! rounding error of one segment is carried into the next one's target (error diffusion), and the
+//! arrival times stay within [`JobReport::max_drift_s`] of the mapping. The next line starts when
+//! both groups have arrived (the slower one sets the segment time). VJ is clamped below at the
+//! controller's minimum 0.01 % (counted in [`JobReport::clamped_segments`]); above 100 % the job
+//! is refused. Acceleration and the PL rounding change the real timing: the
+//! technician must compare a dry run's duration with [`JobReport::duration_s`].
+//!
+//! Camera trigger: at every frame pose (samples 0, K, 2K, …) the job sets the universal output
+//! `OT#(camera_output)` ON after the motion line that reaches it and OFF after the next one, so
+//! each frame is one rising edge. With `ready_input` > 0 the job waits for `IN#(ready_input)`
+//! before the first motion (camera ready handshake). Line endings are CRLF; the `///DATE` line is
+//! fixed so the output is deterministic.
+
+use crate::facility_pulses::ControllerCalibration;
+use crate::kinematics::GP12;
+use crate::robot_export::MappedPiece;
+
+/// Why a job cannot be written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InformError {
+    #[error("leg {leg}: {message}")]
+    Invalid { leg: String, message: String },
+}
+
+/// What the job replays and how closely.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct JobReport {
+    pub name: String,
+    pub positions: usize,
+    pub frames: usize,
+    /// Sum of the segment durations [s] (facility time of the piece).
+    pub duration_s: f64,
+    /// Segments whose VJ was raised to the 0.01 % minimum (they run faster than mapped).
+    pub clamped_segments: usize,
+    /// Largest VJ written per robot [%].
+    pub max_vj: [f64; 2],
+    /// Largest relative difference between a segment's mapped duration and the duration its
+    /// written (0.01-rounded) VJ gives, over both robots and every moving segment.
+    pub max_timing_error: f64,
+    /// Largest difference between the run's arrival time at a sample (the slower group of each
+    /// line, at the written VJ) and the mapped facility time [s]. The rounding error of one
+    /// segment is carried into the next segment's target, so it does not accumulate.
+    pub max_drift_s: f64,
+    /// The placeholder reason when written with placeholder pulses.
+    pub placeholder: Option<String>,
+}
+
+/// Lowest VJ the controller accepts [%].
+pub const VJ_MIN: f64 = 0.01;
+
+/// INFORM comment lines are at most 32 characters.
+fn comment(s: &str) -> String {
+    let c: String = s
+        .chars()
+        .filter(|c| c.is_ascii() && !c.is_ascii_control())
+        .take(32)
+        .collect();
+    format!("'{c}")
+}
+
+/// Job name `LEG<id>_RR` (upper case, letters and digits, at most 32 characters).
+pub fn job_name(leg: &str) -> String {
+    crate::dataset::job_name(leg, 0).trim_end_matches("_R0").to_string() + "_RR"
+}
+
+/// VJ [%] that moves from `a` to `b` (with the rail move `ds`, robot 1 only) in `dt` seconds.
+pub fn segment_vj(a: &[f64; 6], b: &[f64; 6], ds: Option<(f64, f64)>, dt: f64) -> f64 {
+    let mut need: f64 = 0.0;
+    for (j, spec) in GP12.joints.iter().enumerate() {
+        need = need.max((b[j] - a[j]).abs() / (spec.max_speed * dt));
+    }
+    if let Some((d, vmax)) = ds {
+        need = need.max(d.abs() / (vmax * dt));
+    }
+    100.0 * need
+}
+
+/// The coordinated job of a piece. `every` selects the frame poses (samples 0, K, 2K, …);
+/// `placeholder` is the reason the calibration is a placeholder (the job then says DO NOT RUN).
+pub fn coordinated_job(
+    p: &MappedPiece,
+    cal: &ControllerCalibration,
+    every: usize,
+    placeholder: Option<&str>,
+) -> Result<(String, JobReport), InformError> {
+    let err = |message: String| InformError::Invalid {
+        leg: p.leg.clone(),
+        message,
+    };
+    let n = p.len();
+    if every == 0 {
+        return Err(err("every must be at least 1".into()));
+    }
+    if 2 * n > 9999 {
+        return Err(err(format!("{n} samples: two robots' positions exceed 9999")));
+    }
+    let name = job_name(&p.leg);
+    let mut l: Vec<String> = vec![
+        "/JOB".into(),
+        format!("//NAME {name}"),
+        "//POS".into(),
+        format!("///NPOS {},{},0,0,0,0", 2 * n, n),
+        "///TOOL 0".into(),
+        "///POSTYPE PULSE".into(),
+        "///PULSE".into(),
+    ];
+    let fits = |v: i64| v >= i32::MIN as i64 && v <= i32::MAX as i64;
+    for (k, q) in p.q[0].iter().enumerate() {
+        let c = cal.pulses(1, q);
+        if !c.iter().all(|v| fits(*v)) {
+            return Err(err(format!("sample {k} robot 1: pulses {c:?} overflow")));
+        }
+        l.push(format!("C{k:05}={},{},{},{},{},{}", c[0], c[1], c[2], c[3], c[4], c[5]));
+    }
+    l.push("///RB2".into());
+    for (k, q) in p.q[1].iter().enumerate() {
+        let c = cal.pulses(2, q);
+        if !c.iter().all(|v| fits(*v)) {
+            return Err(err(format!("sample {k} robot 2: pulses {c:?} overflow")));
+        }
+        l.push(format!(
+            "C{:05}={},{},{},{},{},{}",
+            n + k,
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            c[4],
+            c[5]
+        ));
+    }
+    l.push("///BASE".into());
+    l.push("///POSTYPE PULSE".into());
+    l.push("///PULSE".into());
+    let bc = cal.rail_pulses(p.rail);
+    if !fits(bc) {
+        return Err(err(format!("rail pulses {bc} overflow")));
+    }
+    for k in 0..n {
+        l.push(format!("BC{k:05}={bc}"));
+    }
+    l.push("//INST".into());
+    l.push("///DATE 2000/01/01 00:00".into());
+    l.push(format!(
+        "///COMM {}",
+        if placeholder.is_some() {
+            "PLACEHOLDER PULSES - DO NOT RUN"
+        } else {
+            "RAFFAELLO COORDINATED REPLAY"
+        }
+    ));
+    l.push("///ATTR SC,RW".into());
+    l.push("///GROUP1 RB1,BS1".into());
+    l.push("///GROUP2 RB2".into());
+    l.push("NOP".into());
+    let duration = p.time_from_start(n - 1);
+    let frames = (0..n).step_by(every).count();
+    let out = cal.camera_output;
+    let mut head = vec![
+        "RAFFAELLO COORDINATED REPLAY".to_string(),
+        format!("LEG {}", p.leg),
+        format!("R1 CAMERA+RAIL, R2 MOCKUP"),
+        format!("{n} SAMPLES, {duration:.2} S"),
+        format!("RAIL {:.4} M (CONSTANT)", p.rail),
+        format!("{frames} FRAMES, EVERY {every}"),
+        format!("TRIGGER OT#({out}) RISING EDGE"),
+        format!("SPEEDS VJ FROM MAPPED TIMING"),
+        format!("PL={} BETWEEN POSES", cal.position_level),
+    ];
+    match placeholder {
+        Some(_) => head.extend(
+            [
+                "!!! PLACEHOLDER PULSES !!!",
+                "PULSES/DEG ARE NOT THE",
+                "CONTROLLER'S VALUES.",
+                "!!! DO NOT RUN AS IS !!!",
+            ]
+            .map(String::from),
+        ),
+        None => head.push(format!("PULSES: {}", cal.source)),
+    }
+    l.extend(head.iter().map(|h| comment(h)));
+    let pl = cal.position_level;
+    // Go to the first pose slowly and exactly, then wait for the camera.
+    l.push(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
+    if cal.ready_input > 0 {
+        l.push(format!("WAIT IN#({})=ON", cal.ready_input));
+    }
+    l.push(format!("DOUT OT#({out}) ON"));
+    let mut trigger_on = true;
+    let mut clamped = 0;
+    let mut max_vj = [0.0f64; 2];
+    let mut timing_error = 0.0f64;
+    // Cumulative time difference (run - mapped) [s] at the current sample.
+    let mut drift = 0.0f64;
+    let mut max_drift = 0.0f64;
+    for k in 0..n - 1 {
+        let dt = p.t_facility[k + 1] - p.t_facility[k];
+        // Aim at the mapped arrival time of sample k+1 (error diffusion of the VJ rounding).
+        let target = (dt - drift).max(0.5 * dt);
+        let mut vj = [0.0; 2];
+        let mut actual: f64 = 0.0;
+        for r in 0..2 {
+            let ds = if r == 0 { Some((0.0, cal.rail_max_speed)) } else { None };
+            let v = segment_vj(&p.q[r][k], &p.q[r][k + 1], ds, target);
+            if v > 100.0 {
+                return Err(err(format!(
+                    "segment {k}->{}: robot {} needs VJ={v:.2} % (> 100 %) to keep the mapped timing",
+                    k + 1,
+                    r + 1
+                )));
+            }
+            // Round up to the 0.01 % resolution: no group is later than the target.
+            let up = ((v * 100.0 - 1e-9).ceil() / 100.0).min(100.0);
+            if up < VJ_MIN {
+                clamped += 1;
+            }
+            vj[r] = up.max(VJ_MIN);
+            max_vj[r] = max_vj[r].max(vj[r]);
+            // Duration of this group's move at the written VJ.
+            actual = actual.max(target * v / vj[r]);
+        }
+        // The next line starts when both groups have arrived.
+        timing_error = timing_error.max((actual / dt - 1.0).abs());
+        drift += actual - dt;
+        max_drift = max_drift.max(drift.abs());
+        let last = k + 1 == n - 1;
+        let plk = if last { 0 } else { pl };
+        l.push(format!(
+            "MOVJ C{:05} BC{:05} VJ={:.2} PL={plk} +MOVJ C{:05} VJ={:.2} PL={plk}",
+            k + 1,
+            k + 1,
+            vj[0],
+            n + k + 1,
+            vj[1]
+        ));
+        if trigger_on {
+            l.push(format!("DOUT OT#({out}) OFF"));
+            trigger_on = false;
+        }
+        if (k + 1) % every == 0 {
+            l.push(format!("DOUT OT#({out}) ON"));
+            trigger_on = true;
+        }
+    }
+    if trigger_on {
+        l.push(format!("DOUT OT#({out}) OFF"));
+    }
+    l.push("END".into());
+    let report = JobReport {
+        name,
+        positions: n,
+        frames,
+        duration_s: duration,
+        clamped_segments: clamped,
+        max_vj,
+        max_timing_error: timing_error,
+        max_drift_s: max_drift,
+        placeholder: placeholder.map(String::from),
+    };
+    Ok((l.join("\r\n") + "\r\n", report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vj_gives_the_segment_duration() {
+        let a = [0.0; 6];
+        let mut b = [0.0; 6];
+        // Joint 4 moves half its max speed for 1 s: VJ 50 %.
+        b[3] = 0.5 * GP12.joints[3].max_speed;
+        assert!((segment_vj(&a, &b, None, 1.0) - 50.0).abs() < 1e-12);
+        // The rail is the slowest: 0.2 m in 1 s at 0.5 m/s max: 40 %.
+        assert!((segment_vj(&a, &[0.0; 6], Some((0.2, 0.5)), 1.0) - 40.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn job_name_fits_the_controller() {
+        assert_eq!(job_name("5.2"), "LEG5_2_RR");
+        assert!(job_name(&"9".repeat(60)).len() <= 32);
+    }
+}

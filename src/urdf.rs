@@ -1,0 +1,694 @@
+//! The whole cell as one URDF: both GP12 chains, robot 1's rail, the lamp, the cage, the camera
+//! and the mockup mount.
+//!
+//! Tree (every frame in metres and radians; URDF conventions: a joint's `origin` is the child
+//! frame in the parent link, `rpy` is `R = Rz(yaw) Ry(pitch) Rx(roll)`, the axis is in the child
+//! frame):
+//!
+//! ```text
+//! world (= facility frame F)
+//! ├─ r1_rail_base  (fixed at robot1.position)
+//! │  └─ r1_rail    (prismatic along the unit rail axis, [0, travel])  → r1_rail_carriage
+//! │     └─ fixed (yaw of robot 1) → r1_base_link → r1_joint_1_s … r1_joint_6_t → r1_tool0
+//! │                                                                     └─ r1_camera (optical frame C)
+//! ├─ fixed (robot2 pose) → r2_base_link → r2_joint_1_s … r2_joint_6_t → r2_tool0
+//! │                                                                     └─ r2_mockup_mount (plug)
+//! │                                                                        └─ r2_mockup (T, with --scale)
+//! ├─ lamp  (fixed at lamp.position, z along the lamp axis s_F)
+//! └─ cage  (fixed, six thin walls just outside the cage planes)
+//! ```
+//!
+//! The arm joints come from the one arm description [`GP12`] (origins, axes, limits, speeds);
+//! the poses from the [`Facility`]. So `FK_URDF(world → rI_tool0)(rail, q) =
+//! base_pose(I, rail) · Arm::fk(q)` exactly, which `tests/integration/urdf.rs` checks on the
+//! parsed file. Collision geometry is the constraint model's: one cylinder per capsule
+//! ([`crate::facility::LinkRadii`]), the lamp body as a cylinder, the camera body from the
+//! flange to the lens. Efforts are not published with the GP12 data here and are written as 0.
+
+use crate::facility::Facility;
+use crate::kinematics::GP12;
+use crate::rotation::{align, Pose};
+use nalgebra::{Matrix3, Vector3};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Prefix of every link and joint of robot 1 (camera, on the rail) and robot 2 (mockup).
+pub const ROBOT_PREFIXES: [&str; 2] = ["r1_", "r2_"];
+
+/// The URDF names of both robots' joints (ROS-Industrial `joint_1_s … joint_6_t`, prefixed per
+/// robot). The unprefixed part equals [`GP12`]'s joint names (unit test).
+pub const JOINT_NAMES: [[&str; 6]; 2] = [
+    [
+        "r1_joint_1_s",
+        "r1_joint_2_l",
+        "r1_joint_3_u",
+        "r1_joint_4_r",
+        "r1_joint_5_b",
+        "r1_joint_6_t",
+    ],
+    [
+        "r2_joint_1_s",
+        "r2_joint_2_l",
+        "r2_joint_3_u",
+        "r2_joint_4_r",
+        "r2_joint_5_b",
+        "r2_joint_6_t",
+    ],
+];
+
+/// The prismatic joint of robot 1's rail.
+pub const RAIL_JOINT: &str = "r1_rail";
+
+/// Root link (the facility frame F).
+pub const ROOT_LINK: &str = "world";
+
+/// Robot `i`'s flange link (`tool0`), i = 1 or 2.
+pub fn tool_link(robot: usize) -> String {
+    format!("{}tool0", ROBOT_PREFIXES[robot - 1])
+}
+
+/// Camera optical frame link (C: x right, y down, z along the boresight).
+pub const CAMERA_LINK: &str = "r1_camera";
+
+/// Errors of the URDF export.
+#[derive(Debug, thiserror::Error)]
+pub enum UrdfError {
+    #[error(transparent)]
+    Io(#[from] crate::io::IoError),
+}
+
+/// A frame offset: translation [m] and URDF roll, pitch, yaw [rad].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Origin {
+    pub xyz: [f64; 3],
+    pub rpy: [f64; 3],
+}
+
+impl Origin {
+    pub fn identity() -> Self {
+        Self {
+            xyz: [0.0; 3],
+            rpy: [0.0; 3],
+        }
+    }
+    pub fn of_pose(p: &Pose) -> Self {
+        Self {
+            xyz: [p.p.x, p.p.y, p.p.z],
+            rpy: rpy_of(&p.r),
+        }
+    }
+    pub fn pose(&self) -> Pose {
+        Pose::new(
+            crate::rotation::rpy(self.rpy[0], self.rpy[1], self.rpy[2]),
+            Vector3::new(self.xyz[0], self.xyz[1], self.xyz[2]),
+        )
+    }
+}
+
+/// URDF roll, pitch, yaw of a rotation (`R = Rz(y) Ry(p) Rx(r)`); at pitch ±pi/2 roll is 0.
+pub fn rpy_of(r: &Matrix3<f64>) -> [f64; 3] {
+    let sp = (-r[(2, 0)]).clamp(-1.0, 1.0);
+    let pitch = sp.asin();
+    if r[(2, 0)].abs() < 1.0 - 1e-12 {
+        [r[(2, 1)].atan2(r[(2, 2)]), pitch, r[(1, 0)].atan2(r[(0, 0)])]
+    } else {
+        // Gimbal lock: only yaw -/+ roll is defined; roll = 0.
+        [0.0, pitch, (-r[(0, 1)]).atan2(r[(1, 1)])]
+    }
+}
+
+/// Primitive geometry (URDF `box`, `cylinder` along local z, `sphere`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "type", rename_all = "lowercase")]
+pub enum Geometry {
+    Box { size: [f64; 3] },
+    Cylinder { radius: f64, length: f64 },
+    Sphere { radius: f64 },
+}
+
+/// One visual + collision element of a link.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Shape {
+    pub origin: Origin,
+    pub geometry: Geometry,
+    /// URDF material name (see [`MATERIALS`]).
+    pub material: &'static str,
+}
+
+/// Materials: name and RGBA.
+pub const MATERIALS: [(&str, [f64; 4]); 6] = [
+    ("yaskawa_blue", [0.12, 0.30, 0.65, 1.0]),
+    ("rail_grey", [0.45, 0.45, 0.45, 1.0]),
+    ("lamp_yellow", [0.95, 0.85, 0.30, 1.0]),
+    ("cage_wire", [0.60, 0.60, 0.60, 0.25]),
+    ("camera_black", [0.10, 0.10, 0.10, 1.0]),
+    ("mockup_brown", [0.55, 0.45, 0.35, 1.0]),
+];
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Link {
+    pub name: String,
+    pub shapes: Vec<Shape>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    Fixed,
+    Revolute,
+    Prismatic,
+}
+
+/// A URDF joint. `lower`, `upper` [rad or m] and `velocity` [rad/s or m/s] are unused for fixed
+/// joints.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    pub parent: String,
+    pub child: String,
+    pub origin: Origin,
+    pub axis: [f64; 3],
+    pub lower: f64,
+    pub upper: f64,
+    pub velocity: f64,
+}
+
+/// The cell: links and joints, joints in tree order (a parent link appears before its children).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Cell {
+    pub name: String,
+    pub links: Vec<Link>,
+    pub joints: Vec<Joint>,
+}
+
+/// Rail speed written into the URDF limit [m/s]: not given by the facility data; 1 m/s assumed.
+pub const RAIL_VELOCITY: f64 = 1.0;
+
+/// Wall thickness of the cage's collision boxes [m].
+pub const CAGE_WALL: f64 = 0.02;
+
+/// Radius of the mockup plug [m] (not in the facility data: assumed).
+pub const PLUG_RADIUS: f64 = 0.03;
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// A cylinder between points `a` and `b` of a link frame.
+fn segment(a: Vector3<f64>, b: Vector3<f64>, radius: f64, material: &'static str) -> Option<Shape> {
+    let d = b - a;
+    let len = d.norm();
+    if len < 1e-9 || radius <= 0.0 {
+        return None;
+    }
+    let (r, _) = align(&Vector3::z(), &(d / len));
+    Some(Shape {
+        origin: Origin::of_pose(&Pose::new(r, (a + b) * 0.5)),
+        geometry: Geometry::Cylinder { radius, length: len },
+        material,
+    })
+}
+
+fn fixed(name: &str, parent: &str, child: &str, origin: Origin) -> Joint {
+    Joint {
+        name: name.into(),
+        kind: JointKind::Fixed,
+        parent: parent.into(),
+        child: child.into(),
+        origin,
+        axis: [1.0, 0.0, 0.0],
+        lower: 0.0,
+        upper: 0.0,
+        velocity: 0.0,
+    }
+}
+
+/// The mockup at length scale `scale`: T's pose in robot 2's flange and the capsule the
+/// constraints use (along T's x: radius `dL max(b, c)`, half-length `dL (a - max(b, c))`).
+pub struct MockupPlacement {
+    pub scale: f64,
+    pub hemisphere: f64,
+}
+
+/// Build the cell of a facility (robot 1's rail at `fac.rail.position` is the joint's zero: the
+/// rail joint value is the rail position itself). With `mockup`, the scaled mockup is a link too.
+pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
+    let mut links: Vec<Link> = vec![Link {
+        name: ROOT_LINK.into(),
+        shapes: vec![],
+    }];
+    let mut joints = Vec::new();
+    let lr = &fac.links;
+    let geo = crate::kinematics::Arm::gp12().geo;
+
+    // Rail under robot 1.
+    let axis = v3(fac.rail.axis).normalize();
+    let (ra, _) = align(&Vector3::z(), &axis);
+    let rail_len = fac.rail.travel + 2.0 * lr.base;
+    let rail_centre = axis * (0.5 * fac.rail.travel);
+    links.push(Link {
+        name: "r1_rail_base".into(),
+        shapes: vec![Shape {
+            origin: Origin::of_pose(&Pose::new(ra, rail_centre + Vector3::new(0.0, 0.0, -0.01))),
+            geometry: Geometry::Box {
+                size: [2.0 * lr.base, 2.0 * lr.base, rail_len],
+            },
+            material: "rail_grey",
+        }],
+    });
+    joints.push(fixed(
+        "r1_rail_mount",
+        ROOT_LINK,
+        "r1_rail_base",
+        Origin {
+            xyz: fac.robot1.position,
+            rpy: [0.0; 3],
+        },
+    ));
+    links.push(Link {
+        name: "r1_rail_carriage".into(),
+        shapes: vec![],
+    });
+    joints.push(Joint {
+        name: RAIL_JOINT.into(),
+        kind: JointKind::Prismatic,
+        parent: "r1_rail_base".into(),
+        child: "r1_rail_carriage".into(),
+        origin: Origin::identity(),
+        axis: [axis.x, axis.y, axis.z],
+        lower: 0.0,
+        upper: fac.rail.travel,
+        velocity: RAIL_VELOCITY,
+    });
+
+    for (ri, prefix) in ROBOT_PREFIXES.iter().enumerate() {
+        let base = &if ri == 0 { &fac.robot1 } else { &fac.robot2 };
+        let (parent, origin) = if ri == 0 {
+            (
+                "r1_rail_carriage".to_string(),
+                Origin {
+                    xyz: [0.0; 3],
+                    rpy: [0.0, 0.0, base.yaw_deg.to_radians()],
+                },
+            )
+        } else {
+            (
+                ROOT_LINK.to_string(),
+                Origin {
+                    xyz: base.position,
+                    rpy: [0.0, 0.0, base.yaw_deg.to_radians()],
+                },
+            )
+        };
+        let base_link = format!("{prefix}base_link");
+        joints.push(fixed(&format!("{prefix}base_mount"), &parent, &base_link, origin));
+        links.push(Link {
+            name: base_link.clone(),
+            shapes: segment(
+                Vector3::zeros(),
+                Vector3::new(0.0, 0.0, geo.d1 - lr.turret),
+                lr.base,
+                "yaskawa_blue",
+            )
+            .into_iter()
+            .collect(),
+        });
+        // Link i's capsule runs from its own origin to the next joint's origin (turret, upper
+        // arm, forearm); link 6 carries the wrist capsule to the flange.
+        let mut parent = base_link;
+        for (j, spec) in GP12.joints.iter().enumerate() {
+            let child = format!("{prefix}link_{}", &spec.name["joint_".len()..]);
+            let to_next = match j {
+                0..=2 => Some((v3(GP12.joints[j + 1].origin), [lr.turret, lr.upper_arm, lr.forearm][j])),
+                5 => Some((v3(GP12.tool_origin), lr.wrist)),
+                _ => None,
+            };
+            let shapes = to_next
+                .and_then(|(b, r)| segment(Vector3::zeros(), b, r, "yaskawa_blue"))
+                .into_iter()
+                .collect();
+            links.push(Link {
+                name: child.clone(),
+                shapes,
+            });
+            joints.push(Joint {
+                name: JOINT_NAMES[ri][j].into(),
+                kind: JointKind::Revolute,
+                parent: parent.clone(),
+                child: child.clone(),
+                origin: Origin {
+                    xyz: spec.origin,
+                    rpy: [0.0; 3],
+                },
+                axis: spec.axis,
+                lower: spec.lower,
+                upper: spec.upper,
+                velocity: spec.max_speed,
+            });
+            parent = child;
+        }
+        let tool = tool_link(ri + 1);
+        joints.push(fixed(
+            &format!("{prefix}link_6_t-tool0"),
+            &parent,
+            &tool,
+            Origin {
+                xyz: GP12.tool_origin,
+                rpy: GP12.tool_rpy,
+            },
+        ));
+        let mut tool_shapes = Vec::new();
+        if ri == 0 {
+            tool_shapes.extend(segment(
+                Vector3::zeros(),
+                v3(fac.camera_mount.translation),
+                fac.camera_mount.body_radius,
+                "camera_black",
+            ));
+        }
+        links.push(Link {
+            name: tool,
+            shapes: tool_shapes,
+        });
+    }
+
+    // Camera optical frame.
+    joints.push(fixed(
+        "r1_tool0-camera",
+        &tool_link(1),
+        CAMERA_LINK,
+        Origin::of_pose(&fac.camera_in_flange()),
+    ));
+    links.push(Link {
+        name: CAMERA_LINK.into(),
+        shapes: vec![],
+    });
+
+    // Mockup mount: the plug along the flange z axis (both hemispheres put T at +c on it).
+    let plug = fac.mockup.plug_length;
+    joints.push(fixed(
+        "r2_tool0-mockup_mount",
+        &tool_link(2),
+        "r2_mockup_mount",
+        Origin::identity(),
+    ));
+    links.push(Link {
+        name: "r2_mockup_mount".into(),
+        shapes: segment(Vector3::zeros(), Vector3::new(0.0, 0.0, plug), PLUG_RADIUS, "rail_grey")
+            .into_iter()
+            .collect(),
+    });
+    if let Some(m) = mockup {
+        let t_in_e2 = fac.flange_in_target(m.hemisphere, m.scale).inverse();
+        let a = fac.mockup.semi_axes;
+        let rad = m.scale * a[1].max(a[2]);
+        let half = (m.scale * a[0] - rad).max(0.0);
+        let mut shapes: Vec<Shape> = segment(
+            Vector3::new(-half, 0.0, 0.0),
+            Vector3::new(half, 0.0, 0.0),
+            rad,
+            "mockup_brown",
+        )
+        .into_iter()
+        .collect();
+        for s in [-half, half] {
+            shapes.push(Shape {
+                origin: Origin {
+                    xyz: [s, 0.0, 0.0],
+                    rpy: [0.0; 3],
+                },
+                geometry: Geometry::Sphere { radius: rad },
+                material: "mockup_brown",
+            });
+        }
+        joints.push(fixed(
+            "r2_mockup_mount-mockup",
+            "r2_mockup_mount",
+            "r2_mockup",
+            Origin::of_pose(&t_in_e2),
+        ));
+        links.push(Link {
+            name: "r2_mockup".into(),
+            shapes,
+        });
+    }
+
+    // Lamp: z along s_F, the emitting face at the origin, the body behind it.
+    let s = fac.lamp_axis();
+    let (rl, _) = align(&Vector3::z(), &s);
+    joints.push(fixed(
+        "lamp_mount",
+        ROOT_LINK,
+        "lamp",
+        Origin::of_pose(&Pose::new(rl, fac.lamp_position())),
+    ));
+    links.push(Link {
+        name: "lamp".into(),
+        shapes: segment(
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, fac.lamp.length),
+            fac.lamp.radius,
+            "lamp_yellow",
+        )
+        .into_iter()
+        .collect(),
+    });
+
+    // Cage: six thin boxes just outside the planes.
+    let c = &fac.cage;
+    let (sx, sy, sz) = (c.x[1] - c.x[0], c.y[1] - c.y[0], c.z[1] - c.z[0]);
+    let (mx, my, mz) = (
+        0.5 * (c.x[0] + c.x[1]),
+        0.5 * (c.y[0] + c.y[1]),
+        0.5 * (c.z[0] + c.z[1]),
+    );
+    let w = CAGE_WALL;
+    let boxes = [
+        ([mx, my, c.z[0] - w / 2.0], [sx, sy, w]),
+        ([mx, my, c.z[1] + w / 2.0], [sx, sy, w]),
+        ([c.x[0] - w / 2.0, my, mz], [w, sy, sz]),
+        ([c.x[1] + w / 2.0, my, mz], [w, sy, sz]),
+        ([mx, c.y[0] - w / 2.0, mz], [sx, w, sz]),
+        ([mx, c.y[1] + w / 2.0, mz], [sx, w, sz]),
+    ];
+    joints.push(fixed("cage_mount", ROOT_LINK, "cage", Origin::identity()));
+    links.push(Link {
+        name: "cage".into(),
+        shapes: boxes
+            .iter()
+            .map(|(xyz, size)| Shape {
+                origin: Origin {
+                    xyz: *xyz,
+                    rpy: [0.0; 3],
+                },
+                geometry: Geometry::Box { size: *size },
+                material: "cage_wire",
+            })
+            .collect(),
+    });
+
+    Cell {
+        name: "raffaello_cell".into(),
+        links,
+        joints,
+    }
+}
+
+fn f(v: f64) -> String {
+    // Shortest round-trip representation: the parsed file reproduces every f64 exactly.
+    if v == 0.0 {
+        "0".into()
+    } else {
+        format!("{v}")
+    }
+}
+
+fn f3(v: &[f64; 3]) -> String {
+    format!("{} {} {}", f(v[0]), f(v[1]), f(v[2]))
+}
+
+fn geometry_xml(g: &Geometry) -> String {
+    match g {
+        Geometry::Box { size } => format!("<box size=\"{}\"/>", f3(size)),
+        Geometry::Cylinder { radius, length } => {
+            format!("<cylinder radius=\"{}\" length=\"{}\"/>", f(*radius), f(*length))
+        }
+        Geometry::Sphere { radius } => format!("<sphere radius=\"{}\"/>", f(*radius)),
+    }
+}
+
+/// The URDF text of a cell (deterministic).
+pub fn to_urdf(cell: &Cell, note: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "<?xml version=\"1.0\"?>");
+    let _ = writeln!(
+        s,
+        "<!-- Generated by raffaello {} (`raffaello urdf`): two Yaskawa GP12 (ROS-Industrial \
+         motoman_gp12_support joint chain), robot 1 on a rail, lamp, cage, camera and mockup mount.\n     \
+         Facility: {}\n     Joint efforts are not part of the data used here and are written as 0; \
+         the rail speed limit ({} m/s) is assumed. -->",
+        env!("CARGO_PKG_VERSION"),
+        note.replace("--", "- -"),
+        RAIL_VELOCITY
+    );
+    let _ = writeln!(s, "<robot name=\"{}\">", cell.name);
+    for (name, rgba) in MATERIALS {
+        let _ = writeln!(
+            s,
+            "  <material name=\"{name}\"><color rgba=\"{} {} {} {}\"/></material>",
+            f(rgba[0]),
+            f(rgba[1]),
+            f(rgba[2]),
+            f(rgba[3])
+        );
+    }
+    for l in &cell.links {
+        if l.shapes.is_empty() {
+            let _ = writeln!(s, "  <link name=\"{}\"/>", l.name);
+            continue;
+        }
+        let _ = writeln!(s, "  <link name=\"{}\">", l.name);
+        for sh in &l.shapes {
+            let o = format!(
+                "<origin xyz=\"{}\" rpy=\"{}\"/>",
+                f3(&sh.origin.xyz),
+                f3(&sh.origin.rpy)
+            );
+            let g = geometry_xml(&sh.geometry);
+            let _ = writeln!(
+                s,
+                "    <visual>{o}<geometry>{g}</geometry><material name=\"{}\"/></visual>",
+                sh.material
+            );
+            let _ = writeln!(s, "    <collision>{o}<geometry>{g}</geometry></collision>");
+        }
+        let _ = writeln!(s, "  </link>");
+    }
+    for j in &cell.joints {
+        let kind = match j.kind {
+            JointKind::Fixed => "fixed",
+            JointKind::Revolute => "revolute",
+            JointKind::Prismatic => "prismatic",
+        };
+        let _ = writeln!(s, "  <joint name=\"{}\" type=\"{kind}\">", j.name);
+        let _ = writeln!(s, "    <parent link=\"{}\"/>", j.parent);
+        let _ = writeln!(s, "    <child link=\"{}\"/>", j.child);
+        let _ = writeln!(
+            s,
+            "    <origin xyz=\"{}\" rpy=\"{}\"/>",
+            f3(&j.origin.xyz),
+            f3(&j.origin.rpy)
+        );
+        if j.kind != JointKind::Fixed {
+            let _ = writeln!(s, "    <axis xyz=\"{}\"/>", f3(&j.axis));
+            let _ = writeln!(
+                s,
+                "    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"{}\"/>",
+                f(j.lower),
+                f(j.upper),
+                f(j.velocity)
+            );
+        }
+        let _ = writeln!(s, "  </joint>");
+    }
+    let _ = writeln!(s, "</robot>");
+    s
+}
+
+impl Cell {
+    /// Pose in `world` of every link for the given joint values (joints not named: 0), in link
+    /// order. The same walk as a URDF consumer's: `T_child = T_parent · origin · motion(q)`.
+    pub fn link_poses(&self, values: &dyn Fn(&str) -> f64) -> Vec<(String, Pose)> {
+        let mut out: Vec<(String, Pose)> = vec![(ROOT_LINK.to_string(), Pose::identity())];
+        for j in &self.joints {
+            let parent = out
+                .iter()
+                .find(|(n, _)| *n == j.parent)
+                .map(|(_, p)| *p)
+                .expect("joints are in tree order");
+            let q = values(&j.name);
+            let a = v3(j.axis);
+            let motion = match j.kind {
+                JointKind::Fixed => Pose::identity(),
+                JointKind::Revolute => Pose::new(crate::rotation::rodrigues(&a, q), Vector3::zeros()),
+                JointKind::Prismatic => Pose::new(Matrix3::identity(), a * q),
+            };
+            out.push((j.child.clone(), parent.compose(&j.origin.pose()).compose(&motion)));
+        }
+        out
+    }
+}
+
+/// Write `DIR/raffaello_cell.urdf`; returns the file path.
+pub fn write(fac: &Facility, mockup: Option<&MockupPlacement>, dir: &Path) -> Result<std::path::PathBuf, UrdfError> {
+    crate::io::create_dir_all(dir)?;
+    let c = cell(fac, mockup);
+    let path = dir.join("raffaello_cell.urdf");
+    crate::io::write_atomic(&path, to_urdf(&c, &fac.note).as_bytes())?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::Arm;
+
+    #[test]
+    fn joint_names_are_the_gp12_names_prefixed() {
+        for (r, prefix) in ROBOT_PREFIXES.iter().enumerate() {
+            for (j, spec) in GP12.joints.iter().enumerate() {
+                assert_eq!(JOINT_NAMES[r][j], format!("{prefix}{}", spec.name));
+            }
+        }
+    }
+
+    #[test]
+    fn rpy_round_trips() {
+        let mut rng = crate::rng::XorShift64::new(7);
+        for _ in 0..1000 {
+            let a = [rng.uniform(-3.0, 3.0), rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0)];
+            let r = crate::rotation::rpy(a[0], a[1], a[2]);
+            let b = rpy_of(&r);
+            let r2 = crate::rotation::rpy(b[0], b[1], b[2]);
+            assert!((r - r2).norm() < 1e-12, "{a:?} -> {b:?}");
+        }
+        let r = crate::rotation::rpy(0.3, std::f64::consts::FRAC_PI_2, 0.2);
+        let b = rpy_of(&r);
+        assert!((crate::rotation::rpy(b[0], b[1], b[2]) - r).norm() < 1e-12);
+    }
+
+    #[test]
+    fn cell_walk_equals_program_fk() {
+        let fac = Facility::default();
+        let c = cell(&fac, None);
+        let arm = Arm::gp12();
+        let q1 = [0.3, -0.2, 0.5, 1.0, -0.7, 2.0];
+        let q2 = [-1.0, 0.4, -0.3, -2.0, 0.9, -4.0];
+        let rail = 0.7;
+        let vals = |n: &str| {
+            if n == RAIL_JOINT {
+                return rail;
+            }
+            for r in 0..2 {
+                if let Some(j) = JOINT_NAMES[r].iter().position(|x| *x == n) {
+                    return if r == 0 { q1[j] } else { q2[j] };
+                }
+            }
+            0.0
+        };
+        let poses = c.link_poses(&vals);
+        let get = |n: &str| poses.iter().find(|(k, _)| k == n).unwrap().1;
+        let mut f1 = fac.clone();
+        f1.rail.position = rail;
+        let e1 = f1.base_pose(1).compose(&arm.fk(&q1));
+        let e2 = fac.base_pose(2).compose(&arm.fk(&q2));
+        let t1 = get("r1_tool0");
+        let t2 = get("r2_tool0");
+        assert!((t1.p - e1.p).norm() < 1e-12 && (t1.r - e1.r).norm() < 1e-12);
+        assert!((t2.p - e2.p).norm() < 1e-12 && (t2.r - e2.r).norm() < 1e-12);
+        let cam = get(CAMERA_LINK);
+        let want = e1.compose(&fac.camera_in_flange());
+        assert!((cam.p - want.p).norm() < 1e-12);
+    }
+}
