@@ -27,3 +27,4 @@ pub mod rotation;
 pub mod snapshot;
 pub mod urdf;
 pub mod validate;
+pub mod view;

@@ -157,6 +157,19 @@ enum Cmd {
         #[arg(long)]
         allow_placeholder_pulses: bool,
     },
+    /// A self-contained HTML page per mapped piece that replays it in 3-D (and an animated PNG of
+    /// its synthetic frames when --dataset is given).
+    View {
+        map_dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Only this piece (folder name under legs/).
+        #[arg(long)]
+        leg: Option<String>,
+        /// A folder written by `raffaello dataset` (camera-image inset, frame animation).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+    },
     /// The whole cell (two GP12, the rail, lamp, cage, camera, mockup mount) as one URDF.
     Urdf {
         #[arg(long)]
@@ -379,6 +392,15 @@ fn run(cli: Cli) -> Result<()> {
                 raffaello::robot_export::JobPolicy::Require
             };
             let r = raffaello::robot_export::export_all(&map_dir, &out, every, policy)?;
+            print_json(&serde_json::to_value(&r)?);
+        }
+        Cmd::View {
+            map_dir,
+            out,
+            leg,
+            dataset,
+        } => {
+            let r = raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), &out)?;
             print_json(&serde_json::to_value(&r)?);
         }
         Cmd::Urdf { facility, scale, out } => {

@@ -188,6 +188,21 @@ pub const RAIL_VELOCITY: f64 = 1.0;
 /// Wall thickness of the cage's collision boxes [m].
 pub const CAGE_WALL: f64 = 0.02;
 
+/// Thickness of the rail beam drawn below the floor [m].
+pub const RAIL_THICKNESS: f64 = 0.04;
+
+/// Box size in the rail frame (`ra`: local z along the rail) for a beam `width` wide (floor plane)
+/// and [`RAIL_THICKNESS`] thick (vertical).
+fn rail_box(ra: &Matrix3<f64>, width: f64, length: f64) -> [f64; 3] {
+    // Which local axis (x or y) is vertical in F.
+    let vertical_x = ra.column(0).z.abs() >= ra.column(1).z.abs();
+    if vertical_x {
+        [RAIL_THICKNESS, width, length]
+    } else {
+        [width, RAIL_THICKNESS, length]
+    }
+}
+
 /// Radius of the mockup plug [m] (not in the facility data: assumed).
 pub const PLUG_RADIUS: f64 = 0.03;
 
@@ -250,9 +265,13 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
     links.push(Link {
         name: "r1_rail_base".into(),
         shapes: vec![Shape {
-            origin: Origin::of_pose(&Pose::new(ra, rail_centre + Vector3::new(0.0, 0.0, -0.01))),
+            // A flat beam just below the floor level (local z along the rail).
+            origin: Origin::of_pose(&Pose::new(
+                ra,
+                rail_centre + Vector3::new(0.0, 0.0, -RAIL_THICKNESS / 2.0),
+            )),
             geometry: Geometry::Box {
-                size: [2.0 * lr.base, 2.0 * lr.base, rail_len],
+                size: rail_box(&ra, 2.0 * lr.base, rail_len),
             },
             material: "rail_grey",
         }],

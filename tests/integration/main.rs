@@ -14,3 +14,4 @@ mod optimize;
 mod refine;
 mod robot;
 mod urdf;
+mod view;
