@@ -689,8 +689,8 @@ mod tests {
             if n == RAIL_JOINT {
                 return rail;
             }
-            for r in 0..2 {
-                if let Some(j) = JOINT_NAMES[r].iter().position(|x| *x == n) {
+            for (r, names) in JOINT_NAMES.iter().enumerate() {
+                if let Some(j) = names.iter().position(|x| *x == n) {
                     return if r == 0 { q1[j] } else { q2[j] };
                 }
             }

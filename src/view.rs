@@ -241,14 +241,17 @@ pub fn replay_data(
         .min_by(|x, y| x.1.margin.total_cmp(&y.1.margin))
         .map(|(k, w)| (k, w.clone()))
         .expect("non-empty");
+    let least = match worst_piece.1.unit {
+        "m" => format!("{:.1} mm", worst_piece.1.margin * 1000.0),
+        "rad" => format!("{:.2} deg", worst_piece.1.margin.to_degrees()),
+        u => format!("{:.4} {u}", worst_piece.1.margin),
+    };
     let summary = format!(
-        "scale 1/{:.0}, {} samples, {:.1} s facility time, rail {:.3} m; least margin {:.4} {} ({}) at sample {}",
+        "scale 1/{:.0}, {} samples, {:.1} s facility time, rail {:.3} m; least margin {least} ({}) at sample {}",
         1.0 / p.scale,
         p.len(),
         duration,
         p.rail,
-        worst_piece.1.margin,
-        worst_piece.1.unit,
         worst_piece.1.name,
         worst_piece.0
     );

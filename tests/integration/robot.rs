@@ -193,11 +193,11 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
             .map(|v| v.parse().unwrap())
             .collect();
         let mut t_line: f64 = 0.0;
-        for r in 0..2 {
+        for (r, vj) in vjs.iter().enumerate() {
             let need = (0..6)
                 .map(|j| (piece.q[r][seg + 1][j] - piece.q[r][seg][j]).abs() / GP12.joints[j].max_speed)
                 .fold(0.0, f64::max);
-            t_line = t_line.max(need / (vjs[r] / 100.0));
+            t_line = t_line.max(need / (vj / 100.0));
         }
         seg_err = seg_err.max((t_line / dt - 1.0).abs());
         drift += t_line - dt;

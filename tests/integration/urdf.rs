@@ -100,9 +100,9 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
             f1.base_pose(1).compose(&arm.fk(&q[0])),
             fac.base_pose(2).compose(&arm.fk(&q[1])),
         ];
-        for r in 0..2 {
+        for (r, w) in want.iter().enumerate() {
             let got = fk_parsed(&robot, &format!("r{}_tool0", r + 1), &vals);
-            worst = worst.max((got.p - want[r].p).norm()).max((got.r - want[r].r).norm());
+            worst = worst.max((got.p - w.p).norm()).max((got.r - w.r).norm());
         }
         let cam = fk_parsed(&robot, "r1_camera", &vals);
         let want_cam = want[0].compose(&fac.camera_in_flange());

@@ -188,3 +188,55 @@ fn attr_or(dom: &str, name: &str) -> String {
 fn no_fetch(html: &str) -> bool {
     !html.contains("src=\"http") && !html.contains("href=\"http") && !html.contains("<link ")
 }
+
+/// Frames in an APNG (`acTL` chunk), `None` for a still PNG.
+fn apng_frames(path: &Path) -> Option<u32> {
+    let d = std::fs::read(path).unwrap();
+    let mut i = 8;
+    while i + 8 <= d.len() {
+        let n = u32::from_be_bytes(d[i..i + 4].try_into().unwrap()) as usize;
+        if &d[i + 4..i + 8] == b"acTL" {
+            return Some(u32::from_be_bytes(d[i + 8..i + 12].try_into().unwrap()));
+        }
+        i += 12 + n;
+    }
+    None
+}
+
+#[test]
+fn view_with_a_dataset_embeds_frames_and_writes_the_frame_animation() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    assert!(run_in(root, &["mission", "demo", "--out", "m.csv"]).status.success());
+    let o = run_in(
+        root,
+        &[
+            "map-at", "m.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000", "--out", "map",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run_in(root, &["dataset", "map", "--out", "ds", "--every", "40"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The dataset command writes the robot trajectories too, and says why the jobs are missing.
+    assert!(root.join("ds/robot/1.1_r1.yaml").is_file() && root.join("ds/robot/1.1_joints.csv").is_file());
+    assert!(!root.join("ds/robot/1.1.JBI").exists());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("INFORM jobs not written"));
+    let frames = std::fs::read_dir(root.join("ds/frames")).unwrap().count();
+    assert!(frames >= 3);
+
+    let o = run_in(root, &["view", "map", "--out", "view", "--dataset", "ds"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rep[0]["embedded_frames"].as_u64().unwrap() as usize, frames);
+    // The page's worst constraint per sample reproduces the map's g_max column.
+    assert!(rep[0]["g_max_difference"].as_f64().unwrap() < 1e-9, "{rep}");
+    let html = std::fs::read_to_string(root.join("view/1.1.html")).unwrap();
+    assert_eq!(html.matches("data:image/png;base64,").count(), frames);
+    assert_eq!(apng_frames(&root.join("view/1.1_frames.png")), Some(frames as u32));
+
+    // A dataset without this piece's frames is an error naming the folder.
+    std::fs::create_dir_all(root.join("empty/frames")).unwrap();
+    let o = run_in(root, &["view", "map", "--out", "v2", "--dataset", "empty"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("empty/frames"));
+}
