@@ -174,7 +174,8 @@ enum Cmd {
     Urdf {
         #[arg(long)]
         facility: Option<PathBuf>,
-        /// Also add the mockup at this length scale (e.g. 1/2000) as a link.
+        /// Also add the mockup at this length scale (e.g. 1/2000) as the link `r2_mockup` (the
+        /// target frame T of a northern-hemisphere leg: plug on the south pole).
         #[arg(long)]
         scale: Option<String>,
         #[arg(long)]

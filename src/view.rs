@@ -384,6 +384,7 @@ pub fn write_mp4(frames: &[PathBuf], out: &Path, fps: f64) -> Option<PathBuf> {
         return None;
     }
     let dir = tempfile_dir(out)?;
+    let tmp = out.with_extension("tmp.mp4");
     for (i, f) in frames.iter().enumerate() {
         std::fs::copy(f, dir.join(format!("{i:05}.png"))).ok()?;
     }
@@ -400,11 +401,16 @@ pub fn write_mp4(frames: &[PathBuf], out: &Path, fps: f64) -> Option<PathBuf> {
             "-c:v",
             "libx264",
         ])
-        .arg(out)
+        .arg(&tmp)
         .status()
         .ok();
     let _ = std::fs::remove_dir_all(&dir);
-    status.filter(|s| s.success()).map(|_| out.to_path_buf())
+    // Temp file + rename, like every other output.
+    let ok = status.is_some_and(|s| s.success()) && std::fs::rename(&tmp, out).is_ok();
+    if !ok {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    ok.then(|| out.to_path_buf())
 }
 
 fn tempfile_dir(out: &Path) -> Option<PathBuf> {

@@ -137,3 +137,29 @@ fn urdf_rejects_a_bad_facility_naming_the_field() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("bad.toml") && e.contains("lamp.axis"), "{e}");
 }
+
+#[test]
+fn urdf_mockup_link_is_the_mapped_target_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run_in(dir.path(), &["urdf", "--scale", "1/2000", "--out", "u"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(dir.path().join("u/raffaello_cell.urdf")).unwrap();
+    let robot = urdf_rs::read_from_string(&text).unwrap();
+    let fac = Facility::default();
+    let mut rng = XorShift64::new(5);
+    for _ in 0..50 {
+        let q1: [f64; 6] = std::array::from_fn(|j| rng.uniform(GP12.joints[j].lower, GP12.joints[j].upper));
+        let q2: [f64; 6] = std::array::from_fn(|j| rng.uniform(GP12.joints[j].lower, GP12.joints[j].upper));
+        let mut vals = HashMap::new();
+        for j in 0..6 {
+            vals.insert(JOINT_NAMES[0][j].to_string(), q1[j]);
+            vals.insert(JOINT_NAMES[1][j].to_string(), q2[j]);
+        }
+        vals.insert(RAIL_JOINT.to_string(), fac.rail.position);
+        let (cam, tgt) = raffaello::mapping::payload_poses(&fac, 1.0 / 2000.0, 1.0, &q1, &q2);
+        let t = fk_parsed(&robot, "r2_mockup", &vals);
+        let c = fk_parsed(&robot, "r1_camera", &vals);
+        assert!((t.p - tgt.p).norm() < 1e-9 && (t.r - tgt.r).norm() < 1e-9);
+        assert!((c.p - cam.p).norm() < 1e-9 && (c.r - cam.r).norm() < 1e-9);
+    }
+}

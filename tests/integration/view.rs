@@ -233,6 +233,14 @@ fn view_with_a_dataset_embeds_frames_and_writes_the_frame_animation() {
     let html = std::fs::read_to_string(root.join("view/1.1.html")).unwrap();
     assert_eq!(html.matches("data:image/png;base64,").count(), frames);
     assert_eq!(apng_frames(&root.join("view/1.1_frames.png")), Some(frames as u32));
+    // The MP4 exists exactly when ffmpeg does.
+    let ffmpeg = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let mp4 = root.join("view/1.1_frames.mp4");
+    assert_eq!(rep[0]["replay_mp4"].is_string(), ffmpeg, "{rep}");
+    assert_eq!(mp4.is_file() && std::fs::metadata(&mp4).unwrap().len() > 1000, ffmpeg);
 
     // A dataset without this piece's frames is an error naming the folder.
     std::fs::create_dir_all(root.join("empty/frames")).unwrap();
