@@ -17,3 +17,6 @@ mod mission;
 mod optimize;
 mod refine;
 mod verdict;
+mod robot;
+mod urdf;
+mod view;
