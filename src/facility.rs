@@ -157,6 +157,9 @@ fn check_finite_items(
 
 /// Fixed-size arrays must have exactly the length of the configuration type (serde would
 /// silently drop extra entries): compared with the shape of the default configuration.
+/// The facility's lists of any length (every other array has a fixed length).
+const VARIABLE_LENGTH: [&str; 2] = ["rail.candidates", "lamp_poses.stands"];
+
 fn check_array_lengths(
     table: &dyn toml_edit::TableLike,
     shape: &toml::Table,
@@ -172,7 +175,7 @@ fn check_array_lengths(
         };
         match (shape.get(k), item) {
             (Some(toml::Value::Array(want)), toml_edit::Item::Value(toml_edit::Value::Array(got)))
-                if got.len() != want.len() =>
+                if got.len() != want.len() && !VARIABLE_LENGTH.contains(&field.as_str()) =>
             {
                 return Err(FacilityError::Invalid {
                     path: path.to_path_buf(),
