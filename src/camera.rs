@@ -7,12 +7,25 @@
 //! distortion ([`CameraModel::distort`]), then `u = fx xd + cx`, `v = fy yd + cy` (no skew).
 //! [`CameraModel::undistort`] inverts the distortion by Newton's method and reports convergence.
 //!
-//! The synthetic frame ([`render_frame`], thesis fig. 3) ray-casts every pixel: the undistorted
-//! viewing ray is intersected with the mockup ellipsoid (semi-axes along the target frame T, scaled
-//! by dL), shaded Lambertian with the lamp direction (collimated), on a black background; LEDs fixed
-//! in T are bright discs where visible; the projected target centre is marked with a red cross and
-//! its distance from the principal point is the pointing error [px]. Not modelled: the robots, the
-//! plug, cast shadows, the lamp's finite distance, blur and noise.
+//! The synthetic frame ([`render_frame_shape`], thesis fig. 3) ray-casts every pixel: the
+//! undistorted viewing rays (`n x n` per pixel with [`CameraModel::ray_table_supersampled`],
+//! averaged in linear radiance: anti-aliasing by supersampling) are intersected with the mockup
+//! [`Shape`] (the analytic ellipsoid, a seeded procedurally cratered mesh, or an OBJ shape model;
+//! in the target frame T, scaled by dL) on a black background. The lamp is collimated along `s`.
+//!
+//! Photometry ([`Photometry`]): by default the Lommel–Seeliger law used for dark, low-albedo small
+//! bodies, `I = albedo · μ0 / (μ0 + μ)` with `μ0 = n·s` (incidence) and `μ = n·e` (emission,
+//! `e` towards the camera): `albedo / 2` at normal incidence and emission, at most `albedo`
+//! (grazing emission), so nothing clips; it has no limb darkening, as asteroid images show. No phase function: every pixel of a
+//! frame has the same phase angle, so it would only rescale the frame. Lambert
+//! (`albedo · μ0`) is kept as an option. On meshes a shadow ray towards the lamp makes crater
+//! walls and boulders cast shadows on the body itself.
+//!
+//! LEDs fixed in T are bright discs where visible. The projected target centre's distance from
+//! the principal point is the pointing error [px]; a red cross marks it only when asked
+//! ([`RenderOptions::centre_marker`], `dataset --overlay`), so training frames carry no
+//! markers. Not modelled: the robots, the plug, shadows cast by anything but the body, the
+//! lamp's finite distance, blur and noise.
 
 /// Intrinsics and distortion of the navigation camera (part of the facility configuration).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -56,6 +69,7 @@ impl Default for CameraModel {
 }
 
 use crate::io::{write_atomic, IoError};
+pub use crate::shape::Shape;
 use crate::rotation::Pose;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -229,22 +243,34 @@ impl CameraModel {
 
     /// Viewing rays of every pixel centre (row-major), computed once and reused for many frames.
     pub fn ray_table(&self) -> RayTable {
+        self.ray_table_supersampled(1)
+    }
+
+    /// Viewing rays of `n x n` sub-pixel points per pixel (a regular grid at offsets
+    /// `(i + 0.5)/n - 0.5` px from the pixel centre), row-major by pixel; `n = 1` is the pixel
+    /// centres. Frames rendered from it average the sub-pixel radiances (anti-aliasing).
+    pub fn ray_table_supersampled(&self, n: u32) -> RayTable {
+        let n = n.max(1) as usize;
         let (w, h) = (self.width as usize, self.height as usize);
+        let offs: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) / n as f64 - 0.5).collect();
         let rows: Vec<(Vec<Vector3<f64>>, usize)> = (0..h)
             .into_par_iter()
             .map(|v| {
                 let mut fails = 0;
-                let row = (0..w)
-                    .map(|u| {
-                        let (ray, und) = self.pixel_ray(u as f64, v as f64);
-                        if und.converged {
-                            ray
-                        } else {
-                            fails += 1;
-                            Vector3::zeros()
+                let mut row = Vec::with_capacity(w * n * n);
+                for u in 0..w {
+                    for dv in &offs {
+                        for du in &offs {
+                            let (ray, und) = self.pixel_ray(u as f64 + du, v as f64 + dv);
+                            if und.converged {
+                                row.push(ray);
+                            } else {
+                                fails += 1;
+                                row.push(Vector3::zeros());
+                            }
                         }
-                    })
-                    .collect();
+                    }
+                }
                 (row, fails)
             })
             .collect();
@@ -253,6 +279,7 @@ impl CameraModel {
             camera: self.clone(),
             rays: rows.into_iter().flat_map(|r| r.0).collect(),
             failures,
+            samples: n as u32,
         }
     }
 }
@@ -263,8 +290,10 @@ impl CameraModel {
 pub struct RayTable {
     pub camera: CameraModel,
     pub rays: Vec<Vector3<f64>>,
-    /// Pixels whose undistortion did not converge.
+    /// Sub-pixel rays whose undistortion did not converge.
     pub failures: usize,
+    /// Sub-pixel grid per axis (`samples^2` rays per pixel).
+    pub samples: u32,
 }
 
 /// One LED (or reflective dot) fixed in the target frame T.
@@ -327,6 +356,28 @@ impl LedSpec {
     }
 }
 
+impl LedSpec {
+    /// `pattern` moved onto the surface of `shape`: each LED to the surface point in the
+    /// direction of its position from the centre, lifted by `lift` [m] along the surface normal
+    /// and emitting along it (an LED whose direction misses the surface keeps its place).
+    pub fn pattern_on(shape: &Shape, pattern: &[LedSpec], lift: f64) -> Vec<LedSpec> {
+        pattern
+            .iter()
+            .map(|l| match shape.surface_point(&Vector3::from(l.position)) {
+                Some((p, n)) => {
+                    let q = p + n * lift;
+                    LedSpec {
+                        position: [q.x, q.y, q.z],
+                        normal: [n.x, n.y, n.z],
+                        ..l.clone()
+                    }
+                }
+                None => l.clone(),
+            })
+            .collect()
+    }
+}
+
 /// Where one LED appears in a frame.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LedObservation {
@@ -340,15 +391,29 @@ pub struct LedObservation {
     pub visible: bool,
 }
 
+/// Reflectance law of the mockup surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Photometry {
+    /// `albedo · μ0 / (μ0 + μ)` (small bodies, regolith).
+    LommelSeeliger,
+    /// `albedo · μ0`.
+    Lambert,
+}
+
 /// Rendering settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RenderOptions {
-    /// Lambertian albedo of the mockup (grey level of a surface facing the lamp, 0..1).
+    /// Albedo of the mockup (grey level of a surface facing both lamp and camera, 0..1).
     pub albedo: f64,
     /// Uniform ambient term added on the lit body (0: black shadows, as under a single lamp).
     pub ambient: f64,
-    /// Draw the target-centre marker (red cross).
+    /// Reflectance law (default Lommel–Seeliger).
+    pub photometry: Photometry,
+    /// Cast shadows of the body on itself (meshes only; an ellipsoid cannot shadow itself).
+    pub shadows: bool,
+    /// Draw the target-centre marker (red cross). Off by default: training frames carry no marks.
     pub centre_marker: bool,
     /// Half-length of the marker's arms [px].
     pub marker_px: u32,
@@ -361,7 +426,9 @@ impl Default for RenderOptions {
         Self {
             albedo: 0.85,
             ambient: 0.0,
-            centre_marker: true,
+            photometry: Photometry::LommelSeeliger,
+            shadows: true,
+            centre_marker: false,
             marker_px: 6,
             draw_leds: true,
         }
@@ -432,25 +499,6 @@ impl Frame {
     }
 }
 
-/// Ray parameters `(t_near, t_far)` of the intersection of `o + t d` with the ellipsoid of
-/// semi-axes `a` centred at the origin, if any.
-fn ray_ellipsoid(o: &Vector3<f64>, d: &Vector3<f64>, a: &Vector3<f64>) -> Option<(f64, f64)> {
-    let os = o.component_div(a);
-    let ds = d.component_div(a);
-    let qa = ds.norm_squared();
-    let qb = os.dot(&ds);
-    let qc = os.norm_squared() - 1.0;
-    let disc = qb * qb - qa * qc;
-    if disc < 0.0 || qa == 0.0 {
-        return None;
-    }
-    let sq = disc.sqrt();
-    // Numerically stable roots.
-    let q = -(qb + qb.signum() * sq);
-    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (q / qa, qc / q) };
-    Some((t0.min(t1), t0.max(t1)))
-}
-
 /// Geometric measurements of one view, without rendering: projected target centre, pointing
 /// error and the LEDs.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -475,7 +523,17 @@ pub fn observe(
     semi_axes: [f64; 3],
     leds: &[LedSpec],
 ) -> Observation {
-    let a = Vector3::from(semi_axes);
+    observe_shape(model, camera_pose, target_pose, &Shape::Ellipsoid(semi_axes), leds)
+}
+
+/// [`observe`] with any mockup [`Shape`] as the occluder.
+pub fn observe_shape(
+    model: &CameraModel,
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    shape: &Shape,
+    leds: &[LedSpec],
+) -> Observation {
     let c_t = camera_pose.inverse().compose(target_pose);
     let o = target_pose.inverse().compose(camera_pose).p;
     let centre_c = c_t.p;
@@ -493,16 +551,9 @@ pub fn observe(
             let facing = n.norm() == 0.0 || n.dot(&(o - p_t)) > 0.0;
             let seg = p_t - o;
             let dist = seg.norm();
-            let occluded = dist == 0.0
-                || match ray_ellipsoid(&o, &(seg / dist), &a) {
-                    Some((t0, t1)) => {
-                        let eps = 1e-9 * dist.max(1.0);
-                        // Hidden when part of the body lies on the segment camera -> LED (this
-                        // includes an LED inside the body and a camera inside the body).
-                        t1 > eps && t0 < dist - eps
-                    }
-                    None => false,
-                };
+            // Hidden when part of the body lies on the segment camera -> LED (for the ellipsoid
+            // this includes an LED inside the body and a camera inside the body).
+            let occluded = dist == 0.0 || shape.blocks(&o, &(seg / dist), dist);
             LedObservation {
                 index: i,
                 position_c: [p_c.x, p_c.y, p_c.z],
@@ -540,14 +591,7 @@ pub fn render_frame(
     )
 }
 
-/// Render a synthetic frame by ray casting: for each pixel centre the undistorted viewing ray
-/// (from `rays`) is intersected with the mockup ellipsoid (semi-axes `semi_axes` [m, already
-/// scaled], centred at the origin of T, axes along T); the hit is shaded Lambertian,
-/// `albedo * max(0, n . s) + ambient` with `s` the unit lamp direction (from the scene towards
-/// the lamp, collimated), grey levels linear in radiance; the background is black. LEDs fixed in T
-/// are drawn as discs where visible; the target-centre marker is a red cross.
-///
-/// `camera_pose` is C in F (`C_FC`, camera origin), `target_pose` is T in F, `sun_dir` is in F.
+/// [`render_frame_shape`] on the analytic ellipsoid of semi-axes `semi_axes` [m, already scaled].
 pub fn render_frame_with(
     rays: &RayTable,
     opts: &RenderOptions,
@@ -557,15 +601,61 @@ pub fn render_frame_with(
     sun_dir: &Vector3<f64>,
     leds: &[LedSpec],
 ) -> Frame {
+    render_frame_shape(
+        rays,
+        opts,
+        camera_pose,
+        target_pose,
+        &Shape::Ellipsoid(semi_axes),
+        sun_dir,
+        leds,
+    )
+}
+
+/// Radiance (0..1, before clipping) of a surface point with unit normal `n`, unit lamp
+/// direction `s` and unit direction `e` towards the camera.
+pub fn radiance(opts: &RenderOptions, n: &Vector3<f64>, s: &Vector3<f64>, e: &Vector3<f64>) -> f64 {
+    let mu0 = n.dot(s);
+    if mu0 <= 0.0 {
+        return opts.ambient;
+    }
+    let lit = match opts.photometry {
+        Photometry::Lambert => mu0,
+        Photometry::LommelSeeliger => {
+            let mu = n.dot(e).max(0.0);
+            mu0 / (mu0 + mu)
+        }
+    };
+    opts.albedo * lit + opts.ambient
+}
+
+/// Render a synthetic frame by ray casting: every sub-pixel ray of `rays` is intersected with
+/// `shape` (in T, centred at T's origin, [m] already scaled) and shaded with [`radiance`] (see
+/// the module documentation), `s` the unit lamp direction (from the scene towards the lamp,
+/// collimated); grey levels are linear in radiance, averaged over the sub-pixel rays, clipped to
+/// 1 and rounded; the background is black. LEDs fixed in T are drawn as discs where visible; the
+/// target-centre marker (red cross) only when [`RenderOptions::centre_marker`] is set.
+///
+/// `camera_pose` is C in F (`C_FC`, camera origin), `target_pose` is T in F, `sun_dir` is in F.
+pub fn render_frame_shape(
+    rays: &RayTable,
+    opts: &RenderOptions,
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    shape: &Shape,
+    sun_dir: &Vector3<f64>,
+    leds: &[LedSpec],
+) -> Frame {
     let model = &rays.camera;
     let (w, h) = (model.width as usize, model.height as usize);
+    let ns = (rays.samples.max(1) as usize).pow(2);
     // Camera in T: C_TC and the camera origin in T.
     let t_c = target_pose.inverse().compose(camera_pose);
     let c_tc: Matrix3<f64> = t_c.r;
     let o = t_c.p;
     let s_t = (target_pose.r.transpose() * sun_dir).normalize();
-    let a = Vector3::from(semi_axes);
-    let a2 = a.component_mul(&a);
+    let bound = shape.radius_bound();
+    let cast_shadows = opts.shadows && matches!(shape, Shape::Mesh(_));
     let mut rgb = vec![0u8; w * h * 3];
     let hits: usize = rgb
         .par_chunks_mut(w * 3)
@@ -573,25 +663,35 @@ pub fn render_frame_with(
         .map(|(v, row)| {
             let mut n_hit = 0;
             for u in 0..w {
-                let ray = rays.rays[v * w + u];
-                if ray.z == 0.0 {
-                    continue;
-                }
-                let d = c_tc * ray;
-                if let Some((t0, _)) = ray_ellipsoid(&o, &d, &a) {
-                    if t0 <= 0.0 {
+                let mut sum = 0.0;
+                let mut any = false;
+                for k in 0..ns {
+                    let ray = rays.rays[(v * w + u) * ns + k];
+                    if ray.z == 0.0 {
                         continue;
                     }
-                    n_hit += 1;
-                    let p = o + d * t0;
-                    let n = p.component_div(&a2).normalize();
-                    let lambert = n.dot(&s_t).max(0.0);
-                    let level = if lambert > 0.0 {
-                        opts.albedo * lambert + opts.ambient
-                    } else {
-                        opts.ambient
+                    let d = c_tc * ray;
+                    // Cheap reject: the ray misses the bounding sphere.
+                    let b = o.dot(&d);
+                    if b * b - (o.norm_squared() - bound * bound) < 0.0 {
+                        continue;
+                    }
+                    let Some(hit) = shape.intersect(&o, &d, 0.0) else {
+                        continue;
                     };
-                    let g = (255.0 * level.clamp(0.0, 1.0)).round() as u8;
+                    any = true;
+                    let mut level = radiance(opts, &hit.normal, &s_t, &-d);
+                    if cast_shadows && hit.face_normal.dot(&s_t) > 0.0 && level > opts.ambient {
+                        let p = o + d * hit.t + hit.face_normal * (1e-6 * bound);
+                        if shape.intersect(&p, &s_t, 0.0).is_some() {
+                            level = opts.ambient;
+                        }
+                    }
+                    sum += level.clamp(0.0, 1.0);
+                }
+                if any {
+                    n_hit += 1;
+                    let g = (255.0 * (sum / ns as f64).clamp(0.0, 1.0)).round() as u8;
                     row[3 * u..3 * u + 3].copy_from_slice(&[g, g, g]);
                 }
             }
@@ -599,7 +699,7 @@ pub fn render_frame_with(
         })
         .sum();
 
-    let obs = observe(model, camera_pose, target_pose, semi_axes, leds);
+    let obs = observe_shape(model, camera_pose, target_pose, shape, leds);
     let mut frame = Frame {
         width: model.width,
         height: model.height,
@@ -661,6 +761,7 @@ fn draw_cross(frame: &mut Frame, c: [f64; 2], arm: i64, color: [u8; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::shape::ray_ellipsoid;
 
     #[test]
     fn undistort_inverts_distort_on_the_default_camera() {

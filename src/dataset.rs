@@ -53,7 +53,7 @@ impl Default for JobConfig {
     }
 }
 
-use crate::camera::{observe, render_frame_with, CameraModel, LedSpec, Observation, RenderOptions};
+use crate::camera::{observe_shape, render_frame_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
 use crate::facility::{Facility, FacilityError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
@@ -267,6 +267,9 @@ pub struct SolutionInfo {
     pub scale: f64,
     /// Camera hemisphere of the leg (+1 north, -1 south): decides the plug side.
     pub hemisphere: f64,
+    /// The piece's verdict (`feasible` of `map`'s solution.json: every sample satisfies every
+    /// constraint); `None` when the file does not say.
+    pub feasible: Option<bool>,
 }
 
 /// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south").
@@ -318,11 +321,17 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
         }
         Some(other) => return Err(err(None, format!("key `x`: expected three numbers, got {other}"))),
     };
+    let feasible = match v.get("feasible") {
+        None | Some(serde_json::Value::Null) => None,
+        Some(serde_json::Value::Bool(b)) => Some(*b),
+        Some(other) => return Err(err(None, format!("key `feasible`: expected true or false, got {other}"))),
+    };
     Ok(SolutionInfo {
         leg,
         x,
         scale,
         hemisphere,
+        feasible,
     })
 }
 
@@ -464,6 +473,40 @@ pub fn job_file(
     Ok(l.join("\r\n") + "\r\n")
 }
 
+/// Pixel pitch assumed for camera.json's metric focal lengths [m] (5.86 µm, SPEED+'s sensor);
+/// only the metric form depends on it.
+pub const DEFAULT_PIXEL_PITCH_M: f64 = 5.86e-6;
+
+/// `camera.json` in two forms side by side.
+///
+/// SPEED+'s own (`camera.json` of the ESA/Stanford dataset): `Nu`, `Nv` image size [px], `ppx`,
+/// `ppy` pixel pitch [m], `fx`, `fy` focal lengths [m] (= focal length in pixels times the
+/// pitch), `ccx`, `ccy` principal point [px], `cameraMatrix` [[fx/ppx, 0, ccx], [0, fy/ppy, ccy],
+/// [0, 0, 1]] in pixels and `distCoeffs` (k1, k2, p1, p2, k3). OpenCV's (`opencv`): `K` (the same
+/// matrix), `dist` in the same order, `image_size` [width, height]: what `cv2.projectPoints`
+/// takes.
+pub fn camera_json(camera: &CameraModel, pixel_pitch_m: f64) -> serde_json::Value {
+    serde_json::json!({
+        "Nu": camera.width,
+        "Nv": camera.height,
+        "ppx": pixel_pitch_m,
+        "ppy": pixel_pitch_m,
+        "fx": camera.fx * pixel_pitch_m,
+        "fy": camera.fy * pixel_pitch_m,
+        "ccx": camera.cx,
+        "ccy": camera.cy,
+        "cameraMatrix": camera.camera_matrix(),
+        "distCoeffs": camera.dist_coeffs(),
+        "opencv": {
+            "K": camera.camera_matrix(),
+            "dist": camera.dist_coeffs(),
+            "image_size": [camera.width, camera.height],
+        },
+        "units": "Nu, Nv, ccx, ccy, cameraMatrix in pixels; fx, fy, ppx, ppy in metres (SPEED+); opencv.K in pixels; distCoeffs and opencv.dist in OpenCV order k1, k2, p1, p2, k3",
+        "frame": "OpenCV: x right, y down, z along the boresight; pixel (0, 0) is the centre of the top-left pixel",
+    })
+}
+
 /// Export settings beyond the folders.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExportOptions {
@@ -477,6 +520,17 @@ pub struct ExportOptions {
     pub frames: bool,
     /// Dwell at each capture pose in the job files [s].
     pub dwell_s: f64,
+    /// Export pieces whose solution.json says `"feasible": false` too (flagged in the labels);
+    /// by default they are skipped and listed in the summary.
+    pub include_infeasible: bool,
+    /// Pixel pitch of the sensor [m], for SPEED+'s metric `fx`/`fy` in camera.json.
+    pub pixel_pitch_m: f64,
+    /// Anti-aliasing: `n x n` rays per pixel.
+    pub supersampling: u32,
+    /// Seed of the procedural mockup shape (used when the facility names no shape model).
+    pub shape_seed: u64,
+    /// Subdivision level of the procedural shape ([`crate::shape::PROCEDURAL_LEVEL`]).
+    pub shape_level: u32,
 }
 
 impl Default for ExportOptions {
@@ -487,6 +541,11 @@ impl Default for ExportOptions {
             render: RenderOptions::default(),
             frames: true,
             dwell_s: 2.0,
+            include_infeasible: false,
+            pixel_pitch_m: DEFAULT_PIXEL_PITCH_M,
+            supersampling: 2,
+            shape_seed: 16,
+            shape_level: crate::shape::PROCEDURAL_LEVEL,
         }
     }
 }
@@ -515,6 +574,9 @@ pub struct FrameLabel {
     #[serde(rename = "r_Vo2To_vbs_mission")]
     pub r_vo2to_vbs_mission: [f64; 3],
     pub leg: String,
+    /// The piece's verdict from `map` (`false`: some sample violates a constraint; only exported
+    /// with `--include-infeasible`); `null` when solution.json does not say.
+    pub feasible: Option<bool>,
     /// Sample index in the leg (0-based, the `k` of the file name).
     pub sample: usize,
     /// Mission time [s] and facility time [s].
@@ -591,6 +653,12 @@ pub struct DatasetSummary {
     pub undistort_failures: usize,
     /// Lighting model of the frames.
     pub lighting: String,
+    /// Mockup shape of the frames (procedural with its seed, or the OBJ file).
+    pub shape: String,
+    /// Whether pieces that failed the constraint verdict were exported.
+    pub include_infeasible: bool,
+    /// Pieces not exported because they failed the constraint verdict.
+    pub skipped_infeasible: Vec<String>,
 }
 
 struct LegInput {
@@ -697,22 +765,73 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         });
     }
 
+    let mut skipped_infeasible = Vec::new();
+    if !opts.include_infeasible {
+        legs.retain(|l| {
+            let keep = l.solution.feasible != Some(false);
+            if !keep {
+                skipped_infeasible.push(l.solution.leg.clone());
+            }
+            keep
+        });
+    }
+    // Shapes, loaded before anything is written (an unreadable OBJ stops the export here).
+    let mut shapes: Vec<Shape> = Vec::new();
+    let mut shape_desc = String::new();
+    for l in &legs {
+        let a = l.facility.mockup.semi_axes;
+        let semi = [a[0] * l.solution.scale, a[1] * l.solution.scale, a[2] * l.solution.scale];
+        let same = shapes.last().filter(|_| {
+            let p = &legs[shapes.len() - 1];
+            p.solution.scale == l.solution.scale && p.facility.mockup == l.facility.mockup
+        });
+        let shape = match (same, &l.facility.mockup.shape_model) {
+            (Some(s), _) => s.clone(),
+            (None, Some(path)) => {
+                shape_desc = format!("OBJ shape model {}", path.display());
+                Shape::from_obj(path, semi).map_err(|e| DatasetError::Invalid {
+                    path: l.facility_path.clone(),
+                    message: format!("[mockup] shape_model: {e}"),
+                })?
+            }
+            (None, None) => {
+                shape_desc = format!(
+                    "procedural cratered shape on the semi-axes (seed {}, level {})",
+                    opts.shape_seed, opts.shape_level
+                );
+                if opts.frames {
+                    Shape::procedural(semi, opts.shape_seed, opts.shape_level)
+                } else {
+                    Shape::Ellipsoid(semi)
+                }
+            }
+        };
+        shapes.push(shape);
+    }
+
     for sub in ["frames", "labels", "jobs"] {
         create_dir_all(&out.join(sub))?;
     }
-    let rays = if opts.frames { Some(camera.ray_table()) } else { None };
+    let rays = if opts.frames {
+        Some(camera.ray_table_supersampled(opts.supersampling))
+    } else {
+        None
+    };
     let mut all_labels = Vec::new();
     let mut pose_rows: Vec<Vec<String>> = Vec::new();
     let mut leg_summaries = Vec::new();
 
-    for leg in &legs {
+    for (leg, shape) in legs.iter().zip(&shapes) {
         let fac = &leg.facility;
         let sol = &leg.solution;
         let stem = file_stem(&sol.leg);
         let s_f = fac.lamp_axis();
         let a = fac.mockup.semi_axes;
         let semi = [a[0] * sol.scale, a[1] * sol.scale, a[2] * sol.scale];
-        let leds = opts.leds.clone().unwrap_or_else(|| LedSpec::default_pattern(semi));
+        let leds = opts
+            .leds
+            .clone()
+            .unwrap_or_else(|| LedSpec::pattern_on(shape, &LedSpec::default_pattern(semi), 0.01 * semi[2]));
 
         let twin: Vec<(Pose, Pose)> = leg
             .rows
@@ -736,7 +855,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         for (k, (row, (cam, tgt))) in leg.rows.iter().zip(&twin).enumerate().step_by(opts.every) {
             let name = format!("{stem}_{k:05}");
             let obs: Observation = if let Some(rays) = &rays {
-                let f = render_frame_with(rays, &opts.render, cam, tgt, semi, &s_f, &leds);
+                let f = render_frame_shape(rays, &opts.render, cam, tgt, shape, &s_f, &leds);
                 f.write_png(&out.join("frames").join(format!("{name}.png")))?;
                 Observation {
                     centre_px: f.centre_px,
@@ -745,7 +864,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                     leds: f.leds,
                 }
             } else {
-                observe(&camera, cam, tgt, semi, &leds)
+                observe_shape(&camera, cam, tgt, shape, &leds)
             };
             max_pe = match (max_pe, obs.pointing_error_px) {
                 (Some(m), Some(e)) => Some(m.max(e)),
@@ -779,6 +898,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 r_vo2to_vbs_true: v3a(&r_c),
                 r_vo2to_vbs_mission: v3a(&(r_c / sol.scale)),
                 leg: sol.leg.clone(),
+                feasible: sol.feasible,
                 sample: k,
                 t_mission: row.t_mission,
                 t_facility: row.t_facility,
@@ -883,21 +1003,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         });
     }
 
-    write_json(
-        &out.join("camera.json"),
-        &serde_json::json!({
-            "cameraMatrix": camera.camera_matrix(),
-            "distCoeffs": camera.dist_coeffs(),
-            "Nu": camera.width,
-            "Nv": camera.height,
-            "fx": camera.fx,
-            "fy": camera.fy,
-            "ccx": camera.cx,
-            "ccy": camera.cy,
-            "units": "fx, fy, ccx, ccy in pixels; distCoeffs OpenCV order k1, k2, p1, p2, k3",
-            "frame": "OpenCV: x right, y down, z along the boresight; pixel (0, 0) is the centre of the top-left pixel",
-        }),
-    )?;
+    write_json(&out.join("camera.json"), &camera_json(&camera, opts.pixel_pitch_m))?;
     write_json(&out.join("labels.json"), &all_labels)?;
     let mut header: Vec<String> = ["frame", "leg", "k", "t_mission", "t_facility"]
         .iter()
@@ -929,7 +1035,16 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             .try_fold(0.0f64, |m, l| l.max_pointing_error_px.map(|e| m.max(e))),
         joint_limit_violations: leg_summaries.iter().map(|l| l.joint_limit_violations.len()).sum(),
         undistort_failures: rays.as_ref().map(|r| r.failures).unwrap_or(0),
-        lighting: "collimated lamp along s_F (lamp axis), Lambertian mockup, no ambient unless configured, black background, no cast shadows from the robots".into(),
+        lighting: format!(
+            "collimated lamp along s_F (lamp axis), {:?} photometry, self-shadowing {}, {}x{} rays per pixel, no ambient unless configured, black background, no shadows from the robots",
+            opts.render.photometry,
+            if opts.render.shadows { "on" } else { "off" },
+            opts.supersampling.max(1),
+            opts.supersampling.max(1)
+        ),
+        shape: shape_desc,
+        include_infeasible: opts.include_infeasible,
+        skipped_infeasible,
         legs: leg_summaries,
     };
     write_json(&out.join("summary.json"), &summary)?;

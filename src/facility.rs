@@ -205,6 +205,11 @@ pub struct Mockup {
     pub semi_axes: [f64; 3],
     /// Plug length from the pole to the flange [m].
     pub plug_length: f64,
+    /// Optional Wavefront OBJ shape model of the mockup (in T, centred on the body's centre),
+    /// used for the synthetic frames only; scaled uniformly to the scaled semi-axes (see
+    /// `camera::Shape::from_obj`). Relative paths are taken from the working directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape_model: Option<PathBuf>,
 }
 
 impl Default for Mockup {
@@ -213,6 +218,7 @@ impl Default for Mockup {
             body: "itokawa".into(),
             semi_axes: [267.0, 147.0, 104.0],
             plug_length: 0.10,
+            shape_model: None,
         }
     }
 }

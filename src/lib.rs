@@ -21,5 +21,6 @@ pub mod pipeline;
 pub mod plot;
 pub mod rng;
 pub mod rotation;
+pub mod shape;
 pub mod snapshot;
 pub mod validate;

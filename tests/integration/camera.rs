@@ -1,7 +1,9 @@
 //! camera integration tests.
 
 use nalgebra::{Matrix3, Vector3};
-use raffaello::camera::{observe, render_frame, render_frame_with, CameraModel, LedSpec, RenderOptions};
+use raffaello::camera::{
+    observe, render_frame, render_frame_shape, render_frame_with, CameraModel, LedSpec, Photometry, RenderOptions, Shape,
+};
 use raffaello::rotation::{rodrigues, Pose};
 
 /// The camera of the hand-computed cases.
@@ -143,6 +145,7 @@ fn scene() -> (Pose, Pose, [f64; 3]) {
 fn no_marker() -> RenderOptions {
     RenderOptions {
         centre_marker: false,
+        photometry: Photometry::Lambert,
         ..RenderOptions::default()
     }
 }
@@ -252,9 +255,92 @@ fn leds_on_the_far_side_are_hidden_and_markers_are_drawn() {
     };
     let obs = observe(&cam, &c, &t, a, &[hidden, beside]);
     assert!(!obs.leds[0].visible && obs.leds[1].visible, "{:?}", obs.leds);
-    // The default options draw the red centre marker on the principal point.
+    // The default options draw no marker (training frames); the overlay draws the red cross on
+    // the principal point.
+    assert_ne!(f.pixel(64, 64), [255, 0, 0]);
+    let overlay = RenderOptions {
+        centre_marker: true,
+        ..RenderOptions::default()
+    };
+    let f = render_frame_with(&cam.ray_table(), &overlay, &c, &t, a, &-Vector3::x(), &leds);
     assert_eq!(f.pixel(64, 64), [255, 0, 0]);
     assert_eq!(f.pixel(70, 64), [255, 0, 0]);
+}
+
+#[test]
+fn lommel_seeliger_and_supersampling() {
+    let cam = small_camera();
+    let (c, t, a) = scene();
+    let ls = RenderOptions::default();
+    assert_eq!(ls.photometry, Photometry::LommelSeeliger);
+    // Phase 0, normal incidence and emission: albedo mu0 / (mu0 + mu) = albedo / 2.
+    let f = render_frame_with(&cam.ray_table(), &ls, &c, &t, a, &-Vector3::x(), &[]);
+    assert_eq!(f.pixel(64, 64), [(0.85f64 * 255.0 / 2.0).round() as u8; 3]);
+    // No limb darkening at phase 0: mu0 = mu everywhere on the disc, so every body pixel
+    // (away from the anti-aliased edge) has the same level.
+    let levels: std::collections::BTreeSet<u8> = (0..128)
+        .filter(|&v| f.pixel(64, v)[0] > 0)
+        .map(|v| f.pixel(64, v)[0])
+        .collect();
+    assert_eq!(levels.len(), 1, "{levels:?}");
+    // Supersampled (3x3): same interior, intermediate levels on the silhouette.
+    let rays = cam.ray_table_supersampled(3);
+    assert_eq!(rays.rays.len(), 128 * 128 * 9);
+    let g = render_frame_with(&rays, &ls, &c, &t, a, &-Vector3::x(), &[]);
+    assert_eq!(g.pixel(64, 64), f.pixel(64, 64));
+    let inner = f.pixel(64, 64)[0];
+    let partial = g.rgb.chunks_exact(3).filter(|p| p[0] > 0 && p[0] < inner).count();
+    assert!(partial > 20, "{partial} edge pixels with partial coverage");
+}
+
+#[test]
+fn cratered_shape_renders_with_relief_and_shadows() {
+    let cam = small_camera();
+    let (c, t, a) = scene();
+    let shape = Shape::procedural(a, 16, 5);
+    let s = Vector3::new(-1.0, 0.0, 1.0).normalize();
+    let opts = RenderOptions::default();
+    let f = render_frame_shape(&cam.ray_table(), &opts, &c, &t, &shape, &s, &[]);
+    let smooth = render_frame_with(&cam.ray_table(), &opts, &c, &t, a, &s, &[]);
+    // The same body size within the relief, but a different (textured) picture.
+    let ratio = f.target_pixels as f64 / smooth.target_pixels as f64;
+    assert!((ratio - 1.0).abs() < 0.25, "{ratio}");
+    let differ = f.rgb.iter().zip(&smooth.rgb).filter(|(x, y)| x != y).count();
+    assert!(differ > 300, "{differ}");
+    // Shadows: with shadows off, no lit-side pixel is darker than with them on.
+    let no_shadow = RenderOptions {
+        shadows: false,
+        ..opts.clone()
+    };
+    let g = render_frame_shape(&cam.ray_table(), &no_shadow, &c, &t, &shape, &s, &[]);
+    assert!(f.rgb.iter().zip(&g.rgb).all(|(x, y)| x <= y));
+    assert!(f.rgb.iter().zip(&g.rgb).any(|(x, y)| x < y), "no cast shadow at 45 deg incidence");
+}
+
+#[test]
+fn obj_shape_model_is_loaded_and_scaled() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cube.obj");
+    // A cube of half-size 500 (units do not matter): scaled to the largest semi-axis.
+    let mut text = String::new();
+    for z in [-500, 500] {
+        for y in [-500, 500] {
+            for x in [-500, 500] {
+                text.push_str(&format!("v {x} {y} {z}\n"));
+            }
+        }
+    }
+    for f in ["1 3 4 2", "5 6 8 7", "1 2 6 5", "3 7 8 4", "1 5 7 3", "2 4 8 6"] {
+        text.push_str(&format!("f {f}\n"));
+    }
+    std::fs::write(&path, text).unwrap();
+    let shape = Shape::from_obj(&path, [0.1, 0.05, 0.02]).unwrap();
+    assert!((shape.radius_bound() - 0.1 * 3f64.sqrt()).abs() < 1e-12);
+    let (p, n) = shape.surface_point(&Vector3::x()).unwrap();
+    assert!((p.x - 0.1).abs() < 1e-12 && (n.x - 1.0).abs() < 1e-12, "{p:?} {n:?}");
+    let bad = dir.path().join("missing.obj");
+    let e = Shape::from_obj(&bad, [0.1; 3]).unwrap_err().to_string();
+    assert!(e.contains("missing.obj"), "{e}");
 }
 
 #[test]
