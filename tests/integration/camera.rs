@@ -276,13 +276,13 @@ fn lommel_seeliger_and_supersampling() {
     // Phase 0, normal incidence and emission: albedo mu0 / (mu0 + mu) = albedo / 2.
     let f = render_frame_with(&cam.ray_table(), &ls, &c, &t, a, &-Vector3::x(), &[]);
     assert_eq!(f.pixel(64, 64), [(0.85f64 * 255.0 / 2.0).round() as u8; 3]);
-    // No limb darkening at phase 0: mu0 = mu everywhere on the disc, so every body pixel
-    // (away from the anti-aliased edge) has the same level.
-    let levels: std::collections::BTreeSet<u8> = (0..128)
-        .filter(|&v| f.pixel(64, v)[0] > 0)
-        .map(|v| f.pixel(64, v)[0])
-        .collect();
-    assert_eq!(levels.len(), 1, "{levels:?}");
+    // No limb darkening (unlike Lambert): along the central column no body pixel is darker
+    // than the centre; towards the limb (emission more grazing than incidence, the camera being
+    // nearer than the lamp) it brightens.
+    let centre = f.pixel(64, 64)[0];
+    let column: Vec<u8> = (0..128).map(|v| f.pixel(64, v)[0]).filter(|&g| g > 0).collect();
+    assert!(column.iter().all(|&g| g >= centre), "{column:?}");
+    assert!(column.iter().any(|&g| g > centre + 10), "{column:?}");
     // Supersampled (3x3): same interior, intermediate levels on the silhouette.
     let rays = cam.ray_table_supersampled(3);
     assert_eq!(rays.rays.len(), 128 * 128 * 9);
@@ -337,7 +337,8 @@ fn obj_shape_model_is_loaded_and_scaled() {
     let shape = Shape::from_obj(&path, [0.1, 0.05, 0.02]).unwrap();
     assert!((shape.radius_bound() - 0.1 * 3f64.sqrt()).abs() < 1e-12);
     let (p, n) = shape.surface_point(&Vector3::x()).unwrap();
-    assert!((p.x - 0.1).abs() < 1e-12 && (n.x - 1.0).abs() < 1e-12, "{p:?} {n:?}");
+    // Smooth (vertex-averaged) normals: outward, mostly along +x on the +x face.
+    assert!((p.x - 0.1).abs() < 1e-12 && n.x > 0.9, "{p:?} {n:?}");
     let bad = dir.path().join("missing.obj");
     let e = Shape::from_obj(&bad, [0.1; 3]).unwrap_err().to_string();
     assert!(e.contains("missing.obj"), "{e}");

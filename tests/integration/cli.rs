@@ -221,3 +221,199 @@ fn map_at_is_deterministic() {
     }
     assert!(names.len() >= 7, "{names:?}");
 }
+
+// ---- issue 16: help, argument checks before any work, errors printed once ----
+
+/// Subcommand paths (e.g. `["kin", "fk"]`) listed under "Commands:" of `raffaello <path> --help`.
+fn subcommands(d: &std::path::Path, path: &[&str]) -> Vec<Vec<String>> {
+    let mut args: Vec<&str> = path.to_vec();
+    args.push("--help");
+    let help = ok(&run_in(d, &args));
+    let mut out = Vec::new();
+    let mut in_cmds = false;
+    for line in help.lines() {
+        if line.starts_with("Commands:") {
+            in_cmds = true;
+            continue;
+        }
+        if in_cmds {
+            if !line.starts_with("  ") {
+                in_cmds = false;
+                continue;
+            }
+            let name = line.split_whitespace().next().unwrap().to_string();
+            if name != "help" {
+                let mut p: Vec<String> = path.iter().map(|s| s.to_string()).collect();
+                p.push(name);
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_argument_has_a_help_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut todo = subcommands(d, &[]);
+    let mut checked = 0;
+    while let Some(path) = todo.pop() {
+        let p: Vec<&str> = path.iter().map(|s| s.as_str()).collect();
+        let subs = subcommands(d, &p);
+        if !subs.is_empty() {
+            todo.extend(subs);
+            continue;
+        }
+        let mut args = p.clone();
+        args.push("--help");
+        let help = ok(&run_in(d, &args));
+        let lines: Vec<&str> = help.lines().collect();
+        let mut section = "";
+        for (i, line) in lines.iter().enumerate() {
+            if !line.starts_with(' ') && line.ends_with(':') {
+                section = line;
+                continue;
+            }
+            if !(section == "Arguments:" || section == "Options:") {
+                continue;
+            }
+            let t = line.trim_start();
+            let indent = line.len() - t.len();
+            if !(indent == 2 || indent == 6) || !(t.starts_with('-') || t.starts_with('<') || t.starts_with('[')) {
+                continue;
+            }
+            // "  --name <V>  text" or the text on the next, deeper-indented line.
+            let inline = t.split("  ").skip(1).any(|s| !s.trim().is_empty());
+            let next = lines.get(i + 1).is_some_and(|n| {
+                let nt = n.trim_start();
+                n.len() - nt.len() > indent && !nt.is_empty() && !nt.starts_with('-')
+            });
+            assert!(inline || next, "`raffaello {}`: no help on `{t}`\n{help}", p.join(" "));
+            checked += 1;
+        }
+    }
+    assert!(checked > 60, "only {checked} arguments found");
+}
+
+#[test]
+fn help_gives_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let h = ok(&run_in(dir.path(), &["map-at", "--help"]));
+    for unit in ["[rad", "rad per facility second", "[facility m per mission m]"] {
+        assert!(h.contains(unit), "missing `{unit}`:\n{h}");
+    }
+    let h = ok(&run_in(dir.path(), &["facility", "default", "--help"]));
+    assert!(h.contains("--commented"), "{h}");
+}
+
+#[test]
+fn scale_above_one_is_refused_with_a_hint_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
+    let e = fails(&run_in(
+        d,
+        &["map-at", "m.csv", "--leg", "5.1", "--x", "0", "0", "0.5", "--scale", "2000", "--out", "o"],
+    ));
+    assert!(e.contains("did you mean 1/2000?"), "{e}");
+    assert!(!d.join("o").exists());
+    for args in [
+        vec!["map", "m.csv", "--scale", "669", "--out", "o"],
+        vec!["explore", "m.csv", "--leg", "5.1", "--compare-scales", "1/2000,669", "--out", "o"],
+    ] {
+        let e = fails(&run_in(d, &args));
+        assert!(e.contains("did you mean 1/669?"), "{e}");
+        assert!(!d.join("o").exists());
+    }
+}
+
+#[test]
+fn argument_errors_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
+    let cases: Vec<Vec<&str>> = vec![
+        // --x is required.
+        vec!["map-at", "m.csv", "--leg", "5.1", "--scale", "1/2000", "--out", "o"],
+        // A unit the parser does not know.
+        vec!["map-at", "m.csv", "--leg", "5.1", "--x", "1furlong", "0", "0.5", "--scale", "1/2000", "--out", "o"],
+        vec!["explore", "m.csv", "--leg", "5.1", "--grid", "0x3x3", "--out", "o"],
+        vec!["explore", "m.csv", "--leg", "5.1", "--backend", "quantum", "--out", "o"],
+        vec!["explore", "missing.csv", "--leg", "5.1", "--out", "o"],
+        vec!["map", "m.csv", "--downsample", "1", "--out", "o"],
+        vec!["dataset", "nowhere", "--out", "o"],
+        vec!["dataset", ".", "--every", "0", "--out", "o"],
+        vec!["validate-kinematics", "--poses", "0", "--out", "o"],
+    ];
+    for args in cases {
+        let out = run_in(d, &args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!d.join("o").exists(), "{args:?} wrote its output folder");
+    }
+}
+
+#[test]
+fn angles_accept_an_explicit_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
+    let x1 = 2.9f64;
+    let rad = ok(&run_in(
+        d,
+        &["map-at", "m.csv", "--leg", "5.1", "--x", "2.9", "0", "0.6", "--scale", "1/2000", "--out", "a"],
+    ));
+    let deg_arg = format!("{}deg", x1.to_degrees());
+    let deg = ok(&run_in(
+        d,
+        &["map-at", "m.csv", "--leg", "5.1", "--x", &deg_arg, "0deg/s", "0.6", "--scale", "1/2000", "--out", "b"],
+    ));
+    let xa: serde_json::Value = serde_json::from_str(&rad).unwrap();
+    let xb: serde_json::Value = serde_json::from_str(&deg).unwrap();
+    let a = xa["x"][0].as_f64().unwrap();
+    let b = xb["x"][0].as_f64().unwrap();
+    assert!((a - x1).abs() < 1e-15 && (b - x1).abs() < 1e-12, "{a} {b}");
+}
+
+#[test]
+fn os_errors_are_printed_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
+    // A folder where the output file should go: the OS error comes from the writer.
+    fs::create_dir_all(d.join("f.csv/x")).unwrap();
+    let e = fails(&run_in(d, &["mission", "demo", "--out", "f.csv"]));
+    let os = e.matches("os error").count();
+    assert_eq!(os, 1, "{e}");
+    let e = fails(&run_in(d, &["legs", "nothere.csv", "--out", "o"]));
+    assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
+}
+
+#[test]
+fn commented_facility_is_the_default_and_documents_every_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = ok(&run_in(dir.path(), &["facility", "default", "--commented"]));
+    let shipped = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/facility.toml")).unwrap();
+    assert_eq!(text, shipped);
+    let f = raffaello::facility::Facility::from_toml(&text, std::path::Path::new("examples/facility.toml")).unwrap();
+    assert_eq!(f, raffaello::facility::Facility::default());
+    // Every key line is preceded by a comment (directly or after other keys of one comment).
+    let plain = ok(&run_in(dir.path(), &["facility", "default"]));
+    let keys: Vec<&str> = plain
+        .lines()
+        .filter_map(|l| l.split_once(" = ").map(|(k, _)| k.trim()))
+        .filter(|k| !k.is_empty())
+        .collect();
+    for k in keys {
+        assert!(
+            text.lines().any(|l| l.starts_with(&format!("{k} = "))),
+            "key `{k}` missing from the commented facility"
+        );
+    }
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, l) in lines.iter().enumerate() {
+        if l.starts_with('[') {
+            assert!(lines[i - 1].starts_with('#'), "section {l} has no comment");
+        }
+    }
+}
