@@ -272,7 +272,53 @@ pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, Pipeli
     for r in 0..2 {
         plot_joints(&ld.join(format!("joints_robot{}.png", r + 1)), p, r)?;
     }
+    plot_constraint_margins(&ld.join("constraints.png"), p)?;
     Ok(ld)
+}
+
+// ---- issue 16: constraint groups against time (constraints.png of every mapped leg) ----
+
+/// Worst row of each constraint group at every sample of the written joint solution, in the
+/// rows' own units, drawn by [`crate::plot::render_constraint_margins`] (angles shown in deg).
+fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotError> {
+    use crate::constraints::{GROUPS, GROUP_NAMES, GROUP_RANGES};
+    let ev = Evaluator::new(p.facility, p.settings.scale, p.leg.hemisphere.sign());
+    let mut g = [0.0; ROWS];
+    let mut worst = vec![Vec::with_capacity(p.data.len()); GROUPS];
+    for k in 0..p.data.len() {
+        ev.rows(&p.solution.scene[k], &p.solution.robots[k], p.data.phase[k], &mut g);
+        for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
+            worst[gi].push(g[*a..*b].iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+        }
+    }
+    let groups: Vec<crate::plot::GroupSeries> = worst
+        .into_iter()
+        .enumerate()
+        .map(|(gi, w)| {
+            let angle = GROUP_NAMES[gi] == "joint_angle" || GROUP_NAMES[gi] == "no_shadow";
+            crate::plot::GroupSeries {
+                name: GROUP_NAMES[gi].into(),
+                unit: if angle {
+                    "deg".into()
+                } else if GROUP_NAMES[gi] == "joint_speed" {
+                    "rad/s".into()
+                } else {
+                    "m".into()
+                },
+                worst: if angle { w.iter().map(|v| v.to_degrees()).collect() } else { w },
+            }
+        })
+        .collect();
+    crate::plot::render_constraint_margins(
+        path,
+        &format!(
+            "Leg {}: worst constraint of each group against time (g <= 0 feasible; margins included)",
+            p.leg.id
+        ),
+        &p.data.tau,
+        "facility time [s]",
+        &groups,
+    )
 }
 
 fn plot_validation(path: &Path, id: &str, v: &ValidationSeries) -> Result<(), PlotError> {
@@ -284,8 +330,8 @@ fn plot_validation(path: &Path, id: &str, v: &ValidationSeries) -> Result<(), Pl
     };
     let one = |title: &str, y: &str, s: &[f64], c: usize| LinePanel {
         title: title.into(),
-        x_label: "sample".into(),
-        y_label: y.into(),
+        x_label: "sample [-]".into(),
+        y_label: format!("error [{y}]"),
         series: vec![Series {
             label: title.into(),
             points: idx(s),
@@ -351,7 +397,7 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
             panels.push(LinePanel {
                 title: format!("joint {} {kind}", j + 1),
                 x_label: "facility time [s]".into(),
-                y_label: unit.into(),
+                y_label: format!("{kind} [{unit}]"),
                 series: vec![
                     Series {
                         label: format!("q{}", j + 1),
@@ -375,7 +421,7 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
         4,
         3,
         &format!(
-            "Leg {}: robot {} ({}) joint angles and speeds; limits red dashed, limits with margins orange dashed",
+            "Leg {}: robot {} ({}) joint angles and speeds, axes scaled to the data; limits (red dashed) and limits with margins (orange dashed) where in range",
             p.leg.id,
             r + 1,
             if r == 0 { "camera" } else { "mockup" }
@@ -672,8 +718,10 @@ pub fn explore_one(
     for i2 in slices(&grid, &best) {
         let label = format!("leg {} at {}", leg.id, scale_label(scale));
         let (dom, cost) = ex.slice_panels(i2, &label, &best);
+        // File names give the slice's x2 value [rad per facility second] (issue 16).
+        let x2_name = format!("{:.4}", grid.x2(i2) + 0.0);
         crate::plot::render_heatmaps(
-            &dir.join(format!("domain_x2_{i2}.png")),
+            &dir.join(format!("domain_x2_{x2_name}.png")),
             &[dom],
             &format!(
                 "Feasible domain (thesis fig. 8) — {label}, rail at {} m",
@@ -681,7 +729,7 @@ pub fn explore_one(
             ),
         )?;
         crate::plot::render_heatmaps(
-            &dir.join(format!("cost_x2_{i2}.png")),
+            &dir.join(format!("cost_x2_{x2_name}.png")),
             &[cost],
             &format!("Cost domain (thesis fig. 9) — {label}"),
         )?;
@@ -1086,7 +1134,7 @@ pub fn validate_kinematics(out: &Path, poses: usize) -> Result<String, PipelineE
                 best.samples
             ),
             x_label: "time [s]".into(),
-            y_label: "deg".into(),
+            y_label: "|error| [deg]".into(),
             series,
             log_y: true,
         }],

@@ -1,7 +1,19 @@
-//! Shared plotting plumbing (plotters, bitmap backend): the embedded font and atomic PNG output.
+//! Shared plotting (plotters, bitmap backend): the embedded font, atomic PNG output, heatmaps,
+//! line panels and the constraint-margin figure.
 //!
 //! The font is DejaVu Sans (`assets/DejaVuSans.ttf`, Bitstream Vera / DejaVu licence, free to
 //! redistribute), embedded in the binary so plots need no system fonts.
+//!
+//! Figure rules (issue 16): at least [`MIN_WIDTH`] px wide; titles shrink to fit their width;
+//! every legend sits in its own strip beside or below the data, never over it; axis labels carry
+//! units. Heatmaps: the diverging map (constraint values g) is centred on g = 0 and symmetric,
+//! with a symmetric-logarithmic scale (linear within `±V/1000`, `V` the largest |g|) so that
+//! both the feasible and the violated side keep their structure; panels of one figure that show
+//! the same quantity (same colour-bar label and palette) share one colour range; seed and
+//! optimum markers are explained in a legend. Line panels: a logarithmic axis spans at most
+//! [`LOG_DECADES`] decades below the largest value (values below are round-off noise), with one
+//! label per decade; reference lines (dashed) do not widen the axis, so data are scaled to
+//! themselves, not to far-away limits.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -118,6 +130,17 @@ impl Colors {
     }
 }
 
+/// Smallest figure width [px] (a paper's full column at 150 dpi is about 1100 px).
+pub const MIN_WIDTH: u32 = 1200;
+/// Decades a logarithmic axis may span below its largest value.
+pub const LOG_DECADES: f64 = 12.0;
+
+/// Font size that fits `text` into `width` px (DejaVu Sans averages about 0.55 em per char).
+fn fit_font(text: &str, width: u32, max: u32) -> u32 {
+    let n = text.chars().count().max(1) as f64;
+    ((width as f64 * 0.92 / (0.56 * n)).floor() as u32).clamp(10, max)
+}
+
 /// One heatmap panel: `values[ix + nx * iy]` over `x_range` (columns) and `y_range` (rows).
 #[derive(Debug, Clone)]
 pub struct HeatmapPanel {
@@ -130,59 +153,127 @@ pub struct HeatmapPanel {
     pub x_range: (f64, f64),
     pub y_range: (f64, f64),
     pub values: Vec<f64>,
-    /// Colour scale limits; for `Diverging` the scale is symmetric about zero.
+    /// Colour scale limits; for `Diverging` the scale is symmetric about zero
+    /// (`max(|vmin|, vmax)` on both sides).
     pub vmin: f64,
     pub vmax: f64,
     pub palette: Colors,
     /// Cells drawn in grey instead (e.g. infeasible cells of a cost map).
     pub masked: Option<Vec<bool>>,
-    /// Cells outlined in black (e.g. seeds).
+    /// Seed cells `(ix, iy)`, drawn as white-edged black crosses and named in the legend.
     pub marks: Vec<(usize, usize)>,
 }
 
 impl HeatmapPanel {
-    /// Position of `v` on the colour map: linear for viridis; for the diverging map, negative
-    /// values are scaled by `|vmin|` and positive ones by `vmax` so that zero is always white.
+    /// Position of `v` on the colour map: linear for viridis; for the diverging map symmetric
+    /// logarithmic about zero, `0.5 + 0.5 sign(v) ln(1 + |v|/c) / ln(1 + V/c)` with
+    /// `V = max(|vmin|, vmax)` and `c = V / 1000`, so that zero is always white and the two
+    /// sides use the same scale.
     pub fn normalise(&self, v: f64) -> f64 {
         match self.palette {
             Colors::Viridis => (v - self.vmin) / (self.vmax - self.vmin).max(1e-300),
             Colors::Diverging => {
-                if v < 0.0 {
-                    0.5 - 0.5 * v / self.vmin.min(-1e-300)
-                } else {
-                    0.5 + 0.5 * v / self.vmax.max(1e-300)
+                let big = self.vmin.abs().max(self.vmax.abs()).max(1e-300);
+                let c = big / 1000.0;
+                0.5 + 0.5 * v.signum() * (v.abs() / c).ln_1p() / (big / c).ln_1p()
+            }
+        }
+    }
+
+    /// Inverse of [`HeatmapPanel::normalise`].
+    fn denormalise(&self, t: f64) -> f64 {
+        match self.palette {
+            Colors::Viridis => self.vmin + t * (self.vmax - self.vmin),
+            Colors::Diverging => {
+                let big = self.vmin.abs().max(self.vmax.abs()).max(1e-300);
+                let c = big / 1000.0;
+                let u = (2.0 * t - 1.0).clamp(-1.0, 1.0);
+                u.signum() * c * ((u.abs() * (big / c).ln_1p()).exp() - 1.0)
+            }
+        }
+    }
+
+    /// Colour-bar ticks: (position in [0, 1], label).
+    fn ticks(&self) -> Vec<(f64, String)> {
+        let fmt = |v: f64| {
+            if v == 0.0 {
+                "0".to_string()
+            } else if v.abs() >= 0.01 && v.abs() < 1000.0 {
+                format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                format!("{v:.1e}")
+            }
+        };
+        match self.palette {
+            Colors::Viridis => (0..=5)
+                .map(|i| {
+                    let t = i as f64 / 5.0;
+                    (t, fmt(self.denormalise(t)))
+                })
+                .collect(),
+            Colors::Diverging => {
+                let big = self.vmin.abs().max(self.vmax.abs());
+                let mut v = vec![(0.5, "0".to_string())];
+                for k in [1.0, 0.1, 0.01] {
+                    let x = big * k;
+                    v.push((self.normalise(x), fmt(x)));
+                    v.push((self.normalise(-x), fmt(-x)));
                 }
+                v
             }
         }
     }
 }
 
-/// Render panels side by side (one row) with a colour bar each.
+/// Give panels that show the same quantity (same palette and colour-bar label) one colour range.
+pub fn share_ranges(panels: &mut [HeatmapPanel]) {
+    for i in 0..panels.len() {
+        let key = (panels[i].palette, panels[i].colorbar_label.clone());
+        let same: Vec<usize> = (0..panels.len())
+            .filter(|&j| (panels[j].palette, panels[j].colorbar_label.clone()) == key)
+            .collect();
+        let lo = same.iter().map(|&j| panels[j].vmin).fold(f64::INFINITY, f64::min);
+        let hi = same.iter().map(|&j| panels[j].vmax).fold(f64::NEG_INFINITY, f64::max);
+        for j in same {
+            panels[j].vmin = lo;
+            panels[j].vmax = hi;
+        }
+    }
+}
+
+/// Render panels side by side (one row), each with its colour bar and a legend strip below
+/// (seed marker, masked cells). Panels showing the same quantity share one colour range
+/// ([`share_ranges`]).
 pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Result<(), PlotError> {
     use plotters::prelude::*;
-    let w = 640 * panels.len() as u32;
-    render_png(path, (w.max(640), 560), |root| {
-        let root = root.titled(title, (FONT, 22))?;
+    let mut panels = panels.to_vec();
+    share_ranges(&mut panels);
+    let w = (900 * panels.len() as u32).max(MIN_WIDTH);
+    let h = 800;
+    render_png(path, (w, h), |root| {
+        let root = root.titled(title, (FONT, fit_font(title, w, 26)))?;
         let areas = root.split_evenly((1, panels.len().max(1)));
         for (panel, area) in panels.iter().zip(areas.iter()) {
-            let (main, bar) = area.split_horizontally(area.dim_in_pixel().0 as i32 - 110);
+            let (aw, ah) = area.dim_in_pixel();
+            let (upper, legend) = area.split_vertically(ah as i32 - 50);
+            let (main, bar) = upper.split_horizontally(aw as i32 - 150);
             let mut chart = ChartBuilder::on(&main)
-                .caption(&panel.title, (FONT, 17))
-                .margin(10)
-                .x_label_area_size(45)
-                .y_label_area_size(60)
+                .caption(&panel.title, (FONT, fit_font(&panel.title, aw - 150, 18)))
+                .margin(12)
+                .x_label_area_size(50)
+                .y_label_area_size(70)
                 .build_cartesian_2d(panel.x_range.0..panel.x_range.1, panel.y_range.0..panel.y_range.1)?;
             chart
                 .configure_mesh()
                 .disable_mesh()
                 .x_desc(panel.x_label.as_str())
                 .y_desc(panel.y_label.as_str())
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 15))
+                .label_style((FONT, 15))
+                .axis_desc_style((FONT, 17))
                 .draw()?;
             let dx = (panel.x_range.1 - panel.x_range.0) / panel.nx as f64;
             let dy = (panel.y_range.1 - panel.y_range.0) / panel.ny as f64;
-            let norm = |v: f64| panel.normalise(v);
+            let grey = RGBColor(190, 190, 190);
             chart.draw_series(
                 (0..panel.ny)
                     .flat_map(|iy| (0..panel.nx).map(move |ix| (ix, iy)))
@@ -190,50 +281,67 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
                         let i = ix + panel.nx * iy;
                         let masked = panel.masked.as_ref().is_some_and(|m| m[i]);
                         let color = if masked {
-                            RGBColor(190, 190, 190)
+                            grey
                         } else {
-                            panel.palette.color(norm(panel.values[i]))
+                            panel.palette.color(panel.normalise(panel.values[i]))
                         };
                         let x0 = panel.x_range.0 + dx * ix as f64;
                         let y0 = panel.y_range.0 + dy * iy as f64;
                         Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], color.filled())
                     }),
             )?;
-            chart.draw_series(panel.marks.iter().map(|&(ix, iy)| {
-                let x0 = panel.x_range.0 + dx * ix as f64;
-                let y0 = panel.y_range.0 + dy * iy as f64;
-                Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], BLACK.stroke_width(2))
-            }))?;
-            // colour bar
-            let (lo, hi) = (
-                panel.vmin,
-                if panel.vmax > panel.vmin {
-                    panel.vmax
-                } else {
-                    panel.vmin + 1.0
-                },
-            );
+            let centre = |ix: usize, iy: usize| {
+                (
+                    panel.x_range.0 + dx * (ix as f64 + 0.5),
+                    panel.y_range.0 + dy * (iy as f64 + 0.5),
+                )
+            };
+            for &(ix, iy) in &panel.marks {
+                let c = centre(ix, iy);
+                chart.draw_series(std::iter::once(Cross::new(c, 9, WHITE.stroke_width(6))))?;
+                chart.draw_series(std::iter::once(Cross::new(c, 8, BLACK.stroke_width(3))))?;
+            }
+            // Legend strip below the chart.
+            let mut x = 80;
+            let y = 22;
+            if !panel.marks.is_empty() {
+                legend.draw(&Cross::new((x, y), 8, BLACK.stroke_width(3)))?;
+                legend.draw(&Text::new("seed: best cell of a basin", (x + 16, y - 9), (FONT, 16)))?;
+                x += 260;
+            }
+            if panel.masked.as_ref().is_some_and(|m| m.iter().any(|b| *b)) {
+                legend.draw(&Rectangle::new([(x - 8, y - 8), (x + 8, y + 8)], grey.filled()))?;
+                legend.draw(&Text::new("infeasible cell", (x + 16, y - 9), (FONT, 16)))?;
+            }
+            // Colour bar in normalised coordinates, labelled at chosen values.
             let mut cb = ChartBuilder::on(&bar)
-                .margin_top(40)
-                .margin_bottom(55)
-                .margin_right(5)
-                .y_label_area_size(60)
-                .build_cartesian_2d(0.0..1.0, lo..hi)?;
+                .margin_top(50)
+                .margin_bottom(62)
+                .margin_right(8)
+                .y_label_area_size(80)
+                .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+            let ticks = panel.ticks();
             cb.configure_mesh()
                 .disable_mesh()
                 .disable_x_axis()
+                .y_labels(0)
                 .y_desc(panel.colorbar_label.as_str())
-                .label_style((FONT, 12))
-                .axis_desc_style((FONT, 13))
+                .axis_desc_style((FONT, 15))
                 .draw()?;
-            let steps = 100;
+            let steps = 200;
             cb.draw_series((0..steps).map(|i| {
-                let a = lo + (hi - lo) * i as f64 / steps as f64;
-                let b = lo + (hi - lo) * (i + 1) as f64 / steps as f64;
-                Rectangle::new(
-                    [(0.0, a), (1.0, b)],
-                    panel.palette.color(panel.normalise(0.5 * (a + b))).filled(),
-                )
+                let a = i as f64 / steps as f64;
+                let b = (i + 1) as f64 / steps as f64;
+                Rectangle::new([(0.0, a), (1.0, b)], panel.palette.color(0.5 * (a + b)).filled())
+            }))?;
+            let anchor = TextStyle::from((FONT, 15).into_font()).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Right,
+                plotters::style::text_anchor::VPos::Center,
+            ));
+            cb.draw_series(ticks.into_iter().filter(|(t, _)| (0.0..=1.0).contains(t)).map(|(t, label)| {
+                EmptyElement::at((0.0, t))
+                    + PathElement::new(vec![(-6, 0), (0, 0)], BLACK)
+                    + Text::new(label, (-9, 0), anchor.clone())
             }))?;
         }
         Ok(())
@@ -247,7 +355,7 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Index into a fixed qualitative palette.
     pub color: usize,
-    /// Dashed reference line (e.g. a limit).
+    /// Dashed reference line (e.g. a limit): drawn, but it does not set the axis range.
     pub dashed: bool,
 }
 
@@ -278,103 +386,322 @@ pub struct LinePanel {
     pub log_y: bool,
 }
 
-/// Render line panels in a grid of `rows x cols`.
+/// Axis range of a panel: from the solid series only (dashed reference lines are drawn but do
+/// not widen it); a log axis spans at most [`LOG_DECADES`] decades below its top.
+fn panel_range(panel: &LinePanel) -> (f64, f64, f64, f64) {
+    let solid: Vec<(f64, f64)> = panel
+        .series
+        .iter()
+        .filter(|s| !s.dashed)
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && (!panel.log_y || p.1 > 0.0))
+        .collect();
+    let all: Vec<(f64, f64)> = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && (!panel.log_y || p.1 > 0.0))
+        .collect();
+    let pts = if solid.is_empty() { &all } else { &solid };
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, _) in &all {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+    }
+    for (_, y) in pts {
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    if all.is_empty() {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if pts.is_empty() {
+        (y0, y1) = if panel.log_y { (1e-16, 1.0) } else { (0.0, 1.0) };
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if panel.log_y {
+        let top = y1.log10().ceil();
+        let bottom = y0.log10().floor().max(top - LOG_DECADES).min(top - 1.0);
+        (x0, x1, 10f64.powf(bottom), 10f64.powf(top))
+    } else {
+        let pad = ((y1 - y0) * 0.06).max(1e-9 * y1.abs().max(1.0));
+        (x0, x1, y0 - pad, y1 + pad)
+    }
+}
+
+/// Render line panels in a grid of `rows x cols`; each panel has its legend in a strip to its
+/// right (outside the data).
 pub fn render_lines(path: &Path, panels: &[LinePanel], rows: usize, cols: usize, title: &str) -> Result<(), PlotError> {
     use plotters::prelude::*;
-    let size = (440 * cols as u32, 300 * rows as u32 + 40);
+    let legend_w = 250u32;
+    let w = (560 * cols as u32).max(MIN_WIDTH);
+    let size = (w, (380 * rows as u32 + 60).max(640));
     render_png(path, size, |root| {
-        let root = root.titled(title, (FONT, 22))?;
+        let root = root.titled(title, (FONT, fit_font(title, w, 26)))?;
         let areas = root.split_evenly((rows, cols));
         for (panel, area) in panels.iter().zip(areas.iter()) {
-            let pts: Vec<(f64, f64)> = panel
-                .series
-                .iter()
-                .flat_map(|s| s.points.iter().copied())
-                .filter(|p| p.0.is_finite() && p.1.is_finite() && (!panel.log_y || p.1 > 0.0))
-                .collect();
-            let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-            for (x, y) in &pts {
-                x0 = x0.min(*x);
-                x1 = x1.max(*x);
-                y0 = y0.min(*y);
-                y1 = y1.max(*y);
-            }
-            if pts.is_empty() {
-                (x0, x1, y0, y1) = (0.0, 1.0, 1e-16, 1.0);
-            }
-            if x1 <= x0 {
-                x1 = x0 + 1.0;
-            }
+            let (aw, _) = area.dim_in_pixel();
+            let labelled: Vec<&Series> = panel.series.iter().filter(|s| !s.label.is_empty()).collect();
+            // A legend only where it tells lines apart (one line: the title names it).
+            let lw = if labelled.len() < 2 { 0 } else { legend_w.min(aw / 3) };
+            let (main, legend) = area.split_horizontally(aw as i32 - lw as i32);
+            let (x0, x1, y0, y1) = panel_range(panel);
+            let cap = (FONT, fit_font(&panel.title, aw - lw, 18));
             if panel.log_y {
-                let (a, b) = (y0.log10().floor(), y1.log10().ceil().max(y0.log10().floor() + 1.0));
-                let mut chart = ChartBuilder::on(area)
-                    .caption(&panel.title, (FONT, 16))
-                    .margin(8)
-                    .x_label_area_size(40)
-                    .y_label_area_size(70)
-                    .build_cartesian_2d(x0..x1, (10f64.powf(a)..10f64.powf(b)).log_scale())?;
+                let decades = (y1.log10() - y0.log10()).round() as usize;
+                let step = decades.div_ceil(8).max(1);
+                let mut chart = ChartBuilder::on(&main)
+                    .caption(&panel.title, cap)
+                    .margin(10)
+                    .x_label_area_size(48)
+                    .y_label_area_size(78)
+                    .build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
                 chart
                     .configure_mesh()
                     .x_desc(panel.x_label.as_str())
                     .y_desc(panel.y_label.as_str())
-                    .label_style((FONT, 12))
-                    .axis_desc_style((FONT, 14))
-                    .y_label_formatter(&|v| format!("{v:.0e}"))
+                    .label_style((FONT, 14))
+                    .axis_desc_style((FONT, 16))
+                    .x_labels(6)
+                    .y_labels(decades + 1)
+                    .y_label_formatter(&move |v: &f64| {
+                        let e = v.log10();
+                        if (e - e.round()).abs() < 1e-6 && (e.round() as i64).rem_euclid(step as i64) == 0 {
+                            format!("1e{}", e.round() as i64)
+                        } else {
+                            String::new()
+                        }
+                    })
                     .draw()?;
                 for s in &panel.series {
                     let c = series_color(s.color);
                     let data: Vec<(f64, f64)> = s
                         .points
                         .iter()
-                        .copied()
-                        .filter(|p| p.1 > 0.0 && p.1.is_finite())
+                        .map(|p| (p.0, p.1.max(y0)))
+                        .filter(|p| p.1.is_finite())
                         .collect();
-                    chart
-                        .draw_series(LineSeries::new(data, c.stroke_width(2)))?
-                        .label(s.label.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+                    if s.dashed {
+                        chart.draw_series(DashedLineSeries::new(data, 8, 5, c.stroke_width(2)))?;
+                    } else {
+                        chart.draw_series(LineSeries::new(data, c.stroke_width(2)))?;
+                    }
                 }
-                chart
-                    .configure_series_labels()
-                    .label_font((FONT, 12))
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .draw()?;
             } else {
-                let pad = ((y1 - y0) * 0.05).max(1e-12);
-                let mut chart = ChartBuilder::on(area)
-                    .caption(&panel.title, (FONT, 16))
-                    .margin(8)
-                    .x_label_area_size(40)
-                    .y_label_area_size(70)
-                    .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
+                let mut chart = ChartBuilder::on(&main)
+                    .caption(&panel.title, cap)
+                    .margin(10)
+                    .x_label_area_size(48)
+                    .y_label_area_size(78)
+                    .build_cartesian_2d(x0..x1, y0..y1)?;
                 chart
                     .configure_mesh()
                     .x_desc(panel.x_label.as_str())
                     .y_desc(panel.y_label.as_str())
-                    .label_style((FONT, 12))
-                    .axis_desc_style((FONT, 14))
+                    .label_style((FONT, 14))
+                    .axis_desc_style((FONT, 16))
+                    .x_labels(6)
+                    .y_labels(7)
                     .draw()?;
                 for s in &panel.series {
                     let c = series_color(s.color);
-                    let style = c.stroke_width(if s.dashed { 1 } else { 2 });
+                    let data: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.1.clamp(y0, y1))).collect();
                     if s.dashed {
-                        chart.draw_series(DashedLineSeries::new(s.points.clone(), 6, 4, style))?;
+                        // A reference line outside the data range is not drawn (its value is in
+                        // the legend when labelled).
+                        if s.points.iter().all(|p| p.1 < y0 || p.1 > y1) {
+                            continue;
+                        }
+                        chart.draw_series(DashedLineSeries::new(data, 8, 5, c.stroke_width(2)))?;
                     } else {
-                        chart
-                            .draw_series(LineSeries::new(s.points.clone(), style))?
-                            .label(s.label.as_str())
-                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+                        chart.draw_series(LineSeries::new(data, c.stroke_width(2)))?;
                     }
                 }
-                chart
-                    .configure_series_labels()
-                    .label_font((FONT, 12))
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .draw()?;
+            }
+            // Legend strip to the right of the panel.
+            let mut y = 50;
+            for s in labelled.iter().filter(|_| lw > 0) {
+                let c = series_color(s.color);
+                if s.dashed {
+                    legend.draw(&PathElement::new(vec![(4, y), (12, y)], c.stroke_width(2)))?;
+                    legend.draw(&PathElement::new(vec![(17, y), (25, y)], c.stroke_width(2)))?;
+                } else {
+                    legend.draw(&PathElement::new(vec![(4, y), (25, y)], c.stroke_width(3)))?;
+                }
+                legend.draw(&Text::new(
+                    s.label.clone(),
+                    (30, y - 8),
+                    (FONT, fit_font(&s.label, lw.saturating_sub(32), 14)),
+                ))?;
+                y += 24;
             }
         }
         Ok(())
     })
+}
+
+/// Worst value per sample of one constraint group, for [`render_constraint_margins`].
+#[derive(Debug, Clone)]
+pub struct GroupSeries {
+    /// Group name (e.g. `joint_speed`).
+    pub name: String,
+    /// Unit of g in this group (`rad`, `rad/s`, `m`).
+    pub unit: String,
+    /// `max` over the group's rows at each sample (g <= 0 is feasible).
+    pub worst: Vec<f64>,
+}
+
+/// Constraint values against time: one panel per unit (angles, speeds, distances), one line per
+/// constraint group (its worst row at each sample) and the zero line (the limit with its margin;
+/// above it the sample is infeasible). `time` and every `worst` have one value per sample.
+pub fn render_constraint_margins(
+    path: &Path,
+    title: &str,
+    time: &[f64],
+    time_label: &str,
+    groups: &[GroupSeries],
+) -> Result<(), PlotError> {
+    let mut units: Vec<&str> = Vec::new();
+    for g in groups {
+        if !units.contains(&g.unit.as_str()) {
+            units.push(&g.unit);
+        }
+    }
+    let (t0, t1) = (
+        time.first().copied().unwrap_or(0.0),
+        time.last().copied().unwrap_or(1.0),
+    );
+    let panels: Vec<LinePanel> = units
+        .iter()
+        .map(|u| {
+            let mut series: Vec<Series> = groups
+                .iter()
+                .enumerate()
+                .filter(|(_, g)| g.unit == *u)
+                .map(|(i, g)| {
+                    let worst = g.worst.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                    Series {
+                        label: format!("{} (max {worst:+.3})", g.name),
+                        points: time.iter().copied().zip(g.worst.iter().copied()).collect(),
+                        color: i,
+                        dashed: false,
+                    }
+                })
+                .collect();
+            series.push(Series {
+                label: "g = 0: limit with margin".into(),
+                points: vec![(t0, 0.0), (t1, 0.0)],
+                color: 7,
+                dashed: true,
+            });
+            // The zero line must be inside the axis: add it as a solid-range anchor by giving the
+            // range computation a point at zero through an unlabelled, zero-length solid series.
+            series.push(Series {
+                label: String::new(),
+                points: vec![(t0, 0.0)],
+                color: 7,
+                dashed: false,
+            });
+            LinePanel {
+                title: format!("constraints in {u} (g > 0 violated)"),
+                x_label: time_label.into(),
+                y_label: format!("g [{u}]"),
+                series,
+                log_y: false,
+            }
+        })
+        .collect();
+    let rows = panels.len().max(1);
+    render_lines(path, &panels, rows, 1, title)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panel(vmin: f64, vmax: f64, palette: Colors, label: &str) -> HeatmapPanel {
+        HeatmapPanel {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            colorbar_label: label.into(),
+            nx: 1,
+            ny: 1,
+            x_range: (0.0, 1.0),
+            y_range: (0.0, 1.0),
+            values: vec![0.0],
+            vmin,
+            vmax,
+            palette,
+            masked: None,
+            marks: vec![],
+        }
+    }
+
+    #[test]
+    fn diverging_scale_is_centred_symmetric_and_invertible() {
+        let p = panel(-0.3, 2.0, Colors::Diverging, "g");
+        assert_eq!(p.normalise(0.0), 0.5);
+        assert!((p.normalise(2.0) - 1.0).abs() < 1e-12 && (p.normalise(-2.0)).abs() < 1e-12);
+        for v in [-1.5, -0.01, 1e-4, 0.7] {
+            assert!((p.normalise(v) + p.normalise(-v) - 1.0).abs() < 1e-12);
+            assert!((p.denormalise(p.normalise(v)) - v).abs() < 1e-12 * v.abs().max(1.0));
+        }
+        // Small values stay visible: 1 % of the range is past a fifth of the half-scale.
+        assert!(p.normalise(0.02) > 0.6);
+    }
+
+    #[test]
+    fn panels_of_one_quantity_share_a_range() {
+        let mut ps = vec![
+            panel(-1.0, 0.5, Colors::Diverging, "g"),
+            panel(-0.2, 3.0, Colors::Diverging, "g"),
+            panel(1.0, 2.0, Colors::Viridis, "cost"),
+        ];
+        share_ranges(&mut ps);
+        assert_eq!((ps[0].vmin, ps[0].vmax), (-1.0, 3.0));
+        assert_eq!((ps[1].vmin, ps[1].vmax), (-1.0, 3.0));
+        assert_eq!((ps[2].vmin, ps[2].vmax), (1.0, 2.0));
+    }
+
+    #[test]
+    fn line_ranges_follow_the_data_not_the_limits() {
+        let p = LinePanel {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            series: vec![
+                Series {
+                    label: "q".into(),
+                    points: vec![(0.0, -0.01), (1.0, 0.02)],
+                    color: 0,
+                    dashed: false,
+                },
+                Series {
+                    label: String::new(),
+                    points: vec![(0.0, 4.0), (1.0, 4.0)],
+                    color: 3,
+                    dashed: true,
+                },
+            ],
+            log_y: false,
+        };
+        let (_, _, y0, y1) = panel_range(&p);
+        assert!(y0 > -0.02 && y1 < 0.03, "{y0} {y1}");
+        let log = LinePanel {
+            series: vec![Series {
+                label: "e".into(),
+                points: vec![(0.0, 1e-300), (1.0, 1e-9)],
+                color: 0,
+                dashed: false,
+            }],
+            log_y: true,
+            ..p
+        };
+        let (_, _, y0, y1) = panel_range(&log);
+        assert_eq!(y1, 1e-9);
+        assert!((y0 / 1e-21 - 1.0).abs() < 1e-9, "{y0}");
+    }
 }

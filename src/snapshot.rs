@@ -1,6 +1,9 @@
 //! Digital-twin snapshot (thesis fig. 7): the facility at one sample of a mapped leg — cage, both
 //! arms as their collision capsules, lamp, mockup, camera frustum — drawn from above (x–y) and
-//! from the side (x–z), with the five most critical constraints of that sample.
+//! from the side (x–z), with the five most critical constraints of that sample. The cage is the
+//! dark outline (drawn with 0.3 m of floor space around it), the lamp beam the pale band along
+//! the lamp axis (collimated, as wide as the lamp, towards the scene), and a legend under the
+//! views names every element.
 //!
 //! Input: a folder written by `map` or `map-at` (`legs/ID/trajectory.csv`, `facility.toml`,
 //! `solution.json`). The poses are recomputed by FK of the mapped joints.
@@ -157,14 +160,16 @@ fn draw(
     use plotters::prelude::*;
     let c = &fac.cage;
     let half_fov = (fac.camera.width as f64 / 2.0 / fac.camera.fx).atan();
-    render_png(path, (1400, 620), |root| {
-        let root = root.titled(
-            &format!(
-                "Digital twin, leg {leg} sample {k}: robot 1 (camera, blue), robot 2 (mockup, orange), lamp (gold)"
-            ),
-            (FONT, 20),
-        )?;
-        let (a, b) = root.split_horizontally(800);
+    let lamp_p = Vector3::from(fac.lamp.position);
+    let lamp_s = fac.lamp_axis();
+    let lamp_r = fac.lamp.radius;
+    let gold = RGBColor(218, 165, 32);
+    let beam_c = RGBColor(255, 236, 140);
+    let cage_c = RGBColor(60, 60, 60);
+    render_png(path, (1600, 820), |root| {
+        let root = root.titled(&format!("Digital twin, leg {leg} sample {k}"), (FONT, 24))?;
+        let (views_area, legend) = root.split_vertically(720);
+        let (a, b) = views_area.split_horizontally(880);
         type View<'a, 'b> = (
             &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
             usize,
@@ -174,8 +179,8 @@ fn draw(
             (f64, f64),
         );
         let views: [View; 2] = [
-            (&a, 0, 1, "top view (x-y)", (c.x[0], c.x[1]), (c.y[0], c.y[1])),
-            (&b, 0, 2, "side view (x-z)", (c.x[0], c.x[1]), (c.z[0], c.z[1])),
+            (&a, 0, 1, "top view (x-y)", (c.x[0] - 0.3, c.x[1] + 0.3), (c.y[0] - 0.3, c.y[1] + 0.3)),
+            (&b, 0, 2, "side view (x-z)", (c.x[0] - 0.3, c.x[1] + 0.3), (c.z[0] - 0.3, c.z[1] + 0.3)),
         ];
         for (area, i, j, title, xr, yr) in views {
             let mut chart = ChartBuilder::on(area)
@@ -188,8 +193,34 @@ fn draw(
                 .configure_mesh()
                 .x_desc(if i == 0 { "x [m]" } else { "" })
                 .y_desc(if j == 1 { "y [m]" } else { "z [m]" })
-                .label_style((FONT, 12))
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 16))
                 .draw()?;
+            // Cage outline.
+            let (lo_i, hi_i) = ([c.x, c.y, c.z][i][0], [c.x, c.y, c.z][i][1]);
+            let (lo_j, hi_j) = ([c.x, c.y, c.z][j][0], [c.x, c.y, c.z][j][1]);
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(lo_i, lo_j), (hi_i, lo_j), (hi_i, hi_j), (lo_i, hi_j), (lo_i, lo_j)],
+                cage_c.stroke_width(3),
+            )))?;
+            // Lamp beam: a band of the lamp's width from the lamp face along -s_F, 4 m long,
+            // projected on the view plane.
+            let mut perp = Vector3::zeros();
+            perp[i] = -lamp_s[j];
+            perp[j] = lamp_s[i];
+            if perp.norm() > 1e-9 {
+                let perp = perp.normalize() * lamp_r;
+                let far = lamp_p - lamp_s * 4.0;
+                let poly = [lamp_p + perp, far + perp, far - perp, lamp_p - perp];
+                chart.draw_series(std::iter::once(Polygon::new(
+                    poly.iter().map(|p| (p[i], p[j])).collect::<Vec<_>>(),
+                    beam_c.mix(0.45).filled(),
+                )))?;
+            }
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(lamp_p[i], lamp_p[j]), ((lamp_p - lamp_s * 4.0)[i], (lamp_p - lamp_s * 4.0)[j])],
+                gold.stroke_width(1),
+            )))?;
             let px_per_m = (chart.plotting_area().dim_in_pixel().0 as f64) / (xr.1 - xr.0);
             let seg = |cap: &Capsule, color: RGBColor| {
                 let w = ((2.0 * cap.r * px_per_m).round() as u32).max(1);
@@ -209,7 +240,7 @@ fn draw(
                     ]
                 }))?;
             }
-            chart.draw_series(std::iter::once(seg(lamp, RGBColor(218, 165, 32))))?;
+            chart.draw_series(std::iter::once(seg(lamp, gold)))?;
             // camera frustum (boresight +z of C), 0.6 m long
             let o = camera.p;
             let mut lines = Vec::new();
@@ -227,6 +258,27 @@ fn draw(
                 vec![(o[i], o[j]), (bore[i], bore[j])],
                 RED.stroke_width(2),
             )))?;
+        }
+        // Legend.
+        let items: [(&str, RGBColor, u32); 7] = [
+            ("robot 1 (camera) capsules", series_color(0), 10),
+            ("robot 2 (mockup) capsules", series_color(1), 10),
+            ("lamp body", gold, 10),
+            ("lamp beam (along the lamp axis)", beam_c, 10),
+            ("camera frustum (0.6 m)", BLACK, 1),
+            ("boresight", RED, 2),
+            ("cage", cage_c, 3),
+        ];
+        let mut x = 30;
+        let mut y = 25;
+        for (label, color, w) in items {
+            legend.draw(&PathElement::new(vec![(x, y), (x + 34, y)], color.stroke_width(w)))?;
+            legend.draw(&Text::new(label, (x + 42, y - 9), (FONT, 17)))?;
+            x += 390;
+            if x > 1200 {
+                x = 30;
+                y += 38;
+            }
         }
         Ok(())
     })?;

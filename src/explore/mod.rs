@@ -394,8 +394,8 @@ impl Exploration {
                 mask.push(!c.feasible());
             }
         }
-        // Diverging scale: blue down to the most feasible cell, red up to the worst (capped at
-        // 0.5 so that the structure near zero stays visible).
+        // Diverging scale centred on g = 0, symmetric, over the whole range of the slice (the
+        // plot's symmetric-log scale keeps the structure near zero visible on both sides).
         let gmin = gv
             .iter()
             .cloned()
@@ -407,7 +407,7 @@ impl Exploration {
             .cloned()
             .filter(|v| v.is_finite())
             .fold(0.0f64, f64::max)
-            .clamp(1e-6, 0.5);
+            .max(1e-6);
         let feasible_costs: Vec<f64> = cv.iter().zip(&mask).filter(|(_, m)| !**m).map(|(c, _)| *c).collect();
         let (cmin, cmax) = if feasible_costs.is_empty() {
             (
@@ -434,12 +434,12 @@ impl Exploration {
         let feasible = mask.iter().filter(|m| !**m).count() as f64 / mask.len() as f64;
         let dom = HeatmapPanel {
             title: format!(
-                "{label} feasible domain, x2 = {x2:.4} rad/s ({:.1} % feasible)",
+                "{label} feasible domain, x2 = {x2:.4} rad/s facility ({:.1} % feasible)",
                 100.0 * feasible
             ),
             x_label: "x1 [deg]".into(),
             y_label: "x3 [-]".into(),
-            colorbar_label: "worst constraint g_max (blue = feasible)".into(),
+            colorbar_label: "worst constraint g_max [m, rad or rad/s by row] (< 0 feasible, blue)".into(),
             nx: g.n1,
             ny: g.n3,
             x_range,
@@ -452,7 +452,7 @@ impl Exploration {
             marks: marks.clone(),
         };
         let cost = HeatmapPanel {
-            title: format!("{label} cost mu1, x2 = {x2:.4} rad/s (grey = infeasible)"),
+            title: format!("{label} cost mu1, x2 = {x2:.4} rad/s facility"),
             x_label: "x1 [deg]".into(),
             y_label: "x3 [-]".into(),
             colorbar_label: "mean mu1 [-]".into(),

@@ -155,7 +155,8 @@ fn mission_legs_map_at_explore_snapshot() {
     let s: serde_json::Value = serde_json::from_str(&fs::read_to_string(d.join("ex1/summary.json")).unwrap()).unwrap();
     assert_eq!(s["backend"]["kind"], "cpu");
     assert_eq!(s["cells"], 24);
-    assert!(d.join("ex1/domain_x2_0.png").exists() && d.join("ex1/cost_x2_0.png").exists());
+    // Heatmap file names give the x2 value of the slice [rad/s].
+    assert!(d.join("ex1/domain_x2_0.0000.png").exists() && d.join("ex1/cost_x2_0.0000.png").exists());
 
     // A grid of zero cells and an unknown leg are clear errors.
     let e = fails(&run_in(
