@@ -19,6 +19,7 @@ pub mod mission;
 pub mod optimize;
 pub mod pipeline;
 pub mod plot;
+pub mod progress;
 pub mod rng;
 pub mod rotation;
 pub mod shape;

@@ -405,6 +405,11 @@ fn quiet_gpu_loader() -> Option<PathBuf> {
     Some(dir)
 }
 
+/// Closing summary on stderr (stdout stays the command's data).
+fn next_steps(text: &str) {
+    eprintln!("done: {text}");
+}
+
 fn print_json(v: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(v).expect("json"));
 }
@@ -414,6 +419,10 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Demo { out, backend } => {
             let report = raffaello::pipeline::demo(&out, &backend).context("demo failed")?;
             println!("{report}");
+            next_steps(&format!(
+                "outputs in {o}/ (mission.csv, explore/, compare/, map/). Next: a dataset from the mapped legs:\n  raffaello dataset {o}/map --out {o}/dataset --every 10",
+                o = out.display()
+            ));
         }
         Cmd::Kin { cmd } => match cmd {
             KinCmd::Fk { q } => print_json(&pipeline::kin_fk(finite::<6>(&q, "joints")?)),
@@ -431,6 +440,11 @@ fn run(cli: Cli) -> Result<()> {
             let table = pipeline::legs(&mission, &out)?;
             print!("{table}");
             println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
+            next_steps(&format!(
+                "explore one leg: raffaello explore {} --leg ID --out DIR   (or map them all: raffaello map {} --out DIR)",
+                mission.display(),
+                mission.display()
+            ));
         }
         Cmd::Facility {
             cmd: FacilityCmd::Default { commented },
@@ -466,6 +480,10 @@ fn run(cli: Cli) -> Result<()> {
             };
             let r = pipeline::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, &out)?;
             print_json(&serde_json::to_value(&r)?);
+            next_steps(&format!(
+                "leg folder {o}/legs/{leg}/ (trajectory.csv, constraints.png, joints_robot*.png). Next:\n  raffaello snapshot {o} --leg {leg} --sample 0\n  raffaello dataset {o} --out DIR",
+                o = out.display()
+            ));
         }
         Cmd::Explore {
             mission,
@@ -498,6 +516,12 @@ fn run(cli: Cli) -> Result<()> {
             };
             let text = pipeline::explore_cmd(&req)?;
             print!("{text}");
+            next_steps(&format!(
+                "maps in {}/ (domain_x2_*.png, cost_x2_*.png, grid.csv). Next: map-at a best cell above, e.g.\n  raffaello map-at {} --leg {} --x X1 X2 X3 --scale S --out DIR",
+                req.out.display(),
+                req.mission.display(),
+                req.leg
+            ));
         }
         Cmd::Map {
             mission,
@@ -510,6 +534,10 @@ fn run(cli: Cli) -> Result<()> {
             let scale = pipeline::parse_scale(&scale)?;
             let text = pipeline::map_cmd(&mission, scale, facility.as_deref(), downsample, backend.parse()?, &out)?;
             print!("{text}");
+            next_steps(&format!(
+                "legs in {o}/legs/ and {o}/summary.json. Next:\n  raffaello dataset {o} --out DIR --every 10\n  raffaello snapshot {o} --leg ID --sample K",
+                o = out.display()
+            ));
         }
         Cmd::Snapshot { dir, leg, sample } => {
             let text = pipeline::snapshot(&dir, &leg, sample)?;
@@ -544,6 +572,19 @@ fn run(cli: Cli) -> Result<()> {
             };
             let s = raffaello::dataset::export_with(&map_dir, &out, &opts)?;
             print_json(&serde_json::to_value(&s)?);
+            let skipped = if s.skipped_infeasible.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "\n  skipped (failed the constraint verdict; --include-infeasible exports them): {}",
+                    s.skipped_infeasible.join(", ")
+                )
+            };
+            next_steps(&format!(
+                "{} frames in {o}/frames, labels in {o}/labels.json, camera in {o}/camera.json, jobs in {o}/jobs (placeholder pulse conversion: set [job] from the controller){skipped}",
+                s.frames,
+                o = out.display()
+            ));
         }
     }
     Ok(())

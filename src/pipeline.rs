@@ -663,14 +663,8 @@ pub struct ExploreSummary {
 }
 
 fn progress_bar(len: u64, msg: String) -> indicatif::ProgressBar {
-    let pb = indicatif::ProgressBar::new(len);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} cells ({eta})")
-            .expect("template")
-            .progress_chars("=> "),
-    );
-    pb.set_message(msg);
-    pb
+    // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
+    crate::progress::bar(len, msg, "cells")
 }
 
 /// Explore one leg at one scale and write grid.csv, summary.json and the heatmaps into `dir`.
@@ -872,12 +866,10 @@ pub fn map_mission(
         scheme: DiffScheme::Thesis,
     };
     let mut reports = Vec::new();
-    let pb = indicatif::ProgressBar::new(lm.legs.len() as u64);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("mapping [{bar:40}] {pos}/{len} legs {msg}").expect("template"),
-    );
+    // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
+    let pb = crate::progress::bar(lm.legs.len() as u64, String::new(), "legs done");
     for leg in &lm.legs {
-        pb.set_message(leg.id.clone());
+        pb.set_message(format!("mapping leg {}", leg.id));
         let all = leg.samples(&lm.mission);
         let hem = leg.hemisphere.sign();
         let ev = Evaluator::new(&fac, scale, hem);
