@@ -1,6 +1,6 @@
 //! The 161 constraints per sample and the manipulability cost (f64 reference evaluator).
 //!
-//! Every row has the form `g <= 0` and a stable name. Groups, in row order (DESIGN §6, thesis
+//! Every row has the form `g <= 0` and a stable name. Groups, in row order (docs/method.md §6, thesis
 //! table 1 margins from [`crate::facility::Margins`], each applied exactly once):
 //!
 //! | rows    | group        | g                                                                  | unit  |

@@ -7,7 +7,7 @@
 //! lamp, `d` in `[d_min, d_max]`.
 //!
 //! The default facility is assumed: the lab's drawings are not public. Its numbers were picked
-//! once from DESIGN §10 (cage, bases, a lamp 60 deg from the robot-2-to-robot-1 direction at
+//! once from docs/method.md §10 (cage, bases, a lamp 60 deg from the robot-2-to-robot-1 direction at
 //! 1.2 m height) and are not tuned to reproduce the thesis' results.
 
 use crate::camera::CameraModel;

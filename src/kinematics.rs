@@ -50,7 +50,7 @@ pub struct ArmSpec {
     pub tool_rpy: [f64; 3],
 }
 
-/// The Yaskawa GP12 from the ROS-Industrial `motoman_gp12_support` URDF (DESIGN §4). The limits
+/// The Yaskawa GP12 from the ROS-Industrial `motoman_gp12_support` URDF (docs/method.md §4). The limits
 /// are the URDF's rounded values (e.g. -1.5708, not -pi/2), kept as published.
 #[allow(clippy::approx_constant)]
 pub const GP12: ArmSpec = ArmSpec {

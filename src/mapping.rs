@@ -1,4 +1,4 @@
-//! Trajectory mapping into the facility (thesis §2.2, DESIGN §5) for a decision vector
+//! Trajectory mapping into the facility (thesis §2.2, docs/method.md §5) for a decision vector
 //! x = (x1 [rad], x2 [rad per facility second], x3 [-] in [0.2, 1]).
 //!
 //! Per sample k (mission time t_k, facility time `tau_k = dT (t_k - t_0)`):

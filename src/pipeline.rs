@@ -867,7 +867,7 @@ pub fn map_mission(
     };
     let mut reports = Vec::new();
     // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
-    let pb = crate::progress::bar(lm.legs.len() as u64, String::new(), "legs done");
+    let pb = crate::progress::bar(lm.legs.len() as u64, "mapping".into(), "legs done");
     for leg in &lm.legs {
         pb.set_message(format!("mapping leg {}", leg.id));
         let all = leg.samples(&lm.mission);
@@ -1280,10 +1280,7 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
         let t = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
         let v: Vec<serde_json::Value> =
             serde_json::from_str(&t).map_err(|e| PipelineError::Invalid(format!("{}: {e}", p.display())))?;
-        let leg = d
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let leg = fraction_row_label(d);
         for e in &v {
             let s = e["scale"].as_str().unwrap_or("?").to_string();
             if !scales.contains(&s) {
@@ -1292,9 +1289,9 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
         }
         rows.push((leg, v));
     }
-    let mut out = String::from("| leg |");
+    let mut out = String::from("| leg (mission) |");
     for s in &scales {
-        out.push_str(&format!(" feasible at {s} |"));
+        out.push_str(&format!(" feasible fraction at {s} [%] |"));
     }
     out.push_str("\n|---|");
     out.push_str(&"---|".repeat(scales.len()));
@@ -1316,6 +1313,35 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
         out.push('\n');
     }
     Ok(out)
+}
+
+/// Row label of a `table fractions` folder (issue 16): `leg ID (mission M)` from the
+/// `summary.json` of its first `scale_*` subfolder, else the folder name.
+fn fraction_row_label(d: &Path) -> String {
+    let folder = d
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut subs: Vec<PathBuf> = std::fs::read_dir(d)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("scale_")))
+        .collect();
+    subs.sort();
+    for sub in subs {
+        let Ok(text) = std::fs::read_to_string(sub.join("summary.json")) else {
+            continue;
+        };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+            continue;
+        };
+        if let (Some(leg), Some(m)) = (v["leg"].as_str(), v["mission"].as_str()) {
+            return format!("leg {leg} ({m})");
+        }
+    }
+    folder
 }
 
 /// Singularity-proximity figure: `1/mu1` of `A_v` and `A_w` over (q3, q5) with the other joints

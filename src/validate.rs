@@ -1,4 +1,4 @@
-//! Validation (thesis §2.3, §3.1, fig. 6; DESIGN §8).
+//! Validation (thesis §2.3, §3.1, fig. 6; docs/method.md §8).
 //!
 //! Inverse map: from the joint solution, FK of both robots gives the camera C and target T frames
 //! in F; with the scene rotation `R_k = B_k A_k` of the solution they are mapped back to N:
@@ -8,7 +8,7 @@
 //! `v = R_k^T ((dT/dL) v_F - W_ref x (p_C - p_T)/dL)`, with `W_ref` the angular velocity of R from a
 //! seven-point Fornberg stencil — an independent, higher-order derivative of the same rotation
 //! sequence, so the velocity error measures the finite-difference error of the forward map's
-//! scheme instead of echoing it (DESIGN §8).
+//! scheme instead of echoing it (docs/method.md §8).
 //!
 //! Kinematic checks: FK(IK(p)) on random poses, and the thesis' Jacobian validation — a cubic
 //! spline through task-space waypoints, IK along it, IVK joint speeds integrated with

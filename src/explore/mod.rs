@@ -1,4 +1,4 @@
-//! Feasibility-domain explorer (DESIGN §7, thesis figs. 8–9): evaluates a dense grid over
+//! Feasibility-domain explorer (docs/method.md §7, thesis figs. 8–9): evaluates a dense grid over
 //! x = (x1, x2, x3) — x1 [rad] over [-pi, pi) (periodic), x2 [rad per facility second] over
 //! [-x2_max, x2_max], x3 [-] over [0.2, 1] — and reduces every cell, over the leg's samples, to
 //! the worst value of each constraint group, the worst overall, the number of infeasible samples

@@ -1,4 +1,4 @@
-//! Built-in demo missions (DESIGN §9): a camera spacecraft on ballistic arcs around 25143
+//! Built-in demo missions (docs/method.md §9): a camera spacecraft on ballistic arcs around 25143
 //! Itokawa (or 101955 Bennu, for tests), joined by impulsive manoeuvres, with arcs that cross
 //! the target equator so that legs arise from both cuts, as in the thesis' fig. 2.
 //!

@@ -1,4 +1,4 @@
-//! The per-leg mapping problem (thesis §2.2, DESIGN §7): seeds from the explorer, SQP refinement
+//! The per-leg mapping problem (thesis §2.2, docs/method.md §7): seeds from the explorer, SQP refinement
 //! of x = (x1, x2, x3), the slicer for legs without a feasible solution, and downsampling.
 //!
 //! Problem: minimise the mean mu1 over the leg subject to the 161 rows at every sample in use

@@ -418,3 +418,14 @@ fn commented_facility_is_the_default_and_documents_every_key() {
         }
     }
 }
+
+#[test]
+fn shipped_ccsds_example_loads_and_splits_at_the_equator() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/ccsds/mission.toml");
+    let table = ok(&run_in(dir.path(), &["legs", manifest, "--out", "legs"]));
+    let legs: Vec<&str> = table.lines().filter(|l| l.starts_with("1.")).collect();
+    assert_eq!(legs.len(), 2, "{table}");
+    assert!(legs[0].contains("south") && legs[0].contains("hemisphere-change"), "{table}");
+    assert!(legs[1].contains("north"), "{table}");
+}
