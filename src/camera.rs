@@ -69,8 +69,8 @@ impl Default for CameraModel {
 }
 
 use crate::io::{write_atomic, IoError};
-pub use crate::shape::Shape;
 use crate::rotation::Pose;
+pub use crate::shape::Shape;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use std::path::Path;

@@ -324,7 +324,12 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Dat
     let feasible = match v.get("feasible") {
         None | Some(serde_json::Value::Null) => None,
         Some(serde_json::Value::Bool(b)) => Some(*b),
-        Some(other) => return Err(err(None, format!("key `feasible`: expected true or false, got {other}"))),
+        Some(other) => {
+            return Err(err(
+                None,
+                format!("key `feasible`: expected true or false, got {other}"),
+            ))
+        }
     };
     Ok(SolutionInfo {
         leg,
@@ -780,7 +785,11 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     let mut shape_desc = String::new();
     for l in &legs {
         let a = l.facility.mockup.semi_axes;
-        let semi = [a[0] * l.solution.scale, a[1] * l.solution.scale, a[2] * l.solution.scale];
+        let semi = [
+            a[0] * l.solution.scale,
+            a[1] * l.solution.scale,
+            a[2] * l.solution.scale,
+        ];
         let same = shapes.last().filter(|_| {
             let p = &legs[shapes.len() - 1];
             p.solution.scale == l.solution.scale && p.facility.mockup == l.facility.mockup

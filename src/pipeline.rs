@@ -284,7 +284,7 @@ fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotError
     use crate::constraints::{GROUPS, GROUP_NAMES, GROUP_RANGES};
     let ev = Evaluator::new(p.facility, p.settings.scale, p.leg.hemisphere.sign());
     let mut g = [0.0; ROWS];
-    let mut worst = vec![Vec::with_capacity(p.data.len()); GROUPS];
+    let mut worst: Vec<Vec<f64>> = (0..GROUPS).map(|_| Vec::with_capacity(p.data.len())).collect();
     for k in 0..p.data.len() {
         ev.rows(&p.solution.scene[k], &p.solution.robots[k], p.data.phase[k], &mut g);
         for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
@@ -305,7 +305,11 @@ fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotError
                 } else {
                     "m".into()
                 },
-                worst: if angle { w.iter().map(|v| v.to_degrees()).collect() } else { w },
+                worst: if angle {
+                    w.iter().map(|v| v.to_degrees()).collect()
+                } else {
+                    w
+                },
             }
         })
         .collect();
@@ -1190,7 +1194,7 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
             feasible,
             sum["seconds"].as_f64().unwrap_or(0.0)
         ));
-        s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 | cost | worst constraint | value | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 [-] | cost mu1 [-] | worst constraint | value [m, rad or rad/s] | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
         for p in &ps {
             s.push_str(&format!(
                 "| {} | {} | {} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
@@ -1220,7 +1224,7 @@ pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineErro
     let (sf, sd) = (read_summary(full)?, read_summary(ds)?);
     let (pf, pd) = (pieces(&sf), pieces(&sd));
     let mut s = String::from(
-        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change | max abs dx (x1 deg, x2, x3) | full feasible | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change [%] | max abs dx (x1 [deg], x2 [rad/s], x3 [-]) | full feasible | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for a in &pf {
         let id = a["leg"].as_str().unwrap_or("");

@@ -199,7 +199,10 @@ impl HeatmapPanel {
             if v == 0.0 {
                 "0".to_string()
             } else if v.abs() >= 0.01 && v.abs() < 1000.0 {
-                format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_string()
+                format!("{v:.3}")
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_string()
             } else {
                 format!("{v:.1e}")
             }
@@ -338,11 +341,16 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
                 plotters::style::text_anchor::HPos::Right,
                 plotters::style::text_anchor::VPos::Center,
             ));
-            cb.draw_series(ticks.into_iter().filter(|(t, _)| (0.0..=1.0).contains(t)).map(|(t, label)| {
-                EmptyElement::at((0.0, t))
-                    + PathElement::new(vec![(-6, 0), (0, 0)], BLACK)
-                    + Text::new(label, (-9, 0), anchor.clone())
-            }))?;
+            cb.draw_series(
+                ticks
+                    .into_iter()
+                    .filter(|(t, _)| (0.0..=1.0).contains(t))
+                    .map(|(t, label)| {
+                        EmptyElement::at((0.0, t))
+                            + PathElement::new(vec![(-6, 0), (0, 0)], BLACK)
+                            + Text::new(label, (-9, 0), anchor.clone())
+                    }),
+            )?;
         }
         Ok(())
     })

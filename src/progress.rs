@@ -27,9 +27,7 @@ pub fn bar(len: u64, msg: String, unit: &str) -> ProgressBar {
             .expect("template"),
         );
         pb.set_draw_target(ProgressDrawTarget::term_like_with_hz(
-            Box::new(PlainLines {
-                last: Mutex::new(None),
-            }),
+            Box::new(PlainLines { last: Mutex::new(None) }),
             1,
         ));
     }

@@ -119,12 +119,22 @@ impl Shape {
         for _ in 0..160 {
             let (c, s) = unit();
             let r = rmin * (1.0 - s * (1.0 - (rmin / rmax).powi(2))).powf(-0.5);
-            feats.push(Feature { c, r, amp: 0.4 * r, kind: 1 });
+            feats.push(Feature {
+                c,
+                r,
+                amp: 0.4 * r,
+                kind: 1,
+            });
         }
         for _ in 0..300 {
             let (c, s) = unit();
             let r = 0.006 + 0.014 * s * s;
-            feats.push(Feature { c, r, amp: 0.6 * r, kind: 2 });
+            feats.push(Feature {
+                c,
+                r,
+                amp: 0.6 * r,
+                kind: 2,
+            });
         }
         let av = Vector3::from(a);
         let vertices: Vec<Vector3<f64>> = {
@@ -171,7 +181,6 @@ impl Shape {
             single_index: true,
             ignore_lines: true,
             ignore_points: true,
-            ..Default::default()
         };
         let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| ShapeError::Load {
             path: path.to_path_buf(),
@@ -189,14 +198,20 @@ impl Shape {
             }
         }
         if tris.is_empty() {
-            return Err(ShapeError::Empty { path: path.to_path_buf() });
+            return Err(ShapeError::Empty {
+                path: path.to_path_buf(),
+            });
         }
         if vertices.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
-            return Err(ShapeError::NotFinite { path: path.to_path_buf() });
+            return Err(ShapeError::NotFinite {
+                path: path.to_path_buf(),
+            });
         }
         let extent = vertices.iter().map(|v| v.amax()).fold(0.0, f64::max);
         if extent <= 0.0 {
-            return Err(ShapeError::Empty { path: path.to_path_buf() });
+            return Err(ShapeError::Empty {
+                path: path.to_path_buf(),
+            });
         }
         let k = a.iter().copied().fold(0.0, f64::max) / extent;
         for v in &mut vertices {
@@ -475,7 +490,8 @@ impl Mesh {
         if face.dot(d) > 0.0 {
             face = -face;
         }
-        let n = self.normals[ia as usize] * (1.0 - u - v) + self.normals[ib as usize] * u + self.normals[ic as usize] * v;
+        let n =
+            self.normals[ia as usize] * (1.0 - u - v) + self.normals[ib as usize] * u + self.normals[ic as usize] * v;
         let mut n = if n.norm() > 0.0 { n.normalize() } else { face };
         if n.dot(&face) < 0.0 {
             n = -n;
@@ -570,7 +586,11 @@ mod tests {
         // Relief within +-25 % of the ellipsoid radius in every direction, and not zero.
         let av = Vector3::from(a);
         let rel: Vec<f64> = m1.vertices.iter().map(|p| p.component_div(&av).norm() - 1.0).collect();
-        assert!(rel.iter().all(|r| r.abs() < 0.25), "{:?}", rel.iter().fold(0.0f64, |m, r| m.max(r.abs())));
+        assert!(
+            rel.iter().all(|r| r.abs() < 0.25),
+            "{:?}",
+            rel.iter().fold(0.0f64, |m, r| m.max(r.abs()))
+        );
         assert!(rel.iter().any(|r| r.abs() > 0.01));
         let p = s1.surface_point(&Vector3::x()).unwrap();
         assert!((p.0.x / a[0] - 1.0).abs() < 0.25 && p.1.x > 0.0);

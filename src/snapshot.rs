@@ -179,8 +179,22 @@ fn draw(
             (f64, f64),
         );
         let views: [View; 2] = [
-            (&a, 0, 1, "top view (x-y)", (c.x[0] - 0.3, c.x[1] + 0.3), (c.y[0] - 0.3, c.y[1] + 0.3)),
-            (&b, 0, 2, "side view (x-z)", (c.x[0] - 0.3, c.x[1] + 0.3), (c.z[0] - 0.3, c.z[1] + 0.3)),
+            (
+                &a,
+                0,
+                1,
+                "top view (x-y)",
+                (c.x[0] - 0.3, c.x[1] + 0.3),
+                (c.y[0] - 0.3, c.y[1] + 0.3),
+            ),
+            (
+                &b,
+                0,
+                2,
+                "side view (x-z)",
+                (c.x[0] - 0.3, c.x[1] + 0.3),
+                (c.z[0] - 0.3, c.z[1] + 0.3),
+            ),
         ];
         for (area, i, j, title, xr, yr) in views {
             let mut chart = ChartBuilder::on(area)
@@ -218,7 +232,10 @@ fn draw(
                 )))?;
             }
             chart.draw_series(std::iter::once(PathElement::new(
-                vec![(lamp_p[i], lamp_p[j]), ((lamp_p - lamp_s * 4.0)[i], (lamp_p - lamp_s * 4.0)[j])],
+                vec![
+                    (lamp_p[i], lamp_p[j]),
+                    ((lamp_p - lamp_s * 4.0)[i], (lamp_p - lamp_s * 4.0)[j]),
+                ],
                 gold.stroke_width(1),
             )))?;
             let px_per_m = (chart.plotting_area().dim_in_pixel().0 as f64) / (xr.1 - xr.0);

@@ -2,7 +2,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 use raffaello::camera::{
-    observe, render_frame, render_frame_shape, render_frame_with, CameraModel, LedSpec, Photometry, RenderOptions, Shape,
+    observe, render_frame, render_frame_shape, render_frame_with, CameraModel, LedSpec, Photometry, RenderOptions,
+    Shape,
 };
 use raffaello::rotation::{rodrigues, Pose};
 
@@ -314,7 +315,10 @@ fn cratered_shape_renders_with_relief_and_shadows() {
     };
     let g = render_frame_shape(&cam.ray_table(), &no_shadow, &c, &t, &shape, &s, &[]);
     assert!(f.rgb.iter().zip(&g.rgb).all(|(x, y)| x <= y));
-    assert!(f.rgb.iter().zip(&g.rgb).any(|(x, y)| x < y), "no cast shadow at 45 deg incidence");
+    assert!(
+        f.rgb.iter().zip(&g.rgb).any(|(x, y)| x < y),
+        "no cast shadow at 45 deg incidence"
+    );
 }
 
 #[test]

@@ -315,13 +315,24 @@ fn scale_above_one_is_refused_with_a_hint_before_any_work() {
     ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
     let e = fails(&run_in(
         d,
-        &["map-at", "m.csv", "--leg", "5.1", "--x", "0", "0", "0.5", "--scale", "2000", "--out", "o"],
+        &[
+            "map-at", "m.csv", "--leg", "5.1", "--x", "0", "0", "0.5", "--scale", "2000", "--out", "o",
+        ],
     ));
     assert!(e.contains("did you mean 1/2000?"), "{e}");
     assert!(!d.join("o").exists());
     for args in [
         vec!["map", "m.csv", "--scale", "669", "--out", "o"],
-        vec!["explore", "m.csv", "--leg", "5.1", "--compare-scales", "1/2000,669", "--out", "o"],
+        vec![
+            "explore",
+            "m.csv",
+            "--leg",
+            "5.1",
+            "--compare-scales",
+            "1/2000,669",
+            "--out",
+            "o",
+        ],
     ] {
         let e = fails(&run_in(d, &args));
         assert!(e.contains("did you mean 1/669?"), "{e}");
@@ -338,7 +349,9 @@ fn argument_errors_write_nothing() {
         // --x is required.
         vec!["map-at", "m.csv", "--leg", "5.1", "--scale", "1/2000", "--out", "o"],
         // A unit the parser does not know.
-        vec!["map-at", "m.csv", "--leg", "5.1", "--x", "1furlong", "0", "0.5", "--scale", "1/2000", "--out", "o"],
+        vec![
+            "map-at", "m.csv", "--leg", "5.1", "--x", "1furlong", "0", "0.5", "--scale", "1/2000", "--out", "o",
+        ],
         vec!["explore", "m.csv", "--leg", "5.1", "--grid", "0x3x3", "--out", "o"],
         vec!["explore", "m.csv", "--leg", "5.1", "--backend", "quantum", "--out", "o"],
         vec!["explore", "missing.csv", "--leg", "5.1", "--out", "o"],
@@ -362,12 +375,16 @@ fn angles_accept_an_explicit_unit() {
     let x1 = 2.9f64;
     let rad = ok(&run_in(
         d,
-        &["map-at", "m.csv", "--leg", "5.1", "--x", "2.9", "0", "0.6", "--scale", "1/2000", "--out", "a"],
+        &[
+            "map-at", "m.csv", "--leg", "5.1", "--x", "2.9", "0", "0.6", "--scale", "1/2000", "--out", "a",
+        ],
     ));
     let deg_arg = format!("{}deg", x1.to_degrees());
     let deg = ok(&run_in(
         d,
-        &["map-at", "m.csv", "--leg", "5.1", "--x", &deg_arg, "0deg/s", "0.6", "--scale", "1/2000", "--out", "b"],
+        &[
+            "map-at", "m.csv", "--leg", "5.1", "--x", &deg_arg, "0deg/s", "0.6", "--scale", "1/2000", "--out", "b",
+        ],
     ));
     let xa: serde_json::Value = serde_json::from_str(&rad).unwrap();
     let xb: serde_json::Value = serde_json::from_str(&deg).unwrap();
@@ -426,6 +443,9 @@ fn shipped_ccsds_example_loads_and_splits_at_the_equator() {
     let table = ok(&run_in(dir.path(), &["legs", manifest, "--out", "legs"]));
     let legs: Vec<&str> = table.lines().filter(|l| l.starts_with("1.")).collect();
     assert_eq!(legs.len(), 2, "{table}");
-    assert!(legs[0].contains("south") && legs[0].contains("hemisphere-change"), "{table}");
+    assert!(
+        legs[0].contains("south") && legs[0].contains("hemisphere-change"),
+        "{table}"
+    );
     assert!(legs[1].contains("north"), "{table}");
 }
