@@ -482,3 +482,74 @@ fn write_sample_dataset() {
     let s = export(&map, &root.join("out"), 1).unwrap();
     eprintln!("{} frames in {:?}", s.frames, t.elapsed());
 }
+
+#[test]
+fn infeasible_pieces_are_skipped_unless_asked_and_flagged_in_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let (map, _, _) = build_map(dir.path());
+    // Mark leg 2.2 as failing the constraint verdict, 2.1 as passing it.
+    for (id, feasible) in [("2.1", true), ("2.2", false)] {
+        let p = map.join(format!("legs/{id}/solution.json"));
+        let mut v = read_json(&p);
+        v["feasible"] = serde_json::json!(feasible);
+        std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+    }
+    let opts = ExportOptions {
+        every: 10,
+        frames: false,
+        ..ExportOptions::default()
+    };
+    let out = dir.path().join("default");
+    let s = export_with(&map, &out, &opts).unwrap();
+    assert_eq!(s.legs.len(), 1);
+    assert_eq!(s.skipped_infeasible, vec!["2.2".to_string()]);
+    assert!(!s.include_infeasible);
+    assert!(!out.join("labels/2.2_00000.json").exists() && !out.join("jobs/2.2_R1.JBI").exists());
+    assert_eq!(read_json(&out.join("labels/2.1_00000.json"))["feasible"], true);
+
+    let out = dir.path().join("all");
+    let s = export_with(
+        &map,
+        &out,
+        &ExportOptions {
+            include_infeasible: true,
+            ..opts
+        },
+    )
+    .unwrap();
+    assert_eq!(s.legs.len(), 2);
+    assert!(s.include_infeasible && s.skipped_infeasible.is_empty());
+    assert_eq!(read_json(&out.join("labels/2.2_00000.json"))["feasible"], false);
+    assert!(out.join("jobs/2.2_R1.JBI").exists());
+}
+
+#[test]
+fn camera_json_has_the_speed_plus_and_the_opencv_forms() {
+    let dir = tempfile::tempdir().unwrap();
+    let (map, _, _) = build_map(dir.path());
+    let out = dir.path().join("out");
+    let opts = ExportOptions {
+        every: 10,
+        frames: false,
+        pixel_pitch_m: 5.86e-6,
+        ..ExportOptions::default()
+    };
+    export_with(&map, &out, &opts).unwrap();
+    let cj = read_json(&out.join("camera.json"));
+    let cam = facility().camera;
+    // SPEED+: focal lengths in metres = pixels x pitch; principal point in pixels.
+    assert!((cj["fx"].as_f64().unwrap() - cam.fx * 5.86e-6).abs() < 1e-18);
+    assert!((cj["fy"].as_f64().unwrap() - cam.fy * 5.86e-6).abs() < 1e-18);
+    assert_eq!(cj["ppx"].as_f64().unwrap(), 5.86e-6);
+    assert_eq!(cj["ppy"].as_f64().unwrap(), 5.86e-6);
+    assert_eq!(cj["Nu"].as_u64().unwrap(), cam.width as u64);
+    assert_eq!(cj["Nv"].as_u64().unwrap(), cam.height as u64);
+    assert_eq!(cj["ccx"].as_f64().unwrap(), cam.cx);
+    // cameraMatrix[0][0] = fx / ppx [px], as SPEED+'s loaders rebuild it.
+    let k00 = cj["cameraMatrix"][0][0].as_f64().unwrap();
+    assert!((k00 - cj["fx"].as_f64().unwrap() / cj["ppx"].as_f64().unwrap()).abs() < 1e-9);
+    // OpenCV form beside it.
+    assert_eq!(cj["opencv"]["K"], cj["cameraMatrix"]);
+    assert_eq!(arr::<5>(&cj["opencv"]["dist"]), cam.dist_coeffs());
+    assert_eq!(cj["opencv"]["image_size"], serde_json::json!([cam.width, cam.height]));
+}
