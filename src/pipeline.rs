@@ -750,6 +750,9 @@ fn slices(grid: &crate::explore::Grid, best: &[crate::explore::Seed]) -> Vec<usi
 /// `explore`: one scale, or several side by side with `--compare-scales`.
 pub fn explore_cmd(req: &ExploreRequest) -> Result<String, PipelineError> {
     crate::explore::Grid::parse(&req.grid, req.x2_max)?;
+    // Issue 16: check the inputs before probing for a GPU (no adapter noise on a bad argument).
+    load_mission(&req.mission)?.leg(&req.leg)?;
+    load_facility(req.facility.as_deref())?;
     let mut engine = crate::explore::Engine::new(req.backend)?;
     explore_with(&mut engine, req)
 }
