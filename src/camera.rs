@@ -683,7 +683,7 @@ pub fn render_frame_shape(
                     let mut level = radiance(opts, &hit.normal, &s_t, &-d);
                     if cast_shadows && hit.face_normal.dot(&s_t) > 0.0 && level > opts.ambient {
                         let p = o + d * hit.t + hit.face_normal * (1e-6 * bound);
-                        if shape.intersect(&p, &s_t, 0.0).is_some() {
+                        if shape.hits(&p, &s_t, 0.0) {
                             level = opts.ambient;
                         }
                     }

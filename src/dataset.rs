@@ -826,6 +826,8 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     } else {
         None
     };
+    let total: usize = legs.iter().map(|l| l.rows.len().div_ceil(opts.every)).sum();
+    let pb = crate::progress::bar(total as u64, "dataset".into(), "frames");
     let mut all_labels = Vec::new();
     let mut pose_rows: Vec<Vec<String>> = Vec::new();
     let mut leg_summaries = Vec::new();
@@ -961,6 +963,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             q1s.push(row.q1);
             q2s.push(row.q2);
             n_frames += 1;
+            pb.inc(1);
         }
 
         let mut jobs = [String::new(), String::new()];
@@ -1013,6 +1016,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     }
 
     write_json(&out.join("camera.json"), &camera_json(&camera, opts.pixel_pitch_m))?;
+    pb.finish_and_clear();
     write_json(&out.join("labels.json"), &all_labels)?;
     let mut header: Vec<String> = ["frame", "leg", "k", "t_mission", "t_facility"]
         .iter()

@@ -257,7 +257,15 @@ impl Shape {
                 Some((t0, t1)) => t1 > eps && t0 < dist - eps,
                 None => false,
             },
-            Shape::Mesh(m) => m.intersect(o, d, eps, dist - eps).is_some(),
+            Shape::Mesh(m) => m.occluded(o, d, eps, dist - eps),
+        }
+    }
+
+    /// Whether the ray from `o` along unit `d` hits the shape at `t > t_min` (shadow rays).
+    pub fn hits(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_min: f64) -> bool {
+        match self {
+            Shape::Ellipsoid(_) => self.intersect(o, d, t_min).is_some(),
+            Shape::Mesh(m) => m.occluded(o, d, t_min, f64::INFINITY),
         }
     }
 
@@ -444,29 +452,40 @@ impl Mesh {
         self.order = order;
     }
 
-    /// Nearest hit with `t_min < t < t_max` of `o + t d` (`d` unit).
-    pub fn intersect(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_min: f64, t_max: f64) -> Option<Hit> {
+    /// Entry distance of the ray into node `i`'s box within `(t_min, t_max)`, if it enters.
+    #[inline]
+    fn slab(&self, i: u32, o: &Vector3<f64>, inv: &Vector3<f64>, t_min: f64, t_max: f64) -> Option<f64> {
+        let node = &self.nodes[i as usize];
+        let mut t0 = t_min;
+        let mut t1 = t_max;
+        for k in 0..3 {
+            let a = (node.lo[k] - o[k]) * inv[k];
+            let b = (node.hi[k] - o[k]) * inv[k];
+            let (a, b) = if a < b { (a, b) } else { (b, a) };
+            t0 = t0.max(a);
+            t1 = t1.min(b);
+        }
+        (t0 <= t1 && !t1.is_nan()).then_some(t0)
+    }
+
+    /// Closest hit `(t, triangle, u, v)` in `(t_min, t_max)`; with `any`, the first one found.
+    fn traverse(
+        &self,
+        o: &Vector3<f64>,
+        d: &Vector3<f64>,
+        t_min: f64,
+        t_max: f64,
+        any: bool,
+    ) -> Option<(f64, u32, f64, f64)> {
         let inv = Vector3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
         let mut best: Option<(f64, u32, f64, f64)> = None;
         let mut t_best = t_max;
+        self.slab(0, o, &inv, t_min, t_best)?;
         let mut stack = [0u32; 64];
         let mut sp = 1;
         while sp > 0 {
             sp -= 1;
-            let node = &self.nodes[stack[sp] as usize];
-            // Slab test.
-            let mut t0 = t_min;
-            let mut t1 = t_best;
-            for k in 0..3 {
-                let a = (node.lo[k] - o[k]) * inv[k];
-                let b = (node.hi[k] - o[k]) * inv[k];
-                let (a, b) = if a < b { (a, b) } else { (b, a) };
-                t0 = t0.max(a);
-                t1 = t1.min(b);
-            }
-            if t0 > t1 || t1.is_nan() {
-                continue;
-            }
+            let node = self.nodes[stack[sp] as usize];
             if node.count > 0 {
                 for &ti in &self.order[node.start as usize..(node.start + node.count) as usize] {
                     let [a, b, c] = self.triangles[ti as usize].map(|i| self.vertices[i as usize]);
@@ -474,16 +493,50 @@ impl Mesh {
                         if t > t_min && t < t_best {
                             t_best = t;
                             best = Some((t, ti, u, v));
+                            if any {
+                                return best;
+                            }
                         }
                     }
                 }
-            } else if sp + 2 <= stack.len() {
-                stack[sp] = node.start;
-                stack[sp + 1] = node.start + 1;
-                sp += 2;
+                continue;
+            }
+            // Children the ray enters, the nearer one visited first.
+            let (l, r) = (node.start, node.start + 1);
+            let tl = self.slab(l, o, &inv, t_min, t_best);
+            let tr = self.slab(r, o, &inv, t_min, t_best);
+            let mut push = |i: u32| {
+                if sp < stack.len() {
+                    stack[sp] = i;
+                    sp += 1;
+                }
+            };
+            match (tl, tr) {
+                (Some(a), Some(b)) => {
+                    if a <= b {
+                        push(r);
+                        push(l);
+                    } else {
+                        push(l);
+                        push(r);
+                    }
+                }
+                (Some(_), None) => push(l),
+                (None, Some(_)) => push(r),
+                (None, None) => {}
             }
         }
-        let (t, ti, u, v) = best?;
+        best
+    }
+
+    /// Whether anything lies on the ray within `(t_min, t_max)` (any-hit: stops at the first).
+    pub fn occluded(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_min: f64, t_max: f64) -> bool {
+        self.traverse(o, d, t_min, t_max, true).is_some()
+    }
+
+    /// Nearest hit with `t_min < t < t_max` of `o + t d` (`d` unit).
+    pub fn intersect(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_min: f64, t_max: f64) -> Option<Hit> {
+        let (t, ti, u, v) = self.traverse(o, d, t_min, t_max, false)?;
         let [ia, ib, ic] = self.triangles[ti as usize];
         let [a, b, c] = [ia, ib, ic].map(|i| self.vertices[i as usize]);
         let mut face = (b - a).cross(&(c - a)).normalize();
