@@ -133,7 +133,7 @@ impl Colors {
 /// Smallest figure width [px] (a paper's full column at 150 dpi is about 1100 px).
 pub const MIN_WIDTH: u32 = 1200;
 /// Decades a logarithmic axis may span below its largest value.
-pub const LOG_DECADES: f64 = 12.0;
+pub const LOG_DECADES: f64 = 6.0;
 
 /// Font size that fits `text` into `width` px (DejaVu Sans averages about 0.55 em per char).
 fn fit_font(text: &str, width: u32, max: u32) -> u32 {
@@ -710,6 +710,6 @@ mod tests {
         };
         let (_, _, y0, y1) = panel_range(&log);
         assert_eq!(y1, 1e-9);
-        assert!((y0 / 1e-21 - 1.0).abs() < 1e-9, "{y0}");
+        assert!((y0 / 1e-15 - 1.0).abs() < 1e-9, "{y0}");
     }
 }
