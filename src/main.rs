@@ -40,7 +40,7 @@ enum Cmd {
     /// Split a mission into legs; writes legs.json and legs.png.
     Legs {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
-        #[arg(value_parser = existing_file)]
+        #[arg(value_parser = mission_file)]
         mission: PathBuf,
         /// Output folder.
         #[arg(long)]
@@ -59,7 +59,7 @@ enum Cmd {
     /// Map one leg at a given x without optimising.
     MapAt {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
-        #[arg(value_parser = existing_file)]
+        #[arg(value_parser = mission_file)]
         mission: PathBuf,
         /// Leg id as printed by `raffaello legs` (e.g. 6.2).
         #[arg(long)]
@@ -86,7 +86,7 @@ enum Cmd {
     /// Feasibility-domain explorer over (x1, x2, x3).
     Explore {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
-        #[arg(value_parser = existing_file)]
+        #[arg(value_parser = mission_file)]
         mission: PathBuf,
         /// Leg id as printed by `raffaello legs` (e.g. 6.2).
         #[arg(long)]
@@ -120,7 +120,7 @@ enum Cmd {
     /// Map every leg: explore, seed, refine (SQP), slice, validate.
     Map {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
-        #[arg(value_parser = existing_file)]
+        #[arg(value_parser = mission_file)]
         mission: PathBuf,
         /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
         #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
@@ -359,6 +359,25 @@ fn existing_file(s: &str) -> Result<PathBuf, String> {
         Ok(m) if m.is_file() => Ok(p),
         Ok(_) => Err(format!("{s}: not a file")),
         Err(e) => Err(format!("{s}: {e}")),
+    }
+}
+
+/// A mission file that exists: `.csv`, or a `.toml` CCSDS manifest. A bare OEM/AEM gets a hint.
+fn mission_file(s: &str) -> Result<PathBuf, String> {
+    let p = existing_file(s)?;
+    let ext = p
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "csv" | "toml" => Ok(p),
+        "oem" | "aem" | "kvn" | "txt" => Err(format!(
+            "{s}: a CCSDS OEM/AEM is one of the four files of a mission: name them (camera_oem, camera_aem, \
+             target_aem, sun_oem) in a .toml manifest, as in examples/ccsds/mission.toml"
+        )),
+        _ => Err(format!(
+            "{s}: unknown mission file type (expected .csv or a .toml CCSDS manifest)"
+        )),
     }
 }
 

@@ -449,3 +449,15 @@ fn shipped_ccsds_example_loads_and_splits_at_the_equator() {
     );
     assert!(legs[1].contains("north"), "{table}");
 }
+
+#[test]
+fn a_bare_oem_gets_a_manifest_hint() {
+    let dir = tempfile::tempdir().unwrap();
+    let oem = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/ccsds/camera.oem");
+    let e = fails(&run_in(dir.path(), &["legs", oem, "--out", "o"]));
+    assert!(
+        e.contains("manifest") && e.contains("examples/ccsds/mission.toml"),
+        "{e}"
+    );
+    assert!(!dir.path().join("o").exists());
+}
