@@ -284,7 +284,55 @@ pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, Pipeli
     for r in 0..2 {
         plot_joints(&ld.join(format!("joints_robot{}.png", r + 1)), p, r)?;
     }
+    plot_constraint_margins(&ld.join("constraints.png"), p)?;
     Ok(ld)
+}
+
+// ---- issue 16: constraint groups against time (constraints.png of every mapped leg) ----
+
+/// Worst row of each constraint group at every sample of the written joint solution, in the
+/// rows' own units, drawn by [`crate::plot::render_constraint_margins`] (angles shown in deg).
+fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotError> {
+    use crate::constraints::{GROUPS, GROUP_RANGES, LAYOUT};
+    // The verdict's own rows (NaN counted as violated), worst per group per sample.
+    let mut worst: Vec<Vec<f64>> = (0..GROUPS).map(|_| Vec::with_capacity(p.data.len())).collect();
+    for g in &p.solution.rows {
+        for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
+            worst[gi].push(
+                g[*a..*b]
+                    .iter()
+                    .map(|v| crate::verdict::sanitize(*v))
+                    .fold(f64::NEG_INFINITY, f64::max),
+            );
+        }
+    }
+    let groups: Vec<crate::plot::GroupSeries> = worst
+        .into_iter()
+        .enumerate()
+        .map(|(gi, w)| {
+            // Angles (rad in the rows) are shown in degrees.
+            let angle = LAYOUT[gi].unit == "rad";
+            crate::plot::GroupSeries {
+                name: LAYOUT[gi].name.into(),
+                unit: if angle { "deg".into() } else { LAYOUT[gi].unit.into() },
+                worst: if angle {
+                    w.iter().map(|v| v.to_degrees()).collect()
+                } else {
+                    w
+                },
+            }
+        })
+        .collect();
+    crate::plot::render_constraint_margins(
+        path,
+        &format!(
+            "Leg {}: worst constraint of each group against time (g <= 0 feasible; margins included)",
+            p.leg.id
+        ),
+        &p.data.tau,
+        "facility time [s]",
+        &groups,
+    )
 }
 
 fn plot_validation(path: &Path, id: &str, v: &ValidationSeries) -> Result<(), PlotError> {
@@ -296,8 +344,8 @@ fn plot_validation(path: &Path, id: &str, v: &ValidationSeries) -> Result<(), Pl
     };
     let one = |title: &str, y: &str, s: &[f64], c: usize| LinePanel {
         title: title.into(),
-        x_label: "sample".into(),
-        y_label: y.into(),
+        x_label: "sample [-]".into(),
+        y_label: format!("error [{y}]"),
         series: vec![Series {
             label: title.into(),
             points: idx(s),
@@ -363,7 +411,7 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
             panels.push(LinePanel {
                 title: format!("joint {} {kind}", j + 1),
                 x_label: "facility time [s]".into(),
-                y_label: unit.into(),
+                y_label: format!("{kind} [{unit}]"),
                 series: vec![
                     Series {
                         label: format!("q{}", j + 1),
@@ -387,7 +435,7 @@ fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> 
         4,
         3,
         &format!(
-            "Leg {}: robot {} ({}) joint angles and speeds; limits red dashed, limits with margins orange dashed",
+            "Leg {}: robot {} ({}) joint angles and speeds, axes scaled to the data; limits (red dashed) and limits with margins (orange dashed) where in range",
             p.leg.id,
             r + 1,
             if r == 0 { "camera" } else { "mockup" }
@@ -639,14 +687,8 @@ pub struct ExploreSummary {
 }
 
 fn progress_bar(len: u64, msg: String) -> indicatif::ProgressBar {
-    let pb = indicatif::ProgressBar::new(len);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} cells ({eta})")
-            .expect("template")
-            .progress_chars("=> "),
-    );
-    pb.set_message(msg);
-    pb
+    // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
+    crate::progress::bar(len, msg, "cells")
 }
 
 /// Explore one leg at one scale and write grid.csv, summary.json and the heatmaps into `dir`.
@@ -694,8 +736,10 @@ pub fn explore_one(
     for i2 in slices(&grid, &best) {
         let label = format!("leg {} at {}", leg.id, scale_label(scale));
         let (dom, cost) = ex.slice_panels(i2, &label, &best);
+        // File names give the slice's x2 value [rad per facility second] (issue 16).
+        let x2_name = format!("{:.4}", grid.x2(i2) + 0.0);
         crate::plot::render_heatmaps(
-            &dir.join(format!("domain_x2_{i2}.png")),
+            &dir.join(format!("domain_x2_{x2_name}.png")),
             &[dom],
             &format!(
                 "Feasible domain (thesis fig. 8) — {label}, rail at {} m",
@@ -703,7 +747,7 @@ pub fn explore_one(
             ),
         )?;
         crate::plot::render_heatmaps(
-            &dir.join(format!("cost_x2_{i2}.png")),
+            &dir.join(format!("cost_x2_{x2_name}.png")),
             &[cost],
             &format!("Cost domain (thesis fig. 9) — {label}"),
         )?;
@@ -726,6 +770,9 @@ fn slices(grid: &crate::explore::Grid, best: &[crate::explore::Seed]) -> Vec<usi
 /// `explore`: one scale, or several side by side with `--compare-scales`.
 pub fn explore_cmd(req: &ExploreRequest) -> Result<String, PipelineError> {
     crate::explore::Grid::parse(&req.grid, req.x2_max)?;
+    // Issue 16: check the inputs before probing for a GPU (no adapter noise on a bad argument).
+    load_mission(&req.mission)?.leg(&req.leg)?;
+    load_facility(req.facility.as_deref())?;
     let mut engine = crate::explore::Engine::new(req.backend)?;
     explore_with(&mut engine, req)
 }
@@ -866,12 +913,10 @@ pub fn map_mission(
         scheme: DiffScheme::Thesis,
     };
     let mut reports = Vec::new();
-    let pb = indicatif::ProgressBar::new(lm.legs.len() as u64);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template("mapping [{bar:40}] {pos}/{len} legs {msg}").expect("template"),
-    );
+    // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
+    let pb = crate::progress::bar(lm.legs.len() as u64, "mapping".into(), "legs done");
     for leg in &lm.legs {
-        pb.set_message(leg.id.clone());
+        pb.set_message(format!("mapping leg {}", leg.id));
         let all = leg.samples(&lm.mission);
         let hem = leg.hemisphere.sign();
         // The leg's setup: the planned lamp pose and rail position, or the facility's own.
@@ -1236,7 +1281,7 @@ pub fn validate_kinematics(out: &Path, poses: usize) -> Result<String, PipelineE
                 best.samples
             ),
             x_label: "time [s]".into(),
-            y_label: "deg".into(),
+            y_label: "|error| [deg]".into(),
             series,
             log_y: true,
         }],
@@ -1363,7 +1408,7 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
             feasible,
             sum.seconds
         ));
-        s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 | cost | worst constraint | value | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 [-] | cost mu1 [-] | worst constraint | value [m, rad or rad/s] | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
         for p in ps {
             s.push_str(&format!(
                 "| {} | {} | {} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
@@ -1389,7 +1434,7 @@ pub fn table_downsampling(full: &Path, ds: &Path) -> Result<String, PipelineErro
     let (sf, sd) = (read_summary(full)?, read_summary(ds)?);
     let (pf, pd) = (&sf.pieces, &sd.pieces);
     let mut s = String::from(
-        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change | max abs dx (x1 deg, x2, x3) | full feasible | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| leg | samples (full -> DS) | time full [s] | time DS [s] | change [%] | max abs dx (x1 [deg], x2 [rad/s], x3 [-]) | full feasible | DS valid on every sample | re-solved on all |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for a in pf {
         let id = a.leg.as_str();
@@ -1431,10 +1476,7 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
     let mut scales: Vec<String> = Vec::new();
     for d in dirs {
         let v: Vec<FractionDoc> = read_json_doc(&d.join("compare_scales.json"))?;
-        let leg = d
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let leg = fraction_row_label(d);
         for e in &v {
             if !scales.contains(&e.scale) {
                 scales.push(e.scale.clone());
@@ -1442,9 +1484,9 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
         }
         rows.push((leg, v));
     }
-    let mut out = String::from("| leg |");
+    let mut out = String::from("| leg (mission) |");
     for s in &scales {
-        out.push_str(&format!(" feasible at {s} |"));
+        out.push_str(&format!(" feasible fraction at {s} [%] |"));
     }
     out.push_str("\n|---|");
     out.push_str(&"---|".repeat(scales.len()));
@@ -1466,6 +1508,35 @@ pub fn table_fractions(dirs: &[PathBuf]) -> Result<String, PipelineError> {
         out.push('\n');
     }
     Ok(out)
+}
+
+/// Row label of a `table fractions` folder (issue 16): `leg ID (mission M)` from the
+/// `summary.json` of its first `scale_*` subfolder, else the folder name.
+fn fraction_row_label(d: &Path) -> String {
+    let folder = d
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut subs: Vec<PathBuf> = std::fs::read_dir(d)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("scale_")))
+        .collect();
+    subs.sort();
+    for sub in subs {
+        let Ok(text) = std::fs::read_to_string(sub.join("summary.json")) else {
+            continue;
+        };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+            continue;
+        };
+        if let (Some(leg), Some(m)) = (v["leg"].as_str(), v["mission"].as_str()) {
+            return format!("leg {leg} ({m})");
+        }
+    }
+    folder
 }
 
 /// Singularity-proximity figure: `1/mu1` of `A_v` and `A_w` over (q3, q5) with the other joints
