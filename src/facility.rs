@@ -277,8 +277,20 @@ pub struct Rail {
     /// Rail position used when no plan chooses one (`map`, `explore`, `map-at` without `--plan`)
     /// [m].
     pub position: f64,
-    /// Rail positions the planner tries for every leg [m] (default: both ends and the middle).
-    pub candidates: Vec<f64>,
+    /// Rail positions the planner tries for every leg [m] (default: both ends of the travel
+    /// and its middle, [`Rail::candidate_positions`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<Vec<f64>>,
+}
+
+impl Rail {
+    /// The rail positions the planner tries [m].
+    pub fn candidate_positions(&self) -> Vec<f64> {
+        match &self.candidates {
+            Some(c) => c.clone(),
+            None => vec![0.0, 0.5 * self.travel, self.travel],
+        }
+    }
 }
 
 impl Default for Rail {
@@ -287,7 +299,7 @@ impl Default for Rail {
             axis: [-1.0, 0.0, 0.0],
             travel: 2.0,
             position: 0.0,
-            candidates: vec![0.0, 1.0, 2.0],
+            candidates: None,
         }
     }
 }
@@ -345,7 +357,8 @@ pub struct LampPoses {
     pub family: Option<LampFamily>,
 }
 
-/// A resolved lamp pose: position and unit axis `s_F` (from the scene towards the lamp).
+/// A resolved lamp pose: position and axis `s_F` (from the scene towards the lamp; unit for
+/// generated poses, as configured for `[lamp]`, normalised where used).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LampPose {
     pub name: String,
@@ -698,12 +711,12 @@ impl Facility {
             ));
         }
         within("rail.travel", r.travel, 0.0, range::LAB, "m")?;
-        if r.candidates.is_empty() {
+        if r.candidates.as_ref().is_some_and(|c| c.is_empty()) {
             return Err(bad("rail.candidates", "needs at least one rail position".into()));
         }
         let mut positions = vec![("rail.position".to_string(), r.position)];
         positions.extend(
-            r.candidates
+            r.candidate_positions()
                 .iter()
                 .enumerate()
                 .map(|(_, p)| ("rail.candidates".to_string(), *p)),
@@ -836,7 +849,11 @@ impl Facility {
             }
             other => other,
         })?;
-        if let Some(LampPoses { stands, family: Some(_) }) = &self.lamp_poses {
+        if let Some(LampPoses {
+            stands,
+            family: Some(_),
+        }) = &self.lamp_poses
+        {
             if all.len() == 1 + stands.len() && dropped > 0 {
                 return Err(bad(
                     "lamp_poses.family",
@@ -865,7 +882,12 @@ impl Facility {
         let r = self.lamp.radius;
         let c = &self.cage;
         let inside = |q: &Vector3<f64>, m: f64| {
-            q.x >= c.x[0] + m && q.x <= c.x[1] - m && q.y >= c.y[0] + m && q.y <= c.y[1] - m && q.z >= c.z[0] && q.z <= c.z[1] - m
+            q.x >= c.x[0] + m
+                && q.x <= c.x[1] - m
+                && q.y >= c.y[0] + m
+                && q.y <= c.y[1] - m
+                && q.z >= c.z[0]
+                && q.z <= c.z[1] - m
         };
         for q in [p, p + a * self.lamp.length] {
             if !inside(&q, r) {
@@ -936,7 +958,10 @@ impl Facility {
                 return Err(bad(field, "position and aim must be finite".into()));
             }
             let Some(l) = pose(st.name.clone(), st.position, st.aim) else {
-                return Err(bad(format!("{field}.aim"), "the aim point coincides with the position".into()));
+                return Err(bad(
+                    format!("{field}.aim"),
+                    "the aim point coincides with the position".into(),
+                ));
             };
             if let Some(why) = self.lamp_pose_problem(&l) {
                 return Err(bad(format!("{field}.position"), format!("stand `{}`: {why}", st.name)));
@@ -954,7 +979,10 @@ impl Facility {
                 }
                 let n = ((b - a) / step + 1e-9).floor() as usize;
                 if n > 10_000 {
-                    return Err(bad(format!("lamp_poses.family.{field}"), format!("{} values is too many", n + 1)));
+                    return Err(bad(
+                        format!("lamp_poses.family.{field}"),
+                        format!("{} values is too many", n + 1),
+                    ));
                 }
                 Ok((0..=n).map(|k| a + step * k as f64).collect())
             };
@@ -968,7 +996,10 @@ impl Facility {
             for (field, v) in [("centre", Some(centre)), ("aim", f.aim)] {
                 if let Some(v) = v {
                     if !v.iter().all(|x| x.is_finite()) {
-                        return Err(bad(format!("lamp_poses.family.{field}"), format!("must be finite, got {v:?}")));
+                        return Err(bad(
+                            format!("lamp_poses.family.{field}"),
+                            format!("must be finite, got {v:?}"),
+                        ));
                     }
                 }
             }
@@ -992,10 +1023,12 @@ impl Facility {
 
     /// The lamp pose of `[lamp]`.
     pub fn lamp_pose(&self) -> LampPose {
+        // The axis as configured (normalised where it is used, [`Facility::lamp_axis`]), so
+        // that a plan keeping this pose reproduces the facility exactly.
         LampPose {
             name: "lamp".into(),
             position: self.lamp.position,
-            axis: self.lamp_axis().into(),
+            axis: self.lamp.axis,
         }
     }
 

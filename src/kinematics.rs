@@ -721,7 +721,11 @@ pub fn continue_path(
     let mut best_d = f64::INFINITY;
     let mut best_l = label;
     if br[0][1].abs() < 1e-12 && br[1][1].abs() < 1e-12 {
-        best = [prev[3], br[0][1], unwrap_near(br[0][2] - s46 * prev[3], prev[5], direction)];
+        best = [
+            prev[3],
+            br[0][1],
+            unwrap_near(br[0][2] - s46 * prev[3], prev[5], direction),
+        ];
         best_d = 0.0;
     }
     for b in [label, 1 - label] {

@@ -665,7 +665,14 @@ fn run(cli: Cli) -> Result<()> {
             let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
             let backend = backend.parse()?;
             let (text, set) = in_output_set(&out, force, |o| {
-                Ok(pipeline::plan_cmd(&mission, scale, facility.as_deref(), backend, audit, o)?)
+                Ok(pipeline::plan_cmd(
+                    &mission,
+                    scale,
+                    facility.as_deref(),
+                    backend,
+                    audit,
+                    o,
+                )?)
             })?;
             let text = set.final_text(&text);
             set.commit()?;
@@ -742,7 +749,9 @@ fn run(cli: Cli) -> Result<()> {
                 },
                 ..Default::default()
             };
-            let (s, set) = in_output_set(&out, force, |o| Ok(raffaello::dataset::export_with(&map_dir, o, &opts)?))?;
+            let (s, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::dataset::export_with(&map_dir, o, &opts)?)
+            })?;
             set.commit()?;
             print_json(&serde_json::to_value(&s)?);
             let policy = if allow_placeholder_pulses {

@@ -260,7 +260,7 @@ pub fn plan(
     }
     let t0 = std::time::Instant::now();
     let (lamps, dropped) = fac.lamp_candidates(std::path::Path::new("facility"))?;
-    let rails = fac.rail.candidates.clone();
+    let rails = fac.rail.candidate_positions();
     let mut timing = PlanTiming {
         candidates: t0.elapsed().as_secs_f64(),
         ..Default::default()
@@ -502,7 +502,13 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             .draw()?;
         // Cage outline, robot bases (robot 1 over its rail travel).
         chart.draw_series(std::iter::once(PathElement::new(
-            vec![(c.x[0], c.y[0]), (c.x[1], c.y[0]), (c.x[1], c.y[1]), (c.x[0], c.y[1]), (c.x[0], c.y[0])],
+            vec![
+                (c.x[0], c.y[0]),
+                (c.x[1], c.y[0]),
+                (c.x[1], c.y[1]),
+                (c.x[0], c.y[1]),
+                (c.x[0], c.y[0]),
+            ],
             BLACK.stroke_width(3),
         )))?;
         let r1a = fac.base_position(1, 0.0);
@@ -535,7 +541,11 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
                 color.stroke_width(4),
             )))?;
             chart
-                .draw_series(std::iter::once(Circle::new((l.position[0], l.position[1]), 10, color.filled())))?
+                .draw_series(std::iter::once(Circle::new(
+                    (l.position[0], l.position[1]),
+                    10,
+                    color.filled(),
+                )))?
                 .label(format!("{}: legs {}", l.name, legs.join(", ")))
                 .legend(move |(x, y)| Circle::new((x, y), 6, color.filled()));
         }

@@ -127,9 +127,18 @@ fn an_infeasible_leg_is_reported_and_sliced() {
         assert_eq!(v.g_max, n.refinement.g_max, "node {}", n.id);
         assert_eq!(v.feasible(), n.refinement.feasible, "node {}", n.id);
         let cut = !n.sub_legs.is_empty();
-        assert_eq!(cut, !v.feasible() && n.end - n.start >= 2 * set.min_slice, "node {}", n.id);
+        assert_eq!(
+            cut,
+            !v.feasible() && n.end - n.start >= 2 * set.min_slice,
+            "node {}",
+            n.id
+        );
         if !n.refinement.feasible {
-            assert_ne!(n.refinement.outcome, Outcome::Converged, "a violated piece is never Converged");
+            assert_ne!(
+                n.refinement.outcome,
+                Outcome::Converged,
+                "a violated piece is never Converged"
+            );
         }
     }
 }
@@ -168,8 +177,15 @@ fn refinement_is_never_worse_than_the_best_feasible_seed() {
         assert_eq!(r.feasible, summarize(&ev, &d, r.x, None).feasible());
         if best_seed.is_finite() {
             with_feasible_seed += 1;
-            assert!(r.feasible, "leg {id}: a feasible seed existed but the piece is infeasible");
-            assert!(r.cost <= best_seed + 1e-12, "leg {id}: {} worse than the seed {best_seed}", r.cost);
+            assert!(
+                r.feasible,
+                "leg {id}: a feasible seed existed but the piece is infeasible"
+            );
+            assert!(
+                r.cost <= best_seed + 1e-12,
+                "leg {id}: {} worse than the seed {best_seed}",
+                r.cost
+            );
         }
     }
     assert!(with_feasible_seed >= 2, "the test needs legs with feasible seeds");

@@ -1,0 +1,185 @@
+//! Setup planner (src/plan.rs): lamp pose and rail position per leg.
+
+use raffaello::constraints::Evaluator;
+use raffaello::explore::{Backend, Engine};
+use raffaello::facility::Facility;
+use raffaello::mapping::LegData;
+use raffaello::mission::demo::Body;
+use raffaello::mission::legs::Hemisphere;
+use raffaello::optimize::leg::{refine_leg, RefineSettings};
+use raffaello::pipeline::{load_mission, map_mission, mission_demo, LoadedMission, MapOptions};
+use raffaello::plan::{plan, PlanSettings};
+use std::path::Path;
+
+fn demo_mission(dir: &Path, legs: &[&str]) -> LoadedMission {
+    let p = dir.join("itokawa.csv");
+    mission_demo(&p, Body::Itokawa).unwrap();
+    let mut lm = load_mission(&p).unwrap();
+    lm.legs.retain(|l| legs.contains(&l.id.as_str()));
+    assert_eq!(lm.legs.len(), legs.len());
+    lm
+}
+
+/// The default lamp alone (a file that sets `[lamp]` and no `[lamp_poses]`).
+fn single_lamp(extra: &str) -> Facility {
+    Facility::from_toml(&format!("[lamp]\nradius = 0.25\n{extra}"), Path::new("single.toml")).unwrap()
+}
+
+/// The default lamp and its mirror image across the robots' axis (y -> -y).
+fn with_mirror() -> Facility {
+    let l = Facility::default().lamp;
+    let aim = [
+        l.position[0] - 1.6 * l.axis[0],
+        l.position[1] - 1.6 * l.axis[1],
+        l.position[2],
+    ];
+    let text = format!(
+        "[lamp]\nradius = 0.25\n[lamp_poses]\nstands = [{{ name = \"mirrored\", position = [{}, {}, {}], aim = [{}, {}, {}] }}]\n",
+        l.position[0], -l.position[1], l.position[2], aim[0], -aim[1], aim[2]
+    );
+    Facility::from_toml(&text, Path::new("mirror.toml")).unwrap()
+}
+
+#[test]
+fn southern_legs_unmappable_with_the_single_lamp_map_with_the_mirrored_side() {
+    let dir = tempfile::tempdir().unwrap();
+    let lm = demo_mission(dir.path(), &["1.2", "2.1"]);
+    assert!(lm.legs.iter().all(|l| l.hemisphere == Hemisphere::South));
+    let scale = 1.0 / 2000.0;
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let set = PlanSettings::default();
+    let single = single_lamp("");
+    let p1 = plan(&mut engine, &lm.mission, &lm.legs, &single, scale, &set, &|_, _| {}).unwrap();
+    println!(
+        "single lamp: {} of {} unmappable; {}",
+        p1.legs_unmappable,
+        p1.legs.len(),
+        p1.legs.iter().map(|l| l.reason.clone()).collect::<Vec<_>>().join(" | ")
+    );
+    assert_eq!(p1.lamps.len(), 1, "a single-lamp file is a family of one");
+    assert_eq!(p1.legs_unmappable, 2, "both southern legs fail with the single lamp");
+    assert!(p1.legs.iter().all(|l| !l.reason.is_empty()));
+    let mirror = with_mirror();
+    let p2 = plan(&mut engine, &lm.mission, &lm.legs, &mirror, scale, &set, &|_, _| {}).unwrap();
+    println!(
+        "with the mirrored stand: {} unmappable, {} moves",
+        p2.legs_unmappable, p2.lamp_moves
+    );
+    assert_eq!(p2.legs_unmappable, 0);
+    // Mapped on every sample: the refinement on each planned setup is feasible.
+    for (leg, lp) in lm.legs.iter().zip(&p2.legs) {
+        assert_eq!(lp.lamp_name, "mirrored");
+        let fac = p2.facility_for(&mirror, &leg.id).unwrap();
+        let samples = leg.samples(&lm.mission);
+        let d = LegData::new(samples, &fac, leg.hemisphere.sign());
+        let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
+        let r = refine_leg(&mut engine, &ev, &d, &RefineSettings::default()).unwrap();
+        println!("leg {}: outcome {:?}, g_max {:.4}", leg.id, r.outcome, r.g_max);
+        assert!(
+            r.feasible,
+            "leg {} on the planned setup: {} ({})",
+            leg.id, r.g_max, r.worst_name
+        );
+    }
+}
+
+#[test]
+fn a_plan_with_the_same_setup_throughout_equals_the_fixed_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let lm = demo_mission(dir.path(), &["4.2", "5.1"]);
+    let scale = 1.0 / 2000.0;
+    let fac = single_lamp("[rail]\ncandidates = [0.0]\n");
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let p = plan(
+        &mut engine,
+        &lm.mission,
+        &lm.legs,
+        &fac,
+        scale,
+        &PlanSettings::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    assert!(p.legs.iter().all(|l| l.lamp == 0 && l.rail == 0.0));
+    assert_eq!(p.lamp_moves, 0);
+    let fixed = map_mission(
+        &lm,
+        &fac,
+        scale,
+        &mut engine,
+        &MapOptions::default(),
+        &dir.path().join("fixed"),
+    )
+    .unwrap();
+    let planned = map_mission(
+        &lm,
+        &fac,
+        scale,
+        &mut engine,
+        &MapOptions {
+            plan: Some(p),
+            ..Default::default()
+        },
+        &dir.path().join("planned"),
+    )
+    .unwrap();
+    assert_eq!(fixed.len(), planned.len());
+    for (a, b) in fixed.iter().zip(&planned) {
+        assert_eq!(
+            (a.leg.as_str(), a.x, a.cost, a.worst.value),
+            (b.leg.as_str(), b.x, b.cost, b.worst.value)
+        );
+        for file in ["trajectory.csv", "facility.toml", "validation.csv"] {
+            let fa = std::fs::read(dir.path().join("fixed/legs").join(&a.leg).join(file)).unwrap();
+            let fb = std::fs::read(dir.path().join("planned/legs").join(&b.leg).join(file)).unwrap();
+            assert!(fa == fb, "leg {} {file} differs", a.leg);
+        }
+    }
+}
+
+#[test]
+fn bad_lamp_families_are_rejected_with_file_line_and_field() {
+    let cases = [
+        (
+            "[lamp_poses]\nstands = [{ name = \"out\", position = [9.0, 0.0, 1.2], aim = [0.0, 0.0, 1.2] }]\n",
+            "lamp_poses.stands[0].position",
+        ),
+        (
+            "[lamp_poses]\nstands = [{ name = \"same\", position = [0.5, 1.5, 1.2], aim = [0.5, 1.5, 1.2] }]\n",
+            "lamp_poses.stands[0].aim",
+        ),
+        (
+            "[lamp_poses.family]\nazimuth_deg = [0.0, 330.0, 0.0]\ndistance = [1.6, 2.2, 0.3]\nheight = [0.9, 1.5, 0.3]\n",
+            "lamp_poses.family.azimuth_deg",
+        ),
+        (
+            "[lamp_poses.family]\nazimuth_deg = [0.0, 330.0, 30.0]\ndistance = [9.0, 9.0, 1.0]\nheight = [0.9, 1.5, 0.3]\n",
+            "lamp_poses.family",
+        ),
+        ("[lamp_poses.family]\nazimuth_deg = [0.0, 30.0]\n", "lamp_poses.family"),
+    ];
+    for (text, field) in cases {
+        let e = Facility::from_toml(text, Path::new("lamps.toml"))
+            .unwrap_err()
+            .to_string();
+        println!("{e}");
+        assert!(e.starts_with("lamps.toml:"), "names the file and a line: {e}");
+        assert!(e.contains(field), "{text:?} -> {e}");
+        let line: usize = e["lamps.toml:".len()..]
+            .split(':')
+            .next()
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no line in {e}"));
+        assert!((1..=text.lines().count()).contains(&line), "line {line} in {e}");
+    }
+    // The default family and a single-lamp file are valid.
+    let (lamps, dropped) = Facility::default().lamp_candidates(Path::new("default")).unwrap();
+    println!("default family: {} candidates, {dropped} dropped", lamps.len());
+    assert!(
+        lamps.len() > 20
+            && lamps
+                .iter()
+                .all(|l| Facility::default().lamp_pose_problem(l).is_none() || l.name == "lamp")
+    );
+    assert_eq!(single_lamp("").lamp_candidates(Path::new("x")).unwrap().0.len(), 1);
+}
