@@ -718,8 +718,7 @@ impl Facility {
         positions.extend(
             r.candidate_positions()
                 .iter()
-                .enumerate()
-                .map(|(_, p)| ("rail.candidates".to_string(), *p)),
+                .map(|p| ("rail.candidates".to_string(), *p)),
         );
         for (name, p) in &positions {
             if !(0.0..=r.travel).contains(p) {

@@ -104,7 +104,7 @@ enum Cmd {
         #[arg(long, default_value = "72x3x33", value_parser = grid_arg)]
         grid: String,
         /// Half-range of x2 [rad per facility second, or with a unit: 1.1deg/s].
-        #[arg(long, default_value = "0.02", value_parser = positive_angle_arg)]
+        #[arg(long, default_value = "0.02", value_parser = nonnegative_angle_arg)]
         x2_max: f64,
         /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
         #[arg(long, default_value = "auto", value_parser = BACKENDS)]
@@ -403,11 +403,11 @@ fn angle_arg(s: &str) -> Result<f64, String> {
     Ok(v * factor)
 }
 
-/// [`angle_arg`] that must be > 0.
-fn positive_angle_arg(s: &str) -> Result<f64, String> {
+/// [`angle_arg`] that must be >= 0 (a half-range: 0 is the single slice x2 = 0).
+fn nonnegative_angle_arg(s: &str) -> Result<f64, String> {
     let v = angle_arg(s)?;
-    if v <= 0.0 {
-        return Err(format!("must be > 0, got `{s}`"));
+    if v < 0.0 {
+        return Err(format!("must be >= 0, got `{s}`"));
     }
     Ok(v)
 }
@@ -965,6 +965,17 @@ mod fuzz_args {
 
     #[test]
     fn fuzz_cli_parser() {
+        // The seeds name inputs that the parser checks exist: give them a folder to run in
+        // (this test binary has no other test, so changing its working folder is safe).
+        let tmp = std::env::temp_dir().join(format!("raffaello-fuzz-cli-{}", std::process::id()));
+        std::fs::create_dir_all(&tmp).expect("temp folder");
+        for f in ["m.csv", "f.toml"] {
+            std::fs::write(tmp.join(f), "").expect("seed input file");
+        }
+        for d in ["mapped", "a", "b", "c", "mp"] {
+            std::fs::create_dir_all(tmp.join(d)).expect("seed input folder");
+        }
+        std::env::set_current_dir(&tmp).expect("enter the temp folder");
         let seeds: Vec<Vec<String>> = SEEDS
             .lines()
             .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))

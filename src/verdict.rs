@@ -226,10 +226,10 @@ fn wrist_key(ev: &Evaluator, path: &[Joints], tau: &[f64]) -> (f64, f64, i32, i3
     let w5 = (hi[1] - ev.q_lim[4].1).max(ev.q_lim[4].0 - lo[1]);
     let (k6, w6) = best_multiple(lo[2], hi[2], ev.q_lim[5].0, ev.q_lim[5].1);
     let mut chord = f64::NEG_INFINITY;
-    for i in 1..path.len() {
-        let dt = tau[i] - tau[i - 1];
-        for j in 3..6 {
-            chord = chord.max(((path[i][j] - path[i - 1][j]) / dt).abs() - ev.v_lim[j]);
+    for (i, w) in path.windows(2).enumerate() {
+        let dt = tau[i + 1] - tau[i];
+        for (j, v) in ev.v_lim.iter().enumerate().skip(3) {
+            chord = chord.max(((w[1][j] - w[0][j]) / dt).abs() - v);
         }
     }
     (sanitize(w4.max(w5).max(w6)), sanitize(chord), k4, k6)
