@@ -124,16 +124,17 @@ enum Cmd {
     },
     /// Choose the lamp pose and robot 1's rail position of every leg (setup planner).
     Plan {
-        /// Mission file (CSV or CCSDS manifest TOML).
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
         mission: PathBuf,
-        /// Length scale, e.g. 1/2000.
-        #[arg(long, default_value = "1/2000")]
+        /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
+        #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
         scale: String,
-        /// Facility TOML (its [lamp_poses] and rail.candidates are the choices).
-        #[arg(long)]
+        /// Facility TOML: its [lamp_poses] and rail.candidates are the choices [m].
+        #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
-        /// auto, gpu or cpu.
-        #[arg(long, default_value = "auto")]
+        /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
+        #[arg(long, default_value = "auto", value_parser = BACKENDS)]
         backend: String,
         /// Also check the setups screening rejects on every sample (slower; reports how many
         /// it dropped).
@@ -217,11 +218,14 @@ enum Cmd {
     /// Timed joint trajectories (ROS JointTrajectory YAML, CSV) and the coordinated INFORM job
     /// of every mapped piece.
     Robot {
+        /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
+        #[arg(value_parser = existing_dir)]
         map_dir: PathBuf,
+        /// Output folder: per piece ID_r1.yaml, ID_r2.yaml, ID_joints.csv, ID.JBI.
         #[arg(long)]
         out: PathBuf,
-        /// Camera trigger every K samples.
-        #[arg(long, default_value_t = 1)]
+        /// Camera trigger every K samples [samples, >= 1].
+        #[arg(long, default_value_t = 1, value_parser = count_arg::<1>)]
         every: usize,
         /// Write the INFORM jobs (marked DO NOT RUN) even with placeholder pulse calibration.
         #[arg(long)]
@@ -230,7 +234,10 @@ enum Cmd {
     /// A self-contained HTML page per mapped piece that replays it in 3-D (and an animated PNG of
     /// its synthetic frames when --dataset is given).
     View {
+        /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
+        #[arg(value_parser = existing_dir)]
         map_dir: PathBuf,
+        /// Output folder: one self-contained HTML page per mapped piece.
         #[arg(long)]
         out: PathBuf,
         /// Only this piece (folder name under legs/).
@@ -242,12 +249,14 @@ enum Cmd {
     },
     /// The whole cell (two GP12, the rail, lamp, cage, camera, mockup mount) as one URDF.
     Urdf {
-        #[arg(long)]
+        /// Facility TOML (every key optional; see `raffaello facility default --commented`).
+        #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
         /// Also add the mockup at this length scale (e.g. 1/2000) as the link `r2_mockup` (the
         /// target frame T of a northern-hemisphere leg: plug on the south pole).
-        #[arg(long)]
+        #[arg(long, value_parser = scale_arg)]
         scale: Option<String>,
+        /// Output folder: cell.urdf.
         #[arg(long)]
         out: PathBuf,
     },

@@ -101,7 +101,7 @@ with open(os.path.join(here, "camera.aem"), "w") as f:
 with open(os.path.join(here, "target.aem"), "w") as f:
     f.write(header("AEM"))
     f.write("META_START\nOBJECT_NAME = ITOKAWA\nOBJECT_ID = 25143\nCENTER_NAME = ITOKAWA\n"
-            "REF_FRAME_A = EME2000\nREF_FRAME_B = ITOKAWA_FIXED\nTIME_SYSTEM = TDB\n"
+            "REF_FRAME_A = EME2000\nREF_FRAME_B = SC_BODY_2\nTIME_SYSTEM = TDB\n"
             f"START_TIME = {start}\nSTOP_TIME = {stop}\nATTITUDE_TYPE = QUATERNION\nMETA_STOP\n\n")
     f.write("COMMENT spin about z with the 12.132 h period; Q1 Q2 Q3 QC\nDATA_START\n")
     for t, _, _ in states:

@@ -400,11 +400,13 @@ fn os_errors_are_printed_once() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
-    // A folder where the output file should go: the OS error comes from the writer.
+    // A folder where the output file should go: refused before writing (the output set never
+    // replaces a folder with a file), named once.
     fs::create_dir_all(d.join("f.csv/x")).unwrap();
     let e = fails(&run_in(d, &["mission", "demo", "--out", "f.csv"]));
-    let os = e.matches("os error").count();
-    assert_eq!(os, 1, "{e}");
+    assert!(e.matches("os error").count() <= 1, "{e}");
+    assert_eq!(e.matches("f.csv").count(), 1, "{e}");
+    assert!(d.join("f.csv/x").is_dir(), "the folder is left alone");
     let e = fails(&run_in(d, &["legs", "nothere.csv", "--out", "o"]));
     assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
 }

@@ -389,12 +389,12 @@ fn every_evaluated_path_moves_within_its_speed_rows() {
             for k in 1..e.rows.len() {
                 let dt = c.d.tau[e.samples[k]] - c.d.tau[e.samples[k - 1]];
                 for r in 0..2 {
-                    for j in 0..6 {
+                    for (j, vm) in vmax.iter().enumerate() {
                         let v = (e.robots[k][r].q[j] - e.robots[k - 1][r].q[j]) / dt;
                         let (up, down) = (e.rows[k][24 + 12 * r + 2 * j], e.rows[k][25 + 12 * r + 2 * j]);
                         assert!(up >= v - c.ev.v_lim[j] - 1e-12 && down >= -v - c.ev.v_lim[j] - 1e-12);
                         if feasible {
-                            assert!(v.abs() * dt <= vmax[j] * dt, "joint {} of robot {} jumps", j + 1, r + 1);
+                            assert!(v.abs() * dt <= vm * dt, "joint {} of robot {} jumps", j + 1, r + 1);
                         }
                         checked += 1;
                     }
