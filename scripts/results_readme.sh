@@ -44,18 +44,39 @@ $(cat $R/legs/legs.txt)
 
 ![legs]($(basename $R)/legs/legs.png)
 
-## 1/2000 against 1/669 — mapping every leg (thesis §3.2)
+$(cat results/CHANGES.md 2>/dev/null || true)
 
-\`raffaello map $R/itokawa.csv --scale 1/2000 --out $R/map_1_2000\` and the same with
-\`--scale 1/669\` (robot 1's rail at its large-scale position, see \`facility.toml\` in each leg folder).
-Each leg: explorer seeds, SQP, the slicer where no feasible solution exists, continuity IK on every
-sample, all 161 rows checked, inverse-map validation.
+## Setup plans: the lamp pose and the rail per leg (DESIGN §12)
+
+\`raffaello plan $R/itokawa.csv --scale 1/2000 --out $R/plan_1_2000\` (built-in lamp family and rail
+candidates), then \`raffaello map $R/itokawa.csv --scale 1/2000 --plan $R/plan_1_2000/plan.json --out $R/map_1_2000_planned\`;
+the same at 1/669.
+
+$(sed 's/^# /### /' $R/plan_1_2000/plan.md)
+
+![plan 1/2000]($(basename $R)/plan_1_2000/plan_top.png)
+
+$(sed 's/^# /### /' $R/plan_1_669/plan.md)
+
+![plan 1/669]($(basename $R)/plan_1_669/plan_top.png)
+
+### Mapped on the planned setups (every leg on its lamp pose and rail)
+
+$(cat $R/scales_planned.md)
+
+## 1/2000 against 1/669 with the fixed default lamp — mapping every leg (thesis §3.2)
+
+\`raffaello map $R/itokawa.csv --scale 1/2000 --out $R/map_1_2000\` (rail at 0) and the same with
+\`--scale 1/669 --facility $R/rail_1m.toml\` (robot 1's rail at 1 m, the fixed-setup baseline).
+Each leg: explorer seeds, SQP, the slicer where no feasible solution exists, the verdict's
+continuous joint path on every sample, all 161 rows checked, inverse-map validation.
 
 $(cat $R/scales.md)
 
 ## Feasible fraction of each leg's (x1, x3) plane at x2 = 0 (thesis fig. 8)
 
 \`raffaello explore $R/itokawa.csv --leg ID --grid 72x1x33 --x2-max 0 --downsample 60 --compare-scales 1/2000,1/669 --out $R/explore/ID\`
+(the fixed default lamp, rail at 0 at both scales)
 
 $(cat $R/fractions.md)
 

@@ -1216,7 +1216,7 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
         &map_dir.join("summary.json"),
         &serde_json::json!({"mission": lm.mission.name, "scale": scale, "scale_label": scale_label(scale),
             "backend": engine.info(), "legs": lm.legs.len(), "mapped_pieces": reports.len(),
-            "feasible_pieces": feasible, "pieces": pieces_without_logs(&reports)}),
+            "feasible_pieces": feasible, "seconds": secs, "pieces": pieces_without_logs(&reports)}),
     )?;
     let info = engine.info();
     Ok(format!(
@@ -1334,6 +1334,9 @@ struct PieceDoc {
     leg: String,
     samples: usize,
     samples_used: usize,
+    /// The verdict's outcome (absent in files written before it existed).
+    #[serde(default)]
+    outcome: Option<crate::optimize::leg::Outcome>,
     status: serde_json::Value,
     x: [f64; 3],
     #[serde(deserialize_with = "nullable_f64")]
@@ -1398,23 +1401,32 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
     for (sum, dir) in [(&sa, a), (&sb, b)] {
         let ps = &sum.pieces;
         let feasible = ps.iter().filter(|p| p.feasible).count();
+        let rail = match ps.first() {
+            Some(f) if ps.iter().all(|p| p.rail_position == f.rail_position) => format!("rail at {} m", f.rail_position),
+            _ => "rail per leg".to_string(),
+        };
         s.push_str(&format!(
-            "\n### {} ({}; rail at {} m)\n\n{} legs -> {} mapped pieces, {} feasible on every sample; total {:.2} s\n\n",
+            "\n### {} ({}; {rail})\n\n{} legs -> {} mapped pieces, {} feasible on every sample; total {:.2} s\n\n",
             sum.scale_label,
             dir.display(),
-            ps.first().map_or(0.0, |p| p.rail_position),
             sum.legs,
             ps.len(),
             feasible,
             sum.seconds
         ));
-        s.push_str("| leg | samples | status | x1 [deg] | x2 [rad/s] | x3 [-] | cost mu1 [-] | worst constraint | value [m, rad or rad/s] | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("| leg | samples | outcome (SQP status) | rail [m] | x1 [deg] | x2 [rad/s] | x3 [-] | cost mu1 [-] | worst constraint | value [m, rad or rad/s] | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for p in ps {
+            let status = match &p.outcome {
+                Some(crate::optimize::leg::Outcome::Converged) => "converged".to_string(),
+                Some(o) => format!("{} ({})", o.label(), status_text(&p.status)),
+                None => status_text(&p.status),
+            };
             s.push_str(&format!(
-                "| {} | {} | {} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
+                "| {} | {} | {} | {:.2} | {:.2} | {:.5} | {:.3} | {:.4} | `{}` | {:.3e} | {} | {:.3} |\n",
                 p.leg,
                 p.samples,
-                status_text(&p.status),
+                status,
+                p.rail_position,
                 p.x[0].to_degrees(),
                 p.x[1],
                 p.x[2],

@@ -141,19 +141,25 @@ fn explorer_equals_validator(c: &Case, id: &str, n: usize, feasible_only: bool) 
     }
 }
 
-#[test]
-fn shader_equals_cpu_equals_validator_on_a_winding_leg() {
+/// The wgpu explorer, or `None` after printing "skipped: no adapter" (a failure when
+/// `RAFFAELLO_REQUIRE_ADAPTER=1`).
+fn gpu_or_skip() -> Option<GpuExplorer> {
     let required = std::env::var("RAFFAELLO_REQUIRE_ADAPTER")
         .map(|v| v == "1")
         .unwrap_or(false);
-    let mut gpu = match GpuExplorer::new(false) {
-        Ok(Some(g)) => g,
+    match GpuExplorer::new(false) {
+        Ok(Some(g)) => Some(g),
         _ => {
             assert!(!required, "RAFFAELLO_REQUIRE_ADAPTER=1 but no wgpu adapter");
             println!("skipped: no adapter");
-            return;
+            None
         }
-    };
+    }
+}
+
+#[test]
+fn shader_equals_cpu_equals_validator_on_a_winding_leg() {
+    let Some(mut gpu) = gpu_or_skip() else { return };
     let c = bennu_11();
     let cells = winding_cells(&c, 48, 0x5eed, false);
     shader_vs_validator(&mut gpu, &c, &cells, "1.1");
@@ -215,17 +221,7 @@ fn shader_vs_validator(gpu: &mut GpuExplorer, c: &Case, cells: &[[f64; 3]], labe
 /// The shader's 161 rows at a few (cell, sample) pairs, and its worst row, against the CPU rows.
 #[test]
 fn shader_rows_match_cpu_rows_per_row() {
-    let required = std::env::var("RAFFAELLO_REQUIRE_ADAPTER")
-        .map(|v| v == "1")
-        .unwrap_or(false);
-    let mut gpu = match GpuExplorer::new(false) {
-        Ok(Some(g)) => g,
-        _ => {
-            assert!(!required, "RAFFAELLO_REQUIRE_ADAPTER=1 but no wgpu adapter");
-            println!("skipped: no adapter");
-            return;
-        }
-    };
+    let Some(mut gpu) = gpu_or_skip() else { return };
     let c = bennu_11();
     let mut cells = winding_cells(&c, 4, 0x0123, false);
     cells.extend([[0.3, 0.0, 0.5], [2.4, 0.001, 0.3]]);
