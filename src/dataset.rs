@@ -605,6 +605,11 @@ pub struct FrameLabel {
     pub target_quaternion_facility: [f64; 4],
     /// Length scale dL.
     pub length_scale: f64,
+    /// The leg's setup (from its `facility.toml`, e.g. chosen by `raffaello plan`): lamp position
+    /// [m] and unit axis in F, robot 1's rail position [m].
+    pub lamp_position_facility: [f64; 3],
+    pub lamp_axis_facility: [f64; 3],
+    pub rail_position: f64,
     /// Projected target centre [px] and its distance from the principal point [px].
     pub centre_px: Option<[f64; 2]>,
     pub pointing_error_px: Option<f64>,
@@ -923,6 +928,9 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 target_position_facility: v3a(&tgt.p),
                 target_quaternion_facility: quat_wxyz(&matrix_to_quat(&tgt.r)),
                 length_scale: sol.scale,
+                lamp_position_facility: fac.lamp.position,
+                lamp_axis_facility: fac.lamp_axis().into(),
+                rail_position: fac.rail.position,
                 centre_px: obs.centre_px,
                 pointing_error_px: obs.pointing_error_px,
                 leds: obs

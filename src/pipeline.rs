@@ -1402,7 +1402,9 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
         let ps = &sum.pieces;
         let feasible = ps.iter().filter(|p| p.feasible).count();
         let rail = match ps.first() {
-            Some(f) if ps.iter().all(|p| p.rail_position == f.rail_position) => format!("rail at {} m", f.rail_position),
+            Some(f) if ps.iter().all(|p| p.rail_position == f.rail_position) => {
+                format!("rail at {} m", f.rail_position)
+            }
             _ => "rail per leg".to_string(),
         };
         s.push_str(&format!(
