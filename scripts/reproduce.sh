@@ -41,6 +41,9 @@ for leg in $legs; do
     --compare-scales 1/2000,1/669 --out "$R/explore/$leg" > "$R/explore/$leg.txt"
   dirs+=("$R/explore/$leg")
 done
+# Screening audit: how many setups screening rejected would a full-sample check of the same grid keep?
+run plan "$M" --scale 1/2000 --audit --backend "$BACKEND" --out "$R/plan_1_2000_audit" > "$R/plan_1_2000_audit.txt" \
+  && into plan_1_2000_audit plan.txt
 run table scales "$R/map_1_2000" "$R/map_1_669" > "$R/scales.md"
 run table scales "$R/map_1_2000_planned" "$R/map_1_669_planned" > "$R/scales_planned.md"
 run table downsampling "$R/map_1_2000" "$R/map_1_2000_ds54" > "$R/downsampling.md"

@@ -60,6 +60,9 @@ $(sed 's/^# /### /' $R/plan_1_669/plan.md)
 
 ![plan 1/669]($(basename $R)/plan_1_669/plan_top.png)
 
+Screening audit (\`raffaello plan $R/itokawa.csv --scale 1/2000 --audit --out $R/plan_1_2000_audit\`):
+$(grep -h "Screening audit" $R/plan_1_2000_audit/plan.md 2>/dev/null || echo "not run")
+
 ### Mapped on the planned setups (every leg on its lamp pose and rail)
 
 $(cat $R/scales_planned.md)
