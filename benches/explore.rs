@@ -40,16 +40,6 @@ fn main() {
     let d = LegData::new(leg.samples(&m), &fac, h);
     let grid = Grid::new(32, 3, 17, 0.01).expect("grid");
     let cells = grid.points();
-    let samples: Vec<usize> = (0..d.len()).collect();
-    let cell_samples = (cells.len() * samples.len()) as u64;
-    println!(
-        "explore bench: leg {} ({} samples), grid 32x3x17 = {} cells, {} cell-samples per run",
-        leg.id,
-        d.len(),
-        cells.len(),
-        cell_samples
-    );
-
     let mut gpu = match GpuExplorer::new(false) {
         Ok(g) => g,
         Err(e) => {
@@ -57,6 +47,19 @@ fn main() {
             None
         }
     };
+    // Every sample, or as many as the adapter walks correctly (Mesa's software drivers; the
+    // same samples for both backends, so the throughputs compare).
+    let limit = gpu.as_ref().map_or(usize::MAX, |g| g.max_samples());
+    let samples = raffaello::explore::downsample_indices(d.len(), Some(limit));
+    let cell_samples = (cells.len() * samples.len()) as u64;
+    println!(
+        "explore bench: leg {} ({} samples, {} used), grid 32x3x17 = {} cells, {} cell-samples per run",
+        leg.id,
+        d.len(),
+        samples.len(),
+        cells.len(),
+        cell_samples
+    );
     let adapter = gpu.as_ref().map(|g| g.info());
     match &adapter {
         Some(a) => println!(
@@ -93,7 +96,10 @@ fn main() {
             b.iter_custom(|iters| {
                 let t = Instant::now();
                 for _ in 0..iters {
-                    let v: Vec<CellSummary> = cells.par_iter().map(|x| summarize(&ev, &d, *x, None)).collect();
+                    let v: Vec<CellSummary> = cells
+                        .par_iter()
+                        .map(|x| summarize(&ev, &d, *x, Some(&samples)))
+                        .collect();
                     std::hint::black_box(v);
                 }
                 let e = t.elapsed();
@@ -116,6 +122,7 @@ fn main() {
         "bench": "explore",
         "leg": leg.id,
         "samples": d.len(),
+        "samples_used": samples.len(),
         "grid": "32x3x17",
         "cells": cells.len(),
         "cell_samples": cell_samples,

@@ -54,7 +54,7 @@ run dataset "$R/map_1_2000_planned" --out "$R/dataset_1_2000" --every 60 > "$R/d
 for d in "$R"/map_*/legs/*; do
   case "$d" in
     "$R"/map_1_2000/legs/2.2|"$R"/map_1_2000/legs/5.1|"$R"/map_1_2000_planned/legs/1.2) ;;
-    *) rm -f "$d"/trajectory.csv "$d"/joints_robot*.png "$d"/validation.png "$d"/validation.csv ;;
+    *) rm -f "$d"/trajectory.csv "$d"/joints_robot*.png "$d"/validation.png "$d"/validation.csv "$d"/constraints.png ;;
   esac
 done
 for d in "$R"/explore/*/scale_*; do

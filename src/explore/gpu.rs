@@ -39,6 +39,12 @@ pub enum GpuError {
     SampleIndex { index: usize, len: usize },
     #[error("{n} samples ({bytes} bytes) exceed the adapter's storage binding limit of {limit} bytes")]
     TooManySamples { n: usize, bytes: u64, limit: u64 },
+    #[error(
+        "{n} samples are more than the {limit} that one thread of {adapter} walks correctly (Mesa's \
+         software rasterisers cut every invocation's loops off after 65535 iterations): downsample \
+         the leg (--downsample {limit} or fewer) or use --backend cpu"
+    )]
+    SoftwareLoopLimit { n: usize, limit: usize, adapter: String },
     #[error("device poll failed: {0}")]
     Poll(#[from] wgpu::PollError),
     #[error("buffer mapping failed: {0}")]
@@ -116,6 +122,25 @@ pub struct GpuExplorer {
     bind_group: Option<wgpu::BindGroup>,
     max_chunk_cells: usize,
     max_sample_bytes: u64,
+    /// Longest sample list one thread walks correctly on this adapter ([`walk_limit`]).
+    max_walk_samples: usize,
+}
+
+/// The longest sample list that one shader invocation walks correctly. Mesa's software drivers
+/// (llvmpipe, lavapipe: `device_type == Cpu`) stop every loop of an invocation after 65535
+/// iterations of all loops nested in its outermost one, silently; each sample costs about 380
+/// loop iterations through Vulkan (lavapipe) and about 145 through GL (llvmpipe unrolls more).
+/// Measured on Mesa 22.3 (`tests/integration/verdict.rs`): correct up to 170 samples (Vulkan) and
+/// 400 (GL), wrong from 180 and 490. The limits below keep a margin. Hardware drivers have no
+/// such limit.
+fn walk_limit(info: &wgpu::AdapterInfo) -> usize {
+    if !is_software(info) {
+        return usize::MAX;
+    }
+    match info.backend {
+        wgpu::Backend::Gl => 320,
+        _ => 140,
+    }
 }
 
 fn is_software(info: &wgpu::AdapterInfo) -> bool {
@@ -208,10 +233,25 @@ impl GpuExplorer {
                 source: e,
             })?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("explore.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shader_source().into()),
-        });
+        // Loop bounding off, every other runtime check on. With it, naga adds a dynamic break
+        // counter to every loop, which stops drivers from unrolling the constant-trip loops;
+        // Mesa's lavapipe then counts every inner iteration against its per-invocation loop
+        // limit (65535 iterations of all loops nested in the outermost one), and a thread that
+        // walks a leg of more than ~150 samples had its loops cut short: silently wrong rows.
+        let mut checks = wgpu::ShaderRuntimeChecks::checked();
+        checks.force_loop_bounding = false;
+        // SAFETY: `force_loop_bounding = false` requires that the shader has no infinite loop.
+        // Every loop in shaders/explore.wgsl runs over a constant range (joints, capsules,
+        // planes, groups) or over the chunk's sample count `C.n_samples`; none can run forever.
+        let module = unsafe {
+            device.create_shader_module_trusted(
+                wgpu::ShaderModuleDescriptor {
+                    label: Some("explore.wgsl"),
+                    source: wgpu::ShaderSource::Wgsl(shader_source().into()),
+                },
+                checks,
+            )
+        };
         let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -325,6 +365,7 @@ impl GpuExplorer {
             bind_group: None,
             max_chunk_cells,
             max_sample_bytes: binding,
+            max_walk_samples: walk_limit(&info),
         }))
     }
 
@@ -337,6 +378,11 @@ impl GpuExplorer {
             device_type: format!("{:?}", i.device_type),
             software: is_software(&i),
         }
+    }
+
+    /// Longest sample list this adapter evaluates (see [`walk_limit`]; `usize::MAX` on hardware).
+    pub fn max_samples(&self) -> usize {
+        self.max_walk_samples
     }
 
     /// Most cells per dispatch for `n_samples` samples (the chunking rule of the module doc).
@@ -419,6 +465,13 @@ impl GpuExplorer {
         }
         if cells.is_empty() || samples.is_empty() {
             return Ok((vec![GpuCellOut::default(); cells.len()], Vec::new()));
+        }
+        if samples.len() > self.max_walk_samples {
+            return Err(GpuError::SoftwareLoopLimit {
+                n: samples.len(),
+                limit: self.max_walk_samples,
+                adapter: self.adapter.get_info().name,
+            });
         }
         let recs = samples_of(d, samples);
         let sample_bytes = std::mem::size_of_val(recs.as_slice()) as u64;

@@ -257,12 +257,25 @@ fn parity(scale: f64, n_cells: usize, seed: u64) {
     for case in cases(scale) {
         let mut cells: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.cell()).collect();
         cells.extend(reachable_cells(&case, 64));
-        let all: Vec<usize> = (0..case.d.len()).collect();
+        // Every sample, or as many as the adapter walks correctly (Mesa's software drivers cut
+        // long loops: `GpuExplorer::max_samples`), both ends kept.
+        let all = raffaello::explore::downsample_indices(case.d.len(), Some(gpu.max_samples()));
+        if all.len() < case.d.len() {
+            println!(
+                "{}: {} of {} samples (adapter limit)",
+                case.label,
+                all.len(),
+                case.d.len()
+            );
+        }
         let t = std::time::Instant::now();
         let g = gpu.evaluate(&case.ev, &case.d, &cells, &all).expect("gpu evaluate");
         let tg = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let c: Vec<CellSummary> = cells.iter().map(|x| summarize(&case.ev, &case.d, *x, None)).collect();
+        let c: Vec<CellSummary> = cells
+            .iter()
+            .map(|x| summarize(&case.ev, &case.d, *x, Some(&all)))
+            .collect();
         let tc = t.elapsed().as_secs_f64();
         println!("{}: gpu {tg:.2} s, cpu (1 thread) {tc:.2} s", case.label);
         fails.extend(compare(&case.label, &cells, &g, &c));

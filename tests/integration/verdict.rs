@@ -170,21 +170,28 @@ fn shader_equals_cpu_equals_validator_on_a_winding_leg() {
 }
 
 fn shader_vs_validator(gpu: &mut GpuExplorer, c: &Case, cells: &[[f64; 3]], label: &str) {
-    let all: Vec<usize> = (0..c.d.len()).collect();
+    // Every sample (the validator's), or as many as the adapter walks correctly (Mesa's software
+    // drivers: then the CPU verdict on the same samples stands in for the validator).
+    let all = raffaello::explore::downsample_indices(c.d.len(), Some(gpu.max_samples()));
+    let whole = all.len() == c.d.len();
     let (outs, _) = gpu.evaluate_raw(&c.ev, &c.d, cells, &all, None).unwrap();
     let mut worst = (0.0f64, 0usize);
     let mut same_branch = 0;
     let mut feasible = 0;
     for (i, (x, o)) in cells.iter().zip(&outs).enumerate() {
-        let cpu = solve_leg(
-            &c.ev,
-            &c.d,
-            *x,
-            &MapSettings {
-                scale: c.scale,
-                scheme: DiffScheme::Thesis,
-            },
-        );
+        let cpu = if whole {
+            solve_leg(
+                &c.ev,
+                &c.d,
+                *x,
+                &MapSettings {
+                    scale: c.scale,
+                    scheme: DiffScheme::Thesis,
+                },
+            )
+        } else {
+            evaluate(&c.ev, &c.d, *x, Some(&all), BranchChoice::Best)
+        };
         let cs = cpu.summary();
         let gs = o.to_summary(&all);
         if cs.g_max.abs() > 1e-3 {
@@ -204,7 +211,9 @@ fn shader_vs_validator(gpu: &mut GpuExplorer, c: &Case, cells: &[[f64; 3]], labe
         same_branch += (o.branch() == cpu.branch) as usize;
     }
     println!(
-        "leg {label}: {} winding cells ({feasible} feasible on the GPU); worst joint-angle difference {:.2e} at cell {} ({:?}); start branch equal on {same_branch}",
+        "leg {label} ({} of {} samples): {} winding cells ({feasible} feasible on the GPU); worst joint-angle difference {:.2e} at cell {} ({:?}); start branch equal on {same_branch}",
+        all.len(),
+        c.d.len(),
         cells.len(),
         worst.0,
         worst.1,
@@ -218,6 +227,26 @@ fn shader_vs_validator(gpu: &mut GpuExplorer, c: &Case, cells: &[[f64; 3]], labe
     );
 }
 
+/// On a software adapter a sample list longer than it walks correctly is refused, not evaluated
+/// wrongly.
+#[test]
+fn software_adapters_refuse_lists_they_cannot_walk() {
+    let Some(mut gpu) = gpu_or_skip() else { return };
+    let limit = gpu.max_samples();
+    if limit == usize::MAX {
+        println!("hardware adapter: no walk limit");
+        return;
+    }
+    let c = bennu_11();
+    let long: Vec<usize> = (0..limit + 1).map(|k| k % c.d.len()).collect();
+    let e = gpu
+        .evaluate(&c.ev, &c.d, &[[0.3, 0.0, 0.5]], &long)
+        .unwrap_err()
+        .to_string();
+    println!("{e}");
+    assert!(e.contains("--backend cpu") && e.contains(&limit.to_string()), "{e}");
+}
+
 /// The shader's 161 rows at a few (cell, sample) pairs, and its worst row, against the CPU rows.
 #[test]
 fn shader_rows_match_cpu_rows_per_row() {
@@ -225,13 +254,13 @@ fn shader_rows_match_cpu_rows_per_row() {
     let c = bennu_11();
     let mut cells = winding_cells(&c, 4, 0x0123, false);
     cells.extend([[0.3, 0.0, 0.5], [2.4, 0.001, 0.3]]);
-    let all: Vec<usize> = (0..c.d.len()).collect();
+    let all = raffaello::explore::downsample_indices(c.d.len(), Some(gpu.max_samples()));
     let mut worst = (0.0f64, 0usize, 0usize, 0usize);
-    for pos in [0, 1, c.d.len() / 2, c.d.len() - 1] {
+    for pos in [0, 1, all.len() / 2, all.len() - 1] {
         let (outs, rows) = gpu.evaluate_raw(&c.ev, &c.d, &cells, &all, Some(pos)).unwrap();
         assert_eq!(rows.len(), cells.len() * 161);
         for (ci, x) in cells.iter().enumerate() {
-            let cpu = evaluate(&c.ev, &c.d, *x, None, BranchChoice::Best);
+            let cpu = evaluate(&c.ev, &c.d, *x, Some(&all), BranchChoice::Best);
             let s = cpu.summary();
             assert_eq!(
                 outs[ci].worst_row as usize, s.worst_row,
@@ -251,7 +280,9 @@ fn shader_rows_match_cpu_rows_per_row() {
         }
     }
     println!(
-        "per-row parity: worst relative difference {:.2e} at cell {} sample {} row {} ({})",
+        "per-row parity ({} of {} samples): worst relative difference {:.2e} at cell {} sample position {} row {} ({})",
+        all.len(),
+        c.d.len(),
         worst.0,
         worst.1,
         worst.2,
