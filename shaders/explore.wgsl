@@ -812,6 +812,15 @@ fn stats_update(st: Stats, q: array<f32, 6>, prev: array<f32, 6>, dt: f32, first
     return o;
 }
 
+// Facility time step from the previous evaluated sample to sample position k (1 at k = 0, where
+// no chord exists).
+fn dtau(k: u32) -> f32 {
+    if k == 0u {
+        return 1.0;
+    }
+    return samples[k].ar.w - samples[k - 1u].ar.w;
+}
+
 // ---------------------------------------------------------------- main: one thread per cell
 
 @compute @workgroup_size(WG, 1, 1)
@@ -839,10 +848,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var k = 0u; k < n; k = k + 1u) {
         let rec = samples[k];
         let t = targets_of(x, rec);
-        var dt = 1.0;
-        if k > 0u {
-            dt = rec.ar.w - samples[k - 1u].ar.w;
-        }
+        let dt = dtau(k);
         for (var r = 0u; r < 2u; r = r + 1u) {
             var ik: Ik;
             if r == 0u {
@@ -893,10 +899,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var k = 0u; k < n; k = k + 1u) {
         let rec = samples[k];
         let t = targets_of(x, rec);
-        var dt = 1.0;
-        if k > 0u {
-            dt = rec.ar.w - samples[k - 1u].ar.w;
-        }
+        let dt = dtau(k);
         let ik1 = ik_robot(t.t1r, t.t1p);
         let ik2 = ik_robot(t.t2r, t.t2p);
         if k == 0u {

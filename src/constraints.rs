@@ -479,6 +479,18 @@ pub struct CellSummary {
 }
 
 impl CellSummary {
+    /// The summary of no samples: every maximum at -inf, nothing infeasible, zero cost.
+    pub fn empty() -> Self {
+        Self {
+            group_max: [f64::NEG_INFINITY; GROUPS],
+            g_max: f64::NEG_INFINITY,
+            worst_row: 0,
+            worst_sample: 0,
+            infeasible_samples: 0,
+            cost: 0.0,
+        }
+    }
+
     pub fn feasible(&self) -> bool {
         self.g_max <= 0.0
     }

@@ -27,7 +27,7 @@
 //!
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
-use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_RANGES, ROWS};
+use crate::constraints::{CellSummary, Evaluator, GROUP_RANGES, ROWS};
 use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder};
 use crate::mapping::{robot_state, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose};
 use nalgebra::Matrix3;
@@ -102,14 +102,7 @@ impl PathEval {
     /// Reduce to the explorer's cell summary (worst per group, overall worst and where — the
     /// earliest sample and the lowest row on ties — infeasible samples, mean cost).
     pub fn summary(&self) -> CellSummary {
-        let mut out = CellSummary {
-            group_max: [f64::NEG_INFINITY; GROUPS],
-            g_max: f64::NEG_INFINITY,
-            worst_row: 0,
-            worst_sample: 0,
-            infeasible_samples: 0,
-            cost: 0.0,
-        };
+        let mut out = CellSummary::empty();
         for (i, g) in self.rows.iter().enumerate() {
             let mut sample_max = f64::NEG_INFINITY;
             for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {

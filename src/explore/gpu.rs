@@ -17,7 +17,7 @@
 use super::layout::{
     cell_of, samples_of, shader_source, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, NO_DEBUG, WORKGROUP_SIZE,
 };
-use crate::constraints::{CellSummary, Evaluator, GROUPS, ROWS};
+use crate::constraints::{CellSummary, Evaluator, ROWS};
 use crate::mapping::LegData;
 use std::mem::size_of;
 
@@ -432,18 +432,7 @@ impl GpuExplorer {
         samples: &[usize],
     ) -> Result<Vec<CellSummary>, GpuError> {
         if samples.is_empty() {
-            if let Some(&index) = samples.iter().find(|&&k| k >= d.len()) {
-                return Err(GpuError::SampleIndex { index, len: d.len() });
-            }
-            let empty = CellSummary {
-                group_max: [f64::NEG_INFINITY; GROUPS],
-                g_max: f64::NEG_INFINITY,
-                worst_row: 0,
-                worst_sample: 0,
-                infeasible_samples: 0,
-                cost: 0.0,
-            };
-            return Ok(vec![empty; cells.len()]);
+            return Ok(vec![CellSummary::empty(); cells.len()]);
         }
         let (outs, _) = self.evaluate_raw(ev, d, cells, samples, None)?;
         Ok(outs.iter().map(|o| o.to_summary(samples)).collect())
