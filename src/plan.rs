@@ -277,11 +277,12 @@ pub fn plan(
         let mut per_lamp = Vec::with_capacity(lamps.len());
         for lamp in &lamps {
             let mut best: Option<SetupScore> = None;
+            // The leg data depend on the lamp axis only (once per lamp); the evaluator on the
+            // whole setup (once per rail position).
+            let d = LegData::new(samples, &fac.with_setup(lamp, fac.rail.position), hem);
             for &rail in &rails {
                 setups += 1;
                 let f = fac.with_setup(lamp, rail);
-                // The leg data depend on the lamp axis only; the evaluator on the whole setup.
-                let d = LegData::new(samples, &f, hem);
                 let ev = Evaluator::new(&f, scale, hem);
                 let ts = std::time::Instant::now();
                 let cells = engine.evaluate(&ev, &d, &points, &idx, &|_| {})?;

@@ -105,8 +105,7 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
     let j = |v: &[f64; 24], o: usize| -> Joints { [v[o], v[o + 1], v[o + 2], v[o + 3], v[o + 4], v[o + 5]] };
     let chord = if k > 0 {
         let (p, _, _, tau_p) = parse(k - 1)?;
-        let dt = tau - tau_p;
-        let c = |o: usize| -> Joints { std::array::from_fn(|i| (v[o + i] - p[o + i]) / dt) };
+        let c = |o: usize| crate::verdict::chord_speed(&j(&v, o), &j(&p, o), tau - tau_p);
         Some([c(0), c(6)])
     } else {
         None

@@ -47,6 +47,12 @@ pub fn sanitize(v: f64) -> f64 {
     }
 }
 
+/// Mean joint speed of a path between two consecutive samples `dtau` facility seconds apart
+/// [rad/s]: the chord speed that the joint-speed rows hold beside the IVK speed.
+pub fn chord_speed(q: &Joints, q_prev: &Joints, dtau: f64) -> Joints {
+    std::array::from_fn(|j| (q[j] - q_prev[j]) / dtau)
+}
+
 /// The start branch a path took, per robot: the wrist branch at the first sample and the 2 pi
 /// multiples of joints 4 and 6 relative to their principal values there.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -341,8 +347,7 @@ pub fn evaluate_scenes(
             chord[r] = if i == 0 {
                 st.qd
             } else {
-                let dt = tau[i] - tau[i - 1];
-                std::array::from_fn(|j| (q[j] - paths[r][i - 1][j]) / dt)
+                chord_speed(&q, &paths[r][i - 1], tau[i] - tau[i - 1])
             };
             pair[r] = Some(st);
         }

@@ -138,7 +138,7 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
             // The verdict's speed rows include the chord speed since the previous sample.
             let chord: Option<[Joints; 2]> = (k > 0).then(|| {
                 let dt = p.t_facility[k] - p.t_facility[k - 1];
-                std::array::from_fn(|r| std::array::from_fn(|j| (p.q[r][k][j] - p.q[r][k - 1][j]) / dt))
+                std::array::from_fn(|r| crate::verdict::chord_speed(&p.q[r][k], &p.q[r][k - 1], dt))
             });
             ev.rows(&s, &states, phase_deg[k].to_radians(), chord.as_ref(), &mut g);
             let (i, v) = g

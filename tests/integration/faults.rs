@@ -9,6 +9,24 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// `map-at` on leg 5.1 of the demo mission `m.csv` with the facility file `f.toml`, into `o`.
+const MAP_AT_WITH_FACILITY: [&str; 14] = [
+    "map-at",
+    "m.csv",
+    "--leg",
+    "5.1",
+    "--x",
+    "2.79",
+    "0",
+    "0.7",
+    "--scale",
+    "1/2000",
+    "--facility",
+    "f.toml",
+    "--out",
+    "o",
+];
+
 fn ok(out: &Output) -> String {
     assert!(
         out.status.success(),
@@ -123,25 +141,7 @@ fn grid_and_image_sizes_are_limited_before_allocating() {
     }
     assert!(!d.join("x").exists());
     fs::write(d.join("f.toml"), "[camera]\nwidth = 4294967295\nheight = 4294967295\n").unwrap();
-    let e = fails(&run_in(
-        d,
-        &[
-            "map-at",
-            "m.csv",
-            "--leg",
-            "5.1",
-            "--x",
-            "2.79",
-            "0",
-            "0.7",
-            "--scale",
-            "1/2000",
-            "--facility",
-            "f.toml",
-            "--out",
-            "o",
-        ],
-    ));
+    let e = fails(&run_in(d, &MAP_AT_WITH_FACILITY));
     assert!(e.contains("f.toml:2") && e.contains("camera.width"), "{e}");
 }
 
@@ -481,24 +481,6 @@ fn clearer_errors() {
     );
     // Invalid UTF-8 in a facility file names the line.
     fs::write(d.join("f.toml"), b"time_scale = 0.01\nnote = \"\xff\"\n").unwrap();
-    let e = fails(&run_in(
-        d,
-        &[
-            "map-at",
-            "m.csv",
-            "--leg",
-            "5.1",
-            "--x",
-            "2.79",
-            "0",
-            "0.7",
-            "--scale",
-            "1/2000",
-            "--facility",
-            "f.toml",
-            "--out",
-            "o",
-        ],
-    ));
+    let e = fails(&run_in(d, &MAP_AT_WITH_FACILITY));
     assert!(e.contains("f.toml:2:") && e.contains("UTF-8"), "{e}");
 }
