@@ -406,11 +406,28 @@ impl Evaluator {
         chord: Option<&[[f64; 6]; 2]>,
         g: &mut [f64; ROWS],
     ) -> [f64; 2] {
+        self.rows_with(s, robots, phase, chord, &mut ArraySink(g));
+        [self.mu1(&robots[0]), self.mu1(&robots[1])]
+    }
+
+    /// The rows of [`Evaluator::rows`] handed to `sink` in row order (the one definition of every
+    /// row's arithmetic). A pruning sink ([`RowSink::PRUNES`]) is asked before each capsule
+    /// distance whether a row bounded above by `ub` can matter; the bound is the bounding-sphere
+    /// one, `dist(a, b) >= |c_a - c_b| - (h_a + r_a) - (h_b + r_b)` (centres `c`, half-lengths
+    /// `h`). A sink that reports [`RowSink::done`] stops the evaluation between groups.
+    pub fn rows_with<S: RowSink>(
+        &self,
+        s: &ScenePose,
+        robots: &[RobotState; 2],
+        phase: f64,
+        chord: Option<&[[f64; 6]; 2]>,
+        sink: &mut S,
+    ) {
         let mut i = 0;
         for st in robots {
             for j in 0..6 {
-                g[i] = st.q[j] - self.q_lim[j].1;
-                g[i + 1] = self.q_lim[j].0 - st.q[j];
+                sink.put(0, i, st.q[j] - self.q_lim[j].1);
+                sink.put(0, i + 1, self.q_lim[j].0 - st.q[j]);
                 i += 2;
             }
         }
@@ -421,15 +438,18 @@ impl Evaluator {
                     Some(c) => (st.qd[j].max(c[r][j]), (-st.qd[j]).max(-c[r][j])),
                     None => (st.qd[j], -st.qd[j]),
                 };
-                g[i] = up - self.v_lim[j];
-                g[i + 1] = down - self.v_lim[j];
+                sink.put(1, i, up - self.v_lim[j]);
+                sink.put(1, i + 1, down - self.v_lim[j]);
                 i += 2;
             }
         }
         for st in robots {
-            g[i] = st.reach - self.reach_lim.1;
-            g[i + 1] = self.reach_lim.0 - st.reach;
+            sink.put(2, i, st.reach - self.reach_lim.1);
+            sink.put(2, i + 1, self.reach_lim.0 - st.reach);
             i += 2;
+        }
+        if sink.done() {
+            return;
         }
         let caps = [self.capsules(0, &robots[0], s), self.capsules(1, &robots[1], s)];
         let pre = [
@@ -439,30 +459,77 @@ impl Evaluator {
         let lamp = PreCapsule::new(&self.lamp);
         let mr = self.fac.margins.robot;
         let md = self.fac.margins.distance;
-        for a in &pre[0] {
-            for b in &pre[1] {
-                g[i] = mr - a.distance(b);
+        // Bounding spheres (centre, half-length + radius), only for a pruning sink.
+        let sphere = |c: &PreCapsule| (c.a + c.d * 0.5, 0.5 * c.dd.sqrt() + c.r);
+        let spheres = if S::PRUNES {
+            [pre[0].map(|c| sphere(&c)), pre[1].map(|c| sphere(&c))]
+        } else {
+            [[(Vector3::zeros(), 0.0); 6]; 2]
+        };
+        let lamp_sphere = sphere(&lamp);
+        // Upper bound of `m - dist(a, b)` from the spheres (a lower bound of the distance).
+        let ub = |m: f64, a: &(Vector3<f64>, f64), b: &(Vector3<f64>, f64)| m - ((a.0 - b.0).norm() - a.1 - b.1);
+        for (ia, a) in pre[0].iter().enumerate() {
+            for (ib, b) in pre[1].iter().enumerate() {
+                if !S::PRUNES || sink.needs(3, ub(mr, &spheres[0][ia], &spheres[1][ib])) {
+                    sink.put(3, i, mr - a.distance(b));
+                }
                 i += 1;
             }
+        }
+        if sink.done() {
+            return;
         }
         for cs in &caps {
             for c in &cs[1..] {
                 for (n, off) in &self.planes {
                     let sd = (n.dot(&c.a) - off).min(n.dot(&c.b) - off);
-                    g[i] = c.r + md - sd;
+                    sink.put(4, i, c.r + md - sd);
                     i += 1;
                 }
             }
         }
-        for cs in &pre {
-            for c in cs {
-                g[i] = md - c.distance(&lamp);
+        if sink.done() {
+            return;
+        }
+        for (r, cs) in pre.iter().enumerate() {
+            for (ic, c) in cs.iter().enumerate() {
+                if !S::PRUNES || sink.needs(5, ub(md, &spheres[r][ic], &lamp_sphere)) {
+                    sink.put(5, i, md - c.distance(&lamp));
+                }
                 i += 1;
             }
         }
-        g[i] = self.phase_min - phase;
+        sink.put(6, i, self.phase_min - phase);
         debug_assert_eq!(i + 1, ROWS);
-        [self.mu1(&robots[0]), self.mu1(&robots[1])]
+    }
+}
+
+/// Where [`Evaluator::rows_with`] puts its rows.
+pub trait RowSink {
+    /// Whether the sink may skip rows ([`RowSink::needs`] is asked only then).
+    const PRUNES: bool = false;
+    /// Row `row` of group `group` has value `v` (as computed: NaN kept).
+    fn put(&mut self, group: usize, row: usize, v: f64);
+    /// Whether a row of `group` whose value is at most `ub` can change what the sink keeps.
+    #[inline]
+    fn needs(&self, _group: usize, _ub: f64) -> bool {
+        true
+    }
+    /// The sink has what it needs: the remaining groups of this sample may be skipped.
+    #[inline]
+    fn done(&self) -> bool {
+        false
+    }
+}
+
+/// The sink that keeps every row.
+pub struct ArraySink<'a>(pub &'a mut [f64; ROWS]);
+
+impl RowSink for ArraySink<'_> {
+    #[inline]
+    fn put(&mut self, _group: usize, row: usize, v: f64) {
+        self.0[row] = v;
     }
 }
 

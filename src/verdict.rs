@@ -27,7 +27,7 @@
 //!
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
-use crate::constraints::{CellSummary, Evaluator, GROUP_RANGES, ROWS};
+use crate::constraints::{CellSummary, Evaluator, RowSink, GROUP_RANGES, ROWS};
 use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder};
 use crate::mapping::{robot_state, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose};
 use nalgebra::Matrix3;
@@ -108,32 +108,17 @@ impl PathEval {
     /// Reduce to the explorer's cell summary (worst per group, overall worst and where — the
     /// earliest sample and the lowest row on ties — infeasible samples, mean cost).
     pub fn summary(&self) -> CellSummary {
-        let mut out = CellSummary::empty();
+        let mut red = Reducer::new(Reduction::Full);
         for (i, g) in self.rows.iter().enumerate() {
-            let mut sample_max = f64::NEG_INFINITY;
+            red.begin_sample(self.samples[i]);
             for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
                 for (r, &v) in g[*a..*b].iter().enumerate() {
-                    let v = sanitize(v);
-                    if v > out.group_max[gi] {
-                        out.group_max[gi] = v;
-                    }
-                    if v > sample_max {
-                        sample_max = v;
-                    }
-                    if v > out.g_max {
-                        out.g_max = v;
-                        out.worst_row = a + r;
-                        out.worst_sample = self.samples[i];
-                    }
+                    red.put(gi, a + r, v);
                 }
             }
-            if sample_max > 0.0 {
-                out.infeasible_samples += 1;
-            }
-            out.cost += 0.5 * (self.mu[i][0] + self.mu[i][1]);
+            red.end_sample(Some(self.mu[i]));
         }
-        out.cost /= self.rows.len().max(1) as f64;
-        out
+        red.finish()
     }
 
     /// Worst row value at each evaluated sample (sanitised).
@@ -234,6 +219,94 @@ fn wrist_key(ev: &Evaluator, path: &[Joints], tau: &[f64]) -> (f64, f64, i32, i3
     (sanitize(w4.max(w5).max(w6)), sanitize(chord), k4, k6)
 }
 
+/// Pass 1 of the verdict: IK at every sample and both robots' continuous paths from their chosen
+/// starts.
+pub struct Paths {
+    /// Joints per robot and evaluated sample.
+    pub q: [Vec<Joints>; 2],
+    ik: [Vec<IkSample>; 2],
+    pub branch: [StartBranch; 2],
+}
+
+impl Paths {
+    /// The IK failure of robot `r` at evaluated sample `i`, if any (out of reach, or a path
+    /// joint outside the hard limits `hard`).
+    fn failure(&self, hard: &[(f64, f64); 6], i: usize, r: usize) -> Option<IkFailure> {
+        let q = &self.q[r][i];
+        let ik = &self.ik[r][i];
+        if !ik.reachable {
+            Some(IkFailure::OutOfReach { reach: ik.reach })
+        } else {
+            (0..6)
+                .find(|&j| !(q[j] >= hard[j].0 && q[j] <= hard[j].1))
+                .map(|j| IkFailure::JointLimit {
+                    joint: j + 1,
+                    value: q[j],
+                })
+        }
+    }
+}
+
+/// Pass 1 for the flange targets of both robots at the evaluated samples (facility times `tau`).
+pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice: BranchChoice) -> Paths {
+    let n = targets.len();
+    let dir = ev.fac.wrist.direction;
+    let s46 = ev.arm.wrist_sign_product();
+    let preferred = if ev.fac.wrist.q5_sign < 0.0 { 0 } else { 1 };
+    let mut paths: [Vec<Joints>; 2] = [Vec::new(), Vec::new()];
+    let mut branch = [StartBranch::default(); 2];
+    let mut ik_all: [Vec<IkSample>; 2] = [Vec::new(), Vec::new()];
+    for r in 0..2 {
+        let ik: Vec<IkSample> = targets.iter().map(|t| ik_sample(ev, &t[r])).collect();
+        if n == 0 {
+            ik_all[r] = ik;
+            continue;
+        }
+        let (path, sb) = match choice {
+            BranchChoice::Best => {
+                let mut best: Option<((f64, f64), Vec<Joints>, StartBranch)> = None;
+                for b in [preferred, 1 - preferred] {
+                    let mut p = track(&ik, b, None, dir, s46);
+                    let (angle, chord, k4, k6) = wrist_key(ev, &p, tau);
+                    let key = (angle.max(chord), angle);
+                    if best.as_ref().is_none_or(|(bk, _, _)| key < *bk) {
+                        for q in p.iter_mut() {
+                            q[3] += 2.0 * PI * k4 as f64;
+                            q[5] += 2.0 * PI * k6 as f64;
+                        }
+                        best = Some((key, p, StartBranch { flip: b == 1, k4, k6 }));
+                    }
+                }
+                let (_, p, sb) = best.expect("two candidates");
+                (p, sb)
+            }
+            BranchChoice::Near(start) => {
+                let s = &start[r];
+                let s0 = &ik[0];
+                let dist = |b: usize| {
+                    let w = s0.br[b];
+                    (unwrap_near(w[0], s[3], dir) - s[3]).powi(2)
+                        + (w[1] - s[4]).powi(2)
+                        + (unwrap_near(w[2], s[5], dir) - s[5]).powi(2)
+                };
+                let b = if dist(1) < dist(0) { 1 } else { 0 };
+                let p = track(&ik, b, Some(s), dir, s46);
+                let k4 = ((p[0][3] - s0.br[b][0]) / (2.0 * PI)).round() as i32;
+                let k6 = ((p[0][5] - s0.br[b][2]) / (2.0 * PI)).round() as i32;
+                (p, StartBranch { flip: b == 1, k4, k6 })
+            }
+        };
+        paths[r] = path;
+        branch[r] = sb;
+        ik_all[r] = ik;
+    }
+    Paths {
+        q: paths,
+        ik: ik_all,
+        branch,
+    }
+}
+
 /// Evaluate x on the leg with the thesis' two-point scheme (what the explorer, the SQP and the
 /// slicer use); `samples` selects a subset (downsampling), `None` takes every sample.
 pub fn evaluate(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>, choice: BranchChoice) -> PathEval {
@@ -269,56 +342,7 @@ pub fn evaluate_scenes(
     let n = samples.len();
     let tau: Vec<f64> = samples.iter().map(|&k| d.tau[k]).collect();
     let targets: Vec<[FlangeTarget; 2]> = scene.iter().map(|s| ev.mounts.flange_targets(s)).collect();
-    let dir = ev.fac.wrist.direction;
-    let s46 = ev.arm.wrist_sign_product();
-    let preferred = if ev.fac.wrist.q5_sign < 0.0 { 0 } else { 1 };
-    let mut paths: [Vec<Joints>; 2] = [Vec::new(), Vec::new()];
-    let mut branch = [StartBranch::default(); 2];
-    let mut ik_all: [Vec<IkSample>; 2] = [Vec::new(), Vec::new()];
-    for r in 0..2 {
-        let ik: Vec<IkSample> = targets.iter().map(|t| ik_sample(ev, &t[r])).collect();
-        if n == 0 {
-            ik_all[r] = ik;
-            continue;
-        }
-        let (path, sb) = match choice {
-            BranchChoice::Best => {
-                let mut best: Option<((f64, f64), Vec<Joints>, StartBranch)> = None;
-                for b in [preferred, 1 - preferred] {
-                    let mut p = track(&ik, b, None, dir, s46);
-                    let (angle, chord, k4, k6) = wrist_key(ev, &p, &tau);
-                    let key = (angle.max(chord), angle);
-                    if best.as_ref().is_none_or(|(bk, _, _)| key < *bk) {
-                        for q in p.iter_mut() {
-                            q[3] += 2.0 * PI * k4 as f64;
-                            q[5] += 2.0 * PI * k6 as f64;
-                        }
-                        best = Some((key, p, StartBranch { flip: b == 1, k4, k6 }));
-                    }
-                }
-                let (_, p, sb) = best.expect("two candidates");
-                (p, sb)
-            }
-            BranchChoice::Near(start) => {
-                let s = &start[r];
-                let s0 = &ik[0];
-                let dist = |b: usize| {
-                    let w = s0.br[b];
-                    (unwrap_near(w[0], s[3], dir) - s[3]).powi(2)
-                        + (w[1] - s[4]).powi(2)
-                        + (unwrap_near(w[2], s[5], dir) - s[5]).powi(2)
-                };
-                let b = if dist(1) < dist(0) { 1 } else { 0 };
-                let p = track(&ik, b, Some(s), dir, s46);
-                let k4 = ((p[0][3] - s0.br[b][0]) / (2.0 * PI)).round() as i32;
-                let k6 = ((p[0][5] - s0.br[b][2]) / (2.0 * PI)).round() as i32;
-                (p, StartBranch { flip: b == 1, k4, k6 })
-            }
-        };
-        paths[r] = path;
-        branch[r] = sb;
-        ik_all[r] = ik;
-    }
+    let pp = paths(ev, &targets, &tau, choice);
     let hard = ev.arm.spec.limits();
     let mut robots = Vec::with_capacity(n);
     let mut rows = Vec::with_capacity(n);
@@ -328,18 +352,8 @@ pub fn evaluate_scenes(
         let mut pair = [None, None];
         let mut chord = [[0.0; 6]; 2];
         for r in 0..2 {
-            let q = paths[r][i];
-            let ik = &ik_all[r][i];
-            let fail = if !ik.reachable {
-                Some(IkFailure::OutOfReach { reach: ik.reach })
-            } else {
-                (0..6)
-                    .find(|&j| !(q[j] >= hard[j].0 && q[j] <= hard[j].1))
-                    .map(|j| IkFailure::JointLimit {
-                        joint: j + 1,
-                        value: q[j],
-                    })
-            };
+            let q = pp.q[r][i];
+            let fail = pp.failure(&hard, i, r);
             if let Some(f) = fail {
                 failures.push((samples[i], r + 1, f));
             }
@@ -347,7 +361,7 @@ pub fn evaluate_scenes(
             chord[r] = if i == 0 {
                 st.qd
             } else {
-                chord_speed(&q, &paths[r][i - 1], tau[i] - tau[i - 1])
+                chord_speed(&q, &pp.q[r][i - 1], tau[i] - tau[i - 1])
             };
             pair[r] = Some(st);
         }
@@ -364,7 +378,7 @@ pub fn evaluate_scenes(
         robots,
         rows,
         mu,
-        branch,
+        branch: pp.branch,
         failures,
     }
 }
@@ -391,6 +405,178 @@ pub fn free_rotations(d: &LegData, lx: &LegX, idx: &[usize]) -> Vec<Matrix3<f64>
         }
     }
     bs
+}
+
+/// What a streaming reduction of the verdict keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reduction {
+    /// The whole [`CellSummary`], identical to [`PathEval::summary`].
+    Full,
+    /// The verdict and, for a feasible x, its cost: the walk stops at the first violated row.
+    /// For an infeasible x the summary holds what was found by then: `g_max > 0` (a lower bound
+    /// of the worst row), `infeasible_samples >= 1`, and `cost` is NaN.
+    Verdict,
+}
+
+/// The summary reduction, one row at a time (what [`PathEval::summary`] and the streaming
+/// [`reduce_scenes`] share): worst per group, overall worst and where (the earliest sample and
+/// the lowest row on ties), infeasible samples, mean cost. NaN rows count as
+/// [`NAN_VIOLATION`]. As a [`RowSink`] it prunes exactly: a row whose upper bound is below its
+/// group's worst so far (and not positive while the sample is still feasible) cannot change any
+/// field.
+#[derive(Debug, Clone)]
+pub struct Reducer {
+    out: CellSummary,
+    mode: Reduction,
+    sample: usize,
+    sample_max: f64,
+    n: usize,
+    stopped: bool,
+}
+
+impl Reducer {
+    pub fn new(mode: Reduction) -> Self {
+        Self {
+            out: CellSummary::empty(),
+            mode,
+            sample: 0,
+            sample_max: f64::NEG_INFINITY,
+            n: 0,
+            stopped: false,
+        }
+    }
+    /// Start leg sample `k`.
+    #[inline]
+    pub fn begin_sample(&mut self, k: usize) {
+        self.sample = k;
+        self.sample_max = f64::NEG_INFINITY;
+    }
+    /// Close the sample, with both robots' mu1 (`None` when a verdict-only walk stopped).
+    #[inline]
+    pub fn end_sample(&mut self, mu: Option<[f64; 2]>) {
+        if self.sample_max > 0.0 {
+            self.out.infeasible_samples += 1;
+        }
+        if let Some(m) = mu {
+            self.out.cost += 0.5 * (m[0] + m[1]);
+        }
+        self.n += 1;
+    }
+    /// Stop a verdict-only walk (the x is infeasible).
+    fn stop(&mut self) {
+        self.stopped = true;
+    }
+    /// The summary (mean cost over the samples closed).
+    pub fn finish(mut self) -> CellSummary {
+        if self.stopped {
+            self.out.cost = f64::NAN;
+        } else {
+            self.out.cost /= self.n.max(1) as f64;
+        }
+        self.out
+    }
+    /// Whether a verdict-only walk has its answer.
+    #[inline]
+    pub fn decided(&self) -> bool {
+        self.mode == Reduction::Verdict && (self.sample_max > 0.0 || self.out.g_max > 0.0)
+    }
+}
+
+impl RowSink for Reducer {
+    const PRUNES: bool = true;
+    #[inline]
+    fn put(&mut self, group: usize, row: usize, v: f64) {
+        let v = sanitize(v);
+        if v > self.out.group_max[group] {
+            self.out.group_max[group] = v;
+        }
+        if v > self.sample_max {
+            self.sample_max = v;
+        }
+        if v > self.out.g_max {
+            self.out.g_max = v;
+            self.out.worst_row = row;
+            self.out.worst_sample = self.sample;
+        }
+    }
+    #[inline]
+    fn needs(&self, group: usize, ub: f64) -> bool {
+        let gm = self.out.group_max[group];
+        let thr = if self.sample_max > 0.0 { gm } else { gm.min(0.0) };
+        // NaN bounds are needed (never pruned).
+        ub.partial_cmp(&thr) != Some(std::cmp::Ordering::Less)
+    }
+    #[inline]
+    fn done(&self) -> bool {
+        self.decided()
+    }
+}
+
+/// The verdict of given scene poses reduced while walking (no per-sample storage; the
+/// explorer's fast CPU path, [`crate::explore::fast`]). With [`Reduction::Full`] the result is
+/// identical to `evaluate_scenes(..).summary()`; with [`Reduction::Verdict`] an infeasible x is
+/// reported at its first violation, after a check of the rows that pass 1 already knows (joint
+/// angles, the chord part of the joint speeds, the phase) over every sample.
+pub fn reduce_scenes(
+    ev: &Evaluator,
+    d: &LegData,
+    samples: &[usize],
+    scene: &[ScenePose],
+    choice: BranchChoice,
+    mode: Reduction,
+) -> CellSummary {
+    let n = samples.len();
+    let tau: Vec<f64> = samples.iter().map(|&k| d.tau[k]).collect();
+    let targets: Vec<[FlangeTarget; 2]> = scene.iter().map(|s| ev.mounts.flange_targets(s)).collect();
+    let pp = paths(ev, &targets, &tau, choice);
+    let mut red = Reducer::new(mode);
+    if mode == Reduction::Verdict {
+        // Rows known from pass 1 alone: a violation there decides without FK.
+        for i in 0..n {
+            red.begin_sample(samples[i]);
+            for r in 0..2 {
+                let q = &pp.q[r][i];
+                for (j, (lim, v)) in ev.q_lim.iter().zip(&ev.v_lim).enumerate() {
+                    red.put(0, 0, q[j] - lim.1);
+                    red.put(0, 0, lim.0 - q[j]);
+                    if i > 0 {
+                        let c = (q[j] - pp.q[r][i - 1][j]) / (tau[i] - tau[i - 1]);
+                        red.put(1, 0, c.abs() - v);
+                    }
+                }
+            }
+            red.put(6, 0, ev.phase_min - d.phase[samples[i]]);
+            if red.decided() {
+                red.end_sample(None);
+                red.stop();
+                return red.finish();
+            }
+        }
+        red = Reducer::new(mode);
+    }
+    let hard = ev.arm.spec.limits();
+    for i in 0..n {
+        let mut chord = [[0.0; 6]; 2];
+        let pair: [RobotState; 2] = std::array::from_fn(|r| {
+            let q = pp.q[r][i];
+            let st = robot_state(&ev.arm, &targets[i][r], q, pp.failure(&hard, i, r));
+            chord[r] = if i == 0 {
+                st.qd
+            } else {
+                chord_speed(&q, &pp.q[r][i - 1], tau[i] - tau[i - 1])
+            };
+            st
+        });
+        red.begin_sample(samples[i]);
+        ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut red);
+        if red.decided() {
+            red.end_sample(None);
+            red.stop();
+            return red.finish();
+        }
+        red.end_sample(Some([ev.mu1(&pair[0]), ev.mu1(&pair[1])]));
+    }
+    red.finish()
 }
 
 /// The verdict reduced to a cell summary (the explorer's CPU path).

@@ -9,13 +9,13 @@
 //! the lowest-cost cell of each; when nothing is feasible, the local minima of the worst
 //! violation.
 
+pub mod fast;
 pub mod gpu;
 pub mod layout;
 
 use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use crate::mapping::LegData;
-use crate::verdict::summarize;
-use rayon::prelude::*;
+use crate::verdict::Reduction;
 use std::f64::consts::PI;
 
 /// Explorer errors.
@@ -122,7 +122,7 @@ pub enum Backend {
     Auto,
     /// Any wgpu adapter, hardware or software.
     Gpu,
-    /// The f64 CPU reference with rayon.
+    /// The CPU: the fast path of [`fast`] (summaries identical to the f64 reference), rayon threads.
     Cpu,
 }
 
@@ -203,9 +203,7 @@ impl Engine {
             Engine::Cpu => {
                 let mut out = Vec::with_capacity(cells.len());
                 for chunk in cells.chunks(2048) {
-                    let part: Vec<CellSummary> =
-                        chunk.par_iter().map(|x| summarize(ev, d, *x, Some(samples))).collect();
-                    out.extend(part);
+                    out.extend(fast::evaluate(ev, d, chunk, samples, Reduction::Full));
                     progress(out.len());
                 }
                 Ok(out)

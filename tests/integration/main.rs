@@ -8,6 +8,7 @@ mod conformance;
 mod constraints;
 mod dataset;
 mod explore;
+mod fast;
 mod faults;
 mod fuzz;
 mod fuzz_ccsds;
