@@ -24,7 +24,7 @@
 //! ([`crate::facility::CostKind`]).
 
 use crate::facility::{CostKind, Facility, CAGE_PLANES};
-use crate::kinematics::{manipulability, Arm};
+use crate::kinematics::{manipulability_of, Arm};
 use crate::mapping::{Mounts, RobotState, ScenePose};
 use nalgebra::Vector3;
 
@@ -386,11 +386,20 @@ impl Evaluator {
 
     /// mu1 of one robot for the configured cost kind.
     pub fn mu1(&self, st: &RobotState) -> f64 {
-        let m = manipulability(&self.arm.jacobian_of(&st.frames));
+        // Only the block the cost needs (the same arithmetic as `kinematics::manipulability`).
+        let j = self.arm.jacobian_of(&st.frames);
+        let linear = || {
+            let b = j.fixed_rows::<3>(0);
+            manipulability_of(&(b * b.transpose())).mu1
+        };
+        let angular = || {
+            let b = j.fixed_rows::<3>(3);
+            manipulability_of(&(b * b.transpose())).mu1
+        };
         match self.fac.cost {
-            CostKind::Linear => m.linear.mu1,
-            CostKind::Angular => m.angular.mu1,
-            CostKind::Both => 0.5 * (m.linear.mu1 + m.angular.mu1),
+            CostKind::Linear => linear(),
+            CostKind::Angular => angular(),
+            CostKind::Both => 0.5 * (linear() + angular()),
         }
     }
 

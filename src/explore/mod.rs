@@ -9,6 +9,7 @@
 //! the lowest-cost cell of each; when nothing is feasible, the local minima of the worst
 //! violation.
 
+pub mod adaptive;
 pub mod fast;
 pub mod gpu;
 pub mod layout;

@@ -77,3 +77,65 @@ fn fast_path_equals_the_reference_bit_for_bit() {
     eprintln!("fast path: {checked} cells identical to the reference ({feasible} feasible)");
     assert!(feasible > 0, "the check must include feasible cells");
 }
+
+#[test]
+fn adaptive_exploration_finds_the_dense_grid_best_cell_with_fewer_evaluations() {
+    use raffaello::explore::adaptive::{best_feasible, explore_adaptive, AdaptiveSettings};
+    use raffaello::explore::{Backend, Engine};
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let grid = Grid::new(72, 3, 33, 0.02).unwrap();
+    let all = legs(Body::Itokawa);
+    // Leg 2.2 (a feasible domain of a few per cent) and 1.2 (none at 1/2000).
+    for id in ["2.2", "1.2"] {
+        let (_, ev, d) = all.iter().find(|(i, _, _)| i == id).unwrap();
+        let samples = downsample_indices(d.len(), Some(16));
+        let dense = engine.evaluate(ev, d, &grid.points(), &samples, &|_| {}).unwrap();
+        let a = explore_adaptive(&mut engine, ev, d, grid, &samples, &AdaptiveSettings::default()).unwrap();
+        let fd = dense.iter().filter(|c| c.feasible()).count() as f64 / dense.len() as f64;
+        let wrong = dense
+            .iter()
+            .zip(&a.feasible)
+            .filter(|(c, f)| c.feasible() != **f)
+            .count();
+        eprintln!(
+            "leg {id}: dense {} evaluations, fraction {fd:.4}; adaptive {} evaluations {:?}, fraction {:.4}, {wrong} cells misclassified",
+            dense.len(),
+            a.evaluations(),
+            a.evaluations_per_level,
+            a.feasible_fraction()
+        );
+        assert_eq!(
+            a.best(),
+            best_feasible(dense.iter().copied().enumerate()),
+            "leg {id}: best cell"
+        );
+        assert!((a.feasible_fraction() - fd).abs() <= 0.005, "leg {id}: fraction");
+        assert!(
+            a.evaluations() * 2 < dense.len(),
+            "leg {id}: {} evaluations",
+            a.evaluations()
+        );
+        // Every evaluated cell is the dense grid's cell.
+        for (c, s) in a.cells.iter().enumerate() {
+            if let Some(s) = s {
+                assert_eq!(s, &dense[c]);
+            }
+        }
+    }
+    // Degenerate grids: one cell, one axis.
+    let (_, ev, d) = &all[0];
+    let samples = downsample_indices(d.len(), Some(8));
+    for g in [
+        Grid::new(1, 1, 1, 0.0).unwrap(),
+        Grid::new(5, 1, 1, 0.0).unwrap(),
+        Grid::new(3, 2, 2, 0.01).unwrap(),
+    ] {
+        let a = explore_adaptive(&mut engine, ev, d, g, &samples, &AdaptiveSettings::default()).unwrap();
+        assert_eq!(a.feasible.len(), g.cells());
+        assert_eq!(
+            a.evaluations(),
+            g.cells(),
+            "{g:?}: every cell of a grid this small is a node"
+        );
+    }
+}
