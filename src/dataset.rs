@@ -28,38 +28,14 @@
 //! degrees only in `poses.csv`, `phase_deg` and the job files; times in seconds. The Sun direction
 //! is the lamp axis `s_F` (from the scene towards the lamp), taken as collimated.
 
-/// Yaskawa INFORM job-file conversion (part of the facility configuration).
-///
-/// THE DEFAULTS ARE PLACEHOLDERS: pulses per degree and zero offsets per axis must be read from
-/// the robot controller (parameters of the specific GP12 units) before any job file is run.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct JobConfig {
-    /// Encoder pulses per degree for axes S, L, U, R, B, T (placeholder values).
-    pub pulses_per_degree: [f64; 6],
-    /// Pulse count at joint angle zero for each axis (placeholder values).
-    pub zero_offset_pulses: [i64; 6],
-    /// Joint speed used between capture poses, percent of the maximum (VJ).
-    pub speed_percent: f64,
-}
-
-impl Default for JobConfig {
-    fn default() -> Self {
-        Self {
-            pulses_per_degree: [1000.0; 6],
-            zero_offset_pulses: [0; 6],
-            speed_percent: 5.0,
-        }
-    }
-}
-
 use crate::camera::{observe_shape, render_frame_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
+pub use crate::facility::JobConfig;
 use crate::facility::{Facility, FacilityError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::payload_poses;
-use crate::rotation::{angle_between, matrix_to_quat, quat_to_matrix, quat_wxyz, Pose};
-use nalgebra::{UnitQuaternion, Vector3};
+use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
+use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
 /// The warning carried by every job file and by the summary.
@@ -120,140 +96,41 @@ pub enum DatasetError {
     Every(usize),
 }
 
-/// One line of a leg's `trajectory.csv`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrajectoryRow {
-    /// 1-based line in the file.
-    pub line: usize,
-    pub t_mission: f64,
-    pub t_facility: f64,
-    /// Robot 1 (camera) and robot 2 (mockup) joints [rad].
-    pub q1: Joints,
-    pub q2: Joints,
-    /// Commanded camera C in F and target T in F (the mapping's poses, before IK).
-    pub camera: Pose,
-    pub target: Pose,
-    /// Phase angle of the mission sample [deg].
-    pub phase_deg: f64,
-}
+pub use crate::products::{TrajectoryRow, QUAT_NORM_TOL};
 
-/// The columns [`read_trajectory`] needs (others may be present and are ignored).
-pub fn required_columns() -> Vec<String> {
-    let mut c = vec!["t_mission".to_string(), "t_facility".to_string()];
-    for r in 1..=2 {
-        for j in 1..=6 {
-            c.push(format!("q{r}_{j}"));
-        }
-    }
-    for p in ["cam", "tgt"] {
-        for s in ["x", "y", "z", "qw", "qx", "qy", "qz"] {
-            c.push(format!("{p}_{s}"));
-        }
-    }
-    c.push("phase_deg".into());
-    c
-}
-
-/// Largest accepted deviation of a pose quaternion's norm from 1.
-pub const QUAT_NORM_TOL: f64 = 1e-6;
-
-/// Read a leg's `trajectory.csv` (header names as written by the mapping stage).
-pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DatasetError::Read {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
-    let mut rd = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let csv_err = |e: csv::Error| {
-        let line = e.position().map(|p| p.line() as usize).unwrap_or(1);
-        DatasetError::BadLine {
-            path: path.to_path_buf(),
-            line,
-            message: e.to_string(),
-        }
-    };
-    let header = rd.headers().map_err(csv_err)?.clone();
-    let mut idx = Vec::new();
-    for col in required_columns() {
-        match header.iter().position(|h| h == col) {
-            Some(i) => idx.push(i),
-            None => {
-                return Err(DatasetError::MissingColumn {
-                    path: path.to_path_buf(),
-                    line: 1,
-                    column: col,
-                })
-            }
-        }
-    }
-    let names = required_columns();
-    let mut rows = Vec::new();
-    for rec in rd.records() {
-        let rec = rec.map_err(csv_err)?;
-        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
-        if rec.len() == 1 && rec.get(0) == Some("") {
-            continue;
-        }
-        let mut v = [0.0; 33];
-        for (n, (&i, name)) in idx.iter().zip(&names).enumerate() {
-            let field = rec.get(i).ok_or_else(|| DatasetError::BadLine {
-                path: path.to_path_buf(),
+impl From<crate::products::ProductError> for DatasetError {
+    fn from(e: crate::products::ProductError) -> Self {
+        use crate::products::ProductError as P;
+        match e {
+            P::Read { path, source } => DatasetError::Read { path, source },
+            P::MissingColumn { path, line, column } => DatasetError::MissingColumn { path, line, column },
+            P::BadNumber {
+                path,
                 line,
-                message: format!("{} fields, column `{name}` is field {}", rec.len(), i + 1),
-            })?;
-            v[n] = field
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| DatasetError::BadNumber {
-                    path: path.to_path_buf(),
-                    line,
-                    column: name.clone(),
-                    value: field.to_string(),
-                })?;
+                column,
+                value,
+            } => DatasetError::BadNumber {
+                path,
+                line,
+                column,
+                value,
+            },
+            P::BadLine { path, line, message } => DatasetError::BadLine { path, line, message },
+            P::Json {
+                path, line, message, ..
+            } => DatasetError::Solution {
+                path,
+                line: Some(line),
+                message,
+            },
         }
-        let pose = |o: usize, prefix: &str| -> Result<Pose, DatasetError> {
-            let q = nalgebra::Quaternion::new(v[o + 3], v[o + 4], v[o + 5], v[o + 6]);
-            let n = q.norm();
-            if (n - 1.0).abs() > QUAT_NORM_TOL {
-                return Err(DatasetError::BadLine {
-                    path: path.to_path_buf(),
-                    line,
-                    message: format!("quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"),
-                });
-            }
-            Ok(Pose::new(
-                quat_to_matrix(&UnitQuaternion::from_quaternion(q)),
-                Vector3::new(v[o], v[o + 1], v[o + 2]),
-            ))
-        };
-        let mut q1 = [0.0; 6];
-        let mut q2 = [0.0; 6];
-        q1.copy_from_slice(&v[2..8]);
-        q2.copy_from_slice(&v[8..14]);
-        rows.push(TrajectoryRow {
-            line,
-            t_mission: v[0],
-            t_facility: v[1],
-            q1,
-            q2,
-            camera: pose(14, "cam")?,
-            target: pose(21, "tgt")?,
-            phase_deg: v[28],
-        });
     }
-    if rows.is_empty() {
-        return Err(DatasetError::BadLine {
-            path: path.to_path_buf(),
-            line: 2,
-            message: "no samples".into(),
-        });
-    }
-    Ok(rows)
+}
+
+/// Read a leg's `trajectory.csv` ([`TrajectoryRow::read_all`]: every column of the schema,
+/// numbers checked, unit quaternions).
+pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> {
+    Ok(TrajectoryRow::read_all(path)?)
 }
 
 /// What the export needs from a leg's `solution.json`.
@@ -272,71 +149,16 @@ pub struct SolutionInfo {
     pub feasible: Option<bool>,
 }
 
-/// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south").
+/// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south";
+/// [`crate::products::SolutionHead`]).
 pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, DatasetError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DatasetError::Read {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
-    let err = |line: Option<usize>, message: String| DatasetError::Solution {
-        path: path.to_path_buf(),
-        line,
-        message,
-    };
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(Some(e.line()), e.to_string()))?;
-    let num = |key: &str| -> Result<f64, DatasetError> {
-        match v.get(key) {
-            None => Err(err(None, format!("key `{key}`: missing"))),
-            Some(x) => x
-                .as_f64()
-                .filter(|f| f.is_finite())
-                .ok_or_else(|| err(None, format!("key `{key}`: expected a number, got {x}"))),
-        }
-    };
-    let scale = num("scale")?;
-    if scale <= 0.0 {
-        return Err(err(None, format!("key `scale`: must be > 0, got {scale}")));
-    }
-    let hemisphere = match v.get("hemisphere") {
-        Some(serde_json::Value::String(s)) if s.eq_ignore_ascii_case("north") => 1.0,
-        Some(serde_json::Value::String(s)) if s.eq_ignore_ascii_case("south") => -1.0,
-        Some(_) => {
-            let h = num("hemisphere")?;
-            if h == 0.0 {
-                return Err(err(None, "key `hemisphere`: must be +1 (north) or -1 (south)".into()));
-            }
-            h.signum()
-        }
-        None => return Err(err(None, "key `hemisphere`: missing".into())),
-    };
-    let leg = match v.get("leg") {
-        None | Some(serde_json::Value::Null) => default_leg.to_string(),
-        Some(serde_json::Value::String(s)) => s.clone(),
-        Some(other) => other.to_string(),
-    };
-    let x = match v.get("x") {
-        None | Some(serde_json::Value::Null) => None,
-        Some(serde_json::Value::Array(a)) if a.len() == 3 && a.iter().all(|e| e.as_f64().is_some()) => {
-            Some([a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()])
-        }
-        Some(other) => return Err(err(None, format!("key `x`: expected three numbers, got {other}"))),
-    };
-    let feasible = match v.get("feasible") {
-        None | Some(serde_json::Value::Null) => None,
-        Some(serde_json::Value::Bool(b)) => Some(*b),
-        Some(other) => {
-            return Err(err(
-                None,
-                format!("key `feasible`: expected true or false, got {other}"),
-            ))
-        }
-    };
+    let h = crate::products::SolutionHead::read(path)?;
     Ok(SolutionInfo {
-        leg,
-        x,
-        scale,
-        hemisphere,
-        feasible,
+        hemisphere: h.hemisphere_sign(),
+        leg: h.leg.unwrap_or_else(|| default_leg.to_string()),
+        x: h.x,
+        scale: h.scale,
+        feasible: h.feasible,
     })
 }
 
@@ -377,35 +199,6 @@ pub fn job_name(leg: &str, robot: usize) -> String {
     let mut name = format!("LEG{id}");
     name.truncate(32 - suffix.len());
     name + &suffix
-}
-
-impl JobConfig {
-    /// Check the conversion parameters.
-    pub fn validate(&self) -> Result<(), String> {
-        if !self.pulses_per_degree.iter().all(|p| p.is_finite() && *p != 0.0) {
-            return Err(format!(
-                "job.pulses_per_degree must be finite and non-zero, got {:?}",
-                self.pulses_per_degree
-            ));
-        }
-        if !(0.01..=100.0).contains(&self.speed_percent) {
-            return Err(format!(
-                "job.speed_percent must be in [0.01, 100], got {}",
-                self.speed_percent
-            ));
-        }
-        Ok(())
-    }
-
-    /// Encoder pulses of a joint vector [rad]: `round(deg * pulses_per_degree + zero_offset)` per
-    /// axis (S, L, U, R, B, T). PLACEHOLDER conversion: see [`JobConfig`].
-    pub fn pulses(&self, q: &Joints) -> [i64; 6] {
-        let mut p = [0i64; 6];
-        for i in 0..6 {
-            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i] + self.zero_offset_pulses[i] as f64).round() as i64;
-        }
-        p
-    }
 }
 
 /// Comment lines (each at most 32 characters, the INFORM comment limit) carrying the placeholder
@@ -852,14 +645,15 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         let twin: Vec<(Pose, Pose)> = leg
             .rows
             .iter()
-            .map(|r| payload_poses(fac, sol.scale, sol.hemisphere, &r.q1, &r.q2))
+            .map(|r| payload_poses(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2()))
             .collect();
         let (mut dpc, mut dac, mut dpt, mut dat) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for (r, (c, t)) in leg.rows.iter().zip(&twin) {
-            dpc = dpc.max((c.p - r.camera.p).norm());
-            dac = dac.max(angle_between(&c.r, &r.camera.r));
-            dpt = dpt.max((t.p - r.target.p).norm());
-            dat = dat.max(angle_between(&t.r, &r.target.r));
+            let (rc, rt) = (r.camera(), r.target());
+            dpc = dpc.max((c.p - rc.p).norm());
+            dac = dac.max(angle_between(&c.r, &rc.r));
+            dpt = dpt.max((t.p - rt.p).norm());
+            dat = dat.max(angle_between(&t.r, &rt.r));
         }
 
         let mut q1s = Vec::new();
@@ -895,7 +689,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             let sun_c = cam.r.transpose() * s_f;
             let los = (cam.p - tgt.p).normalize();
             let phase = los.cross(&s_f).norm().atan2(los.dot(&s_f)).to_degrees();
-            for (robot, q) in [(1, &row.q1), (2, &row.q2)] {
+            for (robot, q) in [(1, &row.q1()), (2, &row.q2())] {
                 for (j, spec) in GP12.joints.iter().enumerate() {
                     if q[j] < spec.lower || q[j] > spec.upper {
                         violations.push(format!(
@@ -921,8 +715,8 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 sun_dir_cam: v3a(&sun_c),
                 phase_deg: phase,
                 phase_deg_mission: row.phase_deg,
-                joints_robot1: row.q1,
-                joints_robot2: row.q2,
+                joints_robot1: row.q1(),
+                joints_robot2: row.q2(),
                 camera_position_facility: v3a(&cam.p),
                 camera_quaternion_facility: quat_wxyz(&matrix_to_quat(&cam.r)),
                 target_position_facility: v3a(&tgt.p),
@@ -951,7 +745,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 fmt_f64(row.t_mission),
                 fmt_f64(row.t_facility),
             ];
-            pr.extend(row.q1.iter().chain(&row.q2).map(|q| fmt_f64(q.to_degrees())));
+            pr.extend(row.q1().iter().chain(&row.q2()).map(|q| fmt_f64(q.to_degrees())));
             pr.extend(
                 label
                     .camera_position_facility
@@ -968,8 +762,8 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             );
             pose_rows.push(pr);
             all_labels.push(label);
-            q1s.push(row.q1);
-            q2s.push(row.q2);
+            q1s.push(row.q1());
+            q2s.push(row.q2());
             n_frames += 1;
             pb.inc(1);
         }

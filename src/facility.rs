@@ -11,7 +11,6 @@
 //! 1.2 m height) and are not tuned to reproduce the thesis' results.
 
 use crate::camera::CameraModel;
-use crate::dataset::JobConfig;
 use crate::kinematics::WristPreference;
 use crate::rotation::{rodrigues, rpy, Pose};
 use nalgebra::{Matrix3, Vector3};
@@ -1063,10 +1062,10 @@ impl Facility {
         v3(self.lamp.position)
     }
 
-    /// Target distance from the lamp for `x3` ([`crate::mapping::distance_of_x3`]).
+    /// Target distance from the lamp for `x3` ([`crate::mapping::XSpace::distance_of`]).
     pub fn distance_of(&self, x3: f64) -> f64 {
         let [dmin, dmax] = self.target_distance;
-        crate::mapping::distance_of_x3(x3, dmin, dmax)
+        crate::mapping::XSpace::distance_of(x3, dmin, dmax)
     }
 
     /// Target centre `p_L - d s_F`.
@@ -1095,6 +1094,60 @@ impl Facility {
                 Vector3::new(0.0, 0.0, c),
             )
         }
+    }
+}
+
+/// Yaskawa INFORM job-file conversion (part of the facility configuration).
+///
+/// THE DEFAULTS ARE PLACEHOLDERS: pulses per degree and zero offsets per axis must be read from
+/// the robot controller (parameters of the specific GP12 units) before any job file is run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JobConfig {
+    /// Encoder pulses per degree for axes S, L, U, R, B, T (placeholder values).
+    pub pulses_per_degree: [f64; 6],
+    /// Pulse count at joint angle zero for each axis (placeholder values).
+    pub zero_offset_pulses: [i64; 6],
+    /// Joint speed used between capture poses, percent of the maximum (VJ).
+    pub speed_percent: f64,
+}
+
+impl Default for JobConfig {
+    fn default() -> Self {
+        Self {
+            pulses_per_degree: [1000.0; 6],
+            zero_offset_pulses: [0; 6],
+            speed_percent: 5.0,
+        }
+    }
+}
+
+impl JobConfig {
+    /// Check the conversion parameters.
+    pub fn validate(&self) -> Result<(), String> {
+        if !self.pulses_per_degree.iter().all(|p| p.is_finite() && *p != 0.0) {
+            return Err(format!(
+                "job.pulses_per_degree must be finite and non-zero, got {:?}",
+                self.pulses_per_degree
+            ));
+        }
+        if !(0.01..=100.0).contains(&self.speed_percent) {
+            return Err(format!(
+                "job.speed_percent must be in [0.01, 100], got {}",
+                self.speed_percent
+            ));
+        }
+        Ok(())
+    }
+
+    /// Encoder pulses of a joint vector [rad]: `round(deg * pulses_per_degree + zero_offset)` per
+    /// axis (S, L, U, R, B, T). PLACEHOLDER conversion: see [`JobConfig`].
+    pub fn pulses(&self, q: &crate::kinematics::Joints) -> [i64; 6] {
+        let mut p = [0i64; 6];
+        for i in 0..6 {
+            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i] + self.zero_offset_pulses[i] as f64).round() as i64;
+        }
+        p
     }
 }
 

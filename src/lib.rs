@@ -7,6 +7,7 @@
 //! Conventions used everywhere: SI units (m, s, rad); `C_AB` maps B-coordinates to A
 //! (`v_A = C_AB v_B`); quaternions are Hamilton, scalar-first `(w, x, y, z)`.
 
+pub mod app;
 pub mod camera;
 pub mod constraints;
 pub mod dataset;
@@ -20,9 +21,9 @@ pub mod limits;
 pub mod mapping;
 pub mod mission;
 pub mod optimize;
-pub mod pipeline;
 pub mod plan;
 pub mod plot;
+pub mod products;
 pub mod progress;
 pub mod rng;
 pub mod robot_export;
@@ -33,3 +34,6 @@ pub mod urdf;
 pub mod validate;
 pub mod verdict;
 pub mod view;
+
+/// The commands' former home; the same items as [`app`] (kept until every caller says `app`).
+pub use app as pipeline;

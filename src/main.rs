@@ -1,10 +1,13 @@
 //! `raffaello` command line: parse arguments, call the library, print results or errors.
 
 use anyhow::{Context, Result};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
+use raffaello::app;
+use raffaello::explore::{Backend, Grid};
 use raffaello::io::OutputSet;
 use raffaello::limits;
-use raffaello::pipeline;
+use raffaello::mission::demo::Body;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
@@ -29,8 +32,8 @@ enum Cmd {
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
         /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
-        #[arg(long, default_value = "auto", value_parser = BACKENDS)]
-        backend: String,
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
     },
     /// GP12 kinematics (JSON on stdout; radians and metres).
     Kin {
@@ -77,7 +80,7 @@ enum Cmd {
         x: Vec<f64>,
         /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
         #[arg(long, value_parser = scale_arg)]
-        scale: String,
+        scale: f64,
         /// Facility TOML (every key optional; see `raffaello facility default --commented`).
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
@@ -99,22 +102,22 @@ enum Cmd {
         /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005 (ignored
         /// with --compare-scales).
         #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
-        scale: String,
+        scale: f64,
         /// Grid N1xN2xN3 [cells] over x1 [-pi, pi), x2 [-x2_max, x2_max], x3 [0.2, 1].
         #[arg(long, default_value = "72x3x33", value_parser = grid_arg)]
-        grid: String,
+        grid: Grid,
         /// Half-range of x2 [rad per facility second, or with a unit: 1.1deg/s].
         #[arg(long, default_value = "0.02", value_parser = nonnegative_angle_arg)]
         x2_max: f64,
         /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
-        #[arg(long, default_value = "auto", value_parser = BACKENDS)]
-        backend: String,
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
         /// Evaluate on M samples of the leg [samples, >= 2; both ends kept].
         #[arg(long, value_parser = count_arg::<2>)]
         downsample: Option<usize>,
         /// Comma-separated length scales drawn side by side with one colour range, e.g. 1/2000,1/669.
-        #[arg(long, value_parser = scale_list_arg)]
-        compare_scales: Option<String>,
+        #[arg(long, value_delimiter = ',', value_parser = scale_arg)]
+        compare_scales: Option<Vec<f64>>,
         /// Facility TOML (every key optional; see `raffaello facility default --commented`).
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
@@ -129,13 +132,13 @@ enum Cmd {
         mission: PathBuf,
         /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
         #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
-        scale: String,
+        scale: f64,
         /// Facility TOML: its [lamp_poses] and rail.candidates are the choices [m].
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
         /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
-        #[arg(long, default_value = "auto", value_parser = BACKENDS)]
-        backend: String,
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
         /// Also check the setups screening rejects on every sample (slower; reports how many
         /// it dropped).
         #[arg(long)]
@@ -151,7 +154,7 @@ enum Cmd {
         mission: PathBuf,
         /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
         #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
-        scale: String,
+        scale: f64,
         /// Facility TOML (every key optional; see `raffaello facility default --commented`).
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
@@ -162,8 +165,8 @@ enum Cmd {
         #[arg(long, value_parser = count_arg::<2>)]
         downsample: Option<usize>,
         /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
-        #[arg(long, default_value = "auto", value_parser = BACKENDS)]
-        backend: String,
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
         /// Output folder (legs go to OUT/legs/ID).
         #[arg(long)]
         out: PathBuf,
@@ -255,7 +258,7 @@ enum Cmd {
         /// Also add the mockup at this length scale (e.g. 1/2000) as the link `r2_mockup` (the
         /// target frame T of a northern-hemisphere leg: plug on the south pole).
         #[arg(long, value_parser = scale_arg)]
-        scale: Option<String>,
+        scale: Option<f64>,
         /// Output folder: cell.urdf.
         #[arg(long)]
         out: PathBuf,
@@ -320,8 +323,8 @@ enum MissionCmd {
         #[arg(long)]
         out: PathBuf,
         /// Body: itokawa or bennu.
-        #[arg(long, default_value = "itokawa", value_parser = ["itokawa", "bennu"])]
-        body: String,
+        #[arg(long, default_value = "itokawa", value_parser = body_arg())]
+        body: Body,
     },
 }
 
@@ -362,31 +365,35 @@ const COMMENTED_FACILITY: &str = include_str!("../examples/facility.toml");
 /// Explorer backends accepted by `--backend`.
 const BACKENDS: [&str; 3] = ["auto", "gpu", "cpu"];
 
+/// `--backend`: one of [`BACKENDS`], as the explorer's [`Backend`].
+fn backend_arg() -> impl TypedValueParser<Value = Backend> {
+    PossibleValuesParser::new(BACKENDS).try_map(|s| s.parse::<Backend>())
+}
+
+/// `--body`: a demo body.
+fn body_arg() -> impl TypedValueParser<Value = Body> {
+    PossibleValuesParser::new(["itokawa", "bennu"]).try_map(|s| s.parse::<Body>().map_err(|e| e.to_string()))
+}
+
 /// A length scale: `1/2000` or `0.0005`, finite, > 0 and at most 1 (the facility is smaller
 /// than the mission). A value above 1 is refused with the reciprocal as a hint.
-fn scale_arg(s: &str) -> Result<String, String> {
-    let v = pipeline::parse_scale(s).map_err(|e| e.to_string())?;
+fn scale_arg(s: &str) -> Result<f64, String> {
+    let v = app::parse_scale(s).map_err(|e| e.to_string())?;
     if v > 1.0 {
         return Err(format!(
             "a length scale is facility metres per mission metre and must be at most 1; did you mean 1/{}?",
             s.trim()
         ));
     }
-    Ok(s.to_string())
+    Ok(v)
 }
 
-/// A comma-separated list of [`scale_arg`]s.
-fn scale_list_arg(s: &str) -> Result<String, String> {
-    for part in s.split(',') {
-        scale_arg(part)?;
-    }
-    Ok(s.to_string())
-}
-
-/// A grid `N1xN2xN3`, checked by the explorer's own parser.
-fn grid_arg(s: &str) -> Result<String, String> {
-    raffaello::explore::Grid::parse(s, 0.02).map_err(|e| e.to_string())?;
-    Ok(s.to_string())
+/// A grid `N1xN2xN3` (the explorer's own parser) within the size limits
+/// ([`limits::check_grid`]); its x2 half-range is set from `--x2-max` afterwards.
+fn grid_arg(s: &str) -> Result<Grid, String> {
+    let g = Grid::parse(s, 0.0).map_err(|e| e.to_string())?;
+    limits::check_grid(s).map_err(|e| e.to_string())?;
+    Ok(g)
 }
 
 /// An angle or angular rate: a plain number is radians (per facility second for a rate); a
@@ -528,9 +535,7 @@ fn run(cli: Cli) -> Result<()> {
     let force = cli.force;
     match cli.cmd {
         Cmd::Demo { out, backend } => {
-            let (report, set) = in_output_set(&out, force, |o| {
-                raffaello::pipeline::demo(o, &backend).context("demo failed")
-            })?;
+            let (report, set) = in_output_set(&out, force, |o| app::demo(o, backend).context("demo failed"))?;
             let report = set.final_text(&report);
             set.commit()?;
             println!("{report}");
@@ -540,19 +545,18 @@ fn run(cli: Cli) -> Result<()> {
             ));
         }
         Cmd::Kin { cmd } => match cmd {
-            KinCmd::Fk { q } => print_json(&pipeline::kin_fk(finite::<6>(&q, "joints")?)),
-            KinCmd::Ik { pose } => print_json(&pipeline::kin_ik(finite::<7>(&pose, "pose")?)?),
-            KinCmd::Jac { q } => print_json(&pipeline::kin_jac(finite::<6>(&q, "joints")?)),
+            KinCmd::Fk { q } => print_json(&app::kin_fk(finite::<6>(&q, "joints")?)),
+            KinCmd::Ik { pose } => print_json(&app::kin_ik(finite::<7>(&pose, "pose")?)?),
+            KinCmd::Jac { q } => print_json(&app::kin_jac(finite::<6>(&q, "joints")?)),
         },
         Cmd::Mission { cmd } => match cmd {
             MissionCmd::Demo { out, body } => {
-                let body: raffaello::mission::demo::Body = body.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
-                let (n, e) = pipeline::mission_demo(&out, body)?;
+                let (n, e) = app::mission_demo(&out, body)?;
                 println!("wrote {} ({n} samples, {e} injected events)", out.display());
             }
         },
         Cmd::Legs { mission, out } => {
-            let (table, set) = in_output_set(&out, force, |o| Ok(pipeline::legs(&mission, o)?))?;
+            let (table, set) = in_output_set(&out, force, |o| Ok(app::legs(&mission, o)?))?;
             set.commit()?;
             print!("{table}");
             println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
@@ -588,22 +592,13 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let x = finite::<3>(&x, "--x")?;
-            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
             let scheme = if higher_order {
                 raffaello::mapping::DiffScheme::HigherOrder
             } else {
                 raffaello::mapping::DiffScheme::Thesis
             };
             let (mut r, set) = in_output_set(&out, force, |o| {
-                Ok(pipeline::map_at(
-                    &mission,
-                    &leg,
-                    x,
-                    scale,
-                    facility.as_deref(),
-                    scheme,
-                    o,
-                )?)
+                Ok(app::map_at(&mission, &leg, x, scale, facility.as_deref(), scheme, o)?)
             })?;
             // The report names the final folder, not the staging one.
             let staged = r.folder.clone();
@@ -628,16 +623,9 @@ fn run(cli: Cli) -> Result<()> {
             facility,
             out,
         } => {
-            limits::check_grid(&grid)?;
+            let grid = Grid::new(grid.n1, grid.n2, grid.n3, x2_max)?;
             let downsample = limits::check_downsample(downsample)?;
-            let scales = match compare_scales {
-                Some(list) => list
-                    .split(',')
-                    .map(|s| Ok(limits::check_scale(pipeline::parse_scale(s)?, "--compare-scales")?))
-                    .collect::<Result<Vec<_>>>()?,
-                None => vec![limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?],
-            };
-            let backend = backend.parse()?;
+            let scales = compare_scales.unwrap_or_else(|| vec![scale]);
             let hint = format!(
                 "maps in {}/ (domain_x2_*.png, cost_x2_*.png, grid.csv). Next: map-at a best cell above, e.g.\n  raffaello map-at {} --leg {} --x X1 X2 X3 --scale S --out DIR",
                 out.display(),
@@ -645,18 +633,17 @@ fn run(cli: Cli) -> Result<()> {
                 leg
             );
             let (text, set) = in_output_set(&out, force, |o| {
-                let req = pipeline::ExploreRequest {
+                let req = app::ExploreRequest {
                     mission,
                     leg,
                     scales,
                     grid,
-                    x2_max,
                     backend,
                     downsample,
                     facility,
                     out: o.to_path_buf(),
                 };
-                Ok(pipeline::explore_cmd(&req)?)
+                Ok(app::explore_cmd(&req)?)
             })?;
             let text = set.final_text(&text);
             set.commit()?;
@@ -671,17 +658,8 @@ fn run(cli: Cli) -> Result<()> {
             audit,
             out,
         } => {
-            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
-            let backend = backend.parse()?;
             let (text, set) = in_output_set(&out, force, |o| {
-                Ok(pipeline::plan_cmd(
-                    &mission,
-                    scale,
-                    facility.as_deref(),
-                    backend,
-                    audit,
-                    o,
-                )?)
+                Ok(app::plan_cmd(&mission, scale, facility.as_deref(), backend, audit, o)?)
             })?;
             let text = set.final_text(&text);
             set.commit()?;
@@ -696,11 +674,9 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             out,
         } => {
-            let scale = limits::check_scale(pipeline::parse_scale(&scale)?, "--scale")?;
             let downsample = limits::check_downsample(downsample)?;
-            let backend = backend.parse()?;
             let (text, set) = in_output_set(&out, force, |o| {
-                Ok(pipeline::map_cmd(
+                Ok(app::map_cmd(
                     &mission,
                     scale,
                     facility.as_deref(),
@@ -719,24 +695,24 @@ fn run(cli: Cli) -> Result<()> {
             ));
         }
         Cmd::Snapshot { dir, leg, sample } => {
-            let text = pipeline::snapshot(&dir, &leg, sample)?;
+            let text = app::snapshot(&dir, &leg, sample)?;
             print!("{text}");
         }
         Cmd::ValidateKinematics { out, poses } => {
             if !(1..=MAX_POSES).contains(&poses) {
                 anyhow::bail!("--poses: {poses} must lie in 1..={MAX_POSES}");
             }
-            let (text, set) = in_output_set(&out, force, |o| Ok(pipeline::validate_kinematics(o, poses)?))?;
+            let (text, set) = in_output_set(&out, force, |o| Ok(app::validate_kinematics(o, poses)?))?;
             let text = set.final_text(&text);
             set.commit()?;
             print!("{text}");
         }
         Cmd::Table { cmd } => match cmd {
-            TableCmd::Scales { a, b } => print!("{}", pipeline::table_scales(&a, &b)?),
+            TableCmd::Scales { a, b } => print!("{}", app::table_scales(&a, &b)?),
             TableCmd::Downsampling { full, downsampled } => {
-                print!("{}", pipeline::table_downsampling(&full, &downsampled)?)
+                print!("{}", app::table_downsampling(&full, &downsampled)?)
             }
-            TableCmd::Fractions { dirs } => print!("{}", pipeline::table_fractions(&dirs)?),
+            TableCmd::Fractions { dirs } => print!("{}", app::table_fractions(&dirs)?),
         },
         Cmd::Dataset {
             map_dir,
@@ -813,14 +789,11 @@ fn run(cli: Cli) -> Result<()> {
             print_json(&serde_json::to_value(&r)?);
         }
         Cmd::Urdf { facility, scale, out } => {
-            let fac = pipeline::load_facility(facility.as_deref())?;
-            let mockup = match scale {
-                Some(s) => Some(raffaello::urdf::MockupPlacement {
-                    scale: pipeline::parse_scale(&s)?,
-                    hemisphere: 1.0,
-                }),
-                None => None,
-            };
+            let fac = app::load_facility(facility.as_deref())?;
+            let mockup = scale.map(|scale| raffaello::urdf::MockupPlacement {
+                scale,
+                hemisphere: raffaello::mission::legs::Hemisphere::North.sign(),
+            });
             let path = raffaello::urdf::write(&fac, mockup.as_ref(), &out)?;
             println!("wrote {}", path.display());
         }
@@ -899,7 +872,8 @@ mod fuzz_args {
         "1e308",
     ];
 
-    /// The value checks `run` applies before doing any work.
+    /// The value checks `run` applies before doing any work (the parser already typed and
+    /// checked scales, grids, backends and bodies).
     fn check_values(cli: &Cli) {
         match &cli.cmd {
             Cmd::Kin { cmd } => {
@@ -909,10 +883,10 @@ mod fuzz_args {
                 };
             }
             Cmd::MapAt { x, scale, .. } => {
-                let _ = finite::<3>(x, "--x");
-                if let Ok(s) = pipeline::parse_scale(scale) {
-                    let _ = limits::check_scale(s, "--scale");
+                if let Ok(x) = finite::<3>(x, "--x") {
+                    let _ = raffaello::mapping::XSpace::check_point(x);
                 }
+                let _ = limits::check_scale(*scale, "--scale");
             }
             Cmd::Explore {
                 grid,
@@ -922,24 +896,15 @@ mod fuzz_args {
                 x2_max,
                 ..
             } => {
-                if let Ok(n) = limits::check_grid(grid) {
-                    let _ = raffaello::explore::Grid::new(n[0], n[1], n[2], *x2_max);
-                }
+                let _ = Grid::new(grid.n1, grid.n2, grid.n3, *x2_max);
                 let _ = limits::check_downsample(*downsample);
-                for s in std::iter::once(scale.as_str()).chain(compare_scales.iter().flat_map(|c| c.split(','))) {
-                    if let Ok(v) = pipeline::parse_scale(s) {
-                        let _ = limits::check_scale(v, "--scale");
-                    }
+                for s in std::iter::once(scale).chain(compare_scales.iter().flatten()) {
+                    let _ = limits::check_scale(*s, "--scale");
                 }
             }
             Cmd::Map { scale, downsample, .. } => {
-                let _ = pipeline::parse_scale(scale).map(|s| limits::check_scale(s, "--scale"));
+                let _ = limits::check_scale(*scale, "--scale");
                 let _ = limits::check_downsample(*downsample);
-            }
-            Cmd::Mission {
-                cmd: MissionCmd::Demo { body, .. },
-            } => {
-                let _ = body.parse::<raffaello::mission::demo::Body>();
             }
             _ => {}
         }

@@ -22,6 +22,8 @@ pub enum SnapshotError {
     #[error("{path}: {message}")]
     Input { path: PathBuf, message: String },
     #[error(transparent)]
+    Product(#[from] crate::products::ProductError),
+    #[error(transparent)]
     Facility(#[from] crate::facility::FacilityError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
@@ -45,33 +47,9 @@ struct Row {
 }
 
 fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
-    let mut rd = csv::Reader::from_path(path).map_err(|e| input(path, e.to_string()))?;
-    let header = rd.headers().map_err(|e| input(path, e.to_string()))?.clone();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| input(path, format!("missing column `{name}`")))
-    };
-    let mut idx = Vec::new();
-    for pre in ["q1", "q2", "dq1", "dq2"] {
-        for j in 1..=6 {
-            idx.push(col(&format!("{pre}_{j}"))?);
-        }
-    }
-    let phase_i = col("phase_deg")?;
-    let t_i = col("t_mission")?;
-    let tau_i = col("t_facility")?;
-    let records: Vec<csv::StringRecord> = rd
-        .records()
-        .take(k + 1)
-        .collect::<Result<_, _>>()
-        .map_err(|e| input(path, e.to_string()))?;
-    if records.len() <= k {
-        let n = csv::Reader::from_path(path)
-            .map_err(|e| input(path, e.to_string()))?
-            .records()
-            .count();
+    let rows = crate::products::TrajectoryRow::read_all(path)?;
+    let Some(r) = rows.get(k) else {
+        let n = rows.len();
         return Err(input(
             path,
             format!(
@@ -79,43 +57,23 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
                 n.saturating_sub(1)
             ),
         ));
-    }
-    let parse = |line: usize| -> Result<([f64; 24], f64, f64, f64), SnapshotError> {
-        let rec = &records[line];
-        let num = |i: usize| -> Result<f64, SnapshotError> {
-            let s = rec.get(i).unwrap_or("");
-            s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                input(
-                    path,
-                    format!(
-                        "line {}: field `{}`: `{s}` is not a finite number",
-                        line + 2,
-                        &header[i]
-                    ),
-                )
-            })
-        };
-        let mut v = [0.0; 24];
-        for (a, &i) in idx.iter().enumerate() {
-            v[a] = num(i)?;
-        }
-        Ok((v, num(phase_i)?, num(t_i)?, num(tau_i)?))
     };
-    let (v, phase, t, tau) = parse(k)?;
-    let j = |v: &[f64; 24], o: usize| -> Joints { [v[o], v[o + 1], v[o + 2], v[o + 3], v[o + 4], v[o + 5]] };
-    let chord = if k > 0 {
-        let (p, _, _, tau_p) = parse(k - 1)?;
-        let c = |o: usize| crate::verdict::chord_speed(&j(&v, o), &j(&p, o), tau - tau_p);
-        Some([c(0), c(6)])
-    } else {
-        None
+    let chord = match k.checked_sub(1).map(|i| &rows[i]) {
+        Some(p) => {
+            let dt = r.t_facility - p.t_facility;
+            Some([
+                crate::verdict::chord_speed(&r.q1(), &p.q1(), dt),
+                crate::verdict::chord_speed(&r.q2(), &p.q2(), dt),
+            ])
+        }
+        None => None,
     };
     Ok(Row {
-        q: [j(&v, 0), j(&v, 6)],
-        qd: [j(&v, 12), j(&v, 18)],
+        q: [r.q1(), r.q2()],
+        qd: [r.dq1(), r.dq2()],
         chord,
-        phase: phase.to_radians(),
-        t,
+        phase: r.phase_deg.to_radians(),
+        t: r.t_mission,
     })
 }
 
@@ -123,15 +81,8 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
 pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> {
     let ld = dir.join("legs").join(leg);
     let sol_path = ld.join("solution.json");
-    let sol_text = std::fs::read_to_string(&sol_path).map_err(|e| input(&sol_path, e.to_string()))?;
-    let sol: serde_json::Value = serde_json::from_str(&sol_text).map_err(|e| input(&sol_path, e.to_string()))?;
-    let get = |name: &str| {
-        sol.get(name)
-            .and_then(|v| v.as_f64())
-            .ok_or_else(|| input(&sol_path, format!("missing number `{name}`")))
-    };
-    let scale = get("scale")?;
-    let hem = get("hemisphere")?;
+    let sol = crate::products::SolutionHead::read(&sol_path)?;
+    let (scale, hem) = (sol.scale, sol.hemisphere_sign());
     let fac = Facility::load(&ld.join("facility.toml"))?;
     let row = read_row(&ld.join("trajectory.csv"), k)?;
     let arm = Arm::gp12();

@@ -40,7 +40,7 @@ pub struct ValidationSeries {
 }
 
 /// Maxima of a [`ValidationSeries`].
-#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct ValidationSummary {
     pub position_max: f64,
     pub velocity_max: f64,

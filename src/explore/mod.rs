@@ -36,7 +36,7 @@ pub enum ExploreError {
 }
 
 /// The grid over x.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
     pub n1: usize,
     pub n2: usize,
@@ -138,11 +138,27 @@ impl std::str::FromStr for Backend {
     }
 }
 
+/// Which kind of engine evaluated a grid (`"gpu"` or `"cpu"` in the files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendKind {
+    Gpu,
+    Cpu,
+}
+
+impl std::fmt::Display for BackendKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BackendKind::Gpu => "gpu",
+            BackendKind::Cpu => "cpu",
+        })
+    }
+}
+
 /// What actually evaluated a grid.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BackendInfo {
-    /// "gpu" or "cpu".
-    pub kind: String,
+    pub kind: BackendKind,
     /// Adapter name (GPU) or "rayon f64, N threads" (CPU).
     pub adapter: String,
     /// Software adapter (Mesa lavapipe/llvmpipe) for the GPU kind.
@@ -175,14 +191,14 @@ impl Engine {
     pub fn info(&self) -> BackendInfo {
         match self {
             Engine::Cpu => BackendInfo {
-                kind: "cpu".into(),
+                kind: BackendKind::Cpu,
                 adapter: format!("rayon f64, {} threads", rayon::current_num_threads()),
                 software: false,
             },
             Engine::Gpu(g) => {
                 let i = g.info();
                 BackendInfo {
-                    kind: "gpu".into(),
+                    kind: BackendKind::Gpu,
                     adapter: format!("{} ({}, {})", i.name, i.backend, i.device_type),
                     software: i.software,
                 }
@@ -240,12 +256,14 @@ pub fn downsample_indices(n: usize, m: Option<usize>) -> Vec<usize> {
 }
 
 /// A seed cell.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Seed {
     pub cell: usize,
     pub x: [f64; 3],
     pub feasible: bool,
+    #[serde(deserialize_with = "crate::products::nullable_f64")]
     pub cost: f64,
+    #[serde(deserialize_with = "crate::products::nullable_f64")]
     pub g_max: f64,
     /// Cells in its basin (connected feasible component, or 1 for violation minima).
     pub basin_cells: usize,

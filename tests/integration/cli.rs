@@ -106,7 +106,7 @@ fn mission_legs_map_at_explore_snapshot() {
     assert_eq!(rep["samples"].as_u64().unwrap(), 183);
     let traj = fs::read_to_string(d.join("mapped/legs/5.1/trajectory.csv")).unwrap();
     let header = traj.lines().next().unwrap();
-    assert_eq!(header, raffaello::pipeline::trajectory_header().join(","));
+    assert_eq!(header, raffaello::products::TrajectoryRow::header().join(","));
     assert!(header.starts_with("t_mission,t_facility,q1_1,"));
     let m = raffaello::mission::load(&d.join("m.csv")).unwrap();
     let legs = raffaello::mission::legs::segment(&m, &Default::default());

@@ -56,7 +56,13 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
             text += &format!(",{r}_{j}");
         }
     }
-    text += ",cam_x,cam_y,cam_z,cam_qw,cam_qx,cam_qy,cam_qz,tgt_x,tgt_y,tgt_z,tgt_qw,tgt_qx,tgt_qy,tgt_qz,phase_deg,mu1_r1,mu1_r2,g_max,extra\n";
+    text += ",cam_x,cam_y,cam_z,cam_qw,cam_qx,cam_qy,cam_qz,tgt_x,tgt_y,tgt_z,tgt_qw,tgt_qx,tgt_qy,tgt_qz,phase_deg,mu1_r1,mu1_r2,g_max,extra";
+    text += ",lamp_x,lamp_y,lamp_z,lamp_axis_x,lamp_axis_y,lamp_axis_z,rail\n";
+    // The written header is the schema's (plus a column the reader ignores).
+    assert_eq!(
+        text.trim_end().replace(",extra", ""),
+        raffaello::products::TrajectoryRow::header().join(",")
+    );
     for k in 0..n {
         let th = -0.15 + 0.07 * k as f64;
         let p_c = p_t + rodrigues(&Vector3::z(), th) * Vector3::new(-0.45, 0.0, 0.03 * k as f64);
@@ -80,6 +86,9 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
             row.extend(quat_wxyz(&matrix_to_quat(&p.r)));
         }
         row.extend([phase, 1.5, 1.7, -0.1, 42.0]);
+        let axis = fac.lamp_axis();
+        row.extend(fac.lamp.position);
+        row.extend([axis.x, axis.y, axis.z, fac.rail.position]);
         text += &row.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(",");
         text += "\n";
         leg.q1.push(q1);

@@ -349,6 +349,32 @@ fn table_rejects_wrong_schema_json() {
     }
 }
 
+/// `table scales` prints each run's total time from its `summary.json` (the typed
+/// `MapSummary`); a summary without `seconds` is refused with the file and the field named,
+/// never shown as 0 s.
+#[test]
+fn table_reads_the_run_time_and_requires_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let short = last_sample_manoeuvre(d);
+    ok(&run_in(d, &["map", &short, "--backend", "cpu", "--out", "mp"]));
+    let text = fs::read_to_string(d.join("mp/summary.json")).unwrap();
+    let s: raffaello::products::MapSummary = serde_json::from_str(&text).unwrap();
+    assert!(s.seconds > 0.0, "{}", s.seconds);
+    let t = ok(&run_in(d, &["table", "scales", "mp", "mp"]));
+    assert!(t.contains(&format!("total {:.2} s", s.seconds)), "{t}");
+    // The same file without its `seconds` line.
+    let cut: Vec<&str> = text.lines().filter(|l| !l.starts_with("  \"seconds\"")).collect();
+    assert_eq!(cut.len() + 1, text.lines().count());
+    fs::create_dir(d.join("bad")).unwrap();
+    fs::write(d.join("bad/summary.json"), cut.join("\n").replace(",\n}", "\n}")).unwrap();
+    let e = fails(&run_in(d, &["table", "scales", "mp", "bad"]));
+    assert!(
+        e.contains("bad/summary.json:") && e.contains("missing field `seconds`"),
+        "{e}"
+    );
+}
+
 #[test]
 fn output_sets_are_transactional() {
     let dir = tempfile::tempdir().unwrap();

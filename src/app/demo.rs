@@ -1,0 +1,119 @@
+//! `demo`: the built-in Itokawa mission at 1/2000 with the default facility, end to end:
+//! mission CSV, legs, explorer maps of every leg (x2 = 0 slice, 60 samples), the 1/2000 against
+//! 1/669 comparison on the longest leg, the setup plan, and the mapping on the planned setups
+//! (its `map/summary.json` is a [`crate::products::MapSummary`], total wall time included).
+
+use super::explore::{explore_one, explore_with, ExploreRequest};
+use super::map::{map_mission, map_table, write_map_summary, MapOptions};
+use super::mission::{legs, load_mission, mission_demo};
+use super::plan::{plan_mission, write_plan};
+use super::{AppError, LegSetup};
+use crate::explore::Backend;
+use crate::facility::Facility;
+use std::path::Path;
+
+/// `demo`: the built-in Itokawa mission at 1/2000 with the default facility, end to end.
+pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
+    let t0 = std::time::Instant::now();
+    crate::io::create_dir_all(out)?;
+    let mission_path = out.join("mission.csv");
+    mission_demo(&mission_path, crate::mission::demo::Body::Itokawa)?;
+    let legs_text = legs(&mission_path, out)?;
+    let lm = load_mission(&mission_path)?;
+    let fac = Facility::default();
+    let mut engine = crate::explore::Engine::new(backend)?;
+    let scale = 1.0 / 2000.0;
+    // Explorer maps (x2 = 0 slice, thesis figs. 8-9) of every leg, on 60 samples.
+    let grid = crate::explore::Grid::new(72, 1, 33, 0.0)?;
+    let mut explore_lines = String::new();
+    for leg in &lm.legs {
+        let dir = out.join("explore").join(&leg.id);
+        let setup = LegSetup::new(&fac, scale, leg.hemisphere, leg.samples(&lm.mission));
+        let (s, _) = explore_one(&mut engine, &lm.mission.name, leg, &setup, grid, Some(60), &dir)?;
+        explore_lines.push_str(&format!(
+            "  leg {:<5} feasible fraction {:>5.1} %\n",
+            leg.id,
+            100.0 * s.feasible_fraction
+        ));
+    }
+    // The thesis' central comparison on the longest leg.
+    let longest = lm
+        .legs
+        .iter()
+        .max_by_key(|l| (l.len(), std::cmp::Reverse(l.start)))
+        .expect("legs")
+        .id
+        .clone();
+    let cmp = explore_with(
+        &mut engine,
+        &ExploreRequest {
+            mission: mission_path.clone(),
+            leg: longest.clone(),
+            scales: vec![1.0 / 2000.0, 1.0 / 669.0],
+            grid,
+            backend,
+            downsample: Some(60),
+            facility: None,
+            out: out.join("compare").join(&longest),
+        },
+    )?;
+    // The setup of every leg (lamp pose, rail), then the mapping on it.
+    let plan = plan_mission(&lm, &fac, scale, &mut engine, &crate::plan::PlanSettings::default())?;
+    write_plan(&out.join("plan"), &plan, &fac)?;
+    let lamps_used = {
+        let mut v: Vec<usize> = plan.legs.iter().map(|l| l.lamp).collect();
+        v.sort();
+        v.dedup();
+        v.len()
+    };
+    let plan_line = format!(
+        "{} of {} legs have a feasible setup; {} lamp pose(s) used, {} lamp move(s); planned in {:.1} s
+",
+        plan.legs.len() - plan.legs_unmappable,
+        plan.legs.len(),
+        lamps_used,
+        plan.lamp_moves,
+        plan.timing.total
+    );
+    let opts = MapOptions {
+        refine: crate::optimize::leg::RefineSettings::default(),
+        plan: Some(plan),
+    };
+    let map_dir = out.join("map");
+    let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, &map_dir)?;
+    let legs_mapped = lm
+        .legs
+        .iter()
+        .filter(|l| reports.iter().any(|r| r.leg == l.id && r.feasible))
+        .count();
+    let secs = t0.elapsed().as_secs_f64();
+    let summary = write_map_summary(&map_dir, &lm, scale, &engine, reports, secs)?;
+    let (reports, feasible) = (&summary.pieces, summary.feasible_pieces);
+    let info = engine.info();
+    Ok(format!(
+        "raffaello demo — custom mission around 25143 Itokawa at 1/2000, default facility (assumed)\n\n\
+         Legs:\n{legs_text}\nExplorer ({} — {}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
+         Scale comparison on leg {longest}:\n{cmp}\nSetup plan (lamp pose and rail per leg):\n{plan_line}\n\
+         Mapping (seed, SQP, slicer, continuity IK, validation) on the planned setups:\n{}\n\
+         {} legs -> {} mapped pieces, {} feasible on every sample; {legs_mapped} of {} legs mapped whole; {} lamp move(s). Total {:.1} s.\n\n\
+         Where everything is:\n  {}/mission.csv            the mission\n  {}/legs.json, legs.png    segmentation (fig. 2)\n  \
+         {}/explore/ID/            grid.csv, summary.json, domain/cost heatmaps (figs. 8-9)\n  {}/compare/{longest}/       1/2000 vs 1/669\n  \
+         {}/plan/                  plan.json, plan.md, plan_top.png (lamp pose and rail per leg)\n  \
+         {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n",
+        info.kind,
+        info.adapter,
+        map_table(reports),
+        lm.legs.len(),
+        reports.len(),
+        feasible,
+        lm.legs.len(),
+        opts.plan.as_ref().map(|p| p.lamp_moves).unwrap_or(0),
+        secs,
+        out.display(),
+        out.display(),
+        out.display(),
+        out.display(),
+        out.display(),
+        out.display()
+    ))
+}

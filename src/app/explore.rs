@@ -1,0 +1,181 @@
+//! `explore`: the feasibility-domain explorer over x = (x1 [rad], x2 [rad per facility second],
+//! x3 [-]) on one leg, at one length scale or several side by side. Writes `grid.csv`,
+//! `summary.json` ([`crate::products::ExploreSummary`]) and the domain and cost heatmaps of the
+//! x2 = 0 slice and of the best seed's slice; with several scales, `compare_scales.png` and
+//! `compare_scales.json` ([`crate::products::ScaleFraction`]).
+
+use super::{load_facility, load_mission, scale_label, AppError, LegSetup};
+use crate::io::{write_csv, write_json};
+use crate::mission::legs::Leg;
+use crate::products::{ExploreSummary, ScaleFraction};
+use std::path::{Path, PathBuf};
+
+/// What `explore` needs.
+pub struct ExploreRequest {
+    pub mission: PathBuf,
+    pub leg: String,
+    pub scales: Vec<f64>,
+    /// The grid over x (with its x2 half-range).
+    pub grid: crate::explore::Grid,
+    pub backend: crate::explore::Backend,
+    pub downsample: Option<usize>,
+    pub facility: Option<PathBuf>,
+    pub out: PathBuf,
+}
+
+fn progress_bar(len: u64, msg: String) -> indicatif::ProgressBar {
+    // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
+    crate::progress::bar(len, msg, "cells")
+}
+
+/// Explore one leg on its setup and write grid.csv, summary.json and the heatmaps into `dir`.
+pub fn explore_one(
+    engine: &mut crate::explore::Engine,
+    mission_name: &str,
+    leg: &Leg,
+    setup: &LegSetup,
+    grid: crate::explore::Grid,
+    downsample: Option<usize>,
+    dir: &Path,
+) -> Result<(ExploreSummary, crate::explore::Exploration), AppError> {
+    let (scale, fac, d) = (setup.scale(), setup.facility(), setup.data());
+    let pb = progress_bar(grid.cells() as u64, format!("leg {} at {}", leg.id, scale_label(scale)));
+    let ex = crate::explore::explore(engine, setup.evaluator(), d, grid, downsample, &|done| {
+        pb.set_position(done as u64)
+    })?;
+    pb.finish_and_clear();
+    let best = crate::explore::seeds(&grid, &ex.cells, 4);
+    crate::io::create_dir_all(dir)?;
+    let header = crate::explore::Exploration::csv_header();
+    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    write_csv(&dir.join("grid.csv"), &hdr, ex.csv_rows())?;
+    let feasible_cells = ex.cells.iter().filter(|c| c.feasible()).count();
+    let summary = ExploreSummary {
+        mission: mission_name.to_string(),
+        leg: leg.id.clone(),
+        scale,
+        scale_label: scale_label(scale),
+        rail_position: fac.rail.position,
+        grid,
+        backend: ex.backend.clone(),
+        cells: grid.cells(),
+        samples: d.len(),
+        samples_used: ex.samples_used,
+        feasible_cells,
+        feasible_fraction: ex.feasible_fraction(),
+        best_cells: best.clone(),
+        seconds: ex.seconds,
+        cell_samples_per_second: (grid.cells() * ex.samples_used) as f64 / ex.seconds.max(1e-12),
+    };
+    write_json(&dir.join("summary.json"), &summary)?;
+    for i2 in slices(&grid, &best) {
+        let label = format!("leg {} at {}", leg.id, scale_label(scale));
+        let (dom, cost) = ex.slice_panels(i2, &label, &best);
+        // File names give the slice's x2 value [rad per facility second] (issue 16).
+        let x2_name = format!("{:.4}", grid.x2(i2) + 0.0);
+        crate::plot::render_heatmaps(
+            &dir.join(format!("domain_x2_{x2_name}.png")),
+            &[dom],
+            &format!(
+                "Feasible domain (thesis fig. 8) — {label}, rail at {} m",
+                fac.rail.position
+            ),
+        )?;
+        crate::plot::render_heatmaps(
+            &dir.join(format!("cost_x2_{x2_name}.png")),
+            &[cost],
+            &format!("Cost domain (thesis fig. 9) — {label}"),
+        )?;
+    }
+    Ok((summary, ex))
+}
+
+/// x2 slices worth drawing: the middle one (x2 = 0 for odd counts) and the best seed's.
+fn slices(grid: &crate::explore::Grid, best: &[crate::explore::Seed]) -> Vec<usize> {
+    let mut v = vec![grid.n2 / 2];
+    if let Some(s) = best.first() {
+        let (_, i2, _) = grid.unindex(s.cell);
+        if !v.contains(&i2) {
+            v.push(i2);
+        }
+    }
+    v
+}
+
+/// `explore`: one scale, or several side by side with `--compare-scales`.
+pub fn explore_cmd(req: &ExploreRequest) -> Result<String, AppError> {
+    // Issue 16: check the inputs before probing for a GPU (no adapter noise on a bad argument).
+    load_mission(&req.mission)?.leg(&req.leg)?;
+    load_facility(req.facility.as_deref())?;
+    let mut engine = crate::explore::Engine::new(req.backend)?;
+    explore_with(&mut engine, req)
+}
+
+/// [`explore_cmd`] on an engine the caller keeps (one wgpu context for several explorations).
+pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -> Result<String, AppError> {
+    let grid = req.grid;
+    let lm = load_mission(&req.mission)?;
+    let leg = lm.leg(&req.leg)?.clone();
+    let fac = load_facility(req.facility.as_deref())?;
+    let info = engine.info();
+    let mut text = format!("backend: {} — {}\n", info.kind, info.adapter);
+    let mut results = Vec::new();
+    for &scale in &req.scales {
+        let dir = if req.scales.len() == 1 {
+            req.out.clone()
+        } else {
+            req.out.join(format!("scale_1_{}", (1.0 / scale).round()))
+        };
+        let setup = LegSetup::new(&fac, scale, leg.hemisphere, leg.samples(&lm.mission));
+        let (s, ex) = explore_one(engine, &lm.mission.name, &leg, &setup, grid, req.downsample, &dir)?;
+        text.push_str(&format!(
+            "leg {} at {} (rail {} m): {} cells x {} samples in {:.2} s; feasible fraction {:.2} % ({} cells)\n",
+            s.leg,
+            s.scale_label,
+            s.rail_position,
+            s.cells,
+            s.samples_used,
+            s.seconds,
+            100.0 * s.feasible_fraction,
+            s.feasible_cells
+        ));
+        for b in &s.best_cells {
+            text.push_str(&format!(
+                "  best cell x = ({:.4}, {:.5}, {:.4}) feasible={} cost={:.4} g_max={:.4} basin={} cells\n",
+                b.x[0], b.x[1], b.x[2], b.feasible, b.cost, b.g_max, b.basin_cells
+            ));
+        }
+        text.push_str(&format!("  wrote {}\n", dir.display()));
+        results.push((s, ex));
+    }
+    if results.len() > 1 {
+        let i2 = grid.n2 / 2;
+        let panels: Vec<_> = results
+            .iter()
+            .map(|(s, ex)| {
+                let label = format!("{} (rail {} m)", s.scale_label, s.rail_position);
+                ex.slice_panels(i2, &label, &s.best_cells).0
+            })
+            .collect();
+        let path = req.out.join("compare_scales.png");
+        let title = results
+            .iter()
+            .map(|(s, _)| format!("{}: {:.1} % feasible", s.scale_label, 100.0 * s.feasible_fraction))
+            .collect::<Vec<_>>()
+            .join("   vs   ");
+        crate::plot::render_heatmaps(&path, &panels, &format!("Leg {}: {title}", leg.id))?;
+        let cmp: Vec<ScaleFraction> = results
+            .iter()
+            .map(|(s, _)| ScaleFraction {
+                scale: s.scale_label.clone(),
+                rail_position: s.rail_position,
+                feasible_fraction: s.feasible_fraction,
+                feasible_cells: s.feasible_cells,
+                cells: s.cells,
+            })
+            .collect();
+        write_json(&req.out.join("compare_scales.json"), &crate::products::sorted(&cmp))?;
+        text.push_str(&format!("side by side: {}\n", path.display()));
+    }
+    Ok(text)
+}

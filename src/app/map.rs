@@ -1,0 +1,434 @@
+//! `map-at` (one leg at a given x) and `map` (every leg: explore, seed, refine by SQP, slice,
+//! validate), and the products of a mapped piece under `OUT/legs/ID/`: `trajectory.csv`
+//! ([`crate::products::TrajectoryRow`]), `solution.json` ([`crate::products::LegReport`] or
+//! [`crate::products::MapAtReport`]), `validation.csv`, `facility.toml` and the figures of
+//! [`super::leg_plots`]. x = (x1 [rad], x2 [rad per facility second], x3 [-]); joints in rad,
+//! joint speeds in rad per facility second, poses in the facility frame F.
+
+use super::{scale_label, AppError, LegSetup, LoadedMission};
+use crate::constraints::names;
+use crate::io::{write_atomic, write_csv, write_json};
+use crate::mapping::{DiffScheme, XSpace};
+use crate::mission::legs::Leg;
+use crate::products::{LegReport, MapAtReport, MapSummary, TrajectoryRow, TrajectorySample, WorstConstraint};
+use crate::rotation::{matrix_to_quat, quat_wxyz};
+use crate::validate::{inverse_map, ValidationSeries};
+use crate::verdict::{PathEval, StartBranch};
+use std::path::{Path, PathBuf};
+
+/// The verdict on a mapped leg, per sample and overall ([`crate::verdict`]).
+#[derive(Debug, Clone)]
+pub struct LegCheck {
+    /// max over rows per sample (NaN counted as violated).
+    pub g_max: Vec<f64>,
+    pub mu1: Vec<[f64; 2]>,
+    pub worst: WorstConstraint,
+    pub cost: f64,
+    pub infeasible_samples: usize,
+    /// Start branch of each robot's path.
+    pub branch: [StartBranch; 2],
+    /// (sample, robot) pairs with an IK failure.
+    pub ik_failures: usize,
+}
+
+/// Reduce the verdict of a whole leg to its check.
+pub fn check_solution(sol: &PathEval) -> LegCheck {
+    let s = sol.summary();
+    LegCheck {
+        g_max: sol.sample_max(),
+        mu1: sol.mu.clone(),
+        worst: WorstConstraint {
+            name: names()[s.worst_row].clone(),
+            value: s.g_max,
+            sample: s.worst_sample,
+        },
+        cost: s.cost,
+        infeasible_samples: s.infeasible_samples as usize,
+        branch: sol.branch,
+        ik_failures: sol.failures.len(),
+    }
+}
+
+/// Everything `map-at` and `map` write for one piece.
+pub struct LegProducts<'a> {
+    pub leg: &'a Leg,
+    /// The piece's setup (its data covers exactly the piece's samples).
+    pub setup: &'a LegSetup,
+    pub x: [f64; 3],
+    pub scheme: DiffScheme,
+    pub solution: &'a PathEval,
+    pub check: &'a LegCheck,
+    pub validation: &'a ValidationSeries,
+}
+
+impl LegProducts<'_> {
+    /// The rows of `trajectory.csv`.
+    pub fn trajectory(&self) -> Vec<TrajectoryRow> {
+        let d = self.setup.data();
+        let fac = self.setup.facility();
+        let axis = fac.lamp_axis();
+        let pose = |p: &crate::rotation::Pose| ([p.p.x, p.p.y, p.p.z], quat_wxyz(&matrix_to_quat(&p.r)));
+        (0..d.len())
+            .map(|k| {
+                let [r1, r2] = &self.solution.robots[k];
+                let s = &self.solution.scene[k];
+                TrajectoryRow::new(&TrajectorySample {
+                    t_mission: d.t[k],
+                    t_facility: d.tau[k],
+                    q: [r1.q, r2.q],
+                    dq: [r1.qd, r2.qd],
+                    camera: pose(&s.camera),
+                    target: pose(&s.target),
+                    phase_deg: d.phase[k].to_degrees(),
+                    mu1: self.check.mu1[k],
+                    g_max: self.check.g_max[k],
+                    // The leg's setup (constant over the leg): lamp pose in F and robot 1's rail.
+                    lamp_position: fac.lamp.position,
+                    lamp_axis: [axis.x, axis.y, axis.z],
+                    rail: fac.rail.position,
+                })
+            })
+            .collect()
+    }
+}
+
+/// Write `dir/legs/ID/{trajectory.csv, facility.toml, validation.csv, *.png}`; returns the folder.
+pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, AppError> {
+    let ld = dir.join("legs").join(&p.leg.id);
+    crate::io::create_dir_all(&ld)?;
+    TrajectoryRow::write_all(&ld.join("trajectory.csv"), &p.trajectory())?;
+    let fac = p.setup.facility();
+    let fac_text = format!(
+        "# Resolved facility configuration used for leg {} at length scale {} (rail at {} m).\n{}",
+        p.leg.id,
+        scale_label(p.setup.scale()),
+        fac.rail.position,
+        fac.to_toml()
+    );
+    write_atomic(&ld.join("facility.toml"), fac_text.as_bytes())?;
+    let v = p.validation;
+    let d = p.setup.data();
+    let vrows = (0..d.len()).map(|k| {
+        vec![
+            k.to_string(),
+            format!("{}", d.t[k]),
+            format!("{}", v.position[k]),
+            format!("{}", v.velocity[k]),
+            format!("{}", v.velocity_relative[k]),
+            format!("{}", v.camera_attitude[k]),
+            format!("{}", v.target_attitude[k]),
+            format!("{}", v.sun[k]),
+        ]
+    });
+    write_csv(
+        &ld.join("validation.csv"),
+        &[
+            "sample",
+            "t_mission",
+            "position_err_m",
+            "velocity_err_mps",
+            "velocity_err_rel",
+            "camera_attitude_err_rad",
+            "target_attitude_err_rad",
+            "sun_err_rad",
+        ],
+        vrows,
+    )?;
+    super::leg_plots::plot_validation(&ld.join("validation.png"), &p.leg.id, v)?;
+    for r in 0..2 {
+        super::leg_plots::plot_joints(&ld.join(format!("joints_robot{}.png", r + 1)), p, r)?;
+    }
+    super::leg_plots::plot_constraint_margins(&ld.join("constraints.png"), p)?;
+    Ok(ld)
+}
+
+/// One piece mapped at a given x: what [`map_and_write`] computed and where it wrote it.
+pub struct MappedLeg {
+    pub folder: PathBuf,
+    pub solution: PathEval,
+    pub check: LegCheck,
+    pub validation: ValidationSeries,
+}
+
+/// Joint solution (continuity IK), the check of all 161 rows at every sample and the inverse-map
+/// validation of one piece at `x` on its setup, written under `out/legs/ID`.
+pub fn map_and_write(
+    out: &Path,
+    leg: &Leg,
+    samples: &[crate::mission::Sample],
+    setup: &LegSetup,
+    x: [f64; 3],
+    scheme: DiffScheme,
+) -> Result<MappedLeg, AppError> {
+    let set = setup.settings(scheme);
+    let solution = crate::verdict::solve_leg(setup.evaluator(), setup.data(), x, &set);
+    let check = check_solution(&solution);
+    let validation = inverse_map(samples, setup.data(), setup.facility(), x, &set, &solution);
+    let folder = write_leg_products(
+        out,
+        &LegProducts {
+            leg,
+            setup,
+            x,
+            scheme,
+            solution: &solution,
+            check: &check,
+            validation: &validation,
+        },
+    )?;
+    Ok(MappedLeg {
+        folder,
+        solution,
+        check,
+        validation,
+    })
+}
+
+/// Map one leg at a given x (no optimisation) and write its products.
+pub fn map_at(
+    mission: &Path,
+    leg_id: &str,
+    x: [f64; 3],
+    scale: f64,
+    facility: Option<&Path>,
+    scheme: DiffScheme,
+    out: &Path,
+) -> Result<MapAtReport, AppError> {
+    XSpace::check_point(x)?;
+    let lm = super::load_mission(mission)?;
+    let leg = lm.leg(leg_id)?.clone();
+    let fac = super::load_facility(facility)?;
+    let samples = leg.samples(&lm.mission);
+    let setup = LegSetup::new(&fac, scale, leg.hemisphere, samples);
+    let MappedLeg {
+        folder,
+        solution: _,
+        check,
+        validation,
+    } = map_and_write(out, &leg, samples, &setup, x, scheme)?;
+    let report = MapAtReport {
+        leg: leg.id.clone(),
+        x,
+        scale,
+        hemisphere: setup.hemisphere().sign(),
+        time_scale: setup.facility().time_scale,
+        samples: setup.data().len(),
+        cost: check.cost,
+        worst: check.worst.clone(),
+        infeasible_samples: check.infeasible_samples,
+        ik_failures: check.ik_failures,
+        branch: check.branch,
+        validation: validation.summary(),
+        folder: folder.clone(),
+    };
+    write_json(&folder.join("solution.json"), &report)?;
+    Ok(report)
+}
+
+/// Settings of `map`.
+#[derive(Debug, Clone, Default)]
+pub struct MapOptions {
+    pub refine: crate::optimize::leg::RefineSettings,
+    /// Per-leg lamp pose and rail position (`map --plan`); `None`: the facility's own setup.
+    pub plan: Option<crate::plan::Plan>,
+}
+
+/// Map every leg of a loaded mission into `out`; returns the reports of the mapped pieces.
+pub fn map_mission(
+    lm: &LoadedMission,
+    fac0: &crate::facility::Facility,
+    scale: f64,
+    engine: &mut crate::explore::Engine,
+    opts: &MapOptions,
+    out: &Path,
+) -> Result<Vec<LegReport>, AppError> {
+    if let Some(p) = &opts.plan {
+        if (p.scale - scale).abs() > 1e-12 * scale {
+            return Err(AppError::PlanScale {
+                plan: scale_label(p.scale),
+                map: scale_label(scale),
+            });
+        }
+        if let Some(l) = lm.legs.iter().find(|l| !p.legs.iter().any(|q| q.leg == l.id)) {
+            return Err(AppError::PlanMissingLeg(l.id.clone()));
+        }
+    }
+    let scheme = DiffScheme::Thesis;
+    let mut reports = Vec::new();
+    // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
+    let pb = crate::progress::bar(lm.legs.len() as u64, "mapping".into(), "legs done");
+    for leg in &lm.legs {
+        pb.set_message(format!("mapping leg {}", leg.id));
+        let all = leg.samples(&lm.mission);
+        // The leg's setup: the planned lamp pose and rail position, or the facility's own.
+        let setup = LegSetup::of_leg(fac0, opts.plan.as_ref(), leg, all, scale)?;
+        let make = |a: usize, b: usize| setup.piece_data(&all[a..b]);
+        let mut nodes = Vec::new();
+        let leaves = crate::optimize::leg::slice_and_refine(
+            engine,
+            setup.evaluator(),
+            &leg.id,
+            (0, all.len()),
+            &make,
+            &opts.refine,
+            &mut nodes,
+        )?;
+        for leaf in &leaves {
+            let sub = Leg {
+                id: leaf.id.clone(),
+                start: leg.start + leaf.start,
+                end: leg.start + leaf.end,
+                ..leg.clone()
+            };
+            let samples = &all[leaf.start..leaf.end];
+            let piece = setup.piece(samples);
+            let x = leaf.refinement.x;
+            let MappedLeg {
+                folder,
+                solution: _,
+                check,
+                validation,
+            } = map_and_write(out, &sub, samples, &piece, x, scheme)?;
+            let r = &leaf.refinement;
+            let sub_legs = nodes
+                .iter()
+                .find(|n| n.id == leg.id)
+                .map(|n| n.sub_legs.clone())
+                .unwrap_or_default();
+            let fac = piece.facility();
+            let report = LegReport {
+                leg: sub.id.clone(),
+                parent: leg.id.clone(),
+                start_sample: sub.start,
+                end_sample: sub.end,
+                x,
+                scale: piece.scale(),
+                hemisphere: piece.hemisphere().sign(),
+                time_scale: fac.time_scale,
+                rail_position: fac.rail.position,
+                samples: piece.data().len(),
+                outcome: r.outcome,
+                status: r.status.clone(),
+                branch: check.branch,
+                cost: check.cost,
+                worst: check.worst.clone(),
+                feasible: check.worst.value <= 0.0,
+                infeasible_samples: check.infeasible_samples,
+                ik_failures: check.ik_failures,
+                iterations: r.iterations,
+                evaluations: r.evaluations,
+                seconds: r.seconds,
+                seed: r.seed.clone(),
+                samples_used: r.samples_used,
+                resolved_on_all: r.resolved_on_all,
+                sub_legs: if leaf.id == leg.id { vec![] } else { sub_legs },
+                validation: validation.summary(),
+                iteration_log: r.log.clone(),
+            };
+            write_json(&folder.join("solution.json"), &report)?;
+            reports.push(report);
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(reports)
+}
+
+/// Write a map run's `summary.json` into `out`; returns it.
+pub fn write_map_summary(
+    out: &Path,
+    lm: &LoadedMission,
+    scale: f64,
+    engine: &crate::explore::Engine,
+    reports: Vec<LegReport>,
+    seconds: f64,
+) -> Result<MapSummary, AppError> {
+    let summary = MapSummary {
+        mission: lm.mission.name.clone(),
+        scale,
+        scale_label: scale_label(scale),
+        backend: engine.info(),
+        legs: lm.legs.len(),
+        mapped_pieces: reports.len(),
+        feasible_pieces: reports.iter().filter(|r| r.feasible).count(),
+        seconds,
+        pieces: reports,
+    };
+    write_json(&out.join("summary.json"), &crate::products::sorted(&summary))?;
+    Ok(summary)
+}
+
+/// The outcome of a mapped piece as table text: the verdict's outcome, with the SQP status when
+/// the SQP did not converge (`feasible (IterationLimit)`).
+fn outcome_text(r: &LegReport) -> String {
+    use crate::optimize::{leg::Outcome, SqpStatus};
+    match (&r.outcome, &r.status) {
+        (Outcome::Converged, _) => "converged".into(),
+        (o, SqpStatus::QpFailure(_)) => format!("{} (QpFailure)", o.label()),
+        (o, SqpStatus::InvalidInput(_)) => format!("{} (InvalidInput)", o.label()),
+        (o, st) => format!("{} ({st:?})", o.label()),
+    }
+}
+
+/// The per-leg table printed by `map` and `demo`.
+pub fn map_table(reports: &[LegReport]) -> String {
+    let mut s = format!(
+        "{:<10} {:>7} {:>9} {:>9} {:>6} {:>7} {:>9}  {:<34} {:>9} {:>7}  {}\n",
+        "leg", "samples", "x1[deg]", "x2[r/s]", "x3", "cost", "g_max", "status", "worst", "time[s]", "worst constraint"
+    );
+    for r in reports {
+        s.push_str(&format!(
+            "{:<10} {:>7} {:>9.2} {:>9.5} {:>6.3} {:>7.4} {:>9.2e}  {:<34} {:>9} {:>7.3}  {}\n",
+            r.leg,
+            r.samples,
+            r.x[0].to_degrees(),
+            r.x[1],
+            r.x[2],
+            r.cost,
+            r.worst.value,
+            outcome_text(r),
+            if r.feasible { "feasible" } else { "VIOLATED" },
+            r.seconds,
+            r.worst.name
+        ));
+    }
+    s
+}
+
+/// `map`: every leg of a mission file.
+#[allow(clippy::too_many_arguments)]
+pub fn map_cmd(
+    mission: &Path,
+    scale: f64,
+    facility: Option<&Path>,
+    plan: Option<&Path>,
+    downsample: Option<usize>,
+    backend: crate::explore::Backend,
+    out: &Path,
+) -> Result<String, AppError> {
+    let lm = super::load_mission(mission)?;
+    let fac = super::load_facility(facility)?;
+    let mut engine = crate::explore::Engine::new(backend)?;
+    let mut opts = MapOptions {
+        refine: crate::optimize::leg::RefineSettings::default(),
+        plan: match plan {
+            Some(p) => Some(crate::plan::Plan::load(p)?),
+            None => None,
+        },
+    };
+    opts.refine.downsample = downsample;
+    let t0 = std::time::Instant::now();
+    let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, out)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let summary = write_map_summary(out, &lm, scale, &engine, reports, secs)?;
+    let mut text = map_table(&summary.pieces);
+    text.push_str(&format!(
+        "{} legs -> {} mapped pieces, {} feasible on every sample; {:.2} s; wrote {}\n",
+        summary.legs,
+        summary.mapped_pieces,
+        summary.feasible_pieces,
+        secs,
+        out.display()
+    ));
+    Ok(text)
+}

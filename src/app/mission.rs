@@ -1,0 +1,70 @@
+//! `mission demo` and `legs`, and the loading of a mission file into its legs for every other
+//! command. Times in seconds, positions in metres (the mission's own frame N).
+
+use super::AppError;
+use crate::mission::legs::{find_leg, segment, Leg, SegmentConfig};
+use crate::mission::Mission;
+use std::path::{Path, PathBuf};
+
+/// A loaded mission with its legs.
+pub struct LoadedMission {
+    pub path: PathBuf,
+    pub mission: Mission,
+    /// The mappable legs (at least [`crate::mission::legs::MIN_LEG_SAMPLES`] samples).
+    pub legs: Vec<Leg>,
+    /// Legs too short to map, with the reason in [`Leg::unmappable`] (never mapped or explored).
+    pub unmappable: Vec<Leg>,
+}
+
+/// Load and segment a mission file; short legs go to [`LoadedMission::unmappable`].
+pub fn load_mission(path: &Path) -> Result<LoadedMission, AppError> {
+    let mission = crate::mission::load(path)?;
+    let (legs, unmappable) = segment(&mission, &SegmentConfig::default())
+        .into_iter()
+        .partition(|l| l.mappable());
+    Ok(LoadedMission {
+        path: path.to_path_buf(),
+        mission,
+        legs,
+        unmappable,
+    })
+}
+
+impl LoadedMission {
+    /// The mappable leg `id`; an unmappable one is an error that says why.
+    pub fn leg(&self, id: &str) -> Result<&Leg, AppError> {
+        if let Some(l) = find_leg(&self.unmappable, id) {
+            return Err(AppError::Unmappable {
+                file: self.path.clone(),
+                id: id.into(),
+                start: l.start,
+                end: l.end,
+                reason: l.unmappable.clone().unwrap_or_else(|| "too short".into()),
+            });
+        }
+        find_leg(&self.legs, id).ok_or_else(|| AppError::NoSuchLeg {
+            file: self.path.clone(),
+            id: id.into(),
+            available: self.legs.iter().map(|l| l.id.as_str()).collect::<Vec<_>>().join(", "),
+        })
+    }
+}
+
+/// `mission demo`: write the built-in mission as CSV; returns the number of samples and events.
+pub fn mission_demo(out: &Path, body: crate::mission::demo::Body) -> Result<(usize, usize), AppError> {
+    let dm = crate::mission::demo::demo(body);
+    crate::mission::csv::write(out, &dm.mission)?;
+    Ok((dm.mission.samples.len(), dm.events.len()))
+}
+
+/// `legs`: segment a mission, write `legs.json` and `legs.png` into `out`; returns the table.
+pub fn legs(mission: &Path, out: &Path) -> Result<String, AppError> {
+    let lm = load_mission(mission)?;
+    crate::io::create_dir_all(out)?;
+    // Every leg, the unmappable ones included (they carry their reason).
+    let mut all: Vec<Leg> = lm.legs.iter().chain(&lm.unmappable).cloned().collect();
+    all.sort_by_key(|l| l.start);
+    crate::mission::write_legs_json(&out.join("legs.json"), &lm.mission, &all)?;
+    crate::mission::plot::legs_png(&lm.mission, &all, &out.join("legs.png"))?;
+    Ok(crate::mission::legs_table(&all, &lm.mission))
+}

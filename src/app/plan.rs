@@ -1,0 +1,62 @@
+//! `plan`: choose the lamp pose and robot 1's rail position of every leg (the setup planner of
+//! [`crate::plan`]) and write `plan.json`, `plan.md` and `plan_top.png`. Positions in metres in
+//! the facility frame F.
+
+use super::{scale_label, AppError, LoadedMission};
+use crate::facility::Facility;
+use crate::io::write_json;
+use std::path::Path;
+
+/// Plan the setups of every leg, with progress on stderr; returns the plan.
+pub fn plan_mission(
+    lm: &LoadedMission,
+    fac: &Facility,
+    scale: f64,
+    engine: &mut crate::explore::Engine,
+    set: &crate::plan::PlanSettings,
+) -> Result<crate::plan::Plan, AppError> {
+    let t0 = std::time::Instant::now();
+    let p = crate::plan::plan(engine, &lm.mission, &lm.legs, fac, scale, set, &|done, total| {
+        eprintln!(
+            "plan: {done}/{total} legs screened ({:.1} s)",
+            t0.elapsed().as_secs_f64()
+        );
+    })?;
+    Ok(p)
+}
+
+/// Write `plan.json`, `plan.md` and `plan_top.png` into `out`.
+pub fn write_plan(out: &Path, p: &crate::plan::Plan, fac: &Facility) -> Result<(), AppError> {
+    crate::io::create_dir_all(out)?;
+    write_json(&out.join("plan.json"), p)?;
+    crate::io::write_atomic(&out.join("plan.md"), crate::plan::markdown(p).as_bytes())?;
+    crate::plan::plot_top_view(&out.join("plan_top.png"), p, fac)?;
+    Ok(())
+}
+
+/// `plan`: choose the lamp pose and the rail position of every leg.
+pub fn plan_cmd(
+    mission: &Path,
+    scale: f64,
+    facility: Option<&Path>,
+    backend: crate::explore::Backend,
+    audit: bool,
+    out: &Path,
+) -> Result<String, AppError> {
+    let lm = super::load_mission(mission)?;
+    let fac = super::load_facility(facility)?;
+    let mut engine = crate::explore::Engine::new(backend)?;
+    let set = crate::plan::PlanSettings {
+        audit,
+        ..Default::default()
+    };
+    let p = plan_mission(&lm, &fac, scale, &mut engine, &set)?;
+    write_plan(out, &p, &fac)?;
+    let o = out.display();
+    Ok(format!(
+        "{}\nwrote {o}/plan.json, {o}/plan.md, {o}/plan_top.png\nnext: raffaello map {} --scale {} --plan {o}/plan.json --out MAPDIR\n",
+        crate::plan::markdown(&p),
+        mission.display(),
+        scale_label(scale),
+    ))
+}
