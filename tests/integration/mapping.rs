@@ -130,3 +130,53 @@ fn anti_parallel_sun_is_handled() {
         assert!((a * s.sun - fac.lamp_axis()).norm() < 1e-12);
     }
 }
+
+/// The x space: the x3 ends map to the facility's distance window, the SQP bounds are the
+/// documented ones, and a point outside is refused with the coordinate named.
+#[test]
+fn x_space_bounds_and_distance_map() {
+    use raffaello::mapping::{XError, XSpace, X3_RANGE};
+    let fac = Facility::default();
+    let [dmin, dmax] = fac.target_distance;
+    assert_eq!(X3_RANGE, XSpace::X3);
+    assert_eq!(fac.distance_of(XSpace::X3.0), dmin);
+    assert_eq!(fac.distance_of(XSpace::X3.1), dmax);
+    let mid = 0.5 * (XSpace::X3.0 + XSpace::X3.1);
+    assert!((fac.distance_of(mid) - 0.5 * (dmin + dmax)).abs() < 1e-15);
+    let (lo, hi) = XSpace { x2_max: 0.02 }.sqp_bounds();
+    assert_eq!(lo, [-2.0 * std::f64::consts::PI, -0.02, 0.2]);
+    assert_eq!(hi, [2.0 * std::f64::consts::PI, 0.02, 1.0]);
+    assert!(XSpace::check_point([3.0, -0.01, 0.2]).is_ok());
+    assert!(matches!(
+        XSpace::check_point([0.0, f64::NAN, 0.5]),
+        Err(XError::NotFinite { index: 2, .. })
+    ));
+    let e = XSpace::check_point([0.0, 0.0, 1.5]).unwrap_err();
+    assert_eq!(e.to_string(), "x3 must lie in [0.2, 1], got 1.5");
+}
+
+/// One leg setup holds the facility and the scale once: the evaluator, the leg data and the
+/// setup agree, a plan's lamp pose and rail are applied, and a piece keeps the setup.
+#[test]
+fn leg_setup_is_built_once_and_consistent() {
+    use raffaello::app::LegSetup;
+    let (m, legs) = mission();
+    let leg = legs.iter().find(|l| l.mappable()).unwrap();
+    let samples = leg.samples(m);
+    let mut fac = Facility::default();
+    fac.rail.position = 0.5;
+    let s = LegSetup::new(&fac, 1.0 / 669.0, leg.hemisphere, samples);
+    assert_eq!(s.facility(), &s.evaluator().fac);
+    assert_eq!(s.scale(), s.evaluator().scale);
+    assert_eq!(s.facility().rail.position, 0.5);
+    assert_eq!(s.data().hemisphere, leg.hemisphere.sign());
+    assert_eq!(s.data().len(), samples.len());
+    let piece = s.piece(&samples[..10]);
+    assert_eq!(piece.data().len(), 10);
+    assert_eq!(piece.facility(), s.facility());
+    assert_eq!(piece.scale(), s.scale());
+    // Without a plan the base facility is used as it is.
+    let t = LegSetup::of_leg(&fac, None, leg, samples, 1.0 / 2000.0).unwrap();
+    assert_eq!(t.facility(), &fac);
+    assert_eq!(t.scale(), 1.0 / 2000.0);
+}
