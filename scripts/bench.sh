@@ -4,10 +4,26 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p results/bench
-for b in kinematics constraints explore optimize; do
+for b in kinematics constraints explore adaptive optimize; do
   echo "+ cargo bench --bench $b" >&2
   cargo bench --bench "$b" -- --warm-up-time 1 > "results/bench/$b.log" 2>&1 || { tail -30 "results/bench/$b.log"; exit 1; }
 done
+# Every figure with the machine, the thread count and the adapter it was measured on.
+python3 - <<'PY'
+import json, glob, os
+for f in sorted(glob.glob("results/bench/*.json")):
+    d = json.load(open(f))
+    m = d.get("machine", {})
+    where = f"{m.get('cpu', '?')}, {d.get('threads', m.get('threads', '?'))} threads"
+    adapter = d.get("gpu_adapter") or d.get("backend") or d.get("adapter")
+    if adapter:
+        where += f", {adapter}"
+    print(f"== {os.path.basename(f)} ({where})")
+    for k, v in d.items():
+        if k in ("machine", "legs", "peer_comparison"):
+            continue
+        print(f"   {k}: {json.dumps(v) if isinstance(v, (dict, list)) else v}")
+PY
 # GPU-vs-CPU parity on the available adapter (worst differences and where).
 RAFFAELLO_REQUIRE_ADAPTER=1 cargo test --release --test integration explore -- --nocapture > results/bench/parity.txt 2>&1 || true
 cargo build --release --quiet

@@ -108,8 +108,15 @@ are only meaningful within one run).
 Kinematics (target: IK of all branches at most 1 µs on one core):
 $(json results/bench/kinematics.json)
 
-Constraint evaluator (target: 1 million sample evaluations per second on 2 cores):
+Constraint evaluator on an explorer grid (issue 14 target: 4 million sample evaluations per second
+on 2 cores and 5x the f64 reference in the same run). \`fast_full\` is the explorer's CPU path
+(summaries identical to the reference, checked cell by cell in the same run); \`fast_verdict_only\`
+stops at the first violated row:
 $(json results/bench/constraints.json)
+
+Adaptive exploration against the dense grid (issue 14 target: the same feasible fraction and best
+cell for at least 5x fewer evaluations at the default resolution), every leg of both demo missions:
+$(json results/bench/adaptive.json | python3 -c 'import sys,json; t=sys.stdin.read(); s=t[t.index("{"):t.rindex("}")+1]; d=json.loads(s); d["legs"]=[{k:l[k] for k in ("body","leg","dense_evaluations","adaptive_evaluations","dense_fraction","adaptive_fraction","misclassified_cells","dense_best","adaptive_best")} for l in d["legs"]]; print("```json"); print(json.dumps(d,indent=1)); print("```")' 2>/dev/null || json results/bench/adaptive.json)
 
 Explorer backends (cell-samples per second):
 $(json results/bench/explore.json)

@@ -421,7 +421,7 @@ impl Evaluator {
 
     /// The rows of [`Evaluator::rows`] handed to `sink` in row order (the one definition of every
     /// row's arithmetic). A pruning sink ([`RowSink::PRUNES`]) is asked before each capsule
-    /// distance whether a row bounded above by `ub` can matter; the bound is the bounding-sphere
+    /// distance for the value a row must reach to matter ([`RowSink::threshold`]); the bound is the bounding-sphere
     /// one, `dist(a, b) >= |c_a - c_b| - (h_a + r_a) - (h_b + r_b)` (centres `c`, half-lengths
     /// `h`). A sink that reports [`RowSink::done`] stops the evaluation between groups.
     pub fn rows_with<S: RowSink>(
@@ -476,11 +476,15 @@ impl Evaluator {
             [[(Vector3::zeros(), 0.0); 6]; 2]
         };
         let lamp_sphere = sphere(&lamp);
-        // Upper bound of `m - dist(a, b)` from the spheres (a lower bound of the distance).
-        let ub = |m: f64, a: &(Vector3<f64>, f64), b: &(Vector3<f64>, f64)| m - ((a.0 - b.0).norm() - a.1 - b.1);
+        // Whether `m - dist(a, b)` can reach the sink's threshold `thr`, from the spheres (a
+        // lower bound of the distance): `m - (|c_a - c_b| - s_a - s_b) >= thr`, compared squared.
+        let can_reach = |m: f64, a: &(Vector3<f64>, f64), b: &(Vector3<f64>, f64), thr: f64| {
+            let r = m + a.1 + b.1 - thr;
+            !(r < 0.0 || (a.0 - b.0).norm_squared() > r * r)
+        };
         for (ia, a) in pre[0].iter().enumerate() {
             for (ib, b) in pre[1].iter().enumerate() {
-                if !S::PRUNES || sink.needs(3, ub(mr, &spheres[0][ia], &spheres[1][ib])) {
+                if !S::PRUNES || can_reach(mr, &spheres[0][ia], &spheres[1][ib], sink.threshold(3)) {
                     sink.put(3, i, mr - a.distance(b));
                 }
                 i += 1;
@@ -503,7 +507,7 @@ impl Evaluator {
         }
         for (r, cs) in pre.iter().enumerate() {
             for (ic, c) in cs.iter().enumerate() {
-                if !S::PRUNES || sink.needs(5, ub(md, &spheres[r][ic], &lamp_sphere)) {
+                if !S::PRUNES || can_reach(md, &spheres[r][ic], &lamp_sphere, sink.threshold(5)) {
                     sink.put(5, i, md - c.distance(&lamp));
                 }
                 i += 1;
@@ -516,14 +520,15 @@ impl Evaluator {
 
 /// Where [`Evaluator::rows_with`] puts its rows.
 pub trait RowSink {
-    /// Whether the sink may skip rows ([`RowSink::needs`] is asked only then).
+    /// Whether the sink may skip rows ([`RowSink::threshold`] is asked only then).
     const PRUNES: bool = false;
     /// Row `row` of group `group` has value `v` (as computed: NaN kept).
     fn put(&mut self, group: usize, row: usize, v: f64);
-    /// Whether a row of `group` whose value is at most `ub` can change what the sink keeps.
+    /// The value a row of `group` must reach to change what the sink keeps (rows bounded
+    /// strictly below it may be skipped; NaN or -inf: none may).
     #[inline]
-    fn needs(&self, _group: usize, _ub: f64) -> bool {
-        true
+    fn threshold(&self, _group: usize) -> f64 {
+        f64::NEG_INFINITY
     }
     /// The sink has what it needs: the remaining groups of this sample may be skipped.
     #[inline]

@@ -500,11 +500,13 @@ impl RowSink for Reducer {
         }
     }
     #[inline]
-    fn needs(&self, group: usize, ub: f64) -> bool {
+    fn threshold(&self, group: usize) -> f64 {
         let gm = self.out.group_max[group];
-        let thr = if self.sample_max > 0.0 { gm } else { gm.min(0.0) };
-        // NaN bounds are needed (never pruned).
-        ub.partial_cmp(&thr) != Some(std::cmp::Ordering::Less)
+        if self.sample_max > 0.0 {
+            gm
+        } else {
+            gm.min(0.0)
+        }
     }
     #[inline]
     fn done(&self) -> bool {
@@ -556,17 +558,17 @@ pub fn reduce_scenes(
     }
     let hard = ev.arm.spec.limits();
     for i in 0..n {
-        let mut chord = [[0.0; 6]; 2];
-        let pair: [RobotState; 2] = std::array::from_fn(|r| {
-            let q = pp.q[r][i];
-            let st = robot_state(&ev.arm, &targets[i][r], q, pp.failure(&hard, i, r));
-            chord[r] = if i == 0 {
-                st.qd
-            } else {
-                chord_speed(&q, &pp.q[r][i - 1], tau[i] - tau[i - 1])
-            };
-            st
-        });
+        let st = |r: usize| robot_state(&ev.arm, &targets[i][r], pp.q[r][i], pp.failure(&hard, i, r));
+        let pair = [st(0), st(1)];
+        let chord: [Joints; 2] = if i == 0 {
+            [pair[0].qd, pair[1].qd]
+        } else {
+            let dt = tau[i] - tau[i - 1];
+            [
+                chord_speed(&pp.q[0][i], &pp.q[0][i - 1], dt),
+                chord_speed(&pp.q[1][i], &pp.q[1][i - 1], dt),
+            ]
+        };
         red.begin_sample(samples[i]);
         ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut red);
         if red.decided() {

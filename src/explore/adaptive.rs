@@ -217,7 +217,7 @@ pub fn explore_adaptive(
             let sums: Vec<CellSummary> = cs.iter().map(|&c| cells[c].expect("corners evaluated")).collect();
             let f0 = sums[0].feasible();
             let uniform = sums.iter().all(|s| s.feasible() == f0);
-            let near = sums.iter().any(|s| !(s.g_max.abs() >= set.margin)) || lowest[bi] <= threshold;
+            let near = sums.iter().any(|s| s.g_max.abs() < set.margin || s.g_max.is_nan()) || lowest[bi] <= threshold;
             let promising = best_cost.is_some_and(|bc| {
                 sums.iter()
                     .any(|s| s.feasible() && s.cost <= bc + set.cost_tolerance * bc.abs())
