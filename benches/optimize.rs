@@ -29,16 +29,16 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
+use problems::TestProblem;
 use raffaello::constraints::Evaluator;
 use raffaello::explore::{downsample_indices, seeds, Backend, Engine, Seed};
 use raffaello::facility::Facility;
 use raffaello::mapping::{DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
-use raffaello::optimize::leg::{refine_leg, LegProblem, RefineSettings};
-use raffaello::optimize::problems::{self, TestProblem};
 use raffaello::optimize::{sqp, Evaluation, Problem, SqpSettings};
 use raffaello::pipeline::check_solution;
+use raffaello::refine::{refine_leg, LegProblem, RefineSettings};
 use raffaello::validate::inverse_map;
 use raffaello::verdict::{solve_leg, summarize, BranchChoice};
 use rayon::prelude::*;
@@ -46,6 +46,8 @@ use serde_json::json;
 
 #[path = "common.rs"]
 mod common;
+#[path = "../tests/support/problems.rs"]
+mod problems;
 
 const H: f64 = 6e-6;
 

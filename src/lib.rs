@@ -24,6 +24,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod plot;
 pub mod progress;
+pub mod refine;
 pub mod rng;
 pub mod robot_export;
 pub mod rotation;

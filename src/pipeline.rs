@@ -854,7 +854,7 @@ pub struct MapLegReport {
     pub rail_position: f64,
     pub samples: usize,
     /// The verdict's outcome of the refinement (what to act on) and the SQP's own status.
-    pub outcome: crate::optimize::leg::Outcome,
+    pub outcome: crate::refine::Outcome,
     pub status: crate::optimize::SqpStatus,
     /// Start branch of each robot's joint path.
     pub branch: [StartBranch; 2],
@@ -879,7 +879,7 @@ pub struct MapLegReport {
 /// Settings of `map`.
 #[derive(Debug, Clone, Default)]
 pub struct MapOptions {
-    pub refine: crate::optimize::leg::RefineSettings,
+    pub refine: crate::refine::RefineSettings,
     /// Per-leg lamp pose and rail position (`map --plan`); `None`: the facility's own setup.
     pub plan: Option<crate::plan::Plan>,
 }
@@ -928,15 +928,8 @@ pub fn map_mission(
         let make = |a: usize, b: usize| LegData::new(&all[a..b], &fac, hem);
         let mut nodes = Vec::new();
         let t0 = std::time::Instant::now();
-        let leaves = crate::optimize::leg::slice_and_refine(
-            engine,
-            &ev,
-            &leg.id,
-            (0, all.len()),
-            &make,
-            &opts.refine,
-            &mut nodes,
-        )?;
+        let leaves =
+            crate::refine::slice_and_refine(engine, &ev, &leg.id, (0, all.len()), &make, &opts.refine, &mut nodes)?;
         let _ = t0;
         for leaf in &leaves {
             let sub = Leg {
@@ -1001,7 +994,8 @@ pub fn map_mission(
 /// The outcome of a mapped piece as table text: the verdict's outcome, with the SQP status when
 /// the SQP did not converge (`feasible (IterationLimit)`).
 fn outcome_text(r: &MapLegReport) -> String {
-    use crate::optimize::{leg::Outcome, SqpStatus};
+    use crate::optimize::SqpStatus;
+    use crate::refine::Outcome;
     match (&r.outcome, &r.status) {
         (Outcome::Converged, _) => "converged".into(),
         (o, SqpStatus::QpFailure(_)) => format!("{} (QpFailure)", o.label()),
@@ -1050,7 +1044,7 @@ pub fn map_cmd(
     let fac = load_facility(facility)?;
     let mut engine = crate::explore::Engine::new(backend)?;
     let mut opts = MapOptions {
-        refine: crate::optimize::leg::RefineSettings::default(),
+        refine: crate::refine::RefineSettings::default(),
         plan: match plan {
             Some(p) => Some(crate::plan::Plan::load(p)?),
             None => None,
@@ -1200,7 +1194,7 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
         plan.timing.total
     );
     let opts = MapOptions {
-        refine: crate::optimize::leg::RefineSettings::default(),
+        refine: crate::refine::RefineSettings::default(),
         plan: Some(plan),
     };
     let map_dir = out.join("map");
@@ -1336,7 +1330,7 @@ struct PieceDoc {
     samples_used: usize,
     /// The verdict's outcome (absent in files written before it existed).
     #[serde(default)]
-    outcome: Option<crate::optimize::leg::Outcome>,
+    outcome: Option<crate::refine::Outcome>,
     status: serde_json::Value,
     x: [f64; 3],
     #[serde(deserialize_with = "nullable_f64")]
@@ -1419,7 +1413,7 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, PipelineError> {
         s.push_str("| leg | samples | outcome (SQP status) | rail [m] | x1 [deg] | x2 [rad/s] | x3 [-] | cost mu1 [-] | worst constraint | value [m, rad or rad/s] | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for p in ps {
             let status = match &p.outcome {
-                Some(crate::optimize::leg::Outcome::Converged) => "converged".to_string(),
+                Some(crate::refine::Outcome::Converged) => "converged".to_string(),
                 Some(o) => format!("{} ({})", o.label(), status_text(&p.status)),
                 None => status_text(&p.status),
             };

@@ -1,6 +1,7 @@
 //! Trust-region SQP for small, smooth, black-box problems with many inequality constraints.
 //!
-//! The refine stage chooses a 3-vector `x = (x1, x2, x3)` per trajectory leg by minimising a
+//! A generic solver: it knows nothing of the testbed (no domain imports). Its one user,
+//! [`crate::refine`], chooses a 3-vector `x = (x1, x2, x3)` per trajectory leg by minimising a
 //! smooth cost subject to up to ~50 000 smooth inequality constraints `g_i(x) <= 0` and box
 //! bounds. Evaluations are expensive (0.1–1 ms for *all* constraints at once) and no analytic
 //! derivatives exist, so the method is built around three facts:
@@ -72,8 +73,9 @@
 //! ```
 
 mod fd;
-pub mod leg;
-pub mod problems;
+#[cfg(test)]
+#[path = "../../tests/support/problems.rs"]
+mod problems;
 mod qp;
 mod solver;
 

@@ -2,7 +2,10 @@
 //! problems with known optima, many-constraint problems, elastic mode, infeasibility and
 //! status reporting.
 
-use raffaello::optimize::problems::{self, TestProblem};
+#[path = "../support/problems.rs"]
+mod problems;
+
+use problems::TestProblem;
 use raffaello::optimize::{sqp, Evaluation, Problem, SqpResult, SqpSettings, SqpStatus};
 
 fn dist(a: &[f64], b: &[f64]) -> f64 {

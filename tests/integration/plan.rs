@@ -6,9 +6,9 @@ use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
 use raffaello::mission::demo::Body;
 use raffaello::mission::legs::Hemisphere;
-use raffaello::optimize::leg::{refine_leg, RefineSettings};
 use raffaello::pipeline::{load_mission, map_mission, mission_demo, LoadedMission, MapOptions};
 use raffaello::plan::{plan, PlanSettings};
+use raffaello::refine::{refine_leg, RefineSettings};
 use std::path::Path;
 
 fn demo_mission(dir: &Path, legs: &[&str]) -> LoadedMission {

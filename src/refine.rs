@@ -1,5 +1,6 @@
-//! The per-leg mapping problem (thesis §2.2, docs/method.md §7): seeds from the explorer, SQP refinement
-//! of x = (x1, x2, x3), the slicer for legs without a feasible solution, and downsampling.
+//! The refine stage (thesis §2.2, docs/method.md §7): the per-leg mapping problem handed to the
+//! generic SQP of [`crate::optimize`], seeds from the explorer, SQP refinement of
+//! x = (x1, x2, x3), the slicer for legs without a feasible solution, and downsampling.
 //!
 //! Problem: minimise the mean mu1 over the leg subject to the 161 rows at every sample in use
 //! (the verdict's continuous joint path, [`crate::verdict`]), with bounds x1 in [-2 pi, 2 pi] (periodic; wrapped into
@@ -15,10 +16,10 @@
 //! Downsampling: explore and refine on M samples that keep both ends, then check every sample;
 //! if the check fails, refine again on all samples from the downsampled solution.
 
-use super::{sqp, Evaluation, Problem, SqpResult, SqpSettings, SqpStatus};
 use crate::constraints::{names, CellSummary, Evaluator, ROWS};
 use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
 use crate::mapping::LegData;
+use crate::optimize::{sqp, Evaluation, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
 use crate::verdict::{evaluate, sanitize, BranchChoice, StartBranch};
 use std::f64::consts::PI;
 
@@ -162,7 +163,7 @@ pub struct LegRefinement {
     /// Every SQP run (x, cost, max violation on its own rows, status).
     pub attempts: Vec<(Vec<f64>, f64, f64, SqpStatus)>,
     /// Iteration log of the SQP run that produced `x`.
-    pub log: Vec<super::IterationLog>,
+    pub log: Vec<IterationLog>,
 }
 
 fn wrap_x1(x: f64) -> f64 {

@@ -1,9 +1,13 @@
 //! Standard test problems with known optima (Hock–Schittkowski style), shared by the unit
-//! tests, the integration tests and the peer-comparison benchmark.
+//! tests of `raffaello::optimize`, the integration tests and the peer-comparison benchmark
+//! (each includes this file as a module; its parent must have `Evaluation` and `Problem` of
+//! `raffaello::optimize` in scope). Test fixtures only: not part of the library.
 //!
 //! Every problem is a [`TestProblem`]: a cost, a list of scalar constraints `g_i(x) <= 0`
 //! (also usable one at a time, as the peer solvers need), bounds, a start point and the known
 //! solution.
+
+#![allow(dead_code)]
 
 use super::{Evaluation, Problem};
 
