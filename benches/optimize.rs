@@ -1,9 +1,11 @@
-//! Peer comparison of `raffaello::optimize::sqp` (trust-region SQP, Clarabel QPs, central
-//! finite differences) with two established NLP solvers that build offline from crates.io:
+//! Peer comparison of `raffaello::optimize::sqp` (trust-region SQP, Clarabel QPs, forward
+//! finite differences by default) with two established NLP solvers that build offline from
+//! crates.io:
 //!
 //! * `slsqp` 1.0 — pure-Rust translation of NLopt's SLSQP (Kraft's sequential least-squares
-//!   QP, line search on an `l1` merit); it needs gradients, which it gets here from the same
-//!   central differences (`h = 6e-6 max(1, |x|)`) that `sqp` uses;
+//!   QP, line search on an `l1` merit); it needs gradients, which it gets here from finite
+//!   differences: central (`h = 6e-6 max(1, |x|)`, as in the earlier runs: `slsqp`) and the
+//!   same forward differences as `sqp` (`h = 1.5e-8 max(1, |x|)`: `slsqp_fwd`);
 //! * `cobyla` 1.0 — pure-Rust translation of NLopt's COBYLA (derivative-free, linear models).
 //!
 //! Requires the dev-dependencies `slsqp = "1.0.2"` and `cobyla = "1.0.4"`.
@@ -20,7 +22,9 @@
 //! all constraints once per distinct x (and the in-bounds central-difference Jacobian of
 //! `raffaello::optimize` once per distinct x where a gradient is asked for), so that their
 //! per-constraint closures are cheap; evaluations are counted as *full* evaluations for all
-//! three. Finally the target figure: seed + refine + validate one ~211-sample leg (median of a
+//! solvers (every evaluation, finite-difference ones included, through one counter). The
+//! ratios `sqp / slsqp` (evaluations and seconds) are computed per seed in the same run.
+//! Finally the target figure: seed + refine + validate one ~211-sample leg (median of a
 //! few runs; target <= 0.3 s on the 2-core machine), with and without the thesis' downsampling
 //! to 54 samples. Results go to `results/bench/optimize.json`.
 
@@ -36,7 +40,7 @@ use raffaello::facility::Facility;
 use raffaello::mapping::{DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
-use raffaello::optimize::{sqp, Evaluation, Problem, SqpSettings};
+use raffaello::optimize::{sqp, Evaluation, FdScheme, Problem, SqpSettings};
 use raffaello::pipeline::check_solution;
 use raffaello::refine::{refine_leg, LegProblem, RefineSettings};
 use raffaello::validate::inverse_map;
@@ -298,18 +302,53 @@ struct Cache<'a> {
     lo: Vec<f64>,
     hi: Vec<f64>,
     rel_step: f64,
+    scheme: FdScheme,
     entry: RefCell<Option<Entry>>,
 }
 
 impl<'a> Cache<'a> {
-    fn new(c: &'a Counted<'a>, rel_step: f64) -> Self {
+    fn new(c: &'a Counted<'a>, scheme: FdScheme, set: &SqpSettings) -> Self {
         Self {
             lo: c.lower(),
             hi: c.upper(),
             c,
-            rel_step,
+            rel_step: match scheme {
+                FdScheme::Central => set.fd_step,
+                FdScheme::Forward => set.fd_forward_step,
+            },
+            scheme,
             entry: RefCell::new(None),
         }
+    }
+
+    /// Forward differences as `raffaello::optimize` does them (`h_j = rel_step·max(1, |x_j|)`,
+    /// backward at the upper bound), reusing the evaluation at x; the 3 evaluations run in
+    /// parallel.
+    fn forward(&self, x: &[f64; 3], at: &Evaluation) -> (Vec<f64>, Vec<f64>) {
+        let mut pts = Vec::with_capacity(3);
+        let mut w = Vec::with_capacity(3);
+        for j in 0..3 {
+            let h = (self.rel_step * x[j].abs().max(1.0)).min(0.5 * (self.hi[j] - self.lo[j]));
+            let mut p = *x;
+            p[j] = if x[j] + h <= self.hi[j] {
+                x[j] + h
+            } else {
+                (x[j] - h).max(self.lo[j])
+            };
+            w.push(1.0 / (p[j] - x[j]));
+            pts.push(p);
+        }
+        let ev: Vec<Evaluation> = pts.par_iter().map(|p| self.c.eval(p)).collect();
+        let m = at.g.len();
+        let mut gc = vec![0.0; 3];
+        let mut jac = vec![0.0; 3 * m];
+        for j in 0..3 {
+            gc[j] = w[j] * (ev[j].cost - at.cost);
+            for i in 0..m {
+                jac[i * 3 + j] = w[j] * (ev[j].g[i] - at.g[i]);
+            }
+        }
+        (gc, jac)
     }
 
     /// The peers may step a rounding error outside the box; the problem is evaluated inside.
@@ -321,6 +360,9 @@ impl<'a> Cache<'a> {
     /// (`h_j = rel_step·max(1, |x_j|)`, shifted one-sided second-order formula near a bound),
     /// reusing the evaluation at the centre; the 6 evaluations run in parallel.
     fn derivatives(&self, x: &[f64; 3], at: &Evaluation) -> (Vec<f64>, Vec<f64>) {
+        if self.scheme == FdScheme::Forward {
+            return self.forward(x, at);
+        }
         let mut pts = Vec::with_capacity(6);
         let mut w = Vec::with_capacity(3);
         for j in 0..3 {
@@ -455,9 +497,9 @@ fn leg_bounds(c: &Counted) -> Vec<(f64, f64)> {
     c.lower().into_iter().zip(c.upper()).collect()
 }
 
-fn leg_slsqp(ev: &Evaluator, d: &LegData, set: &RefineSettings, x0: [f64; 3]) -> LegOutcome {
+fn leg_slsqp(ev: &Evaluator, d: &LegData, set: &RefineSettings, x0: [f64; 3], scheme: FdScheme) -> LegOutcome {
     let c = leg_problem(ev, d, set);
-    let cache = Cache::new(&c, set.sqp.fd_step);
+    let cache = Cache::new(&c, scheme, &set.sqp);
     let m = c.p.samples.len() * raffaello::constraints::ROWS;
     let t = Instant::now();
     let cost = |x: &[f64], grad: Option<&mut [f64]>, _: &mut ()| {
@@ -496,7 +538,7 @@ fn leg_slsqp(ev: &Evaluator, d: &LegData, set: &RefineSettings, x0: [f64; 3]) ->
 
 fn leg_cobyla(ev: &Evaluator, d: &LegData, set: &RefineSettings, x0: [f64; 3]) -> LegOutcome {
     let c = leg_problem(ev, d, set);
-    let cache = Cache::new(&c, set.sqp.fd_step);
+    let cache = Cache::new(&c, FdScheme::Central, &set.sqp);
     let m = c.p.samples.len() * raffaello::constraints::ROWS;
     let bounds = leg_bounds(&c);
     let t = Instant::now();
@@ -582,7 +624,8 @@ fn peer_legs(legs: &[&str]) -> serde_json::Value {
         for (si, s) in seed_list.iter().enumerate() {
             let runs = [
                 ("sqp", leg_sqp(&ev, &d, &set, s.x)),
-                ("slsqp", leg_slsqp(&ev, &d, &set, s.x)),
+                ("slsqp", leg_slsqp(&ev, &d, &set, s.x, FdScheme::Central)),
+                ("slsqp_fwd", leg_slsqp(&ev, &d, &set, s.x, FdScheme::Forward)),
                 ("cobyla", leg_cobyla(&ev, &d, &set, s.x)),
             ];
             let mut solvers = serde_json::Map::new();
@@ -616,7 +659,27 @@ fn peer_legs(legs: &[&str]) -> serde_json::Value {
                     );
                 }
             }
-            seeds_json.push(json!({ "seed": s, "solvers": solvers }));
+            // the ratios of this run: sqp over each SLSQP variant
+            let mut ratios = serde_json::Map::new();
+            for (name, o) in &runs[1..3] {
+                let (re, rt) = (ref_o.evals as f64 / o.evals as f64, ref_o.seconds / o.seconds);
+                eprintln!(
+                    "  ratio sqp/{name} on leg {id} seed {si}: evaluations {re:.2}, seconds {rt:.2}, cost difference {:.1e}",
+                    ref_o.cost - o.cost
+                );
+                ratios.insert(
+                    name.to_string(),
+                    json!({ "evaluations": re, "seconds": rt, "cost_difference": ref_o.cost - o.cost }),
+                );
+            }
+            let cob = &runs[3].1;
+            let gap = (cob.cost - ref_o.cost) / ref_o.cost.abs();
+            eprintln!(
+                "  cobyla vs sqp on leg {id} seed {si}: relative cost gap {gap:+.2e} ({})",
+                cob.status
+            );
+            ratios.insert("cobyla_relative_cost_gap".into(), json!(gap));
+            seeds_json.push(json!({ "seed": s, "solvers": solvers, "sqp_over_peer": ratios }));
         }
         out.push(json!({ "leg": id, "samples": d.len(), "hemisphere": hem, "seeding_seconds": seeding_seconds, "seeds": seeds_json }));
     }
@@ -762,7 +825,8 @@ fn main() {
             "refine_settings": RefineSettings::default(),
             "peer_comparison": {
                 "note": "same seeds (refine_leg's coarse grid), same LegProblem (all samples, bounds, back-off); \
-                         peers see a per-x cache of the full evaluation and of the in-bounds central-difference Jacobian; \
+                         peers see a per-x cache of the full evaluation and of the in-bounds finite-difference Jacobian \
+                         (slsqp: central, slsqp_fwd and sqp: forward, cobyla: none); \
                          evaluations = full evaluations (cost + all rows over all samples); max_violation includes the back-off, \
                          g_max_all_samples does not (feasible: <= 0)",
                 "legs": legs,

@@ -1,9 +1,13 @@
-//! Finite-difference derivatives of a black-box [`Problem`] (central differences, stencil kept
-//! inside the bounds, evaluations in parallel).
+//! Finite-difference derivatives of a black-box [`Problem`] (central or forward differences,
+//! stencil kept inside the bounds, evaluations in parallel).
+//!
+//! Central: `(F(x+h e_j) − F(x−h e_j)) / 2h`, 2n evaluations, `O(h²)` truncation. Forward:
+//! `(F(x+h e_j) − F(x)) / h` reusing the evaluation at `x`, n evaluations, `O(h)` truncation
+//! (`½ h ∂²F/∂x_j²`). `h_j = step·max(1, |x_j|)`; near a bound the stencil turns inside the box.
 
 use rayon::prelude::*;
 
-use super::{Evaluation, Problem};
+use super::{Evaluation, FdScheme, Problem};
 
 /// Derivative formula of one coordinate: `∂F/∂x_j ≈ w0·F(x) + w1·F(p1) + w2·F(p2)`.
 #[derive(Debug, Clone, Copy)]
@@ -13,26 +17,48 @@ struct Weights {
     w2: f64,
 }
 
-/// The 2n evaluations around `x` and the weights that turn them into derivatives.
+/// Evaluate `points` (in parallel if asked); `None` if a value is non-finite or the number of
+/// constraints is not `m`.
+fn eval_all<P: Problem>(p: &P, points: &[Vec<f64>], m: usize, parallel: bool) -> Option<Vec<Evaluation>> {
+    let evals: Vec<Evaluation> = if parallel {
+        points.par_iter().map(|q| p.eval(q)).collect()
+    } else {
+        points.iter().map(|q| p.eval(q)).collect()
+    };
+    if evals.iter().any(|e| e.g.len() != m || !e.is_finite()) {
+        return None;
+    }
+    Some(evals)
+}
+
+/// The evaluations around `x` (2n central, n forward) and the weights that turn them into
+/// derivatives.
 pub(crate) struct Stencil {
     n: usize,
+    /// Evaluations per coordinate (2 central, 1 forward).
+    per: usize,
     weights: Vec<Weights>,
-    /// `evals[2j]` at `p1` of coordinate `j`, `evals[2j+1]` at `p2`.
+    /// `evals[per·j]` at `p1` of coordinate `j`, `evals[per·j+1]` at `p2` (central only).
     evals: Vec<Evaluation>,
 }
 
 impl Stencil {
     /// Evaluate the stencil at `x` (inside `[lo, hi]`). Returns `None` if an evaluation is
     /// non-finite or returns a different number of constraints than `m`.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn build<P: Problem>(
         p: &P,
         x: &[f64],
         lo: &[f64],
         hi: &[f64],
+        scheme: FdScheme,
         rel_step: f64,
         m: usize,
         parallel: bool,
     ) -> Option<Self> {
+        if scheme == FdScheme::Forward {
+            return Self::forward(p, x, lo, hi, rel_step, m, parallel);
+        }
         let n = x.len();
         let mut weights = Vec::with_capacity(n);
         let mut points = Vec::with_capacity(2 * n);
@@ -92,15 +118,58 @@ impl Stencil {
             points.push(p1);
             points.push(p2);
         }
-        let evals: Vec<Evaluation> = if parallel {
-            points.par_iter().map(|q| p.eval(q)).collect()
-        } else {
-            points.iter().map(|q| p.eval(q)).collect()
-        };
-        if evals.iter().any(|e| e.g.len() != m || !e.is_finite()) {
-            return None;
+        let evals = eval_all(p, &points, m, parallel)?;
+        Some(Self {
+            n,
+            per: 2,
+            weights,
+            evals,
+        })
+    }
+
+    /// Forward differences (one evaluation per coordinate; backward at the upper bound).
+    fn forward<P: Problem>(
+        p: &P,
+        x: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        rel_step: f64,
+        m: usize,
+        parallel: bool,
+    ) -> Option<Self> {
+        let n = x.len();
+        let mut weights = Vec::with_capacity(n);
+        let mut points = Vec::with_capacity(n);
+        for j in 0..n {
+            let range = hi[j] - lo[j];
+            let mut q = x.to_vec();
+            if range <= 0.0 {
+                weights.push(Weights {
+                    w0: 0.0,
+                    w1: 0.0,
+                    w2: 0.0,
+                });
+                points.push(q);
+                continue;
+            }
+            let h = (rel_step * x[j].abs().max(1.0)).min(0.5 * range);
+            let w = if x[j] + h <= hi[j] {
+                q[j] = x[j] + h;
+                1.0 / (q[j] - x[j])
+            } else {
+                q[j] = (x[j] - h).max(lo[j]);
+                1.0 / (q[j] - x[j])
+            };
+            weights.push(Weights { w0: -w, w1: w, w2: 0.0 });
+            points.push(q);
         }
-        Some(Self { n, weights, evals })
+        let evals = eval_all(p, &points, m, parallel)?;
+        Some(Self {
+            n,
+            per: 1,
+            weights,
+            evals,
+        })
     }
 
     /// Number of problem evaluations the stencil used.
@@ -110,8 +179,12 @@ impl Stencil {
 
     /// Cost gradient, given the cost `f0` at the centre.
     pub(crate) fn cost_gradient(&self, f0: f64, out: &mut [f64]) {
+        let per = self.per;
         for (j, (o, w)) in out.iter_mut().zip(self.weights.iter()).take(self.n).enumerate() {
-            *o = w.w0 * f0 + w.w1 * self.evals[2 * j].cost + w.w2 * self.evals[2 * j + 1].cost;
+            *o = w.w0 * f0 + w.w1 * self.evals[per * j].cost;
+            if per == 2 {
+                *o += w.w2 * self.evals[2 * j + 1].cost;
+            }
         }
     }
 
@@ -122,12 +195,19 @@ impl Stencil {
         let m = g0.len();
         out.clear();
         out.resize(m * n, 0.0);
+        let per = self.per;
         for j in 0..n {
             let w = self.weights[j];
-            let g1 = &self.evals[2 * j].g;
-            let g2 = &self.evals[2 * j + 1].g;
-            for i in 0..m {
-                out[i * n + j] = w.w0 * g0[i] + w.w1 * g1[i] + w.w2 * g2[i];
+            let g1 = &self.evals[per * j].g;
+            if per == 2 {
+                let g2 = &self.evals[2 * j + 1].g;
+                for i in 0..m {
+                    out[i * n + j] = w.w0 * g0[i] + w.w1 * g1[i] + w.w2 * g2[i];
+                }
+            } else {
+                for i in 0..m {
+                    out[i * n + j] = w.w0 * g0[i] + w.w1 * g1[i];
+                }
             }
         }
     }
@@ -158,7 +238,7 @@ pub fn finite_difference_jacobian<P: Problem>(p: &P, x: &[f64], rel_step: f64) -
     if !at.is_finite() {
         return None;
     }
-    let st = Stencil::build(p, &xc, &lo, &hi, rel_step, at.g.len(), true)?;
+    let st = Stencil::build(p, &xc, &lo, &hi, FdScheme::Central, rel_step, at.g.len(), true)?;
     let mut cost_gradient = vec![0.0; xc.len()];
     st.cost_gradient(at.cost, &mut cost_gradient);
     let mut jacobian = Vec::new();

@@ -6,8 +6,10 @@
 //! bounds. Evaluations are expensive (0.1–1 ms for *all* constraints at once) and no analytic
 //! derivatives exist, so the method is built around three facts:
 //!
-//! * **tiny dimension** — derivatives by central finite differences (2n evaluations, run in
-//!   parallel with rayon), dense quasi-Newton Hessian (damped BFGS), dense `n x n` algebra;
+//! * **tiny dimension** — derivatives by forward finite differences (n evaluations reusing the
+//!   iterate's, run in parallel with rayon; central differences on request), dense
+//!   quasi-Newton Hessian (damped BFGS started as the identity in the scaled variables),
+//!   dense `n x n` algebra;
 //! * **many constraints, few of them matter** — only the *near-active* constraints are
 //!   linearised (see [`SqpSettings::active_band`]); constraints that the linear model proves to
 //!   stay clear of zero over the whole trust region are left out of the QP, and any constraint
@@ -82,6 +84,26 @@ mod solver;
 use serde::{Deserialize, Serialize};
 
 pub use fd::{finite_difference_jacobian, FdJacobian};
+
+/// Finite-difference formula of the derivatives (see [`SqpSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FdScheme {
+    /// `(F(x+h) − F(x−h)) / 2h`: 2n evaluations per derivative, `O(h²)` error.
+    Central,
+    /// `(F(x+h) − F(x)) / h`, reusing `F(x)`: n evaluations, `O(h)` error.
+    Forward,
+}
+
+/// Start of the quasi-Newton matrix (see [`SqpSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HessianStart {
+    /// `B0 = initial_hessian·I`, replaced by `(yᵀy/sᵀy)·I` at the first update.
+    Identity,
+    /// `B0 = initial_hessian·diag(1/s_j²)`: the identity in the scaled variables `x_j/s_j`.
+    Scaled,
+}
 pub use solver::sqp;
 
 /// A smooth optimisation problem `min cost(x) s.t. g(x) <= 0, lower <= x <= upper`.
@@ -149,8 +171,10 @@ impl Evaluation {
 /// | `step_tol` | 1e-9 | scaled step `‖d ./ s‖∞` below which a feasible iterate has converged |
 /// | `feasibility_tol` | 1e-6 | an iterate is feasible if `max_i g_i <= feasibility_tol` |
 /// | `infeasibility_tol` | 1e-7 | violation-stationarity threshold for [`SqpStatus::ConvergedInfeasible`] |
-/// | `fd_step` | 6e-6 | relative finite-difference step, `h_j = fd_step·max(1, |x_j|)` |
-/// | `parallel_fd` | true | run the 2n finite-difference evaluations in parallel (rayon) |
+/// | `fd_scheme` | `forward` | [`FdScheme`]: forward (n evaluations) or central (2n) differences |
+/// | `fd_step` | 6e-6 | relative central-difference step, `h_j = fd_step·max(1, |x_j|)` |
+/// | `fd_forward_step` | 1.5e-8 | relative forward-difference step (≈ √ε) |
+/// | `parallel_fd` | true | run the finite-difference evaluations in parallel (rayon) |
 /// | `active_band` | 0.1 | near-active band (constraint units), see below |
 /// | `initial_trust_radius` | 0.1 | relative box radius: `|d_j| <= Δ·s_j` |
 /// | `min_trust_radius` | 1e-10 | below this [`SqpStatus::TrustRegionCollapsed`] |
@@ -164,7 +188,8 @@ impl Evaluation {
 /// | `elastic_mode` | true | solve the elastic QP when the linearised QP is infeasible |
 /// | `second_order_correction` | true | one SOC step after a rejected step that violated constraints |
 /// | `bfgs_damping` | 0.2 | Powell damping threshold `θ` (`sᵀy >= θ sᵀBs` enforced) |
-/// | `initial_hessian` | 1.0 | `B0 = initial_hessian·I`, rescaled by `yᵀy/sᵀy` at the first update |
+/// | `hessian_start` | `scaled` | [`HessianStart`]: `B0 = initial_hessian·diag(1/s_j²)`, or `·I` rescaled at the first update |
+/// | `initial_hessian` | 1.0 | multiple of `B0` |
 /// | `qp_max_iterations` | 200 | Clarabel iteration limit per QP |
 /// | `qp_tol` | 1e-9 | Clarabel gap and feasibility tolerances |
 /// | `verbose` | false | print one line per iteration to stderr |
@@ -173,14 +198,20 @@ impl Evaluation {
 /// The trust region and the convergence tests use the scaled step `d_j / s_j`, so the
 /// defaults work unchanged for `x1 ∈ [−2π, 2π]`, `x3 ∈ [0.2, 1]`.
 ///
-/// **Finite differences.** Derivatives are central differences
-/// `(F(x+h e_j) − F(x−h e_j)) / 2h`: with `n = 3` and a black-box evaluator that returns all
-/// constraints at once, the 2n = 6 extra evaluations per accepted iterate are cheap compared
-/// with the accuracy they buy (`O(h²)` truncation error, ~1e-10 relative with the default
-/// `h ≈ ε^{1/3}`, versus ~1e-8 for forward differences), and the 2n evaluations are
-/// independent, so they run in parallel. Near a bound the stencil is shifted inside the box
-/// (second-order one-sided formula on the same number of evaluations), so the evaluator is
-/// never called outside `[lower, upper]`.
+/// **Finite differences.** By default forward differences `(F(x+h e_j) − F(x)) / h` with
+/// `h ≈ √ε·max(1, |x_j|)`: n evaluations per accepted iterate (the iterate's own evaluation is
+/// reused), truncation error `½ h ∂²F/∂x_j²`. For an evaluator that is smooth to rounding
+/// error this moves the computed optimum by about `h/2` in x, far below the tolerances, at
+/// half the cost of central differences (`fd_scheme = central`: 2n evaluations, `O(h²)`,
+/// `h ≈ ε^{1/3}`). The evaluations are independent and run in parallel. Near a bound the
+/// stencil turns inside the box (backward difference; for central differences a second-order
+/// one-sided formula), so the evaluator is never called outside `[lower, upper]`.
+///
+/// **Quasi-Newton start.** `hessian_start = scaled` (default) starts BFGS from
+/// `initial_hessian·diag(1/s_j²)`, the identity in the variables `x_j/s_j`, and keeps it
+/// through the first update; `identity` is the former start (`I`, replaced by `(yᵀy/sᵀy) I` at
+/// the first update), whose one scalar takes the stiffest direction's curvature for all
+/// directions when the variables' curvatures differ by orders of magnitude.
 ///
 /// **Near-active constraints.** Constraint `i` is linearised if
 /// `g_i + Σ_j |∂g_i/∂x_j|·Δ·s_j > −active_band` (its linear model can get within the band of
@@ -204,8 +235,12 @@ pub struct SqpSettings {
     pub feasibility_tol: f64,
     /// Stationarity tolerance of the violation (locally infeasible problems). Default 1e-7.
     pub infeasibility_tol: f64,
+    /// Finite-difference formula. Default [`FdScheme::Forward`].
+    pub fd_scheme: FdScheme,
     /// Relative central-difference step. Default 6e-6 (≈ cube root of machine epsilon).
     pub fd_step: f64,
+    /// Relative forward-difference step. Default 1.5e-8 (≈ square root of machine epsilon).
+    pub fd_forward_step: f64,
     /// Evaluate the finite-difference stencil in parallel with rayon. Default true.
     pub parallel_fd: bool,
     /// Near-active band in constraint units. Default 0.1.
@@ -235,7 +270,9 @@ pub struct SqpSettings {
     pub second_order_correction: bool,
     /// Powell damping threshold. Default 0.2.
     pub bfgs_damping: f64,
-    /// Initial Hessian multiple of the identity. Default 1.0.
+    /// Start of the quasi-Newton matrix. Default [`HessianStart::Scaled`].
+    pub hessian_start: HessianStart,
+    /// Multiple of the initial quasi-Newton matrix. Default 1.0.
     pub initial_hessian: f64,
     /// Clarabel iteration limit per QP. Default 200.
     pub qp_max_iterations: u32,
@@ -253,7 +290,9 @@ impl Default for SqpSettings {
             step_tol: 1e-9,
             feasibility_tol: 1e-6,
             infeasibility_tol: 1e-7,
+            fd_scheme: FdScheme::Forward,
             fd_step: 6e-6,
+            fd_forward_step: 1.5e-8,
             parallel_fd: true,
             active_band: 0.1,
             initial_trust_radius: 0.1,
@@ -268,6 +307,7 @@ impl Default for SqpSettings {
             elastic_mode: true,
             second_order_correction: true,
             bfgs_damping: 0.2,
+            hessian_start: HessianStart::Scaled,
             initial_hessian: 1.0,
             qp_max_iterations: 200,
             qp_tol: 1e-9,

@@ -18,7 +18,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::fd::Stencil;
 use super::qp::{QpData, QpMode, QpOutcome, QpSolution};
-use super::{Evaluation, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
+use super::{Evaluation, FdScheme, HessianStart, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
 
 /// Powell-damped BFGS update of `b` with step `s` and gradient difference `y`.
 /// Returns `false` (and leaves `b` unchanged) if the update is numerically meaningless.
@@ -276,10 +276,11 @@ impl<'a, P: Problem> Sqp<'a, P> {
         if !(s.initial_trust_radius > 0.0
             && s.min_trust_radius > 0.0
             && s.max_trust_radius >= s.initial_trust_radius
-            && s.fd_step > 0.0)
+            && s.fd_step > 0.0
+            && s.fd_forward_step > 0.0)
         {
             return Err(invalid(
-                "trust radii and fd_step must be positive, max >= initial".into(),
+                "trust radii and finite-difference steps must be positive, max >= initial".into(),
             ));
         }
         let scale: Vec<f64> = (0..n)
@@ -295,6 +296,13 @@ impl<'a, P: Problem> Sqp<'a, P> {
         let x: Vec<f64> = (0..n).map(|j| x0[j].clamp(lo[j], hi[j])).collect();
         let ev = p.eval(&x);
         let m = ev.g.len();
+        let b0 = match s.hessian_start {
+            HessianStart::Identity => DMatrix::<f64>::identity(n, n) * s.initial_hessian.max(1e-12),
+            HessianStart::Scaled => DMatrix::from_diagonal(&DVector::from_iterator(
+                n,
+                scale.iter().map(|c| s.initial_hessian.max(1e-12) / (c * c)),
+            )),
+        };
         let state = Self {
             p,
             s,
@@ -308,7 +316,7 @@ impl<'a, P: Problem> Sqp<'a, P> {
             ev,
             evaluations: 1,
             iterations: 0,
-            b: DMatrix::<f64>::identity(n, n) * s.initial_hessian.max(1e-12),
+            b: b0,
             first_update: true,
             mu: s.initial_penalty.max(1e-12),
             delta: s.initial_trust_radius,
@@ -428,7 +436,11 @@ impl<'a, P: Problem> Sqp<'a, P> {
     /// step that led here.
     fn derivatives(&mut self) -> Result<(), SqpStatus> {
         let (p, s, n, m) = (self.p, self.s, self.n, self.m);
-        match Stencil::build(p, &self.x, &self.lo, &self.hi, s.fd_step, m, s.parallel_fd) {
+        let step = match s.fd_scheme {
+            FdScheme::Central => s.fd_step,
+            FdScheme::Forward => s.fd_forward_step,
+        };
+        match Stencil::build(p, &self.x, &self.lo, &self.hi, s.fd_scheme, step, m, s.parallel_fd) {
             Some(st) => {
                 self.evaluations += st.evaluations();
                 st.cost_gradient(self.ev.cost, &mut self.grad);
@@ -436,7 +448,10 @@ impl<'a, P: Problem> Sqp<'a, P> {
                 self.need_derivatives = false;
             }
             None => {
-                self.evaluations += 2 * n;
+                self.evaluations += match s.fd_scheme {
+                    FdScheme::Central => 2 * n,
+                    FdScheme::Forward => n,
+                };
                 return Err(SqpStatus::NonFiniteEvaluation);
             }
         }
@@ -457,7 +472,7 @@ impl<'a, P: Problem> Sqp<'a, P> {
         }
         let sv = DVector::from_vec(pd.s);
         let yv = DVector::from_iterator(n, (0..n).map(|j| gl[j] - pd.grad_lagrangian_old[j]));
-        if self.first_update {
+        if self.first_update && self.s.hessian_start == HessianStart::Identity {
             let sy = sv.dot(&yv);
             if sy > 0.0 {
                 self.b = DMatrix::identity(n, n) * (yv.dot(&yv) / sy);
