@@ -1,21 +1,23 @@
-//! Rotation utilities shared by every module (f64).
+//! Rotation utilities shared by every module (f64), on top of nalgebra.
 //!
-//! `C_AB` maps B-coordinates to A-coordinates. Rodrigues: `R(k, b) = I + sin b [k]x +
-//! (1 - cos b) [k]x^2`. The logarithm returns the rotation vector `psi * axis` computed with
-//! `atan2(|vee(R - R^T)|/2, (tr R - 1)/2)`, which is the thesis' eq. 3 angle written in a form that
-//! stays accurate for small angles.
+//! `C_AB` maps B-coordinates to A-coordinates; angles in rad; quaternions Hamilton,
+//! scalar-first. Rodrigues `R(k, b) = I + sin b [k]x + (1 - cos b) [k]x^2` is nalgebra's
+//! `Rotation3::from_axis_angle`; the logarithm (rotation vector `psi * axis`, `psi` in
+//! `[0, pi]`) and the geodesic angle go through `UnitQuaternion` (`scaled_axis`, `angle_to`),
+//! whose angle is `2 atan2(|q_v|, |q_w|)`: the thesis' eq. 3 angle in a form that stays
+//! accurate for small angles. Not used on purpose: `Rotation3::angle`/`scaled_axis` and
+//! `rotation_between` take the angle from `acos`, which loses about 1e-8 rad near 0.
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
 
 /// Skew-symmetric matrix `[v]x` with `[v]x w = v x w`.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+    v.cross_matrix()
 }
 
 /// Rodrigues rotation about unit axis `k` by angle `b` (rad).
 pub fn rodrigues(k: &Vector3<f64>, b: f64) -> Matrix3<f64> {
-    let kx = skew(k);
-    Matrix3::identity() + kx * b.sin() + kx * kx * (1.0 - b.cos())
+    Rotation3::from_axis_angle(&Unit::new_unchecked(*k), b).into_inner()
 }
 
 /// How [`align`] built its rotation.
@@ -34,7 +36,9 @@ pub const ALIGN_SMALL_ANGLE: f64 = 1e-6;
 /// Distance from pi (rad) within which [`align`] treats the vectors as anti-parallel.
 pub const ALIGN_ANTIPARALLEL: f64 = 1e-9;
 
-/// Smallest rotation `A` with `A a = b` for unit vectors `a`, `b`.
+/// Smallest rotation `A` with `A a = b` for unit vectors `a`, `b`: nalgebra's axis-angle
+/// rotation about `a x b` by `atan2(|a x b|, a . b)` (not `rotation_between`, whose `acos`
+/// angle is inaccurate near 0 and which has no answer for anti-parallel vectors).
 pub fn align(a: &Vector3<f64>, b: &Vector3<f64>) -> (Matrix3<f64>, AlignCase) {
     let u = a.cross(b);
     let s = u.norm();
@@ -62,28 +66,12 @@ pub fn align(a: &Vector3<f64>, b: &Vector3<f64>) -> (Matrix3<f64>, AlignCase) {
 
 /// Rotation vector (axis * angle, angle in [0, pi]) of a rotation matrix.
 pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
-    let w = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
-    let s = w.norm();
-    let c = 0.5 * (r.trace() - 1.0);
-    let psi = s.atan2(c);
-    if s < 1e-12 {
-        if c > 0.0 {
-            // psi ~ s, psi / sin(psi) -> 1
-            return w;
-        }
-        // Rotation by ~pi: axis from the symmetric part.
-        let b = (r + Matrix3::identity()) * 0.5;
-        let mut best = 0;
-        for i in 1..3 {
-            if b[(i, i)] > b[(best, best)] {
-                best = i;
-            }
-        }
-        let col = b.column(best).into_owned();
-        let axis = col / col.norm();
-        return axis * psi;
-    }
-    w * (psi / s)
+    matrix_quat(r).scaled_axis()
+}
+
+/// Unit quaternion of a rotation matrix (nalgebra's robust conversion).
+fn matrix_quat(m: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*m))
 }
 
 /// Rotation matrix of a unit quaternion (Hamilton, scalar-first).
@@ -93,7 +81,7 @@ pub fn quat_to_matrix(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
 
 /// Unit quaternion of a rotation matrix, with non-negative scalar part (deterministic sign).
 pub fn matrix_to_quat(m: &Matrix3<f64>) -> UnitQuaternion<f64> {
-    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*m));
+    let q = matrix_quat(m);
     if q.w < 0.0 {
         UnitQuaternion::new_unchecked(-q.into_inner())
     } else {
@@ -108,7 +96,7 @@ pub fn quat_wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
 
 /// Angle (rad) of the rotation `a^T b` (geodesic distance between two attitudes).
 pub fn angle_between(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
-    log(&(a.transpose() * b)).norm()
+    matrix_quat(a).angle_to(&matrix_quat(b))
 }
 
 #[cfg(test)]
@@ -130,6 +118,76 @@ mod tests {
             assert!((m.transpose() * m - Matrix3::identity()).norm() < 1e-12);
         }
         assert_eq!(align(&Vector3::z(), &-Vector3::z()).1, AlignCase::AntiParallel);
+    }
+
+    /// The hand-written formulas this module used before it called nalgebra (references).
+    mod reference {
+        use super::*;
+        pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+            Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+        }
+        pub fn rodrigues(k: &Vector3<f64>, b: f64) -> Matrix3<f64> {
+            let kx = skew(k);
+            Matrix3::identity() + kx * b.sin() + kx * kx * (1.0 - b.cos())
+        }
+        pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
+            let w = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+            let s = w.norm();
+            let c = 0.5 * (r.trace() - 1.0);
+            let psi = s.atan2(c);
+            if s < 1e-12 {
+                if c > 0.0 {
+                    return w;
+                }
+                let b = (r + Matrix3::identity()) * 0.5;
+                let mut best = 0;
+                for i in 1..3 {
+                    if b[(i, i)] > b[(best, best)] {
+                        best = i;
+                    }
+                }
+                let col = b.column(best).into_owned();
+                return col / col.norm() * psi;
+            }
+            w * (psi / s)
+        }
+        pub fn rpy(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
+            rodrigues(&Vector3::z(), yaw) * rodrigues(&Vector3::y(), pitch) * rodrigues(&Vector3::x(), roll)
+        }
+    }
+
+    fn unit_axis(a: f64, z: f64) -> Vector3<f64> {
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vector3::new(r * a.cos(), r * a.sin(), z)
+    }
+
+    proptest::proptest! {
+        /// nalgebra's calls agree with the hand-written formulas to 1e-12 (angles up to
+        /// pi - 1e-6, where the axis of the logarithm is defined; from 1e-300 rad).
+        #[test]
+        fn nalgebra_matches_the_formulas(
+            az in -3.2f64..3.2, z in -1.0f64..1.0, e in -300i32..0, b in 0.0f64..(std::f64::consts::PI - 1e-6),
+            v in proptest::array::uniform3(-10.0f64..10.0), r in proptest::array::uniform3(-7.0f64..7.0),
+            az2 in -3.2f64..3.2, z2 in -1.0f64..1.0,
+        ) {
+            let k = unit_axis(az, z);
+            let tiny = 10f64.powi(e);
+            let vv = Vector3::from(v);
+            proptest::prop_assert!((skew(&vv) - reference::skew(&vv)).norm() <= 1e-12 * (1.0 + vv.norm()));
+            for ang in [b, tiny, -b] {
+                let m = rodrigues(&k, ang);
+                proptest::prop_assert!((m - reference::rodrigues(&k, ang)).norm() <= 1e-12, "rodrigues {ang}");
+                let (w, w_ref) = (log(&m), reference::log(&m));
+                proptest::prop_assert!((w - w_ref).norm() <= 1e-12, "log {ang}: {w:?} vs {w_ref:?}");
+                proptest::prop_assert!((w - k * ang).norm() <= 1e-12, "log inverts {ang}");
+            }
+            proptest::prop_assert!((rpy(r[0], r[1], r[2]) - reference::rpy(r[0], r[1], r[2])).norm() <= 1e-12);
+            let (m1, m2) = (rodrigues(&k, b), rodrigues(&unit_axis(az2, z2), 0.5 * b + tiny));
+            let d = reference::log(&(m1.transpose() * m2)).norm();
+            proptest::prop_assert!((angle_between(&m1, &m2) - d).abs() <= 1e-12);
+            let (ma, _) = align(&k, &unit_axis(az2, z2));
+            proptest::prop_assert!((ma * k - unit_axis(az2, z2)).norm() <= 1e-12);
+        }
     }
 
     #[test]
@@ -186,5 +244,5 @@ impl Pose {
 
 /// Rotation from roll-pitch-yaw (URDF convention: `Rz(yaw) Ry(pitch) Rx(roll)`).
 pub fn rpy(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
-    rodrigues(&Vector3::z(), yaw) * rodrigues(&Vector3::y(), pitch) * rodrigues(&Vector3::x(), roll)
+    Rotation3::from_euler_angles(roll, pitch, yaw).into_inner()
 }

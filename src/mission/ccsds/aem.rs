@@ -5,8 +5,10 @@ use std::path::Path;
 use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 
 use super::frames::{self, FrameKind};
-use super::kvn::{self, any, classify, err, only, Block, Key, Line};
-use super::{header_checks, merged, parse_epoch_at, segment_meta, Aem, AemQuat, AemSegment, Record, QUAT_TOL};
+use super::kvn::{self, any, err, only, Block, Key, Line};
+use super::{
+    merged, parse_epoch_at, read_kvn, segment_meta, Aem, AemQuat, AemSegment, KvnSpec, Record, SegmentBody, QUAT_TOL,
+};
 use crate::mission::MissionError;
 
 const HEADER: [Key; 6] = [
@@ -209,217 +211,211 @@ fn axis_rot(k: usize, angle: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Unit::new_unchecked(Vector3::ith(k, 1.0)), angle)
 }
 
-/// Parse an AEM (KVN); `path` is used in messages.
-pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let (v, version, vline) = kvn::version(text, "CCSDS_AEM_VERS", &[1, 2], path)?;
-    let meta_table: Vec<Key> = META.iter().chain(META_EXTRA.iter()).copied().collect();
-    #[derive(PartialEq)]
-    enum St {
-        Header,
-        Meta,
-        Between,
-        Data,
-        After,
-    }
-    struct Layout {
-        ty: AttType,
-        scalar_first: bool,
-        seq: [usize; 3],
-        frames: Frames,
-    }
-    let mut st = St::Header;
-    let mut header = Block::new(vline, "header");
-    let mut meta = Block::new(0, "META block");
-    let mut segments: Vec<AemSegment> = Vec::new();
-    let mut layout: Option<Layout> = None;
-    let n_lines = text.lines().count().max(1);
-    for (i, raw) in text.lines().enumerate().skip(vline) {
-        let line = i + 1;
-        match (&st, classify(raw)) {
-            (_, Line::Blank | Line::Comment) => {}
-            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, &HEADER, "AEM", v, path)?,
-            (St::Header | St::After, Line::Other("META_START")) => {
-                if st == St::Header {
-                    header_checks(&header, path)?;
+/// Where the AEM reader is after a META block.
+#[derive(PartialEq)]
+enum St {
+    Between,
+    Data,
+    After,
+}
+
+/// How the data lines of the current segment are read (set at `META_STOP`).
+struct Layout {
+    ty: AttType,
+    scalar_first: bool,
+    seq: [usize; 3],
+    frames: Frames,
+}
+
+/// The AEM's segment bodies: one `DATA_START .. DATA_STOP` block each.
+struct AemBody<'p> {
+    v: u8,
+    path: &'p Path,
+    st: St,
+    segments: Vec<AemSegment>,
+    layout: Option<Layout>,
+}
+
+impl AemBody<'_> {
+    fn data_line(&mut self, line: usize, t: &str) -> Result<(), MissionError> {
+        let path = self.path;
+        let lay = self.layout.as_ref().expect("layout set at META_STOP");
+        let seg = self.segments.last_mut().expect("segment");
+        let f: Vec<&str> = t.split_whitespace().collect();
+        let (base, extra, what) = match lay.ty {
+            AttType::Quaternion { extra } => (4, extra, "4 quaternion components"),
+            AttType::Euler { extra } => (3, extra, "3 Euler angles"),
+        };
+        if f.len() != 1 + base + extra {
+            return Err(err(
+                path,
+                line,
+                "DATA",
+                format!(
+                    "{} fields, expected {}: the epoch, {what}{} for {}",
+                    f.len(),
+                    1 + base + extra,
+                    if extra > 0 {
+                        format!(" and {extra} rate columns")
+                    } else {
+                        String::new()
+                    },
+                    seg.attitude_type
+                ),
+            ));
+        }
+        let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
+        let q = match lay.ty {
+            AttType::Quaternion { .. } => {
+                let names = if lay.scalar_first {
+                    ["QC", "Q1", "Q2", "Q3"]
+                } else {
+                    ["Q1", "Q2", "Q3", "QC"]
+                };
+                let mut x = [0.0; 4];
+                for k in 0..4 {
+                    x[k] = kvn::number(f[k + 1], path, line, names[k])?;
                 }
-                meta = Block::new(line, "META block");
-                st = St::Meta;
+                let wxyz = if lay.scalar_first { x } else { [x[3], x[0], x[1], x[2]] };
+                unit(wxyz, path, line)?
             }
-            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, &meta_table, "AEM", v, path)?,
-            (St::Meta, Line::Other("META_STOP")) => {
-                let sm = segment_meta(&meta, false, path)?;
-                let frames = segment_frames(&meta, v, path)?;
-                let at = meta.need("ATTITUDE_TYPE", path)?;
-                let (ty, ty_name) = att_type(&at.value, v).map_err(|m| err(path, at.line, "ATTITUDE_TYPE", m))?;
-                let because = format!("ATTITUDE_TYPE = {ty_name}");
-                let mut scalar_first = false;
-                let mut seq = [2, 1, 0];
-                match ty {
-                    AttType::Quaternion { .. } => {
-                        if v == 1 {
-                            let q = meta.need_because("QUATERNION_TYPE", &because, path)?;
-                            scalar_first = match q.value.to_ascii_uppercase().as_str() {
-                                "FIRST" => true,
-                                "LAST" => false,
-                                _ => {
-                                    return Err(err(
-                                        path,
-                                        q.line,
-                                        "QUATERNION_TYPE",
-                                        format!("`{}` (expected FIRST or LAST)", q.value),
-                                    ))
-                                }
-                            };
-                        }
-                        if let Some(e) = meta.get("EULER_ROT_SEQ") {
-                            if rot_seq(&e.value).is_none() {
-                                return Err(err(
-                                    path,
-                                    e.line,
-                                    "EULER_ROT_SEQ",
-                                    format!("`{}` is not a rotation sequence", e.value),
-                                ));
-                            }
-                        }
-                    }
-                    AttType::Euler { .. } => {
-                        let e = meta.need_because("EULER_ROT_SEQ", &because, path)?;
-                        seq = rot_seq(&e.value).ok_or_else(|| {
-                            err(
+            AttType::Euler { .. } => {
+                let mut a = [0.0; 3];
+                for k in 0..3 {
+                    a[k] = kvn::number(f[k + 1], path, line, &format!("ANGLE_{}", k + 1))?.to_radians();
+                }
+                axis_rot(lay.seq[0], a[0]) * axis_rot(lay.seq[1], a[1]) * axis_rot(lay.seq[2], a[2])
+            }
+        };
+        for k in 0..extra {
+            kvn::number(f[1 + base + k], path, line, &format!("RATE_{}", k + 1))?;
+        }
+        let rec = Record {
+            epoch,
+            epoch_text: f[0].to_string(),
+            line,
+            value: AemQuat {
+                q,
+                src: lay.frames.src.clone(),
+                dst: lay.frames.dst.clone(),
+            },
+        };
+        super::push_sorted(&mut seg.records, rec, path)
+    }
+}
+
+impl SegmentBody for AemBody<'_> {
+    fn open(&mut self, meta: &Block) -> Result<(), MissionError> {
+        let (path, v) = (self.path, self.v);
+        let sm = segment_meta(meta, false, path)?;
+        let frames = segment_frames(meta, v, path)?;
+        let at = meta.need("ATTITUDE_TYPE", path)?;
+        let (ty, ty_name) = att_type(&at.value, v).map_err(|m| err(path, at.line, "ATTITUDE_TYPE", m))?;
+        let because = format!("ATTITUDE_TYPE = {ty_name}");
+        let mut scalar_first = false;
+        let mut seq = [2, 1, 0];
+        match ty {
+            AttType::Quaternion { .. } => {
+                if v == 1 {
+                    let q = meta.need_because("QUATERNION_TYPE", &because, path)?;
+                    scalar_first = match q.value.to_ascii_uppercase().as_str() {
+                        "FIRST" => true,
+                        "LAST" => false,
+                        _ => {
+                            return Err(err(
                                 path,
-                                e.line,
-                                "EULER_ROT_SEQ",
-                                format!("`{}` is not a rotation sequence (three axes such as 312 or ZXY, adjacent axes different)", e.value),
-                            )
-                        })?;
-                    }
+                                q.line,
+                                "QUATERNION_TYPE",
+                                format!("`{}` (expected FIRST or LAST)", q.value),
+                            ))
+                        }
+                    };
                 }
-                if ty_name.ends_with("/ANGVEL") {
-                    meta.need_because("ANGVEL_FRAME", &because, path)?;
-                }
-                if let Some(e) = meta.get("RATE_FRAME") {
-                    let u = e.value.to_ascii_uppercase();
-                    if u != "REF_FRAME_A" && u != "REF_FRAME_B" {
+                if let Some(e) = meta.get("EULER_ROT_SEQ") {
+                    if rot_seq(&e.value).is_none() {
                         return Err(err(
                             path,
                             e.line,
-                            "RATE_FRAME",
-                            format!("`{}` (expected REF_FRAME_A or REF_FRAME_B)", e.value),
+                            "EULER_ROT_SEQ",
+                            format!("`{}` is not a rotation sequence", e.value),
                         ));
                     }
                 }
-                if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
-                    if e.value.parse::<u32>().is_err() {
-                        return Err(err(
-                            path,
-                            e.line,
-                            "INTERPOLATION_DEGREE",
-                            format!("`{}` is not a whole number", e.value),
-                        ));
-                    }
-                }
-                segments.push(AemSegment {
-                    meta: sm,
-                    attitude_type: ty_name.to_string(),
-                    records: Vec::new(),
-                });
-                layout = Some(Layout {
-                    ty,
-                    scalar_first,
-                    seq,
-                    frames,
-                });
-                st = St::Between;
             }
-            (St::Between, Line::Other("DATA_START")) => st = St::Data,
+            AttType::Euler { .. } => {
+                let e = meta.need_because("EULER_ROT_SEQ", &because, path)?;
+                seq = rot_seq(&e.value).ok_or_else(|| {
+                    err(
+                        path,
+                        e.line,
+                        "EULER_ROT_SEQ",
+                        format!(
+                            "`{}` is not a rotation sequence (three axes such as 312 or ZXY, adjacent axes different)",
+                            e.value
+                        ),
+                    )
+                })?;
+            }
+        }
+        if ty_name.ends_with("/ANGVEL") {
+            meta.need_because("ANGVEL_FRAME", &because, path)?;
+        }
+        if let Some(e) = meta.get("RATE_FRAME") {
+            let u = e.value.to_ascii_uppercase();
+            if u != "REF_FRAME_A" && u != "REF_FRAME_B" {
+                return Err(err(
+                    path,
+                    e.line,
+                    "RATE_FRAME",
+                    format!("`{}` (expected REF_FRAME_A or REF_FRAME_B)", e.value),
+                ));
+            }
+        }
+        if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
+            if e.value.parse::<u32>().is_err() {
+                return Err(err(
+                    path,
+                    e.line,
+                    "INTERPOLATION_DEGREE",
+                    format!("`{}` is not a whole number", e.value),
+                ));
+            }
+        }
+        self.segments.push(AemSegment {
+            meta: sm,
+            attitude_type: ty_name.to_string(),
+            records: Vec::new(),
+        });
+        self.layout = Some(Layout {
+            ty,
+            scalar_first,
+            seq,
+            frames,
+        });
+        self.st = St::Between;
+        Ok(())
+    }
+
+    fn may_close(&self) -> bool {
+        self.st == St::After
+    }
+
+    fn close(&mut self) -> Result<(), MissionError> {
+        Ok(())
+    }
+
+    fn line(&mut self, line: usize, l: Line<'_>) -> Result<(), MissionError> {
+        let path = self.path;
+        match (&self.st, l) {
+            (St::Between, Line::Other("DATA_START")) => self.st = St::Data,
             (St::Data, Line::Other("DATA_STOP")) => {
-                let seg = segments.last().expect("segment");
+                let seg = self.segments.last().expect("segment");
                 if seg.records.is_empty() {
                     return Err(err(path, line, "DATA_STOP", "data block without attitude lines"));
                 }
-                st = St::After;
+                self.st = St::After;
             }
-            (St::Data, Line::Other(t)) => {
-                let lay = layout.as_ref().expect("layout set at META_STOP");
-                let seg = segments.last_mut().expect("segment");
-                let f: Vec<&str> = t.split_whitespace().collect();
-                let (base, extra, what) = match lay.ty {
-                    AttType::Quaternion { extra } => (4, extra, "4 quaternion components"),
-                    AttType::Euler { extra } => (3, extra, "3 Euler angles"),
-                };
-                if f.len() != 1 + base + extra {
-                    return Err(err(
-                        path,
-                        line,
-                        "DATA",
-                        format!(
-                            "{} fields, expected {}: the epoch, {what}{} for {}",
-                            f.len(),
-                            1 + base + extra,
-                            if extra > 0 {
-                                format!(" and {extra} rate columns")
-                            } else {
-                                String::new()
-                            },
-                            seg.attitude_type
-                        ),
-                    ));
-                }
-                let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
-                let q = match lay.ty {
-                    AttType::Quaternion { .. } => {
-                        let names = if lay.scalar_first {
-                            ["QC", "Q1", "Q2", "Q3"]
-                        } else {
-                            ["Q1", "Q2", "Q3", "QC"]
-                        };
-                        let mut x = [0.0; 4];
-                        for k in 0..4 {
-                            x[k] = kvn::number(f[k + 1], path, line, names[k])?;
-                        }
-                        let wxyz = if lay.scalar_first { x } else { [x[3], x[0], x[1], x[2]] };
-                        unit(wxyz, path, line)?
-                    }
-                    AttType::Euler { .. } => {
-                        let mut a = [0.0; 3];
-                        for k in 0..3 {
-                            a[k] = kvn::number(f[k + 1], path, line, &format!("ANGLE_{}", k + 1))?.to_radians();
-                        }
-                        axis_rot(lay.seq[0], a[0]) * axis_rot(lay.seq[1], a[1]) * axis_rot(lay.seq[2], a[2])
-                    }
-                };
-                for k in 0..extra {
-                    kvn::number(f[1 + base + k], path, line, &format!("RATE_{}", k + 1))?;
-                }
-                let rec = Record {
-                    epoch,
-                    epoch_text: f[0].to_string(),
-                    line,
-                    value: AemQuat {
-                        q,
-                        src: lay.frames.src.clone(),
-                        dst: lay.frames.dst.clone(),
-                    },
-                };
-                super::push_sorted(&mut seg.records, rec, path)?;
-            }
-            (St::Header, Line::Other(t)) => {
-                return Err(err(
-                    path,
-                    line,
-                    kvn::first_word(t),
-                    "expected a header keyword or META_START",
-                ))
-            }
-            (St::Meta, Line::Other(t)) => {
-                return Err(err(
-                    path,
-                    line,
-                    kvn::first_word(t),
-                    "expected a metadata keyword or META_STOP",
-                ))
-            }
+            (St::Data, Line::Other(t)) => self.data_line(line, t)?,
             (St::Between, Line::Other(t)) => return Err(err(path, line, kvn::first_word(t), "expected DATA_START")),
             (St::After, Line::Other(t)) => {
                 return Err(err(
@@ -435,15 +431,38 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
             (St::Data, Line::Keyword(k, _)) => {
                 return Err(err(path, line, k, "keyword inside attitude data (DATA_STOP missing?)"))
             }
+            (_, Line::Blank | Line::Comment) => {}
+        }
+        Ok(())
+    }
+
+    fn end(&mut self, last: usize) -> Result<(), MissionError> {
+        match self.st {
+            St::Between => Err(err(self.path, last, "DATA_START", "segment without a data block")),
+            St::Data => Err(err(self.path, last, "DATA_STOP", "DATA block not closed")),
+            St::After => Ok(()),
         }
     }
-    match st {
-        St::Header => return Err(err(path, n_lines, "META_START", "no segment")),
-        St::Meta => return Err(err(path, meta.line, "META_STOP", "META block not closed")),
-        St::Between => return Err(err(path, n_lines, "DATA_START", "segment without a data block")),
-        St::Data => return Err(err(path, n_lines, "DATA_STOP", "DATA block not closed")),
-        St::After => {}
-    }
+}
+
+/// Parse an AEM (KVN); `path` is used in messages.
+pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
+    let meta_table: Vec<Key> = META.iter().chain(META_EXTRA.iter()).copied().collect();
+    let spec = KvnSpec {
+        version_key: "CCSDS_AEM_VERS",
+        versions: &[1, 2],
+        kind: "AEM",
+        header: &HEADER,
+        meta: &meta_table,
+    };
+    let (body, version) = read_kvn(text, path, &spec, |v| AemBody {
+        v,
+        path,
+        st: St::Between,
+        segments: Vec::new(),
+        layout: None,
+    })?;
+    let segments = body.segments;
     let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
     Ok(Aem {
         path: path.to_path_buf(),

@@ -278,6 +278,103 @@ pub(crate) fn parse_epoch_at(
     })
 }
 
+/// What a reader does after each segment's META block (the OEM's ephemeris and covariance
+/// lines, the AEM's data block); the header and the META blocks are read by [`read_kvn`].
+trait SegmentBody {
+    /// `META_STOP`: the segment's META block `meta` is complete.
+    fn open(&mut self, meta: &Block) -> Result<(), MissionError>;
+    /// Whether a `META_START` here ends the current segment (otherwise the line goes to
+    /// [`SegmentBody::line`]).
+    fn may_close(&self) -> bool;
+    /// A `META_START` that ends the current segment.
+    fn close(&mut self) -> Result<(), MissionError>;
+    /// A line after `META_STOP` that is neither blank nor a comment.
+    fn line(&mut self, line: usize, l: kvn::Line<'_>) -> Result<(), MissionError>;
+    /// The end of the file after a `META_STOP`; `last` is the last line number.
+    fn end(&mut self, last: usize) -> Result<(), MissionError>;
+}
+
+/// The message type's keyword tables for [`read_kvn`].
+struct KvnSpec<'a> {
+    /// `CCSDS_OEM_VERS` or `CCSDS_AEM_VERS`.
+    version_key: &'a str,
+    versions: &'a [u8],
+    /// `"OEM"` or `"AEM"` (in messages).
+    kind: &'a str,
+    header: &'a [kvn::Key],
+    meta: &'a [kvn::Key],
+}
+
+/// The KVN state machine shared by the OEM and AEM readers: the version line, the header,
+/// then segments of a `META_START .. META_STOP` block followed by a body that `make(version)`
+/// reads. Returns the body and the version text.
+fn read_kvn<B: SegmentBody>(
+    text: &str,
+    path: &Path,
+    spec: &KvnSpec,
+    make: impl FnOnce(u8) -> B,
+) -> Result<(B, String), MissionError> {
+    use kvn::Line;
+    #[derive(PartialEq)]
+    enum St {
+        Header,
+        Meta,
+        Body,
+    }
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let (v, version, vline) = kvn::version(text, spec.version_key, spec.versions, path)?;
+    let mut body = make(v);
+    let mut st = St::Header;
+    let mut header = Block::new(vline, "header");
+    let mut meta = Block::new(0, "META block");
+    let n_lines = text.lines().count().max(1);
+    for (i, raw) in text.lines().enumerate().skip(vline) {
+        let line = i + 1;
+        match (&st, kvn::classify(raw)) {
+            (_, Line::Blank | Line::Comment) => {}
+            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, spec.header, spec.kind, v, path)?,
+            (St::Header, Line::Other("META_START")) => {
+                header_checks(&header, path)?;
+                meta = Block::new(line, "META block");
+                st = St::Meta;
+            }
+            (St::Body, Line::Other("META_START")) if body.may_close() => {
+                body.close()?;
+                meta = Block::new(line, "META block");
+                st = St::Meta;
+            }
+            (St::Header, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected a header keyword or META_START",
+                ))
+            }
+            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, spec.meta, spec.kind, v, path)?,
+            (St::Meta, Line::Other("META_STOP")) => {
+                body.open(&meta)?;
+                st = St::Body;
+            }
+            (St::Meta, Line::Other(t)) => {
+                return Err(err(
+                    path,
+                    line,
+                    kvn::first_word(t),
+                    "expected a metadata keyword or META_STOP",
+                ))
+            }
+            (St::Body, l) => body.line(line, l)?,
+        }
+    }
+    match st {
+        St::Header => return Err(err(path, n_lines, "META_START", "no segment")),
+        St::Meta => return Err(err(path, meta.line, "META_STOP", "META block not closed")),
+        St::Body => body.end(n_lines)?,
+    }
+    Ok((body, version))
+}
+
 /// The header's mandatory keywords.
 fn header_checks(h: &Block, path: &Path) -> Result<(), MissionError> {
     let c = h.need("CREATION_DATE", path)?;

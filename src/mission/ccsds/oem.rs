@@ -4,8 +4,11 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::kvn::{self, any, classify, err, only, Block, Key, Line};
-use super::{frames, header_checks, merged, parse_epoch_at, segment_meta, Covariance, Oem, OemSegment, Record, State};
+use super::kvn::{self, any, err, only, Block, Key, Line};
+use super::{
+    frames, merged, parse_epoch_at, read_kvn, segment_meta, Covariance, KvnSpec, Oem, OemSegment, Record, SegmentBody,
+    State,
+};
 use crate::mission::MissionError;
 
 const HEADER: [Key; 6] = [
@@ -98,29 +101,30 @@ impl CovRead {
     }
 }
 
-/// Parse an OEM (KVN); `path` is used in messages.
-pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let (v, version, vline) = kvn::version(text, "CCSDS_OEM_VERS", &[1, 2, 3], path)?;
-    #[derive(PartialEq)]
-    enum St {
-        Header,
-        Meta,
-        Data,
-        Cov,
-        AfterCov,
-    }
-    let mut st = St::Header;
-    let mut header = Block::new(vline, "header");
-    let mut meta = Block::new(0, "META block");
-    let mut segments: Vec<OemSegment> = Vec::new();
-    let mut cov: Option<CovRead> = None;
-    let n_lines = text.lines().count().max(1);
-    let finish_segment = |segments: &mut Vec<OemSegment>, path: &Path| -> Result<(), MissionError> {
-        if let Some(s) = segments.last() {
+/// Where the OEM reader is after a META block.
+#[derive(PartialEq)]
+enum St {
+    Data,
+    Cov,
+    AfterCov,
+}
+
+/// The OEM's segment bodies: ephemeris lines, then optional covariance blocks.
+struct OemBody<'p> {
+    v: u8,
+    path: &'p Path,
+    st: St,
+    segments: Vec<OemSegment>,
+    cov: Option<CovRead>,
+}
+
+impl OemBody<'_> {
+    /// The last segment must have ephemeris lines.
+    fn finish_segment(&self) -> Result<(), MissionError> {
+        if let Some(s) = self.segments.last() {
             if s.records.is_empty() {
                 return Err(err(
-                    path,
+                    self.path,
                     s.meta.meta_line,
                     "DATA",
                     "segment without ephemeris data lines",
@@ -128,51 +132,194 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
             }
         }
         Ok(())
-    };
-    for (i, raw) in text.lines().enumerate().skip(vline) {
-        let line = i + 1;
-        let l = classify(raw);
-        match (&st, l) {
-            (_, Line::Blank | Line::Comment) => {}
-            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, &HEADER, "OEM", v, path)?,
-            (St::Header | St::Data | St::AfterCov, Line::Other("META_START")) => {
-                if st == St::Header {
-                    header_checks(&header, path)?;
-                } else {
-                    finish_segment(&mut segments, path)?;
-                }
-                meta = Block::new(line, "META block");
-                st = St::Meta;
+    }
+
+    fn data_line(&mut self, line: usize, t: &str) -> Result<(), MissionError> {
+        let (path, v) = (self.path, self.v);
+        let seg = self.segments.last_mut().expect("a segment is open in Data");
+        let f: Vec<&str> = t.split_whitespace().collect();
+        if f.len() == 1 && f[0].bytes().all(|b| b.is_ascii_uppercase() || b == b'_') {
+            return Err(err(
+                path,
+                line,
+                kvn::first_word(t),
+                "not an OEM block marker (expected META_START or COVARIANCE_START)",
+            ));
+        }
+        if f.len() != 7 && f.len() != 10 {
+            return Err(err(
+                path,
+                line,
+                "DATA",
+                format!(
+                    "{} fields, expected `epoch x y z vx vy vz` (7) or with accelerations (10)",
+                    f.len()
+                ),
+            ));
+        }
+        if f.len() == 10 && v < 2 {
+            return Err(err(
+                path,
+                line,
+                "DATA",
+                "accelerations are an ODM 2.0 addition, not allowed in OEM 1.0",
+            ));
+        }
+        let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
+        let mut x = [0.0; 6];
+        for k in 0..6 {
+            x[k] = kvn::number(f[k + 1], path, line, STATE[k])? * 1e3;
+        }
+        for (k, name) in ["X_DDOT", "Y_DDOT", "Z_DDOT"].iter().enumerate() {
+            if let Some(s) = f.get(7 + k) {
+                kvn::number(s, path, line, name)?;
             }
-            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, &META, "OEM", v, path)?,
-            (St::Meta, Line::Other("META_STOP")) => {
-                let sm = segment_meta(&meta, true, path)?;
-                let f = meta.need("REF_FRAME", path)?;
-                if let Some(why) = frames::not_inertial_reason(&f.value) {
-                    return Err(err(path, f.line, "REF_FRAME", why));
-                }
-                if let Some(e) = meta.get("REF_FRAME_EPOCH") {
-                    parse_epoch_at(&e.value, sm.time_system, path, e.line, "REF_FRAME_EPOCH")?;
-                }
-                if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
-                    if e.value.parse::<u32>().is_err() {
-                        return Err(err(
-                            path,
-                            e.line,
-                            "INTERPOLATION_DEGREE",
-                            format!("`{}` is not a whole number", e.value),
-                        ));
-                    }
-                }
-                segments.push(OemSegment {
-                    ref_frame: frames::key(&f.value),
-                    ref_frame_line: f.line,
-                    meta: sm,
-                    records: Vec::new(),
-                    covariances: Vec::new(),
-                });
-                st = St::Data;
+        }
+        let rec = Record {
+            epoch,
+            epoch_text: f[0].to_string(),
+            line,
+            value: State {
+                r: Vector3::new(x[0], x[1], x[2]),
+                v: Vector3::new(x[3], x[4], x[5]),
+            },
+        };
+        super::push_sorted(&mut seg.records, rec, path)
+    }
+
+    fn cov_keyword(&mut self, line: usize, k: &str, val: &str) -> Result<(), MissionError> {
+        let (path, v) = (self.path, self.v);
+        let ts = self.segments.last().expect("segment").meta.time_system;
+        // Unknown keywords and empty values are refused by the table.
+        Block::new(line, "covariance block").push(k, val, line, &COV, "OEM", v, path)?;
+        if k == "EPOCH" {
+            if let Some(c) = self.cov.take() {
+                let c = c.finish(line, path)?;
+                self.segments.last_mut().expect("segment").covariances.push(c);
             }
+            let e = parse_epoch_at(val, ts, path, line, "EPOCH")?;
+            self.cov = Some(CovRead {
+                line,
+                epoch: (e, val.to_string()),
+                frame: None,
+                rows: Vec::new(),
+            });
+        } else {
+            let c = self
+                .cov
+                .as_mut()
+                .ok_or_else(|| err(path, line, k, "a covariance matrix starts with EPOCH"))?;
+            if !c.rows.is_empty() {
+                return Err(err(
+                    path,
+                    line,
+                    k,
+                    format!(
+                        "keyword inside a covariance matrix (row {} of 6 expected)",
+                        c.rows.len() + 1
+                    ),
+                ));
+            }
+            if c.frame.is_some() {
+                return Err(err(path, line, k, "repeated keyword in a covariance matrix"));
+            }
+            if matches!(
+                frames::classify(val),
+                frames::FrameKind::Unknown | frames::FrameKind::Body
+            ) {
+                return Err(err(
+                    path,
+                    line,
+                    k,
+                    format!("`{val}` is not a covariance reference frame of the ODM"),
+                ));
+            }
+            c.frame = Some(val.to_ascii_uppercase());
+        }
+        Ok(())
+    }
+
+    fn cov_row(&mut self, line: usize, t: &str) -> Result<(), MissionError> {
+        let path = self.path;
+        let c = self
+            .cov
+            .as_mut()
+            .ok_or_else(|| err(path, line, "EPOCH", "a covariance matrix starts with EPOCH"))?;
+        let row = c.rows.len();
+        let f: Vec<&str> = t.split_whitespace().collect();
+        if row == 6 {
+            return Err(err(
+                path,
+                line,
+                "COVARIANCE",
+                "a 7th row: a covariance matrix has 6 lower-triangle rows (a new one starts with EPOCH)",
+            ));
+        }
+        if f.len() != row + 1 {
+            return Err(err(
+                path,
+                line,
+                "COVARIANCE",
+                format!(
+                    "row {} of the lower triangle has {} values, expected {}",
+                    row + 1,
+                    f.len(),
+                    row + 1
+                ),
+            ));
+        }
+        let mut vals = Vec::with_capacity(f.len());
+        for (j, s) in f.iter().enumerate() {
+            vals.push(kvn::number(s, path, line, &format!("C{}_{}", STATE[row], STATE[j]))?);
+        }
+        c.rows.push((vals, line));
+        Ok(())
+    }
+}
+
+impl SegmentBody for OemBody<'_> {
+    fn open(&mut self, meta: &Block) -> Result<(), MissionError> {
+        let path = self.path;
+        let sm = segment_meta(meta, true, path)?;
+        let f = meta.need("REF_FRAME", path)?;
+        if let Some(why) = frames::not_inertial_reason(&f.value) {
+            return Err(err(path, f.line, "REF_FRAME", why));
+        }
+        if let Some(e) = meta.get("REF_FRAME_EPOCH") {
+            parse_epoch_at(&e.value, sm.time_system, path, e.line, "REF_FRAME_EPOCH")?;
+        }
+        if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
+            if e.value.parse::<u32>().is_err() {
+                return Err(err(
+                    path,
+                    e.line,
+                    "INTERPOLATION_DEGREE",
+                    format!("`{}` is not a whole number", e.value),
+                ));
+            }
+        }
+        self.segments.push(OemSegment {
+            ref_frame: frames::key(&f.value),
+            ref_frame_line: f.line,
+            meta: sm,
+            records: Vec::new(),
+            covariances: Vec::new(),
+        });
+        self.st = St::Data;
+        Ok(())
+    }
+
+    fn may_close(&self) -> bool {
+        self.st != St::Cov
+    }
+
+    fn close(&mut self) -> Result<(), MissionError> {
+        self.finish_segment()
+    }
+
+    fn line(&mut self, line: usize, l: Line<'_>) -> Result<(), MissionError> {
+        let (path, v) = (self.path, self.v);
+        match (&self.st, l) {
             (St::Data, Line::Other("COVARIANCE_START")) => {
                 if v < 2 {
                     return Err(err(
@@ -182,60 +329,10 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                         "covariance blocks are an ODM 2.0 addition, not allowed in OEM 1.0",
                     ));
                 }
-                finish_segment(&mut segments, path)?;
-                st = St::Cov;
+                self.finish_segment()?;
+                self.st = St::Cov;
             }
-            (St::Data, Line::Other(t)) => {
-                let seg = segments.last_mut().expect("a segment is open in Data");
-                let f: Vec<&str> = t.split_whitespace().collect();
-                if f.len() == 1 && f[0].bytes().all(|b| b.is_ascii_uppercase() || b == b'_') {
-                    return Err(err(
-                        path,
-                        line,
-                        kvn::first_word(t),
-                        "not an OEM block marker (expected META_START or COVARIANCE_START)",
-                    ));
-                }
-                if f.len() != 7 && f.len() != 10 {
-                    return Err(err(
-                        path,
-                        line,
-                        "DATA",
-                        format!(
-                            "{} fields, expected `epoch x y z vx vy vz` (7) or with accelerations (10)",
-                            f.len()
-                        ),
-                    ));
-                }
-                if f.len() == 10 && v < 2 {
-                    return Err(err(
-                        path,
-                        line,
-                        "DATA",
-                        "accelerations are an ODM 2.0 addition, not allowed in OEM 1.0",
-                    ));
-                }
-                let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
-                let mut x = [0.0; 6];
-                for k in 0..6 {
-                    x[k] = kvn::number(f[k + 1], path, line, STATE[k])? * 1e3;
-                }
-                for (k, name) in ["X_DDOT", "Y_DDOT", "Z_DDOT"].iter().enumerate() {
-                    if let Some(s) = f.get(7 + k) {
-                        kvn::number(s, path, line, name)?;
-                    }
-                }
-                let rec = Record {
-                    epoch,
-                    epoch_text: f[0].to_string(),
-                    line,
-                    value: State {
-                        r: Vector3::new(x[0], x[1], x[2]),
-                        v: Vector3::new(x[3], x[4], x[5]),
-                    },
-                };
-                super::push_sorted(&mut seg.records, rec, path)?;
-            }
+            (St::Data, Line::Other(t)) => self.data_line(line, t)?,
             (St::Data, Line::Keyword(k, _)) => {
                 return Err(err(
                     path,
@@ -245,110 +342,16 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                 ))
             }
             (St::Cov, Line::Other("COVARIANCE_STOP")) => {
-                let c = cov
+                let c = self
+                    .cov
                     .take()
                     .ok_or_else(|| err(path, line, "COVARIANCE_STOP", "empty covariance block"))?;
                 let c = c.finish(line, path)?;
-                segments.last_mut().expect("segment").covariances.push(c);
-                st = St::AfterCov;
+                self.segments.last_mut().expect("segment").covariances.push(c);
+                self.st = St::AfterCov;
             }
-            (St::Cov, Line::Keyword(k, val)) => {
-                let ts = segments.last().expect("segment").meta.time_system;
-                // Unknown keywords and empty values are refused by the table.
-                Block::new(line, "covariance block").push(k, val, line, &COV, "OEM", v, path)?;
-                if k == "EPOCH" {
-                    if let Some(c) = cov.take() {
-                        let c = c.finish(line, path)?;
-                        segments.last_mut().expect("segment").covariances.push(c);
-                    }
-                    let e = parse_epoch_at(val, ts, path, line, "EPOCH")?;
-                    cov = Some(CovRead {
-                        line,
-                        epoch: (e, val.to_string()),
-                        frame: None,
-                        rows: Vec::new(),
-                    });
-                } else {
-                    let c = cov
-                        .as_mut()
-                        .ok_or_else(|| err(path, line, k, "a covariance matrix starts with EPOCH"))?;
-                    if !c.rows.is_empty() {
-                        return Err(err(
-                            path,
-                            line,
-                            k,
-                            format!(
-                                "keyword inside a covariance matrix (row {} of 6 expected)",
-                                c.rows.len() + 1
-                            ),
-                        ));
-                    }
-                    if c.frame.is_some() {
-                        return Err(err(path, line, k, "repeated keyword in a covariance matrix"));
-                    }
-                    if matches!(
-                        frames::classify(val),
-                        frames::FrameKind::Unknown | frames::FrameKind::Body
-                    ) {
-                        return Err(err(
-                            path,
-                            line,
-                            k,
-                            format!("`{val}` is not a covariance reference frame of the ODM"),
-                        ));
-                    }
-                    c.frame = Some(val.to_ascii_uppercase());
-                }
-            }
-            (St::Cov, Line::Other(t)) => {
-                let c = cov
-                    .as_mut()
-                    .ok_or_else(|| err(path, line, "EPOCH", "a covariance matrix starts with EPOCH"))?;
-                let row = c.rows.len();
-                let f: Vec<&str> = t.split_whitespace().collect();
-                if row == 6 {
-                    return Err(err(
-                        path,
-                        line,
-                        "COVARIANCE",
-                        "a 7th row: a covariance matrix has 6 lower-triangle rows (a new one starts with EPOCH)",
-                    ));
-                }
-                if f.len() != row + 1 {
-                    return Err(err(
-                        path,
-                        line,
-                        "COVARIANCE",
-                        format!(
-                            "row {} of the lower triangle has {} values, expected {}",
-                            row + 1,
-                            f.len(),
-                            row + 1
-                        ),
-                    ));
-                }
-                let mut vals = Vec::with_capacity(f.len());
-                for (j, s) in f.iter().enumerate() {
-                    vals.push(kvn::number(s, path, line, &format!("C{}_{}", STATE[row], STATE[j]))?);
-                }
-                c.rows.push((vals, line));
-            }
-            (St::Header, Line::Other(t)) => {
-                return Err(err(
-                    path,
-                    line,
-                    kvn::first_word(t),
-                    "expected a header keyword or META_START",
-                ))
-            }
-            (St::Meta, Line::Other(t)) => {
-                return Err(err(
-                    path,
-                    line,
-                    kvn::first_word(t),
-                    "expected a metadata keyword or META_STOP",
-                ))
-            }
+            (St::Cov, Line::Keyword(k, val)) => self.cov_keyword(line, k, val)?,
+            (St::Cov, Line::Other(t)) => self.cov_row(line, t)?,
             (St::AfterCov, Line::Keyword(k, _)) => {
                 return Err(err(
                     path,
@@ -365,15 +368,37 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
                     "after COVARIANCE_STOP only a new segment (META_START) may follow",
                 ))
             }
+            (_, Line::Blank | Line::Comment) => {}
+        }
+        Ok(())
+    }
+
+    fn end(&mut self, last: usize) -> Result<(), MissionError> {
+        match self.st {
+            St::Cov => Err(err(self.path, last, "COVARIANCE_STOP", "covariance block not closed")),
+            St::Data => self.finish_segment(),
+            St::AfterCov => Ok(()),
         }
     }
-    match st {
-        St::Header => return Err(err(path, n_lines, "META_START", "no segment")),
-        St::Meta => return Err(err(path, meta.line, "META_STOP", "META block not closed")),
-        St::Cov => return Err(err(path, n_lines, "COVARIANCE_STOP", "covariance block not closed")),
-        St::Data => finish_segment(&mut segments, path)?,
-        St::AfterCov => {}
-    }
+}
+
+/// Parse an OEM (KVN); `path` is used in messages.
+pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
+    let spec = KvnSpec {
+        version_key: "CCSDS_OEM_VERS",
+        versions: &[1, 2, 3],
+        kind: "OEM",
+        header: &HEADER,
+        meta: &META,
+    };
+    let (body, version) = read_kvn(text, path, &spec, |v| OemBody {
+        v,
+        path,
+        st: St::Data,
+        segments: Vec::new(),
+        cov: None,
+    })?;
+    let segments = body.segments;
     let first = &segments[0];
     let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
     Ok(Oem {
