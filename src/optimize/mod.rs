@@ -190,6 +190,7 @@ impl Evaluation {
 /// | `bfgs_damping` | 0.2 | Powell damping threshold `θ` (`sᵀy >= θ sᵀBs` enforced) |
 /// | `hessian_start` | `scaled` | [`HessianStart`]: `B0 = initial_hessian·diag(1/s_j²)`, or `·I` rescaled at the first update |
 /// | `initial_hessian` | 1.0 | multiple of `B0` |
+/// | `curvature_from_rejections` | true | a rejected interior step corrects `B` along it from the measured curvature |
 /// | `qp_max_iterations` | 200 | Clarabel iteration limit per QP |
 /// | `qp_tol` | 1e-9 | Clarabel gap and feasibility tolerances |
 /// | `verbose` | false | print one line per iteration to stderr |
@@ -274,6 +275,10 @@ pub struct SqpSettings {
     pub hessian_start: HessianStart,
     /// Multiple of the initial quasi-Newton matrix. Default 1.0.
     pub initial_hessian: f64,
+    /// After a rejected step with no multiplier and no violation, give `B` the cost's
+    /// curvature measured along the step where `B` has less (rank-one, stays positive
+    /// definite). Default true.
+    pub curvature_from_rejections: bool,
     /// Clarabel iteration limit per QP. Default 200.
     pub qp_max_iterations: u32,
     /// Clarabel tolerances. Default 1e-9.
@@ -309,6 +314,7 @@ impl Default for SqpSettings {
             bfgs_damping: 0.2,
             hessian_start: HessianStart::Scaled,
             initial_hessian: 1.0,
+            curvature_from_rejections: true,
             qp_max_iterations: 200,
             qp_tol: 1e-9,
             verbose: false,

@@ -815,6 +815,11 @@ impl<'a, P: Problem> Sqp<'a, P> {
                     return Err(SqpStatus::ConvergedInfeasible);
                 }
                 self.delta = 0.25 * md.step_norm.min(self.delta);
+                if let Some(et) = &trial_violated {
+                    if s.curvature_from_rejections && !elastic {
+                        self.curvature_from_rejection(sol, it, et);
+                    }
+                }
                 if let Some(et) = trial_violated {
                     for i in 0..m {
                         if et.g[i] > -s.active_band {
@@ -825,6 +830,40 @@ impl<'a, P: Problem> Sqp<'a, P> {
             }
         }
         Ok(())
+    }
+
+    /// A rejected interior step `d` (no multiplier, no violation at either end) measured the
+    /// cost's curvature along `d`: `c = 2 (f(x+d) − f(x) − ∇fᵀd)`, capped at `4 dᵀBd`. Where the
+    /// model has less,
+    /// `dᵀBd < c`, the rank-one correction `B += (c − dᵀBd) (Bd)(Bd)ᵀ / (dᵀBd)²` gives the model
+    /// that curvature (`B` stays positive definite), so that the next QP step is a Newton step
+    /// along `d` instead of a blind cut of the trust radius. No extra evaluation.
+    fn curvature_from_rejection(&mut self, sol: &QpSolution, it: &Iterate, et: &Evaluation) {
+        let n = self.n;
+        if !it.feasible
+            || self.ev.l1_violation() > 0.0
+            || et.l1_violation() > 0.0
+            || sol.lambda.iter().any(|l| *l > 1e-8)
+        {
+            return;
+        }
+        let d: Vec<f64> = (0..n)
+            .map(|j| (self.x[j] + sol.d[j]).clamp(self.lo[j], self.hi[j]) - self.x[j])
+            .collect();
+        let dv = DVector::from_column_slice(&d);
+        let bd = &self.b * &dv;
+        let dbd = dv.dot(&bd);
+        let gd: f64 = (0..n).map(|j| self.grad[j] * d[j]).sum();
+        // A long rejected step averages the curvature of a strongly nonlinear stretch; at most
+        // a fourfold stiffening per rejection keeps it from overriding the other directions.
+        let c = (2.0 * (et.cost - self.ev.cost - gd)).min(4.0 * dbd);
+        if !(dbd > 1e-300) || !(c > dbd) || !c.is_finite() {
+            return;
+        }
+        let nb = &self.b + &bd * bd.transpose() * ((c - dbd) / (dbd * dbd));
+        if nb.iter().all(|v| v.is_finite()) {
+            self.b = (&nb + nb.transpose()) * 0.5;
+        }
     }
 
     /// The final result from the current iterate.
