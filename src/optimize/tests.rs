@@ -58,6 +58,40 @@ fn finite_differences_are_accurate_and_stay_in_bounds() {
         assert!(dist(&fd.jacobian, &jac) < 1e-8, "{:?} vs {jac:?}", fd.jacobian);
         assert_eq!(fd.evaluations, 5);
     }
+    // forward differences: n evaluations, inside the box, error ~ ½ h |∂²F| with h ≈ 1.5e-8
+    for x in [[0.3, 0.2], [0.0, 1.0], [1.0, -1.0]] {
+        let at = P.eval(&x);
+        let st =
+            super::fd::Stencil::build(&P, &x, &P.lower(), &P.upper(), FdScheme::Forward, 1.5e-8, 2, false).unwrap();
+        assert_eq!(st.evaluations(), 2);
+        let mut g = vec![0.0; 2];
+        st.cost_gradient(at.cost, &mut g);
+        let mut jac = Vec::new();
+        st.jacobian(&at.g, &mut jac);
+        let gf = [x[0].exp() * x[1].sin(), x[0].exp() * x[1].cos()];
+        let jr = [2.0 * x[0] * x[1], x[0] * x[0], 0.0, -x[1].sin()];
+        assert!(dist(&g, &gf) < 1e-7, "{g:?} vs {gf:?}");
+        assert!(dist(&jac, &jr) < 1e-7, "{jac:?} vs {jr:?}");
+    }
+}
+
+#[test]
+fn forward_differences_and_the_scaled_start_reach_the_same_optima_as_before() {
+    // the former defaults (central differences, identity start) and the new ones agree
+    let old = SqpSettings {
+        fd_scheme: FdScheme::Central,
+        hessian_start: HessianStart::Identity,
+        curvature_from_rejections: false,
+        ..SqpSettings::default()
+    };
+    for p in standard_set() {
+        let a = sqp(&p, &p.x0, &SqpSettings::default());
+        let b = sqp(&p, &p.x0, &old);
+        assert_eq!(a.status, SqpStatus::Converged, "{}", p.name);
+        assert_eq!(b.status, SqpStatus::Converged, "{}", p.name);
+        assert!(dist(&a.x, &b.x) < 1e-6, "{}: {:?} vs {:?}", p.name, a.x, b.x);
+        assert!((a.cost - b.cost).abs() < 1e-8 * (1.0 + b.cost.abs()), "{}", p.name);
+    }
 }
 
 #[test]
