@@ -25,6 +25,7 @@ pub mod plan;
 pub mod plot;
 pub mod products;
 pub mod progress;
+pub mod refine;
 pub mod rng;
 pub mod robot_export;
 pub mod rotation;
@@ -34,6 +35,3 @@ pub mod urdf;
 pub mod validate;
 pub mod verdict;
 pub mod view;
-
-/// The commands' former home; the same items as [`app`] (kept until every caller says `app`).
-pub use app as pipeline;

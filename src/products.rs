@@ -15,8 +15,8 @@
 
 use crate::explore::{BackendInfo, Grid, Seed};
 use crate::kinematics::Joints;
-use crate::optimize::leg::Outcome;
 use crate::optimize::{IterationLog, SqpStatus};
+use crate::refine::Outcome;
 use crate::rotation::{quat_to_matrix, Pose};
 use crate::validate::ValidationSummary;
 use crate::verdict::StartBranch;

@@ -76,7 +76,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         plan.timing.total
     );
     let opts = MapOptions {
-        refine: crate::optimize::leg::RefineSettings::default(),
+        refine: crate::refine::RefineSettings::default(),
         plan: Some(plan),
     };
     let map_dir = out.join("map");

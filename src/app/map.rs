@@ -228,7 +228,7 @@ pub fn map_at(
 /// Settings of `map`.
 #[derive(Debug, Clone, Default)]
 pub struct MapOptions {
-    pub refine: crate::optimize::leg::RefineSettings,
+    pub refine: crate::refine::RefineSettings,
     /// Per-leg lamp pose and rail position (`map --plan`); `None`: the facility's own setup.
     pub plan: Option<crate::plan::Plan>,
 }
@@ -264,7 +264,7 @@ pub fn map_mission(
         let setup = LegSetup::of_leg(fac0, opts.plan.as_ref(), leg, all, scale)?;
         let make = |a: usize, b: usize| setup.piece_data(&all[a..b]);
         let mut nodes = Vec::new();
-        let leaves = crate::optimize::leg::slice_and_refine(
+        let leaves = crate::refine::slice_and_refine(
             engine,
             setup.evaluator(),
             &leg.id,
@@ -361,7 +361,8 @@ pub fn write_map_summary(
 /// The outcome of a mapped piece as table text: the verdict's outcome, with the SQP status when
 /// the SQP did not converge (`feasible (IterationLimit)`).
 fn outcome_text(r: &LegReport) -> String {
-    use crate::optimize::{leg::Outcome, SqpStatus};
+    use crate::optimize::SqpStatus;
+    use crate::refine::Outcome;
     match (&r.outcome, &r.status) {
         (Outcome::Converged, _) => "converged".into(),
         (o, SqpStatus::QpFailure(_)) => format!("{} (QpFailure)", o.label()),
@@ -410,7 +411,7 @@ pub fn map_cmd(
     let fac = super::load_facility(facility)?;
     let mut engine = crate::explore::Engine::new(backend)?;
     let mut opts = MapOptions {
-        refine: crate::optimize::leg::RefineSettings::default(),
+        refine: crate::refine::RefineSettings::default(),
         plan: match plan {
             Some(p) => Some(crate::plan::Plan::load(p)?),
             None => None,

@@ -91,9 +91,6 @@ pub enum AppError {
     QuaternionNorm { q: [f64; 4], norm: f64, tol: f64 },
 }
 
-/// The former name of [`AppError`] (the commands lived in `pipeline.rs`).
-pub type PipelineError = AppError;
-
 /// Parse a length scale: `1/2000`, `0.0005` or `5e-4` (finite and > 0).
 pub fn parse_scale(s: &str) -> Result<f64, AppError> {
     let v = if let Some((a, b)) = s.split_once('/') {

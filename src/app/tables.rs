@@ -35,7 +35,7 @@ pub fn table_scales(a: &Path, b: &Path) -> Result<String, AppError> {
         s.push_str("| leg | samples | outcome (SQP status) | rail [m] | x1 [deg] | x2 [rad/s] | x3 [-] | cost mu1 [-] | worst constraint | value [m, rad or rad/s] | feasible | time [s] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for p in ps {
             let status = match &p.outcome {
-                crate::optimize::leg::Outcome::Converged => "converged".to_string(),
+                crate::refine::Outcome::Converged => "converged".to_string(),
                 o => format!("{} ({})", o.label(), status_text(&p.status)),
             };
             s.push_str(&format!(

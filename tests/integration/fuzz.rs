@@ -289,7 +289,7 @@ fn limits_exec(_: &Path, bytes: &[u8]) -> bool {
     let mut ok = false;
     for line in s.lines() {
         ok |= raffaello::limits::check_grid(line).is_ok();
-        if let Ok(v) = raffaello::pipeline::parse_scale(line) {
+        if let Ok(v) = raffaello::app::parse_scale(line) {
             ok |= raffaello::limits::check_scale(v, "--scale").is_ok();
         }
     }

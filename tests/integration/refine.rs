@@ -1,6 +1,7 @@
 //! Leg refinement: SQP against brute force, the slicer on an infeasible leg, downsampling, and
 //! the final check of every mapped sample.
 
+use raffaello::app::check_solution;
 use raffaello::constraints::Evaluator;
 use raffaello::explore::{Backend, Engine, Grid};
 use raffaello::facility::Facility;
@@ -8,8 +9,7 @@ use raffaello::mapping::{DiffScheme, LegData, MapSettings};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, Leg, SegmentConfig};
 use raffaello::mission::Mission;
-use raffaello::optimize::leg::{refine_leg, slice_and_refine, Outcome, RefineSettings};
-use raffaello::pipeline::check_solution;
+use raffaello::refine::{refine_leg, slice_and_refine, Outcome, RefineSettings};
 use raffaello::verdict::{solve_leg, summarize};
 use rayon::prelude::*;
 use std::sync::OnceLock;

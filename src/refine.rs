@@ -1,11 +1,13 @@
-//! The per-leg mapping problem (thesis §2.2, docs/method.md §7): seeds from the explorer, SQP refinement
-//! of x = (x1, x2, x3), the slicer for legs without a feasible solution, and downsampling.
+//! The refine stage (thesis §2.2, docs/method.md §7): the per-leg mapping problem handed to the
+//! generic SQP of [`crate::optimize`], seeds from the explorer, SQP refinement of
+//! x = (x1, x2, x3), the slicer for legs without a feasible solution, and downsampling.
 //!
 //! Problem: minimise the mean mu1 over the leg subject to the 161 rows at every sample in use
 //! (the verdict's continuous joint path, [`crate::verdict`]), with bounds x1 in [-2 pi, 2 pi] (periodic; wrapped into
-//! [-pi, pi) afterwards), x2 in [-x2_max, x2_max] and x3 in [0.2, 1]. Gradients: central finite
-//! differences inside [`sqp`] — the dimension is 3, the evaluator is a black box with branch
-//! logic, and the 6 extra evaluations per iteration run in parallel.
+//! [-pi, pi) afterwards), x2 in [-x2_max, x2_max] and x3 in [0.2, 1] ([`XSpace::sqp_bounds`]). Gradients: forward
+//! finite differences inside [`sqp`] (the default [`crate::optimize::FdScheme`]) — the dimension
+//! is 3, the evaluator is a black box with branch logic, and the extra evaluations per iteration
+//! run in parallel.
 //!
 //! Slicer: when the refined solution of a leg violates a row by more than the feasibility
 //! tolerance, the leg is cut at its middle sample and each half is mapped on its own, recursively,
@@ -15,10 +17,10 @@
 //! Downsampling: explore and refine on M samples that keep both ends, then check every sample;
 //! if the check fails, refine again on all samples from the downsampled solution.
 
-use super::{sqp, Evaluation, Problem, SqpResult, SqpSettings, SqpStatus};
 use crate::constraints::{names, CellSummary, Evaluator, ROWS};
 use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
-use crate::mapping::LegData;
+use crate::mapping::{LegData, XSpace};
+use crate::optimize::{sqp, Evaluation, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
 use crate::verdict::{evaluate, sanitize, BranchChoice, StartBranch};
 use std::f64::consts::PI;
 
@@ -40,12 +42,10 @@ impl Problem for LegProblem<'_> {
         3
     }
     fn lower(&self) -> Vec<f64> {
-        let (lo, _) = X_BOUNDS_SQP;
-        vec![lo[0], -self.x2_max, lo[2]]
+        XSpace { x2_max: self.x2_max }.sqp_bounds().0.to_vec()
     }
     fn upper(&self) -> Vec<f64> {
-        let (_, hi) = X_BOUNDS_SQP;
-        vec![hi[0], self.x2_max, hi[2]]
+        XSpace { x2_max: self.x2_max }.sqp_bounds().1.to_vec()
     }
     fn eval(&self, x: &[f64]) -> Evaluation {
         let e = evaluate(self.ev, self.data, [x[0], x[1], x[2]], Some(&self.samples), self.choice);
@@ -62,13 +62,6 @@ impl Problem for LegProblem<'_> {
         format!("sample {}: {}", self.samples[i / ROWS], names()[i % ROWS])
     }
 }
-
-/// Bounds of x inside the SQP: x1 over two turns (periodic, wrapped afterwards), x3 over
-/// [`crate::mapping::X3_RANGE`]; x2 from the grid's `x2_max`.
-const X_BOUNDS_SQP: ([f64; 3], [f64; 3]) = (
-    [-2.0 * PI, 0.0, crate::mapping::X3_RANGE.0],
-    [2.0 * PI, 0.0, crate::mapping::X3_RANGE.1],
-);
 
 /// Settings of the refine stage (defaults documented per field).
 #[derive(Debug, Clone, serde::Serialize)]
@@ -162,7 +155,7 @@ pub struct LegRefinement {
     /// Every SQP run (x, cost, max violation on its own rows, status).
     pub attempts: Vec<(Vec<f64>, f64, f64, SqpStatus)>,
     /// Iteration log of the SQP run that produced `x`.
-    pub log: Vec<super::IterationLog>,
+    pub log: Vec<IterationLog>,
 }
 
 fn wrap_x1(x: f64) -> f64 {
