@@ -47,10 +47,8 @@ fn main() {
             None
         }
     };
-    // Every sample, or as many as the adapter walks correctly (Mesa's software drivers; the
-    // same samples for both backends, so the throughputs compare).
-    let limit = gpu.as_ref().map_or(usize::MAX, |g| g.max_samples());
-    let samples = raffaello::explore::downsample_indices(d.len(), Some(limit));
+    // Every sample, for both backends (software adapters walk them in slices).
+    let samples: Vec<usize> = (0..d.len()).collect();
     let cell_samples = (cells.len() * samples.len()) as u64;
     println!(
         "explore bench: leg {} ({} samples, {} used), grid 32x3x17 = {} cells, {} cell-samples per run",

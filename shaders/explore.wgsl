@@ -6,9 +6,12 @@
 // paths from both wrist branches at the first sample and chooses each robot's start (and the 2 pi
 // multiples of joints 4 and 6) by the verdict's key; pass 2 walks the chosen paths again and
 // evaluates every row (joint-speed rows with the chord speeds of the path), reduced per cell.
+// Each pass may be split into slices of samples, one dispatch each (C.phase, C.k0..C.k1): the
+// walk is carried between slices in `state` (binding 6), so a slice computes what one long loop
+// computes, with the same arithmetic.
 // Host mirrors of every struct are in `src/explore/layout.rs` (checked against this file by naga
-// in a unit test); the constants WG, ROWS, GROUPS, G_*, R_*, X3_LO, X3_HI and NAN_VIOLATION are
-// generated there from the one constraint layout and prepended to this file.
+// in a unit test); the constants WG, ROWS, GROUPS, G_*, R_*, X3_LO, X3_HI, NAN_VIOLATION,
+// COST_* and PHASE_* are generated there from the one constraint layout and prepended to this file.
 //
 // The f64 reference is mirrored step by step (scene_at -> Mounts::flange_targets -> ik_sample ->
 // track / continue_path -> robot_state (FK, IVK, reach) -> Evaluator::rows / capsules / mu1 ->
@@ -27,11 +30,37 @@ const TWO_PI: f32 = 6.28318530717959;
 const NEG_BIG: f32 = -3.40282347e38;
 const NONE: u32 = 0xffffffffu;
 
+// One joint: origin in the parent link, axis in the child link and its sign against the PUMA
+// reference axis, limits with margins (host: layout.rs GpuJoint).
+struct Joint {
+    origin: vec3<f32>,
+    v_max: f32,
+    axis: vec3<f32>,
+    axis_sign: f32,
+    q_lo: f32,
+    q_hi: f32,
+    pad0: f32,
+    pad1: f32,
+}
+
+// Cage plane: inward unit normal, offset.
+struct Plane {
+    normal: vec3<f32>,
+    offset: f32,
+}
+
+// Evaluator and facility constants (host: layout.rs GpuParams, which documents every field).
 struct Params {
-    lamp_p: vec4<f32>,
-    lamp_s: vec4<f32>,
-    lamp_b: vec4<f32>,
-    scales: vec4<f32>,
+    lamp_p: vec3<f32>,
+    d_min: f32,
+    lamp_s: vec3<f32>,
+    d_max: f32,
+    lamp_b: vec3<f32>,
+    lamp_radius: f32,
+    scale: f32,
+    time_scale: f32,
+    speed_scale: f32,
+    inv_time_scale: f32,
     base_r: array<mat3x3<f32>, 2>,
     base_p: array<vec4<f32>, 2>,
     base_inv_r: array<mat3x3<f32>, 2>,
@@ -43,25 +72,52 @@ struct Params {
     tool_r: mat3x3<f32>,
     tool_p: vec4<f32>,
     tool_rt_x: vec4<f32>,
-    joint_origin: array<vec4<f32>, 6>,
-    joint_axis: array<vec4<f32>, 6>,
-    joint_lim: array<vec4<f32>, 6>,
-    geo0: vec4<f32>,
-    geo1: vec4<f32>,
-    planes: array<vec4<f32>, 6>,
-    lim: vec4<f32>,
-    misc: vec4<f32>,
-    radii: vec4<f32>,
-    misc2: vec4<f32>,
-    misc3: vec4<f32>,
-    path: vec4<f32>,
+    joints: array<Joint, 6>,
+    planes: array<Plane, 6>,
+    d1: f32,
+    a1: f32,
+    a2: f32,
+    forearm_length: f32,
+    fx: f32,
+    fz: f32,
+    d6: f32,
+    forearm_angle: f32,
+    reach_min: f32,
+    reach_max: f32,
+    phase_min: f32,
+    margin_robot: f32,
+    margin_distance: f32,
+    mockup_half: f32,
+    mockup_radius: f32,
+    camera_radius: f32,
+    r_base: f32,
+    r_turret: f32,
+    r_upper_arm: f32,
+    r_forearm: f32,
+    r_wrist: f32,
+    cost_kind: u32,
+    ivk_eps_arm: f32,
+    ivk_eps_wrist: f32,
+    mu_eig_floor: f32,
+    det_sign_arm: f32,
+    det_sign_wrist: f32,
+    start_q5_sign: f32,
+    unwrap_dir: f32,
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
 }
 
+// One dispatch: the pass (PHASE_START or PHASE_ROWS) over the sample positions k0..k1.
 struct Chunk {
     n_samples: u32,
     n_cells: u32,
     // sample position whose rows go to `dbg` (per-row parity checks), NONE otherwise
     debug_pos: u32,
+    phase: u32,
+    k0: u32,
+    k1: u32,
+    pad0: u32,
     pad1: u32,
 }
 
@@ -96,6 +152,7 @@ struct CellOut {
 @group(0) @binding(3) var<storage, read> cells: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> out: array<CellOut>;
 @group(0) @binding(5) var<storage, read_write> dbg: array<f32>;
+@group(0) @binding(6) var<storage, read_write> state: array<CellState>;
 
 // ---------------------------------------------------------------- math
 
@@ -269,7 +326,7 @@ fn capsule_distance(x: Capsule, y: Capsule) -> f32 {
 // ---------------------------------------------------------------- kinematics
 
 fn joint_rot(i: u32, q: f32) -> mat3x3<f32> {
-    return rodrigues(P.joint_axis[i].xyz, q);
+    return rodrigues(P.joints[i].axis, q);
 }
 
 // kinematics::solve3_regularised
@@ -325,7 +382,7 @@ fn mu1_of(c: array<vec3<f32>, 6>) -> f32 {
             emin = pp / emid;
         }
     }
-    let lmin = max(emin, P.misc3.y);
+    let lmin = max(emin, P.mu_eig_floor);
     let lmax = max(emax, lmin);
     return sqrt(lmax / lmin);
 }
@@ -343,17 +400,17 @@ struct Ik {
 
 fn ik_robot(tr: mat3x3<f32>, tp: vec3<f32>) -> Ik {
     var o: Ik;
-    let d1 = P.geo0.x;
-    let a1 = P.geo0.y;
-    let a2 = P.geo0.z;
-    let l = P.geo0.w;
-    let fx = P.geo1.x;
-    let fz = P.geo1.y;
-    let d6 = P.geo1.z;
-    let alpha = P.geo1.w;
-    let s0 = P.joint_axis[0].w;
-    let s1 = P.joint_axis[1].w;
-    let s2 = P.joint_axis[2].w;
+    let d1 = P.d1;
+    let a1 = P.a1;
+    let a2 = P.a2;
+    let l = P.forearm_length;
+    let fx = P.fx;
+    let fz = P.fz;
+    let d6 = P.d6;
+    let alpha = P.forearm_angle;
+    let s0 = P.joints[0].axis_sign;
+    let s1 = P.joints[1].axis_sign;
+    let s2 = P.joints[2].axis_sign;
     // wrist_centre_of
     let wc = tp - (tr * P.tool_rt_x.xyz) * d6;
     // position_ik(wc, Righty, Up, q1_ref = 0)
@@ -399,7 +456,7 @@ fn ik_robot(tr: mat3x3<f32>, tp: vec3<f32>) -> Ik {
         a = 0.0; // sign[3] * q4_ref with q4_ref = 0
         c = wrap_pi(sum - a);
     }
-    let w = vec3<f32>(wrap_pi(P.joint_axis[3].w * a), P.joint_axis[4].w * b, wrap_pi(P.joint_axis[5].w * c));
+    let w = vec3<f32>(wrap_pi(P.joints[3].axis_sign * a), P.joints[4].axis_sign * b, wrap_pi(P.joints[5].axis_sign * c));
     let f = vec3<f32>(wrap_pi(w.x + PI), -w.y, wrap_pi(w.z + PI));
     o.br0 = w;
     o.br1 = f;
@@ -459,7 +516,7 @@ fn path_step(ik: Ik, p: PathState, dir: f32) -> PathState {
     var best_l = p.label;
     if abs(ik.br0.y) < 1e-12 && abs(ik.br1.y) < 1e-12 {
         // wrist singularity: q4 stays, q6 takes the determined s4 q4 + s6 q6
-        let s46 = P.joint_axis[3].w * P.joint_axis[5].w;
+        let s46 = P.joints[3].axis_sign * P.joints[5].axis_sign;
         best = vec3<f32>(p.q[3], ik.br0.y, unwrap_near(ik.br0.z - s46 * p.q[3], p.q[5], dir));
         best_d = 0.0;
     }
@@ -521,17 +578,17 @@ struct Robot {
 fn eval_robot(q: array<f32, 6>, ik: Ik, tv: vec3<f32>, tw: vec3<f32>) -> Robot {
     var o: Robot;
     o.q = q;
-    let d1 = P.geo0.x;
-    let a1 = P.geo0.y;
-    let a2 = P.geo0.z;
-    let l = P.geo0.w;
-    let s0 = P.joint_axis[0].w;
+    let d1 = P.d1;
+    let a1 = P.a1;
+    let a2 = P.a2;
+    let l = P.forearm_length;
+    let s0 = P.joints[0].axis_sign;
     var rot = I3;
     var pos = vec3<f32>(0.0);
     var axes: array<vec3<f32>, 6>;
     for (var i = 0u; i < 6u; i = i + 1u) {
-        pos = pos + rot * P.joint_origin[i].xyz;
-        axes[i] = rot * P.joint_axis[i].xyz;
+        pos = pos + rot * P.joints[i].origin;
+        axes[i] = rot * P.joints[i].axis;
         rot = rot * joint_rot(i, o.q[i]);
         o.jp[i] = pos;
     }
@@ -549,12 +606,12 @@ fn eval_robot(q: array<f32, 6>, ik: Ik, tv: vec3<f32>, tw: vec3<f32>) -> Robot {
     let kc = ik.kc;
     let pw = o.jp[4];
     let r_signed = pw.x * c1.y + pw.y * c1.x;
-    let det_arm = P.misc3.z * r_signed * a2 * l * sqrt(max((1.0 - kc) * (1.0 + kc), 0.0));
-    let det_wrist = P.misc3.w * sincos(o.q[4]).x;
+    let det_arm = P.det_sign_arm * r_signed * a2 * l * sqrt(max((1.0 - kc) * (1.0 + kc), 0.0));
+    let det_wrist = P.det_sign_wrist * sincos(o.q[4]).x;
     let vw = tv + cross(tw, pw - o.fl);
-    let q123 = solve3(cross(axes[0], pw - o.jp[0]), cross(axes[1], pw - o.jp[1]), cross(axes[2], pw - o.jp[2]), vw, det_arm, P.misc2.w);
+    let q123 = solve3(cross(axes[0], pw - o.jp[0]), cross(axes[1], pw - o.jp[1]), cross(axes[2], pw - o.jp[2]), vw, det_arm, P.ivk_eps_arm);
     let rhs = tw - (axes[0] * q123.x + axes[1] * q123.y + axes[2] * q123.z);
-    let q456 = solve3(axes[3], axes[4], axes[5], rhs, det_wrist, P.misc3.x);
+    let q456 = solve3(axes[3], axes[4], axes[5], rhs, det_wrist, P.ivk_eps_wrist);
     o.qd[0] = q123.x;
     o.qd[1] = q123.y;
     o.qd[2] = q123.z;
@@ -562,14 +619,14 @@ fn eval_robot(q: array<f32, 6>, ik: Ik, tv: vec3<f32>, tw: vec3<f32>) -> Robot {
     o.qd[4] = q456.y;
     o.qd[5] = q456.z;
     // mu1 of the geometric Jacobian blocks (columns z_i x (p_e - p_i) and z_i)
-    let kind = P.misc2.y;
+    let kind = P.cost_kind;
     var jv: array<vec3<f32>, 6>;
     for (var i = 0u; i < 6u; i = i + 1u) {
         jv[i] = cross(axes[i], o.fl - o.jp[i]);
     }
-    if kind < 0.5 {
+    if kind == COST_LINEAR {
         o.mu = mu1_of(jv);
-    } else if kind < 1.5 {
+    } else if kind == COST_ANGULAR {
         o.mu = mu1_of(axes);
     } else {
         o.mu = 0.5 * (mu1_of(jv) + mu1_of(axes));
@@ -622,17 +679,17 @@ fn robot_caps(i: u32, r: Robot, cam_p: vec3<f32>, tgt_r: mat3x3<f32>, tgt_p: vec
     let fl = br * r.fl + bp;
     var pay: Capsule;
     if i == 0u {
-        pay = Capsule(fl, cam_p, P.misc.w);
+        pay = Capsule(fl, cam_p, P.camera_radius);
     } else {
         let x = tgt_r[0];
-        pay = Capsule(tgt_p - x * P.misc.y, tgt_p + x * P.misc.y, P.misc.z);
+        pay = Capsule(tgt_p - x * P.mockup_half, tgt_p + x * P.mockup_half, P.mockup_radius);
     }
     return array<Capsule, 6>(
-        Capsule(bp, bp + vec3<f32>(0.0, 0.0, P.geo0.x - P.radii.y), P.radii.x),
-        Capsule(j1, sh, P.radii.y),
-        Capsule(sh, el, P.radii.z),
-        Capsule(el, wc, P.radii.w),
-        Capsule(wc, fl, P.misc2.x),
+        Capsule(bp, bp + vec3<f32>(0.0, 0.0, P.d1 - P.r_turret), P.r_base),
+        Capsule(j1, sh, P.r_turret),
+        Capsule(sh, el, P.r_upper_arm),
+        Capsule(el, wc, P.r_forearm),
+        Capsule(wc, fl, P.r_wrist),
         pay,
     );
 }
@@ -656,11 +713,11 @@ struct Targets {
 fn targets_of(x: vec3<f32>, rec: SampleRec) -> Targets {
     var o: Targets;
     // --- scene_at (LegX, B, the two-point angular velocities)
-    let sf = P.lamp_s.xyz;
+    let sf = P.lamp_s;
     let kx = skew(sf);
     let kx2 = kx * kx;
-    let dist = P.lamp_p.w + (x.z - X3_LO) / (X3_HI - X3_LO) * (P.lamp_s.w - P.lamp_p.w);
-    let p_t = P.lamp_p.xyz - sf * dist;
+    let dist = P.d_min + (x.z - X3_LO) / (X3_HI - X3_LO) * (P.d_max - P.d_min);
+    let p_t = P.lamp_p - sf * dist;
     let sc = sincos(x.x + x.y * rec.ar.w);
     let b = I3 + kx * sc.x + kx2 * (1.0 - sc.y);
     let scm = sincos(x.x + x.y * rec.stencil.x);
@@ -679,11 +736,11 @@ fn targets_of(x: vec3<f32>, rec: SampleRec) -> Targets {
     let w_t = log_id_plus(s_rel + et + s_rel * et) * inv_dt;
     let rr = b * rec.ar.xyz;
     let cam_r = b * rec.pc;
-    let cam_p = p_t + rr * P.scales.x;
+    let cam_p = p_t + rr * P.scale;
     let tgt_r = b * rec.pt;
-    let v_cam = (b * rec.av.xyz + cross(w_scene, rr)) * P.scales.z;
-    let w_cam = w_c * P.scales.w;
-    let w_tgt = w_t * P.scales.w;
+    let v_cam = (b * rec.av.xyz + cross(w_scene, rr)) * P.speed_scale;
+    let w_cam = w_c * P.inv_time_scale;
+    let w_tgt = w_t * P.inv_time_scale;
     o.cam_p = cam_p;
     o.tgt_r = tgt_r;
     o.p_t = p_t;
@@ -713,35 +770,35 @@ fn targets_of(x: vec3<f32>, rec: SampleRec) -> Targets {
 fn push_rows(t: Targets, r1: Robot, r2: Robot, c1: array<f32, 6>, c2: array<f32, 6>, phase: f32) -> f32 {
     var row = R_JOINT_ANGLE;
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(r1.q[j] - P.joint_lim[j].y, row, G_JOINT_ANGLE);
-        push(P.joint_lim[j].x - r1.q[j], row + 1u, G_JOINT_ANGLE);
+        push(r1.q[j] - P.joints[j].q_hi, row, G_JOINT_ANGLE);
+        push(P.joints[j].q_lo - r1.q[j], row + 1u, G_JOINT_ANGLE);
         row = row + 2u;
     }
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(r2.q[j] - P.joint_lim[j].y, row, G_JOINT_ANGLE);
-        push(P.joint_lim[j].x - r2.q[j], row + 1u, G_JOINT_ANGLE);
+        push(r2.q[j] - P.joints[j].q_hi, row, G_JOINT_ANGLE);
+        push(P.joints[j].q_lo - r2.q[j], row + 1u, G_JOINT_ANGLE);
         row = row + 2u;
     }
     row = R_JOINT_SPEED;
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(max(r1.qd[j], c1[j]) - P.joint_lim[j].z, row, G_JOINT_SPEED);
-        push(max(-r1.qd[j], -c1[j]) - P.joint_lim[j].z, row + 1u, G_JOINT_SPEED);
+        push(max(r1.qd[j], c1[j]) - P.joints[j].v_max, row, G_JOINT_SPEED);
+        push(max(-r1.qd[j], -c1[j]) - P.joints[j].v_max, row + 1u, G_JOINT_SPEED);
         row = row + 2u;
     }
     for (var j = 0u; j < 6u; j = j + 1u) {
-        push(max(r2.qd[j], c2[j]) - P.joint_lim[j].z, row, G_JOINT_SPEED);
-        push(max(-r2.qd[j], -c2[j]) - P.joint_lim[j].z, row + 1u, G_JOINT_SPEED);
+        push(max(r2.qd[j], c2[j]) - P.joints[j].v_max, row, G_JOINT_SPEED);
+        push(max(-r2.qd[j], -c2[j]) - P.joints[j].v_max, row + 1u, G_JOINT_SPEED);
         row = row + 2u;
     }
     row = R_REACH;
-    push(r1.reach - P.lim.y, row, G_REACH);
-    push(P.lim.x - r1.reach, row + 1u, G_REACH);
-    push(r2.reach - P.lim.y, row + 2u, G_REACH);
-    push(P.lim.x - r2.reach, row + 3u, G_REACH);
+    push(r1.reach - P.reach_max, row, G_REACH);
+    push(P.reach_min - r1.reach, row + 1u, G_REACH);
+    push(r2.reach - P.reach_max, row + 2u, G_REACH);
+    push(P.reach_min - r2.reach, row + 3u, G_REACH);
     var k1 = robot_caps(0u, r1, t.cam_p, t.tgt_r, t.p_t);
     var k2 = robot_caps(1u, r2, t.cam_p, t.tgt_r, t.p_t);
-    let mr = P.lim.w;
-    let md = P.misc.x;
+    let mr = P.margin_robot;
+    let md = P.margin_distance;
     row = R_ROBOT_ROBOT;
     for (var i = 0u; i < 6u; i = i + 1u) {
         for (var j = 0u; j < 6u; j = j + 1u) {
@@ -759,8 +816,8 @@ fn push_rows(t: Targets, r1: Robot, r2: Robot, c1: array<f32, 6>, c2: array<f32,
                 cp = k2[i];
             }
             for (var pl = 0u; pl < 6u; pl = pl + 1u) {
-                let n = P.planes[pl].xyz;
-                let off = P.planes[pl].w;
+                let n = P.planes[pl].normal;
+                let off = P.planes[pl].offset;
                 let sd = min(dot(n, cp.a) - off, dot(n, cp.b) - off);
                 push(cp.r + md - sd, row, G_ROBOT_CAGE);
                 row = row + 1u;
@@ -768,7 +825,7 @@ fn push_rows(t: Targets, r1: Robot, r2: Robot, c1: array<f32, 6>, c2: array<f32,
         }
     }
     row = R_ROBOT_LAMP;
-    let lamp = Capsule(P.lamp_p.xyz, P.lamp_b.xyz, P.lamp_b.w);
+    let lamp = Capsule(P.lamp_p, P.lamp_b, P.lamp_radius);
     for (var i = 0u; i < 6u; i = i + 1u) {
         push(md - capsule_distance(k1[i], lamp), row, G_ROBOT_LAMP);
         row = row + 1u;
@@ -777,22 +834,24 @@ fn push_rows(t: Targets, r1: Robot, r2: Robot, c1: array<f32, 6>, c2: array<f32,
         push(md - capsule_distance(k2[i], lamp), row, G_ROBOT_LAMP);
         row = row + 1u;
     }
-    push(P.lim.z - phase, R_NO_SHADOW, G_NO_SHADOW);
+    push(P.phase_min - phase, R_NO_SHADOW, G_NO_SHADOW);
     return 0.5 * (r1.mu + r2.mu);
 }
 
 // Per-(robot, start branch) statistics of pass 1: joint 4-6 spans and the worst chord-speed row.
+// (host: layout.rs GpuStats)
 struct Stats {
     lo: vec3<f32>,
-    hi: vec3<f32>,
     chord: f32,
+    hi: vec3<f32>,
+    pad: f32,
 }
 
 // The verdict's selection key of one start (verdict.rs `wrist_key`): (key, angle, k4, k6).
 fn wrist_key(st: Stats) -> vec4<f32> {
-    let m4 = best_multiple(st.lo.x, st.hi.x, P.joint_lim[3].x, P.joint_lim[3].y);
-    let w5 = max(st.hi.y - P.joint_lim[4].y, P.joint_lim[4].x - st.lo.y);
-    let m6 = best_multiple(st.lo.z, st.hi.z, P.joint_lim[5].x, P.joint_lim[5].y);
+    let m4 = best_multiple(st.lo.x, st.hi.x, P.joints[3].q_lo, P.joints[3].q_hi);
+    let w5 = max(st.hi.y - P.joints[4].q_hi, P.joints[4].q_lo - st.lo.y);
+    let m6 = best_multiple(st.lo.z, st.hi.z, P.joints[5].q_lo, P.joints[5].q_hi);
     var angle = max(max(m4.y, w5), m6.y);
     angle = select(angle, NAN_VIOLATION, is_nan_bits(angle));
     let chord = select(st.chord, NAN_VIOLATION, is_nan_bits(st.chord));
@@ -806,7 +865,7 @@ fn stats_update(st: Stats, q: array<f32, 6>, prev: array<f32, 6>, dt: f32, first
     o.hi = max(o.hi, w);
     if !first {
         for (var j = 3u; j < 6u; j = j + 1u) {
-            o.chord = max(o.chord, abs((q[j] - prev[j]) / dt) - P.joint_lim[j].z);
+            o.chord = max(o.chord, abs((q[j] - prev[j]) / dt) - P.joints[j].v_max);
         }
     }
     return o;
@@ -823,29 +882,42 @@ fn dtau(k: u32) -> f32 {
 
 // ---------------------------------------------------------------- main: one thread per cell
 
-@compute @workgroup_size(WG, 1, 1)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let cell = gid.x;
-    if cell >= C.n_cells {
-        return;
-    }
-    cur_cell = cell;
-    let x = cells[cell].xyz;
-    let n = C.n_samples;
-    let dir = P.path.y;
-    var pref = 1u;
-    if P.path.x < 0.0 {
-        pref = 0u;
-    }
-    // Pass 1: both robots' paths from both start branches; spans and chord speeds.
-    var ps: array<PathState, 4>; // robot r, start b at index 2 r + b
+// A cell's walk between dispatches (host: layout.rs GpuCellState). Pass 1: the four paths (robot
+// r, start b at 2 r + b) and their statistics, then the chosen starts (start, k4, k6); pass 2:
+// both robots' chosen paths and the running reductions.
+struct CellState {
+    paths: array<PathState, 4>,
+    cur: array<PathState, 2>,
+    pad0: vec2<u32>,
+    stats: array<Stats, 4>,
+    acc_g: array<f32, 8>,
+    acc_row: u32,
+    acc_pos: u32,
+    acc_inf: u32,
+    acc_cost: f32,
+    start: vec2<u32>,
+    k4: vec2<f32>,
+    k6: vec2<f32>,
+    pad1: vec2<u32>,
+}
+
+// Pass 1 over the sample positions C.k0..C.k1: both robots' paths from both start branches,
+// spans and chord speeds; after the last slice, each robot's start.
+fn pass_start(cell: u32, x: vec3<f32>) {
+    let dir = P.unwrap_dir;
+    var ps: array<PathState, 4>;
     var stt: array<Stats, 4>;
-    for (var i = 0u; i < 4u; i = i + 1u) {
-        stt[i].lo = vec3<f32>(3.40282347e38);
-        stt[i].hi = vec3<f32>(-3.40282347e38);
-        stt[i].chord = -3.40282347e38;
+    if C.k0 == 0u {
+        for (var i = 0u; i < 4u; i = i + 1u) {
+            stt[i].lo = vec3<f32>(3.40282347e38);
+            stt[i].hi = vec3<f32>(-3.40282347e38);
+            stt[i].chord = -3.40282347e38;
+        }
+    } else {
+        ps = state[cell].paths;
+        stt = state[cell].stats;
     }
-    for (var k = 0u; k < n; k = k + 1u) {
+    for (var k = C.k0; k < C.k1; k = k + 1u) {
         let rec = samples[k];
         let t = targets_of(x, rec);
         let dt = dtau(k);
@@ -868,10 +940,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
     }
+    state[cell].paths = ps;
+    state[cell].stats = stt;
+    if C.k1 < C.n_samples {
+        return;
+    }
     // Choose each robot's start: the preferred branch unless the other has a smaller key.
-    var start: array<u32, 2>;
-    var k4: array<f32, 2>;
-    var k6: array<f32, 2>;
+    var pref = 1u;
+    if P.start_q5_sign < 0.0 {
+        pref = 0u;
+    }
+    var start = vec2<u32>(pref);
+    var k4 = vec2<f32>(0.0);
+    var k6 = vec2<f32>(0.0);
     for (var r = 0u; r < 2u; r = r + 1u) {
         let kp = wrist_key(stt[2u * r + pref]);
         let ko = wrist_key(stt[2u * r + 1u - pref]);
@@ -880,41 +961,70 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             k4[r] = ko.z;
             k6[r] = ko.w;
         } else {
-            start[r] = pref;
             k4[r] = kp.z;
             k6[r] = kp.w;
         }
     }
-    // Pass 2: the chosen paths again (the same arithmetic, so the same joints), every row.
-    for (var g = 0u; g < GROUPS; g = g + 1u) {
-        acc_g[g] = NEG_BIG;
-    }
-    acc_best = NEG_BIG;
-    acc_row = 0u;
-    acc_pos = NONE;
-    acc_inf = 0u;
-    acc_cost = 0.0;
+    state[cell].start = start;
+    state[cell].k4 = k4;
+    state[cell].k6 = k6;
+}
+
+// The joints of robot r's chosen path with the start's 2 pi multiples of joints 4 and 6.
+fn shifted(p: PathState, k4: f32, k6: f32) -> array<f32, 6> {
+    var q = p.q;
+    q[3] = q[3] + TWO_PI * k4;
+    q[5] = q[5] + TWO_PI * k6;
+    return q;
+}
+
+// Pass 2 over C.k0..C.k1: the chosen paths again (the same arithmetic, so the same joints),
+// every row; after the last slice, the cell's summary.
+fn pass_rows(cell: u32, x: vec3<f32>) {
+    let dir = P.unwrap_dir;
+    let start = state[cell].start;
+    let k4 = state[cell].k4;
+    let k6 = state[cell].k6;
     var cur: array<PathState, 2>;
     var qprev: array<array<f32, 6>, 2>;
-    for (var k = 0u; k < n; k = k + 1u) {
+    if C.k0 == 0u {
+        for (var g = 0u; g < GROUPS; g = g + 1u) {
+            acc_g[g] = NEG_BIG;
+        }
+        acc_best = NEG_BIG;
+        acc_row = 0u;
+        acc_pos = NONE;
+        acc_inf = 0u;
+        acc_cost = 0.0;
+    } else {
+        let st = state[cell];
+        for (var g = 0u; g < GROUPS; g = g + 1u) {
+            acc_g[g] = st.acc_g[g];
+        }
+        acc_best = st.acc_g[GROUPS];
+        acc_row = st.acc_row;
+        acc_pos = st.acc_pos;
+        acc_inf = st.acc_inf;
+        acc_cost = st.acc_cost;
+        cur = st.cur;
+        qprev[0] = shifted(cur[0], k4.x, k6.x);
+        qprev[1] = shifted(cur[1], k4.y, k6.y);
+    }
+    for (var k = C.k0; k < C.k1; k = k + 1u) {
         let rec = samples[k];
         let t = targets_of(x, rec);
         let dt = dtau(k);
         let ik1 = ik_robot(t.t1r, t.t1p);
         let ik2 = ik_robot(t.t2r, t.t2p);
         if k == 0u {
-            cur[0] = path_start(ik1, start[0]);
-            cur[1] = path_start(ik2, start[1]);
+            cur[0] = path_start(ik1, start.x);
+            cur[1] = path_start(ik2, start.y);
         } else {
             cur[0] = path_step(ik1, cur[0], dir);
             cur[1] = path_step(ik2, cur[1], dir);
         }
-        var q1 = cur[0].q;
-        var q2 = cur[1].q;
-        q1[3] = q1[3] + TWO_PI * k4[0];
-        q1[5] = q1[5] + TWO_PI * k6[0];
-        q2[3] = q2[3] + TWO_PI * k4[1];
-        q2[5] = q2[5] + TWO_PI * k6[1];
+        let q1 = shifted(cur[0], k4.x, k6.x);
+        let q2 = shifted(cur[1], k4.y, k6.y);
         let r1 = eval_robot(q1, ik1, t.t1v, t.t1w);
         let r2 = eval_robot(q2, ik2, t.t2v, t.t2w);
         var c1 = r1.qd;
@@ -934,6 +1044,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             acc_inf = acc_inf + 1u;
         }
     }
+    if C.k1 < C.n_samples {
+        for (var g = 0u; g < GROUPS; g = g + 1u) {
+            state[cell].acc_g[g] = acc_g[g];
+        }
+        state[cell].acc_g[GROUPS] = acc_best;
+        state[cell].acc_row = acc_row;
+        state[cell].acc_pos = acc_pos;
+        state[cell].acc_inf = acc_inf;
+        state[cell].acc_cost = acc_cost;
+        state[cell].cur = cur;
+        return;
+    }
+    let n = C.n_samples;
     var o: CellOut;
     for (var g = 0u; g < GROUPS; g = g + 1u) {
         o.group_max[g] = acc_g[g];
@@ -943,8 +1066,26 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     o.worst_pos = select(acc_pos, 0u, acc_pos == NONE);
     o.infeasible = acc_inf;
     o.cost = acc_cost / f32(max(n, 1u));
-    o.start = start[0] | (start[1] << 1u);
-    o.k4 = vec2<i32>(i32(k4[0]), i32(k4[1]));
-    o.k6 = vec2<i32>(i32(k6[0]), i32(k6[1]));
+    o.start = start.x | (start.y << 1u);
+    o.k4 = vec2<i32>(i32(k4.x), i32(k4.y));
+    o.k6 = vec2<i32>(i32(k6.x), i32(k6.y));
     out[cell] = o;
+}
+
+// One dispatch walks the slice C.k0..C.k1 of the samples in pass C.phase, carrying the walk
+// between slices in `state` (Mesa's software drivers cut an invocation's loops off after 65535
+// iterations, so long legs are walked in several dispatches; see src/explore/gpu.rs).
+@compute @workgroup_size(WG, 1, 1)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let cell = gid.x;
+    if cell >= C.n_cells {
+        return;
+    }
+    cur_cell = cell;
+    let x = cells[cell].xyz;
+    if C.phase == PHASE_START {
+        pass_start(cell, x);
+    } else {
+        pass_rows(cell, x);
+    }
 }

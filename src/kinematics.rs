@@ -269,10 +269,11 @@ impl ArmSpec {
         let j = &self.joints;
         let ax = |i: usize| v3(j[i].axis);
         let par = |a: Vector3<f64>, b: Vector3<f64>| a.cross(&b).norm() < 1e-12;
-        if !par(ax(0), Vector3::z()) || !par(ax(1), Vector3::y()) || !par(ax(2), Vector3::y()) {
+        let puma = |i: usize| par(ax(i), v3(PUMA_REFERENCE_AXES[i]));
+        if !(0..3).all(puma) {
             return Err("joints 1-3 must be about z, y, y".into());
         }
-        if !par(ax(3), Vector3::x()) || !par(ax(4), Vector3::y()) || !par(ax(5), Vector3::x()) {
+        if !(3..6).all(puma) {
             return Err("the wrist must be X-Y-X".into());
         }
         if j[4].origin != [0.0; 3] || j[5].origin != [0.0; 3] {
@@ -297,6 +298,18 @@ impl ArmSpec {
         })
     }
 }
+
+/// The axes of the PUMA structure the closed-form IK assumes (z, y, y, x, y, x; see
+/// [`ArmSpec::check_puma_structure`]): each joint's URDF axis is `±` this one
+/// ([`Arm::axis_signs`]).
+pub const PUMA_REFERENCE_AXES: [[f64; 3]; 6] = [
+    [0.0, 0.0, 1.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [1.0, 0.0, 0.0],
+];
 
 /// Kinematic model of one arm: the data plus quantities derived once from it.
 #[derive(Debug, Clone)]
@@ -327,17 +340,9 @@ impl Arm {
 
     pub fn new(spec: ArmSpec) -> Result<Self, String> {
         let geo = spec.check_puma_structure()?;
-        let ref_axes = [
-            Vector3::z(),
-            Vector3::y(),
-            Vector3::y(),
-            Vector3::x(),
-            Vector3::y(),
-            Vector3::x(),
-        ];
         let mut sign = [1.0; 6];
         for i in 0..6 {
-            sign[i] = v3(spec.joints[i].axis).dot(&ref_axes[i]).signum();
+            sign[i] = v3(spec.joints[i].axis).dot(&v3(PUMA_REFERENCE_AXES[i])).signum();
         }
         let axis_k = std::array::from_fn(|i| {
             let k = crate::rotation::skew(&v3(spec.joints[i].axis));
@@ -411,6 +416,26 @@ impl Arm {
         // tool0 sits d6 along x of link 6; link 6 x axis in base = flange R * (tool R^T x).
         let x6 = flange.r * (self.tool.r.transpose() * Vector3::x());
         flange.p - x6 * self.geo.d6
+    }
+
+    /// Signs of the joint axes against [`PUMA_REFERENCE_AXES`] (+1 or -1 per joint).
+    pub fn axis_signs(&self) -> [f64; 6] {
+        self.sign
+    }
+
+    /// Length `L = hypot(fx, fz)` of the forearm offset (joint 3 to the wrist centre) [m].
+    pub fn forearm_length(&self) -> f64 {
+        self.l
+    }
+
+    /// Angle `alpha = atan2(fz, fx)` of the forearm offset in link 3 [rad].
+    pub fn forearm_angle(&self) -> f64 {
+        self.alpha
+    }
+
+    /// `tool0` in link 6 ([`ArmSpec::tool`], built once).
+    pub fn tool_pose(&self) -> &Pose {
+        &self.tool
     }
 
     /// `s4 s6`: the product of the signs of joints 4 and 6 against their reference axes. At the

@@ -4,18 +4,28 @@
 //! the selected samples in order along both robots' continuous joint paths (the verdict,
 //! [`crate::verdict`]: a first pass over the samples chooses each robot's start branch, a second
 //! evaluates every row on the chosen paths) and writes its cell's [`CellSummary`] (f32 on the
-//! device, widened to f64 here). Per-sample x-independent data come from [`LegData`] ([`GpuSample`]), evaluator and
-//! facility constants from [`Evaluator`] ([`GpuParams`]); buffer layouts are in
-//! [`super::layout`].
+//! device, widened to f64 here). Per-sample x-independent data come from [`LegData`]
+//! ([`GpuSample`]), evaluator and facility constants from [`Evaluator`] ([`GpuParams`]); buffer
+//! layouts are in [`super::layout`].
+//!
+//! Slices: each pass walks the samples in slices of at most [`GpuExplorer::slice_samples`]
+//! positions, one dispatch per slice, all in one submission; a cell's walk (paths, statistics,
+//! running reductions: [`super::layout::GpuCellState`]) is kept in a storage buffer between
+//! slices. Mesa's software drivers (llvmpipe, lavapipe: `device_type == Cpu`) stop every loop of
+//! an invocation after 65535 iterations of all loops nested in its outermost one, silently; a
+//! sample costs about 380 such iterations through Vulkan, so they walk at most
+//! [`SOFTWARE_SLICE`] samples per dispatch. Hardware walks each pass in one slice.
 //!
 //! Chunking: a grid is dispatched in chunks of at most
-//! `min(WG max_compute_workgroups_per_dimension, max_storage_buffer_binding_size / 80,
-//! max_buffer_size / 80, CELL_SAMPLE_BUDGET / n_samples)` cells (80 bytes = one [`GpuCellOut`];
-//! the budget bounds the work of one submission so that no chunk runs long enough to trip a
-//! driver watchdog), each chunk one submission followed by a read-back.
+//! `min(WG max_compute_workgroups_per_dimension, binding / 384, CELL_SAMPLE_BUDGET / n_samples)`
+//! cells (binding = min(max_storage_buffer_binding_size, max_buffer_size); 384 bytes = one
+//! [`super::layout::GpuCellState`], the largest per-cell record; the budget bounds the work of
+//! one submission so that no chunk runs long enough to trip a driver watchdog), each chunk one
+//! submission followed by a read-back.
 
 use super::layout::{
-    cell_of, samples_of, shader_source, GpuCell, GpuCellOut, GpuChunk, GpuParams, GpuSample, NO_DEBUG, WORKGROUP_SIZE,
+    cell_of, samples_of, shader_source, GpuCell, GpuCellOut, GpuCellState, GpuChunk, GpuParams, GpuSample, NO_DEBUG,
+    PHASE_ROWS, PHASE_START, WORKGROUP_SIZE,
 };
 use crate::constraints::{CellSummary, Evaluator, ROWS};
 use crate::mapping::LegData;
@@ -23,6 +33,11 @@ use std::mem::size_of;
 
 /// Cell-samples per submission (bounds the duration of one dispatch).
 pub const CELL_SAMPLE_BUDGET: usize = 1 << 22;
+
+/// Samples per dispatch on Mesa's software adapters: 64 x ~380 loop iterations stays well below
+/// their per-invocation limit of 65535 (measured: a single dispatch was correct to 170 samples
+/// through lavapipe, 400 through llvmpipe GL).
+pub const SOFTWARE_SLICE: usize = 64;
 
 /// Errors of the GPU backend.
 #[derive(Debug, thiserror::Error)]
@@ -39,12 +54,6 @@ pub enum GpuError {
     SampleIndex { index: usize, len: usize },
     #[error("{n} samples ({bytes} bytes) exceed the adapter's storage binding limit of {limit} bytes")]
     TooManySamples { n: usize, bytes: u64, limit: u64 },
-    #[error(
-        "{n} samples are more than the {limit} that one thread of {adapter} walks correctly (Mesa's \
-         software rasterisers cut every invocation's loops off after 65535 iterations): downsample \
-         the leg (--downsample {limit} or fewer) or use --backend cpu"
-    )]
-    SoftwareLoopLimit { n: usize, limit: usize, adapter: String },
     #[error("device poll failed: {0}")]
     Poll(#[from] wgpu::PollError),
     #[error("buffer mapping failed: {0}")]
@@ -112,35 +121,21 @@ pub struct GpuExplorer {
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     params: wgpu::Buffer,
-    chunk: wgpu::Buffer,
+    /// One [`GpuChunk`] per dispatch, `chunk_stride` bytes apart (dynamic offsets).
+    chunk: Grow,
+    chunk_stride: u64,
     samples: Grow,
     cells: Grow,
     out: Grow,
+    state: Grow,
     readback: Grow,
     dbg: Grow,
     dbg_readback: Grow,
     bind_group: Option<wgpu::BindGroup>,
     max_chunk_cells: usize,
     max_sample_bytes: u64,
-    /// Longest sample list one thread walks correctly on this adapter ([`walk_limit`]).
-    max_walk_samples: usize,
-}
-
-/// The longest sample list that one shader invocation walks correctly. Mesa's software drivers
-/// (llvmpipe, lavapipe: `device_type == Cpu`) stop every loop of an invocation after 65535
-/// iterations of all loops nested in its outermost one, silently; each sample costs about 380
-/// loop iterations through Vulkan (lavapipe) and about 145 through GL (llvmpipe unrolls more).
-/// Measured on Mesa 22.3 (`tests/integration/verdict.rs`): correct up to 170 samples (Vulkan) and
-/// 400 (GL), wrong from 180 and 490. The limits below keep a margin. Hardware drivers have no
-/// such limit.
-fn walk_limit(info: &wgpu::AdapterInfo) -> usize {
-    if !is_software(info) {
-        return usize::MAX;
-    }
-    match info.backend {
-        wgpu::Backend::Gl => 320,
-        _ => 140,
-    }
+    /// Samples per dispatch (the module doc's slices).
+    slice: usize,
 }
 
 fn is_software(info: &wgpu::AdapterInfo) -> bool {
@@ -262,12 +257,12 @@ impl GpuExplorer {
             },
             count: None,
         };
-        let uniform = |binding: u32| wgpu::BindGroupLayoutEntry {
+        let uniform = |binding: u32, has_dynamic_offset: bool| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
             ty: wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
+                has_dynamic_offset,
                 min_binding_size: None,
             },
             count: None,
@@ -275,12 +270,13 @@ impl GpuExplorer {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("explore layout"),
             entries: &[
-                uniform(0),
-                uniform(1),
+                uniform(0, false),
+                uniform(1, true),
                 storage(2, true),
                 storage(3, true),
                 storage(4, false),
                 storage(5, false),
+                storage(6, false),
             ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -306,7 +302,10 @@ impl GpuExplorer {
             .min(binding / out_sz)
             .min(binding / (ROWS * 4) as u64)
             .min(binding / size_of::<GpuCell>() as u64)
+            .min(binding / size_of::<GpuCellState>() as u64)
             .max(1) as usize;
+        let chunk_stride =
+            (size_of::<GpuChunk>() as u64).next_multiple_of(lim.min_uniform_buffer_offset_alignment as u64);
         let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("explore params"),
@@ -314,12 +313,12 @@ impl GpuExplorer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let chunk = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("explore chunk"),
-            size: size_of::<GpuChunk>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let chunk = Grow::new(
+            &device,
+            "explore chunk",
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            16 * chunk_stride,
+        );
         let samples = Grow::new(&device, "explore samples", st, 512 * size_of::<GpuSample>() as u64);
         let cells = Grow::new(&device, "explore cells", st, 4096 * size_of::<GpuCell>() as u64);
         let out = Grow::new(
@@ -327,6 +326,12 @@ impl GpuExplorer {
             "explore out",
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             4096 * out_sz,
+        );
+        let state = Grow::new(
+            &device,
+            "explore state",
+            wgpu::BufferUsages::STORAGE,
+            4096 * size_of::<GpuCellState>() as u64,
         );
         let readback = Grow::new(
             &device,
@@ -356,16 +361,18 @@ impl GpuExplorer {
             layout,
             params,
             chunk,
+            chunk_stride,
             samples,
             cells,
             out,
+            state,
             readback,
             dbg,
             dbg_readback,
             bind_group: None,
             max_chunk_cells,
             max_sample_bytes: binding,
-            max_walk_samples: walk_limit(&info),
+            slice: if is_software(&info) { SOFTWARE_SLICE } else { usize::MAX },
         }))
     }
 
@@ -380,9 +387,16 @@ impl GpuExplorer {
         }
     }
 
-    /// Longest sample list this adapter evaluates (see [`walk_limit`]; `usize::MAX` on hardware).
-    pub fn max_samples(&self) -> usize {
-        self.max_walk_samples
+    /// Samples walked per dispatch ([`SOFTWARE_SLICE`] on software adapters, `usize::MAX` (one
+    /// slice per pass) on hardware).
+    pub fn slice_samples(&self) -> usize {
+        self.slice
+    }
+
+    /// Lower the samples per dispatch (at least 1), e.g. to exercise the slicing on hardware in
+    /// tests; it never rises above the adapter's.
+    pub fn limit_slice_samples(&mut self, samples: usize) {
+        self.slice = self.slice.min(samples.max(1));
     }
 
     /// Most cells per dispatch for `n_samples` samples (the chunking rule of the module doc).
@@ -411,11 +425,19 @@ impl GpuExplorer {
                 layout: &self.layout,
                 entries: &[
                     e(0, &self.params),
-                    e(1, &self.chunk),
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: &self.chunk.buf,
+                            offset: 0,
+                            size: wgpu::BufferSize::new(size_of::<GpuChunk>() as u64),
+                        }),
+                    },
                     e(2, &self.samples.buf),
                     e(3, &self.cells.buf),
                     e(4, &self.out.buf),
                     e(5, &self.dbg.buf),
+                    e(6, &self.state.buf),
                 ],
             }));
         }
@@ -455,13 +477,6 @@ impl GpuExplorer {
         if cells.is_empty() || samples.is_empty() {
             return Ok((vec![GpuCellOut::default(); cells.len()], Vec::new()));
         }
-        if samples.len() > self.max_walk_samples {
-            return Err(GpuError::SoftwareLoopLimit {
-                n: samples.len(),
-                limit: self.max_walk_samples,
-                adapter: self.adapter.get_info().name,
-            });
-        }
         let recs = samples_of(d, samples);
         let sample_bytes = std::mem::size_of_val(recs.as_slice()) as u64;
         if sample_bytes > self.max_sample_bytes {
@@ -479,6 +494,22 @@ impl GpuExplorer {
             .cells
             .ensure(&self.device, chunk as u64 * size_of::<GpuCell>() as u64);
         grown |= self.out.ensure(&self.device, chunk as u64 * out_sz);
+        grown |= self
+            .state
+            .ensure(&self.device, chunk as u64 * size_of::<GpuCellState>() as u64);
+        // The dispatches of one chunk: each pass in slices of at most `self.slice` samples.
+        let n = samples.len();
+        let slice = self.slice.min(n);
+        let bounds: Vec<(u32, u32)> = (0..n.div_ceil(slice))
+            .map(|i| ((i * slice) as u32, ((i + 1) * slice).min(n) as u32))
+            .collect();
+        let dispatches: Vec<(u32, u32, u32)> = [PHASE_START, PHASE_ROWS]
+            .iter()
+            .flat_map(|&ph| bounds.iter().map(move |&(k0, k1)| (ph, k0, k1)))
+            .collect();
+        grown |= self
+            .chunk
+            .ensure(&self.device, dispatches.len() as u64 * self.chunk_stride);
         self.readback.ensure(&self.device, chunk as u64 * out_sz);
         if debug_pos.is_some() {
             grown |= self.dbg.ensure(&self.device, chunk as u64 * row_bytes);
@@ -498,13 +529,21 @@ impl GpuExplorer {
         for part in cells.chunks(chunk) {
             let xs: Vec<GpuCell> = part.iter().map(cell_of).collect();
             self.queue.write_buffer(&self.cells.buf, 0, bytemuck::cast_slice(&xs));
-            let c = GpuChunk {
-                n_samples: samples.len() as u32,
-                n_cells: part.len() as u32,
-                debug_pos: debug_pos.map(|p| p as u32).unwrap_or(NO_DEBUG),
-                ..Default::default()
-            };
-            self.queue.write_buffer(&self.chunk, 0, bytemuck::bytes_of(&c));
+            let stride = self.chunk_stride as usize;
+            let mut slots = vec![0u8; dispatches.len() * stride];
+            for (i, &(phase, k0, k1)) in dispatches.iter().enumerate() {
+                let c = GpuChunk {
+                    n_samples: n as u32,
+                    n_cells: part.len() as u32,
+                    debug_pos: debug_pos.map(|p| p as u32).unwrap_or(NO_DEBUG),
+                    phase,
+                    k0,
+                    k1,
+                    ..Default::default()
+                };
+                slots[i * stride..i * stride + size_of::<GpuChunk>()].copy_from_slice(bytemuck::bytes_of(&c));
+            }
+            self.queue.write_buffer(&self.chunk.buf, 0, &slots);
             let bytes = part.len() as u64 * out_sz;
             let dbytes = part.len() as u64 * row_bytes;
             let mut enc = self
@@ -516,8 +555,10 @@ impl GpuExplorer {
                     timestamp_writes: None,
                 });
                 pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &bg, &[]);
-                pass.dispatch_workgroups((part.len() as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
+                for i in 0..dispatches.len() {
+                    pass.set_bind_group(0, &bg, &[(i * stride) as u32]);
+                    pass.dispatch_workgroups((part.len() as u32).div_ceil(WORKGROUP_SIZE), 1, 1);
+                }
             }
             enc.copy_buffer_to_buffer(&self.out.buf, 0, &self.readback.buf, 0, bytes);
             if debug_pos.is_some() {

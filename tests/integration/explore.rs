@@ -257,17 +257,15 @@ fn parity(scale: f64, n_cells: usize, seed: u64) {
     for case in cases(scale) {
         let mut cells: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.cell()).collect();
         cells.extend(reachable_cells(&case, 64));
-        // Every sample, or as many as the adapter walks correctly (Mesa's software drivers cut
-        // long loops: `GpuExplorer::max_samples`), both ends kept.
-        let all = raffaello::explore::downsample_indices(case.d.len(), Some(gpu.max_samples()));
-        if all.len() < case.d.len() {
-            println!(
-                "{}: {} of {} samples (adapter limit)",
-                case.label,
-                all.len(),
-                case.d.len()
-            );
-        }
+        // Every sample of the leg (walked in slices of `GpuExplorer::slice_samples` on
+        // software adapters).
+        let all: Vec<usize> = (0..case.d.len()).collect();
+        println!(
+            "{}: all {} samples, {} per dispatch",
+            case.label,
+            all.len(),
+            gpu.slice_samples().min(all.len())
+        );
         let t = std::time::Instant::now();
         let g = gpu.evaluate(&case.ev, &case.d, &cells, &all).expect("gpu evaluate");
         let tg = t.elapsed().as_secs_f64();
@@ -333,4 +331,46 @@ fn gpu_subsets_and_chunks() {
     assert_eq!(none[0], none_cpu);
     assert!(gpu.evaluate(&case.ev, &case.d, &cells, &[n]).is_err());
     assert!(gpu.evaluate(&case.ev, &case.d, &[], &subset).unwrap().is_empty());
+}
+
+/// The walk split into slices (one dispatch per slice, the state carried in a storage buffer)
+/// gives bit for bit what fewer, longer slices give: slices of 7 and 64 samples (and one slice
+/// per pass on hardware) over the demo leg closest to 200 samples, debug rows included.
+#[test]
+fn gpu_slices_give_the_same_bits_as_longer_slices() {
+    let Some(mut gpu) = explorer() else { return };
+    let m = demo(Body::Itokawa).mission;
+    let legs = segment(&m, &SegmentConfig::default());
+    let leg = legs
+        .iter()
+        .min_by_key(|l| (l.len() as i64 - 200).abs())
+        .expect("demo legs");
+    let fac = Facility::default();
+    let h = leg.hemisphere.sign();
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+    let d = LegData::new(leg.samples(&m), &fac, h);
+    let mut rng = Rng(0x511ce);
+    let cells: Vec<[f64; 3]> = (0..70).map(|_| rng.cell()).collect();
+    let all: Vec<usize> = (0..d.len()).collect();
+    let pos = all.len() - 2;
+    let adapter_slice = gpu.slice_samples();
+    let (long, long_rows) = gpu.evaluate_raw(&ev, &d, &cells, &all, Some(pos)).unwrap();
+    for s in [64, 7] {
+        gpu.limit_slice_samples(s);
+        let (short, short_rows) = gpu.evaluate_raw(&ev, &d, &cells, &all, Some(pos)).unwrap();
+        println!(
+            "leg {} ({} samples): slices of {} vs {}: {} cells",
+            leg.id,
+            d.len(),
+            s,
+            adapter_slice.min(d.len()),
+            cells.len()
+        );
+        assert_eq!(short, long, "slices of {s} differ");
+        let same_rows = short_rows
+            .iter()
+            .zip(&long_rows)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same_rows, "debug rows differ with slices of {s}");
+    }
 }

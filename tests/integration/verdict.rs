@@ -170,28 +170,22 @@ fn shader_equals_cpu_equals_validator_on_a_winding_leg() {
 }
 
 fn shader_vs_validator(gpu: &mut GpuExplorer, c: &Case, cells: &[[f64; 3]], label: &str) {
-    // Every sample (the validator's), or as many as the adapter walks correctly (Mesa's software
-    // drivers: then the CPU verdict on the same samples stands in for the validator).
-    let all = raffaello::explore::downsample_indices(c.d.len(), Some(gpu.max_samples()));
-    let whole = all.len() == c.d.len();
+    // Every sample (the validator's), on software adapters too (walked in slices).
+    let all: Vec<usize> = (0..c.d.len()).collect();
     let (outs, _) = gpu.evaluate_raw(&c.ev, &c.d, cells, &all, None).unwrap();
     let mut worst = (0.0f64, 0usize);
     let mut same_branch = 0;
     let mut feasible = 0;
     for (i, (x, o)) in cells.iter().zip(&outs).enumerate() {
-        let cpu = if whole {
-            solve_leg(
-                &c.ev,
-                &c.d,
-                *x,
-                &MapSettings {
-                    scale: c.scale,
-                    scheme: DiffScheme::Thesis,
-                },
-            )
-        } else {
-            evaluate(&c.ev, &c.d, *x, Some(&all), BranchChoice::Best)
-        };
+        let cpu = solve_leg(
+            &c.ev,
+            &c.d,
+            *x,
+            &MapSettings {
+                scale: c.scale,
+                scheme: DiffScheme::Thesis,
+            },
+        );
         let cs = cpu.summary();
         let gs = o.to_summary(&all);
         if cs.g_max.abs() > 1e-3 {
@@ -227,24 +221,46 @@ fn shader_vs_validator(gpu: &mut GpuExplorer, c: &Case, cells: &[[f64; 3]], labe
     );
 }
 
-/// On a software adapter a sample list longer than it walks correctly is refused, not evaluated
-/// wrongly.
+/// The longest Itokawa demo leg (1.1, 245 samples), well beyond what one invocation of Mesa's
+/// software drivers walks (65535 loop iterations, ~170 samples through lavapipe), is walked
+/// whole: the shader's summaries equal the CPU verdict's on every cell.
 #[test]
-fn software_adapters_refuse_lists_they_cannot_walk() {
+fn legs_beyond_the_software_loop_limit_are_walked_whole() {
     let Some(mut gpu) = gpu_or_skip() else { return };
-    let limit = gpu.max_samples();
-    if limit == usize::MAX {
-        println!("hardware adapter: no walk limit");
-        return;
+    let (m, legs) = itokawa();
+    let leg = legs.iter().max_by_key(|l| l.len()).expect("legs");
+    let c = case(m, leg, 1.0 / 2000.0);
+    let all: Vec<usize> = (0..c.d.len()).collect();
+    assert!(all.len() > 200, "leg {} has {} samples", leg.id, all.len());
+    let mut rng = Rng(0x600);
+    let cells: Vec<[f64; 3]> = (0..16).map(|_| rng.x()).collect();
+    let g = gpu.evaluate(&c.ev, &c.d, &cells, &all).unwrap();
+    let mut worst = (0.0f64, 0usize);
+    let mut same_sample = 0;
+    for (i, (x, gs)) in cells.iter().zip(&g).enumerate() {
+        let cs = summarize(&c.ev, &c.d, *x, Some(&all));
+        if cs.g_max.abs() > 1e-3 {
+            assert_eq!(cs.feasible(), gs.feasible(), "classification differs at {x:?}");
+        }
+        for k in [JOINT_ANGLE, 2, 3, 4, 5, 6] {
+            let d = (cs.group_max[k] - gs.group_max[k]).abs() / (1.0 + cs.group_max[k].abs());
+            if d > worst.0 {
+                worst = (d, i);
+            }
+        }
+        same_sample += (cs.worst_sample == gs.worst_sample) as usize;
     }
-    let c = bennu_11();
-    let long: Vec<usize> = (0..limit + 1).map(|k| k % c.d.len()).collect();
-    let e = gpu
-        .evaluate(&c.ev, &c.d, &[[0.3, 0.0, 0.5]], &long)
-        .unwrap_err()
-        .to_string();
-    println!("{e}");
-    assert!(e.contains("--backend cpu") && e.contains(&limit.to_string()), "{e}");
+    println!(
+        "leg {} ({} samples, {} per dispatch): worst relative group difference (speeds aside) {:.2e} at cell {} {:?}; worst sample equal on {same_sample}/{}",
+        leg.id,
+        all.len(),
+        gpu.slice_samples().min(all.len()),
+        worst.0,
+        worst.1,
+        cells[worst.1],
+        cells.len()
+    );
+    assert!(worst.0 < 2e-3, "a group differs by {}", worst.0);
 }
 
 /// The shader's 161 rows at a few (cell, sample) pairs, and its worst row, against the CPU rows.
@@ -254,7 +270,7 @@ fn shader_rows_match_cpu_rows_per_row() {
     let c = bennu_11();
     let mut cells = winding_cells(&c, 4, 0x0123, false);
     cells.extend([[0.3, 0.0, 0.5], [2.4, 0.001, 0.3]]);
-    let all = raffaello::explore::downsample_indices(c.d.len(), Some(gpu.max_samples()));
+    let all: Vec<usize> = (0..c.d.len()).collect();
     let mut worst = (0.0f64, 0usize, 0usize, 0usize);
     for pos in [0, 1, all.len() / 2, all.len() - 1] {
         let (outs, rows) = gpu.evaluate_raw(&c.ev, &c.d, &cells, &all, Some(pos)).unwrap();
