@@ -1,13 +1,21 @@
 //! Explorer throughput in cell-samples per second: the WGSL shader on the best wgpu adapter
-//! (hardware if any, else Mesa's software adapters) and the f64 CPU reference
-//! (`verdict::summarize` over the cells with rayon), on a 32x3x17 grid over the demo leg
-//! closest to 200 samples at 1/2000. Kept short (10 samples, ~3 s each) for 2-core CI machines.
-//! `cargo bench --bench explore` also writes one JSON line to `results/bench/explore.json`.
+//! (hardware if any, else Mesa's software adapters; `WGPU_BACKEND=gl` picks llvmpipe GL) and the
+//! f64 CPU reference (`verdict::summarize` over the cells with rayon), on a 32x3x17 grid over
+//! every sample of the demo leg closest to 200 samples at 1/2000. Kept short (10 samples, ~3 s
+//! each) for 2-core CI machines.
+//!
+//! Memory: the peak RSS (VmHWM of /proc/self/status) of a child process per measurement (this
+//! binary re-run with `RAFFAELLO_BENCH_RSS=MODE:CELLS`): a 10k-cell and a 1M-cell grid streamed
+//! through `Engine::evaluate_grid` (CPU engine) over 2 samples of the shortest demo leg, and the
+//! 1M-cell grid materialised by `explore::explore` for contrast.
+//!
+//! `cargo bench --bench explore` also writes one JSON line to `results/bench/explore.json`, with
+//! the machine, the thread count and the adapter.
 
 use criterion::{Criterion, Throughput};
 use raffaello::constraints::{CellSummary, Evaluator};
 use raffaello::explore::gpu::GpuExplorer;
-use raffaello::explore::Grid;
+use raffaello::explore::{Engine, ExploreError, Grid};
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
 use raffaello::mission::demo::{demo, Body};
@@ -26,7 +34,81 @@ fn median(v: &mut [f64]) -> Option<f64> {
     Some(v[v.len() / 2])
 }
 
+/// Peak resident set size of this process [kB] (VmHWM), if /proc has it.
+fn vmhwm_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Child mode: evaluate a grid of about `cells` cells (`stream` or `whole`) and print its peak RSS.
+fn rss_child(spec: &str) {
+    let (mode, cells) = spec.split_once(':').expect("MODE:CELLS");
+    let cells: usize = cells.parse().expect("cells");
+    let m = demo(Body::Itokawa).mission;
+    let legs = segment(&m, &SegmentConfig::default());
+    let leg = legs.iter().min_by_key(|l| l.len()).expect("demo has legs");
+    let fac = Facility::default();
+    let h = leg.hemisphere.sign();
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+    let d = LegData::new(leg.samples(&m), &fac, h);
+    let side = (cells as f64).cbrt().round() as usize;
+    let grid = Grid::new(side, side, side, 0.01).expect("grid");
+    let samples = raffaello::explore::downsample_indices(d.len(), Some(2));
+    let mut engine = Engine::Cpu;
+    let before = vmhwm_kb().unwrap_or(0);
+    let t = Instant::now();
+    let feasible = match mode {
+        "stream" => {
+            let mut feasible = 0usize;
+            engine
+                .evaluate_grid(&ev, &d, &grid, &samples, 0, |c| {
+                    feasible += c.cells.iter().filter(|s| s.feasible()).count();
+                    Ok::<(), ExploreError>(())
+                })
+                .expect("stream");
+            feasible
+        }
+        _ => {
+            let ex = raffaello::explore::explore(&mut engine, &ev, &d, grid, Some(2), &|_| {}).expect("explore");
+            ex.cells.iter().filter(|s| s.feasible()).count()
+        }
+    };
+    println!(
+        "rss {mode} cells={} samples={} feasible={feasible} seconds={:.2} vmhwm_kb_before={before} vmhwm_kb={}",
+        grid.cells(),
+        samples.len(),
+        t.elapsed().as_secs_f64(),
+        vmhwm_kb().unwrap_or(0)
+    );
+}
+
+/// Run one child measurement; (cells, peak RSS kB, seconds).
+fn rss_measure(spec: &str) -> Option<(u64, u64, f64)> {
+    let exe = std::env::current_exe().ok()?;
+    let out = std::process::Command::new(exe)
+        .env("RAFFAELLO_BENCH_RSS", spec)
+        .output()
+        .ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.starts_with("rss "))?;
+    println!("{line}");
+    let field = |k: &str| {
+        line.split_whitespace()
+            .find_map(|w| w.strip_prefix(&format!("{k}=")).map(str::to_string))
+    };
+    Some((
+        field("cells")?.parse().ok()?,
+        field("vmhwm_kb")?.parse().ok()?,
+        field("seconds")?.parse().ok()?,
+    ))
+}
+
 fn main() {
+    if let Ok(spec) = std::env::var("RAFFAELLO_BENCH_RSS") {
+        rss_child(&spec);
+        return;
+    }
     let scale = 1.0 / 2000.0;
     let m = demo(Body::Itokawa).mission;
     let legs = segment(&m, &SegmentConfig::default());
@@ -116,8 +198,29 @@ fn main() {
     let tg = median(&mut gpu_times.borrow_mut());
     let tc = median(&mut cpu_times.borrow_mut());
     let rate = |t: Option<f64>| t.map(|t| cell_samples as f64 / t);
+    let rss: Vec<serde_json::Value> = ["stream:10000", "stream:1000000", "whole:1000000"]
+        .iter()
+        .filter_map(|spec| {
+            let (cells, kb, secs) = rss_measure(spec)?;
+            Some(serde_json::json!({
+                "mode": spec.split(':').next(), "cells": cells, "samples": 2,
+                "peak_rss_mib": kb as f64 / 1024.0, "seconds": secs,
+            }))
+        })
+        .collect();
+    let machine = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_default();
     let line = serde_json::json!({
         "bench": "explore",
+        "machine": machine,
+        "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
         "leg": leg.id,
         "samples": d.len(),
         "samples_used": samples.len(),
@@ -132,6 +235,8 @@ fn main() {
         "cpu_threads": rayon::current_num_threads(),
         "cpu_seconds": tc,
         "cpu_cell_samples_per_s": rate(tc),
+        "gpu_over_cpu": tg.zip(tc).map(|(g, c)| c / g),
+        "peak_rss": rss,
     });
     println!("{line}");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/bench");

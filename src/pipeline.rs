@@ -784,7 +784,7 @@ pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -
     let leg = lm.leg(&req.leg)?.clone();
     let fac = load_facility(req.facility.as_deref())?;
     let info = engine.info();
-    let mut text = format!("backend: {} — {}\n", info.kind, info.adapter);
+    let mut text = format!("backend: {info}\n");
     let mut results = Vec::new();
     for &scale in &req.scales {
         let dir = if req.scales.len() == 1 {
@@ -1221,7 +1221,7 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
     let info = engine.info();
     Ok(format!(
         "raffaello demo — custom mission around 25143 Itokawa at 1/2000, default facility (assumed)\n\n\
-         Legs:\n{legs_text}\nExplorer ({} — {}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
+         Legs:\n{legs_text}\nExplorer ({}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
          Scale comparison on leg {longest}:\n{cmp}\nSetup plan (lamp pose and rail per leg):\n{plan_line}\n\
          Mapping (seed, SQP, slicer, continuity IK, validation) on the planned setups:\n{}\n\
          {} legs -> {} mapped pieces, {} feasible on every sample; {legs_mapped} of {} legs mapped whole; {} lamp move(s). Total {:.1} s.\n\n\
@@ -1229,8 +1229,7 @@ pub fn demo(out: &Path, backend: &str) -> Result<String, PipelineError> {
          {}/explore/ID/            grid.csv, summary.json, domain/cost heatmaps (figs. 8-9)\n  {}/compare/{longest}/       1/2000 vs 1/669\n  \
          {}/plan/                  plan.json, plan.md, plan_top.png (lamp pose and rail per leg)\n  \
          {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n",
-        info.kind,
-        info.adapter,
+        info,
         map_table(&reports),
         lm.legs.len(),
         reports.len(),

@@ -14,13 +14,14 @@
 //! slices. Mesa's software drivers (llvmpipe, lavapipe: `device_type == Cpu`) stop every loop of
 //! an invocation after 65535 iterations of all loops nested in its outermost one, silently; a
 //! sample costs about 380 such iterations through Vulkan, so they walk at most
-//! [`SOFTWARE_SLICE`] samples per dispatch. Hardware walks each pass in one slice.
+//! [`SOFTWARE_SLICE`] ([`SOFTWARE_GL_SLICE`] through GL) samples per dispatch. Hardware walks each pass in one slice.
 //!
 //! Chunking: a grid is dispatched in chunks of at most
-//! `min(WG max_compute_workgroups_per_dimension, binding / 384, CELL_SAMPLE_BUDGET / n_samples)`
+//! `min(WG max_compute_workgroups_per_dimension, binding / 384, budget / n_samples)`
 //! cells (binding = min(max_storage_buffer_binding_size, max_buffer_size); 384 bytes = one
-//! [`super::layout::GpuCellState`], the largest per-cell record; the budget bounds the work of
-//! one submission so that no chunk runs long enough to trip a driver watchdog), each chunk one
+//! [`super::layout::GpuCellState`], the largest per-cell record; the budget, [`CELL_SAMPLE_BUDGET`] on
+//! software adapters and [`HARDWARE_CELL_SAMPLE_BUDGET`] on hardware, bounds the work of one
+//! submission so that no chunk runs long enough to trip a driver watchdog), each chunk one
 //! submission followed by a read-back.
 
 use super::layout::{
@@ -31,13 +32,22 @@ use crate::constraints::{CellSummary, Evaluator, ROWS};
 use crate::mapping::LegData;
 use std::mem::size_of;
 
-/// Cell-samples per submission (bounds the duration of one dispatch).
+/// Cell-samples per submission on software adapters (bounds the duration of one submission and
+/// the host memory their buffers take).
 pub const CELL_SAMPLE_BUDGET: usize = 1 << 22;
 
-/// Samples per dispatch on Mesa's software adapters: 64 x ~380 loop iterations stays well below
-/// their per-invocation limit of 65535 (measured: a single dispatch was correct to 170 samples
-/// through lavapipe, 400 through llvmpipe GL).
+/// Cell-samples per submission on hardware: 64 M, e.g. a whole 128x33x65 grid over 202 samples in
+/// one submission (274560 threads, enough to fill a large GPU).
+pub const HARDWARE_CELL_SAMPLE_BUDGET: usize = 1 << 26;
+
+/// Samples per dispatch on Mesa's software adapters through Vulkan (lavapipe): 64 x ~380 loop
+/// iterations stays well below their per-invocation limit of 65535 (measured: a single dispatch
+/// was correct to 170 samples).
 pub const SOFTWARE_SLICE: usize = 64;
+
+/// Samples per dispatch on llvmpipe through GL, which unrolls more (~145 iterations a sample;
+/// measured: a single dispatch was correct to 400 samples): 192 x 145 = 28k.
+pub const SOFTWARE_GL_SLICE: usize = 192;
 
 /// Errors of the GPU backend.
 #[derive(Debug, thiserror::Error)]
@@ -372,7 +382,11 @@ impl GpuExplorer {
             bind_group: None,
             max_chunk_cells,
             max_sample_bytes: binding,
-            slice: if is_software(&info) { SOFTWARE_SLICE } else { usize::MAX },
+            slice: match (is_software(&info), info.backend) {
+                (false, _) => usize::MAX,
+                (true, wgpu::Backend::Gl) => SOFTWARE_GL_SLICE,
+                (true, _) => SOFTWARE_SLICE,
+            },
         }))
     }
 
@@ -387,8 +401,8 @@ impl GpuExplorer {
         }
     }
 
-    /// Samples walked per dispatch ([`SOFTWARE_SLICE`] on software adapters, `usize::MAX` (one
-    /// slice per pass) on hardware).
+    /// Samples walked per dispatch ([`SOFTWARE_SLICE`] on lavapipe, [`SOFTWARE_GL_SLICE`] on
+    /// llvmpipe GL, `usize::MAX` (one slice per pass) on hardware).
     pub fn slice_samples(&self) -> usize {
         self.slice
     }
@@ -399,11 +413,14 @@ impl GpuExplorer {
         self.slice = self.slice.min(samples.max(1));
     }
 
-    /// Most cells per dispatch for `n_samples` samples (the chunking rule of the module doc).
+    /// Most cells per submission for `n_samples` samples (the chunking rule of the module doc).
     pub fn chunk_cells(&self, n_samples: usize) -> usize {
-        self.max_chunk_cells
-            .min((CELL_SAMPLE_BUDGET / n_samples.max(1)).max(1))
-            .max(1)
+        let budget = if is_software(&self.adapter.get_info()) {
+            CELL_SAMPLE_BUDGET
+        } else {
+            HARDWARE_CELL_SAMPLE_BUDGET
+        };
+        self.max_chunk_cells.min((budget / n_samples.max(1)).max(1)).max(1)
     }
 
     /// Lower the number of cells per dispatch (at least 1), e.g. to exercise the chunking in

@@ -8,6 +8,14 @@
 //! Seeds for the optimizer: one per basin — connected components (x1 periodic) of feasible cells,
 //! the lowest-cost cell of each; when nothing is feasible, the local minima of the worst
 //! violation.
+//!
+//! `auto` ([`Backend::Auto`]) times both engines on a small fixed batch ([`probe`]: 128 cells
+//! of a 16x2x4 grid over 32 samples of the built-in demo leg closest to 200 samples, through
+//! [`Engine::evaluate`]) and keeps the faster; the figures go into [`BackendInfo::probe`]. Both
+//! engines give the same verdict (f32 shader against the f64 reference within the parity
+//! tolerance of `tests/integration/explore.rs`), so the choice changes no output file beyond
+//! the backend entry. Any grid streams through [`Engine::evaluate_grid`] in chunks of at most
+//! [`STREAM_CHUNK`] cells generated from the [`Grid`], so memory does not grow with the grid.
 
 pub mod gpu;
 pub mod layout;
@@ -102,14 +110,20 @@ impl Grid {
         (i1, i2, i3)
     }
 
+    /// The x of cell `c`.
+    pub fn point(&self, c: usize) -> [f64; 3] {
+        let (i1, i2, i3) = self.unindex(c);
+        [self.x1(i1), self.x2(i2), self.x3(i3)]
+    }
+
     /// Every cell's x, in index order.
     pub fn points(&self) -> Vec<[f64; 3]> {
-        (0..self.cells())
-            .map(|c| {
-                let (i1, i2, i3) = self.unindex(c);
-                [self.x1(i1), self.x2(i2), self.x3(i3)]
-            })
-            .collect()
+        self.points_in(0..self.cells())
+    }
+
+    /// The x of the cells `range`, in index order.
+    pub fn points_in(&self, range: std::ops::Range<usize>) -> Vec<[f64; 3]> {
+        range.map(|c| self.point(c)).collect()
     }
 }
 
@@ -117,8 +131,8 @@ impl Grid {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// A hardware adapter if there is one, otherwise the CPU path (on this project's 2-core
-    /// machines the f64 CPU path is faster than Mesa's software adapters; see the README).
+    /// The faster of the GPU (any adapter) and the CPU path on a short measured probe
+    /// ([`probe`]).
     Auto,
     /// Any wgpu adapter, hardware or software.
     Gpu,
@@ -147,16 +161,198 @@ pub struct BackendInfo {
     pub adapter: String,
     /// Software adapter (Mesa lavapipe/llvmpipe) for the GPU kind.
     pub software: bool,
+    /// What `auto` measured to choose this engine (absent for `gpu` and `cpu`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub probe: Option<Probe>,
+}
+
+impl std::fmt::Display for BackendInfo {
+    /// `gpu — ADAPTER`, and for `auto` what the probe measured, e.g.
+    /// `gpu — llvmpipe (Vulkan, Cpu) (auto: gpu 1.1e6/s vs cpu 0.6e6/s → gpu)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} — {}", self.kind, self.adapter)?;
+        if let Some(p) = &self.probe {
+            write!(f, " ({p})")?;
+        }
+        Ok(())
+    }
+}
+
+/// What the `auto` probe measured: throughput of each engine through [`Engine::evaluate`] on
+/// the same batch, in cell-samples per second (best of [`PROBE_REPEATS`] timed runs after one
+/// untimed warm-up run, which includes the shader's compilation).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Probe {
+    pub cells: usize,
+    pub samples: usize,
+    pub cpu_per_s: f64,
+    /// None when no adapter could be opened (or it failed; see `gpu_error`).
+    pub gpu_per_s: Option<f64>,
+    pub gpu_adapter: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gpu_error: Option<String>,
+    /// Largest `|g_max(gpu) - g_max(cpu)|` over the batch's cells with a moderate CPU `g_max`
+    /// (|g_max| <= 50, every sample in reach), and the number of cells classified differently
+    /// outside `|g_max| < 1e-3`: the two engines' agreement on the probe batch.
+    pub max_g_diff: Option<f64>,
+    pub misclassified: Option<usize>,
+    /// Wall time of the whole probe, adapter opening included [s].
+    pub seconds: f64,
+    /// "gpu" or "cpu".
+    pub chosen: String,
+}
+
+impl std::fmt::Display for Probe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.gpu_per_s {
+            Some(g) => write!(
+                f,
+                "auto: gpu {:.2e}/s vs cpu {:.2e}/s → {}",
+                g, self.cpu_per_s, self.chosen
+            ),
+            None => write!(
+                f,
+                "auto: no usable wgpu adapter ({}), cpu {:.2e}/s → {}",
+                self.gpu_error.as_deref().unwrap_or("none found"),
+                self.cpu_per_s,
+                self.chosen
+            ),
+        }
+    }
+}
+
+/// Index of the reach group in [`CellSummary::group_max`].
+const REACH_GROUP: usize = 2;
+
+/// Timed runs per engine in [`probe`].
+pub const PROBE_REPEATS: usize = 2;
+
+/// Cells per chunk of [`Engine::evaluate_grid`].
+pub const STREAM_CHUNK: usize = 1 << 16;
+
+/// One chunk of [`Engine::evaluate_grid`]: the cells `first..first + cells.len()` of the grid.
+pub struct GridChunk<'a> {
+    pub first: usize,
+    pub points: &'a [[f64; 3]],
+    pub cells: &'a [CellSummary],
+}
+
+/// What `auto` chose, with the probe's figures.
+pub struct AutoChoice {
+    pub engine: Engine,
+    pub probe: Probe,
 }
 
 /// An evaluation engine kept alive across grids (the wgpu context is built once).
 pub enum Engine {
     Cpu,
     Gpu(Box<gpu::GpuExplorer>),
+    /// The engine `auto` chose by its probe ([`probe`]; never itself `Auto`).
+    Auto(Box<AutoChoice>),
+}
+
+/// The `auto` probe's batch: 128 cells (a 16x2x4 grid, x2 within +-0.01) over 32 samples (both
+/// ends kept) of the built-in Itokawa demo leg closest to 200 samples, at 1/2000 with the default
+/// facility.
+pub fn probe_batch() -> ProbeBatch {
+    use crate::mission::{demo, legs, SegmentConfig};
+    let m = demo::demo(demo::Body::Itokawa).mission;
+    let all = legs::segment(&m, &SegmentConfig::default());
+    let leg = all
+        .iter()
+        .min_by_key(|l| (l.len() as i64 - 200).abs())
+        .expect("the demo mission has legs");
+    let fac = crate::facility::Facility::default();
+    let h = leg.hemisphere.sign();
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+    let d = LegData::new(leg.samples(&m), &fac, h);
+    let cells = Grid::new(16, 2, 4, 0.01).expect("probe grid").points();
+    let samples = downsample_indices(d.len(), Some(32));
+    ProbeBatch { ev, d, cells, samples }
+}
+
+/// A batch the probe times: cells over samples of one leg.
+pub struct ProbeBatch {
+    pub ev: Evaluator,
+    pub d: LegData,
+    pub cells: Vec<[f64; 3]>,
+    pub samples: Vec<usize>,
+}
+
+/// The probe's figures and both engines' summaries of the batch.
+pub struct ProbeResult {
+    pub probe: Probe,
+    pub cpu: Vec<CellSummary>,
+    pub gpu: Option<Vec<CellSummary>>,
+}
+
+/// Time `cpu` and `gpu` (when given) on the batch through [`Engine::evaluate`] and choose the
+/// faster (ties: cpu). Returns the figures and the summaries of both.
+pub fn probe(cpu: &mut Engine, gpu: Option<&mut Engine>, batch: &ProbeBatch) -> Result<ProbeResult, ExploreError> {
+    let t0 = std::time::Instant::now();
+    let ProbeBatch { ev, d, cells, samples } = batch;
+    let work = (cells.len() * samples.len()) as f64;
+    let time = |e: &mut Engine| -> Result<(f64, Vec<CellSummary>), ExploreError> {
+        let mut out = e.evaluate(ev, d, cells, samples, &|_| {})?;
+        let mut best = f64::INFINITY;
+        for _ in 0..PROBE_REPEATS {
+            let t = std::time::Instant::now();
+            out = e.evaluate(ev, d, cells, samples, &|_| {})?;
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        Ok((work / best.max(1e-9), out))
+    };
+    let (cpu_per_s, cpu_out) = time(cpu)?;
+    let (mut gpu_per_s, mut gpu_out, mut gpu_adapter, mut gpu_error) = (None, None, None, None);
+    if let Some(g) = gpu {
+        gpu_adapter = Some(g.info().adapter);
+        match time(g) {
+            Ok((r, o)) => {
+                gpu_per_s = Some(r);
+                gpu_out = Some(o);
+            }
+            Err(e) => gpu_error = Some(e.to_string()),
+        }
+    }
+    let (max_g_diff, misclassified) = match &gpu_out {
+        Some(g) => {
+            let mut worst = 0.0f64;
+            let mut mis = 0;
+            for (a, b) in g.iter().zip(&cpu_out) {
+                if b.group_max[REACH_GROUP] <= 0.0 && b.g_max.abs() <= 50.0 {
+                    worst = worst.max((a.g_max - b.g_max).abs());
+                }
+                mis += (a.feasible() != b.feasible() && b.g_max.abs() >= 1e-3) as usize;
+            }
+            (Some(worst), Some(mis))
+        }
+        None => (None, None),
+    };
+    let chosen = match gpu_per_s {
+        Some(g) if g > cpu_per_s => "gpu",
+        _ => "cpu",
+    };
+    Ok(ProbeResult {
+        probe: Probe {
+            cells: cells.len(),
+            samples: samples.len(),
+            cpu_per_s,
+            gpu_per_s,
+            gpu_adapter,
+            gpu_error,
+            max_g_diff,
+            misclassified,
+            seconds: t0.elapsed().as_secs_f64(),
+            chosen: chosen.into(),
+        },
+        cpu: cpu_out,
+        gpu: gpu_out,
+    })
 }
 
 impl Engine {
-    /// Choose per [`Backend`].
+    /// Choose per [`Backend`]; `Auto` runs the probe once ([`probe`], its figures kept with the
+    /// engine and reported by [`Engine::info`]).
     pub fn new(backend: Backend) -> Result<Self, ExploreError> {
         match backend {
             Backend::Cpu => Ok(Engine::Cpu),
@@ -165,10 +361,31 @@ impl Engine {
                 Ok(None) => Err(ExploreError::NoAdapter),
                 Err(e) => Err(ExploreError::Gpu(e.to_string())),
             },
-            Backend::Auto => match gpu::GpuExplorer::new(true) {
-                Ok(Some(g)) => Ok(Engine::Gpu(Box::new(g))),
-                _ => Ok(Engine::Cpu),
-            },
+            Backend::Auto => {
+                let t0 = std::time::Instant::now();
+                let (mut gpu, open_error) = match gpu::GpuExplorer::new(false) {
+                    Ok(Some(g)) => (Some(Engine::Gpu(Box::new(g))), None),
+                    Ok(None) => (None, None),
+                    Err(e) => (None, Some(e.to_string())),
+                };
+                let mut cpu = Engine::Cpu;
+                let mut probe = probe(&mut cpu, gpu.as_mut(), &probe_batch())?.probe;
+                probe.gpu_error = probe.gpu_error.or(open_error);
+                probe.seconds = t0.elapsed().as_secs_f64();
+                let engine = match (probe.chosen.as_str(), gpu) {
+                    ("gpu", Some(g)) => g,
+                    _ => cpu,
+                };
+                Ok(Engine::Auto(Box::new(AutoChoice { engine, probe })))
+            }
+        }
+    }
+
+    /// The probe's figures when this engine was chosen by `auto`.
+    pub fn probe(&self) -> Option<&Probe> {
+        match self {
+            Engine::Auto(a) => Some(&a.probe),
+            _ => None,
         }
     }
 
@@ -178,6 +395,7 @@ impl Engine {
                 kind: "cpu".into(),
                 adapter: format!("rayon f64, {} threads", rayon::current_num_threads()),
                 software: false,
+                probe: None,
             },
             Engine::Gpu(g) => {
                 let i = g.info();
@@ -185,9 +403,43 @@ impl Engine {
                     kind: "gpu".into(),
                     adapter: format!("{} ({}, {})", i.name, i.backend, i.device_type),
                     software: i.software,
+                    probe: None,
                 }
             }
+            Engine::Auto(a) => BackendInfo {
+                probe: Some(a.probe.clone()),
+                ..a.engine.info()
+            },
         }
+    }
+
+    /// Evaluate every cell of `grid` over `samples`, in chunks of at most `chunk` cells (0:
+    /// [`STREAM_CHUNK`]) whose x are generated from the grid per chunk, handing each chunk to
+    /// `sink` in cell order. Peak memory is that of one chunk, whatever the grid's size.
+    pub fn evaluate_grid<E: From<ExploreError>>(
+        &mut self,
+        ev: &Evaluator,
+        d: &LegData,
+        grid: &Grid,
+        samples: &[usize],
+        chunk: usize,
+        mut sink: impl FnMut(GridChunk<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let chunk = if chunk == 0 { STREAM_CHUNK } else { chunk };
+        let n = grid.cells();
+        let mut first = 0;
+        while first < n {
+            let end = (first + chunk).min(n);
+            let points = grid.points_in(first..end);
+            let cells = self.evaluate(ev, d, &points, samples, &|_| {})?;
+            sink(GridChunk {
+                first,
+                points: &points,
+                cells: &cells,
+            })?;
+            first = end;
+        }
+        Ok(())
     }
 
     /// Evaluate `cells` over the leg samples `samples`, calling `progress(done)` per chunk.
@@ -212,7 +464,7 @@ impl Engine {
             }
             Engine::Gpu(g) => {
                 let mut out = Vec::with_capacity(cells.len());
-                for chunk in cells.chunks(65536) {
+                for chunk in cells.chunks(g.chunk_cells(samples.len())) {
                     let part = g
                         .evaluate(ev, d, chunk, samples)
                         .map_err(|e| ExploreError::Gpu(e.to_string()))?;
@@ -221,6 +473,7 @@ impl Engine {
                 }
                 Ok(out)
             }
+            Engine::Auto(a) => a.engine.evaluate(ev, d, cells, samples, progress),
         }
     }
 }
@@ -513,6 +766,19 @@ mod tests {
         assert_eq!(Grid::parse("8x1x3", 0.0).unwrap().cells(), 24);
         assert_eq!(g.x2(0), -0.01);
         assert_eq!(g.x2(2), 0.01);
+    }
+
+    #[test]
+    fn reach_group_index() {
+        assert_eq!(GROUP_NAMES[REACH_GROUP], "reach");
+    }
+
+    #[test]
+    fn grid_points_one_by_one_equal_the_whole() {
+        let g = Grid::new(5, 3, 4, 0.02).unwrap();
+        let all = g.points();
+        assert_eq!(g.points_in(7..19), all[7..19].to_vec());
+        assert_eq!(g.point(59), all[59]);
     }
 
     #[test]

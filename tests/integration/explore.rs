@@ -374,3 +374,73 @@ fn gpu_slices_give_the_same_bits_as_longer_slices() {
         assert!(same_rows, "debug rows differ with slices of {s}");
     }
 }
+
+/// `auto`'s probe: both engines through `Engine::evaluate` on the probe batch agree within the
+/// parity tolerance (so the choice changes no verdict), the figures are reported, and an `auto`
+/// engine keeps them.
+#[test]
+fn auto_probe_engines_agree_and_report_what_they_measured() {
+    use raffaello::explore::{probe, probe_batch, Backend, Engine};
+    let Some(g) = explorer() else { return };
+    let batch = probe_batch();
+    let mut cpu = Engine::Cpu;
+    let mut gpu = Engine::Gpu(Box::new(g));
+    let t = std::time::Instant::now();
+    let r = probe(&mut cpu, Some(&mut gpu), &batch).expect("probe");
+    let secs = t.elapsed().as_secs_f64();
+    let (p, c, gs) = (r.probe, r.cpu, r.gpu.expect("gpu summaries"));
+    println!(
+        "probe: {p} ({} cells x {} samples, {secs:.3} s, max |g_max diff| {:?})",
+        p.cells, p.samples, p.max_g_diff
+    );
+    let fails = compare("probe batch", &batch.cells, &gs, &c);
+    assert!(fails.is_empty(), "{fails:#?}");
+    assert_eq!(p.misclassified, Some(0));
+    assert!(p.cpu_per_s > 0.0 && p.gpu_per_s.unwrap() > 0.0);
+    assert_eq!(
+        p.chosen,
+        if p.gpu_per_s.unwrap() > p.cpu_per_s {
+            "gpu"
+        } else {
+            "cpu"
+        }
+    );
+    let auto = Engine::new(Backend::Auto).expect("auto");
+    let info = auto.info();
+    let ap = info.probe.clone().expect("auto reports its probe");
+    println!("auto: {info} (probe {:.3} s in all)", ap.seconds);
+    assert_eq!(info.kind, ap.chosen);
+    assert!(info.to_string().contains("auto: gpu"), "{info}");
+    assert!(Engine::Cpu.info().probe.is_none());
+}
+
+/// The streaming evaluation hands over every cell once, in order, in chunks of the requested
+/// size, with what `Engine::evaluate` gives for the same points.
+#[test]
+fn streaming_grid_evaluation_equals_the_whole() {
+    use raffaello::explore::{Engine, Grid};
+    let case = cases(1.0 / 2000.0).remove(0);
+    let grid = Grid::new(9, 2, 5, 0.01).unwrap();
+    let samples = raffaello::explore::downsample_indices(case.d.len(), Some(12));
+    let mut engines = vec![("cpu", Engine::Cpu)];
+    if let Some(g) = explorer() {
+        engines.push(("gpu", Engine::Gpu(Box::new(g))));
+    }
+    for (name, mut e) in engines {
+        let whole = e
+            .evaluate(&case.ev, &case.d, &grid.points(), &samples, &|_| {})
+            .unwrap();
+        let mut got = Vec::new();
+        let mut sizes = Vec::new();
+        e.evaluate_grid(&case.ev, &case.d, &grid, &samples, 37, |c| {
+            assert_eq!(c.first, got.len());
+            assert_eq!(c.points, &grid.points_in(c.first..c.first + c.cells.len())[..]);
+            sizes.push(c.cells.len());
+            got.extend_from_slice(c.cells);
+            Ok::<(), raffaello::explore::ExploreError>(())
+        })
+        .unwrap();
+        assert_eq!(sizes, vec![37, 37, 16], "{name}");
+        assert_eq!(got, whole, "{name}: streamed summaries differ");
+    }
+}
