@@ -11,10 +11,13 @@
 //!
 //! `auto` ([`Backend::Auto`]) times both engines on a small fixed batch ([`probe`]: 128 cells
 //! of a 16x2x4 grid over 32 samples of the built-in demo leg closest to 200 samples, through
-//! [`Engine::evaluate`]) and keeps the faster; the figures go into [`BackendInfo::probe`]. Both
-//! engines give the same verdict (f32 shader against the f64 reference within the parity
-//! tolerance of `tests/integration/explore.rs`), so the choice changes no output file beyond
-//! the backend entry. Any grid streams through [`Engine::evaluate_grid`] in chunks of at most
+//! [`Engine::evaluate`]) and keeps the GPU only when it is at least [`PROBE_MARGIN`] times
+//! faster (so that near-equal engines do not alternate from run to run); the figures go into
+//! [`BackendInfo::probe`]. Both engines give the same verdict within the parity tolerance of
+//! `tests/integration/explore.rs` (f32 shader against the f64 reference, tested on the probe
+//! batch), but not the same digits: with the GPU, `grid.csv` values differ in the last digits
+//! (~1e-7) and cells inside `|g_max| < 1e-3` may classify differently, so files are reproducible
+//! for one machine and engine; `--backend cpu` gives the same files everywhere. Any grid streams through [`Engine::evaluate_grid`] in chunks of at most
 //! [`STREAM_CHUNK`] cells generated from the [`Grid`], so memory does not grow with the grid.
 
 pub mod gpu;
@@ -224,6 +227,9 @@ impl std::fmt::Display for Probe {
 /// Index of the reach group in [`CellSummary::group_max`].
 const REACH_GROUP: usize = 2;
 
+/// The GPU is chosen only when its probe throughput exceeds the CPU's by this factor.
+pub const PROBE_MARGIN: f64 = 1.25;
+
 /// Timed runs per engine in [`probe`].
 pub const PROBE_REPEATS: usize = 2;
 
@@ -287,7 +293,8 @@ pub struct ProbeResult {
 }
 
 /// Time `cpu` and `gpu` (when given) on the batch through [`Engine::evaluate`] and choose the
-/// faster (ties: cpu). Returns the figures and the summaries of both.
+/// GPU when it is [`PROBE_MARGIN`] times faster, else the CPU. Returns the figures and the
+/// summaries of both.
 pub fn probe(cpu: &mut Engine, gpu: Option<&mut Engine>, batch: &ProbeBatch) -> Result<ProbeResult, ExploreError> {
     let t0 = std::time::Instant::now();
     let ProbeBatch { ev, d, cells, samples } = batch;
@@ -329,7 +336,7 @@ pub fn probe(cpu: &mut Engine, gpu: Option<&mut Engine>, batch: &ProbeBatch) -> 
         None => (None, None),
     };
     let chosen = match gpu_per_s {
-        Some(g) if g > cpu_per_s => "gpu",
+        Some(g) if g > PROBE_MARGIN * cpu_per_s => "gpu",
         _ => "cpu",
     };
     Ok(ProbeResult {

@@ -397,14 +397,8 @@ fn auto_probe_engines_agree_and_report_what_they_measured() {
     assert!(fails.is_empty(), "{fails:#?}");
     assert_eq!(p.misclassified, Some(0));
     assert!(p.cpu_per_s > 0.0 && p.gpu_per_s.unwrap() > 0.0);
-    assert_eq!(
-        p.chosen,
-        if p.gpu_per_s.unwrap() > p.cpu_per_s {
-            "gpu"
-        } else {
-            "cpu"
-        }
-    );
+    let faster = p.gpu_per_s.unwrap() > raffaello::explore::PROBE_MARGIN * p.cpu_per_s;
+    assert_eq!(p.chosen, if faster { "gpu" } else { "cpu" });
     let auto = Engine::new(Backend::Auto).expect("auto");
     let info = auto.info();
     let ap = info.probe.clone().expect("auto reports its probe");
