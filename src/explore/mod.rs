@@ -17,8 +17,10 @@
 //! `tests/integration/explore.rs` (f32 shader against the f64 reference, tested on the probe
 //! batch), but not the same digits: with the GPU, `grid.csv` values differ in the last digits
 //! (~1e-7) and cells inside `|g_max| < 1e-3` may classify differently, so files are reproducible
-//! for one machine and engine; `--backend cpu` gives the same files everywhere. Any grid streams through [`Engine::evaluate_grid`] in chunks of at most
-//! [`STREAM_CHUNK`] cells generated from the [`Grid`], so memory does not grow with the grid.
+//! for one machine and engine; `--backend cpu` gives the same files everywhere.
+//!
+//! Any grid streams through [`Engine::evaluate_grid`] in chunks of at most [`STREAM_CHUNK`]
+//! cells generated from the [`Grid`], so memory does not grow with the grid.
 
 pub mod gpu;
 pub mod layout;
