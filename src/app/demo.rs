@@ -92,7 +92,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
     let info = engine.info();
     Ok(format!(
         "raffaello demo — custom mission around 25143 Itokawa at 1/2000, default facility (assumed)\n\n\
-         Legs:\n{legs_text}\nExplorer ({} — {}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
+         Legs:\n{legs_text}\nExplorer ({}), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
          Scale comparison on leg {longest}:\n{cmp}\nSetup plan (lamp pose and rail per leg):\n{plan_line}\n\
          Mapping (seed, SQP, slicer, continuity IK, validation) on the planned setups:\n{}\n\
          {} legs -> {} mapped pieces, {} feasible on every sample; {legs_mapped} of {} legs mapped whole; {} lamp move(s). Total {:.1} s.\n\n\
@@ -100,8 +100,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
          {}/explore/ID/            grid.csv, summary.json, domain/cost heatmaps (figs. 8-9)\n  {}/compare/{longest}/       1/2000 vs 1/669\n  \
          {}/plan/                  plan.json, plan.md, plan_top.png (lamp pose and rail per leg)\n  \
          {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n",
-        info.kind,
-        info.adapter,
+        info,
         map_table(reports),
         lm.legs.len(),
         reports.len(),

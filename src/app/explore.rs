@@ -118,7 +118,7 @@ pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -
     let leg = lm.leg(&req.leg)?.clone();
     let fac = load_facility(req.facility.as_deref())?;
     let info = engine.info();
-    let mut text = format!("backend: {} — {}\n", info.kind, info.adapter);
+    let mut text = format!("backend: {info}\n");
     let mut results = Vec::new();
     for &scale in &req.scales {
         let dir = if req.scales.len() == 1 {

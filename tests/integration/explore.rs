@@ -19,6 +19,7 @@
 
 use raffaello::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use raffaello::explore::gpu::GpuExplorer;
+use raffaello::explore::BackendKind;
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
 use raffaello::mission::demo::{demo, Body};
@@ -257,17 +258,15 @@ fn parity(scale: f64, n_cells: usize, seed: u64) {
     for case in cases(scale) {
         let mut cells: Vec<[f64; 3]> = (0..n_cells).map(|_| rng.cell()).collect();
         cells.extend(reachable_cells(&case, 64));
-        // Every sample, or as many as the adapter walks correctly (Mesa's software drivers cut
-        // long loops: `GpuExplorer::max_samples`), both ends kept.
-        let all = raffaello::explore::downsample_indices(case.d.len(), Some(gpu.max_samples()));
-        if all.len() < case.d.len() {
-            println!(
-                "{}: {} of {} samples (adapter limit)",
-                case.label,
-                all.len(),
-                case.d.len()
-            );
-        }
+        // Every sample of the leg (walked in slices of `GpuExplorer::slice_samples` on
+        // software adapters).
+        let all: Vec<usize> = (0..case.d.len()).collect();
+        println!(
+            "{}: all {} samples, {} per dispatch",
+            case.label,
+            all.len(),
+            gpu.slice_samples().min(all.len())
+        );
         let t = std::time::Instant::now();
         let g = gpu.evaluate(&case.ev, &case.d, &cells, &all).expect("gpu evaluate");
         let tg = t.elapsed().as_secs_f64();
@@ -333,4 +332,110 @@ fn gpu_subsets_and_chunks() {
     assert_eq!(none[0], none_cpu);
     assert!(gpu.evaluate(&case.ev, &case.d, &cells, &[n]).is_err());
     assert!(gpu.evaluate(&case.ev, &case.d, &[], &subset).unwrap().is_empty());
+}
+
+/// The walk split into slices (one dispatch per slice, the state carried in a storage buffer)
+/// gives bit for bit what fewer, longer slices give: slices of 7 and 64 samples (and one slice
+/// per pass on hardware) over the demo leg closest to 200 samples, debug rows included.
+#[test]
+fn gpu_slices_give_the_same_bits_as_longer_slices() {
+    let Some(mut gpu) = explorer() else { return };
+    let m = demo(Body::Itokawa).mission;
+    let legs = segment(&m, &SegmentConfig::default());
+    let leg = legs
+        .iter()
+        .min_by_key(|l| (l.len() as i64 - 200).abs())
+        .expect("demo legs");
+    let fac = Facility::default();
+    let h = leg.hemisphere.sign();
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+    let d = LegData::new(leg.samples(&m), &fac, h);
+    let mut rng = Rng(0x511ce);
+    let cells: Vec<[f64; 3]> = (0..70).map(|_| rng.cell()).collect();
+    let all: Vec<usize> = (0..d.len()).collect();
+    let pos = all.len() - 2;
+    let adapter_slice = gpu.slice_samples();
+    let (long, long_rows) = gpu.evaluate_raw(&ev, &d, &cells, &all, Some(pos)).unwrap();
+    for s in [64, 7] {
+        gpu.limit_slice_samples(s);
+        let (short, short_rows) = gpu.evaluate_raw(&ev, &d, &cells, &all, Some(pos)).unwrap();
+        println!(
+            "leg {} ({} samples): slices of {} vs {}: {} cells",
+            leg.id,
+            d.len(),
+            s,
+            adapter_slice.min(d.len()),
+            cells.len()
+        );
+        assert_eq!(short, long, "slices of {s} differ");
+        let same_rows = short_rows
+            .iter()
+            .zip(&long_rows)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same_rows, "debug rows differ with slices of {s}");
+    }
+}
+
+/// `auto`'s probe: both engines through `Engine::evaluate` on the probe batch agree within the
+/// parity tolerance (so the choice changes no verdict), the figures are reported, and an `auto`
+/// engine keeps them.
+#[test]
+fn auto_probe_engines_agree_and_report_what_they_measured() {
+    use raffaello::explore::{probe, probe_batch, Backend, Engine};
+    let Some(g) = explorer() else { return };
+    let batch = probe_batch();
+    let mut cpu = Engine::Cpu;
+    let mut gpu = Engine::Gpu(Box::new(g));
+    let t = std::time::Instant::now();
+    let r = probe(&mut cpu, Some(&mut gpu), &batch).expect("probe");
+    let secs = t.elapsed().as_secs_f64();
+    let (p, c, gs) = (r.probe, r.cpu, r.gpu.expect("gpu summaries"));
+    println!(
+        "probe: {p} ({} cells x {} samples, {secs:.3} s, max |g_max diff| {:?})",
+        p.cells, p.samples, p.max_g_diff
+    );
+    let fails = compare("probe batch", &batch.cells, &gs, &c);
+    assert!(fails.is_empty(), "{fails:#?}");
+    assert_eq!(p.misclassified, Some(0));
+    assert!(p.cpu_per_s > 0.0 && p.gpu_per_s.unwrap() > 0.0);
+    let faster = p.gpu_per_s.unwrap() > raffaello::explore::PROBE_MARGIN * p.cpu_per_s;
+    assert_eq!(p.chosen, if faster { BackendKind::Gpu } else { BackendKind::Cpu });
+    let auto = Engine::new(Backend::Auto).expect("auto");
+    let info = auto.info();
+    let ap = info.probe.clone().expect("auto reports its probe");
+    println!("auto: {info} (probe {:.3} s in all)", ap.seconds);
+    assert_eq!(info.kind, ap.chosen);
+    assert!(info.to_string().contains("auto: gpu"), "{info}");
+    assert!(Engine::Cpu.info().probe.is_none());
+}
+
+/// The streaming evaluation hands over every cell once, in order, in chunks of the requested
+/// size, with what `Engine::evaluate` gives for the same points.
+#[test]
+fn streaming_grid_evaluation_equals_the_whole() {
+    use raffaello::explore::{Engine, Grid};
+    let case = cases(1.0 / 2000.0).remove(0);
+    let grid = Grid::new(9, 2, 5, 0.01).unwrap();
+    let samples = raffaello::explore::downsample_indices(case.d.len(), Some(12));
+    let mut engines = vec![("cpu", Engine::Cpu)];
+    if let Some(g) = explorer() {
+        engines.push(("gpu", Engine::Gpu(Box::new(g))));
+    }
+    for (name, mut e) in engines {
+        let whole = e
+            .evaluate(&case.ev, &case.d, &grid.points(), &samples, &|_| {})
+            .unwrap();
+        let mut got = Vec::new();
+        let mut sizes = Vec::new();
+        e.evaluate_grid(&case.ev, &case.d, &grid, &samples, 37, |c| {
+            assert_eq!(c.first, got.len());
+            assert_eq!(c.points, &grid.points_in(c.first..c.first + c.cells.len())[..]);
+            sizes.push(c.cells.len());
+            got.extend_from_slice(c.cells);
+            Ok::<(), raffaello::explore::ExploreError>(())
+        })
+        .unwrap();
+        assert_eq!(sizes, vec![37, 37, 16], "{name}");
+        assert_eq!(got, whole, "{name}: streamed summaries differ");
+    }
 }
