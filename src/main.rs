@@ -31,7 +31,7 @@ enum Cmd {
         /// Output folder (created; its files are replaced).
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
-        /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
         #[arg(long, default_value = "auto", value_parser = backend_arg())]
         backend: Backend,
     },
@@ -109,7 +109,7 @@ enum Cmd {
         /// Half-range of x2 [rad per facility second, or with a unit: 1.1deg/s].
         #[arg(long, default_value = "0.02", value_parser = nonnegative_angle_arg)]
         x2_max: f64,
-        /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
         #[arg(long, default_value = "auto", value_parser = backend_arg())]
         backend: Backend,
         /// Evaluate on M samples of the leg [samples, >= 2; both ends kept].
@@ -136,7 +136,7 @@ enum Cmd {
         /// Facility TOML: its [lamp_poses] and rail.candidates are the choices [m].
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
-        /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
         #[arg(long, default_value = "auto", value_parser = backend_arg())]
         backend: Backend,
         /// Also check the setups screening rejects on every sample (slower; reports how many
@@ -164,7 +164,7 @@ enum Cmd {
         /// Solve on M samples per leg [samples, >= 2; both ends kept], validate on all.
         #[arg(long, value_parser = count_arg::<2>)]
         downsample: Option<usize>,
-        /// Explorer backend: auto (hardware GPU if any, else CPU), gpu (any wgpu adapter) or cpu.
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
         #[arg(long, default_value = "auto", value_parser = backend_arg())]
         backend: Backend,
         /// Output folder (legs go to OUT/legs/ID).
