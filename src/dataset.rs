@@ -60,24 +60,9 @@ pub enum DatasetError {
     /// The map folder holds no leg.
     #[error("{}: no legs found (expected legs/<ID>/trajectory.csv)", path.display())]
     NoLegs { path: PathBuf },
-    /// A required column is missing from the header.
-    #[error("{}:{line}: missing column `{column}`", path.display())]
-    MissingColumn { path: PathBuf, line: usize, column: String },
-    /// A field that is not a finite number.
-    #[error("{}:{line}: column `{column}`: bad number `{value}`", path.display())]
-    BadNumber {
-        path: PathBuf,
-        line: usize,
-        column: String,
-        value: String,
-    },
-    /// A malformed line (missing fields, a non-unit quaternion, CSV syntax).
-    #[error("{}:{line}: {message}", path.display())]
-    BadLine {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
+    /// A malformed `trajectory.csv` (missing column, bad number, non-unit quaternion, CSV syntax).
+    #[error(transparent)]
+    Product(crate::products::ProductError),
     /// `solution.json` is not valid JSON or lacks a key.
     #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
     Solution {
@@ -100,29 +85,15 @@ pub use crate::products::{TrajectoryRow, QUAT_NORM_TOL};
 
 impl From<crate::products::ProductError> for DatasetError {
     fn from(e: crate::products::ProductError) -> Self {
-        use crate::products::ProductError as P;
         match e {
-            P::Read { path, source } => DatasetError::Read { path, source },
-            P::MissingColumn { path, line, column } => DatasetError::MissingColumn { path, line, column },
-            P::BadNumber {
-                path,
-                line,
-                column,
-                value,
-            } => DatasetError::BadNumber {
-                path,
-                line,
-                column,
-                value,
-            },
-            P::BadLine { path, line, message } => DatasetError::BadLine { path, line, message },
-            P::Json {
+            crate::products::ProductError::Json {
                 path, line, message, ..
             } => DatasetError::Solution {
                 path,
                 line: Some(line),
                 message,
             },
+            e => DatasetError::Product(e),
         }
     }
 }

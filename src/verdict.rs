@@ -320,14 +320,19 @@ pub fn evaluate(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usiz
     };
     let lx = LegX::new(&ev.fac, x);
     let bs = free_rotations(d, &lx, idx);
-    let scene: Vec<ScenePose> = idx
-        .iter()
+    let scene = scenes(ev, d, &lx, &bs, idx);
+    evaluate_scenes(ev, d, idx.to_vec(), scene, choice)
+}
+
+/// Scene poses at the samples `idx` with the thesis' two-point scheme, from the free rotations
+/// `bs` of [`free_rotations`].
+pub fn scenes(ev: &Evaluator, d: &LegData, lx: &LegX, bs: &[Matrix3<f64>], idx: &[usize]) -> Vec<ScenePose> {
+    idx.iter()
         .map(|&k| {
             let (m, p, _) = d.stencil[k];
-            scene_at_with(d, &lx, k, &bs[k], &bs[m], &bs[p], ev.scale, ev.fac.time_scale)
+            scene_at_with(d, lx, k, &bs[k], &bs[m], &bs[p], ev.scale, ev.fac.time_scale)
         })
-        .collect();
-    evaluate_scenes(ev, d, idx.to_vec(), scene, choice)
+        .collect()
 }
 
 /// Evaluate the path and the rows for given scene poses (one per sample in `samples`, e.g. from

@@ -17,8 +17,8 @@
 //! returned in the input order (deterministic).
 
 use crate::constraints::{CellSummary, Evaluator};
-use crate::mapping::{scene_at_with, LegData, LegX, ScenePose};
-use crate::verdict::{free_rotations, reduce_scenes, BranchChoice, Reduction};
+use crate::mapping::{LegData, LegX};
+use crate::verdict::{free_rotations, reduce_scenes, scenes, BranchChoice, Reduction};
 use rayon::prelude::*;
 
 /// Cell summaries of `cells` over the leg samples `samples`, in the order of `cells`.
@@ -73,16 +73,9 @@ fn evaluate_group(
     let x0 = cells[group[0]];
     let lx0 = LegX::new(&ev.fac, x0);
     let bs = free_rotations(d, &lx0, samples);
-    let base: Vec<ScenePose> = samples
-        .iter()
-        .map(|&k| {
-            let (m, p, _) = d.stencil[k];
-            scene_at_with(d, &lx0, k, &bs[k], &bs[m], &bs[p], ev.scale, ev.fac.time_scale)
-        })
-        .collect();
+    let mut scene = scenes(ev, d, &lx0, &bs, samples);
     // dL B_k A_k r_k, as `assemble` forms it.
     let rrs: Vec<_> = samples.iter().map(|&k| (bs[k] * d.ar[k]) * ev.scale).collect();
-    let mut scene = base.clone();
     group
         .iter()
         .map(|&c| {

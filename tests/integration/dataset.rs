@@ -414,7 +414,13 @@ fn errors_name_the_file_and_the_line() {
         }
     });
     let e = export(&map, &out, 1).unwrap_err();
-    assert!(matches!(e, DatasetError::MissingColumn { .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            DatasetError::Product(raffaello::products::ProductError::MissingColumn { .. })
+        ),
+        "{e:?}"
+    );
     let m = e.to_string();
     assert!(
         m.contains("2.1") && m.contains("trajectory.csv:1") && m.contains("q2_3"),

@@ -5,7 +5,7 @@ use std::path::Path;
 use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 
 use super::frames::{self, FrameKind};
-use super::kvn::{self, any, err, only, Block, Key, Line};
+use super::kvn::{self, any, check_interpolation_degree, err, only, Block, Key, Line};
 use super::{
     merged, parse_epoch_at, read_kvn, segment_meta, Aem, AemQuat, AemSegment, KvnSpec, Record, SegmentBody, QUAT_TOL,
 };
@@ -371,16 +371,7 @@ impl SegmentBody for AemBody<'_> {
                 ));
             }
         }
-        if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
-            if e.value.parse::<u32>().is_err() {
-                return Err(err(
-                    path,
-                    e.line,
-                    "INTERPOLATION_DEGREE",
-                    format!("`{}` is not a whole number", e.value),
-                ));
-            }
-        }
+        check_interpolation_degree(meta, path)?;
         self.segments.push(AemSegment {
             meta: sm,
             attitude_type: ty_name.to_string(),

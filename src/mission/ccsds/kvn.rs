@@ -252,6 +252,21 @@ pub(super) fn number(s: &str, path: &Path, line: usize, field: &str) -> Result<f
     }
 }
 
+/// `INTERPOLATION_DEGREE`, when given, is a whole number (OEM and AEM metadata alike).
+pub(super) fn check_interpolation_degree(meta: &Block, path: &Path) -> Result<(), MissionError> {
+    if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
+        if e.value.parse::<u32>().is_err() {
+            return Err(err(
+                path,
+                e.line,
+                "INTERPOLATION_DEGREE",
+                format!("`{}` is not a whole number", e.value),
+            ));
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

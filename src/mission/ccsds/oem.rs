@@ -4,7 +4,7 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::kvn::{self, any, err, only, Block, Key, Line};
+use super::kvn::{self, any, check_interpolation_degree, err, only, Block, Key, Line};
 use super::{
     frames, merged, parse_epoch_at, read_kvn, segment_meta, Covariance, KvnSpec, Oem, OemSegment, Record, SegmentBody,
     State,
@@ -288,16 +288,7 @@ impl SegmentBody for OemBody<'_> {
         if let Some(e) = meta.get("REF_FRAME_EPOCH") {
             parse_epoch_at(&e.value, sm.time_system, path, e.line, "REF_FRAME_EPOCH")?;
         }
-        if let Some(e) = meta.get("INTERPOLATION_DEGREE") {
-            if e.value.parse::<u32>().is_err() {
-                return Err(err(
-                    path,
-                    e.line,
-                    "INTERPOLATION_DEGREE",
-                    format!("`{}` is not a whole number", e.value),
-                ));
-            }
-        }
+        check_interpolation_degree(meta, path)?;
         self.segments.push(OemSegment {
             ref_frame: frames::key(&f.value),
             ref_frame_line: f.line,
