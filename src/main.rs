@@ -118,6 +118,11 @@ enum Cmd {
         /// Comma-separated length scales drawn side by side with one colour range, e.g. 1/2000,1/669.
         #[arg(long, value_delimiter = ',', value_parser = scale_arg)]
         compare_scales: Option<Vec<f64>>,
+        /// Evaluate adaptively: a lattice every 8 cells refined near the feasibility boundary and
+        /// the cost minimum; settled cells keep their box's verdict (grey in the maps, absent from
+        /// grid.csv).
+        #[arg(long)]
+        adaptive: bool,
         /// Facility TOML (every key optional; see `raffaello facility default --commented`).
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
@@ -620,6 +625,7 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             downsample,
             compare_scales,
+            adaptive,
             facility,
             out,
         } => {
@@ -640,6 +646,7 @@ fn run(cli: Cli) -> Result<()> {
                     grid,
                     backend,
                     downsample,
+                    adaptive: adaptive.then(raffaello::explore::adaptive::AdaptiveSettings::default),
                     facility,
                     out: o.to_path_buf(),
                 };

@@ -158,8 +158,10 @@ pub struct HeatmapPanel {
     pub vmin: f64,
     pub vmax: f64,
     pub palette: Colors,
-    /// Cells drawn in grey instead (e.g. infeasible cells of a cost map).
+    /// Cells drawn in grey instead (e.g. infeasible cells of a cost map), named in the legend
+    /// by `masked_label`.
     pub masked: Option<Vec<bool>>,
+    pub masked_label: String,
     /// Seed cells `(ix, iy)`, drawn as white-edged black crosses and named in the legend.
     pub marks: Vec<(usize, usize)>,
 }
@@ -314,7 +316,7 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             }
             if panel.masked.as_ref().is_some_and(|m| m.iter().any(|b| *b)) {
                 legend.draw(&Rectangle::new([(x - 8, y - 8), (x + 8, y + 8)], grey.filled()))?;
-                legend.draw(&Text::new("infeasible cell", (x + 16, y - 9), (FONT, 16)))?;
+                legend.draw(&Text::new(panel.masked_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
             }
             // Colour bar in normalised coordinates, labelled at chosen values.
             let mut cb = ChartBuilder::on(&bar)
@@ -644,6 +646,7 @@ mod tests {
             vmax,
             palette,
             masked: None,
+            masked_label: String::new(),
             marks: vec![],
         }
     }

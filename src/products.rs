@@ -610,6 +610,18 @@ pub struct ExploreSummary {
     /// Wall time of the grid evaluation [s] (the only field that differs between identical runs).
     pub seconds: f64,
     pub cell_samples_per_second: f64,
+    /// `explore --adaptive`: the settings and the cells evaluated (absent for a dense grid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<AdaptiveReport>,
+}
+
+/// What an adaptive exploration evaluated ([`crate::explore::adaptive`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveReport {
+    pub settings: crate::explore::adaptive::AdaptiveSettings,
+    /// Cells evaluated in all, and per level (level 0 = the coarse lattice).
+    pub evaluations: usize,
+    pub evaluations_per_level: Vec<usize>,
 }
 
 impl ExploreSummary {

@@ -3,7 +3,7 @@
 //! 1/669 comparison on the longest leg, the setup plan, and the mapping on the planned setups
 //! (its `map/summary.json` is a [`crate::products::MapSummary`], total wall time included).
 
-use super::explore::{explore_one, explore_with, ExploreRequest};
+use super::explore::{explore_one, explore_with, ExploreRequest, Sampling};
 use super::map::{map_mission, map_table, write_map_summary, MapOptions};
 use super::mission::{legs, load_mission, mission_demo};
 use super::plan::{plan_mission, write_plan};
@@ -29,7 +29,18 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
     for leg in &lm.legs {
         let dir = out.join("explore").join(&leg.id);
         let setup = LegSetup::new(&fac, scale, leg.hemisphere, leg.samples(&lm.mission));
-        let (s, _) = explore_one(&mut engine, &lm.mission.name, leg, &setup, grid, Some(60), &dir)?;
+        let (s, _) = explore_one(
+            &mut engine,
+            &lm.mission.name,
+            leg,
+            &setup,
+            &Sampling {
+                grid,
+                downsample: Some(60),
+                adaptive: None,
+            },
+            &dir,
+        )?;
         explore_lines.push_str(&format!(
             "  leg {:<5} feasible fraction {:>5.1} %\n",
             leg.id,
@@ -53,6 +64,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
             grid,
             backend,
             downsample: Some(60),
+            adaptive: None,
             facility: None,
             out: out.join("compare").join(&longest),
         },

@@ -19,6 +19,8 @@ pub struct ExploreRequest {
     pub grid: crate::explore::Grid,
     pub backend: crate::explore::Backend,
     pub downsample: Option<usize>,
+    /// Evaluate adaptively (coarse lattice refined near the boundary and the cost minimum).
+    pub adaptive: Option<crate::explore::adaptive::AdaptiveSettings>,
     pub facility: Option<PathBuf>,
     pub out: PathBuf,
 }
@@ -28,28 +30,46 @@ fn progress_bar(len: u64, msg: String) -> indicatif::ProgressBar {
     crate::progress::bar(len, msg, "cells")
 }
 
+/// How a leg's x space is sampled: the grid, the leg samples used, dense or adaptive.
+#[derive(Debug, Clone, Copy)]
+pub struct Sampling {
+    pub grid: crate::explore::Grid,
+    /// Evaluate on this many samples of the leg (both ends kept); `None`: every sample.
+    pub downsample: Option<usize>,
+    /// Adaptive refinement ([`crate::explore::adaptive`]); `None`: every cell.
+    pub adaptive: Option<crate::explore::adaptive::AdaptiveSettings>,
+}
+
 /// Explore one leg on its setup and write grid.csv, summary.json and the heatmaps into `dir`.
 pub fn explore_one(
     engine: &mut crate::explore::Engine,
     mission_name: &str,
     leg: &Leg,
     setup: &LegSetup,
-    grid: crate::explore::Grid,
-    downsample: Option<usize>,
+    sampling: &Sampling,
     dir: &Path,
 ) -> Result<(ExploreSummary, crate::explore::Exploration), AppError> {
+    let Sampling {
+        grid,
+        downsample,
+        adaptive,
+    } = *sampling;
+    let adaptive = adaptive.as_ref();
     let (scale, fac, d) = (setup.scale(), setup.facility(), setup.data());
     let pb = progress_bar(grid.cells() as u64, format!("leg {} at {}", leg.id, scale_label(scale)));
-    let ex = crate::explore::explore(engine, setup.evaluator(), d, grid, downsample, &|done| {
-        pb.set_position(done as u64)
-    })?;
+    let ex = match adaptive {
+        None => crate::explore::explore(engine, setup.evaluator(), d, grid, downsample, &|done| {
+            pb.set_position(done as u64)
+        })?,
+        Some(set) => crate::explore::explore_adaptively(engine, setup.evaluator(), d, grid, downsample, set)?,
+    };
     pb.finish_and_clear();
     let best = crate::explore::seeds(&grid, &ex.cells, 4);
     crate::io::create_dir_all(dir)?;
     let header = crate::explore::Exploration::csv_header();
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     write_csv(&dir.join("grid.csv"), &hdr, ex.csv_rows())?;
-    let feasible_cells = ex.cells.iter().filter(|c| c.feasible()).count();
+    let feasible_cells = ex.feasible_cells();
     let summary = ExploreSummary {
         mission: mission_name.to_string(),
         leg: leg.id.clone(),
@@ -65,7 +85,15 @@ pub fn explore_one(
         feasible_fraction: ex.feasible_fraction(),
         best_cells: best.clone(),
         seconds: ex.seconds,
-        cell_samples_per_second: (grid.cells() * ex.samples_used) as f64 / ex.seconds.max(1e-12),
+        cell_samples_per_second: (ex.evaluations() * ex.samples_used) as f64 / ex.seconds.max(1e-12),
+        adaptive: match (adaptive, &ex.settled) {
+            (Some(set), Some((_, levels))) => Some(crate::products::AdaptiveReport {
+                settings: *set,
+                evaluations: ex.evaluations(),
+                evaluations_per_level: levels.clone(),
+            }),
+            _ => None,
+        },
     };
     write_json(&dir.join("summary.json"), &summary)?;
     for i2 in slices(&grid, &best) {
@@ -127,7 +155,12 @@ pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -
             req.out.join(format!("scale_1_{}", (1.0 / scale).round()))
         };
         let setup = LegSetup::new(&fac, scale, leg.hemisphere, leg.samples(&lm.mission));
-        let (s, ex) = explore_one(engine, &lm.mission.name, &leg, &setup, grid, req.downsample, &dir)?;
+        let sampling = Sampling {
+            grid,
+            downsample: req.downsample,
+            adaptive: req.adaptive,
+        };
+        let (s, ex) = explore_one(engine, &lm.mission.name, &leg, &setup, &sampling, &dir)?;
         text.push_str(&format!(
             "leg {} at {} (rail {} m): {} cells x {} samples in {:.2} s; feasible fraction {:.2} % ({} cells)\n",
             s.leg,
@@ -139,6 +172,15 @@ pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -
             100.0 * s.feasible_fraction,
             s.feasible_cells
         ));
+        if let Some(a) = &s.adaptive {
+            text.push_str(&format!(
+                "  adaptive: {} of {} cells evaluated ({:.1}x fewer; per level {:?})\n",
+                a.evaluations,
+                s.cells,
+                s.cells as f64 / a.evaluations.max(1) as f64,
+                a.evaluations_per_level
+            ));
+        }
         for b in &s.best_cells {
             text.push_str(&format!(
                 "  best cell x = ({:.4}, {:.5}, {:.4}) feasible={} cost={:.4} g_max={:.4} basin={} cells\n",

@@ -170,6 +170,7 @@ pub fn singularity_map(path: &Path) -> Result<(), AppError> {
         vmax: 1.0,
         palette: Colors::Viridis,
         masked: None,
+        masked_label: String::new(),
         marks: vec![],
     };
     crate::plot::render_heatmaps(

@@ -22,7 +22,7 @@ use crate::constraints::{CellSummary, Evaluator};
 use crate::mapping::LegData;
 
 /// Settings of the adaptive explorer, with the defaults measured against dense grids.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdaptiveSettings {
     /// Coarse spacing in cells per axis (a power of two). Default 8.
     pub stride: usize,

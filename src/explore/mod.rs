@@ -614,15 +614,45 @@ pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
 pub struct Exploration {
     pub grid: Grid,
     pub points: Vec<[f64; 3]>,
+    /// Every cell's summary; with `settled`, a settled cell's entry is a placeholder (NaN values,
+    /// never feasible) that no product shows.
     pub cells: Vec<CellSummary>,
     pub backend: BackendInfo,
     pub samples_used: usize,
     pub seconds: f64,
+    /// An adaptive exploration ([`adaptive`]): per cell, `Some(verdict)` where the cell was
+    /// settled without being evaluated, `None` where it was evaluated; with the cells evaluated
+    /// per level. `None` for a dense grid.
+    pub settled: Option<(Vec<Option<bool>>, Vec<usize>)>,
 }
 
 impl Exploration {
+    /// Feasible fraction over every cell (settled cells count with their box's verdict).
     pub fn feasible_fraction(&self) -> f64 {
-        self.cells.iter().filter(|c| c.feasible()).count() as f64 / self.cells.len().max(1) as f64
+        self.feasible_cells() as f64 / self.cells.len().max(1) as f64
+    }
+
+    /// Feasible cells (settled cells count with their box's verdict).
+    pub fn feasible_cells(&self) -> usize {
+        match &self.settled {
+            None => self.cells.iter().filter(|c| c.feasible()).count(),
+            Some((v, _)) => self
+                .cells
+                .iter()
+                .zip(v)
+                .filter(|(c, s)| s.unwrap_or_else(|| c.feasible()))
+                .count(),
+        }
+    }
+
+    /// Whether cell `c` was evaluated (every cell of a dense grid).
+    pub fn evaluated(&self, c: usize) -> bool {
+        self.settled.as_ref().is_none_or(|(v, _)| v[c].is_none())
+    }
+
+    /// Cells evaluated.
+    pub fn evaluations(&self) -> usize {
+        (0..self.cells.len()).filter(|&c| self.evaluated(c)).count()
     }
 
     /// The grid as CSV rows (header first).
@@ -637,11 +667,14 @@ impl Exploration {
         h
     }
 
+    /// One row per evaluated cell (an adaptive exploration's settled cells have no values).
     pub fn csv_rows(&self) -> Vec<Vec<String>> {
         self.points
             .iter()
             .zip(&self.cells)
-            .map(|(x, c)| {
+            .enumerate()
+            .filter(|(i, _)| self.evaluated(*i))
+            .map(|(_, (x, c))| {
                 let mut r: Vec<String> = x.iter().map(|v| format!("{v}")).collect();
                 for g in 0..GROUPS {
                     r.push(format!("{}", c.group_max[g]));
@@ -667,12 +700,19 @@ impl Exploration {
         let mut gv = Vec::with_capacity(g.n1 * g.n3);
         let mut cv = Vec::with_capacity(g.n1 * g.n3);
         let mut mask = Vec::with_capacity(g.n1 * g.n3);
+        let mut settled = Vec::with_capacity(g.n1 * g.n3);
         for i3 in 0..g.n3 {
             for i1 in 0..g.n1 {
-                let c = &self.cells[g.index(i1, i2, i3)];
+                let ci = g.index(i1, i2, i3);
+                let c = &self.cells[ci];
                 gv.push(c.g_max);
                 cv.push(c.cost);
-                mask.push(!c.feasible());
+                let verdict = match &self.settled {
+                    Some((v, _)) => v[ci].unwrap_or_else(|| c.feasible()),
+                    None => c.feasible(),
+                };
+                mask.push(!verdict);
+                settled.push(!self.evaluated(ci));
             }
         }
         // Diverging scale centred on g = 0, symmetric, over the whole range of the slice (the
@@ -714,9 +754,20 @@ impl Exploration {
         let y_range = (g.x3(0) - dx3 / 2.0, g.x3(g.n3 - 1) + dx3 / 2.0);
         let x2 = g.x2(i2);
         let feasible = mask.iter().filter(|m| !**m).count() as f64 / mask.len() as f64;
+        let any_settled = settled.iter().any(|s| *s);
+        let evaluated_note = if any_settled {
+            format!(
+                ", adaptive: {} of {} cells evaluated",
+                settled.iter().filter(|s| !**s).count(),
+                settled.len()
+            )
+        } else {
+            String::new()
+        };
+        let cost_mask: Vec<bool> = mask.iter().zip(&settled).map(|(m, s)| *m || *s).collect();
         let dom = HeatmapPanel {
             title: format!(
-                "{label} feasible domain, x2 = {x2:.4} rad/s facility ({:.1} % feasible)",
+                "{label} feasible domain, x2 = {x2:.4} rad/s facility ({:.1} % feasible{evaluated_note})",
                 100.0 * feasible
             ),
             x_label: "x1 [deg]".into(),
@@ -730,7 +781,8 @@ impl Exploration {
             vmin: gmin,
             vmax: gmax,
             palette: Colors::Diverging,
-            masked: None,
+            masked: any_settled.then_some(settled),
+            masked_label: "settled, not evaluated (adaptive)".into(),
             marks: marks.clone(),
         };
         let cost = HeatmapPanel {
@@ -746,7 +798,12 @@ impl Exploration {
             vmin: cmin,
             vmax: if cmax > cmin { cmax } else { cmin + 1.0 },
             palette: Colors::Viridis,
-            masked: Some(mask),
+            masked: Some(cost_mask),
+            masked_label: if any_settled {
+                "infeasible or not evaluated".into()
+            } else {
+                "infeasible cell".into()
+            },
             marks,
         };
         (dom, cost)
@@ -773,6 +830,45 @@ pub fn explore(
         backend: engine.info(),
         samples_used: samples.len(),
         seconds: t0.elapsed().as_secs_f64(),
+        settled: None,
+    })
+}
+
+/// Explore one leg adaptively ([`adaptive::explore_adaptive`]): the same products as [`explore`]
+/// for the cells evaluated; settled cells keep only their verdict.
+pub fn explore_adaptively(
+    engine: &mut Engine,
+    ev: &Evaluator,
+    d: &LegData,
+    grid: Grid,
+    downsample: Option<usize>,
+    set: &adaptive::AdaptiveSettings,
+) -> Result<Exploration, ExploreError> {
+    let samples = downsample_indices(d.len(), downsample);
+    let t0 = std::time::Instant::now();
+    let a = adaptive::explore_adaptive(engine, ev, d, grid, &samples, set)?;
+    let placeholder = CellSummary {
+        group_max: [f64::NAN; GROUPS],
+        g_max: f64::NAN,
+        worst_row: 0,
+        worst_sample: 0,
+        infeasible_samples: 0,
+        cost: f64::NAN,
+    };
+    let settled: Vec<Option<bool>> = a
+        .cells
+        .iter()
+        .zip(&a.feasible)
+        .map(|(c, f)| c.is_none().then_some(*f))
+        .collect();
+    Ok(Exploration {
+        grid,
+        points: grid.points(),
+        cells: a.cells.iter().map(|c| c.unwrap_or(placeholder)).collect(),
+        backend: engine.info(),
+        samples_used: samples.len(),
+        seconds: t0.elapsed().as_secs_f64(),
+        settled: Some((settled, a.evaluations_per_level)),
     })
 }
 

@@ -158,6 +158,41 @@ fn mission_legs_map_at_explore_snapshot() {
     // Heatmap file names give the x2 value of the slice [rad/s].
     assert!(d.join("ex1/domain_x2_0.0000.png").exists() && d.join("ex1/cost_x2_0.0000.png").exists());
 
+    // explore --adaptive: the same feasible fraction and best cell as the dense grid on the
+    // default grid of this leg, fewer cells evaluated, grid.csv holding the evaluated cells only.
+    for (out, extra) in [("dense", None), ("adaptive", Some("--adaptive"))] {
+        let mut args = vec![
+            "explore",
+            "m.csv",
+            "--leg",
+            "5.1",
+            "--backend",
+            "cpu",
+            "--downsample",
+            "16",
+            "--out",
+            out,
+        ];
+        args.extend(extra);
+        ok(&run_in(d, &args));
+    }
+    let read = |o: &str| -> raffaello::products::ExploreSummary {
+        serde_json::from_str(&fs::read_to_string(d.join(o).join("summary.json")).unwrap()).unwrap()
+    };
+    let (dense, adaptive) = (read("dense"), read("adaptive"));
+    let a = adaptive.adaptive.as_ref().expect("adaptive report");
+    assert!(dense.adaptive.is_none());
+    assert!(a.evaluations * 2 < dense.cells, "{} of {}", a.evaluations, dense.cells);
+    assert_eq!(a.evaluations_per_level.iter().sum::<usize>(), a.evaluations);
+    assert!((adaptive.feasible_fraction - dense.feasible_fraction).abs() <= 0.005);
+    assert_eq!(
+        adaptive.best_cells.first().map(|s| s.cell),
+        dense.best_cells.first().map(|s| s.cell)
+    );
+    let rows = fs::read_to_string(d.join("adaptive/grid.csv")).unwrap().lines().count();
+    assert_eq!(rows, 1 + a.evaluations);
+    assert!(d.join("adaptive/domain_x2_0.0000.png").exists());
+
     // A grid of zero cells and an unknown leg are clear errors.
     let e = fails(&run_in(
         d,
