@@ -230,6 +230,11 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
 
+/// Arm data without the structure the closed-form IK assumes (which condition failed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("arm data is not a PUMA-type arm: {0}")]
+pub struct NotPuma(pub &'static str);
+
 /// Link lengths of the PUMA structure, read from the arm data.
 #[derive(Debug, Clone, Copy)]
 pub struct PumaGeometry {
@@ -265,28 +270,28 @@ impl ArmSpec {
     }
 
     /// Verify the structure the closed-form IK assumes; returns the link lengths.
-    pub fn check_puma_structure(&self) -> Result<PumaGeometry, String> {
+    pub fn check_puma_structure(&self) -> Result<PumaGeometry, NotPuma> {
         let j = &self.joints;
         let ax = |i: usize| v3(j[i].axis);
         let par = |a: Vector3<f64>, b: Vector3<f64>| a.cross(&b).norm() < 1e-12;
         let puma = |i: usize| par(ax(i), v3(PUMA_REFERENCE_AXES[i]));
         if !(0..3).all(puma) {
-            return Err("joints 1-3 must be about z, y, y".into());
+            return Err(NotPuma("joints 1-3 must be about z, y, y"));
         }
         if !(3..6).all(puma) {
-            return Err("the wrist must be X-Y-X".into());
+            return Err(NotPuma("the wrist must be X-Y-X"));
         }
         if j[4].origin != [0.0; 3] || j[5].origin != [0.0; 3] {
-            return Err("joints 4-6 must intersect (spherical wrist)".into());
+            return Err(NotPuma("joints 4-6 must intersect (spherical wrist)"));
         }
         if j[0].origin[0] != 0.0 || j[0].origin[1] != 0.0 || j[1].origin[1] != 0.0 {
-            return Err("no lateral offsets allowed in joints 1-2".into());
+            return Err(NotPuma("no lateral offsets allowed in joints 1-2"));
         }
         if j[1].origin[2] != 0.0 || j[2].origin[0] != 0.0 || j[2].origin[1] != 0.0 {
-            return Err("joint 3 must sit on link 2 z".into());
+            return Err(NotPuma("joint 3 must sit on link 2 z"));
         }
         if j[3].origin[1] != 0.0 || self.tool_origin[1] != 0.0 || self.tool_origin[2] != 0.0 {
-            return Err("no lateral offsets allowed in the forearm or tool".into());
+            return Err(NotPuma("no lateral offsets allowed in the forearm or tool"));
         }
         Ok(PumaGeometry {
             d1: j[0].origin[2],
@@ -338,7 +343,7 @@ impl Arm {
         Self::new(GP12).expect("GP12 data has the PUMA structure")
     }
 
-    pub fn new(spec: ArmSpec) -> Result<Self, String> {
+    pub fn new(spec: ArmSpec) -> Result<Self, NotPuma> {
         let geo = spec.check_puma_structure()?;
         let mut sign = [1.0; 6];
         for i in 0..6 {

@@ -302,7 +302,7 @@ impl TrajectoryRow {
 
     /// Read a `trajectory.csv`: every column of the schema must be present (others are ignored),
     /// every value a number (finite except the verdict columns), both quaternions of unit norm
-    /// within [`QUAT_NORM_TOL`]. Errors name the file, the 1-based line and the column.
+    /// within [`QUAT_NORM_TOL`], `t_facility` strictly increasing. Errors name the file, the 1-based line and the column.
     pub fn read_all(path: &Path) -> Result<Vec<TrajectoryRow>, ProductError> {
         let text = std::fs::read_to_string(path).map_err(|e| ProductError::Read {
             path: path.to_path_buf(),
@@ -378,6 +378,18 @@ impl TrajectoryRow {
                         path: path.to_path_buf(),
                         line,
                         message: format!("quaternion {prefix}_qw..{prefix}_qz has norm {n}, expected 1"),
+                    });
+                }
+            }
+            if let Some(prev) = rows.last().map(|r: &TrajectoryRow| r.t_facility) {
+                if row.t_facility <= prev {
+                    return Err(ProductError::BadLine {
+                        path: path.to_path_buf(),
+                        line,
+                        message: format!(
+                            "column `t_facility`: {} does not increase (previous {prev})",
+                            row.t_facility
+                        ),
                     });
                 }
             }

@@ -45,6 +45,9 @@ pub enum RobotExportError {
     Facility(#[from] crate::facility::FacilityError),
     #[error(transparent)]
     Dataset(#[from] crate::dataset::DatasetError),
+    /// A malformed `trajectory.csv` (file, line and column named).
+    #[error(transparent)]
+    Product(#[from] crate::products::ProductError),
 }
 
 /// A mapped piece as the robot exports need it.
@@ -90,95 +93,25 @@ pub fn read_piece(dir: &Path) -> Result<MappedPiece, RobotExportError> {
         .unwrap_or_default();
     let facility = Facility::load(&dir.join("facility.toml"))?;
     let sol = crate::dataset::read_solution(&dir.join("solution.json"), &folder)?;
-    let path = dir.join("trajectory.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| RobotExportError::Read {
-        path: path.clone(),
-        source: e,
-    })?;
-    let bad = |line: usize, message: String| RobotExportError::Bad {
-        path: path.clone(),
-        line,
-        message,
-    };
-    let mut lines = text.lines().enumerate();
-    let header: Vec<&str> = match lines.next() {
-        Some((_, h)) => h.split(',').map(|s| s.trim()).collect(),
-        None => return Err(bad(1, "empty file".into())),
-    };
-    let col = |name: &str| -> Result<usize, RobotExportError> {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| bad(1, format!("missing column `{name}`")))
-    };
-    let t_col = col("t_facility")?;
-    let mut qc = [[0usize; 6]; 2];
-    let mut dc = [[0usize; 6]; 2];
-    for r in 0..2 {
-        for j in 0..6 {
-            qc[r][j] = col(&format!("q{}_{}", r + 1, j + 1))?;
-            dc[r][j] = col(&format!("dq{}_{}", r + 1, j + 1))?;
-        }
-    }
-    let g_col = header.iter().position(|h| *h == "g_max");
-    let mut p = MappedPiece {
+    let rows = crate::products::TrajectoryRow::read_all(&dir.join("trajectory.csv"))?;
+    Ok(MappedPiece {
         leg: sol.leg,
         dir: dir.to_path_buf(),
         rail: facility.rail.position,
         facility,
         scale: sol.scale,
         hemisphere: sol.hemisphere,
-        t_facility: vec![],
-        q: [vec![], vec![]],
-        dq: [vec![], vec![]],
-        g_max: g_col.map(|_| vec![]),
-    };
-    for (i, l) in lines {
-        let line = i + 1;
-        if l.trim().is_empty() {
-            continue;
-        }
-        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
-        let num = |c: usize| -> Result<f64, RobotExportError> {
-            let s = f.get(c).ok_or_else(|| {
-                bad(
-                    line,
-                    format!("{} fields, column `{}` is field {}", f.len(), header[c], c + 1),
-                )
-            })?;
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| bad(line, format!("column `{}`: bad number `{s}`", header[c])))
-        };
-        let t = num(t_col)?;
-        if let Some(&prev) = p.t_facility.last() {
-            if t <= prev {
-                return Err(bad(
-                    line,
-                    format!("column `t_facility`: {t} does not increase (previous {prev})"),
-                ));
-            }
-        }
-        p.t_facility.push(t);
-        for r in 0..2 {
-            let mut q = [0.0; 6];
-            let mut d = [0.0; 6];
-            for j in 0..6 {
-                q[j] = num(qc[r][j])?;
-                d[j] = num(dc[r][j])?;
-            }
-            p.q[r].push(q);
-            p.dq[r].push(d);
-        }
-        if let (Some(c), Some(g)) = (g_col, p.g_max.as_mut()) {
-            g.push(num(c)?);
-        }
-    }
-    if p.is_empty() {
-        return Err(bad(2, "no samples".into()));
-    }
-    Ok(p)
+        t_facility: rows.iter().map(|r| r.t_facility).collect(),
+        q: [
+            rows.iter().map(|r| r.q1()).collect(),
+            rows.iter().map(|r| r.q2()).collect(),
+        ],
+        dq: [
+            rows.iter().map(|r| r.dq1()).collect(),
+            rows.iter().map(|r| r.dq2()).collect(),
+        ],
+        g_max: Some(rows.iter().map(|r| r.g_max).collect()),
+    })
 }
 
 /// Joint names of robot `robot`'s message: robot 1 has the rail first.

@@ -44,7 +44,7 @@ pub enum ExploreError {
     #[error("backend `gpu` requested but no wgpu adapter is available")]
     NoAdapter,
     #[error("GPU backend failed: {0}")]
-    Gpu(String),
+    Gpu(#[from] gpu::GpuError),
     #[error("unknown backend `{0}` (auto, gpu or cpu)")]
     BadBackend(String),
 }
@@ -385,7 +385,7 @@ impl Engine {
             Backend::Gpu => match gpu::GpuExplorer::new(false) {
                 Ok(Some(g)) => Ok(Engine::Gpu(Box::new(g))),
                 Ok(None) => Err(ExploreError::NoAdapter),
-                Err(e) => Err(ExploreError::Gpu(e.to_string())),
+                Err(e) => Err(ExploreError::Gpu(e)),
             },
             Backend::Auto => {
                 let t0 = std::time::Instant::now();
@@ -489,9 +489,7 @@ impl Engine {
             Engine::Gpu(g) => {
                 let mut out = Vec::with_capacity(cells.len());
                 for chunk in cells.chunks(g.chunk_cells(samples.len())) {
-                    let part = g
-                        .evaluate(ev, d, chunk, samples)
-                        .map_err(|e| ExploreError::Gpu(e.to_string()))?;
+                    let part = g.evaluate(ev, d, chunk, samples)?;
                     out.extend(part);
                     progress(out.len());
                 }
