@@ -448,6 +448,18 @@ fn errors_name_the_file_and_the_line() {
     assert!(m.contains("trajectory.csv:5"), "{m}");
     restore();
 
+    // A repeated time on line 4 (the third sample takes the second's t_facility).
+    edit_csv(&map, |rows| {
+        let i = rows[0].iter().position(|h| h == "t_facility").unwrap();
+        rows[3][i] = rows[2][i].clone();
+    });
+    let m = export(&map, &out, 1).unwrap_err().to_string();
+    assert!(
+        m.contains("trajectory.csv:4") && m.contains("t_facility") && m.contains("does not increase"),
+        "{m}"
+    );
+    restore();
+
     // Non-unit quaternion.
     edit_csv(&map, |rows| {
         let i = rows[0].iter().position(|h| h == "cam_qw").unwrap();
