@@ -403,6 +403,18 @@ impl Evaluator {
         }
     }
 
+    /// The two joint-angle rows of joint `j` (0-based) at angle `q` [rad]: upper, lower.
+    #[inline]
+    pub fn joint_angle_rows(&self, j: usize, q: f64) -> [f64; 2] {
+        [q - self.q_lim[j].1, self.q_lim[j].0 - q]
+    }
+
+    /// A joint-speed row of joint `j` for the signed speed `v` [rad per facility second].
+    #[inline]
+    pub fn speed_row(&self, j: usize, v: f64) -> f64 {
+        v - self.v_lim[j]
+    }
+
     /// All 161 rows at one sample given the robots' states; returns the per-robot mu1 too.
     /// `chord` holds each robot's mean joint speed since the previous sample of its path
     /// (`(q_k - q_{k-1}) / dtau`, [`crate::verdict`]); the speed rows take the larger of it and
@@ -435,8 +447,9 @@ impl Evaluator {
         let mut i = 0;
         for st in robots {
             for j in 0..6 {
-                sink.put(0, i, st.q[j] - self.q_lim[j].1);
-                sink.put(0, i + 1, self.q_lim[j].0 - st.q[j]);
+                let [up, down] = self.joint_angle_rows(j, st.q[j]);
+                sink.put(0, i, up);
+                sink.put(0, i + 1, down);
                 i += 2;
             }
         }
@@ -447,8 +460,8 @@ impl Evaluator {
                     Some(c) => (st.qd[j].max(c[r][j]), (-st.qd[j]).max(-c[r][j])),
                     None => (st.qd[j], -st.qd[j]),
                 };
-                sink.put(1, i, up - self.v_lim[j]);
-                sink.put(1, i + 1, down - self.v_lim[j]);
+                sink.put(1, i, self.speed_row(j, up));
+                sink.put(1, i + 1, self.speed_row(j, down));
                 i += 2;
             }
         }

@@ -298,6 +298,13 @@ pub fn scene_at_with(
     assemble(d, lx, k, b, w_scene, w_c, w_t, scale, time_scale)
 }
 
+/// The camera's offset from the target centre at sample k [facility m]: `dL B_k A_k r_k`
+/// (independent of x3, which moves the target centre alone).
+#[inline]
+pub fn camera_offset(d: &LegData, b: &Matrix3<f64>, k: usize, scale: f64) -> Vector3<f64> {
+    (b * d.ar[k]) * scale
+}
+
 #[allow(clippy::too_many_arguments)]
 fn assemble(
     d: &LegData,
@@ -313,7 +320,7 @@ fn assemble(
     let rr = b * d.ar[k];
     ScenePose {
         r: b * d.a[k],
-        camera: Pose::new(b * d.pc[k], lx.p_t + rr * scale),
+        camera: Pose::new(b * d.pc[k], lx.p_t + camera_offset(d, &b, k, scale)),
         target: Pose::new(b * d.pt[k], lx.p_t),
         v_camera: (b * d.av[k] + w_scene.cross(&rr)) * (scale / time_scale),
         w_camera: w_c / time_scale,

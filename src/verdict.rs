@@ -247,6 +247,34 @@ impl Paths {
     }
 }
 
+impl Paths {
+    /// Pass 2's inputs at evaluated sample `i` (facility times `tau`, flange targets `targets`):
+    /// both robots' states on their paths, their chord speeds since the previous sample (the IVK
+    /// speeds at the first) and their IK failures.
+    fn step(
+        &self,
+        ev: &Evaluator,
+        targets: &[[FlangeTarget; 2]],
+        tau: &[f64],
+        hard: &[(f64, f64); 6],
+        i: usize,
+    ) -> ([RobotState; 2], [Joints; 2], [Option<IkFailure>; 2]) {
+        let fail = [self.failure(hard, i, 0), self.failure(hard, i, 1)];
+        let st = |r: usize| robot_state(&ev.arm, &targets[i][r], self.q[r][i], fail[r]);
+        let pair = [st(0), st(1)];
+        let chord = if i == 0 {
+            [pair[0].qd, pair[1].qd]
+        } else {
+            let dt = tau[i] - tau[i - 1];
+            [
+                chord_speed(&self.q[0][i], &self.q[0][i - 1], dt),
+                chord_speed(&self.q[1][i], &self.q[1][i - 1], dt),
+            ]
+        };
+        (pair, chord, fail)
+    }
+}
+
 /// Pass 1 for the flange targets of both robots at the evaluated samples (facility times `tau`).
 pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice: BranchChoice) -> Paths {
     let n = targets.len();
@@ -354,23 +382,12 @@ pub fn evaluate_scenes(
     let mut mu = Vec::with_capacity(n);
     let mut failures = Vec::new();
     for i in 0..n {
-        let mut pair = [None, None];
-        let mut chord = [[0.0; 6]; 2];
-        for r in 0..2 {
-            let q = pp.q[r][i];
-            let fail = pp.failure(&hard, i, r);
-            if let Some(f) = fail {
-                failures.push((samples[i], r + 1, f));
+        let (pair, chord, fail) = pp.step(ev, &targets, &tau, &hard, i);
+        for (r, f) in fail.iter().enumerate() {
+            if let Some(f) = f {
+                failures.push((samples[i], r + 1, *f));
             }
-            let st = robot_state(&ev.arm, &targets[i][r], q, fail);
-            chord[r] = if i == 0 {
-                st.qd
-            } else {
-                chord_speed(&q, &pp.q[r][i - 1], tau[i] - tau[i - 1])
-            };
-            pair[r] = Some(st);
         }
-        let pair = [pair[0].expect("robot 1"), pair[1].expect("robot 2")];
         let mut g = [0.0; ROWS];
         let m = ev.rows(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut g);
         robots.push(pair);
@@ -543,12 +560,14 @@ pub fn reduce_scenes(
             red.begin_sample(samples[i]);
             for r in 0..2 {
                 let q = &pp.q[r][i];
-                for (j, (lim, v)) in ev.q_lim.iter().zip(&ev.v_lim).enumerate() {
-                    red.put(0, 0, q[j] - lim.1);
-                    red.put(0, 0, lim.0 - q[j]);
-                    if i > 0 {
-                        let c = (q[j] - pp.q[r][i - 1][j]) / (tau[i] - tau[i - 1]);
-                        red.put(1, 0, c.abs() - v);
+                let chord = (i > 0).then(|| chord_speed(q, &pp.q[r][i - 1], tau[i] - tau[i - 1]));
+                for j in 0..6 {
+                    for v in ev.joint_angle_rows(j, q[j]) {
+                        red.put(0, 0, v);
+                    }
+                    if let Some(c) = chord {
+                        // The speed rows are max(IVK, chord) against the limit: at least this.
+                        red.put(1, 0, ev.speed_row(j, c[j].abs()));
                     }
                 }
             }
@@ -563,17 +582,7 @@ pub fn reduce_scenes(
     }
     let hard = ev.arm.spec.limits();
     for i in 0..n {
-        let st = |r: usize| robot_state(&ev.arm, &targets[i][r], pp.q[r][i], pp.failure(&hard, i, r));
-        let pair = [st(0), st(1)];
-        let chord: [Joints; 2] = if i == 0 {
-            [pair[0].qd, pair[1].qd]
-        } else {
-            let dt = tau[i] - tau[i - 1];
-            [
-                chord_speed(&pp.q[0][i], &pp.q[0][i - 1], dt),
-                chord_speed(&pp.q[1][i], &pp.q[1][i - 1], dt),
-            ]
-        };
+        let (pair, chord, _) = pp.step(ev, &targets, &tau, &hard, i);
         red.begin_sample(samples[i]);
         ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut red);
         if red.decided() {

@@ -17,7 +17,7 @@
 //! returned in the input order (deterministic).
 
 use crate::constraints::{CellSummary, Evaluator};
-use crate::mapping::{LegData, LegX};
+use crate::mapping::{camera_offset, LegData, LegX};
 use crate::verdict::{free_rotations, reduce_scenes, scenes, BranchChoice, Reduction};
 use rayon::prelude::*;
 
@@ -74,8 +74,7 @@ fn evaluate_group(
     let lx0 = LegX::new(&ev.fac, x0);
     let bs = free_rotations(d, &lx0, samples);
     let mut scene = scenes(ev, d, &lx0, &bs, samples);
-    // dL B_k A_k r_k, as `assemble` forms it.
-    let rrs: Vec<_> = samples.iter().map(|&k| (bs[k] * d.ar[k]) * ev.scale).collect();
+    let rrs: Vec<_> = samples.iter().map(|&k| camera_offset(d, &bs[k], k, ev.scale)).collect();
     group
         .iter()
         .map(|&c| {
