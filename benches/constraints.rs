@@ -1,12 +1,19 @@
 //! Sample evaluations per second of the verdict (the continuous joint path and the 161 rows and
-//! the cost at every sample of a leg) on an explorer grid: the f64 reference
-//! (`verdict::summarize`), the explorer's fast CPU path (`explore::fast`, identical summaries) and
-//! its verdict-only mode, one thread and all threads, in the same run.
+//! the cost at every sample of a leg), in the same run:
+//! * on one explorer grid over the longest Itokawa leg: the f64 reference
+//!   (`verdict::summarize`), the explorer's fast CPU path (`explore::fast`, identical summaries)
+//!   and its classification mode (verdict and cost, `Reduction::Verdict` with the path-free
+//!   pre-check), one thread and all threads;
+//! * on every leg of both demo bodies at the feasible-fraction grid of `scripts/reproduce.sh`
+//!   (72x1x33 at x2 = 0, 60 samples, 1/2000): the same three per leg, with the leg's feasible
+//!   fraction (the classification's speed falls as the fraction grows: a feasible cell costs a
+//!   whole walk) and the totals.
+//!
 //! Writes results/bench/constraints.json.
 
 use criterion::{black_box, criterion_group, Criterion};
 use raffaello::constraints::{CellSummary, Evaluator};
-use raffaello::explore::{fast, Grid};
+use raffaello::explore::{downsample_indices, fast, Grid};
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
 use raffaello::mission::demo::{demo, Body};
@@ -24,6 +31,98 @@ fn setup() -> (Evaluator, LegData) {
     let fac = Facility::default();
     let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere.sign());
     (Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere.sign()), d)
+}
+
+/// Seconds of `f` and its value.
+fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let t = std::time::Instant::now();
+    let v = f();
+    (v, t.elapsed().as_secs_f64())
+}
+
+/// The classification must give the reference's verdict on every cell and, on a feasible cell,
+/// its whole summary; returns the feasible count.
+fn check_classification(classified: &[CellSummary], reference: &[CellSummary], what: &str) -> usize {
+    let mut feasible = 0;
+    for (c, (v, r)) in classified.iter().zip(reference).enumerate() {
+        assert_eq!(v.feasible(), r.feasible(), "{what} cell {c}: verdict");
+        if r.feasible() {
+            assert_eq!(v, r, "{what} cell {c}: a feasible cell's summary");
+            feasible += 1;
+        } else {
+            assert!(v.g_max > 0.0, "{what} cell {c}: a violated row");
+        }
+    }
+    feasible
+}
+
+/// Every leg of both demo bodies at the feasible-fraction grid: per leg and in total.
+fn mission_legs() -> serde_json::Value {
+    let fac = Facility::default();
+    let grid = Grid::new(72, 1, 33, 0.0).unwrap();
+    let cells = grid.points();
+    let (mut t_ref, mut t_fast, mut t_class, mut evals) = (0.0, 0.0, 0.0, 0.0);
+    let mut rows = Vec::new();
+    for body in [Body::Itokawa, Body::Bennu] {
+        let m = demo(body).mission;
+        for leg in segment(&m, &SegmentConfig::default()) {
+            let h = leg.hemisphere.sign();
+            let d = LegData::new(leg.samples(&m), &fac, h);
+            let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+            let samples = downsample_indices(d.len(), Some(60));
+            let n = (cells.len() * samples.len()) as f64;
+            let (r, tr) = timed(|| {
+                cells
+                    .par_iter()
+                    .map(|x| summarize(&ev, &d, *x, Some(&samples)))
+                    .collect::<Vec<_>>()
+            });
+            let (f, tf) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
+            let (v, tc) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
+            let what = format!("{body:?} leg {}", leg.id);
+            assert_eq!(f, r, "{what}: fast path must equal the reference");
+            let feasible = check_classification(&v, &r, &what);
+            t_ref += tr;
+            t_fast += tf;
+            t_class += tc;
+            evals += n;
+            rows.push(serde_json::json!({
+                "body": format!("{body:?}"),
+                "leg": leg.id,
+                "samples_used": samples.len(),
+                "feasible_fraction": feasible as f64 / cells.len() as f64,
+                "reference_per_second": n / tr,
+                "fast_full_per_second": n / tf,
+                "classification_per_second": n / tc,
+                "classification_ratio": tr / tc,
+            }));
+        }
+    }
+    let slowest = rows
+        .iter()
+        .min_by(|a, b| {
+            a["classification_ratio"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["classification_ratio"].as_f64().unwrap())
+        })
+        .cloned();
+    serde_json::json!({
+        "grid": "72x1x33 (x2 = 0), 60 samples per leg, 1/2000, default facility",
+        "legs": rows.len(),
+        "sample_evaluations": evals,
+        "sample_evaluations_per_second": {
+            "reference_f64": evals / t_ref,
+            "fast_full": evals / t_fast,
+            "classification": evals / t_class,
+        },
+        "ratio_to_reference": {
+            "fast_full": t_ref / t_fast,
+            "classification": t_ref / t_class,
+        },
+        "slowest_leg_for_classification": slowest,
+        "per_leg": rows,
+    })
 }
 
 fn bench(c: &mut Criterion) {
@@ -50,30 +149,20 @@ fn main() {
     let pool1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let threads = rayon::current_num_threads();
     let reference = |x: &[f64; 3]| summarize(&ev, &d, *x, None);
-    let time = |f: &dyn Fn() -> Vec<CellSummary>| {
-        let t = std::time::Instant::now();
-        let v = f();
-        (v, t.elapsed().as_secs_f64())
-    };
-    let (r1, t_ref1) = time(&|| pool1.install(|| cells.iter().map(reference).collect()));
-    let (r2, t_ref) = time(&|| cells.par_iter().map(reference).collect());
-    let (f1, t_fast1) = time(&|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full)));
-    let (f2, t_fast) = time(&|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
-    let (v2, t_verdict) = time(&|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
-    let (_, t_verdict1) = time(&|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict)));
-    // Parity, in the same run: the fast path is the reference bit for bit; the verdict-only walk
-    // gives the same verdict and, for feasible cells, the same cost.
+    let (r1, t_ref1) = timed(|| pool1.install(|| cells.iter().map(reference).collect::<Vec<_>>()));
+    let (r2, t_ref) = timed(|| cells.par_iter().map(reference).collect::<Vec<_>>());
+    let (f1, t_fast1) = timed(|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full)));
+    let (f2, t_fast) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
+    let (v2, t_verdict) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
+    let (v1, t_verdict1) = timed(|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict)));
+    // Parity, in the same run: the fast path is the reference bit for bit; the classification
+    // gives the same verdict on every cell and, for feasible cells, the same summary.
     assert_eq!(r1, r2, "parallel reference must equal serial");
     assert_eq!(f1, r1, "fast path must equal the reference");
     assert_eq!(f2, r1, "fast path must equal the reference");
-    let mut feasible = 0;
-    for (v, r) in v2.iter().zip(&r1) {
-        assert_eq!(v.feasible(), r.feasible());
-        if r.feasible() {
-            assert_eq!(v.cost.to_bits(), r.cost.to_bits());
-            feasible += 1;
-        }
-    }
+    let feasible = check_classification(&v2, &r1, "grid");
+    check_classification(&v1, &r1, "grid, one thread");
+    let mission = mission_legs();
     let v = serde_json::json!({
         "machine": common::machine(),
         "threads": threads,
@@ -87,14 +176,15 @@ fn main() {
             "reference_f64_all_threads": n / t_ref,
             "fast_full_one_thread": n / t_fast1,
             "fast_full_all_threads": n / t_fast,
-            "fast_verdict_only_one_thread": n / t_verdict1,
-            "fast_verdict_only_all_threads": n / t_verdict,
+            "classification_one_thread": n / t_verdict1,
+            "classification_all_threads": n / t_verdict,
         },
         "ratio_to_reference_all_threads": {
             "fast_full": t_ref / t_fast,
-            "fast_verdict_only": t_ref / t_verdict,
+            "classification": t_ref / t_verdict,
         },
-        "parity": "fast_full identical to the reference on every cell (bit for bit); verdict-only: same verdict on every cell, same cost on every feasible cell",
+        "parity": "fast_full identical to the reference on every cell (bit for bit); classification: the reference's verdict on every cell (tolerance 0: f64 throughout; a pre-check violation counts only above 1e-9, the walk decides the rest) and the reference's whole summary on every feasible cell",
+        "mission_legs": mission,
         "target_per_second": 4.0e6,
         "target_ratio": 5.0,
     });

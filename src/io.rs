@@ -98,17 +98,15 @@ where
     R: IntoIterator<Item = S>,
     S: AsRef<[u8]>,
 {
-    let mut buf = Vec::new();
-    {
-        let mut w = csv::Writer::from_writer(&mut buf);
-        let map = |e: csv::Error| IoError::new(path, std::io::Error::other(e));
-        w.write_record(header).map_err(map)?;
+    // Rows stream into the temporary file (no copy of the table in memory).
+    write_atomic_with(path, |out| {
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(header).map_err(std::io::Error::other)?;
         for row in rows {
-            w.write_record(row).map_err(map)?;
+            w.write_record(row).map_err(std::io::Error::other)?;
         }
-        w.flush().map_err(|e| IoError::new(path, e))?;
-    }
-    write_atomic(path, &buf)
+        w.flush()
+    })
 }
 
 /// Format a float for CSV output: shortest representation that round-trips (deterministic).

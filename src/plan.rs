@@ -28,7 +28,7 @@ use crate::facility::{Facility, LampPose};
 use crate::mapping::LegData;
 use crate::mission::legs::Leg;
 use crate::mission::Mission;
-use crate::verdict::summarize;
+use crate::verdict::Reduction;
 
 /// Planner errors.
 #[derive(Debug, thiserror::Error)]
@@ -53,7 +53,8 @@ pub struct PlanSettings {
     /// Screened cells verified on every sample per (leg, lamp, rail) (default 3).
     pub verify_cells: usize,
     /// Also evaluate the screening grid on every sample for the setups screening rejects, and
-    /// count those that had a feasible cell (default false: it costs a full evaluation).
+    /// count those that had a feasible cell (default false; the verdict-only walk,
+    /// [`Engine::classify`], makes it cheap).
     pub audit: bool,
 }
 
@@ -285,7 +286,8 @@ pub fn plan(
                 let f = fac.with_setup(lamp, rail);
                 let ev = Evaluator::new(&f, scale, hem);
                 let ts = std::time::Instant::now();
-                let cells = engine.evaluate(&ev, &d, &points, &idx, &|_| {})?;
+                // Verification takes the feasible cells by cost, then the least violations.
+                let cells = engine.summaries_for_choice(&ev, &d, &points, &idx, set.verify_cells)?;
                 evaluations += (points.len() * idx.len()) as u64;
                 timing.screening += ts.elapsed().as_secs_f64();
                 let tv = std::time::Instant::now();
@@ -295,7 +297,7 @@ pub fn plan(
                 if set.audit && fraction == 0.0 {
                     let ta = std::time::Instant::now();
                     let all: Vec<usize> = (0..d.len()).collect();
-                    let full = engine.evaluate(&ev, &d, &points, &all, &|_| {})?;
+                    let full = engine.classify(&ev, &d, &points, &all)?;
                     dropped_by_screening += full.iter().any(|c| c.feasible()) as usize;
                     timing.audit += ta.elapsed().as_secs_f64();
                 }
@@ -398,9 +400,14 @@ fn verify(
             (false, false) => ca.g_max.total_cmp(&cb.g_max).then(a.cmp(&b)),
         }
     });
+    let picked: Vec<usize> = order.iter().take(n.max(1)).copied().collect();
+    let xs: Vec<[f64; 3]> = picked.iter().map(|&c| points[c]).collect();
+    let all: Vec<usize> = (0..d.len()).collect();
+    // The verdict on every sample, in parallel over the picked cells (identical to
+    // `verdict::summarize`, held by tests/integration/fast.rs).
+    let full = crate::explore::fast::evaluate(ev, d, &xs, &all, Reduction::Full);
     let mut best: Option<SetupScore> = None;
-    for &c in order.iter().take(n.max(1)) {
-        let v = summarize(ev, d, points[c], None);
+    for (&c, v) in picked.iter().zip(full) {
         let s = SetupScore {
             rail,
             screened_fraction: fraction,

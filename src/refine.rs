@@ -196,7 +196,8 @@ pub fn refine_leg(
     let t0 = std::time::Instant::now();
     let seed_idx = downsample_indices(d.len(), Some(set.seed_samples));
     let points = set.grid.points();
-    let cells: Vec<CellSummary> = engine.evaluate(ev, d, &points, &seed_idx, &|_| {})?;
+    // Seeds use feasibility and cost when any cell is feasible, the violations otherwise.
+    let cells: Vec<CellSummary> = engine.summaries_for_choice(ev, d, &points, &seed_idx, 1)?;
     let seed_list = seeds(&set.grid, &cells, set.seeds.max(1));
     let used = downsample_indices(d.len(), set.downsample);
     let all: Vec<usize> = (0..d.len()).collect();

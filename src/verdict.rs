@@ -595,6 +595,101 @@ pub fn reduce_scenes(
     red.finish()
 }
 
+/// Rows a violation of which the pre-check of [`classify_scenes`] trusts: a finite value above
+/// this [m, rad] at principal joint angles is a violation on the path too (the two differ only
+/// by the rounding of `sin`/`cos` of `q` against `q + 2 pi k`).
+pub const PRECHECK_TOLERANCE: f64 = 1e-9;
+
+/// Samples the pre-check of [`classify_scenes`] tries besides the hint (evenly spaced, both ends).
+pub const PRECHECK_PROBES: usize = 8;
+
+/// The sink of the pre-check: the first finite row of groups 2–6 above [`PRECHECK_TOLERANCE`].
+struct PathFreeSink {
+    found: Option<(f64, usize)>,
+}
+
+impl RowSink for PathFreeSink {
+    const PRUNES: bool = true;
+    #[inline]
+    fn put(&mut self, group: usize, row: usize, v: f64) {
+        if group >= 2 && self.found.is_none() && v.is_finite() && v > PRECHECK_TOLERANCE {
+            self.found = Some((v, row));
+        }
+    }
+    #[inline]
+    fn threshold(&self, _group: usize) -> f64 {
+        PRECHECK_TOLERANCE
+    }
+    #[inline]
+    fn done(&self) -> bool {
+        self.found.is_some()
+    }
+}
+
+/// A violated path-free row at evaluated sample `i`, if one is found: the rows of groups 2–6
+/// (reach, robot–robot, robot–cage, robot–lamp, no-shadow) depend on the flange targets and on
+/// the positions of joints 1–3, the wrist centre and the flange only. Those are the same for
+/// both wrist branches and every 2 pi multiple, so they need no path: the start choice and the
+/// previous samples cannot change them. Returns (value, row).
+pub fn path_free_violation(
+    ev: &Evaluator,
+    d: &LegData,
+    samples: &[usize],
+    scene: &[ScenePose],
+    i: usize,
+) -> Option<(f64, usize)> {
+    let targets = ev.mounts.flange_targets(&scene[i]);
+    let st = |r: usize| {
+        let s = ik_sample(ev, &targets[r]);
+        let w = s.br[0];
+        let q = [s.q123[0], s.q123[1], s.q123[2], w[0], w[1], w[2]];
+        robot_state(&ev.arm, &targets[r], q, None)
+    };
+    let pair = [st(0), st(1)];
+    let mut sink = PathFreeSink { found: None };
+    ev.rows_with(&scene[i], &pair, d.phase[samples[i]], None, &mut sink);
+    sink.found
+}
+
+/// The verdict and the cost of given scene poses ([`Reduction::Verdict`] of [`reduce_scenes`])
+/// with a pre-check first: the path-free rows ([`path_free_violation`]) at the sample `hint`
+/// (where a neighbouring x was violated; updated here) and at [`PRECHECK_PROBES`] evenly spaced
+/// samples. A violation found there decides the x without pass 1; otherwise the verdict walk
+/// runs. The verdict is the reference's on every x and the cost of a feasible x is identical;
+/// for an infeasible x the summary holds one violated row as found (`g_max > 0`,
+/// `infeasible_samples = 1`, cost NaN).
+pub fn classify_scenes(
+    ev: &Evaluator,
+    d: &LegData,
+    samples: &[usize],
+    scene: &[ScenePose],
+    hint: &mut Option<usize>,
+) -> CellSummary {
+    let n = samples.len();
+    let probes = PRECHECK_PROBES.min(n);
+    let spaced = (0..probes).map(|j| if probes > 1 { j * (n - 1) / (probes - 1) } else { 0 });
+    let order = hint
+        .filter(|&h| h < n)
+        .into_iter()
+        .chain(spaced.filter(|&i| Some(i) != *hint));
+    for i in order {
+        if let Some((v, row)) = path_free_violation(ev, d, samples, scene, i) {
+            *hint = Some(i);
+            let mut red = Reducer::new(Reduction::Verdict);
+            red.begin_sample(samples[i]);
+            red.put(crate::constraints::group_of(row), row, v);
+            red.end_sample(None);
+            red.stop();
+            return red.finish();
+        }
+    }
+    let s = reduce_scenes(ev, d, samples, scene, BranchChoice::Best, Reduction::Verdict);
+    if !s.feasible() {
+        *hint = samples.iter().position(|&k| k == s.worst_sample);
+    }
+    s
+}
+
 /// The verdict reduced to a cell summary (the explorer's CPU path).
 pub fn summarize(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>) -> CellSummary {
     evaluate(ev, d, x, samples, BranchChoice::Best).summary()

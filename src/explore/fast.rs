@@ -10,15 +10,17 @@
 //!   ([`crate::verdict::Reducer`]), which skips a capsule distance when its bounding-sphere
 //!   bound shows the row cannot change the summary (exact: the summary is identical to
 //!   `verdict::summarize`, held by the parity tests).
-//! * [`Reduction::Verdict`] stops at the first violated row (verdict and cost of feasible cells
-//!   only).
+//! * [`Reduction::Verdict`] (verdict and cost of feasible cells only) first looks for a violated
+//!   path-free row at the sample where the previous cell of the group was violated and at a few
+//!   spaced samples ([`crate::verdict::classify_scenes`]), then walks and stops at the first
+//!   violated row.
 //!
 //! Units and frames as in [`crate::verdict`]; groups run in parallel with rayon, results are
 //! returned in the input order (deterministic).
 
 use crate::constraints::{CellSummary, Evaluator};
 use crate::mapping::{camera_offset, LegData, LegX};
-use crate::verdict::{free_rotations, reduce_scenes, scenes, BranchChoice, Reduction};
+use crate::verdict::{classify_scenes, free_rotations, reduce_scenes, scenes, BranchChoice, Reduction};
 use rayon::prelude::*;
 
 /// Cell summaries of `cells` over the leg samples `samples`, in the order of `cells`.
@@ -75,6 +77,9 @@ fn evaluate_group(
     let bs = free_rotations(d, &lx0, samples);
     let mut scene = scenes(ev, d, &lx0, &bs, samples);
     let rrs: Vec<_> = samples.iter().map(|&k| camera_offset(d, &bs[k], k, ev.scale)).collect();
+    // Where the previous cell of the group was violated (the pre-check of the verdict-only walk
+    // tries that sample first).
+    let mut hint = None;
     group
         .iter()
         .map(|&c| {
@@ -83,7 +88,11 @@ fn evaluate_group(
                 s.camera.p = lx.p_t + rrs[i];
                 s.target.p = lx.p_t;
             }
-            (c, reduce_scenes(ev, d, samples, &scene, BranchChoice::Best, mode))
+            let summary = match mode {
+                Reduction::Full => reduce_scenes(ev, d, samples, &scene, BranchChoice::Best, mode),
+                Reduction::Verdict => classify_scenes(ev, d, samples, &scene, &mut hint),
+            };
+            (c, summary)
         })
         .collect()
 }

@@ -468,6 +468,46 @@ impl Engine {
         Ok(())
     }
 
+    /// The verdict of `cells` over `samples`: every cell's [`CellSummary::feasible`] is the
+    /// reference's, and a feasible cell's summary is identical to [`Engine::evaluate`]'s; an
+    /// infeasible cell holds one violated row as found (`g_max > 0`, cost NaN). On the CPU this is
+    /// the verdict-only walk ([`Reduction::Verdict`], with the path-free pre-check of
+    /// [`crate::verdict::classify_scenes`]); a GPU engine evaluates in full.
+    pub fn classify(
+        &mut self,
+        ev: &Evaluator,
+        d: &LegData,
+        cells: &[[f64; 3]],
+        samples: &[usize],
+    ) -> Result<Vec<CellSummary>, ExploreError> {
+        match self {
+            Engine::Cpu => Ok(fast::evaluate(ev, d, cells, samples, Reduction::Verdict)),
+            Engine::Gpu(_) => self.evaluate(ev, d, cells, samples, &|_| {}),
+            Engine::Auto(a) => a.engine.classify(ev, d, cells, samples),
+        }
+    }
+
+    /// Summaries for choosing cells by "feasible, lowest cost first, else least violation"
+    /// ([`seeds`], the planner's verification): the verdict first ([`Engine::classify`]), and a
+    /// full evaluation only when fewer than `feasible_needed` cells are feasible (the least
+    /// violations are then needed). What any such choice picks is the same as from
+    /// [`Engine::evaluate`].
+    pub fn summaries_for_choice(
+        &mut self,
+        ev: &Evaluator,
+        d: &LegData,
+        cells: &[[f64; 3]],
+        samples: &[usize],
+        feasible_needed: usize,
+    ) -> Result<Vec<CellSummary>, ExploreError> {
+        let v = self.classify(ev, d, cells, samples)?;
+        if v.iter().filter(|c| c.feasible()).count() >= feasible_needed.max(1) {
+            Ok(v)
+        } else {
+            self.evaluate(ev, d, cells, samples, &|_| {})
+        }
+    }
+
     /// Evaluate `cells` over the leg samples `samples`, calling `progress(done)` per chunk.
     pub fn evaluate(
         &mut self,
@@ -665,8 +705,9 @@ impl Exploration {
         h
     }
 
-    /// One row per evaluated cell (an adaptive exploration's settled cells have no values).
-    pub fn csv_rows(&self) -> Vec<Vec<String>> {
+    /// One row per evaluated cell (an adaptive exploration's settled cells have no values),
+    /// formatted as the writer asks for them.
+    pub fn csv_rows(&self) -> impl Iterator<Item = Vec<String>> + '_ {
         self.points
             .iter()
             .zip(&self.cells)
@@ -683,7 +724,6 @@ impl Exploration {
                 r.push((if c.feasible() { "1" } else { "0" }).into());
                 r
             })
-            .collect()
     }
 
     /// Heatmap panels of one x2 slice: (feasible domain as g_max, cost with infeasible masked).

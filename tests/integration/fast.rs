@@ -67,7 +67,8 @@ fn fast_path_equals_the_reference_bit_for_bit() {
                         assert!(same(v, &r));
                         feasible += 1;
                     } else {
-                        assert!(v.g_max > 0.0 && v.g_max <= r.g_max && v.cost.is_nan());
+                        // One violated row as found (the pre-check at principal angles: to rounding).
+                        assert!(v.g_max > 0.0 && v.g_max <= r.g_max + 1e-9 && v.cost.is_nan());
                     }
                     checked += 1;
                 }
@@ -138,4 +139,58 @@ fn adaptive_exploration_finds_the_dense_grid_best_cell_with_fewer_evaluations() 
             "{g:?}: every cell of a grid this small is a node"
         );
     }
+}
+
+#[test]
+fn path_free_rows_need_no_path() {
+    // The verdict-only pre-check (`verdict::path_free_violation`) evaluates rows 48–160 at
+    // principal joint angles, sample by sample. They must be the rows of the continuous path
+    // (any wrist branch, any 2 pi multiple) to rounding, and it must report the first of them
+    // above the tolerance.
+    use raffaello::constraints::GROUP_RANGES;
+    use raffaello::verdict::{evaluate, path_free_violation, BranchChoice, PRECHECK_TOLERANCE};
+    let slack = 1e-9;
+    let (mut found, mut clear, mut flipped) = (0, 0, 0);
+    for body in [Body::Itokawa, Body::Bennu] {
+        for (id, ev, d) in legs(body) {
+            let grid = Grid::new(6, 3, 4, 0.01).unwrap();
+            for x in grid.points() {
+                let samples = downsample_indices(d.len(), Some(20));
+                let pe = evaluate(&ev, &d, x, Some(&samples), BranchChoice::Best);
+                flipped += pe.branch.iter().filter(|b| b.flip || b.k4 != 0 || b.k6 != 0).count();
+                for (i, rows) in pe.rows.iter().enumerate() {
+                    let free = &rows[GROUP_RANGES[2].0..];
+                    let first = free.iter().position(|v| v.is_finite() && *v > PRECHECK_TOLERANCE);
+                    match path_free_violation(&ev, &d, &pe.samples, &pe.scene, i) {
+                        Some((v, row)) => {
+                            let r = rows[row];
+                            assert!(
+                                (r - v).abs() <= slack && r > 0.0,
+                                "{body:?} leg {id} x {x:?} sample {i}: row {row} pre-check {v} vs path {r}"
+                            );
+                            let earlier = &rows[GROUP_RANGES[2].0..row];
+                            assert!(
+                                earlier.iter().all(|v| v.is_nan() || *v <= PRECHECK_TOLERANCE + slack),
+                                "{body:?} leg {id} x {x:?} sample {i}: an earlier row was missed"
+                            );
+                            found += 1;
+                        }
+                        None => {
+                            assert!(
+                                first.is_none_or(|r| free[r] <= PRECHECK_TOLERANCE + slack),
+                                "{body:?} leg {id} x {x:?} sample {i}: row {:?} violated on the path, missed",
+                                first.map(|r| r + GROUP_RANGES[2].0)
+                            );
+                            clear += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("pre-check: {found} samples with a path-free violation, {clear} without; {flipped} paths off the principal start");
+    assert!(
+        found > 0 && clear > 0 && flipped > 0,
+        "both outcomes and flipped starts must occur"
+    );
 }
