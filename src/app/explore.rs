@@ -188,17 +188,15 @@ pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -
             ));
         }
         text.push_str(&format!("  wrote {}\n", dir.display()));
-        results.push((s, ex));
+        // Only the middle slice's domain panel is kept for the side-by-side figure (not the
+        // whole grid of every scale).
+        let label = format!("{} (rail {} m)", s.scale_label, s.rail_position);
+        let panel = (req.scales.len() > 1).then(|| ex.slice_panels(grid.n2 / 2, &label, &s.best_cells).0);
+        drop(ex);
+        results.push((s, panel));
     }
     if results.len() > 1 {
-        let i2 = grid.n2 / 2;
-        let panels: Vec<_> = results
-            .iter()
-            .map(|(s, ex)| {
-                let label = format!("{} (rail {} m)", s.scale_label, s.rail_position);
-                ex.slice_panels(i2, &label, &s.best_cells).0
-            })
-            .collect();
+        let panels: Vec<_> = results.iter().filter_map(|(_, p)| p.clone()).collect();
         let path = req.out.join("compare_scales.png");
         let title = results
             .iter()

@@ -487,6 +487,16 @@ impl Engine {
         }
     }
 
+    /// Whether [`Engine::classify`] is cheaper than [`Engine::evaluate`] here (the CPU's
+    /// verdict-only walk; a GPU engine evaluates in full either way).
+    pub fn has_verdict_only_walk(&self) -> bool {
+        match self {
+            Engine::Cpu => true,
+            Engine::Gpu(_) => false,
+            Engine::Auto(a) => a.engine.has_verdict_only_walk(),
+        }
+    }
+
     /// Summaries for choosing cells by "feasible, lowest cost first, else least violation"
     /// ([`seeds`], the planner's verification): the verdict first ([`Engine::classify`]), and a
     /// full evaluation only when fewer than `feasible_needed` cells are feasible (the least
@@ -500,6 +510,9 @@ impl Engine {
         samples: &[usize],
         feasible_needed: usize,
     ) -> Result<Vec<CellSummary>, ExploreError> {
+        if !self.has_verdict_only_walk() {
+            return self.evaluate(ev, d, cells, samples, &|_| {});
+        }
         let v = self.classify(ev, d, cells, samples)?;
         if v.iter().filter(|c| c.feasible()).count() >= feasible_needed.max(1) {
             Ok(v)

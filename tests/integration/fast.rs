@@ -194,3 +194,57 @@ fn path_free_rows_need_no_path() {
         "both outcomes and flipped starts must occur"
     );
 }
+
+#[test]
+fn choices_from_the_classification_equal_those_from_the_full_summaries() {
+    // `Engine::summaries_for_choice` (the verdict first, a full evaluation only when fewer
+    // than `n` cells are feasible) must lead to the same seeds and the same "feasible by cost,
+    // then least violation" picks as the full summaries, on legs with and without a domain.
+    use raffaello::explore::{seeds, Backend, Engine};
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let order = |cells: &[CellSummary], n: usize| -> Vec<usize> {
+        let mut o: Vec<usize> = (0..cells.len()).collect();
+        o.sort_by(|&a, &b| {
+            let (ca, cb) = (&cells[a], &cells[b]);
+            match (ca.feasible(), cb.feasible()) {
+                (true, false) => std::cmp::Ordering::Less,
+                (false, true) => std::cmp::Ordering::Greater,
+                (true, true) => ca.cost.total_cmp(&cb.cost).then(a.cmp(&b)),
+                (false, false) => ca.g_max.total_cmp(&cb.g_max).then(a.cmp(&b)),
+            }
+        });
+        o.truncate(n);
+        o
+    };
+    let grid = Grid::new(24, 1, 11, 0.0).unwrap();
+    let cells = grid.points();
+    let (mut with_domain, mut without) = (0, 0);
+    for body in [Body::Itokawa, Body::Bennu] {
+        for (id, ev, d) in legs(body) {
+            let samples = downsample_indices(d.len(), Some(16));
+            let full = engine.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
+            for n in [1, 3] {
+                let chosen = engine.summaries_for_choice(&ev, &d, &cells, &samples, n).unwrap();
+                assert_eq!(
+                    seeds(&grid, &chosen, 4),
+                    seeds(&grid, &full, 4),
+                    "{body:?} leg {id}: seeds"
+                );
+                assert_eq!(order(&chosen, n), order(&full, n), "{body:?} leg {id}: the {n} picks");
+                let pick = order(&full, n);
+                for c in pick {
+                    assert_eq!(chosen[c], full[c], "{body:?} leg {id}: picked cell {c}");
+                }
+            }
+            if full.iter().any(|c| c.feasible()) {
+                with_domain += 1;
+            } else {
+                without += 1;
+            }
+        }
+    }
+    assert!(
+        with_domain > 0 && without > 0,
+        "{with_domain} legs with a domain, {without} without"
+    );
+}
