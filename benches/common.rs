@@ -42,3 +42,31 @@ pub fn per_call<F: FnMut()>(mut f: F, n: usize, reps: usize) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
 }
+
+/// One leg of a demo mission on the default facility at 1/2000, ready to evaluate.
+pub struct DemoLeg {
+    pub body: raffaello::mission::demo::Body,
+    pub id: String,
+    pub ev: raffaello::constraints::Evaluator,
+    pub data: raffaello::mapping::LegData,
+}
+
+/// Every leg of the demo missions of `bodies` (default segmentation, default facility, 1/2000).
+pub fn demo_legs(bodies: &[raffaello::mission::demo::Body]) -> Vec<DemoLeg> {
+    use raffaello::mission::legs::{segment, SegmentConfig};
+    let fac = raffaello::facility::Facility::default();
+    let mut out = Vec::new();
+    for &body in bodies {
+        let m = raffaello::mission::demo::demo(body).mission;
+        for leg in segment(&m, &SegmentConfig::default()) {
+            let h = leg.hemisphere.sign();
+            out.push(DemoLeg {
+                body,
+                id: leg.id.clone(),
+                ev: raffaello::constraints::Evaluator::new(&fac, 1.0 / 2000.0, h),
+                data: raffaello::mapping::LegData::new(leg.samples(&m), &fac, h),
+            });
+        }
+    }
+    out
+}

@@ -58,45 +58,38 @@ fn check_classification(classified: &[CellSummary], reference: &[CellSummary], w
 
 /// Every leg of both demo bodies at the feasible-fraction grid: per leg and in total.
 fn mission_legs() -> serde_json::Value {
-    let fac = Facility::default();
     let grid = Grid::new(72, 1, 33, 0.0).unwrap();
     let cells = grid.points();
     let (mut t_ref, mut t_fast, mut t_class, mut evals) = (0.0, 0.0, 0.0, 0.0);
     let mut rows = Vec::new();
-    for body in [Body::Itokawa, Body::Bennu] {
-        let m = demo(body).mission;
-        for leg in segment(&m, &SegmentConfig::default()) {
-            let h = leg.hemisphere.sign();
-            let d = LegData::new(leg.samples(&m), &fac, h);
-            let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
-            let samples = downsample_indices(d.len(), Some(60));
-            let n = (cells.len() * samples.len()) as f64;
-            let (r, tr) = timed(|| {
-                cells
-                    .par_iter()
-                    .map(|x| summarize(&ev, &d, *x, Some(&samples)))
-                    .collect::<Vec<_>>()
-            });
-            let (f, tf) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
-            let (v, tc) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
-            let what = format!("{body:?} leg {}", leg.id);
-            assert_eq!(f, r, "{what}: fast path must equal the reference");
-            let feasible = check_classification(&v, &r, &what);
-            t_ref += tr;
-            t_fast += tf;
-            t_class += tc;
-            evals += n;
-            rows.push(serde_json::json!({
-                "body": format!("{body:?}"),
-                "leg": leg.id,
-                "samples_used": samples.len(),
-                "feasible_fraction": feasible as f64 / cells.len() as f64,
-                "reference_per_second": n / tr,
-                "fast_full_per_second": n / tf,
-                "classification_per_second": n / tc,
-                "classification_ratio": tr / tc,
-            }));
-        }
+    for common::DemoLeg { body, id, ev, data: d } in common::demo_legs(&[Body::Itokawa, Body::Bennu]) {
+        let samples = downsample_indices(d.len(), Some(60));
+        let n = (cells.len() * samples.len()) as f64;
+        let (r, tr) = timed(|| {
+            cells
+                .par_iter()
+                .map(|x| summarize(&ev, &d, *x, Some(&samples)))
+                .collect::<Vec<_>>()
+        });
+        let (f, tf) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
+        let (v, tc) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
+        let what = format!("{body:?} leg {id}");
+        assert_eq!(f, r, "{what}: fast path must equal the reference");
+        let feasible = check_classification(&v, &r, &what);
+        t_ref += tr;
+        t_fast += tf;
+        t_class += tc;
+        evals += n;
+        rows.push(serde_json::json!({
+            "body": format!("{body:?}"),
+            "leg": id,
+            "samples_used": samples.len(),
+            "feasible_fraction": feasible as f64 / cells.len() as f64,
+            "reference_per_second": n / tr,
+            "fast_full_per_second": n / tf,
+            "classification_per_second": n / tc,
+            "classification_ratio": tr / tc,
+        }));
     }
     let slowest = rows
         .iter()

@@ -22,13 +22,12 @@
 //! planner reports how many screened-infeasible setups a full-sample check of the same coarse grid
 //! would have kept (`dropped_by_screening`) when asked to (`PlanSettings::audit`).
 
-use crate::constraints::{CellSummary, Evaluator};
+use crate::constraints::Evaluator;
 use crate::explore::{downsample_indices, Engine, ExploreError, Grid};
 use crate::facility::{Facility, LampPose};
 use crate::mapping::LegData;
 use crate::mission::legs::Leg;
 use crate::mission::Mission;
-use crate::verdict::Reduction;
 
 /// Planner errors.
 #[derive(Debug, thiserror::Error)]
@@ -287,12 +286,13 @@ pub fn plan(
                 let ev = Evaluator::new(&f, scale, hem);
                 let ts = std::time::Instant::now();
                 // Verification takes the feasible cells by cost, then the least violations.
-                let cells = engine.summaries_for_choice(&ev, &d, &points, &idx, set.verify_cells)?;
+                let screened = engine.best_cells(&ev, &d, &points, &idx, set.verify_cells)?;
+                let cells = &screened.verdicts;
                 evaluations += (points.len() * idx.len()) as u64;
                 timing.screening += ts.elapsed().as_secs_f64();
                 let tv = std::time::Instant::now();
                 let fraction = cells.iter().filter(|c| c.feasible()).count() as f64 / cells.len().max(1) as f64;
-                let s = verify(&ev, &d, &points, &cells, set.verify_cells, rail, fraction);
+                let s = verify(&ev, &d, &points, &screened.picks, rail, fraction)?;
                 timing.verification += tv.elapsed().as_secs_f64();
                 if set.audit && fraction == 0.0 {
                     let ta = std::time::Instant::now();
@@ -380,48 +380,31 @@ fn better(a: &SetupScore, b: &SetupScore) -> bool {
     }
 }
 
-/// Verify the best screened cells on every sample.
+/// Verify the best screened cells on every sample: the best of them by the verdict on every
+/// sample (feasible by cost, else least violation; the screening order breaks ties), by the
+/// bounded search of [`Engine::best_cells`] on the CPU: full summaries only where they decide.
 fn verify(
     ev: &Evaluator,
     d: &LegData,
     points: &[[f64; 3]],
-    cells: &[CellSummary],
-    n: usize,
+    picked: &[usize],
     rail: f64,
     fraction: f64,
-) -> SetupScore {
-    let mut order: Vec<usize> = (0..cells.len()).collect();
-    order.sort_by(|&a, &b| {
-        let (ca, cb) = (&cells[a], &cells[b]);
-        match (ca.feasible(), cb.feasible()) {
-            (true, false) => std::cmp::Ordering::Less,
-            (false, true) => std::cmp::Ordering::Greater,
-            (true, true) => ca.cost.total_cmp(&cb.cost).then(a.cmp(&b)),
-            (false, false) => ca.g_max.total_cmp(&cb.g_max).then(a.cmp(&b)),
-        }
-    });
-    let picked: Vec<usize> = order.iter().take(n.max(1)).copied().collect();
+) -> Result<SetupScore, ExploreError> {
     let xs: Vec<[f64; 3]> = picked.iter().map(|&c| points[c]).collect();
     let all: Vec<usize> = (0..d.len()).collect();
-    // The verdict on every sample, in parallel over the picked cells (identical to
-    // `verdict::summarize`, held by tests/integration/fast.rs).
-    let full = crate::explore::fast::evaluate(ev, d, &xs, &all, Reduction::Full);
-    let mut best: Option<SetupScore> = None;
-    for (&c, v) in picked.iter().zip(full) {
-        let s = SetupScore {
-            rail,
-            screened_fraction: fraction,
-            feasible: v.feasible(),
-            x: points[c],
-            cost: v.cost,
-            margin: -v.g_max,
-            worst: crate::constraints::names()[v.worst_row].clone(),
-        };
-        if best.as_ref().is_none_or(|b| better(&s, b)) {
-            best = Some(s);
-        }
-    }
-    best.expect("at least one cell")
+    let found = Engine::Cpu.best_cells(ev, d, &xs, &all, 1)?;
+    let i = found.picks[0];
+    let v = &found.verdicts[i];
+    Ok(SetupScore {
+        rail,
+        screened_fraction: fraction,
+        feasible: v.feasible(),
+        x: xs[i],
+        cost: v.cost,
+        margin: -v.g_max,
+        worst: crate::constraints::names()[v.worst_row].clone(),
+    })
 }
 
 /// `plan.md`: one row per leg.

@@ -521,6 +521,63 @@ impl Engine {
         }
     }
 
+    /// The `n` best cells by [`best_first`] (feasible by cost, then least violation), found
+    /// with as little full evaluation as the order allows: the verdict first
+    /// ([`Engine::classify`]); when fewer than `n` cells are feasible, the infeasible ones are
+    /// evaluated in full in the order of their classification's violated row (a lower bound of
+    /// their worst row, to rounding), and the search stops once that bound exceeds the worst of
+    /// the least violations kept. The picks are those of `best_first` over full summaries, exactly.
+    pub fn best_cells(
+        &mut self,
+        ev: &Evaluator,
+        d: &LegData,
+        cells: &[[f64; 3]],
+        samples: &[usize],
+        n: usize,
+    ) -> Result<BestCells, ExploreError> {
+        let n = n.max(1);
+        if !self.has_verdict_only_walk() {
+            let verdicts = self.evaluate(ev, d, cells, samples, &|_| {})?;
+            let picks = best_first(&verdicts, n);
+            return Ok(BestCells {
+                full_evaluations: cells.len(),
+                verdicts,
+                picks,
+            });
+        }
+        let mut verdicts = self.classify(ev, d, cells, samples)?;
+        let mut picks = best_first(&verdicts, n);
+        picks.retain(|&c| verdicts[c].feasible());
+        let mut full_evaluations = 0;
+        if picks.len() < n {
+            let k = n - picks.len();
+            let mut candidates: Vec<usize> = (0..cells.len()).filter(|&c| !verdicts[c].feasible()).collect();
+            candidates.sort_by(|&a, &b| verdicts[a].g_max.total_cmp(&verdicts[b].g_max).then(a.cmp(&b)));
+            // Least violations found so far, exact: (g_max, cell), in `best_first` order.
+            let mut kept: Vec<(f64, usize)> = Vec::with_capacity(k + LOWER_BOUND_BATCH);
+            for batch in candidates.chunks(LOWER_BOUND_BATCH) {
+                if kept.len() == k && verdicts[batch[0]].g_max - LOWER_BOUND_SLACK > kept[k - 1].0 {
+                    break;
+                }
+                let xs: Vec<[f64; 3]> = batch.iter().map(|&c| cells[c]).collect();
+                let full = fast::evaluate(ev, d, &xs, samples, Reduction::Full);
+                full_evaluations += batch.len();
+                for (&c, s) in batch.iter().zip(full) {
+                    kept.push((s.g_max, c));
+                    verdicts[c] = s;
+                }
+                kept.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                kept.truncate(k);
+            }
+            picks.extend(kept.iter().map(|&(_, c)| c));
+        }
+        Ok(BestCells {
+            verdicts,
+            picks,
+            full_evaluations,
+        })
+    }
+
     /// Evaluate `cells` over the leg samples `samples`, calling `progress(done)` per chunk.
     pub fn evaluate(
         &mut self,
@@ -551,6 +608,43 @@ impl Engine {
             Engine::Auto(a) => a.engine.evaluate(ev, d, cells, samples, progress),
         }
     }
+}
+
+/// Cells the bounded search of [`Engine::best_cells`] evaluates in full at a time.
+const LOWER_BOUND_BATCH: usize = 8;
+
+/// How far a classification's violated row may lie above the cell's worst row (the pre-check
+/// evaluates at principal angles: rounding, [`crate::verdict::PRECHECK_TOLERANCE`]).
+const LOWER_BOUND_SLACK: f64 = crate::verdict::PRECHECK_TOLERANCE;
+
+/// What [`Engine::best_cells`] found.
+#[derive(Debug, Clone)]
+pub struct BestCells {
+    /// Every cell's verdict ([`CellSummary::feasible`] as the reference); the summary is the
+    /// full one for feasible cells and for the infeasible cells evaluated in full, else the
+    /// classification's (one violated row).
+    pub verdicts: Vec<CellSummary>,
+    /// The best cells by [`best_first`], best first.
+    pub picks: Vec<usize>,
+    /// Infeasible cells evaluated in full to rank the least violations.
+    pub full_evaluations: usize,
+}
+
+/// The first `n` (at least 1) cells by "feasible, lowest cost first, then least violation",
+/// ties to the lower index.
+pub fn best_first(cells: &[CellSummary], n: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..cells.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (ca, cb) = (&cells[a], &cells[b]);
+        match (ca.feasible(), cb.feasible()) {
+            (true, false) => std::cmp::Ordering::Less,
+            (false, true) => std::cmp::Ordering::Greater,
+            (true, true) => ca.cost.total_cmp(&cb.cost).then(a.cmp(&b)),
+            (false, false) => ca.g_max.total_cmp(&cb.g_max).then(a.cmp(&b)),
+        }
+    });
+    order.truncate(n.max(1));
+    order
 }
 
 /// Indices of `m` samples of `0..n` that keep both ends, evenly spread (all when `m >= n`).

@@ -202,20 +202,7 @@ fn choices_from_the_classification_equal_those_from_the_full_summaries() {
     // then least violation" picks as the full summaries, on legs with and without a domain.
     use raffaello::explore::{seeds, Backend, Engine};
     let mut engine = Engine::new(Backend::Cpu).unwrap();
-    let order = |cells: &[CellSummary], n: usize| -> Vec<usize> {
-        let mut o: Vec<usize> = (0..cells.len()).collect();
-        o.sort_by(|&a, &b| {
-            let (ca, cb) = (&cells[a], &cells[b]);
-            match (ca.feasible(), cb.feasible()) {
-                (true, false) => std::cmp::Ordering::Less,
-                (false, true) => std::cmp::Ordering::Greater,
-                (true, true) => ca.cost.total_cmp(&cb.cost).then(a.cmp(&b)),
-                (false, false) => ca.g_max.total_cmp(&cb.g_max).then(a.cmp(&b)),
-            }
-        });
-        o.truncate(n);
-        o
-    };
+    use raffaello::explore::best_first as order;
     let grid = Grid::new(24, 1, 11, 0.0).unwrap();
     let cells = grid.points();
     let (mut with_domain, mut without) = (0, 0);
@@ -246,5 +233,50 @@ fn choices_from_the_classification_equal_those_from_the_full_summaries() {
     assert!(
         with_domain > 0 && without > 0,
         "{with_domain} legs with a domain, {without} without"
+    );
+}
+
+#[test]
+fn the_bounded_search_picks_what_full_summaries_pick() {
+    // `Engine::best_cells` evaluates infeasible cells in full only until their classification's
+    // violated row (a lower bound) rules the rest out; its picks must be `best_first` of the full
+    // summaries, at 1/2000 and at 1/669 (where almost nothing is feasible: the bound does the work).
+    use raffaello::explore::{best_first, Backend, Engine};
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let grid = Grid::new(24, 1, 7, 0.0).unwrap();
+    let cells = grid.points();
+    let fac = Facility::default();
+    let (mut bounded, mut total) = (0, 0);
+    for scale in [1.0 / 2000.0, 1.0 / 669.0] {
+        for body in [Body::Itokawa, Body::Bennu] {
+            let m = demo(body).mission;
+            for leg in segment(&m, &SegmentConfig::default()) {
+                let h = leg.hemisphere.sign();
+                let d = LegData::new(leg.samples(&m), &fac, h);
+                let ev = Evaluator::new(&fac, scale, h);
+                let samples = downsample_indices(d.len(), Some(16));
+                let full = engine.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
+                for n in [1, 3, 10] {
+                    let b = engine.best_cells(&ev, &d, &cells, &samples, n).unwrap();
+                    let what = format!("{body:?} leg {} at 1/{:.0}, n = {n}", leg.id, 1.0 / scale);
+                    assert_eq!(b.picks, best_first(&full, n), "{what}: picks");
+                    for (c, (v, f)) in b.verdicts.iter().zip(&full).enumerate() {
+                        assert_eq!(v.feasible(), f.feasible(), "{what}: cell {c} verdict");
+                    }
+                    for &c in &b.picks {
+                        assert_eq!(b.verdicts[c], full[c], "{what}: picked cell {c} summary");
+                    }
+                    if !full.iter().any(|c| c.feasible()) {
+                        bounded += b.full_evaluations;
+                        total += cells.len();
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("bounded search: {bounded} of {total} cells evaluated in full where none is feasible");
+    assert!(
+        total > 0 && bounded < total,
+        "the bound must save work: {bounded} of {total}"
     );
 }
