@@ -6,8 +6,9 @@
 //!
 //! Memory: the peak RSS (VmHWM of /proc/self/status) of a child process per measurement (this
 //! binary re-run with `RAFFAELLO_BENCH_RSS=MODE:CELLS`): a 10k-cell and a 1M-cell grid streamed
-//! through `Engine::evaluate_grid` (CPU engine) over 2 samples of the shortest demo leg, and the
-//! 1M-cell grid materialised by `explore::explore` for contrast.
+//! through `Engine::evaluate_grid` (CPU engine) over 2 samples of the shortest demo leg, the
+//! 1M-cell grid through `explore::explore` (what `raffaello explore` keeps: 16 bytes per cell and
+//! one chunk), and the 1M-cell grid materialised by one `Engine::evaluate` for contrast.
 //!
 //! `cargo bench --bench explore` also writes one JSON line to `results/bench/explore.json`, with
 //! the machine, the thread count and the adapter.
@@ -69,9 +70,19 @@ fn rss_child(spec: &str) {
                 .expect("stream");
             feasible
         }
-        _ => {
-            let ex = raffaello::explore::explore(&mut engine, &ev, &d, grid, Some(2), &|_| {}).expect("explore");
+        "explore" => {
+            // The explorer as `raffaello explore` runs it, rows discarded instead of written.
+            let ex = raffaello::explore::explore(&mut engine, &ev, &d, grid, Some(2), &|_| {}, |_, _| {
+                Ok::<(), ExploreError>(())
+            })
+            .expect("explore");
             ex.cells.iter().filter(|s| s.feasible()).count()
+        }
+        _ => {
+            let all = engine
+                .evaluate(&ev, &d, &grid.points(), &samples, &|_| {})
+                .expect("whole");
+            all.iter().filter(|s| s.feasible()).count()
         }
     };
     println!(
@@ -198,7 +209,7 @@ fn main() {
     let tg = median(&mut gpu_times.borrow_mut());
     let tc = median(&mut cpu_times.borrow_mut());
     let rate = |t: Option<f64>| t.map(|t| cell_samples as f64 / t);
-    let rss: Vec<serde_json::Value> = ["stream:10000", "stream:1000000", "whole:1000000"]
+    let rss: Vec<serde_json::Value> = ["stream:10000", "stream:1000000", "explore:1000000", "whole:1000000"]
         .iter()
         .filter_map(|spec| {
             let (cells, kb, secs) = rss_measure(spec)?;

@@ -11,6 +11,11 @@
 //!    re-evaluated on every sample; the verified best gives the leg's cost (mean mu1) and margin
 //!    (`-g_max`, m/rad/rad s^-1 as the worst row's unit).
 //!
+//! Both stages only rank cells, so both run on [`Engine::best_cells`]: the verdict-only walk for
+//! every cell, and full summaries only for the infeasible cells that can still rank among the
+//! least violations. The choices are exactly those of full summaries
+//! (`tests/integration/fast.rs`).
+//!
 //! Assignment: legs are in mission order, so lamp poses `c_1..c_L` minimising, lexicographically,
 //! (legs without a verified feasible cell, lamp moves `#{l : c_l != c_(l-1)}`, summed cost) come
 //! from a dynamic programme over the candidates, O(L C^2), exact. The rail moves under program

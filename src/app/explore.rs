@@ -5,7 +5,7 @@
 //! `compare_scales.json` ([`crate::products::ScaleFraction`]).
 
 use super::{load_facility, load_mission, scale_label, AppError, LegSetup};
-use crate::io::{write_csv, write_json};
+use crate::io::write_json;
 use crate::mission::legs::Leg;
 use crate::products::{ExploreSummary, ScaleFraction};
 use std::path::{Path, PathBuf};
@@ -57,18 +57,48 @@ pub fn explore_one(
     let adaptive = adaptive.as_ref();
     let (scale, fac, d) = (setup.scale(), setup.facility(), setup.data());
     let pb = progress_bar(grid.cells() as u64, format!("leg {} at {}", leg.id, scale_label(scale)));
-    let ex = match adaptive {
-        None => crate::explore::explore(engine, setup.evaluator(), d, grid, downsample, &|done| {
-            pb.set_position(done as u64)
-        })?,
-        Some(set) => crate::explore::explore_adaptively(engine, setup.evaluator(), d, grid, downsample, set)?,
-    };
-    pb.finish_and_clear();
-    let best = crate::explore::seeds(&grid, &ex.cells, 4);
     crate::io::create_dir_all(dir)?;
+    // grid.csv streams as the cells are evaluated (into its temporary file, renamed at the end).
     let header = crate::explore::Exploration::csv_header();
-    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
-    write_csv(&dir.join("grid.csv"), &hdr, ex.csv_rows())?;
+    let csv_path = dir.join("grid.csv");
+    let mut failed: Option<crate::explore::ExploreError> = None;
+    let mut result: Option<crate::explore::Exploration> = None;
+    let written = crate::io::write_atomic_with(&csv_path, |w| {
+        let mut out = csv::Writer::from_writer(w);
+        out.write_record(&header).map_err(std::io::Error::other)?;
+        let rows = |x: &[f64; 3], c: &crate::constraints::CellSummary| -> Result<(), RowError> {
+            out.write_record(crate::explore::Exploration::csv_row(x, c))
+                .map_err(|e| RowError::Io(std::io::Error::other(e)))
+        };
+        let ex = match adaptive {
+            None => crate::explore::explore(
+                engine,
+                setup.evaluator(),
+                d,
+                grid,
+                downsample,
+                &|done| pb.set_position(done as u64),
+                rows,
+            ),
+            Some(set) => crate::explore::explore_adaptively(engine, setup.evaluator(), d, grid, downsample, set, rows),
+        };
+        match ex {
+            Ok(ex) => result = Some(ex),
+            Err(RowError::Io(e)) => return Err(e),
+            Err(RowError::Explore(e)) => {
+                failed = Some(e);
+                return Err(std::io::Error::other("exploration failed"));
+            }
+        }
+        out.flush()
+    });
+    pb.finish_and_clear();
+    if let Some(e) = failed {
+        return Err(e.into());
+    }
+    written?;
+    let ex = result.expect("written means explored");
+    let best = crate::explore::seeds(&grid, &ex.cells, 4);
     let feasible_cells = ex.feasible_cells();
     let summary = ExploreSummary {
         mission: mission_name.to_string(),
@@ -116,6 +146,18 @@ pub fn explore_one(
         )?;
     }
     Ok((summary, ex))
+}
+
+/// Why a streamed row could not be written: the evaluation or the file.
+enum RowError {
+    Explore(crate::explore::ExploreError),
+    Io(std::io::Error),
+}
+
+impl From<crate::explore::ExploreError> for RowError {
+    fn from(e: crate::explore::ExploreError) -> Self {
+        RowError::Explore(e)
+    }
 }
 
 /// x2 slices worth drawing: the middle one (x2 = 0 for odd counts) and the best seed's.

@@ -675,8 +675,63 @@ pub struct Seed {
     pub basin_cells: usize,
 }
 
+/// What choosing cells needs of a cell: its verdict, worst row and cost.
+pub trait Ranked {
+    fn feasible(&self) -> bool;
+    fn g_max(&self) -> f64;
+    fn cost(&self) -> f64;
+}
+
+impl Ranked for CellSummary {
+    fn feasible(&self) -> bool {
+        CellSummary::feasible(self)
+    }
+    fn g_max(&self) -> f64 {
+        self.g_max
+    }
+    fn cost(&self) -> f64 {
+        self.cost
+    }
+}
+
+/// What an [`Exploration`] keeps of each cell (16 bytes): the worst row and the cost, all the
+/// seeds and the maps need (the whole summary goes to `grid.csv` as it is evaluated).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellBrief {
+    pub g_max: f64,
+    pub cost: f64,
+}
+
+impl CellBrief {
+    /// The verdict, as [`CellSummary::feasible`].
+    pub fn feasible(&self) -> bool {
+        self.g_max <= 0.0
+    }
+}
+
+impl From<&CellSummary> for CellBrief {
+    fn from(c: &CellSummary) -> Self {
+        Self {
+            g_max: c.g_max,
+            cost: c.cost,
+        }
+    }
+}
+
+impl Ranked for CellBrief {
+    fn feasible(&self) -> bool {
+        CellBrief::feasible(self)
+    }
+    fn g_max(&self) -> f64 {
+        self.g_max
+    }
+    fn cost(&self) -> f64 {
+        self.cost
+    }
+}
+
 /// One seed per basin, best first, at most `max`.
-pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
+pub fn seeds<C: Ranked>(grid: &Grid, cells: &[C], max: usize) -> Vec<Seed> {
     let n = grid.cells();
     let neighbours = |c: usize| {
         let (i1, i2, i3) = grid.unindex(c);
@@ -697,7 +752,6 @@ pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
         }
         v
     };
-    let points = grid.points();
     let mut out = Vec::new();
     if cells.iter().any(|c| c.feasible()) {
         let mut label = vec![usize::MAX; n];
@@ -711,7 +765,7 @@ pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
             let (mut best, mut size) = (start, 0usize);
             while let Some(c) = stack.pop() {
                 size += 1;
-                if cells[c].cost < cells[best].cost {
+                if cells[c].cost() < cells[best].cost() {
                     best = c;
                 }
                 for nb in neighbours(c) {
@@ -723,26 +777,26 @@ pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
             }
             out.push(Seed {
                 cell: best,
-                x: points[best],
+                x: grid.point(best),
                 feasible: true,
-                cost: cells[best].cost,
-                g_max: cells[best].g_max,
+                cost: cells[best].cost(),
+                g_max: cells[best].g_max(),
                 basin_cells: size,
             });
         }
         out.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.cell.cmp(&b.cell)));
     } else {
         for c in 0..n {
-            let g = cells[c].g_max;
+            let g = cells[c].g_max();
             if neighbours(c)
                 .iter()
-                .all(|&nb| cells[nb].g_max > g || (cells[nb].g_max == g && nb > c))
+                .all(|&nb| cells[nb].g_max() > g || (cells[nb].g_max() == g && nb > c))
             {
                 out.push(Seed {
                     cell: c,
-                    x: points[c],
+                    x: grid.point(c),
                     feasible: false,
-                    cost: cells[c].cost,
+                    cost: cells[c].cost(),
                     g_max: g,
                     basin_cells: 1,
                 });
@@ -758,10 +812,9 @@ pub fn seeds(grid: &Grid, cells: &[CellSummary], max: usize) -> Vec<Seed> {
 #[derive(Debug, Clone)]
 pub struct Exploration {
     pub grid: Grid,
-    pub points: Vec<[f64; 3]>,
-    /// Every cell's summary; with `settled`, a settled cell's entry is a placeholder (NaN values,
-    /// never feasible) that no product shows.
-    pub cells: Vec<CellSummary>,
+    /// Every cell's worst row and cost (cell order of [`Grid::point`]); with `settled`, a
+    /// settled cell's entry is a placeholder (NaN, never feasible) that no product shows.
+    pub cells: Vec<CellBrief>,
     pub backend: BackendInfo,
     pub samples_used: usize,
     pub seconds: f64,
@@ -812,25 +865,17 @@ impl Exploration {
         h
     }
 
-    /// One row per evaluated cell (an adaptive exploration's settled cells have no values),
-    /// formatted as the writer asks for them.
-    pub fn csv_rows(&self) -> impl Iterator<Item = Vec<String>> + '_ {
-        self.points
-            .iter()
-            .zip(&self.cells)
-            .enumerate()
-            .filter(|(i, _)| self.evaluated(*i))
-            .map(|(_, (x, c))| {
-                let mut r: Vec<String> = x.iter().map(|v| format!("{v}")).collect();
-                for g in 0..GROUPS {
-                    r.push(format!("{}", c.group_max[g]));
-                }
-                r.push(format!("{}", c.g_max));
-                r.push(c.infeasible_samples.to_string());
-                r.push(format!("{}", c.cost));
-                r.push((if c.feasible() { "1" } else { "0" }).into());
-                r
-            })
+    /// The `grid.csv` row of one evaluated cell at `x` (columns of [`Exploration::csv_header`]).
+    pub fn csv_row(x: &[f64; 3], c: &CellSummary) -> Vec<String> {
+        let mut r: Vec<String> = x.iter().map(|v| format!("{v}")).collect();
+        for g in 0..GROUPS {
+            r.push(format!("{}", c.group_max[g]));
+        }
+        r.push(format!("{}", c.g_max));
+        r.push(c.infeasible_samples.to_string());
+        r.push(format!("{}", c.cost));
+        r.push((if c.feasible() { "1" } else { "0" }).into());
+        r
     }
 
     /// Heatmap panels of one x2 slice: (feasible domain as g_max, cost with infeasible masked).
@@ -955,22 +1000,41 @@ impl Exploration {
     }
 }
 
-/// Explore one leg: evaluate the grid on `engine`.
-pub fn explore(
+/// Cells per chunk of the explorer's stream ([`explore`]; progress is reported per chunk).
+pub const EXPLORE_CHUNK: usize = 4096;
+
+/// Explore one leg: evaluate the grid on `engine` in chunks ([`Engine::evaluate_grid`]), handing
+/// every cell's whole summary to `rows` in cell order as its chunk is done (`grid.csv`) and
+/// keeping only its [`CellBrief`]: memory is one chunk plus 16 bytes per cell.
+pub fn explore<E: From<ExploreError>>(
     engine: &mut Engine,
     ev: &Evaluator,
     d: &LegData,
     grid: Grid,
     downsample: Option<usize>,
     progress: &(dyn Fn(usize) + Sync),
-) -> Result<Exploration, ExploreError> {
+    mut rows: impl FnMut(&[f64; 3], &CellSummary) -> Result<(), E>,
+) -> Result<Exploration, E> {
     let samples = downsample_indices(d.len(), downsample);
-    let points = grid.points();
     let t0 = std::time::Instant::now();
-    let cells = engine.evaluate(ev, d, &points, &samples, progress)?;
+    let mut cells = Vec::with_capacity(grid.cells());
+    engine.evaluate_grid(
+        ev,
+        d,
+        &grid,
+        &samples,
+        EXPLORE_CHUNK,
+        |chunk: GridChunk<'_>| -> Result<(), E> {
+            for (x, c) in chunk.points.iter().zip(chunk.cells) {
+                rows(x, c)?;
+                cells.push(CellBrief::from(c));
+            }
+            progress(chunk.first + chunk.cells.len());
+            Ok(())
+        },
+    )?;
     Ok(Exploration {
         grid,
-        points,
         cells,
         backend: engine.info(),
         samples_used: samples.len(),
@@ -980,26 +1044,30 @@ pub fn explore(
 }
 
 /// Explore one leg adaptively ([`adaptive::explore_adaptive`]): the same products as [`explore`]
-/// for the cells evaluated; settled cells keep only their verdict.
-pub fn explore_adaptively(
+/// for the cells evaluated (handed to `rows` in cell order); settled cells keep only their
+/// verdict.
+pub fn explore_adaptively<E: From<ExploreError>>(
     engine: &mut Engine,
     ev: &Evaluator,
     d: &LegData,
     grid: Grid,
     downsample: Option<usize>,
     set: &adaptive::AdaptiveSettings,
-) -> Result<Exploration, ExploreError> {
+    mut rows: impl FnMut(&[f64; 3], &CellSummary) -> Result<(), E>,
+) -> Result<Exploration, E> {
     let samples = downsample_indices(d.len(), downsample);
     let t0 = std::time::Instant::now();
     let a = adaptive::explore_adaptive(engine, ev, d, grid, &samples, set)?;
-    let placeholder = CellSummary {
-        group_max: [f64::NAN; GROUPS],
+    let seconds = t0.elapsed().as_secs_f64();
+    let placeholder = CellBrief {
         g_max: f64::NAN,
-        worst_row: 0,
-        worst_sample: 0,
-        infeasible_samples: 0,
         cost: f64::NAN,
     };
+    for (c, s) in a.cells.iter().enumerate() {
+        if let Some(s) = s {
+            rows(&grid.point(c), s)?;
+        }
+    }
     let settled: Vec<Option<bool>> = a
         .cells
         .iter()
@@ -1008,11 +1076,14 @@ pub fn explore_adaptively(
         .collect();
     Ok(Exploration {
         grid,
-        points: grid.points(),
-        cells: a.cells.iter().map(|c| c.unwrap_or(placeholder)).collect(),
+        cells: a
+            .cells
+            .iter()
+            .map(|c| c.as_ref().map_or(placeholder, CellBrief::from))
+            .collect(),
         backend: engine.info(),
         samples_used: samples.len(),
-        seconds: t0.elapsed().as_secs_f64(),
+        seconds,
         settled: Some((settled, a.evaluations_per_level)),
     })
 }
