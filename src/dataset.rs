@@ -38,10 +38,20 @@ use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
-/// The warning carried by every job file and by the summary.
+/// The warning of the summary (and, as comment lines, of every job file) when the pulse
+/// calibration is a placeholder.
 pub const PLACEHOLDER_WARNING: &str = "PLACEHOLDER CONVERSION: the pulses per degree and zero \
-offsets used to write the INFORM job files are PLACEHOLDERS (facility [job] section); they must \
-be read from the robot controller of each GP12 unit before any job file is loaded or run.";
+pulses used to write the INFORM job files are PLACEHOLDERS (no calibrated [controller] table in \
+the facility file); they must be read from the robot controller of each GP12 unit before any job \
+file is loaded or run.";
+
+/// The pulse conversion of one robot's job: the `[controller]` calibration, the robot (1 or 2),
+/// and why the calibration is a placeholder (the job then carries [`JOB_WARNING_LINES`]).
+pub struct JobPulses<'a> {
+    pub calibration: &'a crate::facility_pulses::ControllerCalibration,
+    pub robot: usize,
+    pub placeholder: Option<&'a str>,
+}
 
 /// Why an export failed. Every variant names the file; those about one value give the 1-based
 /// line number too.
@@ -191,6 +201,7 @@ pub fn job_file(
     name: &str,
     joints: &[Joints],
     cfg: &JobConfig,
+    pulses: &JobPulses<'_>,
     dwell_s: f64,
     extra_comments: &[String],
 ) -> Result<String, String> {
@@ -211,7 +222,7 @@ pub fn job_file(
         "///PULSE".into(),
     ];
     for (n, q) in joints.iter().enumerate() {
-        let p = cfg.pulses(q);
+        let p = pulses.calibration.pulses(pulses.robot, q);
         if p.iter().any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64) {
             return Err(format!("position {n}: pulses {p:?} overflow"));
         }
@@ -219,11 +230,28 @@ pub fn job_file(
     }
     l.push("//INST".into());
     l.push("///DATE 2000/01/01 00:00".into());
-    l.push("///COMM PLACEHOLDER PULSES".into());
+    l.push(
+        if pulses.placeholder.is_some() {
+            "///COMM PLACEHOLDER PULSES"
+        } else {
+            "///COMM RAFFAELLO DATASET JOB"
+        }
+        .into(),
+    );
     l.push("///ATTR SC,RW".into());
     l.push("///GROUP1 RB1".into());
     l.push("NOP".into());
-    for w in JOB_WARNING_LINES {
+    let source = format!("PULSES: {}", pulses.calibration.source.trim());
+    let lines: Vec<&str> = match pulses.placeholder {
+        Some(_) => JOB_WARNING_LINES.to_vec(),
+        None => vec![source.as_str()],
+    };
+    for w in lines {
+        let w: String = w
+            .chars()
+            .filter(|c| c.is_ascii() && !c.is_ascii_control())
+            .take(32)
+            .collect();
         l.push(format!("'{w}"));
     }
     for c in extra_comments {
@@ -412,7 +440,7 @@ pub struct LegSummary {
 /// What [`export`] wrote and checked (also written to `summary.json`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DatasetSummary {
-    /// [`PLACEHOLDER_WARNING`]: the job files' pulse conversion is a placeholder.
+    /// [`PLACEHOLDER_WARNING`] when a job file's pulse calibration is a placeholder, else empty.
     pub warning: String,
     pub every: usize,
     pub frames: usize,
@@ -600,6 +628,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     let mut all_labels = Vec::new();
     let mut pose_rows: Vec<Vec<String>> = Vec::new();
     let mut leg_summaries = Vec::new();
+    let mut any_placeholder = false;
 
     for (leg, shape) in legs.iter().zip(&shapes) {
         let fac = &leg.facility;
@@ -739,6 +768,13 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             pb.inc(1);
         }
 
+        // The one pulse setting: the facility's [controller] table (placeholders marked).
+        let (calibration, placeholder) =
+            crate::facility_pulses::check(fac.controller.as_ref(), true).map_err(|e| DatasetError::Invalid {
+                path: leg.facility_path.clone(),
+                message: e.to_string(),
+            })?;
+        any_placeholder |= placeholder.is_some();
         let mut jobs = [String::new(), String::new()];
         for (i, qs) in [&q1s, &q2s].into_iter().enumerate() {
             let robot = i + 1;
@@ -757,11 +793,22 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                     if sol.hemisphere >= 0.0 { "SOUTH" } else { "NORTH" }
                 ));
             }
-            let text = job_file(&job_name(&sol.leg, robot), qs, &fac.job, opts.dwell_s, &comments).map_err(|m| {
-                DatasetError::Invalid {
-                    path: leg.facility_path.clone(),
-                    message: format!("[job]: {m}"),
-                }
+            let pulses = JobPulses {
+                calibration: &calibration,
+                robot,
+                placeholder: placeholder.as_deref(),
+            };
+            let text = job_file(
+                &job_name(&sol.leg, robot),
+                qs,
+                &fac.job,
+                &pulses,
+                opts.dwell_s,
+                &comments,
+            )
+            .map_err(|m| DatasetError::Invalid {
+                path: leg.facility_path.clone(),
+                message: format!("[job]: {m}"),
             })?;
             let rel = format!("jobs/{stem}_R{robot}.JBI");
             write_atomic(&out.join(&rel), text.as_bytes())?;
@@ -810,7 +857,11 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
 
     let fold = |f: fn(&LegSummary) -> f64| leg_summaries.iter().map(f).fold(0.0, f64::max);
     let summary = DatasetSummary {
-        warning: PLACEHOLDER_WARNING.into(),
+        warning: if any_placeholder {
+            PLACEHOLDER_WARNING.into()
+        } else {
+            String::new()
+        },
         every: opts.every,
         frames: all_labels.len(),
         image_size: [camera.width, camera.height],

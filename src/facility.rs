@@ -1097,39 +1097,47 @@ impl Facility {
     }
 }
 
-/// Yaskawa INFORM job-file conversion (part of the facility configuration).
-///
-/// THE DEFAULTS ARE PLACEHOLDERS: pulses per degree and zero offsets per axis must be read from
-/// the robot controller (parameters of the specific GP12 units) before any job file is run.
+/// The per-robot stop-and-dwell INFORM jobs of the dataset (`[job]`). Their pulses come from
+/// the `[controller]` calibration ([`crate::facility_pulses::ControllerCalibration`]), the one
+/// pulse setting of both robots that the coordinated job uses too.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct JobConfig {
-    /// Encoder pulses per degree for axes S, L, U, R, B, T (placeholder values).
-    pub pulses_per_degree: [f64; 6],
-    /// Pulse count at joint angle zero for each axis (placeholder values).
-    pub zero_offset_pulses: [i64; 6],
-    /// Joint speed used between capture poses, percent of the maximum (VJ).
+    /// Joint speed used between capture poses, percent of the maximum (VJ). Default 5.
     pub speed_percent: f64,
+    /// The old `[job]` pulse keys, read only to say where they went.
+    #[serde(rename = "pulses_per_degree", skip_serializing)]
+    moved_pulses_per_degree: Option<serde::de::IgnoredAny>,
+    #[serde(rename = "zero_offset_pulses", skip_serializing)]
+    moved_zero_offset_pulses: Option<serde::de::IgnoredAny>,
 }
 
 impl Default for JobConfig {
     fn default() -> Self {
-        Self {
-            pulses_per_degree: [1000.0; 6],
-            zero_offset_pulses: [0; 6],
-            speed_percent: 5.0,
-        }
+        Self::new(5.0)
     }
 }
 
 impl JobConfig {
-    /// Check the conversion parameters.
+    /// Jobs moving at `speed_percent` of the maximum joint speed.
+    pub fn new(speed_percent: f64) -> Self {
+        Self {
+            speed_percent,
+            moved_pulses_per_degree: None,
+            moved_zero_offset_pulses: None,
+        }
+    }
+
+    /// Check the settings (and refuse the old pulse keys, naming their new home).
     pub fn validate(&self) -> Result<(), String> {
-        if !self.pulses_per_degree.iter().all(|p| p.is_finite() && *p != 0.0) {
-            return Err(format!(
-                "job.pulses_per_degree must be finite and non-zero, got {:?}",
-                self.pulses_per_degree
-            ));
+        if self.moved_pulses_per_degree.is_some() || self.moved_zero_offset_pulses.is_some() {
+            return Err(
+                "job.pulses_per_degree and job.zero_offset_pulses moved to the [controller] table \
+                 (r1_pulses_per_degree, r1_zero_pulses, r2_pulses_per_degree, r2_zero_pulses, with `source`): \
+                 one pulse calibration per robot, for the dataset's jobs and the coordinated job alike; \
+                 remove them from [job]"
+                    .into(),
+            );
         }
         if !(0.01..=100.0).contains(&self.speed_percent) {
             return Err(format!(
@@ -1138,16 +1146,6 @@ impl JobConfig {
             ));
         }
         Ok(())
-    }
-
-    /// Encoder pulses of a joint vector [rad]: `round(deg * pulses_per_degree + zero_offset)` per
-    /// axis (S, L, U, R, B, T). PLACEHOLDER conversion: see [`JobConfig`].
-    pub fn pulses(&self, q: &crate::kinematics::Joints) -> [i64; 6] {
-        let mut p = [0i64; 6];
-        for i in 0..6 {
-            p[i] = (q[i].to_degrees() * self.pulses_per_degree[i] + self.zero_offset_pulses[i] as f64).round() as i64;
-        }
-        p
     }
 }
 

@@ -286,12 +286,17 @@ fn job_files_have_the_inform_structure() {
 }
 
 #[test]
-fn job_file_conversion_uses_the_configured_placeholders() {
-    let cfg = JobConfig {
-        pulses_per_degree: [100.0, 200.0, 300.0, 400.0, 500.0, 600.0],
-        zero_offset_pulses: [1, 2, 3, 4, 5, -6],
-        speed_percent: 12.5,
+fn job_file_pulses_come_from_the_controller_calibration() {
+    use raffaello::dataset::JobPulses;
+    use raffaello::facility_pulses::ControllerCalibration;
+    let cal = ControllerCalibration {
+        source: "test controller".into(),
+        r1_pulses_per_degree: [100.0, 200.0, 300.0, 400.0, 500.0, 600.0],
+        r1_zero_pulses: [1, 2, 3, 4, 5, -6],
+        r2_pulses_per_degree: [10.0; 6],
+        ..Default::default()
     };
+    let cfg = JobConfig::new(12.5);
     let q = [
         0.5f64.to_radians(),
         -1.0f64.to_radians(),
@@ -300,16 +305,44 @@ fn job_file_conversion_uses_the_configured_placeholders() {
         0.0,
         -0.25f64.to_radians(),
     ];
-    assert_eq!(cfg.pulses(&q), [51, -198, 3, 1004, 5, -156]);
-    let text = job_file("T_R1", &[q, q], &cfg, 1.5, &[]).unwrap();
+    let r1 = JobPulses {
+        calibration: &cal,
+        robot: 1,
+        placeholder: None,
+    };
+    let text = job_file("T_R1", &[q, q], &cfg, &r1, 1.5, &[]).unwrap();
     assert!(text.contains("///NPOS 2,0,0,0,0,0\r\n"));
     assert!(text.contains("C00001=51,-198,3,1004,5,-156\r\n"));
     assert!(text.contains("MOVJ C00001 VJ=12.50 PL=0\r\nTIMER T=1.50\r\n"));
-    let bad = JobConfig {
-        speed_percent: 0.0,
-        ..cfg
+    assert!(text.contains("'PULSES: test controller\r\n") && !text.contains("PLACEHOLDER"));
+    // Robot 2 takes its own row of the calibration.
+    let r2 = JobPulses { robot: 2, ..r1 };
+    let text2 = job_file("T_R2", &[q], &cfg, &r2, 1.5, &[]).unwrap();
+    assert!(text2.contains("C00000=5,-10,0,25,0,-3\r\n"), "{text2}");
+    // A placeholder calibration is written marked DO NOT RUN.
+    let marked = JobPulses {
+        placeholder: Some("no [controller] table in the facility file"),
+        ..r1
     };
-    assert!(job_file("T", &[q], &bad, 1.0, &[]).is_err());
+    let text3 = job_file("T_R1", &[q], &cfg, &marked, 1.5, &[]).unwrap();
+    assert!(text3.contains("///COMM PLACEHOLDER PULSES") && text3.contains("DO NOT RUN"));
+    assert!(job_file("T", &[q], &JobConfig::new(0.0), &r1, 1.0, &[]).is_err());
+}
+
+#[test]
+fn old_job_pulse_keys_are_refused_with_their_new_home() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("facility.toml");
+    std::fs::write(
+        &path,
+        "[job]\npulses_per_degree = [1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0]\nspeed_percent = 5.0\n",
+    )
+    .unwrap();
+    let e = raffaello::facility::Facility::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("facility.toml") && e.contains("job.pulses_per_degree") && e.contains("[controller]"),
+        "{e}"
+    );
 }
 
 fn all_files(root: &Path) -> Vec<(PathBuf, Vec<u8>)> {
@@ -579,4 +612,37 @@ fn camera_json_has_the_speed_plus_and_the_opencv_forms() {
     assert_eq!(cj["opencv"]["K"], cj["cameraMatrix"]);
     assert_eq!(arr::<5>(&cj["opencv"]["dist"]), cam.dist_coeffs());
     assert_eq!(cj["opencv"]["image_size"], serde_json::json!([cam.width, cam.height]));
+}
+
+#[test]
+fn a_calibrated_controller_table_drives_the_dataset_jobs() {
+    // One pulse setting: with a calibrated [controller] table in the legs' facility files, the
+    // per-robot jobs take each robot's own pulses, carry no placeholder warning, and the summary
+    // has none.
+    let dir = tempfile::tempdir().unwrap();
+    let (map, leg_a, _) = build_map(dir.path());
+    let table = "\n[controller]\nsource = \"bench controller\"\n\
+        r1_pulses_per_degree = [100.0, 100.0, 100.0, 100.0, 100.0, 100.0]\n\
+        r2_pulses_per_degree = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]\nrail_pulses_per_mm = 200.0\n";
+    for e in std::fs::read_dir(map.join("legs")).unwrap() {
+        let f = e.unwrap().path().join("facility.toml");
+        let mut text = std::fs::read_to_string(&f).unwrap();
+        text.push_str(table);
+        std::fs::write(&f, text).unwrap();
+    }
+    let out = dir.path().join("out");
+    let summary = export(&map, &out, 2).unwrap();
+    assert!(summary.warning.is_empty(), "{}", summary.warning);
+    for (robot, qs, k) in [(1, &leg_a.q1, 100.0), (2, &leg_a.q2, 10.0)] {
+        let text = std::fs::read_to_string(out.join(format!("jobs/2.1_R{robot}.JBI"))).unwrap();
+        assert!(!text.contains("PLACEHOLDER") && text.contains("'PULSES: bench controller\r\n"));
+        let expect: Vec<String> = qs[0]
+            .iter()
+            .map(|q| format!("{}", (q.to_degrees() * k).round() as i64))
+            .collect();
+        assert!(
+            text.contains(&format!("C00000={}\r\n", expect.join(","))),
+            "robot {robot}"
+        );
+    }
 }
