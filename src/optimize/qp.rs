@@ -1,6 +1,7 @@
 //! QP subproblems of the SQP, solved with Clarabel.
 //!
-//! Variables `[d (n), t (nA, elastic only)]`; all rows are in one nonnegative cone
+//! Variables `[d (n), t (nA, elastic only)]`, `d` scaled by the box's half-width per component
+//! for Clarabel (`d = sc .* u`, the box of `u` within [-1, 1]); all rows are in one nonnegative cone
 //! (`A z + s = b, s >= 0`, i.e. `A z <= b`):
 //!
 //! | rows | meaning |
@@ -96,6 +97,20 @@ impl QpData<'_> {
         let nt = if elastic { na } else { 0 };
         let nvar = n + nt;
         let nrow = na + 2 * n + nt;
+        // Clarabel solves for `u = d ./ sc` with `sc_j = max(u_j, -l_j)`, the box's half-width:
+        // the box becomes O(1) whatever the trust radius, so a radius near the step tolerance
+        // does not leave Clarabel a degenerate problem (it then reported spurious
+        // DualInfeasible certificates).
+        let sc: Vec<f64> = (0..n)
+            .map(|j| {
+                let h = self.du[j].max(0.0).max(-self.dl[j].min(0.0));
+                if h > 0.0 && h.is_finite() {
+                    h
+                } else {
+                    1.0
+                }
+            })
+            .collect();
 
         // P: upper triangle of w·B, slack columns empty.
         let mut pcol = Vec::with_capacity(nvar + 1);
@@ -106,7 +121,7 @@ impl QpData<'_> {
             if w != 0.0 {
                 for i in 0..=j {
                     prow.push(i);
-                    pval.push(w * 0.5 * (self.b[(i, j)] + self.b[(j, i)]));
+                    pval.push(w * 0.5 * (self.b[(i, j)] + self.b[(j, i)]) * sc[i] * sc[j]);
                 }
             }
             pcol.push(prow.len());
@@ -117,7 +132,7 @@ impl QpData<'_> {
         let p = CscMatrix::new(nvar, nvar, pcol, prow, pval);
 
         let mut q = Vec::with_capacity(nvar);
-        q.extend(self.grad.iter().map(|g| w * g));
+        q.extend(self.grad.iter().zip(&sc).map(|(g, h)| w * g * h));
         q.extend(std::iter::repeat_n(rho, nt));
 
         // A, column by column (rows ascending within each column).
@@ -126,9 +141,9 @@ impl QpData<'_> {
         let mut arow = Vec::with_capacity(nnz);
         let mut aval = Vec::with_capacity(nnz);
         acol.push(0);
-        for j in 0..n {
+        for (j, h) in sc.iter().enumerate() {
             for i in 0..na {
-                let v = self.jac[i * n + j];
+                let v = self.jac[i * n + j] * h;
                 if v != 0.0 {
                     arow.push(i);
                     aval.push(v);
@@ -151,8 +166,8 @@ impl QpData<'_> {
 
         let mut b = Vec::with_capacity(nrow);
         b.extend(self.c.iter().map(|c| -c));
-        b.extend(self.du.iter().map(|u| u.max(0.0)));
-        b.extend(self.dl.iter().map(|l| (-l).max(0.0)));
+        b.extend(self.du.iter().zip(&sc).map(|(u, h)| u.max(0.0) / h));
+        b.extend(self.dl.iter().zip(&sc).map(|(l, h)| (-l).max(0.0) / h));
         b.extend(std::iter::repeat_n(0.0, nt));
 
         let cones = [NonnegativeConeT(nrow)];
@@ -179,12 +194,56 @@ impl QpData<'_> {
                     return QpOutcome::Failed("non-finite QP solution".into());
                 }
                 QpOutcome::Solved(QpSolution {
-                    d: sol.x[..n].to_vec(),
+                    d: sol.x[..n].iter().zip(&sc).map(|(u, h)| u * h).collect(),
                     lambda: sol.z[..na].iter().map(|z| z.max(0.0)).collect(),
                 })
             }
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpOutcome::Infeasible,
             s => QpOutcome::Failed(format!("clarabel status {s:?}")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tiny_trust_box_still_solves() {
+        // One violated row `d1 + d2 <= -0.5` that no step inside the box can satisfy, in elastic
+        // mode (the feasibility LP, then a large penalty): the optimum pushes both components to
+        // the lower edge of the box, `d = (-h, -h)`, for every half-width h.
+        let b = DMatrix::<f64>::identity(2, 2);
+        let grad = [1.0, -2.0];
+        let jac = [1.0, 1.0];
+        let c = [0.5];
+        for h in [1e-1, 1e-4, 1e-8, 1e-10] {
+            let (du, dl) = ([h, h], [-h, -h]);
+            let data = QpData {
+                b: &b,
+                grad: &grad,
+                jac: &jac,
+                c: &c,
+                du: &du,
+                dl: &dl,
+            };
+            for (w, rho) in [(0.0, 1.0), (1.0, 1e8)] {
+                match data.solve(QpMode::Elastic { cost_weight: w, rho }, 200, 1e-9) {
+                    QpOutcome::Solved(sol) => {
+                        // Inside the box, and the violation as low as the box allows (to the
+                        // solver's tolerance on the objective, whose constant part is 0.5).
+                        assert!(
+                            sol.d.iter().all(|v| v.abs() <= h * (1.0 + 1e-9)),
+                            "h = {h}: d = {:?}",
+                            sol.d
+                        );
+                        let v = data.linear_violation(&sol.d);
+                        assert!(v <= 0.5 - 2.0 * h + 1e-9, "h = {h}, w = {w}: violation {v}");
+                    }
+                    QpOutcome::Infeasible => panic!("h = {h}, w = {w}: reported infeasible"),
+                    QpOutcome::Failed(m) => panic!("h = {h}, w = {w}: {m}"),
+                }
+            }
         }
     }
 }
