@@ -245,3 +245,42 @@ fn constraint_generation_matches_full_qp() {
     assert!(dist(&a.x, &b.x) < 1e-6, "{:?} vs {:?}", a.x, b.x);
     assert!(a.log.iter().zip(&b.log).all(|(u, v)| u.linearised <= v.linearised));
 }
+
+#[test]
+fn a_tiny_trust_box_still_solves() {
+    // One violated row `d1 + d2 <= -0.5` that no step inside the box can satisfy, in elastic
+    // mode (the feasibility LP, then a large penalty): the optimum pushes both components to
+    // the lower edge of the box, `d = (-h, -h)`, for every half-width h.
+    let b = DMatrix::<f64>::identity(2, 2);
+    let grad = [1.0, -2.0];
+    let jac = [1.0, 1.0];
+    let c = [0.5];
+    for h in [1e-1, 1e-4, 1e-8, 1e-10] {
+        let (du, dl) = ([h, h], [-h, -h]);
+        let data = QpData {
+            b: &b,
+            grad: &grad,
+            jac: &jac,
+            c: &c,
+            du: &du,
+            dl: &dl,
+        };
+        for (w, rho) in [(0.0, 1.0), (1.0, 1e8)] {
+            match data.solve(QpMode::Elastic { cost_weight: w, rho }, 200, 1e-9) {
+                QpOutcome::Solved(sol) => {
+                    // Inside the box, and the violation as low as the box allows (to the
+                    // solver's tolerance on the objective, whose constant part is 0.5).
+                    assert!(
+                        sol.d.iter().all(|v| v.abs() <= h * (1.0 + 1e-9)),
+                        "h = {h}: d = {:?}",
+                        sol.d
+                    );
+                    let v = data.linear_violation(&sol.d);
+                    assert!(v <= 0.5 - 2.0 * h + 1e-9, "h = {h}, w = {w}: violation {v}");
+                }
+                QpOutcome::Infeasible => panic!("h = {h}, w = {w}: reported infeasible"),
+                QpOutcome::Failed(m) => panic!("h = {h}, w = {w}: {m}"),
+            }
+        }
+    }
+}

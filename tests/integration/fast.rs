@@ -11,6 +11,11 @@ use raffaello::mission::legs::{segment, SegmentConfig};
 use raffaello::verdict::{summarize, Reduction};
 
 fn legs(body: Body) -> Vec<(String, Evaluator, LegData)> {
+    legs_at(body, 1.0 / 2000.0)
+}
+
+/// Every leg of a demo mission on the default facility at length scale `scale`.
+fn legs_at(body: Body, scale: f64) -> Vec<(String, Evaluator, LegData)> {
     let m = demo(body).mission;
     let fac = Facility::default();
     segment(&m, &SegmentConfig::default())
@@ -18,7 +23,7 @@ fn legs(body: Body) -> Vec<(String, Evaluator, LegData)> {
         .map(|l| {
             let h = l.hemisphere.sign();
             let d = LegData::new(l.samples(&m), &fac, h);
-            (l.id.clone(), Evaluator::new(&fac, 1.0 / 2000.0, h), d)
+            (l.id.clone(), Evaluator::new(&fac, scale, h), d)
         })
         .collect()
 }
@@ -245,20 +250,15 @@ fn the_bounded_search_picks_what_full_summaries_pick() {
     let mut engine = Engine::new(Backend::Cpu).unwrap();
     let grid = Grid::new(24, 1, 7, 0.0).unwrap();
     let cells = grid.points();
-    let fac = Facility::default();
     let (mut bounded, mut total) = (0, 0);
     for scale in [1.0 / 2000.0, 1.0 / 669.0] {
         for body in [Body::Itokawa, Body::Bennu] {
-            let m = demo(body).mission;
-            for leg in segment(&m, &SegmentConfig::default()) {
-                let h = leg.hemisphere.sign();
-                let d = LegData::new(leg.samples(&m), &fac, h);
-                let ev = Evaluator::new(&fac, scale, h);
+            for (id, ev, d) in legs_at(body, scale) {
                 let samples = downsample_indices(d.len(), Some(16));
                 let full = engine.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
                 for n in [1, 3, 10] {
                     let b = engine.best_cells(&ev, &d, &cells, &samples, n).unwrap();
-                    let what = format!("{body:?} leg {} at 1/{:.0}, n = {n}", leg.id, 1.0 / scale);
+                    let what = format!("{body:?} leg {id} at 1/{:.0}, n = {n}", 1.0 / scale);
                     assert_eq!(b.picks, best_first(&full, n), "{what}: picks");
                     for (c, (v, f)) in b.verdicts.iter().zip(&full).enumerate() {
                         assert_eq!(v.feasible(), f.feasible(), "{what}: cell {c} verdict");
