@@ -487,6 +487,17 @@ impl Engine {
         }
     }
 
+    /// Cells per chunk when a grid streams through this engine over `n_samples` samples
+    /// ([`explore`]): [`EXPLORE_CHUNK`] on the CPU (progress per chunk); on a GPU at least one
+    /// dispatch batch ([`gpu::GpuExplorer::chunk_cells`]), so streaming adds no round trips.
+    pub fn stream_chunk(&self, n_samples: usize) -> usize {
+        match self {
+            Engine::Cpu => EXPLORE_CHUNK,
+            Engine::Gpu(g) => g.chunk_cells(n_samples).max(EXPLORE_CHUNK),
+            Engine::Auto(a) => a.engine.stream_chunk(n_samples),
+        }
+    }
+
     /// Whether [`Engine::classify`] is cheaper than [`Engine::evaluate`] here (the CPU's
     /// verdict-only walk; a GPU engine evaluates in full either way).
     pub fn has_verdict_only_walk(&self) -> bool {
@@ -1000,7 +1011,8 @@ impl Exploration {
     }
 }
 
-/// Cells per chunk of the explorer's stream ([`explore`]; progress is reported per chunk).
+/// Cells per chunk of the explorer's stream on the CPU ([`explore`]; progress is reported per
+/// chunk).
 pub const EXPLORE_CHUNK: usize = 4096;
 
 /// Explore one leg: evaluate the grid on `engine` in chunks ([`Engine::evaluate_grid`]), handing
@@ -1018,21 +1030,15 @@ pub fn explore<E: From<ExploreError>>(
     let samples = downsample_indices(d.len(), downsample);
     let t0 = std::time::Instant::now();
     let mut cells = Vec::with_capacity(grid.cells());
-    engine.evaluate_grid(
-        ev,
-        d,
-        &grid,
-        &samples,
-        EXPLORE_CHUNK,
-        |chunk: GridChunk<'_>| -> Result<(), E> {
-            for (x, c) in chunk.points.iter().zip(chunk.cells) {
-                rows(x, c)?;
-                cells.push(CellBrief::from(c));
-            }
-            progress(chunk.first + chunk.cells.len());
-            Ok(())
-        },
-    )?;
+    let chunk = engine.stream_chunk(samples.len());
+    engine.evaluate_grid(ev, d, &grid, &samples, chunk, |chunk: GridChunk<'_>| -> Result<(), E> {
+        for (x, c) in chunk.points.iter().zip(chunk.cells) {
+            rows(x, c)?;
+            cells.push(CellBrief::from(c));
+        }
+        progress(chunk.first + chunk.cells.len());
+        Ok(())
+    })?;
     Ok(Exploration {
         grid,
         cells,
