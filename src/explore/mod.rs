@@ -508,11 +508,11 @@ impl Engine {
         }
     }
 
-    /// Summaries for choosing cells by "feasible, lowest cost first, else least violation"
-    /// ([`seeds`], the planner's verification): the verdict first ([`Engine::classify`]), and a
-    /// full evaluation only when fewer than `feasible_needed` cells are feasible (the least
-    /// violations are then needed). What any such choice picks is the same as from
-    /// [`Engine::evaluate`].
+    /// Summaries for [`seeds`] (basins of feasible cells by cost when any cell is feasible,
+    /// local minima of the violation otherwise): the verdict first ([`Engine::classify`]), and a
+    /// full evaluation only when fewer than `feasible_needed` cells are feasible (the violations
+    /// are then needed everywhere). The seeds are the same as from [`Engine::evaluate`]; for the
+    /// `n` best cells alone, [`Engine::best_cells`] needs less.
     pub fn summaries_for_choice(
         &mut self,
         ev: &Evaluator,
