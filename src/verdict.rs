@@ -639,11 +639,13 @@ pub fn path_free_violation(
     i: usize,
 ) -> Option<(f64, usize)> {
     let targets = ev.mounts.flange_targets(&scene[i]);
+    // Joint speeds are not needed (groups 0-1 are skipped): no IVK.
     let st = |r: usize| {
         let s = ik_sample(ev, &targets[r]);
         let w = s.br[0];
         let q = [s.q123[0], s.q123[1], s.q123[2], w[0], w[1], w[2]];
-        robot_state(&ev.arm, &targets[r], q, None)
+        let wc = ev.arm.wrist_centre_of(&targets[r].pose);
+        RobotState::new(ev.arm.fk_frames(&q), q, [0.0; 6], &wc, None)
     };
     let pair = [st(0), st(1)];
     let mut sink = PathFreeSink { found: None };
