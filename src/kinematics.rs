@@ -329,6 +329,9 @@ pub struct Arm {
     alpha: f64,
     /// `[a]x` and `[a]x^2` of every joint axis (Rodrigues without rebuilding them per call).
     axis_k: [(Matrix3<f64>, Matrix3<f64>); 6],
+    /// Per joint, `(k, sign)` when its axis is exactly `sign * e_k` (every GP12 joint): FK then
+    /// rotates two columns instead of multiplying by the Rodrigues matrix ([`rotate_principal`]).
+    principal: [Option<(usize, f64)>; 6],
 }
 
 impl Default for Arm {
@@ -353,9 +356,17 @@ impl Arm {
             let k = crate::rotation::skew(&v3(spec.joints[i].axis));
             (k, k * k)
         });
+        let principal = std::array::from_fn(|i| {
+            let a = spec.joints[i].axis;
+            (0..3).find_map(|k| {
+                let unit = (a[k] == 1.0 || a[k] == -1.0) && (0..3).all(|m| m == k || a[m] == 0.0);
+                unit.then_some((k, a[k]))
+            })
+        });
         Ok(Self {
             spec,
             axis_k,
+            principal,
             tool: spec.tool(),
             sign,
             l: geo.fx.hypot(geo.fz),
@@ -400,8 +411,16 @@ impl Arm {
         for i in 0..6 {
             let j = &self.spec.joints[i];
             t.p += t.r * v3(j.origin);
-            axes[i] = t.r * v3(j.axis);
-            t.r *= self.joint_rot(i, q[i]);
+            match self.principal[i] {
+                Some((k, sign)) if q[i].is_finite() => {
+                    axes[i] = t.r.column(k) * sign;
+                    rotate_principal(&mut t.r, k, sign, q[i]);
+                }
+                _ => {
+                    axes[i] = t.r * v3(j.axis);
+                    t.r *= self.joint_rot(i, q[i]);
+                }
+            }
             joints[i] = t;
         }
         FkFrames {
@@ -494,7 +513,14 @@ impl Arm {
 
     /// Rotation of link 3 in `base_link` for joints 1–3.
     fn r03(&self, q1: f64, q2: f64, q3: f64) -> Matrix3<f64> {
-        self.joint_rot(0, q1) * self.joint_rot(1, q2) * self.joint_rot(2, q3)
+        let mut r = self.joint_rot(0, q1);
+        for (i, q) in [(1, q2), (2, q3)] {
+            match self.principal[i] {
+                Some((k, sign)) if q.is_finite() => rotate_principal(&mut r, k, sign, q),
+                _ => r *= self.joint_rot(i, q),
+            }
+        }
+        r
     }
 
     /// Wrist angles (noflip branch, principal values) for a given link-3 → link-6 rotation.
@@ -635,6 +661,22 @@ impl Arm {
         let q456 = solve3_regularised(&b, &rhs, IVK_EPS_WRIST);
         [q123[0], q123[1], q123[2], q456[0], q456[1], q456[2]]
     }
+}
+
+/// `r *= Rot(sign * e_k, q)` for a finite `q`, with the arithmetic of the Rodrigues product
+/// `r * (I + [a]x sin q + [a]x^2 (1 - cos q))` on every entry that product can make nonzero: the
+/// rotation leaves column `k` and mixes the two others (`a`, `b` cyclic after `k`) through
+/// `c' = 1 - (1 - cos q)` and `sign * sin q`; the terms left out are exact zeros (only the sign
+/// of a zero may differ from the full product).
+#[inline]
+fn rotate_principal(r: &mut Matrix3<f64>, k: usize, sign: f64, q: f64) {
+    let (s, c) = q.sin_cos();
+    let cc = 1.0 - (1.0 - c);
+    let ss = sign * s;
+    let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+    let (ca, cb) = (r.column(a).into_owned(), r.column(b).into_owned());
+    r.set_column(a, &(ca * cc + cb * ss));
+    r.set_column(b, &(ca * (-ss) + cb * cc));
 }
 
 /// At the wrist singularity both branches coincide (q5 = 0).
@@ -888,6 +930,56 @@ mod tests {
 
     fn pose_err(a: &Pose, b: &Pose) -> (f64, f64) {
         ((a.p - b.p).norm(), crate::rotation::angle_between(&a.r, &b.r))
+    }
+
+    /// The principal-axis rotation of FK and `r03` against the Rodrigues products it replaces,
+    /// entry for entry (`==`: only the sign of a zero may differ), including NaN joints.
+    #[test]
+    fn principal_axis_rotations_equal_the_rodrigues_products() {
+        let fast = Arm::gp12();
+        assert!(
+            fast.principal.iter().all(|p| p.is_some()),
+            "every GP12 axis is principal"
+        );
+        let mut generic = fast.clone();
+        generic.principal = [None; 6];
+        let mut rng = crate::rng::XorShift64::new(7);
+        let special = [0.0, -0.0, PI, -PI, 0.5 * PI, 1e-300, 7.0 * PI];
+        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+        let mut n = 0;
+        for k in 0..20_000 {
+            let mut q = [0.0; 6];
+            for (j, v) in q.iter_mut().enumerate() {
+                *v = if k % 10 == 0 {
+                    special[(k / 10 + j) % special.len()]
+                } else {
+                    rng.uniform(-3.0 * PI, 3.0 * PI)
+                };
+            }
+            if k == 5 {
+                q[4] = f64::NAN;
+            }
+            let (a, b) = (fast.fk_frames(&q), generic.fk_frames(&q));
+            let mats = |f: &FkFrames| {
+                let mut v: Vec<f64> = f
+                    .joints
+                    .iter()
+                    .flat_map(|p| p.r.iter().chain(p.p.iter()).copied().collect::<Vec<_>>())
+                    .collect();
+                v.extend(f.axes.iter().flat_map(|x| x.iter().copied()));
+                v.extend(f.flange.r.iter().chain(f.flange.p.iter()).copied());
+                v
+            };
+            for (x, y) in mats(&a).iter().zip(mats(&b)) {
+                assert!(same(*x, y), "q = {q:?}: {x} against {y}");
+                n += 1;
+            }
+            let (ra, rb) = (fast.r03(q[0], q[1], q[2]), generic.r03(q[0], q[1], q[2]));
+            for (x, y) in ra.iter().zip(rb.iter()) {
+                assert!(same(*x, *y), "r03 at q = {q:?}: {x} against {y}");
+            }
+        }
+        assert!(n > 1_000_000);
     }
 
     #[test]

@@ -600,7 +600,7 @@ pub fn reduce_scenes(
 /// by the rounding of `sin`/`cos` of `q` against `q + 2 pi k`).
 pub const PRECHECK_TOLERANCE: f64 = 1e-9;
 
-/// Samples the pre-check of [`classify_scenes`] tries besides the hint (evenly spaced, both ends).
+/// Samples the pre-check of [`classify_scenes`] tries besides the neighbour's violated sample (evenly spaced, both ends).
 pub const PRECHECK_PROBES: usize = 8;
 
 /// The sink of the pre-check: the first finite row of groups 2–6 above [`PRECHECK_TOLERANCE`].
@@ -653,30 +653,49 @@ pub fn path_free_violation(
     sink.found
 }
 
+/// What the previous x of a walk over neighbouring x (the explorer's cells along x3) tells the
+/// pre-check of [`classify_scenes`]: neighbours mostly share their verdict, so after a feasible
+/// x the pre-check (wasted on a feasible x) is skipped, and after a violated one the sample of
+/// its violation is tried first.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Neighbour {
+    /// No neighbour evaluated yet: every probe.
+    #[default]
+    Unknown,
+    /// The neighbour was feasible: no pre-check, the verdict walk at once.
+    Feasible,
+    /// The neighbour was violated at this evaluated sample: that sample first, then the probes.
+    ViolatedAt(usize),
+}
+
 /// The verdict and the cost of given scene poses ([`Reduction::Verdict`] of [`reduce_scenes`])
-/// with a pre-check first: the path-free rows ([`path_free_violation`]) at the sample `hint`
-/// (where a neighbouring x was violated; updated here) and at [`PRECHECK_PROBES`] evenly spaced
-/// samples. A violation found there decides the x without pass 1; otherwise the verdict walk
-/// runs. The verdict is the reference's on every x and the cost of a feasible x is identical;
-/// for an infeasible x the summary holds one violated row as found (`g_max > 0`,
-/// `infeasible_samples = 1`, cost NaN).
+/// with a pre-check first, unless the neighbour was feasible: the path-free rows
+/// ([`path_free_violation`]) at the sample where the neighbour was violated and at
+/// [`PRECHECK_PROBES`] evenly spaced samples. A violation found there decides the x without
+/// pass 1; otherwise the verdict walk runs. `neighbour` is updated to this x. The verdict is
+/// the reference's on every x whatever `neighbour` says (it only orders the work), and the cost
+/// of a feasible x is identical; for an infeasible x the summary holds one violated row as
+/// found (`g_max > 0`, `infeasible_samples = 1`, cost NaN).
 pub fn classify_scenes(
     ev: &Evaluator,
     d: &LegData,
     samples: &[usize],
     scene: &[ScenePose],
-    hint: &mut Option<usize>,
+    neighbour: &mut Neighbour,
 ) -> CellSummary {
     let n = samples.len();
-    let probes = PRECHECK_PROBES.min(n);
+    let probes = match neighbour {
+        Neighbour::Feasible => 0,
+        _ => PRECHECK_PROBES.min(n),
+    };
+    let first = match *neighbour {
+        Neighbour::ViolatedAt(h) if h < n => Some(h),
+        _ => None,
+    };
     let spaced = (0..probes).map(|j| if probes > 1 { j * (n - 1) / (probes - 1) } else { 0 });
-    let order = hint
-        .filter(|&h| h < n)
-        .into_iter()
-        .chain(spaced.filter(|&i| Some(i) != *hint));
-    for i in order {
+    for i in first.into_iter().chain(spaced.filter(|&i| Some(i) != first)) {
         if let Some((v, row)) = path_free_violation(ev, d, samples, scene, i) {
-            *hint = Some(i);
+            *neighbour = Neighbour::ViolatedAt(i);
             let mut red = Reducer::new(Reduction::Verdict);
             red.begin_sample(samples[i]);
             red.put(crate::constraints::group_of(row), row, v);
@@ -686,9 +705,14 @@ pub fn classify_scenes(
         }
     }
     let s = reduce_scenes(ev, d, samples, scene, BranchChoice::Best, Reduction::Verdict);
-    if !s.feasible() {
-        *hint = samples.iter().position(|&k| k == s.worst_sample);
-    }
+    *neighbour = if s.feasible() {
+        Neighbour::Feasible
+    } else {
+        samples
+            .iter()
+            .position(|&k| k == s.worst_sample)
+            .map_or(Neighbour::Unknown, Neighbour::ViolatedAt)
+    };
     s
 }
 

@@ -10,17 +10,17 @@
 //!   ([`crate::verdict::Reducer`]), which skips a capsule distance when its bounding-sphere
 //!   bound shows the row cannot change the summary (exact: the summary is identical to
 //!   `verdict::summarize`, held by the parity tests).
-//! * [`Reduction::Verdict`] (verdict and cost of feasible cells only) first looks for a violated
-//!   path-free row at the sample where the previous cell of the group was violated and at a few
-//!   spaced samples ([`crate::verdict::classify_scenes`]), then walks and stops at the first
-//!   violated row.
+//! * [`Reduction::Verdict`] (verdict and cost of feasible cells only) walks and stops at the
+//!   first violated row; unless the previous cell of the group was feasible, it first looks for
+//!   a violated path-free row at the sample where that cell was violated and at a few spaced
+//!   samples ([`crate::verdict::classify_scenes`], [`crate::verdict::Neighbour`]).
 //!
 //! Units and frames as in [`crate::verdict`]; groups run in parallel with rayon, results are
 //! returned in the input order (deterministic).
 
 use crate::constraints::{CellSummary, Evaluator};
 use crate::mapping::{camera_offset, LegData, LegX};
-use crate::verdict::{classify_scenes, free_rotations, reduce_scenes, scenes, BranchChoice, Reduction};
+use crate::verdict::{classify_scenes, free_rotations, reduce_scenes, scenes, BranchChoice, Neighbour, Reduction};
 use rayon::prelude::*;
 
 /// Cell summaries of `cells` over the leg samples `samples`, in the order of `cells`.
@@ -77,9 +77,8 @@ fn evaluate_group(
     let bs = free_rotations(d, &lx0, samples);
     let mut scene = scenes(ev, d, &lx0, &bs, samples);
     let rrs: Vec<_> = samples.iter().map(|&k| camera_offset(d, &bs[k], k, ev.scale)).collect();
-    // Where the previous cell of the group was violated (the pre-check of the verdict-only walk
-    // tries that sample first).
-    let mut hint = None;
+    // What the previous cell of the group (along x3) tells the verdict-only walk's pre-check.
+    let mut neighbour = Neighbour::Unknown;
     group
         .iter()
         .map(|&c| {
@@ -90,7 +89,7 @@ fn evaluate_group(
             }
             let summary = match mode {
                 Reduction::Full => reduce_scenes(ev, d, samples, &scene, BranchChoice::Best, mode),
-                Reduction::Verdict => classify_scenes(ev, d, samples, &scene, &mut hint),
+                Reduction::Verdict => classify_scenes(ev, d, samples, &scene, &mut neighbour),
             };
             (c, summary)
         })
