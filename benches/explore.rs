@@ -5,10 +5,11 @@
 //! each) for 2-core CI machines.
 //!
 //! Memory: the peak RSS (VmHWM of /proc/self/status) of a child process per measurement (this
-//! binary re-run with `RAFFAELLO_BENCH_RSS=MODE:CELLS`): a 10k-cell and a 1M-cell grid streamed
-//! through `Engine::evaluate_grid` (CPU engine) over 2 samples of the shortest demo leg, the
-//! 1M-cell grid through `explore::explore` (what `raffaello explore` keeps: 16 bytes per cell and
-//! one chunk), and the 1M-cell grid materialised by one `Engine::evaluate` for contrast.
+//! binary re-run with `RAFFAELLO_BENCH_RSS=MODE:N1xN2xN3`), over 2 samples of the shortest demo
+//! leg on the CPU engine: 100 x N2 x 100 grids of 10k, 1M and 4M cells (N2 = 1, 100, 400)
+//! streamed through `Engine::evaluate_grid` and through `explore::explore` (what `raffaello
+//! explore` keeps: one chunk and O(one x2 slice of 100 x 100 cells), whatever N2), and the
+//! 1M-cell grid materialised by one `Engine::evaluate` for contrast.
 //!
 //! `cargo bench --bench explore` also writes one JSON line to `results/bench/explore.json`, with
 //! the machine, the thread count and the adapter.
@@ -42,10 +43,9 @@ fn vmhwm_kb() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-/// Child mode: evaluate a grid of about `cells` cells (`stream` or `whole`) and print its peak RSS.
+/// Child mode: evaluate a grid `N1xN2xN3` (`stream`, `explore` or `whole`) and print its peak RSS.
 fn rss_child(spec: &str) {
-    let (mode, cells) = spec.split_once(':').expect("MODE:CELLS");
-    let cells: usize = cells.parse().expect("cells");
+    let (mode, shape) = spec.split_once(':').expect("MODE:N1xN2xN3");
     let m = demo(Body::Itokawa).mission;
     let legs = segment(&m, &SegmentConfig::default());
     let leg = legs.iter().min_by_key(|l| l.len()).expect("demo has legs");
@@ -53,8 +53,7 @@ fn rss_child(spec: &str) {
     let h = leg.hemisphere.sign();
     let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
     let d = LegData::new(leg.samples(&m), &fac, h);
-    let side = (cells as f64).cbrt().round() as usize;
-    let grid = Grid::new(side, side, side, 0.01).expect("grid");
+    let grid = Grid::parse(shape, 0.01).expect("grid");
     let samples = raffaello::explore::downsample_indices(d.len(), Some(2));
     let mut engine = Engine::Cpu;
     let before = vmhwm_kb().unwrap_or(0);
@@ -76,7 +75,7 @@ fn rss_child(spec: &str) {
                 Ok::<(), ExploreError>(())
             })
             .expect("explore");
-            ex.cells.iter().filter(|s| s.feasible()).count()
+            ex.feasible_cells
         }
         _ => {
             let all = engine
@@ -209,16 +208,24 @@ fn main() {
     let tg = median(&mut gpu_times.borrow_mut());
     let tc = median(&mut cpu_times.borrow_mut());
     let rate = |t: Option<f64>| t.map(|t| cell_samples as f64 / t);
-    let rss: Vec<serde_json::Value> = ["stream:10000", "stream:1000000", "explore:1000000", "whole:1000000"]
-        .iter()
-        .filter_map(|spec| {
-            let (cells, kb, secs) = rss_measure(spec)?;
-            Some(serde_json::json!({
-                "mode": spec.split(':').next(), "cells": cells, "samples": 2,
-                "peak_rss_mib": kb as f64 / 1024.0, "seconds": secs,
-            }))
-        })
-        .collect();
+    let rss: Vec<serde_json::Value> = [
+        "stream:100x1x100",
+        "stream:100x100x100",
+        "stream:100x400x100",
+        "explore:100x1x100",
+        "explore:100x100x100",
+        "explore:100x400x100",
+        "whole:100x100x100",
+    ]
+    .iter()
+    .filter_map(|spec| {
+        let (cells, kb, secs) = rss_measure(spec)?;
+        Some(serde_json::json!({
+            "mode": spec.split(':').next(), "grid": spec.split(':').nth(1), "cells": cells, "samples": 2,
+            "peak_rss_mib": kb as f64 / 1024.0, "seconds": secs,
+        }))
+    })
+    .collect();
     let machine = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {

@@ -1,9 +1,11 @@
 //! Size and range limits of command-line inputs, checked before anything is allocated.
 //!
 //! - Explorer grid `N1xN2xN3`: every count in `1..=MAX_GRID_AXIS`, the cell count computed with
-//!   checked 64-bit arithmetic, and the memory the exploration holds estimated as
-//!   `cells * GRID_BYTES_PER_CELL` (grid point, cell summary and the rendered CSV row) against
-//!   [`MAX_GRID_BYTES`].
+//!   checked 64-bit arithmetic, `grid.csv` estimated as `cells * CSV_BYTES_PER_CELL` against
+//!   [`MAX_GRID_CSV_BYTES`] ([`check_grid`]), and the memory the exploration holds against
+//!   [`MAX_GRID_BYTES`] ([`check_grid_memory`]): a dense exploration streams and holds
+//!   O(one x2 slice), `n1 n3 * SLICE_BYTES_PER_CELL`; an adaptive one holds every cell,
+//!   `cells * ADAPTIVE_BYTES_PER_CELL`.
 //! - Camera images `width x height`: each side in `1..=MAX_IMAGE_SIDE` and the RGB frame
 //!   (`3 width height` bytes) under [`MAX_IMAGE_BYTES`].
 //! - Length scale: in `(0, 1]` (a facility is never larger than the mission).
@@ -26,19 +28,26 @@ fn err(field: &str, message: String) -> LimitError {
 
 /// Largest count along one grid axis.
 pub const MAX_GRID_AXIS: u64 = 100_000;
-/// Estimated bytes held per explorer cell: the point (24), the cell summary (about 100) and the
-/// CSV row rendered for `grid.csv` (14 strings, about 700).
-pub const GRID_BYTES_PER_CELL: u64 = 1024;
-/// Memory budget of one exploration [bytes] (2 GiB: 2 Mi cells).
+/// Bytes a dense exploration holds per cell of one x2 slice (`n1 n3` cells): the three slices
+/// of the minima window and the two slices kept for the maps (24 B a cell each), two labels and a
+/// union-find node of the basins (48 B); about 180 B, rounded up.
+pub const SLICE_BYTES_PER_CELL: u64 = 256;
+/// Bytes an adaptive exploration holds per grid cell: the summary of an evaluated cell
+/// (`Option<CellSummary>`, 104 B), its verdict and the refinement's marks, rounded up.
+pub const ADAPTIVE_BYTES_PER_CELL: u64 = 256;
+/// Memory budget of one exploration [bytes] (2 GiB).
 pub const MAX_GRID_BYTES: u64 = 2 << 30;
+/// Bytes of `grid.csv` per cell (14 numbers; 243 B measured on a 1M-cell grid), rounded up.
+pub const CSV_BYTES_PER_CELL: u64 = 256;
+/// Largest `grid.csv` an exploration may write [bytes] (64 GiB: 256 Mi cells).
+pub const MAX_GRID_CSV_BYTES: u64 = 64 << 30;
 /// Largest camera image side [px].
 pub const MAX_IMAGE_SIDE: u64 = 16_384;
 /// Memory budget of one RGB frame [bytes] (256 MiB, e.g. 8192 x 8192 x 3 = 192 MiB).
 pub const MAX_IMAGE_BYTES: u64 = 256 << 20;
 
-/// Estimated memory of an exploration of `cells` cells [bytes].
-pub fn grid_bytes(cells: u64) -> u64 {
-    cells.saturating_mul(GRID_BYTES_PER_CELL)
+fn gib(bytes: u64) -> String {
+    format!("{:.1} GiB", bytes as f64 / (1u64 << 30) as f64)
 }
 
 /// Parse and check a grid `N1xN2xN3`; returns the three counts.
@@ -75,18 +84,50 @@ pub fn check_grid(spec: &str) -> Result<[usize; 3], LimitError> {
         }
     }
     let cells = n[0].checked_mul(n[1]).and_then(|c| c.checked_mul(n[2]));
-    let max_cells = MAX_GRID_BYTES / GRID_BYTES_PER_CELL;
+    let max_cells = MAX_GRID_CSV_BYTES / CSV_BYTES_PER_CELL;
     match cells {
         Some(c) if c <= max_cells => Ok([n[0] as usize, n[1] as usize, n[2] as usize]),
         _ => Err(err(
             "--grid",
             format!(
-                "{spec} has {} cells, needing about {:.1} GiB; the limit is {max_cells} cells ({} GiB)",
+                "{spec} has {} cells, a grid.csv of about {}; the limit is {max_cells} cells ({})",
                 cells.map_or("too many".to_string(), |c| c.to_string()),
-                grid_bytes(cells.unwrap_or(u64::MAX)) as f64 / (1u64 << 30) as f64,
-                MAX_GRID_BYTES >> 30
+                gib(cells.unwrap_or(u64::MAX).saturating_mul(CSV_BYTES_PER_CELL)),
+                gib(MAX_GRID_CSV_BYTES)
             ),
         )),
+    }
+}
+
+/// Check the memory an exploration of the grid `n` ([`check_grid`]) holds: dense, one x2 slice
+/// (`n1 n3` cells) at [`SLICE_BYTES_PER_CELL`]; adaptive, every cell at
+/// [`ADAPTIVE_BYTES_PER_CELL`]; against [`MAX_GRID_BYTES`].
+pub fn check_grid_memory(n: [usize; 3], adaptive: bool) -> Result<(), LimitError> {
+    let [n1, n2, n3] = n.map(|v| v as u64);
+    let (bytes, what) = if adaptive {
+        (
+            n1.saturating_mul(n2)
+                .saturating_mul(n3)
+                .saturating_mul(ADAPTIVE_BYTES_PER_CELL),
+            "an adaptive exploration holds every cell",
+        )
+    } else {
+        (
+            n1.saturating_mul(n3).saturating_mul(SLICE_BYTES_PER_CELL),
+            "a dense exploration holds one x2 slice of N1 x N3 cells",
+        )
+    };
+    if bytes <= MAX_GRID_BYTES {
+        Ok(())
+    } else {
+        Err(err(
+            "--grid",
+            format!(
+                "{n1}x{n2}x{n3}: {what}, about {}; the limit is {}",
+                gib(bytes),
+                gib(MAX_GRID_BYTES)
+            ),
+        ))
     }
 }
 
@@ -164,7 +205,18 @@ mod tests {
             let e = check_grid(bad).unwrap_err();
             assert_eq!(e.field, "--grid", "{bad}");
         }
-        assert!(check_grid("5000x500x500").unwrap_err().message.contains("GiB"));
+        // 1.25e9 cells: a grid.csv of about 300 GiB.
+        assert!(check_grid("5000x500x500").unwrap_err().message.contains("grid.csv"));
+        // 4M cells stream (a dense exploration holds one 100 x 100 slice) ...
+        let n = check_grid("100x400x100").unwrap();
+        assert!(check_grid_memory(n, false).is_ok());
+        // ... but an adaptive one holds every cell, and a huge slice is refused either way.
+        let n = check_grid("3000x1x3000").unwrap();
+        assert!(check_grid_memory(n, false).unwrap_err().message.contains("x2 slice"));
+        let n = check_grid("1000x10x1000").unwrap();
+        assert!(check_grid_memory(n, false).is_ok());
+        assert!(check_grid_memory(n, true).unwrap_err().message.contains("adaptive"));
+        assert!(std::mem::size_of::<Option<crate::constraints::CellSummary>>() as u64 + 8 <= ADAPTIVE_BYTES_PER_CELL);
     }
 
     #[test]

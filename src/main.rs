@@ -630,6 +630,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let grid = Grid::new(grid.n1, grid.n2, grid.n3, x2_max)?;
+            limits::check_grid_memory([grid.n1, grid.n2, grid.n3], adaptive)?;
             let downsample = limits::check_downsample(downsample)?;
             let scales = compare_scales.unwrap_or_else(|| vec![scale]);
             let hint = format!(
@@ -901,9 +902,11 @@ mod fuzz_args {
                 downsample,
                 compare_scales,
                 x2_max,
+                adaptive,
                 ..
             } => {
                 let _ = Grid::new(grid.n1, grid.n2, grid.n3, *x2_max);
+                let _ = limits::check_grid_memory([grid.n1, grid.n2, grid.n3], *adaptive);
                 let _ = limits::check_downsample(*downsample);
                 for s in std::iter::once(scale).chain(compare_scales.iter().flatten()) {
                     let _ = limits::check_scale(*s, "--scale");

@@ -98,8 +98,8 @@ pub fn explore_one(
     }
     written?;
     let ex = result.expect("written means explored");
-    let best = crate::explore::seeds(&grid, &ex.cells, 4);
-    let feasible_cells = ex.feasible_cells();
+    let best = ex.seeds.clone();
+    let feasible_cells = ex.feasible_cells;
     let summary = ExploreSummary {
         mission: mission_name.to_string(),
         leg: leg.id.clone(),
@@ -115,20 +115,22 @@ pub fn explore_one(
         feasible_fraction: ex.feasible_fraction(),
         best_cells: best.clone(),
         seconds: ex.seconds,
-        cell_samples_per_second: (ex.evaluations() * ex.samples_used) as f64 / ex.seconds.max(1e-12),
-        adaptive: match (adaptive, &ex.settled) {
-            (Some(set), Some((_, levels))) => Some(crate::products::AdaptiveReport {
+        cell_samples_per_second: (ex.evaluations * ex.samples_used) as f64 / ex.seconds.max(1e-12),
+        adaptive: match (adaptive, &ex.evaluations_per_level) {
+            (Some(set), Some(levels)) => Some(crate::products::AdaptiveReport {
                 settings: *set,
-                evaluations: ex.evaluations(),
+                evaluations: ex.evaluations,
                 evaluations_per_level: levels.clone(),
             }),
             _ => None,
         },
     };
     write_json(&dir.join("summary.json"), &summary)?;
-    for i2 in slices(&grid, &best) {
+    // The x2 slices worth drawing: the middle one (x2 = 0 for odd counts) and the best seed's.
+    for slice in &ex.slices {
+        let i2 = slice.i2;
         let label = format!("leg {} at {}", leg.id, scale_label(scale));
-        let (dom, cost) = ex.slice_panels(i2, &label, &best);
+        let (dom, cost) = ex.slice_panels(slice, &label, &best);
         // File names give the slice's x2 value [rad per facility second] (issue 16).
         let x2_name = format!("{:.4}", grid.x2(i2) + 0.0);
         crate::plot::render_heatmaps(
@@ -158,18 +160,6 @@ impl From<crate::explore::ExploreError> for RowError {
     fn from(e: crate::explore::ExploreError) -> Self {
         RowError::Explore(e)
     }
-}
-
-/// x2 slices worth drawing: the middle one (x2 = 0 for odd counts) and the best seed's.
-fn slices(grid: &crate::explore::Grid, best: &[crate::explore::Seed]) -> Vec<usize> {
-    let mut v = vec![grid.n2 / 2];
-    if let Some(s) = best.first() {
-        let (_, i2, _) = grid.unindex(s.cell);
-        if !v.contains(&i2) {
-            v.push(i2);
-        }
-    }
-    v
 }
 
 /// `explore`: one scale, or several side by side with `--compare-scales`.
@@ -233,7 +223,12 @@ pub fn explore_with(engine: &mut crate::explore::Engine, req: &ExploreRequest) -
         // Only the middle slice's domain panel is kept for the side-by-side figure (not the
         // whole grid of every scale).
         let label = format!("{} (rail {} m)", s.scale_label, s.rail_position);
-        let panel = (req.scales.len() > 1).then(|| ex.slice_panels(grid.n2 / 2, &label, &s.best_cells).0);
+        let panel = (req.scales.len() > 1)
+            .then(|| {
+                ex.slice(grid.centre_slice())
+                    .map(|sl| ex.slice_panels(sl, &label, &s.best_cells).0)
+            })
+            .flatten();
         drop(ex);
         results.push((s, panel));
     }

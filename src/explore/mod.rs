@@ -26,6 +26,7 @@ pub mod adaptive;
 pub mod fast;
 pub mod gpu;
 pub mod layout;
+pub mod stream;
 
 use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
 use crate::mapping::LegData;
@@ -87,6 +88,10 @@ impl Grid {
 
     pub fn x1(&self, i: usize) -> f64 {
         -PI + 2.0 * PI * i as f64 / self.n1 as f64
+    }
+    /// The x2 slice shown by default: x2 = 0 for an odd `n2` (the middle one).
+    pub fn centre_slice(&self) -> usize {
+        self.n2 / 2
     }
     pub fn x2(&self, j: usize) -> f64 {
         if self.n2 == 1 {
@@ -705,7 +710,7 @@ impl Ranked for CellSummary {
     }
 }
 
-/// What an [`Exploration`] keeps of each cell (16 bytes): the worst row and the cost, all the
+/// What the explorer keeps of a cell (16 bytes) in its streaming reduction: the worst row and the
 /// seeds and the maps need (the whole summary goes to `grid.csv` as it is evaluated).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CellBrief {
@@ -741,127 +746,59 @@ impl Ranked for CellBrief {
     }
 }
 
-/// One seed per basin, best first, at most `max`.
+/// One seed per basin, best first, at most `max`: with any feasible cell, each connected
+/// component of feasible cells (6-neighbourhood, x1 periodic) gives its lowest-cost cell (ties to
+/// the lower index), by cost; otherwise every local minimum of the worst violation (every
+/// neighbour larger, or equal at a larger index), by violation. `cells` in [`Grid::index`]
+/// order, one per cell of `grid`. The one implementation is the streaming
+/// [`stream::GridReducer`], which [`explore`] feeds as the grid is evaluated.
 pub fn seeds<C: Ranked>(grid: &Grid, cells: &[C], max: usize) -> Vec<Seed> {
-    let n = grid.cells();
-    let neighbours = |c: usize| {
-        let (i1, i2, i3) = grid.unindex(c);
-        let mut v = Vec::with_capacity(6);
-        v.push(grid.index((i1 + 1) % grid.n1, i2, i3));
-        v.push(grid.index((i1 + grid.n1 - 1) % grid.n1, i2, i3));
-        if i3 + 1 < grid.n3 {
-            v.push(grid.index(i1, i2, i3 + 1));
-        }
-        if i3 > 0 {
-            v.push(grid.index(i1, i2, i3 - 1));
-        }
-        if i2 + 1 < grid.n2 {
-            v.push(grid.index(i1, i2 + 1, i3));
-        }
-        if i2 > 0 {
-            v.push(grid.index(i1, i2 - 1, i3));
-        }
-        v
-    };
-    let mut out = Vec::new();
-    if cells.iter().any(|c| c.feasible()) {
-        let mut label = vec![usize::MAX; n];
-        for start in 0..n {
-            if label[start] != usize::MAX || !cells[start].feasible() {
-                continue;
-            }
-            let id = out.len();
-            let mut stack = vec![start];
-            label[start] = id;
-            let (mut best, mut size) = (start, 0usize);
-            while let Some(c) = stack.pop() {
-                size += 1;
-                if cells[c].cost() < cells[best].cost() {
-                    best = c;
-                }
-                for nb in neighbours(c) {
-                    if label[nb] == usize::MAX && cells[nb].feasible() {
-                        label[nb] = id;
-                        stack.push(nb);
-                    }
-                }
-            }
-            out.push(Seed {
-                cell: best,
-                x: grid.point(best),
-                feasible: true,
-                cost: cells[best].cost(),
-                g_max: cells[best].g_max(),
-                basin_cells: size,
-            });
-        }
-        out.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.cell.cmp(&b.cell)));
-    } else {
-        for c in 0..n {
-            let g = cells[c].g_max();
-            if neighbours(c)
-                .iter()
-                .all(|&nb| cells[nb].g_max() > g || (cells[nb].g_max() == g && nb > c))
-            {
-                out.push(Seed {
-                    cell: c,
-                    x: grid.point(c),
-                    feasible: false,
-                    cost: cells[c].cost(),
-                    g_max: g,
-                    basin_cells: 1,
-                });
-            }
-        }
-        out.sort_by(|a, b| a.g_max.total_cmp(&b.g_max).then(a.cell.cmp(&b.cell)));
+    let mut r = stream::GridReducer::new(*grid, max, &[]);
+    for c in cells {
+        let b = CellBrief {
+            g_max: c.g_max(),
+            cost: c.cost(),
+        };
+        r.push(b, b.feasible(), true);
     }
-    out.truncate(max);
-    out
+    r.finish().seeds
 }
 
-/// The evaluated grid of one leg at one scale.
+/// Seeds an [`Exploration`] keeps (the summary's `best_cells`, marked on the maps).
+pub const EXPLORE_SEEDS: usize = 4;
+
+/// The evaluated grid of one leg at one scale, as far as the products need it: the seeds, the
+/// counts and two x2 slices whole (every cell's whole summary went to the caller's row sink as
+/// it was evaluated). Its size does not grow with `n2`: one x2 slice at most three times.
 #[derive(Debug, Clone)]
 pub struct Exploration {
     pub grid: Grid,
-    /// Every cell's worst row and cost (cell order of [`Grid::point`]); with `settled`, a
-    /// settled cell's entry is a placeholder (NaN, never feasible) that no product shows.
-    pub cells: Vec<CellBrief>,
     pub backend: BackendInfo,
     pub samples_used: usize,
     pub seconds: f64,
-    /// An adaptive exploration ([`adaptive`]): per cell, `Some(verdict)` where the cell was
-    /// settled without being evaluated, `None` where it was evaluated; with the cells evaluated
-    /// per level. `None` for a dense grid.
-    pub settled: Option<(Vec<Option<bool>>, Vec<usize>)>,
+    /// The best [`EXPLORE_SEEDS`] seeds ([`seeds`] over the cells; an adaptive exploration's
+    /// settled cells take no part).
+    pub seeds: Vec<Seed>,
+    /// Cells feasible (settled cells count with their box's verdict).
+    pub feasible_cells: usize,
+    /// Cells evaluated (every cell of a dense grid).
+    pub evaluations: usize,
+    /// An adaptive exploration ([`adaptive`]): the cells evaluated per level; `None` for a
+    /// dense grid.
+    pub evaluations_per_level: Option<Vec<usize>>,
+    /// The x2 slices kept whole: [`Grid::centre_slice`], then the best seed's if it differs.
+    pub slices: Vec<stream::Slice>,
 }
 
 impl Exploration {
     /// Feasible fraction over every cell (settled cells count with their box's verdict).
     pub fn feasible_fraction(&self) -> f64 {
-        self.feasible_cells() as f64 / self.cells.len().max(1) as f64
+        self.feasible_cells as f64 / self.grid.cells().max(1) as f64
     }
 
-    /// Feasible cells (settled cells count with their box's verdict).
-    pub fn feasible_cells(&self) -> usize {
-        match &self.settled {
-            None => self.cells.iter().filter(|c| c.feasible()).count(),
-            Some((v, _)) => self
-                .cells
-                .iter()
-                .zip(v)
-                .filter(|(c, s)| s.unwrap_or_else(|| c.feasible()))
-                .count(),
-        }
-    }
-
-    /// Whether cell `c` was evaluated (every cell of a dense grid).
-    pub fn evaluated(&self, c: usize) -> bool {
-        self.settled.as_ref().is_none_or(|(v, _)| v[c].is_none())
-    }
-
-    /// Cells evaluated.
-    pub fn evaluations(&self) -> usize {
-        (0..self.cells.len()).filter(|&c| self.evaluated(c)).count()
+    /// The kept x2 slice `i2`, if it was kept.
+    pub fn slice(&self, i2: usize) -> Option<&stream::Slice> {
+        self.slices.iter().find(|s| s.i2 == i2)
     }
 
     /// The grid as CSV rows (header first).
@@ -889,32 +826,26 @@ impl Exploration {
         r
     }
 
-    /// Heatmap panels of one x2 slice: (feasible domain as g_max, cost with infeasible masked).
+    /// Heatmap panels of one kept x2 slice ([`Exploration::slices`]): (feasible domain as
+    /// g_max, cost with infeasible masked), with `seeds` marked where they lie in the slice.
     pub fn slice_panels(
         &self,
-        i2: usize,
+        slice: &stream::Slice,
         label: &str,
         seeds: &[Seed],
     ) -> (crate::plot::HeatmapPanel, crate::plot::HeatmapPanel) {
         use crate::plot::{Colors, HeatmapPanel};
         let g = &self.grid;
+        let i2 = slice.i2;
         let mut gv = Vec::with_capacity(g.n1 * g.n3);
         let mut cv = Vec::with_capacity(g.n1 * g.n3);
         let mut mask = Vec::with_capacity(g.n1 * g.n3);
         let mut settled = Vec::with_capacity(g.n1 * g.n3);
-        for i3 in 0..g.n3 {
-            for i1 in 0..g.n1 {
-                let ci = g.index(i1, i2, i3);
-                let c = &self.cells[ci];
-                gv.push(c.g_max);
-                cv.push(c.cost);
-                let verdict = match &self.settled {
-                    Some((v, _)) => v[ci].unwrap_or_else(|| c.feasible()),
-                    None => c.feasible(),
-                };
-                mask.push(!verdict);
-                settled.push(!self.evaluated(ci));
-            }
+        for c in &slice.cells {
+            gv.push(c.brief.g_max);
+            cv.push(c.brief.cost);
+            mask.push(!c.feasible);
+            settled.push(!c.evaluated);
         }
         // Diverging scale centred on g = 0, symmetric, over the whole range of the slice (the
         // plot's symmetric-log scale keeps the structure near zero visible on both sides).
@@ -1017,7 +948,8 @@ pub const EXPLORE_CHUNK: usize = 4096;
 
 /// Explore one leg: evaluate the grid on `engine` in chunks ([`Engine::evaluate_grid`]), handing
 /// every cell's whole summary to `rows` in cell order as its chunk is done (`grid.csv`) and
-/// keeping only its [`CellBrief`]: memory is one chunk plus 16 bytes per cell.
+/// reducing it at once ([`stream::GridReducer`]): memory is one chunk plus O(one x2 slice),
+/// whatever the grid's `n2`.
 pub fn explore<E: From<ExploreError>>(
     engine: &mut Engine,
     ev: &Evaluator,
@@ -1029,29 +961,34 @@ pub fn explore<E: From<ExploreError>>(
 ) -> Result<Exploration, E> {
     let samples = downsample_indices(d.len(), downsample);
     let t0 = std::time::Instant::now();
-    let mut cells = Vec::with_capacity(grid.cells());
+    let mut red = stream::GridReducer::new(grid, EXPLORE_SEEDS, &[grid.centre_slice()]);
     let chunk = engine.stream_chunk(samples.len());
     engine.evaluate_grid(ev, d, &grid, &samples, chunk, |chunk: GridChunk<'_>| -> Result<(), E> {
         for (x, c) in chunk.points.iter().zip(chunk.cells) {
             rows(x, c)?;
-            cells.push(CellBrief::from(c));
+            red.push(CellBrief::from(c), c.feasible(), true);
         }
         progress(chunk.first + chunk.cells.len());
         Ok(())
     })?;
+    let r = red.finish();
     Ok(Exploration {
         grid,
-        cells,
         backend: engine.info(),
         samples_used: samples.len(),
         seconds: t0.elapsed().as_secs_f64(),
-        settled: None,
+        seeds: r.seeds,
+        feasible_cells: r.feasible_cells,
+        evaluations: r.evaluations,
+        evaluations_per_level: None,
+        slices: r.slices,
     })
 }
 
 /// Explore one leg adaptively ([`adaptive::explore_adaptive`]): the same products as [`explore`]
 /// for the cells evaluated (handed to `rows` in cell order); settled cells keep only their
-/// verdict.
+/// verdict (NaN briefs: no seed, no value on the maps). The adaptive search itself holds a
+/// verdict per cell of the grid.
 pub fn explore_adaptively<E: From<ExploreError>>(
     engine: &mut Engine,
     ev: &Evaluator,
@@ -1069,28 +1006,27 @@ pub fn explore_adaptively<E: From<ExploreError>>(
         g_max: f64::NAN,
         cost: f64::NAN,
     };
-    for (c, s) in a.cells.iter().enumerate() {
-        if let Some(s) = s {
-            rows(&grid.point(c), s)?;
+    let mut red = stream::GridReducer::new(grid, EXPLORE_SEEDS, &[grid.centre_slice()]);
+    for (c, (s, settled)) in a.cells.iter().zip(&a.feasible).enumerate() {
+        match s {
+            Some(s) => {
+                rows(&grid.point(c), s)?;
+                red.push(CellBrief::from(s), s.feasible(), true);
+            }
+            None => red.push(placeholder, *settled, false),
         }
     }
-    let settled: Vec<Option<bool>> = a
-        .cells
-        .iter()
-        .zip(&a.feasible)
-        .map(|(c, f)| c.is_none().then_some(*f))
-        .collect();
+    let r = red.finish();
     Ok(Exploration {
         grid,
-        cells: a
-            .cells
-            .iter()
-            .map(|c| c.as_ref().map_or(placeholder, CellBrief::from))
-            .collect(),
         backend: engine.info(),
         samples_used: samples.len(),
         seconds,
-        settled: Some((settled, a.evaluations_per_level)),
+        seeds: r.seeds,
+        feasible_cells: r.feasible_cells,
+        evaluations: r.evaluations,
+        evaluations_per_level: Some(a.evaluations_per_level),
+        slices: r.slices,
     })
 }
 

@@ -439,3 +439,65 @@ fn streaming_grid_evaluation_equals_the_whole() {
         assert_eq!(got, whole, "{name}: streamed summaries differ");
     }
 }
+
+/// `explore` reduces the grid as it streams (`explore::stream::GridReducer`): its seeds, feasible
+/// count and kept slices are those of the whole grid evaluated at once, on a leg with a large
+/// feasible domain (basins) and on one with none (violation minima); its row sink gets every
+/// cell, in order.
+#[test]
+fn explore_keeps_what_the_whole_grid_gives() {
+    use raffaello::explore::{explore, seeds, CellBrief, Engine, ExploreError, Grid, EXPLORE_SEEDS};
+    let m = demo(Body::Itokawa).mission;
+    let fac = Facility::default();
+    let grid = Grid::new(24, 5, 9, 0.02).unwrap();
+    let mut kinds = Vec::new();
+    for id in ["6.2", "1.2"] {
+        let leg = segment(&m, &SegmentConfig::default())
+            .into_iter()
+            .find(|l| l.id == id)
+            .unwrap();
+        let h = leg.hemisphere.sign();
+        let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+        let d = LegData::new(leg.samples(&m), &fac, h);
+        let samples = raffaello::explore::downsample_indices(d.len(), Some(12));
+        let whole = Engine::Cpu
+            .evaluate(&ev, &d, &grid.points(), &samples, &|_| {})
+            .unwrap();
+        let mut rows = Vec::new();
+        let ex = explore(&mut Engine::Cpu, &ev, &d, grid, Some(12), &|_| {}, |x, c| {
+            rows.push((*x, *c));
+            Ok::<(), ExploreError>(())
+        })
+        .unwrap();
+        assert_eq!(rows.len(), grid.cells());
+        for (c, (x, s)) in rows.iter().enumerate() {
+            assert_eq!((*x, s), (grid.point(c), &whole[c]), "leg {id} cell {c}");
+        }
+        let want = seeds(&grid, &whole, EXPLORE_SEEDS);
+        assert_eq!(ex.seeds, want, "leg {id}");
+        assert_eq!(ex.feasible_cells, whole.iter().filter(|c| c.feasible()).count());
+        assert_eq!(ex.evaluations, grid.cells());
+        let mut want_i2 = vec![grid.centre_slice()];
+        let (_, best_i2, _) = grid.unindex(want[0].cell);
+        if best_i2 != grid.centre_slice() {
+            want_i2.push(best_i2);
+        }
+        assert_eq!(ex.slices.iter().map(|s| s.i2).collect::<Vec<_>>(), want_i2, "leg {id}");
+        for s in &ex.slices {
+            for (p, k) in s.cells.iter().enumerate() {
+                let c = s.i2 * grid.n1 * grid.n3 + p;
+                assert_eq!(k.brief, CellBrief::from(&whole[c]), "leg {id} cell {c}");
+                assert_eq!(k.feasible, whole[c].feasible());
+                assert!(k.evaluated);
+            }
+        }
+        kinds.push(want[0].feasible);
+        println!(
+            "leg {id}: {} feasible of {}, seeds {:?}, slices {want_i2:?}",
+            ex.feasible_cells,
+            grid.cells(),
+            ex.seeds.iter().map(|s| (s.cell, s.basin_cells)).collect::<Vec<_>>()
+        );
+    }
+    assert_eq!(kinds, [true, false], "one leg with basins, one with violation minima");
+}
