@@ -444,6 +444,19 @@ impl Evaluator {
         chord: Option<&[[f64; 6]; 2]>,
         sink: &mut S,
     ) {
+        let mut sink = GroupWorst::new(sink);
+        self.rows_into(s, robots, phase, chord, &mut sink);
+        sink.flush();
+    }
+
+    fn rows_into<S: RowSink>(
+        &self,
+        s: &ScenePose,
+        robots: &[RobotState; 2],
+        phase: f64,
+        chord: Option<&[[f64; 6]; 2]>,
+        sink: &mut GroupWorst<'_, S>,
+    ) {
         let mut i = 0;
         for st in robots {
             for j in 0..6 {
@@ -535,6 +548,12 @@ impl Evaluator {
 pub trait RowSink {
     /// Whether the sink may skip rows ([`RowSink::threshold`] is asked only then).
     const PRUNES: bool = false;
+    /// Whether the sink needs only each group's worst row: [`Evaluator::rows_with`] then reduces
+    /// every group of a call itself and puts once per group, the worst value after
+    /// [`crate::verdict::sanitize`] at the lowest row reaching it (what a sink keeping
+    /// per-group maxima with `>` and the first row reaching them sees from every row). It also
+    /// raises the threshold of a group to the group's worst so far, which such a sink must accept.
+    const GROUP_WORST: bool = false;
     /// Row `row` of group `group` has value `v` (as computed: NaN kept).
     fn put(&mut self, group: usize, row: usize, v: f64);
     /// The value a row of `group` must reach to change what the sink keeps (rows bounded
@@ -547,6 +566,66 @@ pub trait RowSink {
     #[inline]
     fn done(&self) -> bool {
         false
+    }
+}
+
+/// The per-group reduction of [`RowSink::GROUP_WORST`] in front of a sink (a plain pass-through
+/// for the others). Rows arrive in group order; the worst of a group is put when the next group
+/// starts, before [`RowSink::done`] is asked and at the end ([`GroupWorst::flush`]).
+struct GroupWorst<'a, S: RowSink> {
+    inner: &'a mut S,
+    group: usize,
+    row: usize,
+    v: f64,
+    any: bool,
+}
+
+impl<'a, S: RowSink> GroupWorst<'a, S> {
+    fn new(inner: &'a mut S) -> Self {
+        Self {
+            inner,
+            group: 0,
+            row: 0,
+            v: f64::NEG_INFINITY,
+            any: false,
+        }
+    }
+    #[inline]
+    fn put(&mut self, group: usize, row: usize, v: f64) {
+        if !S::GROUP_WORST {
+            return self.inner.put(group, row, v);
+        }
+        if group != self.group {
+            self.flush();
+            self.group = group;
+        }
+        let v = crate::verdict::sanitize(v);
+        if !self.any || v > self.v {
+            self.v = v;
+            self.row = row;
+            self.any = true;
+        }
+    }
+    #[inline]
+    fn flush(&mut self) {
+        if S::GROUP_WORST && self.any {
+            self.inner.put(self.group, self.row, self.v);
+            self.any = false;
+        }
+    }
+    #[inline]
+    fn threshold(&self, group: usize) -> f64 {
+        let t = self.inner.threshold(group);
+        if S::GROUP_WORST && self.any && group == self.group {
+            t.max(self.v)
+        } else {
+            t
+        }
+    }
+    #[inline]
+    fn done(&mut self) -> bool {
+        self.flush();
+        self.inner.done()
     }
 }
 
@@ -593,6 +672,62 @@ impl CellSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every row handed on one by one, without the per-group reduction.
+    struct PerRow<'a>(&'a mut crate::verdict::Reducer);
+
+    impl RowSink for PerRow<'_> {
+        fn put(&mut self, group: usize, row: usize, v: f64) {
+            self.0.put(group, row, v);
+        }
+    }
+
+    /// The per-group reduction in front of the summary reducer gives the summary of every row
+    /// put one by one: random rows in group order over many samples, drawn from few values
+    /// (ties), with NaN and infinities, in both reductions.
+    #[test]
+    fn the_group_worst_reduction_keeps_the_summary() {
+        use crate::verdict::{Reducer, Reduction};
+        let mut rng = crate::rng::XorShift64::new(3);
+        let values = [
+            -0.5,
+            -0.1,
+            0.0,
+            0.2,
+            0.2,
+            f64::NAN,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            -0.1,
+        ];
+        for case in 0..2000 {
+            let mode = if case % 2 == 0 {
+                Reduction::Full
+            } else {
+                Reduction::Verdict
+            };
+            let (mut a, mut b) = (Reducer::new(mode), Reducer::new(mode));
+            for k in 0..1 + case % 7 {
+                a.begin_sample(k);
+                b.begin_sample(k);
+                let mut ga = GroupWorst::new(&mut a);
+                let mut row = 0;
+                for group in 0..GROUPS {
+                    for _ in 0..(rng.next_f64() * 5.0) as usize {
+                        let v = values[(rng.next_f64() * values.len() as f64) as usize % values.len()];
+                        ga.put(group, row, v);
+                        PerRow(&mut b).put(group, row, v);
+                        row += 1;
+                    }
+                }
+                ga.flush();
+                a.end_sample(Some([1.0, 2.0]));
+                b.end_sample(Some([1.0, 2.0]));
+            }
+            let (sa, sb) = (a.finish(), b.finish());
+            assert_eq!(format!("{sa:?}"), format!("{sb:?}"), "case {case}");
+        }
+    }
 
     #[test]
     fn there_are_161_unique_names() {

@@ -506,6 +506,9 @@ impl Reducer {
 
 impl RowSink for Reducer {
     const PRUNES: bool = true;
+    // Per group only the worst row (the lowest on ties) can change a field, and a row below the
+    // group's worst so far can change none.
+    const GROUP_WORST: bool = true;
     #[inline]
     fn put(&mut self, group: usize, row: usize, v: f64) {
         let v = sanitize(v);
