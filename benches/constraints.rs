@@ -9,7 +9,7 @@
 //!   fraction (the classification's speed falls as the fraction grows: a feasible cell costs a
 //!   whole walk) and the totals.
 //!
-//! Writes results/bench/constraints.json.
+//! Every time is the least of [`REPS`] runs. Writes results/bench/constraints.json.
 
 use criterion::{black_box, criterion_group, Criterion};
 use raffaello::constraints::{CellSummary, Evaluator};
@@ -34,10 +34,20 @@ fn setup() -> (Evaluator, LegData) {
 }
 
 /// Seconds of `f` and its value.
-fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
-    let t = std::time::Instant::now();
-    let v = f();
-    (v, t.elapsed().as_secs_f64())
+/// Repetitions of every timed evaluation; the least time counts (the machine is shared and
+/// noisy: single runs of a 0.1 s leg vary by 15 %).
+const REPS: usize = 3;
+
+/// The value of `f` and its least time over [`REPS`] runs [s].
+fn timed<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+    let mut best = f64::INFINITY;
+    let mut v = None;
+    for _ in 0..REPS {
+        let t = std::time::Instant::now();
+        v = Some(f());
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    (v.expect("REPS >= 1"), best)
 }
 
 /// The classification must give the reference's verdict on every cell and, on a feasible cell,
@@ -65,14 +75,24 @@ fn mission_legs() -> serde_json::Value {
     for common::DemoLeg { body, id, ev, data: d } in common::demo_legs(&[Body::Itokawa, Body::Bennu]) {
         let samples = downsample_indices(d.len(), Some(60));
         let n = (cells.len() * samples.len()) as f64;
-        let (r, tr) = timed(|| {
-            cells
+        // The three interleaved, REPS rounds, the least time of each: a burst of load on the
+        // shared machine then hits all three alike rather than one.
+        let (mut tr, mut tf, mut tc) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let (mut r, mut f, mut v) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..REPS {
+            let t = std::time::Instant::now();
+            r = cells
                 .par_iter()
                 .map(|x| summarize(&ev, &d, *x, Some(&samples)))
-                .collect::<Vec<_>>()
-        });
-        let (f, tf) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
-        let (v, tc) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
+                .collect::<Vec<_>>();
+            tr = tr.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            f = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full);
+            tf = tf.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            v = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict);
+            tc = tc.min(t.elapsed().as_secs_f64());
+        }
         let what = format!("{body:?} leg {id}");
         assert_eq!(f, r, "{what}: fast path must equal the reference");
         let feasible = check_classification(&v, &r, &what);

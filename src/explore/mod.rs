@@ -20,7 +20,9 @@
 //! for one machine and engine; `--backend cpu` gives the same files everywhere.
 //!
 //! Any grid streams through [`Engine::evaluate_grid`] in chunks of at most [`STREAM_CHUNK`]
-//! cells generated from the [`Grid`], so memory does not grow with the grid.
+//! cells generated from the [`Grid`], and [`explore`] reduces each chunk as it comes
+//! ([`stream::GridReducer`]: seeds, counts, the slices the maps show), so its memory does not
+//! grow with the grid: one chunk and O(one x2 slice).
 
 pub mod adaptive;
 pub mod fast;
