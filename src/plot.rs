@@ -162,8 +162,10 @@ pub struct HeatmapPanel {
     /// by `masked_label`.
     pub masked: Option<Vec<bool>>,
     pub masked_label: String,
-    /// Seed cells `(ix, iy)`, drawn as white-edged black crosses and named in the legend.
+    /// Seed cells `(ix, iy)`, drawn as white-edged black crosses and named in the legend by
+    /// `marks_label`.
     pub marks: Vec<(usize, usize)>,
+    pub marks_label: String,
 }
 
 impl HeatmapPanel {
@@ -311,8 +313,8 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             let y = 22;
             if !panel.marks.is_empty() {
                 legend.draw(&Cross::new((x, y), 8, BLACK.stroke_width(3)))?;
-                legend.draw(&Text::new("seed: best cell of a basin", (x + 16, y - 9), (FONT, 16)))?;
-                x += 260;
+                legend.draw(&Text::new(panel.marks_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
+                x += 40 + 8 * panel.marks_label.chars().count() as i32;
             }
             if panel.masked.as_ref().is_some_and(|m| m.iter().any(|b| *b)) {
                 legend.draw(&Rectangle::new([(x - 8, y - 8), (x + 8, y + 8)], grey.filled()))?;
@@ -648,6 +650,7 @@ mod tests {
             masked: None,
             masked_label: String::new(),
             marks: vec![],
+            marks_label: String::new(),
         }
     }
 

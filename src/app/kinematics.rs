@@ -172,6 +172,7 @@ pub fn singularity_map(path: &Path) -> Result<(), AppError> {
         masked: None,
         masked_label: String::new(),
         marks: vec![],
+        marks_label: String::new(),
     };
     crate::plot::render_heatmaps(
         path,

@@ -882,6 +882,12 @@ impl Exploration {
                 (j2 == i2).then_some((i1, i3))
             })
             .collect();
+        let marks_label = if seeds.first().is_none_or(|s| s.feasible) {
+            "seed: best cell of a basin"
+        } else {
+            "seed: local minimum of the violation"
+        }
+        .to_string();
         let x3_span = crate::mapping::X3_RANGE.1 - crate::mapping::X3_RANGE.0;
         let dx3 = if g.n3 > 1 { x3_span / (g.n3 - 1) as f64 } else { x3_span };
         let x_range = (-180.0, 180.0);
@@ -918,6 +924,7 @@ impl Exploration {
             masked: any_settled.then_some(settled),
             masked_label: "settled, not evaluated (adaptive)".into(),
             marks: marks.clone(),
+            marks_label: marks_label.clone(),
         };
         let cost = HeatmapPanel {
             title: format!("{label} cost mu1, x2 = {x2:.4} rad/s facility"),
@@ -939,6 +946,7 @@ impl Exploration {
                 "infeasible cell".into()
             },
             marks,
+            marks_label,
         };
         (dom, cost)
     }
