@@ -771,7 +771,7 @@ pub const EXPLORE_SEEDS: usize = 4;
 
 /// The evaluated grid of one leg at one scale, as far as the products need it: the seeds, the
 /// counts and two x2 slices whole (every cell's whole summary went to the caller's row sink as
-/// it was evaluated). Its size does not grow with `n2`: one x2 slice at most three times.
+/// it was evaluated). Its size does not grow with `n2`: two x2 slices at most.
 #[derive(Debug, Clone)]
 pub struct Exploration {
     pub grid: Grid,
