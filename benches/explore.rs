@@ -12,7 +12,8 @@
 //! 1M-cell grid materialised by one `Engine::evaluate` for contrast.
 //!
 //! `cargo bench --bench explore` also writes one JSON line to `results/bench/explore.json`, with
-//! the machine, the thread count and the adapter.
+//! the machine, the thread count and the adapter, and the same to
+//! `results/bench/explore_<backend>.json` (`scripts/bench.sh` runs it on Vulkan and on GL).
 
 use criterion::{Criterion, Throughput};
 use raffaello::constraints::{CellSummary, Evaluator};
@@ -258,9 +259,16 @@ fn main() {
     });
     println!("{line}");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/bench");
-    if let Err(e) =
-        std::fs::create_dir_all(&dir).and_then(|_| std::fs::write(dir.join("explore.json"), format!("{line}\n")))
-    {
-        eprintln!("cannot write results/bench/explore.json: {e}");
+    // `explore.json` is the last run; `explore_<backend>.json` keeps each wgpu backend's run
+    // (`WGPU_BACKEND=gl` and the default Vulkan give llvmpipe through two drivers).
+    let mut names = vec!["explore.json".to_string()];
+    if let Some(a) = &adapter {
+        names.push(format!("explore_{}.json", a.backend.to_lowercase()));
+    }
+    for name in names {
+        if let Err(e) = std::fs::create_dir_all(&dir).and_then(|_| std::fs::write(dir.join(&name), format!("{line}\n")))
+        {
+            eprintln!("cannot write results/bench/{name}: {e}");
+        }
     }
 }

@@ -8,6 +8,11 @@ for b in kinematics constraints explore adaptive optimize; do
   echo "+ cargo bench --bench $b" >&2
   cargo bench --bench "$b" -- --warm-up-time 1 > "results/bench/$b.log" 2>&1 || { tail -30 "results/bench/$b.log"; exit 1; }
 done
+# The explorer again through llvmpipe's GL driver (the run above takes wgpu's default, Vulkan:
+# lavapipe); each run also writes results/bench/explore_<backend>.json, explore.json is the last.
+echo "+ WGPU_BACKEND=gl cargo bench --bench explore" >&2
+WGPU_BACKEND=gl cargo bench --bench explore -- --warm-up-time 1 > results/bench/explore_gl.log 2>&1 \
+  || { tail -30 results/bench/explore_gl.log; exit 1; }
 # Every figure with the machine, the thread count and the adapter it was measured on.
 python3 - <<'PY'
 import json, glob, os

@@ -132,8 +132,9 @@ Adaptive exploration against the dense grid (issue 14 target: the same feasible 
 cell for at least 5x fewer evaluations at the default resolution), every leg of both demo missions:
 $(json results/bench/adaptive.json | python3 -c 'import sys,json; t=sys.stdin.read(); s=t[t.index("{"):t.rindex("}")+1]; d=json.loads(s); d["legs"]=[{k:l[k] for k in ("body","leg","dense_evaluations","adaptive_evaluations","dense_fraction","adaptive_fraction","misclassified_cells","dense_best","adaptive_best")} for l in d["legs"]]; print("```json"); print(json.dumps(d,indent=1)); print("```")' 2>/dev/null || json results/bench/adaptive.json)
 
-Explorer backends (cell-samples per second):
-$(json results/bench/explore.json)
+Explorer backends (cell-samples per second), llvmpipe through Vulkan (lavapipe) and through GL:
+$(json results/bench/explore_vulkan.json)
+$(json results/bench/explore_gl.json)
 
 GPU (WGSL) against the f64 CPU reference on seeded grids, on the software adapter
 (\`RAFFAELLO_REQUIRE_ADAPTER=1 cargo test --release --test integration explore -- --nocapture\`):
