@@ -124,6 +124,15 @@ pub struct FkFrames {
 }
 
 impl FkFrames {
+    /// Every frame at the identity (a buffer for [`Arm::fk_frames_into`]).
+    pub fn identity() -> Self {
+        Self {
+            joints: [Pose::identity(); 6],
+            axes: [Vector3::zeros(); 6],
+            flange: Pose::identity(),
+        }
+    }
+
     /// Wrist centre (origin of joints 4–6).
     pub fn wrist_centre(&self) -> Vector3<f64> {
         self.joints[4].p
@@ -405,29 +414,30 @@ impl Arm {
 
     /// Forward kinematics of every joint frame and the flange, in `base_link`.
     pub fn fk_frames(&self, q: &Joints) -> FkFrames {
+        let mut f = FkFrames::identity();
+        self.fk_frames_into(q, &mut f);
+        f
+    }
+
+    /// [`Arm::fk_frames`] written into `out` (no copy of the frames on a hot path).
+    pub fn fk_frames_into(&self, q: &Joints, out: &mut FkFrames) {
         let mut t = Pose::identity();
-        let mut joints = [Pose::identity(); 6];
-        let mut axes = [Vector3::zeros(); 6];
-        for i in 0..6 {
+        for (i, &qi) in q.iter().enumerate() {
             let j = &self.spec.joints[i];
             t.p += t.r * v3(j.origin);
             match self.principal[i] {
-                Some((k, sign)) if q[i].is_finite() => {
-                    axes[i] = t.r.column(k) * sign;
-                    rotate_principal(&mut t.r, k, sign, q[i]);
+                Some((k, sign)) if qi.is_finite() => {
+                    out.axes[i] = t.r.column(k) * sign;
+                    rotate_principal(&mut t.r, k, sign, qi);
                 }
                 _ => {
-                    axes[i] = t.r * v3(j.axis);
-                    t.r *= self.joint_rot(i, q[i]);
+                    out.axes[i] = t.r * v3(j.axis);
+                    t.r *= self.joint_rot(i, qi);
                 }
             }
-            joints[i] = t;
+            out.joints[i] = t;
         }
-        FkFrames {
-            joints,
-            axes,
-            flange: t.compose(&self.tool),
-        }
+        out.flange = t.compose(&self.tool);
     }
 
     /// Flange (`tool0`) pose in `base_link`.

@@ -488,9 +488,18 @@ impl RobotState {
 
 /// Solve one robot at one sample from its flange target (IK given, IVK and FK here).
 pub fn robot_state(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<IkFailure>) -> RobotState {
-    let frames = arm.fk_frames(&q);
-    let qd = arm.ivk_of(&frames, &t.v, &t.w);
-    RobotState::new(frames, q, qd, &arm.wrist_centre_of(&t.pose), failure)
+    let mut st = RobotState::new(FkFrames::identity(), q, [0.0; 6], &Vector3::zeros(), None);
+    robot_state_into(arm, t, q, failure, &mut st);
+    st
+}
+
+/// [`robot_state`] written into `st` (the walk's buffer: no copy of the frames per sample).
+pub fn robot_state_into(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<IkFailure>, st: &mut RobotState) {
+    arm.fk_frames_into(&q, &mut st.frames);
+    st.qd = arm.ivk_of(&st.frames, &t.v, &t.w);
+    st.q = q;
+    st.reach = (arm.wrist_centre_of(&t.pose) - st.frames.joints[1].p).norm();
+    st.failure = failure;
 }
 
 /// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of

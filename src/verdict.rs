@@ -28,9 +28,11 @@
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
 use crate::constraints::{CellSummary, Evaluator, RowSink, GROUP_RANGES, ROWS};
-use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder};
-use crate::mapping::{robot_state, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose};
-use nalgebra::Matrix3;
+use crate::kinematics::{continue_path, unwrap_near, Elbow, FkFrames, IkFailure, Joints, Shoulder};
+use crate::mapping::{
+    robot_state, robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
+};
+use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
 /// The value a NaN row takes in every reduction (CPU and shader): violated, and finite in f32 and
@@ -259,9 +261,26 @@ impl Paths {
         hard: &[(f64, f64); 6],
         i: usize,
     ) -> ([RobotState; 2], [Joints; 2], [Option<IkFailure>; 2]) {
+        let st = |r: usize| robot_state(&ev.arm, &targets[i][r], self.q[r][i], None);
+        let mut pair = [st(0), st(1)];
+        let (chord, fail) = self.step_into(ev, targets, tau, hard, i, &mut pair);
+        (pair, chord, fail)
+    }
+
+    /// [`Paths::step`] with the states written into `pair` (the walk's buffer).
+    fn step_into(
+        &self,
+        ev: &Evaluator,
+        targets: &[[FlangeTarget; 2]],
+        tau: &[f64],
+        hard: &[(f64, f64); 6],
+        i: usize,
+        pair: &mut [RobotState; 2],
+    ) -> ([Joints; 2], [Option<IkFailure>; 2]) {
         let fail = [self.failure(hard, i, 0), self.failure(hard, i, 1)];
-        let st = |r: usize| robot_state(&ev.arm, &targets[i][r], self.q[r][i], fail[r]);
-        let pair = [st(0), st(1)];
+        for (r, st) in pair.iter_mut().enumerate() {
+            robot_state_into(&ev.arm, &targets[i][r], self.q[r][i], fail[r], st);
+        }
         let chord = if i == 0 {
             [pair[0].qd, pair[1].qd]
         } else {
@@ -271,7 +290,7 @@ impl Paths {
                 chord_speed(&self.q[1][i], &self.q[1][i - 1], dt),
             ]
         };
-        (pair, chord, fail)
+        (chord, fail)
     }
 }
 
@@ -584,8 +603,10 @@ pub fn reduce_scenes(
         red = Reducer::new(mode);
     }
     let hard = ev.arm.spec.limits();
+    let blank = || RobotState::new(FkFrames::identity(), [0.0; 6], [0.0; 6], &Vector3::zeros(), None);
+    let mut pair = [blank(), blank()];
     for i in 0..n {
-        let (pair, chord, _) = pp.step(ev, &targets, &tau, &hard, i);
+        let (chord, _) = pp.step_into(ev, &targets, &tau, &hard, i, &mut pair);
         red.begin_sample(samples[i]);
         ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut red);
         if red.decided() {
