@@ -30,7 +30,7 @@
 use crate::constraints::{CellSummary, Evaluator, RowSink, GROUP_RANGES, ROWS};
 use crate::kinematics::{continue_path, unwrap_near, Elbow, FkFrames, IkFailure, Joints, Shoulder};
 use crate::mapping::{
-    robot_state, robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
+    robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
 };
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
@@ -261,8 +261,7 @@ impl Paths {
         hard: &[(f64, f64); 6],
         i: usize,
     ) -> ([RobotState; 2], [Joints; 2], [Option<IkFailure>; 2]) {
-        let st = |r: usize| robot_state(&ev.arm, &targets[i][r], self.q[r][i], None);
-        let mut pair = [st(0), st(1)];
+        let mut pair = [blank_state(), blank_state()];
         let (chord, fail) = self.step_into(ev, targets, tau, hard, i, &mut pair);
         (pair, chord, fail)
     }
@@ -292,6 +291,11 @@ impl Paths {
         };
         (chord, fail)
     }
+}
+
+/// A robot state to be overwritten ([`Paths::step_into`]).
+fn blank_state() -> RobotState {
+    RobotState::new(FkFrames::identity(), [0.0; 6], [0.0; 6], &Vector3::zeros(), None)
 }
 
 /// Pass 1 for the flange targets of both robots at the evaluated samples (facility times `tau`).
@@ -603,8 +607,7 @@ pub fn reduce_scenes(
         red = Reducer::new(mode);
     }
     let hard = ev.arm.spec.limits();
-    let blank = || RobotState::new(FkFrames::identity(), [0.0; 6], [0.0; 6], &Vector3::zeros(), None);
-    let mut pair = [blank(), blank()];
+    let mut pair = [blank_state(), blank_state()];
     for i in 0..n {
         let (chord, _) = pp.step_into(ev, &targets, &tau, &hard, i, &mut pair);
         red.begin_sample(samples[i]);
