@@ -627,7 +627,8 @@ pub fn reduce_scenes(
 /// by the rounding of `sin`/`cos` of `q` against `q + 2 pi k`).
 pub const PRECHECK_TOLERANCE: f64 = 1e-9;
 
-/// Samples the pre-check of [`classify_scenes`] tries besides the neighbour's violated sample (evenly spaced, both ends).
+/// Samples the pre-check of [`classify_scenes`] tries besides the neighbour's violated sample
+/// (evenly spaced, both ends).
 pub const PRECHECK_PROBES: usize = 8;
 
 /// The sink of the pre-check: the first finite row of groups 2–6 above [`PRECHECK_TOLERANCE`].
