@@ -465,6 +465,11 @@ pub struct RobotState {
 }
 
 impl RobotState {
+    /// A state to be overwritten ([`robot_state_into`]): identity frames, zero joints.
+    pub fn blank() -> Self {
+        Self::new(FkFrames::identity(), [0.0; 6], [0.0; 6], &Vector3::zeros(), None)
+    }
+
     /// State from joints and joint speeds; `reach` is measured from the shoulder point of `q` to
     /// the wrist centre `wc` (the one the flange target asks for, or FK's own).
     pub fn new(
@@ -488,7 +493,7 @@ impl RobotState {
 
 /// Solve one robot at one sample from its flange target (IK given, IVK and FK here).
 pub fn robot_state(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<IkFailure>) -> RobotState {
-    let mut st = RobotState::new(FkFrames::identity(), q, [0.0; 6], &Vector3::zeros(), None);
+    let mut st = RobotState::blank();
     robot_state_into(arm, t, q, failure, &mut st);
     st
 }

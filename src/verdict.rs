@@ -28,11 +28,11 @@
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
 use crate::constraints::{CellSummary, Evaluator, RowSink, GROUP_RANGES, ROWS};
-use crate::kinematics::{continue_path, unwrap_near, Elbow, FkFrames, IkFailure, Joints, Shoulder};
+use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder};
 use crate::mapping::{
     robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
 };
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 use std::f64::consts::PI;
 
 /// The value a NaN row takes in every reduction (CPU and shader): violated, and finite in f32 and
@@ -251,22 +251,9 @@ impl Paths {
 
 impl Paths {
     /// Pass 2's inputs at evaluated sample `i` (facility times `tau`, flange targets `targets`):
-    /// both robots' states on their paths, their chord speeds since the previous sample (the IVK
-    /// speeds at the first) and their IK failures.
-    fn step(
-        &self,
-        ev: &Evaluator,
-        targets: &[[FlangeTarget; 2]],
-        tau: &[f64],
-        hard: &[(f64, f64); 6],
-        i: usize,
-    ) -> ([RobotState; 2], [Joints; 2], [Option<IkFailure>; 2]) {
-        let mut pair = [blank_state(), blank_state()];
-        let (chord, fail) = self.step_into(ev, targets, tau, hard, i, &mut pair);
-        (pair, chord, fail)
-    }
-
-    /// [`Paths::step`] with the states written into `pair` (the walk's buffer).
+    /// both robots' states on their paths, written into `pair` (no copy of the frames), and
+    /// their chord speeds since the previous sample (the IVK speeds at the first) and their IK
+    /// failures.
     fn step_into(
         &self,
         ev: &Evaluator,
@@ -291,11 +278,6 @@ impl Paths {
         };
         (chord, fail)
     }
-}
-
-/// A robot state to be overwritten ([`Paths::step_into`]).
-fn blank_state() -> RobotState {
-    RobotState::new(FkFrames::identity(), [0.0; 6], [0.0; 6], &Vector3::zeros(), None)
 }
 
 /// Pass 1 for the flange targets of both robots at the evaluated samples (facility times `tau`).
@@ -404,8 +386,9 @@ pub fn evaluate_scenes(
     let mut rows = Vec::with_capacity(n);
     let mut mu = Vec::with_capacity(n);
     let mut failures = Vec::new();
+    let mut pair = [RobotState::blank(), RobotState::blank()];
     for i in 0..n {
-        let (pair, chord, fail) = pp.step(ev, &targets, &tau, &hard, i);
+        let (chord, fail) = pp.step_into(ev, &targets, &tau, &hard, i, &mut pair);
         for (r, f) in fail.iter().enumerate() {
             if let Some(f) = f {
                 failures.push((samples[i], r + 1, *f));
@@ -607,7 +590,7 @@ pub fn reduce_scenes(
         red = Reducer::new(mode);
     }
     let hard = ev.arm.spec.limits();
-    let mut pair = [blank_state(), blank_state()];
+    let mut pair = [RobotState::blank(), RobotState::blank()];
     for i in 0..n {
         let (chord, _) = pp.step_into(ev, &targets, &tau, &hard, i, &mut pair);
         red.begin_sample(samples[i]);
