@@ -3,9 +3,10 @@
 //! * on one explorer grid over the longest Itokawa leg: the f64 reference
 //!   (`verdict::summarize`), the explorer's fast CPU path (`explore::fast`, identical summaries)
 //!   and its classification mode (verdict and cost, `Reduction::Verdict` with the path-free
-//!   pre-check), one thread and all threads;
+//!   pre-check) by the lane walk (`explore::simd`, the default) and by the scalar walk, one
+//!   thread and all threads;
 //! * on every leg of both demo bodies at the feasible-fraction grid of `scripts/reproduce.sh`
-//!   (72x1x33 at x2 = 0, 60 samples, 1/2000): the same three per leg, with the leg's feasible
+//!   (72x1x33 at x2 = 0, 60 samples, 1/2000): the same four per leg, with the leg's feasible
 //!   fraction (the classification's speed falls as the fraction grows: a feasible cell costs a
 //!   whole walk) and the totals.
 //!
@@ -13,6 +14,7 @@
 
 use criterion::{black_box, criterion_group, Criterion};
 use raffaello::constraints::{CellSummary, Evaluator};
+use raffaello::explore::fast::Walk;
 use raffaello::explore::{downsample_indices, fast, Grid};
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
@@ -51,13 +53,24 @@ fn timed<T>(mut f: impl FnMut() -> T) -> (T, f64) {
 }
 
 /// The classification must give the reference's verdict on every cell and, on a feasible cell,
-/// its whole summary; returns the feasible count.
-fn check_classification(classified: &[CellSummary], reference: &[CellSummary], what: &str) -> usize {
+/// its whole summary: bit for bit from the scalar walk (`exact`), to 1e-9 (values) and 1e-9
+/// relative (cost) from the lane walk; returns the feasible count.
+fn check_classification(classified: &[CellSummary], reference: &[CellSummary], what: &str, exact: bool) -> usize {
     let mut feasible = 0;
     for (c, (v, r)) in classified.iter().zip(reference).enumerate() {
         assert_eq!(v.feasible(), r.feasible(), "{what} cell {c}: verdict");
         if r.feasible() {
-            assert_eq!(v, r, "{what} cell {c}: a feasible cell's summary");
+            if exact {
+                assert_eq!(v, r, "{what} cell {c}: a feasible cell's summary");
+            } else {
+                let close = (v.g_max - r.g_max).abs() <= 1e-9
+                    && v.group_max
+                        .iter()
+                        .zip(&r.group_max)
+                        .all(|(a, b)| a == b || (a - b).abs() <= 1e-9)
+                    && ((v.cost - r.cost) / r.cost).abs() <= 1e-9;
+                assert!(close, "{what} cell {c}: a feasible cell's summary {v:?} vs {r:?}");
+            }
             feasible += 1;
         } else {
             assert!(v.g_max > 0.0, "{what} cell {c}: a violated row");
@@ -70,15 +83,15 @@ fn check_classification(classified: &[CellSummary], reference: &[CellSummary], w
 fn mission_legs() -> serde_json::Value {
     let grid = Grid::new(72, 1, 33, 0.0).unwrap();
     let cells = grid.points();
-    let (mut t_ref, mut t_fast, mut t_class, mut evals) = (0.0, 0.0, 0.0, 0.0);
+    let (mut t_ref, mut t_fast, mut t_class, mut t_scalar, mut evals) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut rows = Vec::new();
     for common::DemoLeg { body, id, ev, data: d } in common::demo_legs(&[Body::Itokawa, Body::Bennu]) {
         let samples = downsample_indices(d.len(), Some(60));
         let n = (cells.len() * samples.len()) as f64;
         // The three interleaved, REPS rounds, the least time of each: a burst of load on the
         // shared machine then hits all three alike rather than one.
-        let (mut tr, mut tf, mut tc) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-        let (mut r, mut f, mut v) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut tr, mut tf, mut tc, mut ts) = (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let (mut r, mut f, mut v, mut vs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..REPS {
             let t = std::time::Instant::now();
             r = cells
@@ -92,13 +105,18 @@ fn mission_legs() -> serde_json::Value {
             let t = std::time::Instant::now();
             v = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict);
             tc = tc.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            vs = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Scalar);
+            ts = ts.min(t.elapsed().as_secs_f64());
         }
         let what = format!("{body:?} leg {id}");
         assert_eq!(f, r, "{what}: fast path must equal the reference");
-        let feasible = check_classification(&v, &r, &what);
+        let feasible = check_classification(&v, &r, &what, false);
+        check_classification(&vs, &r, &what, true);
         t_ref += tr;
         t_fast += tf;
         t_class += tc;
+        t_scalar += ts;
         evals += n;
         rows.push(serde_json::json!({
             "body": format!("{body:?}"),
@@ -109,6 +127,8 @@ fn mission_legs() -> serde_json::Value {
             "fast_full_per_second": n / tf,
             "classification_per_second": n / tc,
             "classification_ratio": tr / tc,
+            "classification_scalar_walk_per_second": n / ts,
+            "lane_walk_speedup": ts / tc,
         }));
     }
     let slowest = rows
@@ -128,10 +148,12 @@ fn mission_legs() -> serde_json::Value {
             "reference_f64": evals / t_ref,
             "fast_full": evals / t_fast,
             "classification": evals / t_class,
+            "classification_scalar_walk": evals / t_scalar,
         },
         "ratio_to_reference": {
             "fast_full": t_ref / t_fast,
             "classification": t_ref / t_class,
+            "classification_scalar_walk": t_ref / t_scalar,
         },
         "slowest_leg_for_classification": slowest,
         "per_leg": rows,
@@ -168,13 +190,18 @@ fn main() {
     let (f2, t_fast) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
     let (v2, t_verdict) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
     let (v1, t_verdict1) = timed(|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict)));
+    let scalar_walk = || fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Scalar);
+    let (s2, t_scalar) = timed(scalar_walk);
+    let (s1, t_scalar1) = timed(|| pool1.install(scalar_walk));
     // Parity, in the same run: the fast path is the reference bit for bit; the classification
     // gives the same verdict on every cell and, for feasible cells, the same summary.
     assert_eq!(r1, r2, "parallel reference must equal serial");
     assert_eq!(f1, r1, "fast path must equal the reference");
     assert_eq!(f2, r1, "fast path must equal the reference");
-    let feasible = check_classification(&v2, &r1, "grid");
-    check_classification(&v1, &r1, "grid, one thread");
+    let feasible = check_classification(&v2, &r1, "grid", false);
+    check_classification(&v1, &r1, "grid, one thread", false);
+    check_classification(&s2, &r1, "grid, scalar walk", true);
+    check_classification(&s1, &r1, "grid, scalar walk, one thread", true);
     let mission = mission_legs();
     let v = serde_json::json!({
         "machine": common::machine(),
@@ -191,12 +218,16 @@ fn main() {
             "fast_full_all_threads": n / t_fast,
             "classification_one_thread": n / t_verdict1,
             "classification_all_threads": n / t_verdict,
+            "classification_scalar_walk_one_thread": n / t_scalar1,
+            "classification_scalar_walk_all_threads": n / t_scalar,
         },
         "ratio_to_reference_all_threads": {
             "fast_full": t_ref / t_fast,
             "classification": t_ref / t_verdict,
+            "classification_scalar_walk": t_ref / t_scalar,
         },
-        "parity": "fast_full identical to the reference on every cell (bit for bit); classification: the reference's verdict on every cell (tolerance 0: f64 throughout; a pre-check violation counts only above 1e-9, the walk decides the rest) and the reference's whole summary on every feasible cell",
+        "parity": "fast_full identical to the reference on every cell (bit for bit); classification: the reference's verdict on every cell (the lane walk leaves every cell with a row within 1e-7 of 0, and every near-tie, to the scalar reference; a pre-check violation counts only above 1e-9), and on every feasible cell the reference's summary: to 1e-9 (values) and 1e-9 relative (cost) from the lane walk, bit for bit from the scalar walk",
+        "lane_walk": { "lanes": raffaello::lanes::LANES, "avx2": raffaello::explore::simd::uses_avx2() },
         "mission_legs": mission,
         "target_per_second": 4.0e6,
         "target_ratio": 5.0,

@@ -478,6 +478,16 @@ impl Arm {
         self.sign[3] * self.sign[5]
     }
 
+    /// Each joint's axis as a principal axis of its link, `(index, sign)` (the GP12: every
+    /// joint), or `None` when a joint turns about another axis.
+    pub fn principal_axes(&self) -> Option<[(usize, f64); 6]> {
+        let mut out = [(0, 0.0); 6];
+        for (o, p) in out.iter_mut().zip(&self.principal) {
+            *o = (*p)?;
+        }
+        Some(out)
+    }
+
     /// Shoulder point (joint 2 axis) for joint 1 angle `q1`.
     pub fn shoulder_point(&self, q1: f64) -> Vector3<f64> {
         let c = self.sign[0] * q1;

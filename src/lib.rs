@@ -17,6 +17,7 @@ pub mod facility_pulses;
 pub mod inform;
 pub mod io;
 pub mod kinematics;
+pub mod lanes;
 pub mod limits;
 pub mod mapping;
 pub mod mission;

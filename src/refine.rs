@@ -198,7 +198,8 @@ pub fn refine_leg(
     let points = set.grid.points();
     // Seeds use feasibility and cost when any cell is feasible, the violations otherwise.
     let cells: Vec<CellSummary> = engine.summaries_for_choice(ev, d, &points, &seed_idx, 1)?;
-    let seed_list = seeds(&set.grid, &cells, set.seeds.max(1));
+    let mut seed_list = seeds(&set.grid, &cells, set.seeds.max(1));
+    crate::explore::exact_seeds(ev, d, &seed_idx, &mut seed_list);
     let used = downsample_indices(d.len(), set.downsample);
     let all: Vec<usize> = (0..d.len()).collect();
     let judge = |x: [f64; 3], samples: &[usize]| evaluate(ev, d, x, Some(samples), BranchChoice::Best);

@@ -694,6 +694,25 @@ pub fn classify_scenes(
     scene: &[ScenePose],
     neighbour: &mut Neighbour,
 ) -> CellSummary {
+    if let Some(s) = precheck(ev, d, samples, scene, neighbour) {
+        return s;
+    }
+    let s = reduce_scenes(ev, d, samples, scene, BranchChoice::Best, Reduction::Verdict);
+    *neighbour = Neighbour::after(samples, &s);
+    s
+}
+
+/// The pre-check of [`classify_scenes`] alone: unless `neighbour` is feasible, the path-free
+/// rows at the neighbour's violated sample and at [`PRECHECK_PROBES`] evenly spaced samples.
+/// A violation found decides the x (the summary of [`classify_scenes`], `neighbour` updated);
+/// `None` leaves `neighbour` as it was.
+pub fn precheck(
+    ev: &Evaluator,
+    d: &LegData,
+    samples: &[usize],
+    scene: &[ScenePose],
+    neighbour: &mut Neighbour,
+) -> Option<CellSummary> {
     let n = samples.len();
     let probes = match neighbour {
         Neighbour::Feasible => 0,
@@ -712,19 +731,24 @@ pub fn classify_scenes(
             red.put(crate::constraints::group_of(row), row, v);
             red.end_sample(None);
             red.stop();
-            return red.finish();
+            return Some(red.finish());
         }
     }
-    let s = reduce_scenes(ev, d, samples, scene, BranchChoice::Best, Reduction::Verdict);
-    *neighbour = if s.feasible() {
-        Neighbour::Feasible
-    } else {
-        samples
-            .iter()
-            .position(|&k| k == s.worst_sample)
-            .map_or(Neighbour::Unknown, Neighbour::ViolatedAt)
-    };
-    s
+    None
+}
+
+impl Neighbour {
+    /// What an x with verdict summary `s` over `samples` tells the next x.
+    pub fn after(samples: &[usize], s: &CellSummary) -> Neighbour {
+        if s.feasible() {
+            Neighbour::Feasible
+        } else {
+            samples
+                .iter()
+                .position(|&k| k == s.worst_sample)
+                .map_or(Neighbour::Unknown, Neighbour::ViolatedAt)
+        }
+    }
 }
 
 /// The verdict reduced to a cell summary (the explorer's CPU path).

@@ -13,15 +13,33 @@
 //! * [`Reduction::Verdict`] (verdict and cost of feasible cells only) walks and stops at the
 //!   first violated row; unless the previous cell of the group was feasible, it first looks for
 //!   a violated path-free row at the sample where that cell was violated and at a few spaced
-//!   samples ([`crate::verdict::classify_scenes`], [`crate::verdict::Neighbour`]).
+//!   samples ([`crate::verdict::classify_scenes`], [`crate::verdict::Neighbour`]). The walk
+//!   itself runs [`LANES`] cells of the group at once ([`Walk::Lanes`], [`simd`]): the verdict
+//!   is the reference's on every cell, a feasible cell's summary the reference's to rounding
+//!   ([`Walk::Scalar`] gives it bit for bit).
 //!
 //! Units and frames as in [`crate::verdict`]; groups run in parallel with rayon, results are
 //! returned in the input order (deterministic).
 
 use crate::constraints::{CellSummary, Evaluator};
-use crate::mapping::{camera_offset, LegData, LegX};
-use crate::verdict::{classify_scenes, free_rotations, reduce_scenes, scenes, BranchChoice, Neighbour, Reduction};
+use crate::explore::simd;
+use crate::lanes::LANES;
+use crate::mapping::{camera_offset, LegData, LegX, ScenePose};
+use crate::verdict::{
+    classify_scenes, free_rotations, precheck, reduce_scenes, scenes, BranchChoice, Neighbour, Reduction,
+};
 use rayon::prelude::*;
+
+/// How a verdict-only walk ([`Reduction::Verdict`]) runs on the CPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Walk {
+    /// One cell at a time, the scalar reference arithmetic ([`classify_scenes`]).
+    Scalar,
+    /// [`LANES`] cells at a time along x3 ([`simd::classify_pack`]); cells inside its tolerance
+    /// or at a near-tie are walked by the scalar reference. Falls back to [`Walk::Scalar`] for an
+    /// arm the lanes do not cover ([`simd::walkable`]).
+    Lanes,
+}
 
 /// Cell summaries of `cells` over the leg samples `samples`, in the order of `cells`.
 pub fn evaluate(
@@ -31,6 +49,24 @@ pub fn evaluate(
     samples: &[usize],
     mode: Reduction,
 ) -> Vec<CellSummary> {
+    evaluate_with(ev, d, cells, samples, mode, Walk::Lanes)
+}
+
+/// [`evaluate`] with the verdict-only walk chosen (the benchmark and the parity tests compare
+/// the two).
+pub fn evaluate_with(
+    ev: &Evaluator,
+    d: &LegData,
+    cells: &[[f64; 3]],
+    samples: &[usize],
+    mode: Reduction,
+    walk: Walk,
+) -> Vec<CellSummary> {
+    let walk = if walk == Walk::Lanes && !simd::walkable(ev) {
+        Walk::Scalar
+    } else {
+        walk
+    };
     // Groups of cells sharing (x1, x2), in order of first appearance.
     let mut order: Vec<usize> = (0..cells.len()).collect();
     order.sort_by(|&a, &b| {
@@ -52,7 +88,7 @@ pub fn evaluate(
     }
     let parts: Vec<Vec<(usize, CellSummary)>> = groups
         .par_iter()
-        .map(|g| evaluate_group(ev, d, cells, g, samples, mode))
+        .map(|g| evaluate_group(ev, d, cells, g, samples, mode, walk))
         .collect();
     let mut out = vec![CellSummary::empty(); cells.len()];
     for part in parts {
@@ -71,12 +107,16 @@ fn evaluate_group(
     group: &[usize],
     samples: &[usize],
     mode: Reduction,
+    walk: Walk,
 ) -> Vec<(usize, CellSummary)> {
     let x0 = cells[group[0]];
     let lx0 = LegX::new(&ev.fac, x0);
     let bs = free_rotations(d, &lx0, samples);
     let mut scene = scenes(ev, d, &lx0, &bs, samples);
     let rrs: Vec<_> = samples.iter().map(|&k| camera_offset(d, &bs[k], k, ev.scale)).collect();
+    if mode == Reduction::Verdict && walk == Walk::Lanes {
+        return classify_group(ev, d, cells, group, samples, scene, &rrs);
+    }
     // What the previous cell of the group (along x3) tells the verdict-only walk's pre-check.
     let mut neighbour = Neighbour::Unknown;
     group
@@ -94,4 +134,61 @@ fn evaluate_group(
             (c, summary)
         })
         .collect()
+}
+
+/// The verdict-only walk of one (x1, x2) group in packs of [`LANES`] cells along x3. The
+/// path-free pre-check of [`classify_scenes`] runs for a cell unless the last cell walked was
+/// feasible (neighbours mostly share their verdict); cells it does not decide are packed and
+/// walked by [`simd::classify_pack`], and the cells the lanes leave to the reference are
+/// walked by the scalar reference.
+fn classify_group(
+    ev: &Evaluator,
+    d: &LegData,
+    cells: &[[f64; 3]],
+    group: &[usize],
+    samples: &[usize],
+    template: Vec<ScenePose>,
+    rrs: &[nalgebra::Vector3<f64>],
+) -> Vec<(usize, CellSummary)> {
+    let mut scene = template;
+    let set_cell = |c: usize, scene: &mut [ScenePose]| {
+        let lx = LegX::new(&ev.fac, cells[c]);
+        for (i, p) in scene.iter_mut().enumerate() {
+            p.camera.p = lx.p_t + rrs[i];
+            p.target.p = lx.p_t;
+        }
+    };
+    let mut out = Vec::with_capacity(group.len());
+    let mut neighbour = Neighbour::Unknown;
+    let mut pack: Vec<(usize, Vec<ScenePose>)> = Vec::with_capacity(LANES);
+    let flush = |pack: &mut Vec<(usize, Vec<ScenePose>)>, out: &mut Vec<(usize, CellSummary)>, nb: &mut Neighbour| {
+        if pack.is_empty() {
+            return;
+        }
+        let refs: Vec<&[ScenePose]> = pack.iter().map(|(_, s)| s.as_slice()).collect();
+        let outcomes = simd::classify_pack(ev, d, samples, &refs);
+        for ((c, sc), o) in pack.iter().zip(outcomes) {
+            let s = match o {
+                simd::Outcome::Decided(s) => s,
+                simd::Outcome::Scalar => reduce_scenes(ev, d, samples, sc, BranchChoice::Best, Reduction::Verdict),
+            };
+            *nb = Neighbour::after(samples, &s);
+            out.push((*c, s));
+        }
+        pack.clear();
+    };
+    for &c in group {
+        set_cell(c, &mut scene);
+        // Skipped after a feasible neighbour; a cell waiting in the pack leaves it as it was.
+        if let Some(s) = precheck(ev, d, samples, &scene, &mut neighbour) {
+            out.push((c, s));
+            continue;
+        }
+        pack.push((c, scene.clone()));
+        if pack.len() == LANES {
+            flush(&mut pack, &mut out, &mut neighbour);
+        }
+    }
+    flush(&mut pack, &mut out, &mut neighbour);
+    out
 }

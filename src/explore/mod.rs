@@ -28,6 +28,7 @@ pub mod adaptive;
 pub mod fast;
 pub mod gpu;
 pub mod layout;
+pub mod simd;
 pub mod stream;
 
 use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
@@ -476,10 +477,12 @@ impl Engine {
     }
 
     /// The verdict of `cells` over `samples`: every cell's [`CellSummary::feasible`] is the
-    /// reference's, and a feasible cell's summary is identical to [`Engine::evaluate`]'s; an
+    /// reference's, and a feasible cell's summary is [`Engine::evaluate`]'s to rounding; an
     /// infeasible cell holds one violated row as found (`g_max > 0`, cost NaN). On the CPU this is
     /// the verdict-only walk ([`Reduction::Verdict`], with the path-free pre-check of
-    /// [`crate::verdict::classify_scenes`]); a GPU engine evaluates in full.
+    /// [`crate::verdict::classify_scenes`]) in SIMD lanes ([`simd`]: values within about 1e-14
+    /// of the reference's on the demo legs, cells near the boundary or a near-tie walked by the
+    /// reference); a GPU engine evaluates in full.
     pub fn classify(
         &mut self,
         ev: &Evaluator,
@@ -566,7 +569,12 @@ impl Engine {
         let mut verdicts = self.classify(ev, d, cells, samples)?;
         let mut picks = best_first(&verdicts, n);
         picks.retain(|&c| verdicts[c].feasible());
-        let mut full_evaluations = 0;
+        // The picks' summaries exactly (the classification's are the reference's to rounding).
+        let xs: Vec<[f64; 3]> = picks.iter().map(|&c| cells[c]).collect();
+        for (&c, s) in picks.iter().zip(fast::evaluate(ev, d, &xs, samples, Reduction::Full)) {
+            verdicts[c] = s;
+        }
+        let mut full_evaluations = picks.len();
         if picks.len() < n {
             let k = n - picks.len();
             let mut candidates: Vec<usize> = (0..cells.len()).filter(|&c| !verdicts[c].feasible()).collect();
@@ -745,6 +753,18 @@ impl Ranked for CellBrief {
     }
     fn cost(&self) -> f64 {
         self.cost
+    }
+}
+
+/// The feasible seeds' cost and worst row evaluated in full by the scalar reference over
+/// `samples` (seeds chosen from [`Engine::classify`]'s summaries carry its lane-walk values,
+/// the reference's to rounding).
+pub fn exact_seeds(ev: &Evaluator, d: &LegData, samples: &[usize], seeds: &mut [Seed]) {
+    let xs: Vec<[f64; 3]> = seeds.iter().filter(|s| s.feasible).map(|s| s.x).collect();
+    let exact = fast::evaluate(ev, d, &xs, samples, Reduction::Full);
+    for (s, e) in seeds.iter_mut().filter(|s| s.feasible).zip(exact) {
+        s.cost = e.cost;
+        s.g_max = e.g_max;
     }
 }
 

@@ -3,6 +3,7 @@
 //! verdict-only mode, on both demo bodies, every leg, with x2 != 0 and downsampled sample lists.
 
 use raffaello::constraints::{CellSummary, Evaluator};
+use raffaello::explore::fast::Walk;
 use raffaello::explore::{downsample_indices, fast, Grid};
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
@@ -40,6 +41,16 @@ fn same(a: &CellSummary, b: &CellSummary) -> bool {
         && a.cost.to_bits() == b.cost.to_bits()
 }
 
+/// Equal summaries to rounding: values to 1e-12, the cost to 1e-12 relative, the same counts
+/// and worst row.
+fn close(a: &CellSummary, b: &CellSummary) -> bool {
+    let near = |x: f64, y: f64| x == y || (x - y).abs() <= 1e-12 * x.abs().max(1.0);
+    a.group_max.iter().zip(&b.group_max).all(|(x, y)| near(*x, *y))
+        && near(a.g_max, b.g_max)
+        && (a.cost.is_nan() && b.cost.is_nan() || near(a.cost, b.cost))
+        && (a.worst_row, a.worst_sample, a.infeasible_samples) == (b.worst_row, b.worst_sample, b.infeasible_samples)
+}
+
 #[test]
 fn fast_path_equals_the_reference_bit_for_bit() {
     let mut checked = 0;
@@ -51,7 +62,7 @@ fn fast_path_equals_the_reference_bit_for_bit() {
             for ds in [Some(24), None] {
                 let samples = downsample_indices(d.len(), ds);
                 let fastv = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full);
-                let verd = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict);
+                let verd = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Scalar);
                 for (c, x) in cells.iter().enumerate() {
                     let r = summarize(&ev, &d, *x, Some(&samples));
                     assert!(
@@ -82,6 +93,85 @@ fn fast_path_equals_the_reference_bit_for_bit() {
     }
     eprintln!("fast path: {checked} cells identical to the reference ({feasible} feasible)");
     assert!(feasible > 0, "the check must include feasible cells");
+}
+
+/// Worst differences of the lane walk against the reference over feasible cells.
+#[derive(Default, Debug)]
+struct LaneParity {
+    cells: usize,
+    feasible: usize,
+    infeasible: usize,
+    g_max: (f64, String),
+    group_max: (f64, String),
+    cost_rel: (f64, String),
+    worst_row_moved: usize,
+}
+
+fn worse(slot: &mut (f64, String), e: f64, at: impl FnOnce() -> String) {
+    if e > slot.0 || e.is_nan() {
+        *slot = (e, at());
+    }
+}
+
+#[test]
+fn lane_walk_matches_the_reference_within_its_tolerance() {
+    // The lane walk (explore::simd) against the f64 reference: the same verdict on every cell
+    // (cells inside the tolerance are walked by the reference), a feasible cell's summary to
+    // rounding, an infeasible cell holding a violated row. Both demo bodies, every leg, x2 != 0,
+    // downsampled and full sample lists, and a domain-rich 36x1x17 slice.
+    let mut p = LaneParity::default();
+    for body in [Body::Itokawa, Body::Bennu] {
+        for (id, ev, d) in legs(body) {
+            for (grid, ds) in [
+                (Grid::new(8, 3, 5, 0.01).unwrap(), Some(24)),
+                (Grid::new(8, 3, 5, 0.01).unwrap(), None),
+                (Grid::new(36, 1, 17, 0.0).unwrap(), Some(30)),
+            ] {
+                let cells = grid.points();
+                let samples = downsample_indices(d.len(), ds);
+                let lanes = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Lanes);
+                for (c, x) in cells.iter().enumerate() {
+                    let r = summarize(&ev, &d, *x, Some(&samples));
+                    let v = &lanes[c];
+                    let at = || format!("{body:?} leg {id} cell {c} x {x:?} ({} samples)", samples.len());
+                    assert_eq!(v.feasible(), r.feasible(), "{}: verdict {v:?} vs {r:?}", at());
+                    p.cells += 1;
+                    if r.feasible() {
+                        p.feasible += 1;
+                        worse(&mut p.g_max, (v.g_max - r.g_max).abs(), at);
+                        for (a, b) in v.group_max.iter().zip(&r.group_max) {
+                            if a != b {
+                                worse(&mut p.group_max, (a - b).abs(), at);
+                            }
+                        }
+                        worse(&mut p.cost_rel, ((v.cost - r.cost) / r.cost).abs(), at);
+                        assert_eq!(v.infeasible_samples, 0);
+                        if (v.worst_row, v.worst_sample) != (r.worst_row, r.worst_sample) {
+                            p.worst_row_moved += 1;
+                        }
+                    } else {
+                        p.infeasible += 1;
+                        assert!(
+                            v.g_max > 0.0 && v.g_max <= r.g_max + 1e-9 && v.cost.is_nan(),
+                            "{}: a violated row as found {v:?} vs {r:?}",
+                            at()
+                        );
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("lane walk against the reference: {p:?}");
+    assert!(p.feasible > 100 && p.infeasible > 100, "both verdicts must occur");
+    assert!(p.g_max.0 <= 1e-9, "g_max: {:?}", p.g_max);
+    assert!(p.group_max.0 <= 1e-9, "group maxima: {:?}", p.group_max);
+    assert!(p.cost_rel.0 <= 1e-9, "cost: {:?}", p.cost_rel);
+    // The worst row moves only where two rows agree to rounding: rare.
+    assert!(
+        p.worst_row_moved * 100 <= p.feasible,
+        "worst row moved on {} cells",
+        p.worst_row_moved
+    );
 }
 
 #[test]
@@ -205,7 +295,7 @@ fn choices_from_the_classification_equal_those_from_the_full_summaries() {
     // `Engine::summaries_for_choice` (the verdict first, a full evaluation only when fewer
     // than `n` cells are feasible) must lead to the same seeds and the same "feasible by cost,
     // then least violation" picks as the full summaries, on legs with and without a domain.
-    use raffaello::explore::{seeds, Backend, Engine};
+    use raffaello::explore::{exact_seeds, seeds, Backend, Engine};
     let mut engine = Engine::new(Backend::Cpu).unwrap();
     use raffaello::explore::best_first as order;
     let grid = Grid::new(24, 1, 11, 0.0).unwrap();
@@ -217,15 +307,20 @@ fn choices_from_the_classification_equal_those_from_the_full_summaries() {
             let full = engine.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
             for n in [1, 3] {
                 let chosen = engine.summaries_for_choice(&ev, &d, &cells, &samples, n).unwrap();
-                assert_eq!(
-                    seeds(&grid, &chosen, 4),
-                    seeds(&grid, &full, 4),
-                    "{body:?} leg {id}: seeds"
-                );
+                let mut from_choice = seeds(&grid, &chosen, 4);
+                exact_seeds(&ev, &d, &samples, &mut from_choice);
+                assert_eq!(from_choice, seeds(&grid, &full, 4), "{body:?} leg {id}: seeds");
                 assert_eq!(order(&chosen, n), order(&full, n), "{body:?} leg {id}: the {n} picks");
                 let pick = order(&full, n);
                 for c in pick {
-                    assert_eq!(chosen[c], full[c], "{body:?} leg {id}: picked cell {c}");
+                    // The classification's summaries are the reference's to rounding (the lane
+                    // walk); a full evaluation's are the reference's.
+                    assert!(
+                        close(&chosen[c], &full[c]),
+                        "{body:?} leg {id}: picked cell {c}: {:?} vs {:?}",
+                        chosen[c],
+                        full[c]
+                    );
                 }
             }
             if full.iter().any(|c| c.feasible()) {
@@ -278,5 +373,59 @@ fn the_bounded_search_picks_what_full_summaries_pick() {
     assert!(
         total > 0 && bounded < total,
         "the bound must save work: {bounded} of {total}"
+    );
+}
+
+#[test]
+fn lanes_decide_most_cells_themselves() {
+    // The parity test above would pass with a lane walk that left every cell to the scalar
+    // reference: here the packs of `simd::classify_pack` are called directly on domain-rich
+    // legs, every decided cell must carry the reference's verdict, and the lanes must decide
+    // almost every cell themselves.
+    use raffaello::explore::simd::{classify_pack, Outcome};
+    use raffaello::lanes::LANES;
+    use raffaello::mapping::LegX;
+    use raffaello::verdict::{free_rotations, scenes};
+    let (mut decided, mut scalar, mut feasible) = (0, 0, 0);
+    for (body, want) in [(Body::Itokawa, "6.2"), (Body::Bennu, "4.2")] {
+        let all = legs(body);
+        let (_, ev, d) = all.iter().find(|(i, _, _)| i == want).unwrap();
+        let samples = downsample_indices(d.len(), Some(30));
+        let grid = Grid::new(12, 1, 17, 0.0).unwrap();
+        let cells = grid.points();
+        let scene_of = |x: [f64; 3]| {
+            let lx = LegX::new(&ev.fac, x);
+            let bs = free_rotations(d, &lx, &samples);
+            scenes(ev, d, &lx, &bs, &samples)
+        };
+        // Packs along x3 at fixed x1 (the explorer's groups).
+        for i1 in 0..12 {
+            let column: Vec<[f64; 3]> = cells.iter().copied().filter(|x| x[0] == cells[i1][0]).collect();
+            for pack in column.chunks(LANES) {
+                let sc: Vec<_> = pack.iter().map(|&x| scene_of(x)).collect();
+                let refs: Vec<&[_]> = sc.iter().map(|s| s.as_slice()).collect();
+                for (x, o) in pack.iter().zip(classify_pack(ev, d, &samples, &refs)) {
+                    let r = summarize(ev, d, *x, Some(&samples));
+                    match o {
+                        Outcome::Decided(s) => {
+                            assert_eq!(
+                                s.feasible(),
+                                r.feasible(),
+                                "{body:?} leg {want} x {x:?}: {s:?} vs {r:?}"
+                            );
+                            decided += 1;
+                            feasible += usize::from(s.feasible());
+                        }
+                        Outcome::Scalar => scalar += 1,
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("lanes: {decided} cells decided ({feasible} feasible), {scalar} left to the reference");
+    assert!(feasible > 20, "feasible cells must be among them");
+    assert!(
+        decided >= 9 * (decided + scalar) / 10,
+        "{decided} decided, {scalar} left"
     );
 }
