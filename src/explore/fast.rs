@@ -150,7 +150,6 @@ fn classify_group(
     template: Vec<ScenePose>,
     rrs: &[nalgebra::Vector3<f64>],
 ) -> Vec<(usize, CellSummary)> {
-    let mut scene = template;
     let set_cell = |c: usize, scene: &mut [ScenePose]| {
         let lx = LegX::new(&ev.fac, cells[c]);
         for (i, p) in scene.iter_mut().enumerate() {
@@ -160,35 +159,39 @@ fn classify_group(
     };
     let mut out = Vec::with_capacity(group.len());
     let mut neighbour = Neighbour::Unknown;
-    let mut pack: Vec<(usize, Vec<ScenePose>)> = Vec::with_capacity(LANES);
-    let flush = |pack: &mut Vec<(usize, Vec<ScenePose>)>, out: &mut Vec<(usize, CellSummary)>, nb: &mut Neighbour| {
-        if pack.is_empty() {
-            return;
-        }
-        let refs: Vec<&[ScenePose]> = pack.iter().map(|(_, s)| s.as_slice()).collect();
-        let outcomes = simd::classify_pack(ev, d, samples, &refs);
-        for ((c, sc), o) in pack.iter().zip(outcomes) {
-            let s = match o {
-                simd::Outcome::Decided(s) => s,
-                simd::Outcome::Scalar => reduce_scenes(ev, d, samples, sc, BranchChoice::Best, Reduction::Verdict),
-            };
-            *nb = Neighbour::after(samples, &s);
-            out.push((*c, s));
-        }
-        pack.clear();
-    };
+    // One scene buffer per lane (only the positions change from cell to cell).
+    let mut bufs: Vec<Vec<ScenePose>> = vec![template; LANES];
+    let mut pack: Vec<usize> = Vec::with_capacity(LANES);
+    let flush =
+        |pack: &mut Vec<usize>, bufs: &[Vec<ScenePose>], out: &mut Vec<(usize, CellSummary)>, nb: &mut Neighbour| {
+            if pack.is_empty() {
+                return;
+            }
+            let refs: Vec<&[ScenePose]> = bufs[..pack.len()].iter().map(|s| s.as_slice()).collect();
+            let outcomes = simd::classify_pack(ev, d, samples, &refs);
+            for ((&c, sc), o) in pack.iter().zip(&refs).zip(outcomes) {
+                let s = match o {
+                    simd::Outcome::Decided(s) => s,
+                    simd::Outcome::Scalar => reduce_scenes(ev, d, samples, sc, BranchChoice::Best, Reduction::Verdict),
+                };
+                *nb = Neighbour::after(samples, &s);
+                out.push((c, s));
+            }
+            pack.clear();
+        };
     for &c in group {
-        set_cell(c, &mut scene);
+        let slot = pack.len();
+        set_cell(c, &mut bufs[slot]);
         // Skipped after a feasible neighbour; a cell waiting in the pack leaves it as it was.
-        if let Some(s) = precheck(ev, d, samples, &scene, &mut neighbour) {
+        if let Some(s) = precheck(ev, d, samples, &bufs[slot], &mut neighbour) {
             out.push((c, s));
             continue;
         }
-        pack.push((c, scene.clone()));
+        pack.push(c);
         if pack.len() == LANES {
-            flush(&mut pack, &mut out, &mut neighbour);
+            flush(&mut pack, &bufs, &mut out, &mut neighbour);
         }
     }
-    flush(&mut pack, &mut out, &mut neighbour);
+    flush(&mut pack, &bufs, &mut out, &mut neighbour);
     out
 }

@@ -25,7 +25,7 @@
 use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_RANGES};
 use crate::facility::CostKind;
 use crate::lanes::{select, LANES, M, V};
-use crate::mapping::{FlangeTarget, LegData, ScenePose};
+use crate::mapping::{LegData, ScenePose};
 use crate::verdict::best_multiple;
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
@@ -383,6 +383,163 @@ struct TargetLanes {
     wc: V3,
 }
 
+/// The arm data the lane IK needs ([`crate::kinematics::Arm`]'s PUMA geometry).
+struct Kin {
+    g: crate::kinematics::PumaGeometry,
+    principal: [(usize, f64); 6],
+    sign: [f64; 6],
+    l_fore: f64,
+    alpha: f64,
+}
+
+/// Pass 1 of one robot at one sample: [`crate::kinematics::Arm::position_ik`] (righty, elbow
+/// up) and [`crate::kinematics::Arm::wrist_branches`] for the wrist centre `wc` the flange
+/// target asks for and the flange's `r06`; lanes near a singularity (or, at the `first` sample,
+/// a principal value near +-pi) are marked in `flag`.
+#[inline(always)]
+fn ik_lanes(k: &Kin, wc: V3, r06: &Matrix3<f64>, first: bool, flag: &mut M) -> IkLanes {
+    let rxy = (wc.x * wc.x + wc.y * wc.y).sqrt();
+    *flag = *flag | rxy.lt(V::splat(BAND));
+    let phi = wc.y.atan2(wc.x);
+    let rho = rxy - k.g.a1;
+    let h = wc.z - k.g.d1;
+    let d2 = rho * rho + h * h;
+    let kk = (d2 - k.g.a2 * k.g.a2 - k.l_fore * k.l_fore) / (2.0 * k.g.a2 * k.l_fore);
+    let s = kk.clamp(-1.0, 1.0).asin();
+    let q3 = s - k.alpha;
+    let (s3, c3) = q3.sin_cos();
+    let ux = c3 * k.g.fx - s3 * k.g.fz;
+    let uz = s3 * k.g.fx + k.g.a2 + c3 * k.g.fz;
+    let q2 = wrap_pi(rho.atan2(h) - ux.atan2(uz));
+    let q123 = [phi * k.sign[0], q2 * k.sign[1], q3 * (-k.sign[2])];
+    // r03 and the wrist angles of the noflip branch (reference axes).
+    let mut r03 = M3::splat(&Matrix3::identity());
+    for (j, q) in q123.iter().enumerate() {
+        let (sq, cq) = q.sin_cos();
+        r03.rotate_principal(k.principal[j].0, k.principal[j].1, sq, cq);
+    }
+    let m = r03.t_mul_f(r06);
+    let (m00, m10, m20) = (m.at(0, 0), m.at(1, 0), m.at(2, 0));
+    let sb = (m10 * m10 + m20 * m20).sqrt();
+    *flag = *flag | sb.lt(V::splat(BAND));
+    let b = sb.atan2(m00);
+    let a = m10.atan2(-m20);
+    let pos = m00.ge(V::zero());
+    let (m11, m12, m21, m22) = (m.at(1, 1), m.at(1, 2), m.at(2, 1), m.at(2, 2));
+    let yy = select(pos, m21 - m12, m21 + m12);
+    let xx = select(pos, m11 + m22, m11 - m22);
+    let at = yy.atan2(xx);
+    let c = wrap_pi(select(pos, at - a, a - at));
+    let w = [wrap_pi(a * k.sign[3]), b * k.sign[4], wrap_pi(c * k.sign[5])];
+    let f = [wrap_pi(w[0] + PI), -w[1], wrap_pi(w[2] + PI)];
+    *flag = *flag | w[1].abs().lt(V::splat(BAND));
+    let noflip = w[1].le(V::zero());
+    let br0 = std::array::from_fn(|j| select(noflip, w[j], f[j]));
+    let br1 = std::array::from_fn(|j| select(noflip, f[j], w[j]));
+    if first {
+        // A principal value of joints 1-3 near +-pi: the rounding could pick the
+        // other end, and the path would start a turn away. (A wrist start a turn
+        // away is the same path after its 2 pi multiple is chosen.)
+        for v in &q123 {
+            *flag = *flag | v.abs().gt(V::splat(PI - BAND));
+        }
+    }
+    IkLanes { q123, br: [br0, br1] }
+}
+
+/// What pass 2 needs of the arm and its mounting, as lanes.
+struct ArmLanes {
+    origins: [Vector3<f64>; 6],
+    principal: [(usize, f64); 6],
+    tool_p: Vector3<f64>,
+    cost: CostKind,
+    base_r: [M3; 2],
+    base_p: [V3; 2],
+    base_caps: [Cap; 2],
+    /// Turret, upper arm, forearm, wrist [m].
+    radii: [f64; 4],
+    camera_radius: f64,
+}
+
+/// The payload capsule of a robot: the camera body from the flange to the camera centre
+/// (robot 1), or the mockup (robot 2).
+enum Payload<'a> {
+    Camera(V3),
+    Mockup(&'a Cap),
+}
+
+/// One robot at one sample of pass 2: joint speeds (IVK), reach, mu1 and the six capsules in F.
+struct RobotSample {
+    qd: [V; 6],
+    reach: V,
+    mu: V,
+    caps: [Cap; 6],
+}
+
+/// Pass 2 of robot `r` at joints `q` for the flange target `t`: [`crate::kinematics::Arm`]'s
+/// FK (principal axes), IVK and Jacobian, [`crate::constraints::Evaluator::mu1`] and
+/// [`crate::constraints::Evaluator::capsules`], as lanes.
+#[inline(always)]
+fn robot_sample(a: &ArmLanes, r: usize, q: &[V; 6], t: &TargetLanes, payload: Payload<'_>) -> RobotSample {
+    // FK: joint positions and axes in the base frame.
+    let mut rot = M3::splat(&Matrix3::identity());
+    let mut p = V3::splat(&Vector3::zeros());
+    let mut jp = [p; 6];
+    let mut z = [p; 6];
+    for j in 0..6 {
+        p = p.add(rot.mul_f(&a.origins[j]));
+        let (kk, sg) = a.principal[j];
+        z[j] = rot.c[kk].scale_f(sg);
+        let (sq, cq) = q[j].sin_cos();
+        rot.rotate_principal(kk, sg, sq, cq);
+        jp[j] = p;
+    }
+    let fl = rot.mul_f(&a.tool_p).add(p);
+    let wc = jp[4];
+    // IVK.
+    let vw = t.v.add(t.w.cross(wc.sub(fl)));
+    let c0 = z[0].cross(wc.sub(jp[0]));
+    let c1 = z[1].cross(wc.sub(jp[1]));
+    let c2 = z[2].cross(wc.sub(jp[2]));
+    let q123 = solve3_regularised(c0, c1, c2, vw, crate::kinematics::IVK_EPS_ARM);
+    let jw = z[0].scale(q123[0]).add(z[1].scale(q123[1])).add(z[2].scale(q123[2]));
+    let q456 = solve3_regularised(z[3], z[4], z[5], t.w.sub(jw), crate::kinematics::IVK_EPS_WRIST);
+    // mu1 of the cost kind.
+    let jv: [V3; 6] = [
+        z[0].cross(fl.sub(jp[0])),
+        z[1].cross(fl.sub(jp[1])),
+        z[2].cross(fl.sub(jp[2])),
+        z[3].cross(fl.sub(jp[3])),
+        z[4].cross(fl.sub(jp[4])),
+        z[5].cross(fl.sub(jp[5])),
+    ];
+    let mu = match a.cost {
+        CostKind::Linear => mu1_of(&jv),
+        CostKind::Angular => mu1_of(&z),
+        CostKind::Both => (mu1_of(&jv) + mu1_of(&z)) * 0.5,
+    };
+    // Capsules in F.
+    let to_f = |v: V3| a.base_r[r].mul(v).add(a.base_p[r]);
+    let (j1, sh, el, wcf, flf) = (to_f(jp[0]), to_f(jp[1]), to_f(jp[2]), to_f(wc), to_f(fl));
+    let payload = match payload {
+        Payload::Camera(c) => Cap::new(flf, c, a.camera_radius),
+        Payload::Mockup(m) => *m,
+    };
+    RobotSample {
+        qd: [q123[0], q123[1], q123[2], q456[0], q456[1], q456[2]],
+        reach: t.wc.sub(jp[1]).norm(),
+        mu,
+        caps: [
+            a.base_caps[r],
+            Cap::new(j1, sh, a.radii[0]),
+            Cap::new(sh, el, a.radii[1]),
+            Cap::new(el, wcf, a.radii[2]),
+            Cap::new(wcf, flf, a.radii[3]),
+            payload,
+        ],
+    }
+}
+
 /// Classify up to [`LANES`] cells whose scene poses (one per evaluated sample) are `scenes`;
 /// `samples` are the evaluated leg samples. Returns one outcome per given cell.
 pub fn classify_pack(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]]) -> Vec<Outcome> {
@@ -440,20 +597,34 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]])
     let mut flag = M::splat(false);
     let mut out: [Option<CellSummary>; LANES] = [None; LANES];
 
-    // Inputs per sample and robot; the flange orientation and r06 are shared by the lanes.
+    // Inputs per sample and robot ([`crate::mapping::Mounts::flange_targets`]): the lanes
+    // differ in the camera and target positions alone, so the flange orientation, r06 and the
+    // twist are shared and only the flange position is a lane value.
+    let m = &ev.mounts;
+    let base_inv_r = [M3::splat(&m.base_inv[0].r), M3::splat(&m.base_inv[1].r)];
     let mut inputs: Vec<[TargetLanes; 2]> = Vec::with_capacity(n);
     let mut r06: Vec<[Matrix3<f64>; 2]> = Vec::with_capacity(n);
     for i in 0..n {
-        let t: [[FlangeTarget; 2]; LANES] = std::array::from_fn(|l| ev.mounts.flange_targets(&lane_scene(l)[i]));
+        let s0 = &lane_scene(0)[i];
+        // Robot 1: E1 = C * (C in E1)^-1; robot 2: E2 = T * (E2 in T).
+        let (c_off, t_off) = (s0.camera.r * m.flange_in_camera.p, s0.target.r * m.flange_in_target.p);
+        let e_rot = [s0.camera.r * m.flange_in_camera.r, s0.target.r * m.flange_in_target.r];
+        let e_p = [
+            V3::from_lanes(|l| lane_scene(l)[i].camera.p).add(V3::splat(&c_off)),
+            V3::from_lanes(|l| lane_scene(l)[i].target.p).add(V3::splat(&t_off)),
+        ];
+        let v = [s0.v_camera + s0.w_camera.cross(&c_off), s0.w_target.cross(&t_off)];
+        let w = [s0.w_camera, s0.w_target];
         let mut pair = [None, None];
         let mut rr = [Matrix3::identity(); 2];
         for r in 0..2 {
-            let rot = t[0][r].pose.r;
+            let bi = &m.base_inv[r];
+            let rot = bi.r * e_rot[r];
             let x6 = rot * x6_in_flange;
-            let p = V3::from_lanes(|l| t[l][r].pose.p);
+            let p = base_inv_r[r].mul(e_p[r]).add(V3::splat(&bi.p));
             pair[r] = Some(TargetLanes {
-                v: V3::from_lanes(|l| t[l][r].v),
-                w: V3::from_lanes(|l| t[l][r].w),
+                v: V3::splat(&(bi.r * v[r])),
+                w: V3::splat(&(bi.r * w[r])),
                 wc: p.sub(V3::splat(&(x6 * g.d6))),
             });
             rr[r] = rot * tool.r.transpose();
@@ -463,60 +634,19 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]])
     }
 
     // Pass 1: IK at every sample.
-    let ik: Vec<[IkLanes; 2]> = (0..n)
-        .map(|i| {
-            std::array::from_fn(|r| {
-                let wc = inputs[i][r].wc;
-                let rxy = (wc.x * wc.x + wc.y * wc.y).sqrt();
-                flag = flag | rxy.lt(V::splat(BAND));
-                let phi = wc.y.atan2(wc.x);
-                let rho = rxy - g.a1;
-                let h = wc.z - g.d1;
-                let d2 = rho * rho + h * h;
-                let k = (d2 - g.a2 * g.a2 - l_fore * l_fore) / (2.0 * g.a2 * l_fore);
-                let s = k.clamp(-1.0, 1.0).asin();
-                let q3 = s - alpha;
-                let (s3, c3) = q3.sin_cos();
-                let ux = c3 * g.fx - s3 * g.fz;
-                let uz = s3 * g.fx + g.a2 + c3 * g.fz;
-                let q2 = wrap_pi(rho.atan2(h) - ux.atan2(uz));
-                let q123 = [phi * sign[0], q2 * sign[1], q3 * (-sign[2])];
-                // r03 and the wrist angles of the noflip branch (reference axes).
-                let mut r03 = M3::splat(&Matrix3::identity());
-                for (j, q) in q123.iter().enumerate() {
-                    let (sq, cq) = q.sin_cos();
-                    r03.rotate_principal(principal[j].0, principal[j].1, sq, cq);
-                }
-                let m = r03.t_mul_f(&r06[i][r]);
-                let (m00, m10, m20) = (m.at(0, 0), m.at(1, 0), m.at(2, 0));
-                let sb = (m10 * m10 + m20 * m20).sqrt();
-                flag = flag | sb.lt(V::splat(BAND));
-                let b = sb.atan2(m00);
-                let a = m10.atan2(-m20);
-                let pos = m00.ge(V::zero());
-                let (m11, m12, m21, m22) = (m.at(1, 1), m.at(1, 2), m.at(2, 1), m.at(2, 2));
-                let yy = select(pos, m21 - m12, m21 + m12);
-                let xx = select(pos, m11 + m22, m11 - m22);
-                let at = yy.atan2(xx);
-                let c = wrap_pi(select(pos, at - a, a - at));
-                let w = [wrap_pi(a * sign[3]), b * sign[4], wrap_pi(c * sign[5])];
-                let f = [wrap_pi(w[0] + PI), -w[1], wrap_pi(w[2] + PI)];
-                flag = flag | w[1].abs().lt(V::splat(BAND));
-                let noflip = w[1].le(V::zero());
-                let br0 = std::array::from_fn(|j| select(noflip, w[j], f[j]));
-                let br1 = std::array::from_fn(|j| select(noflip, f[j], w[j]));
-                if i == 0 {
-                    // A principal value of joints 1-3 near +-pi: the rounding could pick the
-                    // other end, and the path would start a turn away. (A wrist start a turn
-                    // away is the same path after its 2 pi multiple is chosen.)
-                    for v in &q123 {
-                        flag = flag | v.abs().gt(V::splat(PI - BAND));
-                    }
-                }
-                IkLanes { q123, br: [br0, br1] }
-            })
-        })
-        .collect();
+    let kin = Kin {
+        g,
+        principal,
+        sign,
+        l_fore,
+        alpha,
+    };
+    let mut ik: Vec<[IkLanes; 2]> = Vec::with_capacity(n);
+    for i in 0..n {
+        let a = ik_lanes(&kin, inputs[i][0].wc, &r06[i][0], i == 0, &mut flag);
+        let b = ik_lanes(&kin, inputs[i][1].wc, &r06[i][1], i == 0, &mut flag);
+        ik.push([a, b]);
+    }
 
     // Pass 1: both robots' paths from the better start.
     let mut path: [Vec<[V; 6]>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
@@ -567,29 +697,29 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]])
         // The start key per candidate and lane, and the 2 pi multiples.
         let keys: [[(f64, f64, i32, i32); LANES]; 2] = std::array::from_fn(|ci| {
             let wrist = &cand[ci];
-            std::array::from_fn(|l| {
-                let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-                for w in wrist {
-                    for j in 0..3 {
-                        lo[j] = lo[j].min(w[j].lane(l));
-                        hi[j] = hi[j].max(w[j].lane(l));
-                    }
+            let (mut lo, mut hi) = ([V::splat(f64::INFINITY); 3], [V::splat(f64::NEG_INFINITY); 3]);
+            for w in wrist {
+                for j in 0..3 {
+                    lo[j] = lo[j].min(w[j]);
+                    hi[j] = hi[j].max(w[j]);
                 }
-                let (k4, w4, t4) = multiple(lo[0], hi[0], ev.q_lim[3]);
-                let w5 = (hi[1] - ev.q_lim[4].1).max(ev.q_lim[4].0 - lo[1]);
-                let (k6, w6, t6) = multiple(lo[2], hi[2], ev.q_lim[5]);
+            }
+            let mut chord = V::splat(f64::NEG_INFINITY);
+            for (i, w) in wrist.windows(2).enumerate() {
+                let dt = tau[i + 1] - tau[i];
+                for (j, (a, b)) in w[0].iter().zip(&w[1]).enumerate() {
+                    chord = chord.max(((*b - *a) / dt).abs() - ev.v_lim[3 + j]);
+                }
+            }
+            std::array::from_fn(|l| {
+                let (k4, w4, t4) = multiple(lo[0].lane(l), hi[0].lane(l), ev.q_lim[3]);
+                let w5 = (hi[1].lane(l) - ev.q_lim[4].1).max(ev.q_lim[4].0 - lo[1].lane(l));
+                let (k6, w6, t6) = multiple(lo[2].lane(l), hi[2].lane(l), ev.q_lim[5]);
                 if t4 || t6 {
                     flag.0[l] = true;
                 }
-                let mut chord = f64::NEG_INFINITY;
-                for (i, w) in wrist.windows(2).enumerate() {
-                    let dt = tau[i + 1] - tau[i];
-                    for (j, (a, b)) in w[0].iter().zip(&w[1]).enumerate() {
-                        chord = chord.max(((b.lane(l) - a.lane(l)) / dt).abs() - ev.v_lim[3 + j]);
-                    }
-                }
                 let angle = crate::verdict::sanitize(w4.max(w5).max(w6));
-                (angle.max(crate::verdict::sanitize(chord)), angle, k4, k6)
+                (angle.max(crate::verdict::sanitize(chord.lane(l))), angle, k4, k6)
             })
         });
         let mut second = M::splat(false);
@@ -662,6 +792,17 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]])
         // A degenerate lamp capsule: the reference's own branch.
         flag = M::splat(true);
     }
+    let arm_lanes = ArmLanes {
+        origins,
+        principal,
+        tool_p: tool.p,
+        cost: ev.fac.cost,
+        base_r: [M3::splat(&base[0].r), M3::splat(&base[1].r)],
+        base_p: [V3::splat(&base[0].p), V3::splat(&base[1].p)],
+        base_caps,
+        radii: [links.turret, links.upper_arm, links.forearm, links.wrist],
+        camera_radius: ev.fac.camera_mount.body_radius,
+    };
     let mut red = Red::new();
     let mut cost = V::zero();
     let mut prev_q: [[V; 6]; 2] = [[V::zero(); 6]; 2];
@@ -671,67 +812,22 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]])
         }
         let k = samples[i] as f64;
         red.sample_max = V::splat(f64::NEG_INFINITY);
-        let mut caps: [[Cap; 6]; 2] = [[lamp; 6]; 2];
-        let mut qd: [[V; 6]; 2] = [[V::zero(); 6]; 2];
-        let mut reach: [V; 2] = [V::zero(); 2];
-        let mut mu: [V; 2] = [V::zero(); 2];
-        for r in 0..2 {
-            let q = path[r][i];
-            let t = &inputs[i][r];
-            // FK: joint positions and axes in the base frame.
-            let mut rot = M3::splat(&Matrix3::identity());
-            let mut p = V3::splat(&Vector3::zeros());
-            let mut jp = [p; 6];
-            let mut z = [p; 6];
-            for j in 0..6 {
-                p = p.add(rot.mul_f(&origins[j]));
-                let (kk, sg) = principal[j];
-                z[j] = rot.c[kk].scale_f(sg);
-                let (sq, cq) = q[j].sin_cos();
-                rot.rotate_principal(kk, sg, sq, cq);
-                jp[j] = p;
-            }
-            let fl = rot.mul_f(&tool.p).add(p);
-            let wc = jp[4];
-            // IVK.
-            let vw = t.v.add(t.w.cross(wc.sub(fl)));
-            let a: [V3; 3] = std::array::from_fn(|j| z[j].cross(wc.sub(jp[j])));
-            let q123 = solve3_regularised(a[0], a[1], a[2], vw, crate::kinematics::IVK_EPS_ARM);
-            let jw = z[0].scale(q123[0]).add(z[1].scale(q123[1])).add(z[2].scale(q123[2]));
-            let q456 = solve3_regularised(z[3], z[4], z[5], t.w.sub(jw), crate::kinematics::IVK_EPS_WRIST);
-            qd[r] = [q123[0], q123[1], q123[2], q456[0], q456[1], q456[2]];
-            reach[r] = t.wc.sub(jp[1]).norm();
-            // mu1 of the cost kind.
-            let jv: [V3; 6] = std::array::from_fn(|j| z[j].cross(fl.sub(jp[j])));
-            mu[r] = match ev.fac.cost {
-                CostKind::Linear => mu1_of(&jv),
-                CostKind::Angular => mu1_of(&z),
-                CostKind::Both => (mu1_of(&jv) + mu1_of(&z)) * 0.5,
-            };
-            // Capsules in F.
-            let to_f = |v: V3| M3::splat(&base[r].r).mul(v).add(V3::splat(&base[r].p));
-            let (j1, sh, el, wcf, flf) = (to_f(jp[0]), to_f(jp[1]), to_f(jp[2]), to_f(wc), to_f(fl));
-            let sc = |l: usize| lane_scene(l)[i];
-            let payload = if r == 0 {
-                Cap::new(flf, V3::from_lanes(|l| sc(l).camera.p), ev.fac.camera_mount.body_radius)
-            } else {
-                let tp = V3::from_lanes(|l| sc(l).target.p);
-                let x = sc(0).target.r.column(0).into_owned();
-                let hx = V3::splat(&(x * ev.mockup_half));
-                Cap::new(tp.sub(hx), tp.add(hx), ev.mockup_radius)
-            };
-            caps[r] = [
-                base_caps[r],
-                Cap::new(j1, sh, links.turret),
-                Cap::new(sh, el, links.upper_arm),
-                Cap::new(el, wcf, links.forearm),
-                Cap::new(wcf, flf, links.wrist),
-                payload,
-            ];
-            for c in &caps[r] {
-                flag = flag | c.dd.le(V::splat(1e-12));
-            }
+        let sc = |l: usize| &lane_scene(l)[i];
+        let camera = V3::from_lanes(|l| sc(l).camera.p);
+        let tp = V3::from_lanes(|l| sc(l).target.p);
+        let hx = V3::splat(&(sc(0).target.r.column(0).into_owned() * ev.mockup_half));
+        let mockup = Cap::new(tp.sub(hx), tp.add(hx), ev.mockup_radius);
+        let rs = [
+            robot_sample(&arm_lanes, 0, &path[0][i], &inputs[i][0], Payload::Camera(camera)),
+            robot_sample(&arm_lanes, 1, &path[1][i], &inputs[i][1], Payload::Mockup(&mockup)),
+        ];
+        for c in rs.iter().flat_map(|r| r.caps.iter()) {
+            flag = flag | c.dd.le(V::splat(1e-12));
         }
+        let caps = [rs[0].caps, rs[1].caps];
+        let qd = [rs[0].qd, rs[1].qd];
+        let reach = [rs[0].reach, rs[1].reach];
+        let mu = [rs[0].mu, rs[1].mu];
         // Rows, in the reference's order.
         let mut row = 0;
         for p in &path {
