@@ -1008,6 +1008,57 @@ mod tests {
     }
 
     #[test]
+    fn the_avx2_and_the_plain_build_agree_bit_for_bit() {
+        // `classify_pack` runs the AVX2 build where the CPU has it; the plain build (SSE2) must
+        // give the same outcomes, bit for bit, on a domain-rich leg.
+        use crate::explore::{downsample_indices, Grid};
+        use crate::facility::Facility;
+        use crate::mapping::LegX;
+        use crate::mission::demo::{demo, Body};
+        use crate::mission::legs::{segment, SegmentConfig};
+        use crate::verdict::{free_rotations, scenes};
+        let m = demo(Body::Itokawa).mission;
+        let fac = Facility::default();
+        let leg = segment(&m, &SegmentConfig::default())
+            .into_iter()
+            .find(|l| l.id == "6.2")
+            .unwrap();
+        let h = leg.hemisphere.sign();
+        let d = LegData::new(leg.samples(&m), &fac, h);
+        let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+        let samples = downsample_indices(d.len(), Some(20));
+        let cells = Grid::new(6, 1, 8, 0.0).unwrap().points();
+        let (mut feasible, mut packs) = (0, 0);
+        // Columns along x3 at fixed x1.
+        for i1 in 0..6 {
+            let column: Vec<[f64; 3]> = cells.iter().copied().filter(|x| x[0] == cells[i1][0]).collect();
+            for pack in column.chunks(LANES) {
+                let sc: Vec<Vec<ScenePose>> = pack
+                    .iter()
+                    .map(|&x| {
+                        let lx = LegX::new(&ev.fac, x);
+                        scenes(&ev, &d, &lx, &free_rotations(&d, &lx, &samples), &samples)
+                    })
+                    .collect();
+                let refs: Vec<&[ScenePose]> = sc.iter().map(|s| s.as_slice()).collect();
+                let dispatched = classify_pack(&ev, &d, &samples, &refs);
+                let plain = walk(&ev, &d, &samples, &refs);
+                assert_eq!(format!("{dispatched:?}"), format!("{plain:?}"));
+                feasible += dispatched
+                    .iter()
+                    .filter(|o| matches!(o, Outcome::Decided(s) if s.feasible()))
+                    .count();
+                packs += 1;
+            }
+        }
+        eprintln!(
+            "{packs} packs, {feasible} feasible cells, AVX2 build used: {}",
+            uses_avx2()
+        );
+        assert!(feasible > 0);
+    }
+
+    #[test]
     fn unwrap_ties_are_flagged() {
         let mut tie = M::splat(false);
         let a = V([0.0, 0.0, 0.3, 1.0]);
