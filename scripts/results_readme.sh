@@ -113,18 +113,20 @@ the f64 reference in the same run), on one explorer grid and on every leg of bot
 (\`mission_legs\`, with each leg's feasible fraction). \`fast_full\` is the explorer's CPU path
 (summaries identical to the reference, checked cell by cell in the same run); \`classification\`
 is the verdict and the cost of feasible cells (the path-free pre-check, then the walk that stops
-at the first violated row; the same verdict on every cell, checked in the same run). A feasible
+at the first violated row, four cells at once in SIMD lanes; the same verdict on every cell,
+checked in the same run), \`classification_scalar_walk\` the same one cell at a time. A feasible
 cell costs a whole walk, so the classification rate falls as the feasible fraction grows:
 $(python3 - results/bench/constraints.json <<'PY' 2>/dev/null || json results/bench/constraints.json
 import json, sys
 d = json.load(open(sys.argv[1]))
 legs = d["mission_legs"].pop("per_leg")
 print("```json"); print(json.dumps(d, indent=1)); print("```"); print()
-print("| body | leg | feasible fraction | reference [1e6/s] | fast full [1e6/s] | classification [1e6/s] | classification / reference |")
-print("|---|---|---|---|---|---|---|")
+print("| body | leg | feasible fraction | reference [1e6/s] | fast full [1e6/s] | classification [1e6/s] | classification / reference | scalar walk [1e6/s] | lanes / scalar walk |")
+print("|---|---|---|---|---|---|---|---|---|")
 for l in sorted(legs, key=lambda l: l["feasible_fraction"]):
     print(f"| {l['body']} | {l['leg']} | {100 * l['feasible_fraction']:.1f} % | {l['reference_per_second'] / 1e6:.2f} | "
-          f"{l['fast_full_per_second'] / 1e6:.2f} | {l['classification_per_second'] / 1e6:.2f} | {l['classification_ratio']:.1f}x |")
+          f"{l['fast_full_per_second'] / 1e6:.2f} | {l['classification_per_second'] / 1e6:.2f} | {l['classification_ratio']:.1f}x | "
+          f"{l.get('classification_scalar_walk_per_second', float('nan')) / 1e6:.2f} | {l.get('lane_walk_speedup', float('nan')):.2f}x |")
 PY
 )
 
