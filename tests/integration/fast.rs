@@ -429,3 +429,48 @@ fn lanes_decide_most_cells_themselves() {
         "{decided} decided, {scalar} left"
     );
 }
+
+#[test]
+fn cells_the_lanes_cannot_decide_are_walked_by_the_reference() {
+    // A lamp of zero length is a degenerate capsule, which the lanes leave to the scalar
+    // reference (its segment distance has its own branch there): every cell goes through the
+    // `Outcome::Scalar` path, and the result must be the scalar walk's bit for bit.
+    use raffaello::explore::simd::{classify_pack, Outcome};
+    let m = demo(Body::Itokawa).mission;
+    let mut fac = Facility::default();
+    fac.lamp.length = 0.0;
+    let leg = segment(&m, &SegmentConfig::default())
+        .into_iter()
+        .find(|l| l.id == "6.2")
+        .unwrap();
+    let h = leg.hemisphere.sign();
+    let d = LegData::new(leg.samples(&m), &fac, h);
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+    let samples = downsample_indices(d.len(), Some(20));
+    let cells = Grid::new(12, 1, 9, 0.0).unwrap().points();
+    let lanes = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Lanes);
+    let scalar = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Scalar);
+    let feasible = scalar.iter().filter(|s| s.feasible()).count();
+    assert!(feasible > 0, "the check must include feasible cells");
+    for (c, (a, b)) in lanes.iter().zip(&scalar).enumerate() {
+        assert!(same(a, b), "cell {c}: lanes {a:?} vs scalar {b:?}");
+    }
+    // And the packs say so.
+    use raffaello::mapping::LegX;
+    use raffaello::verdict::{free_rotations, scenes};
+    let sc: Vec<_> = cells[..4]
+        .iter()
+        .map(|&x| {
+            let lx = LegX::new(&ev.fac, x);
+            scenes(&ev, &d, &lx, &free_rotations(&d, &lx, &samples), &samples)
+        })
+        .collect();
+    let refs: Vec<&[_]> = sc.iter().map(|s| s.as_slice()).collect();
+    assert!(classify_pack(&ev, &d, &samples, &refs)
+        .iter()
+        .all(|o| *o == Outcome::Scalar));
+    eprintln!(
+        "degenerate lamp: {} cells, {feasible} feasible, every one walked by the reference",
+        cells.len()
+    );
+}
