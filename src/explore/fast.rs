@@ -168,7 +168,13 @@ fn classify_group(
                 return;
             }
             let refs: Vec<&[ScenePose]> = bufs[..pack.len()].iter().map(|s| s.as_slice()).collect();
-            let outcomes = simd::classify_pack(ev, d, samples, &refs);
+            // A pack of one costs more than the scalar walk (the four lanes take about 1.7
+            // scalar walks with this machine's AVX2).
+            let outcomes = if refs.len() == 1 {
+                vec![simd::Outcome::Scalar]
+            } else {
+                simd::classify_pack(ev, d, samples, &refs)
+            };
             for ((&c, sc), o) in pack.iter().zip(&refs).zip(outcomes) {
                 let s = match o {
                     simd::Outcome::Decided(s) => s,
