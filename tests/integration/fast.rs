@@ -17,14 +17,18 @@ fn legs(body: Body) -> Vec<(String, Evaluator, LegData)> {
 
 /// Every leg of a demo mission on the default facility at length scale `scale`.
 fn legs_at(body: Body, scale: f64) -> Vec<(String, Evaluator, LegData)> {
+    legs_on(body, scale, &Facility::default())
+}
+
+/// Every leg of a demo mission on facility `fac` at length scale `scale`.
+fn legs_on(body: Body, scale: f64, fac: &Facility) -> Vec<(String, Evaluator, LegData)> {
     let m = demo(body).mission;
-    let fac = Facility::default();
     segment(&m, &SegmentConfig::default())
         .into_iter()
         .map(|l| {
             let h = l.hemisphere.sign();
-            let d = LegData::new(l.samples(&m), &fac, h);
-            (l.id.clone(), Evaluator::new(&fac, scale, h), d)
+            let d = LegData::new(l.samples(&m), fac, h);
+            (l.id.clone(), Evaluator::new(fac, scale, h), d)
         })
         .collect()
 }
@@ -436,16 +440,11 @@ fn cells_the_lanes_cannot_decide_are_walked_by_the_reference() {
     // reference (its segment distance has its own branch there): every cell goes through the
     // `Outcome::Scalar` path, and the result must be the scalar walk's bit for bit.
     use raffaello::explore::simd::{classify_pack, Outcome};
-    let m = demo(Body::Itokawa).mission;
     let mut fac = Facility::default();
     fac.lamp.length = 0.0;
-    let leg = segment(&m, &SegmentConfig::default())
-        .into_iter()
-        .find(|l| l.id == "6.2")
-        .unwrap();
-    let h = leg.hemisphere.sign();
-    let d = LegData::new(leg.samples(&m), &fac, h);
-    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
+    let all = legs_on(Body::Itokawa, 1.0 / 2000.0, &fac);
+    let (_, ev, d) = all.iter().find(|(i, _, _)| i == "6.2").unwrap();
+    let (ev, d) = (ev.clone(), d.clone());
     let samples = downsample_indices(d.len(), Some(20));
     let cells = Grid::new(12, 1, 9, 0.0).unwrap().points();
     let lanes = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Lanes);
