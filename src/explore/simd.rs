@@ -20,7 +20,9 @@
 //!
 //! Units and frames as in [`crate::verdict`] (rad, rad per facility second, m; robot base frames
 //! for the kinematics, F for the rows). Needs an arm whose joints turn about principal axes (the
-//! GP12); [`walkable`] says whether this evaluator qualifies.
+//! GP12); [`walkable`] says whether this evaluator qualifies. [`classify_pack`] runs an AVX2 build
+//! where the CPU has it ([`uses_avx2`]) and the plain (SSE2) build otherwise, with the same
+//! results.
 
 use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_RANGES};
 use crate::facility::CostKind;
@@ -31,7 +33,7 @@ use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
 /// Rows within this of 0 [m, rad] are re-evaluated by the scalar reference: far above the lanes'
-/// rounding against the reference (about 1e-13 on the demo legs, see the parity tests).
+/// rounding against the reference (about 1e-15 on the demo legs, reported by the parity tests).
 pub const SIMD_TOLERANCE: f64 = 1e-7;
 
 /// Width of the bands around the reference's discrete thresholds (singularities at 1e-12,
