@@ -29,6 +29,7 @@ pub mod progress;
 pub mod refine;
 pub mod rng;
 pub mod robot_export;
+pub mod roles;
 pub mod rotation;
 pub mod shape;
 pub mod snapshot;

@@ -57,40 +57,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Mission, Sample};
 
-/// Which side of the target equator the camera is over.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Hemisphere {
-    North,
-    South,
-}
-
-impl Hemisphere {
-    /// +1 for North, -1 for South.
-    pub fn sign(self) -> f64 {
-        match self {
-            Hemisphere::North => 1.0,
-            Hemisphere::South => -1.0,
-        }
-    }
-
-    /// Hemisphere of a target-frame pole coordinate (`z >= 0` is North).
-    pub fn of_z(z: f64) -> Self {
-        if z >= 0.0 {
-            Hemisphere::North
-        } else {
-            Hemisphere::South
-        }
-    }
-}
-
-impl std::fmt::Display for Hemisphere {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Hemisphere::North => "north",
-            Hemisphere::South => "south",
-        })
-    }
-}
+pub use crate::roles::Hemisphere;
 
 /// What ended a leg.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

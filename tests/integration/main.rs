@@ -12,6 +12,7 @@ mod fast;
 mod faults;
 mod fuzz;
 mod fuzz_ccsds;
+mod golden;
 mod kinematics;
 mod mapping;
 mod mission;
