@@ -24,7 +24,9 @@
 //! ([`crate::facility::CostKind`]).
 
 use crate::facility::{CostKind, Facility, CAGE_PLANES};
-use crate::kinematics::{manipulability_of, Arm};
+use crate::kernel::arm::Blocks;
+use crate::kernel::{Pose3, Real, Vec3};
+use crate::kinematics::{joints3, Arm};
 use crate::mapping::{Mounts, RobotState, ScenePose};
 use nalgebra::Vector3;
 
@@ -190,83 +192,138 @@ pub struct Capsule {
     pub r: f64,
 }
 
+/// Below this squared length [m^2] a capsule's segment is a point in [`segment_distance_pre`].
+pub const SEGMENT_EPS: f64 = 1e-18;
+
 /// Distance between two segments (Ericson, Real-Time Collision Detection §5.1.9); continuous.
 pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>, q2: &Vector3<f64>) -> f64 {
-    let d1 = q1 - p1;
-    let d2 = q2 - p2;
-    segment_distance_pre(p1, &d1, d1.dot(&d1), p2, &d2, d2.dot(&d2))
+    let (p1, p2) = (Vec3::from_na(p1), Vec3::from_na(p2));
+    let d1 = Vec3::from_na(q1).sub(p1);
+    let d2 = Vec3::from_na(q2).sub(p2);
+    segment_distance_pre(p1, d1, d1.dot(d1), p2, d2, d2.dot(d2))
 }
 
 /// [`segment_distance`] with each segment given as start, direction `d = q - p` and `|d|^2`
-/// (precomputed once per capsule when a capsule enters several pairs).
-#[inline]
-pub fn segment_distance_pre(
-    p1: &Vector3<f64>,
-    d1: &Vector3<f64>,
-    a: f64,
-    p2: &Vector3<f64>,
-    d2: &Vector3<f64>,
-    e: f64,
-) -> f64 {
-    let r = p1 - p2;
-    let f = d2.dot(&r);
-    const EPS: f64 = 1e-18;
-    let (s, t);
-    if a <= EPS && e <= EPS {
-        return r.norm();
+/// (precomputed once per capsule when a capsule enters several pairs). Degenerate segments
+/// (`|d|^2 <= SEGMENT_EPS`) are points; every branch is a mask, so lanes take their own.
+#[inline(always)]
+pub fn segment_distance_pre<T: Real>(p1: Vec3<T>, d1: Vec3<T>, a: T, p2: Vec3<T>, d2: Vec3<T>, e: T) -> T {
+    let eps = T::splat(SEGMENT_EPS);
+    let r = p1.sub(p2);
+    let f = d2.dot(r);
+    let (pa, pe) = (a.le(eps), e.le(eps));
+    let both = pa & pe;
+    let c = d1.dot(r);
+    let b = d1.dot(d2);
+    let denom = a * e - b * b;
+    let s0 = T::select(denom.gt(eps), ((b * f - c * e) / denom).clamp(0.0, 1.0), T::zero());
+    let t0 = (b * s0 + f) / e;
+    let (lt, gt) = (t0.lt(T::zero()), t0.gt(T::splat(1.0)));
+    let mut s = T::select(
+        lt,
+        (-c / a).clamp(0.0, 1.0),
+        T::select(gt, ((b - c) / a).clamp(0.0, 1.0), s0),
+    );
+    let mut t = T::select(lt, T::zero(), T::select(gt, T::splat(1.0), t0));
+    if T::any(pa | pe) {
+        // A point against a segment (or two points).
+        s = T::select(pa, T::zero(), T::select(pe, (-c / a).clamp(0.0, 1.0), s));
+        t = T::select(pa, (f / e).clamp(0.0, 1.0), T::select(pe, T::zero(), t));
     }
-    if a <= EPS {
-        s = 0.0;
-        t = (f / e).clamp(0.0, 1.0);
-    } else {
-        let c = d1.dot(&r);
-        if e <= EPS {
-            t = 0.0;
-            s = (-c / a).clamp(0.0, 1.0);
-        } else {
-            let b = d1.dot(d2);
-            let denom = a * e - b * b;
-            let mut s0 = if denom > EPS {
-                ((b * f - c * e) / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let mut t0 = (b * s0 + f) / e;
-            if t0 < 0.0 {
-                t0 = 0.0;
-                s0 = (-c / a).clamp(0.0, 1.0);
-            } else if t0 > 1.0 {
-                t0 = 1.0;
-                s0 = ((b - c) / a).clamp(0.0, 1.0);
-            }
-            s = s0;
-            t = t0;
-        }
+    let d = r.add(d1.scale(s)).sub(d2.scale(t)).norm();
+    if T::any(both) {
+        return T::select(both, r.norm(), d);
     }
-    (r + d1 * s - d2 * t).norm()
+    d
 }
 
-/// A capsule with its direction and squared length precomputed.
+/// A capsule over a [`Real`] with its direction and squared length precomputed.
 #[derive(Debug, Clone, Copy)]
-struct PreCapsule {
-    a: Vector3<f64>,
-    d: Vector3<f64>,
-    dd: f64,
-    r: f64,
+pub struct Cap<T> {
+    pub a: Vec3<T>,
+    pub b: Vec3<T>,
+    d: Vec3<T>,
+    dd: T,
+    pub r: f64,
 }
 
-impl PreCapsule {
-    fn new(c: &Capsule) -> Self {
-        let d = c.b - c.a;
+impl<T: Real> Cap<T> {
+    #[inline(always)]
+    pub fn new(a: Vec3<T>, b: Vec3<T>, r: f64) -> Self {
+        let d = b.sub(a);
         Self {
-            a: c.a,
+            a,
+            b,
             d,
-            dd: d.dot(&d),
-            r: c.r,
+            dd: d.dot(d),
+            r,
         }
     }
-    fn distance(&self, o: &PreCapsule) -> f64 {
-        segment_distance_pre(&self.a, &self.d, self.dd, &o.a, &o.d, o.dd) - self.r - o.r
+    /// Surface distance to `o` (negative when they overlap).
+    #[inline(always)]
+    pub fn distance(&self, o: &Cap<T>) -> T {
+        segment_distance_pre(self.a, self.d, self.dd, o.a, o.d, o.dd) - self.r - o.r
+    }
+    /// Squared segment length (a degenerate capsule is a ball).
+    #[inline(always)]
+    pub fn length_squared(&self) -> T {
+        self.dd
+    }
+    /// Bounding sphere: centre and radius (half-length plus radius).
+    #[inline(always)]
+    fn sphere(&self) -> (Vec3<T>, T) {
+        (self.a.add(self.d.scale_f(0.5)), self.dd.sqrt() * 0.5 + self.r)
+    }
+}
+
+/// One robot at one sample as its rows see it: joints, IVK speeds, reach (shoulder to the wrist
+/// centre the flange target asks for) and the chain points of its capsules in the robot's base
+/// frame (joint 1 origin, shoulder, elbow, wrist centre, flange).
+#[derive(Debug, Clone, Copy)]
+pub struct RobotRows<T> {
+    pub q: [T; 6],
+    pub qd: [T; 6],
+    pub reach: T,
+    pub points: [Vec3<T>; 5],
+}
+
+impl RobotRows<f64> {
+    /// From a reference robot state.
+    #[inline]
+    pub fn of(st: &RobotState) -> Self {
+        let f = &st.frames;
+        let v = Vec3::from_na;
+        RobotRows {
+            q: st.q,
+            qd: st.qd,
+            reach: st.reach,
+            points: [
+                v(&f.joints[0].p),
+                v(&f.joints[1].p),
+                v(&f.joints[2].p),
+                v(&f.wrist_centre()),
+                v(&f.flange.p),
+            ],
+        }
+    }
+}
+
+/// What the rows need of a scene pose: the camera centre, the target centre and the target's x
+/// axis (the mockup capsule's axis), in F.
+#[derive(Debug, Clone, Copy)]
+pub struct SceneRows<T> {
+    pub camera: Vec3<T>,
+    pub target: Vec3<T>,
+    pub target_x: Vec3<T>,
+}
+
+impl SceneRows<f64> {
+    pub fn of(s: &ScenePose) -> Self {
+        SceneRows {
+            camera: Vec3::from_na(&s.camera.p),
+            target: Vec3::from_na(&s.target.p),
+            target_x: Vec3::from_na(&s.target.r.column(0).into_owned()),
+        }
     }
 }
 
@@ -289,6 +346,14 @@ pub struct Evaluator {
     /// Mockup capsule in T: half-length along x and radius.
     pub mockup_half: f64,
     pub mockup_radius: f64,
+    /// The Jacobian blocks of the cost ([`Facility::cost`]).
+    pub blocks: Blocks,
+}
+
+/// The group index of `g` in the row layout.
+#[inline(always)]
+const fn gi(g: Group) -> usize {
+    g as usize
 }
 
 impl Evaluator {
@@ -322,97 +387,73 @@ impl Evaluator {
             phase_min: m.phase_deg.to_radians(),
             mockup_half: (a - rad).max(0.0) * scale,
             mockup_radius: rad * scale,
+            blocks: match fac.cost {
+                CostKind::Linear => Blocks::Linear,
+                CostKind::Angular => Blocks::Angular,
+                CostKind::Both => Blocks::Both,
+            },
             arm,
             fac: fac.clone(),
             scale,
         }
     }
 
-    /// The six capsules of robot `i` (0 or 1) in F.
-    pub fn capsules(&self, i: usize, st: &RobotState, s: &ScenePose) -> [Capsule; 6] {
-        let base = &self.mounts.base[i];
-        let f = &st.frames;
+    /// The six capsules of robot `i` (0 or 1) in F, from its chain points in its base frame
+    /// ([`RobotRows::points`]) and the scene.
+    #[inline(always)]
+    pub fn caps<T: Real>(&self, i: usize, points: &[Vec3<T>; 5], s: &SceneRows<T>) -> [Cap<T>; 6] {
+        let base = Pose3::<T>::splat(&self.mounts.base[i]);
         let l = &self.fac.links;
-        let to_f = |p: &Vector3<f64>| base.apply(p);
-        let o = base.p;
-        let j1 = to_f(&f.joints[0].p);
-        let sh = to_f(&f.joints[1].p);
-        let el = to_f(&f.joints[2].p);
-        let wc = to_f(&f.wrist_centre());
-        let fl = to_f(&f.flange.p);
+        let o = Vec3::splat(&self.mounts.base[i].p);
+        let [j1, sh, el, wc, fl] = points.map(|p| base.apply(p));
         let payload = if i == 0 {
-            Capsule {
-                a: fl,
-                b: s.camera.p,
-                r: self.fac.camera_mount.body_radius,
-            }
+            Cap::new(fl, s.camera, self.fac.camera_mount.body_radius)
         } else {
-            let x = s.target.r.column(0).into_owned();
-            Capsule {
-                a: s.target.p - x * self.mockup_half,
-                b: s.target.p + x * self.mockup_half,
-                r: self.mockup_radius,
-            }
+            let h = s.target_x.scale_f(self.mockup_half);
+            Cap::new(s.target.sub(h), s.target.add(h), self.mockup_radius)
         };
+        let top = Vec3::splat(&(self.mounts.base[i].p + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret)));
         [
-            Capsule {
-                a: o,
-                b: o + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret),
-                r: l.base,
-            },
-            Capsule {
-                a: j1,
-                b: sh,
-                r: l.turret,
-            },
-            Capsule {
-                a: sh,
-                b: el,
-                r: l.upper_arm,
-            },
-            Capsule {
-                a: el,
-                b: wc,
-                r: l.forearm,
-            },
-            Capsule {
-                a: wc,
-                b: fl,
-                r: l.wrist,
-            },
+            Cap::new(o, top, l.base),
+            Cap::new(j1, sh, l.turret),
+            Cap::new(sh, el, l.upper_arm),
+            Cap::new(el, wc, l.forearm),
+            Cap::new(wc, fl, l.wrist),
             payload,
         ]
     }
 
-    /// mu1 of one robot for the configured cost kind.
+    /// The six capsules of robot `i` (0 or 1) in F.
+    pub fn capsules(&self, i: usize, st: &RobotState, s: &ScenePose) -> [Capsule; 6] {
+        self.caps(i, &RobotRows::of(st).points, &SceneRows::of(s))
+            .map(|c| Capsule {
+                a: c.a.to_na(),
+                b: c.b.to_na(),
+                r: c.r,
+            })
+    }
+
+    /// mu1 of one robot for the configured cost kind ([`crate::kernel::arm::mu1`]).
     pub fn mu1(&self, st: &RobotState) -> f64 {
-        // Only the block the cost needs (the same arithmetic as `kinematics::manipulability`).
-        let j = self.arm.jacobian_of(&st.frames);
-        let linear = || {
-            let b = j.fixed_rows::<3>(0);
-            manipulability_of(&(b * b.transpose())).mu1
-        };
-        let angular = || {
-            let b = j.fixed_rows::<3>(3);
-            manipulability_of(&(b * b.transpose())).mu1
-        };
-        match self.fac.cost {
-            CostKind::Linear => linear(),
-            CostKind::Angular => angular(),
-            CostKind::Both => 0.5 * (linear() + angular()),
-        }
+        crate::kernel::arm::mu1(&joints3(&st.frames), self.blocks)
     }
 
     /// The two joint-angle rows of joint `j` (0-based) at angle `q` [rad]: upper, lower.
-    #[inline]
-    pub fn joint_angle_rows(&self, j: usize, q: f64) -> [f64; 2] {
-        [q - self.q_lim[j].1, self.q_lim[j].0 - q]
+    #[inline(always)]
+    pub fn joint_angle_rows<T: Real>(&self, j: usize, q: T) -> [T; 2] {
+        [q - self.q_lim[j].1, T::splat(self.q_lim[j].0) - q]
     }
 
     /// A joint-speed row of joint `j` for the signed speed `v` [rad per facility second].
-    #[inline]
-    pub fn speed_row(&self, j: usize, v: f64) -> f64 {
+    #[inline(always)]
+    pub fn speed_row<T: Real>(&self, j: usize, v: T) -> T {
         v - self.v_lim[j]
+    }
+
+    /// The no-shadow row at a sample of phase angle `phase` [rad].
+    #[inline(always)]
+    pub fn phase_row(&self, phase: f64) -> f64 {
+        self.phase_min - phase
     }
 
     /// All 161 rows at one sample given the robots' states; returns the per-robot mu1 too.
@@ -431,11 +472,8 @@ impl Evaluator {
         [self.mu1(&robots[0]), self.mu1(&robots[1])]
     }
 
-    /// The rows of [`Evaluator::rows`] handed to `sink` in row order (the one definition of every
-    /// row's arithmetic). A pruning sink ([`RowSink::PRUNES`]) is asked before each capsule
-    /// distance for the value a row must reach to matter ([`RowSink::threshold`]); the bound is the bounding-sphere
-    /// one, `dist(a, b) >= |c_a - c_b| - (h_a + r_a) - (h_b + r_b)` (centres `c`, half-lengths
-    /// `h`). A sink that reports [`RowSink::done`] stops the evaluation between groups.
+    /// The rows of [`Evaluator::rows`] handed to `sink` in row order ([`Evaluator::rows_generic`]
+    /// in f64, behind the [`RowSink::GROUP_WORST`] reduction when the sink asks for it).
     pub fn rows_with<S: RowSink>(
         &self,
         s: &ScenePose,
@@ -445,73 +483,77 @@ impl Evaluator {
         sink: &mut S,
     ) {
         let mut sink = GroupWorst::new(sink);
-        self.rows_into(s, robots, phase, chord, &mut sink);
+        let rr = [RobotRows::of(&robots[0]), RobotRows::of(&robots[1])];
+        self.rows_generic(&SceneRows::of(s), &rr, phase, chord, &mut sink);
         sink.flush();
     }
 
-    fn rows_into<S: RowSink>(
+    /// The one definition of every row's arithmetic, over a [`Real`], handed to `sink` in row
+    /// order. A pruning sink ([`RowSink::PRUNES`]) is asked before each capsule distance for the
+    /// value a row must reach to matter ([`RowSink::threshold`]); the bound is the
+    /// bounding-sphere one, `dist(a, b) >= |c_a - c_b| - (h_a + r_a) - (h_b + r_b)` (centres
+    /// `c`, half-lengths `h`), and a distance is computed when any lane may reach its threshold.
+    /// A sink that reports [`RowSink::done`] stops the evaluation between groups.
+    #[inline(always)]
+    pub fn rows_generic<T: Real, S: RowSink<T>>(
         &self,
-        s: &ScenePose,
-        robots: &[RobotState; 2],
+        s: &SceneRows<T>,
+        robots: &[RobotRows<T>; 2],
         phase: f64,
-        chord: Option<&[[f64; 6]; 2]>,
-        sink: &mut GroupWorst<'_, S>,
+        chord: Option<&[[T; 6]; 2]>,
+        sink: &mut S,
     ) {
         let mut i = 0;
         for st in robots {
             for j in 0..6 {
                 let [up, down] = self.joint_angle_rows(j, st.q[j]);
-                sink.put(0, i, up);
-                sink.put(0, i + 1, down);
+                sink.put(gi(Group::JointAngle), i, up);
+                sink.put(gi(Group::JointAngle), i + 1, down);
                 i += 2;
             }
         }
-        debug_assert_eq!(i, GROUP_RANGES[1].0);
+        debug_assert_eq!(i, GROUP_RANGES[gi(Group::JointSpeed)].0);
         for (r, st) in robots.iter().enumerate() {
             for j in 0..6 {
                 let (up, down) = match chord {
                     Some(c) => (st.qd[j].max(c[r][j]), (-st.qd[j]).max(-c[r][j])),
                     None => (st.qd[j], -st.qd[j]),
                 };
-                sink.put(1, i, self.speed_row(j, up));
-                sink.put(1, i + 1, self.speed_row(j, down));
+                sink.put(gi(Group::JointSpeed), i, self.speed_row(j, up));
+                sink.put(gi(Group::JointSpeed), i + 1, self.speed_row(j, down));
                 i += 2;
             }
         }
         for st in robots {
-            sink.put(2, i, st.reach - self.reach_lim.1);
-            sink.put(2, i + 1, self.reach_lim.0 - st.reach);
+            sink.put(gi(Group::Reach), i, st.reach - self.reach_lim.1);
+            sink.put(gi(Group::Reach), i + 1, T::splat(self.reach_lim.0) - st.reach);
             i += 2;
         }
         if sink.done() {
             return;
         }
-        let caps = [self.capsules(0, &robots[0], s), self.capsules(1, &robots[1], s)];
-        let pre = [
-            caps[0].map(|c| PreCapsule::new(&c)),
-            caps[1].map(|c| PreCapsule::new(&c)),
-        ];
-        let lamp = PreCapsule::new(&self.lamp);
+        let caps = [self.caps(0, &robots[0].points, s), self.caps(1, &robots[1].points, s)];
+        let lamp = Cap::new(Vec3::splat(&self.lamp.a), Vec3::splat(&self.lamp.b), self.lamp.r);
         let mr = self.fac.margins.robot;
         let md = self.fac.margins.distance;
-        // Bounding spheres (centre, half-length + radius), only for a pruning sink.
-        let sphere = |c: &PreCapsule| (c.a + c.d * 0.5, 0.5 * c.dd.sqrt() + c.r);
+        // Bounding spheres, only for a pruning sink.
         let spheres = if S::PRUNES {
-            [pre[0].map(|c| sphere(&c)), pre[1].map(|c| sphere(&c))]
+            [caps[0].map(|c| c.sphere()), caps[1].map(|c| c.sphere())]
         } else {
-            [[(Vector3::zeros(), 0.0); 6]; 2]
+            [[(Vec3::zero(), T::zero()); 6]; 2]
         };
-        let lamp_sphere = sphere(&lamp);
+        let lamp_sphere = lamp.sphere();
         // Whether `m - dist(a, b)` can reach the sink's threshold `thr`, from the spheres (a
         // lower bound of the distance): `m - (|c_a - c_b| - s_a - s_b) >= thr`, compared squared.
-        let can_reach = |m: f64, a: &(Vector3<f64>, f64), b: &(Vector3<f64>, f64), thr: f64| {
-            let r = m + a.1 + b.1 - thr;
-            !(r < 0.0 || (a.0 - b.0).norm_squared() > r * r)
+        let can_reach = |m: f64, a: &(Vec3<T>, T), b: &(Vec3<T>, T), thr: T| {
+            let r = a.1 + m + b.1 - thr;
+            T::any(!(r.lt(T::zero()) | a.0.sub(b.0).norm_squared().gt(r * r)))
         };
-        for (ia, a) in pre[0].iter().enumerate() {
-            for (ib, b) in pre[1].iter().enumerate() {
-                if !S::PRUNES || can_reach(mr, &spheres[0][ia], &spheres[1][ib], sink.threshold(3)) {
-                    sink.put(3, i, mr - a.distance(b));
+        for (ia, a) in caps[0].iter().enumerate() {
+            for (ib, b) in caps[1].iter().enumerate() {
+                let g = gi(Group::RobotRobot);
+                if !S::PRUNES || can_reach(mr, &spheres[0][ia], &spheres[1][ib], sink.threshold(g)) {
+                    sink.put(g, i, T::splat(mr) - a.distance(b));
                 }
                 i += 1;
             }
@@ -522,8 +564,9 @@ impl Evaluator {
         for cs in &caps {
             for c in &cs[1..] {
                 for (n, off) in &self.planes {
-                    let sd = (n.dot(&c.a) - off).min(n.dot(&c.b) - off);
-                    sink.put(4, i, c.r + md - sd);
+                    let n = Vec3::splat(n);
+                    let sd = (n.dot(c.a) - *off).min(n.dot(c.b) - *off);
+                    sink.put(gi(Group::RobotCage), i, T::splat(c.r + md) - sd);
                     i += 1;
                 }
             }
@@ -531,40 +574,41 @@ impl Evaluator {
         if sink.done() {
             return;
         }
-        for (r, cs) in pre.iter().enumerate() {
+        for (r, cs) in caps.iter().enumerate() {
             for (ic, c) in cs.iter().enumerate() {
-                if !S::PRUNES || can_reach(md, &spheres[r][ic], &lamp_sphere, sink.threshold(5)) {
-                    sink.put(5, i, md - c.distance(&lamp));
+                let g = gi(Group::RobotLamp);
+                if !S::PRUNES || can_reach(md, &spheres[r][ic], &lamp_sphere, sink.threshold(g)) {
+                    sink.put(g, i, T::splat(md) - c.distance(&lamp));
                 }
                 i += 1;
             }
         }
-        sink.put(6, i, self.phase_min - phase);
+        sink.put(gi(Group::NoShadow), i, T::splat(self.phase_row(phase)));
         debug_assert_eq!(i + 1, ROWS);
     }
 }
 
-/// Where [`Evaluator::rows_with`] puts its rows.
-pub trait RowSink {
+/// Where [`Evaluator::rows_generic`] puts its rows (`T`: `f64`, or the lanes).
+pub trait RowSink<T: Real = f64> {
     /// Whether the sink may skip rows ([`RowSink::threshold`] is asked only then).
     const PRUNES: bool = false;
     /// Whether the sink needs only each group's worst row: [`Evaluator::rows_with`] then reduces
     /// every group of a call itself and puts once per group, the worst value after
-    /// [`crate::verdict::sanitize`] at the lowest row reaching it (what a sink keeping
-    /// per-group maxima with `>` and the first row reaching them sees from every row). It also
-    /// raises the threshold of a group to the group's worst so far, which such a sink must accept.
+    /// [`sanitize`] at the lowest row reaching it (what a sink keeping per-group maxima with `>`
+    /// and the first row reaching them sees from every row). It also raises the threshold of a
+    /// group to the group's worst so far, which such a sink must accept.
     const GROUP_WORST: bool = false;
     /// Row `row` of group `group` has value `v` (as computed: NaN kept).
-    fn put(&mut self, group: usize, row: usize, v: f64);
+    fn put(&mut self, group: usize, row: usize, v: T);
     /// The value a row of `group` must reach to change what the sink keeps (rows bounded
     /// strictly below it may be skipped; NaN or -inf: none may).
     #[inline]
-    fn threshold(&self, _group: usize) -> f64 {
-        f64::NEG_INFINITY
+    fn threshold(&self, _group: usize) -> T {
+        T::splat(f64::NEG_INFINITY)
     }
     /// The sink has what it needs: the remaining groups of this sample may be skipped.
     #[inline]
-    fn done(&self) -> bool {
+    fn done(&mut self) -> bool {
         false
     }
 }
@@ -591,6 +635,17 @@ impl<'a, S: RowSink> GroupWorst<'a, S> {
         }
     }
     #[inline]
+    fn flush(&mut self) {
+        if S::GROUP_WORST && self.any {
+            self.inner.put(self.group, self.row, self.v);
+            self.any = false;
+        }
+    }
+}
+
+impl<S: RowSink> RowSink for GroupWorst<'_, S> {
+    const PRUNES: bool = S::PRUNES;
+    #[inline]
     fn put(&mut self, group: usize, row: usize, v: f64) {
         if !S::GROUP_WORST {
             return self.inner.put(group, row, v);
@@ -599,18 +654,11 @@ impl<'a, S: RowSink> GroupWorst<'a, S> {
             self.flush();
             self.group = group;
         }
-        let v = crate::verdict::sanitize(v);
+        let v = sanitize(v);
         if !self.any || v > self.v {
             self.v = v;
             self.row = row;
             self.any = true;
-        }
-    }
-    #[inline]
-    fn flush(&mut self) {
-        if S::GROUP_WORST && self.any {
-            self.inner.put(self.group, self.row, self.v);
-            self.any = false;
         }
     }
     #[inline]
@@ -636,6 +684,20 @@ impl RowSink for ArraySink<'_> {
     #[inline]
     fn put(&mut self, _group: usize, row: usize, v: f64) {
         self.0[row] = v;
+    }
+}
+
+/// The value a NaN row takes in every reduction (CPU and shader): violated, and finite in f32
+/// and in JSON.
+pub const NAN_VIOLATION: f64 = 1e30;
+
+/// A row value as the reductions see it: NaN counts as violated ([`NAN_VIOLATION`]).
+#[inline(always)]
+pub fn sanitize(v: f64) -> f64 {
+    if v.is_nan() {
+        NAN_VIOLATION
+    } else {
+        v
     }
 }
 

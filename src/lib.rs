@@ -16,6 +16,7 @@ pub mod facility;
 pub mod facility_pulses;
 pub mod inform;
 pub mod io;
+pub mod kernel;
 pub mod kinematics;
 pub mod lanes;
 pub mod limits;

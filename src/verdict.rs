@@ -35,19 +35,7 @@ use crate::mapping::{
 use nalgebra::Matrix3;
 use std::f64::consts::PI;
 
-/// The value a NaN row takes in every reduction (CPU and shader): violated, and finite in f32 and
-/// in JSON.
-pub const NAN_VIOLATION: f64 = 1e30;
-
-/// A row value as the reductions see it: NaN becomes [`NAN_VIOLATION`].
-#[inline]
-pub fn sanitize(v: f64) -> f64 {
-    if v.is_nan() {
-        NAN_VIOLATION
-    } else {
-        v
-    }
-}
+pub use crate::constraints::{sanitize, NAN_VIOLATION};
 
 /// Mean joint speed of a path between two consecutive samples `dtau` facility seconds apart
 /// [rad/s]: the chord speed that the joint-speed rows hold beside the IVK speed.
@@ -540,7 +528,7 @@ impl RowSink for Reducer {
         }
     }
     #[inline]
-    fn done(&self) -> bool {
+    fn done(&mut self) -> bool {
         self.decided()
     }
 }
@@ -632,7 +620,7 @@ impl RowSink for PathFreeSink {
         PRECHECK_TOLERANCE
     }
     #[inline]
-    fn done(&self) -> bool {
+    fn done(&mut self) -> bool {
         self.found.is_some()
     }
 }
