@@ -30,14 +30,16 @@ use crate::verdict::{
 };
 use rayon::prelude::*;
 
-/// How a verdict-only walk ([`Reduction::Verdict`]) runs on the CPU.
+/// How a walk runs on the CPU.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Walk {
-    /// One cell at a time, the scalar reference arithmetic ([`classify_scenes`]).
+    /// One cell at a time, the scalar reference arithmetic ([`classify_scenes`],
+    /// [`reduce_scenes`]): bit for bit the reference.
     Scalar,
-    /// [`LANES`] cells at a time along x3 ([`simd::classify_pack`]); cells inside its tolerance
-    /// or at a near-tie are walked by the scalar reference. Falls back to [`Walk::Scalar`] for an
-    /// arm the lanes do not cover ([`simd::walkable`]).
+    /// [`LANES`] cells at a time along x3 ([`simd::classify_pack`], [`simd::summarize_pack`]);
+    /// cells inside its tolerance or at a near-tie are walked by the scalar reference: the
+    /// verdict is the reference's, values equal to rounding. Falls back to [`Walk::Scalar`] for
+    /// an arm the lanes do not cover ([`simd::walkable`]).
     Lanes,
 }
 
@@ -52,7 +54,13 @@ pub fn evaluate(
     evaluate_with(ev, d, cells, samples, mode, Walk::Lanes)
 }
 
-/// [`evaluate`] with the verdict-only walk chosen (the benchmark and the parity tests compare
+/// Full summaries of `cells` by the scalar reference walk ([`Walk::Scalar`]): bit for bit
+/// `verdict::summarize` (the picks and seeds that the refinement starts from).
+pub fn exact(ev: &Evaluator, d: &LegData, cells: &[[f64; 3]], samples: &[usize]) -> Vec<CellSummary> {
+    evaluate_with(ev, d, cells, samples, Reduction::Full, Walk::Scalar)
+}
+
+/// [`evaluate`] with the walk chosen (the benchmark and the parity tests compare
 /// the two).
 pub fn evaluate_with(
     ev: &Evaluator,
@@ -114,8 +122,11 @@ fn evaluate_group(
     let bs = free_rotations(d, &lx0, samples);
     let mut scene = scenes(ev, d, &lx0, &bs, samples);
     let rrs: Vec<_> = samples.iter().map(|&k| camera_offset(d, &bs[k], k, ev.scale)).collect();
-    if mode == Reduction::Verdict && walk == Walk::Lanes {
-        return classify_group(ev, d, cells, group, samples, scene, &rrs);
+    if walk == Walk::Lanes {
+        return match mode {
+            Reduction::Verdict => classify_group(ev, d, cells, group, samples, scene, &rrs),
+            Reduction::Full => summarize_group(ev, d, cells, group, samples, scene, &rrs),
+        };
     }
     // What the previous cell of the group (along x3) tells the verdict-only walk's pre-check.
     let mut neighbour = Neighbour::Unknown;
@@ -134,6 +145,45 @@ fn evaluate_group(
             (c, summary)
         })
         .collect()
+}
+
+/// Full summaries of one (x1, x2) group in packs of [`LANES`] cells along x3
+/// ([`simd::summarize_pack`]); the cells the lanes leave to the reference (and a pack of one)
+/// are walked by the scalar reference.
+fn summarize_group(
+    ev: &Evaluator,
+    d: &LegData,
+    cells: &[[f64; 3]],
+    group: &[usize],
+    samples: &[usize],
+    template: Vec<ScenePose>,
+    rrs: &[nalgebra::Vector3<f64>],
+) -> Vec<(usize, CellSummary)> {
+    let mut bufs: Vec<Vec<ScenePose>> = vec![template; LANES];
+    let mut out = Vec::with_capacity(group.len());
+    for pack in group.chunks(LANES) {
+        for (slot, &c) in pack.iter().enumerate() {
+            let lx = LegX::new(&ev.fac, cells[c]);
+            for (i, p) in bufs[slot].iter_mut().enumerate() {
+                p.camera.p = lx.p_t + rrs[i];
+                p.target.p = lx.p_t;
+            }
+        }
+        let refs: Vec<&[ScenePose]> = bufs[..pack.len()].iter().map(|s| s.as_slice()).collect();
+        let outcomes = if refs.len() == 1 {
+            vec![simd::Outcome::Scalar]
+        } else {
+            simd::summarize_pack(ev, d, samples, &refs)
+        };
+        for ((&c, sc), o) in pack.iter().zip(&refs).zip(outcomes) {
+            let s = match o {
+                simd::Outcome::Decided(s) => s,
+                simd::Outcome::Scalar => reduce_scenes(ev, d, samples, sc, BranchChoice::Best, Reduction::Full),
+            };
+            out.push((c, s));
+        }
+    }
+    out
 }
 
 /// The verdict-only walk of one (x1, x2) group in packs of [`LANES`] cells along x3. The

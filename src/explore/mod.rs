@@ -571,7 +571,7 @@ impl Engine {
         picks.retain(|&c| verdicts[c].feasible());
         // The picks' summaries exactly (the classification's are the reference's to rounding).
         let xs: Vec<[f64; 3]> = picks.iter().map(|&c| cells[c]).collect();
-        for (&c, s) in picks.iter().zip(fast::evaluate(ev, d, &xs, samples, Reduction::Full)) {
+        for (&c, s) in picks.iter().zip(fast::exact(ev, d, &xs, samples)) {
             verdicts[c] = s;
         }
         let mut full_evaluations = picks.len();
@@ -586,7 +586,7 @@ impl Engine {
                     break;
                 }
                 let xs: Vec<[f64; 3]> = batch.iter().map(|&c| cells[c]).collect();
-                let full = fast::evaluate(ev, d, &xs, samples, Reduction::Full);
+                let full = fast::exact(ev, d, &xs, samples);
                 full_evaluations += batch.len();
                 for (&c, s) in batch.iter().zip(full) {
                     kept.push((s.g_max, c));
@@ -761,7 +761,7 @@ impl Ranked for CellBrief {
 /// the reference's to rounding).
 pub fn exact_seeds(ev: &Evaluator, d: &LegData, samples: &[usize], seeds: &mut [Seed]) {
     let xs: Vec<[f64; 3]> = seeds.iter().filter(|s| s.feasible).map(|s| s.x).collect();
-    let exact = fast::evaluate(ev, d, &xs, samples, Reduction::Full);
+    let exact = fast::exact(ev, d, &xs, samples);
     for (s, e) in seeds.iter_mut().filter(|s| s.feasible).zip(exact) {
         s.cost = e.cost;
         s.g_max = e.g_max;

@@ -65,7 +65,7 @@ fn fast_path_equals_the_reference_bit_for_bit() {
             let cells = grid.points();
             for ds in [Some(24), None] {
                 let samples = downsample_indices(d.len(), ds);
-                let fastv = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full);
+                let fastv = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Full, Walk::Scalar);
                 let verd = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Scalar);
                 for (c, x) in cells.iter().enumerate() {
                     let r = summarize(&ev, &d, *x, Some(&samples));
@@ -179,6 +179,78 @@ fn lane_walk_matches_the_reference_within_its_tolerance() {
 }
 
 #[test]
+fn full_summaries_in_lanes_match_the_reference() {
+    // Full summaries (the heatmaps, grid.csv) through the lane walk against the f64 reference:
+    // the same verdict, the same worst row and sample and the same count of infeasible samples
+    // on every cell; group maxima, g_max and cost to rounding. Both demo bodies, every leg, at
+    // 1/2000 and 1/669, x2 != 0, downsampled and full sample lists.
+    let (mut cells_n, mut decided_by_lanes, mut feasible) = (0, 0, 0);
+    let (mut worst_v, mut worst_c) = ((0.0f64, String::new()), (0.0f64, String::new()));
+    let mut worst_ci = (0.0f64, String::new());
+    for scale in [1.0 / 2000.0, 1.0 / 669.0] {
+        for body in [Body::Itokawa, Body::Bennu] {
+            for (id, ev, d) in legs_at(body, scale) {
+                for (grid, ds) in [
+                    (Grid::new(8, 3, 5, 0.01).unwrap(), Some(24)),
+                    (Grid::new(12, 1, 8, 0.0).unwrap(), None),
+                ] {
+                    let cells = grid.points();
+                    let samples = downsample_indices(d.len(), ds);
+                    let lanes = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Full, Walk::Lanes);
+                    for (c, x) in cells.iter().enumerate() {
+                        let r = summarize(&ev, &d, *x, Some(&samples));
+                        let v = &lanes[c];
+                        let at = || format!("1/{:.0} {body:?} leg {id} cell {c} x {x:?}", 1.0 / scale);
+                        assert_eq!(v.feasible(), r.feasible(), "{}: verdict", at());
+                        assert_eq!(
+                            (v.worst_row, v.worst_sample, v.infeasible_samples),
+                            (r.worst_row, r.worst_sample, r.infeasible_samples),
+                            "{}: worst row, sample, infeasible samples",
+                            at()
+                        );
+                        let mut e: f64 = (v.g_max - r.g_max).abs();
+                        for (a, b) in v.group_max.iter().zip(&r.group_max) {
+                            if a != b {
+                                e = e.max((a - b).abs());
+                            }
+                        }
+                        worse(&mut worst_v, e, at);
+                        let ec = if v.cost == r.cost {
+                            0.0
+                        } else {
+                            (v.cost - r.cost).abs() / r.cost.abs()
+                        };
+                        if r.feasible() {
+                            worse(&mut worst_c, ec, at);
+                        } else {
+                            worse(&mut worst_ci, ec, at);
+                        }
+                        if !same(v, &r) {
+                            decided_by_lanes += 1;
+                        }
+                        feasible += usize::from(r.feasible());
+                        cells_n += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "full summaries in lanes: {cells_n} cells ({feasible} feasible), {decided_by_lanes} differ from the reference \
+         at rounding; worst value difference {:e} at {}, worst relative cost difference {:e} at {} (feasible cells), \
+         {:e} at {} (infeasible cells, whose arms reach near-singular poses: mu1 amplifies the rounding)",
+        worst_v.0, worst_v.1, worst_c.0, worst_c.1, worst_ci.0, worst_ci.1
+    );
+    assert!(worst_v.0 <= 1e-12, "values: {worst_v:?}");
+    assert!(worst_c.0 <= 1e-12, "cost of feasible cells: {worst_c:?}");
+    assert!(worst_ci.0 <= 1e-6, "cost of infeasible cells: {worst_ci:?}");
+    assert!(
+        feasible > 0 && decided_by_lanes > 0,
+        "the check must include feasible cells decided by the lanes"
+    );
+}
+
+#[test]
 fn adaptive_exploration_finds_the_dense_grid_best_cell_with_fewer_evaluations() {
     use raffaello::explore::adaptive::{best_feasible, explore_adaptive, AdaptiveSettings};
     use raffaello::explore::{Backend, Engine};
@@ -215,10 +287,11 @@ fn adaptive_exploration_finds_the_dense_grid_best_cell_with_fewer_evaluations() 
             "leg {id}: {} evaluations",
             a.evaluations()
         );
-        // Every evaluated cell is the dense grid's cell.
+        // Every evaluated cell is the dense grid's cell (to rounding: the lane walk's values
+        // depend on which cells share a pack).
         for (c, s) in a.cells.iter().enumerate() {
             if let Some(s) = s {
-                assert_eq!(s, &dense[c]);
+                assert!(close(s, &dense[c]), "cell {c}: {s:?} against {:?}", dense[c]);
             }
         }
     }
@@ -308,7 +381,7 @@ fn choices_from_the_classification_equal_those_from_the_full_summaries() {
     for body in [Body::Itokawa, Body::Bennu] {
         for (id, ev, d) in legs(body) {
             let samples = downsample_indices(d.len(), Some(16));
-            let full = engine.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
+            let full = fast::exact(&ev, &d, &cells, &samples);
             for n in [1, 3] {
                 let chosen = engine.summaries_for_choice(&ev, &d, &cells, &samples, n).unwrap();
                 let mut from_choice = seeds(&grid, &chosen, 4);
@@ -354,7 +427,7 @@ fn the_bounded_search_picks_what_full_summaries_pick() {
         for body in [Body::Itokawa, Body::Bennu] {
             for (id, ev, d) in legs_at(body, scale) {
                 let samples = downsample_indices(d.len(), Some(16));
-                let full = engine.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
+                let full = fast::exact(&ev, &d, &cells, &samples);
                 for n in [1, 3, 10] {
                     let b = engine.best_cells(&ev, &d, &cells, &samples, n).unwrap();
                     let what = format!("{body:?} leg {id} at 1/{:.0}, n = {n}", 1.0 / scale);
