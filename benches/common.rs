@@ -59,7 +59,7 @@ pub fn demo_legs(bodies: &[raffaello::mission::demo::Body]) -> Vec<DemoLeg> {
     for &body in bodies {
         let m = raffaello::mission::demo::demo(body).mission;
         for leg in segment(&m, &SegmentConfig::default()) {
-            let h = leg.hemisphere.sign();
+            let h = leg.hemisphere;
             out.push(DemoLeg {
                 body,
                 id: leg.id.clone(),

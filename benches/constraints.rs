@@ -31,8 +31,8 @@ fn setup() -> (Evaluator, LegData) {
     let legs = segment(&m, &SegmentConfig::default());
     let leg = legs.iter().max_by_key(|l| l.len()).unwrap();
     let fac = Facility::default();
-    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere.sign());
-    (Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere.sign()), d)
+    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere);
+    (Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere), d)
 }
 
 /// Seconds of `f` and its value.

@@ -51,7 +51,7 @@ fn rss_child(spec: &str) {
     let legs = segment(&m, &SegmentConfig::default());
     let leg = legs.iter().min_by_key(|l| l.len()).expect("demo has legs");
     let fac = Facility::default();
-    let h = leg.hemisphere.sign();
+    let h = leg.hemisphere;
     let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
     let d = LegData::new(leg.samples(&m), &fac, h);
     let grid = Grid::parse(shape, 0.01).expect("grid");
@@ -128,7 +128,7 @@ fn main() {
         .min_by_key(|l| (l.len() as i64 - 200).abs())
         .expect("demo has legs");
     let fac = Facility::default();
-    let h = leg.hemisphere.sign();
+    let h = leg.hemisphere;
     let ev = Evaluator::new(&fac, scale, h);
     let d = LegData::new(leg.samples(&m), &fac, h);
     let grid = Grid::new(32, 3, 17, 0.01).expect("grid");

@@ -599,7 +599,7 @@ fn peer_legs(legs: &[&str]) -> serde_json::Value {
             );
             continue;
         };
-        let hem = leg.hemisphere.sign();
+        let hem = leg.hemisphere;
         let d = LegData::new(leg.samples(&m), &fac, hem);
         let ev = Evaluator::new(&fac, SCALE, hem);
         // seeds exactly as refine_leg computes them
@@ -681,7 +681,7 @@ fn peer_legs(legs: &[&str]) -> serde_json::Value {
             ratios.insert("cobyla_relative_cost_gap".into(), json!(gap));
             seeds_json.push(json!({ "seed": s, "solvers": solvers, "sqp_over_peer": ratios }));
         }
-        out.push(json!({ "leg": id, "samples": d.len(), "hemisphere": hem, "seeding_seconds": seeding_seconds, "seeds": seeds_json }));
+        out.push(json!({ "leg": id, "samples": d.len(), "hemisphere": hem.sign(), "seeding_seconds": seeding_seconds, "seeds": seeds_json }));
     }
     eprintln!();
     serde_json::Value::Array(out)
@@ -698,7 +698,7 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
     let all = segment(&m, &SegmentConfig::default());
     let leg = all.iter().find(|l| l.id == id).expect("target leg").clone();
     let fac = Facility::default();
-    let hem = leg.hemisphere.sign();
+    let hem = leg.hemisphere;
     let samples = leg.samples(&m);
     let map = MapSettings {
         scale: SCALE,

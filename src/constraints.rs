@@ -26,6 +26,7 @@
 use crate::facility::{CostKind, Facility, CAGE_PLANES};
 use crate::kinematics::{manipulability_of, Arm};
 use crate::mapping::{Mounts, RobotState, ScenePose};
+use crate::roles::Hemisphere;
 use nalgebra::Vector3;
 
 /// Constraint groups, in row order.
@@ -293,7 +294,7 @@ pub struct Evaluator {
 
 impl Evaluator {
     /// Build for a facility (rail already resolved), a length scale and the leg's hemisphere.
-    pub fn new(fac: &Facility, scale: f64, hemisphere: f64) -> Self {
+    pub fn new(fac: &Facility, scale: f64, hemisphere: Hemisphere) -> Self {
         let arm = Arm::gp12();
         let m = &fac.margins;
         let mq = m.joint_angle_deg.to_radians();
@@ -309,7 +310,7 @@ impl Evaluator {
         let [a, b, c] = fac.mockup.semi_axes;
         let rad = b.max(c);
         Self {
-            mounts: Mounts::new(fac, hemisphere, scale),
+            mounts: Mounts::new(fac, scale, hemisphere),
             planes: fac.cage.planes(),
             lamp: Capsule {
                 a: pl,

@@ -34,6 +34,7 @@ use crate::facility::{Facility, FacilityError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::payload_poses;
+use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
@@ -45,11 +46,11 @@ pulses used to write the INFORM job files are PLACEHOLDERS (no calibrated [contr
 the facility file); they must be read from the robot controller of each GP12 unit before any job \
 file is loaded or run.";
 
-/// The pulse conversion of one robot's job: the `[controller]` calibration, the robot (1 or 2),
+/// The pulse conversion of one robot's job: the `[controller]` calibration, the robot,
 /// and why the calibration is a placeholder (the job then carries [`JOB_WARNING_LINES`]).
 pub struct JobPulses<'a> {
     pub calibration: &'a crate::facility_pulses::ControllerCalibration,
-    pub robot: usize,
+    pub robot: Robot,
     pub placeholder: Option<&'a str>,
 }
 
@@ -123,8 +124,9 @@ pub struct SolutionInfo {
     pub x: Option<[f64; 3]>,
     /// Length scale dL.
     pub scale: f64,
-    /// Camera hemisphere of the leg (+1 north, -1 south): decides the plug side.
-    pub hemisphere: f64,
+    /// Camera hemisphere of the leg (written +1 north, -1 south): decides the plug side.
+    #[serde(with = "crate::roles::hemisphere_sign")]
+    pub hemisphere: Hemisphere,
     /// The piece's verdict (`feasible` of `map`'s solution.json: every sample satisfies every
     /// constraint); `None` when the file does not say.
     pub feasible: Option<bool>,
@@ -135,7 +137,7 @@ pub struct SolutionInfo {
 pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, DatasetError> {
     let h = crate::products::SolutionHead::read(path)?;
     Ok(SolutionInfo {
-        hemisphere: h.hemisphere_sign(),
+        hemisphere: h.hemisphere,
         leg: h.leg.unwrap_or_else(|| default_leg.to_string()),
         x: h.x,
         scale: h.scale,
@@ -165,7 +167,13 @@ pub fn file_stem(leg: &str) -> String {
 
 /// INFORM job name for a leg and robot: `LEG<id>_R<i>`, upper case, characters other than
 /// letters and digits replaced by `_`, at most 32 characters (the controller's limit).
-pub fn job_name(leg: &str, robot: usize) -> String {
+pub fn job_name(leg: &str, robot: Robot) -> String {
+    job_name_with_suffix(leg, &format!("_R{}", robot.number()))
+}
+
+/// `LEG<id><suffix>`: the leg id upper case, characters other than letters and digits replaced
+/// by `_`, cut so that the whole name has at most 32 characters (the controller's limit).
+pub fn job_name_with_suffix(leg: &str, suffix: &str) -> String {
     let id: String = leg
         .chars()
         .map(|c| {
@@ -176,10 +184,9 @@ pub fn job_name(leg: &str, robot: usize) -> String {
             }
         })
         .collect();
-    let suffix = format!("_R{robot}");
     let mut name = format!("LEG{id}");
     name.truncate(32 - suffix.len());
-    name + &suffix
+    name + suffix
 }
 
 /// Comment lines (each at most 32 characters, the INFORM comment limit) carrying the placeholder
@@ -417,7 +424,9 @@ pub struct LegSummary {
     pub samples: usize,
     pub frames: usize,
     pub scale: f64,
-    pub hemisphere: f64,
+    /// Camera hemisphere of the leg, written +1 north, -1 south.
+    #[serde(with = "crate::roles::hemisphere_sign")]
+    pub hemisphere: Hemisphere,
     pub x: Option<[f64; 3]>,
     /// Consistency check over every sample: FK of the mapped joints (digital twin) against the
     /// commanded `cam_*` / `tgt_*` columns — largest position [m] and attitude [rad] difference.
@@ -689,11 +698,12 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             let sun_c = cam.r.transpose() * s_f;
             let los = (cam.p - tgt.p).normalize();
             let phase = los.cross(&s_f).norm().atan2(los.dot(&s_f)).to_degrees();
-            for (robot, q) in [(1, &row.q1()), (2, &row.q2())] {
+            for (robot, q) in [(Robot::Camera, &row.q1()), (Robot::Mockup, &row.q2())] {
                 for (j, spec) in GP12.joints.iter().enumerate() {
                     if q[j] < spec.lower || q[j] > spec.upper {
                         violations.push(format!(
-                            "sample {k} robot {robot} joint {}: {:.4} deg outside [{:.4}, {:.4}] deg",
+                            "sample {k} robot {} joint {}: {:.4} deg outside [{:.4}, {:.4}] deg",
+                            robot.number(),
                             j + 1,
                             q[j].to_degrees(),
                             spec.lower.to_degrees(),
@@ -777,20 +787,23 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         any_placeholder |= placeholder.is_some();
         let mut jobs = [String::new(), String::new()];
         for (i, qs) in [&q1s, &q2s].into_iter().enumerate() {
-            let robot = i + 1;
+            let robot = Robot::BOTH[i];
             let mut comments = vec![
-                format!("LEG {} ROBOT {robot}", sol.leg),
+                format!("LEG {} ROBOT {}", sol.leg, robot.number()),
                 format!("{} POSES, EVERY {}", qs.len(), opts.every),
                 format!("FRAMES {stem}_NNNNN (K=SAMPLE)"),
             ];
-            if robot == 1 {
+            if robot == Robot::Camera {
                 comments.push(format!("RAIL AT {:.4} M (NOT IN JOB)", fac.rail.position));
                 comments.push("CARRIES THE CAMERA".into());
             } else {
                 comments.push("CARRIES THE MOCKUP".into());
                 comments.push(format!(
                     "PLUG ON {} POLE",
-                    if sol.hemisphere >= 0.0 { "SOUTH" } else { "NORTH" }
+                    match sol.hemisphere {
+                        Hemisphere::North => "SOUTH",
+                        Hemisphere::South => "NORTH",
+                    }
                 ));
             }
             let pulses = JobPulses {
@@ -810,7 +823,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 path: leg.facility_path.clone(),
                 message: format!("[job]: {m}"),
             })?;
-            let rel = format!("jobs/{stem}_R{robot}.JBI");
+            let rel = format!("jobs/{stem}_R{}.JBI", robot.number());
             write_atomic(&out.join(&rel), text.as_bytes())?;
             jobs[i] = rel;
         }

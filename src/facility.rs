@@ -12,6 +12,7 @@
 
 use crate::camera::CameraModel;
 use crate::kinematics::WristPreference;
+use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{rodrigues, rpy, Pose};
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
@@ -729,7 +730,7 @@ impl Facility {
         }
         for (_, rail_pos) in positions {
             let name = "robot1.position";
-            let p = self.base_position(1, rail_pos);
+            let p = self.base_position(Robot::Camera, rail_pos);
             if !self.cage.contains(&p) {
                 return Err(bad(
                     name,
@@ -737,7 +738,7 @@ impl Facility {
                 ));
             }
         }
-        let p2 = self.base_position(2, 0.0);
+        let p2 = self.base_position(Robot::Mockup, 0.0);
         if !self.cage.contains(&p2) {
             return Err(bad(
                 "robot2.position",
@@ -745,7 +746,7 @@ impl Facility {
             ));
         }
         for rail_pos in [0.0, r.travel] {
-            let d = (self.base_position(1, rail_pos) - p2).norm();
+            let d = (self.base_position(Robot::Camera, rail_pos) - p2).norm();
             if d < 2.0 * self.links.base {
                 return Err(bad(
                     "robot1.position",
@@ -903,8 +904,14 @@ impl Facility {
             };
             (p2 - (a2 + d * t)).norm()
         };
-        let r1 = seg_dist(self.base_position(1, 0.0), self.base_position(1, self.rail.travel));
-        let r2 = seg_dist(self.base_position(2, 0.0), self.base_position(2, 0.0));
+        let r1 = seg_dist(
+            self.base_position(Robot::Camera, 0.0),
+            self.base_position(Robot::Camera, self.rail.travel),
+        );
+        let r2 = seg_dist(
+            self.base_position(Robot::Mockup, 0.0),
+            self.base_position(Robot::Mockup, 0.0),
+        );
         if r1.min(r2) < clear {
             return Some(format!(
                 "the lamp stands {:.2} m from a robot base (needs {clear:.2} m)",
@@ -988,7 +995,9 @@ impl Facility {
             let dist = range("distance", f.distance)?;
             let height = range("height", f.height)?;
             let centre = f.centre.unwrap_or_else(|| {
-                let m = (self.base_position(1, self.rail.position) + self.base_position(2, 0.0)) * 0.5;
+                let m = (self.base_position(Robot::Camera, self.rail.position)
+                    + self.base_position(Robot::Mockup, 0.0))
+                    * 0.5;
                 [m.x, m.y, 0.0]
             });
             for (field, v) in [("centre", Some(centre)), ("aim", f.aim)] {
@@ -1030,21 +1039,21 @@ impl Facility {
         }
     }
 
-    /// Base origin of robot `i` (1 or 2) with robot 1's rail at `rail_pos`.
-    pub fn base_position(&self, robot: usize, rail_pos: f64) -> Vector3<f64> {
-        if robot == 1 {
-            v3(self.robot1.position) + unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros) * rail_pos
-        } else {
-            v3(self.robot2.position)
+    /// Base origin of `robot` with robot 1's rail at `rail_pos` (robot 2 ignores it).
+    pub fn base_position(&self, robot: Robot, rail_pos: f64) -> Vector3<f64> {
+        match robot {
+            Robot::Camera => {
+                v3(self.robot1.position) + unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros) * rail_pos
+            }
+            Robot::Mockup => v3(self.robot2.position),
         }
     }
 
-    /// Pose of `base_link` of robot `i` in F (robot 1 with the configured `rail.position`).
-    pub fn base_pose(&self, robot: usize) -> Pose {
-        let yaw = if robot == 1 {
-            self.robot1.yaw_deg
-        } else {
-            self.robot2.yaw_deg
+    /// Pose of `base_link` of `robot` in F (robot 1 with the configured `rail.position`).
+    pub fn base_pose(&self, robot: Robot) -> Pose {
+        let yaw = match robot {
+            Robot::Camera => self.robot1.yaw_deg,
+            Robot::Mockup => self.robot2.yaw_deg,
         };
         Pose::new(
             rodrigues(&Vector3::z(), yaw.to_radians()),
@@ -1082,17 +1091,16 @@ impl Facility {
         )
     }
 
-    /// Robot 2's flange E2 in the target frame T. `hemisphere` is the camera's side (+1 north):
-    /// over the north the plug is on the south pole and the flange z axis is +z_T; vice versa.
-    pub fn flange_in_target(&self, hemisphere: f64, scale: f64) -> Pose {
+    /// Robot 2's flange E2 in the target frame T. `hemisphere` is the camera's side: over the
+    /// north the plug is on the south pole and the flange z axis is +z_T; vice versa.
+    pub fn flange_in_target(&self, hemisphere: Hemisphere, scale: f64) -> Pose {
         let c = self.mockup.semi_axes[2] * scale + self.mockup.plug_length;
-        if hemisphere >= 0.0 {
-            Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, -c))
-        } else {
-            Pose::new(
+        match hemisphere {
+            Hemisphere::North => Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, -c)),
+            Hemisphere::South => Pose::new(
                 Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)),
                 Vector3::new(0.0, 0.0, c),
-            )
+            ),
         }
     }
 }

@@ -10,6 +10,7 @@
 //! caller allows placeholders explicitly.
 
 use crate::kinematics::Joints;
+use crate::roles::Robot;
 
 /// The legacy placeholder value (pulses per degree, pulses per mm).
 pub const PLACEHOLDER_PULSES: f64 = 1000.0;
@@ -120,12 +121,11 @@ impl ControllerCalibration {
         Ok(())
     }
 
-    /// Pulses of robot `robot` (1 or 2) at joints `q` [rad].
-    pub fn pulses(&self, robot: usize, q: &Joints) -> [i64; 6] {
-        let (k, z) = if robot == 1 {
-            (&self.r1_pulses_per_degree, &self.r1_zero_pulses)
-        } else {
-            (&self.r2_pulses_per_degree, &self.r2_zero_pulses)
+    /// Pulses of `robot` at joints `q` [rad].
+    pub fn pulses(&self, robot: Robot, q: &Joints) -> [i64; 6] {
+        let (k, z) = match robot {
+            Robot::Camera => (&self.r1_pulses_per_degree, &self.r1_zero_pulses),
+            Robot::Mockup => (&self.r2_pulses_per_degree, &self.r2_zero_pulses),
         };
         std::array::from_fn(|i| (q[i].to_degrees() * k[i] + z[i] as f64).round() as i64)
     }
@@ -210,7 +210,7 @@ mod tests {
         let mut c = real();
         c.r1_zero_pulses = [10, 0, 0, 0, 0, -5];
         let p = c.pulses(
-            1,
+            Robot::Camera,
             &[
                 1f64.to_radians(),
                 0.0,

@@ -32,6 +32,7 @@
 use crate::facility_pulses::ControllerCalibration;
 use crate::kinematics::GP12;
 use crate::robot_export::MappedPiece;
+use crate::roles::Robot;
 
 /// Why a job cannot be written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -78,7 +79,7 @@ fn comment(s: &str) -> String {
 
 /// Job name `LEG<id>_RR` (upper case, letters and digits, at most 32 characters).
 pub fn job_name(leg: &str) -> String {
-    crate::dataset::job_name(leg, 0).trim_end_matches("_R0").to_string() + "_RR"
+    crate::dataset::job_name_with_suffix(leg, "_RR")
 }
 
 /// VJ [%] that moves from `a` to `b` (with the rail move `ds`, robot 1 only) in `dt` seconds.
@@ -124,7 +125,7 @@ pub fn coordinated_job(
     ];
     let fits = |v: i64| v >= i32::MIN as i64 && v <= i32::MAX as i64;
     for (k, q) in p.q[0].iter().enumerate() {
-        let c = cal.pulses(1, q);
+        let c = cal.pulses(Robot::Camera, q);
         if !c.iter().all(|v| fits(*v)) {
             return Err(err(format!("sample {k} robot 1: pulses {c:?} overflow")));
         }
@@ -132,7 +133,7 @@ pub fn coordinated_job(
     }
     l.push("///RB2".into());
     for (k, q) in p.q[1].iter().enumerate() {
-        let c = cal.pulses(2, q);
+        let c = cal.pulses(Robot::Mockup, q);
         if !c.iter().all(|v| fits(*v)) {
             return Err(err(format!("sample {k} robot 2: pulses {c:?} overflow")));
         }

@@ -800,7 +800,7 @@ fn run(cli: Cli) -> Result<()> {
             let fac = app::load_facility(facility.as_deref())?;
             let mockup = scale.map(|scale| raffaello::urdf::MockupPlacement {
                 scale,
-                hemisphere: raffaello::mission::legs::Hemisphere::North.sign(),
+                hemisphere: raffaello::roles::Hemisphere::North,
             });
             let path = raffaello::urdf::write(&fac, mockup.as_ref(), &out)?;
             println!("wrote {}", path.display());

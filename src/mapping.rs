@@ -19,6 +19,7 @@
 use crate::facility::Facility;
 use crate::kinematics::{Arm, FkFrames, IkFailure, Joints};
 use crate::mission::Sample;
+use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{align, log, quat_to_matrix, AlignCase, Pose};
 use nalgebra::{Matrix3, Vector3};
 
@@ -147,8 +148,8 @@ pub struct LegData {
     pub rel_target: Vec<Matrix3<f64>>,
     /// Phase angle [rad] (angle between r_k and s_k): a natural constraint, independent of x.
     pub phase: Vec<f64>,
-    /// Camera hemisphere of the leg (+1 north, -1 south), decides the plug side.
-    pub hemisphere: f64,
+    /// Camera hemisphere of the leg, decides the plug side.
+    pub hemisphere: Hemisphere,
     /// How many samples used each case of the Sun alignment.
     pub align_small_angle: usize,
     pub align_antiparallel: usize,
@@ -163,8 +164,8 @@ pub struct MapSettings {
 }
 
 impl LegData {
-    /// Precompute a leg. `hemisphere` is the camera's side for the whole leg (+1 north).
-    pub fn new(samples: &[Sample], fac: &Facility, hemisphere: f64) -> Self {
+    /// Precompute a leg. `hemisphere` is the camera's side for the whole leg.
+    pub fn new(samples: &[Sample], fac: &Facility, hemisphere: Hemisphere) -> Self {
         let n = samples.len();
         let s_f = fac.lamp_axis();
         let t0 = samples.first().map(|s| s.t).unwrap_or(0.0);
@@ -424,8 +425,9 @@ pub struct Mounts {
 }
 
 impl Mounts {
-    pub fn new(fac: &Facility, hemisphere: f64, scale: f64) -> Self {
-        let base = [fac.base_pose(1), fac.base_pose(2)];
+    /// Mounts for a facility (rail already resolved), a length scale and the leg's hemisphere.
+    pub fn new(fac: &Facility, scale: f64, hemisphere: Hemisphere) -> Self {
+        let base = Robot::BOTH.map(|r| fac.base_pose(r));
         Self {
             base,
             base_inv: [base[0].inverse(), base[1].inverse()],
@@ -509,10 +511,10 @@ pub fn robot_state_into(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<
 
 /// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of
 /// robot 1 through the camera mount, FK of robot 2 through the plug), for a facility whose rail
-/// position is already resolved, the leg's hemisphere (+1 north) and length scale.
-pub fn payload_poses(fac: &Facility, scale: f64, hemisphere: f64, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
+/// position is already resolved, the leg's length scale and hemisphere.
+pub fn payload_poses(fac: &Facility, scale: f64, hemisphere: Hemisphere, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
     let arm = Arm::gp12();
-    let mounts = Mounts::new(fac, hemisphere, scale);
+    let mounts = Mounts::new(fac, scale, hemisphere);
     let e1 = mounts.base[0].compose(&arm.fk(q1));
     let e2 = mounts.base[1].compose(&arm.fk(q2));
     let camera = e1.compose(&mounts.camera_in_flange);

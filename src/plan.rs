@@ -33,6 +33,7 @@ use crate::facility::{Facility, LampPose};
 use crate::mapping::LegData;
 use crate::mission::legs::Leg;
 use crate::mission::Mission;
+use crate::roles::Robot;
 
 /// Planner errors.
 #[derive(Debug, thiserror::Error)]
@@ -277,7 +278,7 @@ pub fn plan(
     let mut dropped_by_screening = 0usize;
     for (li, leg) in legs.iter().enumerate() {
         let samples = leg.samples(mission);
-        let hem = leg.hemisphere.sign();
+        let hem = leg.hemisphere;
         let idx = downsample_indices(samples.len(), Some(set.screen_samples));
         let mut per_lamp = Vec::with_capacity(lamps.len());
         for lamp in &lamps {
@@ -507,15 +508,18 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             ],
             BLACK.stroke_width(3),
         )))?;
-        let r1a = fac.base_position(1, 0.0);
-        let r1b = fac.base_position(1, fac.rail.travel);
+        let r1a = fac.base_position(Robot::Camera, 0.0);
+        let r1b = fac.base_position(Robot::Camera, fac.rail.travel);
         chart.draw_series(std::iter::once(PathElement::new(
             vec![(r1a.x, r1a.y), (r1b.x, r1b.y)],
             RGBColor(120, 120, 120).stroke_width(8),
         )))?;
-        for (robot, label) in [(1usize, "robot 1 (camera, on rail)"), (2, "robot 2 (mockup)")] {
-            let b = fac.base_position(robot, if robot == 1 { fac.rail.position } else { 0.0 });
-            let color = series_color(robot - 1);
+        for (robot, label) in [
+            (Robot::Camera, "robot 1 (camera, on rail)"),
+            (Robot::Mockup, "robot 2 (mockup)"),
+        ] {
+            let b = fac.base_position(robot, fac.rail.position);
+            let color = series_color(robot.index());
             chart
                 .draw_series(std::iter::once(Circle::new((b.x, b.y), 14, color.filled())))?
                 .label(label)

@@ -17,6 +17,7 @@ use crate::explore::{BackendInfo, Grid, Seed};
 use crate::kinematics::Joints;
 use crate::optimize::{IterationLog, SqpStatus};
 use crate::refine::Outcome;
+use crate::roles::Hemisphere;
 use crate::rotation::{quat_to_matrix, Pose};
 use crate::validate::ValidationSummary;
 use crate::verdict::StartBranch;
@@ -440,8 +441,9 @@ pub struct LegReport {
     pub end_sample: usize,
     pub x: [f64; 3],
     pub scale: f64,
-    /// Camera hemisphere of the leg: +1 north, -1 south.
-    pub hemisphere: f64,
+    /// Camera hemisphere of the leg, written +1 north, -1 south.
+    #[serde(with = "crate::roles::hemisphere_sign")]
+    pub hemisphere: Hemisphere,
     pub time_scale: f64,
     pub rail_position: f64,
     pub samples: usize,
@@ -478,8 +480,9 @@ pub struct MapAtReport {
     pub leg: String,
     pub x: [f64; 3],
     pub scale: f64,
-    /// Camera hemisphere of the leg: +1 north, -1 south.
-    pub hemisphere: f64,
+    /// Camera hemisphere of the leg, written +1 north, -1 south.
+    #[serde(with = "crate::roles::hemisphere_sign")]
+    pub hemisphere: Hemisphere,
     pub time_scale: f64,
     pub samples: usize,
     #[serde(deserialize_with = "nullable_f64")]
@@ -533,21 +536,31 @@ impl MapSummary {
 
 /// The fields that every `solution.json` ([`LegReport`], [`MapAtReport`]) carries and that the
 /// exporters (dataset, robot jobs, views, snapshot) read back; other fields are ignored.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SolutionHead {
     /// Leg id (the folder name when absent).
-    #[serde(default)]
     pub leg: Option<String>,
     /// Decision vector, when given.
-    #[serde(default)]
     pub x: Option<[f64; 3]>,
     /// Length scale dL.
     pub scale: f64,
-    /// Camera hemisphere: +1 / -1 as written, or `"north"` / `"south"`.
-    pub hemisphere: HemisphereField,
+    /// Camera hemisphere (written +1 / -1, or `"north"` / `"south"`).
+    pub hemisphere: Hemisphere,
     /// The piece's verdict (`map` writes it; `map-at` does not).
-    #[serde(default)]
     pub feasible: Option<bool>,
+}
+
+/// [`SolutionHead`] as written, before its checks.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+struct SolutionHeadWritten {
+    #[serde(default)]
+    leg: Option<String>,
+    #[serde(default)]
+    x: Option<[f64; 3]>,
+    scale: f64,
+    hemisphere: HemisphereField,
+    #[serde(default)]
+    feasible: Option<bool>,
 }
 
 /// The `hemisphere` of a `solution.json`: a sign or a name.
@@ -560,14 +573,10 @@ pub enum HemisphereField {
 
 impl HemisphereField {
     /// The hemisphere it names (a sign of 0, or another word, names none).
-    pub fn hemisphere(&self) -> Option<crate::mission::legs::Hemisphere> {
-        use crate::mission::legs::Hemisphere;
+    pub fn hemisphere(&self) -> Option<Hemisphere> {
         match self {
-            HemisphereField::Sign(h) if *h > 0.0 => Some(Hemisphere::North),
-            HemisphereField::Sign(h) if *h < 0.0 => Some(Hemisphere::South),
-            HemisphereField::Name(s) if s.eq_ignore_ascii_case("north") => Some(Hemisphere::North),
-            HemisphereField::Name(s) if s.eq_ignore_ascii_case("south") => Some(Hemisphere::South),
-            _ => None,
+            HemisphereField::Sign(h) => Hemisphere::of_written_sign(*h),
+            HemisphereField::Name(s) => Hemisphere::of_name(s),
         }
     }
 }
@@ -576,7 +585,7 @@ impl SolutionHead {
     /// Read a `solution.json`; also checks that the scale is a positive number and the
     /// hemisphere names one.
     pub fn read(path: &Path) -> Result<Self, ProductError> {
-        let h: Self = read_json(path, "solution.json")?;
+        let h: SolutionHeadWritten = read_json(path, "solution.json")?;
         let bad = |message: String| ProductError::Json {
             path: path.to_path_buf(),
             line: 1,
@@ -586,18 +595,19 @@ impl SolutionHead {
         if !(h.scale.is_finite() && h.scale > 0.0) {
             return Err(bad(format!("field `scale`: must be > 0, got {}", h.scale)));
         }
-        if h.hemisphere.hemisphere().is_none() {
+        let Some(hemisphere) = h.hemisphere.hemisphere() else {
             return Err(bad(format!(
                 "field `hemisphere`: must be +1 (north) or -1 (south), got {:?}",
                 h.hemisphere
             )));
-        }
-        Ok(h)
-    }
-
-    /// The hemisphere's sign: +1 north, -1 south.
-    pub fn hemisphere_sign(&self) -> f64 {
-        self.hemisphere.hemisphere().map(|h| h.sign()).unwrap_or(1.0)
+        };
+        Ok(SolutionHead {
+            leg: h.leg,
+            x: h.x,
+            scale: h.scale,
+            hemisphere,
+            feasible: h.feasible,
+        })
     }
 }
 

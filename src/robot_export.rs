@@ -20,6 +20,7 @@
 use crate::facility::Facility;
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
 use crate::kinematics::Joints;
+use crate::roles::{Hemisphere, Robot};
 use crate::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -60,7 +61,7 @@ pub struct MappedPiece {
     pub facility: Facility,
     /// Length scale and camera hemisphere of the piece.
     pub scale: f64,
-    pub hemisphere: f64,
+    pub hemisphere: Hemisphere,
     /// Facility time of every sample [s] (strictly increasing).
     pub t_facility: Vec<f64>,
     /// Joints [rad] and joint speeds [rad/s] of robot 1 and robot 2 per sample.
@@ -115,12 +116,12 @@ pub fn read_piece(dir: &Path) -> Result<MappedPiece, RobotExportError> {
 }
 
 /// Joint names of robot `robot`'s message: robot 1 has the rail first.
-pub fn message_joint_names(robot: usize) -> Vec<&'static str> {
+pub fn message_joint_names(robot: Robot) -> Vec<&'static str> {
     let mut v = Vec::new();
-    if robot == 1 {
+    if robot == Robot::Camera {
         v.push(RAIL_JOINT);
     }
-    v.extend(JOINT_NAMES[robot - 1]);
+    v.extend(JOINT_NAMES[robot.index()]);
     v
 }
 
@@ -135,27 +136,31 @@ fn list(v: &[f64]) -> String {
     format!("[{}]", s.join(", "))
 }
 
-fn point_values(p: &MappedPiece, robot: usize, k: usize) -> (Vec<f64>, Vec<f64>) {
+fn point_values(p: &MappedPiece, robot: Robot, k: usize) -> (Vec<f64>, Vec<f64>) {
     let mut pos = Vec::with_capacity(7);
     let mut vel = Vec::with_capacity(7);
-    if robot == 1 {
+    if robot == Robot::Camera {
         pos.push(p.rail);
         vel.push(0.0);
     }
-    pos.extend(p.q[robot - 1][k]);
-    vel.extend(p.dq[robot - 1][k]);
+    pos.extend(p.q[robot.index()][k]);
+    vel.extend(p.dq[robot.index()][k]);
     (pos, vel)
 }
 
-/// The `trajectory_msgs/JointTrajectory` YAML of robot `robot` (1 or 2).
-pub fn joint_trajectory_yaml(p: &MappedPiece, robot: usize) -> String {
+/// The `trajectory_msgs/JointTrajectory` YAML of `robot`.
+pub fn joint_trajectory_yaml(p: &MappedPiece, robot: Robot) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# trajectory_msgs/JointTrajectory written by raffaello {}: leg {}, robot {robot} ({}), {} points.",
+        "# trajectory_msgs/JointTrajectory written by raffaello {}: leg {}, robot {} ({}), {} points.",
         env!("CARGO_PKG_VERSION"),
         p.leg,
-        if robot == 1 { "camera, on the rail" } else { "mockup" },
+        robot.number(),
+        match robot {
+            Robot::Camera => "camera, on the rail",
+            Robot::Mockup => "mockup",
+        },
         p.len()
     );
     let _ = writeln!(
@@ -184,8 +189,11 @@ pub fn joint_trajectory_yaml(p: &MappedPiece, robot: usize) -> String {
 
 /// Header of `<stem>_joints.csv`.
 pub fn joints_csv_header() -> Vec<String> {
-    let mut names: Vec<String> = message_joint_names(1).iter().map(|n| n.to_string()).collect();
-    names.extend(message_joint_names(2).iter().map(|n| n.to_string()));
+    let names: Vec<String> = Robot::BOTH
+        .iter()
+        .flat_map(|&r| message_joint_names(r))
+        .map(|n| n.to_string())
+        .collect();
     let mut h = vec!["time_from_start".to_string(), "t_facility".to_string()];
     h.extend(names.iter().cloned());
     h.extend(names.iter().map(|n| format!("{n}.velocity")));
@@ -197,16 +205,16 @@ pub fn joints_csv_header() -> Vec<String> {
 pub fn write_piece(p: &MappedPiece, out: &Path, stem: &str) -> Result<Vec<String>, RobotExportError> {
     crate::io::create_dir_all(out)?;
     let mut written = Vec::new();
-    for robot in 1..=2 {
-        let name = format!("{stem}_r{robot}.yaml");
+    for robot in Robot::BOTH {
+        let name = format!("{stem}_r{}.yaml", robot.number());
         write_atomic(&out.join(&name), joint_trajectory_yaml(p, robot).as_bytes())?;
         written.push(name);
     }
     let header = joints_csv_header();
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     let rows = (0..p.len()).map(|k| {
-        let (p1, v1) = point_values(p, 1, k);
-        let (p2, v2) = point_values(p, 2, k);
+        let (p1, v1) = point_values(p, Robot::Camera, k);
+        let (p2, v2) = point_values(p, Robot::Mockup, k);
         let mut r = vec![fmt_f64(p.time_from_start(k)), fmt_f64(p.t_facility[k])];
         r.extend(p1.iter().chain(&p2).chain(&v1).chain(&v2).map(|v| fmt_f64(*v)));
         r

@@ -114,6 +114,67 @@ impl std::fmt::Display for Hemisphere {
     }
 }
 
+/// Serde `with` module writing a [`Hemisphere`] as its sign, `1.0` / `-1.0` (the form every
+/// product file has always carried), and reading a sign (any positive number is North, any
+/// negative South) or a name (`"north"` / `"south"`, any case). Use it as
+/// `#[serde(with = "crate::roles::hemisphere_sign")]`.
+pub mod hemisphere_sign {
+    use super::Hemisphere;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// The sign as an `f64` (`1.0` north, `-1.0` south).
+    pub fn serialize<S: Serializer>(h: &Hemisphere, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_f64(h.sign())
+    }
+
+    /// A sign or a name, as written by this program or by hand.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Hemisphere, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Written {
+            Sign(f64),
+            Name(String),
+        }
+        let w = Written::deserialize(d)?;
+        let h = match &w {
+            Written::Sign(v) => super::Hemisphere::of_written_sign(*v),
+            Written::Name(n) => super::Hemisphere::of_name(n),
+        };
+        h.ok_or_else(|| {
+            let got = match w {
+                Written::Sign(v) => v.to_string(),
+                Written::Name(n) => format!("{n:?}"),
+            };
+            serde::de::Error::custom(format!("hemisphere must be +1 (north) or -1 (south), got {got}"))
+        })
+    }
+}
+
+impl Hemisphere {
+    /// The hemisphere of a sign read from a file: any positive number is North, any negative
+    /// South; `None` for 0 and NaN.
+    pub fn of_written_sign(s: f64) -> Option<Self> {
+        if s > 0.0 {
+            Some(Hemisphere::North)
+        } else if s < 0.0 {
+            Some(Hemisphere::South)
+        } else {
+            None
+        }
+    }
+
+    /// The hemisphere named `"north"` or `"south"` (any case); `None` for any other word.
+    pub fn of_name(s: &str) -> Option<Self> {
+        if s.eq_ignore_ascii_case("north") {
+            Some(Hemisphere::North)
+        } else if s.eq_ignore_ascii_case("south") {
+            Some(Hemisphere::South)
+        } else {
+            None
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,5 +200,35 @@ mod tests {
         assert_eq!(Hemisphere::of_sign(f64::NAN), None);
         assert_eq!(Hemisphere::of_z(0.0), Hemisphere::North);
         assert_eq!(Hemisphere::of_z(-1e-300).sign(), -1.0);
+        assert_eq!(Hemisphere::of_written_sign(0.5), Some(Hemisphere::North));
+        assert_eq!(Hemisphere::of_written_sign(-2.0), Some(Hemisphere::South));
+        assert_eq!(Hemisphere::of_written_sign(0.0), None);
+        assert_eq!(Hemisphere::of_name("SOUTH"), Some(Hemisphere::South));
+        assert_eq!(Hemisphere::of_name("east"), None);
+    }
+
+    #[derive(serde::Serialize, serde::Deserialize, Debug, PartialEq)]
+    struct Wrapped {
+        #[serde(with = "super::hemisphere_sign")]
+        h: Hemisphere,
+    }
+
+    #[test]
+    fn hemisphere_sign_serde() {
+        let n = Wrapped { h: Hemisphere::North };
+        let s = Wrapped { h: Hemisphere::South };
+        assert_eq!(serde_json::to_string(&n).unwrap(), r#"{"h":1.0}"#);
+        assert_eq!(serde_json::to_string(&s).unwrap(), r#"{"h":-1.0}"#);
+        for (text, want) in [
+            (r#"{"h":1.0}"#, &n),
+            (r#"{"h":-1}"#, &s),
+            (r#"{"h":"North"}"#, &n),
+            (r#"{"h":"south"}"#, &s),
+        ] {
+            assert_eq!(&serde_json::from_str::<Wrapped>(text).unwrap(), want, "{text}");
+        }
+        for bad in [r#"{"h":0}"#, r#"{"h":"east"}"#, r#"{"h":true}"#] {
+            assert!(serde_json::from_str::<Wrapped>(bad).is_err(), "{bad}");
+        }
     }
 }

@@ -82,7 +82,7 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     let ld = dir.join("legs").join(leg);
     let sol_path = ld.join("solution.json");
     let sol = crate::products::SolutionHead::read(&sol_path)?;
-    let (scale, hem) = (sol.scale, sol.hemisphere_sign());
+    let (scale, hem) = (sol.scale, sol.hemisphere);
     let fac = Facility::load(&ld.join("facility.toml"))?;
     let row = read_row(&ld.join("trajectory.csv"), k)?;
     let arm = Arm::gp12();

@@ -27,6 +27,7 @@
 
 use crate::facility::Facility;
 use crate::kinematics::GP12;
+use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{align, Pose};
 use nalgebra::{Matrix3, Vector3};
 use std::fmt::Write as _;
@@ -62,9 +63,9 @@ pub const RAIL_JOINT: &str = "r1_rail";
 /// Root link (the facility frame F).
 pub const ROOT_LINK: &str = "world";
 
-/// Robot `i`'s flange link (`tool0`), i = 1 or 2.
-pub fn tool_link(robot: usize) -> String {
-    format!("{}tool0", ROBOT_PREFIXES[robot - 1])
+/// `robot`'s flange link (`tool0`).
+pub fn tool_link(robot: Robot) -> String {
+    format!("{}tool0", ROBOT_PREFIXES[robot.index()])
 }
 
 /// Camera optical frame link (C: x right, y down, z along the boresight).
@@ -243,7 +244,7 @@ fn fixed(name: &str, parent: &str, child: &str, origin: Origin) -> Joint {
 /// constraints use (along T's x: radius `dL max(b, c)`, half-length `dL (a - max(b, c))`).
 pub struct MockupPlacement {
     pub scale: f64,
-    pub hemisphere: f64,
+    pub hemisphere: Hemisphere,
 }
 
 /// Build the cell of a facility (robot 1's rail at `fac.rail.position` is the joint's zero: the
@@ -367,7 +368,7 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
             });
             parent = child;
         }
-        let tool = tool_link(ri + 1);
+        let tool = tool_link(Robot::BOTH[ri]);
         joints.push(fixed(
             &format!("{prefix}link_6_t-tool0"),
             &parent,
@@ -395,7 +396,7 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
     // Camera optical frame.
     joints.push(fixed(
         "r1_tool0-camera",
-        &tool_link(1),
+        &tool_link(Robot::Camera),
         CAMERA_LINK,
         Origin::of_pose(&fac.camera_in_flange()),
     ));
@@ -408,7 +409,7 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
     let plug = fac.mockup.plug_length;
     joints.push(fixed(
         "r2_tool0-mockup_mount",
-        &tool_link(2),
+        &tool_link(Robot::Mockup),
         "r2_mockup_mount",
         Origin::identity(),
     ));
@@ -700,8 +701,8 @@ mod tests {
         let get = |n: &str| poses.iter().find(|(k, _)| k == n).unwrap().1;
         let mut f1 = fac.clone();
         f1.rail.position = rail;
-        let e1 = f1.base_pose(1).compose(&arm.fk(&q1));
-        let e2 = fac.base_pose(2).compose(&arm.fk(&q2));
+        let e1 = f1.base_pose(Robot::Camera).compose(&arm.fk(&q1));
+        let e2 = fac.base_pose(Robot::Mockup).compose(&arm.fk(&q2));
         let t1 = get("r1_tool0");
         let t2 = get("r2_tool0");
         assert!((t1.p - e1.p).norm() < 1e-12 && (t1.r - e1.r).norm() < 1e-12);

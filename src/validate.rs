@@ -89,7 +89,7 @@ pub fn inverse_map(
     sol: &PathEval,
 ) -> ValidationSeries {
     let arm = Arm::gp12();
-    let mounts = Mounts::new(fac, d.hemisphere, set.scale);
+    let mounts = Mounts::new(fac, set.scale, d.hemisphere);
     let lx = LegX::new(fac, x);
     let rs: Vec<Matrix3<f64>> = (0..d.len()).map(|k| lx.b(d.tau[k]) * d.a[k]).collect();
     let w_ref = angular_velocity_series(&rs, &d.t, 7);

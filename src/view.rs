@@ -22,6 +22,7 @@ use crate::dataset::{file_stem, read_trajectory};
 use crate::kinematics::{Arm, Joints};
 use crate::mapping::{Mounts, RobotState, ScenePose};
 use crate::robot_export::{read_piece, MappedPiece};
+use crate::roles::Robot;
 use crate::urdf::{cell, MockupPlacement, JOINT_NAMES, MATERIALS, RAIL_JOINT};
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
@@ -115,7 +116,7 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
     let arm = Arm::gp12();
     let mut fac = p.facility.clone();
     fac.rail.position = p.rail;
-    let mounts = Mounts::new(&fac, p.hemisphere, p.scale);
+    let mounts = Mounts::new(&fac, p.scale, p.hemisphere);
     let all = names();
     let mut g = [0.0; ROWS];
     (0..p.len())
@@ -232,8 +233,8 @@ pub fn replay_data(
         );
     }
     let duration = p.time_from_start(p.len() - 1);
-    let b1 = fac.base_position(1, p.rail);
-    let b2 = fac.base_position(2, 0.0);
+    let b1 = fac.base_position(Robot::Camera, p.rail);
+    let b2 = fac.base_position(Robot::Mockup, 0.0);
     let centre = (b1 + b2) * 0.5;
     let a = fac.mockup.semi_axes;
     let worst_piece = worst

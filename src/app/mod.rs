@@ -145,8 +145,8 @@ impl LegSetup {
     pub fn new(facility: &Facility, scale: f64, hemisphere: Hemisphere, samples: &[Sample]) -> Self {
         Self {
             hemisphere,
-            ev: Evaluator::new(facility, scale, hemisphere.sign()),
-            data: LegData::new(samples, facility, hemisphere.sign()),
+            ev: Evaluator::new(facility, scale, hemisphere),
+            data: LegData::new(samples, facility, hemisphere),
         }
     }
 
@@ -179,7 +179,7 @@ impl LegSetup {
 
     /// The leg data of a sub-range of the leg, on this setup.
     pub fn piece_data(&self, samples: &[Sample]) -> LegData {
-        LegData::new(samples, self.facility(), self.hemisphere.sign())
+        LegData::new(samples, self.facility(), self.hemisphere)
     }
 
     /// The resolved facility (lamp pose and rail applied).

@@ -773,7 +773,7 @@ mod tests {
     fn conversions_from_evaluator_and_leg() {
         use crate::facility::Facility;
         let fac = Facility::default();
-        let ev = Evaluator::new(&fac, 1.0 / 2000.0, 1.0);
+        let ev = Evaluator::new(&fac, 1.0 / 2000.0, crate::roles::Hemisphere::North);
         let p = GpuParams::from_evaluator(&ev);
         assert_eq!(p.scale, (1.0f64 / 2000.0) as f32);
         assert_eq!(p.joints[2].axis_sign, -1.0); // joint 3 about -y

@@ -296,7 +296,7 @@ pub fn probe_batch() -> ProbeBatch {
         .min_by_key(|l| (l.len() as i64 - 200).abs())
         .expect("the demo mission has legs");
     let fac = crate::facility::Facility::default();
-    let h = leg.hemisphere.sign();
+    let h = leg.hemisphere;
     let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
     let d = LegData::new(leg.samples(&m), &fac, h);
     let cells = Grid::new(16, 2, 4, 0.01).expect("probe grid").points();

@@ -1025,7 +1025,7 @@ mod tests {
             .into_iter()
             .find(|l| l.id == "6.2")
             .unwrap();
-        let h = leg.hemisphere.sign();
+        let h = leg.hemisphere;
         let d = LegData::new(leg.samples(&m), &fac, h);
         let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
         let samples = downsample_indices(d.len(), Some(20));

@@ -8,6 +8,7 @@ use raffaello::kinematics::{Arm, Joints};
 use raffaello::mapping::{robot_state, FlangeTarget, LegData, RobotState, ScenePose};
 use raffaello::mission::demo::{demo, Body};
 use raffaello::mission::legs::{segment, SegmentConfig};
+use raffaello::roles::Hemisphere;
 use raffaello::rotation::Pose;
 use raffaello::verdict::{evaluate, summarize, BranchChoice};
 
@@ -59,7 +60,7 @@ fn count_and_names() {
 fn each_group_has_a_violating_and_a_satisfying_case() {
     let arm = Arm::gp12();
     let fac = Facility::default();
-    let ev = Evaluator::new(&fac, 1.0 / 2000.0, 1.0);
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, Hemisphere::North);
     let mut g = [0.0; ROWS];
     let base = nominal();
     let eval = |q: [Joints; 2], qd: f64, phase: f64, g: &mut [f64; ROWS]| {
@@ -122,8 +123,8 @@ fn values_are_finite_and_continuous_across_the_ik_failure_boundary() {
     let leg = &legs[0];
     let scale = 1.0 / 2000.0;
     let fac = Facility::default();
-    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere.sign());
-    let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
+    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere);
+    let ev = Evaluator::new(&fac, scale, leg.hemisphere);
     // Sweep x3 finely; the reach rows cross zero somewhere (IK failure boundary) while every value
     // stays finite and changes by a bounded amount per step.
     let mut prev: Option<[f64; ROWS]> = None;
@@ -157,8 +158,8 @@ fn summary_matches_the_rows() {
     let legs = segment(&m, &SegmentConfig::default());
     let leg = &legs[1];
     let fac = Facility::default();
-    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere.sign());
-    let ev = Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere.sign());
+    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere);
+    let ev = Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere);
     let x = [1.0, 0.0, 0.5];
     let rows = evaluate(&ev, &d, x, None, BranchChoice::Best).rows;
     let s = summarize(&ev, &d, x, None);

@@ -7,6 +7,7 @@ use raffaello::dataset::{export, export_with, job_file, DatasetError, ExportOpti
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, IkTracker, Joints};
 use raffaello::mapping::payload_poses;
+use raffaello::roles::{Hemisphere, Robot};
 use raffaello::rotation::{angle_between, matrix_to_quat, quat_wxyz, rodrigues, Pose};
 use std::path::{Path, PathBuf};
 
@@ -43,10 +44,10 @@ struct Leg {
 /// Write `legs/<id>/` with `n` samples: the target at the nominal centre (attitude `c_ft0`
 /// turned by 0.1 rad per sample about z_F), the camera 0.45 m away on the robot-1 side, moving
 /// on an arc and always aimed at the target centre. Joints from IK, cam/tgt columns from FK.
-fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usize) -> Leg {
+fn write_leg(map: &Path, id: &str, hemisphere: Hemisphere, c_ft0: Matrix3<f64>, n: usize) -> Leg {
     let fac = facility();
     let arm = Arm::gp12();
-    let mounts = raffaello::mapping::Mounts::new(&fac, hemisphere, SCALE);
+    let mounts = raffaello::mapping::Mounts::new(&fac, SCALE, hemisphere);
     let p_t = fac.target_centre(fac.distance_of(0.6));
     let mut tr = [IkTracker::new(fac.wrist), IkTracker::new(fac.wrist)];
     let mut leg = Leg { q1: vec![], q2: vec![] };
@@ -101,7 +102,8 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
     std::fs::write(
         dir.join("solution.json"),
         format!(
-            "{{\"leg\": \"{id}\", \"x\": [0.3, 0.0, 0.6], \"scale\": {SCALE}, \"hemisphere\": {hemisphere:.1}, \"status\": \"converged\"}}\n"
+            "{{\"leg\": \"{id}\", \"x\": [0.3, 0.0, 0.6], \"scale\": {SCALE}, \"hemisphere\": {:.1}, \"status\": \"converged\"}}\n",
+            hemisphere.sign()
         ),
     )
     .unwrap();
@@ -111,8 +113,14 @@ fn write_leg(map: &Path, id: &str, hemisphere: f64, c_ft0: Matrix3<f64>, n: usiz
 /// Two legs: 2.1 (north, 5 samples) and 2.2 (south: mockup upside down, 3 samples).
 fn build_map(root: &Path) -> (PathBuf, Leg, Leg) {
     let map = root.join("map");
-    let a = write_leg(&map, "2.1", 1.0, Matrix3::identity(), 5);
-    let b = write_leg(&map, "2.2", -1.0, rodrigues(&Vector3::x(), std::f64::consts::PI), 3);
+    let a = write_leg(&map, "2.1", Hemisphere::North, Matrix3::identity(), 5);
+    let b = write_leg(
+        &map,
+        "2.2",
+        Hemisphere::South,
+        rodrigues(&Vector3::x(), std::f64::consts::PI),
+        3,
+    );
     (map, a, b)
 }
 
@@ -135,7 +143,7 @@ fn labels_agree_with_the_poses_they_came_from() {
     assert_eq!(s.frames, 3 + 2);
     assert_eq!(s.legs.len(), 2);
     assert_eq!(s.legs[0].leg, "2.1");
-    assert_eq!(s.legs[1].hemisphere, -1.0);
+    assert_eq!(s.legs[1].hemisphere, Hemisphere::South);
     assert!(s.max_position_diff_m < 1e-12 && s.max_attitude_diff_rad < 1e-9, "{s:?}");
     assert!(s.warning.contains("PLACEHOLDER"));
     assert_eq!(s.joint_limit_violations, 0);
@@ -145,7 +153,10 @@ fn labels_agree_with_the_poses_they_came_from() {
 
     let fac = facility();
     let mut n = 0;
-    for (id, leg, hemi, ks) in [("2.1", &leg_a, 1.0, vec![0, 2, 4]), ("2.2", &leg_b, -1.0, vec![0, 2])] {
+    for (id, leg, hemi, ks) in [
+        ("2.1", &leg_a, Hemisphere::North, vec![0, 2, 4]),
+        ("2.2", &leg_b, Hemisphere::South, vec![0, 2]),
+    ] {
         for k in ks {
             let name = format!("{id}_{k:05}");
             assert!(out.join("frames").join(format!("{name}.png")).is_file());
@@ -307,7 +318,7 @@ fn job_file_pulses_come_from_the_controller_calibration() {
     ];
     let r1 = JobPulses {
         calibration: &cal,
-        robot: 1,
+        robot: Robot::Camera,
         placeholder: None,
     };
     let text = job_file("T_R1", &[q, q], &cfg, &r1, 1.5, &[]).unwrap();
@@ -316,7 +327,10 @@ fn job_file_pulses_come_from_the_controller_calibration() {
     assert!(text.contains("MOVJ C00001 VJ=12.50 PL=0\r\nTIMER T=1.50\r\n"));
     assert!(text.contains("'PULSES: test controller\r\n") && !text.contains("PLACEHOLDER"));
     // Robot 2 takes its own row of the calibration.
-    let r2 = JobPulses { robot: 2, ..r1 };
+    let r2 = JobPulses {
+        robot: Robot::Mockup,
+        ..r1
+    };
     let text2 = job_file("T_R2", &[q], &cfg, &r2, 1.5, &[]).unwrap();
     assert!(text2.contains("C00000=5,-10,0,25,0,-3\r\n"), "{text2}");
     // A placeholder calibration is written marked DO NOT RUN.

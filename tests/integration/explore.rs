@@ -100,7 +100,7 @@ fn cases(scale: f64) -> Vec<Case> {
     picked
         .into_iter()
         .map(|leg| {
-            let h = leg.hemisphere.sign();
+            let h = leg.hemisphere;
             Case {
                 ev: Evaluator::new(&fac, scale, h),
                 d: LegData::new(leg.samples(&m), &fac, h),
@@ -347,7 +347,7 @@ fn gpu_slices_give_the_same_bits_as_longer_slices() {
         .min_by_key(|l| (l.len() as i64 - 200).abs())
         .expect("demo legs");
     let fac = Facility::default();
-    let h = leg.hemisphere.sign();
+    let h = leg.hemisphere;
     let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
     let d = LegData::new(leg.samples(&m), &fac, h);
     let mut rng = Rng(0x511ce);
@@ -456,7 +456,7 @@ fn explore_keeps_what_the_whole_grid_gives() {
             .into_iter()
             .find(|l| l.id == id)
             .unwrap();
-        let h = leg.hemisphere.sign();
+        let h = leg.hemisphere;
         let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
         let d = LegData::new(leg.samples(&m), &fac, h);
         let samples = raffaello::explore::downsample_indices(d.len(), Some(12));

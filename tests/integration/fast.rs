@@ -26,7 +26,7 @@ fn legs_on(body: Body, scale: f64, fac: &Facility) -> Vec<(String, Evaluator, Le
     segment(&m, &SegmentConfig::default())
         .into_iter()
         .map(|l| {
-            let h = l.hemisphere.sign();
+            let h = l.hemisphere;
             let d = LegData::new(l.samples(&m), fac, h);
             (l.id.clone(), Evaluator::new(fac, scale, h), d)
         })

@@ -264,7 +264,7 @@ fn facility_exec(path: &Path, bytes: &[u8]) -> bool {
                 s.iter().all(|x| x.is_finite()) && (s.norm() - 1.0).abs() < 1e-12,
                 "{s:?}"
             );
-            for r in [1, 2] {
+            for r in raffaello::roles::Robot::BOTH {
                 let p = f.base_pose(r);
                 assert!(p.p.iter().all(|x| x.is_finite()));
             }

@@ -74,9 +74,8 @@ fn compute() -> BTreeMap<String, Vec<String>> {
                 if l.len() < 3 {
                     continue;
                 }
-                let h = l.hemisphere.sign();
-                let d = LegData::new(l.samples(&m), &fac, h);
-                let ev = Evaluator::new(&fac, scale, h);
+                let d = LegData::new(l.samples(&m), &fac, l.hemisphere);
+                let ev = Evaluator::new(&fac, scale, l.hemisphere);
                 let key = format!("{body:?}/{sname}/{}", l.id);
                 let grid = Grid::new(10, 3, 6, 0.01).unwrap();
                 let cells: Vec<String> = grid

@@ -29,7 +29,7 @@ proptest! {
         let samples = leg.samples(m);
         let scale = 1.0 / inv;
         let fac = Facility::default();
-        let d = LegData::new(samples, &fac, leg.hemisphere.sign());
+        let d = LegData::new(samples, &fac, leg.hemisphere);
         let set = MapSettings { scale, scheme: DiffScheme::Thesis };
         let sc = scene(&d, &fac, [x1, x2, x3], &set);
         let s_f = fac.lamp_axis();
@@ -70,8 +70,8 @@ fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     let samples = leg.samples(m);
     let scale = 1.0 / 2000.0;
     let fac = Facility::default();
-    let d = LegData::new(samples, &fac, leg.hemisphere.sign());
-    let ev = raffaello::constraints::Evaluator::new(&fac, scale, leg.hemisphere.sign());
+    let d = LegData::new(samples, &fac, leg.hemisphere);
+    let ev = raffaello::constraints::Evaluator::new(&fac, scale, leg.hemisphere);
     let mut x = [0.0; 3];
     let mut best = f64::INFINITY;
     for i in 0..36 {
@@ -124,7 +124,7 @@ fn anti_parallel_sun_is_handled() {
     for s in samples.iter_mut().take(3) {
         s.sun = -fac.lamp_axis();
     }
-    let d = LegData::new(&samples, &fac, leg.hemisphere.sign());
+    let d = LegData::new(&samples, &fac, leg.hemisphere);
     assert_eq!(d.align_antiparallel, 3);
     for (a, s) in d.a.iter().zip(&samples).take(3) {
         assert!((a * s.sun - fac.lamp_axis()).norm() < 1e-12);
@@ -169,7 +169,7 @@ fn leg_setup_is_built_once_and_consistent() {
     assert_eq!(s.facility(), &s.evaluator().fac);
     assert_eq!(s.scale(), s.evaluator().scale);
     assert_eq!(s.facility().rail.position, 0.5);
-    assert_eq!(s.data().hemisphere, leg.hemisphere.sign());
+    assert_eq!(s.data().hemisphere, leg.hemisphere);
     assert_eq!(s.data().len(), samples.len());
     let piece = s.piece(&samples[..10]);
     assert_eq!(piece.data().len(), 10);

@@ -71,8 +71,8 @@ fn southern_legs_unmappable_with_the_single_lamp_map_with_the_mirrored_side() {
         assert_eq!(lp.lamp_name, "mirrored");
         let fac = p2.facility_for(&mirror, &leg.id).unwrap();
         let samples = leg.samples(&lm.mission);
-        let d = LegData::new(samples, &fac, leg.hemisphere.sign());
-        let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
+        let d = LegData::new(samples, &fac, leg.hemisphere);
+        let ev = Evaluator::new(&fac, scale, leg.hemisphere);
         let r = refine_leg(&mut engine, &ev, &d, &RefineSettings::default()).unwrap();
         println!("leg {}: outcome {:?}, g_max {:.4}", leg.id, r.outcome, r.g_max);
         assert!(

@@ -35,8 +35,8 @@ fn sqp_reaches_the_brute_force_optimum() {
     let samples = &l.samples(m)[..40];
     let scale = 1.0 / 2000.0;
     let fac = Facility::default();
-    let d = LegData::new(samples, &fac, l.hemisphere.sign());
-    let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
+    let d = LegData::new(samples, &fac, l.hemisphere);
+    let ev = Evaluator::new(&fac, scale, l.hemisphere);
     let fine = Grid::new(360, 1, 81, 0.0).unwrap();
     let pts = fine.points();
     let cells: Vec<_> = pts.par_iter().map(|x| summarize(&ev, &d, *x, None)).collect();
@@ -85,13 +85,13 @@ fn an_infeasible_leg_is_reported_and_sliced() {
     let all = l.samples(m);
     let scale = 1.0 / 669.0;
     let fac = Facility::default();
-    let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
+    let ev = Evaluator::new(&fac, scale, l.hemisphere);
     let set = RefineSettings {
         min_slice: 40,
         ..Default::default()
     };
     let mut engine = Engine::new(Backend::Cpu).unwrap();
-    let make = |a: usize, b: usize| LegData::new(&all[a..b], &fac, l.hemisphere.sign());
+    let make = |a: usize, b: usize| LegData::new(&all[a..b], &fac, l.hemisphere);
     let mut nodes = Vec::new();
     let leaves = slice_and_refine(&mut engine, &ev, &l.id, (0, all.len()), &make, &set, &mut nodes).unwrap();
     let root = &nodes.iter().find(|n| n.id == "1.2").unwrap();
@@ -153,8 +153,8 @@ fn refinement_is_never_worse_than_the_best_feasible_seed() {
     let mut with_feasible_seed = 0;
     for id in ["4.2", "5.1", "6.2"] {
         let l = leg(id);
-        let d = LegData::new(l.samples(m), &fac, l.hemisphere.sign());
-        let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
+        let d = LegData::new(l.samples(m), &fac, l.hemisphere);
+        let ev = Evaluator::new(&fac, scale, l.hemisphere);
         let r = refine_leg(&mut engine, &ev, &d, &set).unwrap();
         // The seeds refine_leg starts from, judged on every sample.
         let idx = raffaello::explore::downsample_indices(d.len(), Some(set.seed_samples));
@@ -198,8 +198,8 @@ fn downsampled_solution_holds_on_every_sample_and_mapped_samples_satisfy_all_row
     let samples = l.samples(m);
     let scale = 1.0 / 2000.0;
     let fac = Facility::default();
-    let d = LegData::new(samples, &fac, l.hemisphere.sign());
-    let ev = Evaluator::new(&fac, scale, l.hemisphere.sign());
+    let d = LegData::new(samples, &fac, l.hemisphere);
+    let ev = Evaluator::new(&fac, scale, l.hemisphere);
     let mut engine = Engine::new(Backend::Cpu).unwrap();
     let set = RefineSettings {
         downsample: Some(30),

@@ -6,6 +6,7 @@ use raffaello::facility::Facility;
 use raffaello::facility_pulses::ControllerCalibration;
 use raffaello::kinematics::GP12;
 use raffaello::robot_export::read_piece;
+use raffaello::roles::Robot;
 use raffaello::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::path::{Path, PathBuf};
 
@@ -170,8 +171,14 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
         l[key.len() + 1..].split(',').map(|v| v.parse().unwrap()).collect()
     };
     for k in [0, n / 2, n - 1] {
-        assert_eq!(pos(&format!("C{k:05}")), cal.pulses(1, &piece.q[0][k]).to_vec());
-        assert_eq!(pos(&format!("C{:05}", n + k)), cal.pulses(2, &piece.q[1][k]).to_vec());
+        assert_eq!(
+            pos(&format!("C{k:05}")),
+            cal.pulses(Robot::Camera, &piece.q[0][k]).to_vec()
+        );
+        assert_eq!(
+            pos(&format!("C{:05}", n + k)),
+            cal.pulses(Robot::Mockup, &piece.q[1][k]).to_vec()
+        );
         assert_eq!(pos(&format!("BC{k:05}")), vec![cal.rail_pulses(piece.rail)]);
     }
     // Motion lines: one per segment (plus the approach), both groups on one line, and the VJ

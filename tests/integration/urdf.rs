@@ -6,6 +6,7 @@ use nalgebra::{Matrix3, Vector3};
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, GP12};
 use raffaello::rng::XorShift64;
+use raffaello::roles::{Hemisphere, Robot};
 use raffaello::rotation::{rodrigues, rpy, Pose};
 use raffaello::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::collections::HashMap;
@@ -97,8 +98,8 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
         let mut f1 = fac.clone();
         f1.rail.position = s;
         let want = [
-            f1.base_pose(1).compose(&arm.fk(&q[0])),
-            fac.base_pose(2).compose(&arm.fk(&q[1])),
+            f1.base_pose(Robot::Camera).compose(&arm.fk(&q[0])),
+            fac.base_pose(Robot::Mockup).compose(&arm.fk(&q[1])),
         ];
         for (r, w) in want.iter().enumerate() {
             let got = fk_parsed(&robot, &format!("r{}_tool0", r + 1), &vals);
@@ -156,7 +157,7 @@ fn urdf_mockup_link_is_the_mapped_target_frame() {
             vals.insert(JOINT_NAMES[1][j].to_string(), q2[j]);
         }
         vals.insert(RAIL_JOINT.to_string(), fac.rail.position);
-        let (cam, tgt) = raffaello::mapping::payload_poses(&fac, 1.0 / 2000.0, 1.0, &q1, &q2);
+        let (cam, tgt) = raffaello::mapping::payload_poses(&fac, 1.0 / 2000.0, Hemisphere::North, &q1, &q2);
         let t = fk_parsed(&robot, "r2_mockup", &vals);
         let c = fk_parsed(&robot, "r1_camera", &vals);
         assert!((t.p - tgt.p).norm() < 1e-9 && (t.r - tgt.r).norm() < 1e-9);

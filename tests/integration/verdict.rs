@@ -47,8 +47,8 @@ struct Case {
 
 fn case(m: &Mission, leg: &Leg, scale: f64) -> Case {
     let fac = Facility::default();
-    let d = LegData::new(leg.samples(m), &fac, leg.hemisphere.sign());
-    let ev = Evaluator::new(&fac, scale, leg.hemisphere.sign());
+    let d = LegData::new(leg.samples(m), &fac, leg.hemisphere);
+    let ev = Evaluator::new(&fac, scale, leg.hemisphere);
     Case { ev, d, fac, scale }
 }
 
