@@ -28,6 +28,7 @@ use crate::kernel::arm::Blocks;
 use crate::kernel::{Pose3, Real, Vec3};
 use crate::kinematics::{joints3, Arm};
 use crate::mapping::{Mounts, RobotState, ScenePose};
+use crate::roles::Hemisphere;
 use nalgebra::Vector3;
 
 /// Constraint groups, in row order.
@@ -358,7 +359,7 @@ const fn gi(g: Group) -> usize {
 
 impl Evaluator {
     /// Build for a facility (rail already resolved), a length scale and the leg's hemisphere.
-    pub fn new(fac: &Facility, scale: f64, hemisphere: f64) -> Self {
+    pub fn new(fac: &Facility, scale: f64, hemisphere: Hemisphere) -> Self {
         let arm = Arm::gp12();
         let m = &fac.margins;
         let mq = m.joint_angle_deg.to_radians();
@@ -374,7 +375,7 @@ impl Evaluator {
         let [a, b, c] = fac.mockup.semi_axes;
         let rad = b.max(c);
         Self {
-            mounts: Mounts::new(fac, hemisphere, scale),
+            mounts: Mounts::new(fac, scale, hemisphere),
             planes: fac.cage.planes(),
             lamp: Capsule {
                 a: pl,
