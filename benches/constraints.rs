@@ -1,12 +1,13 @@
 //! Sample evaluations per second of the verdict (the continuous joint path and the 161 rows and
 //! the cost at every sample of a leg), in the same run:
 //! * on one explorer grid over the longest Itokawa leg: the f64 reference
-//!   (`verdict::summarize`), the explorer's fast CPU path (`explore::fast`, identical summaries)
-//!   and its classification mode (verdict and cost, `Reduction::Verdict` with the path-free
+//!   (`verdict::summarize`), the explorer's fast CPU path (`explore::fast`) for full summaries
+//!   by the scalar walk (identical summaries) and by the lane walk (what `explore` writes: the
+//!   reference's verdict, values to rounding), and its classification mode (verdict and cost, `Reduction::Verdict` with the path-free
 //!   pre-check) by the lane walk (`explore::simd`, the default) and by the scalar walk, one
 //!   thread and all threads;
 //! * on every leg of both demo bodies at the feasible-fraction grid of `scripts/reproduce.sh`
-//!   (72x1x33 at x2 = 0, 60 samples, 1/2000): the same four per leg, with the leg's feasible
+//!   (72x1x33 at x2 = 0, 60 samples, 1/2000): the same five per leg, interleaved, with the leg's feasible
 //!   fraction (the classification's speed falls as the fraction grows: a feasible cell costs a
 //!   whole walk) and the totals.
 //!
@@ -79,11 +80,30 @@ fn check_classification(classified: &[CellSummary], reference: &[CellSummary], w
     feasible
 }
 
+/// Full summaries through the lane walk against the reference: the same verdict, worst row and
+/// sample and count of infeasible samples on every cell, values to 1e-12, a feasible cell's
+/// cost to 1e-12 relative.
+fn check_full(lanes: &[CellSummary], reference: &[CellSummary], what: &str) {
+    for (c, (v, r)) in lanes.iter().zip(reference).enumerate() {
+        assert_eq!(
+            (v.feasible(), v.worst_row, v.worst_sample, v.infeasible_samples),
+            (r.feasible(), r.worst_row, r.worst_sample, r.infeasible_samples),
+            "{what} cell {c}: full summary in lanes"
+        );
+        assert!((v.g_max - r.g_max).abs() <= 1e-12, "{what} cell {c}: g_max");
+        if r.feasible() {
+            assert!(((v.cost - r.cost) / r.cost).abs() <= 1e-12, "{what} cell {c}: cost");
+        }
+    }
+}
+
 /// Every leg of both demo bodies at the feasible-fraction grid: per leg and in total.
 fn mission_legs() -> serde_json::Value {
     let grid = Grid::new(72, 1, 33, 0.0).unwrap();
     let cells = grid.points();
     let (mut t_ref, mut t_fast, mut t_class, mut t_scalar, mut evals) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut t_full_lanes = 0.0;
+    let mut worst_full_ratio: Option<(f64, String)> = None;
     let mut rows = Vec::new();
     for common::DemoLeg { body, id, ev, data: d } in common::demo_legs(&[Body::Itokawa, Body::Bennu]) {
         let samples = downsample_indices(d.len(), Some(60));
@@ -91,7 +111,8 @@ fn mission_legs() -> serde_json::Value {
         // The three interleaved, REPS rounds, the least time of each: a burst of load on the
         // shared machine then hits all three alike rather than one.
         let (mut tr, mut tf, mut tc, mut ts) = (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
-        let (mut r, mut f, mut v, mut vs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut tl = f64::INFINITY;
+        let (mut r, mut f, mut v, mut vs, mut fl) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..REPS {
             let t = std::time::Instant::now();
             r = cells
@@ -100,8 +121,11 @@ fn mission_legs() -> serde_json::Value {
                 .collect::<Vec<_>>();
             tr = tr.min(t.elapsed().as_secs_f64());
             let t = std::time::Instant::now();
-            f = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full);
+            f = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Full, Walk::Scalar);
             tf = tf.min(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            fl = fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Full, Walk::Lanes);
+            tl = tl.min(t.elapsed().as_secs_f64());
             let t = std::time::Instant::now();
             v = fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict);
             tc = tc.min(t.elapsed().as_secs_f64());
@@ -110,14 +134,22 @@ fn mission_legs() -> serde_json::Value {
             ts = ts.min(t.elapsed().as_secs_f64());
         }
         let what = format!("{body:?} leg {id}");
-        assert_eq!(f, r, "{what}: fast path must equal the reference");
+        assert_eq!(
+            f, r,
+            "{what}: the scalar walk's full summaries must equal the reference"
+        );
+        check_full(&fl, &r, &what);
         let feasible = check_classification(&v, &r, &what, false);
         check_classification(&vs, &r, &what, true);
         t_ref += tr;
         t_fast += tf;
         t_class += tc;
         t_scalar += ts;
+        t_full_lanes += tl;
         evals += n;
+        if worst_full_ratio.as_ref().is_none_or(|(w, _)| tf / tl < *w) {
+            worst_full_ratio = Some((tf / tl, what.clone()));
+        }
         rows.push(serde_json::json!({
             "body": format!("{body:?}"),
             "leg": id,
@@ -125,6 +157,8 @@ fn mission_legs() -> serde_json::Value {
             "feasible_fraction": feasible as f64 / cells.len() as f64,
             "reference_per_second": n / tr,
             "fast_full_per_second": n / tf,
+            "full_lanes_per_second": n / tl,
+            "full_lanes_speedup": tf / tl,
             "classification_per_second": n / tc,
             "classification_ratio": tr / tc,
             "classification_scalar_walk_per_second": n / ts,
@@ -147,6 +181,7 @@ fn mission_legs() -> serde_json::Value {
         "sample_evaluations_per_second": {
             "reference_f64": evals / t_ref,
             "fast_full": evals / t_fast,
+            "full_lanes": evals / t_full_lanes,
             "classification": evals / t_class,
             "classification_scalar_walk": evals / t_scalar,
         },
@@ -154,6 +189,12 @@ fn mission_legs() -> serde_json::Value {
             "fast_full": t_ref / t_fast,
             "classification": t_ref / t_class,
             "classification_scalar_walk": t_ref / t_scalar,
+        },
+        "full_lanes_speedup_over_the_scalar_walk": {
+            "total": t_fast / t_full_lanes,
+            "least_leg": worst_full_ratio.as_ref().map(|(w, _)| *w),
+            "least_leg_is": worst_full_ratio.map(|(_, l)| l),
+            "target": 2.5,
         },
         "slowest_leg_for_classification": slowest,
         "per_leg": rows,
@@ -186,8 +227,10 @@ fn main() {
     let reference = |x: &[f64; 3]| summarize(&ev, &d, *x, None);
     let (r1, t_ref1) = timed(|| pool1.install(|| cells.iter().map(reference).collect::<Vec<_>>()));
     let (r2, t_ref) = timed(|| cells.par_iter().map(reference).collect::<Vec<_>>());
-    let (f1, t_fast1) = timed(|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full)));
-    let (f2, t_fast) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
+    let full_scalar = || fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Full, Walk::Scalar);
+    let (f1, t_fast1) = timed(|| pool1.install(full_scalar));
+    let (f2, t_fast) = timed(full_scalar);
+    let (fl2, t_full_lanes) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Full));
     let (v2, t_verdict) = timed(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict));
     let (v1, t_verdict1) = timed(|| pool1.install(|| fast::evaluate(&ev, &d, &cells, &samples, Reduction::Verdict)));
     let scalar_walk = || fast::evaluate_with(&ev, &d, &cells, &samples, Reduction::Verdict, Walk::Scalar);
@@ -198,6 +241,7 @@ fn main() {
     assert_eq!(r1, r2, "parallel reference must equal serial");
     assert_eq!(f1, r1, "fast path must equal the reference");
     assert_eq!(f2, r1, "fast path must equal the reference");
+    check_full(&fl2, &r1, "grid, full summaries in lanes");
     let feasible = check_classification(&v2, &r1, "grid", false);
     check_classification(&v1, &r1, "grid, one thread", false);
     check_classification(&s2, &r1, "grid, scalar walk", true);
@@ -216,6 +260,7 @@ fn main() {
             "reference_f64_all_threads": n / t_ref,
             "fast_full_one_thread": n / t_fast1,
             "fast_full_all_threads": n / t_fast,
+            "full_lanes_all_threads": n / t_full_lanes,
             "classification_one_thread": n / t_verdict1,
             "classification_all_threads": n / t_verdict,
             "classification_scalar_walk_one_thread": n / t_scalar1,
@@ -223,10 +268,11 @@ fn main() {
         },
         "ratio_to_reference_all_threads": {
             "fast_full": t_ref / t_fast,
+            "full_lanes": t_ref / t_full_lanes,
             "classification": t_ref / t_verdict,
             "classification_scalar_walk": t_ref / t_scalar,
         },
-        "parity": "fast_full identical to the reference on every cell (bit for bit); classification: the reference's verdict on every cell (the lane walk leaves every cell with a row within 1e-7 of 0, and every near-tie, to the scalar reference; a pre-check violation counts only above 1e-9), and on every feasible cell the reference's summary: to 1e-9 (values) and 1e-9 relative (cost) from the lane walk, bit for bit from the scalar walk",
+        "parity": "fast_full (the scalar walk) identical to the reference on every cell (bit for bit); full_lanes (the lane walk's full summaries, what explore writes): the reference's verdict, worst row and sample and infeasible count on every cell, values to 1e-12, feasible costs to 1e-12 relative; classification: the reference's verdict on every cell (the lane walk leaves every cell with a row within 1e-7 of 0, and every near-tie, to the scalar reference; a pre-check violation counts only above 1e-9), and on every feasible cell the reference's summary: to 1e-9 (values) and 1e-9 relative (cost) from the lane walk, bit for bit from the scalar walk",
         "lane_walk": { "lanes": raffaello::lanes::LANES, "avx2": raffaello::explore::simd::uses_avx2() },
         "mission_legs": mission,
         "target_per_second": 4.0e6,

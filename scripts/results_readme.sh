@@ -18,6 +18,28 @@ explorer backend unless stated. No GPU was lent to the session that produced the
 hardware-GPU figure is recorded; the WGSL shader was exercised on Mesa's software adapter (parity
 tests and \`results/bench/explore.json\`).
 
+## Which files are bit for bit the f64 reference, and which equal it to rounding
+
+One kernel (\`src/kernel/\`, the 161 rows in \`Evaluator::rows_generic\`) is instantiated over
+\`f64\` (the reference, bit for bit the arithmetic of earlier revisions: \`tests/integration/golden.rs\`)
+and over four SIMD lanes.
+
+- **Bit for bit the reference:** everything \`map\`, \`map-at\` and \`plan\` write (\`solution.json\`,
+  \`summary.json\`, \`trajectory.csv\`, \`validation.csv\`, the figures, \`plan.json\`), \`legs\`, the
+  kinematic validation, the dataset. The SQP, the slicer, the validator, and the picks and seeds
+  that the refinement and the planner start from are evaluated by the scalar walk
+  (\`explore::fast::exact\`); the planner's screening counts verdicts, which are the reference's.
+- **Equal to rounding:** what \`explore\` writes (\`grid.csv\`, \`summary.json\`'s seeds and counts,
+  \`domain_x2_*.png\`, \`cost_x2_*.png\`, \`compare_scales.*\`), through the lane walk's full
+  summaries: on every cell the reference's verdict, worst row and sample and count of infeasible
+  samples (a cell whose sample maxima come within 1e-7 of 0, or whose worst row has a rival within
+  1e-12, or that sits at any near-tie of the kernel, is walked by the reference); group maxima and
+  \`g_max\` within 1e-12 (worst measured: 7.1e-14 m over 12,096 test cells of both demo bodies at
+  1/2000 and 1/669), the cost of a feasible cell within 1e-12 relative, the cost of an infeasible
+  cell within 1e-6 relative (worst measured 5.7e-8, where the arm reaches near-singular poses and
+  mu1 amplifies the rounding). \`cargo test --release --test integration full_summaries -- --nocapture\`
+  prints these figures.
+
 ## Kinematics (thesis §3.1)
 
 \`raffaello validate-kinematics --out $R/kinematics\`
@@ -111,7 +133,12 @@ $(json results/bench/kinematics.json)
 Constraint evaluator (issue 14 target: 4 million sample evaluations per second on 2 cores and 5x
 the f64 reference in the same run), on one explorer grid and on every leg of both demo missions
 (\`mission_legs\`, with each leg's feasible fraction). \`fast_full\` is the explorer's CPU path
-(summaries identical to the reference, checked cell by cell in the same run); \`classification\`
+for full summaries by the scalar walk (summaries identical to the reference, checked cell by cell
+in the same run); \`full_lanes\` the same summaries four cells at once in SIMD lanes, what
+\`explore\`, \`grid.csv\`, the maps and \`--compare-scales\` use (issue 26 target: at least 2.5x
+\`fast_full\` on every leg, interleaved in the same run; the reference's verdict, worst row and
+sample and count of infeasible samples on every cell, values to 1e-12 and feasible costs to 1e-12
+relative, checked in the same run); \`classification\`
 is the verdict and the cost of feasible cells (the path-free pre-check, then the walk that stops
 at the first violated row, four cells at once in SIMD lanes; the same verdict on every cell,
 checked in the same run), \`classification_scalar_walk\` the same one cell at a time. A feasible
@@ -121,11 +148,12 @@ import json, sys
 d = json.load(open(sys.argv[1]))
 legs = d["mission_legs"].pop("per_leg")
 print("```json"); print(json.dumps(d, indent=1)); print("```"); print()
-print("| body | leg | feasible fraction | reference [1e6/s] | fast full [1e6/s] | classification [1e6/s] | classification / reference | scalar walk [1e6/s] | lanes / scalar walk |")
-print("|---|---|---|---|---|---|---|---|---|")
+print("| body | leg | feasible fraction | reference [1e6/s] | fast full [1e6/s] | full in lanes [1e6/s] | full lanes / fast full | classification [1e6/s] | classification / reference | scalar walk [1e6/s] | lanes / scalar walk |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
 for l in sorted(legs, key=lambda l: l["feasible_fraction"]):
     print(f"| {l['body']} | {l['leg']} | {100 * l['feasible_fraction']:.1f} % | {l['reference_per_second'] / 1e6:.2f} | "
-          f"{l['fast_full_per_second'] / 1e6:.2f} | {l['classification_per_second'] / 1e6:.2f} | {l['classification_ratio']:.1f}x | "
+          f"{l['fast_full_per_second'] / 1e6:.2f} | {l.get('full_lanes_per_second', float('nan')) / 1e6:.2f} | {l.get('full_lanes_speedup', float('nan')):.2f}x | "
+          f"{l['classification_per_second'] / 1e6:.2f} | {l['classification_ratio']:.1f}x | "
           f"{l.get('classification_scalar_walk_per_second', float('nan')) / 1e6:.2f} | {l.get('lane_walk_speedup', float('nan')):.2f}x |")
 PY
 )

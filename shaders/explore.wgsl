@@ -283,7 +283,7 @@ fn segment_distance(p1: vec3<f32>, q1: vec3<f32>, p2: vec3<f32>, q2: vec3<f32>) 
     let a = dot(d1, d1);
     let e = dot(d2, d2);
     let f = dot(d2, r);
-    let EPS = 1e-18;
+    let EPS = SEGMENT_EPS;
     var s = 0.0;
     var t = 0.0;
     if a <= EPS && e <= EPS {
@@ -416,7 +416,7 @@ fn ik_robot(tr: mat3x3<f32>, tp: vec3<f32>) -> Ik {
     // position_ik(wc, Righty, Up, q1_ref = 0)
     let rxy = sqrt(wc.x * wc.x + wc.y * wc.y);
     var phi = 0.0;
-    if rxy >= 1e-12 {
+    if rxy >= SINGULAR {
         phi = atan2_(wc.y, wc.x);
     }
     let rho = rxy - a1;
@@ -444,7 +444,7 @@ fn ik_robot(tr: mat3x3<f32>, tp: vec3<f32>) -> Ik {
     let b = atan2_(sb, m[0][0]);
     var a = 0.0;
     var c = 0.0;
-    if sb > 1e-12 {
+    if sb > SINGULAR {
         a = atan2_(m[0][1], -m[0][2]);
         if m[0][0] >= 0.0 {
             c = wrap_pi(atan2_(m[1][2] - m[2][1], m[1][1] + m[2][2]) - a);
@@ -460,7 +460,7 @@ fn ik_robot(tr: mat3x3<f32>, tp: vec3<f32>) -> Ik {
     let f = vec3<f32>(wrap_pi(w.x + PI), -w.y, wrap_pi(w.z + PI));
     o.br0 = w;
     o.br1 = f;
-    if abs(w.y) < 1e-12 {
+    if abs(w.y) < SINGULAR {
         o.br1 = vec3<f32>(w.x, -w.y, w.z);
     } else if w.y > 0.0 {
         o.br0 = f;
@@ -474,7 +474,7 @@ fn unwrap_near(a: f32, r: f32, dir: f32) -> f32 {
     let k = round((r - a) / TWO_PI);
     let c = a + TWO_PI * k;
     let d = c - r;
-    if abs(abs(d) - PI) < 1e-12 {
+    if abs(abs(d) - PI) < SINGULAR {
         var alt = c + TWO_PI;
         if d > 0.0 {
             alt = c - TWO_PI;
@@ -514,7 +514,7 @@ fn path_step(ik: Ik, p: PathState, dir: f32) -> PathState {
     var best = vec3<f32>(0.0);
     var best_d = 3.40282347e38;
     var best_l = p.label;
-    if abs(ik.br0.y) < 1e-12 && abs(ik.br1.y) < 1e-12 {
+    if abs(ik.br0.y) < SINGULAR && abs(ik.br1.y) < SINGULAR {
         // wrist singularity: q4 stays, q6 takes the determined s4 q4 + s6 q6
         let s46 = P.joints[3].axis_sign * P.joints[5].axis_sign;
         best = vec3<f32>(p.q[3], ik.br0.y, unwrap_near(ik.br0.z - s46 * p.q[3], p.q[5], dir));

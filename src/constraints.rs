@@ -28,7 +28,7 @@ use crate::kernel::arm::Blocks;
 use crate::kernel::{Pose3, Real, Vec3};
 use crate::kinematics::{joints3, Arm};
 use crate::mapping::{Mounts, RobotState, ScenePose};
-use crate::roles::Hemisphere;
+use crate::roles::{Hemisphere, Robot};
 use nalgebra::Vector3;
 
 /// Constraint groups, in row order.
@@ -41,6 +41,13 @@ pub enum Group {
     RobotCage,
     RobotLamp,
     NoShadow,
+}
+
+impl Group {
+    /// The group's position in [`LAYOUT`] (and in every per-group array).
+    pub const fn index(self) -> usize {
+        self as usize
+    }
 }
 
 /// One constraint group of the layout: name (CSV headers, shader constants), rows per sample and
@@ -354,7 +361,7 @@ pub struct Evaluator {
 /// The group index of `g` in the row layout.
 #[inline(always)]
 const fn gi(g: Group) -> usize {
-    g as usize
+    g.index()
 }
 
 impl Evaluator {
@@ -399,19 +406,21 @@ impl Evaluator {
         }
     }
 
-    /// The six capsules of robot `i` (0 or 1) in F, from its chain points in its base frame
+    /// The six capsules of `robot` in F, from its chain points in its base frame
     /// ([`RobotRows::points`]) and the scene.
     #[inline(always)]
-    pub fn caps<T: Real>(&self, i: usize, points: &[Vec3<T>; 5], s: &SceneRows<T>) -> [Cap<T>; 6] {
+    pub fn caps<T: Real>(&self, robot: Robot, points: &[Vec3<T>; 5], s: &SceneRows<T>) -> [Cap<T>; 6] {
+        let i = robot.index();
         let base = Pose3::<T>::splat(&self.mounts.base[i]);
         let l = &self.fac.links;
         let o = Vec3::splat(&self.mounts.base[i].p);
         let [j1, sh, el, wc, fl] = points.map(|p| base.apply(p));
-        let payload = if i == 0 {
-            Cap::new(fl, s.camera, self.fac.camera_mount.body_radius)
-        } else {
-            let h = s.target_x.scale_f(self.mockup_half);
-            Cap::new(s.target.sub(h), s.target.add(h), self.mockup_radius)
+        let payload = match robot {
+            Robot::Camera => Cap::new(fl, s.camera, self.fac.camera_mount.body_radius),
+            Robot::Mockup => {
+                let h = s.target_x.scale_f(self.mockup_half);
+                Cap::new(s.target.sub(h), s.target.add(h), self.mockup_radius)
+            }
         };
         let top = Vec3::splat(&(self.mounts.base[i].p + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret)));
         [
@@ -424,9 +433,9 @@ impl Evaluator {
         ]
     }
 
-    /// The six capsules of robot `i` (0 or 1) in F.
-    pub fn capsules(&self, i: usize, st: &RobotState, s: &ScenePose) -> [Capsule; 6] {
-        self.caps(i, &RobotRows::of(st).points, &SceneRows::of(s))
+    /// The six capsules of `robot` in F.
+    pub fn capsules(&self, robot: Robot, st: &RobotState, s: &ScenePose) -> [Capsule; 6] {
+        self.caps(robot, &RobotRows::of(st).points, &SceneRows::of(s))
             .map(|c| Capsule {
                 a: c.a.to_na(),
                 b: c.b.to_na(),
@@ -533,7 +542,7 @@ impl Evaluator {
         if sink.done() {
             return;
         }
-        let caps = [self.caps(0, &robots[0].points, s), self.caps(1, &robots[1].points, s)];
+        let caps = Robot::BOTH.map(|r| self.caps(r, &robots[r.index()].points, s));
         let lamp = Cap::new(Vec3::splat(&self.lamp.a), Vec3::splat(&self.lamp.b), self.lamp.r);
         let mr = self.fac.margins.robot;
         let md = self.fac.margins.distance;

@@ -456,6 +456,11 @@ impl Drop for OutputSet {
     }
 }
 
+/// Serde helper: a number that JSON writes as `null` when it is not finite reads back as NaN.
+pub fn nullable_f64<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,8 +23,8 @@
 
 use crate::kernel::arm;
 pub use crate::kernel::arm::{
-    Arm, ArmSpec, Elbow, JointSpec, NotPuma, PumaGeometry, Shoulder, IVK_EPS_ARM, IVK_EPS_WRIST, MU_EIG_FLOOR,
-    PUMA_REFERENCE_AXES,
+    Arm, ArmSpec, Elbow, JointSpec, NotPuma, PumaGeometry, Shoulder, Turn, WristBranch, IVK_EPS_ARM, IVK_EPS_WRIST,
+    MU_EIG_FLOOR, PUMA_REFERENCE_AXES,
 };
 use crate::kernel::{Mat3, Pose3, Vec3};
 use crate::rotation::Pose;
@@ -180,6 +180,17 @@ pub struct WristPreference {
     /// Preferred direction of rotation of joints 4 and 6 (+1 or -1): when two 2 pi multiples are
     /// equally close to the previous sample, the one reached by rotating this way is chosen.
     pub direction: f64,
+}
+
+impl WristPreference {
+    /// The wrist branch a path starts on ([`WristPreference::q5_sign`]).
+    pub fn start(&self) -> WristBranch {
+        WristBranch::of_q5_sign(self.q5_sign)
+    }
+    /// The turn that takes unwrap ties ([`WristPreference::direction`]).
+    pub fn turn(&self) -> Turn {
+        Turn::of_sign(self.direction)
+    }
 }
 
 impl Default for WristPreference {
@@ -432,18 +443,18 @@ pub fn singularity_proximity(m: &ManipulabilityPair) -> (f64, f64) {
 /// One step of a continuous joint path (the verdict's rule, [`arm::continue_path`] in f64):
 /// joints 1–3 unwrapped to the 2 pi multiple nearest the previous sample, the nearer wrist
 /// branch of `br` after unwrapping q4 and q6, the previous branch index `label` keeping ties.
-/// Returns the joints and the branch index taken.
+/// Returns the joints and the branch taken.
 pub fn continue_path(
     q123: [f64; 3],
     br: &[[f64; 3]; 2],
     prev: &Joints,
-    label: usize,
-    direction: f64,
+    label: WristBranch,
+    turn: Turn,
     s46: f64,
-) -> (Joints, usize) {
+) -> (Joints, WristBranch) {
     let mut near = false;
-    let (q, flip) = arm::continue_path(q123, br, prev, label == 1, direction, s46, &mut near);
-    (q, usize::from(flip))
+    let (q, flip) = arm::continue_path(q123, br, prev, label == WristBranch::Flip, turn, s46, &mut near);
+    (q, if flip { WristBranch::Flip } else { WristBranch::Noflip })
 }
 
 /// Continuity-preserving IK along a trajectory streamed sample by sample (thesis §2.1), with the
@@ -453,7 +464,7 @@ pub fn continue_path(
 #[derive(Debug, Clone)]
 pub struct IkTracker {
     pub pref: WristPreference,
-    prev: Option<(Joints, usize)>,
+    prev: Option<(Joints, WristBranch)>,
 }
 
 /// Why a sample of a trajectory has no IK solution.
@@ -472,10 +483,9 @@ impl IkTracker {
 
     /// A tracker that continues from known joints (e.g. the robot's current configuration).
     pub fn starting_at(pref: WristPreference, q: Joints) -> Self {
-        let label = if q[4] > 0.0 { 1 } else { 0 };
         Self {
             pref,
-            prev: Some((q, label)),
+            prev: Some((q, WristBranch::of_joints(&q))),
         }
     }
 
@@ -492,8 +502,8 @@ impl IkTracker {
         let br = arm.wrist_branches(flange, (p.q1, p.q2, p.q3), 0.0);
         let (q, label) = match self.prev {
             None => {
-                let b = if self.pref.q5_sign < 0.0 { 0 } else { 1 };
-                let w = br[b];
+                let b = self.pref.start();
+                let w = br[b.index()];
                 ([p.q1, p.q2, p.q3, w[0], w[1], w[2]], b)
             }
             Some((prev, label)) => continue_path(
@@ -501,7 +511,7 @@ impl IkTracker {
                 &br,
                 &prev,
                 label,
-                self.pref.direction,
+                self.pref.turn(),
                 arm.wrist_sign_product(),
             ),
         };
@@ -527,8 +537,8 @@ impl IkTracker {
 
 /// The value `a + 2 pi k` nearest to `reference`; exact ties go in `direction`
 /// ([`arm::unwrap_near`] in f64).
-pub fn unwrap_near(a: f64, reference: f64, direction: f64) -> f64 {
-    arm::unwrap_near(a, reference, direction, &mut false)
+pub fn unwrap_near(a: f64, reference: f64, turn: Turn) -> f64 {
+    arm::unwrap_near(a, reference, turn, &mut false)
 }
 
 #[cfg(test)]
@@ -582,8 +592,8 @@ mod tests {
 
     #[test]
     fn unwrap_ties_follow_direction() {
-        assert!((unwrap_near(PI, 0.0, 1.0) - PI).abs() < 1e-12);
-        assert!((unwrap_near(PI, 0.0, -1.0) + PI).abs() < 1e-12);
-        assert!((unwrap_near(0.1, 4.0 * PI, 1.0) - (0.1 + 4.0 * PI)).abs() < 1e-12);
+        assert!((unwrap_near(PI, 0.0, Turn::Positive) - PI).abs() < 1e-12);
+        assert!((unwrap_near(PI, 0.0, Turn::Negative) + PI).abs() < 1e-12);
+        assert!((unwrap_near(0.1, 4.0 * PI, Turn::Positive) - (0.1 + 4.0 * PI)).abs() < 1e-12);
     }
 }

@@ -60,10 +60,7 @@ pub enum ProductError {
     },
 }
 
-/// Serde helper: a number that JSON writes as `null` when it is not finite reads back as NaN.
-pub fn nullable_f64<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(<Option<f64> as Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
-}
+pub use crate::io::nullable_f64;
 
 /// Read and deserialise a JSON product; `kind` names the schema in the error (`summary.json of
 /// a map run`).

@@ -13,6 +13,7 @@ use crate::facility::Facility;
 use crate::kinematics::{Arm, Joints};
 use crate::mapping::{RobotState, ScenePose};
 use crate::plot::{render_png, series_color, FONT};
+use crate::roles::Robot;
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
@@ -116,7 +117,7 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     for &i in order.iter().take(5) {
         text.push_str(&format!("  {:<40} {:>+10.4}\n", nm[i], g[i]));
     }
-    let caps = [ev.capsules(0, &robots[0], &scene), ev.capsules(1, &robots[1], &scene)];
+    let caps = Robot::BOTH.map(|r| ev.capsules(r, &robots[r.index()], &scene));
     let path = ld.join(format!("snapshot_{k}.png"));
     draw(&path, &fac, &caps, &ev.lamp, &camera, leg, k)?;
     text.push_str(&format!("wrote {}\n", path.display()));

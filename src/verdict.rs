@@ -27,8 +27,8 @@
 //!
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
-use crate::constraints::{CellSummary, Evaluator, RowSink, GROUP_RANGES, ROWS};
-use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder};
+use crate::constraints::{CellSummary, Evaluator, Group, RowSink, GROUP_RANGES, ROWS};
+use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder, Turn, WristBranch};
 use crate::mapping::{
     robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
 };
@@ -145,12 +145,12 @@ fn ik_sample(ev: &Evaluator, t: &FlangeTarget) -> IkSample {
 
 /// One robot's continuous path from a start (wrist branch index and the joints the start is
 /// unwrapped towards: `None` = principal values).
-fn track(ik: &[IkSample], start_branch: usize, start_ref: Option<&Joints>, dir: f64, s46: f64) -> Vec<Joints> {
+fn track(ik: &[IkSample], start_branch: WristBranch, start_ref: Option<&Joints>, dir: Turn, s46: f64) -> Vec<Joints> {
     let mut out: Vec<Joints> = Vec::with_capacity(ik.len());
     let mut label = start_branch;
     for (i, s) in ik.iter().enumerate() {
         let q = if i == 0 {
-            let w = s.br[start_branch];
+            let w = s.br[start_branch.index()];
             let mut q = [s.q123[0], s.q123[1], s.q123[2], w[0], w[1], w[2]];
             if let Some(r) = start_ref {
                 q[3] = unwrap_near(q[3], r[3], dir);
@@ -271,9 +271,9 @@ impl Paths {
 /// Pass 1 for the flange targets of both robots at the evaluated samples (facility times `tau`).
 pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice: BranchChoice) -> Paths {
     let n = targets.len();
-    let dir = ev.fac.wrist.direction;
+    let dir = ev.fac.wrist.turn();
     let s46 = ev.arm.wrist_sign_product();
-    let preferred = if ev.fac.wrist.q5_sign < 0.0 { 0 } else { 1 };
+    let preferred = ev.fac.wrist.start();
     let mut paths: [Vec<Joints>; 2] = [Vec::new(), Vec::new()];
     let mut branch = [StartBranch::default(); 2];
     let mut ik_all: [Vec<IkSample>; 2] = [Vec::new(), Vec::new()];
@@ -286,7 +286,7 @@ pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice:
         let (path, sb) = match choice {
             BranchChoice::Best => {
                 let mut best: Option<((f64, f64), Vec<Joints>, StartBranch)> = None;
-                for b in [preferred, 1 - preferred] {
+                for b in [preferred, preferred.other()] {
                     let mut p = track(&ik, b, None, dir, s46);
                     let (angle, chord, k4, k6) = wrist_key(ev, &p, tau);
                     let key = (angle.max(chord), angle);
@@ -295,7 +295,15 @@ pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice:
                             q[3] += 2.0 * PI * k4 as f64;
                             q[5] += 2.0 * PI * k6 as f64;
                         }
-                        best = Some((key, p, StartBranch { flip: b == 1, k4, k6 }));
+                        best = Some((
+                            key,
+                            p,
+                            StartBranch {
+                                flip: b == WristBranch::Flip,
+                                k4,
+                                k6,
+                            },
+                        ));
                     }
                 }
                 let (_, p, sb) = best.expect("two candidates");
@@ -304,17 +312,28 @@ pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice:
             BranchChoice::Near(start) => {
                 let s = &start[r];
                 let s0 = &ik[0];
-                let dist = |b: usize| {
-                    let w = s0.br[b];
+                let dist = |b: WristBranch| {
+                    let w = s0.br[b.index()];
                     (unwrap_near(w[0], s[3], dir) - s[3]).powi(2)
                         + (w[1] - s[4]).powi(2)
                         + (unwrap_near(w[2], s[5], dir) - s[5]).powi(2)
                 };
-                let b = if dist(1) < dist(0) { 1 } else { 0 };
+                let b = if dist(WristBranch::Flip) < dist(WristBranch::Noflip) {
+                    WristBranch::Flip
+                } else {
+                    WristBranch::Noflip
+                };
                 let p = track(&ik, b, Some(s), dir, s46);
-                let k4 = ((p[0][3] - s0.br[b][0]) / (2.0 * PI)).round() as i32;
-                let k6 = ((p[0][5] - s0.br[b][2]) / (2.0 * PI)).round() as i32;
-                (p, StartBranch { flip: b == 1, k4, k6 })
+                let k4 = ((p[0][3] - s0.br[b.index()][0]) / (2.0 * PI)).round() as i32;
+                let k6 = ((p[0][5] - s0.br[b.index()][2]) / (2.0 * PI)).round() as i32;
+                (
+                    p,
+                    StartBranch {
+                        flip: b == WristBranch::Flip,
+                        k4,
+                        k6,
+                    },
+                )
             }
         };
         paths[r] = path;
@@ -533,6 +552,11 @@ impl RowSink for Reducer {
     }
 }
 
+/// The row index the verdict-only pre-pass of [`reduce_scenes`] reports with a violation it
+/// finds before the full rows (it knows the group, not the row; such a summary only says that
+/// the x is infeasible).
+const UNNAMED_ROW: usize = 0;
+
 /// The verdict of given scene poses reduced while walking (no per-sample storage; the
 /// explorer's fast CPU path, [`crate::explore::fast`]). With [`Reduction::Full`] the result is
 /// identical to `evaluate_scenes(..).summary()`; with [`Reduction::Verdict`] an infeasible x is
@@ -560,15 +584,15 @@ pub fn reduce_scenes(
                 let chord = (i > 0).then(|| chord_speed(q, &pp.q[r][i - 1], tau[i] - tau[i - 1]));
                 for j in 0..6 {
                     for v in ev.joint_angle_rows(j, q[j]) {
-                        red.put(0, 0, v);
+                        red.put(Group::JointAngle.index(), UNNAMED_ROW, v);
                     }
                     if let Some(c) = chord {
                         // The speed rows are max(IVK, chord) against the limit: at least this.
-                        red.put(1, 0, ev.speed_row(j, c[j].abs()));
+                        red.put(Group::JointSpeed.index(), UNNAMED_ROW, ev.speed_row(j, c[j].abs()));
                     }
                 }
             }
-            red.put(6, 0, ev.phase_min - d.phase[samples[i]]);
+            red.put(Group::NoShadow.index(), UNNAMED_ROW, ev.phase_row(d.phase[samples[i]]));
             if red.decided() {
                 red.end_sample(None);
                 red.stop();
@@ -611,7 +635,7 @@ impl RowSink for PathFreeSink {
     const PRUNES: bool = true;
     #[inline]
     fn put(&mut self, group: usize, row: usize, v: f64) {
-        if group >= 2 && self.found.is_none() && v.is_finite() && v > PRECHECK_TOLERANCE {
+        if group >= Group::Reach.index() && self.found.is_none() && v.is_finite() && v > PRECHECK_TOLERANCE {
             self.found = Some((v, row));
         }
     }

@@ -148,8 +148,9 @@ fn evaluate_group(
 }
 
 /// Full summaries of one (x1, x2) group in packs of [`LANES`] cells along x3
-/// ([`simd::summarize_pack`]); the cells the lanes leave to the reference (and a pack of one)
-/// are walked by the scalar reference.
+/// ([`simd::summarize_pack`]); the cells the lanes leave to the reference are walked by the
+/// scalar reference. A pack of one takes the lanes too, so that a cell's summary does not depend
+/// on how the cells were chunked (a grid streamed in chunks equals the whole, bit for bit).
 fn summarize_group(
     ev: &Evaluator,
     d: &LegData,
@@ -170,11 +171,7 @@ fn summarize_group(
             }
         }
         let refs: Vec<&[ScenePose]> = bufs[..pack.len()].iter().map(|s| s.as_slice()).collect();
-        let outcomes = if refs.len() == 1 {
-            vec![simd::Outcome::Scalar]
-        } else {
-            simd::summarize_pack(ev, d, samples, &refs)
-        };
+        let outcomes = simd::summarize_pack(ev, d, samples, &refs);
         for ((&c, sc), o) in pack.iter().zip(&refs).zip(outcomes) {
             let s = match o {
                 simd::Outcome::Decided(s) => s,

@@ -63,6 +63,15 @@ pub fn shader_prelude() -> String {
     ] {
         s.push_str(&format!("const COST_{name}: u32 = {}u;\n", cost_kind_code(k)));
     }
+    // The kernel's thresholds (crate::kernel::arm, crate::constraints), written once.
+    s.push_str(&format!(
+        "const SINGULAR: f32 = {:e};\n",
+        crate::kernel::arm::SINGULAR as f32
+    ));
+    s.push_str(&format!(
+        "const SEGMENT_EPS: f32 = {:e};\n",
+        crate::constraints::SEGMENT_EPS as f32
+    ));
     s.push_str(&format!("const PHASE_START: u32 = {PHASE_START}u;\n"));
     s.push_str(&format!("const PHASE_ROWS: u32 = {PHASE_ROWS}u;\n"));
     s
@@ -528,6 +537,22 @@ impl GpuCellOut {
 mod tests {
     use super::*;
     use std::mem::{offset_of, size_of};
+
+    /// The kernel's thresholds reach the shader from the prelude only: the body names them and
+    /// writes none of their values.
+    #[test]
+    fn the_shader_takes_the_kernel_thresholds_from_the_prelude() {
+        let p = shader_prelude();
+        assert!(p.contains("const SINGULAR: f32 = 1e-12;"), "{p}");
+        assert!(p.contains("const SEGMENT_EPS: f32 = 1e-18;"), "{p}");
+        for literal in ["1e-12", "1e-18"] {
+            assert!(
+                !SHADER_BODY.contains(literal),
+                "the shader body writes {literal} itself"
+            );
+        }
+        assert!(SHADER_BODY.matches("SINGULAR").count() >= 5 && SHADER_BODY.contains("SEGMENT_EPS"));
+    }
 
     #[test]
     fn host_sizes_and_offsets() {

@@ -29,7 +29,7 @@
 //! build otherwise, with the same results.
 
 use crate::constraints::{CellSummary, Evaluator, RobotRows, RowSink, SceneRows, GROUPS};
-use crate::kernel::arm::{self, Elbow, Shoulder, NEAR};
+use crate::kernel::arm::{self, Elbow, Shoulder, WristBranch, NEAR};
 use crate::kernel::{Mat3, Pose3, Vec3};
 use crate::lanes::{select, LANES, M, V};
 use crate::mapping::{LegData, ScenePose};
@@ -267,8 +267,8 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
     let used = scenes.len();
     let lane_scene = |l: usize| l.min(used - 1);
     let arm = &ev.arm;
-    let preferred = if ev.fac.wrist.q5_sign < 0.0 { 0 } else { 1 };
-    let (dir, s46) = (ev.fac.wrist.direction, arm.wrist_sign_product());
+    let preferred = ev.fac.wrist.start();
+    let (dir, s46) = (ev.fac.wrist.turn(), arm.wrist_sign_product());
     let tau: Vec<f64> = samples.iter().map(|&k| d.tau[k]).collect();
 
     // Lanes that go to the scalar reference, and lanes decided.
@@ -302,13 +302,13 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
     // Pass 1: both robots' paths from the better start.
     let mut path: [Vec<[V; 6]>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
     for r in 0..2 {
-        let cand: [Vec<[V; 6]>; 2] = [preferred, 1 - preferred].map(|b| {
+        let cand: [Vec<[V; 6]>; 2] = [preferred, preferred.other()].map(|b| {
             let mut p: Vec<[V; 6]> = Vec::with_capacity(n);
-            let mut label = M::splat(b == 1);
+            let mut label = M::splat(b == WristBranch::Flip);
             for (i, s) in ik.iter().enumerate() {
                 let s = &s[r];
                 if i == 0 {
-                    let w = s.br[b];
+                    let w = s.br[b.index()];
                     p.push([s.q123[0], s.q123[1], s.q123[2], w[0], w[1], w[2]]);
                     continue;
                 }
@@ -553,7 +553,7 @@ mod tests {
             let r: [f64; LANES] = std::array::from_fn(|_| rng.uniform(-20.0, 20.0));
             let w = crate::kernel::Real::wrap_pi(V(a));
             let mut tie = M::splat(false);
-            let u = arm::unwrap_near(V(a), V(r), 1.0, &mut tie);
+            let u = arm::unwrap_near(V(a), V(r), arm::Turn::Positive, &mut tie);
             // IK at a wrist centre in reach, then FK and IVK at the joints found.
             let wc = v3(&mut rng, 0.3, 1.2);
             let p = arm::position_ik(&arm, wc, Shoulder::Righty, Elbow::Up, V::zero());
@@ -573,7 +573,8 @@ mod tests {
             for l in 0..LANES {
                 worst[0] = worst[0].max((w.lane(l) - crate::kinematics::wrap_pi(a[l])).abs());
                 if !tie.0[l] {
-                    worst[1] = worst[1].max((u.lane(l) - crate::kinematics::unwrap_near(a[l], r[l], 1.0)).abs());
+                    worst[1] = worst[1]
+                        .max((u.lane(l) - crate::kinematics::unwrap_near(a[l], r[l], arm::Turn::Positive)).abs());
                 }
                 if p.near.0[l] || wb.near.0[l] {
                     continue;
@@ -687,7 +688,7 @@ mod tests {
         let mut tie = M::splat(false);
         let a = V([0.0, 0.0, 0.3, 1.0]);
         let r = V([PI, 1.0, 0.3 - PI + 1e-9, -2.0]);
-        arm::unwrap_near(a, r, 1.0, &mut tie);
+        arm::unwrap_near(a, r, arm::Turn::Positive, &mut tie);
         assert_eq!(tie.0, [true, false, true, false]);
     }
 

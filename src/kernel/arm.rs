@@ -263,6 +263,72 @@ pub enum Elbow {
     Down,
 }
 
+/// Wrist branch: `Noflip` has `q5 <= 0` for the GP12 axis signs, `Flip` is
+/// `(q4, q5, q6) -> (q4 + pi, -q5, q6 + pi)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum WristBranch {
+    Noflip,
+    Flip,
+}
+
+impl WristBranch {
+    /// 0 for `Noflip`, 1 for `Flip`: the position in `[noflip, flip]` pairs.
+    pub const fn index(self) -> usize {
+        match self {
+            WristBranch::Noflip => 0,
+            WristBranch::Flip => 1,
+        }
+    }
+    /// The other branch.
+    pub const fn other(self) -> WristBranch {
+        match self {
+            WristBranch::Noflip => WristBranch::Flip,
+            WristBranch::Flip => WristBranch::Noflip,
+        }
+    }
+    /// The branch whose q5 has the sign of `s` (`Noflip` for a negative sign).
+    pub fn of_q5_sign(s: f64) -> WristBranch {
+        if s < 0.0 {
+            WristBranch::Noflip
+        } else {
+            WristBranch::Flip
+        }
+    }
+    /// The branch of the joints `q` (`Flip` where q5 > 0).
+    pub fn of_joints(q: &[f64; 6]) -> WristBranch {
+        if q[4] > 0.0 {
+            WristBranch::Flip
+        } else {
+            WristBranch::Noflip
+        }
+    }
+}
+
+/// The direction of rotation that takes an exact half-turn unwrap tie.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turn {
+    Positive,
+    Negative,
+}
+
+impl Turn {
+    /// +1 or -1.
+    pub const fn sign(self) -> f64 {
+        match self {
+            Turn::Positive => 1.0,
+            Turn::Negative => -1.0,
+        }
+    }
+    /// The turn of a sign (`Negative` for a negative sign).
+    pub fn of_sign(s: f64) -> Turn {
+        if s < 0.0 {
+            Turn::Negative
+        } else {
+            Turn::Positive
+        }
+    }
+}
+
 /// Every joint frame and the flange of one FK evaluation, in `base_link`.
 #[derive(Debug, Clone, Copy)]
 pub struct Chain<T> {
@@ -462,10 +528,11 @@ pub fn wrist_branches<T: Real>(arm: &Arm, r06: &Mat3<T>, q123: [T; 3], q4_ref: T
     }
 }
 
-/// The value `a + 2 pi k` nearest to `reference`; exact ties (within [`SINGULAR`]) go in
-/// `direction`. Lanes within [`NEAR`] of a tie are marked in `tie`.
+/// The value `a + 2 pi k` nearest to `reference`; exact ties (within [`SINGULAR`]) go the way
+/// of `turn`. Lanes within [`NEAR`] of a tie are marked in `tie`.
 #[inline(always)]
-pub fn unwrap_near<T: Real>(a: T, reference: T, direction: f64, tie: &mut T::Mask) -> T {
+pub fn unwrap_near<T: Real>(a: T, reference: T, turn: Turn, tie: &mut T::Mask) -> T {
+    let direction = turn.sign();
     let k = ((reference - a) / (2.0 * PI)).round();
     let c = a + k * (2.0 * PI);
     let d = c - reference;
@@ -484,7 +551,8 @@ pub fn unwrap_near<T: Real>(a: T, reference: T, direction: f64, tie: &mut T::Mas
 /// One step of a continuous joint path (the verdict's rule, [`crate::verdict`]): joints 1–3
 /// unwrapped to the 2 pi multiple nearest the previous sample; of the two wrist branches `br`
 /// (principal values), the one nearest the previous sample after unwrapping q4 and q6 (squared
-/// distance over joints 4–6), the previous branch `label` (true = flip) keeping ties. At the
+/// distance over joints 4–6), the previous branch `label` (per lane: true = [`WristBranch::Flip`])
+/// keeping ties; exact unwrap ties go the way of `direction`. At the
 /// wrist singularity (`q5 = 0`, where only `s4 q4 + s6 q6` is determined and the branches were
 /// solved with `q4_ref = 0`) q4 stays at the previous sample and q6 takes the rest: `s46 = s4 s6`
 /// ([`Arm::wrist_sign_product`]). Returns the joints and the branch taken; `near` marks lanes
@@ -495,7 +563,7 @@ pub fn continue_path<T: Real>(
     br: &[[T; 3]; 2],
     prev: &[T; 6],
     label: T::Mask,
-    direction: f64,
+    direction: Turn,
     s46: f64,
     near: &mut T::Mask,
 ) -> ([T; 6], T::Mask) {

@@ -287,11 +287,10 @@ fn adaptive_exploration_finds_the_dense_grid_best_cell_with_fewer_evaluations() 
             "leg {id}: {} evaluations",
             a.evaluations()
         );
-        // Every evaluated cell is the dense grid's cell (to rounding: the lane walk's values
-        // depend on which cells share a pack).
+        // Every evaluated cell is the dense grid's cell.
         for (c, s) in a.cells.iter().enumerate() {
             if let Some(s) = s {
-                assert!(close(s, &dense[c]), "cell {c}: {s:?} against {:?}", dense[c]);
+                assert_eq!(s, &dense[c]);
             }
         }
     }

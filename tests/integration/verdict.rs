@@ -130,7 +130,18 @@ fn explorer_equals_validator(c: &Case, id: &str, n: usize, feasible_only: bool) 
         };
         let v = solve_leg(&c.ev, &c.d, *x, &set);
         let vs = v.summary();
-        assert_eq!(ex, &vs, "explorer and validator differ at x = {x:?}");
+        // The explorer's full summaries come from the lane walk: the validator's verdict, worst
+        // row and sample and count exactly, values to rounding.
+        assert_eq!(
+            (ex.feasible(), ex.worst_row, ex.worst_sample, ex.infeasible_samples),
+            (vs.feasible(), vs.worst_row, vs.worst_sample, vs.infeasible_samples),
+            "explorer and validator differ at x = {x:?}"
+        );
+        let near = |a: f64, b: f64, tol: f64| a == b || (a - b).abs() <= tol * b.abs().max(1.0);
+        assert!(
+            ex.group_max.iter().zip(&vs.group_max).all(|(a, b)| near(*a, *b, 1e-12)) && near(ex.cost, vs.cost, 1e-9),
+            "explorer and validator differ beyond rounding at x = {x:?}: {ex:?} against {vs:?}"
+        );
         feasible += vs.feasible() as usize;
         // Per-sample IK would hide the winding; the path carries it: q4 leaves (-pi, pi].
         assert!(winds(&v, 0) || winds(&v, 1));
