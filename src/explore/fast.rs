@@ -133,11 +133,7 @@ fn evaluate_group(
     group
         .iter()
         .map(|&c| {
-            let lx = LegX::new(&ev.fac, cells[c]);
-            for (i, s) in scene.iter_mut().enumerate() {
-                s.camera.p = lx.p_t + rrs[i];
-                s.target.p = lx.p_t;
-            }
+            move_to_cell(ev, cells[c], &rrs, &mut scene);
             let summary = match mode {
                 Reduction::Full => reduce_scenes(ev, d, samples, &scene, BranchChoice::Best, mode),
                 Reduction::Verdict => classify_scenes(ev, d, samples, &scene, &mut neighbour),
@@ -145,6 +141,16 @@ fn evaluate_group(
             (c, summary)
         })
         .collect()
+}
+
+/// Move a group's scene to the cell `x`: only the target centre `p_T(x3)` and the camera
+/// positions `p_T + rr` change within a group.
+fn move_to_cell(ev: &Evaluator, x: [f64; 3], rrs: &[nalgebra::Vector3<f64>], scene: &mut [ScenePose]) {
+    let lx = LegX::new(&ev.fac, x);
+    for (i, p) in scene.iter_mut().enumerate() {
+        p.camera.p = lx.p_t + rrs[i];
+        p.target.p = lx.p_t;
+    }
 }
 
 /// Full summaries of one (x1, x2) group in packs of [`LANES`] cells along x3
@@ -164,11 +170,7 @@ fn summarize_group(
     let mut out = Vec::with_capacity(group.len());
     for pack in group.chunks(LANES) {
         for (slot, &c) in pack.iter().enumerate() {
-            let lx = LegX::new(&ev.fac, cells[c]);
-            for (i, p) in bufs[slot].iter_mut().enumerate() {
-                p.camera.p = lx.p_t + rrs[i];
-                p.target.p = lx.p_t;
-            }
+            move_to_cell(ev, cells[c], rrs, &mut bufs[slot]);
         }
         let refs: Vec<&[ScenePose]> = bufs[..pack.len()].iter().map(|s| s.as_slice()).collect();
         let outcomes = simd::summarize_pack(ev, d, samples, &refs);
@@ -197,13 +199,7 @@ fn classify_group(
     template: Vec<ScenePose>,
     rrs: &[nalgebra::Vector3<f64>],
 ) -> Vec<(usize, CellSummary)> {
-    let set_cell = |c: usize, scene: &mut [ScenePose]| {
-        let lx = LegX::new(&ev.fac, cells[c]);
-        for (i, p) in scene.iter_mut().enumerate() {
-            p.camera.p = lx.p_t + rrs[i];
-            p.target.p = lx.p_t;
-        }
-    };
+    let set_cell = |c: usize, scene: &mut [ScenePose]| move_to_cell(ev, cells[c], rrs, scene);
     let mut out = Vec::with_capacity(group.len());
     let mut neighbour = Neighbour::Unknown;
     // One scene buffer per lane (only the positions change from cell to cell).
