@@ -34,6 +34,7 @@ use crate::facility::{Facility, FacilityError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::payload_poses;
+use crate::products::PieceError;
 use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use nalgebra::Vector3;
@@ -92,7 +93,7 @@ pub enum DatasetError {
     Every(usize),
 }
 
-pub use crate::products::{TrajectoryRow, QUAT_NORM_TOL};
+pub use crate::products::{read_solution, SolutionInfo, TrajectoryRow, QUAT_NORM_TOL};
 
 impl From<crate::products::ProductError> for DatasetError {
     fn from(e: crate::products::ProductError) -> Self {
@@ -109,40 +110,20 @@ impl From<crate::products::ProductError> for DatasetError {
     }
 }
 
+impl From<PieceError> for DatasetError {
+    fn from(e: PieceError) -> Self {
+        match e {
+            PieceError::Facility(e) => DatasetError::Facility(e),
+            PieceError::Solution { path, line, message } => DatasetError::Solution { path, line, message },
+            PieceError::Product(e) => DatasetError::Product(e),
+        }
+    }
+}
+
 /// Read a leg's `trajectory.csv` ([`TrajectoryRow::read_all`]: every column of the schema,
 /// numbers checked, unit quaternions).
 pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> {
     Ok(TrajectoryRow::read_all(path)?)
-}
-
-/// What the export needs from a leg's `solution.json`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct SolutionInfo {
-    /// Leg id (`"leg"`; the folder name when absent).
-    pub leg: String,
-    /// Decision vector, when given.
-    pub x: Option<[f64; 3]>,
-    /// Length scale dL.
-    pub scale: f64,
-    /// Camera hemisphere of the leg (written +1 north, -1 south): decides the plug side.
-    #[serde(with = "crate::roles::hemisphere_sign")]
-    pub hemisphere: Hemisphere,
-    /// The piece's verdict (`feasible` of `map`'s solution.json: every sample satisfies every
-    /// constraint); `None` when the file does not say.
-    pub feasible: Option<bool>,
-}
-
-/// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south";
-/// [`crate::products::SolutionHead`]).
-pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, DatasetError> {
-    let h = crate::products::SolutionHead::read(path)?;
-    Ok(SolutionInfo {
-        hemisphere: h.hemisphere,
-        leg: h.leg.unwrap_or_else(|| default_leg.to_string()),
-        x: h.x,
-        scale: h.scale,
-        feasible: h.feasible,
-    })
 }
 
 /// A leg id as it appears in file names: ASCII letters, digits, `.`, `-` and `_` kept, anything
@@ -545,7 +526,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             path: facility_path.clone(),
             message: m,
         })?;
-        let solution = read_solution(&dir.join("solution.json"), &folder)?;
+        let solution = read_solution(&dir.join("solution.json"), &folder).map_err(PieceError::from)?;
         let rows = read_trajectory(&dir.join("trajectory.csv"))?;
         legs.push(LegInput {
             folder,

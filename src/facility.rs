@@ -14,6 +14,7 @@ use crate::camera::CameraModel;
 use crate::kinematics::WristPreference;
 use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{rodrigues, rpy, Pose};
+use crate::xspace::XSpace;
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
 
@@ -1071,10 +1072,11 @@ impl Facility {
         v3(self.lamp.position)
     }
 
-    /// Target distance from the lamp for `x3` ([`crate::mapping::XSpace::distance_of`]).
+    /// Target distance from the lamp for `x3` ([`XSpace::distance_of`] over this facility's
+    /// `target_distance`).
     pub fn distance_of(&self, x3: f64) -> f64 {
         let [dmin, dmax] = self.target_distance;
-        crate::mapping::XSpace::distance_of(x3, dmin, dmax)
+        XSpace::distance_of(x3, dmin, dmax)
     }
 
     /// Target centre `p_L - d s_F`.

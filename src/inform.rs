@@ -31,7 +31,7 @@
 
 use crate::facility_pulses::ControllerCalibration;
 use crate::kinematics::GP12;
-use crate::robot_export::MappedPiece;
+use crate::products::MappedPiece;
 use crate::roles::Robot;
 
 /// Why a job cannot be written.

@@ -37,3 +37,4 @@ pub mod urdf;
 pub mod validate;
 pub mod verdict;
 pub mod view;
+pub mod xspace;

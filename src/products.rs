@@ -14,6 +14,7 @@
 //! the files list their keys alphabetically, as they always have.
 
 use crate::explore::{BackendInfo, Grid, Seed};
+use crate::facility::{Facility, FacilityError};
 use crate::kinematics::Joints;
 use crate::optimize::{IterationLog, SqpStatus};
 use crate::refine::Outcome;
@@ -609,6 +610,140 @@ impl SolutionHead {
             feasible: h.feasible,
         })
     }
+}
+
+// ---- a mapped piece's folder ---------------------------------------------------------------
+
+/// What the exporters need from a leg's `solution.json` ([`SolutionHead`] with the leg id
+/// defaulted to the folder name).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SolutionInfo {
+    /// Leg id (`"leg"`; the folder name when absent).
+    pub leg: String,
+    /// Decision vector, when given.
+    pub x: Option<[f64; 3]>,
+    /// Length scale dL.
+    pub scale: f64,
+    /// Camera hemisphere of the leg (written +1 north, -1 south): decides the plug side.
+    #[serde(with = "crate::roles::hemisphere_sign")]
+    pub hemisphere: Hemisphere,
+    /// The piece's verdict (`feasible` of `map`'s solution.json: every sample satisfies every
+    /// constraint); `None` when the file does not say.
+    pub feasible: Option<bool>,
+}
+
+/// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south";
+/// [`SolutionHead`]).
+pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, ProductError> {
+    let h = SolutionHead::read(path)?;
+    Ok(SolutionInfo {
+        hemisphere: h.hemisphere,
+        leg: h.leg.unwrap_or_else(|| default_leg.to_string()),
+        x: h.x,
+        scale: h.scale,
+        feasible: h.feasible,
+    })
+}
+
+/// Why a mapped piece's folder could not be read. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PieceError {
+    /// `facility.toml` could not be loaded.
+    #[error(transparent)]
+    Facility(#[from] FacilityError),
+    /// `solution.json` is not valid JSON, lacks a key or holds a bad value.
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Solution {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
+    /// A file that cannot be read, or a malformed `trajectory.csv`.
+    #[error(transparent)]
+    Product(ProductError),
+}
+
+impl From<ProductError> for PieceError {
+    /// A JSON error is the `solution.json`'s (the folder's only JSON file); the rest keep their
+    /// own message.
+    fn from(e: ProductError) -> Self {
+        match e {
+            ProductError::Json {
+                path, line, message, ..
+            } => PieceError::Solution {
+                path,
+                line: Some(line),
+                message,
+            },
+            e => PieceError::Product(e),
+        }
+    }
+}
+
+/// A mapped piece as the robot exports and the views need it: `dir/{trajectory.csv,
+/// facility.toml, solution.json}` read back. Joints [rad], joint speeds [rad per facility
+/// second], facility time [s], rail position [m].
+#[derive(Debug, Clone)]
+pub struct MappedPiece {
+    /// Leg id (from `solution.json`).
+    pub leg: String,
+    /// Folder it was read from.
+    pub dir: PathBuf,
+    pub facility: Facility,
+    /// Length scale and camera hemisphere of the piece.
+    pub scale: f64,
+    pub hemisphere: Hemisphere,
+    /// Facility time of every sample [s] (strictly increasing).
+    pub t_facility: Vec<f64>,
+    /// Joints [rad] and joint speeds [rad/s] of robot 1 and robot 2 per sample.
+    pub q: [Vec<Joints>; 2],
+    pub dq: [Vec<Joints>; 2],
+    /// `g_max` per sample (largest constraint value; <= 0 feasible), when the column is present.
+    pub g_max: Option<Vec<f64>>,
+    /// Robot 1's rail position for the piece [m].
+    pub rail: f64,
+}
+
+impl MappedPiece {
+    pub fn len(&self) -> usize {
+        self.t_facility.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.t_facility.is_empty()
+    }
+    /// `time_from_start` of sample k [s].
+    pub fn time_from_start(&self, k: usize) -> f64 {
+        self.t_facility[k] - self.t_facility[0]
+    }
+}
+
+/// Read `dir/{trajectory.csv, facility.toml, solution.json}`.
+pub fn read_piece(dir: &Path) -> Result<MappedPiece, PieceError> {
+    let folder = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let facility = Facility::load(&dir.join("facility.toml"))?;
+    let sol = read_solution(&dir.join("solution.json"), &folder)?;
+    let rows = TrajectoryRow::read_all(&dir.join("trajectory.csv")).map_err(PieceError::Product)?;
+    Ok(MappedPiece {
+        leg: sol.leg,
+        dir: dir.to_path_buf(),
+        rail: facility.rail.position,
+        facility,
+        scale: sol.scale,
+        hemisphere: sol.hemisphere,
+        t_facility: rows.iter().map(|r| r.t_facility).collect(),
+        q: [
+            rows.iter().map(|r| r.q1()).collect(),
+            rows.iter().map(|r| r.q2()).collect(),
+        ],
+        dq: [
+            rows.iter().map(|r| r.dq1()).collect(),
+            rows.iter().map(|r| r.dq2()).collect(),
+        ],
+        g_max: Some(rows.iter().map(|r| r.g_max).collect()),
+    })
 }
 
 // ---- explore ---------------------------------------------------------------------------------

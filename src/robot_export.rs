@@ -17,10 +17,9 @@
 //! Time is facility time [s]: `time_from_start = t_facility - t_facility[0]` (the piece's first
 //! sample; its absolute facility time is in the header comment / the `t_facility` column).
 
-use crate::facility::Facility;
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
-use crate::kinematics::Joints;
-use crate::roles::{Hemisphere, Robot};
+pub use crate::products::{read_piece, MappedPiece};
+use crate::roles::Robot;
 use crate::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -42,77 +41,9 @@ pub enum RobotExportError {
         line: usize,
         message: String,
     },
+    /// A mapped piece's folder that cannot be read (file, line and column named).
     #[error(transparent)]
-    Facility(#[from] crate::facility::FacilityError),
-    #[error(transparent)]
-    Dataset(#[from] crate::dataset::DatasetError),
-    /// A malformed `trajectory.csv` (file, line and column named).
-    #[error(transparent)]
-    Product(#[from] crate::products::ProductError),
-}
-
-/// A mapped piece as the robot exports need it.
-#[derive(Debug, Clone)]
-pub struct MappedPiece {
-    /// Leg id (from `solution.json`).
-    pub leg: String,
-    /// Folder it was read from.
-    pub dir: PathBuf,
-    pub facility: Facility,
-    /// Length scale and camera hemisphere of the piece.
-    pub scale: f64,
-    pub hemisphere: Hemisphere,
-    /// Facility time of every sample [s] (strictly increasing).
-    pub t_facility: Vec<f64>,
-    /// Joints [rad] and joint speeds [rad/s] of robot 1 and robot 2 per sample.
-    pub q: [Vec<Joints>; 2],
-    pub dq: [Vec<Joints>; 2],
-    /// `g_max` per sample (largest constraint value; <= 0 feasible), when the column is present.
-    pub g_max: Option<Vec<f64>>,
-    /// Robot 1's rail position for the piece [m].
-    pub rail: f64,
-}
-
-impl MappedPiece {
-    pub fn len(&self) -> usize {
-        self.t_facility.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.t_facility.is_empty()
-    }
-    /// `time_from_start` of sample k [s].
-    pub fn time_from_start(&self, k: usize) -> f64 {
-        self.t_facility[k] - self.t_facility[0]
-    }
-}
-
-/// Read `dir/{trajectory.csv, facility.toml, solution.json}`.
-pub fn read_piece(dir: &Path) -> Result<MappedPiece, RobotExportError> {
-    let folder = dir
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let facility = Facility::load(&dir.join("facility.toml"))?;
-    let sol = crate::dataset::read_solution(&dir.join("solution.json"), &folder)?;
-    let rows = crate::products::TrajectoryRow::read_all(&dir.join("trajectory.csv"))?;
-    Ok(MappedPiece {
-        leg: sol.leg,
-        dir: dir.to_path_buf(),
-        rail: facility.rail.position,
-        facility,
-        scale: sol.scale,
-        hemisphere: sol.hemisphere,
-        t_facility: rows.iter().map(|r| r.t_facility).collect(),
-        q: [
-            rows.iter().map(|r| r.q1()).collect(),
-            rows.iter().map(|r| r.q2()).collect(),
-        ],
-        dq: [
-            rows.iter().map(|r| r.dq1()).collect(),
-            rows.iter().map(|r| r.dq2()).collect(),
-        ],
-        g_max: Some(rows.iter().map(|r| r.g_max).collect()),
-    })
+    Piece(#[from] crate::products::PieceError),
 }
 
 /// Joint names of robot `robot`'s message: robot 1 has the rail first.
@@ -308,7 +239,10 @@ pub fn export_all(
         }
         .into());
     }
-    let pieces: Vec<MappedPiece> = dirs.iter().map(|d| read_piece(d)).collect::<Result<_, _>>()?;
+    let pieces: Vec<MappedPiece> = dirs
+        .iter()
+        .map(|d| read_piece(d).map_err(RobotExportError::from))
+        .collect::<Result<_, _>>()?;
     // The calibration: one per export (from the first piece's facility; all must agree).
     let table = pieces[0].facility.controller.clone();
     for p in &pieces[1..] {

@@ -21,7 +21,7 @@ use crate::constraints::{group_of, names, Evaluator, ROWS};
 use crate::dataset::{file_stem, read_trajectory};
 use crate::kinematics::{Arm, Joints};
 use crate::mapping::{Mounts, RobotState, ScenePose};
-use crate::robot_export::{read_piece, MappedPiece};
+use crate::products::{read_piece, MappedPiece};
 use crate::roles::Robot;
 use crate::urdf::{cell, MockupPlacement, JOINT_NAMES, MATERIALS, RAIL_JOINT};
 use nalgebra::{Matrix3, Vector3};
@@ -42,7 +42,7 @@ pub enum ViewError {
     #[error(transparent)]
     Io(#[from] crate::io::IoError),
     #[error(transparent)]
-    Piece(#[from] crate::robot_export::RobotExportError),
+    Piece(#[from] crate::products::PieceError),
     #[error(transparent)]
     Dataset(#[from] crate::dataset::DatasetError),
     #[error("{}: cannot read: {source}", path.display())]

@@ -4,7 +4,7 @@
 //! and `constraints.png` (the worst row of each constraint group against facility time; rows in
 //! their own units, angles shown in degrees).
 
-use super::map::LegProducts;
+use super::LegProducts;
 use crate::kinematics::GP12;
 use crate::plot::{render_lines, LinePanel, PlotError, Series};
 use crate::validate::ValidationSeries;

@@ -5,92 +5,14 @@
 //! [`super::leg_plots`]. x = (x1 [rad], x2 [rad per facility second], x3 [-]); joints in rad,
 //! joint speeds in rad per facility second, poses in the facility frame F.
 
-use super::{scale_label, AppError, LegSetup, LoadedMission};
-use crate::constraints::names;
+use super::{check_solution, scale_label, AppError, LegCheck, LegProducts, LegSetup, LoadedMission};
 use crate::io::{write_atomic, write_csv, write_json};
 use crate::mapping::{DiffScheme, XSpace};
 use crate::mission::legs::Leg;
-use crate::products::{LegReport, MapAtReport, MapSummary, TrajectoryRow, TrajectorySample, WorstConstraint};
-use crate::rotation::{matrix_to_quat, quat_wxyz};
+use crate::products::{LegReport, MapAtReport, MapSummary, TrajectoryRow};
 use crate::validate::{inverse_map, ValidationSeries};
-use crate::verdict::{PathEval, StartBranch};
+use crate::verdict::PathEval;
 use std::path::{Path, PathBuf};
-
-/// The verdict on a mapped leg, per sample and overall ([`crate::verdict`]).
-#[derive(Debug, Clone)]
-pub struct LegCheck {
-    /// max over rows per sample (NaN counted as violated).
-    pub g_max: Vec<f64>,
-    pub mu1: Vec<[f64; 2]>,
-    pub worst: WorstConstraint,
-    pub cost: f64,
-    pub infeasible_samples: usize,
-    /// Start branch of each robot's path.
-    pub branch: [StartBranch; 2],
-    /// (sample, robot) pairs with an IK failure.
-    pub ik_failures: usize,
-}
-
-/// Reduce the verdict of a whole leg to its check.
-pub fn check_solution(sol: &PathEval) -> LegCheck {
-    let s = sol.summary();
-    LegCheck {
-        g_max: sol.sample_max(),
-        mu1: sol.mu.clone(),
-        worst: WorstConstraint {
-            name: names()[s.worst_row].clone(),
-            value: s.g_max,
-            sample: s.worst_sample,
-        },
-        cost: s.cost,
-        infeasible_samples: s.infeasible_samples as usize,
-        branch: sol.branch,
-        ik_failures: sol.failures.len(),
-    }
-}
-
-/// Everything `map-at` and `map` write for one piece.
-pub struct LegProducts<'a> {
-    pub leg: &'a Leg,
-    /// The piece's setup (its data covers exactly the piece's samples).
-    pub setup: &'a LegSetup,
-    pub x: [f64; 3],
-    pub scheme: DiffScheme,
-    pub solution: &'a PathEval,
-    pub check: &'a LegCheck,
-    pub validation: &'a ValidationSeries,
-}
-
-impl LegProducts<'_> {
-    /// The rows of `trajectory.csv`.
-    pub fn trajectory(&self) -> Vec<TrajectoryRow> {
-        let d = self.setup.data();
-        let fac = self.setup.facility();
-        let axis = fac.lamp_axis();
-        let pose = |p: &crate::rotation::Pose| ([p.p.x, p.p.y, p.p.z], quat_wxyz(&matrix_to_quat(&p.r)));
-        (0..d.len())
-            .map(|k| {
-                let [r1, r2] = &self.solution.robots[k];
-                let s = &self.solution.scene[k];
-                TrajectoryRow::new(&TrajectorySample {
-                    t_mission: d.t[k],
-                    t_facility: d.tau[k],
-                    q: [r1.q, r2.q],
-                    dq: [r1.qd, r2.qd],
-                    camera: pose(&s.camera),
-                    target: pose(&s.target),
-                    phase_deg: d.phase[k].to_degrees(),
-                    mu1: self.check.mu1[k],
-                    g_max: self.check.g_max[k],
-                    // The leg's setup (constant over the leg): lamp pose in F and robot 1's rail.
-                    lamp_position: fac.lamp.position,
-                    lamp_axis: [axis.x, axis.y, axis.z],
-                    rail: fac.rail.position,
-                })
-            })
-            .collect()
-    }
-}
 
 /// Write `dir/legs/ID/{trajectory.csv, facility.toml, validation.csv, *.png}`; returns the folder.
 pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, AppError> {

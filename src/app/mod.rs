@@ -12,7 +12,9 @@
 //! - [`leg_plots`] — the figures of a mapped leg
 //!
 //! One [`LegSetup`] per leg carries the resolved facility, the scale, the hemisphere, the
-//! evaluator and the leg's data through explore, refine, map, validate and export. Units as in
+//! evaluator and the leg's data through explore, refine, map, validate and export; one
+//! [`LegProducts`] per mapped piece carries what [`map`] writes and [`leg_plots`] draws (its
+//! [`LegCheck`] is the verdict reduced per sample). Units as in
 //! the crate: m, s, rad; the length scale dL is facility metres per mission metre.
 
 pub mod demo;
@@ -27,21 +29,22 @@ pub mod tables;
 pub use demo::demo;
 pub use explore::{explore_cmd, explore_one, explore_with, ExploreRequest};
 pub use kinematics::{kin_fk, kin_ik, kin_jac, pose_from_args, singularity_map, validate_kinematics};
-pub use map::{
-    check_solution, map_and_write, map_at, map_cmd, map_mission, map_table, write_leg_products, LegCheck, LegProducts,
-    MapOptions, MappedLeg,
-};
+pub use map::{map_and_write, map_at, map_cmd, map_mission, map_table, write_leg_products, MapOptions, MappedLeg};
 pub use mission::{legs, load_mission, mission_demo, LoadedMission};
 pub use plan::{plan_cmd, plan_mission, write_plan};
 pub use tables::{table_downsampling, table_fractions, table_scales};
 
-use crate::constraints::Evaluator;
+use crate::constraints::{names, Evaluator};
 use crate::facility::{Facility, FacilityError};
 use crate::io::IoError;
 use crate::mapping::{DiffScheme, LegData, MapSettings};
 use crate::mission::legs::{Hemisphere, Leg};
 use crate::mission::{MissionError, Sample};
 use crate::plot::PlotError;
+use crate::products::{TrajectoryRow, TrajectorySample, WorstConstraint};
+use crate::rotation::{matrix_to_quat, quat_wxyz};
+use crate::validate::ValidationSeries;
+use crate::verdict::{PathEval, StartBranch};
 use std::path::{Path, PathBuf};
 
 /// Errors of the commands.
@@ -205,5 +208,81 @@ impl LegSetup {
             scale: self.scale(),
             scheme,
         }
+    }
+}
+
+/// The verdict on a mapped leg, per sample and overall ([`crate::verdict`]).
+#[derive(Debug, Clone)]
+pub struct LegCheck {
+    /// max over rows per sample (NaN counted as violated).
+    pub g_max: Vec<f64>,
+    pub mu1: Vec<[f64; 2]>,
+    pub worst: WorstConstraint,
+    pub cost: f64,
+    pub infeasible_samples: usize,
+    /// Start branch of each robot's path.
+    pub branch: [StartBranch; 2],
+    /// (sample, robot) pairs with an IK failure.
+    pub ik_failures: usize,
+}
+
+/// Reduce the verdict of a whole leg to its check.
+pub fn check_solution(sol: &PathEval) -> LegCheck {
+    let s = sol.summary();
+    LegCheck {
+        g_max: sol.sample_max(),
+        mu1: sol.mu.clone(),
+        worst: WorstConstraint {
+            name: names()[s.worst_row].clone(),
+            value: s.g_max,
+            sample: s.worst_sample,
+        },
+        cost: s.cost,
+        infeasible_samples: s.infeasible_samples as usize,
+        branch: sol.branch,
+        ik_failures: sol.failures.len(),
+    }
+}
+
+/// Everything `map-at` and `map` write for one piece.
+pub struct LegProducts<'a> {
+    pub leg: &'a Leg,
+    /// The piece's setup (its data covers exactly the piece's samples).
+    pub setup: &'a LegSetup,
+    pub x: [f64; 3],
+    pub scheme: DiffScheme,
+    pub solution: &'a PathEval,
+    pub check: &'a LegCheck,
+    pub validation: &'a ValidationSeries,
+}
+
+impl LegProducts<'_> {
+    /// The rows of `trajectory.csv`.
+    pub fn trajectory(&self) -> Vec<TrajectoryRow> {
+        let d = self.setup.data();
+        let fac = self.setup.facility();
+        let axis = fac.lamp_axis();
+        let pose = |p: &crate::rotation::Pose| ([p.p.x, p.p.y, p.p.z], quat_wxyz(&matrix_to_quat(&p.r)));
+        (0..d.len())
+            .map(|k| {
+                let [r1, r2] = &self.solution.robots[k];
+                let s = &self.solution.scene[k];
+                TrajectoryRow::new(&TrajectorySample {
+                    t_mission: d.t[k],
+                    t_facility: d.tau[k],
+                    q: [r1.q, r2.q],
+                    dq: [r1.qd, r2.qd],
+                    camera: pose(&s.camera),
+                    target: pose(&s.target),
+                    phase_deg: d.phase[k].to_degrees(),
+                    mu1: self.check.mu1[k],
+                    g_max: self.check.g_max[k],
+                    // The leg's setup (constant over the leg): lamp pose in F and robot 1's rail.
+                    lamp_position: fac.lamp.position,
+                    lamp_axis: [axis.x, axis.y, axis.z],
+                    rail: fac.rail.position,
+                })
+            })
+            .collect()
     }
 }
