@@ -35,6 +35,7 @@ use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, Io
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::payload_poses;
 use crate::products::PieceError;
+use crate::robot::inform::{job_name_with_suffix, JobWriter};
 use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use nalgebra::Vector3;
@@ -50,7 +51,7 @@ file is loaded or run.";
 /// The pulse conversion of one robot's job: the `[controller]` calibration, the robot,
 /// and why the calibration is a placeholder (the job then carries [`JOB_WARNING_LINES`]).
 pub struct JobPulses<'a> {
-    pub calibration: &'a crate::facility_pulses::ControllerCalibration,
+    pub calibration: &'a crate::robot::pulses::ControllerCalibration,
     pub robot: Robot,
     pub placeholder: Option<&'a str>,
 }
@@ -152,24 +153,6 @@ pub fn job_name(leg: &str, robot: Robot) -> String {
     job_name_with_suffix(leg, &format!("_R{}", robot.number()))
 }
 
-/// `LEG<id><suffix>`: the leg id upper case, characters other than letters and digits replaced
-/// by `_`, cut so that the whole name has at most 32 characters (the controller's limit).
-pub fn job_name_with_suffix(leg: &str, suffix: &str) -> String {
-    let id: String = leg
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_uppercase()
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    let mut name = format!("LEG{id}");
-    name.truncate(32 - suffix.len());
-    name + suffix
-}
-
 /// Comment lines (each at most 32 characters, the INFORM comment limit) carrying the placeholder
 /// warning.
 pub const JOB_WARNING_LINES: [&str; 6] = [
@@ -200,62 +183,32 @@ pub fn job_file(
     if joints.len() > 9999 {
         return Err(format!("{} positions, at most 9999 fit in one job", joints.len()));
     }
-    let mut l: Vec<String> = vec![
-        "/JOB".into(),
-        format!("//NAME {name}"),
-        "//POS".into(),
-        format!("///NPOS {},0,0,0,0,0", joints.len()),
-        "///TOOL 0".into(),
-        "///POSTYPE PULSE".into(),
-        "///PULSE".into(),
-    ];
+    let mut l = JobWriter::new(name, [joints.len(), 0]);
     for (n, q) in joints.iter().enumerate() {
-        let p = pulses.calibration.pulses(pulses.robot, q);
-        if p.iter().any(|x| *x < i32::MIN as i64 || *x > i32::MAX as i64) {
-            return Err(format!("position {n}: pulses {p:?} overflow"));
-        }
-        l.push(format!("C{n:05}={},{},{},{},{},{}", p[0], p[1], p[2], p[3], p[4], p[5]));
+        l.position(n, &pulses.calibration.pulses(pulses.robot, q))
+            .map_err(|p| format!("position {n}: pulses {p:?} overflow"))?;
     }
-    l.push("//INST".into());
-    l.push("///DATE 2000/01/01 00:00".into());
-    l.push(
+    l.instructions(
         if pulses.placeholder.is_some() {
-            "///COMM PLACEHOLDER PULSES"
+            "PLACEHOLDER PULSES"
         } else {
-            "///COMM RAFFAELLO DATASET JOB"
-        }
-        .into(),
+            "RAFFAELLO DATASET JOB"
+        },
+        &["///GROUP1 RB1"],
     );
-    l.push("///ATTR SC,RW".into());
-    l.push("///GROUP1 RB1".into());
-    l.push("NOP".into());
     let source = format!("PULSES: {}", pulses.calibration.source.trim());
     let lines: Vec<&str> = match pulses.placeholder {
         Some(_) => JOB_WARNING_LINES.to_vec(),
         None => vec![source.as_str()],
     };
-    for w in lines {
-        let w: String = w
-            .chars()
-            .filter(|c| c.is_ascii() && !c.is_ascii_control())
-            .take(32)
-            .collect();
-        l.push(format!("'{w}"));
-    }
-    for c in extra_comments {
-        let c: String = c
-            .chars()
-            .filter(|c| c.is_ascii() && !c.is_ascii_control())
-            .take(32)
-            .collect();
-        l.push(format!("'{c}"));
+    for w in lines.into_iter().chain(extra_comments.iter().map(String::as_str)) {
+        l.comment(w);
     }
     for n in 0..joints.len() {
-        l.push(format!("MOVJ C{n:05} VJ={:.2} PL=0", cfg.speed_percent));
-        l.push(format!("TIMER T={dwell_s:.2}"));
+        l.line(format!("MOVJ C{n:05} VJ={:.2} PL=0", cfg.speed_percent));
+        l.line(format!("TIMER T={dwell_s:.2}"));
     }
-    l.push("END".into());
-    Ok(l.join("\r\n") + "\r\n")
+    Ok(l.finish())
 }
 
 /// Pixel pitch assumed for camera.json's metric focal lengths [m] (5.86 µm, SPEED+'s sensor);
@@ -761,7 +714,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
 
         // The one pulse setting: the facility's [controller] table (placeholders marked).
         let (calibration, placeholder) =
-            crate::facility_pulses::check(fac.controller.as_ref(), true).map_err(|e| DatasetError::Invalid {
+            crate::robot::pulses::check(fac.controller.as_ref(), true).map_err(|e| DatasetError::Invalid {
                 path: leg.facility_path.clone(),
                 message: e.to_string(),
             })?;

@@ -748,11 +748,11 @@ fn run(cli: Cli) -> Result<()> {
             set.commit()?;
             print_json(&serde_json::to_value(&s)?);
             let policy = if allow_placeholder_pulses {
-                raffaello::robot_export::JobPolicy::AllowPlaceholder
+                raffaello::robot::ros::JobPolicy::AllowPlaceholder
             } else {
-                raffaello::robot_export::JobPolicy::SkipPlaceholder
+                raffaello::robot::ros::JobPolicy::SkipPlaceholder
             };
-            let r = raffaello::robot_export::export_all(&map_dir, &out.join("robot"), every, policy)?;
+            let r = raffaello::robot::ros::export_all(&map_dir, &out.join("robot"), every, policy)?;
             if let Some(why) = &r.jobs_skipped {
                 eprintln!("note: coordinated INFORM jobs not written: {why}");
             }
@@ -780,11 +780,11 @@ fn run(cli: Cli) -> Result<()> {
                 anyhow::bail!("--every must be at least 1");
             }
             let policy = if allow_placeholder_pulses {
-                raffaello::robot_export::JobPolicy::AllowPlaceholder
+                raffaello::robot::ros::JobPolicy::AllowPlaceholder
             } else {
-                raffaello::robot_export::JobPolicy::Require
+                raffaello::robot::ros::JobPolicy::Require
             };
-            let r = raffaello::robot_export::export_all(&map_dir, &out, every, policy)?;
+            let r = raffaello::robot::ros::export_all(&map_dir, &out, every, policy)?;
             print_json(&serde_json::to_value(&r)?);
         }
         Cmd::View {
@@ -798,11 +798,11 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Urdf { facility, scale, out } => {
             let fac = app::load_facility(facility.as_deref())?;
-            let mockup = scale.map(|scale| raffaello::urdf::MockupPlacement {
+            let mockup = scale.map(|scale| raffaello::robot::urdf::MockupPlacement {
                 scale,
                 hemisphere: raffaello::roles::Hemisphere::North,
             });
-            let path = raffaello::urdf::write(&fac, mockup.as_ref(), &out)?;
+            let path = raffaello::robot::urdf::write(&fac, mockup.as_ref(), &out)?;
             println!("wrote {}", path.display());
         }
     }

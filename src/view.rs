@@ -3,7 +3,7 @@
 //!
 //! The page (`assets/view.html`) inlines three.js (vendored under `assets/vendor/`, MIT licence,
 //! turned from an ES module into a global `THREE` by [`three_as_global`]) and the replay data as
-//! JSON: the cell tree of [`crate::urdf::cell`] (the same links, joints, origins and axes as the
+//! JSON: the cell tree of [`crate::robot::urdf::cell`] (the same links, joints, origins and axes as the
 //! URDF, with the piece's mockup), the mapped joints per sample, the rail position, the lamp, the
 //! cage, the camera intrinsics for the frustum, and the worst constraint per sample. It needs no
 //! network and opens from `file://`. The browser walks the tree exactly as a URDF consumer does
@@ -22,8 +22,8 @@ use crate::dataset::{file_stem, read_trajectory};
 use crate::kinematics::{Arm, Joints};
 use crate::mapping::{Mounts, RobotState, ScenePose};
 use crate::products::{read_piece, MappedPiece};
+use crate::robot::urdf::{cell, MockupPlacement, JOINT_NAMES, MATERIALS, RAIL_JOINT};
 use crate::roles::Robot;
-use crate::urdf::{cell, MockupPlacement, JOINT_NAMES, MATERIALS, RAIL_JOINT};
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
 

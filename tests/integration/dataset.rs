@@ -299,7 +299,7 @@ fn job_files_have_the_inform_structure() {
 #[test]
 fn job_file_pulses_come_from_the_controller_calibration() {
     use raffaello::dataset::JobPulses;
-    use raffaello::facility_pulses::ControllerCalibration;
+    use raffaello::robot::pulses::ControllerCalibration;
     let cal = ControllerCalibration {
         source: "test controller".into(),
         r1_pulses_per_degree: [100.0, 200.0, 300.0, 400.0, 500.0, 600.0],

@@ -3,11 +3,11 @@
 
 use crate::common::run_in;
 use raffaello::facility::Facility;
-use raffaello::facility_pulses::ControllerCalibration;
 use raffaello::kinematics::GP12;
-use raffaello::robot_export::read_piece;
+use raffaello::robot::pulses::ControllerCalibration;
+use raffaello::robot::ros::read_piece;
+use raffaello::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
 use raffaello::roles::Robot;
-use raffaello::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::path::{Path, PathBuf};
 
 const CALIBRATED: &str = "[controller]\nsource = \"test: invented values\"\n\

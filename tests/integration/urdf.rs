@@ -6,9 +6,9 @@ use nalgebra::{Matrix3, Vector3};
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, GP12};
 use raffaello::rng::XorShift64;
+use raffaello::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
 use raffaello::roles::{Hemisphere, Robot};
 use raffaello::rotation::{rodrigues, rpy, Pose};
-use raffaello::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::collections::HashMap;
 use std::path::Path;
 

@@ -7,7 +7,7 @@
 //! Output per piece (`<stem>` = the leg id as a file name):
 //! - `<stem>_r1.yaml`, `<stem>_r2.yaml`: ROS `trajectory_msgs/JointTrajectory` messages (YAML, as
 //!   `rostopic pub -f` / a FollowJointTrajectory goal's `trajectory` takes them), joint names from
-//!   [`crate::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …), one point per
+//!   [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …), one point per
 //!   sample with `positions` [rad, m], `velocities` [rad/s, m/s] and `time_from_start` as
 //!   `{secs, nsecs}`. Robot 1's message includes the rail as its own (prismatic) joint: it stays at
 //!   the piece's rail position, velocity 0.
@@ -19,8 +19,8 @@
 
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
 pub use crate::products::{read_piece, MappedPiece};
+use crate::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
 use crate::roles::Robot;
-use crate::urdf::{JOINT_NAMES, RAIL_JOINT};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -188,7 +188,7 @@ pub struct PieceExport {
     /// Files relative to the output folder.
     pub files: Vec<String>,
     /// The coordinated INFORM job, when written.
-    pub job: Option<crate::inform::JobReport>,
+    pub job: Option<crate::robot::inform::JobReport>,
 }
 
 /// What [`export_all`] wrote (also `summary.json` in the output folder).
@@ -250,9 +250,9 @@ pub fn export_all(
             return Err(ExportAllError::Mismatch(p.dir.join("facility.toml")));
         }
     }
-    let cal = match crate::facility_pulses::check(table.as_ref(), policy == JobPolicy::AllowPlaceholder) {
+    let cal = match crate::robot::pulses::check(table.as_ref(), policy == JobPolicy::AllowPlaceholder) {
         Ok((c, why)) => Ok((c, why)),
-        Err(crate::facility_pulses::CalibrationError::Placeholder(why)) if policy == JobPolicy::SkipPlaceholder => {
+        Err(crate::robot::pulses::CalibrationError::Placeholder(why)) if policy == JobPolicy::SkipPlaceholder => {
             Err(why)
         }
         Err(e) => {
@@ -273,7 +273,7 @@ pub fn export_all(
         let mut files = write_piece(p, out, &stem)?;
         let job = match &cal {
             Ok((c, why)) => {
-                let (text, rep) = crate::inform::coordinated_job(p, c, every, why.as_deref())?;
+                let (text, rep) = crate::robot::inform::coordinated_job(p, c, every, why.as_deref())?;
                 let name = format!("{stem}.JBI");
                 write_atomic(&out.join(&name), text.as_bytes())?;
                 files.push(name);
@@ -308,10 +308,10 @@ pub enum ExportAllError {
     #[error("{}: {cause}", path.display())]
     Calibration {
         path: PathBuf,
-        cause: crate::facility_pulses::CalibrationError,
+        cause: crate::robot::pulses::CalibrationError,
     },
     #[error(transparent)]
-    Job(#[from] crate::inform::InformError),
+    Job(#[from] crate::robot::inform::InformError),
     #[error("{}: [controller] differs from the first leg's: one export needs one calibration", .0.display())]
     Mismatch(PathBuf),
 }

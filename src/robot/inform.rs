@@ -29,9 +29,9 @@
 //! before the first motion (camera ready handshake). Line endings are CRLF; the `///DATE` line is
 //! fixed so the output is deterministic.
 
-use crate::facility_pulses::ControllerCalibration;
 use crate::kinematics::GP12;
 use crate::products::MappedPiece;
+use crate::robot::pulses::ControllerCalibration;
 use crate::roles::Robot;
 
 /// Why a job cannot be written.
@@ -67,8 +67,9 @@ pub struct JobReport {
 /// Lowest VJ the controller accepts [%].
 pub const VJ_MIN: f64 = 0.01;
 
-/// INFORM comment lines are at most 32 characters.
-fn comment(s: &str) -> String {
+/// An INFORM comment line: `'` and the text with non-ASCII and control characters dropped, cut
+/// to 32 characters (the controller's limit).
+pub fn comment(s: &str) -> String {
     let c: String = s
         .chars()
         .filter(|c| c.is_ascii() && !c.is_ascii_control())
@@ -77,9 +78,98 @@ fn comment(s: &str) -> String {
     format!("'{c}")
 }
 
-/// Job name `LEG<id>_RR` (upper case, letters and digits, at most 32 characters).
+/// `LEG<id><suffix>`: the leg id upper case, characters other than letters and digits replaced
+/// by `_`, cut so that the whole name has at most 32 characters (the controller's limit).
+pub fn job_name_with_suffix(leg: &str, suffix: &str) -> String {
+    let id: String = leg
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_uppercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let mut name = format!("LEG{id}");
+    name.truncate(32 - suffix.len());
+    name + suffix
+}
+
+/// Job name `LEG<id>_RR` of the coordinated job (upper case, letters and digits, at most 32
+/// characters).
 pub fn job_name(leg: &str) -> String {
-    crate::dataset::job_name_with_suffix(leg, "_RR")
+    job_name_with_suffix(leg, "_RR")
+}
+
+/// Whether a pulse count fits the controller's 32-bit position field.
+pub fn fits(v: i64) -> bool {
+    v >= i32::MIN as i64 && v <= i32::MAX as i64
+}
+
+/// The one INFORM job writer (`.JBI`, CRLF line endings) of both job kinds: the `//POS` header,
+/// the pulse positions with their overflow check, the `//INST` header with the fixed `///DATE`
+/// (deterministic output), the sanitised comments and the closing `END`.
+#[derive(Debug, Clone)]
+pub struct JobWriter {
+    lines: Vec<String>,
+}
+
+impl JobWriter {
+    /// `/JOB`, `//NAME`, `//POS`, `///NPOS c,bc,0,0,0,0` (robot and base positions), the pulse
+    /// position type; positions follow.
+    pub fn new(name: &str, npos: [usize; 2]) -> Self {
+        Self {
+            lines: vec![
+                "/JOB".into(),
+                format!("//NAME {name}"),
+                "//POS".into(),
+                format!("///NPOS {},{},0,0,0,0", npos[0], npos[1]),
+                "///TOOL 0".into(),
+                "///POSTYPE PULSE".into(),
+                "///PULSE".into(),
+            ],
+        }
+    }
+
+    /// `C<index:05>=p1,...,p6`; `Err` with the pulses when one of them overflows 32 bits.
+    pub fn position(&mut self, index: usize, p: &[i64; 6]) -> Result<(), [i64; 6]> {
+        if !p.iter().all(|v| fits(*v)) {
+            return Err(*p);
+        }
+        self.lines.push(format!(
+            "C{index:05}={},{},{},{},{},{}",
+            p[0], p[1], p[2], p[3], p[4], p[5]
+        ));
+        Ok(())
+    }
+
+    /// `//INST`, the fixed `///DATE 2000/01/01 00:00`, `///COMM <comm>`, `///ATTR SC,RW`, the
+    /// group lines and `NOP`; instructions follow.
+    pub fn instructions(&mut self, comm: &str, groups: &[&str]) {
+        self.lines.push("//INST".into());
+        self.lines.push("///DATE 2000/01/01 00:00".into());
+        self.lines.push(format!("///COMM {comm}"));
+        self.lines.push("///ATTR SC,RW".into());
+        self.lines.extend(groups.iter().map(|g| g.to_string()));
+        self.lines.push("NOP".into());
+    }
+
+    /// One comment line ([`comment`]).
+    pub fn comment(&mut self, s: &str) {
+        self.lines.push(comment(s));
+    }
+
+    /// Any other line, as is.
+    pub fn line(&mut self, s: impl Into<String>) {
+        self.lines.push(s.into());
+    }
+
+    /// `END` and the text with CRLF line endings.
+    pub fn finish(mut self) -> String {
+        self.lines.push("END".into());
+        self.lines.join("\r\n") + "\r\n"
+    }
 }
 
 /// VJ [%] that moves from `a` to `b` (with the rail move `ds`, robot 1 only) in `dt` seconds.
@@ -114,64 +204,34 @@ pub fn coordinated_job(
         return Err(err(format!("{n} samples: two robots' positions exceed 9999")));
     }
     let name = job_name(&p.leg);
-    let mut l: Vec<String> = vec![
-        "/JOB".into(),
-        format!("//NAME {name}"),
-        "//POS".into(),
-        format!("///NPOS {},{},0,0,0,0", 2 * n, n),
-        "///TOOL 0".into(),
-        "///POSTYPE PULSE".into(),
-        "///PULSE".into(),
-    ];
-    let fits = |v: i64| v >= i32::MIN as i64 && v <= i32::MAX as i64;
+    let mut l = JobWriter::new(&name, [2 * n, n]);
     for (k, q) in p.q[0].iter().enumerate() {
-        let c = cal.pulses(Robot::Camera, q);
-        if !c.iter().all(|v| fits(*v)) {
-            return Err(err(format!("sample {k} robot 1: pulses {c:?} overflow")));
-        }
-        l.push(format!("C{k:05}={},{},{},{},{},{}", c[0], c[1], c[2], c[3], c[4], c[5]));
+        l.position(k, &cal.pulses(Robot::Camera, q))
+            .map_err(|c| err(format!("sample {k} robot 1: pulses {c:?} overflow")))?;
     }
-    l.push("///RB2".into());
+    l.line("///RB2");
     for (k, q) in p.q[1].iter().enumerate() {
-        let c = cal.pulses(Robot::Mockup, q);
-        if !c.iter().all(|v| fits(*v)) {
-            return Err(err(format!("sample {k} robot 2: pulses {c:?} overflow")));
-        }
-        l.push(format!(
-            "C{:05}={},{},{},{},{},{}",
-            n + k,
-            c[0],
-            c[1],
-            c[2],
-            c[3],
-            c[4],
-            c[5]
-        ));
+        l.position(n + k, &cal.pulses(Robot::Mockup, q))
+            .map_err(|c| err(format!("sample {k} robot 2: pulses {c:?} overflow")))?;
     }
-    l.push("///BASE".into());
-    l.push("///POSTYPE PULSE".into());
-    l.push("///PULSE".into());
+    l.line("///BASE");
+    l.line("///POSTYPE PULSE");
+    l.line("///PULSE");
     let bc = cal.rail_pulses(p.rail);
     if !fits(bc) {
         return Err(err(format!("rail pulses {bc} overflow")));
     }
     for k in 0..n {
-        l.push(format!("BC{k:05}={bc}"));
+        l.line(format!("BC{k:05}={bc}"));
     }
-    l.push("//INST".into());
-    l.push("///DATE 2000/01/01 00:00".into());
-    l.push(format!(
-        "///COMM {}",
+    l.instructions(
         if placeholder.is_some() {
             "PLACEHOLDER PULSES - DO NOT RUN"
         } else {
             "RAFFAELLO COORDINATED REPLAY"
-        }
-    ));
-    l.push("///ATTR SC,RW".into());
-    l.push("///GROUP1 RB1,BS1".into());
-    l.push("///GROUP2 RB2".into());
-    l.push("NOP".into());
+        },
+        &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
+    );
     let duration = p.time_from_start(n - 1);
     let frames = (0..n).step_by(every).count();
     let out = cal.camera_output;
@@ -198,14 +258,16 @@ pub fn coordinated_job(
         ),
         None => head.push(format!("PULSES: {}", cal.source)),
     }
-    l.extend(head.iter().map(|h| comment(h)));
+    for h in &head {
+        l.comment(h);
+    }
     let pl = cal.position_level;
     // Go to the first pose slowly and exactly, then wait for the camera.
-    l.push(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
+    l.line(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
     if cal.ready_input > 0 {
-        l.push(format!("WAIT IN#({})=ON", cal.ready_input));
+        l.line(format!("WAIT IN#({})=ON", cal.ready_input));
     }
-    l.push(format!("DOUT OT#({out}) ON"));
+    l.line(format!("DOUT OT#({out}) ON"));
     let mut trigger_on = true;
     let mut clamped = 0;
     let mut max_vj = [0.0f64; 2];
@@ -245,7 +307,7 @@ pub fn coordinated_job(
         max_drift = max_drift.max(drift.abs());
         let last = k + 1 == n - 1;
         let plk = if last { 0 } else { pl };
-        l.push(format!(
+        l.line(format!(
             "MOVJ C{:05} BC{:05} VJ={:.2} PL={plk} +MOVJ C{:05} VJ={:.2} PL={plk}",
             k + 1,
             k + 1,
@@ -254,18 +316,17 @@ pub fn coordinated_job(
             vj[1]
         ));
         if trigger_on {
-            l.push(format!("DOUT OT#({out}) OFF"));
+            l.line(format!("DOUT OT#({out}) OFF"));
             trigger_on = false;
         }
         if (k + 1) % every == 0 {
-            l.push(format!("DOUT OT#({out}) ON"));
+            l.line(format!("DOUT OT#({out}) ON"));
             trigger_on = true;
         }
     }
     if trigger_on {
-        l.push(format!("DOUT OT#({out}) OFF"));
+        l.line(format!("DOUT OT#({out}) OFF"));
     }
-    l.push("END".into());
     let report = JobReport {
         name,
         positions: n,
@@ -277,7 +338,7 @@ pub fn coordinated_job(
         max_drift_s: max_drift,
         placeholder: placeholder.map(String::from),
     };
-    Ok((l.join("\r\n") + "\r\n", report))
+    Ok((l.finish(), report))
 }
 
 #[cfg(test)]

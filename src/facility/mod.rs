@@ -1,0 +1,618 @@
+//! Facility model: cage, both robots' base poses, the rail, the lamp, mounts, margins, the mockup
+//! and the time scale — the TOML configuration and its validation.
+//!
+//! Frame F: z up, origin on the floor, fixed in the lab [m]. Robot i's `base_link` B_i sits on the
+//! floor (robot 1 on a rail along `rail.axis`), rotated about z by `yaw_deg`. The lamp axis `s_F`
+//! points from the scene towards the lamp; the target centre lies on it at distance `d` from the
+//! lamp, `d` in `[d_min, d_max]`.
+//!
+//! The default facility is assumed: the lab's drawings are not public. Its numbers were picked
+//! once from docs/method.md §10 (cage, bases, a lamp 60 deg from the robot-2-to-robot-1 direction at
+//! 1.2 m height) and are not tuned to reproduce the thesis' results.
+//!
+//! Here: the schema (every table of the file, its defaults) and the geometry it defines (base
+//! poses, lamp axis, target centre, mounts). Beside it: `validation` (the TOML span diagnostics
+//! and the range and geometry checks), [`lamp_poses`] (`[lamp_poses]` and the candidate lamp
+//! poses) and [`job`] (`[job]`, [`JobConfig`]).
+
+use crate::camera::CameraModel;
+use crate::kinematics::WristPreference;
+use crate::roles::{Hemisphere, Robot};
+use crate::rotation::{rodrigues, rpy, Pose};
+use crate::xspace::XSpace;
+use nalgebra::{Matrix3, Vector3};
+use std::path::{Path, PathBuf};
+use validation::{check_array_lengths, check_finite_items, field_at, line_at, Spans};
+
+pub mod job;
+pub mod lamp_poses;
+mod validation;
+
+pub use job::JobConfig;
+pub use lamp_poses::{LampFamily, LampPose, LampPoses, LampStand};
+
+/// Facility configuration errors name the file, the line (when the value is in the file) and
+/// the field.
+#[derive(Debug, thiserror::Error)]
+pub enum FacilityError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}{}: {message}", path.display(), at_line(*line))]
+    Parse {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
+    #[error("{}{}: field `{field}`: {message}", path.display(), at_line(*line))]
+    Invalid {
+        path: PathBuf,
+        /// 1-based line of the value in the file; `None` when the field keeps its default.
+        line: Option<usize>,
+        field: String,
+        message: String,
+    },
+}
+
+fn at_line(line: Option<usize>) -> String {
+    line.map(|l| format!(":{l}")).unwrap_or_default()
+}
+
+/// Physical ranges of the facility (every length in metres).
+pub mod range {
+    /// Largest coordinate or extent in the lab [m].
+    pub const LAB: f64 = 100.0;
+    /// Largest link, lamp or camera-body radius and plug or lamp length [m].
+    pub const PART: f64 = 10.0;
+    /// Largest |angle| [deg] of a yaw or roll-pitch-yaw entry.
+    pub const ANGLE_DEG: f64 = 360.0;
+    /// Largest semi-axis of the real body [m] (a body of 10 000 km).
+    pub const BODY: f64 = 1e7;
+    /// Largest facility-per-mission time ratio [-].
+    pub const TIME_SCALE: f64 = 1e3;
+    /// Largest joint speed margin [rad/s].
+    pub const JOINT_SPEED: f64 = 100.0;
+}
+
+/// Unit vector of `a`, normalised with a relative test (divided by its largest component
+/// first, so tiny and huge finite vectors normalise without underflow or overflow); `None`
+/// when `a` is zero or not finite.
+pub fn unit_vector(a: [f64; 3]) -> Option<Vector3<f64>> {
+    let m = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !(m.is_finite() && m > 0.0) || a.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let v = v3(a) / m;
+    Some(v / v.norm())
+}
+
+/// Axis-aligned safety cage [m] (six planes: floor, ceiling, four walls).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Cage {
+    pub x: [f64; 2],
+    pub y: [f64; 2],
+    pub z: [f64; 2],
+}
+
+impl Default for Cage {
+    fn default() -> Self {
+        Self {
+            x: [-3.5, 2.5],
+            y: [-2.0, 2.0],
+            z: [0.0, 3.0],
+        }
+    }
+}
+
+/// Names of the six cage planes in constraint order.
+pub const CAGE_PLANES: [&str; 6] = ["floor", "ceiling", "wall_xmin", "wall_xmax", "wall_ymin", "wall_ymax"];
+
+impl Cage {
+    /// Inward unit normals `n` and offsets `c` with signed distance `n . p - c` (>= 0 inside).
+    pub fn planes(&self) -> [(Vector3<f64>, f64); 6] {
+        [
+            (Vector3::z(), self.z[0]),
+            (-Vector3::z(), -self.z[1]),
+            (Vector3::x(), self.x[0]),
+            (-Vector3::x(), -self.x[1]),
+            (Vector3::y(), self.y[0]),
+            (-Vector3::y(), -self.y[1]),
+        ]
+    }
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        self.planes().iter().all(|(n, c)| n.dot(p) - c >= 0.0)
+    }
+}
+
+/// A robot base on the floor.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotBase {
+    /// Origin of `base_link` in F [m] (robot 1: with the rail at position 0).
+    pub position: [f64; 3],
+    /// Rotation of `base_link` about F's z axis [deg] (0: the robot faces +x).
+    pub yaw_deg: f64,
+}
+
+impl Default for RobotBase {
+    fn default() -> Self {
+        Self {
+            position: [0.0; 3],
+            yaw_deg: 0.0,
+        }
+    }
+}
+
+/// Robot 1's linear rail: a machine axis, so its position is a per-leg decision of the setup
+/// planner (`raffaello plan`, [`crate::plan`]) within `[0, travel]`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Rail {
+    /// Direction of travel in F (unit after normalisation).
+    pub axis: [f64; 3],
+    /// Travel [m]: positions in `[0, travel]`.
+    pub travel: f64,
+    /// Rail position used when no plan chooses one (`map`, `explore`, `map-at` without `--plan`)
+    /// [m].
+    pub position: f64,
+    /// Rail positions the planner tries for every leg [m] (default: both ends of the travel
+    /// and its middle, [`Rail::candidate_positions`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<Vec<f64>>,
+}
+
+impl Rail {
+    /// The rail positions the planner tries [m].
+    pub fn candidate_positions(&self) -> Vec<f64> {
+        match &self.candidates {
+            Some(c) => c.clone(),
+            None => vec![0.0, 0.5 * self.travel, self.travel],
+        }
+    }
+}
+
+impl Default for Rail {
+    fn default() -> Self {
+        Self {
+            axis: [-1.0, 0.0, 0.0],
+            travel: 2.0,
+            position: 0.0,
+            candidates: None,
+        }
+    }
+}
+
+/// The static lamp (the Sun).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Lamp {
+    /// Centre of the emitting face in F [m].
+    pub position: [f64; 3],
+    /// Axis `s_F` from the scene towards the lamp (normalised on load).
+    pub axis: [f64; 3],
+    /// Body radius [m].
+    pub radius: f64,
+    /// Body length behind the emitting face, along `axis` [m].
+    pub length: f64,
+}
+
+impl Default for Lamp {
+    fn default() -> Self {
+        let s = [-0.5, 3f64.sqrt() / 2.0, 0.0];
+        // Nominal target (0.35, 0, 1.2) at 1.6 m from the lamp.
+        Self {
+            position: [0.35 + 1.6 * s[0], 1.6 * s[1], 1.2],
+            axis: s,
+            radius: 0.25,
+            length: 0.3,
+        }
+    }
+}
+
+/// Safety margins of thesis table 1.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Margins {
+    /// Joint angle margin [deg].
+    pub joint_angle_deg: f64,
+    /// Joint speed margin [rad/s].
+    pub joint_speed: f64,
+    /// Distance margin for reach, cage and lamp [m].
+    pub distance: f64,
+    /// Robot-robot distance margin [m].
+    pub robot: f64,
+    /// Minimum phase angle (no-shadow condition) [deg].
+    pub phase_deg: f64,
+}
+
+impl Default for Margins {
+    fn default() -> Self {
+        Self {
+            joint_angle_deg: 5.0,
+            joint_speed: 1.0,
+            distance: 0.2,
+            robot: 0.3,
+            phase_deg: 20.0,
+        }
+    }
+}
+
+/// The camera on robot 1's flange.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraMount {
+    /// Camera frame C origin in the flange frame E1 (`tool0`) [m].
+    pub translation: [f64; 3],
+    /// C in E1 as roll, pitch, yaw [deg] (zero: boresight along the flange z axis).
+    pub rpy_deg: [f64; 3],
+    /// Radius of the camera body capsule (flange to lens) [m].
+    pub body_radius: f64,
+}
+
+impl Default for CameraMount {
+    fn default() -> Self {
+        Self {
+            translation: [0.0, 0.0, 0.12],
+            rpy_deg: [0.0, 0.0, 0.0],
+            body_radius: 0.05,
+        }
+    }
+}
+
+/// The mockup and its plug on robot 2's flange.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Mockup {
+    /// Body name (for reports).
+    pub body: String,
+    /// Semi-axes of the real body along T's x, y, z [m] (scaled by dL in the facility).
+    pub semi_axes: [f64; 3],
+    /// Plug length from the pole to the flange [m].
+    pub plug_length: f64,
+    /// Optional Wavefront OBJ shape model of the mockup (in T, centred on the body's centre),
+    /// used for the synthetic frames only; scaled uniformly to the scaled semi-axes (see
+    /// `camera::Shape::from_obj`). Relative paths are taken from the working directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape_model: Option<PathBuf>,
+}
+
+impl Default for Mockup {
+    fn default() -> Self {
+        Self {
+            body: "itokawa".into(),
+            semi_axes: [267.0, 147.0, 104.0],
+            plug_length: 0.10,
+            shape_model: None,
+        }
+    }
+}
+
+/// Collision capsule radii of the GP12 links [m]. The URDF collision meshes are not available
+/// here: these are estimates from the GP12 outline (base about 0.36 m wide, upper arm about
+/// 0.2 m, wrist about 0.13 m), rounded up.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LinkRadii {
+    pub base: f64,
+    pub turret: f64,
+    pub upper_arm: f64,
+    pub forearm: f64,
+    pub wrist: f64,
+}
+
+impl Default for LinkRadii {
+    fn default() -> Self {
+        Self {
+            base: 0.18,
+            turret: 0.17,
+            upper_arm: 0.11,
+            forearm: 0.09,
+            wrist: 0.07,
+        }
+    }
+}
+
+/// Which manipulability matrix the cost `mu1` is taken of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CostKind {
+    /// `mu1(A_v)`, `A_v = J_v J_v^T`.
+    Linear,
+    /// `mu1(A_w)`, `A_w = J_w J_w^T`.
+    Angular,
+    /// Mean of the two.
+    Both,
+}
+
+/// The whole facility configuration.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Facility {
+    pub note: String,
+    pub cage: Cage,
+    /// Robot 1 carries the camera (on the rail).
+    pub robot1: RobotBase,
+    /// Robot 2 carries the mockup.
+    pub robot2: RobotBase,
+    pub rail: Rail,
+    pub lamp: Lamp,
+    /// The lamp poses the setup planner may choose from (`None`: only `[lamp]`).
+    pub lamp_poses: Option<LampPoses>,
+    /// Target distance from the lamp `[d_min, d_max]` [m].
+    pub target_distance: [f64; 2],
+    pub margins: Margins,
+    pub camera_mount: CameraMount,
+    pub mockup: Mockup,
+    pub links: LinkRadii,
+    /// Facility seconds per mission second (dT).
+    pub time_scale: f64,
+    /// The cost: mean over samples and both robots of mu1 of this matrix.
+    pub cost: CostKind,
+    /// Wrist branch preference of the IK.
+    pub wrist: WristPreference,
+    pub camera: CameraModel,
+    pub job: JobConfig,
+    /// Robot-controller pulse calibration and I/O for the coordinated INFORM job (optional).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<crate::robot::pulses::ControllerCalibration>,
+}
+
+impl Default for Facility {
+    fn default() -> Self {
+        Self {
+            note: "assumed: the lab's drawings are not public".into(),
+            cage: Cage::default(),
+            robot1: RobotBase {
+                position: [-1.0, 0.0, 0.0],
+                yaw_deg: 0.0,
+            },
+            robot2: RobotBase {
+                position: [1.0, 0.0, 0.0],
+                yaw_deg: 180.0,
+            },
+            rail: Rail::default(),
+            lamp: Lamp::default(),
+            lamp_poses: Some(LampPoses {
+                stands: Vec::new(),
+                family: Some(LampFamily::default()),
+            }),
+            target_distance: [1.2, 2.0],
+            margins: Margins::default(),
+            camera_mount: CameraMount::default(),
+            mockup: Mockup::default(),
+            links: LinkRadii::default(),
+            time_scale: 0.01,
+            cost: CostKind::Both,
+            wrist: WristPreference::default(),
+            camera: CameraModel::default(),
+            job: JobConfig::default(),
+            controller: None,
+        }
+    }
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+impl Facility {
+    /// Load a TOML file; every field not given keeps its default.
+    pub fn load(path: &Path) -> Result<Self, FacilityError> {
+        let bytes = std::fs::read(path).map_err(|e| FacilityError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            FacilityError::Parse {
+                path: path.to_path_buf(),
+                line: Some(line_at(&String::from_utf8_lossy(&e.as_bytes()[..at]), at)),
+                message: format!("invalid UTF-8 at byte {at}; the file must be UTF-8 text"),
+            }
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parse and validate TOML text (`path` is used in messages). Every error names the file,
+    /// the line of the value (toml spans) and the field.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, FacilityError> {
+        let parse_err = |span: Option<std::ops::Range<usize>>, message: &str| FacilityError::Parse {
+            path: path.to_path_buf(),
+            line: span.map(|s| line_at(text, s.start)),
+            message: message.trim_end().to_string(),
+        };
+        let doc = toml_edit::ImDocument::parse(text).map_err(|e| parse_err(e.span(), e.message()))?;
+        check_finite_items(doc.as_table(), "", text, path)?;
+        let shape = toml::Table::try_from(Facility::default()).expect("default facility serialises");
+        check_array_lengths(doc.as_table(), &shape, "", text, path)?;
+        let mut f: Facility = toml::from_str(text).map_err(|e| {
+            let field = e.span().and_then(|sp| field_at(doc.as_table(), "", sp.start));
+            match field {
+                Some(f) => parse_err(e.span(), &format!("field `{f}`: {}", e.message())),
+                None => parse_err(e.span(), e.message()),
+            }
+        })?;
+        // A file that places its own lamp and names no lamp poses offers that lamp alone.
+        if doc.as_table().contains_key("lamp") && !doc.as_table().contains_key("lamp_poses") {
+            f.lamp_poses = None;
+        }
+        f.validate_spans(path, &Spans { text, doc: Some(doc) })?;
+        Ok(f)
+    }
+
+    /// The TOML text of this configuration.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("facility serialises")
+    }
+
+    /// Check the geometry; `path` names the source in the error.
+    pub fn validate(&self, path: &Path) -> Result<(), FacilityError> {
+        self.validate_spans(path, &Spans { text: "", doc: None })
+    }
+
+    /// A copy with the lamp at `lamp` and the rail at `rail` [m]: the setup of one leg.
+    pub fn with_setup(&self, lamp: &LampPose, rail: f64) -> Facility {
+        let mut f = self.clone();
+        f.lamp.position = lamp.position;
+        f.lamp.axis = lamp.axis;
+        f.rail.position = rail;
+        f
+    }
+
+    /// Base origin of `robot` with robot 1's rail at `rail_pos` (robot 2 ignores it).
+    pub fn base_position(&self, robot: Robot, rail_pos: f64) -> Vector3<f64> {
+        match robot {
+            Robot::Camera => {
+                v3(self.robot1.position) + unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros) * rail_pos
+            }
+            Robot::Mockup => v3(self.robot2.position),
+        }
+    }
+
+    /// Pose of `base_link` of `robot` in F (robot 1 with the configured `rail.position`).
+    pub fn base_pose(&self, robot: Robot) -> Pose {
+        let yaw = match robot {
+            Robot::Camera => self.robot1.yaw_deg,
+            Robot::Mockup => self.robot2.yaw_deg,
+        };
+        Pose::new(
+            rodrigues(&Vector3::z(), yaw.to_radians()),
+            self.base_position(robot, self.rail.position),
+        )
+    }
+
+    /// Unit lamp axis `s_F`.
+    pub fn lamp_axis(&self) -> Vector3<f64> {
+        unit_vector(self.lamp.axis).unwrap_or_else(Vector3::z)
+    }
+
+    /// Lamp position `p_L`.
+    pub fn lamp_position(&self) -> Vector3<f64> {
+        v3(self.lamp.position)
+    }
+
+    /// Target distance from the lamp for `x3` ([`XSpace::distance_of`] over this facility's
+    /// `target_distance`).
+    pub fn distance_of(&self, x3: f64) -> f64 {
+        let [dmin, dmax] = self.target_distance;
+        XSpace::distance_of(x3, dmin, dmax)
+    }
+
+    /// Target centre `p_L - d s_F`.
+    pub fn target_centre(&self, d: f64) -> Vector3<f64> {
+        self.lamp_position() - self.lamp_axis() * d
+    }
+
+    /// Camera frame C in robot 1's flange frame E1.
+    pub fn camera_in_flange(&self) -> Pose {
+        let r = self.camera_mount.rpy_deg;
+        Pose::new(
+            rpy(r[0].to_radians(), r[1].to_radians(), r[2].to_radians()),
+            v3(self.camera_mount.translation),
+        )
+    }
+
+    /// Robot 2's flange E2 in the target frame T. `hemisphere` is the camera's side: over the
+    /// north the plug is on the south pole and the flange z axis is +z_T; vice versa.
+    pub fn flange_in_target(&self, hemisphere: Hemisphere, scale: f64) -> Pose {
+        let c = self.mockup.semi_axes[2] * scale + self.mockup.plug_length;
+        match hemisphere {
+            Hemisphere::North => Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, -c)),
+            Hemisphere::South => Pose::new(
+                Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)),
+                Vector3::new(0.0, 0.0, c),
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_round_trips() {
+        let f = Facility::default();
+        f.validate(Path::new("default")).unwrap();
+        let back = Facility::from_toml(&f.to_toml(), Path::new("x.toml")).unwrap();
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn partial_file_overrides_only_what_it_names() {
+        let f = Facility::from_toml("time_scale = 0.02\n[lamp]\nradius = 0.3\n", Path::new("p.toml")).unwrap();
+        assert_eq!(f.time_scale, 0.02);
+        assert_eq!(f.lamp.radius, 0.3);
+        assert_eq!(f.lamp.axis, Facility::default().lamp.axis);
+    }
+
+    #[test]
+    fn impossible_geometry_is_rejected_with_the_field() {
+        let cases = [
+            ("[robot2]\nposition = [9.0, 0.0, 0.0]\n", "robot2.position"),
+            ("[robot2]\nposition = [-1.1, 0.0, 0.0]\n", "bases overlap"),
+            ("[lamp]\naxis = [0.0, 0.0, 0.0]\n", "lamp.axis"),
+            ("target_distance = [2.0, 1.0]\n", "target_distance"),
+            ("[margins]\nrobot = -0.1\n", "margins.robot"),
+            ("[rail]\nposition = 3.0\n", "rail.position"),
+            ("bogus = 1\n", "bogus"),
+        ];
+        for (text, needle) in cases {
+            let e = Facility::from_toml(text, Path::new("fac.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("fac.toml") && e.contains(needle), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn errors_name_the_line_and_arrays_have_their_exact_length() {
+        let cases = [
+            (
+                "note = \"a\"\n\n[lamp]\nradius = nan\n",
+                "fac.toml:4: field `lamp.radius`",
+            ),
+            (
+                "target_distance = [1.2, 1.5, 2.0]\n",
+                "fac.toml:1: field `target_distance`: expected exactly 2",
+            ),
+            ("[cage]\nx = [1.0]\n", "fac.toml:2: field `cage.x`: expected exactly 2"),
+            ("links = { base = -0.2 }\n", "fac.toml:1: field `links.base`"),
+            (
+                "[mockup]\nsemi_axes = [1, 2, \"x\"]\n",
+                "fac.toml:2: field `mockup.semi_axes`",
+            ),
+            (
+                "[camera_mount]\n\nbody_radius = -0.3\n",
+                "fac.toml:3: field `camera_mount.body_radius`",
+            ),
+            (
+                "[rail]\ncandidates = [0.0, 5.0]\n",
+                "fac.toml:2: field `rail.candidates`",
+            ),
+        ];
+        for (text, needle) in cases {
+            let e = Facility::from_toml(text, Path::new("fac.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn axes_normalise_with_a_relative_test() {
+        for a in [[1e-10, 0.0, 0.0], [1e200, 1e200, 0.0], [5e-324, 0.0, 0.0]] {
+            let u = unit_vector(a).unwrap();
+            assert!((u.norm() - 1.0).abs() < 1e-15, "{a:?}");
+        }
+        for a in [[0.0; 3], [f64::NAN, 0.0, 1.0], [f64::INFINITY, 0.0, 0.0]] {
+            assert!(unit_vector(a).is_none(), "{a:?}");
+        }
+        let f = Facility::from_toml(
+            "[lamp]\naxis = [-1e-10, 1.7320508075688772e-10, 0]\n",
+            Path::new("f.toml"),
+        )
+        .unwrap();
+        assert!((f.lamp_axis() - Facility::default().lamp_axis()).norm() < 1e-12);
+    }
+}
