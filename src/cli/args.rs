@@ -1,0 +1,808 @@
+//! The raw command line (`clap`): every command, its flags and their value parsers (typed at
+//! the flag: [`Backend`], grid shapes, scales as `f64`, [`Body`], existing files and folders),
+//! and [`parse`], the one step from the raw flags to the typed [`Args`] of [`super::typed`].
+//! Units as documented per flag: lengths [m], angles [rad] (or with a unit: `deg`, `rad`,
+//! `deg/s`, `rad/s`), scales [facility m per mission m].
+
+use super::typed::{self, Args, Command, Kin, Table};
+use anyhow::Result;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Parser, Subcommand};
+use raffaello::app;
+use raffaello::explore::{Backend, Grid};
+use raffaello::limits;
+use raffaello::mapping::DiffScheme;
+use raffaello::mission::demo::Body;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "raffaello",
+    version,
+    about = "Map spacecraft proximity-operation trajectories into the RAFFAELLO two-robot testbed"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+    /// Replace a non-empty output folder (the whole set is replaced, never mixed).
+    #[arg(long, global = true)]
+    force: bool,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// The built-in Itokawa mission at 1/2000 with the default facility, end to end.
+    Demo {
+        /// Output folder (created; its files are replaced).
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
+    },
+    /// GP12 kinematics (JSON on stdout; radians and metres).
+    Kin {
+        #[command(subcommand)]
+        cmd: KinCmd,
+    },
+    /// Mission inputs.
+    Mission {
+        #[command(subcommand)]
+        cmd: MissionCmd,
+    },
+    /// Split a mission into legs; writes legs.json and legs.png.
+    Legs {
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
+        mission: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Facility configuration.
+    Facility {
+        #[command(subcommand)]
+        cmd: FacilityCmd,
+    },
+    /// The 161 constraints per sample.
+    Constraints {
+        #[command(subcommand)]
+        cmd: ConstraintsCmd,
+    },
+    /// Map one leg at a given x without optimising.
+    MapAt {
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
+        mission: PathBuf,
+        /// Leg id as printed by `raffaello legs` (e.g. 6.2).
+        #[arg(long)]
+        leg: String,
+        /// Decision vector (required): x1 scene rotation about the lamp axis [rad, or with a unit:
+        /// 165.8deg], x2 its rate [rad per facility second, or 0.5deg/s], x3 target distance
+        /// from the lamp [-] in [0.2, 1] (0.2 = d_min, 1 = d_max).
+        #[arg(long, required = true, num_args = 3, allow_negative_numbers = true,
+              value_names = ["X1", "X2", "X3"], value_parser = angle_arg)]
+        x: Vec<f64>,
+        /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
+        #[arg(long, value_parser = scale_arg)]
+        scale: f64,
+        /// Facility TOML (every key optional; see `raffaello facility default --commented`).
+        #[arg(long, value_parser = existing_file)]
+        facility: Option<PathBuf>,
+        /// Use the higher-order finite-difference scheme for angular velocities.
+        #[arg(long)]
+        higher_order: bool,
+        /// Output folder (the leg goes to OUT/legs/ID).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Feasibility-domain explorer over (x1, x2, x3).
+    Explore {
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
+        mission: PathBuf,
+        /// Leg id as printed by `raffaello legs` (e.g. 6.2).
+        #[arg(long)]
+        leg: String,
+        /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005 (ignored
+        /// with --compare-scales).
+        #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
+        scale: f64,
+        /// Grid N1xN2xN3 [cells] over x1 [-pi, pi), x2 [-x2_max, x2_max], x3 [0.2, 1].
+        #[arg(long, default_value = "72x3x33", value_parser = grid_arg)]
+        grid: [usize; 3],
+        /// Half-range of x2 [rad per facility second, or with a unit: 1.1deg/s].
+        #[arg(long, default_value = "0.02", value_parser = nonnegative_angle_arg)]
+        x2_max: f64,
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
+        /// Evaluate on M samples of the leg [samples, >= 2; both ends kept].
+        #[arg(long, value_parser = count_arg::<2>)]
+        downsample: Option<usize>,
+        /// Comma-separated length scales drawn side by side with one colour range, e.g. 1/2000,1/669.
+        #[arg(long, value_delimiter = ',', value_parser = scale_arg)]
+        compare_scales: Option<Vec<f64>>,
+        /// Evaluate adaptively: a lattice every 8 cells refined near the feasibility boundary and
+        /// the cost minimum; settled cells keep their box's verdict (grey in the maps, absent from
+        /// grid.csv).
+        #[arg(long)]
+        adaptive: bool,
+        /// Facility TOML (every key optional; see `raffaello facility default --commented`).
+        #[arg(long, value_parser = existing_file)]
+        facility: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Choose the lamp pose and robot 1's rail position of every leg (setup planner).
+    Plan {
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
+        mission: PathBuf,
+        /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
+        #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
+        scale: f64,
+        /// Facility TOML: its [lamp_poses] and rail.candidates are the choices [m].
+        #[arg(long, value_parser = existing_file)]
+        facility: Option<PathBuf>,
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
+        /// Also check the setups screening rejects on every sample (slower; reports how many
+        /// it dropped).
+        #[arg(long)]
+        audit: bool,
+        /// Output folder: plan.json, plan.md, plan_top.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Map every leg: explore, seed, refine (SQP), slice, validate.
+    Map {
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
+        mission: PathBuf,
+        /// Length scale dL [facility m per mission m], at most 1: 1/2000 or 0.0005.
+        #[arg(long, default_value = "1/2000", value_parser = scale_arg)]
+        scale: f64,
+        /// Facility TOML (every key optional; see `raffaello facility default --commented`).
+        #[arg(long, value_parser = existing_file)]
+        facility: Option<PathBuf>,
+        /// A plan.json from `raffaello plan`: each leg's lamp pose and rail position.
+        #[arg(long, value_parser = existing_file)]
+        plan: Option<PathBuf>,
+        /// Solve on M samples per leg [samples, >= 2; both ends kept], validate on all.
+        #[arg(long, value_parser = count_arg::<2>)]
+        downsample: Option<usize>,
+        /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
+        #[arg(long, default_value = "auto", value_parser = backend_arg())]
+        backend: Backend,
+        /// Output folder (legs go to OUT/legs/ID).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Render the digital twin of a mapped leg at one sample.
+    Snapshot {
+        /// Folder written by `map` or `map-at`.
+        #[arg(value_parser = existing_dir)]
+        dir: PathBuf,
+        /// Leg id (a folder name under DIR/legs).
+        #[arg(long)]
+        leg: String,
+        /// Sample index within the leg [0-based].
+        #[arg(long)]
+        sample: usize,
+    },
+    /// FK(IK) on random poses and the thesis' IVK integration check.
+    ValidateKinematics {
+        /// Output folder for the figures and JSON.
+        #[arg(long)]
+        out: PathBuf,
+        /// Random joint vectors for the FK(IK) check [count, >= 1].
+        #[arg(long, default_value_t = 100_000, value_parser = count_arg::<1>)]
+        poses: usize,
+    },
+    /// Markdown tables comparing two `map` runs.
+    Table {
+        #[command(subcommand)]
+        cmd: TableCmd,
+    },
+    /// Synthetic frames, labels, pose lists and robot job files from a mapped folder.
+    Dataset {
+        /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
+        #[arg(value_parser = existing_dir)]
+        map_dir: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Export every K-th sample of each leg [samples, >= 1].
+        #[arg(long, default_value_t = 1, value_parser = count_arg::<1>)]
+        every: usize,
+        /// Write the coordinated INFORM jobs (robot/) even with placeholder pulse calibration.
+        #[arg(long)]
+        allow_placeholder_pulses: bool,
+        /// Draw the projected target centre (red cross) on the frames; off for training images.
+        #[arg(long)]
+        overlay: bool,
+        /// Also export pieces whose joint solution violates a constraint (flagged in the labels).
+        #[arg(long)]
+        include_infeasible: bool,
+    },
+    /// Timed joint trajectories (ROS JointTrajectory YAML, CSV) and the coordinated INFORM job
+    /// of every mapped piece.
+    Robot {
+        /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
+        #[arg(value_parser = existing_dir)]
+        map_dir: PathBuf,
+        /// Output folder: per piece ID_r1.yaml, ID_r2.yaml, ID_joints.csv, ID.JBI.
+        #[arg(long)]
+        out: PathBuf,
+        /// Camera trigger every K samples [samples, >= 1].
+        #[arg(long, default_value_t = 1, value_parser = count_arg::<1>)]
+        every: usize,
+        /// Write the INFORM jobs (marked DO NOT RUN) even with placeholder pulse calibration.
+        #[arg(long)]
+        allow_placeholder_pulses: bool,
+    },
+    /// A self-contained HTML page per mapped piece that replays it in 3-D (and an animated PNG of
+    /// its synthetic frames when --dataset is given).
+    View {
+        /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
+        #[arg(value_parser = existing_dir)]
+        map_dir: PathBuf,
+        /// Output folder: one self-contained HTML page per mapped piece.
+        #[arg(long)]
+        out: PathBuf,
+        /// Only this piece (folder name under legs/).
+        #[arg(long)]
+        leg: Option<String>,
+        /// A folder written by `raffaello dataset` (camera-image inset, frame animation).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+    },
+    /// The whole cell (two GP12, the rail, lamp, cage, camera, mockup mount) as one URDF.
+    Urdf {
+        /// Facility TOML (every key optional; see `raffaello facility default --commented`).
+        #[arg(long, value_parser = existing_file)]
+        facility: Option<PathBuf>,
+        /// Also add the mockup at this length scale (e.g. 1/2000) as the link `r2_mockup` (the
+        /// target frame T of a northern-hemisphere leg: plug on the south pole).
+        #[arg(long, value_parser = scale_arg)]
+        scale: Option<f64>,
+        /// Output folder: cell.urdf.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum KinCmd {
+    /// Flange (tool0) pose in base_link for joints Q1..Q6 [rad].
+    Fk {
+        /// Joint angles Q1..Q6 [rad].
+        #[arg(num_args = 6, allow_negative_numbers = true, required = true)]
+        q: Vec<f64>,
+    },
+    /// Every IK solution for position X Y Z [m] and quaternion QW QX QY QZ.
+    Ik {
+        /// Flange position X Y Z [m] in base_link, then unit quaternion QW QX QY QZ [-].
+        #[arg(num_args = 7, allow_negative_numbers = true, required = true)]
+        pose: Vec<f64>,
+    },
+    /// Geometric Jacobian and manipulability indicators for joints Q1..Q6 [rad].
+    Jac {
+        /// Joint angles Q1..Q6 [rad].
+        #[arg(num_args = 6, allow_negative_numbers = true, required = true)]
+        q: Vec<f64>,
+    },
+}
+
+#[derive(Subcommand)]
+enum TableCmd {
+    /// Two scales (e.g. 1/2000 and 1/669): per leg status, x, cost, worst constraint, time.
+    Scales {
+        /// First `map` output folder (e.g. at 1/2000).
+        #[arg(value_parser = existing_dir)]
+        a: PathBuf,
+        /// Second `map` output folder (e.g. at 1/669).
+        #[arg(value_parser = existing_dir)]
+        b: PathBuf,
+    },
+    /// Full against downsampled (thesis table 2).
+    Downsampling {
+        /// `map` output folder solved on every sample.
+        #[arg(value_parser = existing_dir)]
+        full: PathBuf,
+        /// `map` output folder solved with --downsample.
+        #[arg(value_parser = existing_dir)]
+        downsampled: PathBuf,
+    },
+    /// Feasible fractions from `explore --compare-scales` folders, one per leg.
+    Fractions {
+        /// `explore --compare-scales` output folders, one per leg.
+        #[arg(required = true, value_parser = existing_dir)]
+        dirs: Vec<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum MissionCmd {
+    /// Write the built-in demo mission as CSV.
+    Demo {
+        /// Output CSV file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Body: itokawa or bennu.
+        #[arg(long, default_value = "itokawa", value_parser = body_arg())]
+        body: Body,
+    },
+}
+
+#[derive(Subcommand)]
+enum FacilityCmd {
+    /// Print the built-in default facility (TOML).
+    Default {
+        /// Print it with a comment on every key (its unit and meaning), as examples/facility.toml.
+        #[arg(long)]
+        commented: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum ConstraintsCmd {
+    /// Print the 161 constraint names, one per line.
+    List,
+}
+
+fn finite<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N]> {
+    let a: [f64; N] = v
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("{what}: expected {N} numbers, got {}", v.len()))?;
+    if let Some(bad) = a.iter().find(|x| !x.is_finite()) {
+        anyhow::bail!("{what}: every value must be a finite number, got {bad}");
+    }
+    Ok(a)
+}
+
+/// Most poses `validate-kinematics --poses` takes.
+const MAX_POSES: usize = 10_000_000;
+
+/// Turn the raw flags into typed arguments in one step, before any work: every value check
+/// that a command needs (finite vectors, the grid built with its x2 half-range, memory and
+/// downsampling limits, counts) happens here.
+pub fn parse(cli: Cli) -> Result<Args> {
+    let command = match cli.cmd {
+        Cmd::Demo { out, backend } => Command::Demo { out, backend },
+        Cmd::Kin { cmd } => Command::Kin(match cmd {
+            KinCmd::Fk { q } => Kin::Fk(finite::<6>(&q, "joints")?),
+            KinCmd::Ik { pose } => Kin::Ik(finite::<7>(&pose, "pose")?),
+            KinCmd::Jac { q } => Kin::Jac(finite::<6>(&q, "joints")?),
+        }),
+        Cmd::Mission {
+            cmd: MissionCmd::Demo { out, body },
+        } => Command::MissionDemo { out, body },
+        Cmd::Legs { mission, out } => Command::Legs { mission, out },
+        Cmd::Facility {
+            cmd: FacilityCmd::Default { commented },
+        } => Command::FacilityDefault { commented },
+        Cmd::Constraints {
+            cmd: ConstraintsCmd::List,
+        } => Command::ConstraintsList,
+        Cmd::MapAt {
+            mission,
+            leg,
+            x,
+            scale,
+            facility,
+            higher_order,
+            out,
+        } => Command::MapAt(typed::MapAt {
+            mission,
+            leg,
+            x: finite::<3>(&x, "--x")?,
+            scale,
+            facility,
+            scheme: if higher_order {
+                DiffScheme::HigherOrder
+            } else {
+                DiffScheme::Thesis
+            },
+            out,
+        }),
+        Cmd::Explore {
+            mission,
+            leg,
+            scale,
+            grid,
+            x2_max,
+            backend,
+            downsample,
+            compare_scales,
+            adaptive,
+            facility,
+            out,
+        } => {
+            let [n1, n2, n3] = grid;
+            let grid = Grid::new(n1, n2, n3, x2_max)?;
+            limits::check_grid_memory(grid_shape(&grid), adaptive)?;
+            let downsample = limits::check_downsample(downsample)?;
+            Command::Explore(typed::Explore {
+                mission,
+                leg,
+                scales: compare_scales.unwrap_or_else(|| vec![scale]),
+                grid,
+                backend,
+                downsample,
+                adaptive,
+                facility,
+                out,
+            })
+        }
+        Cmd::Plan {
+            mission,
+            scale,
+            facility,
+            backend,
+            audit,
+            out,
+        } => Command::Plan(typed::Plan {
+            mission,
+            scale,
+            facility,
+            backend,
+            audit,
+            out,
+        }),
+        Cmd::Map {
+            mission,
+            scale,
+            facility,
+            plan,
+            downsample,
+            backend,
+            out,
+        } => Command::Map(typed::Map {
+            mission,
+            scale,
+            facility,
+            plan,
+            downsample: limits::check_downsample(downsample)?,
+            backend,
+            out,
+        }),
+        Cmd::Snapshot { dir, leg, sample } => Command::Snapshot { dir, leg, sample },
+        Cmd::ValidateKinematics { out, poses } => {
+            if !(1..=MAX_POSES).contains(&poses) {
+                anyhow::bail!("--poses: {poses} must lie in 1..={MAX_POSES}");
+            }
+            Command::ValidateKinematics { out, poses }
+        }
+        Cmd::Table { cmd } => Command::Table(match cmd {
+            TableCmd::Scales { a, b } => Table::Scales { a, b },
+            TableCmd::Downsampling { full, downsampled } => Table::Downsampling { full, downsampled },
+            TableCmd::Fractions { dirs } => Table::Fractions { dirs },
+        }),
+        Cmd::Dataset {
+            map_dir,
+            out,
+            every,
+            allow_placeholder_pulses,
+            overlay,
+            include_infeasible,
+        } => Command::Dataset(typed::Dataset {
+            map_dir,
+            out,
+            every: at_least_one_every(every)?,
+            allow_placeholder_pulses,
+            overlay,
+            include_infeasible,
+        }),
+        Cmd::Robot {
+            map_dir,
+            out,
+            every,
+            allow_placeholder_pulses,
+        } => Command::Robot(typed::Robot {
+            map_dir,
+            out,
+            every: at_least_one_every(every)?,
+            allow_placeholder_pulses,
+        }),
+        Cmd::View {
+            map_dir,
+            out,
+            leg,
+            dataset,
+        } => Command::View {
+            map_dir,
+            out,
+            leg,
+            dataset,
+        },
+        Cmd::Urdf { facility, scale, out } => Command::Urdf { facility, scale, out },
+    };
+    Ok(Args {
+        force: cli.force,
+        command,
+    })
+}
+
+/// The grid's cell counts (N1, N2, N3).
+fn grid_shape(g: &Grid) -> [usize; 3] {
+    [g.n1, g.n2, g.n3]
+}
+
+/// `--every`: at least 1.
+fn at_least_one_every(every: usize) -> Result<usize> {
+    if every == 0 {
+        anyhow::bail!("--every must be at least 1");
+    }
+    Ok(every)
+}
+
+/// Explorer backends accepted by `--backend`.
+const BACKENDS: [&str; 3] = ["auto", "gpu", "cpu"];
+
+/// `--backend`: one of [`BACKENDS`], as the explorer's [`Backend`].
+fn backend_arg() -> impl TypedValueParser<Value = Backend> {
+    PossibleValuesParser::new(BACKENDS).try_map(|s| s.parse::<Backend>())
+}
+
+/// `--body`: a demo body.
+fn body_arg() -> impl TypedValueParser<Value = Body> {
+    PossibleValuesParser::new(["itokawa", "bennu"]).try_map(|s| s.parse::<Body>().map_err(|e| e.to_string()))
+}
+
+/// A length scale: `1/2000` or `0.0005`, finite, > 0 and at most 1 (the facility is smaller
+/// than the mission). A value above 1 is refused with the reciprocal as a hint.
+fn scale_arg(s: &str) -> Result<f64, String> {
+    let v = app::parse_scale(s).map_err(|e| e.to_string())?;
+    if v > 1.0 {
+        return Err(format!(
+            "a length scale is facility metres per mission metre and must be at most 1; did you mean 1/{}?",
+            s.trim()
+        ));
+    }
+    Ok(v)
+}
+
+/// A grid shape `N1xN2xN3` [cells] within the size limits ([`limits::check_grid`]); the
+/// [`Grid`] itself is built once, with `--x2-max`, in [`parse`].
+fn grid_arg(s: &str) -> Result<[usize; 3], String> {
+    limits::check_grid(s).map_err(|e| e.to_string())
+}
+
+/// An angle or angular rate: a plain number is radians (per facility second for a rate); a
+/// unit may be given: `165.8deg`, `165.8°`, `2.9rad`, `0.5deg/s`, `0.01rad/s`.
+fn angle_arg(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, factor) = [
+        ("deg/s", std::f64::consts::PI / 180.0),
+        ("rad/s", 1.0),
+        ("deg", std::f64::consts::PI / 180.0),
+        ("°", std::f64::consts::PI / 180.0),
+        ("rad", 1.0),
+    ]
+    .iter()
+    .find_map(|(u, f)| t.strip_suffix(u).map(|n| (n.trim(), *f)))
+    .unwrap_or((t, 1.0));
+    let v: f64 = num
+        .parse()
+        .map_err(|_| format!("expected a number with an optional unit (deg, rad, deg/s, rad/s), got `{s}`"))?;
+    if !v.is_finite() {
+        return Err(format!("must be finite, got `{s}`"));
+    }
+    Ok(v * factor)
+}
+
+/// [`angle_arg`] that must be >= 0 (a half-range: 0 is the single slice x2 = 0).
+fn nonnegative_angle_arg(s: &str) -> Result<f64, String> {
+    let v = angle_arg(s)?;
+    if v < 0.0 {
+        return Err(format!("must be >= 0, got `{s}`"));
+    }
+    Ok(v)
+}
+
+/// A whole number of at least `MIN`.
+fn count_arg<const MIN: usize>(s: &str) -> Result<usize, String> {
+    let v: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a whole number, got `{s}`"))?;
+    if v < MIN {
+        return Err(format!("must be at least {MIN}, got {v}"));
+    }
+    Ok(v)
+}
+
+/// An input file that exists (checked before any work starts).
+fn existing_file(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    match std::fs::metadata(&p) {
+        Ok(m) if m.is_file() => Ok(p),
+        Ok(_) => Err(format!("{s}: not a file")),
+        Err(e) => Err(format!("{s}: {e}")),
+    }
+}
+
+/// A mission file that exists: `.csv`, or a `.toml` CCSDS manifest. A bare OEM/AEM gets a hint.
+fn mission_file(s: &str) -> Result<PathBuf, String> {
+    let p = existing_file(s)?;
+    let ext = p
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "csv" | "toml" => Ok(p),
+        "oem" | "aem" | "kvn" | "txt" => Err(format!(
+            "{s}: a CCSDS OEM/AEM is one of the four files of a mission: name them (camera_oem, camera_aem, \
+             target_aem, sun_oem) in a .toml manifest, as in examples/ccsds/mission.toml"
+        )),
+        _ => Err(format!(
+            "{s}: unknown mission file type (expected .csv or a .toml CCSDS manifest)"
+        )),
+    }
+}
+
+/// An input folder that exists.
+fn existing_dir(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    match std::fs::metadata(&p) {
+        Ok(m) if m.is_dir() => Ok(p),
+        Ok(_) => Err(format!("{s}: not a folder")),
+        Err(e) => Err(format!("{s}: {e}")),
+    }
+}
+
+/// Fuzzing of the argument parser: proptest-driven mutations of the argument vectors in
+/// `tests/data/fuzz/cli/args.txt` (arguments replaced, inserted, deleted, duplicated or
+/// byte-mutated, with boundary tokens), parsed with `try_parse_from`; what parses then goes
+/// through the typed parse step ([`parse`]) (limits, finite numbers, scales). Executions per run:
+/// `RAFFAELLO_FUZZ_CASES` (default 3000); `scripts/fuzz.sh` runs many more.
+#[cfg(test)]
+mod fuzz_args {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, TestRunner};
+
+    const SEEDS: &str = include_str!("../../tests/data/fuzz/cli/args.txt");
+    const TOKENS: &[&str] = &[
+        "--out",
+        "--force",
+        "--grid",
+        "0x0x0",
+        "4294967296x4294967296x1",
+        "5000x500x500",
+        "--scale",
+        "1e300",
+        "nan",
+        "-inf",
+        "inf",
+        "--x",
+        "--",
+        "-",
+        "",
+        "--downsample",
+        "0",
+        "1",
+        "18446744073709551616",
+        "-1",
+        "--leg",
+        "--help",
+        "--version",
+        "é",
+        "\u{0}",
+        "=",
+        "--out=",
+        "map",
+        "explore",
+        "kin",
+        "fk",
+        "ik",
+        "--compare-scales",
+        ",,",
+        "1/0",
+        "--poses",
+        "--every",
+        "--sample",
+        "--backend",
+        "gpu",
+        "--x2-max",
+        "1e308",
+    ];
+
+    /// The value checks applied before any work: the typed parse step itself.
+    fn check_values(cli: Cli) {
+        let _ = parse(cli);
+    }
+
+    fn apply(mut argv: Vec<String>, muts: &[(u8, usize, usize, u8)]) -> Vec<String> {
+        for &(kind, pos, tok, byte) in muts {
+            let n = argv.len();
+            let at = if n == 0 { 0 } else { pos % n };
+            let t = TOKENS[tok].to_string();
+            match kind {
+                0 if n > 0 => argv[at] = t,
+                1 => argv.insert(pos % (n + 1), t),
+                2 if n > 0 => {
+                    argv.remove(at);
+                }
+                3 if n > 0 => {
+                    let mut s: Vec<char> = argv[at].chars().collect();
+                    let i = (pos / 7) % (s.len() + 1);
+                    s.insert(i, byte as char);
+                    argv[at] = s.into_iter().collect();
+                }
+                4 if n > 0 => {
+                    let a = argv[at].clone();
+                    argv.insert(at, a);
+                }
+                _ => {}
+            }
+        }
+        argv
+    }
+
+    #[test]
+    fn fuzz_cli_parser() {
+        // The seeds name inputs that the parser checks exist: give them a folder to run in
+        // (this test binary has no other test, so changing its working folder is safe).
+        let tmp = std::env::temp_dir().join(format!("raffaello-fuzz-cli-{}", std::process::id()));
+        std::fs::create_dir_all(&tmp).expect("temp folder");
+        for f in ["m.csv", "f.toml"] {
+            std::fs::write(tmp.join(f), "").expect("seed input file");
+        }
+        for d in ["mapped", "a", "b", "c", "mp"] {
+            std::fs::create_dir_all(tmp.join(d)).expect("seed input folder");
+        }
+        std::env::set_current_dir(&tmp).expect("enter the temp folder");
+        let seeds: Vec<Vec<String>> = SEEDS
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+            .map(|l| l.split(' ').map(String::from).collect())
+            .collect();
+        for s in &seeds {
+            let cli = Cli::try_parse_from(std::iter::once("raffaello".to_string()).chain(s.clone()))
+                .unwrap_or_else(|e| panic!("seed {s:?} must parse: {e}"));
+            check_values(cli);
+        }
+        let cases = std::env::var("RAFFAELLO_FUZZ_CASES")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(3000);
+        let mut runner = TestRunner::new(Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        let parsed = std::cell::Cell::new(0u64);
+        let t0 = std::time::Instant::now();
+        let strat = (
+            any::<usize>(),
+            prop::collection::vec((0u8..5, any::<usize>(), 0..TOKENS.len(), any::<u8>()), 1..4),
+        );
+        let result = runner.run(&strat, |(k, muts)| {
+            let argv = apply(seeds[k % seeds.len()].clone(), &muts);
+            match Cli::try_parse_from(std::iter::once("raffaello".to_string()).chain(argv)) {
+                Ok(cli) => {
+                    parsed.set(parsed.get() + 1);
+                    check_values(cli);
+                }
+                Err(e) => {
+                    let _ = e.render().to_string();
+                }
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            panic!("fuzz cli: finding: {e}");
+        }
+        println!(
+            "fuzz cli: {cases} executions, {} parsed, {} rejected by the parser, 0 panics, {:.1} s",
+            parsed.get(),
+            cases as u64 - parsed.get(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
+}

@@ -1,0 +1,291 @@
+//! One function per command: each takes its typed arguments ([`super::typed`]), calls the
+//! library ([`raffaello::app`] and the exporters), writes through an output set (transactional:
+//! a failed run leaves no half folder) and prints the command's data on stdout and a closing
+//! hint on stderr. No math and no parsing here.
+
+use super::typed::{self, Args, Command, Kin, Table};
+use anyhow::{Context, Result};
+use raffaello::app;
+use raffaello::io::OutputSet;
+use std::path::Path;
+
+/// The commented default facility, also shipped as `examples/facility.toml`.
+const COMMENTED_FACILITY: &str = include_str!("../../examples/facility.toml");
+
+/// Run `f` on the staging folder of the output set `out`, then commit it (transactional
+/// output, [`raffaello::io::OutputSet`]); text the command returns names the final folder.
+fn in_output_set<T>(out: &Path, force: bool, f: impl FnOnce(&Path) -> Result<T>) -> Result<(T, OutputSet)> {
+    let set = OutputSet::begin(out, force)?;
+    let v = f(set.path())?;
+    Ok((v, set))
+}
+
+/// Closing summary on stderr (stdout stays the command's data).
+fn next_steps(text: &str) {
+    eprintln!("done: {text}");
+}
+
+fn print_json(v: &serde_json::Value) {
+    println!("{}", serde_json::to_string_pretty(v).expect("json"));
+}
+
+/// Run one parsed command.
+pub fn run(args: Args) -> Result<()> {
+    let force = args.force;
+    match args.command {
+        Command::Demo { out, backend } => demo(&out, backend, force),
+        Command::Kin(k) => {
+            match k {
+                Kin::Fk(q) => print_json(&app::kin_fk(q)),
+                Kin::Ik(pose) => print_json(&app::kin_ik(pose)?),
+                Kin::Jac(q) => print_json(&app::kin_jac(q)),
+            }
+            Ok(())
+        }
+        Command::MissionDemo { out, body } => {
+            let (n, e) = app::mission_demo(&out, body)?;
+            println!("wrote {} ({n} samples, {e} injected events)", out.display());
+            Ok(())
+        }
+        Command::Legs { mission, out } => legs(&mission, &out, force),
+        Command::FacilityDefault { commented } => {
+            if commented {
+                print!("{}", COMMENTED_FACILITY)
+            } else {
+                print!("{}", raffaello::facility::Facility::default().to_toml())
+            }
+            Ok(())
+        }
+        Command::ConstraintsList => {
+            for n in raffaello::constraints::names() {
+                println!("{n}");
+            }
+            Ok(())
+        }
+        Command::MapAt(a) => map_at(a, force),
+        Command::Explore(a) => explore(a, force),
+        Command::Plan(a) => plan(a, force),
+        Command::Map(a) => map(a, force),
+        Command::Snapshot { dir, leg, sample } => {
+            print!("{}", app::snapshot(&dir, &leg, sample)?);
+            Ok(())
+        }
+        Command::ValidateKinematics { out, poses } => {
+            let (text, set) = in_output_set(&out, force, |o| Ok(app::validate_kinematics(o, poses)?))?;
+            let text = set.final_text(&text);
+            set.commit()?;
+            print!("{text}");
+            Ok(())
+        }
+        Command::Table(t) => {
+            match t {
+                Table::Scales { a, b } => print!("{}", app::table_scales(&a, &b)?),
+                Table::Downsampling { full, downsampled } => {
+                    print!("{}", app::table_downsampling(&full, &downsampled)?)
+                }
+                Table::Fractions { dirs } => print!("{}", app::table_fractions(&dirs)?),
+            }
+            Ok(())
+        }
+        Command::Dataset(a) => dataset(a, force),
+        Command::Robot(a) => robot(a),
+        Command::View {
+            map_dir,
+            out,
+            leg,
+            dataset,
+        } => {
+            let r = raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), &out)?;
+            print_json(&serde_json::to_value(&r)?);
+            Ok(())
+        }
+        Command::Urdf { facility, scale, out } => {
+            let fac = app::load_facility(facility.as_deref())?;
+            let mockup = scale.map(|scale| raffaello::robot::urdf::MockupPlacement {
+                scale,
+                hemisphere: raffaello::roles::Hemisphere::North,
+            });
+            let path = raffaello::robot::urdf::write(&fac, mockup.as_ref(), &out)?;
+            println!("wrote {}", path.display());
+            Ok(())
+        }
+    }
+}
+
+/// `demo`: the whole chain on the built-in mission.
+fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result<()> {
+    let (report, set) = in_output_set(out, force, |o| app::demo(o, backend).context("demo failed"))?;
+    let report = set.final_text(&report);
+    set.commit()?;
+    println!("{report}");
+    next_steps(&format!(
+        "outputs in {o}/ (mission.csv, explore/, compare/, map/). Next: a dataset from the mapped legs:\n  raffaello dataset {o}/map --out {o}/dataset --every 10",
+        o = out.display()
+    ));
+    Ok(())
+}
+
+/// `legs`: the leg table, `legs.json` and `legs.png`.
+fn legs(mission: &Path, out: &Path, force: bool) -> Result<()> {
+    let (table, set) = in_output_set(out, force, |o| Ok(app::legs(mission, o)?))?;
+    set.commit()?;
+    print!("{table}");
+    println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
+    next_steps(&format!(
+        "explore one leg: raffaello explore {} --leg ID --out DIR   (or map them all: raffaello map {} --out DIR)",
+        mission.display(),
+        mission.display()
+    ));
+    Ok(())
+}
+
+/// `map-at`: one leg at a given x; the report names the final folder.
+fn map_at(a: typed::MapAt, force: bool) -> Result<()> {
+    let (mut r, set) = in_output_set(&a.out, force, |o| {
+        Ok(app::map_at(
+            &a.mission,
+            &a.leg,
+            a.x,
+            a.scale,
+            a.facility.as_deref(),
+            a.scheme,
+            o,
+        )?)
+    })?;
+    // The report names the final folder, not the staging one.
+    let staged = r.folder.clone();
+    r.folder = set.final_path(&staged);
+    raffaello::io::write_json(&staged.join("solution.json"), &r)?;
+    set.commit()?;
+    print_json(&serde_json::to_value(&r)?);
+    next_steps(&format!(
+        "leg folder {o}/legs/{leg}/ (trajectory.csv, constraints.png, joints_robot*.png). Next:\n  raffaello snapshot {o} --leg {leg} --sample 0\n  raffaello dataset {o} --out DIR",
+        o = a.out.display(),
+        leg = a.leg
+    ));
+    Ok(())
+}
+
+/// `explore`: one scale or several side by side.
+fn explore(a: typed::Explore, force: bool) -> Result<()> {
+    let hint = format!(
+        "maps in {}/ (domain_x2_*.png, cost_x2_*.png, grid.csv). Next: map-at a best cell above, e.g.\n  raffaello map-at {} --leg {} --x X1 X2 X3 --scale S --out DIR",
+        a.out.display(),
+        a.mission.display(),
+        a.leg
+    );
+    let out = a.out.clone();
+    let (text, set) = in_output_set(&out, force, |o| {
+        let req = app::ExploreRequest {
+            mission: a.mission,
+            leg: a.leg,
+            scales: a.scales,
+            grid: a.grid,
+            backend: a.backend,
+            downsample: a.downsample,
+            adaptive: a.adaptive.then(raffaello::explore::adaptive::AdaptiveSettings::default),
+            facility: a.facility,
+            out: o.to_path_buf(),
+        };
+        Ok(app::explore_cmd(&req)?)
+    })?;
+    let text = set.final_text(&text);
+    set.commit()?;
+    print!("{text}");
+    next_steps(&hint);
+    Ok(())
+}
+
+/// `plan`: lamp pose and rail position per leg.
+fn plan(a: typed::Plan, force: bool) -> Result<()> {
+    let (text, set) = in_output_set(&a.out, force, |o| {
+        Ok(app::plan_cmd(
+            &a.mission,
+            a.scale,
+            a.facility.as_deref(),
+            a.backend,
+            a.audit,
+            o,
+        )?)
+    })?;
+    let text = set.final_text(&text);
+    set.commit()?;
+    print!("{text}");
+    Ok(())
+}
+
+/// `map`: every leg (explore, seed, refine, slice, validate).
+fn map(a: typed::Map, force: bool) -> Result<()> {
+    let (text, set) = in_output_set(&a.out, force, |o| {
+        Ok(app::map_cmd(
+            &a.mission,
+            a.scale,
+            a.facility.as_deref(),
+            a.plan.as_deref(),
+            a.downsample,
+            a.backend,
+            o,
+        )?)
+    })?;
+    let text = set.final_text(&text);
+    set.commit()?;
+    print!("{text}");
+    next_steps(&format!(
+        "legs in {o}/legs/ and {o}/summary.json. Next:\n  raffaello dataset {o} --out DIR --every 10\n  raffaello snapshot {o} --leg ID --sample K",
+        o = a.out.display()
+    ));
+    Ok(())
+}
+
+/// `dataset`: frames, labels, jobs, then the robot trajectories and coordinated jobs.
+fn dataset(a: typed::Dataset, force: bool) -> Result<()> {
+    let opts = raffaello::dataset::ExportOptions {
+        every: a.every,
+        include_infeasible: a.include_infeasible,
+        render: raffaello::camera::RenderOptions {
+            centre_marker: a.overlay,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let (s, set) = in_output_set(&a.out, force, |o| {
+        Ok(raffaello::dataset::export_with(&a.map_dir, o, &opts)?)
+    })?;
+    set.commit()?;
+    print_json(&serde_json::to_value(&s)?);
+    let policy = if a.allow_placeholder_pulses {
+        raffaello::robot::ros::JobPolicy::AllowPlaceholder
+    } else {
+        raffaello::robot::ros::JobPolicy::SkipPlaceholder
+    };
+    let r = raffaello::robot::ros::export_all(&a.map_dir, &a.out.join("robot"), a.every, policy)?;
+    if let Some(why) = &r.jobs_skipped {
+        eprintln!("note: coordinated INFORM jobs not written: {why}");
+    }
+    let skipped = if s.skipped_infeasible.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "\n  skipped (failed the constraint verdict; --include-infeasible exports them): {}",
+            s.skipped_infeasible.join(", ")
+        )
+    };
+    next_steps(&format!(
+        "{} frames in {o}/frames, labels in {o}/labels.json, camera in {o}/camera.json, robot trajectories and jobs in {o}/robot{skipped}",
+        s.frames,
+        o = a.out.display()
+    ));
+    Ok(())
+}
+
+/// `robot`: ROS trajectories, joint CSV and coordinated INFORM job of every piece.
+fn robot(a: typed::Robot) -> Result<()> {
+    let policy = if a.allow_placeholder_pulses {
+        raffaello::robot::ros::JobPolicy::AllowPlaceholder
+    } else {
+        raffaello::robot::ros::JobPolicy::Require
+    };
+    let r = raffaello::robot::ros::export_all(&a.map_dir, &a.out, a.every, policy)?;
+    print_json(&serde_json::to_value(&r)?);
+    Ok(())
+}

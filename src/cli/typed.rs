@@ -1,0 +1,148 @@
+//! The typed arguments of every command: what [`super::args::parse`] makes of the raw flags
+//! in one step, before any work starts. Every value here is checked (finite numbers, limits,
+//! a built [`Grid`]); nothing downstream parses a string. Units as on the command line: lengths
+//! [m], angles [rad], rates [rad per facility second], scales [facility m per mission m].
+
+use raffaello::explore::{Backend, Grid};
+use raffaello::mapping::DiffScheme;
+use raffaello::mission::demo::Body;
+use std::path::PathBuf;
+
+/// A parsed command line: the global `--force` and one typed command.
+pub struct Args {
+    /// Replace a non-empty output folder.
+    pub force: bool,
+    pub command: Command,
+}
+
+/// One command with its typed arguments.
+pub enum Command {
+    Demo {
+        out: PathBuf,
+        backend: Backend,
+    },
+    /// `kin fk | ik | jac`.
+    Kin(Kin),
+    MissionDemo {
+        out: PathBuf,
+        body: Body,
+    },
+    Legs {
+        mission: PathBuf,
+        out: PathBuf,
+    },
+    FacilityDefault {
+        commented: bool,
+    },
+    ConstraintsList,
+    MapAt(MapAt),
+    Explore(Explore),
+    Plan(Plan),
+    Map(Map),
+    Snapshot {
+        dir: PathBuf,
+        leg: String,
+        sample: usize,
+    },
+    ValidateKinematics {
+        out: PathBuf,
+        poses: usize,
+    },
+    Table(Table),
+    Dataset(Dataset),
+    Robot(Robot),
+    View {
+        map_dir: PathBuf,
+        out: PathBuf,
+        leg: Option<String>,
+        dataset: Option<PathBuf>,
+    },
+    Urdf {
+        facility: Option<PathBuf>,
+        /// Length scale of the mockup link, when added.
+        scale: Option<f64>,
+        out: PathBuf,
+    },
+}
+
+/// `kin`: joints Q1..Q6 [rad], or a flange pose (position [m], unit quaternion w, x, y, z).
+pub enum Kin {
+    Fk([f64; 6]),
+    Ik([f64; 7]),
+    Jac([f64; 6]),
+}
+
+/// `map-at`: one leg at a given x.
+pub struct MapAt {
+    pub mission: PathBuf,
+    pub leg: String,
+    /// x = (x1 [rad], x2 [rad per facility second], x3 [-]), finite.
+    pub x: [f64; 3],
+    pub scale: f64,
+    pub facility: Option<PathBuf>,
+    pub scheme: DiffScheme,
+    pub out: PathBuf,
+}
+
+/// `explore`: the grid built once (x2 half-range included), within the memory limits.
+pub struct Explore {
+    pub mission: PathBuf,
+    pub leg: String,
+    /// The scales explored (`--compare-scales`, else `--scale` alone).
+    pub scales: Vec<f64>,
+    pub grid: Grid,
+    pub backend: Backend,
+    /// Samples per leg, checked against the limits.
+    pub downsample: Option<usize>,
+    pub adaptive: bool,
+    pub facility: Option<PathBuf>,
+    pub out: PathBuf,
+}
+
+/// `plan`: the setup planner.
+pub struct Plan {
+    pub mission: PathBuf,
+    pub scale: f64,
+    pub facility: Option<PathBuf>,
+    pub backend: Backend,
+    pub audit: bool,
+    pub out: PathBuf,
+}
+
+/// `map`: every leg.
+pub struct Map {
+    pub mission: PathBuf,
+    pub scale: f64,
+    pub facility: Option<PathBuf>,
+    pub plan: Option<PathBuf>,
+    pub downsample: Option<usize>,
+    pub backend: Backend,
+    pub out: PathBuf,
+}
+
+/// `table scales | downsampling | fractions`.
+pub enum Table {
+    Scales { a: PathBuf, b: PathBuf },
+    Downsampling { full: PathBuf, downsampled: PathBuf },
+    Fractions { dirs: Vec<PathBuf> },
+}
+
+/// `dataset`.
+pub struct Dataset {
+    pub map_dir: PathBuf,
+    pub out: PathBuf,
+    /// Every K-th sample, K >= 1.
+    pub every: usize,
+    pub allow_placeholder_pulses: bool,
+    pub overlay: bool,
+    pub include_infeasible: bool,
+}
+
+/// `robot`.
+pub struct Robot {
+    pub map_dir: PathBuf,
+    pub out: PathBuf,
+    /// Camera trigger every K samples, K >= 1.
+    pub every: usize,
+    pub allow_placeholder_pulses: bool,
+}
