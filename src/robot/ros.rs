@@ -7,7 +7,7 @@
 //! Output per piece (`<stem>` = the leg id as a file name):
 //! - `<stem>_r1.yaml`, `<stem>_r2.yaml`: ROS `trajectory_msgs/JointTrajectory` messages (YAML, as
 //!   `rostopic pub -f` / a FollowJointTrajectory goal's `trajectory` takes them), joint names from
-//!   [`crate::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …), one point per
+//!   [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …), one point per
 //!   sample with `positions` [rad, m], `velocities` [rad/s, m/s] and `time_from_start` as
 //!   `{secs, nsecs}`. Robot 1's message includes the rail as its own (prismatic) joint: it stays at
 //!   the piece's rail position, velocity 0.
@@ -17,11 +17,10 @@
 //! Time is facility time [s]: `time_from_start = t_facility - t_facility[0]` (the piece's first
 //! sample; its absolute facility time is in the header comment / the `t_facility` column).
 
-use crate::facility::Facility;
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
-use crate::kinematics::Joints;
-use crate::roles::{Hemisphere, Robot};
-use crate::urdf::{JOINT_NAMES, RAIL_JOINT};
+pub use crate::products::{read_piece, MappedPiece};
+use crate::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
+use crate::roles::Robot;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -42,77 +41,9 @@ pub enum RobotExportError {
         line: usize,
         message: String,
     },
+    /// A mapped piece's folder that cannot be read (file, line and column named).
     #[error(transparent)]
-    Facility(#[from] crate::facility::FacilityError),
-    #[error(transparent)]
-    Dataset(#[from] crate::dataset::DatasetError),
-    /// A malformed `trajectory.csv` (file, line and column named).
-    #[error(transparent)]
-    Product(#[from] crate::products::ProductError),
-}
-
-/// A mapped piece as the robot exports need it.
-#[derive(Debug, Clone)]
-pub struct MappedPiece {
-    /// Leg id (from `solution.json`).
-    pub leg: String,
-    /// Folder it was read from.
-    pub dir: PathBuf,
-    pub facility: Facility,
-    /// Length scale and camera hemisphere of the piece.
-    pub scale: f64,
-    pub hemisphere: Hemisphere,
-    /// Facility time of every sample [s] (strictly increasing).
-    pub t_facility: Vec<f64>,
-    /// Joints [rad] and joint speeds [rad/s] of robot 1 and robot 2 per sample.
-    pub q: [Vec<Joints>; 2],
-    pub dq: [Vec<Joints>; 2],
-    /// `g_max` per sample (largest constraint value; <= 0 feasible), when the column is present.
-    pub g_max: Option<Vec<f64>>,
-    /// Robot 1's rail position for the piece [m].
-    pub rail: f64,
-}
-
-impl MappedPiece {
-    pub fn len(&self) -> usize {
-        self.t_facility.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.t_facility.is_empty()
-    }
-    /// `time_from_start` of sample k [s].
-    pub fn time_from_start(&self, k: usize) -> f64 {
-        self.t_facility[k] - self.t_facility[0]
-    }
-}
-
-/// Read `dir/{trajectory.csv, facility.toml, solution.json}`.
-pub fn read_piece(dir: &Path) -> Result<MappedPiece, RobotExportError> {
-    let folder = dir
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let facility = Facility::load(&dir.join("facility.toml"))?;
-    let sol = crate::dataset::read_solution(&dir.join("solution.json"), &folder)?;
-    let rows = crate::products::TrajectoryRow::read_all(&dir.join("trajectory.csv"))?;
-    Ok(MappedPiece {
-        leg: sol.leg,
-        dir: dir.to_path_buf(),
-        rail: facility.rail.position,
-        facility,
-        scale: sol.scale,
-        hemisphere: sol.hemisphere,
-        t_facility: rows.iter().map(|r| r.t_facility).collect(),
-        q: [
-            rows.iter().map(|r| r.q1()).collect(),
-            rows.iter().map(|r| r.q2()).collect(),
-        ],
-        dq: [
-            rows.iter().map(|r| r.dq1()).collect(),
-            rows.iter().map(|r| r.dq2()).collect(),
-        ],
-        g_max: Some(rows.iter().map(|r| r.g_max).collect()),
-    })
+    Piece(#[from] crate::products::PieceError),
 }
 
 /// Joint names of robot `robot`'s message: robot 1 has the rail first.
@@ -257,7 +188,7 @@ pub struct PieceExport {
     /// Files relative to the output folder.
     pub files: Vec<String>,
     /// The coordinated INFORM job, when written.
-    pub job: Option<crate::inform::JobReport>,
+    pub job: Option<crate::robot::inform::JobReport>,
 }
 
 /// What [`export_all`] wrote (also `summary.json` in the output folder).
@@ -308,7 +239,10 @@ pub fn export_all(
         }
         .into());
     }
-    let pieces: Vec<MappedPiece> = dirs.iter().map(|d| read_piece(d)).collect::<Result<_, _>>()?;
+    let pieces: Vec<MappedPiece> = dirs
+        .iter()
+        .map(|d| read_piece(d).map_err(RobotExportError::from))
+        .collect::<Result<_, _>>()?;
     // The calibration: one per export (from the first piece's facility; all must agree).
     let table = pieces[0].facility.controller.clone();
     for p in &pieces[1..] {
@@ -316,9 +250,9 @@ pub fn export_all(
             return Err(ExportAllError::Mismatch(p.dir.join("facility.toml")));
         }
     }
-    let cal = match crate::facility_pulses::check(table.as_ref(), policy == JobPolicy::AllowPlaceholder) {
+    let cal = match crate::robot::pulses::check(table.as_ref(), policy == JobPolicy::AllowPlaceholder) {
         Ok((c, why)) => Ok((c, why)),
-        Err(crate::facility_pulses::CalibrationError::Placeholder(why)) if policy == JobPolicy::SkipPlaceholder => {
+        Err(crate::robot::pulses::CalibrationError::Placeholder(why)) if policy == JobPolicy::SkipPlaceholder => {
             Err(why)
         }
         Err(e) => {
@@ -339,7 +273,7 @@ pub fn export_all(
         let mut files = write_piece(p, out, &stem)?;
         let job = match &cal {
             Ok((c, why)) => {
-                let (text, rep) = crate::inform::coordinated_job(p, c, every, why.as_deref())?;
+                let (text, rep) = crate::robot::inform::coordinated_job(p, c, every, why.as_deref())?;
                 let name = format!("{stem}.JBI");
                 write_atomic(&out.join(&name), text.as_bytes())?;
                 files.push(name);
@@ -374,10 +308,10 @@ pub enum ExportAllError {
     #[error("{}: {cause}", path.display())]
     Calibration {
         path: PathBuf,
-        cause: crate::facility_pulses::CalibrationError,
+        cause: crate::robot::pulses::CalibrationError,
     },
     #[error(transparent)]
-    Job(#[from] crate::inform::InformError),
+    Job(#[from] crate::robot::inform::InformError),
     #[error("{}: [controller] differs from the first leg's: one export needs one calibration", .0.display())]
     Mismatch(PathBuf),
 }
