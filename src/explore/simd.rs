@@ -71,7 +71,10 @@ pub fn walkable(ev: &Evaluator) -> bool {
 
 /// Per-lane reduction of the rows (the lanes' [`crate::verdict::Reducer`]): per-group maxima,
 /// the worst row and where, the sample's worst, the count of infeasible samples, NaN seen, and
-/// the lanes to hand back. Inactive lanes ask for nothing (an infinite threshold).
+/// the lanes to hand back. Rows arrive in group order; each row updates only its group's worst
+/// in this sample (and the row reaching it first), and a group is folded into the summary when
+/// the next begins ([`Red::fold`]): in row order with `>`, as the reference's reduction does
+/// row by row. Inactive lanes ask for nothing (an infinite threshold).
 struct Red {
     group_max: [V; GROUPS],
     g_max: V,
@@ -84,6 +87,10 @@ struct Red {
     active: M,
     sample: f64,
     full: bool,
+    /// The group being reduced, its worst in this sample and the row reaching it first.
+    group: usize,
+    gs: V,
+    gr: V,
 }
 
 impl Red {
@@ -101,17 +108,44 @@ impl Red {
             active,
             sample: 0.0,
             full,
+            group: 0,
+            gs: V::splat(f64::NEG_INFINITY),
+            gr: V::zero(),
         }
     }
     #[inline(always)]
     fn begin_sample(&mut self, k: usize) {
         self.sample = k as f64;
         self.sample_max = V::splat(f64::NEG_INFINITY);
+        self.group = 0;
+        self.gs = V::splat(f64::NEG_INFINITY);
+    }
+    /// Fold the group being reduced into the summary. In a full summary the worst row and sample
+    /// of the reference could differ where this group's worst comes within [`TIE_TOLERANCE`] of
+    /// the worst so far (the same row at a later sample is an exact repeat in both and keeps the
+    /// earliest sample).
+    #[inline(always)]
+    fn fold(&mut self) {
+        let (v, row) = (self.gs, self.gr);
+        let gm = &mut self.group_max[self.group];
+        *gm = select(v.gt(*gm), v, *gm);
+        self.sample_max = select(v.gt(self.sample_max), v, self.sample_max);
+        if self.full {
+            let close = (v - self.g_max).abs().lt(V::splat(TIE_TOLERANCE));
+            let same = v.eq_lanes(self.g_max) & row.eq_lanes(self.worst_row);
+            self.tie = self.tie | (close & !same);
+        }
+        let w = v.gt(self.g_max);
+        self.g_max = select(w, v, self.g_max);
+        self.worst_row = select(w, row, self.worst_row);
+        self.worst_sample = select(w, V::splat(self.sample), self.worst_sample);
+        self.gs = V::splat(f64::NEG_INFINITY);
     }
     /// Close the sample: count it if violated; a sample maximum within the tolerance of 0 could
     /// count otherwise in the reference.
     #[inline(always)]
     fn end_sample(&mut self) {
+        self.fold();
         let m = self.sample_max;
         self.infeasible += select(m.gt(V::zero()), V::splat(1.0), V::zero());
         self.tie = self.tie | m.abs().le(V::splat(SIMD_TOLERANCE));
@@ -122,28 +156,27 @@ impl RowSink<V> for Red {
     const PRUNES: bool = true;
     #[inline(always)]
     fn put(&mut self, group: usize, row: usize, v: V) {
-        self.nan = self.nan | v.is_nan();
-        let gm = &mut self.group_max[group];
-        *gm = select(v.gt(*gm), v, *gm);
-        self.sample_max = select(v.gt(self.sample_max), v, self.sample_max);
-        if self.full {
-            // The worst row and sample of the reference could differ where another row comes
-            // within the tie tolerance of the worst (the same row at a later sample is an exact
-            // repeat in both and keeps the earliest sample).
-            let rowv = V::splat(row as f64);
-            let close = (v - self.g_max).abs().lt(V::splat(TIE_TOLERANCE));
-            let same = v.eq_lanes(self.g_max) & rowv.eq_lanes(self.worst_row);
-            self.tie = self.tie | (close & !same);
+        if group != self.group {
+            self.fold();
+            self.group = group;
         }
-        let w = v.gt(self.g_max);
-        self.g_max = select(w, v, self.g_max);
-        self.worst_row = select(w, V::splat(row as f64), self.worst_row);
-        self.worst_sample = select(w, V::splat(self.sample), self.worst_sample);
+        self.nan = self.nan | v.is_nan();
+        let w = v.gt(self.gs);
+        self.gs = select(w, v, self.gs);
+        self.gr = select(w, V::splat(row as f64), self.gr);
     }
     #[inline(always)]
     fn threshold(&self, group: usize) -> V {
-        let gm = self.group_max[group];
-        let t = select(self.sample_max.gt(V::zero()), gm, gm.min(V::zero()));
+        // A row matters if it can exceed its group's worst so far (over the leg and in this
+        // sample), or 0 while the sample holds no violation yet.
+        let gs = if group == self.group {
+            self.gs
+        } else {
+            V::splat(f64::NEG_INFINITY)
+        };
+        let gm = self.group_max[group].max(gs);
+        let sm = self.sample_max.max(self.gs);
+        let t = select(sm.gt(V::zero()), gm, gm.min(V::zero()));
         select(self.active, t, V::splat(f64::INFINITY))
     }
 }
