@@ -77,10 +77,7 @@ pub fn parse(text: &str, path: &Path, name: &str) -> Result<Mission, MissionErro
     check_times(&samples, &lines, path, "t")?;
     check_count(samples.len(), path, last_line, "t")?;
     super::check_samples(&samples, Some(&lines), path)?;
-    Ok(Mission {
-        name: name.to_string(),
-        samples,
-    })
+    Ok(Mission::new(name, samples))
 }
 
 fn check_header(fields: &[&str], path: &Path, line: usize) -> Result<(), MissionError> {

@@ -417,10 +417,7 @@ fn build(body: Body, steps_per_sample: usize) -> DemoMission {
     }
     events.sort_by_key(DemoEvent::index);
     DemoMission {
-        mission: Mission {
-            name: format!("demo-{}", body.name()),
-            samples,
-        },
+        mission: Mission::new(format!("demo-{}", body.name()), samples),
         events,
     }
 }

@@ -44,18 +44,29 @@
 //! quantisation of the file (an OEM written in km/s with 6 decimals carries 1 mm/s steps); the
 //! noise term raises the threshold automatically when the input is noisy.
 //!
+//! # Gaps in the input
+//!
+//! A reader that finds a hole in its data (a gap between CCSDS segments, or a step inside one
+//! segment longer than the gap factor times its median step) records a [`DataCut`] at the first
+//! sample after it. The mission is split into pieces at those cuts before anything else, and
+//! manoeuvres and hemisphere changes are detected inside each piece only (the prediction
+//! polynomials and the noise median never reach across a hole). A leg before a cut ends with
+//! [`LegEnd::SegmentGap`] or [`LegEnd::DataGap`] and the next leg starts a new arc, as after a
+//! manoeuvre.
+//!
 //! # Numbering
 //!
-//! Arcs are numbered from 1 and advance at each manoeuvre; inside an arc parts are numbered from
-//! 1 and advance at each hemisphere change; the leg id is `"ARC.PART"`. When a manoeuvre and a
-//! hemisphere change fall on the same sample it counts as a manoeuvre (new arc, part 1).
+//! Arcs are numbered from 1 and advance at each manoeuvre and at each gap; inside an arc parts
+//! are numbered from 1 and advance at each hemisphere change; the leg id is `"ARC.PART"`. When
+//! a manoeuvre and a hemisphere change fall on the same sample it counts as a manoeuvre (new
+//! arc, part 1).
 
 use std::path::Path;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::{Mission, Sample};
+use super::{DataCut, GapKind, Mission, Sample};
 
 pub use crate::roles::Hemisphere;
 
@@ -65,6 +76,11 @@ pub enum LegEnd {
     Manoeuvre,
     HemisphereChange,
     EndOfMission,
+    /// A gap between two segments of the input (CCSDS).
+    SegmentGap,
+    /// A hole inside one segment of the input (a step longer than the gap factor times the
+    /// segment's median step).
+    DataGap,
 }
 
 impl std::fmt::Display for LegEnd {
@@ -73,6 +89,8 @@ impl std::fmt::Display for LegEnd {
             LegEnd::Manoeuvre => "manoeuvre",
             LegEnd::HemisphereChange => "hemisphere-change",
             LegEnd::EndOfMission => "end-of-mission",
+            LegEnd::SegmentGap => "segment-gap",
+            LegEnd::DataGap => "data-gap",
         })
     }
 }
@@ -305,6 +323,46 @@ pub fn segment(m: &Mission, cfg: &SegmentConfig) -> Vec<Leg> {
     if n == 0 {
         return Vec::new();
     }
+    // Pieces between the data cuts (module doc: nothing is detected across a gap).
+    let mut bounds: Vec<(usize, LegEnd)> = m
+        .cuts
+        .iter()
+        .filter(|c| c.index > 0 && c.index < n)
+        .map(|c: &DataCut| {
+            let by = match c.kind {
+                GapKind::Segment => LegEnd::SegmentGap,
+                GapKind::InSegment => LegEnd::DataGap,
+            };
+            (c.index, by)
+        })
+        .collect();
+    bounds.sort_by_key(|b| b.0);
+    bounds.dedup_by_key(|b| b.0);
+    bounds.push((n, LegEnd::EndOfMission));
+    let mut legs = Vec::new();
+    let mut arc = 1;
+    let mut lo = 0;
+    for (hi, end_by) in bounds {
+        if hi <= lo {
+            continue;
+        }
+        let piece = Mission::new(m.name.clone(), m.samples[lo..hi].to_vec());
+        let mut part_legs = segment_piece(&piece, cfg, arc, end_by);
+        for l in &mut part_legs {
+            l.start += lo;
+            l.end += lo;
+        }
+        arc = part_legs.last().map_or(arc, |l| l.arc) + 1;
+        legs.extend(part_legs);
+        lo = hi;
+    }
+    legs
+}
+
+/// Legs of one piece without gaps, arcs numbered from `first_arc`; the last leg ends with
+/// `last_end`.
+fn segment_piece(m: &Mission, cfg: &SegmentConfig, first_arc: usize, last_end: LegEnd) -> Vec<Leg> {
+    let n = m.samples.len();
     let man: Vec<usize> = detect_manoeuvres(m, cfg).iter().map(|x| x.index).collect();
     let hem = hemisphere_changes(m, cfg);
     // Cuts: (index, is_manoeuvre), manoeuvre wins on a tie.
@@ -316,7 +374,7 @@ pub fn segment(m: &Mission, cfg: &SegmentConfig) -> Vec<Leg> {
     }
     cuts.sort_by_key(|c| c.0);
     let mut legs = Vec::with_capacity(cuts.len() + 1);
-    let (mut arc, mut part, mut start) = (1, 1, 0);
+    let (mut arc, mut part, mut start) = (first_arc, 1, 0);
     let mut push = |arc: usize, part: usize, start: usize, end: usize, by: LegEnd| {
         let z = pole_z(&m.samples[start]);
         legs.push(Leg {
@@ -343,7 +401,7 @@ pub fn segment(m: &Mission, cfg: &SegmentConfig) -> Vec<Leg> {
         }
         start = k;
     }
-    push(arc, part, start, n, LegEnd::EndOfMission);
+    push(arc, part, start, n, last_end);
     legs
 }
 
@@ -394,15 +452,28 @@ struct LegJson<'a> {
 struct LegsJson<'a> {
     mission: &'a str,
     samples: usize,
+    /// The time scale the times count in, when known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_scale: Option<&'a str>,
     legs: Vec<LegJson<'a>>,
+    /// Gaps in the input where the legs are cut.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    cuts: &'a [DataCut],
+    /// What the reader noted about the input.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    notes: &'a [String],
 }
 
-/// Write `legs.json`: mission name, sample count, and each leg with its sample count and start
-/// and end time [s] (times of its first and last sample).
+/// Write `legs.json`: mission name, sample count, the time scale when known, and each leg with
+/// its sample count and start and end time [s] (times of its first and last sample); then the
+/// data cuts and the reader's notes, when there are any.
 pub fn write_legs_json(path: &Path, m: &Mission, legs: &[Leg]) -> Result<(), crate::io::IoError> {
     let doc = LegsJson {
         mission: &m.name,
         samples: m.samples.len(),
+        time_scale: m.time_scale.as_deref(),
+        cuts: &m.cuts,
+        notes: &m.notes,
         legs: legs
             .iter()
             .map(|l| {
@@ -443,10 +514,7 @@ mod tests {
             });
             r += v * 60.0;
         }
-        Mission {
-            name: "line".into(),
-            samples,
-        }
+        Mission::new("line", samples)
     }
 
     #[test]

@@ -4,6 +4,13 @@
 //! target centre in N, camera attitude `C_NC` and target attitude `C_NT` (unit quaternions,
 //! Hamilton, scalar-first), and the unit Sun direction `s` (from the target towards the Sun) in N.
 //! Camera frame C is OpenCV (x right, y down, z boresight); target frame T has z on the north pole.
+//!
+//! A mission also carries what its reader found and did not pass on silently: [`DataCut`]s
+//! (sample indices where the input has a gap; the legs are cut there and nothing is
+//! interpolated across, [`legs`]) and notes (human-readable lines: dropped duplicate records,
+//! the time scale mission time counts in, warnings). Time `t` counts SI seconds of one time
+//! scale, named by [`Mission::time_scale`] when the reader knows it (CCSDS: the camera OEM's
+//! `TIME_SYSTEM`, UTC counted as TAI seconds; CSV: the file's own seconds).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -27,6 +34,45 @@ pub struct Mission {
     /// Human-readable name (file stem or generator name).
     pub name: String,
     pub samples: Vec<Sample>,
+    /// Gaps in the input, in increasing sample order: the legs are cut there (module doc).
+    pub cuts: Vec<DataCut>,
+    /// What the reader did and says about the input (dropped duplicates, time scale, warnings).
+    pub notes: Vec<String>,
+    /// The time scale `t` counts in (`"TDB"`, `"TAI"`, ...), when the reader knows it.
+    pub time_scale: Option<String>,
+}
+
+impl Mission {
+    /// A mission without cuts, notes or a named time scale.
+    pub fn new(name: impl Into<String>, samples: Vec<Sample>) -> Self {
+        Self {
+            name: name.into(),
+            samples,
+            cuts: Vec::new(),
+            notes: Vec::new(),
+            time_scale: None,
+        }
+    }
+}
+
+/// Why the input has a hole before a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum GapKind {
+    /// Between two segments of a CCSDS file.
+    Segment,
+    /// Inside one segment: a step longer than the gap factor times the segment's median step.
+    InSegment,
+}
+
+/// A cut in the mission: sample `index` is the first after a gap in the input data (the legs
+/// end before it with [`LegEnd::SegmentGap`] or [`LegEnd::DataGap`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DataCut {
+    /// First sample after the gap.
+    pub index: usize,
+    pub kind: GapKind,
+    /// Which file, which lines, how long (for the legs table and the notes).
+    pub note: String,
 }
 
 pub mod ccsds;

@@ -522,10 +522,7 @@ fn subsample(m: &Mission, keep: impl Fn(usize) -> bool) -> (Mission, Vec<usize>)
     let idx: Vec<usize> = (0..m.samples.len()).filter(|&k| keep(k)).collect();
     let samples = idx.iter().map(|&k| m.samples[k].clone()).collect();
     (
-        Mission {
-            name: m.name.clone(),
-            samples,
-        },
+        Mission::new(m.name.clone(), samples),
         idx,
     )
 }
@@ -610,10 +607,7 @@ fn smooth_arcs_and_small_jumps_are_not_manoeuvres() {
     // Tiny missions do not panic.
     let (tiny, _) = subsample(&d.mission, |k| k < 2);
     assert_eq!(mission::segment(&tiny, &cfg).len(), 1);
-    let empty = Mission {
-        name: "e".into(),
-        samples: vec![],
-    };
+    let empty = Mission::new("e", vec![]);
     assert!(mission::segment(&empty, &cfg).is_empty());
     let _ = UnitQuaternion::<f64>::identity();
 }

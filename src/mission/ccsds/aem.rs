@@ -7,7 +7,8 @@ use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 use super::frames::{self, FrameKind};
 use super::kvn::{self, any, check_interpolation_degree, err, only, Block, Key, Line};
 use super::{
-    merged, parse_epoch_at, read_kvn, segment_meta, Aem, AemQuat, AemSegment, KvnSpec, Record, SegmentBody, QUAT_TOL,
+    merged, parse_epoch_at, read_kvn, segment_meta, Aem, AemQuat, AemSegment, KvnSpec, Record, SegmentBody, Spin,
+    QUAT_TOL,
 };
 use crate::mission::MissionError;
 
@@ -60,6 +61,82 @@ enum AttType {
     Quaternion { extra: usize },
     /// `EULER_ANGLE`, `EULER_ANGLE/RATE` (v1), `EULER_ANGLE/DERIVATIVE` and `/ANGVEL` (v2).
     Euler { extra: usize },
+    /// `SPIN` (4 columns), `SPIN/NUTATION` (7), `SPIN/NUTATION_MOM` (v2, 7).
+    Spin(SpinKind),
+}
+
+/// The three spin-state types.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SpinKind {
+    /// `SPIN_ALPHA SPIN_DELTA SPIN_ANGLE SPIN_ANGLE_VEL`.
+    Spin,
+    /// The four, then `NUTATION NUTATION_PER NUTATION_PHASE`.
+    Nutation,
+    /// The four, then `MOMENTUM_ALPHA MOMENTUM_DELTA NUTATION_VEL`.
+    Momentum,
+}
+
+impl SpinKind {
+    fn columns(self) -> &'static [&'static str] {
+        match self {
+            Self::Spin => &["SPIN_ALPHA", "SPIN_DELTA", "SPIN_ANGLE", "SPIN_ANGLE_VEL"],
+            Self::Nutation => &[
+                "SPIN_ALPHA",
+                "SPIN_DELTA",
+                "SPIN_ANGLE",
+                "SPIN_ANGLE_VEL",
+                "NUTATION",
+                "NUTATION_PER",
+                "NUTATION_PHASE",
+            ],
+            Self::Momentum => &[
+                "SPIN_ALPHA",
+                "SPIN_DELTA",
+                "SPIN_ANGLE",
+                "SPIN_ANGLE_VEL",
+                "MOMENTUM_ALPHA",
+                "MOMENTUM_DELTA",
+                "NUTATION_VEL",
+            ],
+        }
+    }
+}
+
+/// The attitude `C_ref,body` and motion of a spin-state record (parent doc, "Spin states");
+/// `x` in the file's units (degrees, degrees per second, seconds).
+fn spin_state(kind: SpinKind, x: &[f64]) -> Result<(UnitQuaternion<f64>, Spin), (usize, String)> {
+    let (alpha, delta, phi) = (x[0].to_radians(), x[1].to_radians(), x[2].to_radians());
+    let q = axis_rot(2, std::f64::consts::FRAC_PI_2 + alpha)
+        * axis_rot(0, std::f64::consts::FRAC_PI_2 - delta)
+        * axis_rot(2, phi);
+    let q = UnitQuaternion::new_normalize(q.into_inner());
+    let spin_rate = x[3].to_radians();
+    let (h, nutation_rate) = match kind {
+        SpinKind::Spin => (q * Vector3::z(), 0.0),
+        SpinKind::Nutation => {
+            let (theta, period, psi) = (x[4].to_radians(), x[5], x[6].to_radians());
+            if period == 0.0 {
+                return Err((5, "NUTATION_PER = 0: a nutation period must not be zero".into()));
+            }
+            let m_body = Vector3::new(theta.sin() * psi.cos(), -theta.sin() * psi.sin(), theta.cos());
+            (q * m_body, std::f64::consts::TAU / period)
+        }
+        SpinKind::Momentum => {
+            let (a, d) = (x[4].to_radians(), x[5].to_radians());
+            (
+                Vector3::new(a.cos() * d.cos(), a.sin() * d.cos(), d.sin()),
+                x[6].to_radians(),
+            )
+        }
+    };
+    Ok((
+        q,
+        Spin {
+            h,
+            spin_rate,
+            nutation_rate,
+        },
+    ))
 }
 
 fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
@@ -73,12 +150,9 @@ fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
         "EULER_ANGLE/RATE" => (AttType::Euler { extra: 3 }, "EULER_ANGLE/RATE", 1, 1),
         "EULER_ANGLE/DERIVATIVE" => (AttType::Euler { extra: 3 }, "EULER_ANGLE/DERIVATIVE", 2, 9),
         "EULER_ANGLE/ANGVEL" => (AttType::Euler { extra: 3 }, "EULER_ANGLE/ANGVEL", 2, 9),
-        "SPIN" | "SPIN/NUTATION" | "SPIN/NUTATION_MOM" => {
-            return Err(format!(
-                "{u} is not supported: a spin-axis attitude gives the spin phase at each epoch, and this reader \
-                 does not rebuild the full rotation from it (use QUATERNION or EULER_ANGLE)"
-            ))
-        }
+        "SPIN" => (AttType::Spin(SpinKind::Spin), "SPIN", 1, 9),
+        "SPIN/NUTATION" => (AttType::Spin(SpinKind::Nutation), "SPIN/NUTATION", 1, 9),
+        "SPIN/NUTATION_MOM" => (AttType::Spin(SpinKind::Momentum), "SPIN/NUTATION_MOM", 2, 9),
         _ => return Err(format!("`{value}` is not an ADM attitude type")),
     };
     if v < from || v > to {
@@ -87,6 +161,7 @@ fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
             "EULER_ANGLE/RATE" => " (ADM 2.0 has EULER_ANGLE/DERIVATIVE)",
             "QUATERNION/ANGVEL" => " (ADM 1.0 has QUATERNION/RATE)",
             "EULER_ANGLE/DERIVATIVE" => " (ADM 1.0 has EULER_ANGLE/RATE)",
+            "SPIN/NUTATION_MOM" => " (ADM 1.0 has SPIN/NUTATION)",
             _ => "",
         };
         return Err(format!("{name} is not an attitude type of ADM version {v}.0{alt}"));
@@ -128,10 +203,13 @@ fn unit(wxyz: [f64; 4], path: &Path, line: usize) -> Result<UnitQuaternion<f64>,
     Ok(UnitQuaternion::new_normalize(q))
 }
 
-/// The frames of one segment: (source, destination) of the rotation, and which is the body.
+/// The frames of one segment: (source, destination) of the rotation, whether the source is
+/// the reference (not the body) frame, and the line of `REF_FRAME_A`.
 struct Frames {
     src: String,
     dst: String,
+    src_is_reference: bool,
+    line: usize,
 }
 
 fn segment_frames(meta: &Block, v: u8, path: &Path) -> Result<Frames, MissionError> {
@@ -199,10 +277,21 @@ fn segment_frames(meta: &Block, v: u8, path: &Path) -> Result<Frames, MissionErr
         true
     };
     let (fa, fb) = (frames::key(&a.value), frames::key(&b.value));
+    let a_is_reference = ka != FrameKind::Body;
     Ok(if a2b {
-        Frames { src: fa, dst: fb }
+        Frames {
+            src: fa,
+            dst: fb,
+            src_is_reference: a_is_reference,
+            line: a.line,
+        }
     } else {
-        Frames { src: fb, dst: fa }
+        Frames {
+            src: fb,
+            dst: fa,
+            src_is_reference: !a_is_reference,
+            line: a.line,
+        }
     })
 }
 
@@ -234,6 +323,7 @@ struct AemBody<'p> {
     st: St,
     segments: Vec<AemSegment>,
     layout: Option<Layout>,
+    dups: super::Duplicates,
 }
 
 impl AemBody<'_> {
@@ -245,6 +335,8 @@ impl AemBody<'_> {
         let (base, extra, what) = match lay.ty {
             AttType::Quaternion { extra } => (4, extra, "4 quaternion components"),
             AttType::Euler { extra } => (3, extra, "3 Euler angles"),
+            AttType::Spin(SpinKind::Spin) => (4, 0, "the spin axis, angle and rate"),
+            AttType::Spin(_) => (7, 0, "the spin axis, angle and rate and 3 nutation columns"),
         };
         if f.len() != 1 + base + extra {
             return Err(err(
@@ -265,6 +357,8 @@ impl AemBody<'_> {
             ));
         }
         let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
+        let mut raw = Vec::with_capacity(f.len() - 1);
+        let mut spin = None;
         let q = match lay.ty {
             AttType::Quaternion { .. } => {
                 let names = if lay.scalar_first {
@@ -276,19 +370,32 @@ impl AemBody<'_> {
                 for k in 0..4 {
                     x[k] = kvn::number(f[k + 1], path, line, names[k])?;
                 }
+                raw.extend_from_slice(&x);
                 let wxyz = if lay.scalar_first { x } else { [x[3], x[0], x[1], x[2]] };
                 unit(wxyz, path, line)?
             }
             AttType::Euler { .. } => {
                 let mut a = [0.0; 3];
                 for k in 0..3 {
-                    a[k] = kvn::number(f[k + 1], path, line, &format!("ANGLE_{}", k + 1))?.to_radians();
+                    a[k] = kvn::number(f[k + 1], path, line, &format!("ANGLE_{}", k + 1))?;
                 }
-                axis_rot(lay.seq[0], a[0]) * axis_rot(lay.seq[1], a[1]) * axis_rot(lay.seq[2], a[2])
+                raw.extend_from_slice(&a);
+                let a = a.map(f64::to_radians);
+                let q = axis_rot(lay.seq[0], a[0]) * axis_rot(lay.seq[1], a[1]) * axis_rot(lay.seq[2], a[2]);
+                UnitQuaternion::new_normalize(q.into_inner())
+            }
+            AttType::Spin(kind) => {
+                let names = kind.columns();
+                for (k, name) in names.iter().enumerate() {
+                    raw.push(kvn::number(f[k + 1], path, line, name)?);
+                }
+                let (q, s) = spin_state(kind, &raw).map_err(|(k, m)| err(path, line, names[k], m))?;
+                spin = Some(s);
+                q
             }
         };
         for k in 0..extra {
-            kvn::number(f[1 + base + k], path, line, &format!("RATE_{}", k + 1))?;
+            raw.push(kvn::number(f[1 + base + k], path, line, &format!("RATE_{}", k + 1))?);
         }
         let rec = Record {
             epoch,
@@ -298,9 +405,11 @@ impl AemBody<'_> {
                 q,
                 src: lay.frames.src.clone(),
                 dst: lay.frames.dst.clone(),
+                frame_line: lay.frames.line,
+                spin,
             },
         };
-        super::push_sorted(&mut seg.records, rec, path)
+        super::push_sorted(&mut seg.records, rec, raw, &mut self.dups, path)
     }
 }
 
@@ -342,6 +451,7 @@ impl SegmentBody for AemBody<'_> {
                     }
                 }
             }
+            AttType::Spin(_) => {}
             AttType::Euler { .. } => {
                 let e = meta.need_because("EULER_ROT_SEQ", &because, path)?;
                 seq = rot_seq(&e.value).ok_or_else(|| {
@@ -356,6 +466,19 @@ impl SegmentBody for AemBody<'_> {
                     )
                 })?;
             }
+        }
+        if matches!(ty, AttType::Spin(_)) && !frames.src_is_reference {
+            return Err(err(
+                path,
+                at.line,
+                "ATTITUDE_TYPE",
+                format!(
+                    "{ty_name} gives the spin axis in the reference frame, so the rotation must go from the \
+                     reference frame to the body; here it goes from {} to {} (a frame convention this reader \
+                     will not guess)",
+                    frames.src, frames.dst
+                ),
+            ));
         }
         if ty_name.ends_with("/ANGVEL") {
             meta.need_because("ANGVEL_FRAME", &because, path)?;
@@ -452,11 +575,14 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
         st: St::Between,
         segments: Vec::new(),
         layout: None,
+        dups: Default::default(),
     })?;
+    let notes = body.dups.note(path).into_iter().collect();
     let segments = body.segments;
     let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
     Ok(Aem {
         path: path.to_path_buf(),
+        notes,
         version,
         time_system: segments[0].meta.time_system.name().to_string(),
         records,

@@ -112,7 +112,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
 use super::{check_count, read_text, stem_name};
-use super::{Mission, MissionError, Sample};
+use super::{DataCut, GapKind, Mission, MissionError, Sample};
 
 mod aem;
 pub mod frames;
@@ -122,7 +122,7 @@ pub mod time;
 
 pub use aem::parse_aem;
 pub use oem::parse_oem;
-pub use time::{parse_epoch, seconds_between, TimeSystem};
+pub use time::{parse_epoch, seconds_between, seconds_in, TimeSystem};
 
 use kvn::{err, Block};
 
@@ -133,7 +133,25 @@ pub const SPAN_TOL: f64 = 1e-6;
 /// normalised).
 pub const QUAT_TOL: f64 = 1e-3;
 
-/// Manifest naming the four CCSDS files (paths relative to the manifest).
+/// Default of [`Manifest::gap_factor`].
+pub const GAP_FACTOR: f64 = 3.0;
+
+/// What a hole inside one segment does ([`Manifest::in_segment_gap`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GapPolicy {
+    /// The legs are cut at the hole (default).
+    #[default]
+    Cut,
+    /// The mission is refused, naming the hole.
+    Refuse,
+}
+
+fn default_gap_factor() -> f64 {
+    GAP_FACTOR
+}
+
+/// Manifest naming the four CCSDS files (paths relative to the manifest), and the gap rule.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
@@ -141,6 +159,29 @@ pub struct Manifest {
     pub camera_aem: PathBuf,
     pub target_aem: PathBuf,
     pub sun_oem: PathBuf,
+    /// A step inside a segment longer than this many times the segment's median step is a
+    /// hole (module doc). Default [`GAP_FACTOR`]; must be above 1.
+    #[serde(default = "default_gap_factor")]
+    pub gap_factor: f64,
+    /// `"cut"` (default: the legs are cut at a hole) or `"refuse"` (the mission is refused).
+    #[serde(default)]
+    pub in_segment_gap: GapPolicy,
+}
+
+/// How [`assemble`] treats gaps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GapRule {
+    pub factor: f64,
+    pub policy: GapPolicy,
+}
+
+impl Default for GapRule {
+    fn default() -> Self {
+        Self {
+            factor: GAP_FACTOR,
+            policy: GapPolicy::Cut,
+        }
+    }
 }
 
 /// A time-tagged record of a CCSDS file.
@@ -211,6 +252,8 @@ pub struct OemSegment {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Oem {
     pub path: PathBuf,
+    /// What the reader did (exact duplicate records dropped).
+    pub notes: Vec<String>,
     pub version: String,
     /// Of the first segment.
     pub center_name: String,
@@ -230,6 +273,41 @@ pub struct AemQuat {
     pub q: UnitQuaternion<f64>,
     pub src: String,
     pub dst: String,
+    /// Line of the segment's `REF_FRAME_A` (named when neither frame is the mission's).
+    pub frame_line: usize,
+    /// For the spin types: the torque-free motion that carries the attitude away from the
+    /// record's epoch (`src` is then always the reference frame, `dst` the body).
+    pub spin: Option<Spin>,
+}
+
+/// The motion of a spin-state record (module doc, "Spin states"): the body turns about its
+/// own z axis at `spin_rate`, and that axis precesses about the fixed unit vector `h` (the
+/// angular momentum, in the reference frame) at `nutation_rate`; rates in rad per second of
+/// the file's time scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spin {
+    pub h: Vector3<f64>,
+    pub spin_rate: f64,
+    pub nutation_rate: f64,
+}
+
+impl Spin {
+    /// `C_ref,body` at `dt` seconds after the record whose attitude is `q`:
+    /// `Rot(h, nutation_rate dt) q Rz(spin_rate dt)`.
+    pub fn propagate(&self, q: &UnitQuaternion<f64>, dt: f64) -> UnitQuaternion<f64> {
+        if dt == 0.0 {
+            return *q;
+        }
+        let z = nalgebra::Unit::new_unchecked(Vector3::z());
+        let spin = UnitQuaternion::from_axis_angle(&z, self.spin_rate * dt);
+        let out = if self.nutation_rate == 0.0 {
+            q * spin
+        } else {
+            let h = nalgebra::Unit::new_normalize(self.h);
+            UnitQuaternion::from_axis_angle(&h, self.nutation_rate * dt) * q * spin
+        };
+        UnitQuaternion::new_normalize(out.into_inner())
+    }
 }
 
 /// One AEM segment.
@@ -245,6 +323,8 @@ pub struct AemSegment {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Aem {
     pub path: PathBuf,
+    /// What the reader did (exact duplicate records dropped).
+    pub notes: Vec<String>,
     pub version: String,
     /// Of the first segment.
     pub time_system: String,
@@ -439,27 +519,72 @@ fn segment_meta(b: &Block, center: bool, path: &Path) -> Result<SegmentMeta, Mis
     })
 }
 
-/// Append a record to a segment; epochs must increase strictly inside a segment.
-fn push_sorted<T>(records: &mut Vec<Record<T>>, rec: Record<T>, path: &Path) -> Result<(), MissionError> {
+/// Exact duplicate records seen by a reader: the line of each dropped copy.
+#[derive(Debug, Default)]
+pub(crate) struct Duplicates {
+    lines: Vec<usize>,
+    /// The numbers of the last record kept, to tell an exact duplicate from a conflict.
+    last_raw: Vec<f64>,
+}
+
+impl Duplicates {
+    /// The note of a file (`None` when nothing was dropped).
+    pub(crate) fn note(&self, path: &Path) -> Option<String> {
+        let n = self.lines.len();
+        (n > 0).then(|| {
+            let shown: Vec<String> = self.lines.iter().take(8).map(|l| l.to_string()).collect();
+            format!(
+                "{}: {n} exact duplicate record{} dropped (line{} {}{}): same epoch and same values as the record before",
+                path.display(),
+                if n == 1 { "" } else { "s" },
+                if n == 1 { "" } else { "s" },
+                shown.join(", "),
+                if n > 8 { ", ..." } else { "" }
+            )
+        })
+    }
+}
+
+/// Append a record to a segment; epochs must increase strictly inside a segment. A record that
+/// repeats the previous one exactly (same epoch, same numbers `raw`: an export artefact) is
+/// dropped and noted in `dups`; the same epoch with other numbers is refused as a conflict.
+fn push_sorted<T>(
+    records: &mut Vec<Record<T>>,
+    rec: Record<T>,
+    raw: Vec<f64>,
+    dups: &mut Duplicates,
+    path: &Path,
+) -> Result<(), MissionError> {
     if let Some(last) = records.last() {
-        if rec.epoch <= last.epoch {
-            let kind = if rec.epoch == last.epoch {
-                "duplicate"
-            } else {
-                "unsorted"
-            };
+        if rec.epoch == last.epoch {
+            if raw == dups.last_raw {
+                dups.lines.push(rec.line);
+                return Ok(());
+            }
             return Err(err(
                 path,
                 rec.line,
                 "EPOCH",
                 format!(
-                    "epoch {} is not after the previous record's {} (line {}) in the same segment: {kind}",
+                    "epoch {} repeats the previous record's (line {}) with other values: conflicting duplicate",
+                    rec.epoch_text, last.line
+                ),
+            ));
+        }
+        if rec.epoch < last.epoch {
+            return Err(err(
+                path,
+                rec.line,
+                "EPOCH",
+                format!(
+                    "epoch {} is not after the previous record's {} (line {}) in the same segment: unsorted",
                     rec.epoch_text, last.epoch_text, last.line
                 ),
             ));
         }
     }
     records.push(rec);
+    dups.last_raw = raw;
     Ok(())
 }
 
@@ -558,7 +683,7 @@ fn c_n_body(path: &Path, r: &Record<AemQuat>, n: &str) -> Result<UnitQuaternion<
     } else {
         Err(err(
             path,
-            r.line,
+            a.frame_line,
             "REF_FRAME_A",
             format!(
                 "neither REF_FRAME_A nor REF_FRAME_B ({} / {}) is the camera OEM frame {n}",
@@ -568,22 +693,37 @@ fn c_n_body(path: &Path, r: &Record<AemQuat>, n: &str) -> Result<UnitQuaternion<
     }
 }
 
-fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, u: f64) -> UnitQuaternion<f64> {
-    let qb: Quaternion<f64> = if a.coords.dot(&b.coords) < 0.0 {
-        -b.into_inner()
+/// Shortest-arc slerp from `a` (`u = 0`) to `b` (`u = 1`): the records themselves at the ends,
+/// and a quaternion of unit norm to rounding (normalised, `|norm - 1| < 1e-15`) between.
+pub fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, u: f64) -> UnitQuaternion<f64> {
+    if u <= 0.0 {
+        return *a;
+    }
+    if u >= 1.0 {
+        return *b;
+    }
+    let qa = a.coords;
+    let mut qb = b.coords;
+    if qa.dot(&qb) < 0.0 {
+        qb = -qb;
+    }
+    // Angle between the two 4-vectors, accurate also when they are close.
+    let phi = 2.0 * (qa - qb).norm().atan2((qa + qb).norm());
+    let (wa, wb) = if phi < 1e-6 {
+        (1.0 - u, u)
     } else {
-        b.into_inner()
+        let s = phi.sin();
+        (((1.0 - u) * phi).sin() / s, (u * phi).sin() / s)
     };
-    let b = UnitQuaternion::new_unchecked(qb);
-    a.try_slerp(&b, u, 1e-12).unwrap_or(if u < 0.5 { *a } else { b })
+    UnitQuaternion::new_normalize(Quaternion::from_vector(qa * wa + qb * wb))
 }
 
 fn span_text<T>(recs: &[Record<T>]) -> String {
-    format!(
-        "{} .. {}",
-        recs.first().map(|r| r.epoch_text.as_str()).unwrap_or(""),
-        recs.last().map(|r| r.epoch_text.as_str()).unwrap_or("")
-    )
+    match recs {
+        [] => "(none: no record lies inside its segment's useable window)".into(),
+        [one] => format!("{} .. {} (a single record)", one.epoch_text, one.epoch_text),
+        [a, .., b] => format!("{} .. {}", a.epoch_text, b.epoch_text),
+    }
 }
 
 /// Resample one segmented file at a camera record (error names the camera line and the file).
@@ -617,6 +757,10 @@ fn aem_segs(a: &Aem) -> Vec<(&SegmentMeta, &[Record<AemQuat>])> {
     a.segments.iter().map(|s| (&s.meta, s.records.as_slice())).collect()
 }
 
+fn oem_segs(o: &Oem) -> Vec<(&SegmentMeta, &[Record<State>])> {
+    o.segments.iter().map(|s| (&s.meta, s.records.as_slice())).collect()
+}
+
 /// Frame and centre of every segment of `oem` must be `frame` / `center` (role for messages).
 fn same_frame(oem: &Oem, frame: &str, center: &str, role: &str) -> Result<(), MissionError> {
     for s in &oem.segments {
@@ -644,9 +788,207 @@ fn same_frame(oem: &Oem, frame: &str, center: &str, role: &str) -> Result<(), Mi
     Ok(())
 }
 
-/// Combine parsed files into a mission (module doc); `name` becomes the mission name.
+/// A stretch of a file with nothing to interpolate across (module doc, "Gaps"): from the
+/// record at `a` to the record at `b`.
+#[derive(Debug, Clone)]
+struct Hole {
+    kind: GapKind,
+    a: Epoch,
+    b: Epoch,
+    a_line: usize,
+    b_line: usize,
+    /// `"from 2025-.. (line 30) to 2025-.. (line 31), 945 s"` and, inside a segment, the
+    /// median step.
+    what: String,
+    /// For a hole inside a segment: its step and the segment's median step [s].
+    step: Option<(f64, f64)>,
+}
+
+fn hole_text<T>(a: &Record<T>, b: &Record<T>) -> String {
+    format!(
+        "from {} (line {}) to {} (line {}), {} s",
+        a.epoch_text,
+        a.line,
+        b.epoch_text,
+        b.line,
+        seconds_between(b.epoch, a.epoch)
+    )
+}
+
+/// The holes of one segmented file, sorted and disjoint: gaps between the segments' coverage
+/// (within the span of `merged`), and steps inside a segment longer than `factor` times its
+/// median step (not where a later segment covers the step).
+fn holes<T>(segs: &[(&SegmentMeta, &[Record<T>])], merged: &[Record<T>], factor: f64) -> Vec<Hole> {
+    let covs: Vec<_> = segs.iter().map(|(m, r)| coverage(m, r)).collect();
+    let mut out = Vec::new();
+    // Between segments: holes in the union of the coverages.
+    let mut cs: Vec<(Epoch, Epoch)> = covs.iter().flatten().copied().collect();
+    cs.sort_by_key(|c| c.0);
+    let mut reach = cs.first().map(|c| c.1);
+    for c in cs.iter().skip(1) {
+        let end = reach.expect("set");
+        if c.0 > end + tol() {
+            let prev = merged.iter().rev().find(|r| r.epoch <= end + tol());
+            let next = merged.iter().find(|r| r.epoch >= c.0 - tol());
+            if let (Some(p), Some(n)) = (prev, next) {
+                out.push(Hole {
+                    kind: GapKind::Segment,
+                    a: p.epoch,
+                    b: n.epoch,
+                    a_line: p.line,
+                    b_line: n.line,
+                    what: format!("gap between segments {}", hole_text(p, n)),
+                    step: None,
+                });
+            }
+        }
+        reach = Some(end.max(c.1));
+    }
+    // Inside each segment.
+    for (k, (_, recs)) in segs.iter().enumerate() {
+        let Some(c) = covs[k] else { continue };
+        let inside: Vec<&Record<T>> = recs.iter().filter(|r| covers(Some(c), r.epoch)).collect();
+        if inside.len() < 3 {
+            continue;
+        }
+        let steps: Vec<f64> = inside.windows(2).map(|w| seconds_between(w[1].epoch, w[0].epoch)).collect();
+        let mut sorted = steps.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[(sorted.len() - 1) / 2];
+        for (j, &h) in steps.iter().enumerate() {
+            if h > factor * median {
+                let (a, b) = (inside[j], inside[j + 1]);
+                let later = covs[k + 1..].iter().any(|c| covers(*c, a.epoch) && covers(*c, b.epoch));
+                if !later {
+                    out.push(Hole {
+                        kind: GapKind::InSegment,
+                        a: a.epoch,
+                        b: b.epoch,
+                        a_line: a.line,
+                        b_line: b.line,
+                        what: format!(
+                            "hole inside a segment {}, {:.1} times its median step of {median} s",
+                            hole_text(a, b),
+                            h / median
+                        ),
+                        step: Some((h, median)),
+                    });
+                }
+            }
+        }
+    }
+    out.sort_by_key(|h| h.a);
+    let mut merged_holes: Vec<Hole> = Vec::with_capacity(out.len());
+    for h in out {
+        match merged_holes.last_mut() {
+            Some(last) if h.a < last.b => {
+                if h.b > last.b {
+                    last.b = h.b;
+                    last.b_line = h.b_line;
+                }
+                if h.kind == GapKind::Segment {
+                    last.kind = GapKind::Segment;
+                }
+            }
+            _ => merged_holes.push(h),
+        }
+    }
+    merged_holes
+}
+
+/// The hole of `hs` that `t` lies strictly inside, beyond the tolerance.
+fn hole_around(hs: &[Hole], t: Epoch) -> Option<&Hole> {
+    let i = hs.partition_point(|h| h.a + tol() < t);
+    i.checked_sub(1).map(|i| &hs[i]).filter(|h| t < h.b - tol())
+}
+
+/// The first hole of `hs` that lies within `[t0, t1]`.
+fn hole_within(hs: &[Hole], t0: Epoch, t1: Epoch) -> Option<&Hole> {
+    let i = hs.partition_point(|h| h.a < t0 - tol());
+    hs.get(i).filter(|h| h.b <= t1 + tol())
+}
+
+/// The attitude `C_N,body` of one AEM segment at `t`, between records `j` and `j + 1` at
+/// fraction `u`: slerp between the records, each first carried to `t` by its spin motion
+/// when it has one (module doc, "Spin states").
+fn attitude_at(
+    recs: &[Record<AemQuat>],
+    q: &[UnitQuaternion<f64>],
+    j: usize,
+    u: f64,
+    t: Epoch,
+) -> UnitQuaternion<f64> {
+    let k = (j + 1).min(q.len() - 1);
+    let carry = |i: usize| match &recs[i].value.spin {
+        Some(s) => {
+            let dt = seconds_in(t, recs[i].epoch, recs[i].epoch.time_scale);
+            s.propagate(&q[i], dt)
+        }
+        None => q[i],
+    };
+    if u <= 0.0 || k == j {
+        carry(j)
+    } else if u >= 1.0 {
+        carry(k)
+    } else {
+        slerp(&carry(j), &carry(k), u)
+    }
+}
+
+/// Largest angle between the camera boresight and the direction to the target centre before
+/// a sample counts as "target out of view" in [`fov_note`] (the default camera's field of
+/// view is 30 deg across, so 15 deg from the axis, plus a margin).
+pub const FOV_HALF_ANGLE_DEG: f64 = 20.0;
+
+/// More than this many samples with the target out of view give a warning.
+pub const FOV_SAMPLES: usize = 3;
+
+/// A warning when the target centre is more than [`FOV_HALF_ANGLE_DEG`] from the camera
+/// boresight (`+z` of C) on more than [`FOV_SAMPLES`] samples: the camera attitude does not
+/// look at the target (a scalar-first quaternion written where scalar-last belongs, a
+/// conjugated rotation, the wrong body frame).
+pub fn fov_note(samples: &[Sample], camera_file: &Path) -> Option<String> {
+    let lim = FOV_HALF_ANGLE_DEG.to_radians();
+    let mut out = Vec::new();
+    let mut worst = 0.0f64;
+    for (k, s) in samples.iter().enumerate() {
+        let d = s.q_nc.inverse_transform_vector(&(-s.r));
+        let ang = d.z.atan2(d.xy().norm());
+        let off = std::f64::consts::FRAC_PI_2 - ang;
+        if off > lim {
+            out.push(k);
+            worst = worst.max(off);
+        }
+    }
+    (out.len() > FOV_SAMPLES).then(|| {
+        format!(
+            "warning: {}: the target centre is more than {FOV_HALF_ANGLE_DEG} deg off the camera boresight on {} of {} \
+             samples (first sample {}, worst {:.1} deg): check the camera AEM's quaternion order and direction \
+             (QUATERNION_TYPE, ATTITUDE_DIR, REF_FRAME_A/B) and that its body frame is the camera frame",
+            camera_file.display(),
+            out.len(),
+            samples.len(),
+            out[0],
+            worst.to_degrees()
+        )
+    })
+}
+
+/// Combine parsed files into a mission with the default gap rule ([`assemble_with`]).
 pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) -> Result<Mission, MissionError> {
-    let Some(first) = cam.records.first() else {
+    assemble_with(name, cam, cam_att, tgt_att, sun, &GapRule::default())
+}
+
+/// Combine parsed files into a mission (module doc); `name` becomes the mission name.
+pub fn assemble_with(
+    name: &str,
+    cam: &Oem,
+    cam_att: &Aem,
+    tgt_att: &Aem,
+    sun: &Oem,
+    rule: &GapRule,
+) -> Result<Mission, MissionError> {
+    let (Some(first), Some(last)) = (cam.records.first(), cam.records.last()) else {
         return Err(MissionError::TooFewSamples {
             path: cam.path.clone(),
             line: cam.segments.first().map_or(1, |s| s.meta.meta_line),
@@ -656,48 +998,142 @@ pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) 
     };
     let e0 = first.epoch;
     let ts = cam.segments[0].meta.time_system;
-    let metas = |p: &Path, m: Vec<&SegmentMeta>| -> Result<(), MissionError> {
-        for s in m {
-            if s.time_system != ts {
-                return Err(err(
-                    p,
-                    s.time_system_line,
-                    "TIME_SYSTEM",
-                    format!("{} differs from the camera OEM's {}", s.time_system.name(), ts.name()),
-                ));
+    let scale = ts.count_scale();
+    let mut notes: Vec<String> = [cam, sun]
+        .iter()
+        .flat_map(|o| o.notes.iter().cloned())
+        .chain([cam_att, tgt_att].iter().flat_map(|a| a.notes.iter().cloned()))
+        .collect();
+    let mut systems: Vec<String> = Vec::new();
+    let all_metas = cam
+        .segments
+        .iter()
+        .map(|s| (&cam.path, &s.meta))
+        .chain(sun.segments.iter().map(|s| (&sun.path, &s.meta)))
+        .chain(cam_att.segments.iter().map(|s| (&cam_att.path, &s.meta)))
+        .chain(tgt_att.segments.iter().map(|s| (&tgt_att.path, &s.meta)));
+    for (p, m) in all_metas {
+        if m.time_system != ts {
+            let t = format!("{} ({})", p.display(), m.time_system.name());
+            if !systems.contains(&t) {
+                systems.push(t);
             }
         }
-        Ok(())
-    };
-    metas(&cam.path, cam.segments.iter().map(|s| &s.meta).collect())?;
-    metas(&cam_att.path, cam_att.segments.iter().map(|s| &s.meta).collect())?;
-    metas(&tgt_att.path, tgt_att.segments.iter().map(|s| &s.meta).collect())?;
-    metas(&sun.path, sun.segments.iter().map(|s| &s.meta).collect())?;
+    }
+    notes.push(format!(
+        "time: mission time counts {} seconds from the first camera epoch {} {} (the camera OEM's TIME_SYSTEM{}), \
+         and facility time is mission time times the facility's time_scale{}",
+        ts.count_name(),
+        first.epoch_text,
+        ts.name(),
+        if ts == TimeSystem::Utc {
+            ", leap seconds counted"
+        } else {
+            ""
+        },
+        if systems.is_empty() {
+            String::new()
+        } else {
+            format!("; epochs of {} converted to it with hifitime", systems.join(", "))
+        }
+    ));
     same_frame(cam, &cam.ref_frame, &cam.center_name, "the first segment")?;
     same_frame(sun, &cam.ref_frame, &cam.center_name, "the camera OEM")?;
-
-    // A gap in the camera OEM: the samples on either side would be joined.
-    let cam_segs: Vec<_> = cam.segments.iter().map(|s| (&s.meta, s.records.as_slice())).collect();
-    let mut covs: Vec<(Epoch, Epoch)> = cam_segs.iter().filter_map(|(m, r)| coverage(m, r)).collect();
-    covs.sort_by_key(|a| a.0);
-    let mut reach = covs.first().map(|c| c.1);
-    for c in covs.iter().skip(1) {
-        let end = reach.expect("set");
-        if c.0 > end + tol() {
-            let next = cam.records.iter().find(|r| r.epoch >= c.0).unwrap_or(first);
-            let prev = cam.records.iter().rev().find(|r| r.epoch <= end).unwrap_or(first);
-            return Err(err(
-                &cam.path,
-                next.line,
-                "EPOCH",
-                format!(
-                    "gap between segments: no useable data from {} (line {}) to {}; the mission would be \
-                     interpolated across it — split the mission at the gap",
-                    prev.epoch_text, prev.line, next.epoch_text
-                ),
-            ));
+    for a in [cam_att, tgt_att] {
+        for s in &a.segments {
+            if let Some(c) = s.meta.center_name.as_deref() {
+                if c != cam.center_name {
+                    let n = format!(
+                        "note: {}:{}: CENTER_NAME {c} differs from the camera OEM's {}; an attitude does not depend \
+                         on the centre, so the file is used, but check that it is the right one",
+                        a.path.display(),
+                        s.meta.meta_line,
+                        cam.center_name
+                    );
+                    if !notes.contains(&n) {
+                        notes.push(n);
+                    }
+                }
+            }
         }
-        reach = Some(end.max(c.1));
+    }
+
+    // Holes of every file (module doc, "Gaps").
+    let (cs, sc, st, ss) = (oem_segs(cam), aem_segs(cam_att), aem_segs(tgt_att), oem_segs(sun));
+    let files: [(&Path, Vec<Hole>); 4] = [
+        (&cam.path, holes(&cs, &cam.records, rule.factor)),
+        (&cam_att.path, holes(&sc, &cam_att.records, rule.factor)),
+        (&tgt_att.path, holes(&st, &tgt_att.records, rule.factor)),
+        (&sun.path, holes(&ss, &sun.records, rule.factor)),
+    ];
+    if rule.policy == GapPolicy::Refuse {
+        for (p, hs) in &files {
+            for h in hs {
+                let Some((step, median)) = h.step else { continue };
+                if h.b > first.epoch + tol() && h.a < last.epoch - tol() {
+                    return Err(err(
+                        p,
+                        h.b_line,
+                        "EPOCH",
+                        format!(
+                            "a step of {step} s after line {} is {:.1} times the segment's median step of {median} s \
+                             (gap factor {}): a hole inside a segment, refused because the manifest says \
+                             in_segment_gap = \"refuse\"",
+                            h.a_line,
+                            step / median,
+                            rule.factor
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    // Camera records inside another file's hole are dropped; cuts between kept records that
+    // have a hole (of any file) between them.
+    let mut kept: Vec<&Record<State>> = Vec::with_capacity(cam.records.len());
+    let mut dropped: Vec<(usize, usize, usize, String)> = Vec::new(); // (first line, last line, count, why)
+    for rec in &cam.records {
+        let why = files[1..]
+            .iter()
+            .find_map(|(p, hs)| hole_around(hs, rec.epoch).map(|h| format!("{}: {}", p.display(), h.what)));
+        match why {
+            Some(w) => match dropped.last_mut() {
+                Some(d) if d.3 == w => {
+                    d.1 = rec.line;
+                    d.2 += 1;
+                }
+                _ => dropped.push((rec.line, rec.line, 1, w)),
+            },
+            None => kept.push(rec),
+        }
+    }
+    for (l0, l1, n, why) in &dropped {
+        notes.push(format!(
+            "{}: {n} camera state{} (line{} {l0}{}) dropped: no attitude or Sun data to interpolate there ({why})",
+            cam.path.display(),
+            if *n == 1 { "" } else { "s" },
+            if *n == 1 { "" } else { "s" },
+            if l1 != l0 { format!("..{l1}") } else { String::new() }
+        ));
+    }
+    let mut cuts = Vec::new();
+    for k in 1..kept.len() {
+        let (t0, t1) = (kept[k - 1].epoch, kept[k].epoch);
+        let found: Vec<(GapKind, String)> = files
+            .iter()
+            .filter_map(|(p, hs)| hole_within(hs, t0, t1).map(|h| (h.kind, format!("{}: {}", p.display(), h.what))))
+            .collect();
+        if found.is_empty() {
+            continue;
+        }
+        let kind = if found.iter().any(|f| f.0 == GapKind::Segment) {
+            GapKind::Segment
+        } else {
+            GapKind::InSegment
+        };
+        let note = found.into_iter().map(|f| f.1).collect::<Vec<_>>().join("; ");
+        notes.push(format!("legs cut before sample {k} (camera OEM line {}): {note}", kept[k].line));
+        cuts.push(DataCut { index: k, kind, note });
     }
 
     let n = cam.ref_frame.as_str();
@@ -708,17 +1144,18 @@ pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) 
             .collect()
     };
     let (qc, qt) = (att(cam_att)?, att(tgt_att)?);
-    let (sc, st) = (aem_segs(cam_att), aem_segs(tgt_att));
-    let ss: Vec<_> = sun.segments.iter().map(|s| (&s.meta, s.records.as_slice())).collect();
-    let interp = |q: &[UnitQuaternion<f64>], j: usize, u: f64| slerp(&q[j], &q[(j + 1).min(q.len() - 1)], u);
-    let mut samples = Vec::with_capacity(cam.records.len());
-    for rec in &cam.records {
-        let t = seconds_between(rec.epoch, e0);
+    let mut samples = Vec::with_capacity(kept.len());
+    for rec in &kept {
+        let t = seconds_in(rec.epoch, e0, scale);
         let (kc, jc, uc) = sample_at(cam, rec, &cam_att.path, &sc, &cam_att.records)?;
         let (kt, jt, ut) = sample_at(cam, rec, &tgt_att.path, &st, &tgt_att.records)?;
         let (ks, js, us) = sample_at(cam, rec, &sun.path, &ss, &sun.records)?;
         let srec = &sun.segments[ks].records;
-        let s = srec[js].value.r * (1.0 - us) + srec[(js + 1).min(srec.len() - 1)].value.r * us;
+        let s = if us <= 0.0 {
+            srec[js].value.r
+        } else {
+            srec[js].value.r * (1.0 - us) + srec[(js + 1).min(srec.len() - 1)].value.r * us
+        };
         let norm = s.norm();
         if !(norm > 0.0 && norm.is_finite()) {
             return Err(err(&sun.path, srec[js].line, "X", "Sun position is zero"));
@@ -727,20 +1164,19 @@ pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) 
             t,
             r: rec.value.r,
             v: rec.value.v,
-            q_nc: interp(&qc[kc], jc, uc),
-            q_nt: interp(&qt[kt], jt, ut),
+            q_nc: attitude_at(&cam_att.segments[kc].records, &qc[kc], jc, uc, rec.epoch),
+            q_nt: attitude_at(&tgt_att.segments[kt].records, &qt[kt], jt, ut, rec.epoch),
             sun: s / norm,
         });
     }
-    check_count(
-        samples.len(),
-        &cam.path,
-        cam.records.last().map_or(1, |r| r.line),
-        "DATA",
-    )?;
+    check_count(samples.len(), &cam.path, kept.last().map_or(last.line, |r| r.line), "DATA")?;
+    notes.extend(fov_note(&samples, &cam_att.path));
     Ok(Mission {
         name: name.to_string(),
         samples,
+        cuts,
+        notes,
+        time_scale: Some(ts.count_name().to_string()),
     })
 }
 
@@ -752,6 +1188,15 @@ pub fn load(manifest: &Path) -> Result<Mission, MissionError> {
         path: manifest.to_path_buf(),
         message: e.to_string(),
     })?;
+    if !(man.gap_factor.is_finite() && man.gap_factor > 1.0) {
+        return Err(MissionError::Manifest {
+            path: manifest.to_path_buf(),
+            message: format!(
+                "gap_factor = {}: must be a number above 1 (a step that many times the median is a hole)",
+                man.gap_factor
+            ),
+        });
+    }
     let dir = manifest.parent().unwrap_or(Path::new(""));
     let p = |f: &Path| dir.join(f);
     let (pco, pca, pta, pso) = (
@@ -764,5 +1209,9 @@ pub fn load(manifest: &Path) -> Result<Mission, MissionError> {
     let cam_att = parse_aem(&read_text(&pca)?, &pca)?;
     let tgt_att = parse_aem(&read_text(&pta)?, &pta)?;
     let sun = parse_oem(&read_text(&pso)?, &pso)?;
-    assemble(&stem_name(manifest), &cam, &cam_att, &tgt_att, &sun)
+    let rule = GapRule {
+        factor: man.gap_factor,
+        policy: man.in_segment_gap,
+    };
+    assemble_with(&stem_name(manifest), &cam, &cam_att, &tgt_att, &sun, &rule)
 }

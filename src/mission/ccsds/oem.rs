@@ -116,6 +116,7 @@ struct OemBody<'p> {
     st: St,
     segments: Vec<OemSegment>,
     cov: Option<CovRead>,
+    dups: super::Duplicates,
 }
 
 impl OemBody<'_> {
@@ -167,12 +168,15 @@ impl OemBody<'_> {
         }
         let epoch = parse_epoch_at(f[0], seg.meta.time_system, path, line, "EPOCH")?;
         let mut x = [0.0; 6];
+        let mut raw = Vec::with_capacity(9);
         for k in 0..6 {
-            x[k] = kvn::number(f[k + 1], path, line, STATE[k])? * 1e3;
+            let v = kvn::number(f[k + 1], path, line, STATE[k])?;
+            raw.push(v);
+            x[k] = v * 1e3;
         }
         for (k, name) in ["X_DDOT", "Y_DDOT", "Z_DDOT"].iter().enumerate() {
             if let Some(s) = f.get(7 + k) {
-                kvn::number(s, path, line, name)?;
+                raw.push(kvn::number(s, path, line, name)?);
             }
         }
         let rec = Record {
@@ -184,7 +188,7 @@ impl OemBody<'_> {
                 v: Vector3::new(x[3], x[4], x[5]),
             },
         };
-        super::push_sorted(&mut seg.records, rec, path)
+        super::push_sorted(&mut seg.records, rec, raw, &mut self.dups, path)
     }
 
     fn cov_keyword(&mut self, line: usize, k: &str, val: &str) -> Result<(), MissionError> {
@@ -388,12 +392,15 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
         st: St::Data,
         segments: Vec::new(),
         cov: None,
+        dups: Default::default(),
     })?;
+    let notes = body.dups.note(path).into_iter().collect();
     let segments = body.segments;
     let first = &segments[0];
     let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
     Ok(Oem {
         path: path.to_path_buf(),
+        notes,
         version,
         center_name: first.meta.center_name.clone().unwrap_or_default(),
         ref_frame: first.ref_frame.clone(),

@@ -1,10 +1,23 @@
 //! CCSDS time systems and epochs, through `hifitime`.
 //!
 //! Epochs are `YYYY-MM-DDThh:mm:ss[.d…][Z]` or `YYYY-DDDThh:mm:ss[.d…][Z]` (day of year), read
-//! in the segment's `TIME_SYSTEM` and held as `hifitime::Epoch` (nanosecond resolution; more
-//! fraction digits are rounded to the nearest ns). Differences between epochs are SI seconds:
-//! in UTC they count the leap seconds between them (hifitime's IERS table), and `ss = 60` is
-//! accepted only at the end of a UTC day that had a leap second.
+//! in the segment's `TIME_SYSTEM` and held as `hifitime::Epoch` in that scale (nanosecond
+//! resolution; more fraction digits are rounded to the nearest ns), except UTC, held in TAI so
+//! that its differences count the leap seconds between them (hifitime's IERS table); `ss = 60`
+//! is accepted only at the end of a UTC day that had a leap second.
+//!
+//! # Which seconds
+//!
+//! The scales tick at different rates: TT = TAI + 32.184 s and GPS = TAI - 19 s tick with TAI
+//! (SI seconds on the geoid); TDB differs from TT by a periodic term of about 1.7 ms amplitude
+//! (annual; hifitime's series), TCB runs faster than TDB by `L_B = 1.550519768e-8` and TCG faster
+//! than TT by `L_G = 6.969290134e-10`. An interval of 7 h thus differs by up to ~5 µs between
+//! TDB and TT seconds, and by 0.39 ms between TCB and TDB seconds. [`seconds_in`] differences two
+//! epochs in a chosen scale (each converted to it exactly by hifitime); [`TimeSystem::count_scale`]
+//! is the scale a file's own seconds count in (its `TIME_SYSTEM`, with UTC counted as TAI
+//! seconds). Mission time counts in the camera OEM's count scale, because the OEM's velocities
+//! are per second of that scale; the other files' epochs are converted to it.
+//! [`seconds_between`] (TAI seconds) is used only to order and to measure small tolerances.
 //!
 //! Supported `TIME_SYSTEM` values: UTC, TAI, TT, TDB, TCB, TCG, GPS. Refused, with the
 //! reason: UT1 (needs Earth-orientation data), GMST (an angle, not a time scale), MET and MRT
@@ -52,6 +65,23 @@ impl TimeSystem {
         }
     }
 
+    /// The scale the seconds of a file in this time system count in: its own, except UTC,
+    /// whose intervals are counted in TAI (SI) seconds, leap seconds included.
+    pub fn count_scale(self) -> TimeScale {
+        match self {
+            Self::Utc => TimeScale::TAI,
+            other => other.scale(),
+        }
+    }
+
+    /// The name of [`TimeSystem::count_scale`] (`"TAI"` for UTC).
+    pub fn count_name(self) -> &'static str {
+        match self {
+            Self::Utc => "TAI",
+            other => other.name(),
+        }
+    }
+
     /// Read a `TIME_SYSTEM` value (case-insensitive); `Err` gives why it is refused.
     pub fn parse(s: &str) -> Result<Self, String> {
         Ok(match s.trim().to_ascii_uppercase().as_str() {
@@ -88,8 +118,8 @@ fn is_leap(y: i32) -> bool {
     (y % 4 == 0 && y % 100 != 0) || y % 400 == 0
 }
 
-/// Parse a CCSDS ASCII epoch in time system `ts` (module doc), returned in TAI; `None` if
-/// malformed or not a real instant (bad date, `ss = 60` outside a UTC leap second).
+/// Parse a CCSDS ASCII epoch in time system `ts` (module doc), held in `ts` (UTC in TAI);
+/// `None` if malformed or not a real instant (bad date, `ss = 60` outside a UTC leap second).
 pub fn parse_epoch(s: &str, ts: TimeSystem) -> Option<Epoch> {
     let s = s.trim();
     let s = s.strip_suffix('Z').unwrap_or(s);
@@ -164,7 +194,8 @@ pub fn parse_epoch(s: &str, ts: TimeSystem) -> Option<Epoch> {
     if frac.len() < 9 {
         ns *= 10u64.pow(9 - frac.len() as u32);
     }
-    // Every epoch is held in TAI, so that comparisons and sums are in SI seconds.
+    // Held in the file's scale (UTC in TAI, so that sums count leap seconds).
+    let held = ts.count_scale();
     let whole = |sec: u32| {
         Epoch::maybe_from_gregorian(
             year,
@@ -177,7 +208,7 @@ pub fn parse_epoch(s: &str, ts: TimeSystem) -> Option<Epoch> {
             ts.scale(),
         )
         .ok()
-        .map(|e| e.to_time_scale(TimeScale::TAI))
+        .map(|e| e.to_time_scale(held))
     };
     let base = if ss == 60 {
         // A leap second: only 23:59:60 of a UTC day whose end inserts one.
@@ -208,6 +239,11 @@ pub fn parse_epoch(s: &str, ts: TimeSystem) -> Option<Epoch> {
 /// `a - b` in SI seconds (taken in TAI, so that UTC leap seconds count).
 pub fn seconds_between(a: Epoch, b: Epoch) -> f64 {
     (a.to_time_scale(TimeScale::TAI) - b.to_time_scale(TimeScale::TAI)).to_seconds()
+}
+
+/// `a - b` in seconds of `scale`, both converted to it first (module doc).
+pub fn seconds_in(a: Epoch, b: Epoch, scale: TimeScale) -> f64 {
+    (a.to_time_scale(scale) - b.to_time_scale(scale)).to_seconds()
 }
 
 #[cfg(test)]
@@ -266,5 +302,32 @@ mod tests {
         let tt = parse_epoch("2025-03-01T12:00:00", TimeSystem::Tt).unwrap();
         let tdb = parse_epoch("2025-03-01T12:00:00", TimeSystem::Tdb).unwrap();
         assert!(seconds_between(tt, tdb).abs() < 2e-3);
+    }
+
+    #[test]
+    fn tdb_and_tcb_against_the_sofa_example() {
+        // SOFA "Time Scale and Calendar Tools", worked example: UTC 2006-01-15 21:24:37.5 is
+        // TT 21:25:42.684000, TDB 21:25:42.684373, TCB 21:25:56.893952 (TDB - TT = +373 µs,
+        // TCB - TT = 14.209952 s). hifitime's TDB series is geocentric (SOFA's value includes a
+        // topocentric term of about 1 µs), so TDB - TT is asked to 10 µs.
+        let utc = parse_epoch("2006-01-15T21:24:37.5", TimeSystem::Utc).unwrap();
+        let tt = parse_epoch("2006-01-15T21:25:42.684", TimeSystem::Tt).unwrap();
+        assert_eq!(seconds_between(tt, utc), 0.0, "TT - UTC = 32.184 s + 33 leap seconds");
+        let tdb = parse_epoch("2006-01-15T21:25:42.684", TimeSystem::Tdb).unwrap();
+        // The same label in TDB is the earlier instant by TDB - TT.
+        let tdb_minus_tt = seconds_between(tt, tdb);
+        println!("TDB - TT = {tdb_minus_tt:e} s (SOFA 3.73e-4 s)");
+        assert!((tdb_minus_tt - 3.73e-4).abs() < 1e-5, "{tdb_minus_tt}");
+        let tcb = parse_epoch("2006-01-15T21:25:42.684", TimeSystem::Tcb).unwrap();
+        let tcb_minus_tt = seconds_between(tt, tcb);
+        println!("TCB - TT = {tcb_minus_tt} s (SOFA 14.209952 s)");
+        assert!((tcb_minus_tt - 14.209952).abs() < 1e-5, "{tcb_minus_tt}");
+        // Over 7 h, TCB seconds outnumber TDB seconds by L_B: 0.39 ms.
+        let a = parse_epoch("2025-03-01T00:00:00", TimeSystem::Tcb).unwrap();
+        let b = parse_epoch("2025-03-01T07:00:00", TimeSystem::Tcb).unwrap();
+        let in_tcb = seconds_in(b, a, TimeScale::TCB);
+        let in_tdb = seconds_in(b, a, TimeScale::TDB);
+        assert_eq!(in_tcb, 25200.0);
+        assert!((in_tcb - in_tdb - 25200.0 * 1.550519768e-8).abs() < 2e-6, "{}", in_tcb - in_tdb);
     }
 }
