@@ -16,9 +16,13 @@ pub struct LoadedMission {
     pub unmappable: Vec<Leg>,
 }
 
-/// Load and segment a mission file; short legs go to [`LoadedMission::unmappable`].
+/// Load and segment a mission file; short legs go to [`LoadedMission::unmappable`]. The
+/// reader's notes (dropped duplicates, gaps, the time scale, warnings) go to stderr.
 pub fn load_mission(path: &Path) -> Result<LoadedMission, AppError> {
     let mission = crate::mission::load(path)?;
+    for n in &mission.notes {
+        eprintln!("{n}");
+    }
     let (legs, unmappable) = segment(&mission, &SegmentConfig::default())
         .into_iter()
         .partition(|l| l.mappable());

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
-use raffaello::mission::{self, ccsds, MissionError};
+use raffaello::mission::{self, ccsds, GapKind, LegEnd, MissionError};
 use serde::Deserialize;
 
 fn dir() -> PathBuf {
@@ -202,24 +202,151 @@ fn mission_takes_the_superseding_segment() {
 
 #[test]
 fn gaps_are_never_interpolated_across() {
-    // A camera epoch (00:15) inside the target AEM's gap.
-    let e = mission::load(&dir().join("mission/gap_target.toml")).unwrap_err();
-    let msg = e.to_string();
-    println!("{msg}");
-    assert!(matches!(e, MissionError::Gap { line: 31, .. }), "{msg}");
+    // A camera epoch (00:15, line 31) inside the target AEM's gap (00:12 .. 00:18): dropped with
+    // a note naming both files, and the legs are cut there.
+    let m = mission::load(&dir().join("mission/gap_target.toml")).unwrap();
+    let t: Vec<f64> = m.samples.iter().map(|s| s.t).collect();
+    assert_eq!(t, vec![0.0, 300.0, 600.0, 1200.0, 1500.0, 1800.0]);
+    assert_eq!(m.cuts.len(), 1);
+    assert_eq!((m.cuts[0].index, m.cuts[0].kind), (3, GapKind::Segment));
+    let notes = m.notes.join("\n");
+    println!("{notes}");
     assert!(
-        msg.contains("target_gap.aem") && msg.contains("line 6") && msg.contains("line 21"),
-        "{msg}"
+        notes.contains("v2_overlap.oem: 1 camera state (line 31) dropped") && notes.contains("target_gap.aem"),
+        "{notes}"
     );
-    // A gap in the camera OEM itself.
-    let e = mission::load(&dir().join("mission/gap_camera.toml"))
-        .unwrap_err()
-        .to_string();
+    assert!(m.cuts[0].note.contains("line 18") && m.cuts[0].note.contains("line 32"), "{:?}", m.cuts);
+    let legs = mission::segment(&m, &Default::default());
+    assert_eq!(legs[0].ended_by, LegEnd::SegmentGap, "{legs:?}");
+    assert_eq!((legs[0].end, legs[1].start, legs[1].arc), (3, 3, 2));
+    // A gap in the camera OEM itself: a leg cut at its line 28, nothing joined across.
+    let m = mission::load(&dir().join("mission/gap_camera.toml")).unwrap();
+    assert_eq!(m.samples.len(), 6);
+    assert_eq!((m.cuts[0].index, m.cuts[0].kind), (3, GapKind::Segment));
+    assert!(m.cuts[0].note.contains("camera_gap.oem: gap between segments"), "{:?}", m.cuts);
+    assert!(m.cuts[0].note.contains("(line 17) to 2025-03-01T00:20:00 (line 28), 600 s"), "{:?}", m.cuts);
+}
+
+/// A mission in two segments with a 30-minute gap, and a 945 s hole inside the second
+/// (every 45 s otherwise): three legs, cut at the gap and at the hole, nothing across.
+#[test]
+fn segments_and_holes_cut_the_legs() {
+    let m = mission::load(&dir().join("mission/segments.toml")).unwrap();
+    // 41 states in the first segment, 81 - 20 in the second.
+    assert_eq!(m.samples.len(), 41 + 61);
+    let kinds: Vec<(usize, GapKind)> = m.cuts.iter().map(|c| (c.index, c.kind)).collect();
+    assert_eq!(kinds, vec![(41, GapKind::Segment), (41 + 21, GapKind::InSegment)]);
+    println!("{:#?}", m.cuts);
+    assert!(m.cuts[1].note.contains("945 s, 21.0 times its median step of 45 s"), "{:?}", m.cuts);
+    let legs = mission::segment(&m, &Default::default());
+    let table = mission::legs_table(&legs, &m);
+    println!("{table}");
+    let got: Vec<(&str, usize, usize, LegEnd)> =
+        legs.iter().map(|l| (l.id.as_str(), l.start, l.end, l.ended_by)).collect();
+    assert_eq!(
+        got,
+        vec![
+            ("1.1", 0, 41, LegEnd::SegmentGap),
+            ("2.1", 41, 62, LegEnd::DataGap),
+            ("3.1", 62, 102, LegEnd::EndOfMission),
+        ]
+    );
+    assert!(table.contains("segment-gap") && table.contains("data-gap"), "{table}");
+    // No leg spans a gap: the largest step inside a leg is the 45 s of the data.
+    for l in &legs {
+        let s = l.samples(&m);
+        let worst = s.windows(2).map(|w| w[1].t - w[0].t).fold(0.0, f64::max);
+        assert!((worst - 45.0).abs() < 1e-9, "leg {}: step {worst}", l.id);
+    }
+    // Mission time counts TDB seconds (the camera OEM's TIME_SYSTEM); the camera AEM is in TT.
+    assert_eq!(m.time_scale.as_deref(), Some("TDB"));
+    let notes = m.notes.join("\n");
+    assert!(notes.contains("counts TDB seconds") && notes.contains("camera_tt.aem (TT)"), "{notes}");
+    assert_eq!(m.samples[41].t, 3600.0);
+
+    // The manifest can refuse holes inside a segment (the segment gap alone is still a cut) ...
+    let e = mission::load(&dir().join("mission/segments_refuse.toml")).unwrap_err().to_string();
     println!("{e}");
     assert!(
-        e.contains("camera_gap.oem:28: field `EPOCH`: gap between segments"),
+        e.contains("camera_segments.oem:87: field `EPOCH`: a step of 945 s after line 86")
+            && e.contains("in_segment_gap = \"refuse\""),
         "{e}"
     );
+    // ... or take a larger factor (945 s is 21 steps: below 25 it is no hole).
+    let m = mission::load(&dir().join("mission/segments_factor.toml")).unwrap();
+    assert_eq!(m.cuts.iter().map(|c| c.kind).collect::<Vec<_>>(), vec![GapKind::Segment]);
+}
+
+#[test]
+fn a_hole_in_an_aem_drops_the_camera_states_inside_it() {
+    // Target AEM every 45 s but 00:45:00 .. 01:00:45; the camera OEM is continuous.
+    let m = mission::load(&dir().join("mission/aem_hole.toml")).unwrap();
+    assert_eq!(m.samples.len(), 161 - 20);
+    assert_eq!(m.cuts.len(), 1);
+    assert_eq!((m.cuts[0].index, m.cuts[0].kind), (61, GapKind::InSegment));
+    assert_eq!((m.samples[60].t, m.samples[61].t), (2700.0, 3645.0));
+    let notes = m.notes.join("\n");
+    assert!(notes.contains("20 camera states") && notes.contains("target_hole.aem"), "{notes}");
+}
+
+#[test]
+fn exact_duplicates_are_dropped_with_a_note() {
+    let p = dir().join("oem/v2_duplicate_records.oem");
+    let o = ccsds::parse_oem(&std::fs::read_to_string(&p).unwrap(), &p).unwrap();
+    assert_eq!(o.records.len(), 7);
+    assert_eq!(o.segments[0].records.len(), 5);
+    assert_eq!(o.notes.len(), 1);
+    assert!(o.notes[0].contains("2 exact duplicate records dropped (lines 17, 33)"), "{:?}", o.notes);
+}
+
+/// Largest angle between two rotations [rad].
+fn angle(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
+    a.angle_to(b)
+}
+
+#[test]
+fn spin_states_match_their_quaternion_twins() {
+    // The twins sample the same motion every 45 s as quaternions (make_missions.py, from the
+    // definition); the spin AEMs have one record every 15 min, carried by the spin rates.
+    for (spin, twin) in [
+        ("spin", "spin_q"),
+        ("spin_v1", "spin_q"),
+        ("nutation", "nutation_q"),
+        ("nutation_v1", "nutation_q"),
+        ("nutation_mom", "nutation_q"),
+    ] {
+        let a = mission::load(&dir().join(format!("mission/{spin}.toml"))).unwrap();
+        let b = mission::load(&dir().join(format!("mission/{twin}.toml"))).unwrap();
+        assert_eq!(a.samples.len(), 161);
+        let mut worst = 0.0f64;
+        for (x, y) in a.samples.iter().zip(&b.samples) {
+            worst = worst.max(angle(&x.q_nt, &y.q_nt));
+            assert!((x.q_nt.coords.norm() - 1.0).abs() <= 1e-15);
+        }
+        println!("{spin}: largest angle to {twin} {worst:e} rad");
+        assert!(worst < 1e-12, "{spin}: {worst:e}");
+    }
+}
+
+#[test]
+fn quaternions_are_unit_at_and_between_records() {
+    // Records every 45 s (at every camera epoch) and every 15 min (between).
+    for (f, between) in [("spin_q", false), ("nutation", true), ("overlap", true)] {
+        let m = mission::load(&dir().join(format!("mission/{f}.toml"))).unwrap();
+        for s in &m.samples {
+            for q in [&s.q_nc, &s.q_nt] {
+                assert!((q.coords.norm() - 1.0).abs() <= 1e-15, "{f} t = {}: {:e}", s.t, q.coords.norm() - 1.0);
+            }
+        }
+        assert!(between || m.samples.len() == 161);
+    }
+    // Exactly on a record, the sample is the record.
+    let p = dir().join("mission/spin_q.aem");
+    let a = ccsds::parse_aem(&std::fs::read_to_string(&p).unwrap(), &p).unwrap();
+    let m = mission::load(&dir().join("mission/spin_q.toml")).unwrap();
+    assert_eq!(m.samples[7].q_nt, a.records[7].value.q);
+    let h = ccsds::slerp(&a.records[0].value.q, &a.records[1].value.q, 0.0);
+    assert_eq!(h, a.records[0].value.q);
 }
 
 #[test]
@@ -283,4 +410,106 @@ fn damaged_copies_never_panic_and_errors_point_inside_the_file() {
     }
     println!("{runs} damaged copies, {rejected} rejected");
     assert!(runs > 900 && rejected > runs / 4, "{runs} {rejected}");
+}
+
+/// The files of `mission/segments.toml` (continuous camera) in a temporary folder, with
+/// `edits` (file, old, new) applied (old `"*"`: the whole file); returns the folder and its
+/// manifest.
+fn variant(edits: &[(&str, &str, &str)]) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let files = ["camera_continuous.oem", "camera_tt.aem", "target_fixed.aem", "sun_tdb.oem"];
+    for f in files {
+        let mut text = std::fs::read_to_string(dir().join("mission").join(f)).unwrap();
+        for (g, old, new) in edits {
+            if *g == f && *old == "*" {
+                text = new.to_string();
+            } else if *g == f {
+                assert!(text.contains(old), "{f}: {old}");
+                text = text.replacen(old, new, 1);
+            }
+        }
+        std::fs::write(tmp.path().join(f), text).unwrap();
+    }
+    let man = tmp.path().join("m.toml");
+    std::fs::write(
+        &man,
+        "camera_oem = \"camera_continuous.oem\"\ncamera_aem = \"camera_tt.aem\"\n\
+         target_aem = \"target_fixed.aem\"\nsun_oem = \"sun_tdb.oem\"\n",
+    )
+    .unwrap();
+    (tmp, man)
+}
+
+#[test]
+fn small_defects_of_the_first_round() {
+    // The frame error names REF_FRAME_A's line, not the first data line.
+    let (_t, man) = variant(&[("camera_tt.aem", "REF_FRAME_A = EME2000", "REF_FRAME_A = ICRF")]);
+    let e = mission::load(&man).unwrap_err().to_string();
+    assert!(e.contains("camera_tt.aem:10: field `REF_FRAME_A`"), "{e}");
+    // An AEM with another CENTER_NAME is used (an attitude does not depend on it), with a note.
+    let (_t, man) = variant(&[("camera_tt.aem", "CENTER_NAME = ITOKAWA", "CENTER_NAME = EARTH")]);
+    let m = mission::load(&man).unwrap();
+    assert!(
+        m.notes.iter().any(|n| n.contains("camera_tt.aem:6: CENTER_NAME EARTH differs")),
+        "{:?}",
+        m.notes
+    );
+    // A single-record AEM names its one epoch.
+    let (_t, man) = variant(&[("target_fixed.aem", "2025-03-01T02:00:00 0.0 0.0 0.0 1.0\n", "")]);
+    let e = mission::load(&man).unwrap_err().to_string();
+    assert!(
+        e.contains("outside the span 2025-03-01T00:00:00 .. 2025-03-01T00:00:00 (a single record)"),
+        "{e}"
+    );
+    // Unknown manifest keys and a gap factor of 1 or less are refused.
+    let (t, man) = variant(&[]);
+    let text = std::fs::read_to_string(&man).unwrap();
+    for (extra, want) in [("gap_factor = 1.0\n", "gap_factor"), ("in_segment_gap = \"warn\"\n", "in_segment_gap")] {
+        let m2 = t.path().join("m2.toml");
+        std::fs::write(&m2, format!("{text}{extra}")).unwrap();
+        let e = mission::load(&m2).unwrap_err().to_string();
+        assert!(e.contains("manifest") && e.contains(want), "{e}");
+    }
+}
+
+#[test]
+fn a_camera_that_does_not_look_at_the_target_is_warned_about() {
+    // A camera at a fixed, oblique position, looking at the target centre (with a roll about
+    // its boresight so that nothing is symmetric); its quaternion written right
+    // (Q1 Q2 Q3 QC), then scalar first by mistake.
+    let r = Vector3::new(0.6, -0.5, 0.3);
+    let look = UnitQuaternion::rotation_between(&Vector3::z(), &(-r)).unwrap();
+    // (The swap moves the boresight by 78 deg at this roll; at some rolls it moves it by a few
+    // degrees only, which the check cannot tell from a pointing offset.)
+    let q = look * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2.5);
+    assert!((q * Vector3::z() + r.normalize()).norm() < 1e-12);
+    let oem = std::fs::read_to_string(dir().join("mission/camera_continuous.oem")).unwrap();
+    let oem: String = oem
+        .lines()
+        .map(|l| match l.strip_prefix("2025-") {
+            Some(_) => format!("{} {} {} {} 0.0 0.0 0.0\n", &l[..19], r.x, r.y, r.z),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let mut warnings = Vec::new();
+    for text in [format!("{x} {y} {z} {w}"), format!("{w} {x} {y} {z}")] {
+        let a = format!("23:59:00 {text}");
+        let b = format!("02:01:00 {text}");
+        let (_t, man) = variant(&[
+            ("camera_continuous.oem", "*", &oem),
+            ("camera_tt.aem", "23:59:00 -0.5 -0.5 0.5 0.5", &a),
+            ("camera_tt.aem", "02:01:00 -0.5 -0.5 0.5 0.5", &b),
+        ]);
+        let m = mission::load(&man).unwrap();
+        warnings.push(m.notes.iter().filter(|n| n.starts_with("warning")).cloned().collect::<Vec<_>>());
+    }
+    println!("{warnings:?}");
+    assert!(warnings[0].is_empty(), "{:?}", warnings[0]);
+    assert_eq!(warnings[1].len(), 1);
+    assert!(
+        warnings[1][0].contains("161 of 161 samples") && warnings[1][0].contains("QUATERNION_TYPE"),
+        "{}",
+        warnings[1][0]
+    );
 }

@@ -473,9 +473,9 @@ impl SegmentBody for AemBody<'_> {
                 at.line,
                 "ATTITUDE_TYPE",
                 format!(
-                    "{ty_name} gives the spin axis in the reference frame, so the rotation must go from the \
-                     reference frame to the body; here it goes from {} to {} (a frame convention this reader \
-                     will not guess)",
+                    "{ty_name} from a body frame to a reference frame is not supported: the spin axis is given \
+                     in the reference frame, so the rotation must go from it to the body; here it goes from {} \
+                     to {} (a frame convention this reader will not guess)",
                     frames.src, frames.dst
                 ),
             ));

@@ -811,7 +811,7 @@ fn hole_text<T>(a: &Record<T>, b: &Record<T>) -> String {
         a.line,
         b.epoch_text,
         b.line,
-        seconds_between(b.epoch, a.epoch)
+        seconds_in(b.epoch, a.epoch, a.epoch.time_scale)
     )
 }
 
@@ -851,7 +851,11 @@ fn holes<T>(segs: &[(&SegmentMeta, &[Record<T>])], merged: &[Record<T>], factor:
         if inside.len() < 3 {
             continue;
         }
-        let steps: Vec<f64> = inside.windows(2).map(|w| seconds_between(w[1].epoch, w[0].epoch)).collect();
+        // In the file's own seconds (TDB seconds for a TDB file).
+        let steps: Vec<f64> = inside
+            .windows(2)
+            .map(|w| seconds_in(w[1].epoch, w[0].epoch, w[0].epoch.time_scale))
+            .collect();
         let mut sorted = steps.clone();
         sorted.sort_by(f64::total_cmp);
         let median = sorted[(sorted.len() - 1) / 2];

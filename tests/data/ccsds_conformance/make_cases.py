@@ -9,10 +9,13 @@ import os
 
 VALID = {
     "oem": ["v1_annex.oem", "v2_accel_cov.oem", "v2_overlap.oem", "v3_header.oem",
-            "v2_mixed_frames.oem", "v2_leap_second.oem", "v2_two_states_tdb.oem"],
+            "v2_mixed_frames.oem", "v2_leap_second.oem", "v2_two_states_tdb.oem", "v2_duplicate_records.oem"],
     "aem": ["v1_quaternion_annex.aem", "v1_quaternion_first_b2a.aem", "v1_quaternion_derivative.aem",
             "v1_quaternion_rate.aem", "v1_euler.aem", "v1_euler_rate.aem", "v2_quaternion.aem",
-            "v2_quaternion_angvel.aem", "v2_euler_derivative.aem", "v2_overlap.aem"],
+            "v2_quaternion_angvel.aem", "v2_euler_derivative.aem", "v2_overlap.aem",
+            # written by make_missions.py
+            "v2_spin.aem", "v1_spin.aem", "v1_spin_nutation.aem", "v2_spin_nutation.aem",
+            "v2_spin_nutation_mom.aem"],
 }
 
 # (name, kind, base, edit, at (text on the expected line), nth match of `at`, field, why)
@@ -106,8 +109,14 @@ CASES = [
     ("aem_sc_camera_frame", "invalid", "v2_euler_derivative.aem", ("replace", "INSTRUMENT_CAMERA", "SC_CAMERA"), "SC_CAMERA", 1, "REF_FRAME_B", "SC_CAMERA is not an ADM frame"),
     ("aem_fixed_in_body_slot", "invalid", "v2_quaternion.aem", ("replace", "REF_FRAME_B = STARTRACKER_1", "REF_FRAME_B = ITOKAWA_FIXED"), "ITOKAWA_FIXED", 1, "REF_FRAME_B", "a body-fixed celestial frame is not a spacecraft frame (refused as rotating)"),
     ("aem_useable_after_stop", "invalid", "v2_quaternion.aem", ("replace", "USEABLE_STOP_TIME = 2023-04-10T00:02:00", "USEABLE_STOP_TIME = 2023-04-10T00:03:00"), "USEABLE_STOP_TIME", 1, "USEABLE_STOP_TIME", "useable window outside START..STOP"),
+    ("aem_spin_columns", "invalid", "v2_spin.aem", ("replace", "2025-03-01T00:15:00 ", "2025-03-01T00:15:00 1.0 "), "2025-03-01T00:15:00", 1, "DATA", "SPIN has 4 data columns"),
+    ("aem_spin_nutation_columns", "invalid", "v2_spin_nutation.aem", ("replace", " 7200.0 ", " "), "2025-03-01T00:00:00 ", 1, "DATA", "SPIN/NUTATION has 7 data columns"),
+    ("aem_spin_bad_rate", "invalid", "v2_spin.aem", ("replace", "2025-03-01T00:30:00 ", "2025-03-01T00:30:00 x"), "2025-03-01T00:30:00 x", 1, "SPIN_ALPHA", "not a number"),
+    ("aem_spin_zero_period", "invalid", "v1_spin_nutation.aem", ("replace", " 7200.0 ", " 0.0 "), "2025-03-01T00:00:00 ", 1, "NUTATION_PER", "a nutation period of zero"),
+    ("aem_v1_spin_nutation_mom", "invalid", "v1_spin_nutation.aem", ("replace", "ATTITUDE_TYPE = SPIN/NUTATION", "ATTITUDE_TYPE = SPIN/NUTATION_MOM"), "ATTITUDE_TYPE", 1, "ATTITUDE_TYPE", "SPIN/NUTATION_MOM is an ADM 2.0 type"),
+    ("oem_conflicting_duplicate", "invalid", "v2_duplicate_records.oem", ("replace", "2025-03-01T00:15:00.000 1.00 0.1200", "2025-03-01T00:15:00.000 1.00 0.1201"), "0.1201", 1, "EPOCH", "same epoch, other values"),
     # ---- AEM: standard-valid but refused by this reader
-    ("aem_spin", "refused", "v2_quaternion.aem", ("replace", "ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = SPIN"), "SPIN", 1, "ATTITUDE_TYPE", "spin-axis attitude not rebuilt"),
+    ("aem_spin_b2a", "refused", "v1_spin.aem", ("replace", "ATTITUDE_DIR = A2B\nTIME", "ATTITUDE_DIR = B2A\nTIME"), "ATTITUDE_TYPE", 1, "ATTITUDE_TYPE", "a spin axis is given in the reference frame: B2A would be a guess"),
     ("aem_itrf_reference", "refused", "v1_quaternion_annex.aem", ("replace", "REF_FRAME_A = EME2000", "REF_FRAME_A = ITRF2014"), "ITRF2014", 1, "REF_FRAME_A", "Earth-fixed reference frame"),
     ("aem_tod_reference", "refused", "v2_overlap.aem", ("replace", "REF_FRAME_A = EME2000", "REF_FRAME_A = TOD"), "REF_FRAME_A = TOD", 1, "REF_FRAME_A", "of-date reference frame"),
     ("aem_lvlh_reference", "refused", "v1_euler_rate.aem", ("replace", "REF_FRAME_B = ICRF", "REF_FRAME_B = LVLH"), "LVLH", 1, "REF_FRAME_B", "orbit-relative reference frame"),
