@@ -7,6 +7,8 @@
 //! camera_aem = "camera.aem"   # AEM: camera attitude (body frame = camera frame C, OpenCV axes)
 //! target_aem = "target.aem"   # AEM: target attitude (body frame = target frame T)
 //! sun_oem    = "sun.oem"      # OEM: Sun position relative to the target centre (direction used)
+//! gap_factor = 3              # optional: a step above 3 x the segment's median step is a hole
+//! in_segment_gap = "cut"      # optional: "cut" (default) or "refuse" a hole inside a segment
 //! ```
 //!
 //! # Messages
@@ -37,9 +39,14 @@
 //!   `QUATERNION/DERIVATIVE` (the 4 derivative columns are checked finite and ignored),
 //!   `QUATERNION/RATE` (1.0) and `QUATERNION/ANGVEL` (2.0) (3 rate columns ignored),
 //!   `EULER_ANGLE`, `EULER_ANGLE/RATE` (1.0), `EULER_ANGLE/DERIVATIVE` and
-//!   `EULER_ANGLE/ANGVEL` (2.0) (angles in degrees, rates ignored). `SPIN*` types are refused.
+//!   `EULER_ANGLE/ANGVEL` (2.0) (angles in degrees, rates ignored), `SPIN`, `SPIN/NUTATION`
+//!   (1.0 and 2.0) and `SPIN/NUTATION_MOM` (2.0) (section "Spin states").
 //!   Quaternions are normalised when their norm is within [`QUAT_TOL`] of 1 (files print 5 or
 //!   so decimals) and rejected otherwise.
+//!
+//! A record that repeats the previous one of its segment exactly (same epoch, same numbers,
+//! however written: an export artefact) is dropped, and the file's notes say which lines; the
+//! same epoch with other numbers is a conflicting duplicate and is refused.
 //!
 //! Frames ([`frames`]): the mapping needs one inertial frame and this reader does not convert,
 //! so OEM `REF_FRAME` and the reference end of an AEM must be inertial (`EME2000`/`J2000`,
@@ -47,7 +54,7 @@
 //! `GTOD`, `GRC`, `TDR`, `IAU_*`, `*_FIXED`) and orbit-relative frames are refused with the
 //! reason. Time systems and epochs: [`time`] (hifitime, leap seconds in UTC).
 //!
-//! # Segments
+//! # Segments and gaps
 //!
 //! Segments are kept as segments. Epochs increase strictly inside a segment. A segment covers
 //! its useable window (`USEABLE_START_TIME`..`USEABLE_STOP_TIME`, defaulting to
@@ -55,9 +62,48 @@
 //! lines; data outside the window may support interpolation but is never sampled. Where
 //! windows overlap, the later segment in the file supersedes the earlier one (a segment that
 //! starts at the previous one's last epoch, the usual way to write a manoeuvre, replaces that
-//! state). A gap between segments is never interpolated across: a gap in the camera OEM stops
-//! the mission with an error naming it (split the mission there); a camera epoch falling in a
-//! gap of another file is an error naming both.
+//! state).
+//!
+//! Nothing is ever interpolated across a hole in any of the four files. A hole is
+//!
+//! - a gap between segments: an interval no segment's coverage reaches;
+//! - a hole inside a segment: a step between two of its sampled records longer than
+//!   `gap_factor` (manifest, default [`GAP_FACTOR`] = 3) times the segment's median step (the
+//!   lower median of its steps, in the file's own seconds; segments of fewer than 3 records
+//!   have none), unless a later segment covers that step.
+//!
+//! A camera OEM state inside a hole of another file (strictly, beyond [`SPAN_TOL`]) has no
+//! attitude or Sun to go with it and is dropped, with a note naming the lines and the hole.
+//! Between two consecutive kept camera states with a hole of any file between them, the mission
+//! gets a [`DataCut`]: the legs end there ([`crate::mission::LegEnd::SegmentGap`], or
+//! [`crate::mission::LegEnd::DataGap`] for a hole inside a segment) and the next leg starts a
+//! new arc, as after a manoeuvre. With `in_segment_gap = "refuse"` a hole inside a segment that
+//! meets the camera span refuses the mission instead, naming the file and the line after the
+//! hole (gaps between segments are always cuts).
+//!
+//! # Spin states
+//!
+//! ADM 504.0-B defines the spin types by the 3-1-3 sequence of frame rotations from the
+//! reference frame to the body: `(90 deg + SPIN_ALPHA, 90 deg - SPIN_DELTA, SPIN_ANGLE)`, so
+//! `C_ref,body = Rz(90 deg + alpha) Rx(90 deg - delta) Rz(phi)` (active rotations): body z is
+//! the spin axis, at right ascension `SPIN_ALPHA` and declination `SPIN_DELTA` in the
+//! reference frame, and `SPIN_ANGLE` is the phase about it from the node of the reference
+//! equator. The rotation always goes from the reference frame to the body (a spin type with
+//! the body as the source, ADM 1.0 `B2A` with A the reference, is refused). The motion between
+//! records is the torque-free symmetric top: the body turns about its z at the spin-angle rate
+//! `w` (`SPIN_ANGLE_VEL`, deg/s) and z precesses about the fixed angular momentum `h` at `W`, so
+//! that `dt` seconds (of the file's scale) after a record
+//!
+//! ```text
+//! C_ref,body(t + dt) = Rot(h, W dt) C_ref,body(t) Rz(w dt)
+//! ```
+//!
+//! (the 3-1-3 angles from a frame with z along `h` advance by `W dt` and `w dt`). `SPIN`:
+//! `W = 0`. `SPIN/NUTATION`: `NUTATION` `theta` [deg], `NUTATION_PER` `P` [s] (`W = 2 pi / P`),
+//! `NUTATION_PHASE` `psi` [deg] give `h` in body axes `(sin theta cos psi, -sin theta sin psi,
+//! cos theta)`. `SPIN/NUTATION_MOM`: `MOMENTUM_ALPHA/DELTA` give `h` in the reference frame and
+//! `NUTATION_VEL` is `W` [deg/s]. Between two records each is carried to the epoch by its own
+//! motion and the two are slerped (exact for a motion that the records share).
 //!
 //! # Quaternion convention (the frame mapping)
 //!
@@ -89,20 +135,40 @@
 //! `M = Rz(-90)` maps N y to body x, as the standard says.
 //!
 //! Which of `REF_FRAME_A` / `REF_FRAME_B` is N is decided by matching the camera OEM's
-//! `REF_FRAME` (`J2000` is taken as `EME2000`); an AEM where neither matches is rejected, as is
-//! a Sun OEM in another frame or with another centre than the camera OEM, any segment of the
-//! camera OEM in another frame or centre than its first, or any file in another `TIME_SYSTEM`.
+//! `REF_FRAME` (`J2000` is taken as `EME2000`); an AEM where neither matches is rejected
+//! (naming its `REF_FRAME_A` line), as is a Sun OEM in another frame or with another centre than
+//! the camera OEM, or any segment of the camera OEM in another frame or centre than its first.
 //! The camera body frame is taken to be the OpenCV camera frame C (x right, y down, z
 //! boresight) and the target body frame to be T (z = north pole); the program's samples get
 //! `q_nc = C_NC`, `q_nt = C_NT`.
 //!
+//! # Time
+//!
+//! Epochs are read in each segment's `TIME_SYSTEM` ([`time`]). Mission time is
+//! `t = epoch - first camera epoch` counted in seconds of the camera OEM's time scale (its
+//! `TIME_SYSTEM`; UTC counts TAI seconds, leap seconds included), because the OEM's
+//! velocities are per second of that scale; the other files may be in another supported
+//! system and their epochs are converted to it exactly with hifitime. Facility time is mission
+//! time times the facility's `time_scale`. The mission says which scale it counts in
+//! ([`Mission::time_scale`] and a note).
+//!
 //! # Resampling
 //!
-//! Mission time is `t = epoch - first camera epoch` [SI s]. Both AEMs and the Sun OEM are
-//! resampled onto the camera OEM epochs, each inside the one segment that covers the epoch:
-//! attitudes by quaternion slerp (shortest arc) between the bracketing records, the Sun by
-//! linear interpolation of the position and normalisation. A camera epoch outside a file's
-//! coverage (tolerance [`SPAN_TOL`]) is an error naming the camera OEM line and the other file.
+//! Both AEMs and the Sun OEM are resampled onto the kept camera OEM epochs, each inside the one
+//! segment that covers the epoch: attitudes by quaternion slerp (shortest arc) between the
+//! bracketing records, after carrying spin states by their motion; exactly on a record the
+//! record itself; the result normalised (norm within 1e-15 of 1). The Sun by linear
+//! interpolation of the position and normalisation. A camera epoch outside a file's coverage
+//! (tolerance [`SPAN_TOL`]) is an error naming the camera OEM line and the other file.
+//!
+//! # Checks on the assembled mission
+//!
+//! An AEM whose `CENTER_NAME` differs from the camera OEM's is used (an attitude does not depend
+//! on the centre) with a note. When the target centre lies more than [`FOV_HALF_ANGLE_DEG`]
+//! from the camera boresight on more than [`FOV_SAMPLES`] samples, a warning says so: the
+//! camera AEM is likely read in the wrong convention (a scalar-first quaternion written where
+//! scalar-last belongs, a conjugate, another body frame). It cannot see an error that leaves
+//! the boresight on the target (a wrong roll only).
 
 use std::path::{Path, PathBuf};
 
