@@ -34,6 +34,10 @@ fn parse(path: &Path) -> Result<(), MissionError> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("oem") => ccsds::parse_oem(&text, path).map(|_| ()),
         Some("aem") => ccsds::parse_aem(&text, path).map(|_| ()),
+        Some("xml") if path.file_name().unwrap().to_string_lossy().starts_with("oem") => {
+            ccsds::parse_oem(&text, path).map(|_| ())
+        }
+        Some("xml") => ccsds::parse_aem(&text, path).map(|_| ()),
         other => panic!("{}: unknown extension {other:?}", path.display()),
     }
 }
@@ -295,8 +299,9 @@ fn exact_duplicates_are_dropped_with_a_note() {
     let o = ccsds::parse_oem(&std::fs::read_to_string(&p).unwrap(), &p).unwrap();
     assert_eq!(o.records.len(), 7);
     assert_eq!(o.segments[0].records.len(), 5);
-    assert_eq!(o.notes.len(), 1);
-    assert!(o.notes[0].contains("2 exact duplicate records dropped (lines 17, 33)"), "{:?}", o.notes);
+    assert_eq!(o.duplicates, vec![17, 33]);
+    let note = ccsds::duplicates_note(&o.path, &o.duplicates).unwrap();
+    assert!(note.contains("2 exact duplicate records dropped (lines 17, 33)"), "{note}");
 }
 
 /// Largest angle between two rotations [rad].
@@ -512,4 +517,55 @@ fn a_camera_that_does_not_look_at_the_target_is_warned_about() {
         "{}",
         warnings[1][0]
     );
+}
+
+/// NDM/XML twins (make_xml.py) read to the same records as their KVN originals, and the
+/// annex examples of the NDM/XML standard are read.
+#[test]
+fn xml_twins_read_as_their_kvn() {
+    for (kvn, xml) in [
+        ("oem/v1_annex.oem", "xml/oem_v1_annex.xml"),
+        ("oem/v2_accel_cov.oem", "xml/oem_v2_accel_cov.xml"),
+    ] {
+        let (pk, px) = (dir().join(kvn), dir().join(xml));
+        let a = ccsds::parse_oem(&std::fs::read_to_string(&pk).unwrap(), &pk).unwrap();
+        let b = ccsds::parse_oem(&std::fs::read_to_string(&px).unwrap(), &px).unwrap();
+        let va: Vec<_> = a.records.iter().map(|r| (r.epoch, r.value)).collect();
+        let vb: Vec<_> = b.records.iter().map(|r| (r.epoch, r.value)).collect();
+        assert_eq!(va, vb, "{xml}");
+        assert_eq!(a.segments.len(), b.segments.len());
+        let ca: Vec<_> = a.segments.iter().flat_map(|s| s.covariances.iter().map(|c| c.matrix)).collect();
+        let cb: Vec<_> = b.segments.iter().flat_map(|s| s.covariances.iter().map(|c| c.matrix)).collect();
+        assert_eq!(ca, cb, "{xml}");
+    }
+    for (kvn, xml) in [
+        ("aem/v1_quaternion_annex.aem", "xml/aem_v1_quaternion_annex.xml"),
+        ("aem/v1_quaternion_first_b2a.aem", "xml/aem_v1_quaternion_first_b2a.xml"),
+        ("aem/v2_quaternion.aem", "xml/aem_v2_quaternion.xml"),
+        ("aem/v1_euler.aem", "xml/aem_v1_euler.xml"),
+        ("aem/v2_spin_nutation.aem", "xml/aem_v2_spin_nutation.xml"),
+        ("aem/v2_spin_nutation_mom.aem", "xml/aem_v2_spin_nutation_mom.xml"),
+    ] {
+        let (pk, px) = (dir().join(kvn), dir().join(xml));
+        let a = ccsds::parse_aem(&std::fs::read_to_string(&pk).unwrap(), &pk).unwrap();
+        let b = ccsds::parse_aem(&std::fs::read_to_string(&px).unwrap(), &px).unwrap();
+        assert_eq!(a.records.len(), b.records.len(), "{xml}");
+        for (x, y) in a.records.iter().zip(&b.records) {
+            assert_eq!((x.epoch, &x.value.q, &x.value.spin), (y.epoch, &y.value.q, &y.value.spin), "{xml}");
+        }
+    }
+    // Annex G2 (spin) and G3 (Euler angles and rates, the axes named by the angle attributes).
+    let p = dir().join("xml/aem_annex_g2_spin.xml");
+    let a = ccsds::parse_aem(&std::fs::read_to_string(&p).unwrap(), &p).unwrap();
+    assert_eq!(a.records.len(), 8);
+    assert_eq!(a.records[0].line, 35);
+    // Body z is the spin axis at (268.62511, 68.448486) deg.
+    let (al, de) = (268.62511f64.to_radians(), 68.448486f64.to_radians());
+    let axis = Vector3::new(al.cos() * de.cos(), al.sin() * de.cos(), de.sin());
+    assert!((a.records[0].value.q * Vector3::z() - axis).norm() < 1e-12);
+    let p = dir().join("xml/aem_annex_g3_euler_rate.xml");
+    let a = ccsds::parse_aem(&std::fs::read_to_string(&p).unwrap(), &p).unwrap();
+    let m = passive(2, 15.0) * passive(1, 0.9) * passive(0, 45.0);
+    let got = a.records[0].value.q.to_rotation_matrix().matrix().transpose();
+    assert!((got - m).norm() < 1e-12, "{got} vs {m}");
 }

@@ -240,7 +240,8 @@ fn ccsds_quaternion_conventions_hand_made() {
         .unwrap()
         .c_n_body("EME2000")
         .unwrap_err();
-    assert!(e.to_string().contains("case.aem:18: field `REF_FRAME_A`"), "{e}");
+    // Named on the REF_FRAME_A line (not the first data line).
+    assert!(e.to_string().contains("case.aem:8: field `REF_FRAME_A`"), "{e}");
 }
 
 #[test]
@@ -250,7 +251,7 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
     let p = Path::new("bad.aem");
     let cases: Vec<(String, &str)> = vec![
         (
-            good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = SPIN"),
+            good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = SPIN/NUTATION_MOM"),
             "bad.aem:14: field `ATTITUDE_TYPE`",
         ),
         (
@@ -354,9 +355,11 @@ fn ccsds_epoch_outside_attitude_span_is_an_error() {
     let msg = mission::load(&p).unwrap_err().to_string();
     assert!(msg.contains("sun.oem") && msg.contains("CENTER_NAME"), "{msg}");
 
+    // Another time system is converted (not refused): the same labels in TDB are 69 s
+    // earlier than in UTC, so the camera AEM no longer covers the last camera epoch.
     let (_d, p) = handmade_with("camera.aem", |t| t.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TDB"));
     let msg = mission::load(&p).unwrap_err().to_string();
-    assert!(msg.contains("camera.aem") && msg.contains("TIME_SYSTEM"), "{msg}");
+    assert!(msg.contains("camera.aem") && msg.contains(".. 2025-03-01T12:05:00.000 TDB"), "{msg}");
 
     let (_d, p) = handmade_with("handmade.toml", |t| t + "extra_key = 1\n");
     let msg = mission::load(&p).unwrap_err().to_string();

@@ -559,8 +559,8 @@ impl SegmentBody for AemBody<'_> {
     }
 }
 
-/// Parse an AEM (KVN); `path` is used in messages.
-pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
+/// Parse an AEM in KVN; `path` is used in messages.
+pub(super) fn parse_aem_kvn(text: &str, path: &Path) -> Result<Aem, MissionError> {
     let meta_table: Vec<Key> = META.iter().chain(META_EXTRA.iter()).copied().collect();
     let spec = KvnSpec {
         version_key: "CCSDS_AEM_VERS",
@@ -577,12 +577,12 @@ pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
         layout: None,
         dups: Default::default(),
     })?;
-    let notes = body.dups.note(path).into_iter().collect();
+    let duplicates = body.dups.lines;
     let segments = body.segments;
     let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
     Ok(Aem {
         path: path.to_path_buf(),
-        notes,
+        duplicates,
         version,
         time_system: segments[0].meta.time_system.name().to_string(),
         records,

@@ -185,9 +185,8 @@ pub mod frames;
 mod kvn;
 mod oem;
 pub mod time;
+mod xml;
 
-pub use aem::parse_aem;
-pub use oem::parse_oem;
 pub use time::{parse_epoch, seconds_between, seconds_in, TimeSystem};
 
 use kvn::{err, Block};
@@ -318,8 +317,8 @@ pub struct OemSegment {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Oem {
     pub path: PathBuf,
-    /// What the reader did (exact duplicate records dropped).
-    pub notes: Vec<String>,
+    /// Lines of the exact duplicate records dropped (module doc).
+    pub duplicates: Vec<usize>,
     pub version: String,
     /// Of the first segment.
     pub center_name: String,
@@ -389,14 +388,85 @@ pub struct AemSegment {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Aem {
     pub path: PathBuf,
-    /// What the reader did (exact duplicate records dropped).
-    pub notes: Vec<String>,
+    /// Lines of the exact duplicate records dropped (module doc).
+    pub duplicates: Vec<usize>,
     pub version: String,
     /// Of the first segment.
     pub time_system: String,
     /// The useable records of all segments, later segments superseding overlaps, in time order.
     pub records: Vec<Record<AemQuat>>,
     pub segments: Vec<AemSegment>,
+}
+
+impl SegmentMeta {
+    fn remap(&mut self, map: &[usize]) {
+        self.meta_line = xml::back(map, self.meta_line);
+        self.time_system_line = xml::back(map, self.time_system_line);
+    }
+}
+
+impl Oem {
+    /// Line numbers of a translated NDM/XML file back to the XML lines.
+    fn remap(&mut self, map: &[usize]) {
+        for s in &mut self.segments {
+            s.meta.remap(map);
+            s.ref_frame_line = xml::back(map, s.ref_frame_line);
+            for r in &mut s.records {
+                r.line = xml::back(map, r.line);
+            }
+            for c in &mut s.covariances {
+                c.line = xml::back(map, c.line);
+            }
+        }
+        for r in &mut self.records {
+            r.line = xml::back(map, r.line);
+        }
+        for l in &mut self.duplicates {
+            *l = xml::back(map, *l);
+        }
+    }
+}
+
+impl Aem {
+    /// Line numbers of a translated NDM/XML file back to the XML lines.
+    fn remap(&mut self, map: &[usize]) {
+        for s in &mut self.segments {
+            s.meta.remap(map);
+            for r in &mut s.records {
+                r.line = xml::back(map, r.line);
+                r.value.frame_line = xml::back(map, r.value.frame_line);
+            }
+        }
+        for r in &mut self.records {
+            r.line = xml::back(map, r.line);
+            r.value.frame_line = xml::back(map, r.value.frame_line);
+        }
+        for l in &mut self.duplicates {
+            *l = xml::back(map, *l);
+        }
+    }
+}
+
+/// Parse an OEM, KVN or NDM/XML ([`xml`]); `path` is used in messages.
+pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
+    if xml::is_xml(text) {
+        let (kvn, map) = xml::to_kvn(text, "oem", path)?;
+        let mut o = oem::parse_oem_kvn(&kvn, path).map_err(|e| xml::remap_error(e, &map))?;
+        o.remap(&map);
+        return Ok(o);
+    }
+    oem::parse_oem_kvn(text, path)
+}
+
+/// Parse an AEM, KVN or NDM/XML ([`xml`]); `path` is used in messages.
+pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
+    if xml::is_xml(text) {
+        let (kvn, map) = xml::to_kvn(text, "aem", path)?;
+        let mut a = aem::parse_aem_kvn(&kvn, path).map_err(|e| xml::remap_error(e, &map))?;
+        a.remap(&map);
+        return Ok(a);
+    }
+    aem::parse_aem_kvn(text, path)
 }
 
 fn tol() -> hifitime::Duration {
@@ -588,27 +658,25 @@ fn segment_meta(b: &Block, center: bool, path: &Path) -> Result<SegmentMeta, Mis
 /// Exact duplicate records seen by a reader: the line of each dropped copy.
 #[derive(Debug, Default)]
 pub(crate) struct Duplicates {
-    lines: Vec<usize>,
+    pub(crate) lines: Vec<usize>,
     /// The numbers of the last record kept, to tell an exact duplicate from a conflict.
     last_raw: Vec<f64>,
 }
 
-impl Duplicates {
-    /// The note of a file (`None` when nothing was dropped).
-    pub(crate) fn note(&self, path: &Path) -> Option<String> {
-        let n = self.lines.len();
-        (n > 0).then(|| {
-            let shown: Vec<String> = self.lines.iter().take(8).map(|l| l.to_string()).collect();
-            format!(
-                "{}: {n} exact duplicate record{} dropped (line{} {}{}): same epoch and same values as the record before",
-                path.display(),
-                if n == 1 { "" } else { "s" },
-                if n == 1 { "" } else { "s" },
-                shown.join(", "),
-                if n > 8 { ", ..." } else { "" }
-            )
-        })
-    }
+/// The note of a file that had exact duplicates dropped at `lines` (`None` when none).
+pub fn duplicates_note(path: &Path, lines: &[usize]) -> Option<String> {
+    let n = lines.len();
+    (n > 0).then(|| {
+        let shown: Vec<String> = lines.iter().take(8).map(|l| l.to_string()).collect();
+        format!(
+            "{}: {n} exact duplicate record{} dropped (line{} {}{}): same epoch and same values as the record before",
+            path.display(),
+            if n == 1 { "" } else { "s" },
+            if n == 1 { "" } else { "s" },
+            shown.join(", "),
+            if n > 8 { ", ..." } else { "" }
+        )
+    })
 }
 
 /// Append a record to a segment; epochs must increase strictly inside a segment. A record that
@@ -814,7 +882,11 @@ fn sample_at<T>(
             line: rec.line,
             epoch: rec.epoch_text.clone(),
             other: other.to_path_buf(),
-            span: span_text(merged),
+            span: format!(
+                "{}{}",
+                span_text(merged),
+                segs.first().map_or(String::new(), |(m, _)| format!(" {}", m.time_system.name()))
+            ),
         }),
     }
 }
@@ -1069,10 +1141,10 @@ pub fn assemble_with(
     let e0 = first.epoch;
     let ts = cam.segments[0].meta.time_system;
     let scale = ts.count_scale();
-    let mut notes: Vec<String> = [cam, sun]
-        .iter()
-        .flat_map(|o| o.notes.iter().cloned())
-        .chain([cam_att, tgt_att].iter().flat_map(|a| a.notes.iter().cloned()))
+    let mut notes: Vec<String> = [(&cam.path, &cam.duplicates), (&sun.path, &sun.duplicates)]
+        .into_iter()
+        .chain([(&cam_att.path, &cam_att.duplicates), (&tgt_att.path, &tgt_att.duplicates)])
+        .filter_map(|(p, d)| duplicates_note(p, d))
         .collect();
     let mut systems: Vec<String> = Vec::new();
     let all_metas = cam

@@ -377,8 +377,8 @@ impl SegmentBody for OemBody<'_> {
     }
 }
 
-/// Parse an OEM (KVN); `path` is used in messages.
-pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
+/// Parse an OEM in KVN; `path` is used in messages.
+pub(super) fn parse_oem_kvn(text: &str, path: &Path) -> Result<Oem, MissionError> {
     let spec = KvnSpec {
         version_key: "CCSDS_OEM_VERS",
         versions: &[1, 2, 3],
@@ -394,13 +394,13 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
         cov: None,
         dups: Default::default(),
     })?;
-    let notes = body.dups.note(path).into_iter().collect();
+    let duplicates = body.dups.lines;
     let segments = body.segments;
     let first = &segments[0];
     let records = merged(segments.iter().map(|s| (&s.meta, s.records.as_slice())));
     Ok(Oem {
         path: path.to_path_buf(),
-        notes,
+        duplicates,
         version,
         center_name: first.meta.center_name.clone().unwrap_or_default(),
         ref_frame: first.ref_frame.clone(),

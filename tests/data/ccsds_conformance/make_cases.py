@@ -16,6 +16,11 @@ VALID = {
             # written by make_missions.py
             "v2_spin.aem", "v1_spin.aem", "v1_spin_nutation.aem", "v2_spin_nutation.aem",
             "v2_spin_nutation_mom.aem"],
+    # NDM/XML: written by make_xml.py, and the NDM/XML standard's annex examples G2 and G3
+    "xml": ["oem_v1_annex.xml", "oem_v2_accel_cov.xml", "aem_v1_quaternion_annex.xml",
+            "aem_v1_quaternion_first_b2a.xml", "aem_v2_quaternion.xml", "aem_v1_euler.xml",
+            "aem_v2_spin_nutation.xml", "aem_v2_spin_nutation_mom.xml", "aem_annex_g2_spin.xml",
+            "aem_annex_g3_euler_rate.xml"],
 }
 
 # (name, kind, base, edit, at (text on the expected line), nth match of `at`, field, why)
@@ -115,11 +120,24 @@ CASES = [
     ("aem_spin_zero_period", "invalid", "v1_spin_nutation.aem", ("replace", " 7200.0 ", " 0.0 "), "2025-03-01T00:00:00 ", 1, "NUTATION_PER", "a nutation period of zero"),
     ("aem_v1_spin_nutation_mom", "invalid", "v1_spin_nutation.aem", ("replace", "ATTITUDE_TYPE = SPIN/NUTATION", "ATTITUDE_TYPE = SPIN/NUTATION_MOM"), "ATTITUDE_TYPE", 1, "ATTITUDE_TYPE", "SPIN/NUTATION_MOM is an ADM 2.0 type"),
     ("oem_conflicting_duplicate", "invalid", "v2_duplicate_records.oem", ("replace", "2025-03-01T00:15:00.000 1.00 0.1200", "2025-03-01T00:15:00.000 1.00 0.1201"), "0.1201", 1, "EPOCH", "same epoch, other values"),
+    # ---- NDM/XML
+    ("xml_not_closed", "invalid", "oem_v1_annex.xml", ("delete", "      </metadata>"), "</segment>", 1, "XML", "an element not closed"),
+    ("xml_bad_number", "invalid", "oem_v1_annex.xml", ("replace", "<X>2789.619</X>", "<X>2789.6.19</X>"), "2789.6.19", 1, "X", "not a number"),
+    ("xml_kvn_unit", "invalid", "oem_v1_annex.xml", ("replace", "<X>2789.619</X>", "<X>2789.619 [km]</X>"), "[km]", 1, "X", "units in brackets are KVN-only"),
+    ("xml_kvn_marker", "invalid", "aem_v2_quaternion.xml", ("after", "  <body>", "META_START"), "META_START", 1, "META_START", "a KVN marker inside NDM/XML"),
+    ("xml_missing_element", "invalid", "oem_v1_annex.xml", ("delete", "          <Z_DOT>-1.04195</Z_DOT>"), "<stateVector>", 1, "Z_DOT", "a state vector without Z_DOT"),
+    ("xml_missing_object_id", "invalid", "aem_v1_euler.xml", ("delete", "        <OBJECT_ID>"), "<metadata>", 1, "OBJECT_ID", "mandatory metadata element missing"),
+    ("xml_unknown_keyword", "invalid", "oem_v2_accel_cov.xml", ("after", "        <STOP_TIME>", "        <INTERPOLATIONS>HERMITE</INTERPOLATIONS>"), "INTERPOLATIONS", 1, "INTERPOLATIONS", "unknown metadata element"),
+    ("xml_unexpected_element", "invalid", "aem_v2_quaternion.xml", ("replace", "<quaternionState>", "<quaternionState><EXTRA>1</EXTRA>"), "<EXTRA>", 1, "EXTRA", "an element the schema does not have (numbers are read in order)"),
+    ("xml_wrong_root", "invalid", "oem_v1_annex.xml", ("replace", '<oem id="CCSDS_OEM_VERS"', '<opm id="CCSDS_OEM_VERS"'), "<opm", 1, "opm", "an OPM is not an OEM"),
+    ("xml_wrong_id", "invalid", "aem_v1_euler.xml", ("replace", 'id="CCSDS_AEM_VERS"', 'id="CCSDS_OEM_VERS"'), "<aem", 1, "id", "the id attribute names the message"),
+    ("xml_unsorted", "invalid", "aem_v2_spin_nutation.xml", ("replace", "<EPOCH>2025-03-01T00:30:00</EPOCH>", "<EPOCH>2025-03-01T00:10:00</EPOCH>"), "2025-03-01T00:10:00", 1, "EPOCH", "epochs must increase (the KVN rules apply, at the XML line)"),
     # ---- AEM: standard-valid but refused by this reader
     ("aem_spin_b2a", "refused", "v1_spin.aem", ("replace", "ATTITUDE_DIR = A2B\nTIME", "ATTITUDE_DIR = B2A\nTIME"), "ATTITUDE_TYPE", 1, "ATTITUDE_TYPE", "a spin axis is given in the reference frame: B2A would be a guess"),
     ("aem_itrf_reference", "refused", "v1_quaternion_annex.aem", ("replace", "REF_FRAME_A = EME2000", "REF_FRAME_A = ITRF2014"), "ITRF2014", 1, "REF_FRAME_A", "Earth-fixed reference frame"),
     ("aem_tod_reference", "refused", "v2_overlap.aem", ("replace", "REF_FRAME_A = EME2000", "REF_FRAME_A = TOD"), "REF_FRAME_A = TOD", 1, "REF_FRAME_A", "of-date reference frame"),
     ("aem_lvlh_reference", "refused", "v1_euler_rate.aem", ("replace", "REF_FRAME_B = ICRF", "REF_FRAME_B = LVLH"), "LVLH", 1, "REF_FRAME_B", "orbit-relative reference frame"),
+    ("xml_spin_b2a", "refused", "aem_annex_g2_spin.xml", ("replace", "<ATTITUDE_DIR>A2B</ATTITUDE_DIR>", "<ATTITUDE_DIR>B2A</ATTITUDE_DIR>"), "<ATTITUDE_TYPE>", 1, "ATTITUDE_TYPE", "a spin state from the body to the reference frame"),
     ("aem_met", "refused", "v2_quaternion.aem", ("replace", "TIME_SYSTEM = UTC", "TIME_SYSTEM = MET"), "TIME_SYSTEM = MET", 1, "TIME_SYSTEM", "mission elapsed time without its epoch"),
 ]
 

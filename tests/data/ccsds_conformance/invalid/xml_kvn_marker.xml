@@ -1,0 +1,64 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<aem id="CCSDS_AEM_VERS" version="2.0">
+  <header>
+    <CREATION_DATE>2023-100T00:00:00</CREATION_DATE>
+    <ORIGINATOR>RAFFAELLO-CONFORMANCE</ORIGINATOR>
+    <MESSAGE_ID>AEM-2023-100-0001</MESSAGE_ID>
+  </header>
+  <body>
+META_START
+    <segment>
+      <metadata>
+      <COMMENT>ADM 2.0: no ATTITUDE_DIR (always A to B), no QUATERNION_TYPE (always Q1 Q2 Q3 QC).</COMMENT>
+        <OBJECT_NAME>PROBE</OBJECT_NAME>
+        <OBJECT_ID>2023-001A</OBJECT_ID>
+        <CENTER_NAME>EARTH</CENTER_NAME>
+        <REF_FRAME_A>EME2000</REF_FRAME_A>
+        <REF_FRAME_B>STARTRACKER_1</REF_FRAME_B>
+        <TIME_SYSTEM>UTC</TIME_SYSTEM>
+        <START_TIME>2023-04-10T00:00:00</START_TIME>
+        <USEABLE_START_TIME>2023-04-10T00:00:00</USEABLE_START_TIME>
+        <USEABLE_STOP_TIME>2023-04-10T00:02:00</USEABLE_STOP_TIME>
+        <STOP_TIME>2023-04-10T00:02:00</STOP_TIME>
+        <ATTITUDE_TYPE>QUATERNION</ATTITUDE_TYPE>
+        <INTERPOLATION_METHOD>HERMITE</INTERPOLATION_METHOD>
+        <INTERPOLATION_DEGREE>3</INTERPOLATION_DEGREE>
+      </metadata>
+      <data>
+        <attitudeState>
+          <quaternionState>
+            <EPOCH>2023-04-10T00:00:00</EPOCH>
+            <quaternion>
+              <Q1>0.00000</Q1>
+              <Q2>0.00000</Q2>
+              <Q3>0.00000</Q3>
+              <QC>1.00000</QC>
+            </quaternion>
+          </quaternionState>
+        </attitudeState>
+        <attitudeState>
+          <quaternionState>
+            <EPOCH>2023-04-10T00:01:00</EPOCH>
+            <quaternion>
+              <Q1>0.00000</Q1>
+              <Q2>0.00000</Q2>
+              <Q3>0.38268</Q3>
+              <QC>0.92388</QC>
+            </quaternion>
+          </quaternionState>
+        </attitudeState>
+        <attitudeState>
+          <quaternionState>
+            <EPOCH>2023-04-10T00:02:00</EPOCH>
+            <quaternion>
+              <Q1>0.00000</Q1>
+              <Q2>0.00000</Q2>
+              <Q3>0.70711</Q3>
+              <QC>0.70711</QC>
+            </quaternion>
+          </quaternionState>
+        </attitudeState>
+      </data>
+    </segment>
+  </body>
+</aem>
