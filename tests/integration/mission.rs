@@ -240,7 +240,8 @@ fn ccsds_quaternion_conventions_hand_made() {
         .unwrap()
         .c_n_body("EME2000")
         .unwrap_err();
-    assert!(e.to_string().contains("case.aem:18: field `REF_FRAME_A`"), "{e}");
+    // Named on the REF_FRAME_A line (not the first data line).
+    assert!(e.to_string().contains("case.aem:8: field `REF_FRAME_A`"), "{e}");
 }
 
 #[test]
@@ -250,7 +251,7 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
     let p = Path::new("bad.aem");
     let cases: Vec<(String, &str)> = vec![
         (
-            good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = SPIN"),
+            good.replace("ATTITUDE_TYPE = QUATERNION", "ATTITUDE_TYPE = SPIN/NUTATION_MOM"),
             "bad.aem:14: field `ATTITUDE_TYPE`",
         ),
         (
@@ -354,9 +355,11 @@ fn ccsds_epoch_outside_attitude_span_is_an_error() {
     let msg = mission::load(&p).unwrap_err().to_string();
     assert!(msg.contains("sun.oem") && msg.contains("CENTER_NAME"), "{msg}");
 
+    // Another time system is converted (not refused): the same labels in TDB are 69 s
+    // earlier than in UTC, so the camera AEM no longer covers the last camera epoch.
     let (_d, p) = handmade_with("camera.aem", |t| t.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TDB"));
     let msg = mission::load(&p).unwrap_err().to_string();
-    assert!(msg.contains("camera.aem") && msg.contains("TIME_SYSTEM"), "{msg}");
+    assert!(msg.contains("camera.aem") && msg.contains(".. 2025-03-01T12:05:00.000 TDB"), "{msg}");
 
     let (_d, p) = handmade_with("handmade.toml", |t| t + "extra_key = 1\n");
     let msg = mission::load(&p).unwrap_err().to_string();
@@ -522,10 +525,7 @@ fn subsample(m: &Mission, keep: impl Fn(usize) -> bool) -> (Mission, Vec<usize>)
     let idx: Vec<usize> = (0..m.samples.len()).filter(|&k| keep(k)).collect();
     let samples = idx.iter().map(|&k| m.samples[k].clone()).collect();
     (
-        Mission {
-            name: m.name.clone(),
-            samples,
-        },
+        Mission::new(m.name.clone(), samples),
         idx,
     )
 }
@@ -610,10 +610,7 @@ fn smooth_arcs_and_small_jumps_are_not_manoeuvres() {
     // Tiny missions do not panic.
     let (tiny, _) = subsample(&d.mission, |k| k < 2);
     assert_eq!(mission::segment(&tiny, &cfg).len(), 1);
-    let empty = Mission {
-        name: "e".into(),
-        samples: vec![],
-    };
+    let empty = Mission::new("e", vec![]);
     assert!(mission::segment(&empty, &cfg).is_empty());
     let _ = UnitQuaternion::<f64>::identity();
 }
