@@ -553,12 +553,6 @@ impl Evaluator {
             [[(Vec3::zero(), T::zero()); 6]; 2]
         };
         let lamp_sphere = lamp.sphere();
-        // Whether `m - dist(a, b)` can reach the sink's threshold `thr`, from the spheres (a
-        // lower bound of the distance): `m - (|c_a - c_b| - s_a - s_b) >= thr`, compared squared.
-        let can_reach = |m: f64, a: &(Vec3<T>, T), b: &(Vec3<T>, T), thr: T| {
-            let r = a.1 + m + b.1 - thr;
-            T::any(!(r.lt(T::zero()) | a.0.sub(b.0).norm_squared().gt(r * r)))
-        };
         for (ia, a) in caps[0].iter().enumerate() {
             for (ib, b) in caps[1].iter().enumerate() {
                 let g = gi(Group::RobotRobot);
@@ -596,6 +590,15 @@ impl Evaluator {
         sink.put(gi(Group::NoShadow), i, T::splat(self.phase_row(phase)));
         debug_assert_eq!(i + 1, ROWS);
     }
+}
+
+/// Whether `m - dist(a, b)` can reach the sink's threshold `thr` in any lane, from the bounding
+/// spheres `(centre, radius)` (a lower bound of the distance): `m - (|c_a - c_b| - s_a - s_b) >=
+/// thr`, compared squared.
+#[inline(always)]
+fn can_reach<T: Real>(m: f64, a: &(Vec3<T>, T), b: &(Vec3<T>, T), thr: T) -> bool {
+    let r = a.1 + m + b.1 - thr;
+    T::any(!(r.lt(T::zero()) | a.0.sub(b.0).norm_squared().gt(r * r)))
 }
 
 /// Where [`Evaluator::rows_generic`] puts its rows (`T`: `f64`, or the lanes).

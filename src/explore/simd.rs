@@ -259,39 +259,39 @@ fn targets(
 ) -> [TargetLanes; 2] {
     let m = &ev.mounts;
     let s0 = &scenes[lane_scene(0)][i];
-    let lanes = |f: &dyn Fn(&ScenePose) -> nalgebra::Vector3<f64>| {
-        let mut o = Vec3::<V>::zero();
-        for l in 0..LANES {
-            let v = f(&scenes[lane_scene(l)][i]);
-            o.x.0[l] = v.x;
-            o.y.0[l] = v.y;
-            o.z.0[l] = v.z;
-        }
-        o
-    };
+    let (mut cam, mut tgt) = (Vec3::<V>::zero(), Vec3::<V>::zero());
+    for l in 0..LANES {
+        let s = &scenes[lane_scene(l)][i];
+        (cam.x.0[l], cam.y.0[l], cam.z.0[l]) = (s.camera.p.x, s.camera.p.y, s.camera.p.z);
+        (tgt.x.0[l], tgt.y.0[l], tgt.z.0[l]) = (s.target.p.x, s.target.p.y, s.target.p.z);
+    }
     // Robot 1: E1 = C * (C in E1)^-1; robot 2: E2 = T * (E2 in T).
     let (c_off, t_off) = (s0.camera.r * m.flange_in_camera.p, s0.target.r * m.flange_in_target.p);
     let e_rot = [s0.camera.r * m.flange_in_camera.r, s0.target.r * m.flange_in_target.r];
-    let e_p = [
-        lanes(&|s| s.camera.p).add(Vec3::splat(&c_off)),
-        lanes(&|s| s.target.p).add(Vec3::splat(&t_off)),
-    ];
+    let e_p = [cam.add(Vec3::splat(&c_off)), tgt.add(Vec3::splat(&t_off))];
     let v = [s0.v_camera + s0.w_camera.cross(&c_off), s0.w_target.cross(&t_off)];
     let w = [s0.w_camera, s0.w_target];
-    std::array::from_fn(|r| {
+    let mut out = [TargetLanes {
+        r06: Mat3::identity(),
+        wc: Vec3::zero(),
+        v: Vec3::zero(),
+        w: Vec3::zero(),
+    }; 2];
+    for r in 0..2 {
         let bi = &m.base_inv[r];
         let rot = Mat3::splat(&(bi.r * e_rot[r]));
         let flange = Pose3 {
             r: rot,
             p: Mat3::splat(&bi.r).mul_vec(e_p[r]).add(Vec3::splat(&bi.p)),
         };
-        TargetLanes {
+        out[r] = TargetLanes {
             r06: arm::r06_of(&ev.arm, &rot),
             wc: arm::wrist_centre_of(&ev.arm, &flange),
             v: Vec3::splat(&(bi.r * v[r])),
             w: Vec3::splat(&(bi.r * w[r])),
-        }
-    })
+        };
+    }
+    out
 }
 
 #[inline(always)]
@@ -311,32 +311,34 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
     let inputs: Vec<[TargetLanes; 2]> = (0..n).map(|i| targets(ev, &lane_scene, scenes, i)).collect();
 
     // Pass 1: IK at every sample (righty, elbow up; both wrist branches).
-    let ik: Vec<[IkLanes; 2]> = inputs
-        .iter()
-        .enumerate()
-        .map(|(i, t)| {
-            t.map(|t| {
-                let p = arm::position_ik(arm, t.wc, Shoulder::Righty, Elbow::Up, V::zero());
-                let w = arm::wrist_branches(arm, &t.r06, p.q, V::zero());
-                flag = flag | p.near | w.near;
-                if i == 0 {
-                    // A principal value of joints 1-3 near +-pi: the rounding could pick the
-                    // other end, and the path would start a turn away. (A wrist start a turn
-                    // away is the same path after its 2 pi multiple is chosen.)
-                    for v in &p.q {
-                        flag = flag | v.abs().gt(V::splat(PI - NEAR));
-                    }
+    let mut ik: Vec<[IkLanes; 2]> = Vec::with_capacity(n);
+    for (i, t) in inputs.iter().enumerate() {
+        let mut pair = [IkLanes {
+            q123: [V::zero(); 3],
+            br: [[V::zero(); 3]; 2],
+        }; 2];
+        for (r, t) in t.iter().enumerate() {
+            let p = arm::position_ik(arm, t.wc, Shoulder::Righty, Elbow::Up, V::zero());
+            let w = arm::wrist_branches(arm, &t.r06, p.q, V::zero());
+            flag = flag | p.near | w.near;
+            if i == 0 {
+                // A principal value of joints 1-3 near +-pi: the rounding could pick the other
+                // end, and the path would start a turn away. (A wrist start a turn away is the
+                // same path after its 2 pi multiple is chosen.)
+                for v in &p.q {
+                    flag = flag | v.abs().gt(V::splat(PI - NEAR));
                 }
-                IkLanes { q123: p.q, br: w.br }
-            })
-        })
-        .collect();
+            }
+            pair[r] = IkLanes { q123: p.q, br: w.br };
+        }
+        ik.push(pair);
+    }
 
     // Pass 1: both robots' paths from the better start.
     let mut path: [Vec<[V; 6]>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
     for r in 0..2 {
-        let cand: [Vec<[V; 6]>; 2] = [preferred, preferred.other()].map(|b| {
-            let mut p: Vec<[V; 6]> = Vec::with_capacity(n);
+        let mut cand: [Vec<[V; 6]>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
+        for (p, b) in cand.iter_mut().zip([preferred, preferred.other()]) {
             let mut label = M::splat(b == WristBranch::Flip);
             for (i, s) in ik.iter().enumerate() {
                 let s = &s[r];
@@ -349,36 +351,12 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
                 label = l;
                 p.push(q);
             }
-            p
-        });
+        }
         // The start key per candidate and lane, and the 2 pi multiples.
-        let keys: [[(f64, f64, i32, i32); LANES]; 2] = std::array::from_fn(|ci| {
-            let wrist = &cand[ci];
-            let (mut lo, mut hi) = ([V::splat(f64::INFINITY); 3], [V::splat(f64::NEG_INFINITY); 3]);
-            for w in wrist {
-                for j in 0..3 {
-                    lo[j] = lo[j].min(w[3 + j]);
-                    hi[j] = hi[j].max(w[3 + j]);
-                }
-            }
-            let mut chord = V::splat(f64::NEG_INFINITY);
-            for (i, w) in wrist.windows(2).enumerate() {
-                let dt = tau[i + 1] - tau[i];
-                for j in 3..6 {
-                    chord = chord.max(((w[1][j] - w[0][j]) / dt).abs() - ev.v_lim[j]);
-                }
-            }
-            std::array::from_fn(|l| {
-                let (k4, w4, t4) = multiple(lo[0].lane(l), hi[0].lane(l), ev.q_lim[3]);
-                let w5 = (hi[1].lane(l) - ev.q_lim[4].1).max(ev.q_lim[4].0 - lo[1].lane(l));
-                let (k6, w6, t6) = multiple(lo[2].lane(l), hi[2].lane(l), ev.q_lim[5]);
-                if t4 || t6 {
-                    flag.0[l] = true;
-                }
-                let angle = crate::constraints::sanitize(w4.max(w5).max(w6));
-                (angle.max(crate::constraints::sanitize(chord.lane(l))), angle, k4, k6)
-            })
-        });
+        let keys = [
+            start_key(ev, &cand[0], &tau, &mut flag),
+            start_key(ev, &cand[1], &tau, &mut flag),
+        ];
         let mut second = M::splat(false);
         let (mut k4, mut k6) = (V::zero(), V::zero());
         for (l, (&a, &b)) in keys[0].iter().zip(&keys[1]).enumerate() {
@@ -455,25 +433,33 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
         red.active = active;
         red.begin_sample(samples[i]);
         let mut mu = [V::zero(); 2];
-        let rr: [RobotRows<V>; 2] = std::array::from_fn(|r| {
+        let mut rr = [RobotRows {
+            q: [V::zero(); 6],
+            qd: [V::zero(); 6],
+            reach: V::zero(),
+            points: [Vec3::zero(); 5],
+        }; 2];
+        let mut chord = [[V::zero(); 6]; 2];
+        for r in 0..2 {
             let t = &inputs[i][r];
             let q = path[r][i];
             let j3 = arm::fk(arm, &q).joints3();
             mu[r] = arm::mu1(&j3, ev.blocks);
-            RobotRows {
+            rr[r] = RobotRows {
                 q,
                 qd: arm::ivk(&j3, t.v, t.w),
                 reach: t.wc.sub(j3.p[1]).norm(),
                 points: [j3.p[0], j3.p[1], j3.p[2], j3.p[4], j3.flange],
-            }
-        });
-        let chord: [[V; 6]; 2] = std::array::from_fn(|r| {
+            };
             if i == 0 {
-                rr[r].qd
+                chord[r] = rr[r].qd;
             } else {
-                std::array::from_fn(|j| (path[r][i][j] - path[r][i - 1][j]) / (tau[i] - tau[i - 1]))
+                let dt = tau[i] - tau[i - 1];
+                for j in 0..6 {
+                    chord[r][j] = (path[r][i][j] - path[r][i - 1][j]) / dt;
+                }
             }
-        });
+        }
         let sc0 = &scenes[lane_scene(0)][i];
         let mut sc = SceneRows {
             camera: Vec3::<V>::zero(),
@@ -515,6 +501,39 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
             })
         })
         .collect()
+}
+
+/// The start key of one candidate path per lane, `(max(angle, chord), angle, k4, k6)`: the worst
+/// wrist joint-angle row after the best 2 pi multiples of q4 and q6 ([`best_multiple`]) and the
+/// worst wrist chord-speed row; a near-tie between two multiples marks the lane in `flag`.
+#[inline(always)]
+fn start_key(ev: &Evaluator, wrist: &[[V; 6]], tau: &[f64], flag: &mut M) -> [(f64, f64, i32, i32); LANES] {
+    let (mut lo, mut hi) = ([V::splat(f64::INFINITY); 3], [V::splat(f64::NEG_INFINITY); 3]);
+    for w in wrist {
+        for j in 0..3 {
+            lo[j] = lo[j].min(w[3 + j]);
+            hi[j] = hi[j].max(w[3 + j]);
+        }
+    }
+    let mut chord = V::splat(f64::NEG_INFINITY);
+    for (i, w) in wrist.windows(2).enumerate() {
+        let dt = tau[i + 1] - tau[i];
+        for j in 3..6 {
+            chord = chord.max(((w[1][j] - w[0][j]) / dt).abs() - ev.v_lim[j]);
+        }
+    }
+    let mut out = [(0.0, 0.0, 0, 0); LANES];
+    for (l, o) in out.iter_mut().enumerate() {
+        let (k4, w4, t4) = multiple(lo[0].lane(l), hi[0].lane(l), ev.q_lim[3]);
+        let w5 = (hi[1].lane(l) - ev.q_lim[4].1).max(ev.q_lim[4].0 - lo[1].lane(l));
+        let (k6, w6, t6) = multiple(lo[2].lane(l), hi[2].lane(l), ev.q_lim[5]);
+        if t4 || t6 {
+            flag.0[l] = true;
+        }
+        let angle = crate::constraints::sanitize(w4.max(w5).max(w6));
+        *o = (angle.max(crate::constraints::sanitize(chord.lane(l))), angle, k4, k6);
+    }
+    out
 }
 
 /// Lanes of `violated` leave the walk: decided with the value `worst` found at leg sample `k`

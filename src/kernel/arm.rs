@@ -355,13 +355,16 @@ pub fn joint_rot<T: Real>(arm: &Arm, i: usize, q: T) -> Mat3<T> {
     let (s, c) = q.sin_cos();
     let omc = T::splat(1.0) - c;
     let (k, k2) = &arm.axis_k[i];
-    let e = |r: usize, col: usize| {
-        let id = if r == col { 1.0 } else { 0.0 };
-        T::splat(id) + s * k[(r, col)] + omc * k2[(r, col)]
-    };
-    Mat3 {
-        c: std::array::from_fn(|col| Vec3::new(e(0, col), e(1, col), e(2, col))),
+    let mut m = Mat3::identity();
+    for col in 0..3 {
+        let mut e = [T::zero(); 3];
+        for (r, e) in e.iter_mut().enumerate() {
+            let id = if r == col { 1.0 } else { 0.0 };
+            *e = T::splat(id) + s * k[(r, col)] + omc * k2[(r, col)];
+        }
+        m.c[col] = Vec3::new(e[0], e[1], e[2]);
     }
+    m
 }
 
 /// `r *= Rot(a_i, q)`: two columns for a principal axis (a finite `q`), the Rodrigues product
@@ -569,20 +572,9 @@ pub fn continue_path<T: Real>(
 ) -> ([T; 6], T::Mask) {
     let mine = T::select3(label, br[1], br[0]);
     let other = T::select3(label, br[0], br[1]);
-    let candidate = |w: [T; 3], tie: &mut T::Mask| {
-        let c = [
-            unwrap_near(w[0], prev[3], direction, tie),
-            w[1],
-            unwrap_near(w[2], prev[5], direction, tie),
-        ];
-        let d = (c[0] - prev[3]) * (c[0] - prev[3])
-            + (c[1] - prev[4]) * (c[1] - prev[4])
-            + (c[2] - prev[5]) * (c[2] - prev[5]);
-        (c, d)
-    };
     let (mut tie_m, mut tie_o) = (T::mask(false), T::mask(false));
-    let (cm, dm) = candidate(mine, &mut tie_m);
-    let (co, d_o) = candidate(other, &mut tie_o);
+    let (cm, dm) = wrist_candidate(mine, prev, direction, &mut tie_m);
+    let (co, d_o) = wrist_candidate(other, prev, direction, &mut tie_o);
     // The previous branch first (a NaN distance takes neither: zeros, as the reference), then
     // the other when strictly nearer.
     let inf = T::splat(f64::INFINITY);
@@ -639,10 +631,28 @@ impl<T: Real> Chain<T> {
     }
 }
 
+/// A wrist branch `w` unwrapped towards the previous joints (q4 and q6), and its squared
+/// distance from them over joints 4–6.
+#[inline(always)]
+fn wrist_candidate<T: Real>(w: [T; 3], prev: &[T; 6], direction: Turn, tie: &mut T::Mask) -> ([T; 3], T) {
+    let c = [
+        unwrap_near(w[0], prev[3], direction, tie),
+        w[1],
+        unwrap_near(w[2], prev[5], direction, tie),
+    ];
+    let d =
+        (c[0] - prev[3]) * (c[0] - prev[3]) + (c[1] - prev[4]) * (c[1] - prev[4]) + (c[2] - prev[5]) * (c[2] - prev[5]);
+    (c, d)
+}
+
 /// Linear (`z_i x (p_flange - p_i)`) and angular (`z_i`) columns of the geometric Jacobian.
 #[inline(always)]
 pub fn jacobian_columns<T: Real>(j: &Joints3<T>) -> ([Vec3<T>; 6], [Vec3<T>; 6]) {
-    (std::array::from_fn(|i| j.z[i].cross(j.flange.sub(j.p[i]))), j.z)
+    let mut jv = j.z;
+    for (i, c) in jv.iter_mut().enumerate() {
+        *c = j.z[i].cross(j.flange.sub(j.p[i]));
+    }
+    (jv, j.z)
 }
 
 /// Solve `A x = b` (A by its columns) by Cramer's rule with `1/det` replaced by
@@ -665,8 +675,12 @@ pub fn solve3_regularised<T: Real>(c0: Vec3<T>, c1: Vec3<T>, c2: Vec3<T>, b: Vec
 pub fn ivk<T: Real>(ch: &Joints3<T>, v: Vec3<T>, w: Vec3<T>) -> [T; 6] {
     let pw = ch.p[4];
     let vw = v.add(w.cross(pw.sub(ch.flange)));
-    let a = |i: usize| ch.z[i].cross(pw.sub(ch.p[i]));
-    let q123 = solve3_regularised(a(0), a(1), a(2), vw, IVK_EPS_ARM);
+    let (a0, a1, a2) = (
+        ch.z[0].cross(pw.sub(ch.p[0])),
+        ch.z[1].cross(pw.sub(ch.p[1])),
+        ch.z[2].cross(pw.sub(ch.p[2])),
+    );
+    let q123 = solve3_regularised(a0, a1, a2, vw, IVK_EPS_ARM);
     let jw123 = Mat3 {
         c: [ch.z[0], ch.z[1], ch.z[2]],
     };
@@ -679,14 +693,23 @@ pub fn ivk<T: Real>(ch: &Joints3<T>, v: Vec3<T>, w: Vec3<T>) -> [T; 6] {
 /// entry summed over the columns in order.
 #[inline(always)]
 pub fn gram<T: Real>(cols: &[Vec3<T>; 6]) -> [T; 6] {
-    let e = |i: usize, j: usize| {
-        let mut s = cols[0].get(i) * cols[0].get(j);
-        for c in &cols[1..] {
-            s = s + c.get(i) * c.get(j);
-        }
-        s
-    };
-    [e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2)]
+    let mut a = [
+        cols[0].x * cols[0].x,
+        cols[0].y * cols[0].y,
+        cols[0].z * cols[0].z,
+        cols[0].x * cols[0].y,
+        cols[0].x * cols[0].z,
+        cols[0].y * cols[0].z,
+    ];
+    for c in &cols[1..] {
+        a[0] = a[0] + c.x * c.x;
+        a[1] = a[1] + c.y * c.y;
+        a[2] = a[2] + c.z * c.z;
+        a[3] = a[3] + c.x * c.y;
+        a[4] = a[4] + c.x * c.z;
+        a[5] = a[5] + c.y * c.z;
+    }
+    a
 }
 
 /// Eigenvalues of a symmetric 3x3 matrix `(a00, a11, a22, a01, a02, a12)`, ascending

@@ -118,8 +118,9 @@ impl<T: Real> Mat3<T> {
     /// Every lane the same `f64` matrix.
     #[inline(always)]
     pub fn splat(m: &Matrix3<f64>) -> Self {
+        let col = |j: usize| Vec3::new(T::splat(m[(0, j)]), T::splat(m[(1, j)]), T::splat(m[(2, j)]));
         Mat3 {
-            c: std::array::from_fn(|j| Vec3::new(T::splat(m[(0, j)]), T::splat(m[(1, j)]), T::splat(m[(2, j)]))),
+            c: [col(0), col(1), col(2)],
         }
     }
     /// Entry (row, column).

@@ -359,7 +359,10 @@ fn ccsds_epoch_outside_attitude_span_is_an_error() {
     // earlier than in UTC, so the camera AEM no longer covers the last camera epoch.
     let (_d, p) = handmade_with("camera.aem", |t| t.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TDB"));
     let msg = mission::load(&p).unwrap_err().to_string();
-    assert!(msg.contains("camera.aem") && msg.contains(".. 2025-03-01T12:05:00.000 TDB"), "{msg}");
+    assert!(
+        msg.contains("camera.aem") && msg.contains(".. 2025-03-01T12:05:00.000 TDB"),
+        "{msg}"
+    );
 
     let (_d, p) = handmade_with("handmade.toml", |t| t + "extra_key = 1\n");
     let msg = mission::load(&p).unwrap_err().to_string();
@@ -524,10 +527,7 @@ type Keep = Box<dyn Fn(usize) -> bool>;
 fn subsample(m: &Mission, keep: impl Fn(usize) -> bool) -> (Mission, Vec<usize>) {
     let idx: Vec<usize> = (0..m.samples.len()).filter(|&k| keep(k)).collect();
     let samples = idx.iter().map(|&k| m.samples[k].clone()).collect();
-    (
-        Mission::new(m.name.clone(), samples),
-        idx,
-    )
+    (Mission::new(m.name.clone(), samples), idx)
 }
 
 /// First index of each sign change of the pole coordinate.

@@ -328,6 +328,10 @@ mod tests {
         let in_tcb = seconds_in(b, a, TimeScale::TCB);
         let in_tdb = seconds_in(b, a, TimeScale::TDB);
         assert_eq!(in_tcb, 25200.0);
-        assert!((in_tcb - in_tdb - 25200.0 * 1.550519768e-8).abs() < 2e-6, "{}", in_tcb - in_tdb);
+        assert!(
+            (in_tcb - in_tdb - 25200.0 * 1.550519768e-8).abs() < 2e-6,
+            "{}",
+            in_tcb - in_tdb
+        );
     }
 }
