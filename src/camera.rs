@@ -98,6 +98,22 @@ pub struct Undistorted {
     pub converged: bool,
 }
 
+/// A camera model that cannot be used ([`CameraModel::validate`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CameraError {
+    #[error("camera parameters must be finite, got {0:?}")]
+    NotFinite(Box<CameraModel>),
+    /// Focal lengths [px] not positive.
+    #[error("focal lengths must be > 0, got fx = {fx}, fy = {fy}")]
+    Focal { fx: f64, fy: f64 },
+    /// An image side of 0 px.
+    #[error("image size must be > 0, got {width} x {height}")]
+    EmptyImage { width: u32, height: u32 },
+    /// An image larger than the limits.
+    #[error(transparent)]
+    Limit(#[from] crate::limits::LimitError),
+}
+
 impl CameraModel {
     /// OpenCV `cameraMatrix` `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]` (rows).
     pub fn camera_matrix(&self) -> [[f64; 3]; 3] {
@@ -110,23 +126,26 @@ impl CameraModel {
     }
 
     /// Check that the intrinsics describe a usable camera.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), CameraError> {
         let all = [
             self.fx, self.fy, self.cx, self.cy, self.k1, self.k2, self.p1, self.p2, self.k3,
         ];
         if !all.iter().all(|v| v.is_finite()) {
-            return Err(format!("camera parameters must be finite, got {self:?}"));
+            return Err(CameraError::NotFinite(Box::new(self.clone())));
         }
         if !(self.fx > 0.0 && self.fy > 0.0) {
-            return Err(format!(
-                "focal lengths must be > 0, got fx = {}, fy = {}",
-                self.fx, self.fy
-            ));
+            return Err(CameraError::Focal {
+                fx: self.fx,
+                fy: self.fy,
+            });
         }
         if self.width == 0 || self.height == 0 {
-            return Err(format!("image size must be > 0, got {} x {}", self.width, self.height));
+            return Err(CameraError::EmptyImage {
+                width: self.width,
+                height: self.height,
+            });
         }
-        crate::limits::check_image(self.width as u64, self.height as u64, "width/height").map_err(|e| e.to_string())?;
+        crate::limits::check_image(self.width as u64, self.height as u64, "width/height")?;
         Ok(())
     }
 

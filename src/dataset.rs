@@ -29,8 +29,8 @@
 //! is the lamp axis `s_F` (from the scene towards the lamp), taken as collimated.
 
 use crate::camera::{observe_shape, render_frame_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
-pub use crate::facility::JobConfig;
 use crate::facility::{Facility, FacilityError};
+pub use crate::facility::{JobConfig, JobConfigError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::payload_poses;
@@ -89,6 +89,27 @@ pub enum DatasetError {
     /// A configuration that cannot be exported (camera, job conversion, legs that disagree).
     #[error("{}: {message}", path.display())]
     Invalid { path: PathBuf, message: String },
+    /// The facility's `[camera]` cannot be used.
+    #[error("{}: [camera]: {source}", path.display())]
+    Camera {
+        path: PathBuf,
+        #[source]
+        source: crate::camera::CameraError,
+    },
+    /// The facility's `[job]` cannot be used.
+    #[error("{}: {source}", path.display())]
+    JobConfig {
+        path: PathBuf,
+        #[source]
+        source: JobConfigError,
+    },
+    /// A job file cannot be written from the `[job]` settings and the poses.
+    #[error("{}: [job]: {source}", path.display())]
+    Job {
+        path: PathBuf,
+        #[source]
+        source: JobFileError,
+    },
     /// `--every 0`.
     #[error("--every must be at least 1, got {0}")]
     Every(usize),
@@ -164,6 +185,23 @@ pub const JOB_WARNING_LINES: [&str; 6] = [
     "!!! DO NOT RUN AS IS !!!",
 ];
 
+/// Why a dataset job cannot be written ([`job_file`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JobFileError {
+    /// The `[job]` settings.
+    #[error(transparent)]
+    Config(#[from] JobConfigError),
+    /// A dwell [s] outside the TIMER range.
+    #[error("dwell {0} s is outside the TIMER range [0.01, 655.35] s")]
+    Dwell(f64),
+    /// More positions than one job holds.
+    #[error("{0} positions, at most 9999 fit in one job")]
+    TooManyPositions(usize),
+    /// A position whose pulses do not fit 32 bits.
+    #[error("position {position}: pulses {pulses:?} overflow")]
+    Overflow { position: usize, pulses: [i64; 6] },
+}
+
 /// A Yaskawa INFORM job (`.JBI`, CRLF line endings): one pulse position per joint vector, each
 /// reached by `MOVJ C<n> VJ=<speed> PL=0` (exact stop) and followed by `TIMER T=<dwell_s>` for
 /// the exposure. `extra_comments` are added after the warning (each cut to 32 characters).
@@ -175,18 +213,18 @@ pub fn job_file(
     pulses: &JobPulses<'_>,
     dwell_s: f64,
     extra_comments: &[String],
-) -> Result<String, String> {
+) -> Result<String, JobFileError> {
     cfg.validate()?;
     if !(0.01..=655.35).contains(&dwell_s) {
-        return Err(format!("dwell {dwell_s} s is outside the TIMER range [0.01, 655.35] s"));
+        return Err(JobFileError::Dwell(dwell_s));
     }
     if joints.len() > 9999 {
-        return Err(format!("{} positions, at most 9999 fit in one job", joints.len()));
+        return Err(JobFileError::TooManyPositions(joints.len()));
     }
     let mut l = JobWriter::new(name, [joints.len(), 0]);
     for (n, q) in joints.iter().enumerate() {
         l.position(n, &pulses.calibration.pulses(pulses.robot, q))
-            .map_err(|p| format!("position {n}: pulses {p:?} overflow"))?;
+            .map_err(|pulses| JobFileError::Overflow { position: n, pulses })?;
     }
     l.instructions(
         if pulses.placeholder.is_some() {
@@ -471,13 +509,13 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     for (folder, dir) in list_legs(map_dir)? {
         let facility_path = dir.join("facility.toml");
         let facility = Facility::load(&facility_path)?;
-        facility.camera.validate().map_err(|m| DatasetError::Invalid {
+        facility.camera.validate().map_err(|e| DatasetError::Camera {
             path: facility_path.clone(),
-            message: format!("[camera]: {m}"),
+            source: e,
         })?;
-        facility.job.validate().map_err(|m| DatasetError::Invalid {
+        facility.job.validate().map_err(|e| DatasetError::JobConfig {
             path: facility_path.clone(),
-            message: m,
+            source: e,
         })?;
         let solution = read_solution(&dir.join("solution.json"), &folder).map_err(PieceError::from)?;
         let rows = read_trajectory(&dir.join("trajectory.csv"))?;
@@ -753,9 +791,9 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 opts.dwell_s,
                 &comments,
             )
-            .map_err(|m| DatasetError::Invalid {
+            .map_err(|e| DatasetError::Job {
                 path: leg.facility_path.clone(),
-                message: format!("[job]: {m}"),
+                source: e,
             })?;
             let rel = format!("jobs/{stem}_R{}.JBI", robot.number());
             write_atomic(&out.join(&rel), text.as_bytes())?;

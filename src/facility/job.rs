@@ -34,22 +34,29 @@ impl JobConfig {
     }
 
     /// Check the settings (and refuse the old pulse keys, naming their new home).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), JobConfigError> {
         if self.moved_pulses_per_degree.is_some() || self.moved_zero_offset_pulses.is_some() {
-            return Err(
-                "job.pulses_per_degree and job.zero_offset_pulses moved to the [controller] table \
-                 (r1_pulses_per_degree, r1_zero_pulses, r2_pulses_per_degree, r2_zero_pulses, with `source`): \
-                 one pulse calibration per robot, for the dataset's jobs and the coordinated job alike; \
-                 remove them from [job]"
-                    .into(),
-            );
+            return Err(JobConfigError::MovedPulses);
         }
         if !(0.01..=100.0).contains(&self.speed_percent) {
-            return Err(format!(
-                "job.speed_percent must be in [0.01, 100], got {}",
-                self.speed_percent
-            ));
+            return Err(JobConfigError::Speed(self.speed_percent));
         }
         Ok(())
     }
+}
+
+/// A `[job]` table that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JobConfigError {
+    /// The old pulse keys, which moved to `[controller]`.
+    #[error(
+        "job.pulses_per_degree and job.zero_offset_pulses moved to the [controller] table \
+         (r1_pulses_per_degree, r1_zero_pulses, r2_pulses_per_degree, r2_zero_pulses, with `source`): \
+         one pulse calibration per robot, for the dataset's jobs and the coordinated job alike; \
+         remove them from [job]"
+    )]
+    MovedPulses,
+    /// `speed_percent` outside [0.01, 100] [%].
+    #[error("job.speed_percent must be in [0.01, 100], got {0}")]
+    Speed(f64),
 }

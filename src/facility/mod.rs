@@ -28,7 +28,7 @@ pub mod job;
 pub mod lamp_poses;
 mod validation;
 
-pub use job::JobConfig;
+pub use job::{JobConfig, JobConfigError};
 pub use lamp_poses::{LampFamily, LampPose, LampPoses, LampStand};
 
 /// Facility configuration errors name the file, the line (when the value is in the file) and

@@ -389,8 +389,8 @@ impl Facility {
                 ));
             }
         }
-        self.camera.validate().map_err(|m| c.bad("camera", m))?;
-        self.job.validate().map_err(|m| c.bad("job", m))?;
+        self.camera.validate().map_err(|e| c.bad("camera", e.to_string()))?;
+        self.job.validate().map_err(|e| c.bad("job", e.to_string()))?;
         Ok(())
     }
 

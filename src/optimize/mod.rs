@@ -79,6 +79,7 @@ mod fd;
 #[path = "../../tests/support/problems.rs"]
 mod problems;
 mod qp;
+mod settings;
 mod solver;
 
 use serde::{Deserialize, Serialize};
@@ -104,6 +105,7 @@ pub enum HessianStart {
     /// `B0 = initial_hessian·diag(1/s_j²)`: the identity in the scaled variables `x_j/s_j`.
     Scaled,
 }
+pub use settings::{defaults, SettingsError, SqpSettings};
 pub use solver::sqp;
 
 /// A smooth optimisation problem `min cost(x) s.t. g(x) <= 0, lower <= x <= upper`.
@@ -158,167 +160,6 @@ impl Evaluation {
     /// `Σ_i max(0, g_i)` (the `l1` violation used by the merit function).
     pub fn l1_violation(&self) -> f64 {
         self.g.iter().map(|v| v.max(0.0)).sum()
-    }
-}
-
-/// Settings of [`sqp`]. Every field has a default (see [`SqpSettings::default`]); with
-/// `#[serde(default)]` a partial TOML/JSON table only overrides what it names.
-///
-/// | field | default | meaning |
-/// |---|---|---|
-/// | `max_iterations` | 100 | QP subproblems (accepted or rejected) before [`SqpStatus::IterationLimit`] |
-/// | `kkt_tol` | 1e-6 | scaled KKT residual `max(‖(B d)∘s‖∞, max λ_i·|g_i|) / (1 + |f|)` |
-/// | `step_tol` | 1e-9 | scaled step `‖d ./ s‖∞` below which a feasible iterate has converged |
-/// | `feasibility_tol` | 1e-6 | an iterate is feasible if `max_i g_i <= feasibility_tol` |
-/// | `infeasibility_tol` | 1e-7 | violation-stationarity threshold for [`SqpStatus::ConvergedInfeasible`] |
-/// | `fd_scheme` | `forward` | [`FdScheme`]: forward (n evaluations) or central (2n) differences |
-/// | `fd_step` | 6e-6 | relative central-difference step, `h_j = fd_step·max(1, |x_j|)` |
-/// | `fd_forward_step` | 1.5e-8 | relative forward-difference step (≈ √ε) |
-/// | `parallel_fd` | true | run the finite-difference evaluations in parallel (rayon) |
-/// | `active_band` | 0.1 | near-active band (constraint units), see below |
-/// | `initial_trust_radius` | 0.1 | relative box radius: `|d_j| <= Δ·s_j` |
-/// | `min_trust_radius` | 1e-10 | below this [`SqpStatus::TrustRegionCollapsed`] |
-/// | `max_trust_radius` | 1.0 | cap on `Δ` |
-/// | `acceptance_ratio` | 1e-4 | accept a step if `ared/pred >= acceptance_ratio` |
-/// | `shrink_ratio` | 0.25 | ratio below which `Δ` shrinks |
-/// | `expand_ratio` | 0.75 | ratio above which `Δ` doubles (if the step hit the radius) |
-/// | `initial_penalty` | 1.0 | initial `μ` of the `l1` merit |
-/// | `max_penalty` | 1e10 | cap on `μ` |
-/// | `constraint_generation` | true | QP over the candidates by adding violated rows to the near-active ones |
-/// | `elastic_mode` | true | solve the elastic QP when the linearised QP is infeasible |
-/// | `second_order_correction` | true | one SOC step after a rejected step that violated constraints |
-/// | `bfgs_damping` | 0.2 | Powell damping threshold `θ` (`sᵀy >= θ sᵀBs` enforced) |
-/// | `hessian_start` | `scaled` | [`HessianStart`]: `B0 = initial_hessian·diag(1/s_j²)`, or `·I` rescaled at the first update |
-/// | `initial_hessian` | 1.0 | multiple of `B0` |
-/// | `curvature_from_rejections` | true | a rejected interior step corrects `B` along it from the measured curvature |
-/// | `qp_max_iterations` | 200 | Clarabel iteration limit per QP |
-/// | `qp_tol` | 1e-9 | Clarabel gap and feasibility tolerances |
-/// | `verbose` | false | print one line per iteration to stderr |
-///
-/// **Scaling.** `s_j = upper_j − lower_j` for finite bounds, otherwise `max(1, |x0_j|)`.
-/// The trust region and the convergence tests use the scaled step `d_j / s_j`, so the
-/// defaults work unchanged for `x1 ∈ [−2π, 2π]`, `x3 ∈ [0.2, 1]`.
-///
-/// **Finite differences.** By default forward differences `(F(x+h e_j) − F(x)) / h` with
-/// `h ≈ √ε·max(1, |x_j|)`: n evaluations per accepted iterate (the iterate's own evaluation is
-/// reused), truncation error `½ h ∂²F/∂x_j²`. For an evaluator that is smooth to rounding
-/// error this moves the computed optimum by about `h/2` in x, far below the tolerances, at
-/// half the cost of central differences (`fd_scheme = central`: 2n evaluations, `O(h²)`,
-/// `h ≈ ε^{1/3}`). The evaluations are independent and run in parallel. Near a bound the
-/// stencil turns inside the box (backward difference; for central differences a second-order
-/// one-sided formula), so the evaluator is never called outside `[lower, upper]`.
-///
-/// **Quasi-Newton start.** `hessian_start = scaled` (default) starts BFGS from
-/// `initial_hessian·diag(1/s_j²)`, the identity in the variables `x_j/s_j`, and keeps it
-/// through the first update; `identity` is the former start (`I`, replaced by `(yᵀy/sᵀy) I` at
-/// the first update), whose one scalar takes the stiffest direction's curvature for all
-/// directions when the variables' curvatures differ by orders of magnitude.
-///
-/// **Near-active constraints.** Constraint `i` is linearised if
-/// `g_i + Σ_j |∂g_i/∂x_j|·Δ·s_j > −active_band` (its linear model can get within the band of
-/// zero somewhere in the trust region — this includes every `g_i > −active_band`), or it had a
-/// positive multiplier in the previous QP, or it was violated at a rejected trial point from
-/// the current iterate. Set `active_band = f64::INFINITY` to linearise everything.
-/// With `constraint_generation` (default) Clarabel first sees only the candidates with
-/// `g_i > −active_band` (plus kept/forced rows); every other candidate that the QP solution
-/// violates is added and the QP re-solved, so the final QP solution is that of the QP over
-/// all candidates while the QP size stays near the number of truly active constraints.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct SqpSettings {
-    /// Maximum number of QP subproblems (accepted or rejected steps). Default 100.
-    pub max_iterations: usize,
-    /// Scaled KKT tolerance. Default 1e-6.
-    pub kkt_tol: f64,
-    /// Scaled step tolerance. Default 1e-9.
-    pub step_tol: f64,
-    /// Feasibility tolerance on `max_i g_i`. Default 1e-6.
-    pub feasibility_tol: f64,
-    /// Stationarity tolerance of the violation (locally infeasible problems). Default 1e-7.
-    pub infeasibility_tol: f64,
-    /// Finite-difference formula. Default [`FdScheme::Forward`].
-    pub fd_scheme: FdScheme,
-    /// Relative central-difference step. Default 6e-6 (≈ cube root of machine epsilon).
-    pub fd_step: f64,
-    /// Relative forward-difference step. Default 1.5e-8 (≈ square root of machine epsilon).
-    pub fd_forward_step: f64,
-    /// Evaluate the finite-difference stencil in parallel with rayon. Default true.
-    pub parallel_fd: bool,
-    /// Near-active band in constraint units. Default 0.1.
-    pub active_band: f64,
-    /// Initial relative trust radius. Default 0.1.
-    pub initial_trust_radius: f64,
-    /// Minimum relative trust radius. Default 1e-10.
-    pub min_trust_radius: f64,
-    /// Maximum relative trust radius. Default 1.0.
-    pub max_trust_radius: f64,
-    /// Step acceptance threshold on `ared/pred`. Default 1e-4.
-    pub acceptance_ratio: f64,
-    /// Shrink the radius below this ratio. Default 0.25.
-    pub shrink_ratio: f64,
-    /// Expand the radius above this ratio. Default 0.75.
-    pub expand_ratio: f64,
-    /// Initial `l1` penalty parameter. Default 1.0.
-    pub initial_penalty: f64,
-    /// Largest `l1` penalty parameter. Default 1e10.
-    pub max_penalty: f64,
-    /// Constraint generation inside each QP (start from the near-active rows, add violated
-    /// candidates, re-solve; same solution, much smaller QPs). Default true.
-    pub constraint_generation: bool,
-    /// Use the elastic QP when the linearised QP is infeasible. Default true.
-    pub elastic_mode: bool,
-    /// Try one second-order correction after a rejected step. Default true.
-    pub second_order_correction: bool,
-    /// Powell damping threshold. Default 0.2.
-    pub bfgs_damping: f64,
-    /// Start of the quasi-Newton matrix. Default [`HessianStart::Scaled`].
-    pub hessian_start: HessianStart,
-    /// Multiple of the initial quasi-Newton matrix. Default 1.0.
-    pub initial_hessian: f64,
-    /// After a rejected step with no multiplier and no violation, give `B` the cost's
-    /// curvature measured along the step where `B` has less (rank-one, stays positive
-    /// definite). Default true.
-    pub curvature_from_rejections: bool,
-    /// Clarabel iteration limit per QP. Default 200.
-    pub qp_max_iterations: u32,
-    /// Clarabel tolerances. Default 1e-9.
-    pub qp_tol: f64,
-    /// Print iterations to stderr. Default false.
-    pub verbose: bool,
-}
-
-impl Default for SqpSettings {
-    fn default() -> Self {
-        Self {
-            max_iterations: 100,
-            kkt_tol: 1e-6,
-            step_tol: 1e-9,
-            feasibility_tol: 1e-6,
-            infeasibility_tol: 1e-7,
-            fd_scheme: FdScheme::Forward,
-            fd_step: 6e-6,
-            fd_forward_step: 1.5e-8,
-            parallel_fd: true,
-            active_band: 0.1,
-            initial_trust_radius: 0.1,
-            min_trust_radius: 1e-10,
-            max_trust_radius: 1.0,
-            acceptance_ratio: 1e-4,
-            shrink_ratio: 0.25,
-            expand_ratio: 0.75,
-            initial_penalty: 1.0,
-            max_penalty: 1e10,
-            constraint_generation: true,
-            elastic_mode: true,
-            second_order_correction: true,
-            bfgs_damping: 0.2,
-            hessian_start: HessianStart::Scaled,
-            initial_hessian: 1.0,
-            curvature_from_rejections: true,
-            qp_max_iterations: 200,
-            qp_tol: 1e-9,
-            verbose: false,
-        }
     }
 }
 

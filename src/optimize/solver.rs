@@ -273,16 +273,7 @@ impl<'a, P: Problem> Sqp<'a, P> {
         if x0.iter().any(|v| !v.is_finite()) {
             return Err(invalid("non-finite start point".into()));
         }
-        if !(s.initial_trust_radius > 0.0
-            && s.min_trust_radius > 0.0
-            && s.max_trust_radius >= s.initial_trust_radius
-            && s.fd_step > 0.0
-            && s.fd_forward_step > 0.0)
-        {
-            return Err(invalid(
-                "trust radii and finite-difference steps must be positive, max >= initial".into(),
-            ));
-        }
+        s.validate().map_err(|e| invalid(e.to_string()))?;
         let scale: Vec<f64> = (0..n)
             .map(|j| {
                 let r = hi[j] - lo[j];

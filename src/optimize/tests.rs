@@ -27,6 +27,101 @@ fn settings_defaults_and_serde_roundtrip() {
 }
 
 #[test]
+fn settings_validate_every_setting() {
+    assert_eq!(SqpSettings::default().validate(), Ok(()));
+    // Infinity is a valid band: linearise everything.
+    let all = SqpSettings {
+        active_band: f64::INFINITY,
+        ..SqpSettings::default()
+    };
+    assert_eq!(all.validate(), Ok(()));
+    let bad: [(&str, SqpSettings); 8] = [
+        (
+            "max_iterations",
+            SqpSettings {
+                max_iterations: 0,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "kkt_tol",
+            SqpSettings {
+                kkt_tol: f64::NAN,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "feasibility_tol",
+            SqpSettings {
+                feasibility_tol: -1e-6,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "active_band",
+            SqpSettings {
+                active_band: 0.0,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "expand_ratio",
+            SqpSettings {
+                expand_ratio: 0.2,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "max_penalty",
+            SqpSettings {
+                max_penalty: 0.5,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "bfgs_damping",
+            SqpSettings {
+                bfgs_damping: 1.0,
+                ..SqpSettings::default()
+            },
+        ),
+        (
+            "qp_max_iterations",
+            SqpSettings {
+                qp_max_iterations: 0,
+                ..SqpSettings::default()
+            },
+        ),
+    ];
+    for (name, s) in bad {
+        match s.validate() {
+            Err(SettingsError::Out { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+    // The trust radii and steps keep their one message, and sqp refuses bad settings as data.
+    let s = SqpSettings {
+        initial_trust_radius: -1.0,
+        ..SqpSettings::default()
+    };
+    assert_eq!(s.validate(), Err(SettingsError::TrustOrStep));
+    let p = hs21();
+    let r = sqp(
+        &p,
+        &p.x0,
+        &SqpSettings {
+            qp_tol: 0.0,
+            ..SqpSettings::default()
+        },
+    );
+    assert!(
+        matches!(&r.status, SqpStatus::InvalidInput(m) if m.contains("qp_tol")),
+        "{:?}",
+        r.status
+    );
+}
+
+#[test]
 fn finite_differences_are_accurate_and_stay_in_bounds() {
     struct P;
     impl Problem for P {
