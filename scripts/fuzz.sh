@@ -2,7 +2,7 @@
 # Longer fuzzing run of the four targets (CSV reader, facility TOML, command-line values and
 # argument vectors, CCSDS reader): proptest-driven byte mutators over the seed corpus in
 # tests/data/fuzz/ (tests/integration/fuzz.rs, fuzz_ccsds.rs and the fuzz_args module of
-# src/main.rs). Writes the executions and findings to results/fuzz.md.
+# src/cli/args.rs). Writes the executions and findings to results/fuzz.md.
 #   FUZZ_CASES        executions per in-memory target (default 1000000)
 #   FUZZ_CASES_CCSDS  executions of the CCSDS target, which goes through files (default 100000)
 set -uo pipefail

@@ -1,4 +1,4 @@
-//! Setup planner (DESIGN §12, `raffaello plan`): the lamp pose and robot 1's rail position chosen
+//! Setup planner (docs/method.md §12, `raffaello plan`): the lamp pose and robot 1's rail position chosen
 //! per leg for a whole mission.
 //!
 //! Candidates: the facility's lamp poses ([`Facility::lamp_candidates`]: named stands and/or a

@@ -1,5 +1,5 @@
 //! The commands of the program as library functions, one file per command family: each takes
-//! typed options (parsed once, in `main.rs`), loads and checks its inputs first, then computes,
+//! typed options (parsed once, in the binary's `src/cli/`), loads and checks its inputs first, then computes,
 //! then writes every product atomically, and returns the text the binary prints.
 //!
 //! - [`mission`] — `mission demo`, `legs`, and mission loading for the others

@@ -28,7 +28,7 @@ pub struct LampStand {
     pub aim: [f64; 3],
 }
 
-/// A parametric family of lamp poses (DESIGN §12): azimuth `phi` about a vertical line through
+/// A parametric family of lamp poses (docs/method.md §12): azimuth `phi` about a vertical line through
 /// `centre`, horizontal distance from that line and height above the floor, each
 /// `[first, last, step]`; every pose aimed at `aim`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

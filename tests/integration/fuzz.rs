@@ -308,7 +308,7 @@ fn fuzz_facility_toml() {
 
 #[test]
 fn fuzz_cli_limits() {
-    // Grid and scale strings (the argument-vector fuzzer of the parser itself is in main.rs).
+    // Grid and scale strings (the argument-vector fuzzer of the parser itself is in src/cli/args.rs).
     run_target("cli-values", "values", limits_exec);
 }
 
