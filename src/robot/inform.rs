@@ -28,6 +28,11 @@
 //! each frame is one rising edge. With `ready_input` > 0 the job waits for `IN#(ready_input)`
 //! before the first motion (camera ready handshake). Line endings are CRLF; the `///DATE` line is
 //! fixed so the output is deterministic.
+//!
+//! The one INFORM writer of the program is here ([`JobWriter`]: the `//POS` header, the pulse
+//! positions with their 32-bit overflow check, the `//INST` header, the comment sanitiser
+//! [`comment`] and the job names [`job_name_with_suffix`]); the dataset's per-robot
+//! stop-and-dwell jobs ([`crate::dataset::job_file`]) are written through it too.
 
 use crate::kinematics::GP12;
 use crate::products::MappedPiece;
