@@ -30,7 +30,7 @@
 
 use crate::constraints::{CellSummary, Evaluator, RobotRows, RowSink, SceneRows, GROUPS};
 use crate::kernel::arm::{self, Elbow, Shoulder, WristBranch, NEAR};
-use crate::kernel::{Mat3, Pose3, Vec3};
+use crate::kernel::{Mat3, Vec3};
 use crate::lanes::{select, LANES, M, V};
 use crate::mapping::{LegData, ScenePose};
 use crate::verdict::best_multiple;
@@ -278,15 +278,15 @@ fn targets(
         w: Vec3::zero(),
     }; 2];
     for r in 0..2 {
+        // The orientations are shared: computed once in f64 (the kernel's arithmetic) and
+        // splat; only the flange position is a lane value.
         let bi = &m.base_inv[r];
-        let rot = Mat3::splat(&(bi.r * e_rot[r]));
-        let flange = Pose3 {
-            r: rot,
-            p: Mat3::splat(&bi.r).mul_vec(e_p[r]).add(Vec3::splat(&bi.p)),
-        };
+        let rot = Mat3::from_na(&(bi.r * e_rot[r]));
+        let x6 = rot.mul_vec(Vec3::from_na(&ev.arm.x6_in_flange()));
+        let p = Mat3::splat(&bi.r).mul_vec(e_p[r]).add(Vec3::splat(&bi.p));
         out[r] = TargetLanes {
-            r06: arm::r06_of(&ev.arm, &rot),
-            wc: arm::wrist_centre_of(&ev.arm, &flange),
+            r06: Mat3::splat(&arm::r06_of(&ev.arm, &rot).to_na()),
+            wc: p.sub(Vec3::splat(&x6.to_na()).scale_f(ev.arm.geo.d6)),
             v: Vec3::splat(&(bi.r * v[r])),
             w: Vec3::splat(&(bi.r * w[r])),
         };
@@ -337,19 +337,32 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
     // Pass 1: both robots' paths from the better start.
     let mut path: [Vec<[V; 6]>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
     for r in 0..2 {
+        // Joints 1-3 do not depend on the start.
+        let mut q123: Vec<[V; 3]> = Vec::with_capacity(n);
+        for (i, s) in ik.iter().enumerate() {
+            let q = s[r].q123;
+            if i == 0 {
+                q123.push(q);
+            } else {
+                let p = q123[i - 1];
+                let prev = [p[0], p[1], p[2], V::zero(), V::zero(), V::zero()];
+                q123.push(arm::unwrap_joints123(q, &prev, dir, &mut flag));
+            }
+        }
         let mut cand: [Vec<[V; 6]>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
         for (p, b) in cand.iter_mut().zip([preferred, preferred.other()]) {
             let mut label = M::splat(b == WristBranch::Flip);
             for (i, s) in ik.iter().enumerate() {
                 let s = &s[r];
+                let q = q123[i];
                 if i == 0 {
                     let w = s.br[b.index()];
-                    p.push([s.q123[0], s.q123[1], s.q123[2], w[0], w[1], w[2]]);
+                    p.push([q[0], q[1], q[2], w[0], w[1], w[2]]);
                     continue;
                 }
-                let (q, l) = arm::continue_path(s.q123, &s.br, &p[i - 1], label, dir, s46, &mut flag);
+                let (w, l) = arm::wrist_step(&s.br, &p[i - 1], label, dir, s46, &mut flag);
                 label = l;
-                p.push(q);
+                p.push([q[0], q[1], q[2], w[0], w[1], w[2]]);
             }
         }
         // The start key per candidate and lane, and the 2 pi multiples.

@@ -210,6 +210,12 @@ impl Arm {
         })
     }
 
+    /// Link 6's x axis in the flange frame, `T_tool^T x` (the wrist centre lies `d6` back along
+    /// it).
+    pub fn x6_in_flange(&self) -> Vector3<f64> {
+        self.x6_in_flange
+    }
+
     /// Signs of the joint axes against [`PUMA_REFERENCE_AXES`] (+1 or -1 per joint).
     pub fn axis_signs(&self) -> [f64; 6] {
         self.sign
@@ -570,6 +576,22 @@ pub fn continue_path<T: Real>(
     s46: f64,
     near: &mut T::Mask,
 ) -> ([T; 6], T::Mask) {
+    let (w, l) = wrist_step(br, prev, label, direction, s46, near);
+    let q = unwrap_joints123(q123, prev, direction, near);
+    ([q[0], q[1], q[2], w[0], w[1], w[2]], l)
+}
+
+/// The wrist half of [`continue_path`]: the branch of `br` nearest the previous sample's
+/// joints 4–6 after unwrapping, and the branch taken.
+#[inline(always)]
+pub fn wrist_step<T: Real>(
+    br: &[[T; 3]; 2],
+    prev: &[T; 6],
+    label: T::Mask,
+    direction: Turn,
+    s46: f64,
+    near: &mut T::Mask,
+) -> ([T; 3], T::Mask) {
     let mine = T::select3(label, br[1], br[0]);
     let other = T::select3(label, br[0], br[1]);
     let (mut tie_m, mut tie_o) = (T::mask(false), T::mask(false));
@@ -597,17 +619,21 @@ pub fn continue_path<T: Real>(
         best = T::select3(sing, s, best);
         out_label = T::select_mask(sing, label, out_label);
     }
+    (best, out_label)
+}
+
+/// Joints 1–3 of a path step: each unwrapped to the 2 pi multiple nearest the previous
+/// sample (the first half of [`continue_path`]; the wrist half does not depend on it).
+#[inline(always)]
+pub fn unwrap_joints123<T: Real>(q123: [T; 3], prev: &[T; 6], direction: Turn, near: &mut T::Mask) -> [T; 3] {
     let mut tie = T::mask(false);
     let q = [
         unwrap_near(q123[0], prev[0], direction, &mut tie),
         unwrap_near(q123[1], prev[1], direction, &mut tie),
         unwrap_near(q123[2], prev[2], direction, &mut tie),
-        best[0],
-        best[1],
-        best[2],
     ];
     *near = *near | tie;
-    (q, out_label)
+    q
 }
 
 /// The joint origins, axes and flange position the Jacobian, IVK and mu1 need (borrowed from a
