@@ -24,8 +24,8 @@ for i in $(seq "$reps"); do
   rm -rf "$work/old" "$work/new"
   a=$(t "$old" "${args[@]}" --out "$work/old")
   b=$(t "$new" "${args[@]}" --out "$work/new")
-  best_old=$(echo "if ($a < $best_old) $a else $best_old" | bc -l)
-  best_new=$(echo "if ($b < $best_new) $b else $best_new" | bc -l)
+  best_old=$(python3 -c "print(min($a, $best_old))")
+  best_new=$(python3 -c "print(min($b, $best_new))")
 done
 cmp=$(python3 - "$work/old/grid.csv" "$work/new/grid.csv" <<'PY'
 import csv, sys
