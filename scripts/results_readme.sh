@@ -34,8 +34,9 @@ and over four SIMD lanes.
   summaries: on every cell the reference's verdict, worst row and sample and count of infeasible
   samples (a cell whose sample maxima come within 1e-7 of 0, or whose worst row has a rival within
   1e-12, or that sits at any near-tie of the kernel, is walked by the reference); group maxima and
-  \`g_max\` within 1e-12 (worst measured: 7.1e-14 m over 12,096 test cells of both demo bodies at
-  1/2000 and 1/669), the cost of a feasible cell within 1e-12 relative, the cost of an infeasible
+  \`g_max\` to rounding (worst measured: 7.1e-14 over 12,096 test cells of both demo bodies at
+  1/2000 and 1/669; 9.4e-13, a joint-speed row through IVK, over the 42,768 cells of
+  \`results/bench/explore_whole_process.md\`), the cost of a feasible cell within 1e-12 relative, the cost of an infeasible
   cell within 1e-6 relative (worst measured 5.7e-8, where the arm reaches near-singular poses and
   mu1 amplifies the rounding). \`cargo test --release --test integration full_summaries -- --nocapture\`
   prints these figures.
@@ -174,6 +175,9 @@ $(cat results/bench/parity.txt 2>/dev/null | grep -iE "worst|parity|adapter|cell
 
 Optimizer (SQP against slsqp and cobyla on the same legs from the same seeds; one-leg timing):
 $(json results/bench/optimize.json)
+
+Explorer, whole process, the previous binary against this one (issue 26):
+$(cat results/bench/explore_whole_process.md 2>/dev/null | sed 1,2d || echo "_not measured yet_")
 
 End-to-end demo (target: at most 30 s):
 $(json results/bench/demo.json)
