@@ -39,7 +39,10 @@ and over four SIMD lanes.
   \`results/bench/explore_whole_process.md\`), the cost of a feasible cell within 1e-12 relative, the cost of an infeasible
   cell within 1e-6 relative (worst measured 5.7e-8, where the arm reaches near-singular poses and
   mu1 amplifies the rounding). \`cargo test --release --test integration full_summaries -- --nocapture\`
-  prints these figures.
+  prints these figures. One consequence that is not a value: on a leg with no feasible cell the
+  seeds \`explore\` marks are local minima of the violation, and where the reference had a plateau
+  of exactly equal worst rows the rounding picks a neighbouring cell of it (here legs 3.2 and 6.1
+  at 1/669, \`best_cells\` of their \`summary.json\`; \`map\` takes its seeds from the reference).
 
 ## Kinematics (thesis §3.1)
 
