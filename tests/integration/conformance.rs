@@ -34,10 +34,8 @@ fn parse(path: &Path) -> Result<(), MissionError> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("oem") => ccsds::parse_oem(&text, path).map(|_| ()),
         Some("aem") => ccsds::parse_aem(&text, path).map(|_| ()),
-        Some("xml") if path.file_name().unwrap().to_string_lossy().starts_with("oem") => {
-            ccsds::parse_oem(&text, path).map(|_| ())
-        }
-        Some("xml") => ccsds::parse_aem(&text, path).map(|_| ()),
+        Some("xml") if text.contains("<aem") => ccsds::parse_aem(&text, path).map(|_| ()),
+        Some("xml") => ccsds::parse_oem(&text, path).map(|_| ()),
         other => panic!("{}: unknown extension {other:?}", path.display()),
     }
 }
@@ -219,7 +217,11 @@ fn gaps_are_never_interpolated_across() {
         notes.contains("v2_overlap.oem: 1 camera state (line 31) dropped") && notes.contains("target_gap.aem"),
         "{notes}"
     );
-    assert!(m.cuts[0].note.contains("line 18") && m.cuts[0].note.contains("line 32"), "{:?}", m.cuts);
+    assert!(
+        m.cuts[0].note.contains("line 18") && m.cuts[0].note.contains("line 32"),
+        "{:?}",
+        m.cuts
+    );
     let legs = mission::segment(&m, &Default::default());
     assert_eq!(legs[0].ended_by, LegEnd::SegmentGap, "{legs:?}");
     assert_eq!((legs[0].end, legs[1].start, legs[1].arc), (3, 3, 2));
@@ -227,8 +229,18 @@ fn gaps_are_never_interpolated_across() {
     let m = mission::load(&dir().join("mission/gap_camera.toml")).unwrap();
     assert_eq!(m.samples.len(), 6);
     assert_eq!((m.cuts[0].index, m.cuts[0].kind), (3, GapKind::Segment));
-    assert!(m.cuts[0].note.contains("camera_gap.oem: gap between segments"), "{:?}", m.cuts);
-    assert!(m.cuts[0].note.contains("(line 17) to 2025-03-01T00:20:00 (line 28), 600 s"), "{:?}", m.cuts);
+    assert!(
+        m.cuts[0].note.contains("camera_gap.oem: gap between segments"),
+        "{:?}",
+        m.cuts
+    );
+    assert!(
+        m.cuts[0]
+            .note
+            .contains("(line 17) to 2025-03-01T00:20:00 (line 28), 600 s"),
+        "{:?}",
+        m.cuts
+    );
 }
 
 /// A mission in two segments with a 30-minute gap, and a 945 s hole inside the second
@@ -241,12 +253,18 @@ fn segments_and_holes_cut_the_legs() {
     let kinds: Vec<(usize, GapKind)> = m.cuts.iter().map(|c| (c.index, c.kind)).collect();
     assert_eq!(kinds, vec![(41, GapKind::Segment), (41 + 21, GapKind::InSegment)]);
     println!("{:#?}", m.cuts);
-    assert!(m.cuts[1].note.contains("945 s, 21.0 times its median step of 45 s"), "{:?}", m.cuts);
+    assert!(
+        m.cuts[1].note.contains("945 s, 21.0 times its median step of 45 s"),
+        "{:?}",
+        m.cuts
+    );
     let legs = mission::segment(&m, &Default::default());
     let table = mission::legs_table(&legs, &m);
     println!("{table}");
-    let got: Vec<(&str, usize, usize, LegEnd)> =
-        legs.iter().map(|l| (l.id.as_str(), l.start, l.end, l.ended_by)).collect();
+    let got: Vec<(&str, usize, usize, LegEnd)> = legs
+        .iter()
+        .map(|l| (l.id.as_str(), l.start, l.end, l.ended_by))
+        .collect();
     assert_eq!(
         got,
         vec![
@@ -265,11 +283,16 @@ fn segments_and_holes_cut_the_legs() {
     // Mission time counts TDB seconds (the camera OEM's TIME_SYSTEM); the camera AEM is in TT.
     assert_eq!(m.time_scale.as_deref(), Some("TDB"));
     let notes = m.notes.join("\n");
-    assert!(notes.contains("counts TDB seconds") && notes.contains("camera_tt.aem (TT)"), "{notes}");
+    assert!(
+        notes.contains("counts TDB seconds") && notes.contains("camera_tt.aem (TT)"),
+        "{notes}"
+    );
     assert_eq!(m.samples[41].t, 3600.0);
 
     // The manifest can refuse holes inside a segment (the segment gap alone is still a cut) ...
-    let e = mission::load(&dir().join("mission/segments_refuse.toml")).unwrap_err().to_string();
+    let e = mission::load(&dir().join("mission/segments_refuse.toml"))
+        .unwrap_err()
+        .to_string();
     println!("{e}");
     assert!(
         e.contains("camera_segments.oem:87: field `EPOCH`: a step of 945 s after line 86")
@@ -278,7 +301,10 @@ fn segments_and_holes_cut_the_legs() {
     );
     // ... or take a larger factor (945 s is 21 steps: below 25 it is no hole).
     let m = mission::load(&dir().join("mission/segments_factor.toml")).unwrap();
-    assert_eq!(m.cuts.iter().map(|c| c.kind).collect::<Vec<_>>(), vec![GapKind::Segment]);
+    assert_eq!(
+        m.cuts.iter().map(|c| c.kind).collect::<Vec<_>>(),
+        vec![GapKind::Segment]
+    );
 }
 
 #[test]
@@ -290,7 +316,10 @@ fn a_hole_in_an_aem_drops_the_camera_states_inside_it() {
     assert_eq!((m.cuts[0].index, m.cuts[0].kind), (61, GapKind::InSegment));
     assert_eq!((m.samples[60].t, m.samples[61].t), (2700.0, 3645.0));
     let notes = m.notes.join("\n");
-    assert!(notes.contains("20 camera states") && notes.contains("target_hole.aem"), "{notes}");
+    assert!(
+        notes.contains("20 camera states") && notes.contains("target_hole.aem"),
+        "{notes}"
+    );
 }
 
 #[test]
@@ -301,7 +330,10 @@ fn exact_duplicates_are_dropped_with_a_note() {
     assert_eq!(o.segments[0].records.len(), 5);
     assert_eq!(o.duplicates, vec![17, 33]);
     let note = ccsds::duplicates_note(&o.path, &o.duplicates).unwrap();
-    assert!(note.contains("2 exact duplicate records dropped (lines 17, 33)"), "{note}");
+    assert!(
+        note.contains("2 exact duplicate records dropped (lines 17, 33)"),
+        "{note}"
+    );
 }
 
 /// Largest angle between two rotations [rad].
@@ -340,7 +372,12 @@ fn quaternions_are_unit_at_and_between_records() {
         let m = mission::load(&dir().join(format!("mission/{f}.toml"))).unwrap();
         for s in &m.samples {
             for q in [&s.q_nc, &s.q_nt] {
-                assert!((q.coords.norm() - 1.0).abs() <= 1e-15, "{f} t = {}: {:e}", s.t, q.coords.norm() - 1.0);
+                assert!(
+                    (q.coords.norm() - 1.0).abs() <= 1e-15,
+                    "{f} t = {}: {:e}",
+                    s.t,
+                    q.coords.norm() - 1.0
+                );
             }
         }
         assert!(between || m.samples.len() == 161);
@@ -422,7 +459,12 @@ fn damaged_copies_never_panic_and_errors_point_inside_the_file() {
 /// manifest.
 fn variant(edits: &[(&str, &str, &str)]) -> (tempfile::TempDir, PathBuf) {
     let tmp = tempfile::tempdir().unwrap();
-    let files = ["camera_continuous.oem", "camera_tt.aem", "target_fixed.aem", "sun_tdb.oem"];
+    let files = [
+        "camera_continuous.oem",
+        "camera_tt.aem",
+        "target_fixed.aem",
+        "sun_tdb.oem",
+    ];
     for f in files {
         let mut text = std::fs::read_to_string(dir().join("mission").join(f)).unwrap();
         for (g, old, new) in edits {
@@ -455,7 +497,9 @@ fn small_defects_of_the_first_round() {
     let (_t, man) = variant(&[("camera_tt.aem", "CENTER_NAME = ITOKAWA", "CENTER_NAME = EARTH")]);
     let m = mission::load(&man).unwrap();
     assert!(
-        m.notes.iter().any(|n| n.contains("camera_tt.aem:6: CENTER_NAME EARTH differs")),
+        m.notes
+            .iter()
+            .any(|n| n.contains("camera_tt.aem:6: CENTER_NAME EARTH differs")),
         "{:?}",
         m.notes
     );
@@ -469,7 +513,10 @@ fn small_defects_of_the_first_round() {
     // Unknown manifest keys and a gap factor of 1 or less are refused.
     let (t, man) = variant(&[]);
     let text = std::fs::read_to_string(&man).unwrap();
-    for (extra, want) in [("gap_factor = 1.0\n", "gap_factor"), ("in_segment_gap = \"warn\"\n", "in_segment_gap")] {
+    for (extra, want) in [
+        ("gap_factor = 1.0\n", "gap_factor"),
+        ("in_segment_gap = \"warn\"\n", "in_segment_gap"),
+    ] {
         let m2 = t.path().join("m2.toml");
         std::fs::write(&m2, format!("{text}{extra}")).unwrap();
         let e = mission::load(&m2).unwrap_err().to_string();
@@ -507,7 +554,13 @@ fn a_camera_that_does_not_look_at_the_target_is_warned_about() {
             ("camera_tt.aem", "02:01:00 -0.5 -0.5 0.5 0.5", &b),
         ]);
         let m = mission::load(&man).unwrap();
-        warnings.push(m.notes.iter().filter(|n| n.starts_with("warning")).cloned().collect::<Vec<_>>());
+        warnings.push(
+            m.notes
+                .iter()
+                .filter(|n| n.starts_with("warning"))
+                .cloned()
+                .collect::<Vec<_>>(),
+        );
     }
     println!("{warnings:?}");
     assert!(warnings[0].is_empty(), "{:?}", warnings[0]);
@@ -534,8 +587,16 @@ fn xml_twins_read_as_their_kvn() {
         let vb: Vec<_> = b.records.iter().map(|r| (r.epoch, r.value)).collect();
         assert_eq!(va, vb, "{xml}");
         assert_eq!(a.segments.len(), b.segments.len());
-        let ca: Vec<_> = a.segments.iter().flat_map(|s| s.covariances.iter().map(|c| c.matrix)).collect();
-        let cb: Vec<_> = b.segments.iter().flat_map(|s| s.covariances.iter().map(|c| c.matrix)).collect();
+        let ca: Vec<_> = a
+            .segments
+            .iter()
+            .flat_map(|s| s.covariances.iter().map(|c| c.matrix))
+            .collect();
+        let cb: Vec<_> = b
+            .segments
+            .iter()
+            .flat_map(|s| s.covariances.iter().map(|c| c.matrix))
+            .collect();
         assert_eq!(ca, cb, "{xml}");
     }
     for (kvn, xml) in [
@@ -551,7 +612,11 @@ fn xml_twins_read_as_their_kvn() {
         let b = ccsds::parse_aem(&std::fs::read_to_string(&px).unwrap(), &px).unwrap();
         assert_eq!(a.records.len(), b.records.len(), "{xml}");
         for (x, y) in a.records.iter().zip(&b.records) {
-            assert_eq!((x.epoch, &x.value.q, &x.value.spin), (y.epoch, &y.value.q, &y.value.spin), "{xml}");
+            assert_eq!(
+                (x.epoch, &x.value.q, &x.value.spin),
+                (y.epoch, &y.value.q, &y.value.spin),
+                "{xml}"
+            );
         }
     }
     // Annex G2 (spin) and G3 (Euler angles and rates, the axes named by the angle attributes).

@@ -271,7 +271,12 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
             "bad.aem:18: field `Q3`",
         ),
         (
-            good.replacen("2025-001T00:01:00 ", "2025-001T00:00:00 ", 1),
+            // The same epoch with other values: a conflicting duplicate (an exact one is dropped).
+            good.replacen(
+                &format!("2025-001T00:01:00 0 0 {h} {h}"),
+                &format!("2025-001T00:00:00 0 {h} 0 {h}"),
+                1,
+            ),
             "bad.aem:19: field `EPOCH`",
         ),
         (
@@ -359,7 +364,10 @@ fn ccsds_epoch_outside_attitude_span_is_an_error() {
     // earlier than in UTC, so the camera AEM no longer covers the last camera epoch.
     let (_d, p) = handmade_with("camera.aem", |t| t.replace("TIME_SYSTEM = UTC", "TIME_SYSTEM = TDB"));
     let msg = mission::load(&p).unwrap_err().to_string();
-    assert!(msg.contains("camera.aem") && msg.contains(".. 2025-03-01T12:05:00.000 TDB"), "{msg}");
+    assert!(
+        msg.contains("camera.aem") && msg.contains(".. 2025-03-01T12:05:00.000 TDB"),
+        "{msg}"
+    );
 
     let (_d, p) = handmade_with("handmade.toml", |t| t + "extra_key = 1\n");
     let msg = mission::load(&p).unwrap_err().to_string();
@@ -524,10 +532,7 @@ type Keep = Box<dyn Fn(usize) -> bool>;
 fn subsample(m: &Mission, keep: impl Fn(usize) -> bool) -> (Mission, Vec<usize>) {
     let idx: Vec<usize> = (0..m.samples.len()).filter(|&k| keep(k)).collect();
     let samples = idx.iter().map(|&k| m.samples[k].clone()).collect();
-    (
-        Mission::new(m.name.clone(), samples),
-        idx,
-    )
+    (Mission::new(m.name.clone(), samples), idx)
 }
 
 /// First index of each sign change of the pole coordinate.

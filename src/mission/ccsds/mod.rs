@@ -1,4 +1,4 @@
-//! CCSDS Navigation Data Messages as mission input (KVN text form only).
+//! CCSDS Navigation Data Messages as mission input (KVN, and NDM/XML through [`xml`]).
 //!
 //! A small TOML manifest names four files (paths relative to the manifest):
 //!
@@ -13,7 +13,9 @@
 //!
 //! # Messages
 //!
-//! Every file is read against the keyword tables of its message type and version
+//! A file that starts with `<` is NDM/XML and is translated into KVN first (module `xml`:
+//! the same rules, errors at the XML line and element). Every file is read against the keyword
+//! tables of its message type and version
 //! ([`kvn`]): the header (`CCSDS_*_VERS` first; `CREATION_DATE`, `ORIGINATOR` mandatory;
 //! `MESSAGE_ID`, `CLASSIFICATION` from ODM 3.0 / ADM 2.0), then one or more segments
 //! `META_START .. META_STOP` + data. A missing mandatory keyword, an unknown keyword, a keyword
@@ -885,7 +887,8 @@ fn sample_at<T>(
             span: format!(
                 "{}{}",
                 span_text(merged),
-                segs.first().map_or(String::new(), |(m, _)| format!(" {}", m.time_system.name()))
+                segs.first()
+                    .map_or(String::new(), |(m, _)| format!(" {}", m.time_system.name()))
             ),
         }),
     }
@@ -1053,13 +1056,7 @@ fn hole_within(hs: &[Hole], t0: Epoch, t1: Epoch) -> Option<&Hole> {
 /// The attitude `C_N,body` of one AEM segment at `t`, between records `j` and `j + 1` at
 /// fraction `u`: slerp between the records, each first carried to `t` by its spin motion
 /// when it has one (module doc, "Spin states").
-fn attitude_at(
-    recs: &[Record<AemQuat>],
-    q: &[UnitQuaternion<f64>],
-    j: usize,
-    u: f64,
-    t: Epoch,
-) -> UnitQuaternion<f64> {
+fn attitude_at(recs: &[Record<AemQuat>], q: &[UnitQuaternion<f64>], j: usize, u: f64, t: Epoch) -> UnitQuaternion<f64> {
     let k = (j + 1).min(q.len() - 1);
     let carry = |i: usize| match &recs[i].value.spin {
         Some(s) => {
@@ -1143,7 +1140,10 @@ pub fn assemble_with(
     let scale = ts.count_scale();
     let mut notes: Vec<String> = [(&cam.path, &cam.duplicates), (&sun.path, &sun.duplicates)]
         .into_iter()
-        .chain([(&cam_att.path, &cam_att.duplicates), (&tgt_att.path, &tgt_att.duplicates)])
+        .chain([
+            (&cam_att.path, &cam_att.duplicates),
+            (&tgt_att.path, &tgt_att.duplicates),
+        ])
         .filter_map(|(p, d)| duplicates_note(p, d))
         .collect();
     let mut systems: Vec<String> = Vec::new();
@@ -1274,7 +1274,10 @@ pub fn assemble_with(
             GapKind::InSegment
         };
         let note = found.into_iter().map(|f| f.1).collect::<Vec<_>>().join("; ");
-        notes.push(format!("legs cut before sample {k} (camera OEM line {}): {note}", kept[k].line));
+        notes.push(format!(
+            "legs cut before sample {k} (camera OEM line {}): {note}",
+            kept[k].line
+        ));
         cuts.push(DataCut { index: k, kind, note });
     }
 
@@ -1311,7 +1314,12 @@ pub fn assemble_with(
             sun: s / norm,
         });
     }
-    check_count(samples.len(), &cam.path, kept.last().map_or(last.line, |r| r.line), "DATA")?;
+    check_count(
+        samples.len(),
+        &cam.path,
+        kept.last().map_or(last.line, |r| r.line),
+        "DATA",
+    )?;
     notes.extend(fov_note(&samples, &cam_att.path));
     Ok(Mission {
         name: name.to_string(),

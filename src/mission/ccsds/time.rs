@@ -10,12 +10,16 @@
 //!
 //! The scales tick at different rates: TT = TAI + 32.184 s and GPS = TAI - 19 s tick with TAI
 //! (SI seconds on the geoid); TDB differs from TT by a periodic term of about 1.7 ms amplitude
-//! (annual; hifitime's series), TCB runs faster than TDB by `L_B = 1.550519768e-8` and TCG faster
+//! (annual; hifitime's series, which omits the 22 µs Jupiter term of the full series: absolute
+//! TDB - TT to about 25 µs, intervals of hours to better than 1 ns), TCB runs faster than TDB by `L_B = 1.550519768e-8` and TCG faster
 //! than TT by `L_G = 6.969290134e-10`. An interval of 7 h thus differs by up to ~5 µs between
 //! TDB and TT seconds, and by 0.39 ms between TCB and TDB seconds. [`seconds_in`] differences two
 //! epochs in a chosen scale (each converted to it exactly by hifitime); [`TimeSystem::count_scale`]
 //! is the scale a file's own seconds count in (its `TIME_SYSTEM`, with UTC counted as TAI
-//! seconds). Mission time counts in the camera OEM's count scale, because the OEM's velocities
+//! seconds). TCB and TCG are converted here, by their defining linear relations to TDB and TT
+//! (IAU 2006 B3, IAU 2000 B1.9), and held as TDB and TT epochs: hifitime 4.3's own TCB gives
+//! TCB - TT = -17.79 s at the SOFA example date instead of +14.21 s. Mission time counts in the
+//! camera OEM's count scale, because the OEM's velocities
 //! are per second of that scale; the other files' epochs are converted to it.
 //! [`seconds_between`] (TAI seconds) is used only to order and to measure small tolerances.
 //!
@@ -52,24 +56,25 @@ impl TimeSystem {
         }
     }
 
-    /// The hifitime scale.
+    /// The hifitime scale an epoch of this system is held in: its own, except TCB (held in
+    /// TDB) and TCG (held in TT), which this module converts itself (module doc).
     pub fn scale(self) -> TimeScale {
         match self {
             Self::Utc => TimeScale::UTC,
             Self::Tai => TimeScale::TAI,
-            Self::Tt => TimeScale::TT,
-            Self::Tdb => TimeScale::TDB,
-            Self::Tcb => TimeScale::TCB,
-            Self::Tcg => TimeScale::TCG,
+            Self::Tt | Self::Tcg => TimeScale::TT,
+            Self::Tdb | Self::Tcb => TimeScale::TDB,
             Self::Gps => TimeScale::GPST,
         }
     }
 
     /// The scale the seconds of a file in this time system count in: its own, except UTC,
-    /// whose intervals are counted in TAI (SI) seconds, leap seconds included.
+    /// whose intervals are counted in TAI (SI) seconds, leap seconds included ([`seconds_in`]).
     pub fn count_scale(self) -> TimeScale {
         match self {
             Self::Utc => TimeScale::TAI,
+            Self::Tcb => TimeScale::TCB,
+            Self::Tcg => TimeScale::TCG,
             other => other.scale(),
         }
     }
@@ -194,8 +199,12 @@ pub fn parse_epoch(s: &str, ts: TimeSystem) -> Option<Epoch> {
     if frac.len() < 9 {
         ns *= 10u64.pow(9 - frac.len() as u32);
     }
-    // Held in the file's scale (UTC in TAI, so that sums count leap seconds).
-    let held = ts.count_scale();
+    // Held in the file's scale (UTC in TAI, so that sums count leap seconds; TCB in TDB and
+    // TCG in TT, converted below).
+    let held = match ts {
+        TimeSystem::Utc => TimeScale::TAI,
+        other => other.scale(),
+    };
     let whole = |sec: u32| {
         Epoch::maybe_from_gregorian(
             year,
@@ -233,17 +242,45 @@ pub fn parse_epoch(s: &str, ts: TimeSystem) -> Option<Epoch> {
     } else {
         whole(ss)?
     };
-    Some(base + Duration::from_total_nanoseconds(ns as i128))
+    let label = base + Duration::from_total_nanoseconds(ns as i128);
+    Some(match ts {
+        // IAU 2006 B3: TDB = TCB - L_B (TCB - T0) + TDB0; `label` holds the TCB reading as TDB.
+        TimeSystem::Tcb => {
+            let s = (label - Epoch::from_gregorian(2000, 1, 1, 12, 0, 0, 0, TimeScale::TDB)).to_seconds();
+            label - Unit::Second * (L_B * (s - T0_J2000) - TDB0)
+        }
+        // IAU 2000 B1.9: TT = TCG - L_G (TCG - T0); `label` holds the TCG reading as TT.
+        TimeSystem::Tcg => {
+            let s = (label - Epoch::from_gregorian(2000, 1, 1, 12, 0, 0, 0, TimeScale::TT)).to_seconds();
+            label - Unit::Second * (L_G * (s - T0_J2000))
+        }
+        _ => label,
+    })
 }
+
+/// `1 - d(TDB)/d(TCB)` (IAU 2006 resolution B3).
+pub const L_B: f64 = 1.550519768e-8;
+/// `1 - d(TT)/d(TCG)` (IAU 2000 resolution B1.9).
+pub const L_G: f64 = 6.969290134e-10;
+/// `TDB - TCB` at `T0` [s] (IAU 2006 resolution B3).
+pub const TDB0: f64 = -6.55e-5;
+/// `T0` = 1977-01-01T00:00:32.184 TT (JD 2443144.5003725), in seconds from J2000 (JD 2451545.0).
+pub const T0_J2000: f64 = (2443144.5003725 - 2451545.0) * 86400.0;
 
 /// `a - b` in SI seconds (taken in TAI, so that UTC leap seconds count).
 pub fn seconds_between(a: Epoch, b: Epoch) -> f64 {
     (a.to_time_scale(TimeScale::TAI) - b.to_time_scale(TimeScale::TAI)).to_seconds()
 }
 
-/// `a - b` in seconds of `scale`, both converted to it first (module doc).
+/// `a - b` in seconds of `scale`, both converted to it first (module doc); TCB and TCG
+/// intervals from the TDB and TT ones by their defining rates.
 pub fn seconds_in(a: Epoch, b: Epoch, scale: TimeScale) -> f64 {
-    (a.to_time_scale(scale) - b.to_time_scale(scale)).to_seconds()
+    let d = |s: TimeScale| (a.to_time_scale(s) - b.to_time_scale(s)).to_seconds();
+    match scale {
+        TimeScale::TCB => d(TimeScale::TDB) / (1.0 - L_B),
+        TimeScale::TCG => d(TimeScale::TT) / (1.0 - L_G),
+        s => d(s),
+    }
 }
 
 #[cfg(test)]
@@ -308,8 +345,10 @@ mod tests {
     fn tdb_and_tcb_against_the_sofa_example() {
         // SOFA "Time Scale and Calendar Tools", worked example: UTC 2006-01-15 21:24:37.5 is
         // TT 21:25:42.684000, TDB 21:25:42.684373, TCB 21:25:56.893952 (TDB - TT = +373 µs,
-        // TCB - TT = 14.209952 s). hifitime's TDB series is geocentric (SOFA's value includes a
-        // topocentric term of about 1 µs), so TDB - TT is asked to 10 µs.
+        // TCB - TT = 14.209952 s). hifitime's TDB series keeps the annual term only
+        // (0.001657 s sin(g + 0.0167 sin g)) and omits the Jupiter term of 22 µs amplitude that
+        // SOFA's full series has: it gives 352.8 µs here, 20 µs short; TDB - TT is asked to
+        // 25 µs. (On an interval of hours that offset changes by far less than 1 ns.)
         let utc = parse_epoch("2006-01-15T21:24:37.5", TimeSystem::Utc).unwrap();
         let tt = parse_epoch("2006-01-15T21:25:42.684", TimeSystem::Tt).unwrap();
         assert_eq!(seconds_between(tt, utc), 0.0, "TT - UTC = 32.184 s + 33 leap seconds");
@@ -317,17 +356,26 @@ mod tests {
         // The same label in TDB is the earlier instant by TDB - TT.
         let tdb_minus_tt = seconds_between(tt, tdb);
         println!("TDB - TT = {tdb_minus_tt:e} s (SOFA 3.73e-4 s)");
-        assert!((tdb_minus_tt - 3.73e-4).abs() < 1e-5, "{tdb_minus_tt}");
+        assert!((tdb_minus_tt - 3.73e-4).abs() < 2.5e-5, "{tdb_minus_tt}");
         let tcb = parse_epoch("2006-01-15T21:25:42.684", TimeSystem::Tcb).unwrap();
         let tcb_minus_tt = seconds_between(tt, tcb);
         println!("TCB - TT = {tcb_minus_tt} s (SOFA 14.209952 s)");
-        assert!((tcb_minus_tt - 14.209952).abs() < 1e-5, "{tcb_minus_tt}");
+        // TCB - TDB is exact; the rest is hifitime's TDB - TT.
+        assert!((tcb_minus_tt - 14.209952).abs() < 2.5e-5, "{tcb_minus_tt}");
+        let tcg = parse_epoch("2006-01-15T21:25:43.322690", TimeSystem::Tcg).unwrap();
+        let e = seconds_between(tcg, tt).abs();
+        println!("TCG reading of SOFA's TCG label vs TT: {e:e} s");
+        assert!(e < 1e-6, "{e}");
         // Over 7 h, TCB seconds outnumber TDB seconds by L_B: 0.39 ms.
         let a = parse_epoch("2025-03-01T00:00:00", TimeSystem::Tcb).unwrap();
         let b = parse_epoch("2025-03-01T07:00:00", TimeSystem::Tcb).unwrap();
         let in_tcb = seconds_in(b, a, TimeScale::TCB);
         let in_tdb = seconds_in(b, a, TimeScale::TDB);
-        assert_eq!(in_tcb, 25200.0);
-        assert!((in_tcb - in_tdb - 25200.0 * 1.550519768e-8).abs() < 2e-6, "{}", in_tcb - in_tdb);
+        assert!((in_tcb - 25200.0).abs() < 1e-9, "{in_tcb}");
+        assert!(
+            (in_tcb - in_tdb - 25200.0 * 1.550519768e-8).abs() < 2e-6,
+            "{}",
+            in_tcb - in_tdb
+        );
     }
 }

@@ -52,6 +52,8 @@ struct El {
     end_line: usize,
     attrs: Vec<(String, String)>,
     text: String,
+    /// Line of the first non-blank text.
+    text_line: usize,
     kids: Vec<El>,
 }
 
@@ -67,7 +69,12 @@ struct Lines(Vec<usize>);
 impl Lines {
     fn new(text: &str) -> Self {
         let mut v = vec![0];
-        v.extend(text.bytes().enumerate().filter(|(_, b)| *b == b'\n').map(|(i, _)| i + 1));
+        v.extend(
+            text.bytes()
+                .enumerate()
+                .filter(|(_, b)| *b == b'\n')
+                .map(|(i, _)| i + 1),
+        );
         Self(v)
     }
     fn of(&self, pos: u64) -> usize {
@@ -98,7 +105,7 @@ fn tree(text: &str, path: &Path) -> Result<El, MissionError> {
                 format!("not well-formed NDM/XML: {e}"),
             )
         })?;
-        let line = lines.of(before + 1);
+        let line = lines.of(before);
         let start = |b: &quick_xml::events::BytesStart| -> Result<El, MissionError> {
             let mut attrs = Vec::new();
             for a in b.attributes() {
@@ -120,7 +127,13 @@ fn tree(text: &str, path: &Path) -> Result<El, MissionError> {
             match stack.last_mut() {
                 Some(p) => p.kids.push(el),
                 None if root.is_none() => root = Some(el),
-                None => return Err(bad(el.line, &el.name, "a second root element: one message per file".into())),
+                None => {
+                    return Err(bad(
+                        el.line,
+                        &el.name,
+                        "a second root element: one message per file".into(),
+                    ))
+                }
             }
             Ok(())
         };
@@ -131,16 +144,22 @@ fn tree(text: &str, path: &Path) -> Result<El, MissionError> {
                 close(el, &mut stack)?;
             }
             Event::End(_) => {
-                let mut el = stack.pop().ok_or_else(|| bad(line, "XML", "end tag without a start".into()))?;
+                let mut el = stack
+                    .pop()
+                    .ok_or_else(|| bad(line, "XML", "end tag without a start".into()))?;
                 el.end_line = lines.of(r.buffer_position());
                 close(el, &mut stack)?;
             }
             Event::Text(t) => {
-                let s = t
-                    .decode()
-                    .map_err(|e| bad(line, "XML", format!("bad text: {e}")))?;
+                let s = t.decode().map_err(|e| bad(line, "XML", format!("bad text: {e}")))?;
                 match stack.last_mut() {
-                    Some(top) => top.text.push_str(&s),
+                    Some(top) => {
+                        if top.text.trim().is_empty() && !s.trim().is_empty() {
+                            let lead = &s[..s.len() - s.trim_start().len()];
+                            top.text_line = line + lead.matches('\n').count();
+                        }
+                        top.text.push_str(&s)
+                    }
                     None if s.trim().is_empty() => {}
                     None => return Err(kvn_outside(path, line, s.trim())),
                 }
@@ -229,9 +248,7 @@ fn leaf<'a>(e: &'a El, path: &Path) -> Result<&'a str, MissionError> {
             path,
             e.line,
             &e.name,
-            format!(
-                "`{t}`: a unit in brackets is KVN-only; NDM/XML gives units in a `units` attribute"
-            ),
+            format!("`{t}`: a unit in brackets is KVN-only; NDM/XML gives units in a `units` attribute"),
         ));
     }
     if t.contains('\n') && e.name != "COMMENT" {
@@ -246,7 +263,7 @@ fn structural(e: &El, path: &Path) -> Result<(), MissionError> {
     if t.is_empty() {
         Ok(())
     } else {
-        Err(kvn_outside(path, e.line, t))
+        Err(kvn_outside(path, e.text_line.max(e.line), t))
     }
 }
 
@@ -309,7 +326,12 @@ fn state_vector(sv: &El, out: &mut Out, path: &Path) -> Result<(), MissionError>
         } else if let Some(i) = STATE.iter().position(|s| *s == k.name) {
             vals[i] = Some(number(k, path)?);
         } else {
-            return Err(unexpected(k, "stateVector", "EPOCH, X .. Z_DOT, X_DDOT .. Z_DDOT", path));
+            return Err(unexpected(
+                k,
+                "stateVector",
+                "EPOCH, X .. Z_DOT, X_DDOT .. Z_DDOT",
+                path,
+            ));
         }
     }
     let epoch = epoch.ok_or_else(|| err(path, sv.line, "EPOCH", "<stateVector> without <EPOCH>"))?;
@@ -340,7 +362,12 @@ fn covariance(c: &El, out: &mut Out, path: &Path) -> Result<(), MissionError> {
                     })
                 });
                 let Some((i, j)) = cell else {
-                    return Err(unexpected(k, "covarianceMatrix", "EPOCH, COV_REF_FRAME, CX_X .. CZ_DOT_Z_DOT", path));
+                    return Err(unexpected(
+                        k,
+                        "covarianceMatrix",
+                        "EPOCH, COV_REF_FRAME, CX_X .. CZ_DOT_Z_DOT",
+                        path,
+                    ));
                 };
                 if first_value_line == c.line {
                     first_value_line = k.line;
@@ -480,9 +507,14 @@ pub(crate) fn to_kvn(text: &str, kind: &str, path: &Path) -> Result<(String, Vec
             format!("<{kind}> needs id=\"{id}\" (found {:?})", root.attr("id").unwrap_or("")),
         ));
     }
-    let version = root
-        .attr("version")
-        .ok_or_else(|| err(path, root.line, "version", format!("<{kind}> without a version attribute")))?;
+    let version = root.attr("version").ok_or_else(|| {
+        err(
+            path,
+            root.line,
+            "version",
+            format!("<{kind}> without a version attribute"),
+        )
+    })?;
     structural(&root, path)?;
     let mut out = Out {
         text: String::new(),
@@ -560,14 +592,7 @@ fn segment(seg: &El, kind: &str, out: &mut Out, path: &Path) -> Result<(), Missi
                     }
                     covariance(d, out, path)?;
                 }
-                _ => {
-                    return Err(unexpected(
-                        d,
-                        "data",
-                        "<stateVector>s, then <covarianceMatrix>es",
-                        path,
-                    ))
-                }
+                _ => return Err(unexpected(d, "data", "<stateVector>s, then <covarianceMatrix>es", path)),
             }
         }
         if in_cov {
@@ -641,7 +666,8 @@ mod tests {
 
     #[test]
     fn lines_are_kept_and_compact_files_mapped() {
-        let x = "<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\n<header>\n<CREATION_DATE>2025-001T00:00:00</CREATION_DATE>\n\
+        let x =
+            "<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\n<header>\n<CREATION_DATE>2025-001T00:00:00</CREATION_DATE>\n\
                  <ORIGINATOR>X</ORIGINATOR></header>\n<body/></oem>";
         let (k, map) = to_kvn(x, "oem", Path::new("f")).unwrap();
         let lines: Vec<&str> = k.lines().collect();
@@ -649,13 +675,21 @@ mod tests {
         assert_eq!(lines[2], "CREATION_DATE = 2025-001T00:00:00");
         // ORIGINATOR is on XML line 4, as is nothing else: kept there.
         assert_eq!((lines[3], map[3]), ("ORIGINATOR = X", 4));
-        let e = to_kvn("<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\nMETA_START\n</oem>", "oem", Path::new("f"))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("f:1: field `META_START`") && e.contains("KVN-only"), "{e}");
-        let e = to_kvn("<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\n<header>\n</head></oem>", "oem", Path::new("f"))
-            .unwrap_err()
-            .to_string();
+        let e = to_kvn(
+            "<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\nMETA_START\n</oem>",
+            "oem",
+            Path::new("f"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("f:2: field `META_START`") && e.contains("KVN-only"), "{e}");
+        let e = to_kvn(
+            "<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\n<header>\n</head></oem>",
+            "oem",
+            Path::new("f"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("not well-formed"), "{e}");
     }
 }

@@ -129,7 +129,7 @@ CASES = [
     ("xml_missing_object_id", "invalid", "aem_v1_euler.xml", ("delete", "        <OBJECT_ID>"), "<metadata>", 1, "OBJECT_ID", "mandatory metadata element missing"),
     ("xml_unknown_keyword", "invalid", "oem_v2_accel_cov.xml", ("after", "        <STOP_TIME>", "        <INTERPOLATIONS>HERMITE</INTERPOLATIONS>"), "INTERPOLATIONS", 1, "INTERPOLATIONS", "unknown metadata element"),
     ("xml_unexpected_element", "invalid", "aem_v2_quaternion.xml", ("replace", "<quaternionState>", "<quaternionState><EXTRA>1</EXTRA>"), "<EXTRA>", 1, "EXTRA", "an element the schema does not have (numbers are read in order)"),
-    ("xml_wrong_root", "invalid", "oem_v1_annex.xml", ("replace", '<oem id="CCSDS_OEM_VERS"', '<opm id="CCSDS_OEM_VERS"'), "<opm", 1, "opm", "an OPM is not an OEM"),
+    ("xml_wrong_root", "invalid", "oem_v1_annex.xml", ("replace_all", "oem", "opm"), "<opm", 1, "opm", "an OPM is not an OEM"),
     ("xml_wrong_id", "invalid", "aem_v1_euler.xml", ("replace", 'id="CCSDS_AEM_VERS"', 'id="CCSDS_OEM_VERS"'), "<aem", 1, "id", "the id attribute names the message"),
     ("xml_unsorted", "invalid", "aem_v2_spin_nutation.xml", ("replace", "<EPOCH>2025-03-01T00:30:00</EPOCH>", "<EPOCH>2025-03-01T00:10:00</EPOCH>"), "2025-03-01T00:10:00", 1, "EPOCH", "epochs must increase (the KVN rules apply, at the XML line)"),
     # ---- AEM: standard-valid but refused by this reader
@@ -143,6 +143,9 @@ CASES = [
 
 
 def edit(text, op):
+    if op[0] == "replace_all":
+        assert op[1] in text, op
+        return text.replace(op[1], op[2])
     if op[0] == "replace":
         assert op[1] in text, op
         return text.replace(op[1], op[2], 1)

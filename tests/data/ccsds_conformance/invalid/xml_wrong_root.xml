@@ -115,4 +115,4 @@
       </data>
     </segment>
   </body>
-</oem>
+</opm>
