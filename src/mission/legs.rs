@@ -533,6 +533,42 @@ mod tests {
     }
 
     #[test]
+    fn data_cuts_start_new_arcs_and_nothing_is_detected_across() {
+        // A velocity jump exactly at a gap is the gap, not also a manoeuvre; a hole cuts a leg
+        // that nothing else would cut.
+        let mut m = line(60, 5000.0, 20, 0.05);
+        m.cuts.push(DataCut {
+            index: 20,
+            kind: GapKind::Segment,
+            note: "gap".into(),
+        });
+        m.cuts.push(DataCut {
+            index: 40,
+            kind: GapKind::InSegment,
+            note: "hole".into(),
+        });
+        let legs = segment(&m, &SegmentConfig::default());
+        let got: Vec<(&str, usize, usize, LegEnd)> = legs
+            .iter()
+            .map(|l| (l.id.as_str(), l.start, l.end, l.ended_by))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                ("1.1", 0, 20, LegEnd::SegmentGap),
+                ("2.1", 20, 40, LegEnd::DataGap),
+                ("3.1", 40, 60, LegEnd::EndOfMission),
+            ]
+        );
+        assert!(legs_table(&legs, &m).contains("segment-gap"));
+        // Without the cuts the jump is a manoeuvre and the rest one arc.
+        m.cuts.clear();
+        let legs = segment(&m, &SegmentConfig::default());
+        assert_eq!(legs.len(), 2);
+        assert_eq!(legs[0].ended_by, LegEnd::Manoeuvre);
+    }
+
+    #[test]
     fn lagrange_is_exact_on_quadratics() {
         let ts = [0.0, 1.0, 3.0];
         let f = |t: f64| Vector3::new(t * t, 2.0 * t - 1.0, 5.0);

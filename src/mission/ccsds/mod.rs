@@ -1,4 +1,4 @@
-//! CCSDS Navigation Data Messages as mission input (KVN, and NDM/XML through [`xml`]).
+//! CCSDS Navigation Data Messages as mission input (KVN, and NDM/XML through the `xml` module).
 //!
 //! A small TOML manifest names four files (paths relative to the manifest):
 //!
@@ -449,7 +449,7 @@ impl Aem {
     }
 }
 
-/// Parse an OEM, KVN or NDM/XML ([`xml`]); `path` is used in messages.
+/// Parse an OEM, KVN or NDM/XML (the `xml` module); `path` is used in messages.
 pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
     if xml::is_xml(text) {
         let (kvn, map) = xml::to_kvn(text, "oem", path)?;
@@ -460,7 +460,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
     oem::parse_oem_kvn(text, path)
 }
 
-/// Parse an AEM, KVN or NDM/XML ([`xml`]); `path` is used in messages.
+/// Parse an AEM, KVN or NDM/XML (the `xml` module); `path` is used in messages.
 pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
     if xml::is_xml(text) {
         let (kvn, map) = xml::to_kvn(text, "aem", path)?;
