@@ -34,10 +34,8 @@ fn parse(path: &Path) -> Result<(), MissionError> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("oem") => ccsds::parse_oem(&text, path).map(|_| ()),
         Some("aem") => ccsds::parse_aem(&text, path).map(|_| ()),
-        Some("xml") if path.file_name().unwrap().to_string_lossy().starts_with("oem") => {
-            ccsds::parse_oem(&text, path).map(|_| ())
-        }
-        Some("xml") => ccsds::parse_aem(&text, path).map(|_| ()),
+        Some("xml") if text.contains("<aem") => ccsds::parse_aem(&text, path).map(|_| ()),
+        Some("xml") => ccsds::parse_oem(&text, path).map(|_| ()),
         other => panic!("{}: unknown extension {other:?}", path.display()),
     }
 }

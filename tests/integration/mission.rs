@@ -271,7 +271,12 @@ fn ccsds_bad_inputs_name_file_line_and_field() {
             "bad.aem:18: field `Q3`",
         ),
         (
-            good.replacen("2025-001T00:01:00 ", "2025-001T00:00:00 ", 1),
+            // The same epoch with other values: a conflicting duplicate (an exact one is dropped).
+            good.replacen(
+                &format!("2025-001T00:01:00 0 0 {h} {h}"),
+                &format!("2025-001T00:00:00 0 {h} 0 {h}"),
+                1,
+            ),
             "bad.aem:19: field `EPOCH`",
         ),
         (

@@ -1,4 +1,4 @@
-//! CCSDS Navigation Data Messages as mission input (KVN text form only).
+//! CCSDS Navigation Data Messages as mission input (KVN, and NDM/XML through the `xml` module).
 //!
 //! A small TOML manifest names four files (paths relative to the manifest):
 //!
@@ -13,7 +13,9 @@
 //!
 //! # Messages
 //!
-//! Every file is read against the keyword tables of its message type and version
+//! A file that starts with `<` is NDM/XML and is translated into KVN first (module `xml`:
+//! the same rules, errors at the XML line and element). Every file is read against the keyword
+//! tables of its message type and version
 //! ([`kvn`]): the header (`CCSDS_*_VERS` first; `CREATION_DATE`, `ORIGINATOR` mandatory;
 //! `MESSAGE_ID`, `CLASSIFICATION` from ODM 3.0 / ADM 2.0), then one or more segments
 //! `META_START .. META_STOP` + data. A missing mandatory keyword, an unknown keyword, a keyword
@@ -447,7 +449,7 @@ impl Aem {
     }
 }
 
-/// Parse an OEM, KVN or NDM/XML ([`xml`]); `path` is used in messages.
+/// Parse an OEM, KVN or NDM/XML (the `xml` module); `path` is used in messages.
 pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
     if xml::is_xml(text) {
         let (kvn, map) = xml::to_kvn(text, "oem", path)?;
@@ -458,7 +460,7 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Oem, MissionError> {
     oem::parse_oem_kvn(text, path)
 }
 
-/// Parse an AEM, KVN or NDM/XML ([`xml`]); `path` is used in messages.
+/// Parse an AEM, KVN or NDM/XML (the `xml` module); `path` is used in messages.
 pub fn parse_aem(text: &str, path: &Path) -> Result<Aem, MissionError> {
     if xml::is_xml(text) {
         let (kvn, map) = xml::to_kvn(text, "aem", path)?;

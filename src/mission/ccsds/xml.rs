@@ -52,6 +52,8 @@ struct El {
     end_line: usize,
     attrs: Vec<(String, String)>,
     text: String,
+    /// Line of the first non-blank text.
+    text_line: usize,
     kids: Vec<El>,
 }
 
@@ -103,7 +105,7 @@ fn tree(text: &str, path: &Path) -> Result<El, MissionError> {
                 format!("not well-formed NDM/XML: {e}"),
             )
         })?;
-        let line = lines.of(before + 1);
+        let line = lines.of(before);
         let start = |b: &quick_xml::events::BytesStart| -> Result<El, MissionError> {
             let mut attrs = Vec::new();
             for a in b.attributes() {
@@ -151,7 +153,13 @@ fn tree(text: &str, path: &Path) -> Result<El, MissionError> {
             Event::Text(t) => {
                 let s = t.decode().map_err(|e| bad(line, "XML", format!("bad text: {e}")))?;
                 match stack.last_mut() {
-                    Some(top) => top.text.push_str(&s),
+                    Some(top) => {
+                        if top.text.trim().is_empty() && !s.trim().is_empty() {
+                            let lead = &s[..s.len() - s.trim_start().len()];
+                            top.text_line = line + lead.matches('\n').count();
+                        }
+                        top.text.push_str(&s)
+                    }
                     None if s.trim().is_empty() => {}
                     None => return Err(kvn_outside(path, line, s.trim())),
                 }
@@ -255,7 +263,7 @@ fn structural(e: &El, path: &Path) -> Result<(), MissionError> {
     if t.is_empty() {
         Ok(())
     } else {
-        Err(kvn_outside(path, e.line, t))
+        Err(kvn_outside(path, e.text_line.max(e.line), t))
     }
 }
 
@@ -674,7 +682,7 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("f:1: field `META_START`") && e.contains("KVN-only"), "{e}");
+        assert!(e.contains("f:2: field `META_START`") && e.contains("KVN-only"), "{e}");
         let e = to_kvn(
             "<oem id=\"CCSDS_OEM_VERS\" version=\"2.0\">\n<header>\n</head></oem>",
             "oem",
