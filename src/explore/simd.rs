@@ -385,8 +385,7 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
             k4.0[l] = pick.2 as f64;
             k6.0[l] = pick.3 as f64;
         }
-        for i in 0..n {
-            let (a, b) = (cand[0][i], cand[1][i]);
+        for (a, b) in cand[0].iter().zip(&cand[1]) {
             let mut q: [V; 6] = std::array::from_fn(|j| select(second, b[j], a[j]));
             q[3] += k4 * (2.0 * PI);
             q[5] += k6 * (2.0 * PI);
@@ -531,8 +530,8 @@ fn start_key(ev: &Evaluator, wrist: &[[V; 6]], tau: &[f64], flag: &mut M) -> [(f
     let mut chord = V::splat(f64::NEG_INFINITY);
     for (i, w) in wrist.windows(2).enumerate() {
         let dt = tau[i + 1] - tau[i];
-        for j in 3..6 {
-            chord = chord.max(((w[1][j] - w[0][j]) / dt).abs() - ev.v_lim[j]);
+        for (j, v_lim) in ev.v_lim.iter().enumerate().skip(3) {
+            chord = chord.max(((w[1][j] - w[0][j]) / dt).abs() - *v_lim);
         }
     }
     let mut out = [(0.0, 0.0, 0, 0); LANES];

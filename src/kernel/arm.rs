@@ -728,12 +728,12 @@ pub fn gram<T: Real>(cols: &[Vec3<T>; 6]) -> [T; 6] {
         cols[0].y * cols[0].z,
     ];
     for c in &cols[1..] {
-        a[0] = a[0] + c.x * c.x;
-        a[1] = a[1] + c.y * c.y;
-        a[2] = a[2] + c.z * c.z;
-        a[3] = a[3] + c.x * c.y;
-        a[4] = a[4] + c.x * c.z;
-        a[5] = a[5] + c.y * c.z;
+        a[0] += c.x * c.x;
+        a[1] += c.y * c.y;
+        a[2] += c.z * c.z;
+        a[3] += c.x * c.y;
+        a[4] += c.x * c.z;
+        a[5] += c.y * c.z;
     }
     a
 }

@@ -8,7 +8,8 @@ use super::real::Real;
 use crate::rotation::Pose;
 use nalgebra::{Matrix3, Vector3};
 
-/// A 3-vector.
+/// A 3-vector. Its arithmetic methods (`add`, `sub`, `neg`, ...) are plain methods rather than
+/// operator traits, so that every operation in the kernel reads in the order it is evaluated.
 #[derive(Clone, Copy, Debug)]
 pub struct Vec3<T> {
     pub x: T,
@@ -16,6 +17,7 @@ pub struct Vec3<T> {
     pub z: T,
 }
 
+#[allow(clippy::should_implement_trait)]
 impl<T: Real> Vec3<T> {
     #[inline(always)]
     pub fn new(x: T, y: T, z: T) -> Self {
