@@ -72,7 +72,7 @@ $(cat $R/legs/legs.txt)
 
 $(cat results/CHANGES.md 2>/dev/null || true)
 
-## Setup plans: the lamp pose and the rail per leg (DESIGN §12)
+## Setup plans: the lamp pose and the rail per leg (docs/method.md §12)
 
 \`raffaello plan $R/itokawa.csv --scale 1/2000 --out $R/plan_1_2000\` (built-in lamp family and rail
 candidates), then \`raffaello map $R/itokawa.csv --scale 1/2000 --plan $R/plan_1_2000/plan.json --out $R/map_1_2000_planned\`;

@@ -1,4 +1,4 @@
-//! The one verdict for a candidate x (DESIGN §6 "One verdict"): the continuous joint path of both
+//! The one verdict for a candidate x (docs/method.md §6): the continuous joint path of both
 //! robots over a leg, in sample order, and the 161 rows evaluated on it. The explorer (CPU),
 //! the WGSL shader (which mirrors this file), the SQP (values and finite-difference gradients),
 //! downsampling, the slicer, `map-at`, `map`, the snapshot and the dataset all judge x here.
