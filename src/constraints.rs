@@ -272,11 +272,6 @@ impl<T: Real> Cap<T> {
     pub fn distance(&self, o: &Cap<T>) -> T {
         segment_distance_pre(self.a, self.d, self.dd, o.a, o.d, o.dd) - self.r - o.r
     }
-    /// Squared segment length (a degenerate capsule is a ball).
-    #[inline(always)]
-    pub fn length_squared(&self) -> T {
-        self.dd
-    }
     /// Bounding sphere: centre and radius (half-length plus radius).
     #[inline(always)]
     fn sphere(&self) -> (Vec3<T>, T) {

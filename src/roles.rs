@@ -91,18 +91,6 @@ impl Hemisphere {
             Hemisphere::South
         }
     }
-
-    /// The hemisphere of a sign as files write it (+1 North, -1 South); `None` for any other
-    /// value (0, NaN).
-    pub fn of_sign(s: f64) -> Option<Self> {
-        if s == 1.0 {
-            Some(Hemisphere::North)
-        } else if s == -1.0 {
-            Some(Hemisphere::South)
-        } else {
-            None
-        }
-    }
 }
 
 impl std::fmt::Display for Hemisphere {
@@ -194,10 +182,10 @@ mod tests {
 
     #[test]
     fn hemisphere_signs() {
-        assert_eq!(Hemisphere::of_sign(1.0), Some(Hemisphere::North));
-        assert_eq!(Hemisphere::of_sign(-1.0), Some(Hemisphere::South));
-        assert_eq!(Hemisphere::of_sign(0.0), None);
-        assert_eq!(Hemisphere::of_sign(f64::NAN), None);
+        assert_eq!(Hemisphere::of_written_sign(1.0), Some(Hemisphere::North));
+        assert_eq!(Hemisphere::of_written_sign(-1.0), Some(Hemisphere::South));
+        assert_eq!(Hemisphere::of_written_sign(0.0), None);
+        assert_eq!(Hemisphere::of_written_sign(f64::NAN), None);
         assert_eq!(Hemisphere::of_z(0.0), Hemisphere::North);
         assert_eq!(Hemisphere::of_z(-1e-300).sign(), -1.0);
         assert_eq!(Hemisphere::of_written_sign(0.5), Some(Hemisphere::North));

@@ -347,14 +347,6 @@ pub struct Chain<T> {
     pub flange: Pose3<T>,
 }
 
-impl<T: Real> Chain<T> {
-    /// Wrist centre (origin of joints 4–6).
-    #[inline(always)]
-    pub fn wrist_centre(&self) -> Vec3<T> {
-        self.p[4]
-    }
-}
-
 /// The Rodrigues matrix of joint `i` at `q`: `I + [a]x sin q + [a]x^2 (1 - cos q)`.
 #[inline(always)]
 pub fn joint_rot<T: Real>(arm: &Arm, i: usize, q: T) -> Mat3<T> {

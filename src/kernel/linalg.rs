@@ -86,10 +86,6 @@ impl<T: Real> Vec3<T> {
             _ => self.z,
         }
     }
-    #[inline(always)]
-    pub fn select(m: T::Mask, a: Self, b: Self) -> Self {
-        Self::new(T::select(m, a.x, b.x), T::select(m, a.y, b.y), T::select(m, a.z, b.z))
-    }
 }
 
 impl Vec3<f64> {
