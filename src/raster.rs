@@ -20,10 +20,15 @@
 //! 3. Shadows. The triangles facing the lamp (all of them on a mesh that is not closed and wound
 //!    outwards) are binned by their bounding boxes on a grid of cells (half a mean edge length, at
 //!    most 4096 a side) in the plane normal to the lamp axis `s` (collimated), each with its
-//!    highest `h = p·s`. A lit surface point `p` (offset as in the reference) is in shadow when
-//!    the reference's shadow ray `p + t s`, `t > 0`, hits one of the triangles of its cell that
-//!    reach above it: every triangle the ray can cross is there, so the verdict is the
-//!    reference's.
+//!    highest `h = p·s`, sorted by it. A lit surface point `p` (offset as in the reference) is in
+//!    shadow when the reference's shadow ray `p + t s`, `t > 0`, hits one of the triangles of its
+//!    cell that reach above it: every triangle the ray can cross is there, so the verdict is the
+//!    reference's. The scan stops at the first triangle below `p`, and skips the triangle `p`
+//!    lies on (the ray leaves its plane: the reference's test gives `t < 0` there).
+//! 4. Buffers. The vertex projections, the id and depth buffers and the shadow grid are kept by
+//!    the calling thread from one frame to the next (about 80 MB on the dataset's default scene),
+//!    so a frame does not fault fresh pages in; the triangles' edges and normals are the mesh's,
+//!    computed once ([`Mesh::face_normal`]).
 //!
 //! Frames therefore differ from the reference only where a triangle that no neighbouring sample
 //! names is the first one hit (features smaller than a sample); the test
@@ -37,6 +42,7 @@ use crate::rotation::Pose;
 use crate::shape::{Hit, Mesh};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
+use std::cell::RefCell;
 
 /// No triangle at this sample or texel.
 const NONE: u32 = u32::MAX;
@@ -46,8 +52,66 @@ const BAND_ROWS: usize = 16;
 const SHADOW_MAX_SIDE: f64 = 4096.0;
 /// Cells of the shadow grid per mean edge length.
 const SHADOW_CELLS_PER_EDGE: f64 = 2.0;
+/// Bands of rows in which the shadow grid is filled in parallel.
+const SHADOW_BANDS: usize = 8;
+/// Height levels of the shadow grid's sort.
+const SHADOW_LEVELS: usize = 4096;
 /// Margin of the ideal radius within which the projection is used, over the image's largest.
 const RADIUS_MARGIN: f64 = 1.25;
+
+/// `v.floor() as i64` (saturating, NaN to 0) without the library call that `floor` compiles to
+/// on the baseline x86-64 target.
+#[inline]
+fn floor_i(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) > v {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `v.ceil() as i64`, as [`floor_i`].
+#[inline]
+fn ceil_i(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) < v {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
+/// The buffers of one frame, kept by the calling thread between frames: a frame of the
+/// dataset's default scene fills about 80 MB of them, which the allocator would otherwise hand
+/// back to the system and fault in again (zeroed) on the next frame.
+#[derive(Default)]
+struct Scratch {
+    xy: Vec<[f64; 2]>,
+    inv_z: Vec<f64>,
+    keep: Vec<bool>,
+    id: Vec<u32>,
+    depth: Vec<f64>,
+    bins: Vec<Vec<u32>>,
+    abh: Vec<[f64; 3]>,
+    boxes: Vec<Option<([u32; 4], Item)>>,
+    first: Vec<u32>,
+    order: Vec<u32>,
+    live: Vec<([u32; 4], Item)>,
+    count: Vec<u32>,
+    start: Vec<u32>,
+    items: Vec<Item>,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+/// `v` emptied and refilled with `n` copies of `x`, keeping its allocation.
+fn refill<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
+    v.clear();
+    v.resize(n, x);
+}
 
 /// Counts of one fast frame: how often the exact tests named by the buffers did not decide.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -60,6 +124,9 @@ pub struct RasterStats {
     pub bvh_primary: usize,
     /// Shadow rays (tested on the shadow grid's triangles).
     pub shadow_rays: usize,
+    /// Exact triangle tests made by the shadow rays (the grid's candidates that reach above
+    /// the point and whose box holds it).
+    pub shadow_tests: usize,
 }
 
 /// Triangle ids with the largest depth value per sample over a window of a grid.
@@ -97,6 +164,7 @@ fn rasterise(
     keep: Option<&[bool]>,
     grid_w: usize,
     grid_h: usize,
+    sc: &mut Scratch,
 ) -> IdBuffer {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in xy {
@@ -105,10 +173,10 @@ fn rasterise(
             hi[k] = hi[k].max(p[k]);
         }
     }
-    let x0 = (lo[0].floor() as i64 - 1).max(0);
-    let y0 = (lo[1].floor() as i64 - 1).max(0);
-    let x1 = (hi[0].ceil() as i64 + 1).min(grid_w as i64 - 1);
-    let y1 = (hi[1].ceil() as i64 + 1).min(grid_h as i64 - 1);
+    let x0 = (floor_i(lo[0]) - 1).max(0);
+    let y0 = (floor_i(lo[1]) - 1).max(0);
+    let x1 = (ceil_i(hi[0]) + 1).min(grid_w as i64 - 1);
+    let y1 = (ceil_i(hi[1]) + 1).min(grid_h as i64 - 1);
     if x1 < x0 || y1 < y0 || !lo[0].is_finite() {
         return IdBuffer {
             x0: 0,
@@ -121,16 +189,18 @@ fn rasterise(
     }
     let (w, h) = ((x1 - x0 + 1) as usize, (y1 - y0 + 1) as usize);
     let bands = h.div_ceil(BAND_ROWS);
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands];
+    let mut bins = std::mem::take(&mut sc.bins);
+    bins.iter_mut().for_each(Vec::clear);
+    bins.resize_with(bands, Vec::new);
     for (ti, t) in tris.iter().enumerate() {
         if keep.is_some_and(|k| !k[ti]) {
             continue;
         }
         let [a, b, c] = t.map(|i| xy[i as usize]);
-        let ymin = a[1].min(b[1]).min(c[1]).ceil() as i64;
-        let ymax = a[1].max(b[1]).max(c[1]).floor() as i64;
-        let xmin = a[0].min(b[0]).min(c[0]).ceil() as i64;
-        let xmax = a[0].max(b[0]).max(c[0]).floor() as i64;
+        let ymin = ceil_i(a[1].min(b[1]).min(c[1]));
+        let ymax = floor_i(a[1].max(b[1]).max(c[1]));
+        let xmin = ceil_i(a[0].min(b[0]).min(c[0]));
+        let xmax = floor_i(a[0].max(b[0]).max(c[0]));
         let (r0, r1) = (ymin.max(y0), ymax.min(y1));
         if r1 < r0 || xmax.min(x1) < xmin.max(x0) {
             continue;
@@ -140,8 +210,10 @@ fn rasterise(
             bin.push(ti as u32);
         }
     }
-    let mut id = vec![NONE; w * h];
-    let mut dep = vec![f64::NEG_INFINITY; w * h];
+    let mut id = std::mem::take(&mut sc.id);
+    let mut dep = std::mem::take(&mut sc.depth);
+    refill(&mut id, w * h, NONE);
+    refill(&mut dep, w * h, f64::NEG_INFINITY);
     id.par_chunks_mut(w * BAND_ROWS)
         .zip(dep.par_chunks_mut(w * BAND_ROWS))
         .zip(bins.par_iter())
@@ -158,10 +230,10 @@ fn rasterise(
                     continue;
                 }
                 let inv = 1.0 / area;
-                let r0 = (a[1].min(b[1]).min(c[1]).ceil() as i64).max(by0);
-                let r1 = (a[1].max(b[1]).max(c[1]).floor() as i64).min(by1);
-                let c0 = (a[0].min(b[0]).min(c[0]).ceil() as i64).max(x0);
-                let c1 = (a[0].max(b[0]).max(c[0]).floor() as i64).min(x1);
+                let r0 = ceil_i(a[1].min(b[1]).min(c[1])).max(by0);
+                let r1 = floor_i(a[1].max(b[1]).max(c[1])).min(by1);
+                let c0 = ceil_i(a[0].min(b[0]).min(c[0])).max(x0);
+                let c1 = floor_i(a[0].max(b[0]).max(c[0])).min(x1);
                 // Barycentric weights of a and b (signed areas over the whole) are affine in the
                 // point: value at (c0, y) plus a step per column.
                 let (sa, sb) = ((b[1] - c[1]) * inv, (c[1] - a[1]) * inv);
@@ -189,6 +261,7 @@ fn rasterise(
                 }
             }
         });
+    sc.bins = bins;
     IdBuffer {
         x0,
         y0,
@@ -248,15 +321,15 @@ struct Item {
 }
 
 impl ShadowGrid {
-    fn new(mesh: &Mesh, s: &Vector3<f64>) -> ShadowGrid {
+    fn new(mesh: &Mesh, s: &Vector3<f64>, sc: &mut Scratch) -> ShadowGrid {
         let helper = if s.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         let e1 = s.cross(&helper).normalize();
         let e2 = s.cross(&e1);
-        let abh: Vec<[f64; 3]> = mesh
-            .vertices
+        let mut abh = std::mem::take(&mut sc.abh);
+        mesh.vertices
             .par_iter()
             .map(|p| [p.dot(&e1), p.dot(&e2), p.dot(s)])
-            .collect();
+            .collect_into_vec(&mut abh);
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &abh {
             for k in 0..2 {
@@ -271,14 +344,15 @@ impl ShadowGrid {
         let ny = ((hi[1] - origin[1]) / cell).ceil() as usize + 2;
         // Cell ranges of every triangle that can be the last one crossed towards the lamp (on a
         // closed outward mesh the faces towards the lamp; otherwise all), grown by 1e-9 cell.
-        let boxes: Vec<Option<([usize; 4], Item)>> = mesh
-            .triangles
+        let mut boxes = std::mem::take(&mut sc.boxes);
+        mesh.triangles
             .par_iter()
-            .map(|t| {
+            .enumerate()
+            .map(|(ti, t)| {
                 let [a, b, c] = t.map(|i| abh[i as usize]);
                 if mesh.is_outward() {
-                    let [pa, pb, pc] = t.map(|i| mesh.vertices[i as usize]);
-                    if (pb - pa).cross(&(pc - pa)).dot(s) <= 0.0 {
+                    let towards = mesh.face_normal(ti as u32).dot(s);
+                    if towards <= 0.0 || towards.is_nan() {
                         return None;
                     }
                 }
@@ -287,12 +361,12 @@ impl ShadowGrid {
                 let x1 = f(a[0].max(b[0]).max(c[0]), origin[0]) + 1e-9;
                 let y0 = f(a[1].min(b[1]).min(c[1]), origin[1]) - 1e-9;
                 let y1 = f(a[1].max(b[1]).max(c[1]), origin[1]) + 1e-9;
-                let cl = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n - 1);
+                let cl = |v: f64, n: usize| (floor_i(v).max(0) as usize).min(n - 1) as u32;
                 // f32 bounds rounded outwards by far more than their rounding error.
                 let (dn, up) = (|v: f64| (v - 1e-3) as f32, |v: f64| (v + 1e-3) as f32);
                 let hmax = a[2].max(b[2]).max(c[2]);
                 let item = Item {
-                    tri: 0,
+                    tri: ti as u32,
                     hmax: (hmax + 1e-6 * extent) as f32,
                     x0: dn(x0),
                     x1: up(x1),
@@ -301,19 +375,67 @@ impl ShadowGrid {
                 };
                 Some(([cl(x0, nx), cl(x1, nx), cl(y0, ny), cl(y1, ny)], item))
             })
-            .collect();
-        let mut count = vec![0u32; nx * ny + 1];
-        for ([x0, x1, y0, y1], _) in boxes.iter().flatten() {
-            for y in *y0..=*y1 {
-                for x in *x0..=*x1 {
-                    count[y * nx + x + 1] += 1;
-                }
+            .collect_into_vec(&mut boxes);
+        // The triangles by decreasing height, so that every cell's list comes out sorted and a
+        // query stops at the first triangle that does not reach above its point: a counting sort
+        // on SHADOW_LEVELS height levels (ids ascending within one), each triangle's height
+        // replaced by the top of its level (at least its own; the filter stays conservative).
+        let (mut hlo, mut hhi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (_, it) in boxes.iter().flatten() {
+            hlo = hlo.min(it.hmax as f64);
+            hhi = hhi.max(it.hmax as f64);
+        }
+        let width = ((hhi - hlo) / SHADOW_LEVELS as f64).max(f64::MIN_POSITIVE);
+        let level = |h: f32| (((hhi - h as f64) / width) as usize).min(SHADOW_LEVELS - 1);
+        let mut first = std::mem::take(&mut sc.first);
+        refill(&mut first, SHADOW_LEVELS + 1, 0);
+        for (_, it) in boxes.iter().flatten() {
+            first[level(it.hmax) + 1] += 1;
+        }
+        for l in 1..first.len() {
+            first[l] += first[l - 1];
+        }
+        let mut order = std::mem::take(&mut sc.order);
+        refill(&mut order, first[SHADOW_LEVELS] as usize, 0);
+        for (i, b) in boxes.iter_mut().enumerate() {
+            if let Some((_, it)) = b {
+                let l = level(it.hmax);
+                order[first[l] as usize] = i as u32;
+                first[l] += 1;
+                it.hmax = (hhi - l as f64 * width + 1e-6 * extent) as f32;
             }
         }
-        for i in 1..count.len() {
-            count[i] += count[i - 1];
+        let mut live = std::mem::take(&mut sc.live);
+        live.clear();
+        live.extend(order.iter().filter_map(|&i| boxes[i as usize]));
+        // Counting sort into the cells, in bands of rows filled in parallel (each band takes the
+        // triangles that reach into it, in the sorted order).
+        let band_rows = ny.div_ceil(SHADOW_BANDS);
+        let mut count = std::mem::take(&mut sc.count);
+        refill(&mut count, nx * ny, 0);
+        count
+            .par_chunks_mut(band_rows * nx)
+            .enumerate()
+            .for_each(|(band, cells)| {
+                let r0 = band * band_rows;
+                let r1 = r0 + cells.len() / nx;
+                for ([x0, x1, y0, y1], _) in &live {
+                    for y in (*y0 as usize).max(r0)..=(*y1 as usize).min(r1 - 1) {
+                        let row = (y - r0) * nx;
+                        for c in &mut cells[row + *x0 as usize..=row + *x1 as usize] {
+                            *c += 1;
+                        }
+                    }
+                }
+            });
+        let mut start = std::mem::take(&mut sc.start);
+        start.clear();
+        start.push(0);
+        let mut sum = 0u32;
+        for c in &count {
+            sum += c;
+            start.push(sum);
         }
-        let start = count.clone();
         let blank = Item {
             tri: 0,
             hmax: 0.0,
@@ -322,21 +444,38 @@ impl ShadowGrid {
             y0: 0.0,
             y1: 0.0,
         };
-        let mut items = vec![blank; *count.last().unwrap_or(&0) as usize];
-        for (ti, b) in boxes.iter().enumerate() {
-            if let Some(([x0, x1, y0, y1], item)) = b {
-                for y in *y0..=*y1 {
-                    for x in *x0..=*x1 {
-                        let k = &mut count[y * nx + x];
-                        items[*k as usize] = Item {
-                            tri: ti as u32,
-                            ..*item
-                        };
+        let mut items = std::mem::take(&mut sc.items);
+        refill(&mut items, sum as usize, blank);
+        let mut parts: Vec<(usize, &mut [Item])> = Vec::with_capacity(SHADOW_BANDS);
+        let mut rest: &mut [Item] = &mut items;
+        for r0 in (0..ny).step_by(band_rows) {
+            let r1 = (r0 + band_rows).min(ny);
+            let (head, tail) = rest.split_at_mut((start[r1 * nx] - start[r0 * nx]) as usize);
+            parts.push((r0, head));
+            rest = tail;
+        }
+        parts.par_iter_mut().for_each(|(r0, out)| {
+            let r0 = *r0;
+            let r1 = (r0 + band_rows).min(ny);
+            let base = start[r0 * nx];
+            let mut next: Vec<u32> = start[r0 * nx..r1 * nx].iter().map(|s| s - base).collect();
+            for ([x0, x1, y0, y1], item) in &live {
+                for y in (*y0 as usize).max(r0)..=(*y1 as usize).min(r1 - 1) {
+                    let row = (y - r0) * nx;
+                    for k in &mut next[row + *x0 as usize..=row + *x1 as usize] {
+                        out[*k as usize] = *item;
                         *k += 1;
                     }
                 }
             }
-        }
+        });
+        drop(parts);
+        sc.live = live;
+        sc.abh = abh;
+        sc.boxes = boxes;
+        sc.first = first;
+        sc.order = order;
+        sc.count = count;
         ShadowGrid {
             e1,
             e2,
@@ -351,26 +490,42 @@ impl ShadowGrid {
 
     /// Whether the reference's shadow ray `p + t s`, `t > 0`, from `p` (in T, already offset off
     /// the surface) hits the mesh: the same Möller–Trumbore test on every triangle whose box
-    /// holds the cell of `p`'s projection and which reaches above `p`.
-    fn shadowed(&self, mesh: &Mesh, p: &Vector3<f64>, s: &Vector3<f64>) -> bool {
+    /// holds the cell of `p`'s projection and which reaches above `p`, except `own`, the triangle
+    /// `p` was lifted off: `p` lies on the side of its plane that `s` points to, so the ray moves
+    /// away from that plane (the reference's test gives it `t < 0`). `tests` counts the exact
+    /// tests.
+    fn shadowed(&self, mesh: &Mesh, p: &Vector3<f64>, s: &Vector3<f64>, own: u32, tests: &mut usize) -> bool {
         let qx = (p.dot(&self.e1) - self.origin[0]) / self.cell;
         let qy = (p.dot(&self.e2) - self.origin[1]) / self.cell;
-        let (x, y) = (qx.floor(), qy.floor());
-        if !(x >= 0.0 && y >= 0.0 && (x as usize) < self.nx && (y as usize) < self.ny) {
+        // Truncation is the floor here (NaN fails the test).
+        if !(qx >= 0.0 && qy >= 0.0) {
             return false;
         }
-        let i = y as usize * self.nx + x as usize;
+        let (x, y) = (qx as usize, qy as usize);
+        if x >= self.nx || y >= self.ny {
+            return false;
+        }
+        let i = y * self.nx + x;
         let (h, qx, qy) = (p.dot(s) as f32, qx as f32, qy as f32);
-        self.items[self.start[i] as usize..self.start[i + 1] as usize]
-            .iter()
-            .any(|it| {
-                it.hmax > h
-                    && qx >= it.x0
-                    && qx <= it.x1
-                    && qy >= it.y0
-                    && qy <= it.y1
-                    && mesh.triangle_ray(p, s, it.tri).is_some_and(|r| r.0 > 0.0)
-            })
+        for it in &self.items[self.start[i] as usize..self.start[i + 1] as usize] {
+            if it.hmax <= h {
+                // Sorted by height: no later item reaches above p.
+                return false;
+            }
+            if it.tri != own && qx >= it.x0 && qx <= it.x1 && qy >= it.y0 && qy <= it.y1 {
+                *tests += 1;
+                if mesh.triangle_ray(p, s, it.tri).is_some_and(|r| r.0 > 0.0) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// Give the buffers back to the pool.
+    fn recycle(self, sc: &mut Scratch) {
+        sc.start = self.start;
+        sc.items = self.items;
     }
 }
 
@@ -388,7 +543,6 @@ pub fn render_mesh(
     let model = &rays.camera;
     let (w, h) = (model.width as usize, model.height as usize);
     let n = rays.samples.max(1) as usize;
-    let ns = n * n;
     let t_c = target_pose.inverse().compose(camera_pose);
     let c_tc: Matrix3<f64> = t_c.r;
     let o = t_c.p;
@@ -411,9 +565,10 @@ pub fn render_mesh(
     }
 
     // 1. Visibility: ids of the nearest triangle per sub-pixel sample.
+    let mut sc = SCRATCH.with(|c| c.take());
     let nf = n as f64;
-    let (xy, inv_z): (Vec<[f64; 2]>, Vec<f64>) = mesh
-        .vertices
+    let (mut xy, mut inv_z) = (std::mem::take(&mut sc.xy), std::mem::take(&mut sc.inv_z));
+    mesh.vertices
         .par_iter()
         .map(|p| {
             let q = c_ct * (p - o);
@@ -421,26 +576,70 @@ pub fn render_mesh(
             let px = model.to_pixel(d[0], d[1]);
             ([(px[0] + 0.5) * nf - 0.5, (px[1] + 0.5) * nf - 0.5], 1.0 / q.z)
         })
-        .unzip();
+        .unzip_into_vecs(&mut xy, &mut inv_z);
     // On a closed outward mesh only faces towards the camera can be hit first.
-    let keep: Option<Vec<bool>> = mesh.is_outward().then(|| {
+    let mut keep = std::mem::take(&mut sc.keep);
+    keep.clear();
+    if mesh.is_outward() {
         mesh.triangles
             .par_iter()
             .map(|t| {
                 let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
                 (b - a).cross(&(c - a)).dot(&(o - a)) > 0.0
             })
-            .collect()
-    });
-    let vis = rasterise(&xy, &inv_z, &mesh.triangles, keep.as_deref(), w * n, h * n);
-    let cast_shadows = opts.shadows;
-    let shadow = cast_shadows.then(|| ShadowGrid::new(mesh, &s_t));
+            .collect_into_vec(&mut keep);
+    }
+    let culled = mesh.is_outward().then_some(keep.as_slice());
+    let vis = rasterise(&xy, &inv_z, &mesh.triangles, culled, w * n, h * n, &mut sc);
+    (sc.xy, sc.inv_z, sc.keep) = (xy, inv_z, keep);
+    let shadow = opts.shadows.then(|| ShadowGrid::new(mesh, &s_t, &mut sc));
 
     // 2.-3. Exact hits, shading and shadows, summed per pixel in the reference's order.
     let mut rgb = vec![0u8; w * h * 3];
-    if vis.w == 0 {
-        return Some((rgb, 0, RasterStats::default()));
+    let (stats, hits) = if vis.w == 0 {
+        (RasterStats::default(), 0)
+    } else {
+        shade(
+            rays,
+            opts,
+            mesh,
+            &vis,
+            shadow.as_ref(),
+            &c_tc,
+            &o,
+            &s_t,
+            bound,
+            &mut rgb,
+        )
+    };
+    (sc.id, sc.depth) = (vis.id, vis.depth);
+    if let Some(g) = shadow {
+        g.recycle(&mut sc);
     }
+    SCRATCH.with(|c| *c.borrow_mut() = sc);
+    Some((rgb, hits, stats))
+}
+
+/// Steps 2 and 3 of the module documentation for the rows of pixels that the visibility buffer
+/// `vis` covers: the grey levels into `rgb`, the counts and the number of pixels showing the
+/// body.
+#[allow(clippy::too_many_arguments)]
+fn shade(
+    rays: &RayTable,
+    opts: &RenderOptions,
+    mesh: &Mesh,
+    vis: &IdBuffer,
+    shadow: Option<&ShadowGrid>,
+    c_tc: &Matrix3<f64>,
+    o: &Vector3<f64>,
+    s_t: &Vector3<f64>,
+    bound: f64,
+    rgb: &mut [u8],
+) -> (RasterStats, usize) {
+    let model = &rays.camera;
+    let (w, h) = (model.width as usize, model.height as usize);
+    let n = rays.samples.max(1) as usize;
+    let ns = n * n;
     let v0 = vis.y0 as usize / n;
     let v1 = ((vis.y0 as usize + vis.h - 1) / n).min(h - 1);
     let u0 = vis.x0 as usize / n;
@@ -463,16 +662,16 @@ pub fn render_mesh(
                     }
                     let (gx, gy) = ((u * n + k % n) as i64, (v * n + k / n) as i64);
                     let d = c_tc * ray;
-                    let Some((hit, _)) = primary_hit(mesh, &vis, &o, &d, gx, gy, &mut st) else {
+                    let Some((hit, ti)) = primary_hit(mesh, vis, o, &d, gx, gy, &mut st) else {
                         continue;
                     };
                     any = true;
-                    let mut level = radiance(opts, &hit.normal, &s_t, &-d);
-                    if let Some(sm) = &shadow {
-                        if hit.face_normal.dot(&s_t) > 0.0 && level > opts.ambient {
+                    let mut level = radiance(opts, &hit.normal, s_t, &-d);
+                    if let Some(sm) = shadow {
+                        if hit.face_normal.dot(s_t) > 0.0 && level > opts.ambient {
                             let p = o + d * hit.t + hit.face_normal * (1e-6 * bound);
                             st.shadow_rays += 1;
-                            let dark = sm.shadowed(mesh, &p, &s_t);
+                            let dark = sm.shadowed(mesh, &p, s_t, ti, &mut st.shadow_tests);
                             if dark {
                                 level = opts.ambient;
                             }
@@ -497,8 +696,9 @@ pub fn render_mesh(
         stats.neighbour += s.neighbour;
         stats.bvh_primary += s.bvh_primary;
         stats.shadow_rays += s.shadow_rays;
+        stats.shadow_tests += s.shadow_tests;
     }
-    Some((rgb, hits, stats))
+    (stats, hits)
 }
 
 /// The first surface hit by the sample's ray `o + t d` (`t > 0`) and its triangle: its own

@@ -57,6 +57,20 @@ pub struct Mesh {
     /// Closed and consistently wound outwards: every directed edge once, its reverse once, and a
     /// positive enclosed volume (then only triangles facing a viewer can be hit first).
     outward: bool,
+    /// Per triangle, what every ray test needs, computed once (the same floating-point
+    /// operations as from the vertices, so every test is bit for bit what it was).
+    tris: Vec<Tri>,
+}
+
+/// One triangle `(a, b, c)` as the ray tests use it: `a`, the edges `b - a` and `c - a`, and the
+/// unit geometric normal `(b - a) x (c - a) / |...|` (as wound). The fields of a mesh are not
+/// changed after [`Mesh::new`], so the table stays the vertices'.
+#[derive(Debug, Clone, Copy)]
+struct Tri {
+    a: Vector3<f64>,
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
+    face: Vector3<f64>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -414,6 +428,19 @@ impl Mesh {
                 .sum();
             unique && paired && volume > 0.0
         };
+        let tris = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| vertices[i as usize]);
+                let (e1, e2) = (b - a, c - a);
+                Tri {
+                    a,
+                    e1,
+                    e2,
+                    face: e1.cross(&e2).normalize(),
+                }
+            })
+            .collect();
         let mut mesh = Mesh {
             vertices,
             normals,
@@ -422,6 +449,7 @@ impl Mesh {
             order: Vec::new(),
             mean_edge,
             outward,
+            tris,
         };
         mesh.build_bvh();
         mesh
@@ -520,8 +548,7 @@ impl Mesh {
             let node = self.nodes[stack[sp] as usize];
             if node.count > 0 {
                 for &ti in &self.order[node.start as usize..(node.start + node.count) as usize] {
-                    let [a, b, c] = self.triangles[ti as usize].map(|i| self.vertices[i as usize]);
-                    if let Some((t, u, v)) = moller_trumbore(o, d, &a, &b, &c) {
+                    if let Some((t, u, v)) = self.triangle_ray(o, d, ti) {
                         if t > t_min && t < t_best {
                             t_best = t;
                             best = Some((t, ti, u, v));
@@ -592,8 +619,15 @@ impl Mesh {
     /// (any sign of `t`), the same arithmetic as the BVH traversal.
     #[inline]
     pub fn triangle_ray(&self, o: &Vector3<f64>, d: &Vector3<f64>, ti: u32) -> Option<(f64, f64, f64)> {
-        let [a, b, c] = self.triangles[ti as usize].map(|i| self.vertices[i as usize]);
-        moller_trumbore(o, d, &a, &b, &c)
+        let t = &self.tris[ti as usize];
+        moller_trumbore(o, d, &t.a, &t.e1, &t.e2)
+    }
+
+    /// Unit geometric normal of triangle `ti` as wound, `(b - a) x (c - a)` normalised (NaN for a
+    /// degenerate triangle).
+    #[inline]
+    pub fn face_normal(&self, ti: u32) -> Vector3<f64> {
+        self.tris[ti as usize].face
     }
 
     /// The [`Hit`] of the ray along unit `d` at distance `t` on triangle `ti` with barycentric
@@ -601,14 +635,15 @@ impl Mesh {
     /// [`Mesh::intersect`] returns).
     pub fn hit_on(&self, d: &Vector3<f64>, t: f64, ti: u32, u: f64, v: f64) -> Hit {
         let [ia, ib, ic] = self.triangles[ti as usize];
-        let [a, b, c] = [ia, ib, ic].map(|i| self.vertices[i as usize]);
-        let mut face = (b - a).cross(&(c - a)).normalize();
+        let mut face = self.tris[ti as usize].face;
         if face.dot(d) > 0.0 {
             face = -face;
         }
         let n =
             self.normals[ia as usize] * (1.0 - u - v) + self.normals[ib as usize] * u + self.normals[ic as usize] * v;
-        let mut n = if n.norm() > 0.0 { n.normalize() } else { face };
+        // `normalize` divides by the norm: the same arithmetic, the norm taken once.
+        let len = n.norm();
+        let mut n = if len > 0.0 { n.unscale(len) } else { face };
         if n.dot(&face) < 0.0 {
             n = -n;
         }
@@ -620,16 +655,17 @@ impl Mesh {
     }
 }
 
+/// The Möller–Trumbore test of `o + t d` against the triangle at `a` with edges `e1 = b - a`,
+/// `e2 = c - a`: `(t, u, v)`, any sign of `t`.
+#[inline]
 fn moller_trumbore(
     o: &Vector3<f64>,
     d: &Vector3<f64>,
     a: &Vector3<f64>,
-    b: &Vector3<f64>,
-    c: &Vector3<f64>,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
 ) -> Option<(f64, f64, f64)> {
-    let e1 = b - a;
-    let e2 = c - a;
-    let p = d.cross(&e2);
+    let p = d.cross(e2);
     let det = e1.dot(&p);
     if det.abs() < 1e-300 {
         return None;
@@ -640,7 +676,7 @@ fn moller_trumbore(
     if !(0.0..=1.0).contains(&u) {
         return None;
     }
-    let q = s.cross(&e1);
+    let q = s.cross(e1);
     let v = d.dot(&q) * inv;
     if v < 0.0 || u + v > 1.0 {
         return None;

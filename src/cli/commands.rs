@@ -397,8 +397,25 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         },
         ..Default::default()
     };
-    let (s, set) = in_output_set(&a.out, force, |o| {
-        Ok(raffaello::dataset::export_with(&a.map_dir, o, &opts)?)
+    let policy = if a.allow_placeholder_pulses {
+        raffaello::robot::ros::JobPolicy::AllowPlaceholder
+    } else {
+        raffaello::robot::ros::JobPolicy::SkipPlaceholder
+    };
+    // Frames, labels and jobs, then the robot trajectories and cells of the same pieces (a piece
+    // the dataset skipped gets none), all in one output set: nothing is left half-written.
+    let ((s, r), set) = in_output_set(&a.out, force, |o| {
+        let s = raffaello::dataset::export_with(&a.map_dir, o, &opts)?;
+        let folders: Vec<String> = s.legs.iter().map(|l| l.folder.clone()).collect();
+        if folders.is_empty() {
+            return Ok((s, None));
+        }
+        let robot = o.join("robot");
+        let r = raffaello::robot::ros::export_all(&a.map_dir, &robot, a.every, policy, Some(&folders))?;
+        for f in &folders {
+            raffaello::robot::urdf::write_pieces(&a.map_dir, Some(f), &robot)?;
+        }
+        Ok((s, Some(r)))
     })?;
     set.commit()?;
     if !s.missing_verdict.is_empty() {
@@ -409,14 +426,7 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
             s.missing_verdict.join(", ")
         );
     }
-    let policy = if a.allow_placeholder_pulses {
-        raffaello::robot::ros::JobPolicy::AllowPlaceholder
-    } else {
-        raffaello::robot::ros::JobPolicy::SkipPlaceholder
-    };
-    let r = raffaello::robot::ros::export_all(&a.map_dir, &a.out.join("robot"), a.every, policy)?;
-    raffaello::robot::urdf::write_pieces(&a.map_dir, None, &a.out.join("robot"))?;
-    if let Some(why) = &r.jobs_skipped {
+    if let Some(why) = r.as_ref().and_then(|r| r.jobs_skipped.as_ref()) {
         eprintln!("note: coordinated INFORM jobs not written: {why}");
     }
     if json {
@@ -487,6 +497,7 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
             raffaello::robot::ros::RosFlavour::Ros2
         },
         export_violating: a.export_violating,
+        pieces: None,
     };
     let ((r, urdfs), set) = in_output_set(&a.out, force, |out| {
         let r = raffaello::robot::ros::export_all_with(&a.map_dir, out, &o)?;

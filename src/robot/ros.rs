@@ -480,7 +480,7 @@ pub enum JobPolicy {
 }
 
 /// Options of [`export_all_with`].
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct RobotOptions {
     /// Camera trigger every `every` samples.
     pub every: usize,
@@ -488,14 +488,19 @@ pub struct RobotOptions {
     pub flavour: RosFlavour,
     /// Write pieces whose motion check or rehearsal violates a row as runnable all the same.
     pub export_violating: bool,
+    /// Only these pieces (folder names under `legs/`); `None`: every piece. The dataset passes
+    /// the pieces it exported, so that a piece it skipped gets no trajectory or job either.
+    pub pieces: Option<Vec<String>>,
 }
 
-/// [`export_all_with`] with the ROS 2 layout, refusing violating pieces.
+/// [`export_all_with`] with the ROS 2 layout, refusing violating pieces, for the pieces named
+/// (folder names under `legs/`; `None`: all).
 pub fn export_all(
     map_dir: &Path,
     out: &Path,
     every: usize,
     policy: JobPolicy,
+    pieces: Option<&[String]>,
 ) -> Result<RobotExportSummary, ExportAllError> {
     export_all_with(
         map_dir,
@@ -505,6 +510,7 @@ pub fn export_all(
             policy,
             flavour: RosFlavour::Ros2,
             export_violating: false,
+            pieces: pieces.map(<[String]>::to_vec),
         },
     )
 }
@@ -531,6 +537,11 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
     let mut dirs: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join("trajectory.csv").is_file())
+        .filter(|p| {
+            o.pieces
+                .as_ref()
+                .is_none_or(|only| only.iter().any(|n| *n == folder_name(p)))
+        })
         .collect();
     dirs.sort();
     if dirs.is_empty() {

@@ -348,18 +348,16 @@ fn obj_shape_model_is_loaded_and_scaled() {
     assert!(e.contains("missing.obj"), "{e}");
 }
 
+/// The default camera renders a whole 1024 x 1024 frame of the body (its speed is measured by
+/// `benches/frames.rs`, not here).
 #[test]
-fn default_size_frame_renders_quickly() {
+fn default_size_frame_covers_the_image() {
     let cam = CameraModel::default();
     let (c, t, a) = scene();
-    let start = std::time::Instant::now();
     let f = render_frame(&cam, &c, &t, a, &-Vector3::x(), &LedSpec::default_pattern(a));
-    let dt = start.elapsed();
     assert_eq!(f.rgb.len(), 1024 * 1024 * 3);
     assert_eq!(f.undistort_failures, 0);
     assert!(f.target_pixels > 1000);
-    // Generous bound for a loaded 2-core debug-ish build (opt-level 2).
-    assert!(dt.as_secs_f64() < 10.0, "{dt:?}");
 }
 
 /// A seeded view of a body at the origin of F: camera at `dist` [m] along a random direction,

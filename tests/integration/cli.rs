@@ -573,6 +573,21 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     let s: serde_json::Value = serde_json::from_str(&fs::read_to_string(d.join("ds/summary.json")).unwrap()).unwrap();
     assert_eq!(s["frames"], 0);
     assert_eq!(s["skipped_infeasible"], serde_json::json!(["5.1"]));
+    // Nor a trajectory, a job or a cell for the robots.
+    let robot_files = |p: &std::path::Path| -> Vec<String> {
+        fs::read_dir(p)
+            .map(|r| {
+                r.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let skipped = robot_files(&d.join("ds/robot"));
+    assert!(
+        skipped.iter().all(|f| !f.contains("5.1") && !f.contains("5_1")),
+        "{skipped:?}"
+    );
     // With --include-infeasible it is exported (and still said to be infeasible); --json prints
     // the summary instead of the human lines.
     let out = ok(&run_in(
@@ -590,6 +605,9 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     ));
     let s: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(s["frames"].as_u64().unwrap() >= 1, "{out}");
+    let included = robot_files(&d.join("all/robot"));
+    assert!(included.iter().any(|f| f.ends_with(".urdf")), "{included:?}");
+    assert!(included.iter().any(|f| f.ends_with(".yaml")), "{included:?}");
     // An old product without the verdict field reads as infeasible, with a warning.
     let p = d.join("bad/legs/5.1/solution.json");
     let mut v: serde_json::Value = serde_json::from_str(&fs::read_to_string(&p).unwrap()).unwrap();
