@@ -125,6 +125,39 @@ pub fn mission_demo(out: &Path, body: crate::mission::demo::Body) -> Result<(usi
     Ok((dm.mission.samples.len(), dm.events.len()))
 }
 
+/// `mission export`: read a mission file (CSV or CCSDS manifest) and write it as mission CSV,
+/// the samples exactly as read, each reader note and data cut as a `#` comment line before the
+/// header (the CSV form has no cuts: read back, the file is one arc). The reader's notes also go
+/// to stderr, as for every command that loads a mission. Returns the sample and cut counts.
+pub fn mission_export(mission: &Path, out: &Path) -> Result<(usize, usize), AppError> {
+    let m = crate::mission::load(mission)?;
+    for n in &m.notes {
+        eprintln!("{n}");
+    }
+    let one_line = |s: &str| s.replace(['\n', '\r'], " ");
+    let mut text = crate::mission::csv::to_string(&m);
+    let mut extra = format!(
+        "# exported by `raffaello mission export` from {}\n",
+        one_line(&mission.display().to_string())
+    );
+    for n in &m.notes {
+        extra.push_str(&format!("# note: {}\n", one_line(n)));
+    }
+    for c in &m.cuts {
+        extra.push_str(&format!(
+            "# cut before sample {} ({:?}): {}\n",
+            c.index,
+            c.kind,
+            one_line(&c.note)
+        ));
+    }
+    // After the first comment line (the mission name), before the header.
+    let at = text.find('\n').map_or(0, |i| i + 1);
+    text.insert_str(at, &extra);
+    crate::io::write_atomic(out, text.as_bytes())?;
+    Ok((m.samples.len(), m.cuts.len()))
+}
+
 /// `legs`: segment a mission, write `legs.json` and `legs.png` into `out`; returns the table.
 pub fn legs(mission: &Path, out: &Path) -> Result<String, AppError> {
     let lm = load_mission(mission)?;

@@ -35,7 +35,7 @@ pub use map::{
     map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, write_leg_products, MapOptions,
     MappedLeg,
 };
-pub use mission::{legs, load_mission, mission_demo, LoadedMission};
+pub use mission::{legs, load_mission, mission_demo, mission_export, LoadedMission};
 pub use plan::{plan_cmd, plan_mission, write_plan};
 pub use tables::{table_downsampling, table_fractions, table_scales};
 

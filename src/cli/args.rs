@@ -445,6 +445,17 @@ enum MissionCmd {
         #[arg(long, default_value = "itokawa", value_parser = body_arg())]
         body: Body,
     },
+    /// Write a mission file (CSV, or a CCSDS manifest naming OEM/AEM files) as mission CSV: the
+    /// samples exactly as read (t, r, v, C_NC, C_NT, Sun; shortest round-trip numbers), with the
+    /// reader's notes and the legs' data cuts as comment lines (the CSV form has no cuts).
+    Export {
+        /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
+        #[arg(value_parser = mission_file)]
+        mission: PathBuf,
+        /// Output CSV file.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -490,6 +501,9 @@ pub fn parse(cli: Cli) -> Result<Args> {
         Cmd::Mission {
             cmd: MissionCmd::Demo { out, body },
         } => Command::MissionDemo { out, body },
+        Cmd::Mission {
+            cmd: MissionCmd::Export { mission, out },
+        } => Command::MissionExport { mission, out },
         Cmd::Legs { mission, out } => Command::Legs { mission, out },
         Cmd::Facility {
             cmd: FacilityCmd::Default { commented },

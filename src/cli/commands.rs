@@ -48,6 +48,19 @@ pub fn run(args: Args) -> Result<()> {
             println!("wrote {} ({n} samples, {e} injected events)", out.display());
             Ok(())
         }
+        Command::MissionExport { mission, out } => {
+            let (n, c) = app::mission_export(&mission, &out)?;
+            println!(
+                "wrote {} ({n} samples{})",
+                out.display(),
+                if c == 0 {
+                    String::new()
+                } else {
+                    format!(", {c} data cut{} as comments", if c == 1 { "" } else { "s" })
+                }
+            );
+            Ok(())
+        }
         Command::Legs { mission, out } => legs(&mission, &out, force),
         Command::FacilityDefault { commented } => {
             if commented {

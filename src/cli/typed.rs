@@ -29,6 +29,11 @@ pub enum Command {
         out: PathBuf,
         body: Body,
     },
+    /// `mission export`: a mission file as mission CSV.
+    MissionExport {
+        mission: PathBuf,
+        out: PathBuf,
+    },
     Legs {
         mission: PathBuf,
         out: PathBuf,

@@ -512,6 +512,21 @@ fn shipped_ccsds_example_loads_and_splits_at_the_equator() {
     assert!(legs[1].contains("north"), "{table}");
 }
 
+/// `mission export` writes what the reader read: the CSV read back is the CCSDS mission, bit
+/// for bit (same samples, same t, r, v, quaternions and Sun), and names the reader's notes.
+#[test]
+fn mission_export_writes_the_samples_as_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/ccsds/mission.toml");
+    let out = ok(&run_in(dir.path(), &["mission", "export", manifest, "--out", "m.csv"]));
+    assert!(out.contains("m.csv (121 samples)"), "{out}");
+    let text = fs::read_to_string(dir.path().join("m.csv")).unwrap();
+    assert!(text.contains("# note: time: mission time counts TDB seconds"), "{text}");
+    let from_csv = raffaello::mission::load(&dir.path().join("m.csv")).unwrap();
+    let from_ccsds = raffaello::mission::load(std::path::Path::new(manifest)).unwrap();
+    assert_eq!(from_csv.samples, from_ccsds.samples);
+}
+
 #[test]
 fn a_bare_oem_gets_a_manifest_hint() {
     let dir = tempfile::tempdir().unwrap();
