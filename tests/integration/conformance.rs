@@ -572,6 +572,56 @@ fn a_camera_that_does_not_look_at_the_target_is_warned_about() {
     );
 }
 
+/// A `<COMMENT>` is free text in NDM/XML as in KVN: units in brackets and line breaks in it are
+/// words of the comment, not KVN constructs (ccsds-ndm writes such comments; found by
+/// `scripts/check_ccsds_ndm.py`). The records and their lines are those of the file without them.
+#[test]
+fn xml_comments_are_free_text() {
+    let p = dir().join("xml/oem_v1_annex.xml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let commented = text
+        .replacen(
+            "<header>",
+            "<header><COMMENT>units: x y z [km], vx vy vz [km/s]</COMMENT>",
+            1,
+        )
+        .replacen(
+            "<metadata>",
+            "<metadata><COMMENT>GM = 398600.4415 [km**3/s**2]</COMMENT>",
+            1,
+        )
+        .replacen(
+            "<COMMENT>to be used for DSN scheduling purposes only.</COMMENT>",
+            "<COMMENT>to be used for DSN scheduling purposes only. [km]\n   second line of it</COMMENT>",
+            1,
+        );
+    assert_ne!(text, commented);
+    let a = ccsds::parse_oem(&text, &p).unwrap();
+    let b = ccsds::parse_oem(&commented, &p).unwrap();
+    let ra: Vec<_> = a.records.iter().map(|r| (r.epoch, r.line, r.value)).collect();
+    let rb: Vec<_> = b.records.iter().map(|r| (r.epoch, r.line, r.value)).collect();
+    // The multi-line comment moves every later element down by one line.
+    assert_eq!(ra.len(), rb.len());
+    for (x, y) in ra.iter().zip(&rb) {
+        assert_eq!((x.0, x.2), (y.0, y.2));
+        assert_eq!(y.1, x.1 + 1, "record lines follow the XML");
+    }
+    let p = dir().join("xml/aem_v2_quaternion.xml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let commented = text.replacen("<data>", "<data><COMMENT>Q1 Q2 Q3 QC [-], rates [deg/s]</COMMENT>", 1);
+    assert_ne!(text, commented);
+    let a = ccsds::parse_aem(&text, &p).unwrap();
+    let b = ccsds::parse_aem(&commented, &p).unwrap();
+    let qa: Vec<_> = a.records.iter().map(|r| (r.epoch, r.line, r.value.q)).collect();
+    let qb: Vec<_> = b.records.iter().map(|r| (r.epoch, r.line, r.value.q)).collect();
+    assert_eq!(qa, qb);
+    // A unit in brackets in a value stays refused.
+    let bad = text.replacen("PROBE</OBJECT_NAME>", "PROBE [km]</OBJECT_NAME>", 1);
+    assert_ne!(bad, text);
+    let e = ccsds::parse_aem(&bad, &p).unwrap_err().to_string();
+    assert!(e.contains("field `OBJECT_NAME`") && e.contains("KVN-only"), "{e}");
+}
+
 /// NDM/XML twins (make_xml.py) read to the same records as their KVN originals, and the
 /// annex examples of the NDM/XML standard are read.
 #[test]

@@ -24,8 +24,8 @@
 //! Refused with the line and the element: XML that is not well formed; another root (`<opm>`,
 //! `<ndm>` combined messages) or a wrong `id`; an unexpected element; a number that is not
 //! finite; a missing state-vector or covariance element; and KVN constructs inside XML (KVN
-//! markers or `KEY = value` text, units in brackets `[km]`), which the message says are
-//! KVN-only.
+//! markers or `KEY = value` text, units in brackets `[km]` in a value), which the message says
+//! are KVN-only. A `<COMMENT>` is free text: brackets in it are words of the comment.
 
 use std::path::Path;
 
@@ -240,9 +240,13 @@ impl Out {
     }
 }
 
-/// The text of a leaf, trimmed; KVN-only units in brackets are refused.
+/// The text of a leaf, trimmed; KVN-only units in brackets are refused, except in a `COMMENT`,
+/// which is free text (`<COMMENT>x y z [km]</COMMENT>` is a comment, as its KVN form is).
 fn leaf<'a>(e: &'a El, path: &Path) -> Result<&'a str, MissionError> {
     let t = e.text.trim();
+    if e.name == "COMMENT" {
+        return Ok(t);
+    }
     if t.ends_with(']') && t.contains('[') {
         return Err(err(
             path,
@@ -255,6 +259,11 @@ fn leaf<'a>(e: &'a El, path: &Path) -> Result<&'a str, MissionError> {
         return Err(err(path, e.line, &e.name, "a value on several lines"));
     }
     Ok(t)
+}
+
+/// A comment's text on one KVN line (an XML comment may span lines).
+fn one_line(t: &str) -> String {
+    t.replace(['\n', '\r'], " ")
 }
 
 /// A structural element must hold elements only (whitespace aside).
@@ -285,7 +294,7 @@ fn keywords(block: &El, out: &mut Out, path: &Path) -> Result<(), MissionError> 
         }
         let v = leaf(k, path)?;
         if k.name == "COMMENT" {
-            out.line(k.line, &format!("COMMENT {}", v.replace(['\n', '\r'], " ")));
+            out.line(k.line, &format!("COMMENT {}", one_line(v)));
         } else if v.is_empty() {
             // The KVN reader names the empty value.
             out.line(k.line, &format!("{} =", k.name));
@@ -573,7 +582,7 @@ fn segment(seg: &El, kind: &str, out: &mut Out, path: &Path) -> Result<(), Missi
         out.line(data.line, "DATA_START");
         for a in &data.kids {
             match a.name.as_str() {
-                "COMMENT" => out.line(a.line, &format!("COMMENT {}", leaf(a, path)?)),
+                "COMMENT" => out.line(a.line, &format!("COMMENT {}", one_line(leaf(a, path)?))),
                 "attitudeState" => attitude_state(a, scalar_first, out, path)?,
                 _ => return Err(unexpected(a, "data", "<COMMENT> or <attitudeState>", path)),
             }
@@ -583,7 +592,7 @@ fn segment(seg: &El, kind: &str, out: &mut Out, path: &Path) -> Result<(), Missi
         let mut in_cov = false;
         for d in &data.kids {
             match (d.name.as_str(), in_cov) {
-                ("COMMENT", _) => out.line(d.line, &format!("COMMENT {}", leaf(d, path)?)),
+                ("COMMENT", _) => out.line(d.line, &format!("COMMENT {}", one_line(leaf(d, path)?))),
                 ("stateVector", false) => state_vector(d, out, path)?,
                 ("covarianceMatrix", _) => {
                     if !in_cov {
