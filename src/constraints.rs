@@ -141,6 +141,16 @@ pub const GROUP_RANGES: [(usize, usize); GROUPS] = group_ranges();
 /// Rows per sample.
 pub const ROWS: usize = GROUP_RANGES[GROUPS - 1].1;
 
+/// A row value for a message: four decimals, or three significant digits where four decimals
+/// would print a violation smaller than 0.5 mm (or 0.0005 rad) as `0.0000` or `-0.0000`.
+pub fn value_text(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || v.abs() >= 5e-4 {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 /// Group of row `i`.
 pub fn group_of(i: usize) -> usize {
     GROUP_RANGES
@@ -749,6 +759,15 @@ impl CellSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn small_violations_are_not_printed_as_zero() {
+        assert_eq!(value_text(3.2e-5), "3.20e-5");
+        assert_eq!(value_text(-4.0e-7), "-4.00e-7");
+        assert_eq!(value_text(0.0123456), "0.0123");
+        assert_eq!(value_text(-0.08), "-0.0800");
+        assert_eq!(value_text(0.0), "0.0000");
+    }
 
     /// Every row handed on one by one, without the per-group reduction.
     struct PerRow<'a>(&'a mut crate::verdict::Reducer);

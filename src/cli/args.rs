@@ -838,6 +838,32 @@ fn angle_with_unit_arg(s: &str) -> Result<AngleArg, String> {
     })
 }
 
+/// The command line with the values of `--x` that clap would take for flags protected: a
+/// negative value with a unit (`-30deg`, `-0.1deg/s`; a plain `-0.5` is a number to clap
+/// already) gets a leading space, which the value parser trims. Only the three tokens after
+/// `--x` change.
+pub fn protect_negative_x(args: impl IntoIterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let mut out: Vec<std::ffi::OsString> = Vec::new();
+    let mut left = 0;
+    for a in args {
+        if left > 0 {
+            left -= 1;
+            if let Some(t) = a.to_str() {
+                let mut c = t.chars();
+                if c.next() == Some('-') && c.next().is_some_and(|d| d.is_ascii_digit() || d == '.') {
+                    out.push(format!(" {t}").into());
+                    continue;
+                }
+            }
+        }
+        if a == "--x" {
+            left = 3;
+        }
+        out.push(a);
+    }
+    out
+}
+
 /// `--x X1 X2 X3`: a plain x1 (rad) or x2 (rad per facility second) beyond one turn is almost
 /// certainly degrees typed without the unit: refused with the hint (`85.77 rad = 4914°: did you
 /// mean `85.77deg`?`); with an explicit `rad` it is taken as written.
@@ -1009,6 +1035,62 @@ mod fuzz_args {
             }
         }
         argv
+    }
+
+    #[test]
+    fn negative_x_values_with_units_are_values() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = dir.path().join("m.csv");
+        std::fs::write(&m, "t\n").unwrap();
+        let m = m.to_str().unwrap();
+        let argv = |v: &[&str]| -> Vec<std::ffi::OsString> { v.iter().map(|s| s.into()).collect() };
+        let given = argv(&[
+            "raffaello",
+            "map-at",
+            m,
+            "--leg",
+            "5.1",
+            "--x",
+            "-30deg",
+            "-0.1deg/s",
+            "0.5",
+            "--scale",
+            "1/2000",
+            "--out",
+            "o",
+        ]);
+        let prot = protect_negative_x(given.clone());
+        assert_eq!(prot[6], " -30deg");
+        assert_eq!(prot[7], " -0.1deg/s");
+        let changed: Vec<usize> = (0..given.len()).filter(|&i| given[i] != prot[i]).collect();
+        assert_eq!(
+            changed,
+            vec![6, 7],
+            "only the values of --x that start with a minus change"
+        );
+        let cli = Cli::try_parse_from(prot).expect("parses");
+        let Command::MapAt(a) = parse(cli).expect("typed").command else {
+            panic!("map-at expected")
+        };
+        assert!((a.x[0] + 30f64.to_radians()).abs() < 1e-15 && (a.x[1] + 0.1f64.to_radians()).abs() < 1e-15);
+        // Without the protection clap takes `-30deg` for a flag.
+        let raw = argv(&[
+            "raffaello",
+            "map-at",
+            m,
+            "--leg",
+            "5.1",
+            "--x",
+            "-30deg",
+            "0",
+            "0.5",
+            "--scale",
+            "1/2000",
+            "--out",
+            "o",
+        ]);
+        let e = Cli::try_parse_from(raw).err().expect("refused");
+        assert_eq!(e.kind(), clap::error::ErrorKind::UnknownArgument, "{e}");
     }
 
     #[test]

@@ -389,10 +389,10 @@ pub fn rehearse(
             };
             if let Some(v) = &pr.first_violation {
                 violations.push(format!(
-                    "{}: row {} = {:.4} {} at t = {:.3} s",
+                    "{}: row {} = {} {} at t = {:.3} s",
                     pr.part.name(),
                     v.row,
-                    v.value,
+                    crate::constraints::value_text(v.value),
                     unit_of(v.group),
                     v.t
                 ));

@@ -638,10 +638,10 @@ fn export_piece(
     for c in &checks {
         if let Some(v) = &c.first_violation {
             ex.refused.push(format!(
-                "{}: row {} = {:.4} at t = {:.3} s (verdict every {step} s)",
+                "{}: row {} = {} at t = {:.3} s (verdict every {step} s)",
                 c.part.name(),
                 v.row,
-                v.value,
+                crate::constraints::value_text(v.value),
                 v.t
             ));
         }
@@ -784,7 +784,11 @@ pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
                     p.rail,
                     match &c.first_violation {
                         None => String::new(),
-                        Some(v) => format!(" (REFUSED: the park pose violates {} = {:.4} there)", v.row, v.value),
+                        Some(v) => format!(
+                            " (REFUSED: the park pose violates {} = {} there)",
+                            v.row,
+                            crate::constraints::value_text(v.value)
+                        ),
                     }
                 ),
             );
@@ -798,8 +802,10 @@ pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
                     c.groups.iter().map(|g| g.value).fold(f64::NEG_INFINITY, f64::max)
                 ),
                 Some(v) => format!(
-                    "REFUSED: at rail {:.3} m the park pose violates {} = {:.4}",
-                    v.t, v.row, v.value
+                    "REFUSED: at rail {:.3} m the park pose violates {} = {}",
+                    v.t,
+                    v.row,
+                    crate::constraints::value_text(v.value)
                 ),
             };
             step(
