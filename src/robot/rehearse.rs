@@ -532,36 +532,45 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
             })
             .collect()
     };
-    let mut groups: Vec<Series> = (0..GROUP_NAMES.len())
-        .map(|gi| Series {
-            label: GROUP_NAMES[gi].to_string(),
-            points: binned(&|k| tr.group_worst[k][gi]),
-            color: gi,
-            dashed: false,
-        })
-        .collect();
+    let (x0, x1) = (0.0, r.duration_s);
     let zero = |x0: f64, x1: f64| Series {
         label: "limit".into(),
         points: vec![(x0, 0.0), (x1, 0.0)],
         color: 3,
         dashed: true,
     };
-    let (x0, x1) = (0.0, r.duration_s);
-    groups.push(zero(x0, x1));
     let bounds: Vec<String> = run
         .parts
         .iter()
         .map(|p| format!("{} {:.1}", p.part_label(), motion::secs(p.t1_ns)))
         .collect();
-    let panels = vec![
+    // One panel per unit: the rows in metres, the joint angles and the joint speeds (shown in
+    // degrees and degrees per second).
+    let unit_panel = |unit: &str, shown: &str, factor: f64, title: String| -> LinePanel {
+        let mut series: Vec<Series> = (0..GROUP_NAMES.len())
+            .filter(|&gi| crate::constraints::LAYOUT[gi].unit == unit)
+            .map(|gi| Series {
+                label: GROUP_NAMES[gi].to_string(),
+                points: binned(&|k| tr.group_worst[k][gi] * factor),
+                color: gi,
+                dashed: false,
+            })
+            .collect();
+        series.push(zero(x0, x1));
         LinePanel {
-            title: format!("worst row per group (part ends [s]: {})", bounds.join(", ")),
+            title,
             x_label: "time from start [s]".into(),
-            y_label: "g (<= 0 holds) [m, rad, rad/s]".into(),
-            series: groups,
+            y_label: format!("g (<= 0 holds) [{shown}]"),
+            series,
             y_axis: crate::plot::YAxis::Linear,
             y_range: None,
-        },
+        }
+    };
+    let deg = 180.0 / std::f64::consts::PI;
+    let panels = vec![
+        unit_panel("m", "m", 1.0, "distance rows: worst per group".into()),
+        unit_panel("rad", "deg", deg, "angle rows: worst per group".into()),
+        unit_panel("rad/s", "deg/s", deg, "joint speed rows: worst per group".into()),
         LinePanel {
             title: "peak over the 13 axes, relative to the [motion] limit".into(),
             x_label: "time from start [s]".into(),
@@ -594,9 +603,9 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
         path,
         &panels,
         2,
-        1,
+        2,
         &format!(
-            "controller rehearsal, leg {}: {} at {} Hz ({})",
+            "controller rehearsal, leg {}: {} at {} Hz ({}); part ends [s]: {}",
             r.leg,
             if r.interpolation.starts_with("quintic") {
                 "quintic"
@@ -604,7 +613,8 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
                 "cubic"
             },
             r.rate_hz,
-            if r.passed() { "runnable" } else { "NOT runnable" }
+            if r.passed() { "runnable" } else { "NOT runnable" },
+            bounds.join(", ")
         ),
     )
 }
