@@ -409,7 +409,15 @@ impl Evaluator {
         let base = Pose3::<T>::splat(&self.mounts.base[i]);
         let l = &self.fac.links;
         let o = Vec3::splat(&self.mounts.base[i].p);
-        let [j1, sh, el, wc, fl] = points.map(|p| base.apply(p));
+        // Element by element rather than `points.map(..)`: an array map or a closure over lanes
+        // is not always inlined (and then runs outside the caller's target features).
+        let [j1, sh, el, wc, fl] = [
+            base.apply(points[0]),
+            base.apply(points[1]),
+            base.apply(points[2]),
+            base.apply(points[3]),
+            base.apply(points[4]),
+        ];
         let payload = self.payload_cap(robot, fl, s);
         let top = Vec3::splat(&(self.mounts.base[i].p + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret)));
         [
@@ -544,22 +552,29 @@ impl Evaluator {
         if sink.done() {
             return;
         }
-        let caps = Robot::BOTH.map(|r| self.caps(r, &robots[r.index()].points, s));
+        let [ra, rb] = Robot::BOTH;
+        let caps = [
+            self.caps(ra, &robots[ra.index()].points, s),
+            self.caps(rb, &robots[rb.index()].points, s),
+        ];
         let lamp = Cap::new(Vec3::splat(&self.lamp.a), Vec3::splat(&self.lamp.b), self.lamp.r);
         let mr = self.fac.margins.robot;
         let md = self.fac.margins.distance;
         // Bounding spheres, only for a pruning sink.
         let spheres = if S::PRUNES {
-            [caps[0].map(|c| c.sphere()), caps[1].map(|c| c.sphere())]
+            [spheres(&caps[0]), spheres(&caps[1])]
         } else {
             [[(Vec3::zero(), T::zero()); 6]; 2]
         };
         let lamp_sphere = lamp.sphere();
+        // A group's threshold changes only with a put into the sink: asked once, then after each.
+        let g = gi(Group::RobotRobot);
+        let mut thr = prune_threshold(sink, g);
         for (ia, a) in caps[0].iter().enumerate() {
             for (ib, b) in caps[1].iter().enumerate() {
-                let g = gi(Group::RobotRobot);
-                if !S::PRUNES || can_reach(mr, &spheres[0][ia], &spheres[1][ib], sink.threshold(g)) {
+                if !S::PRUNES || can_reach(mr, &spheres[0][ia], &spheres[1][ib], thr) {
                     sink.put(g, i, T::splat(mr) - a.distance(b));
+                    thr = prune_threshold(sink, g);
                 }
                 i += 1;
             }
@@ -580,11 +595,13 @@ impl Evaluator {
         if sink.done() {
             return;
         }
+        let g = gi(Group::RobotLamp);
+        let mut thr = prune_threshold(sink, g);
         for (r, cs) in caps.iter().enumerate() {
             for (ic, c) in cs.iter().enumerate() {
-                let g = gi(Group::RobotLamp);
-                if !S::PRUNES || can_reach(md, &spheres[r][ic], &lamp_sphere, sink.threshold(g)) {
+                if !S::PRUNES || can_reach(md, &spheres[r][ic], &lamp_sphere, thr) {
                     sink.put(g, i, T::splat(md) - c.distance(&lamp));
+                    thr = prune_threshold(sink, g);
                 }
                 i += 1;
             }
@@ -592,6 +609,30 @@ impl Evaluator {
         sink.put(gi(Group::NoShadow), i, T::splat(self.phase_row(phase)));
         debug_assert_eq!(i + 1, ROWS);
     }
+}
+
+/// The sink's [`RowSink::threshold`] for `group`, asked only of a pruning sink.
+#[inline(always)]
+fn prune_threshold<T: Real, S: RowSink<T>>(sink: &S, group: usize) -> T {
+    if S::PRUNES {
+        sink.threshold(group)
+    } else {
+        T::splat(f64::NEG_INFINITY)
+    }
+}
+
+/// The bounding spheres of six capsules ([`Cap::sphere`]), element by element (see
+/// [`Evaluator::caps`]).
+#[inline(always)]
+fn spheres<T: Real>(c: &[Cap<T>; 6]) -> [(Vec3<T>, T); 6] {
+    [
+        c[0].sphere(),
+        c[1].sphere(),
+        c[2].sphere(),
+        c[3].sphere(),
+        c[4].sphere(),
+        c[5].sphere(),
+    ]
 }
 
 /// Whether `m - dist(a, b)` can reach the sink's threshold `thr` in any lane, from the bounding
@@ -616,7 +657,9 @@ pub trait RowSink<T: Real = f64> {
     /// Row `row` of group `group` has value `v` (as computed: NaN kept).
     fn put(&mut self, group: usize, row: usize, v: T);
     /// The value a row of `group` must reach to change what the sink keeps (rows bounded
-    /// strictly below it may be skipped; NaN or -inf: none may).
+    /// strictly below it may be skipped; NaN or -inf: none may). It may change only with a
+    /// [`RowSink::put`]: [`Evaluator::rows_generic`] asks it once per group and again after each
+    /// put.
     #[inline]
     fn threshold(&self, _group: usize) -> T {
         T::splat(f64::NEG_INFINITY)

@@ -17,9 +17,9 @@
 //!   infeasible samples are the reference's on every cell;
 //! * so is a lane at any discrete decision the rounding could tip ([`crate::kernel::arm::NEAR`]):
 //!   a wrist or shoulder singularity, an unwrap or branch near-tie, a start-key or 2 pi-multiple
-//!   near-tie, a principal value near ±pi at the first sample, a degenerate capsule, a NaN row,
-//!   and (full summaries) two rows within [`TIE_TOLERANCE`] of the worst, where the worst row
-//!   and sample could change;
+//!   near-tie, a principal value near ±pi at the first sample, a degenerate capsule, a NaN (or
+//!   infinite) row, and (full summaries) two rows within [`TIE_TOLERANCE`] of the worst, where
+//!   the worst row and sample could change;
 //! * a decided lane's summary (group maxima, worst row and sample, cost) is the reference's to
 //!   rounding (held by the parity tests, which report the worst difference).
 //!
@@ -83,7 +83,6 @@ struct Red {
     worst_sample: V,
     sample_max: V,
     infeasible: V,
-    nan: M,
     tie: M,
     active: M,
     sample: f64,
@@ -104,7 +103,6 @@ impl Red {
             worst_sample: V::zero(),
             sample_max: V::splat(f64::NEG_INFINITY),
             infeasible: V::zero(),
-            nan: M::splat(false),
             tie: M::splat(false),
             active,
             sample: 0.0,
@@ -151,6 +149,12 @@ impl Red {
         self.infeasible += select(m.gt(V::zero()), V::splat(1.0), V::zero());
         self.tie = self.tie | m.abs().le(V::splat(SIMD_TOLERANCE));
     }
+    /// The lanes that have seen a NaN (or an infinite) row, after [`Red::end_sample`]: their
+    /// worst is +inf ([`RowSink::put`] takes NaN for +inf); they go to the scalar reference.
+    #[inline(always)]
+    fn nan(&self) -> M {
+        self.g_max.eq_lanes(V::splat(f64::INFINITY))
+    }
 }
 
 impl RowSink<V> for Red {
@@ -161,10 +165,13 @@ impl RowSink<V> for Red {
             self.fold();
             self.group = group;
         }
-        self.nan = self.nan | v.is_nan();
+        // A NaN row counts as +inf: the worst, and it marks the lane ([`Red::nan`]). (Cheaper
+        // than a mask of NaN rows kept per row, which LLVM keeps in memory.)
+        let v = select(v.is_nan(), V::splat(f64::INFINITY), v);
         let w = v.gt(self.gs);
         self.gs = select(w, v, self.gs);
-        self.gr = select(w, V::splat(row as f64), self.gr);
+        // (Rows are few: through u32, the conversion is one instruction.)
+        self.gr = select(w, V::splat(f64::from(row as u32)), self.gr);
     }
     #[inline(always)]
     fn threshold(&self, group: usize) -> V {
@@ -255,31 +262,75 @@ unsafe fn walk_avx2(
     walk(ev, d, samples, scenes, mode)
 }
 
-/// The flange targets of both robots at evaluated sample `i`, as lanes
-/// ([`crate::mapping::Mounts::flange_targets`]), each lane from its own scene pose: the lanes of
-/// one pack may come from different (x1, x2) groups. The kernel's matrix products are
-/// nalgebra's operation order, so each lane holds the f64 reference's values.
+/// The scene poses of one evaluated sample as lanes, each lane from its own scene pose: the
+/// lanes of one pack may come from different (x1, x2) groups.
+#[derive(Clone, Copy)]
+struct SceneLanes {
+    cam: Vec3<V>,
+    tgt: Vec3<V>,
+    cam_r: Mat3<V>,
+    tgt_r: Mat3<V>,
+    v_cam: Vec3<V>,
+    w_cam: Vec3<V>,
+    w_tgt: Vec3<V>,
+}
+
+/// [`SceneLanes`] at evaluated sample `i`. (Gathered in a loop of its own, before
+/// [`targets`]: in one expression with the products, LLVM leaves those scalar or 2 wide.)
 #[inline(always)]
-fn targets(ev: &Evaluator, lane_scene: &impl Fn(usize) -> usize, scenes: &[&[ScenePose]], i: usize) -> Inputs {
-    let m = &ev.mounts;
-    let (mut cam, mut tgt) = (Vec3::<V>::zero(), Vec3::<V>::zero());
-    let (mut cam_r, mut tgt_r) = (Mat3::<V>::identity(), Mat3::<V>::identity());
-    let (mut v_cam, mut w_cam, mut w_tgt) = (Vec3::<V>::zero(), Vec3::<V>::zero(), Vec3::<V>::zero());
-    let put = |v: &mut Vec3<V>, l: usize, x: &nalgebra::Vector3<f64>| {
-        (v.x.0[l], v.y.0[l], v.z.0[l]) = (x.x, x.y, x.z);
-    };
-    for l in 0..LANES {
-        let s = &scenes[lane_scene(l)][i];
-        put(&mut cam, l, &s.camera.p);
-        put(&mut tgt, l, &s.target.p);
-        for j in 0..3 {
-            put(&mut cam_r.c[j], l, &s.camera.r.column(j).into_owned());
-            put(&mut tgt_r.c[j], l, &s.target.r.column(j).into_owned());
-        }
-        put(&mut v_cam, l, &s.v_camera);
-        put(&mut w_cam, l, &s.w_camera);
-        put(&mut w_tgt, l, &s.w_target);
+fn scene_lanes(lane_scene: &impl Fn(usize) -> usize, scenes: &[&[ScenePose]], i: usize) -> SceneLanes {
+    const _: () = assert!(LANES == 4, "the gather below is written for 4 lanes");
+    let s: [&ScenePose; LANES] = std::array::from_fn(|l| &scenes[lane_scene(l)][i]);
+    // Each lane vector built at once from its four values (not written lane by lane into
+    // vectors on the stack, which stalls the loads that follow).
+    macro_rules! lanes {
+        ($($f:tt)+) => {
+            V([s[0].$($f)+, s[1].$($f)+, s[2].$($f)+, s[3].$($f)+])
+        };
     }
+    macro_rules! vec3 {
+        ($($f:tt)+) => {
+            Vec3::new(lanes!($($f)+.x), lanes!($($f)+.y), lanes!($($f)+.z))
+        };
+    }
+    macro_rules! col {
+        ($j:literal, $($f:tt)+) => {
+            Vec3::new(lanes!($($f)+[(0, $j)]), lanes!($($f)+[(1, $j)]), lanes!($($f)+[(2, $j)]))
+        };
+    }
+    macro_rules! mat3 {
+        ($($f:tt)+) => {
+            Mat3 {
+                c: [col!(0, $($f)+), col!(1, $($f)+), col!(2, $($f)+)],
+            }
+        };
+    }
+    SceneLanes {
+        cam: vec3!(camera.p),
+        tgt: vec3!(target.p),
+        cam_r: mat3!(camera.r),
+        tgt_r: mat3!(target.r),
+        v_cam: vec3!(v_camera),
+        w_cam: vec3!(w_camera),
+        w_tgt: vec3!(w_target),
+    }
+}
+
+/// The flange targets of both robots at one evaluated sample, as lanes
+/// ([`crate::mapping::Mounts::flange_targets`]). The kernel's matrix products are nalgebra's
+/// operation order, so each lane holds the f64 reference's values.
+#[inline(always)]
+fn targets(ev: &Evaluator, sl: &SceneLanes) -> Inputs {
+    let m = &ev.mounts;
+    let SceneLanes {
+        cam,
+        tgt,
+        cam_r,
+        tgt_r,
+        v_cam,
+        w_cam,
+        w_tgt,
+    } = *sl;
     // Robot 1: E1 = C * (C in E1)^-1; robot 2: E2 = T * (E2 in T).
     let c_off = cam_r.mul_vec(Vec3::splat(&m.flange_in_camera.p));
     let t_off = tgt_r.mul_vec(Vec3::splat(&m.flange_in_target.p));
@@ -287,25 +338,37 @@ fn targets(ev: &Evaluator, lane_scene: &impl Fn(usize) -> usize, scenes: &[&[Sce
         cam_r.mul(&Mat3::splat(&m.flange_in_camera.r)),
         tgt_r.mul(&Mat3::splat(&m.flange_in_target.r)),
     ];
+    // `black_box` (an identity) cuts the chain of products into shorter expressions: LLVM's
+    // vectoriser gives up on a long one and leaves it in scalar and 2-wide code (measured: a
+    // tenth fewer instructions in the walk, the targets about twice as fast).
+    let (e_rot, c_off, t_off) = std::hint::black_box((e_rot, c_off, t_off));
     let e_p = [cam.add(c_off), tgt.add(t_off)];
     let v = [v_cam.add(w_cam.cross(c_off)), w_tgt.cross(t_off)];
     let w = [w_cam, w_tgt];
     let x6_in_flange = Vec3::splat(&ev.arm.x6_in_flange());
-    let robot = |r: usize| {
+    let mut robots = [TargetLanes {
+        r06: Mat3::identity(),
+        wc: Vec3::zero(),
+        v: Vec3::zero(),
+        w: Vec3::zero(),
+    }; 2];
+    // A loop rather than a closure: a closure over lanes is not always inlined (and then runs
+    // outside the AVX2 build's target features).
+    for (r, out) in robots.iter_mut().enumerate() {
         let bi = &m.base_inv[r];
         let bir = Mat3::splat(&bi.r);
-        let rot = bir.mul(&e_rot[r]);
+        let rot = std::hint::black_box(bir.mul(&e_rot[r])); // (as above)
         let x6 = rot.mul_vec(x6_in_flange);
         let p = bir.mul_vec(e_p[r]).add(Vec3::splat(&bi.p));
-        TargetLanes {
+        *out = TargetLanes {
             r06: arm::r06_of(&ev.arm, &rot),
             wc: p.sub(x6.scale_f(ev.arm.geo.d6)),
             v: bir.mul_vec(v[r]),
             w: bir.mul_vec(w[r]),
-        }
-    };
+        };
+    }
     Inputs {
-        robots: [robot(0), robot(1)],
+        robots,
         scene: SceneRows {
             camera: cam,
             target: tgt,
@@ -328,7 +391,14 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
     let mut flag = M::splat(false);
     let mut out: [Option<CellSummary>; LANES] = [None; LANES];
 
-    let inputs: Vec<Inputs> = (0..n).map(|i| targets(ev, &lane_scene, scenes, i)).collect();
+    let mut gathered: Vec<SceneLanes> = Vec::with_capacity(n);
+    for i in 0..n {
+        gathered.push(scene_lanes(&lane_scene, scenes, i));
+    }
+    let mut inputs: Vec<Inputs> = Vec::with_capacity(n);
+    for sl in &gathered {
+        inputs.push(targets(ev, sl));
+    }
 
     // Pass 1: IK at every sample (righty, elbow up; both wrist branches).
     let mut ik: Vec<[IkLanes; 2]> = Vec::with_capacity(n);
@@ -496,13 +566,13 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
         red.end_sample();
         active = active & !flag;
         if mode == Mode::Verdict {
-            let violated = active & (red.sample_max.gt(V::zero()) | red.nan);
-            let (sm, nan) = (red.sample_max, red.nan);
+            let violated = active & (red.sample_max.gt(V::zero()) | red.nan());
+            let (sm, nan) = (red.sample_max, red.nan());
             decide_violated(&mut out, &mut active, violated, sm, nan, samples[i]);
         }
         cost += (mu[0] + mu[1]) * 0.5;
     }
-    let hand_back = flag | red.nan | if mode == Mode::Full { red.tie } else { M::splat(false) };
+    let hand_back = flag | red.nan() | if mode == Mode::Full { red.tie } else { M::splat(false) };
     let inv_n = 1.0 / n.max(1) as f64;
     (0..used)
         .map(|l| {
