@@ -23,7 +23,7 @@ fn error_text(e: &anyhow::Error) -> String {
 }
 
 fn main() {
-    let raw = cli::args::Cli::parse_from(cli::args::protect_negative_x(std::env::args_os()));
+    let raw = cli::args::Cli::parse_from(cli::values::protect_negative_x(std::env::args_os()));
     raffaello::io::install_signal_cleanup();
     // Before any thread starts: the GPU loaders' runtime folder (see `quiet_loader`).
     let runtime_dir = raffaello::explore::gpu::quiet_loader();

@@ -42,6 +42,9 @@ use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
+mod labels;
+pub use labels::*;
+
 /// The warning of the summary (and, as comment lines, of every job file) when the pulse
 /// calibration is a placeholder.
 pub const PLACEHOLDER_WARNING: &str = "PLACEHOLDER CONVERSION: the pulses per degree and zero \
@@ -332,127 +335,6 @@ impl Default for ExportOptions {
             allow_body_mismatch: false,
         }
     }
-}
-
-/// An LED in a label.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct LedLabel {
-    pub index: usize,
-    /// Projected pixel (distorted, OpenCV pixel convention), `null` behind the camera.
-    pub px: Option<[f64; 2]>,
-    pub visible: bool,
-}
-
-/// Per-frame label. Keys `filename`, `q_vbs2tango_true`, `r_Vo2To_vbs_true` follow SPEED/SPEED+
-/// (see the module comment for the exact convention).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct FrameLabel {
-    /// Image file name (in `frames/`).
-    pub filename: String,
-    /// Hamilton, scalar-first quaternion of `C_CT` (target-body to camera coordinates).
-    pub q_vbs2tango_true: [f64; 4],
-    /// Target origin relative to the camera, in C [m, facility scale].
-    #[serde(rename = "r_Vo2To_vbs_true")]
-    pub r_vo2to_vbs_true: [f64; 3],
-    /// The same at mission scale (`r_Vo2To_vbs_true / dL`) [m].
-    #[serde(rename = "r_Vo2To_vbs_mission")]
-    pub r_vo2to_vbs_mission: [f64; 3],
-    pub leg: String,
-    /// The piece's verdict from `map` / `map-at` (`false`: some sample violates a constraint, or
-    /// solution.json carries no verdict; only exported with `--include-infeasible`).
-    pub feasible: bool,
-    /// Sample index in the leg (0-based, the `k` of the file name).
-    pub sample: usize,
-    /// Mission time [s] and facility time [s].
-    pub t_mission: f64,
-    pub t_facility: f64,
-    /// Unit direction from the target towards the lamp (the Sun), in C.
-    pub sun_dir_cam: [f64; 3],
-    /// Phase angle [deg] of the digital-twin poses (angle between target-to-camera and the lamp
-    /// axis).
-    pub phase_deg: f64,
-    /// Phase angle [deg] of the mission sample (trajectory.csv).
-    pub phase_deg_mission: f64,
-    /// Joint angles [rad] of robot 1 (camera) and robot 2 (mockup), axes S, L, U, R, B, T.
-    pub joints_robot1: [f64; 6],
-    pub joints_robot2: [f64; 6],
-    /// Digital-twin poses in the facility frame F: origin [m] and scalar-first quaternion of
-    /// `C_FC` / `C_FT`.
-    pub camera_position_facility: [f64; 3],
-    pub camera_quaternion_facility: [f64; 4],
-    pub target_position_facility: [f64; 3],
-    pub target_quaternion_facility: [f64; 4],
-    /// Length scale dL.
-    pub length_scale: f64,
-    /// The leg's setup (from its `facility.toml`, e.g. chosen by `raffaello plan`): lamp position
-    /// [m] and unit axis in F, robot 1's rail position [m].
-    pub lamp_position_facility: [f64; 3],
-    pub lamp_axis_facility: [f64; 3],
-    pub rail_position: f64,
-    /// Projected target centre [px] and its distance from the principal point [px].
-    pub centre_px: Option<[f64; 2]>,
-    pub pointing_error_px: Option<f64>,
-    pub leds: Vec<LedLabel>,
-}
-
-/// Per-leg results of an export.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct LegSummary {
-    pub leg: String,
-    /// Folder name under `legs/`.
-    pub folder: String,
-    pub samples: usize,
-    pub frames: usize,
-    pub scale: f64,
-    /// Camera hemisphere of the leg, written +1 north, -1 south.
-    #[serde(with = "crate::roles::hemisphere_sign")]
-    pub hemisphere: Hemisphere,
-    pub x: Option<[f64; 3]>,
-    /// Consistency check over every sample: FK of the mapped joints (digital twin) against the
-    /// commanded `cam_*` / `tgt_*` columns — largest position [m] and attitude [rad] difference.
-    pub camera_position_diff_m: f64,
-    pub camera_attitude_diff_rad: f64,
-    pub target_position_diff_m: f64,
-    pub target_attitude_diff_rad: f64,
-    /// Largest pointing error over the exported frames [px] (`null` if the target centre was
-    /// behind the camera in any of them).
-    pub max_pointing_error_px: Option<f64>,
-    /// Fewest and most LEDs visible in one frame.
-    pub min_visible_leds: usize,
-    pub max_visible_leds: usize,
-    /// Exported joint vectors outside the GP12 URDF limits ("sample k robot i joint j: ...").
-    pub joint_limit_violations: Vec<String>,
-    /// Job files written (relative to the output folder).
-    pub jobs: [String; 2],
-}
-
-/// What [`export`] wrote and checked (also written to `summary.json`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct DatasetSummary {
-    /// [`PLACEHOLDER_WARNING`] when a job file's pulse calibration is a placeholder, else empty.
-    pub warning: String,
-    pub every: usize,
-    pub frames: usize,
-    pub image_size: [u32; 2],
-    pub legs: Vec<LegSummary>,
-    /// Largest FK-vs-commanded differences over all legs (position [m], attitude [rad]).
-    pub max_position_diff_m: f64,
-    pub max_attitude_diff_rad: f64,
-    pub max_pointing_error_px: Option<f64>,
-    pub joint_limit_violations: usize,
-    /// Pixels of the camera whose undistortion did not converge (rendered black).
-    pub undistort_failures: usize,
-    /// Lighting model of the frames.
-    pub lighting: String,
-    /// Mockup shape of the frames (procedural with its seed, or the OBJ file).
-    pub shape: String,
-    /// Whether pieces that failed the constraint verdict were exported.
-    pub include_infeasible: bool,
-    /// Pieces not exported because they failed the constraint verdict (or carry none).
-    pub skipped_infeasible: Vec<String>,
-    /// Pieces whose solution.json has no `feasible` field (an older product): treated as
-    /// infeasible, so skipped unless `include_infeasible`.
-    pub missing_verdict: Vec<String>,
 }
 
 struct LegInput {
