@@ -126,6 +126,39 @@ Per leg in \`$R/map_1_2000/legs/ID/validation.csv\` and \`validation.png\`; e.g.
 
 ![validation]($(basename $R)/map_1_2000/legs/5.1/validation.png)
 
+## Diagnosis of unmappable legs and each leg's scale/time frontier (issue 28, parts without new DOF)
+
+Made by \`scripts/frontier.sh\` (commands in \`results/frontier/commands.txt\`); the binary was the
+dev profile (opt-level 2, \`RAFFAELLO_BIN=target/debug/raffaello\`), not the fat-LTO release build,
+for lack of build time; CPU backend (the f64 reference), this project's 2-core machine, shared
+(load average about 7 during the runs).
+
+- **Diagnosis** (\`plan_1_669_*/plan.md\`, section "Diagnosis of the unmappable legs", and
+  \`plan.json\` \`legs[].diagnosis\`). Demo (Itokawa) at 1/669: leg 1.1 is the one unmappable leg;
+  its binding row is \`cage.wall_xmin.robot1.forearm\` at 0.0872 m, DOF-dependent, so the
+  diagnosis is "least violation with lines" (curves or a moving rail might help). No
+  DOF-independent row is violated on the demo at 1/669 (separation and phase hold on every
+  sample). Demo with Bennu at 1/669: legs 1.1 (\`cage.wall_xmin.robot1.forearm\`, 0.0818 m) and 1.2
+  (\`robot1.reach.max\`, 0.0385 m), both DOF-dependent. The class "unmappable at this scale" is
+  exercised at 1/100000 (tests/integration/frontier.rs; on the demo legs 1.1 and 1.2 the
+  separation row is 0.33 m and holds from dL = 1/5129 and 1/4760).
+- **Frontier** (\`itokawa/frontier.{md,csv,json,png}\`, \`bennu/...\`): 13 log-spaced scales from
+  1/10000 to 1/200 plus 1/2000 and 1/669, each change of verdict bisected to 1 %. Demo
+  (Itokawa): every leg maps whole on one interval; lower ends 1/5002 (1.1) to 1/3052 (4.2, 5.1),
+  upper ends 1/706 (1.1: hence unmappable at 1/669) to 1/378 (4.2); 369 planner calls in
+  **260.6 s** wall (within the 5-minute target, on the loaded machine). dT_min at the planned
+  solutions is 1.2e-5 to 4.2e-5 facility s per mission s (dT0 = 0.01: the worst joint speed is
+  0.1–0.4 % of its limit), and the verdict confirms every one (speed rows hold at dT_min · 1.01
+  and fail at dT_min · 0.99).
+  Demo with Bennu: every leg maps whole on one interval, lower ends 1/5053 (1.1) to 1/2799 (4.2,
+  5.1), upper ends 1/724 (1.1) and 1/685 (1.2: both unmappable at 1/669, as the plan says) to
+  1/423 (4.2); 367 planner calls in **221.1 s**; dT_min at 1/2000 is 3.6e-5 on every leg (set by
+  \`robot2.joint6\`, which follows Bennu's spin), every one confirmed by the verdict.
+- **Not done / limits.** Curves and the moving rail (the rest of issue 28) are not here, so no
+  "with curves" column. The frontier trusts the planner's verdict (its screening grid can miss a
+  narrow feasible region) and assumes at most one change of verdict between scan points. The
+  figure's log axis labels only the decades.
+
 ## Benchmarks
 
 \`scripts/bench.sh\` (criterion; the figures below are single runs on a shared machine, ratios
@@ -181,6 +214,24 @@ $(json results/bench/optimize.json)
 
 Explorer, whole process, the previous binary against this one (issue 26):
 $(cat results/bench/explore_whole_process.md 2>/dev/null | sed 1,2d || echo "_not measured yet_")
+
+Synthetic frames (issue 30 target: at least 10 frames per second at 1024 x 1024; \`cargo bench
+--bench frames\`, the dataset's default scene: 2 x 2 rays per pixel, the 327 680-triangle cratered
+mockup, self-shadowing, leg 5.1 at 1/2000; the fast path against the reference ray tracer,
+interleaved; \`results/frames/old_vs_new.png\` shows reference | fast | difference x 16):
+$(python3 - results/bench/frames.json <<'PY' 2>/dev/null || echo "_not measured yet: run scripts/bench.sh_"
+import json, sys
+d = json.load(open(sys.argv[1]))
+f, r = d["fast"], d["reference"]
+diffs = [p["difference"] for p in d["per_frame"] if "difference" in p]
+print(f"- {d['frames']} frames, {d['profile']} build, load average at the end {d['load_average_at_end'].split()[0]}: "
+      f"**{f['frames_per_second']:.1f} frames per second** (mean {f['mean_s']:.3f} s, median {f['median_s']:.3f} s, "
+      f"{f['cpu_s_per_frame']:.3f} CPU-seconds per frame), {f['frames_per_second_with_png']:.1f} per second with the PNG encoding.")
+print(f"- Reference ray tracer on {r['frames']} of them: {r['mean_s']:.3f} s per frame, {r['speedup_same_frames']:.1f}x slower.")
+print(f"- Pixels differing from the reference: {sum(x['pixels_differing'] for x in diffs)} on {len(diffs)} frames "
+      f"(largest grey-level difference {max((x['max_abs'] for x in diffs), default=0)}).")
+PY
+)
 
 End-to-end demo (target: at most 30 s):
 $(json results/bench/demo.json)
