@@ -24,7 +24,7 @@ if [ -z "${SKIP_MAP:-}" ]; then
   done
 fi
 # The INFORM jobs' trigger timing at 1/2000 (placeholder pulses: the timing does not depend on them).
-run --force robot "$W/map_1_2000_planned" --out "$W/robot_jbi_1_2000" --every 10 --allow-placeholder-pulses \
+run --force --json robot "$W/map_1_2000_planned" --out "$W/robot_jbi_1_2000" --every 10 --allow-placeholder-pulses \
   > "$W/robot_jbi_1_2000.json" 2> /dev/null
 for s in 2000 669; do
   R="$W/robot_1_$s"
