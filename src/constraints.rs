@@ -243,14 +243,16 @@ pub fn segment_distance_pre<T: Real>(p1: Vec3<T>, d1: Vec3<T>, a: T, p2: Vec3<T>
         T::select(gt, ((b - c) / a).clamp(0.0, 1.0), s0),
     );
     let mut t = T::select(lt, T::zero(), T::select(gt, T::splat(1.0), t0));
-    if T::any(pa | pe) {
+    // (Lanes take the rare paths always, [`Real::BRANCH_FREE`]; the result is pinned,
+    // [`Real::pin`]: both for 4-wide code.)
+    if T::BRANCH_FREE || T::any(pa | pe) {
         // A point against a segment (or two points).
         s = T::select(pa, T::zero(), T::select(pe, (-c / a).clamp(0.0, 1.0), s));
         t = T::select(pa, (f / e).clamp(0.0, 1.0), T::select(pe, T::zero(), t));
     }
     let d = r.add(d1.scale(s)).sub(d2.scale(t)).norm();
-    if T::any(both) {
-        return T::select(both, r.norm(), d);
+    if T::BRANCH_FREE || T::any(both) {
+        return T::select(both, r.norm(), d).pin();
     }
     d
 }

@@ -69,6 +69,14 @@ pub trait Real:
     fn all(m: Self::Mask) -> bool;
     /// `b` in every lane.
     fn mask(b: bool) -> Self::Mask;
+    /// Whether a short rare path behind [`Real::any`] is better taken always, its selects
+    /// leaving the other lanes as they are: `false` for `f64` (the reference branches), `true`
+    /// for lanes (one branch-free block, which LLVM vectorises 4 wide instead of in pairs).
+    const BRANCH_FREE: bool;
+    /// The identity. For lanes the value is handed over in memory (`black_box`): LLVM's SLP
+    /// vectoriser then starts from four adjacent stores and builds the expression 4 wide (from
+    /// a register value it starts from pairs of operands, 2 wide). Nothing for `f64`.
+    fn pin(self) -> Self;
 
     /// Zero in every lane.
     #[inline(always)]
@@ -203,6 +211,11 @@ impl Real for f64 {
     fn mask(b: bool) -> bool {
         b
     }
+    const BRANCH_FREE: bool = false;
+    #[inline(always)]
+    fn pin(self) -> Self {
+        self
+    }
 }
 
 impl Real for V {
@@ -306,6 +319,11 @@ impl Real for V {
     #[inline(always)]
     fn mask(b: bool) -> M {
         M::splat(b)
+    }
+    const BRANCH_FREE: bool = true;
+    #[inline(always)]
+    fn pin(self) -> Self {
+        std::hint::black_box(self)
     }
 }
 
