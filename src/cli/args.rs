@@ -862,21 +862,7 @@ mod fuzz_args {
         };
         assert!((a.x[0] + 30f64.to_radians()).abs() < 1e-15 && (a.x[1] + 0.1f64.to_radians()).abs() < 1e-15);
         // Without the protection clap takes `-30deg` for a flag.
-        let raw = argv(&[
-            "raffaello",
-            "map-at",
-            m,
-            "--leg",
-            "5.1",
-            "--x",
-            "-30deg",
-            "0",
-            "0.5",
-            "--scale",
-            "1/2000",
-            "--out",
-            "o",
-        ]);
+        let raw = given;
         let e = Cli::try_parse_from(raw).err().expect("refused");
         assert_eq!(e.kind(), clap::error::ErrorKind::UnknownArgument, "{e}");
     }
