@@ -96,7 +96,6 @@ struct Scratch {
     abh: Vec<[f64; 3]>,
     boxes: Vec<Option<([u32; 4], Item)>>,
     first: Vec<u32>,
-    order: Vec<u32>,
     live: Vec<([u32; 4], Item)>,
     count: Vec<u32>,
     start: Vec<u32>,
@@ -395,19 +394,22 @@ impl ShadowGrid {
         for l in 1..first.len() {
             first[l] += first[l - 1];
         }
-        let mut order = std::mem::take(&mut sc.order);
-        refill(&mut order, first[SHADOW_LEVELS] as usize, 0);
-        for (i, b) in boxes.iter_mut().enumerate() {
-            if let Some((_, it)) = b {
-                let l = level(it.hmax);
-                order[first[l] as usize] = i as u32;
-                first[l] += 1;
-                it.hmax = (hhi - l as f64 * width + 1e-6 * extent) as f32;
-            }
-        }
+        let blank = Item {
+            tri: 0,
+            hmax: 0.0,
+            x0: 0.0,
+            x1: 0.0,
+            y0: 0.0,
+            y1: 0.0,
+        };
         let mut live = std::mem::take(&mut sc.live);
-        live.clear();
-        live.extend(order.iter().filter_map(|&i| boxes[i as usize]));
+        refill(&mut live, first[SHADOW_LEVELS] as usize, ([0; 4], blank));
+        for (cells, it) in boxes.iter().flatten() {
+            let l = level(it.hmax);
+            let top = (hhi - l as f64 * width + 1e-6 * extent) as f32;
+            live[first[l] as usize] = (*cells, Item { hmax: top, ..*it });
+            first[l] += 1;
+        }
         // Counting sort into the cells, in bands of rows filled in parallel (each band takes the
         // triangles that reach into it, in the sorted order).
         let band_rows = ny.div_ceil(SHADOW_BANDS);
@@ -436,14 +438,6 @@ impl ShadowGrid {
             sum += c;
             start.push(sum);
         }
-        let blank = Item {
-            tri: 0,
-            hmax: 0.0,
-            x0: 0.0,
-            x1: 0.0,
-            y0: 0.0,
-            y1: 0.0,
-        };
         let mut items = std::mem::take(&mut sc.items);
         refill(&mut items, sum as usize, blank);
         let mut parts: Vec<(usize, &mut [Item])> = Vec::with_capacity(SHADOW_BANDS);
@@ -474,7 +468,6 @@ impl ShadowGrid {
         sc.abh = abh;
         sc.boxes = boxes;
         sc.first = first;
-        sc.order = order;
         sc.count = count;
         ShadowGrid {
             e1,
@@ -548,7 +541,7 @@ pub fn render_mesh(
     let o = t_c.p;
     let c_ct = c_tc.transpose();
     let s_t = (target_pose.r.transpose() * sun_dir).normalize();
-    let bound = mesh.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let bound = mesh.bound();
 
     // Where the path applies: the bounding sphere in front of the camera, inside the radius where
     // the projection is checked to be one to one.

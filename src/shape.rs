@@ -57,6 +57,8 @@ pub struct Mesh {
     /// Closed and consistently wound outwards: every directed edge once, its reverse once, and a
     /// positive enclosed volume (then only triangles facing a viewer can be hit first).
     outward: bool,
+    /// Largest vertex distance from the origin [m] (a bounding sphere), computed once.
+    bound: f64,
     /// Per triangle, what every ray test needs, computed once (the same floating-point
     /// operations as from the vertices, so every test is bit for bit what it was).
     tris: Vec<Tri>,
@@ -301,7 +303,7 @@ impl Shape {
     pub fn radius_bound(&self) -> f64 {
         match self {
             Shape::Ellipsoid(a) => a.iter().copied().fold(0.0, f64::max),
-            Shape::Mesh(m) => m.vertices.iter().map(|v| v.norm()).fold(0.0, f64::max),
+            Shape::Mesh(m) => m.bound(),
         }
     }
 }
@@ -441,7 +443,9 @@ impl Mesh {
                 }
             })
             .collect();
+        let bound = vertices.iter().map(|v| v.norm()).fold(0.0, f64::max);
         let mut mesh = Mesh {
+            bound,
             vertices,
             normals,
             triangles,
@@ -621,6 +625,12 @@ impl Mesh {
     pub fn triangle_ray(&self, o: &Vector3<f64>, d: &Vector3<f64>, ti: u32) -> Option<(f64, f64, f64)> {
         let t = &self.tris[ti as usize];
         moller_trumbore(o, d, &t.a, &t.e1, &t.e2)
+    }
+
+    /// Largest vertex distance from the origin [m].
+    #[inline]
+    pub fn bound(&self) -> f64 {
+        self.bound
     }
 
     /// Unit geometric normal of triangle `ti` as wound, `(b - a) x (c - a)` normalised (NaN for a
