@@ -7,7 +7,7 @@
 //! maps it), else on the facility's own; with a mapped folder (`--map`) the leg's mapped optima
 //! are drawn on the maps. Titles say which setup.
 
-use super::{check_plan, load_facility, load_mission, scale_label, AppError, LegSetup};
+use super::{check_plan, load_mission, scale_label, AppError, LegSetup};
 use crate::io::write_json;
 use crate::mission::legs::Leg;
 use crate::products::{ExploreSummary, ScaleFraction};
@@ -226,7 +226,9 @@ pub fn explore_cmd(req: &ExploreRequest) -> Result<String, AppError> {
     // Issue 16: check the inputs before probing for a GPU (no adapter noise on a bad argument).
     let lm = load_mission(&req.mission)?;
     lm.leg(&req.leg)?;
-    let fac = load_facility(req.facility.as_deref())?;
+    // The facility the exploration runs on (with the mission's body as its mockup), so that a
+    // plan is checked against what `plan` saw.
+    let fac = lm.facility(req.facility.as_deref())?;
     let mut plans = Vec::new();
     for p in &req.plans {
         let plan = crate::plan::Plan::load(p)?;

@@ -638,3 +638,37 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     );
     assert_eq!(fs::read_dir(d.join("old/frames")).map(|r| r.count()).unwrap_or(0), 0);
 }
+
+/// `explore --plan` on a mission that names its body checks the plan against the facility with
+/// that body as its mockup, as `plan` and `map --plan` do (it compared with the default
+/// Itokawa mockup and refused every Bennu plan).
+#[test]
+fn explore_takes_the_plan_of_a_mission_with_its_own_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run_in(d, &["mission", "demo", "--body", "bennu", "--out", "m.csv"]));
+    ok(&run_in(
+        d,
+        &["plan", "m.csv", "--scale", "1/2000", "--backend", "cpu", "--out", "p"],
+    ));
+    let out = ok(&run_in(
+        d,
+        &[
+            "explore",
+            "m.csv",
+            "--leg",
+            "6.1",
+            "--scale",
+            "1/2000",
+            "--plan",
+            "p/plan.json",
+            "--grid",
+            "8x1x3",
+            "--backend",
+            "cpu",
+            "--out",
+            "e",
+        ],
+    ));
+    assert!(d.join("e/grid.csv").is_file(), "{out}");
+}
