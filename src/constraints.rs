@@ -330,6 +330,9 @@ pub struct SceneRows<T> {
     pub camera: Vec3<T>,
     pub target: Vec3<T>,
     pub target_x: Vec3<T>,
+    /// Robot 1's rail offset from the facility's `rail.position` [m] (the same for every lane;
+    /// non-zero only when the rail follows a curve).
+    pub rail: f64,
 }
 
 impl SceneRows<f64> {
@@ -338,6 +341,7 @@ impl SceneRows<f64> {
             camera: Vec3::from_na(&s.camera.p),
             target: Vec3::from_na(&s.target.p),
             target_x: Vec3::from_na(&s.target.r.column(0).into_owned()),
+            rail: s.rail,
         }
     }
 }
@@ -418,9 +422,14 @@ impl Evaluator {
     #[inline(always)]
     pub fn caps<T: Real>(&self, robot: Robot, points: &[Vec3<T>; 5], s: &SceneRows<T>) -> [Cap<T>; 6] {
         let i = robot.index();
-        let base = Pose3::<T>::splat(&self.mounts.base[i]);
+        let base_f64 = if robot == Robot::Camera && s.rail != 0.0 {
+            self.mounts.base_at_rail(s.rail)
+        } else {
+            self.mounts.base[i]
+        };
+        let base = Pose3::<T>::splat(&base_f64);
         let l = &self.fac.links;
-        let o = Vec3::splat(&self.mounts.base[i].p);
+        let o = Vec3::splat(&base_f64.p);
         // Element by element rather than `points.map(..)`: an array map or a closure over lanes
         // is not always inlined (and then runs outside the caller's target features).
         let [j1, sh, el, wc, fl] = [
@@ -431,7 +440,7 @@ impl Evaluator {
             base.apply(points[4]),
         ];
         let payload = self.payload_cap(robot, fl, s);
-        let top = Vec3::splat(&(self.mounts.base[i].p + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret)));
+        let top = Vec3::splat(&(base_f64.p + Vector3::new(0.0, 0.0, self.arm.geo.d1 - l.turret)));
         [
             Cap::new(o, top, l.base),
             Cap::new(j1, sh, l.turret),

@@ -10,6 +10,7 @@
 pub mod app;
 pub mod camera;
 pub mod constraints;
+pub mod curves;
 pub mod dataset;
 pub mod diagnose;
 pub mod explore;

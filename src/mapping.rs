@@ -16,6 +16,7 @@
 //! relative rotations that the difference scheme needs) is computed once in [`LegData`]; the GPU
 //! explorer uploads the same data.
 
+use crate::curves::{CurveEval, Curves, Dof};
 use crate::facility::Facility;
 use crate::kinematics::{Arm, FkFrames, IkFailure, Joints};
 use crate::mission::Sample;
@@ -54,6 +55,21 @@ pub struct ScenePose {
     pub w_target: Vector3<f64>,
     /// Scene angular velocity `W_k` [rad per mission second], in F.
     pub w_scene: Vector3<f64>,
+    /// Target centre velocity [m per facility second] (zero unless the distance follows a curve,
+    /// [`crate::curves`]: then `-d'(tau) s_F`).
+    pub v_target: Vector3<f64>,
+    /// Robot 1's rail position relative to the facility's `rail.position` [m], and its speed
+    /// [m per facility second] (both zero unless the rail follows a curve).
+    pub rail: f64,
+    pub rail_rate: f64,
+}
+
+impl ScenePose {
+    /// Whether robot 1's base is off its planned rail position or moving.
+    #[inline]
+    pub fn rail_moves(&self) -> bool {
+        self.rail != 0.0 || self.rail_rate != 0.0
+    }
 }
 
 /// x-independent precomputation for one leg.
@@ -161,12 +177,16 @@ impl LegData {
     }
 }
 
-/// x-dependent quantities that are constant over a leg.
+/// The decision of one leg in x and its curves: the line `x1 + x2 tau` and the distance
+/// `d(x3)`, plus the curves of [`crate::curves`] (none: the lines).
 #[derive(Debug, Clone, Copy)]
 pub struct LegX {
     pub x: [f64; 3],
     pub s_f: Vector3<f64>,
+    /// Target centre of the line, `p_L - d(x3) s_F`.
     pub p_t: Vector3<f64>,
+    /// The curves (all `k = 0` for the lines).
+    pub curves: CurveEval,
     /// `[s_F]x` and `[s_F]x^2`.
     k: Matrix3<f64>,
     k2: Matrix3<f64>,
@@ -180,14 +200,57 @@ impl LegX {
             x,
             s_f,
             p_t: fac.target_centre(fac.distance_of(x[2])),
+            curves: CurveEval::default(),
             k,
             k2: k * k,
         }
     }
-    /// Free rotation `B = Rot(s_F, x1 + x2 tau)` at facility time `tau` (Rodrigues).
+
+    /// x with the curves `curves` ([`crate::curves::Curves::is_lines`]: the same as [`LegX::new`]).
+    pub fn with_curves(fac: &Facility, x: [f64; 3], curves: &Curves) -> Self {
+        Self {
+            curves: curves.eval_form(),
+            ..Self::new(fac, x)
+        }
+    }
+
+    /// Free rotation `B = Rot(s_F, beta(tau))` at facility time `tau` (Rodrigues), with
+    /// `beta = x1 + x2 tau` plus the rotation curve when there is one.
     pub fn b(&self, tau: f64) -> Matrix3<f64> {
-        let (s, c) = (self.x[0] + self.x[1] * tau).sin_cos();
+        let mut angle = self.x[0] + self.x[1] * tau;
+        if self.curves.on(Dof::Rotation) {
+            angle += self.curves.at(Dof::Rotation, tau)[0];
+        }
+        let (s, c) = angle.sin_cos();
         Matrix3::identity() + self.k * s + self.k2 * (1.0 - c)
+    }
+
+    /// Target centre [m] and its velocity [m per facility second] at `tau`:
+    /// `p_L - d(tau) s_F`, `-d'(tau) s_F`.
+    #[inline]
+    pub fn target_at(&self, tau: f64) -> (Vector3<f64>, Vector3<f64>) {
+        if self.curves.on(Dof::Distance) {
+            let [e, de, _] = self.curves.at(Dof::Distance, tau);
+            (self.p_t - self.s_f * e, -self.s_f * de)
+        } else {
+            (self.p_t, Vector3::zeros())
+        }
+    }
+
+    /// Robot 1's rail offset from its planned position [m] and speed [m/s] at `tau`.
+    #[inline]
+    pub fn rail_at(&self, tau: f64) -> (f64, f64) {
+        if self.curves.on(Dof::Rail) {
+            let [c, dc, _] = self.curves.at(Dof::Rail, tau);
+            (c, dc)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// The lamp distance of the target centre at `tau` [m], for the line's reference `d_ref`.
+    pub fn distance_at(&self, d_ref: f64, tau: f64) -> f64 {
+        d_ref + self.curves.at(Dof::Distance, tau)[0]
     }
 }
 
@@ -249,14 +312,23 @@ fn assemble(
     time_scale: f64,
 ) -> ScenePose {
     let rr = b * d.ar[k];
+    let (p_t, v_t) = lx.target_at(d.tau[k]);
+    let (rail, rail_rate) = lx.rail_at(d.tau[k]);
+    let mut v_camera = (b * d.av[k] + w_scene.cross(&rr)) * (scale / time_scale);
+    if lx.curves.on(Dof::Distance) {
+        v_camera += v_t;
+    }
     ScenePose {
         r: b * d.a[k],
-        camera: Pose::new(b * d.pc[k], lx.p_t + camera_offset(d, &b, k, scale)),
-        target: Pose::new(b * d.pt[k], lx.p_t),
-        v_camera: (b * d.av[k] + w_scene.cross(&rr)) * (scale / time_scale),
+        camera: Pose::new(b * d.pc[k], p_t + camera_offset(d, &b, k, scale)),
+        target: Pose::new(b * d.pt[k], p_t),
+        v_camera,
         w_camera: w_c / time_scale,
         w_target: w_t / time_scale,
         w_scene,
+        v_target: v_t,
+        rail,
+        rail_rate,
     }
 }
 
@@ -312,7 +384,12 @@ pub fn angular_velocity_stencil(rot: &[Matrix3<f64>], t: &[f64], k: usize, w: us
 
 /// Facility poses and twists of every sample of a leg for one x.
 pub fn scene(d: &LegData, fac: &Facility, x: [f64; 3], set: &MapSettings) -> Vec<ScenePose> {
-    let lx = LegX::new(fac, x);
+    scene_of(d, fac, &LegX::new(fac, x), set)
+}
+
+/// [`scene`] for x with curves.
+pub fn scene_of(d: &LegData, fac: &Facility, lx: &LegX, set: &MapSettings) -> Vec<ScenePose> {
+    let lx = *lx;
     match set.scheme {
         DiffScheme::Thesis => (0..d.len())
             .map(|k| scene_at(d, &lx, k, set.scale, fac.time_scale))
@@ -352,6 +429,8 @@ pub struct Mounts {
     pub flange_in_camera: Pose,
     /// Robot 2's flange in T for this leg's hemisphere and scale.
     pub flange_in_target: Pose,
+    /// Unit rail axis in F (robot 1's base moves along it).
+    pub rail_axis: Vector3<f64>,
 }
 
 impl Mounts {
@@ -364,6 +443,7 @@ impl Mounts {
             camera_in_flange: fac.camera_in_flange(),
             flange_in_camera: fac.camera_in_flange().inverse(),
             flange_in_target: fac.flange_in_target(hemisphere, scale),
+            rail_axis: fac.rail_axis(),
         }
     }
 
@@ -372,15 +452,36 @@ impl Mounts {
         // Robot 1: E1 = C * (C in E1)^-1.
         let e1 = s.camera.compose(&self.flange_in_camera);
         let v1 = s.v_camera + s.w_camera.cross(&(e1.p - s.camera.p));
-        // Robot 2: E2 = T * (E2 in T); the target centre does not move.
+        // Robot 2: E2 = T * (E2 in T); the target centre moves only on a distance curve.
         let e2 = s.target.compose(&self.flange_in_target);
-        let v2 = s.w_target.cross(&(e2.p - s.target.p));
+        let mut v2 = s.w_target.cross(&(e2.p - s.target.p));
+        if s.v_target != Vector3::zeros() {
+            v2 += s.v_target;
+        }
         let to_base = |i: usize, e: Pose, v: Vector3<f64>, w: Vector3<f64>| FlangeTarget {
             pose: self.base_inv[i].compose(&e),
             v: self.base_inv[i].r * v,
             w: self.base_inv[i].r * w,
         };
-        [to_base(0, e1, v1, s.w_camera), to_base(1, e2, v2, s.w_target)]
+        let first = if s.rail_moves() {
+            // Robot 1's base at the rail offset, moving with it: the flange relative to the base.
+            let base = self.base_at_rail(s.rail);
+            let inv = base.inverse();
+            FlangeTarget {
+                pose: inv.compose(&e1),
+                v: inv.r * (v1 - self.rail_axis * s.rail_rate),
+                w: inv.r * s.w_camera,
+            }
+        } else {
+            to_base(0, e1, v1, s.w_camera)
+        };
+        [first, to_base(1, e2, v2, s.w_target)]
+    }
+
+    /// Robot 1's base pose with the rail `offset` m from its planned position.
+    #[inline]
+    pub fn base_at_rail(&self, offset: f64) -> Pose {
+        Pose::new(self.base[0].r, self.base[0].p + self.rail_axis * offset)
     }
 }
 

@@ -13,6 +13,7 @@
 //! The JSON summaries are written through `serde_json::Value`, whose map keeps its keys sorted:
 //! the files list their keys alphabetically, as they always have.
 
+use crate::curves::Curves;
 use crate::explore::{BackendInfo, Grid, Seed};
 use crate::facility::{Facility, FacilityError};
 use crate::kinematics::Joints;
@@ -470,6 +471,15 @@ pub struct LegReport {
     pub resolved_on_all: bool,
     pub sub_legs: Vec<String>,
     pub validation: ValidationSummary,
+    /// The curves of the free DOFs (absent: the lines; [`crate::curves`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves: Option<Curves>,
+    /// The lines' result on this piece, when the curves mapped it better (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lines: Option<crate::refine::AttemptSummary>,
+    /// The curves' result on this piece, when they were tried and did no better than the lines.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves_attempt: Option<crate::refine::AttemptSummary>,
     /// SQP iteration log of the accepted run (absent from `summary.json`).
     #[serde(default)]
     pub iteration_log: Vec<IterationLog>,
@@ -576,6 +586,8 @@ pub struct SolutionHead {
     pub verdict_written: bool,
     /// The worst constraint, when written (every `map` and `map-at` product has it).
     pub worst: Option<WorstConstraint>,
+    /// The curves of the free DOFs, when the piece has them.
+    pub curves: Option<Curves>,
 }
 
 /// [`SolutionHead`] as written, before its checks.
@@ -591,6 +603,8 @@ struct SolutionHeadWritten {
     feasible: Option<bool>,
     #[serde(default)]
     worst: Option<WorstConstraint>,
+    #[serde(default)]
+    curves: Option<Curves>,
 }
 
 /// The `hemisphere` of a `solution.json`: a sign or a name.
@@ -631,6 +645,12 @@ impl SolutionHead {
                 h.hemisphere
             )));
         };
+        if let Some(c) = &h.curves {
+            c.check().map_err(|m| bad(format!("field `{m}")))?;
+            if h.x.is_none() {
+                return Err(bad("field `curves`: a piece with curves must give `x`".into()));
+            }
+        }
         Ok(SolutionHead {
             leg: h.leg,
             x: h.x,
@@ -639,6 +659,7 @@ impl SolutionHead {
             feasible: h.feasible == Some(true),
             verdict_written: h.feasible.is_some(),
             worst: h.worst,
+            curves: h.curves,
         })
     }
 }
@@ -663,6 +684,9 @@ pub struct SolutionInfo {
     pub feasible: bool,
     /// Whether the file has a `feasible` field ([`SolutionHead::verdict_written`]).
     pub verdict_written: bool,
+    /// The curves of the free DOFs ([`crate::curves`]; `None`: the lines).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub curves: Option<Curves>,
 }
 
 /// Read `solution.json` (`leg`, `x`, `scale`, `hemisphere` = +1/-1 or "north"/"south";
@@ -676,6 +700,7 @@ pub fn read_solution(path: &Path, default_leg: &str) -> Result<SolutionInfo, Pro
         scale: h.scale,
         feasible: h.feasible,
         verdict_written: h.verdict_written,
+        curves: h.curves,
     })
 }
 
@@ -734,8 +759,14 @@ pub struct MappedPiece {
     pub dq: [Vec<Joints>; 2],
     /// `g_max` per sample (largest constraint value; <= 0 feasible), when the column is present.
     pub g_max: Option<Vec<f64>>,
-    /// Robot 1's rail position for the piece [m].
+    /// Robot 1's rail position for the piece [m] (where the rail starts and ends when it
+    /// follows a curve).
     pub rail: f64,
+    /// Decision vector of the piece, when its `solution.json` gives one.
+    pub x: Option<[f64; 3]>,
+    /// The curves of the free DOFs (`None`: the lines; the rail stands at `rail` and the
+    /// distance is constant).
+    pub curves: Option<Curves>,
 }
 
 impl MappedPiece {
@@ -748,6 +779,54 @@ impl MappedPiece {
     /// `time_from_start` of sample k [s].
     pub fn time_from_start(&self, k: usize) -> f64 {
         self.t_facility[k] - self.t_facility[0]
+    }
+
+    /// Whether robot 1's rail moves during the mapped span.
+    pub fn rail_moves(&self) -> bool {
+        self.curves.as_ref().is_some_and(|c| !c.rail.is_empty())
+    }
+
+    /// Whether the target's distance from the lamp changes during the mapped span (then the
+    /// frames need the exposure factors of [`MappedPiece::exposure`]).
+    pub fn distance_moves(&self) -> bool {
+        self.curves.as_ref().is_some_and(|c| !c.distance.is_empty())
+    }
+
+    /// Robot 1's rail at sample k: position [m], speed [m/s], acceleration [m/s^2] (facility
+    /// time). Constant at `rail` unless the rail follows a curve.
+    pub fn rail_state(&self, k: usize) -> [f64; 3] {
+        match &self.curves {
+            Some(c) if !c.rail.is_empty() => {
+                let [p, v, a] = c.eval_form().at(crate::curves::Dof::Rail, self.time_from_start(k));
+                [self.rail + p, v, a]
+            }
+            _ => [self.rail, 0.0, 0.0],
+        }
+    }
+
+    /// The target's distance from the lamp at sample k [m] (the line's `d(x3)` unless the
+    /// distance follows a curve; `None` without `x`).
+    pub fn distance(&self, k: usize) -> Option<f64> {
+        let x = self.x?;
+        let d_ref = self.facility.distance_of(x[2]);
+        Some(match &self.curves {
+            Some(c) if !c.distance.is_empty() => {
+                d_ref + c.eval_form().at(crate::curves::Dof::Distance, self.time_from_start(k))[0]
+            }
+            _ => d_ref,
+        })
+    }
+
+    /// The exposure factor of a frame at sample k: `(d_k / d_ref)^2` with `d_ref = d(x3)`, the
+    /// distance at both ends of the leg (1 when the distance is constant or `x` is unknown).
+    pub fn exposure(&self, k: usize) -> f64 {
+        match (self.x, self.distance_moves()) {
+            (Some(x), true) => {
+                let d_ref = self.facility.distance_of(x[2]);
+                crate::curves::exposure_factor(self.distance(k).unwrap_or(d_ref), d_ref)
+            }
+            _ => 1.0,
+        }
     }
 }
 
@@ -777,6 +856,8 @@ pub fn read_piece(dir: &Path) -> Result<MappedPiece, PieceError> {
             rows.iter().map(|r| r.dq2()).collect(),
         ],
         g_max: Some(rows.iter().map(|r| r.g_max).collect()),
+        x: sol.x,
+        curves: sol.curves,
     })
 }
 

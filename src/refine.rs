@@ -19,13 +19,16 @@
 
 use crate::constraints::{names, CellSummary, Evaluator, ROWS};
 use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
-use crate::mapping::{LegData, XSpace};
+use crate::curves::{CurveSpec, Curves};
+use crate::mapping::{LegData, LegX, XSpace};
 use crate::optimize::{sqp, Evaluation, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
-use crate::verdict::{evaluate, sanitize, BranchChoice, StartBranch};
+use crate::verdict::{evaluate, evaluate_lx, sanitize, BranchChoice, StartBranch};
 use std::f64::consts::PI;
 
 /// One leg's optimisation problem over a subset of its samples, on the verdict's rows
 /// ([`crate::verdict`]) with the start branch of each robot's path held near given joints.
+/// The variables are x, then the curve coefficients of `curves` when given
+/// ([`CurveSpec::curves`]), whose leg rows follow the sample rows.
 pub struct LegProblem<'a> {
     pub ev: &'a Evaluator,
     pub data: &'a LegData,
@@ -35,30 +38,76 @@ pub struct LegProblem<'a> {
     pub backoff: f64,
     /// The start branch during this run (held fixed so that the rows stay smooth in x).
     pub choice: BranchChoice,
+    /// The curves refined with x (`None`: x alone, the lines).
+    pub curves: Option<CurveSpec>,
+}
+
+impl LegProblem<'_> {
+    /// The decision of the variables `v`.
+    pub fn leg_x(&self, v: &[f64]) -> LegX {
+        let x = [v[0], v[1], v[2]];
+        match &self.curves {
+            None => LegX::new(&self.ev.fac, x),
+            Some(spec) => LegX::with_curves(&self.ev.fac, x, &spec.curves(leg_duration(self.data), &v[3..])),
+        }
+    }
+
+    fn leg_row_names(&self) -> Vec<&'static str> {
+        let v = vec![0.0; self.dim()];
+        let lx = self.leg_x(&v);
+        crate::verdict::curve_rows(self.ev, self.data, &lx, &self.samples)
+            .into_iter()
+            .map(|r| r.name)
+            .collect()
+    }
+}
+
+/// A leg's facility duration `T` [s], the time unit of its curves (1 s for a single sample).
+pub fn leg_duration(d: &LegData) -> f64 {
+    match (d.tau.first(), d.tau.last()) {
+        (Some(a), Some(b)) if b > a => b - a,
+        _ => 1.0,
+    }
 }
 
 impl Problem for LegProblem<'_> {
     fn dim(&self) -> usize {
-        3
+        3 + self.curves.as_ref().map_or(0, CurveSpec::len)
     }
     fn lower(&self) -> Vec<f64> {
-        XSpace { x2_max: self.x2_max }.sqp_bounds().0.to_vec()
+        let mut v = XSpace { x2_max: self.x2_max }.sqp_bounds().0.to_vec();
+        if let Some(spec) = &self.curves {
+            v.extend(spec.bounds(&self.ev.fac).0);
+        }
+        v
     }
     fn upper(&self) -> Vec<f64> {
-        XSpace { x2_max: self.x2_max }.sqp_bounds().1.to_vec()
+        let mut v = XSpace { x2_max: self.x2_max }.sqp_bounds().1.to_vec();
+        if let Some(spec) = &self.curves {
+            v.extend(spec.bounds(&self.ev.fac).1);
+        }
+        v
     }
     fn eval(&self, x: &[f64]) -> Evaluation {
-        let e = evaluate(self.ev, self.data, [x[0], x[1], x[2]], Some(&self.samples), self.choice);
-        let mut g = Vec::with_capacity(ROWS * e.rows.len());
+        let e = evaluate_lx(self.ev, self.data, &self.leg_x(x), Some(&self.samples), self.choice);
+        let mut g = Vec::with_capacity(ROWS * e.rows.len() + e.leg_rows.len());
         for r in &e.rows {
             g.extend(r.iter().map(|v| sanitize(*v) + self.backoff));
         }
+        g.extend(e.leg_rows.iter().map(|r| sanitize(r.value) + self.backoff));
         Evaluation {
             cost: e.summary().cost,
             g,
         }
     }
     fn constraint_name(&self, i: usize) -> String {
+        let n = ROWS * self.samples.len();
+        if i >= n {
+            return self
+                .leg_row_names()
+                .get(i - n)
+                .map_or_else(|| format!("g[{i}]"), |s| s.to_string());
+        }
         format!("sample {}: {}", self.samples[i / ROWS], names()[i % ROWS])
     }
 }
@@ -80,6 +129,9 @@ pub struct RefineSettings {
     /// (default 1e-6, in the rows' units).
     pub backoff: f64,
     pub sqp: SqpSettings,
+    /// Curves for the free DOFs, tried on a (sub-)leg that the lines do not map, before the
+    /// slicer cuts it (default none: the lines only; `map --curves K`).
+    pub curves: Option<CurveSpec>,
 }
 
 impl Default for RefineSettings {
@@ -95,6 +147,7 @@ impl Default for RefineSettings {
                 max_iterations: 60,
                 ..SqpSettings::default()
             },
+            curves: None,
         }
     }
 }
@@ -156,6 +209,41 @@ pub struct LegRefinement {
     pub attempts: Vec<(Vec<f64>, f64, f64, SqpStatus)>,
     /// Iteration log of the SQP run that produced `x`.
     pub log: Vec<IterationLog>,
+    /// The curves found with `x` (`None`: the lines).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub curves: Option<Curves>,
+    /// The lines' result on the same (sub-)leg, when this result is the curves'.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lines: Option<AttemptSummary>,
+    /// The curves' result on the same (sub-)leg, when they were tried and did not do better
+    /// than this result of the lines.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub curves_attempt: Option<AttemptSummary>,
+}
+
+/// One result on a (sub-)leg, kept beside the other (lines against curves): the comparison the
+/// user reads.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AttemptSummary {
+    pub x: [f64; 3],
+    pub feasible: bool,
+    #[serde(deserialize_with = "crate::io::nullable_f64")]
+    pub cost: f64,
+    #[serde(deserialize_with = "crate::io::nullable_f64")]
+    pub g_max: f64,
+    pub worst_name: String,
+}
+
+impl AttemptSummary {
+    pub fn of(r: &LegRefinement) -> Self {
+        Self {
+            x: r.x,
+            feasible: r.feasible,
+            cost: r.cost,
+            g_max: r.g_max,
+            worst_name: r.worst_name.clone(),
+        }
+    }
 }
 
 fn wrap_x1(x: f64) -> f64 {
@@ -211,6 +299,7 @@ pub fn refine_leg(
             x2_max: set.grid.x2_max,
             backoff: set.backoff,
             choice: BranchChoice::Near(start),
+            curves: None,
         };
         sqp(&p, &x0, &set.sqp)
     };
@@ -309,7 +398,162 @@ pub fn refine_leg(
         resolved_on_all: resolved,
         attempts,
         log: r.log.clone(),
+        curves: None,
+        lines: None,
+        curves_attempt: None,
     })
+}
+
+/// The verdict of x with curves over the samples of a [`crate::verdict::PathEval`]: the rows'
+/// summary with the curves' leg rows folded into the worst value.
+struct CurveVerdict {
+    summary: CellSummary,
+    g_max: f64,
+    worst_name: String,
+    worst_sample: usize,
+}
+
+impl CurveVerdict {
+    fn of(e: &crate::verdict::PathEval) -> Self {
+        let summary = e.summary();
+        let mut v = Self {
+            g_max: summary.g_max,
+            worst_name: names()[summary.worst_row].clone(),
+            worst_sample: summary.worst_sample,
+            summary,
+        };
+        if let Some(r) = e.leg_worst() {
+            if sanitize(r.value) > v.g_max {
+                v.g_max = sanitize(r.value);
+                v.worst_name = r.name.to_string();
+                v.worst_sample = 0;
+            }
+        }
+        v
+    }
+    fn feasible(&self) -> bool {
+        self.summary.feasible() && self.g_max <= 0.0
+    }
+    /// Feasible first, then lower cost; among infeasible ones the smaller worst value.
+    fn better(&self, o: &Self) -> bool {
+        match (self.feasible(), o.feasible()) {
+            (true, false) => true,
+            (false, true) => false,
+            (true, true) => self.summary.cost < o.summary.cost,
+            (false, false) => self.g_max < o.g_max,
+        }
+    }
+}
+
+/// Refine a (sub-)leg with curves for the free DOFs of `spec` ([`crate::curves`]), from the
+/// lines' result `lines` with every coefficient zero: the same verdict and the same SQP, over x
+/// and the coefficients (forward-difference gradients), the start branch held as in
+/// [`refine_leg`]. A stalled run is restarted once from where it stopped; a downsampled
+/// solution that fails on every sample is re-solved on all.
+pub fn refine_curves(
+    ev: &Evaluator,
+    d: &LegData,
+    lines: &LegRefinement,
+    spec: &CurveSpec,
+    set: &RefineSettings,
+) -> LegRefinement {
+    let t0 = std::time::Instant::now();
+    let used = downsample_indices(d.len(), set.downsample);
+    let all: Vec<usize> = (0..d.len()).collect();
+    let duration = leg_duration(d);
+    let mut v0 = vec![0.0; 3 + spec.len()];
+    v0[..3].copy_from_slice(&lines.x);
+    let lx_of = |v: &[f64]| LegX::with_curves(&ev.fac, [v[0], v[1], v[2]], &spec.curves(duration, &v[3..]));
+    let judge = |v: &[f64], idx: &[usize]| evaluate_lx(ev, d, &lx_of(v), Some(idx), BranchChoice::Best);
+    let problem = |samples: &[usize], start: [crate::kinematics::Joints; 2]| LegProblem {
+        ev,
+        data: d,
+        samples: samples.to_vec(),
+        x2_max: set.grid.x2_max,
+        backoff: set.backoff,
+        choice: BranchChoice::Near(start),
+        curves: Some(*spec),
+    };
+    let mut attempts = Vec::new();
+    let mut run = |v: &[f64], samples: &[usize]| -> SqpResult {
+        let start = start_joints(&judge(v, samples));
+        let r = sqp(&problem(samples, start), v, &set.sqp);
+        attempts.push((r.x.clone(), r.cost, r.max_violation, r.status.clone()));
+        r
+    };
+    let mut r = run(&v0, &used);
+    let mut check = CurveVerdict::of(&judge(&r.x, &all));
+    if matches!(r.status, SqpStatus::TrustRegionCollapsed | SqpStatus::IterationLimit) {
+        let r2 = run(&r.x.clone(), &used);
+        let c2 = CurveVerdict::of(&judge(&r2.x, &all));
+        let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
+        if c2.better(&check) {
+            r = r2;
+            check = c2;
+        }
+        r.iterations = it;
+        r.evaluations = evs;
+    }
+    let mut resolved = false;
+    if used.len() < d.len() && !check.feasible() {
+        let r2 = run(&r.x.clone(), &all);
+        r = SqpResult {
+            iterations: r.iterations + r2.iterations,
+            evaluations: r.evaluations + r2.evaluations,
+            ..r2
+        };
+        resolved = true;
+    }
+    let x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
+    let curves = spec.curves(duration, &r.x[3..]);
+    let final_eval = evaluate_lx(ev, d, &LegX::with_curves(&ev.fac, x, &curves), None, BranchChoice::Best);
+    let check_w = CurveVerdict::of(&final_eval);
+    let outcome = match (check_w.feasible(), &r.status) {
+        (true, SqpStatus::Converged) => Outcome::Converged,
+        (true, _) => Outcome::Feasible,
+        (false, _) => Outcome::Infeasible,
+    };
+    LegRefinement {
+        x,
+        outcome,
+        status: r.status.clone(),
+        cost: check_w.summary.cost,
+        g_max: check_w.g_max,
+        worst_name: check_w.worst_name.clone(),
+        worst_sample: check_w.worst_sample,
+        feasible: check_w.feasible(),
+        branch: final_eval.branch,
+        iterations: r.iterations,
+        evaluations: r.evaluations,
+        seconds: t0.elapsed().as_secs_f64(),
+        seed: lines.seed.clone(),
+        samples_used: used.len(),
+        resolved_on_all: resolved,
+        attempts,
+        log: r.log.clone(),
+        curves: Some(curves),
+        lines: Some(AttemptSummary::of(lines)),
+        curves_attempt: None,
+    }
+}
+
+/// The lines' result `r` of a (sub-)leg, or the curves' when the lines do not map it and the
+/// curves do better (feasible, or a smaller worst violation); the other is kept beside it.
+pub fn with_curves_if_better(ev: &Evaluator, d: &LegData, r: LegRefinement, set: &RefineSettings) -> LegRefinement {
+    match &set.curves {
+        Some(spec) if !r.feasible => {
+            let rc = refine_curves(ev, d, &r, spec, set);
+            if rc.feasible || rc.g_max < r.g_max {
+                rc
+            } else {
+                LegRefinement {
+                    curves_attempt: Some(AttemptSummary::of(&rc)),
+                    ..r
+                }
+            }
+        }
+        _ => r,
+    }
 }
 
 /// A (sub-)leg outcome of the slicer: sample range within the parent leg and its refinement.
@@ -340,7 +584,8 @@ where
     F: Fn(usize, usize) -> LegData,
 {
     let d = make_data(range.0, range.1);
-    let r = refine_leg(engine, ev, &d, set)?;
+    // Curves before cuts: a whole leg on curves beats pieces on lines.
+    let r = with_curves_if_better(ev, &d, refine_leg(engine, ev, &d, set)?, set);
     let n = range.1 - range.0;
     if r.feasible || n < 2 * set.min_slice {
         let leaf = SlicedLeg {

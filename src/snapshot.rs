@@ -108,6 +108,9 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         w_camera: Vector3::zeros(),
         w_target: Vector3::zeros(),
         w_scene: Vector3::zeros(),
+        v_target: Vector3::zeros(),
+        rail: 0.0,
+        rail_rate: 0.0,
     };
     let mut g = [0.0f64; ROWS];
     // The verdict's rows at this sample: the mapped path's joints, IVK speeds and chord speeds.

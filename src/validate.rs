@@ -14,6 +14,7 @@
 //! spline through task-space waypoints, IK along it, IVK joint speeds integrated with
 //! Gauss–Legendre quadrature and compared with the IK angles.
 
+use crate::curves::Dof;
 use crate::facility::Facility;
 use crate::kinematics::{Arm, IkTracker, Joints, WristPreference};
 use crate::mapping::{angular_velocity_stencil, LegData, LegX, MapSettings, Mounts};
@@ -84,20 +85,23 @@ pub fn inverse_map(
     samples: &[Sample],
     d: &LegData,
     fac: &Facility,
-    x: [f64; 3],
+    lx: &LegX,
     set: &MapSettings,
     sol: &PathEval,
 ) -> ValidationSeries {
     let arm = Arm::gp12();
     let mounts = Mounts::new(fac, set.scale, d.hemisphere);
-    let lx = LegX::new(fac, x);
     let rs: Vec<Matrix3<f64>> = (0..d.len()).map(|k| lx.b(d.tau[k]) * d.a[k]).collect();
     let w_ref = angular_velocity_series(&rs, &d.t, 7);
     let s_f = fac.lamp_axis();
     let mut out = ValidationSeries::default();
     for (k, s) in samples.iter().enumerate() {
         let [r1, r2] = &sol.robots[k];
-        let e1 = mounts.base[0].compose(&r1.frames.flange);
+        // Robot 1's base where the rail puts it (its planned position unless the rail follows
+        // a curve; then its offset and speed come from the commanded rail axis).
+        let (rail, rail_rate) = (sol.scene[k].rail, sol.scene[k].rail_rate);
+        let base1 = if rail != 0.0 { mounts.base_at_rail(rail) } else { mounts.base[0] };
+        let e1 = base1.compose(&r1.frames.flange);
         let e2 = mounts.base[1].compose(&r2.frames.flange);
         let cam = e1.compose(&mounts.camera_in_flange);
         let tgt = e2.compose(&mounts.flange_in_target.inverse());
@@ -113,7 +117,20 @@ pub fn inverse_map(
         let base_r = mounts.base[0].r;
         let v_fl = base_r * Vector3::new(tw[0], tw[1], tw[2]);
         let w_fl = base_r * Vector3::new(tw[3], tw[4], tw[5]);
-        let v_cam = v_fl + w_fl.cross(&(cam.p - e1.p));
+        let mut v_cam = v_fl + w_fl.cross(&(cam.p - e1.p));
+        if rail_rate != 0.0 {
+            v_cam += mounts.rail_axis * rail_rate;
+        }
+        if lx.curves.on(Dof::Distance) {
+            // The target centre moves along the lamp axis: its velocity from robot 2's joint
+            // speeds, carried to the centre, is subtracted.
+            let j2 = arm.jacobian_of(&r2.frames);
+            let tw2 = j2 * nalgebra::Vector6::from_row_slice(&r2.qd);
+            let b2 = mounts.base[1].r;
+            let v_fl2 = b2 * Vector3::new(tw2[0], tw2[1], tw2[2]);
+            let w_fl2 = b2 * Vector3::new(tw2[3], tw2[4], tw2[5]);
+            v_cam -= v_fl2 + w_fl2.cross(&(tgt.p - e2.p));
+        }
         let v_rec = rt * (v_cam * (fac.time_scale / set.scale) - w_ref[k].cross(&rel));
         out.position.push((r_rec - s.r).norm());
         let dv = (v_rec - s.v).norm();

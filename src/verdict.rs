@@ -28,6 +28,7 @@
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
 use crate::constraints::{CellSummary, Evaluator, Group, RowSink, GROUP_RANGES, ROWS};
+use crate::curves::LegRow;
 use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder, Turn, WristBranch};
 use crate::mapping::{
     robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
@@ -92,9 +93,21 @@ pub struct PathEval {
     pub branch: [StartBranch; 2],
     /// IK failures: (leg sample index, robot 1 or 2, why).
     pub failures: Vec<(usize, usize, IkFailure)>,
+    /// The leg rows of the curves ([`crate::curves::leg_rows`]; empty for the lines).
+    pub leg_rows: Vec<LegRow>,
 }
 
 impl PathEval {
+    /// The largest leg row of the curves, if any.
+    pub fn leg_worst(&self) -> Option<&LegRow> {
+        self.leg_rows
+            .iter()
+            .fold(None, |w: Option<&LegRow>, r| match w {
+                Some(b) if !(sanitize(r.value) > sanitize(b.value)) => Some(b),
+                _ => Some(r),
+            })
+    }
+
     /// Reduce to the explorer's cell summary (worst per group, overall worst and where — the
     /// earliest sample and the lowest row on ties — infeasible samples, mean cost).
     pub fn summary(&self) -> CellSummary {
@@ -350,6 +363,12 @@ pub fn paths(ev: &Evaluator, targets: &[[FlangeTarget; 2]], tau: &[f64], choice:
 /// Evaluate x on the leg with the thesis' two-point scheme (what the explorer, the SQP and the
 /// slicer use); `samples` selects a subset (downsampling), `None` takes every sample.
 pub fn evaluate(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usize]>, choice: BranchChoice) -> PathEval {
+    evaluate_lx(ev, d, &LegX::new(&ev.fac, x), samples, choice)
+}
+
+/// [`evaluate`] for x with curves ([`LegX::with_curves`]): the same path and rows, with the
+/// curves' leg rows.
+pub fn evaluate_lx(ev: &Evaluator, d: &LegData, lx: &LegX, samples: Option<&[usize]>, choice: BranchChoice) -> PathEval {
     let all: Vec<usize>;
     let idx = match samples {
         Some(s) => s,
@@ -358,10 +377,20 @@ pub fn evaluate(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usiz
             &all
         }
     };
-    let lx = LegX::new(&ev.fac, x);
-    let bs = free_rotations(d, &lx, idx);
-    let scene = scenes(ev, d, &lx, &bs, idx);
-    evaluate_scenes(ev, d, idx.to_vec(), scene, choice)
+    let bs = free_rotations(d, lx, idx);
+    let scene = scenes(ev, d, lx, &bs, idx);
+    let mut e = evaluate_scenes(ev, d, idx.to_vec(), scene, choice);
+    e.leg_rows = curve_rows(ev, d, lx, idx);
+    e
+}
+
+/// The leg rows of the curves of `lx` over the samples `idx` (none for the lines).
+pub fn curve_rows(ev: &Evaluator, d: &LegData, lx: &LegX, idx: &[usize]) -> Vec<LegRow> {
+    if lx.curves.k == [0; 3] {
+        return Vec::new();
+    }
+    let tau: Vec<f64> = idx.iter().map(|&k| d.tau[k]).collect();
+    crate::curves::leg_rows(&lx.curves, &ev.fac, ev.fac.distance_of(lx.x[2]), &tau)
 }
 
 /// Scene poses at the samples `idx` with the thesis' two-point scheme, from the free rotations
@@ -415,14 +444,23 @@ pub fn evaluate_scenes(
         mu,
         branch: pp.branch,
         failures,
+        leg_rows: Vec::new(),
     }
 }
 
 /// The verdict of a whole leg as `map-at` and `map` judge it: every sample, the scene poses by
 /// the settings' difference scheme.
 pub fn solve_leg(ev: &Evaluator, d: &LegData, x: [f64; 3], set: &MapSettings) -> PathEval {
-    let scene = crate::mapping::scene(d, &ev.fac, x, set);
-    evaluate_scenes(ev, d, (0..d.len()).collect(), scene, BranchChoice::Best)
+    solve_leg_lx(ev, d, &LegX::new(&ev.fac, x), set)
+}
+
+/// [`solve_leg`] for x with curves.
+pub fn solve_leg_lx(ev: &Evaluator, d: &LegData, lx: &LegX, set: &MapSettings) -> PathEval {
+    let scene = crate::mapping::scene_of(d, &ev.fac, lx, set);
+    let all: Vec<usize> = (0..d.len()).collect();
+    let mut e = evaluate_scenes(ev, d, all.clone(), scene, BranchChoice::Best);
+    e.leg_rows = curve_rows(ev, d, lx, &all);
+    e
 }
 
 /// Every free rotation `B_k` that the samples `idx` and their stencil neighbours need, computed

@@ -137,6 +137,9 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
                 w_camera: Vector3::zeros(),
                 w_target: Vector3::zeros(),
                 w_scene: Vector3::zeros(),
+                v_target: Vector3::zeros(),
+                rail: 0.0,
+                rail_rate: 0.0,
             };
             // The verdict's speed rows include the chord speed since the previous sample.
             let chord: Option<[Joints; 2]> = (k > 0).then(|| {

@@ -80,12 +80,17 @@ pub fn map_and_write(
     samples: &[crate::mission::Sample],
     setup: &LegSetup,
     x: [f64; 3],
+    curves: Option<&crate::curves::Curves>,
     scheme: DiffScheme,
 ) -> Result<MappedLeg, AppError> {
     let set = setup.settings(scheme);
-    let solution = crate::verdict::solve_leg(setup.evaluator(), setup.data(), x, &set);
+    let lx = match curves {
+        Some(c) => crate::mapping::LegX::with_curves(setup.facility(), x, c),
+        None => crate::mapping::LegX::new(setup.facility(), x),
+    };
+    let solution = crate::verdict::solve_leg_lx(setup.evaluator(), setup.data(), &lx, &set);
     let check = check_solution(&solution);
-    let validation = inverse_map(samples, setup.data(), setup.facility(), x, &set, &solution);
+    let validation = inverse_map(samples, setup.data(), setup.facility(), &lx, &set, &solution);
     let folder = write_leg_products(
         out,
         &LegProducts {
@@ -130,7 +135,7 @@ pub fn map_at(
         solution: _,
         check,
         validation,
-    } = map_and_write(out, &leg, samples, &setup, x, scheme)?;
+    } = map_and_write(out, &leg, samples, &setup, x, None, scheme)?;
     let report = MapAtReport {
         leg: leg.id.clone(),
         x,
@@ -206,7 +211,7 @@ pub fn map_mission(
                 solution: _,
                 check,
                 validation,
-            } = map_and_write(out, &sub, samples, &piece, x, scheme)?;
+            } = map_and_write(out, &sub, samples, &piece, x, leaf.refinement.curves.as_ref(), scheme)?;
             let r = &leaf.refinement;
             let sub_legs = nodes
                 .iter()
@@ -241,6 +246,9 @@ pub fn map_mission(
                 resolved_on_all: r.resolved_on_all,
                 sub_legs: if leaf.id == leg.id { vec![] } else { sub_legs },
                 validation: validation.summary(),
+                curves: r.curves.clone(),
+                lines: r.lines.clone(),
+                curves_attempt: r.curves_attempt.clone(),
                 iteration_log: r.log.clone(),
             };
             write_json(&folder.join("solution.json"), &report)?;

@@ -293,14 +293,26 @@ impl LegCheck {
 /// Reduce the verdict of a whole leg to its check.
 pub fn check_solution(sol: &PathEval) -> LegCheck {
     let s = sol.summary();
+    let mut worst = WorstConstraint {
+        name: names()[s.worst_row].clone(),
+        value: s.g_max,
+        sample: s.worst_sample,
+    };
+    // A curve's leg row (distance window, exposure ratio, rail travel and limits) binds the
+    // whole leg; it is reported at the leg's first sample.
+    if let Some(r) = sol.leg_worst() {
+        if crate::verdict::sanitize(r.value) > worst.value {
+            worst = WorstConstraint {
+                name: r.name.to_string(),
+                value: crate::verdict::sanitize(r.value),
+                sample: 0,
+            };
+        }
+    }
     LegCheck {
         g_max: sol.sample_max(),
         mu1: sol.mu.clone(),
-        worst: WorstConstraint {
-            name: names()[s.worst_row].clone(),
-            value: s.g_max,
-            sample: s.worst_sample,
-        },
+        worst,
         cost: s.cost,
         infeasible_samples: s.infeasible_samples as usize,
         branch: sol.branch,
@@ -470,10 +482,15 @@ impl LegProducts<'_> {
                     phase_deg: d.phase[k].to_degrees(),
                     mu1: self.check.mu1[k],
                     g_max: self.check.g_max[k],
-                    // The leg's setup (constant over the leg): lamp pose in F and robot 1's rail.
+                    // The leg's setup: lamp pose in F (constant over the leg) and robot 1's
+                    // rail (constant unless it follows a curve).
                     lamp_position: fac.lamp.position,
                     lamp_axis: [axis.x, axis.y, axis.z],
-                    rail: fac.rail.position,
+                    rail: if s.rail != 0.0 {
+                        fac.rail.position + s.rail
+                    } else {
+                        fac.rail.position
+                    },
                 })
             })
             .collect()

@@ -373,6 +373,8 @@ fn targets(ev: &Evaluator, sl: &SceneLanes) -> Inputs {
             camera: cam,
             target: tgt,
             target_x: tgt_r.c[0],
+            // The explorer judges lines only: the rail stands at its planned position.
+            rail: 0.0,
         },
     }
 }

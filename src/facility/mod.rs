@@ -197,6 +197,18 @@ pub struct Lamp {
     pub radius: f64,
     /// Body length behind the emitting face, along `axis` [m].
     pub length: f64,
+    /// Largest exposure ratio `(max d / min d)^2` allowed over a leg whose distance from the
+    /// lamp follows a curve (docs/method.md §13; default 2). Written only when changed.
+    #[serde(skip_serializing_if = "Lamp::is_default_exposure_ratio")]
+    pub max_exposure_ratio: f64,
+}
+
+impl Lamp {
+    /// Default of [`Lamp::max_exposure_ratio`].
+    pub const DEFAULT_EXPOSURE_RATIO: f64 = 2.0;
+    fn is_default_exposure_ratio(v: &f64) -> bool {
+        *v == Self::DEFAULT_EXPOSURE_RATIO
+    }
 }
 
 impl Default for Lamp {
@@ -208,6 +220,7 @@ impl Default for Lamp {
             axis: s,
             radius: 0.25,
             length: 0.3,
+            max_exposure_ratio: Lamp::DEFAULT_EXPOSURE_RATIO,
         }
     }
 }
@@ -463,6 +476,11 @@ impl Facility {
         f.lamp.axis = lamp.axis;
         f.rail.position = rail;
         f
+    }
+
+    /// Unit rail axis in F (zero when the axis is not a direction).
+    pub fn rail_axis(&self) -> Vector3<f64> {
+        unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros)
     }
 
     /// Base origin of `robot` with robot 1's rail at `rail_pos` (robot 2 ignores it).

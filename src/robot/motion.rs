@@ -575,6 +575,9 @@ pub fn rows_at(ev: &Evaluator, q: &[Joints; 2], qd: &[Joints; 2], chord: Option<
         w_camera: Vector3::zeros(),
         w_target: Vector3::zeros(),
         w_scene: Vector3::zeros(),
+        v_target: Vector3::zeros(),
+        rail: 0.0,
+        rail_rate: 0.0,
     };
     let mut g = [0.0; ROWS];
     ev.rows(&scene, &st, phase, chord, &mut g);

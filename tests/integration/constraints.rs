@@ -35,6 +35,9 @@ fn scene_for(ev: &Evaluator, r: &[RobotState; 2]) -> ScenePose {
         w_camera: Vector3::zeros(),
         w_target: Vector3::zeros(),
         w_scene: Vector3::zeros(),
+        v_target: Vector3::zeros(),
+        rail: 0.0,
+        rail_rate: 0.0,
     }
 }
 

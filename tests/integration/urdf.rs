@@ -443,6 +443,9 @@ fn urdf_collision_shapes_contain_every_planner_capsule() {
                 w_camera: Vector3::zeros(),
                 w_target: Vector3::zeros(),
                 w_scene: Vector3::zeros(),
+                v_target: Vector3::zeros(),
+                rail: 0.0,
+                rail_rate: 0.0,
             };
             for robot_id in Robot::BOTH {
                 let i = robot_id.index();

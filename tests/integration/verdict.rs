@@ -337,6 +337,9 @@ fn scenes_from_joints(c: &Case, q1: &dyn Fn(f64) -> Joints, q2: Joints) -> Vec<S
                 w_camera: Vector3::zeros(),
                 w_target: Vector3::zeros(),
                 w_scene: Vector3::zeros(),
+                v_target: Vector3::zeros(),
+                rail: 0.0,
+                rail_rate: 0.0,
             }
         })
         .collect()
