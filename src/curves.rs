@@ -4,19 +4,26 @@
 //!
 //! * rotation `beta(tau) = x1 + x2 tau + sum_k b_k phi_k(s)` [rad];
 //! * distance `d(tau) = d(x3) + sum_k e_k phi_k(s)` [m], so `p_T(tau) = p_L - d(tau) s_F`;
-//! * rail `rail(tau) = r0 + sum_k c_k phi_k(s)` [m] (r0 the leg's planned rail position).
+//! * rail `rail(tau) = r0 + sum_k c_k psi_k(s)` [m] (r0 the leg's planned rail position).
 //!
-//! Basis: the K interior Bernstein polynomials of degree `n = K + 1`,
+//! Basis of the rotation and the distance: the K interior Bernstein polynomials of degree
+//! `n = K + 1`,
 //! `phi_k(s) = C(n, k) s^k (1 - s)^(n - k)`, `k = 1..K`. Why these:
 //! * they vanish at both ends of the leg, so a curve never duplicates the line's offset and
-//!   slope (`x1`, `x2`; `x3`, `r0`): the decision has no redundant direction, and the leg
-//!   starts and ends at its line's distance and rail position (the exposure reference
-//!   `d_ref = d(x3)` is the distance at both ends);
+//!   slope (`x1`, `x2`; `x3`): the decision has no redundant direction, and the leg starts
+//!   and ends at its line's distance (the exposure reference `d_ref = d(x3)` is the distance
+//!   at both ends);
 //! * together with the line they span every polynomial of degree `K + 1`, which is smooth
 //!   (C-infinity, so joint speeds and accelerations stay continuous);
 //! * they are non-negative and sum with the two end polynomials to one, so a curve lies within
 //!   the hull of `{0, c_1, ..., c_K, 0}`: a coefficient is a bound on its excursion;
 //! * derivatives are Bernstein sums of lower degree, exact and cheap.
+//!
+//! Basis of the rail: all K Bernstein polynomials of degree `K - 1`, `psi_k = B_k^(K-1)`,
+//! `k = 0..K-1`. The planned rail position r0 comes from a handful of candidates
+//! ([`crate::plan`]), so a constant offset (K = 1) and a slope (K = 2) are freedoms of their own
+//! here, unlike x1, x2 and x3, which the SQP already moves. The rail reaches its first position
+//! from r0 at park during the approach (a rest-to-rest move of a coordinated axis).
 //!
 //! For small K (up to [`K_MAX`] = 8) the Bernstein form is well conditioned; a curve with K = 0
 //! is the line, and every product is then what the lines alone give (held by a test).
@@ -185,9 +192,16 @@ impl Curves {
     /// Check what a file may hold: a positive duration, at most [`K_MAX`] finite coefficients.
     pub fn check(&self) -> Result<(), String> {
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(format!("curves.duration = {}: expected a positive number of seconds", self.duration));
+            return Err(format!(
+                "curves.duration = {}: expected a positive number of seconds",
+                self.duration
+            ));
         }
-        for (name, c) in [("rotation", &self.rotation), ("distance", &self.distance), ("rail", &self.rail)] {
+        for (name, c) in [
+            ("rotation", &self.rotation),
+            ("distance", &self.distance),
+            ("rail", &self.rail),
+        ] {
             if c.len() > K_MAX {
                 return Err(format!("curves.{name}: {} coefficients, at most {K_MAX}", c.len()));
             }
@@ -246,7 +260,11 @@ impl CurveEval {
             return [0.0; 3];
         }
         let t = self.duration;
-        let [v, d1, d2] = bernstein_interior(&self.c[i][..k], tau / t);
+        let c = &self.c[i][..k];
+        let [v, d1, d2] = match dof {
+            Dof::Rail => bernstein_full(c, tau / t),
+            _ => bernstein_interior(c, tau / t),
+        };
         [v, d1 / t, d2 / (t * t)]
     }
 }
@@ -282,10 +300,26 @@ pub fn bernstein_interior(c: &[f64], s: f64) -> [f64; 3] {
         let i = j as isize + 1;
         out[0] += ck * bern(n, i, s);
         out[1] += ck * nf * (bern(n - 1, i - 1, s) - bern(n - 1, i, s));
-        out[2] += ck
-            * nf
-            * (nf - 1.0)
-            * (bern(n - 2, i - 2, s) - 2.0 * bern(n - 2, i - 1, s) + bern(n - 2, i, s));
+        out[2] += ck * nf * (nf - 1.0) * (bern(n - 2, i - 2, s) - 2.0 * bern(n - 2, i - 1, s) + bern(n - 2, i, s));
+    }
+    out
+}
+
+/// `sum_k c_k B_k^(K-1)(s)`, `k = 0..K-1` (`K = c.len()`), and its first and second
+/// derivatives in `s`.
+pub fn bernstein_full(c: &[f64], s: f64) -> [f64; 3] {
+    let n = c.len() as isize - 1;
+    let nf = n as f64;
+    let mut out = [0.0; 3];
+    for (j, &ck) in c.iter().enumerate() {
+        let i = j as isize;
+        out[0] += ck * bern(n, i, s);
+        if n >= 1 {
+            out[1] += ck * nf * (bern(n - 1, i - 1, s) - bern(n - 1, i, s));
+        }
+        if n >= 2 {
+            out[2] += ck * nf * (nf - 1.0) * (bern(n - 2, i - 2, s) - 2.0 * bern(n - 2, i - 1, s) + bern(n - 2, i, s));
+        }
     }
     out
 }
@@ -414,6 +448,21 @@ mod tests {
         assert!((v - (p(tau + h) - p(tau - h)) / (2.0 * h)).abs() < 1e-9);
         assert!((a - (p(tau + h) - 2.0 * p(tau) + p(tau - h)) / (h * h)).abs() < 1e-5);
         assert_eq!(ce.at(Dof::Rotation, tau), [0.0; 3]);
+    }
+
+    #[test]
+    fn the_rail_basis_spans_constants_and_slopes() {
+        assert_eq!(bernstein_full(&[0.3], 0.7), [0.3, 0.0, 0.0]);
+        // B_0^1 = 1 - s, B_1^1 = s: c0 (1 - s) + c1 s.
+        let [v, d1, d2] = bernstein_full(&[0.2, 1.0], 0.25);
+        assert!((v - 0.4).abs() < 1e-15 && (d1 - 0.8).abs() < 1e-15 && d2 == 0.0);
+        let c = [0.1, -0.4, 0.9, 0.3];
+        let h = 1e-5;
+        let f = |s| bernstein_full(&c, s)[0];
+        let [_, d1, d2] = bernstein_full(&c, 0.4);
+        assert!((d1 - (f(0.4 + h) - f(0.4 - h)) / (2.0 * h)).abs() < 1e-8);
+        assert!((d2 - (f(0.4 + h) - 2.0 * f(0.4) + f(0.4 - h)) / (h * h)).abs() < 1e-4);
+        assert!((f(0.0) - 0.1).abs() < 1e-15 && (f(1.0) - 0.3).abs() < 1e-15);
     }
 
     #[test]

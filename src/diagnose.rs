@@ -88,6 +88,29 @@ pub struct Diagnosis {
     pub fixed_rows: Vec<FixedRow>,
     /// One line for the console and the table.
     pub summary: String,
+    /// The least violation reached with curves (`plan --curves`), and its row.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves_value: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves_row: Option<String>,
+}
+
+impl Diagnosis {
+    /// Add the least violation reached with curves on the `candidates` least-violating setups.
+    pub fn with_curves(&mut self, spec: &crate::curves::CurveSpec, candidates: usize, value: f64, row: &str) {
+        self.curves_value = Some(value);
+        self.curves_row = Some(row.to_string());
+        if self.class == DiagnosisClass::LeastViolationWithLines {
+            self.summary = format!(
+                "least violation with lines {:.4} ({}), with curves ({} coefficients on {}, {} setups) {value:.4} ({row}); DOF-dependent rows, no curve of this size maps it",
+                self.binding_value,
+                self.binding_row,
+                spec.k,
+                spec.dofs.label(),
+                candidates
+            );
+        }
+    }
 }
 
 /// Per-sample values of the two DOF-independent rows at length scale `scale`: (separation [m],
@@ -238,7 +261,7 @@ pub fn diagnose(
         (
             DiagnosisClass::LeastViolationWithLines,
             format!(
-                "least violation with lines {binding_value:.4} ({binding}), a DOF-dependent row; curves or a moving rail (future work) might help"
+                "least violation with lines {binding_value:.4} ({binding}), a DOF-dependent row; curves or a moving rail (`plan --curves K`) might help"
             ),
         )
     };
@@ -249,5 +272,7 @@ pub fn diagnose(
         binding_dof_independent,
         fixed_rows: fixed,
         summary,
+        curves_value: None,
+        curves_row: None,
     }
 }

@@ -61,6 +61,12 @@ pub struct PlanSettings {
     /// count those that had a feasible cell (default false; the verdict-only walk,
     /// [`Engine::classify`], makes it cheap).
     pub audit: bool,
+    /// Curves for the free DOFs ([`crate::curves`]): for a leg that no candidate maps with
+    /// lines, the `curve_candidates` least-violating setups are refined (SQP on lines, then on
+    /// curves) and a setup the curves map whole counts as feasible (default none).
+    pub curves: Option<crate::curves::CurveSpec>,
+    /// Setups refined with curves per leg the lines do not map (default 4).
+    pub curve_candidates: usize,
 }
 
 impl Default for PlanSettings {
@@ -70,6 +76,8 @@ impl Default for PlanSettings {
             screen_samples: 16,
             verify_cells: 3,
             audit: false,
+            curves: None,
+            curve_candidates: 4,
         }
     }
 }
@@ -89,6 +97,9 @@ pub struct SetupScore {
     pub margin: f64,
     /// The worst row at `x`.
     pub worst: String,
+    /// The curves that map the leg on this setup (`plan --curves`; `None`: lines).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves: Option<crate::curves::Curves>,
 }
 
 /// What the plan chose for one leg.
@@ -111,6 +122,10 @@ pub struct LegPlan {
     /// ([`crate::diagnose`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diagnosis: Option<crate::diagnose::Diagnosis>,
+    /// The curves that map the leg whole on its setup (`plan --curves`; absent: the lines do,
+    /// or nothing does). `map --plan --curves` finds them again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves: Option<crate::curves::Curves>,
 }
 
 /// Wall time per stage [s].
@@ -121,7 +136,14 @@ pub struct PlanTiming {
     pub verification: f64,
     pub assignment: f64,
     pub audit: f64,
+    /// Curve refinement of the legs the lines do not map (`plan --curves`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub curves: f64,
     pub total: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// `plan.json`.
@@ -373,6 +395,49 @@ pub fn plan(
         scores.push(per_lamp);
         progress(li + 1, legs.len());
     }
+    // Curves for the legs the lines do not map: the least-violating setups, refined.
+    let mut curve_least: Vec<Option<(f64, String)>> = vec![None; legs.len()];
+    if let Some(spec) = &set.curves {
+        let tc = std::time::Instant::now();
+        for (li, leg) in legs.iter().enumerate() {
+            if scores[li].iter().any(|s| s.feasible) {
+                continue;
+            }
+            let mut order: Vec<usize> = (0..lamps.len()).collect();
+            order.sort_by(|&a, &b| scores[li][b].margin.total_cmp(&scores[li][a].margin));
+            for &c in order.iter().take(set.curve_candidates.max(1)) {
+                let s = &scores[li][c];
+                let f = fac.with_setup(&lamps[c], s.rail);
+                let ev = Evaluator::new(&f, scale, leg.hemisphere);
+                let d = LegData::new(leg.samples(mission), &f, leg.hemisphere);
+                let rset = crate::refine::RefineSettings {
+                    curves: Some(*spec),
+                    ..Default::default()
+                };
+                let lines = crate::refine::refine_leg(engine, &ev, &d, &rset)?;
+                let r = crate::refine::with_curves_if_better(&ev, &d, lines, &rset);
+                let least = curve_least[li].get_or_insert((f64::INFINITY, String::new()));
+                if r.g_max < least.0 {
+                    *least = (r.g_max, r.worst_name.clone());
+                }
+                if r.feasible {
+                    let rail = s.rail;
+                    scores[li][c] = SetupScore {
+                        rail,
+                        screened_fraction: s.screened_fraction,
+                        feasible: true,
+                        x: r.x,
+                        cost: r.cost,
+                        margin: -r.g_max,
+                        worst: r.worst_name.clone(),
+                        curves: r.curves.clone(),
+                    };
+                    break;
+                }
+            }
+        }
+        timing.curves = tc.elapsed().as_secs_f64();
+    }
     let ta = std::time::Instant::now();
     let table: Vec<Vec<Option<f64>>> = scores
         .iter()
@@ -384,11 +449,15 @@ pub fn plan(
         .iter()
         .zip(&choice)
         .zip(&scores)
-        .map(|((leg, &c), row)| {
+        .enumerate()
+        .map(|(li, ((leg, &c), row))| {
             let s = &row[c];
             let mut diagnosis = None;
             let reason = if s.feasible {
-                String::new()
+                match &s.curves {
+                    Some(_) => "the lines map no setup; curves map this one whole (plan --curves)".to_string(),
+                    None => String::new(),
+                }
             } else {
                 // The least-violating candidate says why.
                 let least = row
@@ -396,14 +465,11 @@ pub fn plan(
                     .min_by(|a, b| (-a.margin).total_cmp(&(-b.margin)))
                     .expect("candidates");
                 let d = LegData::new(leg.samples(mission), fac, leg.hemisphere);
-                diagnosis = Some(crate::diagnose::diagnose(
-                    fac,
-                    scale,
-                    leg.hemisphere,
-                    &d,
-                    &least.worst,
-                    -least.margin,
-                ));
+                let mut dg = crate::diagnose::diagnose(fac, scale, leg.hemisphere, &d, &least.worst, -least.margin);
+                if let (Some(spec), Some((v, row))) = (&set.curves, &curve_least[li]) {
+                    dg.with_curves(spec, set.curve_candidates, *v, row);
+                }
+                diagnosis = Some(dg);
                 format!(
                     "no lamp pose and rail position has a cell feasible on every sample; least violation {:.3} ({}) with the best candidate",
                     -least.margin, least.worst
@@ -422,6 +488,7 @@ pub fn plan(
                 margin: s.margin,
                 reason,
                 diagnosis,
+                curves: s.curves.clone(),
             }
         })
         .collect();
@@ -479,6 +546,7 @@ fn verify(
         cost: v.cost,
         margin: -v.g_max,
         worst: crate::constraints::names()[v.worst_row].clone(),
+        curves: None,
     })
 }
 

@@ -759,8 +759,8 @@ pub struct MappedPiece {
     pub dq: [Vec<Joints>; 2],
     /// `g_max` per sample (largest constraint value; <= 0 feasible), when the column is present.
     pub g_max: Option<Vec<f64>>,
-    /// Robot 1's rail position for the piece [m] (where the rail starts and ends when it
-    /// follows a curve).
+    /// Robot 1's planned rail position for the piece [m] (at park; the rail curve, when there
+    /// is one, is an offset from it).
     pub rail: f64,
     /// Decision vector of the piece, when its `solution.json` gives one.
     pub x: Option<[f64; 3]>,

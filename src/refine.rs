@@ -18,8 +18,8 @@
 //! if the check fails, refine again on all samples from the downsampled solution.
 
 use crate::constraints::{names, CellSummary, Evaluator, ROWS};
-use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
 use crate::curves::{CurveSpec, Curves};
+use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
 use crate::mapping::{LegData, LegX, XSpace};
 use crate::optimize::{sqp, Evaluation, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
 use crate::verdict::{evaluate, evaluate_lx, sanitize, BranchChoice, StartBranch};
@@ -94,7 +94,10 @@ impl Problem for LegProblem<'_> {
         for r in &e.rows {
             g.extend(r.iter().map(|v| sanitize(*v) + self.backoff));
         }
-        g.extend(e.leg_rows.iter().map(|r| sanitize(r.value) + self.backoff));
+        // A leg row holds at every sample: in the SQP's l1 merit it weighs as much as one row
+        // per sample, so that the merit cannot trade it against many small sample violations.
+        let w = self.samples.len().max(1) as f64;
+        g.extend(e.leg_rows.iter().map(|r| w * sanitize(r.value) + self.backoff));
         Evaluation {
             cost: e.summary().cost,
             g,
@@ -445,6 +448,46 @@ impl CurveVerdict {
     }
 }
 
+/// Phase 1 of the curve refinement stops at this margin below every row (rows' units).
+pub const PHASE1_MARGIN: f64 = 1e-3;
+
+/// The least-violation form of a problem (phase 1): minimise `t` subject to `g_i(v) <= t`, over
+/// `(v, t)` with `t >= floor`. From any `v` with `t = max g(v)` every iterate is feasible, so the
+/// SQP lowers the worst row itself rather than the l1 sum of the violations (what its elastic
+/// mode lowers on an infeasible problem). Reaching `t < 0` is a feasible start for phase 2.
+struct LeastViolation<'a, P: Problem> {
+    inner: &'a P,
+    floor: f64,
+}
+
+impl<P: Problem> Problem for LeastViolation<'_, P> {
+    fn dim(&self) -> usize {
+        self.inner.dim() + 1
+    }
+    fn lower(&self) -> Vec<f64> {
+        let mut v = self.inner.lower();
+        v.push(self.floor);
+        v
+    }
+    fn upper(&self) -> Vec<f64> {
+        let mut v = self.inner.upper();
+        v.push(1e3);
+        v
+    }
+    fn eval(&self, x: &[f64]) -> Evaluation {
+        let n = self.inner.dim();
+        let t = x[n];
+        let e = self.inner.eval(&x[..n]);
+        Evaluation {
+            cost: t,
+            g: e.g.into_iter().map(|g| g - t).collect(),
+        }
+    }
+    fn constraint_name(&self, i: usize) -> String {
+        self.inner.constraint_name(i)
+    }
+}
+
 /// Refine a (sub-)leg with curves for the free DOFs of `spec` ([`crate::curves`]), from the
 /// lines' result `lines` with every coefficient zero: the same verdict and the same SQP, over x
 /// and the coefficients (forward-difference gradients), the start branch held as in
@@ -483,6 +526,47 @@ pub fn refine_curves(
     };
     let mut r = run(&v0, &used);
     let mut check = CurveVerdict::of(&judge(&r.x, &all));
+    let mut phase1_attempts = Vec::new();
+    if !check.feasible() {
+        // Phase 1 from the better of the lines and the first run: lower the worst row itself;
+        // where it reaches below zero, phase 2 (the cost) from there.
+        let from = if check.g_max < lines.g_max {
+            r.x.clone()
+        } else {
+            v0.clone()
+        };
+        let start = start_joints(&judge(&from, &used));
+        let p = problem(&used, start);
+        let t0 = p.eval(&from).g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let phase1 = LeastViolation {
+            inner: &p,
+            floor: -PHASE1_MARGIN,
+        };
+        let mut w0 = from.clone();
+        w0.push(if t0.is_finite() { t0 } else { 1e3 });
+        let r1 = sqp(&phase1, &w0, &set.sqp);
+        phase1_attempts.push((r1.x.clone(), r1.cost, r1.max_violation, r1.status.clone()));
+        let v1 = r1.x[..r1.x.len() - 1].to_vec();
+        let c1 = CurveVerdict::of(&judge(&v1, &all));
+        let (it, evs) = (r.iterations + r1.iterations, r.evaluations + r1.evaluations);
+        if c1.better(&check) {
+            r = SqpResult { x: v1.clone(), ..r1 };
+            check = c1;
+        }
+        r.iterations = it;
+        r.evaluations = evs;
+        if check.feasible() {
+            let r2 = run(&r.x.clone(), &used);
+            let c2 = CurveVerdict::of(&judge(&r2.x, &all));
+            let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
+            if c2.better(&check) {
+                r = r2;
+                check = c2;
+            }
+            r.iterations = it;
+            r.evaluations = evs;
+        }
+    }
     if matches!(r.status, SqpStatus::TrustRegionCollapsed | SqpStatus::IterationLimit) {
         let r2 = run(&r.x.clone(), &used);
         let c2 = CurveVerdict::of(&judge(&r2.x, &all));
@@ -504,6 +588,7 @@ pub fn refine_curves(
         };
         resolved = true;
     }
+    attempts.extend(phase1_attempts);
     let x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
     let curves = spec.curves(duration, &r.x[3..]);
     let final_eval = evaluate_lx(ev, d, &LegX::with_curves(&ev.fac, x, &curves), None, BranchChoice::Best);

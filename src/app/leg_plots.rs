@@ -4,7 +4,9 @@
 //! facility time, each panel spanning the joint's whole range between its hard limits, drawn red,
 //! with the limits less their margins drawn orange and the least margin in the title: the thesis'
 //! figs. 4–5) and `constraints.png` (the worst row of each constraint group against facility
-//! time; rows in their own units, angles shown in degrees).
+//! time; rows in their own units, angles shown in degrees); for a piece on curves,
+//! `curves.png` (the rotation beta(t) [deg], the lamp distance d(t) [m], robot 1's rail(t) [m]
+//! and the exposure factor (d / d_ref)^2, each against its line and its limits).
 
 use super::LegProducts;
 use crate::kinematics::GP12;
@@ -221,4 +223,109 @@ mod tests {
         assert_eq!(super::short(-105.14), "-105.1");
         assert_eq!(super::short(0.0), "0.0");
     }
+}
+
+/// `curves.png` of a piece on curves ([`crate::curves`]): beta(t) against its line x1 + x2 t,
+/// d(t) within [d_min, d_max], rail(t) within [0, travel], and the exposure factor
+/// (d / d_ref)^2 against the lamp's bound, over facility time.
+pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> Result<(), PlotError> {
+    use crate::curves::Dof;
+    let d = p.setup.data();
+    let fac = p.setup.facility();
+    let ce = c.eval_form();
+    let tau = &d.tau;
+    let d_ref = fac.distance_of(p.x[2]);
+    let line = |f: &dyn Fn(f64) -> f64| tau.iter().map(|&t| (t, f(t))).collect::<Vec<_>>();
+    let flat = |v: f64| vec![(tau[0], v), (tau[tau.len() - 1], v)];
+    let solid = |label: &str, points: Vec<(f64, f64)>, color: usize| Series {
+        label: label.into(),
+        points,
+        color,
+        dashed: false,
+    };
+    let dashed = |label: &str, points: Vec<(f64, f64)>, color: usize| Series {
+        label: label.into(),
+        points,
+        color,
+        dashed: true,
+    };
+    let beta = |t: f64| (p.x[0] + p.x[1] * t + ce.at(Dof::Rotation, t)[0]).to_degrees();
+    let dist = |t: f64| d_ref + ce.at(Dof::Distance, t)[0];
+    let rail = |t: f64| fac.rail.position + ce.at(Dof::Rail, t)[0];
+    let [dmin, dmax] = fac.target_distance;
+    let exposure: Vec<(f64, f64)> = tau
+        .iter()
+        .map(|&t| (t, crate::curves::exposure_factor(dist(t), d_ref)))
+        .collect();
+    let e_max = exposure.iter().map(|e| e.1).fold(f64::NEG_INFINITY, f64::max);
+    let e_min = exposure.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    let panels = [
+        LinePanel {
+            title: format!("rotation about the lamp axis: {} coefficients", c.rotation.len()),
+            x_label: "facility time [s]".into(),
+            y_label: "beta [deg]".into(),
+            series: vec![
+                solid("beta(t)", line(&beta), 0),
+                dashed("line x1 + x2 t", line(&|t| (p.x[0] + p.x[1] * t).to_degrees()), 7),
+            ],
+            y_axis: YAxis::Linear,
+            y_range: None,
+        },
+        LinePanel {
+            title: format!(
+                "lamp distance: {} coefficients, d_ref = d(x3) = {}",
+                c.distance.len(),
+                short(d_ref)
+            ),
+            x_label: "facility time [s]".into(),
+            y_label: "d [m]".into(),
+            series: vec![
+                solid("d(t)", line(&dist), 1),
+                dashed("d_min", flat(dmin), 3),
+                dashed("d_max", flat(dmax), 3),
+            ],
+            y_axis: YAxis::Linear,
+            y_range: Some((dmin - 0.05 * (dmax - dmin), dmax + 0.05 * (dmax - dmin))),
+        },
+        LinePanel {
+            title: format!(
+                "robot 1's rail: {} coefficients, planned {} m",
+                c.rail.len(),
+                short(fac.rail.position)
+            ),
+            x_label: "facility time [s]".into(),
+            y_label: "rail [m]".into(),
+            series: vec![
+                solid("rail(t)", line(&rail), 2),
+                dashed("0", flat(0.0), 3),
+                dashed("travel", flat(fac.rail.travel), 3),
+            ],
+            y_axis: YAxis::Linear,
+            y_range: Some((-0.05 * fac.rail.travel, 1.05 * fac.rail.travel)),
+        },
+        LinePanel {
+            title: format!(
+                "exposure factor (d/d_ref)^2: {}..{}, ratio {} (bound {})",
+                short(e_min),
+                short(e_max),
+                short(e_max / e_min.max(1e-300)),
+                short(fac.lamp.max_exposure_ratio)
+            ),
+            x_label: "facility time [s]".into(),
+            y_label: "exposure [-]".into(),
+            series: vec![solid("(d/d_ref)^2", exposure, 4), dashed("1", flat(1.0), 7)],
+            y_axis: YAxis::Linear,
+            y_range: None,
+        },
+    ];
+    render_lines(
+        path,
+        &panels,
+        2,
+        2,
+        &format!(
+            "Leg {}: the free DOFs as curves (solid) against the lines and limits (dashed)",
+            p.leg.id
+        ),
+    )
 }

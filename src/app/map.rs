@@ -61,6 +61,9 @@ pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, AppErr
         super::leg_plots::plot_joints(&ld.join(format!("joints_robot{}.png", r + 1)), p, r)?;
     }
     super::leg_plots::plot_constraint_margins(&ld.join("constraints.png"), p)?;
+    if let Some(c) = p.curves {
+        super::leg_plots::plot_curves(&ld.join("curves.png"), p, c)?;
+    }
     Ok(ld)
 }
 
@@ -97,6 +100,7 @@ pub fn map_and_write(
             leg,
             setup,
             x,
+            curves,
             scheme,
             solution: &solution,
             check: &check,
@@ -178,6 +182,7 @@ pub fn map_mission(
     }
     let scheme = DiffScheme::Thesis;
     let mut reports = Vec::new();
+    let mut comparisons = Vec::new();
     // Issue 16: a bar on a terminal, plain periodic lines on stderr when redirected.
     let pb = crate::progress::bar(lm.legs.len() as u64, "mapping".into(), "legs done");
     for leg in &lm.legs {
@@ -196,6 +201,37 @@ pub fn map_mission(
             &opts.refine,
             &mut nodes,
         )?;
+        if opts.refine.curves.is_some() {
+            // Lines against curves for the whole leg: where the lines do not map it whole, the
+            // lines alone are sliced too (their pieces are reported, not written).
+            let lines_whole = nodes
+                .first()
+                .map(|n| n.refinement.lines.is_none() && n.refinement.feasible);
+            let lines_leaves = if lines_whole == Some(true) {
+                leaves.clone()
+            } else {
+                let lines_only = crate::refine::RefineSettings {
+                    curves: None,
+                    ..opts.refine.clone()
+                };
+                let mut scratch = Vec::new();
+                crate::refine::slice_and_refine(
+                    engine,
+                    setup.evaluator(),
+                    &leg.id,
+                    (0, all.len()),
+                    &make,
+                    &lines_only,
+                    &mut scratch,
+                )?
+            };
+            comparisons.push(LegComparison {
+                leg: leg.id.clone(),
+                samples: all.len(),
+                lines: Side::of(&lines_leaves),
+                curves: Side::of(&leaves),
+            });
+        }
         for leaf in &leaves {
             let sub = Leg {
                 id: leaf.id.clone(),
@@ -257,7 +293,138 @@ pub fn map_mission(
         pb.inc(1);
     }
     pb.finish_and_clear();
+    if !comparisons.is_empty() {
+        write_comparison(out, &comparisons)?;
+    }
     Ok(reports)
+}
+
+/// One side (lines or curves) of a leg's comparison: how its slicer left the leg.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Side {
+    /// Mapped whole (one piece, feasible on every sample).
+    pub whole: bool,
+    pub pieces: usize,
+    pub feasible_pieces: usize,
+    /// Pieces on curves.
+    pub curve_pieces: usize,
+    /// Mean cost over the pieces, weighted by their samples.
+    pub cost: f64,
+    /// Worst row value over the pieces (`< 0`: the margin of the leg).
+    pub g_max: f64,
+    pub worst_name: String,
+}
+
+impl Side {
+    fn of(leaves: &[crate::refine::SlicedLeg]) -> Self {
+        let n: usize = leaves.iter().map(|l| l.end - l.start).sum();
+        let cost = leaves
+            .iter()
+            .map(|l| l.refinement.cost * (l.end - l.start) as f64)
+            .sum::<f64>()
+            / n.max(1) as f64;
+        let worst = leaves.iter().max_by(|a, b| {
+            crate::constraints::sanitize(a.refinement.g_max)
+                .total_cmp(&crate::constraints::sanitize(b.refinement.g_max))
+        });
+        Side {
+            whole: leaves.len() == 1 && leaves[0].refinement.feasible,
+            pieces: leaves.len(),
+            feasible_pieces: leaves.iter().filter(|l| l.refinement.feasible).count(),
+            curve_pieces: leaves.iter().filter(|l| l.refinement.curves.is_some()).count(),
+            cost,
+            g_max: worst.map_or(f64::NAN, |w| w.refinement.g_max),
+            worst_name: worst.map_or_else(String::new, |w| w.refinement.worst_name.clone()),
+        }
+    }
+
+    fn text(&self) -> String {
+        if self.whole {
+            "whole".into()
+        } else {
+            format!("{} of {} pieces", self.feasible_pieces, self.pieces)
+        }
+    }
+}
+
+/// Lines against curves for one leg of `map --curves`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LegComparison {
+    pub leg: String,
+    pub samples: usize,
+    pub lines: Side,
+    pub curves: Side,
+}
+
+/// `OUT/lines_vs_curves.{csv,md}`: per leg, how the lines and the curves map it (whole or
+/// pieces, cost, worst row or margin).
+pub fn write_comparison(out: &Path, c: &[LegComparison]) -> Result<(), AppError> {
+    let rows = c.iter().map(|l| {
+        vec![
+            l.leg.clone(),
+            l.samples.to_string(),
+            l.lines.whole.to_string(),
+            l.lines.pieces.to_string(),
+            l.lines.feasible_pieces.to_string(),
+            format!("{}", l.lines.cost),
+            format!("{}", l.lines.g_max),
+            l.lines.worst_name.clone(),
+            l.curves.whole.to_string(),
+            l.curves.pieces.to_string(),
+            l.curves.feasible_pieces.to_string(),
+            l.curves.curve_pieces.to_string(),
+            format!("{}", l.curves.cost),
+            format!("{}", l.curves.g_max),
+            l.curves.worst_name.clone(),
+        ]
+    });
+    write_csv(
+        &out.join("lines_vs_curves.csv"),
+        &[
+            "leg",
+            "samples",
+            "lines_whole",
+            "lines_pieces",
+            "lines_feasible_pieces",
+            "lines_cost",
+            "lines_g_max",
+            "lines_worst_row",
+            "curves_whole",
+            "curves_pieces",
+            "curves_feasible_pieces",
+            "curves_on_curves",
+            "curves_cost",
+            "curves_g_max",
+            "curves_worst_row",
+        ],
+        rows,
+    )?;
+    write_atomic(&out.join("lines_vs_curves.md"), comparison_markdown(c).as_bytes())?;
+    Ok(())
+}
+
+/// The comparison as a Markdown table (what `map --curves` prints and writes).
+pub fn comparison_markdown(c: &[LegComparison]) -> String {
+    let mut s = String::from(
+        "| leg | samples | lines | lines cost | lines worst row (g_max) | curves | pieces on curves | curves cost | curves worst row (g_max) |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for l in c {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.4} | {} ({}) | {} | {} | {:.4} | {} ({}) |\n",
+            l.leg,
+            l.samples,
+            l.lines.text(),
+            l.lines.cost,
+            l.lines.worst_name,
+            super::g_text(l.lines.g_max, &l.lines.worst_name),
+            l.curves.text(),
+            l.curves.curve_pieces,
+            l.curves.cost,
+            l.curves.worst_name,
+            super::g_text(l.curves.g_max, &l.curves.worst_name),
+        ));
+    }
+    s
 }
 
 /// Write a map run's `summary.json` into `out`; returns it.
@@ -338,6 +505,76 @@ pub fn map_table(reports: &[LegReport]) -> String {
         ],
         &[false, true, true, true, true, true, false, false, true, false, true],
         &rows,
+    ) + &curves_table(reports)
+}
+
+/// The per-leg comparison of `map --curves` (empty for the lines alone).
+fn comparison_text(out: &Path, curves: bool) -> String {
+    if !curves {
+        return String::new();
+    }
+    match std::fs::read_to_string(out.join("lines_vs_curves.md")) {
+        Ok(t) => format!("\nper leg, lines against curves (also in lines_vs_curves.csv):\n{t}"),
+        Err(_) => String::new(),
+    }
+}
+
+/// What each piece mapped with, when `map --curves` tried curves on any (empty otherwise):
+/// lines against curves per piece, the one the piece uses first.
+pub fn curves_table(reports: &[LegReport]) -> String {
+    if !reports.iter().any(|r| r.curves.is_some() || r.curves_attempt.is_some()) {
+        return String::new();
+    }
+    let verdict = |f: bool| if f { "feasible" } else { "INFEASIBLE" };
+    let rows: Vec<Vec<String>> = reports
+        .iter()
+        .map(|r| {
+            let (lines, curves) = match (&r.curves, &r.lines, &r.curves_attempt) {
+                (Some(_), Some(l), _) => (
+                    (l.feasible, l.g_max, l.worst_name.clone(), l.cost),
+                    Some((r.feasible, r.worst.value, r.worst.name.clone(), r.cost)),
+                ),
+                (_, _, Some(c)) => (
+                    (r.feasible, r.worst.value, r.worst.name.clone(), r.cost),
+                    Some((c.feasible, c.g_max, c.worst_name.clone(), c.cost)),
+                ),
+                _ => ((r.feasible, r.worst.value, r.worst.name.clone(), r.cost), None),
+            };
+            let cell = |v: &(bool, f64, String, f64)| {
+                vec![
+                    verdict(v.0).to_string(),
+                    format!("{} = {}", v.2, super::g_text(v.1, &v.2)),
+                    format!("{:.4}", v.3),
+                ]
+            };
+            let mut row = vec![
+                r.leg.clone(),
+                if r.curves.is_some() { "curves" } else { "lines" }.to_string(),
+            ];
+            row.extend(cell(&lines));
+            match &curves {
+                Some(c) => row.extend(cell(c)),
+                None => row.extend(["not tried (lines map it)".to_string(), String::new(), String::new()]),
+            }
+            row
+        })
+        .collect();
+    format!(
+        "\nlines against curves (curves are tried where the lines do not map a piece):\n{}",
+        super::text_table(
+            &[
+                "piece",
+                "uses",
+                "lines",
+                "lines worst row",
+                "lines cost",
+                "curves",
+                "curves worst row",
+                "curves cost",
+            ],
+            &[false, false, false, false, true, false, false, true],
+            &rows,
+        )
     )
 }
 
@@ -371,6 +608,7 @@ pub fn map_cmd(
     facility: Option<&Path>,
     plan: Option<&Path>,
     downsample: Option<usize>,
+    curves: Option<crate::curves::CurveSpec>,
     backend: crate::explore::Backend,
     body: Option<&crate::mission::body::TargetBody>,
     out: &Path,
@@ -387,11 +625,13 @@ pub fn map_cmd(
         },
     };
     opts.refine.downsample = downsample;
+    opts.refine.curves = curves;
     let t0 = std::time::Instant::now();
     let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, out)?;
     let secs = t0.elapsed().as_secs_f64();
     let summary = write_map_summary(out, &lm, &fac, scale, &engine, reports, secs)?;
     let mut text = map_table(&summary.pieces);
+    text.push_str(&comparison_text(out, opts.refine.curves.is_some()));
     text.push_str(&format!(
         "{} legs at {}{} -> {} mapped pieces, {} feasible on every sample; {:.2} s; wrote {}\n",
         summary.legs,

@@ -455,6 +455,8 @@ pub struct LegProducts<'a> {
     /// The piece's setup (its data covers exactly the piece's samples).
     pub setup: &'a LegSetup,
     pub x: [f64; 3],
+    /// The curves of the free DOFs (`None`: the lines).
+    pub curves: Option<&'a crate::curves::Curves>,
     pub scheme: DiffScheme,
     pub solution: &'a PathEval,
     pub check: &'a LegCheck,

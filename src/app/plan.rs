@@ -35,12 +35,14 @@ pub fn write_plan(out: &Path, p: &crate::plan::Plan, fac: &Facility) -> Result<(
 }
 
 /// `plan`: choose the lamp pose and the rail position of every leg.
+#[allow(clippy::too_many_arguments)]
 pub fn plan_cmd(
     mission: &Path,
     scale: f64,
     facility: Option<&Path>,
     backend: crate::explore::Backend,
     audit: bool,
+    curves: Option<crate::curves::CurveSpec>,
     body: Option<&crate::mission::body::TargetBody>,
     out: &Path,
 ) -> Result<String, AppError> {
@@ -50,6 +52,7 @@ pub fn plan_cmd(
     let mut engine = crate::explore::Engine::new(backend)?;
     let set = crate::plan::PlanSettings {
         audit,
+        curves,
         ..Default::default()
     };
     let p = plan_mission(&lm, &fac, scale, &mut engine, &set)?;

@@ -172,6 +172,13 @@ enum Cmd {
         /// it dropped).
         #[arg(long)]
         audit: bool,
+        /// Curves for the free DOFs: K coefficients per curve (1..=8); a leg no setup maps with
+        /// lines is refined with curves on its least-violating setups; 0 = lines only.
+        #[arg(long, default_value_t = 0)]
+        curves: usize,
+        /// Which DOFs follow curves with --curves: rotation, distance, rail (comma-separated) or all.
+        #[arg(long, default_value = "all")]
+        curve_dofs: String,
         /// Target body of a mission that names none: itokawa, bennu, semi-axes "A B C" [m] or an
         /// OBJ path (a mission file's own `body` / `# body:` wins; a different one is an error).
         #[arg(long)]
@@ -231,6 +238,13 @@ enum Cmd {
         /// Solve on M samples per leg [samples, >= 2; both ends kept], validate on all.
         #[arg(long, value_parser = count_arg::<2>)]
         downsample: Option<usize>,
+        /// Curves for the free DOFs: K coefficients per curve (1..=8), tried on every leg or
+        /// piece the lines do not map, before the slicer cuts it; 0 = lines only.
+        #[arg(long, default_value_t = 0)]
+        curves: usize,
+        /// Which DOFs follow curves with --curves: rotation, distance, rail (comma-separated) or all.
+        #[arg(long, default_value = "all")]
+        curve_dofs: String,
         /// Target body of a mission that names none: itokawa, bennu, semi-axes "A B C" [m] or an
         /// OBJ path (a mission file's own `body` / `# body:` wins; a different one is an error).
         #[arg(long)]
@@ -574,6 +588,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             facility,
             backend,
             audit,
+            curves,
+            curve_dofs,
             body,
             shape,
             out,
@@ -583,6 +599,7 @@ pub fn parse(cli: Cli) -> Result<Args> {
             facility,
             backend,
             audit,
+            curves: curve_spec(curves, &curve_dofs)?,
             body: body_flags(body.as_deref(), shape.as_deref())?,
             out,
         }),
@@ -615,6 +632,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             facility,
             plan,
             downsample,
+            curves,
+            curve_dofs,
             body,
             shape,
             backend,
@@ -625,6 +644,7 @@ pub fn parse(cli: Cli) -> Result<Args> {
             facility,
             plan,
             downsample: limits::check_downsample(downsample)?,
+            curves: curve_spec(curves, &curve_dofs)?,
             backend,
             body: body_flags(body.as_deref(), shape.as_deref())?,
             out,
@@ -928,4 +948,15 @@ mod fuzz_args {
             t0.elapsed().as_secs_f64()
         );
     }
+}
+
+/// `--curves K --curve-dofs LIST` typed: `None` for K = 0 (the lines).
+fn curve_spec(k: usize, dofs: &str) -> anyhow::Result<Option<raffaello::curves::CurveSpec>> {
+    if k == 0 {
+        return Ok(None);
+    }
+    let d = raffaello::curves::CurveDofs::parse(dofs).map_err(|e| anyhow::anyhow!("--curve-dofs: {e}"))?;
+    Ok(Some(
+        raffaello::curves::CurveSpec::new(k, d).map_err(|e| anyhow::anyhow!("--curves: {e}"))?,
+    ))
 }

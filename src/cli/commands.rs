@@ -319,6 +319,7 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
             a.facility.as_deref(),
             a.backend,
             a.audit,
+            a.curves,
             a.body.as_ref(),
             o,
         )?)
@@ -368,6 +369,7 @@ fn map(a: typed::Map, force: bool) -> Result<()> {
             a.facility.as_deref(),
             a.plan.as_deref(),
             a.downsample,
+            a.curves,
             a.backend,
             a.body.as_ref(),
             o,

@@ -136,6 +136,8 @@ pub struct Plan {
     pub facility: Option<PathBuf>,
     pub backend: Backend,
     pub audit: bool,
+    /// `--curves K --curve-dofs LIST` (`None`: the lines only).
+    pub curves: Option<raffaello::curves::CurveSpec>,
     /// `--body` / `--shape`.
     pub body: Option<raffaello::mission::body::TargetBody>,
     pub out: PathBuf,
@@ -158,6 +160,8 @@ pub struct Map {
     pub facility: Option<PathBuf>,
     pub plan: Option<PathBuf>,
     pub downsample: Option<usize>,
+    /// `--curves K --curve-dofs LIST` (`None`: the lines only).
+    pub curves: Option<raffaello::curves::CurveSpec>,
     pub backend: Backend,
     /// `--body` / `--shape`.
     pub body: Option<raffaello::mission::body::TargetBody>,
