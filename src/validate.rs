@@ -100,7 +100,11 @@ pub fn inverse_map(
         // Robot 1's base where the rail puts it (its planned position unless the rail follows
         // a curve; then its offset and speed come from the commanded rail axis).
         let (rail, rail_rate) = (sol.scene[k].rail, sol.scene[k].rail_rate);
-        let base1 = if rail != 0.0 { mounts.base_at_rail(rail) } else { mounts.base[0] };
+        let base1 = if rail != 0.0 {
+            mounts.base_at_rail(rail)
+        } else {
+            mounts.base[0]
+        };
         let e1 = base1.compose(&r1.frames.flange);
         let e2 = mounts.base[1].compose(&r2.frames.flange);
         let cam = e1.compose(&mounts.camera_in_flange);

@@ -100,12 +100,10 @@ pub struct PathEval {
 impl PathEval {
     /// The largest leg row of the curves, if any.
     pub fn leg_worst(&self) -> Option<&LegRow> {
-        self.leg_rows
-            .iter()
-            .fold(None, |w: Option<&LegRow>, r| match w {
-                Some(b) if !(sanitize(r.value) > sanitize(b.value)) => Some(b),
-                _ => Some(r),
-            })
+        self.leg_rows.iter().fold(None, |w: Option<&LegRow>, r| match w {
+            Some(b) if !(sanitize(r.value) > sanitize(b.value)) => Some(b),
+            _ => Some(r),
+        })
     }
 
     /// Reduce to the explorer's cell summary (worst per group, overall worst and where — the
@@ -368,7 +366,13 @@ pub fn evaluate(ev: &Evaluator, d: &LegData, x: [f64; 3], samples: Option<&[usiz
 
 /// [`evaluate`] for x with curves ([`LegX::with_curves`]): the same path and rows, with the
 /// curves' leg rows.
-pub fn evaluate_lx(ev: &Evaluator, d: &LegData, lx: &LegX, samples: Option<&[usize]>, choice: BranchChoice) -> PathEval {
+pub fn evaluate_lx(
+    ev: &Evaluator,
+    d: &LegData,
+    lx: &LegX,
+    samples: Option<&[usize]>,
+    choice: BranchChoice,
+) -> PathEval {
     let all: Vec<usize>;
     let idx = match samples {
         Some(s) => s,

@@ -259,15 +259,21 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
         .collect();
     let e_max = exposure.iter().map(|e| e.1).fold(f64::NEG_INFINITY, f64::max);
     let e_min = exposure.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    // The rotation curve is drawn as its departure from the line (a few degrees at most on a
+    // rotation of tens): beta(t) - (x1 + x2 t).
+    let bend = |t: f64| beta(t) - (p.x[0] + p.x[1] * t).to_degrees();
+    let bend_max = tau.iter().map(|&t| bend(t).abs()).fold(0.0, f64::max);
     let panels = [
         LinePanel {
-            title: format!("rotation about the lamp axis: {} coefficients", c.rotation.len()),
+            title: format!(
+                "rotation: beta(t) = x1 + x2 t + curve ({} coefficients); beta(0) = {} deg, max |curve| = {} deg",
+                c.rotation.len(),
+                short(beta(tau[0])),
+                short(bend_max)
+            ),
             x_label: "facility time [s]".into(),
-            y_label: "beta [deg]".into(),
-            series: vec![
-                solid("beta(t)", line(&beta), 0),
-                dashed("line x1 + x2 t", line(&|t| (p.x[0] + p.x[1] * t).to_degrees()), 7),
-            ],
+            y_label: "beta - (x1 + x2 t) [deg]".into(),
+            series: vec![solid("curve term of beta", line(&bend), 0), dashed("line (0)", flat(0.0), 7)],
             y_axis: YAxis::Linear,
             y_range: None,
         },
@@ -297,8 +303,8 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
             y_label: "rail [m]".into(),
             series: vec![
                 solid("rail(t)", line(&rail), 2),
-                dashed("0", flat(0.0), 3),
-                dashed("travel", flat(fac.rail.travel), 3),
+                dashed("rail limit 0", flat(0.0), 3),
+                dashed("rail limit travel", flat(fac.rail.travel), 3),
             ],
             y_axis: YAxis::Linear,
             y_range: Some((-0.05 * fac.rail.travel, 1.05 * fac.rail.travel)),
@@ -313,7 +319,10 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
             ),
             x_label: "facility time [s]".into(),
             y_label: "exposure [-]".into(),
-            series: vec![solid("(d/d_ref)^2", exposure, 4), dashed("1", flat(1.0), 7)],
+            series: vec![
+                solid("(d/d_ref)^2", exposure, 4),
+                dashed("1 (at d_ref)", flat(1.0), 7),
+            ],
             y_axis: YAxis::Linear,
             y_range: None,
         },
