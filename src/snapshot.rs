@@ -49,6 +49,8 @@ struct Row {
     phase: f64,
     t: f64,
     t_facility: f64,
+    /// Robot 1's rail position [m].
+    rail: f64,
 }
 
 fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
@@ -80,6 +82,7 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
         phase: r.phase_deg.to_radians(),
         t: r.t_mission,
         t_facility: r.t_facility,
+        rail: r.rail,
     })
 }
 
@@ -93,7 +96,15 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     let row = read_row(&ld.join("trajectory.csv"), k)?;
     let arm = Arm::gp12();
     let ev = Evaluator::new(&fac, scale, hem);
-    let (camera, target) = crate::mapping::payload_poses(&fac, scale, hem, &row.q[0], &row.q[1]);
+    // Robot 1's base where the rail is at this sample (its planned position unless the rail
+    // follows a curve: `trajectory.csv`'s rail column).
+    let rail_offset = row.rail - fac.rail.position;
+    let at_rail = {
+        let mut f = fac.clone();
+        f.rail.position = row.rail;
+        f
+    };
+    let (camera, target) = crate::mapping::payload_poses(&at_rail, scale, hem, &row.q[0], &row.q[1]);
     let state = |i: usize| {
         let frames = arm.fk_frames(&row.q[i]);
         let wc = frames.wrist_centre();
@@ -109,7 +120,7 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         w_target: Vector3::zeros(),
         w_scene: Vector3::zeros(),
         v_target: Vector3::zeros(),
-        rail: 0.0,
+        rail: rail_offset,
         rail_rate: 0.0,
     };
     let mut g = [0.0f64; ROWS];
