@@ -12,6 +12,10 @@
 //! rotation logarithm ([`DiffScheme::HigherOrder`]). Payload angular velocities come from the same
 //! scheme on `C_FC` and `C_FT`.
 //!
+//! With a rotation curve ([`crate::curves`]) `B = Rot(s_F, c(tau)) B_line`, and the angular
+//! velocities are `c'(tau) dT s_F + Rot(s_F, c) W_line` (per mission second), `W_line` by the
+//! scheme above on `B_line A`; a distance curve adds `-d'(tau) s_F` to both payloads' velocities.
+//!
 //! Everything that does not depend on x (A_k applied to positions, velocities, attitudes; the
 //! relative rotations that the difference scheme needs) is computed once in [`LegData`]; the GPU
 //! explorer uploads the same data.
@@ -225,6 +229,20 @@ impl LegX {
         Matrix3::identity() + self.k * s + self.k2 * (1.0 - c)
     }
 
+    /// The line's free rotation `Rot(s_F, x1 + x2 tau)` (without the rotation curve).
+    pub fn b_line(&self, tau: f64) -> Matrix3<f64> {
+        let (s, c) = (self.x[0] + self.x[1] * tau).sin_cos();
+        Matrix3::identity() + self.k * s + self.k2 * (1.0 - c)
+    }
+
+    /// The rotation curve's part of B at `tau`: `Rot(s_F, c(tau))` and `c'(tau)` [rad per
+    /// facility second] (`B = Rot(s_F, c) B_line`: rotations about one axis commute).
+    pub fn curve_rotation(&self, tau: f64) -> (Matrix3<f64>, f64) {
+        let [c, dc, _] = self.curves.at(Dof::Rotation, tau);
+        let (s, co) = c.sin_cos();
+        (Matrix3::identity() + self.k * s + self.k2 * (1.0 - co), dc)
+    }
+
     /// Target centre [m] and its velocity [m per facility second] at `tau`:
     /// `p_L - d(tau) s_F`, `-d'(tau) s_F`.
     #[inline]
@@ -284,7 +302,19 @@ pub fn scene_at_with(
     time_scale: f64,
 ) -> ScenePose {
     let (bm, bp, b) = (*bm, *bp, *b);
-    let dt = d.stencil[k].2;
+    let (m, p, dt) = d.stencil[k];
+    if lx.curves.on(Dof::Rotation) {
+        // R = Rot(s_F, c) B_line A: the spatial angular velocity is c' s_F + Rot(s_F, c) W_line,
+        // with W_line by the thesis scheme on B_line A (exact in the line) and c' exact.
+        let (blm, blp) = (lx.b_line(d.tau[m]), lx.b_line(d.tau[p]));
+        let (rc, dc) = lx.curve_rotation(d.tau[k]);
+        let spin = lx.s_f * (dc * time_scale);
+        let w_of = |rel: &Matrix3<f64>| spin + rc * (log(&(blp * rel * blm.transpose())) / dt);
+        let w_scene = w_of(&d.rel_scene[k]);
+        let w_c = w_of(&d.rel_camera[k]);
+        let w_t = w_of(&d.rel_target[k]);
+        return assemble(d, lx, k, b, w_scene, w_c, w_t, scale, time_scale);
+    }
     let w_of = |rel: &Matrix3<f64>| log(&(bp * rel * bm.transpose())) / dt;
     let w_scene = w_of(&d.rel_scene[k]);
     let w_c = w_of(&d.rel_camera[k]);

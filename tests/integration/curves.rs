@@ -139,43 +139,79 @@ fn lines_and_zero_coefficient_curves_give_the_same_bits() {
 #[test]
 fn inverse_map_closes_with_curves_on_every_dof() {
     let (samples, fac, d, ev, _) = leg_setup("5.1");
-    let x = [0.7, 0.002, 0.55];
+    // The best cell of a coarse grid (as the mapping test): every sample reachable.
+    let mut x = [0.0; 3];
+    let mut best = f64::INFINITY;
+    for i in 0..36 {
+        for j in 0..9 {
+            let c = [-3.1 + 6.2 * i as f64 / 36.0, 0.001, 0.2 + 0.1 * j as f64];
+            let s = raffaello::verdict::summarize(&ev, &d, c, None);
+            if s.g_max < best {
+                best = s.g_max;
+                x = c;
+            }
+        }
+    }
     let duration = raffaello::refine::leg_duration(&d);
     let set = MapSettings {
         scale: 1.0 / 2000.0,
         scheme: DiffScheme::Thesis,
     };
     let lines = LegX::new(&fac, x);
-    let curved = LegX::with_curves(&fac, x, &curves_of(duration, &[0.3, -0.2], &[0.08, 0.04], &[0.3, 0.1]));
+    let curved = LegX::with_curves(&fac, x, &curves_of(duration, &[0.05, -0.03], &[0.03, 0.02], &[0.05, 0.02]));
     let mut vel = Vec::new();
-    for lx in [lines, curved] {
+    for lx in [
+        lines,
+        curved,
+        LegX::with_curves(&fac, x, &curves_of(duration, &[0.05, -0.03], &[], &[])),
+        LegX::with_curves(&fac, x, &curves_of(duration, &[], &[0.03, 0.02], &[])),
+        LegX::with_curves(&fac, x, &curves_of(duration, &[], &[], &[0.05, 0.02])),
+    ] {
         let sol = solve_leg_lx(&ev, &d, &lx, &set);
         assert!(sol.failures.is_empty(), "IK failures {:?}", &sol.failures[..1]);
-        let v = inverse_map(samples, &d, &fac, &lx, &set, &sol).summary();
+        let series = inverse_map(samples, &d, &fac, &lx, &set, &sol);
+        let v = series.summary();
+        let n = series.velocity.len();
+        let interior = series.velocity[2..n - 2].iter().copied().fold(0.0, f64::max);
         println!(
-            "position {:.2e} m, velocity {:.2e} m/s (rel {:.2e}), attitudes {:.2e} / {:.2e} rad, sun {:.2e} rad",
-            v.position_max,
-            v.velocity_max,
-            v.velocity_relative_max,
-            v.camera_attitude_max,
-            v.target_attitude_max,
-            v.sun_max
+            "position {:.2e} m, velocity {:.2e} m/s (interior {:.2e}), attitudes {:.2e} / {:.2e} rad, sun {:.2e} rad",
+            v.position_max, v.velocity_max, interior, v.camera_attitude_max, v.target_attitude_max, v.sun_max
         );
         assert!(v.position_max < 1e-8, "position {:e}", v.position_max);
         assert!(v.camera_attitude_max < 1e-12 && v.target_attitude_max < 1e-12 && v.sun_max < 1e-12);
-        vel.push(v.velocity_max);
+        vel.push((v.velocity_max, interior));
     }
-    // The velocities close to the finite-difference scheme's own error: with the curves' terms
-    // (beta' about s_F, -d' s_F, the rail's speed) subtracted, the error stays of the lines' order.
-    assert!(vel[1] < 10.0 * vel[0] + 1e-9, "lines {:e}, curves {:e}", vel[0], vel[1]);
-    // Without subtracting the target's motion the velocity check would fail: the distance curve
-    // moves the target at |d'| ~ e / T, far above the scheme's error.
-    let e_speed = 0.08 / duration * fac.time_scale * 2000.0;
-    assert!(
-        vel[1] < 0.01 * e_speed,
-        "velocity error {:e} vs the target's speed {e_speed:e}",
-        vel[1]
-    );
+    // The distance and rail curves close exactly as the lines do: the target's velocity (from
+    // robot 2's joint speeds) and the base's (the rail speed) are subtracted exactly.
+    for (i, what) in [(3, "distance"), (4, "rail")] {
+        assert!(
+            (vel[i].0 - vel[0].0).abs() <= 1e-3 * vel[0].0 + 1e-12,
+            "{what}: {:e} vs lines {:e}",
+            vel[i].0,
+            vel[0].0
+        );
+    }
+    // Without subtracting the target's motion the check would fail: the distance curve moves the
+    // target at about e / T, far above that error.
+    let e_speed = 0.03 / duration * fac.time_scale * 2000.0;
+    assert!(vel[3].0 < 0.01 * e_speed, "velocity error {:e} vs the target's speed {e_speed:e}", vel[3].0);
+    // The rotation curve's rate enters exactly (c' s_F + Rot(s_F, c) W_line): the error stays
+    // the lines' (the thesis scheme's on B_line A), also at the leg's ends where the scheme is
+    // one-sided.
+    for i in [1, 2] {
+        assert!(vel[i].0 < 10.0 * vel[0].0 + 1e-9, "rotation curve {:?} vs lines {:?}", vel[i], vel[0]);
+    }
+    // The higher-order scheme differentiates the whole rotation sequence numerically, and
+    // closes as well.
+    let high = MapSettings {
+        scheme: DiffScheme::HigherOrder,
+        ..set
+    };
+    let lx = LegX::with_curves(&fac, x, &curves_of(duration, &[0.05, -0.03], &[], &[]));
+    let sol = solve_leg_lx(&ev, &d, &lx, &high);
+    let h = inverse_map(samples, &d, &fac, &lx, &high, &sol).summary();
+    println!("rotation curve, higher-order scheme: velocity {:.2e} m/s", h.velocity_max);
+    assert!(h.velocity_max < 1e-6, "{:e}", h.velocity_max);
 }
 
 #[test]
@@ -258,7 +294,7 @@ fn files_under(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
 }
 
 /// `map --curves 3` on legs the lines map whole writes the products of `map` byte for byte
-/// (only wall times differ, in `seconds`): curves are tried only where lines fail, and nothing
+/// (only wall times differ, in `seconds` and `qp_seconds`): curves are tried only where lines fail, and nothing
 /// of them is written for a piece on lines.
 #[test]
 fn map_with_curves_on_legs_the_lines_map_writes_the_same_files() {
@@ -292,7 +328,7 @@ fn map_with_curves_on_legs_the_lines_map_writes_the_same_files() {
     let fa = files_under(&a);
     let fb: Vec<_> = files_under(&b)
         .into_iter()
-        .filter(|f| !f.starts_with("lines_vs_curves"))
+        .filter(|f| !f.to_string_lossy().starts_with("lines_vs_curves"))
         .collect();
     assert_eq!(fa, fb);
     let strip = |v: &mut serde_json::Value| {
@@ -300,6 +336,7 @@ fn map_with_curves_on_legs_the_lines_map_writes_the_same_files() {
             match v {
                 serde_json::Value::Object(o) => {
                     o.remove("seconds");
+                    o.remove("qp_seconds");
                     o.remove("folder");
                     o.values_mut().for_each(walk);
                 }
