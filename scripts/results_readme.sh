@@ -126,7 +126,7 @@ Per leg in \`$R/map_1_2000/legs/ID/validation.csv\` and \`validation.png\`; e.g.
 
 ![validation]($(basename $R)/map_1_2000/legs/5.1/validation.png)
 
-## Diagnosis of unmappable legs and each leg's scale/time frontier (issue 28, parts without new DOF)
+## Diagnosis of unmappable legs and each leg's scale/time frontier (issue 28)
 
 Made by \`scripts/frontier.sh\` (commands in \`results/frontier/commands.txt\`); the binary was the
 dev profile (opt-level 2, \`RAFFAELLO_BIN=target/debug/raffaello\`), not the fat-LTO release build,
@@ -154,11 +154,49 @@ for lack of build time; CPU backend (the f64 reference), this project's 2-core m
   5.1), upper ends 1/724 (1.1) and 1/685 (1.2: both unmappable at 1/669, as the plan says) to
   1/423 (4.2); 367 planner calls in **221.1 s**; dT_min at 1/2000 is 3.6e-5 on every leg (set by
   \`robot2.joint6\`, which follows Bennu's spin), every one confirmed by the verdict.
-- **Not done / limits.** Curves and the moving rail (the rest of issue 28) are not here, so no
-  "with curves" column. The frontier trusts the planner's verdict (its screening grid can miss a
+- **Not done / limits.** The frontier is the lines' (the planner's screening over x1, x3); the
+  curves and the moving rail at 1/669 are in the next section. The frontier trusts the planner's verdict (its screening grid can miss a
   narrow feasible region) and assumes at most one change of verdict between scan points. The
   figure's log axis labels only the decades.
 
+## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
+
+Made by \`scripts/curves.sh\` (commands in \`results/curves/commands.txt\`): each mission planned with
+\`plan --curves 3\` (the 4 least-violating setups of a leg the lines do not map are refined with
+curves on all three DOFs) and mapped with \`map --plan --curves 3\` (curves tried on every piece the
+lines do not map, before the slicer cuts it). CPU backend, release build. Wall times:
+
+\`\`\`
+$(cat results/curves/timing.txt 2>/dev/null || echo "not run yet: scripts/curves.sh")
+\`\`\`
+
+Per mission, the legs as the lines alone map them against the lines with curves
+(\`lines_vs_curves.md\`), and the plan's diagnosis of the legs no setup maps whole
+(\`plan.md\`):
+
+MD
+for m in demo_itokawa demo_bennu close_a close_b; do
+  [ -f "results/curves/$m/lines_vs_curves.md" ] || continue
+  echo "### $m"
+  echo
+  cat "results/curves/$m/lines_vs_curves.md"
+  echo
+  if grep -q "^## Diagnosis" "results/curves/$m/plan.md"; then
+    sed -n '/^## Diagnosis/,$p' "results/curves/$m/plan.md" | sed 's/^## /#### /'
+    echo
+  fi
+done
+for f in results/curves/*/legs/*/curves.png; do
+  [ -f "$f" ] || continue
+  d=$(dirname "$f"); id=$(basename "$d"); m=$(basename "$(dirname "$(dirname "$d")")")
+  echo "A piece only the curves map ($m, piece $id): its curves, joints and margins."
+  echo
+  echo "![curves](${d#results/}/curves.png)"
+  echo "![joints robot 1](${d#results/}/joints_robot1.png)"
+  echo "![margins](${d#results/}/constraints.png)"
+  echo
+done
+cat <<MD
 ## Benchmarks
 
 \`scripts/bench.sh\` (criterion; the figures below are single runs on a shared machine, ratios
