@@ -4,13 +4,15 @@
 //! The page (`assets/view.html`) inlines three.js (vendored under `assets/vendor/`, MIT licence,
 //! turned from an ES module into a global `THREE` by [`three_as_global`]) and the replay data as
 //! JSON: the cell tree of [`crate::robot::urdf::cell`] (the same links, joints, origins and axes as the
-//! URDF, with the piece's mockup), the mapped joints per sample, the rail position, the lamp, the
+//! URDF, with the piece's mockup), the mapped joints per sample, the rail position (and, when the
+//! piece's rail follows a curve, its value per sample as `rail_samples`), the lamp, the
 //! cage, the camera intrinsics for the frustum, and the worst constraint per sample. It needs no
 //! network and opens from `file://`. The browser walks the tree exactly as a URDF consumer does
 //! (`T_child = T_parent · origin(xyz, rpy = Rz Ry Rx) · motion(q)`).
 //!
 //! Worst constraint per sample: the largest of the 161 rows of [`crate::constraints::Evaluator`]
-//! evaluated on the mapped joints (digital twin: FK of `q` through the mounts; joint speeds from
+//! evaluated on the mapped joints (digital twin: FK of `q` through the mounts, robot 1's base
+//! where the sample's rail puts it; joint speeds from
 //! the `dq` columns; the phase angle from the trajectory); margin = `-g` (>= 0: satisfied), in the
 //! row's unit (m, rad or rad/s). The page shows it with the `g_max` column's value beside it.
 //!
@@ -127,7 +129,20 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
                 let frames = arm.fk_frames(&p.q[r][k]);
                 RobotState::new(frames, p.q[r][k], p.dq[r][k], &frames.wrist_centre(), None)
             });
-            let e1 = mounts.base[0].compose(&states[0].frames.flange);
+            // Robot 1's base where the rail puts it at sample k (the piece's position unless the
+            // rail follows a curve): the offset from the facility's `rail.position`, as the map.
+            let [rail, rail_rate] = if crate::robot::motion::rail_moves(p) {
+                let [x, v, _] = p.rail_state(k);
+                [x - p.facility.rail.position, v]
+            } else {
+                [0.0, 0.0]
+            };
+            let base1 = if rail != 0.0 {
+                ev.mounts.base_at_rail(rail)
+            } else {
+                mounts.base[0]
+            };
+            let e1 = base1.compose(&states[0].frames.flange);
             let e2 = mounts.base[1].compose(&states[1].frames.flange);
             let s = ScenePose {
                 r: Matrix3::identity(),
@@ -138,8 +153,8 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
                 w_target: Vector3::zeros(),
                 w_scene: Vector3::zeros(),
                 v_target: Vector3::zeros(),
-                rail: 0.0,
-                rail_rate: 0.0,
+                rail,
+                rail_rate,
             };
             // The verdict's speed rows include the chord speed since the previous sample.
             let chord: Option<[Joints; 2]> = (k > 0).then(|| {
@@ -209,7 +224,7 @@ pub struct ViewReport {
 /// why}` when no run can be planned.
 fn run_steps(p: &MappedPiece) -> serde_json::Value {
     use crate::constraints::{Group, GROUP_RANGES};
-    use crate::robot::motion::{plan_run, rows_at, secs, split, PartKind};
+    use crate::robot::motion::{plan_run, rows_on_rail, secs, split, PartKind};
     let run = match plan_run(p, 1) {
         Ok(r) => r,
         Err(e) => return serde_json::json!({ "error": e.to_string() }),
@@ -228,7 +243,8 @@ fn run_steps(p: &MappedPiece) -> serde_json::Value {
         .filter(|pt| pt.part != PartKind::Mapped)
         .map(|pt| {
             let (q, qd) = split(&pt.pos, &pt.vel);
-            let (g, _) = rows_at(&ev, &q, &qd, None);
+            // Robot 1's base where the step's rail puts it.
+            let (g, _) = rows_on_rail(&ev, pt.pos[0], pt.vel[0], &q, &qd, None);
             let (i, v) = g
                 .iter()
                 .enumerate()
@@ -303,17 +319,29 @@ pub fn replay_data(
         "rad" => format!("{:.2} deg", worst_piece.1.margin.to_degrees()),
         u => format!("{:.4} {u}", worst_piece.1.margin),
     };
+    // The rail per sample when it follows a curve (`rail_samples`; `rail` stays the piece's
+    // rail position, where the rail is at park).
+    let rail_samples: Option<Vec<f64>> =
+        crate::robot::motion::rail_moves(p).then(|| (0..p.len()).map(|k| p.rail_state(k)[0]).collect());
+    let rail_text = match &rail_samples {
+        Some(r) => {
+            let (lo, hi) = r
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+            format!("rail {:.3} m (curve {lo:.3}..{hi:.3} m)", p.rail)
+        }
+        None => format!("rail {:.3} m", p.rail),
+    };
     let summary = format!(
-        "scale 1/{:.0}, {} samples, {:.1} s facility time, rail {:.3} m; least margin {least} ({}) at sample {}",
+        "scale 1/{:.0}, {} samples, {:.1} s facility time, {rail_text}; least margin {least} ({}) at sample {}",
         1.0 / p.scale,
         p.len(),
         duration,
-        p.rail,
         worst_piece.1.name,
         worst_piece.0
     );
     let run = run_steps(p);
-    let data = serde_json::json!({
+    let mut data = serde_json::json!({
         "leg": p.leg,
         "summary": summary,
         "run": run,
@@ -347,6 +375,9 @@ pub fn replay_data(
         },
         "frames": fmap,
     });
+    if let Some(r) = rail_samples {
+        data["rail_samples"] = r.into();
+    }
     Ok((data, g_diff))
 }
 

@@ -3,8 +3,9 @@
 //!
 //! Control groups: `R1` with the rail as its base axis (`///GROUP1 RB1,BS1`), `R2`
 //! (`///GROUP2 RB2`). Every sample k is one robot position `C` per robot (pulses, robot 2's
-//! after the `///RB2` marker) and one base position `BC` (rail pulses); sample k+1 is reached by
-//! one line that starts both groups together:
+//! after the `///RB2` marker) and one base position `BC` (rail pulses of the rail at sample k:
+//! the piece's rail position throughout, or its curve, [`MappedPiece::rail_state`]); sample k+1
+//! is reached by one line that starts both groups together:
 //!
 //! ```text
 //! MOVJ C<k+1> BC<k+1> VJ=<v1> PL=<pl> +MOVJ C<n+k+1> VJ=<v2> PL=<pl>
@@ -13,7 +14,7 @@
 //! Per-segment speed from the mapped timing: joint interpolation moves every axis of a group so
 //! that the slowest-limited axis runs at VJ percent of its maximum speed, so a segment of duration
 //! `dt = t_{k+1} - t_k` needs `VJ = 100 max_j |dq_j| / (vmax_j dt)` (j over the group's axes, the
-//! rail with `rail_max_speed`; `vmax_j` = the GP12's published maximum joint speeds). VJ has a
+//! rail's move with `rail_max_speed`; `vmax_j` = the GP12's published maximum joint speeds). VJ has a
 //! 0.01 % resolution, coarse for the slow mapped motions (VJ ~ 0.1 %: up to 10 % per segment),
 //! so VJ is rounded up and each segment aims at the mapped arrival time of its end sample: the
 //! rounding error of one segment is carried into the next one's target (error diffusion), and the
@@ -28,12 +29,15 @@
 //! instruction after a motion line as soon as the tool point enters the positioning zone of
 //! that line's target (radius `pl_zone_mm`, the controller's parameter for the PL used), before
 //! the pose. So each frame's pulse is placed after the motion line `j >= k` whose modelled zone
-//! entry (robot 1's flange `pl_zone_mm` of arc before pose `j`, time linear in arc between
-//! samples) is nearest the frame's time ([`trigger_lines`]); the residual, and the flange travel
-//! it means, are [`JobReport::max_trigger_error_s`] and [`JobReport::max_trigger_error_mm`].
+//! entry (robot 1's flange `pl_zone_mm` of arc before pose `j`, the rail's travel included,
+//! time linear in arc between samples) is nearest the frame's time ([`trigger_lines`]); the
+//! residual, and the flange travel it means, are [`JobReport::max_trigger_error_s`] and
+//! [`JobReport::max_trigger_error_mm`].
 //! Frame 0 is at the first pose, reached with PL=0 (the pulse runs on arrival); the last line
 //! has PL=0 too. The model (zone measured along robot 1's flange path, VJ timing exact) is
-//! an assumption to check on a dry run with the camera's exposure timestamps. With `ready_input` > 0 the job waits for `IN#(ready_input)`
+//! an assumption to check on a dry run with the camera's exposure timestamps. When the lamp
+//! distance follows a curve a header comment gives the range of the frames' exposure factors
+//! (per frame in the run's trigger list). With `ready_input` > 0 the job waits for `IN#(ready_input)`
 //! before the first motion (camera ready handshake). Line endings are CRLF; the `///DATE` line is
 //! fixed so the output is deterministic.
 //!
@@ -290,12 +294,25 @@ pub fn coordinated_job(
     l.line("///BASE");
     l.line("///POSTYPE PULSE");
     l.line("///PULSE");
-    let bc = cal.rail_pulses(p.rail);
-    if !fits(bc) {
-        return Err(err(format!("rail pulses {bc} overflow")));
-    }
-    for k in 0..n {
-        l.line(format!("BC{k:05}={bc}"));
+    // The rail per sample: its curve, or the piece's position throughout.
+    let rail: Vec<f64> = (0..n).map(|k| p.rail_state(k)[0]).collect();
+    let rail_moves = crate::robot::motion::rail_moves(p);
+    if rail_moves {
+        for (k, r) in rail.iter().enumerate() {
+            let bc = cal.rail_pulses(*r);
+            if !fits(bc) {
+                return Err(err(format!("sample {k}: rail pulses {bc} overflow")));
+            }
+            l.line(format!("BC{k:05}={bc}"));
+        }
+    } else {
+        let bc = cal.rail_pulses(p.rail);
+        if !fits(bc) {
+            return Err(err(format!("rail pulses {bc} overflow")));
+        }
+        for k in 0..n {
+            l.line(format!("BC{k:05}={bc}"));
+        }
     }
     l.instructions(
         if placeholder.is_some() {
@@ -313,7 +330,14 @@ pub fn coordinated_job(
         format!("LEG {}", p.leg),
         format!("R1 CAMERA+RAIL, R2 MOCKUP"),
         format!("{n} SAMPLES, {duration:.2} S"),
-        format!("RAIL {:.4} M (CONSTANT)", p.rail),
+        if rail_moves {
+            let (lo, hi) = rail
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+            format!("RAIL {lo:.4}-{hi:.4} M (CURVE)")
+        } else {
+            format!("RAIL {:.4} M (CONSTANT)", p.rail)
+        },
         format!("{frames} FRAMES, EVERY {every}"),
         format!(
             "TRIGGER PULSE OT#({out}) T={:.2}",
@@ -334,6 +358,14 @@ pub fn coordinated_job(
         ),
         None => head.push(format!("PULSES: {}", cal.source)),
     }
+    if crate::robot::motion::distance_moves(p) {
+        // The frames' exposure factors (d/d_ref)^2: per frame in the run's trigger list.
+        let (lo, hi) = (0..n)
+            .step_by(every)
+            .map(|k| p.exposure(k))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        head.push(format!("EXPOSURE {lo:.3}-{hi:.3} (RUN.JSON)"));
+    }
     for h in &head {
         l.comment(h);
     }
@@ -348,7 +380,15 @@ pub fn coordinated_job(
     let width = (cal.trigger_pulse_s * 100.0).round().max(1.0) / 100.0;
     let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
     let arm = crate::kinematics::Arm::gp12();
-    let flange: Vec<nalgebra::Vector3<f64>> = p.q[0].iter().map(|q| arm.fk(q).p).collect();
+    let mut flange: Vec<nalgebra::Vector3<f64>> = p.q[0].iter().map(|q| arm.fk(q).p).collect();
+    if rail_moves {
+        // Robot 1's base moves with the rail: the flange path (in the base frame at the piece's
+        // rail position) gains the rail's travel along its axis.
+        let axis = p.facility.base_pose(Robot::Camera).r.transpose() * p.facility.rail_axis();
+        for (f, r) in flange.iter_mut().zip(&rail) {
+            *f += axis * (r - p.rail);
+        }
+    }
     let mut arc = vec![0.0; n];
     for k in 1..n {
         arc[k] = arc[k - 1] + (flange[k] - flange[k - 1]).norm();
@@ -397,7 +437,12 @@ pub fn coordinated_job(
         let mut vj = [0.0; 2];
         let mut actual: f64 = 0.0;
         for r in 0..2 {
-            let ds = if r == 0 { Some((0.0, cal.rail_max_speed)) } else { None };
+            // Robot 1's group moves the rail (its base axis) from sample k to k+1 too.
+            let ds = if r == 0 {
+                Some((rail[k + 1] - rail[k], cal.rail_max_speed))
+            } else {
+                None
+            };
             let v = segment_vj(&p.q[r][k], &p.q[r][k + 1], ds, target);
             if v > 100.0 {
                 return Err(err(format!(

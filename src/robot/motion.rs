@@ -11,6 +11,15 @@
 //! mapped: positions, IVK velocities, accelerations by finite differences of the velocities),
 //! `lead_out` from the last sample's state to rest, `return` to park.
 //!
+//! The rail is a coordinated axis like any joint (docs/method.md §13): in the mapped span its
+//! position, speed and acceleration are the piece's rail curve at each sample
+//! ([`MappedPiece::rail_state`]; constant at the piece's rail position, speed 0, when it has
+//! none), so the lead-in and lead-out blend it from and to rest with the joints, under
+//! `[motion] rail_max_speed`, `rail_max_acceleration` and `rail_max_jerk`; a run whose rail
+//! curve or blends break those limits or leave `[0, travel]` is refused. At park the rail is at
+//! the piece's rail position ([`park_axes`]): the approach and the return move it, with the
+//! joints, to and from wherever the blends start and end.
+//!
 //! Polynomials, per axis, in the part's local time `s` in `[0, T]`:
 //! - approach and return: the minimum-jerk rest-to-rest quintic
 //!   `q = q0 + D (10 u^3 - 15 u^4 + 6 u^5)`, `u = s / T`; peaks `1.875 |D| / T` (speed),
@@ -31,10 +40,12 @@
 //! joint_trajectory_controller does when accelerations are given) reproduces a polynomial of
 //! degree <= 5 exactly, so the controller follows these parts as planned.
 //!
-//! Verdict ([`check_span`]): at every `check_step_s` of a part (and its end) both robots' states
+//! Verdict ([`check_part`]): at every `check_step_s` of a part (and its end) both robots' states
 //! go through the one row definition ([`crate::constraints::Evaluator::rows`]) with the FK of
-//! the commanded joints: the camera and the mockup where the mounts put them, reach from the
-//! FK wrist centre, joint speeds from the polynomial (and the chord since the previous step).
+//! the commanded joints: the camera and the mockup where the mounts put them, robot 1's base
+//! where the commanded rail puts it ([`rows_on_rail`]: the scene's rail offset from the
+//! facility's `rail.position`, so its capsules and its camera move with it), reach from the FK
+//! wrist centre, joint speeds from the polynomial (and the chord since the previous step).
 //! Rows that apply to robot motion: joint angle, joint speed, reach, robot–robot, robot–cage,
 //! robot–lamp. The no-shadow row is about the picture (the phase angle of a frame): outside the
 //! mapped span no frame is taken and it does not apply. Frames and triggers lie only inside the
@@ -250,6 +261,11 @@ pub struct Trigger {
     pub frame: usize,
     pub sample: usize,
     pub t_ns: i64,
+    /// The frame's exposure factor `(d_k / d_ref)^2` ([`MappedPiece::exposure`]) when the
+    /// target's distance from the lamp follows a curve; `None` when it is constant (every frame
+    /// at the reference exposure).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exposure: Option<f64>,
 }
 
 /// A runnable piece: the points of every part, the parts, the triggers.
@@ -319,6 +335,24 @@ fn shortest(step: f64, t_min: f64, t_max: f64, ok: impl Fn(f64) -> bool) -> Opti
 /// Longest blend or approach searched [s].
 pub const MAX_PART_S: f64 = 3600.0;
 
+/// How far the rail may lie outside `[0, travel]` before a run is refused [m] (rounding).
+pub const RAIL_TOL: f64 = 1e-9;
+
+/// Whether the piece's rail really moves in the mapped span: it has a rail curve with a
+/// coefficient other than zero. A curve of zeros is the constant rail
+/// ([`MappedPiece::rail_state`] gives `[rail, 0, 0]` exactly), and every export is then the
+/// one of a piece without curves, byte for byte.
+pub fn rail_moves(p: &MappedPiece) -> bool {
+    p.rail_moves() && p.curves.as_ref().is_some_and(|c| c.rail.iter().any(|v| *v != 0.0))
+}
+
+/// Whether the target's distance from the lamp really changes (a distance curve with a
+/// coefficient other than zero): then the frames carry their exposure factors
+/// ([`MappedPiece::exposure`]); with a curve of zeros every factor is 1 and nothing is written.
+pub fn distance_moves(p: &MappedPiece) -> bool {
+    p.distance_moves() && p.curves.as_ref().is_some_and(|c| c.distance.iter().any(|v| *v != 0.0))
+}
+
 /// The rest-to-rest move of all axes from `a` to `b` within the limits (approach speed).
 fn rest_move(a: &[f64; AXES], b: &[f64; AXES], m: &MotionConfig, lim: &AxisLimits) -> [Poly; AXES] {
     let f = m.approach_speed_percent / 100.0;
@@ -335,18 +369,57 @@ fn rest_move(a: &[f64; AXES], b: &[f64; AXES], m: &MotionConfig, lim: &AxisLimit
     std::array::from_fn(|i| Poly::rest_to_rest(a[i], b[i], t))
 }
 
-/// Whether a blend of duration `t` keeps every axis within its acceleration and jerk limits.
+/// Whether a blend of duration `t` keeps every axis within its acceleration and jerk limits,
+/// and the rail within its speed limit too (the joints' speeds are rows of the verdict; the
+/// rail's is not).
 fn within(polys: &[Poly; AXES], lim: &AxisLimits) -> bool {
     polys.iter().enumerate().all(|(i, p)| {
-        let [_, a, j] = p.peaks();
-        a <= lim.acc[i] && j <= lim.jerk[i]
+        let [v, a, j] = p.peaks();
+        a <= lim.acc[i] && j <= lim.jerk[i] && (i != 0 || v <= lim.speed[0])
     })
 }
 
-/// The state of the 13 axes at mapped sample `k`: positions, velocities, accelerations.
-fn mapped_state(p: &MappedPiece, acc: &[[Joints; 2]], k: usize) -> [[f64; AXES]; 3] {
+/// Least and largest position of a polynomial over `[0, dur]`: its ends and every turning
+/// point (a sign change of the velocity on a 256-interval grid, bisected to rounding).
+pub fn position_range(p: &Poly) -> [f64; 2] {
+    let mut r = [f64::INFINITY, f64::NEG_INFINITY];
+    let mut take = |s: f64| {
+        let q = p.eval(s)[0];
+        r[0] = r[0].min(q);
+        r[1] = r[1].max(q);
+    };
+    take(0.0);
+    take(p.dur);
+    let n = 256;
+    let at = |i: usize| p.dur * i as f64 / n as f64;
+    for i in 0..n {
+        let (mut a, mut b) = (at(i), at(i + 1));
+        let (va, vb) = (p.eval(a)[1], p.eval(b)[1]);
+        take(b);
+        if va == 0.0 || va.signum() == vb.signum() {
+            continue;
+        }
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            if p.eval(m)[1].signum() == va.signum() {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        take(0.5 * (a + b));
+    }
+    r
+}
+
+/// The state of the 13 axes at mapped sample `k`: positions, velocities, accelerations. The
+/// rail's from [`MappedPiece::rail_state`] (its curve, or `[rail, 0, 0]` when it stands).
+pub fn mapped_state(p: &MappedPiece, acc: &[[Joints; 2]], k: usize) -> [[f64; AXES]; 3] {
     let mut s = [[0.0; AXES]; 3];
-    s[0][0] = p.rail;
+    let [rail, rail_v, rail_a] = p.rail_state(k);
+    s[0][0] = rail;
+    s[1][0] = rail_v;
+    s[2][0] = rail_a;
     for r in 0..2 {
         for j in 0..6 {
             s[0][1 + 6 * r + j] = p.q[r][k][j];
@@ -357,8 +430,8 @@ fn mapped_state(p: &MappedPiece, acc: &[[Joints; 2]], k: usize) -> [[f64; AXES];
     s
 }
 
-/// The park state of the 13 axes (the rail at the piece's position: it moves only at park,
-/// between pieces).
+/// The park state of the 13 axes (the rail at the piece's position: between pieces it moves
+/// only at park; a piece whose rail follows a curve leaves park and comes back to it there).
 pub fn park_axes(m: &MotionConfig, rail: f64) -> [f64; AXES] {
     let mut a = [0.0; AXES];
     a[0] = rail;
@@ -394,6 +467,26 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
             }
         }
     }
+    let travel = p.facility.rail.travel;
+    if rail_moves(p) {
+        // The rail is a coordinated axis: its curve must keep the rail's own limits (the
+        // mapping's leg rows hold them too) at every mapped sample.
+        for k in 0..n {
+            let [x, v, a] = p.rail_state(k);
+            let why = if !(-RAIL_TOL..=travel + RAIL_TOL).contains(&x) {
+                Some(format!("position {x:.4} m outside the travel [0, {travel}] m"))
+            } else if v.abs() > lim.speed[0] * (1.0 + 1e-9) {
+                Some(format!("speed {v:.4} m/s exceeds the limit {:.4}", lim.speed[0]))
+            } else if a.abs() > lim.acc[0] * (1.0 + 1e-9) {
+                Some(format!("acceleration {a:.4} m/s^2 exceeds the limit {:.4}", lim.acc[0]))
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                return Err(bad(format!("mapped sample {k}: the rail's {why}")));
+            }
+        }
+    }
     let blend = |s: &[[f64; AXES]; 3], out: bool| -> Result<[Poly; AXES], MotionError> {
         let make = |t: f64| -> [Poly; AXES] {
             std::array::from_fn(|i| {
@@ -410,6 +503,18 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
     };
     let lead_in = blend(&first, false)?;
     let lead_out = blend(&last, true)?;
+    if rail_moves(p) {
+        // The blends carry the rail from rest to its mapped speed and back: within the travel.
+        // (The approach and return are rest-to-rest moves between those ends and park.)
+        for (what, poly) in [("lead-in", &lead_in[0]), ("lead-out", &lead_out[0])] {
+            let [lo, hi] = position_range(poly);
+            if lo < -RAIL_TOL || hi > travel + RAIL_TOL {
+                return Err(bad(format!(
+                    "the {what} moves the rail over [{lo:.4}, {hi:.4}] m, outside the travel [0, {travel}] m"
+                )));
+            }
+        }
+    }
     let park = park_axes(m, p.rail);
     let start: [f64; AXES] = std::array::from_fn(|i| lead_in[i].eval(0.0)[0]);
     let end: [f64; AXES] = std::array::from_fn(|i| lead_out[i].eval(lead_out[i].dur)[0]);
@@ -496,6 +601,7 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
                 frame: run.triggers.len(),
                 sample: k,
                 t_ns: t,
+                exposure: distance_moves(p).then(|| p.exposure(k)),
             });
         }
     }
@@ -552,16 +658,59 @@ pub fn split(pos: &[f64; AXES], vel: &[f64; AXES]) -> ([Joints; 2], [Joints; 2])
 
 /// The 161 rows at commanded joints `q` and joint speeds `qd` (the chord speed since the
 /// previous check step, when given), with the camera and the mockup where FK and the mounts put
-/// them; returns the rows and the phase angle [rad] of that geometry (camera seen from the
-/// target against the lamp axis), which the no-shadow row holds.
+/// them and robot 1's base at the facility's `rail.position`; returns the rows and the phase
+/// angle [rad] of that geometry (camera seen from the target against the lamp axis), which the
+/// no-shadow row holds. [`rows_on_rail`] with the rail standing there.
 pub fn rows_at(ev: &Evaluator, q: &[Joints; 2], qd: &[Joints; 2], chord: Option<&[Joints; 2]>) -> ([f64; ROWS], f64) {
+    rows_on_rail(ev, ev.fac.rail.position, 0.0, q, qd, chord)
+}
+
+/// Robot 1's base pose with the rail commanded at `rail_pos` [m]: the mounts' base when that is
+/// the facility's `rail.position`, else shifted along the rail axis
+/// ([`crate::mapping::Mounts::base_at_rail`]).
+pub fn base_on_rail(ev: &Evaluator, rail_pos: f64) -> crate::rotation::Pose {
+    let offset = rail_pos - ev.fac.rail.position;
+    if offset != 0.0 {
+        ev.mounts.base_at_rail(offset)
+    } else {
+        ev.mounts.base[0]
+    }
+}
+
+/// The camera C and the target T in F from both robots' joints, robot 1's base where the rail
+/// at `rail_pos` [m] puts it (the digital twin of [`crate::mapping::payload_poses`], which it is
+/// exactly when the rail stands at the facility's `rail.position`).
+pub fn payload_on_rail(
+    ev: &Evaluator,
+    rail_pos: f64,
+    q: &[Joints; 2],
+) -> (crate::rotation::Pose, crate::rotation::Pose) {
+    let e1 = base_on_rail(ev, rail_pos).compose(&ev.arm.fk(&q[0]));
+    let e2 = ev.mounts.base[1].compose(&ev.arm.fk(&q[1]));
+    (
+        e1.compose(&ev.mounts.camera_in_flange),
+        e2.compose(&ev.mounts.flange_in_target.inverse()),
+    )
+}
+
+/// [`rows_at`] with robot 1's rail commanded at `rail_pos` [m] moving at `rail_rate` [m/s]: the
+/// scene's `rail` is the offset from the facility's `rail.position`, so robot 1's capsules, its
+/// camera (FK through the shifted base) and the phase angle are where the rail puts them.
+pub fn rows_on_rail(
+    ev: &Evaluator,
+    rail_pos: f64,
+    rail_rate: f64,
+    q: &[Joints; 2],
+    qd: &[Joints; 2],
+    chord: Option<&[Joints; 2]>,
+) -> ([f64; ROWS], f64) {
     let arm = &ev.arm;
     let st: [RobotState; 2] = std::array::from_fn(|r| {
         let f = arm.fk_frames(&q[r]);
         let wc = f.wrist_centre();
         RobotState::new(f, q[r], qd[r], &wc, None)
     });
-    let e1 = ev.mounts.base[0].compose(&st[0].frames.flange);
+    let e1 = base_on_rail(ev, rail_pos).compose(&st[0].frames.flange);
     let e2 = ev.mounts.base[1].compose(&st[1].frames.flange);
     let camera = e1.compose(&ev.mounts.camera_in_flange);
     let target = e2.compose(&ev.mounts.flange_in_target.inverse());
@@ -576,8 +725,8 @@ pub fn rows_at(ev: &Evaluator, q: &[Joints; 2], qd: &[Joints; 2], chord: Option<
         w_target: Vector3::zeros(),
         w_scene: Vector3::zeros(),
         v_target: Vector3::zeros(),
-        rail: 0.0,
-        rail_rate: 0.0,
+        rail: rail_pos - ev.fac.rail.position,
+        rail_rate,
     };
     let mut g = [0.0; ROWS];
     ev.rows(&scene, &st, phase, chord, &mut g);
@@ -705,7 +854,8 @@ pub fn check_part(ev: &Evaluator, part: &Part, step: f64) -> SpanCheck {
             let h = s - sp;
             [0, 1].map(|r| std::array::from_fn(|j| (q[r][j] - qp[r][j]) / h))
         });
-        let (g, _) = rows_at(ev, &q, &qd, chord.as_ref());
+        // Robot 1's base where the commanded rail puts it at this step.
+        let (g, _) = rows_on_rail(ev, pos[0], vel[0], &q, &qd, chord.as_ref());
         acc.put(secs(part.t0_ns) + s, &g);
         prev = Some((q, s));
     }
@@ -833,6 +983,130 @@ mod tests {
         let (g, _) = rows_at(&ev, &[[0.0; 6]; 2], &[[0.0; 6]; 2], None);
         let (a, b) = GROUP_RANGES[Group::RobotRobot.index()];
         assert!(g[a..b].iter().any(|v| *v > 0.0));
+    }
+
+    #[test]
+    fn position_range_is_the_extremes_on_a_fine_grid() {
+        // A lead-in whose velocity changes sign (the turning point inside the part).
+        for p in [
+            Poly::lead_in(0.5, 0.05, 0.2, 2.0),
+            Poly::lead_out(0.5, -0.05, 0.3, 2.5),
+            Poly::rest_to_rest(0.2, 0.7, 3.0),
+        ] {
+            let [lo, hi] = position_range(&p);
+            let (mut flo, mut fhi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..=100_000 {
+                let q = p.eval(p.dur * k as f64 / 100_000.0)[0];
+                flo = flo.min(q);
+                fhi = fhi.max(q);
+            }
+            assert!(lo <= flo + 1e-12 && (lo - flo).abs() < 1e-6, "{lo} vs {flo}");
+            assert!(hi >= fhi - 1e-12 && (hi - fhi).abs() < 1e-6, "{hi} vs {fhi}");
+        }
+    }
+
+    /// A piece of `n` samples 0.5 s apart, both arms standing at park, the rail at 0.5 m.
+    fn standing_piece(n: usize, curves: Option<crate::curves::Curves>) -> MappedPiece {
+        use crate::facility::Facility;
+        let f = Facility::default();
+        let m = f.motion.clone();
+        MappedPiece {
+            leg: "t".into(),
+            dir: std::path::PathBuf::new(),
+            scale: 1.0 / 2000.0,
+            hemisphere: crate::roles::Hemisphere::North,
+            t_facility: (0..n).map(|k| 0.5 * k as f64).collect(),
+            q: [vec![m.park_r1; n], vec![m.park_r2; n]],
+            dq: [vec![[0.0; 6]; n], vec![[0.0; 6]; n]],
+            g_max: None,
+            rail: 0.5,
+            x: None,
+            curves,
+            facility: f,
+        }
+    }
+
+    #[test]
+    fn the_rail_is_blended_like_a_joint_and_stands_without_a_curve() {
+        let n = 41;
+        let dur = 20.0;
+        let standing = standing_piece(n, None);
+        let run = plan_run(&standing, 1).unwrap();
+        assert!(run
+            .points
+            .iter()
+            .all(|p| p.pos[0] == 0.5 && p.vel[0] == 0.0 && p.acc[0] == 0.0));
+        // Curves of zeros are the standing rail.
+        let zeros = crate::curves::Curves {
+            duration: dur,
+            rail: vec![0.0, 0.0],
+            ..Default::default()
+        };
+        let z = standing_piece(n, Some(zeros));
+        assert!(z.rail_moves() && !rail_moves(&z));
+        assert_eq!(plan_run(&z, 1).unwrap().points, run.points);
+
+        let curve = crate::curves::Curves {
+            duration: dur,
+            rail: vec![0.3, -0.2, 0.1],
+            ..Default::default()
+        };
+        let p = standing_piece(n, Some(curve));
+        assert!(rail_moves(&p));
+        let run = plan_run(&p, 4).unwrap();
+        let lim = AxisLimits::of(&p.facility.motion);
+        for pt in &run.points {
+            if let Some(k) = pt.sample {
+                let [x, v, a] = p.rail_state(k);
+                assert_eq!((pt.pos[0], pt.vel[0], pt.acc[0]), (x, v, a));
+            }
+        }
+        for part in run.parts.iter().filter(|pt| pt.polys.is_some()) {
+            let [v, a, j] = part.polys.as_ref().unwrap()[0].peaks();
+            assert!(
+                v <= lim.speed[0] && a <= lim.acc[0] && j <= lim.jerk[0],
+                "{:?}",
+                part.kind
+            );
+        }
+        let li = &run.part(PartKind::LeadIn).polys.as_ref().unwrap()[0];
+        let [_, v0, a0, _] = li.eval(0.0);
+        let [x1, v1, _, _] = li.eval(li.dur);
+        assert!(v0 == 0.0 && a0 == 0.0);
+        assert!((x1 - p.rail_state(0)[0]).abs() < 1e-12 && (v1 - p.rail_state(0)[1]).abs() < 1e-12);
+        assert!(p.rail_state(0)[1].abs() > 1e-3, "the rail moves at the first sample");
+        // Park at both ends with the rail at the piece's position.
+        let (first, last) = (&run.points[0], run.points.last().unwrap());
+        assert_eq!((first.pos[0], last.pos[0]), (0.5, 0.5));
+        // The verdict follows the rail: a lead-in step's rows are those of robot 1's base
+        // where the step has the rail.
+        let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+        let s = 0.0;
+        let e: [[f64; 4]; AXES] =
+            std::array::from_fn(|i| run.part(PartKind::LeadIn).polys.as_ref().unwrap()[i].eval(s));
+        let (q, qd) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
+        let (g, _) = rows_on_rail(&ev, e[0][0], e[0][1], &q, &qd, None);
+        let mut f = p.facility.clone();
+        f.rail.position = e[0][0];
+        let (want, _) = rows_at(&Evaluator::new(&f, p.scale, p.hemisphere), &q, &qd, None);
+        assert!(g.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12));
+        let (standing_rows, _) = rows_at(&ev, &q, &qd, None);
+        assert!(g.iter().zip(&standing_rows).any(|(a, b)| (a - b).abs() > 1e-6));
+    }
+
+    #[test]
+    fn rows_on_the_facility_rail_are_rows_at() {
+        let f = crate::facility::Facility::default();
+        let ev = Evaluator::new(&f, 0.0005, crate::roles::Hemisphere::South);
+        let q = [[0.1, -0.3, 0.2, 0.5, -1.0, 0.4], [-0.2, 0.1, -0.4, 1.0, 0.8, -0.3]];
+        let qd = [[0.01; 6], [-0.02; 6]];
+        let (a, pa) = rows_at(&ev, &q, &qd, None);
+        let (b, pb) = rows_on_rail(&ev, f.rail.position, 0.0, &q, &qd, None);
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        assert_eq!(pa.to_bits(), pb.to_bits());
+        let (c, t) = payload_on_rail(&ev, f.rail.position, &q);
+        let (c0, t0) = crate::mapping::payload_poses(&f, 0.0005, crate::roles::Hemisphere::South, &q[0], &q[1]);
+        assert!(c.p == c0.p && c.r == c0.r && t.p == t0.p && t.r == t0.r);
     }
 
     #[test]

@@ -22,11 +22,19 @@
 //!   the no-shadow row only in the mapped span);
 //! - the peak |acceleration| and |jerk| of every axis against `[motion]`'s limits (exact per
 //!   segment: [`Poly::peaks`]).
+//!
+//! The rail is replayed like every axis, and robot 1's base stands where the replayed rail puts
+//! it (FK and rows: [`crate::robot::motion::payload_on_rail`], [`rows_on_rail`]). When the
+//! piece's rail follows a curve the rehearsal also reports the rail's travel and peak speed
+//! against `[0, travel]` and `[motion] rail_max_speed` ([`RailRehearsal`]; a breach is a
+//! violation), and the figure plots its speed ratio.
 
 use crate::constraints::{Evaluator, GROUP_NAMES, GROUP_RANGES};
 use crate::mapping::payload_poses;
 use crate::products::{MappedPiece, TrajectoryRow};
-use crate::robot::motion::{self, rows_at, split, AxisLimits, GroupWorst, PartKind, Poly, Run, SpanAccumulator, AXES};
+use crate::robot::motion::{
+    self, payload_on_rail, rows_on_rail, split, AxisLimits, GroupWorst, PartKind, Poly, Run, SpanAccumulator, AXES,
+};
 use crate::robot::ros::msg::JointTrajectory;
 use crate::rotation::{angle_between, Pose};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -101,8 +109,25 @@ pub struct Rehearsal {
     /// Between samples of the mapped span: against the mission interpolated at the same time.
     pub between_samples: PoseError,
     pub parts: Vec<PartRehearsal>,
+    /// The rail's replay, when the piece's rail follows a curve (absent: the rail stands).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rail: Option<RailRehearsal>,
     /// Why the piece is not runnable (empty: it is).
     pub violations: Vec<String>,
+}
+
+/// The replayed rail of a piece whose rail follows a curve: its range against the travel and
+/// its peak speed against `[motion] rail_max_speed` (exact per segment: [`Poly::peaks`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RailRehearsal {
+    /// Least and largest rail position over the replay [m], and the travel `[0, travel]`.
+    pub min_m: f64,
+    pub max_m: f64,
+    pub travel_m: f64,
+    /// Peak |speed| [m/s], the limit and their ratio.
+    pub peak_speed: f64,
+    pub speed_limit: f64,
+    pub speed_ratio: f64,
 }
 
 impl Rehearsal {
@@ -119,6 +144,8 @@ pub struct Trace {
     pub group_worst: Vec<[f64; 7]>,
     pub acc_ratio: Vec<f64>,
     pub jerk_ratio: Vec<f64>,
+    /// |rail speed| / limit per step (filled only when the rail follows a curve).
+    pub rail_speed_ratio: Vec<f64>,
 }
 
 /// Hermite coefficients of one axis on one segment (quintic with accelerations, else cubic).
@@ -258,7 +285,16 @@ pub fn rehearse(
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
     let lim = AxisLimits::of(&p.facility.motion);
     let names = motion::axis_names();
-    let fk = |q: &[[f64; 6]; 2]| payload_poses(&p.facility, p.scale, p.hemisphere, &q[0], &q[1]);
+    // FK of both robots, robot 1's base where the rail at `rail` [m] puts it (the one FK of the
+    // labels when the rail stands at the piece's position).
+    let moving = motion::rail_moves(p);
+    let fk = |rail: f64, q: &[[f64; 6]; 2]| {
+        if moving {
+            payload_on_rail(&ev, rail, q)
+        } else {
+            payload_poses(&p.facility, p.scale, p.hemisphere, &q[0], &q[1])
+        }
+    };
     let bad = |message: String| RehearsalError::Message {
         leg: p.leg.clone(),
         message,
@@ -273,8 +309,8 @@ pub fn rehearse(
     for tr in &run.triggers {
         let e = rp.at(motion::secs(tr.t_ns));
         let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
-        let (cam, tgt) = fk(&q);
-        let (lc, lt) = fk(&[p.q[0][tr.sample], p.q[1][tr.sample]]);
+        let (cam, tgt) = fk(e[0][0], &q);
+        let (lc, lt) = fk(p.rail_state(tr.sample)[0], &[p.q[0][tr.sample], p.q[1][tr.sample]]);
         vs_labels.take(pose_diff(&cam, &lc), pose_diff(&tgt, &lt));
         let r = &rows[tr.sample];
         vs_mapped.take(pose_diff(&cam, &r.camera()), pose_diff(&tgt, &r.target()));
@@ -318,7 +354,7 @@ pub fn rehearse(
             let h = t - tp;
             [0, 1].map(|r| std::array::from_fn(|j| (q[r][j] - qp[r][j]) / h))
         });
-        let (g, _) = rows_at(&ev, &q, &qd, chord.as_ref());
+        let (g, _) = rows_on_rail(&ev, e[0][0], e[0][1], &q, &qd, chord.as_ref());
         let pi = part_of(t);
         accs[pi].put(t, &g);
         prev = Some((q, t));
@@ -328,7 +364,7 @@ pub fn rehearse(
                 Err(k) => k - 1,
             };
             let u = (t - tf[k]) / (tf[k + 1] - tf[k]);
-            let (cam, tgt) = fk(&q);
+            let (cam, tgt) = fk(e[0][0], &q);
             let rc = mission_between(&cams, &mc, &tf, k, u);
             let rt = mission_between(&tgts, &mt, &tf, k, u);
             between.take(pose_diff(&cam, &rc), pose_diff(&tgt, &rt));
@@ -348,6 +384,9 @@ pub fn rehearse(
         trace
             .jerk_ratio
             .push((0..AXES).map(|i| e[i][3].abs() / lim.jerk[i]).fold(0.0, f64::max));
+        if moving {
+            trace.rail_speed_ratio.push(e[0][1].abs() / lim.speed[0]);
+        }
     }
 
     // Exact peaks per segment, assigned to the part that holds the segment's midpoint.
@@ -413,6 +452,38 @@ pub fn rehearse(
             pr
         })
         .collect();
+    let rail = moving.then(|| {
+        let travel = p.facility.rail.travel;
+        let (mut lo, mut hi, mut v) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for seg in &rp.seg {
+            let [a, b] = motion::position_range(&seg[0]);
+            lo = lo.min(a);
+            hi = hi.max(b);
+            v = v.max(seg[0].peaks()[0]);
+        }
+        RailRehearsal {
+            min_m: lo,
+            max_m: hi,
+            travel_m: travel,
+            peak_speed: v,
+            speed_limit: lim.speed[0],
+            speed_ratio: v / lim.speed[0],
+        }
+    });
+    if let Some(r) = &rail {
+        if r.min_m < -motion::RAIL_TOL || r.max_m > r.travel_m + motion::RAIL_TOL {
+            violations.push(format!(
+                "rail: the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
+                r.min_m, r.max_m, r.travel_m
+            ));
+        }
+        if r.speed_ratio > 1.0 + 1e-9 {
+            violations.push(format!(
+                "rail: peak speed {:.4} m/s, limit {:.4}",
+                r.peak_speed, r.speed_limit
+            ));
+        }
+    }
     if vs_labels.camera_m > TRIGGER_TOLERANCE_M || vs_labels.mockup_m > TRIGGER_TOLERANCE_M {
         violations.push(format!(
             "trigger poses differ from the labels by {:.3e} m (camera), {:.3e} m (mockup); tolerance {TRIGGER_TOLERANCE_M:e} m",
@@ -435,6 +506,7 @@ pub fn rehearse(
             trigger_vs_mapped: vs_mapped,
             between_samples: between,
             parts,
+            rail,
             violations,
         },
         trace,
@@ -483,6 +555,13 @@ pub fn markdown(r: &Rehearsal) -> String {
             e.camera_rad.to_degrees(),
             e.mockup_m,
             e.mockup_rad.to_degrees()
+        );
+    }
+    if let Some(rl) = &r.rail {
+        let _ = writeln!(
+            s,
+            "\nRail (follows the leg's curve): {:.4} m .. {:.4} m of [0, {}] m, peak speed {:.4} m/s ({:.3} of the limit {} m/s).",
+            rl.min_m, rl.max_m, rl.travel_m, rl.peak_speed, rl.speed_ratio, rl.speed_limit
         );
     }
     let _ = writeln!(s);
@@ -588,13 +667,22 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
                     color: 1,
                     dashed: false,
                 },
-                Series {
-                    label: "limit".into(),
-                    points: vec![(x0, 1.0), (x1, 1.0)],
-                    color: 3,
-                    dashed: true,
-                },
-            ],
+            ]
+            .into_iter()
+            // The rail's speed, when it follows a curve (its speed is no row of the verdict).
+            .chain((tr.rail_speed_ratio.len() == tr.t.len()).then(|| Series {
+                label: "rail speed".into(),
+                points: binned(&|k| tr.rail_speed_ratio[k]),
+                color: 2,
+                dashed: false,
+            }))
+            .chain([Series {
+                label: "limit".into(),
+                points: vec![(x0, 1.0), (x1, 1.0)],
+                color: 3,
+                dashed: true,
+            }])
+            .collect(),
             y_axis: crate::plot::YAxis::Linear,
             y_range: None,
         },

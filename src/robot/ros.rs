@@ -9,8 +9,12 @@
 //!   `rostopic pub -f` / a FollowJointTrajectory goal's `trajectory` takes them), joint names from
 //!   [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …), one point per
 //!   sample with `positions` [rad, m], `velocities` [rad/s, m/s] and `time_from_start` as
-//!   `{secs, nsecs}`. Robot 1's message includes the rail as its own (prismatic) joint: it stays at
-//!   the piece's rail position, velocity 0.
+//!   `{secs, nsecs}`. Robot 1's message includes the rail as its own (prismatic) joint: a
+//!   coordinated axis of the planned run ([`crate::robot::motion`]). It stays at the piece's
+//!   rail position, velocity 0, unless the piece's rail follows a curve
+//!   ([`motion::rail_moves`]); then its positions, velocities and accelerations are the
+//!   curve's in the mapped span and the blends' around it (at park it is at the piece's rail
+//!   position either way).
 //! - `<stem>_joints.csv`: the same samples, one line each: `time_from_start`, `t_facility`, the
 //!   positions under the URDF joint names, then the velocities as `<name>.velocity`.
 //!
@@ -294,6 +298,20 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, run
         fmt_f64(p.t_facility[0])
     ));
     c.push("Positions rad (rail m), velocities rad/s (m/s), accelerations rad/s^2 (m/s^2).".into());
+    if motion::rail_moves(p) {
+        let rail: Vec<f64> = run.points.iter().map(|pt| pt.pos[0]).collect();
+        let (lo, hi) = rail
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+        let v = run.points.iter().map(|pt| pt.vel[0].abs()).fold(0.0, f64::max);
+        c.push(format!(
+            "{RAIL_JOINT} follows the leg's rail curve: {lo:.4} m .. {hi:.4} m, peak {v:.4} m/s (at {:.4} m at park).",
+            p.rail
+        ));
+    }
+    if motion::distance_moves(p) {
+        c.push("The lamp distance follows a curve: each frame's exposure factor (d/d_ref)^2 is in the run's triggers (_run.json).".into());
+    }
     c.push("Joint names as in raffaello_cell.urdf (`raffaello urdf`).".into());
     if let Some(why) = runnable {
         c.push(format!("NOT RUNNABLE: {why}"));
@@ -702,10 +720,17 @@ fn export_piece(
         &serde_json::json!({
             "leg": p.leg,
             "run": ex.run,
-            "triggers": run.triggers.iter().map(|t| serde_json::json!({
-                "frame": t.frame, "sample": t.sample, "time_from_start": motion::secs(t.t_ns),
-                "t_facility": p.t_facility[t.sample],
-            })).collect::<Vec<_>>(),
+            "triggers": run.triggers.iter().map(|t| {
+                let mut v = serde_json::json!({
+                    "frame": t.frame, "sample": t.sample, "time_from_start": motion::secs(t.t_ns),
+                    "t_facility": p.t_facility[t.sample],
+                });
+                // The frame's exposure factor only when the lamp distance follows a curve.
+                if let Some(e) = t.exposure {
+                    v["exposure"] = e.into();
+                }
+                v
+            }).collect::<Vec<_>>(),
         }),
     )?;
     ex.files.push(name);
@@ -724,11 +749,21 @@ fn export_piece(
 /// travel), then the run.
 pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
     let mut s = String::from("# Setup steps, in order\n\n");
-    s.push_str(
-        "Every piece starts and ends with both robots at rest at the park pose ([motion] park_r1, park_r2). \
-         Between pieces only what changes is listed. The rail moves only at park; the park pose is checked \
-         by the verdict at every 1 cm of the rail's move.\n\n",
-    );
+    if pieces.iter().any(motion::rail_moves) {
+        s.push_str(
+            "Every piece starts and ends with both robots at rest at the park pose ([motion] park_r1, park_r2). \
+             Between pieces only what changes is listed. Between pieces the rail moves only at park; the park \
+             pose is checked by the verdict at every 1 cm of the rail's move. A piece whose rail follows a curve \
+             also moves the rail during its run, coordinated with robot 1 (from and back to the piece's rail \
+             position; checked by the run's verdict and rehearsal).\n\n",
+        );
+    } else {
+        s.push_str(
+            "Every piece starts and ends with both robots at rest at the park pose ([motion] park_r1, park_r2). \
+             Between pieces only what changes is listed. The rail moves only at park; the park pose is checked \
+             by the verdict at every 1 cm of the rail's move.\n\n",
+        );
+    }
     let mut prev: Option<&MappedPiece> = None;
     for (i, p) in pieces.iter().enumerate() {
         let _ = writeln!(s, "## {}. Piece {} ({})\n", i + 1, p.leg, folder_name(&p.dir));
@@ -828,7 +863,14 @@ pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
             ),
             _ => step(
                 &mut s,
-                format!("Run `{stem}.yaml` (or `{stem}.JBI`): approach, lead-in, mapped span with the frames, lead-out, return to park. Check `{stem}_rehearsal.md` first."),
+                format!(
+                    "Run `{stem}.yaml` (or `{stem}.JBI`): approach, lead-in, mapped span with the frames, lead-out, return to park.{} Check `{stem}_rehearsal.md` first.",
+                    if motion::rail_moves(p) {
+                        " The rail follows the leg's curve during the run (it leaves park at the piece's rail position and comes back to it)."
+                    } else {
+                        ""
+                    }
+                ),
             ),
         }
         s.push('\n');

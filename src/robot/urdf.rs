@@ -28,8 +28,10 @@
 //! one definition the mapping and the constraints use too): over the north the plug is on the
 //! south pole, over the south T is turned by pi about its x axis. The leg's rail position is the
 //! value of the prismatic joint `r1_rail` (the trajectories carry it; the file's comment states
-//! it). So `FK_URDF(r2_mockup) = tgt_*` and `FK_URDF(r1_camera) = cam_*` of the leg's
-//! `trajectory.csv` wherever IK reached the pose.
+//! it). When the leg's rail follows a curve the joint's value changes per sample (the
+//! trajectories carry it too; [`sample_joint_values`] gives a sample's values, and the comment
+//! states the curve's range). So `FK_URDF(r2_mockup) = tgt_*` and `FK_URDF(r1_camera) = cam_*`
+//! of the leg's `trajectory.csv` wherever IK reached the pose.
 //!
 //! Collision geometry is the constraint model's capsules, exactly: URDF has no capsule, so each
 //! capsule (segment a–b, radius r; [`crate::facility::LinkRadii`], the camera body from the
@@ -747,9 +749,21 @@ pub fn piece_urdf(p: &MappedPiece) -> String {
     let fac = &p.facility;
     let lp = fac.lamp_position();
     let la = fac.lamp_axis();
+    let rail_note = if crate::robot::motion::rail_moves(p) {
+        let (lo, hi) = (0..p.len())
+            .map(|k| p.rail_state(k)[0])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        format!(
+            "; it follows the leg's rail curve over [{}, {}] m during the run, per sample in the trajectories",
+            f(lo),
+            f(hi)
+        )
+    } else {
+        String::new()
+    };
     let note = format!(
         "Leg {} ({}ern hemisphere: plug on the {} pole), scale {}, lamp at ({}, {}, {}) m aimed along \
-         ({}, {}, {}), rail: set joint {RAIL_JOINT} = {} m (the leg's rail position; the trajectories carry it).\n     \
+         ({}, {}, {}), rail: set joint {RAIL_JOINT} = {} m (the leg's rail position{rail_note}; the trajectories carry it).\n     \
          Facility: {}",
         p.leg,
         p.hemisphere,
@@ -765,6 +779,17 @@ pub fn piece_urdf(p: &MappedPiece) -> String {
         fac.note
     );
     to_urdf(&piece_cell(p), &note)
+}
+
+/// The joint values of the cell at mapped sample `k` of a piece: the rail joint at the rail's
+/// position there ([`MappedPiece::rail_state`]: the piece's rail position, or its curve) and
+/// both robots' mapped joints, under the URDF joint names (for [`Cell::link_poses`]).
+pub fn sample_joint_values(p: &MappedPiece, k: usize) -> Vec<(&'static str, f64)> {
+    let mut v = vec![(RAIL_JOINT, p.rail_state(k)[0])];
+    for (names, q) in JOINT_NAMES.iter().zip([&p.q[0][k], &p.q[1][k]]) {
+        v.extend(names.iter().copied().zip(q.iter().copied()));
+    }
+    v
 }
 
 /// Write `<stem>.urdf` of a mapped piece into `out`; returns the file name.

@@ -20,6 +20,7 @@ mod mapping;
 mod mission;
 mod optimize;
 mod plan;
+mod rail_curve;
 mod refine;
 mod relabel;
 mod robot;
