@@ -783,20 +783,20 @@ impl MappedPiece {
 
     /// Whether robot 1's rail moves during the mapped span.
     pub fn rail_moves(&self) -> bool {
-        self.curves.as_ref().is_some_and(|c| !c.rail.is_empty())
+        self.curves.as_ref().is_some_and(|c| c.rail.iter().any(|v| *v != 0.0))
     }
 
     /// Whether the target's distance from the lamp changes during the mapped span (then the
     /// frames need the exposure factors of [`MappedPiece::exposure`]).
     pub fn distance_moves(&self) -> bool {
-        self.curves.as_ref().is_some_and(|c| !c.distance.is_empty())
+        self.curves.as_ref().is_some_and(|c| c.distance.iter().any(|v| *v != 0.0))
     }
 
     /// Robot 1's rail at sample k: position [m], speed [m/s], acceleration [m/s^2] (facility
     /// time). Constant at `rail` unless the rail follows a curve.
     pub fn rail_state(&self, k: usize) -> [f64; 3] {
         match &self.curves {
-            Some(c) if !c.rail.is_empty() => {
+            Some(c) if self.rail_moves() => {
                 let [p, v, a] = c.eval_form().at(crate::curves::Dof::Rail, self.time_from_start(k));
                 [self.rail + p, v, a]
             }

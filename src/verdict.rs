@@ -101,7 +101,8 @@ impl PathEval {
     /// The largest leg row of the curves, if any.
     pub fn leg_worst(&self) -> Option<&LegRow> {
         self.leg_rows.iter().fold(None, |w: Option<&LegRow>, r| match w {
-            Some(b) if !(sanitize(r.value) > sanitize(b.value)) => Some(b),
+            // sanitize maps NaN to a finite violation, so the values are totally ordered.
+            Some(b) if sanitize(r.value) <= sanitize(b.value) => Some(b),
             _ => Some(r),
         })
     }

@@ -212,19 +212,6 @@ pub fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotErr
     )
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn short_values_keep_three_digits_and_no_minus_zero() {
-        assert_eq!(super::short(-0.00004), "-0.000040");
-        assert_eq!(super::short(-0.0000004), "0.000000");
-        assert_eq!(super::short(-0.0123), "-0.0123");
-        assert_eq!(super::short(44.61), "44.6");
-        assert_eq!(super::short(-105.14), "-105.1");
-        assert_eq!(super::short(0.0), "0.0");
-    }
-}
-
 /// `curves.png` of a piece on curves ([`crate::curves`]): beta(t) against its line x1 + x2 t,
 /// d(t) within [d_min, d_max], rail(t) within [0, travel], and the exposure factor
 /// (d / d_ref)^2 against the lamp's bound, over facility time.
@@ -337,4 +324,17 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
             p.leg.id
         ),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn short_values_keep_three_digits_and_no_minus_zero() {
+        assert_eq!(super::short(-0.00004), "-0.000040");
+        assert_eq!(super::short(-0.0000004), "0.000000");
+        assert_eq!(super::short(-0.0123), "-0.0123");
+        assert_eq!(super::short(44.61), "44.6");
+        assert_eq!(super::short(-105.14), "-105.1");
+        assert_eq!(super::short(0.0), "0.0");
+    }
 }

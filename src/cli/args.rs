@@ -756,6 +756,18 @@ fn at_least_one_every(every: usize) -> Result<usize> {
     Ok(every)
 }
 
+/// `--curves K --curve-dofs LIST` typed: `None` for K = 0 (the lines).
+fn curve_spec(k: usize, dofs: &str) -> anyhow::Result<Option<raffaello::curves::CurveSpec>> {
+    if k == 0 {
+        return Ok(None);
+    }
+    let d = raffaello::curves::CurveDofs::parse(dofs).map_err(|e| anyhow::anyhow!("--curve-dofs: {e}"))?;
+    Ok(Some(
+        raffaello::curves::CurveSpec::new(k, d).map_err(|e| anyhow::anyhow!("--curves: {e}"))?,
+    ))
+}
+
+
 /// Fuzzing of the argument parser: proptest-driven mutations of the argument vectors in
 /// `tests/data/fuzz/cli/args.txt` (arguments replaced, inserted, deleted, duplicated or
 /// byte-mutated, with boundary tokens), parsed with `try_parse_from`; what parses then goes
@@ -948,15 +960,4 @@ mod fuzz_args {
             t0.elapsed().as_secs_f64()
         );
     }
-}
-
-/// `--curves K --curve-dofs LIST` typed: `None` for K = 0 (the lines).
-fn curve_spec(k: usize, dofs: &str) -> anyhow::Result<Option<raffaello::curves::CurveSpec>> {
-    if k == 0 {
-        return Ok(None);
-    }
-    let d = raffaello::curves::CurveDofs::parse(dofs).map_err(|e| anyhow::anyhow!("--curve-dofs: {e}"))?;
-    Ok(Some(
-        raffaello::curves::CurveSpec::new(k, d).map_err(|e| anyhow::anyhow!("--curves: {e}"))?,
-    ))
 }
