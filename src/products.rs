@@ -789,7 +789,9 @@ impl MappedPiece {
     /// Whether the target's distance from the lamp changes during the mapped span (then the
     /// frames need the exposure factors of [`MappedPiece::exposure`]).
     pub fn distance_moves(&self) -> bool {
-        self.curves.as_ref().is_some_and(|c| c.distance.iter().any(|v| *v != 0.0))
+        self.curves
+            .as_ref()
+            .is_some_and(|c| c.distance.iter().any(|v| *v != 0.0))
     }
 
     /// Robot 1's rail at sample k: position [m], speed [m/s], acceleration [m/s^2] (facility

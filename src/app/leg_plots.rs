@@ -260,7 +260,10 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
             ),
             x_label: "facility time [s]".into(),
             y_label: "beta - (x1 + x2 t) [deg]".into(),
-            series: vec![solid("curve term of beta", line(&bend), 0), dashed("line (0)", flat(0.0), 7)],
+            series: vec![
+                solid("curve term of beta", line(&bend), 0),
+                dashed("line (0)", flat(0.0), 7),
+            ],
             y_axis: YAxis::Linear,
             y_range: None,
         },
@@ -306,10 +309,7 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
             ),
             x_label: "facility time [s]".into(),
             y_label: "exposure [-]".into(),
-            series: vec![
-                solid("(d/d_ref)^2", exposure, 4),
-                dashed("1 (at d_ref)", flat(1.0), 7),
-            ],
+            series: vec![solid("(d/d_ref)^2", exposure, 4), dashed("1 (at d_ref)", flat(1.0), 7)],
             y_axis: YAxis::Linear,
             y_range: None,
         },

@@ -767,7 +767,6 @@ fn curve_spec(k: usize, dofs: &str) -> anyhow::Result<Option<raffaello::curves::
     ))
 }
 
-
 /// Fuzzing of the argument parser: proptest-driven mutations of the argument vectors in
 /// `tests/data/fuzz/cli/args.txt` (arguments replaced, inserted, deleted, duplicated or
 /// byte-mutated, with boundary tokens), parsed with `try_parse_from`; what parses then goes
