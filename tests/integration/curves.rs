@@ -158,7 +158,11 @@ fn inverse_map_closes_with_curves_on_every_dof() {
         scheme: DiffScheme::Thesis,
     };
     let lines = LegX::new(&fac, x);
-    let curved = LegX::with_curves(&fac, x, &curves_of(duration, &[0.05, -0.03], &[0.03, 0.02], &[0.05, 0.02]));
+    let curved = LegX::with_curves(
+        &fac,
+        x,
+        &curves_of(duration, &[0.05, -0.03], &[0.03, 0.02], &[0.05, 0.02]),
+    );
     let mut vel = Vec::new();
     for lx in [
         lines,
@@ -194,12 +198,21 @@ fn inverse_map_closes_with_curves_on_every_dof() {
     // Without subtracting the target's motion the check would fail: the distance curve moves the
     // target at about e / T, far above that error.
     let e_speed = 0.03 / duration * fac.time_scale * 2000.0;
-    assert!(vel[3].0 < 0.01 * e_speed, "velocity error {:e} vs the target's speed {e_speed:e}", vel[3].0);
+    assert!(
+        vel[3].0 < 0.01 * e_speed,
+        "velocity error {:e} vs the target's speed {e_speed:e}",
+        vel[3].0
+    );
     // The rotation curve's rate enters exactly (c' s_F + Rot(s_F, c) W_line): the error stays
     // the lines' (the thesis scheme's on B_line A), also at the leg's ends where the scheme is
     // one-sided.
     for i in [1, 2] {
-        assert!(vel[i].0 < 10.0 * vel[0].0 + 1e-9, "rotation curve {:?} vs lines {:?}", vel[i], vel[0]);
+        assert!(
+            vel[i].0 < 10.0 * vel[0].0 + 1e-9,
+            "rotation curve {:?} vs lines {:?}",
+            vel[i],
+            vel[0]
+        );
     }
     // The higher-order scheme differentiates the whole rotation sequence numerically, and
     // closes as well.
@@ -210,7 +223,10 @@ fn inverse_map_closes_with_curves_on_every_dof() {
     let lx = LegX::with_curves(&fac, x, &curves_of(duration, &[0.05, -0.03], &[], &[]));
     let sol = solve_leg_lx(&ev, &d, &lx, &high);
     let h = inverse_map(samples, &d, &fac, &lx, &high, &sol).summary();
-    println!("rotation curve, higher-order scheme: velocity {:.2e} m/s", h.velocity_max);
+    println!(
+        "rotation curve, higher-order scheme: velocity {:.2e} m/s",
+        h.velocity_max
+    );
     assert!(h.velocity_max < 1e-6, "{:e}", h.velocity_max);
 }
 
