@@ -44,4 +44,15 @@ done
 run view "$W/map_demo_itokawa" --out "$W/view_demo" > /dev/null
 mkdir -p "$R/demo_itokawa/view"
 cp -r "$W/view_demo"/. "$R/demo_itokawa/view/"
+# The robot export of the demo's pieces (JointTrajectory with r1_rail per point, INFORM with a
+# base-axis value per position) held to outside libraries where Python has them: pinocchio
+# (PyPI `pin`) replays every piece's URDF with the rail column, rosbags parses every trajectory.
+run robot "$W/map_demo_itokawa" --out "$W/robot_demo" > "$R/demo_itokawa/robot.txt" 2>&1 || true
+for f in "$W/robot_demo"/*NOT_RUNNABLE.yaml; do [ -f "$f" ] && sed -n 's/^# NOT RUNNABLE: /NOT RUNNABLE: /p' "$f" | sed "s|^|$(basename "$f"): |"; done > "$R/demo_itokawa/not_runnable.txt"
+if python3 -c "import pinocchio, rosbags" 2> /dev/null; then
+  python3 scripts/check_urdf_pinocchio.py "$W/map_demo_itokawa" "$W/robot_demo" --every 10 2>&1 | sed "s|$W/||g" > "$R/demo_itokawa/pinocchio.txt" || true
+  python3 scripts/check_ros2.py "$W/robot_demo"/*.yaml 2>&1 | sed "s|$W/||g" > "$R/demo_itokawa/rosbags.txt" || true
+else
+  echo "pinocchio or rosbags not installed: checks not run" > "$R/demo_itokawa/pinocchio.txt"
+fi
 cat "$R/timing.txt"

@@ -253,7 +253,7 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
     let panels = [
         LinePanel {
             title: format!(
-                "rotation: beta(t) = x1 + x2 t + curve ({} coefficients); beta(0) = {} deg, max |curve| = {} deg",
+                "rotation curve ({} coefficients): beta(0) = {} deg, max |curve| = {} deg",
                 c.rotation.len(),
                 short(beta(tau[0])),
                 short(bend_max)
