@@ -24,6 +24,16 @@
 //! (`albedo · μ0`) is kept as an option. On meshes a shadow ray towards the lamp makes crater
 //! walls and boulders cast shadows on the body itself.
 //!
+//! Lamp distance and exposure (DESIGN §13, Light). The lamp is point-like, so the irradiance at
+//! the target falls as `1/d^2` with its distance `d` from the lamp; a frame at `d` needs the
+//! exposure `(d / d_ref)^2` times that at the reference distance `d_ref` for the same
+//! brightness. Both are explicit per-frame settings: [`RenderOptions::irradiance`] `(d_ref / d)^2`
+//! scales the lamp-lit term of [`radiance`], [`RenderOptions::exposure`] (the exposure factor)
+//! scales what the sensor records before it clips ([`recorded`]). With both, a frame at `d`
+//! renders like the one at `d_ref` up to rounding (at most one grey level); with the falloff
+//! alone it is `(d_ref / d)^2` as bright. Both default to 1 (the target at `d_ref`, the
+//! reference exposure), which leaves every frame of a constant-distance leg as it was.
+//!
 //! LEDs ([`LedSpec`]) are fiducial markers of the lab mockup: small light sources fixed in T,
 //! by default six ([`LedSpec::default_pattern`]: an asymmetric triangle of three near each end
 //! of the long axis, on the surface, lifted 1 % of the smallest semi-axis, facing outwards), so
@@ -36,7 +46,8 @@
 //! the principal point is the pointing error [px]; a red cross marks it only when asked
 //! ([`RenderOptions::centre_marker`], `dataset --overlay`), so training frames carry no
 //! markers. Not modelled: the robots, the plug, shadows cast by anything but the body, the
-//! lamp's finite distance, blur and noise.
+//! lamp's finite distance beyond the falloff of its irradiance at the target centre (the light
+//! stays collimated and uniform over the body), blur and noise.
 
 /// Intrinsics and distortion of the navigation camera (part of the facility configuration).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -459,6 +470,18 @@ pub struct RenderOptions {
     pub marker_px: u32,
     /// Draw the LEDs.
     pub draw_leds: bool,
+    /// Lamp irradiance at the target relative to that at the reference distance `d_ref`:
+    /// `(d_ref / d)^2` for a target at distance `d` from the point-like lamp (the inverse-square
+    /// falloff, DESIGN §13). Scales the lamp-lit term of [`radiance`] (not the ambient term, which
+    /// is not the lamp's). 1: the target at `d_ref`, as in every frame of a leg whose distance is
+    /// constant.
+    pub irradiance: f64,
+    /// Exposure relative to the reference exposure, the frame's exposure factor `(d / d_ref)^2`
+    /// (the dataset's `exposure_factor`): scales everything the sensor records from the scene
+    /// before it clips ([`recorded`]). With `irradiance = (d_ref / d)^2` it gives the frame the
+    /// brightness it has at `d_ref`. LEDs are drawn at their colour whatever the exposure (they
+    /// are modelled as saturating the sensor). 1: the reference exposure.
+    pub exposure: f64,
 }
 
 impl Default for RenderOptions {
@@ -471,6 +494,8 @@ impl Default for RenderOptions {
             centre_marker: false,
             marker_px: 6,
             draw_leds: true,
+            irradiance: 1.0,
+            exposure: 1.0,
         }
     }
 }
@@ -652,8 +677,9 @@ pub fn render_frame_with(
     )
 }
 
-/// Radiance (0..1, before clipping) of a surface point with unit normal `n`, unit lamp
-/// direction `s` and unit direction `e` towards the camera.
+/// Radiance (0..1 at the reference irradiance, before the exposure and clipping) of a surface
+/// point with unit normal `n`, unit lamp direction `s` and unit direction `e` towards the camera:
+/// `albedo · irradiance · law + ambient` ([`RenderOptions::irradiance`], 1 by default).
 pub fn radiance(opts: &RenderOptions, n: &Vector3<f64>, s: &Vector3<f64>, e: &Vector3<f64>) -> f64 {
     let mu0 = n.dot(s);
     if mu0 <= 0.0 {
@@ -666,7 +692,15 @@ pub fn radiance(opts: &RenderOptions, n: &Vector3<f64>, s: &Vector3<f64>, e: &Ve
             mu0 / (mu0 + mu)
         }
     };
-    opts.albedo * lit + opts.ambient
+    opts.albedo * (opts.irradiance * lit) + opts.ambient
+}
+
+/// What the sensor records of radiance `level` ([`radiance`]) at the frame's exposure
+/// ([`RenderOptions::exposure`]): `exposure · level`, clipped to `[0, 1]` (then averaged over the
+/// sub-pixel rays and quantised to 8 bits). At the default exposure of 1 it is `level` clipped.
+#[inline]
+pub fn recorded(opts: &RenderOptions, level: f64) -> f64 {
+    (opts.exposure * level).clamp(0.0, 1.0)
 }
 
 /// Render a synthetic frame: the image of [`render_frame_traced`], computed for a mesh mockup by
@@ -696,8 +730,8 @@ pub fn render_frame_shape(
 /// `shape` (in T, centred at T's origin, [m] already scaled) and shaded with [`radiance`] (see
 /// the module documentation), `s` the unit lamp direction (from the scene towards the lamp,
 /// collimated); on meshes a shadow ray towards the lamp from every lit hit. Grey levels are
-/// linear in radiance, averaged over the sub-pixel rays, clipped to 1 and rounded; the background
-/// is black. LEDs fixed in T are drawn as discs where visible; the target-centre marker (red
+/// linear in radiance: each sub-pixel ray's radiance times the exposure, clipped to 1
+/// ([`recorded`]), averaged over the sub-pixel rays and rounded; the background is black. LEDs fixed in T are drawn as discs where visible; the target-centre marker (red
 /// cross) only when [`RenderOptions::centre_marker`] is set. Arguments as in
 /// [`render_frame_shape`].
 pub fn render_frame_traced(
@@ -750,7 +784,7 @@ pub fn render_frame_traced(
                             level = opts.ambient;
                         }
                     }
-                    sum += level.clamp(0.0, 1.0);
+                    sum += recorded(opts, level);
                 }
                 if any {
                     n_hit += 1;
@@ -891,6 +925,54 @@ mod tests {
             let p = cam.project(*r).unwrap();
             assert!((p[0] - u).abs() < 1e-9 && (p[1] - v).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn irradiance_scales_the_lamp_term_and_exposure_what_is_recorded() {
+        let (n, s, e) = (Vector3::z(), Vector3::new(0.6, 0.0, 0.8), Vector3::new(0.0, 0.6, 0.8));
+        let base = RenderOptions {
+            ambient: 0.05,
+            ..RenderOptions::default()
+        };
+        assert_eq!((base.irradiance, base.exposure), (1.0, 1.0));
+        let r0 = radiance(&base, &n, &s, &e);
+        // Lommel-Seeliger at mu0 = mu = 0.8: albedo / 2, plus the ambient term.
+        assert!((r0 - (0.5 * base.albedo + 0.05)).abs() < 1e-15, "{r0}");
+        let far = RenderOptions {
+            irradiance: 0.64,
+            ..base.clone()
+        };
+        let r1 = radiance(&far, &n, &s, &e);
+        assert!((r1 - (0.64 * 0.5 * base.albedo + 0.05)).abs() < 1e-15, "{r1}");
+        // The unlit side keeps the ambient term (not the lamp's).
+        assert_eq!(radiance(&far, &n, &-s, &e), 0.05);
+        // The default exposure records the radiance itself (clipped); a gain scales it first.
+        for v in [0.0, 0.3, 0.999, 1.0] {
+            assert_eq!(recorded(&base, v), v);
+        }
+        assert_eq!(recorded(&base, 1.5), 1.0);
+        let gain = RenderOptions {
+            exposure: 1.0 / 0.64,
+            ..base.clone()
+        };
+        assert!((recorded(&gain, 0.32) - 0.5).abs() < 1e-15);
+        assert_eq!(recorded(&gain, 0.7), 1.0);
+        // Falloff and gain together: the reference's lamp term up to rounding.
+        let both = RenderOptions {
+            ambient: 0.0,
+            irradiance: 0.64,
+            exposure: 1.0 / 0.64,
+            ..base.clone()
+        };
+        let reference = RenderOptions {
+            ambient: 0.0,
+            ..base.clone()
+        };
+        let (a, b) = (
+            recorded(&both, radiance(&both, &n, &s, &e)),
+            recorded(&reference, radiance(&reference, &n, &s, &e)),
+        );
+        assert!((a - b).abs() < 1e-15, "{a} {b}");
     }
 
     #[test]

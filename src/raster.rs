@@ -37,7 +37,7 @@
 //! within 1.25 times the image's largest ideal radius, where the distortion polynomial is
 //! checked to be one to one; otherwise ([`render_mesh`] returns `None`) the caller ray-traces.
 
-use crate::camera::{radiance, CameraModel, RayTable, RenderOptions};
+use crate::camera::{radiance, recorded, CameraModel, RayTable, RenderOptions};
 use crate::rotation::Pose;
 use crate::shape::{Hit, Mesh};
 use nalgebra::{Matrix3, Vector3};
@@ -670,7 +670,7 @@ fn shade(
                             }
                         }
                     }
-                    sum += level.clamp(0.0, 1.0);
+                    sum += recorded(opts, level);
                 }
                 if any {
                     n_hit += 1;

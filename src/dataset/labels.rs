@@ -58,6 +58,18 @@ pub struct FrameLabel {
     pub lamp_position_facility: [f64; 3],
     pub lamp_axis_facility: [f64; 3],
     pub rail_position: f64,
+    /// The exposure of the frame relative to the reference exposure, `(d_k / d_ref)^2`: what
+    /// gives the frame the brightness it has at `d_ref` (DESIGN §13, Light). This and the two
+    /// distances below are written only on a piece whose target distance from the lamp follows
+    /// a curve (absent otherwise: the reference exposure).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exposure_factor: Option<f64>,
+    /// The target centre's distance `d_k` from the lamp at this sample (the schedule's) [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lamp_distance_m: Option<f64>,
+    /// The leg's reference distance `d_ref = d(x3)` [m], the distance at both ends of the leg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lamp_distance_ref_m: Option<f64>,
     /// Projected target centre [px] and its distance from the principal point [px].
     pub centre_px: Option<[f64; 2]>,
     pub pointing_error_px: Option<f64>,
@@ -93,6 +105,26 @@ pub struct LegSummary {
     pub joint_limit_violations: Vec<String>,
     /// Job files written (relative to the output folder).
     pub jobs: [String; 2],
+    /// The exposure schedule over the exported frames, only when the leg's target distance from
+    /// the lamp follows a curve.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exposure: Option<LegExposure>,
+}
+
+/// The exposure schedule of a leg whose target distance from the lamp follows a curve, over its
+/// exported frames (each frame's factor is in its label, `poses.csv` and `camera.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LegExposure {
+    /// Reference distance `d_ref = d(x3)` [m]: the distance at both ends of the leg, where the
+    /// factor is 1.
+    pub lamp_distance_ref_m: f64,
+    /// Smallest and largest exposure factor `(d_k / d_ref)^2`; their ratio is what the lab's
+    /// exposure control must span.
+    pub exposure_factor_min: f64,
+    pub exposure_factor_max: f64,
+    /// Consistency check: largest difference between the schedule's distance `d_k` and the
+    /// digital twin's target-centre distance from the lamp (the one the frames are lit by) [m].
+    pub max_lamp_distance_diff_m: f64,
 }
 
 /// What [`export`] wrote and checked (also written to `summary.json`).

@@ -9,7 +9,8 @@
 //!   mockup, LED fiducials unless `--no-leds`: see [`crate::camera`])
 //! - `labels/<leg>_<k:05>.json` per-frame label (SPEED+-style keys, see [`FrameLabel`])
 //! - `labels.json`              every label in one list (SPEED+ `train.json` layout)
-//! - `camera.json`              OpenCV `cameraMatrix` / `distCoeffs` and the image size
+//! - `camera.json`              OpenCV `cameraMatrix` / `distCoeffs` and the image size (and the
+//!   exposure schedule, see below)
 //! - `poses.csv`                one line per frame for static-pose acquisition
 //! - `jobs/<leg>_R1.JBI`, `jobs/<leg>_R2.JBI`  Yaskawa INFORM jobs, one MOVJ + dwell per frame
 //! - `summary.json`             [`DatasetSummary`]
@@ -28,6 +29,20 @@
 //! labels (`r_Vo2To_vbs_true` at facility scale, `r_Vo2To_vbs_mission = r_Vo2To_vbs_true / dL`),
 //! degrees only in `poses.csv`, `phase_deg` and the job files; times in seconds. The Sun direction
 //! is the lamp axis `s_F` (from the scene towards the lamp), taken as collimated.
+//!
+//! Exposure (DESIGN §13, Light). When a piece's target distance from the lamp follows a curve
+//! ([`MappedPiece::distance_moves`]), the point-like lamp's irradiance at the target falls as
+//! `1/d^2` and each frame needs the exposure factor `(d_k / d_ref)^2` ([`MappedPiece::exposure`];
+//! `d_ref = d(x3)`, the distance at both ends of the leg) times the reference exposure for the
+//! reference brightness. Such a piece's frames are rendered with the lamp's irradiance
+//! `(d_ref / d)^2` (`d` the twin's target-centre distance from the lamp) and the exposure gain of
+//! the factor ([`RenderOptions::irradiance`], [`RenderOptions::exposure`]), so that they keep
+//! the uniform illumination of the reference; its labels carry `exposure_factor`,
+//! `lamp_distance_m` (`d_k`) and `lamp_distance_ref_m`, `camera.json` an `exposure` section (per
+//! such piece `d_ref`, the factors' range and every frame's factor), `poses.csv` the columns
+//! `lamp_distance_m` and `exposure_factor` (for every frame, 1 on constant-distance pieces), the
+//! summary the leg's [`LegExposure`] and robot 1's job the factors' range as a comment. Without
+//! such a piece every file is what it was before distance curves existed (same bytes).
 
 use crate::camera::{observe_shape, render_frame_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
 use crate::facility::{Facility, FacilityError};
@@ -35,7 +50,7 @@ pub use crate::facility::{JobConfig, JobConfigError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::payload_poses;
-use crate::products::PieceError;
+use crate::products::{MappedPiece, PieceError};
 use crate::robot::inform::{job_name_with_suffix, JobWriter};
 use crate::roles::{Hemisphere, Robot};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
@@ -343,6 +358,41 @@ struct LegInput {
     facility_path: PathBuf,
     solution: SolutionInfo,
     rows: Vec<TrajectoryRow>,
+    /// The same folder as a mapped piece: the distance schedule and the exposure factors.
+    piece: MappedPiece,
+}
+
+/// The exposure of frame `k` of a piece whose target distance from the lamp follows a curve:
+/// `(factor, d_k, d_ref)` ([`MappedPiece::exposure`], [`MappedPiece::distance`], `d(x3)`);
+/// `None` on a constant-distance piece.
+fn frame_exposure(p: &MappedPiece, k: usize) -> Option<(f64, f64, f64)> {
+    if !p.distance_moves() {
+        return None;
+    }
+    let x = p.x?;
+    Some((p.exposure(k), p.distance(k)?, p.facility.distance_of(x[2])))
+}
+
+/// The render settings of a frame: `base` itself at the reference distance; for a frame at
+/// twin distance `d` from the lamp on a piece with reference distance `d_ref` and exposure
+/// factor `factor`, the lamp's irradiance `(d_ref / d)^2` and the exposure `factor` (each on top
+/// of `base`'s own).
+pub fn frame_render_options(base: &RenderOptions, d: f64, d_ref: f64, factor: f64) -> RenderOptions {
+    RenderOptions {
+        irradiance: base.irradiance * (d_ref / d).powi(2),
+        exposure: base.exposure * factor,
+        ..base.clone()
+    }
+}
+
+/// The `exposure` section of camera.json: the model and, per piece whose distance follows a
+/// curve, `d_ref`, the factors' range and every exported frame's factor.
+fn exposure_json(legs: &[serde_json::Value]) -> serde_json::Value {
+    serde_json::json!({
+        "model": "point-like lamp: the irradiance at the target falls as 1/d^2 with its distance d from the lamp; a frame at d needs exposure_factor = (d / d_ref)^2 times the reference exposure (the one at d_ref) for the reference brightness; d_ref = d(x3), the distance at both ends of the leg; legs not listed keep the reference exposure",
+        "units": "lamp distances in metres (facility scale); exposure factors relative to the reference exposure",
+        "legs": legs,
+    })
 }
 
 fn list_legs(map_dir: &Path) -> Result<Vec<(String, PathBuf)>, DatasetError> {
@@ -412,12 +462,20 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         })?;
         let solution = read_solution(&dir.join("solution.json"), &folder).map_err(PieceError::from)?;
         let rows = read_trajectory(&dir.join("trajectory.csv"))?;
+        let piece = crate::products::read_piece(&dir)?;
+        if piece.distance_moves() && piece.x.is_none() {
+            return Err(DatasetError::Invalid {
+                path: dir.join("solution.json"),
+                message: "the distance follows a curve but `x` is missing: the exposure factors need d(x3)".into(),
+            });
+        }
         legs.push(LegInput {
             folder,
             facility,
             facility_path,
             solution,
             rows,
+            piece,
         });
     }
     let camera: CameraModel = legs[0].facility.camera.clone();
@@ -536,6 +594,9 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     let mut pose_rows: Vec<Vec<String>> = Vec::new();
     let mut leg_summaries = Vec::new();
     let mut any_placeholder = false;
+    // The exposure columns, section and notes appear only when some piece's distance moves.
+    let any_moves = legs.iter().any(|l| l.piece.distance_moves());
+    let mut exposure_legs = Vec::new();
 
     for (leg, shape) in legs.iter().zip(&shapes) {
         let fac = &leg.facility;
@@ -569,10 +630,37 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         let mut max_pe: Option<f64> = Some(0.0);
         let (mut min_leds, mut max_leds) = (usize::MAX, 0usize);
         let mut n_frames = 0;
+        let piece = &leg.piece;
+        let mut leg_exposure: Option<LegExposure> = None;
+        let mut exposure_frames = Vec::new();
         for (k, (row, (cam, tgt))) in leg.rows.iter().zip(&twin).enumerate().step_by(opts.every) {
             let name = format!("{stem}_{k:05}");
+            let exposure = frame_exposure(piece, k);
+            // A moving distance: the lamp's irradiance at the twin's target centre, and the
+            // factor's exposure (a constant distance renders with `opts.render` as it is).
+            let mut frame_render = None;
+            if let Some((factor, d_k, d_ref)) = exposure {
+                let d = (fac.lamp_position() - tgt.p).norm();
+                let e = leg_exposure.get_or_insert(LegExposure {
+                    lamp_distance_ref_m: d_ref,
+                    exposure_factor_min: factor,
+                    exposure_factor_max: factor,
+                    max_lamp_distance_diff_m: 0.0,
+                });
+                e.exposure_factor_min = e.exposure_factor_min.min(factor);
+                e.exposure_factor_max = e.exposure_factor_max.max(factor);
+                e.max_lamp_distance_diff_m = e.max_lamp_distance_diff_m.max((d - d_k).abs());
+                exposure_frames.push(serde_json::json!({
+                    "filename": format!("{name}.png"),
+                    "sample": k,
+                    "lamp_distance_m": d_k,
+                    "exposure_factor": factor,
+                }));
+                frame_render = Some(frame_render_options(&opts.render, d, d_ref, factor));
+            }
             let obs: Observation = if let Some(rays) = &rays {
-                let f = render_frame_shape(rays, &opts.render, cam, tgt, shape, &s_f, &leds);
+                let render = frame_render.as_ref().unwrap_or(&opts.render);
+                let f = render_frame_shape(rays, render, cam, tgt, shape, &s_f, &leds);
                 f.write_png(&out.join("frames").join(format!("{name}.png")))?;
                 Observation {
                     centre_px: f.centre_px,
@@ -633,6 +721,9 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 lamp_position_facility: fac.lamp.position,
                 lamp_axis_facility: fac.lamp_axis().into(),
                 rail_position: fac.rail.position,
+                exposure_factor: exposure.map(|e| e.0),
+                lamp_distance_m: exposure.map(|e| e.1),
+                lamp_distance_ref_m: exposure.map(|e| e.2),
                 centre_px: obs.centre_px,
                 pointing_error_px: obs.pointing_error_px,
                 leds: obs
@@ -668,6 +759,14 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                     .chain(&label.target_quaternion_facility)
                     .map(|v| fmt_f64(*v)),
             );
+            if any_moves {
+                let (d, factor) = match exposure {
+                    Some((factor, d_k, _)) => (Some(d_k), factor),
+                    None => (piece.distance(k), 1.0),
+                };
+                pr.push(d.map(fmt_f64).unwrap_or_default());
+                pr.push(fmt_f64(factor));
+            }
             pose_rows.push(pr);
             all_labels.push(label);
             q1s.push(row.q1());
@@ -694,6 +793,13 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             if robot == Robot::Camera {
                 comments.push(format!("RAIL AT {:.4} M (NOT IN JOB)", fac.rail.position));
                 comments.push("CARRIES THE CAMERA".into());
+                if let Some(e) = &leg_exposure {
+                    comments.push(format!(
+                        "EXPOSURE X {:.3} TO {:.3}",
+                        e.exposure_factor_min, e.exposure_factor_max
+                    ));
+                    comments.push("PER FRAME: POSES.CSV".into());
+                }
             } else {
                 comments.push("CARRIES THE MOCKUP".into());
                 comments.push(format!(
@@ -743,10 +849,24 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             max_visible_leds: max_leds,
             joint_limit_violations: violations,
             jobs,
+            exposure: leg_exposure.clone(),
         });
+        if let Some(e) = leg_exposure {
+            exposure_legs.push(serde_json::json!({
+                "leg": sol.leg,
+                "lamp_distance_ref_m": e.lamp_distance_ref_m,
+                "exposure_factor_min": e.exposure_factor_min,
+                "exposure_factor_max": e.exposure_factor_max,
+                "frames": exposure_frames,
+            }));
+        }
     }
 
-    write_json(&out.join("camera.json"), &camera_json(&camera, opts.pixel_pitch_m))?;
+    let mut camera_file = camera_json(&camera, opts.pixel_pitch_m);
+    if any_moves {
+        camera_file["exposure"] = exposure_json(&exposure_legs);
+    }
+    write_json(&out.join("camera.json"), &camera_file)?;
     pb.finish_and_clear();
     write_json(&out.join("labels.json"), &all_labels)?;
     let mut header: Vec<String> = ["frame", "leg", "k", "t_mission", "t_facility"]
@@ -762,6 +882,10 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         for s in ["x", "y", "z", "qw", "qx", "qy", "qz"] {
             header.push(format!("{p}_{s}"));
         }
+    }
+    if any_moves {
+        header.push("lamp_distance_m".into());
+        header.push("exposure_factor".into());
     }
     let header_ref: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     write_csv(&out.join("poses.csv"), &header_ref, pose_rows)?;
@@ -784,11 +908,16 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         joint_limit_violations: leg_summaries.iter().map(|l| l.joint_limit_violations.len()).sum(),
         undistort_failures: rays.as_ref().map(|r| r.failures).unwrap_or(0),
         lighting: format!(
-            "collimated lamp along s_F (lamp axis), {:?} photometry, self-shadowing {}, {}x{} rays per pixel, no ambient unless configured, black background, no shadows from the robots",
+            "collimated lamp along s_F (lamp axis), {:?} photometry, self-shadowing {}, {}x{} rays per pixel, no ambient unless configured, black background, no shadows from the robots{}",
             opts.render.photometry,
             if opts.render.shadows { "on" } else { "off" },
             opts.supersampling.max(1),
-            opts.supersampling.max(1)
+            opts.supersampling.max(1),
+            if any_moves {
+                "; on legs whose lamp distance d follows a curve the lamp's irradiance falls as (d_ref/d)^2 and each frame's exposure factor (d/d_ref)^2 compensates it (camera.json exposure)"
+            } else {
+                ""
+            }
         ),
         shape: shape_desc,
         include_infeasible: opts.include_infeasible,
@@ -798,4 +927,83 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A piece of `n` samples 0.5 s apart at x3 = 0.6, with `curves`.
+    fn piece(n: usize, curves: Option<crate::curves::Curves>) -> MappedPiece {
+        let facility = Facility::default();
+        MappedPiece {
+            leg: "1".into(),
+            dir: PathBuf::new(),
+            rail: facility.rail.position,
+            facility,
+            scale: 1e-3,
+            hemisphere: Hemisphere::North,
+            t_facility: (0..n).map(|k| 0.5 * k as f64).collect(),
+            q: [vec![[0.0; 6]; n], vec![[0.0; 6]; n]],
+            dq: [vec![[0.0; 6]; n], vec![[0.0; 6]; n]],
+            g_max: None,
+            x: Some([0.1, 0.0, 0.6]),
+            curves,
+        }
+    }
+
+    #[test]
+    fn only_a_moving_distance_has_an_exposure() {
+        let lines = piece(5, None);
+        let rotation = piece(
+            5,
+            Some(crate::curves::Curves {
+                duration: 2.0,
+                rotation: vec![0.2],
+                ..Default::default()
+            }),
+        );
+        for p in [&lines, &rotation] {
+            assert!((0..5).all(|k| frame_exposure(p, k).is_none()));
+        }
+        let moving = piece(
+            5,
+            Some(crate::curves::Curves {
+                duration: 2.0,
+                distance: vec![0.2, -0.1],
+                ..Default::default()
+            }),
+        );
+        let d_ref = moving.facility.distance_of(0.6);
+        for k in 0..5 {
+            let (f, d, r) = frame_exposure(&moving, k).unwrap();
+            assert_eq!((f, Some(d), r), (moving.exposure(k), moving.distance(k), d_ref));
+            assert!((f - (d / d_ref).powi(2)).abs() < 1e-15);
+        }
+        assert_eq!(frame_exposure(&moving, 0).unwrap().0, 1.0);
+        assert!((frame_exposure(&moving, 4).unwrap().0 - 1.0).abs() < 1e-15);
+        assert!(frame_exposure(&moving, 1).unwrap().0 > 1.05);
+    }
+
+    #[test]
+    fn frame_render_options_carry_the_falloff_and_the_factor() {
+        let base = RenderOptions::default();
+        let o = frame_render_options(&base, 2.0, 1.6, crate::curves::exposure_factor(2.0, 1.6));
+        assert!((o.irradiance - 0.64).abs() < 1e-15 && (o.exposure - 1.5625).abs() < 1e-15);
+        assert!((o.irradiance * o.exposure - 1.0).abs() < 1e-15);
+        assert_eq!(
+            RenderOptions {
+                irradiance: 1.0,
+                exposure: 1.0,
+                ..o
+            },
+            base
+        );
+        // On top of the export's own settings.
+        let dim = RenderOptions {
+            exposure: 0.5,
+            ..base.clone()
+        };
+        assert!((frame_render_options(&dim, 2.0, 1.6, 1.5625).exposure - 0.78125).abs() < 1e-15);
+    }
 }

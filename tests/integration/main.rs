@@ -9,6 +9,7 @@ mod conformance;
 mod constraints;
 mod dataset;
 mod explore;
+mod exposure;
 mod fast;
 mod faults;
 mod frontier;
