@@ -333,7 +333,7 @@ pub fn differences(p: &MappedPiece, rec: &[RecordedState], samples: &[usize]) ->
     rec.iter()
         .zip(samples)
         .map(|(r, &k)| {
-            let plan = frame_poses(p, p.rail, &p.q[0][k], &p.q[1][k]);
+            let plan = frame_poses(p, p.rail_state(k)[0], &p.q[0][k], &p.q[1][k]);
             let got = frame_poses(p, r.rail, &r.q[0], &r.q[1]);
             let rel_m = (got.relative.p - plan.relative.p).norm();
             FrameDiff {

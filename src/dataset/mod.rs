@@ -613,7 +613,17 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         let twin: Vec<(Pose, Pose)> = leg
             .rows
             .iter()
-            .map(|r| payload_poses(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2()))
+            .map(|r| {
+                // Robot 1's base at the row's rail position (it moves when the rail follows a
+                // curve; otherwise it is the facility's own and the copy changes nothing).
+                if r.rail == fac.rail.position {
+                    payload_poses(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2())
+                } else {
+                    let mut f = fac.clone();
+                    f.rail.position = r.rail;
+                    payload_poses(&f, sol.scale, sol.hemisphere, &r.q1(), &r.q2())
+                }
+            })
             .collect();
         let (mut dpc, mut dac, mut dpt, mut dat) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for (r, (c, t)) in leg.rows.iter().zip(&twin) {

@@ -7,6 +7,7 @@ mod camera;
 mod cli;
 mod conformance;
 mod constraints;
+mod curves;
 mod dataset;
 mod explore;
 mod exposure;
