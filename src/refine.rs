@@ -448,6 +448,18 @@ impl CurveVerdict {
     }
 }
 
+/// Keep the better of the run `r` (verdict `check`) and `r2` (verdict `c2`), counting the
+/// iterations and evaluations of both.
+fn keep_better(r: &mut SqpResult, check: &mut CurveVerdict, r2: SqpResult, c2: CurveVerdict) {
+    let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
+    if c2.better(check) {
+        *r = r2;
+        *check = c2;
+    }
+    r.iterations = it;
+    r.evaluations = evs;
+}
+
 /// Phase 1 of the curve refinement stops at this margin below every row (rows' units).
 pub const PHASE1_MARGIN: f64 = 1e-3;
 
@@ -548,35 +560,17 @@ pub fn refine_curves(
         phase1_attempts.push((r1.x.clone(), r1.cost, r1.max_violation, r1.status.clone()));
         let v1 = r1.x[..r1.x.len() - 1].to_vec();
         let c1 = CurveVerdict::of(&judge(&v1, &all));
-        let (it, evs) = (r.iterations + r1.iterations, r.evaluations + r1.evaluations);
-        if c1.better(&check) {
-            r = SqpResult { x: v1.clone(), ..r1 };
-            check = c1;
-        }
-        r.iterations = it;
-        r.evaluations = evs;
+        keep_better(&mut r, &mut check, SqpResult { x: v1, ..r1 }, c1);
         if check.feasible() {
             let r2 = run(&r.x.clone(), &used);
             let c2 = CurveVerdict::of(&judge(&r2.x, &all));
-            let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
-            if c2.better(&check) {
-                r = r2;
-                check = c2;
-            }
-            r.iterations = it;
-            r.evaluations = evs;
+            keep_better(&mut r, &mut check, r2, c2);
         }
     }
     if matches!(r.status, SqpStatus::TrustRegionCollapsed | SqpStatus::IterationLimit) {
         let r2 = run(&r.x.clone(), &used);
         let c2 = CurveVerdict::of(&judge(&r2.x, &all));
-        let (it, evs) = (r.iterations + r2.iterations, r.evaluations + r2.evaluations);
-        if c2.better(&check) {
-            r = r2;
-            check = c2;
-        }
-        r.iterations = it;
-        r.evaluations = evs;
+        keep_better(&mut r, &mut check, r2, c2);
     }
     let mut resolved = false;
     if used.len() < d.len() && !check.feasible() {
