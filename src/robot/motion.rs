@@ -343,14 +343,14 @@ pub const RAIL_TOL: f64 = 1e-9;
 /// ([`MappedPiece::rail_state`] gives `[rail, 0, 0]` exactly), and every export is then the
 /// one of a piece without curves, byte for byte.
 pub fn rail_moves(p: &MappedPiece) -> bool {
-    p.rail_moves() && p.curves.as_ref().is_some_and(|c| c.rail.iter().any(|v| *v != 0.0))
+    p.rail_moves()
 }
 
 /// Whether the target's distance from the lamp really changes (a distance curve with a
 /// coefficient other than zero): then the frames carry their exposure factors
 /// ([`MappedPiece::exposure`]); with a curve of zeros every factor is 1 and nothing is written.
 pub fn distance_moves(p: &MappedPiece) -> bool {
-    p.distance_moves() && p.curves.as_ref().is_some_and(|c| c.distance.iter().any(|v| *v != 0.0))
+    p.distance_moves()
 }
 
 /// The rest-to-rest move of all axes from `a` to `b` within the limits (approach speed).
@@ -1043,7 +1043,7 @@ mod tests {
             ..Default::default()
         };
         let z = standing_piece(n, Some(zeros));
-        assert!(z.rail_moves() && !rail_moves(&z));
+        assert!(!z.rail_moves() && !rail_moves(&z));
         assert_eq!(plan_run(&z, 1).unwrap().points, run.points);
 
         let curve = crate::curves::Curves {
