@@ -456,6 +456,10 @@ pub fn plan(
             let reason = if s.feasible {
                 match &s.curves {
                     Some(_) => "the lines map no setup; curves map this one whole (plan --curves)".to_string(),
+                    None if s.screened_fraction == 0.0 => {
+                        "no screened cell is feasible; the SQP on lines maps this setup whole (plan --curves refines)"
+                            .to_string()
+                    }
                     None => String::new(),
                 }
             } else {
