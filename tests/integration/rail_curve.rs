@@ -339,7 +339,9 @@ fn curves_of_zeros_export_exactly_what_a_piece_without_curves_does() {
     };
     put_curves(&zero_dir, &zeros);
     let zero = read_piece(&zero_dir).unwrap();
-    assert!(zero.rail_moves() && zero.distance_moves(), "the curves are read back");
+    assert_eq!(zero.curves.as_ref(), Some(&zeros), "the curves are read back");
+    // Zero coefficients do not move anything.
+    assert!(!zero.rail_moves() && !zero.distance_moves());
     assert!(!motion::rail_moves(&zero) && !motion::distance_moves(&zero));
     assert!(plain.curves.is_none());
 
