@@ -186,6 +186,14 @@ for m in demo_itokawa demo_bennu close_a close_b; do
     echo
   fi
 done
+if [ -f results/curves/demo_itokawa/pinocchio.txt ]; then
+  echo "The demo's robot export at 1/669 (raffaello robot; the pieces on curves move robot 1's rail) held to outside libraries:"
+  echo
+  echo "- pinocchio (PyPI pin) replaying every piece's URDF with the rail column: $(tail -1 results/curves/demo_itokawa/pinocchio.txt)"
+  echo "- rosbags' ROS 2 Humble type store: $(tail -1 results/curves/demo_itokawa/rosbags.txt)"
+  echo "- pieces whose run (approach, blends, return) the verdict refuses (not_runnable.txt): $(wc -l < results/curves/demo_itokawa/not_runnable.txt) of 17"
+  echo
+fi
 for f in results/curves/*/legs/*/curves.png; do
   [ -f "$f" ] || continue
   d=$(dirname "$f"); id=$(basename "$d"); m=$(basename "$(dirname "$(dirname "$d")")")
