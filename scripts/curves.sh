@@ -43,7 +43,9 @@ done
 # The replay page of the demo's pieces (robot 1's rail moving where it follows a curve).
 run view "$W/map_demo_itokawa" --out "$W/view_demo" > /dev/null
 mkdir -p "$R/demo_itokawa/view"
-cp -r "$W/view_demo"/. "$R/demo_itokawa/view/"
+for d in "$R/demo_itokawa/legs"/*/; do   # the pages of the pieces only the curves map
+  [ -d "$d" ] && cp "$W/view_demo/$(basename "$d").html" "$R/demo_itokawa/view/"
+done
 # The robot export of the demo's pieces (JointTrajectory with r1_rail per point, INFORM with a
 # base-axis value per position) held to outside libraries where Python has them: pinocchio
 # (PyPI `pin`) replays every piece's URDF with the rail column, rosbags parses every trajectory.
