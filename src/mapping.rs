@@ -570,6 +570,24 @@ pub fn robot_state_into(arm: &Arm, t: &FlangeTarget, q: Joints, failure: Option<
     st.failure = failure;
 }
 
+/// [`payload_poses`] with robot 1's rail at `rail` [m] (a sample of a rail curve); exactly
+/// [`payload_poses`] when `rail` is the facility's `rail.position`.
+pub fn payload_poses_on_rail(
+    fac: &Facility,
+    scale: f64,
+    hemisphere: Hemisphere,
+    q1: &Joints,
+    q2: &Joints,
+    rail: f64,
+) -> (Pose, Pose) {
+    if rail == fac.rail.position {
+        return payload_poses(fac, scale, hemisphere, q1, q2);
+    }
+    let mut f = fac.clone();
+    f.rail.position = rail;
+    payload_poses(&f, scale, hemisphere, q1, q2)
+}
+
 /// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of
 /// robot 1 through the camera mount, FK of robot 2 through the plug), for a facility whose rail
 /// position is already resolved, the leg's length scale and hemisphere.

@@ -18,7 +18,7 @@
 //! sample step from every sample, or two lines on one sample, are errors.
 //!
 //! Math: the planned and the recorded poses are FK of the joints through the mounts of the
-//! piece's setup ([`crate::mapping::payload_poses`], the one FK): camera `C_FC`, target `C_FT` in
+//! piece's setup ([`crate::mapping::payload_poses_on_rail`], the one FK): camera `C_FC`, target `C_FT` in
 //! the facility frame F, and the relative pose of the dataset labels, `C_CT = C_FC^T C_FT` and
 //! `r = C_FC^T (p_T - p_C)` (SPEED+ `q_vbs2tango_true`, `r_Vo2To_vbs_true`,
 //! [`crate::dataset::FrameLabel`]). Differences per frame: position [mm] (facility scale; the
@@ -27,7 +27,7 @@
 
 use crate::dataset::{file_stem, FrameLabel};
 use crate::io::{fmt_f64, write_csv, write_json, IoError};
-use crate::mapping::payload_poses;
+use crate::mapping::payload_poses_on_rail;
 use crate::products::{read_piece, MappedPiece, PieceError, ProductError};
 use crate::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
@@ -212,9 +212,7 @@ pub struct FramePoses {
 
 /// FK poses of a piece's frame for joints `q1`, `q2` with robot 1's rail at `rail`.
 pub fn frame_poses(p: &MappedPiece, rail: f64, q1: &[f64; 6], q2: &[f64; 6]) -> FramePoses {
-    let mut fac = p.facility.clone();
-    fac.rail.position = rail;
-    let (camera, target) = payload_poses(&fac, p.scale, p.hemisphere, q1, q2);
+    let (camera, target) = payload_poses_on_rail(&p.facility, p.scale, p.hemisphere, q1, q2, rail);
     FramePoses {
         camera,
         target,

@@ -99,12 +99,7 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
     // Robot 1's base where the rail is at this sample (its planned position unless the rail
     // follows a curve: `trajectory.csv`'s rail column).
     let rail_offset = row.rail - fac.rail.position;
-    let at_rail = {
-        let mut f = fac.clone();
-        f.rail.position = row.rail;
-        f
-    };
-    let (camera, target) = crate::mapping::payload_poses(&at_rail, scale, hem, &row.q[0], &row.q[1]);
+    let (camera, target) = crate::mapping::payload_poses_on_rail(&fac, scale, hem, &row.q[0], &row.q[1], row.rail);
     let state = |i: usize| {
         let frames = arm.fk_frames(&row.q[i]);
         let wc = frames.wrist_centre();

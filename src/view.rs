@@ -131,7 +131,7 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
             });
             // Robot 1's base where the rail puts it at sample k (the piece's position unless the
             // rail follows a curve): the offset from the facility's `rail.position`, as the map.
-            let [rail, rail_rate] = if crate::robot::motion::rail_moves(p) {
+            let [rail, rail_rate] = if p.rail_moves() {
                 let [x, v, _] = p.rail_state(k);
                 [x - p.facility.rail.position, v]
             } else {
@@ -321,8 +321,9 @@ pub fn replay_data(
     };
     // The rail per sample when it follows a curve (`rail_samples`; `rail` stays the piece's
     // rail position, where the rail is at park).
-    let rail_samples: Option<Vec<f64>> =
-        crate::robot::motion::rail_moves(p).then(|| (0..p.len()).map(|k| p.rail_state(k)[0]).collect());
+    let rail_samples: Option<Vec<f64>> = p
+        .rail_moves()
+        .then(|| (0..p.len()).map(|k| p.rail_state(k)[0]).collect());
     let rail_text = match &rail_samples {
         Some(r) => {
             let (lo, hi) = r

@@ -24,7 +24,7 @@
 //! the camera origin, in C. So a target point projects with `p_C = C_CT p_T + r`.
 //!
 //! Poses are those of the digital twin: FK of both robots' mapped joints through the camera mount
-//! and the mockup plug ([`payload_poses`]), not the commanded `cam_*` / `tgt_*` columns (their
+//! and the mockup plug ([`crate::mapping::payload_poses_on_rail`]), not the commanded `cam_*` / `tgt_*` columns (their
 //! largest difference is reported per leg as a consistency check). Units: metres and radians in
 //! labels (`r_Vo2To_vbs_true` at facility scale, `r_Vo2To_vbs_mission = r_Vo2To_vbs_true / dL`),
 //! degrees only in `poses.csv`, `phase_deg` and the job files; times in seconds. The Sun direction
@@ -49,7 +49,7 @@ use crate::facility::{Facility, FacilityError};
 pub use crate::facility::{JobConfig, JobConfigError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
 use crate::kinematics::{Joints, GP12};
-use crate::mapping::payload_poses;
+use crate::mapping::payload_poses_on_rail;
 use crate::products::{MappedPiece, PieceError};
 use crate::robot::inform::{job_name_with_suffix, JobWriter};
 use crate::roles::{Hemisphere, Robot};
@@ -439,7 +439,7 @@ pub fn export(map_dir: &Path, out: &Path, every: usize) -> Result<DatasetSummary
 /// `map_dir/legs/` (sorted by folder name) to `out`.
 ///
 /// Poses come from the digital twin — FK of both robots' mapped joints through the camera mount
-/// and the mockup plug ([`payload_poses`]) with each leg's resolved `facility.toml`, scale and
+/// and the mockup plug ([`crate::mapping::payload_poses_on_rail`]) with each leg's resolved `facility.toml`, scale and
 /// hemisphere — not from the commanded `cam_*` / `tgt_*` columns; the largest difference between
 /// the two is reported per leg. The Sun is the lamp axis `s_F` (collimated). Files of an earlier
 /// export into the same folder that this export does not write are left in place.
@@ -613,17 +613,8 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         let twin: Vec<(Pose, Pose)> = leg
             .rows
             .iter()
-            .map(|r| {
-                // Robot 1's base at the row's rail position (it moves when the rail follows a
-                // curve; otherwise it is the facility's own and the copy changes nothing).
-                if r.rail == fac.rail.position {
-                    payload_poses(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2())
-                } else {
-                    let mut f = fac.clone();
-                    f.rail.position = r.rail;
-                    payload_poses(&f, sol.scale, sol.hemisphere, &r.q1(), &r.q2())
-                }
-            })
+            // Robot 1's base at the row's rail position (it moves when the rail follows a curve).
+            .map(|r| payload_poses_on_rail(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2(), r.rail))
             .collect();
         let (mut dpc, mut dac, mut dpt, mut dat) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for (r, (c, t)) in leg.rows.iter().zip(&twin) {

@@ -296,7 +296,7 @@ pub fn coordinated_job(
     l.line("///PULSE");
     // The rail per sample: its curve, or the piece's position throughout.
     let rail: Vec<f64> = (0..n).map(|k| p.rail_state(k)[0]).collect();
-    let rail_moves = crate::robot::motion::rail_moves(p);
+    let rail_moves = p.rail_moves();
     if rail_moves {
         for (k, r) in rail.iter().enumerate() {
             let bc = cal.rail_pulses(*r);
@@ -358,7 +358,7 @@ pub fn coordinated_job(
         ),
         None => head.push(format!("PULSES: {}", cal.source)),
     }
-    if crate::robot::motion::distance_moves(p) {
+    if p.distance_moves() {
         // The frames' exposure factors (d/d_ref)^2: per frame in the run's trigger list.
         let (lo, hi) = (0..n)
             .step_by(every)

@@ -338,21 +338,6 @@ pub const MAX_PART_S: f64 = 3600.0;
 /// How far the rail may lie outside `[0, travel]` before a run is refused [m] (rounding).
 pub const RAIL_TOL: f64 = 1e-9;
 
-/// Whether the piece's rail really moves in the mapped span: it has a rail curve with a
-/// coefficient other than zero. A curve of zeros is the constant rail
-/// ([`MappedPiece::rail_state`] gives `[rail, 0, 0]` exactly), and every export is then the
-/// one of a piece without curves, byte for byte.
-pub fn rail_moves(p: &MappedPiece) -> bool {
-    p.rail_moves()
-}
-
-/// Whether the target's distance from the lamp really changes (a distance curve with a
-/// coefficient other than zero): then the frames carry their exposure factors
-/// ([`MappedPiece::exposure`]); with a curve of zeros every factor is 1 and nothing is written.
-pub fn distance_moves(p: &MappedPiece) -> bool {
-    p.distance_moves()
-}
-
 /// The rest-to-rest move of all axes from `a` to `b` within the limits (approach speed).
 fn rest_move(a: &[f64; AXES], b: &[f64; AXES], m: &MotionConfig, lim: &AxisLimits) -> [Poly; AXES] {
     let f = m.approach_speed_percent / 100.0;
@@ -468,7 +453,7 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
         }
     }
     let travel = p.facility.rail.travel;
-    if rail_moves(p) {
+    if p.rail_moves() {
         // The rail is a coordinated axis: its curve must keep the rail's own limits (the
         // mapping's leg rows hold them too) at every mapped sample.
         for k in 0..n {
@@ -503,7 +488,7 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
     };
     let lead_in = blend(&first, false)?;
     let lead_out = blend(&last, true)?;
-    if rail_moves(p) {
+    if p.rail_moves() {
         // The blends carry the rail from rest to its mapped speed and back: within the travel.
         // (The approach and return are rest-to-rest moves between those ends and park.)
         for (what, poly) in [("lead-in", &lead_in[0]), ("lead-out", &lead_out[0])] {
@@ -601,7 +586,7 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
                 frame: run.triggers.len(),
                 sample: k,
                 t_ns: t,
-                exposure: distance_moves(p).then(|| p.exposure(k)),
+                exposure: p.distance_moves().then(|| p.exposure(k)),
             });
         }
     }
@@ -1043,7 +1028,7 @@ mod tests {
             ..Default::default()
         };
         let z = standing_piece(n, Some(zeros));
-        assert!(!z.rail_moves() && !rail_moves(&z));
+        assert!(!z.rail_moves());
         assert_eq!(plan_run(&z, 1).unwrap().points, run.points);
 
         let curve = crate::curves::Curves {
@@ -1052,7 +1037,7 @@ mod tests {
             ..Default::default()
         };
         let p = standing_piece(n, Some(curve));
-        assert!(rail_moves(&p));
+        assert!(p.rail_moves());
         let run = plan_run(&p, 4).unwrap();
         let lim = AxisLimits::of(&p.facility.motion);
         for pt in &run.points {

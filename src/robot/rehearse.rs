@@ -287,7 +287,7 @@ pub fn rehearse(
     let names = motion::axis_names();
     // FK of both robots, robot 1's base where the rail at `rail` [m] puts it (the one FK of the
     // labels when the rail stands at the piece's position).
-    let moving = motion::rail_moves(p);
+    let moving = p.rail_moves();
     let fk = |rail: f64, q: &[[f64; 6]; 2]| {
         if moving {
             payload_on_rail(&ev, rail, q)

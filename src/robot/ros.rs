@@ -12,7 +12,7 @@
 //!   `{secs, nsecs}`. Robot 1's message includes the rail as its own (prismatic) joint: a
 //!   coordinated axis of the planned run ([`crate::robot::motion`]). It stays at the piece's
 //!   rail position, velocity 0, unless the piece's rail follows a curve
-//!   ([`motion::rail_moves`]); then its positions, velocities and accelerations are the
+//!   ([`MappedPiece::rail_moves`](crate::products::MappedPiece::rail_moves)); then its positions, velocities and accelerations are the
 //!   curve's in the mapped span and the blends' around it (at park it is at the piece's rail
 //!   position either way).
 //! - `<stem>_joints.csv`: the same samples, one line each: `time_from_start`, `t_facility`, the
@@ -298,7 +298,7 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, run
         fmt_f64(p.t_facility[0])
     ));
     c.push("Positions rad (rail m), velocities rad/s (m/s), accelerations rad/s^2 (m/s^2).".into());
-    if motion::rail_moves(p) {
+    if p.rail_moves() {
         let rail: Vec<f64> = run.points.iter().map(|pt| pt.pos[0]).collect();
         let (lo, hi) = rail
             .iter()
@@ -309,7 +309,7 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, run
             p.rail
         ));
     }
-    if motion::distance_moves(p) {
+    if p.distance_moves() {
         c.push("The lamp distance follows a curve: each frame's exposure factor (d/d_ref)^2 is in the run's triggers (_run.json).".into());
     }
     c.push("Joint names as in raffaello_cell.urdf (`raffaello urdf`).".into());
@@ -749,7 +749,7 @@ fn export_piece(
 /// travel), then the run.
 pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
     let mut s = String::from("# Setup steps, in order\n\n");
-    if pieces.iter().any(motion::rail_moves) {
+    if pieces.iter().any(|p| p.rail_moves()) {
         s.push_str(
             "Every piece starts and ends with both robots at rest at the park pose ([motion] park_r1, park_r2). \
              Between pieces only what changes is listed. Between pieces the rail moves only at park; the park \
@@ -865,7 +865,7 @@ pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
                 &mut s,
                 format!(
                     "Run `{stem}.yaml` (or `{stem}.JBI`): approach, lead-in, mapped span with the frames, lead-out, return to park.{} Check `{stem}_rehearsal.md` first.",
-                    if motion::rail_moves(p) {
+                    if p.rail_moves() {
                         " The rail follows the leg's curve during the run (it leaves park at the piece's rail position and comes back to it)."
                     } else {
                         ""

@@ -749,7 +749,7 @@ pub fn piece_urdf(p: &MappedPiece) -> String {
     let fac = &p.facility;
     let lp = fac.lamp_position();
     let la = fac.lamp_axis();
-    let rail_note = if crate::robot::motion::rail_moves(p) {
+    let rail_note = if p.rail_moves() {
         let (lo, hi) = (0..p.len())
             .map(|k| p.rail_state(k)[0])
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));

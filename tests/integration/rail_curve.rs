@@ -109,7 +109,7 @@ fn the_planned_rail_is_the_curve_and_its_blends_keep_the_rail_limits() {
     let dir = tempfile::tempdir().unwrap();
     let base = read_piece(&mapped(dir.path(), "map")).unwrap();
     let p = with_curves(&base, rail_curve(&base));
-    assert!(motion::rail_moves(&p));
+    assert!(p.rail_moves());
     let run = motion::plan_run(&p, 5).unwrap();
     let n = p.len();
     let mut seen = 0;
@@ -342,7 +342,7 @@ fn curves_of_zeros_export_exactly_what_a_piece_without_curves_does() {
     assert_eq!(zero.curves.as_ref(), Some(&zeros), "the curves are read back");
     // Zero coefficients do not move anything.
     assert!(!zero.rail_moves() && !zero.distance_moves());
-    assert!(!motion::rail_moves(&zero) && !motion::distance_moves(&zero));
+    assert!(!zero.rail_moves() && !zero.distance_moves());
     assert!(plain.curves.is_none());
 
     let (a, b) = (
