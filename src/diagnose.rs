@@ -32,7 +32,8 @@
 //!
 //! A leg with a violated fixed row is "unmappable at this scale"; otherwise its binding row is
 //! the planner's least violation with lines (`x1 + x2 tau`, constant x3, fixed rail), which
-//! richer decisions (curves, a moving rail: future work) might lower.
+//! finer lamp poses and curves (`plan --curves K`) may lower; the planner spends neither on a
+//! leg with a violated fixed row ([`fixed_row_violated`]).
 
 use crate::constraints::{names, Evaluator, Group, SceneRows, GROUP_RANGES};
 use crate::facility::Facility;
@@ -134,6 +135,12 @@ pub fn fixed_rows(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> V
             [mr - cam.distance(&mock), ev.phase_row(d.phase[k])]
         })
         .collect()
+}
+
+/// Whether a DOF-independent row is violated on some sample at `scale`: then no setup, lamp
+/// refinement or curve can map the leg, and the planner does not try them.
+pub fn fixed_row_violated(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> bool {
+    fixed_rows(fac, scale, hem, d).iter().any(|r| r[0] > 0.0 || r[1] > 0.0)
 }
 
 /// Worst value and its sample of column `c` of [`fixed_rows`].

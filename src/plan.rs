@@ -16,6 +16,11 @@
 //! least violations. The choices are exactly those of full summaries
 //! (`tests/integration/fast.rs`).
 //!
+//! Lamp refinement ([`PlanSettings::lamp_refine`]): for a leg no candidate maps, the 26
+//! neighbours of its least-violating family poses on a lattice [`LAMP_REFINE_DIV`] times finer
+//! than the family's steps are scored the same way; those that beat the leg's best candidate
+//! join the candidates and every leg is scored on them.
+//!
 //! Assignment: legs are in mission order, so lamp poses `c_1..c_L` minimising, lexicographically,
 //! (legs without a verified feasible cell, lamp moves `#{l : c_l != c_(l-1)}`, summed cost) come
 //! from a dynamic programme over the candidates, O(L C^2), exact. The rail moves under program
@@ -67,6 +72,11 @@ pub struct PlanSettings {
     pub curves: Option<crate::curves::CurveSpec>,
     /// Setups refined with curves per leg the lines do not map (default 4).
     pub curve_candidates: usize,
+    /// For a leg that no candidate maps: its this many least-violating family poses are
+    /// refined on a lattice [`LAMP_REFINE_DIV`] times finer than the family's steps
+    /// ([`Facility::lamp_refinements`]), and up to this many refined poses that beat its best
+    /// candidate join the candidates (default 3; 0: off).
+    pub lamp_refine: usize,
 }
 
 impl Default for PlanSettings {
@@ -78,6 +88,7 @@ impl Default for PlanSettings {
             audit: false,
             curves: None,
             curve_candidates: 4,
+            lamp_refine: 3,
         }
     }
 }
@@ -136,6 +147,9 @@ pub struct PlanTiming {
     pub verification: f64,
     pub assignment: f64,
     pub audit: f64,
+    /// Finer lamp poses for the legs no candidate maps ([`PlanSettings::lamp_refine`]).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lamp_refinement: f64,
     /// Curve refinement of the legs the lines do not map (`plan --curves`).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub curves: f64,
@@ -144,6 +158,10 @@ pub struct PlanTiming {
 
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
+}
+
+fn is_zero_count(v: &usize) -> bool {
+    *v == 0
 }
 
 /// `plan.json`.
@@ -155,6 +173,10 @@ pub struct Plan {
     /// Family candidates dropped for their geometry (outside the cage, on a robot base, target
     /// range leaving the cage).
     pub lamps_dropped: usize,
+    /// How many of `lamps` (the last ones) are refined family poses
+    /// ([`PlanSettings::lamp_refine`]).
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub lamps_refined: usize,
     pub rails: Vec<f64>,
     pub legs: Vec<LegPlan>,
     pub legs_unmappable: usize,
@@ -351,56 +373,103 @@ pub fn plan(
         ..Default::default()
     };
     let points = set.grid.points();
+    let mut tally = Tally::default();
+    let mut lamps = lamps;
     let mut scores: Vec<Vec<SetupScore>> = Vec::with_capacity(legs.len());
-    let mut evaluations = 0u64;
-    let mut setups = 0usize;
-    let mut dropped_by_screening = 0usize;
     for (li, leg) in legs.iter().enumerate() {
-        let samples = leg.samples(mission);
-        let hem = leg.hemisphere;
-        let idx = downsample_indices(samples.len(), Some(set.screen_samples));
         let mut per_lamp = Vec::with_capacity(lamps.len());
         for lamp in &lamps {
-            let mut best: Option<SetupScore> = None;
-            // The leg data depend on the lamp axis only (once per lamp); the evaluator on the
-            // whole setup (once per rail position).
-            let d = LegData::new(samples, &fac.with_setup(lamp, fac.rail.position), hem);
-            for &rail in &rails {
-                setups += 1;
-                let f = fac.with_setup(lamp, rail);
-                let ev = Evaluator::new(&f, scale, hem);
-                let ts = std::time::Instant::now();
-                // Verification takes the feasible cells by cost, then the least violations.
-                let screened = engine.best_cells(&ev, &d, &points, &idx, set.verify_cells)?;
-                let cells = &screened.verdicts;
-                evaluations += (points.len() * idx.len()) as u64;
-                timing.screening += ts.elapsed().as_secs_f64();
-                let tv = std::time::Instant::now();
-                let fraction = cells.iter().filter(|c| c.feasible()).count() as f64 / cells.len().max(1) as f64;
-                let s = verify(&ev, &d, &points, &screened.picks, rail, fraction)?;
-                timing.verification += tv.elapsed().as_secs_f64();
-                if set.audit && fraction == 0.0 {
-                    let ta = std::time::Instant::now();
-                    let all: Vec<usize> = (0..d.len()).collect();
-                    let full = engine.classify(&ev, &d, &points, &all)?;
-                    dropped_by_screening += full.iter().any(|c| c.feasible()) as usize;
-                    timing.audit += ta.elapsed().as_secs_f64();
-                }
-                if best.as_ref().is_none_or(|b| better(&s, b)) {
-                    best = Some(s);
-                }
-            }
-            per_lamp.push(best.expect("at least one rail position"));
+            per_lamp.push(score_lamp(
+                engine, mission, leg, lamp, fac, scale, &rails, &points, set, &mut tally,
+            )?);
         }
         scores.push(per_lamp);
         progress(li + 1, legs.len());
     }
+    // Finer lamp poses around the least-violating ones of each leg no candidate maps.
+    let lamps_coarse = lamps.len();
+    // Legs no candidate maps and a DOF could still save: no fixed row violated.
+    let savable: Vec<bool> = legs
+        .iter()
+        .zip(&scores)
+        .map(|(leg, row)| {
+            !row.iter().any(|s| s.feasible) && {
+                let d = LegData::new(leg.samples(mission), fac, leg.hemisphere);
+                !crate::diagnose::fixed_row_violated(fac, scale, leg.hemisphere, &d)
+            }
+        })
+        .collect();
+    if set.lamp_refine > 0 {
+        let tr = std::time::Instant::now();
+        let mut added: Vec<LampPose> = Vec::new();
+        let mut known: std::collections::HashMap<(usize, usize), SetupScore> = Default::default();
+        for (li, leg) in legs.iter().enumerate() {
+            if !savable[li] {
+                continue;
+            }
+            let mut order: Vec<usize> = (0..lamps.len()).collect();
+            order.sort_by(|&a, &b| rank(&scores[li][a], &scores[li][b]));
+            let mut found: Vec<(usize, SetupScore)> = Vec::new();
+            for &c in order.iter().take(set.lamp_refine) {
+                for l in fac.lamp_refinements(&lamps[c], LAMP_REFINE_DIV) {
+                    let same = |o: &LampPose| o.position == l.position && o.axis == l.axis;
+                    if lamps.iter().any(same) || found.iter().any(|(i, _)| same(&added[*i])) {
+                        continue;
+                    }
+                    let sc = score_lamp(engine, mission, leg, &l, fac, scale, &rails, &points, set, &mut tally)?;
+                    let i = match added.iter().position(same) {
+                        Some(i) => i,
+                        None => {
+                            added.push(l);
+                            added.len() - 1
+                        }
+                    };
+                    found.push((i, sc));
+                }
+            }
+            // Keep the refined poses that beat the leg's best candidate, best first.
+            let best = &scores[li][order[0]];
+            found.retain(|(_, s)| better(s, best));
+            found.sort_by(|a, b| rank(&a.1, &b.1));
+            for (i, sc) in found.into_iter().take(set.lamp_refine) {
+                known.insert((li, i), sc);
+            }
+        }
+        // Only the poses some leg keeps join the candidates; every leg is scored on them, so
+        // the assignment stays exact over the enlarged set.
+        let mut kept: Vec<usize> = known.keys().map(|&(_, i)| i).collect();
+        kept.sort_unstable();
+        kept.dedup();
+        for &i in &kept {
+            for (li, leg) in legs.iter().enumerate() {
+                let sc = match known.remove(&(li, i)) {
+                    Some(sc) => sc,
+                    None => score_lamp(
+                        engine, mission, leg, &added[i], fac, scale, &rails, &points, set, &mut tally,
+                    )?,
+                };
+                scores[li].push(sc);
+            }
+            lamps.push(added[i].clone());
+        }
+        tally.lamp_refinement = tr.elapsed().as_secs_f64();
+    }
+    let Tally {
+        evaluations,
+        setups,
+        dropped_by_screening,
+        ..
+    } = tally;
+    timing.screening = tally.screening;
+    timing.verification = tally.verification;
+    timing.audit = tally.audit;
+    timing.lamp_refinement = tally.lamp_refinement;
     // Curves for the legs the lines do not map: the least-violating setups, refined.
     let mut curve_least: Vec<Option<(f64, String)>> = vec![None; legs.len()];
     if let Some(spec) = &set.curves {
         let tc = std::time::Instant::now();
         for (li, leg) in legs.iter().enumerate() {
-            if scores[li].iter().any(|s| s.feasible) {
+            if !savable[li] || scores[li].iter().any(|s| s.feasible) {
                 continue;
             }
             let mut order: Vec<usize> = (0..lamps.len()).collect();
@@ -497,11 +566,13 @@ pub fn plan(
         })
         .collect();
     timing.total = t0.elapsed().as_secs_f64();
+    let lamps_refined = lamps.len() - lamps_coarse;
     Ok(Plan {
         mission: mission.name.clone(),
         scale,
         lamps,
         lamps_dropped: dropped,
+        lamps_refined,
         rails,
         legs: leg_plans,
         legs_unmappable: obj.unmappable,
@@ -524,6 +595,81 @@ fn better(a: &SetupScore, b: &SetupScore) -> bool {
         (true, true) => a.cost < b.cost,
         (false, false) => a.margin > b.margin,
     }
+}
+
+/// The order of [`better`] (best first).
+fn rank(a: &SetupScore, b: &SetupScore) -> std::cmp::Ordering {
+    if better(a, b) {
+        std::cmp::Ordering::Less
+    } else if better(b, a) {
+        std::cmp::Ordering::Greater
+    } else {
+        std::cmp::Ordering::Equal
+    }
+}
+
+/// Refined lamp poses lie on a lattice this many times finer than the family's steps.
+pub const LAMP_REFINE_DIV: u32 = 3;
+
+/// Counts and wall times summed over every setup scored.
+#[derive(Default)]
+struct Tally {
+    evaluations: u64,
+    setups: usize,
+    dropped_by_screening: usize,
+    screening: f64,
+    verification: f64,
+    audit: f64,
+    lamp_refinement: f64,
+}
+
+/// Score one (leg, lamp pose) over every rail candidate: screening, verification, the best rail.
+#[allow(clippy::too_many_arguments)]
+fn score_lamp(
+    engine: &mut Engine,
+    mission: &Mission,
+    leg: &Leg,
+    lamp: &LampPose,
+    fac: &Facility,
+    scale: f64,
+    rails: &[f64],
+    points: &[[f64; 3]],
+    set: &PlanSettings,
+    tally: &mut Tally,
+) -> Result<SetupScore, ExploreError> {
+    let samples = leg.samples(mission);
+    let hem = leg.hemisphere;
+    let idx = downsample_indices(samples.len(), Some(set.screen_samples));
+    let mut best: Option<SetupScore> = None;
+    // The leg data depend on the lamp axis only (once per lamp); the evaluator on the whole
+    // setup (once per rail position).
+    let d = LegData::new(samples, &fac.with_setup(lamp, fac.rail.position), hem);
+    for &rail in rails {
+        tally.setups += 1;
+        let f = fac.with_setup(lamp, rail);
+        let ev = Evaluator::new(&f, scale, hem);
+        let ts = std::time::Instant::now();
+        // Verification takes the feasible cells by cost, then the least violations.
+        let screened = engine.best_cells(&ev, &d, points, &idx, set.verify_cells)?;
+        let cells = &screened.verdicts;
+        tally.evaluations += (points.len() * idx.len()) as u64;
+        tally.screening += ts.elapsed().as_secs_f64();
+        let tv = std::time::Instant::now();
+        let fraction = cells.iter().filter(|c| c.feasible()).count() as f64 / cells.len().max(1) as f64;
+        let s = verify(&ev, &d, points, &screened.picks, rail, fraction)?;
+        tally.verification += tv.elapsed().as_secs_f64();
+        if set.audit && fraction == 0.0 {
+            let ta = std::time::Instant::now();
+            let all: Vec<usize> = (0..d.len()).collect();
+            let full = engine.classify(&ev, &d, points, &all)?;
+            tally.dropped_by_screening += full.iter().any(|c| c.feasible()) as usize;
+            tally.audit += ta.elapsed().as_secs_f64();
+        }
+        if best.as_ref().is_none_or(|b| better(&s, b)) {
+            best = Some(s);
+        }
+    }
+    Ok(best.expect("at least one rail position"))
 }
 
 /// Verify the best screened cells on every sample: the best of them by the verdict on every
@@ -559,7 +705,7 @@ pub fn markdown(p: &Plan) -> String {
     let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
     let mut s = format!(
         "# Setup plan — {} at 1/{:.0}\n\n{} legs: {} with a setup feasible on every sample, {} without; {}; summed cost {:.4}.\n\
-         Candidates: {} (and {} more dropped for their geometry: outside the cage, on a robot base, or a target range leaving the cage) \
+         Candidates: {} (and {} more dropped for their geometry: outside the cage, on a robot base, or a target range leaving the cage){} \
          x {}; {} (leg, lamp pose, rail) setups screened in {:.1} s \
          (screening {:.1} s, verification {:.1} s).\n\n\
          | leg | samples | lamp pose | lamp position [m] | rail [m] | screened feasible [%] | x1 [deg] | x3 [-] | cost [-] | margin | reason |\n\
@@ -573,6 +719,14 @@ pub fn markdown(p: &Plan) -> String {
         p.total_cost,
         plural(p.lamps.len(), "lamp pose", "lamp poses"),
         p.lamps_dropped,
+        if p.lamps_refined > 0 {
+            format!(
+                ", the last {} of them refined family poses (a lattice {LAMP_REFINE_DIV} times finer than the family's steps around the least-violating poses of the legs no candidate maps, {:.1} s)",
+                p.lamps_refined, p.timing.lamp_refinement
+            )
+        } else {
+            String::new()
+        },
         plural(p.rails.len(), "rail position", "rail positions"),
         p.setups,
         p.timing.total,

@@ -41,8 +41,7 @@ pub fn plan_cmd(
     scale: f64,
     facility: Option<&Path>,
     backend: crate::explore::Backend,
-    audit: bool,
-    curves: Option<crate::curves::CurveSpec>,
+    set: &crate::plan::PlanSettings,
     body: Option<&crate::mission::body::TargetBody>,
     out: &Path,
 ) -> Result<String, AppError> {
@@ -50,12 +49,7 @@ pub fn plan_cmd(
     lm.set_body_flag(body)?;
     let fac = lm.facility(facility)?;
     let mut engine = crate::explore::Engine::new(backend)?;
-    let set = crate::plan::PlanSettings {
-        audit,
-        curves,
-        ..Default::default()
-    };
-    let p = plan_mission(&lm, &fac, scale, &mut engine, &set)?;
+    let p = plan_mission(&lm, &fac, scale, &mut engine, set)?;
     write_plan(out, &p, &fac)?;
     let o = out.display();
     Ok(format!(

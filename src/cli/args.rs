@@ -179,6 +179,11 @@ enum Cmd {
         /// Which DOFs follow curves with --curves: rotation, distance, rail (comma-separated) or all.
         #[arg(long, default_value = "all")]
         curve_dofs: String,
+        /// For a leg no lamp pose maps: refine its N least-violating family poses on a lattice
+        /// three times finer than the family's steps (up to N refined poses join the
+        /// candidates); 0 = the family's own lattice only.
+        #[arg(long, default_value_t = 3)]
+        lamp_refine: usize,
         /// Target body of a mission that names none: itokawa, bennu, semi-axes "A B C" [m] or an
         /// OBJ path (a mission file's own `body` / `# body:` wins; a different one is an error).
         #[arg(long)]
@@ -590,6 +595,7 @@ pub fn parse(cli: Cli) -> Result<Args> {
             audit,
             curves,
             curve_dofs,
+            lamp_refine,
             body,
             shape,
             out,
@@ -600,6 +606,7 @@ pub fn parse(cli: Cli) -> Result<Args> {
             backend,
             audit,
             curves: curve_spec(curves, &curve_dofs)?,
+            lamp_refine,
             body: body_flags(body.as_deref(), shape.as_deref())?,
             out,
         }),

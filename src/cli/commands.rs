@@ -318,8 +318,12 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
             a.scale,
             a.facility.as_deref(),
             a.backend,
-            a.audit,
-            a.curves,
+            &raffaello::plan::PlanSettings {
+                audit: a.audit,
+                curves: a.curves,
+                lamp_refine: a.lamp_refine,
+                ..Default::default()
+            },
             a.body.as_ref(),
             o,
         )?)

@@ -138,6 +138,8 @@ pub struct Plan {
     pub audit: bool,
     /// `--curves K --curve-dofs LIST` (`None`: the lines only).
     pub curves: Option<raffaello::curves::CurveSpec>,
+    /// `--lamp-refine N` ([`raffaello::plan::PlanSettings::lamp_refine`]).
+    pub lamp_refine: usize,
     /// `--body` / `--shape`.
     pub body: Option<raffaello::mission::body::TargetBody>,
     pub out: PathBuf,

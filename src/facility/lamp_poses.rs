@@ -77,6 +77,10 @@ pub struct LampPose {
     pub name: String,
     pub position: [f64; 3],
     pub axis: [f64; 3],
+    /// The family parameters (azimuth [deg], distance [m], height [m]) of a family pose, for
+    /// [`Facility::lamp_refinements`]; not written (a plan's poses are final).
+    #[serde(skip)]
+    pub family: Option<[f64; 3]>,
 }
 
 impl Facility {
@@ -163,6 +167,7 @@ impl Facility {
                 name,
                 position,
                 axis: (d / n).into(),
+                family: None,
             })
         };
         for (i, st) in lp.stands.iter().enumerate() {
@@ -202,12 +207,7 @@ impl Facility {
             let az = range("azimuth_deg", f.azimuth_deg)?;
             let dist = range("distance", f.distance)?;
             let height = range("height", f.height)?;
-            let centre = f.centre.unwrap_or_else(|| {
-                let m = (self.base_position(Robot::Camera, self.rail.position)
-                    + self.base_position(Robot::Mockup, 0.0))
-                    * 0.5;
-                [m.x, m.y, 0.0]
-            });
+            let centre = self.family_centre(f);
             for (field, v) in [("centre", Some(centre)), ("aim", f.aim)] {
                 if let Some(v) = v {
                     if !v.iter().all(|x| x.is_finite()) {
@@ -221,11 +221,8 @@ impl Facility {
             for &h in &height {
                 for &d in &dist {
                     for &phi in &az {
-                        let (sn, cs) = phi.to_radians().sin_cos();
-                        let position = [centre[0] + d * cs, centre[1] + d * sn, h];
-                        let aim = f.aim.unwrap_or([centre[0], centre[1], h]);
                         let name = format!("az{phi:.0}-d{d:.2}-h{h:.2}");
-                        match pose(name, position, aim) {
+                        match self.family_pose(f, name, [phi, d, h]) {
                             Some(l) if self.lamp_pose_problem(&l).is_none() => out.push(l),
                             _ => dropped += 1,
                         }
@@ -236,6 +233,81 @@ impl Facility {
         Ok((out, dropped))
     }
 
+    /// The foot of the family's vertical line (default: midway between the robot bases, robot 1
+    /// at its configured rail position, on the floor).
+    fn family_centre(&self, f: &LampFamily) -> [f64; 3] {
+        f.centre.unwrap_or_else(|| {
+            let m =
+                (self.base_position(Robot::Camera, self.rail.position) + self.base_position(Robot::Mockup, 0.0)) * 0.5;
+            [m.x, m.y, 0.0]
+        })
+    }
+
+    /// The family pose at `[azimuth deg, distance, height]` (`None`: its aim coincides with it).
+    fn family_pose(&self, f: &LampFamily, name: String, [phi, d, h]: [f64; 3]) -> Option<LampPose> {
+        let centre = self.family_centre(f);
+        let (sn, cs) = phi.to_radians().sin_cos();
+        let position = [centre[0] + d * cs, centre[1] + d * sn, h];
+        let aim = f.aim.unwrap_or([centre[0], centre[1], h]);
+        let a = v3(position) - v3(aim);
+        let n = a.norm();
+        (n.is_finite() && n > 1e-9 * (1.0 + v3(position).norm())).then(|| LampPose {
+            name,
+            position,
+            axis: (a / n).into(),
+            family: Some([phi, d, h]),
+        })
+    }
+
+    /// The family poses around a family pose `seed` on a lattice `div` times finer than the
+    /// family's steps: azimuth, distance and height each offset by -1, 0 or +1 fine step (the
+    /// 26 neighbours), within the family's ranges (the azimuth wraps when the family covers the
+    /// whole circle) and fitting the facility ([`Facility::lamp_pose_problem`]). The setup
+    /// planner screens them for a leg that no candidate maps: a region of lamp poses narrower
+    /// than the family's steps is found where one is near the least-violating candidates.
+    /// Empty for a pose that is not a family member, or without a family.
+    pub fn lamp_refinements(&self, seed: &LampPose, div: u32) -> Vec<LampPose> {
+        let (Some(f), Some([phi0, d0, h0])) = (self.lamp_poses.as_ref().and_then(|l| l.family.as_ref()), seed.family)
+        else {
+            return Vec::new();
+        };
+        if div < 2 {
+            return Vec::new();
+        }
+        let fine = |r: [f64; 3]| r[2] / f64::from(div);
+        let within = |v: f64, r: [f64; 3]| v >= r[0] - 1e-9 && v <= r[1] + 1e-9;
+        let [a0, a1, astep] = f.azimuth_deg;
+        let full_circle = a1 + astep >= a0 + 360.0 - 1e-9;
+        let mut out = Vec::new();
+        for i in -1i32..=1 {
+            for j in -1i32..=1 {
+                for k in -1i32..=1 {
+                    if (i, j, k) == (0, 0, 0) {
+                        continue;
+                    }
+                    let mut phi = phi0 + f64::from(i) * fine(f.azimuth_deg);
+                    if full_circle {
+                        phi = a0 + (phi - a0).rem_euclid(360.0);
+                    } else if !within(phi, f.azimuth_deg) {
+                        continue;
+                    }
+                    let d = d0 + f64::from(j) * fine(f.distance);
+                    let h = h0 + f64::from(k) * fine(f.height);
+                    if !within(d, f.distance) || !within(h, f.height) {
+                        continue;
+                    }
+                    let name = format!("az{}-d{}-h{}", trimmed(phi, 0), trimmed(d, 2), trimmed(h, 2));
+                    if let Some(l) = self.family_pose(f, name, [phi, d, h]) {
+                        if self.lamp_pose_problem(&l).is_none() {
+                            out.push(l);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// The lamp pose of `[lamp]`.
     pub fn lamp_pose(&self) -> LampPose {
         // The axis as configured (normalised where it is used, [`Facility::lamp_axis`]), so
@@ -244,6 +316,25 @@ impl Facility {
             name: "lamp".into(),
             position: self.lamp.position,
             axis: self.lamp.axis,
+            family: None,
         }
+    }
+}
+
+/// `v` with at least `min` decimals and up to 4, trailing zeros trimmed beyond `min`: a refined
+/// pose's name tells its fine offsets apart (`az70`, `d1.70`, `az65.5`, `d1.633`).
+fn trimmed(v: f64, min: usize) -> String {
+    let s = format!("{v:.4}");
+    let (int, frac) = s.split_once('.').expect("formatted with decimals");
+    let frac = frac.trim_end_matches('0');
+    let frac = if frac.len() < min {
+        format!("{frac:0<min$}")
+    } else {
+        frac.to_string()
+    };
+    if frac.is_empty() {
+        int.to_string()
+    } else {
+        format!("{int}.{frac}")
     }
 }

@@ -71,31 +71,62 @@ fn separation_row_violated_for_every_setup_is_unmappable_at_this_scale() {
     }
 }
 
-/// At 1/669 leg 1.1 of the demo fails on a cage row: a DOF-dependent row, so the diagnosis is
-/// the least violation with lines, the planner's own value.
+/// At 1/669 leg 1.1 of the demo fails on a cage row on the family's own lattice: a DOF-dependent
+/// row, so the diagnosis is the least violation with lines, the planner's own value. The lamp
+/// refinement (the default) finds a finer family pose that maps it whole: re-judged here on
+/// every sample on the plan's own setup.
 #[test]
-fn cage_bound_leg_is_least_violation_with_lines() {
+fn cage_bound_leg_is_least_violation_with_lines_and_a_finer_lamp_pose_maps_it() {
     let dir = tempfile::tempdir().unwrap();
     let lm = demo_mission(dir.path(), &["1.1"]);
     let fac = Facility::default();
     let mut engine = Engine::new(Backend::Cpu).unwrap();
-    let p = plan(
-        &mut engine,
-        &lm.mission,
-        &lm.legs,
-        &fac,
-        1.0 / 669.0,
-        &PlanSettings::default(),
-        &|_, _| {},
-    )
-    .unwrap();
+    let scale = 1.0 / 669.0;
+    let coarse = PlanSettings {
+        lamp_refine: 0,
+        ..Default::default()
+    };
+    let p = plan(&mut engine, &lm.mission, &lm.legs, &fac, scale, &coarse, &|_, _| {}).unwrap();
+    assert_eq!(p.lamps_refined, 0);
     let d = p.legs[0].diagnosis.as_ref().expect("leg 1.1 is unmappable at 1/669");
-    println!("{}", d.summary);
+    println!("family lattice: {}", d.summary);
     assert_eq!(d.class, DiagnosisClass::LeastViolationWithLines);
     assert!(d.binding_row.starts_with("cage."), "{}", d.binding_row);
     assert!(!d.binding_dof_independent);
     assert!(d.binding_value > 0.0);
     assert!(d.fixed_rows.is_empty());
+
+    let r = plan(
+        &mut engine,
+        &lm.mission,
+        &lm.legs,
+        &fac,
+        scale,
+        &PlanSettings::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    let l = &r.legs[0];
+    println!(
+        "refined: {} lamp poses added; {} rail {} x {:?} margin {:+.4}",
+        r.lamps_refined, l.lamp_name, l.rail, l.x, l.margin
+    );
+    assert!(l.feasible && l.diagnosis.is_none() && l.curves.is_none(), "{l:?}");
+    assert!(r.lamps_refined >= 1 && r.lamps.len() == p.lamps.len() + r.lamps_refined);
+    assert!(
+        l.lamp >= p.lamps.len(),
+        "the chosen pose is a refined one: {}",
+        l.lamp_name
+    );
+    assert!(p.lamps.iter().all(|c| c.position != r.lamps[l.lamp].position));
+    // Afresh: the verdict on every sample at the plan's x on the plan's setup.
+    let f = r.facility_for(&fac, "1.1").unwrap();
+    let leg = &lm.legs[0];
+    let data = LegData::new(leg.samples(&lm.mission), &f, leg.hemisphere);
+    let ev = Evaluator::new(&f, scale, leg.hemisphere);
+    let s = evaluate(&ev, &data, l.x, None, BranchChoice::Best).summary();
+    assert!(s.feasible(), "{s:?}");
+    assert!((-s.g_max - l.margin).abs() < 1e-9, "{} vs {}", -s.g_max, l.margin);
 }
 
 /// The frontier's interval ends bracket a change of the planner's verdict: the end maps whole,

@@ -184,6 +184,75 @@ fn bad_lamp_families_are_rejected_with_file_line_and_field() {
     assert_eq!(single_lamp("").lamp_candidates(Path::new("x")).unwrap().0.len(), 1);
 }
 
+/// The refined lamp poses around a family pose: the 26 neighbours on the lattice three times
+/// finer than the family's steps, within its ranges (the azimuth wraps: the family covers the
+/// circle), each fitting the facility and on no coarse pose; none around a pose that is not a
+/// family member.
+#[test]
+fn refined_lamp_poses_are_the_fine_lattice_neighbours_within_the_family() {
+    let fac = Facility::default();
+    let (lamps, _) = fac.lamp_candidates(Path::new("default")).unwrap();
+    let fam = fac.lamp_poses.as_ref().and_then(|l| l.family.clone()).unwrap();
+    let step = |r: [f64; 3]| r[2] / f64::from(raffaello::plan::LAMP_REFINE_DIV);
+    assert!(
+        fac.lamp_refinements(&lamps[0], 3).is_empty(),
+        "`[lamp]` is not a family pose"
+    );
+    let mut checked = 0;
+    for seed in lamps.iter().filter(|l| l.family.is_some()) {
+        let [a0, d0, h0] = seed.family.unwrap();
+        let fine = fac.lamp_refinements(seed, raffaello::plan::LAMP_REFINE_DIV);
+        assert!(fine.len() <= 26);
+        let mut names: Vec<&str> = fine.iter().map(|l| l.name.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), fine.len(), "distinct names around {}", seed.name);
+        for l in &fine {
+            let [a, d, h] = l.family.unwrap();
+            let da = (a - a0 + 540.0).rem_euclid(360.0) - 180.0;
+            for (delta, st) in [
+                (da, step(fam.azimuth_deg)),
+                (d - d0, step(fam.distance)),
+                (h - h0, step(fam.height)),
+            ] {
+                let k = delta / st;
+                assert!(
+                    (k - k.round()).abs() < 1e-9 && k.round().abs() <= 1.0,
+                    "{} around {}",
+                    l.name,
+                    seed.name
+                );
+            }
+            assert!((0.0..360.0).contains(&a), "{}", l.name);
+            assert!(d >= fam.distance[0] - 1e-9 && d <= fam.distance[1] + 1e-9, "{}", l.name);
+            assert!(h >= fam.height[0] - 1e-9 && h <= fam.height[1] + 1e-9, "{}", l.name);
+            assert!(fac.lamp_pose_problem(l).is_none(), "{}", l.name);
+            assert!(
+                !lamps.iter().any(|c| c.name == l.name),
+                "{} is a coarse pose's name",
+                l.name
+            );
+        }
+        // Interior in distance and height: all 26 unless the facility drops some.
+        if d0 > fam.distance[0] && d0 < fam.distance[1] && h0 > fam.height[0] && h0 < fam.height[1] {
+            checked += 1;
+        }
+    }
+    assert!(checked > 0, "some seed is interior in distance and height");
+    // Azimuth 0 wraps to 350 and 10.
+    let seed = lamps
+        .iter()
+        .find(|l| l.name == "az0-d1.90-h1.20")
+        .expect("a pose at azimuth 0");
+    let fine = fac.lamp_refinements(seed, 3);
+    assert!(
+        fine.iter().any(|l| l.name.starts_with("az350-")),
+        "{:?}",
+        fine.iter().map(|l| &l.name).collect::<Vec<_>>()
+    );
+    assert!(fine.iter().any(|l| l.name.starts_with("az10-")));
+}
+
 /// Issue 30: the heatmap of a planned leg is drawn on the leg's planned setup, and its mapped
 /// optimum lies in the feasible region there. Leg 1.2 of the Itokawa demo cannot be mapped with
 /// the default lamp (robot 2 out of reach), so on the default setup the same x is infeasible:
