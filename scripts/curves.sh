@@ -6,8 +6,10 @@
 #     centre of a Bennu-size body, legs in both hemispheres),
 # each planned with `plan --curves 3` and mapped with `map --plan --curves 3`; per mission the
 # plan (with its diagnoses), the per-leg table of lines against curves, and the wall times
-# (`nproc` cores, CPU backend: the f64 reference). The figures of one piece that only the curves
-# map (its curves, joints, margins and the replay page) are copied beside them.
+# (`nproc` cores, CPU backend: the f64 reference). The demo is also planned on the lamp family's
+# own lattice (`--lamp-refine 0`, folder demo_itokawa_lattice), where no lamp pose lets the lines
+# map leg 1.1: the figures of the pieces only the curves map there (their curves, joints, margins
+# and replay pages) are copied beside it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN="${RAFFAELLO_BIN:-target/release/raffaello}"
@@ -25,13 +27,15 @@ run mission demo --out "$W/demo_itokawa.csv" > /dev/null
 run mission demo --body bennu --out "$W/demo_bennu.csv" > /dev/null
 python3 scripts/close_missions.py "$W" > /dev/null
 echo "+ python3 scripts/close_missions.py DIR" >> "$R/commands.txt"
-for m in demo_itokawa demo_bennu close_a close_b; do
+cp "$W/demo_itokawa.csv" "$W/demo_itokawa_lattice.csv"
+for m in demo_itokawa demo_bennu close_a close_b demo_itokawa_lattice; do
   mkdir -p "$R/$m"
-  timed "$m plan --curves 3" run plan "$W/$m.csv" --scale 1/669 --backend cpu --curves 3 --out "$W/plan_$m" > "$R/$m/plan.txt"
+  extra=(); [ "$m" = demo_itokawa_lattice ] && extra=(--lamp-refine 0)
+  timed "$m plan --curves 3 ${extra[*]}" run plan "$W/$m.csv" --scale 1/669 --backend cpu --curves 3 "${extra[@]}" --out "$W/plan_$m" > "$R/$m/plan.txt"
   cp "$W/plan_$m/plan.md" "$W/plan_$m/plan_top.png" "$R/$m/"
   timed "$m map --plan --curves 3" run map "$W/$m.csv" --scale 1/669 --backend cpu --plan "$W/plan_$m/plan.json" --curves 3 --out "$W/map_$m" > "$R/$m/map.txt"
   cp "$W/map_$m/lines_vs_curves.md" "$W/map_$m/lines_vs_curves.csv" "$R/$m/"
-  # Pieces on curves that the lines do not map: their figures.
+  # Pieces on curves that the lines do not map: their figures and replay pages.
   for s in "$W/map_$m"/legs/*/solution.json; do
     d=$(dirname "$s"); id=$(basename "$d")
     if python3 -c "import json,sys; s=json.load(open(sys.argv[1])); sys.exit(0 if s.get('curves') and s['feasible'] and not s['lines']['feasible'] else 1)" "$s"; then
@@ -39,22 +43,24 @@ for m in demo_itokawa demo_bennu close_a close_b; do
       cp "$d"/{curves.png,joints_robot1.png,joints_robot2.png,constraints.png,solution.json} "$R/$m/legs/$id/"
     fi
   done
-done
-# The replay page of the demo's pieces (robot 1's rail moving where it follows a curve).
-run view "$W/map_demo_itokawa" --out "$W/view_demo" > /dev/null
-mkdir -p "$R/demo_itokawa/view"
-for d in "$R/demo_itokawa/legs"/*/; do   # the pages of the pieces only the curves map
-  [ -d "$d" ] && cp "$W/view_demo/$(basename "$d").html" "$R/demo_itokawa/view/"
+  if [ -d "$R/$m/legs" ]; then
+    run view "$W/map_$m" --out "$W/view_$m" > /dev/null
+    mkdir -p "$R/$m/view"
+    for d in "$R/$m/legs"/*/; do cp "$W/view_$m/$(basename "$d").html" "$R/$m/view/"; done
+  fi
 done
 # The robot export of the demo's pieces (JointTrajectory with r1_rail per point, INFORM with a
 # base-axis value per position) held to outside libraries where Python has them: pinocchio
 # (PyPI `pin`) replays every piece's URDF with the rail column, rosbags parses every trajectory.
-run robot "$W/map_demo_itokawa" --out "$W/robot_demo" > "$R/demo_itokawa/robot.txt" 2>&1 || true
-for f in "$W/robot_demo"/*NOT_RUNNABLE.yaml; do [ -f "$f" ] && sed -n 's/^# NOT RUNNABLE: /NOT RUNNABLE: /p' "$f" | sed "s|^|$(basename "$f"): |"; done > "$R/demo_itokawa/not_runnable.txt"
-if python3 -c "import pinocchio, rosbags" 2> /dev/null; then
-  python3 scripts/check_urdf_pinocchio.py "$W/map_demo_itokawa" "$W/robot_demo" --every 10 2>&1 | sed "s|$W/||g" > "$R/demo_itokawa/pinocchio.txt" || true
-  python3 scripts/check_ros2.py "$W/robot_demo"/*.yaml 2>&1 | sed "s|$W/||g" > "$R/demo_itokawa/rosbags.txt" || true
-else
-  echo "pinocchio or rosbags not installed: checks not run" > "$R/demo_itokawa/pinocchio.txt"
-fi
+# The planned demo (every leg whole) and the lattice-only plan (robot 1's rail moving on curves).
+for m in demo_itokawa demo_itokawa_lattice; do
+  run robot "$W/map_$m" --out "$W/robot_$m" > "$R/$m/robot.txt" 2>&1 || true
+  for f in "$W/robot_$m"/*NOT_RUNNABLE.yaml; do [ -f "$f" ] && sed -n 's/^# NOT RUNNABLE: /NOT RUNNABLE: /p' "$f" | sed "s|^|$(basename "$f"): |"; done > "$R/$m/not_runnable.txt"
+  if python3 -c "import pinocchio, rosbags" 2> /dev/null; then
+    python3 scripts/check_urdf_pinocchio.py "$W/map_$m" "$W/robot_$m" --every 10 2>&1 | sed "s|$W/||g" > "$R/$m/pinocchio.txt" || true
+    python3 scripts/check_ros2.py "$W/robot_$m"/*.yaml 2>&1 | sed "s|$W/||g" > "$R/$m/rosbags.txt" || true
+  else
+    echo "pinocchio or rosbags not installed: checks not run" > "$R/$m/pinocchio.txt"
+  fi
+done
 cat "$R/timing.txt"
