@@ -388,6 +388,7 @@ pub fn plan(
     }
     // Finer lamp poses around the least-violating ones of each leg no candidate maps.
     let lamps_coarse = lamps.len();
+    let coarse_feasible: Vec<bool> = scores.iter().map(|row| row.iter().any(|s| s.feasible)).collect();
     // Legs no candidate maps and a DOF could still save: no fixed row violated.
     let savable: Vec<bool> = legs
         .iter()
@@ -523,19 +524,25 @@ pub fn plan(
             let s = &row[c];
             let mut diagnosis = None;
             let reason = if s.feasible {
-                match &s.curves {
-                    Some(_) => "the lines map no setup; curves map this one whole (plan --curves)".to_string(),
+                let refined = if c >= lamps_coarse && !coarse_feasible[li] {
+                    "no pose of the family's lattice maps this leg; a refined lamp pose does"
+                } else {
+                    ""
+                };
+                let how = match &s.curves {
+                    Some(_) => "the lines map no setup; curves map this one whole (plan --curves)",
                     None if s.screened_fraction == 0.0 => {
                         "no screened cell is feasible; the SQP on lines maps this setup whole (plan --curves refines)"
-                            .to_string()
                     }
-                    None => String::new(),
-                }
+                    None => "",
+                };
+                [refined, how].iter().filter(|t| !t.is_empty()).cloned().collect::<Vec<_>>().join("; ")
             } else {
                 // The least-violating candidate says why.
-                let least = row
+                let (lc, least) = row
                     .iter()
-                    .min_by(|a, b| (-a.margin).total_cmp(&(-b.margin)))
+                    .enumerate()
+                    .min_by(|a, b| (-a.1.margin).total_cmp(&(-b.1.margin)))
                     .expect("candidates");
                 let d = LegData::new(leg.samples(mission), fac, leg.hemisphere);
                 let mut dg = crate::diagnose::diagnose(fac, scale, leg.hemisphere, &d, &least.worst, -least.margin);
@@ -543,9 +550,14 @@ pub fn plan(
                     dg.with_curves(spec, set.curve_candidates, *v, row);
                 }
                 diagnosis = Some(dg);
+                let shown = if lc == c {
+                    String::new()
+                } else {
+                    " (this row's setup is the assignment's: it moves no lamp for a leg nothing maps)".to_string()
+                };
                 format!(
-                    "no lamp pose and rail position has a cell feasible on every sample; least violation {:.3} ({}) with the best candidate",
-                    -least.margin, least.worst
+                    "no lamp pose and rail position has a cell feasible on every sample; least violation {:.3} ({}) on {} with the rail at {:.2} m{shown}",
+                    -least.margin, least.worst, lamps[lc].name, least.rail
                 )
             };
             LegPlan {
