@@ -117,12 +117,18 @@ impl Diagnosis {
 /// Per-sample values of the two DOF-independent rows at length scale `scale`: (separation [m],
 /// phase [rad]). `d` is the leg's data for any lamp axis (both rows are invariant under it).
 pub fn fixed_rows(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> Vec<[f64; 2]> {
-    let ev = Evaluator::new(fac, scale, hem);
+    fixed_rows_of(&Evaluator::new(fac, scale, hem), d)
+}
+
+/// [`fixed_rows`] with an evaluator already built (any setup of the leg: the rows do not depend
+/// on it).
+pub fn fixed_rows_of(ev: &Evaluator, d: &LegData) -> Vec<[f64; 2]> {
+    let fac = &ev.fac;
     // Any x: the rows are invariant under R_k and p_T (module doc).
     let lx = LegX::new(fac, [0.0, 0.0, X3_RANGE.0]);
     let idx: Vec<usize> = (0..d.len()).collect();
     let bs = crate::verdict::free_rotations(d, &lx, &idx);
-    let scenes = crate::verdict::scenes(&ev, d, &lx, &bs, &idx);
+    let scenes = crate::verdict::scenes(ev, d, &lx, &bs, &idx);
     let mr = fac.margins.robot;
     scenes
         .iter()
@@ -140,7 +146,12 @@ pub fn fixed_rows(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> V
 /// Whether a DOF-independent row is violated on some sample at `scale`: then no setup, lamp
 /// refinement or curve can map the leg, and the planner does not try them.
 pub fn fixed_row_violated(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> bool {
-    fixed_rows(fac, scale, hem, d).iter().any(|r| r[0] > 0.0 || r[1] > 0.0)
+    fixed_row_violated_of(&Evaluator::new(fac, scale, hem), d)
+}
+
+/// [`fixed_row_violated`] with an evaluator already built.
+pub fn fixed_row_violated_of(ev: &Evaluator, d: &LegData) -> bool {
+    fixed_rows_of(ev, d).iter().any(|r| r[0] > 0.0 || r[1] > 0.0)
 }
 
 /// Worst value and its sample of column `c` of [`fixed_rows`].

@@ -617,10 +617,12 @@ pub fn refine_curves(
 }
 
 /// The lines' result `r` of a (sub-)leg, or the curves' when the lines do not map it and the
-/// curves do better (feasible, or a smaller worst violation); the other is kept beside it.
+/// curves do better (feasible, or a smaller worst violation); the other is kept beside it. Not
+/// tried where a DOF-independent row (camera–mockup separation, phase) fails on some sample.
 pub fn with_curves_if_better(ev: &Evaluator, d: &LegData, r: LegRefinement, set: &RefineSettings) -> LegRefinement {
     match &set.curves {
-        Some(spec) if !r.feasible => {
+        // No curve moves a DOF-independent row ([`crate::diagnose`]): not tried where one fails.
+        Some(spec) if !r.feasible && !crate::diagnose::fixed_row_violated_of(ev, d) => {
             let rc = refine_curves(ev, d, &r, spec, set);
             if rc.feasible || rc.g_max < r.g_max {
                 rc
