@@ -128,43 +128,47 @@ Per leg in \`$R/map_1_2000/legs/ID/validation.csv\` and \`validation.png\`; e.g.
 
 ## Diagnosis of unmappable legs and each leg's scale/time frontier (issue 28)
 
-Made by \`scripts/frontier.sh\` (commands in \`results/frontier/commands.txt\`); the binary was the
-dev profile (opt-level 2, \`RAFFAELLO_BIN=target/debug/raffaello\`), not the fat-LTO release build,
-for lack of build time; CPU backend (the f64 reference), this project's 2-core machine, shared
-(load average about 7 during the runs).
+Made by \`scripts/frontier.sh\` (commands in \`results/frontier/commands.txt\`) with the release
+build, CPU backend (the f64 reference), this project's 2-core machine. The planner includes the
+lamp refinement (\`plan --lamp-refine 3\`, the default: a leg no pose of the family's lattice maps
+is screened on a 3x finer lattice around its least-violating poses).
 
-- **Diagnosis** (\`plan_1_669_*/plan.md\`, section "Diagnosis of the unmappable legs", and
-  \`plan.json\` \`legs[].diagnosis\`). Demo (Itokawa) at 1/669: leg 1.1 is the one unmappable leg;
-  its binding row is \`cage.wall_xmin.robot1.forearm\` at 0.0872 m, DOF-dependent, so the
-  diagnosis is "least violation with lines" (curves or a moving rail might help). No
-  DOF-independent row is violated on the demo at 1/669 (separation and phase hold on every
-  sample). Demo with Bennu at 1/669: legs 1.1 (\`cage.wall_xmin.robot1.forearm\`, 0.0818 m) and 1.2
-  (\`robot1.reach.max\`, 0.0385 m), both DOF-dependent. The class "unmappable at this scale" is
-  exercised at 1/100000 (tests/integration/frontier.rs; on the demo legs 1.1 and 1.2 the
-  separation row is 0.33 m and holds from dL = 1/5129 and 1/4760).
+- **Diagnosis** (\`plan_1_669_*/plan.md\` and \`plan.json\` \`legs[].diagnosis\`). The demo at 1/669
+  maps 14 of 14 legs with either body, so nothing is diagnosed there. On the family's lattice
+  alone (\`--lamp-refine 0\`, \`results/curves/demo_itokawa_lattice\`) leg 1.1 of the Itokawa demo
+  is the one unmappable leg, bound by \`cage.wall_xmin.robot1.forearm\` (0.0872 m, DOF-dependent:
+  "least violation with lines", with the curves' least violation beside it); the refined pose
+  az50-d1.70-h1.00 maps it whole with margin +0.040. The class "unmappable at this scale" binds on
+  the close missions (next section; the camera–mockup separation) and at 1/100000
+  (tests/integration/frontier.rs).
 - **Frontier** (\`itokawa/frontier.{md,csv,json,png}\`, \`bennu/...\`): 13 log-spaced scales from
-  1/10000 to 1/200 plus 1/2000 and 1/669, each change of verdict bisected to 1 %. Demo
-  (Itokawa): every leg maps whole on one interval; lower ends 1/5002 (1.1) to 1/3052 (4.2, 5.1),
-  upper ends 1/706 (1.1: hence unmappable at 1/669) to 1/378 (4.2); 369 planner calls in
-  **260.6 s** wall (within the 5-minute target, on the loaded machine). dT_min at the planned
-  solutions is 1.2e-5 to 4.2e-5 facility s per mission s (dT0 = 0.01: the worst joint speed is
-  0.1–0.4 % of its limit), and the verdict confirms every one (speed rows hold at dT_min · 1.01
-  and fail at dT_min · 0.99).
-  Demo with Bennu: every leg maps whole on one interval, lower ends 1/5053 (1.1) to 1/2799 (4.2,
-  5.1), upper ends 1/724 (1.1) and 1/685 (1.2: both unmappable at 1/669, as the plan says) to
-  1/423 (4.2); 367 planner calls in **221.1 s**; dT_min at 1/2000 is 3.6e-5 on every leg (set by
-  \`robot2.joint6\`, which follows Bennu's spin), every one confirmed by the verdict.
-- **Not done / limits.** The frontier is the lines' (the planner's screening over x1, x3); the
-  curves and the moving rail at 1/669 are in the next section. The frontier trusts the planner's verdict (its screening grid can miss a
-  narrow feasible region) and assumes at most one change of verdict between scan points. The
-  figure's log axis labels only the decades.
+  1/10000 to 1/200 plus 1/2000 and 1/669, each change of verdict bisected to 1 %. Demo (Itokawa):
+  every leg maps whole on one interval; lower ends 1/5002 (1.1) to 1/3052 (4.2, 5.1), upper ends
+  1/664 (1.1, 0.8 % beyond 1/669; it was 1/706 on the family's lattice alone) to 1/378 (4.2); 371
+  planner calls in **214.1 s** wall (target 5 minutes). dT_min at the planned solutions is 1.3e-5
+  to 4.2e-5 facility s per mission s (dT0 = 0.01: the worst joint speed is 0.1–0.4 % of its
+  limit), and the verdict confirms every one (speed rows hold at dT_min · 1.01 and fail at
+  dT_min · 0.99). Demo with Bennu: every leg on one interval, lower ends 1/5053 (1.1) to 1/2799
+  (4.2, 5.1), upper ends 1/664 (1.1, 2.2) to 1/421 (4.2); 372 planner calls in **192.9 s**; dT_min
+  3.6e-5 to 4.7e-5 (set by \`robot2.joint6\`, which follows Bennu's spin), every one confirmed.
+- **Not done / limits.** The frontier is the planner's without curves (screening over x1, x3 and
+  the lamp refinement; no SQP): at 1/650 the SQP on lines still maps the demo's leg 1.1 (\`plan
+  --curves 3\`), at 1/630 neither lines nor curves do (least violation 0.162 m with lines, 0.083 m
+  with curves), so the frontier's upper ends are within a few percent of what the full search
+  reaches. Robot 1's rail stands still in the planner, so the frontier has no rail-speed row. The
+  frontier trusts the planner's verdict (its screening grid can miss a narrow feasible region) and
+  assumes at most one change of verdict between scan points. The figure's log axis labels only
+  the decades.
 
 ## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
 
 Made by \`scripts/curves.sh\` (commands in \`results/curves/commands.txt\`): each mission planned with
-\`plan --curves 3\` (the 4 least-violating setups of a leg the lines do not map are refined with
-curves on all three DOFs) and mapped with \`map --plan --curves 3\` (curves tried on every piece the
-lines do not map, before the slicer cuts it). CPU backend, release build. Wall times:
+\`plan --curves 3\` (the lamp refinement, then the 4 least-violating setups of a leg the lines still
+do not map refined with curves on all three DOFs; neither is tried on a leg whose
+DOF-independent row fails) and mapped with \`map --plan --curves 3\` (curves tried on every piece
+the lines do not map, before the slicer cuts it). The demo is also planned on the lamp family's
+own lattice (\`--lamp-refine 0\`, \`demo_itokawa_lattice\`): there no lamp pose lets the lines map leg
+1.1, and the pieces only the curves map are drawn below. CPU backend, release build. Wall times:
 
 \`\`\`
 $(cat results/curves/timing.txt 2>/dev/null || echo "not run yet: scripts/curves.sh")
@@ -175,9 +179,11 @@ Per mission, the legs as the lines alone map them against the lines with curves
 (\`plan.md\`):
 
 MD
-for m in demo_itokawa demo_bennu close_a close_b; do
+for m in demo_itokawa demo_bennu close_a close_b demo_itokawa_lattice; do
   [ -f "results/curves/$m/lines_vs_curves.md" ] || continue
   echo "### $m"
+  echo
+  sed -n 3p "results/curves/$m/plan.md"
   echo
   cat "results/curves/$m/lines_vs_curves.md"
   echo
@@ -186,18 +192,19 @@ for m in demo_itokawa demo_bennu close_a close_b; do
     echo
   fi
 done
-if [ -f results/curves/demo_itokawa/pinocchio.txt ]; then
-  echo "The demo's robot export at 1/669 (raffaello robot; the pieces on curves move robot 1's rail) held to outside libraries:"
+for m in demo_itokawa demo_itokawa_lattice; do
+  [ -f "results/curves/$m/pinocchio.txt" ] || continue
+  echo "The robot export of $m at 1/669 (raffaello robot; pieces on curves move robot 1's rail) held to outside libraries:"
   echo
-  echo "- pinocchio (PyPI pin) replaying every piece's URDF with the rail column: $(tail -1 results/curves/demo_itokawa/pinocchio.txt)"
-  echo "- rosbags' ROS 2 Humble type store: $(tail -1 results/curves/demo_itokawa/rosbags.txt)"
-  echo "- pieces whose run (approach, blends, return) the verdict refuses (not_runnable.txt): $(wc -l < results/curves/demo_itokawa/not_runnable.txt) of 17"
+  echo "- pinocchio (PyPI pin) replaying every piece's URDF with the rail column: $(tail -1 "results/curves/$m/pinocchio.txt")"
+  echo "- rosbags' ROS 2 Humble type store: $(tail -1 "results/curves/$m/rosbags.txt")"
+  echo "- pieces whose run (approach, blends, return) the verdict refuses (\`not_runnable.txt\`): $(wc -l < "results/curves/$m/not_runnable.txt")"
   echo
-fi
+done
 for f in results/curves/*/legs/*/curves.png; do
   [ -f "$f" ] || continue
   d=$(dirname "$f"); id=$(basename "$d"); m=$(basename "$(dirname "$(dirname "$d")")")
-  echo "A piece only the curves map ($m, piece $id): its curves, joints and margins."
+  echo "A piece only the curves map ($m, piece $id): its curves, joints and margins; its replay page is \`curves/$m/view/$id.html\`."
   echo
   echo "![curves](${d#results/}/curves.png)"
   echo "![joints robot 1](${d#results/}/joints_robot1.png)"

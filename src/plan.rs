@@ -400,7 +400,7 @@ pub fn plan(
             }
         })
         .collect();
-    if set.lamp_refine > 0 {
+    if set.lamp_refine > 0 && savable.iter().any(|&s| s) {
         let tr = std::time::Instant::now();
         let mut added: Vec<LampPose> = Vec::new();
         let mut known: std::collections::HashMap<(usize, usize), SetupScore> = Default::default();
@@ -951,7 +951,8 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             .legend(|(x, y)| Circle::new((x, y), 4, RGBColor(170, 170, 170).filled()));
         for (k, (&u, &(x, y))) in used.iter().zip(&shown).enumerate() {
             let l = &p.lamps[u];
-            let color = series_color(k + 2);
+            // The robots keep the first two colours.
+            let color = series_color(2 + k % 8);
             let legs: Vec<&str> = p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.as_str()).collect();
             let (ax, ay) = (-l.axis[0], -l.axis[1]);
             let horiz = ax.hypot(ay);

@@ -200,7 +200,7 @@ pub struct Series {
 
 /// Qualitative colours for line plots.
 pub fn series_color(i: usize) -> plotters::style::RGBColor {
-    const C: [(u8, u8, u8); 8] = [
+    const C: [(u8, u8, u8); 10] = [
         (31, 119, 180),
         (255, 127, 14),
         (44, 160, 44),
@@ -209,6 +209,8 @@ pub fn series_color(i: usize) -> plotters::style::RGBColor {
         (140, 86, 75),
         (227, 119, 194),
         (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
     ];
     let (r, g, b) = C[i % C.len()];
     plotters::style::RGBColor(r, g, b)
