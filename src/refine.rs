@@ -91,8 +91,18 @@ impl Problem for LegProblem<'_> {
     fn eval(&self, x: &[f64]) -> Evaluation {
         let e = evaluate_lx(self.ev, self.data, &self.leg_x(x), Some(&self.samples), self.choice);
         let mut g = Vec::with_capacity(ROWS * e.rows.len() + e.leg_rows.len());
-        for r in &e.rows {
-            g.extend(r.iter().map(|v| sanitize(*v) + self.backoff));
+        // `[motion] end_reserve` at the piece's first and last sample (room for the lead-in
+        // and lead-out); the rows of the other samples as they are.
+        let reserve = self.ev.fac.motion.end_reserve;
+        let last = e.rows.len().saturating_sub(1);
+        let ends = |i: usize| {
+            reserve > 0.0
+                && ((i == 0 && self.samples.first() == Some(&0))
+                    || (i == last && self.samples.last() == Some(&(self.data.len() - 1))))
+        };
+        for (i, r) in e.rows.iter().enumerate() {
+            let b = if ends(i) { self.backoff + reserve } else { self.backoff };
+            g.extend(r.iter().map(|v| sanitize(*v) + b));
         }
         // A leg row holds at every sample: in the SQP's l1 merit it weighs as much as one row
         // per sample, so that the merit cannot trade it against many small sample violations.

@@ -42,6 +42,17 @@ pub struct MotionConfig {
     pub point_step_s: f64,
     /// Time step at which the verdict checks the lead-in, lead-out, approach and return [s].
     pub check_step_s: f64,
+    /// Reserve the mapping keeps on every row at the first and last sample of each piece, in
+    /// the row's own unit [m, rad, rad/s] (default 0: written only when set). The lead-in and
+    /// lead-out continue the mapped motion beyond its ends, so a piece that ends on a bound
+    /// (margin -1e-6) gets a run the verdict refuses by micrometres; a reserve of a few
+    /// millimetres leaves them room (`results/hil/`).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub end_reserve: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for MotionConfig {
@@ -58,6 +69,7 @@ impl Default for MotionConfig {
             min_duration_s: 1.0,
             point_step_s: 0.1,
             check_step_s: 0.01,
+            end_reserve: 0.0,
         }
     }
 }
@@ -87,6 +99,12 @@ impl MotionConfig {
         pos("min_duration_s", self.min_duration_s, 3600.0)?;
         pos("point_step_s", self.point_step_s, 60.0)?;
         pos("check_step_s", self.check_step_s, 1.0)?;
+        if !(self.end_reserve >= 0.0 && self.end_reserve <= 0.1) {
+            return Err((
+                "end_reserve".into(),
+                format!("{} must lie in [0, 0.1]", self.end_reserve),
+            ));
+        }
         if self.check_step_s > self.point_step_s {
             return Err((
                 "check_step_s".into(),

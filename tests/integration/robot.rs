@@ -443,3 +443,81 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
     assert_eq!(job["pulse_width_s"].as_f64(), Some(0.02));
     assert!(lines.contains(&"WAIT IN#(3)=ON"));
 }
+
+/// `[motion] end_reserve`: leg 2.1 of the demo at 1/669 on its planned setup ends on
+/// `cage.floor.robot1.forearm` (margin -1e-6), and its approach and lead-in cross it by
+/// micrometres, so the run is refused; mapped with a 2 mm reserve at the piece's first and last
+/// sample, every row there is at least 2 mm inside (less the SQP's back-off), the piece still
+/// maps on every sample, and the run is accepted.
+#[test]
+fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
+    use raffaello::app::{load_mission, map_mission, mission_demo, MapOptions};
+    use raffaello::explore::{Backend, Engine};
+    use raffaello::plan::{plan, PlanSettings};
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("itokawa.csv");
+    mission_demo(&m, raffaello::mission::demo::Body::Itokawa).unwrap();
+    let mut lm = load_mission(&m).unwrap();
+    lm.legs.retain(|l| l.id == "2.1");
+    let scale = 1.0 / 669.0;
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let run = |reserve: f64, name: &str, engine: &mut Engine| {
+        let mut fac = Facility::default();
+        fac.motion.end_reserve = reserve;
+        let p = plan(
+            engine,
+            &lm.mission,
+            &lm.legs,
+            &fac,
+            scale,
+            &PlanSettings::default(),
+            &|_, _| {},
+        )
+        .unwrap();
+        assert!(p.legs[0].feasible, "leg 2.1 has a setup at 1/669");
+        let out = dir.path().join(name);
+        let opts = MapOptions {
+            plan: Some(p),
+            ..Default::default()
+        };
+        let reports = map_mission(&lm, &fac, scale, engine, &opts, &out).unwrap();
+        assert_eq!(reports.len(), 1, "mapped whole");
+        let r = raffaello::robot::ros::export_all(
+            &out,
+            &dir.path().join(format!("{name}_robot")),
+            10,
+            raffaello::robot::ros::JobPolicy::SkipPlaceholder,
+            None,
+        )
+        .unwrap();
+        (
+            reports.into_iter().next().unwrap(),
+            r.pieces.into_iter().next().unwrap(),
+            out,
+        )
+    };
+    let (lines, piece0, _) = run(0.0, "plain", &mut engine);
+    println!("no reserve: runnable {} {:?}", piece0.runnable, piece0.refused.first());
+    assert!(lines.feasible && !piece0.runnable, "the case this reserve is for");
+    let (res, piece, out) = run(0.002, "reserve", &mut engine);
+    println!(
+        "2 mm reserve: runnable {} {:?}, cost {} vs {}",
+        piece.runnable,
+        piece.refused.first(),
+        res.cost,
+        lines.cost
+    );
+    assert!(res.feasible && piece.runnable, "{:?}", piece.refused);
+    assert!((res.cost - lines.cost).abs() < 0.01 * lines.cost);
+    // The rows of the first and last sample, judged afresh on the piece's own setup.
+    let fac = Facility::load(&out.join("legs/2.1/facility.toml")).unwrap();
+    assert_eq!(fac.motion.end_reserve, 0.002, "facility.toml carries the reserve");
+    let leg = &lm.legs[0];
+    let d = raffaello::mapping::LegData::new(leg.samples(&lm.mission), &fac, leg.hemisphere);
+    let ev = raffaello::constraints::Evaluator::new(&fac, scale, leg.hemisphere);
+    let e = raffaello::verdict::evaluate(&ev, &d, res.x, None, raffaello::verdict::BranchChoice::Best);
+    for k in [0, d.len() - 1] {
+        let worst = e.rows[k].iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        assert!(worst <= -0.002 + 1e-6 + 1e-9, "sample {k}: worst row {worst}");
+    }
+}
