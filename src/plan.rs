@@ -414,17 +414,18 @@ pub fn plan(
             for &c in order.iter().take(set.lamp_refine) {
                 for l in fac.lamp_refinements(&lamps[c], LAMP_REFINE_DIV) {
                     let same = |o: &LampPose| o.position == l.position && o.axis == l.axis;
-                    if lamps.iter().any(same) || found.iter().any(|(i, _)| same(&added[*i])) {
+                    if lamps.iter().any(same) {
+                        continue;
+                    }
+                    // One entry per refined pose, shared by the legs that reach it.
+                    let i = added.iter().position(same).unwrap_or(added.len());
+                    if found.iter().any(|(j, _)| *j == i) {
                         continue;
                     }
                     let sc = score_lamp(engine, mission, leg, &l, fac, scale, &rails, &points, set, &mut tally)?;
-                    let i = match added.iter().position(same) {
-                        Some(i) => i,
-                        None => {
-                            added.push(l);
-                            added.len() - 1
-                        }
-                    };
+                    if i == added.len() {
+                        added.push(l);
+                    }
                     found.push((i, sc));
                 }
             }

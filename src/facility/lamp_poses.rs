@@ -157,19 +157,7 @@ impl Facility {
         let Some(lp) = &self.lamp_poses else {
             return Ok((out, 0));
         };
-        let pose = |name: String, position: [f64; 3], aim: [f64; 3]| -> Option<LampPose> {
-            let d = v3(position) - v3(aim);
-            let n = d.norm();
-            if !(n.is_finite() && n > 1e-9 * (1.0 + v3(position).norm())) {
-                return None;
-            }
-            Some(LampPose {
-                name,
-                position,
-                axis: (d / n).into(),
-                family: None,
-            })
-        };
+        let pose = |name: String, position: [f64; 3], aim: [f64; 3]| aimed(name, position, aim, None);
         for (i, st) in lp.stands.iter().enumerate() {
             let field = format!("lamp_poses.stands[{i}]");
             if !(st.position.iter().chain(&st.aim).all(|v| v.is_finite())) {
@@ -249,14 +237,7 @@ impl Facility {
         let (sn, cs) = phi.to_radians().sin_cos();
         let position = [centre[0] + d * cs, centre[1] + d * sn, h];
         let aim = f.aim.unwrap_or([centre[0], centre[1], h]);
-        let a = v3(position) - v3(aim);
-        let n = a.norm();
-        (n.is_finite() && n > 1e-9 * (1.0 + v3(position).norm())).then(|| LampPose {
-            name,
-            position,
-            axis: (a / n).into(),
-            family: Some([phi, d, h]),
-        })
+        aimed(name, position, aim, Some([phi, d, h]))
     }
 
     /// The family poses around a family pose `seed` on a lattice `div` times finer than the
@@ -319,6 +300,19 @@ impl Facility {
             family: None,
         }
     }
+}
+
+/// The pose at `position` aimed at `aim` (`s_F` the unit vector from the aim to the lamp;
+/// `None` where the two coincide).
+fn aimed(name: String, position: [f64; 3], aim: [f64; 3], family: Option<[f64; 3]>) -> Option<LampPose> {
+    let d = v3(position) - v3(aim);
+    let n = d.norm();
+    (n.is_finite() && n > 1e-9 * (1.0 + v3(position).norm())).then(|| LampPose {
+        name,
+        position,
+        axis: (d / n).into(),
+        family,
+    })
 }
 
 /// `v` with at least `min` decimals and up to 4, trailing zeros trimmed beyond `min`: a refined
