@@ -13,7 +13,7 @@ O=results/hil/end_reserve.md
   echo "# Runnable runs with and without \`[motion] end_reserve\`"
   echo
   echo "Made by \`scripts/end_reserve.sh\`: per body, scale and reserve, \`plan\`, \`map --plan\` and"
-  echo "\`robot --every 10\` on the demo mission with the default facility plus \`[motion] end_reserve = R\`."
+  echo "\`robot --every 10\` on the demo mission with the default facility and \`[motion] end_reserve = R\` (0.002 is the default)."
   echo "Runnable: the run (approach, lead-in, mapped span, lead-out, return) and its rehearsal pass the"
   echo "verdict at every check step. Cost: mean mu1 over the pieces."
   echo
@@ -23,7 +23,7 @@ O=results/hil/end_reserve.md
     "$BIN" mission demo --body "$body" --out "$W/$body.csv" > /dev/null
     for s in 2000 669; do
       for r in 0 0.002; do
-        f="$W/f_$r.toml"; if [ "$r" = 0 ]; then : > "$f"; else printf '[motion]\nend_reserve = %s\n' "$r" > "$f"; fi
+        f="$W/f_$r.toml"; printf '[motion]\nend_reserve = %s\n' "$r" > "$f"
         k="${body}_${s}_$r"
         "$BIN" plan "$W/$body.csv" --scale "1/$s" --backend cpu --facility "$f" --out "$W/p_$k" > /dev/null 2>&1
         "$BIN" map "$W/$body.csv" --scale "1/$s" --backend cpu --facility "$f" --plan "$W/p_$k/plan.json" --out "$W/m_$k" > /dev/null 2>&1

@@ -792,6 +792,26 @@ pub fn markdown(p: &Plan) -> String {
     s
 }
 
+/// Characters per line of the top view's key.
+const KEY_WRAP: usize = 52;
+
+/// `t` broken at spaces into lines of at most `width` characters (a longer word stands alone).
+fn wrap_words(t: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for word in t.split(' ') {
+        let line = lines.last_mut().expect("one line");
+        if !line.is_empty() && line.len() + 1 + word.len() > width {
+            lines.push(word.to_string());
+        } else {
+            if !line.is_empty() {
+                line.push(' ');
+            }
+            line.push_str(word);
+        }
+    }
+    lines
+}
+
 /// Top view of the cage with the lamp poses the plan uses and the legs each one serves.
 pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result<(), crate::plot::PlotError> {
     use crate::plot::{render_png, series_color, FONT};
@@ -812,7 +832,15 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
         (span_y * px_per_m) as u32 + 30 + 50 + 40,
     );
     let list_w = 430u32;
-    let list_h = 60 + 24 * (p.legs.len() as u32 + 9);
+    // The key below the list: three fixed rows and one per pose used, wrapped.
+    let key_lines: usize = 3 + used
+        .iter()
+        .map(|&u| {
+            let legs: Vec<&str> = p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.as_str()).collect();
+            wrap_words(&format!("{}: legs {}", p.lamps[u].name, legs.join(", ")), KEY_WRAP).len()
+        })
+        .sum::<usize>();
+    let list_h = 60 + 24 * (p.legs.len() as u32 + 9) + 20 + 22 * (3 + used.len() as u32) + 19 * key_lines as u32;
     let size = (pw + list_w, ph.max(list_h));
     // Used poses at (nearly) the same x, y (stacked in height) are drawn apart: each later one
     // is moved by a fixed step along the direction away from the cage centre.
@@ -919,37 +947,39 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             } else {
                 format!("robot 1 at rail {r:.2} m")
             };
-            let series = chart.draw_series(std::iter::once(
+            chart.draw_series(std::iter::once(
                 EmptyElement::at((b.x, b.y))
                     + Circle::new((0, 0), 14, c1.filled())
                     + Text::new(label, (0, -20 - 20 * i as i32), text(15, HPos::Center, VPos::Bottom)),
             ))?;
-            if i == 0 {
-                series
-                    .label("robot 1 base (camera), at each rail position used")
-                    .legend(move |(x, y)| Circle::new((x, y), 6, c1.filled()));
-            }
         }
         let c2 = series_color(Robot::Mockup.index());
         let b2 = fac.base_position(Robot::Mockup, 0.0);
-        chart
-            .draw_series(std::iter::once(
-                EmptyElement::at((b2.x, b2.y))
-                    + Circle::new((0, 0), 14, c2.filled())
-                    + Text::new("robot 2 (mockup)", (0, -20), text(15, HPos::Center, VPos::Bottom)),
-            ))?
-            .label("robot 2 base (mockup)")
-            .legend(move |(x, y)| Circle::new((x, y), 6, c2.filled()));
+        chart.draw_series(std::iter::once(
+            EmptyElement::at((b2.x, b2.y))
+                + Circle::new((0, 0), 14, c2.filled())
+                + Text::new("robot 2 (mockup)", (0, -20), text(15, HPos::Center, VPos::Bottom)),
+        ))?;
         // Every candidate (grey), the used ones coloured with an arrow along the lamp axis
         // (horizontal part, towards the scene) and their name.
-        chart
-            .draw_series(
-                p.lamps
-                    .iter()
-                    .map(|l| Circle::new((l.position[0], l.position[1]), 4, RGBColor(170, 170, 170).filled())),
-            )?
-            .label("lamp candidates (every height at one dot)")
-            .legend(|(x, y)| Circle::new((x, y), 4, RGBColor(170, 170, 170).filled()));
+        chart.draw_series(
+            p.lamps
+                .iter()
+                .map(|l| Circle::new((l.position[0], l.position[1]), 4, RGBColor(170, 170, 170).filled())),
+        )?;
+        // Arrows and markers first; the names after, each placed where it overlaps no marker,
+        // arrow or earlier name (the first of a few offsets around its marker that fits).
+        let mut names: Vec<(String, (f64, f64), RGBColor)> = Vec::new();
+        let mut obstacles: Vec<(i32, i32)> = Vec::new();
+        let mut key_rows: Vec<(RGBColor, u32, String)> = vec![
+            (c1, 6, "robot 1 base (camera), at each rail position used".into()),
+            (c2, 6, "robot 2 base (mockup)".into()),
+            (
+                RGBColor(170, 170, 170),
+                4,
+                "lamp candidates (every height at one dot)".into(),
+            ),
+        ];
         for (k, (&u, &(x, y))) in used.iter().zip(&shown).enumerate() {
             let l = &p.lamps[u];
             // The robots keep the first two colours.
@@ -957,6 +987,7 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             let legs: Vec<&str> = p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.as_str()).collect();
             let (ax, ay) = (-l.axis[0], -l.axis[1]);
             let horiz = ax.hypot(ay);
+            let at = chart.backend_coord(&(x, y));
             if horiz > 1e-6 {
                 let len = 0.6 * horiz / l.axis.iter().map(|a| a * a).sum::<f64>().sqrt().max(1e-12);
                 let (ux, uy) = (ax / horiz, ay / horiz);
@@ -972,27 +1003,85 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
                     vec![tip, (back.0 + nx, back.1 + ny), (back.0 - nx, back.1 - ny)],
                     color.filled(),
                 )))?;
+                let end = chart.backend_coord(&tip);
+                for i in 0..=20 {
+                    let f = i as f64 / 20.0;
+                    obstacles.push((
+                        at.0 + ((end.0 - at.0) as f64 * f) as i32,
+                        at.1 + ((end.1 - at.1) as f64 * f) as i32,
+                    ));
+                }
             }
-            chart
-                .draw_series(std::iter::once(Circle::new((x, y), 10, color.filled())))?
-                .label(format!("{}: legs {}", l.name, legs.join(", ")))
-                .legend(move |(x, y)| Circle::new((x, y), 6, color.filled()));
+            chart.draw_series(std::iter::once(Circle::new((x, y), 10, color.filled())))?;
+            for (dx, dy) in [(-10, -10), (10, -10), (-10, 10), (10, 10), (0, 0)] {
+                obstacles.push((at.0 + dx, at.1 + dy));
+            }
+            key_rows.push((color, 6, format!("{}: legs {}", l.name, legs.join(", "))));
+            names.push((format!("{} (z {:.2} m)", l.name, l.position[2]), (x, y), color));
+        }
+        let name_style = TextStyle::from((FONT, 14).into_font());
+        let (tl, br) = (
+            chart.backend_coord(&(c.x[0], c.y[1])),
+            chart.backend_coord(&(c.x[1], c.y[0])),
+        );
+        let mut placed: Vec<[i32; 4]> = Vec::new();
+        for (label, (x, y), color) in &names {
+            let (w, h) = plot.estimate_text_size(label, &name_style)?;
+            let (w, h) = (w as i32, h as i32);
+            let at = chart.backend_coord(&(*x, *y));
+            let rect = |dx: i32, dy: i32, hp: HPos, vp: VPos| {
+                let x0 = if matches!(hp, HPos::Left) {
+                    at.0 + dx
+                } else {
+                    at.0 + dx - w
+                };
+                let y0 = if matches!(vp, VPos::Top) {
+                    at.1 + dy
+                } else {
+                    at.1 + dy - h
+                };
+                [x0, y0, x0 + w, y0 + h]
+            };
+            // Right-below, right-above, left-below, left-above, then further out; the first
+            // that hits nothing, else the one that hits least (a name over a name, or outside
+            // the cage, counts most).
+            let mut best: Option<(usize, (i32, i32, HPos, VPos))> = None;
+            for (dx, dy, hp, vp) in [
+                (14, 12, HPos::Left, VPos::Top),
+                (14, -12, HPos::Left, VPos::Bottom),
+                (-14, 12, HPos::Right, VPos::Top),
+                (-14, -12, HPos::Right, VPos::Bottom),
+                (14, 30, HPos::Left, VPos::Top),
+                (14, -30, HPos::Left, VPos::Bottom),
+                (-14, 30, HPos::Right, VPos::Top),
+                (-14, -30, HPos::Right, VPos::Bottom),
+            ] {
+                let r = rect(dx, dy, hp, vp);
+                let inside = r[0] >= tl.0 && r[2] <= br.0 && r[1] >= tl.1 && r[3] <= br.1;
+                let hits = obstacles
+                    .iter()
+                    .filter(|(ox, oy)| *ox >= r[0] && *ox <= r[2] && *oy >= r[1] && *oy <= r[3])
+                    .count()
+                    + 100
+                        * placed
+                            .iter()
+                            .filter(|o| o[0] < r[2] && r[0] < o[2] && o[1] < r[3] && r[1] < o[3])
+                            .count()
+                    + if inside { 0 } else { 10_000 };
+                if best.is_none_or(|(b, _)| hits < b) {
+                    best = Some((hits, (dx, dy, hp, vp)));
+                }
+                if hits == 0 {
+                    break;
+                }
+            }
+            let (_, (dx, dy, hp, vp)) = best.expect("offsets");
+            placed.push(rect(dx, dy, hp, vp));
             chart.draw_series(std::iter::once(
-                EmptyElement::at((x, y))
-                    + Text::new(
-                        format!("{} (z {:.2} m)", l.name, l.position[2]),
-                        (14, 12),
-                        text(14, HPos::Left, VPos::Top),
-                    ),
+                // In the pose's colour, so that a name placed away from its marker still says whose.
+                EmptyElement::at((*x, *y)) + Text::new(label.clone(), (dx, dy), text(14, hp, vp).color(color)),
             ))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()?;
         let style = TextStyle::from((FONT, 15).into_font());
         let mut y = 30;
         legend.draw(&Text::new("Legs: lamp pose, rail [m]", (10, y), style.clone()))?;
@@ -1021,6 +1110,20 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             "Poses at one x, y drawn apart, outwards.",
         ] {
             legend.draw(&Text::new(line, (10, y), style.clone()))?;
+            y += 22;
+        }
+        // The key: robots, candidates, then every pose used with its legs (wrapped).
+        y += 20;
+        let key_style = TextStyle::from((FONT, 14).into_font());
+        for (color, r, t) in key_rows {
+            legend.draw(&Circle::new((18, y + 8), r, color.filled()))?;
+            let lines = wrap_words(&t, KEY_WRAP);
+            for (i, line) in lines.iter().enumerate() {
+                if i > 0 {
+                    y += 19;
+                }
+                legend.draw(&Text::new(line.clone(), (32, y), key_style.clone()))?;
+            }
             y += 22;
         }
         Ok(())

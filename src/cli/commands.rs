@@ -448,6 +448,9 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
     if let Some(why) = r.as_ref().and_then(|r| r.jobs_skipped.as_ref()) {
         eprintln!("note: coordinated INFORM jobs not written: {why}");
     }
+    if let Some(r) = &r {
+        park_note(r);
+    }
     if json {
         print_json(&serde_json::to_value(&s)?);
     } else {
@@ -500,6 +503,33 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
     Ok(())
 }
 
+/// A warning where the export does not park at the facility's park pose, and the export's hint.
+fn park_note(r: &raffaello::robot::ros::RobotExportSummary) {
+    if let Some(h) = &r.hint {
+        eprintln!("hint: {h}");
+    }
+    let Some(c) = &r.park else { return };
+    if let Some(why) = &c.replaced {
+        eprintln!(
+            "warning: {why}; every run parks at robot 1 {:?} rad, robot 2 {:?} rad instead (worst row at park {} = {:.4}; setup_steps.md says how to make it the facility's)",
+            c.park_r1, c.park_r2, c.worst_row, c.worst_value
+        );
+    } else if c.worst_value > 0.0 {
+        eprintln!(
+            "warning: the facility file's park violates {} = {:.4} for these setups: the runs from it are refused{}",
+            c.worst_row,
+            c.worst_value,
+            match &c.suggested {
+                Some(q) => format!(
+                    "; a park that holds: [motion] park_r1 = {:?}, park_r2 = {:?}",
+                    q[0], q[1]
+                ),
+                None => "; no scanned park holds".into(),
+            }
+        );
+    }
+}
+
 /// `robot`: ROS trajectories, joint CSV and coordinated INFORM job of every piece.
 fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
     let policy = if a.allow_placeholder_pulses {
@@ -528,6 +558,7 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
     if let Some(why) = &r.jobs_skipped {
         eprintln!("note: INFORM jobs (.JBI) not written: {why}");
     }
+    park_note(&r);
     for p in r.pieces.iter().filter(|p| !p.runnable) {
         eprintln!(
             "note: leg {} is NOT runnable (written as .NOT_RUNNABLE.yaml, no JBI; --export-violating forces it): {}",

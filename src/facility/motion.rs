@@ -13,7 +13,9 @@
 //! leaning back, the forearm and the wrist folded down, away from the scene; chosen by a scan of
 //! the verdict over joint 1, 2, 3 and 5 values in the default facility (both rail ends, both
 //! scales and hemispheres: worst row -0.08 m) and checked by a unit test
-//! (`robot::motion::tests::default_park_passes_the_verdict_in_the_default_facility`).
+//! (`robot::motion::tests::default_park_passes_the_verdict_in_the_default_facility`). Where the
+//! default park fails for the export's setups (a large mockup), the export replaces it by a
+//! scanned one and says so; a park set here is kept ([`crate::robot::motion::choose_park`]).
 
 /// The `[motion]` table.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -43,17 +45,17 @@ pub struct MotionConfig {
     /// Time step at which the verdict checks the lead-in, lead-out, approach and return [s].
     pub check_step_s: f64,
     /// Reserve the mapping keeps on every row at the first and last sample of each piece, in
-    /// the row's own unit [m, rad, rad/s] (default 0: written only when set). The lead-in and
-    /// lead-out continue the mapped motion beyond its ends, so a piece that ends on a bound
-    /// (margin -1e-6) gets a run the verdict refuses by micrometres; a reserve of a few
-    /// millimetres leaves them room (`results/hil/`).
-    #[serde(skip_serializing_if = "is_zero")]
+    /// the row's own unit [m, rad, rad/s] (default [`END_RESERVE`]; 0: the rows may end on
+    /// their bounds, as the thesis' mapping does). The lead-in and lead-out continue the mapped
+    /// motion beyond its ends, so a piece that ends on a bound (margin -1e-6) gets a run the
+    /// verdict refuses by micrometres; 2 mm leave them room (`results/hil/end_reserve.md`).
     pub end_reserve: f64,
 }
 
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
+/// The default `[motion] end_reserve` [m, rad, rad/s]: with it 14 of 14 demo pieces are
+/// runnable at 1/2000 and 1/669 (Itokawa), against 11 and 6 without, for a mean cost higher by
+/// 1e-4 (`results/hil/end_reserve.md`).
+pub const END_RESERVE: f64 = 0.002;
 
 impl Default for MotionConfig {
     fn default() -> Self {
@@ -69,7 +71,7 @@ impl Default for MotionConfig {
             min_duration_s: 1.0,
             point_step_s: 0.1,
             check_step_s: 0.01,
-            end_reserve: 0.0,
+            end_reserve: END_RESERVE,
         }
     }
 }

@@ -873,6 +873,216 @@ pub fn check_rail_move(
     acc.finish()
 }
 
+/// How far inside every row a park pose chosen by [`choose_park`] keeps both robots (the
+/// default park's own margin in the default facility: the unit test below) [m or rad].
+pub const PARK_MARGIN: f64 = 0.05;
+
+/// Step of the park scan over joints L, U and B [rad], its half-width about the configured park
+/// [rad], and how many poses that keep the margin (nearest first) have their runs' approach and
+/// return checked.
+const PARK_SCAN_STEP: f64 = 0.1;
+const PARK_SCAN_HALF: f64 = 1.0;
+const PARK_SHORTLIST: usize = 48;
+
+/// The park pose an export uses, with its verdict over every piece's setup (lamp pose, mockup
+/// scale and hemisphere) and the whole rail travel.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ParkChoice {
+    pub park_r1: Joints,
+    pub park_r2: Joints,
+    /// The worst row at park over the setups and the travel (<= 0: it holds; > 0: the runs
+    /// from it are refused).
+    pub worst_row: String,
+    pub worst_value: f64,
+    /// Set where the built-in default park (`[motion]` not set in the facility file) violates
+    /// a row for these setups and a scanned park replaced it: the default's row and value.
+    pub replaced: Option<String>,
+    /// Where the facility file's own park violates a row: a scanned park that holds, which the
+    /// export does not use (the lab's park is never replaced) but suggests.
+    pub suggested: Option<[Joints; 2]>,
+    /// For a scanned park (used or suggested): of how many pieces the approach from it and the
+    /// return to it hold (pieces, of which held), the count the choice maximised.
+    pub approaches_hold: Option<[usize; 2]>,
+}
+
+/// The worst row (name index, value) of both robots at rest at `q` over `evs` and the rail at
+/// every 0.1 m of its travel (both ends included). The no-shadow row is about a frame and does
+/// not apply at park.
+fn park_worst(evs: &[Evaluator], q: &[Joints; 2]) -> (usize, f64) {
+    let end = GROUP_RANGES[Group::NoShadow.index()].0;
+    let mut worst = (0, f64::NEG_INFINITY);
+    for ev in evs {
+        let travel = ev.fac.rail.travel;
+        let n = (travel / 0.1).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let (g, _) = rows_on_rail(ev, travel * k as f64 / n as f64, 0.0, q, &[[0.0; 6]; 2], None);
+            for (i, v) in g[..end].iter().enumerate() {
+                let v = crate::constraints::sanitize(*v);
+                if v > worst.1 {
+                    worst = (i, v);
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// How many of `pieces` (each with its evaluator) have an approach from park `q` and a return
+/// to it that pass the verdict (a piece whose run cannot be planned counts as failing).
+fn approaches_holding(pieces: &[(MappedPiece, Evaluator)], q: &[Joints; 2]) -> usize {
+    pieces
+        .iter()
+        .filter(|(p, ev)| {
+            let mut p = p.clone();
+            p.facility.motion.park_r1 = q[0];
+            p.facility.motion.park_r2 = q[1];
+            let step = p.facility.motion.check_step_s;
+            plan_run(&p, 1).is_ok_and(|run| {
+                run.parts
+                    .iter()
+                    .filter(|pt| matches!(pt.kind, PartKind::Approach | PartKind::Return) && pt.polys.is_some())
+                    .all(|pt| check_part(ev, pt, step).passed())
+            })
+        })
+        .count()
+}
+
+/// The park pose for an export of `pieces`: the facility's (`[motion] park_r1, park_r2` of the
+/// first piece) where it holds at every piece's setup over the whole rail travel. Where it does
+/// not, [`scan_park`] looks for one that does; the scanned pose replaces the built-in default
+/// park (an assumption, [`crate::facility::motion::PARK`] for both arms), so that a large
+/// mockup (Bennu at 1/669) is not parked in the floor, and is only suggested for a park the
+/// facility file sets (the lab's own; its runs are refused, as the verdict says). `None` only
+/// without pieces.
+pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
+    let first = pieces.first()?;
+    let m = &first.facility.motion;
+    // One evaluator per distinct setup; the rail is scanned over its travel, so the pieces'
+    // own rail positions do not tell setups apart.
+    let mut seen: Vec<(crate::facility::Facility, f64, crate::roles::Hemisphere)> = Vec::new();
+    for p in pieces {
+        let mut f = p.facility.clone();
+        f.rail.position = 0.0;
+        let key = (f, p.scale, p.hemisphere);
+        if !seen.contains(&key) {
+            seen.push(key);
+        }
+    }
+    let evs: Vec<Evaluator> = seen.iter().map(|(f, s, h)| Evaluator::new(f, *s, *h)).collect();
+    let n = names();
+    let configured = [m.park_r1, m.park_r2];
+    let (i, v) = park_worst(&evs, &configured);
+    let mut c = ParkChoice {
+        park_r1: configured[0],
+        park_r2: configured[1],
+        worst_row: n[i].clone(),
+        worst_value: v,
+        replaced: None,
+        suggested: None,
+        approaches_hold: None,
+    };
+    if v <= 0.0 {
+        return Some(c);
+    }
+    let Some((q, (j, w), held)) = scan_park(pieces, &evs, configured) else {
+        return Some(c);
+    };
+    c.approaches_hold = held;
+    if configured == [crate::facility::motion::PARK; 2] {
+        c.replaced = Some(format!(
+            "the default park ([motion] park_r1, park_r2 not set) violates {} = {} for these setups",
+            n[i],
+            crate::constraints::value_text(v)
+        ));
+        c.park_r1 = q[0];
+        c.park_r2 = q[1];
+        c.worst_row = n[j].clone();
+        c.worst_value = w;
+    } else {
+        c.suggested = Some(q);
+    }
+    Some(c)
+}
+
+/// A scanned park: both arms' joints, its worst row (name index, value) and, where the approach
+/// and return were checked, (pieces, of which held).
+type ScannedPark = ([Joints; 2], (usize, f64), Option<[usize; 2]>);
+
+/// A park that holds where `configured` does not: a scan of joints L, U and B of one arm
+/// (robot 2 first, then robot 1; `PARK_SCAN_STEP` apart within `PARK_SCAN_HALF` of the
+/// configured values) takes the nearest `PARK_SHORTLIST` poses (in the largest joint change)
+/// that keep [`PARK_MARGIN`] inside every row over `evs`, and of those the one from which the
+/// most pieces' approach and return pass the verdict (ties: the nearest; the count is returned
+/// with it). Where no scanned pose keeps the margin, the one with the largest margin that holds
+/// at all. The scan's order is fixed, so the choice is deterministic.
+fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2]) -> Option<ScannedPark> {
+    use rayon::prelude::*;
+    let k = (PARK_SCAN_HALF / PARK_SCAN_STEP).round() as i32;
+    let mut offsets: Vec<[i32; 3]> = Vec::new();
+    for a in -k..=k {
+        for b in -k..=k {
+            for c in -k..=k {
+                offsets.push([a, b, c]);
+            }
+        }
+    }
+    let ring_of = |o: &[i32; 3]| o.iter().map(|x| x.unsigned_abs()).max().unwrap_or(0);
+    // Nearest first (the largest joint change, then the sum of changes).
+    offsets.sort_by_key(|o| (ring_of(o), o.iter().map(|x| x.abs()).sum::<i32>()));
+    let mut shortlist: Vec<([Joints; 2], (usize, f64))> = Vec::new();
+    let mut best: Option<([Joints; 2], (usize, f64))> = None;
+    'arms: for arm in [1usize, 0] {
+        for ring in 1..=k.unsigned_abs() {
+            let poses: Vec<[Joints; 2]> = offsets
+                .iter()
+                .filter(|o| ring_of(o) == ring)
+                .map(|o| {
+                    let mut q = configured;
+                    for (j, d) in [1usize, 2, 4].into_iter().zip(o) {
+                        // Rounded to 1e-6 rad, so that the pose prints as the scan's values.
+                        q[arm][j] = ((q[arm][j] + *d as f64 * PARK_SCAN_STEP) * 1e6).round() / 1e6;
+                    }
+                    q
+                })
+                .collect();
+            let worst: Vec<(usize, f64)> = poses.par_iter().map(|q| park_worst(evs, q)).collect();
+            for (q, w) in poses.into_iter().zip(worst) {
+                if best.is_none_or(|(_, (_, b))| w.1 < b) {
+                    best = Some((q, w));
+                }
+                if w.1 <= -PARK_MARGIN {
+                    shortlist.push((q, w));
+                }
+            }
+            if shortlist.len() >= PARK_SHORTLIST {
+                break 'arms;
+            }
+        }
+        if !shortlist.is_empty() {
+            break;
+        }
+    }
+    shortlist.truncate(PARK_SHORTLIST);
+    if shortlist.is_empty() {
+        return best.filter(|(_, (_, w))| *w <= 0.0).map(|(q, w)| (q, w, None));
+    }
+    let runs: Vec<(MappedPiece, Evaluator)> = pieces
+        .iter()
+        .map(|p| (p.clone(), Evaluator::new(&p.facility, p.scale, p.hemisphere)))
+        .collect();
+    let held: Vec<usize> = shortlist
+        .par_iter()
+        .map(|(q, _)| approaches_holding(&runs, q))
+        .collect();
+    // The most pieces held; the first (nearest) among equals.
+    let (j, h) = held
+        .iter()
+        .enumerate()
+        .fold((0, 0), |acc, (j, h)| if *h > acc.1 { (j, *h) } else { acc });
+    let (q, w) = shortlist[j];
+    Some((q, w, Some([pieces.len(), h])))
+}
+
 /// Duration of a rest-to-rest rail move of `d` metres within `[motion]`'s rail limits [s].
 pub fn rail_move_duration(m: &MotionConfig, d: f64) -> f64 {
     let d = d.abs();

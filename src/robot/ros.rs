@@ -484,6 +484,12 @@ pub struct RobotExportSummary {
     pub placeholder_pulses: Option<String>,
     /// The manual steps between pieces (`setup_steps.md`).
     pub setup_steps: String,
+    /// Advice where pieces are refused in the motion around the mapped span and the mapping
+    /// kept no reserve there (`[motion] end_reserve = 0`).
+    pub hint: Option<String>,
+    /// The park pose every run starts and ends at ([`motion::choose_park`]), its verdict, and
+    /// whether it replaced the default park or suggests one for the facility file's.
+    pub park: Option<motion::ParkChoice>,
 }
 
 /// How [`export_all`] treats the INFORM jobs.
@@ -570,10 +576,19 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         }
         .into());
     }
-    let pieces: Vec<MappedPiece> = dirs
+    let mut pieces: Vec<MappedPiece> = dirs
         .iter()
         .map(|d| read_piece(d).map_err(RobotExportError::from))
         .collect::<Result<_, _>>()?;
+    // One park pose for the whole export: the facility's where it holds for every piece's
+    // setup, else the nearest scanned one that does (said in the summary and the setup steps).
+    let park = motion::choose_park(&pieces);
+    if let Some(c) = park.as_ref().filter(|c| c.replaced.is_some()) {
+        for p in &mut pieces {
+            p.facility.motion.park_r1 = c.park_r1;
+            p.facility.motion.park_r2 = c.park_r2;
+        }
+    }
     // The calibration: one per export (from the first piece's facility; all must agree).
     let table = pieces[0].facility.controller.clone();
     for p in &pieces[1..] {
@@ -601,12 +616,39 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         jobs_skipped: cal.as_ref().err().cloned(),
         placeholder_pulses: cal.as_ref().ok().and_then(|(_, w)| w.clone()),
         setup_steps: "setup_steps.md".into(),
+        hint: None,
+        park,
     };
     for p in &pieces {
         let stem = crate::dataset::file_stem(&p.leg);
         summary.pieces.push(export_piece(p, out, &stem, o, &cal)?);
     }
-    let steps = setup_steps(&pieces, &summary.pieces);
+    // Refusals in the blends and moves around the mapped span, of pieces mapped without a
+    // reserve at their ends: the mapping left those parts no room.
+    let blends = summary
+        .pieces
+        .iter()
+        .zip(&pieces)
+        .filter(|(e, p)| {
+            p.facility.motion.end_reserve == 0.0
+                && e.refused.iter().any(|r| {
+                    let r = r.strip_prefix("rehearsal: ").unwrap_or(r);
+                    ["approach:", "lead_in:", "lead_out:", "return:"]
+                        .iter()
+                        .any(|k| r.starts_with(k))
+                })
+        })
+        .count();
+    if blends > 0 {
+        summary.hint = Some(format!(
+            "{blends} of {} pieces are refused in the motion around the mapped span, and they were mapped with \
+             `[motion] end_reserve = 0`: mapping with the default `end_reserve = {}` keeps that much on every \
+             row at each piece's first and last sample, room for the lead-in and lead-out",
+            pieces.len(),
+            crate::facility::motion::END_RESERVE
+        ));
+    }
+    let steps = setup_steps(&pieces, &summary.pieces, summary.park.as_ref());
     write_atomic(&out.join("setup_steps.md"), steps.as_bytes())?;
     crate::io::write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
@@ -747,8 +789,50 @@ fn export_piece(
 /// The manual steps before and between the pieces, in order (`setup_steps.md`): lamp stand,
 /// mockup mount (hemisphere, scale), the rail move at park (checked by the verdict along the
 /// travel), then the run.
-pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport]) -> String {
+pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport], park: Option<&motion::ParkChoice>) -> String {
     let mut s = String::from("# Setup steps, in order\n\n");
+    let deg = |q: &[f64; 6]| {
+        q.iter()
+            .map(|v| format!("{:.1}", v.to_degrees()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let Some(c) = park {
+        let rad = |q: &[f64; 6]| q.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(", ");
+        let held = match c.approaches_hold {
+            Some([n, h]) => format!(
+                " and, of the nearest such poses, lets the most pieces' approach and return pass the verdict ({h} of {n})"
+            ),
+            None => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "Park: robot 1 ({}) deg, robot 2 ({}) deg, joints S, L, U, R, B, T; worst row at park over every piece's setup and the whole rail travel: {} = {}{}.\n",
+            deg(&c.park_r1),
+            deg(&c.park_r2),
+            c.worst_row,
+            crate::constraints::value_text(c.worst_value),
+            if c.worst_value > 0.0 { " (VIOLATED: the runs from it are refused)" } else { "" }
+        );
+        if let Some(why) = &c.replaced {
+            let _ = writeln!(
+                s,
+                "**This is not the default park:** {why}. The export parks at a pose of a scan of joints L, U and B near it that keeps {} inside every row{held}. Teach it as the park on the controller, or set `[motion] park_r1 = [{}]` and `park_r2 = [{}]` (rad) in the facility file.\n",
+                motion::PARK_MARGIN,
+                rad(&c.park_r1),
+                rad(&c.park_r2)
+            );
+        }
+        if let Some(q) = &c.suggested {
+            let _ = writeln!(
+                s,
+                "**The facility file's park violates a row for these setups** and is kept (the lab's park is not replaced). A park near it that keeps {} inside every row{held}: `[motion] park_r1 = [{}]`, `park_r2 = [{}]` (rad).\n",
+                motion::PARK_MARGIN,
+                rad(&q[0]),
+                rad(&q[1])
+            );
+        }
+    }
     if pieces.iter().any(|p| p.rail_moves()) {
         s.push_str(
             "Every piece starts and ends with both robots at rest at the park pose ([motion] park_r1, park_r2). \

@@ -225,7 +225,18 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
         "{e}"
     );
     assert!(e.contains("at t = 0.000 s"), "{e}");
+    // The facility file's park is the lab's: kept, and a park that holds is suggested.
+    assert!(
+        e.contains("the facility file's park violates") && e.contains("a park that holds"),
+        "{e}"
+    );
     let r = dir.path().join("robot");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["park"]["park_r2"][1].as_f64(), Some(0.0), "kept");
+    assert!(summary["park"]["replaced"].is_null() && summary["park"]["suggested"].is_array());
+    assert!(std::fs::read_to_string(r.join("setup_steps.md"))
+        .unwrap()
+        .contains("VIOLATED"));
     assert!(r.join("1.1.NOT_RUNNABLE.yaml").is_file() && !r.join("1.1.yaml").exists());
     assert!(!r.join("1.1.JBI").exists());
     let text = std::fs::read_to_string(r.join("1.1.NOT_RUNNABLE.yaml")).unwrap();
@@ -490,16 +501,23 @@ fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
             None,
         )
         .unwrap();
+        let hint = r.hint.clone();
         (
             reports.into_iter().next().unwrap(),
             r.pieces.into_iter().next().unwrap(),
             out,
+            hint,
         )
     };
-    let (lines, piece0, _) = run(0.0, "plain", &mut engine);
+    let (lines, piece0, _, hint) = run(0.0, "plain", &mut engine);
     println!("no reserve: runnable {} {:?}", piece0.runnable, piece0.refused.first());
     assert!(lines.feasible && !piece0.runnable, "the case this reserve is for");
-    let (res, piece, out) = run(0.002, "reserve", &mut engine);
+    assert!(
+        hint.is_some_and(|h| h.contains("end_reserve = 0.002")),
+        "the export says what helps"
+    );
+    let (res, piece, out, hint) = run(0.002, "reserve", &mut engine);
+    assert_eq!(hint, None);
     println!(
         "2 mm reserve: runnable {} {:?}, cost {} vs {}",
         piece.runnable,
@@ -520,4 +538,117 @@ fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
         let worst = e.rows[k].iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         assert!(worst <= -0.002 + 1e-6 + 1e-9, "sample {k}: worst row {worst}");
     }
+}
+
+/// The park for a large mockup: Bennu at 1/669 is 0.37 m across its largest semi-axis, and the
+/// facility's park puts it 0.116 m into the floor margin, so every run would be refused at
+/// t = 0. The export scans a park that keeps the margin and lets the approach and return pass,
+/// uses it for every part it writes (the run starts and ends there), and says so; the park it
+/// chose, judged afresh over the whole rail travel, holds. A facility park that holds (the
+/// Itokawa mockup) is kept as it is.
+#[test]
+fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
+    use raffaello::app::{load_mission, map_mission, mission_demo, MapOptions};
+    use raffaello::explore::{Backend, Engine};
+    use raffaello::plan::{plan, PlanSettings};
+    use raffaello::robot::motion::{rows_at, PARK_MARGIN};
+    let dir = tempfile::tempdir().unwrap();
+    let scale = 1.0 / 669.0;
+    let mut engine = Engine::new(Backend::Cpu).unwrap();
+    let mut export = |body, name: &str| {
+        let m = dir.path().join(format!("{name}.csv"));
+        mission_demo(&m, body).unwrap();
+        let mut lm = load_mission(&m).unwrap();
+        lm.legs.retain(|l| l.id == "1.2");
+        // The built-in facility with the mission's body as the mockup (as the commands do).
+        let fac = lm.facility(None).unwrap();
+        let p = plan(
+            &mut engine,
+            &lm.mission,
+            &lm.legs,
+            &fac,
+            scale,
+            &PlanSettings::default(),
+            &|_, _| {},
+        )
+        .unwrap();
+        assert!(p.legs[0].feasible, "{name}: leg 1.2 has a setup at 1/669");
+        let out = dir.path().join(name);
+        let opts = MapOptions {
+            plan: Some(p),
+            ..Default::default()
+        };
+        let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, &out).unwrap();
+        assert!(reports.len() == 1 && reports[0].feasible, "{name}: mapped whole");
+        let robot = dir.path().join(format!("{name}_robot"));
+        let r = raffaello::robot::ros::export_all(
+            &out,
+            &robot,
+            10,
+            raffaello::robot::ros::JobPolicy::SkipPlaceholder,
+            None,
+        )
+        .unwrap();
+        (r, out, robot, lm, fac)
+    };
+    let (r, _, robot, _, fac) = export(raffaello::mission::demo::Body::Itokawa, "itokawa");
+    let park = r.park.expect("a park");
+    assert!(park.replaced.is_none(), "{park:?}");
+    assert_eq!([park.park_r1, park.park_r2], [fac.motion.park_r1, fac.motion.park_r2]);
+    assert!(!std::fs::read_to_string(robot.join("setup_steps.md"))
+        .unwrap()
+        .contains("not the default park"));
+
+    let (r, out, robot, lm, fac) = export(raffaello::mission::demo::Body::Bennu, "bennu");
+    let park = r.park.clone().expect("a park");
+    println!("bennu 1/669 park: {park:?}");
+    let why = park.replaced.as_deref().expect("replaced");
+    assert!(why.contains("cage.floor.robot2.payload"), "{why}");
+    assert_ne!(park.park_r2, fac.motion.park_r2);
+    assert!(park.worst_value <= -PARK_MARGIN, "{park:?}");
+    assert_eq!(park.approaches_hold, Some([1, 1]));
+    let piece = &r.pieces[0];
+    assert!(piece.runnable, "{:?}", piece.refused);
+    // Judged afresh: the piece's own setup (its lamp, mockup and hemisphere), the rail at every
+    // 5 cm of its travel, both robots at rest at the chosen park; the facility's park fails.
+    let pfac = Facility::load(&out.join("legs/1.2/facility.toml")).unwrap();
+    let worst_over_travel = |q: [[f64; 6]; 2]| {
+        let end = raffaello::constraints::GROUP_RANGES[raffaello::constraints::Group::NoShadow.index()].0;
+        (0..=40)
+            .map(|k| {
+                let mut f = pfac.clone();
+                f.rail.position = f.rail.travel * k as f64 / 40.0;
+                let ev = raffaello::constraints::Evaluator::new(&f, scale, lm.legs[0].hemisphere);
+                rows_at(&ev, &q, &[[0.0; 6]; 2], None).0[..end]
+                    .iter()
+                    .cloned()
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    assert!(worst_over_travel([park.park_r1, park.park_r2]) <= -PARK_MARGIN + 1e-12);
+    assert!(worst_over_travel([pfac.motion.park_r1, pfac.motion.park_r2]) > 0.1);
+    // The written run starts and ends at the chosen park (positions of the first and last point).
+    let yaml = std::fs::read_to_string(robot.join("1.2.yaml")).unwrap();
+    let msg: serde_yaml::Value = serde_yaml::from_str(&yaml).unwrap();
+    let points = msg["points"].as_sequence().unwrap();
+    for pt in [&points[0], points.last().unwrap()] {
+        let pos: Vec<f64> = pt["positions"]
+            .as_sequence()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        for j in 0..6 {
+            assert!(
+                (pos[1 + j] - park.park_r1[j]).abs() < 1e-9 && (pos[7 + j] - park.park_r2[j]).abs() < 1e-9,
+                "{pos:?}"
+            );
+        }
+    }
+    let steps = std::fs::read_to_string(robot.join("setup_steps.md")).unwrap();
+    assert!(
+        steps.contains("This is not the default park") && steps.contains("park_r2 = ["),
+        "{steps}"
+    );
 }
