@@ -455,6 +455,56 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
     assert!(lines.contains(&"WAIT IN#(3)=ON"));
 }
 
+/// Plan the legs of `lm` on `fac` at `scale`, map them on the plan into `dir/name` (asserting
+/// that every leg maps whole) and export the robots into `dir/name_robot`.
+fn plan_map_export(
+    lm: &raffaello::app::LoadedMission,
+    fac: &Facility,
+    scale: f64,
+    engine: &mut raffaello::explore::Engine,
+    dir: &Path,
+    name: &str,
+) -> (
+    Vec<raffaello::products::LegReport>,
+    raffaello::robot::ros::RobotExportSummary,
+    PathBuf,
+    PathBuf,
+) {
+    use raffaello::app::{map_mission, MapOptions};
+    use raffaello::plan::{plan, PlanSettings};
+    let p = plan(
+        engine,
+        &lm.mission,
+        &lm.legs,
+        fac,
+        scale,
+        &PlanSettings::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    assert!(p.legs.iter().all(|l| l.feasible), "{name}: every leg has a setup");
+    let out = dir.join(name);
+    let opts = MapOptions {
+        plan: Some(p),
+        ..Default::default()
+    };
+    let reports = map_mission(lm, fac, scale, engine, &opts, &out).unwrap();
+    assert!(
+        reports.len() == lm.legs.len() && reports.iter().all(|r| r.feasible),
+        "{name}: mapped whole"
+    );
+    let robot = dir.join(format!("{name}_robot"));
+    let r = raffaello::robot::ros::export_all(
+        &out,
+        &robot,
+        10,
+        raffaello::robot::ros::JobPolicy::SkipPlaceholder,
+        None,
+    )
+    .unwrap();
+    (reports, r, out, robot)
+}
+
 /// `[motion] end_reserve`: leg 2.1 of the demo at 1/669 on its planned setup ends on
 /// `cage.floor.robot1.forearm` (margin -1e-6), and its approach and lead-in cross it by
 /// micrometres, so the run is refused; mapped with a 2 mm reserve at the piece's first and last
@@ -462,9 +512,8 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
 /// maps on every sample, and the run is accepted.
 #[test]
 fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
-    use raffaello::app::{load_mission, map_mission, mission_demo, MapOptions};
+    use raffaello::app::{load_mission, mission_demo};
     use raffaello::explore::{Backend, Engine};
-    use raffaello::plan::{plan, PlanSettings};
     let dir = tempfile::tempdir().unwrap();
     let m = dir.path().join("itokawa.csv");
     mission_demo(&m, raffaello::mission::demo::Body::Itokawa).unwrap();
@@ -475,32 +524,7 @@ fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
     let run = |reserve: f64, name: &str, engine: &mut Engine| {
         let mut fac = Facility::default();
         fac.motion.end_reserve = reserve;
-        let p = plan(
-            engine,
-            &lm.mission,
-            &lm.legs,
-            &fac,
-            scale,
-            &PlanSettings::default(),
-            &|_, _| {},
-        )
-        .unwrap();
-        assert!(p.legs[0].feasible, "leg 2.1 has a setup at 1/669");
-        let out = dir.path().join(name);
-        let opts = MapOptions {
-            plan: Some(p),
-            ..Default::default()
-        };
-        let reports = map_mission(&lm, &fac, scale, engine, &opts, &out).unwrap();
-        assert_eq!(reports.len(), 1, "mapped whole");
-        let r = raffaello::robot::ros::export_all(
-            &out,
-            &dir.path().join(format!("{name}_robot")),
-            10,
-            raffaello::robot::ros::JobPolicy::SkipPlaceholder,
-            None,
-        )
-        .unwrap();
+        let (reports, r, out, _) = plan_map_export(&lm, &fac, scale, engine, dir.path(), name);
         let hint = r.hint.clone();
         (
             reports.into_iter().next().unwrap(),
@@ -548,9 +572,8 @@ fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
 /// Itokawa mockup) is kept as it is.
 #[test]
 fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
-    use raffaello::app::{load_mission, map_mission, mission_demo, MapOptions};
+    use raffaello::app::{load_mission, mission_demo};
     use raffaello::explore::{Backend, Engine};
-    use raffaello::plan::{plan, PlanSettings};
     use raffaello::robot::motion::{rows_at, PARK_MARGIN};
     let dir = tempfile::tempdir().unwrap();
     let scale = 1.0 / 669.0;
@@ -562,33 +585,7 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
         lm.legs.retain(|l| l.id == "1.2");
         // The built-in facility with the mission's body as the mockup (as the commands do).
         let fac = lm.facility(None).unwrap();
-        let p = plan(
-            &mut engine,
-            &lm.mission,
-            &lm.legs,
-            &fac,
-            scale,
-            &PlanSettings::default(),
-            &|_, _| {},
-        )
-        .unwrap();
-        assert!(p.legs[0].feasible, "{name}: leg 1.2 has a setup at 1/669");
-        let out = dir.path().join(name);
-        let opts = MapOptions {
-            plan: Some(p),
-            ..Default::default()
-        };
-        let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, &out).unwrap();
-        assert!(reports.len() == 1 && reports[0].feasible, "{name}: mapped whole");
-        let robot = dir.path().join(format!("{name}_robot"));
-        let r = raffaello::robot::ros::export_all(
-            &out,
-            &robot,
-            10,
-            raffaello::robot::ros::JobPolicy::SkipPlaceholder,
-            None,
-        )
-        .unwrap();
+        let (_, r, out, robot) = plan_map_export(&lm, &fac, scale, &mut engine, dir.path(), name);
         (r, out, robot, lm, fac)
     };
     let (r, _, robot, _, fac) = export(raffaello::mission::demo::Body::Itokawa, "itokawa");
