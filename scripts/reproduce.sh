@@ -61,6 +61,8 @@ for d in "$R"/explore/*/scale_*; do
   case "$d" in */5.1/*) ;; *) rm -f "$d"/grid.csv "$d"/domain_x2_*.png "$d"/cost_x2_*.png ;; esac
 done
 find "$R"/dataset_1_2000/frames -type f ! -name "5.1_*" -delete
+# The dataset's robot export: its summary and setup steps, and every file of piece 5.1.
+find "$R"/dataset_1_2000/robot -type f ! -name "5.1*" ! -name summary.json ! -name setup_steps.md -delete
 
 scripts/results_readme.sh > results/README.md
 echo "regenerated $R and results/README.md" >&2
