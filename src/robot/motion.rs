@@ -947,7 +947,8 @@ fn approaches_holding(pieces: &[(MappedPiece, Evaluator)], q: &[Joints; 2]) -> u
         .count()
 }
 
-/// The park pose for an export of `pieces`: the facility's (`[motion] park_r1, park_r2` of the
+/// The park pose for the pieces of a map (the export passes all of them, exported or not, so
+/// that every export of one map parks alike): the facility's (`[motion] park_r1, park_r2` of the
 /// first piece) where it holds at every piece's setup over the whole rail travel. Where it does
 /// not, [`scan_park`] looks for one that does; the scanned pose replaces the built-in default
 /// park (an assumption, [`crate::facility::motion::PARK`] for both arms), so that a large

@@ -558,17 +558,17 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         path: legs_dir.clone(),
         source: e,
     })?;
-    let mut dirs: Vec<PathBuf> = rd
+    let mut all: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join("trajectory.csv").is_file())
-        .filter(|p| {
-            o.pieces
-                .as_ref()
-                .is_none_or(|only| only.iter().any(|n| *n == folder_name(p)))
-        })
         .collect();
-    dirs.sort();
-    if dirs.is_empty() {
+    all.sort();
+    let exported = |p: &Path| {
+        o.pieces
+            .as_ref()
+            .is_none_or(|only| only.iter().any(|n| *n == folder_name(p)))
+    };
+    if !all.iter().any(|d| exported(d)) {
         return Err(RobotExportError::Bad {
             path: legs_dir,
             line: 0,
@@ -576,13 +576,15 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         }
         .into());
     }
-    let mut pieces: Vec<MappedPiece> = dirs
+    let every_piece: Vec<MappedPiece> = all
         .iter()
         .map(|d| read_piece(d).map_err(RobotExportError::from))
         .collect::<Result<_, _>>()?;
-    // One park pose for the whole export: the facility's where it holds for every piece's
-    // setup, else the nearest scanned one that does (said in the summary and the setup steps).
-    let park = motion::choose_park(&pieces);
+    // One park pose for the map: the facility's where it holds for every piece's setup, else
+    // the nearest scanned one that does (said in the summary and the setup steps). Chosen over
+    // every piece of the map, exported or not, so that `robot` and `dataset` park alike.
+    let park = motion::choose_park(&every_piece);
+    let mut pieces: Vec<MappedPiece> = every_piece.into_iter().filter(|p| exported(&p.dir)).collect();
     if let Some(c) = park.as_ref().filter(|c| c.replaced.is_some()) {
         for p in &mut pieces {
             p.facility.motion.park_r1 = c.park_r1;

@@ -578,17 +578,17 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
     let dir = tempfile::tempdir().unwrap();
     let scale = 1.0 / 669.0;
     let mut engine = Engine::new(Backend::Cpu).unwrap();
-    let mut export = |body, name: &str| {
+    let mut export = |body, name: &str, ids: &[&str]| {
         let m = dir.path().join(format!("{name}.csv"));
         mission_demo(&m, body).unwrap();
         let mut lm = load_mission(&m).unwrap();
-        lm.legs.retain(|l| l.id == "1.2");
+        lm.legs.retain(|l| ids.contains(&l.id.as_str()));
         // The built-in facility with the mission's body as the mockup (as the commands do).
         let fac = lm.facility(None).unwrap();
         let (_, r, out, robot) = plan_map_export(&lm, &fac, scale, &mut engine, dir.path(), name);
         (r, out, robot, lm, fac)
     };
-    let (r, _, robot, _, fac) = export(raffaello::mission::demo::Body::Itokawa, "itokawa");
+    let (r, _, robot, _, fac) = export(raffaello::mission::demo::Body::Itokawa, "itokawa", &["1.2"]);
     let park = r.park.expect("a park");
     assert!(park.replaced.is_none(), "{park:?}");
     assert_eq!([park.park_r1, park.park_r2], [fac.motion.park_r1, fac.motion.park_r2]);
@@ -596,16 +596,28 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
         .unwrap()
         .contains("not the default park"));
 
-    let (r, out, robot, lm, fac) = export(raffaello::mission::demo::Body::Bennu, "bennu");
+    let (r, out, robot, lm, fac) = export(raffaello::mission::demo::Body::Bennu, "bennu", &["1.2", "2.1"]);
     let park = r.park.clone().expect("a park");
     println!("bennu 1/669 park: {park:?}");
     let why = park.replaced.as_deref().expect("replaced");
     assert!(why.contains("cage.floor.robot2.payload"), "{why}");
     assert_ne!(park.park_r2, fac.motion.park_r2);
     assert!(park.worst_value <= -PARK_MARGIN, "{park:?}");
-    assert_eq!(park.approaches_hold, Some([1, 1]));
-    let piece = &r.pieces[0];
-    assert!(piece.runnable, "{:?}", piece.refused);
+    assert_eq!(park.approaches_hold, Some([2, 2]));
+    for piece in &r.pieces {
+        assert!(piece.runnable, "{}: {:?}", piece.leg, piece.refused);
+    }
+    // The park belongs to the map: an export of one of its pieces (as `dataset` makes) parks alike.
+    let one = raffaello::robot::ros::export_all(
+        &out,
+        &dir.path().join("bennu_one"),
+        10,
+        raffaello::robot::ros::JobPolicy::SkipPlaceholder,
+        Some(&["2.1".to_string()]),
+    )
+    .unwrap();
+    assert_eq!(one.pieces.len(), 1);
+    assert_eq!(one.park, r.park);
     // Judged afresh: the piece's own setup (its lamp, mockup and hemisphere), the rail at every
     // 5 cm of its travel, both robots at rest at the chosen park; the facility's park fails.
     let pfac = Facility::load(&out.join("legs/1.2/facility.toml")).unwrap();
