@@ -832,15 +832,26 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
         (span_y * px_per_m) as u32 + 30 + 50 + 40,
     );
     let list_w = 430u32;
-    // The key below the list: three fixed rows and one per pose used, wrapped.
-    let key_lines: usize = 3 + used
+    // The key below the list: three fixed rows and one per pose used (with its legs), wrapped.
+    let pose_keys: Vec<String> = used
         .iter()
         .map(|&u| {
             let legs: Vec<&str> = p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.as_str()).collect();
-            wrap_words(&format!("{}: legs {}", p.lamps[u].name, legs.join(", ")), KEY_WRAP).len()
+            format!("{}: legs {}", p.lamps[u].name, legs.join(", "))
         })
-        .sum::<usize>();
-    let list_h = 60 + 24 * (p.legs.len() as u32 + 9) + 20 + 22 * (3 + used.len() as u32) + 19 * key_lines as u32;
+        .collect();
+    let fixed_keys = [
+        "robot 1 base (camera), at each rail position used",
+        "robot 2 base (mockup)",
+        "lamp candidates (every height at one dot)",
+    ];
+    let key_h: u32 = fixed_keys
+        .iter()
+        .copied()
+        .chain(pose_keys.iter().map(String::as_str))
+        .map(|t| 22 + 19 * (wrap_words(t, KEY_WRAP).len() as u32 - 1))
+        .sum();
+    let list_h = 60 + 24 * (p.legs.len() as u32 + 9) + 20 + key_h;
     let size = (pw + list_w, ph.max(list_h));
     // Used poses at (nearly) the same x, y (stacked in height) are drawn apart: each later one
     // is moved by a fixed step along the direction away from the cage centre.
@@ -971,20 +982,15 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
         // arrow or earlier name (the first of a few offsets around its marker that fits).
         let mut names: Vec<(String, (f64, f64), RGBColor)> = Vec::new();
         let mut obstacles: Vec<(i32, i32)> = Vec::new();
-        let mut key_rows: Vec<(RGBColor, u32, String)> = vec![
-            (c1, 6, "robot 1 base (camera), at each rail position used".into()),
-            (c2, 6, "robot 2 base (mockup)".into()),
-            (
-                RGBColor(170, 170, 170),
-                4,
-                "lamp candidates (every height at one dot)".into(),
-            ),
+        let mut key_rows: Vec<(RGBColor, u32, &str)> = vec![
+            (c1, 6, fixed_keys[0]),
+            (c2, 6, fixed_keys[1]),
+            (RGBColor(170, 170, 170), 4, fixed_keys[2]),
         ];
         for (k, (&u, &(x, y))) in used.iter().zip(&shown).enumerate() {
             let l = &p.lamps[u];
             // The robots keep the first two colours.
             let color = series_color(2 + k % 8);
-            let legs: Vec<&str> = p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.as_str()).collect();
             let (ax, ay) = (-l.axis[0], -l.axis[1]);
             let horiz = ax.hypot(ay);
             let at = chart.backend_coord(&(x, y));
@@ -1016,7 +1022,7 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
             for (dx, dy) in [(-10, -10), (10, -10), (-10, 10), (10, 10), (0, 0)] {
                 obstacles.push((at.0 + dx, at.1 + dy));
             }
-            key_rows.push((color, 6, format!("{}: legs {}", l.name, legs.join(", "))));
+            key_rows.push((color, 6, pose_keys[k].as_str()));
             names.push((format!("{} (z {:.2} m)", l.name, l.position[2]), (x, y), color));
         }
         let name_style = TextStyle::from((FONT, 14).into_font());
@@ -1117,7 +1123,7 @@ pub fn plot_top_view(path: &std::path::Path, p: &Plan, fac: &Facility) -> Result
         let key_style = TextStyle::from((FONT, 14).into_font());
         for (color, r, t) in key_rows {
             legend.draw(&Circle::new((18, y + 8), r, color.filled()))?;
-            let lines = wrap_words(&t, KEY_WRAP);
+            let lines = wrap_words(t, KEY_WRAP);
             for (i, line) in lines.iter().enumerate() {
                 if i > 0 {
                     y += 19;

@@ -512,8 +512,7 @@ fn tempfile_dir(out: &Path) -> Option<PathBuf> {
 }
 
 /// Write the replay page (and, with a dataset, the frame animation) of one piece into `out`.
-pub fn write_view(piece_dir: &Path, dataset: Option<&Path>, out: &Path) -> Result<ViewReport, ViewError> {
-    let p = read_piece(piece_dir)?;
+pub fn write_view(p: &MappedPiece, dataset: Option<&Path>, out: &Path) -> Result<ViewReport, ViewError> {
     let stem = file_stem(&p.leg);
     let frames = dataset.map(|d| dataset_frames(d, &stem, p.len())).unwrap_or_default();
     if let (Some(d), true) = (dataset, frames.is_empty()) {
@@ -526,7 +525,7 @@ pub fn write_view(piece_dir: &Path, dataset: Option<&Path>, out: &Path) -> Resul
         });
     }
     crate::io::create_dir_all(out)?;
-    let (html, g_diff) = page(&p, &frames)?;
+    let (html, g_diff) = page(p, &frames)?;
     let page_path = out.join(format!("{stem}.html"));
     crate::io::write_atomic(&page_path, html.as_bytes())?;
     let (mut apng, mut mp4) = (None, None);
@@ -550,15 +549,26 @@ pub fn write_view(piece_dir: &Path, dataset: Option<&Path>, out: &Path) -> Resul
     })
 }
 
-/// Pages of every piece of `map_dir/legs/*` (or only `leg`).
+/// Pages of every piece of `map_dir/legs/*` (or only `leg`). The runs on the pages start from
+/// the park the robot export uses ([`crate::robot::motion::apply_park`] over every piece of the
+/// map).
 pub fn view_cmd(
     map_dir: &Path,
     leg: Option<&str>,
     dataset: Option<&Path>,
     out: &Path,
 ) -> Result<Vec<ViewReport>, ViewError> {
-    let dirs = crate::products::piece_dirs(map_dir, leg)?;
-    dirs.iter().map(|d| write_view(d, dataset, out)).collect()
+    let shown = crate::products::piece_dirs(map_dir, leg)?;
+    let mut pieces: Vec<MappedPiece> = crate::products::piece_dirs(map_dir, None)?
+        .iter()
+        .map(|d| read_piece(d))
+        .collect::<Result<_, _>>()?;
+    crate::robot::motion::apply_park(&mut pieces);
+    pieces
+        .iter()
+        .filter(|p| shown.contains(&p.dir))
+        .map(|p| write_view(p, dataset, out))
+        .collect()
 }
 
 #[cfg(test)]

@@ -417,16 +417,23 @@ pub fn mapped_state(p: &MappedPiece, acc: &[[Joints; 2]], k: usize) -> [[f64; AX
 
 /// The park state of the 13 axes (the rail at the piece's position: between pieces it moves
 /// only at park; a piece whose rail follows a curve leaves park and comes back to it there).
-pub fn park_axes(m: &MotionConfig, rail: f64) -> [f64; AXES] {
+pub fn park_axes(park: [Joints; 2], rail: f64) -> [f64; AXES] {
     let mut a = [0.0; AXES];
     a[0] = rail;
-    a[1..7].copy_from_slice(&m.park_r1);
-    a[7..13].copy_from_slice(&m.park_r2);
+    a[1..7].copy_from_slice(&park[0]);
+    a[7..13].copy_from_slice(&park[1]);
     a
 }
 
-/// Plan the run of a mapped piece with a camera trigger every `every` samples (0, K, 2K, ...).
+/// Plan the run of a mapped piece with a camera trigger every `every` samples (0, K, 2K, ...),
+/// from and back to the facility's park (`[motion] park_r1, park_r2`).
 pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
+    let m = &p.facility.motion;
+    plan_run_parked(p, every, [m.park_r1, m.park_r2])
+}
+
+/// [`plan_run`] from and back to the park `park` (robot 1's joints, robot 2's) [rad].
+pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Result<Run, MotionError> {
     let m = &p.facility.motion;
     let lim = AxisLimits::of(m);
     let bad = |message: String| MotionError::Infeasible {
@@ -500,7 +507,7 @@ pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
             }
         }
     }
-    let park = park_axes(m, p.rail);
+    let park = park_axes(park, p.rail);
     let start: [f64; AXES] = std::array::from_fn(|i| lead_in[i].eval(0.0)[0]);
     let end: [f64; AXES] = std::array::from_fn(|i| lead_out[i].eval(lead_out[i].dur)[0]);
     let approach = rest_move(&park, &start, m, &lim);
@@ -847,6 +854,25 @@ pub fn check_part(ev: &Evaluator, part: &Part, step: f64) -> SpanCheck {
     acc.finish()
 }
 
+/// Both robots at rest at `q` with robot 1's rail at every `step` m from `a` to `b` (both ends
+/// included): `f(rail position, rows)` per position. One evaluator ([`rows_on_rail`] moves robot
+/// 1's base along the rail); joint speeds are zero.
+fn at_rest_along_rail(
+    ev: &Evaluator,
+    q: &[Joints; 2],
+    a: f64,
+    b: f64,
+    step: f64,
+    mut f: impl FnMut(f64, &[f64; ROWS]),
+) {
+    let n = ((b - a).abs() / step).ceil().max(1.0) as usize;
+    for k in 0..=n {
+        let s = a + (b - a) * k as f64 / n as f64;
+        let (g, _) = rows_on_rail(ev, s, 0.0, q, &[[0.0; 6]; 2], None);
+        f(s, &g);
+    }
+}
+
 /// The verdict of the park pose while the rail moves from `a` to `b` [m] (both robots at
 /// park; `step` m apart, both ends included). Joint speeds are zero; the rail is not a row.
 pub fn check_rail_move(
@@ -859,17 +885,9 @@ pub fn check_rail_move(
 ) -> SpanCheck {
     let m = &fac.motion;
     let mut acc = SpanAccumulator::new(PartKind::Approach, false);
-    let n = ((b - a).abs() / step).ceil().max(1.0) as usize;
-    let q = [m.park_r1, m.park_r2];
-    for k in 0..=n {
-        let s = a + (b - a) * k as f64 / n as f64;
-        let mut f = fac.clone();
-        f.rail.position = s;
-        let ev = Evaluator::new(&f, scale, hemisphere);
-        let (g, _) = rows_at(&ev, &q, &[[0.0; 6]; 2], None);
-        // The "time" of a rail-move check is the rail position [m].
-        acc.put(s, &g);
-    }
+    let ev = Evaluator::new(fac, scale, hemisphere);
+    // The "time" of a rail-move check is the rail position [m].
+    at_rest_along_rail(&ev, &[m.park_r1, m.park_r2], a, b, step, |s, g| acc.put(s, g));
     acc.finish()
 }
 
@@ -912,32 +930,26 @@ fn park_worst(evs: &[Evaluator], q: &[Joints; 2]) -> (usize, f64) {
     let end = GROUP_RANGES[Group::NoShadow.index()].0;
     let mut worst = (0, f64::NEG_INFINITY);
     for ev in evs {
-        let travel = ev.fac.rail.travel;
-        let n = (travel / 0.1).ceil().max(1.0) as usize;
-        for k in 0..=n {
-            let (g, _) = rows_on_rail(ev, travel * k as f64 / n as f64, 0.0, q, &[[0.0; 6]; 2], None);
+        at_rest_along_rail(ev, q, 0.0, ev.fac.rail.travel, 0.1, |_, g| {
             for (i, v) in g[..end].iter().enumerate() {
                 let v = crate::constraints::sanitize(*v);
                 if v > worst.1 {
                     worst = (i, v);
                 }
             }
-        }
+        });
     }
     worst
 }
 
 /// How many of `pieces` (each with its evaluator) have an approach from park `q` and a return
 /// to it that pass the verdict (a piece whose run cannot be planned counts as failing).
-fn approaches_holding(pieces: &[(MappedPiece, Evaluator)], q: &[Joints; 2]) -> usize {
+fn approaches_holding(pieces: &[(&MappedPiece, Evaluator)], q: &[Joints; 2]) -> usize {
     pieces
         .iter()
         .filter(|(p, ev)| {
-            let mut p = p.clone();
-            p.facility.motion.park_r1 = q[0];
-            p.facility.motion.park_r2 = q[1];
             let step = p.facility.motion.check_step_s;
-            plan_run(&p, 1).is_ok_and(|run| {
+            plan_run_parked(p, 1, *q).is_ok_and(|run| {
                 run.parts
                     .iter()
                     .filter(|pt| matches!(pt.kind, PartKind::Approach | PartKind::Return) && pt.polys.is_some())
@@ -1005,6 +1017,20 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
     Some(c)
 }
 
+/// [`choose_park`] over `pieces` (every piece of a map), and where the chosen park replaced
+/// the default one, that park set in every piece's `[motion]`: what the robot export and the
+/// replay page plan their runs from.
+pub fn apply_park(pieces: &mut [MappedPiece]) -> Option<ParkChoice> {
+    let park = choose_park(pieces);
+    if let Some(c) = park.as_ref().filter(|c| c.replaced.is_some()) {
+        for p in pieces.iter_mut() {
+            p.facility.motion.park_r1 = c.park_r1;
+            p.facility.motion.park_r2 = c.park_r2;
+        }
+    }
+    park
+}
+
 /// A scanned park: both arms' joints, its worst row (name index, value) and, where the approach
 /// and return were checked, (pieces, of which held).
 type ScannedPark = ([Joints; 2], (usize, f64), Option<[usize; 2]>);
@@ -1067,9 +1093,9 @@ fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2])
     if shortlist.is_empty() {
         return best.filter(|(_, (_, w))| *w <= 0.0).map(|(q, w)| (q, w, None));
     }
-    let runs: Vec<(MappedPiece, Evaluator)> = pieces
+    let runs: Vec<(&MappedPiece, Evaluator)> = pieces
         .iter()
-        .map(|p| (p.clone(), Evaluator::new(&p.facility, p.scale, p.hemisphere)))
+        .map(|p| (p, Evaluator::new(&p.facility, p.scale, p.hemisphere)))
         .collect();
     let held: Vec<usize> = shortlist
         .par_iter()

@@ -473,6 +473,21 @@ pub struct PieceExport {
     pub job: Option<crate::robot::inform::JobReport>,
 }
 
+impl PieceExport {
+    /// Whether a part around the mapped span (approach, lead-in, lead-out, return) fails the
+    /// run's verdict or its rehearsal.
+    pub fn refused_around_the_span(&self) -> bool {
+        let around = |k: motion::PartKind| k != motion::PartKind::Mapped;
+        self.run
+            .as_ref()
+            .is_some_and(|r| r.checks.iter().any(|c| around(c.part) && !c.passed()))
+            || self
+                .rehearsal
+                .as_ref()
+                .is_some_and(|r| r.parts.iter().any(|p| around(p.part) && p.first_violation.is_some()))
+    }
+}
+
 /// What [`export_all`] wrote (also `summary.json` in the output folder).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RobotExportSummary {
@@ -576,21 +591,15 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         }
         .into());
     }
-    let every_piece: Vec<MappedPiece> = all
+    let mut every_piece: Vec<MappedPiece> = all
         .iter()
         .map(|d| read_piece(d).map_err(RobotExportError::from))
         .collect::<Result<_, _>>()?;
     // One park pose for the map: the facility's where it holds for every piece's setup, else
     // the nearest scanned one that does (said in the summary and the setup steps). Chosen over
-    // every piece of the map, exported or not, so that `robot` and `dataset` park alike.
-    let park = motion::choose_park(&every_piece);
-    let mut pieces: Vec<MappedPiece> = every_piece.into_iter().filter(|p| exported(&p.dir)).collect();
-    if let Some(c) = park.as_ref().filter(|c| c.replaced.is_some()) {
-        for p in &mut pieces {
-            p.facility.motion.park_r1 = c.park_r1;
-            p.facility.motion.park_r2 = c.park_r2;
-        }
-    }
+    // every piece of the map, exported or not, so that `robot`, `dataset` and `view` park alike.
+    let park = motion::apply_park(&mut every_piece);
+    let pieces: Vec<MappedPiece> = every_piece.into_iter().filter(|p| exported(&p.dir)).collect();
     // The calibration: one per export (from the first piece's facility; all must agree).
     let table = pieces[0].facility.controller.clone();
     for p in &pieces[1..] {
@@ -631,15 +640,7 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         .pieces
         .iter()
         .zip(&pieces)
-        .filter(|(e, p)| {
-            p.facility.motion.end_reserve == 0.0
-                && e.refused.iter().any(|r| {
-                    let r = r.strip_prefix("rehearsal: ").unwrap_or(r);
-                    ["approach:", "lead_in:", "lead_out:", "return:"]
-                        .iter()
-                        .any(|k| r.starts_with(k))
-                })
-        })
+        .filter(|(e, p)| p.facility.motion.end_reserve == 0.0 && e.refused_around_the_span())
         .count();
     if blends > 0 {
         summary.hint = Some(format!(

@@ -618,6 +618,28 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
     .unwrap();
     assert_eq!(one.pieces.len(), 1);
     assert_eq!(one.park, r.park);
+    // The replay page plans its run from the same park: its first step (the approach at park).
+    let views = dir.path().join("bennu_view");
+    raffaello::view::view_cmd(&out, Some("1.2"), None, &views).unwrap();
+    let html = std::fs::read_to_string(views.join("1.2.html")).unwrap();
+    let json = html
+        .split("<script id=\"replay-data\" type=\"application/json\">")
+        .nth(1)
+        .and_then(|t| t.split("</script>").next())
+        .unwrap()
+        .replace("<\\/", "</");
+    let data: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let step0 = &data["run"]["steps"][0];
+    assert_eq!(step0["part"], "approach");
+    for (r, park_r) in [park.park_r1, park.park_r2].iter().enumerate() {
+        let q: Vec<f64> = step0["q"][r]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(q.as_slice(), park_r.as_slice(), "robot {} on the page", r + 1);
+    }
     // Judged afresh: the piece's own setup (its lamp, mockup and hemisphere), the rail at every
     // 5 cm of its travel, both robots at rest at the chosen park; the facility's park fails.
     let pfac = Facility::load(&out.join("legs/1.2/facility.toml")).unwrap();
