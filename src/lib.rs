@@ -16,6 +16,7 @@ pub mod diagnose;
 pub mod explore;
 pub mod facility;
 pub mod frontier;
+pub mod interp;
 pub mod io;
 pub mod kernel;
 pub mod kinematics;

@@ -53,6 +53,7 @@
 
 use crate::constraints::{names, Evaluator, Group, GROUP_NAMES, GROUP_RANGES, ROWS};
 use crate::facility::MotionConfig;
+pub use crate::interp::{mapped_accelerations, Poly};
 use crate::kinematics::{Joints, GP12};
 use crate::mapping::{RobotState, ScenePose};
 use crate::products::MappedPiece;
@@ -78,109 +79,6 @@ pub fn ns(t: f64) -> i64 {
 /// Seconds of a time in nanoseconds.
 pub fn secs(t_ns: i64) -> f64 {
     t_ns as f64 * 1e-9
-}
-
-/// `q(s) = sum c_i s^i` on `[0, dur]` [rad or m, s].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Poly {
-    pub c: [f64; 6],
-    pub dur: f64,
-}
-
-impl Poly {
-    /// Position, velocity, acceleration and jerk at `s`.
-    pub fn eval(&self, s: f64) -> [f64; 4] {
-        let c = &self.c;
-        let q = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))));
-        let v = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * (4.0 * c[4] + s * 5.0 * c[5])));
-        let a = 2.0 * c[2] + s * (6.0 * c[3] + s * (12.0 * c[4] + s * 20.0 * c[5]));
-        let j = 6.0 * c[3] + s * (24.0 * c[4] + s * 60.0 * c[5]);
-        [q, v, a, j]
-    }
-
-    /// Minimum-jerk rest-to-rest quintic from `q0` to `q1` in `t` seconds.
-    pub fn rest_to_rest(q0: f64, q1: f64, t: f64) -> Poly {
-        let d = q1 - q0;
-        Poly {
-            c: [
-                q0,
-                0.0,
-                0.0,
-                10.0 * d / t.powi(3),
-                -15.0 * d / t.powi(4),
-                6.0 * d / t.powi(5),
-            ],
-            dur: t,
-        }
-    }
-
-    /// Lead-in: rest at `s = 0` (position free) to `(qm, vm, am)` at `s = t` (module doc).
-    pub fn lead_in(qm: f64, vm: f64, am: f64, t: f64) -> Poly {
-        let c2 = (3.0 * vm - am * t) / (t * t);
-        let c3 = (am * t - 2.0 * vm) / (t * t * t);
-        let q0 = qm - (c2 * t.powi(3) / 3.0 + c3 * t.powi(4) / 4.0);
-        Poly {
-            c: [q0, 0.0, 0.0, c2 / 3.0, c3 / 4.0, 0.0],
-            dur: t,
-        }
-    }
-
-    /// Lead-out: `(qe, ve, ae)` at `s = 0` to rest at `s = t` (the mirror of [`Poly::lead_in`]).
-    pub fn lead_out(qe: f64, ve: f64, ae: f64, t: f64) -> Poly {
-        let c3 = -(ve + 2.0 * ae * t / 3.0) / (t * t);
-        let c4 = (2.0 * ve + ae * t) / (4.0 * t.powi(3));
-        Poly {
-            c: [qe, ve, 0.5 * ae, c3, c4, 0.0],
-            dur: t,
-        }
-    }
-
-    /// Peak |velocity|, |acceleration| and |jerk| over `[0, dur]`: exact for the quartics
-    /// (acceleration quadratic, jerk linear) and, for a quintic, from the ends, the critical
-    /// points of the acceleration and 64 interior samples of the velocity.
-    pub fn peaks(&self) -> [f64; 3] {
-        let mut pk = [0.0f64; 3];
-        let mut take = |s: f64| {
-            if (0.0..=self.dur).contains(&s) {
-                let e = self.eval(s);
-                for i in 0..3 {
-                    pk[i] = pk[i].max(e[i + 1].abs());
-                }
-            }
-        };
-        take(0.0);
-        take(self.dur);
-        // Acceleration extrema: roots of the jerk 6 c3 + 24 c4 s + 60 c5 s^2.
-        let (a, b, c) = (60.0 * self.c[5], 24.0 * self.c[4], 6.0 * self.c[3]);
-        if a.abs() > 0.0 {
-            let disc = b * b - 4.0 * a * c;
-            if disc >= 0.0 {
-                take((-b + disc.sqrt()) / (2.0 * a));
-                take((-b - disc.sqrt()) / (2.0 * a));
-            }
-        } else if b != 0.0 {
-            take(-c / b);
-        }
-        // Jerk extremum of a quintic: the root of the snap 24 c4 + 120 c5 s.
-        if self.c[5] != 0.0 {
-            take(-self.c[4] / (5.0 * self.c[5]));
-        }
-        // Velocity extrema: roots of the acceleration (a quartic's is quadratic).
-        let (a, b, c) = (12.0 * self.c[4], 6.0 * self.c[3], 2.0 * self.c[2]);
-        if self.c[5] == 0.0 && a != 0.0 {
-            let disc = b * b - 4.0 * a * c;
-            if disc >= 0.0 {
-                take((-b + disc.sqrt()) / (2.0 * a));
-                take((-b - disc.sqrt()) / (2.0 * a));
-            }
-        } else if self.c[5] == 0.0 && b != 0.0 {
-            take(-c / b);
-        }
-        for i in 1..64 {
-            take(self.dur * i as f64 / 64.0);
-        }
-        pk
-    }
 }
 
 /// The limits of the 13 axes: speed [rad/s, m/s], acceleration, jerk.
@@ -284,34 +182,6 @@ pub struct Run {
 pub enum MotionError {
     #[error("leg {leg}: {message}")]
     Infeasible { leg: String, message: String },
-}
-
-/// Accelerations of the mapped samples [rad/s^2]: finite differences of the IVK velocities,
-/// central (non-uniform steps) inside, second-order one-sided at both ends.
-pub fn mapped_accelerations(t: &[f64], v: &[Joints]) -> Vec<Joints> {
-    let n = t.len();
-    let mut a = vec![[0.0; 6]; n];
-    if n < 3 {
-        if n == 2 {
-            let d = std::array::from_fn(|j| (v[1][j] - v[0][j]) / (t[1] - t[0]));
-            a = vec![d, d];
-        }
-        return a;
-    }
-    for k in 0..n {
-        // Three-point stencil around k (shifted inwards at the ends).
-        let m = k.clamp(1, n - 2);
-        let (t0, t1, t2) = (t[m - 1], t[m], t[m + 1]);
-        let x = t[k];
-        // Derivative of the Lagrange interpolant through (t0, t1, t2) at x.
-        let w0 = (2.0 * x - t1 - t2) / ((t0 - t1) * (t0 - t2));
-        let w1 = (2.0 * x - t0 - t2) / ((t1 - t0) * (t1 - t2));
-        let w2 = (2.0 * x - t0 - t1) / ((t2 - t0) * (t2 - t1));
-        for j in 0..6 {
-            a[k][j] = w0 * v[m - 1][j] + w1 * v[m][j] + w2 * v[m + 1][j];
-        }
-    }
-    a
 }
 
 /// The smallest multiple of `step` (at least `t_min`) for which `ok` holds, scanning up to

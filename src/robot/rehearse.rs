@@ -30,6 +30,7 @@
 //! violation), and the figure plots its speed ratio.
 
 use crate::constraints::{Evaluator, GROUP_NAMES, GROUP_RANGES};
+pub use crate::interp::hermite;
 use crate::mapping::payload_poses;
 use crate::products::{MappedPiece, TrajectoryRow};
 use crate::robot::motion::{
@@ -146,32 +147,6 @@ pub struct Trace {
     pub jerk_ratio: Vec<f64>,
     /// |rail speed| / limit per step (filled only when the rail follows a curve).
     pub rail_speed_ratio: Vec<f64>,
-}
-
-/// Hermite coefficients of one axis on one segment (quintic with accelerations, else cubic).
-pub fn hermite(p0: [f64; 3], p1: [f64; 3], h: f64, quintic: bool) -> Poly {
-    let ([x0, v0, a0], [x1, v1, a1]) = (p0, p1);
-    let dp = x1 - x0;
-    let c = if quintic {
-        [
-            x0,
-            v0,
-            0.5 * a0,
-            (20.0 * dp - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h * h) / (2.0 * h.powi(3)),
-            (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h * h) / (2.0 * h.powi(4)),
-            (12.0 * dp - 6.0 * (v1 + v0) * h - (a0 - a1) * h * h) / (2.0 * h.powi(5)),
-        ]
-    } else {
-        [
-            x0,
-            v0,
-            (3.0 * dp - (2.0 * v0 + v1) * h) / (h * h),
-            (-2.0 * dp + (v0 + v1) * h) / h.powi(3),
-            0.0,
-            0.0,
-        ]
-    };
-    Poly { c, dur: h }
 }
 
 /// The replayed trajectory: segment polynomials per axis in [`motion::AXES`] order.
