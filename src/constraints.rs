@@ -41,6 +41,9 @@ pub enum Group {
     RobotCage,
     RobotLamp,
     NoShadow,
+    /// The controller's path between samples ([`PATH_LAYOUT`], counted apart from the 161).
+    JointAcceleration,
+    JointJerk,
 }
 
 impl Group {
@@ -107,8 +110,48 @@ pub const LAYOUT: [GroupSpec; 7] = [
     },
 ];
 
-/// Number of groups.
+/// Number of groups of the 161 per-sample rows.
 pub const GROUPS: usize = LAYOUT.len();
+
+/// The rows of the controller's path, counted apart from the thesis' 161 (docs/method.md §6.1):
+/// per segment between two consecutive evaluated samples and per joint of both robots, the peak
+/// |acceleration| and |jerk| of the quintic Hermite interpolation the controller runs through
+/// them ([`crate::path_rows`]), against `[motion] max_acceleration` and `max_jerk`. Numbered
+/// after the 161 ([`ALL_GROUP_RANGES`]); the shader does not evaluate them (the explorer judges
+/// them on the CPU for the cells the shader finds feasible, [`crate::explore::gpu`]).
+pub const PATH_LAYOUT: [GroupSpec; 2] = [
+    GroupSpec {
+        group: Group::JointAcceleration,
+        name: "joint_acceleration",
+        rows: 12,
+        unit: "rad/s^2",
+    },
+    GroupSpec {
+        group: Group::JointJerk,
+        name: "joint_jerk",
+        rows: 12,
+        unit: "rad/s^3",
+    },
+];
+
+/// Number of groups of the path rows.
+pub const PATH_GROUPS: usize = PATH_LAYOUT.len();
+
+/// Every group: the 161 rows' [`GROUPS`], then the path rows' [`PATH_GROUPS`].
+pub const ALL_GROUPS: usize = GROUPS + PATH_GROUPS;
+
+const fn all_layout() -> [GroupSpec; ALL_GROUPS] {
+    let mut out = [LAYOUT[0]; ALL_GROUPS];
+    let mut i = 0;
+    while i < ALL_GROUPS {
+        out[i] = if i < GROUPS { LAYOUT[i] } else { PATH_LAYOUT[i - GROUPS] };
+        i += 1;
+    }
+    out
+}
+
+/// [`LAYOUT`] followed by [`PATH_LAYOUT`]: the group index of every summary array.
+pub const ALL_LAYOUT: [GroupSpec; ALL_GROUPS] = all_layout();
 
 const fn group_names() -> [&'static str; GROUPS] {
     let mut out = [""; GROUPS];
@@ -141,6 +184,40 @@ pub const GROUP_RANGES: [(usize, usize); GROUPS] = group_ranges();
 /// Rows per sample.
 pub const ROWS: usize = GROUP_RANGES[GROUPS - 1].1;
 
+const fn all_group_names() -> [&'static str; ALL_GROUPS] {
+    let mut out = [""; ALL_GROUPS];
+    let mut i = 0;
+    while i < ALL_GROUPS {
+        out[i] = ALL_LAYOUT[i].name;
+        i += 1;
+    }
+    out
+}
+
+const fn all_group_ranges() -> [(usize, usize); ALL_GROUPS] {
+    let mut out = [(0, 0); ALL_GROUPS];
+    let mut i = 0;
+    let mut a = 0;
+    while i < ALL_GROUPS {
+        out[i] = (a, a + ALL_LAYOUT[i].rows);
+        a += ALL_LAYOUT[i].rows;
+        i += 1;
+    }
+    out
+}
+
+/// Names of every group, the 161 rows' then the path rows' (CSV headers, summaries).
+pub const ALL_GROUP_NAMES: [&str; ALL_GROUPS] = all_group_names();
+
+/// Row ranges of every group, end exclusive: the path rows are numbered `ROWS..ALL_ROWS`.
+pub const ALL_GROUP_RANGES: [(usize, usize); ALL_GROUPS] = all_group_ranges();
+
+/// Path rows per segment (acceleration and jerk of 12 joints).
+pub const PATH_ROWS: usize = ALL_GROUP_RANGES[ALL_GROUPS - 1].1 - ROWS;
+
+/// Every row number: the 161, then the path rows.
+pub const ALL_ROWS: usize = ROWS + PATH_ROWS;
+
 /// A row value for a message: four decimals, or three significant digits where four decimals
 /// would print a violation smaller than 0.5 mm (or 0.0005 rad) as `0.0000` or `-0.0000`.
 pub fn value_text(v: f64) -> String {
@@ -151,12 +228,12 @@ pub fn value_text(v: f64) -> String {
     }
 }
 
-/// Group of row `i`.
+/// Group of row `i` (a path row's for `i >= ROWS`), an index into [`ALL_LAYOUT`].
 pub fn group_of(i: usize) -> usize {
-    GROUP_RANGES
+    ALL_GROUP_RANGES
         .iter()
         .position(|(a, b)| i >= *a && i < *b)
-        .expect("row < 161")
+        .expect("row < ALL_ROWS")
 }
 
 /// Capsule names per robot, in order.
@@ -199,6 +276,26 @@ pub fn names() -> Vec<String> {
         }
     }
     v.push("no_shadow.phase".into());
+    v
+}
+
+/// The path row names, in row order (numbers `ROWS..ALL_ROWS`).
+pub fn path_names() -> Vec<String> {
+    let mut v = Vec::with_capacity(PATH_ROWS);
+    for what in ["acceleration", "jerk"] {
+        for r in 1..=2 {
+            for j in 1..=6 {
+                v.push(format!("robot{r}.joint{j}.{what}"));
+            }
+        }
+    }
+    v
+}
+
+/// Every row name: the 161 of [`names`], then the [`path_names`].
+pub fn all_names() -> Vec<String> {
+    let mut v = names();
+    v.extend(path_names());
     v
 }
 
@@ -783,9 +880,12 @@ pub fn sanitize(v: f64) -> f64 {
 /// Worst value per group, overall worst, infeasible sample count and cost for one x over a leg.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct CellSummary {
-    pub group_max: [f64; GROUPS],
+    /// Worst value per group of [`ALL_LAYOUT`] (the path groups NaN where they were not
+    /// judged: a cell the shader refused, [`crate::explore::gpu`]).
+    pub group_max: [f64; ALL_GROUPS],
     pub g_max: f64,
-    /// Row index of the overall worst value and the sample where it occurs.
+    /// Row index of the overall worst value (a path row's, `>= ROWS`, when that is the worst:
+    /// [`all_names`]) and the sample where it occurs (a path row's: the segment's end).
     pub worst_row: usize,
     pub worst_sample: usize,
     pub infeasible_samples: u32,
@@ -796,7 +896,7 @@ impl CellSummary {
     /// The summary of no samples: every maximum at -inf, nothing infeasible, zero cost.
     pub fn empty() -> Self {
         Self {
-            group_max: [f64::NEG_INFINITY; GROUPS],
+            group_max: [f64::NEG_INFINITY; ALL_GROUPS],
             g_max: f64::NEG_INFINITY,
             worst_row: 0,
             worst_sample: 0,

@@ -25,6 +25,7 @@ pub mod limits;
 pub mod mapping;
 pub mod mission;
 pub mod optimize;
+pub mod path_rows;
 pub mod plan;
 pub mod plot;
 pub mod products;

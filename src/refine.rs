@@ -17,7 +17,7 @@
 //! Downsampling: explore and refine on M samples that keep both ends, then check every sample;
 //! if the check fails, refine again on all samples from the downsampled solution.
 
-use crate::constraints::{names, CellSummary, Evaluator, ROWS};
+use crate::constraints::{all_names, names, path_names, CellSummary, Evaluator, PATH_ROWS, ROWS};
 use crate::curves::{CurveSpec, Curves};
 use crate::explore::{downsample_indices, seeds, Engine, ExploreError, Grid, Seed};
 use crate::mapping::{LegData, LegX, XSpace};
@@ -104,6 +104,12 @@ impl Problem for LegProblem<'_> {
             let b = if ends(i) { self.backoff + reserve } else { self.backoff };
             g.extend(r.iter().map(|v| sanitize(*v) + b));
         }
+        // The path rows of every segment (entry 0 has none), when the facility judges them.
+        if crate::path_rows::enabled(self.ev) {
+            for p in e.path.iter().skip(1) {
+                g.extend(p.iter().map(|v| sanitize(*v) + self.backoff));
+            }
+        }
         // A leg row holds at every sample: in the SQP's l1 merit it weighs as much as one row
         // per sample, so that the merit cannot trade it against many small sample violations.
         let w = self.samples.len().max(1) as f64;
@@ -115,11 +121,20 @@ impl Problem for LegProblem<'_> {
     }
     fn constraint_name(&self, i: usize) -> String {
         let n = ROWS * self.samples.len();
-        if i >= n {
+        let np = if crate::path_rows::enabled(self.ev) {
+            PATH_ROWS * self.samples.len().saturating_sub(1)
+        } else {
+            0
+        };
+        if i >= n + np {
             return self
                 .leg_row_names()
-                .get(i - n)
+                .get(i - n - np)
                 .map_or_else(|| format!("g[{i}]"), |s| s.to_string());
+        }
+        if i >= n {
+            let (seg, p) = ((i - n) / PATH_ROWS, (i - n) % PATH_ROWS);
+            return format!("segment ending at sample {}: {}", self.samples[seg + 1], path_names()[p]);
         }
         format!("sample {}: {}", self.samples[i / ROWS], names()[i % ROWS])
     }
@@ -399,7 +414,7 @@ pub fn refine_leg(
         status: r.status.clone(),
         cost: check.cost,
         g_max: check.g_max,
-        worst_name: names()[check.worst_row].clone(),
+        worst_name: all_names()[check.worst_row].clone(),
         worst_sample: check.worst_sample,
         feasible: check.feasible(),
         branch,
@@ -431,7 +446,7 @@ impl CurveVerdict {
         let summary = e.summary();
         let mut v = Self {
             g_max: summary.g_max,
-            worst_name: names()[summary.worst_row].clone(),
+            worst_name: all_names()[summary.worst_row].clone(),
             worst_sample: summary.worst_sample,
             summary,
         };

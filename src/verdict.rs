@@ -27,12 +27,14 @@
 //!
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
-use crate::constraints::{CellSummary, Evaluator, Group, RowSink, GROUP_RANGES, ROWS};
+use crate::constraints::{group_of, ArraySink, CellSummary, Evaluator, Group, RowSink, GROUPS, GROUP_RANGES, PATH_ROWS, ROWS};
 use crate::curves::LegRow;
 use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder, Turn, WristBranch};
 use crate::mapping::{
     robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
 };
+use crate::path_rows::{knot_spacing, path_rows, reserve, ReserveInput, Reserved};
+use crate::kernel::Vec3;
 use nalgebra::Matrix3;
 use std::f64::consts::PI;
 
@@ -86,8 +88,15 @@ pub struct PathEval {
     pub scene: Vec<ScenePose>,
     /// Both robots on their continuous paths (joints, IVK speeds, frames, reach).
     pub robots: Vec<[RobotState; 2]>,
-    /// The 161 rows per evaluated sample (NaN kept as computed; reductions sanitise).
+    /// The 161 rows per evaluated sample, each raised by the sample's between-samples reserve
+    /// (`reserve`; NaN kept as computed; reductions sanitise).
     pub rows: Vec<[f64; ROWS]>,
+    /// The between-samples reserve per evaluated sample and group ([`crate::path_rows`]; zero
+    /// when `[motion] path_rows = false`).
+    pub reserve: Vec<[f64; GROUPS]>,
+    /// The path rows of the segment ending at each evaluated sample (entry 0: `-inf`; all `-inf`
+    /// when `[motion] path_rows = false`), numbered after the 161 ([`crate::constraints::PATH_LAYOUT`]).
+    pub path: Vec<[f64; PATH_ROWS]>,
     /// mu1 of robot 1 and robot 2 per evaluated sample.
     pub mu: Vec<[f64; 2]>,
     pub branch: [StartBranch; 2],
@@ -120,14 +129,22 @@ impl PathEval {
             }
             red.end_sample(Some(self.mu[i]));
         }
+        red.fold_path(&self.samples, &self.path);
         red.finish()
     }
 
-    /// Worst row value at each evaluated sample (sanitised).
+    /// Worst row value at each evaluated sample (sanitised): its 161 rows with their reserve and
+    /// the path rows of the segment ending there.
     pub fn sample_max(&self) -> Vec<f64> {
         self.rows
             .iter()
-            .map(|g| g.iter().map(|v| sanitize(*v)).fold(f64::NEG_INFINITY, f64::max))
+            .zip(&self.path)
+            .map(|(g, p)| {
+                g.iter()
+                    .chain(p.iter())
+                    .map(|v| sanitize(*v))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
             .collect()
     }
 }
@@ -422,6 +439,7 @@ pub fn evaluate_scenes(
     let tau: Vec<f64> = samples.iter().map(|&k| d.tau[k]).collect();
     let targets: Vec<[FlangeTarget; 2]> = scene.iter().map(|s| ev.mounts.flange_targets(s)).collect();
     let pp = paths(ev, &targets, &tau, choice);
+    let res = sample_reserve(ev, d, &samples, &tau, &pp, &scene);
     let hard = ev.arm.spec.limits();
     let mut robots = Vec::with_capacity(n);
     let mut rows = Vec::with_capacity(n);
@@ -436,21 +454,63 @@ pub fn evaluate_scenes(
             }
         }
         let mut g = [0.0; ROWS];
-        let m = ev.rows(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut g);
+        match &res {
+            Some(res) => ev.rows_with(
+                &scene[i],
+                &pair,
+                d.phase[samples[i]],
+                Some(&chord),
+                &mut Reserved {
+                    inner: &mut ArraySink(&mut g),
+                    reserve: res[i],
+                },
+            ),
+            None => ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut ArraySink(&mut g)),
+        }
         robots.push(pair);
         rows.push(g);
-        mu.push(m);
+        mu.push([ev.mu1(&pair[0]), ev.mu1(&pair[1])]);
     }
+    let path = if res.is_some() {
+        let q: Vec<[Joints; 2]> = robots.iter().map(|p| [p[0].q, p[1].q]).collect();
+        let qd: Vec<[Joints; 2]> = robots.iter().map(|p| [p[0].qd, p[1].qd]).collect();
+        path_rows(ev, &tau, &q, &qd)
+    } else {
+        vec![[f64::NEG_INFINITY; PATH_ROWS]; n]
+    };
     PathEval {
         samples,
         scene,
         robots,
         rows,
+        reserve: res.unwrap_or_else(|| vec![[0.0; GROUPS]; n]),
+        path,
         mu,
         branch: pp.branch,
         failures,
         leg_rows: Vec::new(),
     }
+}
+
+/// The between-samples reserve of the evaluated samples from pass 1's paths and the scene
+/// ([`crate::path_rows::reserve`]); `None` when the facility judges the samples alone.
+fn sample_reserve(
+    ev: &Evaluator,
+    d: &LegData,
+    samples: &[usize],
+    tau: &[f64],
+    pp: &Paths,
+    scene: &[ScenePose],
+) -> Option<Vec<[f64; GROUPS]>> {
+    if !crate::path_rows::enabled(ev) {
+        return None;
+    }
+    let h = knot_spacing(d, samples);
+    Some(reserve(ev, &h, tau, |i| ReserveInput {
+        q: [pp.q[0][i], pp.q[1][i]],
+        rel: Vec3::from_na(&(scene[i].camera.p - scene[i].target.p)),
+        rail: scene[i].rail,
+    }))
 }
 
 /// The verdict of a whole leg as `map-at` and `map` judge it: every sample, the scene poses by
@@ -510,6 +570,9 @@ pub struct Reducer {
     sample_max: f64,
     n: usize,
     stopped: bool,
+    /// Whether each closed sample was infeasible (so that a violated path row of the segment
+    /// ending there counts the sample once, [`Reducer::fold_path`]).
+    flags: Vec<bool>,
 }
 
 impl Reducer {
@@ -521,6 +584,7 @@ impl Reducer {
             sample_max: f64::NEG_INFINITY,
             n: 0,
             stopped: false,
+            flags: Vec::new(),
         }
     }
     /// Start leg sample `k`.
@@ -535,6 +599,7 @@ impl Reducer {
         if self.sample_max > 0.0 {
             self.out.infeasible_samples += 1;
         }
+        self.flags.push(self.sample_max > 0.0);
         if let Some(m) = mu {
             self.out.cost += 0.5 * (m[0] + m[1]);
         }
@@ -553,6 +618,45 @@ impl Reducer {
         }
         self.out
     }
+    /// Fold the path rows of every segment (`path[i]`: the segment ending at evaluated sample
+    /// `samples[i]`) into the summary, after the samples' rows: group maxima, the worst row (a
+    /// path row is numbered `ROWS + p`) and where, and a sample whose segment violates a path
+    /// row counts as infeasible (once). A verdict-only walk that stopped, or rows all `-inf`,
+    /// leave the summary as it is; a verdict-only walk that a path row decides stops here (its
+    /// cost is then NaN, as for any infeasible x of such a walk).
+    pub fn fold_path(&mut self, samples: &[usize], path: &[[f64; PATH_ROWS]]) {
+        if self.stopped {
+            return;
+        }
+        for (i, rows) in path.iter().enumerate() {
+            self.sample = samples[i];
+            let mut worst = f64::NEG_INFINITY;
+            for (p, &v) in rows.iter().enumerate() {
+                let row = ROWS + p;
+                let v = sanitize(v);
+                worst = worst.max(v);
+                let g = group_of(row);
+                if v > self.out.group_max[g] {
+                    self.out.group_max[g] = v;
+                }
+                if v > self.out.g_max {
+                    self.out.g_max = v;
+                    self.out.worst_row = row;
+                    self.out.worst_sample = self.sample;
+                }
+            }
+            if worst > 0.0 && !self.flags.get(i).copied().unwrap_or(false) {
+                self.out.infeasible_samples += 1;
+                if let Some(f) = self.flags.get_mut(i) {
+                    *f = true;
+                }
+            }
+        }
+        if self.mode == Reduction::Verdict && self.out.g_max > 0.0 {
+            self.stop();
+        }
+    }
+
     /// Whether a verdict-only walk has its answer.
     #[inline]
     pub fn decided(&self) -> bool {
@@ -645,17 +749,40 @@ pub fn reduce_scenes(
         red = Reducer::new(mode);
     }
     let hard = ev.arm.spec.limits();
+    let res = sample_reserve(ev, d, samples, &tau, &pp, scene);
     let mut pair = [RobotState::blank(), RobotState::blank()];
+    // Joints and IVK speeds per sample, for the path rows after the walk.
+    let mut qs: Vec<[Joints; 2]> = Vec::with_capacity(if res.is_some() { n } else { 0 });
+    let mut qds: Vec<[Joints; 2]> = Vec::with_capacity(qs.capacity());
     for i in 0..n {
         let (chord, _) = pp.step_into(ev, &targets, &tau, &hard, i, &mut pair);
         red.begin_sample(samples[i]);
-        ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut red);
+        match &res {
+            Some(res) => {
+                ev.rows_with(
+                    &scene[i],
+                    &pair,
+                    d.phase[samples[i]],
+                    Some(&chord),
+                    &mut Reserved {
+                        inner: &mut red,
+                        reserve: res[i],
+                    },
+                );
+                qs.push([pair[0].q, pair[1].q]);
+                qds.push([pair[0].qd, pair[1].qd]);
+            }
+            None => ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut red),
+        }
         if red.decided() {
             red.end_sample(None);
             red.stop();
             return red.finish();
         }
         red.end_sample(Some([ev.mu1(&pair[0]), ev.mu1(&pair[1])]));
+    }
+    if res.is_some() {
+        red.fold_path(samples, &path_rows(ev, &tau, &qs, &qds));
     }
     red.finish()
 }

@@ -304,7 +304,7 @@ pub fn explore_with(
             Some(b) => {
                 let idx = crate::explore::downsample_indices(setup.data().len(), req.downsample);
                 let v = crate::explore::Engine::Cpu.evaluate(setup.evaluator(), setup.data(), &[b.x], &idx, &|_| {})?;
-                v.first().map(|c| crate::constraints::names()[c.worst_row].clone())
+                v.first().map(|c| crate::constraints::all_names()[c.worst_row].clone())
             }
             None => None,
         };

@@ -38,17 +38,23 @@ impl Quantity {
 /// Worst row of each constraint group at every sample of the written joint solution, in the
 /// rows' own units, drawn by [`crate::plot::render_constraint_margins`] (angles shown in deg).
 pub fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotError> {
-    use crate::constraints::{GROUPS, GROUP_RANGES, LAYOUT};
-    // The verdict's own rows (NaN counted as violated), worst per group per sample.
-    let mut worst: Vec<Vec<f64>> = (0..GROUPS).map(|_| Vec::with_capacity(p.setup.data().len())).collect();
-    for g in &p.solution.rows {
+    use crate::constraints::{ALL_GROUPS, ALL_GROUP_RANGES, ALL_LAYOUT, GROUPS, GROUP_RANGES, ROWS};
+    // The verdict's own rows (NaN counted as violated), worst per group per sample; the path
+    // groups (when judged) at a sample: the worst of the segments on either side of it.
+    let sol = &p.solution;
+    let with_path = sol.path.iter().flatten().any(|v| *v != f64::NEG_INFINITY);
+    let n_groups = if with_path { ALL_GROUPS } else { GROUPS };
+    let mut worst: Vec<Vec<f64>> = (0..n_groups).map(|_| Vec::with_capacity(p.setup.data().len())).collect();
+    let worst_of = |v: &[f64]| v.iter().map(|v| crate::verdict::sanitize(*v)).fold(f64::NEG_INFINITY, f64::max);
+    for (i, g) in sol.rows.iter().enumerate() {
         for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
-            worst[gi].push(
-                g[*a..*b]
-                    .iter()
-                    .map(|v| crate::verdict::sanitize(*v))
-                    .fold(f64::NEG_INFINITY, f64::max),
-            );
+            worst[gi].push(worst_of(&g[*a..*b]));
+        }
+        if with_path {
+            for (gi, (a, b)) in ALL_GROUP_RANGES.iter().enumerate().skip(GROUPS) {
+                let seg = |k: usize| sol.path.get(k).map_or(f64::NEG_INFINITY, |r| worst_of(&r[a - ROWS..b - ROWS]));
+                worst[gi].push(seg(i).max(seg(i + 1)));
+            }
         }
     }
     let groups: Vec<crate::plot::GroupSeries> = worst
@@ -56,10 +62,10 @@ pub fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotE
         .enumerate()
         .map(|(gi, w)| {
             // Angles (rad in the rows) are shown in degrees.
-            let angle = LAYOUT[gi].unit == "rad";
+            let angle = ALL_LAYOUT[gi].unit == "rad";
             crate::plot::GroupSeries {
-                name: LAYOUT[gi].name.into(),
-                unit: if angle { "deg".into() } else { LAYOUT[gi].unit.into() },
+                name: ALL_LAYOUT[gi].name.into(),
+                unit: if angle { "deg".into() } else { ALL_LAYOUT[gi].unit.into() },
                 worst: if angle {
                     w.iter().map(|v| v.to_degrees()).collect()
                 } else {

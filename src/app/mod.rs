@@ -39,7 +39,7 @@ pub use mission::{legs, load_mission, mission_demo, mission_export, LoadedMissio
 pub use plan::{plan_cmd, plan_mission, write_plan};
 pub use tables::{table_downsampling, table_fractions, table_scales};
 
-use crate::constraints::{names, Evaluator};
+use crate::constraints::Evaluator;
 use crate::facility::{Facility, FacilityError};
 use crate::io::IoError;
 use crate::mapping::{DiffScheme, LegData, MapSettings};
@@ -294,7 +294,7 @@ impl LegCheck {
 pub fn check_solution(sol: &PathEval) -> LegCheck {
     let s = sol.summary();
     let mut worst = WorstConstraint {
-        name: names()[s.worst_row].clone(),
+        name: crate::constraints::all_names()[s.worst_row].clone(),
         value: s.g_max,
         sample: s.worst_sample,
     };
@@ -359,10 +359,10 @@ pub fn text_table(headers: &[&str], right: &[bool], rows: &[Vec<String>]) -> Str
 /// The unit of a constraint row's g value (`m`, `rad` or `rad/s`), by the row's name
 /// ([`crate::constraints::LAYOUT`]); empty for a name that is no row.
 pub fn row_unit(name: &str) -> &'static str {
-    names()
+    crate::constraints::all_names()
         .iter()
         .position(|n| n == name)
-        .map(|i| crate::constraints::LAYOUT[crate::constraints::group_of(i)].unit)
+        .map(|i| crate::constraints::ALL_LAYOUT[crate::constraints::group_of(i)].unit)
         .unwrap_or("")
 }
 

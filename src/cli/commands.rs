@@ -71,7 +71,9 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         }
         Command::ConstraintsList => {
-            for n in raffaello::constraints::names() {
+            // The thesis' 161 rows per sample, then the path rows per segment between samples
+            // (docs/method.md §6.1).
+            for n in raffaello::constraints::all_names() {
                 println!("{n}");
             }
             Ok(())

@@ -59,6 +59,12 @@ pub struct BackendInfo {
     pub adapter: String,
     /// Software adapter (Mesa lavapipe/llvmpipe) for the GPU kind.
     pub software: bool,
+    /// Where the path rows and the between-samples reserve ([`crate::path_rows`]) are judged:
+    /// the shader evaluates the 161 rows only, so with a GPU engine the cells it finds feasible
+    /// are judged again on the CPU (`"cpu, for the cells the shader finds feasible"`); on the CPU
+    /// the walk judges them itself (`"cpu"`).
+    #[serde(default)]
+    pub path_rows: String,
     /// What `auto` measured to choose this engine (absent for `gpu` and `cpu`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub probe: Option<Probe>,
@@ -297,6 +303,7 @@ impl Engine {
                 kind: BackendKind::Cpu,
                 adapter: format!("rayon f64, {} threads", rayon::current_num_threads()),
                 software: false,
+                path_rows: PATH_ROWS_CPU.into(),
                 probe: None,
             },
             Engine::Gpu(g) => {
@@ -305,6 +312,7 @@ impl Engine {
                     kind: BackendKind::Gpu,
                     adapter: format!("{} ({}, {})", i.name, i.backend, i.device_type),
                     software: i.software,
+                    path_rows: PATH_ROWS_GPU.into(),
                     probe: None,
                 }
             }
@@ -494,7 +502,8 @@ impl Engine {
             Engine::Gpu(g) => {
                 let mut out = Vec::with_capacity(cells.len());
                 for chunk in cells.chunks(g.chunk_cells(samples.len())) {
-                    let part = g.evaluate(ev, d, chunk, samples)?;
+                    let mut part = g.evaluate(ev, d, chunk, samples)?;
+                    judge_path_rows_on_cpu(ev, d, chunk, samples, &mut part);
                     out.extend(part);
                     progress(out.len());
                 }
@@ -502,6 +511,36 @@ impl Engine {
             }
             Engine::Auto(a) => a.engine.evaluate(ev, d, cells, samples, progress),
         }
+    }
+}
+
+/// [`BackendInfo::path_rows`] of the CPU engine.
+pub const PATH_ROWS_CPU: &str = "cpu";
+/// [`BackendInfo::path_rows`] of a GPU engine.
+pub const PATH_ROWS_GPU: &str = "cpu, for the cells the shader finds feasible";
+
+/// What the shader does not judge ([`crate::path_rows`]: the path rows and the between-samples
+/// reserve), judged on the CPU: a cell the shader finds feasible on the 161 rows is evaluated
+/// again by the CPU walk ([`fast::evaluate`], full summary), which judges everything; a cell the
+/// shader refuses stays refused (the reserve only raises rows, the path rows only add some) and
+/// keeps its shader summary, with the path groups NaN (not judged). With `[motion] path_rows =
+/// false` nothing is handed over and the path groups are `-inf`, as on the CPU.
+fn judge_path_rows_on_cpu(ev: &Evaluator, d: &LegData, cells: &[[f64; 3]], samples: &[usize], out: &mut [CellSummary]) {
+    if !crate::path_rows::enabled(ev) {
+        for s in out.iter_mut() {
+            for g in &mut s.group_max[crate::constraints::GROUPS..] {
+                *g = f64::NEG_INFINITY;
+            }
+        }
+        return;
+    }
+    let again: Vec<usize> = (0..out.len()).filter(|&i| out[i].feasible()).collect();
+    if again.is_empty() {
+        return;
+    }
+    let xs: Vec<[f64; 3]> = again.iter().map(|&i| cells[i]).collect();
+    for (&i, s) in again.iter().zip(fast::evaluate(ev, d, &xs, samples, Reduction::Full)) {
+        out[i] = s;
     }
 }
 

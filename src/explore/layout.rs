@@ -23,7 +23,7 @@
 //! constraint layout ([`crate::constraints::LAYOUT`]), the x3 range ([`crate::mapping::X3_RANGE`])
 //! and [`crate::verdict::NAN_VIOLATION`], followed by `shaders/explore.wgsl`.
 
-use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_RANGES, LAYOUT, ROWS};
+use crate::constraints::{CellSummary, Evaluator, ALL_GROUPS, GROUPS, GROUP_RANGES, LAYOUT, ROWS};
 use crate::facility::CostKind;
 use crate::kinematics::{IVK_EPS_ARM, IVK_EPS_WRIST, MU_EIG_FLOOR};
 use crate::mapping::LegData;
@@ -509,8 +509,10 @@ fn widen(v: f32) -> f64 {
 impl GpuCellOut {
     /// The f64 summary; `samples` is the list that was uploaded (maps positions to indices).
     pub fn to_summary(&self, samples: &[usize]) -> CellSummary {
-        let mut group_max = [0.0; GROUPS];
-        for (g, v) in group_max.iter_mut().enumerate() {
+        // The shader evaluates the 161 rows; the path groups are not judged here (NaN) —
+        // the engine judges them on the CPU for the cells the shader finds feasible.
+        let mut group_max = [f64::NAN; ALL_GROUPS];
+        for (g, v) in group_max.iter_mut().enumerate().take(GROUPS) {
             *v = widen(self.group_max[g]);
         }
         CellSummary {

@@ -38,7 +38,7 @@ pub use engine::*;
 pub use grid::*;
 pub use seeds::*;
 
-use crate::constraints::{CellSummary, Evaluator, GROUPS, GROUP_NAMES};
+use crate::constraints::{CellSummary, Evaluator, ALL_GROUPS, ALL_GROUP_NAMES};
 use crate::mapping::LegData;
 
 /// Explorer errors.
@@ -98,7 +98,9 @@ impl Exploration {
     /// The grid as CSV rows (header first).
     pub fn csv_header() -> Vec<String> {
         let mut h: Vec<String> = vec!["x1".into(), "x2".into(), "x3".into()];
-        h.extend(GROUP_NAMES.iter().map(|s| s.to_string()));
+        // The 161 rows' groups, then the path rows' (NaN in a cell the shader refused: not
+        // judged, [`engine`]).
+        h.extend(ALL_GROUP_NAMES.iter().map(|s| s.to_string()));
         h.extend(
             ["g_max", "infeasible_samples", "cost", "feasible"]
                 .iter()
@@ -110,7 +112,7 @@ impl Exploration {
     /// The `grid.csv` row of one evaluated cell at `x` (columns of [`Exploration::csv_header`]).
     pub fn csv_row(x: &[f64; 3], c: &CellSummary) -> Vec<String> {
         let mut r: Vec<String> = x.iter().map(|v| format!("{v}")).collect();
-        for g in 0..GROUPS {
+        for g in 0..ALL_GROUPS {
             r.push(format!("{}", c.group_max[g]));
         }
         r.push(format!("{}", c.g_max));
@@ -391,7 +393,7 @@ mod tests {
 
     #[test]
     fn reach_group_index() {
-        assert_eq!(GROUP_NAMES[engine::REACH_GROUP], "reach");
+        assert_eq!(ALL_GROUP_NAMES[engine::REACH_GROUP], "reach");
     }
 
     #[test]

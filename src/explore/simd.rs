@@ -29,7 +29,9 @@
 //! [`summarize_pack`] run an AVX2 build where the CPU has it ([`uses_avx2`]) and the plain (SSE2)
 //! build otherwise, with the same results.
 
-use crate::constraints::{CellSummary, Evaluator, RobotRows, RowSink, SceneRows, GROUPS};
+use crate::constraints::{group_of, CellSummary, Evaluator, RobotRows, RowSink, SceneRows, GROUPS, ROWS};
+use crate::kinematics::Joints;
+use crate::path_rows::{knot_spacing, path_rows, reserve, ReserveInput, Reserved};
 use crate::kernel::arm::{self, Elbow, Shoulder, WristBranch, NEAR};
 use crate::kernel::{Mat3, Vec3};
 use crate::lanes::{select, LANES, M, V};
@@ -40,6 +42,14 @@ use std::f64::consts::PI;
 /// Rows within this of 0 [m, rad] are re-evaluated by the scalar reference: far above the lanes'
 /// rounding against the reference (about 1e-15 on the demo legs, reported by the parity tests).
 pub const SIMD_TOLERANCE: f64 = 1e-7;
+
+/// Path rows ([`crate::path_rows`]) within this of 0, or of the cell's worst, go to the scalar
+/// reference [rad/s^2, rad/s^3]. They are accelerations and jerks by finite differences of the
+/// IVK speeds over samples `h` apart, so the lanes' rounding of those speeds (which near a
+/// singular pose the IVK amplifies, as it does the cost's) reaches them divided by `h` to `h^3`:
+/// about 2e-4 at worst on the demo legs' infeasible near-singular cells (the parity tests report
+/// it), 1e-12 on feasible ones.
+pub const PATH_TOLERANCE: f64 = 1e-2;
 
 /// Two rows whose values differ by less than this [m, rad] may swap places as the worst under
 /// the lanes' rounding: a full summary whose worst is such a near-tie goes to the reference.
@@ -527,6 +537,18 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
         flag = M::splat(true);
     }
 
+    // The between-samples reserve from pass 1's paths (crate::path_rows), as the reference.
+    let res: Option<Vec<[V; GROUPS]>> = crate::path_rows::enabled(ev).then(|| {
+        let h = knot_spacing(d, samples);
+        reserve(ev, &h, &tau, |i| ReserveInput {
+            q: [path[0][i], path[1][i]],
+            rel: inputs[i].scene.camera.sub(inputs[i].scene.target),
+            rail: 0.0,
+        })
+    });
+    // IVK speeds per sample, for the path rows after the walk.
+    let mut qds: Vec<[[V; 6]; 2]> = Vec::with_capacity(if res.is_some() { n } else { 0 });
+
     // Pass 2: FK, IVK, rows and mu1 per sample.
     let mut red = Red::new(active, mode == Mode::Full);
     let mut cost = V::zero();
@@ -564,7 +586,17 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
                 }
             }
         }
-        ev.rows_generic(&inputs[i].scene, &rr, d.phase[samples[i]], Some(&chord), &mut red);
+        match &res {
+            Some(res) => {
+                let mut sink = Reserved {
+                    inner: &mut red,
+                    reserve: res[i],
+                };
+                ev.rows_generic(&inputs[i].scene, &rr, d.phase[samples[i]], Some(&chord), &mut sink);
+                qds.push([rr[0].qd, rr[1].qd]);
+            }
+            None => ev.rows_generic(&inputs[i].scene, &rr, d.phase[samples[i]], Some(&chord), &mut red),
+        }
         red.end_sample();
         active = active & !flag;
         if mode == Mode::Verdict {
@@ -584,16 +616,75 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
             if hand_back.0[l] || (mode == Mode::Verdict && (!active.0[l] || red.g_max.lane(l) >= -SIMD_TOLERANCE)) {
                 return Outcome::Scalar;
             }
-            Outcome::Decided(CellSummary {
-                group_max: std::array::from_fn(|gi| red.group_max[gi].lane(l)),
+            let mut s = CellSummary {
+                group_max: std::array::from_fn(|gi| if gi < GROUPS { red.group_max[gi].lane(l) } else { f64::NEG_INFINITY }),
                 g_max: red.g_max.lane(l),
                 worst_row: red.worst_row.lane(l) as usize,
                 worst_sample: red.worst_sample.lane(l) as usize,
                 infeasible_samples: red.infeasible.lane(l) as u32,
                 cost: cost.lane(l) * inv_n,
-            })
+            };
+            if res.is_some() && !lane_path_rows(ev, &tau, samples, &path, &qds, l, mode, &mut s) {
+                return Outcome::Scalar;
+            }
+            Outcome::Decided(s)
         })
         .collect()
+}
+
+/// The path rows of lane `l` ([`crate::path_rows::path_rows`] in f64 on the lane's joints and
+/// IVK speeds), folded into its summary `s`. `false` hands the lane to the scalar reference:
+/// a path row within [`PATH_TOLERANCE`] of 0, or one that comes within it of the cell's worst (it could change the worst row or the count of infeasible samples). A
+/// verdict-only walk whose lane a path row violates is decided there (one violated row, cost
+/// NaN).
+#[allow(clippy::too_many_arguments)]
+fn lane_path_rows(
+    ev: &Evaluator,
+    tau: &[f64],
+    samples: &[usize],
+    path: &[Vec<[V; 6]>; 2],
+    qds: &[[[V; 6]; 2]],
+    l: usize,
+    mode: Mode,
+    s: &mut CellSummary,
+) -> bool {
+    let n = tau.len();
+    let q: Vec<[Joints; 2]> = (0..n)
+        .map(|i| [0, 1].map(|r| std::array::from_fn(|j| path[r][i][j].lane(l))))
+        .collect();
+    let qd: Vec<[Joints; 2]> = qds
+        .iter()
+        .map(|p| [0, 1].map(|r| std::array::from_fn(|j| p[r][j].lane(l))))
+        .collect();
+    let rows = path_rows(ev, tau, &q, &qd);
+    let mut worst = (f64::NEG_INFINITY, 0, 0);
+    for (i, r) in rows.iter().enumerate() {
+        for (p, &v) in r.iter().enumerate() {
+            if v.is_nan() {
+                return false;
+            }
+            let g = group_of(ROWS + p);
+            s.group_max[g] = s.group_max[g].max(v);
+            if v > worst.0 {
+                worst = (v, ROWS + p, samples[i]);
+            }
+        }
+    }
+    if worst.0.abs() <= PATH_TOLERANCE {
+        return false;
+    }
+    if mode == Mode::Verdict && worst.0 > 0.0 {
+        let mut v = CellSummary::empty();
+        v.g_max = worst.0;
+        v.worst_row = worst.1;
+        v.worst_sample = worst.2;
+        v.infeasible_samples = 1;
+        v.cost = f64::NAN;
+        *s = v;
+        return true;
+    }
+    // The 161 rows keep the worst row and the count only if every path row stays clear of both.
+    worst.0 < s.g_max.min(-PATH_TOLERANCE) - PATH_TOLERANCE
 }
 
 /// The start key of one candidate path per lane, `(max(angle, chord), angle, k4, k6)`: the worst

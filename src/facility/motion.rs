@@ -50,6 +50,13 @@ pub struct MotionConfig {
     /// motion beyond its ends, so a piece that ends on a bound (margin -1e-6) gets a run the
     /// verdict refuses by micrometres; 2 mm leave them room (`results/hil/end_reserve.md`).
     pub end_reserve: f64,
+    /// Whether the verdict judges the controller's path between samples (default true): the
+    /// joint acceleration and jerk rows of the quintic interpolation and the between-samples
+    /// reserve on the 161 rows ([`crate::path_rows`], docs/method.md §6.1). `false`: the thesis'
+    /// verdict at the samples alone, which the controller may not run (a piece feasible that way
+    /// can exceed the acceleration limits near a wrist singularity, or cross a row between two
+    /// samples).
+    pub path_rows: bool,
 }
 
 /// The default `[motion] end_reserve` [m, rad, rad/s]: with it 14 of 14 demo pieces are
@@ -72,6 +79,7 @@ impl Default for MotionConfig {
             point_step_s: 0.1,
             check_step_s: 0.01,
             end_reserve: END_RESERVE,
+            path_rows: true,
         }
     }
 }

@@ -79,7 +79,11 @@ fn kin_rejects_bad_arguments() {
 fn lists_and_defaults() {
     let dir = tempfile::tempdir().unwrap();
     let names = ok(&run_in(dir.path(), &["constraints", "list"]));
-    assert_eq!(names.lines().count(), 161);
+    // The thesis' 161 rows, then the 24 path rows (acceleration and jerk of 12 joints).
+    assert_eq!(names.lines().count(), 185);
+    assert_eq!(names.lines().nth(160), Some("no_shadow.phase"));
+    assert_eq!(names.lines().nth(161), Some("robot1.joint1.acceleration"));
+    assert_eq!(names.lines().last(), Some("robot2.joint6.jerk"));
     let fac = ok(&run_in(dir.path(), &["facility", "default"]));
     let f = raffaello::facility::Facility::from_toml(&fac, std::path::Path::new("stdout")).unwrap();
     assert_eq!(f, raffaello::facility::Facility::default());

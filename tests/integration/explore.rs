@@ -92,7 +92,11 @@ struct Case {
 fn cases(scale: f64) -> Vec<Case> {
     let m = demo(Body::Itokawa).mission;
     let legs = segment(&m, &SegmentConfig::default());
-    let fac = Facility::default();
+    // The shader evaluates the thesis' 161 rows at the samples: its parity is held against the
+    // reference with `[motion] path_rows = false`; the engine that judges the path rows on the
+    // CPU for the shader's feasible cells is tested in `gpu_engine_judges_the_path_rows_on_the_cpu`.
+    let mut fac = Facility::default();
+    fac.motion.path_rows = false;
     let mut picked = vec![&legs[0]];
     if let Some(l) = legs.iter().find(|l| l.hemisphere != legs[0].hemisphere) {
         picked.push(l);
@@ -167,13 +171,16 @@ fn compare(label: &str, cells: &[[f64; 3]], gpu: &[CellSummary], cpu: &[CellSumm
                 misclassified_in_band += 1;
             }
         }
-        if speeds && moderate(r.g_max) {
-            let d = (g.g_max - r.g_max).abs();
-            g_max.see(c, g.g_max, r.g_max, d);
-            if d.is_nan() || d > tol(r.g_max) {
+        // The shader's worst is over the 161 rows (the path rows are the CPU's, judged for the
+        // shader's feasible cells by the engine): against the reference's worst over the same.
+        let r_g_max = r.group_max[..GROUPS].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if speeds && moderate(r_g_max) {
+            let d = (g.g_max - r_g_max).abs();
+            g_max.see(c, g.g_max, r_g_max, d);
+            if d.is_nan() || d > tol(r_g_max) {
                 fails.push(format!(
                     "{label}: cell {c} x={:?} g_max gpu {} cpu {}",
-                    cells[c], g.g_max, r.g_max
+                    cells[c], g.g_max, r_g_max
                 ));
             }
         }
@@ -326,7 +333,16 @@ fn gpu_subsets_and_chunks() {
     }
     gpu.limit_chunk_cells(5);
     let chunked = gpu.evaluate(&case.ev, &case.d, &cells, &subset).unwrap();
-    assert_eq!(chunked, whole, "chunked dispatch differs");
+    // Bit for bit (the path groups, which the shader does not judge, are NaN in both).
+    let bits = |v: &[CellSummary]| -> Vec<(Vec<u64>, u64, usize, usize, u32, u64)> {
+        v.iter()
+            .map(|c| {
+                let g = c.group_max.iter().map(|x| x.to_bits()).collect();
+                (g, c.g_max.to_bits(), c.worst_row, c.worst_sample, c.infeasible_samples, c.cost.to_bits())
+            })
+            .collect()
+    };
+    assert_eq!(bits(&chunked), bits(&whole), "chunked dispatch differs");
     let none = gpu.evaluate(&case.ev, &case.d, &cells, &[]).unwrap();
     let none_cpu = summarize(&case.ev, &case.d, cells[0], Some(&[]));
     assert_eq!(none[0], none_cpu);
@@ -394,8 +410,16 @@ fn auto_probe_engines_agree_and_report_what_they_measured() {
         "probe: {p} ({} cells x {} samples, {secs:.3} s, max |g_max diff| {:?})",
         p.cells, p.samples, p.max_g_diff
     );
-    let fails = compare("probe batch", &batch.cells, &gs, &c);
-    assert!(fails.is_empty(), "{fails:#?}");
+    // The GPU engine's cells the shader found feasible are the CPU's summaries (the engine
+    // judges the path rows there); the others carry the shader's 161 rows without the
+    // between-samples reserve, and the two engines classify alike outside the f32 band.
+    for (i, (g, cc)) in gs.iter().zip(&c).enumerate() {
+        if g.group_max[raffaello::constraints::GROUPS..].iter().all(|v| v.is_finite()) {
+            assert_eq!(g, cc, "probe cell {i}: judged on the CPU");
+        } else if cc.g_max.abs() >= CLASS_BAND {
+            assert!(!g.feasible() && !cc.feasible(), "probe cell {i}: classified differently");
+        }
+    }
     assert_eq!(p.misclassified, Some(0));
     assert!(p.cpu_per_s > 0.0 && p.gpu_per_s.unwrap() > 0.0);
     let faster = p.gpu_per_s.unwrap() > raffaello::explore::PROBE_MARGIN * p.cpu_per_s;
@@ -436,7 +460,18 @@ fn streaming_grid_evaluation_equals_the_whole() {
         })
         .unwrap();
         assert_eq!(sizes, vec![37, 37, 16], "{name}");
-        assert_eq!(got, whole, "{name}: streamed summaries differ");
+        // Bit for bit (a path group the shader did not judge is NaN in both).
+        let bits = |v: &[CellSummary]| -> Vec<Vec<u64>> {
+            v.iter()
+                .map(|c| {
+                    let mut b: Vec<u64> = c.group_max.iter().map(|x| x.to_bits()).collect();
+                    b.extend([c.g_max.to_bits(), c.worst_row as u64, c.worst_sample as u64]);
+                    b.extend([c.infeasible_samples as u64, c.cost.to_bits()]);
+                    b
+                })
+                .collect()
+        };
+        assert_eq!(bits(&got), bits(&whole), "{name}: streamed summaries differ");
     }
 }
 
@@ -500,4 +535,43 @@ fn explore_keeps_what_the_whole_grid_gives() {
         );
     }
     assert_eq!(kinds, [true, false], "one leg with basins, one with violation minima");
+}
+
+/// A GPU engine judges what the shader does not (the path rows and the between-samples reserve,
+/// `[motion] path_rows = true`) on the CPU: every cell the shader finds feasible is the CPU
+/// engine's summary exactly, every verdict the CPU's outside the f32 band, and a refused cell's
+/// path groups are NaN (not judged).
+#[test]
+fn gpu_engine_judges_the_path_rows_on_the_cpu() {
+    use raffaello::constraints::{ALL_GROUPS, GROUPS};
+    use raffaello::explore::{Engine, Grid};
+    let Some(g) = explorer() else { return };
+    let m = demo(Body::Itokawa).mission;
+    let leg = segment(&m, &SegmentConfig::default()).remove(0);
+    let fac = Facility::default();
+    assert!(fac.motion.path_rows);
+    let d = LegData::new(leg.samples(&m), &fac, leg.hemisphere);
+    let ev = raffaello::constraints::Evaluator::new(&fac, 1.0 / 2000.0, leg.hemisphere);
+    let cells = Grid::new(24, 1, 9, 0.0).unwrap().points();
+    let samples = raffaello::explore::downsample_indices(d.len(), Some(40));
+    let mut gpu = Engine::Gpu(Box::new(g));
+    let on_gpu = gpu.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
+    let on_cpu = Engine::Cpu.evaluate(&ev, &d, &cells, &samples, &|_| {}).unwrap();
+    let (mut handed, mut refused) = (0, 0);
+    for (c, (a, b)) in on_gpu.iter().zip(&on_cpu).enumerate() {
+        if a.group_max[GROUPS..].iter().all(|v| v.is_nan()) {
+            // Refused by the shader: refused by the CPU too (outside the f32 band).
+            refused += 1;
+            assert!(!a.feasible());
+            if b.g_max > CLASS_BAND {
+                assert!(!b.feasible(), "cell {c}");
+            }
+        } else {
+            handed += 1;
+            assert_eq!(a, b, "cell {c}: a cell judged on the CPU is the CPU's summary");
+            assert!(a.group_max[GROUPS..ALL_GROUPS].iter().all(|v| v.is_finite()));
+        }
+    }
+    println!("gpu engine: {handed} cells judged again on the CPU, {refused} refused by the shader");
+    assert!(handed > 0 && refused > 0, "{handed} handed, {refused} refused");
 }

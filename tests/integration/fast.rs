@@ -2,7 +2,8 @@
 //! (`verdict::summarize`): identical summaries in full mode, the same verdict and cost in
 //! verdict-only mode, on both demo bodies, every leg, with x2 != 0 and downsampled sample lists.
 
-use raffaello::constraints::{CellSummary, Evaluator};
+use raffaello::constraints::{CellSummary, Evaluator, GROUPS, ROWS};
+use raffaello::explore::simd;
 use raffaello::explore::fast::Walk;
 use raffaello::explore::{downsample_indices, fast, Grid};
 use raffaello::facility::Facility;
@@ -49,7 +50,10 @@ fn same(a: &CellSummary, b: &CellSummary) -> bool {
 /// and worst row.
 fn close(a: &CellSummary, b: &CellSummary) -> bool {
     let near = |x: f64, y: f64| x == y || (x - y).abs() <= 1e-12 * x.abs().max(1.0);
-    a.group_max.iter().zip(&b.group_max).all(|(x, y)| near(*x, *y))
+    // The path groups to the lanes' path tolerance (finite differences of IVK speeds).
+    let near_path = |x: f64, y: f64| x == y || (x - y).abs() <= simd::PATH_TOLERANCE;
+    a.group_max[..GROUPS].iter().zip(&b.group_max).all(|(x, y)| near(*x, *y))
+        && a.group_max[GROUPS..].iter().zip(&b.group_max[GROUPS..]).all(|(x, y)| near_path(*x, *y))
         && near(a.g_max, b.g_max)
         && (a.cost.is_nan() && b.cost.is_nan() || near(a.cost, b.cost))
         && (a.worst_row, a.worst_sample, a.infeasible_samples) == (b.worst_row, b.worst_sample, b.infeasible_samples)
@@ -187,6 +191,7 @@ fn full_summaries_in_lanes_match_the_reference() {
     let (mut cells_n, mut decided_by_lanes, mut feasible) = (0, 0, 0);
     let (mut worst_v, mut worst_c) = ((0.0f64, String::new()), (0.0f64, String::new()));
     let mut worst_ci = (0.0f64, String::new());
+    let mut worst_p = (0.0f64, String::new());
     for scale in [1.0 / 2000.0, 1.0 / 669.0] {
         for body in [Body::Itokawa, Body::Bennu] {
             for (id, ev, d) in legs_at(body, scale) {
@@ -208,13 +213,22 @@ fn full_summaries_in_lanes_match_the_reference() {
                             "{}: worst row, sample, infeasible samples",
                             at()
                         );
-                        let mut e: f64 = (v.g_max - r.g_max).abs();
-                        for (a, b) in v.group_max.iter().zip(&r.group_max) {
+                        // The 161 rows' groups to rounding; the path groups (finite
+                        // differences of IVK speeds) to the lanes' path tolerance.
+                        let mut e: f64 = if r.worst_row < ROWS { (v.g_max - r.g_max).abs() } else { 0.0 };
+                        for (a, b) in v.group_max[..GROUPS].iter().zip(&r.group_max) {
                             if a != b {
                                 e = e.max((a - b).abs());
                             }
                         }
                         worse(&mut worst_v, e, at);
+                        let mut ep: f64 = if r.worst_row >= ROWS { (v.g_max - r.g_max).abs() } else { 0.0 };
+                        for (a, b) in v.group_max[GROUPS..].iter().zip(&r.group_max[GROUPS..]) {
+                            if a != b {
+                                ep = ep.max((a - b).abs());
+                            }
+                        }
+                        worse(&mut worst_p, ep, at);
                         let ec = if v.cost == r.cost {
                             0.0
                         } else {
@@ -241,7 +255,9 @@ fn full_summaries_in_lanes_match_the_reference() {
          {:e} at {} (infeasible cells, whose arms reach near-singular poses: mu1 amplifies the rounding)",
         worst_v.0, worst_v.1, worst_c.0, worst_c.1, worst_ci.0, worst_ci.1
     );
+    eprintln!("path groups: worst difference {:e} at {}", worst_p.0, worst_p.1);
     assert!(worst_v.0 <= 1e-12, "values: {worst_v:?}");
+    assert!(worst_p.0 <= simd::PATH_TOLERANCE, "path rows: {worst_p:?}");
     assert!(worst_c.0 <= 1e-12, "cost of feasible cells: {worst_c:?}");
     assert!(worst_ci.0 <= 1e-6, "cost of infeasible cells: {worst_ci:?}");
     assert!(
@@ -329,7 +345,16 @@ fn path_free_rows_need_no_path() {
                 let samples = downsample_indices(d.len(), Some(20));
                 let pe = evaluate(&ev, &d, x, Some(&samples), BranchChoice::Best);
                 flipped += pe.branch.iter().filter(|b| b.flip || b.k4 != 0 || b.k6 != 0).count();
-                for (i, rows) in pe.rows.iter().enumerate() {
+                for (i, reserved) in pe.rows.iter().enumerate() {
+                    // The sample's rows without the between-samples reserve (the pre-check
+                    // judges a sample alone: a violation there is one with the reserve too).
+                    let mut plain = *reserved;
+                    for (g, (a, b)) in GROUP_RANGES.iter().enumerate() {
+                        for v in &mut plain[*a..*b] {
+                            *v -= pe.reserve[i][g];
+                        }
+                    }
+                    let rows = &plain;
                     let free = &rows[GROUP_RANGES[2].0..];
                     let first = free.iter().position(|v| v.is_finite() && *v > PRECHECK_TOLERANCE);
                     match path_free_violation(&ev, &d, &pe.samples, &pe.scene, i) {

@@ -11,7 +11,7 @@
 
 use std::collections::BTreeMap;
 
-use raffaello::constraints::{CellSummary, Evaluator};
+use raffaello::constraints::{CellSummary, Evaluator, GROUPS};
 use raffaello::explore::Grid;
 use raffaello::facility::Facility;
 use raffaello::kinematics::{manipulability, Arm, Joints};
@@ -46,9 +46,12 @@ impl Fnv {
 
 fn summary_hash(s: &CellSummary) -> String {
     let mut h = Fnv::new();
-    for v in s.group_max {
-        h.f(v);
+    // The thesis' groups (the golden facility judges the samples alone: the path groups are
+    // -inf, checked here, and not part of the hash).
+    for v in &s.group_max[..GROUPS] {
+        h.f(*v);
     }
+    assert!(s.group_max[GROUPS..].iter().all(|v| *v == f64::NEG_INFINITY));
     h.f(s.g_max);
     h.u64(s.worst_row as u64);
     h.u64(s.worst_sample as u64);
@@ -66,7 +69,12 @@ fn joints_hash(h: &mut Fnv, q: &Joints) {
 /// Every key and its hashes, computed by the code under test.
 fn compute() -> BTreeMap<String, Vec<String>> {
     let mut out = BTreeMap::new();
-    let fac = Facility::default();
+    // The thesis' verdict at the samples alone (`[motion] path_rows = false`): the reference
+    // of the 161 rows, unchanged since the file was written. The controller's path rows and
+    // the between-samples reserve are held by tests/integration/path_rows.rs and the parity
+    // tests.
+    let mut fac = Facility::default();
+    fac.motion.path_rows = false;
     for body in [Body::Itokawa, Body::Bennu] {
         let m = demo(body).mission;
         for (sname, scale) in [("1/2000", 1.0 / 2000.0), ("1/669", 1.0 / 669.0)] {

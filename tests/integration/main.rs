@@ -21,6 +21,7 @@ mod kinematics;
 mod mapping;
 mod mission;
 mod optimize;
+mod path_rows;
 mod plan;
 mod rail_curve;
 mod refine;

@@ -45,8 +45,12 @@ struct Case {
     scale: f64,
 }
 
+/// The thesis' verdict at the samples (`[motion] path_rows = false`): what the shader evaluates,
+/// so that these tests hold the path, the start branch and the shader's rows to the reference.
+/// The controller's path rows are tested in tests/integration/path_rows.rs and explore.rs.
 fn case(m: &Mission, leg: &Leg, scale: f64) -> Case {
-    let fac = Facility::default();
+    let mut fac = Facility::default();
+    fac.motion.path_rows = false;
     let d = LegData::new(leg.samples(m), &fac, leg.hemisphere);
     let ev = Evaluator::new(&fac, scale, leg.hemisphere);
     Case { ev, d, fac, scale }
@@ -425,7 +429,7 @@ fn a_path_feasible_only_from_the_flipped_wrist_is_reported_feasible() {
         b.feasible(),
         "reported feasible: g_max {} ({})",
         b.g_max,
-        raffaello::constraints::names()[b.worst_row]
+        raffaello::constraints::all_names()[b.worst_row]
     );
 }
 
