@@ -9,8 +9,11 @@ ros2_controllers' joint_trajectory_controller would:
 
 - interpolation per axis between consecutive points (p, v, a) at t_k, t_k+1 (T = t_k+1 - t_k):
   quintic Hermite when both points carry accelerations, cubic Hermite when they carry velocities
-  only, linear otherwise (the coefficients of joint_trajectory_controller's
-  `interpolate_between_points`); the last point holds after the end;
+  only, linear otherwise (the coefficients of ros2_controllers'
+  joint_trajectory_controller/src/trajectory.cpp, `Trajectory::interpolate_between_points`);
+  the last point holds after the end; goals after the first start where the previous one ends
+  (a goal's first point at the previous goal's last time is the same point), and the joint
+  between goals is reported (position jump: a problem; speed at a goal's end: counted);
 - controller steps at RATE Hz (default 250) from 0 to the end, plus every trigger time of
   `ID_run.json` and every goal boundary (as the program's own rehearsal does);
 - FK with pinocchio (PyPI `pin`, urdfdom parser) of the per-piece URDF at every step;
@@ -18,8 +21,10 @@ ros2_controllers' joint_trajectory_controller would:
   planner's capsules written as cylinder + end spheres) between every pair of bodies the
   program's verdict judges: robot 1 x robot 2 (6 x 6 capsules: base, turret, upper arm, forearm,
   wrist, payload), robot x cage walls (the 5 moving capsules of each robot x 6 walls) and
-  robot x lamp (6 capsules of each robot). The mockup plug and the rail beam are not judged by
-  the verdict and are not judged here. The rows are those of the verdict:
+  robot x lamp (6 capsules of each robot). A cage wall is the half-space beyond the inner face
+  of its URDF box (coal.Halfspace; the boxes are 2 cm thick, and a body pushed through a wall
+  would look outside its box). The mockup plug and the rail beam are not judged by the verdict
+  and are not judged here. The rows are those of the verdict:
   robot-robot `m_r - dist`, cage and lamp `m_d - dist` (m_r = [margins] robot, m_d = [margins]
   distance; <= 0 holds); dist < 0 is a penetration.
 - limits: joint positions against the URDF's [lower, upper], speeds against the URDF's velocity
@@ -34,13 +39,21 @@ ros2_controllers' joint_trajectory_controller would:
   as the verdict takes it) and reach (shoulder -> wrist centre against the GP12 window over
   joint 3's range, found on the URDF, with [margins] distance).
 
-Exact distances cost about 1 ms per step for the ~600 shape pairs, so coal is asked only where a
-distance can matter: a lower bound of every shape pair at every step (segment-segment distance
-of the shape's axis minus both radii, a cylinder lying inside the capsule over its axis; for a
-cage wall, the signed distance of the shape to the wall's inner plane) selects the (step, pair)
-whose bound does not exceed the part's best exact value found so far, the margin, or zero;
-every other pair is provably farther than the part's minimum, so the minima, the margin
-breaches and the penetrations are exactly those coal finds on all pairs.
+Exact distances of all ~600 shape pairs cost about 1 ms per step, so coal is asked where a
+distance can matter. Each body (the shapes of one verdict capsule: a cylinder and its end
+spheres, over one or two links) has a bounding capsule, the axis of its longest shape with the
+least radius that holds all its shapes at every step (for the URDF's cylinder + end spheres:
+the capsule itself). For every body pair at every step a lower bound of the distance follows
+from the two axes (segment-segment distance less both radii; for a cage wall, the signed
+distance of the axis to the wall's inner plane less the radius, the wall lying beyond that
+plane). Per part and group, coal then computes the body pairs in the order of their bounds
+(the distance of a body pair is the least coal distance over its shape pairs), until the bound
+reaches the least distance found less TIE = 1e-9 m and the margin: the reported minima are
+coal's own within 1e-9 m, and every step inside the margin (so every penetration) is computed.
+An audit (--audit K, default every 250 steps = 1 s of replay) computes every shape pair with
+coal and reports the largest amount by which a bound exceeds coal's distance (above TIE: a
+problem of this script, reported). --audit 1 is the brute force (coal on every pair at every
+step).
 
 Frames and units: the URDF's world = facility frame F, metres, radians, seconds of
 time_from_start. Files are found through summary.json (`files`, `folder`, `goals` when given),
@@ -50,12 +63,14 @@ ROBOT_DIR/<folder>/facility.toml, ROBOT_DIR/<ID>_facility.toml, or MAP_DIR/legs/
 facility.toml (--map, or the summary's `map` / `map_dir`).
 
 Usage: scripts/replay_coal.py ROBOT_DIR [--map MAP_DIR] [--facility FILE] [--rate 250]
-                              [--tol 1e-4] [--only ID ...] [--json OUT.json]
+           [--tol 1e-4] [--breach-tol 1e-6] [--audit 250] [--max-points 200] [--only ID ...]
+           [--json OUT.json]
 Prints one line per run and a total. A run passes when it has no penetration, no limit
-violation, no clearance inside the facility's margin (beyond --breach-tol, default 1e-6 m, the
-order of coal's GJK tolerance) and agrees with the rehearsal's collision margins within --tol.
-Exit status 1 when a run the program calls runnable has a penetration, a violated limit, a
-clearance inside its margin or a disagreement beyond --tol; 2 on unreadable input; 0 otherwise.
+violation, no clearance inside the facility's margin (beyond --breach-tol, default 1e-6 m) and
+agrees with the rehearsal's collision margins within --tol. Goals longer than --max-points
+(MotoROS2's 200 per FollowJointTrajectory goal) are counted and printed, not judged.
+Exit status 1 when a run the program calls runnable does not pass (or cannot be read), 2 when
+ROBOT_DIR/summary.json cannot be read, 0 otherwise.
 """
 
 import argparse
@@ -66,6 +81,7 @@ import time
 import tomllib
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 import yaml
@@ -438,6 +454,8 @@ class Cell:
                     (1, 1): "wall_ymin", (1, -1): "wall_ymax"}[(k, int(np.sign(n[k])))]
             off = float(n @ c + hs[ax])  # inner face: n . x >= off inside
             self.walls.append({"i": i, "plane": name, "n": n, "off": off})
+        if sorted(w["plane"] for w in self.walls) != sorted(CAGE_PLANES):
+            raise Bad(f"{urdf}: cage boxes {[w['plane'] for w in self.walls]}, expected one per plane {CAGE_PLANES}")
         # Judged body pairs of the verdict: (group, row name, body a, body b or wall), each with
         # the collision pairs of its shapes (registered in the GeometryModel, computed by coal).
         by = {}
@@ -461,16 +479,24 @@ class Cell:
             for c in CAPSULES:
                 self.bpairs.append({"group": "robot_lamp", "row": f"lamp.robot{r}.{c}",
                                     "a": (r, c), "b": ("lamp", None)})
+        # A cage wall is the half-space beyond its box's inner face (coal.Halfspace, the
+        # verdict's plane): the URDF's boxes are 2 cm thick, and a body through a wall would
+        # look outside its box. Robot and lamp pairs are pinocchio collision pairs.
+        for w in self.walls:
+            w["hs"] = coal.Halfspace(np.array(w["n"], dtype=float), float(w["off"]))
         n = 0
+        self.n_shape_pairs = 0
         for bp in self.bpairs:
-            other = [bp["wall"]] if "wall" in bp else by[bp["b"]]
             bp["sp"] = []
             for sa in by[bp["a"]]:
-                for sb in other:
-                    self.gm.addCollisionPair(pin.CollisionPair(sa["i"], sb["i"]))
-                    bp["sp"].append(n)
-                    n += 1
-        self.n_shape_pairs = n
+                if "wall" in bp:
+                    bp["sp"].append((sa["i"], bp["wall"]["hs"]))
+                else:
+                    for sb in by[bp["b"]]:
+                        self.gm.addCollisionPair(pin.CollisionPair(sa["i"], sb["i"]))
+                        bp["sp"].append(n)
+                        n += 1
+                self.n_shape_pairs += 1 if "wall" in bp else len(by[bp["b"]])
         self.gd = pin.GeometryData(self.gm)
         for req in self.gd.distanceRequests:
             req.gjk_tolerance = 1e-9
@@ -570,7 +596,7 @@ def rehearsal_of(piece, root, index):
     return piece.get("rehearsal")
 
 
-def replay(piece, root, index, args, summary, cell_cache):
+def replay(piece, root, index, args, summary):
     leg = piece["leg"]
     t_start = time.time()
     folder = piece.get("folder") or leg
@@ -715,9 +741,19 @@ def replay(piece, root, index, args, summary, cell_cache):
             pin.updateGeometryPlacements(model, data, cell.gm, cell.gd, qs[k])
             state["step"] = k
 
+    req, res, identity = coal.DistanceRequest(), coal.DistanceResult(), coal.Transform3s()
+    req.gjk_tolerance = 1e-9
+    req.enable_signed_distance = True
+
     def coal_d(k, sp):
         place(k)
         state["calls"] += 1
+        if isinstance(sp, tuple):  # a shape against a cage wall's half-space
+            i, hs = sp
+            M = cell.gd.oMg[i]
+            res.clear()
+            return coal.distance(cell.gm.geometryObjects[i].geometry,
+                                 coal.Transform3s(M.rotation, M.translation), hs, identity, req, res)
         return pin.computeDistance(cell.gm, cell.gd, sp).min_distance
 
     exact_cache = {}
@@ -753,11 +789,14 @@ def replay(piece, root, index, args, summary, cell_cache):
     # Audit of the screening: every `audit` steps coal on every shape pair; no body pair may be
     # nearer than its bound.
     audit_steps, bound_err = 0, 0.0
+    audit_worst = {}  # (part, group) -> the worst row over the audited steps, every shape pair
     if args.audit > 0:
         for k in range(0, steps, args.audit):
             audit_steps += 1
             for pi, bp in enumerate(cell.bpairs):
                 d = min(coal_d(k, sp) for sp in bp["sp"])
+                key = (int(part_ix[k]), bp["group"])
+                audit_worst[key] = max(audit_worst.get(key, -math.inf), margin[bp["group"]] - d)
                 if d > 0:  # a penetration's depth (EPA) is not held to the bound
                     bound_err = max(bound_err, lb[k, pi] - d)
                 if (k, pi) in exact_cache and abs(exact_cache[(k, pi)] - d) > 1e-12:
@@ -781,6 +820,10 @@ def replay(piece, root, index, args, summary, cell_cache):
             breach_steps[g].add(k)
         if d < min_dist[g][0]:
             min_dist[g] = (d, name, float(times[k]))
+    # the screened worst row of a part is at least every audited step's (equal with --audit 1)
+    audit_gap = max((v - worst[key][0] for key, v in audit_worst.items() if key in worst), default=0.0)
+    if audit_gap > TIE:
+        viol.append(f"an audited step has a row {audit_gap:.3g} m above the screened worst (a bug of this script)")
     classes = {}
     for g in GROUPS:
         w = [(v, p) for (p, gg), v in worst.items() if gg == g]
@@ -865,6 +908,9 @@ def replay(piece, root, index, args, summary, cell_cache):
         "coal_calls": state["calls"],
         "audit_steps": audit_steps,
         "audit_bound_error_m": bound_err,
+        "audit_rows_above_screened_m": audit_gap,
+        "audit_vs_screened_worst_m": max((abs(v - worst[key][0]) for key, v in audit_worst.items() if key in worst),
+                                         default=None) if args.audit == 1 else None,
         "limits": limits,
         "collision": classes,
         "agreement": agree,
@@ -906,18 +952,13 @@ def main():
     pieces = summary.get("pieces") or summary.get("runs") or []
     out = {"pinocchio": pin.__version__, "robot_dir": str(root), "rate_hz": a.rate, "tolerance_m": a.tol,
            "breach_tolerance_m": a.breach_tol, "runs": []}
-    try:
-        import coal
-
-        out["coal"] = getattr(coal, "__version__", "?")
-    except ImportError:
-        pass
+    out["coal"] = getattr(coal, "__version__", "?")
     bad_runnable = 0
     for piece in pieces:
         if a.only and piece["leg"] not in a.only:
             continue
         try:
-            r = replay(piece, root, index, a, summary, {})
+            r = replay(piece, root, index, a, summary)
         except Bad as e:
             print(f"{piece.get('leg', '?'):6s} UNREADABLE: {e}", file=sys.stderr)
             out["runs"].append({"leg": piece.get("leg"), "runnable": bool(piece.get("runnable")),
