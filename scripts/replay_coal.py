@@ -63,11 +63,12 @@ ROBOT_DIR/<folder>/facility.toml, ROBOT_DIR/<ID>_facility.toml, or MAP_DIR/legs/
 facility.toml (--map, or the summary's `map` / `map_dir`).
 
 Usage: scripts/replay_coal.py ROBOT_DIR [--map MAP_DIR] [--facility FILE] [--rate 250]
-           [--tol 1e-4] [--breach-tol 1e-6] [--audit 250] [--max-points 200] [--only ID ...]
+           [--tol 1e-4] [--breach-tol 1e-9] [--audit 250] [--max-points 200] [--only ID ...]
            [--json OUT.json]
 Prints one line per run and a total. A run passes when it has no penetration, no limit
-violation, no clearance inside the facility's margin (beyond --breach-tol, default 1e-6 m) and
-agrees with the rehearsal's collision margins within --tol. Goals longer than --max-points
+violation, no clearance inside the facility's margin (a row above --breach-tol, default 1e-9 m:
+coal and the verdict agree to ~2e-11 m) and agrees with the rehearsal's collision margins within
+--tol. Goals longer than --max-points
 (MotoROS2's 200 per FollowJointTrajectory goal) are counted and printed, not judged.
 Exit status 1 when a run the program calls runnable does not pass (or cannot be read), 2 when
 ROBOT_DIR/summary.json cannot be read, 0 otherwise.
@@ -562,12 +563,19 @@ def facility_of(args, root, piece, summary):
     raise Bad(f"piece {piece['leg']}: no facility file (tried {', '.join(map(str, cands))}); pass --map MAP_DIR or --facility")
 
 
+def is_kind(name, kind):
+    """Whether an exported file name is the piece's `kind` JSON (`ID_run.json`, also with a
+    marker such as `ID_run.NOT_RUNNABLE.json`)."""
+    n = Path(str(name)).name
+    return n.endswith(".json") and (n.endswith(f"_{kind}.json") or f"_{kind}." in n)
+
+
 def run_parts(piece, root, index):
     """Parts (name, t1 [s, rounded to ns]) and trigger times of the run."""
     run = piece.get("run")
     runfile = None
     for f in piece.get("files", []):
-        if str(f).endswith("_run.json"):
+        if is_kind(f, "run"):
             runfile = find_file(root, piece.get("folder"), f, index)
     if runfile is None:
         runfile = find_file(root, piece.get("folder"), f"{piece['leg']}_run.json", index)
@@ -586,7 +594,7 @@ def run_parts(piece, root, index):
 
 def rehearsal_of(piece, root, index):
     for f in piece.get("files", []):
-        if str(f).endswith("_rehearsal.json"):
+        if is_kind(f, "rehearsal"):
             p = find_file(root, piece.get("folder"), f, index)
             if p:
                 return json.loads(p.read_text())
@@ -862,6 +870,8 @@ def replay(piece, root, index, args, summary):
     # ---- agreement with the program's rehearsal
     reh = rehearsal_of(piece, root, index)
     agree = []
+    if reh and isinstance(reh.get("triggers"), int) and reh["triggers"] != len(trig):
+        viol.append(f"{len(trig)} trigger times read, the rehearsal has {reh['triggers']}")
     if reh:
         for rp in reh.get("parts", []):
             if rp["part"] not in part_names:
@@ -930,7 +940,7 @@ def main():
     ap.add_argument("--facility", type=Path, help="one facility file for every run")
     ap.add_argument("--rate", type=float, default=250.0, help="controller rate [Hz]")
     ap.add_argument("--tol", type=float, default=1e-4, help="agreement with the rehearsal [m]")
-    ap.add_argument("--breach-tol", type=float, default=1e-6,
+    ap.add_argument("--breach-tol", type=float, default=1e-9,
                     help="a row above this is a clearance inside the margin [m]")
     ap.add_argument("--audit", type=int, default=250,
                     help="every AUDIT steps, coal on every shape pair to check the screening (0: never)")
