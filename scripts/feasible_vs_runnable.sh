@@ -79,7 +79,7 @@ for m in $MISSIONS; do
 done
 
 python3 - "$W" "$O" "$B" "$SCALES" "$MISSIONS" <<'EOF'
-import json, os, sys
+import hashlib, json, os, sys
 from pathlib import Path
 
 W, O, B, scales, missions = Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4].split(), sys.argv[5].split()
@@ -99,7 +99,8 @@ def rc(p):
         return None
 
 
-rows, raw = [], {"binary": B, "version": (W / "version.txt").read_text().strip(), "runs": []}
+sha = hashlib.sha256(Path(B).read_bytes()).hexdigest()
+rows, raw = [], {"binary": B, "sha256": sha, "version": (W / "version.txt").read_text().strip(), "runs": []}
 for m in missions:
     for s in scales:
         d = W / f"{m}_1_{s}"
@@ -159,7 +160,7 @@ def f(x, n=4):
 lines = [
     "# Feasible against runnable: `map`, `robot` and an outside replay",
     "",
-    f"Made by `scripts/feasible_vs_runnable.sh` with `{os.path.basename(B)}` ({raw['version']}): per mission and scale "
+    f"Made by `scripts/feasible_vs_runnable.sh` with `{os.path.basename(B)}` ({raw['version']}, sha256 {sha[:12]}): per mission and scale "
     "`plan --backend cpu`, `map --plan`, `robot --every 10` (default facility and grids) and "
     "`scripts/replay_coal.py` (pinocchio FK of each per-piece URDF, coal distances of its collision shapes, "
     "the exported YAML interpolated as joint_trajectory_controller does, at 250 Hz and the trigger times). "

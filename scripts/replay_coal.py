@@ -65,6 +65,7 @@ facility.toml (--map, or the summary's `map` / `map_dir`).
 Usage: scripts/replay_coal.py ROBOT_DIR [--map MAP_DIR] [--facility FILE] [--rate 250]
            [--tol 1e-4] [--breach-tol 1e-9] [--audit 250] [--max-points 200] [--only ID ...]
            [--json OUT.json]
+       scripts/replay_coal.py --self-test   (this script's arithmetic against brute force and coal)
 Prints one line per run and a total. A run passes when it has no penetration, no limit
 violation, no clearance inside the facility's margin (a row above --breach-tol, default 1e-9 m:
 coal and the verdict agree to ~2e-11 m) and agrees with the rehearsal's collision margins within
@@ -933,9 +934,95 @@ def replay(piece, root, index, args, summary):
     }
 
 
+def self_test():
+    """Checks of this script's own arithmetic against brute force and coal (seeded, ~10 s):
+    the segment distance, the screening bound of capsules, the exact peaks, the interpolant's
+    end conditions. Returns the number of failures."""
+    rng = np.random.default_rng(37)
+    fails = 0
+    n = 3000
+    a0, a1, b0, b1 = (rng.normal(size=(n, 3)) for _ in range(4))
+    b1[:600] = b0[:600]  # point b
+    a1[600:900] = a0[600:900]  # point a
+    a1[900:1000], b1[900:1000] = a0[900:1000], b0[900:1000]  # two points
+    d = rng.normal(size=(300, 3))
+    a1[1000:1300] = a0[1000:1300] + d  # parallel
+    b1[1000:1300] = b0[1000:1300] + 2 * d
+    ours = seg_seg(a0, a1, b0, b1)
+    u = np.linspace(0.0, 1.0, 401)
+    worst = 0.0
+    for i in range(0, n, 7):
+        P = a0[i] + np.outer(u, a1[i] - a0[i])
+        Q = b0[i] + np.outer(u, b1[i] - b0[i])
+        brute = float(np.min(np.linalg.norm(P[:, None] - Q[None], axis=2)))
+        worst = max(worst, ours[i] - brute)
+    ok = worst <= 1e-12
+    fails += not ok
+    print(f"{'ok  ' if ok else 'FAIL'} segment distance <= a 401 x 401 scan on {len(range(0, n, 7))} pairs "
+          f"(worst excess {worst:.1e} m)")
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    req.gjk_tolerance = 1e-9
+    worst = 0.0
+    for i in range(0, n, 11):
+        def cap(p, q, r):
+            length = float(np.linalg.norm(q - p))
+            z = (q - p) / length if length > 0 else np.array([0.0, 0.0, 1.0])
+            x = np.cross(z, [1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.cross(z, [0.0, 1.0, 0.0])
+            x /= np.linalg.norm(x)
+            g = coal.Capsule(r, length) if length > 0 else coal.Sphere(r)
+            return g, coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), (p + q) / 2)
+        ga, ta = cap(a0[i], a1[i], 0.05)
+        gb, tb = cap(b0[i], b1[i], 0.07)
+        res.clear()
+        worst = max(worst, abs(coal.distance(ga, ta, gb, tb, req, res) - (ours[i] - 0.12)))
+    ok = worst <= 1e-9
+    fails += not ok
+    print(f"{'ok  ' if ok else 'FAIL'} capsule bound = coal.Capsule distance (worst {worst:.1e} m)")
+    C = rng.normal(size=(40, 3, 6))
+    C[10:20, :, 4:] = 0.0
+    C[20:25, :, 2:] = 0.0
+    T = rng.uniform(0.1, 2.0, 40)
+    pk, pmin, pmax = peaks(C, T)
+    worst = 0.0
+    for k in range(40):
+        sgrid = np.linspace(0.0, T[k], 20001)
+        c = C[k]
+        for dd in range(4):
+            v = np.array([np.polyval(c[a][::-1], sgrid) for a in range(3)])
+            worst = max(worst, float(np.max(np.abs(v).max(axis=1) - pk[dd, k])))
+            worst = max(worst, float(np.max(pk[dd, k] - np.abs(v).max(axis=1)) - 1e-4 * np.max(np.abs(v))))
+            if dd == 0:
+                worst = max(worst, float(np.max(np.abs(pmin[k] - v.min(axis=1)) - 1e-6)),
+                            float(np.max(np.abs(pmax[k] - v.max(axis=1)) - 1e-6)))
+            c = derivative(c)
+    ok = worst <= 1e-9
+    fails += not ok
+    print(f"{'ok  ' if ok else 'FAIL'} exact peaks of position, speed, acceleration, jerk = a 20001-point scan "
+          f"(worst excess {worst:.1e})")
+    t = np.array([0.0, 0.7, 1.9])
+    P = [rng.normal(size=4) for _ in t]
+    V = [rng.normal(size=4) for _ in t]
+    for A, kind in (([rng.normal(size=4) for _ in t], "quintic"), ([None] * 3, "cubic")):
+        Cq, Tq, kinds = coefficients(t, P, V, A)
+        worst = 0.0
+        for k in range(2):
+            for side, tt in ((k, t[k] + 1e-12), (k + 1, t[k + 1] - 1e-12)):
+                x = evaluate(Cq, Tq, t, np.array([tt]))[:, 0]
+                worst = max(worst, float(np.max(np.abs(x[0] - P[side]))), float(np.max(np.abs(x[1] - V[side]))))
+                if A[0] is not None:
+                    worst = max(worst, float(np.max(np.abs(x[2] - A[side]))))
+        ok = worst <= 1e-9 and set(kinds) == {kind}
+        fails += not ok
+        print(f"{'ok  ' if ok else 'FAIL'} {kind} interpolant meets the points' positions, velocities"
+              f"{', accelerations' if A[0] is not None else ''} (worst {worst:.1e})")
+    return fails
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("robot_dir", type=Path)
+    ap.add_argument("robot_dir", type=Path, nargs="?")
+    ap.add_argument("--self-test", action="store_true",
+                    help="check this script's own arithmetic against brute force and coal, then exit")
     ap.add_argument("--map", type=Path, help="the map folder `robot` read (for legs/ID/facility.toml)")
     ap.add_argument("--facility", type=Path, help="one facility file for every run")
     ap.add_argument("--rate", type=float, default=250.0, help="controller rate [Hz]")
@@ -949,6 +1036,10 @@ def main():
     ap.add_argument("--only", nargs="*", help="piece IDs to replay (default: all)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
+    if a.self_test:
+        return 1 if self_test() else 0
+    if a.robot_dir is None:
+        ap.error("ROBOT_DIR is required (or --self-test)")
     root = a.robot_dir
     try:
         summary = json.loads((root / "summary.json").read_text())
