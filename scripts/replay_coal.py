@@ -799,6 +799,7 @@ def replay(piece, root, index, args, summary):
     # nearer than its bound.
     audit_steps, bound_err = 0, 0.0
     audit_worst = {}  # (part, group) -> the worst row over the audited steps, every shape pair
+    bound_at = None
     if args.audit > 0:
         for k in range(0, steps, args.audit):
             audit_steps += 1
@@ -806,10 +807,14 @@ def replay(piece, root, index, args, summary):
                 d = min(coal_d(k, sp) for sp in bp["sp"])
                 key = (int(part_ix[k]), bp["group"])
                 audit_worst[key] = max(audit_worst.get(key, -math.inf), margin[bp["group"]] - d)
-                if d > 0:  # a penetration's depth (EPA) is not held to the bound
-                    bound_err = max(bound_err, lb[k, pi] - d)
-                if (k, pi) in exact_cache and abs(exact_cache[(k, pi)] - d) > 1e-12:
-                    bound_err = max(bound_err, abs(exact_cache[(k, pi)] - d))
+                if d > 0 and lb[k, pi] - d > bound_err:  # a penetration's depth is not held to it
+                    bound_err = lb[k, pi] - d
+                    bound_at = {"row": bp["row"], "t": float(times[k]), "bound_m": float(lb[k, pi]), "coal_m": d,
+                                "shape_pairs": [min((coal_d(k, sp), str(sp)) for sp in bp["sp"])]}
+                if d > 0 and (k, pi) in exact_cache and abs(exact_cache[(k, pi)] - d) > max(bound_err, 1e-12):
+                    bound_err = abs(exact_cache[(k, pi)] - d)  # coal twice on one pair, two answers
+                    bound_at = {"row": bp["row"], "t": float(times[k]), "screened_m": exact_cache[(k, pi)],
+                                "coal_m": d}
     if bound_err > TIE:
         viol.append(f"screening bound above coal's distance by {bound_err:.3g} m (a bug of this script)")
 
@@ -920,6 +925,7 @@ def replay(piece, root, index, args, summary):
         "audit_steps": audit_steps,
         "audit_bound_error_m": bound_err,
         "audit_rows_above_screened_m": audit_gap,
+        "audit_bound_error_at": bound_at,
         "audit_vs_screened_worst_m": max((abs(v - worst[key][0]) for key, v in audit_worst.items() if key in worst),
                                          default=None) if args.audit == 1 else None,
         "limits": limits,
