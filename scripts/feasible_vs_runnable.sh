@@ -112,7 +112,7 @@ for m in missions:
         feas = [p for p in pieces if p.get("feasible")]
         cost_all = sum(p["cost"] for p in pieces) / len(pieces) if pieces else float("nan")
         cost_feas = sum(p["cost"] for p in feas) / len(feas) if feas else float("nan")
-        runs = rs.get("pieces", [])
+        runs = rs.get("pieces") or rs.get("runs") or []
         runnable = [r for r in runs if r.get("runnable")]
         rep = {r["leg"]: r for r in rp.get("runs", [])}
         passed = [l for l, r in rep.items() if r.get("passed")]

@@ -51,8 +51,8 @@ plane). Per part and group, coal then computes the body pairs in the order of th
 reaches the least distance found less TIE = 1e-9 m and the margin: the reported minima are
 coal's own within 1e-9 m, and every step inside the margin (so every penetration) is computed.
 An audit (--audit K, default every 250 steps = 1 s of replay) computes every shape pair with
-coal and reports the largest amount by which a bound exceeds coal's distance (above TIE: a
-problem of this script, reported). --audit 1 is the brute force (coal on every pair at every
+coal and reports the largest amount by which a bound exceeds coal's distance (above 1e-8 m, ten
+times coal's GJK tolerance: a problem of this script, reported). --audit 1 is the brute force (coal on every pair at every
 step).
 
 Frames and units: the URDF's world = facility frame F, metres, radians, seconds of
@@ -815,7 +815,7 @@ def replay(piece, root, index, args, summary):
                     bound_err = abs(exact_cache[(k, pi)] - d)  # coal twice on one pair, two answers
                     bound_at = {"row": bp["row"], "t": float(times[k]), "screened_m": exact_cache[(k, pi)],
                                 "coal_m": d}
-    if bound_err > TIE:
+    if bound_err > 10 * TIE:  # coal's own GJK tolerance is 1e-9 m
         viol.append(f"screening bound above coal's distance by {bound_err:.3g} m (a bug of this script)")
 
     # ---- minima per (part, group), penetrations, margin breaches
