@@ -37,6 +37,7 @@ import math
 import os
 import sys
 
+sys.dont_write_bytecode = True  # no scripts/__pycache__ from the import below
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from close_missions import cross, norm, quat_of  # noqa: E402
 
