@@ -109,11 +109,7 @@ pub struct ReserveInput<T> {
 pub fn knot_spacing(d: &LegData, samples: &[usize]) -> Vec<f64> {
     samples
         .windows(2)
-        .map(|w| {
-            (w[0]..w[1])
-                .map(|k| d.tau[k + 1] - d.tau[k])
-                .fold(0.0, f64::max)
-        })
+        .map(|w| (w[0]..w[1]).map(|k| d.tau[k + 1] - d.tau[k]).fold(0.0, f64::max))
         .collect()
 }
 
@@ -150,8 +146,14 @@ pub fn reserve<T: Real>(
             return T::zero();
         }
         let i = i.clamp(1, n - 2);
-        let a = inputs[i + 1].rel.sub(inputs[i].rel).scale_f(1.0 / (tau[i + 1] - tau[i]));
-        let b = inputs[i].rel.sub(inputs[i - 1].rel).scale_f(1.0 / (tau[i] - tau[i - 1]));
+        let a = inputs[i + 1]
+            .rel
+            .sub(inputs[i].rel)
+            .scale_f(1.0 / (tau[i + 1] - tau[i]));
+        let b = inputs[i]
+            .rel
+            .sub(inputs[i - 1].rel)
+            .scale_f(1.0 / (tau[i] - tau[i - 1]));
         a.sub(b).norm() / ((tau[i + 1] - tau[i - 1]) * 0.5)
     };
     let rail_acc = |i: usize| {
@@ -239,4 +241,30 @@ impl<T: Real, S: RowSink<T>> RowSink<T> for Reserved<'_, T, S> {
     fn done(&mut self) -> bool {
         self.inner.done()
     }
+}
+
+/// The between-samples reserve and the path rows of a piece's written samples, as the verdict
+/// computed them for the map (`trajectory.csv`'s `g_max` is the worst of the rows plus the
+/// reserve and of the path rows ending at each sample): facility times `t` [s], both robots'
+/// joints `q` and IVK speeds `qd`, camera minus target `rel` in F [m] (FK of the joints, equal
+/// to the mapped poses to rounding) and robot 1's rail offset `rail` [m] per sample. `None`
+/// when the facility judges the samples alone.
+pub fn of_piece(
+    ev: &Evaluator,
+    t: &[f64],
+    q: &[[Joints; 2]],
+    qd: &[[Joints; 2]],
+    rel: &[nalgebra::Vector3<f64>],
+    rail: &[f64],
+) -> Option<(Vec<[f64; GROUPS]>, Vec<[f64; PATH_ROWS]>)> {
+    if !enabled(ev) {
+        return None;
+    }
+    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let res = reserve(ev, &h, t, |i| ReserveInput {
+        q: q[i],
+        rel: Vec3::from_na(&rel[i]),
+        rail: rail[i],
+    });
+    Some((res, path_rows(ev, t, q, qd)))
 }

@@ -134,7 +134,11 @@ impl Problem for LegProblem<'_> {
         }
         if i >= n {
             let (seg, p) = ((i - n) / PATH_ROWS, (i - n) % PATH_ROWS);
-            return format!("segment ending at sample {}: {}", self.samples[seg + 1], path_names()[p]);
+            return format!(
+                "segment ending at sample {}: {}",
+                self.samples[seg + 1],
+                path_names()[p]
+            );
         }
         format!("sample {}: {}", self.samples[i / ROWS], names()[i % ROWS])
     }

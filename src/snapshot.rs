@@ -11,7 +11,7 @@
 //! Input: a folder written by `map` or `map-at` (`legs/ID/trajectory.csv`, `facility.toml`,
 //! `solution.json`). The poses are recomputed by FK of the mapped joints.
 
-use crate::constraints::{names, Capsule, Evaluator, ROWS};
+use crate::constraints::{Capsule, Evaluator};
 use crate::facility::Facility;
 use crate::kinematics::{Arm, Joints};
 use crate::mapping::{RobotState, ScenePose};
@@ -31,6 +31,8 @@ pub enum SnapshotError {
     Facility(#[from] crate::facility::FacilityError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    #[error(transparent)]
+    Piece(#[from] crate::products::PieceError),
 }
 
 fn input(path: &Path, message: impl Into<String>) -> SnapshotError {
@@ -44,9 +46,6 @@ fn input(path: &Path, message: impl Into<String>) -> SnapshotError {
 struct Row {
     q: [Joints; 2],
     qd: [Joints; 2],
-    /// Mean joint speed since the previous sample (the verdict's chord speed), if any.
-    chord: Option<[Joints; 2]>,
-    phase: f64,
     t: f64,
     t_facility: f64,
     /// Robot 1's rail position [m].
@@ -65,21 +64,9 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
             ),
         ));
     };
-    let chord = match k.checked_sub(1).map(|i| &rows[i]) {
-        Some(p) => {
-            let dt = r.t_facility - p.t_facility;
-            Some([
-                crate::verdict::chord_speed(&r.q1(), &p.q1(), dt),
-                crate::verdict::chord_speed(&r.q2(), &p.q2(), dt),
-            ])
-        }
-        None => None,
-    };
     Ok(Row {
         q: [r.q1(), r.q2()],
         qd: [r.dq1(), r.dq2()],
-        chord,
-        phase: r.phase_deg.to_radians(),
         t: r.t_mission,
         t_facility: r.t_facility,
         rail: r.rail,
@@ -118,12 +105,18 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         rail: rail_offset,
         rail_rate: 0.0,
     };
-    let mut g = [0.0f64; ROWS];
-    // The verdict's rows at this sample: the mapped path's joints, IVK speeds and chord speeds.
-    ev.rows(&scene, &robots, row.phase, row.chord.as_ref(), &mut g);
-    let mut order: Vec<usize> = (0..ROWS).collect();
+    // The verdict's rows at this sample as the map judged them (crate::view::piece_rows): the
+    // mapped path's joints, IVK and chord speeds, the between-samples reserve, the path rows of
+    // the segment ending here.
+    let piece = crate::products::read_piece(&ld)?;
+    let phase: Vec<f64> = crate::products::TrajectoryRow::read_all(&ld.join("trajectory.csv"))?
+        .iter()
+        .map(|r| r.phase_deg)
+        .collect();
+    let g = crate::view::piece_rows(&piece, &phase).swap_remove(k);
+    let mut order: Vec<usize> = (0..g.len()).collect();
     order.sort_by(|a, b| g[*b].total_cmp(&g[*a]));
-    let nm = names();
+    let nm = crate::constraints::all_names();
     let mut text = format!(
         "leg {leg}, sample {k} (t = {} s): five most critical constraints (g <= 0 is satisfied)\n",
         row.t
@@ -152,7 +145,7 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         if g[w] <= 0.0 { "FEASIBLE" } else { "INFEASIBLE" },
         nm[w],
         g[w],
-        crate::constraints::LAYOUT[crate::constraints::group_of(w)].unit
+        crate::constraints::ALL_LAYOUT[crate::constraints::group_of(w)].unit
     ));
     Ok(text)
 }

@@ -27,14 +27,16 @@
 //!
 //! Units: rad, rad per facility second, m (as the rows, [`crate::constraints`]).
 
-use crate::constraints::{group_of, ArraySink, CellSummary, Evaluator, Group, RowSink, GROUPS, GROUP_RANGES, PATH_ROWS, ROWS};
+use crate::constraints::{
+    group_of, ArraySink, CellSummary, Evaluator, Group, RowSink, GROUPS, GROUP_RANGES, PATH_ROWS, ROWS,
+};
 use crate::curves::LegRow;
+use crate::kernel::Vec3;
 use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder, Turn, WristBranch};
 use crate::mapping::{
     robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
 };
 use crate::path_rows::{knot_spacing, path_rows, reserve, ReserveInput, Reserved};
-use crate::kernel::Vec3;
 use nalgebra::Matrix3;
 use std::f64::consts::PI;
 
@@ -465,7 +467,13 @@ pub fn evaluate_scenes(
                     reserve: res[i],
                 },
             ),
-            None => ev.rows_with(&scene[i], &pair, d.phase[samples[i]], Some(&chord), &mut ArraySink(&mut g)),
+            None => ev.rows_with(
+                &scene[i],
+                &pair,
+                d.phase[samples[i]],
+                Some(&chord),
+                &mut ArraySink(&mut g),
+            ),
         }
         robots.push(pair);
         rows.push(g);

@@ -111,24 +111,30 @@ pub struct Worst {
 }
 
 fn unit_of(row: usize) -> &'static str {
-    crate::constraints::LAYOUT[group_of(row)].unit
+    crate::constraints::ALL_LAYOUT[group_of(row)].unit
 }
 
-/// The largest constraint row per sample on the mapped joints (see the module comment).
-pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
+/// Every row of every sample on the mapped joints (see the module comment), numbered as
+/// [`crate::constraints::all_names`]: the 161 with the between-samples reserve, then the path rows of the
+/// segment ending there (when judged), as the map's verdict ([`crate::path_rows`]), so that
+/// their worst is `trajectory.csv`'s `g_max` to rounding. `phase_deg` per sample.
+pub fn piece_rows(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Vec<f64>> {
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
     let arm = Arm::gp12();
     let mut fac = p.facility.clone();
     fac.rail.position = p.rail;
     let mounts = Mounts::new(&fac, p.scale, p.hemisphere);
-    let all = names();
-    let mut g = [0.0; ROWS];
-    (0..p.len())
+    let n = p.len();
+    let states: Vec<[RobotState; 2]> = (0..n)
         .map(|k| {
-            let states: [RobotState; 2] = std::array::from_fn(|r| {
+            std::array::from_fn(|r| {
                 let frames = arm.fk_frames(&p.q[r][k]);
                 RobotState::new(frames, p.q[r][k], p.dq[r][k], &frames.wrist_centre(), None)
-            });
+            })
+        })
+        .collect();
+    let scenes: Vec<ScenePose> = (0..n)
+        .map(|k| {
             // Robot 1's base where the rail puts it at sample k (the piece's position unless the
             // rail follows a curve): the offset from the facility's `rail.position`, as the map.
             let [rail, rail_rate] = if p.rail_moves() {
@@ -142,9 +148,9 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
             } else {
                 mounts.base[0]
             };
-            let e1 = base1.compose(&states[0].frames.flange);
-            let e2 = mounts.base[1].compose(&states[1].frames.flange);
-            let s = ScenePose {
+            let e1 = base1.compose(&states[k][0].frames.flange);
+            let e2 = mounts.base[1].compose(&states[k][1].frames.flange);
+            ScenePose {
                 r: Matrix3::identity(),
                 camera: e1.compose(&mounts.camera_in_flange),
                 target: e2.compose(&mounts.flange_in_target.inverse()),
@@ -155,14 +161,48 @@ pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
                 v_target: Vector3::zeros(),
                 rail,
                 rail_rate,
-            };
+            }
+        })
+        .collect();
+    let qs: Vec<[Joints; 2]> = states.iter().map(|s| [s[0].q, s[1].q]).collect();
+    let qds: Vec<[Joints; 2]> = states.iter().map(|s| [s[0].qd, s[1].qd]).collect();
+    let rel: Vec<Vector3<f64>> = scenes.iter().map(|s| s.camera.p - s.target.p).collect();
+    let rails: Vec<f64> = scenes.iter().map(|s| s.rail).collect();
+    let extra = crate::path_rows::of_piece(&ev, &p.t_facility, &qs, &qds, &rel, &rails);
+    let mut g = [0.0; ROWS];
+    (0..n)
+        .map(|k| {
             // The verdict's speed rows include the chord speed since the previous sample.
             let chord: Option<[Joints; 2]> = (k > 0).then(|| {
                 let dt = p.t_facility[k] - p.t_facility[k - 1];
                 std::array::from_fn(|r| crate::verdict::chord_speed(&p.q[r][k], &p.q[r][k - 1], dt))
             });
-            ev.rows(&s, &states, phase_deg[k].to_radians(), chord.as_ref(), &mut g);
-            let (i, v) = g
+            ev.rows(
+                &scenes[k],
+                &states[k],
+                phase_deg[k].to_radians(),
+                chord.as_ref(),
+                &mut g,
+            );
+            let mut rows: Vec<f64> = g.to_vec();
+            if let Some((res, path)) = &extra {
+                for (i, v) in rows.iter_mut().enumerate() {
+                    *v += res[k][group_of(i)];
+                }
+                rows.extend(path[k]);
+            }
+            rows
+        })
+        .collect()
+}
+
+/// The largest constraint row per sample on the mapped joints ([`piece_rows`]).
+pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
+    let all = crate::constraints::all_names();
+    piece_rows(p, phase_deg)
+        .into_iter()
+        .map(|rows| {
+            let (i, v) = rows
                 .iter()
                 .enumerate()
                 .fold((0, f64::NEG_INFINITY), |a, (i, v)| if *v > a.1 { (i, *v) } else { a });

@@ -44,15 +44,25 @@ pub fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotE
     let sol = &p.solution;
     let with_path = sol.path.iter().flatten().any(|v| *v != f64::NEG_INFINITY);
     let n_groups = if with_path { ALL_GROUPS } else { GROUPS };
-    let mut worst: Vec<Vec<f64>> = (0..n_groups).map(|_| Vec::with_capacity(p.setup.data().len())).collect();
-    let worst_of = |v: &[f64]| v.iter().map(|v| crate::verdict::sanitize(*v)).fold(f64::NEG_INFINITY, f64::max);
+    let mut worst: Vec<Vec<f64>> = (0..n_groups)
+        .map(|_| Vec::with_capacity(p.setup.data().len()))
+        .collect();
+    let worst_of = |v: &[f64]| {
+        v.iter()
+            .map(|v| crate::verdict::sanitize(*v))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     for (i, g) in sol.rows.iter().enumerate() {
         for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
             worst[gi].push(worst_of(&g[*a..*b]));
         }
         if with_path {
             for (gi, (a, b)) in ALL_GROUP_RANGES.iter().enumerate().skip(GROUPS) {
-                let seg = |k: usize| sol.path.get(k).map_or(f64::NEG_INFINITY, |r| worst_of(&r[a - ROWS..b - ROWS]));
+                let seg = |k: usize| {
+                    sol.path
+                        .get(k)
+                        .map_or(f64::NEG_INFINITY, |r| worst_of(&r[a - ROWS..b - ROWS]))
+                };
                 worst[gi].push(seg(i).max(seg(i + 1)));
             }
         }
@@ -65,7 +75,11 @@ pub fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotE
             let angle = ALL_LAYOUT[gi].unit == "rad";
             crate::plot::GroupSeries {
                 name: ALL_LAYOUT[gi].name.into(),
-                unit: if angle { "deg".into() } else { ALL_LAYOUT[gi].unit.into() },
+                unit: if angle {
+                    "deg".into()
+                } else {
+                    ALL_LAYOUT[gi].unit.into()
+                },
                 worst: if angle {
                     w.iter().map(|v| v.to_degrees()).collect()
                 } else {

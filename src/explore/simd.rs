@@ -30,12 +30,12 @@
 //! build otherwise, with the same results.
 
 use crate::constraints::{group_of, CellSummary, Evaluator, RobotRows, RowSink, SceneRows, GROUPS, ROWS};
-use crate::kinematics::Joints;
-use crate::path_rows::{knot_spacing, path_rows, reserve, ReserveInput, Reserved};
 use crate::kernel::arm::{self, Elbow, Shoulder, WristBranch, NEAR};
 use crate::kernel::{Mat3, Vec3};
+use crate::kinematics::Joints;
 use crate::lanes::{select, LANES, M, V};
 use crate::mapping::{LegData, ScenePose};
+use crate::path_rows::{knot_spacing, path_rows, reserve, ReserveInput, Reserved};
 use crate::verdict::best_multiple;
 use std::f64::consts::PI;
 
@@ -617,7 +617,13 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
                 return Outcome::Scalar;
             }
             let mut s = CellSummary {
-                group_max: std::array::from_fn(|gi| if gi < GROUPS { red.group_max[gi].lane(l) } else { f64::NEG_INFINITY }),
+                group_max: std::array::from_fn(|gi| {
+                    if gi < GROUPS {
+                        red.group_max[gi].lane(l)
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                }),
                 g_max: red.g_max.lane(l),
                 worst_row: red.worst_row.lane(l) as usize,
                 worst_sample: red.worst_sample.lane(l) as usize,

@@ -338,7 +338,14 @@ fn gpu_subsets_and_chunks() {
         v.iter()
             .map(|c| {
                 let g = c.group_max.iter().map(|x| x.to_bits()).collect();
-                (g, c.g_max.to_bits(), c.worst_row, c.worst_sample, c.infeasible_samples, c.cost.to_bits())
+                (
+                    g,
+                    c.g_max.to_bits(),
+                    c.worst_row,
+                    c.worst_sample,
+                    c.infeasible_samples,
+                    c.cost.to_bits(),
+                )
             })
             .collect()
     };
@@ -414,10 +421,16 @@ fn auto_probe_engines_agree_and_report_what_they_measured() {
     // judges the path rows there); the others carry the shader's 161 rows without the
     // between-samples reserve, and the two engines classify alike outside the f32 band.
     for (i, (g, cc)) in gs.iter().zip(&c).enumerate() {
-        if g.group_max[raffaello::constraints::GROUPS..].iter().all(|v| v.is_finite()) {
+        if g.group_max[raffaello::constraints::GROUPS..]
+            .iter()
+            .all(|v| v.is_finite())
+        {
             assert_eq!(g, cc, "probe cell {i}: judged on the CPU");
         } else if cc.g_max.abs() >= CLASS_BAND {
-            assert!(!g.feasible() && !cc.feasible(), "probe cell {i}: classified differently");
+            assert!(
+                !g.feasible() && !cc.feasible(),
+                "probe cell {i}: classified differently"
+            );
         }
     }
     assert_eq!(p.misclassified, Some(0));

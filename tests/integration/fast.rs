@@ -3,8 +3,8 @@
 //! verdict-only mode, on both demo bodies, every leg, with x2 != 0 and downsampled sample lists.
 
 use raffaello::constraints::{CellSummary, Evaluator, GROUPS, ROWS};
-use raffaello::explore::simd;
 use raffaello::explore::fast::Walk;
+use raffaello::explore::simd;
 use raffaello::explore::{downsample_indices, fast, Grid};
 use raffaello::facility::Facility;
 use raffaello::mapping::LegData;
@@ -52,8 +52,14 @@ fn close(a: &CellSummary, b: &CellSummary) -> bool {
     let near = |x: f64, y: f64| x == y || (x - y).abs() <= 1e-12 * x.abs().max(1.0);
     // The path groups to the lanes' path tolerance (finite differences of IVK speeds).
     let near_path = |x: f64, y: f64| x == y || (x - y).abs() <= simd::PATH_TOLERANCE;
-    a.group_max[..GROUPS].iter().zip(&b.group_max).all(|(x, y)| near(*x, *y))
-        && a.group_max[GROUPS..].iter().zip(&b.group_max[GROUPS..]).all(|(x, y)| near_path(*x, *y))
+    a.group_max[..GROUPS]
+        .iter()
+        .zip(&b.group_max)
+        .all(|(x, y)| near(*x, *y))
+        && a.group_max[GROUPS..]
+            .iter()
+            .zip(&b.group_max[GROUPS..])
+            .all(|(x, y)| near_path(*x, *y))
         && near(a.g_max, b.g_max)
         && (a.cost.is_nan() && b.cost.is_nan() || near(a.cost, b.cost))
         && (a.worst_row, a.worst_sample, a.infeasible_samples) == (b.worst_row, b.worst_sample, b.infeasible_samples)
@@ -215,14 +221,22 @@ fn full_summaries_in_lanes_match_the_reference() {
                         );
                         // The 161 rows' groups to rounding; the path groups (finite
                         // differences of IVK speeds) to the lanes' path tolerance.
-                        let mut e: f64 = if r.worst_row < ROWS { (v.g_max - r.g_max).abs() } else { 0.0 };
+                        let mut e: f64 = if r.worst_row < ROWS {
+                            (v.g_max - r.g_max).abs()
+                        } else {
+                            0.0
+                        };
                         for (a, b) in v.group_max[..GROUPS].iter().zip(&r.group_max) {
                             if a != b {
                                 e = e.max((a - b).abs());
                             }
                         }
                         worse(&mut worst_v, e, at);
-                        let mut ep: f64 = if r.worst_row >= ROWS { (v.g_max - r.g_max).abs() } else { 0.0 };
+                        let mut ep: f64 = if r.worst_row >= ROWS {
+                            (v.g_max - r.g_max).abs()
+                        } else {
+                            0.0
+                        };
                         for (a, b) in v.group_max[GROUPS..].iter().zip(&r.group_max[GROUPS..]) {
                             if a != b {
                                 ep = ep.max((a - b).abs());

@@ -222,8 +222,17 @@ fn fixed_rows_are_the_verdicts_rows() {
         {
             continue;
         }
-        assert!((pe.rows[i][SEPARATION_ROW] - fixed[k][0]).abs() < 1e-9, "sample {k}");
-        assert!((pe.rows[i][PHASE_ROW] - fixed[k][1]).abs() < 1e-12, "sample {k}");
+        // The verdict's rows carry the between-samples reserve; the fixed rows are the rows at
+        // the sample.
+        let res = |row: usize| pe.reserve[i][raffaello::constraints::group_of(row)];
+        assert!(
+            (pe.rows[i][SEPARATION_ROW] - res(SEPARATION_ROW) - fixed[k][0]).abs() < 1e-9,
+            "sample {k}"
+        );
+        assert!(
+            (pe.rows[i][PHASE_ROW] - res(PHASE_ROW) - fixed[k][1]).abs() < 1e-12,
+            "sample {k}"
+        );
         compared += 1;
     }
     assert!(compared > 0, "robot 1 reaches its pose on some sample");

@@ -29,7 +29,10 @@ fn legs(body: Body, scale: f64, fac: &Facility) -> Vec<(String, LegData, Evaluat
 /// Worst row of group `g` in `rows`.
 fn group_worst(rows: &[f64; ROWS], g: Group) -> f64 {
     let (a, b) = GROUP_RANGES[g.index()];
-    rows[a..b].iter().map(|v| sanitize(*v)).fold(f64::NEG_INFINITY, f64::max)
+    rows[a..b]
+        .iter()
+        .map(|v| sanitize(*v))
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// On the controller's quintic interpolation between every pair of samples (the export's
@@ -98,7 +101,10 @@ fn the_reserve_bounds_every_row_between_samples() {
         }
     }
     assert!(checked > 100_000, "only {checked} checks");
-    eprintln!("between samples: {checked} group checks, least slack {:.3e} ({})", least.0, least.1);
+    eprintln!(
+        "between samples: {checked} group checks, least slack {:.3e} ({})",
+        least.0, least.1
+    );
 }
 
 /// The path rows are the acceleration and jerk peaks of the interpolation, against the
@@ -161,7 +167,11 @@ fn an_acceleration_beyond_the_limit_is_named() {
     let s = pe.summary();
     eprintln!("leg {id} x {x:?}: worst {} = {:.3e}", all_names()[s.worst_row], s.g_max);
     let name = &all_names()[s.worst_row];
-    assert!(s.worst_row >= ROWS && name.ends_with(".acceleration"), "worst {name} = {}", s.g_max);
+    assert!(
+        s.worst_row >= ROWS && name.ends_with(".acceleration"),
+        "worst {name} = {}",
+        s.g_max
+    );
     assert!(s.g_max > 0.0 && !s.feasible());
     // Every sample but the first is infeasible (its segment's acceleration exceeds 1e-7).
     assert!(s.infeasible_samples as usize >= pe.samples.len() - 1);

@@ -173,10 +173,26 @@ fn map_at(root: &Path, leg: &str, x: [&str; 3], out: &str) {
         let o = run_in(root, &["mission", "demo", "--out", "m.csv"]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
+    // The x are the reference map's solutions under the thesis' verdict at the samples
+    // (`[motion] path_rows = false`): this test holds the URDF's geometry, not the verdict.
+    std::fs::write(root.join("thesis.toml"), "[motion]\npath_rows = false\n").unwrap();
     let o = run_in(
         root,
         &[
-            "map-at", "m.csv", "--leg", leg, "--x", x[0], x[1], x[2], "--scale", "1/2000", "--out", out,
+            "map-at",
+            "m.csv",
+            "--leg",
+            leg,
+            "--x",
+            x[0],
+            x[1],
+            x[2],
+            "--scale",
+            "1/2000",
+            "--facility",
+            "thesis.toml",
+            "--out",
+            out,
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
