@@ -508,6 +508,12 @@ pub struct MapAtReport {
     pub branch: [StartBranch; 2],
     pub validation: ValidationSummary,
     pub folder: PathBuf,
+    /// The target body (absent from files written before `map-at` recorded it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<BodyRecord>,
+    /// The mission named no body: the leg was mapped with the facility's mockup, an assumption.
+    #[serde(default)]
+    pub body_assumed: bool,
 }
 
 /// The `body` of a mission that names none.
@@ -532,6 +538,10 @@ pub struct MapSummary {
     /// The target body (absent from runs before the mission named it).
     #[serde(default)]
     pub body: Option<BodyRecord>,
+    /// The mission named no body: the legs were mapped with the facility's mockup, an
+    /// assumption every product that depends on it repeats.
+    #[serde(default)]
+    pub body_assumed: bool,
     pub scale: f64,
     pub scale_label: String,
     pub backend: BackendInfo,
@@ -588,6 +598,9 @@ pub struct SolutionHead {
     pub worst: Option<WorstConstraint>,
     /// The curves of the free DOFs, when the piece has them.
     pub curves: Option<Curves>,
+    /// The target body, where the file records it (`map-at`; `map` records it in the map's
+    /// `summary.json`).
+    pub body: Option<BodyRecord>,
 }
 
 /// [`SolutionHead`] as written, before its checks.
@@ -605,6 +618,8 @@ struct SolutionHeadWritten {
     worst: Option<WorstConstraint>,
     #[serde(default)]
     curves: Option<Curves>,
+    #[serde(default)]
+    body: Option<BodyRecord>,
 }
 
 /// The `hemisphere` of a `solution.json`: a sign or a name.
@@ -660,8 +675,29 @@ impl SolutionHead {
             verdict_written: h.feasible.is_some(),
             worst: h.worst,
             curves: h.curves,
+            body: h.body,
         })
     }
+}
+
+/// The target body a map's pieces were mapped with, as the map records it: `summary.json`'s
+/// `body` (a `map` run), else the `body` of every leg's `solution.json` (`map-at`; the first
+/// one, where every leg has one). `None`: the map does not say (older products, hand-made
+/// folders).
+pub fn map_body(map_dir: &Path) -> Result<Option<BodyRecord>, ProductError> {
+    if map_dir.join("summary.json").is_file() {
+        return Ok(MapSummary::read(map_dir)?.body);
+    }
+    let mut first = None;
+    for d in piece_dirs(map_dir, None)? {
+        match SolutionHead::read(&d.join("solution.json"))?.body {
+            Some(b) => {
+                first.get_or_insert(b);
+            }
+            None => return Ok(None),
+        }
+    }
+    Ok(first)
 }
 
 // ---- a mapped piece's folder ---------------------------------------------------------------

@@ -155,6 +155,8 @@ pub fn map_at(
         branch: check.branch,
         validation: validation.summary(),
         folder: folder.clone(),
+        body: Some(lm.body_record(&fac)),
+        body_assumed: lm.mission.body.is_none(),
     };
     write_json(&folder.join("solution.json"), &report)?;
     Ok(report)
@@ -440,6 +442,7 @@ pub fn write_map_summary(
     let summary = MapSummary {
         mission: lm.mission.name.clone(),
         body: Some(lm.body_record(fac)),
+        body_assumed: lm.mission.body.is_none(),
         scale,
         scale_label: scale_label(scale),
         backend: engine.info(),

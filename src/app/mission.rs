@@ -118,6 +118,70 @@ impl LoadedMission {
     }
 }
 
+/// The target body of a map's pieces for `robot` and `dataset` ([`export_body`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExportBody {
+    /// The mockup the pieces were mapped with (the first piece's `[mockup] body`).
+    pub mockup: String,
+    /// The mission names no body and no `--body` confirmed the mockup: an assumption.
+    pub assumed: bool,
+    /// The notice every product that depends on the body carries when it is assumed.
+    pub notice: Option<String>,
+}
+
+/// The body for an export of `map_dir`: the mission's, where the map records one (a `--body`
+/// naming another mockup is an error); where it records none (the mission had no `# body:`
+/// line, or an older product), `--body` must name the mockup the pieces were mapped with
+/// (their verdict holds for it only), or `assume` accepts that mockup as an assumption (said in
+/// `summary.json` `body_assumed`, the first line of `setup_steps.md` and the dataset summary);
+/// else the export is refused.
+pub fn export_body(map_dir: &Path, flag: Option<&TargetBody>, assume: bool) -> Result<ExportBody, AppError> {
+    let record = crate::products::map_body(map_dir)?;
+    let first = crate::products::piece_dirs(map_dir, None)?
+        .into_iter()
+        .next()
+        .expect("piece_dirs is never empty");
+    let fac = Facility::load(&first.join("facility.toml"))?;
+    let mockup = fac.mockup.body.clone();
+    let mismatch = |f: &TargetBody| AppError::BodyNotMapped {
+        map: map_dir.to_path_buf(),
+        mockup: mockup.clone(),
+        flag: f.name.clone(),
+    };
+    let named = record.as_ref().is_some_and(|b| b.mission != UNSPECIFIED_BODY);
+    if let Some(f) = flag {
+        if !f.matches(&fac.mockup) {
+            return Err(mismatch(f));
+        }
+        return Ok(ExportBody {
+            mockup,
+            assumed: false,
+            notice: None,
+        });
+    }
+    if named {
+        return Ok(ExportBody {
+            mockup,
+            assumed: false,
+            notice: None,
+        });
+    }
+    if !assume {
+        return Err(AppError::BodyUnnamed {
+            map: map_dir.to_path_buf(),
+            mockup,
+        });
+    }
+    Ok(ExportBody {
+        notice: Some(format!(
+            "the mission names no target body (--assume-body): the pieces were mapped with the facility's mockup {} (semi-axes {:?} m); mount that mockup, or map the mission again with --body if its body is another",
+            mockup, fac.mockup.semi_axes
+        )),
+        mockup,
+        assumed: true,
+    })
+}
+
 /// `mission demo`: write the built-in mission as CSV; returns the number of samples and events.
 pub fn mission_demo(out: &Path, body: crate::mission::demo::Body) -> Result<(usize, usize), AppError> {
     let dm = crate::mission::demo::demo(body);

@@ -35,7 +35,7 @@ pub use map::{
     map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, write_leg_products, MapOptions,
     MappedLeg,
 };
-pub use mission::{legs, load_mission, mission_demo, mission_export, LoadedMission};
+pub use mission::{export_body, legs, load_mission, mission_demo, mission_export, ExportBody, LoadedMission};
 pub use plan::{plan_cmd, plan_mission, write_plan};
 pub use tables::{table_downsampling, table_fractions, table_scales};
 
@@ -95,6 +95,18 @@ pub enum AppError {
         file_body: String,
         flag_body: String,
     },
+    #[error(
+        "{}: the mission names no target body, and the pieces were mapped with the facility's mockup {mockup}: \
+         say which body the lab mounts (--body {mockup} confirms it) or accept the assumption (--assume-body, said in every product)",
+        map.display()
+    )]
+    BodyUnnamed { map: PathBuf, mockup: String },
+    #[error(
+        "{}: the pieces were mapped with the mockup {mockup} but --body names {flag}: their verdict holds for {mockup} only; \
+         map the mission again with --body {flag}",
+        map.display()
+    )]
+    BodyNotMapped { map: PathBuf, mockup: String, flag: String },
     #[error("invalid length scale `{0}`: give a positive number such as 1/2000 or 0.0005")]
     BadScale(String),
     #[error("the plan was made at {plan} but the map runs at {map}")]

@@ -316,6 +316,15 @@ enum Cmd {
         /// No LED fiducials: frames without the white dots, labels without LED entries.
         #[arg(long)]
         no_leds: bool,
+        /// The target body when the map's mission names none: the mockup the pieces were
+        /// mapped with (itokawa, bennu, semi-axes "A B C" [m] or an OBJ path); another body
+        /// needs a new map.
+        #[arg(long)]
+        body: Option<String>,
+        /// Accept the facility's mockup as the body of a mission that names none (said in
+        /// summary.json `body_assumed` and on the first line of setup_steps.md).
+        #[arg(long)]
+        assume_body: bool,
     },
     /// Timed joint trajectories (ROS JointTrajectory YAML, CSV) and the coordinated INFORM job
     /// of every mapped piece.
@@ -323,8 +332,10 @@ enum Cmd {
         /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
         #[arg(value_parser = existing_dir)]
         map_dir: PathBuf,
-        /// Output folder: per piece ID.yaml (coordinated), ID_r1.yaml, ID_r2.yaml, ID_joints.csv,
-        /// ID_run.json, ID_rehearsal.{json,md,png}, ID.JBI; setup_steps.md, summary.json.
+        /// Output folder: per piece ID.yaml (coordinated; one JointTrajectory per goal:
+        /// approach, run, return), ID_r1.yaml, ID_r2.yaml, ID_joints.csv, ID_run.json,
+        /// ID_rehearsal.{json,md,png}, ID.JBI (a run that is not runnable in not_runnable/);
+        /// setup_steps.md, summary.json.
         #[arg(long)]
         out: PathBuf,
         /// Camera trigger every K samples [samples, >= 1].
@@ -339,6 +350,15 @@ enum Cmd {
         /// Write pieces whose motion check or rehearsal violates a row as runnable all the same.
         #[arg(long)]
         export_violating: bool,
+        /// The target body when the map's mission names none: the mockup the pieces were
+        /// mapped with (itokawa, bennu, semi-axes "A B C" [m] or an OBJ path); another body
+        /// needs a new map.
+        #[arg(long)]
+        body: Option<String>,
+        /// Accept the facility's mockup as the body of a mission that names none (said in
+        /// summary.json `body_assumed` and on the first line of setup_steps.md).
+        #[arg(long)]
+        assume_body: bool,
     },
     /// Labels from what the robots did: joint states recorded at the triggers (CSV: `time` and
     /// the URDF joint names) through FK, against the planned labels, in mm and degrees per frame.
@@ -677,6 +697,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             include_infeasible,
             allow_body_mismatch,
             no_leds,
+            body,
+            assume_body,
         } => Command::Dataset(typed::Dataset {
             map_dir,
             out,
@@ -686,6 +708,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             include_infeasible,
             allow_body_mismatch,
             no_leds,
+            body: body_flags(body.as_deref(), None)?,
+            assume_body,
         }),
         Cmd::Robot {
             map_dir,
@@ -694,6 +718,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             allow_placeholder_pulses,
             ros1,
             export_violating,
+            body,
+            assume_body,
         } => Command::Robot(typed::Robot {
             map_dir,
             out,
@@ -701,6 +727,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             allow_placeholder_pulses,
             ros1,
             export_violating,
+            body: body_flags(body.as_deref(), None)?,
+            assume_body,
         }),
         Cmd::View {
             map_dir,

@@ -405,10 +405,17 @@ fn map(a: typed::Map, force: bool) -> Result<()> {
 
 /// `dataset`: frames, labels, jobs, then the robot trajectories and coordinated jobs.
 fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
+    // The body is never assumed silently: a map whose mission names none needs --body or
+    // --assume-body.
+    let body = app::export_body(&a.map_dir, a.body.as_ref(), a.assume_body)?;
+    if let Some(n) = &body.notice {
+        eprintln!("warning: body assumed: {n}");
+    }
     let opts = raffaello::dataset::ExportOptions {
         every: a.every,
         include_infeasible: a.include_infeasible,
         allow_body_mismatch: a.allow_body_mismatch,
+        body_assumed: body.notice.clone(),
         leds: a.no_leds.then(Vec::new),
         render: raffaello::camera::RenderOptions {
             centre_marker: a.overlay,
@@ -430,7 +437,11 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
             return Ok((s, None));
         }
         let robot = o.join("robot");
-        let r = raffaello::robot::ros::export_all(&a.map_dir, &robot, a.every, policy, Some(&folders))?;
+        let mut ro = raffaello::robot::ros::RobotOptions::new(a.every, policy);
+        ro.pieces = Some(folders.clone());
+        ro.body_assumed = Some(body.assumed);
+        ro.body_notice = body.notice.clone();
+        let r = raffaello::robot::ros::export_all_with(&a.map_dir, &robot, &ro)?;
         for f in &folders {
             raffaello::robot::urdf::write_pieces(&a.map_dir, Some(f), &robot)?;
         }
@@ -484,16 +495,20 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
             a.out.display()
         );
     }
-    let folders: Vec<String> = s.legs.iter().map(|l| l.folder.clone()).collect();
+    if let Some(r) = &r {
+        refused_notes(r);
+    }
     if json {
         // stdout is the JSON alone.
-    } else if folders.is_empty() {
-        println!(
-            "INFEASIBLE: no piece exported; every piece failed the verdict or carries none ({})",
-            s.skipped_infeasible.join(", ")
-        );
     } else {
-        println!("{}", app::pieces_verdict(&a.map_dir, &folders)?);
+        // The one verdict line, last: the runs of the exported pieces.
+        match &r {
+            Some(r) => println!("{}", r.verdict),
+            None => println!(
+                "NOT RUNNABLE: 0 of 0 runs: no piece exported, every piece INFEASIBLE or without a verdict ({})",
+                s.skipped_infeasible.join(", ")
+            ),
+        }
     }
     next_steps(&format!(
         "{} frames in {o}/frames, labels in {o}/labels.json, camera in {o}/camera.json, robot trajectories and jobs in {o}/robot",
@@ -530,8 +545,30 @@ fn park_note(r: &raffaello::robot::ros::RobotExportSummary) {
     }
 }
 
+/// A note per run that is not runnable, with every reason.
+fn refused_notes(r: &raffaello::robot::ros::RobotExportSummary) {
+    for p in r.pieces.iter().filter(|p| !p.runnable) {
+        eprintln!(
+            "note: leg {} is NOT runnable ({}): {}",
+            p.leg,
+            if p.forced {
+                "written as runnable all the same: --export-violating"
+            } else {
+                "its files are in not_runnable/, no JBI; --export-violating forces it"
+            },
+            p.refused.join("; ")
+        );
+    }
+}
+
 /// `robot`: ROS trajectories, joint CSV and coordinated INFORM job of every piece.
 fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
+    // The body is never assumed silently: a map whose mission names none needs --body or
+    // --assume-body.
+    let body = app::export_body(&a.map_dir, a.body.as_ref(), a.assume_body)?;
+    if let Some(n) = &body.notice {
+        eprintln!("warning: body assumed: {n}");
+    }
     let policy = if a.allow_placeholder_pulses {
         raffaello::robot::ros::JobPolicy::AllowPlaceholder
     } else {
@@ -547,6 +584,8 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
         },
         export_violating: a.export_violating,
         pieces: None,
+        body_assumed: Some(body.assumed),
+        body_notice: body.notice.clone(),
     };
     let ((r, urdfs), set) = in_output_set(&a.out, force, |out| {
         let r = raffaello::robot::ros::export_all_with(&a.map_dir, out, &o)?;
@@ -559,31 +598,43 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
         eprintln!("note: INFORM jobs (.JBI) not written: {why}");
     }
     park_note(&r);
-    for p in r.pieces.iter().filter(|p| !p.runnable) {
-        eprintln!(
-            "note: leg {} is NOT runnable (written as .NOT_RUNNABLE.yaml, no JBI; --export-violating forces it): {}",
-            p.leg,
-            p.refused.join("; ")
-        );
-    }
+    refused_notes(&r);
     if json {
         print_json(&serde_json::to_value(&r)?);
     } else {
         for p in &r.pieces {
+            let goals = p
+                .run
+                .as_ref()
+                .map(|r| {
+                    r.goals
+                        .iter()
+                        .map(|g| g.points.to_string())
+                        .collect::<Vec<_>>()
+                        .join("+")
+                })
+                .unwrap_or_else(|| "-".into());
             println!(
-                "{}: {} samples, {:.1} s, {} files{}{}",
+                "{}: {} samples, {:.1} s, goals {} points, {} files{}{}",
                 p.leg,
                 p.samples,
                 p.duration_s,
+                goals,
                 p.files.len(),
                 if p.job.is_some() { " (INFORM job)" } else { "" },
-                if p.runnable { "" } else { ", NOT runnable" }
+                if p.runnable {
+                    ""
+                } else if p.forced {
+                    ", NOT runnable (forced)"
+                } else {
+                    ", NOT runnable (in not_runnable/)"
+                }
             );
         }
         println!("wrote {} per-leg URDFs (ID.urdf) in {}", urdfs.len(), a.out.display());
         println!("wrote {}/ (summary.json; --json prints it)", a.out.display());
-        let folders: Vec<String> = r.pieces.iter().map(|p| p.folder.clone()).collect();
-        println!("{}", app::pieces_verdict(&a.map_dir, &folders)?);
+        // The one verdict line, last.
+        println!("{}", r.verdict);
     }
     Ok(())
 }

@@ -189,6 +189,9 @@ pub struct Dataset {
     pub allow_body_mismatch: bool,
     /// No LED fiducials in the frames and labels.
     pub no_leds: bool,
+    /// The target body of a map whose mission names none (`--body`), or its assumption.
+    pub body: Option<raffaello::mission::body::TargetBody>,
+    pub assume_body: bool,
 }
 
 /// `robot`.
@@ -202,4 +205,7 @@ pub struct Robot {
     pub ros1: bool,
     /// Write violating pieces as runnable all the same.
     pub export_violating: bool,
+    /// The target body of a map whose mission names none (`--body`), or its assumption.
+    pub body: Option<raffaello::mission::body::TargetBody>,
+    pub assume_body: bool,
 }

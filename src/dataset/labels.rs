@@ -154,4 +154,9 @@ pub struct DatasetSummary {
     /// Pieces whose solution.json has no `feasible` field (an older product): treated as
     /// infeasible, so skipped unless `include_infeasible`.
     pub missing_verdict: Vec<String>,
+    /// The mission named no target body and the frames show the facility's mockup, an
+    /// assumption (`dataset --assume-body`); `body_notice` says which.
+    pub body_assumed: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_notice: Option<String>,
 }

@@ -332,6 +332,9 @@ pub struct ExportOptions {
     /// Export legs whose mockup (`facility.toml` `[mockup]`) is not the mission's body that the
     /// map run's `summary.json` records; refused by default ([`DatasetError::BodyMismatch`]).
     pub allow_body_mismatch: bool,
+    /// The notice of an assumed body (the mission names none: `dataset --assume-body`), written
+    /// into the summary (`body_assumed`, `body_notice`); `None`: the body is the mission's.
+    pub body_assumed: Option<String>,
 }
 
 impl Default for ExportOptions {
@@ -348,6 +351,7 @@ impl Default for ExportOptions {
             shape_seed: 16,
             shape_level: crate::shape::PROCEDURAL_LEVEL,
             allow_body_mismatch: false,
+            body_assumed: None,
         }
     }
 }
@@ -924,6 +928,8 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         include_infeasible: opts.include_infeasible,
         skipped_infeasible,
         missing_verdict,
+        body_assumed: opts.body_assumed.is_some(),
+        body_notice: opts.body_assumed.clone(),
         legs: leg_summaries,
     };
     write_json(&out.join("summary.json"), &summary)?;

@@ -50,7 +50,47 @@ pub struct MotionConfig {
     /// motion beyond its ends, so a piece that ends on a bound (margin -1e-6) gets a run the
     /// verdict refuses by micrometres; 2 mm leave them room (`results/hil/end_reserve.md`).
     pub end_reserve: f64,
+    /// Most points of one exported goal (one FollowJointTrajectory goal) [points]. Default
+    /// [`MAX_GOAL_POINTS`]: MotoROS2 refuses a goal with more (its documented limit); the
+    /// ROS-Industrial ABB driver takes 100; ros2_controllers' joint_trajectory_controller has no
+    /// limit (set it high there).
+    pub max_goal_points: usize,
+    /// Knot reduction of the mapped span: samples between the frames are dropped only where the
+    /// controller's quintic interpolation of the kept knots keeps the camera and the mockup
+    /// within this distance [m] and angle [deg] of their mapped poses at every mapped sample
+    /// time (defaults [`KNOT_TOLERANCE_M`], [`KNOT_TOLERANCE_DEG`]: a tenth of the frame
+    /// tolerance, and 1/20 of `end_reserve`).
+    pub knot_tolerance_m: f64,
+    pub knot_tolerance_deg: f64,
+    /// Largest error of a frame's label: the camera-to-mockup relative pose of the replayed
+    /// trajectory at the frame's trigger against the label (FK of the mapped joints) [m], [deg]
+    /// (defaults [`FRAME_TOLERANCE_M`], [`FRAME_TOLERANCE_DEG`]; docs/method.md §14). A run
+    /// with a frame off by more is not runnable.
+    pub frame_tolerance_m: f64,
+    pub frame_tolerance_deg: f64,
 }
+
+/// The default `[motion] max_goal_points`: MotoROS2's documented limit of points per
+/// FollowJointTrajectory goal (longer goals are refused by the driver).
+pub const MAX_GOAL_POINTS: usize = 200;
+
+/// The default `[motion] knot_tolerance_m` [m]: 0.1 mm, a tenth of [`FRAME_TOLERANCE_M`] and
+/// 1/20 of [`END_RESERVE`], so that dropping samples costs neither a frame's label nor the
+/// room the mapping keeps for the blends.
+pub const KNOT_TOLERANCE_M: f64 = 1e-4;
+
+/// The default `[motion] knot_tolerance_deg` [deg]: a tenth of [`FRAME_TOLERANCE_DEG`].
+pub const KNOT_TOLERANCE_DEG: f64 = 0.01;
+
+/// The default `[motion] frame_tolerance_m` [m]: 1 mm, the order of an uncalibrated industrial
+/// arm's absolute accuracy (the labels cannot be better than the robots place the payloads),
+/// and at 1/2000 two metres of the mission, well below the kilometres of a proximity operation.
+pub const FRAME_TOLERANCE_M: f64 = 1e-3;
+
+/// The default `[motion] frame_tolerance_deg` [deg]: 0.1 deg, 3.3 px at the centre of the
+/// default camera (fx = 1911 px), an order below the degree-level attitude errors that pose
+/// estimation benchmarks report, so that a label's error does not show in what is learnt.
+pub const FRAME_TOLERANCE_DEG: f64 = 0.1;
 
 /// The default `[motion] end_reserve` [m, rad, rad/s]: with it 14 of 14 demo pieces are
 /// runnable at 1/2000 and 1/669 (Itokawa), against 11 and 6 without, for a mean cost higher by
@@ -72,6 +112,11 @@ impl Default for MotionConfig {
             point_step_s: 0.1,
             check_step_s: 0.01,
             end_reserve: END_RESERVE,
+            max_goal_points: MAX_GOAL_POINTS,
+            knot_tolerance_m: KNOT_TOLERANCE_M,
+            knot_tolerance_deg: KNOT_TOLERANCE_DEG,
+            frame_tolerance_m: FRAME_TOLERANCE_M,
+            frame_tolerance_deg: FRAME_TOLERANCE_DEG,
         }
     }
 }
@@ -105,6 +150,28 @@ impl MotionConfig {
             return Err((
                 "end_reserve".into(),
                 format!("{} must lie in [0, 0.1]", self.end_reserve),
+            ));
+        }
+        if self.max_goal_points < 4 {
+            return Err((
+                "max_goal_points".into(),
+                format!(
+                    "{} must be at least 4 (a run's goal has its two rest points and at least two knots)",
+                    self.max_goal_points
+                ),
+            ));
+        }
+        pos("knot_tolerance_m", self.knot_tolerance_m, 0.01)?;
+        pos("knot_tolerance_deg", self.knot_tolerance_deg, 1.0)?;
+        pos("frame_tolerance_m", self.frame_tolerance_m, 0.1)?;
+        pos("frame_tolerance_deg", self.frame_tolerance_deg, 10.0)?;
+        if self.knot_tolerance_m > self.frame_tolerance_m || self.knot_tolerance_deg > self.frame_tolerance_deg {
+            return Err((
+                "knot_tolerance_m".into(),
+                format!(
+                    "the knot tolerance ({} m, {} deg) must not exceed the frame tolerance ({} m, {} deg)",
+                    self.knot_tolerance_m, self.knot_tolerance_deg, self.frame_tolerance_m, self.frame_tolerance_deg
+                ),
             ));
         }
         if self.check_step_s > self.point_step_s {

@@ -4,17 +4,26 @@
 //! - [`urdf`] — the whole cell as one URDF (both chains, the rail, lamp, cage, camera and mockup
 //!   mount; metres and radians, facility frame F as `world`)
 //! - [`ros`] — a mapped piece's timed joint trajectories as ROS `trajectory_msgs/JointTrajectory`
-//!   YAML and a joint CSV (facility time [s], positions [rad, m], velocities [rad/s, m/s])
+//!   YAML (one document per goal) and a joint CSV (facility time [s], positions [rad, m],
+//!   velocities [rad/s, m/s]), and the export's one verdict line
+//! - [`motion`] — the run of a piece (approach, lead-in, mapped span, lead-out, return), its
+//!   goals and its verdict; [`paths`] plans the approach and return around what the straight
+//!   move violates; [`knots`] chooses the mapped span's knots within a tolerance;
+//!   [`rehearse`] replays the written goals as the controller does; [`frames`] is the
+//!   camera-to-mockup relative pose error of a frame against its label
 //! - [`inform`] — the Yaskawa INFORM job writer: the one header, pulse-overflow check and comment
 //!   sanitiser, used by the coordinated job of a piece and by the dataset's stop-and-dwell jobs
 //! - [`pulses`] — the `[controller]` calibration: encoder pulses per degree and zero pulses per
 //!   axis, `pulses = round(deg(q) k + z)`, and the rail's pulses per millimetre
 //!
-//! No math beyond those linear pulse conversions; the poses come from [`crate::facility`] and
-//! the arm description [`crate::kinematics::GP12`].
+//! The poses come from [`crate::facility`] and the arm description [`crate::kinematics::GP12`];
+//! each module's doc states its math.
 
+pub mod frames;
 pub mod inform;
+pub mod knots;
 pub mod motion;
+pub mod paths;
 pub mod pulses;
 pub mod rehearse;
 pub mod ros;

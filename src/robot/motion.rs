@@ -7,9 +7,20 @@
 //! plan hold the same times.
 //!
 //! Parts, in order (docs/method.md §14): `approach` from park to the lead-in start (at rest at
-//! both ends), `lead_in` from rest to the mapped state of sample 0, `mapped` (the samples as
-//! mapped: positions, IVK velocities, accelerations by finite differences of the velocities),
-//! `lead_out` from the last sample's state to rest, `return` to park.
+//! both ends; around what the straight move violates where needed, [`crate::robot::paths`]),
+//! `lead_in` from rest to the mapped state of sample 0, `mapped` (the samples as mapped:
+//! positions, IVK velocities, accelerations by finite differences of the velocities; at its
+//! knots, [`crate::robot::knots`]), `lead_out` from the last sample's state to rest, `return` to
+//! park.
+//!
+//! Goals ([`Goal`]): the run is sent as three FollowJointTrajectory goals, each from rest to
+//! rest, because MotoROS2 takes a goal only from the robots' current state and at most
+//! `[motion] max_goal_points` points per goal: `approach` (park, each via-point, the lead-in
+//! start), `run` (the lead-in start at rest, the mapped span's knots, the lead-out end at rest)
+//! and `return`. A rest-to-rest quintic and a lead-in or lead-out quartic are polynomials of
+//! degree <= 5, so the controller's quintic Hermite segment through their two end points
+//! (positions, velocities, accelerations) is each of them exactly: two points per move, not one
+//! per `point_step_s`.
 //!
 //! The rail is a coordinated axis like any joint (docs/method.md §13): in the mapped span its
 //! position, speed and acceleration are the piece's rail curve at each sample
@@ -35,12 +46,10 @@
 //!   `point_step_s` (at least `min_duration_s`) that keeps every axis within
 //!   `[motion] max_acceleration`, `max_jerk`.
 //!
-//! The exported points of the polynomial parts are `point_step_s` apart with exact positions,
-//! velocities and accelerations: a quintic Hermite segment through two such points (what
-//! joint_trajectory_controller does when accelerations are given) reproduces a polynomial of
-//! degree <= 5 exactly, so the controller follows these parts as planned.
+//! Every part's duration is a multiple of `point_step_s`; [`Run::points`] samples the plan at
+//! that step for display (the replay page), [`Run::goals`] is what is exported.
 //!
-//! Verdict ([`check_part`]): at every `check_step_s` of a part (and its end) both robots' states
+//! Verdict ([`check_segments`]): at every `check_step_s` of a part (and its end) both robots' states
 //! go through the one row definition ([`crate::constraints::Evaluator::rows`]) with the FK of
 //! the commanded joints: the camera and the mockup where the mounts put them, robot 1's base
 //! where the commanded rail puts it ([`rows_on_rail`]: the scene's rail offset from the
@@ -133,12 +142,37 @@ impl PartKind {
 
 /// One part: its time span [ns from the run's start] and, for the polynomial parts, each axis'
 /// polynomial in the part's local time.
+/// One polynomial segment of a part: from `t0_ns` [ns from the run's start], each axis'
+/// polynomial in the segment's local time `s` in `[0, dur]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    pub t0_ns: i64,
+    pub polys: [Poly; AXES],
+}
+
+impl Segment {
+    /// The segment's end [ns from the run's start].
+    pub fn t1_ns(&self) -> i64 {
+        self.t0_ns + ns(self.polys[0].dur)
+    }
+
+    /// Position, velocity, acceleration and jerk of every axis at local time `s` [s].
+    pub fn at(&self, s: f64) -> [[f64; 4]; AXES] {
+        std::array::from_fn(|i| self.polys[i].eval(s))
+    }
+}
+
+/// One part: its time span [ns from the run's start] and its motion as the controller follows
+/// it: the rest-to-rest quintic(s) of the approach and return (one per move of the planned
+/// path: several where via-points were needed, [`crate::robot::paths`]), the quartic of the
+/// lead-in and of the lead-out, and the quintic Hermite segments between the mapped span's
+/// knots ([`crate::robot::knots`]; one per sample when no knot was dropped).
 #[derive(Debug, Clone)]
 pub struct Part {
     pub kind: PartKind,
     pub t0_ns: i64,
     pub t1_ns: i64,
-    pub polys: Option<[Poly; AXES]>,
+    pub segments: Vec<Segment>,
 }
 
 /// One exported point.
@@ -151,6 +185,48 @@ pub struct RunPoint {
     pub part: PartKind,
     /// The mapped sample, for points of the mapped span.
     pub sample: Option<usize>,
+}
+
+/// The goals of a run, in order: each starts and ends at rest (MotoROS2 takes a goal only from
+/// the robots' current state; joint_trajectory_controller refuses a non-zero final velocity).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalKind {
+    /// Park to the lead-in start (the approach, with its via-points).
+    Approach,
+    /// The lead-in, the mapped span with the frames, the lead-out.
+    Run,
+    /// The lead-out's end back to park (the return, with its via-points).
+    Return,
+}
+
+impl GoalKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            GoalKind::Approach => "approach",
+            GoalKind::Run => "run",
+            GoalKind::Return => "return",
+        }
+    }
+}
+
+/// One exported goal: its points, times from the run's start (its first point is the end of
+/// the goal before, at rest: a goal's `time_from_start` is `t_ns` less its first point's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Goal {
+    pub kind: GoalKind,
+    pub points: Vec<RunPoint>,
+}
+
+impl Goal {
+    /// The goal's start [ns from the run's start].
+    pub fn t0_ns(&self) -> i64 {
+        self.points.first().map_or(0, |p| p.t_ns)
+    }
+    /// The goal's end [ns from the run's start].
+    pub fn t1_ns(&self) -> i64 {
+        self.points.last().map_or(0, |p| p.t_ns)
+    }
 }
 
 /// A camera trigger: frame `frame` at mapped sample `sample`, at `t_ns` from the run's start.
@@ -166,15 +242,29 @@ pub struct Trigger {
     pub exposure: Option<f64>,
 }
 
-/// A runnable piece: the points of every part, the parts, the triggers.
+/// A runnable piece: its parts, the goals the controller is sent, the triggers, and the plan's
+/// own verdict of every part.
 #[derive(Debug, Clone)]
 pub struct Run {
     pub leg: String,
+    /// The planned motion sampled for display: every `point_step_s` of the approach, lead-in,
+    /// lead-out and return, every mapped sample in the mapped span (the replay page animates
+    /// it). Not what is exported: that is [`Run::goals`].
     pub points: Vec<RunPoint>,
     pub parts: Vec<Part>,
+    /// The exported goals: approach, run, return.
+    pub goals: Vec<Goal>,
     pub triggers: Vec<Trigger>,
     /// Largest |exported time - mapped time| over the mapped samples (nanosecond rounding) [s].
     pub time_rounding_s: f64,
+    /// The verdict of every part as planned, at `[motion] check_step_s` (approach, lead-in,
+    /// lead-out, return) and, where the mapped span's knots were reduced, at the controller's
+    /// rate and every knot in the mapped span (what the knot reduction held).
+    pub checks: Vec<SpanCheck>,
+    /// How the approach and the return were planned.
+    pub paths: Vec<crate::robot::paths::PathReport>,
+    /// The knots of the mapped span and the tolerance they keep.
+    pub knots: crate::robot::knots::KnotReport,
 }
 
 /// Why a run cannot be planned (numerical outcomes: the numbers are in the message).
@@ -209,7 +299,7 @@ pub const MAX_PART_S: f64 = 3600.0;
 pub const RAIL_TOL: f64 = 1e-9;
 
 /// The rest-to-rest move of all axes from `a` to `b` within the limits (approach speed).
-fn rest_move(a: &[f64; AXES], b: &[f64; AXES], m: &MotionConfig, lim: &AxisLimits) -> [Poly; AXES] {
+pub fn rest_move(a: &[f64; AXES], b: &[f64; AXES], m: &MotionConfig, lim: &AxisLimits) -> [Poly; AXES] {
     let f = m.approach_speed_percent / 100.0;
     let mut t: f64 = m.min_duration_s;
     for i in 0..AXES {
@@ -295,15 +385,26 @@ pub fn park_axes(park: [Joints; 2], rail: f64) -> [f64; AXES] {
     a
 }
 
-/// Plan the run of a mapped piece with a camera trigger every `every` samples (0, K, 2K, ...),
-/// from and back to the facility's park (`[motion] park_r1, park_r2`).
-pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
-    let m = &p.facility.motion;
-    plan_run_parked(p, every, [m.park_r1, m.park_r2])
+/// The lead-in and lead-out of a mapped piece and what they join: the mapped samples' states
+/// and accelerations, the lead-in's start and the lead-out's end (both at rest).
+#[derive(Debug, Clone)]
+pub struct Blends {
+    /// Accelerations of the mapped samples ([`mapped_accelerations`]), both robots.
+    pub acc: Vec<[Joints; 2]>,
+    /// The 13 axes' state (positions, velocities, accelerations) at every mapped sample.
+    pub states: Vec<[[f64; AXES]; 3]>,
+    pub lead_in: [Poly; AXES],
+    pub lead_out: [Poly; AXES],
+    /// Where the lead-in starts and the lead-out ends (at rest).
+    pub start: [f64; AXES],
+    pub end: [f64; AXES],
 }
 
-/// [`plan_run`] from and back to the park `park` (robot 1's joints, robot 2's) [rad].
-pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Result<Run, MotionError> {
+/// The blends of a mapped piece ([`Poly::lead_in`], [`Poly::lead_out`] of the shortest
+/// duration within the limits), after the checks that make them impossible: fewer than two
+/// samples, a first or last sample's acceleration over its limit, a rail curve outside the
+/// travel or the rail's limits, blends that carry the rail outside its travel.
+pub fn plan_blends(p: &MappedPiece) -> Result<Blends, MotionError> {
     let m = &p.facility.motion;
     let lim = AxisLimits::of(m);
     let bad = |message: String| MotionError::Infeasible {
@@ -311,15 +412,15 @@ pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Resu
         message,
     };
     let n = p.len();
-    if n < 2 || every == 0 {
-        return Err(bad(format!("{n} samples, every {every}: nothing to run")));
+    if n < 2 {
+        return Err(bad(format!("{n} samples: nothing to run")));
     }
     let a1 = mapped_accelerations(&p.t_facility, &p.dq[0]);
     let a2 = mapped_accelerations(&p.t_facility, &p.dq[1]);
     let acc: Vec<[Joints; 2]> = a1.into_iter().zip(a2).map(|(a, b)| [a, b]).collect();
-    let first = mapped_state(p, &acc, 0);
-    let last = mapped_state(p, &acc, n - 1);
-    for (what, s) in [("first", &first), ("last", &last)] {
+    let states: Vec<[[f64; AXES]; 3]> = (0..n).map(|k| mapped_state(p, &acc, k)).collect();
+    let (first, last) = (&states[0], &states[n - 1]);
+    for (what, s) in [("first", first), ("last", last)] {
         for (i, (a, l)) in s[2].iter().zip(&lim.acc).enumerate() {
             if a.abs() > *l {
                 return Err(bad(format!(
@@ -363,8 +464,8 @@ pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Resu
             .ok_or_else(|| bad(format!("no lead-in/lead-out within {MAX_PART_S} s keeps the limits")))?;
         Ok(make(t))
     };
-    let lead_in = blend(&first, false)?;
-    let lead_out = blend(&last, true)?;
+    let lead_in = blend(first, false)?;
+    let lead_out = blend(last, true)?;
     if p.rail_moves() {
         // The blends carry the rail from rest to its mapped speed and back: within the travel.
         // (The approach and return are rest-to-rest moves between those ends and park.)
@@ -377,123 +478,269 @@ pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Resu
             }
         }
     }
-    let park = park_axes(park, p.rail);
     let start: [f64; AXES] = std::array::from_fn(|i| lead_in[i].eval(0.0)[0]);
     let end: [f64; AXES] = std::array::from_fn(|i| lead_out[i].eval(lead_out[i].dur)[0]);
-    let approach = rest_move(&park, &start, m, &lim);
-    let back = rest_move(&end, &park, m, &lim);
+    Ok(Blends {
+        acc,
+        states,
+        lead_in,
+        lead_out,
+        start,
+        end,
+    })
+}
+
+/// What [`plan_run_with`] plans beyond the straight run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlanOptions {
+    /// Where the straight approach or return violates a row, search a path around it
+    /// ([`crate::robot::paths::plan_path`]).
+    pub search_paths: bool,
+    /// Drop mapped samples between the frames where the knot tolerance and the verdict allow
+    /// ([`crate::robot::knots::reduce`]); else every sample is a knot.
+    pub reduce_knots: bool,
+}
+
+impl PlanOptions {
+    /// Everything: path search and knot reduction (what `robot` exports).
+    pub const EXPORT: PlanOptions = PlanOptions {
+        search_paths: true,
+        reduce_knots: true,
+    };
+}
+
+/// Plan the run of a mapped piece with a camera trigger every `every` samples (0, K, 2K, ...),
+/// from and back to the facility's park (`[motion] park_r1, park_r2`), as `robot` exports it
+/// ([`PlanOptions::EXPORT`]).
+pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
+    let m = &p.facility.motion;
+    plan_run_parked(p, every, [m.park_r1, m.park_r2])
+}
+
+/// [`plan_run`] from and back to the park `park` (robot 1's joints, robot 2's) [rad].
+pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Result<Run, MotionError> {
+    plan_run_with(p, every, park, PlanOptions::EXPORT)
+}
+
+/// The run of a mapped piece from and back to `park`: approach (planned around what the
+/// straight move violates, where `o.search_paths`), lead-in, the mapped span at its knots
+/// (reduced where `o.reduce_knots`), lead-out, return; the parts' verdict; the three goals.
+pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOptions) -> Result<Run, MotionError> {
+    use crate::robot::{knots, paths};
+    let m = &p.facility.motion;
+    let lim = AxisLimits::of(m);
+    if every == 0 {
+        return Err(MotionError::Infeasible {
+            leg: p.leg.clone(),
+            message: "a trigger every 0 samples".into(),
+        });
+    }
+    let b = plan_blends(p)?;
+    let n = p.len();
+    let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    let park = park_axes(park, p.rail);
+    let step = ns(m.point_step_s).max(1);
+
+    // Approach, lead-in.
+    let approach = paths::plan_path(&ev, &park, &b.start, 0, PartKind::Approach, m, &lim, o.search_paths);
+    let lead_in = Segment {
+        t0_ns: approach.t1_ns(),
+        polys: b.lead_in,
+    };
+    let t_map0 = lead_in.t1_ns();
+    // The mapped span's knots (every trigger's sample among them).
+    let times: Vec<i64> = (0..n).map(|k| t_map0 + ns(p.time_from_start(k))).collect();
+    let reduced = if o.reduce_knots {
+        knots::reduce(p, &b.states, &times, every, &ev, &lim)
+    } else {
+        knots::all(p, &b.states, &times, every)
+    };
+    let t_map1 = times[n - 1];
+    let lead_out = Segment {
+        t0_ns: t_map1,
+        polys: b.lead_out,
+    };
+    let back = paths::plan_path(
+        &ev,
+        &b.end,
+        &park,
+        lead_out.t1_ns(),
+        PartKind::Return,
+        m,
+        &lim,
+        o.search_paths,
+    );
+
+    let cs = m.check_step_s;
+    let mut checks = vec![
+        approach.check.clone(),
+        check_segments(&ev, PartKind::LeadIn, std::slice::from_ref(&lead_in), cs, false),
+    ];
+    checks.extend(reduced.check.clone());
+    checks.push(check_segments(
+        &ev,
+        PartKind::LeadOut,
+        std::slice::from_ref(&lead_out),
+        cs,
+        false,
+    ));
+    checks.push(back.check.clone());
 
     let mut run = Run {
         leg: p.leg.clone(),
         points: Vec::new(),
         parts: Vec::new(),
+        goals: Vec::new(),
         triggers: Vec::new(),
         time_rounding_s: 0.0,
+        checks,
+        paths: vec![approach.report.clone(), back.report.clone()],
+        knots: reduced.report.clone(),
     };
-    let step = ns(m.point_step_s).max(1);
-    let mut t_ns = 0i64;
-    // `end`: the exact positions of the part's last point (a rest-to-rest move's target, which
-    // its polynomial reaches only to rounding).
-    let poly_part = |run: &mut Run,
-                     kind: PartKind,
-                     polys: [Poly; AXES],
-                     t_ns: &mut i64,
-                     skip_first: bool,
-                     end: Option<[f64; AXES]>| {
-        let dur = ns(polys[0].dur);
-        let k_n = dur / step;
-        for k in 0..=k_n {
-            if k == 0 && skip_first {
-                continue;
-            }
-            let s = secs(k * step);
-            let e: [[f64; 4]; AXES] = std::array::from_fn(|i| polys[i].eval(s));
-            run.points.push(RunPoint {
-                t_ns: *t_ns + k * step,
-                pos: match end {
-                    Some(q) if k == k_n => q,
-                    _ => std::array::from_fn(|i| e[i][0]),
-                },
-                vel: std::array::from_fn(|i| {
-                    if k == 0 || k == k_n {
-                        rest_or(e[i][1], kind, k == 0)
-                    } else {
-                        e[i][1]
-                    }
-                }),
-                acc: std::array::from_fn(|i| {
-                    if k == 0 || k == k_n {
-                        rest_or(e[i][2], kind, k == 0)
-                    } else {
-                        e[i][2]
-                    }
-                }),
-                part: kind,
-                sample: None,
-            });
-        }
-        run.parts.push(Part {
-            kind,
-            t0_ns: *t_ns,
-            t1_ns: *t_ns + dur,
-            polys: Some(polys),
-        });
-        *t_ns += dur;
-    };
-    poly_part(&mut run, PartKind::Approach, approach, &mut t_ns, false, Some(start));
-    poly_part(&mut run, PartKind::LeadIn, lead_in, &mut t_ns, true, None);
-    // The lead-in's last point is the mapped sample 0: replace it with the sample itself.
-    run.points.pop();
-    let t_map0 = t_ns;
     for k in 0..n {
         let tk = p.time_from_start(k);
-        let t = t_map0 + ns(tk);
         run.time_rounding_s = run.time_rounding_s.max((secs(ns(tk)) - tk).abs());
-        let s = mapped_state(p, &acc, k);
-        run.points.push(RunPoint {
-            t_ns: t,
-            pos: s[0],
-            vel: s[1],
-            acc: s[2],
-            part: PartKind::Mapped,
-            sample: Some(k),
-        });
         if k % every == 0 {
             run.triggers.push(Trigger {
                 frame: run.triggers.len(),
                 sample: k,
-                t_ns: t,
+                t_ns: times[k],
                 exposure: p.distance_moves().then(|| p.exposure(k)),
             });
         }
     }
-    let t_map1 = t_map0 + ns(p.time_from_start(n - 1));
-    run.parts.push(Part {
-        kind: PartKind::Mapped,
-        t0_ns: t_map0,
-        t1_ns: t_map1,
-        polys: None,
-    });
-    t_ns = t_map1;
-    poly_part(&mut run, PartKind::LeadOut, lead_out, &mut t_ns, true, Some(end));
-    poly_part(&mut run, PartKind::Return, back, &mut t_ns, true, Some(park));
-    Ok(run)
-}
 
-/// At a part's rest end the velocity and acceleration are written as exact zeros (the
-/// polynomial gives them to rounding).
-fn rest_or(v: f64, kind: PartKind, at_start: bool) -> f64 {
-    let rest = match kind {
-        PartKind::Approach | PartKind::Return => true,
-        PartKind::LeadIn => at_start,
-        PartKind::LeadOut => !at_start,
-        PartKind::Mapped => false,
+    // The display points: every `point_step_s` of the polynomial parts, every mapped sample.
+    let rest = |t_ns: i64, pos: [f64; AXES], part: PartKind| RunPoint {
+        t_ns,
+        pos,
+        vel: [0.0; AXES],
+        acc: [0.0; AXES],
+        part,
+        sample: None,
     };
-    if rest {
-        0.0
-    } else {
-        v
-    }
+    // `ends`: the exact positions of the segments' rest ends (start, via-points, end), which
+    // the polynomials reach only to rounding; `skip_first`: the part's first point is the last
+    // one of the part before.
+    let sampled = |segs: &[Segment], kind: PartKind, ends: Option<&[[f64; AXES]]>, skip_first: bool| {
+        let mut out = Vec::new();
+        for (si, seg) in segs.iter().enumerate() {
+            let k_n = ns(seg.polys[0].dur) / step;
+            for k in 0..=k_n {
+                if k == 0 && (si > 0 || skip_first) {
+                    continue;
+                }
+                let e = seg.at(secs(k * step));
+                let at_rest = match kind {
+                    PartKind::Approach | PartKind::Return => k == 0 || k == k_n,
+                    PartKind::LeadIn => k == 0,
+                    PartKind::LeadOut => k == k_n,
+                    PartKind::Mapped => false,
+                };
+                let pos = match ends {
+                    Some(q) if k == 0 => q[si],
+                    Some(q) if k == k_n => q[si + 1],
+                    _ => std::array::from_fn(|i| e[i][0]),
+                };
+                out.push(RunPoint {
+                    t_ns: seg.t0_ns + k * step,
+                    pos,
+                    vel: if at_rest {
+                        [0.0; AXES]
+                    } else {
+                        std::array::from_fn(|i| e[i][1])
+                    },
+                    acc: if at_rest {
+                        [0.0; AXES]
+                    } else {
+                        std::array::from_fn(|i| e[i][2])
+                    },
+                    part: kind,
+                    sample: None,
+                });
+            }
+        }
+        out
+    };
+    let mapped_point = |k: usize| RunPoint {
+        t_ns: times[k],
+        pos: b.states[k][0],
+        vel: b.states[k][1],
+        acc: b.states[k][2],
+        part: PartKind::Mapped,
+        sample: Some(k),
+    };
+    let mut pts = sampled(&approach.segments, PartKind::Approach, Some(&approach.ends), false);
+    let mut li = sampled(std::slice::from_ref(&lead_in), PartKind::LeadIn, None, true);
+    li.pop(); // the lead-in's last point is mapped sample 0
+    pts.extend(li);
+    pts.extend((0..n).map(mapped_point));
+    pts.extend(sampled(
+        std::slice::from_ref(&lead_out),
+        PartKind::LeadOut,
+        Some(&[b.states[n - 1][0], b.end]),
+        true,
+    ));
+    pts.extend(sampled(&back.segments, PartKind::Return, Some(&back.ends), true));
+    run.points = pts;
+
+    // The goals: each from rest to rest, at the knots only.
+    let path_goal = |kind: GoalKind, part: PartKind, plan: &paths::PlannedPath| Goal {
+        kind,
+        points: std::iter::once(rest(plan.segments[0].t0_ns, plan.ends[0], part))
+            .chain(
+                plan.segments
+                    .iter()
+                    .zip(&plan.ends[1..])
+                    .map(|(s, q)| rest(s.t1_ns(), *q, part)),
+            )
+            .collect(),
+    };
+    let mut run_goal = vec![rest(lead_in.t0_ns, b.start, PartKind::LeadIn)];
+    run_goal.extend(reduced.knots.iter().map(|&k| mapped_point(k)));
+    run_goal.push(rest(lead_out.t1_ns(), b.end, PartKind::LeadOut));
+    run.goals = vec![
+        path_goal(GoalKind::Approach, PartKind::Approach, &approach),
+        Goal {
+            kind: GoalKind::Run,
+            points: run_goal,
+        },
+        path_goal(GoalKind::Return, PartKind::Return, &back),
+    ];
+
+    run.parts = vec![
+        Part {
+            kind: PartKind::Approach,
+            t0_ns: 0,
+            t1_ns: approach.t1_ns(),
+            segments: approach.segments,
+        },
+        Part {
+            kind: PartKind::LeadIn,
+            t0_ns: lead_in.t0_ns,
+            t1_ns: lead_in.t1_ns(),
+            segments: vec![lead_in],
+        },
+        Part {
+            kind: PartKind::Mapped,
+            t0_ns: t_map0,
+            t1_ns: t_map1,
+            segments: reduced.segments,
+        },
+        Part {
+            kind: PartKind::LeadOut,
+            t0_ns: t_map1,
+            t1_ns: lead_out.t1_ns(),
+            segments: vec![lead_out],
+        },
+        Part {
+            kind: PartKind::Return,
+            t0_ns: back.segments[0].t0_ns,
+            t1_ns: back.t1_ns(),
+            segments: back.segments,
+        },
+    ];
+    Ok(run)
 }
 
 impl Run {
@@ -507,7 +754,20 @@ impl Run {
 
     /// Duration of the whole run [s].
     pub fn duration_s(&self) -> f64 {
-        secs(self.points.last().map(|p| p.t_ns).unwrap_or(0))
+        secs(self.goals.last().map_or(0, |g| g.t1_ns()))
+    }
+
+    /// The goal `kind`.
+    pub fn goal(&self, kind: GoalKind) -> &Goal {
+        self.goals
+            .iter()
+            .find(|g| g.kind == kind)
+            .expect("every run has every goal")
+    }
+
+    /// Points of the longest goal.
+    pub fn longest_goal(&self) -> usize {
+        self.goals.iter().map(|g| g.points.len()).max().unwrap_or(0)
     }
 }
 
@@ -606,6 +866,193 @@ pub struct GroupWorst {
     pub t: f64,
 }
 
+/// One violated row over a span: its largest value and where, and when it is first violated.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ViolatedRow {
+    pub row: String,
+    pub group: &'static str,
+    /// Largest value over the span (> 0) [`unit`].
+    pub value: f64,
+    pub unit: &'static str,
+    /// Where the largest value is, and the first time the row is violated [s from the run's
+    /// start].
+    pub t: f64,
+    pub first_t: f64,
+}
+
+/// Why a run is refused, one reason each: a violated row of a part, an axis over its
+/// acceleration or jerk limit, the rail, a frame's label, a goal too long for the driver, a
+/// plan that cannot be made. `value` and `unit`: the row's g (> 0), the peak (with `limit`), the
+/// error or the count.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Violation {
+    /// The part (`approach`, `lead_in`, `mapped`, `lead_out`, `return`), `rail`, a goal
+    /// (`goal.run`), or `plan`.
+    pub part: String,
+    /// The row's name, `acceleration.<axis>`, `jerk.<axis>`, `rail.travel`, `rail.speed`,
+    /// `frame.relative_pose`, `goal.points`, `goal.start`, or `plan`.
+    pub row: String,
+    /// The row's group, `acceleration`, `jerk`, `rail`, `frame`, `goal` or `plan`.
+    pub group: String,
+    pub value: Option<f64>,
+    pub unit: String,
+    pub limit: Option<f64>,
+    /// Where the value is, and the first time it is violated [s from the run's start].
+    pub t: Option<f64>,
+    pub first_t: Option<f64>,
+    /// Who found it: `verdict` (the plan's check), `rehearsal` (the controller's replay of the
+    /// written goals), `export`.
+    pub by: String,
+    /// The reason in one line.
+    pub text: String,
+}
+
+impl Violation {
+    /// A violated row of part `part`.
+    pub fn of_row(part: PartKind, v: &ViolatedRow, by: &str) -> Self {
+        Violation {
+            part: part.name().into(),
+            row: v.row.clone(),
+            group: v.group.into(),
+            value: Some(v.value),
+            unit: v.unit.into(),
+            limit: None,
+            t: Some(v.t),
+            first_t: Some(v.first_t),
+            by: by.into(),
+            text: format!(
+                "{}: row {} = {} {} at t = {:.3} s ({by})",
+                part.name(),
+                v.row,
+                crate::constraints::value_text(v.value),
+                v.unit,
+                v.t
+            ),
+        }
+    }
+
+    /// An axis of part `part` over its `what` (acceleration, jerk) limit: peak `value`.
+    pub fn limit(part: PartKind, what: &str, axis: &str, value: f64, limit: f64, unit: &str, t: f64) -> Self {
+        Violation {
+            part: part.name().into(),
+            row: format!("{what}.{axis}"),
+            group: what.into(),
+            value: Some(value),
+            unit: unit.into(),
+            limit: Some(limit),
+            t: Some(t),
+            first_t: None,
+            by: "rehearsal".into(),
+            text: format!(
+                "{}: peak {what} of {axis} is {value:.4} {unit}, limit {limit:.4} (segment about t = {t:.3} s)",
+                part.name()
+            ),
+        }
+    }
+
+    /// Any other reason.
+    #[allow(clippy::too_many_arguments)]
+    pub fn other(
+        part: &str,
+        row: &str,
+        group: &str,
+        value: Option<f64>,
+        unit: &str,
+        t: Option<f64>,
+        by: &str,
+        text: String,
+    ) -> Self {
+        Violation {
+            part: part.into(),
+            row: row.into(),
+            group: group.into(),
+            value,
+            unit: unit.into(),
+            limit: None,
+            t,
+            first_t: None,
+            by: by.into(),
+            text: format!("{part}: {text}"),
+        }
+    }
+
+    /// A run that cannot be planned (the planner's message).
+    pub fn plan(e: &MotionError) -> Self {
+        Violation::other("plan", "plan", "plan", None, "", None, "export", e.to_string())
+    }
+
+    /// Rank for [`worst`]: rows of the verdict, then axis and rail limits, then frames, goals,
+    /// plans.
+    fn class(&self) -> u8 {
+        match self.group.as_str() {
+            "acceleration" | "jerk" | "rail" => 1,
+            "frame" => 2,
+            "goal" => 3,
+            "plan" => 4,
+            _ => 0,
+        }
+    }
+
+    /// The largest value relative to its limit (rows: the value itself).
+    fn size(&self) -> f64 {
+        let v = self.value.unwrap_or(f64::INFINITY);
+        match self.limit {
+            Some(l) if l > 0.0 => v / l,
+            _ => v,
+        }
+    }
+
+    /// `row = value unit (limit L) at t = T s (part)`: the reason in the verdict line.
+    pub fn short(&self) -> String {
+        let mut s = self.row.clone();
+        if let Some(v) = self.value {
+            s.push_str(&format!(" = {} {}", crate::constraints::value_text(v), self.unit));
+            s = s.trim_end().to_string();
+        }
+        if let Some(l) = self.limit {
+            s.push_str(&format!(" (limit {})", crate::constraints::value_text(l)));
+        }
+        if let Some(t) = self.t {
+            s.push_str(&format!(" at t = {t:.3} s"));
+        }
+        s.push_str(&format!(" ({})", self.part));
+        if self.group == "plan" || self.group == "goal" || self.group == "frame" {
+            s = self.text.clone();
+        }
+        s
+    }
+}
+
+/// The worst of `v`: a violated row before a limit, a limit before a frame, a frame before a
+/// goal, a goal before a plan; the largest value (relative to its limit) among equals.
+pub fn worst(v: &[Violation]) -> Option<&Violation> {
+    v.iter()
+        .min_by(|a, b| a.class().cmp(&b.class()).then(b.size().total_cmp(&a.size())))
+}
+
+/// `v` with one entry per part and row (the largest value; the verdict's and the rehearsal's
+/// findings of one row merged), worst first.
+pub fn merge(v: Vec<Violation>) -> Vec<Violation> {
+    let mut out: Vec<Violation> = Vec::new();
+    for x in v {
+        match out.iter_mut().find(|y| y.part == x.part && y.row == x.row) {
+            Some(y) => {
+                if x.value.unwrap_or(f64::NEG_INFINITY) > y.value.unwrap_or(f64::NEG_INFINITY) {
+                    let first = match (x.first_t, y.first_t) {
+                        (Some(a), Some(b)) => Some(a.min(b)),
+                        (a, b) => a.or(b),
+                    };
+                    *y = x;
+                    y.first_t = first;
+                }
+            }
+            None => out.push(x),
+        }
+    }
+    out.sort_by(|a, b| a.class().cmp(&b.class()).then(b.size().total_cmp(&a.size())));
+    out
+}
+
 /// The verdict of one span of a run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SpanCheck {
@@ -617,6 +1064,8 @@ pub struct SpanCheck {
     pub groups: Vec<GroupWorst>,
     /// The first violated row in time (`None`: every applicable row holds at every step).
     pub first_violation: Option<GroupWorst>,
+    /// Every violated row (largest value first), not only the first.
+    pub violated: Vec<ViolatedRow>,
 }
 
 impl SpanCheck {
@@ -625,13 +1074,16 @@ impl SpanCheck {
     }
 }
 
-/// Accumulates the per-group worst and the first violation over the steps of a span.
+/// Accumulates the per-group worst, the first violation and every violated row over the steps
+/// of a span.
 #[derive(Debug, Clone)]
 pub struct SpanAccumulator {
     part: PartKind,
     with_phase: bool,
     worst: Vec<Option<(f64, usize, f64)>>,
     first: Option<(f64, usize, f64)>,
+    /// Per row: (largest value, its time, first violated time), for violated rows.
+    violated: Vec<Option<(f64, f64, f64)>>,
     steps: usize,
     t0: f64,
     t1: f64,
@@ -645,6 +1097,7 @@ impl SpanAccumulator {
             with_phase,
             worst: vec![None; GROUP_NAMES.len()],
             first: None,
+            violated: vec![None; ROWS],
             steps: 0,
             t0: f64::INFINITY,
             t1: f64::NEG_INFINITY,
@@ -665,8 +1118,18 @@ impl SpanAccumulator {
                 if self.worst[gi].is_none_or(|w| v > w.0) {
                     self.worst[gi] = Some((v, r, t));
                 }
-                if v > 0.0 && self.first.is_none() {
-                    self.first = Some((v, r, t));
+                if v > 0.0 {
+                    if self.first.is_none() {
+                        self.first = Some((v, r, t));
+                    }
+                    match &mut self.violated[r] {
+                        Some(x) if v > x.0 => {
+                            x.0 = v;
+                            x.1 = t;
+                        }
+                        Some(_) => {}
+                        None => self.violated[r] = Some((v, t, t)),
+                    }
                 }
             }
         }
@@ -680,6 +1143,25 @@ impl SpanAccumulator {
             row: n[r].clone(),
             t,
         };
+        let mut violated: Vec<ViolatedRow> = self
+            .violated
+            .iter()
+            .enumerate()
+            .filter_map(|(r, x)| {
+                x.map(|(v, t, t_first)| {
+                    let gi = crate::constraints::group_of(r);
+                    ViolatedRow {
+                        row: n[r].clone(),
+                        group: GROUP_NAMES[gi],
+                        value: v,
+                        unit: crate::constraints::LAYOUT[gi].unit,
+                        t,
+                        first_t: t_first,
+                    }
+                })
+            })
+            .collect();
+        violated.sort_by(|a, b| b.value.total_cmp(&a.value));
         SpanCheck {
             part: self.part,
             t0: self.t0,
@@ -694,34 +1176,101 @@ impl SpanAccumulator {
             first_violation: self
                 .first
                 .map(|(v, r, t)| gw(crate::constraints::group_of(r), (v, r, t))),
+            violated,
         }
     }
 }
 
-/// The verdict of a polynomial part at every `step` seconds and at its end.
-pub fn check_part(ev: &Evaluator, part: &Part, step: f64) -> SpanCheck {
-    let polys = part.polys.as_ref().expect("a polynomial part");
-    let mut acc = SpanAccumulator::new(part.kind, false);
-    let dur = polys[0].dur;
-    // Every `step` from 0, and the end (a grid time within 1 ns of the end is the end).
-    let mut at: Vec<f64> = (0..).map(|k| k as f64 * step).take_while(|s| *s < dur - 1e-9).collect();
-    at.push(dur);
+/// The rows of both robots at time `t` [s from the run's start] of `segs` (segments back to
+/// back, in time order): the state of the segment that holds `t` (the later one at a join),
+/// robot 1's base where the commanded rail puts it, the chord speed since `prev` (the
+/// previous step's joints and time, when given).
+pub fn rows_of_segments(
+    ev: &Evaluator,
+    segs: &[Segment],
+    t: f64,
+    prev: Option<&([Joints; 2], f64)>,
+) -> ([f64; ROWS], [Joints; 2]) {
+    let i = segs
+        .partition_point(|s| secs(s.t0_ns) <= t)
+        .saturating_sub(1)
+        .min(segs.len() - 1);
+    let seg = &segs[i];
+    let s = (t - secs(seg.t0_ns)).clamp(0.0, seg.polys[0].dur);
+    let e = seg.at(s);
+    let pos = e.map(|x| x[0]);
+    let vel = e.map(|x| x[1]);
+    let (q, qd) = split(&pos, &vel);
+    let chord = prev.map(|(qp, tp)| {
+        let h = t - tp;
+        [0, 1].map(|r| std::array::from_fn(|j| (q[r][j] - qp[r][j]) / h))
+    });
+    let (g, _) = rows_on_rail(ev, pos[0], vel[0], &q, &qd, chord.as_ref());
+    (g, q)
+}
+
+/// Every `step` seconds of each segment from its start, and its end (a grid time within 1 ns of
+/// the end is the end; a segment's start is the end of the one before) [s from the run's
+/// start].
+pub fn step_times(segs: &[Segment], step: f64) -> Vec<f64> {
+    let mut at = Vec::new();
+    for (i, seg) in segs.iter().enumerate() {
+        let (t0, dur) = (secs(seg.t0_ns), seg.polys[0].dur);
+        let from = usize::from(i > 0);
+        at.extend(
+            (from..)
+                .map(|k| k as f64 * step)
+                .take_while(|s| *s < dur - 1e-9)
+                .map(|s| t0 + s),
+        );
+        at.push(t0 + dur);
+    }
+    at
+}
+
+/// The verdict of the segments `segs` of a part at the times `times` (sorted, inside the
+/// segments): every applicable row at every time, the chord speed from the time before.
+pub fn check_segments_at(
+    ev: &Evaluator,
+    kind: PartKind,
+    segs: &[Segment],
+    times: &[f64],
+    with_phase: bool,
+) -> SpanCheck {
+    let mut acc = SpanAccumulator::new(kind, with_phase);
     let mut prev: Option<([Joints; 2], f64)> = None;
-    for s in at {
-        let e: [[f64; 4]; AXES] = std::array::from_fn(|i| polys[i].eval(s));
-        let pos = e.map(|x| x[0]);
-        let vel = e.map(|x| x[1]);
-        let (q, qd) = split(&pos, &vel);
-        let chord = prev.map(|(qp, sp)| {
-            let h = s - sp;
-            [0, 1].map(|r| std::array::from_fn(|j| (q[r][j] - qp[r][j]) / h))
-        });
-        // Robot 1's base where the commanded rail puts it at this step.
-        let (g, _) = rows_on_rail(ev, pos[0], vel[0], &q, &qd, chord.as_ref());
-        acc.put(secs(part.t0_ns) + s, &g);
-        prev = Some((q, s));
+    for &t in times {
+        let (g, q) = rows_of_segments(ev, segs, t, prev.as_ref());
+        acc.put(t, &g);
+        prev = Some((q, t));
     }
     acc.finish()
+}
+
+/// The verdict of a part's segments every `step` seconds and at each end ([`step_times`]).
+pub fn check_segments(ev: &Evaluator, kind: PartKind, segs: &[Segment], step: f64, with_phase: bool) -> SpanCheck {
+    check_segments_at(ev, kind, segs, &step_times(segs, step), with_phase)
+}
+
+/// The first time [s] at which a row that applies outside the mapped span (all but the
+/// no-shadow row) is violated on `segs`, every `step` seconds ([`step_times`]); `None`: none.
+pub fn first_violation(ev: &Evaluator, segs: &[Segment], step: f64) -> Option<f64> {
+    let end = GROUP_RANGES[Group::NoShadow.index()].0;
+    let mut prev: Option<([Joints; 2], f64)> = None;
+    for t in step_times(segs, step) {
+        let (g, q) = rows_of_segments(ev, segs, t, prev.as_ref());
+        if g[..end].iter().any(|v| crate::constraints::sanitize(*v) > 0.0) {
+            return Some(t);
+        }
+        prev = Some((q, t));
+    }
+    None
+}
+
+/// The verdict of a part every `step` seconds and at its end ([`check_segments`]; the no-shadow
+/// row only in the mapped span).
+pub fn check_part(ev: &Evaluator, part: &Part, step: f64) -> SpanCheck {
+    check_segments(ev, part.kind, &part.segments, step, part.kind == PartKind::Mapped)
 }
 
 /// Both robots at rest at `q` with robot 1's rail at every `step` m from `a` to `b` (both ends
@@ -812,18 +1361,24 @@ fn park_worst(evs: &[Evaluator], q: &[Joints; 2]) -> (usize, f64) {
     worst
 }
 
-/// How many of `pieces` (each with its evaluator) have an approach from park `q` and a return
-/// to it that pass the verdict (a piece whose run cannot be planned counts as failing).
+/// How many of `pieces` (each with its evaluator) have a straight approach from park `q` and a
+/// straight return to it that pass the verdict (a piece whose blends cannot be planned counts
+/// as failing; the path search is not run here: the scan prefers parks that need none).
 fn approaches_holding(pieces: &[(&MappedPiece, Evaluator)], q: &[Joints; 2]) -> usize {
     pieces
         .iter()
         .filter(|(p, ev)| {
-            let step = p.facility.motion.check_step_s;
-            plan_run_parked(p, 1, *q).is_ok_and(|run| {
-                run.parts
-                    .iter()
-                    .filter(|pt| matches!(pt.kind, PartKind::Approach | PartKind::Return) && pt.polys.is_some())
-                    .all(|pt| check_part(ev, pt, step).passed())
+            let m = &p.facility.motion;
+            let lim = AxisLimits::of(m);
+            let park = park_axes(*q, p.rail);
+            plan_blends(p).is_ok_and(|b| {
+                [(park, b.start), (b.end, park)].iter().all(|(x, y)| {
+                    let seg = Segment {
+                        t0_ns: 0,
+                        polys: rest_move(x, y, m, &lim),
+                    };
+                    first_violation(ev, &[seg], m.check_step_s).is_none()
+                })
             })
         })
         .count()
@@ -1153,15 +1708,17 @@ mod tests {
                 assert_eq!((pt.pos[0], pt.vel[0], pt.acc[0]), (x, v, a));
             }
         }
-        for part in run.parts.iter().filter(|pt| pt.polys.is_some()) {
-            let [v, a, j] = part.polys.as_ref().unwrap()[0].peaks();
-            assert!(
-                v <= lim.speed[0] && a <= lim.acc[0] && j <= lim.jerk[0],
-                "{:?}",
-                part.kind
-            );
+        for part in run.parts.iter().filter(|pt| pt.kind != PartKind::Mapped) {
+            for seg in &part.segments {
+                let [v, a, j] = seg.polys[0].peaks();
+                assert!(
+                    v <= lim.speed[0] && a <= lim.acc[0] && j <= lim.jerk[0],
+                    "{:?}",
+                    part.kind
+                );
+            }
         }
-        let li = &run.part(PartKind::LeadIn).polys.as_ref().unwrap()[0];
+        let li = &run.part(PartKind::LeadIn).segments[0].polys[0];
         let [_, v0, a0, _] = li.eval(0.0);
         let [x1, v1, _, _] = li.eval(li.dur);
         assert!(v0 == 0.0 && a0 == 0.0);
@@ -1174,8 +1731,7 @@ mod tests {
         // where the step has the rail.
         let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
         let s = 0.0;
-        let e: [[f64; 4]; AXES] =
-            std::array::from_fn(|i| run.part(PartKind::LeadIn).polys.as_ref().unwrap()[i].eval(s));
+        let e: [[f64; 4]; AXES] = std::array::from_fn(|i| run.part(PartKind::LeadIn).segments[0].polys[i].eval(s));
         let (q, qd) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
         let (g, _) = rows_on_rail(&ev, e[0][0], e[0][1], &q, &qd, None);
         let mut f = p.facility.clone();

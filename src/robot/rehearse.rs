@@ -1,27 +1,36 @@
-//! Controller rehearsal: replay an exported coordinated JointTrajectory the way
-//! ros2_controllers' joint_trajectory_controller interpolates it, run the project's FK on the
-//! result and judge it with the one verdict.
+//! Controller rehearsal: replay the exported goals of a run (coordinated JointTrajectory
+//! messages, one per goal, sent one after the other) the way ros2_controllers'
+//! joint_trajectory_controller interpolates them, run the project's FK on the result and judge
+//! it with the one verdict.
 //!
-//! Interpolation, per axis between consecutive points `(p, v, a)` at `t_i`, `t_{i+1}`
-//! (`h = t_{i+1} - t_i`, local `s` in `[0, h]`): the quintic Hermite polynomial matching
-//! position, velocity and acceleration at both ends when the points carry accelerations
-//! (`c3 = (20 dp - (8 v1 + 12 v0) h - (3 a0 - a1) h^2) / (2 h^3)`,
+//! Interpolation, per axis between consecutive points `(p, v, a)` of a goal at `t_i`, `t_{i+1}`
+//! (`h = t_{i+1} - t_i` from the whole nanoseconds, local `s` in `[0, h]`): the quintic Hermite
+//! polynomial matching position, velocity and acceleration at both ends when the points carry
+//! accelerations (`c3 = (20 dp - (8 v1 + 12 v0) h - (3 a0 - a1) h^2) / (2 h^3)`,
 //! `c4 = (-30 dp + (14 v1 + 16 v0) h + (3 a0 - 2 a1) h^2) / (2 h^4)`,
-//! `c5 = (12 dp - 6 (v1 + v0) h - (a0 - a1) h^2) / (2 h^5)`), the cubic Hermite otherwise; the
-//! controller samples it at its update rate (250 Hz here) and at every trigger time.
+//! `c5 = (12 dp - 6 (v1 + v0) h - (a0 - a1) h^2) / (2 h^5)`), the cubic Hermite otherwise. Goal
+//! `g + 1` starts when goal `g` ends (its first point is goal `g`'s last, at rest: a goal whose
+//! first point is not is a violation, as MotoROS2 refuses it). The controller samples at its
+//! update rate (250 Hz here), and the rehearsal also at every exported point and trigger time.
 //!
 //! Reports (facility frame F, m and rad inside, mm and deg in the text):
-//! - at every trigger time: the camera and mockup poses from FK (robot 1 through the camera
-//!   mount, robot 2 through the plug) against the labels (FK of the mapped joints,
-//!   [`crate::mapping::payload_poses`], what the dataset writes) and against the mapped poses
-//!   (`cam_*`, `tgt_*` of `trajectory.csv`);
+//! - at every trigger time: the camera-to-mockup relative pose of the replay against the
+//!   frame's label ([`crate::robot::frames`]; error in mm and deg per frame, each within
+//!   `[motion] frame_tolerance_m`, `frame_tolerance_deg` or the run is refused); the camera and
+//!   mockup poses from FK (robot 1 through the camera mount, robot 2 through the plug) against
+//!   the labels' (FK of the mapped joints, [`crate::mapping::payload_poses`]) and against the
+//!   mapped poses (`cam_*`, `tgt_*` of `trajectory.csv`);
+//! - at every mapped sample time: the camera and mockup against their mapped poses (FK of the
+//!   mapped joints), split into the frames' samples and the samples the knot reduction dropped
+//!   ([`crate::robot::knots`]): the tolerance reached;
 //! - between samples of the mapped span: the same poses against the mission interpolated at the
 //!   same facility time (cubic Hermite through the mapped positions with three-point
 //!   finite-difference tangents; attitudes along the geodesic between samples);
-//! - the worst row of every constraint group in every part ([`crate::robot::motion::rows_at`],
-//!   the no-shadow row only in the mapped span);
+//! - the worst row of every constraint group in every part and every violated row
+//!   ([`crate::robot::motion::rows_on_rail`], the no-shadow row only in the mapped span);
 //! - the peak |acceleration| and |jerk| of every axis against `[motion]`'s limits (exact per
-//!   segment: [`Poly::peaks`]).
+//!   segment: [`Poly::acc_jerk_peaks`], the quantity the mapping's rows bound);
+//! - the points of every goal against `[motion] max_goal_points`.
 //!
 //! The rail is replayed like every axis, and robot 1's base stands where the replayed rail puts
 //! it (FK and rows: [`crate::robot::motion::payload_on_rail`], [`rows_on_rail`]). When the
@@ -29,12 +38,15 @@
 //! against `[0, travel]` and `[motion] rail_max_speed` ([`RailRehearsal`]; a breach is a
 //! violation), and the figure plots its speed ratio.
 
-use crate::constraints::{Evaluator, GROUP_NAMES, GROUP_RANGES};
+use crate::constraints::{Evaluator, GROUPS, GROUP_NAMES, GROUP_RANGES};
 pub use crate::interp::hermite;
 use crate::mapping::payload_poses;
 use crate::products::{MappedPiece, TrajectoryRow};
+pub use crate::robot::frames::PoseError;
+use crate::robot::frames::{label_of, relative_pose_error, FrameError};
 use crate::robot::motion::{
-    self, payload_on_rail, rows_on_rail, split, AxisLimits, GroupWorst, PartKind, Poly, Run, SpanAccumulator, AXES,
+    self, payload_on_rail, rows_on_rail, split, AxisLimits, GroupWorst, PartKind, Poly, Run, SpanAccumulator,
+    Violation, AXES,
 };
 use crate::robot::ros::msg::JointTrajectory;
 use crate::rotation::{angle_between, Pose};
@@ -42,9 +54,6 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 /// The controller's update rate [Hz].
 pub const RATE_HZ: f64 = 250.0;
-
-/// Largest trigger-pose difference from the labels that passes [m].
-pub const TRIGGER_TOLERANCE_M: f64 = 1e-9;
 
 /// Why a rehearsal cannot run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -72,26 +81,45 @@ pub struct PartRehearsal {
     pub steps: usize,
     pub groups: Vec<GroupWorst>,
     pub first_violation: Option<GroupWorst>,
+    /// Every violated row of the part.
+    pub violated: Vec<motion::ViolatedRow>,
     pub peak_acceleration: AxisPeak,
     pub peak_jerk: AxisPeak,
 }
 
-/// Worst difference of a pose from a reference.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Default)]
-pub struct PoseError {
-    pub camera_m: f64,
-    pub camera_rad: f64,
-    pub mockup_m: f64,
-    pub mockup_rad: f64,
+/// One frame's label error: the camera-to-mockup relative pose of the replay at the trigger
+/// time against the label (FK of the mapped joints).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FrameCheck {
+    pub frame: usize,
+    pub sample: usize,
+    /// Trigger time [s from the run's start].
+    pub t: f64,
+    pub position_mm: f64,
+    pub angle_deg: f64,
 }
 
-impl PoseError {
-    fn take(&mut self, c: (f64, f64), m: (f64, f64)) {
-        self.camera_m = self.camera_m.max(c.0);
-        self.camera_rad = self.camera_rad.max(c.1);
-        self.mockup_m = self.mockup_m.max(m.0);
-        self.mockup_rad = self.mockup_rad.max(m.1);
-    }
+/// The replayed trajectory at the mapped samples against their mapped poses (FK of the mapped
+/// joints): the tolerance the knots reached.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Default)]
+pub struct KnotDeviation {
+    /// At the frames' samples [m, rad].
+    pub at_frames: PoseError,
+    /// At the samples not exported (dropped by the knot reduction) [m, rad].
+    pub at_dropped: PoseError,
+    pub dropped: usize,
+}
+
+/// Points of one replayed goal.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct GoalRehearsal {
+    pub goal: String,
+    pub points: usize,
+    /// `[motion] max_goal_points`.
+    pub limit: usize,
+    /// Start and end [s from the run's start].
+    pub t0: f64,
+    pub t1: f64,
 }
 
 /// The rehearsal of one piece (`<stem>_rehearsal.json`).
@@ -103,18 +131,29 @@ pub struct Rehearsal {
     pub duration_s: f64,
     pub controller_steps: usize,
     pub triggers: usize,
+    pub goals: Vec<GoalRehearsal>,
+    /// Every frame's camera-to-mockup relative pose error, and the worst [mm, deg].
+    pub frames: Vec<FrameCheck>,
+    pub worst_frame_mm: f64,
+    pub worst_frame_deg: f64,
+    /// `[motion] frame_tolerance_m` (in mm) and `frame_tolerance_deg`.
+    pub frame_tolerance_mm: f64,
+    pub frame_tolerance_deg: f64,
     /// At the trigger times: FK of the replay against the labels (FK of the mapped joints).
     pub trigger_vs_labels: PoseError,
     /// At the trigger times: against the mapped poses (`cam_*`, `tgt_*`).
     pub trigger_vs_mapped: PoseError,
+    /// At every mapped sample: against the mapped poses (frames' samples, dropped samples).
+    pub knots: KnotDeviation,
     /// Between samples of the mapped span: against the mission interpolated at the same time.
     pub between_samples: PoseError,
     pub parts: Vec<PartRehearsal>,
     /// The rail's replay, when the piece's rail follows a curve (absent: the rail stands).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rail: Option<RailRehearsal>,
-    /// Why the piece is not runnable (empty: it is).
-    pub violations: Vec<String>,
+    /// Why the piece is not runnable (empty: it is): every violated row of every part, every
+    /// axis over its acceleration or jerk limit, the rail, the frames, the goals.
+    pub violations: Vec<Violation>,
 }
 
 /// The replayed rail of a piece whose rail follows a curve: its range against the travel and
@@ -142,56 +181,101 @@ impl Rehearsal {
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
     pub t: Vec<f64>,
-    pub group_worst: Vec<[f64; 7]>,
+    pub group_worst: Vec<[f64; GROUPS]>,
     pub acc_ratio: Vec<f64>,
     pub jerk_ratio: Vec<f64>,
     /// |rail speed| / limit per step (filled only when the rail follows a curve).
     pub rail_speed_ratio: Vec<f64>,
 }
 
-/// The replayed trajectory: segment polynomials per axis in [`motion::AXES`] order.
+/// The replayed trajectory: the points' times [ns from the run's start] and the segment
+/// polynomials per axis in [`motion::AXES`] order between consecutive points of a goal.
 struct Replay {
+    t_ns: Vec<i64>,
     t: Vec<f64>,
     seg: Vec<[Poly; AXES]>,
+    quintic: bool,
 }
 
 impl Replay {
-    fn new(m: &JointTrajectory, leg: &str) -> Result<Self, RehearsalError> {
+    /// The goals `goals`, in order, back to back; `joins`: where a goal does not start at the
+    /// state the one before ends in (goal index, largest difference).
+    fn new(goals: &[JointTrajectory], leg: &str) -> Result<(Self, Vec<(usize, f64)>), RehearsalError> {
         let bad = |message: String| RehearsalError::Message {
             leg: leg.to_string(),
             message,
         };
-        crate::robot::ros::msg::check(m).map_err(&bad)?;
-        let names = motion::axis_names();
-        let idx: Vec<usize> = names
-            .iter()
-            .map(|n| {
-                m.joint_names
-                    .iter()
-                    .position(|x| x == n)
-                    .ok_or_else(|| bad(format!("the message has no joint `{n}`")))
-            })
-            .collect::<Result<_, _>>()?;
-        if m.points.len() < 2 {
-            return Err(bad("fewer than 2 points".into()));
+        if goals.is_empty() {
+            return Err(bad("no goal".into()));
         }
-        let quintic = !m.points[0].accelerations.is_empty();
-        let t: Vec<f64> = m.points.iter().map(|p| motion::secs(p.time_from_start.ns())).collect();
-        let st = |k: usize, i: usize| {
-            let p = &m.points[k];
-            [
-                p.positions[idx[i]],
-                p.velocities[idx[i]],
-                if quintic { p.accelerations[idx[i]] } else { 0.0 },
-            ]
+        let names = motion::axis_names();
+        let quintic = !goals[0].points.first().is_some_and(|p| p.accelerations.is_empty());
+        let mut rp = Replay {
+            t_ns: vec![],
+            t: vec![],
+            seg: vec![],
+            quintic,
         };
-        let seg = (0..m.points.len() - 1)
-            .map(|k| std::array::from_fn(|i| hermite(st(k, i), st(k + 1, i), t[k + 1] - t[k], quintic)))
-            .collect();
-        Ok(Replay { t, seg })
+        let mut joins = Vec::new();
+        let mut offset = 0i64;
+        let mut last: Option<[[f64; 3]; AXES]> = None;
+        for (gi, m) in goals.iter().enumerate() {
+            let bad_goal = |message: String| bad(format!("goal {}: {message}", gi + 1));
+            crate::robot::ros::msg::check(m).map_err(&bad_goal)?;
+            let idx: Vec<usize> = names
+                .iter()
+                .map(|n| {
+                    m.joint_names
+                        .iter()
+                        .position(|x| x == n)
+                        .ok_or_else(|| bad_goal(format!("the message has no joint `{n}`")))
+                })
+                .collect::<Result<_, _>>()?;
+            if m.points.len() < 2 {
+                return Err(bad_goal("fewer than 2 points".into()));
+            }
+            if m.points[0].accelerations.is_empty() == quintic {
+                return Err(bad_goal("accelerations given in some goals only".into()));
+            }
+            let st = |k: usize| -> [[f64; 3]; AXES] {
+                let p = &m.points[k];
+                std::array::from_fn(|i| {
+                    [
+                        p.positions[idx[i]],
+                        p.velocities[idx[i]],
+                        if quintic { p.accelerations[idx[i]] } else { 0.0 },
+                    ]
+                })
+            };
+            let t0 = m.points[0].time_from_start.ns();
+            if let Some(prev) = &last {
+                let first = st(0);
+                let d = (0..AXES)
+                    .flat_map(|i| (0..3).map(move |c| (i, c)))
+                    .map(|(i, c)| (first[i][c] - prev[i][c]).abs())
+                    .fold(0.0, f64::max);
+                if d > 0.0 || t0 != 0 {
+                    joins.push((gi, d));
+                }
+            } else {
+                rp.t_ns.push(offset + t0);
+            }
+            for k in 0..m.points.len() - 1 {
+                let (a, b) = (st(k), st(k + 1));
+                let (ta, tb) = (m.points[k].time_from_start.ns(), m.points[k + 1].time_from_start.ns());
+                let h = motion::secs(tb - ta);
+                rp.seg.push(std::array::from_fn(|i| hermite(a[i], b[i], h, quintic)));
+                rp.t_ns.push(offset + tb - t0);
+            }
+            offset += m.points.last().expect("two points").time_from_start.ns() - t0;
+            last = Some(st(m.points.len() - 1));
+        }
+        rp.t = rp.t_ns.iter().map(|t| motion::secs(*t)).collect();
+        Ok((rp, joins))
     }
 
-    /// Segment index and local time of `t` (the last point holds after the end).
+    /// Segment index and local time of `t` (the later segment at a point; the last point holds
+    /// after the end).
     fn locate(&self, t: f64) -> (usize, f64) {
         let k = match self.t.binary_search_by(|x| x.partial_cmp(&t).expect("finite times")) {
             Ok(k) => k,
@@ -248,17 +332,18 @@ fn tangents(p: &[Pose], t: &[f64]) -> Vec<Vector3<f64>> {
         .collect()
 }
 
-/// Rehearse the coordinated message `m` (parsed from the exported file) of the planned `run`
-/// of piece `p`, whose mapped rows are `rows` (`trajectory.csv`).
+/// Rehearse the exported goals `goals` (parsed from the written file, in order) of the planned
+/// `run` of piece `p`, whose mapped rows are `rows` (`trajectory.csv`).
 pub fn rehearse(
     p: &MappedPiece,
     rows: &[TrajectoryRow],
     run: &Run,
-    m: &JointTrajectory,
+    goals: &[JointTrajectory],
 ) -> Result<(Rehearsal, Trace), RehearsalError> {
-    let rp = Replay::new(m, &p.leg)?;
+    let (rp, joins) = Replay::new(goals, &p.leg)?;
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
-    let lim = AxisLimits::of(&p.facility.motion);
+    let mo = &p.facility.motion;
+    let lim = AxisLimits::of(mo);
     let names = motion::axis_names();
     // FK of both robots, robot 1's base where the rail at `rail` [m] puts it (the one FK of the
     // labels when the rail stands at the piece's position).
@@ -277,32 +362,126 @@ pub fn rehearse(
     if rows.len() != p.len() {
         return Err(bad(format!("{} trajectory rows for {} samples", rows.len(), p.len())));
     }
+    if goals.len() != run.goals.len() {
+        return Err(bad(format!(
+            "{} goals written for {} planned",
+            goals.len(),
+            run.goals.len()
+        )));
+    }
+    let mut violations: Vec<Violation> = Vec::new();
+    for (gi, d) in &joins {
+        violations.push(Violation::other(
+            &format!("goal.{}", run.goals[*gi].kind.name()),
+            "goal.start",
+            "goal",
+            Some(*d),
+            "",
+            None,
+            "rehearsal",
+            format!(
+                "goal {} ({}) does not start at rest where goal {} ends (largest difference {d:.3e}): MotoROS2 refuses it",
+                gi + 1,
+                run.goals[*gi].kind.name(),
+                gi
+            ),
+        ));
+    }
 
-    // Triggers: against the labels (FK of the mapped joints) and the mapped poses.
+    // Triggers: the relative pose against the label; camera and mockup against the labels and
+    // the mapped poses.
     let mut vs_labels = PoseError::default();
     let mut vs_mapped = PoseError::default();
+    let mut frames = Vec::new();
+    let mut worst_frame = FrameError::default();
     for tr in &run.triggers {
-        let e = rp.at(motion::secs(tr.t_ns));
+        let t = motion::secs(tr.t_ns);
+        let e = rp.at(t);
         let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
         let (cam, tgt) = fk(e[0][0], &q);
         let (lc, lt) = fk(p.rail_state(tr.sample)[0], &[p.q[0][tr.sample], p.q[1][tr.sample]]);
         vs_labels.take(pose_diff(&cam, &lc), pose_diff(&tgt, &lt));
         let r = &rows[tr.sample];
         vs_mapped.take(pose_diff(&cam, &r.camera()), pose_diff(&tgt, &r.target()));
+        let fe = relative_pose_error(&ev, e[0][0], &q, &label_of(&ev, p, tr.sample));
+        worst_frame = worst_frame.max(fe);
+        frames.push(FrameCheck {
+            frame: tr.frame,
+            sample: tr.sample,
+            t,
+            position_mm: 1e3 * fe.position_m,
+            angle_deg: fe.angle_rad.to_degrees(),
+        });
+    }
+    let (ftol_m, ftol_deg) = (mo.frame_tolerance_m, mo.frame_tolerance_deg);
+    let off: Vec<&FrameCheck> = frames
+        .iter()
+        .filter(|f| f.position_mm > 1e3 * ftol_m || f.angle_deg > ftol_deg)
+        .collect();
+    if let Some(f) = off
+        .iter()
+        .max_by(|a, b| (a.position_mm / ftol_m).total_cmp(&(b.position_mm / ftol_m)))
+    {
+        violations.push(Violation::other(
+            "mapped",
+            "frame.relative_pose",
+            "frame",
+            Some(f.position_mm),
+            "mm",
+            Some(f.t),
+            "rehearsal",
+            format!(
+                "{} of {} frames' labels are off by more than {} mm or {} deg (camera-to-mockup relative pose; worst: frame {} at {:.3} mm, {:.4} deg)",
+                off.len(),
+                frames.len(),
+                1e3 * ftol_m,
+                ftol_deg,
+                f.frame,
+                f.position_mm,
+                f.angle_deg
+            ),
+        ));
     }
 
-    // The controller's steps: 250 Hz over the run and every trigger time.
-    let dur = run.duration_s();
+    // The mapped samples against their mapped poses (FK of the mapped joints): the frames'
+    // samples and the dropped ones.
+    let mapped = run.part(PartKind::Mapped);
+    let (tm0, tm1) = (motion::secs(mapped.t0_ns), motion::secs(mapped.t1_ns));
+    let exported: std::collections::BTreeSet<usize> = run
+        .goal(motion::GoalKind::Run)
+        .points
+        .iter()
+        .filter_map(|pt| pt.sample)
+        .collect();
+    let trig: std::collections::BTreeSet<usize> = run.triggers.iter().map(|t| t.sample).collect();
+    let mut knots = KnotDeviation::default();
+    for k in 0..p.len() {
+        let t = motion::secs(mapped.t0_ns + motion::ns(p.time_from_start(k)));
+        let e = rp.at(t);
+        let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
+        let (cam, tgt) = fk(e[0][0], &q);
+        let (lc, lt) = fk(p.rail_state(k)[0], &[p.q[0][k], p.q[1][k]]);
+        let d = PoseError::of(&cam, &tgt, &lc, &lt);
+        if trig.contains(&k) {
+            knots.at_frames = knots.at_frames.max(d);
+        }
+        if !exported.contains(&k) {
+            knots.at_dropped = knots.at_dropped.max(d);
+            knots.dropped += 1;
+        }
+    }
+
+    // The controller's steps: 250 Hz over the run, every exported point and trigger time.
+    let dur = motion::secs(*rp.t_ns.last().expect("points"));
     let n_steps = (dur * RATE_HZ).floor() as usize;
     let mut times: Vec<f64> = (0..=n_steps).map(|k| k as f64 / RATE_HZ).collect();
     times.extend(run.triggers.iter().map(|t| motion::secs(t.t_ns)));
+    times.extend(rp.t.iter().copied());
     times.push(dur);
     times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-    // A grid time within 1 ns of a trigger time is that time (no near-zero chord steps).
+    // A grid time within 1 ns of a point's time is that time (no near-zero chord steps).
     times.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
 
-    let mapped = run.part(PartKind::Mapped);
-    let (tm0, tm1) = (motion::secs(mapped.t0_ns), motion::secs(mapped.t1_ns));
     let tf: Vec<f64> = (0..p.len()).map(|k| tm0 + p.time_from_start(k)).collect();
     let cams: Vec<Pose> = rows.iter().map(|r| r.camera()).collect();
     let tgts: Vec<Pose> = rows.iter().map(|r| r.target()).collect();
@@ -344,7 +523,7 @@ pub fn rehearse(
             let rt = mission_between(&tgts, &mt, &tf, k, u);
             between.take(pose_diff(&cam, &rc), pose_diff(&tgt, &rt));
         }
-        let mut gw = [f64::NEG_INFINITY; 7];
+        let mut gw = [f64::NEG_INFINITY; GROUPS];
         for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
             gw[gi] = g[*a..*b]
                 .iter()
@@ -364,67 +543,72 @@ pub fn rehearse(
         }
     }
 
-    // Exact peaks per segment, assigned to the part that holds the segment's midpoint.
-    let mut peaks = vec![([0.0f64; AXES], [0.0f64; AXES]); run.parts.len()];
+    // Exact peaks per segment (and where), assigned to the part that holds the segment's
+    // midpoint.
+    type Peak = (f64, f64);
+    let mut peaks = vec![([(0.0f64, 0.0f64); AXES], [(0.0f64, 0.0f64); AXES]); run.parts.len()];
     for (k, seg) in rp.seg.iter().enumerate() {
         let pi = part_of(0.5 * (rp.t[k] + rp.t[k + 1]));
         for (i, poly) in seg.iter().enumerate() {
-            let [_, a, j] = poly.peaks();
-            peaks[pi].0[i] = peaks[pi].0[i].max(a);
-            peaks[pi].1[i] = peaks[pi].1[i].max(j);
+            let [a, j] = poly.acc_jerk_peaks();
+            let mid = 0.5 * (rp.t[k] + rp.t[k + 1]);
+            if a > peaks[pi].0[i].0 {
+                peaks[pi].0[i] = (a, mid);
+            }
+            if j > peaks[pi].1[i].0 {
+                peaks[pi].1[i] = (j, mid);
+            }
         }
     }
-    let peak = |v: &[f64; AXES], l: &[f64; AXES]| -> AxisPeak {
+    let peak = |v: &[Peak; AXES], l: &[f64; AXES]| -> AxisPeak {
         let i = (0..AXES)
-            .max_by(|&a, &b| (v[a] / l[a]).total_cmp(&(v[b] / l[b])))
+            .max_by(|&a, &b| (v[a].0 / l[a]).total_cmp(&(v[b].0 / l[b])))
             .expect("13 axes");
         AxisPeak {
             axis: names[i].to_string(),
-            value: v[i],
+            value: v[i].0,
             limit: l[i],
-            ratio: v[i] / l[i],
+            ratio: v[i].0 / l[i],
         }
     };
-    let mut violations = Vec::new();
     let parts: Vec<PartRehearsal> = accs
         .into_iter()
         .zip(&peaks)
         .map(|(acc, (pa, pj))| {
             let c = acc.finish();
-            let pr = PartRehearsal {
-                part: c.part,
+            let part = c.part;
+            violations.extend(c.violated.iter().map(|v| Violation::of_row(part, v, "rehearsal")));
+            // The mapped span's accelerations come from the mapping; the limits bind the parts
+            // this plan adds and the mapped span alike: every axis over its limit.
+            for (what, pk, l, unit_rail, unit) in [
+                ("acceleration", pa, &lim.acc, "m/s^2", "rad/s^2"),
+                ("jerk", pj, &lim.jerk, "m/s^3", "rad/s^3"),
+            ] {
+                for i in 0..AXES {
+                    if pk[i].0 > l[i] * (1.0 + 1e-9) {
+                        violations.push(Violation::limit(
+                            part,
+                            what,
+                            names[i],
+                            pk[i].0,
+                            l[i],
+                            if i == 0 { unit_rail } else { unit },
+                            pk[i].1,
+                        ));
+                    }
+                }
+            }
+            PartRehearsal {
+                part,
                 t0: c.t0,
                 t1: c.t1,
                 steps: c.steps,
                 groups: c.groups,
                 first_violation: c.first_violation,
+                violated: c.violated,
                 peak_acceleration: peak(pa, &lim.acc),
                 peak_jerk: peak(pj, &lim.jerk),
-            };
-            if let Some(v) = &pr.first_violation {
-                violations.push(format!(
-                    "{}: row {} = {} {} at t = {:.3} s",
-                    pr.part.name(),
-                    v.row,
-                    crate::constraints::value_text(v.value),
-                    unit_of(v.group),
-                    v.t
-                ));
             }
-            // The mapped span's accelerations come from the mapping; the limits bind the parts
-            // this plan adds and the mapped span alike.
-            for (what, pk) in [("acceleration", &pr.peak_acceleration), ("jerk", &pr.peak_jerk)] {
-                if pk.ratio > 1.0 + 1e-9 {
-                    violations.push(format!(
-                        "{}: peak {what} of {} is {:.4}, limit {:.4}",
-                        pr.part.name(),
-                        pk.axis,
-                        pk.value,
-                        pk.limit
-                    ));
-                }
-            }
-            pr
         })
         .collect();
     let rail = moving.then(|| {
@@ -447,38 +631,68 @@ pub fn rehearse(
     });
     if let Some(r) = &rail {
         if r.min_m < -motion::RAIL_TOL || r.max_m > r.travel_m + motion::RAIL_TOL {
-            violations.push(format!(
-                "rail: the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
-                r.min_m, r.max_m, r.travel_m
+            let out = (-r.min_m).max(r.max_m - r.travel_m);
+            violations.push(Violation::other(
+                "rail",
+                "rail.travel",
+                "rail",
+                Some(out),
+                "m",
+                None,
+                "rehearsal",
+                format!(
+                    "the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
+                    r.min_m, r.max_m, r.travel_m
+                ),
             ));
         }
         if r.speed_ratio > 1.0 + 1e-9 {
-            violations.push(format!(
-                "rail: peak speed {:.4} m/s, limit {:.4}",
-                r.peak_speed, r.speed_limit
-            ));
+            let mut v = Violation::other(
+                "rail",
+                "rail.speed",
+                "rail",
+                Some(r.peak_speed),
+                "m/s",
+                None,
+                "rehearsal",
+                format!("peak speed {:.4} m/s, limit {:.4}", r.peak_speed, r.speed_limit),
+            );
+            v.limit = Some(r.speed_limit);
+            violations.push(v);
         }
     }
-    if vs_labels.camera_m > TRIGGER_TOLERANCE_M || vs_labels.mockup_m > TRIGGER_TOLERANCE_M {
-        violations.push(format!(
-            "trigger poses differ from the labels by {:.3e} m (camera), {:.3e} m (mockup); tolerance {TRIGGER_TOLERANCE_M:e} m",
-            vs_labels.camera_m, vs_labels.mockup_m
-        ));
-    }
+    let goal_reports: Vec<GoalRehearsal> = goals
+        .iter()
+        .zip(&run.goals)
+        .map(|(m, g)| GoalRehearsal {
+            goal: g.kind.name().to_string(),
+            points: m.points.len(),
+            limit: mo.max_goal_points,
+            t0: motion::secs(g.t0_ns()),
+            t1: motion::secs(g.t1_ns()),
+        })
+        .collect();
     Ok((
         Rehearsal {
             leg: p.leg.clone(),
             rate_hz: RATE_HZ,
-            interpolation: if m.points[0].accelerations.is_empty() {
-                "cubic Hermite (positions, velocities)"
-            } else {
+            interpolation: if rp.quintic {
                 "quintic Hermite (positions, velocities, accelerations)"
+            } else {
+                "cubic Hermite (positions, velocities)"
             },
             duration_s: dur,
             controller_steps: times.len(),
             triggers: run.triggers.len(),
+            goals: goal_reports,
+            frames,
+            worst_frame_mm: 1e3 * worst_frame.position_m,
+            worst_frame_deg: worst_frame.angle_rad.to_degrees(),
+            frame_tolerance_mm: 1e3 * ftol_m,
+            frame_tolerance_deg: ftol_deg,
             trigger_vs_labels: vs_labels,
             trigger_vs_mapped: vs_mapped,
+            knots,
             between_samples: between,
             parts,
             rail,
@@ -488,14 +702,6 @@ pub fn rehearse(
     ))
 }
 
-fn unit_of(group: &str) -> &'static str {
-    crate::constraints::LAYOUT
-        .iter()
-        .find(|g| g.name == group)
-        .map(|g| g.unit)
-        .unwrap_or("")
-}
-
 /// The short Markdown report of a rehearsal.
 pub fn markdown(r: &Rehearsal) -> String {
     use std::fmt::Write as _;
@@ -503,8 +709,28 @@ pub fn markdown(r: &Rehearsal) -> String {
     let _ = writeln!(s, "# Controller rehearsal: leg {}\n", r.leg);
     let _ = writeln!(
         s,
-        "{} at {} Hz and at the {} trigger times, {:.3} s, {} controller steps; FK of both robots, the one verdict at every step.\n",
+        "{} at {} Hz, at every exported point and the {} trigger times, {:.3} s, {} controller steps; FK of both robots, the one verdict at every step.\n",
         r.interpolation, r.rate_hz, r.triggers, r.duration_s, r.controller_steps
+    );
+    let goals: Vec<String> = r
+        .goals
+        .iter()
+        .map(|g| format!("{} {} points ({:.2}–{:.2} s)", g.goal, g.points, g.t0, g.t1))
+        .collect();
+    let _ = writeln!(
+        s,
+        "Goals, sent in order (each from rest to rest; at most {} points): {}.\n",
+        r.goals.first().map_or(0, |g| g.limit),
+        goals.join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "Frames: the camera-to-mockup relative pose at the {} triggers against the labels: worst {:.3e} mm, {:.3e} deg (tolerance {} mm, {} deg).\n",
+        r.frames.len(),
+        r.worst_frame_mm,
+        r.worst_frame_deg,
+        r.frame_tolerance_mm,
+        r.frame_tolerance_deg
     );
     let _ = writeln!(
         s,
@@ -513,7 +739,14 @@ pub fn markdown(r: &Rehearsal) -> String {
         if r.passed() {
             String::new()
         } else {
-            format!(": {}", r.violations.join("; "))
+            format!(
+                ": {}",
+                r.violations
+                    .iter()
+                    .map(|v| v.text.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
         }
     );
     let _ = writeln!(s, "| poses | camera [m] | camera [deg] | mockup [m] | mockup [deg] |");
@@ -521,6 +754,11 @@ pub fn markdown(r: &Rehearsal) -> String {
     for (what, e) in [
         ("at triggers vs labels (FK of mapped joints)", &r.trigger_vs_labels),
         ("at triggers vs mapped poses (cam_*, tgt_*)", &r.trigger_vs_mapped),
+        (
+            "at the frames' samples vs mapped (FK of mapped joints)",
+            &r.knots.at_frames,
+        ),
+        ("at the dropped samples vs mapped (knot reduction)", &r.knots.at_dropped),
         ("between samples vs mission interpolated", &r.between_samples),
     ] {
         let _ = writeln!(

@@ -1,33 +1,58 @@
-//! Timed joint trajectories of a mapped piece in the forms robot software takes.
+//! Timed joint trajectories of a mapped piece in the forms robot software takes, the export of
+//! every piece of a map, and its one verdict line.
 //!
 //! Input: a mapped piece's folder `MAPDIR/legs/ID/` with `trajectory.csv` (columns `t_facility`,
 //! `q{r}_{j}` [rad], `dq{r}_{j}` [rad per facility second], written by the mapping stage),
 //! `facility.toml` (resolved: `rail.position` is the piece's rail position) and `solution.json`.
 //!
-//! Output per piece (`<stem>` = the leg id as a file name):
-//! - `<stem>_r1.yaml`, `<stem>_r2.yaml`: ROS `trajectory_msgs/JointTrajectory` messages (YAML, as
-//!   `rostopic pub -f` / a FollowJointTrajectory goal's `trajectory` takes them), joint names from
-//!   [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …), one point per
-//!   sample with `positions` [rad, m], `velocities` [rad/s, m/s] and `time_from_start` as
-//!   `{secs, nsecs}`. Robot 1's message includes the rail as its own (prismatic) joint: a
-//!   coordinated axis of the planned run ([`crate::robot::motion`]). It stays at the piece's
-//!   rail position, velocity 0, unless the piece's rail follows a curve
-//!   ([`MappedPiece::rail_moves`](crate::products::MappedPiece::rail_moves)); then its positions, velocities and accelerations are the
-//!   curve's in the mapped span and the blends' around it (at park it is at the piece's rail
-//!   position either way).
-//! - `<stem>_joints.csv`: the same samples, one line each: `time_from_start`, `t_facility`, the
-//!   positions under the URDF joint names, then the velocities as `<name>.velocity`.
+//! Output per piece (`<stem>` = the leg id as a file name), in `OUT/` when the run is runnable
+//! and in `OUT/not_runnable/` when it is not (same names; `--export-violating` writes a refused
+//! run in `OUT/` all the same, marked `forced`):
+//! - `<stem>.yaml` (coordinated: `r1_rail`, robot 1's joints, robot 2's, one MotoROS2
+//!   multi-group message), `<stem>_r1.yaml` (the rail and robot 1), `<stem>_r2.yaml` (robot 2):
+//!   each a YAML stream of **three documents, one `trajectory_msgs/JointTrajectory` per goal**,
+//!   in the order they are sent (`---` starts each; a `# goal N of 3: NAME ...` comment line
+//!   before each document; comments at the head of the file describe the run):
+//!   1. `approach`: park, each via-point, the lead-in start (2 points for the straight move);
+//!   2. `run`: the lead-in start at rest, the mapped span's knots, the lead-out end at rest;
+//!   3. `return`: the lead-out end, each via-point, park.
+//!   Every goal starts at rest where the one before ends, its first point at
+//!   `time_from_start = 0`, and ends at rest; send goal `N + 1` when goal `N` has finished. Each
+//!   point has `positions` [rad, m], `velocities` [rad/s, m/s], `accelerations` [rad/s^2, m/s^2],
+//!   `effort: []` and `time_from_start` (ROS 2: `{sec, nanosec}`; ROS 1 with `--ros1`:
+//!   `{secs, nsecs}`), joint names from [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` …
+//!   `r1_joint_6_t`; `r2_joint_1_s` …). A goal has at most `[motion] max_goal_points` points
+//!   (MotoROS2: 200); a run whose goal would need more is refused (this program does not write
+//!   MotoROS2's point-queue form). Read the documents with `yaml.safe_load_all` (Python) or
+//!   [`msg::parse_goals`].
+//!   The rail stays at the piece's rail position, velocity 0, unless the piece's rail follows a
+//!   curve ([`MappedPiece::rail_moves`](crate::products::MappedPiece::rail_moves)); then its
+//!   positions, velocities and accelerations are the curve's in the mapped span and the blends'
+//!   around it (at park it is at the piece's rail position either way).
+//! - `<stem>_joints.csv`: the same points, one line each: `time_from_start` (from the run's
+//!   start), `goal`, `goal_time_from_start` (the YAML's), `t_facility`, `part`, `sample`, the
+//!   positions under the URDF joint names, the velocities as `<name>.velocity`, the
+//!   accelerations as `<name>.acceleration`. A goal's first point repeats the one before's last.
+//! - `<stem>_run.json` (`runnable`, every violation, the goals, the knots, the paths, the
+//!   triggers with their goal and time, the `job` slot), `<stem>_rehearsal.{json,md,png}`.
 //!
-//! Time is facility time [s]: `time_from_start = t_facility - t_facility[0]` (the piece's first
-//! sample; its absolute facility time is in the header comment / the `t_facility` column).
+//! Time is facility time [s]: mapped sample k is at `t_map0 + (t_facility_k - t_facility_0)`
+//! from the run's start (`t_map0`, the mapped span's start, is in the header comment).
+//!
+//! The export's verdict ([`RobotExportSummary::verdict`], the last line `robot` and `dataset`
+//! print): `RUNNABLE: k of n runs ...` when every run is runnable, else `NOT RUNNABLE: k of n
+//! runs ...; first refused <piece>: <worst row> = <value> <unit> at t = ... s (<part>)`.
 
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
 pub use crate::products::{read_piece, MappedPiece};
-use crate::robot::motion::{self, PartKind, Run};
+use crate::robot::motion::{self, GoalKind, PartKind, Run, Violation};
 use crate::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
 use crate::roles::Robot;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// The folder (inside the export's output) of the runs that are not runnable.
+pub const NOT_RUNNABLE_DIR: &str = "not_runnable";
 
 /// Errors name the file and, for one value, the 1-based line and the column.
 #[derive(Debug, thiserror::Error)]
@@ -109,9 +134,9 @@ fn list(v: impl Iterator<Item = f64>) -> String {
     format!("[{}]", s.join(", "))
 }
 
-/// The JointTrajectory YAML of the axes `axes` of `run` (`rostopic pub -f` / `ros2 topic pub` /
-/// a FollowJointTrajectory goal's `trajectory`): every point with positions, velocities and
-/// accelerations of those axes, `effort: []`. `comments` head the file.
+/// The JointTrajectory YAML stream of the axes `axes` of `run`: one document per goal (module
+/// doc), every point with positions, velocities and accelerations of those axes, `effort: []`,
+/// `time_from_start` from the goal's start. `comments` head the file.
 pub fn run_yaml(
     run: &Run,
     axes: &[usize],
@@ -123,37 +148,51 @@ pub fn run_yaml(
         let _ = writeln!(s, "# {c}");
     }
     let names = motion::axis_names();
-    match flavour {
-        RosFlavour::Ros2 => {
-            let _ = writeln!(s, "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: world");
-        }
-        RosFlavour::Ros1 => {
-            let _ = writeln!(
-                s,
-                "header:\n  seq: 0\n  stamp: {{secs: 0, nsecs: 0}}\n  frame_id: world"
-            );
-        }
-    }
     let jn: Vec<&str> = axes.iter().map(|&i| names[i]).collect();
-    let _ = writeln!(s, "joint_names: [{}]", jn.join(", "));
-    let _ = writeln!(s, "points:");
-    for p in &run.points {
-        let _ = writeln!(s, "  - positions: {}", list(axes.iter().map(|&i| p.pos[i])));
-        let _ = writeln!(s, "    velocities: {}", list(axes.iter().map(|&i| p.vel[i])));
-        let _ = writeln!(s, "    accelerations: {}", list(axes.iter().map(|&i| p.acc[i])));
-        let _ = writeln!(s, "    effort: []");
+    for (gi, goal) in run.goals.iter().enumerate() {
+        let t0 = goal.t0_ns();
+        let _ = writeln!(
+            s,
+            "---\n# goal {} of {}: {}, {} points, {:.3} s (from {:.3} s of the run)",
+            gi + 1,
+            run.goals.len(),
+            goal.kind.name(),
+            goal.points.len(),
+            motion::secs(goal.t1_ns() - t0),
+            motion::secs(t0)
+        );
         match flavour {
             RosFlavour::Ros2 => {
-                let (sec, nanosec) = sec_nanosec(p.t_ns).ok_or_else(|| RobotExportError::Bad {
-                    path: PathBuf::from(&run.leg),
-                    line: 0,
-                    message: format!("time_from_start {} ns does not fit int32 seconds", p.t_ns),
-                })?;
-                let _ = writeln!(s, "    time_from_start:\n      sec: {sec}\n      nanosec: {nanosec}");
+                let _ = writeln!(s, "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: world");
             }
             RosFlavour::Ros1 => {
-                let (secs, nsecs) = secs_nsecs(motion::secs(p.t_ns));
-                let _ = writeln!(s, "    time_from_start: {{secs: {secs}, nsecs: {nsecs}}}");
+                let _ = writeln!(
+                    s,
+                    "header:\n  seq: 0\n  stamp: {{secs: 0, nsecs: 0}}\n  frame_id: world"
+                );
+            }
+        }
+        let _ = writeln!(s, "joint_names: [{}]", jn.join(", "));
+        let _ = writeln!(s, "points:");
+        for p in &goal.points {
+            let t_ns = p.t_ns - t0;
+            let _ = writeln!(s, "  - positions: {}", list(axes.iter().map(|&i| p.pos[i])));
+            let _ = writeln!(s, "    velocities: {}", list(axes.iter().map(|&i| p.vel[i])));
+            let _ = writeln!(s, "    accelerations: {}", list(axes.iter().map(|&i| p.acc[i])));
+            let _ = writeln!(s, "    effort: []");
+            match flavour {
+                RosFlavour::Ros2 => {
+                    let (sec, nanosec) = sec_nanosec(t_ns).ok_or_else(|| RobotExportError::Bad {
+                        path: PathBuf::from(&run.leg),
+                        line: 0,
+                        message: format!("time_from_start {t_ns} ns does not fit int32 seconds"),
+                    })?;
+                    let _ = writeln!(s, "    time_from_start:\n      sec: {sec}\n      nanosec: {nanosec}");
+                }
+                RosFlavour::Ros1 => {
+                    let (secs, nsecs) = secs_nsecs(motion::secs(t_ns));
+                    let _ = writeln!(s, "    time_from_start: {{secs: {secs}, nsecs: {nsecs}}}");
+                }
             }
         }
     }
@@ -204,6 +243,15 @@ pub mod msg {
         }
     }
 
+    /// The goals of an exported file: every YAML document of the stream, in order, as a
+    /// JointTrajectory.
+    pub fn parse_goals(text: &str) -> Result<Vec<JointTrajectory>, serde_yaml::Error> {
+        use serde::Deserialize as _;
+        serde_yaml::Deserializer::from_str(text)
+            .map(JointTrajectory::deserialize)
+            .collect()
+    }
+
     /// What a JointTrajectory must satisfy beyond its types: `nanosec < 1e9`, every point's
     /// arrays of the joint count (accelerations and effort may be empty; accelerations given on
     /// all points or none), finite numbers, unique joint names, `time_from_start` strictly
@@ -251,12 +299,15 @@ pub mod msg {
     }
 }
 
-/// Header of `<stem>_joints.csv`: time, facility time, part, sample, then positions,
-/// velocities and accelerations under the URDF joint names.
+/// Header of `<stem>_joints.csv`: time from the run's start, goal, time from the goal's start,
+/// facility time, part, sample, then positions, velocities and accelerations under the URDF
+/// joint names.
 pub fn joints_csv_header() -> Vec<String> {
     let names = motion::axis_names();
     let mut h = vec![
         "time_from_start".to_string(),
+        "goal".to_string(),
+        "goal_time_from_start".to_string(),
         "t_facility".to_string(),
         "part".to_string(),
         "sample".to_string(),
@@ -268,34 +319,46 @@ pub fn joints_csv_header() -> Vec<String> {
 }
 
 /// The comment lines of a run's YAML.
-fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, runnable: Option<&str>) -> Vec<String> {
+fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, refused: Option<&str>) -> Vec<String> {
     let m = run.part(PartKind::Mapped);
+    let goals: Vec<String> = run
+        .goals
+        .iter()
+        .map(|g| format!("{} ({} points)", g.kind.name(), g.points.len()))
+        .collect();
     let mut c = vec![
         format!(
-            "{} written by raffaello {}: leg {}, {what}, {} points, {:.3} s.",
+            "{} written by raffaello {}: leg {}, {what}, {:.3} s.",
             match flavour {
                 RosFlavour::Ros2 => "trajectory_msgs/msg/JointTrajectory (ROS 2)",
                 RosFlavour::Ros1 => "trajectory_msgs/JointTrajectory (ROS 1)",
             },
             env!("CARGO_PKG_VERSION"),
             p.leg,
-            run.points.len(),
             run.duration_s()
         ),
-        "Starts and ends at rest at the park pose ([motion] park_r1, park_r2; rail at the piece's position).".into(),
+        format!(
+            "{} goals, one YAML document each, sent in order, each when the one before has finished: {}; at most {} points per goal ([motion] max_goal_points).",
+            run.goals.len(),
+            goals.join(", "),
+            p.facility.motion.max_goal_points
+        ),
+        "Each goal starts and ends at rest; its first point is at time_from_start 0. The run starts and ends at the park pose ([motion] park_r1, park_r2; rail at the piece's position).".into(),
     ];
     for part in &run.parts {
         c.push(format!(
-            "{:>8}: {:.3} s .. {:.3} s",
+            "{:>8}: {:.3} s .. {:.3} s of the run",
             part.kind.name(),
             motion::secs(part.t0_ns),
             motion::secs(part.t1_ns)
         ));
     }
     c.push(format!(
-        "Mapped sample k at time_from_start = {:.9} + (t_facility_k - {}) s; frames only in the mapped span.",
+        "Mapped sample k at {:.9} + (t_facility_k - {}) s of the run; {} of {} samples are knots (every frame's among them); frames only in the mapped span.",
         motion::secs(m.t0_ns),
-        fmt_f64(p.t_facility[0])
+        fmt_f64(p.t_facility[0]),
+        run.knots.knots,
+        run.knots.samples
     ));
     c.push("Positions rad (rail m), velocities rad/s (m/s), accelerations rad/s^2 (m/s^2).".into());
     if p.rail_moves() {
@@ -313,15 +376,15 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, run
         c.push("The lamp distance follows a curve: each frame's exposure factor (d/d_ref)^2 is in the run's triggers (_run.json).".into());
     }
     c.push("Joint names as in raffaello_cell.urdf (`raffaello urdf`).".into());
-    if let Some(why) = runnable {
+    if let Some(why) = refused {
         c.push(format!("NOT RUNNABLE: {why}"));
     }
     c
 }
 
-/// Write the coordinated message (`<stem>.yaml`, or `<stem>.NOT_RUNNABLE.yaml` when `refused`
-/// names why), the two per-robot messages (`<stem>_r1.yaml`, `<stem>_r2.yaml`, the same points)
-/// and the CSV of the run into `out`; returns the file names.
+/// Write the coordinated message (`<stem>.yaml`), the two per-robot messages (`<stem>_r1.yaml`,
+/// `<stem>_r2.yaml`, the same points) and the CSV of the run into `out` (the caller picks `OUT`
+/// or `OUT/not_runnable`; `refused` names why, in a comment); returns the file names.
 pub fn write_run(
     p: &MappedPiece,
     run: &Run,
@@ -333,10 +396,7 @@ pub fn write_run(
     crate::io::create_dir_all(out)?;
     let mut written = Vec::new();
     let all: Vec<usize> = (0..motion::AXES).collect();
-    let name = match refused {
-        None => format!("{stem}.yaml"),
-        Some(_) => format!("{stem}.NOT_RUNNABLE.yaml"),
-    };
+    let name = format!("{stem}.yaml");
     let text = run_yaml(
         run,
         &all,
@@ -366,20 +426,24 @@ pub fn write_run(
     let header = joints_csv_header();
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     let t_map0 = run.part(PartKind::Mapped).t0_ns;
-    let rows = run.points.iter().map(|pt| {
-        let t = motion::secs(pt.t_ns);
-        let tf = match pt.sample {
-            Some(k) => p.t_facility[k],
-            None => p.t_facility[0] + motion::secs(pt.t_ns - t_map0),
-        };
-        let mut r = vec![
-            fmt_f64(t),
-            fmt_f64(tf),
-            pt.part.name().to_string(),
-            pt.sample.map(|k| k.to_string()).unwrap_or_default(),
-        ];
-        r.extend(pt.pos.iter().chain(&pt.vel).chain(&pt.acc).map(|v| fmt_f64(*v)));
-        r
+    let rows = run.goals.iter().flat_map(|g| {
+        let g0 = g.t0_ns();
+        g.points.iter().map(move |pt| {
+            let tf = match pt.sample {
+                Some(k) => p.t_facility[k],
+                None => p.t_facility[0] + motion::secs(pt.t_ns - t_map0),
+            };
+            let mut r = vec![
+                fmt_f64(motion::secs(pt.t_ns)),
+                g.kind.name().to_string(),
+                fmt_f64(motion::secs(pt.t_ns - g0)),
+                fmt_f64(tf),
+                pt.part.name().to_string(),
+                pt.sample.map(|k| k.to_string()).unwrap_or_default(),
+            ];
+            r.extend(pt.pos.iter().chain(&pt.vel).chain(&pt.acc).map(|v| fmt_f64(*v)));
+            r
+        })
     });
     let name = format!("{stem}_joints.csv");
     write_csv(&out.join(&name), &hdr, rows)?;
@@ -415,25 +479,45 @@ mod tests {
     #[test]
     fn csv_header_uses_the_urdf_names() {
         let h = joints_csv_header();
-        assert_eq!(h.len(), 4 + 3 * 13);
-        assert_eq!(h[4], RAIL_JOINT);
-        assert_eq!(h[5], "r1_joint_1_s");
-        assert_eq!(h[16], "r2_joint_6_t");
-        assert_eq!(h[17], "r1_rail.velocity");
-        assert_eq!(h[30], "r1_rail.acceleration");
+        assert_eq!(h.len(), 6 + 3 * 13);
+        assert_eq!(h[6], RAIL_JOINT);
+        assert_eq!(h[7], "r1_joint_1_s");
+        assert_eq!(h[18], "r2_joint_6_t");
+        assert_eq!(h[19], "r1_rail.velocity");
+        assert_eq!(h[32], "r1_rail.acceleration");
     }
 }
 
-/// The verdict of the motion a run adds and its rehearsal, per piece.
+/// Points of one exported goal.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct GoalPoints {
+    pub goal: GoalKind,
+    pub points: usize,
+    /// `[motion] max_goal_points`.
+    pub limit: usize,
+    /// Start and end [s from the run's start].
+    pub t0: f64,
+    pub t1: f64,
+}
+
+/// The plan of a run, its verdict and its goals, per piece.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunReport {
     /// Parts of the run: name, start and end [s from the run's start], exported points.
     pub parts: Vec<RunPart>,
+    /// The exported goals, in the order they are sent.
+    pub goals: Vec<GoalPoints>,
     pub duration_s: f64,
     /// Camera triggers (frames) in the mapped span.
     pub triggers: usize,
-    /// The verdict of approach, lead-in, lead-out and return at `[motion] check_step_s`.
+    /// The plan's verdict of every part: approach, lead-in, lead-out and return at
+    /// `[motion] check_step_s`; the mapped span at the controller's rate where its knots were
+    /// reduced.
     pub checks: Vec<motion::SpanCheck>,
+    /// How the approach and the return were planned (straight, or around a violation).
+    pub paths: Vec<crate::robot::paths::PathReport>,
+    /// The mapped span's knots and the tolerance they reach.
+    pub knots: crate::robot::knots::KnotReport,
     /// Largest |exported time - mapped time| of a mapped sample [s] (nanosecond rounding).
     pub time_rounding_s: f64,
 }
@@ -444,7 +528,11 @@ pub struct RunPart {
     pub part: PartKind,
     pub t0: f64,
     pub t1: f64,
+    /// Exported points in the part (a goal's first point counted in the part it starts).
     pub points: usize,
+    /// Polynomial segments the controller follows in it (moves of a path, Hermite segments
+    /// between knots).
+    pub segments: usize,
 }
 
 /// What [`export_all`] wrote for one piece.
@@ -458,14 +546,17 @@ pub struct PieceExport {
     /// The mapping's own worst row over the piece's samples (`g_max` of `trajectory.csv`; > 0:
     /// the mapped piece itself violates a row).
     pub mapped_g_max: Option<f64>,
-    /// Files relative to the output folder.
+    /// Files relative to the output folder (`not_runnable/...` for a refused run).
     pub files: Vec<String>,
-    /// Whether `<stem>.yaml` (and the JBI) were written as runnable: the motion checks and the
-    /// rehearsal passed (or `--export-violating` forced it).
+    /// Whether the run passes: the plan's verdict, the goals' sizes and the rehearsal hold.
     pub runnable: bool,
-    /// Why it is not runnable (empty: it is).
+    /// Why it is not runnable (empty: it is), one line per violation.
     pub refused: Vec<String>,
-    /// Written as runnable although refused (`--export-violating`).
+    /// Every violation: each violated row of each part (value, unit, time), each axis over its
+    /// acceleration or jerk limit, the rail, the frames, the goals, the plan.
+    pub violations: Vec<Violation>,
+    /// Written as runnable (in the output folder itself, with the JBI) although refused
+    /// (`--export-violating`).
     pub forced: bool,
     pub run: Option<RunReport>,
     pub rehearsal: Option<crate::robot::rehearse::Rehearsal>,
@@ -477,14 +568,9 @@ impl PieceExport {
     /// Whether a part around the mapped span (approach, lead-in, lead-out, return) fails the
     /// run's verdict or its rehearsal.
     pub fn refused_around_the_span(&self) -> bool {
-        let around = |k: motion::PartKind| k != motion::PartKind::Mapped;
-        self.run
-            .as_ref()
-            .is_some_and(|r| r.checks.iter().any(|c| around(c.part) && !c.passed()))
-            || self
-                .rehearsal
-                .as_ref()
-                .is_some_and(|r| r.parts.iter().any(|p| around(p.part) && p.first_violation.is_some()))
+        self.violations
+            .iter()
+            .any(|v| ["approach", "lead_in", "lead_out", "return"].contains(&v.part.as_str()))
     }
 }
 
@@ -493,6 +579,25 @@ impl PieceExport {
 pub struct RobotExportSummary {
     pub flavour: RosFlavour,
     pub pieces: Vec<PieceExport>,
+    /// Runs and of them runnable.
+    pub runs: usize,
+    pub runnable: usize,
+    /// The one verdict line (the last line `robot` and `dataset` print).
+    pub verdict: String,
+    /// Points of the longest exported goal of a runnable run, and `[motion] max_goal_points`.
+    pub longest_goal_points: usize,
+    pub max_goal_points: usize,
+    /// Worst camera-to-mockup relative pose error at a frame of a runnable run [mm, deg].
+    pub worst_frame_mm: f64,
+    pub worst_frame_deg: f64,
+    /// Worst camera and mockup deviation from the mapped poses at a dropped sample of a
+    /// runnable run (the knot reduction, as rehearsed) [m, rad].
+    pub worst_knot_deviation: crate::robot::frames::PoseError,
+    /// The target body the pieces were mapped with (the map's record, when it has one).
+    pub body: Option<crate::products::BodyRecord>,
+    /// Whether that body is an assumption (the mission named none and no `--body` confirmed
+    /// it): said on the first line of `setup_steps.md` too.
+    pub body_assumed: bool,
     /// Why the INFORM jobs were not written (placeholder calibration without permission), if so.
     pub jobs_skipped: Option<String>,
     /// The placeholder reason when jobs were written with placeholder pulses.
@@ -505,6 +610,48 @@ pub struct RobotExportSummary {
     /// The park pose every run starts and ends at ([`motion::choose_park`]), its verdict, and
     /// whether it replaced the default park or suggests one for the facility file's.
     pub park: Option<motion::ParkChoice>,
+}
+
+impl RobotExportSummary {
+    /// The verdict line (module doc): `RUNNABLE: n of n runs ...` or `NOT RUNNABLE: k of n runs
+    /// ...; first refused <piece>: <worst row> ...`.
+    pub fn verdict_line(&self) -> String {
+        let n = self.pieces.len();
+        let k = self.pieces.iter().filter(|p| p.runnable).count();
+        if n == 0 {
+            return "NOT RUNNABLE: 0 of 0 runs (no piece to export)".into();
+        }
+        let e = &self.worst_knot_deviation;
+        if k == n {
+            return format!(
+                "RUNNABLE: {k} of {n} runs; longest goal {} points (limit {}); worst frame label error {:.3e} mm, {:.3e} deg; worst knot deviation camera {:.3e} mm, {:.3e} deg, mockup {:.3e} mm, {:.3e} deg",
+                self.longest_goal_points,
+                self.max_goal_points,
+                self.worst_frame_mm,
+                self.worst_frame_deg,
+                1e3 * e.camera_m,
+                e.camera_rad.to_degrees(),
+                1e3 * e.mockup_m,
+                e.mockup_rad.to_degrees()
+            );
+        }
+        let refused: Vec<&PieceExport> = self.pieces.iter().filter(|p| !p.runnable).collect();
+        let first = refused[0];
+        let why = motion::worst(&first.violations)
+            .map(|v| v.short())
+            .unwrap_or_else(|| "see summary.json".into());
+        let forced = refused.iter().filter(|p| p.forced).count();
+        format!(
+            "NOT RUNNABLE: {k} of {n} runs runnable; first refused {}: {why}; refused: {}{}",
+            first.leg,
+            refused.iter().map(|p| p.leg.as_str()).collect::<Vec<_>>().join(", "),
+            if forced > 0 {
+                format!(" ({forced} written as runnable anyway: --export-violating)")
+            } else {
+                format!(" (their files are in {NOT_RUNNABLE_DIR}/)")
+            }
+        )
+    }
 }
 
 /// How [`export_all`] treats the INFORM jobs.
@@ -530,6 +677,26 @@ pub struct RobotOptions {
     /// Only these pieces (folder names under `legs/`); `None`: every piece. The dataset passes
     /// the pieces it exported, so that a piece it skipped gets no trajectory or job either.
     pub pieces: Option<Vec<String>>,
+    /// Whether the body is an assumption, and the notice that says so (`None`: from the map:
+    /// assumed where its record names no body, [`crate::products::map_body`]).
+    pub body_assumed: Option<bool>,
+    pub body_notice: Option<String>,
+}
+
+impl RobotOptions {
+    /// A trigger every `every` samples, the ROS 2 layout, refusing violating pieces, every
+    /// piece, the body as the map records it.
+    pub fn new(every: usize, policy: JobPolicy) -> Self {
+        RobotOptions {
+            every,
+            policy,
+            flavour: RosFlavour::Ros2,
+            export_violating: false,
+            pieces: None,
+            body_assumed: None,
+            body_notice: None,
+        }
+    }
 }
 
 /// [`export_all_with`] with the ROS 2 layout, refusing violating pieces, for the pieces named
@@ -541,17 +708,9 @@ pub fn export_all(
     policy: JobPolicy,
     pieces: Option<&[String]>,
 ) -> Result<RobotExportSummary, ExportAllError> {
-    export_all_with(
-        map_dir,
-        out,
-        &RobotOptions {
-            every,
-            policy,
-            flavour: RosFlavour::Ros2,
-            export_violating: false,
-            pieces: pieces.map(<[String]>::to_vec),
-        },
-    )
+    let mut o = RobotOptions::new(every, policy);
+    o.pieces = pieces.map(<[String]>::to_vec);
+    export_all_with(map_dir, out, &o)
 }
 
 fn folder_name(d: &Path) -> String {
@@ -561,12 +720,13 @@ fn folder_name(d: &Path) -> String {
 }
 
 /// Export every piece of `map_dir/legs/*` (sorted) to `out`: per piece the planned run
-/// (approach, lead-in, mapped span, lead-out, return; [`crate::robot::motion`]), its verdict,
-/// the controller rehearsal of the written message ([`crate::robot::rehearse`]), the
-/// coordinated JointTrajectory (`<stem>.yaml`, or `<stem>.NOT_RUNNABLE.yaml`), the per-robot
-/// messages, the joint CSV, `<stem>_run.json`, `<stem>_rehearsal.{json,md,png}` and, per
-/// `policy`, the coordinated INFORM job (`<stem>.JBI`, runnable pieces only); then
-/// `setup_steps.md` and `summary.json`.
+/// (approach and return planned around what the straight move violates, lead-in, the mapped
+/// span at its knots, lead-out; [`crate::robot::motion`]), its verdict, the controller
+/// rehearsal of the written goals ([`crate::robot::rehearse`]), the coordinated goals
+/// (`<stem>.yaml`), the per-robot goals, the joint CSV, `<stem>_run.json`,
+/// `<stem>_rehearsal.{json,md,png}` and, per `policy`, the coordinated INFORM job (`<stem>.JBI`,
+/// runnable pieces only); a run that is not runnable in `out/not_runnable/`; then
+/// `setup_steps.md` and `summary.json` with the verdict line.
 pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<RobotExportSummary, ExportAllError> {
     let legs_dir = map_dir.join("legs");
     let rd = std::fs::read_dir(&legs_dir).map_err(|e| RobotExportError::Read {
@@ -620,10 +780,35 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
             })
         }
     };
+    let body = crate::products::map_body(map_dir)
+        .map_err(|e| RobotExportError::from(crate::products::PieceError::Product(e)))?;
+    let body_assumed = o.body_assumed.unwrap_or_else(|| {
+        body.as_ref()
+            .is_none_or(|b| b.mission == crate::products::UNSPECIFIED_BODY)
+    });
+    let body_notice = body_assumed.then(|| {
+        o.body_notice.clone().unwrap_or_else(|| {
+            let m = &pieces[0].facility.mockup;
+            format!(
+                "the mission names no target body: the pieces were mapped with the facility's mockup {} (semi-axes {:?} m); mount that mockup, or map again with --body if the mission's body is another",
+                m.body, m.semi_axes
+            )
+        })
+    });
     crate::io::create_dir_all(out)?;
     let mut summary = RobotExportSummary {
         flavour: o.flavour,
         pieces: vec![],
+        runs: 0,
+        runnable: 0,
+        verdict: String::new(),
+        longest_goal_points: 0,
+        max_goal_points: pieces[0].facility.motion.max_goal_points,
+        worst_frame_mm: 0.0,
+        worst_frame_deg: 0.0,
+        worst_knot_deviation: Default::default(),
+        body,
+        body_assumed,
         jobs_skipped: cal.as_ref().err().cloned(),
         placeholder_pulses: cal.as_ref().ok().and_then(|(_, w)| w.clone()),
         setup_steps: "setup_steps.md".into(),
@@ -651,7 +836,22 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
             crate::facility::motion::END_RESERVE
         ));
     }
-    let steps = setup_steps(&pieces, &summary.pieces, summary.park.as_ref());
+    summary.runs = summary.pieces.len();
+    summary.runnable = summary.pieces.iter().filter(|p| p.runnable).count();
+    for e in summary.pieces.iter().filter(|p| p.runnable) {
+        if let Some(r) = &e.run {
+            summary.longest_goal_points = summary
+                .longest_goal_points
+                .max(r.goals.iter().map(|g| g.points).max().unwrap_or(0));
+        }
+        if let Some(r) = &e.rehearsal {
+            summary.worst_frame_mm = summary.worst_frame_mm.max(r.worst_frame_mm);
+            summary.worst_frame_deg = summary.worst_frame_deg.max(r.worst_frame_deg);
+            summary.worst_knot_deviation = summary.worst_knot_deviation.max(r.knots.at_dropped);
+        }
+    }
+    summary.verdict = summary.verdict_line();
+    let steps = setup_steps(&pieces, &summary.pieces, summary.park.as_ref(), body_notice.as_deref());
     write_atomic(&out.join("setup_steps.md"), steps.as_bytes())?;
     crate::io::write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
@@ -678,6 +878,7 @@ fn export_piece(
         files: vec![],
         runnable: false,
         refused: vec![],
+        violations: vec![],
         forced: false,
         run: None,
         rehearsal: None,
@@ -686,29 +887,115 @@ fn export_piece(
     let run = match motion::plan_run(p, o.every) {
         Ok(r) => r,
         Err(e) => {
-            ex.refused.push(e.to_string());
+            let v = Violation::plan(&e);
+            ex.refused.push(v.text.clone());
+            ex.violations.push(v);
             return Ok(ex);
         }
     };
-    let ev = crate::constraints::Evaluator::new(&p.facility, p.scale, p.hemisphere);
-    let step = p.facility.motion.check_step_s;
-    let checks: Vec<motion::SpanCheck> = run
-        .parts
-        .iter()
-        .filter(|pt| pt.polys.is_some())
-        .map(|pt| motion::check_part(&ev, pt, step))
-        .collect();
-    for c in &checks {
-        if let Some(v) = &c.first_violation {
-            ex.refused.push(format!(
-                "{}: row {} = {} at t = {:.3} s (verdict every {step} s)",
-                c.part.name(),
-                v.row,
-                crate::constraints::value_text(v.value),
-                v.t
-            ));
+    let m = &p.facility.motion;
+    let mut vs: Vec<Violation> = Vec::new();
+    // The plan's verdict of every part, every violated row.
+    for c in &run.checks {
+        vs.extend(c.violated.iter().map(|v| Violation::of_row(c.part, v, "verdict")));
+    }
+    for pr in run.paths.iter().filter(|r| !r.passed && r.tried > 0) {
+        vs.push(Violation::other(
+            pr.part.name(),
+            "path",
+            "plan",
+            None,
+            "",
+            None,
+            "verdict",
+            format!(
+                "no path around the straight move's violation found ({} candidates tried: other joint orders, retracts of joints L and U)",
+                pr.tried
+            ),
+        ));
+    }
+    // Goals MotoROS2 accepts.
+    for g in &run.goals {
+        if g.points.len() > m.max_goal_points {
+            let n = p.len();
+            let every_min = (n - 1).div_ceil(m.max_goal_points.saturating_sub(3).max(1));
+            let mut v = Violation::other(
+                &format!("goal.{}", g.kind.name()),
+                "goal.points",
+                "goal",
+                Some(g.points.len() as f64),
+                "points",
+                None,
+                "export",
+                format!(
+                    "goal {} needs {} points ({} knots: every frame's sample is one), more than [motion] max_goal_points = {}; this program does not write MotoROS2's point-queue (streaming) form: trigger fewer frames (--every {} or more), or raise max_goal_points for a driver that takes more",
+                    g.kind.name(),
+                    g.points.len(),
+                    run.knots.knots,
+                    m.max_goal_points,
+                    every_min.max(o.every + 1)
+                ),
+            );
+            v.limit = Some(m.max_goal_points as f64);
+            vs.push(v);
         }
     }
+    // The rehearsal replays the goals as written (parsed back from their text).
+    let all: Vec<usize> = (0..motion::AXES).collect();
+    let text = run_yaml(&run, &all, RosFlavour::Ros2, &[])?;
+    let parsed = msg::parse_goals(&text).map_err(|e| RobotExportError::Bad {
+        path: out.join(format!("{stem}.yaml")),
+        line: e.location().map(|l| l.line()).unwrap_or(0),
+        message: format!("the written goals do not parse: {e}"),
+    })?;
+    let rows = crate::products::TrajectoryRow::read_all(&p.dir.join("trajectory.csv"))
+        .map_err(|e| RobotExportError::from(crate::products::PieceError::Product(e)))?;
+    let rehearsal = crate::robot::rehearse::rehearse(p, &rows, &run, &parsed);
+    match &rehearsal {
+        Ok((r, _)) => vs.extend(r.violations.iter().cloned()),
+        Err(e) => vs.push(Violation::other(
+            "plan",
+            "rehearsal",
+            "plan",
+            None,
+            "",
+            None,
+            "rehearsal",
+            e.to_string(),
+        )),
+    }
+    ex.violations = motion::merge(vs);
+    ex.refused = ex.violations.iter().map(|v| v.text.clone()).collect();
+    ex.runnable = ex.violations.is_empty();
+    ex.forced = !ex.runnable && o.export_violating;
+    let as_runnable = ex.runnable || ex.forced;
+    let (dir, prefix) = if as_runnable {
+        (out.to_path_buf(), String::new())
+    } else {
+        (out.join(NOT_RUNNABLE_DIR), format!("{NOT_RUNNABLE_DIR}/"))
+    };
+    let why = ex.refused.join("; ");
+    let mut files = write_run(p, &run, &dir, stem, o.flavour, (!ex.runnable).then_some(why.as_str()))?;
+    if let Ok((r, trace)) = &rehearsal {
+        let name = format!("{stem}_rehearsal.json");
+        crate::io::write_json(&dir.join(&name), r)?;
+        files.push(name);
+        let name = format!("{stem}_rehearsal.md");
+        write_atomic(&dir.join(&name), crate::robot::rehearse::markdown(r).as_bytes())?;
+        files.push(name);
+        let name = format!("{stem}_rehearsal.png");
+        crate::robot::rehearse::figure(&dir.join(&name), r, trace, &run).map_err(ExportAllError::Plot)?;
+        files.push(name);
+    }
+    ex.rehearsal = rehearsal.ok().map(|(r, _)| r);
+    let count = |k: PartKind| {
+        run.goals
+            .iter()
+            .enumerate()
+            .flat_map(|(gi, g)| g.points.iter().enumerate().filter(move |(i, _)| gi == 0 || *i > 0))
+            .filter(|(_, x)| x.part == k)
+            .count()
+    };
     ex.run = Some(RunReport {
         parts: run
             .parts
@@ -717,57 +1004,49 @@ fn export_piece(
                 part: pt.kind,
                 t0: motion::secs(pt.t0_ns),
                 t1: motion::secs(pt.t1_ns),
-                points: run.points.iter().filter(|x| x.part == pt.kind).count(),
+                points: count(pt.kind),
+                segments: pt.segments.len(),
+            })
+            .collect(),
+        goals: run
+            .goals
+            .iter()
+            .map(|g| GoalPoints {
+                goal: g.kind,
+                points: g.points.len(),
+                limit: m.max_goal_points,
+                t0: motion::secs(g.t0_ns()),
+                t1: motion::secs(g.t1_ns()),
             })
             .collect(),
         duration_s: run.duration_s(),
         triggers: run.triggers.len(),
-        checks,
+        checks: run.checks.clone(),
+        paths: run.paths.clone(),
+        knots: run.knots.clone(),
         time_rounding_s: run.time_rounding_s,
     });
-    // The rehearsal replays the coordinated message as written (parsed back from its text).
-    let all: Vec<usize> = (0..motion::AXES).collect();
-    let text = run_yaml(&run, &all, RosFlavour::Ros2, &[])?;
-    let parsed: msg::JointTrajectory = serde_yaml::from_str(&text).map_err(|e| RobotExportError::Bad {
-        path: out.join(format!("{stem}.yaml")),
-        line: e.location().map(|l| l.line()).unwrap_or(0),
-        message: format!("the written message does not parse: {e}"),
-    })?;
-    let rows = crate::products::TrajectoryRow::read_all(&p.dir.join("trajectory.csv"))
-        .map_err(|e| RobotExportError::from(crate::products::PieceError::Product(e)))?;
-    match crate::robot::rehearse::rehearse(p, &rows, &run, &parsed) {
-        Ok((r, trace)) => {
-            ex.refused
-                .extend(r.violations.iter().map(|v| format!("rehearsal: {v}")));
-            let name = format!("{stem}_rehearsal.json");
-            crate::io::write_json(&out.join(&name), &r)?;
-            ex.files.push(name);
-            let name = format!("{stem}_rehearsal.md");
-            write_atomic(&out.join(&name), crate::robot::rehearse::markdown(&r).as_bytes())?;
-            ex.files.push(name);
-            let name = format!("{stem}_rehearsal.png");
-            crate::robot::rehearse::figure(&out.join(&name), &r, &trace, &run).map_err(ExportAllError::Plot)?;
-            ex.files.push(name);
-            ex.rehearsal = Some(r);
-        }
-        Err(e) => ex.refused.push(format!("rehearsal: {e}")),
+    if let (Ok((c, placeholder)), true) = (cal, as_runnable) {
+        let (text, rep) = crate::robot::inform::coordinated_job(p, c, o.every, placeholder.as_deref())?;
+        let name = format!("{stem}.JBI");
+        write_atomic(&dir.join(&name), text.as_bytes())?;
+        files.push(name);
+        ex.job = Some(rep);
     }
-    ex.forced = !ex.refused.is_empty() && o.export_violating;
-    ex.runnable = ex.refused.is_empty() || ex.forced;
-    let why = ex.refused.join("; ");
-    let refused = (!ex.runnable).then_some(why.as_str());
-    let mut files = write_run(p, &run, out, stem, o.flavour, refused)?;
-    files.append(&mut ex.files);
-    ex.files = files;
+    let run_goal0 = run.goal(GoalKind::Run).t0_ns();
     let name = format!("{stem}_run.json");
     crate::io::write_json(
-        &out.join(&name),
+        &dir.join(&name),
         &serde_json::json!({
             "leg": p.leg,
+            "runnable": ex.runnable,
+            "forced": ex.forced,
+            "violations": ex.violations,
             "run": ex.run,
             "triggers": run.triggers.iter().map(|t| {
                 let mut v = serde_json::json!({
                     "frame": t.frame, "sample": t.sample, "time_from_start": motion::secs(t.t_ns),
+                    "goal": GoalKind::Run.name(), "goal_time_from_start": motion::secs(t.t_ns - run_goal0),
                     "t_facility": p.t_facility[t.sample],
                 });
                 // The frame's exposure factor only when the lamp distance follows a curve.
@@ -776,24 +1055,29 @@ fn export_piece(
                 }
                 v
             }).collect::<Vec<_>>(),
+            // The coordinated INFORM job's report (`null`: no job written).
+            "job": ex.job,
         }),
     )?;
-    ex.files.push(name);
-    if let (Ok((c, placeholder)), true) = (cal, ex.runnable) {
-        let (text, rep) = crate::robot::inform::coordinated_job(p, c, o.every, placeholder.as_deref())?;
-        let name = format!("{stem}.JBI");
-        write_atomic(&out.join(&name), text.as_bytes())?;
-        ex.files.push(name);
-        ex.job = Some(rep);
-    }
+    files.push(name);
+    ex.files = files.into_iter().map(|f| format!("{prefix}{f}")).collect();
     Ok(ex)
 }
 
 /// The manual steps before and between the pieces, in order (`setup_steps.md`): lamp stand,
 /// mockup mount (hemisphere, scale), the rail move at park (checked by the verdict along the
 /// travel), then the run.
-pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport], park: Option<&motion::ParkChoice>) -> String {
-    let mut s = String::from("# Setup steps, in order\n\n");
+pub fn setup_steps(
+    pieces: &[MappedPiece],
+    exports: &[PieceExport],
+    park: Option<&motion::ParkChoice>,
+    body_assumed: Option<&str>,
+) -> String {
+    let mut s = String::new();
+    if let Some(why) = body_assumed {
+        let _ = writeln!(s, "**BODY ASSUMED:** {why}.\n");
+    }
+    s.push_str("# Setup steps, in order\n\n");
     let deg = |q: &[f64; 6]| {
         q.iter()
             .map(|v| format!("{:.1}", v.to_degrees()))
@@ -940,25 +1224,58 @@ pub fn setup_steps(pieces: &[MappedPiece], exports: &[PieceExport], park: Option
             );
         }
         let stem = crate::dataset::file_stem(&p.leg);
+        let rail_note = if p.rail_moves() {
+            " The rail follows the leg's curve during the run (it leaves park at the piece's rail position and comes back to it)."
+        } else {
+            ""
+        };
+        // Only the files that exist: the export's list of this piece.
+        let has = |e: &PieceExport, f: &str| e.files.iter().any(|x| x == f);
         match exports.get(i) {
-            Some(e) if !e.runnable => step(
+            Some(e) if !e.runnable && !e.forced => step(
                 &mut s,
                 format!(
-                    "Do not run: the piece is NOT runnable ({}); `{stem}.NOT_RUNNABLE.yaml` is for inspection only.",
-                    e.refused.first().map(String::as_str).unwrap_or("see summary.json")
+                    "Do not run: the piece is NOT runnable ({}); its files are in `{NOT_RUNNABLE_DIR}/` for inspection only.",
+                    motion::worst(&e.violations)
+                        .map(|v| v.short())
+                        .unwrap_or_else(|| "see summary.json".into())
                 ),
             ),
-            _ => step(
-                &mut s,
-                format!(
-                    "Run `{stem}.yaml` (or `{stem}.JBI`): approach, lead-in, mapped span with the frames, lead-out, return to park.{} Check `{stem}_rehearsal.md` first.",
-                    if p.rail_moves() {
-                        " The rail follows the leg's curve during the run (it leaves park at the piece's rail position and comes back to it)."
-                    } else {
-                        ""
-                    }
-                ),
-            ),
+            Some(e) => {
+                let goals = e
+                    .run
+                    .as_ref()
+                    .map(|r| {
+                        r.goals
+                            .iter()
+                            .map(|g| format!("{} ({} points)", g.goal.name(), g.points))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    })
+                    .unwrap_or_default();
+                let job = if has(e, &format!("{stem}.JBI")) {
+                    format!(" Or run the INFORM job `{stem}.JBI`.")
+                } else {
+                    String::new()
+                };
+                let forced = if e.forced {
+                    format!(
+                        " FORCED by --export-violating: the run is NOT runnable ({}).",
+                        motion::worst(&e.violations)
+                            .map(|v| v.short())
+                            .unwrap_or_default()
+                    )
+                } else {
+                    String::new()
+                };
+                step(
+                    &mut s,
+                    format!(
+                        "Check `{stem}_rehearsal.md`, then send the goals of `{stem}.yaml` in order, each when the one before has finished: {goals}.{job}{rail_note}{forced}"
+                    ),
+                )
+            }
+            None => step(&mut s, format!("No export of piece {} was made.", p.leg)),
         }
         s.push('\n');
         prev = Some(p);
