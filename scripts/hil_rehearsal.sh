@@ -32,10 +32,19 @@ for s in 2000 669; do
   rm -rf "$O/robot_1_$s"
   mkdir -p "$O/robot_1_$s"
   cp "$R/summary.json" "$R/setup_steps.md" "$R.err" "$O/robot_1_$s/"
+  # Runs that are not runnable are in not_runnable/ (same names).
   cp "$R"/*_rehearsal.md "$O/robot_1_$s/"
-  # Figures of two pieces per scale (one runnable, one refused) keep the folder small.
+  if [ -d "$R/not_runnable" ]; then
+    mkdir -p "$O/robot_1_$s/not_runnable"
+    cp "$R"/not_runnable/*_rehearsal.md "$O/robot_1_$s/not_runnable/"
+  fi
+  # Figures of two pieces per scale keep the folder small (from not_runnable/ where refused).
   case $s in 2000) figs="1.1 2.2";; *) figs="1.2 2.1";; esac
-  for f in $figs; do cp "$R/${f}_rehearsal.png" "$O/robot_1_$s/"; done
+  for f in $figs; do
+    if [ -f "$R/${f}_rehearsal.png" ]; then cp "$R/${f}_rehearsal.png" "$O/robot_1_$s/"
+    else cp "$R/not_runnable/${f}_rehearsal.png" "$O/robot_1_$s/${f}_rehearsal.NOT_RUNNABLE.png"; fi
+  done
+  # The ROS 2 type store and MotoROS2's 200 points per goal, on every runnable run's files.
   python3 scripts/check_ros2.py "$R"/*.yaml | sed "s#$W/##" > "$O/check_ros2_1_$s.txt" || true
 done
 python3 - "$O" "$W/robot_jbi_1_2000.json" <<'EOF'
@@ -48,25 +57,30 @@ lines = ["# Runnable runs and controller rehearsal of the demo pieces (planned s
 for s in ("2000", "669"):
     summ = json.load(open(f"{out}/robot_1_{s}/summary.json"))
     lines += [f"## 1/{s}", "",
-              "| piece | samples | runnable | approach / lead-in / lead-out / return [s] | trigger vs labels cam, mockup [m] | "
+              "| piece | samples | runnable | approach / lead-in / lead-out / return [s] | goal points approach + run + return | "
+              "worst frame label error [mm, deg] | knot deviation at dropped samples cam [mm, deg], mockup [mm, deg] | "
               "between samples cam [mm, deg], mockup [mm, deg] | worst margin approach, lead-in, mapped, lead-out, return | first refusal |",
-              "|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|"]
     n_ok = 0
     for p in summ["pieces"]:
         r, run = p.get("rehearsal"), p.get("run")
         n_ok += p["runnable"]
         if not run or not r:
-            lines.append(f"| {p['leg']} | {p['samples']} | no | | | | | {'; '.join(p['refused'])} |")
+            lines.append(f"| {p['leg']} | {p['samples']} | no | | | | | | | {'; '.join(p['refused'])} |")
             continue
         d = {x["part"]: x["t1"] - x["t0"] for x in run["parts"]}
         durs = " / ".join(f"{d[k]:.1f}" for k in ("approach", "lead_in", "lead_out", "return"))
-        tl, bs = r["trigger_vs_labels"], r["between_samples"]
+        bs, kd = r["between_samples"], r["knots"]["at_dropped"]
+        goals = " + ".join(str(g["points"]) for g in run["goals"])
         worst = ", ".join(f"{max(g['value'] for g in x['groups']):+.4f}" for x in r["parts"])
         first = p["refused"][0] if p["refused"] else ""
-        lines.append(f"| {p['leg']} | {p['samples']} | {'yes' if p['runnable'] else 'NO'} | {durs} | "
-                     f"{tl['camera_m']:.1e}, {tl['mockup_m']:.1e} | {1e3*bs['camera_m']:.2e}, {bs['camera_rad']*57.29577951308232:.2e}, "
-                     f"{1e3*bs['mockup_m']:.2e}, {bs['mockup_rad']*57.29577951308232:.2e} | {worst} | {first} |")
-    lines += ["", f"{n_ok} of {len(summ['pieces'])} pieces runnable.", ""]
+        deg = 57.29577951308232
+        lines.append(f"| {p['leg']} | {p['samples']} | {'yes' if p['runnable'] else 'NO'} | {durs} | {goals} | "
+                     f"{r['worst_frame_mm']:.1e}, {r['worst_frame_deg']:.1e} | "
+                     f"{1e3*kd['camera_m']:.2e}, {kd['camera_rad']*deg:.2e}, {1e3*kd['mockup_m']:.2e}, {kd['mockup_rad']*deg:.2e} | "
+                     f"{1e3*bs['camera_m']:.2e}, {bs['camera_rad']*deg:.2e}, "
+                     f"{1e3*bs['mockup_m']:.2e}, {bs['mockup_rad']*deg:.2e} | {worst} | {first} |")
+    lines += ["", f"{n_ok} of {len(summ['pieces'])} pieces runnable. Verdict line: `{summ['verdict']}`", ""]
     chk = open(f"{out}/check_ros2_1_{s}.txt").read().strip().splitlines()[-1]
     lines += [f"ROS 2 type store (`scripts/check_ros2.py`): {chk}.", ""]
 jbi = json.load(open(sys.argv[2]))

@@ -267,3 +267,105 @@ pub fn reduce(
         check: Some(check),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::facility::Facility;
+    use crate::robot::motion::{plan_run_with, GoalKind, PlanOptions};
+
+    /// Both arms swinging slowly about park (joint j by `amp` sin(w t + j)), `n` samples `dt`
+    /// apart: a smooth mapped span whose rows hold with margin.
+    fn swinging(n: usize, dt: f64, amp: f64) -> MappedPiece {
+        let f = Facility::default();
+        let m = f.motion.clone();
+        let w = 0.05;
+        let t: Vec<f64> = (0..n).map(|k| dt * k as f64).collect();
+        let q = |park: [f64; 6], tk: f64| -> [f64; 6] {
+            std::array::from_fn(|j| park[j] + amp * (w * tk + j as f64).sin())
+        };
+        let dq = |tk: f64| -> [f64; 6] { std::array::from_fn(|j| amp * w * (w * tk + j as f64).cos()) };
+        MappedPiece {
+            leg: "s".into(),
+            dir: std::path::PathBuf::new(),
+            scale: 1.0 / 2000.0,
+            hemisphere: crate::roles::Hemisphere::North,
+            q: [
+                t.iter().map(|&tk| q(m.park_r1, tk)).collect(),
+                t.iter().map(|&tk| q(m.park_r2, tk)).collect(),
+            ],
+            dq: [t.iter().map(|&tk| dq(tk)).collect(), t.iter().map(|&tk| dq(tk)).collect()],
+            t_facility: t,
+            g_max: None,
+            rail: 0.5,
+            x: None,
+            curves: None,
+            facility: f,
+        }
+    }
+
+    #[test]
+    fn frames_are_knots_and_the_dropped_samples_keep_the_tolerance() {
+        let p = swinging(61, 0.5, 0.05);
+        let every = 10;
+        let run = plan_run_with(&p, every, [p.facility.motion.park_r1, p.facility.motion.park_r2], PlanOptions::EXPORT)
+            .unwrap();
+        let goal = run.goal(GoalKind::Run);
+        let knots: Vec<usize> = goal.points.iter().filter_map(|pt| pt.sample).collect();
+        for k in (0..p.len()).step_by(every) {
+            assert!(knots.contains(&k), "frame sample {k} is a knot: {knots:?}");
+        }
+        assert!(knots.contains(&(p.len() - 1)));
+        assert!(knots.len() < p.len(), "samples were dropped: {knots:?}");
+        assert_eq!(goal.points.len(), knots.len() + 2);
+        assert_eq!(run.knots.knots, knots.len());
+        // Judged afresh: the controller's Hermite through the exported points, at every mapped
+        // sample, against FK of the mapped joints.
+        let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+        let pts = &goal.points;
+        let mut worst = PoseError::default();
+        for k in 0..p.len() {
+            let t = run.part(PartKind::Mapped).t0_ns + crate::robot::motion::ns(p.time_from_start(k));
+            let i = pts.partition_point(|x| x.t_ns <= t).saturating_sub(1).min(pts.len() - 2);
+            let (a, b) = (&pts[i], &pts[i + 1]);
+            let h = secs(b.t_ns - a.t_ns);
+            let s = secs(t - a.t_ns);
+            let pos: [f64; AXES] = std::array::from_fn(|x| {
+                hermite([a.pos[x], a.vel[x], a.acc[x]], [b.pos[x], b.vel[x], b.acc[x]], h, true).eval(s)[0]
+            });
+            let (c, tg) = payloads(&ev, &pos);
+            let (lc, lt) = payloads(&ev, &run.points.iter().find(|x| x.sample == Some(k)).unwrap().pos);
+            worst = worst.max(PoseError::of(&c, &tg, &lc, &lt));
+        }
+        let m = &p.facility.motion;
+        assert!(worst.within(m.knot_tolerance_m, m.knot_tolerance_deg), "{worst:?}");
+        assert!(worst.camera_m > 0.0, "the reduced path is not the full one");
+        let r = &run.knots;
+        assert!((r.at_dropped.camera_m - worst.camera_m).abs() < 1e-12, "{r:?} vs {worst:?}");
+        assert!(r.at_frames.camera_m < 1e-12 && r.at_frames.mockup_m < 1e-12, "{r:?}");
+        // The verdict the reduction held: the mapped span at the controller's rate.
+        let c = run.checks.iter().find(|c| c.part == PartKind::Mapped).unwrap();
+        assert!(c.passed() && c.steps > p.len());
+    }
+
+    #[test]
+    fn a_tight_tolerance_keeps_every_sample_and_without_reduction_all_are_knots() {
+        let mut p = swinging(31, 0.5, 0.05);
+        p.facility.motion.knot_tolerance_m = 1e-13;
+        let park = [p.facility.motion.park_r1, p.facility.motion.park_r2];
+        let run = plan_run_with(&p, 10, park, PlanOptions::EXPORT).unwrap();
+        assert_eq!(run.knots.knots, p.len());
+        assert_eq!(run.knots.dropped, 0);
+        let plain = plan_run_with(
+            &p,
+            10,
+            park,
+            PlanOptions {
+                search_paths: true,
+                reduce_knots: false,
+            },
+        )
+        .unwrap();
+        assert_eq!(plain.goal(GoalKind::Run).points, run.goal(GoalKind::Run).points);
+    }
+}

@@ -577,10 +577,13 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     let sol: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(d.join("bad/legs/5.1/solution.json")).unwrap()).unwrap();
     assert_eq!(sol["feasible"], false);
-    // The dataset skips it: no frame, no label, and it says INFEASIBLE.
+    // The dataset skips it: no frame, no label, no run, and its one verdict line says so.
     let out = ok(&run_in(d, &["dataset", "bad", "--out", "ds", "--every", "50"]));
     assert!(
-        out.lines().last().unwrap().starts_with("INFEASIBLE: no piece exported"),
+        out.lines()
+            .last()
+            .unwrap()
+            .starts_with("NOT RUNNABLE: 0 of 0 runs: no piece exported, every piece INFEASIBLE"),
         "{out}"
     );
     let frames = fs::read_dir(d.join("ds/frames")).map(|r| r.count()).unwrap_or(0);
@@ -620,7 +623,9 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     ));
     let s: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(s["frames"].as_u64().unwrap() >= 1, "{out}");
-    let included = robot_files(&d.join("all/robot"));
+    let mut included = robot_files(&d.join("all/robot"));
+    // (its run, refused by the robot verdict, is in not_runnable/)
+    included.extend(robot_files(&d.join("all/robot/not_runnable")));
     assert!(included.iter().any(|f| f.ends_with(".urdf")), "{included:?}");
     assert!(included.iter().any(|f| f.ends_with(".yaml")), "{included:?}");
     // An old product without the verdict field reads as infeasible, with a warning.
@@ -630,7 +635,7 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
     let run = run_in(d, &["dataset", "bad", "--out", "old", "--every", "50"]);
     let out = ok(&run);
-    assert!(out.lines().last().unwrap().starts_with("INFEASIBLE"), "{out}");
+    assert!(out.lines().last().unwrap().contains("INFEASIBLE"), "{out}");
     let warn = String::from_utf8_lossy(&run.stderr);
     assert!(
         warn.contains("without a `feasible` verdict") && warn.contains("5.1"),

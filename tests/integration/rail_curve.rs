@@ -15,7 +15,7 @@ use raffaello::curves::Curves;
 use raffaello::products::{read_piece, MappedPiece, TrajectoryRow};
 use raffaello::robot::motion::{self, AxisLimits, Part, PartKind, Poly, AXES};
 use raffaello::robot::pulses::{self, ControllerCalibration};
-use raffaello::robot::ros::{self, msg::JointTrajectory, RosFlavour};
+use raffaello::robot::ros::{self, RosFlavour};
 use raffaello::robot::{inform, rehearse, urdf};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -130,18 +130,20 @@ fn the_planned_rail_is_the_curve_and_its_blends_keep_the_rail_limits() {
     // (b) The blends and the moves to and from park, per part, exactly (Poly::peaks).
     let lim = AxisLimits::of(&p.facility.motion);
     let travel = p.facility.rail.travel;
-    for part in run.parts.iter().filter(|pt| pt.polys.is_some()) {
-        let rail = &part.polys.as_ref().unwrap()[0];
-        let [v, a, j] = rail.peaks();
-        assert!(v <= lim.speed[0], "{:?}: rail speed {v}", part.kind);
-        assert!(a <= lim.acc[0], "{:?}: rail acceleration {a}", part.kind);
-        assert!(j <= lim.jerk[0], "{:?}: rail jerk {j}", part.kind);
-        let [lo, hi] = motion::position_range(rail);
-        assert!(lo >= 0.0 && hi <= travel, "{:?}: rail over [{lo}, {hi}]", part.kind);
+    for part in run.parts.iter().filter(|pt| pt.kind != PartKind::Mapped) {
+        for seg in &part.segments {
+            let rail = &seg.polys[0];
+            let [v, a, j] = rail.peaks();
+            assert!(v <= lim.speed[0], "{:?}: rail speed {v}", part.kind);
+            assert!(a <= lim.acc[0], "{:?}: rail acceleration {a}", part.kind);
+            assert!(j <= lim.jerk[0], "{:?}: rail jerk {j}", part.kind);
+            let [lo, hi] = motion::position_range(rail);
+            assert!(lo >= 0.0 && hi <= travel, "{:?}: rail over [{lo}, {hi}]", part.kind);
+        }
     }
     // The lead-in starts the rail at rest away from the curve's start and meets its state; the
     // lead-out leaves the curve's last state and stops.
-    let li = &run.part(PartKind::LeadIn).polys.as_ref().unwrap()[0];
+    let li = &run.part(PartKind::LeadIn).segments[0].polys[0];
     let [x0, s0, a0, _] = li.eval(0.0);
     assert!(s0 == 0.0 && a0 == 0.0);
     let want = p.rail_state(0);
@@ -152,7 +154,7 @@ fn the_planned_rail_is_the_curve_and_its_blends_keep_the_rail_limits() {
     );
     let [x, v, a, _] = li.eval(li.dur);
     assert!((x - want[0]).abs() < 1e-12 && (v - want[1]).abs() < 1e-12 && (a - want[2]).abs() < 1e-12);
-    let lo = &run.part(PartKind::LeadOut).polys.as_ref().unwrap()[0];
+    let lo = &run.part(PartKind::LeadOut).segments[0].polys[0];
     let want = p.rail_state(n - 1);
     let e = lo.eval(0.0);
     assert!((e[0] - want[0]).abs() < 1e-12 && (e[1] - want[1]).abs() < 1e-12);
@@ -210,27 +212,30 @@ fn the_exported_joint_trajectory_carries_the_rail_curve() {
     for file in ["1.1.yaml", "1.1_r1.yaml"] {
         let text = std::fs::read_to_string(out.join(file)).unwrap();
         assert!(text.contains("r1_rail follows the leg's rail curve"), "{file}");
-        let m: JointTrajectory = serde_yaml::from_str(&text).unwrap();
-        ros::msg::check(&m).unwrap();
-        assert_eq!(m.joint_names[0], "r1_rail");
-        assert_eq!(m.points.len(), run.points.len());
+        let goals = ros::msg::parse_goals(&text).unwrap();
+        assert_eq!(goals.len(), run.goals.len());
         let mut mapped = Vec::new();
-        for (mp, pt) in m.points.iter().zip(&run.points) {
-            assert_eq!(mp.positions[0], pt.pos[0]);
-            assert_eq!(mp.velocities[0], pt.vel[0]);
-            assert_eq!(mp.accelerations[0], pt.acc[0]);
-            if let Some(k) = pt.sample {
-                let [x, v, a] = p.rail_state(k);
-                assert_eq!((mp.positions[0], mp.velocities[0], mp.accelerations[0]), (x, v, a));
-                mapped.push(x);
+        for (m, g) in goals.iter().zip(&run.goals) {
+            ros::msg::check(m).unwrap();
+            assert_eq!(m.joint_names[0], "r1_rail");
+            assert_eq!(m.points.len(), g.points.len());
+            for (mp, pt) in m.points.iter().zip(&g.points) {
+                assert_eq!(mp.positions[0], pt.pos[0]);
+                assert_eq!(mp.velocities[0], pt.vel[0]);
+                assert_eq!(mp.accelerations[0], pt.acc[0]);
+                if let Some(k) = pt.sample {
+                    let [x, v, a] = p.rail_state(k);
+                    assert_eq!((mp.positions[0], mp.velocities[0], mp.accelerations[0]), (x, v, a));
+                    mapped.push(x);
+                }
             }
         }
-        assert_eq!(mapped.len(), p.len());
+        assert_eq!(mapped.len(), run.knots.knots);
         let mut distinct = mapped.clone();
         distinct.sort_by(f64::total_cmp);
         distinct.dedup();
         assert!(
-            distinct.len() > p.len() / 2,
+            distinct.len() > mapped.len() / 2,
             "{file}: {} distinct rail positions",
             distinct.len()
         );
@@ -251,7 +256,7 @@ fn the_exported_joint_trajectory_carries_the_rail_curve() {
             rows += 1;
         }
     }
-    assert_eq!(rows, p.len());
+    assert_eq!(rows, run.knots.knots);
 }
 
 /// (d) The INFORM job's base positions are the rail's pulses at every sample, and robot 1's
@@ -424,18 +429,19 @@ fn the_trigger_schedule_carries_the_exposure_of_a_distance_curve() {
     assert!(job.contains("'EXPOSURE 1.000-"), "the job states the range");
     assert!(job.contains("(CURVE)"));
     // The coordinated message as written carries the rail curve at the mapped samples.
-    let name = if r.join("1.1.yaml").is_file() {
-        "1.1.yaml"
-    } else {
-        "1.1.NOT_RUNNABLE.yaml"
-    };
-    let m: JointTrajectory = serde_yaml::from_str(&std::fs::read_to_string(r.join(name)).unwrap()).unwrap();
+    // (--export-violating: the run's files are in the folder itself whatever its verdict.)
+    let goals = ros::msg::parse_goals(&std::fs::read_to_string(r.join("1.1.yaml")).unwrap()).unwrap();
     let planned = motion::plan_run(&p, 5).unwrap();
-    for (mp, pt) in m.points.iter().zip(&planned.points) {
-        if let Some(k) = pt.sample {
-            assert_eq!(mp.positions[0], p.rail_state(k)[0]);
+    let mut seen = 0;
+    for (m, g) in goals.iter().zip(&planned.goals) {
+        for (mp, pt) in m.points.iter().zip(&g.points) {
+            if let Some(k) = pt.sample {
+                assert_eq!(mp.positions[0], p.rail_state(k)[0]);
+                seen += 1;
+            }
         }
     }
+    assert_eq!(seen, planned.knots.knots);
     // The rehearsal reports the rail's travel and speed.
     let reh: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_rehearsal.json")).unwrap()).unwrap();
     let rail = &reh["rail"];
@@ -499,12 +505,12 @@ fn the_verdict_moves_robot_1_with_the_commanded_rail() {
         kind: PartKind::Approach,
         t0_ns: 0,
         t1_ns: motion::ns(dur),
-        polys: Some(polys),
+        segments: vec![motion::Segment { t0_ns: 0, polys }],
     };
     let step = 0.5;
     let check = motion::check_part(&ev, &part, step);
     let mut standing = part.clone();
-    standing.polys.as_mut().unwrap()[0] = Poly::rest_to_rest(p.rail, p.rail, dur);
+    standing.segments[0].polys[0] = Poly::rest_to_rest(p.rail, p.rail, dur);
     let check_standing = motion::check_part(&ev, &standing, step);
     let mut worst = BTreeMap::new();
     for k in 0..=20 {
@@ -589,7 +595,7 @@ fn urdf_view_and_rehearsal_replay_the_rail_per_sample() {
     // rail at that sample), to rounding.
     let run = motion::plan_run(&p, 5).unwrap();
     let text = ros::run_yaml(&run, &(0..AXES).collect::<Vec<_>>(), RosFlavour::Ros2, &[]).unwrap();
-    let m: JointTrajectory = serde_yaml::from_str(&text).unwrap();
+    let m = ros::msg::parse_goals(&text).unwrap();
     let rows = TrajectoryRow::read_all(&p.dir.join("trajectory.csv")).unwrap();
     let (r, trace) = rehearse::rehearse(&p, &rows, &run, &m).unwrap();
     assert!(r.trigger_vs_labels.camera_m < 1e-9, "{:?}", r.trigger_vs_labels);
@@ -611,7 +617,7 @@ fn urdf_view_and_rehearsal_replay_the_rail_per_sample() {
     // Without the curve: no rail report, no rail trace.
     let run0 = motion::plan_run(&base, 5).unwrap();
     let text0 = ros::run_yaml(&run0, &(0..AXES).collect::<Vec<_>>(), RosFlavour::Ros2, &[]).unwrap();
-    let m0: JointTrajectory = serde_yaml::from_str(&text0).unwrap();
+    let m0 = ros::msg::parse_goals(&text0).unwrap();
     let (r0, trace0) = rehearse::rehearse(&base, &rows, &run0, &m0).unwrap();
     assert!(r0.rail.is_none() && trace0.rail_speed_ratio.is_empty());
 }

@@ -35,7 +35,7 @@ fn mapped(root: &Path, facility: Option<&str>) -> PathBuf {
 fn without_real_pulses_everything_but_the_jbi_is_written() {
     let dir = tempfile::tempdir().unwrap();
     mapped(dir.path(), None);
-    let o = run_in(dir.path(), &["robot", "map", "--out", "robot"]);
+    let o = run_in(dir.path(), &["robot", "map", "--out", "robot", "--every", "5"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -56,6 +56,9 @@ fn without_real_pulses_everything_but_the_jbi_is_written() {
     }
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
     assert!(summary["jobs_skipped"].as_str().unwrap().contains("no [controller]"));
+    // setup_steps.md names only files that exist: no JBI.
+    let steps = std::fs::read_to_string(r.join("setup_steps.md")).unwrap();
+    assert!(steps.contains("`1.1.yaml`") && !steps.contains("JBI"), "{steps}");
     let o = run_in(
         dir.path(),
         &[
@@ -64,6 +67,8 @@ fn without_real_pulses_everything_but_the_jbi_is_written() {
             "map",
             "--out",
             "robot",
+            "--every",
+            "5",
             "--allow-placeholder-pulses",
             "--export-violating",
         ],
@@ -77,13 +82,16 @@ fn floats(v: &serde_yaml::Value) -> Vec<f64> {
     v.as_sequence().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
 }
 
-/// The ROS 2 `trajectory_msgs/msg/JointTrajectory` definition, field by field: every file
-/// parses into the typed message (unknown fields refused, `sec` int32, `nanosec` uint32), its
-/// arrays have the joint count, times increase strictly; and the run is the mapped trajectory
-/// between rest at park and rest at park.
+/// The ROS 2 `trajectory_msgs/msg/JointTrajectory` definition, field by field: every file is a
+/// stream of three goals (approach, run, return), each parses into the typed message (unknown
+/// fields refused, `sec` int32, `nanosec` uint32), its arrays have the joint count, times
+/// increase strictly from 0, it starts and ends at rest where the goal before ends, and has at
+/// most 200 points; the run is the mapped trajectory at its knots (every frame's sample among
+/// them) between rest at park and rest at park.
 #[test]
 fn ros2_messages_follow_the_definition_and_carry_the_mapped_trajectory() {
-    use raffaello::robot::ros::msg::{check, JointTrajectory};
+    use raffaello::robot::ros::msg::{check, parse_goals};
+    use serde::Deserialize as _;
     let dir = tempfile::tempdir().unwrap();
     let map = mapped(dir.path(), Some(CALIBRATED));
     let o = run_in(dir.path(), &["robot", "map", "--out", "robot", "--every", "5"]);
@@ -92,73 +100,96 @@ fn ros2_messages_follow_the_definition_and_carry_the_mapped_trajectory() {
     let n = piece.len();
     let r = dir.path().join("robot");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
-    let runnable = summary["pieces"][0]["runnable"].as_bool().unwrap();
-    let coordinated = if runnable { "1.1.yaml" } else { "1.1.NOT_RUNNABLE.yaml" };
+    assert_eq!(
+        summary["pieces"][0]["runnable"], true,
+        "{}",
+        summary["pieces"][0]["refused"]
+    );
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_run.json")).unwrap()).unwrap();
+    assert_eq!(run["runnable"], true);
     let park = raffaello::facility::MotionConfig::default();
-    for (file, want) in [(coordinated, 13usize), ("1.1_r1.yaml", 7), ("1.1_r2.yaml", 6)] {
+    for (file, want) in [("1.1.yaml", 13usize), ("1.1_r1.yaml", 7), ("1.1_r2.yaml", 6)] {
         let text = std::fs::read_to_string(r.join(file)).unwrap();
         assert!(
             !text.contains("seq:") && !text.contains("secs") && !text.contains("nsecs"),
             "{file}"
         );
-        let m: JointTrajectory = serde_yaml::from_str(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
-        check(&m).unwrap_or_else(|e| panic!("{file}: {e}"));
-        assert_eq!(m.joint_names.len(), want, "{file}");
-        assert_eq!(m.header.frame_id, "world");
-        for p in &m.points {
-            assert_eq!(p.positions.len(), want);
-            assert_eq!(p.velocities.len(), want);
-            assert_eq!(p.accelerations.len(), want);
-            assert!(p.effort.is_empty());
-        }
-        // Rest at both ends, at park.
-        for p in [&m.points[0], m.points.last().unwrap()] {
-            assert!(
-                p.velocities.iter().chain(&p.accelerations).all(|v| *v == 0.0),
-                "{file}: not at rest"
-            );
+        let goals = parse_goals(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(goals.len(), 3, "{file}: approach, run, return");
+        for (g, m) in goals.iter().enumerate() {
+            check(m).unwrap_or_else(|e| panic!("{file} goal {g}: {e}"));
+            assert_eq!(m.joint_names.len(), want, "{file}");
+            assert_eq!(m.header.frame_id, "world");
+            assert!(m.points.len() >= 2 && m.points.len() <= 200, "{file} goal {g}");
+            assert_eq!(m.points[0].time_from_start.ns(), 0, "{file} goal {g} starts at 0");
+            for p in &m.points {
+                assert_eq!(p.positions.len(), want);
+                assert_eq!(p.velocities.len(), want);
+                assert_eq!(p.accelerations.len(), want);
+                assert!(p.effort.is_empty());
+            }
+            // Rest at both ends, where the goal before ends.
+            for p in [&m.points[0], m.points.last().unwrap()] {
+                assert!(
+                    p.velocities.iter().chain(&p.accelerations).all(|v| *v == 0.0),
+                    "{file} goal {g}: not at rest"
+                );
+            }
+            if g > 0 {
+                assert_eq!(m.points[0].positions, goals[g - 1].points.last().unwrap().positions);
+            }
         }
         if want == 13 {
-            let y: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
-            assert!(y["header"]["stamp"]["sec"].is_i64() && y["header"]["stamp"]["nanosec"].is_u64());
+            for doc in serde_yaml::Deserializer::from_str(&text) {
+                let y = serde_yaml::Value::deserialize(doc).unwrap();
+                assert!(y["header"]["stamp"]["sec"].is_i64() && y["header"]["stamp"]["nanosec"].is_u64());
+            }
             let mut names: Vec<String> = vec![RAIL_JOINT.into()];
             names.extend(JOINT_NAMES[0].iter().chain(&JOINT_NAMES[1]).map(|s| s.to_string()));
-            assert_eq!(m.joint_names, names);
-            let first = &m.points[0].positions;
+            assert_eq!(goals[1].joint_names, names);
+            let first = &goals[0].points[0].positions;
             assert_eq!(first[0], piece.rail);
             assert_eq!(&first[1..7], &park.park_r1[..]);
             assert_eq!(&first[7..13], &park.park_r2[..]);
-            assert_eq!(&m.points.last().unwrap().positions[..], &first[..]);
-            // The mapped samples, as mapped, at time_from_start = t0 + (t_k - t_0).
-            let run: serde_json::Value =
-                serde_json::from_slice(&std::fs::read(r.join("1.1_run.json")).unwrap()).unwrap();
+            assert_eq!(&goals[2].points.last().unwrap().positions[..], &first[..]);
+            // The approach and return: one point per move end (rest-to-rest quintics).
+            for (g, path) in [(0usize, &run["run"]["paths"][0]), (2, &run["run"]["paths"][1])] {
+                assert_eq!(goals[g].points.len() as u64, 1 + path["moves"].as_u64().unwrap());
+            }
+            // The mapped samples at the knots, as mapped, at t0 + (t_k - t_0) of the run.
             let parts = run["run"]["parts"].as_array().unwrap();
             let mapped = parts.iter().find(|p| p["part"] == "mapped").unwrap();
             let t0 = mapped["t0"].as_f64().unwrap();
-            let k0 = m
-                .points
-                .iter()
-                .position(|p| (p.time_from_start.ns() as f64 * 1e-9 - t0).abs() < 1e-9)
-                .expect("a point at the mapped span's start");
-            for k in 0..n {
-                let p = &m.points[k0 + k];
-                let t = p.time_from_start.ns() as f64 * 1e-9;
-                assert!((t - t0 - piece.time_from_start(k)).abs() < 1e-9);
+            let g0 = run["run"]["goals"][1]["t0"].as_f64().unwrap();
+            let mut knots = Vec::new();
+            for p in &goals[1].points[1..goals[1].points.len() - 1] {
+                let t = g0 + p.time_from_start.ns() as f64 * 1e-9;
+                let k = (0..n)
+                    .find(|&k| (t - t0 - piece.time_from_start(k)).abs() < 1e-6)
+                    .expect("a knot is a mapped sample");
                 for j in 0..6 {
                     assert_eq!(p.positions[1 + j], piece.q[0][k][j]);
                     assert_eq!(p.positions[7 + j], piece.q[1][k][j]);
                     assert_eq!(p.velocities[1 + j], piece.dq[0][k][j]);
                     assert_eq!(p.velocities[7 + j], piece.dq[1][k][j]);
                 }
+                knots.push(k);
             }
-            // Triggers only inside the mapped span, at its samples 0, 5, 10, ...
+            assert_eq!(knots.first(), Some(&0));
+            assert_eq!(knots.last(), Some(&(n - 1)));
+            assert_eq!(knots.len() as u64, run["run"]["knots"]["knots"].as_u64().unwrap());
+            // Triggers only inside the mapped span, at its samples 0, 5, 10, ..., every one a knot.
             let tr = run["triggers"].as_array().unwrap();
             assert_eq!(tr.len(), (0..n).step_by(5).count());
             for (f, x) in tr.iter().enumerate() {
                 assert_eq!(x["sample"].as_u64().unwrap() as usize, 5 * f);
+                assert!(knots.contains(&(5 * f)), "frame {f}");
+                assert_eq!(x["goal"], "run");
                 let t = x["time_from_start"].as_f64().unwrap();
                 assert!(t >= t0 - 1e-12 && t <= mapped["t1"].as_f64().unwrap() + 1e-12);
+                assert!((x["goal_time_from_start"].as_f64().unwrap() - (t - g0)).abs() < 1e-9);
             }
+            assert!(knots.len() < n, "samples between the frames were dropped");
         }
     }
     // The velocities of the mapped span are the derivative of its positions (central
@@ -184,26 +215,32 @@ fn ros2_messages_follow_the_definition_and_carry_the_mapped_trajectory() {
     let c = hdr.iter().position(|h| h == "r2_joint_5_b").unwrap();
     let cs = hdr.iter().position(|h| h == "sample").unwrap();
     let cv = hdr.iter().position(|h| h == "r1_joint_3_u.velocity").unwrap();
+    let cg = hdr.iter().position(|h| h == "goal").unwrap();
     let mut seen = 0;
     for row in &rows {
         if let Ok(k) = row[cs].parse::<usize>() {
+            assert_eq!(&row[cg], "run");
             assert_eq!(row[c].parse::<f64>().unwrap(), piece.q[1][k][4]);
             assert_eq!(row[cv].parse::<f64>().unwrap(), piece.dq[0][k][2]);
             seen += 1;
         }
     }
-    assert_eq!(seen, n);
+    assert_eq!(seen as u64, run["run"]["knots"]["knots"].as_u64().unwrap());
+    let goals = parse_goals(&std::fs::read_to_string(r.join("1.1.yaml")).unwrap()).unwrap();
+    assert_eq!(rows.len(), goals.iter().map(|g| g.points.len()).sum::<usize>());
     // ROS 1 only behind --ros1.
     let o = run_in(dir.path(), &["--force", "robot", "map", "--out", "robot", "--ros1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let text = std::fs::read_to_string(r.join("1.1_r2.yaml")).unwrap();
-    let y: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+    let ros1 = if r.join("1.1_r2.yaml").is_file() {
+        r.join("1.1_r2.yaml")
+    } else {
+        r.join("not_runnable/1.1_r2.yaml")
+    };
+    let text = std::fs::read_to_string(ros1).unwrap();
+    let y = serde_yaml::Value::deserialize(serde_yaml::Deserializer::from_str(&text).next().unwrap()).unwrap();
     assert_eq!(y["header"]["seq"].as_i64(), Some(0));
     assert!(y["points"][0]["time_from_start"]["secs"].is_u64());
-    assert!(
-        serde_yaml::from_str::<JointTrajectory>(&text).is_err(),
-        "ROS 1 layout must not pass as ROS 2"
-    );
+    assert!(parse_goals(&text).is_err(), "ROS 1 layout must not pass as ROS 2");
     let _ = floats(&y["points"][0]["positions"]);
 }
 
@@ -237,15 +274,44 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
     assert!(std::fs::read_to_string(r.join("setup_steps.md"))
         .unwrap()
         .contains("VIOLATED"));
-    assert!(r.join("1.1.NOT_RUNNABLE.yaml").is_file() && !r.join("1.1.yaml").exists());
-    assert!(!r.join("1.1.JBI").exists());
-    let text = std::fs::read_to_string(r.join("1.1.NOT_RUNNABLE.yaml")).unwrap();
+    // The refused run's files are in not_runnable/, none in the folder itself, no JBI.
+    let nr = r.join("not_runnable");
+    for f in ["1.1.yaml", "1.1_r1.yaml", "1.1_r2.yaml", "1.1_joints.csv", "1.1_run.json", "1.1_rehearsal.json"] {
+        assert!(nr.join(f).is_file() && !r.join(f).exists(), "{f}");
+    }
+    assert!(!r.join("1.1.JBI").exists() && !nr.join("1.1.JBI").exists());
+    let text = std::fs::read_to_string(nr.join("1.1.yaml")).unwrap();
     assert!(
         text.contains("# NOT RUNNABLE: approach: row robots.robot1"),
         "{}",
-        &text[..600]
+        &text[..1200]
     );
-    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_rehearsal.json")).unwrap()).unwrap();
+    // The one honest line, last: no run, the first refused piece, its worst row and part.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let last = out.lines().last().unwrap();
+    assert!(
+        last.starts_with("NOT RUNNABLE: 0 of 1 runs runnable; first refused 1.1: robots.robot1.")
+            && last.contains(" m at t = ")
+            && last.contains("not_runnable/"),
+        "{out}"
+    );
+    assert_eq!(out.lines().filter(|l| l.contains("RUNNABLE")).count(), 1, "{out}");
+    // Every violated row of every part, with its value, unit, time and part: the park
+    // collides at both ends of the run.
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(nr.join("1.1_run.json")).unwrap()).unwrap();
+    assert_eq!(run["runnable"], false);
+    let v = run["violations"].as_array().unwrap();
+    assert!(v.len() > 2, "{v:?}");
+    for part in ["approach", "return"] {
+        let rows: Vec<&serde_json::Value> = v.iter().filter(|x| x["part"] == part && x["group"] == "robot_robot").collect();
+        assert!(rows.len() >= 2, "{part}: {v:?}");
+        for x in rows {
+            assert!(x["value"].as_f64().unwrap() > 0.0 && x["unit"] == "m" && x["t"].is_f64());
+        }
+    }
+    assert_eq!(summary["runnable"], 0);
+    assert_eq!(summary["verdict"].as_str(), Some(last));
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(nr.join("1.1_rehearsal.json")).unwrap()).unwrap();
     let approach = &rep["parts"][0];
     assert_eq!(approach["part"], "approach");
     assert!(approach["first_violation"]["value"].as_f64().unwrap() > 0.0);
@@ -257,6 +323,14 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
     assert!(r.join("1.1.yaml").is_file() && r.join("1.1.JBI").is_file());
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["pieces"][0]["forced"], true);
+    // Forced is not runnable: the line still says so.
+    assert_eq!(summary["pieces"][0]["runnable"], false);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1")
+            && out.contains("--export-violating"),
+        "{out}"
+    );
 }
 
 /// The rehearsal of the exported message: the trigger poses are the labels' (FK of the mapped
@@ -306,14 +380,25 @@ fn rehearsal_reproduces_the_labels_at_the_triggers() {
     assert!(r.join("1.1_rehearsal.png").is_file());
     let steps = std::fs::read_to_string(r.join("setup_steps.md")).unwrap();
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
-    if summary["pieces"][0]["runnable"].as_bool().unwrap() {
-        assert!(steps.contains("Run `1.1.yaml`"), "{steps}");
-    } else {
-        assert!(
-            steps.contains("Do not run") && steps.contains("1.1.NOT_RUNNABLE.yaml"),
-            "{steps}"
-        );
+    assert_eq!(summary["pieces"][0]["runnable"], true);
+    // Only files that exist: the JBI named where it was written.
+    assert!(
+        steps.contains("send the goals of `1.1.yaml` in order") && steps.contains("approach ("),
+        "{steps}"
+    );
+    assert!(r.join("1.1.JBI").is_file() && steps.contains("`1.1.JBI`"), "{steps}");
+    // The frames: the camera-to-mockup relative pose at every trigger, within the tolerance.
+    let frames = rep["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), rep["triggers"].as_u64().unwrap() as usize);
+    for f in frames {
+        assert!(f["position_mm"].as_f64().unwrap() <= 1.0 && f["angle_deg"].as_f64().unwrap() <= 0.1, "{f}");
     }
+    assert!(rep["worst_frame_mm"].as_f64().unwrap() < 1e-9, "frames are knots: {}", rep["worst_frame_mm"]);
+    assert_eq!(rep["frame_tolerance_mm"].as_f64(), Some(1.0));
+    // The knots' tolerance reached, at the dropped samples, judged by the replay.
+    let kd = &rep["knots"]["at_dropped"];
+    assert!(rep["knots"]["dropped"].as_u64().unwrap() > 0);
+    assert!(kd["camera_m"].as_f64().unwrap() <= 1e-4 && kd["mockup_m"].as_f64().unwrap() <= 1e-4, "{kd}");
     assert!(
         steps.contains("Place the lamp stand") && steps.contains("Set the rail to"),
         "{steps}"
@@ -502,6 +587,11 @@ fn plan_map_export(
         None,
     )
     .unwrap();
+    // Every goal of every demo piece fits MotoROS2.
+    for p in &r.pieces {
+        let goals = &p.run.as_ref().expect("a planned run").goals;
+        assert!(goals.len() == 3 && goals.iter().all(|g| g.points <= 200), "{name} {}: {goals:?}", p.leg);
+    }
     (reports, r, out, robot)
 }
 
@@ -661,15 +751,9 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
     assert!(worst_over_travel([pfac.motion.park_r1, pfac.motion.park_r2]) > 0.1);
     // The written run starts and ends at the chosen park (positions of the first and last point).
     let yaml = std::fs::read_to_string(robot.join("1.2.yaml")).unwrap();
-    let msg: serde_yaml::Value = serde_yaml::from_str(&yaml).unwrap();
-    let points = msg["points"].as_sequence().unwrap();
-    for pt in [&points[0], points.last().unwrap()] {
-        let pos: Vec<f64> = pt["positions"]
-            .as_sequence()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
+    let goals = raffaello::robot::ros::msg::parse_goals(&yaml).unwrap();
+    for pt in [&goals[0].points[0], goals[2].points.last().unwrap()] {
+        let pos = &pt.positions;
         for j in 0..6 {
             assert!(
                 (pos[1 + j] - park.park_r1[j]).abs() < 1e-9 && (pos[7 + j] - park.park_r2[j]).abs() < 1e-9,
@@ -682,4 +766,258 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
         steps.contains("This is not the default park") && steps.contains("park_r2 = ["),
         "{steps}"
     );
+}
+
+/// Goals MotoROS2 accepts: at `--every 10` every goal of the demo pieces has at most 200 points
+/// (the approach and return one per move end, the run the frames' samples and the knots the
+/// tolerance needs); at `--every 1` a piece of more than 198 samples needs more and is refused
+/// with the count, the limit and what fits; a facility's `max_goal_points` is the limit.
+#[test]
+fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let o = run_in(root, &["mission", "demo", "--out", "m.csv"]);
+    assert!(o.status.success());
+    let o = run_in(
+        root,
+        &[
+            "map-at", "m.csv", "--leg", "5.2", "--x", "-2.876", "0.0012", "0.78", "--scale", "1/2000", "--out", "map",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let piece = read_piece(&root.join("map/legs/5.2")).unwrap();
+    let n = piece.len();
+    assert!(n > 198, "{n} samples: one goal per sample would not fit");
+    let points_of = |dir: &Path| -> Vec<usize> {
+        let f = if dir.join("5.2.yaml").is_file() {
+            dir.join("5.2.yaml")
+        } else {
+            dir.join("not_runnable/5.2.yaml")
+        };
+        raffaello::robot::ros::msg::parse_goals(&std::fs::read_to_string(f).unwrap())
+            .unwrap()
+            .iter()
+            .map(|g| g.points.len())
+            .collect()
+    };
+    let summary = |dir: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    let o = run_in(root, &["robot", "map", "--out", "r10", "--every", "10"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pts = points_of(&root.join("r10"));
+    println!("--every 10: goals of {pts:?} points for {n} samples");
+    assert_eq!(pts.len(), 3);
+    assert!(pts.iter().all(|p| *p <= 200), "{pts:?}");
+    assert!(pts[1] >= n.div_ceil(10) + 2 && pts[1] < n, "{pts:?}");
+    let s = summary(&root.join("r10"));
+    assert!(s["longest_goal_points"].as_u64().unwrap() <= 200 && s["max_goal_points"] == 200);
+    assert!(s["pieces"][0]["violations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|v| v["row"] != "goal.points"));
+
+    let o = run_in(root, &["robot", "map", "--out", "r1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&root.join("r1"));
+    assert_eq!(s["pieces"][0]["runnable"], false);
+    let v = s["pieces"][0]["violations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["row"] == "goal.points")
+        .cloned()
+        .expect("the goal is too long");
+    assert_eq!(v["value"].as_f64(), Some((n + 2) as f64));
+    assert_eq!(v["limit"].as_f64(), Some(200.0));
+    assert!(
+        v["text"].as_str().unwrap().contains("point-queue") && v["text"].as_str().unwrap().contains("--every 2"),
+        "{v}"
+    );
+    assert!(root.join("r1/not_runnable/5.2.yaml").is_file() && !root.join("r1/5.2.yaml").exists());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1"), "{out}");
+
+    // The facility's limit (another driver's): 20 points.
+    let fpath = root.join("map/legs/5.2/facility.toml");
+    let mut f = Facility::load(&fpath).unwrap();
+    f.motion.max_goal_points = 20;
+    std::fs::write(&fpath, f.to_toml()).unwrap();
+    let o = run_in(root, &["robot", "map", "--out", "r20", "--every", "10"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&root.join("r20"));
+    let v = s["pieces"][0]["violations"].as_array().unwrap();
+    assert!(
+        v.iter().any(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(20.0)),
+        "{v:?}"
+    );
+}
+
+/// Approach and return that find their way: from the default park, the straight joint-space
+/// move to leg 1.1's lead-in start brings robot 1's forearm into robot 2's payload; the export
+/// plans around it (another joint order or a retract), every move an exact rest-to-rest quintic
+/// through the written via-points, and the run is runnable. Judged afresh every millisecond:
+/// the straight move violates a robot–robot row, the written path holds every row.
+#[test]
+fn an_approach_that_collides_when_straight_is_planned_around_it() {
+    use raffaello::robot::motion::{
+        check_segments, park_axes, plan_blends, rest_move, AxisLimits, PartKind, Segment, AXES,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let map = mapped(dir.path(), None);
+    let o = run_in(dir.path(), &["robot", "map", "--out", "robot", "--every", "10"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = dir.path().join("robot");
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_run.json")).unwrap()).unwrap();
+    assert_eq!(run["runnable"], true, "{}", run["violations"]);
+    let path = &run["run"]["paths"][0];
+    println!("approach: {path}");
+    assert_eq!(path["part"], "approach");
+    let sv = &path["straight_violation"];
+    assert!(sv["row"].as_str().unwrap().starts_with("robots.") && sv["value"].as_f64().unwrap() > 0.0);
+    assert!(path["how"] != "straight" && path["passed"] == true && path["tried"].as_u64().unwrap() >= 1);
+    let goals = raffaello::robot::ros::msg::parse_goals(&std::fs::read_to_string(r.join("1.1.yaml")).unwrap()).unwrap();
+    let approach = &goals[0];
+    assert_eq!(approach.points.len() as u64, 1 + path["moves"].as_u64().unwrap());
+    assert!(approach.points.len() >= 3, "a via-point");
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_rehearsal.json")).unwrap()).unwrap();
+    assert!(rep["parts"][0]["first_violation"].is_null());
+
+    let piece = read_piece(&map.join("legs/1.1")).unwrap();
+    let m = &piece.facility.motion;
+    let lim = AxisLimits::of(m);
+    let ev = raffaello::constraints::Evaluator::new(&piece.facility, piece.scale, piece.hemisphere);
+    let b = plan_blends(&piece).unwrap();
+    let park = park_axes([m.park_r1, m.park_r2], piece.rail);
+    let straight = Segment {
+        t0_ns: 0,
+        polys: rest_move(&park, &b.start, m, &lim),
+    };
+    let c = check_segments(&ev, PartKind::Approach, &[straight], 0.001, false);
+    assert!(
+        c.first_violation.as_ref().is_some_and(|v| v.group == "robot_robot"),
+        "{:?}",
+        c.first_violation
+    );
+    let poses: Vec<[f64; AXES]> = approach
+        .points
+        .iter()
+        .map(|p| std::array::from_fn(|i| p.positions[i]))
+        .collect();
+    assert_eq!(poses[0], park);
+    let mut t = 0;
+    let moves: Vec<Segment> = poses
+        .windows(2)
+        .map(|w| {
+            let s = Segment {
+                t0_ns: t,
+                polys: rest_move(&w[0], &w[1], m, &lim),
+            };
+            t = s.t1_ns();
+            s
+        })
+        .collect();
+    // The written times are the moves' (each an exact quintic between its two points).
+    for (p, s) in approach.points[1..].iter().zip(&moves) {
+        assert_eq!(p.time_from_start.ns(), s.t1_ns());
+    }
+    let c = check_segments(&ev, PartKind::Approach, &moves, 0.001, false);
+    assert!(c.passed(), "{:?}", c.first_violation);
+}
+
+/// The body is never assumed silently: a map of a mission without a `# body:` line is refused
+/// by `robot` and `dataset` unless `--body` names the mockup it was mapped with or
+/// `--assume-body` accepts it, and then every product says so.
+#[test]
+fn a_map_whose_mission_names_no_body_needs_body_or_assume_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let o = run_in(root, &["mission", "demo", "--out", "full.csv"]);
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(root.join("full.csv")).unwrap();
+    let stripped: Vec<&str> = text.lines().filter(|l| !l.starts_with("# body:")).collect();
+    std::fs::write(root.join("n.csv"), stripped.join("\n") + "\n").unwrap();
+    let o = run_in(
+        root,
+        &[
+            "map-at", "n.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000", "--out", "map",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sol: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(root.join("map/legs/1.1/solution.json")).unwrap()).unwrap();
+    assert_eq!(sol["body"]["mission"], "unspecified");
+    assert_eq!(sol["body_assumed"], true);
+    for args in [
+        vec!["robot", "map", "--out", "r", "--every", "10"],
+        vec!["dataset", "map", "--out", "d", "--every", "80"],
+    ] {
+        let o = run_in(root, &args);
+        assert!(!o.status.success(), "{args:?} must refuse");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("names no target body") && e.contains("--body itokawa") && e.contains("--assume-body"),
+            "{e}"
+        );
+        assert!(!root.join(args[3]).exists(), "nothing written");
+    }
+    // Another body than the mockup the pieces were mapped with needs a new map.
+    let o = run_in(root, &["robot", "map", "--out", "r", "--every", "10", "--body", "bennu"]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("mapped with the mockup itokawa") && e.contains("bennu"), "{e}");
+    // Confirmed: not an assumption.
+    let o = run_in(root, &["robot", "map", "--out", "r", "--every", "10", "--body", "itokawa"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(root.join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["body_assumed"], false);
+    assert!(!std::fs::read_to_string(root.join("r/setup_steps.md"))
+        .unwrap()
+        .contains("ASSUMED"));
+    // Assumed: said in the summary, on the first line of the setup steps, in the dataset.
+    let o = run_in(root, &["--force", "robot", "map", "--out", "r", "--every", "10", "--assume-body"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("body assumed"));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(root.join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["body_assumed"], true);
+    let steps = std::fs::read_to_string(root.join("r/setup_steps.md")).unwrap();
+    let first = steps.lines().next().unwrap();
+    assert!(first.starts_with("**BODY ASSUMED:**") && first.contains("itokawa"), "{first}");
+    let o = run_in(root, &["dataset", "map", "--out", "d", "--every", "80", "--assume-body"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d: serde_json::Value = serde_json::from_slice(&std::fs::read(root.join("d/summary.json")).unwrap()).unwrap();
+    assert_eq!(d["body_assumed"], true);
+    assert!(d["body_notice"].as_str().unwrap().contains("itokawa"));
+    let dr: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(root.join("d/robot/summary.json")).unwrap()).unwrap();
+    assert_eq!(dr["body_assumed"], true);
+    assert!(std::fs::read_to_string(root.join("d/robot/setup_steps.md"))
+        .unwrap()
+        .starts_with("**BODY ASSUMED:**"));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.lines().last().unwrap().contains("RUNNABLE: "), "{out}");
+}
+
+/// Frames taken where their labels say: with a frame tolerance below the rounding of the
+/// relative pose at the triggers (and every sample a knot, so nothing else refuses), every
+/// frame is off and the run is refused, the worst frame named.
+#[test]
+fn a_frame_off_its_label_by_more_than_the_tolerance_refuses_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let fac = format!(
+        "{CALIBRATED}\n[motion]\nframe_tolerance_deg = 1e-18\nknot_tolerance_deg = 1e-18\nmax_goal_points = 1000\n"
+    );
+    mapped(dir.path(), Some(&fac));
+    let o = run_in(dir.path(), &["robot", "map", "--out", "robot", "--every", "5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = dir.path().join("robot/not_runnable");
+    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_run.json")).unwrap()).unwrap();
+    let v = run["violations"].as_array().unwrap();
+    let f = v.iter().find(|x| x["row"] == "frame.relative_pose").expect("frames refused");
+    assert!(f["text"].as_str().unwrap().contains("frames' labels are off"), "{f}");
+    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_rehearsal.json")).unwrap()).unwrap();
+    assert!(rep["worst_frame_deg"].as_f64().unwrap() > 1e-18);
+    assert!(rep["worst_frame_mm"].as_f64().unwrap() < 1e-9, "still exact to rounding");
+    assert!(!dir.path().join("robot/1.1.JBI").exists() && !r.join("1.1.JBI").exists());
 }
