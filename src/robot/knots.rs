@@ -20,8 +20,9 @@
 //!    within `[motion] max_acceleration`, `max_jerk`;
 //! 3. the verdict (every row, the no-shadow row included) is judged on the reduced segments at
 //!    the controller's rate ([`crate::robot::rehearse::RATE_HZ`], the rehearsal's grid) and at
-//!    every knot; a segment that violates a row and spans dropped samples gets the dropped
-//!    sample nearest the violation back as a knot, until no such segment is left (a segment
+//!    every sample's time; a segment that violates a row (or, once split, an acceleration or
+//!    jerk limit) and spans dropped samples gets the dropped sample nearest the violation back
+//!    as a knot, until no such segment is left (a segment
 //!    between two consecutive samples is the mapping's own path: a violation there stays and
 //!    the run is refused).
 //!
@@ -203,10 +204,14 @@ pub fn reduce(
     let mut restored = 0usize;
     let mut to_check: Vec<usize> = (0..knots.len() - 1).filter(|&i| knots[i + 1] - knots[i] >= 2).collect();
     while !to_check.is_empty() {
+        // A segment that violates a row, or (after a split) an acceleration or jerk limit.
         let fails: Vec<(usize, f64)> = to_check
             .par_iter()
             .filter_map(|&i| {
                 let seg = segment(states, times, knots[i], knots[i + 1]);
+                if !within_limits(&seg) {
+                    return Some((i, 0.5 * (secs(seg.t0_ns) + secs(seg.t1_ns()))));
+                }
                 segment_violation(ev, &seg, &grid, i == 0).map(|t| (i, t))
             })
             .collect();
@@ -294,7 +299,10 @@ mod tests {
                 t.iter().map(|&tk| q(m.park_r1, tk)).collect(),
                 t.iter().map(|&tk| q(m.park_r2, tk)).collect(),
             ],
-            dq: [t.iter().map(|&tk| dq(tk)).collect(), t.iter().map(|&tk| dq(tk)).collect()],
+            dq: [
+                t.iter().map(|&tk| dq(tk)).collect(),
+                t.iter().map(|&tk| dq(tk)).collect(),
+            ],
             t_facility: t,
             g_max: None,
             rail: 0.5,
@@ -308,8 +316,13 @@ mod tests {
     fn frames_are_knots_and_the_dropped_samples_keep_the_tolerance() {
         let p = swinging(61, 0.5, 0.05);
         let every = 10;
-        let run = plan_run_with(&p, every, [p.facility.motion.park_r1, p.facility.motion.park_r2], PlanOptions::EXPORT)
-            .unwrap();
+        let run = plan_run_with(
+            &p,
+            every,
+            [p.facility.motion.park_r1, p.facility.motion.park_r2],
+            PlanOptions::EXPORT,
+        )
+        .unwrap();
         let goal = run.goal(GoalKind::Run);
         let knots: Vec<usize> = goal.points.iter().filter_map(|pt| pt.sample).collect();
         for k in (0..p.len()).step_by(every) {
@@ -326,7 +339,10 @@ mod tests {
         let mut worst = PoseError::default();
         for k in 0..p.len() {
             let t = run.part(PartKind::Mapped).t0_ns + crate::robot::motion::ns(p.time_from_start(k));
-            let i = pts.partition_point(|x| x.t_ns <= t).saturating_sub(1).min(pts.len() - 2);
+            let i = pts
+                .partition_point(|x| x.t_ns <= t)
+                .saturating_sub(1)
+                .min(pts.len() - 2);
             let (a, b) = (&pts[i], &pts[i + 1]);
             let h = secs(b.t_ns - a.t_ns);
             let s = secs(t - a.t_ns);
@@ -341,7 +357,10 @@ mod tests {
         assert!(worst.within(m.knot_tolerance_m, m.knot_tolerance_deg), "{worst:?}");
         assert!(worst.camera_m > 0.0, "the reduced path is not the full one");
         let r = &run.knots;
-        assert!((r.at_dropped.camera_m - worst.camera_m).abs() < 1e-12, "{r:?} vs {worst:?}");
+        assert!(
+            (r.at_dropped.camera_m - worst.camera_m).abs() < 1e-12,
+            "{r:?} vs {worst:?}"
+        );
         assert!(r.at_frames.camera_m < 1e-12 && r.at_frames.mockup_m < 1e-12, "{r:?}");
         // The verdict the reduction held: the mapped span at the controller's rate.
         let c = run.checks.iter().find(|c| c.part == PartKind::Mapped).unwrap();

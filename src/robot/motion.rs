@@ -597,14 +597,14 @@ pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOp
         paths: vec![approach.report.clone(), back.report.clone()],
         knots: reduced.report.clone(),
     };
-    for k in 0..n {
+    for (k, &t_ns) in times.iter().enumerate() {
         let tk = p.time_from_start(k);
         run.time_rounding_s = run.time_rounding_s.max((secs(ns(tk)) - tk).abs());
         if k % every == 0 {
             run.triggers.push(Trigger {
                 frame: run.triggers.len(),
                 sample: k,
-                t_ns: times[k],
+                t_ns,
                 exposure: p.distance_moves().then(|| p.exposure(k)),
             });
         }

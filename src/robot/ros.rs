@@ -12,21 +12,20 @@
 //!   multi-group message), `<stem>_r1.yaml` (the rail and robot 1), `<stem>_r2.yaml` (robot 2):
 //!   each a YAML stream of **three documents, one `trajectory_msgs/JointTrajectory` per goal**,
 //!   in the order they are sent (`---` starts each; a `# goal N of 3: NAME ...` comment line
-//!   before each document; comments at the head of the file describe the run):
-//!   1. `approach`: park, each via-point, the lead-in start (2 points for the straight move);
-//!   2. `run`: the lead-in start at rest, the mapped span's knots, the lead-out end at rest;
-//!   3. `return`: the lead-out end, each via-point, park.
-//!   Every goal starts at rest where the one before ends, its first point at
-//!   `time_from_start = 0`, and ends at rest; send goal `N + 1` when goal `N` has finished. Each
-//!   point has `positions` [rad, m], `velocities` [rad/s, m/s], `accelerations` [rad/s^2, m/s^2],
-//!   `effort: []` and `time_from_start` (ROS 2: `{sec, nanosec}`; ROS 1 with `--ros1`:
-//!   `{secs, nsecs}`), joint names from [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` …
-//!   `r1_joint_6_t`; `r2_joint_1_s` …). A goal has at most `[motion] max_goal_points` points
-//!   (MotoROS2: 200); a run whose goal would need more is refused (this program does not write
-//!   MotoROS2's point-queue form). Read the documents with `yaml.safe_load_all` (Python) or
-//!   [`msg::parse_goals`].
-//!   The rail stays at the piece's rail position, velocity 0, unless the piece's rail follows a
-//!   curve ([`MappedPiece::rail_moves`](crate::products::MappedPiece::rail_moves)); then its
+//!   before each document; comments at the head of the file describe the run): `approach`
+//!   (park, each via-point, the lead-in start: 2 points for the straight move), `run` (the
+//!   lead-in start at rest, the mapped span's knots, the lead-out end at rest) and `return`
+//!   (the lead-out end, each via-point, park). Every goal starts at rest where the one before
+//!   ends, its first point at `time_from_start = 0`, and ends at rest; send goal `N + 1` when
+//!   goal `N` has finished. Each point has `positions` [rad, m], `velocities` [rad/s, m/s],
+//!   `accelerations` [rad/s^2, m/s^2], `effort: []` and `time_from_start` (ROS 2:
+//!   `{sec, nanosec}`; ROS 1 with `--ros1`: `{secs, nsecs}`), joint names from
+//!   [`crate::robot::urdf`] (`r1_rail`, `r1_joint_1_s` … `r1_joint_6_t`; `r2_joint_1_s` …). A
+//!   goal has at most `[motion] max_goal_points` points (MotoROS2: 200); a run whose goal would
+//!   need more is refused (this program does not write MotoROS2's point-queue form). Read the
+//!   documents with `yaml.safe_load_all` (Python) or [`msg::parse_goals`]. The rail stays at
+//!   the piece's rail position, velocity 0, unless the piece's rail follows a curve
+//!   ([`MappedPiece::rail_moves`](crate::products::MappedPiece::rail_moves)); then its
 //!   positions, velocities and accelerations are the curve's in the mapped span and the blends'
 //!   around it (at park it is at the piece's rail position either way).
 //! - `<stem>_joints.csv`: the same points, one line each: `time_from_start` (from the run's

@@ -276,7 +276,14 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
         .contains("VIOLATED"));
     // The refused run's files are in not_runnable/, none in the folder itself, no JBI.
     let nr = r.join("not_runnable");
-    for f in ["1.1.yaml", "1.1_r1.yaml", "1.1_r2.yaml", "1.1_joints.csv", "1.1_run.json", "1.1_rehearsal.json"] {
+    for f in [
+        "1.1.yaml",
+        "1.1_r1.yaml",
+        "1.1_r2.yaml",
+        "1.1_joints.csv",
+        "1.1_run.json",
+        "1.1_rehearsal.json",
+    ] {
         assert!(nr.join(f).is_file() && !r.join(f).exists(), "{f}");
     }
     assert!(!r.join("1.1.JBI").exists() && !nr.join("1.1.JBI").exists());
@@ -303,7 +310,10 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
     let v = run["violations"].as_array().unwrap();
     assert!(v.len() > 2, "{v:?}");
     for part in ["approach", "return"] {
-        let rows: Vec<&serde_json::Value> = v.iter().filter(|x| x["part"] == part && x["group"] == "robot_robot").collect();
+        let rows: Vec<&serde_json::Value> = v
+            .iter()
+            .filter(|x| x["part"] == part && x["group"] == "robot_robot")
+            .collect();
         assert!(rows.len() >= 2, "{part}: {v:?}");
         for x in rows {
             assert!(x["value"].as_f64().unwrap() > 0.0 && x["unit"] == "m" && x["t"].is_f64());
@@ -311,7 +321,8 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
     }
     assert_eq!(summary["runnable"], 0);
     assert_eq!(summary["verdict"].as_str(), Some(last));
-    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(nr.join("1.1_rehearsal.json")).unwrap()).unwrap();
+    let rep: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(nr.join("1.1_rehearsal.json")).unwrap()).unwrap();
     let approach = &rep["parts"][0];
     assert_eq!(approach["part"], "approach");
     assert!(approach["first_violation"]["value"].as_f64().unwrap() > 0.0);
@@ -327,8 +338,7 @@ fn a_colliding_park_is_refused_with_its_row_and_time() {
     assert_eq!(summary["pieces"][0]["runnable"], false);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
-        out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1")
-            && out.contains("--export-violating"),
+        out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1") && out.contains("--export-violating"),
         "{out}"
     );
 }
@@ -391,14 +401,24 @@ fn rehearsal_reproduces_the_labels_at_the_triggers() {
     let frames = rep["frames"].as_array().unwrap();
     assert_eq!(frames.len(), rep["triggers"].as_u64().unwrap() as usize);
     for f in frames {
-        assert!(f["position_mm"].as_f64().unwrap() <= 1.0 && f["angle_deg"].as_f64().unwrap() <= 0.1, "{f}");
+        assert!(
+            f["position_mm"].as_f64().unwrap() <= 1.0 && f["angle_deg"].as_f64().unwrap() <= 0.1,
+            "{f}"
+        );
     }
-    assert!(rep["worst_frame_mm"].as_f64().unwrap() < 1e-9, "frames are knots: {}", rep["worst_frame_mm"]);
+    assert!(
+        rep["worst_frame_mm"].as_f64().unwrap() < 1e-9,
+        "frames are knots: {}",
+        rep["worst_frame_mm"]
+    );
     assert_eq!(rep["frame_tolerance_mm"].as_f64(), Some(1.0));
     // The knots' tolerance reached, at the dropped samples, judged by the replay.
     let kd = &rep["knots"]["at_dropped"];
     assert!(rep["knots"]["dropped"].as_u64().unwrap() > 0);
-    assert!(kd["camera_m"].as_f64().unwrap() <= 1e-4 && kd["mockup_m"].as_f64().unwrap() <= 1e-4, "{kd}");
+    assert!(
+        kd["camera_m"].as_f64().unwrap() <= 1e-4 && kd["mockup_m"].as_f64().unwrap() <= 1e-4,
+        "{kd}"
+    );
     assert!(
         steps.contains("Place the lamp stand") && steps.contains("Set the rail to"),
         "{steps}"
@@ -590,7 +610,11 @@ fn plan_map_export(
     // Every goal of every demo piece fits MotoROS2.
     for p in &r.pieces {
         let goals = &p.run.as_ref().expect("a planned run").goals;
-        assert!(goals.len() == 3 && goals.iter().all(|g| g.points <= 200), "{name} {}: {goals:?}", p.leg);
+        assert!(
+            goals.len() == 3 && goals.iter().all(|g| g.points <= 200),
+            "{name} {}: {goals:?}",
+            p.leg
+        );
     }
     (reports, r, out, robot)
 }
@@ -849,7 +873,8 @@ fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() 
     let s = summary(&root.join("r20"));
     let v = s["pieces"][0]["violations"].as_array().unwrap();
     assert!(
-        v.iter().any(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(20.0)),
+        v.iter()
+            .any(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(20.0)),
         "{v:?}"
     );
 }
@@ -963,12 +988,21 @@ fn a_map_whose_mission_names_no_body_needs_body_or_assume_body() {
         assert!(!root.join(args[3]).exists(), "nothing written");
     }
     // Another body than the mockup the pieces were mapped with needs a new map.
-    let o = run_in(root, &["robot", "map", "--out", "r", "--every", "10", "--body", "bennu"]);
+    let o = run_in(
+        root,
+        &["robot", "map", "--out", "r", "--every", "10", "--body", "bennu"],
+    );
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("mapped with the mockup itokawa") && e.contains("bennu"), "{e}");
+    assert!(
+        e.contains("mapped with the mockup itokawa") && e.contains("bennu"),
+        "{e}"
+    );
     // Confirmed: not an assumption.
-    let o = run_in(root, &["robot", "map", "--out", "r", "--every", "10", "--body", "itokawa"]);
+    let o = run_in(
+        root,
+        &["robot", "map", "--out", "r", "--every", "10", "--body", "itokawa"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(root.join("r/summary.json")).unwrap()).unwrap();
     assert_eq!(s["body_assumed"], false);
@@ -976,15 +1010,33 @@ fn a_map_whose_mission_names_no_body_needs_body_or_assume_body() {
         .unwrap()
         .contains("ASSUMED"));
     // Assumed: said in the summary, on the first line of the setup steps, in the dataset.
-    let o = run_in(root, &["--force", "robot", "map", "--out", "r", "--every", "10", "--assume-body"]);
+    let o = run_in(
+        root,
+        &[
+            "--force",
+            "robot",
+            "map",
+            "--out",
+            "r",
+            "--every",
+            "10",
+            "--assume-body",
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("body assumed"));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(root.join("r/summary.json")).unwrap()).unwrap();
     assert_eq!(s["body_assumed"], true);
     let steps = std::fs::read_to_string(root.join("r/setup_steps.md")).unwrap();
     let first = steps.lines().next().unwrap();
-    assert!(first.starts_with("**BODY ASSUMED:**") && first.contains("itokawa"), "{first}");
-    let o = run_in(root, &["dataset", "map", "--out", "d", "--every", "80", "--assume-body"]);
+    assert!(
+        first.starts_with("**BODY ASSUMED:**") && first.contains("itokawa"),
+        "{first}"
+    );
+    let o = run_in(
+        root,
+        &["dataset", "map", "--out", "d", "--every", "80", "--assume-body"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d: serde_json::Value = serde_json::from_slice(&std::fs::read(root.join("d/summary.json")).unwrap()).unwrap();
     assert_eq!(d["body_assumed"], true);
@@ -1014,10 +1066,16 @@ fn a_frame_off_its_label_by_more_than_the_tolerance_refuses_the_run() {
     let r = dir.path().join("robot/not_runnable");
     let run: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_run.json")).unwrap()).unwrap();
     let v = run["violations"].as_array().unwrap();
-    let f = v.iter().find(|x| x["row"] == "frame.relative_pose").expect("frames refused");
+    let f = v
+        .iter()
+        .find(|x| x["row"] == "frame.relative_pose")
+        .expect("frames refused");
     assert!(f["text"].as_str().unwrap().contains("frames' labels are off"), "{f}");
     let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_rehearsal.json")).unwrap()).unwrap();
     assert!(rep["worst_frame_deg"].as_f64().unwrap() > 1e-18);
-    assert!(rep["worst_frame_mm"].as_f64().unwrap() < 1e-9, "still exact to rounding");
+    assert!(
+        rep["worst_frame_mm"].as_f64().unwrap() < 1e-9,
+        "still exact to rounding"
+    );
     assert!(!dir.path().join("robot/1.1.JBI").exists() && !r.join("1.1.JBI").exists());
 }
