@@ -54,8 +54,13 @@ done
 # (PyPI `pin`) replays every piece's URDF with the rail column, rosbags parses every trajectory.
 # The planned demo (every leg whole) and the lattice-only plan (robot 1's rail moving on curves).
 for m in demo_itokawa demo_itokawa_lattice; do
-  run robot "$W/map_$m" --out "$W/robot_$m" > "$R/$m/robot.txt" 2>&1 || true
-  for f in "$W/robot_$m"/*NOT_RUNNABLE.yaml; do [ -f "$f" ] && sed -n 's/^# NOT RUNNABLE: /NOT RUNNABLE: /p' "$f" | sed "s|^|$(basename "$f"): |"; done > "$R/$m/not_runnable.txt"
+  # A frame every 10 samples (the run goal then fits MotoROS2's 200 points); the runs that are
+  # not runnable are in not_runnable/, their reasons in a comment line.
+  run robot "$W/map_$m" --out "$W/robot_$m" --every 10 > "$R/$m/robot.txt" 2>&1 || true
+  for f in "$W/robot_$m"/not_runnable/*.yaml; do
+    case "$f" in *_r1.yaml|*_r2.yaml) continue;; esac
+    [ -f "$f" ] && sed -n 's/^# NOT RUNNABLE: /NOT RUNNABLE: /p' "$f" | sed "s|^|$(basename "$f"): |"
+  done > "$R/$m/not_runnable.txt"
   if python3 -c "import pinocchio, rosbags" 2> /dev/null; then
     python3 scripts/check_urdf_pinocchio.py "$W/map_$m" "$W/robot_$m" --every 10 2>&1 | sed "s|$W/||g" > "$R/$m/pinocchio.txt" || true
     python3 scripts/check_ros2.py "$W/robot_$m"/*.yaml 2>&1 | sed "s|$W/||g" > "$R/$m/rosbags.txt" || true
