@@ -749,7 +749,7 @@ pub fn markdown(r: &Rehearsal) -> String {
             )
         }
     );
-    let _ = writeln!(s, "| poses | camera [m] | camera [deg] | mockup [m] | mockup [deg] |");
+    let _ = writeln!(s, "| poses | camera [mm] | camera [deg] | mockup [mm] | mockup [deg] |");
     let _ = writeln!(s, "|---|---|---|---|---|");
     for (what, e) in [
         ("at triggers vs labels (FK of mapped joints)", &r.trigger_vs_labels),
@@ -764,9 +764,9 @@ pub fn markdown(r: &Rehearsal) -> String {
         let _ = writeln!(
             s,
             "| {what} | {:.3e} | {:.3e} | {:.3e} | {:.3e} |",
-            e.camera_m,
+            1e3 * e.camera_m,
             e.camera_rad.to_degrees(),
-            e.mockup_m,
+            1e3 * e.mockup_m,
             e.mockup_rad.to_degrees()
         );
     }

@@ -1234,10 +1234,15 @@ pub fn setup_steps(
             Some(e) if !e.runnable && !e.forced => step(
                 &mut s,
                 format!(
-                    "Do not run: the piece is NOT runnable ({}); its files are in `{NOT_RUNNABLE_DIR}/` for inspection only.",
+                    "Do not run: the piece is NOT runnable ({}); {}",
                     motion::worst(&e.violations)
                         .map(|v| v.short())
-                        .unwrap_or_else(|| "see summary.json".into())
+                        .unwrap_or_else(|| "see summary.json".into()),
+                    if e.files.is_empty() {
+                        "no run could be planned, so no file was written.".to_string()
+                    } else {
+                        format!("its files are in `{NOT_RUNNABLE_DIR}/` for inspection only.")
+                    }
                 ),
             ),
             Some(e) => {
@@ -1260,9 +1265,7 @@ pub fn setup_steps(
                 let forced = if e.forced {
                     format!(
                         " FORCED by --export-violating: the run is NOT runnable ({}).",
-                        motion::worst(&e.violations)
-                            .map(|v| v.short())
-                            .unwrap_or_default()
+                        motion::worst(&e.violations).map(|v| v.short()).unwrap_or_default()
                     )
                 } else {
                     String::new()
