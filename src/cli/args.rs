@@ -338,9 +338,9 @@ enum Cmd {
         /// setup_steps.md, summary.json.
         #[arg(long)]
         out: PathBuf,
-        /// Camera trigger every K samples [samples, >= 1]; every frame's sample is a point of the
-        /// run's goal, which MotoROS2 takes with at most 200 points ([motion] max_goal_points):
-        /// a piece of more than 198 samples needs K >= 2.
+        /// Camera trigger every K samples [samples, >= 1]. The run's goal (MotoROS2 takes at most
+        /// 200 points: [motion] max_goal_points) carries the knots the knot tolerance needs;
+        /// frames between knots are held to that tolerance.
         #[arg(long, default_value_t = 1, value_parser = count_arg::<1>)]
         every: usize,
         /// Write the INFORM jobs (marked DO NOT RUN) even with placeholder pulse calibration.

@@ -1,6 +1,6 @@
 //! Knots of the mapped span: which mapped samples a goal carries, so that it fits MotoROS2's
-//! `[motion] max_goal_points`, the frames stay exact and the verdict holds on what the
-//! controller interpolates.
+//! `[motion] max_goal_points`, every frame stays within the knot tolerance of its label and the
+//! verdict holds on what the controller interpolates.
 //!
 //! The controller (joint_trajectory_controller, MotoROS2) interpolates between consecutive
 //! points `(q, v, a)` with the quintic Hermite segment ([`crate::interp::hermite`]); a knot is a
@@ -9,10 +9,12 @@
 //! nanoseconds from the run's start.
 //!
 //! Rule ([`reduce`]):
-//! 1. every trigger's sample (0, K, 2K, ...) and the last sample are knots, so every frame is
-//!    taken at a point the controller passes exactly;
-//! 2. between them, greedily from each knot `a`, the next knot is the farthest sample `c` (not
-//!    past the next trigger) for which the Hermite segment `a -> c` keeps the camera and the
+//! 1. the first and the last sample are knots; a frame (a trigger's sample, 0, K, 2K, ...) may
+//!    lie between knots: the ROS-side trigger fires at the sample's mapped time, where the
+//!    interpolation is held to the knot tolerance like every dropped sample's (a tenth of the
+//!    frame tolerance, which the rehearsal holds every frame's relative pose to);
+//! 2. greedily from each knot `a`, the next knot is the farthest sample `c` for which the
+//!    Hermite segment `a -> c` keeps the camera and the
 //!    mockup (each in F, FK of the interpolated joints, robot 1's base where the interpolated
 //!    rail puts it) within `[motion] knot_tolerance_m` and `knot_tolerance_deg` of their
 //!    mapped poses (FK of the mapped joints) at every dropped sample's time, and every axis'
@@ -45,7 +47,7 @@ pub struct KnotReport {
     pub samples: usize,
     /// Exported knots (samples carried by the run goal).
     pub knots: usize,
-    /// Frames (trigger samples), every one a knot.
+    /// Frames (trigger samples); a frame need not be a knot.
     pub frames: usize,
     /// Samples dropped, and knots put back because the verdict failed between two knots.
     pub dropped: usize,
@@ -56,7 +58,7 @@ pub struct KnotReport {
     /// Worst deviation of the interpolated reduced trajectory from the mapped poses (FK of the
     /// mapped joints) at the dropped samples' times [m, rad].
     pub at_dropped: PoseError,
-    /// The same at the frames' samples (knots: zero to rounding) [m, rad].
+    /// The same at the frames' samples (zero to rounding where a frame is a knot) [m, rad].
     pub at_frames: PoseError,
 }
 
@@ -177,14 +179,12 @@ pub fn reduce(
             a <= lim.acc[i] * (1.0 + 1e-9) && j <= lim.jerk[i] * (1.0 + 1e-9)
         })
     };
-    // 1-2: triggers and the last sample are knots; greedy between them.
+    // 1-2: the first and last samples are knots; greedy between them.
     let mut knots = vec![0usize];
     let mut a = 0usize;
     while a < n - 1 {
-        let next_trigger = ((a / every) + 1) * every;
-        let limit = next_trigger.min(n - 1);
         let mut b = a + 1;
-        for c in a + 2..=limit {
+        for c in a + 2..=n - 1 {
             let seg = segment(states, times, a, c);
             let ok = within_limits(&seg)
                 && (a + 1..c).all(|k| deviation(ev, &seg, times[k], &labels[k]).within(tol_m, tol_deg));
@@ -313,7 +313,7 @@ mod tests {
     }
 
     #[test]
-    fn frames_are_knots_and_the_dropped_samples_keep_the_tolerance() {
+    fn the_dropped_samples_and_the_frames_keep_the_tolerance() {
         let p = swinging(61, 0.5, 0.05);
         let every = 10;
         let run = plan_run_with(
@@ -325,10 +325,11 @@ mod tests {
         .unwrap();
         let goal = run.goal(GoalKind::Run);
         let knots: Vec<usize> = goal.points.iter().filter_map(|pt| pt.sample).collect();
-        for k in (0..p.len()).step_by(every) {
-            assert!(knots.contains(&k), "frame sample {k} is a knot: {knots:?}");
-        }
-        assert!(knots.contains(&(p.len() - 1)));
+        assert!(knots.contains(&0) && knots.contains(&(p.len() - 1)));
+        assert!(
+            (0..p.len()).step_by(every).any(|k| !knots.contains(&k)),
+            "a frame may lie between knots: {knots:?}"
+        );
         assert!(knots.len() < p.len(), "samples were dropped: {knots:?}");
         assert_eq!(goal.points.len(), knots.len() + 2);
         assert_eq!(run.knots.knots, knots.len());
@@ -361,7 +362,7 @@ mod tests {
             (r.at_dropped.camera_m - worst.camera_m).abs() < 1e-12,
             "{r:?} vs {worst:?}"
         );
-        assert!(r.at_frames.camera_m < 1e-12 && r.at_frames.mockup_m < 1e-12, "{r:?}");
+        assert!(r.at_frames.within(m.knot_tolerance_m, m.knot_tolerance_deg), "{r:?}");
         // The verdict the reduction held: the mapped span at the controller's rate.
         let c = run.checks.iter().find(|c| c.part == PartKind::Mapped).unwrap();
         assert!(c.passed() && c.steps > p.len());

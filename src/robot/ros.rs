@@ -916,8 +916,6 @@ fn export_piece(
     // Goals MotoROS2 accepts.
     for g in &run.goals {
         if g.points.len() > m.max_goal_points {
-            let n = p.len();
-            let every_min = (n - 1).div_ceil(m.max_goal_points.saturating_sub(3).max(1));
             let mut v = Violation::other(
                 &format!("goal.{}", g.kind.name()),
                 "goal.points",
@@ -927,12 +925,11 @@ fn export_piece(
                 None,
                 "export",
                 format!(
-                    "goal {} needs {} points ({} knots: every frame's sample is one), more than [motion] max_goal_points = {}; this program does not write MotoROS2's point-queue (streaming) form: trigger fewer frames (--every {} or more), or raise max_goal_points for a driver that takes more",
+                    "goal {} needs {} points ({} knots within the knot tolerance), more than [motion] max_goal_points = {}; this program does not write MotoROS2's point-queue (streaming) form: loosen [motion] knot_tolerance_m / knot_tolerance_deg, map the leg in shorter pieces, or raise max_goal_points for a driver that takes more",
                     g.kind.name(),
                     g.points.len(),
                     run.knots.knots,
                     m.max_goal_points,
-                    every_min.max(o.every + 1)
                 ),
             );
             v.limit = Some(m.max_goal_points as f64);

@@ -407,8 +407,8 @@ fn rehearsal_reproduces_the_labels_at_the_triggers() {
         );
     }
     assert!(
-        rep["worst_frame_mm"].as_f64().unwrap() < 1e-9,
-        "frames are knots: {}",
+        rep["worst_frame_mm"].as_f64().unwrap() <= 0.1,
+        "frames within the knot tolerance: {}",
         rep["worst_frame_mm"]
     );
     assert_eq!(rep["frame_tolerance_mm"].as_f64(), Some(1.0));
@@ -638,6 +638,9 @@ fn an_end_reserve_leaves_the_lead_in_room_and_the_run_is_accepted() {
     let run = |reserve: f64, name: &str, engine: &mut Engine| {
         let mut fac = Facility::default();
         fac.motion.end_reserve = reserve;
+        // The thesis' verdict at the samples (no between-samples reserve, which also leaves the
+        // lead-in room): the end reserve alone is tested here.
+        fac.motion.path_rows = false;
         let (reports, r, out, _) = plan_map_export(&lm, &fac, scale, engine, dir.path(), name);
         let hint = r.hint.clone();
         (
@@ -792,10 +795,11 @@ fn a_park_that_puts_the_mockup_in_the_floor_is_replaced_and_said() {
     );
 }
 
-/// Goals MotoROS2 accepts: at `--every 10` every goal of the demo pieces has at most 200 points
-/// (the approach and return one per move end, the run the frames' samples and the knots the
-/// tolerance needs); at `--every 1` a piece of more than 198 samples needs more and is refused
-/// with the count, the limit and what fits; a facility's `max_goal_points` is the limit.
+/// Goals MotoROS2 accepts: at `--every 10` and at the default `--every 1` every goal of a demo
+/// piece of more than 198 samples has at most 200 points (the approach and return one per move
+/// end, the run the knots the tolerance needs: frames may lie between knots); a facility's
+/// `max_goal_points` is the limit, and a goal that cannot fit it is refused with the count, the
+/// limit and what to change.
 #[test]
 fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() {
     let dir = tempfile::tempdir().unwrap();
@@ -842,26 +846,16 @@ fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() 
         .iter()
         .all(|v| v["row"] != "goal.points"));
 
+    // Every sample a frame (the default): the frames between knots keep the knot tolerance.
     let o = run_in(root, &["robot", "map", "--out", "r1"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&root.join("r1"));
-    assert_eq!(s["pieces"][0]["runnable"], false);
-    let v = s["pieces"][0]["violations"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|v| v["row"] == "goal.points")
-        .cloned()
-        .expect("the goal is too long");
-    assert_eq!(v["value"].as_f64(), Some((n + 2) as f64));
-    assert_eq!(v["limit"].as_f64(), Some(200.0));
-    assert!(
-        v["text"].as_str().unwrap().contains("point-queue") && v["text"].as_str().unwrap().contains("--every 2"),
-        "{v}"
-    );
-    assert!(root.join("r1/not_runnable/5.2.yaml").is_file() && !root.join("r1/5.2.yaml").exists());
+    assert_eq!(s["pieces"][0]["runnable"], true, "{}", s["pieces"][0]["violations"]);
+    let pts = points_of(&root.join("r1"));
+    println!("--every 1: goals of {pts:?} points for {n} samples");
+    assert!(pts.iter().all(|p| *p <= 200), "{pts:?}");
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1"), "{out}");
+    assert!(out.lines().last().unwrap().starts_with("RUNNABLE: 1 of 1"), "{out}");
 
     // The facility's limit (another driver's): 20 points.
     let fpath = root.join("map/legs/5.2/facility.toml");
@@ -871,12 +865,19 @@ fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() 
     let o = run_in(root, &["robot", "map", "--out", "r20", "--every", "10"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&root.join("r20"));
-    let v = s["pieces"][0]["violations"].as_array().unwrap();
-    assert!(
-        v.iter()
-            .any(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(20.0)),
-        "{v:?}"
-    );
+    assert_eq!(s["pieces"][0]["runnable"], false);
+    let v = s["pieces"][0]["violations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(20.0))
+        .cloned()
+        .expect("the goal is too long");
+    assert!(v["value"].as_f64().unwrap() > 20.0, "{v}");
+    assert!(v["text"].as_str().unwrap().contains("point-queue"), "{v}");
+    assert!(root.join("r20/not_runnable/5.2.yaml").is_file() && !root.join("r20/5.2.yaml").exists());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1"), "{out}");
 }
 
 /// Approach and return that find their way: from the default park, the straight joint-space
