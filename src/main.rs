@@ -1,5 +1,8 @@
 //! `raffaello` command line: parse the flags into typed arguments ([`cli::args::parse`]), run
-//! the command ([`cli::commands::run`]), print the result or the error (exit status 2).
+//! the command ([`cli::commands::run`]), print the result or the error. Exit status: 0 done; 1
+//! the run produced nothing it was asked for (the reason on stderr); 2 bad input or a failure
+//! (the error on stderr); 141 stdout (or stderr) closed by its reader, e.g. `| head` (quiet, as
+//! a process ended by SIGPIPE; [`cli::output`]); 130 interrupted (Ctrl-C, SIGTERM).
 
 use clap::Parser;
 
@@ -25,6 +28,7 @@ fn error_text(e: &anyhow::Error) -> String {
 fn main() {
     let raw = cli::args::Cli::parse_from(cli::values::protect_negative_x(std::env::args_os()));
     raffaello::io::install_signal_cleanup();
+    cli::output::install_pipe_guard();
     // Before any thread starts: the GPU loaders' runtime folder (see `quiet_loader`).
     let runtime_dir = raffaello::explore::gpu::quiet_loader();
     let result = cli::args::parse(raw).and_then(cli::commands::run);
@@ -32,6 +36,13 @@ fn main() {
         let _ = std::fs::remove_dir(d);
     }
     if let Err(e) = result {
+        if cli::output::is_closed(&e) {
+            std::process::exit(cli::output::CLOSED_PIPE_STATUS);
+        }
+        if let Some(why) = cli::output::nothing_produced(&e) {
+            eprintln!("error: nothing produced: {why}");
+            std::process::exit(cli::output::NOTHING_STATUS);
+        }
         eprintln!("error: {}", error_text(&e));
         std::process::exit(2);
     }

@@ -7,6 +7,7 @@ use super::typed::{self, Args, Command, Kin, Table};
 use anyhow::{Context, Result};
 use raffaello::app;
 use raffaello::io::OutputSet;
+use super::output::{out, outln};
 use std::path::Path;
 
 /// The commented default facility, also shipped as `examples/facility.toml`.
@@ -25,8 +26,8 @@ fn next_steps(text: &str) {
     eprintln!("done: {text}");
 }
 
-fn print_json(v: &serde_json::Value) {
-    println!("{}", serde_json::to_string_pretty(v).expect("json"));
+fn print_json(v: &serde_json::Value) -> Result<()> {
+    outln!("{}", serde_json::to_string_pretty(v).expect("json"))
 }
 
 /// Run one parsed command.
@@ -37,20 +38,20 @@ pub fn run(args: Args) -> Result<()> {
         Command::Demo { out, backend } => demo(&out, backend, force),
         Command::Kin(k) => {
             match k {
-                Kin::Fk(q) => print_json(&app::kin_fk(q)),
-                Kin::Ik(pose) => print_json(&app::kin_ik(pose)?),
-                Kin::Jac(q) => print_json(&app::kin_jac(q)),
+                Kin::Fk(q) => print_json(&app::kin_fk(q))?,
+                Kin::Ik(pose) => print_json(&app::kin_ik(pose)?)?,
+                Kin::Jac(q) => print_json(&app::kin_jac(q))?,
             }
             Ok(())
         }
         Command::MissionDemo { out, body } => {
             let (n, e) = app::mission_demo(&out, body)?;
-            println!("wrote {} ({n} samples, {e} injected events)", out.display());
+            outln!("wrote {} ({n} samples, {e} injected events)", out.display())?;
             Ok(())
         }
         Command::MissionExport { mission, out } => {
             let (n, c) = app::mission_export(&mission, &out)?;
-            println!(
+            outln!(
                 "wrote {} ({n} samples{})",
                 out.display(),
                 if c == 0 {
@@ -58,21 +59,21 @@ pub fn run(args: Args) -> Result<()> {
                 } else {
                     format!(", {c} data cut{} as comments", if c == 1 { "" } else { "s" })
                 }
-            );
+            )?;
             Ok(())
         }
         Command::Legs { mission, out } => legs(&mission, &out, force),
         Command::FacilityDefault { commented } => {
             if commented {
-                print!("{}", COMMENTED_FACILITY)
+                out!("{}", COMMENTED_FACILITY)?
             } else {
-                print!("{}", raffaello::facility::Facility::default().to_toml())
+                out!("{}", raffaello::facility::Facility::default().to_toml())?
             }
             Ok(())
         }
         Command::ConstraintsList => {
             for n in raffaello::constraints::names() {
-                println!("{n}");
+                outln!("{n}")?;
             }
             Ok(())
         }
@@ -82,23 +83,23 @@ pub fn run(args: Args) -> Result<()> {
         Command::Frontier(a) => frontier(a, force),
         Command::Map(a) => map(a, force),
         Command::Snapshot { dir, leg, sample } => {
-            print!("{}", app::snapshot(&dir, &leg, sample)?);
+            out!("{}", app::snapshot(&dir, &leg, sample)?)?;
             Ok(())
         }
         Command::ValidateKinematics { out, poses } => {
             let (text, set) = in_output_set(&out, force, |o| Ok(app::validate_kinematics(o, poses)?))?;
             let text = set.final_text(&text);
             set.commit()?;
-            print!("{text}");
+            out!("{text}")?;
             Ok(())
         }
         Command::Table(t) => {
             match t {
-                Table::Scales { a, b } => print!("{}", app::table_scales(&a, &b)?),
+                Table::Scales { a, b } => out!("{}", app::table_scales(&a, &b)?)?,
                 Table::Downsampling { full, downsampled } => {
-                    print!("{}", app::table_downsampling(&full, &downsampled)?)
+                    out!("{}", app::table_downsampling(&full, &downsampled)?)?
                 }
-                Table::Fractions { dirs } => print!("{}", app::table_fractions(&dirs)?),
+                Table::Fractions { dirs } => out!("{}", app::table_fractions(&dirs)?)?,
             }
             Ok(())
         }
@@ -112,11 +113,11 @@ pub fn run(args: Args) -> Result<()> {
         } => {
             let r = raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), &out)?;
             if json {
-                print_json(&serde_json::to_value(&r)?);
+                print_json(&serde_json::to_value(&r)?)?;
                 return Ok(());
             }
             for v in &r {
-                println!(
+                outln!(
                     "{}: {} ({} samples{})",
                     v.leg,
                     v.page.display(),
@@ -125,10 +126,10 @@ pub fn run(args: Args) -> Result<()> {
                         .as_ref()
                         .map(|p| format!(", {} frames in {}", v.embedded_frames, p.display()))
                         .unwrap_or_default()
-                );
+                )?;
             }
             let folders: Vec<String> = r.iter().map(|v| v.leg.clone()).collect();
-            println!("{}", app::pieces_verdict(&map_dir, &folders)?);
+            outln!("{}", app::pieces_verdict(&map_dir, &folders)?)?;
             if let Some(v) = r.first() {
                 next_steps(&format!("open a page in a browser, e.g. {}", v.page.display()));
             }
@@ -153,7 +154,7 @@ pub fn run(args: Args) -> Result<()> {
                 hemisphere: hemisphere.unwrap_or(raffaello::roles::Hemisphere::North),
             });
             let path = raffaello::robot::urdf::write(&fac, mockup.as_ref(), &out)?;
-            println!("wrote {}", path.display());
+            outln!("wrote {}", path.display())?;
             Ok(())
         }
         Command::Relabel {
@@ -173,13 +174,13 @@ pub fn run(args: Args) -> Result<()> {
                 )?)
             })?;
             set.commit()?;
-            print_json(&serde_json::to_value(&s)?);
+            print_json(&serde_json::to_value(&s)?)?;
             Ok(())
         }
         Command::UrdfLeg { map_dir, leg, out } => {
             let names = raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), &out)?;
             for n in names {
-                println!("wrote {}", out.join(n).display());
+                outln!("wrote {}", out.join(n).display())?;
             }
             Ok(())
         }
@@ -191,7 +192,7 @@ fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result
     let (report, set) = in_output_set(out, force, |o| app::demo(o, backend).context("demo failed"))?;
     let report = set.final_text(&report);
     set.commit()?;
-    println!("{report}");
+    outln!("{report}")?;
     next_steps(&format!(
         "outputs in {o}/ (mission.csv, explore/, compare/, map/). Next: a dataset from the mapped legs:\n  raffaello dataset {o}/map --out {o}/dataset --every 10",
         o = out.display()
@@ -203,8 +204,8 @@ fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result
 fn legs(mission: &Path, out: &Path, force: bool) -> Result<()> {
     let (table, set) = in_output_set(out, force, |o| Ok(app::legs(mission, o)?))?;
     set.commit()?;
-    print!("{table}");
-    println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
+    out!("{table}")?;
+    outln!("wrote {}/legs.json and {}/legs.png", out.display(), out.display())?;
     next_steps(&format!(
         "plan the lamp pose and rail of every leg, then map on that plan:\n  raffaello plan {m} --scale 1/2000 --out PLAN\n  \
          raffaello map {m} --scale 1/2000 --plan PLAN/plan.json --out MAP\n  \
@@ -235,9 +236,9 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
     raffaello::io::write_json(&staged.join("solution.json"), &r)?;
     set.commit()?;
     if json {
-        print_json(&serde_json::to_value(&r)?);
+        print_json(&serde_json::to_value(&r)?)?;
     } else {
-        print!("{}", app::map_at_text(&r));
+        out!("{}", app::map_at_text(&r))?;
     }
     let fac = a
         .facility
@@ -305,7 +306,7 @@ fn explore(a: typed::Explore, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    out!("{text}")?;
     next_steps(&hint);
     Ok(())
 }
@@ -330,7 +331,7 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    out!("{text}")?;
     let fac = a
         .facility
         .as_ref()
@@ -360,7 +361,7 @@ fn frontier(a: typed::Frontier, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    out!("{text}")?;
     Ok(())
 }
 
@@ -381,7 +382,7 @@ fn map(a: typed::Map, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    out!("{text}")?;
     let plan_hint = if a.plan.is_none() {
         let fac = a
             .facility
@@ -452,18 +453,18 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         park_note(r);
     }
     if json {
-        print_json(&serde_json::to_value(&s)?);
+        print_json(&serde_json::to_value(&s)?)?;
     } else {
-        println!(
+        outln!(
             "{} frames of {} piece(s) (every {}): {}x{} px",
             s.frames,
             s.legs.len(),
             s.every,
             s.image_size[0],
             s.image_size[1]
-        );
+        )?;
         for l in &s.legs {
-            println!(
+            outln!(
                 "  {:<8} {:>5} frames  pointing error max {}  joint-limit violations {}",
                 l.leg,
                 l.frames,
@@ -471,29 +472,29 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
                     .map(|e| format!("{e:.2} px"))
                     .unwrap_or_else(|| "n/a (target behind the camera)".into()),
                 l.joint_limit_violations.len()
-            );
+            )?;
         }
         if !s.skipped_infeasible.is_empty() {
-            println!(
+            outln!(
                 "skipped (failed the constraint verdict or carry none; --include-infeasible exports them): {}",
                 s.skipped_infeasible.join(", ")
-            );
+            )?;
         }
-        println!(
+        outln!(
             "wrote {}/ (summary.json has every number; --json prints it)",
             a.out.display()
-        );
+        )?;
     }
     let folders: Vec<String> = s.legs.iter().map(|l| l.folder.clone()).collect();
     if json {
         // stdout is the JSON alone.
     } else if folders.is_empty() {
-        println!(
+        outln!(
             "INFEASIBLE: no piece exported; every piece failed the verdict or carries none ({})",
             s.skipped_infeasible.join(", ")
-        );
+        )?;
     } else {
-        println!("{}", app::pieces_verdict(&a.map_dir, &folders)?);
+        outln!("{}", app::pieces_verdict(&a.map_dir, &folders)?)?;
     }
     next_steps(&format!(
         "{} frames in {o}/frames, labels in {o}/labels.json, camera in {o}/camera.json, robot trajectories and jobs in {o}/robot",
@@ -567,10 +568,10 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
         );
     }
     if json {
-        print_json(&serde_json::to_value(&r)?);
+        print_json(&serde_json::to_value(&r)?)?;
     } else {
         for p in &r.pieces {
-            println!(
+            outln!(
                 "{}: {} samples, {:.1} s, {} files{}{}",
                 p.leg,
                 p.samples,
@@ -578,12 +579,12 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
                 p.files.len(),
                 if p.job.is_some() { " (INFORM job)" } else { "" },
                 if p.runnable { "" } else { ", NOT runnable" }
-            );
+            )?;
         }
-        println!("wrote {} per-leg URDFs (ID.urdf) in {}", urdfs.len(), a.out.display());
-        println!("wrote {}/ (summary.json; --json prints it)", a.out.display());
+        outln!("wrote {} per-leg URDFs (ID.urdf) in {}", urdfs.len(), a.out.display())?;
+        outln!("wrote {}/ (summary.json; --json prints it)", a.out.display())?;
         let folders: Vec<String> = r.pieces.iter().map(|p| p.folder.clone()).collect();
-        println!("{}", app::pieces_verdict(&a.map_dir, &folders)?);
+        outln!("{}", app::pieces_verdict(&a.map_dir, &folders)?)?;
     }
     Ok(())
 }
