@@ -151,6 +151,27 @@ pub fn value_text(v: f64) -> String {
     }
 }
 
+/// A row's g value as the surfaces print it (one convention everywhere: `g <= 0` is satisfied):
+/// `g_max -0.0150 m (cage.floor.robot2.payload)`, the sign always written, the unit of the row's
+/// group; an unknown name (no row) prints the value alone.
+pub fn g_max_text(g: f64, row: &str) -> String {
+    let unit = names()
+        .iter()
+        .position(|n| n == row)
+        .map(|i| LAYOUT[group_of(i)].unit)
+        .unwrap_or("");
+    let num = if g == 0.0 || !g.is_finite() || g.abs() >= 5e-4 {
+        format!("{g:+.4}")
+    } else {
+        format!("{g:+.2e}")
+    };
+    match (unit.is_empty(), row.is_empty()) {
+        (_, true) => format!("g_max {num}"),
+        (true, false) => format!("g_max {num} ({row})"),
+        (false, false) => format!("g_max {num} {unit} ({row})"),
+    }
+}
+
 /// Group of row `i`.
 pub fn group_of(i: usize) -> usize {
     GROUP_RANGES

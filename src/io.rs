@@ -197,6 +197,8 @@ pub enum OutputError {
     NotAFile(PathBuf),
     #[error("{}: folder is not empty; pass --force to replace the whole output set", .0.display())]
     NotEmpty(PathBuf),
+    #[error("{}: file exists; pass --force to replace it", .0.display())]
+    FileExists(PathBuf),
     #[error("{}: is the working folder or one above it; give a folder of its own for the output", .0.display())]
     ContainsCwd(PathBuf),
     #[error("{}: another run (pid {pid}) is writing this folder (lock {}; remove it if no such run is active)", target.display(), lock.display())]
@@ -214,6 +216,17 @@ pub fn check_file_target(path: &Path) -> Result<(), OutputError> {
         Ok(m) if !m.is_file() => Err(OutputError::NotAFile(path.to_path_buf())),
         _ => Ok(()),
     }
+}
+
+/// A single output file, protected as an output folder is: a symbolic link or a non-file is
+/// refused ([`check_file_target`]); an existing file is refused unless `force` (the file is then
+/// replaced atomically by the writer, [`write_atomic`]).
+pub fn check_new_file(path: &Path, force: bool) -> Result<(), OutputError> {
+    check_file_target(path)?;
+    if !force && fs::symlink_metadata(path).is_ok() {
+        return Err(OutputError::FileExists(path.to_path_buf()));
+    }
+    Ok(())
 }
 
 fn sibling(target: &Path, suffix: &str) -> PathBuf {

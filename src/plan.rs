@@ -126,7 +126,16 @@ pub struct LegPlan {
     pub screened_fraction: f64,
     pub x: [f64; 3],
     pub cost: f64,
+    /// `-g_max` at `x` (positive: inside every limit); kept for older readers, the surfaces
+    /// print [`LegPlan::g_max`] and [`LegPlan::worst_row`] (one sign convention: g <= 0 holds).
     pub margin: f64,
+    /// The largest row value at `x` over every row and sample (`<= 0`: feasible), in the unit of
+    /// [`LegPlan::worst_row`]'s group (m, rad or rad/s).
+    #[serde(default)]
+    pub g_max: f64,
+    /// The row that gives [`LegPlan::g_max`].
+    #[serde(default)]
+    pub worst_row: String,
     /// Why the leg cannot be mapped with any candidate (empty when it can).
     pub reason: String,
     /// For a leg with no feasible setup: the binding row and whether any DOF can move it
@@ -557,8 +566,8 @@ pub fn plan(
                     " (this row's setup is the assignment's: it moves no lamp for a leg nothing maps)".to_string()
                 };
                 format!(
-                    "no lamp pose and rail position has a cell feasible on every sample; least violation {:.3} ({}) on {} with the rail at {:.2} m{shown}",
-                    -least.margin, least.worst, lamps[lc].name, least.rail
+                    "no lamp pose and rail position has a cell feasible on every sample; least violation {} on {} with the rail at {:.2} m{shown}",
+                    crate::constraints::g_max_text(-least.margin, &least.worst), lamps[lc].name, least.rail
                 )
             };
             LegPlan {
@@ -572,6 +581,8 @@ pub fn plan(
                 x: s.x,
                 cost: s.cost,
                 margin: s.margin,
+                g_max: -s.margin,
+                worst_row: s.worst.clone(),
                 reason,
                 diagnosis,
                 curves: s.curves.clone(),
@@ -721,7 +732,7 @@ pub fn markdown(p: &Plan) -> String {
          Candidates: {} (and {} more dropped for their geometry: outside the cage, on a robot base, or a target range leaving the cage){} \
          x {}; {} (leg, lamp pose, rail) setups screened in {:.1} s \
          (screening {:.1} s, verification {:.1} s).\n\n\
-         | leg | samples | lamp pose | lamp position [m] | rail [m] | screened feasible [%] | x1 [deg] | x3 [-] | cost [-] | margin | reason |\n\
+         | leg | samples | lamp pose | lamp position [m] | rail [m] | screened feasible [%] | x1 [deg] | x3 [-] | cost [-] | g_max (g <= 0 holds) [unit] (row) | reason |\n\
          |---|---|---|---|---|---|---|---|---|---|---|\n",
         p.mission,
         1.0 / p.scale,
@@ -749,7 +760,7 @@ pub fn markdown(p: &Plan) -> String {
     for l in &p.legs {
         let lp = &p.lamps[l.lamp].position;
         s.push_str(&format!(
-            "| {} | {} | {} | ({:.2}, {:.2}, {:.2}) | {:.2} | {:.1} | {:.1} | {:.3} | {:.4} | {:+.4} | {} |\n",
+            "| {} | {} | {} | ({:.2}, {:.2}, {:.2}) | {:.2} | {:.1} | {:.1} | {:.3} | {:.4} | {} | {} |\n",
             l.leg,
             l.samples,
             l.lamp_name,
@@ -761,7 +772,7 @@ pub fn markdown(p: &Plan) -> String {
             l.x[0].to_degrees(),
             l.x[2],
             l.cost,
-            l.margin,
+            crate::constraints::g_max_text(-l.margin, &l.worst_row).trim_start_matches("g_max "),
             if l.reason.is_empty() { "-" } else { &l.reason },
         ));
     }

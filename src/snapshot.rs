@@ -86,8 +86,10 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
     })
 }
 
-/// Render `dir/legs/ID/snapshot_K.png`; returns a text report with the five most critical rows.
-pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> {
+/// Render the snapshot of `dir/legs/ID` at sample `k` into `out/snapshot_ID_K.png` (the mapped
+/// folder is only read); returns a text report with the five most critical rows and, last, the
+/// verdict line of that sample (`FEASIBLE` when every row is `<= 0`).
+pub fn render(dir: &Path, leg: &str, k: usize, out: &Path) -> Result<String, SnapshotError> {
     let ld = dir.join("legs").join(leg);
     let sol_path = ld.join("solution.json");
     let sol = crate::products::SolutionHead::read(&sol_path)?;
@@ -129,10 +131,11 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         row.t
     );
     for &i in order.iter().take(5) {
-        text.push_str(&format!("  {:<40} {:>+10.4}\n", nm[i], g[i]));
+        let unit = crate::constraints::LAYOUT[crate::constraints::group_of(i)].unit;
+        text.push_str(&format!("  {:<40} {:>+10.4} {unit}\n", nm[i], g[i]));
     }
     let caps = Robot::BOTH.map(|r| ev.capsules(r, &robots[r.index()], &scene));
-    let path = ld.join(format!("snapshot_{k}.png"));
+    let path = out.join(format!("snapshot_{leg}_{k}.png"));
     let a = fac.mockup.semi_axes.map(|x| x * scale);
     let title = format!(
         "Digital twin, leg {leg} sample {k}: t = {:.1} s (mission), {:.2} s (facility)",
@@ -148,7 +151,7 @@ pub fn render(dir: &Path, leg: &str, k: usize) -> Result<String, SnapshotError> 
         (true, false) => "the piece fails the verdict on some sample",
     };
     text.push_str(&format!(
-        "{} at sample {k}: worst row {} = {:+.4} {}; {piece}\n",
+        "{}: sample {k} of leg {leg}: worst row {} = {:+.4} {}; {piece}\n",
         if g[w] <= 0.0 { "FEASIBLE" } else { "INFEASIBLE" },
         nm[w],
         g[w],

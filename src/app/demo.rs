@@ -12,13 +12,52 @@ use super::{AppError, LegSetup};
 use crate::explore::Backend;
 use std::path::Path;
 
+/// The file a demo's output set carries so that the next demo knows the folder as its own.
+pub const DEMO_MARKER: &str = ".raffaello-demo";
+
+/// Every name a demo writes at the top of its folder ([`DEMO_MARKER`] included).
+pub const DEMO_ENTRIES: [&str; 9] = [
+    DEMO_MARKER,
+    "mission.csv",
+    "legs.json",
+    "legs.png",
+    "plan",
+    "plan_1_669",
+    "map",
+    "explore",
+    "compare",
+];
+
+/// Whether `out` is a folder holding a previous demo's set and nothing else (its
+/// [`DEMO_MARKER`] and only [`DEMO_ENTRIES`]): the demo replaces such a folder without `--force`.
+/// A folder with any other entry (a file of the user's) is not, and needs `--force`.
+pub fn is_demo_set(out: &Path) -> bool {
+    let Ok(rd) = std::fs::read_dir(out) else {
+        return false;
+    };
+    let names: Vec<String> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.iter().any(|n| n == DEMO_MARKER) && names.iter().all(|n| DEMO_ENTRIES.contains(&n.as_str()))
+}
+
+/// `text` without its verdict lines (`FEASIBLE: ...`, `INFEASIBLE: ...`): the demo ends with
+/// one verdict of its own.
+fn without_verdict(text: &str) -> String {
+    text.lines()
+        .filter(|l| !(l.starts_with("FEASIBLE: ") || l.starts_with("INFEASIBLE: ")))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}
+
 /// `demo`: the built-in Itokawa mission at 1/2000 with the default facility, end to end.
 pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
     let t0 = std::time::Instant::now();
     crate::io::create_dir_all(out)?;
     let mission_path = out.join("mission.csv");
     mission_demo(&mission_path, crate::mission::demo::Body::Itokawa)?;
-    let legs_text = legs(&mission_path, out)?;
+    let (legs_text, _) = legs(&mission_path, None, out)?;
     let lm = load_mission(&mission_path)?;
     let fac = lm.facility(None)?;
     let mut engine = crate::explore::Engine::new(backend)?;
@@ -116,12 +155,18 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
             downsample: Some(60),
             adaptive: None,
             facility: None,
+            body: None,
             plans: vec![],
             map_dir: None,
             out: out.join("compare").join(&longest),
         },
         &[plan.clone(), plan_669],
         &optima,
+    )?;
+    let cmp = without_verdict(&cmp);
+    crate::io::write_atomic(
+        &out.join(DEMO_MARKER),
+        b"raffaello demo output set: a later `raffaello demo` with the same --out replaces this folder\n",
     )?;
     let secs = t0.elapsed().as_secs_f64();
     let summary = write_map_summary(&map_dir, &lm, &fac, scale, &engine, reports, secs)?;

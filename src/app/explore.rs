@@ -25,6 +25,9 @@ pub struct ExploreRequest {
     /// Evaluate adaptively (coarse lattice refined near the boundary and the cost minimum).
     pub adaptive: Option<crate::explore::adaptive::AdaptiveSettings>,
     pub facility: Option<PathBuf>,
+    /// `--body` / `--shape`: the target body of a mission that names none (as for `plan`, so
+    /// that a plan made with `--body` is explored on the same mockup).
+    pub body: Option<crate::mission::body::TargetBody>,
     /// `plan.json` files from `raffaello plan` (one per explored scale): explore on the leg's
     /// planned setup; empty: the facility's own lamp and rail.
     pub plans: Vec<PathBuf>,
@@ -224,7 +227,8 @@ impl From<crate::explore::ExploreError> for RowError {
 /// `explore`: one scale, or several side by side with `--compare-scales`.
 pub fn explore_cmd(req: &ExploreRequest) -> Result<String, AppError> {
     // Issue 16: check the inputs before probing for a GPU (no adapter noise on a bad argument).
-    let lm = load_mission(&req.mission)?;
+    let mut lm = load_mission(&req.mission)?;
+    lm.set_body_flag(req.body.as_ref())?;
     lm.leg(&req.leg)?;
     // The facility the exploration runs on (with the mission's body as its mockup), so that a
     // plan is checked against what `plan` saw.
@@ -255,7 +259,8 @@ pub fn explore_with(
     optima: &[(f64, [f64; 3])],
 ) -> Result<String, AppError> {
     let grid = req.grid;
-    let lm = load_mission(&req.mission)?;
+    let mut lm = load_mission(&req.mission)?;
+    lm.set_body_flag(req.body.as_ref())?;
     let leg = lm.leg(&req.leg)?.clone();
     let fac = lm.facility(req.facility.as_deref())?;
     let info = engine.info();

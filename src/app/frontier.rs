@@ -35,6 +35,56 @@ pub fn frontier_cmd(
     crate::frontier::plot(&out.join("frontier.png"), &f)?;
     let o = out.display();
     Ok(format!(
-        "{md}\nwrote {o}/frontier.json, {o}/frontier.csv, {o}/frontier.md, {o}/frontier.png\n"
+        "{md}\nwrote {o}/frontier.json, {o}/frontier.csv, {o}/frontier.md, {o}/frontier.png\n{}\n",
+        frontier_verdict(&f)
     ))
+}
+
+/// The closing verdict line of `frontier`: FEASIBLE when every leg maps whole on some dL of the
+/// scanned range, else INFEASIBLE naming the legs that map whole at no scanned dL; both give
+/// how many legs map whole at 1/2000 and at 1/669, and the largest dT_min there [facility s per
+/// mission s].
+pub fn frontier_verdict(f: &crate::frontier::Frontier) -> String {
+    let n = f.legs.len();
+    let none: Vec<&str> = f
+        .legs
+        .iter()
+        .filter(|l| l.intervals.is_empty())
+        .map(|l| l.leg.as_str())
+        .collect();
+    let at = |m: f64| {
+        let whole = f
+            .legs
+            .iter()
+            .filter(|l| l.scan.iter().any(|p| (p.scale / m - 1.0).abs() < 1e-12 && p.feasible))
+            .count();
+        let dt = f
+            .legs
+            .iter()
+            .flat_map(|l| l.time.iter())
+            .filter(|t| (t.scale / m - 1.0).abs() < 1e-12)
+            .map(|t| t.dt_min)
+            .fold(f64::NAN, f64::max);
+        let dt = if dt.is_nan() {
+            String::new()
+        } else {
+            format!(", largest dT_min {dt:.3e} facility s per mission s")
+        };
+        format!("{whole} of {n} legs map whole at {}{dt}", super::scale_label(m))
+    };
+    let marks = format!("{}; {}", at(1.0 / 2000.0), at(1.0 / 669.0));
+    let range = format!(
+        "{}..{}",
+        super::scale_label(f.settings.from),
+        super::scale_label(f.settings.to)
+    );
+    if none.is_empty() {
+        format!("FEASIBLE: every one of the {n} legs maps whole on some dL in {range}; {marks}")
+    } else {
+        format!(
+            "INFEASIBLE: {} of {n} legs map whole at no dL in {range} ({}); {marks}",
+            none.len(),
+            none.join(", ")
+        )
+    }
 }

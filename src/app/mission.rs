@@ -159,13 +159,47 @@ pub fn mission_export(mission: &Path, out: &Path) -> Result<(usize, usize), AppE
 }
 
 /// `legs`: segment a mission, write `legs.json` and `legs.png` into `out`; returns the table.
-pub fn legs(mission: &Path, out: &Path) -> Result<String, AppError> {
-    let lm = load_mission(mission)?;
+/// `body` is the `--body` / `--shape` of a mission that names none. Returns the table and the
+/// closing verdict line ([`legs_verdict`]).
+pub fn legs(mission: &Path, body: Option<&TargetBody>, out: &Path) -> Result<(String, String), AppError> {
+    let mut lm = load_mission(mission)?;
+    lm.set_body_flag(body)?;
     crate::io::create_dir_all(out)?;
     // Every leg, the unmappable ones included (they carry their reason).
     let mut all: Vec<Leg> = lm.legs.iter().chain(&lm.unmappable).cloned().collect();
     all.sort_by_key(|l| l.start);
     crate::mission::write_legs_json(&out.join("legs.json"), &lm.mission, &all)?;
     crate::mission::plot::legs_png(&lm.mission, &all, &out.join("legs.png"))?;
-    Ok(crate::mission::legs_table(&all, &lm.mission))
+    Ok((crate::mission::legs_table(&all, &lm.mission), legs_verdict(&all)))
+}
+
+/// The closing line of `legs`: `LEGS: n legs, m long enough to map`, with the cuts that made
+/// them and the legs too short to map, by id.
+pub fn legs_verdict(all: &[Leg]) -> String {
+    use crate::mission::legs::LegEnd;
+    let count = |e: LegEnd| all.iter().filter(|l| l.ended_by == e).count();
+    let short: Vec<&str> = all.iter().filter(|l| !l.mappable()).map(|l| l.id.as_str()).collect();
+    let mappable = all.len() - short.len();
+    let mut cuts = vec![
+        format!("{} manoeuvre(s)", count(LegEnd::Manoeuvre)),
+        format!("{} hemisphere change(s)", count(LegEnd::HemisphereChange)),
+    ];
+    let gaps = count(LegEnd::SegmentGap) + count(LegEnd::DataGap);
+    if gaps > 0 {
+        cuts.push(format!("{gaps} data gap(s)"));
+    }
+    let short_text = if short.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; too short to map (fewer than {} samples): {}",
+            crate::mission::legs::MIN_LEG_SAMPLES,
+            short.join(", ")
+        )
+    };
+    format!(
+        "LEGS: {} legs, {mappable} long enough to map; cut at {}{short_text}",
+        all.len(),
+        cuts.join(", ")
+    )
 }

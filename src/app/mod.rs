@@ -185,8 +185,9 @@ pub fn load_facility(path: Option<&Path>) -> Result<Facility, AppError> {
 }
 
 /// `snapshot`: render the digital twin of a mapped leg at one sample.
-pub fn snapshot(dir: &Path, leg: &str, sample: usize) -> Result<String, AppError> {
-    Ok(crate::snapshot::render(dir, leg, sample)?)
+pub fn snapshot(dir: &Path, leg: &str, sample: usize, out: &Path) -> Result<String, AppError> {
+    crate::io::create_dir_all(out)?;
+    Ok(crate::snapshot::render(dir, leg, sample, out)?)
 }
 
 /// One leg's setup, built once and passed through explore, refine, map, validate and export:

@@ -70,7 +70,13 @@ pub fn plan_verdict(p: &crate::plan::Plan) -> String {
                 .legs
                 .iter()
                 .min_by(|a, b| a.margin.total_cmp(&b.margin))
-                .map(|l| format!("; least margin {:.4} (leg {}, its worst row's unit)", l.margin, l.leg))
+                .map(|l| {
+                    format!(
+                        "; closest to a limit: leg {}, {}",
+                        l.leg,
+                        crate::constraints::g_max_text(-l.margin, &l.worst_row)
+                    )
+                })
                 .unwrap_or_default();
             format!(
                 "FEASIBLE: all {} legs have a setup feasible on every sample at {at}{least}",

@@ -27,8 +27,9 @@ pub struct Cli {
     /// Replace a non-empty output folder (the whole set is replaced, never mixed).
     #[arg(long, global = true)]
     force: bool,
-    /// Print the command's machine-readable report (JSON) on stdout instead of the short human
-    /// summary (dataset, robot, map-at, view).
+    /// Print the command's machine-readable report (JSON) as the whole of stdout instead of the
+    /// human summary and verdict line (which go to stderr); refused by the commands whose
+    /// output is CSV, TOML, Markdown, PNG or URDF (demo, mission, facility, table, snapshot, urdf).
     #[arg(long, global = true)]
     json: bool,
 }
@@ -59,6 +60,13 @@ enum Cmd {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
         #[arg(value_parser = mission_file)]
         mission: PathBuf,
+        /// Target body of a mission that names none (the camera inside it is refused as a units
+        /// error): itokawa, bennu, semi-axes "A B C" [m] or an OBJ path (a mission file's own `body` / `# body:` wins; a different one is an error).
+        #[arg(long)]
+        body: Option<String>,
+        /// OBJ shape model of the target (its semi-axes from the model unless --body gives them).
+        #[arg(long, value_parser = existing_file)]
+        shape: Option<PathBuf>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -143,6 +151,13 @@ enum Cmd {
         /// mapped leg's own `legs/ID/facility.toml` explores on that leg's setup.
         #[arg(long, value_parser = existing_file)]
         facility: Option<PathBuf>,
+        /// Target body of a mission that names none: itokawa, bennu, semi-axes "A B C" [m] or an
+        /// OBJ path (a mission file's own `body` / `# body:` wins; a different one is an error).
+        #[arg(long)]
+        body: Option<String>,
+        /// OBJ shape model of the target (its semi-axes from the model unless --body gives them).
+        #[arg(long, value_parser = existing_file)]
+        shape: Option<PathBuf>,
         /// A plan.json from `raffaello plan`: explore on the leg's planned lamp pose and rail (as
         /// `map --plan` maps it). With --compare-scales, one --plan per scale.
         #[arg(long, value_parser = existing_file)]
@@ -275,6 +290,9 @@ enum Cmd {
         /// Sample index within the leg [0-based].
         #[arg(long)]
         sample: usize,
+        /// Output folder: snapshot_ID_K.png (the mapped folder is only read).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// FK(IK) on random poses and the thesis' IVK integration check.
     ValidateKinematics {
@@ -523,7 +541,16 @@ pub fn parse(cli: Cli) -> Result<Args> {
         Cmd::Mission {
             cmd: MissionCmd::Export { mission, out },
         } => Command::MissionExport { mission, out },
-        Cmd::Legs { mission, out } => Command::Legs { mission, out },
+        Cmd::Legs {
+            mission,
+            body,
+            shape,
+            out,
+        } => Command::Legs {
+            mission,
+            body: body_flags(body.as_deref(), shape.as_deref())?,
+            out,
+        },
         Cmd::Facility {
             cmd: FacilityCmd::Default { commented },
         } => Command::FacilityDefault { commented },
@@ -565,6 +592,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             compare_scales,
             adaptive,
             facility,
+            body,
+            shape,
             plan,
             map,
             out,
@@ -582,6 +611,7 @@ pub fn parse(cli: Cli) -> Result<Args> {
                 downsample,
                 adaptive,
                 facility,
+                body: body_flags(body.as_deref(), shape.as_deref())?,
                 plans: plan,
                 map_dir: map,
                 out,
@@ -656,7 +686,7 @@ pub fn parse(cli: Cli) -> Result<Args> {
             body: body_flags(body.as_deref(), shape.as_deref())?,
             out,
         }),
-        Cmd::Snapshot { dir, leg, sample } => Command::Snapshot { dir, leg, sample },
+        Cmd::Snapshot { dir, leg, sample, out } => Command::Snapshot { dir, leg, sample, out },
         Cmd::ValidateKinematics { out, poses } => {
             if !(1..=MAX_POSES).contains(&poses) {
                 anyhow::bail!("--poses: {poses} must lie in 1..={MAX_POSES}");
@@ -743,6 +773,11 @@ pub fn parse(cli: Cli) -> Result<Args> {
             },
         },
     };
+    if cli.json {
+        if let Some(why) = command.json_refusal() {
+            anyhow::bail!("--json has no meaning here: {why}; run it without --json");
+        }
+    }
     Ok(Args {
         force: cli.force,
         json: cli.json,

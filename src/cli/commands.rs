@@ -30,6 +30,26 @@ fn print_json(v: &serde_json::Value) -> Result<()> {
     outln!("{}", serde_json::to_string_pretty(v).expect("json"))
 }
 
+/// `--json`: the JSON report a command wrote (`path`, in its committed output folder) as the
+/// whole of stdout.
+fn print_json_file(path: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the report", path.display()))?;
+    out!("{}", if text.ends_with('\n') { text } else { text + "\n" })
+}
+
+/// The human text of a command, or with `--json` its JSON report (`report`) as stdout and the
+/// text's closing verdict line on stderr (stdout stays parseable).
+fn print_text_or_json(text: &str, json: bool, report: &Path) -> Result<()> {
+    if !json {
+        return out!("{text}");
+    }
+    print_json_file(report)?;
+    if let Some(v) = text.lines().rev().find(|l| !l.trim().is_empty()) {
+        eprintln!("{v}");
+    }
+    Ok(())
+}
+
 /// Run one parsed command.
 pub fn run(args: Args) -> Result<()> {
     let force = args.force;
@@ -45,11 +65,16 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         }
         Command::MissionDemo { out, body } => {
+            raffaello::io::check_new_file(&out, force)?;
             let (n, e) = app::mission_demo(&out, body)?;
-            outln!("wrote {} ({n} samples, {e} injected events)", out.display())?;
+            outln!(
+                "wrote {} ({n} samples; {e} injected events: the manoeuvres and equator crossings the generator put in, where `legs` cuts)",
+                out.display()
+            )?;
             Ok(())
         }
         Command::MissionExport { mission, out } => {
+            raffaello::io::check_new_file(&out, force)?;
             let (n, c) = app::mission_export(&mission, &out)?;
             outln!(
                 "wrote {} ({n} samples{})",
@@ -62,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
             )?;
             Ok(())
         }
-        Command::Legs { mission, out } => legs(&mission, &out, force),
+        Command::Legs { mission, body, out } => legs(&mission, body.as_ref(), &out, force, json),
         Command::FacilityDefault { commented } => {
             if commented {
                 out!("{}", COMMENTED_FACILITY)?
@@ -72,24 +97,38 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         }
         Command::ConstraintsList => {
-            for n in raffaello::constraints::names() {
+            let names = raffaello::constraints::names();
+            if json {
+                let rows: Vec<serde_json::Value> = names
+                    .iter()
+                    .map(|n| serde_json::json!({"name": n, "unit": app::row_unit(n)}))
+                    .collect();
+                return print_json(&serde_json::Value::Array(rows));
+            }
+            for n in names {
                 outln!("{n}")?;
             }
             Ok(())
         }
         Command::MapAt(a) => map_at(a, force, json),
-        Command::Explore(a) => explore(a, force),
-        Command::Plan(a) => plan(a, force),
-        Command::Frontier(a) => frontier(a, force),
-        Command::Map(a) => map(a, force),
-        Command::Snapshot { dir, leg, sample } => {
-            out!("{}", app::snapshot(&dir, &leg, sample)?)?;
+        Command::Explore(a) => explore(a, force, json),
+        Command::Plan(a) => plan(a, force, json),
+        Command::Frontier(a) => frontier(a, force, json),
+        Command::Map(a) => map(a, force, json),
+        Command::Snapshot { dir, leg, sample, out } => {
+            let (text, set) = in_output_set(&out, force, |o| Ok(app::snapshot(&dir, &leg, sample, o)?))?;
+            let text = set.final_text(&text);
+            set.commit()?;
+            out!("{text}")?;
             Ok(())
         }
         Command::ValidateKinematics { out, poses } => {
             let (text, set) = in_output_set(&out, force, |o| Ok(app::validate_kinematics(o, poses)?))?;
             let text = set.final_text(&text);
             set.commit()?;
+            if json {
+                return print_json_file(&out.join("kinematics.json"));
+            }
             out!("{text}")?;
             Ok(())
         }
@@ -111,7 +150,16 @@ pub fn run(args: Args) -> Result<()> {
             leg,
             dataset,
         } => {
-            let r = raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), &out)?;
+            let (mut r, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), o)?)
+            })?;
+            for v in &mut r {
+                v.page = set.final_path(&v.page);
+                for p in [&mut v.replay_png, &mut v.replay_mp4].into_iter().flatten() {
+                    *p = set.final_path(p);
+                }
+            }
+            set.commit()?;
             if json {
                 print_json(&serde_json::to_value(&r)?)?;
                 return Ok(());
@@ -153,7 +201,11 @@ pub fn run(args: Args) -> Result<()> {
                 scale,
                 hemisphere: hemisphere.unwrap_or(raffaello::roles::Hemisphere::North),
             });
-            let path = raffaello::robot::urdf::write(&fac, mockup.as_ref(), &out)?;
+            let (path, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::robot::urdf::write(&fac, mockup.as_ref(), o)?)
+            })?;
+            let path = set.final_path(&path);
+            set.commit()?;
             outln!("wrote {}", path.display())?;
             Ok(())
         }
@@ -178,7 +230,10 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         }
         Command::UrdfLeg { map_dir, leg, out } => {
-            let names = raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), &out)?;
+            let (names, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), o)?)
+            })?;
+            set.commit()?;
             for n in names {
                 outln!("wrote {}", out.join(n).display())?;
             }
@@ -187,9 +242,12 @@ pub fn run(args: Args) -> Result<()> {
     }
 }
 
-/// `demo`: the whole chain on the built-in mission.
+/// `demo`: the whole chain on the built-in mission. A folder that holds a previous demo's set
+/// and nothing else ([`app::demo::is_demo_set`]) is replaced without `--force`, so the first
+/// command of the README runs twice in a row; any other non-empty folder needs `--force`.
 fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result<()> {
-    let (report, set) = in_output_set(out, force, |o| app::demo(o, backend).context("demo failed"))?;
+    let replace = force || app::demo::is_demo_set(out);
+    let (report, set) = in_output_set(out, replace, |o| app::demo(o, backend).context("demo failed"))?;
     let report = set.final_text(&report);
     set.commit()?;
     outln!("{report}")?;
@@ -200,12 +258,21 @@ fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result
     Ok(())
 }
 
-/// `legs`: the leg table, `legs.json` and `legs.png`.
-fn legs(mission: &Path, out: &Path, force: bool) -> Result<()> {
-    let (table, set) = in_output_set(out, force, |o| Ok(app::legs(mission, o)?))?;
+/// `legs`: the leg table, `legs.json` and `legs.png`, and the verdict line (`LEGS: ...`).
+fn legs(
+    mission: &Path,
+    body: Option<&raffaello::mission::body::TargetBody>,
+    out: &Path,
+    force: bool,
+    json: bool,
+) -> Result<()> {
+    let ((table, verdict), set) = in_output_set(out, force, |o| Ok(app::legs(mission, body, o)?))?;
     set.commit()?;
-    out!("{table}")?;
-    outln!("wrote {}/legs.json and {}/legs.png", out.display(), out.display())?;
+    let text = format!(
+        "{table}wrote {o}/legs.json and {o}/legs.png\n{verdict}\n",
+        o = out.display()
+    );
+    print_text_or_json(&text, json, &out.join("legs.json"))?;
     next_steps(&format!(
         "plan the lamp pose and rail of every leg, then map on that plan:\n  raffaello plan {m} --scale 1/2000 --out PLAN\n  \
          raffaello map {m} --scale 1/2000 --plan PLAN/plan.json --out MAP\n  \
@@ -267,7 +334,7 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
 }
 
 /// `explore`: one scale or several side by side.
-fn explore(a: typed::Explore, force: bool) -> Result<()> {
+fn explore(a: typed::Explore, force: bool, json: bool) -> Result<()> {
     let fac = a
         .facility
         .as_ref()
@@ -298,6 +365,7 @@ fn explore(a: typed::Explore, force: bool) -> Result<()> {
             downsample: a.downsample,
             adaptive: a.adaptive.then(raffaello::explore::adaptive::AdaptiveSettings::default),
             facility: a.facility,
+            body: a.body,
             plans: a.plans,
             map_dir: a.map_dir,
             out: o.to_path_buf(),
@@ -306,13 +374,18 @@ fn explore(a: typed::Explore, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    out!("{text}")?;
+    let report = if out.join("compare_scales.json").exists() {
+        out.join("compare_scales.json")
+    } else {
+        out.join("summary.json")
+    };
+    print_text_or_json(&text, json, &report)?;
     next_steps(&hint);
     Ok(())
 }
 
 /// `plan`: lamp pose and rail position per leg.
-fn plan(a: typed::Plan, force: bool) -> Result<()> {
+fn plan(a: typed::Plan, force: bool, json: bool) -> Result<()> {
     let (text, set) = in_output_set(&a.out, force, |o| {
         Ok(app::plan_cmd(
             &a.mission,
@@ -331,7 +404,7 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    out!("{text}")?;
+    print_text_or_json(&text, json, &a.out.join("plan.json"))?;
     let fac = a
         .facility
         .as_ref()
@@ -347,7 +420,7 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
 }
 
 /// `frontier`: each leg's scale and time frontier.
-fn frontier(a: typed::Frontier, force: bool) -> Result<()> {
+fn frontier(a: typed::Frontier, force: bool, json: bool) -> Result<()> {
     a.settings.validate()?;
     let (text, set) = in_output_set(&a.out, force, |o| {
         Ok(app::frontier_cmd(
@@ -361,12 +434,16 @@ fn frontier(a: typed::Frontier, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    out!("{text}")?;
+    print_text_or_json(&text, json, &a.out.join("frontier.json"))?;
+    next_steps(&format!(
+        "frontier in {o}/ (frontier.md, frontier.png, frontier.csv, frontier.json)",
+        o = a.out.display()
+    ));
     Ok(())
 }
 
 /// `map`: every leg (explore, seed, refine, slice, validate).
-fn map(a: typed::Map, force: bool) -> Result<()> {
+fn map(a: typed::Map, force: bool, json: bool) -> Result<()> {
     let (text, set) = in_output_set(&a.out, force, |o| {
         Ok(app::map_cmd(
             &a.mission,
@@ -382,7 +459,7 @@ fn map(a: typed::Map, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    out!("{text}")?;
+    print_text_or_json(&text, json, &a.out.join("summary.json"))?;
     let plan_hint = if a.plan.is_none() {
         let fac = a
             .facility

@@ -36,6 +36,8 @@ pub enum Command {
     },
     Legs {
         mission: PathBuf,
+        /// `--body` / `--shape`.
+        body: Option<raffaello::mission::body::TargetBody>,
         out: PathBuf,
     },
     FacilityDefault {
@@ -51,6 +53,7 @@ pub enum Command {
         dir: PathBuf,
         leg: String,
         sample: usize,
+        out: PathBuf,
     },
     ValidateKinematics {
         out: PathBuf,
@@ -122,6 +125,8 @@ pub struct Explore {
     pub downsample: Option<usize>,
     pub adaptive: bool,
     pub facility: Option<PathBuf>,
+    /// `--body` / `--shape`.
+    pub body: Option<raffaello::mission::body::TargetBody>,
     /// `--plan` files (one per scale): explore on the planned setup.
     pub plans: Vec<PathBuf>,
     /// `--map`: mark the leg's mapped optima.
@@ -202,4 +207,37 @@ pub struct Robot {
     pub ros1: bool,
     /// Write violating pieces as runnable all the same.
     pub export_violating: bool,
+}
+
+impl Command {
+    /// Why `--json` has no meaning for this command (its output is a CSV, TOML, Markdown, PNG
+    /// or URDF file, or a whole folder of them); `None` where `--json` prints the command's
+    /// report (the JSON file it wrote, or its JSON summary) as the whole of stdout.
+    pub fn json_refusal(&self) -> Option<&'static str> {
+        match self {
+            Command::Demo { .. } => Some(
+                "`demo` writes a folder of products; their JSON reports are OUT/map/summary.json, OUT/plan/plan.json and OUT/explore/ID/summary.json",
+            ),
+            Command::MissionDemo { .. } | Command::MissionExport { .. } => {
+                Some("`mission demo` and `mission export` write a mission CSV")
+            }
+            Command::FacilityDefault { .. } => Some("`facility default` prints the facility as TOML"),
+            Command::Table(_) => Some("`table` prints a Markdown table"),
+            Command::Snapshot { .. } => Some("`snapshot` draws a PNG and lists five rows"),
+            Command::Urdf { .. } | Command::UrdfLeg { .. } => Some("`urdf` writes URDF files"),
+            Command::Kin(_)
+            | Command::ConstraintsList
+            | Command::Legs { .. }
+            | Command::MapAt(_)
+            | Command::Explore(_)
+            | Command::Plan(_)
+            | Command::Frontier(_)
+            | Command::Map(_)
+            | Command::ValidateKinematics { .. }
+            | Command::Dataset(_)
+            | Command::Robot(_)
+            | Command::View { .. }
+            | Command::Relabel { .. } => None,
+        }
+    }
 }
