@@ -117,7 +117,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
             &dir,
         )?;
         explore_lines.push_str(&format!(
-            "  leg {:<5} feasible fraction {:>5.1} %  ({})\n",
+            "  leg {:<5} feasible fraction of the grid {:>5.1} %  ({})\n",
             leg.id,
             100.0 * s.feasible_fraction,
             marks.setup
@@ -176,7 +176,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         "raffaello demo — custom mission around 25143 Itokawa at 1/2000, default facility (assumed)\n\n\
          Legs:\n{legs_text}\nSetup plan (lamp pose and rail per leg):\n{plan_line}\n\
          Mapping (seed, SQP, slicer, continuity IK, validation) on the planned setups:\n{}\n\
-         Explorer ({}) on the planned setups (red dot: the mapped optimum), feasible fraction of each leg's (x1, x3) plane at x2 = 0:\n{explore_lines}\n\
+         Explorer ({}) on the planned setups (red dot: the mapped optimum), feasible fraction of each leg's grid (72 x 1 x 33 cells: the one x2 = 0 slice, so the grid's fraction is the slice's):\n{explore_lines}\n\
          Scale comparison on leg {longest}, each scale on its own planned setup:\n{cmp}\n\
          {} legs -> {} mapped pieces, {} feasible on every sample; {legs_mapped} of {} legs mapped whole; {} lamp move(s). Total {:.1} s.\n\n\
          Where everything is:\n  {}/mission.csv            the mission\n  {}/legs.json, legs.png    segmentation (fig. 2)\n  \

@@ -314,7 +314,7 @@ pub fn explore_with(
             None => None,
         };
         text.push_str(&format!(
-            "leg {} at {} ({}): {} cells x {} samples in {:.2} s; feasible fraction {:.2} % ({} cells)\n",
+            "leg {} at {} ({}): {} cells x {} samples in {:.2} s; feasible fraction of the grid {:.2} % ({} of {} cells, every x2 slice)\n",
             s.leg,
             s.scale_label,
             marks.setup,
@@ -322,7 +322,8 @@ pub fn explore_with(
             s.samples_used,
             s.seconds,
             100.0 * s.feasible_fraction,
-            s.feasible_cells
+            s.feasible_cells,
+            s.cells
         ));
         if let Some(a) = &s.adaptive {
             text.push_str(&format!(
@@ -390,7 +391,7 @@ pub fn explore_with(
         let path = req.out.join("compare_scales.png");
         let title = results
             .iter()
-            .map(|(s, _, _, _)| format!("{}: {:.1} % feasible", s.scale_label, 100.0 * s.feasible_fraction))
+            .map(|(s, _, _, _)| format!("{}: feasible fraction of the grid {:.1} %", s.scale_label, 100.0 * s.feasible_fraction))
             .collect::<Vec<_>>()
             .join("   vs   ");
         let setups = if results.iter().all(|(_, _, planned, _)| *planned) {

@@ -20,7 +20,11 @@ pub struct LoadedMission {
 }
 
 /// Load and segment a mission file; short legs go to [`LoadedMission::unmappable`]. The
-/// reader's notes (dropped duplicates, gaps, the time scale, warnings) go to stderr.
+/// reader's notes (dropped duplicates, gaps, the time scale, warnings) go to stderr. The units
+/// and geometry check ([`crate::mission::sanity`]) runs first: a camera inside the body the
+/// mission names is an error; ranges, speeds or velocities no proximity mission has are
+/// warnings on stderr. [`LoadedMission::set_body_flag`] repeats the body check for a
+/// `--body` / `--shape` body, [`LoadedMission::facility`] the rest against the facility.
 pub fn load_mission(path: &Path) -> Result<LoadedMission, AppError> {
     let mission = crate::mission::load(path)?;
     for n in &mission.notes {
@@ -29,23 +33,104 @@ pub fn load_mission(path: &Path) -> Result<LoadedMission, AppError> {
     let (legs, unmappable) = segment(&mission, &SegmentConfig::default())
         .into_iter()
         .partition(|l| l.mappable());
-    Ok(LoadedMission {
+    let lm = LoadedMission {
         path: path.to_path_buf(),
         mission,
         legs,
         unmappable,
-    })
+    };
+    if lm.mission.body.is_some() {
+        lm.check_body()?;
+    }
+    let s = &lm.mission.samples;
+    let findings = crate::mission::sanity::ranges_and_speeds(s, true)
+        .into_iter()
+        .chain(crate::mission::sanity::velocity_consistency(s));
+    for f in findings {
+        lm.report(&f)?;
+    }
+    Ok(lm)
+}
+
+/// Print `text` once per process on stderr (a mission loaded twice warns once).
+fn warn_once(text: String) {
+    static SEEN: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    if let Ok(mut seen) = SEEN.lock() {
+        if seen.contains(&text) {
+            return;
+        }
+        eprintln!("{text}");
+        seen.push(text);
+    }
 }
 
 impl LoadedMission {
+    /// A units finding: an error as [`crate::mission::MissionError::Units`] (with the sample's
+    /// line in a CSV), a warning printed once on stderr.
+    fn report(&self, f: &crate::mission::sanity::Finding) -> Result<(), AppError> {
+        let line = self
+            .path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+            .then(|| std::fs::read_to_string(&self.path).ok())
+            .flatten()
+            .and_then(|t| crate::mission::csv::sample_lines(&t).get(f.sample).copied());
+        let at = match line {
+            Some(l) => format!("{}:{l}", self.path.display()),
+            None => self.path.display().to_string(),
+        };
+        match f.severity {
+            crate::mission::sanity::Severity::Error => Err(crate::mission::MissionError::Units {
+                path: self.path.clone(),
+                line,
+                field: f.field.into(),
+                message: f.message.clone(),
+            }
+            .into()),
+            crate::mission::sanity::Severity::Warning => {
+                warn_once(format!("warning: {at}: field `{}`: {}", f.field, f.message));
+                Ok(())
+            }
+        }
+    }
+
+    /// The camera against the mission's body (an error when inside it), or, for a mission
+    /// that names none, the ranges alone (a warning when all are tiny).
+    fn check_body(&self) -> Result<(), AppError> {
+        let s = &self.mission.samples;
+        match &self.mission.body {
+            Some(b) => match crate::mission::sanity::inside_body(s, b.semi_axes, &b.name, true) {
+                Some(f) => self.report(&f),
+                None => Ok(()),
+            },
+            None => {
+                for f in crate::mission::sanity::ranges_and_speeds(s, false)
+                    .into_iter()
+                    .filter(|f| f.message.contains("names no body"))
+                {
+                    self.report(&f)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
     /// The body of a `--body` / `--shape` flag for a mission that names none; a mission that
-    /// names another body is an error naming its file (the file is the authority).
+    /// names another body is an error naming its file (the file is the authority). The camera
+    /// is checked against the flag's body as against a named one.
     pub fn set_body_flag(&mut self, flag: Option<&TargetBody>) -> Result<(), AppError> {
-        let Some(f) = flag else { return Ok(()) };
+        let Some(f) = flag else {
+            // No body from the file or a flag: the ranges alone say whether r is in km.
+            return if self.mission.body.is_none() {
+                self.check_body()
+            } else {
+                Ok(())
+            };
+        };
         match &self.mission.body {
             None => {
                 self.mission.body = Some(f.clone());
-                Ok(())
+                self.check_body()
             }
             Some(b) if b == f => Ok(()),
             Some(b) => Err(AppError::BodyConflict {
@@ -60,6 +145,27 @@ impl LoadedMission {
     /// `[mockup]` made the mission's body ([`TargetBody::apply`]). A mission that names no body
     /// keeps the facility's mockup, with a warning; [`Self::body_record`] says "unspecified".
     pub fn facility(&self, path: Option<&Path>) -> Result<Facility, AppError> {
+        let fac = self.facility_unchecked(path)?;
+        let s = &self.mission.samples;
+        if self.mission.body.is_none() {
+            if let Some(f) = crate::mission::sanity::inside_body(s, fac.mockup.semi_axes, &fac.mockup.body, false) {
+                self.report(&f)?;
+            }
+        }
+        let legs: Vec<(String, std::ops::Range<usize>)> =
+            self.legs.iter().map(|l| (l.id.clone(), l.start..l.end)).collect();
+        let a_max = fac.mockup.semi_axes.iter().cloned().fold(0.0, f64::max);
+        let c = &fac.cage;
+        let diagonal = ((c.x[1] - c.x[0]).powi(2) + (c.y[1] - c.y[0]).powi(2) + (c.z[1] - c.z[0]).powi(2)).sqrt();
+        let clearance = fac.margins.robot + fac.camera_mount.body_radius;
+        if let Some(f) = crate::mission::sanity::hopeless_scales(s, &legs, a_max, clearance, diagonal) {
+            self.report(&f)?;
+        }
+        Ok(fac)
+    }
+
+    /// [`Self::facility`] without the scale-window check.
+    fn facility_unchecked(&self, path: Option<&Path>) -> Result<Facility, AppError> {
         let fac = super::load_facility(path)?;
         Ok(match &self.mission.body {
             Some(b) => {

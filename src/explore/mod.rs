@@ -230,7 +230,7 @@ impl Exploration {
         };
         let dom = HeatmapPanel {
             title: format!(
-                "{label}: feasible domain at x2 = {x2:.4} rad/s ({:.1} % of the slice{evaluated_note})",
+                "{label}: feasible domain at x2 = {x2:.4} rad/s (feasible fraction of this x2 slice {:.1} %{evaluated_note})",
                 100.0 * feasible
             ),
             x_label: "x1 [deg]".into(),

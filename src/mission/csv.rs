@@ -107,6 +107,25 @@ pub fn parse(text: &str, path: &Path, name: &str) -> Result<Mission, MissionErro
     Ok(m)
 }
 
+/// The 1-based line of every sample of a mission CSV text, as [`parse`] reads them (comments and
+/// blank lines skipped, the first other line the header), for messages about a sample.
+pub fn sample_lines(text: &str) -> Vec<usize> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut header_seen = false;
+    let mut lines = Vec::new();
+    for (i, raw) in super::text_lines(text).enumerate() {
+        let t = raw.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        if header_seen {
+            lines.push(i + 1);
+        }
+        header_seen = true;
+    }
+    lines
+}
+
 /// A `# key: value` line: its number and value.
 type Tagged = Option<(usize, String)>;
 

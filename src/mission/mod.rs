@@ -84,6 +84,7 @@ pub mod csv;
 pub mod demo;
 pub mod legs;
 pub mod plot;
+pub mod sanity;
 
 pub use legs::{find_leg, legs_table, segment, write_legs_json, Hemisphere, Leg, LegEnd, SegmentConfig};
 
@@ -226,6 +227,16 @@ pub enum MissionError {
         column: usize,
         /// 0-based byte offset in the file.
         byte: usize,
+    },
+    /// A mission whose units or geometry cannot be right ([`sanity`]: the camera inside the
+    /// target body); the message names the sample and the likely cause.
+    #[error("{}{}: field `{field}`: {message}", path.display(), match line { Some(l) => format!(":{l}"), None => String::new() })]
+    Units {
+        path: PathBuf,
+        /// 1-based line of the sample, when known (CSV).
+        line: Option<usize>,
+        field: String,
+        message: String,
     },
     /// A finite value outside its physical range (sample-level checks, [`check_samples`]).
     #[error("{}{}: field `{field}`: {message}", path.display(), match line { Some(l) => format!(":{l}"), None => format!(" (sample {sample})") })]
