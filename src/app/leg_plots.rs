@@ -169,31 +169,54 @@ pub fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotErr
                 color: c,
                 dashed: true,
             };
-            let pad = 0.04 * (hi - lo);
-            panels.push(LinePanel {
-                title: format!(
-                    "joint {} {kind}: {} to {} {unit}, {:.1} {unit} from a limit",
-                    j + 1,
-                    short(vmin),
-                    short(vmax),
-                    margin
-                ),
-                x_label: "facility time [s]".into(),
-                y_label: format!("{kind} [{unit}]"),
-                series: vec![
-                    Series {
-                        label: format!("q{}", j + 1),
-                        points: tau.iter().copied().zip(values).collect(),
-                        color: 0,
-                        dashed: false,
-                    },
-                    line(lo, 3),
-                    line(hi, 3),
-                    line(mlo, 1),
-                    line(mhi, 1),
-                ],
-                y_axis: YAxis::Linear,
-                y_range: Some((lo.min(vmin) - pad, hi.max(vmax) + pad)),
+            let trace = Series {
+                label: format!("q{}", j + 1),
+                points: tau.iter().copied().zip(values).collect(),
+                color: 0,
+                dashed: false,
+            };
+            panels.push(match quantity {
+                // Angles over the joint's whole range, the limits drawn.
+                Quantity::Angle => {
+                    let pad = 0.04 * (hi - lo);
+                    LinePanel {
+                        title: format!(
+                            "joint {} {kind}: {} to {} {unit}, {:.1} {unit} from a limit",
+                            j + 1,
+                            short(vmin),
+                            short(vmax),
+                            margin
+                        ),
+                        x_label: "facility time [s]".into(),
+                        y_label: format!("{kind} [{unit}]"),
+                        series: vec![trace, line(lo, 3), line(hi, 3), line(mlo, 1), line(mhi, 1)],
+                        y_axis: YAxis::Linear,
+                        y_range: Some((lo.min(vmin) - pad, hi.max(vmax) + pad)),
+                    }
+                }
+                // Speeds are a small fraction of their limits on most legs: the axis follows
+                // the trace (it would be a flat line against +-260 deg/s), the limit and the
+                // fraction of it used are in the title.
+                Quantity::Speed => {
+                    let peak = vmin.abs().max(vmax.abs());
+                    let span = (vmax - vmin).max(1e-3 * peak.max(1e-9));
+                    let pad = 0.1 * span;
+                    LinePanel {
+                        title: format!(
+                            "joint {} {kind}: {}..{} {unit}, peak {} % of {} {unit}",
+                            j + 1,
+                            short(vmin),
+                            short(vmax),
+                            short(100.0 * peak / hi),
+                            short(hi)
+                        ),
+                        x_label: "facility time [s]".into(),
+                        y_label: format!("{kind} [{unit}], fitted axis"),
+                        series: vec![trace],
+                        y_axis: YAxis::Linear,
+                        y_range: Some((vmin - pad, vmax + pad)),
+                    }
+                }
             });
         }
     }
@@ -204,7 +227,7 @@ pub fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotErr
         4,
         3,
         &format!(
-            "Leg {}: robot {} ({}) joint angles and speeds over each joint's whole range: hard limits red dashed, limits less the margins ({m_q} deg, {m_v:.1} deg/s) orange dashed",
+            "Leg {}: robot {} ({}): angles over the whole range (limits red, less {m_q} deg margin orange); speeds on fitted axes (peak as % of the limit; margin {m_v:.1} deg/s)",
             p.leg.id,
             r + 1,
             if r == 0 { "camera" } else { "mockup" }

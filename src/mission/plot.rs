@@ -6,6 +6,9 @@
 //! the legend. plotters draws its second coordinate vertically, so the N axes are passed as
 //! (x_N, z_N, y_N): z_N is up in the figure. A pole with a negative `z_N` (Itokawa's, declination
 //! -66 deg: a retrograde rotator, whose positive pole lies south of the equator of N) points down.
+//! Each leg's id (`1.1`, `1.2`, ...) is written beside its middle sample, and the Sun direction
+//! `s` of the first sample (unit, from the target towards the Sun) is an orange segment from
+//! the centre ending in a dot marked `Sun`, its direction in N given in the legend.
 
 use std::path::Path;
 
@@ -44,7 +47,12 @@ pub fn legs_png(m: &Mission, legs: &[Leg], path: &Path) -> Result<(), PlotError>
     let half = (0..3).map(|j| hi[j] - lo[j]).fold(0.0f64, f64::max).max(1e-3) * 0.55;
     let mid: Vec<f64> = (0..3).map(|j| 0.5 * (lo[j] + hi[j])).collect();
     let range = |j: usize| (mid[j] - half)..(mid[j] + half);
-    let title = format!("{}: {} legs ({} samples)", m.name, legs.len(), km.len());
+    let title = format!(
+        "{}: {} legs ({} samples), camera path in N; labels: leg ids",
+        m.name,
+        legs.len(),
+        km.len()
+    );
 
     render_png(path, (1200, 1000), |root| {
         let mut chart = ChartBuilder::on(&root)
@@ -87,6 +95,29 @@ pub fn legs_png(m: &Mission, legs: &[Leg], path: &Path) -> Result<(), PlotError>
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
             }
         }
+        // Leg ids beside each leg's middle sample.
+        let id_style = TextStyle::from((FONT, 17).into_font()).color(&BLACK);
+        chart.draw_series(legs.iter().filter_map(|leg| {
+            let mid = (leg.start + leg.end.saturating_sub(1)) / 2;
+            km.get(mid)
+                .map(|p| EmptyElement::at(*p) + Text::new(leg.id.clone(), (6, -18), id_style.clone()))
+        }))?;
+        // The Sun direction at the first sample.
+        let sun = m.samples[0].sun.map(|v| if v.abs() < 0.005 { 0.0 } else { v });
+        let orange = RGBColor(230, 120, 0);
+        let sun_tip = (sun.x * 0.3 * half, sun.z * 0.3 * half, sun.y * 0.3 * half);
+        chart
+            .draw_series(LineSeries::new([(0.0, 0.0, 0.0), sun_tip], orange.stroke_width(3)))?
+            .label(format!(
+                "Sun direction s at t0 = ({:.2}, {:.2}, {:.2}) in N",
+                sun.x, sun.y, sun.z
+            ))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], orange.stroke_width(3)));
+        chart.draw_series(std::iter::once(
+            EmptyElement::at(sun_tip)
+                + Circle::new((0, 0), 6, orange.filled())
+                + Text::new("Sun", (8, -8), TextStyle::from((FONT, 20).into_font()).color(&orange)),
+        ))?;
         let cuts: Vec<(f64, f64, f64)> = legs.iter().skip(1).filter_map(|l| km.get(l.start).copied()).collect();
         chart
             .draw_series(

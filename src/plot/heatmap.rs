@@ -145,8 +145,25 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             let (aw, ah) = area.dim_in_pixel();
             let (upper, legend) = area.split_vertically(ah as i32 - 50);
             let (main, bar) = upper.split_horizontally(aw as i32 - 150);
+            // The panel's title on one line, or on two where one would be too small to read.
+            let (lines, size) = title_lines(&panel.title, aw - 150, 18, 15);
+            let cap_h = (size + 6) * lines.len() as u32 + 6;
+            let (cap, main) = main.split_vertically(cap_h);
+            let (cw, _) = cap.dim_in_pixel();
+            let style = TextStyle::from((FONT, size).into_font())
+                .color(&BLACK)
+                .pos(plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Center,
+                    plotters::style::text_anchor::VPos::Top,
+                ));
+            for (k, l) in lines.iter().enumerate() {
+                cap.draw(&Text::new(
+                    l.as_str(),
+                    ((cw / 2) as i32, 6 + k as i32 * (size as i32 + 6)),
+                    style.clone(),
+                ))?;
+            }
             let mut chart = ChartBuilder::on(&main)
-                .caption(&panel.title, (FONT, fit_font(&panel.title, aw - 150, 18)))
                 .margin(16)
                 .x_label_area_size(50)
                 .y_label_area_size(70)

@@ -187,6 +187,36 @@ fn fit_font(text: &str, width: u32, max: u32) -> u32 {
     ((width as f64 * 0.92 / (0.56 * n)).floor() as u32).clamp(10, max)
 }
 
+/// A title broken into at most two lines so that it reads at `min` px or more in `width` px:
+/// one line when [`fit_font`] gives at least `min`, else two, split at the `": "` or `", "`
+/// nearest the middle (or the space nearest it). Returns the lines and their font size.
+fn title_lines(text: &str, width: u32, max: u32, min: u32) -> (Vec<String>, u32) {
+    let one = fit_font(text, width, max);
+    if one >= min {
+        return (vec![text.to_string()], one);
+    }
+    let mid = text.chars().count() / 2;
+    let cut = [": ", ", ", " "]
+        .iter()
+        .find_map(|sep| {
+            text.match_indices(sep)
+                .map(|(i, _)| (i, sep.len()))
+                .min_by_key(|(i, _)| text[..*i].chars().count().abs_diff(mid))
+        });
+    let Some((i, n)) = cut else {
+        return (vec![text.to_string()], one);
+    };
+    let sep = &text[i..i + n];
+    let first = format!("{}{}", &text[..i], sep.trim_end());
+    let second = text[i + n..].to_string();
+    let longest = if first.chars().count() > second.chars().count() {
+        first.clone()
+    } else {
+        second.clone()
+    };
+    (vec![first, second], fit_font(&longest, width, max))
+}
+
 /// One line series.
 #[derive(Debug, Clone)]
 pub struct Series {
