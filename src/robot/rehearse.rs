@@ -593,6 +593,19 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
         color: 3,
         dashed: true,
     };
+    // The axis range of a panel: every solid series and the limit line `limit` (a dashed
+    // series does not set the range by itself, so a limit far from the data would fall off the
+    // axes), padded by 5 %.
+    let with_limit = |series: &[Series], limit: f64| -> Option<(f64, f64)> {
+        let (lo, hi) = series
+            .iter()
+            .filter(|s| !s.dashed)
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .filter(|v| v.is_finite())
+            .fold((limit, limit), |(a, b), v| (a.min(v), b.max(v)));
+        let pad = 0.05 * (hi - lo).max(1e-12);
+        Some((lo - pad, hi + pad))
+    };
     let bounds: Vec<String> = run
         .parts
         .iter()
@@ -611,25 +624,18 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
             })
             .collect();
         series.push(zero(x0, x1));
+        let y_range = with_limit(&series, 0.0);
         LinePanel {
             title,
             x_label: "time from start [s]".into(),
             y_label: format!("g (<= 0 holds) [{shown}]"),
             series,
             y_axis: crate::plot::YAxis::Linear,
-            y_range: None,
+            y_range,
         }
     };
     let deg = 180.0 / std::f64::consts::PI;
-    let panels = vec![
-        unit_panel("m", "m", 1.0, "distance rows: worst per group".into()),
-        unit_panel("rad", "deg", deg, "angle rows: worst per group".into()),
-        unit_panel("rad/s", "deg/s", deg, "joint speed rows: worst per group".into()),
-        LinePanel {
-            title: "peak over the 13 axes, relative to the [motion] limit".into(),
-            x_label: "time from start [s]".into(),
-            y_label: "|value| / limit [-]".into(),
-            series: vec![
+    let ratio_series: Vec<Series> = vec![
                 Series {
                     label: "acceleration".into(),
                     points: binned(&|k| tr.acc_ratio[k]),
@@ -657,9 +663,19 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
                 color: 3,
                 dashed: true,
             }])
-            .collect(),
+            .collect();
+    let ratio_range = with_limit(&ratio_series, 1.0);
+    let panels = vec![
+        unit_panel("m", "m", 1.0, "distance rows: worst per group".into()),
+        unit_panel("rad", "deg", deg, "angle rows: worst per group".into()),
+        unit_panel("rad/s", "deg/s", deg, "joint speed rows: worst per group".into()),
+        LinePanel {
+            title: "peak over the 13 axes, relative to the [motion] limit".into(),
+            x_label: "time from start [s]".into(),
+            y_label: "|value| / limit [-]".into(),
+            series: ratio_series,
             y_axis: crate::plot::YAxis::Linear,
-            y_range: None,
+            y_range: ratio_range,
         },
     ];
     render_lines(
@@ -668,15 +684,15 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
         2,
         2,
         &format!(
-            "controller rehearsal, leg {}: {} at {} Hz ({}); part ends [s]: {}",
+            "Controller rehearsal of leg {}: {} - {} at {} Hz; parts end at [s]: {}",
             r.leg,
+            if r.passed() { "runnable" } else { "NOT RUNNABLE" },
             if r.interpolation.starts_with("quintic") {
                 "quintic"
             } else {
                 "cubic"
             },
             r.rate_hz,
-            if r.passed() { "runnable" } else { "NOT runnable" },
             bounds.join(", ")
         ),
     )
