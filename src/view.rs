@@ -314,10 +314,12 @@ pub fn replay_data(
         .min_by(|x, y| x.1.margin.total_cmp(&y.1.margin))
         .map(|(k, w)| (k, w.clone()))
         .expect("non-empty");
+    // One sign convention on every surface: the row's g = -margin (g <= 0 holds).
+    let g = -worst_piece.1.margin;
     let least = match worst_piece.1.unit {
-        "m" => format!("{:.1} mm", worst_piece.1.margin * 1000.0),
-        "rad" => format!("{:.2} deg", worst_piece.1.margin.to_degrees()),
-        u => format!("{:.4} {u}", worst_piece.1.margin),
+        "m" => format!("{:+.1} mm", g * 1000.0),
+        "rad" => format!("{:+.2} deg", g.to_degrees()),
+        u => format!("{g:+.4} {u}"),
     };
     // The rail per sample when it follows a curve (`rail_samples`; `rail` stays the piece's
     // rail position, where the rail is at park).
@@ -334,7 +336,7 @@ pub fn replay_data(
         None => format!("rail {:.3} m", p.rail),
     };
     let summary = format!(
-        "scale 1/{:.0}, {} samples, {:.1} s facility time, {rail_text}; least margin {least} ({}) at sample {}",
+        "scale 1/{:.0}, {} samples, {:.1} s facility time, {rail_text}; largest g_max {least} ({}) at sample {}",
         1.0 / p.scale,
         p.len(),
         duration,

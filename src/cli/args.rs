@@ -38,7 +38,8 @@ pub struct Cli {
 enum Cmd {
     /// The built-in Itokawa mission at 1/2000 with the default facility, end to end.
     Demo {
-        /// Output folder (created; its files are replaced).
+        /// Output folder (created; a previous demo's folder is replaced whole, so the demo runs
+        /// twice in a row; any other non-empty folder needs --force).
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
         /// Explorer backend: auto (times both on a short probe, keeps the faster), gpu (any wgpu adapter) or cpu.
@@ -60,8 +61,9 @@ enum Cmd {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
         #[arg(value_parser = mission_file)]
         mission: PathBuf,
-        /// Target body of a mission that names none (the camera inside it is refused as a units
-        /// error): itokawa, bennu, semi-axes "A B C" [m] or an OBJ path (a mission file's own `body` / `# body:` wins; a different one is an error).
+        /// Target body of a mission that names none (a camera inside it is refused as a units
+        /// error): itokawa, bennu, semi-axes "A B C" [m] or an OBJ path (a mission file's own
+        /// `body` / `# body:` wins; a different one is an error).
         #[arg(long)]
         body: Option<String>,
         /// OBJ shape model of the target (its semi-axes from the model unless --body gives them).

@@ -578,6 +578,15 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         s.frames,
         o = a.out.display()
     ));
+    if s.frames == 0 {
+        // Nothing the run was asked for: a non-zero exit with the reason (the verdict line
+        // above stays as it is).
+        return Err(super::output::NothingProduced(format!(
+            "dataset: 0 frames written from {} (no piece passed the verdict; --include-infeasible exports the others)",
+            a.map_dir.display()
+        ))
+        .into());
+    }
     Ok(())
 }
 
