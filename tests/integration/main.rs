@@ -20,6 +20,7 @@ mod golden;
 mod kinematics;
 mod mapping;
 mod mission;
+mod newcomer;
 mod optimize;
 mod plan;
 mod rail_curve;

@@ -654,3 +654,121 @@ fn legs_outputs_table_json_and_png() {
         std::fs::copy(&pp, Path::new(&out).join("legs.png")).unwrap();
     }
 }
+
+// ---- The units and geometry check (issue 39, `mission::sanity`). ----
+
+/// The demo mission's first 420 samples (every third) with r and v scaled by `r_factor` and
+/// `v_factor` (1e-3: written in km), naming `body` in a `# body:` line when given.
+fn scaled_mission(dir: &Path, name: &str, r_factor: f64, v_factor: f64, body: Option<&str>) -> PathBuf {
+    let mut m = demo(Body::Itokawa).mission;
+    m.samples = m.samples.into_iter().take(421).step_by(3).collect();
+    for s in &mut m.samples {
+        s.r *= r_factor;
+        s.v *= v_factor;
+    }
+    m.body = body.map(|b| raffaello::mission::body::TargetBody::parse(b, Path::new("")).unwrap());
+    let p = dir.join(name);
+    csv::write(&p, &m).unwrap();
+    p
+}
+
+fn cli(dir: &Path, args: &[&str]) -> std::process::Output {
+    crate::common::run_in(dir, args)
+}
+
+#[test]
+fn a_mission_in_km_is_refused_with_units_and_km() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A Didymos-sized body named in the file, r and v written in km: the camera sits ~2 m from
+    // the centre of a 390 m body.
+    scaled_mission(d, "km.csv", 1e-3, 1e-3, Some("didymos 390 390 305"));
+    let out = cli(d, &["legs", "km.csv", "--out", "legs"]);
+    assert_eq!(out.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("km.csv:5: field `r`: sample 0"), "names the file, line, field, sample: {e}");
+    assert!(e.contains("inside the target body didymos"), "{e}");
+    assert!(e.contains("units") && e.contains("km"), "{e}");
+    assert!(!d.join("legs").exists(), "nothing written");
+    // The same file without a body line, with the body from --body: refused the same way, and
+    // by every command that reads a mission (plan here).
+    scaled_mission(d, "km_nobody.csv", 1e-3, 1e-3, None);
+    for args in [
+        &["legs", "km_nobody.csv", "--body", "didymos 390 390 305", "--out", "l2"][..],
+        &["plan", "km_nobody.csv", "--body", "didymos 390 390 305", "--out", "p2"][..],
+    ] {
+        let out = cli(d, args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains("inside the target body didymos") && e.contains("km"), "{e}");
+    }
+    // Without any body: a warning that every range is tiny and r may be in km.
+    let out = cli(d, &["legs", "km_nobody.csv", "--out", "l3"]);
+    assert!(out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("warning") && e.contains("below 50 m") && e.contains("km"), "{e}");
+    // The library check itself, on the samples: an error naming sample 0, none in metres.
+    let m = mission::load(&d.join("km_nobody.csv")).unwrap();
+    let f = mission::sanity::inside_body(&m.samples, [390.0, 390.0, 305.0], "didymos", true).unwrap();
+    assert_eq!((f.severity, f.sample, f.field), (mission::sanity::Severity::Error, 0, "r"));
+    assert!(f.message.contains("r looks like km"), "{}", f.message);
+    let ok = demo(Body::Itokawa).mission;
+    assert!(mission::sanity::inside_body(&ok.samples, Body::Itokawa.semi_axes(), "itokawa", true).is_none());
+}
+
+#[test]
+fn velocities_in_the_wrong_unit_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // r in m, v in km/s: the positions change 1000 times faster than v says.
+    scaled_mission(d, "v_km.csv", 1.0, 1e-3, Some("itokawa"));
+    let out = cli(d, &["legs", "v_km.csv", "--out", "legs"]);
+    assert!(out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("v_km.csv:") && e.contains("field `v`"), "{e}");
+    assert!(e.contains("1.000e3") && e.contains("km/s") && e.contains("units"), "{e}");
+    // The demo itself is consistent: no finding.
+    let m = demo(Body::Itokawa).mission;
+    assert!(mission::sanity::velocity_consistency(&m.samples).is_none());
+    assert!(mission::sanity::ranges_and_speeds(&m.samples, true).is_empty());
+    // Swapped velocity columns (vx <-> vz): the direction no longer follows dr/dt.
+    let mut w = m.samples.clone();
+    for s in &mut w {
+        s.v = Vector3::new(s.v.z, -s.v.y, s.v.x);
+    }
+    let f = mission::sanity::velocity_consistency(&w);
+    assert!(f.as_ref().is_some_and(|f| f.message.contains("column")), "{f:?}");
+}
+
+#[test]
+fn ranges_and_speeds_outside_a_proximity_mission_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // r and v in mm: ranges of 1e6..2e6 m are still plausible, so use a heliocentric-sized
+    // offset instead: r in units of 1e5 m (a km mission multiplied twice by 1000, say).
+    scaled_mission(d, "far.csv", 1e5, 1e5, Some("itokawa"));
+    let out = cli(d, &["legs", "far.csv", "--out", "legs"]);
+    assert!(out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("field `r`") && e.contains("farther than a proximity mission"), "{e}");
+    assert!(e.contains("field `v`") && e.contains("faster than a proximity mission"), "{e}");
+    assert!(e.contains("units"), "{e}");
+}
+
+#[test]
+fn a_body_too_large_for_every_scale_is_warned_about() {
+    use mission::sanity::{hopeless_scales, scale_window};
+    let m = demo(Body::Itokawa).mission;
+    let s = &m.samples[..200];
+    // Itokawa (a = 267 m) at 1.1-2.2 km: a window of scales exists.
+    let w = scale_window(s, 267.5, 0.11, 7.8);
+    assert!(w.lower < w.upper, "{w:?}");
+    assert!(hopeless_scales(s, &[("1.1".into(), 0..200)], 267.5, 0.11, 7.8).is_none());
+    // A body whose largest semi-axis reaches within metres of the closest sample: the clearance
+    // needs a dL that the farthest sample cannot fit in the cage.
+    let closest = s.iter().map(|x| x.r.norm()).fold(f64::INFINITY, f64::min);
+    let f = hopeless_scales(s, &[("1.1".into(), 0..200)], closest - 5.0, 0.11, 7.8).expect("hopeless");
+    assert!(f.message.contains("no length scale dL"), "{}", f.message);
+    assert!(f.message.contains("km vs m") && f.message.contains("units"), "{}", f.message);
+    assert_eq!(f.severity, mission::sanity::Severity::Warning);
+}
