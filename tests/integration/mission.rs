@@ -661,7 +661,7 @@ fn legs_outputs_table_json_and_png() {
 /// `v_factor` (1e-3: written in km), naming `body` in a `# body:` line when given.
 fn scaled_mission(dir: &Path, name: &str, r_factor: f64, v_factor: f64, body: Option<&str>) -> PathBuf {
     let mut m = demo(Body::Itokawa).mission;
-    m.samples = m.samples.into_iter().take(421).step_by(3).collect();
+    m.samples = m.samples.into_iter().take(420).step_by(3).collect();
     for s in &mut m.samples {
         s.r *= r_factor;
         s.v *= v_factor;

@@ -64,7 +64,7 @@ fn write_mission(path: &Path) {
     let dm = raffaello::mission::demo::demo(raffaello::mission::demo::Body::Itokawa);
     let mut m = dm.mission;
     m.name = "my_mission".into();
-    m.samples = m.samples.into_iter().take(421).step_by(3).collect();
+    m.samples = m.samples.into_iter().take(420).step_by(3).collect();
     m.body = Some(raffaello::mission::body::TargetBody::builtin(
         raffaello::mission::demo::Body::Itokawa,
     ));
@@ -116,12 +116,14 @@ fn every_command_the_readme_shows_parses() {
     for c in &cmds {
         // The subcommand words (up to the first argument that is a value or a flag), then --help:
         // clap answers 0 for a command and subcommand that exist.
-        let words: Vec<&str> = c
-            .split_whitespace()
-            .skip(1)
-            .take_while(|w| w.chars().all(|ch| ch.is_ascii_lowercase() || ch == '-') && !w.starts_with('-'))
-            .take(2)
-            .collect();
+        // Commands with subcommands take two words (`mission demo`), the others one.
+        let all: Vec<&str> = c.split_whitespace().skip(1).collect();
+        let depth = match all.first() {
+            Some(&("kin" | "mission" | "facility" | "constraints" | "table")) => 2,
+            Some(w) if !w.starts_with('-') => 1,
+            _ => 0,
+        };
+        let words: Vec<&str> = all.into_iter().take(depth).collect();
         let mut args: Vec<&str> = words.clone();
         args.push("--help");
         let out = run_in(dir.path(), &args);
