@@ -124,10 +124,14 @@ fn mission_legs_map_at_explore_snapshot() {
     ] {
         assert!(d.join("mapped/legs/5.1").join(f).exists(), "{f}");
     }
-    let snap = ok(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "10"]));
+    let snap = ok(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "10", "--out", "snap"]));
     assert_eq!(snap.lines().filter(|l| l.starts_with("  ")).count(), 5, "{snap}");
-    assert!(d.join("mapped/legs/5.1/snapshot_10.png").exists());
-    let e = fails(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "999"]));
+    // Written under its --out only (issue 39); the mapped folder is only read.
+    assert!(d.join("snap/snapshot_5.1_10.png").exists());
+    assert!(!d.join("mapped/legs/5.1/snapshot_10.png").exists());
+    let last = snap.lines().last().unwrap();
+    assert!(last.starts_with("FEASIBLE: sample 10") || last.starts_with("INFEASIBLE: sample 10"), "{last}");
+    let e = fails(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "999", "--out", "snap2"]));
     assert!(e.contains("sample 999"), "{e}");
     // dataset --no-leds: frames and labels without the LED fiducials (the piece exported whatever
     // its verdict).
@@ -578,7 +582,11 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
         serde_json::from_str(&fs::read_to_string(d.join("bad/legs/5.1/solution.json")).unwrap()).unwrap();
     assert_eq!(sol["feasible"], false);
     // The dataset skips it: no frame, no label, and it says INFEASIBLE.
-    let out = ok(&run_in(d, &["dataset", "bad", "--out", "ds", "--every", "50"]));
+    // 0 frames: the run produced nothing it was asked for and exits 1 with the reason (issue 39).
+    let run = run_in(d, &["dataset", "bad", "--out", "ds", "--every", "50"]);
+    assert_eq!(run.status.code(), Some(1), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("nothing produced: dataset: 0 frames"));
+    let out = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
         out.lines().last().unwrap().starts_with("INFEASIBLE: no piece exported"),
         "{out}"
@@ -629,7 +637,8 @@ fn an_infeasible_map_at_says_so_and_yields_no_dataset_frames() {
     v.as_object_mut().unwrap().remove("feasible");
     fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
     let run = run_in(d, &["dataset", "bad", "--out", "old", "--every", "50"]);
-    let out = ok(&run);
+    assert_eq!(run.status.code(), Some(1), "0 frames: exit 1");
+    let out = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(out.lines().last().unwrap().starts_with("INFEASIBLE"), "{out}");
     let warn = String::from_utf8_lossy(&run.stderr);
     assert!(

@@ -48,7 +48,7 @@ fn fails(out: &Output) -> String {
 
 /// The demo mission CSV in `d` (`m.csv`), as lines.
 fn demo(d: &Path) -> Vec<String> {
-    ok(&run_in(d, &["mission", "demo", "--out", "m.csv"]));
+    ok(&run_in(d, &["mission", "demo", "--out", "m.csv", "--force"]));
     fs::read_to_string(d.join("m.csv"))
         .unwrap()
         .lines()

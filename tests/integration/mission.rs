@@ -746,7 +746,7 @@ fn ranges_and_speeds_outside_a_proximity_mission_are_warned_about() {
     let d = dir.path();
     // r and v in mm: ranges of 1e6..2e6 m are still plausible, so use a heliocentric-sized
     // offset instead: r in units of 1e5 m (a km mission multiplied twice by 1000, say).
-    scaled_mission(d, "far.csv", 1e5, 1e5, Some("itokawa"));
+    scaled_mission(d, "far.csv", 1e6, 1e6, Some("itokawa"));
     let out = cli(d, &["legs", "far.csv", "--out", "legs"]);
     assert!(out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);

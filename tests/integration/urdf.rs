@@ -44,7 +44,7 @@ fn fk_parsed(robot: &urdf_rs::Robot, link: &str, values: &HashMap<String, f64>) 
 
 fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
     let out = dir.join("urdf");
-    let mut args = vec!["urdf", "--out", out.to_str().unwrap()];
+    let mut args = vec!["urdf", "--out", out.to_str().unwrap(), "--force"];
     if let Some(f) = facility {
         args.extend(["--facility", f.to_str().unwrap()]);
     }
