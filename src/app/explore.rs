@@ -391,7 +391,13 @@ pub fn explore_with(
         let path = req.out.join("compare_scales.png");
         let title = results
             .iter()
-            .map(|(s, _, _, _)| format!("{}: feasible fraction of the grid {:.1} %", s.scale_label, 100.0 * s.feasible_fraction))
+            .map(|(s, _, _, _)| {
+                format!(
+                    "{}: feasible fraction of the grid {:.1} %",
+                    s.scale_label,
+                    100.0 * s.feasible_fraction
+                )
+            })
             .collect::<Vec<_>>()
             .join("   vs   ");
         let setups = if results.iter().all(|(_, _, planned, _)| *planned) {

@@ -3,11 +3,11 @@
 //! a failed run leaves no half folder) and prints the command's data on stdout and a closing
 //! hint on stderr. No math and no parsing here.
 
+use super::output::{out, outln};
 use super::typed::{self, Args, Command, Kin, Table};
 use anyhow::{Context, Result};
 use raffaello::app;
 use raffaello::io::OutputSet;
-use super::output::{out, outln};
 use std::path::Path;
 
 /// The commented default facility, also shipped as `examples/facility.toml`.
@@ -135,9 +135,7 @@ pub fn run(args: Args) -> Result<()> {
         Command::Table(t) => {
             match t {
                 Table::Scales { a, b } => out!("{}", app::table_scales(&a, &b)?)?,
-                Table::Downsampling { full, downsampled } => {
-                    out!("{}", app::table_downsampling(&full, &downsampled)?)?
-                }
+                Table::Downsampling { full, downsampled } => out!("{}", app::table_downsampling(&full, &downsampled)?)?,
                 Table::Fractions { dirs } => out!("{}", app::table_fractions(&dirs)?)?,
             }
             Ok(())
@@ -151,7 +149,12 @@ pub fn run(args: Args) -> Result<()> {
             dataset,
         } => {
             let (mut r, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), o)?)
+                Ok(raffaello::view::view_cmd(
+                    &map_dir,
+                    leg.as_deref(),
+                    dataset.as_deref(),
+                    o,
+                )?)
             })?;
             for v in &mut r {
                 v.page = set.final_path(&v.page);

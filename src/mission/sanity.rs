@@ -78,7 +78,12 @@ fn num(x: f64) -> String {
 
 /// The camera inside the body of semi-axes `semi_axes` [m] (T frame). `body_is_missions`: the
 /// body is the mission's own (an error) rather than the facility's stand-in (a warning).
-pub fn inside_body(samples: &[Sample], semi_axes: [f64; 3], body_name: &str, body_is_missions: bool) -> Option<Finding> {
+pub fn inside_body(
+    samples: &[Sample],
+    semi_axes: [f64; 3],
+    body_name: &str,
+    body_is_missions: bool,
+) -> Option<Finding> {
     let level = |s: &Sample, scale: f64| {
         let rt = s.q_nt.inverse_transform_vector(&(s.r * scale));
         (rt.x / semi_axes[0]).powi(2) + (rt.y / semi_axes[1]).powi(2) + (rt.z / semi_axes[2]).powi(2)
@@ -277,7 +282,11 @@ pub fn scale_window(samples: &[Sample], a_max: f64, clearance: f64, diagonal: f6
             w.upper_sample = k;
         }
     }
-    w.lower = if closest > 0.0 { clearance / closest } else { f64::INFINITY };
+    w.lower = if closest > 0.0 {
+        clearance / closest
+    } else {
+        f64::INFINITY
+    };
     if farthest > 0.0 {
         w.upper = diagonal / farthest;
     }

@@ -150,12 +150,13 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
             let cap_h = (size + 6) * lines.len() as u32 + 6;
             let (cap, main) = main.split_vertically(cap_h);
             let (cw, _) = cap.dim_in_pixel();
-            let style = TextStyle::from((FONT, size).into_font())
-                .color(&BLACK)
-                .pos(plotters::style::text_anchor::Pos::new(
-                    plotters::style::text_anchor::HPos::Center,
-                    plotters::style::text_anchor::VPos::Top,
-                ));
+            let style =
+                TextStyle::from((FONT, size).into_font())
+                    .color(&BLACK)
+                    .pos(plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Top,
+                    ));
             for (k, l) in lines.iter().enumerate() {
                 cap.draw(&Text::new(
                     l.as_str(),

@@ -196,13 +196,11 @@ fn title_lines(text: &str, width: u32, max: u32, min: u32) -> (Vec<String>, u32)
         return (vec![text.to_string()], one);
     }
     let mid = text.chars().count() / 2;
-    let cut = [": ", ", ", " "]
-        .iter()
-        .find_map(|sep| {
-            text.match_indices(sep)
-                .map(|(i, _)| (i, sep.len()))
-                .min_by_key(|(i, _)| text[..*i].chars().count().abs_diff(mid))
-        });
+    let cut = [": ", ", ", " "].iter().find_map(|sep| {
+        text.match_indices(sep)
+            .map(|(i, _)| (i, sep.len()))
+            .min_by_key(|(i, _)| text[..*i].chars().count().abs_diff(mid))
+    });
     let Some((i, n)) = cut else {
         return (vec![text.to_string()], one);
     };

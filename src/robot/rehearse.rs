@@ -636,34 +636,34 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
     };
     let deg = 180.0 / std::f64::consts::PI;
     let ratio_series: Vec<Series> = vec![
-                Series {
-                    label: "acceleration".into(),
-                    points: binned(&|k| tr.acc_ratio[k]),
-                    color: 0,
-                    dashed: false,
-                },
-                Series {
-                    label: "jerk".into(),
-                    points: binned(&|k| tr.jerk_ratio[k]),
-                    color: 1,
-                    dashed: false,
-                },
-            ]
-            .into_iter()
-            // The rail's speed, when it follows a curve (its speed is no row of the verdict).
-            .chain((tr.rail_speed_ratio.len() == tr.t.len()).then(|| Series {
-                label: "rail speed".into(),
-                points: binned(&|k| tr.rail_speed_ratio[k]),
-                color: 2,
-                dashed: false,
-            }))
-            .chain([Series {
-                label: "limit".into(),
-                points: vec![(x0, 1.0), (x1, 1.0)],
-                color: 3,
-                dashed: true,
-            }])
-            .collect();
+        Series {
+            label: "acceleration".into(),
+            points: binned(&|k| tr.acc_ratio[k]),
+            color: 0,
+            dashed: false,
+        },
+        Series {
+            label: "jerk".into(),
+            points: binned(&|k| tr.jerk_ratio[k]),
+            color: 1,
+            dashed: false,
+        },
+    ]
+    .into_iter()
+    // The rail's speed, when it follows a curve (its speed is no row of the verdict).
+    .chain((tr.rail_speed_ratio.len() == tr.t.len()).then(|| Series {
+        label: "rail speed".into(),
+        points: binned(&|k| tr.rail_speed_ratio[k]),
+        color: 2,
+        dashed: false,
+    }))
+    .chain([Series {
+        label: "limit".into(),
+        points: vec![(x0, 1.0), (x1, 1.0)],
+        color: 3,
+        dashed: true,
+    }])
+    .collect();
     let ratio_range = with_limit(&ratio_series, 1.0);
     let panels = vec![
         unit_panel("m", "m", 1.0, "distance rows: worst per group".into()),

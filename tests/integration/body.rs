@@ -20,7 +20,10 @@ fn fails(o: &std::process::Output) -> String {
 /// The first `n` samples of the demo mission of `body` as `root/name`, with `header` lines
 /// (e.g. `# body: bennu`) in place of the demo's own body line.
 fn short_mission(root: &Path, body: &str, n: usize, header: &[&str], name: &str) {
-    ok(&run_in(root, &["mission", "demo", "--body", body, "--out", "full.csv", "--force"]));
+    ok(&run_in(
+        root,
+        &["mission", "demo", "--body", body, "--out", "full.csv", "--force"],
+    ));
     let text = std::fs::read_to_string(root.join("full.csv")).unwrap();
     assert!(
         text.contains(&format!("# body: {body}")),

@@ -124,14 +124,25 @@ fn mission_legs_map_at_explore_snapshot() {
     ] {
         assert!(d.join("mapped/legs/5.1").join(f).exists(), "{f}");
     }
-    let snap = ok(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "10", "--out", "snap"]));
+    let snap = ok(&run_in(
+        d,
+        &["snapshot", "mapped", "--leg", "5.1", "--sample", "10", "--out", "snap"],
+    ));
     assert_eq!(snap.lines().filter(|l| l.starts_with("  ")).count(), 5, "{snap}");
     // Written under its --out only (issue 39); the mapped folder is only read.
     assert!(d.join("snap/snapshot_5.1_10.png").exists());
     assert!(!d.join("mapped/legs/5.1/snapshot_10.png").exists());
     let last = snap.lines().last().unwrap();
-    assert!(last.starts_with("FEASIBLE: sample 10") || last.starts_with("INFEASIBLE: sample 10"), "{last}");
-    let e = fails(&run_in(d, &["snapshot", "mapped", "--leg", "5.1", "--sample", "999", "--out", "snap2"]));
+    assert!(
+        last.starts_with("FEASIBLE: sample 10") || last.starts_with("INFEASIBLE: sample 10"),
+        "{last}"
+    );
+    let e = fails(&run_in(
+        d,
+        &[
+            "snapshot", "mapped", "--leg", "5.1", "--sample", "999", "--out", "snap2",
+        ],
+    ));
     assert!(e.contains("sample 999"), "{e}");
     // dataset --no-leds: frames and labels without the LED fiducials (the piece exported whatever
     // its verdict).

@@ -686,7 +686,10 @@ fn a_mission_in_km_is_refused_with_units_and_km() {
     let out = cli(d, &["legs", "km.csv", "--out", "legs"]);
     assert_eq!(out.status.code(), Some(2));
     let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("km.csv:5: field `r`: sample 0"), "names the file, line, field, sample: {e}");
+    assert!(
+        e.contains("km.csv:5: field `r`: sample 0"),
+        "names the file, line, field, sample: {e}"
+    );
     assert!(e.contains("inside the target body didymos"), "{e}");
     assert!(e.contains("units") && e.contains("km"), "{e}");
     assert!(!d.join("legs").exists(), "nothing written");
@@ -706,11 +709,17 @@ fn a_mission_in_km_is_refused_with_units_and_km() {
     let out = cli(d, &["legs", "km_nobody.csv", "--out", "l3"]);
     assert!(out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("warning") && e.contains("below 50 m") && e.contains("km"), "{e}");
+    assert!(
+        e.contains("warning") && e.contains("below 50 m") && e.contains("km"),
+        "{e}"
+    );
     // The library check itself, on the samples: an error naming sample 0, none in metres.
     let m = mission::load(&d.join("km_nobody.csv")).unwrap();
     let f = mission::sanity::inside_body(&m.samples, [390.0, 390.0, 305.0], "didymos", true).unwrap();
-    assert_eq!((f.severity, f.sample, f.field), (mission::sanity::Severity::Error, 0, "r"));
+    assert_eq!(
+        (f.severity, f.sample, f.field),
+        (mission::sanity::Severity::Error, 0, "r")
+    );
     assert!(f.message.contains("r looks like km"), "{}", f.message);
     let ok = demo(Body::Itokawa).mission;
     assert!(mission::sanity::inside_body(&ok.samples, Body::Itokawa.semi_axes(), "itokawa", true).is_none());
@@ -726,7 +735,10 @@ fn velocities_in_the_wrong_unit_are_warned_about() {
     assert!(out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("v_km.csv:") && e.contains("field `v`"), "{e}");
-    assert!(e.contains("1.000e3") && e.contains("km/s") && e.contains("units"), "{e}");
+    assert!(
+        e.contains("1.000e3") && e.contains("km/s") && e.contains("units"),
+        "{e}"
+    );
     // The demo itself is consistent: no finding.
     let m = demo(Body::Itokawa).mission;
     assert!(mission::sanity::velocity_consistency(&m.samples).is_none());
@@ -750,8 +762,14 @@ fn ranges_and_speeds_outside_a_proximity_mission_are_warned_about() {
     let out = cli(d, &["legs", "far.csv", "--out", "legs"]);
     assert!(out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("field `r`") && e.contains("farther than a proximity mission"), "{e}");
-    assert!(e.contains("field `v`") && e.contains("faster than a proximity mission"), "{e}");
+    assert!(
+        e.contains("field `r`") && e.contains("farther than a proximity mission"),
+        "{e}"
+    );
+    assert!(
+        e.contains("field `v`") && e.contains("faster than a proximity mission"),
+        "{e}"
+    );
     assert!(e.contains("units"), "{e}");
 }
 
@@ -769,6 +787,10 @@ fn a_body_too_large_for_every_scale_is_warned_about() {
     let closest = s.iter().map(|x| x.r.norm()).fold(f64::INFINITY, f64::min);
     let f = hopeless_scales(s, &[("1.1".into(), 0..200)], closest - 5.0, 0.11, 7.8).expect("hopeless");
     assert!(f.message.contains("no length scale dL"), "{}", f.message);
-    assert!(f.message.contains("km vs m") && f.message.contains("units"), "{}", f.message);
+    assert!(
+        f.message.contains("km vs m") && f.message.contains("units"),
+        "{}",
+        f.message
+    );
     assert_eq!(f.severity, mission::sanity::Severity::Warning);
 }

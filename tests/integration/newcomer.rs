@@ -26,11 +26,19 @@ fn verdict_lines(stdout: &str) -> Vec<&str> {
 
 /// The shell block between the README's newcomer markers (without its fence lines).
 fn newcomer_block() -> String {
-    let a = README.find("<!-- newcomer:begin -->").expect("README has the newcomer:begin marker");
-    let b = README.find("<!-- newcomer:end -->").expect("README has the newcomer:end marker");
+    let a = README
+        .find("<!-- newcomer:begin -->")
+        .expect("README has the newcomer:begin marker");
+    let b = README
+        .find("<!-- newcomer:end -->")
+        .expect("README has the newcomer:end marker");
     let block = &README[a..b];
     let lines: Vec<&str> = block.lines().skip(1).collect();
-    assert!(lines[0].starts_with("```"), "the block opens with a fence: {:?}", lines[0]);
+    assert!(
+        lines[0].starts_with("```"),
+        "the block opens with a fence: {:?}",
+        lines[0]
+    );
     let close = lines.iter().rposition(|l| l.trim() == "```").expect("a closing fence");
     lines[1..close].join("\n") + "\n"
 }
@@ -76,15 +84,33 @@ fn the_readme_is_a_front_door() {
     let n = README.lines().count();
     assert!(n <= 300, "README.md has {n} lines; the front door keeps at most 300");
     let head: String = README.lines().take(30).collect::<Vec<_>>().join("\n");
-    assert!(head.contains("cargo run --release -- demo"), "the first command near the top");
+    assert!(
+        head.contains("cargo run --release -- demo"),
+        "the first command near the top"
+    );
     assert!(head.contains("cargo test --release"), "the test command near the top");
-    for page in ["docs/commands.md", "docs/formats.md", "docs/handover.md", "docs/method.md"] {
+    for page in [
+        "docs/commands.md",
+        "docs/formats.md",
+        "docs/handover.md",
+        "docs/method.md",
+    ] {
         assert!(README.contains(page), "the README links {page}");
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(page);
         assert!(p.exists(), "{page} exists");
     }
     // The glossary names what every number means.
-    for term in ["**g**", "**x1**", "**x2**", "**x3**", "**dL**", "**dT**", "**runnable**", "**feasible fraction**", "**injected events**"] {
+    for term in [
+        "**g**",
+        "**x1**",
+        "**x2**",
+        "**x3**",
+        "**dL**",
+        "**dT**",
+        "**runnable**",
+        "**feasible fraction**",
+        "**injected events**",
+    ] {
         assert!(README.contains(term), "the glossary defines {term}");
     }
 }
@@ -99,9 +125,22 @@ fn contributing_names_only_files_that_exist() {
             continue;
         }
         let p = piece.trim_end_matches('/');
-        let top = ["src/", "tests/", "docs/", "scripts/", "benches/", "shaders/", "examples/", "results/", ".ci/"];
+        let top = [
+            "src/",
+            "tests/",
+            "docs/",
+            "scripts/",
+            "benches/",
+            "shaders/",
+            "examples/",
+            "results/",
+            ".ci/",
+        ];
         if top.iter().any(|t| p.starts_with(t)) || p.ends_with(".md") && !p.contains('/') {
-            assert!(root.join(p).exists(), "CONTRIBUTING.md names `{piece}`, which does not exist");
+            assert!(
+                root.join(p).exists(),
+                "CONTRIBUTING.md names `{piece}`, which does not exist"
+            );
             checked += 1;
         }
     }
@@ -142,7 +181,10 @@ fn the_newcomers_path_runs_as_written() {
     let d = dir.path();
     write_mission(&d.join("my_mission.csv"));
     let block = newcomer_block();
-    let steps = block.lines().filter(|l| l.trim_start().starts_with("raffaello ")).count();
+    let steps = block
+        .lines()
+        .filter(|l| l.trim_start().starts_with("raffaello "))
+        .count();
     assert!(steps >= 8, "the block has the whole workflow: {block}");
     for step in ["legs", "plan", "map", "explore", "dataset", "robot", "view", "frontier"] {
         assert!(block.contains(&format!("raffaello {step} ")), "the block runs `{step}`");
@@ -183,11 +225,9 @@ fn the_newcomers_path_runs_as_written() {
         assert!(d.join(f).exists(), "{f} written by the README's block");
     }
     assert!(
-        std::fs::read_dir(d.join("view")).unwrap().any(|e| e
+        std::fs::read_dir(d.join("view"))
             .unwrap()
-            .path()
-            .extension()
-            .is_some_and(|x| x == "html")),
+            .any(|e| e.unwrap().path().extension().is_some_and(|x| x == "html")),
         "a replay page"
     );
     // The plan prints the g convention with the row's name and unit, not a margin.
@@ -249,8 +289,15 @@ fn a_closed_pipe_ends_quietly() {
     drop(child.stdout.take());
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(141), "closed stdout: exit 141 (128 + SIGPIPE); {stderr}");
-    assert!(!stderr.contains("panicked") && !stderr.contains("Broken pipe"), "{stderr}");
+    assert_eq!(
+        out.status.code(),
+        Some(141),
+        "closed stdout: exit 141 (128 + SIGPIPE); {stderr}"
+    );
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("Broken pipe"),
+        "{stderr}"
+    );
     // Into `head`, as a newcomer writes it: no panic, the usual status (0 or 141).
     let out = Command::new("bash")
         .arg("-c")
