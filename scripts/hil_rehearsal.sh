@@ -16,7 +16,7 @@ O=results/hil
 mkdir -p "$W" "$O"
 run() { echo "+ raffaello $*" >&2; "$B" "$@"; }
 if [ -z "${SKIP_MAP:-}" ]; then
-  run mission demo --out "$W/m.csv"
+  run --force mission demo --out "$W/m.csv"
   for s in 2000 669; do
     run --force plan "$W/m.csv" --scale "1/$s" --backend cpu --out "$W/plan_1_$s" > "$W/plan_1_$s.txt"
     run --force map "$W/m.csv" --scale "1/$s" --plan "$W/plan_1_$s/plan.json" --backend cpu \
