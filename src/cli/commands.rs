@@ -3,6 +3,7 @@
 //! a failed run leaves no half folder) and prints the command's data on stdout and a closing
 //! hint on stderr. No math and no parsing here.
 
+use super::output::{out, outln};
 use super::typed::{self, Args, Command, Kin, Table};
 use anyhow::{Context, Result};
 use raffaello::app;
@@ -25,8 +26,28 @@ fn next_steps(text: &str) {
     eprintln!("done: {text}");
 }
 
-fn print_json(v: &serde_json::Value) {
-    println!("{}", serde_json::to_string_pretty(v).expect("json"));
+fn print_json(v: &serde_json::Value) -> Result<()> {
+    outln!("{}", serde_json::to_string_pretty(v).expect("json"))
+}
+
+/// `--json`: the JSON report a command wrote (`path`, in its committed output folder) as the
+/// whole of stdout.
+fn print_json_file(path: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the report", path.display()))?;
+    out!("{}", if text.ends_with('\n') { text } else { text + "\n" })
+}
+
+/// The human text of a command, or with `--json` its JSON report (`report`) as stdout and the
+/// text's closing verdict line on stderr (stdout stays parseable).
+fn print_text_or_json(text: &str, json: bool, report: &Path) -> Result<()> {
+    if !json {
+        return out!("{text}");
+    }
+    print_json_file(report)?;
+    if let Some(v) = text.lines().rev().find(|l| !l.trim().is_empty()) {
+        eprintln!("{v}");
+    }
+    Ok(())
 }
 
 /// Run one parsed command.
@@ -37,20 +58,25 @@ pub fn run(args: Args) -> Result<()> {
         Command::Demo { out, backend } => demo(&out, backend, force),
         Command::Kin(k) => {
             match k {
-                Kin::Fk(q) => print_json(&app::kin_fk(q)),
-                Kin::Ik(pose) => print_json(&app::kin_ik(pose)?),
-                Kin::Jac(q) => print_json(&app::kin_jac(q)),
+                Kin::Fk(q) => print_json(&app::kin_fk(q))?,
+                Kin::Ik(pose) => print_json(&app::kin_ik(pose)?)?,
+                Kin::Jac(q) => print_json(&app::kin_jac(q))?,
             }
             Ok(())
         }
         Command::MissionDemo { out, body } => {
+            raffaello::io::check_new_file(&out, force)?;
             let (n, e) = app::mission_demo(&out, body)?;
-            println!("wrote {} ({n} samples, {e} injected events)", out.display());
+            outln!(
+                "wrote {} ({n} samples; {e} injected events: the manoeuvres and equator crossings the generator put in, where `legs` cuts)",
+                out.display()
+            )?;
             Ok(())
         }
         Command::MissionExport { mission, out } => {
+            raffaello::io::check_new_file(&out, force)?;
             let (n, c) = app::mission_export(&mission, &out)?;
-            println!(
+            outln!(
                 "wrote {} ({n} samples{})",
                 out.display(),
                 if c == 0 {
@@ -58,49 +84,61 @@ pub fn run(args: Args) -> Result<()> {
                 } else {
                     format!(", {c} data cut{} as comments", if c == 1 { "" } else { "s" })
                 }
-            );
+            )?;
             Ok(())
         }
-        Command::Legs { mission, out } => legs(&mission, &out, force),
+        Command::Legs { mission, body, out } => legs(&mission, body.as_ref(), &out, force, json),
         Command::FacilityDefault { commented } => {
             if commented {
-                print!("{}", COMMENTED_FACILITY)
+                out!("{}", COMMENTED_FACILITY)?
             } else {
-                print!("{}", raffaello::facility::Facility::default().to_toml())
+                out!("{}", raffaello::facility::Facility::default().to_toml())?
             }
             Ok(())
         }
         Command::ConstraintsList => {
             // The thesis' 161 rows per sample, then the path rows per segment between samples
             // (docs/method.md §6.1).
-            for n in raffaello::constraints::all_names() {
-                println!("{n}");
+            let names = raffaello::constraints::all_names();
+            if json {
+                let rows: Vec<serde_json::Value> = names
+                    .iter()
+                    .map(|n| serde_json::json!({"name": n, "unit": app::row_unit(n)}))
+                    .collect();
+                return print_json(&serde_json::Value::Array(rows));
+            }
+            for n in names {
+                outln!("{n}")?;
             }
             Ok(())
         }
         Command::MapAt(a) => map_at(a, force, json),
-        Command::Explore(a) => explore(a, force),
-        Command::Plan(a) => plan(a, force),
-        Command::Frontier(a) => frontier(a, force),
-        Command::Map(a) => map(a, force),
-        Command::Snapshot { dir, leg, sample } => {
-            print!("{}", app::snapshot(&dir, &leg, sample)?);
+        Command::Explore(a) => explore(a, force, json),
+        Command::Plan(a) => plan(a, force, json),
+        Command::Frontier(a) => frontier(a, force, json),
+        Command::Map(a) => map(a, force, json),
+        Command::Snapshot { dir, leg, sample, out } => {
+            let (text, set) = in_output_set(&out, force, |o| Ok(app::snapshot(&dir, &leg, sample, o)?))?;
+            let text = set.final_text(&text);
+            set.commit()?;
+            out!("{text}")?;
             Ok(())
         }
         Command::ValidateKinematics { out, poses } => {
             let (text, set) = in_output_set(&out, force, |o| Ok(app::validate_kinematics(o, poses)?))?;
             let text = set.final_text(&text);
             set.commit()?;
-            print!("{text}");
+            if json {
+                return print_json_file(&out.join("kinematics.json"));
+            }
+            out!("{text}")?;
             Ok(())
         }
         Command::Table(t) => {
             match t {
-                Table::Scales { a, b } => print!("{}", app::table_scales(&a, &b)?),
-                Table::Downsampling { full, downsampled } => {
-                    print!("{}", app::table_downsampling(&full, &downsampled)?)
-                }
-                Table::Fractions { dirs } => print!("{}", app::table_fractions(&dirs)?),
+                Table::Scales { a, b } => out!("{}", app::table_scales(&a, &b)?)?,
+                Table::Downsampling { full, downsampled } => out!("{}", app::table_downsampling(&full, &downsampled)?)?,
+                Table::Fractions { dirs } => out!("{}", app::table_fractions(&dirs)?)?,
             }
             Ok(())
         }
@@ -112,13 +150,27 @@ pub fn run(args: Args) -> Result<()> {
             leg,
             dataset,
         } => {
-            let r = raffaello::view::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), &out)?;
+            let (mut r, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::view::view_cmd(
+                    &map_dir,
+                    leg.as_deref(),
+                    dataset.as_deref(),
+                    o,
+                )?)
+            })?;
+            for v in &mut r {
+                v.page = set.final_path(&v.page);
+                for p in [&mut v.replay_png, &mut v.replay_mp4].into_iter().flatten() {
+                    *p = set.final_path(p);
+                }
+            }
+            set.commit()?;
             if json {
-                print_json(&serde_json::to_value(&r)?);
+                print_json(&serde_json::to_value(&r)?)?;
                 return Ok(());
             }
             for v in &r {
-                println!(
+                outln!(
                     "{}: {} ({} samples{})",
                     v.leg,
                     v.page.display(),
@@ -127,10 +179,10 @@ pub fn run(args: Args) -> Result<()> {
                         .as_ref()
                         .map(|p| format!(", {} frames in {}", v.embedded_frames, p.display()))
                         .unwrap_or_default()
-                );
+                )?;
             }
             let folders: Vec<String> = r.iter().map(|v| v.leg.clone()).collect();
-            println!("{}", app::pieces_verdict(&map_dir, &folders)?);
+            outln!("{}", app::pieces_verdict(&map_dir, &folders)?)?;
             if let Some(v) = r.first() {
                 next_steps(&format!("open a page in a browser, e.g. {}", v.page.display()));
             }
@@ -154,8 +206,12 @@ pub fn run(args: Args) -> Result<()> {
                 scale,
                 hemisphere: hemisphere.unwrap_or(raffaello::roles::Hemisphere::North),
             });
-            let path = raffaello::robot::urdf::write(&fac, mockup.as_ref(), &out)?;
-            println!("wrote {}", path.display());
+            let (path, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::robot::urdf::write(&fac, mockup.as_ref(), o)?)
+            })?;
+            let path = set.final_path(&path);
+            set.commit()?;
+            outln!("wrote {}", path.display())?;
             Ok(())
         }
         Command::Relabel {
@@ -175,25 +231,31 @@ pub fn run(args: Args) -> Result<()> {
                 )?)
             })?;
             set.commit()?;
-            print_json(&serde_json::to_value(&s)?);
+            print_json(&serde_json::to_value(&s)?)?;
             Ok(())
         }
         Command::UrdfLeg { map_dir, leg, out } => {
-            let names = raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), &out)?;
+            let (names, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), o)?)
+            })?;
+            set.commit()?;
             for n in names {
-                println!("wrote {}", out.join(n).display());
+                outln!("wrote {}", out.join(n).display())?;
             }
             Ok(())
         }
     }
 }
 
-/// `demo`: the whole chain on the built-in mission.
+/// `demo`: the whole chain on the built-in mission. A folder that holds a previous demo's set
+/// and nothing else ([`app::demo::is_demo_set`]) is replaced without `--force`, so the first
+/// command of the README runs twice in a row; any other non-empty folder needs `--force`.
 fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result<()> {
-    let (report, set) = in_output_set(out, force, |o| app::demo(o, backend).context("demo failed"))?;
+    let replace = force || app::demo::is_demo_set(out);
+    let (report, set) = in_output_set(out, replace, |o| app::demo(o, backend).context("demo failed"))?;
     let report = set.final_text(&report);
     set.commit()?;
-    println!("{report}");
+    outln!("{report}")?;
     next_steps(&format!(
         "outputs in {o}/ (mission.csv, explore/, compare/, map/). Next: a dataset from the mapped legs:\n  raffaello dataset {o}/map --out {o}/dataset --every 10",
         o = out.display()
@@ -201,12 +263,21 @@ fn demo(out: &Path, backend: raffaello::explore::Backend, force: bool) -> Result
     Ok(())
 }
 
-/// `legs`: the leg table, `legs.json` and `legs.png`.
-fn legs(mission: &Path, out: &Path, force: bool) -> Result<()> {
-    let (table, set) = in_output_set(out, force, |o| Ok(app::legs(mission, o)?))?;
+/// `legs`: the leg table, `legs.json` and `legs.png`, and the verdict line (`LEGS: ...`).
+fn legs(
+    mission: &Path,
+    body: Option<&raffaello::mission::body::TargetBody>,
+    out: &Path,
+    force: bool,
+    json: bool,
+) -> Result<()> {
+    let ((table, verdict), set) = in_output_set(out, force, |o| Ok(app::legs(mission, body, o)?))?;
     set.commit()?;
-    print!("{table}");
-    println!("wrote {}/legs.json and {}/legs.png", out.display(), out.display());
+    let text = format!(
+        "{table}wrote {o}/legs.json and {o}/legs.png\n{verdict}\n",
+        o = out.display()
+    );
+    print_text_or_json(&text, json, &out.join("legs.json"))?;
     next_steps(&format!(
         "plan the lamp pose and rail of every leg, then map on that plan:\n  raffaello plan {m} --scale 1/2000 --out PLAN\n  \
          raffaello map {m} --scale 1/2000 --plan PLAN/plan.json --out MAP\n  \
@@ -237,9 +308,9 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
     raffaello::io::write_json(&staged.join("solution.json"), &r)?;
     set.commit()?;
     if json {
-        print_json(&serde_json::to_value(&r)?);
+        print_json(&serde_json::to_value(&r)?)?;
     } else {
-        print!("{}", app::map_at_text(&r));
+        out!("{}", app::map_at_text(&r))?;
     }
     let fac = a
         .facility
@@ -268,7 +339,7 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
 }
 
 /// `explore`: one scale or several side by side.
-fn explore(a: typed::Explore, force: bool) -> Result<()> {
+fn explore(a: typed::Explore, force: bool, json: bool) -> Result<()> {
     let fac = a
         .facility
         .as_ref()
@@ -299,6 +370,7 @@ fn explore(a: typed::Explore, force: bool) -> Result<()> {
             downsample: a.downsample,
             adaptive: a.adaptive.then(raffaello::explore::adaptive::AdaptiveSettings::default),
             facility: a.facility,
+            body: a.body,
             plans: a.plans,
             map_dir: a.map_dir,
             out: o.to_path_buf(),
@@ -307,13 +379,18 @@ fn explore(a: typed::Explore, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    let report = if out.join("compare_scales.json").exists() {
+        out.join("compare_scales.json")
+    } else {
+        out.join("summary.json")
+    };
+    print_text_or_json(&text, json, &report)?;
     next_steps(&hint);
     Ok(())
 }
 
 /// `plan`: lamp pose and rail position per leg.
-fn plan(a: typed::Plan, force: bool) -> Result<()> {
+fn plan(a: typed::Plan, force: bool, json: bool) -> Result<()> {
     let (text, set) = in_output_set(&a.out, force, |o| {
         Ok(app::plan_cmd(
             &a.mission,
@@ -332,7 +409,7 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    print_text_or_json(&text, json, &a.out.join("plan.json"))?;
     let fac = a
         .facility
         .as_ref()
@@ -348,7 +425,7 @@ fn plan(a: typed::Plan, force: bool) -> Result<()> {
 }
 
 /// `frontier`: each leg's scale and time frontier.
-fn frontier(a: typed::Frontier, force: bool) -> Result<()> {
+fn frontier(a: typed::Frontier, force: bool, json: bool) -> Result<()> {
     a.settings.validate()?;
     let (text, set) = in_output_set(&a.out, force, |o| {
         Ok(app::frontier_cmd(
@@ -362,12 +439,16 @@ fn frontier(a: typed::Frontier, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    print_text_or_json(&text, json, &a.out.join("frontier.json"))?;
+    next_steps(&format!(
+        "frontier in {o}/ (frontier.md, frontier.png, frontier.csv, frontier.json)",
+        o = a.out.display()
+    ));
     Ok(())
 }
 
 /// `map`: every leg (explore, seed, refine, slice, validate).
-fn map(a: typed::Map, force: bool) -> Result<()> {
+fn map(a: typed::Map, force: bool, json: bool) -> Result<()> {
     let (text, set) = in_output_set(&a.out, force, |o| {
         Ok(app::map_cmd(
             &a.mission,
@@ -383,7 +464,7 @@ fn map(a: typed::Map, force: bool) -> Result<()> {
     })?;
     let text = set.final_text(&text);
     set.commit()?;
-    print!("{text}");
+    print_text_or_json(&text, json, &a.out.join("summary.json"))?;
     let plan_hint = if a.plan.is_none() {
         let fac = a
             .facility
@@ -465,18 +546,18 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         park_note(r);
     }
     if json {
-        print_json(&serde_json::to_value(&s)?);
+        print_json(&serde_json::to_value(&s)?)?;
     } else {
-        println!(
+        outln!(
             "{} frames of {} piece(s) (every {}): {}x{} px",
             s.frames,
             s.legs.len(),
             s.every,
             s.image_size[0],
             s.image_size[1]
-        );
+        )?;
         for l in &s.legs {
-            println!(
+            outln!(
                 "  {:<8} {:>5} frames  pointing error max {}  joint-limit violations {}",
                 l.leg,
                 l.frames,
@@ -484,18 +565,18 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
                     .map(|e| format!("{e:.2} px"))
                     .unwrap_or_else(|| "n/a (target behind the camera)".into()),
                 l.joint_limit_violations.len()
-            );
+            )?;
         }
         if !s.skipped_infeasible.is_empty() {
-            println!(
+            outln!(
                 "skipped (failed the constraint verdict or carry none; --include-infeasible exports them): {}",
                 s.skipped_infeasible.join(", ")
-            );
+            )?;
         }
-        println!(
+        outln!(
             "wrote {}/ (summary.json has every number; --json prints it)",
             a.out.display()
-        );
+        )?;
     }
     if let Some(r) = &r {
         refused_notes(r);
@@ -505,11 +586,11 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
     } else {
         // The one verdict line, last: the runs of the exported pieces.
         match &r {
-            Some(r) => println!("{}", r.verdict),
-            None => println!(
+            Some(r) => outln!("{}", r.verdict)?,
+            None => outln!(
                 "NOT RUNNABLE: 0 of 0 runs: no piece exported, every piece INFEASIBLE or without a verdict ({})",
                 s.skipped_infeasible.join(", ")
-            ),
+            )?,
         }
     }
     next_steps(&format!(
@@ -517,6 +598,15 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         s.frames,
         o = a.out.display()
     ));
+    if s.frames == 0 {
+        // Nothing the run was asked for: a non-zero exit with the reason (the verdict line
+        // above stays as it is).
+        return Err(super::output::NothingProduced(format!(
+            "dataset: 0 frames written from {} (no piece passed the verdict; --include-infeasible exports the others)",
+            a.map_dir.display()
+        ))
+        .into());
+    }
     Ok(())
 }
 
@@ -602,7 +692,7 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
     park_note(&r);
     refused_notes(&r);
     if json {
-        print_json(&serde_json::to_value(&r)?);
+        print_json(&serde_json::to_value(&r)?)?;
     } else {
         for p in &r.pieces {
             let goals = p
@@ -616,7 +706,7 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
                         .join("+")
                 })
                 .unwrap_or_else(|| "-".into());
-            println!(
+            outln!(
                 "{}: {} samples, {:.1} s, goals {} points, {} files{}{}",
                 p.leg,
                 p.samples,
@@ -631,12 +721,12 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
                 } else {
                     ", NOT runnable (in not_runnable/)"
                 }
-            );
+            )?;
         }
-        println!("wrote {} per-leg URDFs (ID.urdf) in {}", urdfs.len(), a.out.display());
-        println!("wrote {}/ (summary.json; --json prints it)", a.out.display());
+        outln!("wrote {} per-leg URDFs (ID.urdf) in {}", urdfs.len(), a.out.display())?;
+        outln!("wrote {}/ (summary.json; --json prints it)", a.out.display())?;
         // The one verdict line, last.
-        println!("{}", r.verdict);
+        outln!("{}", r.verdict)?;
     }
     Ok(())
 }
