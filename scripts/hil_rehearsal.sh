@@ -23,9 +23,20 @@ if [ -z "${SKIP_MAP:-}" ]; then
       --out "$W/map_1_${s}_planned" > "$W/map_1_${s}_planned.txt"
   done
 fi
-# The INFORM jobs' trigger timing at 1/2000 (placeholder pulses: the timing does not depend on them).
+# The INFORM jobs' pulses at 1/2000 (placeholder pulses: where they fire does not depend on
+# them), with the default `stop` placement and, on a copy of the map whose facility files say
+# `[controller] trigger_placement = "zone"`, the zone-entry placement (refused where it misses
+# the frame tolerance).
 run --force --json robot "$W/map_1_2000_planned" --out "$W/robot_jbi_1_2000" --every 10 --allow-placeholder-pulses \
   > "$W/robot_jbi_1_2000.json" 2> /dev/null
+rm -rf "$W/map_1_2000_zone"
+cp -r "$W/map_1_2000_planned" "$W/map_1_2000_zone"
+for f in "$W"/map_1_2000_zone/legs/*/facility.toml; do
+  grep -q '^\[controller\]' "$f" && { echo "$f has a [controller] table: edit it by hand" >&2; exit 1; }
+  printf '\n[controller]\ntrigger_placement = "zone"\n' >> "$f"
+done
+run --force --json robot "$W/map_1_2000_zone" --out "$W/robot_jbi_zone_1_2000" --every 10 --allow-placeholder-pulses \
+  > "$W/robot_jbi_zone_1_2000.json" 2> /dev/null
 for s in 2000 669; do
   R="$W/robot_1_$s"
   run --force robot "$W/map_1_${s}_planned" --out "$R" --every 10 > "$R.json" 2> "$R.err" || { cat "$R.err"; exit 1; }
@@ -38,7 +49,7 @@ for s in 2000 669; do
   for f in $figs; do cp "$R/${f}_rehearsal.png" "$O/robot_1_$s/"; done
   python3 scripts/check_ros2.py "$R"/*.yaml | sed "s#$W/##" > "$O/check_ros2_1_$s.txt" || true
 done
-python3 - "$O" "$W/robot_jbi_1_2000.json" <<'EOF'
+python3 - "$O" "$W/robot_jbi_1_2000.json" "$W/robot_jbi_zone_1_2000.json" <<'EOF'
 import json, sys
 out = sys.argv[1]
 lines = ["# Runnable runs and controller rehearsal of the demo pieces (planned setups)", "",
@@ -69,18 +80,29 @@ for s in ("2000", "669"):
     lines += ["", f"{n_ok} of {len(summ['pieces'])} pieces runnable.", ""]
     chk = open(f"{out}/check_ros2_1_{s}.txt").read().strip().splitlines()[-1]
     lines += [f"ROS 2 type store (`scripts/check_ros2.py`): {chk}.", ""]
-jbi = json.load(open(sys.argv[2]))
-lines += ["## INFORM trigger timing at 1/2000 (`--allow-placeholder-pulses`, PL=3, assumed 25 mm zone, pulse 0.02 s)", "",
-          "| piece | frames | pulses after a later line | off by more than a sample period | max error of the others [s] | max error [s] | flange travel in the max error [mm] | VJ arrival drift [s] |",
-          "|---|---|---|---|---|---|---|---|"]
-for p in jbi["pieces"]:
-    j = p["job"]
-    if j:
-        lines.append(f"| {p['leg']} | {j['frames']} | {j['shifted_triggers']} | {j['triggers_off_by_a_sample']} | "
-                     f"{j['max_trigger_error_within_s']:.3f} | {j['max_trigger_error_s']:.3f} | {j['max_trigger_error_mm']:.2f} | {j['max_drift_s']:.3f} |")
-    else:
-        lines.append(f"| {p['leg']} | no job: not runnable | | | | | | |")
-lines.append("")
+for path, title in ((sys.argv[2], "default `stop` placement: PL=0 at each frame's pose, the pulse there, a hold through the exposure"),
+                    (sys.argv[3], "`zone` placement: PL=3 throughout, each pulse by the modelled zone entry")):
+    jbi = json.load(open(path))
+    j0 = next((p["job"] for p in jbi["pieces"] if p["job"]), None)
+    lines += [f"## INFORM pulses at 1/2000, {title}", ""]
+    if j0:
+        lines += [f"`--allow-placeholder-pulses`; zone model of `src/robot/inform_model.rs`: PL={j0['position_level']}, "
+                  f"zone {j0['pl_zone_mm']:g} mm, pulse {j0['pulse_width_s']:g} s, exposure window {j0['exposure_s']:g} s, "
+                  f"settle {j0['stop_settle_s']:g} s per stop (assumed). Error: camera-to-mockup relative pose at the modelled "
+                  f"pulse against the frame's label (target origin in the camera frame [mm], relative attitude [deg]); "
+                  f"tolerance {j0['frame_tolerance_mm']:g} mm, {j0['frame_tolerance_deg']:g} deg.", ""]
+    lines += ["| piece | frames | JBI written | worst relative [mm] | worst relative [deg] | frames over tolerance | merged pulses | "
+              "pulses after a later line | job / mapped duration [s] | VJ arrival drift [s] |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for p in jbi["pieces"]:
+        j = p["job"]
+        if j:
+            lines.append(f"| {p['leg']} | {j['frames']} | {'yes' if j['written'] else 'NO'} | {j['worst_relative_mm']:.3f} | "
+                         f"{j['worst_relative_deg']:.4f} | {j['frames_over_tolerance']} | {j['merged_pulses']} | {j['shifted_triggers']} | "
+                         f"{j['duration_s']:.2f} / {j['mapped_duration_s']:.2f} | {j['max_drift_s']:.3f} |")
+        else:
+            lines.append(f"| {p['leg']} | no job: not runnable | | | | | | | | |")
+    lines.append("")
 open(f"{out}/summary.md", "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))
 EOF

@@ -450,6 +450,7 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
     }
     if let Some(r) = &r {
         park_note(r);
+        job_notes(r);
     }
     if json {
         print_json(&serde_json::to_value(&s)?);
@@ -501,6 +502,16 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         o = a.out.display()
     ));
     Ok(())
+}
+
+/// A note per coordinated INFORM job refused for its pulses (the reason names the numbers and
+/// the ROS-side trigger).
+fn job_notes(r: &raffaello::robot::ros::RobotExportSummary) {
+    for p in &r.pieces {
+        if let Some(why) = p.job.as_ref().and_then(|j| j.refused.as_ref()) {
+            eprintln!("note: leg {}: {why}", p.leg);
+        }
+    }
 }
 
 /// A warning where the export does not park at the facility's park pose, and the export's hint.
@@ -559,6 +570,7 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
         eprintln!("note: INFORM jobs (.JBI) not written: {why}");
     }
     park_note(&r);
+    job_notes(&r);
     for p in r.pieces.iter().filter(|p| !p.runnable) {
         eprintln!(
             "note: leg {} is NOT runnable (written as .NOT_RUNNABLE.yaml, no JBI; --export-violating forces it): {}",
@@ -576,7 +588,11 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
                 p.samples,
                 p.duration_s,
                 p.files.len(),
-                if p.job.is_some() { " (INFORM job)" } else { "" },
+                match &p.job {
+                    Some(j) if j.written => " (INFORM job)",
+                    Some(_) => " (INFORM job refused: see the note)",
+                    None => "",
+                },
                 if p.runnable { "" } else { ", NOT runnable" }
             );
         }

@@ -1,6 +1,8 @@
 //! The `[job]` table of the facility file: the settings of the dataset's per-robot
-//! stop-and-dwell INFORM jobs (joint speed VJ in percent of each axis' maximum). The pulse
-//! conversion is not here: it is the `[controller]` calibration ([`crate::robot::pulses`]).
+//! stop-and-dwell INFORM jobs (joint speed VJ in percent of each axis' maximum), and the
+//! facility's tolerance on a frame's camera-to-mockup relative pose against its label (mm of
+//! the target origin in the camera frame, deg of the relative attitude; facility scale). The
+//! pulse conversion is not here: it is the `[controller]` calibration ([`crate::robot::pulses`]).
 
 /// The per-robot stop-and-dwell INFORM jobs of the dataset (`[job]`). Their pulses come from
 /// the `[controller]` calibration ([`crate::robot::pulses::ControllerCalibration`]), the one
@@ -10,6 +12,14 @@
 pub struct JobConfig {
     /// Joint speed used between capture poses, percent of the maximum (VJ). Default 5.
     pub speed_percent: f64,
+    /// Largest error of a frame's camera-to-mockup relative position against its label [mm]
+    /// (the target origin in the camera frame, facility scale). A job whose modelled pulse
+    /// misses it is not written. Default 1 mm (docs/method.md §14: below the lab's ground-truth
+    /// chain, so the trigger adds nothing measurable to a label's error).
+    pub frame_tolerance_mm: f64,
+    /// Largest error of a frame's camera-to-mockup relative attitude against its label [deg].
+    /// Default 0.1 deg.
+    pub frame_tolerance_deg: f64,
     /// The old `[job]` pulse keys, read only to say where they went.
     #[serde(rename = "pulses_per_degree", skip_serializing)]
     moved_pulses_per_degree: Option<serde::de::IgnoredAny>,
@@ -28,6 +38,8 @@ impl JobConfig {
     pub fn new(speed_percent: f64) -> Self {
         Self {
             speed_percent,
+            frame_tolerance_mm: 1.0,
+            frame_tolerance_deg: 0.1,
             moved_pulses_per_degree: None,
             moved_zero_offset_pulses: None,
         }
@@ -40,6 +52,14 @@ impl JobConfig {
         }
         if !(0.01..=100.0).contains(&self.speed_percent) {
             return Err(JobConfigError::Speed(self.speed_percent));
+        }
+        for (field, v) in [
+            ("frame_tolerance_mm", self.frame_tolerance_mm),
+            ("frame_tolerance_deg", self.frame_tolerance_deg),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(JobConfigError::Tolerance { field, value: v });
+            }
         }
         Ok(())
     }
@@ -59,4 +79,7 @@ pub enum JobConfigError {
     /// `speed_percent` outside [0.01, 100] [%].
     #[error("job.speed_percent must be in [0.01, 100], got {0}")]
     Speed(f64),
+    /// A frame tolerance that is not a positive number.
+    #[error("job.{field} must be a positive number, got {value}")]
+    Tolerance { field: &'static str, value: f64 },
 }

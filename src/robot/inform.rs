@@ -25,17 +25,20 @@
 //! technician must compare a dry run's duration with [`JobReport::duration_s`].
 //!
 //! Camera trigger: one `PULSE OT#(camera_output) T=<trigger_pulse_s>` per frame (samples 0, K,
-//! 2K, …; the width rounded to the controller's 0.01 s). With PL > 0 the controller runs the
-//! instruction after a motion line as soon as the tool point enters the positioning zone of
-//! that line's target (radius `pl_zone_mm`, the controller's parameter for the PL used), before
-//! the pose. So each frame's pulse is placed after the motion line `j >= k` whose modelled zone
-//! entry (robot 1's flange `pl_zone_mm` of arc before pose `j`, the rail's travel included,
-//! time linear in arc between samples) is nearest the frame's time ([`trigger_lines`]); the
-//! residual, and the flange travel it means, are [`JobReport::max_trigger_error_s`] and
-//! [`JobReport::max_trigger_error_mm`].
-//! Frame 0 is at the first pose, reached with PL=0 (the pulse runs on arrival); the last line
-//! has PL=0 too. The model (zone measured along robot 1's flange path, VJ timing exact) is
-//! an assumption to check on a dry run with the camera's exposure timestamps. When the lamp
+//! 2K, …; the width rounded up to the controller's 0.01 s), placed by the controller model of
+//! [`crate::robot::inform_model`] (its module doc states the zone model and what the technician
+//! confirms on the pendant). By default (`[controller] trigger_placement = "stop"`) the line that
+//! reaches a frame's pose has PL=0 and is followed by its PULSE and `TIMER T=<exposure_s>`, so
+//! the frame is taken with both robots standing at the label's pose; with `"zone"` every line
+//! keeps `position_level` and the pulse goes after the line whose modelled zone entry is nearest
+//! the frame. For every pulse the report gives the modelled fire time, where the robots are then
+//! and the camera-to-mockup relative pose error against the frame's label (FK of the mapped
+//! joints) in mm and deg ([`JobReport::pulses`]); a job with a frame over `[job]
+//! frame_tolerance_mm` / `frame_tolerance_deg`, or with pulses that merge, is refused (no text,
+//! [`JobReport::refused`] with the numbers and the ROS-side trigger to use instead). The job's
+//! modelled duration with its stops and holds is [`JobReport::duration_s`], against
+//! [`JobReport::mapped_duration_s`]. Frame 0 is at the first pose, reached with PL=0; the last
+//! line has PL=0 too. When the lamp
 //! distance follows a curve a header comment gives the range of the frames' exposure factors
 //! (per frame in the run's trigger list). With `ready_input` > 0 the job waits for `IN#(ready_input)`
 //! before the first motion (camera ready handshake). Line endings are CRLF; the `///DATE` line is
@@ -46,10 +49,12 @@
 //! [`comment`] and the job names [`job_name_with_suffix`]); the dataset's per-robot
 //! stop-and-dwell jobs ([`crate::dataset::job_file`]) are written through it too.
 
-use crate::kinematics::GP12;
+use crate::kinematics::{Joints, GP12};
 use crate::products::MappedPiece;
-use crate::robot::pulses::ControllerCalibration;
+use crate::robot::inform_model::{plan_pulses, PulsePrediction, ZoneModel};
+use crate::robot::pulses::{ControllerCalibration, TriggerPlacement};
 use crate::roles::Robot;
+use crate::rotation::{angle_between, Pose};
 
 /// Why a job cannot be written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -58,14 +63,22 @@ pub enum InformError {
     Invalid { leg: String, message: String },
 }
 
-/// What the job replays and how closely.
+/// What the job replays, how closely, and where its pulses fire.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct JobReport {
     pub name: String,
     pub positions: usize,
     pub frames: usize,
-    /// Sum of the segment durations [s] (facility time of the piece).
+    /// Whether the `.JBI` was written. When not, `refused` says why, with the numbers.
+    pub written: bool,
+    pub refused: Option<String>,
+    /// The mapped duration of the piece [s] (facility time, first to last sample).
+    pub mapped_duration_s: f64,
+    /// The job's modelled duration from the first pose to the end [s]: the segments at their
+    /// written VJ, the settle of every PL=0 line and the holds after the pulses
+    /// ([`crate::robot::inform_model`]); `timing_cost_s` is the difference.
     pub duration_s: f64,
+    pub timing_cost_s: f64,
     /// Segments whose VJ was raised to the 0.01 % minimum (they run faster than mapped).
     pub clamped_segments: usize,
     /// Largest VJ written per robot [%].
@@ -74,71 +87,41 @@ pub struct JobReport {
     /// written (0.01-rounded) VJ gives, over both robots and every moving segment.
     pub max_timing_error: f64,
     /// Largest difference between the run's arrival time at a sample (the slower group of each
-    /// line, at the written VJ) and the mapped facility time [s]. The rounding error of one
-    /// segment is carried into the next segment's target, so it does not accumulate.
+    /// line, at the written VJ, stops and holds not counted) and the mapped facility time [s].
+    /// The rounding error of one segment is carried into the next segment's target, so it does
+    /// not accumulate.
     pub max_drift_s: f64,
     /// The placeholder reason when written with placeholder pulses.
     pub placeholder: Option<String>,
     /// Trigger pulse width written (`PULSE OT#(n) T=`, 0.01 s resolution) [s].
     pub pulse_width_s: f64,
-    /// Positioning zone radius assumed for the PL of the motion lines [mm].
+    /// How the pulses are placed, the PL of the lines without a pulse, and the zone radius
+    /// assumed for it [mm] (0 at PL=0).
+    pub placement: TriggerPlacement,
+    pub position_level: u8,
     pub pl_zone_mm: f64,
+    /// The exposure window after a PULSE [s], the `TIMER` written after each pulse [s] (0:
+    /// none) and the settle time assumed per PL=0 line [s].
+    pub exposure_s: f64,
+    pub hold_s: f64,
+    pub stop_settle_s: f64,
+    /// PL=0 lines of the replay (after the first pose).
+    pub stops: usize,
+    /// The facility's tolerance on a frame's camera-to-mockup relative pose (`[job]`).
+    pub frame_tolerance_mm: f64,
+    pub frame_tolerance_deg: f64,
+    /// Worst camera-to-mockup relative pose error at a pulse against its label [mm], [deg].
+    pub worst_relative_mm: f64,
+    pub worst_relative_deg: f64,
+    /// Frames above either tolerance, and pulses that merge with the one before (lost frames).
+    pub frames_over_tolerance: usize,
+    pub merged_pulses: usize,
     /// Frames whose pulse follows a later motion line than the frame's own (PL lead).
     pub shifted_triggers: usize,
-    /// Largest |modelled pulse time - frame time| over the frames [s], and the camera flange's
-    /// travel over that time [mm] (the pose error a frame taken then has).
+    /// Largest |pulse time - arrival at the frame's pose| over the frames, job time [s].
     pub max_trigger_error_s: f64,
-    pub max_trigger_error_mm: f64,
-    /// Frames whose modelled pulse is more than one sample period from the frame's time (near
-    /// the end of a piece, where no later line's zone entry comes late enough), and the largest
-    /// error among the others [s].
-    pub triggers_off_by_a_sample: usize,
-    pub max_trigger_error_within_s: f64,
-}
-
-/// Where the pulse of each frame goes: after the motion line that reaches sample `j`, chosen so
-/// that the modelled zone entry of `j` (robot 1's tool point `zone` metres of arc before pose
-/// `j`, from the arc length `s` of its flange path through the samples at times `t`) falls
-/// nearest the frame's time. Returns `(j, entry time - frame time)` per frame; with no zone the
-/// pulse runs on arrival at the frame's own pose (`j = k`, error 0).
-pub fn trigger_lines(s: &[f64], t: &[f64], frames: &[usize], zone: f64) -> Vec<(usize, f64)> {
-    let n = s.len();
-    // Time at arc length x (linear in arc between samples; clamped to the path).
-    let time_at = |x: f64| -> f64 {
-        if x <= s[0] {
-            return t[0];
-        }
-        for k in 1..n {
-            if x <= s[k] {
-                let d = s[k] - s[k - 1];
-                let u = if d > 0.0 { (x - s[k - 1]) / d } else { 1.0 };
-                return t[k - 1] + u * (t[k] - t[k - 1]);
-            }
-        }
-        t[n - 1]
-    };
-    frames
-        .iter()
-        .map(|&k| {
-            if zone <= 0.0 || k == 0 {
-                // Sample 0 is reached with PL=0 (the job stops there before the replay).
-                return (k, 0.0);
-            }
-            let mut best = (n - 1, f64::INFINITY);
-            for j in k..n {
-                // The last line has PL=0: its next instruction runs on arrival.
-                let entry = if j == n - 1 { t[j] } else { time_at(s[j] - zone) };
-                let e = entry - t[k];
-                if e.abs() < best.1.abs() {
-                    best = (j, e);
-                }
-                if e > 0.0 {
-                    break;
-                }
-            }
-            best
-        })
-        .collect()
+    /// Every pulse: where it is written, when it fires and how far its frame is from the label.
+    pub pulses: Vec<PulsePrediction>,
 }
 
 /// Lowest VJ the controller accepts [%].
@@ -261,14 +244,36 @@ pub fn segment_vj(a: &[f64; 6], b: &[f64; 6], ds: Option<(f64, f64)>, dt: f64) -
     100.0 * need
 }
 
+/// The camera-to-mockup relative pose (the target frame in the camera frame: the origin
+/// `C_CF (p_T - p_C)` and the attitude `C_CT`) of both robots' joints, robot 1's base where the
+/// rail at `rail` [m] puts it.
+pub fn relative_pose(ev: &crate::constraints::Evaluator, rail: f64, q: &[Joints; 2]) -> Pose {
+    let (camera, target) = crate::robot::motion::payload_on_rail(ev, rail, q);
+    camera.inverse().compose(&target)
+}
+
+/// Position [m] and attitude [rad] difference of two relative poses.
+pub fn relative_error(a: &Pose, b: &Pose) -> [f64; 2] {
+    [(a.p - b.p).norm(), angle_between(&a.r, &b.r)]
+}
+
+/// 0.01 s resolution of PULSE widths and TIMERs, at least 0.01 s.
+fn hundredths_up(t: f64) -> f64 {
+    ((t * 100.0 - 1e-9).ceil() / 100.0).max(0.01)
+}
+
 /// The coordinated job of a piece. `every` selects the frame poses (samples 0, K, 2K, …);
 /// `placeholder` is the reason the calibration is a placeholder (the job then says DO NOT RUN).
+/// Returns the job's text, or `None` when it is refused (a segment needs VJ > 100 %, or a frame
+/// misses the `[job]` frame tolerance or merges with the pulse before under the zone model of
+/// [`crate::robot::inform_model`]; [`JobReport::refused`] says which, with the numbers), and
+/// the report. Errors are what the job cannot express: too many positions, pulse overflow.
 pub fn coordinated_job(
     p: &MappedPiece,
     cal: &ControllerCalibration,
     every: usize,
     placeholder: Option<&str>,
-) -> Result<(String, JobReport), InformError> {
+) -> Result<(Option<String>, JobReport), InformError> {
     let err = |message: String| InformError::Invalid {
         leg: p.leg.clone(),
         message,
@@ -277,19 +282,26 @@ pub fn coordinated_job(
     if every == 0 {
         return Err(err("every must be at least 1".into()));
     }
+    if n < 2 {
+        return Err(err(format!("{n} sample(s): a replay needs at least two")));
+    }
     if 2 * n > 9999 {
         return Err(err(format!("{n} samples: two robots' positions exceed 9999")));
     }
     let name = job_name(&p.leg);
     let mut l = JobWriter::new(&name, [2 * n, n]);
-    for (k, q) in p.q[0].iter().enumerate() {
-        l.position(k, &cal.pulses(Robot::Camera, q))
-            .map_err(|c| err(format!("sample {k} robot 1: pulses {c:?} overflow")))?;
-    }
-    l.line("///RB2");
-    for (k, q) in p.q[1].iter().enumerate() {
-        l.position(n + k, &cal.pulses(Robot::Mockup, q))
-            .map_err(|c| err(format!("sample {k} robot 2: pulses {c:?} overflow")))?;
+    // The commanded joints: the written whole pulses, converted back.
+    let mut commanded: [Vec<Joints>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    for (r, robot) in Robot::BOTH.into_iter().enumerate() {
+        if r == 1 {
+            l.line("///RB2");
+        }
+        for (k, q) in p.q[r].iter().enumerate() {
+            let c = cal.pulses(robot, q);
+            l.position(r * n + k, &c)
+                .map_err(|c| err(format!("sample {k} robot {}: pulses {c:?} overflow", r + 1)))?;
+            commanded[r].push(cal.joints(robot, &c));
+        }
     }
     l.line("///BASE");
     l.line("///POSTYPE PULSE");
@@ -297,22 +309,14 @@ pub fn coordinated_job(
     // The rail per sample: its curve, or the piece's position throughout.
     let rail: Vec<f64> = (0..n).map(|k| p.rail_state(k)[0]).collect();
     let rail_moves = p.rail_moves();
-    if rail_moves {
-        for (k, r) in rail.iter().enumerate() {
-            let bc = cal.rail_pulses(*r);
-            if !fits(bc) {
-                return Err(err(format!("sample {k}: rail pulses {bc} overflow")));
-            }
-            l.line(format!("BC{k:05}={bc}"));
-        }
-    } else {
-        let bc = cal.rail_pulses(p.rail);
+    let mut rail_commanded = Vec::with_capacity(n);
+    for (k, r) in rail.iter().enumerate() {
+        let bc = cal.rail_pulses(if rail_moves { *r } else { p.rail });
         if !fits(bc) {
-            return Err(err(format!("rail pulses {bc} overflow")));
+            return Err(err(format!("sample {k}: rail pulses {bc} overflow")));
         }
-        for k in 0..n {
-            l.line(format!("BC{k:05}={bc}"));
-        }
+        l.line(format!("BC{k:05}={bc}"));
+        rail_commanded.push(cal.rail_position(bc));
     }
     l.instructions(
         if placeholder.is_some() {
@@ -322,14 +326,23 @@ pub fn coordinated_job(
         },
         &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
     );
-    let duration = p.time_from_start(n - 1);
-    let frames = (0..n).step_by(every).count();
+    let mapped_duration = p.time_from_start(n - 1);
+    let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
+    let frames = frame_samples.len();
     let out = cal.camera_output;
+    let width = hundredths_up(cal.trigger_pulse_s);
+    let stop = cal.trigger_placement == TriggerPlacement::Stop;
+    let hold = if stop && cal.exposure_s > 0.0 {
+        hundredths_up(cal.exposure_s)
+    } else {
+        0.0
+    };
+    let pl = cal.position_level;
     let mut head = vec![
         "RAFFAELLO COORDINATED REPLAY".to_string(),
         format!("LEG {}", p.leg),
-        format!("R1 CAMERA+RAIL, R2 MOCKUP"),
-        format!("{n} SAMPLES, {duration:.2} S"),
+        "R1 CAMERA+RAIL, R2 MOCKUP".to_string(),
+        format!("{n} SAMPLES, {mapped_duration:.2} S"),
         if rail_moves {
             let (lo, hi) = rail
                 .iter()
@@ -339,13 +352,18 @@ pub fn coordinated_job(
             format!("RAIL {:.4} M (CONSTANT)", p.rail)
         },
         format!("{frames} FRAMES, EVERY {every}"),
-        format!(
-            "TRIGGER PULSE OT#({out}) T={:.2}",
-            (cal.trigger_pulse_s * 100.0).round().max(1.0) / 100.0
-        ),
-        format!("SPEEDS VJ FROM MAPPED TIMING"),
-        format!("PL={} BETWEEN POSES", cal.position_level),
+        format!("TRIGGER PULSE OT#({out}) T={width:.2}"),
+        "SPEEDS VJ FROM MAPPED TIMING".to_string(),
     ];
+    if stop {
+        head.push(format!("PL=0 AT FRAMES, PL={pl} BETWEEN"));
+        if hold > 0.0 {
+            head.push(format!("HOLD T={hold:.2} AFTER EACH PULSE"));
+        }
+    } else {
+        head.push(format!("PL={pl} BETWEEN POSES"));
+        head.push("PULSES BY MODELLED ZONE ENTRY".to_string());
+    }
     match placeholder {
         Some(_) => head.extend(
             [
@@ -360,70 +378,19 @@ pub fn coordinated_job(
     }
     if p.distance_moves() {
         // The frames' exposure factors (d/d_ref)^2: per frame in the run's trigger list.
-        let (lo, hi) = (0..n)
-            .step_by(every)
-            .map(|k| p.exposure(k))
+        let (lo, hi) = frame_samples
+            .iter()
+            .map(|&k| p.exposure(k))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
         head.push(format!("EXPOSURE {lo:.3}-{hi:.3} (RUN.JSON)"));
     }
     for h in &head {
         l.comment(h);
     }
-    let pl = cal.position_level;
-    // Go to the first pose slowly and exactly, then wait for the camera.
-    l.line(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
-    if cal.ready_input > 0 {
-        l.line(format!("WAIT IN#({})=ON", cal.ready_input));
-    }
-    // Camera triggers: one pulse of the stated width per frame, after the motion line whose
-    // modelled zone entry is nearest the frame's time (module doc).
-    let width = (cal.trigger_pulse_s * 100.0).round().max(1.0) / 100.0;
-    let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
-    let arm = crate::kinematics::Arm::gp12();
-    let mut flange: Vec<nalgebra::Vector3<f64>> = p.q[0].iter().map(|q| arm.fk(q).p).collect();
-    if rail_moves {
-        // Robot 1's base moves with the rail: the flange path (in the base frame at the piece's
-        // rail position) gains the rail's travel along its axis.
-        let axis = p.facility.base_pose(Robot::Camera).r.transpose() * p.facility.rail_axis();
-        for (f, r) in flange.iter_mut().zip(&rail) {
-            *f += axis * (r - p.rail);
-        }
-    }
-    let mut arc = vec![0.0; n];
-    for k in 1..n {
-        arc[k] = arc[k - 1] + (flange[k] - flange[k - 1]).norm();
-    }
-    let zone = if cal.position_level == 0 {
-        0.0
-    } else {
-        cal.pl_zone_mm / 1000.0
-    };
-    let placed = trigger_lines(&arc, &p.t_facility, &frame_samples, zone);
-    let mut after: Vec<usize> = vec![0; n];
-    let (mut shifted, mut worst_s, mut worst_m) = (0usize, 0.0f64, 0.0f64);
-    let (mut off, mut worst_within) = (0usize, 0.0f64);
-    for (&k, &(j, e)) in frame_samples.iter().zip(&placed) {
-        // The mean sample period of the piece.
-        let period = (p.t_facility[n - 1] - p.t_facility[0]) / (n - 1) as f64;
-        if e.abs() > period {
-            off += 1;
-        } else {
-            worst_within = worst_within.max(e.abs());
-        }
-        after[j] += 1;
-        shifted += usize::from(j != k);
-        worst_s = worst_s.max(e.abs());
-        // Flange travel over the timing error (speed of the segment around the frame).
-        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-        let v = (arc[b] - arc[a]) / (p.t_facility[b] - p.t_facility[a]).max(f64::MIN_POSITIVE);
-        worst_m = worst_m.max(v * e.abs());
-    }
-    let pulse = |l: &mut JobWriter, count: usize| {
-        for _ in 0..count {
-            l.line(format!("PULSE OT#({out}) T={width:.2}"));
-        }
-    };
-    pulse(&mut l, after[0]);
+    // Speeds: VJ per segment from the mapped timing, rounded up, the rounding carried over.
+    let mut refused: Vec<String> = vec![];
+    let mut vjs = Vec::with_capacity(n - 1);
+    let mut seg = Vec::with_capacity(n - 1);
     let mut clamped = 0;
     let mut max_vj = [0.0f64; 2];
     let mut timing_error = 0.0f64;
@@ -438,18 +405,14 @@ pub fn coordinated_job(
         let mut actual: f64 = 0.0;
         for r in 0..2 {
             // Robot 1's group moves the rail (its base axis) from sample k to k+1 too.
-            let ds = if r == 0 {
-                Some((rail[k + 1] - rail[k], cal.rail_max_speed))
-            } else {
-                None
-            };
+            let ds = (r == 0).then(|| (rail[k + 1] - rail[k], cal.rail_max_speed));
             let v = segment_vj(&p.q[r][k], &p.q[r][k + 1], ds, target);
-            if v > 100.0 {
-                return Err(err(format!(
+            if v > 100.0 && refused.is_empty() {
+                refused.push(format!(
                     "segment {k}->{}: robot {} needs VJ={v:.2} % (> 100 %) to keep the mapped timing",
                     k + 1,
                     r + 1
-                )));
+                ));
             }
             // Round up to the 0.01 % resolution: no group is later than the target.
             let up = ((v * 100.0 - 1e-9).ceil() / 100.0).min(100.0);
@@ -465,8 +428,159 @@ pub fn coordinated_job(
         timing_error = timing_error.max((actual / dt - 1.0).abs());
         drift += actual - dt;
         max_drift = max_drift.max(drift.abs());
-        let last = k + 1 == n - 1;
-        let plk = if last { 0 } else { pl };
+        vjs.push(vj);
+        seg.push(actual);
+    }
+    // Robot 1's flange path (the zone's tool point), in its base frame at the piece's rail
+    // position, the rail's travel along its axis added when it moves.
+    let ev = crate::constraints::Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    let mut flange: Vec<nalgebra::Vector3<f64>> = p.q[0].iter().map(|q| ev.arm.fk(q).p).collect();
+    if rail_moves {
+        let axis = p.facility.base_pose(Robot::Camera).r.transpose() * p.facility.rail_axis();
+        for (f, r) in flange.iter_mut().zip(&rail) {
+            *f += axis * (r - p.rail);
+        }
+    }
+    let mut arc = vec![0.0; n];
+    for k in 1..n {
+        arc[k] = arc[k - 1] + (flange[k] - flange[k - 1]).norm();
+    }
+    // The labels, and the relative pose of the commanded joints at a fractional sample index.
+    let labels: Vec<Option<Pose>> = {
+        let mut v = vec![None; n];
+        for &k in &frame_samples {
+            v[k] = Some(relative_pose(&ev, rail[k], &[p.q[0][k], p.q[1][k]]));
+        }
+        v
+    };
+    let at = |x: f64, k: usize| -> [f64; 2] {
+        let i = (x.floor() as usize).min(n - 2);
+        let u = x - i as f64;
+        let lerp = |a: &Joints, b: &Joints| -> Joints { std::array::from_fn(|j| a[j] + u * (b[j] - a[j])) };
+        let q = [
+            lerp(&commanded[0][i], &commanded[0][i + 1]),
+            lerp(&commanded[1][i], &commanded[1][i + 1]),
+        ];
+        let r = rail_commanded[i] + u * (rail_commanded[i + 1] - rail_commanded[i]);
+        relative_error(&relative_pose(&ev, r, &q), labels[k].as_ref().expect("a frame's label"))
+    };
+    let model = ZoneModel {
+        placement: cal.trigger_placement,
+        position_level: pl,
+        zone_m: if pl == 0 { 0.0 } else { cal.pl_zone_mm / 1000.0 },
+        width_s: width,
+        exposure_s: cal.exposure_s,
+        hold_s: hold,
+        stop_settle_s: cal.stop_settle_s,
+    };
+    let plan = plan_pulses(&model, &seg, &arc, &p.t_facility, &frame_samples, at);
+    let tol = [p.facility.job.frame_tolerance_mm, p.facility.job.frame_tolerance_deg];
+    let over: Vec<&PulsePrediction> = plan
+        .pulses
+        .iter()
+        .filter(|x| x.relative_mm > tol[0] || x.relative_deg > tol[1])
+        .collect();
+    let merged = plan.pulses.iter().filter(|x| x.merged).count();
+    let worst = |f: fn(&PulsePrediction) -> f64| plan.pulses.iter().map(f).fold(0.0, f64::max);
+    let (worst_mm, worst_deg) = (worst(|x| x.relative_mm), worst(|x| x.relative_deg));
+    let how = match cal.trigger_placement {
+        TriggerPlacement::Stop => format!("`stop` placement (PL=0 at the frames, hold {hold:.2} s)"),
+        TriggerPlacement::Zone => format!(
+            "`zone` placement (PL={pl}, zone {} mm, exposure window {} s)",
+            cal.pl_zone_mm, cal.exposure_s
+        ),
+    };
+    if let Some(w) = over
+        .iter()
+        .max_by(|a, b| (a.relative_mm / tol[0]).max(a.relative_deg / tol[1]).total_cmp(&(b.relative_mm / tol[0]).max(b.relative_deg / tol[1])))
+    {
+        refused.push(format!(
+            "{} of {frames} frames are off their labels by more than [job] frame_tolerance_mm = {} / frame_tolerance_deg = {} \
+             at the modelled pulse under {how}; the worst, frame {} (sample {}), fires at sample {:.2}, \
+             {:.3} mm and {:.4} deg from its camera-to-mockup label",
+            over.len(),
+            tol[0],
+            tol[1],
+            w.frame,
+            w.sample,
+            w.fire_at_sample,
+            w.relative_mm,
+            w.relative_deg
+        ));
+    }
+    if merged > 0 {
+        refused.push(format!(
+            "{merged} of {frames} pulses come less than two pulse widths ({:.2} s) after the one before under {how}: \
+             the camera sees one edge for both",
+            2.0 * width
+        ));
+    }
+    let refused = (!refused.is_empty()).then(|| {
+        format!(
+            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the run's \
+             trigger list, `{}_run.json`){}",
+            refused.join("; "),
+            crate::dataset::file_stem(&p.leg),
+            if stop { "" } else { ", or set [controller] trigger_placement = \"stop\"" }
+        )
+    });
+    let report = JobReport {
+        name,
+        positions: n,
+        frames,
+        written: refused.is_none(),
+        refused: refused.clone(),
+        mapped_duration_s: mapped_duration,
+        duration_s: plan.duration_s(),
+        timing_cost_s: plan.duration_s() - mapped_duration,
+        clamped_segments: clamped,
+        max_vj,
+        max_timing_error: timing_error,
+        max_drift_s: max_drift,
+        placeholder: placeholder.map(String::from),
+        pulse_width_s: width,
+        placement: cal.trigger_placement,
+        position_level: pl,
+        pl_zone_mm: model.zone_m * 1000.0,
+        exposure_s: cal.exposure_s,
+        hold_s: hold,
+        stop_settle_s: cal.stop_settle_s,
+        stops: plan.stops,
+        frame_tolerance_mm: tol[0],
+        frame_tolerance_deg: tol[1],
+        worst_relative_mm: worst_mm,
+        worst_relative_deg: worst_deg,
+        frames_over_tolerance: over.len(),
+        merged_pulses: merged,
+        shifted_triggers: plan.pulses.iter().filter(|x| x.after_line != x.sample).count(),
+        max_trigger_error_s: plan
+            .pulses
+            .iter()
+            .map(|x| (x.fire_s - x.arrival_s).abs())
+            .fold(0.0, f64::max),
+        pulses: plan.pulses.clone(),
+    };
+    if refused.is_some() {
+        return Ok((None, report));
+    }
+    // Go to the first pose slowly and exactly, then wait for the camera.
+    l.line(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
+    if cal.ready_input > 0 {
+        l.line(format!("WAIT IN#({})=ON", cal.ready_input));
+    }
+    // Camera triggers: one pulse of the stated width per frame, after the line the model puts
+    // it (module doc), then the hold.
+    let pulse = |l: &mut JobWriter, j: usize| {
+        for _ in 0..plan.pulses_after[j] {
+            l.line(format!("PULSE OT#({out}) T={width:.2}"));
+        }
+        if plan.pulses_after[j] > 0 && plan.hold_after[j] > 0.0 {
+            l.line(format!("TIMER T={:.2}", plan.hold_after[j]));
+        }
+    };
+    pulse(&mut l, 0);
+    for (k, vj) in vjs.iter().enumerate() {
+        let plk = plan.pl[k + 1];
         l.line(format!(
             "MOVJ C{:05} BC{:05} VJ={:.2} PL={plk} +MOVJ C{:05} VJ={:.2} PL={plk}",
             k + 1,
@@ -475,27 +589,9 @@ pub fn coordinated_job(
             n + k + 1,
             vj[1]
         ));
-        pulse(&mut l, after[k + 1]);
+        pulse(&mut l, k + 1);
     }
-    let report = JobReport {
-        name,
-        positions: n,
-        frames,
-        duration_s: duration,
-        clamped_segments: clamped,
-        max_vj,
-        max_timing_error: timing_error,
-        max_drift_s: max_drift,
-        placeholder: placeholder.map(String::from),
-        pulse_width_s: width,
-        pl_zone_mm: zone * 1000.0,
-        shifted_triggers: shifted,
-        max_trigger_error_s: worst_s,
-        max_trigger_error_mm: worst_m * 1000.0,
-        triggers_off_by_a_sample: off,
-        max_trigger_error_within_s: worst_within,
-    };
-    Ok((l.finish(), report))
+    Ok((Some(l.finish()), report))
 }
 
 #[cfg(test)]
@@ -511,23 +607,6 @@ mod tests {
         assert!((segment_vj(&a, &b, None, 1.0) - 50.0).abs() < 1e-12);
         // The rail is the slowest: 0.2 m in 1 s at 0.5 m/s max: 40 %.
         assert!((segment_vj(&a, &[0.0; 6], Some((0.2, 0.5)), 1.0) - 40.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn trigger_moves_later_by_the_zone_lead() {
-        // Uniform motion: 10 mm per sample, 1 s per sample; a 25 mm zone.
-        let s: Vec<f64> = (0..20).map(|k| 0.01 * k as f64).collect();
-        let t: Vec<f64> = (0..20).map(|k| k as f64).collect();
-        let placed = trigger_lines(&s, &t, &[0, 5, 10], 0.025);
-        assert_eq!(placed[0], (0, 0.0));
-        // Entry of the zone of pose j is at arc s_j - 25 mm, i.e. at time j - 2.5 s: the pulse
-        // after line 7 or 8 runs 0.5 s from the frame's time.
-        for (&(j, e), k) in placed[1..].iter().zip([5usize, 10]) {
-            assert!(j == k + 2 || j == k + 3, "{j}");
-            assert!((e.abs() - 0.5).abs() < 1e-12, "{e}");
-        }
-        // No zone (PL=0): on arrival.
-        assert_eq!(trigger_lines(&s, &t, &[5], 0.0), vec![(5, 0.0)]);
     }
 
     #[test]

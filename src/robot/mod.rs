@@ -7,13 +7,17 @@
 //!   YAML and a joint CSV (facility time [s], positions [rad, m], velocities [rad/s, m/s])
 //! - [`inform`] — the Yaskawa INFORM job writer: the one header, pulse-overflow check and comment
 //!   sanitiser, used by the coordinated job of a piece and by the dataset's stop-and-dwell jobs
+//! - [`inform_model`] — the controller's zone model of the coordinated job's camera pulses: when
+//!   each PULSE fires, where both robots are then, the camera-to-mockup relative pose error of
+//!   its frame against the label [mm, deg], and the placement that meets the facility tolerance
 //! - [`pulses`] — the `[controller]` calibration: encoder pulses per degree and zero pulses per
 //!   axis, `pulses = round(deg(q) k + z)`, and the rail's pulses per millimetre
 //!
-//! No math beyond those linear pulse conversions; the poses come from [`crate::facility`] and
+//! Math beyond those linear pulse conversions is in [`inform_model`] (stated there); the poses come from [`crate::facility`] and
 //! the arm description [`crate::kinematics::GP12`].
 
 pub mod inform;
+pub mod inform_model;
 pub mod motion;
 pub mod pulses;
 pub mod rehearse;

@@ -45,6 +45,32 @@ pub struct ControllerCalibration {
     /// S1CxG033..S1CxG040 for PL 1..8; ASSUMED default 25 mm): with PL > 0 the instruction
     /// after a motion line runs when robot 1's tool point enters this zone of its target.
     pub pl_zone_mm: f64,
+    /// Where the camera pulses go ([`crate::robot::inform_model`]): `stop` (default) writes the
+    /// line that reaches each frame's pose with PL=0, so that its PULSE runs once both groups
+    /// stand at the pose; `zone` keeps `position_level` on those lines and places each PULSE by
+    /// the modelled zone entry (the job is refused where that is off its label by more than
+    /// `[job] frame_tolerance_mm` / `frame_tolerance_deg`).
+    pub trigger_placement: TriggerPlacement,
+    /// From the PULSE instruction to the end of the camera's exposure [s] (output delay,
+    /// camera trigger delay, exposure; ASSUMED 0.05): the frame is taken in this window. With
+    /// `stop` placement both robots hold still this long after the pulse (`TIMER T=`).
+    pub exposure_s: f64,
+    /// Time a PL=0 line adds to its VJ duration [s] (deceleration to rest, positioning
+    /// completion, acceleration; ASSUMED 0.1): the timing cost of a stop, reported in the job's
+    /// duration, not a pose error.
+    pub stop_settle_s: f64,
+}
+
+/// How the coordinated job places the camera pulses (`[controller] trigger_placement`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TriggerPlacement {
+    /// PL=0 on the line that reaches a frame's pose; the PULSE runs at the pose.
+    #[default]
+    Stop,
+    /// PL=`position_level` throughout; the PULSE after the line whose zone entry is nearest
+    /// the frame's time.
+    Zone,
 }
 
 impl Default for ControllerCalibration {
@@ -63,6 +89,9 @@ impl Default for ControllerCalibration {
             position_level: 3,
             trigger_pulse_s: 0.02,
             pl_zone_mm: 25.0,
+            trigger_placement: TriggerPlacement::Stop,
+            exposure_s: 0.05,
+            stop_settle_s: 0.1,
         }
     }
 }
@@ -135,6 +164,11 @@ impl ControllerCalibration {
                 self.pl_zone_mm
             ));
         }
+        for (name, v) in [("exposure_s", self.exposure_s), ("stop_settle_s", self.stop_settle_s)] {
+            if !(0.0..=10.0).contains(&v) {
+                return bad(format!("field `{name}`: must lie in [0, 10] s, got {v}"));
+            }
+        }
         if self.camera_output == 0 {
             return bad("field `camera_output`: output numbers start at 1".into());
         }
@@ -148,6 +182,21 @@ impl ControllerCalibration {
             Robot::Mockup => (&self.r2_pulses_per_degree, &self.r2_zero_pulses),
         };
         std::array::from_fn(|i| (q[i].to_degrees() * k[i] + z[i] as f64).round() as i64)
+    }
+
+    /// Joints [rad] of `robot` at pulses `p` (the inverse of [`Self::pulses`]: what the
+    /// controller is commanded once the joints are rounded to whole pulses).
+    pub fn joints(&self, robot: Robot, p: &[i64; 6]) -> Joints {
+        let (k, z) = match robot {
+            Robot::Camera => (&self.r1_pulses_per_degree, &self.r1_zero_pulses),
+            Robot::Mockup => (&self.r2_pulses_per_degree, &self.r2_zero_pulses),
+        };
+        std::array::from_fn(|i| ((p[i] - z[i]) as f64 / k[i]).to_radians())
+    }
+
+    /// Rail position [m] at pulses `p` (the inverse of [`Self::rail_pulses`]).
+    pub fn rail_position(&self, p: i64) -> f64 {
+        (p - self.rail_zero_pulses) as f64 / self.rail_pulses_per_mm / 1000.0
     }
 
     /// Pulses of the rail at position `s` [m].
@@ -241,7 +290,12 @@ mod tests {
             ],
         );
         assert_eq!(p, [1445, 0, -2600, 0, 0, 245]);
+        // Back to joints: within half a pulse of the angles.
+        let q = c.joints(Robot::Camera, &p);
+        assert!((q[0] - 1f64.to_radians()).abs() <= (0.5 / 1435.0f64).to_radians());
+        assert!((q[5] - 0.5f64.to_radians()).abs() <= (0.5 / 500.0f64).to_radians());
         c.rail_zero_pulses = 7;
         assert_eq!(c.rail_pulses(0.25), 50_007);
+        assert!((c.rail_position(50_007) - 0.25).abs() < 1e-15);
     }
 }

@@ -759,12 +759,24 @@ fn export_piece(
     let mut files = write_run(p, &run, out, stem, o.flavour, refused)?;
     files.append(&mut ex.files);
     ex.files = files;
+    // The coordinated INFORM job (runnable pieces): written unless its pulses miss the frame
+    // tolerance (then only its report, which says why).
+    if let (Ok((c, placeholder)), true) = (cal, ex.runnable) {
+        let (text, rep) = crate::robot::inform::coordinated_job(p, c, o.every, placeholder.as_deref())?;
+        if let Some(text) = text {
+            let name = format!("{stem}.JBI");
+            write_atomic(&out.join(&name), text.as_bytes())?;
+            ex.files.push(name);
+        }
+        ex.job = Some(rep);
+    }
     let name = format!("{stem}_run.json");
     crate::io::write_json(
         &out.join(&name),
         &serde_json::json!({
             "leg": p.leg,
             "run": ex.run,
+            "job": ex.job,
             "triggers": run.triggers.iter().map(|t| {
                 let mut v = serde_json::json!({
                     "frame": t.frame, "sample": t.sample, "time_from_start": motion::secs(t.t_ns),
@@ -779,13 +791,6 @@ fn export_piece(
         }),
     )?;
     ex.files.push(name);
-    if let (Ok((c, placeholder)), true) = (cal, ex.runnable) {
-        let (text, rep) = crate::robot::inform::coordinated_job(p, c, o.every, placeholder.as_deref())?;
-        let name = format!("{stem}.JBI");
-        write_atomic(&out.join(&name), text.as_bytes())?;
-        ex.files.push(name);
-        ex.job = Some(rep);
-    }
     Ok(ex)
 }
 

@@ -435,8 +435,8 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
         100.0 * seg_err,
         piece.time_from_start(n - 1)
     );
-    // Camera trigger: one PULSE of the stated width per frame, after the motion line of the
-    // frame's pose or a later one (the PL zone lead), in frame order.
+    // Camera trigger (default `stop` placement): one PULSE of the stated width per frame, right
+    // after the PL=0 line that reaches the frame's pose, then the hold through the exposure.
     let pulses: Vec<usize> = lines
         .iter()
         .enumerate()
@@ -445,14 +445,158 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
         .collect();
     assert_eq!(pulses.len(), (0..n).step_by(every).count());
     assert!(!lines.iter().any(|l| l.starts_with("DOUT OT#(7)")));
-    for (f, &i) in pulses.iter().enumerate() {
-        let prev_move = lines[..i].iter().rev().find(|l| l.starts_with("MOVJ ")).unwrap();
-        let k: usize = prev_move[6..11].parse().unwrap();
-        assert!(k >= f * every, "frame {f}: pulse after {prev_move}");
+    for (f, &i) in pulses.iter().enumerate().skip(1) {
+        let prev = lines[i - 1];
+        assert!(
+            prev.starts_with(&format!("MOVJ C{:05} ", f * every)) && prev.ends_with("PL=0"),
+            "frame {f}: pulse after {prev}"
+        );
+        assert_eq!(lines[i + 1], "TIMER T=0.05");
     }
-    assert!(job["max_trigger_error_s"].as_f64().unwrap() >= 0.0);
+    assert_eq!(job["written"].as_bool(), Some(true));
+    assert_eq!(job["max_trigger_error_s"].as_f64(), Some(0.0));
     assert_eq!(job["pulse_width_s"].as_f64(), Some(0.02));
+    // The timing cost: a settle per stop and a hold per frame, on top of the written VJ.
+    let cost = job["duration_s"].as_f64().unwrap() - job["mapped_duration_s"].as_f64().unwrap();
+    let stops = job["stops"].as_f64().unwrap();
+    let expected = stops * 0.1 + pulses.len() as f64 * 0.05;
+    assert!(
+        (cost - expected).abs() <= max_drift + 1e-9,
+        "cost {cost} s, stops and holds {expected} s"
+    );
     assert!(lines.contains(&"WAIT IN#(3)=ON"));
+}
+
+/// The camera-to-mockup relative pose of joints `q` with the rail at `rail` (the dataset's FK).
+fn relative(fac: &Facility, scale: f64, h: raffaello::roles::Hemisphere, q: [[f64; 6]; 2], rail: f64) -> raffaello::rotation::Pose {
+    let (c, t) = raffaello::mapping::payload_poses_on_rail(fac, scale, h, &q[0], &q[1], rail);
+    c.inverse().compose(&t)
+}
+
+#[test]
+fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
+    let every = 10;
+    // Default placement: each frame is taken at a PL=0 stop at its pose. Checked here from the
+    // written JBI alone: the whole pulses of the line before each PULSE, converted back to joints,
+    // give the label's relative pose (FK of the mapped joints) within the tolerance.
+    let dir = tempfile::tempdir().unwrap();
+    let map = mapped(dir.path(), Some(CALIBRATED));
+    let o = run_in(
+        dir.path(),
+        &["robot", "map", "--out", "robot", "--every", &every.to_string(), "--export-violating"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let piece = read_piece(&map.join("legs/1.1")).unwrap();
+    let fac = piece.facility.clone();
+    let cal = fac.controller.clone().unwrap();
+    let (tol_mm, tol_deg) = (fac.job.frame_tolerance_mm, fac.job.frame_tolerance_deg);
+    assert_eq!((tol_mm, tol_deg), (1.0, 0.1));
+    let n = piece.len();
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("robot/summary.json")).unwrap()).unwrap();
+    let job = &summary["pieces"][0]["job"];
+    let raw = std::fs::read_to_string(dir.path().join("robot/1.1.JBI")).unwrap();
+    let lines: Vec<&str> = raw.split("\r\n").collect();
+    let pos = |key: &str| -> Vec<i64> {
+        let l = lines.iter().find(|l| l.starts_with(&format!("{key}="))).unwrap();
+        l[key.len() + 1..].split(',').map(|v| v.parse().unwrap()).collect()
+    };
+    let reported = job["pulses"].as_array().unwrap();
+    let mut frame = 0;
+    let mut worst: [f64; 2] = [0.0, 0.0];
+    for (i, l) in lines.iter().enumerate() {
+        if !l.starts_with("PULSE ") {
+            continue;
+        }
+        let prev = lines[..i].iter().rev().find(|l| l.starts_with("MOVJ ")).unwrap();
+        assert!(prev.ends_with("PL=0"), "{prev}");
+        let k: usize = prev[6..11].parse().unwrap();
+        assert_eq!(k, frame * every);
+        let c1: [i64; 6] = pos(&format!("C{k:05}")).try_into().unwrap();
+        let c2: [i64; 6] = pos(&format!("C{:05}", n + k)).try_into().unwrap();
+        let rail = cal.rail_position(pos(&format!("BC{k:05}"))[0]);
+        let q = [cal.joints(Robot::Camera, &c1), cal.joints(Robot::Mockup, &c2)];
+        let at = relative(&fac, piece.scale, piece.hemisphere, q, rail);
+        let label = relative(
+            &fac,
+            piece.scale,
+            piece.hemisphere,
+            [piece.q[0][k], piece.q[1][k]],
+            piece.rail_state(k)[0],
+        );
+        let mm = 1000.0 * (at.p - label.p).norm();
+        let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
+        assert!(mm <= tol_mm && deg <= tol_deg, "frame {frame}: {mm} mm, {deg} deg");
+        // The report says the same of this pulse (the robots stand still through the exposure).
+        let rep = &reported[frame];
+        assert_eq!(rep["sample"].as_u64(), Some(k as u64));
+        assert!((rep["relative_mm"].as_f64().unwrap() - mm).abs() < 1e-7, "{rep} vs {mm}");
+        assert!((rep["relative_deg"].as_f64().unwrap() - deg).abs() < 1e-7, "{rep} vs {deg}");
+        worst = [worst[0].max(mm), worst[1].max(deg)];
+        frame += 1;
+    }
+    assert_eq!(frame, (0..n).step_by(every).count());
+    assert!((job["worst_relative_mm"].as_f64().unwrap() - worst[0]).abs() < 1e-7);
+    println!(
+        "INFORM stop placement: worst camera-to-mockup error at a pulse {:.2e} mm, {:.2e} deg; {:.2} s over {:.2} s mapped",
+        worst[0],
+        worst[1],
+        job["duration_s"].as_f64().unwrap(),
+        job["mapped_duration_s"].as_f64().unwrap()
+    );
+
+    // `zone` placement (PL=3 throughout, 25 mm zone): the pulses fire between samples and pile
+    // up near the end; the job is refused, and what it reports is the error of the robots at the
+    // modelled fire point (checked here with the exposure window closed to that point).
+    let zone = format!("{CALIBRATED}trigger_placement = \"zone\"\nexposure_s = 0.0\n");
+    let dir = tempfile::tempdir().unwrap();
+    let map = mapped(dir.path(), Some(&zone));
+    let o = run_in(
+        dir.path(),
+        &["robot", "map", "--out", "robot", "--every", &every.to_string(), "--export-violating"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("INFORM job not written") && e.contains("ROS side"), "{e}");
+    assert!(!dir.path().join("robot/1.1.JBI").exists());
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("robot/summary.json")).unwrap()).unwrap();
+    let job = &summary["pieces"][0]["job"];
+    assert_eq!(job["written"].as_bool(), Some(false));
+    assert!(job["refused"].as_str().unwrap().contains("frame_tolerance_mm"), "{job}");
+    let run: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("robot/1.1_run.json")).unwrap()).unwrap();
+    assert_eq!(&run["job"], job);
+    let piece = read_piece(&map.join("legs/1.1")).unwrap();
+    let commanded = |r: usize, k: usize| cal.joints(Robot::BOTH[r], &cal.pulses(Robot::BOTH[r], &piece.q[r][k]));
+    let pulses = job["pulses"].as_array().unwrap();
+    let mut over = 0;
+    for p in pulses {
+        let k = p["sample"].as_u64().unwrap() as usize;
+        let x = p["fire_at_sample"].as_f64().unwrap();
+        let i = (x.floor() as usize).min(n - 2);
+        let u = x - i as f64;
+        let q: [[f64; 6]; 2] = std::array::from_fn(|r| {
+            let (a, b) = (commanded(r, i), commanded(r, i + 1));
+            std::array::from_fn(|j| a[j] + u * (b[j] - a[j]))
+        });
+        let rail = cal.rail_position(cal.rail_pulses(piece.rail));
+        let at = relative(&fac, piece.scale, piece.hemisphere, q, rail);
+        let label = relative(&fac, piece.scale, piece.hemisphere, [piece.q[0][k], piece.q[1][k]], piece.rail);
+        let mm = 1000.0 * (at.p - label.p).norm();
+        let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
+        assert!((p["relative_mm"].as_f64().unwrap() - mm).abs() < 1e-6, "{p} vs {mm}");
+        assert!((p["relative_deg"].as_f64().unwrap() - deg).abs() < 1e-6, "{p} vs {deg}");
+        over += usize::from(mm > tol_mm || deg > tol_deg);
+    }
+    assert!(over > 0);
+    assert_eq!(job["frames_over_tolerance"].as_u64(), Some(over as u64));
+    println!(
+        "INFORM zone placement: worst camera-to-mockup error at a pulse {:.2} mm, {:.2} deg, {over} of {} frames over",
+        job["worst_relative_mm"].as_f64().unwrap(),
+        job["worst_relative_deg"].as_f64().unwrap(),
+        pulses.len()
+    );
 }
 
 /// Plan the legs of `lm` on `fac` at `scale`, map them on the plan into `dir/name` (asserting
