@@ -490,10 +490,11 @@ pub fn coordinated_job(
             cal.pl_zone_mm, cal.exposure_s
         ),
     };
-    if let Some(w) = over
-        .iter()
-        .max_by(|a, b| (a.relative_mm / tol[0]).max(a.relative_deg / tol[1]).total_cmp(&(b.relative_mm / tol[0]).max(b.relative_deg / tol[1])))
-    {
+    if let Some(w) = over.iter().max_by(|a, b| {
+        (a.relative_mm / tol[0])
+            .max(a.relative_deg / tol[1])
+            .total_cmp(&(b.relative_mm / tol[0]).max(b.relative_deg / tol[1]))
+    }) {
         refused.push(format!(
             "{} of {frames} frames are off their labels by more than [job] frame_tolerance_mm = {} / frame_tolerance_deg = {} \
              at the modelled pulse under {how}; the worst, frame {} (sample {}), fires at sample {:.2}, \
@@ -515,15 +516,16 @@ pub fn coordinated_job(
             2.0 * width
         ));
     }
-    let refused = (!refused.is_empty()).then(|| {
-        format!(
+    let refused =
+        (!refused.is_empty()).then(|| {
+            format!(
             "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the run's \
              trigger list, `{}_run.json`){}",
             refused.join("; "),
             crate::dataset::file_stem(&p.leg),
             if stop { "" } else { ", or set [controller] trigger_placement = \"stop\"" }
         )
-    });
+        });
     let report = JobReport {
         name,
         positions: n,
@@ -607,6 +609,76 @@ mod tests {
         assert!((segment_vj(&a, &b, None, 1.0) - 50.0).abs() < 1e-12);
         // The rail is the slowest: 0.2 m in 1 s at 0.5 m/s max: 40 %.
         assert!((segment_vj(&a, &[0.0; 6], Some((0.2, 0.5)), 1.0) - 40.0).abs() < 1e-12);
+    }
+
+    /// A piece of `n` samples 0.6 s apart in the default facility: robot 1 turns its first axis
+    /// by 0.5 mrad per sample, robot 2 stands.
+    fn piece(n: usize) -> MappedPiece {
+        let q1 = |k: usize| [0.1 + 5e-4 * k as f64, 0.3, -0.8, 0.2, 1.5, -1.2];
+        let q2 = [0.0, 0.2, -0.7, 2.8, -1.8, 2.9];
+        MappedPiece {
+            leg: "9.1".into(),
+            dir: std::path::PathBuf::new(),
+            facility: crate::facility::Facility::default(),
+            scale: 1.0 / 2000.0,
+            hemisphere: crate::roles::Hemisphere::North,
+            t_facility: (0..n).map(|k| 0.6 * k as f64).collect(),
+            q: [(0..n).map(q1).collect(), vec![q2; n]],
+            dq: [vec![[5e-4 / 0.6, 0.0, 0.0, 0.0, 0.0, 0.0]; n], vec![[0.0; 6]; n]],
+            g_max: None,
+            rail: crate::facility::Facility::default().rail.position,
+            x: None,
+            curves: None,
+        }
+    }
+
+    #[test]
+    fn a_zone_placed_job_above_the_tolerance_is_refused_and_a_stop_placed_one_is_written() {
+        let p = piece(60);
+        let mut cal = ControllerCalibration {
+            trigger_placement: TriggerPlacement::Zone,
+            ..Default::default()
+        };
+        let (text, rep) = coordinated_job(&p, &cal, 10, Some("test")).unwrap();
+        // The flange moves well under a millimetre per sample: a 25 mm zone is entered dozens of
+        // lines early, so most pulses pile up after the last lines, frames away from their poses.
+        assert!(text.is_none() && !rep.written);
+        assert!(rep.worst_relative_deg > 0.1, "{rep:?}");
+        assert!(rep.frames_over_tolerance > 0);
+        let why = rep.refused.as_deref().unwrap();
+        assert!(why.contains("frame_tolerance_mm") && why.contains("ROS side"), "{why}");
+        // Every pulse over the tolerance is counted, and the worst is the largest pulse's.
+        let over = rep
+            .pulses
+            .iter()
+            .filter(|x| x.relative_mm > 1.0 || x.relative_deg > 0.1)
+            .count();
+        assert_eq!(over, rep.frames_over_tolerance);
+        // Stop placement: PL=0 at each frame, the pulse there; only the pulse rounding is left.
+        cal.trigger_placement = TriggerPlacement::Stop;
+        let (text, rep) = coordinated_job(&p, &cal, 10, Some("test")).unwrap();
+        let text = text.expect("written");
+        assert!(rep.written && rep.refused.is_none());
+        assert!(
+            rep.worst_relative_mm < 0.05 && rep.worst_relative_deg < 0.005,
+            "{rep:?}"
+        );
+        assert_eq!(text.matches("PULSE OT#(1) T=0.02\r\nTIMER T=0.05\r\n").count(), 6);
+        let lines: Vec<&str> = text.split("\r\n").collect();
+        // Every replay line (after the move to the first pose and the camera handshake).
+        for (i, l) in lines
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.starts_with("MOVJ C000"))
+            .skip(1)
+        {
+            let k: usize = l[6..11].parse().unwrap();
+            let frame_line = k % 10 == 0 || k == 59;
+            assert_eq!(l.ends_with("PL=0"), frame_line, "{l}");
+            assert_eq!(lines[i + 1].starts_with("PULSE"), k % 10 == 0, "{l}");
+        }
+        // The cost: 6 stops (5 frames and the last line) and 6 holds over 35.4 s mapped.
+        assert!((rep.duration_s - rep.mapped_duration_s - (6.0 * 0.1 + 6.0 * 0.05)).abs() <= rep.max_drift_s + 1e-9);
     }
 
     #[test]

@@ -157,7 +157,11 @@ impl PulsePlan {
         if i >= n - 1 {
             return (n - 1) as f64;
         }
-        let u = if seg[i] > 0.0 { (t - self.depart[i]) / seg[i] } else { 1.0 };
+        let u = if seg[i] > 0.0 {
+            (t - self.depart[i]) / seg[i]
+        } else {
+            1.0
+        };
         i as f64 + u.clamp(0.0, 1.0)
     }
 }
@@ -176,7 +180,10 @@ pub fn plan_pulses(
     error: impl Fn(f64, usize) -> [f64; 2],
 ) -> PulsePlan {
     let n = seg.len() + 1;
-    assert!(arc.len() == n && t_mapped.len() == n, "one arc length and time per sample");
+    assert!(
+        arc.len() == n && t_mapped.len() == n,
+        "one arc length and time per sample"
+    );
     let is_frame = {
         let mut v = vec![false; n];
         for &k in frames {
@@ -214,7 +221,11 @@ pub fn plan_pulses(
         }
         let i = arc.partition_point(|s| *s < x).clamp(1, n - 1) - 1;
         let d = arc[i + 1] - arc[i];
-        let u = if d > 0.0 { ((x - arc[i]) / d).clamp(0.0, 1.0) } else { 1.0 };
+        let u = if d > 0.0 {
+            ((x - arc[i]) / d).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
         depart[i] + u * seg[i]
     };
     let mut next_runs = vec![0.0; n];

@@ -262,7 +262,13 @@ fn the_inform_job_moves_the_base_axis_with_the_rail() {
     let base = read_piece(&mapped(dir.path(), "map")).unwrap();
     let p = with_curves(&base, rail_curve(&base));
     let cal = calibration(&p);
-    let (text, _) = inform::coordinated_job(&p, &cal, 5, None).unwrap();
+    let (text, rep) = inform::coordinated_job(&p, &cal, 5, None).unwrap();
+    let text = text.expect("the job is written");
+    // Its frames are taken at their labels' poses, the base where the rail curve puts it.
+    assert!(
+        rep.worst_relative_mm <= rep.frame_tolerance_mm && rep.worst_relative_deg <= rep.frame_tolerance_deg,
+        "{rep:?}"
+    );
     let bc: BTreeMap<usize, i64> = text
         .lines()
         .filter_map(|l| l.strip_prefix("BC"))

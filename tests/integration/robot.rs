@@ -468,7 +468,13 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
 }
 
 /// The camera-to-mockup relative pose of joints `q` with the rail at `rail` (the dataset's FK).
-fn relative(fac: &Facility, scale: f64, h: raffaello::roles::Hemisphere, q: [[f64; 6]; 2], rail: f64) -> raffaello::rotation::Pose {
+fn relative(
+    fac: &Facility,
+    scale: f64,
+    h: raffaello::roles::Hemisphere,
+    q: [[f64; 6]; 2],
+    rail: f64,
+) -> raffaello::rotation::Pose {
     let (c, t) = raffaello::mapping::payload_poses_on_rail(fac, scale, h, &q[0], &q[1], rail);
     c.inverse().compose(&t)
 }
@@ -483,7 +489,15 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
     let map = mapped(dir.path(), Some(CALIBRATED));
     let o = run_in(
         dir.path(),
-        &["robot", "map", "--out", "robot", "--every", &every.to_string(), "--export-violating"],
+        &[
+            "robot",
+            "map",
+            "--out",
+            "robot",
+            "--every",
+            &every.to_string(),
+            "--export-violating",
+        ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let piece = read_piece(&map.join("legs/1.1")).unwrap();
@@ -530,8 +544,14 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
         // The report says the same of this pulse (the robots stand still through the exposure).
         let rep = &reported[frame];
         assert_eq!(rep["sample"].as_u64(), Some(k as u64));
-        assert!((rep["relative_mm"].as_f64().unwrap() - mm).abs() < 1e-7, "{rep} vs {mm}");
-        assert!((rep["relative_deg"].as_f64().unwrap() - deg).abs() < 1e-7, "{rep} vs {deg}");
+        assert!(
+            (rep["relative_mm"].as_f64().unwrap() - mm).abs() < 1e-7,
+            "{rep} vs {mm}"
+        );
+        assert!(
+            (rep["relative_deg"].as_f64().unwrap() - deg).abs() < 1e-7,
+            "{rep} vs {deg}"
+        );
         worst = [worst[0].max(mm), worst[1].max(deg)];
         frame += 1;
     }
@@ -553,7 +573,15 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
     let map = mapped(dir.path(), Some(&zone));
     let o = run_in(
         dir.path(),
-        &["robot", "map", "--out", "robot", "--every", &every.to_string(), "--export-violating"],
+        &[
+            "robot",
+            "map",
+            "--out",
+            "robot",
+            "--every",
+            &every.to_string(),
+            "--export-violating",
+        ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let e = String::from_utf8_lossy(&o.stderr);
@@ -582,7 +610,13 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
         });
         let rail = cal.rail_position(cal.rail_pulses(piece.rail));
         let at = relative(&fac, piece.scale, piece.hemisphere, q, rail);
-        let label = relative(&fac, piece.scale, piece.hemisphere, [piece.q[0][k], piece.q[1][k]], piece.rail);
+        let label = relative(
+            &fac,
+            piece.scale,
+            piece.hemisphere,
+            [piece.q[0][k], piece.q[1][k]],
+            piece.rail,
+        );
         let mm = 1000.0 * (at.p - label.p).norm();
         let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
         assert!((p["relative_mm"].as_f64().unwrap() - mm).abs() < 1e-6, "{p} vs {mm}");
