@@ -516,16 +516,19 @@ pub fn coordinated_job(
             2.0 * width
         ));
     }
-    let refused =
-        (!refused.is_empty()).then(|| {
-            format!(
-            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the run's \
-             trigger list, `{}_run.json`){}",
-            refused.join("; "),
-            crate::dataset::file_stem(&p.leg),
-            if stop { "" } else { ", or set [controller] trigger_placement = \"stop\"" }
+    let stem = crate::dataset::file_stem(&p.leg);
+    let instead = if stop {
+        ""
+    } else {
+        ", or set [controller] trigger_placement = \"stop\""
+    };
+    let refused = (!refused.is_empty()).then(|| {
+        format!(
+            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the \
+             run's trigger list, `{stem}_run.json`){instead}",
+            refused.join("; ")
         )
-        });
+    });
     let report = JobReport {
         name,
         positions: n,

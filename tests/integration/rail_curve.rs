@@ -386,7 +386,8 @@ fn curves_of_zeros_export_exactly_what_a_piece_without_curves_does() {
         assert!(bytes == &fb[name], "{name} differs");
     }
     let run_json = String::from_utf8(fa["1.1_run.json"].clone()).unwrap();
-    assert!(!run_json.contains("exposure"));
+    // No frame carries an exposure factor (the job's report names its `exposure_s` window).
+    assert!(!run_json.contains("\"exposure\""));
 }
 
 /// The trigger schedule (`<stem>_run.json`) gives every frame its exposure factor when the lamp
