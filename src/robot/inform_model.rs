@@ -244,8 +244,8 @@ pub fn plan_pulses(
                 return k;
             }
             let mut best = (n - 1, f64::INFINITY);
-            for j in k..n {
-                let e = next_runs[j] + 0.5 * m.exposure_s - arrive[k];
+            for (j, runs) in next_runs.iter().enumerate().skip(k) {
+                let e = runs + 0.5 * m.exposure_s - arrive[k];
                 if e.abs() < best.1.abs() {
                     best = (j, e);
                 }
@@ -302,19 +302,23 @@ pub fn plan_pulses(
 mod tests {
     use super::*;
 
-    /// Uniform motion: `mm` millimetres of flange and of relative position per sample, 1 s per
-    /// segment, 20 samples; the relative pose error is the distance along the line (and 0.01
-    /// deg per mm).
-    fn line(mm: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, impl Fn(f64, usize) -> [f64; 2]) {
+    /// Uniform motion: `mm` millimetres of flange travel per sample, 1 s per segment, 20
+    /// samples: the segment durations, arc lengths and mapped times.
+    fn line(mm: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let n = 20;
         let seg = vec![1.0; n - 1];
         let arc: Vec<f64> = (0..n).map(|k| 1e-3 * mm * k as f64).collect();
         let t: Vec<f64> = (0..n).map(|k| k as f64).collect();
-        let err = move |x: f64, k: usize| {
+        (seg, arc, t)
+    }
+
+    /// The relative pose error of that motion: the distance along the line (`mm` per sample),
+    /// and 0.01 deg per mm.
+    fn error(mm: f64) -> impl Fn(f64, usize) -> [f64; 2] {
+        move |x: f64, k: usize| {
             let d = 1e-3 * mm * (x - k as f64).abs();
             [d, (0.01 * 1e3 * d).to_radians()]
-        };
-        (seg, arc, t, err)
+        }
     }
 
     fn model(placement: TriggerPlacement) -> ZoneModel {
@@ -331,7 +335,8 @@ mod tests {
 
     #[test]
     fn a_pulse_after_a_pl0_line_fires_at_its_pose() {
-        let (seg, arc, t, err) = line(2.0);
+        let (seg, arc, t) = line(2.0);
+        let err = error(2.0);
         let frames = [0, 5, 10, 19];
         let p = plan_pulses(&model(TriggerPlacement::Stop), &seg, &arc, &t, &frames, err);
         for (pulse, &k) in p.pulses.iter().zip(&frames) {
@@ -352,7 +357,7 @@ mod tests {
         // Without a hold the robots leave the pose during the exposure: the error is that travel.
         let mut m = model(TriggerPlacement::Stop);
         m.hold_s = 0.0;
-        let p = plan_pulses(&m, &seg, &arc, &t, &frames[..3], line(2.0).3);
+        let p = plan_pulses(&m, &seg, &arc, &t, &frames[..3], error(2.0));
         assert!((p.pulses[1].relative_mm - 2.0 * 0.05).abs() < 1e-9, "{:?}", p.pulses[1]);
     }
 
@@ -360,7 +365,8 @@ mod tests {
     fn zone_entry_leads_and_the_error_is_predicted() {
         // 10 mm per sample, a 25 mm zone: the instruction after line j runs 2.5 s before the
         // robots reach sample j.
-        let (seg, arc, t, err) = line(10.0);
+        let (seg, arc, t) = line(10.0);
+        let err = error(10.0);
         let mut m = model(TriggerPlacement::Zone);
         m.exposure_s = 0.0;
         let p = plan_pulses(&m, &seg, &arc, &t, &[0, 5, 10], err);
@@ -381,7 +387,8 @@ mod tests {
         // 2 mm per sample and a 25 mm zone: the zone of line j is entered 12.5 s before the
         // robots reach sample j, and no line after 18 enters its zone later than 5.5 s (the last
         // line stops: its next instruction runs at 19.1 s, after the settle).
-        let (seg, arc, t, err) = line(2.0);
+        let (seg, arc, t) = line(2.0);
+        let err = error(2.0);
         let p = plan_pulses(&model(TriggerPlacement::Zone), &seg, &arc, &t, &[0, 4, 8, 12, 16], err);
         let [_, f4, f8, f12, f16] = &p.pulses[..] else { panic!() };
         assert_eq!((f4.after_line, f4.merged), (16, false));
@@ -398,7 +405,8 @@ mod tests {
 
     #[test]
     fn position_follows_holds_and_segments() {
-        let (seg, arc, t, err) = line(2.0);
+        let (seg, arc, t) = line(2.0);
+        let err = error(2.0);
         let p = plan_pulses(&model(TriggerPlacement::Stop), &seg, &arc, &t, &[0, 5], err);
         // At rest at 0 through the hold, then moving.
         assert_eq!(p.position_at(&seg, 0.03), 0.0);
