@@ -544,6 +544,7 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
     }
     if let Some(r) = &r {
         park_note(r);
+        job_notes(r);
     }
     if json {
         print_json(&serde_json::to_value(&s)?)?;
@@ -608,6 +609,16 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         .into());
     }
     Ok(())
+}
+
+/// A note per coordinated INFORM job refused for its pulses (the reason names the numbers and
+/// the ROS-side trigger).
+fn job_notes(r: &raffaello::robot::ros::RobotExportSummary) {
+    for p in &r.pieces {
+        if let Some(why) = p.job.as_ref().and_then(|j| j.refused.as_ref()) {
+            eprintln!("note: leg {}: {why}", p.leg);
+        }
+    }
 }
 
 /// A warning where the export does not park at the facility's park pose, and the export's hint.
@@ -691,6 +702,7 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
     }
     park_note(&r);
     refused_notes(&r);
+    job_notes(&r);
     if json {
         print_json(&serde_json::to_value(&r)?)?;
     } else {
@@ -713,7 +725,11 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
                 p.duration_s,
                 goals,
                 p.files.len(),
-                if p.job.is_some() { " (INFORM job)" } else { "" },
+                match &p.job {
+                    Some(j) if j.written => " (INFORM job)",
+                    Some(_) => " (INFORM job refused: see the note)",
+                    None => "",
+                },
                 if p.runnable {
                     ""
                 } else if p.forced {

@@ -1,6 +1,8 @@
 //! The `[job]` table of the facility file: the settings of the dataset's per-robot
-//! stop-and-dwell INFORM jobs (joint speed VJ in percent of each axis' maximum). The pulse
-//! conversion is not here: it is the `[controller]` calibration ([`crate::robot::pulses`]).
+//! stop-and-dwell INFORM jobs (joint speed VJ in percent of each axis' maximum). The tolerance
+//! on a frame's camera-to-mockup relative pose against its label is the run's, for every
+//! trigger path (`[motion] frame_tolerance_m`, `frame_tolerance_deg`). The
+//! pulse conversion is not here: it is the `[controller]` calibration ([`crate::robot::pulses`]).
 
 /// The per-robot stop-and-dwell INFORM jobs of the dataset (`[job]`). Their pulses come from
 /// the `[controller]` calibration ([`crate::robot::pulses::ControllerCalibration`]), the one

@@ -13,15 +13,19 @@
 //!   camera-to-mockup relative pose error of a frame against its label
 //! - [`inform`] — the Yaskawa INFORM job writer: the one header, pulse-overflow check and comment
 //!   sanitiser, used by the coordinated job of a piece and by the dataset's stop-and-dwell jobs
+//! - [`inform_model`] — the controller's zone model of the coordinated job's camera pulses: when
+//!   each PULSE fires, where both robots are then, the camera-to-mockup relative pose error of
+//!   its frame against the label [mm, deg], and the placement that meets the facility tolerance
 //! - [`pulses`] — the `[controller]` calibration: encoder pulses per degree and zero pulses per
 //!   axis, `pulses = round(deg(q) k + z)`, and the rail's pulses per millimetre
 //!
 //! The poses come from [`crate::facility`] and the arm description [`crate::kinematics::GP12`];
-//! each module's doc states its math.
+//! each module's doc states its math (the INFORM controller model: [`inform_model`]).
 
 pub mod frames;
 pub mod inform;
 pub mod knots;
+pub mod inform_model;
 pub mod motion;
 pub mod paths;
 pub mod pulses;

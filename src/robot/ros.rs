@@ -1022,11 +1022,15 @@ fn export_piece(
         knots: run.knots.clone(),
         time_rounding_s: run.time_rounding_s,
     });
+    // The coordinated INFORM job (runnable pieces): written unless its pulses miss the frame
+    // tolerance (then only its report, which says why).
     if let (Ok((c, placeholder)), true) = (cal, as_runnable) {
         let (text, rep) = crate::robot::inform::coordinated_job(p, c, o.every, placeholder.as_deref())?;
-        let name = format!("{stem}.JBI");
-        write_atomic(&dir.join(&name), text.as_bytes())?;
-        files.push(name);
+        if let Some(text) = text {
+            let name = format!("{stem}.JBI");
+            write_atomic(&dir.join(&name), text.as_bytes())?;
+            files.push(name);
+        }
         ex.job = Some(rep);
     }
     let run_goal0 = run.goal(GoalKind::Run).t0_ns();
@@ -1039,6 +1043,7 @@ fn export_piece(
             "forced": ex.forced,
             "violations": ex.violations,
             "run": ex.run,
+            "job": ex.job,
             "triggers": run.triggers.iter().map(|t| {
                 let mut v = serde_json::json!({
                     "frame": t.frame, "sample": t.sample, "time_from_start": motion::secs(t.t_ns),

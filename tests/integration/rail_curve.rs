@@ -267,7 +267,13 @@ fn the_inform_job_moves_the_base_axis_with_the_rail() {
     let base = read_piece(&mapped(dir.path(), "map")).unwrap();
     let p = with_curves(&base, rail_curve(&base));
     let cal = calibration(&p);
-    let (text, _) = inform::coordinated_job(&p, &cal, 5, None).unwrap();
+    let (text, rep) = inform::coordinated_job(&p, &cal, 5, None).unwrap();
+    let text = text.expect("the job is written");
+    // Its frames are taken at their labels' poses, the base where the rail curve puts it.
+    assert!(
+        rep.worst_relative_mm <= rep.frame_tolerance_mm && rep.worst_relative_deg <= rep.frame_tolerance_deg,
+        "{rep:?}"
+    );
     let bc: BTreeMap<usize, i64> = text
         .lines()
         .filter_map(|l| l.strip_prefix("BC"))
@@ -385,7 +391,8 @@ fn curves_of_zeros_export_exactly_what_a_piece_without_curves_does() {
         assert!(bytes == &fb[name], "{name} differs");
     }
     let run_json = String::from_utf8(fa["1.1_run.json"].clone()).unwrap();
-    assert!(!run_json.contains("exposure"));
+    // No frame carries an exposure factor (the job's report names its `exposure_s` window).
+    assert!(!run_json.contains("\"exposure\""));
 }
 
 /// The trigger schedule (`<stem>_run.json`) gives every frame its exposure factor when the lamp
