@@ -3,17 +3,18 @@
 //!
 //! Frames: facility F; the camera C (robot 1's flange through the camera mount, robot 1's base
 //! where the commanded rail puts it, [`crate::robot::motion::payload_on_rail`]) and the mockup's
-//! frame T (robot 2's flange through the plug). The relative pose is the camera in T,
-//! `P_TC = P_FT^-1 P_FC`: what a navigation algorithm learns from a frame (the camera's position
-//! [m, facility scale] and attitude relative to the target), independent of where the pair sits
-//! in the cell. A label is the same quantity at the mapped joints of the frame's sample (FK of
-//! the mapped joints, what the dataset writes).
+//! frame T (robot 2's flange through the plug). The relative pose is the mockup in the camera
+//! frame, `P_CT = P_FC^-1 P_FT`: what a frame's label holds (SPEED+: the target origin in the
+//! camera frame [m, facility scale] and the relative attitude) and a navigation algorithm learns,
+//! independent of where the pair sits in the cell. A label is the same quantity at the mapped
+//! joints of the frame's sample (FK of the mapped joints, what the dataset writes).
 //!
-//! Error of a state against a label: the distance between the two camera positions in T [m] and
+//! Error of a state against a label: the distance between the two target origins in C [m] and
 //! the angle of the rotation between the two attitudes [rad] (`angle_between`). The tolerance a
 //! frame must keep is `[motion] frame_tolerance_m`, `frame_tolerance_deg` (defaults 1 mm and
 //! 0.1 deg, [`crate::facility::motion::FRAME_TOLERANCE_M`]): the rehearsal judges every trigger
-//! of the ROS-side path with it, and the INFORM pulses can use the same function.
+//! of the ROS-side path with it, and the INFORM pulses are judged by the same function
+//! ([`crate::robot::inform`]).
 //!
 //! Also here: [`PoseError`], the worst camera and mockup deviation (each in F) of a set of
 //! states from reference poses, as the knot reduction and the rehearsal report it.
@@ -24,11 +25,13 @@ use crate::products::MappedPiece;
 use crate::robot::motion::payload_on_rail;
 use crate::rotation::{angle_between, Pose};
 
-/// The camera in the mockup's frame T, `P_FT^-1 P_FC`, of both robots' joints `q` [rad] with
-/// robot 1's rail at `rail` [m] (facility scale, metres).
+/// The camera-to-mockup relative pose of both robots' joints `q` [rad] with robot 1's rail at
+/// `rail` [m]: the mockup's frame T in the camera frame C, `P_FC^-1 P_FT` (the origin
+/// `C_CF (p_T - p_C)` and the attitude `C_CT`: what a frame's label holds, facility scale). The
+/// one relative pose of the program: the ROS-side triggers and the INFORM pulses are judged by it.
 pub fn relative_pose(ev: &Evaluator, rail: f64, q: &[Joints; 2]) -> Pose {
     let (camera, target) = payload_on_rail(ev, rail, q);
-    target.inverse().compose(&camera)
+    camera.inverse().compose(&target)
 }
 
 /// The label of mapped sample `k` of a piece: [`relative_pose`] at the mapped joints and the

@@ -244,19 +244,6 @@ pub fn segment_vj(a: &[f64; 6], b: &[f64; 6], ds: Option<(f64, f64)>, dt: f64) -
     100.0 * need
 }
 
-/// The camera-to-mockup relative pose (the target frame in the camera frame: the origin
-/// `C_CF (p_T - p_C)` and the attitude `C_CT`) of both robots' joints, robot 1's base where the
-/// rail at `rail` [m] puts it.
-pub fn relative_pose(ev: &crate::constraints::Evaluator, rail: f64, q: &[Joints; 2]) -> Pose {
-    let (camera, target) = crate::robot::motion::payload_on_rail(ev, rail, q);
-    camera.inverse().compose(&target)
-}
-
-/// Position [m] and attitude [rad] difference of two relative poses.
-pub fn relative_error(a: &Pose, b: &Pose) -> [f64; 2] {
-    [(a.p - b.p).norm(), angle_between(&a.r, &b.r)]
-}
-
 /// 0.01 s resolution of PULSE widths and TIMERs, at least 0.01 s.
 fn hundredths_up(t: f64) -> f64 {
     ((t * 100.0 - 1e-9).ceil() / 100.0).max(0.01)
@@ -449,7 +436,7 @@ pub fn coordinated_job(
     let labels: Vec<Option<Pose>> = {
         let mut v = vec![None; n];
         for &k in &frame_samples {
-            v[k] = Some(relative_pose(&ev, rail[k], &[p.q[0][k], p.q[1][k]]));
+            v[k] = Some(crate::robot::frames::relative_pose(&ev, rail[k], &[p.q[0][k], p.q[1][k]]));
         }
         v
     };
@@ -462,7 +449,8 @@ pub fn coordinated_job(
             lerp(&commanded[1][i], &commanded[1][i + 1]),
         ];
         let r = rail_commanded[i] + u * (rail_commanded[i + 1] - rail_commanded[i]);
-        relative_error(&relative_pose(&ev, r, &q), labels[k].as_ref().expect("a frame's label"))
+        let e = crate::robot::frames::relative_pose_error(&ev, r, &q, labels[k].as_ref().expect("a frame's label"));
+        [e.position_m, e.angle_rad]
     };
     let model = ZoneModel {
         placement: cal.trigger_placement,
