@@ -54,7 +54,7 @@ use crate::products::MappedPiece;
 use crate::robot::inform_model::{plan_pulses, PulsePrediction, ZoneModel};
 use crate::robot::pulses::{ControllerCalibration, TriggerPlacement};
 use crate::roles::Robot;
-use crate::rotation::{angle_between, Pose};
+use crate::rotation::Pose;
 
 /// Why a job cannot be written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
