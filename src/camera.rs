@@ -92,6 +92,7 @@ impl Default for CameraModel {
 
 use crate::io::{write_atomic, IoError};
 use crate::rotation::Pose;
+use crate::scene::{Class, FrameMasks, Prepared, Scene, SceneRays};
 pub use crate::shape::Shape;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -848,16 +849,168 @@ fn put(frame: &mut Frame, u: i64, v: i64, color: [u8; 3]) {
 }
 
 fn draw_disc(frame: &mut Frame, c: [f64; 2], r: f64, color: [u8; 3]) {
+    for (u, v) in disc_pixels(c, r) {
+        put(frame, u, v, color);
+    }
+}
+
+/// The pixels `(u, v)` of the disc drawn for an LED at `c` [px] of radius `r` [px] (at least
+/// 0.5 px): those whose centre lies within `r` of `c` (not clipped to the image).
+pub(crate) fn disc_pixels(c: [f64; 2], r: f64) -> impl Iterator<Item = (i64, i64)> {
     let r = r.max(0.5);
     let (u0, u1) = ((c[0] - r).floor() as i64, (c[0] + r).ceil() as i64);
     let (v0, v1) = ((c[1] - r).floor() as i64, (c[1] + r).ceil() as i64);
-    for v in v0..=v1 {
-        for u in u0..=u1 {
-            if (u as f64 - c[0]).powi(2) + (v as f64 - c[1]).powi(2) <= r * r {
-                put(frame, u, v, color);
+    (v0..=v1)
+        .flat_map(move |v| (u0..=u1).map(move |u| (u, v)))
+        .filter(move |&(u, v)| (u as f64 - c[0]).powi(2) + (v as f64 - c[1]).powi(2) <= r * r)
+}
+
+/// 8-bit greyscale PNG bytes of a row-major image.
+pub fn png_gray(width: u32, height: u32, data: &[u8]) -> Result<Vec<u8>, png::EncodingError> {
+    let mut buf = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut buf, width, height);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header()?;
+        w.write_image_data(data)?;
+        w.finish()?;
+    }
+    Ok(buf)
+}
+
+/// Render a frame of `scene` ([`Scene::build`], in F) and its masks ([`FrameMasks`]): the
+/// mockup as [`render_frame_shape`] draws it (the same bytes where nothing else is seen), the
+/// parts of the scene with their finish, light and shadows ([`crate::scene`]), the landmark dots
+/// where they are visible and nothing is in front of them along the pixel's ray. The LED
+/// observations of the frame count a dot hidden by a part as not visible. Arguments as in
+/// [`render_frame_shape`]; `rays` gives the sub-pixel rays, the pixel centres' rays (the masks)
+/// and the tiles' cones.
+#[allow(clippy::too_many_arguments)]
+pub fn render_scene(
+    rays: &SceneRays,
+    opts: &RenderOptions,
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    shape: &Shape,
+    sun_dir: &Vector3<f64>,
+    leds: &[LedSpec],
+    scene: &Scene,
+) -> (Frame, FrameMasks) {
+    scene_frame(rays, opts, camera_pose, target_pose, shape, sun_dir, leds, scene, true)
+}
+
+/// The masks of [`render_scene`] without shading anything (the frame's image stays black; its
+/// observations are those of [`render_scene`]).
+#[allow(clippy::too_many_arguments)]
+pub fn scene_masks(
+    rays: &SceneRays,
+    opts: &RenderOptions,
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    shape: &Shape,
+    sun_dir: &Vector3<f64>,
+    leds: &[LedSpec],
+    scene: &Scene,
+) -> (Frame, FrameMasks) {
+    scene_frame(rays, opts, camera_pose, target_pose, shape, sun_dir, leds, scene, false)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn scene_frame(
+    rays: &SceneRays,
+    opts: &RenderOptions,
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    shape: &Shape,
+    sun_dir: &Vector3<f64>,
+    leds: &[LedSpec],
+    scene: &Scene,
+    shade: bool,
+) -> (Frame, FrameMasks) {
+    let model = &rays.rays.camera;
+    let (w, h) = (model.width as usize, model.height as usize);
+    let s_t = (target_pose.r.transpose() * sun_dir).normalize();
+    let prepared = Prepared::new(scene, camera_pose, target_pose, shape.radius_bound(), &s_t, &rays.cones);
+    let args = crate::raster::SceneArgs {
+        prepared: &prepared,
+        centre: &rays.centre,
+        shade,
+    };
+    let rendered = match shape {
+        Shape::Mesh(mesh) => {
+            crate::raster::render_mesh_scene(&rays.rays, opts, camera_pose, target_pose, mesh, sun_dir, Some(&args))
+        }
+        Shape::Ellipsoid(_) => None,
+    }
+    .unwrap_or_else(|| {
+        crate::raster::render_traced_scene(&rays.rays, opts, camera_pose, target_pose, shape, sun_dir, &args)
+    });
+    let mut masks = rendered
+        .masks
+        .unwrap_or_else(|| FrameMasks::background(model.width, model.height));
+    let mut obs = observe_shape(model, camera_pose, target_pose, shape, leds);
+    let t_c = target_pose.inverse().compose(camera_pose);
+    let o = t_c.p;
+    let parts = &prepared.scene;
+    // A dot behind the arm or the plug is not visible.
+    if !parts.is_empty() {
+        for (ob, led) in obs.leds.iter_mut().zip(leds) {
+            let seg = Vector3::from(led.position) - o;
+            let dist = seg.norm();
+            if ob.visible && dist > 0.0 && parts.blocks_segment(&o, &(seg / dist), dist) {
+                ob.visible = false;
             }
         }
     }
+    let mut frame = Frame {
+        width: model.width,
+        height: model.height,
+        rgb: rendered.rgb,
+        centre_px: obs.centre_px,
+        pointing_error_px: obs.pointing_error_px,
+        boresight_angle: obs.boresight_angle,
+        leds: obs.leds,
+        target_pixels: rendered.hits,
+        undistort_failures: rays.rays.failures,
+    };
+    if opts.draw_leds {
+        let all = if parts.parts.len() >= 32 {
+            u32::MAX
+        } else {
+            (1u32 << parts.parts.len()) - 1
+        };
+        for (led, ob) in leds.iter().zip(&frame.leds.clone()) {
+            let (true, Some(px)) = (ob.visible, ob.pixel) else {
+                continue;
+            };
+            let dist = (Vector3::from(led.position) - o).norm();
+            for (u, v) in disc_pixels(px, led.radius_px) {
+                if u < 0 || v < 0 || u as usize >= w || v as usize >= h {
+                    continue;
+                }
+                let i = v as usize * w + u as usize;
+                if all != 0 {
+                    // Nothing of the scene in front of the dot along this pixel's ray.
+                    let ray = rays.centre.rays[i];
+                    if ray.z != 0.0 && parts.first_hit(&o, &(t_c.r * ray), dist, all).is_some() {
+                        continue;
+                    }
+                }
+                if shade {
+                    put(&mut frame, u, v, led.color);
+                }
+                masks.class[i] = Class::Dots.index();
+                masks.flags[i] |= Class::Dots.bit();
+            }
+        }
+    }
+    if opts.centre_marker && shade {
+        if let Some(px) = frame.centre_px {
+            draw_cross(&mut frame, px, opts.marker_px as i64, [255, 0, 0]);
+        }
+    }
+    (frame, masks)
 }
 
 fn draw_cross(frame: &mut Frame, c: [f64; 2], arm: i64, color: [u8; 3]) {

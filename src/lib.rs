@@ -9,6 +9,7 @@
 
 pub mod app;
 pub mod camera;
+pub mod clean;
 pub mod constraints;
 pub mod curves;
 pub mod dataset;
@@ -16,6 +17,7 @@ pub mod diagnose;
 pub mod explore;
 pub mod facility;
 pub mod frontier;
+pub mod inpaint;
 pub mod interp;
 pub mod io;
 pub mod kernel;
@@ -36,6 +38,7 @@ pub mod rng;
 pub mod robot;
 pub mod roles;
 pub mod rotation;
+pub mod scene;
 pub mod shape;
 pub mod snapshot;
 pub mod validate;

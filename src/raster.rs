@@ -39,7 +39,8 @@
 
 use crate::camera::{radiance, recorded, CameraModel, RayTable, RenderOptions};
 use crate::rotation::Pose;
-use crate::shape::{Hit, Mesh};
+use crate::scene::{Class, FrameMasks, Prepared, SolidHit, FLAG_PART_SHADOW, FLAG_SILHOUETTE};
+use crate::shape::{Hit, Mesh, Shape};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -533,6 +534,39 @@ pub fn render_mesh(
     mesh: &Mesh,
     sun_dir: &Vector3<f64>,
 ) -> Option<(Vec<u8>, usize, RasterStats)> {
+    let r = render_mesh_scene(rays, opts, camera_pose, target_pose, mesh, sun_dir, None)?;
+    Some((r.rgb, r.hits, r.stats))
+}
+
+/// What the frame's loop takes besides the mockup: the other parts (in T, ready for the rays),
+/// the pixel-centre rays of the masks, and whether to shade (`false`: masks only).
+pub(crate) struct SceneArgs<'a> {
+    pub prepared: &'a Prepared,
+    pub centre: &'a RayTable,
+    pub shade: bool,
+}
+
+/// One rendered frame before its dots: RGB, the pixels showing the mockup, the counts and the
+/// masks (with [`SceneArgs`]).
+pub(crate) struct Rendered {
+    pub rgb: Vec<u8>,
+    pub hits: usize,
+    pub stats: RasterStats,
+    pub masks: Option<FrameMasks>,
+}
+
+/// [`render_mesh`] with the scene's other parts and the masks ([`SceneArgs`]); the same image
+/// where the parts are not seen (the same arithmetic on every sample whose first surface is the
+/// mockup).
+pub(crate) fn render_mesh_scene(
+    rays: &RayTable,
+    opts: &RenderOptions,
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    mesh: &Mesh,
+    sun_dir: &Vector3<f64>,
+    scene: Option<&SceneArgs<'_>>,
+) -> Option<Rendered> {
     let model = &rays.camera;
     let (w, h) = (model.width as usize, model.height as usize);
     let n = rays.samples.max(1) as usize;
@@ -585,97 +619,338 @@ pub fn render_mesh(
     let culled = mesh.is_outward().then_some(keep.as_slice());
     let vis = rasterise(&xy, &inv_z, &mesh.triangles, culled, w * n, h * n, &mut sc);
     (sc.xy, sc.inv_z, sc.keep) = (xy, inv_z, keep);
-    let shadow = opts.shadows.then(|| ShadowGrid::new(mesh, &s_t, &mut sc));
+    let shading = scene.is_none_or(|s| s.shade);
+    let shadow = (opts.shadows && shading).then(|| ShadowGrid::new(mesh, &s_t, &mut sc));
 
     // 2.-3. Exact hits, shading and shadows, summed per pixel in the reference's order.
     let mut rgb = vec![0u8; w * h * 3];
-    let (stats, hits) = if vis.w == 0 {
+    let mut masks = scene.map(|_| FrameMasks::background(model.width, model.height));
+    let whole = scene.is_some_and(|s| !s.prepared.scene.is_empty());
+    let (stats, hits) = if vis.w == 0 && !whole {
         (RasterStats::default(), 0)
     } else {
-        shade(
-            rays,
-            opts,
+        let m = Rasterised {
             mesh,
-            &vis,
-            shadow.as_ref(),
-            &c_tc,
-            &o,
-            &s_t,
+            vis: &vis,
+            grid: shadow.as_ref(),
+            n,
+        };
+        let region = if whole || vis.w == 0 {
+            [0, w - 1, 0, h - 1]
+        } else {
+            [
+                vis.x0 as usize / n,
+                ((vis.x0 as usize + vis.w - 1) / n).min(w - 1),
+                vis.y0 as usize / n,
+                ((vis.y0 as usize + vis.h - 1) / n).min(h - 1),
+            ]
+        };
+        let frame = FrameGeometry {
+            c_tc: &c_tc,
+            o: &o,
+            s_t: &s_t,
             bound,
-            &mut rgb,
-        )
+        };
+        shade(rays, opts, &m, &frame, region, scene, &mut rgb, masks.as_mut())
     };
     (sc.id, sc.depth) = (vis.id, vis.depth);
     if let Some(g) = shadow {
         g.recycle(&mut sc);
     }
     SCRATCH.with(|c| *c.borrow_mut() = sc);
-    Some((rgb, hits, stats))
+    Some(Rendered {
+        rgb,
+        hits,
+        stats,
+        masks,
+    })
 }
 
-/// Steps 2 and 3 of the module documentation for the rows of pixels that the visibility buffer
-/// `vis` covers: the grey levels into `rgb`, the counts and the number of pixels showing the
-/// body.
-#[allow(clippy::too_many_arguments)]
-fn shade(
+/// The reference's ray tracing of any [`Shape`] with the scene's parts and the masks (the path
+/// [`render_mesh_scene`] hands over): the image of [`crate::camera::render_frame_traced`] where
+/// the parts are not seen.
+pub(crate) fn render_traced_scene(
     rays: &RayTable,
     opts: &RenderOptions,
-    mesh: &Mesh,
-    vis: &IdBuffer,
-    shadow: Option<&ShadowGrid>,
-    c_tc: &Matrix3<f64>,
-    o: &Vector3<f64>,
-    s_t: &Vector3<f64>,
-    bound: f64,
-    rgb: &mut [u8],
-) -> (RasterStats, usize) {
+    camera_pose: &Pose,
+    target_pose: &Pose,
+    shape: &Shape,
+    sun_dir: &Vector3<f64>,
+    scene: &SceneArgs<'_>,
+) -> Rendered {
     let model = &rays.camera;
     let (w, h) = (model.width as usize, model.height as usize);
+    let t_c = target_pose.inverse().compose(camera_pose);
+    let c_tc: Matrix3<f64> = t_c.r;
+    let o = t_c.p;
+    let s_t = (target_pose.r.transpose() * sun_dir).normalize();
+    let bound = shape.radius_bound();
+    let m = Traced {
+        shape,
+        bound,
+        self_shadow: opts.shadows && matches!(shape, Shape::Mesh(_)) && scene.shade,
+    };
+    let mut rgb = vec![0u8; w * h * 3];
+    let mut masks = FrameMasks::background(model.width, model.height);
+    let frame = FrameGeometry {
+        c_tc: &c_tc,
+        o: &o,
+        s_t: &s_t,
+        bound,
+    };
+    let (stats, hits) = shade(
+        rays,
+        opts,
+        &m,
+        &frame,
+        [0, w - 1, 0, h - 1],
+        Some(scene),
+        &mut rgb,
+        Some(&mut masks),
+    );
+    Rendered {
+        rgb,
+        hits,
+        stats,
+        masks: Some(masks),
+    }
+}
+
+/// What the shading loop asks of the mockup.
+trait MockupRays: Sync {
+    /// The first hit of sub-pixel sample `(gx, gy)`'s ray `o + t d` and its triangle (`NONE` for
+    /// an analytic shape).
+    fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, gx: i64, gy: i64, st: &mut RasterStats) -> Option<(Hit, u32)>;
+    /// The distance to the mockup along pixel `(u, v)`'s centre ray.
+    fn centre(&self, o: &Vector3<f64>, d: &Vector3<f64>, u: usize, v: usize) -> Option<f64>;
+    /// Whether the mockup casts shadows (on itself and on the parts).
+    fn casts(&self) -> bool;
+    /// Whether the ray `p + t s`, `t > 0`, meets the mockup (`own`: the triangle `p` lies on,
+    /// skipped; `NONE` for a point off the mockup).
+    fn shadowed(&self, p: &Vector3<f64>, s: &Vector3<f64>, own: u32, tests: &mut usize) -> bool;
+}
+
+/// The mockup through the visibility buffer and the shadow grid.
+struct Rasterised<'a> {
+    mesh: &'a Mesh,
+    vis: &'a IdBuffer,
+    grid: Option<&'a ShadowGrid>,
+    n: usize,
+}
+
+impl MockupRays for Rasterised<'_> {
+    #[inline]
+    fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, gx: i64, gy: i64, st: &mut RasterStats) -> Option<(Hit, u32)> {
+        primary_hit(self.mesh, self.vis, o, d, gx, gy, st)
+    }
+
+    fn centre(&self, o: &Vector3<f64>, d: &Vector3<f64>, u: usize, v: usize) -> Option<f64> {
+        let n = self.n as i64;
+        let (x0, y0) = (u as i64 * n, v as i64 * n);
+        let mut named = false;
+        let mut best: Option<f64> = None;
+        let mut test = |x: i64, y: i64, best: &mut Option<f64>| {
+            if let Some((ti, _)) = self.vis.at(x, y) {
+                named = true;
+                if let Some((t, _, _)) = self.mesh.triangle_ray(o, d, ti) {
+                    if t > 0.0 && best.is_none_or(|b| t < b) {
+                        *best = Some(t);
+                    }
+                }
+            }
+        };
+        // The pixel's own samples, then the ring around them, then the BVH.
+        for y in y0..y0 + n {
+            for x in x0..x0 + n {
+                test(x, y, &mut best);
+            }
+        }
+        if best.is_some() {
+            return best;
+        }
+        for y in y0 - 1..=y0 + n {
+            for x in x0 - 1..=x0 + n {
+                if x < x0 || y < y0 || x >= x0 + n || y >= y0 + n {
+                    test(x, y, &mut best);
+                }
+            }
+        }
+        if best.is_some() || !named {
+            return best;
+        }
+        self.mesh.intersect(o, d, 0.0, f64::INFINITY).map(|h| h.t)
+    }
+
+    #[inline]
+    fn casts(&self) -> bool {
+        self.grid.is_some()
+    }
+
+    #[inline]
+    fn shadowed(&self, p: &Vector3<f64>, s: &Vector3<f64>, own: u32, tests: &mut usize) -> bool {
+        self.grid.is_some_and(|g| g.shadowed(self.mesh, p, s, own, tests))
+    }
+}
+
+/// The mockup by the reference's ray casting (BVH, or the analytic ellipsoid).
+struct Traced<'a> {
+    shape: &'a Shape,
+    bound: f64,
+    self_shadow: bool,
+}
+
+impl Traced<'_> {
+    #[inline]
+    fn misses_bound(&self, o: &Vector3<f64>, d: &Vector3<f64>) -> bool {
+        let b = o.dot(d);
+        b * b - (o.norm_squared() - self.bound * self.bound) < 0.0
+    }
+}
+
+impl MockupRays for Traced<'_> {
+    #[inline]
+    fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, _: i64, _: i64, _: &mut RasterStats) -> Option<(Hit, u32)> {
+        if self.misses_bound(o, d) {
+            return None;
+        }
+        self.shape.intersect(o, d, 0.0).map(|h| (h, NONE))
+    }
+
+    fn centre(&self, o: &Vector3<f64>, d: &Vector3<f64>, _: usize, _: usize) -> Option<f64> {
+        if self.misses_bound(o, d) {
+            return None;
+        }
+        self.shape.intersect(o, d, 0.0).map(|h| h.t)
+    }
+
+    #[inline]
+    fn casts(&self) -> bool {
+        self.self_shadow
+    }
+
+    #[inline]
+    fn shadowed(&self, p: &Vector3<f64>, s: &Vector3<f64>, _: u32, tests: &mut usize) -> bool {
+        *tests += 1;
+        self.self_shadow && self.shape.hits(p, s, 0.0)
+    }
+}
+
+/// The camera in T: `C_TC`, its origin, the unit lamp axis, and the mockup's bounding radius
+/// (the shadow rays' offset).
+struct FrameGeometry<'a> {
+    c_tc: &'a Matrix3<f64>,
+    o: &'a Vector3<f64>,
+    s_t: &'a Vector3<f64>,
+    bound: f64,
+}
+
+/// Steps 2 and 3 of the module documentation for the pixels of `region` (`[u0, u1, v0, v1]`,
+/// inclusive): the grey levels into `rgb`, the counts and the number of pixels showing the
+/// body; with `scene`, the parts' surfaces and the masks.
+#[allow(clippy::too_many_arguments)]
+fn shade<M: MockupRays>(
+    rays: &RayTable,
+    opts: &RenderOptions,
+    m: &M,
+    fg: &FrameGeometry<'_>,
+    region: [usize; 4],
+    scene: Option<&SceneArgs<'_>>,
+    rgb: &mut [u8],
+    masks: Option<&mut FrameMasks>,
+) -> (RasterStats, usize) {
+    let model = &rays.camera;
+    let w = model.width as usize;
     let n = rays.samples.max(1) as usize;
     let ns = n * n;
-    let v0 = vis.y0 as usize / n;
-    let v1 = ((vis.y0 as usize + vis.h - 1) / n).min(h - 1);
-    let u0 = vis.x0 as usize / n;
-    let u1 = ((vis.x0 as usize + vis.w - 1) / n).min(w - 1);
+    let [u0, u1, v0, v1] = region;
+    let (c_tc, o, s_t, bound) = (fg.c_tc, fg.o, fg.s_t, fg.bound);
+    let shading = scene.is_none_or(|s| s.shade);
+    let prep = scene.map(|s| s.prepared);
+    type MaskRow<'r> = Option<(&'r mut [u8], &'r mut [u8], &'r mut [u16])>;
+    let mask_rows: Vec<MaskRow<'_>> = match masks {
+        Some(mk) => mk
+            .class
+            .chunks_mut(w)
+            .zip(mk.surface.chunks_mut(w))
+            .zip(mk.flags.chunks_mut(w))
+            .map(|((a, b), c)| Some((a, b, c)))
+            .collect(),
+        None => (0..model.height).map(|_| None).collect(),
+    };
     let rows: Vec<(usize, RasterStats)> = rgb
         .par_chunks_mut(w * 3)
+        .zip(mask_rows.into_par_iter())
         .enumerate()
         .skip(v0)
         .take(v1 + 1 - v0)
-        .map(|(v, row)| {
+        .map(|(v, (row, mut mrow))| {
             let mut st = RasterStats::default();
             let mut n_hit = 0;
             for u in u0..=u1 {
+                let pmask = prep.map_or(0, |p| p.mask_at(u, v));
                 let mut sum = 0.0;
                 let mut any = false;
+                let mut drawn = false;
+                let mut fl: u16 = 0;
                 for k in 0..ns {
                     let ray = rays.rays[(v * w + u) * ns + k];
                     if ray.z == 0.0 {
+                        fl |= Class::Background.bit();
                         continue;
                     }
                     let (gx, gy) = ((u * n + k % n) as i64, (v * n + k / n) as i64);
                     let d = c_tc * ray;
-                    let Some((hit, ti)) = primary_hit(mesh, vis, o, &d, gx, gy, &mut st) else {
+                    let mh = m.primary(o, &d, gx, gy, &mut st);
+                    if pmask != 0 {
+                        let p = prep.expect("a part mask comes with the scene");
+                        let t_m = mh.as_ref().map_or(f64::INFINITY, |h| h.0.t);
+                        if let Some((pi, sh)) = p.scene.first_hit(o, &d, t_m, pmask) {
+                            drawn = true;
+                            fl |= p.scene.parts[pi].class.bit();
+                            if shading {
+                                sum += part_level(opts, m, p, pi, &sh, o, &d, &mut st);
+                            }
+                            continue;
+                        }
+                    }
+                    let Some((hit, ti)) = mh else {
+                        fl |= Class::Background.bit();
                         continue;
                     };
                     any = true;
+                    drawn = true;
+                    fl |= Class::Asteroid.bit();
+                    if !shading {
+                        continue;
+                    }
                     let mut level = radiance(opts, &hit.normal, s_t, &-d);
-                    if let Some(sm) = shadow {
-                        if hit.face_normal.dot(s_t) > 0.0 && level > opts.ambient {
-                            let p = o + d * hit.t + hit.face_normal * (1e-6 * bound);
+                    if opts.shadows && hit.face_normal.dot(s_t) > 0.0 && level > opts.ambient {
+                        let p = o + d * hit.t + hit.face_normal * (1e-6 * bound);
+                        let dark = m.casts() && {
                             st.shadow_rays += 1;
-                            let dark = sm.shadowed(mesh, &p, s_t, ti, &mut st.shadow_tests);
-                            if dark {
-                                level = opts.ambient;
-                            }
+                            m.shadowed(&p, s_t, ti, &mut st.shadow_tests)
+                        };
+                        if dark {
+                            level = opts.ambient;
+                        } else if prep.is_some_and(|pp| pp.shadows_mockup() && pp.part_shadow(&p, usize::MAX, true)) {
+                            level = opts.ambient;
+                            fl |= FLAG_PART_SHADOW;
                         }
                     }
                     sum += recorded(opts, level);
                 }
                 if any {
                     n_hit += 1;
+                }
+                if drawn && shading {
                     let g = (255.0 * (sum / ns as f64).clamp(0.0, 1.0)).round() as u8;
                     row[3 * u..3 * u + 3].copy_from_slice(&[g, g, g]);
+                }
+                if let (Some((cls, surf, flags)), Some(sa)) = (mrow.as_mut(), scene) {
+                    let c = centre_class(m, sa, pmask, c_tc, o, u, v, w);
+                    cls[u] = c.0.index();
+                    surf[u] = c.0.index();
+                    flags[u] = fl | c.0.bit() | if c.1 { FLAG_SILHOUETTE } else { 0 };
                 }
             }
             (n_hit, st)
@@ -693,6 +968,82 @@ fn shade(
     }
     (stats, hits)
 }
+
+/// The class of pixel `(u, v)`'s centre ray and whether that ray meets the mockup.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn centre_class<M: MockupRays>(
+    m: &M,
+    sa: &SceneArgs<'_>,
+    pmask: u32,
+    c_tc: &Matrix3<f64>,
+    o: &Vector3<f64>,
+    u: usize,
+    v: usize,
+    w: usize,
+) -> (Class, bool) {
+    let ray = sa.centre.rays[v * w + u];
+    if ray.z == 0.0 {
+        return (Class::Background, false);
+    }
+    let d = c_tc * ray;
+    let t_m = m.centre(o, &d, u, v);
+    let part = if pmask != 0 {
+        sa.prepared
+            .scene
+            .first_hit(o, &d, t_m.unwrap_or(f64::INFINITY), pmask)
+            .map(|(pi, _)| sa.prepared.scene.parts[pi].class)
+    } else {
+        None
+    };
+    let class = match (part, t_m) {
+        (Some(c), _) => c,
+        (None, Some(_)) => Class::Asteroid,
+        (None, None) => Class::Background,
+    };
+    (class, t_m.is_some())
+}
+
+/// What the sensor records of a part's surface hit `sh` along `o + t d` (the scene module's
+/// light and finish): the lamp's front saturates; elsewhere Lambert's law lit by the lamp unless
+/// behind its face, facing away or shadowed by the mockup or another casting part.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn part_level<M: MockupRays>(
+    opts: &RenderOptions,
+    m: &M,
+    prep: &Prepared,
+    pi: usize,
+    sh: &SolidHit,
+    o: &Vector3<f64>,
+    d: &Vector3<f64>,
+    st: &mut RasterStats,
+) -> f64 {
+    let part = &prep.scene.parts[pi];
+    let p = o + d * sh.t;
+    let s = &prep.scene.lamp_axis;
+    if part.class == Class::Lamp && (p - prep.scene.lamp_point).dot(s) <= 0.0 {
+        return 1.0;
+    }
+    let mu0 = sh.normal.dot(s);
+    if mu0 <= 0.0 || prep.to_lamp(&p) <= 0.0 {
+        return recorded(opts, opts.ambient);
+    }
+    let q = p + sh.normal * PART_OFFSET;
+    if opts.shadows {
+        let dark = (m.casts() && {
+            st.shadow_rays += 1;
+            m.shadowed(&q, s, NONE, &mut st.shadow_tests)
+        }) || prep.part_shadow(&q, pi, false);
+        if dark {
+            return recorded(opts, opts.ambient);
+        }
+    }
+    recorded(opts, part.albedo * (opts.irradiance * mu0) + opts.ambient)
+}
+
+/// Offset of a part's shadow ray off its surface [m].
+const PART_OFFSET: f64 = 1e-6;
 
 /// The first surface hit by the sample's ray `o + t d` (`t > 0`) and its triangle: its own
 /// triangle, else the nearest of its neighbours' triangles, else the BVH (only next to a covered

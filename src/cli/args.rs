@@ -316,6 +316,38 @@ enum Cmd {
         /// No LED fiducials: frames without the white dots, labels without LED entries.
         #[arg(long)]
         no_leds: bool,
+        /// The scene of the frames: `mockup` (the mockup and its dots, as always) or `full` (also
+        /// the plug, robot 2's links, the cage and the lamp). Masks are written for both.
+        #[arg(long, default_value = "mockup", value_parser = scene_arg())]
+        scene: raffaello::scene::SceneKind,
+        /// Drop frames whose asteroid silhouette is hidden by more than this fraction (plug,
+        /// dots, arm) [0..1]; frames above the facility's `[images] occlusion_threshold` are
+        /// flagged either way.
+        #[arg(long, value_parser = fraction_arg)]
+        max_occlusion: Option<f64>,
+    },
+    /// The lab's photos cleaned of the plug, the dots, the arm, the cage and the lamp: masks from
+    /// the recorded joints, the removal mask, the cleaned photo and the relabelled labels.
+    Clean {
+        /// Folder written by `map` or `map-at` (reads MAP_DIR/legs/*/).
+        #[arg(value_parser = existing_dir)]
+        map_dir: PathBuf,
+        /// The recording `relabel` reads: `time` [s since the piece's first sample], r1_rail [m]
+        /// and r1_joint_1_s … r2_joint_6_t [rad].
+        #[arg(long, value_parser = existing_file)]
+        joints: PathBuf,
+        /// The lab's photos, named by frame (`<leg>_<sample:05>.png`).
+        #[arg(long, value_parser = existing_dir)]
+        photos: PathBuf,
+        /// The dataset of the same map: its camera.json and labels/.
+        #[arg(long, value_parser = existing_dir)]
+        dataset: PathBuf,
+        /// The photographed piece (needed when MAP_DIR holds several).
+        #[arg(long)]
+        leg: Option<String>,
+        /// Output folder: masks/, removal/, cleaned/, labels/, labels.json, summary.json.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Timed joint trajectories (ROS JointTrajectory YAML, CSV) and the coordinated INFORM job
     /// of every mapped piece.
@@ -677,6 +709,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             include_infeasible,
             allow_body_mismatch,
             no_leds,
+            scene,
+            max_occlusion,
         } => Command::Dataset(typed::Dataset {
             map_dir,
             out,
@@ -686,7 +720,24 @@ pub fn parse(cli: Cli) -> Result<Args> {
             include_infeasible,
             allow_body_mismatch,
             no_leds,
+            scene,
+            max_occlusion,
         }),
+        Cmd::Clean {
+            map_dir,
+            joints,
+            photos,
+            dataset,
+            leg,
+            out,
+        } => Command::Clean {
+            map_dir,
+            joints,
+            photos,
+            dataset,
+            leg,
+            out,
+        },
         Cmd::Robot {
             map_dir,
             out,

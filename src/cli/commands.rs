@@ -176,6 +176,47 @@ pub fn run(args: Args) -> Result<()> {
             print_json(&serde_json::to_value(&s)?);
             Ok(())
         }
+        Command::Clean {
+            map_dir,
+            joints,
+            photos,
+            dataset,
+            leg,
+            out,
+        } => {
+            let (s, set) = in_output_set(&out, force, |o| {
+                Ok(raffaello::clean::clean_cmd(
+                    &map_dir,
+                    &joints,
+                    leg.as_deref(),
+                    &photos,
+                    &dataset,
+                    o,
+                )?)
+            })?;
+            set.commit()?;
+            if json {
+                print_json(&serde_json::to_value(&s)?);
+            } else {
+                println!("{} photo(s) of leg {} cleaned:", s.frames.len(), s.leg);
+                for f in &s.frames {
+                    println!(
+                        "  {:<14} removed {:>7} px (inpainted {:>5}), asteroid {:>7} px visible, occluded {:.3}{}",
+                        f.frame,
+                        f.removed_px,
+                        f.inpainted_px,
+                        f.asteroid_visible_px,
+                        f.occluded_fraction,
+                        if f.occlusion_flagged { "  FLAGGED" } else { "" }
+                    );
+                }
+                println!(
+                    "wrote {}/ (masks/, removal/, cleaned/, labels/, summary.json)",
+                    out.display()
+                );
+            }
+            Ok(())
+        }
         Command::UrdfLeg { map_dir, leg, out } => {
             let names = raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), &out)?;
             for n in names {
@@ -410,6 +451,8 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         include_infeasible: a.include_infeasible,
         allow_body_mismatch: a.allow_body_mismatch,
         leds: a.no_leds.then(Vec::new),
+        scene: a.scene,
+        max_occlusion: a.max_occlusion,
         render: raffaello::camera::RenderOptions {
             centre_marker: a.overlay,
             ..Default::default()

@@ -73,6 +73,15 @@ pub enum Command {
         hemisphere: Option<raffaello::roles::Hemisphere>,
         out: PathBuf,
     },
+    /// `clean`: the lab's photos cleaned, with their masks and labels.
+    Clean {
+        map_dir: PathBuf,
+        joints: PathBuf,
+        photos: PathBuf,
+        dataset: PathBuf,
+        leg: Option<String>,
+        out: PathBuf,
+    },
     /// `relabel`: recorded joint states against the planned labels.
     Relabel {
         map_dir: PathBuf,
@@ -189,6 +198,10 @@ pub struct Dataset {
     pub allow_body_mismatch: bool,
     /// No LED fiducials in the frames and labels.
     pub no_leds: bool,
+    /// The frames' scene (`--scene`).
+    pub scene: raffaello::scene::SceneKind,
+    /// Frames hidden by more than this fraction are dropped (`--max-occlusion`).
+    pub max_occlusion: Option<f64>,
 }
 
 /// `robot`.

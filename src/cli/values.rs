@@ -171,6 +171,26 @@ pub(super) fn nonnegative_angle_arg(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// `--scene`: `mockup` or `full`.
+pub(super) fn scene_arg() -> impl TypedValueParser<Value = raffaello::scene::SceneKind> {
+    PossibleValuesParser::new(["mockup", "full"]).map(|s| match s.as_str() {
+        "full" => raffaello::scene::SceneKind::Full,
+        _ => raffaello::scene::SceneKind::Mockup,
+    })
+}
+
+/// A fraction in `[0, 1]`.
+pub(super) fn fraction_arg(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number in [0, 1], got `{s}`"))?;
+    if !(0.0..=1.0).contains(&v) {
+        return Err(format!("must lie in [0, 1], got {v}"));
+    }
+    Ok(v)
+}
+
 /// A whole number of at least `MIN`.
 pub(super) fn count_arg<const MIN: usize>(s: &str) -> Result<usize, String> {
     let v: usize = s

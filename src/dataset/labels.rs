@@ -74,6 +74,10 @@ pub struct FrameLabel {
     pub centre_px: Option<[f64; 2]>,
     pub pointing_error_px: Option<f64>,
     pub leds: Vec<LedLabel>,
+    /// The frame's masks: scene, mask file, the asteroid's visible pixels, bounding box and
+    /// `occluded_fraction` ([`ImageLabel`], its keys written inline); absent without frames.
+    #[serde(flatten, default)]
+    pub image: Option<ImageLabel>,
 }
 
 /// Per-leg results of an export.
@@ -154,4 +158,7 @@ pub struct DatasetSummary {
     /// Pieces whose solution.json has no `feasible` field (an older product): treated as
     /// infeasible, so skipped unless `include_infeasible`.
     pub missing_verdict: Vec<String>,
+    /// The frames' scene, masks and occlusion (with frames).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub images: Option<ImagesSummary>,
 }

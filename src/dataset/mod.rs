@@ -44,7 +44,7 @@
 //! summary the leg's [`LegExposure`] and robot 1's job the factors' range as a comment. Without
 //! such a piece every file is what it was before distance curves existed (same bytes).
 
-use crate::camera::{observe_shape, render_frame_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
+use crate::camera::{observe_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
 use crate::facility::{Facility, FacilityError};
 pub use crate::facility::{JobConfig, JobConfigError};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_csv, write_json, IoError};
@@ -59,6 +59,8 @@ use std::path::{Path, PathBuf};
 
 mod labels;
 pub use labels::*;
+mod masks;
+pub use masks::{write_classes, write_mask_png, ImageLabel, ImagesSummary};
 
 /// The warning of the summary (and, as comment lines, of every job file) when the pulse
 /// calibration is a placeholder.
@@ -332,6 +334,11 @@ pub struct ExportOptions {
     /// Export legs whose mockup (`facility.toml` `[mockup]`) is not the mission's body that the
     /// map run's `summary.json` records; refused by default ([`DatasetError::BodyMismatch`]).
     pub allow_body_mismatch: bool,
+    /// The scene of the frames (`--scene`): the mockup alone (default) or the whole cell
+    /// ([`crate::scene`]). Masks are written for either.
+    pub scene: crate::scene::SceneKind,
+    /// Drop frames whose `occluded_fraction` exceeds this (`--max-occlusion`, [`masks`]).
+    pub max_occlusion: Option<f64>,
 }
 
 impl Default for ExportOptions {
@@ -348,6 +355,8 @@ impl Default for ExportOptions {
             shape_seed: 16,
             shape_level: crate::shape::PROCEDURAL_LEVEL,
             allow_body_mismatch: false,
+            scene: crate::scene::SceneKind::Mockup,
+            max_occlusion: None,
         }
     }
 }
@@ -584,10 +593,14 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         create_dir_all(&out.join(sub))?;
     }
     let rays = if opts.frames {
-        Some(camera.ray_table_supersampled(opts.supersampling))
+        write_classes(out)?;
+        Some(crate::scene::SceneRays::new(&camera, opts.supersampling))
     } else {
         None
     };
+    // Frames over the occlusion threshold (flagged) and over --max-occlusion (dropped).
+    let (mut flagged_occluded, mut dropped_occluded) = (Vec::new(), Vec::new());
+    let mut max_occluded = 0.0f64;
     let total: usize = legs.iter().map(|l| l.rows.len().div_ceil(opts.every)).sum();
     let pb = crate::progress::bar(total as u64, "dataset".into(), "frames");
     let mut all_labels = Vec::new();
@@ -659,15 +672,40 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 }));
                 frame_render = Some(frame_render_options(&opts.render, d, d_ref, factor));
             }
+            let mut image = None;
             let obs: Observation = if let Some(rays) = &rays {
                 let render = frame_render.as_ref().unwrap_or(&opts.render);
-                let f = render_frame_shape(rays, render, cam, tgt, shape, &s_f, &leds);
-                f.write_png(&out.join("frames").join(format!("{name}.png")))?;
-                Observation {
-                    centre_px: f.centre_px,
-                    pointing_error_px: f.pointing_error_px,
-                    boresight_angle: f.boresight_angle,
-                    leds: f.leds,
+                // Frame and masks of the scene (the mockup alone unless --scene full).
+                let scene = crate::scene::Scene::build(opts.scene, fac, sol.scale, sol.hemisphere, &row.q2(), tgt);
+                let threshold = fac.images.occlusion_threshold;
+                match masks::frame_images(
+                    out,
+                    &name,
+                    rays,
+                    render,
+                    cam,
+                    tgt,
+                    shape,
+                    &s_f,
+                    &leds,
+                    &scene,
+                    threshold,
+                    opts.max_occlusion,
+                )? {
+                    masks::FrameImages::Written(obs, il) => {
+                        max_occluded = max_occluded.max(il.occluded_fraction);
+                        if il.occlusion_flagged {
+                            flagged_occluded.push(name.clone());
+                        }
+                        image = Some(il);
+                        *obs
+                    }
+                    masks::FrameImages::Dropped(il) => {
+                        max_occluded = max_occluded.max(il.occluded_fraction);
+                        dropped_occluded.push(name.clone());
+                        pb.inc(1);
+                        continue;
+                    }
                 }
             } else {
                 observe_shape(&camera, cam, tgt, shape, &leds)
@@ -736,6 +774,7 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                         visible: l.visible,
                     })
                     .collect(),
+                image,
             };
             write_json(&out.join("labels").join(format!("{name}.json")), &label)?;
             let mut pr = vec![
@@ -907,13 +946,17 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
             .iter()
             .try_fold(0.0f64, |m, l| l.max_pointing_error_px.map(|e| m.max(e))),
         joint_limit_violations: leg_summaries.iter().map(|l| l.joint_limit_violations.len()).sum(),
-        undistort_failures: rays.as_ref().map(|r| r.failures).unwrap_or(0),
+        undistort_failures: rays.as_ref().map(|r| r.rays.failures).unwrap_or(0),
         lighting: format!(
-            "collimated lamp along s_F (lamp axis), {:?} photometry, self-shadowing {}, {}x{} rays per pixel, no ambient unless configured, black background, no shadows from the robots{}",
+            "collimated lamp along s_F (lamp axis), {:?} photometry, self-shadowing {}, {}x{} rays per pixel, no ambient unless configured, {}{}",
             opts.render.photometry,
             if opts.render.shadows { "on" } else { "off" },
             opts.supersampling.max(1),
             opts.supersampling.max(1),
+            match opts.scene {
+                crate::scene::SceneKind::Mockup => "black background, no shadows from the robots",
+                crate::scene::SceneKind::Full => "the whole cell (robot 2's links, the plug, the cage and the lamp, crate::scene), shadows of robot 2's links and the plug",
+            },
             if any_moves {
                 "; on legs whose lamp distance d follows a curve the lamp's irradiance falls as (d_ref/d)^2 and each frame's exposure factor (d/d_ref)^2 compensates it (camera.json exposure)"
             } else {
@@ -925,6 +968,14 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
         skipped_infeasible,
         missing_verdict,
         legs: leg_summaries,
+        images: rays.as_ref().map(|_| ImagesSummary {
+            scene: opts.scene,
+            masks: "masks/<frame>.png, masks/classes.json".into(),
+            max_occlusion: opts.max_occlusion,
+            flagged_occluded,
+            dropped_occluded,
+            max_occluded_fraction: max_occluded,
+        }),
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)

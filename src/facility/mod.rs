@@ -285,6 +285,10 @@ pub struct Mockup {
     pub semi_axes: [f64; 3],
     /// Plug length from the pole to the flange [m].
     pub plug_length: f64,
+    /// Plug radius [m] (a cylinder along the flange's z axis, [`crate::robot::urdf`]; assumed,
+    /// the lab's drawings are not public). Written only when changed.
+    #[serde(skip_serializing_if = "Mockup::is_default_plug_radius")]
+    pub plug_radius: f64,
     /// Optional Wavefront OBJ shape model of the mockup (in T, centred on the body's centre),
     /// used for the synthetic frames only; scaled uniformly to the scaled semi-axes (see
     /// `camera::Shape::from_obj`). Relative paths are taken from the working directory.
@@ -298,8 +302,48 @@ impl Default for Mockup {
             body: "itokawa".into(),
             semi_axes: [267.0, 147.0, 104.0],
             plug_length: 0.10,
+            plug_radius: Mockup::DEFAULT_PLUG_RADIUS,
             shape_model: None,
         }
+    }
+}
+
+impl Mockup {
+    /// Default of [`Mockup::plug_radius`] [m].
+    pub const DEFAULT_PLUG_RADIUS: f64 = 0.03;
+    fn is_default_plug_radius(v: &f64) -> bool {
+        *v == Self::DEFAULT_PLUG_RADIUS
+    }
+}
+
+/// The images of the dataset and of the cleaned lab photos (`[images]`, DESIGN §15).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImageConfig {
+    /// A frame whose asteroid silhouette is hidden by more than this fraction (plug, dots, arm)
+    /// is flagged in its label (`occlusion_flagged`) [-, 0..1].
+    pub occlusion_threshold: f64,
+    /// The removal mask of `clean` is the plug, arm, cage, lamp and dot pixels grown by this many
+    /// pixels (Euclidean), to cover calibration and timing: at the default camera (f = 1911 px)
+    /// and 1.4 m, a 0.1 deg attitude error is 3.3 px and 1 mm of position 1.4 px; a calibration's
+    /// reprojection error is about 0.5 px. Default 4 px [px].
+    pub removal_margin_px: u32,
+}
+
+impl Default for ImageConfig {
+    fn default() -> Self {
+        Self {
+            occlusion_threshold: 0.1,
+            removal_margin_px: 4,
+        }
+    }
+}
+
+impl ImageConfig {
+    /// Largest removal margin [px].
+    pub const MAX_MARGIN_PX: u32 = 256;
+    fn is_default(v: &ImageConfig) -> bool {
+        *v == ImageConfig::default()
     }
 }
 
@@ -373,6 +417,9 @@ pub struct Facility {
     /// Robot-controller pulse calibration and I/O for the coordinated INFORM job (optional).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controller: Option<crate::robot::pulses::ControllerCalibration>,
+    /// Occlusion flag and cleaning margin of the images (`[images]`; written only when changed).
+    #[serde(skip_serializing_if = "ImageConfig::is_default")]
+    pub images: ImageConfig,
 }
 
 impl Default for Facility {
@@ -406,6 +453,7 @@ impl Default for Facility {
             job: JobConfig::default(),
             motion: MotionConfig::default(),
             controller: None,
+            images: ImageConfig::default(),
         }
     }
 }

@@ -356,6 +356,23 @@ impl Facility {
             ));
         }
         c.within("mockup.plug_length", self.mockup.plug_length, 0.0, range::PART, "m")?;
+        if !(self.mockup.plug_radius > 0.0 && self.mockup.plug_radius <= range::PART) {
+            return Err(c.bad(
+                "mockup.plug_radius",
+                format!("{} m must lie in (0, {}] m", self.mockup.plug_radius, range::PART),
+            ));
+        }
+        c.within("images.occlusion_threshold", self.images.occlusion_threshold, 0.0, 1.0, "")?;
+        if self.images.removal_margin_px > super::ImageConfig::MAX_MARGIN_PX {
+            return Err(c.bad(
+                "images.removal_margin_px",
+                format!(
+                    "{} px is more than {} px",
+                    self.images.removal_margin_px,
+                    super::ImageConfig::MAX_MARGIN_PX
+                ),
+            ));
+        }
         let cm = &self.camera_mount;
         if !cm.translation.iter().all(|x| x.is_finite() && x.abs() <= range::PART) {
             return Err(c.bad(

@@ -234,7 +234,7 @@ fn rail_box(ra: &Matrix3<f64>, width: f64, length: f64) -> [f64; 3] {
 }
 
 /// Radius of the mockup plug [m] (not in the facility data: assumed).
-pub const PLUG_RADIUS: f64 = 0.03;
+pub const PLUG_RADIUS: f64 = crate::facility::Mockup::DEFAULT_PLUG_RADIUS;
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
@@ -494,7 +494,7 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
     ));
     links.push(Link {
         name: "r2_mockup_mount".into(),
-        shapes: segment(Vector3::zeros(), Vector3::new(0.0, 0.0, plug), PLUG_RADIUS, "rail_grey")
+        shapes: segment(Vector3::zeros(), Vector3::new(0.0, 0.0, plug), fac.mockup.plug_radius, "rail_grey")
             .into_iter()
             .collect(),
     });
