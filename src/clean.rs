@@ -20,12 +20,16 @@
 //! - `summary.json`: per photo the removed, blackened and inpainted pixel counts.
 //!
 //! Removal. A pixel is lab equipment when one of its rays (its sub-pixel rays and its centre ray,
-//! [`crate::scene::FrameMasks::flags`]) first meets the plug, the arm, the cage or the lamp
-//! (`O`), or a landmark dot (`D`). Both sets are grown by the facility's
+//! [`crate::scene::FrameMasks::flags`]) first meets the plug, the arm or the lamp (`O`), the
+//! cage (`C`) or a landmark dot (`D`). `O` and `D` are grown by the facility's
 //! `[images] removal_margin_px` (Euclidean, [`crate::inpaint::dilate`]), which covers the
-//! camera's calibration and the trigger timing. The removal mask is `grow(O) ∪ grow(D)`.
+//! camera's calibration and the trigger timing; the cage is not grown (it lies behind the
+//! asteroid everywhere: growing it would cut a ring off the asteroid's limb, and the pixels of a
+//! cage that was not where the masks say are black curtain beside black space). The removal mask
+//! is `grow(O) ∪ C ∪ grow(D)`; a limb pixel one of whose rays meets the cage is in `C` (its
+//! grey mixes the asteroid with the cage).
 //! Cleaning: outside the removal mask the photo is kept as it is; pixels of `grow(D)` outside
-//! `grow(O)` whose surface (the first surface without the dots) is the asteroid are inpainted
+//! `grow(O) ∪ C` whose surface (the first surface without the dots) is the asteroid are inpainted
 //! from the surrounding asteroid pixels by harmonic inpainting ([`crate::inpaint`]: Dirichlet on
 //! the photo's kept asteroid pixels, Neumann towards everything else); every other removed pixel
 //! becomes the background of space, black. The asteroid hidden behind the plug or the arm cannot
@@ -199,8 +203,15 @@ pub struct Cleaned {
 /// documentation).
 pub fn clean_photo(photo: &Photo, masks: &FrameMasks, margin_px: u32) -> Cleaned {
     let (w, h) = (masks.width as usize, masks.height as usize);
-    let occ_bits = Class::Plug.bit() | Class::Arm.bit() | Class::Cage.bit() | Class::Lamp.bit();
-    let grown_occ = dilate(&masks.any_of(occ_bits), w, h, margin_px);
+    // The plug, the arm and the lamp grown by the margin; the cage (always behind the asteroid)
+    // not grown, so that the asteroid's limb is kept.
+    let occ_bits = Class::Plug.bit() | Class::Arm.bit() | Class::Lamp.bit();
+    let cage = masks.any_of(Class::Cage.bit());
+    let grown_occ: Vec<bool> = dilate(&masks.any_of(occ_bits), w, h, margin_px)
+        .into_iter()
+        .zip(&cage)
+        .map(|(a, b)| a || *b)
+        .collect();
     let grown_dots = dilate(&masks.any_of(Class::Dots.bit()), w, h, margin_px);
     let removal: Vec<bool> = grown_occ.iter().zip(&grown_dots).map(|(a, b)| *a || *b).collect();
     let asteroid = Class::Asteroid.index();
@@ -498,7 +509,7 @@ pub fn clean_cmd(
         frames,
         flagged_occluded: flagged,
         max_occluded_fraction: max_occ,
-        method: "masks of the whole scene at the recorded joints; removal = (plug, arm, cage, lamp pixels) and (dot pixels), each grown by removal_margin_px; grown dots on the asteroid inpainted by harmonic inpainting (Dirichlet on the kept asteroid pixels, Neumann elsewhere), every other removed pixel black".into(),
+        method: "masks of the whole scene at the recorded joints; removal = (plug, arm, lamp pixels) and (dot pixels), each grown by removal_margin_px, and the cage pixels; grown dots on the asteroid inpainted by harmonic inpainting (Dirichlet on the kept asteroid pixels, Neumann elsewhere), every other removed pixel black".into(),
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)

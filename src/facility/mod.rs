@@ -323,8 +323,9 @@ pub struct ImageConfig {
     /// A frame whose asteroid silhouette is hidden by more than this fraction (plug, dots, arm)
     /// is flagged in its label (`occlusion_flagged`) [-, 0..1].
     pub occlusion_threshold: f64,
-    /// The removal mask of `clean` is the plug, arm, cage, lamp and dot pixels grown by this many
-    /// pixels (Euclidean), to cover calibration and timing: at the default camera (f = 1911 px)
+    /// The removal mask of `clean` is the plug, arm, lamp and dot pixels grown by this many
+    /// pixels (Euclidean; the cage, behind everything, is not grown), to cover calibration and
+    /// timing: at the default camera (f = 1911 px)
     /// and 1.4 m, a 0.1 deg attitude error is 3.3 px and 1 mm of position 1.4 px; a calibration's
     /// reprojection error is about 0.5 px. Default 4 px [px].
     pub removal_margin_px: u32,

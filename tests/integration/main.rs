@@ -17,6 +17,7 @@ mod frontier;
 mod fuzz;
 mod fuzz_ccsds;
 mod golden;
+mod images;
 mod kinematics;
 mod mapping;
 mod mission;
