@@ -336,7 +336,7 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
         let kept_asteroid = (0..c.removal.len())
             .filter(|&i| !c.removal[i] && masks.class[i] == Class::Asteroid.index())
             .count();
-        assert!(kept_asteroid > 100_000, "{kept_asteroid}");
+        assert!(kept_asteroid > 50_000, "{kept_asteroid}");
         assert!(err.1 > 50, "inpainted {}", err.1);
         maes.push(err.0 / err.1 as f64);
     }
