@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p results/bench
-for b in kinematics constraints explore adaptive optimize frames; do
+for b in kinematics constraints explore adaptive optimize frames images; do
   echo "+ cargo bench --bench $b" >&2
   cargo bench --bench "$b" -- --warm-up-time 1 > "results/bench/$b.log" 2>&1 || { tail -30 "results/bench/$b.log"; exit 1; }
 done

@@ -993,7 +993,7 @@ fn scene_frame(
                 if all != 0 {
                     // Nothing of the scene in front of the dot along this pixel's ray.
                     let ray = rays.centre.rays[i];
-                    if ray.z != 0.0 && parts.first_hit(&o, &(t_c.r * ray), dist, all).is_some() {
+                    if ray.z != 0.0 && prepared.first_hit(&o, &(t_c.r * ray), dist, all).is_some() {
                         continue;
                     }
                 }

@@ -741,12 +741,19 @@ struct Rasterised<'a> {
 impl MockupRays for Rasterised<'_> {
     #[inline]
     fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, gx: i64, gy: i64, st: &mut RasterStats) -> Option<(Hit, u32)> {
+        // Farther than one sample from the buffer's window: no triangle is named around it.
+        if !self.near_window(gx, gy, gx, gy) {
+            return None;
+        }
         primary_hit(self.mesh, self.vis, o, d, gx, gy, st)
     }
 
     fn centre(&self, o: &Vector3<f64>, d: &Vector3<f64>, u: usize, v: usize) -> Option<f64> {
         let n = self.n as i64;
         let (x0, y0) = (u as i64 * n, v as i64 * n);
+        if !self.near_window(x0, y0, x0 + n - 1, y0 + n - 1) {
+            return None;
+        }
         let mut named = false;
         let mut best: Option<f64> = None;
         let mut test = |x: i64, y: i64, best: &mut Option<f64>| {
@@ -789,6 +796,15 @@ impl MockupRays for Rasterised<'_> {
     #[inline]
     fn shadowed(&self, p: &Vector3<f64>, s: &Vector3<f64>, own: u32, tests: &mut usize) -> bool {
         self.grid.is_some_and(|g| g.shadowed(self.mesh, p, s, own, tests))
+    }
+}
+
+impl Rasterised<'_> {
+    /// Whether the grid box `[x0, x1] x [y0, y1]` grown by one sample meets the buffer's window.
+    #[inline]
+    fn near_window(&self, x0: i64, y0: i64, x1: i64, y1: i64) -> bool {
+        let v = self.vis;
+        x1 + 1 >= v.x0 && y1 + 1 >= v.y0 && x0 - 1 < v.x0 + v.w as i64 && y0 - 1 < v.y0 + v.h as i64
     }
 }
 
@@ -904,7 +920,7 @@ fn shade<M: MockupRays>(
                     if pmask != 0 {
                         let p = prep.expect("a part mask comes with the scene");
                         let t_m = mh.as_ref().map_or(f64::INFINITY, |h| h.0.t);
-                        if let Some((pi, sh)) = p.scene.first_hit(o, &d, t_m, pmask) {
+                        if let Some((pi, sh)) = p.first_hit(o, &d, t_m, pmask) {
                             drawn = true;
                             fl |= p.scene.parts[pi].class.bit();
                             if shading {
@@ -990,7 +1006,6 @@ fn centre_class<M: MockupRays>(
     let t_m = m.centre(o, &d, u, v);
     let part = if pmask != 0 {
         sa.prepared
-            .scene
             .first_hit(o, &d, t_m.unwrap_or(f64::INFINITY), pmask)
             .map(|(pi, _)| sa.prepared.scene.parts[pi].class)
     } else {

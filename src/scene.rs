@@ -710,9 +710,14 @@ impl SceneRays {
 #[derive(Debug, Clone)]
 pub(crate) struct Prepared {
     pub scene: Scene,
-    /// Per tile, the parts whose bounding sphere meets the tile's cone.
+    /// Per tile, the parts whose bounding spheres (of pieces of their segment, at most their
+    /// radius long) meet the tile's cone.
     pub tile_mask: Vec<u32>,
     pub tiles_x: usize,
+    /// Per part, a lower bound of the distance from the camera to its surface (rays from the
+    /// camera that must stop before it skip it); for the cage seen from inside, the distance to
+    /// its nearest wall.
+    near: Vec<f64>,
     casters: Vec<Caster>,
     /// Indices into `casters` of those whose shadow column meets the mockup's bounding sphere.
     mockup_casters: Vec<usize>,
@@ -730,25 +735,40 @@ impl Prepared {
         let to_c = camera.inverse();
         let n_tiles = cones.tiles_x * cones.tiles_y;
         let mut tile_mask = vec![0u32; n_tiles];
+        let mut near = Vec::with_capacity(scene.parts.len());
         for (i, p) in scene.parts.iter().enumerate() {
             let bit = 1u32 << i;
-            if let Solid::Interior { .. } = p.solid {
+            let Some((a, b, r)) = p.solid.segment() else {
+                // The cage: every tile; the nearest wall when the camera is inside.
+                if let Solid::Interior { c, axes, half } = &p.solid {
+                    let oc = camera.p - c;
+                    let gap = (0..3).map(|k| half[k] - oc.dot(&axes[k]).abs()).fold(f64::INFINITY, f64::min);
+                    near.push(gap.max(0.0));
+                }
                 tile_mask.iter_mut().for_each(|m| *m |= bit);
                 continue;
-            }
-            let (c, r) = p.solid.bounding_sphere();
-            let m = to_c.apply(&c);
-            let dist = m.norm();
-            if dist <= r {
-                tile_mask.iter_mut().for_each(|m| *m |= bit);
-                continue;
-            }
-            let spread = (r / dist).clamp(0.0, 1.0).asin();
-            let dir = m / dist;
-            for (t, mask) in tile_mask.iter_mut().enumerate() {
-                let ang = cones.axis[t].dot(&dir).clamp(-1.0, 1.0).acos();
-                if ang <= cones.half[t] + spread + 1e-6 {
-                    *mask |= bit;
+            };
+            let (c, rb) = p.solid.bounding_sphere();
+            near.push(((c - camera.p).norm() - rb).max(0.0));
+            // Pieces of the segment at most `r` long, each in its own sphere.
+            let len = (b - a).norm();
+            let pieces = ((len / r.max(1e-9)).ceil() as usize).clamp(1, 32);
+            for j in 0..pieces {
+                let (s0, s1) = (j as f64 / pieces as f64, (j + 1) as f64 / pieces as f64);
+                let centre = a + (b - a) * (0.5 * (s0 + s1));
+                let radius = 0.5 * len / pieces as f64 + r;
+                let m = to_c.apply(&centre);
+                let dist = m.norm();
+                if dist <= radius {
+                    tile_mask.iter_mut().for_each(|m| *m |= bit);
+                    break;
+                }
+                let spread = (radius / dist).clamp(0.0, 1.0).asin();
+                let dir = m / dist;
+                for (t, mask) in tile_mask.iter_mut().enumerate() {
+                    if *mask & bit == 0 && cones.axis[t].dot(&dir).clamp(-1.0, 1.0).acos() <= cones.half[t] + spread + 1e-6 {
+                        *mask |= bit;
+                    }
                 }
             }
         }
@@ -785,6 +805,7 @@ impl Prepared {
             scene: in_t,
             tile_mask,
             tiles_x: cones.tiles_x,
+            near,
             casters,
             mockup_casters,
             e1,
@@ -800,6 +821,28 @@ impl Prepared {
             return 0;
         }
         self.tile_mask[(v / TILE) * self.tiles_x + u / TILE]
+    }
+
+    /// [`Scene::first_hit`] for a ray from the camera: parts that cannot be met before `t_max`
+    /// skipped.
+    #[inline]
+    pub fn first_hit(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_max: f64, mut mask: u32) -> Option<(usize, SolidHit)> {
+        let mut best: Option<(usize, SolidHit)> = None;
+        let mut t_best = t_max;
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if self.near[i] >= t_best {
+                continue;
+            }
+            if let Some(h) = self.scene.parts[i].solid.first_hit(o, d, 0.0) {
+                if h.t < t_best {
+                    t_best = h.t;
+                    best = Some((i, h));
+                }
+            }
+        }
+        best
     }
 
     /// Distance along `s` from `p` to the lamp's face plane (positive in front of the lamp).

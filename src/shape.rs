@@ -73,6 +73,9 @@ struct Tri {
     e1: Vector3<f64>,
     e2: Vector3<f64>,
     face: Vector3<f64>,
+    /// The vertex normals of `a`, `b`, `c` (copies of [`Mesh::normals`], beside the edges so
+    /// that a hit reads one triangle's memory).
+    n: [Vector3<f64>; 3],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -440,6 +443,7 @@ impl Mesh {
                     e1,
                     e2,
                     face: e1.cross(&e2).normalize(),
+                    n: t.map(|i| normals[i as usize]),
                 }
             })
             .collect();
@@ -644,13 +648,13 @@ impl Mesh {
     /// `(u, v)`: smooth normal and geometric normal, both facing the ray origin (what
     /// [`Mesh::intersect`] returns).
     pub fn hit_on(&self, d: &Vector3<f64>, t: f64, ti: u32, u: f64, v: f64) -> Hit {
-        let [ia, ib, ic] = self.triangles[ti as usize];
-        let mut face = self.tris[ti as usize].face;
+        let tri = &self.tris[ti as usize];
+        let mut face = tri.face;
         if face.dot(d) > 0.0 {
             face = -face;
         }
-        let n =
-            self.normals[ia as usize] * (1.0 - u - v) + self.normals[ib as usize] * u + self.normals[ic as usize] * v;
+        let [na, nb, nc] = &tri.n;
+        let n = na * (1.0 - u - v) + nb * u + nc * v;
         // `normalize` divides by the norm: the same arithmetic, the norm taken once.
         let len = n.norm();
         let mut n = if len > 0.0 { n.unscale(len) } else { face };
