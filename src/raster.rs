@@ -725,6 +725,14 @@ trait MockupRays: Sync {
     fn centre(&self, o: &Vector3<f64>, d: &Vector3<f64>, u: usize, v: usize) -> Option<f64>;
     /// Whether the mockup casts shadows (on itself and on the parts).
     fn casts(&self) -> bool;
+    /// Whether sample `(gx, gy)` certainly misses the mockup (no triangle named near it).
+    fn far(&self, _gx: i64, _gy: i64) -> bool {
+        false
+    }
+    /// Whether every ray of pixel `(u, v)` certainly misses the mockup.
+    fn far_pixel(&self, _u: usize, _v: usize) -> bool {
+        false
+    }
     /// Whether the ray `p + t s`, `t > 0`, meets the mockup (`own`: the triangle `p` lies on,
     /// skipped; `NONE` for a point off the mockup).
     fn shadowed(&self, p: &Vector3<f64>, s: &Vector3<f64>, own: u32, tests: &mut usize) -> bool;
@@ -791,6 +799,18 @@ impl MockupRays for Rasterised<'_> {
     #[inline]
     fn casts(&self) -> bool {
         self.grid.is_some()
+    }
+
+    #[inline]
+    fn far(&self, gx: i64, gy: i64) -> bool {
+        !self.near_window(gx, gy, gx, gy)
+    }
+
+    #[inline]
+    fn far_pixel(&self, u: usize, v: usize) -> bool {
+        let n = self.n as i64;
+        let (x0, y0) = (u as i64 * n, v as i64 * n);
+        !self.near_window(x0, y0, x0 + n - 1, y0 + n - 1)
     }
 
     #[inline]
@@ -915,6 +935,16 @@ fn shade<M: MockupRays>(
                         continue;
                     }
                     let (gx, gy) = ((u * n + k % n) as i64, (v * n + k / n) as i64);
+                    if !shading && pmask != 0 && m.far(gx, gy) {
+                        // Masks only, the mockup out of reach: the class is the only part the
+                        // tile may see when the camera is inside it (the cage).
+                        let p = prep.expect("a part mask comes with the scene");
+                        if pmask == p.enclosing {
+                            drawn = true;
+                            fl |= p.scene.parts[p.enclosing.trailing_zeros() as usize].class.bit();
+                            continue;
+                        }
+                    }
                     let d = c_tc * ray;
                     let mh = m.primary(o, &d, gx, gy, &mut st);
                     if pmask != 0 {
@@ -1001,6 +1031,11 @@ fn centre_class<M: MockupRays>(
     let ray = sa.centre.rays[v * w + u];
     if ray.z == 0.0 {
         return (Class::Background, false);
+    }
+    let p = sa.prepared;
+    if pmask != 0 && pmask == p.enclosing && m.far_pixel(u, v) {
+        // Only the enclosing cage in reach: every ray from the camera ends on it.
+        return (p.scene.parts[p.enclosing.trailing_zeros() as usize].class, false);
     }
     let d = c_tc * ray;
     let t_m = m.centre(o, &d, u, v);

@@ -718,6 +718,9 @@ pub(crate) struct Prepared {
     /// camera that must stop before it skip it); for the cage seen from inside, the distance to
     /// its nearest wall.
     near: Vec<f64>,
+    /// The bit of the cage when the camera is inside it (every ray from the camera then ends on
+    /// it), else 0.
+    pub enclosing: u32,
     casters: Vec<Caster>,
     /// Indices into `casters` of those whose shadow column meets the mockup's bounding sphere.
     mockup_casters: Vec<usize>,
@@ -736,6 +739,7 @@ impl Prepared {
         let n_tiles = cones.tiles_x * cones.tiles_y;
         let mut tile_mask = vec![0u32; n_tiles];
         let mut near = Vec::with_capacity(scene.parts.len());
+        let mut enclosing = 0u32;
         for (i, p) in scene.parts.iter().enumerate() {
             let bit = 1u32 << i;
             let Some((a, b, r)) = p.solid.segment() else {
@@ -744,6 +748,9 @@ impl Prepared {
                     let oc = camera.p - c;
                     let gap = (0..3).map(|k| half[k] - oc.dot(&axes[k]).abs()).fold(f64::INFINITY, f64::min);
                     near.push(gap.max(0.0));
+                    if gap > 0.0 {
+                        enclosing = bit;
+                    }
                 }
                 tile_mask.iter_mut().for_each(|m| *m |= bit);
                 continue;
@@ -806,6 +813,7 @@ impl Prepared {
             tile_mask,
             tiles_x: cones.tiles_x,
             near,
+            enclosing,
             casters,
             mockup_casters,
             e1,
