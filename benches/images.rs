@@ -75,7 +75,8 @@ impl Times {
 
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let piece = read_piece(&root.join("results/reference/map_1_2000/legs/5.1")).expect("mapped leg 5.1 (results/reference)");
+    let piece =
+        read_piece(&root.join("results/reference/map_1_2000/legs/5.1")).expect("mapped leg 5.1 (results/reference)");
     let n_frames = env_usize("IMAGES_FRAMES", 12).max(1);
     let every = env_usize("IMAGES_EVERY", 15).max(1);
     let opts = RenderOptions::default();
@@ -106,13 +107,26 @@ fn main() {
         let _ = render_frame_shape(&rays.rays, &opts, &c0, &t0, &shape, &s_f, &leds);
         for &k in &samples {
             let (cam, tgt) = payload_poses(&fac, piece.scale, piece.hemisphere, &piece.q[0][k], &piece.q[1][k]);
-            let f = Times::time(&mut frame, || render_frame_shape(&rays.rays, &opts, &cam, &tgt, &shape, &s_f, &leds));
+            let f = Times::time(&mut frame, || {
+                render_frame_shape(&rays.rays, &opts, &cam, &tgt, &shape, &s_f, &leds)
+            });
             body_px += f.target_pixels;
             let alone = Scene::mockup_only(&fac);
-            let (g, m) = Times::time(&mut masks, || render_scene(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &alone));
+            let (g, m) = Times::time(&mut masks, || {
+                render_scene(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &alone)
+            });
             assert_eq!(g.rgb, f.rgb, "the mockup-only scene is today's frame");
-            let scene = Scene::build(SceneKind::Full, &fac, piece.scale, piece.hemisphere, &piece.q[1][k], &tgt);
-            let (photo, fm) = Times::time(&mut full, || render_scene(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &scene));
+            let scene = Scene::build(
+                SceneKind::Full,
+                &fac,
+                piece.scale,
+                piece.hemisphere,
+                &piece.q[1][k],
+                &tgt,
+            );
+            let (photo, fm) = Times::time(&mut full, || {
+                render_scene(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &scene)
+            });
             occ.push(fm.stats().occluded_fraction);
             let bytes = Times::time(&mut png_frame, || photo.png_bytes().expect("png"));
             let _ = Times::time(&mut png_mask, || m.png_bytes().expect("png"));

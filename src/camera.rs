@@ -45,8 +45,9 @@
 //! frames and labels. The projected target centre's distance from
 //! the principal point is the pointing error [px]; a red cross marks it only when asked
 //! ([`RenderOptions::centre_marker`], `dataset --overlay`), so training frames carry no
-//! markers. Not modelled: the robots, the plug, shadows cast by anything but the body, the
-//! lamp's finite distance beyond the falloff of its irradiance at the target centre (the light
+//! markers. The whole scene (the plug, robot 2's links, the cage, the lamp, their shadows) and the
+//! per-pixel masks come from [`render_scene`] ([`crate::scene`]); a mockup-only scene gives the
+//! same frame. Not modelled: the lamp's finite distance beyond the falloff of its irradiance at the target centre (the light
 //! stays collimated and uniform over the body), blur and noise.
 
 /// Intrinsics and distortion of the navigation camera (part of the facility configuration).

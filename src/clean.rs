@@ -11,7 +11,8 @@
 //! - `masks/<frame>.png`, `masks/classes.json`: the classes of the whole scene at the recorded
 //!   joints ([`crate::scene`], FK of the recorded state through the piece's mounts,
 //!   [`crate::relabel::frame_poses`]);
-//! - `removal/<frame>.png`: the removal mask (255 removed, 0 kept);
+//! - `removal/<frame>.png`: the removal mask, 8-bit: 0 kept, [`REMOVAL_INPAINTED`] (128)
+//!   removed and inpainted, [`REMOVAL_BLACK`] (255) removed and set to black;
 //! - `cleaned/<frame>.png`: the cleaned photo;
 //! - `labels/<frame>.json`, `labels.json`: the dataset's label relabelled from the recording
 //!   ([`crate::relabel::relabel`]), its LED entries recomputed at the recorded poses (a dot
@@ -53,6 +54,11 @@ use crate::relabel::{frame_poses, match_samples, read_recording, relabel, Record
 use crate::robot::urdf::JOINT_NAMES;
 use crate::scene::{Class, FrameMasks, Scene, SceneKind, SceneRays};
 use std::path::{Path, PathBuf};
+
+/// Value of a removed, inpainted pixel in `removal/<frame>.png`.
+pub const REMOVAL_INPAINTED: u8 = 128;
+/// Value of a removed pixel set to black in `removal/<frame>.png`.
+pub const REMOVAL_BLACK: u8 = 255;
 
 /// Errors: every one names the file (and the line and field where there is one).
 #[derive(Debug, thiserror::Error)]
@@ -400,7 +406,10 @@ pub fn clean_cmd(
         let Some(i) = samples.iter().position(|&s| s == k) else {
             return Err(photo_err(
                 path,
-                format!("frame {stem}_{k:05}: no recorded joint state at sample {k} in {}", joints.display()),
+                format!(
+                    "frame {stem}_{k:05}: no recorded joint state at sample {k} in {}",
+                    joints.display()
+                ),
             ));
         };
         let (w, h) = photo_size(path)?;
@@ -427,12 +436,13 @@ pub fn clean_cmd(
 
     // The mockup and its dots as the dataset has them.
     let defaults = ExportOptions::default();
-    let shape = crate::scene::mockup_shape(&p.facility, p.scale, defaults.shape_seed, defaults.shape_level).map_err(|e| {
-        CleanError::Invalid {
-            path: dirs[0].join("facility.toml"),
-            message: format!("[mockup] shape_model: {e}"),
-        }
-    })?;
+    let shape =
+        crate::scene::mockup_shape(&p.facility, p.scale, defaults.shape_seed, defaults.shape_level).map_err(|e| {
+            CleanError::Invalid {
+                path: dirs[0].join("facility.toml"),
+                message: format!("[mockup] shape_model: {e}"),
+            }
+        })?;
     let a = p.facility.mockup.semi_axes.map(|x| x * p.scale);
     let pattern = LedSpec::pattern_on(&shape, &LedSpec::default_pattern(a), 0.01 * a[2]);
     let rays = SceneRays::new(&camera, defaults.supersampling);
@@ -455,13 +465,29 @@ pub fn clean_cmd(
         let leds: &[LedSpec] = if base.leds.is_empty() { &[] } else { &pattern };
         let photo = read_photo(&path)?;
         let poses = frame_poses(&p, r.rail, &r.q[0], &r.q[1]);
-        let scene = Scene::build(SceneKind::Full, &p.facility, p.scale, p.hemisphere, &r.q[1], &poses.target);
+        let scene = Scene::build(
+            SceneKind::Full,
+            &p.facility,
+            p.scale,
+            p.hemisphere,
+            &r.q[1],
+            &poses.target,
+        );
         let opts = RenderOptions::default();
         let (f, masks) = scene_masks(&rays, &opts, &poses.camera, &poses.target, &shape, &s_f, leds, &scene);
         let cleaned = clean_photo(&photo, &masks, margin);
         let st = masks.stats();
         write_mask_png(&out.join("masks").join(format!("{name}.png")), &masks)?;
-        let removal: Vec<u8> = cleaned.removal.iter().map(|&r| if r { 255 } else { 0 }).collect();
+        let removal: Vec<u8> = cleaned
+            .removal
+            .iter()
+            .zip(&cleaned.inpainted)
+            .map(|(&r, &i)| match (r, i) {
+                (_, true) => REMOVAL_INPAINTED,
+                (true, false) => REMOVAL_BLACK,
+                _ => 0,
+            })
+            .collect();
         let rpath = out.join("removal").join(format!("{name}.png"));
         let bytes = crate::camera::png_gray(masks.width, masks.height, &removal)
             .map_err(|e| IoError::new(&rpath, std::io::Error::other(e)))?;

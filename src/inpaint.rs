@@ -203,7 +203,9 @@ pub fn distance_squared(set: &[bool], width: usize, height: usize) -> Vec<f64> {
         edt_1d(&buf_in[..width], &mut buf_out[..width]);
         f[v * width..(v + 1) * width].copy_from_slice(&buf_out[..width]);
     }
-    f.iter().map(|&d| if d >= big * 0.5 { f64::INFINITY } else { d }).collect()
+    f.iter()
+        .map(|&d| if d >= big * 0.5 { f64::INFINITY } else { d })
+        .collect()
 }
 
 /// One-dimensional squared distance transform of the sampled function `f` into `d`.
@@ -260,7 +262,9 @@ mod tests {
         let (w, h) = (20, 12);
         let mut img: Vec<u8> = (0..w * h).map(|i| (10 * (i % w)) as u8).collect();
         let truth = img.clone();
-        let hole: Vec<bool> = (0..w * h).map(|i| (5..12).contains(&(i % w)) && (3..9).contains(&(i / w))).collect();
+        let hole: Vec<bool> = (0..w * h)
+            .map(|i| (5..12).contains(&(i % w)) && (3..9).contains(&(i / w)))
+            .collect();
         for (p, &hl) in img.iter_mut().zip(&hole) {
             if hl {
                 *p = 0;
@@ -300,6 +304,6 @@ mod tests {
         }
         let grown = dilate(&set, w, h, 2);
         assert_eq!(grown.iter().filter(|&&g| g).count(), 13);
-        assert!(distance_squared(&vec![false; 4], 2, 2).iter().all(|d| d.is_infinite()));
+        assert!(distance_squared(&[false; 4], 2, 2).iter().all(|d| d.is_infinite()));
     }
 }

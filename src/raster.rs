@@ -30,6 +30,13 @@
 //!    so a frame does not fault fresh pages in; the triangles' edges and normals are the mesh's,
 //!    computed once ([`Mesh::face_normal`]).
 //!
+//! 5. Scene and masks ([`crate::camera::render_scene`]). The same loop tests every sample's ray
+//!    against the scene's other parts ([`crate::scene`]: those the pixel's tile may see, nearer
+//!    than the mockup's hit), shades the nearer one, and writes each pixel's classes: its centre
+//!    ray's first surface (the mockup's from the triangles its own and its neighbouring samples
+//!    name, else the BVH) and the classes its rays meet. Where only the mockup is met the
+//!    arithmetic is the one above, so the mockup-only scene is the same frame.
+//!
 //! Frames therefore differ from the reference only where a triangle that no neighbouring sample
 //! names is the first one hit (features smaller than a sample); the test
 //! `fast_frames_match_the_ray_tracer` bounds the difference, [`RasterStats`] counts the samples
@@ -720,7 +727,8 @@ pub(crate) fn render_traced_scene(
 trait MockupRays: Sync {
     /// The first hit of sub-pixel sample `(gx, gy)`'s ray `o + t d` and its triangle (`NONE` for
     /// an analytic shape).
-    fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, gx: i64, gy: i64, st: &mut RasterStats) -> Option<(Hit, u32)>;
+    fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, gx: i64, gy: i64, st: &mut RasterStats)
+        -> Option<(Hit, u32)>;
     /// The distance to the mockup along pixel `(u, v)`'s centre ray.
     fn centre(&self, o: &Vector3<f64>, d: &Vector3<f64>, u: usize, v: usize) -> Option<f64>;
     /// Whether the mockup casts shadows (on itself and on the parts).
@@ -748,7 +756,14 @@ struct Rasterised<'a> {
 
 impl MockupRays for Rasterised<'_> {
     #[inline]
-    fn primary(&self, o: &Vector3<f64>, d: &Vector3<f64>, gx: i64, gy: i64, st: &mut RasterStats) -> Option<(Hit, u32)> {
+    fn primary(
+        &self,
+        o: &Vector3<f64>,
+        d: &Vector3<f64>,
+        gx: i64,
+        gy: i64,
+        st: &mut RasterStats,
+    ) -> Option<(Hit, u32)> {
         // Farther than one sample from the buffer's window: no triangle is named around it.
         if !self.near_window(gx, gy, gx, gy) {
             return None;

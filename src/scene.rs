@@ -208,7 +208,13 @@ fn sphere_interval(o: &Vector3<f64>, d: &Vector3<f64>, c: &Vector3<f64>, r: f64)
 /// `(t0, t1, side)` of the unit ray through the cylinder of radius `r` over `a`–`b` (flat ends);
 /// `side` tells whether the entry is on the curved side (else on an end).
 #[inline]
-fn cylinder_interval(o: &Vector3<f64>, d: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>, r: f64) -> Option<(f64, f64, bool)> {
+fn cylinder_interval(
+    o: &Vector3<f64>,
+    d: &Vector3<f64>,
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    r: f64,
+) -> Option<(f64, f64, bool)> {
     let ba = b - a;
     let len = ba.norm();
     if len <= 0.0 {
@@ -299,10 +305,7 @@ impl Solid {
                 };
                 // Both faces: the normal against the ray's component along the face's axis.
                 let s = if d.dot(&axes[f]) > 0.0 { -1.0 } else { 1.0 };
-                Some(SolidHit {
-                    t,
-                    normal: axes[f] * s,
-                })
+                Some(SolidHit { t, normal: axes[f] * s })
             }
             _ => {
                 let (t0, t1) = self.interval(o, d)?;
@@ -470,7 +473,14 @@ impl Scene {
     /// The scene of `kind` at one frame: robot 2 at joints `q2`, the mockup at `target` (T in F,
     /// the pose FK gives for `q2`), for a leg of length scale `scale` and camera hemisphere
     /// `hemisphere` (module documentation), in F.
-    pub fn build(kind: SceneKind, fac: &Facility, scale: f64, hemisphere: Hemisphere, q2: &Joints, target: &Pose) -> Scene {
+    pub fn build(
+        kind: SceneKind,
+        fac: &Facility,
+        scale: f64,
+        hemisphere: Hemisphere,
+        q2: &Joints,
+        target: &Pose,
+    ) -> Scene {
         let mut s = Scene::mockup_only(fac);
         s.kind = kind;
         if kind == SceneKind::Mockup {
@@ -579,7 +589,13 @@ impl Scene {
     /// Nearest part surface along the unit ray `o + t d` with `t_min < t < t_max` among the parts
     /// whose bit is set in `mask`: `(part, hit)`.
     #[inline]
-    pub fn first_hit(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_max: f64, mut mask: u32) -> Option<(usize, SolidHit)> {
+    pub fn first_hit(
+        &self,
+        o: &Vector3<f64>,
+        d: &Vector3<f64>,
+        t_max: f64,
+        mut mask: u32,
+    ) -> Option<(usize, SolidHit)> {
         let mut best: Option<(usize, SolidHit)> = None;
         let mut t_best = t_max;
         while mask != 0 {
@@ -601,7 +617,9 @@ impl Scene {
         let eps = 1e-9 * dist.max(1.0);
         self.parts.iter().any(|p| {
             !matches!(p.solid, Solid::Interior { .. })
-                && p.solid.interval(o, d).is_some_and(|(t0, t1)| t1 > eps && t0 < dist - eps)
+                && p.solid
+                    .interval(o, d)
+                    .is_some_and(|(t0, t1)| t1 > eps && t0 < dist - eps)
         })
     }
 }
@@ -733,7 +751,14 @@ impl Prepared {
     /// `scene` (in F) for a camera at `camera` and a mockup at `target` (both in F) whose mesh
     /// bounds `bound` [m] about T's origin, the lamp axis `s_t` in T and the tile cones of the
     /// camera.
-    pub fn new(scene: &Scene, camera: &Pose, target: &Pose, bound: f64, s_t: &Vector3<f64>, cones: &TileCones) -> Prepared {
+    pub fn new(
+        scene: &Scene,
+        camera: &Pose,
+        target: &Pose,
+        bound: f64,
+        s_t: &Vector3<f64>,
+        cones: &TileCones,
+    ) -> Prepared {
         let in_t = scene.to_frame(&target.inverse());
         let to_c = camera.inverse();
         let n_tiles = cones.tiles_x * cones.tiles_y;
@@ -746,7 +771,9 @@ impl Prepared {
                 // The cage: every tile; the nearest wall when the camera is inside.
                 if let Solid::Interior { c, axes, half } = &p.solid {
                     let oc = camera.p - c;
-                    let gap = (0..3).map(|k| half[k] - oc.dot(&axes[k]).abs()).fold(f64::INFINITY, f64::min);
+                    let gap = (0..3)
+                        .map(|k| half[k] - oc.dot(&axes[k]).abs())
+                        .fold(f64::INFINITY, f64::min);
                     near.push(gap.max(0.0));
                     if gap > 0.0 {
                         enclosing = bit;
@@ -773,7 +800,9 @@ impl Prepared {
                 let spread = (radius / dist).clamp(0.0, 1.0).asin();
                 let dir = m / dist;
                 for (t, mask) in tile_mask.iter_mut().enumerate() {
-                    if *mask & bit == 0 && cones.axis[t].dot(&dir).clamp(-1.0, 1.0).acos() <= cones.half[t] + spread + 1e-6 {
+                    if *mask & bit == 0
+                        && cones.axis[t].dot(&dir).clamp(-1.0, 1.0).acos() <= cones.half[t] + spread + 1e-6
+                    {
                         *mask |= bit;
                     }
                 }
@@ -834,7 +863,13 @@ impl Prepared {
     /// [`Scene::first_hit`] for a ray from the camera: parts that cannot be met before `t_max`
     /// skipped.
     #[inline]
-    pub fn first_hit(&self, o: &Vector3<f64>, d: &Vector3<f64>, t_max: f64, mut mask: u32) -> Option<(usize, SolidHit)> {
+    pub fn first_hit(
+        &self,
+        o: &Vector3<f64>,
+        d: &Vector3<f64>,
+        t_max: f64,
+        mut mask: u32,
+    ) -> Option<(usize, SolidHit)> {
         let mut best: Option<(usize, SolidHit)> = None;
         let mut t_best = t_max;
         while mask != 0 {
@@ -1047,7 +1082,9 @@ mod tests {
         let (t0, t1) = cap.interval(&Vector3::new(-2.0, 0.0, 0.0), &Vector3::x()).unwrap();
         assert!((t0 - 1.5).abs() < 1e-12 && (t1 - 3.5).abs() < 1e-12, "{t0} {t1}");
         // Down onto the body: entry at z = 0.5 with the normal +z.
-        let h = cap.first_hit(&Vector3::new(0.5, 0.0, 3.0), &-Vector3::z(), 0.0).unwrap();
+        let h = cap
+            .first_hit(&Vector3::new(0.5, 0.0, 3.0), &-Vector3::z(), 0.0)
+            .unwrap();
         assert!((h.t - 2.5).abs() < 1e-12 && (h.normal - Vector3::z()).norm() < 1e-12);
         // A miss beside it.
         assert!(cap.interval(&Vector3::new(0.5, 0.6, 3.0), &-Vector3::z()).is_none());
@@ -1057,9 +1094,13 @@ mod tests {
             b: Vector3::new(1.0, 0.0, 0.0),
             r: 0.5,
         };
-        let h = cyl.first_hit(&Vector3::new(-2.0, 0.1, 0.0), &Vector3::x(), 0.0).unwrap();
+        let h = cyl
+            .first_hit(&Vector3::new(-2.0, 0.1, 0.0), &Vector3::x(), 0.0)
+            .unwrap();
         assert!((h.t - 2.0).abs() < 1e-12 && (h.normal + Vector3::x()).norm() < 1e-12);
-        let h = cyl.first_hit(&Vector3::new(0.5, -3.0, 0.0), &Vector3::y(), 0.0).unwrap();
+        let h = cyl
+            .first_hit(&Vector3::new(0.5, -3.0, 0.0), &Vector3::y(), 0.0)
+            .unwrap();
         assert!((h.t - 2.5).abs() < 1e-12 && (h.normal + Vector3::y()).norm() < 1e-12);
         // The cage from inside: the exit face, its normal facing back in.
         let cage = Solid::Interior {
@@ -1067,7 +1108,9 @@ mod tests {
             axes: [Vector3::x(), Vector3::y(), Vector3::z()],
             half: [2.0, 1.0, 1.5],
         };
-        let h = cage.first_hit(&Vector3::new(0.5, 0.0, 0.0), &Vector3::x(), 0.0).unwrap();
+        let h = cage
+            .first_hit(&Vector3::new(0.5, 0.0, 0.0), &Vector3::x(), 0.0)
+            .unwrap();
         assert!((h.t - 1.5).abs() < 1e-12 && (h.normal + Vector3::x()).norm() < 1e-12);
         let d = Vector3::new(0.0, 1.0, 1.0).normalize();
         let h = cage.first_hit(&Vector3::zeros(), &d, 0.0).unwrap();
@@ -1114,7 +1157,13 @@ mod tests {
     fn mask_stats_count_the_hidden_silhouette() {
         let mut m = FrameMasks::background(4, 2);
         // Silhouette of 5 pixels: 3 visible, one under the plug, one under a dot.
-        for (i, c) in [(0, Class::Asteroid), (1, Class::Asteroid), (5, Class::Asteroid), (2, Class::Plug), (6, Class::Dots)] {
+        for (i, c) in [
+            (0, Class::Asteroid),
+            (1, Class::Asteroid),
+            (5, Class::Asteroid),
+            (2, Class::Plug),
+            (6, Class::Dots),
+        ] {
             m.class[i] = c.index();
             m.flags[i] = c.bit() | FLAG_SILHOUETTE;
         }

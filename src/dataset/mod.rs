@@ -7,6 +7,9 @@
 //!
 //! - `frames/<leg>_<k:05>.png`  synthetic frame of sample k (camera model, Lommel–Seeliger-lit
 //!   mockup, LED fiducials unless `--no-leds`: see [`crate::camera`])
+//! - `masks/<leg>_<k:05>.png`   its mask (8-bit class indices) and `masks/classes.json`; the label
+//!   carries the asteroid's visible pixels, bounding box and `occluded_fraction` ([`ImageLabel`];
+//!   `--scene full` draws the whole cell, `--max-occlusion` drops frames: see `masks`)
 //! - `labels/<leg>_<k:05>.json` per-frame label (SPEED+-style keys, see [`FrameLabel`])
 //! - `labels.json`              every label in one list (SPEED+ `train.json` layout)
 //! - `camera.json`              OpenCV `cameraMatrix` / `distCoeffs` and the image size (and the

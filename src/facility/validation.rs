@@ -362,7 +362,13 @@ impl Facility {
                 format!("{} m must lie in (0, {}] m", self.mockup.plug_radius, range::PART),
             ));
         }
-        c.within("images.occlusion_threshold", self.images.occlusion_threshold, 0.0, 1.0, "")?;
+        c.within(
+            "images.occlusion_threshold",
+            self.images.occlusion_threshold,
+            0.0,
+            1.0,
+            "",
+        )?;
         if self.images.removal_margin_px > super::ImageConfig::MAX_MARGIN_PX {
             return Err(c.bad(
                 "images.removal_margin_px",

@@ -494,9 +494,14 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
     ));
     links.push(Link {
         name: "r2_mockup_mount".into(),
-        shapes: segment(Vector3::zeros(), Vector3::new(0.0, 0.0, plug), fac.mockup.plug_radius, "rail_grey")
-            .into_iter()
-            .collect(),
+        shapes: segment(
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, plug),
+            fac.mockup.plug_radius,
+            "rail_grey",
+        )
+        .into_iter()
+        .collect(),
     });
     if let Some(m) = mockup {
         let t_in_e2 = fac.flange_in_target(m.hemisphere, m.scale).inverse();

@@ -24,7 +24,9 @@ fn map() -> PathBuf {
 
 /// FNV-1a, 64 bits.
 fn fnv(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
 }
 
 fn grey_png(path: &Path) -> (u32, u32, Vec<u8>) {
@@ -48,7 +50,11 @@ fn default_frames_are_held_byte_for_byte() {
     assert_eq!(frames.len(), 4);
     for (name, hash) in frames {
         let bytes = std::fs::read(dir.path().join("frames").join(name)).unwrap();
-        assert_eq!(format!("{:016x}", fnv(&bytes)), hash.as_str().unwrap(), "{name} changed");
+        assert_eq!(
+            format!("{:016x}", fnv(&bytes)),
+            hash.as_str().unwrap(),
+            "{name} changed"
+        );
         // Its mask: the same size, classes of the mockup-only scene only.
         let (w, h, m) = grey_png(&dir.path().join("masks").join(name));
         assert_eq!((w, h), (1024, 1024));
@@ -88,14 +94,16 @@ fn labels_carry_the_masks_numbers_and_max_occlusion_drops_frames() {
     let mut fractions = Vec::new();
     for k in [0, 60, 120, 180] {
         let name = format!("5.1_{k:05}");
-        let l: FrameLabel = raffaello::products::read_json(&dir.path().join(format!("a/labels/{name}.json")), "label").unwrap();
+        let l: FrameLabel =
+            raffaello::products::read_json(&dir.path().join(format!("a/labels/{name}.json")), "label").unwrap();
         let im = l.image.clone().expect("image fields");
         let (_, _, m) = grey_png(&dir.path().join(format!("a/masks/{name}.png")));
         let count = |c: Class| m.iter().filter(|&&x| x == c.index()).count();
         assert_eq!(im.asteroid_visible_px, count(Class::Asteroid), "{name}");
         assert!(count(Class::Arm) > 0 && count(Class::Cage) > 0, "{name}");
         assert!(im.asteroid_silhouette_px >= im.asteroid_visible_px);
-        let hidden = im.occluded_by.plug + im.occluded_by.dots + im.occluded_by.arm + im.occluded_by.cage + im.occluded_by.lamp;
+        let hidden =
+            im.occluded_by.plug + im.occluded_by.dots + im.occluded_by.arm + im.occluded_by.cage + im.occluded_by.lamp;
         assert_eq!(hidden, im.asteroid_silhouette_px - im.asteroid_visible_px);
         assert!((im.occluded_fraction - hidden as f64 / im.asteroid_silhouette_px as f64).abs() < 1e-12);
         assert_eq!(im.occlusion_flagged, im.occluded_fraction > 0.1);
@@ -105,7 +113,10 @@ fn labels_carry_the_masks_numbers_and_max_occlusion_drops_frames() {
             let (u, v) = ((i % 1024) as u32, (i / 1024) as u32);
             u >= u0 && u <= u1 && v >= v0 && v <= v1
         };
-        assert!(m.iter().enumerate().all(|(i, &c)| c != Class::Asteroid.index() || inside(i)));
+        assert!(m
+            .iter()
+            .enumerate()
+            .all(|(i, &c)| c != Class::Asteroid.index() || inside(i)));
         // The label round-trips through its own schema (relabel and clean read it).
         let back: FrameLabel = serde_json::from_str(&serde_json::to_string(&l).unwrap()).unwrap();
         assert_eq!(back, l);
@@ -134,7 +145,15 @@ fn labels_carry_the_masks_numbers_and_max_occlusion_drops_frames() {
 
 /// The class of the first surface along the pixel centre's ray, by direct ray casting of the
 /// mockup (BVH) and of the scene's parts.
-fn cast_class(cam: &CameraModel, camera: &raffaello::rotation::Pose, target: &raffaello::rotation::Pose, shape: &Shape, scene: &Scene, u: u32, v: u32) -> (Class, bool) {
+fn cast_class(
+    cam: &CameraModel,
+    camera: &raffaello::rotation::Pose,
+    target: &raffaello::rotation::Pose,
+    shape: &Shape,
+    scene: &Scene,
+    u: u32,
+    v: u32,
+) -> (Class, bool) {
     let (ray_c, und) = cam.pixel_ray(u as f64, v as f64);
     assert!(und.converged);
     let o = camera.p;
@@ -142,7 +161,14 @@ fn cast_class(cam: &CameraModel, camera: &raffaello::rotation::Pose, target: &ra
     // The mockup in T.
     let inv = target.inverse();
     let t_m = shape.intersect(&inv.apply(&o), &(inv.r * d), 0.0).map(|h| h.t);
-    let mut best = (t_m.unwrap_or(f64::INFINITY), if t_m.is_some() { Class::Asteroid } else { Class::Background });
+    let mut best = (
+        t_m.unwrap_or(f64::INFINITY),
+        if t_m.is_some() {
+            Class::Asteroid
+        } else {
+            Class::Background
+        },
+    );
     for p in &scene.parts {
         if let Some(h) = p.solid.first_hit(&o, &d, 0.0) {
             if h.t < best.0 {
@@ -164,9 +190,21 @@ fn masks_are_the_first_surface_along_each_pixels_ray() {
         let (camera, target) =
             raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
         let scene = Scene::build(SceneKind::Full, &p.facility, p.scale, p.hemisphere, &p.q[1][k], &target);
-        let (_, m) = scene_masks(&rays, &RenderOptions::default(), &camera, &target, &shape, &p.facility.lamp_axis(), &[], &scene);
+        let (_, m) = scene_masks(
+            &rays,
+            &RenderOptions::default(),
+            &camera,
+            &target,
+            &shape,
+            &p.facility.lamp_axis(),
+            &[],
+            &scene,
+        );
         // Every 7th pixel of every 7th row, and every pixel of a band across the mockup's limb.
-        let mut pixels: Vec<(u32, u32)> = (0..1024).step_by(7).flat_map(|v| (0..1024).step_by(7).map(move |u| (u, v))).collect();
+        let mut pixels: Vec<(u32, u32)> = (0..1024)
+            .step_by(7)
+            .flat_map(|v| (0..1024).step_by(7).map(move |u| (u, v)))
+            .collect();
         pixels.extend((0..1024).map(|u| (u, 512)));
         for (u, v) in pixels {
             let i = (v * 1024 + u) as usize;
@@ -179,7 +217,12 @@ fn masks_are_the_first_surface_along_each_pixels_ray() {
     }
     // The raster names the mockup's triangles; the BVH is the reference: the same class on all
     // but the rarest sub-pixel slivers.
-    assert!(differ.len() * 2000 <= checked, "{} of {checked}: {:?}", differ.len(), &differ[..differ.len().min(10)]);
+    assert!(
+        differ.len() * 2000 <= checked,
+        "{} of {checked}: {:?}",
+        differ.len(),
+        &differ[..differ.len().min(10)]
+    );
 }
 
 #[test]
@@ -296,7 +339,16 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
             raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
         let full = Scene::build(SceneKind::Full, &p.facility, p.scale, p.hemisphere, &p.q[1][k], &target);
         let (photo, full_masks) = render_scene(&rays, &opts, &camera, &target, &shape, &s_f, &leds, &full);
-        let (alone, _) = render_scene(&rays, &opts, &camera, &target, &shape, &s_f, &leds, &Scene::mockup_only(&p.facility));
+        let (alone, _) = render_scene(
+            &rays,
+            &opts,
+            &camera,
+            &target,
+            &shape,
+            &s_f,
+            &leds,
+            &Scene::mockup_only(&p.facility),
+        );
         let no_dots = RenderOptions {
             draw_leds: false,
             ..opts.clone()
@@ -376,9 +428,26 @@ fn clean_writes_every_file_and_refuses_bad_inputs() {
     let rows = TrajectoryRow::read_all(&map().join("legs/5.1/trajectory.csv")).unwrap();
     // The dataset (camera.json, labels) and full-scene frames standing in for the lab's photos.
     let ds = root.join("ds");
-    export_with(&map(), &ds, &ExportOptions { every: 120, ..ExportOptions::default() }).unwrap();
+    export_with(
+        &map(),
+        &ds,
+        &ExportOptions {
+            every: 120,
+            ..ExportOptions::default()
+        },
+    )
+    .unwrap();
     let full = root.join("full");
-    export_with(&map(), &full, &ExportOptions { every: 120, scene: SceneKind::Full, ..ExportOptions::default() }).unwrap();
+    export_with(
+        &map(),
+        &full,
+        &ExportOptions {
+            every: 120,
+            scene: SceneKind::Full,
+            ..ExportOptions::default()
+        },
+    )
+    .unwrap();
     let photos = root.join("photos");
     std::fs::create_dir_all(&photos).unwrap();
     std::fs::copy(full.join("frames/5.1_00120.png"), photos.join("5.1_00120.png")).unwrap();
@@ -390,18 +459,38 @@ fn clean_writes_every_file_and_refuses_bad_inputs() {
     assert_eq!(s.frames.len(), 1);
     let f = &s.frames[0];
     assert!(f.removed_px > 0 && f.inpainted_px > 0 && f.removed_px == f.blackened_px + f.inpainted_px);
-    for sub in ["masks/5.1_00120.png", "removal/5.1_00120.png", "cleaned/5.1_00120.png", "labels/5.1_00120.json", "masks/classes.json", "labels.json", "summary.json"] {
+    for sub in [
+        "masks/5.1_00120.png",
+        "removal/5.1_00120.png",
+        "cleaned/5.1_00120.png",
+        "labels/5.1_00120.json",
+        "masks/classes.json",
+        "labels.json",
+        "summary.json",
+    ] {
         assert!(out.join(sub).is_file(), "{sub}");
     }
     let l: FrameLabel = raffaello::products::read_json(&out.join("labels/5.1_00120.json"), "label").unwrap();
     let im = l.image.unwrap();
-    assert_eq!((im.scene, im.asteroid_visible_px), (SceneKind::Full, f.asteroid_visible_px));
+    assert_eq!(
+        (im.scene, im.asteroid_visible_px),
+        (SceneKind::Full, f.asteroid_visible_px)
+    );
     assert_eq!(l.leds.len(), 6);
     // The cleaned photo, read back, is the dataset's mockup-only frame outside the removal mask.
     let cleaned = read_photo(&out.join("cleaned/5.1_00120.png")).unwrap();
     let alone = read_photo(&ds.join("frames/5.1_00120.png")).unwrap();
     let (_, _, removal) = grey_png(&out.join("removal/5.1_00120.png"));
-    assert!(differing(&cleaned.data, &alone.data, 3).iter().all(|&i| removal[i] == 255 || im.asteroid_part_shadow_px > 0));
+    assert!(differing(&cleaned.data, &alone.data, 3)
+        .iter()
+        .all(|&i| removal[i] != 0 || im.asteroid_part_shadow_px > 0));
+    assert_eq!(
+        removal
+            .iter()
+            .filter(|&&r| r == raffaello::clean::REMOVAL_INPAINTED)
+            .count(),
+        f.inpainted_px
+    );
 
     // Refusals, each naming the file, each before anything is written.
     let fresh = |name: &str| {
@@ -417,30 +506,48 @@ fn clean_writes_every_file_and_refuses_bad_inputs() {
     std::fs::write(small.join("5.1_00000.png"), bytes).unwrap();
     let o = fresh("o1");
     let e = clean_cmd(&map(), &rec, None, &small, &ds, &o).unwrap_err();
-    assert!(matches!(e, CleanError::Photo { .. }) && e.to_string().contains("5.1_00000.png") && e.to_string().contains("64 x 48"), "{e}");
+    assert!(
+        matches!(e, CleanError::Photo { .. })
+            && e.to_string().contains("5.1_00000.png")
+            && e.to_string().contains("64 x 48"),
+        "{e}"
+    );
     assert!(empty(&o));
     // A frame with no recorded joints.
     let rec0 = root.join("rec0.csv");
     std::fs::write(&rec0, recording(&rows, &[0], None)).unwrap();
     let o = fresh("o2");
-    let e = clean_cmd(&map(), &rec0, None, &photos, &ds, &o).unwrap_err().to_string();
-    assert!(e.contains("5.1_00120.png") && e.contains("no recorded joint state"), "{e}");
+    let e = clean_cmd(&map(), &rec0, None, &photos, &ds, &o)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("5.1_00120.png") && e.contains("no recorded joint state"),
+        "{e}"
+    );
     assert!(empty(&o));
     // Joints outside their limits: file, line and joint.
     let rec_bad = root.join("bad.csv");
     std::fs::write(&rec_bad, recording(&rows, &[0, 120], Some((120, 4.0)))).unwrap();
     let o = fresh("o3");
-    let e = clean_cmd(&map(), &rec_bad, None, &photos, &ds, &o).unwrap_err().to_string();
-    assert!(e.contains("bad.csv:3: field `r2_joint_1_s`") && e.contains("outside"), "{e}");
+    let e = clean_cmd(&map(), &rec_bad, None, &photos, &ds, &o)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.csv:3: field `r2_joint_1_s`") && e.contains("outside"),
+        "{e}"
+    );
     assert!(empty(&o));
     // A camera.json that is not the piece's camera.
     let other = root.join("other_ds");
     std::fs::create_dir_all(other.join("labels")).unwrap();
-    let mut cam: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ds.join("camera.json")).unwrap()).unwrap();
+    let mut cam: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ds.join("camera.json")).unwrap()).unwrap();
     cam["distCoeffs"][0] = serde_json::json!(-0.2);
     std::fs::write(other.join("camera.json"), serde_json::to_string(&cam).unwrap()).unwrap();
     let o = fresh("o4");
-    let e = clean_cmd(&map(), &rec, None, &photos, &other, &o).unwrap_err().to_string();
+    let e = clean_cmd(&map(), &rec, None, &photos, &other, &o)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("camera.json") && e.contains("distCoeffs"), "{e}");
     assert!(empty(&o));
     // A photo not named by a frame of the piece.
@@ -459,7 +566,16 @@ fn clean_through_the_binary_leaves_nothing_on_refusal() {
     let root = dir.path();
     let rows = TrajectoryRow::read_all(&map().join("legs/5.1/trajectory.csv")).unwrap();
     let ds = root.join("ds");
-    export_with(&map(), &ds, &ExportOptions { every: 180, frames: false, ..ExportOptions::default() }).unwrap();
+    export_with(
+        &map(),
+        &ds,
+        &ExportOptions {
+            every: 180,
+            frames: false,
+            ..ExportOptions::default()
+        },
+    )
+    .unwrap();
     let photos = root.join("photos");
     std::fs::create_dir_all(&photos).unwrap();
     let bytes = raffaello::camera::png_gray(1024, 1000, &vec![0; 1024 * 1000]).unwrap();
@@ -468,7 +584,18 @@ fn clean_through_the_binary_leaves_nothing_on_refusal() {
     let map_s = map().display().to_string();
     let o = crate::common::run_in(
         root,
-        &["clean", &map_s, "--joints", "rec.csv", "--photos", "photos", "--dataset", "ds", "--out", "cleaned"],
+        &[
+            "clean",
+            &map_s,
+            "--joints",
+            "rec.csv",
+            "--photos",
+            "photos",
+            "--dataset",
+            "ds",
+            "--out",
+            "cleaned",
+        ],
     );
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
