@@ -119,8 +119,9 @@ def ray_capsule(o, d, a, b, r):
             t = -bb - math.sqrt(h)
             if t > 1e-9:
                 best = min(best, t)
-    t = ray_cylinder(o, d, a, b, r)
-    return min(best, t)
+    if np.linalg.norm(b - a) == 0.0:
+        return best
+    return min(best, ray_cylinder(o, d, a, b, r))
 
 
 def ray_cylinder(o, d, a, b, r):

@@ -37,7 +37,7 @@ def lut(ds):
 
 
 def histogram(values, title, path, bins=25):
-    top = max(0.1, max(values)) * 1.0001
+    top = max(1e-4, max(values)) * 1.1
     counts, edges = np.histogram(values, bins=bins, range=(0.0, top))
     W, H, m = 900, 420, 60
     img = np.full((H, W, 3), 255, np.uint8)
@@ -49,12 +49,15 @@ def histogram(values, title, path, bins=25):
         colour = (60, 60, 200) if edges[i] >= 0.1 else (200, 120, 60)
         cv2.rectangle(img, (x0, y), (x1, H - m), colour, -1)
     cv2.line(img, (m, H - m), (W - m, H - m), (0, 0, 0), 1)
-    xt = m + int(0.1 / top * (W - 2 * m))
-    cv2.line(img, (xt, m), (xt, H - m), (0, 0, 0), 1)
-    cv2.putText(img, "0.1", (xt - 12, H - m + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+    above = sum(1 for v in values if v > 0.1)
+    if top > 0.1:
+        xt = m + int(0.1 / top * (W - 2 * m))
+        cv2.line(img, (xt, m), (xt, H - m), (0, 0, 0), 1)
+        cv2.putText(img, "0.1", (xt - 12, H - m + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+    cv2.putText(img, f"threshold 0.1: {above} frames above", (W - 330, m - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
     for f in np.linspace(0, top, 6):
         x = m + int(f / top * (W - 2 * m))
-        cv2.putText(img, f"{f:.3f}", (x - 18, H - m + 36), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
+        cv2.putText(img, f"{f:.4f}", (x - 22, H - m + 36), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
     cv2.putText(img, f"max count {cmax}", (8, m - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
     cv2.putText(img, title, (m, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1)
     cv2.putText(img, "occluded_fraction", (W // 2 - 70, H - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
