@@ -288,4 +288,8 @@ PY
 
 End-to-end demo (target: at most 30 s):
 $(json results/bench/demo.json)
+
+$(cat results/images/README.md 2>/dev/null || echo "## Images (issue 40)
+
+_not measured yet: scripts/images_results.py and scripts/check_masks.py_")
 MD

@@ -385,11 +385,11 @@ fn export_is_deterministic_and_atomic() {
     export(&map, &b, 3).unwrap();
     let (fa, fb) = (all_files(&a), all_files(&b));
     assert_eq!(fa.len(), fb.len());
-    // 2.1: 0, 3; 2.2: 0 -> 3 frames, 3 labels, 4 jobs + camera.json, labels.json, poses.csv,
-    // summary.json.
+    // 2.1: 0, 3; 2.2: 0 -> 3 frames, 3 masks and masks/classes.json (issue 40), 3 labels, 4 jobs
+    // + camera.json, labels.json, poses.csv, summary.json.
     assert_eq!(
         fa.len(),
-        3 + 3 + 4 + 4,
+        3 + 3 + 1 + 3 + 4 + 4,
         "{:?}",
         fa.iter().map(|f| &f.0).collect::<Vec<_>>()
     );

@@ -199,9 +199,10 @@ fn a_constant_distance_exports_the_same_bytes_with_or_without_curves() {
         outputs.push(all_files(&out));
     }
     let first = &outputs[0];
+    // N frames, N masks and masks/classes.json (issue 40), N labels, 2 jobs, 4 files.
     assert_eq!(
         first.len(),
-        N + N + 2 + 4,
+        N + N + 1 + N + 2 + 4,
         "{:?}",
         first.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
