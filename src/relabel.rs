@@ -356,7 +356,9 @@ fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
 }
 
 /// A dataset label with its pose fields recomputed from the recorded state (module doc); the
-/// LED pixels are not recomputed and are dropped (the label says so through `leds: []`).
+/// LED pixels are not recomputed and are dropped (the label says so through `leds: []`), and so
+/// are the planned frame's mask numbers (`occluded_fraction` and the rest: `raffaello clean`
+/// renders the masks at the recorded joints and writes them).
 pub fn relabel(
     label: &FrameLabel,
     p: &MappedPiece,
@@ -383,6 +385,7 @@ pub fn relabel(
     l.centre_px = centre_px;
     l.pointing_error_px = centre_px.map(|c| ((c[0] - camera.cx).powi(2) + (c[1] - camera.cy).powi(2)).sqrt());
     l.leds = Vec::new();
+    l.image = None;
     l
 }
 
