@@ -76,6 +76,15 @@ pub enum Command {
         hemisphere: Option<raffaello::roles::Hemisphere>,
         out: PathBuf,
     },
+    /// `clean`: the lab's photos cleaned, with their masks and labels.
+    Clean {
+        map_dir: PathBuf,
+        joints: PathBuf,
+        photos: PathBuf,
+        dataset: PathBuf,
+        leg: Option<String>,
+        out: PathBuf,
+    },
     /// `relabel`: recorded joint states against the planned labels.
     Relabel {
         map_dir: PathBuf,
@@ -197,6 +206,10 @@ pub struct Dataset {
     /// The target body of a map whose mission names none (`--body`), or its assumption.
     pub body: Option<raffaello::mission::body::TargetBody>,
     pub assume_body: bool,
+    /// The frames' scene (`--scene`).
+    pub scene: raffaello::scene::SceneKind,
+    /// Frames hidden by more than this fraction are dropped (`--max-occlusion`).
+    pub max_occlusion: Option<f64>,
 }
 
 /// `robot`.

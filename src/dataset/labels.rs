@@ -74,6 +74,10 @@ pub struct FrameLabel {
     pub centre_px: Option<[f64; 2]>,
     pub pointing_error_px: Option<f64>,
     pub leds: Vec<LedLabel>,
+    /// The frame's masks: scene, mask file, the asteroid's visible pixels, bounding box and
+    /// `occluded_fraction` ([`ImageLabel`], its keys written inline); absent without frames.
+    #[serde(flatten, default)]
+    pub image: Option<ImageLabel>,
 }
 
 /// Per-leg results of an export.
@@ -159,4 +163,7 @@ pub struct DatasetSummary {
     pub body_assumed: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub body_notice: Option<String>,
+    /// The frames' scene, masks and occlusion (with frames).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub images: Option<ImagesSummary>,
 }
