@@ -254,11 +254,11 @@ pub fn run(args: Args) -> Result<()> {
             })?;
             set.commit()?;
             if json {
-                print_json(&serde_json::to_value(&s)?);
+                print_json(&serde_json::to_value(&s)?)?;
             } else {
-                println!("{} photo(s) of leg {} cleaned:", s.frames.len(), s.leg);
+                outln!("{} photo(s) of leg {} cleaned:", s.frames.len(), s.leg)?;
                 for f in &s.frames {
-                    println!(
+                    outln!(
                         "  {:<14} removed {:>7} px (inpainted {:>5}), asteroid {:>7} px visible, occluded {:.3}{}",
                         f.frame,
                         f.removed_px,
@@ -266,12 +266,24 @@ pub fn run(args: Args) -> Result<()> {
                         f.asteroid_visible_px,
                         f.occluded_fraction,
                         if f.occlusion_flagged { "  FLAGGED" } else { "" }
-                    );
+                    )?;
                 }
-                println!(
-                    "wrote {}/ (masks/, removal/, cleaned/, labels/, summary.json)",
-                    out.display()
-                );
+                outln!("wrote {}/ (masks/, removal/, cleaned/, labels/, summary.json)", out.display())?;
+                // The one verdict line.
+                let flagged = s.frames.iter().filter(|f| f.occlusion_flagged).count();
+                let worst = s
+                    .frames
+                    .iter()
+                    .max_by(|a, b| a.occluded_fraction.total_cmp(&b.occluded_fraction));
+                outln!(
+                    "CLEANED: {} photo(s) of leg {}; {flagged} above the occlusion threshold{}",
+                    s.frames.len(),
+                    s.leg,
+                    worst.map_or(String::new(), |w| format!(
+                        "; most occluded {} ({:.3} of the asteroid's silhouette hidden)",
+                        w.frame, w.occluded_fraction
+                    ))
+                )?;
             }
             Ok(())
         }

@@ -256,7 +256,8 @@ impl Command {
             | Command::Dataset(_)
             | Command::Robot(_)
             | Command::View { .. }
-            | Command::Relabel { .. } => None,
+            | Command::Relabel { .. }
+            | Command::Clean { .. } => None,
         }
     }
 }
