@@ -268,7 +268,10 @@ pub fn run(args: Args) -> Result<()> {
                         if f.occlusion_flagged { "  FLAGGED" } else { "" }
                     )?;
                 }
-                outln!("wrote {}/ (masks/, removal/, cleaned/, labels/, summary.json)", out.display())?;
+                outln!(
+                    "wrote {}/ (masks/, removal/, cleaned/, labels/, summary.json)",
+                    out.display()
+                )?;
                 // The one verdict line.
                 let flagged = s.frames.iter().filter(|f| f.occlusion_flagged).count();
                 let worst = s

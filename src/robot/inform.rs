@@ -436,7 +436,11 @@ pub fn coordinated_job(
     let labels: Vec<Option<Pose>> = {
         let mut v = vec![None; n];
         for &k in &frame_samples {
-            v[k] = Some(crate::robot::frames::relative_pose(&ev, rail[k], &[p.q[0][k], p.q[1][k]]));
+            v[k] = Some(crate::robot::frames::relative_pose(
+                &ev,
+                rail[k],
+                &[p.q[0][k], p.q[1][k]],
+            ));
         }
         v
     };
@@ -463,7 +467,10 @@ pub fn coordinated_job(
     };
     let plan = plan_pulses(&model, &seg, &arc, &p.t_facility, &frame_samples, at);
     // The run's frame tolerance, the same for every trigger path (the ROS side too).
-    let tol = [1e3 * p.facility.motion.frame_tolerance_m, p.facility.motion.frame_tolerance_deg];
+    let tol = [
+        1e3 * p.facility.motion.frame_tolerance_m,
+        p.facility.motion.frame_tolerance_deg,
+    ];
     let over: Vec<&PulsePrediction> = plan
         .pulses
         .iter()

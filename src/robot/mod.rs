@@ -24,8 +24,8 @@
 
 pub mod frames;
 pub mod inform;
-pub mod knots;
 pub mod inform_model;
+pub mod knots;
 pub mod motion;
 pub mod paths;
 pub mod pulses;
