@@ -330,8 +330,14 @@ fn json_is_printed_or_refused() {
     assert!(!d.join("m.csv").exists(), "nothing written when refused");
     let out = run_in(d, &["constraints", "list", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v.as_array().unwrap().len(), raffaello::constraints::ROWS);
+    // The thesis' 161 rows, then the path rows, numbered after them.
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), raffaello::constraints::ALL_ROWS);
     assert_eq!(v[0]["unit"], "rad");
+    assert!(rows[raffaello::constraints::ROWS]["name"]
+        .as_str()
+        .unwrap()
+        .contains("acc"));
 }
 
 #[test]

@@ -599,13 +599,22 @@ fn urdf_view_and_rehearsal_replay_the_rail_per_sample() {
     assert!(plain.get("rail_samples").is_none());
 
     // Rehearsal: the replayed FK at each trigger is the label (FK of the mapped joints with the
-    // rail at that sample), to rounding.
+    // rail at that sample), within the knot tolerance (frames may lie between knots).
     let run = motion::plan_run(&p, 5).unwrap();
     let text = ros::run_yaml(&run, &(0..AXES).collect::<Vec<_>>(), RosFlavour::Ros2, &[]).unwrap();
     let m = ros::msg::parse_goals(&text).unwrap();
     let rows = TrajectoryRow::read_all(&p.dir.join("trajectory.csv")).unwrap();
     let (r, trace) = rehearse::rehearse(&p, &rows, &run, &m).unwrap();
-    assert!(r.trigger_vs_labels.camera_m < 1e-9, "{:?}", r.trigger_vs_labels);
+    let m = &p.facility.motion;
+    let t = &r.trigger_vs_labels;
+    assert!(
+        t.camera_m <= m.knot_tolerance_m && t.mockup_m <= m.knot_tolerance_m,
+        "{t:?}"
+    );
+    assert!(
+        t.camera_rad.max(t.mockup_rad) <= m.knot_tolerance_deg.to_radians() * 1.0001,
+        "{t:?}"
+    );
     // The mapped poses were mapped for the standing rail: the camera is off them by the rail's
     // offset at the frames, which the rehearsal reports.
     let offset = (0..p.len())

@@ -86,8 +86,8 @@ fn floats(v: &serde_yaml::Value) -> Vec<f64> {
 /// stream of three goals (approach, run, return), each parses into the typed message (unknown
 /// fields refused, `sec` int32, `nanosec` uint32), its arrays have the joint count, times
 /// increase strictly from 0, it starts and ends at rest where the goal before ends, and has at
-/// most 200 points; the run is the mapped trajectory at its knots (every frame's sample among
-/// them) between rest at park and rest at park.
+/// most 200 points; the run is the mapped trajectory at its knots (mapped samples chosen by the
+/// knot tolerance; frames may lie between them) between rest at park and rest at park.
 #[test]
 fn ros2_messages_follow_the_definition_and_carry_the_mapped_trajectory() {
     use raffaello::robot::ros::msg::{check, parse_goals};
@@ -183,13 +183,12 @@ fn ros2_messages_follow_the_definition_and_carry_the_mapped_trajectory() {
             assert_eq!(tr.len(), (0..n).step_by(5).count());
             for (f, x) in tr.iter().enumerate() {
                 assert_eq!(x["sample"].as_u64().unwrap() as usize, 5 * f);
-                assert!(knots.contains(&(5 * f)), "frame {f}");
                 assert_eq!(x["goal"], "run");
                 let t = x["time_from_start"].as_f64().unwrap();
                 assert!(t >= t0 - 1e-12 && t <= mapped["t1"].as_f64().unwrap() + 1e-12);
                 assert!((x["goal_time_from_start"].as_f64().unwrap() - (t - g0)).abs() < 1e-9);
             }
-            assert!(knots.len() < n, "samples between the frames were dropped");
+            assert!(knots.len() < n, "samples between the knots were dropped");
         }
     }
     // The velocities of the mapped span are the derivative of its positions (central
@@ -356,11 +355,14 @@ fn rehearsal_reproduces_the_labels_at_the_triggers() {
     let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("1.1_rehearsal.json")).unwrap()).unwrap();
     assert_eq!(rep["rate_hz"].as_f64(), Some(250.0));
     assert!(rep["interpolation"].as_str().unwrap().starts_with("quintic"));
+    // Frames may lie between knots: there the replay keeps the knot tolerance (defaults
+    // 1e-4 m, 0.01 deg), above rounding but well inside the frame tolerance (1 mm, 0.1 deg).
+    let m = raffaello::facility::Facility::default().motion;
     for k in ["camera_m", "mockup_m"] {
         let v = rep["trigger_vs_labels"][k].as_f64().unwrap();
-        assert!(v <= 1e-9, "{k}: {v}");
+        assert!(v <= m.knot_tolerance_m, "{k}: {v}");
         let v = rep["trigger_vs_mapped"][k].as_f64().unwrap();
-        assert!(v <= 1e-9, "{k}: {v}");
+        assert!(v <= m.knot_tolerance_m, "{k}: {v}");
         // Between samples the replay leaves the interpolated mission by well under a millimetre.
         let v = rep["between_samples"][k].as_f64().unwrap();
         assert!(v > 0.0 && v < 1e-4, "{k}: {v}");
@@ -987,10 +989,17 @@ fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() 
     let o = run_in(
         root,
         &[
-            "map-at", "m.csv", "--leg", "5.2", "--x", "-2.876", "0.0012", "0.78", "--scale", "1/2000", "--out", "map",
+            "map-at", "m.csv", "--leg", "5.2", "--x", "-2.87", "0.0012", "0.78", "--scale", "1/2000", "--out", "map",
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // One verdict: the piece `map-at` calls feasible is the one `robot` must run.
+    let line = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .last()
+        .unwrap_or("")
+        .to_string();
+    assert!(line.starts_with("FEASIBLE"), "{line}");
     let piece = read_piece(&root.join("map/legs/5.2")).unwrap();
     let n = piece.len();
     assert!(n > 198, "{n} samples: one goal per sample would not fit");
@@ -1015,7 +1024,8 @@ fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() 
     println!("--every 10: goals of {pts:?} points for {n} samples");
     assert_eq!(pts.len(), 3);
     assert!(pts.iter().all(|p| *p <= 200), "{pts:?}");
-    assert!(pts[1] >= n.div_ceil(10) + 2 && pts[1] < n, "{pts:?}");
+    // The knots are chosen by the knot tolerance, not by the frames: fewer than the samples.
+    assert!(pts[1] >= 3 && pts[1] < n.div_ceil(10) + 2, "{pts:?}");
     let s = summary(&root.join("r10"));
     assert!(s["longest_goal_points"].as_u64().unwrap() <= 200 && s["max_goal_points"] == 200);
     assert!(s["pieces"][0]["violations"]
@@ -1035,25 +1045,25 @@ fn every_goal_fits_motoros2_and_a_goal_that_cannot_is_refused_with_the_reason() 
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.lines().last().unwrap().starts_with("RUNNABLE: 1 of 1"), "{out}");
 
-    // The facility's limit (another driver's): 20 points.
+    // The facility's limit (another driver's, made tiny): 4 points.
     let fpath = root.join("map/legs/5.2/facility.toml");
     let mut f = Facility::load(&fpath).unwrap();
-    f.motion.max_goal_points = 20;
+    f.motion.max_goal_points = 4;
     std::fs::write(&fpath, f.to_toml()).unwrap();
-    let o = run_in(root, &["robot", "map", "--out", "r20", "--every", "10"]);
+    let o = run_in(root, &["robot", "map", "--out", "r4", "--every", "10"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s = summary(&root.join("r20"));
+    let s = summary(&root.join("r4"));
     assert_eq!(s["pieces"][0]["runnable"], false);
     let v = s["pieces"][0]["violations"]
         .as_array()
         .unwrap()
         .iter()
-        .find(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(20.0))
+        .find(|v| v["row"] == "goal.points" && v["limit"].as_f64() == Some(4.0))
         .cloned()
         .expect("the goal is too long");
-    assert!(v["value"].as_f64().unwrap() > 20.0, "{v}");
+    assert!(v["value"].as_f64().unwrap() > 4.0, "{v}");
     assert!(v["text"].as_str().unwrap().contains("point-queue"), "{v}");
-    assert!(root.join("r20/not_runnable/5.2.yaml").is_file() && !root.join("r20/5.2.yaml").exists());
+    assert!(root.join("r4/not_runnable/5.2.yaml").is_file() && !root.join("r4/5.2.yaml").exists());
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.lines().last().unwrap().starts_with("NOT RUNNABLE: 0 of 1"), "{out}");
 }
