@@ -243,6 +243,9 @@ impl<T: Real, S: RowSink<T>> RowSink<T> for Reserved<'_, T, S> {
     }
 }
 
+/// A piece's reserve per sample and group, and its path rows per segment (see [`of_piece`]).
+pub type PieceRows = (Vec<[f64; GROUPS]>, Vec<[f64; PATH_ROWS]>);
+
 /// The between-samples reserve and the path rows of a piece's written samples, as the verdict
 /// computed them for the map (`trajectory.csv`'s `g_max` is the worst of the rows plus the
 /// reserve and of the path rows ending at each sample): facility times `t` [s], both robots'
@@ -256,7 +259,7 @@ pub fn of_piece(
     qd: &[[Joints; 2]],
     rel: &[nalgebra::Vector3<f64>],
     rail: &[f64],
-) -> Option<(Vec<[f64; GROUPS]>, Vec<[f64; PATH_ROWS]>)> {
+) -> Option<PieceRows> {
     if !enabled(ev) {
         return None;
     }
