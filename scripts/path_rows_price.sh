@@ -8,6 +8,9 @@
 # results/hil/path_rows.md and results/hil/path_rows.json.
 #
 #   RAFFAELLO=target/release/raffaello WORK=/tmp/raffaello-price scripts/path_rows_price.sh
+#
+# SKIP_DONE=1 keeps every run of WORK whose map has its summary.json (resume an interrupted set);
+# VARIANTS="path" (or "thesis") maps one variant only (the table needs both).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 B="${RAFFAELLO:-target/release/raffaello}"
@@ -25,9 +28,11 @@ if [ -f scripts/missions.py ]; then
 fi
 for m in "${missions[@]}"; do
   for s in 2000 669; do
-    for v in path thesis; do
+    for v in ${VARIANTS:-path thesis}; do
       fac=(); [ "$v" = thesis ] && fac=(--facility "$W/thesis.toml")
       d="$W/${m}_1_${s}_$v"
+      # SKIP_DONE=1: keep a run whose map already has its summary (an interrupted set resumed).
+      if [ -n "${SKIP_DONE:-}" ] && [ -f "$d/summary.json" ]; then continue; fi
       run --force plan "$W/$m.csv" --scale "1/$s" "${fac[@]}" --backend cpu --out "$d.plan" > "$d.plan.txt" 2>&1 || true
       run --force map "$W/$m.csv" --scale "1/$s" "${fac[@]}" --plan "$d.plan/plan.json" --backend cpu --out "$d" > "$d.txt" 2>&1 || true
     done

@@ -490,6 +490,54 @@ pub fn plan_blends(p: &MappedPiece) -> Result<Blends, MotionError> {
     })
 }
 
+/// Where a blend of [`plan_blends`] (the shortest within the limits and `min_duration_s`)
+/// violates a row of the verdict, a shorter one that holds: a blend from rest travels about
+/// `v T / 2` off the mapped path before (after) the piece, so a shorter `T` (down to what the
+/// acceleration and jerk limits allow, below `min_duration_s`) leaves less of the mapped
+/// margin. The longest such `T` below the default is taken; where none holds the blend stays
+/// as planned and the run is refused with its rows.
+fn shorten_blends(ev: &Evaluator, p: &MappedPiece, b: &mut Blends, lim: &AxisLimits) {
+    let m = &p.facility.motion;
+    let step = ns(m.point_step_s).max(1);
+    let n = b.states.len();
+    for out in [false, true] {
+        let kind = if out { PartKind::LeadOut } else { PartKind::LeadIn };
+        let holds = |polys: &[Poly; AXES]| {
+            let seg = Segment {
+                t0_ns: 0,
+                polys: *polys,
+            };
+            check_segments(ev, kind, std::slice::from_ref(&seg), m.check_step_s, false).passed()
+        };
+        let current = if out { &b.lead_out } else { &b.lead_in };
+        if holds(current) {
+            continue;
+        }
+        let s = b.states[if out { n - 1 } else { 0 }];
+        let k0 = ns(current[0].dur) / step;
+        let better = (1..k0).rev().find_map(|k| {
+            let t = secs(k * step);
+            let polys: [Poly; AXES] = std::array::from_fn(|i| {
+                if out {
+                    Poly::lead_out(s[0][i], s[1][i], s[2][i], t)
+                } else {
+                    Poly::lead_in(s[0][i], s[1][i], s[2][i], t)
+                }
+            });
+            (within(&polys, lim) && holds(&polys)).then_some(polys)
+        });
+        if let Some(polys) = better {
+            if out {
+                b.end = std::array::from_fn(|i| polys[i].eval(polys[i].dur)[0]);
+                b.lead_out = polys;
+            } else {
+                b.start = std::array::from_fn(|i| polys[i].eval(0.0)[0]);
+                b.lead_in = polys;
+            }
+        }
+    }
+}
+
 /// What [`plan_run_with`] plans beyond the straight run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PlanOptions {
@@ -535,9 +583,10 @@ pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOp
             message: "a trigger every 0 samples".into(),
         });
     }
-    let b = plan_blends(p)?;
+    let mut b = plan_blends(p)?;
     let n = p.len();
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    shorten_blends(&ev, p, &mut b, &lim);
     let park = park_axes(park, p.rail);
     let step = ns(m.point_step_s).max(1);
 
