@@ -289,6 +289,12 @@ PY
 End-to-end demo (target: at most 30 s):
 $(json results/bench/demo.json)
 
+## Feasible means runnable (issue 37)
+
+$(sed -n '/^## One verdict from the map/,/^## History/p' results/hil/README.md 2>/dev/null | sed '1d;$d' \
+  || echo "_not measured yet: scripts/path_rows_price.sh, scripts/feasible_vs_runnable.sh_")
+More in \`results/hil/README.md\` (the history, the end reserve, the runs before this issue).
+
 $(cat results/images/README.md 2>/dev/null || echo "## Images (issue 40)
 
 _not measured yet: scripts/images_results.py and scripts/check_masks.py_")
