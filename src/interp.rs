@@ -151,19 +151,26 @@ pub fn mapped_accelerations(t: &[f64], v: &[Joints]) -> Vec<Joints> {
         return a;
     }
     for k in 0..n {
-        // Three-point stencil around k (shifted inwards at the ends).
-        let m = k.clamp(1, n - 2);
-        let (t0, t1, t2) = (t[m - 1], t[m], t[m + 1]);
-        let x = t[k];
-        // Derivative of the Lagrange interpolant through (t0, t1, t2) at x.
-        let w0 = (2.0 * x - t1 - t2) / ((t0 - t1) * (t0 - t2));
-        let w1 = (2.0 * x - t0 - t2) / ((t1 - t0) * (t1 - t2));
-        let w2 = (2.0 * x - t0 - t1) / ((t2 - t0) * (t2 - t1));
+        let (m, [w0, w1, w2]) = derivative_stencil(t, k);
         for j in 0..6 {
             a[k][j] = w0 * v[m - 1][j] + w1 * v[m][j] + w2 * v[m + 1][j];
         }
     }
     a
+}
+
+/// The three-point stencil of the derivative at sample `k` of values at times `t` (at least 3,
+/// non-uniform steps): the centre `m` (`k`, shifted inwards at the ends) and the weights of
+/// samples `m - 1`, `m`, `m + 1` (the derivative of the Lagrange interpolant through them at
+/// `t[k]`; central inside, second-order one-sided at both ends).
+pub fn derivative_stencil(t: &[f64], k: usize) -> (usize, [f64; 3]) {
+    let m = k.clamp(1, t.len() - 2);
+    let (t0, t1, t2) = (t[m - 1], t[m], t[m + 1]);
+    let x = t[k];
+    let w0 = (2.0 * x - t1 - t2) / ((t0 - t1) * (t0 - t2));
+    let w1 = (2.0 * x - t0 - t2) / ((t1 - t0) * (t1 - t2));
+    let w2 = (2.0 * x - t0 - t1) / ((t2 - t0) * (t2 - t1));
+    (m, [w0, w1, w2])
 }
 
 impl Poly {

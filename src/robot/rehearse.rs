@@ -321,12 +321,7 @@ fn tangents(p: &[Pose], t: &[f64]) -> Vec<Vector3<f64>> {
             if n < 3 {
                 return (p[n - 1].p - p[0].p) / (t[n - 1] - t[0]);
             }
-            let m = k.clamp(1, n - 2);
-            let (t0, t1, t2) = (t[m - 1], t[m], t[m + 1]);
-            let x = t[k];
-            let w0 = (2.0 * x - t1 - t2) / ((t0 - t1) * (t0 - t2));
-            let w1 = (2.0 * x - t0 - t2) / ((t1 - t0) * (t1 - t2));
-            let w2 = (2.0 * x - t0 - t1) / ((t2 - t0) * (t2 - t1));
+            let (m, [w0, w1, w2]) = crate::interp::derivative_stencil(t, k);
             p[m - 1].p * w0 + p[m].p * w1 + p[m + 1].p * w2
         })
         .collect()
