@@ -150,10 +150,10 @@ pub fn mapped_accelerations(t: &[f64], v: &[Joints]) -> Vec<Joints> {
         }
         return a;
     }
-    for k in 0..n {
+    for (k, ak) in a.iter_mut().enumerate() {
         let (m, [w0, w1, w2]) = derivative_stencil(t, k);
         for j in 0..6 {
-            a[k][j] = w0 * v[m - 1][j] + w1 * v[m][j] + w2 * v[m + 1][j];
+            ak[j] = w0 * v[m - 1][j] + w1 * v[m][j] + w2 * v[m + 1][j];
         }
     }
     a
