@@ -28,7 +28,8 @@
 //! 4. Buffers. The vertex projections, the id and depth buffers and the shadow grid are kept by
 //!    the calling thread from one frame to the next (about 80 MB on the dataset's default scene),
 //!    so a frame does not fault fresh pages in; the triangles' edges and normals are the mesh's,
-//!    computed once ([`Mesh::face_normal`]).
+//!    computed once ([`Mesh::face_normal`]). The visibility buffer (a serial rasteriser) and the
+//!    shadow grid are built at the same time (`rayon::join`), each into its own buffers.
 //!
 //! 5. Scene and masks ([`crate::camera::render_scene`]). The same loop tests every sample's ray
 //!    against the scene's other parts ([`crate::scene`]: those the pixel's tile may see, nearer
@@ -112,6 +113,29 @@ struct Scratch {
 
 thread_local! {
     static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+impl Scratch {
+    /// The shadow grid's buffers, moved into a scratch of their own (the rest left empty).
+    fn take_grid(&mut self) -> Scratch {
+        Scratch {
+            abh: std::mem::take(&mut self.abh),
+            boxes: std::mem::take(&mut self.boxes),
+            first: std::mem::take(&mut self.first),
+            live: std::mem::take(&mut self.live),
+            count: std::mem::take(&mut self.count),
+            start: std::mem::take(&mut self.start),
+            items: std::mem::take(&mut self.items),
+            ..Scratch::default()
+        }
+    }
+
+    /// Give back what [`Scratch::take_grid`] took (the grid's own buffers come back with
+    /// [`ShadowGrid::recycle`]).
+    fn put_grid(&mut self, g: Scratch) {
+        (self.abh, self.boxes, self.first, self.live, self.count) = (g.abh, g.boxes, g.first, g.live, g.count);
+        (self.start, self.items) = (g.start, g.items);
+    }
 }
 
 /// `v` emptied and refilled with `n` copies of `x`, keeping its allocation.
@@ -624,10 +648,16 @@ pub(crate) fn render_mesh_scene(
             .collect_into_vec(&mut keep);
     }
     let culled = mesh.is_outward().then_some(keep.as_slice());
-    let vis = rasterise(&xy, &inv_z, &mesh.triangles, culled, w * n, h * n, &mut sc);
-    (sc.xy, sc.inv_z, sc.keep) = (xy, inv_z, keep);
     let shading = scene.is_none_or(|s| s.shade);
-    let shadow = (opts.shadows && shading).then(|| ShadowGrid::new(mesh, &s_t, &mut sc));
+    // The visibility buffer (one thread: the rasteriser is serial) and the shadow grid (from the
+    // lamp; independent of the camera) are built at the same time, each in its own scratch.
+    let mut gsc = sc.take_grid();
+    let (vis, shadow) = rayon::join(
+        || rasterise(&xy, &inv_z, &mesh.triangles, culled, w * n, h * n, &mut sc),
+        || (opts.shadows && shading).then(|| ShadowGrid::new(mesh, &s_t, &mut gsc)),
+    );
+    sc.put_grid(gsc);
+    (sc.xy, sc.inv_z, sc.keep) = (xy, inv_z, keep);
 
     // 2.-3. Exact hits, shading and shadows, summed per pixel in the reference's order.
     let mut rgb = vec![0u8; w * h * 3];
