@@ -388,4 +388,46 @@ mod tests {
         .unwrap();
         assert_eq!(plain.goal(GoalKind::Run).points, run.goal(GoalKind::Run).points);
     }
+
+    /// A lead-in that would start beyond a row (robot 1's joint 6 ramping away from its upper
+    /// limit, the first sample 0.6 mrad inside it: the default 1 s lead-in starts 2 mrad back,
+    /// beyond it) is shortened until it holds, and the run passes.
+    #[test]
+    fn a_blend_that_crosses_a_row_is_shortened_until_it_holds() {
+        use crate::robot::motion::{plan_blends, PartKind};
+        let mut p = swinging(61, 0.5, 0.02);
+        let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+        // joint_angle_rows(j, q)[0] = q - upper: the effective upper limit (margin included).
+        let upper = -ev.joint_angle_rows(5, 0.0)[0];
+        let (q0, rate) = (upper - 6e-4, -4e-3);
+        for k in 0..p.len() {
+            p.q[0][k][5] = q0 + rate * p.t_facility[k];
+            p.dq[0][k][5] = rate;
+        }
+        let b = plan_blends(&p).unwrap();
+        let t_default = b.lead_in[0].dur;
+        let start = b.lead_in[5 + 1].eval(0.0)[0];
+        assert!(
+            start - upper > 1e-3,
+            "the default lead-in starts beyond the limit: {start} vs {upper}"
+        );
+        let run = plan_run_with(
+            &p,
+            10,
+            [p.facility.motion.park_r1, p.facility.motion.park_r2],
+            PlanOptions::EXPORT,
+        )
+        .unwrap();
+        let lead_in = run.checks.iter().find(|c| c.part == PartKind::LeadIn).unwrap();
+        assert!(lead_in.passed(), "{:?}", lead_in.first_violation);
+        let part = run.part(PartKind::LeadIn);
+        let t = secs(part.t1_ns - part.t0_ns);
+        assert!(t < t_default - 1e-9 && t > 0.0, "lead-in {t} s against {t_default} s");
+        // Its start: at rest inside the limit, the travel v T / 2 short of the 0.6 mrad.
+        let q_start = part.segments[0].polys[6].eval(0.0)[0];
+        assert!(
+            q_start <= upper && (q_start - q0 - 0.5 * rate.abs() * t).abs() < 1e-9,
+            "{q_start}"
+        );
+    }
 }
