@@ -61,6 +61,7 @@ for d in "$R"/explore/*/scale_*; do
   case "$d" in */5.1/*) ;; *) rm -f "$d"/grid.csv "$d"/domain_x2_*.png "$d"/cost_x2_*.png ;; esac
 done
 find "$R"/dataset_1_2000/frames -type f ! -name "5.1_*" -delete
+find "$R"/dataset_1_2000/masks -type f ! -name "5.1_*" ! -name classes.json -delete
 # The dataset's robot export: its summary and setup steps, and every file of piece 5.1.
 find "$R"/dataset_1_2000/robot -type f ! -name "5.1*" ! -name summary.json ! -name setup_steps.md -delete
 
