@@ -57,11 +57,25 @@ pub fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotE
             worst[gi].push(worst_of(&g[*a..*b]));
         }
         if with_path {
+            // The path rows as the peak's fraction of its joint's `[motion]` limit (row value
+            // plus limit, over the limit): the rows are far from 0 on most pieces, and the
+            // fraction shows the trace (the rehearsal figure shows the same ratio).
+            let m = &p.setup.facility().motion;
+            let ratio = |r: &[f64; crate::constraints::PATH_ROWS], k: usize| {
+                let lim = if k < 12 {
+                    m.max_acceleration[k % 6]
+                } else {
+                    m.max_jerk[k % 6]
+                };
+                crate::verdict::sanitize(r[k] + lim) / lim
+            };
             for (gi, (a, b)) in ALL_GROUP_RANGES.iter().enumerate().skip(GROUPS) {
-                let seg = |k: usize| {
-                    sol.path
-                        .get(k)
-                        .map_or(f64::NEG_INFINITY, |r| worst_of(&r[a - ROWS..b - ROWS]))
+                let seg = |i: usize| {
+                    sol.path.get(i).map_or(f64::NEG_INFINITY, |r| {
+                        (a - ROWS..b - ROWS)
+                            .map(|k| ratio(r, k))
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    })
                 };
                 worst[gi].push(seg(i).max(seg(i + 1)));
             }
@@ -71,11 +85,13 @@ pub fn plot_constraint_margins(path: &Path, p: &LegProducts) -> Result<(), PlotE
         .into_iter()
         .enumerate()
         .map(|(gi, w)| {
-            // Angles (rad in the rows) are shown in degrees.
+            // Angles (rad in the rows) are shown in degrees, the path rows as fractions.
             let angle = ALL_LAYOUT[gi].unit == "rad";
             crate::plot::GroupSeries {
                 name: ALL_LAYOUT[gi].name.into(),
-                unit: if angle {
+                unit: if gi >= GROUPS {
+                    crate::plot::FRACTION_OF_LIMIT.into()
+                } else if angle {
                     "deg".into()
                 } else {
                     ALL_LAYOUT[gi].unit.into()

@@ -654,6 +654,10 @@ pub struct GroupSeries {
 /// Constraint values against time: one panel per unit (angles, speeds, distances), one line per
 /// constraint group (its worst row at each sample) and the zero line (the limit with its margin;
 /// above it the sample is infeasible). `time` and every `worst` have one value per sample.
+/// The unit of a [`GroupSeries`] given as the peak's fraction of its limit (the path rows):
+/// drawn against 1 (the limit) on an axis fitted to the trace, `> 1` violated.
+pub const FRACTION_OF_LIMIT: &str = "fraction of the [motion] limit";
+
 pub fn render_constraint_margins(
     path: &Path,
     title: &str,
@@ -680,14 +684,38 @@ pub fn render_constraint_margins(
                 .filter(|(_, g)| g.unit == *u)
                 .map(|(i, g)| {
                     let worst = g.worst.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                    // g is signed (<= 0 holds); a fraction of the limit is not.
+                    let max = if *u == FRACTION_OF_LIMIT {
+                        format!("{worst:.3}")
+                    } else {
+                        format!("{worst:+.3}")
+                    };
                     Series {
-                        label: format!("{} (max {worst:+.3})", g.name),
+                        label: format!("{} (max {max})", g.name),
                         points: time.iter().copied().zip(g.worst.iter().copied()).collect(),
                         color: i,
                         dashed: false,
                     }
                 })
                 .collect();
+            if *u == FRACTION_OF_LIMIT {
+                // Peaks against their limits: the axis fits the trace (the limit line is drawn
+                // where the trace comes near it; its value is in the legend).
+                series.push(Series {
+                    label: "1: the limit".into(),
+                    points: vec![(t0, 1.0), (t1, 1.0)],
+                    color: 7,
+                    dashed: true,
+                });
+                return LinePanel {
+                    title: "path rows: acceleration and jerk peaks / [motion] limit (> 1 violated)".into(),
+                    x_label: time_label.into(),
+                    y_label: "peak / limit [-]".into(),
+                    series,
+                    y_axis: YAxis::Linear,
+                    y_range: None,
+                };
+            }
             series.push(Series {
                 label: "g = 0: limit with margin".into(),
                 points: vec![(t0, 0.0), (t1, 0.0)],
