@@ -686,7 +686,11 @@ pub fn render_constraint_margins(
                     let worst = g.worst.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
                     // g is signed (<= 0 holds); a fraction of the limit is not.
                     let max = if *u == FRACTION_OF_LIMIT {
-                        format!("{worst:.3}")
+                        if worst.abs() >= 0.01 {
+                            format!("{worst:.3}")
+                        } else {
+                            format!("{worst:.2e}")
+                        }
                     } else {
                         format!("{worst:+.3}")
                     };
