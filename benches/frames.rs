@@ -20,20 +20,6 @@ use raffaello::products::read_piece;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// CPU seconds (user + system, all threads) of this process so far, from /proc/self/stat
-/// (clock ticks of 10 ms).
-fn cpu_seconds() -> f64 {
-    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = s.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (tick(11) + tick(12)) / 100.0
-}
-
-fn env_usize(k: &str, d: usize) -> usize {
-    std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d)
-}
-
 /// Grey-level differences of two frames: mean |a - b|, the largest, and the fractions of pixels
 /// differing by more than 2, 8 and 32 grey levels.
 fn diff(a: &Frame, b: &Frame) -> serde_json::Value {
@@ -117,8 +103,8 @@ fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let leg_dir = root.join("results/reference/map_1_2000/legs/5.1");
     let piece = read_piece(&leg_dir).expect("mapped leg 5.1 (results/reference)");
-    let every = env_usize("FRAMES_EVERY", 10).max(1);
-    let n_ref = env_usize("FRAMES_REFERENCE", 6);
+    let every = common::env_usize("FRAMES_EVERY", 10).max(1);
+    let n_ref = common::env_usize("FRAMES_REFERENCE", 6);
     let fac = &piece.facility;
     let a = fac.mockup.semi_axes.map(|x| x * piece.scale);
     let t = Instant::now();
@@ -151,10 +137,10 @@ fn main() {
     let (mut cpu_fast, mut cpu_ref) = (0.0, 0.0);
     for (i, (cam, tgt)) in poses.iter().enumerate() {
         let t = Instant::now();
-        let c0 = cpu_seconds();
+        let c0 = common::cpu_seconds();
         let f = render_frame_shape(&rays, &opts, cam, tgt, &shape, &s_f, &leds);
         let dt_fast = t.elapsed().as_secs_f64();
-        cpu_fast += cpu_seconds() - c0;
+        cpu_fast += common::cpu_seconds() - c0;
         fast_s.push(dt_fast);
         let t = Instant::now();
         let bytes = f.png_bytes().expect("png");
@@ -169,10 +155,10 @@ fn main() {
         });
         if ref_idx.contains(&i) {
             let t = Instant::now();
-            let c0 = cpu_seconds();
+            let c0 = common::cpu_seconds();
             let g = render_frame_traced(&rays, &opts, cam, tgt, &shape, &s_f, &leds);
             let dt_ref = t.elapsed().as_secs_f64();
-            cpu_ref += cpu_seconds() - c0;
+            cpu_ref += common::cpu_seconds() - c0;
             ref_s.push(dt_ref);
             entry["reference_s"] = dt_ref.into();
             entry["difference"] = diff(&g, &f);

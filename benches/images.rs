@@ -26,19 +26,6 @@ use raffaello::scene::{Scene, SceneKind, SceneRays};
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// CPU seconds (user + system, all threads) of this process so far.
-fn cpu_seconds() -> f64 {
-    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = s.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (tick(11) + tick(12)) / 100.0
-}
-
-fn env_usize(k: &str, d: usize) -> usize {
-    std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d)
-}
-
 #[derive(Default)]
 struct Times {
     wall: Vec<f64>,
@@ -47,10 +34,10 @@ struct Times {
 
 impl Times {
     fn time<T>(&mut self, f: impl FnOnce() -> T) -> T {
-        let (t, c) = (Instant::now(), cpu_seconds());
+        let (t, c) = (Instant::now(), common::cpu_seconds());
         let r = f();
         self.wall.push(t.elapsed().as_secs_f64());
-        self.cpu += cpu_seconds() - c;
+        self.cpu += common::cpu_seconds() - c;
         r
     }
     fn json(&self) -> serde_json::Value {
@@ -77,8 +64,8 @@ fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let piece =
         read_piece(&root.join("results/reference/map_1_2000/legs/5.1")).expect("mapped leg 5.1 (results/reference)");
-    let n_frames = env_usize("IMAGES_FRAMES", 12).max(1);
-    let every = env_usize("IMAGES_EVERY", 15).max(1);
+    let n_frames = common::env_usize("IMAGES_FRAMES", 12).max(1);
+    let every = common::env_usize("IMAGES_EVERY", 15).max(1);
     let opts = RenderOptions::default();
     let tmp = std::env::temp_dir().join(format!("raffaello_images_bench_{}", std::process::id()));
     raffaello::io::create_dir_all(&tmp).expect("temp folder");

@@ -586,31 +586,6 @@ impl Scene {
         self.parts.is_empty()
     }
 
-    /// Nearest part surface along the unit ray `o + t d` with `t_min < t < t_max` among the parts
-    /// whose bit is set in `mask`: `(part, hit)`.
-    #[inline]
-    pub fn first_hit(
-        &self,
-        o: &Vector3<f64>,
-        d: &Vector3<f64>,
-        t_max: f64,
-        mut mask: u32,
-    ) -> Option<(usize, SolidHit)> {
-        let mut best: Option<(usize, SolidHit)> = None;
-        let mut t_best = t_max;
-        while mask != 0 {
-            let i = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            if let Some(h) = self.parts[i].solid.first_hit(o, d, 0.0) {
-                if h.t < t_best {
-                    t_best = h.t;
-                    best = Some((i, h));
-                }
-            }
-        }
-        best
-    }
-
     /// Whether a part other than the cage lies on the open segment from `o` along unit `d` to
     /// distance `dist` (a landmark dot hidden by the arm or the plug).
     pub fn blocks_segment(&self, o: &Vector3<f64>, d: &Vector3<f64>, dist: f64) -> bool {
@@ -860,8 +835,9 @@ impl Prepared {
         self.tile_mask[(v / TILE) * self.tiles_x + u / TILE]
     }
 
-    /// [`Scene::first_hit`] for a ray from the camera: parts that cannot be met before `t_max`
-    /// skipped.
+    /// Nearest part surface along the unit ray `o + t d` from the camera with `0 < t < t_max`,
+    /// among the parts whose bit is set in `mask`: `(part, hit)`. Parts that cannot be met before
+    /// the nearest hit so far are skipped.
     #[inline]
     pub fn first_hit(
         &self,

@@ -490,6 +490,14 @@ pub fn plan_blends(p: &MappedPiece) -> Result<Blends, MotionError> {
     })
 }
 
+/// The blends the export runs: [`plan_blends`], each shortened where it crosses a row of the
+/// verdict `ev` ([`shorten_blends`]). The park scan plans its approaches to the same ends.
+pub fn blends_holding(ev: &Evaluator, p: &MappedPiece) -> Result<Blends, MotionError> {
+    let mut b = plan_blends(p)?;
+    shorten_blends(ev, p, &mut b, &AxisLimits::of(&p.facility.motion));
+    Ok(b)
+}
+
 /// Where a blend of [`plan_blends`] (the shortest within the limits and `min_duration_s`)
 /// violates a row of the verdict, a shorter one that holds: a blend from rest travels about
 /// `v T / 2` off the mapped path before (after) the piece, so a shorter `T` (down to what the
@@ -583,10 +591,9 @@ pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOp
             message: "a trigger every 0 samples".into(),
         });
     }
-    let mut b = plan_blends(p)?;
     let n = p.len();
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
-    shorten_blends(&ev, p, &mut b, &lim);
+    let b = blends_holding(&ev, p)?;
     let park = park_axes(park, p.rail);
     let step = ns(m.point_step_s).max(1);
 
@@ -1413,15 +1420,15 @@ fn park_worst(evs: &[Evaluator], q: &[Joints; 2]) -> (usize, f64) {
 /// How many of `pieces` (each with its evaluator) have a straight approach from park `q` and a
 /// straight return to it that pass the verdict (a piece whose blends cannot be planned counts
 /// as failing; the path search is not run here: the scan prefers parks that need none).
-fn approaches_holding(pieces: &[(&MappedPiece, Evaluator)], q: &[Joints; 2]) -> usize {
+fn approaches_holding(pieces: &[PieceEnds<'_>], q: &[Joints; 2]) -> usize {
     pieces
         .iter()
-        .filter(|(p, ev)| {
+        .filter(|(p, ev, ends)| {
             let m = &p.facility.motion;
             let lim = AxisLimits::of(m);
             let park = park_axes(*q, p.rail);
-            plan_blends(p).is_ok_and(|b| {
-                [(park, b.start), (b.end, park)].iter().all(|(x, y)| {
+            ends.is_some_and(|(start, end)| {
+                [(park, start), (end, park)].iter().all(|(x, y)| {
                     let seg = Segment {
                         t0_ns: 0,
                         polys: rest_move(x, y, m, &lim),
@@ -1432,6 +1439,11 @@ fn approaches_holding(pieces: &[(&MappedPiece, Evaluator)], q: &[Joints; 2]) -> 
         })
         .count()
 }
+
+/// A piece of the park scan: its evaluator and where its run's blends start and end
+/// ([`blends_holding`]; `None` where they cannot be planned). Independent of the park, so
+/// computed once per piece.
+type PieceEnds<'a> = (&'a MappedPiece, Evaluator, Option<([f64; AXES], [f64; AXES])>);
 
 /// The park pose for the pieces of a map (the export passes all of them, exported or not, so
 /// that every export of one map parks alike): the facility's (`[motion] park_r1, park_r2` of the
@@ -1567,9 +1579,13 @@ fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2])
     if shortlist.is_empty() {
         return best.filter(|(_, (_, w))| *w <= 0.0).map(|(q, w)| (q, w, None));
     }
-    let runs: Vec<(&MappedPiece, Evaluator)> = pieces
-        .iter()
-        .map(|p| (p, Evaluator::new(&p.facility, p.scale, p.hemisphere)))
+    let runs: Vec<PieceEnds<'_>> = pieces
+        .par_iter()
+        .map(|p| {
+            let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+            let ends = blends_holding(&ev, p).ok().map(|b| (b.start, b.end));
+            (p, ev, ends)
+        })
         .collect();
     let held: Vec<usize> = shortlist
         .par_iter()
