@@ -95,6 +95,13 @@ def with_shape_model(src, dst, obj):
     if dst.exists():
         shutil.rmtree(dst)
     (dst / "legs").mkdir(parents=True)
+    # The map's summary names the mission's body (without it `dataset` refuses the copy); the
+    # body it records gets the same shape model as the copied legs.
+    if (src / "summary.json").is_file():
+        summary = json.loads((src / "summary.json").read_text())
+        if isinstance(summary.get("body"), dict):
+            summary["body"]["shape_model"] = str(obj)
+        (dst / "summary.json").write_text(json.dumps(summary, indent=1))
     for leg in sorted((src / "legs").iterdir()):
         if not (leg / "trajectory.csv").is_file():
             continue

@@ -526,14 +526,31 @@ pub fn export_with(map_dir: &Path, out: &Path, opts: &ExportOptions) -> Result<D
                 shape_model: b.shape_model.clone(),
             };
             if let Some(l) = legs.iter().find(|l| !want.matches(&l.facility.mockup)) {
+                // Name the shape model where the two differ only by it (same name, same axes).
+                let shape = |m: &Option<std::path::PathBuf>| {
+                    m.as_ref().map_or_else(
+                        || "no shape model".to_string(),
+                        |p| format!("shape model {}", p.display()),
+                    )
+                };
+                let model = if l.facility.mockup.shape_model != b.shape_model {
+                    (
+                        format!(", {}", shape(&l.facility.mockup.shape_model)),
+                        format!(", {}", shape(&b.shape_model)),
+                    )
+                } else {
+                    Default::default()
+                };
                 return Err(DatasetError::BodyMismatch {
                     path: l.facility_path.clone(),
                     message: format!(
-                        "the mockup is {} (semi-axes {:?} m) but the mission's body is {} (semi-axes {:?} m, {})",
+                        "the mockup is {} (semi-axes {:?} m{}) but the mission's body is {} (semi-axes {:?} m{}, {})",
                         l.facility.mockup.body,
                         l.facility.mockup.semi_axes,
+                        model.0,
                         b.mission,
                         b.semi_axes,
+                        model.1,
                         summary_path.display()
                     ),
                 });
