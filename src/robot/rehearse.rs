@@ -844,16 +844,31 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
         .iter()
         .map(|p| format!("{} {:.1}", p.part_label(), motion::secs(p.t1_ns)))
         .collect();
+    let mapped = run
+        .parts
+        .iter()
+        .find(|p| p.kind == motion::PartKind::Mapped)
+        .map(|p| (motion::secs(p.t0_ns), motion::secs(p.t1_ns)));
     // One panel per unit: the rows in metres, the joint angles and the joint speeds (shown in
     // degrees and degrees per second).
     let unit_panel = |unit: &str, shown: &str, factor: f64, title: String| -> LinePanel {
         let mut series: Vec<Series> = (0..GROUP_NAMES.len())
             .filter(|&gi| crate::constraints::LAYOUT[gi].unit == unit)
-            .map(|gi| Series {
-                label: GROUP_NAMES[gi].to_string(),
-                points: binned(&|k| tr.group_worst[k][gi] * factor),
-                color: gi,
-                dashed: false,
+            .map(|gi| {
+                let mut points = binned(&|k| tr.group_worst[k][gi] * factor);
+                // The no-shadow row is about a frame: it applies in the mapped span only (the
+                // verdict does not judge it outside), so it is drawn there only.
+                if gi == crate::constraints::Group::NoShadow.index() {
+                    if let Some((a, b)) = mapped {
+                        points.retain(|p| p.0 >= a && p.0 <= b);
+                    }
+                }
+                Series {
+                    label: GROUP_NAMES[gi].to_string(),
+                    points,
+                    color: gi,
+                    dashed: false,
+                }
             })
             .collect();
         series.push(zero(x0, x1));
