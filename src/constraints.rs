@@ -467,8 +467,10 @@ impl SceneRows<f64> {
 /// Fixed per-evaluation data derived from the facility (margins, radii, planes, lamp capsule).
 #[derive(Debug, Clone)]
 pub struct Evaluator {
-    pub arm: Arm,
-    pub fac: Facility,
+    /// The arm and the facility at the setup: read them through [`Evaluator::arm`] and
+    /// [`Evaluator::facility`] (or the leg model's methods).
+    pub(crate) arm: Arm,
+    pub(crate) fac: Facility,
     pub scale: f64,
     pub mounts: Mounts,
     pub planes: [(Vector3<f64>, f64); 6],
@@ -495,6 +497,8 @@ const fn gi(g: Group) -> usize {
 
 impl Evaluator {
     /// Build for a facility (rail already resolved), a length scale and the leg's hemisphere.
+    /// The library builds it through its leg model ([`crate::leg::LegModel`], once per leg or
+    /// piece); tests and benches may build it directly.
     pub fn new(fac: &Facility, scale: f64, hemisphere: Hemisphere) -> Self {
         let arm = Arm::gp12();
         let m = &fac.margins;
@@ -533,6 +537,15 @@ impl Evaluator {
             fac: fac.clone(),
             scale,
         }
+    }
+
+    /// The facility at the setup (lamp pose and rail applied).
+    pub fn facility(&self) -> &Facility {
+        &self.fac
+    }
+    /// The arm of both robots.
+    pub fn arm(&self) -> &Arm {
+        &self.arm
     }
 
     /// The six capsules of `robot` in F, from its chain points in its base frame

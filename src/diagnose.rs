@@ -38,8 +38,9 @@
 use crate::constraints::{names, Evaluator, Group, SceneRows, GROUP_RANGES};
 use crate::facility::Facility;
 use crate::kernel::Vec3;
+use crate::leg::LegModel;
 use crate::mapping::{LegData, LegX, X3_RANGE};
-use crate::roles::{Hemisphere, Robot};
+use crate::roles::Robot;
 
 /// Row index of `robots.robot1.payload.robot2.payload` (6 x 6 capsule pairs, payload last).
 pub const SEPARATION_ROW: usize = GROUP_RANGES[Group::RobotRobot.index()].0 + 6 * 5 + 5;
@@ -114,16 +115,16 @@ impl Diagnosis {
     }
 }
 
-/// Per-sample values of the two DOF-independent rows at length scale `scale`: (separation [m],
+/// Per-sample values of the two DOF-independent rows on `model` (its scale): (separation [m],
 /// phase [rad]). `d` is the leg's data for any lamp axis (both rows are invariant under it).
-pub fn fixed_rows(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> Vec<[f64; 2]> {
-    fixed_rows_of(&Evaluator::new(fac, scale, hem), d)
+pub fn fixed_rows(model: &LegModel, d: &LegData) -> Vec<[f64; 2]> {
+    fixed_rows_of(model.evaluator(), d)
 }
 
 /// [`fixed_rows`] with an evaluator already built (any setup of the leg: the rows do not depend
 /// on it).
 pub fn fixed_rows_of(ev: &Evaluator, d: &LegData) -> Vec<[f64; 2]> {
-    let fac = &ev.fac;
+    let fac = ev.facility();
     // Any x: the rows are invariant under R_k and p_T (module doc).
     let lx = LegX::new(fac, [0.0, 0.0, X3_RANGE.0]);
     let idx: Vec<usize> = (0..d.len()).collect();
@@ -143,10 +144,10 @@ pub fn fixed_rows_of(ev: &Evaluator, d: &LegData) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Whether a DOF-independent row is violated on some sample at `scale`: then no setup, lamp
-/// refinement or curve can map the leg, and the planner does not try them.
-pub fn fixed_row_violated(fac: &Facility, scale: f64, hem: Hemisphere, d: &LegData) -> bool {
-    fixed_row_violated_of(&Evaluator::new(fac, scale, hem), d)
+/// Whether a DOF-independent row is violated on some sample of `model` (its scale): then no
+/// setup, lamp refinement or curve can map the leg, and the planner does not try them.
+pub fn fixed_row_violated(model: &LegModel, d: &LegData) -> bool {
+    fixed_row_violated_of(model.evaluator(), d)
 }
 
 /// [`fixed_row_violated`] with an evaluator already built.
@@ -222,17 +223,11 @@ pub fn scale_intervals<E>(
 /// Scan range of the fixed rows' scales (facility m per mission m).
 pub const FIXED_SCAN: [f64; 2] = [1e-5, 1.0];
 
-/// Diagnose a leg with no feasible setup at `scale`: the planner's least-violation row
-/// `binding` (name) with value `binding_value`, and the DOF-independent rows recomputed here.
-pub fn diagnose(
-    fac: &Facility,
-    scale: f64,
-    hem: Hemisphere,
-    d: &LegData,
-    binding: &str,
-    binding_value: f64,
-) -> Diagnosis {
-    let rows = fixed_rows(fac, scale, hem, d);
+/// Diagnose a leg with no feasible setup on `model` (its scale): the planner's least-violation
+/// row `binding` (name) with value `binding_value`, and the DOF-independent rows recomputed here
+/// (and at the scales of a scan).
+pub fn diagnose(model: &LegModel, d: &LegData, binding: &str, binding_value: f64) -> Diagnosis {
+    let rows = fixed_rows(model, d);
     let all = names();
     let mut fixed = Vec::new();
     for (c, row) in [(0, SEPARATION_ROW), (1, PHASE_ROW)] {
@@ -241,8 +236,9 @@ pub fn diagnose(
             continue;
         }
         let scan = log_scales(FIXED_SCAN[0], FIXED_SCAN[1], 61);
-        let mut holds =
-            |s: f64| -> Result<bool, std::convert::Infallible> { Ok(worst(&fixed_rows(fac, s, hem, d), c).0 <= 0.0) };
+        let mut holds = |s: f64| -> Result<bool, std::convert::Infallible> {
+            Ok(worst(&fixed_rows(&model.at_scale(s), d), c).0 <= 0.0)
+        };
         let verdicts: Vec<bool> = scan.iter().map(|&s| holds(s).expect("infallible")).collect();
         let (holds_on, _) = scale_intervals(&scan, &verdicts, 1e-4, &mut holds).expect("infallible");
         fixed.push(FixedRow {
@@ -252,7 +248,7 @@ pub fn diagnose(
             holds_on,
             searched: FIXED_SCAN,
             linear_bound: (row == SEPARATION_ROW)
-                .then(|| linear_separation_bound(fac, d))
+                .then(|| linear_separation_bound(model.facility(), d))
                 .flatten(),
         });
     }

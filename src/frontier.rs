@@ -19,11 +19,11 @@
 //! checked with the verdict at `dT_min (1 +- rel)`. Robot 1's rail stands still during a leg, so
 //! there is no rail-speed row.
 
-use crate::constraints::{Evaluator, Group, GROUP_RANGES};
+use crate::constraints::{Group, GROUP_RANGES};
 use crate::diagnose::{log_scales, scale_intervals};
 use crate::explore::Engine;
 use crate::facility::Facility;
-use crate::mapping::LegData;
+use crate::leg::LegModel;
 use crate::mission::legs::Leg;
 use crate::mission::Mission;
 use crate::plan::{plan, LegPlan, PlanError, PlanSettings};
@@ -170,9 +170,10 @@ pub fn time_frontier(fac: &Facility, mission: &Mission, leg: &Leg, lp: &LegPlan,
         f.time_scale = dt;
         // A fixed path: x2 dT fixed.
         let x = [lp.x[0], lp.x[1] * dt0 / dt, lp.x[2]];
-        let ev = Evaluator::new(&f, scale, leg.hemisphere);
-        let d = LegData::new(leg.samples(mission), &f, leg.hemisphere);
-        let pe = evaluate(&ev, &d, x, None, BranchChoice::Best);
+        let model = LegModel::new(&f, scale, leg.hemisphere);
+        let ev = model.evaluator();
+        let d = model.data(leg.samples(mission));
+        let pe = evaluate(ev, &d, x, None, BranchChoice::Best);
         let (a, b) = GROUP_RANGES[Group::JointSpeed.index()];
         let mut worst = (f64::NEG_INFINITY, a);
         for g in &pe.rows {

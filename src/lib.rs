@@ -23,6 +23,7 @@ pub mod io;
 pub mod kernel;
 pub mod kinematics;
 pub mod lanes;
+pub mod leg;
 pub mod limits;
 pub mod mapping;
 pub mod mission;

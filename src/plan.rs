@@ -405,7 +405,7 @@ pub fn plan(
         .map(|(leg, row)| {
             !row.iter().any(|s| s.feasible) && {
                 let d = LegData::new(leg.samples(mission), fac, leg.hemisphere);
-                !crate::diagnose::fixed_row_violated(fac, scale, leg.hemisphere, &d)
+                !crate::diagnose::fixed_row_violated(&crate::leg::LegModel::new(fac, scale, leg.hemisphere), &d)
             }
         })
         .collect();
@@ -555,7 +555,7 @@ pub fn plan(
                     .min_by(|a, b| (-a.1.margin).total_cmp(&(-b.1.margin)))
                     .expect("candidates");
                 let d = LegData::new(leg.samples(mission), fac, leg.hemisphere);
-                let mut dg = crate::diagnose::diagnose(fac, scale, leg.hemisphere, &d, &least.worst, -least.margin);
+                let mut dg = crate::diagnose::diagnose(&crate::leg::LegModel::new(fac, scale, leg.hemisphere), &d, &least.worst, -least.margin);
                 if let (Some(spec), Some((v, row))) = (&set.curves, &curve_least[li]) {
                     dg.with_curves(spec, set.curve_candidates, *v, row);
                 }

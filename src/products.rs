@@ -806,6 +806,11 @@ pub struct MappedPiece {
 }
 
 impl MappedPiece {
+    /// The piece's model: its facility (as mapped), scale and hemisphere compiled once
+    /// ([`crate::leg::LegModel`]).
+    pub fn model(&self) -> crate::leg::LegModel {
+        crate::leg::LegModel::new(&self.facility, self.scale, self.hemisphere)
+    }
     pub fn len(&self) -> usize {
         self.t_facility.len()
     }

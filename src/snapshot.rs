@@ -11,9 +11,10 @@
 //! Input: a folder written by `map` or `map-at` (`legs/ID/trajectory.csv`, `facility.toml`,
 //! `solution.json`). The poses are recomputed by FK of the mapped joints.
 
-use crate::constraints::{Capsule, Evaluator};
+use crate::constraints::Capsule;
 use crate::facility::Facility;
-use crate::kinematics::{Arm, Joints};
+use crate::kinematics::Joints;
+use crate::leg::LegModel;
 use crate::mapping::{RobotState, ScenePose};
 use crate::plot::{render_png, series_color, FONT};
 use crate::roles::Robot;
@@ -83,8 +84,8 @@ pub fn render(dir: &Path, leg: &str, k: usize, out: &Path) -> Result<String, Sna
     let (scale, hem) = (sol.scale, sol.hemisphere);
     let fac = Facility::load(&ld.join("facility.toml"))?;
     let row = read_row(&ld.join("trajectory.csv"), k)?;
-    let arm = Arm::gp12();
-    let ev = Evaluator::new(&fac, scale, hem);
+    let model = LegModel::new(&fac, scale, hem);
+    let (arm, ev) = (model.arm(), model.evaluator());
     // Robot 1's base where the rail is at this sample (its planned position unless the rail
     // follows a curve: `trajectory.csv`'s rail column).
     let rail_offset = row.rail - fac.rail.position;

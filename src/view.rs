@@ -19,9 +19,9 @@
 //! URL query (for scripts and tests): `k=` initial sample, `hud=0` hides the overlays, `play=1`
 //! starts playing, `az=`, `el=` [rad], `r=` [m] set the view, `speed=` the playback rate.
 
-use crate::constraints::{group_of, names, Evaluator, ROWS};
+use crate::constraints::{group_of, names, ROWS};
 use crate::dataset::{file_stem, read_trajectory};
-use crate::kinematics::{Arm, Joints};
+use crate::kinematics::Joints;
 use crate::mapping::{Mounts, RobotState, ScenePose};
 use crate::products::{read_piece, MappedPiece};
 use crate::robot::urdf::{piece_cell, JOINT_NAMES, MATERIALS, RAIL_JOINT};
@@ -119,8 +119,8 @@ fn unit_of(row: usize) -> &'static str {
 /// segment ending there (when judged), as the map's verdict ([`crate::path_rows`]), so that
 /// their worst is `trajectory.csv`'s `g_max` to rounding. `phase_deg` per sample.
 pub fn piece_rows(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Vec<f64>> {
-    let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
-    let arm = Arm::gp12();
+    let model = p.model();
+    let (ev, arm) = (model.evaluator(), model.arm());
     let mut fac = p.facility.clone();
     fac.rail.position = p.rail;
     let mounts = Mounts::new(&fac, p.scale, p.hemisphere);
@@ -168,7 +168,7 @@ pub fn piece_rows(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Vec<f64>> {
     let qds: Vec<[Joints; 2]> = states.iter().map(|s| [s[0].qd, s[1].qd]).collect();
     let rel: Vec<Vector3<f64>> = scenes.iter().map(|s| s.camera.p - s.target.p).collect();
     let rails: Vec<f64> = scenes.iter().map(|s| s.rail).collect();
-    let extra = crate::path_rows::of_piece(&ev, &p.t_facility, &qs, &qds, &rel, &rails);
+    let extra = crate::path_rows::of_piece(ev, &p.t_facility, &qs, &qds, &rel, &rails);
     let mut g = [0.0; ROWS];
     (0..n)
         .map(|k| {
@@ -269,7 +269,8 @@ fn run_steps(p: &MappedPiece) -> serde_json::Value {
         Ok(r) => r,
         Err(e) => return serde_json::json!({ "error": e.to_string() }),
     };
-    let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    let model = p.model();
+    let ev = model.evaluator();
     let t0 = run
         .points
         .iter()
@@ -284,7 +285,7 @@ fn run_steps(p: &MappedPiece) -> serde_json::Value {
         .map(|pt| {
             let (q, qd) = split(&pt.pos, &pt.vel);
             // Robot 1's base where the step's rail puts it.
-            let (g, _) = rows_on_rail(&ev, pt.pos[0], pt.vel[0], &q, &qd, None);
+            let (g, _) = rows_on_rail(ev, pt.pos[0], pt.vel[0], &q, &qd, None);
             let (i, v) = g
                 .iter()
                 .enumerate()

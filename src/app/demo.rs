@@ -8,7 +8,7 @@ use super::explore::{explore_one, explore_with, setup_words, ExploreRequest, Mar
 use super::map::{map_mission, map_table, write_map_summary, MapOptions};
 use super::mission::{legs, load_mission, mission_demo};
 use super::plan::{plan_mission, write_plan};
-use super::{AppError, LegSetup};
+use super::AppError;
 use crate::explore::Backend;
 use std::path::Path;
 
@@ -98,7 +98,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
     let mut explore_lines = String::new();
     for leg in &lm.legs {
         let dir = out.join("explore").join(&leg.id);
-        let setup = LegSetup::of_leg(&fac, Some(plan), leg, leg.samples(&lm.mission), scale)?;
+        let setup = super::leg_setup(&fac, Some(plan), leg, leg.samples(&lm.mission), scale)?;
         let marks = Marks {
             optima: reports.iter().filter(|r| r.parent == leg.id).map(|r| r.x).collect(),
             setup: setup_words(Some(plan), &leg.id, setup.facility()),

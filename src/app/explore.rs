@@ -289,7 +289,7 @@ pub fn explore_with(
                     })?,
             )
         };
-        let setup = LegSetup::of_leg(&fac, plan, &leg, leg.samples(&lm.mission), scale)?;
+        let setup = super::leg_setup(&fac, plan, &leg, leg.samples(&lm.mission), scale)?;
         let marks = Marks {
             optima: optima
                 .iter()

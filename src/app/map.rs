@@ -115,18 +115,33 @@ pub fn map_and_write(
     })
 }
 
+/// `map-at`: one leg of a mission file at a given x.
+#[derive(Debug, Clone, Copy)]
+pub struct MapAtRequest<'a> {
+    pub mission: &'a Path,
+    pub leg: &'a str,
+    /// The decision vector (x1, x2, x3).
+    pub x: [f64; 3],
+    /// Length scale dL [facility m per mission m].
+    pub scale: f64,
+    /// The facility file (`None`: the default facility, or the mission's).
+    pub facility: Option<&'a Path>,
+    pub scheme: DiffScheme,
+    /// The body the `--body` flag names.
+    pub body: Option<&'a crate::mission::body::TargetBody>,
+}
+
 /// Map one leg at a given x (no optimisation) and write its products.
-#[allow(clippy::too_many_arguments)]
-pub fn map_at(
-    mission: &Path,
-    leg_id: &str,
-    x: [f64; 3],
-    scale: f64,
-    facility: Option<&Path>,
-    scheme: DiffScheme,
-    body: Option<&crate::mission::body::TargetBody>,
-    out: &Path,
-) -> Result<MapAtReport, AppError> {
+pub fn map_at(req: &MapAtRequest, out: &Path) -> Result<MapAtReport, AppError> {
+    let MapAtRequest {
+        mission,
+        leg: leg_id,
+        x,
+        scale,
+        facility,
+        scheme,
+        body,
+    } = *req;
     XSpace::check_point(x)?;
     let mut lm = super::load_mission(mission)?;
     lm.set_body_flag(body)?;
@@ -191,7 +206,7 @@ pub fn map_mission(
         pb.set_message(format!("mapping leg {}", leg.id));
         let all = leg.samples(&lm.mission);
         // The leg's setup: the planned lamp pose and rail position, or the facility's own.
-        let setup = LegSetup::of_leg(fac0, opts.plan.as_ref(), leg, all, scale)?;
+        let setup = super::leg_setup(fac0, opts.plan.as_ref(), leg, all, scale)?;
         let make = |a: usize, b: usize| setup.piece_data(&all[a..b]);
         let mut nodes = Vec::new();
         let leaves = crate::refine::slice_and_refine(
@@ -604,18 +619,36 @@ pub fn map_verdict(reports: &[LegReport]) -> String {
 }
 
 /// `map`: every leg of a mission file.
-#[allow(clippy::too_many_arguments)]
-pub fn map_cmd(
-    mission: &Path,
-    scale: f64,
-    facility: Option<&Path>,
-    plan: Option<&Path>,
-    downsample: Option<usize>,
-    curves: Option<crate::curves::CurveSpec>,
-    backend: crate::explore::Backend,
-    body: Option<&crate::mission::body::TargetBody>,
-    out: &Path,
-) -> Result<String, AppError> {
+#[derive(Debug, Clone, Copy)]
+pub struct MapRequest<'a> {
+    pub mission: &'a Path,
+    /// Length scale dL [facility m per mission m].
+    pub scale: f64,
+    /// The facility file (`None`: the default facility, or the mission's).
+    pub facility: Option<&'a Path>,
+    /// The setup plan (`plan.json`) made at this scale.
+    pub plan: Option<&'a Path>,
+    /// Keep every sample (`None`) or about this many per leg.
+    pub downsample: Option<usize>,
+    /// The curves of the free DOFs (`None`: the lines).
+    pub curves: Option<crate::curves::CurveSpec>,
+    pub backend: crate::explore::Backend,
+    /// The body the `--body` flag names.
+    pub body: Option<&'a crate::mission::body::TargetBody>,
+}
+
+/// `map`: every leg of a mission file.
+pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<String, AppError> {
+    let MapRequest {
+        mission,
+        scale,
+        facility,
+        plan,
+        downsample,
+        curves,
+        backend,
+        body,
+    } = *req;
     let mut lm = super::load_mission(mission)?;
     lm.set_body_flag(body)?;
     let fac = lm.facility(facility)?;

@@ -7,18 +7,22 @@
 //! - [`map`] — `map-at`, `map` (explore, seed, refine, slice, validate, write)
 //! - [`plan`] — `plan` (lamp pose and rail per leg)
 //! - [`demo`] — `demo` (the whole chain on the built-in Itokawa mission)
+//! - [`export`] — `dataset`, `robot`, `urdf`, `urdf-leg`, `view`, `relabel`, `clean` (the
+//!   exporters of a mapped folder); `snapshot` is [`snapshot`] here
 //! - [`tables`] — `table scales | downsampling | fractions`
 //! - [`kinematics`] — `kin fk | ik | jac`, `validate-kinematics`
 //! - [`leg_plots`] — the figures of a mapped leg
 //!
-//! One [`LegSetup`] per leg carries the resolved facility, the scale, the hemisphere, the
-//! evaluator and the leg's data through explore, refine, map, validate and export; one
+//! One [`LegSetup`] per leg ([`crate::leg`]: its compiled model, the resolved facility, the
+//! scale, the hemisphere, the evaluator, and the leg's data) goes through explore, refine, map,
+//! validate and export; one
 //! [`LegProducts`] per mapped piece carries what [`map`] writes and [`leg_plots`] draws (its
 //! [`LegCheck`] is the verdict reduced per sample). Units as in
 //! the crate: m, s, rad; the length scale dL is facility metres per mission metre.
 
 pub mod demo;
 pub mod explore;
+pub mod export;
 pub mod frontier;
 pub mod kinematics;
 pub mod leg_plots;
@@ -29,21 +33,24 @@ pub mod tables;
 
 pub use demo::demo;
 pub use explore::{explore_cmd, explore_one, explore_with, ExploreRequest};
+pub use export::{
+    clean_cmd, dataset_cmd, relabel_cmd, robot_cmd, urdf_cmd, urdf_leg_cmd, view_cmd, DatasetExport, DatasetRequest,
+    JobPolicy, RecordedRun, RobotExportSummary, RobotRequest, RosFlavour,
+};
 pub use frontier::frontier_cmd;
 pub use kinematics::{kin_fk, kin_ik, kin_jac, pose_from_args, singularity_map, validate_kinematics};
 pub use map::{
-    map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, write_leg_products, MapOptions,
-    MappedLeg,
+    map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, write_leg_products, MapAtRequest,
+    MapOptions, MapRequest, MappedLeg,
 };
 pub use mission::{export_body, legs, load_mission, mission_demo, mission_export, ExportBody, LoadedMission};
 pub use plan::{plan_cmd, plan_mission, write_plan};
 pub use tables::{table_downsampling, table_fractions, table_scales};
 
-use crate::constraints::Evaluator;
 use crate::facility::{Facility, FacilityError};
 use crate::io::IoError;
-use crate::mapping::{DiffScheme, LegData, MapSettings};
-use crate::mission::legs::{Hemisphere, Leg};
+use crate::mapping::DiffScheme;
+use crate::mission::legs::Leg;
 use crate::mission::{MissionError, Sample};
 use crate::plot::PlotError;
 use crate::products::{TrajectoryRow, TrajectorySample, WorstConstraint};
@@ -75,6 +82,18 @@ pub enum AppError {
     Snapshot(#[from] crate::snapshot::SnapshotError),
     #[error(transparent)]
     X(#[from] crate::mapping::XError),
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
+    #[error(transparent)]
+    Robot(#[from] crate::robot::ros::ExportAllError),
+    #[error(transparent)]
+    Urdf(#[from] crate::robot::urdf::UrdfError),
+    #[error(transparent)]
+    View(#[from] crate::view::ViewError),
+    #[error(transparent)]
+    Relabel(#[from] crate::relabel::RelabelError),
+    #[error(transparent)]
+    Clean(#[from] crate::clean::CleanError),
     #[error("{file}: no leg `{id}`; the legs are: {available}")]
     NoSuchLeg {
         file: PathBuf,
@@ -202,83 +221,24 @@ pub fn snapshot(dir: &Path, leg: &str, sample: usize, out: &Path) -> Result<Stri
     Ok(crate::snapshot::render(dir, leg, sample, out)?)
 }
 
-/// One leg's setup, built once and passed through explore, refine, map, validate and export:
-/// the facility with the leg's lamp pose and rail position applied, the length scale, the
-/// camera hemisphere, the constraint evaluator and the leg's x-independent data. The facility
-/// and the scale live only in the evaluator, so no two copies can disagree.
-#[derive(Debug, Clone)]
-pub struct LegSetup {
-    hemisphere: Hemisphere,
-    ev: Evaluator,
-    data: LegData,
-}
+pub use crate::leg::LegSetup;
 
-impl LegSetup {
-    /// The setup of a leg on `facility` (its setup already resolved) at length scale `scale`.
-    pub fn new(facility: &Facility, scale: f64, hemisphere: Hemisphere, samples: &[Sample]) -> Self {
-        Self {
-            hemisphere,
-            ev: Evaluator::new(facility, scale, hemisphere),
-            data: LegData::new(samples, facility, hemisphere),
-        }
-    }
-
-    /// The setup of `leg` (of `samples`): the plan's lamp pose and rail for it when a plan is
-    /// given, else `base` as it is.
-    pub fn of_leg(
-        base: &Facility,
-        plan: Option<&crate::plan::Plan>,
-        leg: &Leg,
-        samples: &[Sample],
-        scale: f64,
-    ) -> Result<Self, AppError> {
-        let fac = match plan {
-            Some(p) => p
-                .facility_for(base, &leg.id)
-                .ok_or_else(|| AppError::PlanMissingLeg(leg.id.clone()))?,
-            None => base.clone(),
-        };
-        Ok(Self::new(&fac, scale, leg.hemisphere, samples))
-    }
-
-    /// The same setup on a sub-range of the leg (a sliced piece).
-    pub fn piece(&self, samples: &[Sample]) -> Self {
-        Self {
-            hemisphere: self.hemisphere,
-            ev: self.ev.clone(),
-            data: self.piece_data(samples),
-        }
-    }
-
-    /// The leg data of a sub-range of the leg, on this setup.
-    pub fn piece_data(&self, samples: &[Sample]) -> LegData {
-        LegData::new(samples, self.facility(), self.hemisphere)
-    }
-
-    /// The resolved facility (lamp pose and rail applied).
-    pub fn facility(&self) -> &Facility {
-        &self.ev.fac
-    }
-    /// Length scale dL [facility m per mission m].
-    pub fn scale(&self) -> f64 {
-        self.ev.scale
-    }
-    pub fn hemisphere(&self) -> Hemisphere {
-        self.hemisphere
-    }
-    pub fn evaluator(&self) -> &Evaluator {
-        &self.ev
-    }
-    pub fn data(&self) -> &LegData {
-        &self.data
-    }
-    /// Mapping settings at this setup's scale.
-    pub fn settings(&self, scheme: DiffScheme) -> MapSettings {
-        MapSettings {
-            scale: self.scale(),
-            scheme,
-        }
-    }
+/// The setup of `leg` (of `samples`): the plan's lamp pose and rail for it when a plan is given,
+/// else `base` as it is.
+pub fn leg_setup(
+    base: &Facility,
+    plan: Option<&crate::plan::Plan>,
+    leg: &Leg,
+    samples: &[Sample],
+    scale: f64,
+) -> Result<LegSetup, AppError> {
+    let fac = match plan {
+        Some(p) => p
+            .facility_for(base, &leg.id)
+            .ok_or_else(|| AppError::PlanMissingLeg(leg.id.clone()))?,
+        None => base.clone(),
+    };
+    Ok(LegSetup::new(&fac, scale, leg.hemisphere, samples))
 }
 
 /// The verdict on a mapped leg, per sample and overall ([`crate::verdict`]).

@@ -7,6 +7,7 @@ use super::output::{out, outln};
 use super::typed::{self, Args, Command, Kin, Table};
 use anyhow::{Context, Result};
 use raffaello::app;
+use raffaello::app::{JobPolicy, RobotExportSummary, RosFlavour};
 use raffaello::io::OutputSet;
 use std::path::Path;
 
@@ -151,12 +152,7 @@ pub fn run(args: Args) -> Result<()> {
             dataset,
         } => {
             let (mut r, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::view::view_cmd(
-                    &map_dir,
-                    leg.as_deref(),
-                    dataset.as_deref(),
-                    o,
-                )?)
+                Ok(app::view_cmd(&map_dir, leg.as_deref(), dataset.as_deref(), o)?)
             })?;
             for v in &mut r {
                 v.page = set.final_path(&v.page);
@@ -202,13 +198,7 @@ pub fn run(args: Args) -> Result<()> {
                      or `--map DIR --leg ID` for a mapped leg's own setup."
                 );
             }
-            let mockup = scale.map(|scale| raffaello::robot::urdf::MockupPlacement {
-                scale,
-                hemisphere: hemisphere.unwrap_or(raffaello::roles::Hemisphere::North),
-            });
-            let (path, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::robot::urdf::write(&fac, mockup.as_ref(), o)?)
-            })?;
+            let (path, set) = in_output_set(&out, force, |o| Ok(app::urdf_cmd(&fac, scale, hemisphere, o)?))?;
             let path = set.final_path(&path);
             set.commit()?;
             outln!("wrote {}", path.display())?;
@@ -222,13 +212,12 @@ pub fn run(args: Args) -> Result<()> {
             out,
         } => {
             let (s, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::relabel::relabel_cmd(
-                    &map_dir,
-                    &joints,
-                    leg.as_deref(),
-                    dataset.as_deref(),
-                    o,
-                )?)
+                let run = app::RecordedRun {
+                    map_dir: &map_dir,
+                    joints: &joints,
+                    leg: leg.as_deref(),
+                };
+                Ok(app::relabel_cmd(run, dataset.as_deref(), o)?)
             })?;
             set.commit()?;
             print_json(&serde_json::to_value(&s)?)?;
@@ -243,14 +232,12 @@ pub fn run(args: Args) -> Result<()> {
             out,
         } => {
             let (s, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::clean::clean_cmd(
-                    &map_dir,
-                    &joints,
-                    leg.as_deref(),
-                    &photos,
-                    &dataset,
-                    o,
-                )?)
+                let run = app::RecordedRun {
+                    map_dir: &map_dir,
+                    joints: &joints,
+                    leg: leg.as_deref(),
+                };
+                Ok(app::clean_cmd(run, &photos, &dataset, o)?)
             })?;
             set.commit()?;
             if json {
@@ -291,9 +278,7 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         }
         Command::UrdfLeg { map_dir, leg, out } => {
-            let (names, set) = in_output_set(&out, force, |o| {
-                Ok(raffaello::robot::urdf::write_pieces(&map_dir, Some(&leg), o)?)
-            })?;
+            let (names, set) = in_output_set(&out, force, |o| Ok(app::urdf_leg_cmd(&map_dir, &leg, o)?))?;
             set.commit()?;
             for n in names {
                 outln!("wrote {}", out.join(n).display())?;
@@ -347,16 +332,16 @@ fn legs(
 /// says the verdict (last stdout line) and hints by it.
 fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
     let (mut r, set) = in_output_set(&a.out, force, |o| {
-        Ok(app::map_at(
-            &a.mission,
-            &a.leg,
-            a.x,
-            a.scale,
-            a.facility.as_deref(),
-            a.scheme,
-            a.body.as_ref(),
-            o,
-        )?)
+        let req = app::MapAtRequest {
+            mission: &a.mission,
+            leg: &a.leg,
+            x: a.x,
+            scale: a.scale,
+            facility: a.facility.as_deref(),
+            scheme: a.scheme,
+            body: a.body.as_ref(),
+        };
+        Ok(app::map_at(&req, o)?)
     })?;
     // The report names the final folder, not the staging one.
     let staged = r.folder.clone();
@@ -506,17 +491,17 @@ fn frontier(a: typed::Frontier, force: bool, json: bool) -> Result<()> {
 /// `map`: every leg (explore, seed, refine, slice, validate).
 fn map(a: typed::Map, force: bool, json: bool) -> Result<()> {
     let (text, set) = in_output_set(&a.out, force, |o| {
-        Ok(app::map_cmd(
-            &a.mission,
-            a.scale,
-            a.facility.as_deref(),
-            a.plan.as_deref(),
-            a.downsample,
-            a.curves,
-            a.backend,
-            a.body.as_ref(),
-            o,
-        )?)
+        let req = app::MapRequest {
+            mission: &a.mission,
+            scale: a.scale,
+            facility: a.facility.as_deref(),
+            plan: a.plan.as_deref(),
+            downsample: a.downsample,
+            curves: a.curves,
+            backend: a.backend,
+            body: a.body.as_ref(),
+        };
+        Ok(app::map_cmd(&req, o)?)
     })?;
     let text = set.final_text(&text);
     set.commit()?;
@@ -564,30 +549,16 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
         },
         ..Default::default()
     };
-    let policy = if a.allow_placeholder_pulses {
-        raffaello::robot::ros::JobPolicy::AllowPlaceholder
-    } else {
-        raffaello::robot::ros::JobPolicy::SkipPlaceholder
+    let req = app::DatasetRequest {
+        map_dir: &a.map_dir,
+        images: opts,
+        body: &body,
+        policy: job_policy(a.allow_placeholder_pulses),
     };
     // Frames, labels and jobs, then the robot trajectories and cells of the same pieces (a piece
     // the dataset skipped gets none), all in one output set: nothing is left half-written.
-    let ((s, r), set) = in_output_set(&a.out, force, |o| {
-        let s = raffaello::dataset::export_with(&a.map_dir, o, &opts)?;
-        let folders: Vec<String> = s.legs.iter().map(|l| l.folder.clone()).collect();
-        if folders.is_empty() {
-            return Ok((s, None));
-        }
-        let robot = o.join("robot");
-        let mut ro = raffaello::robot::ros::RobotOptions::new(a.every, policy);
-        ro.pieces = Some(folders.clone());
-        ro.body_assumed = Some(body.assumed);
-        ro.body_notice = body.notice.clone();
-        let r = raffaello::robot::ros::export_all_with(&a.map_dir, &robot, &ro)?;
-        for f in &folders {
-            raffaello::robot::urdf::write_pieces(&a.map_dir, Some(f), &robot)?;
-        }
-        Ok((s, Some(r)))
-    })?;
+    let (app::DatasetExport { images: s, robot: r }, set) =
+        in_output_set(&a.out, force, |o| Ok(app::dataset_cmd(&req, o)?))?;
     set.commit()?;
     if !s.missing_verdict.is_empty() {
         eprintln!(
@@ -669,9 +640,18 @@ fn dataset(a: typed::Dataset, force: bool, json: bool) -> Result<()> {
     Ok(())
 }
 
+/// The coordinated INFORM jobs' policy where the pulses are placeholders.
+fn job_policy(allow_placeholder_pulses: bool) -> JobPolicy {
+    if allow_placeholder_pulses {
+        JobPolicy::AllowPlaceholder
+    } else {
+        JobPolicy::SkipPlaceholder
+    }
+}
+
 /// A note per coordinated INFORM job refused for its pulses (the reason names the numbers and
 /// the ROS-side trigger).
-fn job_notes(r: &raffaello::robot::ros::RobotExportSummary) {
+fn job_notes(r: &RobotExportSummary) {
     for p in &r.pieces {
         if let Some(why) = p.job.as_ref().and_then(|j| j.refused.as_ref()) {
             eprintln!("note: leg {}: {why}", p.leg);
@@ -680,7 +660,7 @@ fn job_notes(r: &raffaello::robot::ros::RobotExportSummary) {
 }
 
 /// A warning where the export does not park at the facility's park pose, and the export's hint.
-fn park_note(r: &raffaello::robot::ros::RobotExportSummary) {
+fn park_note(r: &RobotExportSummary) {
     if let Some(h) = &r.hint {
         eprintln!("hint: {h}");
     }
@@ -707,7 +687,7 @@ fn park_note(r: &raffaello::robot::ros::RobotExportSummary) {
 }
 
 /// A note per run that is not runnable, with every reason.
-fn refused_notes(r: &raffaello::robot::ros::RobotExportSummary) {
+fn refused_notes(r: &RobotExportSummary) {
     for p in r.pieces.iter().filter(|p| !p.runnable) {
         eprintln!(
             "note: leg {} is NOT runnable ({}): {}",
@@ -730,30 +710,15 @@ fn robot(a: typed::Robot, force: bool, json: bool) -> Result<()> {
     if let Some(n) = &body.notice {
         eprintln!("warning: body assumed: {n}");
     }
-    let policy = if a.allow_placeholder_pulses {
-        raffaello::robot::ros::JobPolicy::AllowPlaceholder
-    } else {
-        raffaello::robot::ros::JobPolicy::SkipPlaceholder
-    };
-    let o = raffaello::robot::ros::RobotOptions {
+    let req = app::RobotRequest {
+        map_dir: &a.map_dir,
         every: a.every,
-        policy,
-        flavour: if a.ros1 {
-            raffaello::robot::ros::RosFlavour::Ros1
-        } else {
-            raffaello::robot::ros::RosFlavour::Ros2
-        },
+        policy: job_policy(a.allow_placeholder_pulses),
+        flavour: if a.ros1 { RosFlavour::Ros1 } else { RosFlavour::Ros2 },
         export_violating: a.export_violating,
-        pieces: None,
-        body_assumed: Some(body.assumed),
-        body_notice: body.notice.clone(),
+        body: &body,
     };
-    let ((r, urdfs), set) = in_output_set(&a.out, force, |out| {
-        let r = raffaello::robot::ros::export_all_with(&a.map_dir, out, &o)?;
-        // The cell of every piece's setup (lamp pose, rail, the mockup in its hemisphere's mount).
-        let urdfs = raffaello::robot::urdf::write_pieces(&a.map_dir, None, out)?;
-        Ok((r, urdfs))
-    })?;
+    let ((r, urdfs), set) = in_output_set(&a.out, force, |out| Ok(app::robot_cmd(&req, out)?))?;
     set.commit()?;
     if let Some(why) = &r.jobs_skipped {
         eprintln!("note: INFORM jobs (.JBI) not written: {why}");

@@ -6,6 +6,7 @@
 
 use super::{downsample_indices, fast, gpu, ExploreError, Grid, EXPLORE_CHUNK};
 use crate::constraints::{CellSummary, Evaluator};
+use crate::leg::LegModel;
 use crate::mapping::LegData;
 use crate::verdict::Reduction;
 
@@ -171,16 +172,21 @@ pub fn probe_batch() -> ProbeBatch {
         .expect("the demo mission has legs");
     let fac = crate::facility::Facility::default();
     let h = leg.hemisphere;
-    let ev = Evaluator::new(&fac, 1.0 / 2000.0, h);
-    let d = LegData::new(leg.samples(&m), &fac, h);
+    let model = LegModel::new(&fac, 1.0 / 2000.0, h);
+    let d = model.data(leg.samples(&m));
     let cells = Grid::new(16, 2, 4, 0.01).expect("probe grid").points();
     let samples = downsample_indices(d.len(), Some(32));
-    ProbeBatch { ev, d, cells, samples }
+    ProbeBatch {
+        model,
+        d,
+        cells,
+        samples,
+    }
 }
 
 /// A batch the probe times: cells over samples of one leg.
 pub struct ProbeBatch {
-    pub ev: Evaluator,
+    pub model: LegModel,
     pub d: LegData,
     pub cells: Vec<[f64; 3]>,
     pub samples: Vec<usize>,
@@ -198,7 +204,13 @@ pub struct ProbeResult {
 /// summaries of both.
 pub fn probe(cpu: &mut Engine, gpu: Option<&mut Engine>, batch: &ProbeBatch) -> Result<ProbeResult, ExploreError> {
     let t0 = std::time::Instant::now();
-    let ProbeBatch { ev, d, cells, samples } = batch;
+    let ProbeBatch {
+        model,
+        d,
+        cells,
+        samples,
+    } = batch;
+    let ev = model.evaluator();
     let work = (cells.len() * samples.len()) as f64;
     let time = |e: &mut Engine| -> Result<(f64, Vec<CellSummary>), ExploreError> {
         let mut out = e.evaluate(ev, d, cells, samples, &|_| {})?;

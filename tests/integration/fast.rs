@@ -509,7 +509,7 @@ fn lanes_decide_most_cells_themselves() {
         let grid = Grid::new(12, 1, 17, 0.0).unwrap();
         let cells = grid.points();
         let scene_of = |x: [f64; 3]| {
-            let lx = LegX::new(&ev.fac, x);
+            let lx = LegX::new(ev.facility(), x);
             let bs = free_rotations(d, &lx, &samples);
             scenes(ev, d, &lx, &bs, &samples)
         };
@@ -571,7 +571,7 @@ fn cells_the_lanes_cannot_decide_are_walked_by_the_reference() {
     let sc: Vec<_> = cells[..4]
         .iter()
         .map(|&x| {
-            let lx = LegX::new(&ev.fac, x);
+            let lx = LegX::new(ev.facility(), x);
             scenes(&ev, &d, &lx, &free_rotations(&d, &lx, &samples), &samples)
         })
         .collect();

@@ -56,8 +56,18 @@ fn separation_row_violated_for_every_setup_is_unmappable_at_this_scale() {
     // The suggested scale clears the row; 1 % below it does not.
     let lo = f.holds_on.first().expect("a scale where the separation holds")[0];
     assert!(lo > tiny);
-    assert!(worst(&fixed_rows(&fac, lo, leg.hemisphere, &data), 0) <= 0.0);
-    assert!(worst(&fixed_rows(&fac, lo / 1.01, leg.hemisphere, &data), 0) > 0.0);
+    assert!(
+        worst(
+            &fixed_rows(&raffaello::leg::LegModel::new(&fac, lo, leg.hemisphere), &data),
+            0
+        ) <= 0.0
+    );
+    assert!(
+        worst(
+            &fixed_rows(&raffaello::leg::LegModel::new(&fac, lo / 1.01, leg.hemisphere), &data),
+            0
+        ) > 0.0
+    );
     let lb = f.linear_bound.expect("closed form");
     println!("exact threshold {lo:.3e}, linear closed form {lb:.3e}");
     assert!((lb / lo - 1.0).abs() < 0.5, "the linear form is the same order");
@@ -211,7 +221,7 @@ fn fixed_rows_are_the_verdicts_rows() {
     // The fixed row is the verdict's row wherever robot 1 reaches its pose.
     let ev = Evaluator::new(&fac, scale, leg.hemisphere);
     let pe = evaluate(&ev, &data, p.legs[0].x, None, BranchChoice::Best);
-    let fixed = fixed_rows(&fac, scale, leg.hemisphere, &data);
+    let fixed = fixed_rows(&raffaello::leg::LegModel::new(&fac, scale, leg.hemisphere), &data);
     let mut compared = 0;
     for (i, &k) in pe.samples.iter().enumerate() {
         let out_of_reach = |f: &IkFailure| matches!(f, IkFailure::OutOfReach { .. });
@@ -239,7 +249,10 @@ fn fixed_rows_are_the_verdicts_rows() {
     // Invariant under the lamp pose: the default lamp gives the same rows.
     let f0 = Facility::default();
     let d0 = LegData::new(leg.samples(&lm.mission), &f0, leg.hemisphere);
-    for (a, b) in fixed_rows(&f0, scale, leg.hemisphere, &d0).iter().zip(&fixed) {
+    for (a, b) in fixed_rows(&raffaello::leg::LegModel::new(&f0, scale, leg.hemisphere), &d0)
+        .iter()
+        .zip(&fixed)
+    {
         assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-12);
     }
 }

@@ -166,7 +166,7 @@ fn leg_setup_is_built_once_and_consistent() {
     let mut fac = Facility::default();
     fac.rail.position = 0.5;
     let s = LegSetup::new(&fac, 1.0 / 669.0, leg.hemisphere, samples);
-    assert_eq!(s.facility(), &s.evaluator().fac);
+    assert_eq!(s.facility(), s.evaluator().facility());
     assert_eq!(s.scale(), s.evaluator().scale);
     assert_eq!(s.facility().rail.position, 0.5);
     assert_eq!(s.data().hemisphere, leg.hemisphere);
@@ -176,7 +176,7 @@ fn leg_setup_is_built_once_and_consistent() {
     assert_eq!(piece.facility(), s.facility());
     assert_eq!(piece.scale(), s.scale());
     // Without a plan the base facility is used as it is.
-    let t = LegSetup::of_leg(&fac, None, leg, samples, 1.0 / 2000.0).unwrap();
+    let t = raffaello::app::leg_setup(&fac, None, leg, samples, 1.0 / 2000.0).unwrap();
     assert_eq!(t.facility(), &fac);
     assert_eq!(t.scale(), 1.0 / 2000.0);
 }

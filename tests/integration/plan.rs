@@ -300,7 +300,7 @@ fn the_heatmap_of_a_planned_leg_shows_its_mapped_optimum_in_the_feasible_region(
         downsample: None,
         adaptive: None,
     };
-    let planned = LegSetup::of_leg(&fac, Some(&p), leg, samples, scale).unwrap();
+    let planned = raffaello::app::leg_setup(&fac, Some(&p), leg, samples, scale).unwrap();
     let marks = Marks {
         optima: vec![r.x],
         setup: setup_words(Some(&p), &leg.id, planned.facility()),
