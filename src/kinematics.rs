@@ -574,7 +574,7 @@ mod tests {
         assert!(sols.len() >= 4, "{} solutions", sols.len());
         let found = sols
             .iter()
-            .any(|s| s.joints.iter().zip(q.iter()).all(|(a, b)| (a - b).abs() < 1e-9));
+            .any(|s| s.joints.iter().zip(q.iter()).all(|(a, b)| (a - b).abs() < crate::tolerance::ANGLE_RAD));
         assert!(found, "{sols:#?}");
         for s in &sols {
             let (ep, er) = pose_err(&arm.fk(&s.joints), &arm.fk(&q));
@@ -589,7 +589,7 @@ mod tests {
         let f = arm.fk(&q);
         let br = arm.wrist_branches(&f, (q[0], q[1], q[2]), 0.25);
         assert!((br[0][0] - 0.25).abs() < 1e-12);
-        assert!((br[0][0] + br[0][2] - 0.4).abs() < 1e-9);
+        assert!((br[0][0] + br[0][2] - 0.4).abs() < crate::tolerance::ANGLE_RAD);
     }
 
     #[test]

@@ -42,6 +42,7 @@ pub mod rotation;
 pub mod scene;
 pub mod shape;
 pub mod snapshot;
+pub mod tolerance;
 pub mod validate;
 pub mod verdict;
 pub mod view;

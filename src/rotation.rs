@@ -34,7 +34,7 @@ pub enum AlignCase {
 /// Angle (rad) below which [`align`] uses the small-angle Taylor form.
 pub const ALIGN_SMALL_ANGLE: f64 = 1e-6;
 /// Distance from pi (rad) within which [`align`] treats the vectors as anti-parallel.
-pub const ALIGN_ANTIPARALLEL: f64 = 1e-9;
+pub const ALIGN_ANTIPARALLEL: f64 = crate::tolerance::ANGLE_RAD;
 
 /// Smallest rotation `A` with `A a = b` for unit vectors `a`, `b`: nalgebra's axis-angle
 /// rotation about `a x b` by `atan2(|a x b|, a . b)` (not `rotation_between`, whose `acos`
@@ -195,7 +195,7 @@ mod tests {
         let k = Vector3::new(0.2, -0.5, 0.8).normalize();
         for &b in &[1e-9, 1e-4, 0.3, 2.0, 3.1, std::f64::consts::PI - 1e-7] {
             let w = log(&rodrigues(&k, b));
-            assert!((w - k * b).norm() < 1e-9 * (1.0 + b), "angle {b}: {w:?}");
+            assert!((w - k * b).norm() < crate::tolerance::ANGLE_RAD * (1.0 + b), "angle {b}: {w:?}");
         }
     }
 }

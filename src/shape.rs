@@ -275,7 +275,7 @@ impl Shape {
     /// Whether the shape blocks the segment from `o` along unit `d` up to distance `dist`
     /// (endpoints excluded by a relative tolerance).
     pub fn blocks(&self, o: &Vector3<f64>, d: &Vector3<f64>, dist: f64) -> bool {
-        let eps = 1e-9 * dist.max(1.0);
+        let eps = crate::tolerance::RELATIVE * dist.max(1.0);
         match self {
             Shape::Ellipsoid(a) => match ray_ellipsoid(o, d, &Vector3::from(*a)) {
                 Some((t0, t1)) => t1 > eps && t0 < dist - eps,

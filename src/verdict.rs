@@ -798,7 +798,7 @@ pub fn reduce_scenes(
 /// Rows a violation of which the pre-check of [`classify_scenes`] trusts: a finite value above
 /// this [m, rad] at principal joint angles is a violation on the path too (the two differ only
 /// by the rounding of `sin`/`cos` of `q` against `q + 2 pi k`).
-pub const PRECHECK_TOLERANCE: f64 = 1e-9;
+pub const PRECHECK_TOLERANCE: f64 = crate::tolerance::ROW;
 
 /// Samples the pre-check of [`classify_scenes`] tries besides the neighbour's violated sample
 /// (evenly spaced, both ends).

@@ -208,7 +208,7 @@ pub fn probe(cpu: &mut Engine, gpu: Option<&mut Engine>, batch: &ProbeBatch) -> 
             out = e.evaluate(ev, d, cells, samples, &|_| {})?;
             best = best.min(t.elapsed().as_secs_f64());
         }
-        Ok((work / best.max(1e-9), out))
+        Ok((work / best.max(crate::tolerance::TIME_S), out))
     };
     let (cpu_per_s, cpu_out) = time(cpu)?;
     let (mut gpu_per_s, mut gpu_out, mut gpu_adapter, mut gpu_error) = (None, None, None, None);

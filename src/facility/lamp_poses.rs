@@ -14,6 +14,7 @@
 
 use super::{v3, Facility, FacilityError};
 use crate::roles::Robot;
+use crate::tolerance::GRID;
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -183,7 +184,7 @@ impl Facility {
                         format!("needs [first, last, step] with first <= last and step > 0, got {r:?}"),
                     ));
                 }
-                let n = ((b - a) / step + 1e-9).floor() as usize;
+                let n = ((b - a) / step + GRID).floor() as usize;
                 if n > 10_000 {
                     return Err(bad(
                         format!("lamp_poses.family.{field}"),
@@ -256,9 +257,9 @@ impl Facility {
             return Vec::new();
         }
         let fine = |r: [f64; 3]| r[2] / f64::from(div);
-        let within = |v: f64, r: [f64; 3]| v >= r[0] - 1e-9 && v <= r[1] + 1e-9;
+        let within = |v: f64, r: [f64; 3]| v >= r[0] - GRID && v <= r[1] + GRID;
         let [a0, a1, astep] = f.azimuth_deg;
-        let full_circle = a1 + astep >= a0 + 360.0 - 1e-9;
+        let full_circle = a1 + astep >= a0 + 360.0 - GRID;
         let mut out = Vec::new();
         for i in -1i32..=1 {
             for j in -1i32..=1 {
@@ -307,7 +308,7 @@ impl Facility {
 fn aimed(name: String, position: [f64; 3], aim: [f64; 3], family: Option<[f64; 3]>) -> Option<LampPose> {
     let d = v3(position) - v3(aim);
     let n = d.norm();
-    (n.is_finite() && n > 1e-9 * (1.0 + v3(position).norm())).then(|| LampPose {
+    (n.is_finite() && n > crate::tolerance::RELATIVE * (1.0 + v3(position).norm())).then(|| LampPose {
         name,
         position,
         axis: (d / n).into(),

@@ -121,14 +121,14 @@ impl TargetBody {
         f
     }
 
-    /// Whether the facility's `[mockup]` is this body (name, semi-axes to 1e-9 relative, shape).
+    /// Whether the facility's `[mockup]` is this body (name, semi-axes to [`crate::tolerance::RELATIVE`], shape).
     pub fn matches(&self, m: &crate::facility::Mockup) -> bool {
         m.body == self.name
             && self
                 .semi_axes
                 .iter()
                 .zip(&m.semi_axes)
-                .all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()))
+                .all(|(a, b)| (a - b).abs() <= crate::tolerance::RELATIVE * a.abs().max(b.abs()))
             && m.shape_model == self.shape_model
     }
 }

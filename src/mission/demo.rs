@@ -327,7 +327,7 @@ pub fn demo(body: Body) -> DemoMission {
 /// equals `demo(b)` bit for bit.
 pub fn demo_sampled(body: Body, sample_dt: f64) -> Option<DemoMission> {
     let steps = (sample_dt / RK4_STEP).round();
-    if steps.is_nan() || steps < 1.0 || (steps * RK4_STEP - sample_dt).abs() > 1e-9 {
+    if steps.is_nan() || steps < 1.0 || (steps * RK4_STEP - sample_dt).abs() > crate::tolerance::TIME_S {
         return None;
     }
     let steps = steps as usize;

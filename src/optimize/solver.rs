@@ -20,6 +20,12 @@ use super::fd::Stencil;
 use super::qp::{QpData, QpMode, QpOutcome, QpSolution};
 use super::{Evaluation, FdScheme, HessianStart, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
 
+/// Constraint generation (`WorkingSet::solve`): a candidate row whose linearisation the QP step
+/// violates by more than this times `max(|g_i|, 1)` joins the working set, and the QP is solved
+/// again. Local to the solver, like the defaults of [`SqpSettings`]: the generic SQP takes no
+/// tolerance from the rest of the crate (`crate::tolerance`).
+const WORKING_SET_TOL: f64 = 1e-9;
+
 /// Powell-damped BFGS update of `b` with step `s` and gradient difference `y`.
 /// Returns `false` (and leaves `b` unchanged) if the update is numerically meaningless.
 pub(crate) fn damped_bfgs(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>, theta_min: f64) -> bool {
@@ -134,7 +140,7 @@ impl WorkingSet {
                 }
                 let row = &jac_all[i * n..(i + 1) * n];
                 let v = g[i] + row.iter().zip(&sol.d).map(|(a, d)| a * d).sum::<f64>();
-                if v > 1e-9 * g[i].abs().max(1.0) {
+                if v > WORKING_SET_TOL * g[i].abs().max(1.0) {
                     self.push(i, n, jac_all, g);
                     added = true;
                 }

@@ -223,7 +223,7 @@ fn qp_plain_elastic_and_infeasible() {
         du: &du,
         dl: &dl,
     };
-    match qp.solve(QpMode::Plain, 200, 1e-9) {
+    match qp.solve(QpMode::Plain, 200, defaults::QP_TOL) {
         QpOutcome::Solved(s) => {
             assert!(dist(&s.d, &[0.25, 0.25]) < 1e-7, "{:?}", s.d);
             assert!((s.lambda[0] - 0.75).abs() < 1e-6, "{:?}", s.lambda);
@@ -240,14 +240,14 @@ fn qp_plain_elastic_and_infeasible() {
         du: &du,
         dl: &dl,
     };
-    assert!(matches!(qp.solve(QpMode::Plain, 200, 1e-9), QpOutcome::Infeasible));
+    assert!(matches!(qp.solve(QpMode::Plain, 200, defaults::QP_TOL), QpOutcome::Infeasible));
     match qp.solve(
         QpMode::Elastic {
             cost_weight: 0.0,
             rho: 1.0,
         },
         200,
-        1e-9,
+        defaults::QP_TOL,
     ) {
         QpOutcome::Solved(s) => assert!((qp.linear_violation(&s.d) - 6.0).abs() < 1e-6),
         _ => panic!("feasibility LP should solve"),
@@ -361,17 +361,17 @@ fn a_tiny_trust_box_still_solves() {
             dl: &dl,
         };
         for (w, rho) in [(0.0, 1.0), (1.0, 1e8)] {
-            match data.solve(QpMode::Elastic { cost_weight: w, rho }, 200, 1e-9) {
+            match data.solve(QpMode::Elastic { cost_weight: w, rho }, 200, defaults::QP_TOL) {
                 QpOutcome::Solved(sol) => {
                     // Inside the box, and the violation as low as the box allows (to the
                     // solver's tolerance on the objective, whose constant part is 0.5).
                     assert!(
-                        sol.d.iter().all(|v| v.abs() <= h * (1.0 + 1e-9)),
+                        sol.d.iter().all(|v| v.abs() <= h * (1.0 + defaults::QP_TOL)),
                         "h = {h}: d = {:?}",
                         sol.d
                     );
                     let v = data.linear_violation(&sol.d);
-                    assert!(v <= 0.5 - 2.0 * h + 1e-9, "h = {h}, w = {w}: violation {v}");
+                    assert!(v <= 0.5 - 2.0 * h + defaults::QP_TOL, "h = {h}, w = {w}: violation {v}");
                 }
                 QpOutcome::Infeasible => panic!("h = {h}, w = {w}: reported infeasible"),
                 QpOutcome::Failed(m) => panic!("h = {h}, w = {w}: {m}"),

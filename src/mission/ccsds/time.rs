@@ -371,7 +371,7 @@ mod tests {
         let b = parse_epoch("2025-03-01T07:00:00", TimeSystem::Tcb).unwrap();
         let in_tcb = seconds_in(b, a, TimeScale::TCB);
         let in_tdb = seconds_in(b, a, TimeScale::TDB);
-        assert!((in_tcb - 25200.0).abs() < 1e-9, "{in_tcb}");
+        assert!((in_tcb - 25200.0).abs() < crate::tolerance::TIME_S, "{in_tcb}");
         assert!(
             (in_tcb - in_tdb - 25200.0 * 1.550519768e-8).abs() < 2e-6,
             "{}",
