@@ -41,6 +41,30 @@ use serde::{Deserialize, Serialize};
 /// Largest number of coefficients per curve.
 pub const K_MAX: usize = 8;
 
+/// A bad curve setting: a `--curve-dofs` list, a coefficient count, or the curves a file holds
+/// (the caller names the flag or the file).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CurveError {
+    /// A word of a DOF list that names no DOF.
+    #[error("unknown DOF `{word}` (expected rotation, distance, rail or all)")]
+    UnknownDof { word: String },
+    /// A DOF list naming none.
+    #[error("no DOF named (expected rotation, distance, rail or all)")]
+    NoDof,
+    /// Coefficients per curve outside `1..=K_MAX`.
+    #[error("{k} coefficients per curve: expected 1 to {K_MAX}")]
+    Coefficients { k: usize },
+    /// A duration that is not a positive number of seconds.
+    #[error("curves.duration = {duration}: expected a positive number of seconds")]
+    Duration { duration: f64 },
+    /// More than `K_MAX` coefficients for one DOF.
+    #[error("curves.{dof}: {count} coefficients, at most {K_MAX}")]
+    TooMany { dof: &'static str, count: usize },
+    /// A coefficient that is not finite.
+    #[error("curves.{dof}: coefficient {value} is not a finite number")]
+    NotFinite { dof: &'static str, value: f64 },
+}
+
 /// Which free DOFs follow a curve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct CurveDofs {
@@ -57,7 +81,7 @@ impl CurveDofs {
     };
 
     /// Parse a comma-separated list of `rotation`, `distance`, `rail` (or `all`).
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, CurveError> {
         let mut d = CurveDofs {
             rotation: false,
             distance: false,
@@ -70,14 +94,14 @@ impl CurveDofs {
                 "distance" | "d" => d.distance = true,
                 "rail" => d.rail = true,
                 other => {
-                    return Err(format!(
-                        "unknown DOF `{other}` (expected rotation, distance, rail or all)"
-                    ))
+                    return Err(CurveError::UnknownDof {
+                        word: other.to_string(),
+                    })
                 }
             }
         }
         if !(d.rotation || d.distance || d.rail) {
-            return Err("no DOF named (expected rotation, distance, rail or all)".into());
+            return Err(CurveError::NoDof);
         }
         Ok(d)
     }
@@ -107,9 +131,9 @@ pub struct CurveSpec {
 }
 
 impl CurveSpec {
-    pub fn new(k: usize, dofs: CurveDofs) -> Result<Self, String> {
+    pub fn new(k: usize, dofs: CurveDofs) -> Result<Self, CurveError> {
         if k == 0 || k > K_MAX {
-            return Err(format!("{k} coefficients per curve: expected 1 to {K_MAX}"));
+            return Err(CurveError::Coefficients { k });
         }
         Ok(Self { k, dofs })
     }
@@ -190,23 +214,22 @@ impl Curves {
     }
 
     /// Check what a file may hold: a positive duration, at most [`K_MAX`] finite coefficients.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), CurveError> {
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(format!(
-                "curves.duration = {}: expected a positive number of seconds",
-                self.duration
-            ));
+            return Err(CurveError::Duration {
+                duration: self.duration,
+            });
         }
-        for (name, c) in [
+        for (dof, c) in [
             ("rotation", &self.rotation),
             ("distance", &self.distance),
             ("rail", &self.rail),
         ] {
             if c.len() > K_MAX {
-                return Err(format!("curves.{name}: {} coefficients, at most {K_MAX}", c.len()));
+                return Err(CurveError::TooMany { dof, count: c.len() });
             }
-            if let Some(v) = c.iter().find(|v| !v.is_finite()) {
-                return Err(format!("curves.{name}: coefficient {v} is not a finite number"));
+            if let Some(&value) = c.iter().find(|v| !v.is_finite()) {
+                return Err(CurveError::NotFinite { dof, value });
             }
         }
         Ok(())
@@ -480,7 +503,18 @@ mod tests {
         let d = CurveDofs::parse("rotation,rail").unwrap();
         assert!(d.rotation && d.rail && !d.distance);
         assert_eq!(d.label(), "rotation,rail");
-        assert!(CurveDofs::parse("tilt").unwrap_err().contains("tilt"));
+        assert_eq!(
+            CurveDofs::parse("tilt").unwrap_err().to_string(),
+            "unknown DOF `tilt` (expected rotation, distance, rail or all)"
+        );
+        assert_eq!(
+            CurveDofs::parse(" , ").unwrap_err().to_string(),
+            "no DOF named (expected rotation, distance, rail or all)"
+        );
+        assert_eq!(
+            CurveSpec::new(9, d).unwrap_err().to_string(),
+            "9 coefficients per curve: expected 1 to 8"
+        );
         assert!(CurveSpec::new(0, d).is_err() && CurveSpec::new(K_MAX + 1, d).is_err());
         let spec = CurveSpec::new(3, d).unwrap();
         assert_eq!(spec.len(), 6);
@@ -496,9 +530,20 @@ mod tests {
             duration: 0.0,
             ..Curves::default()
         };
-        assert!(c.check().unwrap_err().contains("curves.duration"));
+        assert_eq!(
+            c.check().unwrap_err().to_string(),
+            "curves.duration = 0: expected a positive number of seconds"
+        );
         c.duration = 5.0;
         c.distance = vec![f64::NAN];
-        assert!(c.check().unwrap_err().contains("curves.distance"));
+        assert_eq!(
+            c.check().unwrap_err().to_string(),
+            "curves.distance: coefficient NaN is not a finite number"
+        );
+        c.distance = vec![0.0; K_MAX + 1];
+        assert_eq!(
+            c.check().unwrap_err().to_string(),
+            "curves.distance: 9 coefficients, at most 8"
+        );
     }
 }

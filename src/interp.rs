@@ -225,8 +225,14 @@ mod tests {
             sa = sa.max(e[2].abs());
             sj = sj.max(e[3].abs());
         }
-        assert!(pa >= sa && pa - sa < crate::tolerance::RELATIVE * pa.max(1.0), "acc {pa} vs scan {sa}");
-        assert!(pj >= sj && pj - sj < crate::tolerance::RELATIVE * pj.max(1.0), "jerk {pj} vs scan {sj}");
+        assert!(
+            pa >= sa && pa - sa < crate::tolerance::RELATIVE * pa.max(1.0),
+            "acc {pa} vs scan {sa}"
+        );
+        assert!(
+            pj >= sj && pj - sj < crate::tolerance::RELATIVE * pj.max(1.0),
+            "jerk {pj} vs scan {sj}"
+        );
         // And what Poly::peaks finds (acceleration and jerk exact there too).
         let [_, a2, j2] = p.peaks();
         assert!((a2 - pa).abs() < 1e-12 && (j2 - pj).abs() < 1e-12);

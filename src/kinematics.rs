@@ -572,9 +572,12 @@ mod tests {
         let q = [0.3, 0.2, -0.4, 1.0, -0.7, 2.5];
         let sols = arm.ik_all(&arm.fk(&q));
         assert!(sols.len() >= 4, "{} solutions", sols.len());
-        let found = sols
-            .iter()
-            .any(|s| s.joints.iter().zip(q.iter()).all(|(a, b)| (a - b).abs() < crate::tolerance::ANGLE_RAD));
+        let found = sols.iter().any(|s| {
+            s.joints
+                .iter()
+                .zip(q.iter())
+                .all(|(a, b)| (a - b).abs() < crate::tolerance::ANGLE_RAD)
+        });
         assert!(found, "{sols:#?}");
         for s in &sols {
             let (ep, er) = pose_err(&arm.fk(&s.joints), &arm.fk(&q));

@@ -195,7 +195,10 @@ mod tests {
         let k = Vector3::new(0.2, -0.5, 0.8).normalize();
         for &b in &[1e-9, 1e-4, 0.3, 2.0, 3.1, std::f64::consts::PI - 1e-7] {
             let w = log(&rodrigues(&k, b));
-            assert!((w - k * b).norm() < crate::tolerance::ANGLE_RAD * (1.0 + b), "angle {b}: {w:?}");
+            assert!(
+                (w - k * b).norm() < crate::tolerance::ANGLE_RAD * (1.0 + b),
+                "angle {b}: {w:?}"
+            );
         }
     }
 }

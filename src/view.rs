@@ -58,14 +58,31 @@ pub enum ViewError {
     #[error("{}: {message}", path.display())]
     Invalid { path: PathBuf, message: String },
     #[error("vendored three.js: {0}")]
-    Vendor(String),
+    Vendor(ThreeError),
+}
+
+/// Why the vendored three.js module cannot be made a classic script ([`three_as_global`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ThreeError {
+    #[error("no `export{{` in the module")]
+    NoExport,
+    #[error("unterminated export list")]
+    Unterminated,
+    /// An export item that is not `local` or `local as exported` of identifier characters.
+    #[error("unexpected export item `{item}`")]
+    Item { item: String },
+    /// Fewer than 100 exports (not the three.js build).
+    #[error("only {count} exports found")]
+    TooFew { count: usize },
+    #[error("the module imports other modules")]
+    Imports,
 }
 
 /// Turn the minified three.js ES module into a classic script defining `window.THREE`: the final
 /// `export{a as B, …};` becomes the returned object of an IIFE (strict mode, like a module).
-pub fn three_as_global(module: &str) -> Result<String, String> {
-    let start = module.rfind("export{").ok_or("no `export{` in the module")?;
-    let end = module[start..].find('}').ok_or("unterminated export list")? + start;
+pub fn three_as_global(module: &str) -> Result<String, ThreeError> {
+    let start = module.rfind("export{").ok_or(ThreeError::NoExport)?;
+    let end = module[start..].find('}').ok_or(ThreeError::Unterminated)? + start;
     let mut fields = Vec::new();
     for item in module[start + "export{".len()..end].split(',') {
         let item = item.trim();
@@ -81,16 +98,16 @@ pub fn three_as_global(module: &str) -> Result<String, String> {
             .chain(exported.chars())
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '$')
         {
-            return Err(format!("unexpected export item `{item}`"));
+            return Err(ThreeError::Item { item: item.to_string() });
         }
         fields.push(format!("{exported}:{local}"));
     }
     if fields.len() < 100 {
-        return Err(format!("only {} exports found", fields.len()));
+        return Err(ThreeError::TooFew { count: fields.len() });
     }
     let rest = module[end + 1..].trim_start_matches(';');
     if module[..start].contains("import ") && module[..start].contains(" from\"") {
-        return Err("the module imports other modules".into());
+        return Err(ThreeError::Imports);
     }
     Ok(format!(
         "window.THREE=(function(){{\"use strict\";\n{}\nreturn {{{}}};}})();{}",
@@ -637,6 +654,10 @@ mod tests {
         assert!(s.contains("WebGLRenderer:") && s.contains("MeshLambertMaterial:"));
         assert!(!s.contains("export{"));
         let m = "const a=1;function b(){}export{a as A,b};";
-        assert!(three_as_global(m).is_err(), "too few exports is refused");
+        assert_eq!(three_as_global(m).unwrap_err().to_string(), "only 2 exports found");
+        assert_eq!(
+            three_as_global("x").unwrap_err().to_string(),
+            "no `export{` in the module"
+        );
     }
 }

@@ -33,7 +33,7 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::body::TargetBody;
+use super::body::{BodyError, TargetBody};
 use super::{check_count, check_times, read_text, stem_name, unit_quat, unit_sun};
 use super::{Mission, MissionError, Sample};
 
@@ -67,12 +67,7 @@ pub fn parse(text: &str, path: &Path, name: &str) -> Result<Mission, MissionErro
             for (key, slot) in [("body:", &mut body_line), ("shape:", &mut shape_line)] {
                 if let Some(v) = c.strip_prefix(key) {
                     if slot.is_some() {
-                        return Err(body_err(
-                            path,
-                            line,
-                            &key[..key.len() - 1],
-                            format!("a second `# {key}` line"),
-                        ));
+                        return Err(body_err(path, line, &key[..key.len() - 1], BodyError::Repeated { key }));
                     }
                     *slot = Some((line, v.trim().to_string()));
                 }
@@ -129,7 +124,7 @@ pub fn sample_lines(text: &str) -> Vec<usize> {
 /// A `# key: value` line: its number and value.
 type Tagged = Option<(usize, String)>;
 
-fn body_err(path: &Path, line: usize, field: &str, message: String) -> MissionError {
+fn body_err(path: &Path, line: usize, field: &str, message: BodyError) -> MissionError {
     MissionError::Body {
         path: path.to_path_buf(),
         line,
@@ -148,12 +143,7 @@ fn target_body(body: Tagged, shape: Tagged, path: &Path) -> Result<Option<Target
     };
     if let Some((line, v)) = &shape {
         if !v.to_ascii_lowercase().ends_with(".obj") {
-            return Err(body_err(
-                path,
-                *line,
-                "shape",
-                format!("`{v}`: expected an OBJ file path"),
-            ));
+            return Err(body_err(path, *line, "shape", BodyError::NotObj { value: v.clone() }));
         }
         let s = TargetBody::of_obj(&base.join(v)).map_err(|e| body_err(path, *line, "shape", e))?;
         b = Some(match b {

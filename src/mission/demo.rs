@@ -31,10 +31,9 @@
 //!
 //! Deterministic: no random numbers; the same build gives the same mission bit for bit.
 
-use std::f64::consts::PI;
-
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
+use super::body::TargetBody;
 use super::legs::{pole_z, Hemisphere};
 use super::{Mission, Sample};
 use crate::rotation::matrix_to_quat;
@@ -43,14 +42,6 @@ use crate::rotation::matrix_to_quat;
 pub const SAMPLE_DT: f64 = 60.0;
 /// RK4 integration step [s].
 pub const RK4_STEP: f64 = 10.0;
-/// Mean anomaly of the body's heliocentric orbit at t = 0 [deg] (a fixed, arbitrary choice).
-pub const MEAN_ANOMALY_EPOCH_DEG: f64 = 45.0;
-/// Obliquity of the ecliptic (J2000) [deg].
-pub const OBLIQUITY_DEG: f64 = 23.43928;
-/// Sun gravitational parameter [m^3/s^2].
-pub const GM_SUN: f64 = 1.327_124_400_18e20;
-/// Astronomical unit [m].
-pub const AU: f64 = 1.495_978_707e11;
 
 /// Arc end points in the pole frame: (longitude from the Sun's longitude [deg], latitude [deg],
 /// radius [m], duration of the arc ending there in 60 s samples). The first row is the start point (its sample
@@ -66,148 +57,9 @@ pub const WAYPOINTS: [(f64, f64, f64, usize); 8] = [
     (30.0, -10.0, 2150.0, 420),
 ];
 
-/// Target body of the demo.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Body {
-    Itokawa,
-    Bennu,
-}
-
-/// Heliocentric Kepler elements (ecliptic J2000; angles in rad, `a` in m).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kepler {
-    pub a: f64,
-    pub e: f64,
-    pub i: f64,
-    pub raan: f64,
-    pub argp: f64,
-    /// Mean anomaly at t = 0.
-    pub m0: f64,
-}
-
-impl Body {
-    /// Lower-case name (`"itokawa"`, `"bennu"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Body::Itokawa => "itokawa",
-            Body::Bennu => "bennu",
-        }
-    }
-
-    /// Gravitational parameter [m^3/s^2].
-    pub fn gm(self) -> f64 {
-        match self {
-            Body::Itokawa => 2.34,
-            Body::Bennu => 4.892,
-        }
-    }
-
-    /// Triaxial-ellipsoid semi-axes [m].
-    pub fn semi_axes(self) -> [f64; 3] {
-        match self {
-            Body::Itokawa => [267.0, 147.0, 104.0],
-            Body::Bennu => [282.5, 267.5, 254.0],
-        }
-    }
-
-    /// Rotation period [s].
-    pub fn period(self) -> f64 {
-        3600.0
-            * match self {
-                Body::Itokawa => 12.132,
-                Body::Bennu => 4.296,
-            }
-    }
-
-    /// Pole right ascension and declination (ICRF) [rad].
-    pub fn pole_ra_dec(self) -> (f64, f64) {
-        let (ra, dec): (f64, f64) = match self {
-            Body::Itokawa => (90.53, -66.30),
-            Body::Bennu => (85.65, -60.17),
-        };
-        (ra.to_radians(), dec.to_radians())
-    }
-
-    /// Unit spin axis (target z) in N.
-    pub fn pole(self) -> Vector3<f64> {
-        let (ra, dec) = self.pole_ra_dec();
-        Vector3::new(dec.cos() * ra.cos(), dec.cos() * ra.sin(), dec.sin())
-    }
-
-    /// Heliocentric orbit.
-    pub fn orbit(self) -> Kepler {
-        let (a, e, i, raan, argp): (f64, f64, f64, f64, f64) = match self {
-            Body::Itokawa => (1.3241, 0.2801, 1.6214, 69.081, 162.82),
-            Body::Bennu => (1.126, 0.2037, 6.035, 2.061, 66.22),
-        };
-        Kepler {
-            a: a * AU,
-            e,
-            i: i.to_radians(),
-            raan: raan.to_radians(),
-            argp: argp.to_radians(),
-            m0: MEAN_ANOMALY_EPOCH_DEG.to_radians(),
-        }
-    }
-
-    /// `C_NP`: the pole frame P (= T at rotation angle 0) in N.
-    pub fn q_np(self) -> UnitQuaternion<f64> {
-        let (ra, dec) = self.pole_ra_dec();
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), PI / 2.0 + ra)
-            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI / 2.0 - dec)
-    }
-
-    /// Target attitude `C_NT(t)`.
-    pub fn q_nt(self, t: f64) -> UnitQuaternion<f64> {
-        let w = 2.0 * PI * t / self.period();
-        self.q_np() * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), w)
-    }
-
-    /// Unit vector from the body towards the Sun in N at time `t` [s].
-    pub fn sun_dir(self, t: f64) -> Vector3<f64> {
-        let k = self.orbit();
-        let n = (GM_SUN / k.a.powi(3)).sqrt();
-        let m = k.m0 + n * t;
-        // Kepler's equation by Newton iteration.
-        let mut ea = if k.e < 0.8 { m } else { PI };
-        for _ in 0..50 {
-            let f = ea - k.e * ea.sin() - m;
-            let step = f / (1.0 - k.e * ea.cos());
-            ea -= step;
-            if step.abs() < 1e-15 {
-                break;
-            }
-        }
-        let pf = Vector3::new(k.a * (ea.cos() - k.e), k.a * (1.0 - k.e * k.e).sqrt() * ea.sin(), 0.0);
-        let ecl = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k.raan)
-            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), k.i)
-            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k.argp);
-        let eq = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), OBLIQUITY_DEG.to_radians());
-        -(eq * ecl * pf).normalize()
-    }
-}
-
-impl std::fmt::Display for Body {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Error of [`Body::from_str`](std::str::FromStr).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown demo body `{0}` (expected `itokawa` or `bennu`)")]
-pub struct UnknownBody(pub String);
-
-impl std::str::FromStr for Body {
-    type Err = UnknownBody;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "itokawa" => Ok(Body::Itokawa),
-            "bennu" => Ok(Body::Bennu),
-            _ => Err(UnknownBody(s.to_string())),
-        }
-    }
-}
+// The built-in bodies live in `super::body` (the demo uses them; `body` needs nothing of the
+// demo); re-exported here, where the demo's callers name them.
+pub use super::body::{Body, Kepler, UnknownBody, AU, GM_SUN, MEAN_ANOMALY_EPOCH_DEG, OBLIQUITY_DEG};
 
 /// Something the generator did on purpose, for checking the segmentation.
 #[derive(Debug, Clone, PartialEq)]
@@ -419,7 +271,7 @@ fn build(body: Body, steps_per_sample: usize) -> DemoMission {
     DemoMission {
         mission: {
             let mut m = Mission::new(format!("demo-{}", body.name()), samples);
-            m.body = Some(super::body::TargetBody::builtin(body));
+            m.body = Some(TargetBody::builtin(body));
             m
         },
         events,
@@ -429,14 +281,6 @@ fn build(body: Body, steps_per_sample: usize) -> DemoMission {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn body_names_round_trip() {
-        for b in [Body::Itokawa, Body::Bennu] {
-            assert_eq!(b.to_string().parse::<Body>(), Ok(b));
-        }
-        assert!("ceres".parse::<Body>().is_err());
-    }
 
     #[test]
     fn pole_and_sun_are_unit_and_camera_looks_at_target() {

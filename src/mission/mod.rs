@@ -211,7 +211,7 @@ pub enum MissionError {
         path: PathBuf,
         line: usize,
         field: String,
-        message: String,
+        message: body::BodyError,
     },
     /// A bad CCSDS manifest.
     #[error("{}: manifest: {message}", path.display())]

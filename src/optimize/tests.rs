@@ -240,7 +240,10 @@ fn qp_plain_elastic_and_infeasible() {
         du: &du,
         dl: &dl,
     };
-    assert!(matches!(qp.solve(QpMode::Plain, 200, defaults::QP_TOL), QpOutcome::Infeasible));
+    assert!(matches!(
+        qp.solve(QpMode::Plain, 200, defaults::QP_TOL),
+        QpOutcome::Infeasible
+    ));
     match qp.solve(
         QpMode::Elastic {
             cost_weight: 0.0,

@@ -139,7 +139,22 @@ fn spin_state(kind: SpinKind, x: &[f64]) -> Result<(UnitQuaternion<f64>, Spin), 
     ))
 }
 
-fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
+/// Why an `ATTITUDE_TYPE` value is refused (the caller names the file, line and field).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+enum AttTypeError {
+    /// Not an ADM attitude type (the value as written).
+    #[error("`{value}` is not an ADM attitude type")]
+    Unknown { value: String },
+    /// A type of another ADM version; `alt` names the type this version has, if any.
+    #[error("{name} is not an attitude type of ADM version {version}.0{alt}")]
+    Version {
+        name: &'static str,
+        version: u8,
+        alt: &'static str,
+    },
+}
+
+fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), AttTypeError> {
     let u = value.trim().to_ascii_uppercase();
     let (t, name, from, to) = match u.as_str() {
         "QUATERNION" => (AttType::Quaternion { extra: 0 }, "QUATERNION", 1, 9),
@@ -153,7 +168,11 @@ fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
         "SPIN" => (AttType::Spin(SpinKind::Spin), "SPIN", 1, 9),
         "SPIN/NUTATION" => (AttType::Spin(SpinKind::Nutation), "SPIN/NUTATION", 1, 9),
         "SPIN/NUTATION_MOM" => (AttType::Spin(SpinKind::Momentum), "SPIN/NUTATION_MOM", 2, 9),
-        _ => return Err(format!("`{value}` is not an ADM attitude type")),
+        _ => {
+            return Err(AttTypeError::Unknown {
+                value: value.to_string(),
+            })
+        }
     };
     if v < from || v > to {
         let alt = match name {
@@ -164,7 +183,7 @@ fn att_type(value: &str, v: u8) -> Result<(AttType, &'static str), String> {
             "SPIN/NUTATION_MOM" => " (ADM 1.0 has SPIN/NUTATION)",
             _ => "",
         };
-        return Err(format!("{name} is not an attitude type of ADM version {v}.0{alt}"));
+        return Err(AttTypeError::Version { name, version: v, alt });
     }
     Ok((t, name))
 }
@@ -419,7 +438,7 @@ impl SegmentBody for AemBody<'_> {
         let sm = segment_meta(meta, false, path)?;
         let frames = segment_frames(meta, v, path)?;
         let at = meta.need("ATTITUDE_TYPE", path)?;
-        let (ty, ty_name) = att_type(&at.value, v).map_err(|m| err(path, at.line, "ATTITUDE_TYPE", m))?;
+        let (ty, ty_name) = att_type(&at.value, v).map_err(|m| err(path, at.line, "ATTITUDE_TYPE", m.to_string()))?;
         let because = format!("ATTITUDE_TYPE = {ty_name}");
         let mut scalar_first = false;
         let mut seq = [2, 1, 0];

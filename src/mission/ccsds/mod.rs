@@ -620,7 +620,7 @@ fn segment_meta(b: &Block, center: bool, path: &Path) -> Result<SegmentMeta, Mis
         b.get("CENTER_NAME").map(|e| e.value.trim().to_ascii_uppercase())
     };
     let t = b.need("TIME_SYSTEM", path)?;
-    let ts = TimeSystem::parse(&t.value).map_err(|m| err(path, t.line, "TIME_SYSTEM", m))?;
+    let ts = TimeSystem::parse(&t.value).map_err(|m| err(path, t.line, "TIME_SYSTEM", m.to_string()))?;
     let ep = |key: &str| -> Result<Option<(Epoch, usize)>, MissionError> {
         b.get(key)
             .map(|e| parse_epoch_at(&e.value, ts, path, e.line, key).map(|x| (x, e.line)))

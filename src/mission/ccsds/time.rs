@@ -88,7 +88,7 @@ impl TimeSystem {
     }
 
     /// Read a `TIME_SYSTEM` value (case-insensitive); `Err` gives why it is refused.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self, TimeSystemError> {
         Ok(match s.trim().to_ascii_uppercase().as_str() {
             "UTC" => Self::Utc,
             "TAI" => Self::Tai,
@@ -97,18 +97,39 @@ impl TimeSystem {
             "TCB" => Self::Tcb,
             "TCG" => Self::Tcg,
             "GPS" => Self::Gps,
-            "UT1" => return Err("UT1 is not supported: converting it needs Earth-orientation data".into()),
-            "GMST" => return Err("GMST is a sidereal angle, not a time scale the reader can difference".into()),
+            "UT1" => return Err(TimeSystemError::Ut1),
+            "GMST" => return Err(TimeSystemError::Gmst),
             "MET" | "MRT" => {
-                return Err(format!(
-                    "{} is not supported: it counts from a mission epoch the message does not give",
-                    s.trim()
-                ))
+                return Err(TimeSystemError::MissionEpoch {
+                    name: s.trim().to_string(),
+                })
             }
-            "SCLK" => return Err("SCLK is not supported: a spacecraft clock needs a clock correlation".into()),
-            other => return Err(format!("`{other}` is not a CCSDS time system")),
+            "SCLK" => return Err(TimeSystemError::Sclk),
+            other => {
+                return Err(TimeSystemError::Unknown {
+                    name: other.to_string(),
+                })
+            }
         })
     }
+}
+
+/// Why a `TIME_SYSTEM` value is refused ([`TimeSystem::parse`]; the caller names the file,
+/// line and field).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TimeSystemError {
+    #[error("UT1 is not supported: converting it needs Earth-orientation data")]
+    Ut1,
+    #[error("GMST is a sidereal angle, not a time scale the reader can difference")]
+    Gmst,
+    /// `MET` or `MRT`, as written.
+    #[error("{name} is not supported: it counts from a mission epoch the message does not give")]
+    MissionEpoch { name: String },
+    #[error("SCLK is not supported: a spacecraft clock needs a clock correlation")]
+    Sclk,
+    /// Not a CCSDS time system (the value upper-cased).
+    #[error("`{name}` is not a CCSDS time system")]
+    Unknown { name: String },
 }
 
 fn digits(s: &str, n: usize) -> Option<u32> {
@@ -335,6 +356,12 @@ mod tests {
         for bad in ["UT1", "MET", "SCLK", "GMST", "LOCAL"] {
             assert!(TimeSystem::parse(bad).is_err(), "{bad}");
         }
+        let msg = |v: &str| TimeSystem::parse(v).unwrap_err().to_string();
+        assert_eq!(
+            msg(" met "),
+            "met is not supported: it counts from a mission epoch the message does not give"
+        );
+        assert_eq!(msg("local"), "`LOCAL` is not a CCSDS time system");
         // TDB and TT differ by less than 2 ms.
         let tt = parse_epoch("2025-03-01T12:00:00", TimeSystem::Tt).unwrap();
         let tdb = parse_epoch("2025-03-01T12:00:00", TimeSystem::Tdb).unwrap();
