@@ -339,7 +339,7 @@ pub fn legs(mission: &Path, body: Option<&TargetBody>, out: &Path) -> Result<(St
     let mut all: Vec<Leg> = lm.legs.iter().chain(&lm.unmappable).cloned().collect();
     all.sort_by_key(|l| l.start);
     crate::mission::write_legs_json(&out.join("legs.json"), &lm.mission, &all)?;
-    crate::mission::plot::legs_png(&lm.mission, &all, &out.join("legs.png"))?;
+    crate::plot::trajectory::legs_png(&lm.mission, &all, &out.join("legs.png"))?;
     Ok((crate::mission::legs_table(&all, &lm.mission), legs_verdict(&all)))
 }
 

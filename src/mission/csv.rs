@@ -255,7 +255,7 @@ pub fn to_string(m: &Mission) -> String {
             None if b.name == "semi-axes" => {
                 let _ = writeln!(out, "# body: {} {} {}", b.semi_axes[0], b.semi_axes[1], b.semi_axes[2]);
             }
-            None if b.name.parse::<super::demo::Body>().is_ok() => {
+            None if b.name.parse::<super::body::Body>().is_ok() => {
                 let _ = writeln!(out, "# body: {}", b.name);
             }
             None => {

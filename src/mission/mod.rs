@@ -83,7 +83,6 @@ pub mod ccsds;
 pub mod csv;
 pub mod demo;
 pub mod legs;
-pub mod plot;
 pub mod sanity;
 
 pub use legs::{find_leg, legs_table, segment, write_legs_json, Hemisphere, Leg, LegEnd, SegmentConfig};

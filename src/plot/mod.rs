@@ -23,6 +23,7 @@ use std::sync::Once;
 
 mod heatmap;
 pub use heatmap::*;
+pub mod trajectory;
 
 /// Font family name to use in every plot.
 pub const FONT: &str = "sans-serif";

@@ -647,7 +647,7 @@ fn legs_outputs_table_json_and_png() {
     assert_eq!(v["legs"][0]["id"], "1.1");
     assert_eq!(v["legs"][0]["samples"], legs[0].len());
     let pp = dir.path().join("legs.png");
-    mission::plot::legs_png(&d.mission, &legs, &pp).unwrap();
+    raffaello::plot::trajectory::legs_png(&d.mission, &legs, &pp).unwrap();
     let png = std::fs::read(&pp).unwrap();
     assert!(png.len() > 10_000 && png.starts_with(b"\x89PNG"));
     if let Ok(out) = std::env::var("RAFFAELLO_TEST_PLOT_DIR") {

@@ -9,14 +9,17 @@
 //! Each leg's id (`1.1`, `1.2`, ...) is written beside its middle sample, and the Sun direction
 //! `s` of the first sample (unit, from the target towards the Sun) is an orange segment from
 //! the centre ending in a dot marked `Sun`, its direction in N given in the legend.
+//!
+//! Drawn here, not in [`crate::mission`], which gives the data (the samples and the legs) and
+//! draws nothing.
 
 use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::legs::{Hemisphere, Leg};
-use super::Mission;
-use crate::plot::{render_png, PlotError, FONT};
+use super::{render_png, PlotError, FONT};
+use crate::mission::legs::{Hemisphere, Leg};
+use crate::mission::Mission;
 
 /// The pole segment in plotting coordinates `(x_N, z_N, y_N)` [km]: from the target centre to
 /// `length` km along the north pole `+z_T = C_NT z` of the first sample.
@@ -169,12 +172,12 @@ mod tests {
 
     #[test]
     fn the_pole_segment_is_the_north_pole_in_plotting_axes() {
-        let m = crate::mission::demo::demo(crate::mission::demo::Body::Itokawa).mission;
+        let m = crate::mission::demo::demo(crate::mission::body::Body::Itokawa).mission;
         let [o, tip] = pole_segment(&m, 1.0);
         assert_eq!(o, (0.0, 0.0, 0.0));
         // Back from (x, z, y) to N: the body's pole (RA 90.53 deg, Dec -66.30 deg): the figure's
         // vertical (z_N) component is sin(dec) < 0, so the segment points down.
-        let pole = crate::mission::demo::Body::Itokawa.pole();
+        let pole = crate::mission::body::Body::Itokawa.pole();
         let n = nalgebra::Vector3::new(tip.0, tip.2, tip.1);
         assert!((n - pole).norm() < 1e-12, "{n:?} vs {pole:?}");
         assert!(tip.1 < -0.9);
