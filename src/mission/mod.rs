@@ -83,7 +83,6 @@ pub mod ccsds;
 pub mod csv;
 pub mod demo;
 pub mod legs;
-pub mod plot;
 pub mod sanity;
 
 pub use legs::{find_leg, legs_table, segment, write_legs_json, Hemisphere, Leg, LegEnd, SegmentConfig};
@@ -211,7 +210,7 @@ pub enum MissionError {
         path: PathBuf,
         line: usize,
         field: String,
-        message: String,
+        message: body::BodyError,
     },
     /// A bad CCSDS manifest.
     #[error("{}: manifest: {message}", path.display())]
