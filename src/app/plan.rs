@@ -1,5 +1,6 @@
 //! `plan`: choose the lamp pose and robot 1's rail position of every leg (the setup planner of
-//! [`crate::plan`]) and write `plan.json`, `plan.md` and `plan_top.png`. Positions in metres in
+//! [`crate::plan`]) and write `plan.json`, `plan.md` and `plan_top.png` (drawn by
+//! [`crate::plot::top_view`] from plain data built here). Positions in metres in
 //! the facility frame F.
 
 use super::{scale_label, AppError, LoadedMission};
@@ -30,8 +31,64 @@ pub fn write_plan(out: &Path, p: &crate::plan::Plan, fac: &Facility) -> Result<(
     crate::io::create_dir_all(out)?;
     write_json(&out.join("plan.json"), p)?;
     crate::io::write_atomic(&out.join("plan.md"), crate::plan::markdown(p).as_bytes())?;
-    crate::plan::plot_top_view(&out.join("plan_top.png"), p, fac)?;
+    crate::plot::top_view::plot_top_view(&out.join("plan_top.png"), &top_view(p, fac))?;
     Ok(())
+}
+
+/// What `plan_top.png` draws: the poses the plan uses with their legs, every candidate, the
+/// cage, robot 1's rail and its bases at the rail positions used (the facility's rail position
+/// when no leg gives one), robot 2's base.
+fn top_view(p: &crate::plan::Plan, fac: &Facility) -> crate::plot::top_view::TopView {
+    use crate::plot::top_view::{LegShown, PoseShown, TopView};
+    use crate::roles::Robot;
+    let xy = |b: nalgebra::Vector3<f64>| (b.x, b.y);
+    let mut used: Vec<usize> = p.legs.iter().map(|l| l.lamp).collect();
+    used.sort();
+    used.dedup();
+    let poses = used
+        .iter()
+        .map(|&u| PoseShown {
+            name: p.lamps[u].name.clone(),
+            position: p.lamps[u].position,
+            axis: p.lamps[u].axis,
+            legs: p.legs.iter().filter(|x| x.lamp == u).map(|x| x.leg.clone()).collect(),
+        })
+        .collect();
+    let mut rails: Vec<f64> = p.legs.iter().map(|l| l.rail).collect();
+    rails.sort_by(f64::total_cmp);
+    rails.dedup();
+    if rails.is_empty() {
+        rails.push(fac.rail.position);
+    }
+    TopView {
+        cage_x: fac.cage.x,
+        cage_y: fac.cage.y,
+        cage_z: fac.cage.z,
+        rail_travel: fac.rail.travel,
+        rail_ends: [
+            xy(fac.base_position(Robot::Camera, 0.0)),
+            xy(fac.base_position(Robot::Camera, fac.rail.travel)),
+        ],
+        camera_bases: rails
+            .iter()
+            .map(|&r| (r, xy(fac.base_position(Robot::Camera, r))))
+            .collect(),
+        mockup_base: xy(fac.base_position(Robot::Mockup, 0.0)),
+        candidates: p.lamps.iter().map(|l| (l.position[0], l.position[1])).collect(),
+        poses,
+        legs: p
+            .legs
+            .iter()
+            .map(|l| LegShown {
+                leg: l.leg.clone(),
+                lamp_name: l.lamp_name.clone(),
+                rail: l.rail,
+                feasible: l.feasible,
+            })
+            .collect(),
+        lamp_moves: p.lamp_moves,
+        legs_mapped: p.legs.len() - p.legs_unmappable,
+    }
 }
 
 /// `plan`: choose the lamp pose and the rail position of every leg.
