@@ -92,7 +92,6 @@ fn top_view(p: &crate::plan::Plan, fac: &Facility) -> crate::plot::top_view::Top
 }
 
 /// `plan`: choose the lamp pose and the rail position of every leg.
-#[allow(clippy::too_many_arguments)]
 pub fn plan_cmd(
     mission: &Path,
     scale: f64,

@@ -114,8 +114,8 @@ pub fn plot_top_view(path: &Path, v: &TopView) -> Result<(), PlotError> {
         )?;
         // Arrows and markers first; the names after, each placed where it overlaps no marker,
         // arrow or earlier name (the first of a few offsets around its marker that fits).
-        let (names, obstacles) = draw_poses(&mut chart, v, &shown)?;
-        draw_names(&plot, &mut chart, v, &names, &obstacles)?;
+        let marks = draw_poses(&mut chart, v, &shown)?;
+        draw_names(&plot, &mut chart, v, &marks)?;
         draw_legend(&legend, v, &pose_keys)
     })
 }
@@ -287,10 +287,17 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
 /// A pose's name to place: the text, the (x, y) [m] it belongs to, its colour.
 type Name = (String, (f64, f64), RGBColor);
 
+/// What the drawn poses leave for their names.
+struct PoseMarks {
+    /// The names to place.
+    names: Vec<Name>,
+    /// The pixels the names should not cover (arrows and markers).
+    obstacles: Vec<(i32, i32)>,
+}
+
 /// Each used pose at its shown (x, y): an arrow along the lamp axis (horizontal part, towards
-/// the scene; 0.6 m times its share) and a marker. Returns the names to place and the pixels
-/// they should not cover (arrows and markers).
-fn draw_poses(chart: &mut Chart, v: &TopView, shown: &[(f64, f64)]) -> Drawn<(Vec<Name>, Vec<(i32, i32)>)> {
+/// the scene; 0.6 m times its share) and a marker.
+fn draw_poses(chart: &mut Chart, v: &TopView, shown: &[(f64, f64)]) -> Drawn<PoseMarks> {
     let mut names: Vec<Name> = Vec::new();
     let mut obstacles: Vec<(i32, i32)> = Vec::new();
     for (k, (l, &(x, y))) in v.poses.iter().zip(shown).enumerate() {
@@ -328,7 +335,7 @@ fn draw_poses(chart: &mut Chart, v: &TopView, shown: &[(f64, f64)]) -> Drawn<(Ve
         }
         names.push((format!("{} (z {:.2} m)", l.name, l.position[2]), (x, y), color));
     }
-    Ok((names, obstacles))
+    Ok(PoseMarks { names, obstacles })
 }
 
 /// The offsets tried for a name, in order: right-below, right-above, left-below, left-above,
@@ -346,7 +353,8 @@ const NAME_OFFSETS: [(i32, i32, HPos, VPos); 8] = [
 
 /// Each pose's name in its colour, at the first offset around its marker that hits nothing,
 /// else at the one that hits least (a name over a name, or outside the cage, counts most).
-fn draw_names(plot: &Area, chart: &mut Chart, v: &TopView, names: &[Name], obstacles: &[(i32, i32)]) -> Drawn {
+fn draw_names(plot: &Area, chart: &mut Chart, v: &TopView, marks: &PoseMarks) -> Drawn {
+    let (names, obstacles) = (&marks.names, &marks.obstacles);
     let name_style = TextStyle::from((FONT, 14).into_font());
     let (tl, br) = (
         chart.backend_coord(&(v.cage_x[0], v.cage_y[1])),
