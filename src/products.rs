@@ -87,6 +87,26 @@ pub fn sorted<T: Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).expect("products serialise to JSON")
 }
 
+/// A leg id as it appears in file names: ASCII letters, digits, `.`, `-` and `_` kept, anything
+/// else replaced by `_`.
+pub fn file_stem(leg: &str) -> String {
+    let s: String = leg
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() {
+        "leg".into()
+    } else {
+        s
+    }
+}
+
 // ---- trajectory.csv ------------------------------------------------------------------------
 
 /// One line of a mapped piece's `trajectory.csv`: the column names are the field names, in

@@ -175,25 +175,7 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> 
     Ok(TrajectoryRow::read_all(path)?)
 }
 
-/// A leg id as it appears in file names: ASCII letters, digits, `.`, `-` and `_` kept, anything
-/// else replaced by `_`.
-pub fn file_stem(leg: &str) -> String {
-    let s: String = leg
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() {
-        "leg".into()
-    } else {
-        s
-    }
-}
+pub use crate::products::file_stem;
 
 /// INFORM job name for a leg and robot: `LEG<id>_R<i>`, upper case, characters other than
 /// letters and digits replaced by `_`, at most 32 characters (the controller's limit).
