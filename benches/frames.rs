@@ -14,9 +14,10 @@
 
 mod common;
 
-use raffaello::camera::{render_frame_shape, render_frame_traced, Frame, LedSpec, RenderOptions, Shape};
+use raffaello::camera::{render_frame_traced, Frame, LedSpec, RenderOptions, Shape};
 use raffaello::mapping::payload_poses;
 use raffaello::products::read_piece;
+use raffaello::raster::render_frame_shape;
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -18,10 +18,11 @@
 
 mod common;
 
-use raffaello::camera::{render_frame_shape, render_scene, scene_masks, LedSpec, RenderOptions, Shape};
+use raffaello::camera::{LedSpec, RenderOptions, Shape};
 use raffaello::clean::{clean_photo, read_photo, Photo};
 use raffaello::mapping::payload_poses;
 use raffaello::products::read_piece;
+use raffaello::raster::{render_frame_shape, render_scene, scene_masks, View};
 use raffaello::scene::{Scene, SceneKind, SceneRays};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -100,7 +101,18 @@ fn main() {
             body_px += f.target_pixels;
             let alone = Scene::mockup_only(&fac);
             let (g, m) = Times::time(&mut masks, || {
-                render_scene(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &alone)
+                render_scene(
+                    &rays,
+                    &opts,
+                    &View {
+                        camera_pose: &cam,
+                        target_pose: &tgt,
+                        sun_dir: &s_f,
+                    },
+                    &shape,
+                    &leds,
+                    &alone,
+                )
             });
             assert_eq!(g.rgb, f.rgb, "the mockup-only scene is today's frame");
             let scene = Scene::build(
@@ -112,7 +124,18 @@ fn main() {
                 &tgt,
             );
             let (photo, fm) = Times::time(&mut full, || {
-                render_scene(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &scene)
+                render_scene(
+                    &rays,
+                    &opts,
+                    &View {
+                        camera_pose: &cam,
+                        target_pose: &tgt,
+                        sun_dir: &s_f,
+                    },
+                    &shape,
+                    &leds,
+                    &scene,
+                )
             });
             occ.push(fm.stats().occluded_fraction);
             let bytes = Times::time(&mut png_frame, || photo.png_bytes().expect("png"));
@@ -121,7 +144,18 @@ fn main() {
             std::fs::write(&path, &bytes).expect("photo");
             Times::time(&mut clean, || {
                 let p: Photo = read_photo(&path).expect("read");
-                let (_, mk) = scene_masks(&rays, &opts, &cam, &tgt, &shape, &s_f, &leds, &scene);
+                let (_, mk) = scene_masks(
+                    &rays,
+                    &opts,
+                    &View {
+                        camera_pose: &cam,
+                        target_pose: &tgt,
+                        sun_dir: &s_f,
+                    },
+                    &shape,
+                    &leds,
+                    &scene,
+                );
                 let c = clean_photo(&p, &mk, margin);
                 let rm: Vec<u8> = c.removal.iter().map(|&r| if r { 255 } else { 0 }).collect();
                 let _ = raffaello::camera::png_gray(mk.width, mk.height, &rm).expect("png");

@@ -12,7 +12,7 @@
 //! with [`CameraModel::ray_table_supersampled`], averaged in linear radiance: anti-aliasing by
 //! supersampling) are intersected with the mockup [`Shape`] (the analytic ellipsoid, a seeded
 //! procedurally cratered mesh, or an OBJ shape model; in the target frame T, scaled by dL) on a
-//! black background. The lamp is collimated along `s`. [`render_frame_shape`] (what the dataset
+//! black background. The lamp is collimated along `s`. [`crate::raster::render_frame_shape`] (what the dataset
 //! uses) computes the same image of a mesh through a z-buffer and a shadow map
 //! ([`crate::raster`]): the same bytes on every view tested (`fast_frames_match_the_ray_tracer`).
 //!
@@ -46,7 +46,7 @@
 //! the principal point is the pointing error [px]; a red cross marks it only when asked
 //! ([`RenderOptions::centre_marker`], `dataset --overlay`), so training frames carry no
 //! markers. The whole scene (the plug, robot 2's links, the cage, the lamp, their shadows) and the
-//! per-pixel masks come from [`render_scene`] ([`crate::scene`]); a mockup-only scene gives the
+//! per-pixel masks come from [`crate::raster::render_scene`] ([`crate::scene`]); a mockup-only scene gives the
 //! same frame. Not modelled: the lamp's finite distance beyond the falloff of its irradiance at the target centre (the light
 //! stays collimated and uniform over the body), blur and noise.
 
@@ -93,7 +93,6 @@ impl Default for CameraModel {
 
 use crate::io::{write_atomic, IoError};
 use crate::rotation::Pose;
-use crate::scene::{Class, FrameMasks, Prepared, Scene, SceneRays};
 pub use crate::shape::Shape;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
@@ -658,7 +657,8 @@ pub fn render_frame(
     )
 }
 
-/// [`render_frame_shape`] on the analytic ellipsoid of semi-axes `semi_axes` [m, already scaled].
+/// [`render_frame_traced`] on the analytic ellipsoid of semi-axes `semi_axes` [m, already scaled]
+/// (what [`crate::raster::render_frame_shape`] draws for it).
 pub fn render_frame_with(
     rays: &RayTable,
     opts: &RenderOptions,
@@ -668,7 +668,7 @@ pub fn render_frame_with(
     sun_dir: &Vector3<f64>,
     leds: &[LedSpec],
 ) -> Frame {
-    render_frame_shape(
+    render_frame_traced(
         rays,
         opts,
         camera_pose,
@@ -705,37 +705,14 @@ pub fn recorded(opts: &RenderOptions, level: f64) -> f64 {
     (opts.exposure * level).clamp(0.0, 1.0)
 }
 
-/// Render a synthetic frame: the image of [`render_frame_traced`], computed for a mesh mockup by
-/// the z-buffer and shadow-grid path of [`crate::raster`] (the same exact ray tests on the
-/// triangles its buffers name; the ray tracer where that path does not apply) and by ray casting
-/// for the analytic ellipsoid.
-///
-/// `camera_pose` is C in F (`C_FC`, camera origin), `target_pose` is T in F, `sun_dir` is in F.
-pub fn render_frame_shape(
-    rays: &RayTable,
-    opts: &RenderOptions,
-    camera_pose: &Pose,
-    target_pose: &Pose,
-    shape: &Shape,
-    sun_dir: &Vector3<f64>,
-    leds: &[LedSpec],
-) -> Frame {
-    if let Shape::Mesh(mesh) = shape {
-        if let Some((rgb, hits, _)) = crate::raster::render_mesh(rays, opts, camera_pose, target_pose, mesh, sun_dir) {
-            return finish_frame(rays, opts, camera_pose, target_pose, shape, leds, rgb, hits);
-        }
-    }
-    render_frame_traced(rays, opts, camera_pose, target_pose, shape, sun_dir, leds)
-}
-
 /// The reference renderer, by ray casting: every sub-pixel ray of `rays` is intersected with
 /// `shape` (in T, centred at T's origin, [m] already scaled) and shaded with [`radiance`] (see
 /// the module documentation), `s` the unit lamp direction (from the scene towards the lamp,
 /// collimated); on meshes a shadow ray towards the lamp from every lit hit. Grey levels are
 /// linear in radiance: each sub-pixel ray's radiance times the exposure, clipped to 1
 /// ([`recorded`]), averaged over the sub-pixel rays and rounded; the background is black. LEDs fixed in T are drawn as discs where visible; the target-centre marker (red
-/// cross) only when [`RenderOptions::centre_marker`] is set. Arguments as in
-/// [`render_frame_shape`].
+/// cross) only when [`RenderOptions::centre_marker`] is set. `camera_pose` is C in F (`C_FC`,
+/// camera origin), `target_pose` is T in F, `sun_dir` is in F.
 pub fn render_frame_traced(
     rays: &RayTable,
     opts: &RenderOptions,
@@ -797,24 +774,22 @@ pub fn render_frame_traced(
             n_hit
         })
         .sum();
-    finish_frame(rays, opts, camera_pose, target_pose, shape, leds, rgb, hits)
+    let obs = observe_shape(model, camera_pose, target_pose, shape, leds);
+    finish_frame(rays, opts, obs, leds, rgb, hits)
 }
 
-/// The frame around a rendered image: the observation (target centre, pointing, LEDs), the LED
-/// discs and the optional centre marker.
-#[allow(clippy::too_many_arguments)]
-fn finish_frame(
+/// The frame around a rendered image (`rgb`, `hits` pixels showing the body): the observation
+/// `obs` of its view ([`observe_shape`]: target centre, pointing, LEDs), the LED discs and the
+/// optional centre marker.
+pub(crate) fn finish_frame(
     rays: &RayTable,
     opts: &RenderOptions,
-    camera_pose: &Pose,
-    target_pose: &Pose,
-    shape: &Shape,
+    obs: Observation,
     leds: &[LedSpec],
     rgb: Vec<u8>,
     hits: usize,
 ) -> Frame {
     let model = &rays.camera;
-    let obs = observe_shape(model, camera_pose, target_pose, shape, leds);
     let mut frame = Frame {
         width: model.width,
         height: model.height,
@@ -842,7 +817,8 @@ fn finish_frame(
     frame
 }
 
-fn put(frame: &mut Frame, u: i64, v: i64, color: [u8; 3]) {
+/// Paint pixel `(u, v)` of `frame` (nothing outside the image).
+pub(crate) fn put(frame: &mut Frame, u: i64, v: i64, color: [u8; 3]) {
     if u >= 0 && v >= 0 && (u as u32) < frame.width && (v as u32) < frame.height {
         let i = 3 * (v as usize * frame.width as usize + u as usize);
         frame.rgb[i..i + 3].copy_from_slice(&color);
@@ -880,141 +856,8 @@ pub fn png_gray(width: u32, height: u32, data: &[u8]) -> Result<Vec<u8>, png::En
     Ok(buf)
 }
 
-/// Render a frame of `scene` ([`Scene::build`], in F) and its masks ([`FrameMasks`]): the
-/// mockup as [`render_frame_shape`] draws it (the same bytes where nothing else is seen), the
-/// parts of the scene with their finish, light and shadows ([`crate::scene`]), the landmark dots
-/// where they are visible and nothing is in front of them along the pixel's ray. The LED
-/// observations of the frame count a dot hidden by a part as not visible. Arguments as in
-/// [`render_frame_shape`]; `rays` gives the sub-pixel rays, the pixel centres' rays (the masks)
-/// and the tiles' cones.
-#[allow(clippy::too_many_arguments)]
-pub fn render_scene(
-    rays: &SceneRays,
-    opts: &RenderOptions,
-    camera_pose: &Pose,
-    target_pose: &Pose,
-    shape: &Shape,
-    sun_dir: &Vector3<f64>,
-    leds: &[LedSpec],
-    scene: &Scene,
-) -> (Frame, FrameMasks) {
-    scene_frame(rays, opts, camera_pose, target_pose, shape, sun_dir, leds, scene, true)
-}
-
-/// The masks of [`render_scene`] without shading anything (the frame's image stays black; its
-/// observations are those of [`render_scene`]).
-#[allow(clippy::too_many_arguments)]
-pub fn scene_masks(
-    rays: &SceneRays,
-    opts: &RenderOptions,
-    camera_pose: &Pose,
-    target_pose: &Pose,
-    shape: &Shape,
-    sun_dir: &Vector3<f64>,
-    leds: &[LedSpec],
-    scene: &Scene,
-) -> (Frame, FrameMasks) {
-    scene_frame(rays, opts, camera_pose, target_pose, shape, sun_dir, leds, scene, false)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn scene_frame(
-    rays: &SceneRays,
-    opts: &RenderOptions,
-    camera_pose: &Pose,
-    target_pose: &Pose,
-    shape: &Shape,
-    sun_dir: &Vector3<f64>,
-    leds: &[LedSpec],
-    scene: &Scene,
-    shade: bool,
-) -> (Frame, FrameMasks) {
-    let model = &rays.rays.camera;
-    let (w, h) = (model.width as usize, model.height as usize);
-    let s_t = (target_pose.r.transpose() * sun_dir).normalize();
-    let prepared = Prepared::new(scene, camera_pose, target_pose, shape.radius_bound(), &s_t, &rays.cones);
-    let args = crate::raster::SceneArgs {
-        prepared: &prepared,
-        centre: &rays.centre,
-        shade,
-    };
-    let rendered = match shape {
-        Shape::Mesh(mesh) => {
-            crate::raster::render_mesh_scene(&rays.rays, opts, camera_pose, target_pose, mesh, sun_dir, Some(&args))
-        }
-        Shape::Ellipsoid(_) => None,
-    }
-    .unwrap_or_else(|| {
-        crate::raster::render_traced_scene(&rays.rays, opts, camera_pose, target_pose, shape, sun_dir, &args)
-    });
-    let mut masks = rendered
-        .masks
-        .unwrap_or_else(|| FrameMasks::background(model.width, model.height));
-    let mut obs = observe_shape(model, camera_pose, target_pose, shape, leds);
-    let t_c = target_pose.inverse().compose(camera_pose);
-    let o = t_c.p;
-    let parts = &prepared.scene;
-    // A dot behind the arm or the plug is not visible.
-    if !parts.is_empty() {
-        for (ob, led) in obs.leds.iter_mut().zip(leds) {
-            let seg = Vector3::from(led.position) - o;
-            let dist = seg.norm();
-            if ob.visible && dist > 0.0 && parts.blocks_segment(&o, &(seg / dist), dist) {
-                ob.visible = false;
-            }
-        }
-    }
-    let mut frame = Frame {
-        width: model.width,
-        height: model.height,
-        rgb: rendered.rgb,
-        centre_px: obs.centre_px,
-        pointing_error_px: obs.pointing_error_px,
-        boresight_angle: obs.boresight_angle,
-        leds: obs.leds,
-        target_pixels: rendered.hits,
-        undistort_failures: rays.rays.failures,
-    };
-    if opts.draw_leds {
-        let all = if parts.parts.len() >= 32 {
-            u32::MAX
-        } else {
-            (1u32 << parts.parts.len()) - 1
-        };
-        for (led, ob) in leds.iter().zip(&frame.leds.clone()) {
-            let (true, Some(px)) = (ob.visible, ob.pixel) else {
-                continue;
-            };
-            let dist = (Vector3::from(led.position) - o).norm();
-            for (u, v) in disc_pixels(px, led.radius_px) {
-                if u < 0 || v < 0 || u as usize >= w || v as usize >= h {
-                    continue;
-                }
-                let i = v as usize * w + u as usize;
-                if all != 0 {
-                    // Nothing of the scene in front of the dot along this pixel's ray.
-                    let ray = rays.centre.rays[i];
-                    if ray.z != 0.0 && prepared.first_hit(&o, &(t_c.r * ray), dist, all).is_some() {
-                        continue;
-                    }
-                }
-                if shade {
-                    put(&mut frame, u, v, led.color);
-                }
-                masks.class[i] = Class::Dots.index();
-                masks.flags[i] |= Class::Dots.bit();
-            }
-        }
-    }
-    if opts.centre_marker && shade {
-        if let Some(px) = frame.centre_px {
-            draw_cross(&mut frame, px, opts.marker_px as i64, [255, 0, 0]);
-        }
-    }
-    (frame, masks)
-}
-
-fn draw_cross(frame: &mut Frame, c: [f64; 2], arm: i64, color: [u8; 3]) {
+/// The target-centre marker: a cross of arms `arm` [px] at `c` [px] (nothing for a centre far off).
+pub(crate) fn draw_cross(frame: &mut Frame, c: [f64; 2], arm: i64, color: [u8; 3]) {
     if !(c[0].is_finite() && c[1].is_finite()) || c[0].abs() > 1e9 || c[1].abs() > 1e9 {
         return;
     }

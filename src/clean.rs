@@ -44,12 +44,13 @@
 //! dataset label. The masks are as good as the mockup's shape model: the dataset's (the
 //! facility's OBJ, or the procedural shape of the dataset's defaults).
 
-use crate::camera::{scene_masks, CameraModel, LedSpec, RenderOptions};
+use crate::camera::{CameraModel, LedSpec, RenderOptions};
 use crate::dataset::{file_stem, write_classes, write_mask_png, ExportOptions, FrameLabel, ImageLabel, LedLabel};
 use crate::inpaint::{dilate, harmonic_fill};
 use crate::io::{create_dir_all, write_atomic, write_json, IoError};
 use crate::kinematics::GP12;
 use crate::products::{read_piece, MappedPiece, PieceError, ProductError};
+use crate::raster::{scene_masks, View};
 use crate::relabel::{frame_poses, match_samples, read_recording, relabel, RecordedState, RelabelError};
 use crate::robot::urdf::JOINT_NAMES;
 use crate::scene::{Class, FrameMasks, Scene, SceneKind, SceneRays};
@@ -348,36 +349,26 @@ fn photo_sample(path: &Path, stem: &str) -> Result<usize, CleanError> {
         })
 }
 
-/// `clean MAPDIR --joints FILE --photos DIR --dataset DS [--leg ID] --out DIR` (module
-/// documentation). `out` is written into; the caller commits it as one set.
-pub fn clean_cmd(
-    map_dir: &Path,
-    joints: &Path,
-    leg: Option<&str>,
+/// Write a removal map (`REMOVAL_*` values per pixel, the size of `masks`) as an 8-bit PNG,
+/// atomically.
+fn write_removal(rpath: &Path, masks: &FrameMasks, removal: &[u8]) -> Result<(), IoError> {
+    let bytes = crate::camera::png_gray(masks.width, masks.height, removal)
+        .map_err(|e| IoError::new(rpath, std::io::Error::other(e)))?;
+    write_atomic(rpath, &bytes)
+}
+
+/// Every photo of `photos` (`<stem>_<sample:05>.png`, sorted) checked before anything is
+/// rendered: its name, a recorded joint state at its sample (`samples`: the recording's matched
+/// samples), its size (the camera's) and its dataset label. Per photo: its path, sample, index in
+/// the recording and label path.
+fn photo_jobs(
     photos: &Path,
+    joints: &Path,
     dataset: &Path,
-    out: &Path,
-) -> Result<CleanSummary, CleanError> {
-    let dirs = crate::products::piece_dirs(map_dir, leg)?;
-    if dirs.len() > 1 {
-        return Err(CleanError::Invalid {
-            path: map_dir.join("legs"),
-            message: format!("{} mapped pieces: name the photographed one with --leg", dirs.len()),
-        });
-    }
-    let p = read_piece(&dirs[0])?;
-    let camera = p.facility.camera.clone();
-    let rec = read_recording(joints)?;
-    let samples = match_samples(&p, &rec, joints)?;
-    for r in &rec {
-        check_limits(&p, r, joints)?;
-    }
-    check_camera_json(&dataset.join("camera.json"), &camera)?;
-    if photos.join("camera.json").is_file() {
-        check_camera_json(&photos.join("camera.json"), &camera)?;
-    }
-    let stem = file_stem(&p.leg);
-    // Every photo checked before anything is rendered: name, recorded joints, size, label.
+    stem: &str,
+    samples: &[usize],
+    camera: &CameraModel,
+) -> Result<Vec<(PathBuf, usize, usize, PathBuf)>, CleanError> {
     let rd = std::fs::read_dir(photos).map_err(|e| CleanError::Read {
         path: photos.to_path_buf(),
         source: e,
@@ -402,7 +393,7 @@ pub fn clean_cmd(
     }
     let mut jobs = Vec::new();
     for path in &files {
-        let k = photo_sample(path, &stem)?;
+        let k = photo_sample(path, stem)?;
         let Some(i) = samples.iter().position(|&s| s == k) else {
             return Err(photo_err(
                 path,
@@ -433,6 +424,39 @@ pub fn clean_cmd(
         }
         jobs.push((path.clone(), k, i, label));
     }
+    Ok(jobs)
+}
+
+/// `clean MAPDIR --joints FILE --photos DIR --dataset DS [--leg ID] --out DIR` (module
+/// documentation). `out` is written into; the caller commits it as one set.
+pub fn clean_cmd(
+    map_dir: &Path,
+    joints: &Path,
+    leg: Option<&str>,
+    photos: &Path,
+    dataset: &Path,
+    out: &Path,
+) -> Result<CleanSummary, CleanError> {
+    let dirs = crate::products::piece_dirs(map_dir, leg)?;
+    if dirs.len() > 1 {
+        return Err(CleanError::Invalid {
+            path: map_dir.join("legs"),
+            message: format!("{} mapped pieces: name the photographed one with --leg", dirs.len()),
+        });
+    }
+    let p = read_piece(&dirs[0])?;
+    let camera = p.facility.camera.clone();
+    let rec = read_recording(joints)?;
+    let samples = match_samples(&p, &rec, joints)?;
+    for r in &rec {
+        check_limits(&p, r, joints)?;
+    }
+    check_camera_json(&dataset.join("camera.json"), &camera)?;
+    if photos.join("camera.json").is_file() {
+        check_camera_json(&photos.join("camera.json"), &camera)?;
+    }
+    let stem = file_stem(&p.leg);
+    let jobs = photo_jobs(photos, joints, dataset, &stem, &samples, &camera)?;
 
     // The mockup and its dots as the dataset has them.
     let defaults = ExportOptions::default();
@@ -474,7 +498,12 @@ pub fn clean_cmd(
             &poses.target,
         );
         let opts = RenderOptions::default();
-        let (f, masks) = scene_masks(&rays, &opts, &poses.camera, &poses.target, &shape, &s_f, leds, &scene);
+        let view = View {
+            camera_pose: &poses.camera,
+            target_pose: &poses.target,
+            sun_dir: &s_f,
+        };
+        let (f, masks) = scene_masks(&rays, &opts, &view, &shape, leds, &scene);
         let cleaned = clean_photo(&photo, &masks, margin);
         let st = masks.stats();
         write_mask_png(&out.join("masks").join(format!("{name}.png")), &masks)?;
@@ -488,10 +517,7 @@ pub fn clean_cmd(
                 _ => 0,
             })
             .collect();
-        let rpath = out.join("removal").join(format!("{name}.png"));
-        let bytes = crate::camera::png_gray(masks.width, masks.height, &removal)
-            .map_err(|e| IoError::new(&rpath, std::io::Error::other(e)))?;
-        write_atomic(&rpath, &bytes)?;
+        write_removal(&out.join("removal").join(format!("{name}.png")), &masks, &removal)?;
         write_photo(&out.join("cleaned").join(format!("{name}.png")), &cleaned.photo)?;
         let mut l = relabel(&base, &p, r, &camera);
         l.leds = f

@@ -9,9 +9,11 @@
 //! listed in the summary); with `--max-occlusion F` a frame above `F` is dropped: no frame, mask,
 //! label, `poses.csv` line or job position is written for it, and the summary lists it.
 
-use super::*;
-use crate::camera::render_scene;
-use crate::scene::{classes_json, FrameMasks, MaskStats, OccludedBy, Scene, SceneKind, SceneRays};
+use super::DatasetError;
+use crate::camera::{Frame, Observation};
+use crate::io::{create_dir_all, write_atomic, write_json, IoError};
+use crate::scene::{classes_json, FrameMasks, MaskStats, OccludedBy, SceneKind};
+use std::path::Path;
 
 /// What a frame's masks say, in its label (flattened into the label's keys).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -77,31 +79,25 @@ pub(super) enum FrameImages {
     Dropped(ImageLabel),
 }
 
-/// Render frame `name` of `scene` with its masks and write `frames/<name>.png` and
-/// `masks/<name>.png` under `out`, unless its `occluded_fraction` is above `max_occlusion`.
-#[allow(clippy::too_many_arguments)]
+/// Write frame `name` (`f`, rendered with its masks `m` of a scene of kind `kind`) as
+/// `frames/<name>.png` and `masks/<name>.png` under `out`, unless its `occluded_fraction` is
+/// above `max_occlusion`; `threshold` is the leg's `[images] occlusion_threshold`.
 pub(super) fn frame_images(
     out: &Path,
     name: &str,
-    rays: &SceneRays,
-    render: &RenderOptions,
-    cam: &Pose,
-    tgt: &Pose,
-    shape: &Shape,
-    s_f: &Vector3<f64>,
-    leds: &[LedSpec],
-    scene: &Scene,
+    f: Frame,
+    m: &FrameMasks,
+    kind: SceneKind,
     threshold: f64,
     max_occlusion: Option<f64>,
 ) -> Result<FrameImages, DatasetError> {
-    let (f, m) = render_scene(rays, render, cam, tgt, shape, s_f, leds, scene);
     let st = m.stats();
-    let label = ImageLabel::new(scene.kind, format!("{name}.png"), &st, threshold);
+    let label = ImageLabel::new(kind, format!("{name}.png"), &st, threshold);
     if max_occlusion.is_some_and(|x| st.occluded_fraction > x) {
         return Ok(FrameImages::Dropped(label));
     }
     f.write_png(&out.join("frames").join(format!("{name}.png")))?;
-    write_mask_png(&out.join("masks").join(format!("{name}.png")), &m)?;
+    write_mask_png(&out.join("masks").join(format!("{name}.png")), m)?;
     Ok(FrameImages::Written(
         Box::new(Observation {
             centre_px: f.centre_px,

@@ -2,9 +2,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 use raffaello::camera::{
-    observe, render_frame, render_frame_shape, render_frame_traced, render_frame_with, CameraModel, LedSpec,
-    Photometry, RenderOptions, Shape,
+    observe, render_frame, render_frame_traced, render_frame_with, CameraModel, LedSpec, Photometry, RenderOptions,
+    Shape,
 };
+use raffaello::raster::render_frame_shape;
 use raffaello::rotation::{rodrigues, Pose};
 
 /// The camera of the hand-computed cases.

@@ -8,13 +8,14 @@
 //! on the lamp axis at `d(tau)`, the camera 0.45 m from it), the commanded columns from FK.
 
 use nalgebra::{Matrix3, Vector3};
-use raffaello::camera::{render_frame_shape, render_frame_traced, CameraModel, RenderOptions, Shape};
+use raffaello::camera::{render_frame_traced, CameraModel, RenderOptions, Shape};
 use raffaello::curves::bernstein_interior;
 use raffaello::dataset::{export_with, frame_render_options, ExportOptions};
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, IkTracker};
 use raffaello::mapping::payload_poses;
 use raffaello::products::read_piece;
+use raffaello::raster::render_frame_shape;
 use raffaello::roles::Hemisphere;
 use raffaello::rotation::{matrix_to_quat, quat_wxyz, rodrigues, Pose};
 use std::path::{Path, PathBuf};

@@ -6,10 +6,11 @@
 //! `results/reference/map_1_2000/legs/5.1` as it was when the scene renderer was written).
 
 use nalgebra::Vector3;
-use raffaello::camera::{render_frame_shape, render_scene, scene_masks, CameraModel, LedSpec, RenderOptions, Shape};
+use raffaello::camera::{CameraModel, LedSpec, RenderOptions, Shape};
 use raffaello::clean::{clean_cmd, clean_photo, read_photo, CleanError};
 use raffaello::dataset::{export_with, ExportOptions, FrameLabel};
 use raffaello::products::{read_piece, MappedPiece, TrajectoryRow};
+use raffaello::raster::{render_frame_shape, render_scene, scene_masks, View};
 use raffaello::relabel::joint_columns;
 use raffaello::scene::{Class, Part, Scene, SceneKind, SceneRays, Solid, FLAG_PART_SHADOW, FLAG_SILHOUETTE};
 use std::path::{Path, PathBuf};
@@ -193,10 +194,12 @@ fn masks_are_the_first_surface_along_each_pixels_ray() {
         let (_, m) = scene_masks(
             &rays,
             &RenderOptions::default(),
-            &camera,
-            &target,
+            &View {
+                camera_pose: &camera,
+                target_pose: &target,
+                sun_dir: &p.facility.lamp_axis(),
+            },
             &shape,
-            &p.facility.lamp_axis(),
             &[],
             &scene,
         );
@@ -278,7 +281,18 @@ fn analytic_scene_masks_are_exact_and_the_arm_hides_a_dot() {
     let leds = [dot(-0.1, 0.0), dot(0.1, 0.0)];
     let rays = SceneRays::new(&cam, 2);
     let opts = RenderOptions::default();
-    let (f, m) = render_scene(&rays, &opts, &camera, &target, &shape, &s_f, &leds, &scene);
+    let (f, m) = render_scene(
+        &rays,
+        &opts,
+        &View {
+            camera_pose: &camera,
+            target_pose: &target,
+            sun_dir: &s_f,
+        },
+        &shape,
+        &leds,
+        &scene,
+    );
     let mut dots = 0;
     for v in 0..120 {
         for u in 0..160 {
@@ -302,7 +316,18 @@ fn analytic_scene_masks_are_exact_and_the_arm_hides_a_dot() {
         parts: Vec::new(),
         ..scene.clone()
     };
-    let (alone, alone_m) = render_scene(&rays, &opts, &camera, &target, &shape, &s_f, &leds, &bare);
+    let (alone, alone_m) = render_scene(
+        &rays,
+        &opts,
+        &View {
+            camera_pose: &camera,
+            target_pose: &target,
+            sun_dir: &s_f,
+        },
+        &shape,
+        &leds,
+        &bare,
+    );
     let reference = render_frame_shape(&rays.rays, &opts, &camera, &target, &shape, &s_f, &leds);
     assert_eq!(alone.rgb, reference.rgb);
     assert!(alone.leds.iter().all(|l| l.visible));
@@ -338,14 +363,27 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
         let (camera, target) =
             raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
         let full = Scene::build(SceneKind::Full, &p.facility, p.scale, p.hemisphere, &p.q[1][k], &target);
-        let (photo, full_masks) = render_scene(&rays, &opts, &camera, &target, &shape, &s_f, &leds, &full);
+        let (photo, full_masks) = render_scene(
+            &rays,
+            &opts,
+            &View {
+                camera_pose: &camera,
+                target_pose: &target,
+                sun_dir: &s_f,
+            },
+            &shape,
+            &leds,
+            &full,
+        );
         let (alone, _) = render_scene(
             &rays,
             &opts,
-            &camera,
-            &target,
+            &View {
+                camera_pose: &camera,
+                target_pose: &target,
+                sun_dir: &s_f,
+            },
             &shape,
-            &s_f,
             &leds,
             &Scene::mockup_only(&p.facility),
         );
@@ -355,7 +393,18 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
         };
         let dot_free = render_frame_shape(&rays.rays, &no_dots, &camera, &target, &shape, &s_f, &leds);
         // The masks `clean` renders (no shading) are the shaded frame's.
-        let (_, masks) = scene_masks(&rays, &opts, &camera, &target, &shape, &s_f, &leds, &full);
+        let (_, masks) = scene_masks(
+            &rays,
+            &opts,
+            &View {
+                camera_pose: &camera,
+                target_pose: &target,
+                sun_dir: &s_f,
+            },
+            &shape,
+            &leds,
+            &full,
+        );
         assert_eq!((&masks.class, &masks.surface), (&full_masks.class, &full_masks.surface));
         let as_photo = raffaello::clean::Photo {
             width: photo.width,
