@@ -34,7 +34,7 @@
 //! would have kept (`dropped_by_screening`) when asked to (`PlanSettings::audit`).
 
 use super::{LegPlan, Plan, PlanError, PlanTiming};
-use crate::constraints::Evaluator;
+use crate::leg::LegModel;
 use crate::explore::{downsample_indices, Engine, ExploreError, Grid};
 use crate::facility::{Facility, LampPose};
 use crate::mapping::LegData;
@@ -341,7 +341,7 @@ impl Inputs<'_> {
             .map(|(leg, row)| {
                 !row.iter().any(|s| s.feasible) && {
                     let d = LegData::new(leg.samples(self.mission), self.fac, leg.hemisphere);
-                    !crate::diagnose::fixed_row_violated(self.fac, self.scale, leg.hemisphere, &d)
+                    !crate::diagnose::fixed_row_violated(&LegModel::new(self.fac, self.scale, leg.hemisphere), &d)
                 }
             })
             .collect()
@@ -388,7 +388,7 @@ impl Inputs<'_> {
             .min_by(|a, b| (-a.1.margin).total_cmp(&(-b.1.margin)))
             .expect("candidates");
         let d = LegData::new(leg.samples(self.mission), self.fac, leg.hemisphere);
-        let mut dg = crate::diagnose::diagnose(self.fac, self.scale, leg.hemisphere, &d, &least.worst, -least.margin);
+        let mut dg = crate::diagnose::diagnose(&LegModel::new(self.fac, self.scale, leg.hemisphere), &d, &least.worst, -least.margin);
         if let (Some(spec), Some((v, row))) = (&set.curves, ch.curve_least) {
             dg.with_curves(spec, set.curve_candidates, *v, row);
         }
@@ -556,14 +556,14 @@ impl Scorer<'_> {
             for &c in order.iter().take(set.curve_candidates.max(1)) {
                 let s = &scores[li][c];
                 let f = fac.with_setup(&lamps[c], s.rail);
-                let ev = Evaluator::new(&f, scale, leg.hemisphere);
-                let d = LegData::new(leg.samples(mission), &f, leg.hemisphere);
+                let model = LegModel::new(&f, scale, leg.hemisphere);
+                let (ev, d) = (model.evaluator(), model.data(leg.samples(mission)));
                 let rset = crate::refine::RefineSettings {
                     curves: Some(*spec),
                     ..Default::default()
                 };
-                let lines = crate::refine::refine_leg(self.engine, &ev, &d, &rset)?;
-                let r = crate::refine::with_curves_if_better(&ev, &d, lines, &rset);
+                let lines = crate::refine::refine_leg(self.engine, ev, &d, &rset)?;
+                let r = crate::refine::with_curves_if_better(ev, &d, lines, &rset);
                 let least = curve_least[li].get_or_insert((f64::INFINITY, String::new()));
                 if r.g_max < least.0 {
                     *least = (r.g_max, r.worst_name.clone());
@@ -607,7 +607,8 @@ impl Scorer<'_> {
         for &rail in rails {
             tally.setups += 1;
             let f = fac.with_setup(lamp, rail);
-            let ev = Evaluator::new(&f, scale, hem);
+            let model = LegModel::new(&f, scale, hem);
+            let ev = model.evaluator();
             let ts = std::time::Instant::now();
             // Verification takes the feasible cells by cost, then the least violations.
             let screened = engine.best_cells(&ev, &d, points, &idx, set.verify_cells)?;
