@@ -77,6 +77,7 @@ fn main() {
             fac.mockup.semi_axes = a;
             fac.mockup.body = body.into();
         }
+        let model = raffaello::leg::LegModel::new(&fac, piece.scale, piece.hemisphere);
         let a = fac.mockup.semi_axes.map(|x| x * piece.scale);
         let t = Instant::now();
         let shape = Shape::procedural(a, 16, raffaello::shape::PROCEDURAL_LEVEL);
@@ -115,14 +116,7 @@ fn main() {
                 )
             });
             assert_eq!(g.rgb, f.rgb, "the mockup-only scene is today's frame");
-            let scene = Scene::build(
-                SceneKind::Full,
-                &fac,
-                piece.scale,
-                piece.hemisphere,
-                &piece.q[1][k],
-                &tgt,
-            );
+            let scene = Scene::build(SceneKind::Full, &model, &piece.q[1][k], &tgt);
             let (photo, fm) = Times::time(&mut full, || {
                 render_scene(
                     &rays,

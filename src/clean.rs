@@ -481,6 +481,7 @@ pub fn clean_cmd(
     let mut labels = Vec::new();
     let mut flagged = Vec::new();
     let mut max_occ = 0.0f64;
+    let model = p.model();
     for (path, k, i, label_path) in jobs {
         let r = &rec[i];
         let name = format!("{stem}_{k:05}");
@@ -489,14 +490,7 @@ pub fn clean_cmd(
         let leds: &[LedSpec] = if base.leds.is_empty() { &[] } else { &pattern };
         let photo = read_photo(&path)?;
         let poses = frame_poses(&p, r.rail, &r.q[0], &r.q[1]);
-        let scene = Scene::build(
-            SceneKind::Full,
-            &p.facility,
-            p.scale,
-            p.hemisphere,
-            &r.q[1],
-            &poses.target,
-        );
+        let scene = Scene::build(SceneKind::Full, &model, &r.q[1], &poses.target);
         let opts = RenderOptions::default();
         let view = View {
             camera_pose: &poses.camera,

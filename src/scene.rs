@@ -39,11 +39,11 @@
 //! No specular term, no inter-reflections, no lamp falloff across the room (the light is uniform,
 //! as over the mockup).
 
-use crate::constraints::Evaluator;
 use crate::facility::Facility;
-use crate::kinematics::{Arm, Joints};
+use crate::kinematics::Joints;
+use crate::leg::LegModel;
 use crate::mapping::{RobotState, ScenePose};
-use crate::roles::{Hemisphere, Robot};
+use crate::roles::Robot;
 use crate::rotation::Pose;
 use nalgebra::Vector3;
 
@@ -471,23 +471,16 @@ impl Scene {
     }
 
     /// The scene of `kind` at one frame: robot 2 at joints `q2`, the mockup at `target` (T in F,
-    /// the pose FK gives for `q2`), for a leg of length scale `scale` and camera hemisphere
-    /// `hemisphere` (module documentation), in F.
-    pub fn build(
-        kind: SceneKind,
-        fac: &Facility,
-        scale: f64,
-        hemisphere: Hemisphere,
-        q2: &Joints,
-        target: &Pose,
-    ) -> Scene {
+    /// the pose FK gives for `q2`), for the piece of `model` (its facility, length scale and
+    /// camera hemisphere; module documentation), in F.
+    pub fn build(kind: SceneKind, model: &LegModel, q2: &Joints, target: &Pose) -> Scene {
+        let (fac, scale, hemisphere) = (model.facility(), model.scale(), model.hemisphere());
         let mut s = Scene::mockup_only(fac);
         s.kind = kind;
         if kind == SceneKind::Mockup {
             return s;
         }
-        let ev = Evaluator::new(fac, scale, hemisphere);
-        let arm = Arm::gp12();
+        let (ev, arm) = (model.evaluator(), model.arm());
         let frames = arm.fk_frames(q2);
         let wc = frames.wrist_centre();
         let state = RobotState::new(frames, *q2, [0.0; 6], &wc, None);
@@ -1046,6 +1039,7 @@ pub fn mockup_shape(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::roles::Hemisphere;
 
     #[test]
     fn solids_meet_rays_where_the_geometry_says() {
@@ -1098,7 +1092,7 @@ mod tests {
         let fac = Facility::default();
         let q2 = [0.1, 0.2, -0.3, 0.4, -0.5, 0.6];
         let (_, target) = crate::mapping::payload_poses(&fac, 1.0 / 2000.0, Hemisphere::North, &[0.0; 6], &q2);
-        let s = Scene::build(SceneKind::Full, &fac, 1.0 / 2000.0, Hemisphere::North, &q2, &target);
+        let s = Scene::build(SceneKind::Full, &LegModel::new(&fac, 1.0 / 2000.0, Hemisphere::North), &q2, &target);
         let classes: Vec<Class> = s.parts.iter().map(|p| p.class).collect();
         assert_eq!(
             classes,
@@ -1126,7 +1120,7 @@ mod tests {
             panic!("wrist")
         };
         assert!((fl - a).norm() < 1e-9);
-        assert!(Scene::build(SceneKind::Mockup, &fac, 1e-3, Hemisphere::North, &q2, &target).is_empty());
+        assert!(Scene::build(SceneKind::Mockup, &LegModel::new(&fac, 1e-3, Hemisphere::North), &q2, &target).is_empty());
     }
 
     #[test]

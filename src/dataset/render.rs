@@ -18,6 +18,7 @@ use super::{
 use crate::camera::{observe_shape, CameraModel, LedSpec, Observation, RenderOptions, Shape};
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_json};
 use crate::kinematics::{Joints, GP12};
+use crate::leg::LegModel;
 use crate::mapping::payload_poses_on_rail;
 use crate::products::{MappedPiece, TrajectoryRow};
 use crate::raster::{render_scene, View};
@@ -66,6 +67,8 @@ struct Shared<'e> {
 
 /// One leg in the render phase: what its frames share and what they add up to.
 struct LegFrames<'e> {
+    /// The piece's model (the scene's arm and shapes), built once.
+    model: LegModel,
     leg: &'e LegInput,
     shape: &'e Shape,
     stem: String,
@@ -106,6 +109,7 @@ impl<'e> LegFrames<'e> {
             .map(|r| payload_poses_on_rail(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2(), r.rail))
             .collect();
         LegFrames {
+            model: LegModel::new(fac, sol.scale, sol.hemisphere),
             leg,
             shape,
             stem: file_stem(&sol.leg),
@@ -185,9 +189,9 @@ impl<'e> LegFrames<'e> {
         let Some(rays) = cx.rays else {
             return Ok(Some((observe_shape(cx.camera, cam, tgt, self.shape, &self.leds), None)));
         };
-        let (fac, sol) = (&self.leg.facility, &self.leg.solution);
+        let fac = &self.leg.facility;
         let row = &self.leg.rows[k];
-        let scene = crate::scene::Scene::build(cx.opts.scene, fac, sol.scale, sol.hemisphere, &row.q2(), tgt);
+        let scene = crate::scene::Scene::build(cx.opts.scene, &self.model, &row.q2(), tgt);
         let threshold = fac.images.occlusion_threshold;
         let view = View {
             camera_pose: cam,

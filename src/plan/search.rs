@@ -34,6 +34,7 @@
 //! would have kept (`dropped_by_screening`) when asked to (`PlanSettings::audit`).
 
 use super::{LegPlan, Plan, PlanError, PlanTiming};
+use crate::constraints::Evaluator;
 use crate::leg::LegModel;
 use crate::explore::{downsample_indices, Engine, ExploreError, Grid};
 use crate::facility::{Facility, LampPose};
@@ -611,18 +612,18 @@ impl Scorer<'_> {
             let ev = model.evaluator();
             let ts = std::time::Instant::now();
             // Verification takes the feasible cells by cost, then the least violations.
-            let screened = engine.best_cells(&ev, &d, points, &idx, set.verify_cells)?;
+            let screened = engine.best_cells(ev, &d, points, &idx, set.verify_cells)?;
             let cells = &screened.verdicts;
             tally.evaluations += (points.len() * idx.len()) as u64;
             tally.screening += ts.elapsed().as_secs_f64();
             let tv = std::time::Instant::now();
             let fraction = cells.iter().filter(|c| c.feasible()).count() as f64 / cells.len().max(1) as f64;
-            let s = verify(&ev, &d, points, &screened.picks, rail, fraction)?;
+            let s = verify(ev, &d, points, &screened.picks, rail, fraction)?;
             tally.verification += tv.elapsed().as_secs_f64();
             if set.audit && fraction == 0.0 {
                 let ta = std::time::Instant::now();
                 let all: Vec<usize> = (0..d.len()).collect();
-                let full = engine.classify(&ev, &d, points, &all)?;
+                let full = engine.classify(ev, &d, points, &all)?;
                 tally.dropped_by_screening += full.iter().any(|c| c.feasible()) as usize;
                 tally.audit += ta.elapsed().as_secs_f64();
             }
