@@ -25,6 +25,7 @@ use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
 use validation::{check_array_lengths, check_finite_items, field_at, line_at, Spans};
 
+pub mod controller;
 pub mod job;
 pub mod lamp_poses;
 pub mod motion;
@@ -417,7 +418,7 @@ pub struct Facility {
     pub motion: MotionConfig,
     /// Robot-controller pulse calibration and I/O for the coordinated INFORM job (optional).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub controller: Option<crate::robot::pulses::ControllerCalibration>,
+    pub controller: Option<controller::ControllerCalibration>,
     /// Occlusion flag and cleaning margin of the images (`[images]`; written only when changed).
     #[serde(skip_serializing_if = "ImageConfig::is_default")]
     pub images: ImageConfig,

@@ -22,7 +22,7 @@
 use crate::constraints::Evaluator;
 use crate::kinematics::Joints;
 use crate::products::MappedPiece;
-use crate::robot::motion::payload_on_rail;
+use crate::robot::verdict::payload_on_rail;
 use crate::rotation::{angle_between, Pose};
 
 /// The camera-to-mockup relative pose of both robots' joints `q` [rad] with robot 1's rail at

@@ -21,7 +21,7 @@
 //!    peak acceleration and jerk on the segment ([`crate::interp::Poly::acc_jerk_peaks`], exact)
 //!    within `[motion] max_acceleration`, `max_jerk`;
 //! 3. the verdict (every row, the no-shadow row included) is judged on the reduced segments at
-//!    the controller's rate ([`crate::robot::rehearse::RATE_HZ`], the rehearsal's grid) and at
+//!    the controller's rate ([`crate::robot::poly::RATE_HZ`], the rehearsal's grid) and at
 //!    every sample's time; a segment that violates a row (or, once split, an acceleration or
 //!    jerk limit) and spans dropped samples gets the dropped sample nearest the violation back
 //!    as a knot, until no such segment is left (a segment
@@ -33,12 +33,10 @@
 //! (mm and deg in the texts).
 
 use crate::constraints::Evaluator;
-use crate::interp::hermite;
 use crate::products::MappedPiece;
 use crate::robot::frames::PoseError;
-use crate::robot::motion::{
-    check_segments_at, payload_on_rail, rows_of_segments, secs, split, AxisLimits, PartKind, Segment, SpanCheck, AXES,
-};
+use crate::robot::poly::{secs, AxisLimits, Interpolation, PartKind, Segment, AXES, RATE_HZ};
+use crate::robot::verdict::{check_segments_at, payload_on_rail, rows_of_segments, split, SpanCheck};
 use crate::rotation::Pose;
 
 /// The knots of a mapped span and what they keep.
@@ -79,7 +77,7 @@ pub fn segment(states: &[[[f64; AXES]; 3]], times: &[i64], a: usize, c: usize) -
     Segment {
         t0_ns: times[a],
         polys: std::array::from_fn(|i| {
-            hermite([sa[0][i], sa[1][i], sa[2][i]], [sc[0][i], sc[1][i], sc[2][i]], h, true)
+            Interpolation::Quintic.segment([sa[0][i], sa[1][i], sa[2][i]], [sc[0][i], sc[1][i], sc[2][i]], h)
         }),
     }
 }
@@ -127,7 +125,7 @@ pub fn all(p: &MappedPiece, states: &[[[f64; AXES]; 3]], times: &[i64], every: u
 /// The controller's grid over `[t0, t1]` [s from the run's start]: every `1 / RATE_HZ` s of the
 /// run and every time in `extra`, sorted, times within 1 ns merged.
 pub fn controller_grid(t0: f64, t1: f64, extra: &[f64]) -> Vec<f64> {
-    let rate = crate::robot::rehearse::RATE_HZ;
+    let rate = RATE_HZ;
     let k0 = (t0 * rate).ceil() as i64;
     let mut g: Vec<f64> = (k0..).map(|k| k as f64 / rate).take_while(|t| *t <= t1).collect();
     g.extend(extra.iter().copied().filter(|t| (t0..=t1).contains(t)));
@@ -218,7 +216,7 @@ pub fn reduce(
         let mut back: Vec<usize> = fails
             .iter()
             .map(|&(i, t)| {
-                let t_ns = crate::robot::motion::ns(t);
+                let t_ns = crate::robot::poly::ns(t);
                 (knots[i] + 1..knots[i + 1])
                     .min_by_key(|&k| ((times[k] - t_ns).abs(), k))
                     .expect("a segment of two or more samples drops one")
@@ -339,7 +337,7 @@ mod tests {
         let pts = &goal.points;
         let mut worst = PoseError::default();
         for k in 0..p.len() {
-            let t = run.part(PartKind::Mapped).t0_ns + crate::robot::motion::ns(p.time_from_start(k));
+            let t = run.part(PartKind::Mapped).t0_ns + crate::robot::poly::ns(p.time_from_start(k));
             let i = pts
                 .partition_point(|x| x.t_ns <= t)
                 .saturating_sub(1)
@@ -348,7 +346,9 @@ mod tests {
             let h = secs(b.t_ns - a.t_ns);
             let s = secs(t - a.t_ns);
             let pos: [f64; AXES] = std::array::from_fn(|x| {
-                hermite([a.pos[x], a.vel[x], a.acc[x]], [b.pos[x], b.vel[x], b.acc[x]], h, true).eval(s)[0]
+                Interpolation::Quintic
+                    .segment([a.pos[x], a.vel[x], a.acc[x]], [b.pos[x], b.vel[x], b.acc[x]], h)
+                    .eval(s)[0]
             });
             let (c, tg) = payloads(&ev, &pos);
             let (lc, lt) = payloads(&ev, &run.points.iter().find(|x| x.sample == Some(k)).unwrap().pos);

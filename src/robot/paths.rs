@@ -2,9 +2,9 @@
 //! end (the lead-in's start, the lead-out's end), planned around what the straight move
 //! violates, judged by the one verdict.
 //!
-//! Axes: the 13 of [`crate::robot::motion::AXES`] (rail [m], both robots' joints [rad]). A path
+//! Axes: the 13 of [`crate::robot::poly::AXES`] (rail [m], both robots' joints [rad]). A path
 //! is a sequence of poses at rest `a = p_0, p_1, ..., p_m = b`; each move `p_i -> p_{i+1}` is the
-//! minimum-jerk rest-to-rest quintic of all axes ([`crate::robot::motion::rest_move`]: its
+//! minimum-jerk rest-to-rest quintic of all axes ([`crate::robot::poly::rest_move`]: its
 //! duration the smallest multiple of `point_step_s` within the speed, acceleration and jerk
 //! limits), so the controller's quintic Hermite through the move's two end points is the move
 //! exactly, and every via-point is one more exported point at rest.
@@ -26,10 +26,17 @@
 
 use crate::constraints::Evaluator;
 use crate::facility::MotionConfig;
-use crate::robot::motion::{
-    check_segments, first_violation, rest_move, rows_on_rail, split, AxisLimits, GroupWorst, PartKind, Segment,
-    SpanCheck, AXES,
-};
+use crate::robot::poly::{rest_move, secs, AxisLimits, PartKind, Segment, AXES};
+use crate::robot::verdict::{check_segments, first_violation, rows_on_rail, split, GroupWorst, SpanCheck};
+
+/// Whether [`plan_path`] searches a path around what the straight move violates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathSearch {
+    /// The straight move only (refused by its check where it violates a row).
+    Straight,
+    /// The first of [`candidates`] that passes, where the straight move violates a row.
+    AroundViolations,
+}
 
 /// How a path between park and a piece's end was planned.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -150,20 +157,20 @@ fn violates_at_rest(ev: &Evaluator, x: &[f64; AXES]) -> bool {
     g[..end].iter().any(|v| crate::constraints::sanitize(*v) > 0.0)
 }
 
-/// The path of part `kind` from `a` to `b` (at rest at both) from `t0_ns`: the straight move
-/// where it passes the verdict at every `[motion] check_step_s`, else (with `search`) the first
-/// of [`candidates`] that passes, else the straight move (refused by its check).
-#[allow(clippy::too_many_arguments)]
+/// The path of part `kind` from `a` to `b` (`ends`, at rest at both) from `t0_ns`: the straight
+/// move where it passes the verdict at every `[motion] check_step_s`, else (with
+/// [`PathSearch::AroundViolations`]) the first of [`candidates`] that passes, else the straight
+/// move (refused by its check).
 pub fn plan_path(
     ev: &Evaluator,
-    a: &[f64; AXES],
-    b: &[f64; AXES],
+    ends: (&[f64; AXES], &[f64; AXES]),
     t0_ns: i64,
     kind: PartKind,
     m: &MotionConfig,
     lim: &AxisLimits,
-    search: bool,
+    search: PathSearch,
 ) -> PlannedPath {
+    let (a, b) = ends;
     use rayon::prelude::*;
     let step = m.check_step_s;
     let straight = moves(&[*a, *b], t0_ns, m, lim);
@@ -173,7 +180,7 @@ pub fn plan_path(
         how: "straight".into(),
         via: vec![],
         moves: 1,
-        duration_s: crate::robot::motion::secs(straight[0].t1_ns() - t0_ns),
+        duration_s: secs(straight[0].t1_ns() - t0_ns),
         straight_violation: check.first_violation.clone(),
         tried: 0,
         passed: check.passed(),
@@ -184,7 +191,7 @@ pub fn plan_path(
         check,
         report,
     };
-    if check.passed() || !search || violates_at_rest(ev, a) || violates_at_rest(ev, b) {
+    if check.passed() || search == PathSearch::Straight || violates_at_rest(ev, a) || violates_at_rest(ev, b) {
         return keep(check, report);
     }
     // Judged in batches, in order; the first that passes is taken (deterministic).
@@ -211,7 +218,7 @@ pub fn plan_path(
             report.how = how.clone();
             report.via = via.clone();
             report.moves = segments.len();
-            report.duration_s = crate::robot::motion::secs(segments.last().map_or(t0_ns, Segment::t1_ns) - t0_ns);
+            report.duration_s = secs(segments.last().map_or(t0_ns, Segment::t1_ns) - t0_ns);
             report.passed = check.passed();
             return PlannedPath {
                 segments,

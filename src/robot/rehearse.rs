@@ -27,13 +27,13 @@
 //!   same facility time (cubic Hermite through the mapped positions with three-point
 //!   finite-difference tangents; attitudes along the geodesic between samples);
 //! - the worst row of every constraint group in every part and every violated row
-//!   ([`crate::robot::motion::rows_on_rail`], the no-shadow row only in the mapped span);
+//!   ([`crate::robot::verdict::rows_on_rail`], the no-shadow row only in the mapped span);
 //! - the peak |acceleration| and |jerk| of every axis against `[motion]`'s limits (exact per
 //!   segment: [`Poly::acc_jerk_peaks`], the quantity the mapping's rows bound);
 //! - the points of every goal against `[motion] max_goal_points`.
 //!
 //! The rail is replayed like every axis, and robot 1's base stands where the replayed rail puts
-//! it (FK and rows: [`crate::robot::motion::payload_on_rail`], [`rows_on_rail`]). When the
+//! it (FK and rows: [`crate::robot::verdict::payload_on_rail`], [`rows_on_rail`]). When the
 //! piece's rail follows a curve the rehearsal also reports the rail's travel and peak speed
 //! against `[0, travel]` and `[motion] rail_max_speed` ([`RailRehearsal`]; a breach is a
 //! violation), and the figure plots its speed ratio.
@@ -44,16 +44,17 @@ use crate::mapping::payload_poses;
 use crate::products::{MappedPiece, TrajectoryRow};
 pub use crate::robot::frames::PoseError;
 use crate::robot::frames::{label_of, relative_pose_error, FrameError};
-use crate::robot::motion::{
-    self, payload_on_rail, rows_on_rail, split, AxisLimits, GroupWorst, PartKind, Poly, Run, SpanAccumulator,
-    Violation, AXES,
+use crate::robot::msg::JointTrajectory;
+pub use crate::robot::poly::RATE_HZ;
+use crate::robot::poly::{
+    axis_names, ns, position_range, secs, AxisLimits, Interpolation, PartKind, Poly, AXES, RAIL_TOL,
 };
-use crate::robot::ros::msg::JointTrajectory;
+use crate::robot::run::{GoalKind, Run};
+use crate::robot::verdict::{
+    payload_on_rail, rows_on_rail, split, GroupWorst, SpanAccumulator, ViolatedRow, Violation,
+};
 use crate::rotation::{angle_between, Pose};
 use nalgebra::{UnitQuaternion, Vector3};
-
-/// The controller's update rate [Hz].
-pub const RATE_HZ: f64 = 250.0;
 
 /// Why a rehearsal cannot run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -82,7 +83,7 @@ pub struct PartRehearsal {
     pub groups: Vec<GroupWorst>,
     pub first_violation: Option<GroupWorst>,
     /// Every violated row of the part.
-    pub violated: Vec<motion::ViolatedRow>,
+    pub violated: Vec<ViolatedRow>,
     pub peak_acceleration: AxisPeak,
     pub peak_jerk: AxisPeak,
 }
@@ -189,12 +190,12 @@ pub struct Trace {
 }
 
 /// The replayed trajectory: the points' times [ns from the run's start] and the segment
-/// polynomials per axis in [`motion::AXES`] order between consecutive points of a goal.
+/// polynomials per axis in [`AXES`] order between consecutive points of a goal.
 struct Replay {
     t_ns: Vec<i64>,
     t: Vec<f64>,
     seg: Vec<[Poly; AXES]>,
-    quintic: bool,
+    interpolation: Interpolation,
 }
 
 impl Replay {
@@ -208,20 +209,25 @@ impl Replay {
         if goals.is_empty() {
             return Err(bad("no goal".into()));
         }
-        let names = motion::axis_names();
+        let names = axis_names();
         let quintic = !goals[0].points.first().is_some_and(|p| p.accelerations.is_empty());
+        let interpolation = if quintic {
+            Interpolation::Quintic
+        } else {
+            Interpolation::Cubic
+        };
         let mut rp = Replay {
             t_ns: vec![],
             t: vec![],
             seg: vec![],
-            quintic,
+            interpolation,
         };
         let mut joins = Vec::new();
         let mut offset = 0i64;
         let mut last: Option<[[f64; 3]; AXES]> = None;
         for (gi, m) in goals.iter().enumerate() {
             let bad_goal = |message: String| bad(format!("goal {}: {message}", gi + 1));
-            crate::robot::ros::msg::check(m).map_err(&bad_goal)?;
+            crate::robot::msg::check(m).map_err(|e| bad_goal(e.to_string()))?;
             let idx: Vec<usize> = names
                 .iter()
                 .map(|n| {
@@ -263,14 +269,15 @@ impl Replay {
             for k in 0..m.points.len() - 1 {
                 let (a, b) = (st(k), st(k + 1));
                 let (ta, tb) = (m.points[k].time_from_start.ns(), m.points[k + 1].time_from_start.ns());
-                let h = motion::secs(tb - ta);
-                rp.seg.push(std::array::from_fn(|i| hermite(a[i], b[i], h, quintic)));
+                let h = secs(tb - ta);
+                rp.seg
+                    .push(std::array::from_fn(|i| interpolation.segment(a[i], b[i], h)));
                 rp.t_ns.push(offset + tb - t0);
             }
             offset += m.points.last().expect("two points").time_from_start.ns() - t0;
             last = Some(st(m.points.len() - 1));
         }
-        rp.t = rp.t_ns.iter().map(|t| motion::secs(*t)).collect();
+        rp.t = rp.t_ns.iter().map(|t| secs(*t)).collect();
         Ok((rp, joins))
     }
 
@@ -339,7 +346,7 @@ pub fn rehearse(
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
     let mo = &p.facility.motion;
     let lim = AxisLimits::of(mo);
-    let names = motion::axis_names();
+    let names = axis_names();
     // FK of both robots, robot 1's base where the rail at `rail` [m] puts it (the one FK of the
     // labels when the rail stands at the piece's position).
     let moving = p.rail_moves();
@@ -366,21 +373,13 @@ pub fn rehearse(
     }
     let mut violations: Vec<Violation> = Vec::new();
     for (gi, d) in &joins {
-        violations.push(Violation::other(
-            &format!("goal.{}", run.goals[*gi].kind.name()),
-            "goal.start",
-            "goal",
-            Some(*d),
-            "",
-            None,
-            "rehearsal",
-            format!(
+        violations.push(Violation::other(&format!("goal.{}", run.goals[*gi].kind.name()), "goal.start", "goal", "rehearsal", format!(
                 "goal {} ({}) does not start at rest where goal {} ends (largest difference {d:.3e}): MotoROS2 refuses it",
                 gi + 1,
                 run.goals[*gi].kind.name(),
                 gi
-            ),
-        ));
+            ))
+.with_value(*d, ""));
     }
 
     // Triggers: the relative pose against the label; camera and mockup against the labels and
@@ -390,7 +389,7 @@ pub fn rehearse(
     let mut frames = Vec::new();
     let mut worst_frame = FrameError::default();
     for tr in &run.triggers {
-        let t = motion::secs(tr.t_ns);
+        let t = secs(tr.t_ns);
         let e = rp.at(t);
         let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
         let (cam, tgt) = fk(e[0][0], &q);
@@ -417,15 +416,7 @@ pub fn rehearse(
         .iter()
         .max_by(|a, b| (a.position_mm / ftol_m).total_cmp(&(b.position_mm / ftol_m)))
     {
-        violations.push(Violation::other(
-            "mapped",
-            "frame.relative_pose",
-            "frame",
-            Some(f.position_mm),
-            "mm",
-            Some(f.t),
-            "rehearsal",
-            format!(
+        violations.push(Violation::other("mapped", "frame.relative_pose", "frame", "rehearsal", format!(
                 "{} of {} frames' labels are off by more than {} mm or {} deg (camera-to-mockup relative pose; worst: frame {} at {:.3} mm, {:.4} deg)",
                 off.len(),
                 frames.len(),
@@ -434,16 +425,17 @@ pub fn rehearse(
                 f.frame,
                 f.position_mm,
                 f.angle_deg
-            ),
-        ));
+            ))
+.with_value(f.position_mm, "mm")
+.at(f.t));
     }
 
     // The mapped samples against their mapped poses (FK of the mapped joints): the frames'
     // samples and the dropped ones.
     let mapped = run.part(PartKind::Mapped);
-    let (tm0, tm1) = (motion::secs(mapped.t0_ns), motion::secs(mapped.t1_ns));
+    let (tm0, tm1) = (secs(mapped.t0_ns), secs(mapped.t1_ns));
     let exported: std::collections::BTreeSet<usize> = run
-        .goal(motion::GoalKind::Run)
+        .goal(GoalKind::Run)
         .points
         .iter()
         .filter_map(|pt| pt.sample)
@@ -451,7 +443,7 @@ pub fn rehearse(
     let trig: std::collections::BTreeSet<usize> = run.triggers.iter().map(|t| t.sample).collect();
     let mut knots = KnotDeviation::default();
     for k in 0..p.len() {
-        let t = motion::secs(mapped.t0_ns + motion::ns(p.time_from_start(k)));
+        let t = secs(mapped.t0_ns + ns(p.time_from_start(k)));
         let e = rp.at(t);
         let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
         let (cam, tgt) = fk(e[0][0], &q);
@@ -467,10 +459,10 @@ pub fn rehearse(
     }
 
     // The controller's steps: 250 Hz over the run, every exported point and trigger time.
-    let dur = motion::secs(*rp.t_ns.last().expect("points"));
+    let dur = secs(*rp.t_ns.last().expect("points"));
     let n_steps = (dur * RATE_HZ).floor() as usize;
     let mut times: Vec<f64> = (0..=n_steps).map(|k| k as f64 / RATE_HZ).collect();
-    times.extend(run.triggers.iter().map(|t| motion::secs(t.t_ns)));
+    times.extend(run.triggers.iter().map(|t| secs(t.t_ns)));
     times.extend(rp.t.iter().copied());
     times.push(dur);
     times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
@@ -490,7 +482,7 @@ pub fn rehearse(
     let part_of = |t: f64| -> usize {
         run.parts
             .iter()
-            .position(|pt| t <= motion::secs(pt.t1_ns))
+            .position(|pt| t <= secs(pt.t1_ns))
             .unwrap_or(run.parts.len() - 1)
     };
     let mut between = PoseError::default();
@@ -610,7 +602,7 @@ pub fn rehearse(
         let travel = p.facility.rail.travel;
         let (mut lo, mut hi, mut v) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
         for seg in &rp.seg {
-            let [a, b] = motion::position_range(&seg[0]);
+            let [a, b] = position_range(&seg[0]);
             lo = lo.min(a);
             hi = hi.max(b);
             v = v.max(seg[0].peaks()[0]);
@@ -625,33 +617,31 @@ pub fn rehearse(
         }
     });
     if let Some(r) = &rail {
-        if r.min_m < -motion::RAIL_TOL || r.max_m > r.travel_m + motion::RAIL_TOL {
+        if r.min_m < -RAIL_TOL || r.max_m > r.travel_m + RAIL_TOL {
             let out = (-r.min_m).max(r.max_m - r.travel_m);
-            violations.push(Violation::other(
-                "rail",
-                "rail.travel",
-                "rail",
-                Some(out),
-                "m",
-                None,
-                "rehearsal",
-                format!(
-                    "the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
-                    r.min_m, r.max_m, r.travel_m
-                ),
-            ));
+            violations.push(
+                Violation::other(
+                    "rail",
+                    "rail.travel",
+                    "rail",
+                    "rehearsal",
+                    format!(
+                        "the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
+                        r.min_m, r.max_m, r.travel_m
+                    ),
+                )
+                .with_value(out, "m"),
+            );
         }
         if r.speed_ratio > 1.0 + 1e-9 {
             let mut v = Violation::other(
                 "rail",
                 "rail.speed",
                 "rail",
-                Some(r.peak_speed),
-                "m/s",
-                None,
                 "rehearsal",
                 format!("peak speed {:.4} m/s, limit {:.4}", r.peak_speed, r.speed_limit),
-            );
+            )
+            .with_value(r.peak_speed, "m/s");
             v.limit = Some(r.speed_limit);
             violations.push(v);
         }
@@ -663,15 +653,15 @@ pub fn rehearse(
             goal: g.kind.name().to_string(),
             points: m.points.len(),
             limit: mo.max_goal_points,
-            t0: motion::secs(g.t0_ns()),
-            t1: motion::secs(g.t1_ns()),
+            t0: secs(g.t0_ns()),
+            t1: secs(g.t1_ns()),
         })
         .collect();
     Ok((
         Rehearsal {
             leg: p.leg.clone(),
             rate_hz: RATE_HZ,
-            interpolation: if rp.quintic {
+            interpolation: if rp.interpolation == Interpolation::Quintic {
                 "quintic Hermite (positions, velocities, accelerations)"
             } else {
                 "cubic Hermite (positions, velocities)"
@@ -842,13 +832,13 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
     let bounds: Vec<String> = run
         .parts
         .iter()
-        .map(|p| format!("{} {:.1}", p.part_label(), motion::secs(p.t1_ns)))
+        .map(|p| format!("{} {:.1}", p.part_label(), secs(p.t1_ns)))
         .collect();
     let mapped = run
         .parts
         .iter()
-        .find(|p| p.kind == motion::PartKind::Mapped)
-        .map(|p| (motion::secs(p.t0_ns), motion::secs(p.t1_ns)));
+        .find(|p| p.kind == PartKind::Mapped)
+        .map(|p| (secs(p.t0_ns), secs(p.t1_ns)));
     // One panel per unit: the rows in metres, the joint angles and the joint speeds (shown in
     // degrees and degrees per second).
     let unit_panel = |unit: &str, shown: &str, factor: f64, title: String| -> LinePanel {
@@ -944,34 +934,4 @@ pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> R
             bounds.join(", ")
         ),
     )
-}
-
-impl motion::Part {
-    /// Short label of the part for figures.
-    pub fn part_label(&self) -> &'static str {
-        self.kind.name()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn hermite_matches_both_ends_and_reproduces_a_quintic() {
-        let p = Poly {
-            c: [0.3, -0.2, 0.05, 0.01, -0.004, 0.0007],
-            dur: 2.0,
-        };
-        let a = p.eval(0.0);
-        let b = p.eval(2.0);
-        let h = hermite([a[0], a[1], a[2]], [b[0], b[1], b[2]], 2.0, true);
-        for (x, y) in h.c.iter().zip(p.c) {
-            assert!((x - y).abs() < 1e-14, "{:?} vs {:?}", h.c, p.c);
-        }
-        let c = hermite([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], 1.5, false);
-        let (e0, e1) = (c.eval(0.0), c.eval(1.5));
-        assert!((e0[0]).abs() < 1e-15 && (e0[1] - 1.0).abs() < 1e-15);
-        assert!((e1[0] - 1.0).abs() < 1e-14 && e1[1].abs() < 1e-14);
-    }
 }

@@ -56,29 +56,7 @@ use std::path::Path;
 /// Prefix of every link and joint of robot 1 (camera, on the rail) and robot 2 (mockup).
 pub const ROBOT_PREFIXES: [&str; 2] = ["r1_", "r2_"];
 
-/// The URDF names of both robots' joints (ROS-Industrial `joint_1_s … joint_6_t`, prefixed per
-/// robot). The unprefixed part equals [`GP12`]'s joint names (unit test).
-pub const JOINT_NAMES: [[&str; 6]; 2] = [
-    [
-        "r1_joint_1_s",
-        "r1_joint_2_l",
-        "r1_joint_3_u",
-        "r1_joint_4_r",
-        "r1_joint_5_b",
-        "r1_joint_6_t",
-    ],
-    [
-        "r2_joint_1_s",
-        "r2_joint_2_l",
-        "r2_joint_3_u",
-        "r2_joint_4_r",
-        "r2_joint_5_b",
-        "r2_joint_6_t",
-    ],
-];
-
-/// The prismatic joint of robot 1's rail.
-pub const RAIL_JOINT: &str = "r1_rail";
+pub use crate::robot::poly::{JOINT_NAMES, RAIL_JOINT};
 
 /// Root link (the facility frame F).
 pub const ROOT_LINK: &str = "world";
