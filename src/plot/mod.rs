@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 mod heatmap;
+pub mod rehearsal;
 pub use heatmap::*;
 
 /// Font family name to use in every plot.

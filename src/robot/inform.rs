@@ -51,7 +51,7 @@
 
 use crate::kinematics::{Joints, GP12};
 use crate::products::MappedPiece;
-use crate::robot::inform_model::{plan_pulses, PulsePrediction, ZoneModel};
+use crate::robot::inform_model::{plan_pulses, PulsePlan, PulsePrediction, ZoneModel};
 use crate::robot::pulses::{ControllerCalibration, TriggerPlacement};
 use crate::roles::Robot;
 use crate::rotation::Pose;
@@ -277,6 +277,150 @@ pub fn coordinated_job(
     }
     let name = job_name(&p.leg);
     let mut l = JobWriter::new(&name, [2 * n, n]);
+    let Commanded {
+        joints: commanded,
+        rail,
+        rail_at: rail_commanded,
+    } = write_positions(&mut l, p, cal).map_err(err)?;
+    l.instructions(
+        if placeholder.is_some() {
+            "PLACEHOLDER PULSES - DO NOT RUN"
+        } else {
+            "RAFFAELLO COORDINATED REPLAY"
+        },
+        &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
+    );
+    let mapped_duration = p.time_from_start(n - 1);
+    let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
+    let frames = frame_samples.len();
+    let tp = TriggerPulses::of(cal);
+    let (width, stop, hold, pl) = (tp.width, tp.stop, tp.hold, cal.position_level);
+    for h in &job_head(p, cal, every, placeholder, &rail, &frame_samples, &tp) {
+        l.comment(h);
+    }
+    let sp = speeds(p, cal, &rail);
+    let mut refused = sp.refused.clone();
+    // Robot 1's flange path (the zone's tool point), in its base frame at the piece's rail
+    // position, the rail's travel along its axis added when it moves.
+    let ev = crate::constraints::Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    let arc = flange_arc(&ev, p, &rail);
+    // The labels, and the relative pose of the commanded joints at a fractional sample index.
+    let labels: Vec<Option<Pose>> = {
+        let mut v = vec![None; n];
+        for &k in &frame_samples {
+            v[k] = Some(crate::robot::frames::relative_pose(
+                &ev,
+                rail[k],
+                &[p.q[0][k], p.q[1][k]],
+            ));
+        }
+        v
+    };
+    let at = |x: f64, k: usize| -> [f64; 2] {
+        let i = (x.floor() as usize).min(n - 2);
+        let u = x - i as f64;
+        let lerp = |a: &Joints, b: &Joints| -> Joints { std::array::from_fn(|j| a[j] + u * (b[j] - a[j])) };
+        let q = [
+            lerp(&commanded[0][i], &commanded[0][i + 1]),
+            lerp(&commanded[1][i], &commanded[1][i + 1]),
+        ];
+        let r = rail_commanded[i] + u * (rail_commanded[i + 1] - rail_commanded[i]);
+        let e = crate::robot::frames::relative_pose_error(&ev, r, &q, labels[k].as_ref().expect("a frame's label"));
+        [e.position_m, e.angle_rad]
+    };
+    let model = ZoneModel {
+        placement: cal.trigger_placement,
+        position_level: pl,
+        zone_m: if pl == 0 { 0.0 } else { cal.pl_zone_mm / 1000.0 },
+        width_s: width,
+        exposure_s: cal.exposure_s,
+        hold_s: hold,
+        stop_settle_s: cal.stop_settle_s,
+    };
+    let plan = plan_pulses(&model, &sp.seg, &arc, &p.t_facility, &frame_samples, at);
+    // The run's frame tolerance, the same for every trigger path (the ROS side too).
+    let tol = [
+        1e3 * p.facility.motion.frame_tolerance_m,
+        p.facility.motion.frame_tolerance_deg,
+    ];
+    let over: Vec<&PulsePrediction> = plan
+        .pulses
+        .iter()
+        .filter(|x| x.relative_mm > tol[0] || x.relative_deg > tol[1])
+        .collect();
+    let merged = plan.pulses.iter().filter(|x| x.merged).count();
+    refused.extend(pulse_refusals(cal, &tp, &over, merged, frames, tol));
+    let stem = crate::dataset::file_stem(&p.leg);
+    let instead = if stop {
+        ""
+    } else {
+        ", or set [controller] trigger_placement = \"stop\""
+    };
+    let refused = (!refused.is_empty()).then(|| {
+        format!(
+            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the \
+             run's trigger list, `{stem}_run.json`){instead}",
+            refused.join("; ")
+        )
+    });
+    let worst = |f: fn(&PulsePrediction) -> f64| plan.pulses.iter().map(f).fold(0.0, f64::max);
+    let (worst_mm, worst_deg) = (worst(|x| x.relative_mm), worst(|x| x.relative_deg));
+    let report = JobReport {
+        name,
+        positions: n,
+        frames,
+        written: refused.is_none(),
+        refused: refused.clone(),
+        mapped_duration_s: mapped_duration,
+        duration_s: plan.duration_s(),
+        timing_cost_s: plan.duration_s() - mapped_duration,
+        clamped_segments: sp.clamped,
+        max_vj: sp.max_vj,
+        max_timing_error: sp.timing_error,
+        max_drift_s: sp.max_drift,
+        placeholder: placeholder.map(String::from),
+        pulse_width_s: width,
+        placement: cal.trigger_placement,
+        position_level: pl,
+        pl_zone_mm: model.zone_m * 1000.0,
+        exposure_s: cal.exposure_s,
+        hold_s: hold,
+        stop_settle_s: cal.stop_settle_s,
+        stops: plan.stops,
+        frame_tolerance_mm: tol[0],
+        frame_tolerance_deg: tol[1],
+        worst_relative_mm: worst_mm,
+        worst_relative_deg: worst_deg,
+        frames_over_tolerance: over.len(),
+        merged_pulses: merged,
+        shifted_triggers: plan.pulses.iter().filter(|x| x.after_line != x.sample).count(),
+        max_trigger_error_s: plan
+            .pulses
+            .iter()
+            .map(|x| (x.fire_s - x.arrival_s).abs())
+            .fold(0.0, f64::max),
+        pulses: plan.pulses.clone(),
+    };
+    if refused.is_some() {
+        return Ok((None, report));
+    }
+    write_motion(&mut l, cal, &plan, &sp.vjs, &tp);
+    Ok((Some(l.finish()), report))
+}
+
+/// The commanded positions of a job: both robots' joints per sample (the written whole pulses,
+/// converted back) [rad], the rail per sample (its curve, or the piece's position) [m] and the
+/// rail as commanded (its whole pulses converted back) [m].
+struct Commanded {
+    joints: [Vec<Joints>; 2],
+    rail: Vec<f64>,
+    rail_at: Vec<f64>,
+}
+
+/// Both robots' pulse positions (robot 1's `C0..`, robot 2's after it) and the rail's base
+/// positions `BC..`; the message of an overflow.
+fn write_positions(l: &mut JobWriter, p: &MappedPiece, cal: &ControllerCalibration) -> Result<Commanded, String> {
+    let n = p.len();
     // The commanded joints: the written whole pulses, converted back.
     let mut commanded: [Vec<Joints>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
     for (r, robot) in Robot::BOTH.into_iter().enumerate() {
@@ -286,7 +430,7 @@ pub fn coordinated_job(
         for (k, q) in p.q[r].iter().enumerate() {
             let c = cal.pulses(robot, q);
             l.position(r * n + k, &c)
-                .map_err(|c| err(format!("sample {k} robot {}: pulses {c:?} overflow", r + 1)))?;
+                .map_err(|c| format!("sample {k} robot {}: pulses {c:?} overflow", r + 1))?;
             commanded[r].push(cal.joints(robot, &c));
         }
     }
@@ -300,37 +444,63 @@ pub fn coordinated_job(
     for (k, r) in rail.iter().enumerate() {
         let bc = cal.rail_pulses(if rail_moves { *r } else { p.rail });
         if !fits(bc) {
-            return Err(err(format!("sample {k}: rail pulses {bc} overflow")));
+            return Err(format!("sample {k}: rail pulses {bc} overflow"));
         }
         l.line(format!("BC{k:05}={bc}"));
         rail_commanded.push(cal.rail_position(bc));
     }
-    l.instructions(
-        if placeholder.is_some() {
-            "PLACEHOLDER PULSES - DO NOT RUN"
-        } else {
-            "RAFFAELLO COORDINATED REPLAY"
-        },
-        &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
-    );
+    Ok(Commanded {
+        joints: commanded,
+        rail,
+        rail_at: rail_commanded,
+    })
+}
+
+/// The camera trigger's pulses: the output, the pulse width and the hold after it [s] (0.01 s
+/// resolution), whether the frames' lines stop (PL=0).
+struct TriggerPulses {
+    out: u32,
+    width: f64,
+    stop: bool,
+    hold: f64,
+}
+
+impl TriggerPulses {
+    fn of(cal: &ControllerCalibration) -> Self {
+        let stop = cal.trigger_placement == TriggerPlacement::Stop;
+        TriggerPulses {
+            out: cal.camera_output,
+            width: hundredths_up(cal.trigger_pulse_s),
+            stop,
+            hold: if stop && cal.exposure_s > 0.0 {
+                hundredths_up(cal.exposure_s)
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// The comment lines at the head of the job.
+fn job_head(
+    p: &MappedPiece,
+    cal: &ControllerCalibration,
+    every: usize,
+    placeholder: Option<&str>,
+    rail: &[f64],
+    frame_samples: &[usize],
+    tp: &TriggerPulses,
+) -> Vec<String> {
+    let n = p.len();
     let mapped_duration = p.time_from_start(n - 1);
-    let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
     let frames = frame_samples.len();
-    let out = cal.camera_output;
-    let width = hundredths_up(cal.trigger_pulse_s);
-    let stop = cal.trigger_placement == TriggerPlacement::Stop;
-    let hold = if stop && cal.exposure_s > 0.0 {
-        hundredths_up(cal.exposure_s)
-    } else {
-        0.0
-    };
-    let pl = cal.position_level;
+    let (out, width, hold, pl) = (tp.out, tp.width, tp.hold, cal.position_level);
     let mut head = vec![
         "RAFFAELLO COORDINATED REPLAY".to_string(),
         format!("LEG {}", p.leg),
         "R1 CAMERA+RAIL, R2 MOCKUP".to_string(),
         format!("{n} SAMPLES, {mapped_duration:.2} S"),
-        if rail_moves {
+        if p.rail_moves() {
             let (lo, hi) = rail
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
@@ -342,7 +512,7 @@ pub fn coordinated_job(
         format!("TRIGGER PULSE OT#({out}) T={width:.2}"),
         "SPEEDS VJ FROM MAPPED TIMING".to_string(),
     ];
-    if stop {
+    if tp.stop {
         head.push(format!("PL=0 AT FRAMES, PL={pl} BETWEEN"));
         if hold > 0.0 {
             head.push(format!("HOLD T={hold:.2} AFTER EACH PULSE"));
@@ -371,10 +541,25 @@ pub fn coordinated_job(
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
         head.push(format!("EXPOSURE {lo:.3}-{hi:.3} (RUN.JSON)"));
     }
-    for h in &head {
-        l.comment(h);
-    }
-    // Speeds: VJ per segment from the mapped timing, rounded up, the rounding carried over.
+    head
+}
+
+/// The job's speeds: VJ per segment and both groups, the segments' durations at them [s], and
+/// what they cost.
+struct Speeds {
+    /// A segment that needs VJ > 100 % (the first), as a refusal.
+    refused: Vec<String>,
+    vjs: Vec<[f64; 2]>,
+    seg: Vec<f64>,
+    clamped: usize,
+    max_vj: [f64; 2],
+    timing_error: f64,
+    max_drift: f64,
+}
+
+/// Speeds: VJ per segment from the mapped timing, rounded up, the rounding carried over.
+fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds {
+    let n = p.len();
     let mut refused: Vec<String> = vec![];
     let mut vjs = Vec::with_capacity(n - 1);
     let mut seg = Vec::with_capacity(n - 1);
@@ -418,13 +603,25 @@ pub fn coordinated_job(
         vjs.push(vj);
         seg.push(actual);
     }
-    // Robot 1's flange path (the zone's tool point), in its base frame at the piece's rail
-    // position, the rail's travel along its axis added when it moves.
-    let ev = crate::constraints::Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    Speeds {
+        refused,
+        vjs,
+        seg,
+        clamped,
+        max_vj,
+        timing_error,
+        max_drift,
+    }
+}
+
+/// Robot 1's flange path length [m] at every sample (the zone's tool point), in its base frame
+/// at the piece's rail position, the rail's travel along its axis added when it moves.
+fn flange_arc(ev: &crate::constraints::Evaluator, p: &MappedPiece, rail: &[f64]) -> Vec<f64> {
+    let n = p.len();
     let mut flange: Vec<nalgebra::Vector3<f64>> = p.q[0].iter().map(|q| ev.arm.fk(q).p).collect();
-    if rail_moves {
+    if p.rail_moves() {
         let axis = p.facility.base_pose(Robot::Camera).r.transpose() * p.facility.rail_axis();
-        for (f, r) in flange.iter_mut().zip(&rail) {
+        for (f, r) in flange.iter_mut().zip(rail) {
             *f += axis * (r - p.rail);
         }
     }
@@ -432,53 +629,21 @@ pub fn coordinated_job(
     for k in 1..n {
         arc[k] = arc[k - 1] + (flange[k] - flange[k - 1]).norm();
     }
-    // The labels, and the relative pose of the commanded joints at a fractional sample index.
-    let labels: Vec<Option<Pose>> = {
-        let mut v = vec![None; n];
-        for &k in &frame_samples {
-            v[k] = Some(crate::robot::frames::relative_pose(
-                &ev,
-                rail[k],
-                &[p.q[0][k], p.q[1][k]],
-            ));
-        }
-        v
-    };
-    let at = |x: f64, k: usize| -> [f64; 2] {
-        let i = (x.floor() as usize).min(n - 2);
-        let u = x - i as f64;
-        let lerp = |a: &Joints, b: &Joints| -> Joints { std::array::from_fn(|j| a[j] + u * (b[j] - a[j])) };
-        let q = [
-            lerp(&commanded[0][i], &commanded[0][i + 1]),
-            lerp(&commanded[1][i], &commanded[1][i + 1]),
-        ];
-        let r = rail_commanded[i] + u * (rail_commanded[i + 1] - rail_commanded[i]);
-        let e = crate::robot::frames::relative_pose_error(&ev, r, &q, labels[k].as_ref().expect("a frame's label"));
-        [e.position_m, e.angle_rad]
-    };
-    let model = ZoneModel {
-        placement: cal.trigger_placement,
-        position_level: pl,
-        zone_m: if pl == 0 { 0.0 } else { cal.pl_zone_mm / 1000.0 },
-        width_s: width,
-        exposure_s: cal.exposure_s,
-        hold_s: hold,
-        stop_settle_s: cal.stop_settle_s,
-    };
-    let plan = plan_pulses(&model, &seg, &arc, &p.t_facility, &frame_samples, at);
-    // The run's frame tolerance, the same for every trigger path (the ROS side too).
-    let tol = [
-        1e3 * p.facility.motion.frame_tolerance_m,
-        p.facility.motion.frame_tolerance_deg,
-    ];
-    let over: Vec<&PulsePrediction> = plan
-        .pulses
-        .iter()
-        .filter(|x| x.relative_mm > tol[0] || x.relative_deg > tol[1])
-        .collect();
-    let merged = plan.pulses.iter().filter(|x| x.merged).count();
-    let worst = |f: fn(&PulsePrediction) -> f64| plan.pulses.iter().map(f).fold(0.0, f64::max);
-    let (worst_mm, worst_deg) = (worst(|x| x.relative_mm), worst(|x| x.relative_deg));
+    arc
+}
+
+/// Why the modelled pulses refuse the job: frames `over` the frame tolerance `tol` [mm, deg] at
+/// their pulse, `merged` pulses too close to the one before.
+fn pulse_refusals(
+    cal: &ControllerCalibration,
+    tp: &TriggerPulses,
+    over: &[&PulsePrediction],
+    merged: usize,
+    frames: usize,
+    tol: [f64; 2],
+) -> Vec<String> {
+    let (hold, width, pl) = (tp.hold, tp.width, cal.position_level);
+    let mut refused = Vec::new();
     let how = match cal.trigger_placement {
         TriggerPlacement::Stop => format!("`stop` placement (PL=0 at the frames, hold {hold:.2} s)"),
         TriggerPlacement::Zone => format!(
@@ -512,58 +677,20 @@ pub fn coordinated_job(
             2.0 * width
         ));
     }
-    let stem = crate::dataset::file_stem(&p.leg);
-    let instead = if stop {
-        ""
-    } else {
-        ", or set [controller] trigger_placement = \"stop\""
-    };
-    let refused = (!refused.is_empty()).then(|| {
-        format!(
-            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the \
-             run's trigger list, `{stem}_run.json`){instead}",
-            refused.join("; ")
-        )
-    });
-    let report = JobReport {
-        name,
-        positions: n,
-        frames,
-        written: refused.is_none(),
-        refused: refused.clone(),
-        mapped_duration_s: mapped_duration,
-        duration_s: plan.duration_s(),
-        timing_cost_s: plan.duration_s() - mapped_duration,
-        clamped_segments: clamped,
-        max_vj,
-        max_timing_error: timing_error,
-        max_drift_s: max_drift,
-        placeholder: placeholder.map(String::from),
-        pulse_width_s: width,
-        placement: cal.trigger_placement,
-        position_level: pl,
-        pl_zone_mm: model.zone_m * 1000.0,
-        exposure_s: cal.exposure_s,
-        hold_s: hold,
-        stop_settle_s: cal.stop_settle_s,
-        stops: plan.stops,
-        frame_tolerance_mm: tol[0],
-        frame_tolerance_deg: tol[1],
-        worst_relative_mm: worst_mm,
-        worst_relative_deg: worst_deg,
-        frames_over_tolerance: over.len(),
-        merged_pulses: merged,
-        shifted_triggers: plan.pulses.iter().filter(|x| x.after_line != x.sample).count(),
-        max_trigger_error_s: plan
-            .pulses
-            .iter()
-            .map(|x| (x.fire_s - x.arrival_s).abs())
-            .fold(0.0, f64::max),
-        pulses: plan.pulses.clone(),
-    };
-    if refused.is_some() {
-        return Ok((None, report));
-    }
+    refused
+}
+
+/// The motion lines: to the first pose slowly and exactly, the wait for the camera, then every
+/// segment at its VJ with the camera pulses after the lines the model puts them.
+fn write_motion(
+    l: &mut JobWriter,
+    cal: &ControllerCalibration,
+    plan: &PulsePlan,
+    vjs: &[[f64; 2]],
+    tp: &TriggerPulses,
+) {
+    let n = vjs.len() + 1;
+    let (out, width) = (tp.out, tp.width);
     // Go to the first pose slowly and exactly, then wait for the camera.
     l.line(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
     if cal.ready_input > 0 {
@@ -579,7 +706,7 @@ pub fn coordinated_job(
             l.line(format!("TIMER T={:.2}", plan.hold_after[j]));
         }
     };
-    pulse(&mut l, 0);
+    pulse(l, 0);
     for (k, vj) in vjs.iter().enumerate() {
         let plk = plan.pl[k + 1];
         l.line(format!(
@@ -590,9 +717,8 @@ pub fn coordinated_job(
             n + k + 1,
             vj[1]
         ));
-        pulse(&mut l, k + 1);
+        pulse(l, k + 1);
     }
-    Ok((Some(l.finish()), report))
 }
 
 #[cfg(test)]

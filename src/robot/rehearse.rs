@@ -51,7 +51,7 @@ use crate::robot::poly::{
 };
 use crate::robot::run::{GoalKind, Run};
 use crate::robot::verdict::{
-    payload_on_rail, rows_on_rail, split, GroupWorst, SpanAccumulator, ViolatedRow, Violation,
+    payload_on_rail, rows_on_rail, split, GroupWorst, SpanAccumulator, SpanCheck, ViolatedRow, Violation,
 };
 use crate::rotation::{angle_between, Pose};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -345,17 +345,13 @@ pub fn rehearse(
     let (rp, joins) = Replay::new(goals, &p.leg)?;
     let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
     let mo = &p.facility.motion;
-    let lim = AxisLimits::of(mo);
-    let names = axis_names();
-    // FK of both robots, robot 1's base where the rail at `rail` [m] puts it (the one FK of the
-    // labels when the rail stands at the piece's position).
-    let moving = p.rail_moves();
-    let fk = |rail: f64, q: &[[f64; 6]; 2]| {
-        if moving {
-            payload_on_rail(&ev, rail, q)
-        } else {
-            payload_poses(&p.facility, p.scale, p.hemisphere, &q[0], &q[1])
-        }
+    let cx = Rehearsing {
+        p,
+        ev: &ev,
+        run,
+        rp: &rp,
+        lim: AxisLimits::of(mo),
+        moving: p.rail_moves(),
     };
     let bad = |message: String| RehearsalError::Message {
         leg: p.leg.clone(),
@@ -371,280 +367,22 @@ pub fn rehearse(
             run.goals.len()
         )));
     }
-    let mut violations: Vec<Violation> = Vec::new();
-    for (gi, d) in &joins {
-        violations.push(Violation::other(&format!("goal.{}", run.goals[*gi].kind.name()), "goal.start", "goal", "rehearsal", format!(
-                "goal {} ({}) does not start at rest where goal {} ends (largest difference {d:.3e}): MotoROS2 refuses it",
-                gi + 1,
-                run.goals[*gi].kind.name(),
-                gi
-            ))
-.with_value(*d, ""));
-    }
-
-    // Triggers: the relative pose against the label; camera and mockup against the labels and
-    // the mapped poses.
-    let mut vs_labels = PoseError::default();
-    let mut vs_mapped = PoseError::default();
-    let mut frames = Vec::new();
-    let mut worst_frame = FrameError::default();
-    for tr in &run.triggers {
-        let t = secs(tr.t_ns);
-        let e = rp.at(t);
-        let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
-        let (cam, tgt) = fk(e[0][0], &q);
-        let (lc, lt) = fk(p.rail_state(tr.sample)[0], &[p.q[0][tr.sample], p.q[1][tr.sample]]);
-        vs_labels.take(pose_diff(&cam, &lc), pose_diff(&tgt, &lt));
-        let r = &rows[tr.sample];
-        vs_mapped.take(pose_diff(&cam, &r.camera()), pose_diff(&tgt, &r.target()));
-        let fe = relative_pose_error(&ev, e[0][0], &q, &label_of(&ev, p, tr.sample));
-        worst_frame = worst_frame.max(fe);
-        frames.push(FrameCheck {
-            frame: tr.frame,
-            sample: tr.sample,
-            t,
-            position_mm: 1e3 * fe.position_m,
-            angle_deg: fe.angle_rad.to_degrees(),
-        });
-    }
+    let mut violations: Vec<Violation> = joins.iter().map(|(gi, d)| join_violation(run, *gi, *d)).collect();
+    let tr = cx.triggers(rows);
     let (ftol_m, ftol_deg) = (mo.frame_tolerance_m, mo.frame_tolerance_deg);
-    let off: Vec<&FrameCheck> = frames
-        .iter()
-        .filter(|f| f.position_mm > 1e3 * ftol_m || f.angle_deg > ftol_deg)
-        .collect();
-    if let Some(f) = off
-        .iter()
-        .max_by(|a, b| (a.position_mm / ftol_m).total_cmp(&(b.position_mm / ftol_m)))
-    {
-        violations.push(Violation::other("mapped", "frame.relative_pose", "frame", "rehearsal", format!(
-                "{} of {} frames' labels are off by more than {} mm or {} deg (camera-to-mockup relative pose; worst: frame {} at {:.3} mm, {:.4} deg)",
-                off.len(),
-                frames.len(),
-                1e3 * ftol_m,
-                ftol_deg,
-                f.frame,
-                f.position_mm,
-                f.angle_deg
-            ))
-.with_value(f.position_mm, "mm")
-.at(f.t));
-    }
-
-    // The mapped samples against their mapped poses (FK of the mapped joints): the frames'
-    // samples and the dropped ones.
-    let mapped = run.part(PartKind::Mapped);
-    let (tm0, tm1) = (secs(mapped.t0_ns), secs(mapped.t1_ns));
-    let exported: std::collections::BTreeSet<usize> = run
-        .goal(GoalKind::Run)
-        .points
-        .iter()
-        .filter_map(|pt| pt.sample)
-        .collect();
-    let trig: std::collections::BTreeSet<usize> = run.triggers.iter().map(|t| t.sample).collect();
-    let mut knots = KnotDeviation::default();
-    for k in 0..p.len() {
-        let t = secs(mapped.t0_ns + ns(p.time_from_start(k)));
-        let e = rp.at(t);
-        let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
-        let (cam, tgt) = fk(e[0][0], &q);
-        let (lc, lt) = fk(p.rail_state(k)[0], &[p.q[0][k], p.q[1][k]]);
-        let d = PoseError::of(&cam, &tgt, &lc, &lt);
-        if trig.contains(&k) {
-            knots.at_frames = knots.at_frames.max(d);
-        }
-        if !exported.contains(&k) {
-            knots.at_dropped = knots.at_dropped.max(d);
-            knots.dropped += 1;
-        }
-    }
-
-    // The controller's steps: 250 Hz over the run, every exported point and trigger time.
-    let dur = secs(*rp.t_ns.last().expect("points"));
-    let n_steps = (dur * RATE_HZ).floor() as usize;
-    let mut times: Vec<f64> = (0..=n_steps).map(|k| k as f64 / RATE_HZ).collect();
-    times.extend(run.triggers.iter().map(|t| secs(t.t_ns)));
-    times.extend(rp.t.iter().copied());
-    times.push(dur);
-    times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-    // A grid time within 1 ns of a point's time is that time (no near-zero chord steps).
-    times.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
-
-    let tf: Vec<f64> = (0..p.len()).map(|k| tm0 + p.time_from_start(k)).collect();
-    let cams: Vec<Pose> = rows.iter().map(|r| r.camera()).collect();
-    let tgts: Vec<Pose> = rows.iter().map(|r| r.target()).collect();
-    let (mc, mt) = (tangents(&cams, &tf), tangents(&tgts, &tf));
-
-    let mut accs: Vec<SpanAccumulator> = run
-        .parts
-        .iter()
-        .map(|pt| SpanAccumulator::new(pt.kind, pt.kind == PartKind::Mapped))
-        .collect();
-    let part_of = |t: f64| -> usize {
-        run.parts
-            .iter()
-            .position(|pt| t <= secs(pt.t1_ns))
-            .unwrap_or(run.parts.len() - 1)
-    };
-    let mut between = PoseError::default();
-    let mut trace = Trace::default();
-    let mut prev: Option<([[f64; 6]; 2], f64)> = None;
-    for &t in &times {
-        let e = rp.at(t);
-        let (q, qd) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
-        let chord = prev.map(|(qp, tp)| {
-            let h = t - tp;
-            [0, 1].map(|r| std::array::from_fn(|j| (q[r][j] - qp[r][j]) / h))
-        });
-        let (g, _) = rows_on_rail(&ev, e[0][0], e[0][1], &q, &qd, chord.as_ref());
-        let pi = part_of(t);
-        accs[pi].put(t, &g);
-        prev = Some((q, t));
-        if t > tm0 && t < tm1 {
-            let k = match tf.binary_search_by(|x| x.partial_cmp(&t).expect("finite")) {
-                Ok(k) => k.min(p.len() - 2),
-                Err(k) => k - 1,
-            };
-            let u = (t - tf[k]) / (tf[k + 1] - tf[k]);
-            let (cam, tgt) = fk(e[0][0], &q);
-            let rc = mission_between(&cams, &mc, &tf, k, u);
-            let rt = mission_between(&tgts, &mt, &tf, k, u);
-            between.take(pose_diff(&cam, &rc), pose_diff(&tgt, &rt));
-        }
-        let mut gw = [f64::NEG_INFINITY; GROUPS];
-        for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
-            gw[gi] = g[*a..*b]
-                .iter()
-                .map(|v| crate::constraints::sanitize(*v))
-                .fold(f64::NEG_INFINITY, f64::max);
-        }
-        trace.t.push(t);
-        trace.group_worst.push(gw);
-        trace
-            .acc_ratio
-            .push((0..AXES).map(|i| e[i][2].abs() / lim.acc[i]).fold(0.0, f64::max));
-        trace
-            .jerk_ratio
-            .push((0..AXES).map(|i| e[i][3].abs() / lim.jerk[i]).fold(0.0, f64::max));
-        if moving {
-            trace.rail_speed_ratio.push(e[0][1].abs() / lim.speed[0]);
-        }
-    }
-
-    // Exact peaks per segment (and where), assigned to the part that holds the segment's
-    // midpoint.
-    type Peak = (f64, f64);
-    let mut peaks = vec![([(0.0f64, 0.0f64); AXES], [(0.0f64, 0.0f64); AXES]); run.parts.len()];
-    for (k, seg) in rp.seg.iter().enumerate() {
-        let pi = part_of(0.5 * (rp.t[k] + rp.t[k + 1]));
-        for (i, poly) in seg.iter().enumerate() {
-            let [a, j] = poly.acc_jerk_peaks();
-            let mid = 0.5 * (rp.t[k] + rp.t[k + 1]);
-            if a > peaks[pi].0[i].0 {
-                peaks[pi].0[i] = (a, mid);
-            }
-            if j > peaks[pi].1[i].0 {
-                peaks[pi].1[i] = (j, mid);
-            }
-        }
-    }
-    let peak = |v: &[Peak; AXES], l: &[f64; AXES]| -> AxisPeak {
-        let i = (0..AXES)
-            .max_by(|&a, &b| (v[a].0 / l[a]).total_cmp(&(v[b].0 / l[b])))
-            .expect("13 axes");
-        AxisPeak {
-            axis: names[i].to_string(),
-            value: v[i].0,
-            limit: l[i],
-            ratio: v[i].0 / l[i],
-        }
-    };
+    violations.extend(frame_violation(&tr.frames, ftol_m, ftol_deg));
+    let knots = cx.knot_deviation();
+    let (times, dur) = cx.controller_times();
+    let (accs, between, trace) = cx.replay(rows, &times);
+    let peaks = cx.segment_peaks();
     let parts: Vec<PartRehearsal> = accs
         .into_iter()
         .zip(&peaks)
-        .map(|(acc, (pa, pj))| {
-            let c = acc.finish();
-            let part = c.part;
-            violations.extend(c.violated.iter().map(|v| Violation::of_row(part, v, "rehearsal")));
-            // The mapped span's accelerations come from the mapping; the limits bind the parts
-            // this plan adds and the mapped span alike: every axis over its limit.
-            for (what, pk, l, unit_rail, unit) in [
-                ("acceleration", pa, &lim.acc, "m/s^2", "rad/s^2"),
-                ("jerk", pj, &lim.jerk, "m/s^3", "rad/s^3"),
-            ] {
-                for i in 0..AXES {
-                    if pk[i].0 > l[i] * (1.0 + 1e-9) {
-                        violations.push(Violation::limit(
-                            part,
-                            what,
-                            names[i],
-                            pk[i].0,
-                            l[i],
-                            if i == 0 { unit_rail } else { unit },
-                            pk[i].1,
-                        ));
-                    }
-                }
-            }
-            PartRehearsal {
-                part,
-                t0: c.t0,
-                t1: c.t1,
-                steps: c.steps,
-                groups: c.groups,
-                first_violation: c.first_violation,
-                violated: c.violated,
-                peak_acceleration: peak(pa, &lim.acc),
-                peak_jerk: peak(pj, &lim.jerk),
-            }
-        })
+        .map(|(acc, (pa, pj))| cx.part_rehearsal(acc.finish(), pa, pj, &mut violations))
         .collect();
-    let rail = moving.then(|| {
-        let travel = p.facility.rail.travel;
-        let (mut lo, mut hi, mut v) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
-        for seg in &rp.seg {
-            let [a, b] = position_range(&seg[0]);
-            lo = lo.min(a);
-            hi = hi.max(b);
-            v = v.max(seg[0].peaks()[0]);
-        }
-        RailRehearsal {
-            min_m: lo,
-            max_m: hi,
-            travel_m: travel,
-            peak_speed: v,
-            speed_limit: lim.speed[0],
-            speed_ratio: v / lim.speed[0],
-        }
-    });
+    let rail = cx.moving.then(|| cx.rail_rehearsal());
     if let Some(r) = &rail {
-        if r.min_m < -RAIL_TOL || r.max_m > r.travel_m + RAIL_TOL {
-            let out = (-r.min_m).max(r.max_m - r.travel_m);
-            violations.push(
-                Violation::other(
-                    "rail",
-                    "rail.travel",
-                    "rail",
-                    "rehearsal",
-                    format!(
-                        "the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
-                        r.min_m, r.max_m, r.travel_m
-                    ),
-                )
-                .with_value(out, "m"),
-            );
-        }
-        if r.speed_ratio > 1.0 + 1e-9 {
-            let mut v = Violation::other(
-                "rail",
-                "rail.speed",
-                "rail",
-                "rehearsal",
-                format!("peak speed {:.4} m/s, limit {:.4}", r.peak_speed, r.speed_limit),
-            )
-            .with_value(r.peak_speed, "m/s");
-            v.limit = Some(r.speed_limit);
-            violations.push(v);
-        }
+        violations.extend(rail_violations(r));
     }
     let goal_reports: Vec<GoalRehearsal> = goals
         .iter()
@@ -670,13 +408,13 @@ pub fn rehearse(
             controller_steps: times.len(),
             triggers: run.triggers.len(),
             goals: goal_reports,
-            frames,
-            worst_frame_mm: 1e3 * worst_frame.position_m,
-            worst_frame_deg: worst_frame.angle_rad.to_degrees(),
+            frames: tr.frames,
+            worst_frame_mm: 1e3 * tr.worst_frame.position_m,
+            worst_frame_deg: tr.worst_frame.angle_rad.to_degrees(),
             frame_tolerance_mm: 1e3 * ftol_m,
             frame_tolerance_deg: ftol_deg,
-            trigger_vs_labels: vs_labels,
-            trigger_vs_mapped: vs_mapped,
+            trigger_vs_labels: tr.vs_labels,
+            trigger_vs_mapped: tr.vs_mapped,
             knots,
             between_samples: between,
             parts,
@@ -685,6 +423,375 @@ pub fn rehearse(
         },
         trace,
     ))
+}
+
+/// A goal that does not start at rest where the one before ends (largest difference `d`).
+fn join_violation(run: &Run, gi: usize, d: f64) -> Violation {
+    Violation::other(
+        &format!("goal.{}", run.goals[gi].kind.name()),
+        "goal.start",
+        "goal",
+        "rehearsal",
+        format!(
+            "goal {} ({}) does not start at rest where goal {} ends (largest difference {d:.3e}): MotoROS2 refuses it",
+            gi + 1,
+            run.goals[gi].kind.name(),
+            gi
+        ),
+    )
+    .with_value(d, "")
+}
+
+/// The frames off their labels by more than the frame tolerance `ftol_m` [m], `ftol_deg` [deg]
+/// (one violation, the worst frame named), if any.
+fn frame_violation(frames: &[FrameCheck], ftol_m: f64, ftol_deg: f64) -> Option<Violation> {
+    let off: Vec<&FrameCheck> = frames
+        .iter()
+        .filter(|f| f.position_mm > 1e3 * ftol_m || f.angle_deg > ftol_deg)
+        .collect();
+    let f = off
+        .iter()
+        .max_by(|a, b| (a.position_mm / ftol_m).total_cmp(&(b.position_mm / ftol_m)))?;
+    Some(
+        Violation::other(
+            "mapped",
+            "frame.relative_pose",
+            "frame",
+            "rehearsal",
+            format!(
+                "{} of {} frames' labels are off by more than {} mm or {} deg (camera-to-mockup relative pose; worst: frame {} at {:.3} mm, {:.4} deg)",
+                off.len(),
+                frames.len(),
+                1e3 * ftol_m,
+                ftol_deg,
+                f.frame,
+                f.position_mm,
+                f.angle_deg
+            ),
+        )
+        .with_value(f.position_mm, "mm")
+        .at(f.t),
+    )
+}
+
+/// The replayed rail outside its travel or over its speed limit.
+fn rail_violations(r: &RailRehearsal) -> Vec<Violation> {
+    let mut violations = Vec::new();
+    if r.min_m < -RAIL_TOL || r.max_m > r.travel_m + RAIL_TOL {
+        let out = (-r.min_m).max(r.max_m - r.travel_m);
+        violations.push(
+            Violation::other(
+                "rail",
+                "rail.travel",
+                "rail",
+                "rehearsal",
+                format!(
+                    "the replay moves the rail over [{:.4}, {:.4}] m, outside the travel [0, {}] m",
+                    r.min_m, r.max_m, r.travel_m
+                ),
+            )
+            .with_value(out, "m"),
+        );
+    }
+    if r.speed_ratio > 1.0 + 1e-9 {
+        let mut v = Violation::other(
+            "rail",
+            "rail.speed",
+            "rail",
+            "rehearsal",
+            format!("peak speed {:.4} m/s, limit {:.4}", r.peak_speed, r.speed_limit),
+        )
+        .with_value(r.peak_speed, "m/s");
+        v.limit = Some(r.speed_limit);
+        violations.push(v);
+    }
+    violations
+}
+
+/// The peak |acceleration| or |jerk| of an axis over a part, and where [s from the run's start].
+type Peak = (f64, f64);
+
+/// What the rehearsal judges at the trigger times.
+struct TriggerChecks {
+    vs_labels: PoseError,
+    vs_mapped: PoseError,
+    frames: Vec<FrameCheck>,
+    worst_frame: FrameError,
+}
+
+/// One rehearsal: the piece, its evaluator, the planned run and its replay.
+struct Rehearsing<'a> {
+    p: &'a MappedPiece,
+    ev: &'a Evaluator,
+    run: &'a Run,
+    rp: &'a Replay,
+    lim: AxisLimits,
+    /// Whether the piece's rail follows a curve.
+    moving: bool,
+}
+
+impl Rehearsing<'_> {
+    /// FK of both robots, robot 1's base where the rail at `rail` [m] puts it (the one FK of the
+    /// labels when the rail stands at the piece's position).
+    fn fk(&self, rail: f64, q: &[[f64; 6]; 2]) -> (Pose, Pose) {
+        let p = self.p;
+        if self.moving {
+            payload_on_rail(self.ev, rail, q)
+        } else {
+            payload_poses(&p.facility, p.scale, p.hemisphere, &q[0], &q[1])
+        }
+    }
+
+    /// The part that holds time `t` [s].
+    fn part_of(&self, t: f64) -> usize {
+        let run = self.run;
+        run.parts
+            .iter()
+            .position(|pt| t <= secs(pt.t1_ns))
+            .unwrap_or(run.parts.len() - 1)
+    }
+
+    /// Triggers: the relative pose against the label; camera and mockup against the labels and
+    /// the mapped poses.
+    fn triggers(&self, rows: &[TrajectoryRow]) -> TriggerChecks {
+        let (p, ev, rp) = (self.p, self.ev, self.rp);
+        let mut vs_labels = PoseError::default();
+        let mut vs_mapped = PoseError::default();
+        let mut frames = Vec::new();
+        let mut worst_frame = FrameError::default();
+        for tr in &self.run.triggers {
+            let t = secs(tr.t_ns);
+            let e = rp.at(t);
+            let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
+            let (cam, tgt) = self.fk(e[0][0], &q);
+            let (lc, lt) = self.fk(p.rail_state(tr.sample)[0], &[p.q[0][tr.sample], p.q[1][tr.sample]]);
+            vs_labels.take(pose_diff(&cam, &lc), pose_diff(&tgt, &lt));
+            let r = &rows[tr.sample];
+            vs_mapped.take(pose_diff(&cam, &r.camera()), pose_diff(&tgt, &r.target()));
+            let fe = relative_pose_error(ev, e[0][0], &q, &label_of(ev, p, tr.sample));
+            worst_frame = worst_frame.max(fe);
+            frames.push(FrameCheck {
+                frame: tr.frame,
+                sample: tr.sample,
+                t,
+                position_mm: 1e3 * fe.position_m,
+                angle_deg: fe.angle_rad.to_degrees(),
+            });
+        }
+        TriggerChecks {
+            vs_labels,
+            vs_mapped,
+            frames,
+            worst_frame,
+        }
+    }
+
+    /// The mapped samples against their mapped poses (FK of the mapped joints): the frames'
+    /// samples and the dropped ones.
+    fn knot_deviation(&self) -> KnotDeviation {
+        let (p, run, rp) = (self.p, self.run, self.rp);
+        let mapped = run.part(PartKind::Mapped);
+        let exported: std::collections::BTreeSet<usize> = run
+            .goal(GoalKind::Run)
+            .points
+            .iter()
+            .filter_map(|pt| pt.sample)
+            .collect();
+        let trig: std::collections::BTreeSet<usize> = run.triggers.iter().map(|t| t.sample).collect();
+        let mut knots = KnotDeviation::default();
+        for k in 0..p.len() {
+            let t = secs(mapped.t0_ns + ns(p.time_from_start(k)));
+            let e = rp.at(t);
+            let (q, _) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
+            let (cam, tgt) = self.fk(e[0][0], &q);
+            let (lc, lt) = self.fk(p.rail_state(k)[0], &[p.q[0][k], p.q[1][k]]);
+            let d = PoseError::of(&cam, &tgt, &lc, &lt);
+            if trig.contains(&k) {
+                knots.at_frames = knots.at_frames.max(d);
+            }
+            if !exported.contains(&k) {
+                knots.at_dropped = knots.at_dropped.max(d);
+                knots.dropped += 1;
+            }
+        }
+        knots
+    }
+
+    /// The controller's steps: 250 Hz over the run, every exported point and trigger time; and
+    /// the run's duration [s].
+    fn controller_times(&self) -> (Vec<f64>, f64) {
+        let rp = self.rp;
+        let dur = secs(*rp.t_ns.last().expect("points"));
+        let n_steps = (dur * RATE_HZ).floor() as usize;
+        let mut times: Vec<f64> = (0..=n_steps).map(|k| k as f64 / RATE_HZ).collect();
+        times.extend(self.run.triggers.iter().map(|t| secs(t.t_ns)));
+        times.extend(rp.t.iter().copied());
+        times.push(dur);
+        times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+        // A grid time within 1 ns of a point's time is that time (no near-zero chord steps).
+        times.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
+        (times, dur)
+    }
+
+    /// Every controller step `times`: the rows into each part's accumulator, the poses between
+    /// samples of the mapped span against the mission interpolated, the figure's trace.
+    fn replay(&self, rows: &[TrajectoryRow], times: &[f64]) -> (Vec<SpanAccumulator>, PoseError, Trace) {
+        let (p, run, rp, lim) = (self.p, self.run, self.rp, &self.lim);
+        let mapped = run.part(PartKind::Mapped);
+        let (tm0, tm1) = (secs(mapped.t0_ns), secs(mapped.t1_ns));
+        let tf: Vec<f64> = (0..p.len()).map(|k| tm0 + p.time_from_start(k)).collect();
+        let cams: Vec<Pose> = rows.iter().map(|r| r.camera()).collect();
+        let tgts: Vec<Pose> = rows.iter().map(|r| r.target()).collect();
+        let (mc, mt) = (tangents(&cams, &tf), tangents(&tgts, &tf));
+
+        let mut accs: Vec<SpanAccumulator> = run
+            .parts
+            .iter()
+            .map(|pt| SpanAccumulator::new(pt.kind, pt.kind == PartKind::Mapped))
+            .collect();
+        let mut between = PoseError::default();
+        let mut trace = Trace::default();
+        let mut prev: Option<([[f64; 6]; 2], f64)> = None;
+        for &t in times {
+            let e = rp.at(t);
+            let (q, qd) = split(&e.map(|x| x[0]), &e.map(|x| x[1]));
+            let chord = prev.map(|(qp, tp)| {
+                let h = t - tp;
+                [0, 1].map(|r| std::array::from_fn(|j| (q[r][j] - qp[r][j]) / h))
+            });
+            let (g, _) = rows_on_rail(self.ev, e[0][0], e[0][1], &q, &qd, chord.as_ref());
+            let pi = self.part_of(t);
+            accs[pi].put(t, &g);
+            prev = Some((q, t));
+            if t > tm0 && t < tm1 {
+                let k = match tf.binary_search_by(|x| x.partial_cmp(&t).expect("finite")) {
+                    Ok(k) => k.min(p.len() - 2),
+                    Err(k) => k - 1,
+                };
+                let u = (t - tf[k]) / (tf[k + 1] - tf[k]);
+                let (cam, tgt) = self.fk(e[0][0], &q);
+                let rc = mission_between(&cams, &mc, &tf, k, u);
+                let rt = mission_between(&tgts, &mt, &tf, k, u);
+                between.take(pose_diff(&cam, &rc), pose_diff(&tgt, &rt));
+            }
+            let mut gw = [f64::NEG_INFINITY; GROUPS];
+            for (gi, (a, b)) in GROUP_RANGES.iter().enumerate() {
+                gw[gi] = g[*a..*b]
+                    .iter()
+                    .map(|v| crate::constraints::sanitize(*v))
+                    .fold(f64::NEG_INFINITY, f64::max);
+            }
+            trace.t.push(t);
+            trace.group_worst.push(gw);
+            trace
+                .acc_ratio
+                .push((0..AXES).map(|i| e[i][2].abs() / lim.acc[i]).fold(0.0, f64::max));
+            trace
+                .jerk_ratio
+                .push((0..AXES).map(|i| e[i][3].abs() / lim.jerk[i]).fold(0.0, f64::max));
+            if self.moving {
+                trace.rail_speed_ratio.push(e[0][1].abs() / lim.speed[0]);
+            }
+        }
+        (accs, between, trace)
+    }
+
+    /// Exact peaks per segment (and where), assigned to the part that holds the segment's
+    /// midpoint: per part, every axis' peak acceleration and peak jerk.
+    fn segment_peaks(&self) -> Vec<([Peak; AXES], [Peak; AXES])> {
+        let rp = self.rp;
+        let mut peaks = vec![([(0.0f64, 0.0f64); AXES], [(0.0f64, 0.0f64); AXES]); self.run.parts.len()];
+        for (k, seg) in rp.seg.iter().enumerate() {
+            let pi = self.part_of(0.5 * (rp.t[k] + rp.t[k + 1]));
+            for (i, poly) in seg.iter().enumerate() {
+                let [a, j] = poly.acc_jerk_peaks();
+                let mid = 0.5 * (rp.t[k] + rp.t[k + 1]);
+                if a > peaks[pi].0[i].0 {
+                    peaks[pi].0[i] = (a, mid);
+                }
+                if j > peaks[pi].1[i].0 {
+                    peaks[pi].1[i] = (j, mid);
+                }
+            }
+        }
+        peaks
+    }
+
+    /// One part's rehearsal from its verdict `c` and its peaks `pa`, `pj`; its violated rows and
+    /// every axis over its acceleration or jerk limit go into `violations`.
+    fn part_rehearsal(
+        &self,
+        c: SpanCheck,
+        pa: &[Peak; AXES],
+        pj: &[Peak; AXES],
+        violations: &mut Vec<Violation>,
+    ) -> PartRehearsal {
+        let (lim, names) = (&self.lim, axis_names());
+        let peak = |v: &[Peak; AXES], l: &[f64; AXES]| -> AxisPeak {
+            let i = (0..AXES)
+                .max_by(|&a, &b| (v[a].0 / l[a]).total_cmp(&(v[b].0 / l[b])))
+                .expect("13 axes");
+            AxisPeak {
+                axis: names[i].to_string(),
+                value: v[i].0,
+                limit: l[i],
+                ratio: v[i].0 / l[i],
+            }
+        };
+        let part = c.part;
+        violations.extend(c.violated.iter().map(|v| Violation::of_row(part, v, "rehearsal")));
+        // The mapped span's accelerations come from the mapping; the limits bind the parts
+        // this plan adds and the mapped span alike: every axis over its limit.
+        for (what, pk, l, unit_rail, unit) in [
+            ("acceleration", pa, &lim.acc, "m/s^2", "rad/s^2"),
+            ("jerk", pj, &lim.jerk, "m/s^3", "rad/s^3"),
+        ] {
+            for i in 0..AXES {
+                if pk[i].0 > l[i] * (1.0 + 1e-9) {
+                    violations.push(Violation::limit(
+                        part,
+                        what,
+                        names[i],
+                        pk[i].0,
+                        l[i],
+                        if i == 0 { unit_rail } else { unit },
+                        pk[i].1,
+                    ));
+                }
+            }
+        }
+        PartRehearsal {
+            part,
+            t0: c.t0,
+            t1: c.t1,
+            steps: c.steps,
+            groups: c.groups,
+            first_violation: c.first_violation,
+            violated: c.violated,
+            peak_acceleration: peak(pa, &lim.acc),
+            peak_jerk: peak(pj, &lim.jerk),
+        }
+    }
+
+    /// The replayed rail's range and peak speed (a piece whose rail follows a curve).
+    fn rail_rehearsal(&self) -> RailRehearsal {
+        let travel = self.p.facility.rail.travel;
+        let (mut lo, mut hi, mut v) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for seg in &self.rp.seg {
+            let [a, b] = position_range(&seg[0]);
+            lo = lo.min(a);
+            hi = hi.max(b);
+            v = v.max(seg[0].peaks()[0]);
+        }
+        RailRehearsal {
+            min_m: lo,
+            max_m: hi,
+            travel_m: travel,
+            peak_speed: v,
+            speed_limit: self.lim.speed[0],
+            speed_ratio: v / self.lim.speed[0],
+        }
+    }
 }
 
 /// The short Markdown report of a rehearsal.
@@ -791,147 +898,4 @@ pub fn markdown(r: &Rehearsal) -> String {
         let _ = writeln!(s, "{line}");
     }
     s
-}
-
-/// The rehearsal figure: worst row per group and the acceleration and jerk ratios over time.
-pub fn figure(path: &std::path::Path, r: &Rehearsal, tr: &Trace, run: &Run) -> Result<(), crate::plot::PlotError> {
-    use crate::plot::{render_lines, LinePanel, Series};
-    // At most ~3000 points per series: the max over each bin (the worst is kept).
-    let bins = 3000usize;
-    let stride = tr.t.len().div_ceil(bins).max(1);
-    let binned = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
-        (0..tr.t.len())
-            .step_by(stride)
-            .map(|a| {
-                let b = (a + stride).min(tr.t.len());
-                let v = (a..b).map(f).fold(f64::NEG_INFINITY, f64::max);
-                (tr.t[a], v)
-            })
-            .collect()
-    };
-    let (x0, x1) = (0.0, r.duration_s);
-    let zero = |x0: f64, x1: f64| Series {
-        label: "limit".into(),
-        points: vec![(x0, 0.0), (x1, 0.0)],
-        color: 3,
-        dashed: true,
-    };
-    // The axis range of a panel: every solid series and the limit line `limit` (a dashed
-    // series does not set the range by itself, so a limit far from the data would fall off the
-    // axes), padded by 5 %.
-    let with_limit = |series: &[Series], limit: f64| -> Option<(f64, f64)> {
-        let (lo, hi) = series
-            .iter()
-            .filter(|s| !s.dashed)
-            .flat_map(|s| s.points.iter().map(|p| p.1))
-            .filter(|v| v.is_finite())
-            .fold((limit, limit), |(a, b), v| (a.min(v), b.max(v)));
-        let pad = 0.05 * (hi - lo).max(1e-12);
-        Some((lo - pad, hi + pad))
-    };
-    let bounds: Vec<String> = run
-        .parts
-        .iter()
-        .map(|p| format!("{} {:.1}", p.part_label(), secs(p.t1_ns)))
-        .collect();
-    let mapped = run
-        .parts
-        .iter()
-        .find(|p| p.kind == PartKind::Mapped)
-        .map(|p| (secs(p.t0_ns), secs(p.t1_ns)));
-    // One panel per unit: the rows in metres, the joint angles and the joint speeds (shown in
-    // degrees and degrees per second).
-    let unit_panel = |unit: &str, shown: &str, factor: f64, title: String| -> LinePanel {
-        let mut series: Vec<Series> = (0..GROUP_NAMES.len())
-            .filter(|&gi| crate::constraints::LAYOUT[gi].unit == unit)
-            .map(|gi| {
-                let mut points = binned(&|k| tr.group_worst[k][gi] * factor);
-                // The no-shadow row is about a frame: it applies in the mapped span only (the
-                // verdict does not judge it outside), so it is drawn there only.
-                if gi == crate::constraints::Group::NoShadow.index() {
-                    if let Some((a, b)) = mapped {
-                        points.retain(|p| p.0 >= a && p.0 <= b);
-                    }
-                }
-                Series {
-                    label: GROUP_NAMES[gi].to_string(),
-                    points,
-                    color: gi,
-                    dashed: false,
-                }
-            })
-            .collect();
-        series.push(zero(x0, x1));
-        let y_range = with_limit(&series, 0.0);
-        LinePanel {
-            title,
-            x_label: "time from start [s]".into(),
-            y_label: format!("g (<= 0 holds) [{shown}]"),
-            series,
-            y_axis: crate::plot::YAxis::Linear,
-            y_range,
-        }
-    };
-    let deg = 180.0 / std::f64::consts::PI;
-    let ratio_series: Vec<Series> = vec![
-        Series {
-            label: "acceleration".into(),
-            points: binned(&|k| tr.acc_ratio[k]),
-            color: 0,
-            dashed: false,
-        },
-        Series {
-            label: "jerk".into(),
-            points: binned(&|k| tr.jerk_ratio[k]),
-            color: 1,
-            dashed: false,
-        },
-    ]
-    .into_iter()
-    // The rail's speed, when it follows a curve (its speed is no row of the verdict).
-    .chain((tr.rail_speed_ratio.len() == tr.t.len()).then(|| Series {
-        label: "rail speed".into(),
-        points: binned(&|k| tr.rail_speed_ratio[k]),
-        color: 2,
-        dashed: false,
-    }))
-    .chain([Series {
-        label: "limit".into(),
-        points: vec![(x0, 1.0), (x1, 1.0)],
-        color: 3,
-        dashed: true,
-    }])
-    .collect();
-    let ratio_range = with_limit(&ratio_series, 1.0);
-    let panels = vec![
-        unit_panel("m", "m", 1.0, "distance rows: worst per group".into()),
-        unit_panel("rad", "deg", deg, "angle rows: worst per group".into()),
-        unit_panel("rad/s", "deg/s", deg, "joint speed rows: worst per group".into()),
-        LinePanel {
-            title: "peak over the 13 axes, relative to the [motion] limit".into(),
-            x_label: "time from start [s]".into(),
-            y_label: "|value| / limit [-]".into(),
-            series: ratio_series,
-            y_axis: crate::plot::YAxis::Linear,
-            y_range: ratio_range,
-        },
-    ];
-    render_lines(
-        path,
-        &panels,
-        2,
-        2,
-        &format!(
-            "Controller rehearsal of leg {}: {} - {} at {} Hz; parts end at [s]: {}",
-            r.leg,
-            if r.passed() { "runnable" } else { "NOT RUNNABLE" },
-            if r.interpolation.starts_with("quintic") {
-                "quintic"
-            } else {
-                "cubic"
-            },
-            r.rate_hz,
-            bounds.join(", ")
-        ),
-    )
 }

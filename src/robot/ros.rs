@@ -47,7 +47,7 @@ pub use crate::products::{read_piece, MappedPiece};
 pub use crate::robot::msg;
 use crate::robot::poly::{secs, PartKind, AXES};
 pub use crate::robot::report::*;
-use crate::robot::run::{plan_run, GoalKind};
+use crate::robot::run::{plan_run, GoalKind, Run};
 pub use crate::robot::setup::setup_steps;
 pub use crate::robot::trajectory::*;
 use crate::robot::verdict::{merge, Violation};
@@ -251,32 +251,7 @@ fn export_piece(
         }
     };
     let m = &p.facility.motion;
-    let mut vs: Vec<Violation> = Vec::new();
-    // The plan's verdict of every part, every violated row.
-    for c in &run.checks {
-        vs.extend(c.violated.iter().map(|v| Violation::of_row(c.part, v, "verdict")));
-    }
-    for pr in run.paths.iter().filter(|r| !r.passed && r.tried > 0) {
-        vs.push(Violation::other(pr.part.name(), "path", "plan", "verdict", format!(
-                "no path around the straight move's violation found ({} candidates tried: other joint orders, retracts of joints L and U)",
-                pr.tried
-            )));
-    }
-    // Goals MotoROS2 accepts.
-    for g in &run.goals {
-        if g.points.len() > m.max_goal_points {
-            let mut v = Violation::other(&format!("goal.{}", g.kind.name()), "goal.points", "goal", "export", format!(
-                    "goal {} needs {} points ({} knots within the knot tolerance), more than [motion] max_goal_points = {}; this program does not write MotoROS2's point-queue (streaming) form: loosen [motion] knot_tolerance_m / knot_tolerance_deg, map the leg in shorter pieces, or raise max_goal_points for a driver that takes more",
-                    g.kind.name(),
-                    g.points.len(),
-                    run.knots.knots,
-                    m.max_goal_points,
-                ))
-.with_value(g.points.len() as f64, "points");
-            v.limit = Some(m.max_goal_points as f64);
-            vs.push(v);
-        }
-    }
+    let mut vs = plan_violations(&run, m);
     // The rehearsal replays the goals as written (parsed back from their text).
     let all: Vec<usize> = (0..AXES).collect();
     let text = run_yaml(&run, &all, RosFlavour::Ros2, &[])?;
@@ -318,48 +293,11 @@ fn export_piece(
         write_atomic(&dir.join(&name), crate::robot::rehearse::markdown(r).as_bytes())?;
         files.push(name);
         let name = format!("{stem}_rehearsal.png");
-        crate::robot::rehearse::figure(&dir.join(&name), r, trace, &run).map_err(ExportAllError::Plot)?;
+        crate::plot::rehearsal::figure(&dir.join(&name), r, trace, &run).map_err(ExportAllError::Plot)?;
         files.push(name);
     }
     ex.rehearsal = rehearsal.ok().map(|(r, _)| r);
-    let count = |k: PartKind| {
-        run.goals
-            .iter()
-            .enumerate()
-            .flat_map(|(gi, g)| g.points.iter().enumerate().filter(move |(i, _)| gi == 0 || *i > 0))
-            .filter(|(_, x)| x.part == k)
-            .count()
-    };
-    ex.run = Some(RunReport {
-        parts: run
-            .parts
-            .iter()
-            .map(|pt| RunPart {
-                part: pt.kind,
-                t0: secs(pt.t0_ns),
-                t1: secs(pt.t1_ns),
-                points: count(pt.kind),
-                segments: pt.segments.len(),
-            })
-            .collect(),
-        goals: run
-            .goals
-            .iter()
-            .map(|g| GoalPoints {
-                goal: g.kind,
-                points: g.points.len(),
-                limit: m.max_goal_points,
-                t0: secs(g.t0_ns()),
-                t1: secs(g.t1_ns()),
-            })
-            .collect(),
-        duration_s: run.duration_s(),
-        triggers: run.triggers.len(),
-        checks: run.checks.clone(),
-        paths: run.paths.clone(),
-        knots: run.knots.clone(),
-        time_rounding_s: run.time_rounding_s,
-    });
+    ex.run = Some(run_report(&run, m));
     // The coordinated INFORM job (runnable pieces): written unless its pulses miss the frame
     // tolerance (then only its report, which says why).
     if let (Ok((c, placeholder)), true) = (cal, as_runnable) {
@@ -401,6 +339,80 @@ fn export_piece(
     files.push(name);
     ex.files = files.into_iter().map(|f| format!("{prefix}{f}")).collect();
     Ok(ex)
+}
+
+/// The plan's own reasons to refuse a run: every violated row of its verdict, a path search
+/// that found nothing, a goal over `[motion] max_goal_points`.
+fn plan_violations(run: &Run, m: &crate::facility::MotionConfig) -> Vec<Violation> {
+    let mut vs: Vec<Violation> = Vec::new();
+    // The plan's verdict of every part, every violated row.
+    for c in &run.checks {
+        vs.extend(c.violated.iter().map(|v| Violation::of_row(c.part, v, "verdict")));
+    }
+    for pr in run.paths.iter().filter(|r| !r.passed && r.tried > 0) {
+        vs.push(Violation::other(pr.part.name(), "path", "plan", "verdict", format!(
+                "no path around the straight move's violation found ({} candidates tried: other joint orders, retracts of joints L and U)",
+                pr.tried
+            )));
+    }
+    // Goals MotoROS2 accepts.
+    for g in &run.goals {
+        if g.points.len() > m.max_goal_points {
+            let mut v = Violation::other(&format!("goal.{}", g.kind.name()), "goal.points", "goal", "export", format!(
+                    "goal {} needs {} points ({} knots within the knot tolerance), more than [motion] max_goal_points = {}; this program does not write MotoROS2's point-queue (streaming) form: loosen [motion] knot_tolerance_m / knot_tolerance_deg, map the leg in shorter pieces, or raise max_goal_points for a driver that takes more",
+                    g.kind.name(),
+                    g.points.len(),
+                    run.knots.knots,
+                    m.max_goal_points,
+                ))
+.with_value(g.points.len() as f64, "points");
+            v.limit = Some(m.max_goal_points as f64);
+            vs.push(v);
+        }
+    }
+    vs
+}
+
+/// The report of a planned run: its parts, goals, verdict, paths and knots.
+fn run_report(run: &Run, m: &crate::facility::MotionConfig) -> RunReport {
+    let count = |k: PartKind| {
+        run.goals
+            .iter()
+            .enumerate()
+            .flat_map(|(gi, g)| g.points.iter().enumerate().filter(move |(i, _)| gi == 0 || *i > 0))
+            .filter(|(_, x)| x.part == k)
+            .count()
+    };
+    RunReport {
+        parts: run
+            .parts
+            .iter()
+            .map(|pt| RunPart {
+                part: pt.kind,
+                t0: secs(pt.t0_ns),
+                t1: secs(pt.t1_ns),
+                points: count(pt.kind),
+                segments: pt.segments.len(),
+            })
+            .collect(),
+        goals: run
+            .goals
+            .iter()
+            .map(|g| GoalPoints {
+                goal: g.kind,
+                points: g.points.len(),
+                limit: m.max_goal_points,
+                t0: secs(g.t0_ns()),
+                t1: secs(g.t1_ns()),
+            })
+            .collect(),
+        duration_s: run.duration_s(),
+        triggers: run.triggers.len(),
+        checks: run.checks.clone(),
+        paths: run.paths.clone(),
+        knots: run.knots.clone(),
+        time_rounding_s: run.time_rounding_s,
+    }
 }
 
 /// Errors of [`export_all`].

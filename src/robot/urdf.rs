@@ -296,60 +296,80 @@ impl MockupPlacement {
 /// Build the cell of a facility (robot 1's rail at `fac.rail.position` is the joint's zero: the
 /// rail joint value is the rail position itself). With `mockup`, the scaled mockup is a link too.
 pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
-    let mut links: Vec<Link> = vec![Link {
-        name: ROOT_LINK.into(),
-        shapes: vec![],
-    }];
-    let mut joints = Vec::new();
-    let lr = &fac.links;
-    let geo = crate::kinematics::Arm::gp12().geo;
-
-    // Rail under robot 1.
-    let axis = v3(fac.rail.axis).normalize();
-    let (ra, _) = align(&Vector3::z(), &axis);
-    let rail_len = fac.rail.travel + 2.0 * lr.base;
-    let rail_centre = axis * (0.5 * fac.rail.travel);
-    links.push(Link {
-        name: "r1_rail_base".into(),
-        shapes: vec![Shape {
-            // A flat beam just below the floor level (local z along the rail).
-            origin: Origin::of_pose(&Pose::new(
-                ra,
-                rail_centre + Vector3::new(0.0, 0.0, -RAIL_THICKNESS / 2.0),
-            )),
-            geometry: Geometry::Box {
-                size: rail_box(&ra, 2.0 * lr.base, rail_len),
-            },
-            material: "rail_grey",
+    let mut c = Cell {
+        name: "raffaello_cell".into(),
+        links: vec![Link {
+            name: ROOT_LINK.into(),
+            shapes: vec![],
         }],
-    });
-    joints.push(fixed(
-        "r1_rail_mount",
-        ROOT_LINK,
-        "r1_rail_base",
-        Origin {
-            xyz: fac.robot1.position,
-            rpy: [0.0; 3],
-        },
-    ));
-    links.push(Link {
-        name: "r1_rail_carriage".into(),
-        shapes: vec![],
-    });
-    joints.push(Joint {
-        name: RAIL_JOINT.into(),
-        kind: JointKind::Prismatic,
-        parent: "r1_rail_base".into(),
-        child: "r1_rail_carriage".into(),
-        origin: Origin::identity(),
-        axis: [axis.x, axis.y, axis.z],
-        lower: 0.0,
-        upper: fac.rail.travel,
-        velocity: RAIL_VELOCITY,
-        effort: None,
-    });
-
+        joints: Vec::new(),
+    };
+    let geo = crate::kinematics::Arm::gp12().geo;
+    c.add_rail(fac);
     for (ri, prefix) in ROBOT_PREFIXES.iter().enumerate() {
+        c.add_arm(fac, ri, prefix, geo.d1);
+    }
+    c.add_camera(fac);
+    c.add_mockup(fac, mockup);
+    c.add_lamp(fac);
+    c.add_cage(fac);
+    c
+}
+
+impl Cell {
+    /// The rail under robot 1: its beam (fixed to the floor) and the prismatic carriage.
+    fn add_rail(&mut self, fac: &Facility) {
+        let lr = &fac.links;
+        // Rail under robot 1.
+        let axis = v3(fac.rail.axis).normalize();
+        let (ra, _) = align(&Vector3::z(), &axis);
+        let rail_len = fac.rail.travel + 2.0 * lr.base;
+        let rail_centre = axis * (0.5 * fac.rail.travel);
+        self.links.push(Link {
+            name: "r1_rail_base".into(),
+            shapes: vec![Shape {
+                // A flat beam just below the floor level (local z along the rail).
+                origin: Origin::of_pose(&Pose::new(
+                    ra,
+                    rail_centre + Vector3::new(0.0, 0.0, -RAIL_THICKNESS / 2.0),
+                )),
+                geometry: Geometry::Box {
+                    size: rail_box(&ra, 2.0 * lr.base, rail_len),
+                },
+                material: "rail_grey",
+            }],
+        });
+        self.joints.push(fixed(
+            "r1_rail_mount",
+            ROOT_LINK,
+            "r1_rail_base",
+            Origin {
+                xyz: fac.robot1.position,
+                rpy: [0.0; 3],
+            },
+        ));
+        self.links.push(Link {
+            name: "r1_rail_carriage".into(),
+            shapes: vec![],
+        });
+        self.joints.push(Joint {
+            name: RAIL_JOINT.into(),
+            kind: JointKind::Prismatic,
+            parent: "r1_rail_base".into(),
+            child: "r1_rail_carriage".into(),
+            origin: Origin::identity(),
+            axis: [axis.x, axis.y, axis.z],
+            lower: 0.0,
+            upper: fac.rail.travel,
+            velocity: RAIL_VELOCITY,
+            effort: None,
+        });
+    }
+
+    /// Robot `ri`'s chain (`prefix`): base (on the carriage or the floor), the six links with the
+    /// constraint model's capsules (`d1`: the GP12's shoulder height [m]), the flange `tool0`.
+    fn add_arm(&mut self, fac: &Facility, ri: usize, prefix: &str, d1: f64) {
+        let lr = &fac.links;
         let base = &if ri == 0 { &fac.robot1 } else { &fac.robot2 };
         let (parent, origin) = if ri == 0 {
             (
@@ -369,12 +389,13 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
             )
         };
         let base_link = format!("{prefix}base_link");
-        joints.push(fixed(&format!("{prefix}base_mount"), &parent, &base_link, origin));
-        links.push(Link {
+        self.joints
+            .push(fixed(&format!("{prefix}base_mount"), &parent, &base_link, origin));
+        self.links.push(Link {
             name: base_link.clone(),
             shapes: capsule(
                 Vector3::zeros(),
-                Vector3::new(0.0, 0.0, geo.d1 - lr.turret),
+                Vector3::new(0.0, 0.0, d1 - lr.turret),
                 lr.base,
                 [true, true],
                 "yaskawa_blue",
@@ -403,11 +424,11 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
                 4 => vec![sphere(zero, lr.wrist, blue)],
                 _ => capsule(zero, v3(GP12.tool_origin), lr.wrist, [false, true], blue),
             };
-            links.push(Link {
+            self.links.push(Link {
                 name: child.clone(),
                 shapes,
             });
-            joints.push(Joint {
+            self.joints.push(Joint {
                 name: JOINT_NAMES[ri][j].into(),
                 kind: JointKind::Revolute,
                 parent: parent.clone(),
@@ -425,7 +446,7 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
             parent = child;
         }
         let tool = tool_link(Robot::BOTH[ri]);
-        joints.push(fixed(
+        self.joints.push(fixed(
             &format!("{prefix}link_6_t-tool0"),
             &parent,
             &tool,
@@ -444,124 +465,131 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
                 "camera_black",
             ));
         }
-        links.push(Link {
+        self.links.push(Link {
             name: tool,
             shapes: tool_shapes,
         });
     }
 
-    // Camera optical frame.
-    joints.push(fixed(
-        "r1_tool0-camera",
-        &tool_link(Robot::Camera),
-        CAMERA_LINK,
-        Origin::of_pose(&fac.camera_in_flange()),
-    ));
-    links.push(Link {
-        name: CAMERA_LINK.into(),
-        shapes: vec![],
-    });
-
-    // Mockup mount: the plug along the flange z axis (both hemispheres put T at +c on it).
-    let plug = fac.mockup.plug_length;
-    joints.push(fixed(
-        "r2_tool0-mockup_mount",
-        &tool_link(Robot::Mockup),
-        "r2_mockup_mount",
-        Origin::identity(),
-    ));
-    links.push(Link {
-        name: "r2_mockup_mount".into(),
-        shapes: segment(
-            Vector3::zeros(),
-            Vector3::new(0.0, 0.0, plug),
-            fac.mockup.plug_radius,
-            "rail_grey",
-        )
-        .into_iter()
-        .collect(),
-    });
-    if let Some(m) = mockup {
-        let t_in_e2 = fac.flange_in_target(m.hemisphere, m.scale).inverse();
-        let a = fac.mockup.semi_axes;
-        let rad = m.scale * a[1].max(a[2]);
-        let half = (m.scale * a[0] - rad).max(0.0);
-        let shapes = capsule(
-            Vector3::new(-half, 0.0, 0.0),
-            Vector3::new(half, 0.0, 0.0),
-            rad,
-            [true, true],
-            "mockup_brown",
-        );
-        joints.push(fixed(
-            "r2_mockup_mount-mockup",
-            "r2_mockup_mount",
-            "r2_mockup",
-            Origin::of_pose(&t_in_e2),
+    /// The camera optical frame on robot 1's flange.
+    fn add_camera(&mut self, fac: &Facility) {
+        // Camera optical frame.
+        self.joints.push(fixed(
+            "r1_tool0-camera",
+            &tool_link(Robot::Camera),
+            CAMERA_LINK,
+            Origin::of_pose(&fac.camera_in_flange()),
         ));
-        links.push(Link {
-            name: "r2_mockup".into(),
-            shapes,
+        self.links.push(Link {
+            name: CAMERA_LINK.into(),
+            shapes: vec![],
         });
     }
 
-    // Lamp: z along s_F, the emitting face at the origin, the body behind it.
-    let s = fac.lamp_axis();
-    let (rl, _) = align(&Vector3::z(), &s);
-    joints.push(fixed(
-        "lamp_mount",
-        ROOT_LINK,
-        "lamp",
-        Origin::of_pose(&Pose::new(rl, fac.lamp_position())),
-    ));
-    links.push(Link {
-        name: "lamp".into(),
-        shapes: capsule(
-            Vector3::zeros(),
-            Vector3::new(0.0, 0.0, fac.lamp.length),
-            fac.lamp.radius,
-            [true, true],
-            "lamp_yellow",
-        ),
-    });
-
-    // Cage: six thin boxes just outside the planes.
-    let c = &fac.cage;
-    let (sx, sy, sz) = (c.x[1] - c.x[0], c.y[1] - c.y[0], c.z[1] - c.z[0]);
-    let (mx, my, mz) = (
-        0.5 * (c.x[0] + c.x[1]),
-        0.5 * (c.y[0] + c.y[1]),
-        0.5 * (c.z[0] + c.z[1]),
-    );
-    let w = CAGE_WALL;
-    let boxes = [
-        ([mx, my, c.z[0] - w / 2.0], [sx, sy, w]),
-        ([mx, my, c.z[1] + w / 2.0], [sx, sy, w]),
-        ([c.x[0] - w / 2.0, my, mz], [w, sy, sz]),
-        ([c.x[1] + w / 2.0, my, mz], [w, sy, sz]),
-        ([mx, c.y[0] - w / 2.0, mz], [sx, w, sz]),
-        ([mx, c.y[1] + w / 2.0, mz], [sx, w, sz]),
-    ];
-    joints.push(fixed("cage_mount", ROOT_LINK, "cage", Origin::identity()));
-    links.push(Link {
-        name: "cage".into(),
-        shapes: boxes
-            .iter()
-            .map(|(xyz, size)| Shape {
-                origin: Origin {
-                    xyz: *xyz,
-                    rpy: [0.0; 3],
-                },
-                geometry: Geometry::Box { size: *size },
-                material: "cage_wire",
-            })
+    /// The mockup mount on robot 2's flange and, with `mockup`, the scaled mockup.
+    fn add_mockup(&mut self, fac: &Facility, mockup: Option<&MockupPlacement>) {
+        // Mockup mount: the plug along the flange z axis (both hemispheres put T at +c on it).
+        let plug = fac.mockup.plug_length;
+        self.joints.push(fixed(
+            "r2_tool0-mockup_mount",
+            &tool_link(Robot::Mockup),
+            "r2_mockup_mount",
+            Origin::identity(),
+        ));
+        self.links.push(Link {
+            name: "r2_mockup_mount".into(),
+            shapes: segment(
+                Vector3::zeros(),
+                Vector3::new(0.0, 0.0, plug),
+                fac.mockup.plug_radius,
+                "rail_grey",
+            )
+            .into_iter()
             .collect(),
-    });
+        });
+        if let Some(m) = mockup {
+            let t_in_e2 = fac.flange_in_target(m.hemisphere, m.scale).inverse();
+            let a = fac.mockup.semi_axes;
+            let rad = m.scale * a[1].max(a[2]);
+            let half = (m.scale * a[0] - rad).max(0.0);
+            let shapes = capsule(
+                Vector3::new(-half, 0.0, 0.0),
+                Vector3::new(half, 0.0, 0.0),
+                rad,
+                [true, true],
+                "mockup_brown",
+            );
+            self.joints.push(fixed(
+                "r2_mockup_mount-mockup",
+                "r2_mockup_mount",
+                "r2_mockup",
+                Origin::of_pose(&t_in_e2),
+            ));
+            self.links.push(Link {
+                name: "r2_mockup".into(),
+                shapes,
+            });
+        }
+    }
 
-    Cell {
-        name: "raffaello_cell".into(),
-        links,
-        joints,
+    /// The lamp: z along s_F, the emitting face at the origin, the body behind it.
+    fn add_lamp(&mut self, fac: &Facility) {
+        // Lamp: z along s_F, the emitting face at the origin, the body behind it.
+        let s = fac.lamp_axis();
+        let (rl, _) = align(&Vector3::z(), &s);
+        self.joints.push(fixed(
+            "lamp_mount",
+            ROOT_LINK,
+            "lamp",
+            Origin::of_pose(&Pose::new(rl, fac.lamp_position())),
+        ));
+        self.links.push(Link {
+            name: "lamp".into(),
+            shapes: capsule(
+                Vector3::zeros(),
+                Vector3::new(0.0, 0.0, fac.lamp.length),
+                fac.lamp.radius,
+                [true, true],
+                "lamp_yellow",
+            ),
+        });
+    }
+
+    /// The cage: six thin boxes just outside the planes.
+    fn add_cage(&mut self, fac: &Facility) {
+        // Cage: six thin boxes just outside the planes.
+        let c = &fac.cage;
+        let (sx, sy, sz) = (c.x[1] - c.x[0], c.y[1] - c.y[0], c.z[1] - c.z[0]);
+        let (mx, my, mz) = (
+            0.5 * (c.x[0] + c.x[1]),
+            0.5 * (c.y[0] + c.y[1]),
+            0.5 * (c.z[0] + c.z[1]),
+        );
+        let w = CAGE_WALL;
+        let boxes = [
+            ([mx, my, c.z[0] - w / 2.0], [sx, sy, w]),
+            ([mx, my, c.z[1] + w / 2.0], [sx, sy, w]),
+            ([c.x[0] - w / 2.0, my, mz], [w, sy, sz]),
+            ([c.x[1] + w / 2.0, my, mz], [w, sy, sz]),
+            ([mx, c.y[0] - w / 2.0, mz], [sx, w, sz]),
+            ([mx, c.y[1] + w / 2.0, mz], [sx, w, sz]),
+        ];
+        self.joints
+            .push(fixed("cage_mount", ROOT_LINK, "cage", Origin::identity()));
+        self.links.push(Link {
+            name: "cage".into(),
+            shapes: boxes
+                .iter()
+                .map(|(xyz, size)| Shape {
+                    origin: Origin {
+                        xyz: *xyz,
+                        rpy: [0.0; 3],
+                    },
+                    geometry: Geometry::Box { size: *size },
+                    material: "cage_wire",
+                })
+                .collect(),
+        });
     }
 }
 
