@@ -1092,7 +1092,12 @@ mod tests {
         let fac = Facility::default();
         let q2 = [0.1, 0.2, -0.3, 0.4, -0.5, 0.6];
         let (_, target) = crate::mapping::payload_poses(&fac, 1.0 / 2000.0, Hemisphere::North, &[0.0; 6], &q2);
-        let s = Scene::build(SceneKind::Full, &LegModel::new(&fac, 1.0 / 2000.0, Hemisphere::North), &q2, &target);
+        let s = Scene::build(
+            SceneKind::Full,
+            &LegModel::new(&fac, 1.0 / 2000.0, Hemisphere::North),
+            &q2,
+            &target,
+        );
         let classes: Vec<Class> = s.parts.iter().map(|p| p.class).collect();
         assert_eq!(
             classes,
@@ -1120,7 +1125,13 @@ mod tests {
             panic!("wrist")
         };
         assert!((fl - a).norm() < 1e-9);
-        assert!(Scene::build(SceneKind::Mockup, &LegModel::new(&fac, 1e-3, Hemisphere::North), &q2, &target).is_empty());
+        assert!(Scene::build(
+            SceneKind::Mockup,
+            &LegModel::new(&fac, 1e-3, Hemisphere::North),
+            &q2,
+            &target
+        )
+        .is_empty());
     }
 
     #[test]

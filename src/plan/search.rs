@@ -35,9 +35,9 @@
 
 use super::{LegPlan, Plan, PlanError, PlanTiming};
 use crate::constraints::Evaluator;
-use crate::leg::LegModel;
 use crate::explore::{downsample_indices, Engine, ExploreError, Grid};
 use crate::facility::{Facility, LampPose};
+use crate::leg::LegModel;
 use crate::mapping::LegData;
 use crate::mission::legs::Leg;
 use crate::mission::Mission;
@@ -389,7 +389,12 @@ impl Inputs<'_> {
             .min_by(|a, b| (-a.1.margin).total_cmp(&(-b.1.margin)))
             .expect("candidates");
         let d = LegData::new(leg.samples(self.mission), self.fac, leg.hemisphere);
-        let mut dg = crate::diagnose::diagnose(&LegModel::new(self.fac, self.scale, leg.hemisphere), &d, &least.worst, -least.margin);
+        let mut dg = crate::diagnose::diagnose(
+            &LegModel::new(self.fac, self.scale, leg.hemisphere),
+            &d,
+            &least.worst,
+            -least.margin,
+        );
         if let (Some(spec), Some((v, row))) = (&set.curves, ch.curve_least) {
             dg.with_curves(spec, set.curve_candidates, *v, row);
         }

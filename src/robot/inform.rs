@@ -302,14 +302,15 @@ pub fn coordinated_job(
     let mut refused = sp.refused.clone();
     // Robot 1's flange path (the zone's tool point), in its base frame at the piece's rail
     // position, the rail's travel along its axis added when it moves.
-    let ev = crate::constraints::Evaluator::new(&p.facility, p.scale, p.hemisphere);
-    let arc = flange_arc(&ev, p, &rail);
+    let model = p.model();
+    let ev = model.evaluator();
+    let arc = flange_arc(ev, p, &rail);
     // The labels, and the relative pose of the commanded joints at a fractional sample index.
     let labels: Vec<Option<Pose>> = {
         let mut v = vec![None; n];
         for &k in &frame_samples {
             v[k] = Some(crate::robot::frames::relative_pose(
-                &ev,
+                ev,
                 rail[k],
                 &[p.q[0][k], p.q[1][k]],
             ));
@@ -325,7 +326,7 @@ pub fn coordinated_job(
             lerp(&commanded[1][i], &commanded[1][i + 1]),
         ];
         let r = rail_commanded[i] + u * (rail_commanded[i + 1] - rail_commanded[i]);
-        let e = crate::robot::frames::relative_pose_error(&ev, r, &q, labels[k].as_ref().expect("a frame's label"));
+        let e = crate::robot::frames::relative_pose_error(ev, r, &q, labels[k].as_ref().expect("a frame's label"));
         [e.position_m, e.angle_rad]
     };
     let model = ZoneModel {

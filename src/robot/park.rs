@@ -10,8 +10,9 @@
 //! straight approach and return pass the verdict ([`choose_park`]). Deterministic: the scan's
 //! order is fixed.
 
-use crate::constraints::{names, Evaluator, Group, GROUP_RANGES};
+use crate::constraints::{names, Group, GROUP_RANGES};
 use crate::kinematics::Joints;
+use crate::leg::LegModel;
 use crate::products::MappedPiece;
 use crate::robot::poly::{rest_move, AxisLimits, Segment, AXES};
 use crate::robot::run::{blends_holding, park_axes};
@@ -49,14 +50,14 @@ pub struct ParkChoice {
     pub approaches_hold: Option<[usize; 2]>,
 }
 
-/// The worst row (name index, value) of both robots at rest at `q` over `evs` and the rail at
+/// The worst row (name index, value) of both robots at rest at `q` over `models` and the rail at
 /// every 0.1 m of its travel (both ends included). The no-shadow row is about a frame and does
 /// not apply at park.
-fn park_worst(evs: &[Evaluator], q: &[Joints; 2]) -> (usize, f64) {
+fn park_worst(models: &[LegModel], q: &[Joints; 2]) -> (usize, f64) {
     let end = GROUP_RANGES[Group::NoShadow.index()].0;
     let mut worst = (0, f64::NEG_INFINITY);
-    for ev in evs {
-        at_rest_along_rail(ev, q, 0.0, ev.fac.rail.travel, 0.1, |_, g| {
+    for model in models {
+        at_rest_along_rail(model.evaluator(), q, 0.0, model.rail_travel(), 0.1, |_, g| {
             for (i, v) in g[..end].iter().enumerate() {
                 let v = crate::constraints::sanitize(*v);
                 if v > worst.1 {
@@ -74,7 +75,7 @@ fn park_worst(evs: &[Evaluator], q: &[Joints; 2]) -> (usize, f64) {
 fn approaches_holding(pieces: &[PieceEnds<'_>], q: &[Joints; 2]) -> usize {
     pieces
         .iter()
-        .filter(|(p, ev, ends)| {
+        .filter(|(p, model, ends)| {
             let m = &p.facility.motion;
             let lim = AxisLimits::of(m);
             let park = park_axes(*q, p.rail);
@@ -84,17 +85,17 @@ fn approaches_holding(pieces: &[PieceEnds<'_>], q: &[Joints; 2]) -> usize {
                         t0_ns: 0,
                         polys: rest_move(x, y, m, &lim),
                     };
-                    first_violation(ev, &[seg], m.check_step_s).is_none()
+                    first_violation(model.evaluator(), &[seg], m.check_step_s).is_none()
                 })
             })
         })
         .count()
 }
 
-/// A piece of the park scan: its evaluator and where its run's blends start and end
+/// A piece of the park scan: its model and where its run's blends start and end
 /// ([`blends_holding`]; `None` where they cannot be planned). Independent of the park, so
 /// computed once per piece.
-type PieceEnds<'a> = (&'a MappedPiece, Evaluator, Option<([f64; AXES], [f64; AXES])>);
+type PieceEnds<'a> = (&'a MappedPiece, LegModel, Option<([f64; AXES], [f64; AXES])>);
 
 /// The park pose for the pieces of a map (the export passes all of them, exported or not, so
 /// that every export of one map parks alike): the facility's (`[motion] park_r1, park_r2` of the
@@ -118,10 +119,10 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
             seen.push(key);
         }
     }
-    let evs: Vec<Evaluator> = seen.iter().map(|(f, s, h)| Evaluator::new(f, *s, *h)).collect();
+    let models: Vec<LegModel> = seen.iter().map(|(f, s, h)| LegModel::new(f, *s, *h)).collect();
     let n = names();
     let configured = [m.park_r1, m.park_r2];
-    let (i, v) = park_worst(&evs, &configured);
+    let (i, v) = park_worst(&models, &configured);
     let mut c = ParkChoice {
         park_r1: configured[0],
         park_r2: configured[1],
@@ -134,7 +135,7 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
     if v <= 0.0 {
         return Some(c);
     }
-    let Some((q, (j, w), held)) = scan_park(pieces, &evs, configured) else {
+    let Some((q, (j, w), held)) = scan_park(pieces, &models, configured) else {
         return Some(c);
     };
     c.approaches_hold = held;
@@ -175,11 +176,11 @@ type ScannedPark = ([Joints; 2], (usize, f64), Option<[usize; 2]>);
 /// A park that holds where `configured` does not: a scan of joints L, U and B of one arm
 /// (robot 2 first, then robot 1; `PARK_SCAN_STEP` apart within `PARK_SCAN_HALF` of the
 /// configured values) takes the nearest `PARK_SHORTLIST` poses (in the largest joint change)
-/// that keep [`PARK_MARGIN`] inside every row over `evs`, and of those the one from which the
+/// that keep [`PARK_MARGIN`] inside every row over `models`, and of those the one from which the
 /// most pieces' approach and return pass the verdict (ties: the nearest; the count is returned
 /// with it). Where no scanned pose keeps the margin, the one with the largest margin that holds
 /// at all. The scan's order is fixed, so the choice is deterministic.
-fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2]) -> Option<ScannedPark> {
+fn scan_park(pieces: &[MappedPiece], models: &[LegModel], configured: [Joints; 2]) -> Option<ScannedPark> {
     use rayon::prelude::*;
     let k = (PARK_SCAN_HALF / PARK_SCAN_STEP).round() as i32;
     let mut offsets: Vec<[i32; 3]> = Vec::new();
@@ -209,7 +210,7 @@ fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2])
                     q
                 })
                 .collect();
-            let worst: Vec<(usize, f64)> = poses.par_iter().map(|q| park_worst(evs, q)).collect();
+            let worst: Vec<(usize, f64)> = poses.par_iter().map(|q| park_worst(models, q)).collect();
             for (q, w) in poses.into_iter().zip(worst) {
                 if best.is_none_or(|(_, (_, b))| w.1 < b) {
                     best = Some((q, w));
@@ -233,9 +234,9 @@ fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2])
     let runs: Vec<PieceEnds<'_>> = pieces
         .par_iter()
         .map(|p| {
-            let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
-            let ends = blends_holding(&ev, p).ok().map(|b| (b.start, b.end));
-            (p, ev, ends)
+            let model = p.model();
+            let ends = blends_holding(model.evaluator(), p).ok().map(|b| (b.start, b.end));
+            (p, model, ends)
         })
         .collect();
     let held: Vec<usize> = shortlist
@@ -254,6 +255,7 @@ fn scan_park(pieces: &[MappedPiece], evs: &[Evaluator], configured: [Joints; 2])
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::constraints::Evaluator;
     use crate::robot::verdict::rows_at;
 
     #[test]

@@ -343,11 +343,12 @@ pub fn rehearse(
     goals: &[JointTrajectory],
 ) -> Result<(Rehearsal, Trace), RehearsalError> {
     let (rp, joins) = Replay::new(goals, &p.leg)?;
-    let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
+    let model = p.model();
+    let ev = model.evaluator();
     let mo = &p.facility.motion;
     let cx = Rehearsing {
         p,
-        ev: &ev,
+        ev,
         run,
         rp: &rp,
         lim: AxisLimits::of(mo),

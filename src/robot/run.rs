@@ -346,12 +346,13 @@ pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOp
             message: "a trigger every 0 samples".into(),
         });
     }
-    let ev = Evaluator::new(&p.facility, p.scale, p.hemisphere);
-    let b = blends_holding(&ev, p)?;
+    let model = p.model();
+    let ev = model.evaluator();
+    let b = blends_holding(ev, p)?;
     let park = park_axes(park, p.rail);
     let step = ns(m.point_step_s).max(1);
-    let pl = plan_parts(p, &ev, &b, &park, every, o);
-    let checks = part_checks(&ev, &pl, m.check_step_s);
+    let pl = plan_parts(p, ev, &b, &park, every, o);
+    let checks = part_checks(ev, &pl, m.check_step_s);
     let mut run = Run {
         leg: p.leg.clone(),
         points: Vec::new(),

@@ -14,6 +14,7 @@
 
 use crate::constraints::{names, Evaluator, Group, GROUP_NAMES, GROUP_RANGES, ROWS};
 use crate::kinematics::Joints;
+use crate::leg::LegModel;
 use crate::mapping::{RobotState, ScenePose};
 use crate::robot::poly::{secs, MotionError, Part, PartKind, Segment, AXES};
 use nalgebra::{Matrix3, Vector3};
@@ -555,9 +556,11 @@ pub fn check_rail_move(
 ) -> SpanCheck {
     let m = &fac.motion;
     let mut acc = SpanAccumulator::new(PartKind::Approach, false);
-    let ev = Evaluator::new(fac, scale, hemisphere);
+    let model = LegModel::new(fac, scale, hemisphere);
     // The "time" of a rail-move check is the rail position [m].
-    at_rest_along_rail(&ev, &[m.park_r1, m.park_r2], a, b, step, |s, g| acc.put(s, g));
+    at_rest_along_rail(model.evaluator(), &[m.park_r1, m.park_r2], a, b, step, |s, g| {
+        acc.put(s, g)
+    });
     acc.finish()
 }
 

@@ -190,7 +190,7 @@ fn masks_are_the_first_surface_along_each_pixels_ray() {
     for k in [30, 150] {
         let (camera, target) =
             raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
-        let scene = Scene::build(SceneKind::Full, &p.facility, p.scale, p.hemisphere, &p.q[1][k], &target);
+        let scene = Scene::build(SceneKind::Full, &p.model(), &p.q[1][k], &target);
         let (_, m) = scene_masks(
             &rays,
             &RenderOptions::default(),
@@ -362,7 +362,7 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
     for k in [0, 120] {
         let (camera, target) =
             raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
-        let full = Scene::build(SceneKind::Full, &p.facility, p.scale, p.hemisphere, &p.q[1][k], &target);
+        let full = Scene::build(SceneKind::Full, &p.model(), &p.q[1][k], &target);
         let (photo, full_masks) = render_scene(
             &rays,
             &opts,
