@@ -24,7 +24,7 @@
 //! (`albedo · μ0`) is kept as an option. On meshes a shadow ray towards the lamp makes crater
 //! walls and boulders cast shadows on the body itself.
 //!
-//! Lamp distance and exposure (DESIGN §13, Light). The lamp is point-like, so the irradiance at
+//! Lamp distance and exposure (docs/method.md §13, Light). The lamp is point-like, so the irradiance at
 //! the target falls as `1/d^2` with its distance `d` from the lamp; a frame at `d` needs the
 //! exposure `(d / d_ref)^2` times that at the reference distance `d_ref` for the same
 //! brightness. Both are explicit per-frame settings: [`RenderOptions::irradiance`] `(d_ref / d)^2`
@@ -473,7 +473,7 @@ pub struct RenderOptions {
     pub draw_leds: bool,
     /// Lamp irradiance at the target relative to that at the reference distance `d_ref`:
     /// `(d_ref / d)^2` for a target at distance `d` from the point-like lamp (the inverse-square
-    /// falloff, DESIGN §13). Scales the lamp-lit term of [`radiance`] (not the ambient term, which
+    /// falloff, docs/method.md §13). Scales the lamp-lit term of [`radiance`] (not the ambient term, which
     /// is not the lamp's). 1: the target at `d_ref`, as in every frame of a leg whose distance is
     /// constant.
     pub irradiance: f64,

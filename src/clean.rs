@@ -1,5 +1,5 @@
 //! `raffaello clean`: the lab's photos cleaned of the plug, the landmark dots, the arm, the cage
-//! and the lamp, with their masks and relabelled labels (DESIGN §15).
+//! and the lamp, with their masks and relabelled labels (docs/method.md §15).
 //!
 //! Input: a mapped piece (`MAPDIR/legs/ID/`), the recording that `relabel` reads (joint states at
 //! the camera triggers, [`crate::relabel`]), a folder of the lab's photos named by frame

@@ -1,4 +1,4 @@
-//! The scene the lab's camera sees (DESIGN §15): the mockup, its plug, the landmark dots, robot
+//! The scene the lab's camera sees (docs/method.md §15): the mockup, its plug, the landmark dots, robot
 //! 2's links, the cage and the lamp, each surface with its class, and the per-pixel masks of a
 //! frame.
 //!

@@ -59,7 +59,7 @@ pub struct FrameLabel {
     pub lamp_axis_facility: [f64; 3],
     pub rail_position: f64,
     /// The exposure of the frame relative to the reference exposure, `(d_k / d_ref)^2`: what
-    /// gives the frame the brightness it has at `d_ref` (DESIGN §13, Light). This and the two
+    /// gives the frame the brightness it has at `d_ref` (docs/method.md §13, Light). This and the two
     /// distances below are written only on a piece whose target distance from the lamp follows
     /// a curve (absent otherwise: the reference exposure).
     #[serde(default, skip_serializing_if = "Option::is_none")]

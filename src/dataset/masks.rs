@@ -1,4 +1,4 @@
-//! The masks of the dataset's frames (DESIGN §15, [`crate::scene`]): `masks/<frame>.png` (8-bit
+//! The masks of the dataset's frames (docs/method.md §15, [`crate::scene`]): `masks/<frame>.png` (8-bit
 //! class indices, pixel-aligned with `frames/<frame>.png` through the same camera model and
 //! distortion), `masks/classes.json`, and per frame in its label the asteroid's visible pixel
 //! count, its bounding box and the fraction of its silhouette hidden by the plug, the dots or the

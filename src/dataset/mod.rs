@@ -33,7 +33,7 @@
 //! degrees only in `poses.csv`, `phase_deg` and the job files; times in seconds. The Sun direction
 //! is the lamp axis `s_F` (from the scene towards the lamp), taken as collimated.
 //!
-//! Exposure (DESIGN §13, Light). When a piece's target distance from the lamp follows a curve
+//! Exposure (docs/method.md §13, Light). When a piece's target distance from the lamp follows a curve
 //! ([`MappedPiece::distance_moves`]), the point-like lamp's irradiance at the target falls as
 //! `1/d^2` and each frame needs the exposure factor `(d_k / d_ref)^2` ([`MappedPiece::exposure`];
 //! `d_ref = d(x3)`, the distance at both ends of the leg) times the reference exposure for the

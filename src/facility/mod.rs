@@ -317,7 +317,7 @@ impl Mockup {
     }
 }
 
-/// The images of the dataset and of the cleaned lab photos (`[images]`, DESIGN §15).
+/// The images of the dataset and of the cleaned lab photos (`[images]`, docs/method.md §15).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImageConfig {

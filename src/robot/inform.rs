@@ -351,7 +351,7 @@ pub fn coordinated_job(
         .collect();
     let merged = plan.pulses.iter().filter(|x| x.merged).count();
     refused.extend(pulse_refusals(cal, &tp, &over, merged, frames, tol));
-    let stem = crate::dataset::file_stem(&p.leg);
+    let stem = crate::products::file_stem(&p.leg);
     let instead = if stop {
         ""
     } else {

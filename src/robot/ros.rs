@@ -164,7 +164,7 @@ pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<R
         park,
     };
     for p in &pieces {
-        let stem = crate::dataset::file_stem(&p.leg);
+        let stem = crate::products::file_stem(&p.leg);
         summary.pieces.push(export_piece(p, out, &stem, o, &cal)?);
     }
     // Refusals in the blends and moves around the mapped span, of pieces mapped without a

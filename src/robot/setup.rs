@@ -184,7 +184,7 @@ fn piece_section(s: &mut String, i: usize, p: &MappedPiece, prev: Option<&Mapped
             ),
         );
     }
-    let stem = crate::dataset::file_stem(&p.leg);
+    let stem = crate::products::file_stem(&p.leg);
     let rail_note = if p.rail_moves() {
         " The rail follows the leg's curve during the run (it leaves park at the piece's rail position and comes back to it)."
     } else {

@@ -818,7 +818,7 @@ pub fn write_pieces(map_dir: &Path, leg: Option<&str>, out: &Path) -> Result<Vec
     let mut names = Vec::with_capacity(dirs.len());
     for d in &dirs {
         let p = crate::products::read_piece(d)?;
-        names.push(write_piece(&p, out, &crate::dataset::file_stem(&p.leg))?);
+        names.push(write_piece(&p, out, &crate::products::file_stem(&p.leg))?);
     }
     Ok(names)
 }

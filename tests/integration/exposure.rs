@@ -1,5 +1,5 @@
 //! The exposure schedule of a piece whose target distance from the lamp follows a curve
-//! (DESIGN §13, Light): the point-like lamp's irradiance at the target falls as `(d_ref / d)^2`,
+//! (docs/method.md §13, Light): the point-like lamp's irradiance at the target falls as `(d_ref / d)^2`,
 //! each frame carries its exposure factor `(d / d_ref)^2` in the labels, `poses.csv` and
 //! `camera.json`, and the frames, lit with the falloff and exposed with the factor, look like
 //! the reference's. A piece whose distance is constant exports the same bytes as before.
