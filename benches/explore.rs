@@ -62,8 +62,15 @@ fn rss_child(spec: &str) {
     let feasible = match mode {
         "stream" => {
             let mut feasible = 0usize;
+            let job = raffaello::explore::GridRequest {
+                ev: &ev,
+                d: &d,
+                grid: &grid,
+                samples: &samples,
+                chunk: 0,
+            };
             engine
-                .evaluate_grid(&ev, &d, &grid, &samples, 0, |c| {
+                .evaluate_grid(job, |c| {
                     feasible += c.cells.iter().filter(|s| s.feasible()).count();
                     Ok::<(), ExploreError>(())
                 })
@@ -72,10 +79,14 @@ fn rss_child(spec: &str) {
         }
         "explore" => {
             // The explorer as `raffaello explore` runs it, rows discarded instead of written.
-            let ex = raffaello::explore::explore(&mut engine, &ev, &d, grid, Some(2), &|_| {}, |_, _| {
-                Ok::<(), ExploreError>(())
-            })
-            .expect("explore");
+            let req = raffaello::explore::ExploreRequest {
+                ev: &ev,
+                d: &d,
+                grid,
+                downsample: Some(2),
+            };
+            let ex = raffaello::explore::explore(&mut engine, req, &|_| {}, |_, _| Ok::<(), ExploreError>(()))
+                .expect("explore");
             ex.feasible_cells
         }
         _ => {

@@ -130,17 +130,15 @@ pub fn explore_one(
             out.write_record(crate::explore::Exploration::csv_row(x, c))
                 .map_err(|e| RowError::Io(std::io::Error::other(e)))
         };
+        let req = crate::explore::ExploreRequest {
+            ev: setup.evaluator(),
+            d,
+            grid,
+            downsample,
+        };
         let ex = match adaptive {
-            None => crate::explore::explore(
-                engine,
-                setup.evaluator(),
-                d,
-                grid,
-                downsample,
-                &|done| pb.set_position(done as u64),
-                rows,
-            ),
-            Some(set) => crate::explore::explore_adaptively(engine, setup.evaluator(), d, grid, downsample, set, rows),
+            None => crate::explore::explore(engine, req, &|done| pb.set_position(done as u64), rows),
+            Some(set) => crate::explore::explore_adaptively(engine, req, set, rows),
         };
         match ex {
             Ok(ex) => result = Some(ex),
@@ -190,7 +188,7 @@ pub fn explore_one(
     for slice in &ex.slices {
         let i2 = slice.i2;
         let label = format!("leg {} at {}", leg.id, scale_label(scale));
-        let (dom, cost) = ex.slice_panels(slice, &label, &best, &marks.optima);
+        let (dom, cost) = crate::plot::slices::slice_panels(&ex, slice, &label, &best, &marks.optima);
         // File names give the slice's x2 value [rad per facility second] (issue 16).
         let x2_name = format!("{:.4}", grid.x2(i2) + 0.0);
         let setup_words = if marks.setup.is_empty() {
@@ -272,23 +270,7 @@ pub fn explore_with(
         } else {
             req.out.join(format!("scale_1_{}", (1.0 / scale).round()))
         };
-        let plan = if plans.is_empty() {
-            None
-        } else {
-            Some(
-                plans
-                    .iter()
-                    .find(|p| (p.scale - scale).abs() <= 1e-12 * scale)
-                    .ok_or_else(|| AppError::PlanForScale {
-                        scale: scale_label(scale),
-                        plans: plans
-                            .iter()
-                            .map(|p| scale_label(p.scale))
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                    })?,
-            )
-        };
+        let plan = plan_for_scale(plans, scale)?;
         let setup = super::leg_setup(&fac, plan, &leg, leg.samples(&lm.mission), scale)?;
         let marks = Marks {
             optima: optima
@@ -304,72 +286,8 @@ pub fn explore_with(
             adaptive: req.adaptive,
         };
         let (s, ex) = explore_one(engine, &lm.mission.name, &leg, &setup, &sampling, &marks, &dir)?;
-        // The best cell's worst row, for the verdict line: one cell on the f64 reference.
-        let best_row = match s.best_cells.first() {
-            Some(b) => {
-                let idx = crate::explore::downsample_indices(setup.data().len(), req.downsample);
-                let v = crate::explore::Engine::Cpu.evaluate(setup.evaluator(), setup.data(), &[b.x], &idx, &|_| {})?;
-                v.first().map(|c| crate::constraints::all_names()[c.worst_row].clone())
-            }
-            None => None,
-        };
-        text.push_str(&format!(
-            "leg {} at {} ({}): {} cells x {} samples in {:.2} s; feasible fraction of the grid {:.2} % ({} of {} cells, every x2 slice)\n",
-            s.leg,
-            s.scale_label,
-            marks.setup,
-            s.cells,
-            s.samples_used,
-            s.seconds,
-            100.0 * s.feasible_fraction,
-            s.feasible_cells,
-            s.cells
-        ));
-        if let Some(a) = &s.adaptive {
-            text.push_str(&format!(
-                "  adaptive: {} of {} cells evaluated ({:.1}x fewer; per level {:?})\n",
-                a.evaluations,
-                s.cells,
-                s.cells as f64 / a.evaluations.max(1) as f64,
-                a.evaluations_per_level
-            ));
-        }
-        let rows: Vec<Vec<String>> = s
-            .best_cells
-            .iter()
-            .map(|b| {
-                vec![
-                    format!("{:.2}", b.x[0].to_degrees()),
-                    format!("{:.5}", b.x[1]),
-                    format!("{:.3}", b.x[2]),
-                    if b.feasible { "feasible" } else { "INFEASIBLE" }.to_string(),
-                    format!("{:.4}", b.cost),
-                    format!("{:+.3e}", b.g_max),
-                    b.basin_cells.to_string(),
-                ]
-            })
-            .collect();
-        if !rows.is_empty() {
-            text.push_str("  best cells (seeds):\n");
-            for line in super::text_table(
-                &[
-                    "x1[deg]",
-                    "x2[rad/s]",
-                    "x3[-]",
-                    "verdict",
-                    "cost[mu1]",
-                    "g_max",
-                    "basin[cells]",
-                ],
-                &[true, true, true, false, true, true, true],
-                &rows,
-            )
-            .lines()
-            {
-                text.push_str(&format!("    {line}\n"));
-            }
-        }
-        text.push_str(&format!("  wrote {}\n", dir.display()));
+        let best_row = best_cell_row(&s, &setup, req.downsample)?;
+        text.push_str(&scale_report(&s, &marks, &dir));
         // Only the middle slice's domain panel is kept for the side-by-side figure (not the
         // whole grid of every scale).
         let label = format!(
@@ -380,50 +298,157 @@ pub fn explore_with(
         let panel = (req.scales.len() > 1)
             .then(|| {
                 ex.slice(grid.centre_slice())
-                    .map(|sl| ex.slice_panels(sl, &label, &s.best_cells, &marks.optima).0)
+                    .map(|sl| crate::plot::slices::slice_panels(&ex, sl, &label, &s.best_cells, &marks.optima).0)
             })
             .flatten();
         drop(ex);
         results.push((s, panel, plan.is_some(), best_row));
     }
     if results.len() > 1 {
-        let panels: Vec<_> = results.iter().filter_map(|(_, p, _, _)| p.clone()).collect();
-        let path = req.out.join("compare_scales.png");
-        let title = results
-            .iter()
-            .map(|(s, _, _, _)| {
-                format!(
-                    "{}: feasible fraction of the grid {:.1} %",
-                    s.scale_label,
-                    100.0 * s.feasible_fraction
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("   vs   ");
-        let setups = if results.iter().all(|(_, _, planned, _)| *planned) {
-            "each scale on its own planned setup"
-        } else {
-            "the facility's own lamp and rail at every scale"
-        };
-        crate::plot::render_heatmaps(&path, &panels, &format!("Leg {}: {title} ({setups})", leg.id))?;
-        let cmp: Vec<ScaleFraction> = results
-            .iter()
-            .map(|(s, _, _, _)| ScaleFraction {
-                scale: s.scale_label.clone(),
-                rail_position: s.rail_position,
-                feasible_fraction: s.feasible_fraction,
-                feasible_cells: s.feasible_cells,
-                cells: s.cells,
-            })
-            .collect();
-        write_json(&req.out.join("compare_scales.json"), &crate::products::sorted(&cmp))?;
-        text.push_str(&format!("side by side: {}\n", path.display()));
+        text.push_str(&compare_scales(req, &leg.id, &results)?);
     }
     // The closing verdict: the best cell of the (last) exploration.
     let (last, _, _, row) = results.last().expect("at least one scale");
     text.push_str(&explore_verdict(last, row.as_deref().unwrap_or("")));
     text.push('\n');
     Ok(text)
+}
+
+/// One explored scale as [`explore_with`] keeps it: the summary, the middle slice's domain
+/// panel (with several scales), whether it ran on a plan, and the best cell's worst row.
+type ScaleResult = (ExploreSummary, Option<crate::plot::HeatmapPanel>, bool, Option<String>);
+
+/// The plan of length scale `scale` among `plans` (`None` when there are no plans: the
+/// facility's own setup); an error when plans were given but none is of this scale.
+fn plan_for_scale(plans: &[crate::plan::Plan], scale: f64) -> Result<Option<&crate::plan::Plan>, AppError> {
+    if plans.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some(
+        plans
+            .iter()
+            .find(|p| (p.scale - scale).abs() <= 1e-12 * scale)
+            .ok_or_else(|| AppError::PlanForScale {
+                scale: scale_label(scale),
+                plans: plans
+                    .iter()
+                    .map(|p| scale_label(p.scale))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?,
+    ))
+}
+
+/// The best cell's worst row, for the verdict line: one cell on the f64 reference.
+fn best_cell_row(s: &ExploreSummary, setup: &LegSetup, downsample: Option<usize>) -> Result<Option<String>, AppError> {
+    Ok(match s.best_cells.first() {
+        Some(b) => {
+            let idx = crate::explore::downsample_indices(setup.data().len(), downsample);
+            let v = crate::explore::Engine::Cpu.evaluate(setup.evaluator(), setup.data(), &[b.x], &idx, &|_| {})?;
+            v.first().map(|c| crate::constraints::all_names()[c.worst_row].clone())
+        }
+        None => None,
+    })
+}
+
+/// The report of one explored scale: counts and time, the adaptive line, the best cells'
+/// table and the folder written.
+fn scale_report(s: &ExploreSummary, marks: &Marks, dir: &Path) -> String {
+    let mut text = format!(
+        "leg {} at {} ({}): {} cells x {} samples in {:.2} s; feasible fraction of the grid {:.2} % ({} of {} cells, every x2 slice)\n",
+        s.leg,
+        s.scale_label,
+        marks.setup,
+        s.cells,
+        s.samples_used,
+        s.seconds,
+        100.0 * s.feasible_fraction,
+        s.feasible_cells,
+        s.cells
+    );
+    if let Some(a) = &s.adaptive {
+        text.push_str(&format!(
+            "  adaptive: {} of {} cells evaluated ({:.1}x fewer; per level {:?})\n",
+            a.evaluations,
+            s.cells,
+            s.cells as f64 / a.evaluations.max(1) as f64,
+            a.evaluations_per_level
+        ));
+    }
+    let rows: Vec<Vec<String>> = s
+        .best_cells
+        .iter()
+        .map(|b| {
+            vec![
+                format!("{:.2}", b.x[0].to_degrees()),
+                format!("{:.5}", b.x[1]),
+                format!("{:.3}", b.x[2]),
+                if b.feasible { "feasible" } else { "INFEASIBLE" }.to_string(),
+                format!("{:.4}", b.cost),
+                format!("{:+.3e}", b.g_max),
+                b.basin_cells.to_string(),
+            ]
+        })
+        .collect();
+    if !rows.is_empty() {
+        text.push_str("  best cells (seeds):\n");
+        for line in super::text_table(
+            &[
+                "x1[deg]",
+                "x2[rad/s]",
+                "x3[-]",
+                "verdict",
+                "cost[mu1]",
+                "g_max",
+                "basin[cells]",
+            ],
+            &[true, true, true, false, true, true, true],
+            &rows,
+        )
+        .lines()
+        {
+            text.push_str(&format!("    {line}\n"));
+        }
+    }
+    text.push_str(&format!("  wrote {}\n", dir.display()));
+    text
+}
+
+/// The side-by-side products of several scales of leg `leg_id`: `compare_scales.png` (the
+/// middle slices' domain panels, one colour range) and `compare_scales.json`; returns the
+/// report's line naming the figure.
+fn compare_scales(req: &ExploreRequest, leg_id: &str, results: &[ScaleResult]) -> Result<String, AppError> {
+    let panels: Vec<_> = results.iter().filter_map(|(_, p, _, _)| p.clone()).collect();
+    let path = req.out.join("compare_scales.png");
+    let title = results
+        .iter()
+        .map(|(s, _, _, _)| {
+            format!(
+                "{}: feasible fraction of the grid {:.1} %",
+                s.scale_label,
+                100.0 * s.feasible_fraction
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("   vs   ");
+    let setups = if results.iter().all(|(_, _, planned, _)| *planned) {
+        "each scale on its own planned setup"
+    } else {
+        "the facility's own lamp and rail at every scale"
+    };
+    crate::plot::render_heatmaps(&path, &panels, &format!("Leg {leg_id}: {title} ({setups})"))?;
+    let cmp: Vec<ScaleFraction> = results
+        .iter()
+        .map(|(s, _, _, _)| ScaleFraction {
+            scale: s.scale_label.clone(),
+            rail_position: s.rail_position,
+            feasible_fraction: s.feasible_fraction,
+            feasible_cells: s.feasible_cells,
+            cells: s.cells,
+        })
+        .collect();
+    write_json(&req.out.join("compare_scales.json"), &crate::products::sorted(&cmp))?;
+    Ok(format!("side by side: {}\n", path.display()))
 }
 
 /// The closing verdict line of an exploration: FEASIBLE when a cell is feasible on every

@@ -218,7 +218,18 @@ pub fn load_facility(path: Option<&Path>) -> Result<Facility, AppError> {
 /// `snapshot`: render the digital twin of a mapped leg at one sample.
 pub fn snapshot(dir: &Path, leg: &str, sample: usize, out: &Path) -> Result<String, AppError> {
     crate::io::create_dir_all(out)?;
-    Ok(crate::snapshot::render(dir, leg, sample, out)?)
+    let s = crate::snapshot::compute(dir, leg, sample, out)?;
+    let scene = crate::plot::twin::TwinScene {
+        facility: &s.facility,
+        caps: &s.caps,
+        lamp: &s.lamp,
+        camera: &s.camera,
+        target: &s.target,
+        semi_axes: s.semi_axes,
+        title: &s.title,
+    };
+    crate::plot::twin::render_twin(&s.path, &scene)?;
+    Ok(s.report())
 }
 
 pub use crate::leg::LegSetup;

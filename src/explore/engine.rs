@@ -145,6 +145,17 @@ pub struct GridChunk<'a> {
     pub cells: &'a [CellSummary],
 }
 
+/// What [`Engine::evaluate_grid`] evaluates: every cell of `grid` for one leg (its evaluator
+/// and data) over `samples`, streamed in chunks of at most `chunk` cells (0: [`STREAM_CHUNK`]).
+#[derive(Clone, Copy)]
+pub struct GridRequest<'a> {
+    pub ev: &'a Evaluator,
+    pub d: &'a LegData,
+    pub grid: &'a Grid,
+    pub samples: &'a [usize],
+    pub chunk: usize,
+}
+
 /// What `auto` chose, with the probe's figures.
 pub struct AutoChoice {
     pub engine: Engine,
@@ -335,18 +346,21 @@ impl Engine {
         }
     }
 
-    /// Evaluate every cell of `grid` over `samples`, in chunks of at most `chunk` cells (0:
-    /// [`STREAM_CHUNK`]) whose x are generated from the grid per chunk, handing each chunk to
+    /// Evaluate every cell of the job's `grid` over its `samples`, in chunks of at most `chunk`
+    /// cells (0: [`STREAM_CHUNK`]) whose x are generated from the grid per chunk, handing each chunk to
     /// `sink` in cell order. Peak memory is that of one chunk, whatever the grid's size.
     pub fn evaluate_grid<E: From<ExploreError>>(
         &mut self,
-        ev: &Evaluator,
-        d: &LegData,
-        grid: &Grid,
-        samples: &[usize],
-        chunk: usize,
+        job: GridRequest<'_>,
         mut sink: impl FnMut(GridChunk<'_>) -> Result<(), E>,
     ) -> Result<(), E> {
+        let GridRequest {
+            ev,
+            d,
+            grid,
+            samples,
+            chunk,
+        } = job;
         let chunk = if chunk == 0 { STREAM_CHUNK } else { chunk };
         let n = grid.cells();
         let mut first = 0;

@@ -258,124 +258,149 @@ pub fn quiet_loader() -> Option<&'static std::path::Path> {
         .as_deref()
 }
 
-impl GpuExplorer {
-    /// Open the best adapter (`None` when there is none, or only software ones and
-    /// `hardware_only`), create the device with the adapter's own limits and build the pipeline.
-    pub fn new(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
-        pollster::block_on(Self::new_async(hardware_only))
+/// The adapter [`GpuExplorer::new`] opens, with its instance: primary backends (Vulkan, Metal,
+/// DX12) first; GL only as a fallback, because probing EGL prints noise on headless machines
+/// and GL adapters are slower. `WGPU_BACKEND` overrides the choice. `None`: no adapter.
+async fn open_adapter(hardware_only: bool) -> Option<(wgpu::Instance, wgpu::Adapter)> {
+    let from_env = std::env::var_os("WGPU_BACKEND").is_some();
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
+    if !from_env {
+        desc.backends = wgpu::Backends::PRIMARY;
     }
+    let mut instance = wgpu::Instance::new(desc);
+    let mut picked = pick_adapter(&instance, hardware_only).await;
+    if picked.is_none() && !from_env {
+        instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+        picked = pick_adapter(&instance, hardware_only).await;
+    }
+    picked.map(|adapter| (instance, adapter))
+}
 
-    async fn new_async(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
-        // Primary backends (Vulkan, Metal, DX12) first; GL only as a fallback, because probing
-        // EGL prints noise on headless machines and GL adapters are slower. `WGPU_BACKEND`
-        // overrides the choice.
-        quiet_loader();
-        let from_env = std::env::var_os("WGPU_BACKEND").is_some();
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
-        if !from_env {
-            desc.backends = wgpu::Backends::PRIMARY;
-        }
-        let mut instance = wgpu::Instance::new(desc);
-        let mut picked = pick_adapter(&instance, hardware_only).await;
-        if picked.is_none() && !from_env {
-            instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
-            picked = pick_adapter(&instance, hardware_only).await;
-        }
-        let Some(adapter) = picked else {
-            return Ok(None);
-        };
-        let info = adapter.get_info();
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("raffaello explorer"),
-                required_features: wgpu::Features::empty(),
-                required_limits: adapter.limits(),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| GpuError::Device {
-                adapter: info.name.clone(),
-                source: e,
-            })?;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        // Loop bounding off, every other runtime check on. With it, naga adds a dynamic break
-        // counter to every loop, which stops drivers from unrolling the constant-trip loops;
-        // Mesa's lavapipe then counts every inner iteration against its per-invocation loop
-        // limit (65535 iterations of all loops nested in the outermost one), and a thread that
-        // walks a leg of more than ~150 samples had its loops cut short: silently wrong rows.
-        let mut checks = wgpu::ShaderRuntimeChecks::checked();
-        checks.force_loop_bounding = false;
-        // SAFETY: `force_loop_bounding = false` requires that the shader has no infinite loop.
-        // Every loop in shaders/explore.wgsl runs over a constant range (joints, capsules,
-        // planes, groups) or over the chunk's sample count `C.n_samples`; none can run forever.
-        let module = unsafe {
-            device.create_shader_module_trusted(
-                wgpu::ShaderModuleDescriptor {
-                    label: Some("explore.wgsl"),
-                    source: wgpu::ShaderSource::Wgsl(shader_source().into()),
-                },
-                checks,
-            )
-        };
-        let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only },
-                has_dynamic_offset: false,
-                min_binding_size: None,
+/// The device and queue on `adapter` (described by `info`), with the adapter's own limits.
+async fn open_device(
+    adapter: &wgpu::Adapter,
+    info: &wgpu::AdapterInfo,
+) -> Result<(wgpu::Device, wgpu::Queue), GpuError> {
+    adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some("raffaello explorer"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter.limits(),
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| GpuError::Device {
+            adapter: info.name.clone(),
+            source: e,
+        })
+}
+
+/// The explorer's bind group layout and compute pipeline (shaders/explore.wgsl), validation
+/// errors reported as [`GpuError::Pipeline`].
+async fn build_pipeline(device: &wgpu::Device) -> Result<(wgpu::BindGroupLayout, wgpu::ComputePipeline), GpuError> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    // Loop bounding off, every other runtime check on. With it, naga adds a dynamic break
+    // counter to every loop, which stops drivers from unrolling the constant-trip loops;
+    // Mesa's lavapipe then counts every inner iteration against its per-invocation loop
+    // limit (65535 iterations of all loops nested in the outermost one), and a thread that
+    // walks a leg of more than ~150 samples had its loops cut short: silently wrong rows.
+    let mut checks = wgpu::ShaderRuntimeChecks::checked();
+    checks.force_loop_bounding = false;
+    // SAFETY: `force_loop_bounding = false` requires that the shader has no infinite loop.
+    // Every loop in shaders/explore.wgsl runs over a constant range (joints, capsules,
+    // planes, groups) or over the chunk's sample count `C.n_samples`; none can run forever.
+    let module = unsafe {
+        device.create_shader_module_trusted(
+            wgpu::ShaderModuleDescriptor {
+                label: Some("explore.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(shader_source().into()),
             },
-            count: None,
-        };
-        let uniform = |binding: u32, has_dynamic_offset: bool| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("explore layout"),
-            entries: &[
-                uniform(0, false),
-                uniform(1, true),
-                storage(2, true),
-                storage(3, true),
-                storage(4, false),
-                storage(5, false),
-                storage(6, false),
-            ],
-        });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("explore pipeline layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("explore"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(e) = scope.pop().await {
-            return Err(GpuError::Pipeline(e.to_string()));
-        }
-        let lim = device.limits();
+            checks,
+        )
+    };
+    let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let uniform = |binding: u32, has_dynamic_offset: bool| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("explore layout"),
+        entries: &[
+            uniform(0, false),
+            uniform(1, true),
+            storage(2, true),
+            storage(3, true),
+            storage(4, false),
+            storage(5, false),
+            storage(6, false),
+        ],
+    });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("explore pipeline layout"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("explore"),
+        layout: Some(&pl),
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    if let Some(e) = scope.pop().await {
+        return Err(GpuError::Pipeline(e.to_string()));
+    }
+    Ok((layout, pipeline))
+}
+
+/// What the device's limits allow: (cells per dispatch, the stride of the per-dispatch chunk
+/// uniforms [bytes], the largest storage binding [bytes]).
+fn chunk_limits(device: &wgpu::Device) -> (usize, u64, u64) {
+    let lim = device.limits();
+    let out_sz = size_of::<GpuCellOut>() as u64;
+    let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
+    let max_chunk_cells = (lim.max_compute_workgroups_per_dimension as u64 * WORKGROUP_SIZE as u64)
+        .min(binding / out_sz)
+        .min(binding / (ROWS * 4) as u64)
+        .min(binding / size_of::<GpuCell>() as u64)
+        .min(binding / size_of::<GpuCellState>() as u64)
+        .max(1) as usize;
+    let chunk_stride = (size_of::<GpuChunk>() as u64).next_multiple_of(lim.min_uniform_buffer_offset_alignment as u64);
+    (max_chunk_cells, chunk_stride, binding)
+}
+
+/// The explorer's buffers at their first sizes (each [`Grow`] grows on demand).
+struct Buffers {
+    params: wgpu::Buffer,
+    chunk: Grow,
+    samples: Grow,
+    cells: Grow,
+    out: Grow,
+    state: Grow,
+    readback: Grow,
+    dbg: Grow,
+    dbg_readback: Grow,
+}
+
+impl Buffers {
+    fn new(device: &wgpu::Device, chunk_stride: u64) -> Self {
         let out_sz = size_of::<GpuCellOut>() as u64;
-        let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
-        let max_chunk_cells = (lim.max_compute_workgroups_per_dimension as u64 * WORKGROUP_SIZE as u64)
-            .min(binding / out_sz)
-            .min(binding / (ROWS * 4) as u64)
-            .min(binding / size_of::<GpuCell>() as u64)
-            .min(binding / size_of::<GpuCellState>() as u64)
-            .max(1) as usize;
-        let chunk_stride =
-            (size_of::<GpuChunk>() as u64).next_multiple_of(lim.min_uniform_buffer_offset_alignment as u64);
         let st = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("explore params"),
@@ -384,44 +409,85 @@ impl GpuExplorer {
             mapped_at_creation: false,
         });
         let chunk = Grow::new(
-            &device,
+            device,
             "explore chunk",
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             16 * chunk_stride,
         );
-        let samples = Grow::new(&device, "explore samples", st, 512 * size_of::<GpuSample>() as u64);
-        let cells = Grow::new(&device, "explore cells", st, 4096 * size_of::<GpuCell>() as u64);
+        let samples = Grow::new(device, "explore samples", st, 512 * size_of::<GpuSample>() as u64);
+        let cells = Grow::new(device, "explore cells", st, 4096 * size_of::<GpuCell>() as u64);
         let out = Grow::new(
-            &device,
+            device,
             "explore out",
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             4096 * out_sz,
         );
         let state = Grow::new(
-            &device,
+            device,
             "explore state",
             wgpu::BufferUsages::STORAGE,
             4096 * size_of::<GpuCellState>() as u64,
         );
         let readback = Grow::new(
-            &device,
+            device,
             "explore readback",
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             4096 * out_sz,
         );
         // Per-row debug output: 161 rows per cell, only written when a chunk asks for a sample.
         let dbg = Grow::new(
-            &device,
+            device,
             "explore rows",
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             (ROWS * 4) as u64,
         );
         let dbg_readback = Grow::new(
-            &device,
+            device,
             "explore rows readback",
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             (ROWS * 4) as u64,
         );
+        Buffers {
+            params,
+            chunk,
+            samples,
+            cells,
+            out,
+            state,
+            readback,
+            dbg,
+            dbg_readback,
+        }
+    }
+}
+
+impl GpuExplorer {
+    /// Open the best adapter (`None` when there is none, or only software ones and
+    /// `hardware_only`), create the device with the adapter's own limits and build the pipeline.
+    pub fn new(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
+        pollster::block_on(Self::new_async(hardware_only))
+    }
+
+    async fn new_async(hardware_only: bool) -> Result<Option<GpuExplorer>, GpuError> {
+        quiet_loader();
+        let Some((instance, adapter)) = open_adapter(hardware_only).await else {
+            return Ok(None);
+        };
+        let info = adapter.get_info();
+        let (device, queue) = open_device(&adapter, &info).await?;
+        let (layout, pipeline) = build_pipeline(&device).await?;
+        let (max_chunk_cells, chunk_stride, binding) = chunk_limits(&device);
+        let Buffers {
+            params,
+            chunk,
+            samples,
+            cells,
+            out,
+            state,
+            readback,
+            dbg,
+            dbg_readback,
+        } = Buffers::new(&device, chunk_stride);
         Ok(Some(GpuExplorer {
             instance,
             adapter,

@@ -121,173 +121,21 @@ impl Exploration {
         r.push((if c.feasible() { "1" } else { "0" }).into());
         r
     }
-
-    /// Heatmap panels of one kept x2 slice ([`Exploration::slices`]): (the feasible domain as
-    /// the verdict alone, two classes, [`crate::plot::Colors::Verdict`]; the cost, mean mu1
-    /// over the leg, on the feasible cells), both with the feasibility boundary contoured,
-    /// `seeds` marked where they lie in the slice and `optima` (x = (x1 [rad], x2, x3), e.g. the
-    /// mapped optimum) drawn at their own (x1, x3) when their x2 lies within half an x2 step of
-    /// the slice's (always, for a single-slice grid; the legend then gives their x2).
-    pub fn slice_panels(
-        &self,
-        slice: &stream::Slice,
-        label: &str,
-        seeds: &[Seed],
-        optima: &[[f64; 3]],
-    ) -> (crate::plot::HeatmapPanel, crate::plot::HeatmapPanel) {
-        use crate::plot::{Colors, HeatmapPanel};
-        let g = &self.grid;
-        let i2 = slice.i2;
-        let mut gv = Vec::with_capacity(g.n1 * g.n3);
-        let mut cv = Vec::with_capacity(g.n1 * g.n3);
-        let mut mask = Vec::with_capacity(g.n1 * g.n3);
-        let mut settled = Vec::with_capacity(g.n1 * g.n3);
-        for c in &slice.cells {
-            gv.push(c.brief.g_max);
-            cv.push(c.brief.cost);
-            mask.push(!c.feasible);
-            settled.push(!c.evaluated);
-        }
-        // Diverging scale centred on g = 0, symmetric, over the whole range of the slice (the
-        // plot's symmetric-log scale keeps the structure near zero visible on both sides).
-        let gmin = gv
-            .iter()
-            .cloned()
-            .filter(|v| v.is_finite())
-            .fold(0.0f64, f64::min)
-            .min(-1e-6);
-        let gmax = gv
-            .iter()
-            .cloned()
-            .filter(|v| v.is_finite())
-            .fold(0.0f64, f64::max)
-            .max(1e-6);
-        let feasible_costs: Vec<f64> = cv.iter().zip(&mask).filter(|(_, m)| !**m).map(|(c, _)| *c).collect();
-        let (cmin, cmax) = if feasible_costs.is_empty() {
-            (
-                cv.iter().cloned().fold(f64::INFINITY, f64::min),
-                cv.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-            )
-        } else {
-            (
-                feasible_costs.iter().cloned().fold(f64::INFINITY, f64::min),
-                feasible_costs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-            )
-        };
-        let marks: Vec<(usize, usize)> = seeds
-            .iter()
-            .filter_map(|s| {
-                let (i1, j2, i3) = g.unindex(s.cell);
-                (j2 == i2).then_some((i1, i3))
-            })
-            .collect();
-        let marks_label = if seeds.first().is_none_or(|s| s.feasible) {
-            "seed: best cell of a basin"
-        } else {
-            "seed: local minimum of the violation"
-        }
-        .to_string();
-        let x3_span = crate::mapping::X3_RANGE.1 - crate::mapping::X3_RANGE.0;
-        let dx3 = if g.n3 > 1 { x3_span / (g.n3 - 1) as f64 } else { x3_span };
-        // Cell i1 is centred on its x1 = -180 + 360 i1 / n1 [deg] (periodic).
-        let half1 = 180.0 / g.n1 as f64;
-        let x_range = (-180.0 - half1, 180.0 - half1);
-        let y_range = (g.x3(0) - dx3 / 2.0, g.x3(g.n3 - 1) + dx3 / 2.0);
-        let x2 = g.x2(i2);
-        let feasible = mask.iter().filter(|m| !**m).count() as f64 / mask.len() as f64;
-        let any_settled = settled.iter().any(|s| *s);
-        let evaluated_note = if any_settled {
-            format!(
-                ", adaptive: {} of {} cells evaluated",
-                settled.iter().filter(|s| !**s).count(),
-                settled.len()
-            )
-        } else {
-            String::new()
-        };
-        let cost_mask: Vec<bool> = mask.iter().zip(&settled).map(|(m, s)| *m || *s).collect();
-        let feasible_cells: Vec<bool> = mask.iter().map(|m| !m).collect();
-        // Optima on this slice (x2 within half a step; any x2 on a single slice).
-        let half_step = if g.n2 > 1 {
-            0.5 * (g.x2(1) - g.x2(0)).abs()
-        } else {
-            f64::INFINITY
-        };
-        let on_slice: Vec<&[f64; 3]> = optima
-            .iter()
-            .filter(|o| (o[1] - x2).abs() <= half_step + 1e-15)
-            .collect();
-        let points: Vec<(f64, f64)> = on_slice
-            .iter()
-            .map(|o| {
-                let deg = o[0].to_degrees();
-                (deg - 360.0 * ((deg - x_range.0) / 360.0).floor(), o[2])
-            })
-            .collect();
-        let points_label = match on_slice.as_slice() {
-            [] => String::new(),
-            [o] if (o[1] - x2).abs() > 1e-12 => format!("mapped optimum (its x2 = {:.4} rad/s)", o[1]),
-            [_] => "mapped optimum".into(),
-            _ => "mapped optima".into(),
-        };
-        let dom = HeatmapPanel {
-            title: format!(
-                "{label}: feasible domain at x2 = {x2:.4} rad/s (feasible fraction of this x2 slice {:.1} %{evaluated_note})",
-                100.0 * feasible
-            ),
-            x_label: "x1 [deg]".into(),
-            y_label: "x3 [-]".into(),
-            colorbar_label: "verdict on every\nsample and row\n(margins per row\nin grid.csv)".into(),
-            nx: g.n1,
-            ny: g.n3,
-            x_range,
-            y_range,
-            values: gv,
-            vmin: gmin,
-            vmax: gmax,
-            palette: Colors::Verdict,
-            masked: any_settled.then_some(settled),
-            masked_label: "settled, not evaluated (adaptive)".into(),
-            marks: marks.clone(),
-            marks_label: marks_label.clone(),
-            contour: Some(feasible_cells.clone()),
-            wrap_x: true,
-            points: points.clone(),
-            points_label: points_label.clone(),
-        };
-        let cost = HeatmapPanel {
-            title: format!("{label}: cost at x2 = {x2:.4} rad/s"),
-            x_label: "x1 [deg]".into(),
-            y_label: "x3 [-]".into(),
-            colorbar_label: "cost: mean mu1 of both arms [-], lower is better".into(),
-            nx: g.n1,
-            ny: g.n3,
-            x_range,
-            y_range,
-            values: cv,
-            vmin: cmin,
-            vmax: if cmax > cmin { cmax } else { cmin + 1.0 },
-            palette: Colors::Viridis,
-            masked: Some(cost_mask),
-            masked_label: if any_settled {
-                "infeasible or not evaluated".into()
-            } else {
-                "infeasible cell".into()
-            },
-            marks,
-            marks_label,
-            contour: Some(feasible_cells),
-            wrap_x: true,
-            points,
-            points_label,
-        };
-        (dom, cost)
-    }
 }
 
 /// Cells per chunk of the explorer's stream on the CPU ([`explore`]; progress is reported per
 /// chunk).
 pub const EXPLORE_CHUNK: usize = 4096;
+
+/// What [`explore`] and [`explore_adaptively`] explore: one leg (its evaluator and data) over
+/// `grid`, on `downsample` of its samples (both ends kept; `None`: every sample).
+#[derive(Clone, Copy)]
+pub struct ExploreRequest<'a> {
+    pub ev: &'a Evaluator,
+    pub d: &'a LegData,
+    pub grid: Grid,
+    pub downsample: Option<usize>,
+}
 
 /// Explore one leg: evaluate the grid on `engine` in chunks ([`Engine::evaluate_grid`]), handing
 /// every cell's whole summary to `rows` in cell order as its chunk is done (`grid.csv`) and
@@ -295,18 +143,28 @@ pub const EXPLORE_CHUNK: usize = 4096;
 /// whatever the grid's `n2`.
 pub fn explore<E: From<ExploreError>>(
     engine: &mut Engine,
-    ev: &Evaluator,
-    d: &LegData,
-    grid: Grid,
-    downsample: Option<usize>,
+    req: ExploreRequest<'_>,
     progress: &(dyn Fn(usize) + Sync),
     mut rows: impl FnMut(&[f64; 3], &CellSummary) -> Result<(), E>,
 ) -> Result<Exploration, E> {
+    let ExploreRequest {
+        ev,
+        d,
+        grid,
+        downsample,
+    } = req;
     let samples = downsample_indices(d.len(), downsample);
     let t0 = std::time::Instant::now();
     let mut red = stream::GridReducer::new(grid, EXPLORE_SEEDS, &[grid.centre_slice()]);
     let chunk = engine.stream_chunk(samples.len());
-    engine.evaluate_grid(ev, d, &grid, &samples, chunk, |chunk: GridChunk<'_>| -> Result<(), E> {
+    let job = GridRequest {
+        ev,
+        d,
+        grid: &grid,
+        samples: &samples,
+        chunk,
+    };
+    engine.evaluate_grid(job, |chunk: GridChunk<'_>| -> Result<(), E> {
         for (x, c) in chunk.points.iter().zip(chunk.cells) {
             rows(x, c)?;
             red.push(CellBrief::from(c), c.feasible(), true);
@@ -334,13 +192,16 @@ pub fn explore<E: From<ExploreError>>(
 /// verdict per cell of the grid.
 pub fn explore_adaptively<E: From<ExploreError>>(
     engine: &mut Engine,
-    ev: &Evaluator,
-    d: &LegData,
-    grid: Grid,
-    downsample: Option<usize>,
+    req: ExploreRequest<'_>,
     set: &adaptive::AdaptiveSettings,
     mut rows: impl FnMut(&[f64; 3], &CellSummary) -> Result<(), E>,
 ) -> Result<Exploration, E> {
+    let ExploreRequest {
+        ev,
+        d,
+        grid,
+        downsample,
+    } = req;
     let samples = downsample_indices(d.len(), downsample);
     let t0 = std::time::Instant::now();
     let a = adaptive::explore_adaptive(engine, ev, d, grid, &samples, set)?;

@@ -389,6 +389,16 @@ fn targets(ev: &Evaluator, sl: &SceneLanes) -> Inputs {
     }
 }
 
+/// The lane walk of one pack: the scene lanes and flange targets of every sample, IK (pass 1),
+/// the wrist starts and their path, then the rows per sample with the reductions of `mode`, and
+/// the hand-back per lane ([`Outcome`]).
+///
+/// It stays one function on purpose (the house's 150-line rule gives way here): it is the body
+/// of both builds, inlined (`#[inline(always)]`) into [`walk_avx2`] under
+/// `#[target_feature(enable = "avx2,fma")]`, and a piece split out that the compiler does not
+/// inline runs outside the AVX2 build's target features (as the note in [`targets`] says of a
+/// closure over lanes); the lanes' flags, reducer and cost live across the sample loop, in
+/// registers where the compiler can, instead of crossing function boundaries.
 #[inline(always)]
 fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]], mode: Mode) -> Vec<Outcome> {
     let n = samples.len();
@@ -630,7 +640,13 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
                 infeasible_samples: red.infeasible.lane(l) as u32,
                 cost: cost.lane(l) * inv_n,
             };
-            if res.is_some() && !lane_path_rows(ev, &tau, samples, &path, &qds, l, mode, &mut s) {
+            let paths = LanePaths {
+                tau: &tau,
+                samples,
+                path: &path,
+                qds: &qds,
+            };
+            if res.is_some() && !lane_path_rows(ev, &paths, l, mode, &mut s) {
                 return Outcome::Scalar;
             }
             Outcome::Decided(s)
@@ -638,22 +654,28 @@ fn walk(ev: &Evaluator, d: &LegData, samples: &[usize], scenes: &[&[ScenePose]],
         .collect()
 }
 
+/// What [`lane_path_rows`] reads of a walk, every lane at once: the evaluated samples' times
+/// `tau` and indices, both robots' path joints per sample and their IVK speeds per sample.
+#[derive(Clone, Copy)]
+struct LanePaths<'a> {
+    tau: &'a [f64],
+    samples: &'a [usize],
+    path: &'a [Vec<[V; 6]>; 2],
+    qds: &'a [[[V; 6]; 2]],
+}
+
 /// The path rows of lane `l` ([`crate::path_rows::path_rows`] in f64 on the lane's joints and
 /// IVK speeds), folded into its summary `s`. `false` hands the lane to the scalar reference:
 /// a path row within [`PATH_TOLERANCE`] of 0, or one that comes within it of the cell's worst (it could change the worst row or the count of infeasible samples). A
 /// verdict-only walk whose lane a path row violates is decided there (one violated row, cost
 /// NaN).
-#[allow(clippy::too_many_arguments)]
-fn lane_path_rows(
-    ev: &Evaluator,
-    tau: &[f64],
-    samples: &[usize],
-    path: &[Vec<[V; 6]>; 2],
-    qds: &[[[V; 6]; 2]],
-    l: usize,
-    mode: Mode,
-    s: &mut CellSummary,
-) -> bool {
+fn lane_path_rows(ev: &Evaluator, paths: &LanePaths<'_>, l: usize, mode: Mode, s: &mut CellSummary) -> bool {
+    let LanePaths {
+        tau,
+        samples,
+        path,
+        qds,
+    } = *paths;
     let n = tau.len();
     let q: Vec<[Joints; 2]> = (0..n)
         .map(|i| [0, 1].map(|r| std::array::from_fn(|j| path[r][i][j].lane(l))))

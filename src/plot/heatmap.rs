@@ -132,7 +132,6 @@ pub fn share_ranges(panels: &mut [HeatmapPanel]) {
 /// are drawn on the whole figure, not the plot area, so those of edge cells are not clipped;
 /// the contour follows cell edges.
 pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Result<(), PlotError> {
-    use plotters::prelude::*;
     let mut panels = panels.to_vec();
     share_ranges(&mut panels);
     let w = (900 * panels.len() as u32).max(MIN_WIDTH);
@@ -142,188 +141,252 @@ pub fn render_heatmaps(path: &Path, panels: &[HeatmapPanel], title: &str) -> Res
         let root = root.titled(title, (FONT, fit_font(title, w, 26)))?;
         let areas = root.split_evenly((1, panels.len().max(1)));
         for (panel, area) in panels.iter().zip(areas.iter()) {
-            let (aw, ah) = area.dim_in_pixel();
-            let (upper, legend) = area.split_vertically(ah as i32 - 50);
-            let (main, bar) = upper.split_horizontally(aw as i32 - 150);
-            // The panel's title on one line, or on two where one would be too small to read.
-            let (lines, size) = title_lines(&panel.title, aw - 150, 18, 15);
-            let cap_h = (size + 6) * lines.len() as u32 + 6;
-            let (cap, main) = main.split_vertically(cap_h);
-            let (cw, _) = cap.dim_in_pixel();
-            let style =
-                TextStyle::from((FONT, size).into_font())
-                    .color(&BLACK)
-                    .pos(plotters::style::text_anchor::Pos::new(
-                        plotters::style::text_anchor::HPos::Center,
-                        plotters::style::text_anchor::VPos::Top,
-                    ));
-            for (k, l) in lines.iter().enumerate() {
-                cap.draw(&Text::new(
-                    l.as_str(),
-                    ((cw / 2) as i32, 6 + k as i32 * (size as i32 + 6)),
-                    style.clone(),
-                ))?;
-            }
-            let mut chart = ChartBuilder::on(&main)
-                .margin(16)
-                .x_label_area_size(50)
-                .y_label_area_size(70)
-                .build_cartesian_2d(panel.x_range.0..panel.x_range.1, panel.y_range.0..panel.y_range.1)?;
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_desc(panel.x_label.as_str())
-                .y_desc(panel.y_label.as_str())
-                .x_label_formatter(&|v| tidy_number(*v))
-                .y_label_formatter(&|v| tidy_number(*v))
-                .label_style((FONT, 15))
-                .axis_desc_style((FONT, 17))
-                .draw()?;
-            let dx = (panel.x_range.1 - panel.x_range.0) / panel.nx as f64;
-            let dy = (panel.y_range.1 - panel.y_range.0) / panel.ny as f64;
-            let grey = RGBColor(190, 190, 190);
-            chart.draw_series(
-                (0..panel.ny)
-                    .flat_map(|iy| (0..panel.nx).map(move |ix| (ix, iy)))
-                    .map(|(ix, iy)| {
-                        let i = ix + panel.nx * iy;
-                        let masked = panel.masked.as_ref().is_some_and(|m| m[i]);
-                        let color = if masked {
-                            grey
-                        } else {
-                            panel.palette.color(panel.normalise(panel.values[i]))
-                        };
-                        let x0 = panel.x_range.0 + dx * ix as f64;
-                        let y0 = panel.y_range.0 + dy * iy as f64;
-                        Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], color.filled())
-                    }),
-            )?;
-            // Contour: the cell edges between a flagged cell and an unflagged neighbour.
-            if let Some(c) = &panel.contour {
-                let (nx, ny) = (panel.nx, panel.ny);
-                let at = |ix: usize, iy: usize| c[ix + nx * iy];
-                let mut edges: Vec<[(f64, f64); 2]> = Vec::new();
-                for iy in 0..ny {
-                    for ix in 0..nx {
-                        let x0 = panel.x_range.0 + dx * ix as f64;
-                        let y0 = panel.y_range.0 + dy * iy as f64;
-                        // Right neighbour (wrapping in x when periodic).
-                        let right = if ix + 1 < nx {
-                            Some(at(ix + 1, iy))
-                        } else if panel.wrap_x {
-                            Some(at(0, iy))
-                        } else {
-                            None
-                        };
-                        if right.is_some_and(|r| r != at(ix, iy)) {
-                            edges.push([(x0 + dx, y0), (x0 + dx, y0 + dy)]);
-                        }
-                        if iy + 1 < ny && at(ix, iy + 1) != at(ix, iy) {
-                            edges.push([(x0, y0 + dy), (x0 + dx, y0 + dy)]);
-                        }
-                    }
-                }
-                chart.draw_series(
-                    edges
-                        .into_iter()
-                        .map(|e| PathElement::new(e.to_vec(), BLACK.stroke_width(2))),
-                )?;
-            }
-            let centre = |ix: usize, iy: usize| {
-                (
-                    panel.x_range.0 + dx * (ix as f64 + 0.5),
-                    panel.y_range.0 + dy * (iy as f64 + 0.5),
-                )
-            };
-            // Markers on the whole figure in pixels: not clipped at the plot area's edges.
-            for &(ix, iy) in &panel.marks {
-                let p = chart.backend_coord(&centre(ix, iy));
-                whole.draw(&Cross::new(p, 9, WHITE.stroke_width(6)))?;
-                whole.draw(&Cross::new(p, 8, BLACK.stroke_width(3)))?;
-            }
-            let red = RGBColor(215, 25, 28);
-            for &(x, y) in &panel.points {
-                let p = chart.backend_coord(&(x, y));
-                whole.draw(&Circle::new(p, 10, WHITE.filled()))?;
-                whole.draw(&Circle::new(p, 7, red.filled()))?;
-                whole.draw(&Circle::new(p, 10, BLACK.stroke_width(1)))?;
-            }
-            // Legend strip below the chart.
-            let mut x = 80;
-            let y = 22;
-            let advance = |label: &str| 40 + 9 * label.chars().count() as i32;
-            if !panel.marks.is_empty() {
-                legend.draw(&Cross::new((x, y), 8, BLACK.stroke_width(3)))?;
-                legend.draw(&Text::new(panel.marks_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
-                x += advance(&panel.marks_label);
-            }
-            if !panel.points.is_empty() {
-                legend.draw(&Circle::new((x, y), 7, red.filled()))?;
-                legend.draw(&Text::new(panel.points_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
-                x += advance(&panel.points_label);
-            }
-            if panel.contour.is_some() {
-                legend.draw(&PathElement::new(vec![(x - 10, y), (x + 10, y)], BLACK.stroke_width(2)))?;
-                legend.draw(&Text::new("feasibility boundary", (x + 16, y - 9), (FONT, 16)))?;
-                x += advance("feasibility boundary");
-            }
-            if panel.masked.as_ref().is_some_and(|m| m.iter().any(|b| *b)) {
-                legend.draw(&Rectangle::new([(x - 8, y - 8), (x + 8, y + 8)], grey.filled()))?;
-                legend.draw(&Text::new(panel.masked_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
-            }
-            if panel.palette == Colors::Verdict {
-                // A two-entry key instead of a colour bar.
-                let key = bar.margin(60, 0, 4, 4);
-                for (k, (c, label)) in [(VERDICT_FEASIBLE, "feasible"), (VERDICT_INFEASIBLE, "infeasible")]
-                    .into_iter()
-                    .enumerate()
-                {
-                    let y0 = 40 * k as i32;
-                    key.draw(&Rectangle::new([(0, y0), (26, y0 + 26)], c.filled()))?;
-                    key.draw(&Rectangle::new([(0, y0), (26, y0 + 26)], BLACK.stroke_width(1)))?;
-                    key.draw(&Text::new(label, (32, y0 + 5), (FONT, 16)))?;
-                }
-                for (k, line) in panel.colorbar_label.split('\n').enumerate() {
-                    key.draw(&Text::new(line, (0, 100 + 20 * k as i32), (FONT, 14)))?;
-                }
-                continue;
-            }
-            // Colour bar in normalised coordinates, labelled at chosen values.
-            let mut cb = ChartBuilder::on(&bar)
-                .margin_top(50)
-                .margin_bottom(62)
-                .margin_right(8)
-                .y_label_area_size(80)
-                .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-            let ticks = panel.ticks();
-            cb.configure_mesh()
-                .disable_mesh()
-                .disable_x_axis()
-                .y_labels(0)
-                .y_desc(panel.colorbar_label.as_str())
-                .axis_desc_style((FONT, 15))
-                .draw()?;
-            let steps = 200;
-            cb.draw_series((0..steps).map(|i| {
-                let a = i as f64 / steps as f64;
-                let b = (i + 1) as f64 / steps as f64;
-                Rectangle::new([(0.0, a), (1.0, b)], panel.palette.color(0.5 * (a + b)).filled())
-            }))?;
-            let anchor = TextStyle::from((FONT, 15).into_font()).pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Right,
-                plotters::style::text_anchor::VPos::Center,
-            ));
-            cb.draw_series(
-                ticks
-                    .into_iter()
-                    .filter(|(t, _)| (-1e-9..=1.0 + 1e-9).contains(t))
-                    .map(|(t, label)| {
-                        EmptyElement::at((0.0, t))
-                            + PathElement::new(vec![(-6, 0), (0, 0)], BLACK)
-                            + Text::new(label, (-9, 0), anchor.clone())
-                    }),
-            )?;
+            draw_panel(&whole, area, panel)?;
         }
         Ok(())
     })
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+type Area<'b> = plotters::drawing::DrawingArea<plotters::prelude::BitMapBackend<'b>, plotters::coord::Shift>;
+type Chart<'a, 'b> = plotters::chart::ChartContext<
+    'a,
+    plotters::prelude::BitMapBackend<'b>,
+    plotters::coord::cartesian::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+/// Masked cells' grey.
+const MASKED_GREY: plotters::style::RGBColor = plotters::style::RGBColor(190, 190, 190);
+/// The points' red.
+const POINT_RED: plotters::style::RGBColor = plotters::style::RGBColor(215, 25, 28);
+
+/// One panel in `area` in drawing order: caption, axes, cells, contour, markers (on `whole`),
+/// legend strip, then the verdict key or the colour bar.
+fn draw_panel(whole: &Area<'_>, area: &Area<'_>, panel: &HeatmapPanel) -> DrawResult {
+    use plotters::prelude::*;
+    let (aw, ah) = area.dim_in_pixel();
+    let (upper, legend) = area.split_vertically(ah as i32 - 50);
+    let (main, bar) = upper.split_horizontally(aw as i32 - 150);
+    let main = draw_caption(&main, panel, aw)?;
+    let mut chart = ChartBuilder::on(&main)
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(panel.x_range.0..panel.x_range.1, panel.y_range.0..panel.y_range.1)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .x_label_formatter(&|v| tidy_number(*v))
+        .y_label_formatter(&|v| tidy_number(*v))
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()?;
+    let dx = (panel.x_range.1 - panel.x_range.0) / panel.nx as f64;
+    let dy = (panel.y_range.1 - panel.y_range.0) / panel.ny as f64;
+    draw_cells(&mut chart, panel, dx, dy)?;
+    if let Some(c) = &panel.contour {
+        draw_contour(&mut chart, panel, c, dx, dy)?;
+    }
+    draw_markers(whole, &chart, panel, dx, dy)?;
+    draw_legend_strip(&legend, panel)?;
+    if panel.palette == Colors::Verdict {
+        draw_verdict_key(&bar, panel)
+    } else {
+        draw_colour_bar(&bar, panel)
+    }
+}
+
+/// The panel's title on one line, or on two where one would be too small to read, above the
+/// chart (`aw`: the panel's width [px]); returns the area left for the chart.
+fn draw_caption<'b>(main: &Area<'b>, panel: &HeatmapPanel, aw: u32) -> Result<Area<'b>, Box<dyn std::error::Error>> {
+    use plotters::prelude::*;
+    let (lines, size) = title_lines(&panel.title, aw - 150, 18, 15);
+    let cap_h = (size + 6) * lines.len() as u32 + 6;
+    let (cap, main) = main.split_vertically(cap_h);
+    let (cw, _) = cap.dim_in_pixel();
+    let style = TextStyle::from((FONT, size).into_font())
+        .color(&BLACK)
+        .pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Top,
+        ));
+    for (k, l) in lines.iter().enumerate() {
+        cap.draw(&Text::new(
+            l.as_str(),
+            ((cw / 2) as i32, 6 + k as i32 * (size as i32 + 6)),
+            style.clone(),
+        ))?;
+    }
+    Ok(main)
+}
+
+/// Every cell as a rectangle `dx` x `dy` in its colour (masked cells grey).
+fn draw_cells(chart: &mut Chart<'_, '_>, panel: &HeatmapPanel, dx: f64, dy: f64) -> DrawResult {
+    use plotters::prelude::*;
+    chart.draw_series(
+        (0..panel.ny)
+            .flat_map(|iy| (0..panel.nx).map(move |ix| (ix, iy)))
+            .map(|(ix, iy)| {
+                let i = ix + panel.nx * iy;
+                let masked = panel.masked.as_ref().is_some_and(|m| m[i]);
+                let color = if masked {
+                    MASKED_GREY
+                } else {
+                    panel.palette.color(panel.normalise(panel.values[i]))
+                };
+                let x0 = panel.x_range.0 + dx * ix as f64;
+                let y0 = panel.y_range.0 + dy * iy as f64;
+                Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], color.filled())
+            }),
+    )?;
+    Ok(())
+}
+
+/// Contour: the cell edges between a flagged cell of `c` and an unflagged neighbour.
+fn draw_contour(chart: &mut Chart<'_, '_>, panel: &HeatmapPanel, c: &[bool], dx: f64, dy: f64) -> DrawResult {
+    use plotters::prelude::*;
+    let (nx, ny) = (panel.nx, panel.ny);
+    let at = |ix: usize, iy: usize| c[ix + nx * iy];
+    let mut edges: Vec<[(f64, f64); 2]> = Vec::new();
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let x0 = panel.x_range.0 + dx * ix as f64;
+            let y0 = panel.y_range.0 + dy * iy as f64;
+            // Right neighbour (wrapping in x when periodic).
+            let right = if ix + 1 < nx {
+                Some(at(ix + 1, iy))
+            } else if panel.wrap_x {
+                Some(at(0, iy))
+            } else {
+                None
+            };
+            if right.is_some_and(|r| r != at(ix, iy)) {
+                edges.push([(x0 + dx, y0), (x0 + dx, y0 + dy)]);
+            }
+            if iy + 1 < ny && at(ix, iy + 1) != at(ix, iy) {
+                edges.push([(x0, y0 + dy), (x0 + dx, y0 + dy)]);
+            }
+        }
+    }
+    chart.draw_series(
+        edges
+            .into_iter()
+            .map(|e| PathElement::new(e.to_vec(), BLACK.stroke_width(2))),
+    )?;
+    Ok(())
+}
+
+/// Seed crosses and points, on the whole figure in pixels: not clipped at the plot area's edges.
+fn draw_markers(whole: &Area<'_>, chart: &Chart<'_, '_>, panel: &HeatmapPanel, dx: f64, dy: f64) -> DrawResult {
+    use plotters::prelude::*;
+    let centre = |ix: usize, iy: usize| {
+        (
+            panel.x_range.0 + dx * (ix as f64 + 0.5),
+            panel.y_range.0 + dy * (iy as f64 + 0.5),
+        )
+    };
+    for &(ix, iy) in &panel.marks {
+        let p = chart.backend_coord(&centre(ix, iy));
+        whole.draw(&Cross::new(p, 9, WHITE.stroke_width(6)))?;
+        whole.draw(&Cross::new(p, 8, BLACK.stroke_width(3)))?;
+    }
+    for &(x, y) in &panel.points {
+        let p = chart.backend_coord(&(x, y));
+        whole.draw(&Circle::new(p, 10, WHITE.filled()))?;
+        whole.draw(&Circle::new(p, 7, POINT_RED.filled()))?;
+        whole.draw(&Circle::new(p, 10, BLACK.stroke_width(1)))?;
+    }
+    Ok(())
+}
+
+/// The legend strip below the chart: seed marker, points, boundary, masked cells.
+fn draw_legend_strip(legend: &Area<'_>, panel: &HeatmapPanel) -> DrawResult {
+    use plotters::prelude::*;
+    let mut x = 80;
+    let y = 22;
+    let advance = |label: &str| 40 + 9 * label.chars().count() as i32;
+    if !panel.marks.is_empty() {
+        legend.draw(&Cross::new((x, y), 8, BLACK.stroke_width(3)))?;
+        legend.draw(&Text::new(panel.marks_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
+        x += advance(&panel.marks_label);
+    }
+    if !panel.points.is_empty() {
+        legend.draw(&Circle::new((x, y), 7, POINT_RED.filled()))?;
+        legend.draw(&Text::new(panel.points_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
+        x += advance(&panel.points_label);
+    }
+    if panel.contour.is_some() {
+        legend.draw(&PathElement::new(vec![(x - 10, y), (x + 10, y)], BLACK.stroke_width(2)))?;
+        legend.draw(&Text::new("feasibility boundary", (x + 16, y - 9), (FONT, 16)))?;
+        x += advance("feasibility boundary");
+    }
+    if panel.masked.as_ref().is_some_and(|m| m.iter().any(|b| *b)) {
+        legend.draw(&Rectangle::new([(x - 8, y - 8), (x + 8, y + 8)], MASKED_GREY.filled()))?;
+        legend.draw(&Text::new(panel.masked_label.as_str(), (x + 16, y - 9), (FONT, 16)))?;
+    }
+    Ok(())
+}
+
+/// A two-entry key (feasible, infeasible) instead of a colour bar, for [`Colors::Verdict`].
+fn draw_verdict_key(bar: &Area<'_>, panel: &HeatmapPanel) -> DrawResult {
+    use plotters::prelude::*;
+    let key = bar.margin(60, 0, 4, 4);
+    for (k, (c, label)) in [(VERDICT_FEASIBLE, "feasible"), (VERDICT_INFEASIBLE, "infeasible")]
+        .into_iter()
+        .enumerate()
+    {
+        let y0 = 40 * k as i32;
+        key.draw(&Rectangle::new([(0, y0), (26, y0 + 26)], c.filled()))?;
+        key.draw(&Rectangle::new([(0, y0), (26, y0 + 26)], BLACK.stroke_width(1)))?;
+        key.draw(&Text::new(label, (32, y0 + 5), (FONT, 16)))?;
+    }
+    for (k, line) in panel.colorbar_label.split('\n').enumerate() {
+        key.draw(&Text::new(line, (0, 100 + 20 * k as i32), (FONT, 14)))?;
+    }
+    Ok(())
+}
+
+/// Colour bar in normalised coordinates, labelled at chosen values.
+fn draw_colour_bar(bar: &Area<'_>, panel: &HeatmapPanel) -> DrawResult {
+    use plotters::prelude::*;
+    let mut cb = ChartBuilder::on(bar)
+        .margin_top(50)
+        .margin_bottom(62)
+        .margin_right(8)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+    let ticks = panel.ticks();
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(0)
+        .y_desc(panel.colorbar_label.as_str())
+        .axis_desc_style((FONT, 15))
+        .draw()?;
+    let steps = 200;
+    cb.draw_series((0..steps).map(|i| {
+        let a = i as f64 / steps as f64;
+        let b = (i + 1) as f64 / steps as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], panel.palette.color(0.5 * (a + b)).filled())
+    }))?;
+    let anchor = TextStyle::from((FONT, 15).into_font()).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Right,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    cb.draw_series(
+        ticks
+            .into_iter()
+            .filter(|(t, _)| (-1e-9..=1.0 + 1e-9).contains(t))
+            .map(|(t, label)| {
+                EmptyElement::at((0.0, t))
+                    + PathElement::new(vec![(-6, 0), (0, 0)], BLACK)
+                    + Text::new(label, (-9, 0), anchor.clone())
+            }),
+    )?;
+    Ok(())
 }

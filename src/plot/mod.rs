@@ -24,6 +24,9 @@ use std::sync::Once;
 mod heatmap;
 pub use heatmap::*;
 
+pub mod slices;
+pub mod twin;
+
 /// Font family name to use in every plot.
 pub const FONT: &str = "sans-serif";
 

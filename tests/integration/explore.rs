@@ -464,7 +464,14 @@ fn streaming_grid_evaluation_equals_the_whole() {
             .unwrap();
         let mut got = Vec::new();
         let mut sizes = Vec::new();
-        e.evaluate_grid(&case.ev, &case.d, &grid, &samples, 37, |c| {
+        let job = raffaello::explore::GridRequest {
+            ev: &case.ev,
+            d: &case.d,
+            grid: &grid,
+            samples: &samples,
+            chunk: 37,
+        };
+        e.evaluate_grid(job, |c| {
             assert_eq!(c.first, got.len());
             assert_eq!(c.points, &grid.points_in(c.first..c.first + c.cells.len())[..]);
             sizes.push(c.cells.len());
@@ -512,7 +519,13 @@ fn explore_keeps_what_the_whole_grid_gives() {
             .evaluate(&ev, &d, &grid.points(), &samples, &|_| {})
             .unwrap();
         let mut rows = Vec::new();
-        let ex = explore(&mut Engine::Cpu, &ev, &d, grid, Some(12), &|_| {}, |x, c| {
+        let req = raffaello::explore::ExploreRequest {
+            ev: &ev,
+            d: &d,
+            grid,
+            downsample: Some(12),
+        };
+        let ex = explore(&mut Engine::Cpu, req, &|_| {}, |x, c| {
             rows.push((*x, *c));
             Ok::<(), ExploreError>(())
         })

@@ -311,7 +311,7 @@ fn the_heatmap_of_a_planned_leg_shows_its_mapped_optimum_in_the_feasible_region(
     assert!(out.join("domain_x2_0.0000.png").is_file() && out.join("cost_x2_0.0000.png").is_file());
     // The optimum is drawn on the slice, at its (x1, x3).
     let slice = ex.slice(grid.centre_slice()).unwrap();
-    let (dom, _) = ex.slice_panels(slice, "t", &summary.best_cells, &marks.optima);
+    let (dom, _) = raffaello::plot::slices::slice_panels(&ex, slice, "t", &summary.best_cells, &marks.optima);
     assert_eq!(dom.points.len(), 1);
     let (px, py) = dom.points[0];
     assert!(
