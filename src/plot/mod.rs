@@ -27,6 +27,9 @@ pub mod top_view;
 pub use heatmap::*;
 pub mod trajectory;
 
+pub mod slices;
+pub mod twin;
+
 /// Font family name to use in every plot.
 pub const FONT: &str = "sans-serif";
 
