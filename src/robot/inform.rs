@@ -281,7 +281,7 @@ pub fn coordinated_job(
         joints: commanded,
         rail,
         rail_at: rail_commanded,
-    } = write_positions(&mut l, p, cal).map_err(err)?;
+    } = write_positions(&mut l, p, cal)?;
     l.instructions(
         if placeholder.is_some() {
             "PLACEHOLDER PULSES - DO NOT RUN"
@@ -418,8 +418,12 @@ struct Commanded {
 }
 
 /// Both robots' pulse positions (robot 1's `C0..`, robot 2's after it) and the rail's base
-/// positions `BC..`; the message of an overflow.
-fn write_positions(l: &mut JobWriter, p: &MappedPiece, cal: &ControllerCalibration) -> Result<Commanded, String> {
+/// positions `BC..`; an overflow is an error.
+fn write_positions(l: &mut JobWriter, p: &MappedPiece, cal: &ControllerCalibration) -> Result<Commanded, InformError> {
+    let err = |message: String| InformError::Invalid {
+        leg: p.leg.clone(),
+        message,
+    };
     let n = p.len();
     // The commanded joints: the written whole pulses, converted back.
     let mut commanded: [Vec<Joints>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
@@ -430,7 +434,7 @@ fn write_positions(l: &mut JobWriter, p: &MappedPiece, cal: &ControllerCalibrati
         for (k, q) in p.q[r].iter().enumerate() {
             let c = cal.pulses(robot, q);
             l.position(r * n + k, &c)
-                .map_err(|c| format!("sample {k} robot {}: pulses {c:?} overflow", r + 1))?;
+                .map_err(|c| err(format!("sample {k} robot {}: pulses {c:?} overflow", r + 1)))?;
             commanded[r].push(cal.joints(robot, &c));
         }
     }
@@ -444,7 +448,7 @@ fn write_positions(l: &mut JobWriter, p: &MappedPiece, cal: &ControllerCalibrati
     for (k, r) in rail.iter().enumerate() {
         let bc = cal.rail_pulses(if rail_moves { *r } else { p.rail });
         if !fits(bc) {
-            return Err(format!("sample {k}: rail pulses {bc} overflow"));
+            return Err(err(format!("sample {k}: rail pulses {bc} overflow")));
         }
         l.line(format!("BC{k:05}={bc}"));
         rail_commanded.push(cal.rail_position(bc));

@@ -15,6 +15,13 @@
 //! span's knots, the lead-out end) and `return`. Every polynomial part is of degree <= 5, so the
 //! controller's quintic Hermite through its two end points is it exactly. [`Run::points`]
 //! samples the plan every `point_step_s` for display; [`Run::goals`] is what is exported.
+//!
+//! The rail is a coordinated axis like any joint (docs/method.md §13): in the mapped span its
+//! position, speed and acceleration are the piece's rail curve at each sample
+//! ([`MappedPiece::rail_state`]; constant at the piece's rail position, speed 0, when it has
+//! none), so the lead-in and lead-out blend it from and to rest with the joints, under
+//! `[motion] rail_max_speed`, `rail_max_acceleration` and `rail_max_jerk`; a run whose rail
+//! curve or blends break those limits or leave `[0, travel]` is refused ([`plan_blends`]).
 
 use crate::constraints::Evaluator;
 use crate::kinematics::Joints;
