@@ -5,9 +5,13 @@
 //!   mount; metres and radians, facility frame F as `world`)
 //! - [`ros`] — a mapped piece's timed joint trajectories as ROS `trajectory_msgs/JointTrajectory`
 //!   YAML (one document per goal) and a joint CSV (facility time [s], positions [rad, m],
-//!   velocities [rad/s, m/s]), and the export's one verdict line
+//!   velocities [rad/s, m/s]), and the export's one verdict line; its stages: [`trajectory`]
+//!   (the YAML and CSV writers), [`msg`] (the typed message read back), [`report`] (what the
+//!   export reports), [`setup`] (`setup_steps.md`)
 //! - [`motion`] — the run of a piece (approach, lead-in, mapped span, lead-out, return), its
-//!   goals and its verdict; [`paths`] plans the approach and return around what the straight
+//!   goals and its verdict, the entry to its rooms: [`poly`] (the polynomials and the 13 axes),
+//!   [`run`] (blends, parts, goals), [`verdict`] (the rows, the span checks, the violations),
+//!   [`park`] (the park scan); [`paths`] plans the approach and return around what the straight
 //!   move violates; [`knots`] chooses the mapped span's knots within a tolerance;
 //!   [`rehearse`] replays the written goals as the controller does; [`frames`] is the
 //!   camera-to-mockup relative pose error of a frame against its label
