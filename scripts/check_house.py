@@ -137,10 +137,10 @@ def functions(raw, stripped):
             j += 1
         params = stripped[i + 1:j]
         depth, count, seen = 0, 0, False
-        for ch in params:
+        for idx, ch in enumerate(params):
             if ch in "([<{":
                 depth += 1
-            elif ch in ")]>}":
+            elif ch in ")]>}" and not (ch == ">" and idx > 0 and params[idx - 1] == "-"):
                 depth -= 1
             if ch == "," and depth == 0:
                 count += 1 if seen else 0
