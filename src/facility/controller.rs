@@ -206,18 +206,24 @@ impl ControllerCalibration {
     }
 }
 
+/// A calibration with measured-looking pulses (no placeholder), for the crate's unit tests.
+#[cfg(test)]
+pub(crate) fn test_calibration() -> ControllerCalibration {
+    ControllerCalibration {
+        source: "test controller".into(),
+        r1_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
+        r2_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
+        rail_pulses_per_mm: 200.0,
+        ..Default::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn real() -> ControllerCalibration {
-        ControllerCalibration {
-            source: "test controller".into(),
-            r1_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
-            r2_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
-            rail_pulses_per_mm: 200.0,
-            ..Default::default()
-        }
+        test_calibration()
     }
 
     #[test]

@@ -708,6 +708,23 @@ fn verify(
 mod tests {
     use super::*;
 
+    /// The objective of assignment `a` (candidate per leg), counted directly.
+    fn objective_of(score: &[Vec<Option<f64>>], a: &[usize]) -> Objective {
+        let mut o = Objective {
+            unmappable: 0,
+            moves: 0,
+            cost: 0.0,
+        };
+        for (i, &j) in a.iter().enumerate() {
+            match score[i][j] {
+                Some(v) => o.cost += v,
+                None => o.unmappable += 1,
+            }
+            o.moves += (i > 0 && a[i - 1] != j) as usize;
+        }
+        o
+    }
+
     fn brute(score: &[Vec<Option<f64>>]) -> Objective {
         let (l, c) = (score.len(), score[0].len());
         let mut best: Option<Objective> = None;
@@ -718,20 +735,7 @@ mod tests {
                 a.push(k % c);
                 k /= c;
             }
-            let mut o = Objective {
-                unmappable: 0,
-                moves: 0,
-                cost: 0.0,
-            };
-            for (i, &j) in a.iter().enumerate() {
-                match score[i][j] {
-                    Some(v) => o.cost += v,
-                    None => o.unmappable += 1,
-                }
-                if i > 0 && a[i - 1] != j {
-                    o.moves += 1;
-                }
-            }
+            let o = objective_of(score, &a);
             if best.as_ref().is_none_or(|b| o.less(b)) {
                 best = Some(o);
             }
@@ -754,19 +758,7 @@ mod tests {
             let b = brute(&score);
             assert_eq!(o.key(), b.key(), "{score:?}: dp {a:?}");
             // The assignment achieves its objective.
-            let mut check = Objective {
-                unmappable: 0,
-                moves: 0,
-                cost: 0.0,
-            };
-            for (i, &j) in a.iter().enumerate() {
-                match score[i][j] {
-                    Some(v) => check.cost += v,
-                    None => check.unmappable += 1,
-                }
-                check.moves += (i > 0 && a[i - 1] != j) as usize;
-            }
-            assert_eq!(check.key(), o.key());
+            assert_eq!(objective_of(&score, &a).key(), o.key());
         }
     }
 

@@ -40,13 +40,7 @@ mod tests {
     use super::*;
 
     fn real() -> ControllerCalibration {
-        ControllerCalibration {
-            source: "test controller".into(),
-            r1_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
-            r2_pulses_per_degree: [1435.0, 1435.0, 1300.0, 800.0, 800.0, 500.0],
-            rail_pulses_per_mm: 200.0,
-            ..Default::default()
-        }
+        crate::facility::controller::test_calibration()
     }
 
     #[test]
