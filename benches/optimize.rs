@@ -732,7 +732,7 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
             let t2 = Instant::now();
             let sol = solve_leg(&ev, &d, r.x, &map);
             let check = check_solution(&sol);
-            let val = inverse_map(samples, &d, &fac, &raffaello::mapping::LegX::new(&fac, r.x), &map, &sol);
+            let val = inverse_map(samples, &d, &ev, &raffaello::mapping::LegX::new(&fac, r.x), &map, &sol);
             let t3 = Instant::now();
             t_setup.push((t1 - t0).as_secs_f64());
             t_refine.push((t2 - t1).as_secs_f64());

@@ -489,7 +489,7 @@ pub fn clean_cmd(
         // A dataset exported without LEDs has no dots on its mockup.
         let leds: &[LedSpec] = if base.leds.is_empty() { &[] } else { &pattern };
         let photo = read_photo(&path)?;
-        let poses = frame_poses(&p, r.rail, &r.q[0], &r.q[1]);
+        let poses = frame_poses(&model, r.rail, &r.q[0], &r.q[1]);
         let scene = Scene::build(SceneKind::Full, &model, &r.q[1], &poses.target);
         let opts = RenderOptions::default();
         let view = View {
@@ -513,7 +513,7 @@ pub fn clean_cmd(
             .collect();
         write_removal(&out.join("removal").join(format!("{name}.png")), &masks, &removal)?;
         write_photo(&out.join("cleaned").join(format!("{name}.png")), &cleaned.photo)?;
-        let mut l = relabel(&base, &p, r, &camera);
+        let mut l = relabel(&base, &p, &model, r, &camera);
         l.leds = f
             .leds
             .iter()

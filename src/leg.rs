@@ -17,10 +17,11 @@
 
 use crate::constraints::Evaluator;
 use crate::facility::Facility;
-use crate::kinematics::Arm;
-use crate::mapping::{DiffScheme, LegData, MapSettings};
+use crate::kinematics::{Arm, Joints};
+use crate::mapping::{payload_poses_of, DiffScheme, LegData, MapSettings, Mounts};
 use crate::mission::Sample;
 use crate::roles::Hemisphere;
+use crate::rotation::Pose;
 
 /// One leg's (or piece's) setup, compiled once: the facility at the setup, the scale, the
 /// hemisphere, the arm and the constraint evaluator (module doc).
@@ -79,6 +80,17 @@ impl LegModel {
     /// Robot 1's rail travel [m] (the position stays within `[0, travel]`).
     pub fn rail_travel(&self) -> f64 {
         self.facility().rail.travel
+    }
+    /// The digital twin's FK: camera C and target T in F from both robots' joints, robot 1's
+    /// base where the rail at `rail` [m] puts it ([`crate::mapping::payload_poses_on_rail`] with
+    /// the model's arm and mounts).
+    pub fn payload_poses(&self, q1: &Joints, q2: &Joints, rail: f64) -> (Pose, Pose) {
+        if rail == self.rail_position() {
+            return payload_poses_of(self.arm(), &self.ev.mounts, q1, q2);
+        }
+        let mut f = self.facility().clone();
+        f.rail.position = rail;
+        payload_poses_of(self.arm(), &Mounts::new(&f, self.scale(), self.hemisphere), q1, q2)
     }
     /// The leg data of `samples` (a leg or a sub-range of one) on this setup.
     pub fn data(&self, samples: &[Sample]) -> LegData {

@@ -69,6 +69,23 @@ pub struct ScenePose {
 }
 
 impl ScenePose {
+    /// The scene of joints at rest: camera and target poses from FK, no twist, the identity
+    /// scene rotation, robot 1's rail at offset `rail` [m] moving at `rail_rate` [m/s].
+    pub fn at_rest(camera: Pose, target: Pose, rail: f64, rail_rate: f64) -> Self {
+        ScenePose {
+            r: Matrix3::identity(),
+            camera,
+            target,
+            v_camera: Vector3::zeros(),
+            w_camera: Vector3::zeros(),
+            w_target: Vector3::zeros(),
+            w_scene: Vector3::zeros(),
+            v_target: Vector3::zeros(),
+            rail,
+            rail_rate,
+        }
+    }
+
     /// Whether robot 1's base is off its planned rail position or moving.
     #[inline]
     pub fn rail_moves(&self) -> bool {
@@ -276,50 +293,67 @@ impl LegX {
 /// constraints use; the GPU shader mirrors it).
 pub fn scene_at(d: &LegData, lx: &LegX, k: usize, scale: f64, time_scale: f64) -> ScenePose {
     let (m, p, _) = d.stencil[k];
+    let (at, before, after) = (lx.b(d.tau[k]), lx.b(d.tau[m]), lx.b(d.tau[p]));
+    let b = StencilRotations {
+        at: &at,
+        before: &before,
+        after: &after,
+    };
     scene_at_with(
         d,
         lx,
         k,
-        &lx.b(d.tau[k]),
-        &lx.b(d.tau[m]),
-        &lx.b(d.tau[p]),
-        scale,
-        time_scale,
+        b,
+        Scales {
+            length: scale,
+            time: time_scale,
+        },
     )
+}
+
+/// The free rotations `B` at sample k and at its two stencil neighbours (`m` and `p` of
+/// [`LegData::stencil`]).
+#[derive(Debug, Clone, Copy)]
+pub struct StencilRotations<'a> {
+    pub at: &'a Matrix3<f64>,
+    pub before: &'a Matrix3<f64>,
+    pub after: &'a Matrix3<f64>,
+}
+
+/// The two scales of the mapping: `length` dL [facility m per mission m] and `time` [facility s
+/// per mission s].
+#[derive(Debug, Clone, Copy)]
+pub struct Scales {
+    pub length: f64,
+    pub time: f64,
 }
 
 /// [`scene_at`] with the free rotations `B` at sample k and at its two stencil neighbours given
 /// (callers that sweep a whole leg compute every `B_k` once).
-#[allow(clippy::too_many_arguments)]
-pub fn scene_at_with(
-    d: &LegData,
-    lx: &LegX,
-    k: usize,
-    b: &Matrix3<f64>,
-    bm: &Matrix3<f64>,
-    bp: &Matrix3<f64>,
-    scale: f64,
-    time_scale: f64,
-) -> ScenePose {
-    let (bm, bp, b) = (*bm, *bp, *b);
+pub fn scene_at_with(d: &LegData, lx: &LegX, k: usize, b: StencilRotations, s: Scales) -> ScenePose {
+    let (bm, bp, b) = (*b.before, *b.after, *b.at);
     let (m, p, dt) = d.stencil[k];
     if lx.curves.on(Dof::Rotation) {
         // R = Rot(s_F, c) B_line A: the spatial angular velocity is c' s_F + Rot(s_F, c) W_line,
         // with W_line by the thesis scheme on B_line A (exact in the line) and c' exact.
         let (blm, blp) = (lx.b_line(d.tau[m]), lx.b_line(d.tau[p]));
         let (rc, dc) = lx.curve_rotation(d.tau[k]);
-        let spin = lx.s_f * (dc * time_scale);
+        let spin = lx.s_f * (dc * s.time);
         let w_of = |rel: &Matrix3<f64>| spin + rc * (log(&(blp * rel * blm.transpose())) / dt);
-        let w_scene = w_of(&d.rel_scene[k]);
-        let w_c = w_of(&d.rel_camera[k]);
-        let w_t = w_of(&d.rel_target[k]);
-        return assemble(d, lx, k, b, w_scene, w_c, w_t, scale, time_scale);
+        let w = Spins {
+            scene: w_of(&d.rel_scene[k]),
+            camera: w_of(&d.rel_camera[k]),
+            target: w_of(&d.rel_target[k]),
+        };
+        return assemble(d, lx, k, b, w, s);
     }
     let w_of = |rel: &Matrix3<f64>| log(&(bp * rel * bm.transpose())) / dt;
-    let w_scene = w_of(&d.rel_scene[k]);
-    let w_c = w_of(&d.rel_camera[k]);
-    let w_t = w_of(&d.rel_target[k]);
-    assemble(d, lx, k, b, w_scene, w_c, w_t, scale, time_scale)
+    let w = Spins {
+        scene: w_of(&d.rel_scene[k]),
+        camera: w_of(&d.rel_camera[k]),
+        target: w_of(&d.rel_target[k]),
+    };
+    assemble(d, lx, k, b, w, s)
 }
 
 /// The camera's offset from the target centre at sample k [facility m]: `dL B_k A_k r_k`
@@ -329,22 +363,20 @@ pub fn camera_offset(d: &LegData, b: &Matrix3<f64>, k: usize, scale: f64) -> Vec
     (b * d.ar[k]) * scale
 }
 
-#[allow(clippy::too_many_arguments)]
-fn assemble(
-    d: &LegData,
-    lx: &LegX,
-    k: usize,
-    b: Matrix3<f64>,
-    w_scene: Vector3<f64>,
-    w_c: Vector3<f64>,
-    w_t: Vector3<f64>,
-    scale: f64,
-    time_scale: f64,
-) -> ScenePose {
+/// Spatial angular velocities at one sample, per unit of mission time: the scene's (`B A`), the
+/// camera's and the target's.
+struct Spins {
+    scene: Vector3<f64>,
+    camera: Vector3<f64>,
+    target: Vector3<f64>,
+}
+
+fn assemble(d: &LegData, lx: &LegX, k: usize, b: Matrix3<f64>, w: Spins, s: Scales) -> ScenePose {
+    let (scale, time_scale) = (s.length, s.time);
     let rr = b * d.ar[k];
     let (p_t, v_t) = lx.target_at(d.tau[k]);
     let (rail, rail_rate) = lx.rail_at(d.tau[k]);
-    let mut v_camera = (b * d.av[k] + w_scene.cross(&rr)) * (scale / time_scale);
+    let mut v_camera = (b * d.av[k] + w.scene.cross(&rr)) * (scale / time_scale);
     if lx.curves.on(Dof::Distance) {
         v_camera += v_t;
     }
@@ -353,9 +385,9 @@ fn assemble(
         camera: Pose::new(b * d.pc[k], p_t + camera_offset(d, &b, k, scale)),
         target: Pose::new(b * d.pt[k], p_t),
         v_camera,
-        w_camera: w_c / time_scale,
-        w_target: w_t / time_scale,
-        w_scene,
+        w_camera: w.camera / time_scale,
+        w_target: w.target / time_scale,
+        w_scene: w.scene,
         v_target: v_t,
         rail,
         rail_rate,
@@ -431,10 +463,16 @@ pub fn scene_of(d: &LegData, fac: &Facility, lx: &LegX, set: &MapSettings) -> Ve
             let ts: Vec<Matrix3<f64>> = (0..d.len()).map(|k| bs[k] * d.pt[k]).collect();
             (0..d.len())
                 .map(|k| {
-                    let ws = angular_velocity_stencil(&rs, &d.t, k, 5);
-                    let wc = angular_velocity_stencil(&cs, &d.t, k, 5);
-                    let wt = angular_velocity_stencil(&ts, &d.t, k, 5);
-                    assemble(d, &lx, k, bs[k], ws, wc, wt, set.scale, fac.time_scale)
+                    let w = Spins {
+                        scene: angular_velocity_stencil(&rs, &d.t, k, 5),
+                        camera: angular_velocity_stencil(&cs, &d.t, k, 5),
+                        target: angular_velocity_stencil(&ts, &d.t, k, 5),
+                    };
+                    let s = Scales {
+                        length: set.scale,
+                        time: fac.time_scale,
+                    };
+                    assemble(d, &lx, k, bs[k], w, s)
                 })
                 .collect()
         }
@@ -591,9 +629,14 @@ pub fn payload_poses_on_rail(
 /// Digital twin: camera frame C and target frame T in F from the joints of both robots (FK of
 /// robot 1 through the camera mount, FK of robot 2 through the plug), for a facility whose rail
 /// position is already resolved, the leg's length scale and hemisphere.
+/// Tests and one-off callers use it; the library goes through its leg model
+/// ([`crate::leg::LegModel::payload_poses`], the model's arm and mounts).
 pub fn payload_poses(fac: &Facility, scale: f64, hemisphere: Hemisphere, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
-    let arm = Arm::gp12();
-    let mounts = Mounts::new(fac, scale, hemisphere);
+    payload_poses_of(&Arm::gp12(), &Mounts::new(fac, scale, hemisphere), q1, q2)
+}
+
+/// [`payload_poses`] with the arm and the mounts given.
+pub fn payload_poses_of(arm: &Arm, mounts: &Mounts, q1: &Joints, q2: &Joints) -> (Pose, Pose) {
     let e1 = mounts.base[0].compose(&arm.fk(q1));
     let e2 = mounts.base[1].compose(&arm.fk(q2));
     let camera = e1.compose(&mounts.camera_in_flange);

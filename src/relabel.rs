@@ -27,7 +27,7 @@
 
 use crate::dataset::{file_stem, FrameLabel};
 use crate::io::{fmt_f64, write_csv, write_json, IoError};
-use crate::mapping::payload_poses_on_rail;
+use crate::leg::LegModel;
 use crate::products::{read_piece, MappedPiece, PieceError, ProductError};
 use crate::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
@@ -210,9 +210,9 @@ pub struct FramePoses {
     pub relative: Pose,
 }
 
-/// FK poses of a piece's frame for joints `q1`, `q2` with robot 1's rail at `rail`.
-pub fn frame_poses(p: &MappedPiece, rail: f64, q1: &[f64; 6], q2: &[f64; 6]) -> FramePoses {
-    let (camera, target) = payload_poses_on_rail(&p.facility, p.scale, p.hemisphere, q1, q2, rail);
+/// FK poses of a piece's frame (its model) for joints `q1`, `q2` with robot 1's rail at `rail`.
+pub fn frame_poses(model: &LegModel, rail: f64, q1: &[f64; 6], q2: &[f64; 6]) -> FramePoses {
+    let (camera, target) = model.payload_poses(q1, q2, rail);
     FramePoses {
         camera,
         target,
@@ -328,11 +328,12 @@ pub fn match_samples(p: &MappedPiece, rec: &[RecordedState], path: &Path) -> Res
 
 /// The differences of every recorded frame of piece `p` against its planned joints.
 pub fn differences(p: &MappedPiece, rec: &[RecordedState], samples: &[usize]) -> Vec<FrameDiff> {
+    let model = p.model();
     rec.iter()
         .zip(samples)
         .map(|(r, &k)| {
-            let plan = frame_poses(p, p.rail_state(k)[0], &p.q[0][k], &p.q[1][k]);
-            let got = frame_poses(p, r.rail, &r.q[0], &r.q[1]);
+            let plan = frame_poses(&model, p.rail_state(k)[0], &p.q[0][k], &p.q[1][k]);
+            let got = frame_poses(&model, r.rail, &r.q[0], &r.q[1]);
             let rel_m = (got.relative.p - plan.relative.p).norm();
             FrameDiff {
                 sample: k,
@@ -362,10 +363,11 @@ fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
 pub fn relabel(
     label: &FrameLabel,
     p: &MappedPiece,
+    model: &LegModel,
     r: &RecordedState,
     camera: &crate::camera::CameraModel,
 ) -> FrameLabel {
-    let f = frame_poses(p, r.rail, &r.q[0], &r.q[1]);
+    let f = frame_poses(model, r.rail, &r.q[0], &r.q[1]);
     let s_f = p.facility.lamp_axis();
     let los = (f.camera.p - f.target.p).normalize();
     let centre_px = camera.project(f.relative.p);
@@ -443,6 +445,7 @@ pub fn relabel_cmd(
     let mut labels_dir = None;
     if let Some(ds) = dataset {
         let camera = p.facility.camera.clone();
+        let model = p.model();
         let dir = out.join("labels");
         crate::io::create_dir_all(&dir)?;
         let mut all = Vec::new();
@@ -452,7 +455,7 @@ pub fn relabel_cmd(
                 continue;
             }
             let label: FrameLabel = crate::products::read_json(&src, "dataset label")?;
-            let l = relabel(&label, &p, r, &camera);
+            let l = relabel(&label, &p, &model, r, &camera);
             write_json(&dir.join(format!("{stem}_{k:05}.json")), &l)?;
             all.push(l);
             relabelled[i] = true;

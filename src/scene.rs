@@ -582,7 +582,7 @@ impl Scene {
     /// Whether a part other than the cage lies on the open segment from `o` along unit `d` to
     /// distance `dist` (a landmark dot hidden by the arm or the plug).
     pub fn blocks_segment(&self, o: &Vector3<f64>, d: &Vector3<f64>, dist: f64) -> bool {
-        let eps = 1e-9 * dist.max(1.0);
+        let eps = crate::tolerance::RELATIVE * dist.max(1.0);
         self.parts.iter().any(|p| {
             !matches!(p.solid, Solid::Interior { .. })
                 && p.solid
@@ -754,7 +754,7 @@ impl Prepared {
             near.push(((c - camera.p).norm() - rb).max(0.0));
             // Pieces of the segment at most `r` long, each in its own sphere.
             let len = (b - a).norm();
-            let pieces = ((len / r.max(1e-9)).ceil() as usize).clamp(1, 32);
+            let pieces = ((len / r.max(crate::tolerance::LENGTH_M)).ceil() as usize).clamp(1, 32);
             for j in 0..pieces {
                 let (s0, s1) = (j as f64 / pieces as f64, (j + 1) as f64 / pieces as f64);
                 let centre = a + (b - a) * (0.5 * (s0 + s1));

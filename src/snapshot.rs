@@ -20,7 +20,6 @@ use crate::leg::LegModel;
 use crate::mapping::{RobotState, ScenePose};
 use crate::roles::Robot;
 use crate::rotation::Pose;
-use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
 /// Snapshot errors name the file.
@@ -116,25 +115,14 @@ pub fn compute(dir: &Path, leg: &str, k: usize, out: &Path) -> Result<Snapshot, 
     // Robot 1's base where the rail is at this sample (its planned position unless the rail
     // follows a curve: `trajectory.csv`'s rail column).
     let rail_offset = row.rail - fac.rail.position;
-    let (camera, target) = crate::mapping::payload_poses_on_rail(&fac, scale, hem, &row.q[0], &row.q[1], row.rail);
+    let (camera, target) = model.payload_poses(&row.q[0], &row.q[1], row.rail);
     let state = |i: usize| {
         let frames = arm.fk_frames(&row.q[i]);
         let wc = frames.wrist_centre();
         RobotState::new(frames, row.q[i], row.qd[i], &wc, None)
     };
     let robots = [state(0), state(1)];
-    let scene = ScenePose {
-        r: nalgebra::Matrix3::identity(),
-        camera,
-        target,
-        v_camera: Vector3::zeros(),
-        w_camera: Vector3::zeros(),
-        w_target: Vector3::zeros(),
-        w_scene: Vector3::zeros(),
-        v_target: Vector3::zeros(),
-        rail: rail_offset,
-        rail_rate: 0.0,
-    };
+    let scene = ScenePose::at_rest(camera, target, rail_offset, 0.0);
     // The verdict's rows at this sample as the map judged them (crate::view::piece_rows): the
     // mapped path's joints, IVK and chord speeds, the between-samples reserve, the path rows of
     // the segment ending here.

@@ -14,8 +14,8 @@
 //! spline through task-space waypoints, IK along it, IVK joint speeds integrated with
 //! Gauss–Legendre quadrature and compared with the IK angles.
 
+use crate::constraints::Evaluator;
 use crate::curves::Dof;
-use crate::facility::Facility;
 use crate::kinematics::{Arm, IkTracker, Joints, WristPreference};
 use crate::mapping::{angular_velocity_stencil, LegData, LegX, MapSettings, Mounts};
 use crate::mission::Sample;
@@ -80,16 +80,17 @@ pub fn angular_velocity_series(rot: &[Matrix3<f64>], t: &[f64], w: usize) -> Vec
     (0..rot.len()).map(|k| angular_velocity_stencil(rot, t, k, w)).collect()
 }
 
-/// Map a joint solution back to N and compare with the input samples.
+/// Map a joint solution back to N and compare with the input samples (on the evaluator's
+/// facility, with its arm).
 pub fn inverse_map(
     samples: &[Sample],
     d: &LegData,
-    fac: &Facility,
+    ev: &Evaluator,
     lx: &LegX,
     set: &MapSettings,
     sol: &PathEval,
 ) -> ValidationSeries {
-    let arm = Arm::gp12();
+    let (fac, arm) = (ev.facility(), ev.arm());
     let mounts = Mounts::new(fac, set.scale, d.hemisphere);
     let rs: Vec<Matrix3<f64>> = (0..d.len()).map(|k| lx.b(d.tau[k]) * d.a[k]).collect();
     let w_ref = angular_velocity_series(&rs, &d.t, 7);

@@ -34,7 +34,8 @@ use crate::curves::LegRow;
 use crate::kernel::Vec3;
 use crate::kinematics::{continue_path, unwrap_near, Elbow, IkFailure, Joints, Shoulder, Turn, WristBranch};
 use crate::mapping::{
-    robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, ScenePose,
+    robot_state_into, scene_at_with, FlangeTarget, LegData, LegX, MapSettings, RobotState, Scales, ScenePose,
+    StencilRotations,
 };
 use crate::path_rows::{knot_spacing, path_rows, reserve, ReserveInput, Reserved};
 use nalgebra::Matrix3;
@@ -423,7 +424,16 @@ pub fn scenes(ev: &Evaluator, d: &LegData, lx: &LegX, bs: &[Matrix3<f64>], idx: 
     idx.iter()
         .map(|&k| {
             let (m, p, _) = d.stencil[k];
-            scene_at_with(d, lx, k, &bs[k], &bs[m], &bs[p], ev.scale, ev.fac.time_scale)
+            let b = StencilRotations {
+                at: &bs[k],
+                before: &bs[m],
+                after: &bs[p],
+            };
+            let s = Scales {
+                length: ev.scale,
+                time: ev.fac.time_scale,
+            };
+            scene_at_with(d, lx, k, b, s)
         })
         .collect()
 }

@@ -6,7 +6,7 @@
 
 use super::explore::{explore_one, explore_with, setup_words, ExploreRequest, Marks, Sampling};
 use super::map::{map_mission, map_table, write_map_summary, MapOptions};
-use super::mission::{legs, load_mission, mission_demo};
+use super::mission::{legs, mission_demo};
 use super::plan::{plan_mission, write_plan};
 use super::AppError;
 use crate::explore::Backend;
@@ -58,13 +58,13 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
     let mission_path = out.join("mission.csv");
     mission_demo(&mission_path, crate::mission::demo::Body::Itokawa)?;
     let (legs_text, _) = legs(&mission_path, None, out)?;
-    let lm = load_mission(&mission_path)?;
-    let fac = lm.facility(None)?;
+    let mut loaded = super::load(&super::Inputs::mission(&mission_path))?;
+    let (lm, fac) = (&loaded.mission, &loaded.facility);
     let mut engine = crate::explore::Engine::new(backend)?;
     let scale = 1.0 / 2000.0;
     // The setup of every leg (lamp pose, rail), then the mapping on it.
-    let plan = plan_mission(&lm, &fac, scale, &mut engine, &crate::plan::PlanSettings::default())?;
-    write_plan(&out.join("plan"), &plan, &fac)?;
+    let plan = plan_mission(lm, fac, scale, &mut engine, &crate::plan::PlanSettings::default())?;
+    write_plan(&out.join("plan"), &plan, fac)?;
     let lamps_used = {
         let mut v: Vec<usize> = plan.legs.iter().map(|l| l.lamp).collect();
         v.sort();
@@ -85,7 +85,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         plan: Some(plan),
     };
     let map_dir = out.join("map");
-    let reports = map_mission(&lm, &fac, scale, &mut engine, &opts, &map_dir)?;
+    let reports = map_mission(lm, fac, scale, &mut engine, &opts, &map_dir)?;
     let legs_mapped = lm
         .legs
         .iter()
@@ -98,7 +98,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
     let mut explore_lines = String::new();
     for leg in &lm.legs {
         let dir = out.join("explore").join(&leg.id);
-        let setup = super::leg_setup(&fac, Some(plan), leg, leg.samples(&lm.mission), scale)?;
+        let setup = super::leg_setup(fac, Some(plan), leg, leg.samples(&lm.mission), scale)?;
         let marks = Marks {
             optima: reports.iter().filter(|r| r.parent == leg.id).map(|r| r.x).collect(),
             setup: setup_words(Some(plan), &leg.id, setup.facility()),
@@ -131,19 +131,14 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         .expect("legs")
         .id
         .clone();
-    let plan_669 = plan_mission(
-        &lm,
-        &fac,
-        1.0 / 669.0,
-        &mut engine,
-        &crate::plan::PlanSettings::default(),
-    )?;
-    write_plan(&out.join("plan_1_669"), &plan_669, &fac)?;
+    let plan_669 = plan_mission(lm, fac, 1.0 / 669.0, &mut engine, &crate::plan::PlanSettings::default())?;
+    write_plan(&out.join("plan_1_669"), &plan_669, fac)?;
     let optima: Vec<(f64, [f64; 3])> = reports
         .iter()
         .filter(|r| r.parent == longest)
         .map(|r| (r.scale, r.x))
         .collect();
+    loaded.plans = vec![plan.clone(), plan_669];
     let cmp = explore_with(
         &mut engine,
         &ExploreRequest {
@@ -160,7 +155,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
             map_dir: None,
             out: out.join("compare").join(&longest),
         },
-        &[plan.clone(), plan_669],
+        &loaded,
         &optima,
     )?;
     let cmp = without_verdict(&cmp);
@@ -169,7 +164,8 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         b"raffaello demo output set: a later `raffaello demo` with the same --out replaces this folder\n",
     )?;
     let secs = t0.elapsed().as_secs_f64();
-    let summary = write_map_summary(&map_dir, &lm, &fac, scale, &engine, reports, secs)?;
+    let (lm, fac) = (&loaded.mission, &loaded.facility);
+    let summary = write_map_summary(&map_dir, lm, fac, scale, &engine, reports, secs)?;
     let (reports, feasible) = (&summary.pieces, summary.feasible_pieces);
     let info = engine.info();
     Ok(format!(

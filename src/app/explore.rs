@@ -7,7 +7,7 @@
 //! maps it), else on the facility's own; with a mapped folder (`--map`) the leg's mapped optima
 //! are drawn on the maps. Titles say which setup.
 
-use super::{check_plan, load_mission, scale_label, AppError, LegSetup};
+use super::{scale_label, AppError, LegSetup};
 use crate::io::write_json;
 use crate::mission::legs::Leg;
 use crate::products::{ExploreSummary, ScaleFraction};
@@ -225,18 +225,14 @@ impl From<crate::explore::ExploreError> for RowError {
 /// `explore`: one scale, or several side by side with `--compare-scales`.
 pub fn explore_cmd(req: &ExploreRequest) -> Result<String, AppError> {
     // Issue 16: check the inputs before probing for a GPU (no adapter noise on a bad argument).
-    let mut lm = load_mission(&req.mission)?;
-    lm.set_body_flag(req.body.as_ref())?;
-    lm.leg(&req.leg)?;
     // The facility the exploration runs on (with the mission's body as its mockup), so that a
     // plan is checked against what `plan` saw.
-    let fac = lm.facility(req.facility.as_deref())?;
-    let mut plans = Vec::new();
-    for p in &req.plans {
-        let plan = crate::plan::Plan::load(p)?;
-        check_plan(&plan, &lm, &fac, plan.scale)?;
-        plans.push(plan);
-    }
+    let plans: Vec<&Path> = req.plans.iter().map(PathBuf::as_path).collect();
+    let loaded = super::load(&super::Inputs {
+        leg: Some(&req.leg),
+        plans: &plans,
+        ..super::Inputs::new(&req.mission, req.facility.as_deref(), req.body.as_ref())
+    })?;
     let mut optima = Vec::new();
     if let Some(m) = &req.map_dir {
         for &scale in &req.scales {
@@ -244,23 +240,23 @@ pub fn explore_cmd(req: &ExploreRequest) -> Result<String, AppError> {
         }
     }
     let mut engine = crate::explore::Engine::new(req.backend)?;
-    explore_with(&mut engine, req, &plans, &optima)
+    explore_with(&mut engine, req, &loaded, &optima)
 }
 
-/// [`explore_cmd`] on an engine the caller keeps (one wgpu context for several explorations),
-/// with the plans (one per scale; empty: the facility's own setup) and the optima to draw as
-/// (length scale they were mapped at, x): each is drawn on the maps of its own scale only.
+/// [`explore_cmd`] on an engine the caller keeps (one wgpu context for several explorations)
+/// and inputs it loaded ([`super::load`]; their plans one per scale, none: the facility's own
+/// setup), with the optima to draw as (length scale they were mapped at, x): each is drawn on
+/// the maps of its own scale only. The request's mission, facility, body and plan paths are
+/// not read again.
 pub fn explore_with(
     engine: &mut crate::explore::Engine,
     req: &ExploreRequest,
-    plans: &[crate::plan::Plan],
+    loaded: &super::Loaded,
     optima: &[(f64, [f64; 3])],
 ) -> Result<String, AppError> {
     let grid = req.grid;
-    let mut lm = load_mission(&req.mission)?;
-    lm.set_body_flag(req.body.as_ref())?;
+    let (lm, fac, plans) = (&loaded.mission, &loaded.facility, &loaded.plans[..]);
     let leg = lm.leg(&req.leg)?.clone();
-    let fac = lm.facility(req.facility.as_deref())?;
     let info = engine.info();
     let mut text = format!("backend: {info}\n");
     let mut results = Vec::new();
@@ -271,7 +267,7 @@ pub fn explore_with(
             req.out.join(format!("scale_1_{}", (1.0 / scale).round()))
         };
         let plan = plan_for_scale(plans, scale)?;
-        let setup = super::leg_setup(&fac, plan, &leg, leg.samples(&lm.mission), scale)?;
+        let setup = super::leg_setup(fac, plan, &leg, leg.samples(&lm.mission), scale)?;
         let marks = Marks {
             optima: optima
                 .iter()

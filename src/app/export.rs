@@ -49,11 +49,22 @@ pub fn dataset_cmd(req: &DatasetRequest, out: &Path) -> Result<DatasetExport, Ap
     ro.pieces = Some(folders.clone());
     ro.body_assumed = Some(req.body.assumed);
     ro.body_notice = req.body.notice.clone();
+    ro.rehearsal_figure = Some(rehearsal_figure);
     let r = crate::robot::ros::export_all_with(req.map_dir, &robot, &ro)?;
     for f in &folders {
         crate::robot::urdf::write_pieces(req.map_dir, Some(f), &robot)?;
     }
     Ok(DatasetExport { images, robot: Some(r) })
+}
+
+/// The rehearsal figure of every exported piece (`plot::rehearsal`).
+fn rehearsal_figure(
+    path: &Path,
+    r: &crate::robot::rehearse::Rehearsal,
+    trace: &crate::robot::rehearse::Trace,
+    run: &crate::robot::run::Run,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    Ok(crate::plot::rehearsal::figure(path, r, trace, run)?)
 }
 
 /// `robot`: what to export of the mapped folder `map_dir`.
@@ -80,6 +91,7 @@ pub fn robot_cmd(req: &RobotRequest, out: &Path) -> Result<(RobotExportSummary, 
         pieces: None,
         body_assumed: Some(req.body.assumed),
         body_notice: req.body.notice.clone(),
+        rehearsal_figure: Some(rehearsal_figure),
     };
     let r = crate::robot::ros::export_all_with(req.map_dir, out, &o)?;
     // The cell of every piece's setup (lamp pose, rail, the mockup in its hemisphere's mount).

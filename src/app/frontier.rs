@@ -2,7 +2,7 @@
 //! written as `frontier.json`, `frontier.csv`, `frontier.md` and `frontier.png`. dL in facility m
 //! per mission m, dT in facility s per mission s.
 
-use super::{AppError, LoadedMission};
+use super::AppError;
 use crate::frontier::{frontier, FrontierSettings};
 use std::path::Path;
 
@@ -16,9 +16,8 @@ pub fn frontier_cmd(
     set: &FrontierSettings,
     out: &Path,
 ) -> Result<String, AppError> {
-    let mut lm: LoadedMission = super::load_mission(mission)?;
-    lm.set_body_flag(body)?;
-    let fac = lm.facility(facility)?;
+    let loaded = super::load(&super::Inputs::new(mission, facility, body))?;
+    let (lm, fac) = (loaded.mission, loaded.facility);
     set.validate()?;
     let mut engine = crate::explore::Engine::new(backend)?;
     let bar = crate::progress::bar(lm.legs.len() as u64, "frontier".into(), "legs");
@@ -32,7 +31,7 @@ pub fn frontier_cmd(
     let md = crate::frontier::markdown(&f);
     crate::io::write_atomic(&out.join("frontier.md"), md.as_bytes())?;
     crate::io::write_atomic(&out.join("frontier.csv"), crate::frontier::csv(&f).as_bytes())?;
-    crate::frontier::plot(&out.join("frontier.png"), &f)?;
+    crate::plot::frontier::figure(&out.join("frontier.png"), &f)?;
     let o = out.display();
     Ok(format!(
         "{md}\nwrote {o}/frontier.json, {o}/frontier.csv, {o}/frontier.md, {o}/frontier.png\n{}\n",

@@ -235,7 +235,7 @@ pub fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotErr
                 // fraction of it used are in the title.
                 Quantity::Speed => {
                     let peak = vmin.abs().max(vmax.abs());
-                    let span = (vmax - vmin).max(1e-3 * peak.max(1e-9));
+                    let span = (vmax - vmin).max(1e-3 * peak.max(crate::tolerance::RELATIVE));
                     let pad = 0.1 * span;
                     LinePanel {
                         title: format!(

@@ -93,7 +93,7 @@ pub fn map_and_write(
     };
     let solution = crate::verdict::solve_leg_lx(setup.evaluator(), setup.data(), &lx, &set);
     let check = check_solution(&solution);
-    let validation = inverse_map(samples, setup.data(), setup.facility(), &lx, &set, &solution);
+    let validation = inverse_map(samples, setup.data(), setup.evaluator(), &lx, &set, &solution);
     let folder = write_leg_products(
         out,
         &LegProducts {
@@ -143,10 +143,12 @@ pub fn map_at(req: &MapAtRequest, out: &Path) -> Result<MapAtReport, AppError> {
         body,
     } = *req;
     XSpace::check_point(x)?;
-    let mut lm = super::load_mission(mission)?;
-    lm.set_body_flag(body)?;
+    let loaded = super::load(&super::Inputs {
+        leg: Some(leg_id),
+        ..super::Inputs::new(mission, facility, body)
+    })?;
+    let (lm, fac) = (loaded.mission, loaded.facility);
     let leg = lm.leg(leg_id)?.clone();
-    let fac = lm.facility(facility)?;
     let samples = leg.samples(&lm.mission);
     let setup = LegSetup::new(&fac, scale, leg.hemisphere, samples);
     let MappedLeg {
@@ -649,16 +651,17 @@ pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<String, AppError> {
         backend,
         body,
     } = *req;
-    let mut lm = super::load_mission(mission)?;
-    lm.set_body_flag(body)?;
-    let fac = lm.facility(facility)?;
+    let plans: Vec<&Path> = plan.into_iter().collect();
+    let loaded = super::load(&super::Inputs {
+        plans: &plans,
+        scale: Some(scale),
+        ..super::Inputs::new(mission, facility, body)
+    })?;
+    let (lm, fac, mut loaded_plans) = (loaded.mission, loaded.facility, loaded.plans);
     let mut engine = crate::explore::Engine::new(backend)?;
     let mut opts = MapOptions {
         refine: crate::refine::RefineSettings::default(),
-        plan: match plan {
-            Some(p) => Some(crate::plan::Plan::load(p)?),
-            None => None,
-        },
+        plan: loaded_plans.pop(),
     };
     opts.refine.downsample = downsample;
     opts.refine.curves = curves;

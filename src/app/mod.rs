@@ -2,7 +2,8 @@
 //! typed options (parsed once, in the binary's `src/cli/`), loads and checks its inputs first, then computes,
 //! then writes every product atomically, and returns the text the binary prints.
 //!
-//! - [`mission`] — `mission demo`, `legs`, and mission loading for the others
+//! - [`mission`] — `mission demo`, `legs`, and the mission's reading and checks
+//! - [`load`] — the one load step of the mission commands (mission, body, facility, plans)
 //! - [`explore`] — `explore` (one scale or several side by side)
 //! - [`map`] — `map-at`, `map` (explore, seed, refine, slice, validate, write)
 //! - [`plan`] — `plan` (lamp pose and rail per leg)
@@ -26,6 +27,7 @@ pub mod export;
 pub mod frontier;
 pub mod kinematics;
 pub mod leg_plots;
+pub mod load;
 pub mod map;
 pub mod mission;
 pub mod plan;
@@ -39,6 +41,7 @@ pub use export::{
 };
 pub use frontier::frontier_cmd;
 pub use kinematics::{kin_fk, kin_ik, kin_jac, pose_from_args, singularity_map, validate_kinematics};
+pub use load::{load, Inputs, Loaded};
 pub use map::{
     map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, write_leg_products, MapAtRequest,
     MapOptions, MapRequest, MappedLeg,

@@ -101,9 +101,8 @@ pub fn plan_cmd(
     body: Option<&crate::mission::body::TargetBody>,
     out: &Path,
 ) -> Result<String, AppError> {
-    let mut lm = super::load_mission(mission)?;
-    lm.set_body_flag(body)?;
-    let fac = lm.facility(facility)?;
+    let loaded = super::load(&super::Inputs::new(mission, facility, body))?;
+    let (lm, fac) = (loaded.mission, loaded.facility);
     let mut engine = crate::explore::Engine::new(backend)?;
     let p = plan_mission(&lm, &fac, scale, &mut engine, set)?;
     write_plan(out, &p, &fac)?;

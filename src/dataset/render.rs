@@ -19,7 +19,6 @@ use crate::camera::{observe_shape, CameraModel, LedSpec, Observation, RenderOpti
 use crate::io::{create_dir_all, fmt_f64, write_atomic, write_json};
 use crate::kinematics::{Joints, GP12};
 use crate::leg::LegModel;
-use crate::mapping::payload_poses_on_rail;
 use crate::products::{MappedPiece, TrajectoryRow};
 use crate::raster::{render_scene, View};
 use crate::roles::{Hemisphere, Robot};
@@ -103,13 +102,14 @@ impl<'e> LegFrames<'e> {
             .leds
             .clone()
             .unwrap_or_else(|| LedSpec::pattern_on(shape, &LedSpec::default_pattern(semi), 0.01 * semi[2]));
+        let model = LegModel::new(fac, sol.scale, sol.hemisphere);
         let twin: Vec<(Pose, Pose)> = leg
             .rows
             .iter()
-            .map(|r| payload_poses_on_rail(fac, sol.scale, sol.hemisphere, &r.q1(), &r.q2(), r.rail))
+            .map(|r| model.payload_poses(&r.q1(), &r.q2(), r.rail))
             .collect();
         LegFrames {
-            model: LegModel::new(fac, sol.scale, sol.hemisphere),
+            model,
             leg,
             shape,
             stem: file_stem(&sol.leg),

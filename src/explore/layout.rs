@@ -436,8 +436,9 @@ impl GpuParams {
 }
 
 /// Closed forms of the two IVK determinants of [`crate::kinematics::Arm::ivk_of`], which the
-/// shader uses instead of the f32 cross products (whose noise, ~1e-7, the 1e-9 regularisation
-/// would not absorb at singular configurations):
+/// shader uses instead of the f32 cross products (whose rounding noise, ~1e-7, dominates the
+/// determinants near singular configurations, where they are regularised by [`IVK_EPS_ARM`] and
+/// [`IVK_EPS_WRIST`]):
 ///
 /// - arm: `det[z_i x (p_w - p_i)]_{i=1..3} = s_a r a2 L cos(q3' + alpha)`, with `r` the signed
 ///   horizontal distance of the wrist centre from the joint-1 axis along the arm plane

@@ -31,6 +31,15 @@ fn eval_all<P: Problem>(p: &P, points: &[Vec<f64>], m: usize, parallel: bool) ->
     Some(evals)
 }
 
+/// How a stencil differentiates: the scheme, the relative step (`h_j = rel_step·max(1, |x_j|)`)
+/// and whether the evaluations run in parallel.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FdStep {
+    pub scheme: FdScheme,
+    pub rel_step: f64,
+    pub parallel: bool,
+}
+
 /// The evaluations around `x` (2n central, n forward) and the weights that turn them into
 /// derivatives.
 pub(crate) struct Stencil {
@@ -45,19 +54,14 @@ pub(crate) struct Stencil {
 impl Stencil {
     /// Evaluate the stencil at `x` (inside `[lo, hi]`). Returns `None` if an evaluation is
     /// non-finite or returns a different number of constraints than `m`.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn build<P: Problem>(
-        p: &P,
-        x: &[f64],
-        lo: &[f64],
-        hi: &[f64],
-        scheme: FdScheme,
-        rel_step: f64,
-        m: usize,
-        parallel: bool,
-    ) -> Option<Self> {
+    pub(crate) fn build<P: Problem>(p: &P, x: &[f64], lo: &[f64], hi: &[f64], step: FdStep, m: usize) -> Option<Self> {
+        let FdStep {
+            scheme,
+            rel_step,
+            parallel,
+        } = step;
         if scheme == FdScheme::Forward {
-            return Self::forward(p, x, lo, hi, rel_step, m, parallel);
+            return Self::forward(p, x, lo, hi, step, m);
         }
         let n = x.len();
         let mut weights = Vec::with_capacity(n);
@@ -128,15 +132,8 @@ impl Stencil {
     }
 
     /// Forward differences (one evaluation per coordinate; backward at the upper bound).
-    fn forward<P: Problem>(
-        p: &P,
-        x: &[f64],
-        lo: &[f64],
-        hi: &[f64],
-        rel_step: f64,
-        m: usize,
-        parallel: bool,
-    ) -> Option<Self> {
+    fn forward<P: Problem>(p: &P, x: &[f64], lo: &[f64], hi: &[f64], step: FdStep, m: usize) -> Option<Self> {
+        let FdStep { rel_step, parallel, .. } = step;
         let n = x.len();
         let mut weights = Vec::with_capacity(n);
         let mut points = Vec::with_capacity(n);
@@ -238,7 +235,12 @@ pub fn finite_difference_jacobian<P: Problem>(p: &P, x: &[f64], rel_step: f64) -
     if !at.is_finite() {
         return None;
     }
-    let st = Stencil::build(p, &xc, &lo, &hi, FdScheme::Central, rel_step, at.g.len(), true)?;
+    let step = FdStep {
+        scheme: FdScheme::Central,
+        rel_step,
+        parallel: true,
+    };
+    let st = Stencil::build(p, &xc, &lo, &hi, step, at.g.len())?;
     let mut cost_gradient = vec![0.0; xc.len()];
     st.cost_gradient(at.cost, &mut cost_gradient);
     let mut jacobian = Vec::new();

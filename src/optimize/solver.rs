@@ -16,7 +16,7 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::fd::Stencil;
+use super::fd::{FdStep, Stencil};
 use super::qp::{QpData, QpMode, QpOutcome, QpSolution};
 use super::{Evaluation, FdScheme, HessianStart, IterationLog, Problem, SqpResult, SqpSettings, SqpStatus};
 
@@ -116,18 +116,15 @@ impl WorkingSet {
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn solve(
-        &mut self,
-        b: &DMatrix<f64>,
-        grad: &[f64],
-        jac_all: &[f64],
-        g: &[f64],
-        du: &[f64],
-        dl: &[f64],
-        mode: QpMode,
-        s: &SqpSettings,
-    ) -> QpOutcome {
+    fn solve(&mut self, lin: &Linearisation, mode: QpMode, s: &SqpSettings) -> QpOutcome {
+        let Linearisation {
+            b,
+            grad,
+            jac_all,
+            g,
+            du,
+            dl,
+        } = *lin;
         let n = grad.len();
         loop {
             let out = self.data(b, grad, du, dl).solve(mode, s.qp_max_iterations, s.qp_tol);
@@ -150,6 +147,25 @@ impl WorkingSet {
             }
         }
     }
+}
+
+/// The iterate's QP data for [`WorkingSet::solve`]: the quasi-Newton matrix, the cost gradient,
+/// every row's gradient (row-major, `m × n`) and value, and the step's bounds.
+#[derive(Clone, Copy)]
+struct Linearisation<'a> {
+    b: &'a DMatrix<f64>,
+    grad: &'a [f64],
+    jac_all: &'a [f64],
+    g: &'a [f64],
+    du: &'a [f64],
+    dl: &'a [f64],
+}
+
+/// A trial step's outcome: the accepted point, or the evaluation of the rejected trial point
+/// where one was made (so that a caller can tell why).
+struct Trial {
+    accepted: Option<Accepted>,
+    violated: Option<Evaluation>,
 }
 
 /// Pending BFGS information from the last accepted step.
@@ -410,7 +426,11 @@ impl<'a, P: Problem> Sqp<'a, P> {
         }
         self.remember_multipliers(&sol);
         let (accepted, trial_violated) = self.trial_step(&sol, elastic, &model, &mut entry);
-        if let Err(status) = self.update(accepted, trial_violated, &sol, &it, &model, elastic, &mut entry) {
+        let trial = Trial {
+            accepted,
+            violated: trial_violated,
+        };
+        if let Err(status) = self.update(trial, &sol, &it, &model, elastic, &mut entry) {
             self.log.push(entry);
             return Flow::Stop(status);
         }
@@ -437,7 +457,12 @@ impl<'a, P: Problem> Sqp<'a, P> {
             FdScheme::Central => s.fd_step,
             FdScheme::Forward => s.fd_forward_step,
         };
-        match Stencil::build(p, &self.x, &self.lo, &self.hi, s.fd_scheme, step, m, s.parallel_fd) {
+        let fd = FdStep {
+            scheme: s.fd_scheme,
+            rel_step: step,
+            parallel: s.parallel_fd,
+        };
+        match Stencil::build(p, &self.x, &self.lo, &self.hi, fd, m) {
             Some(st) => {
                 self.evaluations += st.evaluations();
                 st.cost_gradient(self.ev.cost, &mut self.grad);
@@ -510,16 +535,15 @@ impl<'a, P: Problem> Sqp<'a, P> {
     }
 
     fn solve_qp(&mut self, mode: QpMode) -> QpOutcome {
-        self.ws.solve(
-            &self.b,
-            &self.grad,
-            &self.jac_all,
-            &self.ev.g,
-            &self.du,
-            &self.dl,
-            mode,
-            self.s,
-        )
+        let lin = Linearisation {
+            b: &self.b,
+            grad: &self.grad,
+            jac_all: &self.jac_all,
+            g: &self.ev.g,
+            du: &self.du,
+            dl: &self.dl,
+        };
+        self.ws.solve(&lin, mode, self.s)
     }
 
     /// Cut the trust radius after a numerical QP failure; stop if it collapses.
@@ -753,17 +777,19 @@ impl<'a, P: Problem> Sqp<'a, P> {
     /// Move to an accepted point (and schedule the quasi-Newton update) or stay, and adapt the
     /// trust radius. A rejected elastic step below the step tolerance ends the run as
     /// [`SqpStatus::ConvergedInfeasible`] (returned as `Err`).
-    #[allow(clippy::too_many_arguments)]
     fn update(
         &mut self,
-        accepted: Option<Accepted>,
-        trial_violated: Option<Evaluation>,
+        trial: Trial,
         sol: &QpSolution,
         it: &Iterate,
         md: &Model,
         elastic: bool,
         entry: &mut IterationLog,
     ) -> Result<(), SqpStatus> {
+        let Trial {
+            accepted,
+            violated: trial_violated,
+        } = trial;
         let (s, n, m) = (self.s, self.n, self.m);
         match accepted {
             Some((xn, en, ratio, soc, dn)) => {

@@ -156,8 +156,14 @@ fn finite_differences_are_accurate_and_stay_in_bounds() {
     // forward differences: n evaluations, inside the box, error ~ ½ h |∂²F| with h ≈ 1.5e-8
     for x in [[0.3, 0.2], [0.0, 1.0], [1.0, -1.0]] {
         let at = P.eval(&x);
-        let st =
-            super::fd::Stencil::build(&P, &x, &P.lower(), &P.upper(), FdScheme::Forward, 1.5e-8, 2, false).unwrap();
+        let st = {
+            let step = super::fd::FdStep {
+                scheme: FdScheme::Forward,
+                rel_step: 1.5e-8,
+                parallel: false,
+            };
+            super::fd::Stencil::build(&P, &x, &P.lower(), &P.upper(), step, 2).unwrap()
+        };
         assert_eq!(st.evaluations(), 2);
         let mut g = vec![0.0; 2];
         st.cost_gradient(at.cost, &mut g);

@@ -381,7 +381,7 @@ fn draw_colour_bar(bar: &Area<'_>, panel: &HeatmapPanel) -> DrawResult {
     cb.draw_series(
         ticks
             .into_iter()
-            .filter(|(t, _)| (-1e-9..=1.0 + 1e-9).contains(t))
+            .filter(|(t, _)| (-crate::tolerance::GRID..=1.0 + crate::tolerance::GRID).contains(t))
             .map(|(t, label)| {
                 EmptyElement::at((0.0, t))
                     + PathElement::new(vec![(-6, 0), (0, 0)], BLACK)

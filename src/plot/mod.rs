@@ -21,6 +21,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+pub mod frontier;
 mod heatmap;
 pub mod rehearsal;
 pub mod top_view;
@@ -289,19 +290,22 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
         .map(|m| m * mag)
         .find(|s| *s >= raw * 0.999)
         .unwrap_or(10.0 * mag);
-    let (k0, k1) = ((lo / step - 1e-9).ceil() as i64, (hi / step + 1e-9).floor() as i64);
+    let (k0, k1) = (
+        (lo / step - crate::tolerance::GRID).ceil() as i64,
+        (hi / step + crate::tolerance::GRID).floor() as i64,
+    );
     ((k0..=k1).map(|k| k as f64 * step).collect(), step)
 }
 
 /// Tick label of `v` on an axis with tick spacing `step`: as many decimals as the step needs,
-/// scientific notation below 1e-3 or from 1e5 on; zero (of either sign, or within 1e-9 steps of
+/// scientific notation below 1e-3 or from 1e5 on; zero (of either sign, or within `GRID` steps of
 /// it) is always `0`, never `-0.0`.
 pub fn tick_label(v: f64, step: f64) -> String {
     if !v.is_finite() {
         return format!("{v}");
     }
     let step = step.abs().max(f64::MIN_POSITIVE);
-    if v.abs() < 1e-9 * step || v == 0.0 {
+    if v.abs() < crate::tolerance::GRID * step || v == 0.0 {
         return "0".into();
     }
     // Significant decimals of the step (2.5 needs one more than its power of ten).
@@ -484,7 +488,7 @@ fn panel_range(panel: &LinePanel) -> (f64, f64, f64, f64) {
             if let Some((lo, hi)) = panel.y_range {
                 return (x0, x1, lo, hi);
             }
-            let pad = ((y1 - y0) * 0.06).max(1e-9 * y1.abs().max(1.0));
+            let pad = ((y1 - y0) * 0.06).max(crate::tolerance::RELATIVE * y1.abs().max(1.0));
             (x0, x1, y0 - pad, y1 + pad)
         }
     }
@@ -578,7 +582,7 @@ pub fn render_lines(path: &Path, panels: &[LinePanel], rows: usize, cols: usize,
                         (t, st, Vec::new())
                     }
                 };
-                let y_fmt = move |v: &f64| match labels.iter().find(|p| (p.0 - *v).abs() < 1e-9) {
+                let y_fmt = move |v: &f64| match labels.iter().find(|p| (p.0 - *v).abs() < crate::tolerance::GRID) {
                     Some(p) => p.1.clone(),
                     None => tick_label(*v, ystep),
                 };

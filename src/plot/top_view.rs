@@ -162,7 +162,7 @@ fn spread_stacked(v: &TopView, px_per_m: f64) -> Vec<(f64, f64)> {
         if same > 0 {
             let (cx, cy) = ((v.cage_x[0] + v.cage_x[1]) / 2.0, (v.cage_y[0] + v.cage_y[1]) / 2.0);
             let (dx, dy) = (x - cx, y - cy);
-            let n = dx.hypot(dy).max(1e-9);
+            let n = dx.hypot(dy).max(crate::tolerance::LENGTH_M);
             let step = 28.0 / px_per_m * same as f64;
             x += dx / n * step;
             y += dy / n * step;

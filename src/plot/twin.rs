@@ -172,7 +172,7 @@ fn draw_beam(
     perp[i] = -lamp_s[j];
     perp[j] = lamp_s[i];
     let far = lamp_p - lamp_s * p.beam_len;
-    if perp.norm() > 1e-9 {
+    if perp.norm() > crate::tolerance::LENGTH_M {
         let perp = perp.normalize() * p.lamp_r;
         let poly: Vec<(f64, f64)> = [lamp_p + perp, far + perp, far - perp, lamp_p - perp]
             .iter()

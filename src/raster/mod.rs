@@ -390,7 +390,7 @@ pub(crate) fn render_mesh_scene(
     let r_lim = RADIUS_MARGIN * rays.max_ideal_radius;
     let centre = c_ct * -o;
     let dist = centre.norm();
-    if dist.is_nan() || dist <= bound * (1.0 + 1e-9) || !r_lim.is_finite() || r_lim <= 0.0 {
+    if dist.is_nan() || dist <= bound * (1.0 + crate::tolerance::RELATIVE) || !r_lim.is_finite() || r_lim <= 0.0 {
         return None;
     }
     let off_axis = (centre.z / dist).clamp(-1.0, 1.0).acos();

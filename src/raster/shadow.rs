@@ -61,7 +61,7 @@ impl ShadowGrid {
         let nx = ((hi[0] - origin[0]) / cell).ceil() as usize + 2;
         let ny = ((hi[1] - origin[1]) / cell).ceil() as usize + 2;
         // Cell ranges of every triangle that can be the last one crossed towards the lamp (on a
-        // closed outward mesh the faces towards the lamp; otherwise all), grown by 1e-9 cell.
+        // closed outward mesh the faces towards the lamp; otherwise all), grown by `tolerance::GRID` cell.
         let mut boxes = std::mem::take(&mut sc.boxes);
         mesh.triangles
             .par_iter()
@@ -75,10 +75,10 @@ impl ShadowGrid {
                     }
                 }
                 let f = |v: f64, o: f64| (v - o) / cell;
-                let x0 = f(a[0].min(b[0]).min(c[0]), origin[0]) - 1e-9;
-                let x1 = f(a[0].max(b[0]).max(c[0]), origin[0]) + 1e-9;
-                let y0 = f(a[1].min(b[1]).min(c[1]), origin[1]) - 1e-9;
-                let y1 = f(a[1].max(b[1]).max(c[1]), origin[1]) + 1e-9;
+                let x0 = f(a[0].min(b[0]).min(c[0]), origin[0]) - crate::tolerance::GRID;
+                let x1 = f(a[0].max(b[0]).max(c[0]), origin[0]) + crate::tolerance::GRID;
+                let y0 = f(a[1].min(b[1]).min(c[1]), origin[1]) - crate::tolerance::GRID;
+                let y1 = f(a[1].max(b[1]).max(c[1]), origin[1]) + crate::tolerance::GRID;
                 let cl = |v: f64, n: usize| (floor_i(v).max(0) as usize).min(n - 1) as u32;
                 // f32 bounds rounded outwards by far more than their rounding error.
                 let (dn, up) = (|v: f64| (v - 1e-3) as f32, |v: f64| (v + 1e-3) as f32);

@@ -246,7 +246,7 @@ pub fn segment_vj(a: &[f64; 6], b: &[f64; 6], ds: Option<(f64, f64)>, dt: f64) -
 
 /// 0.01 s resolution of PULSE widths and TIMERs, at least 0.01 s.
 fn hundredths_up(t: f64) -> f64 {
-    ((t * 100.0 - 1e-9).ceil() / 100.0).max(0.01)
+    ((t * 100.0 - crate::tolerance::GRID).ceil() / 100.0).max(0.01)
 }
 
 /// The coordinated job of a piece. `every` selects the frame poses (samples 0, K, 2K, …);
@@ -592,7 +592,7 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
                 ));
             }
             // Round up to the 0.01 % resolution: no group is later than the target.
-            let up = ((v * 100.0 - 1e-9).ceil() / 100.0).min(100.0);
+            let up = ((v * 100.0 - crate::tolerance::GRID).ceil() / 100.0).min(100.0);
             if up < VJ_MIN {
                 clamped += 1;
             }

@@ -130,7 +130,7 @@ pub fn controller_grid(t0: f64, t1: f64, extra: &[f64]) -> Vec<f64> {
     let mut g: Vec<f64> = (k0..).map(|k| k as f64 / rate).take_while(|t| *t <= t1).collect();
     g.extend(extra.iter().copied().filter(|t| (t0..=t1).contains(t)));
     g.sort_by(f64::total_cmp);
-    g.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
+    g.dedup_by(|b, a| (*b - *a).abs() < crate::tolerance::TIME_S);
     g
 }
 
@@ -174,7 +174,8 @@ pub fn reduce(
     let within_limits = |seg: &Segment| {
         seg.polys.iter().enumerate().all(|(i, poly)| {
             let [a, j] = poly.acc_jerk_peaks();
-            a <= lim.acc[i] * (1.0 + 1e-9) && j <= lim.jerk[i] * (1.0 + 1e-9)
+            a <= lim.acc[i] * (1.0 + crate::tolerance::RELATIVE)
+                && j <= lim.jerk[i] * (1.0 + crate::tolerance::RELATIVE)
         })
     };
     // 1-2: the first and last samples are knots; greedy between them.

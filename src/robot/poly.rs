@@ -233,7 +233,7 @@ pub(crate) fn shortest(step: f64, t_min: f64, t_max: f64, ok: impl Fn(f64) -> bo
 pub const MAX_PART_S: f64 = 3600.0;
 
 /// How far the rail may lie outside `[0, travel]` before a run is refused [m] (rounding).
-pub const RAIL_TOL: f64 = 1e-9;
+pub const RAIL_TOL: f64 = crate::tolerance::LENGTH_M;
 
 /// The rest-to-rest move of all axes from `a` to `b` within the limits (approach speed).
 pub fn rest_move(a: &[f64; AXES], b: &[f64; AXES], m: &MotionConfig, lim: &AxisLimits) -> [Poly; AXES] {

@@ -40,7 +40,7 @@
 
 use crate::constraints::{Evaluator, GROUPS, GROUP_NAMES, GROUP_RANGES};
 pub use crate::interp::hermite;
-use crate::mapping::payload_poses;
+use crate::leg::LegModel;
 use crate::products::{MappedPiece, TrajectoryRow};
 pub use crate::robot::frames::PoseError;
 use crate::robot::frames::{label_of, relative_pose_error, FrameError};
@@ -348,6 +348,7 @@ pub fn rehearse(
     let mo = &p.facility.motion;
     let cx = Rehearsing {
         p,
+        model: &model,
         ev,
         run,
         rp: &rp,
@@ -494,7 +495,7 @@ fn rail_violations(r: &RailRehearsal) -> Vec<Violation> {
             .with_value(out, "m"),
         );
     }
-    if r.speed_ratio > 1.0 + 1e-9 {
+    if r.speed_ratio > 1.0 + crate::tolerance::RELATIVE {
         let mut v = Violation::other(
             "rail",
             "rail.speed",
@@ -523,6 +524,7 @@ struct TriggerChecks {
 /// One rehearsal: the piece, its evaluator, the planned run and its replay.
 struct Rehearsing<'a> {
     p: &'a MappedPiece,
+    model: &'a LegModel,
     ev: &'a Evaluator,
     run: &'a Run,
     rp: &'a Replay,
@@ -539,7 +541,7 @@ impl Rehearsing<'_> {
         if self.moving {
             payload_on_rail(self.ev, rail, q)
         } else {
-            payload_poses(&p.facility, p.scale, p.hemisphere, &q[0], &q[1])
+            self.model.payload_poses(&q[0], &q[1], p.facility.rail.position)
         }
     }
 
@@ -630,7 +632,7 @@ impl Rehearsing<'_> {
         times.push(dur);
         times.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
         // A grid time within 1 ns of a point's time is that time (no near-zero chord steps).
-        times.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
+        times.dedup_by(|b, a| (*b - *a).abs() < crate::tolerance::TIME_S);
         (times, dur)
     }
 
@@ -748,7 +750,7 @@ impl Rehearsing<'_> {
             ("jerk", pj, &lim.jerk, "m/s^3", "rad/s^3"),
         ] {
             for i in 0..AXES {
-                if pk[i].0 > l[i] * (1.0 + 1e-9) {
+                if pk[i].0 > l[i] * (1.0 + crate::tolerance::RELATIVE) {
                     violations.push(Violation::limit(
                         part,
                         what,

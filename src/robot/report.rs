@@ -207,7 +207,18 @@ pub struct RobotOptions {
     /// assumed where its record names no body, [`crate::products::map_body`]).
     pub body_assumed: Option<bool>,
     pub body_notice: Option<String>,
+    /// Draws `<stem>_rehearsal.png` from a piece's rehearsal (`app` passes the figure of
+    /// `plot::rehearsal`); `None`: no figure.
+    pub rehearsal_figure: Option<RehearsalFigure>,
 }
+
+/// A figure of a rehearsal, drawn into the file it is given.
+pub type RehearsalFigure = fn(
+    &Path,
+    &crate::robot::rehearse::Rehearsal,
+    &crate::robot::rehearse::Trace,
+    &crate::robot::run::Run,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
 impl RobotOptions {
     /// A trigger every `every` samples, the ROS 2 layout, refusing violating pieces, every
@@ -221,6 +232,7 @@ impl RobotOptions {
             pieces: None,
             body_assumed: None,
             body_notice: None,
+            rehearsal_figure: None,
         }
     }
 }

@@ -292,9 +292,11 @@ fn export_piece(
         let name = format!("{stem}_rehearsal.md");
         write_atomic(&dir.join(&name), crate::robot::rehearse::markdown(r).as_bytes())?;
         files.push(name);
-        let name = format!("{stem}_rehearsal.png");
-        crate::plot::rehearsal::figure(&dir.join(&name), r, trace, &run).map_err(ExportAllError::Plot)?;
-        files.push(name);
+        if let Some(draw) = o.rehearsal_figure {
+            let name = format!("{stem}_rehearsal.png");
+            draw(&dir.join(&name), r, trace, &run).map_err(ExportAllError::Figure)?;
+            files.push(name);
+        }
     }
     ex.rehearsal = rehearsal.ok().map(|(r, _)| r);
     ex.run = Some(run_report(&run, m));
@@ -431,6 +433,7 @@ pub enum ExportAllError {
     Job(#[from] crate::robot::inform::InformError),
     #[error("{}: [controller] differs from the first leg's: one export needs one calibration", .0.display())]
     Mismatch(PathBuf),
+    /// The rehearsal figure failed (its own message names the file).
     #[error(transparent)]
-    Plot(crate::plot::PlotError),
+    Figure(Box<dyn std::error::Error + Send + Sync>),
 }

@@ -206,9 +206,9 @@ pub fn plan_blends(p: &MappedPiece) -> Result<Blends, MotionError> {
             let [x, v, a] = p.rail_state(k);
             let why = if !(-RAIL_TOL..=travel + RAIL_TOL).contains(&x) {
                 Some(format!("position {x:.4} m outside the travel [0, {travel}] m"))
-            } else if v.abs() > lim.speed[0] * (1.0 + 1e-9) {
+            } else if v.abs() > lim.speed[0] * (1.0 + crate::tolerance::RELATIVE) {
                 Some(format!("speed {v:.4} m/s exceeds the limit {:.4}", lim.speed[0]))
-            } else if a.abs() > lim.acc[0] * (1.0 + 1e-9) {
+            } else if a.abs() > lim.acc[0] * (1.0 + crate::tolerance::RELATIVE) {
                 Some(format!("acceleration {a:.4} m/s^2 exceeds the limit {:.4}", lim.acc[0]))
             } else {
                 None

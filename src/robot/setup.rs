@@ -246,7 +246,7 @@ fn piece_section(s: &mut String, i: usize, p: &MappedPiece, prev: Option<&Mapped
 /// `1/N` for a length scale that is the inverse of a whole number, else the number.
 fn scale_label(scale: f64) -> String {
     let inv = 1.0 / scale;
-    if (inv - inv.round()).abs() < 1e-9 * inv {
+    if (inv - inv.round()).abs() < crate::tolerance::RELATIVE * inv {
         format!("1/{}", inv.round())
     } else {
         format!("{scale}")

@@ -222,7 +222,7 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 /// segment (none for a point) and, where `ends` says, the sphere of radius `r` at each end.
 fn capsule(a: Vector3<f64>, b: Vector3<f64>, radius: f64, ends: [bool; 2], material: &'static str) -> Vec<Shape> {
     let mut v: Vec<Shape> = segment(a, b, radius, material).into_iter().collect();
-    let point = (b - a).norm() < 1e-9;
+    let point = (b - a).norm() < crate::tolerance::LENGTH_M;
     for (i, (p, on)) in [a, b].iter().zip(ends).enumerate() {
         // A point capsule is one sphere.
         if on && radius > 0.0 && !(point && i == 1 && ends[0]) {
@@ -248,7 +248,7 @@ fn sphere(c: Vector3<f64>, radius: f64, material: &'static str) -> Shape {
 fn segment(a: Vector3<f64>, b: Vector3<f64>, radius: f64, material: &'static str) -> Option<Shape> {
     let d = b - a;
     let len = d.norm();
-    if len < 1e-9 || radius <= 0.0 {
+    if len < crate::tolerance::LENGTH_M || radius <= 0.0 {
         return None;
     }
     let (r, _) = align(&Vector3::z(), &(d / len));

@@ -17,7 +17,6 @@ use crate::kinematics::Joints;
 use crate::leg::LegModel;
 use crate::mapping::{RobotState, ScenePose};
 use crate::robot::poly::{secs, MotionError, Part, PartKind, Segment, AXES};
-use nalgebra::{Matrix3, Vector3};
 
 /// Both robots' joints and joint speeds from the 13 axes.
 pub fn split(pos: &[f64; AXES], vel: &[f64; AXES]) -> ([Joints; 2], [Joints; 2]) {
@@ -86,18 +85,7 @@ pub fn rows_on_rail(
     let target = e2.compose(&ev.mounts.flange_in_target.inverse());
     let rel = camera.p - target.p;
     let phase = rel.angle(&ev.fac.lamp_axis());
-    let scene = ScenePose {
-        r: Matrix3::identity(),
-        camera,
-        target,
-        v_camera: Vector3::zeros(),
-        w_camera: Vector3::zeros(),
-        w_target: Vector3::zeros(),
-        w_scene: Vector3::zeros(),
-        v_target: Vector3::zeros(),
-        rail: rail_pos - ev.fac.rail.position,
-        rail_rate,
-    };
+    let scene = ScenePose::at_rest(camera, target, rail_pos - ev.fac.rail.position, rail_rate);
     let mut g = [0.0; ROWS];
     ev.rows(&scene, &st, phase, chord, &mut g);
     (g, phase)
@@ -472,7 +460,7 @@ pub fn step_times(segs: &[Segment], step: f64) -> Vec<f64> {
         at.extend(
             (from..)
                 .map(|k| k as f64 * step)
-                .take_while(|s| *s < dur - 1e-9)
+                .take_while(|s| *s < dur - crate::tolerance::TIME_S)
                 .map(|s| t0 + s),
         );
         at.push(t0 + dur);

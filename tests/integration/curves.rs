@@ -173,7 +173,7 @@ fn inverse_map_closes_with_curves_on_every_dof() {
     ] {
         let sol = solve_leg_lx(&ev, &d, &lx, &set);
         assert!(sol.failures.is_empty(), "IK failures {:?}", &sol.failures[..1]);
-        let series = inverse_map(samples, &d, &fac, &lx, &set, &sol);
+        let series = inverse_map(samples, &d, &ev, &lx, &set, &sol);
         let v = series.summary();
         let n = series.velocity.len();
         let interior = series.velocity[2..n - 2].iter().copied().fold(0.0, f64::max);
@@ -222,7 +222,7 @@ fn inverse_map_closes_with_curves_on_every_dof() {
     };
     let lx = LegX::with_curves(&fac, x, &curves_of(duration, &[0.05, -0.03], &[], &[]));
     let sol = solve_leg_lx(&ev, &d, &lx, &high);
-    let h = inverse_map(samples, &d, &fac, &lx, &high, &sol).summary();
+    let h = inverse_map(samples, &d, &ev, &lx, &high, &sol).summary();
     println!(
         "rotation curve, higher-order scheme: velocity {:.2e} m/s",
         h.velocity_max

@@ -89,7 +89,7 @@ fn inverse_map_recovers_the_mission_and_measures_velocity_error() {
     for scheme in [DiffScheme::Thesis, DiffScheme::HigherOrder] {
         let set = MapSettings { scale, scheme };
         let sol = solve_leg(&ev, &d, x, &set);
-        let v = inverse_map(samples, &d, &fac, &raffaello::mapping::LegX::new(&fac, x), &set, &sol);
+        let v = inverse_map(samples, &d, &ev, &raffaello::mapping::LegX::new(&fac, x), &set, &sol);
         let s = v.summary();
         println!("{scheme:?}: position {:.2e} m, velocity {:.2e} m/s (rel {:.2e}) at sample {}, camera att {:.2e} rad, target att {:.2e} rad, sun {:.2e} rad; IK failures {}",
             s.position_max, s.velocity_max, s.velocity_relative_max, s.velocity_argmax, s.camera_attitude_max, s.target_attitude_max, s.sun_max, sol.failures.len());

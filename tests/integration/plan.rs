@@ -1,4 +1,4 @@
-//! Setup planner (src/plan.rs): lamp pose and rail position per leg.
+//! Setup planner (src/plan/): lamp pose and rail position per leg.
 
 use raffaello::app::{load_mission, map_mission, mission_demo, LoadedMission, MapOptions};
 use raffaello::constraints::Evaluator;

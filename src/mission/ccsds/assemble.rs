@@ -49,7 +49,10 @@ pub fn assemble(name: &str, cam: &Oem, cam_att: &Aem, tgt_att: &Aem, sun: &Oem) 
     assemble_with(name, cam, cam_att, tgt_att, sun, &GapRule::default())
 }
 
-/// Combine parsed files into a mission (module doc); `name` becomes the mission name.
+/// Combine parsed files into a mission (module doc); `name` becomes the mission name. The
+/// phases: the notes on the inputs' provenance (duplicates, time systems, frames, centres), the
+/// holes of every file (refused or cut by `rule`), the camera records kept, the cuts between
+/// them, and the samples interpolated at the kept records.
 pub fn assemble_with(
     name: &str,
     cam: &Oem,
@@ -66,70 +69,14 @@ pub fn assemble_with(
             count: 0,
         });
     };
-    let e0 = first.epoch;
+    let src = Sources {
+        cam,
+        cam_att,
+        tgt_att,
+        sun,
+    };
     let ts = cam.segments[0].meta.time_system;
-    let scale = ts.count_scale();
-    let mut notes: Vec<String> = [(&cam.path, &cam.duplicates), (&sun.path, &sun.duplicates)]
-        .into_iter()
-        .chain([
-            (&cam_att.path, &cam_att.duplicates),
-            (&tgt_att.path, &tgt_att.duplicates),
-        ])
-        .filter_map(|(p, d)| duplicates_note(p, d))
-        .collect();
-    let mut systems: Vec<String> = Vec::new();
-    let all_metas = cam
-        .segments
-        .iter()
-        .map(|s| (&cam.path, &s.meta))
-        .chain(sun.segments.iter().map(|s| (&sun.path, &s.meta)))
-        .chain(cam_att.segments.iter().map(|s| (&cam_att.path, &s.meta)))
-        .chain(tgt_att.segments.iter().map(|s| (&tgt_att.path, &s.meta)));
-    for (p, m) in all_metas {
-        if m.time_system != ts {
-            let t = format!("{} ({})", p.display(), m.time_system.name());
-            if !systems.contains(&t) {
-                systems.push(t);
-            }
-        }
-    }
-    notes.push(format!(
-        "time: mission time counts {} seconds from the first camera epoch {} {} (the camera OEM's TIME_SYSTEM{}), \
-         and facility time is mission time times the facility's time_scale{}",
-        ts.count_name(),
-        first.epoch_text,
-        ts.name(),
-        if ts == TimeSystem::Utc {
-            ", leap seconds counted"
-        } else {
-            ""
-        },
-        if systems.is_empty() {
-            String::new()
-        } else {
-            format!("; epochs of {} converted to it with hifitime", systems.join(", "))
-        }
-    ));
-    same_frame(cam, &cam.ref_frame, &cam.center_name, "the first segment")?;
-    same_frame(sun, &cam.ref_frame, &cam.center_name, "the camera OEM")?;
-    for a in [cam_att, tgt_att] {
-        for s in &a.segments {
-            if let Some(c) = s.meta.center_name.as_deref() {
-                if c != cam.center_name {
-                    let n = format!(
-                        "note: {}:{}: CENTER_NAME {c} differs from the camera OEM's {}; an attitude does not depend \
-                         on the centre, so the file is used, but check that it is the right one",
-                        a.path.display(),
-                        s.meta.meta_line,
-                        cam.center_name
-                    );
-                    if !notes.contains(&n) {
-                        notes.push(n);
-                    }
-                }
-            }
-        }
-    }
+    let mut notes = src.provenance_notes(first, ts)?;
 
     // Holes of every file (module doc, "Gaps").
     let (cs, sc, st, ss) = (oem_segs(cam), aem_segs(cam_att), aem_segs(tgt_att), oem_segs(sun));
@@ -140,29 +87,204 @@ pub fn assemble_with(
         (&sun.path, holes(&ss, &sun.records, rule.factor)),
     ];
     if rule.policy == GapPolicy::Refuse {
-        for (p, hs) in &files {
-            for h in hs {
-                let Some((step, median)) = h.step else { continue };
-                if h.b > first.epoch + tol() && h.a < last.epoch - tol() {
-                    return Err(err(
-                        p,
-                        h.b_line,
-                        "EPOCH",
-                        format!(
-                            "a step of {step} s after line {} is {:.1} times the segment's median step of {median} s \
-                             (gap factor {}): a hole inside a segment, refused because the manifest says \
-                             in_segment_gap = \"refuse\"",
-                            h.a_line,
-                            step / median,
-                            rule.factor
-                        ),
-                    ));
+        refuse_holes(&files, rule, first.epoch, last.epoch)?;
+    }
+    let kept = kept_records(cam, &files, &mut notes);
+    let cuts = cuts_between(&kept, &files, &mut notes);
+    let segs = Segments {
+        cam_att: &sc,
+        tgt_att: &st,
+        sun: &ss,
+    };
+    let samples = src.samples(&kept, &segs, first.epoch, ts.count_scale())?;
+    check_count(
+        samples.len(),
+        &cam.path,
+        kept.last().map_or(last.line, |r| r.line),
+        "DATA",
+    )?;
+    notes.extend(fov_note(&samples, &cam_att.path));
+    Ok(Mission {
+        name: name.to_string(),
+        samples,
+        cuts,
+        notes,
+        time_scale: Some(ts.count_name().to_string()),
+        body: None,
+    })
+}
+
+/// The four parsed files of a mission.
+struct Sources<'a> {
+    cam: &'a Oem,
+    cam_att: &'a Aem,
+    tgt_att: &'a Aem,
+    sun: &'a Oem,
+}
+
+/// The segments of the files interpolated at the camera's records.
+struct Segments<'s, 'a> {
+    cam_att: &'s [(&'a SegmentMeta, &'a [Record<AemQuat>])],
+    tgt_att: &'s [(&'a SegmentMeta, &'a [Record<AemQuat>])],
+    sun: &'s [(&'a SegmentMeta, &'a [Record<State>])],
+}
+
+impl Sources<'_> {
+    /// The notes on where the inputs come from: dropped duplicates, the mission's time (in the
+    /// camera OEM's time system `ts`, from its `first` record) and the files converted to it,
+    /// and attitude files whose centre differs. A Sun OEM in another frame or centre is an
+    /// error.
+    fn provenance_notes(&self, first: &Record<State>, ts: TimeSystem) -> Result<Vec<String>, MissionError> {
+        let Sources {
+            cam,
+            cam_att,
+            tgt_att,
+            sun,
+        } = *self;
+        let mut notes: Vec<String> = [(&cam.path, &cam.duplicates), (&sun.path, &sun.duplicates)]
+            .into_iter()
+            .chain([
+                (&cam_att.path, &cam_att.duplicates),
+                (&tgt_att.path, &tgt_att.duplicates),
+            ])
+            .filter_map(|(p, d)| duplicates_note(p, d))
+            .collect();
+        let mut systems: Vec<String> = Vec::new();
+        let all_metas = cam
+            .segments
+            .iter()
+            .map(|s| (&cam.path, &s.meta))
+            .chain(sun.segments.iter().map(|s| (&sun.path, &s.meta)))
+            .chain(cam_att.segments.iter().map(|s| (&cam_att.path, &s.meta)))
+            .chain(tgt_att.segments.iter().map(|s| (&tgt_att.path, &s.meta)));
+        for (p, m) in all_metas {
+            if m.time_system != ts {
+                let t = format!("{} ({})", p.display(), m.time_system.name());
+                if !systems.contains(&t) {
+                    systems.push(t);
                 }
             }
         }
+        notes.push(format!(
+            "time: mission time counts {} seconds from the first camera epoch {} {} (the camera OEM's TIME_SYSTEM{}), \
+             and facility time is mission time times the facility's time_scale{}",
+            ts.count_name(),
+            first.epoch_text,
+            ts.name(),
+            if ts == TimeSystem::Utc {
+                ", leap seconds counted"
+            } else {
+                ""
+            },
+            if systems.is_empty() {
+                String::new()
+            } else {
+                format!("; epochs of {} converted to it with hifitime", systems.join(", "))
+            }
+        ));
+        same_frame(cam, &cam.ref_frame, &cam.center_name, "the first segment")?;
+        same_frame(sun, &cam.ref_frame, &cam.center_name, "the camera OEM")?;
+        for a in [cam_att, tgt_att] {
+            for s in &a.segments {
+                if let Some(c) = s.meta.center_name.as_deref() {
+                    if c != cam.center_name {
+                        let n = format!(
+                            "note: {}:{}: CENTER_NAME {c} differs from the camera OEM's {}; an attitude does not \
+                             depend on the centre, so the file is used, but check that it is the right one",
+                            a.path.display(),
+                            s.meta.meta_line,
+                            cam.center_name
+                        );
+                        if !notes.contains(&n) {
+                            notes.push(n);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(notes)
     }
-    // Camera records inside another file's hole are dropped; cuts between kept records that
-    // have a hole (of any file) between them.
+
+    /// The samples at the kept camera records: mission time from `e0` in `scale`, the camera
+    /// state, both attitudes and the Sun direction interpolated there.
+    fn samples(
+        &self,
+        kept: &[&Record<State>],
+        segs: &Segments,
+        e0: Epoch,
+        scale: hifitime::TimeScale,
+    ) -> Result<Vec<Sample>, MissionError> {
+        let Sources {
+            cam,
+            cam_att,
+            tgt_att,
+            sun,
+        } = *self;
+        let n = cam.ref_frame.as_str();
+        let att = |a: &Aem| -> Result<Vec<Vec<UnitQuaternion<f64>>>, MissionError> {
+            a.segments
+                .iter()
+                .map(|s| s.records.iter().map(|r| c_n_body(&a.path, r, n)).collect())
+                .collect()
+        };
+        let (qc, qt) = (att(cam_att)?, att(tgt_att)?);
+        let mut samples = Vec::with_capacity(kept.len());
+        for rec in kept {
+            let t = seconds_in(rec.epoch, e0, scale);
+            let (kc, jc, uc) = sample_at(cam, rec, &cam_att.path, segs.cam_att, &cam_att.records)?;
+            let (kt, jt, ut) = sample_at(cam, rec, &tgt_att.path, segs.tgt_att, &tgt_att.records)?;
+            let (ks, js, us) = sample_at(cam, rec, &sun.path, segs.sun, &sun.records)?;
+            let srec = &sun.segments[ks].records;
+            let s = if us <= 0.0 {
+                srec[js].value.r
+            } else {
+                srec[js].value.r * (1.0 - us) + srec[(js + 1).min(srec.len() - 1)].value.r * us
+            };
+            let norm = s.norm();
+            if !(norm > 0.0 && norm.is_finite()) {
+                return Err(err(&sun.path, srec[js].line, "X", "Sun position is zero"));
+            }
+            samples.push(Sample {
+                t,
+                r: rec.value.r,
+                v: rec.value.v,
+                q_nc: attitude_at(&cam_att.segments[kc].records, &qc[kc], jc, uc, rec.epoch),
+                q_nt: attitude_at(&tgt_att.segments[kt].records, &qt[kt], jt, ut, rec.epoch),
+                sun: s / norm,
+            });
+        }
+        Ok(samples)
+    }
+}
+
+/// Under `in_segment_gap = "refuse"`: the first hole inside a segment, strictly within the
+/// camera's span `(first, last)`, is an error naming its file and line.
+fn refuse_holes(files: &[(&Path, Vec<Hole>)], rule: &GapRule, first: Epoch, last: Epoch) -> Result<(), MissionError> {
+    for (p, hs) in files {
+        for h in hs {
+            let Some((step, median)) = h.step else { continue };
+            if h.b > first + tol() && h.a < last - tol() {
+                return Err(err(
+                    p,
+                    h.b_line,
+                    "EPOCH",
+                    format!(
+                        "a step of {step} s after line {} is {:.1} times the segment's median step of {median} s \
+                         (gap factor {}): a hole inside a segment, refused because the manifest says \
+                         in_segment_gap = \"refuse\"",
+                        h.a_line,
+                        step / median,
+                        rule.factor
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The camera records outside every other file's holes; the dropped runs go to `notes`.
+fn kept_records<'a>(cam: &'a Oem, files: &[(&Path, Vec<Hole>)], notes: &mut Vec<String>) -> Vec<&'a Record<State>> {
     let mut kept: Vec<&Record<State>> = Vec::with_capacity(cam.records.len());
     let mut dropped: Vec<(usize, usize, usize, String)> = Vec::new(); // (first line, last line, count, why)
     for rec in &cam.records {
@@ -189,6 +311,11 @@ pub fn assemble_with(
             if l1 != l0 { format!("..{l1}") } else { String::new() }
         ));
     }
+    kept
+}
+
+/// The cuts between kept records that have a hole of any file between them (each also a note).
+fn cuts_between(kept: &[&Record<State>], files: &[(&Path, Vec<Hole>)], notes: &mut Vec<String>) -> Vec<DataCut> {
     let mut cuts = Vec::new();
     for k in 1..kept.len() {
         let (t0, t1) = (kept[k - 1].epoch, kept[k].epoch);
@@ -211,53 +338,5 @@ pub fn assemble_with(
         ));
         cuts.push(DataCut { index: k, kind, note });
     }
-
-    let n = cam.ref_frame.as_str();
-    let att = |a: &Aem| -> Result<Vec<Vec<UnitQuaternion<f64>>>, MissionError> {
-        a.segments
-            .iter()
-            .map(|s| s.records.iter().map(|r| c_n_body(&a.path, r, n)).collect())
-            .collect()
-    };
-    let (qc, qt) = (att(cam_att)?, att(tgt_att)?);
-    let mut samples = Vec::with_capacity(kept.len());
-    for rec in &kept {
-        let t = seconds_in(rec.epoch, e0, scale);
-        let (kc, jc, uc) = sample_at(cam, rec, &cam_att.path, &sc, &cam_att.records)?;
-        let (kt, jt, ut) = sample_at(cam, rec, &tgt_att.path, &st, &tgt_att.records)?;
-        let (ks, js, us) = sample_at(cam, rec, &sun.path, &ss, &sun.records)?;
-        let srec = &sun.segments[ks].records;
-        let s = if us <= 0.0 {
-            srec[js].value.r
-        } else {
-            srec[js].value.r * (1.0 - us) + srec[(js + 1).min(srec.len() - 1)].value.r * us
-        };
-        let norm = s.norm();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return Err(err(&sun.path, srec[js].line, "X", "Sun position is zero"));
-        }
-        samples.push(Sample {
-            t,
-            r: rec.value.r,
-            v: rec.value.v,
-            q_nc: attitude_at(&cam_att.segments[kc].records, &qc[kc], jc, uc, rec.epoch),
-            q_nt: attitude_at(&tgt_att.segments[kt].records, &qt[kt], jt, ut, rec.epoch),
-            sun: s / norm,
-        });
-    }
-    check_count(
-        samples.len(),
-        &cam.path,
-        kept.last().map_or(last.line, |r| r.line),
-        "DATA",
-    )?;
-    notes.extend(fov_note(&samples, &cam_att.path));
-    Ok(Mission {
-        name: name.to_string(),
-        samples,
-        cuts,
-        notes,
-        time_scale: Some(ts.count_name().to_string()),
-        body: None,
-    })
+    cuts
 }

@@ -92,6 +92,16 @@ pub(super) struct Block {
     pub entries: Vec<Entry>,
 }
 
+/// What a block's keywords are checked against: the keyword `table`, the message `kind` (e.g.
+/// "OEM") and `version` (used in messages), and the file they come from.
+#[derive(Debug, Clone, Copy)]
+pub struct Grammar<'a> {
+    pub table: &'a [Key],
+    pub kind: &'a str,
+    pub version: u8,
+    pub path: &'a Path,
+}
+
 impl Block {
     pub fn new(line: usize, what: &'static str) -> Self {
         Self {
@@ -101,19 +111,15 @@ impl Block {
         }
     }
 
-    /// Add an entry after checking it against `table` for `version` (message `kind`, e.g.
-    /// "OEM"): unknown, wrong-version, repeated keywords and empty values are errors.
-    #[allow(clippy::too_many_arguments)]
-    pub fn push(
-        &mut self,
-        key: &str,
-        value: &str,
-        line: usize,
-        table: &[Key],
-        kind: &str,
-        version: u8,
-        path: &Path,
-    ) -> Result<(), MissionError> {
+    /// Add an entry after checking it against the grammar's keyword table for its version:
+    /// unknown, wrong-version, repeated keywords and empty values are errors.
+    pub fn push(&mut self, key: &str, value: &str, line: usize, g: &Grammar) -> Result<(), MissionError> {
+        let Grammar {
+            table,
+            kind,
+            version,
+            path,
+        } = *g;
         let Some(k) = table.iter().find(|k| k.name == key) else {
             let hint = if key.bytes().any(|b| b.is_ascii_lowercase()) {
                 " (keywords are upper case)"
@@ -286,12 +292,18 @@ mod tests {
         let t = [any("A"), only("B", 2, 9, "new in 2")];
         let p = Path::new("f");
         let mut b = Block::new(3, "header");
-        b.push("A", "1", 4, &t, "OEM", 1, p).unwrap();
-        let e = b.push("A", "2", 5, &t, "OEM", 1, p).unwrap_err().to_string();
+        let g = Grammar {
+            table: &t,
+            kind: "OEM",
+            version: 1,
+            path: p,
+        };
+        b.push("A", "1", 4, &g).unwrap();
+        let e = b.push("A", "2", 5, &g).unwrap_err().to_string();
         assert!(e.contains("f:5: field `A`") && e.contains("line 4"), "{e}");
-        let e = b.push("B", "2", 6, &t, "OEM", 1, p).unwrap_err().to_string();
+        let e = b.push("B", "2", 6, &g).unwrap_err().to_string();
         assert!(e.contains("f:6: field `B`") && e.contains("2.0 and later"), "{e}");
-        let e = b.push("C", "2", 7, &t, "OEM", 1, p).unwrap_err().to_string();
+        let e = b.push("C", "2", 7, &g).unwrap_err().to_string();
         assert!(e.contains("f:7: field `C`: unknown keyword"), "{e}");
         let e = b.need("B", p).unwrap_err().to_string();
         assert!(e.contains("f:3: field `B`"), "{e}");

@@ -555,11 +555,18 @@ fn read_kvn<B: SegmentBody>(
     let mut header = Block::new(vline, "header");
     let mut meta = Block::new(0, "META block");
     let n_lines = text.lines().count().max(1);
+    let grammar = |table| kvn::Grammar {
+        table,
+        kind: spec.kind,
+        version: v,
+        path,
+    };
+    let (header_keys, meta_keys) = (grammar(spec.header), grammar(spec.meta));
     for (i, raw) in text.lines().enumerate().skip(vline) {
         let line = i + 1;
         match (&st, kvn::classify(raw)) {
             (_, Line::Blank | Line::Comment) => {}
-            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, spec.header, spec.kind, v, path)?,
+            (St::Header, Line::Keyword(k, val)) => header.push(k, val, line, &header_keys)?,
             (St::Header, Line::Other("META_START")) => {
                 header_checks(&header, path)?;
                 meta = Block::new(line, "META block");
@@ -578,7 +585,7 @@ fn read_kvn<B: SegmentBody>(
                     "expected a header keyword or META_START",
                 ))
             }
-            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, spec.meta, spec.kind, v, path)?,
+            (St::Meta, Line::Keyword(k, val)) => meta.push(k, val, line, &meta_keys)?,
             (St::Meta, Line::Other("META_STOP")) => {
                 body.open(&meta)?;
                 st = St::Body;

@@ -195,7 +195,13 @@ impl OemBody<'_> {
         let (path, v) = (self.path, self.v);
         let ts = self.segments.last().expect("segment").meta.time_system;
         // Unknown keywords and empty values are refused by the table.
-        Block::new(line, "covariance block").push(k, val, line, &COV, "OEM", v, path)?;
+        let g = kvn::Grammar {
+            table: &COV,
+            kind: "OEM",
+            version: v,
+            path,
+        };
+        Block::new(line, "covariance block").push(k, val, line, &g)?;
         if k == "EPOCH" {
             if let Some(c) = self.cov.take() {
                 let c = c.finish(line, path)?;

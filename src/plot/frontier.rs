@@ -1,0 +1,76 @@
+//! The length-scale frontier's figure (`frontier.png`): legs (rows) against dL on a log axis,
+//! the scanned verdicts as dots (green maps whole, red not), the intervals on which a leg maps
+//! whole as bars, and 1/2000 and 1/669 marked. The data are [`crate::frontier::frontier`]'s.
+
+use super::{render_png, PlotError, FONT};
+use crate::frontier::{Frontier, MARKS};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// The figure: legs (rows) x dL (log axis); scanned and bisected verdicts coloured, the
+/// intervals drawn as bars, 1/2000 and 1/669 marked.
+pub fn figure(path: &Path, f: &Frontier) -> Result<(), PlotError> {
+    let n = f.legs.len();
+    let (lo, hi) = (f.settings.from / 1.15, f.settings.to * 1.15);
+    let green = RGBColor(40, 160, 70);
+    let red = RGBColor(210, 60, 50);
+    render_png(path, (1400, 160 + 48 * n as u32), |root| {
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "Length-scale frontier per leg: {} (dots: scanned, green maps whole, red not; bars: intervals, ends to {:.0} %)",
+                    f.mission,
+                    100.0 * f.settings.rel
+                ),
+                (FONT, 20),
+            )
+            .margin(20)
+            .x_label_area_size(55)
+            .y_label_area_size(70)
+            .build_cartesian_2d((lo..hi).log_scale(), -0.5..(n as f64 - 0.5))?;
+        chart
+            .configure_mesh()
+            .x_desc("length scale dL [facility m per mission m], log axis")
+            .y_desc("leg")
+            .y_labels(n)
+            .y_label_formatter(&|y| {
+                let i = y.round() as isize;
+                if (y - i as f64).abs() < 1e-6 && i >= 0 && (i as usize) < n {
+                    f.legs[n - 1 - i as usize].leg.clone()
+                } else {
+                    String::new()
+                }
+            })
+            .x_labels(8)
+            .x_label_formatter(&|x| format!("1/{:.0}", 1.0 / x))
+            .light_line_style(WHITE)
+            .disable_y_mesh()
+            .label_style((FONT, 16))
+            .draw()?;
+        for (i, l) in f.legs.iter().enumerate() {
+            let y = (n - 1 - i) as f64;
+            for [a, b] in &l.intervals {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(*a, y - 0.3), (*b, y + 0.3)],
+                    green.mix(0.35).filled(),
+                )))?;
+            }
+            chart.draw_series(l.scan.iter().map(|p| {
+                let c = if p.feasible { green } else { red };
+                Circle::new((p.scale, y), 6, c.filled())
+            }))?;
+        }
+        for (m, name) in [(MARKS[0], "1/2000"), (MARKS[1], "1/669")] {
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(m, -0.5), (m, n as f64 - 0.5)],
+                BLACK.stroke_width(2),
+            )))?;
+            chart.draw_series(std::iter::once(Text::new(
+                name.to_string(),
+                (m * 1.02, n as f64 - 0.55),
+                (FONT, 16).into_font(),
+            )))?;
+        }
+        Ok(())
+    })
+}
