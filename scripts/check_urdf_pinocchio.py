@@ -11,7 +11,7 @@ the commanded pose) are reported separately and not held to the tolerance.
 
 Usage: scripts/check_urdf_pinocchio.py MAPDIR URDF_DIR [--every K] [--json OUT.json]
 Prints one line per leg and the worst differences; exits 1 if any feasible row differs by more
-than 1e-9 m or 1e-9 rad.
+than 1e-9 m or 1e-9 rad, or if no leg has a feasible row to check.
 """
 
 import argparse
@@ -88,19 +88,25 @@ def main():
         sol = json.load(open(a.map_dir / "legs" / leg / "solution.json"))
         hemi = "north" if float(sol["hemisphere"]) > 0 else "south"
         worst, worst_v, checked, skipped, n = check_leg(urdf, traj, a.every)
-        ok = checked > 0 and all(v <= TOL for v in worst.values())
+        ok = all(v <= TOL for v in worst.values())
         bad |= not ok
+        # A piece whose sampled rows all violate a row has nothing held to the tolerance: said
+        # as such, not as a failure (its differences are printed all the same).
+        verdict = ("ok" if checked > 0 else "ok (no feasible row sampled)") if ok else "FAIL"
         print(
             f"{leg:12s} {hemi:5s} rows {checked:3d} of {n:3d} (+{skipped} with g_max>0: mockup "
             f"{worst_v['tgt_m']:.1e} m {worst_v['tgt_rad']:.1e} rad)  "
             f"camera {worst['cam_m']:.1e} m {worst['cam_rad']:.1e} rad  "
-            f"mockup {worst['tgt_m']:.1e} m {worst['tgt_rad']:.1e} rad  {'ok' if ok else 'FAIL'}"
+            f"mockup {worst['tgt_m']:.1e} m {worst['tgt_rad']:.1e} rad  {verdict}"
         )
         out["legs"].append({"leg": leg, "hemisphere": hemi, "rows": n, "checked": checked,
                             "rows_with_violated_constraint": skipped, **worst,
                             "violated_rows": worst_v, "ok": ok})
     if not out["legs"]:
         raise SystemExit(f"{a.urdf_dir}: no .urdf files")
+    if not any(l["checked"] for l in out["legs"]):
+        print("no feasible row in any leg: nothing was held to the tolerance")
+        bad = True
     for key in ("cam_m", "cam_rad", "tgt_m", "tgt_rad"):
         out[f"worst_{key}"] = max(l[key] for l in out["legs"])
     out["hemispheres"] = sorted({l["hemisphere"] for l in out["legs"]})
