@@ -3,7 +3,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 R=results/reference
-rev=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
+# RESULTS_REV names the revision the reference runs were made at, when the README is printed
+# again later without running them (default: HEAD).
+rev=${RESULTS_REV:-$(git rev-parse --short HEAD 2>/dev/null || echo unknown)}
 dirty=$(git status --porcelain 2>/dev/null | grep -v '^??' | grep -v ' results/' | head -1 || true)
 [ -n "$dirty" ] && rev="$rev (with uncommitted changes)"
 json() { [ -f "$1" ] && { echo '```json'; cat "$1"; echo '```'; } || echo "_not measured yet: run scripts/bench.sh_"; }
@@ -73,6 +75,8 @@ $(cat $R/legs/legs.txt)
 ![legs]($(basename $R)/legs/legs.png)
 
 $(cat results/CHANGES.md 2>/dev/null || true)
+
+$(cat results/house.md 2>/dev/null || true)
 
 ## Setup plans: the lamp pose and the rail per leg (docs/method.md §12)
 
