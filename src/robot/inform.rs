@@ -50,6 +50,7 @@
 //! stop-and-dwell jobs ([`crate::dataset::job_file`]) are written through it too.
 
 use crate::kinematics::{Joints, GP12};
+use crate::leg::LegModel;
 use crate::products::MappedPiece;
 use crate::robot::inform_model::{plan_pulses, PulsePlan, PulsePrediction, ZoneModel};
 use crate::robot::pulses::{ControllerCalibration, TriggerPlacement};
@@ -255,8 +256,20 @@ fn hundredths_up(t: f64) -> f64 {
 /// misses the `[job]` frame tolerance or merges with the pulse before under the zone model of
 /// [`crate::robot::inform_model`]; [`JobReport::refused`] says which, with the numbers), and
 /// the report. Errors are what the job cannot express: too many positions, pulse overflow.
+/// Compiles the piece's model; [`coordinated_job_on`] takes one the caller has.
 pub fn coordinated_job(
     p: &MappedPiece,
+    cal: &ControllerCalibration,
+    every: usize,
+    placeholder: Option<&str>,
+) -> Result<(Option<String>, JobReport), InformError> {
+    coordinated_job_on(p, &p.model(), cal, every, placeholder)
+}
+
+/// [`coordinated_job`] on the piece's model `model` ([`MappedPiece::model`]).
+pub fn coordinated_job_on(
+    p: &MappedPiece,
+    model: &LegModel,
     cal: &ControllerCalibration,
     every: usize,
     placeholder: Option<&str>,
@@ -302,7 +315,6 @@ pub fn coordinated_job(
     let mut refused = sp.refused.clone();
     // Robot 1's flange path (the zone's tool point), in its base frame at the piece's rail
     // position, the rail's travel along its axis added when it moves.
-    let model = p.model();
     let ev = model.evaluator();
     let arc = flange_arc(ev, p, &rail);
     // The labels, and the relative pose of the commanded joints at a fractional sample index.

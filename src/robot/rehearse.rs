@@ -336,19 +336,30 @@ fn tangents(p: &[Pose], t: &[f64]) -> Vec<Vector3<f64>> {
 
 /// Rehearse the exported goals `goals` (parsed from the written file, in order) of the planned
 /// `run` of piece `p`, whose mapped rows are `rows` (`trajectory.csv`).
+/// Compiles the piece's model; [`rehearse_on`] takes one the caller has.
 pub fn rehearse(
     p: &MappedPiece,
     rows: &[TrajectoryRow],
     run: &Run,
     goals: &[JointTrajectory],
 ) -> Result<(Rehearsal, Trace), RehearsalError> {
+    rehearse_on(p, &p.model(), rows, run, goals)
+}
+
+/// [`rehearse`] on the piece's model `model` ([`MappedPiece::model`]).
+pub fn rehearse_on(
+    p: &MappedPiece,
+    model: &LegModel,
+    rows: &[TrajectoryRow],
+    run: &Run,
+    goals: &[JointTrajectory],
+) -> Result<(Rehearsal, Trace), RehearsalError> {
     let (rp, joins) = Replay::new(goals, &p.leg)?;
-    let model = p.model();
     let ev = model.evaluator();
     let mo = &p.facility.motion;
     let cx = Rehearsing {
         p,
-        model: &model,
+        model,
         ev,
         run,
         rp: &rp,

@@ -47,7 +47,7 @@ pub use crate::products::{read_piece, MappedPiece};
 pub use crate::robot::msg;
 use crate::robot::poly::{secs, PartKind, AXES};
 pub use crate::robot::report::*;
-use crate::robot::run::{plan_run, GoalKind, Run};
+use crate::robot::run::{plan_run_on, GoalKind, PlanOptions, Run};
 pub use crate::robot::setup::setup_steps;
 pub use crate::robot::trajectory::*;
 use crate::robot::verdict::{merge, Violation};
@@ -241,7 +241,10 @@ fn export_piece(
         rehearsal: None,
         job: None,
     };
-    let run = match plan_run(p, o.every) {
+    // The piece's model, compiled once for its run, rehearsal and job.
+    let model = p.model();
+    let park = [p.facility.motion.park_r1, p.facility.motion.park_r2];
+    let run = match plan_run_on(p, &model, o.every, park, PlanOptions::EXPORT) {
         Ok(r) => r,
         Err(e) => {
             let v = Violation::plan(&e);
@@ -262,7 +265,7 @@ fn export_piece(
     })?;
     let rows = crate::products::TrajectoryRow::read_all(&p.dir.join("trajectory.csv"))
         .map_err(|e| RobotExportError::from(crate::products::PieceError::Product(e)))?;
-    let rehearsal = crate::robot::rehearse::rehearse(p, &rows, &run, &parsed);
+    let rehearsal = crate::robot::rehearse::rehearse_on(p, &model, &rows, &run, &parsed);
     match &rehearsal {
         Ok((r, _)) => vs.extend(r.violations.iter().cloned()),
         Err(e) => vs.push(Violation::other(
@@ -303,7 +306,7 @@ fn export_piece(
     // The coordinated INFORM job (runnable pieces): written unless its pulses miss the frame
     // tolerance (then only its report, which says why).
     if let (Ok((c, placeholder)), true) = (cal, as_runnable) {
-        let (text, rep) = crate::robot::inform::coordinated_job(p, c, o.every, placeholder.as_deref())?;
+        let (text, rep) = crate::robot::inform::coordinated_job_on(p, &model, c, o.every, placeholder.as_deref())?;
         if let Some(text) = text {
             let name = format!("{stem}.JBI");
             write_atomic(&dir.join(&name), text.as_bytes())?;

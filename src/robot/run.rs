@@ -25,6 +25,7 @@
 
 use crate::constraints::Evaluator;
 use crate::kinematics::Joints;
+use crate::leg::LegModel;
 use crate::products::MappedPiece;
 use crate::robot::poly::{
     axis_names, mapped_accelerations, ns, position_range, secs, shortest, within, AxisLimits, Blend, MotionError, Part,
@@ -345,7 +346,19 @@ pub fn plan_run_parked(p: &MappedPiece, every: usize, park: [Joints; 2]) -> Resu
 /// The run of a mapped piece from and back to `park`: approach (planned around what the
 /// straight move violates, where `o.search_paths`), lead-in, the mapped span at its knots
 /// (reduced where `o.reduce_knots`), lead-out, return; the parts' verdict; the three goals.
+/// Compiles the piece's model; [`plan_run_on`] takes one the caller has.
 pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOptions) -> Result<Run, MotionError> {
+    plan_run_on(p, &p.model(), every, park, o)
+}
+
+/// [`plan_run_with`] on the piece's model `model` ([`MappedPiece::model`]).
+pub fn plan_run_on(
+    p: &MappedPiece,
+    model: &LegModel,
+    every: usize,
+    park: [Joints; 2],
+    o: PlanOptions,
+) -> Result<Run, MotionError> {
     let m = &p.facility.motion;
     if every == 0 {
         return Err(MotionError::Infeasible {
@@ -353,7 +366,6 @@ pub fn plan_run_with(p: &MappedPiece, every: usize, park: [Joints; 2], o: PlanOp
             message: "a trigger every 0 samples".into(),
         });
     }
-    let model = p.model();
     let ev = model.evaluator();
     let b = blends_holding(ev, p)?;
     let park = park_axes(park, p.rail);
