@@ -26,7 +26,7 @@ use crate::mapping::{Mounts, RobotState, ScenePose};
 use crate::products::{read_piece, MappedPiece};
 use crate::robot::urdf::{piece_cell, JOINT_NAMES, MATERIALS, RAIL_JOINT};
 use crate::roles::Robot;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
 /// The page template.
@@ -167,18 +167,12 @@ pub fn piece_rows(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Vec<f64>> {
             };
             let e1 = base1.compose(&states[k][0].frames.flange);
             let e2 = mounts.base[1].compose(&states[k][1].frames.flange);
-            ScenePose {
-                r: Matrix3::identity(),
-                camera: e1.compose(&mounts.camera_in_flange),
-                target: e2.compose(&mounts.flange_in_target.inverse()),
-                v_camera: Vector3::zeros(),
-                w_camera: Vector3::zeros(),
-                w_target: Vector3::zeros(),
-                w_scene: Vector3::zeros(),
-                v_target: Vector3::zeros(),
+            ScenePose::at_rest(
+                e1.compose(&mounts.camera_in_flange),
+                e2.compose(&mounts.flange_in_target.inverse()),
                 rail,
                 rail_rate,
-            }
+            )
         })
         .collect();
     let qs: Vec<[Joints; 2]> = states.iter().map(|s| [s[0].q, s[1].q]).collect();

@@ -451,18 +451,7 @@ fn urdf_collision_shapes_contain_every_planner_capsule() {
             }
             vals.insert(RAIL_JOINT.to_string(), fac.rail.position);
             let (camera, target) = raffaello::mapping::payload_poses(&fac, scale, hemisphere, &q[0], &q[1]);
-            let scene = raffaello::mapping::ScenePose {
-                r: Matrix3::identity(),
-                camera,
-                target,
-                v_camera: Vector3::zeros(),
-                w_camera: Vector3::zeros(),
-                w_target: Vector3::zeros(),
-                w_scene: Vector3::zeros(),
-                v_target: Vector3::zeros(),
-                rail: 0.0,
-                rail_rate: 0.0,
-            };
+            let scene = raffaello::mapping::ScenePose::at_rest(camera, target, 0.0, 0.0);
             for robot_id in Robot::BOTH {
                 let i = robot_id.index();
                 let frames = arm.fk_frames(&q[i]);
