@@ -163,7 +163,8 @@ mod tests {
 
     proptest::proptest! {
         /// nalgebra's calls agree with the hand-written formulas to 1e-12 (angles up to
-        /// pi - 1e-6, where the axis of the logarithm is defined; from 1e-300 rad).
+        /// pi - 1e-6, where the axis of the logarithm is defined; from 1e-300 rad), the
+        /// logarithm to the reference formula's own rounding near pi.
         #[test]
         fn nalgebra_matches_the_formulas(
             az in -3.2f64..3.2, z in -1.0f64..1.0, e in -300i32..0, b in 0.0f64..(std::f64::consts::PI - 1e-6),
@@ -178,7 +179,11 @@ mod tests {
                 let m = rodrigues(&k, ang);
                 proptest::prop_assert!((m - reference::rodrigues(&k, ang)).norm() <= 1e-12, "rodrigues {ang}");
                 let (w, w_ref) = (log(&m), reference::log(&m));
-                proptest::prop_assert!((w - w_ref).norm() <= 1e-12, "log {ang}: {w:?} vs {w_ref:?}");
+                // The reference divides the skew part by sin(angle): near pi its rounding grows as
+                // eps / sin (1e-12 at pi - 1e-4, 1e-9 at pi - 1e-6); nalgebra's quaternion path
+                // does not (it is held to 1e-12 against the exact `k angle` below).
+                let tol_ref = 1e-12 + 1e-15 / ang.sin().abs().max(f64::MIN_POSITIVE);
+                proptest::prop_assert!((w - w_ref).norm() <= tol_ref, "log {ang}: {w:?} vs {w_ref:?}");
                 proptest::prop_assert!((w - k * ang).norm() <= 1e-12, "log inverts {ang}");
             }
             proptest::prop_assert!((rpy(r[0], r[1], r[2]) - reference::rpy(r[0], r[1], r[2])).norm() <= 1e-12);
