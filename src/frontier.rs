@@ -18,6 +18,14 @@
 //! and the facility's dT0, the speed rows hold iff `dT >= dT_min = rho dT0`. The closed form is
 //! checked with the verdict at `dT_min (1 +- rel)`. Robot 1's rail stands still during a leg, so
 //! there is no rail-speed row.
+//!
+//! **The mockup's scale.** A lab machines its mockup once, so a mission needs one dL.
+//! [`choose_scale`] takes the dL at which the most legs map whole (inside one of their
+//! intervals); the others map in pieces or not at all there. Among the stretches of dL between
+//! consecutive interval ends with that count, it takes the widest in log dL and its log-midpoint,
+//! so the margin to the nearest interval end, `sqrt(hi / lo) - 1`, is the largest. The ends are
+//! the last feasible scales the bisection found (within `rel` of the true boundary), so the
+//! margin is a lower bound to that precision.
 
 use crate::constraints::{Group, GROUP_RANGES};
 use crate::diagnose::{log_scales, scale_intervals};
@@ -137,11 +145,71 @@ pub struct LegFrontier {
     pub time: Vec<TimeFrontier>,
 }
 
+/// The mockup scale for the mission ([`choose_scale`], module doc).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScaleChoice {
+    /// The recommended dL [facility m per mission m].
+    pub scale: f64,
+    /// The legs that map whole at `scale`, in mission order.
+    pub whole: Vec<String>,
+    /// The legs that do not (they map in pieces, or not at all, there).
+    pub not_whole: Vec<String>,
+    /// The stretch of dL around `scale` on which the same legs map whole: between the two
+    /// nearest interval ends (of any leg).
+    pub stretch: [f64; 2],
+    /// Relative distance to the nearer end of the stretch: `min(scale / lo, hi / scale) - 1`
+    /// (0 when the most legs map whole at a single scale only).
+    pub margin: f64,
+}
+
+/// The legs (ids) whose intervals contain `s`.
+pub fn legs_whole_at(legs: &[LegFrontier], s: f64) -> Vec<String> {
+    legs.iter()
+        .filter(|l| l.intervals.iter().any(|[a, b]| *a <= s && s <= *b))
+        .map(|l| l.leg.clone())
+        .collect()
+}
+
+/// The dL at which the most legs map whole, with the widest margin to an interval end (module
+/// doc); `None` when no leg maps whole anywhere in the range.
+pub fn choose_scale(legs: &[LegFrontier]) -> Option<ScaleChoice> {
+    let mut ends: Vec<f64> = legs.iter().flat_map(|l| l.intervals.iter().flatten().copied()).collect();
+    ends.sort_by(f64::total_cmp);
+    ends.dedup();
+    // Candidates: every end (a leg whole at one scale only), and the log-midpoint of every
+    // stretch between consecutive ends; (count, log width, scale, stretch).
+    let mut best: Option<(usize, f64, f64, [f64; 2])> = None;
+    let mut consider = |s: f64, stretch: [f64; 2]| {
+        let n = legs_whole_at(legs, s).len();
+        let w = (stretch[1] / stretch[0]).ln();
+        if n > 0 && best.is_none_or(|(bn, bw, _, _)| n > bn || (n == bn && w > bw)) {
+            best = Some((n, w, s, stretch));
+        }
+    };
+    for &e in &ends {
+        consider(e, [e, e]);
+    }
+    for w in ends.windows(2) {
+        consider((w[0] * w[1]).sqrt(), [w[0], w[1]]);
+    }
+    let (_, w, scale, stretch) = best?;
+    let whole = legs_whole_at(legs, scale);
+    Some(ScaleChoice {
+        scale,
+        not_whole: legs.iter().map(|l| l.leg.clone()).filter(|l| !whole.contains(l)).collect(),
+        whole,
+        stretch,
+        margin: (0.5 * w).exp() - 1.0,
+    })
+}
+
 /// `frontier.json`.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Frontier {
     pub mission: String,
     pub settings: FrontierSettings,
+    /// The mockup scale for the mission ([`choose_scale`]).
+    pub recommended: Option<ScaleChoice>,
     pub legs: Vec<LegFrontier>,
     pub planner_calls: usize,
     pub seconds: f64,
@@ -252,6 +320,7 @@ pub fn frontier(
     Ok(Frontier {
         mission: mission.name.clone(),
         settings: set.clone(),
+        recommended: choose_scale(&out),
         legs: out,
         planner_calls: calls,
         seconds: t0.elapsed().as_secs_f64(),
@@ -295,16 +364,57 @@ pub fn csv(f: &Frontier) -> String {
     s
 }
 
+/// The mockup-scale section of `frontier.md`: the recommendation, then the legs whole at it,
+/// at 1/2000 and at 1/669.
+fn scale_section(f: &Frontier) -> String {
+    let n = f.legs.len();
+    let Some(c) = &f.recommended else {
+        return format!(
+            "**Mockup scale:** none: no leg maps whole anywhere in {}..{}.\n\n",
+            label(f.settings.from),
+            label(f.settings.to)
+        );
+    };
+    let mut s = format!(
+        "**Mockup scale: machine this mission's mockup at {}** (dL = {:.4e}). {} of {n} legs map whole there; {}. \
+         The same legs map whole on {}..{}, so the nearest interval end is {:.1} % away (ends found to {:.0} %).\n\n\
+         | dL | legs whole | legs not whole (in pieces or not at all) |\n|---|---|---|\n",
+        label(c.scale),
+        c.scale,
+        c.whole.len(),
+        if c.not_whole.is_empty() {
+            "every leg maps whole".to_string()
+        } else {
+            format!("the other {} map in pieces or not at all", c.not_whole.len())
+        },
+        label(c.stretch[0]),
+        label(c.stretch[1]),
+        100.0 * c.margin,
+        100.0 * f.settings.rel,
+    );
+    let list = |v: &[String]| if v.is_empty() { "-".to_string() } else { v.join(", ") };
+    let mut row = |name: String, s_at: f64| {
+        let whole = legs_whole_at(&f.legs, s_at);
+        let not: Vec<String> = f.legs.iter().map(|l| l.leg.clone()).filter(|l| !whole.contains(l)).collect();
+        s.push_str(&format!("| {name} | {} of {n} | {} |\n", whole.len(), list(&not)));
+    };
+    row(format!("{} (recommended)", label(c.scale)), c.scale);
+    for m in MARKS {
+        row(label(m), m);
+    }
+    s.push('\n');
+    s
+}
+
 /// `frontier.md`.
 pub fn markdown(f: &Frontier) -> String {
     let st = &f.settings;
-    let mut s = format!(
-        "# Scale and time frontier — {}\n\n\
-         dL scanned at {} log-spaced scales from {} to {} plus 1/2000 and 1/669, every change of verdict bisected to {:.0} %; \
+    let mut s = format!("# Scale and time frontier — {}\n\n{}", f.mission, scale_section(f));
+    s.push_str(&format!(
+        "dL scanned at {} log-spaced scales from {} to {} plus 1/2000 and 1/669, every change of verdict bisected to {:.0} %; \
          {} planner calls in {:.1} s. dT_min = rho dT0 (rho: worst joint speed over its limit at the planned solution), checked by the verdict at dT_min (1 ± {:.0} %).\n\n\
          | leg | samples | maps whole for dL in | 1/2000 | 1/669 | dT_min at 1/2000 | dT_min at 1/669 | binding speed row | verdict check |\n\
          |---|---|---|---|---|---|---|---|---|\n",
-        f.mission,
         st.steps,
         label(st.from),
         label(st.to),
@@ -312,7 +422,7 @@ pub fn markdown(f: &Frontier) -> String {
         f.planner_calls,
         f.seconds,
         100.0 * st.rel,
-    );
+    ));
     for l in &f.legs {
         let at = |m: f64| match l.scan.iter().find(|p| (p.scale / m - 1.0).abs() < 1e-12) {
             Some(p) if p.feasible => "whole".to_string(),
@@ -361,4 +471,61 @@ pub fn markdown(f: &Frontier) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leg(id: &str, intervals: &[[f64; 2]]) -> LegFrontier {
+        LegFrontier {
+            leg: id.into(),
+            samples: 10,
+            scan: vec![],
+            intervals: intervals.to_vec(),
+            bisections: 0,
+            time: vec![],
+        }
+    }
+
+    #[test]
+    fn the_scale_is_where_most_legs_map_whole_with_the_widest_margin() {
+        // Legs a and b overlap on [1/1500, 1/1000]; c maps alone on [1/800, 1/400]; a and c
+        // overlap nowhere. Two legs at most map whole together: on [1/1500, 1/1000] only.
+        let legs = [
+            leg("a", &[[1.0 / 3000.0, 1.0 / 1000.0]]),
+            leg("b", &[[1.0 / 1500.0, 1.0 / 900.0]]),
+            leg("c", &[[1.0 / 800.0, 1.0 / 400.0]]),
+        ];
+        let c = choose_scale(&legs).unwrap();
+        assert_eq!(c.whole, ["a", "b"]);
+        assert_eq!(c.not_whole, ["c"]);
+        assert_eq!(c.stretch, [1.0 / 1500.0, 1.0 / 1000.0]);
+        let mid = (1.0f64 / 1500.0 / 1000.0).sqrt();
+        assert!((c.scale / mid - 1.0).abs() < 1e-12, "{c:?}");
+        assert!((c.margin - (1.5f64.sqrt() - 1.0)).abs() < 1e-12, "{c:?}");
+        // The margin is the distance to the nearer end of the stretch, on both sides.
+        assert!((c.scale / c.stretch[0] - 1.0 - c.margin).abs() < 1e-12);
+        assert!((c.stretch[1] / c.scale - 1.0 - c.margin).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_single_scale_and_no_scale_are_said_as_such() {
+        // Two legs whole together only at 1/1000 (a's upper end is b's lower end).
+        let legs = [
+            leg("a", &[[1.0 / 2000.0, 1.0 / 1000.0]]),
+            leg("b", &[[1.0 / 1000.0, 1.0 / 500.0]]),
+        ];
+        let c = choose_scale(&legs).unwrap();
+        assert_eq!((c.scale, c.margin), (1.0 / 1000.0, 0.0));
+        assert_eq!(c.whole, ["a", "b"]);
+        assert!(choose_scale(&[leg("a", &[]), leg("b", &[])]).is_none());
+        // Ties in the count go to the widest stretch: a alone on a wide interval wins over b
+        // alone on a narrow one.
+        let legs = [
+            leg("a", &[[1.0 / 4000.0, 1.0 / 1000.0]]),
+            leg("b", &[[1.0 / 600.0, 1.0 / 500.0]]),
+        ];
+        assert_eq!(choose_scale(&legs).unwrap().whole, ["a"]);
+    }
 }

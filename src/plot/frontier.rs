@@ -1,6 +1,8 @@
 //! The length-scale frontier's figure (`frontier.png`): legs (rows) against dL on a log axis,
 //! the scanned verdicts as dots (green maps whole, red not), the intervals on which a leg maps
-//! whole as bars, and 1/2000 and 1/669 marked. The data are [`crate::frontier::frontier`]'s.
+//! whole as bars, 1/2000 and 1/669 marked, and the recommended mockup scale
+//! ([`crate::frontier::choose_scale`]) as a dashed blue line. The data are
+//! [`crate::frontier::frontier`]'s.
 
 use super::{render_png, PlotError, FONT};
 use crate::frontier::{Frontier, MARKS};
@@ -59,6 +61,21 @@ pub fn figure(path: &Path, f: &Frontier) -> Result<(), PlotError> {
                 let c = if p.feasible { green } else { red };
                 Circle::new((p.scale, y), 6, c.filled())
             }))?;
+        }
+        if let Some(c) = &f.recommended {
+            let blue = RGBColor(30, 90, 200);
+            let (top, bottom) = (n as f64 - 0.5, -0.5);
+            // Dashes along the line, 1/20 of the chart's height each.
+            let dash = (top - bottom) / 20.0;
+            chart.draw_series((0..10).map(|i| {
+                let y0 = bottom + 2.0 * i as f64 * dash;
+                PathElement::new(vec![(c.scale, y0), (c.scale, y0 + dash)], blue.stroke_width(3))
+            }))?;
+            chart.draw_series(std::iter::once(Text::new(
+                format!("1/{:.0} recommended ({} of {n} whole)", 1.0 / c.scale, c.whole.len()),
+                (c.scale * 1.02, -0.45),
+                (FONT, 16).into_font().color(&blue),
+            )))?;
         }
         for (m, name) in [(MARKS[0], "1/2000"), (MARKS[1], "1/669")] {
             chart.draw_series(std::iter::once(PathElement::new(
