@@ -173,7 +173,10 @@ pub fn legs_whole_at(legs: &[LegFrontier], s: f64) -> Vec<String> {
 /// The dL at which the most legs map whole, with the widest margin to an interval end (module
 /// doc); `None` when no leg maps whole anywhere in the range.
 pub fn choose_scale(legs: &[LegFrontier]) -> Option<ScaleChoice> {
-    let mut ends: Vec<f64> = legs.iter().flat_map(|l| l.intervals.iter().flatten().copied()).collect();
+    let mut ends: Vec<f64> = legs
+        .iter()
+        .flat_map(|l| l.intervals.iter().flatten().copied())
+        .collect();
     ends.sort_by(f64::total_cmp);
     ends.dedup();
     // Candidates: every end (a leg whole at one scale only), and the log-midpoint of every
@@ -196,7 +199,11 @@ pub fn choose_scale(legs: &[LegFrontier]) -> Option<ScaleChoice> {
     let whole = legs_whole_at(legs, scale);
     Some(ScaleChoice {
         scale,
-        not_whole: legs.iter().map(|l| l.leg.clone()).filter(|l| !whole.contains(l)).collect(),
+        not_whole: legs
+            .iter()
+            .map(|l| l.leg.clone())
+            .filter(|l| !whole.contains(l))
+            .collect(),
         whole,
         stretch,
         margin: (0.5 * w).exp() - 1.0,
@@ -376,16 +383,16 @@ fn scale_section(f: &Frontier) -> String {
         );
     };
     let mut s = format!(
-        "**Mockup scale: machine this mission's mockup at {}** (dL = {:.4e}). {} of {n} legs map whole there; {}. \
+        "**Mockup scale: machine this mission's mockup at {}** (dL = {:.4e}). {} of {n} legs map whole there{}. \
          The same legs map whole on {}..{}, so the nearest interval end is {:.1} % away (ends found to {:.0} %).\n\n\
          | dL | legs whole | legs not whole (in pieces or not at all) |\n|---|---|---|\n",
         label(c.scale),
         c.scale,
         c.whole.len(),
         if c.not_whole.is_empty() {
-            "every leg maps whole".to_string()
+            String::new()
         } else {
-            format!("the other {} map in pieces or not at all", c.not_whole.len())
+            format!("; the other {} map in pieces or not at all", c.not_whole.len())
         },
         label(c.stretch[0]),
         label(c.stretch[1]),
@@ -395,7 +402,12 @@ fn scale_section(f: &Frontier) -> String {
     let list = |v: &[String]| if v.is_empty() { "-".to_string() } else { v.join(", ") };
     let mut row = |name: String, s_at: f64| {
         let whole = legs_whole_at(&f.legs, s_at);
-        let not: Vec<String> = f.legs.iter().map(|l| l.leg.clone()).filter(|l| !whole.contains(l)).collect();
+        let not: Vec<String> = f
+            .legs
+            .iter()
+            .map(|l| l.leg.clone())
+            .filter(|l| !whole.contains(l))
+            .collect();
         s.push_str(&format!("| {name} | {} of {n} | {} |\n", whole.len(), list(&not)));
     };
     row(format!("{} (recommended)", label(c.scale)), c.scale);

@@ -20,11 +20,19 @@ pub fn figure(path: &Path, f: &Frontier) -> Result<(), PlotError> {
         let mut chart = ChartBuilder::on(&root)
             .caption(
                 format!(
-                    "Length-scale frontier per leg: {} (dots: scanned, green maps whole, red not; bars: intervals, ends to {:.0} %)",
+                    "Length-scale frontier per leg: {} (dots: scanned, green maps whole, red not; bars: intervals, ends to {:.0} %{})",
                     f.mission,
-                    100.0 * f.settings.rel
+                    100.0 * f.settings.rel,
+                    match &f.recommended {
+                        Some(c) => format!(
+                            "; blue dashes: mockup scale 1/{:.0}, {} of {n} whole",
+                            1.0 / c.scale,
+                            c.whole.len()
+                        ),
+                        None => String::new(),
+                    }
                 ),
-                (FONT, 20),
+                (FONT, 18),
             )
             .margin(20)
             .x_label_area_size(55)
@@ -71,11 +79,6 @@ pub fn figure(path: &Path, f: &Frontier) -> Result<(), PlotError> {
                 let y0 = bottom + 2.0 * i as f64 * dash;
                 PathElement::new(vec![(c.scale, y0), (c.scale, y0 + dash)], blue.stroke_width(3))
             }))?;
-            chart.draw_series(std::iter::once(Text::new(
-                format!("1/{:.0} recommended ({} of {n} whole)", 1.0 / c.scale, c.whole.len()),
-                (c.scale * 1.02, -0.45),
-                (FONT, 16).into_font().color(&blue),
-            )))?;
         }
         for (m, name) in [(MARKS[0], "1/2000"), (MARKS[1], "1/669")] {
             chart.draw_series(std::iter::once(PathElement::new(

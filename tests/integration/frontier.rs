@@ -191,11 +191,21 @@ fn frontier_ends_bracket_a_change_of_verdict() {
     // stated first in frontier.md.
     let c = f.recommended.as_ref().expect("a leg that maps somewhere gives a scale");
     assert_eq!(c.whole, [l.leg.clone()]);
-    assert!(c.stretch[0] <= c.scale && c.scale <= c.stretch[1] && c.margin >= 0.0, "{c:?}");
-    assert!(feasible(&mut engine, c.scale), "the leg maps whole at the recommended {}", c.scale);
+    assert!(
+        c.stretch[0] <= c.scale && c.scale <= c.stretch[1] && c.margin >= 0.0,
+        "{c:?}"
+    );
+    assert!(
+        feasible(&mut engine, c.scale),
+        "the leg maps whole at the recommended {}",
+        c.scale
+    );
     let md = raffaello::frontier::markdown(&f);
     let first = md.lines().nth(2).unwrap_or_default();
-    assert!(first.starts_with("**Mockup scale: machine this mission's mockup at 1/"), "{md}");
+    assert!(
+        first.starts_with("**Mockup scale: machine this mission's mockup at 1/"),
+        "{md}"
+    );
     assert!(md.contains("(recommended) | 1 of 1 |"), "{md}");
     assert!(!l.time.is_empty(), "the leg maps at a marked scale");
     for t in &l.time {
