@@ -23,7 +23,9 @@
 //! [`choose_scale`] takes the dL at which the most legs map whole (inside one of their
 //! intervals); the others map in pieces or not at all there. Among the stretches of dL between
 //! consecutive interval ends with that count, it takes the widest in log dL and its log-midpoint,
-//! so the margin to the nearest interval end, `sqrt(hi / lo) - 1`, is the largest. The ends are
+//! so the margin to the nearest interval end, `sqrt(hi / lo) - 1`, is the largest; then the
+//! nearest `1/N` with N whole (a scale a lab can name) where it stays in the stretch, with its
+//! margin `min(dL / lo, hi / dL) - 1`. The ends are
 //! the last feasible scales the bisection found (within `rel` of the true boundary), so the
 //! margin is a lower bound to that precision.
 
@@ -195,7 +197,14 @@ pub fn choose_scale(legs: &[LegFrontier]) -> Option<ScaleChoice> {
     for w in ends.windows(2) {
         consider((w[0] * w[1]).sqrt(), [w[0], w[1]]);
     }
-    let (_, w, scale, stretch) = best?;
+    let (_, _, mid, stretch) = best?;
+    // A scale a lab can name: 1/N with N whole, where it stays inside the stretch.
+    let round = 1.0 / (1.0 / mid).round();
+    let scale = if stretch[0] <= round && round <= stretch[1] {
+        round
+    } else {
+        mid
+    };
     let whole = legs_whole_at(legs, scale);
     Some(ScaleChoice {
         scale,
@@ -206,7 +215,7 @@ pub fn choose_scale(legs: &[LegFrontier]) -> Option<ScaleChoice> {
             .collect(),
         whole,
         stretch,
-        margin: (0.5 * w).exp() - 1.0,
+        margin: (scale / stretch[0]).min(stretch[1] / scale) - 1.0,
     })
 }
 
@@ -513,12 +522,11 @@ mod tests {
         assert_eq!(c.whole, ["a", "b"]);
         assert_eq!(c.not_whole, ["c"]);
         assert_eq!(c.stretch, [1.0 / 1500.0, 1.0 / 1000.0]);
-        let mid = (1.0f64 / 1500.0 / 1000.0).sqrt();
-        assert!((c.scale / mid - 1.0).abs() < 1e-12, "{c:?}");
-        assert!((c.margin - (1.5f64.sqrt() - 1.0)).abs() < 1e-12, "{c:?}");
-        // The margin is the distance to the nearer end of the stretch, on both sides.
-        assert!((c.scale / c.stretch[0] - 1.0 - c.margin).abs() < 1e-12);
-        assert!((c.stretch[1] / c.scale - 1.0 - c.margin).abs() < 1e-12);
+        // The log-midpoint 1/1224.7, named as 1/1225.
+        assert_eq!(c.scale, 1.0 / 1225.0);
+        assert!((c.margin - (1500.0 / 1225.0 - 1.0)).abs() < 1e-12, "{c:?}");
+        // The margin is the distance to the nearer end of the stretch.
+        assert!(c.scale / c.stretch[0] - 1.0 >= c.margin && c.stretch[1] / c.scale - 1.0 >= c.margin);
     }
 
     #[test]
