@@ -151,12 +151,22 @@ is screened on a 3x finer lattice around its least-violating poses).
   1/10000 to 1/200 plus 1/2000 and 1/669, each change of verdict bisected to 1 %. Demo (Itokawa):
   every leg maps whole on one interval; lower ends 1/5002 (1.1) to 1/3052 (4.2, 5.1), upper ends
   1/664 (1.1, 0.8 % beyond 1/669; it was 1/706 on the family's lattice alone) to 1/378 (4.2); 371
-  planner calls in **191.9 s** wall (target 5 minutes). dT_min at the planned solutions is 1.3e-5
+  planner calls in **228.0 s** wall (target 5 minutes; 191.9 s in an earlier, quieter run). dT_min at the planned solutions is 1.3e-5
   to 4.2e-5 facility s per mission s (dT0 = 0.01: the worst joint speed is 0.1–0.4 % of its
   limit), and the verdict confirms every one (speed rows hold at dT_min · 1.01 and fail at
   dT_min · 0.99). Demo with Bennu: every leg on one interval, lower ends 1/5053 (1.1) to 1/2799
-  (4.2, 5.1), upper ends 1/664 (1.1, 2.2) to 1/421 (4.2); 372 planner calls in **198.7 s**; dT_min
+  (4.2, 5.1), upper ends 1/664 (1.1, 2.2) to 1/421 (4.2); 372 planner calls in **233.5 s**; dT_min
   3.6e-5 to 4.7e-5 (set by \`robot2.joint6\`, which follows Bennu's spin), every one confirmed.
+- **Mockup scale** (issue 41's first part; \`frontier.md\` states it first, \`frontier.png\` marks it
+  with blue dashes, \`frontier.json\` \`recommended\`): the dL at which the most legs map whole, the
+  log-midpoint of the widest such stretch between interval ends, named as 1/N. Demo (Itokawa):
+  $(sed -n 3p results/frontier/itokawa/frontier.md | sed 's/\*\*//g; s/Mockup scale: //')
+  Demo with Bennu: $(sed -n 3p results/frontier/bennu/frontier.md | sed 's/\*\*//g; s/Mockup scale: //')
+  Checked by mapping there (\`plan --scale 1/1424\`, then \`map --plan\`): 14 of 14 pieces are
+  feasible on every sample for the Itokawa demo. On the close Bennu passes of
+  \`scripts/missions.py\` the frontier recommends 1/389, with 2 of 6 legs whole (3.1, 3.2; margin
+  1.7 %). Mapped there, those two map whole, and so do 1.1, 1.2 and 2.1, whose islands around
+  1/389 the 13-point scan missed. The recommendation counts only the intervals the scan found.
 - **Not done / limits.** The frontier is the planner's without curves (screening over x1, x3 and
   the lamp refinement; no SQP): at 1/650 the SQP on lines still maps the demo's leg 1.1 (\`plan
   --curves 3\`), at 1/630 neither lines nor curves do (least violation 0.162 m with lines, 0.083 m
