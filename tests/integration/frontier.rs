@@ -190,7 +190,7 @@ fn frontier_ends_bracket_a_change_of_verdict() {
     // The recommended mockup scale: inside the leg's interval, mapped whole by the planner, and
     // stated first in frontier.md.
     let c = f.recommended.as_ref().expect("a leg that maps somewhere gives a scale");
-    assert_eq!(c.whole, [l.leg.clone()]);
+    assert_eq!(c.whole, std::slice::from_ref(&l.leg));
     assert!(
         c.stretch[0] <= c.scale && c.scale <= c.stretch[1] && c.margin >= 0.0,
         "{c:?}"
