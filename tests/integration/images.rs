@@ -359,52 +359,24 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
     let s_f = p.facility.lamp_axis();
     let margin = p.facility.images.removal_margin_px;
     let (mut maes, mut shadowed) = (Vec::new(), 0);
+    let model = p.model();
     for k in [0, 120] {
-        let (camera, target) =
-            raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
-        let full = Scene::build(SceneKind::Full, &p.model(), &p.q[1][k], &target);
-        let (photo, full_masks) = render_scene(
-            &rays,
-            &opts,
-            &View {
-                camera_pose: &camera,
-                target_pose: &target,
-                sun_dir: &s_f,
-            },
-            &shape,
-            &leds,
-            &full,
-        );
-        let (alone, _) = render_scene(
-            &rays,
-            &opts,
-            &View {
-                camera_pose: &camera,
-                target_pose: &target,
-                sun_dir: &s_f,
-            },
-            &shape,
-            &leds,
-            &Scene::mockup_only(&p.facility),
-        );
+        let (camera, target) = model.payload_poses(&p.q[0][k], &p.q[1][k], p.facility.rail.position);
+        let view = View {
+            camera_pose: &camera,
+            target_pose: &target,
+            sun_dir: &s_f,
+        };
+        let full = Scene::build(SceneKind::Full, &model, &p.q[1][k], &target);
+        let (photo, full_masks) = render_scene(&rays, &opts, &view, &shape, &leds, &full);
+        let (alone, _) = render_scene(&rays, &opts, &view, &shape, &leds, &Scene::mockup_only(&p.facility));
         let no_dots = RenderOptions {
             draw_leds: false,
             ..opts.clone()
         };
         let dot_free = render_frame_shape(&rays.rays, &no_dots, &camera, &target, &shape, &s_f, &leds);
         // The masks `clean` renders (no shading) are the shaded frame's.
-        let (_, masks) = scene_masks(
-            &rays,
-            &opts,
-            &View {
-                camera_pose: &camera,
-                target_pose: &target,
-                sun_dir: &s_f,
-            },
-            &shape,
-            &leds,
-            &full,
-        );
+        let (_, masks) = scene_masks(&rays, &opts, &view, &shape, &leds, &full);
         assert_eq!((&masks.class, &masks.surface), (&full_masks.class, &full_masks.surface));
         let as_photo = raffaello::clean::Photo {
             width: photo.width,
