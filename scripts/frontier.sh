@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate results/frontier: each leg's length-scale and time-scale frontier (raffaello
-# frontier) for the demo mission (Itokawa) and the same demo with Bennu, and the setup plans at
-# 1/669 with their diagnoses of the unmappable legs. Wall times go to results/frontier/timing.txt
+# frontier) for the demo mission (Itokawa), the same demo with Bennu and the close Bennu passes of
+# scripts/missions.py, and the setup plans at 1/669 with their diagnoses of the unmappable legs. Wall times go to results/frontier/timing.txt
 # (`nproc` cores, the CPU backend: the f64 reference).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,5 +23,14 @@ for body in itokawa bennu; do
   mv "$R/$body.txt" "$R/$body/frontier.txt"
   echo "frontier $body: $(echo "$t1 - $t0" | bc) s wall on $(nproc) cores ($BIN)" >> "$R/timing.txt"
 done
+# A close mission of our own making (not tuned to the mapping): three fly-over passes of Bennu at
+# 420-800 m, both hemispheres (scripts/missions.py).
+python3 scripts/missions.py "$R/own" > /dev/null
+t0=$(date +%s.%N)
+run frontier "$R/own/close_bennu_pass.csv" --backend cpu --out "$R/close_bennu_pass" > "$R/close_bennu_pass.txt"
+t1=$(date +%s.%N)
+mv "$R/close_bennu_pass.txt" "$R/close_bennu_pass/frontier.txt"
+echo "frontier close_bennu_pass: $(echo "$t1 - $t0" | bc) s wall on $(nproc) cores ($BIN)" >> "$R/timing.txt"
+rm -rf "$R/own"
 rm -f "$R"/demo_*.csv   # inputs, rebuilt by `mission demo`
 cat "$R/timing.txt"

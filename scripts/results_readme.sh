@@ -162,11 +162,16 @@ is screened on a 3x finer lattice around its least-violating poses).
   log-midpoint of the widest such stretch between interval ends, named as 1/N. Demo (Itokawa):
   $(sed -n 3p results/frontier/itokawa/frontier.md | sed 's/\*\*//g; s/Mockup scale: //')
   Demo with Bennu: $(sed -n 3p results/frontier/bennu/frontier.md | sed 's/\*\*//g; s/Mockup scale: //')
-  Checked by mapping there (\`plan --scale 1/1424\`, then \`map --plan\`): 14 of 14 pieces are
-  feasible on every sample for the Itokawa demo. On the close Bennu passes of
-  \`scripts/missions.py\` the frontier recommends 1/389, with 2 of 6 legs whole (3.1, 3.2; margin
-  1.7 %). Mapped there, those two map whole, and so do 1.1, 1.2 and 2.1, whose islands around
-  1/389 the 13-point scan missed. The recommendation counts only the intervals the scan found.
+  Close Bennu passes (\`scripts/missions.py\`, a mission not tuned to the mapping):
+  $(sed -n 3p results/frontier/close_bennu_pass/frontier.md | sed 's/\*\*//g; s/Mockup scale: //')
+  Every leg is then checked once by the planner at the recommended scale, and the table's first
+  row is that verdict (\`frontier::check_choice\`; \`frontier.json\` \`recommended.checked\`,
+  \`missed_by_scan\`, \`refuted\`): on the close passes
+  $(grep -o 'It maps [^(]*' results/frontier/close_bennu_pass/frontier.md | head -1 | sed 's/It maps/it maps/')(islands
+  narrower than the 13-point scan step). Checked by mapping there as well (\`plan --scale 1/N\`,
+  then \`map --plan\`): 14 of 14 pieces feasible for the Itokawa demo at 1/1424; on the close
+  passes at 1/389, 3.1, 3.2, 1.1 and 1.2 map whole, and so does 2.1, which the planner alone does
+  not map whole there (\`map\` refines what the planner screens).
 - **Not done / limits.** The frontier is the planner's without curves (screening over x1, x3 and
   the lamp refinement; no SQP): at 1/650 the SQP on lines still maps the demo's leg 1.1 (\`plan
   --curves 3\`), at 1/630 neither lines nor curves do (least violation 0.162 m with lines, 0.083 m
@@ -175,6 +180,23 @@ is screened on a 3x finer lattice around its least-violating poses).
   frontier trusts the planner's verdict (its screening grid can miss a narrow feasible region) and
   assumes at most one change of verdict between scan points. The figure's log axis labels only
   the decades.
+
+## Arm presets against their published descriptions (issue 41)
+
+The kinematics take any arm of the GP12's structure (joint 1 about z, joints 2-3 about y, an
+X-Y-X spherical wrist, no lateral offset; the upper arm along link 2 z or x, the wrist offsets
+along joint 4's axis). \`src/arms.rs\` holds five built-in arms transcribed from their
+ROS-Industrial descriptions (\`raffaello kin arms\`), \`kin --arm KEY\` runs \`fk\`, \`ik\`, \`jac\`,
+\`fk-batch\` and \`ik-batch\` on any of them, and \`scripts/check_arm_presets.py\` holds each to
+its description expanded by PyPI \`xacro\` and loaded in pinocchio:
+
+$(sed 1,2d results/arms/arm_presets.md 2>/dev/null || echo "_not run yet: scripts/check_arm_presets.py_")
+
+The GP12's products do not change: \`scripts/reproduce.sh\` after the generalised kernel gives
+0 different files of 560 against the committed \`results/reference\` (335 identical, 225 differing
+only in timing fields; \`scripts/compare_reference.py\`). Only the kinematics take the presets
+today: the facility's robots stay two GP12s, whose link capsules the 161 rows use, and the WGSL
+kernel refuses an arm whose upper arm lies along link 2 x (the KUKAs) with an error naming it.
 
 ## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
 

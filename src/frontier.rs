@@ -27,7 +27,9 @@
 //! nearest `1/N` with N whole (a scale a lab can name) where it stays in the stretch, with its
 //! margin `min(dL / lo, hi / dL) - 1`. The ends are
 //! the last feasible scales the bisection found (within `rel` of the true boundary), so the
-//! margin is a lower bound to that precision.
+//! margin is a lower bound to that precision. The planner then checks every leg once at that
+//! scale ([`check_choice`]): the legs whole there are its verdicts, and a leg whose island (or
+//! hole) is narrower than the scan step is named as such.
 
 use crate::constraints::{Group, GROUP_RANGES};
 use crate::diagnose::{log_scales, scale_intervals};
@@ -162,6 +164,15 @@ pub struct ScaleChoice {
     /// Relative distance to the nearer end of the stretch: `min(scale / lo, hi / scale) - 1`
     /// (0 when the most legs map whole at a single scale only).
     pub margin: f64,
+    /// Whether `whole` and `not_whole` are the planner's verdicts at `scale`, one call per leg
+    /// ([`check_choice`]), rather than read off the intervals.
+    pub checked: bool,
+    /// Legs the planner maps whole at `scale` although none of their intervals holds it: an
+    /// island narrower than the scan step, found by the check.
+    pub missed_by_scan: Vec<String>,
+    /// Legs inside one of their intervals that the planner does not map whole at `scale`: a hole
+    /// narrower than the scan step, found by the check.
+    pub refuted: Vec<String>,
 }
 
 /// The legs (ids) whose intervals contain `s`.
@@ -216,7 +227,39 @@ pub fn choose_scale(legs: &[LegFrontier]) -> Option<ScaleChoice> {
         whole,
         stretch,
         margin: (scale / stretch[0]).min(stretch[1] / scale) - 1.0,
+        checked: false,
+        missed_by_scan: Vec::new(),
+        refuted: Vec::new(),
     })
+}
+
+/// The planner's verdict on every leg at the chosen scale (`maps_whole(leg)`, one call each, in
+/// mission order): `whole` and `not_whole` become the verdicts, and the legs where they differ
+/// from the intervals are named ([`ScaleChoice::missed_by_scan`], [`ScaleChoice::refuted`]).
+/// The scale itself stays the one [`choose_scale`] took from the intervals. Returns the calls.
+pub fn check_choice<E>(
+    c: &mut ScaleChoice,
+    legs: &[LegFrontier],
+    mut maps_whole: impl FnMut(&LegFrontier) -> Result<bool, E>,
+) -> Result<usize, E> {
+    let by_intervals = legs_whole_at(legs, c.scale);
+    let (mut whole, mut not_whole, mut missed, mut refuted) = (vec![], vec![], vec![], vec![]);
+    for l in legs {
+        let inside = by_intervals.contains(&l.leg);
+        if maps_whole(l)? {
+            if !inside {
+                missed.push(l.leg.clone());
+            }
+            whole.push(l.leg.clone());
+        } else {
+            if inside {
+                refuted.push(l.leg.clone());
+            }
+            not_whole.push(l.leg.clone());
+        }
+    }
+    (c.whole, c.not_whole, c.missed_by_scan, c.refuted, c.checked) = (whole, not_whole, missed, refuted, true);
+    Ok(legs.len())
 }
 
 /// `frontier.json`.
@@ -333,10 +376,23 @@ pub fn frontier(
         });
         progress(li + 1, legs.len(), &leg.id);
     }
+    let mut recommended = choose_scale(&out);
+    if let Some(c) = recommended.as_mut() {
+        // Checked by the planner on every leg at the pick (an island or a hole narrower than
+        // the scan step shows here).
+        let scale = c.scale;
+        calls += check_choice(c, &out, |l| {
+            let leg = legs
+                .iter()
+                .find(|g| g.id == l.leg)
+                .expect("a frontier leg is a mission leg");
+            Ok::<bool, PlanError>(plan_leg(engine, mission, leg, fac, scale, &set.plan)?.1.feasible)
+        })?;
+    }
     Ok(Frontier {
         mission: mission.name.clone(),
         settings: set.clone(),
-        recommended: choose_scale(&out),
+        recommended,
         legs: out,
         planner_calls: calls,
         seconds: t0.elapsed().as_secs_f64(),
@@ -391,9 +447,19 @@ fn scale_section(f: &Frontier) -> String {
             label(f.settings.to)
         );
     };
+    // The stretch is the intervals' (the legs they hold at the pick); the check may add legs.
+    let held = legs_whole_at(&f.legs, c.scale);
+    let same = if c.checked && (!c.missed_by_scan.is_empty() || !c.refuted.is_empty()) {
+        format!(
+            "The legs the scan's intervals hold there ({}) map whole on",
+            held.join(", ")
+        )
+    } else {
+        "The same legs map whole on".to_string()
+    };
     let mut s = format!(
         "**Mockup scale: machine this mission's mockup at {}** (dL = {:.4e}). {} of {n} legs map whole there{}. \
-         The same legs map whole on {}..{}, so the nearest interval end is {:.1} % away (ends found to {:.0} %).\n\n\
+         {same} {}..{}, so the nearest interval end is {:.1} % away (ends found to {:.0} %).\n\n\
          | dL | legs whole | legs not whole (in pieces or not at all) |\n|---|---|---|\n",
         label(c.scale),
         c.scale,
@@ -409,8 +475,7 @@ fn scale_section(f: &Frontier) -> String {
         100.0 * f.settings.rel,
     );
     let list = |v: &[String]| if v.is_empty() { "-".to_string() } else { v.join(", ") };
-    let mut row = |name: String, s_at: f64| {
-        let whole = legs_whole_at(&f.legs, s_at);
+    let mut row = |name: String, whole: &[String]| {
         let not: Vec<String> = f
             .legs
             .iter()
@@ -419,11 +484,43 @@ fn scale_section(f: &Frontier) -> String {
             .collect();
         s.push_str(&format!("| {name} | {} of {n} | {} |\n", whole.len(), list(&not)));
     };
-    row(format!("{} (recommended)", label(c.scale)), c.scale);
+    row(format!("{} (recommended)", label(c.scale)), &c.whole);
     for m in MARKS {
-        row(label(m), m);
+        row(label(m), &legs_whole_at(&f.legs, m));
     }
     s.push('\n');
+    s.push_str(&check_line(c));
+    s
+}
+
+/// What the planner's check at the recommended scale found ([`check_choice`]).
+fn check_line(c: &ScaleChoice) -> String {
+    if !c.checked {
+        return "The legs whole at the recommended scale are read off the intervals (not checked by the planner).\n\n"
+            .into();
+    }
+    let mut s = format!(
+        "Checked by the planner at {}, one call per leg: the table's first row is its verdict.",
+        label(c.scale)
+    );
+    if c.missed_by_scan.is_empty() && c.refuted.is_empty() {
+        s.push_str(" It agrees with the intervals.");
+    }
+    if !c.missed_by_scan.is_empty() {
+        s.push_str(&format!(
+            " It maps {} whole there although the scan found no interval holding {} (an island narrower than the scan step).",
+            c.missed_by_scan.join(", "),
+            if c.missed_by_scan.len() == 1 { "it" } else { "them" }
+        ));
+    }
+    if !c.refuted.is_empty() {
+        s.push_str(&format!(
+            " It does not map {} whole there although an interval holds {} (a hole narrower than the scan step).",
+            c.refuted.join(", "),
+            if c.refuted.len() == 1 { "it" } else { "them" }
+        ));
+    }
+    s.push_str("\n\n");
     s
 }
 
@@ -547,5 +644,33 @@ mod tests {
             leg("b", &[[1.0 / 600.0, 1.0 / 500.0]]),
         ];
         assert_eq!(choose_scale(&legs).unwrap().whole, ["a"]);
+    }
+
+    #[test]
+    fn the_check_replaces_the_intervals_verdicts_and_names_the_differences() {
+        let legs = [
+            leg("a", &[[1.0 / 1500.0, 1.0 / 1000.0]]),
+            leg("b", &[[1.0 / 1500.0, 1.0 / 1000.0]]),
+            leg("c", &[]),
+            leg("d", &[]),
+        ];
+        let mut c = choose_scale(&legs).unwrap();
+        assert_eq!((c.whole.len(), c.checked), (2, false));
+        // The planner: b has a hole at the pick, c an island the scan missed, d maps nowhere.
+        let calls = check_choice(&mut c, &legs, |l| Ok::<_, ()>(l.leg == "a" || l.leg == "c")).unwrap();
+        assert_eq!(calls, 4);
+        assert!(c.checked);
+        assert_eq!(c.whole, ["a", "c"]);
+        assert_eq!(c.not_whole, ["b", "d"]);
+        assert_eq!(c.missed_by_scan, ["c"]);
+        assert_eq!(c.refuted, ["b"]);
+        let line = check_line(&c);
+        assert!(
+            line.contains("maps c whole") && line.contains("does not map b whole"),
+            "{line}"
+        );
+        // A planner error stops the check.
+        let mut c2 = choose_scale(&legs).unwrap();
+        assert_eq!(check_choice(&mut c2, &legs, |_| Err::<bool, _>("no")), Err("no"));
     }
 }

@@ -1,14 +1,17 @@
-//! Yaskawa GP12 kinematics: forward kinematics (FK), closed-form inverse kinematics (IK), the
-//! geometric Jacobian, inverse velocity kinematics (IVK) and manipulability indicators.
+//! Arm kinematics (the Yaskawa GP12 of the testbed, and any preset of [`crate::arms`]): forward
+//! kinematics (FK), closed-form inverse kinematics (IK), the geometric Jacobian, inverse velocity
+//! kinematics (IVK) and manipulability indicators.
 //!
-//! The arm is described once, as data ([`GP12`]): the URDF joint chain of ROS-Industrial's
+//! An arm is described once, as data ([`GP12`]): the URDF joint chain of ROS-Industrial's
 //! `motoman_gp12_support` (joint origins in the parent link, joint axes in the child link, limits
 //! and speeds). FK is the URDF product `T = Π_i Trans(o_i) Rot(a_i, q_i) · T_tool`, in metres and
 //! radians, expressed in `base_link`; the flange is `tool0`. IK reads its link lengths from the same
 //! table and relies on the PUMA structure checked by [`ArmSpec::check_puma_structure`]: joint 1
 //! about z, joints 2–3 parallel (about ±y), a spherical wrist (joints 4–6 intersect at the wrist
-//! centre). Position IK solves joints 1–3 for the wrist centre (law of cosines), orientation IK
-//! solves the X–Y–X Euler angles of the wrist.
+//! centre, joint 5's origin, which may lie along joint 4's axis), no lateral offset; the upper arm
+//! may lie along link 2's z (GP12, ABB, FANUC) or x (KUKA). Position IK solves joints 1–3 for the
+//! wrist centre (law of cosines, with the upper arm's tilt in its phase), orientation IK solves the
+//! X–Y–X Euler angles of the wrist.
 //!
 //! Branches: shoulder `righty` (joint 1 faces the wrist centre) / `lefty` (joint 1 + pi), elbow
 //! `up` / `down`, wrist `noflip` / `flip` (`(q4, q5, q6) -> (q4 + pi, -q5, q6 + pi)`), and every
@@ -138,7 +141,14 @@ pub struct IkSolution {
     /// 2 pi multiples added to joints 4 and 6 relative to their principal values.
     pub k4: i32,
     pub k6: i32,
+    /// 2 pi multiples added to joints 1-3 (all 0 on the GP12, whose ranges are within a turn).
+    #[serde(skip_serializing_if = "is_principal")]
+    pub k123: [i32; 3],
     pub joints: Joints,
+}
+
+fn is_principal(k: &[i32; 3]) -> bool {
+    *k == [0; 3]
 }
 
 impl IkSolution {
@@ -156,6 +166,11 @@ impl IkSolution {
             },
             if self.flip { "flip" } else { "noflip" }
         );
+        for (i, k) in self.k123.iter().enumerate() {
+            if *k != 0 {
+                s.push_str(&format!("-q{}{:+}", i + 1, k));
+            }
+        }
         if self.k4 != 0 {
             s.push_str(&format!("-q4{:+}", self.k4));
         }
@@ -317,33 +332,61 @@ impl Arm {
                     continue;
                 }
                 let q123 = [p.q1, p.q2, p.q3];
-                if (0..3).any(|i| q123[i] < lim[i].0 || q123[i] > lim[i].1) {
+                // Joints 1-3 at their principal values, and at 2 pi multiples where a range
+                // is wider than a turn's half on that side (KUKA's joint 2, -190..45 deg; none
+                // on the GP12).
+                let turns: [Vec<i32>; 3] = std::array::from_fn(|i| {
+                    (-1..=1)
+                        .filter(|&k| {
+                            let v = q123[i] + 2.0 * PI * k as f64;
+                            v >= lim[i].0 && v <= lim[i].1
+                        })
+                        .collect()
+                });
+                if turns.iter().any(Vec::is_empty) {
                     continue;
                 }
                 let branches = self.wrist_branches(flange, (p.q1, p.q2, p.q3), 0.0);
                 let singular = w_is_singular(&branches);
-                for (bi, w) in branches.iter().enumerate() {
-                    if (bi == 1 && singular) || w[1] < lim[4].0 || w[1] > lim[4].1 {
-                        continue;
+                let mut k123s = Vec::new();
+                for &a in &turns[0] {
+                    for &b in &turns[1] {
+                        for &c in &turns[2] {
+                            k123s.push([a, b, c]);
+                        }
                     }
-                    for k4 in -2..=2 {
-                        let q4 = w[0] + 2.0 * PI * k4 as f64;
-                        if q4 < lim[3].0 || q4 > lim[3].1 {
+                }
+                for k123 in k123s {
+                    let q = |i: usize| q123[i] + 2.0 * PI * k123[i] as f64;
+                    let (q1, q2, q3) = if k123 == [0; 3] {
+                        (p.q1, p.q2, p.q3)
+                    } else {
+                        (q(0), q(1), q(2))
+                    };
+                    for (bi, w) in branches.iter().enumerate() {
+                        if (bi == 1 && singular) || w[1] < lim[4].0 || w[1] > lim[4].1 {
                             continue;
                         }
-                        for k6 in -3..=3 {
-                            let q6 = w[2] + 2.0 * PI * k6 as f64;
-                            if q6 < lim[5].0 || q6 > lim[5].1 {
+                        for k4 in -2..=2 {
+                            let q4 = w[0] + 2.0 * PI * k4 as f64;
+                            if q4 < lim[3].0 || q4 > lim[3].1 {
                                 continue;
                             }
-                            out.push(IkSolution {
-                                shoulder,
-                                elbow,
-                                flip: bi == 1,
-                                k4,
-                                k6,
-                                joints: [p.q1, p.q2, p.q3, q4, w[1], q6],
-                            });
+                            for k6 in -3..=3 {
+                                let q6 = w[2] + 2.0 * PI * k6 as f64;
+                                if q6 < lim[5].0 || q6 > lim[5].1 {
+                                    continue;
+                                }
+                                out.push(IkSolution {
+                                    shoulder,
+                                    elbow,
+                                    flip: bi == 1,
+                                    k4,
+                                    k6,
+                                    k123,
+                                    joints: [q1, q2, q3, q4, w[1], q6],
+                                });
+                            }
                         }
                     }
                 }

@@ -8,6 +8,7 @@
 //! (`v_A = C_AB v_B`); quaternions are Hamilton, scalar-first `(w, x, y, z)`.
 
 pub mod app;
+pub mod arms;
 pub mod camera;
 pub mod clean;
 pub mod constraints;

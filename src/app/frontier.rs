@@ -40,15 +40,23 @@ pub fn frontier_cmd(
 }
 
 /// The closing verdict line of `frontier`: FEASIBLE when every leg maps whole on some dL of the
-/// scanned range, else INFEASIBLE naming the legs that map whole at no scanned dL; both give
+/// scanned range (or at the recommended scale, checked by the planner), else INFEASIBLE naming
+/// the legs that map whole at no scanned dL and not at the recommended one; both give
 /// how many legs map whole at 1/2000 and at 1/669, and the largest dT_min there [facility s per
 /// mission s].
 pub fn frontier_verdict(f: &crate::frontier::Frontier) -> String {
     let n = f.legs.len();
+    // A leg the planner maps whole at the recommended scale maps whole somewhere, even where
+    // its island was narrower than the scan step.
+    let at_pick = |id: &str| {
+        f.recommended
+            .as_ref()
+            .is_some_and(|c| c.checked && c.whole.iter().any(|w| w == id))
+    };
     let none: Vec<&str> = f
         .legs
         .iter()
-        .filter(|l| l.intervals.is_empty())
+        .filter(|l| l.intervals.is_empty() && !at_pick(&l.leg))
         .map(|l| l.leg.as_str())
         .collect();
     let at = |m: f64| {

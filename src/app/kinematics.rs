@@ -1,17 +1,18 @@
-//! `kin fk | ik | jac` (GP12 kinematics as JSON: radians, metres, `base_link` to `tool0`) and
+//! `kin fk | ik | jac` (an arm's kinematics as JSON: radians, metres, `base_link` to `tool0`;
+//! the GP12 unless `--arm` names another preset of [`crate::arms`]), `kin arms` (the presets),
+//! `kin fk-batch | ik-batch` (the same on CSV files, for the outside checks) and
 //! `validate-kinematics` (FK(IK) on random poses, the IVK integration check against IK, and the
 //! singularity-proximity figure `1/mu1` over (q3, q5)).
 
 use super::AppError;
 use crate::io::write_json;
-use crate::kinematics::GP12;
+use crate::kinematics::{Arm, GP12};
 use crate::plot::{render_lines, LinePanel, Series};
 use crate::rotation::{matrix_to_quat, quat_wxyz};
 use std::path::Path;
 
 /// `kin fk`: flange pose in `base_link` as JSON.
-pub fn kin_fk(q: [f64; 6]) -> serde_json::Value {
-    let arm = crate::kinematics::Arm::gp12();
+pub fn kin_fk(arm: &Arm, q: [f64; 6]) -> serde_json::Value {
     let f = arm.fk(&q);
     let r: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| f.r[(i, j)]).collect()).collect();
     serde_json::json!({
@@ -43,9 +44,8 @@ pub fn pose_from_args(v: [f64; 7]) -> Result<crate::rotation::Pose, AppError> {
 }
 
 /// `kin ik`: every IK solution as JSON.
-pub fn kin_ik(v: [f64; 7]) -> Result<serde_json::Value, AppError> {
+pub fn kin_ik(arm: &Arm, v: [f64; 7]) -> Result<serde_json::Value, AppError> {
     let pose = pose_from_args(v)?;
-    let arm = crate::kinematics::Arm::gp12();
     let sols: Vec<serde_json::Value> = arm
         .ik_all(&pose)
         .iter()
@@ -55,8 +55,7 @@ pub fn kin_ik(v: [f64; 7]) -> Result<serde_json::Value, AppError> {
 }
 
 /// `kin jac`: Jacobian, indicators and singularity proximity as JSON.
-pub fn kin_jac(q: [f64; 6]) -> serde_json::Value {
-    let arm = crate::kinematics::Arm::gp12();
+pub fn kin_jac(arm: &Arm, q: [f64; 6]) -> serde_json::Value {
     let j = arm.jacobian(&q);
     let m = crate::kinematics::manipulability(&j);
     let rows: Vec<Vec<f64>> = (0..6).map(|i| (0..6).map(|c| j[(i, c)]).collect()).collect();
@@ -68,6 +67,122 @@ pub fn kin_jac(q: [f64; 6]) -> serde_json::Value {
         "singularity_proximity": {"linear": pv, "angular": pw,
             "meaning": "1/mu1: 1 = isotropic, 0 = singular"},
     })
+}
+
+/// `kin arms`: every preset with its joint data and the description it comes from.
+pub fn kin_arms() -> serde_json::Value {
+    let arms: Vec<serde_json::Value> = crate::arms::PRESETS
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "key": p.key,
+                "vendor": p.vendor,
+                "name": p.spec.name,
+                "joints": p.spec.joints,
+                "tool_origin": p.spec.tool_origin,
+                "tool_rpy": p.spec.tool_rpy,
+                "description": p.description,
+                "source": format!("{}@{} {}/urdf/{}", p.description.repository, &p.description.commit[..12],
+                    p.description.package, p.description.xacro),
+                "deviation": p.deviation,
+            })
+        })
+        .collect();
+    serde_json::json!({ "arms": arms })
+}
+
+/// The rows of a CSV of `N` finite numbers per row under a header (errors name the file, the line
+/// and the field).
+fn read_rows<const N: usize>(path: &Path, fields: [&str; N]) -> Result<Vec<[f64; N]>, AppError> {
+    let bad = |line: usize, field: &str, reason: String| AppError::KinCsv {
+        file: path.to_path_buf(),
+        line,
+        field: field.to_string(),
+        reason,
+    };
+    let mut rd = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_path(path)
+        .map_err(|e| bad(0, "-", e.to_string()))?;
+    let header = rd.headers().map_err(|e| bad(1, "-", e.to_string()))?.clone();
+    let names: Vec<&str> = header.iter().map(str::trim).collect();
+    if names != fields {
+        return Err(bad(
+            1,
+            "header",
+            format!("expected `{}`, found `{}`", fields.join(","), names.join(",")),
+        ));
+    }
+    let mut out = Vec::new();
+    for (i, rec) in rd.records().enumerate() {
+        let line = i + 2;
+        let rec = rec.map_err(|e| bad(line, "-", e.to_string()))?;
+        if rec.len() != N {
+            return Err(bad(line, "-", format!("{} fields, expected {N}", rec.len())));
+        }
+        let mut row = [0.0; N];
+        for (k, v) in rec.iter().enumerate() {
+            row[k] = v
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(line, fields[k], format!("`{v}` is not a finite number")))?;
+        }
+        out.push(row);
+    }
+    Ok(out)
+}
+
+/// `kin fk-batch`: the flange pose of every joint vector of a CSV (`q1..q6` [rad]) as CSV:
+/// position [m] and the rotation matrix row by row, 17 significant digits.
+pub fn kin_fk_batch(arm: &Arm, path: &Path) -> Result<String, AppError> {
+    let rows = read_rows(path, ["q1", "q2", "q3", "q4", "q5", "q6"])?;
+    let mut s = String::from("x,y,z,r00,r01,r02,r10,r11,r12,r20,r21,r22\n");
+    for q in rows {
+        let f = arm.fk(&q);
+        let mut v = vec![f.p.x, f.p.y, f.p.z];
+        v.extend(
+            (0..3)
+                .flat_map(|i| (0..3).map(move |j| (i, j)))
+                .map(|(i, j)| f.r[(i, j)]),
+        );
+        s.push_str(&v.iter().map(|x| format!("{x:.17e}")).collect::<Vec<_>>().join(","));
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+/// `kin ik-batch`: every IK branch inside the limits of every pose of a CSV (position [m], rotation
+/// matrix row by row, orthonormal within 1e-9) as CSV rows `pose,branch,q1..q6` (`pose` the
+/// 0-based row; a pose out of reach has no row).
+pub fn kin_ik_batch(arm: &Arm, path: &Path) -> Result<String, AppError> {
+    let fields = [
+        "x", "y", "z", "r00", "r01", "r02", "r10", "r11", "r12", "r20", "r21", "r22",
+    ];
+    let rows = read_rows(path, fields)?;
+    let mut s = String::from("pose,branch,q1,q2,q3,q4,q5,q6\n");
+    for (i, v) in rows.iter().enumerate() {
+        let r = nalgebra::Matrix3::new(v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11]);
+        let off = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
+        if off > 1e-9 || r.determinant() <= 0.0 {
+            return Err(AppError::KinCsv {
+                file: path.to_path_buf(),
+                line: i + 2,
+                field: "r00..r22".into(),
+                reason: format!("not a rotation (|R^T R - I| = {off:.1e}, det {:.3})", r.determinant()),
+            });
+        }
+        let pose = crate::rotation::Pose::new(r, nalgebra::Vector3::new(v[0], v[1], v[2]));
+        for sol in arm.ik_all(&pose) {
+            s.push_str(&format!("{i},{}", sol.branch()));
+            for q in sol.joints {
+                s.push_str(&format!(",{q:.17e}"));
+            }
+            s.push('\n');
+        }
+    }
+    Ok(s)
 }
 
 /// `validate-kinematics`: FK(IK) on random poses and the IVK integration check, with a plot.

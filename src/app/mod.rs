@@ -40,7 +40,9 @@ pub use export::{
     JobPolicy, RecordedRun, RobotExportSummary, RobotRequest, RosFlavour,
 };
 pub use frontier::frontier_cmd;
-pub use kinematics::{kin_fk, kin_ik, kin_jac, pose_from_args, singularity_map, validate_kinematics};
+pub use kinematics::{
+    kin_arms, kin_fk, kin_fk_batch, kin_ik, kin_ik_batch, kin_jac, pose_from_args, singularity_map, validate_kinematics,
+};
 pub use load::{load, Inputs, Loaded};
 pub use map::{
     map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, write_leg_products, MapAtRequest,
@@ -67,6 +69,15 @@ use std::path::{Path, PathBuf};
 pub enum AppError {
     #[error(transparent)]
     Mission(#[from] MissionError),
+    #[error(transparent)]
+    Arms(#[from] crate::arms::ArmsError),
+    #[error("{}: line {line}, field `{field}`: {reason}", file.display())]
+    KinCsv {
+        file: PathBuf,
+        line: usize,
+        field: String,
+        reason: String,
+    },
     #[error(transparent)]
     Facility(#[from] FacilityError),
     #[error(transparent)]

@@ -48,6 +48,9 @@ enum Cmd {
     },
     /// GP12 kinematics (JSON on stdout; radians and metres).
     Kin {
+        /// The arm: a built-in preset (`kin arms` lists them).
+        #[arg(long, global = true, default_value = "gp12", value_parser = arm_preset)]
+        arm: String,
         #[command(subcommand)]
         cmd: KinCmd,
     },
@@ -497,6 +500,21 @@ enum KinCmd {
         #[arg(num_args = 6, allow_negative_numbers = true, required = true)]
         q: Vec<f64>,
     },
+    /// The built-in arms: joint data, tool0 and the published description each comes from.
+    Arms,
+    /// FK of every row of a CSV `q1,...,q6` [rad]: CSV of x, y, z [m] and r00..r22 on stdout.
+    FkBatch {
+        /// CSV with the header `q1,q2,q3,q4,q5,q6`, one joint vector [rad] per row.
+        #[arg(value_parser = existing_file)]
+        joints: PathBuf,
+    },
+    /// Every IK branch of every row of a CSV `x,y,z,r00,...,r22`: CSV `pose,branch,q1..q6` on stdout.
+    IkBatch {
+        /// CSV with the header `x,y,z,r00,...,r22`: the flange position [m] and rotation matrix
+        /// (row by row) in base_link per row.
+        #[arg(value_parser = existing_file)]
+        poses: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -586,11 +604,17 @@ const MAX_POSES: usize = 10_000_000;
 pub fn parse(cli: Cli) -> Result<Args> {
     let command = match cli.cmd {
         Cmd::Demo { out, backend } => Command::Demo { out, backend },
-        Cmd::Kin { cmd } => Command::Kin(match cmd {
-            KinCmd::Fk { q } => Kin::Fk(finite::<6>(&q, "joints")?),
-            KinCmd::Ik { pose } => Kin::Ik(finite::<7>(&pose, "pose")?),
-            KinCmd::Jac { q } => Kin::Jac(finite::<6>(&q, "joints")?),
-        }),
+        Cmd::Kin { arm, cmd } => Command::Kin {
+            arm: raffaello::arms::preset(&arm)?,
+            what: match cmd {
+                KinCmd::Fk { q } => Kin::Fk(finite::<6>(&q, "joints")?),
+                KinCmd::Ik { pose } => Kin::Ik(finite::<7>(&pose, "pose")?),
+                KinCmd::Jac { q } => Kin::Jac(finite::<6>(&q, "joints")?),
+                KinCmd::Arms => Kin::Arms,
+                KinCmd::FkBatch { joints } => Kin::FkBatch(joints),
+                KinCmd::IkBatch { poses } => Kin::IkBatch(poses),
+            },
+        },
         Cmd::Mission {
             cmd: MissionCmd::Demo { out, body },
         } => Command::MissionDemo { out, body },

@@ -57,11 +57,15 @@ pub fn run(args: Args) -> Result<()> {
     let json = args.json;
     match args.command {
         Command::Demo { out, backend } => demo(&out, backend, force),
-        Command::Kin(k) => {
-            match k {
-                Kin::Fk(q) => print_json(&app::kin_fk(q))?,
-                Kin::Ik(pose) => print_json(&app::kin_ik(pose)?)?,
-                Kin::Jac(q) => print_json(&app::kin_jac(q))?,
+        Command::Kin { arm, what } => {
+            let a = arm.arm().with_context(|| format!("arm {}", arm.key))?;
+            match what {
+                Kin::Fk(q) => print_json(&app::kin_fk(&a, q))?,
+                Kin::Ik(pose) => print_json(&app::kin_ik(&a, pose)?)?,
+                Kin::Jac(q) => print_json(&app::kin_jac(&a, q))?,
+                Kin::Arms => print_json(&app::kin_arms())?,
+                Kin::FkBatch(p) => out!("{}", app::kin_fk_batch(&a, &p)?)?,
+                Kin::IkBatch(p) => out!("{}", app::kin_ik_batch(&a, &p)?)?,
             }
             Ok(())
         }

@@ -24,7 +24,11 @@ pub enum Command {
         backend: Backend,
     },
     /// `kin fk | ik | jac`.
-    Kin(Kin),
+    /// `kin`, on a built-in arm.
+    Kin {
+        arm: &'static raffaello::arms::Preset,
+        what: Kin,
+    },
     MissionDemo {
         out: PathBuf,
         body: Body,
@@ -106,6 +110,9 @@ pub enum Kin {
     Fk([f64; 6]),
     Ik([f64; 7]),
     Jac([f64; 6]),
+    Arms,
+    FkBatch(PathBuf),
+    IkBatch(PathBuf),
 }
 
 /// `map-at`: one leg at a given x.
@@ -244,7 +251,7 @@ impl Command {
             Command::Table(_) => Some("`table` prints a Markdown table"),
             Command::Snapshot { .. } => Some("`snapshot` draws a PNG and lists five rows"),
             Command::Urdf { .. } | Command::UrdfLeg { .. } => Some("`urdf` writes URDF files"),
-            Command::Kin(_)
+            Command::Kin { .. }
             | Command::ConstraintsList
             | Command::Legs { .. }
             | Command::MapAt(_)

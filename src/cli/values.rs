@@ -241,3 +241,10 @@ pub(super) fn existing_dir(s: &str) -> Result<PathBuf, String> {
         Err(e) => Err(format!("{s}: {e}")),
     }
 }
+
+/// `--arm`: a built-in arm's key ([`raffaello::arms::PRESETS`]).
+pub(super) fn arm_preset(s: &str) -> Result<String, String> {
+    raffaello::arms::preset(s)
+        .map(|p| p.key.to_string())
+        .map_err(|e| e.to_string())
+}

@@ -77,16 +77,21 @@ pub struct NotPuma(pub &'static str);
 /// Link lengths of the PUMA structure, read from the arm data.
 #[derive(Debug, Clone, Copy)]
 pub struct PumaGeometry {
-    /// Height of joint 2 above `base_link` [m].
+    /// Height of joint 2 above `base_link` (joint 1's and joint 2's origin z) [m].
     pub d1: f64,
     /// Forward offset of joint 2 from the joint 1 axis [m].
     pub a1: f64,
-    /// Upper arm (joint 2 → joint 3) [m].
+    /// Length of the upper arm (joint 2 → joint 3), `hypot(a2x, a2z)` [m].
     pub a2: f64,
-    /// Forearm offsets from joint 3 to the wrist centre, along x and z of link 3 [m].
+    /// The upper arm along x and z of link 2 [m]: `(0, a2)` on the GP12 (upright at zero), `(a2,
+    /// 0)` on arms whose URDF lays it forward (KUKA).
+    pub a2x: f64,
+    pub a2z: f64,
+    /// Forearm offsets from joint 3 to the wrist centre, along x and z of link 3 (joint 4's origin
+    /// plus joint 5's, which lies on joint 4's axis) [m].
     pub fx: f64,
     pub fz: f64,
-    /// Wrist centre → flange distance along link 6 x [m].
+    /// Wrist centre → flange distance along link 6 x (joint 6's origin plus `tool0`'s) [m].
     pub d6: f64,
 }
 
@@ -136,25 +141,32 @@ impl ArmSpec {
         if !(3..6).all(puma) {
             return Err(NotPuma("the wrist must be X-Y-X"));
         }
-        if j[4].origin != [0.0; 3] || j[5].origin != [0.0; 3] {
+        // Joints 5 and 6 on joint 4's axis (link 4 and 5 x): the three wrist axes meet at
+        // joint 5's origin.
+        let on_x = |o: [f64; 3]| o[1] == 0.0 && o[2] == 0.0;
+        if !on_x(j[4].origin) || !on_x(j[5].origin) {
             return Err(NotPuma("joints 4-6 must intersect (spherical wrist)"));
         }
         if j[0].origin[0] != 0.0 || j[0].origin[1] != 0.0 || j[1].origin[1] != 0.0 {
             return Err(NotPuma("no lateral offsets allowed in joints 1-2"));
         }
-        if j[1].origin[2] != 0.0 || j[2].origin[0] != 0.0 || j[2].origin[1] != 0.0 {
-            return Err(NotPuma("joint 3 must sit on link 2 z"));
+        if j[2].origin[1] != 0.0 {
+            return Err(NotPuma("joint 3 must lie in link 2's x-z plane"));
         }
         if j[3].origin[1] != 0.0 || self.tool_origin[1] != 0.0 || self.tool_origin[2] != 0.0 {
             return Err(NotPuma("no lateral offsets allowed in the forearm or tool"));
         }
+        // Sums written so that an arm without the offset (the GP12) adds an exact zero.
+        let (a2x, a2z) = (j[2].origin[0], j[2].origin[2]);
         Ok(PumaGeometry {
-            d1: j[0].origin[2],
+            d1: j[0].origin[2] + j[1].origin[2],
             a1: j[1].origin[0],
-            a2: j[2].origin[2],
-            fx: j[3].origin[0],
+            a2: a2x.hypot(a2z),
+            a2x,
+            a2z,
+            fx: j[3].origin[0] + j[4].origin[0],
             fz: j[3].origin[2],
-            d6: self.tool_origin[0],
+            d6: j[5].origin[0] + self.tool_origin[0],
         })
     }
 }
@@ -208,7 +220,9 @@ impl Arm {
             x6_in_flange: tool.r.transpose() * Vector3::x(),
             sign,
             l: geo.fx.hypot(geo.fz),
-            alpha: geo.fz.atan2(geo.fx),
+            // The law of cosines' phase: the forearm's angle plus the upper arm's tilt from link
+            // 2 z (an exact 0 on the GP12).
+            alpha: geo.fz.atan2(geo.fx) + geo.a2x.atan2(geo.a2z),
             geo,
         })
     }
@@ -229,7 +243,9 @@ impl Arm {
         self.l
     }
 
-    /// Angle `alpha = atan2(fz, fx)` of the forearm offset in link 3 [rad].
+    /// Phase `alpha = atan2(fz, fx) + atan2(a2x, a2z)` [rad] of the law of cosines
+    /// `reach^2 = a2^2 + L^2 + 2 a2 L sin(q3' + alpha)`: the forearm offset's angle in link 3 plus
+    /// the upper arm's tilt from link 2 z (0 on the GP12).
     pub fn forearm_angle(&self) -> f64 {
         self.alpha
     }
@@ -460,8 +476,11 @@ pub fn position_ik<T: Real>(arm: &Arm, wc: Vec3<T>, shoulder: Shoulder, elbow: E
         Elbow::Down => (T::splat(PI) - s - arm.alpha).wrap_pi(),
     };
     let (s3, c3) = q3.sin_cos();
-    let ux = c3 * g.fx - s3 * g.fz;
-    let uz = s3 * g.fx + g.a2 + c3 * g.fz;
+    let mut ux = c3 * g.fx - s3 * g.fz;
+    if g.a2x != 0.0 {
+        ux += T::splat(g.a2x);
+    }
+    let uz = s3 * g.fx + g.a2z + c3 * g.fz;
     let q2 = (rho.atan2(h) - ux.atan2(uz)).wrap_pi();
     PositionIk {
         q: [q1_raw * arm.sign[0], q2 * arm.sign[1], q3 * -arm.sign[2]],

@@ -1,7 +1,8 @@
 //! The length-scale frontier's figure (`frontier.png`): legs (rows) against dL on a log axis,
 //! the scanned verdicts as dots (green maps whole, red not), the intervals on which a leg maps
 //! whole as bars, 1/2000 and 1/669 marked, and the recommended mockup scale
-//! ([`crate::frontier::choose_scale`]) as a dashed blue line. The data are
+//! ([`crate::frontier::choose_scale`]) as a dashed blue line, with the planner's verdict on every
+//! leg there ([`crate::frontier::check_choice`]) as triangles beside it. The data are
 //! [`crate::frontier::frontier`]'s.
 
 use super::{render_png, PlotError, FONT};
@@ -17,27 +18,29 @@ pub fn figure(path: &Path, f: &Frontier) -> Result<(), PlotError> {
     let green = RGBColor(40, 160, 70);
     let red = RGBColor(210, 60, 50);
     render_png(path, (1400, 160 + 48 * n as u32), |root| {
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "Length-scale frontier per leg: {} (dots: scanned, green maps whole, red not; bars: intervals, ends to {:.0} %{})",
+        let mut chart =
+            ChartBuilder::on(&root)
+                .caption(
+                    format!(
+                    "dL frontier per leg, {}: dots scanned (green whole, red not), bars intervals (ends to {:.0} %){}",
                     f.mission,
                     100.0 * f.settings.rel,
                     match &f.recommended {
                         Some(c) => format!(
-                            "; blue dashes: mockup scale 1/{:.0}, {} of {n} whole",
+                            "; dashes: mockup scale 1/{:.0}, {} of {n} whole{}",
                             1.0 / c.scale,
-                            c.whole.len()
+                            c.whole.len(),
+                            if c.checked { " (triangles: the planner's check)" } else { "" }
                         ),
                         None => String::new(),
                     }
                 ),
-                (FONT, 18),
-            )
-            .margin(20)
-            .x_label_area_size(55)
-            .y_label_area_size(70)
-            .build_cartesian_2d((lo..hi).log_scale(), -0.5..(n as f64 - 0.5))?;
+                    (FONT, 16),
+                )
+                .margin(20)
+                .x_label_area_size(55)
+                .y_label_area_size(70)
+                .build_cartesian_2d((lo..hi).log_scale(), -0.5..(n as f64 - 0.5))?;
         chart
             .configure_mesh()
             .x_desc("length scale dL [facility m per mission m], log axis")
@@ -79,6 +82,14 @@ pub fn figure(path: &Path, f: &Frontier) -> Result<(), PlotError> {
                 let y0 = bottom + 2.0 * i as f64 * dash;
                 PathElement::new(vec![(c.scale, y0), (c.scale, y0 + dash)], blue.stroke_width(3))
             }))?;
+            if c.checked {
+                // The planner's check at the pick: green maps whole, red not.
+                chart.draw_series(f.legs.iter().enumerate().map(|(i, l)| {
+                    let y = (n - 1 - i) as f64;
+                    let col = if c.whole.contains(&l.leg) { green } else { red };
+                    TriangleMarker::new((c.scale * 1.12, y), 9, col.filled())
+                }))?;
+            }
         }
         for (m, name) in [(MARKS[0], "1/2000"), (MARKS[1], "1/669")] {
             chart.draw_series(std::iter::once(PathElement::new(

@@ -701,3 +701,82 @@ fn explore_takes_the_plan_of_a_mission_with_its_own_body() {
     ));
     assert!(d.join("e/grid.csv").is_file(), "{out}");
 }
+
+#[test]
+fn kin_runs_on_every_built_in_arm_and_on_csv_batches() {
+    let dir = tempfile::tempdir().unwrap();
+    let arms: serde_json::Value = serde_json::from_str(&ok(&run_in(dir.path(), &["kin", "arms"]))).unwrap();
+    let keys: Vec<&str> = arms["arms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["key"].as_str().unwrap())
+        .collect();
+    assert_eq!(keys[0], "gp12");
+    assert!(keys.len() >= 4 && keys.contains(&"abb_irb2400") && keys.contains(&"kuka_kr6_r900_sixx"));
+    for a in arms["arms"].as_array().unwrap() {
+        assert!(a["source"].as_str().unwrap().contains("ros-industrial/"), "{a}");
+    }
+    // The ABB IRB 2400 at zero: tool0 at the chain's sums of the published offsets.
+    let v: serde_json::Value = serde_json::from_str(&ok(&run_in(
+        dir.path(),
+        &["kin", "--arm", "abb_irb2400", "fk", "0", "0", "0", "0", "0", "0"],
+    )))
+    .unwrap();
+    let p: Vec<f64> = v["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(
+        (p[0] - 0.94).abs() < 1e-12 && p[1].abs() < 1e-12 && (p[2] - 1.455).abs() < 1e-12,
+        "{p:?}"
+    );
+    // A batch through FK and back through IK finds the joints it came from (KUKA: joint 2 past -pi).
+    let q = [[0.3, -3.2, 1.0, 0.4, -0.8, 2.0], [-1.0, 0.2, -0.5, 1.5, 0.6, -4.0]];
+    let mut csv = String::from("q1,q2,q3,q4,q5,q6\n");
+    for r in &q {
+        csv.push_str(&r.map(|x| x.to_string()).join(","));
+        csv.push('\n');
+    }
+    fs::write(dir.path().join("q.csv"), csv).unwrap();
+    let poses = ok(&run_in(
+        dir.path(),
+        &["kin", "--arm", "kuka_kr6_r900_sixx", "fk-batch", "q.csv"],
+    ));
+    assert_eq!(poses.lines().count(), 3, "{poses}");
+    fs::write(dir.path().join("p.csv"), &poses).unwrap();
+    let sols = ok(&run_in(
+        dir.path(),
+        &["kin", "--arm", "kuka_kr6_r900_sixx", "ik-batch", "p.csv"],
+    ));
+    for (i, r) in q.iter().enumerate() {
+        let found = sols.lines().skip(1).any(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            f[0] == i.to_string()
+                && f[2..8]
+                    .iter()
+                    .zip(r)
+                    .all(|(a, b)| (a.parse::<f64>().unwrap() - b).abs() < 1e-9)
+        });
+        assert!(found, "pose {i}: {r:?} not among\n{sols}");
+    }
+    assert!(
+        sols.contains("-q2-1"),
+        "joint 2 a turn below its principal value is named: {sols}"
+    );
+    // Bad input names the file, the line and the field; an unknown arm names the known ones.
+    fs::write(
+        dir.path().join("bad.csv"),
+        "q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n0,0,0,x,0,0\n",
+    )
+    .unwrap();
+    let e = fails(&run_in(dir.path(), &["kin", "fk-batch", "bad.csv"]));
+    assert!(e.contains("bad.csv: line 3, field `q4`"), "{e}");
+    let e = fails(&run_in(
+        dir.path(),
+        &["kin", "--arm", "ur5", "fk", "0", "0", "0", "0", "0", "0"],
+    ));
+    assert!(e.contains("unknown arm") && e.contains("fanuc_lrmate200id"), "{e}");
+}

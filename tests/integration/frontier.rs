@@ -207,6 +207,12 @@ fn frontier_ends_bracket_a_change_of_verdict() {
         "{md}"
     );
     assert!(md.contains("(recommended) | 1 of 1 |"), "{md}");
+    // Checked by the planner at the pick, one call for the one leg.
+    assert!(
+        c.checked && c.missed_by_scan.is_empty() && c.refuted.is_empty(),
+        "{c:?}"
+    );
+    assert!(md.contains("Checked by the planner at 1/"), "{md}");
     assert!(!l.time.is_empty(), "the leg maps at a marked scale");
     for t in &l.time {
         assert!((t.dt_min - t.ratio * t.dt0).abs() < 1e-15);
