@@ -150,12 +150,13 @@ is screened on a 3x finer lattice around its least-violating poses).
 - **Frontier** (\`itokawa/frontier.{md,csv,json,png}\`, \`bennu/...\`): 13 log-spaced scales from
   1/10000 to 1/200 plus 1/2000 and 1/669, each change of verdict bisected to 1 %. Demo (Itokawa):
   every leg maps whole on one interval; lower ends 1/5002 (1.1) to 1/3052 (4.2, 5.1), upper ends
-  1/664 (1.1, 0.8 % beyond 1/669; it was 1/706 on the family's lattice alone) to 1/378 (4.2); 371
-  planner calls in **228.0 s** wall (target 5 minutes; 191.9 s in an earlier, quieter run). dT_min at the planned solutions is 1.3e-5
+  1/664 (1.1, 0.8 % beyond 1/669; it was 1/706 on the family's lattice alone) to 1/378 (4.2); 385
+  planner calls (371 for the scan, 14 for the check at the recommended scale) in **228.0 s** wall
+  (target 5 minutes; 191.9 s in an earlier, quieter run). dT_min at the planned solutions is 1.3e-5
   to 4.2e-5 facility s per mission s (dT0 = 0.01: the worst joint speed is 0.1–0.4 % of its
   limit), and the verdict confirms every one (speed rows hold at dT_min · 1.01 and fail at
   dT_min · 0.99). Demo with Bennu: every leg on one interval, lower ends 1/5053 (1.1) to 1/2799
-  (4.2, 5.1), upper ends 1/664 (1.1, 2.2) to 1/421 (4.2); 372 planner calls in **233.5 s**; dT_min
+  (4.2, 5.1), upper ends 1/664 (1.1, 2.2) to 1/421 (4.2); 386 planner calls (372 + 14) in **250.2 s**; dT_min
   3.6e-5 to 4.7e-5 (set by \`robot2.joint6\`, which follows Bennu's spin), every one confirmed.
 - **Mockup scale** (issue 41's first part; \`frontier.md\` states it first, \`frontier.png\` marks it
   with blue dashes, \`frontier.json\` \`recommended\`): the dL at which the most legs map whole, the
