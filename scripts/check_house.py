@@ -34,8 +34,8 @@ LAYERS = [
     # foundations: numbers, frames, files
     ["tolerance", "rng", "rotation", "lanes", "roles", "io", "progress", "limits", "shape",
      "inpaint", "optimize"],
-    # the robot's kinematics, written once, and the joint interpolation
-    ["kinematics", "kernel", "interp"],
+    # the robot's kinematics, written once, the built-in arms, and the joint interpolation
+    ["kinematics", "kernel", "arms", "interp"],
     # inputs: the facility, the camera model, the mission and its curves
     ["camera", "facility", "mission", "curves", "xspace"],
     # the mapping and its verdict

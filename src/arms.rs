@@ -354,19 +354,6 @@ mod tests {
         assert_eq!((a.d1, a.fx, a.d6), (0.615, 0.258 + 0.497, 0.085));
     }
 
-    #[test]
-    fn the_wgsl_kernel_refuses_an_upper_arm_along_link_2_x_by_name() {
-        for p in &PRESETS {
-            let r = crate::explore::gpu::kernel_takes(&p.arm().unwrap());
-            if p.vendor == "KUKA" {
-                let e = r.unwrap_err().to_string();
-                assert!(e.contains(p.spec.name) && e.contains("CPU backend"), "{e}");
-            } else {
-                assert!(r.is_ok(), "{}", p.key);
-            }
-        }
-    }
-
     fn within(arm: &Arm, u: [f64; 6]) -> [f64; 6] {
         std::array::from_fn(|i| {
             let j = &arm.spec.joints[i];

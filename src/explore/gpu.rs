@@ -765,6 +765,19 @@ impl GpuExplorer {
 #[cfg(test)]
 mod tests {
     #[test]
+    fn the_wgsl_kernel_refuses_an_upper_arm_along_link_2_x_by_name() {
+        for p in &crate::arms::PRESETS {
+            let r = super::kernel_takes(&p.arm().unwrap());
+            if p.vendor == "KUKA" {
+                let e = r.unwrap_err().to_string();
+                assert!(e.contains(p.spec.name) && e.contains("CPU backend"), "{e}");
+            } else {
+                assert!(r.is_ok(), "{}", p.key);
+            }
+        }
+    }
+
+    #[test]
     fn workgroup_size_is_a_multiple_of_the_simd_width() {
         // One thread per cell: a multiple of 32 keeps full warps / wavefronts on hardware.
         assert_eq!(crate::explore::layout::WORKGROUP_SIZE % 32, 0);
