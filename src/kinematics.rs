@@ -319,8 +319,9 @@ impl Arm {
         arm::wrist_branches(self, &r06, [q123.0, q123.1, q123.2], q4_ref).br
     }
 
-    /// Every IK solution within the joint limits (all branches and 2 pi multiples of joints 4, 6).
-    /// Empty when the pose is out of reach.
+    /// Every IK solution within the joint limits (all branches, and the 2 pi multiples of every
+    /// joint whose range allows one: joints 4 and 6, and on some arms joints 1-3). Empty when the
+    /// pose is out of reach.
     pub fn ik_all(&self, flange: &Pose) -> Vec<IkSolution> {
         let mut out = Vec::new();
         let wc = self.wrist_centre_of(flange);
@@ -332,9 +333,8 @@ impl Arm {
                     continue;
                 }
                 let q123 = [p.q1, p.q2, p.q3];
-                // Joints 1-3 at their principal values, and at 2 pi multiples where a range
-                // is wider than a turn's half on that side (KUKA's joint 2, -190..45 deg; none
-                // on the GP12).
+                // Joints 1-3 at their principal values (in (-pi, pi]), and a turn away where the
+                // range reaches past +-pi (KUKA's joint 2, -190..45 deg; none on the GP12).
                 let turns: [Vec<i32>; 3] = std::array::from_fn(|i| {
                     (-1..=1)
                         .filter(|&k| {
