@@ -32,12 +32,27 @@ pub struct Description {
     pub xacro: &'static str,
 }
 
+impl Description {
+    /// `owner/name@commit12 package/urdf/xacro`.
+    pub fn label(&self) -> String {
+        format!(
+            "{}@{} {}/urdf/{}",
+            self.repository,
+            &self.commit[..12],
+            self.package,
+            self.xacro
+        )
+    }
+}
+
 /// One built-in arm.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Preset {
     /// The name a facility or `--arm` uses.
     pub key: &'static str,
     pub vendor: &'static str,
+    /// The joint chain (serialised flat: `name`, `joints`, `tool_origin`, `tool_rpy`).
+    #[serde(flatten)]
     pub spec: ArmSpec,
     pub description: Description,
     /// What the published description rounds that the preset keeps exact (empty: nothing).

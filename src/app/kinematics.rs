@@ -74,18 +74,9 @@ pub fn kin_arms() -> serde_json::Value {
     let arms: Vec<serde_json::Value> = crate::arms::PRESETS
         .iter()
         .map(|p| {
-            serde_json::json!({
-                "key": p.key,
-                "vendor": p.vendor,
-                "name": p.spec.name,
-                "joints": p.spec.joints,
-                "tool_origin": p.spec.tool_origin,
-                "tool_rpy": p.spec.tool_rpy,
-                "description": p.description,
-                "source": format!("{}@{} {}/urdf/{}", p.description.repository, &p.description.commit[..12],
-                    p.description.package, p.description.xacro),
-                "deviation": p.deviation,
-            })
+            let mut v = serde_json::to_value(p).expect("a preset serialises");
+            v["source"] = p.description.label().into();
+            v
         })
         .collect();
     serde_json::json!({ "arms": arms })
@@ -135,7 +126,7 @@ fn read_rows<const N: usize>(path: &Path, fields: [&str; N]) -> Result<Vec<[f64;
 }
 
 /// `kin fk-batch`: the flange pose of every joint vector of a CSV (`q1..q6` [rad]) as CSV:
-/// position [m] and the rotation matrix row by row, 17 significant digits.
+/// position [m] and the rotation matrix row by row, each the shortest decimal that round-trips.
 pub fn kin_fk_batch(arm: &Arm, path: &Path) -> Result<String, AppError> {
     let rows = read_rows(path, ["q1", "q2", "q3", "q4", "q5", "q6"])?;
     let mut s = String::from("x,y,z,r00,r01,r02,r10,r11,r12,r20,r21,r22\n");
@@ -147,7 +138,7 @@ pub fn kin_fk_batch(arm: &Arm, path: &Path) -> Result<String, AppError> {
                 .flat_map(|i| (0..3).map(move |j| (i, j)))
                 .map(|(i, j)| f.r[(i, j)]),
         );
-        s.push_str(&v.iter().map(|x| format!("{x:.17e}")).collect::<Vec<_>>().join(","));
+        s.push_str(&v.iter().map(|x| crate::io::fmt_f64(*x)).collect::<Vec<_>>().join(","));
         s.push('\n');
     }
     Ok(s)
@@ -177,7 +168,8 @@ pub fn kin_ik_batch(arm: &Arm, path: &Path) -> Result<String, AppError> {
         for sol in arm.ik_all(&pose) {
             s.push_str(&format!("{i},{}", sol.branch()));
             for q in sol.joints {
-                s.push_str(&format!(",{q:.17e}"));
+                s.push(',');
+                s.push_str(&crate::io::fmt_f64(q));
             }
             s.push('\n');
         }
