@@ -12,6 +12,8 @@
 #   5. scripts/check_cell_meshes.py: the KUKA cell's feasible pieces against the KR 16-2's
 #      published collision meshes (results/cells/kuka_kr16_pair/mesh_check.md).
 # CPU backend. About 40 min on 2 cores. WORK (default /tmp/raffaello-cells) keeps the maps.
+# REUSE_FRONTIER=1 keeps a committed frontier_<mission>/frontier.json (the frontier depends on the
+# facility and the mission only, not on the robot export) and reruns steps 2-5.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN="${RAFFAELLO_BIN:-target/release/raffaello}"
@@ -33,11 +35,15 @@ python3 scripts/missions.py "$W" > /dev/null
 rec() { python3 -c "import json,sys; r = json.load(open(sys.argv[1]))['recommended']; print(round(1 / r['scale']) if r else 'none')" "$1"; }
 gp12_frontier() { case "$1" in demo_itokawa) echo itokawa ;; demo_bennu) echo bennu ;; *) echo "$1" ;; esac; }
 for m in $MISSIONS; do
+  if [ -n "${REUSE_FRONTIER:-}" ] && [ -f "$R/$CELL/frontier_$m/frontier.json" ]; then
+    echo "+ (frontier $m kept from $R/$CELL/frontier_$m)" | tee -a "$R/commands.txt" >&2
+  else
   t0=$(date +%s.%N)
   run --force frontier "$W/$m.csv" --facility "$FAC" --backend cpu --out "$R/$CELL/frontier_$m" > "$R/$CELL/frontier_$m.txt"
   t1=$(date +%s.%N)
   mv "$R/$CELL/frontier_$m.txt" "$R/$CELL/frontier_$m/frontier.txt"
   echo "frontier $CELL $m: $(echo "$t1 - $t0" | bc) s wall on $(nproc) cores" >> "$R/$CELL/timing.txt"
+  fi
   k=$(rec "$R/$CELL/frontier_$m/frontier.json")
   g=$(rec "results/frontier/$(gp12_frontier "$m")/frontier.json")
   # A mission the cell maps whole at no dL is run at the GP12's recommended one, to compare pieces.
