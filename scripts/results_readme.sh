@@ -219,12 +219,16 @@ needs a larger mockup than the GP12 cell (1/1424, 1/1363), because its capsules,
 the KR 16-2's published meshes, are 1.7 to 4.1 times the GP12's assumed ones; it maps none of the
 close Bennu passes whole at any dL (the GP12 cell: 5 of 6 after \`map\` at 1/389). Every run
 \`robot\` calls runnable passes the outside replay with no penetration; the exported runs with a
-penetration are all among those \`robot\` refuses. Four Bennu legs at 1/1023 map feasible but are
-refused on the approach from the cell's park (robot 1's forearm through the lamp): the park,
-chosen on the Itokawa demo, did not suit every setup, and these runs were made when the export
-kept it. Since \`c7cbad2\` the export may replace a built-in cell's park by a scanned one that
-holds, as it always could the GP12's; the tables below predate that and were not regenerated
-(\`scripts/second_cell.sh\`, about 40 min).
+penetration are all among those \`robot\` refuses. The tables were regenerated after the park rule
+of \`c7cbad2\` (the export may replace a built-in cell's park by a scanned one that holds, as it
+always could the GP12's; \`REUSE_FRONTIER=1 scripts/second_cell.sh\`, the frontiers kept, which
+the park does not touch). It changed the close passes only. Four Bennu legs at 1/1023 still map
+feasible and are refused on the approach from the cell's park (robot 1's forearm through the
+lamp, 0.48 m): the park violates the lamp row at rest for these setups (0.62 m) and the scan finds
+no park within 1 rad that holds, so nothing replaces it. The close passes' 3 feasible pieces at
+1/389 now start from a scanned park (robot 2 at A2 -1.87, A3 1.6, A5 0.8) and are refused on the
+approach itself, where robot 1's forearm meets robot 2's payload (0.20 m, rehearsal): the
+disagreement between \`map\` and \`robot\` left in this cell is the path between park and piece.
 
 Held to the published meshes rather than the capsules (\`scripts/check_cell_meshes.py\`: the
 KR 16-2 description's collision STLs, loaded twice in pinocchio, coal distances at every 5th
