@@ -13,12 +13,16 @@
 //! A facility names its robots' arm by key (`[robot1] arm`, both robots alike); the preset
 //! carries the link capsule radii the 161 rows use ([`Preset::links`], enclosing the
 //! description's collision meshes, `scripts/capsule_radii.py`). The WGSL kernel and the CPU
-//! lanes take every preset.
+//! lanes take every preset. A facility file may also describe its arm in OPW terms
+//! (`[arms.<key>]`, [`opw`]), which becomes a preset of its own for the process.
 
 // The published digits are kept as published (e.g. `radians(360)` = 6.283185307179586).
 #![allow(clippy::approx_constant)]
 
 use crate::kinematics::{Arm, ArmSpec, JointSpec, NotPuma, GP12};
+
+pub mod opw;
+pub use opw::OpwArm;
 use std::f64::consts::PI;
 
 /// Where a preset's values come from.
@@ -34,8 +38,12 @@ pub struct Description {
 }
 
 impl Description {
-    /// `owner/name@commit12 package/urdf/xacro`.
+    /// `owner/name@commit12 package/urdf/xacro`; an arm described in a facility file
+    /// ([`opw::intern`]) has no commit, and its label is its `source`.
     pub fn label(&self) -> String {
+        if self.commit.is_empty() {
+            return self.repository.to_string();
+        }
         format!(
             "{}@{} {}/urdf/{}",
             self.repository,

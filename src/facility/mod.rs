@@ -139,8 +139,8 @@ pub struct RobotBase {
     pub position: [f64; 3],
     /// Rotation of `base_link` about F's z axis [deg] (0: the robot faces +x).
     pub yaw_deg: f64,
-    /// The arm: a built-in preset's key ([`crate::arms::PRESETS`], `raffaello kin arms`).
-    /// Both robots name the same arm (a cell of two different arms is not built). Written only
+    /// The arm: a built-in preset's key ([`crate::arms::PRESETS`], `raffaello kin arms`) or
+    /// the key of an arm the file describes (`[arms.<key>]`). Both robots name the same arm (a cell of two different arms is not built). Written only
     /// when not the GP12.
     #[serde(skip_serializing_if = "RobotBase::is_default_arm")]
     pub arm: String,
@@ -415,6 +415,10 @@ pub struct Facility {
     /// Occlusion flag and cleaning margin of the images (`[images]`; written only when changed).
     #[serde(skip_serializing_if = "ImageConfig::is_default")]
     pub images: ImageConfig,
+    /// Arms the file describes in OPW terms (`[arms.<key>]`, [`crate::arms::OpwArm`]), which
+    /// `robotN.arm` may name like a built-in key (written only when there are any).
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub arms: std::collections::BTreeMap<String, crate::arms::OpwArm>,
 }
 
 impl Default for Facility {
@@ -450,6 +454,7 @@ impl Default for Facility {
             motion: MotionConfig::default(),
             controller: None,
             images: ImageConfig::default(),
+            arms: Default::default(),
         }
     }
 }
@@ -517,7 +522,9 @@ impl Facility {
         }
         // A file that names an arm and no link radii takes the arm's.
         if !doc.as_table().contains_key("links") {
-            if let Ok(p) = crate::arms::preset(&f.robot1.arm) {
+            if let Some(a) = f.arms.get(&f.robot1.arm) {
+                f.links = a.links;
+            } else if let Ok(p) = crate::arms::preset(&f.robot1.arm) {
                 f.links = p.links;
             }
         }
@@ -525,11 +532,18 @@ impl Facility {
         Ok(f)
     }
 
-    /// The arm preset both robots carry. A facility from [`Facility::load`] or
-    /// [`Facility::from_toml`] names a built-in one (validated); panics on a facility built in
-    /// code with an unknown key.
+    /// The arm preset both robots carry: the file's own description of that key
+    /// (`[arms.<key>]`, interned once per process by [`crate::arms::opw::intern`]) or the
+    /// built-in one. A facility from [`Facility::load`] or [`Facility::from_toml`] is validated;
+    /// panics on a facility built in code with an unknown key or a refused description.
     pub fn arm_preset(&self) -> &'static Preset {
-        crate::arms::preset(&self.robot1.arm).unwrap_or_else(|e| panic!("facility robot1.arm: {e}"))
+        let key = &self.robot1.arm;
+        match self.arms.get(key) {
+            Some(a) => {
+                crate::arms::opw::intern(key, a).unwrap_or_else(|e| panic!("facility arms.{key}.{}: {e}", e.field))
+            }
+            None => crate::arms::preset(key).unwrap_or_else(|e| panic!("facility robot1.arm: {e}")),
+        }
     }
 
     /// The kinematic model of both robots' arm ([`Facility::arm_preset`]).
@@ -724,6 +738,79 @@ mod tests {
             .to_string();
         assert!(
             e.contains("k.toml:2: field `robot2.arm`") && e.contains("kuka_kr16_2"),
+            "{e}"
+        );
+    }
+
+    /// An arm the file describes in OPW terms: robots name its key, it brings its capsules,
+    /// survives the TOML round trip, and a refused description names its line and field.
+    #[test]
+    fn an_arm_the_file_describes_is_named_like_a_preset() {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/facility_opw_kr16.toml")).unwrap();
+        let f = Facility::from_toml(&text, Path::new("opw.toml")).unwrap();
+        let p = f.arm_preset();
+        assert_eq!(
+            (p.key, p.vendor, p.spec.name),
+            ("lab_kr16", "KUKA", "KUKA KR 16-2 (OPW)")
+        );
+        assert_eq!(p.spec.joints[0].name, "joint_a1");
+        assert!(
+            p.description.label().contains("kuka_kr16_support"),
+            "{}",
+            p.description.label()
+        );
+        let back = Facility::from_toml(&f.to_toml(), Path::new("back.toml")).unwrap();
+        assert_eq!(back, f);
+        // Without `[links]` the description's capsules are taken.
+        let no_links = text.replace("[links]\n", "[unused]\n");
+        let cut =
+            no_links.split("[unused]").next().unwrap().to_string() + &no_links[no_links.find("[wrist]").unwrap()..];
+        let g = Facility::from_toml(&cut, Path::new("opw.toml")).unwrap();
+        assert_eq!(g.links, f.arms["lab_kr16"].links);
+        for (from, to, field) in [
+            ("b = 0.0", "b = 0.05", "arms.lab_kr16.b"),
+            (
+                "sign_corrections = [-1, 1, 1, -1, 1, -1]",
+                "sign_corrections = [-1, 1, 2, -1, 1, -1]",
+                "arms.lab_kr16.sign_corrections",
+            ),
+            (
+                "offsets = [0.0, -1.5707963267948966, 0.0,",
+                "offsets = [0.0, -1.5707963267948966, 0.4,",
+                "arms.lab_kr16.offsets",
+            ),
+            (
+                "forearm = 0.37\nwrist = 0.12\n",
+                "forearm = -0.37\nwrist = 0.12\n",
+                "arms.lab_kr16.links.forearm",
+            ),
+        ] {
+            // In the `[arms]` table (the cell's own `[links]` come before it).
+            let at = text.find("[arms.lab_kr16]").unwrap();
+            let bad = text[..at].to_string() + &text[at..].replacen(from, to, 1);
+            assert_ne!(bad, text, "{from}");
+            let e = Facility::from_toml(&bad, Path::new("opw.toml"))
+                .unwrap_err()
+                .to_string();
+            let key = to.split(" =").next().unwrap();
+            let start = bad[..bad.find("[arms.lab_kr16]").unwrap()].lines().count();
+            let line = start + bad.lines().skip(start).position(|l| l.starts_with(key)).unwrap() + 1;
+            assert!(e.contains(&format!("opw.toml:{line}: field `{field}`")), "{field}: {e}");
+        }
+        // A key of its own, and the robots must name one that exists.
+        let e = Facility::from_toml(&text.replace("lab_kr16", "gp12"), Path::new("opw.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("field `arms.gp12`") && e.contains("built-in"), "{e}");
+        let e = Facility::from_toml(
+            &text.replacen("arm = \"lab_kr16\"", "arm = \"lab_kr61\"", 1),
+            Path::new("opw.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("robot1.arm") && e.contains("the file describes lab_kr16"),
             "{e}"
         );
     }

@@ -222,8 +222,37 @@ impl Facility {
                 range::ANGLE_DEG,
                 "deg",
             )?;
-            if let Err(e) = crate::arms::preset(&b.arm) {
-                return Err(c.bad(&format!("{name}.arm"), e.to_string()));
+            if !self.arms.contains_key(&b.arm) {
+                if let Err(e) = crate::arms::preset(&b.arm) {
+                    let own = self.arms.keys().map(|k| k.as_str()).collect::<Vec<_>>();
+                    let more = if own.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", and the file describes {}", own.join(", "))
+                    };
+                    return Err(c.bad(&format!("{name}.arm"), format!("{e}{more}")));
+                }
+            }
+        }
+        for (key, a) in &self.arms {
+            if crate::arms::preset(key).is_ok() {
+                return Err(c.bad(
+                    &format!("arms.{key}"),
+                    "a built-in arm's key: give the description a key of its own".into(),
+                ));
+            }
+            if let Err(e) = a.arm() {
+                return Err(c.bad(&format!("arms.{key}.{}", e.field), e.message));
+            }
+            let l = &a.links;
+            for (f, v) in [
+                ("base", l.base),
+                ("turret", l.turret),
+                ("upper_arm", l.upper_arm),
+                ("forearm", l.forearm),
+                ("wrist", l.wrist),
+            ] {
+                c.within(&format!("arms.{key}.links.{f}"), v, 0.0, range::PART, "m")?;
             }
         }
         if self.robot1.arm != self.robot2.arm {

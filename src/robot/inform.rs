@@ -14,7 +14,7 @@
 //! Per-segment speed from the mapped timing: joint interpolation moves every axis of a group so
 //! that the slowest-limited axis runs at VJ percent of its maximum speed, so a segment of duration
 //! `dt = t_{k+1} - t_k` needs `VJ = 100 max_j |dq_j| / (vmax_j dt)` (j over the group's axes, the
-//! rail's move with `rail_max_speed`; `vmax_j` = the GP12's published maximum joint speeds). VJ has a
+//! rail's move with `rail_max_speed`; `vmax_j` = the arm's maximum joint speeds). VJ has a
 //! 0.01 % resolution, coarse for the slow mapped motions (VJ ~ 0.1 %: up to 10 % per segment),
 //! so VJ is rounded up and each segment aims at the mapped arrival time of its end sample: the
 //! rounding error of one segment is carried into the next one's target (error diffusion), and the
@@ -49,7 +49,7 @@
 //! [`comment`] and the job names [`job_name_with_suffix`]); the dataset's per-robot
 //! stop-and-dwell jobs ([`crate::dataset::job_file`]) are written through it too.
 
-use crate::kinematics::{Joints, GP12};
+use crate::kinematics::{ArmSpec, Joints};
 use crate::leg::LegModel;
 use crate::products::MappedPiece;
 use crate::robot::inform_model::{plan_pulses, PulsePlan, PulsePrediction, ZoneModel};
@@ -233,10 +233,11 @@ impl JobWriter {
     }
 }
 
-/// VJ [%] that moves from `a` to `b` (with the rail move `ds`, robot 1 only) in `dt` seconds.
-pub fn segment_vj(a: &[f64; 6], b: &[f64; 6], ds: Option<(f64, f64)>, dt: f64) -> f64 {
+/// VJ [%] that moves `arm` from `a` to `b` (with the rail move `ds`, robot 1 only) in `dt`
+/// seconds.
+pub fn segment_vj(arm: &ArmSpec, a: &[f64; 6], b: &[f64; 6], ds: Option<(f64, f64)>, dt: f64) -> f64 {
     let mut need: f64 = 0.0;
-    for (j, spec) in GP12.joints.iter().enumerate() {
+    for (j, spec) in arm.joints.iter().enumerate() {
         need = need.max((b[j] - a[j]).abs() / (spec.max_speed * dt));
     }
     if let Some((d, vmax)) = ds {
@@ -586,6 +587,7 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
     // Cumulative time difference (run - mapped) [s] at the current sample.
     let mut drift = 0.0f64;
     let mut max_drift = 0.0f64;
+    let arm = &p.facility.arm_preset().spec;
     for k in 0..n - 1 {
         let dt = p.t_facility[k + 1] - p.t_facility[k];
         // Aim at the mapped arrival time of sample k+1 (error diffusion of the VJ rounding).
@@ -595,7 +597,7 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
         for r in 0..2 {
             // Robot 1's group moves the rail (its base axis) from sample k to k+1 too.
             let ds = (r == 0).then(|| (rail[k + 1] - rail[k], cal.rail_max_speed));
-            let v = segment_vj(&p.q[r][k], &p.q[r][k + 1], ds, target);
+            let v = segment_vj(arm, &p.q[r][k], &p.q[r][k + 1], ds, target);
             if v > 100.0 && refused.is_empty() {
                 refused.push(format!(
                     "segment {k}->{}: robot {} needs VJ={v:.2} % (> 100 %) to keep the mapped timing",
@@ -741,6 +743,7 @@ fn write_motion(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::GP12;
 
     #[test]
     fn vj_gives_the_segment_duration() {
@@ -748,9 +751,9 @@ mod tests {
         let mut b = [0.0; 6];
         // Joint 4 moves half its max speed for 1 s: VJ 50 %.
         b[3] = 0.5 * GP12.joints[3].max_speed;
-        assert!((segment_vj(&a, &b, None, 1.0) - 50.0).abs() < 1e-12);
+        assert!((segment_vj(&GP12, &a, &b, None, 1.0) - 50.0).abs() < 1e-12);
         // The rail is the slowest: 0.2 m in 1 s at 0.5 m/s max: 40 %.
-        assert!((segment_vj(&a, &[0.0; 6], Some((0.2, 0.5)), 1.0) - 40.0).abs() < 1e-12);
+        assert!((segment_vj(&GP12, &a, &[0.0; 6], Some((0.2, 0.5)), 1.0) - 40.0).abs() < 1e-12);
     }
 
     /// A piece of `n` samples 0.6 s apart in the default facility: robot 1 turns its first axis

@@ -622,3 +622,75 @@ fn gpu_engine_judges_the_path_rows_on_the_cpu() {
     println!("gpu engine: {handed} cells judged again on the CPU, {refused} refused by the shader");
     assert!(handed > 0 && refused > 0, "{handed} handed, {refused} refused");
 }
+
+/// The KUKA cell with its arm described in OPW terms (`examples/facility_opw_kr16.toml`).
+fn opw_cell() -> Facility {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/facility_opw_kr16.toml");
+    Facility::load(std::path::Path::new(path)).expect("the OPW example loads")
+}
+
+/// An arm the facility file describes in OPW terms maps as the built-in preset it describes:
+/// over lamp poses and rail positions of the cell, on random and reachable cells of an Itokawa
+/// leg in each hemisphere at 1/978, the same cells feasible, the same worst row and sample, and
+/// every group's worst value within 1e-9 (CPU reference; measured: equal to the bit).
+#[test]
+fn an_arm_described_in_opw_terms_maps_as_its_preset() {
+    let scale = 1.0 / 978.0;
+    let (opw_fac, kuka_fac) = (opw_cell(), raffaello::facility::cells::kuka_kr16_pair());
+    let (lamps, _) = kuka_fac.lamp_candidates(std::path::Path::new("kuka")).unwrap();
+    let rails = kuka_fac.rail.candidate_positions();
+    let mut rng = Rng(0x0bb0_0041);
+    let (mut worst, mut feasible, mut cells_seen) = (0.0f64, 0, 0);
+    let mut binding = std::collections::BTreeSet::new();
+    'setups: for lamp in lamps.iter().step_by(lamps.len().div_ceil(4)) {
+        for rail in rails.iter().step_by(rails.len().div_ceil(3)) {
+            let opw = cases_in(opw_fac.with_setup(lamp, *rail), scale);
+            let kuka = cases_in(kuka_fac.with_setup(lamp, *rail), scale);
+            assert_eq!(opw.len(), 2, "a leg in each hemisphere");
+            for (a, b) in opw.iter().zip(&kuka) {
+                let mut cells: Vec<[f64; 3]> = (0..12).map(|_| rng.cell()).collect();
+                cells.extend(reachable_cells(b, 12));
+                let all: Vec<usize> = (0..b.d.len()).step_by(3).collect();
+                for x in &cells {
+                    let (sa, sb) = (
+                        summarize(&a.ev, &a.d, *x, Some(&all)),
+                        summarize(&b.ev, &b.d, *x, Some(&all)),
+                    );
+                    assert_eq!(sa.g_max <= 0.0, sb.g_max <= 0.0, "{} at {x:?}", b.label);
+                    assert_eq!(
+                        (sa.worst_row, sa.worst_sample),
+                        (sb.worst_row, sb.worst_sample),
+                        "{} at {x:?}",
+                        b.label
+                    );
+                    for (g, (u, v)) in sa.group_max.iter().zip(&sb.group_max).enumerate() {
+                        if u.is_finite() || v.is_finite() {
+                            worst = worst.max((u - v).abs());
+                            assert!((u - v).abs() < 1e-9, "{} at {x:?}: group {g} {u} vs {v}", b.label);
+                        }
+                    }
+                    feasible += usize::from(sb.g_max <= 0.0);
+                    binding.insert(sb.worst_row);
+                    cells_seen += 1;
+                }
+            }
+            if feasible >= 8 && binding.len() >= 4 {
+                break 'setups;
+            }
+        }
+    }
+    println!(
+        "OPW-described KR 16-2 vs the preset: {cells_seen} cells, {feasible} feasible, {} distinct worst rows, worst group difference {worst:.1e}",
+        binding.len()
+    );
+    assert!(
+        feasible > 0 && binding.len() >= 3,
+        "{feasible} feasible, worst rows {binding:?}"
+    );
+}
+
+/// The shader takes an arm described in OPW terms (its layout comes from the same chain).
+#[test]
+fn gpu_matches_cpu_reference_for_an_arm_described_in_opw_terms() {
+    parity_in(opw_cell(), 1.0 / 978.0, 32, 0x5eed_0978);
+}
