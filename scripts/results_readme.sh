@@ -186,7 +186,7 @@ is screened on a 3x finer lattice around its least-violating poses).
 
 The kinematics take any arm of the GP12's structure (joint 1 about z, joints 2-3 about y, an
 X-Y-X spherical wrist, no lateral offset; the upper arm along link 2 z or x, the wrist offsets
-along joint 4's axis). \`src/arms.rs\` holds five built-in arms transcribed from their
+along joint 4's axis). \`src/arms/mod.rs\` holds five built-in arms transcribed from their
 ROS-Industrial descriptions (\`raffaello kin arms\`), \`kin --arm KEY\` runs \`fk\`, \`ik\`, \`jac\`,
 \`fk-batch\` and \`ik-batch\` on any of them, and \`scripts/check_arm_presets.py\` holds each to
 its description expanded by PyPI \`xacro\` and loaded in pinocchio:
@@ -209,6 +209,25 @@ the thesis cell's radii (its products stay byte for byte), which the table shows
 reach past: the default cell's collision rows are those of an assumed, slimmer GP12.
 
 $(sed -e 1,2d -e 's/^## /#### /' results/arms/capsule_radii.md 2>/dev/null || echo "_not run yet: scripts/capsule_radii.py_")
+
+### An arm the facility file describes (OPW terms)
+
+A lab whose arm has no preset writes it in the facility file as \`[arms.<key>]\`: the seven OPW
+lengths (a1, a2, b, c1-c4), joint-zero offsets and sign corrections as \`opw_kinematics\` defines
+them, joint limits and speeds, joint names, \`tool0\` in the flange frame and the five capsule
+radii; both robots name the key (docs/formats.md). \`src/arms/opw.rs\` rewrites it as the joint
+chain every consumer takes (kinematics, the rows, the shader, the URDF, the exports). Its unit
+test writes the five presets in OPW terms (the ABB IRB 2400's numbers are \`opw_kinematics\`'
+published example, the others read off each description) and finds each preset's forward
+kinematics to 1e-12 m and rad (the ABB's tool0 to 1e-11 rad: its description rounds pi/2) on 2000
+random joint vectors, and OPW's own forward kinematics written from its definition to 1e-12.
+A description the closed-form IK cannot take (a lateral offset b, offsets that leave the wrist off
+the X-Y-X pattern at the controller's zero) is refused naming its field and line.
+\`tests/integration/explore.rs\` maps the KUKA cell written this way (\`examples/facility_opw_kr16.toml\`)
+against the preset on 312 cells over 12 lamp and rail setups, both hemispheres: the group maxima
+are equal to the bit, and the shader matches the CPU on it as on any cell. End to end:
+
+$(sed 1,2d results/arms/opw_check.md 2>/dev/null || echo "_not run yet: scripts/opw_check.sh_")
 
 ## A second cell: two KUKA KR 16-2 (issue 41)
 

@@ -69,10 +69,12 @@ pub fn kin_jac(arm: &Arm, q: [f64; 6]) -> serde_json::Value {
     })
 }
 
-/// `kin arms`: every preset with its joint data and the description it comes from.
-pub fn kin_arms() -> serde_json::Value {
+/// `kin arms`: every preset with its joint data and the description it comes from, then the
+/// arms a facility file describes (`described`, their OPW description as the joint chain).
+pub fn kin_arms(described: &[&'static crate::arms::Preset]) -> serde_json::Value {
     let arms: Vec<serde_json::Value> = crate::arms::PRESETS
         .iter()
+        .chain(described.iter().copied())
         .map(|p| {
             let mut v = serde_json::to_value(p).expect("a preset serialises");
             v["source"] = p.description.label().into();

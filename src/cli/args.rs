@@ -46,11 +46,16 @@ enum Cmd {
         #[arg(long, default_value = "auto", value_parser = backend_arg())]
         backend: Backend,
     },
-    /// Arm kinematics: the GP12, or the preset --arm names (JSON on stdout; radians and metres).
+    /// Arm kinematics: the GP12, the preset --arm names, or the arm of --facility's robots (JSON
+    /// on stdout; radians and metres).
     Kin {
         /// The arm: a built-in preset (`kin arms` lists them).
         #[arg(long, global = true, default_value = "gp12", value_parser = arm_preset)]
         arm: String,
+        /// A facility TOML: its robots' arm instead of --arm (a preset it names, or an arm it
+        /// describes in `[arms.<key>]`; `kin arms` then lists the file's arms after the presets).
+        #[arg(long, global = true, value_parser = existing_file, conflicts_with = "arm")]
+        facility: Option<PathBuf>,
         #[command(subcommand)]
         cmd: KinCmd,
     },
@@ -608,17 +613,32 @@ const MAX_POSES: usize = 10_000_000;
 pub fn parse(cli: Cli) -> Result<Args> {
     let command = match cli.cmd {
         Cmd::Demo { out, backend } => Command::Demo { out, backend },
-        Cmd::Kin { arm, cmd } => Command::Kin {
-            arm: raffaello::arms::preset(&arm)?,
-            what: match cmd {
-                KinCmd::Fk { q } => Kin::Fk(finite::<6>(&q, "joints")?),
-                KinCmd::Ik { pose } => Kin::Ik(finite::<7>(&pose, "pose")?),
-                KinCmd::Jac { q } => Kin::Jac(finite::<6>(&q, "joints")?),
-                KinCmd::Arms => Kin::Arms,
-                KinCmd::FkBatch { joints } => Kin::FkBatch(joints),
-                KinCmd::IkBatch { poses } => Kin::IkBatch(poses),
-            },
-        },
+        Cmd::Kin { arm, facility, cmd } => {
+            let (arm, described) = match &facility {
+                Some(path) => {
+                    let f = raffaello::facility::Facility::load(path)?;
+                    let described = f
+                        .arms
+                        .iter()
+                        .map(|(k, a)| raffaello::arms::opw::intern(k, a))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    (f.arm_preset(), described)
+                }
+                None => (raffaello::arms::preset(&arm)?, Vec::new()),
+            };
+            Command::Kin {
+                arm,
+                described,
+                what: match cmd {
+                    KinCmd::Fk { q } => Kin::Fk(finite::<6>(&q, "joints")?),
+                    KinCmd::Ik { pose } => Kin::Ik(finite::<7>(&pose, "pose")?),
+                    KinCmd::Jac { q } => Kin::Jac(finite::<6>(&q, "joints")?),
+                    KinCmd::Arms => Kin::Arms,
+                    KinCmd::FkBatch { joints } => Kin::FkBatch(joints),
+                    KinCmd::IkBatch { poses } => Kin::IkBatch(poses),
+                },
+            }
+        }
         Cmd::Mission {
             cmd: MissionCmd::Demo { out, body },
         } => Command::MissionDemo { out, body },

@@ -57,13 +57,13 @@ pub fn run(args: Args) -> Result<()> {
     let json = args.json;
     match args.command {
         Command::Demo { out, backend } => demo(&out, backend, force),
-        Command::Kin { arm, what } => {
+        Command::Kin { arm, described, what } => {
             let a = arm.arm().with_context(|| format!("arm {}", arm.key))?;
             match what {
                 Kin::Fk(q) => print_json(&app::kin_fk(&a, q))?,
                 Kin::Ik(pose) => print_json(&app::kin_ik(&a, pose)?)?,
                 Kin::Jac(q) => print_json(&app::kin_jac(&a, q))?,
-                Kin::Arms => print_json(&app::kin_arms())?,
+                Kin::Arms => print_json(&app::kin_arms(&described))?,
                 Kin::FkBatch(p) => out!("{}", app::kin_fk_batch(&a, &p)?)?,
                 Kin::IkBatch(p) => out!("{}", app::kin_ik_batch(&a, &p)?)?,
             }

@@ -27,6 +27,8 @@ pub enum Command {
     /// `kin`, on a built-in arm.
     Kin {
         arm: &'static raffaello::arms::Preset,
+        /// The arms a `--facility` file describes (`kin arms` lists them after the presets).
+        described: Vec<&'static raffaello::arms::Preset>,
         what: Kin,
     },
     MissionDemo {

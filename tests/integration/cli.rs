@@ -702,6 +702,46 @@ fn explore_takes_the_plan_of_a_mission_with_its_own_body() {
     assert!(d.join("e/grid.csv").is_file(), "{out}");
 }
 
+/// `kin --facility` takes the arm a facility file describes in OPW terms: `kin arms` lists it
+/// after the presets, its FK equals the preset it describes, and a refused description names
+/// the file, the line and the field.
+#[test]
+fn kin_takes_an_arm_the_facility_file_describes() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/facility_opw_kr16.toml");
+    let arms: serde_json::Value =
+        serde_json::from_str(&ok(&run_in(dir.path(), &["kin", "--facility", example, "arms"]))).unwrap();
+    let last = arms["arms"].as_array().unwrap().last().unwrap().clone();
+    assert_eq!(last["key"], "lab_kr16", "{last}");
+    assert!(last["source"].as_str().unwrap().contains("kuka_kr16_support"), "{last}");
+    let q = ["0.3", "-1.2", "0.9", "0.4", "-0.8", "2.0"];
+    let fk = |args: &[&str]| -> serde_json::Value {
+        let mut a = vec!["kin"];
+        a.extend_from_slice(args);
+        a.push("fk");
+        a.extend_from_slice(&q);
+        serde_json::from_str(&ok(&run_in(dir.path(), &a))).unwrap()
+    };
+    let (o, k) = (fk(&["--facility", example]), fk(&["--arm", "kuka_kr16_2"]));
+    for key in ["position", "quaternion"] {
+        let (a, b) = (o[key].as_array().unwrap(), k[key].as_array().unwrap());
+        for (x, y) in a.iter().zip(b) {
+            assert!(
+                (x.as_f64().unwrap() - y.as_f64().unwrap()).abs() < 1e-12,
+                "{key}: {o} vs {k}"
+            );
+        }
+    }
+    let text = fs::read_to_string(example).unwrap();
+    let line = text.lines().position(|l| l == "b = 0.0").unwrap() + 1;
+    fs::write(dir.path().join("bad.toml"), text.replace("\nb = 0.0\n", "\nb = 0.1\n")).unwrap();
+    let e = fails(&run_in(dir.path(), &["kin", "--facility", "bad.toml", "arms"]));
+    assert!(
+        e.contains(&format!("bad.toml:{line}: field `arms.lab_kr16.b`")) && e.contains("lateral"),
+        "{e}"
+    );
+}
+
 #[test]
 fn kin_runs_on_every_built_in_arm_and_on_csv_batches() {
     let dir = tempfile::tempdir().unwrap();

@@ -640,10 +640,11 @@ fn an_arm_described_in_opw_terms_maps_as_its_preset() {
     let (lamps, _) = kuka_fac.lamp_candidates(std::path::Path::new("kuka")).unwrap();
     let rails = kuka_fac.rail.candidate_positions();
     let mut rng = Rng(0x0bb0_0041);
-    let (mut worst, mut feasible, mut cells_seen) = (0.0f64, 0, 0);
+    let (mut worst, mut feasible, mut cells_seen, mut setups) = (0.0f64, 0, 0, 0);
     let mut binding = std::collections::BTreeSet::new();
     'setups: for lamp in lamps.iter().step_by(lamps.len().div_ceil(4)) {
         for rail in rails.iter().step_by(rails.len().div_ceil(3)) {
+            setups += 1;
             let opw = cases_in(opw_fac.with_setup(lamp, *rail), scale);
             let kuka = cases_in(kuka_fac.with_setup(lamp, *rail), scale);
             assert_eq!(opw.len(), 2, "a leg in each hemisphere");
@@ -680,7 +681,7 @@ fn an_arm_described_in_opw_terms_maps_as_its_preset() {
         }
     }
     println!(
-        "OPW-described KR 16-2 vs the preset: {cells_seen} cells, {feasible} feasible, {} distinct worst rows, worst group difference {worst:.1e}",
+        "OPW-described KR 16-2 vs the preset: {setups} lamp and rail setups, {cells_seen} cells, {feasible} feasible, {} distinct worst rows, worst group difference {worst:.1e}",
         binding.len()
     );
     assert!(
