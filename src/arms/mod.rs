@@ -97,6 +97,19 @@ pub const GP12_LINKS: LinkRadii = LinkRadii {
     wrist: 0.07,
 };
 
+impl LinkRadii {
+    /// The radii with their TOML keys, base to wrist.
+    pub fn fields(&self) -> [(&'static str, f64); 5] {
+        [
+            ("base", self.base),
+            ("turret", self.turret),
+            ("upper_arm", self.upper_arm),
+            ("forearm", self.forearm),
+            ("wrist", self.wrist),
+        ]
+    }
+}
+
 impl Default for LinkRadii {
     /// The GP12's ([`GP12_LINKS`]).
     fn default() -> Self {

@@ -161,6 +161,19 @@ impl Checker<'_> {
         }
     }
 
+    /// Every capsule radius of `l` in `(0, PART]` m (fields `{prefix}.base`, ...).
+    fn radii(&self, prefix: &str, l: &crate::arms::LinkRadii) -> Result<(), FacilityError> {
+        for (name, v) in l.fields() {
+            if !(v > 0.0 && v <= range::PART) {
+                return Err(self.bad(
+                    &format!("{prefix}.{name}"),
+                    format!("radius {v} m must lie in (0, {}] m", range::PART),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// `lo <= v <= hi` (NaN fails).
     fn within(&self, field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), FacilityError> {
         if v >= lo && v <= hi {
@@ -244,16 +257,7 @@ impl Facility {
             if let Err(e) = a.arm() {
                 return Err(c.bad(&format!("arms.{key}.{}", e.field), e.message));
             }
-            let l = &a.links;
-            for (f, v) in [
-                ("base", l.base),
-                ("turret", l.turret),
-                ("upper_arm", l.upper_arm),
-                ("forearm", l.forearm),
-                ("wrist", l.wrist),
-            ] {
-                c.within(&format!("arms.{key}.links.{f}"), v, 0.0, range::PART, "m")?;
-            }
+            c.radii(&format!("arms.{key}.links"), &a.links)?;
         }
         if self.robot1.arm != self.robot2.arm {
             return Err(c.bad(
@@ -275,19 +279,7 @@ impl Facility {
         c.within("margins.distance", m.distance, 0.0, range::PART, "m")?;
         c.within("margins.robot", m.robot, 0.0, range::PART, "m")?;
         c.within("margins.phase_deg", m.phase_deg, 0.0, 180.0, "deg")?;
-        let l = &self.links;
-        for (name, v) in [
-            ("links.base", l.base),
-            ("links.turret", l.turret),
-            ("links.upper_arm", l.upper_arm),
-            ("links.forearm", l.forearm),
-            ("links.wrist", l.wrist),
-        ] {
-            if !(v > 0.0 && v <= range::PART) {
-                return Err(c.bad(name, format!("radius {v} m must lie in (0, {}] m", range::PART)));
-            }
-        }
-        Ok(())
+        c.radii("links", &self.links)
     }
 
     /// The rail: a unit axis, its travel, the rail positions within it, robot 1 inside the cage at every rail position, robot 2 inside the cage, the bases apart by two base radii over the travel.
