@@ -196,7 +196,8 @@ $(sed 1,2d results/arms/arm_presets.md 2>/dev/null || echo "_not run yet: script
 The GP12's products do not change: \`scripts/reproduce.sh\` after the generalised kernel gives
 0 different files of 560 against the committed \`results/reference\` (335 identical, 225 differing
 only in timing fields; \`scripts/compare_reference.py\`), and again after the facility took its
-arm as data (below; \`results/arms/reproduce_check.txt\`).
+arm as data, and again after a facility file could describe its arm in OPW terms (below;
+\`results/arms/reproduce_check.txt\`).
 
 ### The link capsules of each arm, from its published collision meshes
 
