@@ -225,7 +225,8 @@ random joint vectors, and OPW's own forward kinematics written from its definiti
 A description the closed-form IK cannot take (a lateral offset b, offsets that leave the wrist off
 the X-Y-X pattern at the controller's zero) is refused naming its field and line.
 \`tests/integration/explore.rs\` maps the KUKA cell written this way (\`examples/facility_opw_kr16.toml\`)
-against the preset on 312 cells over 12 lamp and rail setups, both hemispheres: the group maxima
+against the preset on 312 cells (7 feasible, 9 different binding rows) over 12 lamp and rail
+setups, both hemispheres: the group maxima
 are equal to the bit, and the shader matches the CPU on it as on any cell. End to end:
 
 $(sed 1,2d results/arms/opw_check.md 2>/dev/null || echo "_not run yet: scripts/opw_check.sh_")
