@@ -31,6 +31,7 @@ pub mod load;
 pub mod map;
 pub mod mission;
 pub mod plan;
+pub mod rows;
 pub mod tables;
 
 pub use demo::demo;

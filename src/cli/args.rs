@@ -590,8 +590,17 @@ enum FacilityCmd {
 
 #[derive(Subcommand)]
 enum ConstraintsCmd {
-    /// Print the 161 constraint names, one per line.
-    List,
+    /// Print the 161 constraint names, then the path rows, one per line; with --facility each
+    /// with what bounds it in that cell (tab-separated: name, bound, unit, the inequality).
+    List {
+        /// Facility TOML: print each row's bound in that cell (its arm's joint limits and
+        /// speeds, its capsule radii and margins).
+        #[arg(long, value_parser = existing_file)]
+        facility: Option<PathBuf>,
+        /// Length scale dL for the mockup capsule's radius in the bounds (with --facility).
+        #[arg(long, default_value = "1/2000", value_parser = scale_arg, requires = "facility")]
+        scale: f64,
+    },
 }
 
 fn finite<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N]> {
@@ -659,8 +668,8 @@ pub fn parse(cli: Cli) -> Result<Args> {
             cmd: FacilityCmd::Default { commented, cell },
         } => Command::FacilityDefault { commented, cell },
         Cmd::Constraints {
-            cmd: ConstraintsCmd::List,
-        } => Command::ConstraintsList,
+            cmd: ConstraintsCmd::List { facility, scale },
+        } => Command::ConstraintsList { facility, scale },
         Cmd::MapAt {
             mission,
             leg,

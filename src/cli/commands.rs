@@ -105,7 +105,21 @@ pub fn run(args: Args) -> Result<()> {
             }
             Ok(())
         }
-        Command::ConstraintsList => {
+        Command::ConstraintsList {
+            facility: Some(path),
+            scale,
+        } => {
+            let fac = raffaello::facility::Facility::load(&path)?;
+            let rows = app::rows::row_bounds(&fac, scale);
+            if json {
+                return print_json(&serde_json::to_value(&rows)?);
+            }
+            for r in rows {
+                outln!("{}\t{}\t{}\t{}", r.name, r.bound, r.unit, r.what)?;
+            }
+            Ok(())
+        }
+        Command::ConstraintsList { facility: None, .. } => {
             // The thesis' 161 rows per sample, then the path rows per segment between samples
             // (docs/method.md §6.1).
             let names = raffaello::constraints::all_names();

@@ -51,7 +51,10 @@ pub enum Command {
         /// A built-in cell other than the default (`facility::cells`).
         cell: Option<String>,
     },
-    ConstraintsList,
+    ConstraintsList {
+        facility: Option<PathBuf>,
+        scale: f64,
+    },
     MapAt(MapAt),
     Explore(Explore),
     Plan(Plan),
@@ -256,7 +259,7 @@ impl Command {
             Command::Snapshot { .. } => Some("`snapshot` draws a PNG and lists five rows"),
             Command::Urdf { .. } | Command::UrdfLeg { .. } => Some("`urdf` writes URDF files"),
             Command::Kin { .. }
-            | Command::ConstraintsList
+            | Command::ConstraintsList { .. }
             | Command::Legs { .. }
             | Command::MapAt(_)
             | Command::Explore(_)
