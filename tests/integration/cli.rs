@@ -84,6 +84,15 @@ fn lists_and_defaults() {
     assert_eq!(names.lines().nth(160), Some("no_shadow.phase"));
     assert_eq!(names.lines().nth(161), Some("robot1.joint1.acceleration"));
     assert_eq!(names.lines().last(), Some("robot2.joint6.jerk"));
+    // With a facility, the same rows in the same order, each with its bound in that cell.
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/facility_opw_kr16.toml");
+    let cell = ok(&run_in(dir.path(), &["constraints", "list", "--facility", example]));
+    let first: Vec<&str> = cell.lines().map(|l| l.split('\t').next().unwrap()).collect();
+    assert_eq!(first, names.lines().collect::<Vec<_>>());
+    let row = cell.lines().find(|l| l.starts_with("robot2.joint1.upper\t")).unwrap();
+    assert!(row.contains("joint_a1") && row.contains("\trad\t"), "{row}");
+    let e = fails(&run_in(dir.path(), &["constraints", "list", "--scale", "1/669"]));
+    assert!(e.contains("--facility"), "{e}");
     let fac = ok(&run_in(dir.path(), &["facility", "default"]));
     let f = raffaello::facility::Facility::from_toml(&fac, std::path::Path::new("stdout")).unwrap();
     assert_eq!(f, raffaello::facility::Facility::default());
