@@ -34,7 +34,8 @@ fn radius(ev: &Evaluator, robot: usize, capsule: &str) -> f64 {
 
 /// Every row (the 161, then the path rows) of `fac` at `scale` with its bound.
 pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
-    let ev = Evaluator::new(fac, scale, Hemisphere::North);
+    let model = crate::leg::LegModel::new(fac, scale, Hemisphere::North);
+    let ev = model.evaluator();
     let (m, mo) = (&fac.margins, &fac.motion);
     let arm = fac.arm_preset();
     all_names()
@@ -84,8 +85,8 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
                     m.robot,
                     format!(
                         "gap between robot1 {a} (radius {:.3} m) and robot2 {b} (radius {:.3} m) >= {} m",
-                        radius(&ev, 1, a),
-                        radius(&ev, 2, b),
+                        radius(ev, 1, a),
+                        radius(ev, 2, b),
                         m.robot
                     ),
                 ),
@@ -93,7 +94,7 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
                     m.distance,
                     format!(
                         "{r} {c} (radius {:.3} m) stays {} m inside the cage's {plane}",
-                        radius(&ev, robot_number(r), c),
+                        radius(ev, robot_number(r), c),
                         m.distance
                     ),
                 ),
@@ -101,7 +102,7 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
                     m.distance,
                     format!(
                         "gap between {r} {c} (radius {:.3} m) and the lamp (radius {} m) >= {} m",
-                        radius(&ev, robot_number(r), c),
+                        radius(ev, robot_number(r), c),
                         ev.lamp.r,
                         m.distance
                     ),
