@@ -283,6 +283,7 @@ pub fn intern(key: &str, arm: &OpwArm) -> Result<&'static Preset, OpwError> {
 
 #[cfg(test)]
 mod tests {
+    use super::tests_support::opw_fk;
     use super::*;
     use crate::arms::preset;
     use std::f64::consts::FRAC_PI_2;
@@ -372,24 +373,6 @@ mod tests {
         }
     }
 
-    /// `opw_kinematics`' forward kinematics, written from its definition (module doc), as the
-    /// reference the chain must equal.
-    fn opw_fk(o: &OpwArm, qr: &[f64; 6]) -> (Vector3<f64>, Matrix3<f64>) {
-        let q: [f64; 6] = std::array::from_fn(|i| qr[i] * f64::from(o.sign_corrections[i]) - o.offsets[i]);
-        let rz = |a: f64| *Rotation3::from_axis_angle(&Vector3::z_axis(), a).matrix();
-        let ry = |a: f64| *Rotation3::from_axis_angle(&Vector3::y_axis(), a).matrix();
-        let (s23, c23) = (q[1] + q[2]).sin_cos();
-        let k = o.c2 * q[1].sin() + o.c3 * s23 + o.a2 * c23 + o.a1;
-        let wc_arm = Vector3::new(k, o.b, o.c2 * q[1].cos() + o.c3 * c23 - o.a2 * s23);
-        let wc = rz(q[0]) * wc_arm + Vector3::new(0.0, 0.0, o.c1);
-        let r = rz(q[0]) * ry(q[1] + q[2]) * rz(q[3]) * ry(q[4]) * rz(q[5]);
-        let flange = wc + r * Vector3::new(0.0, 0.0, o.c4);
-        (
-            flange,
-            r * crate::rotation::rpy(o.tool_rpy[0], o.tool_rpy[1], o.tool_rpy[2]),
-        )
-    }
-
     #[test]
     fn every_preset_written_in_opw_terms_is_the_preset() {
         let mut rng = crate::rng::XorShift64::new(41);
@@ -472,5 +455,113 @@ mod tests {
         let mut o2 = o.clone();
         o2.c4 = 0.2;
         assert!(!std::ptr::eq(a, intern("lab", &o2).unwrap()));
+    }
+}
+
+#[cfg(test)]
+mod properties {
+    use super::tests_support::{opw_fk, random_arm};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+        /// Any description the IK takes: the chain's FK is OPW's own, and every IK branch
+        /// round-trips, with the joints it came from among them.
+        #[test]
+        fn any_described_arm_is_its_opw_model(
+            geo in prop::array::uniform6(0.0f64..1.0),
+            pick in prop::array::uniform6(0usize..4),
+            u in prop::array::uniform6(0.0f64..1.0),
+            tool in prop::array::uniform3(-3.0f64..3.0),
+        ) {
+            let o = random_arm(geo, pick, tool);
+            let arm = o.arm().map_err(|e| TestCaseError::fail(format!("{e:?} for {o:?}")))?;
+            let q: [f64; 6] = std::array::from_fn(|i| -3.0 + 6.0 * u[i]);
+            let f = arm.fk(&q);
+            let (p, r) = opw_fk(&o, &q);
+            prop_assert!((f.p - p).norm() < 1e-12 && crate::rotation::angle_between(&f.r, &r) < 1e-12);
+            // Away from the wrist singularity (only q4 + q6 determined) and from the shoulder's
+            // (the wrist centre on axis 1), every branch gives the pose back.
+            let wc = arm.wrist_centre_of(&f);
+            prop_assume!(q[4].sin().abs() > 1e-3 && wc.xy().norm() > 1e-3);
+            let sols = arm.ik_all(&f);
+            prop_assert!(!sols.is_empty());
+            let mut found = false;
+            for s in &sols {
+                let g = arm.fk(&s.joints);
+                prop_assert!((g.p - f.p).norm() < 1e-10 && crate::rotation::angle_between(&g.r, &f.r) < 1e-10, "{}", s.branch());
+                found |= s.joints.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-7);
+            }
+            prop_assert!(found, "{q:?} not among {} branches of {o:?}", sols.len());
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests_support {
+    use super::OpwArm;
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    /// `opw_kinematics`' forward kinematics, written from its definition (module doc), as the
+    /// reference the chain must equal.
+    pub fn opw_fk(o: &OpwArm, qr: &[f64; 6]) -> (Vector3<f64>, Matrix3<f64>) {
+        let q: [f64; 6] = std::array::from_fn(|i| qr[i] * f64::from(o.sign_corrections[i]) - o.offsets[i]);
+        let rz = |a: f64| *Rotation3::from_axis_angle(&Vector3::z_axis(), a).matrix();
+        let ry = |a: f64| *Rotation3::from_axis_angle(&Vector3::y_axis(), a).matrix();
+        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        let k = o.c2 * q[1].sin() + o.c3 * s23 + o.a2 * c23 + o.a1;
+        let wc_arm = Vector3::new(k, o.b, o.c2 * q[1].cos() + o.c3 * c23 - o.a2 * s23);
+        let wc = rz(q[0]) * wc_arm + Vector3::new(0.0, 0.0, o.c1);
+        let r = rz(q[0]) * ry(q[1] + q[2]) * rz(q[3]) * ry(q[4]) * rz(q[5]);
+        let flange = wc + r * Vector3::new(0.0, 0.0, o.c4);
+        (
+            flange,
+            r * crate::rotation::rpy(o.tool_rpy[0], o.tool_rpy[1], o.tool_rpy[2]),
+        )
+    }
+
+    /// A description of the structure the IK takes, from uniform numbers: lengths in ranges
+    /// industrial arms have, joint 1's offset 0 or pi, joints 2-3 offsets summing to a quarter
+    /// turn either way, joints 4-5 offsets 0 or pi, joint 6's any, random signs and tool frame;
+    /// limits +-pi (+-2 pi on joint 6).
+    pub fn random_arm(g: [f64; 6], pick: [usize; 6], tool: [f64; 3]) -> OpwArm {
+        let half = |k: usize| if k % 2 == 0 { 0.0 } else { PI };
+        let (o2, o3) = [(0.0, -FRAC_PI_2), (-FRAC_PI_2, 0.0), (FRAC_PI_2, -PI), (0.0, FRAC_PI_2)][pick[1]];
+        let sign = |k: usize| if k < 2 { 1 } else { -1 };
+        OpwArm {
+            name: "random".into(),
+            vendor: "none".into(),
+            source: "proptest".into(),
+            a1: 0.4 * g[0],
+            a2: -0.3 + 0.6 * g[1],
+            b: 0.0,
+            c1: 0.2 + 0.8 * g[2],
+            c2: 0.2 + g[3],
+            c3: 0.2 + g[4],
+            c4: 0.02 + 0.3 * g[5],
+            offsets: [
+                half(pick[0]),
+                o2,
+                o3,
+                half(pick[3]),
+                half(pick[4]),
+                -PI + (2.0 * PI / 4.0) * pick[5] as f64,
+            ],
+            sign_corrections: [
+                sign(pick[0]),
+                sign(pick[2]),
+                sign(pick[3]),
+                sign(pick[4]),
+                sign(pick[5]),
+                sign(pick[1]),
+            ],
+            lower: [-PI, -PI, -PI, -PI, -PI, -2.0 * PI],
+            upper: [PI, PI, PI, PI, PI, 2.0 * PI],
+            max_speed: [1.0; 6],
+            joint_names: std::array::from_fn(|i| format!("j{i}")),
+            tool_rpy: tool,
+            links: crate::arms::GP12_LINKS,
+        }
     }
 }
