@@ -5,16 +5,19 @@
 //!
 //! The OPW model's zero is the arm straight up (`z` of the base): joint 1 about `z`, joint 2 at
 //! `(a1, b, c1)` about `y`, joint 3 `c2` above it about `y`, the wrist centre at `(a2, 0, c3)`
-//! from joint 3, joints 4-6 about `z`, `y`, `z`, the flange `c4` along the last `z`. A controller
-//! angle `q` is the OPW angle `s q - offset` (`s` the sign correction), as `opw_kinematics`
-//! defines them. [`OpwArm::spec`] rewrites that chain as the URDF-style chain of
-//! [`crate::kinematics`] (joint origins in parent links with no rotation, axes in child links,
+//! from joint 3, joints 4-6 about `z`, `y`, `z`, the flange `c4` along the last `z`. The OPW
+//! angle of a controller angle `q` is `s q - offset` (`s` the sign correction), as
+//! `opw_kinematics` defines them. [`OpwArm::chain`] rewrites that chain as the URDF-style chain
+//! of [`crate::kinematics`] (joint origins in parent links with no rotation, axes in child links,
 //! zero at the controller's zero): with `C_i = Rot(e_i, -offset_i)` and `G_i = C_1 ... C_i`,
-//! joint `i`'s axis is `s_i G_i e_i` and its origin is `G_{i-1} p_{i-1}`, and `tool0` is
-//! `G_6 Trans(0, 0, c4) Rot(tool_rpy)`. Entries of `G_i` within 1e-14 of -1, 0 or 1 are snapped,
-//! so quarter-turn offsets give exact axes. The closed-form IK then takes the arm when its
-//! structure is PUMA-like ([`crate::kinematics::ArmSpec::check_puma_structure`]): `b = 0`, joint
-//! 1's offset a multiple of pi, and offsets that bring the forearm into the joints' x-z plane.
+//! joint `i`'s axis is `s_i G_i e_i`; joint 1's origin is `(0, 0, c1)` and joint `i`'s (i > 1)
+//! is `G_{i-1} p_{i-1}`, with `p_1 = (a1, b, 0)`, `p_2 = (0, 0, c2)`, `p_3 = (a2, 0, c3)` and
+//! `p_4 = p_5 = 0`; `tool0` is `G_6 Trans(0, 0, c4) Rot(tool_rpy)`. Entries of `G_i` within
+//! 1e-14 of -1, 0 or 1 are snapped, so quarter-turn offsets give exact axes. The closed-form IK
+//! then takes the arm when its structure is PUMA-like
+//! ([`crate::kinematics::ArmSpec::check_puma_structure`]): `b = 0`, the offsets of joints 1, 4
+//! and 5 multiples of pi, those of joints 2 and 3 summing to a quarter turn (the forearm and the
+//! wrist's X-Y-X pattern along `x` at the controller's zero); joint 6's offset is free.
 
 use super::{Description, LinkRadii, Preset};
 use crate::kinematics::{Arm, ArmSpec, JointSpec, NotPuma};
