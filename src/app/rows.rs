@@ -4,8 +4,8 @@
 //! bound column states the inequality with the margins applied. The payload capsules depend on
 //! the camera mount and, for the mockup, on the length scale dL (`--scale`).
 
-use crate::constraints::{all_names, Evaluator, CAPSULES};
-use crate::facility::{Facility, CAGE_PLANES};
+use crate::constraints::{all_names, Evaluator};
+use crate::facility::Facility;
 use crate::roles::Hemisphere;
 
 /// One row of the cell: its name, unit and what bounds it.
@@ -20,15 +20,11 @@ pub struct RowBound {
 }
 
 fn radius(ev: &Evaluator, robot: usize, capsule: &str) -> f64 {
-    let l = &ev.facility().links;
-    match capsule {
-        "base" => l.base,
-        "turret" => l.turret,
-        "upper_arm" => l.upper_arm,
-        "forearm" => l.forearm,
-        "wrist" => l.wrist,
-        _ if robot == 1 => ev.facility().camera_mount.body_radius,
-        _ => ev.mockup_radius,
+    let links = ev.facility().links.fields();
+    match links.iter().find(|(n, _)| *n == capsule) {
+        Some((_, r)) => *r,
+        None if robot == 1 => ev.facility().camera_mount.body_radius,
+        None => ev.mockup_radius,
     }
 }
 
@@ -132,9 +128,6 @@ fn robot_number(r: &str) -> usize {
         2
     }
 }
-
-// The names the match above takes apart.
-const _: () = assert!(CAPSULES.len() == 6 && CAGE_PLANES.len() == 6);
 
 #[cfg(test)]
 mod tests {

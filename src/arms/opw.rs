@@ -260,11 +260,12 @@ fn leak(s: &str) -> &'static str {
 
 /// The preset of the description `arm` under `key` (checked: [`OpwArm::arm`]).
 pub fn intern(key: &str, arm: &OpwArm) -> Result<&'static Preset, OpwError> {
-    arm.arm()?;
     let mut table = INTERNED.lock().unwrap_or_else(|e| e.into_inner());
     if let Some((_, _, p)) = table.iter().find(|(k, a, _)| k == key && a == arm) {
         return Ok(p);
     }
+    // Checked once, when first seen (an entry in the table passed).
+    arm.arm()?;
     let names = std::array::from_fn(|i| leak(&arm.joint_names[i]));
     let preset: &'static Preset = Box::leak(Box::new(Preset {
         key: leak(key),
