@@ -169,7 +169,8 @@ impl Default for RobotBase {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Rail {
-    /// Direction of travel in F (unit after normalisation).
+    /// Direction of travel in F (unit after normalisation), horizontal: F's z is up and the
+    /// rail lies on the floor (any direction in the x-y plane; a tilted axis is refused).
     pub axis: [f64; 3],
     /// Travel [m]: positions in `[0, travel]`.
     pub travel: f64,
@@ -712,6 +713,20 @@ mod tests {
             (
                 "[rail]\ncandidates = [0.0, 5.0]\n",
                 "fac.toml:2: field `rail.candidates`",
+            ),
+            (
+                "[rail]\naxis = [-1.0, 0.0, 0.1]\n",
+                "fac.toml:2: field `rail.axis`: must be horizontal",
+            ),
+            (
+                "[rail]\naxis = [0.0, 0.0, 1.0]\ntravel = 0.5\n",
+                "fac.toml:2: field `rail.axis`: must be horizontal",
+            ),
+            // Every listed position in the cage, the end of the travel (base at x = -4 m) not.
+            (
+                "[robot1]\nposition = [-1.5, 0.0, 0.0]\n[rail]\ntravel = 2.5\ncandidates = [0.0, 1.0]\n",
+                "fac.toml:2: field `robot1.position`: base at [-4.0, 0.0, 0.0] (rail at 2.5 m, the end of its \
+                 travel) is outside the cage",
             ),
         ];
         for (text, needle) in cases {

@@ -282,13 +282,26 @@ impl Facility {
         c.radii("links", &self.links)
     }
 
-    /// The rail: a unit axis, its travel, the rail positions within it, robot 1 inside the cage at every rail position, robot 2 inside the cage, the bases apart by two base radii over the travel.
+    /// The rail: a horizontal unit axis (F's z is up: the rail lies on the floor), its travel,
+    /// the rail positions within it, robot 1 inside the cage over the whole travel (at both
+    /// ends: the cage is a box, and the park scan and the rail curves use all of it), robot 2
+    /// inside the cage, the bases apart by two base radii over the travel.
     fn check_rail(&self, c: &Checker) -> Result<(), FacilityError> {
         let r = &self.rail;
-        if unit_vector(r.axis).is_none() {
+        let Some(axis) = unit_vector(r.axis) else {
             return Err(c.bad(
                 "rail.axis",
                 format!("must be a finite non-zero vector, got {:?}", r.axis),
+            ));
+        };
+        if axis.z.abs() > crate::tolerance::RELATIVE {
+            return Err(c.bad(
+                "rail.axis",
+                format!(
+                    "must be horizontal (in F's x-y plane; z is up): got {:?}, {:.3} deg from the floor",
+                    r.axis,
+                    axis.z.clamp(-1.0, 1.0).asin().to_degrees()
+                ),
             ));
         }
         c.within("rail.travel", r.travel, 0.0, range::LAB, "m")?;
@@ -306,13 +319,22 @@ impl Facility {
                 return Err(c.bad(name, format!("{p} m is outside the rail travel [0, {}] m", r.travel)));
             }
         }
-        for (_, rail_pos) in positions {
-            let name = "robot1.position";
+        // The listed positions lie within the travel, so both ends inside the (convex) cage hold
+        // every one of them.
+        for rail_pos in [0.0, r.travel] {
             let p = self.base_position(Robot::Camera, rail_pos);
             if !self.cage.contains(&p) {
+                let end = if rail_pos == 0.0 {
+                    "its zero end"
+                } else {
+                    "the end of its travel"
+                };
                 return Err(c.bad(
-                    name,
-                    format!("base at {:?} (rail at {rail_pos} m) is outside the cage", p.as_slice()),
+                    "robot1.position",
+                    format!(
+                        "base at {:?} (rail at {rail_pos} m, {end}) is outside the cage",
+                        p.as_slice()
+                    ),
                 ));
             }
         }

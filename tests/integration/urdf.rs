@@ -70,6 +70,12 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
     let rail = robot.joints.iter().find(|x| x.name == RAIL_JOINT).unwrap();
     assert!(matches!(rail.joint_type, urdf_rs::JointType::Prismatic));
     assert_eq!((rail.limit.lower, rail.limit.upper), (0.0, fac.rail.travel));
+    // The rail's speed limit: the controller's top speed where the file calibrates one.
+    let rail_speed = fac.controller.as_ref().map_or(1.0, |c| c.rail_max_speed);
+    assert_eq!(rail.limit.velocity, rail_speed);
+    let axis = Vector3::from(fac.rail.axis).normalize();
+    let got = Vector3::new(rail.axis.xyz[0], rail.axis.xyz[1], rail.axis.xyz[2]);
+    assert!((got - axis).norm() < 1e-15, "rail axis {got:?}, facility {axis:?}");
     for l in ["lamp", "cage", "r2_mockup_mount", "r1_camera"] {
         let link = robot
             .links
@@ -126,6 +132,17 @@ fn urdf_parses_and_its_fk_is_the_programs_fk() {
     std::fs::write(&f, text).unwrap();
     let fac = Facility::load(&f).unwrap();
     check_cell(dir.path(), Some(&f), &fac);
+    // A rail along +y (robot 1 travels across the cell) and a calibrated controller, whose
+    // `rail_max_speed` becomes the rail joint's speed limit.
+    let text = "[robot1]\nposition = [-1.0, -1.0, 0.0]\nyaw_deg = 10.0\n[rail]\naxis = [0.0, 1.0, 0.0]\n\
+                travel = 2.0\nposition = 1.0\n[controller]\nsource = \"test: invented values\"\n\
+                rail_max_speed = 0.4\n";
+    let f = dir.path().join("fac_y.toml");
+    std::fs::write(&f, text).unwrap();
+    let fac = Facility::load(&f).unwrap();
+    check_cell(dir.path(), Some(&f), &fac);
+    let urdf = std::fs::read_to_string(dir.path().join("urdf/raffaello_cell.urdf")).unwrap();
+    assert!(urdf.contains("its speed limit (0.4 m/s) is the controller's rail_max_speed"));
 }
 
 #[test]
