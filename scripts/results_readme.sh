@@ -259,6 +259,28 @@ planes (margin 0.2 m); no penetration. \`kuka_kr16_pair/mesh_check.md\` has the 
 
 $(sed -e 1,2d -e 's/^## /#### /' results/cells/compare.md 2>/dev/null || echo "_not run yet: scripts/second_cell.sh_")
 
+## A rail along another horizontal axis (issue 41)
+
+Made by \`scripts/rail_axis_check.sh\` (\`results/cells/rail_y.{md,json}\`): the GP12 cell with robot
+1's rail turned across the cell, along +y from (-1.2, -1.0, 0) m over 2 m
+(\`examples/facility_rail_y.toml\`, with invented controller numbers so that \`robot\` writes the
+INFORM job, the rail as robot 1's base axis BS1), through plan, map, robot and the pinocchio +
+coal replay at 1/2000. The rail axis may be any direction in the floor plane; a tilted one is
+refused (\`rail.axis\`), and robot 1 must stand in the cage at both ends of the travel. Tested
+in \`tests/integration/rail_curve.rs\` (the rows with the rail at x along 40 random horizontal
+axes are those of robot 1 standing at its position plus x along the axis, to 1e-12) and
+\`tests/integration/urdf.rs\` (the URDF's FK with a +y rail is the program's). Every run
+\`robot\` calls runnable passes the replay with no penetration. The two Bennu pieces \`map\` calls
+feasible and \`robot\` refuses (6.2, 7.1) are refused on the approach from park (robot 1's
+forearm through the lamp's keep-out, 0.52 m): with the rail across the cell robot 1 travels
+towards the lamp, and for those legs' lamp poses the built-in park violates the lamp row (0.51 m)
+at rail positions of the travel, all of which a park must hold at; the scan finds no park within
+1 rad that holds, so nothing replaces it. The built-in cell (rail along -x) runs all 14
+(\`results/hil/feasible_vs_runnable.md\`). The plan's setup verdict does not include the park,
+so \`map\` and \`robot\` still disagree on these two pieces; that is left open.
+
+$(sed 1,6d results/cells/rail_y.md 2>/dev/null || echo "_not run yet: scripts/rail_axis_check.sh_")
+
 ## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
 
 Made by \`scripts/curves.sh\` (commands in \`results/curves/commands.txt\`): each mission planned with

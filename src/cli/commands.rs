@@ -694,7 +694,12 @@ fn park_note(r: &RobotExportSummary) {
         );
     } else if c.worst_value > 0.0 {
         eprintln!(
-            "warning: the facility file's park violates {} = {:.4} for these setups: the runs from it are refused{}",
+            "warning: {} violates {} = {:.4} for these setups: the runs from it are refused{}",
+            if c.built_in {
+                "the built-in park of the arm ([motion] park_r1, park_r2 not set in the facility file)"
+            } else {
+                "the facility file's park"
+            },
             c.worst_row,
             c.worst_value,
             match &c.suggested {

@@ -48,6 +48,11 @@ pub struct ParkChoice {
     /// For a scanned park (used or suggested): of how many pieces the approach from it and the
     /// return to it hold (pieces, of which held), the count the choice maximised.
     pub approaches_hold: Option<[usize; 2]>,
+    /// Whether the configured park is the built-in one of the facility's arm (`[motion]` not
+    /// set in the facility file), which a scanned park may replace; `false`: the file's own.
+    /// For the messages only (not written).
+    #[serde(skip)]
+    pub built_in: bool,
 }
 
 /// The worst row (name index, value) of both robots at rest at `q` over `models` and the rail at
@@ -132,6 +137,7 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
         replaced: None,
         suggested: None,
         approaches_hold: None,
+        built_in: configured == crate::facility::cells::built_in_park(first.facility.arm_preset().key),
     };
     if v <= 0.0 {
         return Some(c);
@@ -140,7 +146,7 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
         return Some(c);
     };
     c.approaches_hold = held;
-    if configured == crate::facility::cells::built_in_park(first.facility.arm_preset().key) {
+    if c.built_in {
         c.replaced = Some(format!(
             "the built-in park of the arm ([motion] park_r1, park_r2 as the built-in cell has them) violates {} = {} for these setups",
             n[i],
