@@ -163,6 +163,8 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         &out.join(DEMO_MARKER),
         b"raffaello demo output set: a later `raffaello demo` with the same --out replaces this folder\n",
     )?;
+    // The robot export's verdict on the feasible pieces' runs (said in the closing lines).
+    let runs = super::map::feasible_runs(&map_dir, &reports)?;
     let secs = t0.elapsed().as_secs_f64();
     let (lm, fac) = (&loaded.mission, &loaded.facility);
     let summary = write_map_summary(&map_dir, lm, fac, scale, &engine, reports, secs)?;
@@ -178,7 +180,7 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
          Where everything is:\n  {}/mission.csv            the mission\n  {}/legs.json, legs.png    segmentation (fig. 2)\n  \
          {}/explore/ID/            grid.csv, summary.json, domain/cost heatmaps (figs. 8-9)\n  {}/compare/{longest}/       1/2000 vs 1/669\n  \
          {}/plan/                  plan.json, plan.md, plan_top.png (lamp pose and rail per leg; the 1/669 plan in plan_1_669/ beside it)\n  \
-         {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n\n{}\n",
+         {}/map/legs/ID/           trajectory.csv, solution.json, validation.csv/png (fig. 6), joints_robot1/2.png (figs. 4-5), facility.toml\n\n{}",
         map_table(reports),
         info,
         lm.legs.len(),
@@ -193,6 +195,6 @@ pub fn demo(out: &Path, backend: Backend) -> Result<String, AppError> {
         out.display(),
         out.display(),
         out.display(),
-        super::map::map_verdict(reports)
+        super::map::closing_lines(reports, &runs)
     ))
 }

@@ -620,6 +620,47 @@ pub fn map_verdict(reports: &[LegReport]) -> String {
     }
 }
 
+/// The robot export's verdict on the runs of the feasible pieces of the map in `map_dir`
+/// ([`crate::robot::ros::runs_from_park`]: the map's park, each run planned from it and
+/// rehearsed, a trigger at every sample as `robot` has by default). Nothing is written.
+pub fn feasible_runs(map_dir: &Path, reports: &[LegReport]) -> Result<Vec<crate::robot::ros::RunCheck>, AppError> {
+    let feasible: Vec<String> = reports.iter().filter(|r| r.feasible).map(|r| r.leg.clone()).collect();
+    if feasible.is_empty() {
+        return Ok(Vec::new());
+    }
+    Ok(crate::robot::ros::runs_from_park(map_dir, &feasible, 1)?)
+}
+
+/// The lines that close `map` and `demo`: where `robot` would refuse a feasible piece's run, a
+/// line naming each with its first reason; then the verdict line ([`map_verdict`]) with the
+/// count of feasible pieces that run from the park, so that the one verdict says both.
+pub fn closing_lines(reports: &[LegReport], runs: &[crate::robot::ros::RunCheck]) -> String {
+    let refused: Vec<String> = runs
+        .iter()
+        .filter(|c| !c.refused.is_empty())
+        .map(|c| format!("{} ({})", c.piece, c.refused[0]))
+        .collect();
+    let mut text = String::new();
+    if !refused.is_empty() {
+        text.push_str(&format!(
+            "robot would refuse {} of {} feasible pieces (the run from the park): {}\n",
+            refused.len(),
+            runs.len(),
+            refused.join("; ")
+        ));
+    }
+    text.push_str(&map_verdict(reports));
+    if !runs.is_empty() {
+        text.push_str(&format!(
+            "; {} of {} run from the park",
+            runs.len() - refused.len(),
+            runs.len()
+        ));
+    }
+    text.push('\n');
+    text
+}
+
 /// `map`: every leg of a mission file.
 #[derive(Debug, Clone, Copy)]
 pub struct MapRequest<'a> {
@@ -685,8 +726,8 @@ pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<String, AppError> {
         secs,
         out.display()
     ));
-    text.push_str(&map_verdict(&summary.pieces));
-    text.push('\n');
+    let runs = feasible_runs(out, &summary.pieces)?;
+    text.push_str(&closing_lines(&summary.pieces, &runs));
     Ok(text)
 }
 

@@ -229,6 +229,109 @@ enum JobsSkipped {
 /// The calibration the jobs are written with (and its placeholder reason), or why none are.
 type Calibration = Result<(crate::robot::pulses::ControllerCalibration, Option<String>), JobsSkipped>;
 
+/// The verdict `robot` writes a run by: planned from the park of the piece's facility, its goals
+/// written and parsed back, rehearsed on the controller model; every reason it is not runnable.
+enum Verdict {
+    /// The run could not be planned (the reason).
+    Unplanned(Violation),
+    /// The run, its rehearsal and every violation.
+    Planned(Box<PlannedRun>),
+}
+
+/// A planned run's verdict ([`Verdict::Planned`]).
+struct PlannedRun {
+    run: Run,
+    rehearsal: Result<
+        (crate::robot::rehearse::Rehearsal, crate::robot::rehearse::Trace),
+        crate::robot::rehearse::RehearsalError,
+    >,
+    /// Every violation, merged (empty: runnable).
+    violations: Vec<Violation>,
+}
+
+/// [`Verdict`] of piece `p` (its compiled `model`) with a trigger every `every` samples;
+/// `goals_path` names the goals in an error (the written goals do not parse back).
+fn run_verdict(
+    p: &MappedPiece,
+    model: &crate::leg::LegModel,
+    every: usize,
+    goals_path: &Path,
+) -> Result<Verdict, ExportAllError> {
+    let park = [p.facility.motion.park_r1, p.facility.motion.park_r2];
+    let run = match plan_run_on(p, model, every, park, PlanOptions::EXPORT) {
+        Ok(r) => r,
+        Err(e) => return Ok(Verdict::Unplanned(Violation::plan(&e))),
+    };
+    let mut vs = plan_violations(&run, &p.facility.motion);
+    // The rehearsal replays the goals as written (parsed back from their text).
+    let all: Vec<usize> = (0..AXES).collect();
+    let text = run_yaml(&run, &all, RosFlavour::Ros2, &[])?;
+    let parsed = msg::parse_goals(&text).map_err(|e| RobotExportError::Bad {
+        path: goals_path.to_path_buf(),
+        line: e.location().map(|l| l.line()).unwrap_or(0),
+        message: format!("the written goals do not parse: {e}"),
+    })?;
+    let rows = crate::products::TrajectoryRow::read_all(&p.dir.join("trajectory.csv"))
+        .map_err(|e| RobotExportError::from(crate::products::PieceError::Product(e)))?;
+    let rehearsal = crate::robot::rehearse::rehearse_on(p, model, &rows, &run, &parsed);
+    match &rehearsal {
+        Ok((r, _)) => vs.extend(r.violations.iter().cloned()),
+        Err(e) => vs.push(Violation::other(
+            "plan",
+            "rehearsal",
+            "plan",
+            "rehearsal",
+            e.to_string(),
+        )),
+    }
+    Ok(Verdict::Planned(Box::new(PlannedRun {
+        run,
+        rehearsal,
+        violations: merge(vs),
+    })))
+}
+
+/// One mapped piece's run verdict, as `robot` would give it ([`runs_from_park`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunCheck {
+    /// The piece (its leg id, as `solution.json` names it).
+    pub piece: String,
+    /// Every reason its run is not runnable (empty: runnable).
+    pub refused: Vec<String>,
+}
+
+/// The run verdict of each piece of `map_dir` that `pieces` names (leg ids, as `solution.json`),
+/// exactly as [`export_all_with`] gives it with a trigger every `every` samples: the map's park
+/// chosen over every piece ([`crate::robot::park::apply_park`]), each run planned from it and
+/// rehearsed. Nothing is written.
+pub fn runs_from_park(map_dir: &Path, pieces: &[String], every: usize) -> Result<Vec<RunCheck>, ExportAllError> {
+    let legs_dir = map_dir.join("legs");
+    let rd = std::fs::read_dir(&legs_dir).map_err(|e| RobotExportError::Read {
+        path: legs_dir.clone(),
+        source: e,
+    })?;
+    let mut all: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("trajectory.csv").is_file())
+        .collect();
+    all.sort();
+    let mut every_piece: Vec<MappedPiece> = all
+        .iter()
+        .map(|d| read_piece(d).map_err(RobotExportError::from))
+        .collect::<Result<_, _>>()?;
+    crate::robot::park::apply_park(&mut every_piece);
+    let mut out = Vec::new();
+    for p in every_piece.iter().filter(|p| pieces.contains(&p.leg)) {
+        let name = p.leg.clone();
+        let refused = match run_verdict(p, &p.model(), every, &p.dir.join("goals.yaml"))? {
+            Verdict::Unplanned(v) => vec![v.text],
+            Verdict::Planned(r) => r.violations.into_iter().map(|v| v.text).collect(),
+        };
+        out.push(RunCheck { piece: name, refused });
+    }
+    Ok(out)
+}
+
 fn export_piece(
     p: &MappedPiece,
     out: &Path,
@@ -256,40 +359,19 @@ fn export_piece(
     };
     // The piece's model, compiled once for its run, rehearsal and job.
     let model = p.model();
-    let park = [p.facility.motion.park_r1, p.facility.motion.park_r2];
-    let run = match plan_run_on(p, &model, o.every, park, PlanOptions::EXPORT) {
-        Ok(r) => r,
-        Err(e) => {
-            let v = Violation::plan(&e);
+    let (run, rehearsal, vs) = match run_verdict(p, &model, o.every, &out.join(format!("{stem}.yaml")))? {
+        Verdict::Unplanned(v) => {
             ex.refused.push(v.text.clone());
             ex.violations.push(v);
             return Ok(ex);
         }
+        Verdict::Planned(r) => {
+            let r = *r;
+            (r.run, r.rehearsal, r.violations)
+        }
     };
     let m = &p.facility.motion;
-    let mut vs = plan_violations(&run, m);
-    // The rehearsal replays the goals as written (parsed back from their text).
-    let all: Vec<usize> = (0..AXES).collect();
-    let text = run_yaml(&run, &all, RosFlavour::Ros2, &[])?;
-    let parsed = msg::parse_goals(&text).map_err(|e| RobotExportError::Bad {
-        path: out.join(format!("{stem}.yaml")),
-        line: e.location().map(|l| l.line()).unwrap_or(0),
-        message: format!("the written goals do not parse: {e}"),
-    })?;
-    let rows = crate::products::TrajectoryRow::read_all(&p.dir.join("trajectory.csv"))
-        .map_err(|e| RobotExportError::from(crate::products::PieceError::Product(e)))?;
-    let rehearsal = crate::robot::rehearse::rehearse_on(p, &model, &rows, &run, &parsed);
-    match &rehearsal {
-        Ok((r, _)) => vs.extend(r.violations.iter().cloned()),
-        Err(e) => vs.push(Violation::other(
-            "plan",
-            "rehearsal",
-            "plan",
-            "rehearsal",
-            e.to_string(),
-        )),
-    }
-    ex.violations = merge(vs);
+    ex.violations = vs;
     ex.refused = ex.violations.iter().map(|v| v.text.clone()).collect();
     ex.runnable = ex.violations.is_empty();
     ex.forced = !ex.runnable && o.export_violating;

@@ -1326,3 +1326,76 @@ fn a_kuka_cell_exports_its_joint_names_and_no_vendor_job() {
         assert!(urdf.contains(&format!("\"{n}\"")), "{n}");
     }
 }
+
+/// `map` says what `robot` will say of the runs (one verdict): with a park where the arms meet,
+/// its closing lines name every feasible piece whose run from the park `robot` refuses, with the
+/// first reason, and its verdict line counts the runs that hold; the robot export then refuses
+/// the same pieces for the same reasons. With the default park every run holds and the verdict
+/// line says so.
+#[test]
+fn map_names_the_feasible_pieces_robot_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = run_in(d, &["mission", "demo", "--out", "m.csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let colliding = format!(
+        "{CALIBRATED}\n[motion]\npark_r1 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\npark_r2 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n"
+    );
+    std::fs::write(d.join("fac.toml"), colliding).unwrap();
+    let map = |out: &str, fac: Option<&str>| {
+        let mut args = vec!["map", "m.csv", "--scale", "1/2000", "--downsample", "25", "--out", out];
+        if let Some(f) = fac {
+            args.extend(["--facility", f]);
+        }
+        let o = run_in(d, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let text = map("map", Some("fac.toml"));
+    let last = text.lines().last().unwrap();
+    let refusals = text
+        .lines()
+        .find(|l| l.starts_with("robot would refuse "))
+        .unwrap_or_else(|| panic!("no refusal line:\n{text}"));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("map/summary.json")).unwrap()).unwrap();
+    let feasible = summary["feasible_pieces"].as_u64().unwrap() as usize;
+    assert!(feasible > 0, "{text}");
+    assert!(last.contains(&format!("; 0 of {feasible} run from the park")), "{last}");
+    assert!(
+        refusals.contains(&format!("{feasible} of {feasible} feasible pieces")),
+        "{refusals}"
+    );
+    // The robot export's verdict on the same pieces.
+    let o = run_in(d, &["robot", "map", "--out", "robot"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("robot/summary.json")).unwrap()).unwrap();
+    let mut compared = 0;
+    for p in r["pieces"].as_array().unwrap() {
+        let first = p["refused"][0].as_str().unwrap_or("");
+        let leg = p["leg"].as_str().unwrap();
+        let feasible_piece = summary["pieces"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s["leg"] == leg && s["feasible"] == true);
+        if feasible_piece {
+            assert!(!p["runnable"].as_bool().unwrap(), "{leg}");
+            assert!(
+                refusals.contains(&format!("{leg} ({first})")),
+                "{leg}: {first}\n{refusals}"
+            );
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, feasible);
+    // The built-in park: every feasible run holds, and the verdict line says so.
+    let text = map("map_default", None);
+    assert!(!text.contains("robot would refuse"), "{text}");
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("map_default/summary.json")).unwrap()).unwrap();
+    let n = s["feasible_pieces"].as_u64().unwrap();
+    assert!(n > 0);
+    let last = text.lines().last().unwrap();
+    assert!(last.ends_with(&format!("; {n} of {n} run from the park")), "{last}");
+}
