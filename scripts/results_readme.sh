@@ -265,19 +265,34 @@ Made by \`scripts/rail_axis_check.sh\` (\`results/cells/rail_y.{md,json}\`): the
 1's rail turned across the cell, along +y from (-1.2, -1.0, 0) m over 2 m
 (\`examples/facility_rail_y.toml\`, with invented controller numbers so that \`robot\` writes the
 INFORM job, the rail as robot 1's base axis BS1), through plan, map, robot and the pinocchio +
-coal replay at 1/2000. The rail axis may be any direction in the floor plane; a tilted one is
-refused (\`rail.axis\`), and robot 1 must stand in the cage at both ends of the travel. Tested
-in \`tests/integration/rail_curve.rs\` (the rows with the rail at x along 40 random horizontal
-axes are those of robot 1 standing at its position plus x along the axis, to 1e-12) and
-\`tests/integration/urdf.rs\` (the URDF's FK with a +y rail is the program's). Every run
-\`robot\` calls runnable passes the replay with no penetration. The two Bennu pieces \`map\` calls
-feasible and \`robot\` refuses (6.2, 7.1) are refused on the approach from park (robot 1's
-forearm through the lamp's keep-out, 0.52 m): with the rail across the cell robot 1 travels
-towards the lamp, and for those legs' lamp poses the built-in park violates the lamp row (0.51 m)
-at rail positions of the travel, all of which a park must hold at; the scan finds no park within
-1 rad that holds, so nothing replaces it. The built-in cell (rail along -x) runs all 14
-(\`results/hil/feasible_vs_runnable.md\`). The plan's setup verdict does not include the park,
-so \`map\` and \`robot\` still disagree on these two pieces; that is left open.
+coal replay at 1/2000 and 1/669. The rail axis may be any direction in the floor plane; a tilted
+one is refused (\`rail.axis\`), and robot 1 must stand in the cage at both ends of the travel.
+Tested in \`tests/integration/rail_curve.rs\` (the rows with the rail at x along 40 random
+horizontal axes are those of robot 1 standing at its position plus x along the axis, to 1e-12)
+and \`tests/integration/urdf.rs\` (the URDF's FK with a +y rail is the program's).
+
+What it shows:
+- Every run \`robot\` calls runnable passes the outside replay; no runnable run has a
+  penetration, and none of the 59 INFORM jobs has a frame over its tolerance.
+- At 1/2000 this cell maps what the built-in cell maps (the demo whole, 5 of 5 hover pieces, 7
+  Didymos pieces), but two Bennu pieces that \`map\` calls feasible are refused on the approach
+  from park (6.2 and 7.1: robot 1's forearm through the lamp's keep-out, 0.52 m). With the rail
+  across the cell robot 1 travels towards the lamp, and for those legs' lamp poses the built-in
+  park violates the lamp row (0.51 m) at rail positions of the travel, all of which a park must
+  hold at; the scan finds no park within 1 rad that holds.
+- At 1/669 the cell is worse than the built-in one: 7 of 67 Itokawa pieces feasible (the built-in
+  cell maps all 14 legs whole), 6 of 81 for Bennu, 4 of 47 for the hover, none for Didymos. A
+  rail across the cell no longer changes robot 1's distance to robot 2 (at least 2.2 m; the
+  built-in cell's rail runs along the line between the bases, from 2.0 m outwards), and with the
+  larger mockup robot 1 is left out of reach (\`robot1.reach.max\`, up to 0.81 m). Three more
+  feasible pieces are refused in the moves to and from park, by the cage walls (Itokawa 4.1 and
+  Bennu 3.2 on the approach, Bennu 4.1 on the return).
+- One hover piece at 1/669 that \`map\` calls infeasible (by 36 um at its first sample, where its
+  rows carry the end and between-samples reserves) is runnable: the map's verdict is the
+  stricter one there, as designed.
+- \`map\` now says which feasible pieces \`robot\` will refuse, with the same first reason, and
+  counts the runs from the park in its verdict line (docs/commands.md). The planner does not
+  judge the park or the approach yet, so it can still choose these setups.
 
 $(sed 1,6d results/cells/rail_y.md 2>/dev/null || echo "_not run yet: scripts/rail_axis_check.sh_")
 
