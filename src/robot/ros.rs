@@ -53,6 +53,21 @@ pub use crate::robot::trajectory::*;
 use crate::robot::verdict::{merge, Violation};
 use std::path::{Path, PathBuf};
 
+/// `map_dir/legs` and its mapped pieces' folders (those with a `trajectory.csv`), sorted.
+fn piece_dirs(map_dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), RobotExportError> {
+    let legs_dir = map_dir.join("legs");
+    let rd = std::fs::read_dir(&legs_dir).map_err(|e| RobotExportError::Read {
+        path: legs_dir.clone(),
+        source: e,
+    })?;
+    let mut all: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("trajectory.csv").is_file())
+        .collect();
+    all.sort();
+    Ok((legs_dir, all))
+}
+
 /// [`export_all_with`] with the ROS 2 layout, refusing violating pieces, for the pieces named
 /// (folder names under `legs/`; `None`: all).
 pub fn export_all(
@@ -76,16 +91,7 @@ pub fn export_all(
 /// runnable pieces only); a run that is not runnable in `out/not_runnable/`; then
 /// `setup_steps.md` and `summary.json` with the verdict line.
 pub fn export_all_with(map_dir: &Path, out: &Path, o: &RobotOptions) -> Result<RobotExportSummary, ExportAllError> {
-    let legs_dir = map_dir.join("legs");
-    let rd = std::fs::read_dir(&legs_dir).map_err(|e| RobotExportError::Read {
-        path: legs_dir.clone(),
-        source: e,
-    })?;
-    let mut all: Vec<PathBuf> = rd
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("trajectory.csv").is_file())
-        .collect();
-    all.sort();
+    let (legs_dir, all) = piece_dirs(map_dir)?;
     let exported = |p: &Path| {
         o.pieces
             .as_ref()
@@ -305,16 +311,7 @@ pub struct RunCheck {
 /// chosen over every piece ([`crate::robot::park::apply_park`]), each run planned from it and
 /// rehearsed. Nothing is written.
 pub fn runs_from_park(map_dir: &Path, pieces: &[String], every: usize) -> Result<Vec<RunCheck>, ExportAllError> {
-    let legs_dir = map_dir.join("legs");
-    let rd = std::fs::read_dir(&legs_dir).map_err(|e| RobotExportError::Read {
-        path: legs_dir.clone(),
-        source: e,
-    })?;
-    let mut all: Vec<PathBuf> = rd
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("trajectory.csv").is_file())
-        .collect();
-    all.sort();
+    let (_, all) = piece_dirs(map_dir)?;
     let mut every_piece: Vec<MappedPiece> = all
         .iter()
         .map(|d| read_piece(d).map_err(RobotExportError::from))
