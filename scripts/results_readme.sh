@@ -274,8 +274,8 @@ and \`tests/integration/urdf.rs\` (the URDF's FK with a +y rail is the program's
 What it shows:
 - Every run \`robot\` calls runnable passes the outside replay; no runnable run has a
   penetration, and none of the 59 INFORM jobs has a frame over its tolerance.
-- At 1/2000 this cell maps what the built-in cell maps (the demo whole, 5 of 5 hover pieces, 7
-  Didymos pieces), but two Bennu pieces that \`map\` calls feasible are refused on the approach
+- At 1/2000 this cell maps about what the built-in cell maps (the demo whole, 5 of 5 hover
+  pieces, 7 Didymos pieces against 8), but two Bennu pieces that \`map\` calls feasible are refused on the approach
   from park (6.2 and 7.1: robot 1's forearm through the lamp's keep-out, 0.52 m). With the rail
   across the cell robot 1 travels towards the lamp, and for those legs' lamp poses the built-in
   park violates the lamp row (0.51 m) at rail positions of the travel, all of which a park must
