@@ -625,40 +625,52 @@ pub fn map_verdict(reports: &[LegReport]) -> String {
 /// rehearsed, a trigger at every sample as `robot` has by default). Nothing is written.
 pub fn feasible_runs(map_dir: &Path, reports: &[LegReport]) -> Result<Vec<crate::robot::ros::RunCheck>, AppError> {
     let feasible: Vec<String> = reports.iter().filter(|r| r.feasible).map(|r| r.leg.clone()).collect();
-    if feasible.is_empty() {
+    runs_of(map_dir, &feasible)
+}
+
+/// [`feasible_runs`] of the pieces `legs` names (leg ids; none: no runs).
+pub fn runs_of(map_dir: &Path, legs: &[String]) -> Result<Vec<crate::robot::ros::RunCheck>, AppError> {
+    if legs.is_empty() {
         return Ok(Vec::new());
     }
-    Ok(crate::robot::ros::runs_from_park(map_dir, &feasible, 1)?)
+    Ok(crate::robot::ros::runs_from_park(map_dir, legs, 1)?)
 }
 
 /// The lines that close `map` and `demo`: where `robot` would refuse a feasible piece's run, a
 /// line naming each with its first reason; then the verdict line ([`map_verdict`]) with the
 /// count of feasible pieces that run from the park, so that the one verdict says both.
 pub fn closing_lines(reports: &[LegReport], runs: &[crate::robot::ros::RunCheck]) -> String {
+    let (mut text, clause) = runs_text(runs);
+    text.push_str(&map_verdict(reports));
+    text.push_str(&clause);
+    text.push('\n');
+    text
+}
+
+/// What [`closing_lines`] says of `runs`: the refusal line (empty when every run holds) and the
+/// verdict line's clause (`; m of n run from the park`; empty without runs).
+fn runs_text(runs: &[crate::robot::ros::RunCheck]) -> (String, String) {
     let refused: Vec<String> = runs
         .iter()
         .filter(|c| !c.refused.is_empty())
         .map(|c| format!("{} ({})", c.piece, c.refused[0]))
         .collect();
-    let mut text = String::new();
-    if !refused.is_empty() {
-        text.push_str(&format!(
+    let line = if refused.is_empty() {
+        String::new()
+    } else {
+        format!(
             "robot would refuse {} of {} feasible pieces (the run from the park): {}\n",
             refused.len(),
             runs.len(),
             refused.join("; ")
-        ));
-    }
-    text.push_str(&map_verdict(reports));
-    if !runs.is_empty() {
-        text.push_str(&format!(
-            "; {} of {} run from the park",
-            runs.len() - refused.len(),
-            runs.len()
-        ));
-    }
-    text.push('\n');
-    text
+        )
+    };
+    let clause = if runs.is_empty() {
+        String::new()
+    } else {
+        format!("; {} of {} run from the park", runs.len() - refused.len(), runs.len())
+    };
+    (line, clause)
 }
 
 /// `map`: every leg of a mission file.
@@ -732,8 +744,10 @@ pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<String, AppError> {
 }
 
 /// The short human summary of `map-at` (its report, [`MapAtReport`], is the `solution.json`;
-/// `--json` prints that instead). The last line is the verdict ([`super::verdict_line`]).
-pub fn map_at_text(r: &MapAtReport) -> String {
+/// `--json` prints that instead). The last line is the verdict ([`super::verdict_line`]), with
+/// the robot export's verdict on the piece's run from the park when `runs` has it
+/// ([`feasible_runs`], as `map` says it).
+pub fn map_at_text(r: &MapAtReport, runs: &[crate::robot::ros::RunCheck]) -> String {
     let v = &r.validation;
     let mut s = format!(
         "leg {} at {} ({} samples): x1 = {:.2} deg, x2 = {:.5} rad/s, x3 = {:.3}\n",
@@ -760,7 +774,10 @@ pub fn map_at_text(r: &MapAtReport) -> String {
     } else {
         format!("{} of {} samples violate a constraint", r.infeasible_samples, r.samples)
     };
+    let (line, clause) = runs_text(runs);
+    s.push_str(&line);
     s.push_str(&super::verdict_line(r.feasible, &r.worst, &detail));
+    s.push_str(&clause);
     s.push('\n');
     s
 }

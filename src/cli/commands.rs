@@ -353,7 +353,7 @@ fn legs(
 /// `map-at`: one leg at a given x; the report names the final folder. Exits 0 either way, but
 /// says the verdict (last stdout line) and hints by it.
 fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
-    let (mut r, set) = in_output_set(&a.out, force, |o| {
+    let (r, set) = in_output_set(&a.out, force, |o| {
         let req = app::MapAtRequest {
             mission: &a.mission,
             leg: &a.leg,
@@ -363,8 +363,13 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
             scheme: a.scheme,
             body: a.body.as_ref(),
         };
-        Ok(app::map_at(&req, o)?)
+        let r = app::map_at(&req, o)?;
+        // The robot export's verdict on the piece's run from the park (a feasible piece).
+        let legs: Vec<String> = r.feasible.then(|| r.leg.clone()).into_iter().collect();
+        let runs = app::runs_of(o, &legs)?;
+        Ok((r, runs))
     })?;
+    let (mut r, runs) = r;
     // The report names the final folder, not the staging one.
     let staged = r.folder.clone();
     r.folder = set.final_path(&staged);
@@ -373,7 +378,7 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
     if json {
         print_json(&serde_json::to_value(&r)?)?;
     } else {
-        out!("{}", app::map_at_text(&r))?;
+        out!("{}", app::map_at_text(&r, &runs))?;
     }
     let fac = a
         .facility

@@ -1398,4 +1398,31 @@ fn map_names_the_feasible_pieces_robot_refuses() {
     assert!(n > 0);
     let last = text.lines().last().unwrap();
     assert!(last.ends_with(&format!("; {n} of {n} run from the park")), "{last}");
+    // `map-at` says it of its one piece too.
+    let o = run_in(
+        d,
+        &[
+            "map-at",
+            "m.csv",
+            "--leg",
+            "1.1",
+            "--x",
+            "2.58",
+            "0.00145",
+            "0.2",
+            "--scale",
+            "1/2000",
+            "--facility",
+            "fac.toml",
+            "--out",
+            "one",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        t.contains("robot would refuse 1 of 1 feasible pieces (the run from the park): 1.1 (approach: "),
+        "{t}"
+    );
+    assert!(t.lines().last().unwrap().ends_with("; 0 of 1 run from the park"), "{t}");
 }
