@@ -30,10 +30,17 @@ const PLACEHOLDER_EXPORT: &[&str] = &[
 
 /// Map leg 1.1 of the demo mission at a fixed x (no optimisation: fast) into `root/map`.
 fn mapped(root: &Path, facility: Option<&str>) -> PathBuf {
-    let o = run_in(root, &["mission", "demo", "--out", "m.csv"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    mapped_into(root, facility, "map").0
+}
+
+/// [`mapped`] into `root/<out>`: the folder and `map-at`'s stdout.
+fn mapped_into(root: &Path, facility: Option<&str>, out: &str) -> (PathBuf, String) {
+    if !root.join("m.csv").is_file() {
+        let o = run_in(root, &["mission", "demo", "--out", "m.csv"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
     let mut args = vec![
-        "map-at", "m.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000", "--out", "map",
+        "map-at", "m.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000", "--out", out,
     ];
     if let Some(text) = facility {
         std::fs::write(root.join("fac.toml"), text).unwrap();
@@ -41,7 +48,7 @@ fn mapped(root: &Path, facility: Option<&str>) -> PathBuf {
     }
     let o = run_in(root, &args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    root.join("map")
+    (root.join(out), String::from_utf8_lossy(&o.stdout).into_owned())
 }
 
 #[test]
@@ -1399,27 +1406,8 @@ fn map_names_the_feasible_pieces_robot_refuses() {
     let last = text.lines().last().unwrap();
     assert!(last.ends_with(&format!("; {n} of {n} run from the park")), "{last}");
     // `map-at` says it of its one piece too.
-    let o = run_in(
-        d,
-        &[
-            "map-at",
-            "m.csv",
-            "--leg",
-            "1.1",
-            "--x",
-            "2.58",
-            "0.00145",
-            "0.2",
-            "--scale",
-            "1/2000",
-            "--facility",
-            "fac.toml",
-            "--out",
-            "one",
-        ],
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let t = String::from_utf8_lossy(&o.stdout);
+    let colliding = std::fs::read_to_string(d.join("fac.toml")).unwrap();
+    let (_, t) = mapped_into(d, Some(&colliding), "one");
     assert!(
         t.contains("robot would refuse 1 of 1 feasible pieces (the run from the park): 1.1 (approach: "),
         "{t}"
