@@ -256,7 +256,8 @@ struct PlannedRun {
 }
 
 /// [`Verdict`] of piece `p` (its compiled `model`) with a trigger every `every` samples;
-/// `goals_path` names the goals in an error (the written goals do not parse back).
+/// `goals_path` names the goals in an error (the written goals do not parse back): the file the
+/// export writes them to, or the piece's folder where nothing is written.
 fn run_verdict(
     p: &MappedPiece,
     model: &crate::leg::LegModel,
@@ -320,7 +321,8 @@ pub fn runs_from_park(map_dir: &Path, pieces: &[String], every: usize) -> Result
     let mut out = Vec::new();
     for p in every_piece.iter().filter(|p| pieces.contains(&p.leg)) {
         let name = p.leg.clone();
-        let refused = match run_verdict(p, &p.model(), every, &p.dir.join("goals.yaml"))? {
+        // Nothing is written: an error names the piece's folder, the goals' source.
+        let refused = match run_verdict(p, &p.model(), every, &p.dir)? {
             Verdict::Unplanned(v) => vec![v.text],
             Verdict::Planned(r) => r.violations.into_iter().map(|v| v.text).collect(),
         };
