@@ -116,7 +116,7 @@ fn main() {
                 )
             });
             assert_eq!(g.rgb, f.rgb, "the mockup-only scene is today's frame");
-            let scene = Scene::build(SceneKind::Full, &model, &piece.q[1][k], &tgt);
+            let scene = Scene::build(SceneKind::Full, &model, &piece.q[1][k], piece.rail_state(k)[0], &tgt);
             let (photo, fm) = Times::time(&mut full, || {
                 render_scene(
                     &rays,

@@ -9,8 +9,9 @@ pinocchio with its COLLISION geometry (STL meshes, loaded by coal), and for ever
 every feasible piece (solution.json "feasible": true) of each mission folder:
 
 * sets robot r's joints to q{r}_1..q{r}_6 (chain order of the URDF's revolute joints) and places its
-  base_link at its base pose: robot 1 at robot1.position + unit(rail.axis) * rail (the sample's rail
-  column), robot 2 at robot2.position, each turned by its yaw_deg about z (from the leg's facility.toml);
+  base_link at its base pose: the robot the rail carries (rail.robot, 1 when absent) at
+  robotN.position + unit(rail.axis) * rail (the sample's rail column), the other robot at its
+  position, each turned by its yaw_deg about z (from the leg's facility.toml);
 * (a) robot-robot: the least coal distance between any robot-1 link mesh and any robot-2 link mesh
   (every link pair except base_link-base_link);
 * (b) robot-cage: the least signed distance n.p - c of any transformed mesh vertex of either robot to
@@ -96,6 +97,7 @@ def check_piece(leg, r1, r2, step):
     rows = list(csv.DictReader(open(need(os.path.join(leg, "trajectory.csv")))))
     axis = np.asarray(fac["rail"]["axis"], dtype=float)
     axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 0 else axis
+    on = int(fac["rail"].get("robot", 1))  # the robot the rail carries
     cage = fac["cage"]
     (x0, x1), (y0, y1), (z0, z1) = cage["x"], cage["y"], cage["z"]
     normals = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
@@ -104,9 +106,9 @@ def check_piece(leg, r1, r2, step):
     for k in range(0, len(rows), step):
         row = rows[k]
         q = [np.array([float(row[f"q{r}_{j}"]) for j in range(1, 7)]) for r in (1, 2)]
-        b1 = base_pose(np.asarray(fac["robot1"]["position"], dtype=float) + axis * float(row["rail"]),
-                       fac["robot1"]["yaw_deg"])
-        b2 = base_pose(fac["robot2"]["position"], fac["robot2"]["yaw_deg"])
+        pos = {r: np.asarray(fac[f"robot{r}"]["position"], dtype=float) for r in (1, 2)}
+        pos[on] = pos[on] + axis * float(row["rail"])
+        b1, b2 = (base_pose(pos[r], fac[f"robot{r}"]["yaw_deg"]) for r in (1, 2))
         m1, m2 = r1.place(q[0], b1), r2.place(q[1], b2)
         rr = (math.inf, None)
         for i, (oi, mi) in enumerate(zip(r1.objs, m1)):

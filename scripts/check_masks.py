@@ -9,7 +9,8 @@ For a mapped folder MAPDIR, the script
    `raffaello dataset COPY --scene full --every K --out DS` (frames, masks, labels, camera.json
    and the per-piece URDFs in DS/robot/ID.urdf);
 2. for every frame: pinocchio FK of the piece's URDF at the label's joints (rail, robot 1,
-   robot 2), the camera pose from the frame `r1_camera` (OpenCV optical frame), and
+   robot 2; the rail is the URDF's r1_rail, or r2_rail when it carries robot 2), the camera pose
+   from the frame `r1_camera` (OpenCV optical frame), and
    `cv2.projectPoints` with camera.json's cameraMatrix and distCoeffs:
    - points sampled on the surfaces of robot 2's collision shapes (the URDF's cylinders and
      spheres of r2_base_link and robot 2's six links, class `arm`) and of the plug (r2_mockup_mount's
@@ -42,10 +43,19 @@ import pinocchio as pin
 CLASSES = {"background": 0, "asteroid": 1, "plug": 2, "dots": 3, "arm": 4, "cage": 5, "lamp": 6}
 
 
+def rail_joint(model):
+    """The rail's prismatic joint: r1_rail, or r2_rail when the rail carries robot 2."""
+    js = [model.names[j] for j in range(1, model.njoints) if model.names[j].endswith("_rail")]
+    if len(js) != 1:
+        raise SystemExit(f"{len(js)} rail joints (*_rail) in the URDF, expected 1: {js}")
+    return js[0]
+
+
 def arm_joints(model):
     """Both robots' revolute joints in chain order (any arm's names; the rail is prismatic)."""
+    rail = rail_joint(model)
     return [model.names[j] for r in (1, 2) for j in range(1, model.njoints)
-            if model.names[j].startswith(f"r{r}_") and model.names[j] != "r1_rail"]
+            if model.names[j].startswith(f"r{r}_") and model.names[j] != rail]
 
 
 
@@ -265,7 +275,7 @@ def main():
         data, cdata = model.createData(), pin.GeometryData(cmodel)
         q = pin.neutral(model)
         vals = dict(zip(arm_joints(model), lab["joints_robot1"] + lab["joints_robot2"]))
-        vals["r1_rail"] = lab["rail_position"]
+        vals[rail_joint(model)] = lab["rail_position"]
         for name, v in vals.items():
             q[model.joints[model.getJointId(name)].idx_q] = v
         pin.framesForwardKinematics(model, data, q)

@@ -4,7 +4,8 @@
 For every leg URDF `ID.urdf` in URDF_DIR (written by `raffaello robot MAPDIR --out URDF_DIR` or
 `raffaello urdf --map MAPDIR --leg ID --out URDF_DIR`), load it with pinocchio (urdfdom parser),
 set the joint values of every K-th row of MAPDIR/legs/ID/trajectory.csv (q1_*, q2_* [rad] under the
-URDF's revolute joints of each robot in chain order, e.g. r1_joint_1_s ... r2_joint_6_t, the rail column as r1_rail [m]), compute FK and compare
+URDF's revolute joints of each robot in chain order, e.g. r1_joint_1_s ... r2_joint_6_t, the rail column
+under the URDF's rail joint [m]: r1_rail, or r2_rail when the rail carries robot 2), compute FK and compare
 the frames r1_camera and r2_mockup with the row's cam_* and tgt_* (facility frame F = world,
 metres, quaternions scalar-first). Rows with g_max > 0 (a violated row: IK may not have reached
 the commanded pose) are reported separately and not held to the tolerance.
@@ -26,12 +27,21 @@ import pinocchio as pin
 
 
 
+def rail_joint(model):
+    """The rail's prismatic joint: r1_rail, or r2_rail when the rail carries robot 2."""
+    js = [model.names[j] for j in range(1, model.njoints) if model.names[j].endswith("_rail")]
+    if len(js) != 1:
+        raise SystemExit(f"{len(js)} rail joints (*_rail) in the URDF, expected 1: {js}")
+    return js[0]
+
+
 def arm_joints(model):
     """Each robot's six revolute joints in chain order (any arm's names; the rail is prismatic)."""
+    rail = rail_joint(model)
     out = {}
     for r in (1, 2):
         js = [model.names[j] for j in range(1, model.njoints)
-              if model.names[j].startswith(f"r{r}_") and model.names[j] != "r1_rail"]
+              if model.names[j].startswith(f"r{r}_") and model.names[j] != rail]
         if len(js) != 6:
             raise SystemExit(f"robot {r}: {len(js)} revolute joints in the URDF, expected 6")
         out[r] = js
@@ -54,6 +64,7 @@ def check_leg(urdf, traj, every):
     model = pin.buildModelFromUrdf(str(urdf))
     data = model.createData()
     joints = arm_joints(model)
+    rail = rail_joint(model)
     fid = {n: model.getFrameId(n) for n in ("r1_camera", "r2_mockup")}
     for n, i in fid.items():
         if i >= model.nframes:
@@ -68,7 +79,7 @@ def check_leg(urdf, traj, every):
         w = worst_violated if violated else worst
         q = pin.neutral(model)
         values = {name: float(row[f"q{r}_{j + 1}"]) for r, names in joints.items() for j, name in enumerate(names)}
-        values["r1_rail"] = float(row["rail"])
+        values[rail] = float(row["rail"])
         for name, v in values.items():
             jid = model.getJointId(name)
             q[model.joints[jid].idx_q] = v

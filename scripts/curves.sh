@@ -49,7 +49,7 @@ for m in demo_itokawa demo_bennu close_a close_b demo_itokawa_lattice; do
     for d in "$R/$m/legs"/*/; do cp "$W/view_$m/$(basename "$d").html" "$R/$m/view/"; done
   fi
 done
-# The robot export of the demo's pieces (JointTrajectory with r1_rail per point, INFORM with a
+# The robot export of the demo's pieces (JointTrajectory with the rail joint per point, INFORM with a
 # base-axis value per position) held to outside libraries where Python has them: pinocchio
 # (PyPI `pin`) replays every piece's URDF with the rail column, rosbags parses every trajectory.
 # The planned demo (every leg whole) and the lattice-only plan (robot 1's rail moving on curves).

@@ -21,6 +21,7 @@ import csv
 import json
 import shutil
 import subprocess
+import tomllib
 from pathlib import Path
 
 import cv2
@@ -73,8 +74,12 @@ def one_leg_map(src, leg, dst):
 
 
 def recording(traj, samples, path):
+    """A joint recording of `samples` of `traj`: the rail under its URDF joint (r1_rail, or r2_rail
+    when the piece's facility.toml next to it has [rail] robot = 2), then both robots' joints."""
     rows = list(csv.DictReader(open(traj)))
-    names = ["r1_rail"] + [f"r{r}_joint_{j}" for r in (1, 2) for j in ("1_s", "2_l", "3_u", "4_r", "5_b", "6_t")]
+    fac = tomllib.loads((traj.parent / "facility.toml").read_text())
+    rail = f"r{int(fac.get('rail', {}).get('robot', 1))}_rail"
+    names = [rail] + [f"r{r}_joint_{j}" for r in (1, 2) for j in ("1_s", "2_l", "3_u", "4_r", "5_b", "6_t")]
     t0 = float(rows[0]["t_facility"])
     with open(path, "w") as f:
         f.write("time," + ",".join(names) + "\n")

@@ -28,9 +28,10 @@ ros2_controllers' joint_trajectory_controller would:
   robot-robot `m_r - dist`, cage and lamp `m_d - dist` (m_r = [margins] robot, m_d = [margins]
   distance; <= 0 holds); dist < 0 is a penetration.
 - limits: joint positions against the URDF's [lower, upper], speeds against the URDF's velocity
-  (the rail also against [motion] rail_max_speed), accelerations and jerks against [motion]
-  max_acceleration / max_jerk (rail: rail_max_acceleration / rail_max_jerk). The peaks are exact
-  per segment (roots of the next derivative of each polynomial), not only at the steps.
+  (the rail, r1_rail or r2_rail when it carries robot 2, also against [motion] rail_max_speed),
+  accelerations and jerks against [motion] max_acceleration / max_jerk (rail:
+  rail_max_acceleration / rail_max_jerk). The peaks are exact per segment (roots of the next
+  derivative of each polynomial), not only at the steps.
 - agreement with the program's rehearsal (`ID_rehearsal.json`, else the summary's
   `rehearsal`): per part and group, the worst row the replay finds against the one the
   rehearsal reports, for the collision groups (robot_robot, robot_cage, robot_lamp, in m; the
@@ -399,6 +400,11 @@ class Cell:
         self.velocity = np.array([m.velocityLimit[i] for i in self.idx_q])
         # bodies: (robot, capsule) for robots, ("cage", plane), ("lamp", None)
         self.shapes = []  # (object index, body, kind, radius, half length, box)
+        # The rail's prismatic joint: r1_rail, or r2_rail when the rail carries robot 2.
+        rails = [n for n in self.joints if n.endswith("_rail")]
+        if len(rails) != 1:
+            raise Bad(f"{urdf}: {len(rails)} rail joints (*_rail), expected 1: {rails}")
+        self.rail = rails[0]
         # Each robot's revolute joints in chain order (the rail is prismatic) and the capsule of
         # each joint's child link.
         self.arm_joints = {}
@@ -406,7 +412,7 @@ class Cell:
         link_capsule = {}
         for r in (1, 2):
             revs = [j for j in range(1, m.njoints)
-                    if m.names[j].startswith(f"r{r}_") and m.names[j] != "r1_rail"]
+                    if m.names[j].startswith(f"r{r}_") and m.names[j] != self.rail]
             if len(revs) != 6:
                 raise Bad(f"{urdf}: robot {r} has {len(revs)} revolute joints, expected 6")
             self.arm_joints[r] = revs
@@ -534,7 +540,7 @@ class Cell:
 
         def d(q3):
             x = np.zeros(len(self.joints))
-            x[self.joints.index("r1_rail")] = 0.0
+            x[self.joints.index(self.rail)] = 0.0
             x[j3] = q3
             pin.forwardKinematics(self.model, self.data, self.q(x))
             return float(np.linalg.norm(self.data.oMi[b].translation - self.data.oMi[a].translation))
@@ -644,9 +650,9 @@ def replay(piece, root, index, args, summary):
     margin = {"robot_robot": m_r, "robot_cage": m_d, "robot_lamp": m_d}
     J = cell.joints
     axis = cell.axis_of  # joint name -> 0..5, its place in its robot's chain
-    acc_lim = np.array([rail_a if j == "r1_rail" else acc6[axis[j]] for j in J])
-    jerk_lim = np.array([rail_j if j == "r1_rail" else jerk6[axis[j]] for j in J])
-    vel_lim = np.array([min(v, rail_v) if j == "r1_rail" else v for j, v in zip(J, cell.velocity)])
+    acc_lim = np.array([rail_a if j == cell.rail else acc6[axis[j]] for j in J])
+    jerk_lim = np.array([rail_j if j == cell.rail else jerk6[axis[j]] for j in J])
+    vel_lim = np.array([min(v, rail_v) if j == cell.rail else v for j, v in zip(J, cell.velocity)])
 
     files = goal_files(piece, root, index)
     goals = read_goals(files, J)
@@ -870,7 +876,7 @@ def replay(piece, root, index, args, summary):
     # ---- the verdict's joint rows (information): angle with margin, speed with the chord, reach
     info = {}
     q_hi, q_lo = cell.upper - m_q, cell.lower + m_q
-    arm = [i for i, j in enumerate(J) if j != "r1_rail"]
+    arm = [i for i, j in enumerate(J) if j != cell.rail]
     ang = np.maximum(X[0][:, arm] - q_hi[arm], q_lo[arm] - X[0][:, arm]).max(axis=1)
     sp = np.abs(X[1][:, arm])
     ch = np.zeros_like(sp)

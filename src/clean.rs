@@ -306,7 +306,7 @@ fn check_limits(p: &MappedPiece, r: &RecordedState, path: &Path) -> Result<(), C
     let travel = p.facility.rail.travel;
     if !(r.rail >= 0.0 && r.rail <= travel) {
         return Err(bad(
-            crate::robot::urdf::RAIL_JOINT,
+            crate::robot::poly::rail_joint(p.facility.rail_robot()),
             format!("{} m is outside the rail's travel [0, {travel}] m", r.rail),
         ));
     }
@@ -446,7 +446,7 @@ pub fn clean_cmd(
     }
     let p = read_piece(&dirs[0])?;
     let camera = p.facility.camera.clone();
-    let rec = read_recording(joints, &p.facility.arm_preset().spec)?;
+    let rec = read_recording(joints, &p.facility.arm_preset().spec, p.facility.rail_robot())?;
     let samples = match_samples(&p, &rec, joints)?;
     for r in &rec {
         check_limits(&p, r, joints)?;
@@ -490,7 +490,7 @@ pub fn clean_cmd(
         let leds: &[LedSpec] = if base.leds.is_empty() { &[] } else { &pattern };
         let photo = read_photo(&path)?;
         let poses = frame_poses(&model, r.rail, &r.q[0], &r.q[1]);
-        let scene = Scene::build(SceneKind::Full, &model, &r.q[1], &poses.target);
+        let scene = Scene::build(SceneKind::Full, &model, &r.q[1], r.rail, &poses.target);
         let opts = RenderOptions::default();
         let view = View {
             camera_pose: &poses.camera,

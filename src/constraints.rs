@@ -448,8 +448,8 @@ pub struct SceneRows<T> {
     pub camera: Vec3<T>,
     pub target: Vec3<T>,
     pub target_x: Vec3<T>,
-    /// Robot 1's rail offset from the facility's `rail.position` [m] (the same for every lane;
-    /// non-zero only when the rail follows a curve).
+    /// The rail's offset from the facility's `rail.position` [m] (moves the rail robot's base;
+    /// the same for every lane; non-zero only when the rail follows a curve).
     pub rail: f64,
 }
 
@@ -553,7 +553,7 @@ impl Evaluator {
     #[inline(always)]
     pub fn caps<T: Real>(&self, robot: Robot, points: &[Vec3<T>; 5], s: &SceneRows<T>) -> [Cap<T>; 6] {
         let i = robot.index();
-        let base_f64 = if robot == Robot::Camera && s.rail != 0.0 {
+        let base_f64 = if i == self.mounts.rail_slot && s.rail != 0.0 {
             self.mounts.base_at_rail(s.rail)
         } else {
             self.mounts.base[i]

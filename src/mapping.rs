@@ -497,8 +497,10 @@ pub struct Mounts {
     pub flange_in_camera: Pose,
     /// Robot 2's flange in T for this leg's hemisphere and scale.
     pub flange_in_target: Pose,
-    /// Unit rail axis in F (robot 1's base moves along it).
+    /// Unit rail axis in F (the rail robot's base moves along it).
     pub rail_axis: Vector3<f64>,
+    /// The slot of the robot the rail carries (0: robot 1, the camera; 1: robot 2, the mockup).
+    pub rail_slot: usize,
 }
 
 impl Mounts {
@@ -512,10 +514,13 @@ impl Mounts {
             flange_in_camera: fac.camera_in_flange().inverse(),
             flange_in_target: fac.flange_in_target(hemisphere, scale),
             rail_axis: fac.rail_axis(),
+            rail_slot: fac.rail_robot().index(),
         }
     }
 
-    /// Flange targets of robot 1 (camera) and robot 2 (mockup), in their base frames.
+    /// Flange targets of robot 1 (camera) and robot 2 (mockup), in their base frames; the rail
+    /// robot's base at the scene's rail offset, moving with it (its flange velocity relative to
+    /// the base loses the rail's).
     pub fn flange_targets(&self, s: &ScenePose) -> [FlangeTarget; 2] {
         // Robot 1: E1 = C * (C in E1)^-1.
         let e1 = s.camera.compose(&self.flange_in_camera);
@@ -526,30 +531,41 @@ impl Mounts {
         if s.v_target != Vector3::zeros() {
             v2 += s.v_target;
         }
-        let to_base = |i: usize, e: Pose, v: Vector3<f64>, w: Vector3<f64>| FlangeTarget {
-            pose: self.base_inv[i].compose(&e),
-            v: self.base_inv[i].r * v,
-            w: self.base_inv[i].r * w,
-        };
-        let first = if s.rail_moves() {
-            // Robot 1's base at the rail offset, moving with it: the flange relative to the base.
-            let base = self.base_at_rail(s.rail);
-            let inv = base.inverse();
-            FlangeTarget {
-                pose: inv.compose(&e1),
-                v: inv.r * (v1 - self.rail_axis * s.rail_rate),
-                w: inv.r * s.w_camera,
+        let to_base = |i: usize, e: Pose, v: Vector3<f64>, w: Vector3<f64>| {
+            if i == self.rail_slot && s.rail_moves() {
+                let inv = self.base_at_rail(s.rail).inverse();
+                FlangeTarget {
+                    pose: inv.compose(&e),
+                    v: inv.r * (v - self.rail_axis * s.rail_rate),
+                    w: inv.r * w,
+                }
+            } else {
+                FlangeTarget {
+                    pose: self.base_inv[i].compose(&e),
+                    v: self.base_inv[i].r * v,
+                    w: self.base_inv[i].r * w,
+                }
             }
-        } else {
-            to_base(0, e1, v1, s.w_camera)
         };
-        [first, to_base(1, e2, v2, s.w_target)]
+        [to_base(0, e1, v1, s.w_camera), to_base(1, e2, v2, s.w_target)]
     }
 
-    /// Robot 1's base pose with the rail `offset` m from its planned position.
+    /// The rail robot's base pose with the rail `offset` m from its planned position.
     #[inline]
     pub fn base_at_rail(&self, offset: f64) -> Pose {
-        Pose::new(self.base[0].r, self.base[0].p + self.rail_axis * offset)
+        let b = &self.base[self.rail_slot];
+        Pose::new(b.r, b.p + self.rail_axis * offset)
+    }
+
+    /// Both bases with the rail `offset` m from its planned position (the mounts' own bases,
+    /// bit for bit, at offset 0).
+    #[inline]
+    pub fn bases_at_rail(&self, offset: f64) -> [Pose; 2] {
+        let mut b = self.base;
+        if offset != 0.0 {
+            b[self.rail_slot] = self.base_at_rail(offset);
+        }
+        b
     }
 }
 

@@ -190,7 +190,7 @@ pub fn reserve<T: Real>(
             m[r] = (sa + sv * sv * 1.5) * lever[r];
         }
         let rail = rail_acc(s).max(rail_acc(s + 1));
-        m[0] += T::splat(rail);
+        m[ev.mounts.rail_slot] += T::splat(rail);
         let c = T::splat(h[s] * h[s] / 8.0);
         let len = c * m[0].max(m[1]) * 2.0;
         let r_min = inputs[s].rel.norm().min(inputs[s + 1].rel.norm());

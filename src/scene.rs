@@ -472,10 +472,11 @@ impl Scene {
         }
     }
 
-    /// The scene of `kind` at one frame: robot 2 at joints `q2`, the mockup at `target` (T in F,
-    /// the pose FK gives for `q2`), for the piece of `model` (its facility, length scale and
-    /// camera hemisphere; module documentation), in F.
-    pub fn build(kind: SceneKind, model: &LegModel, q2: &Joints, target: &Pose) -> Scene {
+    /// The scene of `kind` at one frame: robot 2 at joints `q2`, the rail at `rail` [m] (it moves
+    /// robot 2's base when the rail carries robot 2), the mockup at `target` (T in F, the pose FK
+    /// gives for `q2` there), for the piece of `model` (its facility, length scale and camera
+    /// hemisphere; module documentation), in F.
+    pub fn build(kind: SceneKind, model: &LegModel, q2: &Joints, rail: f64, target: &Pose) -> Scene {
         let (fac, scale, hemisphere) = (model.facility(), model.scale(), model.hemisphere());
         let mut s = Scene::mockup_only(fac);
         s.kind = kind;
@@ -495,7 +496,7 @@ impl Scene {
             w_target: Vector3::zeros(),
             w_scene: Vector3::zeros(),
             v_target: Vector3::zeros(),
-            rail: 0.0,
+            rail: rail - fac.rail.position,
             rail_rate: 0.0,
         };
         let caps = ev.capsules(Robot::Mockup, &state, &pose);
@@ -1076,6 +1077,7 @@ mod tests {
             SceneKind::Full,
             &LegModel::new(&fac, 1.0 / 2000.0, Hemisphere::North),
             &q2,
+            fac.rail.position,
             &target,
         );
         let classes: Vec<Class> = s.parts.iter().map(|p| p.class).collect();
@@ -1109,6 +1111,7 @@ mod tests {
             SceneKind::Mockup,
             &LegModel::new(&fac, 1e-3, Hemisphere::North),
             &q2,
+            fac.rail.position,
             &target
         )
         .is_empty());

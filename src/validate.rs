@@ -98,16 +98,13 @@ pub fn inverse_map(
     let mut out = ValidationSeries::default();
     for (k, s) in samples.iter().enumerate() {
         let [r1, r2] = &sol.robots[k];
-        // Robot 1's base where the rail puts it (its planned position unless the rail follows
-        // a curve; then its offset and speed come from the commanded rail axis).
+        // The rail robot's base where the rail puts it (its planned position unless the rail
+        // follows a curve; then its offset and speed come from the commanded rail axis).
         let (rail, rail_rate) = (sol.scene[k].rail, sol.scene[k].rail_rate);
-        let base1 = if rail != 0.0 {
-            mounts.base_at_rail(rail)
-        } else {
-            mounts.base[0]
-        };
-        let e1 = base1.compose(&r1.frames.flange);
-        let e2 = mounts.base[1].compose(&r2.frames.flange);
+        let base = mounts.bases_at_rail(rail);
+        let rail_v = |slot: usize| (rail_rate != 0.0 && mounts.rail_slot == slot).then(|| mounts.rail_axis * rail_rate);
+        let e1 = base[0].compose(&r1.frames.flange);
+        let e2 = base[1].compose(&r2.frames.flange);
         let cam = e1.compose(&mounts.camera_in_flange);
         let tgt = e2.compose(&mounts.flange_in_target.inverse());
         let rt = rs[k].transpose();
@@ -123,18 +120,22 @@ pub fn inverse_map(
         let v_fl = base_r * Vector3::new(tw[0], tw[1], tw[2]);
         let w_fl = base_r * Vector3::new(tw[3], tw[4], tw[5]);
         let mut v_cam = v_fl + w_fl.cross(&(cam.p - e1.p));
-        if rail_rate != 0.0 {
-            v_cam += mounts.rail_axis * rail_rate;
+        if let Some(v) = rail_v(0) {
+            v_cam += v;
         }
-        if lx.curves.on(Dof::Distance) {
-            // The target centre moves along the lamp axis: its velocity from robot 2's joint
-            // speeds, carried to the centre, is subtracted.
+        if lx.curves.on(Dof::Distance) || rail_v(1).is_some() {
+            // The target centre moves (along the lamp axis on a distance curve; with robot 2's
+            // base on a moving rail its joints must hold it still): its velocity from robot 2's
+            // joint speeds (and the rail), carried to the centre, is subtracted.
             let j2 = arm.jacobian_of(&r2.frames);
             let tw2 = j2 * nalgebra::Vector6::from_row_slice(&r2.qd);
             let b2 = mounts.base[1].r;
             let v_fl2 = b2 * Vector3::new(tw2[0], tw2[1], tw2[2]);
             let w_fl2 = b2 * Vector3::new(tw2[3], tw2[4], tw2[5]);
             v_cam -= v_fl2 + w_fl2.cross(&(tgt.p - e2.p));
+            if let Some(v) = rail_v(1) {
+                v_cam -= v;
+            }
         }
         let v_rec = rt * (v_cam * (fac.time_scale / set.scale) - w_ref[k].cross(&rel));
         out.position.push((r_rec - s.r).norm());

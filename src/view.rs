@@ -24,7 +24,7 @@ use crate::dataset::{file_stem, read_trajectory};
 use crate::kinematics::Joints;
 use crate::mapping::{Mounts, RobotState, ScenePose};
 use crate::products::{read_piece, MappedPiece};
-use crate::robot::urdf::{joint_names, piece_cell, MATERIALS, RAIL_JOINT};
+use crate::robot::urdf::{joint_names, piece_cell, MATERIALS};
 use crate::roles::Robot;
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
@@ -152,21 +152,18 @@ pub fn piece_rows(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Vec<f64>> {
         .collect();
     let scenes: Vec<ScenePose> = (0..n)
         .map(|k| {
-            // Robot 1's base where the rail puts it at sample k (the piece's position unless the
-            // rail follows a curve): the offset from the facility's `rail.position`, as the map.
+            // The rail robot's base where the rail puts it at sample k (the piece's position
+            // unless the rail follows a curve): the offset from the facility's `rail.position`,
+            // as the map.
             let [rail, rail_rate] = if p.rail_moves() {
                 let [x, v, _] = p.rail_state(k);
                 [x - p.facility.rail.position, v]
             } else {
                 [0.0, 0.0]
             };
-            let base1 = if rail != 0.0 {
-                ev.mounts.base_at_rail(rail)
-            } else {
-                mounts.base[0]
-            };
-            let e1 = base1.compose(&states[k][0].frames.flange);
-            let e2 = mounts.base[1].compose(&states[k][1].frames.flange);
+            let base = ev.mounts.bases_at_rail(rail);
+            let e1 = base[0].compose(&states[k][0].frames.flange);
+            let e2 = base[1].compose(&states[k][1].frames.flange);
             ScenePose::at_rest(
                 e1.compose(&mounts.camera_in_flange),
                 e2.compose(&mounts.flange_in_target.inverse()),
@@ -295,7 +292,7 @@ fn run_steps(p: &MappedPiece) -> serde_json::Value {
         .filter(|pt| pt.part != PartKind::Mapped)
         .map(|pt| {
             let (q, qd) = split(&pt.pos, &pt.vel);
-            // Robot 1's base where the step's rail puts it.
+            // The rail robot's base where the step's rail puts it.
             let (g, _) = rows_on_rail(ev, pt.pos[0], pt.vel[0], &q, &qd, None);
             let (i, v) = g
                 .iter()
@@ -357,7 +354,7 @@ pub fn replay_data(
     }
     let duration = p.time_from_start(p.len() - 1);
     let b1 = fac.base_position(Robot::Camera, p.rail);
-    let b2 = fac.base_position(Robot::Mockup, 0.0);
+    let b2 = fac.base_position(Robot::Mockup, p.rail);
     let centre = (b1 + b2) * 0.5;
     let a = fac.mockup.semi_axes;
     let worst_piece = worst
@@ -404,7 +401,7 @@ pub fn replay_data(
         "t_mission": rows.iter().map(|r| r.t_mission).collect::<Vec<_>>(),
         "q": [p.q[0], p.q[1]],
         "rail": p.rail,
-        "rail_joint": RAIL_JOINT,
+        "rail_joint": crate::robot::poly::rail_joint(fac.rail_robot()),
         "joint_names": joint_names(&fac.arm_preset().spec),
         "worst": worst,
         "g_max": p.g_max,

@@ -343,7 +343,8 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
         },
         LinePanel {
             title: format!(
-                "robot 1's rail: {} coefficients, planned {} m",
+                "robot {}'s rail: {} coefficients, planned {} m",
+                fac.rail_robot().number(),
                 c.rail.len(),
                 short(fac.rail.position)
             ),

@@ -40,7 +40,6 @@ pub fn write_plan(out: &Path, p: &crate::plan::Plan, fac: &Facility) -> Result<(
 /// when no leg gives one), robot 2's base.
 fn top_view(p: &crate::plan::Plan, fac: &Facility) -> crate::plot::top_view::TopView {
     use crate::plot::top_view::{LegShown, PoseShown, TopView};
-    use crate::roles::Robot;
     let xy = |b: nalgebra::Vector3<f64>| (b.x, b.y);
     let mut used: Vec<usize> = p.legs.iter().map(|l| l.lamp).collect();
     used.sort();
@@ -60,20 +59,19 @@ fn top_view(p: &crate::plan::Plan, fac: &Facility) -> crate::plot::top_view::Top
     if rails.is_empty() {
         rails.push(fac.rail.position);
     }
+    let on = fac.rail_robot();
     TopView {
         cage_x: fac.cage.x,
         cage_y: fac.cage.y,
         cage_z: fac.cage.z,
         rail_travel: fac.rail.travel,
+        rail_robot: on,
         rail_ends: [
-            xy(fac.base_position(Robot::Camera, 0.0)),
-            xy(fac.base_position(Robot::Camera, fac.rail.travel)),
+            xy(fac.base_position(on, 0.0)),
+            xy(fac.base_position(on, fac.rail.travel)),
         ],
-        camera_bases: rails
-            .iter()
-            .map(|&r| (r, xy(fac.base_position(Robot::Camera, r))))
-            .collect(),
-        mockup_base: xy(fac.base_position(Robot::Mockup, 0.0)),
+        rail_bases: rails.iter().map(|&r| (r, xy(fac.base_position(on, r)))).collect(),
+        fixed_base: xy(fac.base_position(on.other(), 0.0)),
         candidates: p.lamps.iter().map(|l| (l.position[0], l.position[1])).collect(),
         poses,
         legs: p

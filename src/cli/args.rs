@@ -179,7 +179,7 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Choose the lamp pose and robot 1's rail position of every leg (setup planner).
+    /// Choose the lamp pose and the rail position of every leg (setup planner).
     Plan {
         /// Mission file: CSV, or a CCSDS manifest (.toml) naming OEM/AEM files.
         #[arg(value_parser = mission_file)]

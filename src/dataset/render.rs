@@ -191,7 +191,7 @@ impl<'e> LegFrames<'e> {
         };
         let fac = &self.leg.facility;
         let row = &self.leg.rows[k];
-        let scene = crate::scene::Scene::build(cx.opts.scene, &self.model, &row.q2(), tgt);
+        let scene = crate::scene::Scene::build(cx.opts.scene, &self.model, &row.q2(), row.rail, tgt);
         let threshold = fac.images.occlusion_threshold;
         let view = View {
             camera_pose: cam,
@@ -371,7 +371,7 @@ impl<'e> LegFrames<'e> {
     }
 
     /// The comments of robot `robot`'s job (`count` positions): the leg, the frames, the rail
-    /// and the exposure range (robot 1) or the plug's pole (robot 2).
+    /// (on the robot it carries) and the exposure range (robot 1) or the plug's pole (robot 2).
     fn job_comments(&self, robot: Robot, count: usize, every: usize) -> Vec<String> {
         let (fac, sol) = (&self.leg.facility, &self.leg.solution);
         let stem = &self.stem;
@@ -380,8 +380,10 @@ impl<'e> LegFrames<'e> {
             format!("{} POSES, EVERY {}", count, every),
             format!("FRAMES {stem}_NNNNN (K=SAMPLE)"),
         ];
-        if robot == Robot::Camera {
+        if robot == fac.rail_robot() {
             comments.push(format!("RAIL AT {:.4} M (NOT IN JOB)", fac.rail.position));
+        }
+        if robot == Robot::Camera {
             comments.push("CARRIES THE CAMERA".into());
             if let Some(e) = &self.exposure {
                 comments.push(format!(

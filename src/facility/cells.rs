@@ -84,6 +84,7 @@ pub fn kuka_kr16_pair() -> Facility {
             travel: 3.0,
             position: 0.0,
             candidates: None,
+            robot: Rail::DEFAULT_ROBOT,
         },
         lamp: Lamp {
             position: [target[0] + 1.6 * s[0], 1.6 * s[1], target[2]],

@@ -117,14 +117,9 @@ impl Facility {
             };
             (p2 - (a2 + d * t)).norm()
         };
-        let r1 = seg_dist(
-            self.base_position(Robot::Camera, 0.0),
-            self.base_position(Robot::Camera, self.rail.travel),
-        );
-        let r2 = seg_dist(
-            self.base_position(Robot::Mockup, 0.0),
-            self.base_position(Robot::Mockup, 0.0),
-        );
+        // Each base over the whole rail travel (the robot off the rail stands still).
+        let [r1, r2] =
+            Robot::BOTH.map(|r| seg_dist(self.base_position(r, 0.0), self.base_position(r, self.rail.travel)));
         if r1.min(r2) < clear {
             return Some(format!(
                 "the lamp stands {:.2} m from a robot base (needs {clear:.2} m)",
@@ -222,12 +217,13 @@ impl Facility {
         Ok((out, dropped))
     }
 
-    /// The foot of the family's vertical line (default: midway between the robot bases, robot 1
-    /// at its configured rail position, on the floor).
+    /// The foot of the family's vertical line (default: midway between the robot bases, the rail
+    /// at its configured position, on the floor).
     fn family_centre(&self, f: &LampFamily) -> [f64; 3] {
         f.centre.unwrap_or_else(|| {
-            let m =
-                (self.base_position(Robot::Camera, self.rail.position) + self.base_position(Robot::Mockup, 0.0)) * 0.5;
+            let m = (self.base_position(Robot::Camera, self.rail.position)
+                + self.base_position(Robot::Mockup, self.rail.position))
+                * 0.5;
             [m.x, m.y, 0.0]
         })
     }

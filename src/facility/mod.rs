@@ -164,8 +164,9 @@ impl Default for RobotBase {
     }
 }
 
-/// Robot 1's linear rail: a machine axis, so its position is a per-leg decision of the setup
-/// planner (`raffaello plan`, [`crate::plan`]) within `[0, travel]`.
+/// The linear rail under one robot (robot 1 unless `robot = 2`): a machine axis, so its
+/// position is a per-leg decision of the setup planner (`raffaello plan`, [`crate::plan`])
+/// within `[0, travel]`. The robot it carries stands at `robotN.position + position * axis`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Rail {
@@ -181,9 +182,19 @@ pub struct Rail {
     /// and its middle, [`Rail::candidate_positions`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub candidates: Option<Vec<f64>>,
+    /// The robot the rail carries: 1 (the camera arm, the default) or 2 (the mockup arm)
+    /// (written only when 2).
+    #[serde(skip_serializing_if = "Rail::is_default_robot")]
+    pub robot: u8,
 }
 
 impl Rail {
+    /// The robot a rail carries when the file does not say.
+    pub const DEFAULT_ROBOT: u8 = 1;
+    fn is_default_robot(v: &u8) -> bool {
+        *v == Self::DEFAULT_ROBOT
+    }
+
     /// The rail positions the planner tries [m].
     pub fn candidate_positions(&self) -> Vec<f64> {
         match &self.candidates {
@@ -200,6 +211,7 @@ impl Default for Rail {
             travel: 2.0,
             position: 0.0,
             candidates: None,
+            robot: Self::DEFAULT_ROBOT,
         }
     }
 }
@@ -578,24 +590,37 @@ impl Facility {
         unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros)
     }
 
-    /// Base origin of `robot` with robot 1's rail at `rail_pos` (robot 2 ignores it).
-    pub fn base_position(&self, robot: Robot, rail_pos: f64) -> Vector3<f64> {
-        match robot {
-            Robot::Camera => {
-                v3(self.robot1.position) + unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros) * rail_pos
-            }
-            Robot::Mockup => v3(self.robot2.position),
+    /// The robot the rail carries ([`Rail::robot`]; robot 1 for any number validation refuses).
+    pub fn rail_robot(&self) -> Robot {
+        match self.rail.robot {
+            2 => Robot::Mockup,
+            _ => Robot::Camera,
         }
     }
 
-    /// Pose of `base_link` of `robot` in F (robot 1 with the configured `rail.position`).
+    /// The table (`[robot1]` or `[robot2]`) of `robot`.
+    pub fn robot_base(&self, robot: Robot) -> &RobotBase {
+        match robot {
+            Robot::Camera => &self.robot1,
+            Robot::Mockup => &self.robot2,
+        }
+    }
+
+    /// Base origin of `robot` with the rail at `rail_pos` (the robot the rail does not carry
+    /// ignores it).
+    pub fn base_position(&self, robot: Robot, rail_pos: f64) -> Vector3<f64> {
+        let p = v3(self.robot_base(robot).position);
+        if robot == self.rail_robot() {
+            p + unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros) * rail_pos
+        } else {
+            p
+        }
+    }
+
+    /// Pose of `base_link` of `robot` in F (the rail robot at the configured `rail.position`).
     pub fn base_pose(&self, robot: Robot) -> Pose {
-        let yaw = match robot {
-            Robot::Camera => self.robot1.yaw_deg,
-            Robot::Mockup => self.robot2.yaw_deg,
-        };
         Pose::new(
-            rodrigues(&Vector3::z(), yaw.to_radians()),
+            rodrigues(&Vector3::z(), self.robot_base(robot).yaw_deg.to_radians()),
             self.base_position(robot, self.rail.position),
         )
     }
@@ -727,6 +752,25 @@ mod tests {
                 "[robot1]\nposition = [-1.5, 0.0, 0.0]\n[rail]\ntravel = 2.5\ncandidates = [0.0, 1.0]\n",
                 "fac.toml:2: field `robot1.position`: base at [-4.0, 0.0, 0.0] (rail at 2.5 m, the end of its \
                  travel) is outside the cage",
+            ),
+            (
+                "[rail]\nrobot = 3\n",
+                "fac.toml:2: field `rail.robot`: must be 1 (the camera arm) or 2",
+            ),
+            // The rail under robot 2: its base moves (along -x by default, onto robot 1 at 2 m)
+            // and robot 1 stands still.
+            (
+                "[rail]\nrobot = 2\n",
+                "fac.toml: field `robot2.position`: bases overlap: 0.000 m apart (rail at 2 m)",
+            ),
+            (
+                "[rail]\nrobot = 2\naxis = [1.0, 0.0, 0.0]\n",
+                "fac.toml: field `robot2.position`: base at [3.0, 0.0, 0.0] (rail at 2 m, the end of its \
+                 travel) is outside the cage",
+            ),
+            (
+                "[robot1]\nposition = [-4.0, 0.0, 0.0]\n[rail]\nrobot = 2\naxis = [0.0, 1.0, 0.0]\n",
+                "fac.toml:2: field `robot1.position`: base at [-4.0, 0.0, 0.0] is outside the cage",
             ),
         ];
         for (text, needle) in cases {

@@ -305,6 +305,12 @@ impl Facility {
             ));
         }
         c.within("rail.travel", r.travel, 0.0, range::LAB, "m")?;
+        if Robot::from_number(r.robot).is_none() {
+            return Err(c.bad(
+                "rail.robot",
+                format!("must be 1 (the camera arm) or 2 (the mockup arm), got {}", r.robot),
+            ));
+        }
         if r.candidates.as_ref().is_some_and(|c| c.is_empty()) {
             return Err(c.bad("rail.candidates", "needs at least one rail position".into()));
         }
@@ -320,36 +326,38 @@ impl Facility {
             }
         }
         // The listed positions lie within the travel, so both ends inside the (convex) cage hold
-        // every one of them.
-        for rail_pos in [0.0, r.travel] {
-            let p = self.base_position(Robot::Camera, rail_pos);
-            if !self.cage.contains(&p) {
-                let end = if rail_pos == 0.0 {
-                    "its zero end"
+        // every one of them. The robot off the rail stands where its table puts it.
+        let on = self.rail_robot();
+        for robot in Robot::BOTH {
+            let ends: &[f64] = if robot == on { &[0.0, r.travel] } else { &[0.0] };
+            for &rail_pos in ends {
+                let p = self.base_position(robot, rail_pos);
+                if self.cage.contains(&p) {
+                    continue;
+                }
+                let field = format!("{robot}.position");
+                let msg = if robot != on {
+                    format!("base at {:?} is outside the cage", p.as_slice())
                 } else {
-                    "the end of its travel"
-                };
-                return Err(c.bad(
-                    "robot1.position",
+                    let end = if rail_pos == 0.0 {
+                        "its zero end"
+                    } else {
+                        "the end of its travel"
+                    };
                     format!(
                         "base at {:?} (rail at {rail_pos} m, {end}) is outside the cage",
                         p.as_slice()
-                    ),
-                ));
+                    )
+                };
+                return Err(c.bad(&field, msg));
             }
         }
-        let p2 = self.base_position(Robot::Mockup, 0.0);
-        if !self.cage.contains(&p2) {
-            return Err(c.bad(
-                "robot2.position",
-                format!("base at {:?} is outside the cage", p2.as_slice()),
-            ));
-        }
+        let fixed = self.base_position(on.other(), 0.0);
         for rail_pos in [0.0, r.travel] {
-            let d = (self.base_position(Robot::Camera, rail_pos) - p2).norm();
+            let d = (self.base_position(on, rail_pos) - fixed).norm();
             if d < 2.0 * self.links.base {
                 return Err(c.bad(
-                    "robot1.position",
+                    &format!("{on}.position"),
                     format!(
                         "bases overlap: {d:.3} m apart (rail at {rail_pos} m), need at least {:.3} m",
                         2.0 * self.links.base

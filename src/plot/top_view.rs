@@ -24,14 +24,17 @@ pub struct TopView {
     pub cage_x: [f64; 2],
     pub cage_y: [f64; 2],
     pub cage_z: [f64; 2],
-    /// Robot 1's rail travel [m].
+    /// The rail's travel [m].
     pub rail_travel: f64,
-    /// Robot 1's base (x, y) [m] at both ends of the rail (0 and the travel).
+    /// The robot the rail carries.
+    pub rail_robot: crate::roles::Robot,
+    /// The rail robot's base (x, y) [m] at both ends of the rail (0 and the travel).
     pub rail_ends: [(f64, f64); 2],
-    /// Robot 1's base at each rail position the plan uses, ascending: (rail [m], (x, y) [m]).
-    pub camera_bases: Vec<(f64, (f64, f64))>,
-    /// Robot 2's base (x, y) [m].
-    pub mockup_base: (f64, f64),
+    /// The rail robot's base at each rail position the plan uses, ascending: (rail [m], (x, y)
+    /// [m]).
+    pub rail_bases: Vec<(f64, (f64, f64))>,
+    /// The other robot's base (x, y) [m].
+    pub fixed_base: (f64, f64),
     /// Every lamp candidate's (x, y) [m].
     pub candidates: Vec<(f64, f64)>,
     /// The lamp poses the plan uses, in candidate order.
@@ -69,12 +72,22 @@ pub struct LegShown {
 /// Characters per line of the top view's key.
 const KEY_WRAP: usize = 52;
 
-/// The key's fixed rows: robot 1, robot 2, the candidates.
-const FIXED_KEYS: [&str; 3] = [
-    "robot 1 base (camera), at each rail position used",
-    "robot 2 base (mockup)",
-    "lamp candidates (every height at one dot)",
-];
+/// The key's fixed rows: robot 1, robot 2 (the rail robot's base at each rail position used),
+/// the candidates.
+fn fixed_keys(rail: crate::roles::Robot) -> [&'static str; 3] {
+    match rail {
+        crate::roles::Robot::Camera => [
+            "robot 1 base (camera), at each rail position used",
+            "robot 2 base (mockup)",
+            "lamp candidates (every height at one dot)",
+        ],
+        crate::roles::Robot::Mockup => [
+            "robot 1 base (camera)",
+            "robot 2 base (mockup), at each rail position used",
+            "lamp candidates (every height at one dot)",
+        ],
+    }
+}
 
 /// The candidates' grey.
 const CANDIDATE_GREY: RGBColor = RGBColor(170, 170, 170);
@@ -130,7 +143,7 @@ fn layout(v: &TopView, pose_keys: &[String]) -> Layout {
         (span_y * px_per_m) as u32 + 30 + 50 + 40,
     );
     let list_w = 430u32;
-    let key_h: u32 = FIXED_KEYS
+    let key_h: u32 = fixed_keys(v.rail_robot)
         .iter()
         .copied()
         .chain(pose_keys.iter().map(String::as_str))
@@ -246,8 +259,8 @@ fn draw_cage(chart: &mut Chart, v: &TopView) -> Drawn {
     Ok(())
 }
 
-/// Robot 1's rail (travel) with its two ends labelled, the bases at the rail positions the
-/// plan uses, and robot 2's base.
+/// The rail (travel) with its two ends labelled, the rail robot's bases at the rail positions
+/// the plan uses, and the other robot's base.
 fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
     let [r1a, r1b] = v.rail_ends;
     let grey = RGBColor(120, 120, 120);
@@ -262,13 +275,22 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
                 + Text::new(label, (0, 14), text(15, HPos::Center, VPos::Top)),
         ))?;
     }
-    let c1 = camera_color();
-    for (i, (r, b)) in v.camera_bases.iter().enumerate() {
+    use crate::roles::Robot;
+    let on = v.rail_robot;
+    let (c1, c2) = match on {
+        Robot::Camera => (camera_color(), mockup_color()),
+        Robot::Mockup => (mockup_color(), camera_color()),
+    };
+    let role = |r: Robot| match r {
+        Robot::Camera => "camera",
+        Robot::Mockup => "mockup",
+    };
+    for (i, (r, b)) in v.rail_bases.iter().enumerate() {
         // One name per base, stacked upwards so that neighbouring bases do not share a line.
         let label = if i == 0 {
-            format!("robot 1 (camera) at rail {r:.2} m")
+            format!("robot {} ({}) at rail {r:.2} m", on.number(), role(on))
         } else {
-            format!("robot 1 at rail {r:.2} m")
+            format!("robot {} at rail {r:.2} m", on.number())
         };
         chart.draw_series(std::iter::once(
             EmptyElement::at(*b)
@@ -277,9 +299,13 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
         ))?;
     }
     chart.draw_series(std::iter::once(
-        EmptyElement::at(v.mockup_base)
-            + Circle::new((0, 0), 14, mockup_color().filled())
-            + Text::new("robot 2 (mockup)", (0, -20), text(15, HPos::Center, VPos::Bottom)),
+        EmptyElement::at(v.fixed_base)
+            + Circle::new((0, 0), 14, c2.filled())
+            + Text::new(
+                format!("robot {} ({})", on.other().number(), role(on.other())),
+                (0, -20),
+                text(15, HPos::Center, VPos::Bottom),
+            ),
     ))?;
     Ok(())
 }
@@ -445,10 +471,11 @@ fn draw_legend(legend: &Area, v: &TopView, pose_keys: &[String]) -> Drawn {
     // The key: robots, candidates, then every pose used with its legs (wrapped).
     y += 20;
     let key_style = TextStyle::from((FONT, 14).into_font());
+    let keys = fixed_keys(v.rail_robot);
     let key_rows = [
-        (camera_color(), 6u32, FIXED_KEYS[0]),
-        (mockup_color(), 6, FIXED_KEYS[1]),
-        (CANDIDATE_GREY, 4, FIXED_KEYS[2]),
+        (camera_color(), 6u32, keys[0]),
+        (mockup_color(), 6, keys[1]),
+        (CANDIDATE_GREY, 4, keys[2]),
     ]
     .into_iter()
     .chain(

@@ -2,13 +2,16 @@
 //! robots and the rail.
 //!
 //! Control groups: `R1` with the rail as its base axis (`///GROUP1 RB1,BS1`), `R2`
-//! (`///GROUP2 RB2`). Every sample k is one robot position `C` per robot (pulses, robot 2's
-//! after the `///RB2` marker) and one base position `BC` (rail pulses of the rail at sample k:
-//! the piece's rail position throughout, or its curve, [`MappedPiece::rail_state`]); sample k+1
-//! is reached by one line that starts both groups together:
+//! (`///GROUP2 RB2`); with the rail under robot 2 (`[rail] robot = 2`) the base axis is R2's
+//! (`///GROUP1 RB1`, `///GROUP2 RB2,BS1`). Every sample k is one robot position `C` per robot
+//! (pulses, robot 2's after the `///RB2` marker) and one base position `BC` (rail pulses of the
+//! rail at sample k: the piece's rail position throughout, or its curve,
+//! [`MappedPiece::rail_state`]); sample k+1 is reached by one line that starts both groups
+//! together, `BC` after the position of the rail robot's group:
 //!
 //! ```text
-//! MOVJ C<k+1> BC<k+1> VJ=<v1> PL=<pl> +MOVJ C<n+k+1> VJ=<v2> PL=<pl>
+//! MOVJ C<k+1> BC<k+1> VJ=<v1> PL=<pl> +MOVJ C<n+k+1> VJ=<v2> PL=<pl>     (rail under R1)
+//! MOVJ C<k+1> VJ=<v1> PL=<pl> +MOVJ C<n+k+1> BC<k+1> VJ=<v2> PL=<pl>     (rail under R2)
 //! ```
 //!
 //! Per-segment speed from the mapped timing: joint interpolation moves every axis of a group so
@@ -302,7 +305,10 @@ pub fn coordinated_job_on(
         } else {
             "RAFFAELLO COORDINATED REPLAY"
         },
-        &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
+        match p.facility.rail_robot() {
+            Robot::Camera => &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
+            Robot::Mockup => &["///GROUP1 RB1", "///GROUP2 RB2,BS1"],
+        },
     );
     let mapped_duration = p.time_from_start(n - 1);
     let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
@@ -418,7 +424,7 @@ pub fn coordinated_job_on(
     if refused.is_some() {
         return Ok((None, report));
     }
-    write_motion(&mut l, cal, &plan, &sp.vjs, &tp);
+    write_motion(&mut l, cal, &plan, &sp.vjs, &tp, p.facility.rail_robot().index());
     Ok((Some(l.finish()), report))
 }
 
@@ -516,7 +522,11 @@ fn job_head(
     let mut head = vec![
         "RAFFAELLO COORDINATED REPLAY".to_string(),
         format!("LEG {}", p.leg),
-        "R1 CAMERA+RAIL, R2 MOCKUP".to_string(),
+        match p.facility.rail_robot() {
+            Robot::Camera => "R1 CAMERA+RAIL, R2 MOCKUP",
+            Robot::Mockup => "R1 CAMERA, R2 MOCKUP+RAIL",
+        }
+        .to_string(),
         format!("{n} SAMPLES, {mapped_duration:.2} S"),
         if p.rail_moves() {
             let (lo, hi) = rail
@@ -588,6 +598,7 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
     let mut drift = 0.0f64;
     let mut max_drift = 0.0f64;
     let arm = &p.facility.arm_preset().spec;
+    let rail_slot = p.facility.rail_robot().index();
     for k in 0..n - 1 {
         let dt = p.t_facility[k + 1] - p.t_facility[k];
         // Aim at the mapped arrival time of sample k+1 (error diffusion of the VJ rounding).
@@ -595,8 +606,8 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
         let mut vj = [0.0; 2];
         let mut actual: f64 = 0.0;
         for r in 0..2 {
-            // Robot 1's group moves the rail (its base axis) from sample k to k+1 too.
-            let ds = (r == 0).then(|| (rail[k + 1] - rail[k], cal.rail_max_speed));
+            // The rail robot's group moves the rail (its base axis) from sample k to k+1 too.
+            let ds = (r == rail_slot).then(|| (rail[k + 1] - rail[k], cal.rail_max_speed));
             let v = segment_vj(arm, &p.q[r][k], &p.q[r][k + 1], ds, target);
             if v > 100.0 && refused.is_empty() {
                 refused.push(format!(
@@ -634,11 +645,11 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
 }
 
 /// Robot 1's flange path length [m] at every sample (the zone's tool point), in its base frame
-/// at the piece's rail position, the rail's travel along its axis added when it moves.
+/// at the piece's rail position, the rail's travel along its axis added when it moves robot 1.
 fn flange_arc(ev: &crate::constraints::Evaluator, p: &MappedPiece, rail: &[f64]) -> Vec<f64> {
     let n = p.len();
     let mut flange: Vec<nalgebra::Vector3<f64>> = p.q[0].iter().map(|q| ev.arm.fk(q).p).collect();
-    if p.rail_moves() {
+    if p.rail_moves() && p.facility.rail_robot() == Robot::Camera {
         let axis = p.facility.base_pose(Robot::Camera).r.transpose() * p.facility.rail_axis();
         for (f, r) in flange.iter_mut().zip(rail) {
             *f += axis * (r - p.rail);
@@ -707,11 +718,19 @@ fn write_motion(
     plan: &PulsePlan,
     vjs: &[[f64; 2]],
     tp: &TriggerPulses,
+    rail_slot: usize,
 ) {
     let n = vjs.len() + 1;
     let (out, width) = (tp.out, tp.width);
     // Go to the first pose slowly and exactly, then wait for the camera.
-    l.line(format!("MOVJ C00000 BC00000 VJ=5.00 PL=0 +MOVJ C{n:05} VJ=5.00 PL=0"));
+    // The base position `BC` follows the robot position of the rail robot's group.
+    let bc = |k: usize| format!(" BC{k:05}");
+    let on = |slot: usize, k: usize| if slot == rail_slot { bc(k) } else { String::new() };
+    l.line(format!(
+        "MOVJ C00000{} VJ=5.00 PL=0 +MOVJ C{n:05}{} VJ=5.00 PL=0",
+        on(0, 0),
+        on(1, 0)
+    ));
     if cal.ready_input > 0 {
         l.line(format!("WAIT IN#({})=ON", cal.ready_input));
     }
@@ -729,11 +748,12 @@ fn write_motion(
     for (k, vj) in vjs.iter().enumerate() {
         let plk = plan.pl[k + 1];
         l.line(format!(
-            "MOVJ C{:05} BC{:05} VJ={:.2} PL={plk} +MOVJ C{:05} VJ={:.2} PL={plk}",
+            "MOVJ C{:05}{} VJ={:.2} PL={plk} +MOVJ C{:05}{} VJ={:.2} PL={plk}",
             k + 1,
-            k + 1,
+            on(0, k + 1),
             vj[0],
             n + k + 1,
+            on(1, k + 1),
             vj[1]
         ));
         pulse(l, k + 1);

@@ -12,7 +12,7 @@
 //! Search, in a fixed order (deterministic), where the straight move `a -> b` violates a row at
 //! some `check_step_s` (the no-shadow row does not apply outside the mapped span):
 //! 1. another order of the joints: robot 2 first (then robot 1 and the rail), or robot 1 and the
-//!    rail first (then robot 2);
+//!    rail first (then robot 2) (the rail moves with the robot it carries);
 //! 2. a retract midway: one via-point `(a + b) / 2 + d`, with `d` an offset of joints L and U
 //!    (axes 2 and 3) of robot 1, robot 2 or both, each in `{-0.8, -0.4, 0, 0.4, 0.8}` rad, the
 //!    smallest offsets first;
@@ -96,14 +96,22 @@ fn lu(r: usize) -> [usize; 2] {
     [1 + 6 * r + 1, 1 + 6 * r + 2]
 }
 
-/// The search's candidates, in order: (description, via-points).
-pub fn candidates(a: &[f64; AXES], b: &[f64; AXES]) -> Vec<(String, Vec<[f64; AXES]>)> {
+/// The search's candidates, in order: (description, via-points); the rail (axis 0) moves with
+/// the robot it carries (slot `rail_slot`).
+pub fn candidates(a: &[f64; AXES], b: &[f64; AXES], rail_slot: usize) -> Vec<(String, Vec<[f64; AXES]>)> {
     let mut c: Vec<(String, Vec<[f64; AXES]>)> = Vec::new();
     let mut r2_first = *a;
     r2_first[7..13].copy_from_slice(&b[7..13]);
     let mut r1_first = *a;
-    r1_first[0..7].copy_from_slice(&b[0..7]);
-    for (what, v) in [("robot 2 first", r2_first), ("robot 1 and the rail first", r1_first)] {
+    r1_first[1..7].copy_from_slice(&b[1..7]);
+    let (first, then) = if rail_slot == 0 {
+        r1_first[0] = b[0];
+        ("robot 2 first", "robot 1 and the rail first")
+    } else {
+        r2_first[0] = b[0];
+        ("robot 2 and the rail first", "robot 1 first")
+    };
+    for (what, v) in [(first, r2_first), (then, r1_first)] {
         if v != *a && v != *b {
             c.push((what.to_string(), vec![v]));
         }
@@ -195,7 +203,7 @@ pub fn plan_path(
         return keep(check, report);
     }
     // Judged in batches, in order; the first that passes is taken (deterministic).
-    let all = candidates(a, b);
+    let all = candidates(a, b, ev.mounts.rail_slot);
     let batch = 2 * rayon::current_num_threads().max(1);
     for chunk in all.chunks(batch) {
         let ok: Vec<bool> = chunk
@@ -239,7 +247,7 @@ mod tests {
     fn candidates_keep_the_ends_and_come_in_a_fixed_order() {
         let a: [f64; AXES] = std::array::from_fn(|i| 0.1 * i as f64);
         let b: [f64; AXES] = std::array::from_fn(|i| -0.05 * i as f64);
-        let c = candidates(&a, &b);
+        let c = candidates(&a, &b, 0);
         assert_eq!(c.len(), 2 + 2 * 3 * 24);
         assert_eq!(c[0].0, "robot 2 first");
         assert_eq!(&c[0].1[0][..7], &a[..7]);
@@ -251,6 +259,15 @@ mod tests {
             .filter(|&i| (via[0][i] - 0.5 * (a[i] + b[i])).abs() > 1e-12)
             .collect();
         assert_eq!(moved, vec![2]);
-        assert_eq!(c, candidates(&a, &b));
+        assert_eq!(c, candidates(&a, &b, 0));
+        // With the rail under robot 2 it moves with robot 2.
+        let c2 = candidates(&a, &b, 1);
+        assert_eq!(c2[0].0, "robot 2 and the rail first");
+        assert_eq!(c2[0].1[0][0], b[0]);
+        assert_eq!(&c2[0].1[0][1..7], &a[1..7]);
+        assert_eq!(&c2[0].1[0][7..], &b[7..]);
+        assert_eq!(c2[1].0, "robot 1 first");
+        assert_eq!(c2[1].1[0][0], a[0]);
+        assert_eq!(&c2[1].1[0][1..7], &b[1..7]);
     }
 }

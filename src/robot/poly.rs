@@ -18,6 +18,7 @@
 use crate::facility::MotionConfig;
 pub use crate::interp::{mapped_accelerations, Poly};
 use crate::kinematics::{ArmSpec, GP12};
+use crate::roles::Robot;
 
 /// The controller's update rate [Hz] (joint_trajectory_controller; the rehearsal's grid).
 pub const RATE_HZ: f64 = 250.0;
@@ -64,8 +65,17 @@ pub fn joint_names(arm: &ArmSpec) -> [[&'static str; 6]; 2] {
     })
 }
 
-/// The prismatic joint of robot 1's rail.
+/// The prismatic joint of the rail under robot 1 (the default cell's).
 pub const RAIL_JOINT: &str = "r1_rail";
+
+/// The prismatic joint of the rail under `robot` (`r1_rail` or `r2_rail`, prefixed like the
+/// robot's joints; [`crate::facility::Facility::rail_robot`]).
+pub const fn rail_joint(robot: Robot) -> &'static str {
+    match robot {
+        Robot::Camera => RAIL_JOINT,
+        Robot::Mockup => "r2_rail",
+    }
+}
 
 /// How the controller interpolates between two points of a goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -112,13 +122,13 @@ impl Blend {
     }
 }
 
-/// Axes of a run: the rail, robot 1's six joints, robot 2's six joints.
+/// Axes of a run: the rail (under either robot), robot 1's six joints, robot 2's six joints.
 pub const AXES: usize = 13;
 
-/// Names of the 13 axes (the URDF's joint names for `arm`), in order.
-pub fn axis_names(arm: &ArmSpec) -> [&'static str; AXES] {
+/// Names of the 13 axes (the URDF's joint names for `arm`, the rail's under `rail`), in order.
+pub fn axis_names(arm: &ArmSpec, rail: Robot) -> [&'static str; AXES] {
     let names = joint_names(arm);
-    let mut n = [RAIL_JOINT; AXES];
+    let mut n = [rail_joint(rail); AXES];
     n[1..7].copy_from_slice(&names[0]);
     n[7..13].copy_from_slice(&names[1]);
     n

@@ -196,7 +196,7 @@ pub fn plan_blends(p: &MappedPiece) -> Result<Blends, MotionError> {
             if a.abs() > *l {
                 return Err(bad(format!(
                     "the {what} mapped sample's {} acceleration {a:.4} exceeds the limit {l:.4}",
-                    axis_names(&p.facility.arm_preset().spec)[i],
+                    axis_names(&p.facility.arm_preset().spec, p.facility.rail_robot())[i],
                 )));
             }
         }
@@ -386,7 +386,7 @@ pub fn plan_run_on(
         goals: Vec::new(),
         triggers: Vec::new(),
         time_rounding_s: 0.0,
-        names: axis_names(&p.facility.arm_preset().spec),
+        names: axis_names(&p.facility.arm_preset().spec, p.facility.rail_robot()),
         checks,
         paths: vec![pl.approach.report.clone(), pl.back.report.clone()],
         knots: pl.reduced.report.clone(),

@@ -28,13 +28,15 @@ pub fn setup_steps(
     if let Some(c) = park {
         park_section(&mut s, c);
     }
-    if pieces.iter().any(|p| p.rail_moves()) {
-        s.push_str(
+    if let Some(p) = pieces.iter().find(|p| p.rail_moves()) {
+        let _ = write!(
+            s,
             "Every piece starts and ends with both robots at rest at the park pose ([motion] park_r1, park_r2). \
              Between pieces only what changes is listed. Between pieces the rail moves only at park; the park \
              pose is checked by the verdict at every 1 cm of the rail's move. A piece whose rail follows a curve \
-             also moves the rail during its run, coordinated with robot 1 (from and back to the piece's rail \
+             also moves the rail during its run, coordinated with robot {} (from and back to the piece's rail \
              position; checked by the run's verdict and rehearsal).\n\n",
+            p.facility.rail_robot().number()
         );
     } else {
         s.push_str(

@@ -7,7 +7,7 @@
 
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
 use crate::products::MappedPiece;
-use crate::robot::poly::{joint_names, secs, PartKind, AXES, RAIL_JOINT};
+use crate::robot::poly::{joint_names, rail_joint, secs, PartKind, AXES};
 use crate::robot::run::Run;
 use crate::roles::Robot;
 use std::fmt::Write as _;
@@ -35,21 +35,25 @@ pub enum RobotExportError {
     Piece(#[from] crate::products::PieceError),
 }
 
-/// Joint names of robot `robot`'s per-robot message: robot 1 has the rail first.
-pub fn message_joint_names(robot: Robot, arm: &crate::kinematics::ArmSpec) -> Vec<&'static str> {
+/// Joint names of robot `robot`'s per-robot message: the robot on the rail (`rail`) has the
+/// rail first.
+pub fn message_joint_names(robot: Robot, rail: Robot, arm: &crate::kinematics::ArmSpec) -> Vec<&'static str> {
     let mut v = Vec::new();
-    if robot == Robot::Camera {
-        v.push(RAIL_JOINT);
+    if robot == rail {
+        v.push(rail_joint(rail));
     }
     v.extend(joint_names(arm)[robot.index()]);
     v
 }
 
-/// The axes of a run ([`AXES`] order) in robot `robot`'s per-robot message.
-pub fn robot_axes(robot: Robot) -> Vec<usize> {
-    match robot {
-        Robot::Camera => (0..7).collect(),
-        Robot::Mockup => (7..13).collect(),
+/// The axes of a run ([`AXES`] order) in robot `robot`'s per-robot message: its six joints,
+/// after the rail (axis 0) when the rail carries it.
+pub fn robot_axes(robot: Robot, rail: Robot) -> Vec<usize> {
+    let joints = 1 + 6 * robot.index()..7 + 6 * robot.index();
+    if robot == rail {
+        std::iter::once(0).chain(joints).collect()
+    } else {
+        joints.collect()
     }
 }
 
@@ -226,7 +230,8 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, ref
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
         let v = run.points.iter().map(|pt| pt.vel[0].abs()).fold(0.0, f64::max);
         c.push(format!(
-            "{RAIL_JOINT} follows the leg's rail curve: {lo:.4} m .. {hi:.4} m, peak {v:.4} m/s (at {:.4} m at park).",
+            "{} follows the leg's rail curve: {lo:.4} m .. {hi:.4} m, peak {v:.4} m/s (at {:.4} m at park).",
+            rail_joint(p.facility.rail_robot()),
             p.rail
         ));
     }
@@ -262,7 +267,10 @@ pub fn write_run(
         &run_comments(
             p,
             run,
-            "coordinated R1 + rail + R2 (MotoROS2 multi-group)",
+            match p.facility.rail_robot() {
+                Robot::Camera => "coordinated R1 + rail + R2 (MotoROS2 multi-group)",
+                Robot::Mockup => "coordinated R1 + R2 + rail (MotoROS2 multi-group)",
+            },
             flavour,
             refused,
         ),
@@ -274,7 +282,7 @@ pub fn write_run(
         let what = format!("robot {} only (the coordinated message's points)", robot.number());
         let text = run_yaml(
             run,
-            &robot_axes(robot),
+            &robot_axes(robot, p.facility.rail_robot()),
             flavour,
             &run_comments(p, run, &what, flavour, refused),
         )?;
@@ -336,9 +344,9 @@ mod tests {
 
     #[test]
     fn csv_header_uses_the_urdf_names() {
-        let h = joints_csv_header(&crate::robot::poly::axis_names(&crate::kinematics::GP12));
+        let h = joints_csv_header(&crate::robot::poly::axis_names(&crate::kinematics::GP12, Robot::Camera));
         assert_eq!(h.len(), 6 + 3 * 13);
-        assert_eq!(h[6], RAIL_JOINT);
+        assert_eq!(h[6], crate::robot::poly::RAIL_JOINT);
         assert_eq!(h[7], "r1_joint_1_s");
         assert_eq!(h[18], "r2_joint_6_t");
         assert_eq!(h[19], "r1_rail.velocity");

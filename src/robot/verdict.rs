@@ -27,44 +27,47 @@ pub fn split(pos: &[f64; AXES], vel: &[f64; AXES]) -> ([Joints; 2], [Joints; 2])
 
 /// The 161 rows at commanded joints `q` and joint speeds `qd` (the chord speed since the
 /// previous check step, when given), with the camera and the mockup where FK and the mounts put
-/// them and robot 1's base at the facility's `rail.position`; returns the rows and the phase
+/// them and the rail robot's base at the facility's `rail.position`; returns the rows and the phase
 /// angle [rad] of that geometry (camera seen from the target against the lamp axis), which the
 /// no-shadow row holds. [`rows_on_rail`] with the rail standing there.
 pub fn rows_at(ev: &Evaluator, q: &[Joints; 2], qd: &[Joints; 2], chord: Option<&[Joints; 2]>) -> ([f64; ROWS], f64) {
     rows_on_rail(ev, ev.fac.rail.position, 0.0, q, qd, chord)
 }
 
-/// Robot 1's base pose with the rail commanded at `rail_pos` [m]: the mounts' base when that is
-/// the facility's `rail.position`, else shifted along the rail axis
-/// ([`crate::mapping::Mounts::base_at_rail`]).
-pub fn base_on_rail(ev: &Evaluator, rail_pos: f64) -> crate::rotation::Pose {
-    let offset = rail_pos - ev.fac.rail.position;
-    if offset != 0.0 {
-        ev.mounts.base_at_rail(offset)
-    } else {
-        ev.mounts.base[0]
-    }
+/// Both bases with the rail commanded at `rail_pos` [m]: the mounts' bases when that is the
+/// facility's `rail.position`, else the rail robot's shifted along the rail axis
+/// ([`crate::mapping::Mounts::bases_at_rail`]).
+pub fn bases_on_rail(ev: &Evaluator, rail_pos: f64) -> [crate::rotation::Pose; 2] {
+    ev.mounts.bases_at_rail(rail_pos - ev.fac.rail.position)
 }
 
-/// The camera C and the target T in F from both robots' joints, robot 1's base where the rail
-/// at `rail_pos` [m] puts it (the digital twin of [`crate::mapping::payload_poses`], which it is
-/// exactly when the rail stands at the facility's `rail.position`).
+/// The rail robot's base pose with the rail commanded at `rail_pos` [m]
+/// ([`bases_on_rail`] of the robot the rail carries).
+pub fn base_on_rail(ev: &Evaluator, rail_pos: f64) -> crate::rotation::Pose {
+    bases_on_rail(ev, rail_pos)[ev.mounts.rail_slot]
+}
+
+/// The camera C and the target T in F from both robots' joints, the rail robot's base where
+/// the rail at `rail_pos` [m] puts it (the digital twin of [`crate::mapping::payload_poses`],
+/// which it is exactly when the rail stands at the facility's `rail.position`).
 pub fn payload_on_rail(
     ev: &Evaluator,
     rail_pos: f64,
     q: &[Joints; 2],
 ) -> (crate::rotation::Pose, crate::rotation::Pose) {
-    let e1 = base_on_rail(ev, rail_pos).compose(&ev.arm.fk(&q[0]));
-    let e2 = ev.mounts.base[1].compose(&ev.arm.fk(&q[1]));
+    let b = bases_on_rail(ev, rail_pos);
+    let e1 = b[0].compose(&ev.arm.fk(&q[0]));
+    let e2 = b[1].compose(&ev.arm.fk(&q[1]));
     (
         e1.compose(&ev.mounts.camera_in_flange),
         e2.compose(&ev.mounts.flange_in_target.inverse()),
     )
 }
 
-/// [`rows_at`] with robot 1's rail commanded at `rail_pos` [m] moving at `rail_rate` [m/s]: the
-/// scene's `rail` is the offset from the facility's `rail.position`, so robot 1's capsules, its
-/// camera (FK through the shifted base) and the phase angle are where the rail puts them.
+/// [`rows_at`] with the rail commanded at `rail_pos` [m] moving at `rail_rate` [m/s]: the
+/// scene's `rail` is the offset from the facility's `rail.position`, so the rail robot's
+/// capsules, its payload (FK through the shifted base) and the phase angle are where the rail
+/// puts them.
 pub fn rows_on_rail(
     ev: &Evaluator,
     rail_pos: f64,
@@ -79,8 +82,9 @@ pub fn rows_on_rail(
         let wc = f.wrist_centre();
         RobotState::new(f, q[r], qd[r], &wc, None)
     });
-    let e1 = base_on_rail(ev, rail_pos).compose(&st[0].frames.flange);
-    let e2 = ev.mounts.base[1].compose(&st[1].frames.flange);
+    let b = bases_on_rail(ev, rail_pos);
+    let e1 = b[0].compose(&st[0].frames.flange);
+    let e2 = b[1].compose(&st[1].frames.flange);
     let camera = e1.compose(&ev.mounts.camera_in_flange);
     let target = e2.compose(&ev.mounts.flange_in_target.inverse());
     let rel = camera.p - target.p;

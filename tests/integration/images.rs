@@ -190,7 +190,7 @@ fn masks_are_the_first_surface_along_each_pixels_ray() {
     for k in [30, 150] {
         let (camera, target) =
             raffaello::mapping::payload_poses(&p.facility, p.scale, p.hemisphere, &p.q[0][k], &p.q[1][k]);
-        let scene = Scene::build(SceneKind::Full, &p.model(), &p.q[1][k], &target);
+        let scene = Scene::build(SceneKind::Full, &p.model(), &p.q[1][k], p.rail_state(k)[0], &target);
         let (_, m) = scene_masks(
             &rays,
             &RenderOptions::default(),
@@ -367,7 +367,7 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
             target_pose: &target,
             sun_dir: &s_f,
         };
-        let full = Scene::build(SceneKind::Full, &model, &p.q[1][k], &target);
+        let full = Scene::build(SceneKind::Full, &model, &p.q[1][k], p.rail_state(k)[0], &target);
         let (photo, full_masks) = render_scene(&rays, &opts, &view, &shape, &leds, &full);
         let (alone, _) = render_scene(&rays, &opts, &view, &shape, &leds, &Scene::mockup_only(&p.facility));
         let no_dots = RenderOptions {
@@ -421,7 +421,7 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
 /// A recording of `samples` with the planned joints; robot 2's joint 1 of sample `bad` set to
 /// `value` when given.
 fn recording(rows: &[TrajectoryRow], samples: &[usize], bad: Option<(usize, f64)>) -> String {
-    let mut s = joint_columns(&raffaello::kinematics::GP12).join(",");
+    let mut s = joint_columns(&raffaello::kinematics::GP12, raffaello::roles::Robot::Camera).join(",");
     s.insert_str(0, "time,");
     s.push('\n');
     for &k in samples {

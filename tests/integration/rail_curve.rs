@@ -638,67 +638,94 @@ fn urdf_view_and_rehearsal_replay_the_rail_per_sample() {
     assert!(r0.rail.is_none() && trace0.rail_speed_ratio.is_empty());
 }
 
-/// (g) A rail along any horizontal axis moves robot 1 along that axis: with the rail commanded
-/// at `x` the 161 rows are those of the facility whose robot 1 stands at `position + x * axis`
-/// with the rail at 0, and so are the camera and the target; robot 1's capsule rows move with
-/// it (random axes in the floor plane, rail positions and joints).
+/// (g) A rail along any horizontal axis moves the robot it carries along that axis: with the
+/// rail commanded at `x` the 161 rows are those of the facility whose rail robot stands at
+/// `position + x * axis` with the rail at 0, and so are the camera and the target; the rail
+/// robot's capsule rows move with it, the other robot's stay (random axes in the floor plane,
+/// rail positions and joints; the rail under robot 1, then under robot 2).
 #[test]
-fn a_rail_along_any_horizontal_axis_moves_robot_1_along_it() {
+fn a_rail_along_any_horizontal_axis_moves_its_robot_along_it() {
     use nalgebra::Vector3;
     use raffaello::facility::Facility;
     use raffaello::kinematics::GP12;
-    use raffaello::roles::Hemisphere;
+    use raffaello::roles::{Hemisphere, Robot};
     let mut rng = raffaello::rng::XorShift64::new(41);
     let (scale, hemi) = (1.0 / 2000.0, Hemisphere::North);
     let n = names();
-    let (mut worst, mut worst_pose) = (0.0f64, 0.0f64);
-    for case in 0..40 {
-        let th = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
-        let mut fac = Facility::default();
-        fac.rail.axis = [th.cos(), th.sin(), 0.0];
-        fac.rail.travel = 0.8;
-        fac.validate(Path::new("case.toml"))
-            .unwrap_or_else(|e| panic!("case {case}: {e}"));
-        let x = rng.uniform(0.0, fac.rail.travel);
-        let mut there = fac.clone();
-        let a = Vector3::from(fac.rail.axis);
-        there.robot1.position = (Vector3::from(fac.robot1.position) + a * x).into();
-        there.rail.position = 0.0;
-        let (ev, ev_there) = (Evaluator::new(&fac, scale, hemi), Evaluator::new(&there, scale, hemi));
-        let q: [[f64; 6]; 2] =
-            std::array::from_fn(|_| std::array::from_fn(|j| rng.uniform(GP12.joints[j].lower, GP12.joints[j].upper)));
-        let still = [[0.0; 6]; 2];
-        let (on_rail, phase_on) = motion::rows_on_rail(&ev, x, 0.0, &q, &still, None);
-        let (standing, phase_there) = motion::rows_at(&ev_there, &q, &still, None);
-        let (at_zero, _) = motion::rows_at(&ev, &q, &still, None);
-        for (i, (a, b)) in on_rail.iter().zip(&standing).enumerate() {
-            let d = (a - b).abs();
-            assert!(
-                d < 1e-12,
-                "case {case} ({th:.3} rad, rail at {x:.3} m): {}: {a} vs {b}",
-                n[i]
-            );
-            worst = worst.max(d);
+    for on in Robot::BOTH {
+        let (mut worst, mut worst_pose) = (0.0f64, 0.0f64);
+        let (mine, theirs) = (on.to_string(), on.other().to_string());
+        for case in 0..40 {
+            let th = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+            let mut fac = Facility::default();
+            fac.rail.axis = [th.cos(), th.sin(), 0.0];
+            fac.rail.travel = 0.8;
+            fac.rail.robot = on.number();
+            fac.validate(Path::new("case.toml"))
+                .unwrap_or_else(|e| panic!("{on}, case {case}: {e}"));
+            assert_eq!(fac.rail_robot(), on);
+            let x = rng.uniform(0.0, fac.rail.travel);
+            let mut there = fac.clone();
+            let a = Vector3::from(fac.rail.axis);
+            let base = match on {
+                Robot::Camera => &mut there.robot1,
+                Robot::Mockup => &mut there.robot2,
+            };
+            base.position = (Vector3::from(base.position) + a * x).into();
+            there.rail.position = 0.0;
+            let (ev, ev_there) = (Evaluator::new(&fac, scale, hemi), Evaluator::new(&there, scale, hemi));
+            let q: [[f64; 6]; 2] = std::array::from_fn(|_| {
+                std::array::from_fn(|j| rng.uniform(GP12.joints[j].lower, GP12.joints[j].upper))
+            });
+            let still = [[0.0; 6]; 2];
+            let (on_rail, phase_on) = motion::rows_on_rail(&ev, x, 0.0, &q, &still, None);
+            let (standing, phase_there) = motion::rows_at(&ev_there, &q, &still, None);
+            let (at_zero, _) = motion::rows_at(&ev, &q, &still, None);
+            for (i, (a, b)) in on_rail.iter().zip(&standing).enumerate() {
+                let d = (a - b).abs();
+                assert!(
+                    d < 1e-12,
+                    "{on}, case {case} ({th:.3} rad, rail at {x:.3} m): {}: {a} vs {b}",
+                    n[i]
+                );
+                worst = worst.max(d);
+            }
+            assert!((phase_on - phase_there).abs() < 1e-12);
+            let (cam, tgt) = motion::payload_on_rail(&ev, x, &q);
+            let (cam2, tgt2) = raffaello::mapping::payload_poses(&there, scale, hemi, &q[0], &q[1]);
+            worst_pose = worst_pose
+                .max((cam.p - cam2.p).norm())
+                .max((cam.r - cam2.r).norm())
+                .max((tgt.p - tgt2.p).norm())
+                .max((tgt.r - tgt2.r).norm());
+            // The robot off the rail: its own rows (joints, reach, its links against the cage)
+            // do not move; the rail robot's capsules do.
+            let moved = |who: &str, pair: bool| {
+                n.iter()
+                    .zip(on_rail.iter().zip(&at_zero))
+                    .filter(|(name, (a, b))| {
+                        name.contains(who) && (pair || !name.contains("robots.")) && (*a - *b).abs() > 1e-6
+                    })
+                    .count()
+            };
+            if x > 0.05 {
+                let m = moved(&mine, true);
+                assert!(
+                    m >= 10,
+                    "{on}, case {case}: {m} of its rows moved with the rail at {x:.3} m"
+                );
+            }
+            // The other robot's own rows (not the pairs with the rail robot, not its payload
+            // against the rail robot's links): unchanged bit for bit apart from the shared rows.
+            let own: Vec<usize> = (0..n.len())
+                .filter(|&i| n[i].contains(&theirs) && !n[i].contains(&mine) && !n[i].contains("robots."))
+                .collect();
+            assert!(!own.is_empty());
+            for i in own {
+                assert_eq!(on_rail[i], at_zero[i], "{on}, case {case}: {} moved", n[i]);
+            }
         }
-        assert!((phase_on - phase_there).abs() < 1e-12);
-        let (cam, tgt) = motion::payload_on_rail(&ev, x, &q);
-        let (cam2, tgt2) = raffaello::mapping::payload_poses(&there, scale, hemi, &q[0], &q[1]);
-        worst_pose = worst_pose
-            .max((cam.p - cam2.p).norm())
-            .max((cam.r - cam2.r).norm())
-            .max((tgt.p - tgt2.p).norm());
-        if x > 0.05 {
-            let moved = n
-                .iter()
-                .zip(on_rail.iter().zip(&at_zero))
-                .filter(|(name, (a, b))| name.contains("robot1") && (*a - *b).abs() > 1e-6)
-                .count();
-            assert!(
-                moved >= 10,
-                "case {case}: {moved} of robot 1's rows moved with the rail at {x:.3} m"
-            );
-        }
+        assert!(worst_pose < 1e-12, "{on}: camera or target {worst_pose:e} m apart");
+        println!("rail under {on} along random horizontal axes: worst row difference {worst:e}, pose {worst_pose:e} m");
     }
-    assert!(worst_pose < 1e-12, "camera or target {worst_pose:e} m apart");
-    println!("rail along random horizontal axes: worst row difference {worst:e}, pose {worst_pose:e} m");
 }

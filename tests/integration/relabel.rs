@@ -39,7 +39,7 @@ fn mapped(root: &Path) -> Vec<TrajectoryRow> {
 /// [`joint_columns`], optionally suffixed), plus velocity columns.
 fn recording(rows: &[TrajectoryRow], every: usize, d_rail: f64, d_q26: f64) -> String {
     let mut s = String::from("# a synthetic /joint_states export\n");
-    let names = joint_columns(&raffaello::kinematics::GP12);
+    let names = joint_columns(&raffaello::kinematics::GP12, raffaello::roles::Robot::Camera);
     // Robot 2 first and `.position` suffixes: the order and the suffix are free.
     let order: Vec<usize> = (7..13).chain(0..7).collect();
     let mut head = vec!["time".to_string()];

@@ -1414,3 +1414,134 @@ fn map_names_the_feasible_pieces_robot_refuses() {
     );
     assert!(t.lines().last().unwrap().ends_with("; 0 of 1 run from the park"), "{t}");
 }
+
+/// The rail under robot 2 (`examples/facility_rail_r2.toml`, `rail.robot = 2`): the rail goes
+/// with robot 2 into every export. The INFORM job puts the base axis in robot 2's group
+/// (`///GROUP2 RB2,BS1`) and `BC` after robot 2's `C` on each motion line; robot 2's
+/// JointTrajectory goals lead with `r2_rail` and robot 1's carry no rail; the URDF hangs robot 2
+/// from `r2_rail_carriage`; and every frame of the job, its whole pulses converted back to joints
+/// and the rail, gives the label's relative pose within the tolerance.
+#[test]
+fn the_rail_under_robot_2_goes_with_robot_2_into_every_export() {
+    use raffaello::robot::ros::msg::parse_goals;
+    let every = 10;
+    let dir = tempfile::tempdir().unwrap();
+    let map = mapped(dir.path(), Some(include_str!("../../examples/facility_rail_r2.toml")));
+    let o = run_in(
+        dir.path(),
+        &[
+            "robot",
+            "map",
+            "--out",
+            "robot",
+            "--every",
+            &every.to_string(),
+            "--export-violating",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let piece = read_piece(&map.join("legs/1.1")).unwrap();
+    let fac = piece.facility.clone();
+    assert_eq!(fac.rail_robot(), Robot::Mockup);
+    let cal = fac.controller.clone().unwrap();
+    let n = piece.len();
+    let r = dir.path().join("robot");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
+    println!(
+        "rail under robot 2: leg 1.1 at a fixed x, runnable {} ({})",
+        summary["pieces"][0]["runnable"], summary["pieces"][0]["refused"]
+    );
+
+    // ROS: the rail leads robot 2's message and the coordinated one (rail, robot 1, robot 2).
+    for (file, first, rail) in [
+        ("1.1_r1.yaml", "r1_joint_1_s", false),
+        ("1.1_r2.yaml", "r2_rail", true),
+        ("1.1.yaml", "r2_rail", true),
+    ] {
+        let goals = parse_goals(&std::fs::read_to_string(r.join(file)).unwrap()).unwrap();
+        for m in &goals {
+            assert_eq!(m.joint_names[0], first, "{file}");
+            assert_eq!(m.joint_names.iter().any(|j| j == "r2_rail"), rail, "{file}");
+            assert!(!m.joint_names.iter().any(|j| j == RAIL_JOINT), "{file}: no r1_rail");
+        }
+    }
+    let coordinated = parse_goals(&std::fs::read_to_string(r.join("1.1.yaml")).unwrap()).unwrap();
+    let names = &coordinated[1].joint_names;
+    assert_eq!(names.len(), 13);
+    assert_eq!(names[1], "r1_joint_1_s", "{names:?}");
+    // The run goal's rail column is the piece's rail at every point.
+    let k = names.iter().position(|j| j == "r2_rail").unwrap();
+    for p in &coordinated[1].points {
+        assert!(
+            (p.positions[k] - piece.rail).abs() < 1e-9,
+            "{} vs {}",
+            p.positions[k],
+            piece.rail
+        );
+    }
+
+    // INFORM: the base axis is robot 2's; robot 1's group has none.
+    let raw = std::fs::read_to_string(r.join("1.1.JBI")).unwrap();
+    let lines: Vec<&str> = raw.split("\r\n").collect();
+    assert!(
+        lines.contains(&"///GROUP1 RB1") && lines.contains(&"///GROUP2 RB2,BS1"),
+        "{raw:.600}"
+    );
+    assert!(!raw.contains("RB1,BS1"));
+    let moves: Vec<&&str> = lines.iter().filter(|l| l.starts_with("MOVJ ")).collect();
+    assert_eq!(moves.len(), n);
+    for (k, l) in moves.iter().enumerate() {
+        assert!(
+            l.starts_with(&format!("MOVJ C{k:05} VJ=")) && l.contains(&format!("+MOVJ C{:05} BC{k:05} VJ=", n + k)),
+            "{l}"
+        );
+    }
+    let pos = |key: &str| -> Vec<i64> {
+        let l = lines.iter().find(|l| l.starts_with(&format!("{key}="))).unwrap();
+        l[key.len() + 1..].split(',').map(|v| v.parse().unwrap()).collect()
+    };
+    let mut worst: [f64; 2] = [0.0, 0.0];
+    let mut frames = 0;
+    for (i, l) in lines.iter().enumerate() {
+        if !l.starts_with("PULSE ") {
+            continue;
+        }
+        let prev = lines[..i].iter().rev().find(|l| l.starts_with("MOVJ ")).unwrap();
+        let k: usize = prev[6..11].parse().unwrap();
+        let c1: [i64; 6] = pos(&format!("C{k:05}")).try_into().unwrap();
+        let c2: [i64; 6] = pos(&format!("C{:05}", n + k)).try_into().unwrap();
+        let rail = cal.rail_position(pos(&format!("BC{k:05}"))[0]);
+        assert!((rail - piece.rail_state(k)[0]).abs() < 1e-5, "rail {rail}");
+        let q = [cal.joints(Robot::Camera, &c1), cal.joints(Robot::Mockup, &c2)];
+        let at = relative(&fac, piece.scale, piece.hemisphere, q, rail);
+        let label = relative(
+            &fac,
+            piece.scale,
+            piece.hemisphere,
+            [piece.q[0][k], piece.q[1][k]],
+            piece.rail_state(k)[0],
+        );
+        let mm = 1000.0 * (at.p - label.p).norm();
+        let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
+        assert!(
+            mm <= 1e3 * fac.motion.frame_tolerance_m && deg <= fac.motion.frame_tolerance_deg,
+            "sample {k}: {mm} mm, {deg} deg"
+        );
+        worst = [worst[0].max(mm), worst[1].max(deg)];
+        frames += 1;
+    }
+    assert_eq!(frames, (0..n).step_by(every).count());
+    println!(
+        "rail under robot 2: worst camera-to-mockup error at a pulse {:.2e} mm, {:.2e} deg",
+        worst[0], worst[1]
+    );
+
+    // The per-piece URDF: robot 2's base hangs from the carriage of its rail.
+    let o = run_in(dir.path(), &["urdf", "--map", "map", "--leg", "1.1", "--out", "u"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let urdf = std::fs::read_to_string(dir.path().join("u/1.1.urdf")).unwrap();
+    for n in ["r2_rail", "r2_rail_carriage", "r2_rail_base"] {
+        assert!(urdf.contains(&format!("\"{n}\"")), "{n}");
+    }
+    assert!(!urdf.contains("\"r1_rail\""));
+}

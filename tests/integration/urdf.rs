@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Vector3};
 use raffaello::facility::Facility;
 use raffaello::kinematics::{Arm, GP12};
 use raffaello::rng::XorShift64;
-use raffaello::robot::urdf::{JOINT_NAMES, RAIL_JOINT};
+use raffaello::robot::urdf::{rail_joint, JOINT_NAMES, RAIL_JOINT};
 use raffaello::roles::{Hemisphere, Robot};
 use raffaello::rotation::{rodrigues, rpy, Pose};
 use std::collections::HashMap;
@@ -67,7 +67,22 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
             assert_eq!(pj.limit.velocity, GP12.joints[j].max_speed);
         }
     }
-    let rail = robot.joints.iter().find(|x| x.name == RAIL_JOINT).unwrap();
+    // The rail joint is the rail robot's (`r1_rail` or `r2_rail`), its only prismatic joint.
+    let rail_name = rail_joint(fac.rail_robot());
+    let rail = robot.joints.iter().find(|x| x.name == rail_name).unwrap();
+    assert_eq!(
+        robot
+            .joints
+            .iter()
+            .filter(|x| matches!(x.joint_type, urdf_rs::JointType::Prismatic))
+            .count(),
+        1
+    );
+    let carriage = format!("r{}_rail_carriage", fac.rail_robot().number());
+    assert_eq!(rail.child.link, carriage);
+    let mount = format!("r{}_base_mount", fac.rail_robot().number());
+    let m = robot.joints.iter().find(|x| x.name == mount).unwrap();
+    assert_eq!(m.parent.link, carriage, "the rail robot's base hangs from its carriage");
     assert!(matches!(rail.joint_type, urdf_rs::JointType::Prismatic));
     assert_eq!((rail.limit.lower, rail.limit.upper), (0.0, fac.rail.travel));
     // The rail's speed limit: the controller's top speed where the file calibrates one.
@@ -100,13 +115,16 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
             }
         }
         let s = rng.uniform(0.0, fac.rail.travel);
-        vals.insert(RAIL_JOINT.to_string(), s);
+        vals.insert(rail_name.to_string(), s);
         let mut f1 = fac.clone();
         f1.rail.position = s;
         let want = [
             f1.base_pose(Robot::Camera).compose(&arm.fk(&q[0])),
-            fac.base_pose(Robot::Mockup).compose(&arm.fk(&q[1])),
+            f1.base_pose(Robot::Mockup).compose(&arm.fk(&q[1])),
         ];
+        // The robot off the rail stands where its table puts it, whatever the rail's value.
+        let off = fac.rail_robot().other();
+        assert_eq!(f1.base_pose(off), fac.base_pose(off));
         for (r, w) in want.iter().enumerate() {
             let got = fk_parsed(&robot, &format!("r{}_tool0", r + 1), &vals);
             worst = worst.max((got.p - w.p).norm()).max((got.r - w.r).norm());
@@ -143,6 +161,31 @@ fn urdf_parses_and_its_fk_is_the_programs_fk() {
     check_cell(dir.path(), Some(&f), &fac);
     let urdf = std::fs::read_to_string(dir.path().join("urdf/raffaello_cell.urdf")).unwrap();
     assert!(urdf.contains("its speed limit (0.4 m/s) is the controller's rail_max_speed"));
+    assert!(urdf.contains("robot 1 on a rail"));
+    // The rail under robot 2 (the mockup arm), along +y across the cell, and along the line
+    // between the bases, away from robot 1: robot 2's base hangs from `r2_rail_carriage`.
+    for (name, text) in [
+        (
+            "fac_r2_y.toml",
+            "[robot2]\nposition = [1.0, -1.0, 0.0]\nyaw_deg = 170.0\n[rail]\nrobot = 2\naxis = [0.0, 1.0, 0.0]\n\
+             travel = 2.0\nposition = 1.0\n",
+        ),
+        (
+            "fac_r2_x.toml",
+            "[robot2]\nposition = [0.6, 0.0, 0.0]\n[rail]\nrobot = 2\naxis = [1.0, 0.0, 0.0]\ntravel = 1.2\n",
+        ),
+    ] {
+        let f = dir.path().join(name);
+        std::fs::write(&f, text).unwrap();
+        let fac = Facility::load(&f).unwrap();
+        assert_eq!(fac.rail_robot(), Robot::Mockup);
+        check_cell(dir.path(), Some(&f), &fac);
+        let urdf = std::fs::read_to_string(dir.path().join("urdf/raffaello_cell.urdf")).unwrap();
+        assert!(
+            urdf.contains("robot 2 on a rail") && !urdf.contains("r1_rail"),
+            "{name}"
+        );
+    }
 }
 
 #[test]
