@@ -296,6 +296,58 @@ What it shows:
 
 $(sed 1,6d results/cells/rail_y.md 2>/dev/null || echo "_not run yet: scripts/rail_axis_check.sh_")
 
+## The rail under robot 2 (issue 41)
+
+Made by \`scripts/rail_robot2_check.sh\` (\`results/cells/rail_r2.{md,json}\`): the GP12 cell with
+the rail under robot 2, the mockup arm (\`[rail] robot = 2\`, \`examples/facility_rail_r2.toml\`):
+robot 2 travels along +y from (1, -1, 0) m over 2 m, so that at the rail's middle it stands where
+the built-in cell's robot 2 does, and robot 1 stands still at (-1, 0, 0) m. Invented controller
+numbers make \`robot\` write the INFORM job, the rail as the base axis of robot 2's group
+(\`///GROUP2 RB2,BS1\`). Through plan, map, robot and the pinocchio + coal replay at 1/2000 and
+1/669. The same rail under robot 1 is \`results/cells/rail_y.md\` (above); the built-in cell's rows
+are in \`results/hil/feasible_vs_runnable.md\`.
+
+Tested in \`tests/integration/rail_curve.rs\` (with the rail at x along 40 random horizontal axes,
+the rows of either robot's rail are those of that robot standing at its position plus x along
+the axis, to 8.9e-16, and the other robot's own rows are bit for bit unchanged),
+\`tests/integration/urdf.rs\` (the URDF's FK with robot 2 on a +y and a +x rail is the program's,
+the rail the single prismatic joint \`r2_rail\`, robot 2 hung from its carriage) and
+\`tests/integration/robot.rs\` (\`the_rail_under_robot_2_goes_with_robot_2_into_every_export\`:
+\`r2_rail\` leads robot 2's goals and none of robot 1's, the JBI's groups and \`BC\` after robot
+2's \`C\`, and every pulse's whole pulses give the label within the tolerance).
+
+What it shows:
+- Every run \`robot\` calls runnable passes the outside replay (50 of 50), none has a penetration,
+  and no goal is over 200 points. The URDFs hold in pinocchio (FK of \`r1_camera\` and \`r2_mockup\`
+  with the \`r2_rail\` column against \`trajectory.csv\`, every 5th sample without a violated row,
+  \`scripts/check_urdf_pinocchio.py\`): at most 7.8e-16 m and 1.5e-15 rad over the 1/669 maps of
+  the four missions, 300 rows with robot 2 at rail 0 m (190) and 1 m (110); no such row stands at
+  2 m, where the URDF test's random rail values reach).
+- At 1/2000 the planner keeps the rail at 1 m (robot 2 at the built-in cell's place; one Didymos
+  leg at 0 m) and the cell
+  maps what the built-in cell maps (the demo whole, the hover's 5 of 5, Didymos 7 pieces against
+  8), with every run from the park runnable; the rail under robot 1 across the cell refused two
+  Bennu approaches by the lamp (\`rail_y.md\`).
+- At 1/669 this cell maps little: 5 of 90 Itokawa pieces, 3 of 91 Bennu, 2 of 57 hover, 1 of 47
+  Didymos (the built-in cell maps both demo bodies whole). A rail across the cell hardly changes
+  the distance between the bases, which is what the larger mockup needs; the worst row is robot
+  1's reach (\`robot1.reach.max\`, up to 2.4 m short).
+- One feasible piece is refused, and \`map\` says so beforehand with the same reason: Didymos
+  1.1.2.2 at 1/669, whose return to park swings the mockup into the -y wall
+  (\`cage.wall_ymin.robot2.payload\`, 0.32 m, robot 2 near that wall at rail 0).
+- The full-scene masks stay aligned with the rail under robot 2 (\`scripts/check_masks.py\`:
+  OpenCV \`projectPoints\` of points on robot 2's URDF shapes, posed by pinocchio at the labels'
+  joints and rail, must land on their class). On the Bennu 1/669 pieces (robot 2 at rail 0 m, a
+  metre from the built-in place), 57 frames: arm points 0.9928 on their class, plug 0.9668,
+  asteroid IoU at least 0.9907. On Bennu at 1/2000, 148 frames, this cell gives arm 0.99494 and
+  plug 0.9696 where the built-in cell gives 0.99496 and 0.9696 on the same frames (the plug and
+  the asteroid depend only on the relative pose; the built-in cell is the same before and after
+  this change). The plug's misses are edge pixels of a small silhouette, landing on the cage
+  behind it, in both cells; overall this cell's 0.9894 and 0.9895 miss the script's 0.99 target
+  (the built-in cell's 0.9906 passes) because fewer arm points are in view to outweigh them.
+
+$(sed 1,6d results/cells/rail_r2.md 2>/dev/null || echo "_not run yet: scripts/rail_robot2_check.sh_")
+
 ## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
 
 Made by \`scripts/curves.sh\` (commands in \`results/curves/commands.txt\`): each mission planned with

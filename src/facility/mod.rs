@@ -768,6 +768,17 @@ mod tests {
                 "fac.toml: field `robot2.position`: base at [3.0, 0.0, 0.0] (rail at 2 m, the end of its \
                  travel) is outside the cage",
             ),
+            // Inside the cage, but the base capsule (radius links.base = 0.18 m) reaches a wall.
+            (
+                "[rail]\nrobot = 2\naxis = [0.0, -1.0, 0.0]\ntravel = 1.9\n",
+                "fac.toml: field `robot2.position`: base at [1.0, -1.9, 0.0] (rail at 1.9 m, the end of its travel) \
+                 stands 0.100 m from the cage's wall_ymin, inside its radius links.base = 0.18 m",
+            ),
+            (
+                "[robot1]\nposition = [-3.4, 0.0, 0.0]\n",
+                "fac.toml:2: field `robot1.position`: base at [-3.4, 0.0, 0.0] (rail at 0 m, its zero end) stands \
+                 0.100 m from the cage's wall_xmin",
+            ),
             (
                 "[robot1]\nposition = [-4.0, 0.0, 0.0]\n[rail]\nrobot = 2\naxis = [0.0, 1.0, 0.0]\n",
                 "fac.toml:2: field `robot1.position`: base at [-4.0, 0.0, 0.0] is outside the cage",

@@ -332,24 +332,35 @@ impl Facility {
             let ends: &[f64] = if robot == on { &[0.0, r.travel] } else { &[0.0] };
             for &rail_pos in ends {
                 let p = self.base_position(robot, rail_pos);
-                if self.cage.contains(&p) {
-                    continue;
-                }
-                let field = format!("{robot}.position");
-                let msg = if robot != on {
-                    format!("base at {:?} is outside the cage", p.as_slice())
+                let at = if robot != on {
+                    String::new()
+                } else if rail_pos == 0.0 {
+                    format!(" (rail at {rail_pos} m, its zero end)")
                 } else {
-                    let end = if rail_pos == 0.0 {
-                        "its zero end"
-                    } else {
-                        "the end of its travel"
-                    };
-                    format!(
-                        "base at {:?} (rail at {rail_pos} m, {end}) is outside the cage",
-                        p.as_slice()
-                    )
+                    format!(" (rail at {rail_pos} m, the end of its travel)")
                 };
-                return Err(c.bad(&field, msg));
+                let field = format!("{robot}.position");
+                if !self.cage.contains(&p) {
+                    return Err(c.bad(&field, format!("base at {:?}{at} is outside the cage", p.as_slice())));
+                }
+                // The base capsule (radius `links.base`, about the vertical through the origin)
+                // stays inside the walls: the verdict has no row for it (a base does not move
+                // within a piece).
+                let walls = self.cage.planes().into_iter().zip(super::CAGE_PLANES).skip(2);
+                for ((n, off), wall) in walls {
+                    let d = n.dot(&p) - off;
+                    if d < self.links.base {
+                        return Err(c.bad(
+                            &field,
+                            format!(
+                                "base at {:?}{at} stands {d:.3} m from the cage's {wall}, inside its radius \
+                                 links.base = {} m",
+                                p.as_slice(),
+                                self.links.base
+                            ),
+                        ));
+                    }
+                }
             }
         }
         let fixed = self.base_position(on.other(), 0.0);

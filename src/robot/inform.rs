@@ -3,7 +3,8 @@
 //!
 //! Control groups: `R1` with the rail as its base axis (`///GROUP1 RB1,BS1`), `R2`
 //! (`///GROUP2 RB2`); with the rail under robot 2 (`[rail] robot = 2`) the base axis is R2's
-//! (`///GROUP1 RB1`, `///GROUP2 RB2,BS1`). Every sample k is one robot position `C` per robot
+//! (`///GROUP1 RB1`, `///GROUP2 RB2,BS1`: the controller's one base axis B1, configured as R2's,
+//! the group R2B1). Every sample k is one robot position `C` per robot
 //! (pulses, robot 2's after the `///RB2` marker) and one base position `BC` (rail pulses of the
 //! rail at sample k: the piece's rail position throughout, or its curve,
 //! [`MappedPiece::rail_state`]); sample k+1 is reached by one line that starts both groups

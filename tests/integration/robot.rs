@@ -33,6 +33,27 @@ fn mapped(root: &Path, facility: Option<&str>) -> PathBuf {
     mapped_into(root, facility, "map").0
 }
 
+/// [`mapped`], then `robot map --out robot --every K --export-violating` (the job of a fixed-x
+/// piece is what the caller tests, runnable or not): the map folder and the export's stderr.
+fn exported(root: &Path, facility: Option<&str>, every: usize) -> (PathBuf, String) {
+    let map = mapped(root, facility);
+    let every = every.to_string();
+    let o = run_in(
+        root,
+        &[
+            "robot",
+            "map",
+            "--out",
+            "robot",
+            "--every",
+            &every,
+            "--export-violating",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (map, String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
 /// [`mapped`] into `root/<out>`: the folder and `map-at`'s stdout.
 fn mapped_into(root: &Path, facility: Option<&str>, out: &str) -> (PathBuf, String) {
     if !root.join("m.csv").is_file() {
@@ -593,6 +614,45 @@ fn relative(
     c.inverse().compose(&t)
 }
 
+/// Every PULSE of a written JBI (`lines`, CRLF split) against its label: the sample of the
+/// `MOVJ` line before it (asserted to stop, `PL=0`), that line's rail [m] and the camera-to-mockup
+/// error [mm, deg] of its whole pulses (both robots and the rail), converted back to joints,
+/// against the label's relative pose (FK of the mapped joints).
+fn pulses_against_labels(lines: &[&str], piece: &raffaello::robot::ros::MappedPiece) -> Vec<(usize, f64, f64, f64)> {
+    let fac = &piece.facility;
+    let cal = fac.controller.clone().expect("a [controller] table");
+    let n = piece.len();
+    let pos = |key: &str| -> Vec<i64> {
+        let l = lines.iter().find(|l| l.starts_with(&format!("{key}="))).unwrap();
+        l[key.len() + 1..].split(',').map(|v| v.parse().unwrap()).collect()
+    };
+    let mut out = Vec::new();
+    for (i, l) in lines.iter().enumerate() {
+        if !l.starts_with("PULSE ") {
+            continue;
+        }
+        let prev = lines[..i].iter().rev().find(|l| l.starts_with("MOVJ ")).unwrap();
+        assert!(prev.ends_with("PL=0"), "{prev}");
+        let k: usize = prev[6..11].parse().unwrap();
+        let c1: [i64; 6] = pos(&format!("C{k:05}")).try_into().unwrap();
+        let c2: [i64; 6] = pos(&format!("C{:05}", n + k)).try_into().unwrap();
+        let rail = cal.rail_position(pos(&format!("BC{k:05}"))[0]);
+        let q = [cal.joints(Robot::Camera, &c1), cal.joints(Robot::Mockup, &c2)];
+        let at = relative(fac, piece.scale, piece.hemisphere, q, rail);
+        let label = relative(
+            fac,
+            piece.scale,
+            piece.hemisphere,
+            [piece.q[0][k], piece.q[1][k]],
+            piece.rail_state(k)[0],
+        );
+        let mm = 1000.0 * (at.p - label.p).norm();
+        let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
+        out.push((k, rail, mm, deg));
+    }
+    out
+}
+
 #[test]
 fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
     let every = 10;
@@ -600,20 +660,7 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
     // written JBI alone: the whole pulses of the line before each PULSE, converted back to joints,
     // give the label's relative pose (FK of the mapped joints) within the tolerance.
     let dir = tempfile::tempdir().unwrap();
-    let map = mapped(dir.path(), Some(CALIBRATED));
-    let o = run_in(
-        dir.path(),
-        &[
-            "robot",
-            "map",
-            "--out",
-            "robot",
-            "--every",
-            &every.to_string(),
-            "--export-violating",
-        ],
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (map, _) = exported(dir.path(), Some(CALIBRATED), every);
     let piece = read_piece(&map.join("legs/1.1")).unwrap();
     let fac = piece.facility.clone();
     let cal = fac.controller.clone().unwrap();
@@ -625,35 +672,11 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
     let job = &summary["pieces"][0]["job"];
     let raw = std::fs::read_to_string(dir.path().join("robot/1.1.JBI")).unwrap();
     let lines: Vec<&str> = raw.split("\r\n").collect();
-    let pos = |key: &str| -> Vec<i64> {
-        let l = lines.iter().find(|l| l.starts_with(&format!("{key}="))).unwrap();
-        l[key.len() + 1..].split(',').map(|v| v.parse().unwrap()).collect()
-    };
     let reported = job["pulses"].as_array().unwrap();
     let mut frame = 0;
     let mut worst: [f64; 2] = [0.0, 0.0];
-    for (i, l) in lines.iter().enumerate() {
-        if !l.starts_with("PULSE ") {
-            continue;
-        }
-        let prev = lines[..i].iter().rev().find(|l| l.starts_with("MOVJ ")).unwrap();
-        assert!(prev.ends_with("PL=0"), "{prev}");
-        let k: usize = prev[6..11].parse().unwrap();
+    for (k, _, mm, deg) in pulses_against_labels(&lines, &piece) {
         assert_eq!(k, frame * every);
-        let c1: [i64; 6] = pos(&format!("C{k:05}")).try_into().unwrap();
-        let c2: [i64; 6] = pos(&format!("C{:05}", n + k)).try_into().unwrap();
-        let rail = cal.rail_position(pos(&format!("BC{k:05}"))[0]);
-        let q = [cal.joints(Robot::Camera, &c1), cal.joints(Robot::Mockup, &c2)];
-        let at = relative(&fac, piece.scale, piece.hemisphere, q, rail);
-        let label = relative(
-            &fac,
-            piece.scale,
-            piece.hemisphere,
-            [piece.q[0][k], piece.q[1][k]],
-            piece.rail_state(k)[0],
-        );
-        let mm = 1000.0 * (at.p - label.p).norm();
-        let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
         assert!(mm <= tol_mm && deg <= tol_deg, "frame {frame}: {mm} mm, {deg} deg");
         // The report says the same of this pulse (the robots stand still through the exposure).
         let rep = &reported[frame];
@@ -684,21 +707,7 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
     // modelled fire point (checked here with the exposure window closed to that point).
     let zone = format!("{CALIBRATED}trigger_placement = \"zone\"\nexposure_s = 0.0\n");
     let dir = tempfile::tempdir().unwrap();
-    let map = mapped(dir.path(), Some(&zone));
-    let o = run_in(
-        dir.path(),
-        &[
-            "robot",
-            "map",
-            "--out",
-            "robot",
-            "--every",
-            &every.to_string(),
-            "--export-violating",
-        ],
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let e = String::from_utf8_lossy(&o.stderr);
+    let (map, e) = exported(dir.path(), Some(&zone), every);
     assert!(e.contains("INFORM job not written") && e.contains("ROS side"), "{e}");
     assert!(!dir.path().join("robot/1.1.JBI").exists());
     let summary: serde_json::Value =
@@ -1426,24 +1435,14 @@ fn the_rail_under_robot_2_goes_with_robot_2_into_every_export() {
     use raffaello::robot::ros::msg::parse_goals;
     let every = 10;
     let dir = tempfile::tempdir().unwrap();
-    let map = mapped(dir.path(), Some(include_str!("../../examples/facility_rail_r2.toml")));
-    let o = run_in(
+    let (map, _) = exported(
         dir.path(),
-        &[
-            "robot",
-            "map",
-            "--out",
-            "robot",
-            "--every",
-            &every.to_string(),
-            "--export-violating",
-        ],
+        Some(include_str!("../../examples/facility_rail_r2.toml")),
+        every,
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let piece = read_piece(&map.join("legs/1.1")).unwrap();
     let fac = piece.facility.clone();
     assert_eq!(fac.rail_robot(), Robot::Mockup);
-    let cal = fac.controller.clone().unwrap();
     let n = piece.len();
     let r = dir.path().join("robot");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(r.join("summary.json")).unwrap()).unwrap();
@@ -1496,40 +1495,21 @@ fn the_rail_under_robot_2_goes_with_robot_2_into_every_export() {
             "{l}"
         );
     }
-    let pos = |key: &str| -> Vec<i64> {
-        let l = lines.iter().find(|l| l.starts_with(&format!("{key}="))).unwrap();
-        l[key.len() + 1..].split(',').map(|v| v.parse().unwrap()).collect()
-    };
     let mut worst: [f64; 2] = [0.0, 0.0];
-    let mut frames = 0;
-    for (i, l) in lines.iter().enumerate() {
-        if !l.starts_with("PULSE ") {
-            continue;
-        }
-        let prev = lines[..i].iter().rev().find(|l| l.starts_with("MOVJ ")).unwrap();
-        let k: usize = prev[6..11].parse().unwrap();
-        let c1: [i64; 6] = pos(&format!("C{k:05}")).try_into().unwrap();
-        let c2: [i64; 6] = pos(&format!("C{:05}", n + k)).try_into().unwrap();
-        let rail = cal.rail_position(pos(&format!("BC{k:05}"))[0]);
-        assert!((rail - piece.rail_state(k)[0]).abs() < 1e-5, "rail {rail}");
-        let q = [cal.joints(Robot::Camera, &c1), cal.joints(Robot::Mockup, &c2)];
-        let at = relative(&fac, piece.scale, piece.hemisphere, q, rail);
-        let label = relative(
-            &fac,
-            piece.scale,
-            piece.hemisphere,
-            [piece.q[0][k], piece.q[1][k]],
-            piece.rail_state(k)[0],
+    let pulses = pulses_against_labels(&lines, &piece);
+    for &(k, rail, mm, deg) in &pulses {
+        // The base axis carries the piece's rail (to the pulse, 1/200 mm).
+        assert!(
+            (rail - piece.rail_state(k)[0]).abs() <= 0.5e-5,
+            "sample {k}: rail {rail}"
         );
-        let mm = 1000.0 * (at.p - label.p).norm();
-        let deg = raffaello::rotation::angle_between(&at.r, &label.r).to_degrees();
         assert!(
             mm <= 1e3 * fac.motion.frame_tolerance_m && deg <= fac.motion.frame_tolerance_deg,
             "sample {k}: {mm} mm, {deg} deg"
         );
         worst = [worst[0].max(mm), worst[1].max(deg)];
-        frames += 1;
     }
+    let frames = pulses.len();
     assert_eq!(frames, (0..n).step_by(every).count());
     println!(
         "rail under robot 2: worst camera-to-mockup error at a pulse {:.2e} mm, {:.2e} deg",
