@@ -636,6 +636,17 @@ pub fn runs_of(map_dir: &Path, legs: &[String]) -> Result<Vec<crate::robot::ros:
     Ok(crate::robot::ros::runs_from_park(map_dir, legs, 1)?)
 }
 
+/// The robot export's verdict on `runs` as data, for `map --json` and `map-at --json`: how many
+/// feasible pieces were checked, how many run from the park, and each piece with every reason
+/// its run is refused (empty: runnable), as [`runs_text`] says it in words.
+pub fn runs_json(runs: &[crate::robot::ros::RunCheck]) -> serde_json::Value {
+    serde_json::json!({
+        "checked": runs.len(),
+        "runnable": runs.iter().filter(|c| c.refused.is_empty()).count(),
+        "pieces": runs,
+    })
+}
+
 /// The lines that close `map` and `demo`: where `robot` would refuse a feasible piece's run, a
 /// line naming each with its first reason; then the verdict line ([`map_verdict`]) with the
 /// count of feasible pieces that run from the park, so that the one verdict says both.
@@ -693,7 +704,7 @@ pub struct MapRequest<'a> {
 }
 
 /// `map`: every leg of a mission file.
-pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<String, AppError> {
+pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<(String, Vec<crate::robot::ros::RunCheck>), AppError> {
     let MapRequest {
         mission,
         scale,
@@ -740,7 +751,7 @@ pub fn map_cmd(req: &MapRequest, out: &Path) -> Result<String, AppError> {
     ));
     let runs = feasible_runs(out, &summary.pieces)?;
     text.push_str(&closing_lines(&summary.pieces, &runs));
-    Ok(text)
+    Ok((text, runs))
 }
 
 /// The short human summary of `map-at` (its report, [`MapAtReport`], is the `solution.json`;

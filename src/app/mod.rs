@@ -46,8 +46,8 @@ pub use kinematics::{
 };
 pub use load::{load, Inputs, Loaded};
 pub use map::{
-    map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, runs_of, write_leg_products,
-    MapAtRequest, MapOptions, MapRequest, MappedLeg,
+    map_and_write, map_at, map_at_text, map_cmd, map_mission, map_table, map_verdict, runs_json, runs_of,
+    write_leg_products, MapAtRequest, MapOptions, MapRequest, MappedLeg,
 };
 pub use mission::{export_body, legs, load_mission, mission_demo, mission_export, ExportBody, LoadedMission};
 pub use plan::{plan_cmd, plan_mission, write_plan};

@@ -376,7 +376,10 @@ fn map_at(a: typed::MapAt, force: bool, json: bool) -> Result<()> {
     raffaello::io::write_json(&staged.join("solution.json"), &r)?;
     set.commit()?;
     if json {
-        print_json(&serde_json::to_value(&r)?)?;
+        // solution.json as written, with the robot export's verdict on the piece's run.
+        let mut v = serde_json::to_value(&r)?;
+        v["runs_from_park"] = app::runs_json(&runs);
+        print_json(&v)?;
     } else {
         out!("{}", app::map_at_text(&r, &runs))?;
     }
@@ -530,9 +533,28 @@ fn map(a: typed::Map, force: bool, json: bool) -> Result<()> {
         };
         Ok(app::map_cmd(&req, o)?)
     })?;
+    let (text, runs) = text;
     let text = set.final_text(&text);
     set.commit()?;
-    print_text_or_json(&text, json, &a.out.join("summary.json"))?;
+    if json {
+        // summary.json as written (its keys in its order), with the robot export's verdict on
+        // the feasible pieces' runs (what the text's closing lines say) as a last key: it is no
+        // product of the map.
+        let path = a.out.join("summary.json");
+        let file =
+            std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read the report", path.display()))?;
+        let body = file
+            .trim_end()
+            .strip_suffix('}')
+            .with_context(|| format!("{}: not a JSON object", path.display()))?;
+        let runs = serde_json::to_string_pretty(&app::runs_json(&runs))?.replace('\n', "\n  ");
+        out!("{},\n  \"runs_from_park\": {runs}\n}}\n", body.trim_end())?;
+        if let Some(l) = text.lines().rev().find(|l| !l.trim().is_empty()) {
+            eprintln!("{l}");
+        }
+    } else {
+        out!("{text}")?;
+    }
     let plan_hint = if a.plan.is_none() {
         let fac = a
             .facility

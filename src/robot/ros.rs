@@ -299,7 +299,7 @@ fn run_verdict(
 }
 
 /// One mapped piece's run verdict, as `robot` would give it ([`runs_from_park`]).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunCheck {
     /// The piece (its leg id, as `solution.json` names it).
     pub piece: String,

@@ -1405,15 +1405,59 @@ fn map_names_the_feasible_pieces_robot_refuses() {
         }
     }
     assert_eq!(compared, feasible);
-    // The built-in park: every feasible run holds, and the verdict line says so.
-    let text = map("map_default", None);
-    assert!(!text.contains("robot would refuse"), "{text}");
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.join("map_default/summary.json")).unwrap()).unwrap();
+    // The built-in park: every feasible run holds, and the verdict line says so; with --json the
+    // report is summary.json with the same verdict as data (`runs_from_park`) and the verdict
+    // line on stderr.
+    let o = run_in(
+        d,
+        &[
+            "map",
+            "m.csv",
+            "--scale",
+            "1/2000",
+            "--downsample",
+            "25",
+            "--out",
+            "map_default",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (text, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(!err.contains("robot would refuse"), "{err}");
+    let file = std::fs::read_to_string(d.join("map_default/summary.json")).unwrap();
+    let s: serde_json::Value = serde_json::from_str(&file).unwrap();
     let n = s["feasible_pieces"].as_u64().unwrap();
     assert!(n > 0);
-    let last = text.lines().last().unwrap();
-    assert!(last.ends_with(&format!("; {n} of {n} run from the park")), "{last}");
+    let verdict = err
+        .lines()
+        .find(|l| l.contains("FEASIBLE: "))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        verdict.ends_with(&format!("; {n} of {n} run from the park")),
+        "{verdict}"
+    );
+    let mut printed: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    let runs = printed
+        .as_object_mut()
+        .unwrap()
+        .remove("runs_from_park")
+        .expect("runs_from_park");
+    assert_eq!(printed, s, "the rest is summary.json");
+    assert!(
+        text.starts_with(file.trim_end().strip_suffix('}').unwrap().trim_end()),
+        "in the file's key order"
+    );
+    assert_eq!(
+        (runs["checked"].as_u64(), runs["runnable"].as_u64()),
+        (Some(n), Some(n)),
+        "{runs}"
+    );
+    assert!(runs["pieces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["refused"] == serde_json::json!([])));
     // `map-at` says it of its one piece too.
     let colliding = std::fs::read_to_string(d.join("fac.toml")).unwrap();
     let (_, t) = mapped_into(d, Some(&colliding), "one");
@@ -1422,6 +1466,36 @@ fn map_names_the_feasible_pieces_robot_refuses() {
         "{t}"
     );
     assert!(t.lines().last().unwrap().ends_with("; 0 of 1 run from the park"), "{t}");
+    let o = run_in(
+        d,
+        &[
+            "map-at",
+            "m.csv",
+            "--leg",
+            "1.1",
+            "--x",
+            "2.58",
+            "0.00145",
+            "0.2",
+            "--scale",
+            "1/2000",
+            "--out",
+            "one_json",
+            "--facility",
+            "fac.toml",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let runs = &v["runs_from_park"];
+    assert_eq!(
+        (runs["checked"].as_u64(), runs["runnable"].as_u64()),
+        (Some(1), Some(0)),
+        "{runs}"
+    );
+    let first = runs["pieces"][0]["refused"][0].as_str().unwrap();
+    assert!(t.contains(&format!("1.1 ({first})")), "{first}\n{t}");
 }
 
 /// The rail under robot 2 (`examples/facility_rail_r2.toml`, `rail.robot = 2`): the rail goes
