@@ -17,3 +17,9 @@ pub fn run_in(dir: &std::path::Path, args: &[&str]) -> Output {
         .output()
         .expect("failed to start raffaello")
 }
+
+/// `map-at` of leg 1.1 of the demo mission (`m.csv`) at a fixed x at 1/2000 (no optimisation:
+/// fast); the caller adds `--out` and the rest.
+pub const DEMO_LEG_1_1_AT_X: [&str; 10] = [
+    "map-at", "m.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000",
+];

@@ -34,25 +34,9 @@ fn mapped(root: &Path, name: &str) -> PathBuf {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         std::fs::write(root.join("fac.toml"), FACILITY).unwrap();
     }
-    let o = run_in(
-        root,
-        &[
-            "map-at",
-            "m.csv",
-            "--leg",
-            "1.1",
-            "--x",
-            "2.58",
-            "0.00145",
-            "0.2",
-            "--scale",
-            "1/2000",
-            "--facility",
-            "fac.toml",
-            "--out",
-            name,
-        ],
-    );
+    let mut args = crate::common::DEMO_LEG_1_1_AT_X.to_vec();
+    args.extend(["--facility", "fac.toml", "--out", name]);
+    let o = run_in(root, &args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     root.join(name).join("legs/1.1")
 }

@@ -60,9 +60,8 @@ fn mapped_into(root: &Path, facility: Option<&str>, out: &str) -> (PathBuf, Stri
         let o = run_in(root, &["mission", "demo", "--out", "m.csv"]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    let mut args = vec![
-        "map-at", "m.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000", "--out", out,
-    ];
+    let mut args = crate::common::DEMO_LEG_1_1_AT_X.to_vec();
+    args.extend(["--out", out]);
     if let Some(text) = facility {
         std::fs::write(root.join("fac.toml"), text).unwrap();
         args.extend(["--facility", "fac.toml"]);
@@ -1466,26 +1465,9 @@ fn map_names_the_feasible_pieces_robot_refuses() {
         "{t}"
     );
     assert!(t.lines().last().unwrap().ends_with("; 0 of 1 run from the park"), "{t}");
-    let o = run_in(
-        d,
-        &[
-            "map-at",
-            "m.csv",
-            "--leg",
-            "1.1",
-            "--x",
-            "2.58",
-            "0.00145",
-            "0.2",
-            "--scale",
-            "1/2000",
-            "--out",
-            "one_json",
-            "--facility",
-            "fac.toml",
-            "--json",
-        ],
-    );
+    let mut args = crate::common::DEMO_LEG_1_1_AT_X.to_vec();
+    args.extend(["--out", "one_json", "--facility", "fac.toml", "--json"]);
+    let o = run_in(d, &args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let runs = &v["runs_from_park"];

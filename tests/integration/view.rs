@@ -222,12 +222,9 @@ fn view_with_a_dataset_embeds_frames_and_writes_the_frame_animation() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
     assert!(run_in(root, &["mission", "demo", "--out", "m.csv"]).status.success());
-    let o = run_in(
-        root,
-        &[
-            "map-at", "m.csv", "--leg", "1.1", "--x", "2.58", "0.00145", "0.2", "--scale", "1/2000", "--out", "map",
-        ],
-    );
+    let mut args = crate::common::DEMO_LEG_1_1_AT_X.to_vec();
+    args.extend(["--out", "map"]);
+    let o = run_in(root, &args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = run_in(root, &["dataset", "map", "--out", "ds", "--every", "40"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
