@@ -306,10 +306,7 @@ pub fn coordinated_job_on(
         } else {
             "RAFFAELLO COORDINATED REPLAY"
         },
-        match p.facility.rail_robot() {
-            Robot::Camera => &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
-            Robot::Mockup => &["///GROUP1 RB1", "///GROUP2 RB2,BS1"],
-        },
+        group_lines(p.facility.rail_robot()),
     );
     let mapped_duration = p.time_from_start(n - 1);
     let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
@@ -503,6 +500,15 @@ impl TriggerPulses {
                 0.0
             },
         }
+    }
+}
+
+/// The job's control groups: both robots, the rail the base axis B1 of the group of the robot
+/// it carries (R1B1 or R2B1).
+fn group_lines(rail: Robot) -> &'static [&'static str] {
+    match rail {
+        Robot::Camera => &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
+        Robot::Mockup => &["///GROUP1 RB1", "///GROUP2 RB2,BS1"],
     }
 }
 
