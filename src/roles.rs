@@ -33,6 +33,14 @@ impl Robot {
         self.index() as u8 + 1
     }
 
+    /// What the robot carries: `camera` or `mockup`.
+    pub const fn payload(self) -> &'static str {
+        match self {
+            Robot::Camera => "camera",
+            Robot::Mockup => "mockup",
+        }
+    }
+
     /// The robot at array position `i` (0 or 1); `None` otherwise.
     pub const fn from_index(i: usize) -> Option<Robot> {
         match i {

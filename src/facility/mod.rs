@@ -592,10 +592,7 @@ impl Facility {
 
     /// The robot the rail carries ([`Rail::robot`]; robot 1 for any number validation refuses).
     pub fn rail_robot(&self) -> Robot {
-        match self.rail.robot {
-            2 => Robot::Mockup,
-            _ => Robot::Camera,
-        }
+        Robot::from_number(self.rail.robot).unwrap_or(Robot::Camera)
     }
 
     /// The table (`[robot1]` or `[robot2]`) of `robot`.

@@ -74,19 +74,16 @@ const KEY_WRAP: usize = 52;
 
 /// The key's fixed rows: robot 1, robot 2 (the rail robot's base at each rail position used),
 /// the candidates.
-fn fixed_keys(rail: crate::roles::Robot) -> [&'static str; 3] {
-    match rail {
-        crate::roles::Robot::Camera => [
-            "robot 1 base (camera), at each rail position used",
-            "robot 2 base (mockup)",
-            "lamp candidates (every height at one dot)",
-        ],
-        crate::roles::Robot::Mockup => [
-            "robot 1 base (camera)",
-            "robot 2 base (mockup), at each rail position used",
-            "lamp candidates (every height at one dot)",
-        ],
-    }
+fn fixed_keys(rail: Robot) -> [String; 3] {
+    let base = |r: Robot| {
+        let used = if r == rail { ", at each rail position used" } else { "" };
+        format!("robot {} base ({}){used}", r.number(), r.payload())
+    };
+    [
+        base(Robot::Camera),
+        base(Robot::Mockup),
+        "lamp candidates (every height at one dot)".to_string(),
+    ]
 }
 
 /// The candidates' grey.
@@ -145,7 +142,7 @@ fn layout(v: &TopView, pose_keys: &[String]) -> Layout {
     let list_w = 430u32;
     let key_h: u32 = fixed_keys(v.rail_robot)
         .iter()
-        .copied()
+        .map(String::as_str)
         .chain(pose_keys.iter().map(String::as_str))
         .map(|t| 22 + 19 * (wrap_words(t, KEY_WRAP).len() as u32 - 1))
         .sum();
@@ -190,14 +187,9 @@ fn text(size: u32, h: HPos, v: VPos) -> TextStyle<'static> {
     TextStyle::from((FONT, size).into_font()).pos(Pos::new(h, v))
 }
 
-/// Robot 1's colour (the robots keep the first two series colours).
-fn camera_color() -> RGBColor {
-    series_color(Robot::Camera.index())
-}
-
-/// Robot 2's colour.
-fn mockup_color() -> RGBColor {
-    series_color(Robot::Mockup.index())
+/// A robot's colour (the robots keep the first two series colours).
+fn robot_color(r: Robot) -> RGBColor {
+    series_color(r.index())
 }
 
 /// The colour of the `k`-th used pose (after the robots' two).
@@ -275,20 +267,12 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
                 + Text::new(label, (0, 14), text(15, HPos::Center, VPos::Top)),
         ))?;
     }
-    use crate::roles::Robot;
     let on = v.rail_robot;
-    let (c1, c2) = match on {
-        Robot::Camera => (camera_color(), mockup_color()),
-        Robot::Mockup => (mockup_color(), camera_color()),
-    };
-    let role = |r: Robot| match r {
-        Robot::Camera => "camera",
-        Robot::Mockup => "mockup",
-    };
+    let (c1, c2) = (robot_color(on), robot_color(on.other()));
     for (i, (r, b)) in v.rail_bases.iter().enumerate() {
         // One name per base, stacked upwards so that neighbouring bases do not share a line.
         let label = if i == 0 {
-            format!("robot {} ({}) at rail {r:.2} m", on.number(), role(on))
+            format!("robot {} ({}) at rail {r:.2} m", on.number(), on.payload())
         } else {
             format!("robot {} at rail {r:.2} m", on.number())
         };
@@ -302,7 +286,7 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
         EmptyElement::at(v.fixed_base)
             + Circle::new((0, 0), 14, c2.filled())
             + Text::new(
-                format!("robot {} ({})", on.other().number(), role(on.other())),
+                format!("robot {} ({})", on.other().number(), on.other().payload()),
                 (0, -20),
                 text(15, HPos::Center, VPos::Bottom),
             ),
@@ -473,9 +457,9 @@ fn draw_legend(legend: &Area, v: &TopView, pose_keys: &[String]) -> Drawn {
     let key_style = TextStyle::from((FONT, 14).into_font());
     let keys = fixed_keys(v.rail_robot);
     let key_rows = [
-        (camera_color(), 6u32, keys[0]),
-        (mockup_color(), 6, keys[1]),
-        (CANDIDATE_GREY, 4, keys[2]),
+        (robot_color(Robot::Camera), 6u32, keys[0].as_str()),
+        (robot_color(Robot::Mockup), 6, keys[1].as_str()),
+        (CANDIDATE_GREY, 4, keys[2].as_str()),
     ]
     .into_iter()
     .chain(
