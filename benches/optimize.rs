@@ -731,7 +731,7 @@ fn target(id: &str, runs: usize) -> serde_json::Value {
             let r = refine_leg(&mut engine, &ev, &d, &set).expect("refine");
             let t2 = Instant::now();
             let sol = solve_leg(&ev, &d, r.x, &map);
-            let check = check_solution(&sol);
+            let check = check_solution(&sol, raffaello::roles::Roles::BUILT_IN);
             let val = inverse_map(samples, &d, &ev, &raffaello::mapping::LegX::new(&fac, r.x), &map, &sol);
             let t3 = Instant::now();
             t_setup.push((t1 - t0).as_secs_f64());

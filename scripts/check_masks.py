@@ -40,15 +40,11 @@ import cv2
 import numpy as np
 import pinocchio as pin
 
+# The URDF readers shared with the FK check (the rail joint, the camera and mockup frames).
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from check_urdf_pinocchio import payload_frame, rail_joint  # noqa: E402
+
 CLASSES = {"background": 0, "asteroid": 1, "plug": 2, "dots": 3, "arm": 4, "cage": 5, "lamp": 6}
-
-
-def rail_joint(model):
-    """The rail's prismatic joint: r1_rail, or r2_rail when the rail carries robot 2."""
-    js = [model.names[j] for j in range(1, model.njoints) if model.names[j].endswith("_rail")]
-    if len(js) != 1:
-        raise SystemExit(f"{len(js)} rail joints (*_rail) in the URDF, expected 1: {js}")
-    return js[0]
 
 
 def arm_joints(model):
@@ -56,7 +52,6 @@ def arm_joints(model):
     rail = rail_joint(model)
     return [model.names[j] for r in (1, 2) for j in range(1, model.njoints)
             if model.names[j].startswith(f"r{r}_") and model.names[j] != rail]
-
 
 
 def icosphere(level):
@@ -280,8 +275,10 @@ def main():
             q[model.joints[model.getJointId(name)].idx_q] = v
         pin.framesForwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, cmodel, cdata)
-        oMc = data.oMf[model.getFrameId("r1_camera")]
-        oMt = data.oMf[model.getFrameId("r2_mockup")]
+        cam_frame, tgt_frame = payload_frame(model, "camera"), payload_frame(model, "mockup")
+        oMc = data.oMf[model.getFrameId(cam_frame)]
+        oMt = data.oMf[model.getFrameId(tgt_frame)]
+        mockup_prefix = tgt_frame[:3]
         cMo = oMc.inverse()
         rvec, _ = cv2.Rodrigues(cMo.rotation)
         tvec = cMo.translation.reshape(3, 1)
@@ -306,9 +303,9 @@ def main():
         shapes = []
         for gi, go in enumerate(cmodel.geometryObjects):
             link = model.frames[go.parentFrame].name
-            if link.startswith("r2_mockup_mount"):
+            if link.startswith(f"{mockup_prefix}mockup_mount"):
                 cls = "plug"
-            elif link.startswith("r2_") and not link.startswith("r2_mockup"):
+            elif link.startswith(mockup_prefix) and not link.startswith(f"{mockup_prefix}mockup"):
                 cls = "arm"
             else:
                 continue

@@ -6,7 +6,7 @@ For every leg URDF `ID.urdf` in URDF_DIR (written by `raffaello robot MAPDIR --o
 set the joint values of every K-th row of MAPDIR/legs/ID/trajectory.csv (q1_*, q2_* [rad] under the
 URDF's revolute joints of each robot in chain order, e.g. r1_joint_1_s ... r2_joint_6_t, the rail column
 under the URDF's rail joint [m]: r1_rail, or r2_rail when the rail carries robot 2), compute FK and compare
-the frames r1_camera and r2_mockup with the row's cam_* and tgt_* (facility frame F = world,
+the frames r1_camera and r2_mockup (r2_camera and r1_mockup when [roles] camera = 2) with the row's cam_* and tgt_* (facility frame F = world,
 metres, quaternions scalar-first). Rows with g_max > 0 (a violated row: IK may not have reached
 the commanded pose) are reported separately and not held to the tolerance.
 
@@ -47,6 +47,15 @@ def arm_joints(model):
         out[r] = js
     return out
 
+
+def payload_frame(model, what):
+    """The frame `r1_<what>` or `r2_<what>` (camera, mockup): whichever lab robot carries it
+    (the facility's [roles] camera; robot 1 carries the camera by default)."""
+    fs = sorted({f.name for f in model.frames if f.name in (f"r1_{what}", f"r2_{what}")})
+    if len(fs) != 1:
+        raise SystemExit(f"{len(fs)} frames r1_{what} / r2_{what} in the URDF, expected 1: {fs}")
+    return fs[0]
+
 TOL = 1e-9
 
 
@@ -65,7 +74,8 @@ def check_leg(urdf, traj, every):
     data = model.createData()
     joints = arm_joints(model)
     rail = rail_joint(model)
-    fid = {n: model.getFrameId(n) for n in ("r1_camera", "r2_mockup")}
+    cam_frame, tgt_frame = payload_frame(model, "camera"), payload_frame(model, "mockup")
+    fid = {n: model.getFrameId(n) for n in (cam_frame, tgt_frame)}
     for n, i in fid.items():
         if i >= model.nframes:
             raise SystemExit(f"{urdf}: no frame {n}")
@@ -84,7 +94,7 @@ def check_leg(urdf, traj, every):
             jid = model.getJointId(name)
             q[model.joints[jid].idx_q] = v
         pin.framesForwardKinematics(model, data, q)
-        for key, frame in (("cam", "r1_camera"), ("tgt", "r2_mockup")):
+        for key, frame in (("cam", cam_frame), ("tgt", tgt_frame)):
             m = data.oMf[fid[frame]]
             p = np.array([float(row[f"{key}_{a}"]) for a in "xyz"])
             r = quat_matrix(*(float(row[f"{key}_q{a}"]) for a in "wxyz"))

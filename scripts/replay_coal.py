@@ -425,6 +425,15 @@ class Cell:
                 if len(kids) != 1:
                     raise Bad(f"{urdf}: joint {m.names[j]} has child links {kids}")
                 link_capsule[kids[0]] = CHAIN_CAPSULES[k]
+        # The lab robot that carries the camera (the facility's [roles] camera: r1_camera, or
+        # r2_camera when robot 2 does); the other carries the mockup. The verdict's pair rows
+        # name the camera robot first.
+        cams = sorted({int(f.name[1]) for f in m.frames if f.name in ("r1_camera", "r2_camera")})
+        if len(cams) != 1:
+            raise Bad(f"{urdf}: {len(cams)} camera frames (r1_camera, r2_camera), expected 1")
+        self.cam_robot = cams[0]
+        self.mockup_robot = 3 - self.cam_robot
+        payloads = ((self.cam_robot, "tool0"), (self.mockup_robot, "mockup"))
         cage = []
         for i, o in enumerate(self.gm.geometryObjects):
             link = m.frames[o.parentFrame].name
@@ -433,7 +442,7 @@ class Cell:
                 rob, rest = int(link[1]), link[3:]
                 if link in link_capsule:
                     body = (rob, link_capsule[link])
-                elif (rob, rest) in ((1, "tool0"), (2, "mockup")):
+                elif (rob, rest) in payloads:
                     body = (rob, "payload")
             elif link == "lamp":
                 body = ("lamp", None)
@@ -489,8 +498,9 @@ class Cell:
         self.bpairs = []
         for ca in CAPSULES:
             for cb in CAPSULES:
-                self.bpairs.append({"group": "robot_robot", "row": f"robots.robot1.{ca}.robot2.{cb}",
-                                    "a": (1, ca), "b": (2, cb)})
+                c, mk = self.cam_robot, self.mockup_robot
+                self.bpairs.append({"group": "robot_robot", "row": f"robots.robot{c}.{ca}.robot{mk}.{cb}",
+                                    "a": (c, ca), "b": (mk, cb)})
         for r in (1, 2):
             for c in CAPSULES[1:]:
                 for w in self.walls:

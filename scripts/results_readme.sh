@@ -348,6 +348,43 @@ What it shows:
 
 $(sed 1,6d results/cells/rail_r2.md 2>/dev/null || echo "_not run yet: scripts/rail_robot2_check.sh_")
 
+## The roles as data: robot 2 carries the camera (issue 41)
+
+Made by \`scripts/roles_check.sh\` (\`results/cells/roles_r2*.{md,json,txt}\`; the 1/669 runs with
+\`SCALES=669 MISSIONS="demo_itokawa demo_bennu" OUT=results/cells/roles_r2_669\`): the built-in
+GP12 cell with the roles swapped (\`[roles] camera = 2\`, \`examples/facility_roles_r2.toml\`): lab
+robot 2 carries the camera and the rail and stands where the built-in robot 1 does, lab robot 1
+carries the mockup where the built-in robot 2 does, with invented controller rows so that the
+INFORM jobs are written. The same missions go through the built-in cell with the same rows on
+the same arms, and \`scripts/compare_roles.py\` compares the two trees file by file with the lab
+numbers swapped (robot1 <-> robot2, r1_ <-> r2_, q1_ <-> q2_, R1 <-> R2): the map and robot
+summaries and every run's verdict (JSON, every number exact apart from timing fields), every
+trajectory.csv column by column as text, every INFORM job (GROUP1's positions against the
+built-in GROUP2's and back, every other line) and the replay's pass or fail per run.
+
+Tested in \`tests/integration/robot.rs\`
+(\`swapped_roles_give_the_built_in_numbers_under_the_lab_names\`: the mapped joints bit for bit,
+trajectory.csv's \`q1_*\` the mockup arm's, the JointTrajectory positions equal under swapped names,
+the JBI's GROUP1 the built-in's GROUP2, every frame's whole pulses within tolerance of its label,
+\`r2_camera\` and \`r1_mockup\` in the URDF), \`tests/integration/relabel.rs\` (a recording under the
+lab's names is read by them) and \`facility::tests\` (\`roles.camera = 3\` refused, naming it).
+
+What it shows:
+- Nothing but the names moves: 0 files differ beyond the lab numbers over $(python3 -c "import json,sys; t=[json.load(open(f)) for f in sys.argv[1:]]; print(sum(r['files_compared'] for d in t for r in d['runs']))" results/cells/roles_r2_compare.json results/cells/roles_r2_669_compare.json 2>/dev/null || echo '?') compared files
+  (the tables below), and the swapped cell's feasible-vs-runnable rows equal the built-in cell's in
+  \`results/hil/feasible_vs_runnable.md\`.
+- The URDFs hold in pinocchio with the camera on robot 2 (FK of \`r2_camera\` and \`r1_mockup\`
+  against \`trajectory.csv\`, \`scripts/check_urdf_pinocchio.py\`, every 5th sample):
+$(sed -n 's/^worst: /  - /p' results/cells/roles_r2_urdf.txt results/cells/roles_r2_669_urdf.txt 2>/dev/null)
+- The full-scene masks stay aligned (\`scripts/check_masks.py\` on Bennu, both hemispheres):
+$(for f in results/cells/roles_r2_masks_1_2000.json results/cells/roles_r2_669_masks_1_669.json; do python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(f\"  - {sys.argv[1].split('/')[-1]}: {d['frames']} frames, points on their class {d['points_on_their_class_or_behind_a_nearer_surface']:.4f}, asteroid IoU at least {d['iou_min']:.4f}\")" "$f" 2>/dev/null; done)
+
+$(sed 1,2d results/cells/roles_r2_compare.md 2>/dev/null || echo "_not run yet: scripts/roles_check.sh_")
+
+$(sed 1,2d results/cells/roles_r2_669_compare.md 2>/dev/null || echo "_not run yet: SCALES=669 scripts/roles_check.sh_")
+
+$(sed 1,6d results/cells/roles_r2.md 2>/dev/null || echo "_not run yet: scripts/roles_check.sh_")
+
 ## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
 
 Made by \`scripts/curves.sh\` (commands in \`results/curves/commands.txt\`): each mission planned with

@@ -51,7 +51,8 @@ use crate::io::{create_dir_all, write_atomic, write_json, IoError};
 use crate::products::{read_piece, MappedPiece, PieceError, ProductError};
 use crate::raster::{scene_masks, View};
 use crate::relabel::{frame_poses, match_samples, read_recording, relabel, RecordedState, RelabelError};
-use crate::robot::urdf::joint_names;
+use crate::robot::poly::robot_joint_names;
+use crate::roles::Robot;
 use crate::scene::{Class, FrameMasks, Scene, SceneKind, SceneRays};
 use std::path::{Path, PathBuf};
 
@@ -291,7 +292,7 @@ fn check_limits(p: &MappedPiece, r: &RecordedState, path: &Path) -> Result<(), C
         for (j, spec) in arm.joints.iter().enumerate() {
             if !(q[j] >= spec.lower && q[j] <= spec.upper) {
                 return Err(bad(
-                    joint_names(arm)[ri][j],
+                    robot_joint_names(arm, p.facility.roles, Robot::BOTH[ri])[j],
                     format!(
                         "{} rad ({:.4} deg) is outside the joint's limits [{:.4}, {:.4}] deg",
                         q[j],
@@ -306,7 +307,7 @@ fn check_limits(p: &MappedPiece, r: &RecordedState, path: &Path) -> Result<(), C
     let travel = p.facility.rail.travel;
     if !(r.rail >= 0.0 && r.rail <= travel) {
         return Err(bad(
-            crate::robot::poly::rail_joint(p.facility.rail_robot()),
+            crate::robot::poly::rail_joint(p.facility.roles, p.facility.rail_robot()),
             format!("{} m is outside the rail's travel [0, {travel}] m", r.rail),
         ));
     }
@@ -446,7 +447,7 @@ pub fn clean_cmd(
     }
     let p = read_piece(&dirs[0])?;
     let camera = p.facility.camera.clone();
-    let rec = read_recording(joints, &p.facility.arm_preset().spec, p.facility.rail_robot())?;
+    let rec = read_recording(joints, &p.facility)?;
     let samples = match_samples(&p, &rec, joints)?;
     for r in &rec {
         check_limits(&p, r, joints)?;

@@ -28,7 +28,7 @@ use crate::kernel::arm::Blocks;
 use crate::kernel::{Pose3, Real, Vec3};
 use crate::kinematics::{joints3, Arm};
 use crate::mapping::{Mounts, RobotState, ScenePose};
-use crate::roles::{Hemisphere, Robot};
+use crate::roles::{Hemisphere, Robot, Roles};
 use nalgebra::Vector3;
 
 /// Constraint groups, in row order.
@@ -232,11 +232,7 @@ pub fn value_text(v: f64) -> String {
 /// `g_max -0.0150 m (cage.floor.robot2.payload)`, the sign always written, the unit of the row's
 /// group; an unknown name (no row) prints the value alone.
 pub fn g_max_text(g: f64, row: &str) -> String {
-    let unit = all_names()
-        .iter()
-        .position(|n| n == row)
-        .map(|i| ALL_LAYOUT[group_of(i)].unit)
-        .unwrap_or("");
+    let unit = row_unit(row);
     let num = if g == 0.0 || !g.is_finite() || g.abs() >= 5e-4 {
         format!("{g:+.4}")
     } else {
@@ -260,8 +256,35 @@ pub fn group_of(i: usize) -> usize {
 /// Capsule names per robot, in order.
 pub const CAPSULES: [&str; 6] = ["base", "turret", "upper_arm", "forearm", "wrist", "payload"];
 
-/// The 161 row names, in row order.
-pub fn names() -> Vec<String> {
+/// The unit of the row named `row` (`m`, `rad`, `rad/s`, ...: its group's, [`ALL_LAYOUT`]) in
+/// either lab numbering (a row has the same group in both); empty for a name that is no row.
+pub fn row_unit(row: &str) -> &'static str {
+    [Roles::BUILT_IN, Roles { camera: 2 }]
+        .iter()
+        .find_map(|&r| all_names(r).iter().position(|n| n == row))
+        .map(|i| ALL_LAYOUT[group_of(i)].unit)
+        .unwrap_or("")
+}
+
+/// A row name of the built-in numbering (`robot1` the camera arm) in the lab numbering of
+/// `roles`: `robot1` and `robot2` trade places when the camera is on robot 2.
+fn lab_named(name: String, roles: Roles) -> String {
+    if roles.number(Robot::Camera) == 1 {
+        return name;
+    }
+    name.replace("robot1", "\u{0}")
+        .replace("robot2", "robot1")
+        .replace('\u{0}', "robot2")
+}
+
+/// The 161 row names, in row order (the thesis' order: the camera arm's rows first), each robot
+/// named by its lab number (`roles`).
+pub fn names(roles: Roles) -> Vec<String> {
+    builtin_names().into_iter().map(|n| lab_named(n, roles)).collect()
+}
+
+/// The 161 row names of the built-in numbering.
+fn builtin_names() -> Vec<String> {
     let mut v = Vec::with_capacity(ROWS);
     for r in 1..=2 {
         for j in 1..=6 {
@@ -300,8 +323,12 @@ pub fn names() -> Vec<String> {
     v
 }
 
-/// The path row names, in row order (numbers `ROWS..ALL_ROWS`).
-pub fn path_names() -> Vec<String> {
+/// The path row names, in row order (numbers `ROWS..ALL_ROWS`), by the lab numbers of `roles`.
+pub fn path_names(roles: Roles) -> Vec<String> {
+    builtin_path_names().into_iter().map(|n| lab_named(n, roles)).collect()
+}
+
+fn builtin_path_names() -> Vec<String> {
     let mut v = Vec::with_capacity(PATH_ROWS);
     for what in ["acceleration", "jerk"] {
         for r in 1..=2 {
@@ -313,10 +340,11 @@ pub fn path_names() -> Vec<String> {
     v
 }
 
-/// Every row name: the 161 of [`names`], then the [`path_names`].
-pub fn all_names() -> Vec<String> {
-    let mut v = names();
-    v.extend(path_names());
+/// Every row name: the 161 of [`names`], then the [`path_names`], by the lab numbers of
+/// `roles`.
+pub fn all_names(roles: Roles) -> Vec<String> {
+    let mut v = names(roles);
+    v.extend(path_names(roles));
     v
 }
 
@@ -1015,7 +1043,7 @@ mod tests {
 
     #[test]
     fn there_are_161_unique_names() {
-        let n = names();
+        let n = names(Roles::BUILT_IN);
         assert_eq!(n.len(), ROWS);
         let set: std::collections::HashSet<_> = n.iter().collect();
         assert_eq!(set.len(), ROWS);

@@ -228,7 +228,7 @@ pub const FIXED_SCAN: [f64; 2] = [1e-5, 1.0];
 /// (and at the scales of a scan).
 pub fn diagnose(model: &LegModel, d: &LegData, binding: &str, binding_value: f64) -> Diagnosis {
     let rows = fixed_rows(model, d);
-    let all = names();
+    let all = names(model.facility().roles);
     let mut fixed = Vec::new();
     for (c, row) in [(0, SEPARATION_ROW), (1, PHASE_ROW)] {
         let (value, sample) = worst(&rows, c);

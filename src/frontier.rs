@@ -321,7 +321,7 @@ pub fn time_frontier(fac: &Facility, mission: &Mission, leg: &Leg, lp: &LegPlan,
         dt0,
         ratio,
         dt_min,
-        row: crate::constraints::names()[row].clone(),
+        row: crate::constraints::names(fac.roles)[row].clone(),
         holds_above: speed(dt_min * (1.0 + rel)).0 <= 1.0,
         fails_below: speed(dt_min * (1.0 - rel)).0 > 1.0,
     }

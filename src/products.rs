@@ -19,7 +19,7 @@ use crate::facility::{Facility, FacilityError};
 use crate::kinematics::Joints;
 use crate::optimize::{IterationLog, SqpStatus};
 use crate::refine::Outcome;
-use crate::roles::Hemisphere;
+use crate::roles::{Hemisphere, Robot, Roles};
 use crate::rotation::{quat_to_matrix, Pose};
 use crate::validate::ValidationSummary;
 use crate::verdict::StartBranch;
@@ -111,10 +111,11 @@ pub fn file_stem(leg: &str) -> String {
 
 /// One line of a mapped piece's `trajectory.csv`: the column names are the field names, in
 /// order ([`TrajectoryRow::header`]). Joints [rad] and joint speeds [rad per facility second] of
-/// robot 1 (camera, `q1_*`) and robot 2 (mockup, `q2_*`); the commanded camera C and target T in F
-/// (the mapping's poses, before IK); the mission phase angle [deg]; the verdict's `mu1` per robot
-/// and worst row `g_max` (g <= 0 feasible); the leg's setup: lamp position and axis in F [m, -]
-/// and robot 1's rail position [m].
+/// lab robot 1 (`q1_*`) and lab robot 2 (`q2_*`), by the lab's numbers: the camera arm is
+/// robot 1 unless the facility's `[roles] camera = 2` ([`TrajectoryRow::q`] gives them in role
+/// order); the commanded camera C and target T in F (the mapping's poses, before IK); the
+/// mission phase angle [deg]; the verdict's `mu1` per lab robot and worst row `g_max` (g <= 0
+/// feasible); the leg's setup: lamp position and axis in F [m, -] and the rail's position [m].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TrajectoryRow {
     pub t_mission: f64,
@@ -179,13 +180,16 @@ const NON_FINITE_OK: [&str; 3] = ["mu1_r1", "mu1_r2", "g_max"];
 pub struct TrajectorySample {
     pub t_mission: f64,
     pub t_facility: f64,
-    /// Joints and joint speeds of robot 1 and robot 2.
+    /// Joints and joint speeds of the camera arm and the mockup arm (role order).
     pub q: [Joints; 2],
     pub dq: [Joints; 2],
+    /// Which lab robot has which role: the columns are by lab number.
+    pub roles: Roles,
     /// Camera C and target T in F: position and scalar-first quaternion.
     pub camera: ([f64; 3], [f64; 4]),
     pub target: ([f64; 3], [f64; 4]),
     pub phase_deg: f64,
+    /// mu1 of the camera arm and the mockup arm (role order).
     pub mu1: [f64; 2],
     pub g_max: f64,
     pub lamp_position: [f64; 3],
@@ -226,8 +230,9 @@ impl TrajectoryRow {
 
     /// Build a row from its grouped parts.
     pub fn new(s: &TrajectorySample) -> Self {
-        let [q1, q2] = s.q;
-        let [d1, d2] = s.dq;
+        let [q1, q2] = s.roles.to_lab(s.q);
+        let [d1, d2] = s.roles.to_lab(s.dq);
+        let [mu1_r1, mu1_r2] = s.roles.to_lab(s.mu1);
         let (cp, cq) = s.camera;
         let (tp, tq) = s.target;
         Self {
@@ -272,8 +277,8 @@ impl TrajectoryRow {
             tgt_qy: tq[2],
             tgt_qz: tq[3],
             phase_deg: s.phase_deg,
-            mu1_r1: s.mu1[0],
-            mu1_r2: s.mu1[1],
+            mu1_r1,
+            mu1_r2,
             g_max: s.g_max,
             lamp_x: s.lamp_position[0],
             lamp_y: s.lamp_position[1],
@@ -285,21 +290,24 @@ impl TrajectoryRow {
         }
     }
 
-    /// Joints of robot 1 (camera) [rad].
-    pub fn q1(&self) -> Joints {
-        [self.q1_1, self.q1_2, self.q1_3, self.q1_4, self.q1_5, self.q1_6]
+    /// Joints of lab robots 1 and 2 (`q1_*`, `q2_*`) [rad], in lab order.
+    pub fn q_lab(&self) -> [Joints; 2] {
+        [
+            [self.q1_1, self.q1_2, self.q1_3, self.q1_4, self.q1_5, self.q1_6],
+            [self.q2_1, self.q2_2, self.q2_3, self.q2_4, self.q2_5, self.q2_6],
+        ]
     }
-    /// Joints of robot 2 (mockup) [rad].
-    pub fn q2(&self) -> Joints {
-        [self.q2_1, self.q2_2, self.q2_3, self.q2_4, self.q2_5, self.q2_6]
+    /// Joints of the camera arm and the mockup arm [rad], in role order.
+    pub fn q(&self, roles: Roles) -> [Joints; 2] {
+        roles.from_lab(self.q_lab())
     }
-    /// Joint speeds of robot 1 [rad per facility second].
-    pub fn dq1(&self) -> Joints {
-        [self.dq1_1, self.dq1_2, self.dq1_3, self.dq1_4, self.dq1_5, self.dq1_6]
-    }
-    /// Joint speeds of robot 2 [rad per facility second].
-    pub fn dq2(&self) -> Joints {
-        [self.dq2_1, self.dq2_2, self.dq2_3, self.dq2_4, self.dq2_5, self.dq2_6]
+    /// Joint speeds of the camera arm and the mockup arm [rad per facility second], in role
+    /// order.
+    pub fn dq(&self, roles: Roles) -> [Joints; 2] {
+        roles.from_lab([
+            [self.dq1_1, self.dq1_2, self.dq1_3, self.dq1_4, self.dq1_5, self.dq1_6],
+            [self.dq2_1, self.dq2_2, self.dq2_3, self.dq2_4, self.dq2_5, self.dq2_6],
+        ])
     }
     /// Commanded camera C in F.
     pub fn camera(&self) -> Pose {
@@ -902,6 +910,7 @@ pub fn read_piece(dir: &Path) -> Result<MappedPiece, PieceError> {
     let facility = Facility::load(&dir.join("facility.toml"))?;
     let sol = read_solution(&dir.join("solution.json"), &folder)?;
     let rows = TrajectoryRow::read_all(&dir.join("trajectory.csv")).map_err(PieceError::Product)?;
+    let roles = facility.roles;
     Ok(MappedPiece {
         leg: sol.leg,
         dir: dir.to_path_buf(),
@@ -910,14 +919,8 @@ pub fn read_piece(dir: &Path) -> Result<MappedPiece, PieceError> {
         scale: sol.scale,
         hemisphere: sol.hemisphere,
         t_facility: rows.iter().map(|r| r.t_facility).collect(),
-        q: [
-            rows.iter().map(|r| r.q1()).collect(),
-            rows.iter().map(|r| r.q2()).collect(),
-        ],
-        dq: [
-            rows.iter().map(|r| r.dq1()).collect(),
-            rows.iter().map(|r| r.dq2()).collect(),
-        ],
+        q: Robot::BOTH.map(|r| rows.iter().map(|w| w.q(roles)[r.index()]).collect()),
+        dq: Robot::BOTH.map(|r| rows.iter().map(|w| w.dq(roles)[r.index()]).collect()),
         g_max: Some(rows.iter().map(|r| r.g_max).collect()),
         x: sol.x,
         curves: sol.curves,

@@ -137,10 +137,14 @@ impl Problem for LegProblem<'_> {
             return format!(
                 "segment ending at sample {}: {}",
                 self.samples[seg + 1],
-                path_names()[p]
+                path_names(self.ev.facility().roles)[p]
             );
         }
-        format!("sample {}: {}", self.samples[i / ROWS], names()[i % ROWS])
+        format!(
+            "sample {}: {}",
+            self.samples[i / ROWS],
+            names(self.ev.facility().roles)[i % ROWS]
+        )
     }
 }
 
@@ -418,7 +422,7 @@ pub fn refine_leg(
         status: r.status.clone(),
         cost: check.cost,
         g_max: check.g_max,
-        worst_name: all_names()[check.worst_row].clone(),
+        worst_name: all_names(ev.facility().roles)[check.worst_row].clone(),
         worst_sample: check.worst_sample,
         feasible: check.feasible(),
         branch,
@@ -446,11 +450,11 @@ struct CurveVerdict {
 }
 
 impl CurveVerdict {
-    fn of(e: &crate::verdict::PathEval) -> Self {
+    fn of(e: &crate::verdict::PathEval, roles: crate::roles::Roles) -> Self {
         let summary = e.summary();
         let mut v = Self {
             g_max: summary.g_max,
-            worst_name: all_names()[summary.worst_row].clone(),
+            worst_name: all_names(roles)[summary.worst_row].clone(),
             worst_sample: summary.worst_sample,
             summary,
         };
@@ -566,7 +570,7 @@ pub fn refine_curves(
         r
     };
     let mut r = run(&v0, &used);
-    let mut check = CurveVerdict::of(&judge(&r.x, &all));
+    let mut check = CurveVerdict::of(&judge(&r.x, &all), ev.facility().roles);
     let mut phase1_attempts = Vec::new();
     if !check.feasible() {
         // Phase 1 from the better of the lines and the first run: lower the worst row itself;
@@ -588,17 +592,17 @@ pub fn refine_curves(
         let r1 = sqp(&phase1, &w0, &set.sqp);
         phase1_attempts.push((r1.x.clone(), r1.cost, r1.max_violation, r1.status.clone()));
         let v1 = r1.x[..r1.x.len() - 1].to_vec();
-        let c1 = CurveVerdict::of(&judge(&v1, &all));
+        let c1 = CurveVerdict::of(&judge(&v1, &all), ev.facility().roles);
         keep_better(&mut r, &mut check, SqpResult { x: v1, ..r1 }, c1);
         if check.feasible() {
             let r2 = run(&r.x.clone(), &used);
-            let c2 = CurveVerdict::of(&judge(&r2.x, &all));
+            let c2 = CurveVerdict::of(&judge(&r2.x, &all), ev.facility().roles);
             keep_better(&mut r, &mut check, r2, c2);
         }
     }
     if matches!(r.status, SqpStatus::TrustRegionCollapsed | SqpStatus::IterationLimit) {
         let r2 = run(&r.x.clone(), &used);
-        let c2 = CurveVerdict::of(&judge(&r2.x, &all));
+        let c2 = CurveVerdict::of(&judge(&r2.x, &all), ev.facility().roles);
         keep_better(&mut r, &mut check, r2, c2);
     }
     let mut resolved = false;
@@ -615,7 +619,7 @@ pub fn refine_curves(
     let x = [wrap_x1(r.x[0]), r.x[1], r.x[2]];
     let curves = spec.curves(duration, &r.x[3..]);
     let final_eval = evaluate_lx(ev, d, &LegX::with_curves(&ev.fac, x, &curves), None, BranchChoice::Best);
-    let check_w = CurveVerdict::of(&final_eval);
+    let check_w = CurveVerdict::of(&final_eval, ev.facility().roles);
     let outcome = match (check_w.feasible(), &r.status) {
         (true, SqpStatus::Converged) => Outcome::Converged,
         (true, _) => Outcome::Feasible,

@@ -30,9 +30,8 @@ use crate::io::{fmt_f64, write_csv, write_json, IoError};
 use crate::kinematics::ArmSpec;
 use crate::leg::LegModel;
 use crate::products::{read_piece, MappedPiece, PieceError, ProductError};
-use crate::robot::poly::rail_joint;
-use crate::robot::urdf::joint_names;
-use crate::roles::Robot;
+use crate::robot::poly::{rail_joint, robot_joint_names};
+use crate::roles::{Robot, Roles};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use std::path::{Path, PathBuf};
 
@@ -73,13 +72,13 @@ pub struct RecordedState {
 }
 
 /// The joint columns of a recording, in the order of [`RecordedState`]: the rail (under robot
-/// `rail`), then robot 1's and robot 2's joints, under the URDF names of `arm`'s joints
-/// ([`joint_names`], [`rail_joint`]).
-pub fn joint_columns(arm: &ArmSpec, rail: Robot) -> Vec<&'static str> {
-    let names = joint_names(arm);
-    let mut v = vec![rail_joint(rail)];
-    v.extend(names[0]);
-    v.extend(names[1]);
+/// `rail`), then the camera arm's and the mockup arm's joints, under the URDF names of `arm`'s
+/// joints by the lab's numbers of `roles` ([`robot_joint_names`], [`rail_joint`]).
+pub fn joint_columns(arm: &ArmSpec, roles: Roles, rail: Robot) -> Vec<&'static str> {
+    let mut v = vec![rail_joint(roles, rail)];
+    for robot in Robot::BOTH {
+        v.extend(robot_joint_names(arm, roles, robot));
+    }
     v
 }
 
@@ -107,9 +106,10 @@ fn column_of(name: &str, joints: &[&str]) -> Option<Column> {
     }
 }
 
-/// Read a recording of a cell of `arm`s with the rail under robot `rail` (module doc).
-pub fn read_recording(path: &Path, arm: &ArmSpec, rail: Robot) -> Result<Vec<RecordedState>, RelabelError> {
-    let columns = joint_columns(arm, rail);
+/// Read a recording of `facility`'s cell: its arm's joint names, its robots numbered by its
+/// roles, the rail under its rail robot (module doc).
+pub fn read_recording(path: &Path, facility: &crate::facility::Facility) -> Result<Vec<RecordedState>, RelabelError> {
+    let columns = joint_columns(&facility.arm_preset().spec, facility.roles, facility.rail_robot());
     let text = std::fs::read_to_string(path).map_err(|e| RelabelError::Read {
         path: path.to_path_buf(),
         source: e,
@@ -440,7 +440,7 @@ pub fn relabel_cmd(
         });
     }
     let p = read_piece(&dirs[0])?;
-    let rec = read_recording(joints, &p.facility.arm_preset().spec, p.facility.rail_robot())?;
+    let rec = read_recording(joints, &p.facility)?;
     let samples = match_samples(&p, &rec, joints)?;
     let diffs = differences(&p, &rec, &samples);
     crate::io::create_dir_all(out)?;

@@ -1,36 +1,40 @@
-//! The typed identifiers the whole pipeline shares: which robot ([`Robot`]) and which side of the
-//! target's equator the camera is over ([`Hemisphere`]). They replace the numbers and signs that
-//! used to travel as `usize` (1/2 in some modules, 0/1 in others) and `f64` (±1): a swapped
+//! The typed identifiers the whole pipeline shares: which robot by its role ([`Robot`]: the
+//! camera arm or the mockup arm), which lab robot has which role ([`Roles`]), and which side of
+//! the target's equator the camera is over ([`Hemisphere`]). They replace the numbers and signs
+//! that used to travel as `usize` (1/2 in some modules, 0/1 in others) and `f64` (±1): a swapped
 //! argument no longer compiles. No math here; the signs and indices the math needs come from
-//! [`Robot::index`], [`Robot::number`] and [`Hemisphere::sign`].
+//! [`Robot::index`] and [`Hemisphere::sign`].
+//!
+//! Two numberings, kept apart by type: the math's per-robot arrays are in role order
+//! ([`Robot::index`]: 0 the camera arm, 1 the mockup arm, the thesis' order of the 161 rows);
+//! every name the lab or a file sees (`robot1`, `r2_joint_1_s`, `///GROUP1 RB1`, `q1_*`,
+//! `[robot2]`, `park_r1`) uses the lab's number of the robot, which only [`Roles::number`]
+//! gives. The built-in cell's roles ([`Roles::BUILT_IN`]: the camera on robot 1) make the two
+//! agree.
 
 use serde::{Deserialize, Serialize};
 
-/// One of the two arms. Robot 1 carries the navigation camera and stands on the rail; robot 2
-/// carries the asteroid mockup.
+/// One of the two arms, by its role: the one that carries the navigation camera, or the one that
+/// carries the asteroid mockup. Which lab robot (1 or 2) that is, is the facility's
+/// [`Roles`]; this type has no lab number on purpose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Robot {
-    /// Robot 1: the camera, on the linear rail.
+    /// The arm that carries the camera (lab robot 1 in the built-in cell).
     Camera,
-    /// Robot 2: the mockup.
+    /// The arm that carries the mockup (lab robot 2 in the built-in cell).
     Mockup,
 }
 
 impl Robot {
-    /// Both robots in their order (robot 1, robot 2).
+    /// Both robots in role order (the camera arm, the mockup arm).
     pub const BOTH: [Robot; 2] = [Robot::Camera, Robot::Mockup];
 
-    /// 0 for robot 1, 1 for robot 2: the position in per-robot arrays.
+    /// 0 for the camera arm, 1 for the mockup arm: the position in per-robot arrays.
     pub const fn index(self) -> usize {
         match self {
             Robot::Camera => 0,
             Robot::Mockup => 1,
         }
-    }
-
-    /// 1 or 2: the number the lab, the files and the row names use.
-    pub const fn number(self) -> u8 {
-        self.index() as u8 + 1
     }
 
     /// What the robot carries: `camera` or `mockup`.
@@ -50,15 +54,6 @@ impl Robot {
         }
     }
 
-    /// The robot numbered `n` (1 or 2); `None` otherwise.
-    pub const fn from_number(n: u8) -> Option<Robot> {
-        match n {
-            1 => Some(Robot::Camera),
-            2 => Some(Robot::Mockup),
-            _ => None,
-        }
-    }
-
     /// The other robot.
     pub const fn other(self) -> Robot {
         match self {
@@ -68,10 +63,86 @@ impl Robot {
     }
 }
 
-impl std::fmt::Display for Robot {
-    /// `robot1` / `robot2`, as in the constraint row names.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "robot{}", self.number())
+/// Which lab robot has which role: the facility's `[roles]` table. The lab numbers its two
+/// robots (the controller's R1 and R2, the facility file's `[robot1]` and `[robot2]`); `camera`
+/// says which of them carries the camera, and the other carries the mockup.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Roles {
+    /// The lab number (1 or 2) of the robot that carries the camera.
+    pub camera: u8,
+}
+
+impl Default for Roles {
+    fn default() -> Self {
+        Roles::BUILT_IN
+    }
+}
+
+impl Roles {
+    /// The built-in cell's roles and the thesis': robot 1 carries the camera, robot 2 the mockup.
+    pub const BUILT_IN: Roles = Roles { camera: 1 };
+
+    /// Whether these are [`Roles::BUILT_IN`] (the facility file then omits `[roles]`).
+    pub fn is_built_in(&self) -> bool {
+        *self == Roles::BUILT_IN
+    }
+
+    /// Whether `camera` is a lab number (1 or 2).
+    pub const fn is_valid(&self) -> bool {
+        matches!(self.camera, 1 | 2)
+    }
+
+    /// The lab number (1 or 2) of the robot that has role `robot`. Invalid roles (refused by
+    /// facility validation) read as the built-in ones.
+    pub const fn number(self, robot: Robot) -> u8 {
+        let camera = if self.is_valid() { self.camera } else { 1 };
+        match robot {
+            Robot::Camera => camera,
+            Robot::Mockup => 3 - camera,
+        }
+    }
+
+    /// The role of lab robot `n` (1 or 2); `None` for any other number.
+    pub const fn robot(self, n: u8) -> Option<Robot> {
+        match n {
+            1 | 2 if n == self.number(Robot::Camera) => Some(Robot::Camera),
+            1 | 2 => Some(Robot::Mockup),
+            _ => None,
+        }
+    }
+
+    /// Both robots in lab order (lab robot 1's role, then lab robot 2's): the order of the
+    /// controller's groups and of every per-robot column a file writes.
+    pub const fn lab_order(self) -> [Robot; 2] {
+        match self.number(Robot::Camera) {
+            1 => [Robot::Camera, Robot::Mockup],
+            _ => [Robot::Mockup, Robot::Camera],
+        }
+    }
+
+    /// `robot1` / `robot2`: the lab name of role `robot`, as in the constraint row names.
+    pub fn name(self, robot: Robot) -> String {
+        format!("robot{}", self.number(robot))
+    }
+
+    /// `r1_` / `r2_`: the prefix of role `robot`'s links and joints in the URDF and in
+    /// JointTrajectory goals.
+    pub const fn prefix(self, robot: Robot) -> &'static str {
+        match self.number(robot) {
+            1 => "r1_",
+            _ => "r2_",
+        }
+    }
+
+    /// Two per-robot values in role order, from the file's lab order (`[lab1, lab2]`).
+    pub fn from_lab<T: Copy>(self, lab: [T; 2]) -> [T; 2] {
+        Robot::BOTH.map(|r| lab[self.number(r) as usize - 1])
+    }
+
+    /// Two per-robot values in lab order, from role order: [`Roles::from_lab`]'s inverse.
+    pub fn to_lab<T: Copy>(self, role: [T; 2]) -> [T; 2] {
+        self.lab_order().map(|r| role[r.index()])
     }
 }
 
@@ -179,13 +250,38 @@ mod tests {
     fn numbering_is_one_thing() {
         for r in Robot::BOTH {
             assert_eq!(Robot::from_index(r.index()), Some(r));
-            assert_eq!(Robot::from_number(r.number()), Some(r));
             assert_eq!(r.other().other(), r);
             assert_ne!(r.other(), r);
         }
-        assert_eq!(Robot::Camera.to_string(), "robot1");
         assert_eq!(Robot::from_index(2), None);
-        assert_eq!(Robot::from_number(0), None);
+    }
+
+    #[test]
+    fn roles_number_the_lab_robots() {
+        let b = Roles::BUILT_IN;
+        assert_eq!((b.number(Robot::Camera), b.number(Robot::Mockup)), (1, 2));
+        assert_eq!(b.name(Robot::Camera), "robot1");
+        assert_eq!(b.lab_order(), Robot::BOTH);
+        let s = Roles { camera: 2 };
+        assert_eq!((s.number(Robot::Camera), s.number(Robot::Mockup)), (2, 1));
+        assert_eq!((s.prefix(Robot::Camera), s.prefix(Robot::Mockup)), ("r2_", "r1_"));
+        assert_eq!(s.lab_order(), [Robot::Mockup, Robot::Camera]);
+        for roles in [b, s] {
+            for r in Robot::BOTH {
+                assert_eq!(roles.robot(roles.number(r)), Some(r));
+                assert_ne!(roles.number(r), roles.number(r.other()));
+            }
+            assert_eq!(roles.robot(0), None);
+            assert_eq!(roles.robot(3), None);
+            let lab = ["lab1", "lab2"];
+            assert_eq!(roles.to_lab(roles.from_lab(lab)), lab);
+            assert_eq!(
+                roles.from_lab(lab)[Robot::Camera.index()],
+                ["lab1", "lab2"][roles.camera as usize - 1]
+            );
+        }
+        assert!(!Roles { camera: 3 }.is_valid());
+        assert_eq!(Roles { camera: 3 }.number(Robot::Camera), 1);
     }
 
     #[test]

@@ -502,7 +502,7 @@ impl Scene {
         let caps = ev.capsules(Robot::Mockup, &state, &pose);
         for (name, c) in crate::constraints::CAPSULES.iter().zip(&caps).take(5) {
             s.parts.push(Part {
-                name: format!("robot2.{name}"),
+                name: format!("{}.{name}", fac.roles.name(Robot::Mockup)),
                 class: Class::Arm,
                 solid: Solid::Capsule { a: c.a, b: c.b, r: c.r },
                 albedo: ARM_ALBEDO,

@@ -52,7 +52,7 @@ struct Row {
     rail: f64,
 }
 
-fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
+fn read_row(path: &Path, k: usize, roles: crate::roles::Roles) -> Result<Row, SnapshotError> {
     let rows = crate::products::TrajectoryRow::read_all(path)?;
     let Some(r) = rows.get(k) else {
         let n = rows.len();
@@ -65,8 +65,8 @@ fn read_row(path: &Path, k: usize) -> Result<Row, SnapshotError> {
         ));
     };
     Ok(Row {
-        q: [r.q1(), r.q2()],
-        qd: [r.dq1(), r.dq2()],
+        q: r.q(roles),
+        qd: r.dq(roles),
         t: r.t_mission,
         t_facility: r.t_facility,
         rail: r.rail,
@@ -109,10 +109,10 @@ pub fn compute(dir: &Path, leg: &str, k: usize, out: &Path) -> Result<Snapshot, 
     let sol = crate::products::SolutionHead::read(&sol_path)?;
     let (scale, hem) = (sol.scale, sol.hemisphere);
     let fac = Facility::load(&ld.join("facility.toml"))?;
-    let row = read_row(&ld.join("trajectory.csv"), k)?;
+    let row = read_row(&ld.join("trajectory.csv"), k, fac.roles)?;
     let model = LegModel::new(&fac, scale, hem);
     let (arm, ev) = (model.arm(), model.evaluator());
-    // Robot 1's base where the rail is at this sample (its planned position unless the rail
+    // The rail robot's base where the rail is at this sample (its planned position unless the rail
     // follows a curve: `trajectory.csv`'s rail column).
     let rail_offset = row.rail - fac.rail.position;
     let (camera, target) = model.payload_poses(&row.q[0], &row.q[1], row.rail);
@@ -134,7 +134,7 @@ pub fn compute(dir: &Path, leg: &str, k: usize, out: &Path) -> Result<Snapshot, 
     let g = crate::view::piece_rows(&piece, &phase).swap_remove(k);
     let mut order: Vec<usize> = (0..g.len()).collect();
     order.sort_by(|a, b| g[*b].total_cmp(&g[*a]));
-    let nm = crate::constraints::all_names();
+    let nm = crate::constraints::all_names(fac.roles);
     let mut text = format!(
         "leg {leg}, sample {k} (t = {} s): five most critical constraints (g <= 0 is satisfied)\n",
         row.t

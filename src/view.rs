@@ -206,7 +206,7 @@ pub fn piece_rows(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Vec<f64>> {
 
 /// The largest constraint row per sample on the mapped joints ([`piece_rows`]).
 pub fn worst_per_sample(p: &MappedPiece, phase_deg: &[f64]) -> Vec<Worst> {
-    let all = crate::constraints::all_names();
+    let all = crate::constraints::all_names(p.facility.roles);
     piece_rows(p, phase_deg)
         .into_iter()
         .map(|rows| {
@@ -285,7 +285,7 @@ fn run_steps(p: &MappedPiece) -> serde_json::Value {
         .find(|pt| pt.sample == Some(0))
         .map_or(0, |pt| pt.t_ns);
     let shadow = GROUP_RANGES[Group::NoShadow.index()];
-    let all = names();
+    let all = names(p.facility.roles);
     let steps: Vec<serde_json::Value> = run
         .points
         .iter()
@@ -401,8 +401,9 @@ pub fn replay_data(
         "t_mission": rows.iter().map(|r| r.t_mission).collect::<Vec<_>>(),
         "q": [p.q[0], p.q[1]],
         "rail": p.rail,
-        "rail_joint": crate::robot::poly::rail_joint(fac.rail_robot()),
-        "joint_names": joint_names(&fac.arm_preset().spec),
+        "rail_joint": crate::robot::poly::rail_joint(fac.roles, fac.rail_robot()),
+        // In the order of `q` (role order: the camera arm's, then the mockup arm's).
+        "joint_names": fac.roles.from_lab(joint_names(&fac.arm_preset().spec)),
         "worst": worst,
         "g_max": p.g_max,
         "cell": c,
@@ -443,7 +444,12 @@ pub fn page(p: &MappedPiece, frames: &[(usize, PathBuf)]) -> Result<(String, Opt
         .replace("</", "<\\/");
     let licence = format!("/*! three.js r160 — {} */\n", THREE_LICENSE.replace("*/", "* /"));
     let title = format!("leg {}", p.leg).replace('<', "&lt;").replace('&', "&amp;");
+    // The cell's link names (by the lab numbers of the facility's roles) before the data go in.
+    let roles = p.facility.roles;
     let html = TEMPLATE
+        .replace("@@CAMERA_LINK@@", &crate::robot::urdf::camera_link(roles))
+        .replace("@@MOCKUP_LINK@@", &crate::robot::urdf::mockup_links(roles)[1])
+        .replace("@@MOCKUP_PREFIX@@", roles.prefix(crate::roles::Robot::Mockup))
         .replacen("@@THREE_JS@@", &(licence + &three), 1)
         .replacen("@@DATA_JSON@@", &json, 1)
         .replace("@@TITLE@@", &title);

@@ -341,7 +341,9 @@ fn best_cell_row(s: &ExploreSummary, setup: &LegSetup, downsample: Option<usize>
         Some(b) => {
             let idx = crate::explore::downsample_indices(setup.data().len(), downsample);
             let v = crate::explore::Engine::Cpu.evaluate(setup.evaluator(), setup.data(), &[b.x], &idx, &|_| {})?;
-            v.first().map(|c| crate::constraints::all_names()[c.worst_row].clone())
+            let roles = setup.facility().roles;
+            v.first()
+                .map(|c| crate::constraints::all_names(roles)[c.worst_row].clone())
         }
         None => None,
     })

@@ -10,6 +10,7 @@
 
 use super::LegProducts;
 use crate::plot::{render_lines, LinePanel, PlotError, Series, YAxis};
+use crate::roles::Robot;
 use crate::validate::ValidationSeries;
 use std::path::Path;
 
@@ -163,7 +164,9 @@ fn short(v: f64) -> String {
     }
 }
 
+/// `joints_robotN.png` of role `r` (0 camera, 1 mockup), titled with its lab number.
 pub fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotError> {
+    let robot = Robot::BOTH[r];
     let tau = &p.setup.data().tau;
     let mut panels = Vec::new();
     let m_q = p.setup.facility().margins.joint_angle_deg;
@@ -264,8 +267,8 @@ pub fn plot_joints(path: &Path, p: &LegProducts, r: usize) -> Result<(), PlotErr
         &format!(
             "Leg {}: robot {} ({}): angles over the whole range (limits red, less {m_q} deg margin orange); speeds on fitted axes (peak as % of the limit; margin {m_v:.1} deg/s)",
             p.leg.id,
-            r + 1,
-            if r == 0 { "camera" } else { "mockup" }
+            p.setup.facility().roles.number(robot),
+            if robot == Robot::Camera { "camera" } else { "mockup" }
         ),
     )
 }
@@ -344,7 +347,7 @@ pub fn plot_curves(path: &Path, p: &LegProducts, c: &crate::curves::Curves) -> R
         LinePanel {
             title: format!(
                 "robot {}'s rail: {} coefficients, planned {} m",
-                fac.rail_robot().number(),
+                fac.roles.number(fac.rail_robot()),
                 c.rail.len(),
                 short(fac.rail.position)
             ),

@@ -57,8 +57,9 @@ pub fn write_leg_products(dir: &Path, p: &LegProducts) -> Result<PathBuf, AppErr
         vrows,
     )?;
     super::leg_plots::plot_validation(&ld.join("validation.png"), &p.leg.id, v)?;
-    for r in 0..2 {
-        super::leg_plots::plot_joints(&ld.join(format!("joints_robot{}.png", r + 1)), p, r)?;
+    for robot in fac.roles.lab_order() {
+        let name = fac.roles.name(robot);
+        super::leg_plots::plot_joints(&ld.join(format!("joints_{name}.png")), p, robot.index())?;
     }
     super::leg_plots::plot_constraint_margins(&ld.join("constraints.png"), p)?;
     if let Some(c) = p.curves {
@@ -92,7 +93,7 @@ pub fn map_and_write(
         None => crate::mapping::LegX::new(setup.facility(), x),
     };
     let solution = crate::verdict::solve_leg_lx(setup.evaluator(), setup.data(), &lx, &set);
-    let check = check_solution(&solution);
+    let check = check_solution(&solution, setup.facility().roles);
     let validation = inverse_map(samples, setup.data(), setup.evaluator(), &lx, &set, &solution);
     let folder = write_leg_products(
         out,

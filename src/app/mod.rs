@@ -290,10 +290,10 @@ impl LegCheck {
 }
 
 /// Reduce the verdict of a whole leg to its check.
-pub fn check_solution(sol: &PathEval) -> LegCheck {
+pub fn check_solution(sol: &PathEval, roles: crate::roles::Roles) -> LegCheck {
     let s = sol.summary();
     let mut worst = WorstConstraint {
-        name: crate::constraints::all_names()[s.worst_row].clone(),
+        name: crate::constraints::all_names(roles)[s.worst_row].clone(),
         value: s.g_max,
         sample: s.worst_sample,
     };
@@ -358,11 +358,7 @@ pub fn text_table(headers: &[&str], right: &[bool], rows: &[Vec<String>]) -> Str
 /// The unit of a constraint row's g value (`m`, `rad` or `rad/s`), by the row's name
 /// ([`crate::constraints::LAYOUT`]); empty for a name that is no row.
 pub fn row_unit(name: &str) -> &'static str {
-    crate::constraints::all_names()
-        .iter()
-        .position(|n| n == name)
-        .map(|i| crate::constraints::ALL_LAYOUT[crate::constraints::group_of(i)].unit)
-        .unwrap_or("")
+    crate::constraints::row_unit(name)
 }
 
 /// A g value with its unit, compact: `+0.0213 m`, `-1.2e-5 rad`.
@@ -478,6 +474,7 @@ impl LegProducts<'_> {
                     t_facility: d.tau[k],
                     q: [r1.q, r2.q],
                     dq: [r1.qd, r2.qd],
+                    roles: fac.roles,
                     camera: pose(&s.camera),
                     target: pose(&s.target),
                     phase_deg: d.phase[k].to_degrees(),

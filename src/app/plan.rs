@@ -66,6 +66,7 @@ fn top_view(p: &crate::plan::Plan, fac: &Facility) -> crate::plot::top_view::Top
         cage_z: fac.cage.z,
         rail_travel: fac.rail.travel,
         rail_robot: on,
+        roles: fac.roles,
         rail_ends: [
             xy(fac.base_position(on, 0.0)),
             xy(fac.base_position(on, fac.rail.travel)),

@@ -6,7 +6,7 @@
 
 use crate::constraints::{all_names, Evaluator};
 use crate::facility::Facility;
-use crate::roles::Hemisphere;
+use crate::roles::{Hemisphere, Robot};
 
 /// One row of the cell: its name, unit and what bounds it.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -19,11 +19,16 @@ pub struct RowBound {
     pub what: String,
 }
 
-fn radius(ev: &Evaluator, robot: usize, capsule: &str) -> f64 {
+/// The radius of capsule `capsule` of the robot named `robot` (`robot1` / `robot2`, a lab name).
+fn radius(ev: &Evaluator, robot: &str, capsule: &str) -> f64 {
     let links = ev.facility().links.fields();
+    let role = robot
+        .strip_prefix("robot")
+        .and_then(|n| n.parse().ok())
+        .and_then(|n| ev.facility().roles.robot(n));
     match links.iter().find(|(n, _)| *n == capsule) {
         Some((_, r)) => *r,
-        None if robot == 1 => ev.facility().camera_mount.body_radius,
+        None if role == Some(Robot::Camera) => ev.facility().camera_mount.body_radius,
         None => ev.mockup_radius,
     }
 }
@@ -34,7 +39,7 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
     let ev = model.evaluator();
     let (m, mo) = (&fac.margins, &fac.motion);
     let arm = fac.arm_preset();
-    all_names()
+    all_names(fac.roles)
         .into_iter()
         .map(|name| {
             let unit = super::row_unit(&name);
@@ -77,12 +82,12 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
                     ev.reach_lim.0,
                     format!("{r} wrist-centre reach >= the arm's least + {} m", m.distance),
                 ),
-                ["robots", _, a, _, b] => (
+                ["robots", ra, a, rb, b] => (
                     m.robot,
                     format!(
-                        "gap between robot1 {a} (radius {:.3} m) and robot2 {b} (radius {:.3} m) >= {} m",
-                        radius(ev, 1, a),
-                        radius(ev, 2, b),
+                        "gap between {ra} {a} (radius {:.3} m) and {rb} {b} (radius {:.3} m) >= {} m",
+                        radius(ev, ra, a),
+                        radius(ev, rb, b),
                         m.robot
                     ),
                 ),
@@ -90,7 +95,7 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
                     m.distance,
                     format!(
                         "{r} {c} (radius {:.3} m) stays {} m inside the cage's {plane}",
-                        radius(ev, robot_number(r), c),
+                        radius(ev, r, c),
                         m.distance
                     ),
                 ),
@@ -98,7 +103,7 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
                     m.distance,
                     format!(
                         "gap between {r} {c} (radius {:.3} m) and the lamp (radius {} m) >= {} m",
-                        radius(ev, robot_number(r), c),
+                        radius(ev, r, c),
                         ev.lamp.r,
                         m.distance
                     ),
@@ -121,14 +126,6 @@ pub fn row_bounds(fac: &Facility, scale: f64) -> Vec<RowBound> {
         .collect()
 }
 
-fn robot_number(r: &str) -> usize {
-    if r == "robot1" {
-        1
-    } else {
-        2
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,7 +136,7 @@ mod tests {
     fn the_bounds_are_the_cells() {
         let gp12 = row_bounds(&Facility::default(), 1.0 / 2000.0);
         let kuka = row_bounds(&crate::facility::cells::kuka_kr16_pair(), 1.0 / 2000.0);
-        assert_eq!(gp12.len(), all_names().len());
+        assert_eq!(gp12.len(), all_names(crate::roles::Roles::BUILT_IN).len());
         let find = |v: &[RowBound], n: &str| v.iter().find(|r| r.name == n).unwrap().clone();
         let (g, k) = (find(&gp12, "robot1.joint2.upper"), find(&kuka, "robot1.joint2.upper"));
         let mq = Facility::default().margins.joint_angle_deg.to_radians();

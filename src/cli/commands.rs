@@ -122,7 +122,7 @@ pub fn run(args: Args) -> Result<()> {
         Command::ConstraintsList { facility: None, .. } => {
             // The thesis' 161 rows per sample, then the path rows per segment between samples
             // (docs/method.md §6.1).
-            let names = raffaello::constraints::all_names();
+            let names = raffaello::constraints::all_names(raffaello::roles::Roles::BUILT_IN);
             if json {
                 let rows: Vec<serde_json::Value> = names
                     .iter()

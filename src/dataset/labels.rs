@@ -42,7 +42,8 @@ pub struct FrameLabel {
     pub phase_deg: f64,
     /// Phase angle [deg] of the mission sample (trajectory.csv).
     pub phase_deg_mission: f64,
-    /// Joint angles [rad] of robot 1 (camera) and robot 2 (mockup), axes S, L, U, R, B, T.
+    /// Joint angles [rad] of lab robot 1 and lab robot 2 (by the lab's numbers: the camera arm is
+    /// robot 1 unless the facility's `[roles] camera = 2`), axes S, L, U, R, B, T.
     pub joints_robot1: [f64; 6],
     pub joints_robot2: [f64; 6],
     /// Digital-twin poses in the facility frame F: origin [m] and scalar-first quaternion of

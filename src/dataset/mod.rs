@@ -77,6 +77,8 @@ file is loaded or run.";
 /// and why the calibration is a placeholder (the job then carries [`JOB_WARNING_LINES`]).
 pub struct JobPulses<'a> {
     pub calibration: &'a crate::robot::pulses::ControllerCalibration,
+    /// The facility's roles: the calibration's tables are by lab number.
+    pub roles: crate::roles::Roles,
     pub robot: Robot,
     pub placeholder: Option<&'a str>,
 }
@@ -178,10 +180,11 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<TrajectoryRow>, DatasetError> 
 
 pub use crate::products::file_stem;
 
-/// INFORM job name for a leg and robot: `LEG<id>_R<i>`, upper case, characters other than
-/// letters and digits replaced by `_`, at most 32 characters (the controller's limit).
-pub fn job_name(leg: &str, robot: Robot) -> String {
-    job_name_with_suffix(leg, &format!("_R{}", robot.number()))
+/// INFORM job name for a leg and lab robot `number` (1 or 2, [`crate::roles::Roles::number`]):
+/// `LEG<id>_R<i>`, upper case, characters other than letters and digits replaced by `_`, at
+/// most 32 characters (the controller's limit).
+pub fn job_name(leg: &str, number: u8) -> String {
+    job_name_with_suffix(leg, &format!("_R{number}"))
 }
 
 /// Comment lines (each at most 32 characters, the INFORM comment limit) carrying the placeholder
@@ -233,7 +236,7 @@ pub fn job_file(
     }
     let mut l = JobWriter::new(name, [joints.len(), 0]);
     for (n, q) in joints.iter().enumerate() {
-        l.position(n, &pulses.calibration.pulses(pulses.robot, q))
+        l.position(n, &pulses.calibration.pulses(pulses.roles, pulses.robot, q))
             .map_err(|pulses| JobFileError::Overflow { position: n, pulses })?;
     }
     l.instructions(

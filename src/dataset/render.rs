@@ -78,8 +78,8 @@ struct LegFrames<'e> {
     /// Camera C and target T in F of every sample (the digital twin).
     twin: Vec<(Pose, Pose)>,
     /// Joints of the exported frames, per robot (the job positions).
-    q1s: Vec<Joints>,
-    q2s: Vec<Joints>,
+    /// Every frame's joints of the camera arm and the mockup arm (role order).
+    qs: [Vec<Joints>; 2],
     violations: Vec<String>,
     max_pe: Option<f64>,
     min_leds: usize,
@@ -106,7 +106,10 @@ impl<'e> LegFrames<'e> {
         let twin: Vec<(Pose, Pose)> = leg
             .rows
             .iter()
-            .map(|r| model.payload_poses(&r.q1(), &r.q2(), r.rail))
+            .map(|r| {
+                let [q1, q2] = r.q(fac.roles);
+                model.payload_poses(&q1, &q2, r.rail)
+            })
             .collect();
         LegFrames {
             model,
@@ -116,8 +119,7 @@ impl<'e> LegFrames<'e> {
             s_f: fac.lamp_axis(),
             leds,
             twin,
-            q1s: Vec::new(),
-            q2s: Vec::new(),
+            qs: [Vec::new(), Vec::new()],
             violations: Vec::new(),
             max_pe: Some(0.0),
             min_leds: usize::MAX,
@@ -191,7 +193,8 @@ impl<'e> LegFrames<'e> {
         };
         let fac = &self.leg.facility;
         let row = &self.leg.rows[k];
-        let scene = crate::scene::Scene::build(cx.opts.scene, &self.model, &row.q2(), row.rail, tgt);
+        let q_mockup = row.q(fac.roles)[Robot::Mockup.index()];
+        let scene = crate::scene::Scene::build(cx.opts.scene, &self.model, &q_mockup, row.rail, tgt);
         let threshold = fac.images.occlusion_threshold;
         let view = View {
             camera_pose: cam,
@@ -217,12 +220,13 @@ impl<'e> LegFrames<'e> {
 
     /// Sample `k`'s joints outside their limits, as the summary lists them.
     fn check_joints(&mut self, k: usize, row: &TrajectoryRow) {
-        for (robot, q) in [(Robot::Camera, &row.q1()), (Robot::Mockup, &row.q2())] {
+        let roles = self.leg.facility.roles;
+        for (robot, q) in Robot::BOTH.into_iter().zip(row.q(roles)) {
             for (j, spec) in self.model.arm().spec.joints.iter().enumerate() {
                 if q[j] < spec.lower || q[j] > spec.upper {
                     self.violations.push(format!(
                         "sample {k} robot {} joint {}: {:.4} deg outside [{:.4}, {:.4}] deg",
-                        robot.number(),
+                        roles.number(robot),
                         j + 1,
                         q[j].to_degrees(),
                         spec.lower.to_degrees(),
@@ -266,8 +270,8 @@ impl<'e> LegFrames<'e> {
             sun_dir_cam: v3a(&sun_c),
             phase_deg: phase,
             phase_deg_mission: row.phase_deg,
-            joints_robot1: row.q1(),
-            joints_robot2: row.q2(),
+            joints_robot1: row.q_lab()[0],
+            joints_robot2: row.q_lab()[1],
             camera_position_facility: v3a(&cam.p),
             camera_quaternion_facility: quat_wxyz(&matrix_to_quat(&cam.r)),
             target_position_facility: v3a(&tgt.p),
@@ -312,7 +316,7 @@ impl<'e> LegFrames<'e> {
             fmt_f64(row.t_mission),
             fmt_f64(row.t_facility),
         ];
-        pr.extend(row.q1().iter().chain(&row.q2()).map(|q| fmt_f64(q.to_degrees())));
+        pr.extend(row.q_lab().iter().flatten().map(|q| fmt_f64(q.to_degrees())));
         pr.extend(
             label
                 .camera_position_facility
@@ -363,8 +367,9 @@ impl<'e> LegFrames<'e> {
         write_json(&cx.out.join("labels").join(format!("{name}.json")), &label)?;
         acc.pose_rows.push(self.pose_row(&label, k, exposure, cx.any_moves));
         acc.labels.push(label);
-        self.q1s.push(row.q1());
-        self.q2s.push(row.q2());
+        for (qs, q) in self.qs.iter_mut().zip(row.q(self.leg.facility.roles)) {
+            qs.push(q);
+        }
         self.n_frames += 1;
         cx.pb.inc(1);
         Ok(())
@@ -376,7 +381,7 @@ impl<'e> LegFrames<'e> {
         let (fac, sol) = (&self.leg.facility, &self.leg.solution);
         let stem = &self.stem;
         let mut comments = vec![
-            format!("LEG {} ROBOT {}", sol.leg, robot.number()),
+            format!("LEG {} ROBOT {}", sol.leg, fac.roles.number(robot)),
             format!("{} POSES, EVERY {}", count, every),
             format!("FRAMES {stem}_NNNNN (K=SAMPLE)"),
         ];
@@ -420,16 +425,17 @@ impl<'e> LegFrames<'e> {
                 message: e.to_string(),
             })?;
         let mut jobs = [String::new(), String::new()];
-        for (i, qs) in [&self.q1s, &self.q2s].into_iter().enumerate() {
+        for (i, qs) in self.qs.iter().enumerate() {
             let robot = Robot::BOTH[i];
             let comments = self.job_comments(robot, qs.len(), cx.opts.every);
             let pulses = JobPulses {
                 calibration: &calibration,
+                roles: fac.roles,
                 robot,
                 placeholder: placeholder.as_deref(),
             };
             let text = job_file(
-                &job_name(&sol.leg, robot),
+                &job_name(&sol.leg, fac.roles.number(robot)),
                 qs,
                 &fac.job,
                 &pulses,
@@ -440,7 +446,7 @@ impl<'e> LegFrames<'e> {
                 path: self.leg.facility_path.clone(),
                 source: e,
             })?;
-            let rel = format!("jobs/{}_R{}.JBI", self.stem, robot.number());
+            let rel = format!("jobs/{}_R{}.JBI", self.stem, fac.roles.number(robot));
             write_atomic(&cx.out.join(&rel), text.as_bytes())?;
             jobs[i] = rel;
         }

@@ -11,7 +11,7 @@
 //! ([`crate::robot::pulses::check`]).
 
 use crate::kinematics::Joints;
-use crate::roles::Robot;
+use crate::roles::{Robot, Roles};
 
 /// The legacy placeholder value (pulses per degree, pulses per mm).
 pub const PLACEHOLDER_PULSES: f64 = 1000.0;
@@ -176,22 +176,26 @@ impl ControllerCalibration {
         Ok(())
     }
 
-    /// Pulses of `robot` at joints `q` [rad].
-    pub fn pulses(&self, robot: Robot, q: &Joints) -> [i64; 6] {
-        let (k, z) = match robot {
-            Robot::Camera => (&self.r1_pulses_per_degree, &self.r1_zero_pulses),
-            Robot::Mockup => (&self.r2_pulses_per_degree, &self.r2_zero_pulses),
-        };
+    /// The calibration of the lab robot that has role `robot` (the tables are by lab number,
+    /// `r1_*` and `r2_*`).
+    fn of(&self, roles: Roles, robot: Robot) -> (&[f64; 6], &[i64; 6]) {
+        match roles.number(robot) {
+            1 => (&self.r1_pulses_per_degree, &self.r1_zero_pulses),
+            _ => (&self.r2_pulses_per_degree, &self.r2_zero_pulses),
+        }
+    }
+
+    /// Pulses of the robot that has role `robot` at joints `q` [rad].
+    pub fn pulses(&self, roles: Roles, robot: Robot, q: &Joints) -> [i64; 6] {
+        let (k, z) = self.of(roles, robot);
         std::array::from_fn(|i| (q[i].to_degrees() * k[i] + z[i] as f64).round() as i64)
     }
 
-    /// Joints [rad] of `robot` at pulses `p` (the inverse of [`Self::pulses`]: what the
-    /// controller is commanded once the joints are rounded to whole pulses).
-    pub fn joints(&self, robot: Robot, p: &[i64; 6]) -> Joints {
-        let (k, z) = match robot {
-            Robot::Camera => (&self.r1_pulses_per_degree, &self.r1_zero_pulses),
-            Robot::Mockup => (&self.r2_pulses_per_degree, &self.r2_zero_pulses),
-        };
+    /// Joints [rad] of the robot that has role `robot` at pulses `p` (the inverse of
+    /// [`Self::pulses`]: what the controller is commanded once the joints are rounded to whole
+    /// pulses).
+    pub fn joints(&self, roles: Roles, robot: Robot, p: &[i64; 6]) -> Joints {
+        let (k, z) = self.of(roles, robot);
         std::array::from_fn(|i| ((p[i] - z[i]) as f64 / k[i]).to_radians())
     }
 
@@ -231,6 +235,7 @@ mod tests {
         let mut c = real();
         c.r1_zero_pulses = [10, 0, 0, 0, 0, -5];
         let p = c.pulses(
+            Roles::BUILT_IN,
             Robot::Camera,
             &[
                 1f64.to_radians(),
@@ -243,7 +248,7 @@ mod tests {
         );
         assert_eq!(p, [1445, 0, -2600, 0, 0, 245]);
         // Back to joints: within half a pulse of the angles.
-        let q = c.joints(Robot::Camera, &p);
+        let q = c.joints(Roles::BUILT_IN, Robot::Camera, &p);
         assert!((q[0] - 1f64.to_radians()).abs() <= (0.5 / 1435.0f64).to_radians());
         assert!((q[5] - 0.5f64.to_radians()).abs() <= (0.5 / 500.0f64).to_radians());
         c.rail_zero_pulses = 7;

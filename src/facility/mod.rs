@@ -1,8 +1,12 @@
 //! Facility model: cage, both robots' base poses, the rail, the lamp, mounts, margins, the mockup
 //! and the time scale — the TOML configuration and its validation.
 //!
-//! Frame F: z up, origin on the floor, fixed in the lab [m]. Robot i's `base_link` B_i sits on the
-//! floor (robot 1 on a rail along `rail.axis`), rotated about z by `yaw_deg`. The lamp axis `s_F`
+//! Frame F: z up, origin on the floor, fixed in the lab [m]. Lab robot i's `base_link` B_i sits
+//! on the floor (robot `rail.robot` on a rail along `rail.axis`), rotated about z by `yaw_deg`.
+//! The file numbers the robots as the lab does (`[robot1]`, `[robot2]`, `rail.robot`, the parks);
+//! `[roles] camera` says which of them carries the camera ([`Roles`]), and the model reads them
+//! by role ([`Robot`]) through [`Facility::robot_base`], [`Facility::rail_robot`] and
+//! [`Facility::parks`]. The lamp axis `s_F`
 //! points from the scene towards the lamp; the target centre lies on it at distance `d` from the
 //! lamp, `d` in `[d_min, d_max]`.
 //!
@@ -20,7 +24,7 @@ pub use crate::arms::LinkRadii;
 use crate::arms::Preset;
 use crate::camera::CameraModel;
 use crate::kinematics::WristPreference;
-use crate::roles::{Hemisphere, Robot};
+use crate::roles::{Hemisphere, Robot, Roles};
 use crate::rotation::{rodrigues, rpy, Pose};
 use crate::xspace::XSpace;
 use nalgebra::{Matrix3, Vector3};
@@ -397,9 +401,12 @@ pub enum CostKind {
 pub struct Facility {
     pub note: String,
     pub cage: Cage,
-    /// Robot 1 carries the camera (on the rail).
+    /// Which lab robot carries the camera (`[roles]`; written only when not robot 1).
+    #[serde(skip_serializing_if = "Roles::is_built_in")]
+    pub roles: Roles,
+    /// Lab robot 1 (the camera arm unless `[roles] camera = 2`).
     pub robot1: RobotBase,
-    /// Robot 2 carries the mockup.
+    /// Lab robot 2 (the mockup arm unless `[roles] camera = 2`).
     pub robot2: RobotBase,
     pub rail: Rail,
     pub lamp: Lamp,
@@ -439,6 +446,7 @@ impl Default for Facility {
         Self {
             note: "assumed: the lab's drawings are not public".into(),
             cage: Cage::default(),
+            roles: Roles::BUILT_IN,
             robot1: RobotBase {
                 position: [-1.0, 0.0, 0.0],
                 ..RobotBase::default()
@@ -590,17 +598,30 @@ impl Facility {
         unit_vector(self.rail.axis).unwrap_or_else(Vector3::zeros)
     }
 
-    /// The robot the rail carries ([`Rail::robot`]; robot 1 for any number validation refuses).
+    /// The robot the rail carries ([`Rail::robot`], a lab number, through [`Facility::roles`];
+    /// lab robot 1 for any number validation refuses).
     pub fn rail_robot(&self) -> Robot {
-        Robot::from_number(self.rail.robot).unwrap_or(Robot::Camera)
+        let r = self.roles;
+        r.robot(self.rail.robot).unwrap_or(r.lab_order()[0])
     }
 
-    /// The table (`[robot1]` or `[robot2]`) of `robot`.
+    /// The table (`[robot1]` or `[robot2]`) of the lab robot that has role `robot`.
     pub fn robot_base(&self, robot: Robot) -> &RobotBase {
-        match robot {
-            Robot::Camera => &self.robot1,
-            Robot::Mockup => &self.robot2,
+        match self.roles.number(robot) {
+            1 => &self.robot1,
+            _ => &self.robot2,
         }
+    }
+
+    /// The lab name (`robot1` / `robot2`) of role `robot`: the name of its table, its rows and
+    /// its files ([`Roles::name`]).
+    pub fn robot_name(&self, robot: Robot) -> String {
+        self.roles.name(robot)
+    }
+
+    /// The park pose of both arms in role order (`[motion] park_r1, park_r2` are by lab number).
+    pub fn parks(&self) -> [[f64; 6]; 2] {
+        self.roles.from_lab([self.motion.park_r1, self.motion.park_r2])
     }
 
     /// Base origin of `robot` with the rail at `rail_pos` (the robot the rail does not carry
@@ -752,7 +773,20 @@ mod tests {
             ),
             (
                 "[rail]\nrobot = 3\n",
-                "fac.toml:2: field `rail.robot`: must be 1 (the camera arm) or 2",
+                "fac.toml:2: field `rail.robot`: must be lab robot 1 (the camera arm) or 2 (the mockup arm), got 3",
+            ),
+            (
+                "[roles]\ncamera = 3\n",
+                "fac.toml:2: field `roles.camera`: must be 1 or 2 (the lab robot that carries the camera; the other \
+                 carries the mockup), got 3",
+            ),
+            (
+                "[roles]\ncamera = 2\n[rail]\nrobot = 3\n",
+                "fac.toml:4: field `rail.robot`: must be lab robot 1 (the mockup arm) or 2 (the camera arm), got 3",
+            ),
+            (
+                "[roles]\ncamera = 2\nmockup = 1\n",
+                "fac.toml:3: field `roles`: unknown field `mockup`, expected `camera`",
             ),
             // The rail under robot 2: its base moves (along -x by default, onto robot 1 at 2 m)
             // and robot 1 stands still.

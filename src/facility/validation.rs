@@ -216,6 +216,15 @@ impl Facility {
 
     /// The cage (min < max, within the lab) and both bases (within the lab, yaw within ±360 deg).
     fn check_cage_and_bases(&self, c: &Checker) -> Result<(), FacilityError> {
+        if !self.roles.is_valid() {
+            return Err(c.bad(
+                "roles.camera",
+                format!(
+                    "must be 1 or 2 (the lab robot that carries the camera; the other carries the mockup), got {}",
+                    self.roles.camera
+                ),
+            ));
+        }
         for (name, a) in [
             ("cage.x", self.cage.x),
             ("cage.y", self.cage.y),
@@ -305,10 +314,16 @@ impl Facility {
             ));
         }
         c.within("rail.travel", r.travel, 0.0, range::LAB, "m")?;
-        if Robot::from_number(r.robot).is_none() {
+        if self.roles.robot(r.robot).is_none() {
+            let lab = |n: u8| self.roles.robot(n).map_or("", |x| x.payload());
             return Err(c.bad(
                 "rail.robot",
-                format!("must be 1 (the camera arm) or 2 (the mockup arm), got {}", r.robot),
+                format!(
+                    "must be lab robot 1 (the {} arm) or 2 (the {} arm), got {}",
+                    lab(1),
+                    lab(2),
+                    r.robot
+                ),
             ));
         }
         if r.candidates.as_ref().is_some_and(|c| c.is_empty()) {
@@ -339,7 +354,7 @@ impl Facility {
                 } else {
                     format!(" (rail at {rail_pos} m, the end of its travel)")
                 };
-                let field = format!("{robot}.position");
+                let field = format!("{}.position", self.robot_name(robot));
                 if !self.cage.contains(&p) {
                     return Err(c.bad(&field, format!("base at {:?}{at} is outside the cage", p.as_slice())));
                 }
@@ -368,7 +383,7 @@ impl Facility {
             let d = (self.base_position(on, rail_pos) - fixed).norm();
             if d < 2.0 * self.links.base {
                 return Err(c.bad(
-                    &format!("{on}.position"),
+                    &format!("{}.position", self.robot_name(on)),
                     format!(
                         "bases overlap: {d:.3} m apart (rail at {rail_pos} m), need at least {:.3} m",
                         2.0 * self.links.base

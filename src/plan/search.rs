@@ -699,7 +699,7 @@ fn verify(
         x: xs[i],
         cost: v.cost,
         margin: -v.g_max,
-        worst: crate::constraints::all_names()[v.worst_row].clone(),
+        worst: crate::constraints::all_names(ev.facility().roles)[v.worst_row].clone(),
         curves: None,
     })
 }

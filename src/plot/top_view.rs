@@ -9,7 +9,7 @@
 //! drawn apart, outwards from the cage's centre.
 
 use super::{render_png, series_color, PlotError, FONT};
-use crate::roles::Robot;
+use crate::roles::{Robot, Roles};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -28,6 +28,8 @@ pub struct TopView {
     pub rail_travel: f64,
     /// The robot the rail carries.
     pub rail_robot: crate::roles::Robot,
+    /// Which lab robot has which role (the labels name the lab's robots).
+    pub roles: crate::roles::Roles,
     /// The rail robot's base (x, y) [m] at both ends of the rail (0 and the travel).
     pub rail_ends: [(f64, f64); 2],
     /// The rail robot's base at each rail position the plan uses, ascending: (rail [m], (x, y)
@@ -74,14 +76,15 @@ const KEY_WRAP: usize = 52;
 
 /// The key's fixed rows: robot 1, robot 2 (the rail robot's base at each rail position used),
 /// the candidates.
-fn fixed_keys(rail: Robot) -> [String; 3] {
+fn fixed_keys(rail: Robot, roles: Roles) -> [String; 3] {
     let base = |r: Robot| {
         let used = if r == rail { ", at each rail position used" } else { "" };
-        format!("robot {} base ({}){used}", r.number(), r.payload())
+        format!("robot {} base ({}){used}", roles.number(r), r.payload())
     };
+    let [a, b] = roles.lab_order();
     [
-        base(Robot::Camera),
-        base(Robot::Mockup),
+        base(a),
+        base(b),
         "lamp candidates (every height at one dot)".to_string(),
     ]
 }
@@ -140,7 +143,7 @@ fn layout(v: &TopView, pose_keys: &[String]) -> Layout {
         (span_y * px_per_m) as u32 + 30 + 50 + 40,
     );
     let list_w = 430u32;
-    let key_h: u32 = fixed_keys(v.rail_robot)
+    let key_h: u32 = fixed_keys(v.rail_robot, v.roles)
         .iter()
         .map(String::as_str)
         .chain(pose_keys.iter().map(String::as_str))
@@ -272,9 +275,9 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
     for (i, (r, b)) in v.rail_bases.iter().enumerate() {
         // One name per base, stacked upwards so that neighbouring bases do not share a line.
         let label = if i == 0 {
-            format!("robot {} ({}) at rail {r:.2} m", on.number(), on.payload())
+            format!("robot {} ({}) at rail {r:.2} m", v.roles.number(on), on.payload())
         } else {
-            format!("robot {} at rail {r:.2} m", on.number())
+            format!("robot {} at rail {r:.2} m", v.roles.number(on))
         };
         chart.draw_series(std::iter::once(
             EmptyElement::at(*b)
@@ -286,7 +289,7 @@ fn draw_robots(chart: &mut Chart, v: &TopView) -> Drawn {
         EmptyElement::at(v.fixed_base)
             + Circle::new((0, 0), 14, c2.filled())
             + Text::new(
-                format!("robot {} ({})", on.other().number(), on.other().payload()),
+                format!("robot {} ({})", v.roles.number(on.other()), on.other().payload()),
                 (0, -20),
                 text(15, HPos::Center, VPos::Bottom),
             ),
@@ -455,10 +458,11 @@ fn draw_legend(legend: &Area, v: &TopView, pose_keys: &[String]) -> Drawn {
     // The key: robots, candidates, then every pose used with its legs (wrapped).
     y += 20;
     let key_style = TextStyle::from((FONT, 14).into_font());
-    let keys = fixed_keys(v.rail_robot);
+    let keys = fixed_keys(v.rail_robot, v.roles);
+    let [a, b] = v.roles.lab_order();
     let key_rows = [
-        (robot_color(Robot::Camera), 6u32, keys[0].as_str()),
-        (robot_color(Robot::Mockup), 6, keys[1].as_str()),
+        (robot_color(a), 6u32, keys[0].as_str()),
+        (robot_color(b), 6, keys[1].as_str()),
         (CANDIDATE_GREY, 4, keys[2].as_str()),
     ]
     .into_iter()

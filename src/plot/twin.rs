@@ -10,6 +10,7 @@
 use super::{render_png, series_color, PlotError, FONT};
 use crate::constraints::Capsule;
 use crate::facility::Facility;
+use crate::roles::{Robot, Roles};
 use crate::rotation::Pose;
 use nalgebra::Vector3;
 use plotters::coord::types::RangedCoordf64;
@@ -100,7 +101,7 @@ pub fn render_twin(path: &Path, scene: &TwinScene) -> Result<(), PlotError> {
         for (area, view) in [&a, &b].into_iter().zip(&views) {
             draw_view(area, view, &prepared)?;
         }
-        draw_legend(&legend)
+        draw_legend(&legend, scene.facility.roles)
     })
 }
 
@@ -268,10 +269,14 @@ fn draw_camera(chart: &mut Chart<'_, '_>, i: usize, j: usize, camera: &Pose, hal
 }
 
 /// The legend strip under the views: one entry per element, three to a row.
-fn draw_legend(legend: &Area<'_>) -> DrawResult {
+fn draw_legend(legend: &Area<'_>, roles: Roles) -> DrawResult {
+    let (cam, mock) = (
+        format!("robot {} (camera) capsules", roles.number(Robot::Camera)),
+        format!("robot {} (mockup) capsules", roles.number(Robot::Mockup)),
+    );
     let items: [(&str, RGBColor, u32); 8] = [
-        ("robot 1 (camera) capsules", series_color(0), 10),
-        ("robot 2 (mockup) capsules", series_color(1), 10),
+        (cam.as_str(), series_color(0), 10),
+        (mock.as_str(), series_color(1), 10),
         ("lamp body (black edge)", GOLD, 10),
         ("lamp beam, to the cage wall", BEAM, 10),
         ("mockup (scaled ellipsoid)", MOCKUP, 10),

@@ -86,7 +86,7 @@ pub struct JobReport {
     pub timing_cost_s: f64,
     /// Segments whose VJ was raised to the 0.01 % minimum (they run faster than mapped).
     pub clamped_segments: usize,
-    /// Largest VJ written per robot [%].
+    /// Largest VJ written per lab robot (R1, R2) [%].
     pub max_vj: [f64; 2],
     /// Largest relative difference between a segment's mapped duration and the duration its
     /// written (0.01-rounded) VJ gives, over both robots and every moving segment.
@@ -306,7 +306,7 @@ pub fn coordinated_job_on(
         } else {
             "RAFFAELLO COORDINATED REPLAY"
         },
-        group_lines(p.facility.rail_robot()),
+        group_lines(p.facility.roles.number(p.facility.rail_robot())),
     );
     let mapped_duration = p.time_from_start(n - 1);
     let frame_samples: Vec<usize> = (0..n).step_by(every).collect();
@@ -368,19 +368,7 @@ pub fn coordinated_job_on(
         .collect();
     let merged = plan.pulses.iter().filter(|x| x.merged).count();
     refused.extend(pulse_refusals(cal, &tp, &over, merged, frames, tol));
-    let stem = crate::products::file_stem(&p.leg);
-    let instead = if stop {
-        ""
-    } else {
-        ", or set [controller] trigger_placement = \"stop\""
-    };
-    let refused = (!refused.is_empty()).then(|| {
-        format!(
-            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the \
-             run's trigger list, `{stem}_run.json`){instead}",
-            refused.join("; ")
-        )
-    });
+    let refused = refusal(&p.leg, &refused, stop);
     let worst = |f: fn(&PulsePrediction) -> f64| plan.pulses.iter().map(f).fold(0.0, f64::max);
     let (worst_mm, worst_deg) = (worst(|x| x.relative_mm), worst(|x| x.relative_deg));
     let report = JobReport {
@@ -393,7 +381,7 @@ pub fn coordinated_job_on(
         duration_s: plan.duration_s(),
         timing_cost_s: plan.duration_s() - mapped_duration,
         clamped_segments: sp.clamped,
-        max_vj: sp.max_vj,
+        max_vj: p.facility.roles.to_lab(sp.max_vj),
         max_timing_error: sp.timing_error,
         max_drift_s: sp.max_drift,
         placeholder: placeholder.map(String::from),
@@ -422,8 +410,34 @@ pub fn coordinated_job_on(
     if refused.is_some() {
         return Ok((None, report));
     }
-    write_motion(&mut l, cal, &plan, &sp.vjs, &tp, p.facility.rail_robot().index());
+    write_motion(
+        &mut l,
+        cal,
+        &plan,
+        &sp.vjs,
+        &tp,
+        p.facility.roles.lab_order(),
+        p.facility.rail_robot(),
+    );
     Ok((Some(l.finish()), report))
+}
+
+/// Why the job of `leg` is not written (`None`: it is), from its reasons; `stop`: the triggers
+/// already stop at each frame.
+fn refusal(leg: &str, reasons: &[String], stop: bool) -> Option<String> {
+    let stem = crate::products::file_stem(leg);
+    let instead = if stop {
+        ""
+    } else {
+        ", or set [controller] trigger_placement = \"stop\""
+    };
+    (!reasons.is_empty()).then(|| {
+        format!(
+            "INFORM job not written: {}. Trigger the camera from the ROS side instead (the frame times of the \
+             run's trigger list, `{stem}_run.json`){instead}",
+            reasons.join("; ")
+        )
+    })
 }
 
 /// The commanded positions of a job: both robots' joints per sample (the written whole pulses,
@@ -444,16 +458,19 @@ fn write_positions(l: &mut JobWriter, p: &MappedPiece, cal: &ControllerCalibrati
     };
     let n = p.len();
     // The commanded joints: the written whole pulses, converted back.
+    // In group order: lab robot 1's positions C00000.., then `///RB2` and lab robot 2's.
+    let roles = p.facility.roles;
     let mut commanded: [Vec<Joints>; 2] = [Vec::with_capacity(n), Vec::with_capacity(n)];
-    for (r, robot) in Robot::BOTH.into_iter().enumerate() {
-        if r == 1 {
+    for (g, robot) in roles.lab_order().into_iter().enumerate() {
+        if g == 1 {
             l.line("///RB2");
         }
+        let r = robot.index();
         for (k, q) in p.q[r].iter().enumerate() {
-            let c = cal.pulses(robot, q);
-            l.position(r * n + k, &c)
-                .map_err(|c| err(format!("sample {k} robot {}: pulses {c:?} overflow", r + 1)))?;
-            commanded[r].push(cal.joints(robot, &c));
+            let c = cal.pulses(roles, robot, q);
+            l.position(g * n + k, &c)
+                .map_err(|c| err(format!("sample {k} robot {}: pulses {c:?} overflow", g + 1)))?;
+            commanded[r].push(cal.joints(roles, robot, &c));
         }
     }
     l.line("///BASE");
@@ -503,12 +520,12 @@ impl TriggerPulses {
     }
 }
 
-/// The job's control groups: both robots, the rail the base axis B1 of the group of the robot
-/// it carries (R1B1 or R2B1).
-fn group_lines(rail: Robot) -> &'static [&'static str] {
+/// The job's control groups: both lab robots, the rail the base axis B1 of the group of the lab
+/// robot `rail` it carries (R1B1 or R2B1).
+fn group_lines(rail: u8) -> &'static [&'static str] {
     match rail {
-        Robot::Camera => &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
-        Robot::Mockup => &["///GROUP1 RB1", "///GROUP2 RB2,BS1"],
+        1 => &["///GROUP1 RB1,BS1", "///GROUP2 RB2"],
+        _ => &["///GROUP1 RB1", "///GROUP2 RB2,BS1"],
     }
 }
 
@@ -529,11 +546,14 @@ fn job_head(
     let mut head = vec![
         "RAFFAELLO COORDINATED REPLAY".to_string(),
         format!("LEG {}", p.leg),
-        match p.facility.rail_robot() {
-            Robot::Camera => "R1 CAMERA+RAIL, R2 MOCKUP",
-            Robot::Mockup => "R1 CAMERA, R2 MOCKUP+RAIL",
-        }
-        .to_string(),
+        {
+            let (fac, rail) = (&p.facility, p.facility.rail_robot());
+            let group = |r: Robot| {
+                let on = if r == rail { "+RAIL" } else { "" };
+                format!("R{} {}{on}", fac.roles.number(r), r.payload().to_uppercase())
+            };
+            fac.roles.lab_order().map(group).join(", ")
+        },
         format!("{n} SAMPLES, {mapped_duration:.2} S"),
         if p.rail_moves() {
             let (lo, hi) = rail
@@ -620,7 +640,7 @@ fn speeds(p: &MappedPiece, cal: &ControllerCalibration, rail: &[f64]) -> Speeds 
                 refused.push(format!(
                     "segment {k}->{}: robot {} needs VJ={v:.2} % (> 100 %) to keep the mapped timing",
                     k + 1,
-                    r + 1
+                    p.facility.roles.number(Robot::BOTH[r])
                 ));
             }
             // Round up to the 0.01 % resolution: no group is later than the target.
@@ -725,14 +745,17 @@ fn write_motion(
     plan: &PulsePlan,
     vjs: &[[f64; 2]],
     tp: &TriggerPulses,
-    rail_slot: usize,
+    groups: [Robot; 2],
+    rail: Robot,
 ) {
     let n = vjs.len() + 1;
     let (out, width) = (tp.out, tp.width);
     // Go to the first pose slowly and exactly, then wait for the camera.
     // The base position `BC` follows the robot position of the rail robot's group.
     let bc = |k: usize| format!(" BC{k:05}");
-    let on = |slot: usize, k: usize| if slot == rail_slot { bc(k) } else { String::new() };
+    let on = |g: usize, k: usize| if groups[g] == rail { bc(k) } else { String::new() };
+    // `vjs` are in role order; the line is in group (lab) order.
+    let [a, b] = groups.map(|r| r.index());
     l.line(format!(
         "MOVJ C00000{} VJ=5.00 PL=0 +MOVJ C{n:05}{} VJ=5.00 PL=0",
         on(0, 0),
@@ -758,10 +781,10 @@ fn write_motion(
             "MOVJ C{:05}{} VJ={:.2} PL={plk} +MOVJ C{:05}{} VJ={:.2} PL={plk}",
             k + 1,
             on(0, k + 1),
-            vj[0],
+            vj[a],
             n + k + 1,
             on(1, k + 1),
-            vj[1]
+            vj[b]
         ));
         pulse(l, k + 1);
     }

@@ -315,13 +315,7 @@ mod tests {
     fn the_dropped_samples_and_the_frames_keep_the_tolerance() {
         let p = swinging(61, 0.5, 0.05);
         let every = 10;
-        let run = plan_run_with(
-            &p,
-            every,
-            [p.facility.motion.park_r1, p.facility.motion.park_r2],
-            PlanOptions::EXPORT,
-        )
-        .unwrap();
+        let run = plan_run_with(&p, every, p.facility.parks(), PlanOptions::EXPORT).unwrap();
         let goal = run.goal(GoalKind::Run);
         let knots: Vec<usize> = goal.points.iter().filter_map(|pt| pt.sample).collect();
         assert!(knots.contains(&0) && knots.contains(&(p.len() - 1)));
@@ -373,7 +367,7 @@ mod tests {
     fn a_tight_tolerance_keeps_every_sample_and_without_reduction_all_are_knots() {
         let mut p = swinging(31, 0.5, 0.05);
         p.facility.motion.knot_tolerance_m = 1e-13;
-        let park = [p.facility.motion.park_r1, p.facility.motion.park_r2];
+        let park = p.facility.parks();
         let run = plan_run_with(&p, 10, park, PlanOptions::EXPORT).unwrap();
         assert_eq!(run.knots.knots, p.len());
         assert_eq!(run.knots.dropped, 0);
@@ -412,13 +406,7 @@ mod tests {
             start - upper > 1e-3,
             "the default lead-in starts beyond the limit: {start} vs {upper}"
         );
-        let run = plan_run_with(
-            &p,
-            10,
-            [p.facility.motion.park_r1, p.facility.motion.park_r2],
-            PlanOptions::EXPORT,
-        )
-        .unwrap();
+        let run = plan_run_with(&p, 10, p.facility.parks(), PlanOptions::EXPORT).unwrap();
         let lead_in = run.checks.iter().find(|c| c.part == PartKind::LeadIn).unwrap();
         assert!(lead_in.passed(), "{:?}", lead_in.first_violation);
         let part = run.part(PartKind::LeadIn);

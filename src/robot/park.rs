@@ -33,6 +33,7 @@ const PARK_SHORTLIST: usize = 48;
 /// scale and hemisphere) and the whole rail travel.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ParkChoice {
+    /// Lab robot 1's and lab robot 2's park (the `[motion]` keys' numbering).
     pub park_r1: Joints,
     pub park_r2: Joints,
     /// The worst row at park over the setups and the travel (<= 0: it holds; > 0: the runs
@@ -43,7 +44,8 @@ pub struct ParkChoice {
     /// a row for these setups and a scanned park replaced it: the default's row and value.
     pub replaced: Option<String>,
     /// Where the facility file's own park violates a row: a scanned park that holds, which the
-    /// export does not use (the lab's park is never replaced) but suggests.
+    /// export does not use (the lab's park is never replaced) but suggests (lab order: robot 1,
+    /// robot 2).
     pub suggested: Option<[Joints; 2]>,
     /// For a scanned park (used or suggested): of how many pieces the approach from it and the
     /// return to it hold (pieces, of which held), the count the choice maximised.
@@ -126,18 +128,20 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
         }
     }
     let models: Vec<LegModel> = seen.iter().map(|(f, s, h)| LegModel::new(f, *s, *h)).collect();
-    let n = names();
-    let configured = [m.park_r1, m.park_r2];
+    let roles = first.facility.roles;
+    let n = names(roles);
+    // In role order for the rows; the file's keys are by lab number.
+    let configured = first.facility.parks();
     let (i, v) = park_worst(&models, &configured);
     let mut c = ParkChoice {
-        park_r1: configured[0],
-        park_r2: configured[1],
+        park_r1: m.park_r1,
+        park_r2: m.park_r2,
         worst_row: n[i].clone(),
         worst_value: v,
         replaced: None,
         suggested: None,
         approaches_hold: None,
-        built_in: configured == crate::facility::cells::built_in_park(first.facility.arm_preset().key),
+        built_in: [m.park_r1, m.park_r2] == crate::facility::cells::built_in_park(first.facility.arm_preset().key),
     };
     if v <= 0.0 {
         return Some(c);
@@ -152,12 +156,11 @@ pub fn choose_park(pieces: &[MappedPiece]) -> Option<ParkChoice> {
             n[i],
             crate::constraints::value_text(v)
         ));
-        c.park_r1 = q[0];
-        c.park_r2 = q[1];
+        [c.park_r1, c.park_r2] = roles.to_lab(q);
         c.worst_row = n[j].clone();
         c.worst_value = w;
     } else {
-        c.suggested = Some(q);
+        c.suggested = Some(roles.to_lab(q));
     }
     Some(c)
 }
@@ -284,7 +287,11 @@ mod tests {
                             .iter()
                             .enumerate()
                             .fold((0, f64::NEG_INFINITY), |a, (i, v)| if *v > a.1 { (i, *v) } else { a });
-                    assert!(w < -0.05, "rail {rail}, scale {scale}, {h:?}: {} = {w}", names()[i]);
+                    assert!(
+                        w < -0.05,
+                        "rail {rail}, scale {scale}, {h:?}: {} = {w}",
+                        names(f.roles)[i]
+                    );
                 }
             }
         }

@@ -28,6 +28,7 @@ use crate::constraints::Evaluator;
 use crate::facility::MotionConfig;
 use crate::robot::poly::{rest_move, secs, AxisLimits, PartKind, Segment, AXES};
 use crate::robot::verdict::{check_segments, first_violation, rows_on_rail, split, GroupWorst, SpanCheck};
+use crate::roles::{Robot, Roles};
 
 /// Whether [`plan_path`] searches a path around what the straight move violates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,23 +98,26 @@ fn lu(r: usize) -> [usize; 2] {
 }
 
 /// The search's candidates, in order: (description, via-points); the rail (axis 0) moves with
-/// the robot it carries (slot `rail_slot`).
-pub fn candidates(a: &[f64; AXES], b: &[f64; AXES], rail_slot: usize) -> Vec<(String, Vec<[f64; AXES]>)> {
+/// the robot it carries (slot `rail_slot`). Axes 1..7 are the camera robot's, 7..13 the mockup
+/// robot's; the descriptions name them by lab number (`roles`).
+pub fn candidates(a: &[f64; AXES], b: &[f64; AXES], rail_slot: usize, roles: Roles) -> Vec<(String, Vec<[f64; AXES]>)> {
     let mut c: Vec<(String, Vec<[f64; AXES]>)> = Vec::new();
-    let mut r2_first = *a;
-    r2_first[7..13].copy_from_slice(&b[7..13]);
-    let mut r1_first = *a;
-    r1_first[1..7].copy_from_slice(&b[1..7]);
+    let lab = |r: Robot| format!("robot {}", roles.number(r));
+    let (cam, mock) = (lab(Robot::Camera), lab(Robot::Mockup));
+    let mut mockup_first = *a;
+    mockup_first[7..13].copy_from_slice(&b[7..13]);
+    let mut camera_first = *a;
+    camera_first[1..7].copy_from_slice(&b[1..7]);
     let (first, then) = if rail_slot == 0 {
-        r1_first[0] = b[0];
-        ("robot 2 first", "robot 1 and the rail first")
+        camera_first[0] = b[0];
+        (format!("{mock} first"), format!("{cam} and the rail first"))
     } else {
-        r2_first[0] = b[0];
-        ("robot 2 and the rail first", "robot 1 first")
+        mockup_first[0] = b[0];
+        (format!("{mock} and the rail first"), format!("{cam} first"))
     };
-    for (what, v) in [(first, r2_first), (then, r1_first)] {
+    for (what, v) in [(first, mockup_first), (then, camera_first)] {
         if v != *a && v != *b {
-            c.push((what.to_string(), vec![v]));
+            c.push((what, vec![v]));
         }
     }
     let steps = [-2i32, -1, 0, 1, 2];
@@ -126,7 +130,7 @@ pub fn candidates(a: &[f64; AXES], b: &[f64; AXES], rail_slot: usize) -> Vec<(St
         }
     }
     offsets.sort_by_key(|o| (o[0].abs().max(o[1].abs()), o[0].abs() + o[1].abs()));
-    let arms: [(&str, &[usize]); 3] = [("robot 1", &[0]), ("robot 2", &[1]), ("both robots", &[0, 1])];
+    let arms: [(&str, &[usize]); 3] = [(cam.as_str(), &[0]), (mock.as_str(), &[1]), ("both robots", &[0, 1])];
     let shift = |x: &[f64; AXES], arms: &[usize], o: &[i32; 2]| {
         let mut y = *x;
         for &r in arms {
@@ -203,7 +207,7 @@ pub fn plan_path(
         return keep(check, report);
     }
     // Judged in batches, in order; the first that passes is taken (deterministic).
-    let all = candidates(a, b, ev.mounts.rail_slot);
+    let all = candidates(a, b, ev.mounts.rail_slot, ev.facility().roles);
     let batch = 2 * rayon::current_num_threads().max(1);
     for chunk in all.chunks(batch) {
         let ok: Vec<bool> = chunk
@@ -247,7 +251,7 @@ mod tests {
     fn candidates_keep_the_ends_and_come_in_a_fixed_order() {
         let a: [f64; AXES] = std::array::from_fn(|i| 0.1 * i as f64);
         let b: [f64; AXES] = std::array::from_fn(|i| -0.05 * i as f64);
-        let c = candidates(&a, &b, 0);
+        let c = candidates(&a, &b, 0, Roles::BUILT_IN);
         assert_eq!(c.len(), 2 + 2 * 3 * 24);
         assert_eq!(c[0].0, "robot 2 first");
         assert_eq!(&c[0].1[0][..7], &a[..7]);
@@ -259,9 +263,9 @@ mod tests {
             .filter(|&i| (via[0][i] - 0.5 * (a[i] + b[i])).abs() > 1e-12)
             .collect();
         assert_eq!(moved, vec![2]);
-        assert_eq!(c, candidates(&a, &b, 0));
+        assert_eq!(c, candidates(&a, &b, 0, Roles::BUILT_IN));
         // With the rail under robot 2 it moves with robot 2.
-        let c2 = candidates(&a, &b, 1);
+        let c2 = candidates(&a, &b, 1, Roles::BUILT_IN);
         assert_eq!(c2[0].0, "robot 2 and the rail first");
         assert_eq!(c2[0].1[0][0], b[0]);
         assert_eq!(&c2[0].1[0][1..7], &a[1..7]);

@@ -1,6 +1,7 @@
 //! The polynomials of a run, per axis, in a part's local time `s` in `[0, T]` [s]: positions
 //! [rad; the rail m], velocities [rad/s; m/s], accelerations, jerk. Axes: the 13 of [`AXES`]
-//! (the rail `r1_rail`, robot 1's joints 1–6, robot 2's joints 1–6); times are whole
+//! (the rail, the camera arm's joints 1–6, the mockup arm's joints 1–6: role order, named by
+//! the lab's numbers through [`Roles`]); times are whole
 //! nanoseconds from the run's start ([`ns`], [`secs`]).
 //!
 //! - rest to rest (approach, return, the rail between pieces): the minimum-jerk quintic
@@ -18,13 +19,14 @@
 use crate::facility::MotionConfig;
 pub use crate::interp::{mapped_accelerations, Poly};
 use crate::kinematics::{ArmSpec, GP12};
-use crate::roles::Robot;
+use crate::roles::{Robot, Roles};
 
 /// The controller's update rate [Hz] (joint_trajectory_controller; the rehearsal's grid).
 pub const RATE_HZ: f64 = 250.0;
 
-/// The URDF names of both robots' joints (ROS-Industrial `joint_1_s … joint_6_t`, prefixed per
-/// robot). The unprefixed part equals [`GP12`]'s joint names (unit test in [`crate::robot::urdf`]).
+/// The URDF names of both lab robots' joints (ROS-Industrial `joint_1_s … joint_6_t`, prefixed
+/// `r1_` for lab robot 1, `r2_` for lab robot 2: lab order). The unprefixed part equals
+/// [`GP12`]'s joint names (unit test in [`crate::robot::urdf`]).
 pub const JOINT_NAMES: [[&str; 6]; 2] = [
     [
         "r1_joint_1_s",
@@ -44,9 +46,10 @@ pub const JOINT_NAMES: [[&str; 6]; 2] = [
     ],
 ];
 
-/// The URDF names of both robots' joints for `arm`: its description's joint names prefixed
-/// `r1_` and `r2_` ([`JOINT_NAMES`] for the GP12). Other arms' names are built once per arm and
-/// kept for the process (a few bytes each).
+/// The URDF names of both lab robots' joints for `arm` (lab order): its description's joint
+/// names prefixed `r1_` and `r2_` ([`JOINT_NAMES`] for the GP12). Other arms' names are built
+/// once per arm and kept for the process (a few bytes each). [`robot_joint_names`] gives one
+/// role's.
 pub fn joint_names(arm: &ArmSpec) -> [[&'static str; 6]; 2] {
     use std::collections::HashMap;
     use std::sync::{Mutex, OnceLock};
@@ -65,15 +68,21 @@ pub fn joint_names(arm: &ArmSpec) -> [[&'static str; 6]; 2] {
     })
 }
 
-/// The prismatic joint of the rail under robot 1 (the default cell's).
+/// The URDF names of the joints of the robot that has role `robot`: lab robot N's prefix
+/// `rN_` ([`Roles::prefix`]).
+pub fn robot_joint_names(arm: &ArmSpec, roles: Roles, robot: Robot) -> [&'static str; 6] {
+    joint_names(arm)[roles.number(robot) as usize - 1]
+}
+
+/// The prismatic joint of the rail under lab robot 1 (the default cell's).
 pub const RAIL_JOINT: &str = "r1_rail";
 
-/// The prismatic joint of the rail under `robot` (`r1_rail` or `r2_rail`, prefixed like the
-/// robot's joints; [`crate::facility::Facility::rail_robot`]).
-pub const fn rail_joint(robot: Robot) -> &'static str {
-    match robot {
-        Robot::Camera => RAIL_JOINT,
-        Robot::Mockup => "r2_rail",
+/// The prismatic joint of the rail under the robot that has role `robot` (`r1_rail` or
+/// `r2_rail`, prefixed like the robot's joints; [`crate::facility::Facility::rail_robot`]).
+pub const fn rail_joint(roles: Roles, robot: Robot) -> &'static str {
+    match roles.number(robot) {
+        1 => RAIL_JOINT,
+        _ => "r2_rail",
     }
 }
 
@@ -122,15 +131,16 @@ impl Blend {
     }
 }
 
-/// Axes of a run: the rail (under either robot), robot 1's six joints, robot 2's six joints.
+/// Axes of a run: the rail (under either robot), the camera arm's six joints, the mockup arm's
+/// six joints.
 pub const AXES: usize = 13;
 
-/// Names of the 13 axes (the URDF's joint names for `arm`, the rail's under `rail`), in order.
-pub fn axis_names(arm: &ArmSpec, rail: Robot) -> [&'static str; AXES] {
-    let names = joint_names(arm);
-    let mut n = [rail_joint(rail); AXES];
-    n[1..7].copy_from_slice(&names[0]);
-    n[7..13].copy_from_slice(&names[1]);
+/// Names of the 13 axes (the URDF's joint names for `arm`, the rail's under `rail`, by the lab
+/// numbers of `roles`), in order.
+pub fn axis_names(arm: &ArmSpec, roles: Roles, rail: Robot) -> [&'static str; AXES] {
+    let mut n = [rail_joint(roles, rail); AXES];
+    n[1..7].copy_from_slice(&robot_joint_names(arm, roles, Robot::Camera));
+    n[7..13].copy_from_slice(&robot_joint_names(arm, roles, Robot::Mockup));
     n
 }
 

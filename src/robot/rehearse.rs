@@ -662,7 +662,7 @@ impl Rehearsing<'_> {
         let mut accs: Vec<SpanAccumulator> = run
             .parts
             .iter()
-            .map(|pt| SpanAccumulator::new(pt.kind, pt.kind == PartKind::Mapped))
+            .map(|pt| SpanAccumulator::new(pt.kind, pt.kind == PartKind::Mapped, p.facility.roles))
             .collect();
         let mut between = PoseError::default();
         let mut trace = Trace::default();

@@ -264,7 +264,7 @@ fn run_verdict(
     every: usize,
     goals_path: &Path,
 ) -> Result<Verdict, ExportAllError> {
-    let park = [p.facility.motion.park_r1, p.facility.motion.park_r2];
+    let park = p.facility.parks();
     let run = match plan_run_on(p, model, every, park, PlanOptions::EXPORT) {
         Ok(r) => r,
         Err(e) => return Ok(Verdict::Unplanned(Violation::plan(&e))),

@@ -196,7 +196,7 @@ pub fn plan_blends(p: &MappedPiece) -> Result<Blends, MotionError> {
             if a.abs() > *l {
                 return Err(bad(format!(
                     "the {what} mapped sample's {} acceleration {a:.4} exceeds the limit {l:.4}",
-                    axis_names(&p.facility.arm_preset().spec, p.facility.rail_robot())[i],
+                    axis_names(&p.facility.arm_preset().spec, p.facility.roles, p.facility.rail_robot())[i],
                 )));
             }
         }
@@ -341,8 +341,7 @@ impl PlanOptions {
 /// from and back to the facility's park (`[motion] park_r1, park_r2`), as `robot` exports it
 /// ([`PlanOptions::EXPORT`]).
 pub fn plan_run(p: &MappedPiece, every: usize) -> Result<Run, MotionError> {
-    let m = &p.facility.motion;
-    plan_run_parked(p, every, [m.park_r1, m.park_r2])
+    plan_run_parked(p, every, p.facility.parks())
 }
 
 /// [`plan_run`] from and back to the park `park` (robot 1's joints, robot 2's) [rad].
@@ -386,7 +385,7 @@ pub fn plan_run_on(
         goals: Vec::new(),
         triggers: Vec::new(),
         time_rounding_s: 0.0,
-        names: axis_names(&p.facility.arm_preset().spec, p.facility.rail_robot()),
+        names: axis_names(&p.facility.arm_preset().spec, p.facility.roles, p.facility.rail_robot()),
         checks,
         paths: vec![pl.approach.report.clone(), pl.back.report.clone()],
         knots: pl.reduced.report.clone(),

@@ -36,7 +36,7 @@ pub fn setup_steps(
              pose is checked by the verdict at every 1 cm of the rail's move. A piece whose rail follows a curve \
              also moves the rail during its run, coordinated with robot {} (from and back to the piece's rail \
              position; checked by the run's verdict and rehearsal).\n\n",
-            p.facility.rail_robot().number()
+            p.facility.roles.number(p.facility.rail_robot())
         );
     } else {
         s.push_str(
@@ -130,9 +130,10 @@ fn piece_section(s: &mut String, i: usize, p: &MappedPiece, prev: Option<&Mapped
         step(
             s,
             format!(
-                "Robots at park. Mount the {} mockup at scale {} on robot 2 with the plug on its {} pole (camera over the {} hemisphere).",
+                "Robots at park. Mount the {} mockup at scale {} on robot {} with the plug on its {} pole (camera over the {} hemisphere).",
                 f.mockup.body,
                 scale_label(p.scale),
+                f.roles.number(crate::roles::Robot::Mockup),
                 match p.hemisphere {
                     crate::roles::Hemisphere::North => "south",
                     crate::roles::Hemisphere::South => "north",

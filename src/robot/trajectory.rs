@@ -7,7 +7,7 @@
 
 use crate::io::{fmt_f64, write_atomic, write_csv, IoError};
 use crate::products::MappedPiece;
-use crate::robot::poly::{joint_names, rail_joint, secs, PartKind, AXES};
+use crate::robot::poly::{rail_joint, robot_joint_names, secs, PartKind, AXES};
 use crate::robot::run::Run;
 use crate::roles::Robot;
 use std::fmt::Write as _;
@@ -36,13 +36,18 @@ pub enum RobotExportError {
 }
 
 /// Joint names of robot `robot`'s per-robot message: the robot on the rail (`rail`) has the
-/// rail first.
-pub fn message_joint_names(robot: Robot, rail: Robot, arm: &crate::kinematics::ArmSpec) -> Vec<&'static str> {
+/// rail first; the names are by the lab's numbers (`roles`).
+pub fn message_joint_names(
+    roles: crate::roles::Roles,
+    robot: Robot,
+    rail: Robot,
+    arm: &crate::kinematics::ArmSpec,
+) -> Vec<&'static str> {
     let mut v = Vec::new();
     if robot == rail {
-        v.push(rail_joint(rail));
+        v.push(rail_joint(roles, rail));
     }
-    v.extend(joint_names(arm)[robot.index()]);
+    v.extend(robot_joint_names(arm, roles, robot));
     v
 }
 
@@ -231,7 +236,7 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, ref
         let v = run.points.iter().map(|pt| pt.vel[0].abs()).fold(0.0, f64::max);
         c.push(format!(
             "{} follows the leg's rail curve: {lo:.4} m .. {hi:.4} m, peak {v:.4} m/s (at {:.4} m at park).",
-            rail_joint(p.facility.rail_robot()),
+            rail_joint(p.facility.roles, p.facility.rail_robot()),
             p.rail
         ));
     }
@@ -243,6 +248,21 @@ fn run_comments(p: &MappedPiece, run: &Run, what: &str, flavour: RosFlavour, ref
         c.push(format!("NOT RUNNABLE: {why}"));
     }
     c
+}
+
+/// What the coordinated message moves: both lab robots' groups in lab order, the rail after the
+/// robot it carries (`coordinated R1 + rail + R2 (MotoROS2 multi-group)` in the built-in cell).
+fn coordinated_what(fac: &crate::facility::Facility) -> String {
+    let parts: Vec<String> = fac
+        .roles
+        .lab_order()
+        .iter()
+        .map(|&r| {
+            let on = if r == fac.rail_robot() { " + rail" } else { "" };
+            format!("R{}{on}", fac.roles.number(r))
+        })
+        .collect();
+    format!("coordinated {} (MotoROS2 multi-group)", parts.join(" + "))
 }
 
 /// Write the coordinated message (`<stem>.yaml`), the two per-robot messages (`<stem>_r1.yaml`,
@@ -264,22 +284,14 @@ pub fn write_run(
         run,
         &all,
         flavour,
-        &run_comments(
-            p,
-            run,
-            match p.facility.rail_robot() {
-                Robot::Camera => "coordinated R1 + rail + R2 (MotoROS2 multi-group)",
-                Robot::Mockup => "coordinated R1 + R2 + rail (MotoROS2 multi-group)",
-            },
-            flavour,
-            refused,
-        ),
+        &run_comments(p, run, &coordinated_what(&p.facility), flavour, refused),
     )?;
     write_atomic(&out.join(&name), text.as_bytes())?;
     written.push(name);
-    for robot in Robot::BOTH {
-        let name = format!("{stem}_r{}.yaml", robot.number());
-        let what = format!("robot {} only (the coordinated message's points)", robot.number());
+    for robot in p.facility.roles.lab_order() {
+        let n = p.facility.roles.number(robot);
+        let name = format!("{stem}_r{n}.yaml");
+        let what = format!("robot {n} only (the coordinated message's points)");
         let text = run_yaml(
             run,
             &robot_axes(robot, p.facility.rail_robot()),
@@ -344,7 +356,11 @@ mod tests {
 
     #[test]
     fn csv_header_uses_the_urdf_names() {
-        let h = joints_csv_header(&crate::robot::poly::axis_names(&crate::kinematics::GP12, Robot::Camera));
+        let h = joints_csv_header(&crate::robot::poly::axis_names(
+            &crate::kinematics::GP12,
+            crate::roles::Roles::BUILT_IN,
+            Robot::Camera,
+        ));
         assert_eq!(h.len(), 6 + 3 * 13);
         assert_eq!(h[6], crate::robot::poly::RAIL_JOINT);
         assert_eq!(h[7], "r1_joint_1_s");

@@ -48,32 +48,44 @@
 
 use crate::facility::Facility;
 use crate::products::MappedPiece;
-use crate::roles::{Hemisphere, Robot};
+use crate::roles::{Hemisphere, Robot, Roles};
 use crate::rotation::{align, Pose};
 use nalgebra::{Matrix3, Vector3};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Prefix of every link and joint of robot 1 (camera, on the rail) and robot 2 (mockup).
+/// Prefix of every link and joint of lab robot 1 and lab robot 2 (lab order; which carries the
+/// camera is the facility's [`Roles`], [`Roles::prefix`]).
 pub const ROBOT_PREFIXES: [&str; 2] = ["r1_", "r2_"];
 
-pub use crate::robot::poly::{joint_names, rail_joint, JOINT_NAMES, RAIL_JOINT};
+pub use crate::robot::poly::{joint_names, rail_joint, robot_joint_names, JOINT_NAMES, RAIL_JOINT};
 
 /// Root link (the facility frame F).
 pub const ROOT_LINK: &str = "world";
 
-/// `robot`'s flange link (`tool0`).
-pub fn tool_link(robot: Robot) -> String {
-    format!("{}tool0", ROBOT_PREFIXES[robot.index()])
+/// The flange link (`rN_tool0`) of the robot that has role `robot`.
+pub fn tool_link(roles: Roles, robot: Robot) -> String {
+    format!("{}tool0", roles.prefix(robot))
 }
 
-/// The carriage link of the rail under `robot` (`r1_rail_carriage` or `r2_rail_carriage`).
-pub fn rail_carriage(robot: Robot) -> String {
-    format!("{}rail_carriage", ROBOT_PREFIXES[robot.index()])
+/// The carriage link of the rail under the robot that has role `robot` (`r1_rail_carriage` or
+/// `r2_rail_carriage`).
+pub fn rail_carriage(roles: Roles, robot: Robot) -> String {
+    format!("{}rail_carriage", roles.prefix(robot))
 }
 
-/// Camera optical frame link (C: x right, y down, z along the boresight).
-pub const CAMERA_LINK: &str = "r1_camera";
+/// Camera optical frame link (C: x right, y down, z along the boresight) on the camera arm's
+/// flange: `r1_camera` in the built-in cell.
+pub fn camera_link(roles: Roles) -> String {
+    format!("{}camera", roles.prefix(Robot::Camera))
+}
+
+/// The mockup mount link on the mockup arm's flange (`r2_mockup_mount` in the built-in cell),
+/// and the mockup's link under it (`r2_mockup`).
+pub fn mockup_links(roles: Roles) -> [String; 2] {
+    let p = roles.prefix(Robot::Mockup);
+    [format!("{p}mockup_mount"), format!("{p}mockup")]
+}
 
 /// Errors of the URDF export.
 #[derive(Debug, thiserror::Error)]
@@ -202,6 +214,9 @@ pub struct Cell {
     /// The robot the rail carries (the header says it).
     #[serde(skip)]
     pub rail_robot: Robot,
+    /// Which lab robot has which role (the header numbers the rail's robot by it).
+    #[serde(skip)]
+    pub roles: Roles,
 }
 
 /// Rail speed written into the URDF limit when the facility has no `[controller]` table [m/s]:
@@ -331,10 +346,11 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
         joints: Vec::new(),
         rail_speed_assumed: rail_velocity(fac).1,
         rail_robot: fac.rail_robot(),
+        roles: fac.roles,
     };
     c.add_rail(fac);
-    for (ri, prefix) in ROBOT_PREFIXES.iter().enumerate() {
-        c.add_arm(fac, ri, prefix);
+    for robot in fac.roles.lab_order() {
+        c.add_arm(fac, robot);
     }
     c.add_camera(fac);
     c.add_mockup(fac, mockup);
@@ -346,11 +362,11 @@ pub fn cell(fac: &Facility, mockup: Option<&MockupPlacement>) -> Cell {
 impl Cell {
     /// The rail under its robot ([`Facility::rail_robot`]): its beam (fixed to the floor at the
     /// robot's position) and the prismatic carriage (`rN_rail_base`, `rN_rail`,
-    /// `rN_rail_carriage`, N the robot's number).
+    /// `rN_rail_carriage`, N the robot's lab number).
     fn add_rail(&mut self, fac: &Facility) {
         let lr = &fac.links;
-        let on = fac.rail_robot();
-        let prefix = ROBOT_PREFIXES[on.index()];
+        let (on, roles) = (fac.rail_robot(), fac.roles);
+        let prefix = roles.prefix(on);
         let axis = v3(fac.rail.axis).normalize();
         let (ra, _) = align(&Vector3::z(), &axis);
         let rail_len = fac.rail.travel + 2.0 * lr.base;
@@ -380,14 +396,14 @@ impl Cell {
             },
         ));
         self.links.push(Link {
-            name: rail_carriage(on),
+            name: rail_carriage(roles, on),
             shapes: vec![],
         });
         self.joints.push(Joint {
-            name: rail_joint(on).into(),
+            name: rail_joint(roles, on).into(),
             kind: JointKind::Prismatic,
             parent: rail_base,
-            child: rail_carriage(on),
+            child: rail_carriage(roles, on),
             origin: Origin::identity(),
             axis: [axis.x, axis.y, axis.z],
             lower: 0.0,
@@ -397,18 +413,19 @@ impl Cell {
         });
     }
 
-    /// Robot `ri`'s chain (`prefix`): base (on the carriage or the floor), the six links with the
-    /// constraint model's capsules, the flange `tool0`: the facility's arm ([`Facility::arm`]).
-    fn add_arm(&mut self, fac: &Facility, ri: usize, prefix: &str) {
+    /// The chain of the robot that has role `robot` (its lab prefix `rN_`): base (on the
+    /// carriage or the floor), the six links with the constraint model's capsules, the flange
+    /// `tool0`: the facility's arm ([`Facility::arm`]).
+    fn add_arm(&mut self, fac: &Facility, robot: Robot) {
         let lr = &fac.links;
         let arm = fac.arm();
         let (spec, d1) = (arm.spec, arm.geo.d1);
-        let names = joint_names(&spec);
-        let robot = Robot::from_index(ri).expect("two robots");
+        let (roles, prefix) = (fac.roles, fac.roles.prefix(robot));
+        let names = robot_joint_names(&spec, roles, robot);
         let base = fac.robot_base(robot);
         let (parent, origin) = if robot == fac.rail_robot() {
             (
-                rail_carriage(robot),
+                rail_carriage(roles, robot),
                 Origin {
                     xyz: [0.0; 3],
                     rpy: [0.0, 0.0, base.yaw_deg.to_radians()],
@@ -470,7 +487,7 @@ impl Cell {
                 shapes,
             });
             self.joints.push(Joint {
-                name: names[ri][j].into(),
+                name: names[j].into(),
                 kind: JointKind::Revolute,
                 parent: parent.clone(),
                 child: child.clone(),
@@ -486,7 +503,7 @@ impl Cell {
             });
             parent = child;
         }
-        let tool = tool_link(Robot::BOTH[ri]);
+        let tool = tool_link(roles, robot);
         self.joints.push(fixed(
             &format!("{parent}-tool0"),
             &parent,
@@ -497,7 +514,7 @@ impl Cell {
             },
         ));
         let mut tool_shapes = Vec::new();
-        if ri == 0 {
+        if robot == Robot::Camera {
             tool_shapes.extend(capsule(
                 Vector3::zeros(),
                 v3(fac.camera_mount.translation),
@@ -512,33 +529,36 @@ impl Cell {
         });
     }
 
-    /// The camera optical frame on robot 1's flange.
+    /// The camera optical frame on the camera arm's flange.
     fn add_camera(&mut self, fac: &Facility) {
         // Camera optical frame.
+        let tool = tool_link(fac.roles, Robot::Camera);
         self.joints.push(fixed(
-            "r1_tool0-camera",
-            &tool_link(Robot::Camera),
-            CAMERA_LINK,
+            &format!("{tool}-camera"),
+            &tool,
+            &camera_link(fac.roles),
             Origin::of_pose(&fac.camera_in_flange()),
         ));
         self.links.push(Link {
-            name: CAMERA_LINK.into(),
+            name: camera_link(fac.roles),
             shapes: vec![],
         });
     }
 
-    /// The mockup mount on robot 2's flange and, with `mockup`, the scaled mockup.
+    /// The mockup mount on the mockup arm's flange and, with `mockup`, the scaled mockup.
     fn add_mockup(&mut self, fac: &Facility, mockup: Option<&MockupPlacement>) {
         // Mockup mount: the plug along the flange z axis (both hemispheres put T at +c on it).
         let plug = fac.mockup.plug_length;
+        let tool = tool_link(fac.roles, Robot::Mockup);
+        let [mount, body] = mockup_links(fac.roles);
         self.joints.push(fixed(
-            "r2_tool0-mockup_mount",
-            &tool_link(Robot::Mockup),
-            "r2_mockup_mount",
+            &format!("{tool}-mockup_mount"),
+            &tool,
+            &mount,
             Origin::identity(),
         ));
         self.links.push(Link {
-            name: "r2_mockup_mount".into(),
+            name: mount.clone(),
             shapes: segment(
                 Vector3::zeros(),
                 Vector3::new(0.0, 0.0, plug),
@@ -561,15 +581,12 @@ impl Cell {
                 "mockup_brown",
             );
             self.joints.push(fixed(
-                "r2_mockup_mount-mockup",
-                "r2_mockup_mount",
-                "r2_mockup",
+                &format!("{mount}-mockup"),
+                &mount,
+                &body,
                 Origin::of_pose(&t_in_e2),
             ));
-            self.links.push(Link {
-                name: "r2_mockup".into(),
-                shapes,
-            });
+            self.links.push(Link { name: body, shapes });
         }
     }
 
@@ -682,7 +699,7 @@ pub fn to_urdf(cell: &Cell, note: &str) -> String {
              limit of zero); its speed limit {}.\n     Collision shapes: the planner's \
              capsules as cylinder + end spheres. -->",
             env!("CARGO_PKG_VERSION"),
-            cell.rail_robot.number(),
+            cell.roles.number(cell.rail_robot),
             note.replace("--", "- -"),
             rail_note
         );
@@ -697,7 +714,7 @@ pub fn to_urdf(cell: &Cell, note: &str) -> String {
             env!("CARGO_PKG_VERSION"),
             arm.spec.name,
             arm.description.label(),
-            cell.rail_robot.number(),
+            cell.roles.number(cell.rail_robot),
             note.replace("--", "- -"),
             rail_note,
             arm.links_source.replace("--", "- -"),
@@ -857,7 +874,7 @@ pub fn piece_urdf(p: &MappedPiece) -> String {
         f(la.x),
         f(la.y),
         f(la.z),
-        rail_joint(fac.rail_robot()),
+        rail_joint(fac.roles, fac.rail_robot()),
         f(p.rail),
         fac.note
     );
@@ -868,12 +885,11 @@ pub fn piece_urdf(p: &MappedPiece) -> String {
 /// position there ([`MappedPiece::rail_state`]: the piece's rail position, or its curve) and
 /// both robots' mapped joints, under the URDF joint names (for [`Cell::link_poses`]).
 pub fn sample_joint_values(p: &MappedPiece, k: usize) -> Vec<(&'static str, f64)> {
-    let mut v = vec![(rail_joint(p.facility.rail_robot()), p.rail_state(k)[0])];
-    for (names, q) in joint_names(&p.facility.arm_preset().spec)
-        .iter()
-        .zip([&p.q[0][k], &p.q[1][k]])
-    {
-        v.extend(names.iter().copied().zip(q.iter().copied()));
+    let (fac, roles) = (&p.facility, p.facility.roles);
+    let mut v = vec![(rail_joint(roles, fac.rail_robot()), p.rail_state(k)[0])];
+    for robot in roles.lab_order() {
+        let names = robot_joint_names(&fac.arm_preset().spec, roles, robot);
+        v.extend(names.into_iter().zip(p.q[robot.index()][k]));
     }
     v
 }
@@ -978,7 +994,7 @@ mod tests {
         let t2 = get("r2_tool0");
         assert!((t1.p - e1.p).norm() < 1e-12 && (t1.r - e1.r).norm() < 1e-12);
         assert!((t2.p - e2.p).norm() < 1e-12 && (t2.r - e2.r).norm() < 1e-12);
-        let cam = get(CAMERA_LINK);
+        let cam = get(&camera_link(Roles::BUILT_IN));
         let want = e1.compose(&fac.camera_in_flange());
         assert!((cam.p - want.p).norm() < 1e-12);
         // The capsules sit on the chain points the rows use, wherever the description puts the

@@ -331,12 +331,15 @@ pub struct SpanAccumulator {
     steps: usize,
     t0: f64,
     t1: f64,
+    roles: crate::roles::Roles,
 }
 
 impl SpanAccumulator {
-    /// For a span of `part`; `with_phase`: the no-shadow row applies (mapped span only).
-    pub fn new(part: PartKind, with_phase: bool) -> Self {
+    /// For a span of `part`; `with_phase`: the no-shadow row applies (mapped span only); the
+    /// rows are named by the lab numbers of `roles`.
+    pub fn new(part: PartKind, with_phase: bool, roles: crate::roles::Roles) -> Self {
         Self {
+            roles,
             part,
             with_phase,
             worst: vec![None; GROUP_NAMES.len()],
@@ -380,7 +383,7 @@ impl SpanAccumulator {
     }
 
     pub fn finish(self) -> SpanCheck {
-        let n = names();
+        let n = names(self.roles);
         let gw = |gi: usize, (v, r, t): (f64, usize, f64)| GroupWorst {
             group: GROUP_NAMES[gi],
             value: v,
@@ -481,7 +484,7 @@ pub fn check_segments_at(
     times: &[f64],
     with_phase: bool,
 ) -> SpanCheck {
-    let mut acc = SpanAccumulator::new(kind, with_phase);
+    let mut acc = SpanAccumulator::new(kind, with_phase, ev.facility().roles);
     let mut prev: Option<([Joints; 2], f64)> = None;
     for &t in times {
         let (g, q) = rows_of_segments(ev, segs, t, prev.as_ref());
@@ -546,13 +549,10 @@ pub fn check_rail_move(
     b: f64,
     step: f64,
 ) -> SpanCheck {
-    let m = &fac.motion;
-    let mut acc = SpanAccumulator::new(PartKind::Approach, false);
+    let mut acc = SpanAccumulator::new(PartKind::Approach, false, fac.roles);
     let model = LegModel::new(fac, scale, hemisphere);
     // The "time" of a rail-move check is the rail position [m].
-    at_rest_along_rail(model.evaluator(), &[m.park_r1, m.park_r2], a, b, step, |s, g| {
-        acc.put(s, g)
-    });
+    at_rest_along_rail(model.evaluator(), &fac.parks(), a, b, step, |s, g| acc.put(s, g));
     acc.finish()
 }
 

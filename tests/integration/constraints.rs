@@ -53,7 +53,7 @@ fn nominal() -> [Joints; 2] {
 
 #[test]
 fn count_and_names() {
-    let n = names();
+    let n = names(raffaello::roles::Roles::BUILT_IN);
     assert_eq!(n.len(), 161);
     assert!(n.contains(&"robot2.joint5.upper".to_string()));
     assert!(n.contains(&"cage.ceiling.robot1.payload".to_string()));

@@ -318,6 +318,7 @@ fn job_file_pulses_come_from_the_controller_calibration() {
     ];
     let r1 = JobPulses {
         calibration: &cal,
+        roles: raffaello::roles::Roles::BUILT_IN,
         robot: Robot::Camera,
         placeholder: None,
     };

@@ -48,7 +48,7 @@ fn separation_row_violated_for_every_setup_is_unmappable_at_this_scale() {
     let d = lp.diagnosis.as_ref().expect("an unmappable leg is diagnosed");
     println!("{}", d.summary);
     assert_eq!(d.class, DiagnosisClass::UnmappableAtThisScale);
-    let names = raffaello::constraints::names();
+    let names = raffaello::constraints::names(raffaello::roles::Roles::BUILT_IN);
     let f = &d.fixed_rows[0];
     assert_eq!(f.row, names[SEPARATION_ROW]);
     assert!(f.value > 0.0);

@@ -421,19 +421,24 @@ fn cleaning_a_full_scene_frame_gives_the_mockup_only_frame() {
 /// A recording of `samples` with the planned joints; robot 2's joint 1 of sample `bad` set to
 /// `value` when given.
 fn recording(rows: &[TrajectoryRow], samples: &[usize], bad: Option<(usize, f64)>) -> String {
-    let mut s = joint_columns(&raffaello::kinematics::GP12, raffaello::roles::Robot::Camera).join(",");
+    let mut s = joint_columns(
+        &raffaello::kinematics::GP12,
+        raffaello::roles::Roles::BUILT_IN,
+        raffaello::roles::Robot::Camera,
+    )
+    .join(",");
     s.insert_str(0, "time,");
     s.push('\n');
     for &k in samples {
         let r = &rows[k];
-        let mut q2 = r.q2();
+        let [q1, mut q2] = r.q_lab();
         if let Some((b, v)) = bad {
             if b == k {
                 q2[0] = v;
             }
         }
         let vals: Vec<String> = std::iter::once(r.rail)
-            .chain(r.q1())
+            .chain(q1)
             .chain(q2)
             .map(|v| format!("{v:?}"))
             .collect();

@@ -165,8 +165,12 @@ fn an_acceleration_beyond_the_limit_is_named() {
     let ev = Evaluator::new(&tight, 1.0 / 2000.0, d.hemisphere);
     let pe = evaluate(&ev, &d, x, None, BranchChoice::Best);
     let s = pe.summary();
-    eprintln!("leg {id} x {x:?}: worst {} = {:.3e}", all_names()[s.worst_row], s.g_max);
-    let name = &all_names()[s.worst_row];
+    eprintln!(
+        "leg {id} x {x:?}: worst {} = {:.3e}",
+        all_names(raffaello::roles::Roles::BUILT_IN)[s.worst_row],
+        s.g_max
+    );
+    let name = &all_names(raffaello::roles::Roles::BUILT_IN)[s.worst_row];
     assert!(
         s.worst_row >= ROWS && name.ends_with(".acceleration"),
         "worst {name} = {}",

@@ -460,10 +460,14 @@ fn the_verdict_moves_robot_1_with_the_commanded_rail() {
     let (fixed, phase_fixed) = motion::rows_at(&ev, &q, &qd, None);
     let (there, phase_there) = motion::rows_at(&at_rail(x), &q, &qd, None);
     for (i, (a, b)) in moved.iter().zip(&there).enumerate() {
-        assert!((a - b).abs() < 1e-12, "{}: {a} vs {b}", names()[i]);
+        assert!(
+            (a - b).abs() < 1e-12,
+            "{}: {a} vs {b}",
+            names(raffaello::roles::Roles::BUILT_IN)[i]
+        );
     }
     assert!((phase_moved - phase_there).abs() < 1e-12 && (phase_moved - phase_fixed).abs() > 1e-4);
-    let n = names();
+    let n = names(raffaello::roles::Roles::BUILT_IN);
     let groups = [Group::RobotRobot, Group::RobotCage, Group::RobotLamp].map(|g| GROUP_RANGES[g.index()]);
     let mut changed = 0;
     for (a, b) in groups {
@@ -635,18 +639,19 @@ fn a_rail_along_any_horizontal_axis_moves_its_robot_along_it() {
     use raffaello::roles::{Hemisphere, Robot};
     let mut rng = raffaello::rng::XorShift64::new(41);
     let (scale, hemi) = (1.0 / 2000.0, Hemisphere::North);
-    let n = names();
+    let roles = raffaello::roles::Roles::BUILT_IN;
+    let n = names(roles);
     for on in Robot::BOTH {
         let (mut worst, mut worst_pose) = (0.0f64, 0.0f64);
-        let (mine, theirs) = (on.to_string(), on.other().to_string());
+        let (mine, theirs) = (roles.name(on), roles.name(on.other()));
         for case in 0..40 {
             let th = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
             let mut fac = Facility::default();
             fac.rail.axis = [th.cos(), th.sin(), 0.0];
             fac.rail.travel = 0.8;
-            fac.rail.robot = on.number();
+            fac.rail.robot = roles.number(on);
             fac.validate(Path::new("case.toml"))
-                .unwrap_or_else(|e| panic!("{on}, case {case}: {e}"));
+                .unwrap_or_else(|e| panic!("{mine}, case {case}: {e}"));
             assert_eq!(fac.rail_robot(), on);
             let x = rng.uniform(0.0, fac.rail.travel);
             let mut there = fac.clone();
@@ -669,7 +674,7 @@ fn a_rail_along_any_horizontal_axis_moves_its_robot_along_it() {
                 let d = (a - b).abs();
                 assert!(
                     d < 1e-12,
-                    "{on}, case {case} ({th:.3} rad, rail at {x:.3} m): {}: {a} vs {b}",
+                    "{mine}, case {case} ({th:.3} rad, rail at {x:.3} m): {}: {a} vs {b}",
                     n[i]
                 );
                 worst = worst.max(d);
@@ -696,7 +701,7 @@ fn a_rail_along_any_horizontal_axis_moves_its_robot_along_it() {
                 let m = moved(&mine, true);
                 assert!(
                     m >= 10,
-                    "{on}, case {case}: {m} of its rows moved with the rail at {x:.3} m"
+                    "{mine}, case {case}: {m} of its rows moved with the rail at {x:.3} m"
                 );
             }
             // The other robot's own rows (not the pairs with the rail robot, not its payload
@@ -706,10 +711,12 @@ fn a_rail_along_any_horizontal_axis_moves_its_robot_along_it() {
                 .collect();
             assert!(!own.is_empty());
             for i in own {
-                assert_eq!(on_rail[i], at_zero[i], "{on}, case {case}: {} moved", n[i]);
+                assert_eq!(on_rail[i], at_zero[i], "{mine}, case {case}: {} moved", n[i]);
             }
         }
-        assert!(worst_pose < 1e-12, "{on}: camera or target {worst_pose:e} m apart");
-        println!("rail under {on} along random horizontal axes: worst row difference {worst:e}, pose {worst_pose:e} m");
+        assert!(worst_pose < 1e-12, "{mine}: camera or target {worst_pose:e} m apart");
+        println!(
+            "rail under {mine} along random horizontal axes: worst row difference {worst:e}, pose {worst_pose:e} m"
+        );
     }
 }

@@ -226,7 +226,7 @@ fn downsampled_solution_holds_on_every_sample_and_mapped_samples_satisfy_all_row
             scheme: DiffScheme::Thesis,
         },
     );
-    let check = check_solution(&sol);
+    let check = check_solution(&sol, raffaello::roles::Roles::BUILT_IN);
     assert!(
         sol.failures.is_empty(),
         "{:?}",

@@ -38,9 +38,23 @@ fn mapped(root: &Path) -> Vec<TrajectoryRow> {
 /// robot 2's joint 6 turned by `d_q26` [rad]; columns in the order `cols` (names of
 /// [`joint_columns`], optionally suffixed), plus velocity columns.
 fn recording(rows: &[TrajectoryRow], every: usize, d_rail: f64, d_q26: f64) -> String {
+    use raffaello::roles::{Robot, Roles};
+    recording_for(rows, Roles::BUILT_IN, Robot::Camera, every, d_rail, d_q26)
+}
+
+/// [`recording`] of a cell with `roles` and the rail under `rail`: the mockup arm's joint 6
+/// turned by `d_q6`; columns under the lab's names, the mockup arm's first.
+fn recording_for(
+    rows: &[TrajectoryRow],
+    roles: raffaello::roles::Roles,
+    rail: raffaello::roles::Robot,
+    every: usize,
+    d_rail: f64,
+    d_q6: f64,
+) -> String {
     let mut s = String::from("# a synthetic /joint_states export\n");
-    let names = joint_columns(&raffaello::kinematics::GP12, raffaello::roles::Robot::Camera);
-    // Robot 2 first and `.position` suffixes: the order and the suffix are free.
+    let names = joint_columns(&raffaello::kinematics::GP12, roles, rail);
+    // The mockup arm first and `.position` suffixes: the order and the suffix are free.
     let order: Vec<usize> = (7..13).chain(0..7).collect();
     let mut head = vec!["time".to_string()];
     head.extend(order.iter().map(|&i| format!("{}.position", names[i])));
@@ -50,10 +64,10 @@ fn recording(rows: &[TrajectoryRow], every: usize, d_rail: f64, d_q26: f64) -> S
     let t0 = rows[0].t_facility;
     for r in rows.iter().step_by(every) {
         let mut v = vec![r.rail + d_rail];
-        v.extend(r.q1());
-        let mut q2 = r.q2();
-        q2[5] += d_q26;
-        v.extend(q2);
+        let [camera, mut mockup] = r.q(roles);
+        v.extend(camera);
+        mockup[5] += d_q6;
+        v.extend(mockup);
         let mut line = vec![format!("{}", r.t_facility - t0)];
         line.extend(order.iter().map(|&i| format!("{}", v[i])));
         line.push("0.1".into());
@@ -61,6 +75,53 @@ fn recording(rows: &[TrajectoryRow], every: usize, d_rail: f64, d_q26: f64) -> S
         s.push('\n');
     }
     s
+}
+
+/// With the roles swapped (`examples/facility_roles_r2.toml`: robot 2 carries the camera and the
+/// rail), a recording under the lab's names (`r2_rail`, `r2_joint_*` for the camera arm,
+/// `r1_joint_*` for the mockup arm) is read by them: the rail 2 mm on moves the camera by 2 mm,
+/// robot 1's joint 6 turns the target, and the exact record relabels to zero.
+#[test]
+fn relabel_reads_the_lab_names_when_robot_2_carries_the_camera() {
+    use raffaello::roles::{Robot, Roles};
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    std::fs::write(
+        root.join("fac.toml"),
+        include_str!("../../examples/facility_roles_r2.toml"),
+    )
+    .unwrap();
+    ok(&run_in(root, &["mission", "demo", "--out", "m.csv"]));
+    let mut args = crate::common::DEMO_LEG_1_1_AT_X.to_vec();
+    args.extend(["--facility", "fac.toml", "--out", "map"]);
+    ok(&run_in(root, &args));
+    let rows = TrajectoryRow::read_all(&root.join("map/legs/1.1/trajectory.csv")).unwrap();
+    let roles = Roles { camera: 2 };
+    let names = joint_columns(&raffaello::kinematics::GP12, roles, Robot::Camera);
+    assert_eq!(
+        (names[0], names[1], names[7]),
+        ("r2_rail", "r2_joint_1_s", "r1_joint_1_s")
+    );
+    for (file, d_rail, d_q6, out) in [("same.csv", 0.0, 0.0, "r0"), ("rec.csv", 0.002, 0.01, "r1")] {
+        std::fs::write(
+            root.join(file),
+            recording_for(&rows, roles, Robot::Camera, 10, d_rail, d_q6),
+        )
+        .unwrap();
+        ok(&run_in(root, &["relabel", "map", "--joints", file, "--out", out]));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(root.join(out).join("summary.json")).unwrap()).unwrap();
+        let max = |k: &str| s[k]["max"].as_f64().unwrap();
+        println!(
+            "roles swapped, {file}: camera {:.3e} mm {:.3e} deg, target {:.3e} deg",
+            max("camera_mm"),
+            max("camera_deg"),
+            max("target_deg")
+        );
+        assert!((max("camera_mm") - 1e3 * d_rail).abs() < 1e-9, "{s}");
+        assert!(max("camera_deg") < 1e-9, "{s}");
+        assert!((max("target_deg") - d_q6.to_degrees()).abs() < 1e-9, "{s}");
+    }
 }
 
 #[test]
@@ -136,7 +197,7 @@ fn relabel_reports_a_known_perturbation_and_relabels_the_dataset() {
     assert!((new["rail_position"].as_f64().unwrap() - orig["rail_position"].as_f64().unwrap() - 0.002).abs() < 1e-12);
     assert_ne!(new["q_vbs2tango_true"], orig["q_vbs2tango_true"]);
     assert_eq!(new["filename"], orig["filename"]);
-    assert_eq!(orig["joints_robot2"][5].as_f64().unwrap(), rows[10].q2()[5]);
+    assert_eq!(orig["joints_robot2"][5].as_f64().unwrap(), rows[10].q_lab()[1][5]);
     // A second run into the same folder is refused (no silent overwrite).
     let o = run_in(
         root,

@@ -507,11 +507,13 @@ fn coordinated_job_replays_the_timing_and_triggers_each_frame() {
     for k in [0, n / 2, n - 1] {
         assert_eq!(
             pos(&format!("C{k:05}")),
-            cal.pulses(Robot::Camera, &piece.q[0][k]).to_vec()
+            cal.pulses(raffaello::roles::Roles::BUILT_IN, Robot::Camera, &piece.q[0][k])
+                .to_vec()
         );
         assert_eq!(
             pos(&format!("C{:05}", n + k)),
-            cal.pulses(Robot::Mockup, &piece.q[1][k]).to_vec()
+            cal.pulses(raffaello::roles::Roles::BUILT_IN, Robot::Mockup, &piece.q[1][k])
+                .to_vec()
         );
         assert_eq!(pos(&format!("BC{k:05}")), vec![cal.rail_pulses(piece.rail)]);
     }
@@ -636,7 +638,10 @@ fn pulses_against_labels(lines: &[&str], piece: &raffaello::robot::ros::MappedPi
         let c1: [i64; 6] = pos(&format!("C{k:05}")).try_into().unwrap();
         let c2: [i64; 6] = pos(&format!("C{:05}", n + k)).try_into().unwrap();
         let rail = cal.rail_position(pos(&format!("BC{k:05}"))[0]);
-        let q = [cal.joints(Robot::Camera, &c1), cal.joints(Robot::Mockup, &c2)];
+        // GROUP1 is lab robot 1, GROUP2 lab robot 2, each converted with its own row.
+        let roles = fac.roles;
+        let [g1, g2] = roles.lab_order();
+        let q = roles.from_lab([cal.joints(roles, g1, &c1), cal.joints(roles, g2, &c2)]);
         let at = relative(fac, piece.scale, piece.hemisphere, q, rail);
         let label = relative(
             fac,
@@ -718,7 +723,13 @@ fn every_frame_of_the_job_is_within_tolerance_or_the_job_is_refused() {
         serde_json::from_slice(&std::fs::read(dir.path().join("robot/1.1_run.json")).unwrap()).unwrap();
     assert_eq!(&run["job"], job);
     let piece = read_piece(&map.join("legs/1.1")).unwrap();
-    let commanded = |r: usize, k: usize| cal.joints(Robot::BOTH[r], &cal.pulses(Robot::BOTH[r], &piece.q[r][k]));
+    let commanded = |r: usize, k: usize| {
+        cal.joints(
+            raffaello::roles::Roles::BUILT_IN,
+            Robot::BOTH[r],
+            &cal.pulses(raffaello::roles::Roles::BUILT_IN, Robot::BOTH[r], &piece.q[r][k]),
+        )
+    };
     let pulses = job["pulses"].as_array().unwrap();
     let mut over = 0;
     for p in pulses {
@@ -1580,4 +1591,139 @@ fn the_rail_under_robot_2_goes_with_robot_2_into_every_export() {
         assert!(urdf.contains(&format!("\"{n}\"")), "{n}");
     }
     assert!(!urdf.contains("\"r1_rail\""));
+}
+
+/// The roles swapped (`examples/facility_roles_r2.toml`: lab robot 2 carries the camera and the
+/// rail at the built-in robot 1's place, lab robot 1 the mockup at the built-in robot 2's), against
+/// the built-in cell with the same controller rows on the same arms: the same numbers under the
+/// lab's names. trajectory.csv's `q1_*` are the mockup arm's; the JointTrajectory goals carry the
+/// same positions under `r2_` names for the camera arm; the INFORM job's GROUP1 is the mockup arm
+/// (its pulses the built-in job's group 2, `///GROUP2 RB2,BS1`); the URDF's camera link is
+/// `r2_camera`; and every frame of the swapped job is within tolerance of its label.
+#[test]
+fn swapped_roles_give_the_built_in_numbers_under_the_lab_names() {
+    use raffaello::products::TrajectoryRow;
+    use raffaello::robot::ros::msg::parse_goals;
+    use raffaello::roles::Roles;
+    let every = 10;
+    let swapped_text = include_str!("../../examples/facility_roles_r2.toml");
+    // The built-in cell with the example's calibration rows on the same arms.
+    let built_in_text = swapped_text
+        .split("\n[controller]\n")
+        .nth(1)
+        .unwrap()
+        .replace("r1_pulses", "rX_pulses")
+        .replace("r2_pulses", "r1_pulses")
+        .replace("rX_pulses", "r2_pulses")
+        .replace("r2_zero", "r1_zero");
+    let built_in_text = format!("[controller]\n{built_in_text}");
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (map_a, _) = exported(a.path(), Some(&built_in_text), every);
+    let (map_b, _) = exported(b.path(), Some(swapped_text), every);
+    let (pa, pb) = (
+        read_piece(&map_a.join("legs/1.1")).unwrap(),
+        read_piece(&map_b.join("legs/1.1")).unwrap(),
+    );
+    assert_eq!(pa.facility.roles, Roles::BUILT_IN);
+    assert_eq!(pb.facility.roles, Roles { camera: 2 });
+    assert_eq!(
+        (pa.facility.rail_robot(), pb.facility.rail_robot()),
+        (Robot::Camera, Robot::Camera)
+    );
+    // The mapped piece: bit for bit the same by role, swapped in the lab's columns.
+    assert_eq!(pa.q, pb.q);
+    let rows = |m: &Path| TrajectoryRow::read_all(&m.join("legs/1.1/trajectory.csv")).unwrap();
+    let (ra, rb) = (rows(&map_a), rows(&map_b));
+    assert_eq!(ra.len(), rb.len());
+    for (x, y) in ra.iter().zip(&rb) {
+        let ([a1, a2], [b1, b2]) = (x.q_lab(), y.q_lab());
+        assert_eq!((a1, a2), (b2, b1), "q1_* of the swapped cell are the mockup arm's");
+        assert_eq!((x.rail, x.g_max), (y.rail, y.g_max));
+        assert_eq!((x.camera().p, x.target().p), (y.camera().p, y.target().p));
+    }
+    let head = |m: &Path| {
+        let t = std::fs::read_to_string(m.join("legs/1.1/trajectory.csv")).unwrap();
+        t.lines().next().unwrap().to_string()
+    };
+    assert_eq!(head(&map_a), head(&map_b), "the same columns, numbered by lab robot");
+    // The export's verdict: the same, its rows named by lab number.
+    let summary = |r: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(r.join("robot/summary.json")).unwrap()).unwrap()
+    };
+    let (sa, sb) = (summary(a.path()), summary(b.path()));
+    assert_eq!(sa["pieces"][0]["runnable"], sb["pieces"][0]["runnable"]);
+    println!(
+        "roles swapped: leg 1.1 runnable {} in both cells",
+        sb["pieces"][0]["runnable"]
+    );
+    // JointTrajectory: the same positions, the camera arm's joints under r2_.
+    for (fa, fb) in [
+        ("1.1.yaml", "1.1.yaml"),
+        ("1.1_r1.yaml", "1.1_r2.yaml"),
+        ("1.1_r2.yaml", "1.1_r1.yaml"),
+    ] {
+        let ga = parse_goals(&std::fs::read_to_string(a.path().join("robot").join(fa)).unwrap()).unwrap();
+        let gb = parse_goals(&std::fs::read_to_string(b.path().join("robot").join(fb)).unwrap()).unwrap();
+        assert_eq!(ga.len(), gb.len(), "{fa} vs {fb}");
+        for (x, y) in ga.iter().zip(&gb) {
+            let renamed: Vec<String> = x
+                .joint_names
+                .iter()
+                .map(|n| n.replace("r1_", "rX_").replace("r2_", "r1_").replace("rX_", "r2_"))
+                .collect();
+            assert_eq!(renamed, y.joint_names, "{fa} vs {fb}");
+            assert_eq!(x.points.len(), y.points.len());
+            for (p, q) in x.points.iter().zip(&y.points) {
+                assert_eq!(p.positions, q.positions, "{fa} vs {fb}");
+            }
+        }
+    }
+    // INFORM: GROUP1 is lab robot 1 in both; the base axis goes with the camera arm (robot 2 here).
+    let jbi = |r: &Path| std::fs::read_to_string(r.join("robot/1.1.JBI")).unwrap();
+    let (ja, jb) = (jbi(a.path()), jbi(b.path()));
+    let (la, lb): (Vec<&str>, Vec<&str>) = (ja.split("\r\n").collect(), jb.split("\r\n").collect());
+    assert!(la.contains(&"///GROUP1 RB1,BS1") && la.contains(&"///GROUP2 RB2"));
+    assert!(
+        lb.contains(&"///GROUP1 RB1") && lb.contains(&"///GROUP2 RB2,BS1"),
+        "{jb:.600}"
+    );
+    let n = pa.len();
+    let pos = |lines: &[&str], key: &str| -> String {
+        let l = lines.iter().find(|l| l.starts_with(&format!("{key}="))).unwrap();
+        l[key.len() + 1..].to_string()
+    };
+    for k in [0, n / 2, n - 1] {
+        let (c, m) = (format!("C{k:05}"), format!("C{:05}", n + k));
+        assert_eq!(
+            pos(&la, &c),
+            pos(&lb, &m),
+            "camera arm at {k}: group 1 there, group 2 here"
+        );
+        assert_eq!(pos(&la, &m), pos(&lb, &c), "mockup arm at {k}");
+        assert_eq!(pos(&la, &format!("BC{k:05}")), pos(&lb, &format!("BC{k:05}")));
+    }
+    let moves: Vec<&&str> = lb.iter().filter(|l| l.starts_with("MOVJ ")).collect();
+    assert_eq!(moves.len(), n);
+    for (k, l) in moves.iter().enumerate() {
+        assert!(l.contains(&format!("+MOVJ C{:05} BC{k:05} VJ=", n + k)), "{l}");
+    }
+    let frames = pulses_against_labels(&lb, &pb);
+    assert_eq!(frames.len(), (0..n).step_by(every).count());
+    let worst = frames.iter().fold([0.0f64; 2], |w, f| [w[0].max(f.2), w[1].max(f.3)]);
+    assert!(
+        worst[0] <= 1e3 * pb.facility.motion.frame_tolerance_m && worst[1] <= pb.facility.motion.frame_tolerance_deg,
+        "{worst:?}"
+    );
+    println!(
+        "roles swapped: worst camera-to-mockup error at a pulse {:.2e} mm, {:.2e} deg",
+        worst[0], worst[1]
+    );
+    // The URDF: the camera link is robot 2's, the mockup robot 1's, the rail robot 2's.
+    let urdf = std::fs::read_to_string(b.path().join("robot/1.1.urdf")).unwrap();
+    for l in ["r2_camera", "r1_mockup", "r2_rail", "r2_rail_carriage"] {
+        assert!(urdf.contains(&format!("\"{l}\"")), "{l}");
+    }
+    for l in ["r1_camera", "r2_mockup", "r1_rail"] {
+        assert!(!urdf.contains(&format!("\"{l}\"")), "{l}");
+    }
 }

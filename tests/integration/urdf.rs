@@ -68,7 +68,7 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
         }
     }
     // The rail joint is the rail robot's (`r1_rail` or `r2_rail`), its only prismatic joint.
-    let rail_name = rail_joint(fac.rail_robot());
+    let rail_name = rail_joint(fac.roles, fac.rail_robot());
     let rail = robot.joints.iter().find(|x| x.name == rail_name).unwrap();
     assert_eq!(
         robot
@@ -78,9 +78,9 @@ fn check_cell(dir: &Path, facility: Option<&Path>, fac: &Facility) {
             .count(),
         1
     );
-    let carriage = format!("r{}_rail_carriage", fac.rail_robot().number());
+    let carriage = format!("r{}_rail_carriage", fac.roles.number(fac.rail_robot()));
     assert_eq!(rail.child.link, carriage);
-    let mount = format!("r{}_base_mount", fac.rail_robot().number());
+    let mount = format!("r{}_base_mount", fac.roles.number(fac.rail_robot()));
     let m = robot.joints.iter().find(|x| x.name == mount).unwrap();
     assert_eq!(m.parent.link, carriage, "the rail robot's base hangs from its carriage");
     assert!(matches!(rail.joint_type, urdf_rs::JointType::Prismatic));
@@ -261,7 +261,7 @@ fn map_at(root: &Path, leg: &str, x: [&str; 3], out: &str) {
 /// Joint values of one trajectory row under the URDF names (the rail from its `rail` column).
 fn row_values(r: &raffaello::products::TrajectoryRow) -> HashMap<String, f64> {
     let mut vals = HashMap::new();
-    for (names, q) in JOINT_NAMES.iter().zip([r.q1(), r.q2()]) {
+    for (names, q) in JOINT_NAMES.iter().zip(r.q_lab()) {
         for (n, v) in names.iter().zip(q) {
             vals.insert(n.to_string(), v);
         }

@@ -318,7 +318,7 @@ fn shader_rows_match_cpu_rows_per_row() {
         worst.1,
         worst.2,
         worst.3,
-        raffaello::constraints::names()[worst.3]
+        raffaello::constraints::names(raffaello::roles::Roles::BUILT_IN)[worst.3]
     );
     assert!(worst.0 < 2e-3);
 }
@@ -429,7 +429,7 @@ fn a_path_feasible_only_from_the_flipped_wrist_is_reported_feasible() {
         b.feasible(),
         "reported feasible: g_max {} ({})",
         b.g_max,
-        raffaello::constraints::all_names()[b.worst_row]
+        raffaello::constraints::all_names(raffaello::roles::Roles::BUILT_IN)[b.worst_row]
     );
 }
 
