@@ -375,15 +375,22 @@ What it shows:
   \`results/hil/feasible_vs_runnable.md\`.
 - The URDFs hold in pinocchio with the camera on robot 2 (FK of \`r2_camera\` and \`r1_mockup\`
   against \`trajectory.csv\`, \`scripts/check_urdf_pinocchio.py\`, every 5th sample):
-$(sed -n 's/^worst: /  - /p' results/cells/roles_r2_urdf.txt results/cells/roles_r2_669_urdf.txt 2>/dev/null)
-- The full-scene masks stay aligned (\`scripts/check_masks.py\` on Bennu, both hemispheres):
-$(for f in results/cells/roles_r2_masks_1_2000.json results/cells/roles_r2_669_masks_1_669.json; do python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(f\"  - {sys.argv[1].split('/')[-1]}: {d['frames']} frames, points on their class {d['points_on_their_class_or_behind_a_nearer_surface']:.4f}, asteroid IoU at least {d['iou_min']:.4f}\")" "$f" 2>/dev/null; done)
+$(awk '/^\+ /{split($3, a, "/"); run=a[1]} /^worst: /{sub(/^worst: /, ""); print "  - " run ": " $0}' results/cells/roles_r2_urdf.txt results/cells/roles_r2_669_urdf.txt 2>/dev/null)
+- The full-scene masks stay aligned (\`scripts/check_masks.py\` on Bennu, both hemispheres:
+  OpenCV \`projectPoints\` of points on the mockup arm's URDF shapes, now robot 1's, posed by
+  pinocchio at the labels' joints, must land on their class), and give the built-in cell's
+  figures on the same frames (the masks files of the built-in cell beside them):
+$(for f in results/cells/roles_r2_masks_1_2000.json results/cells/roles_r2_masks_built_in_1_2000.json results/cells/roles_r2_669_masks_1_669.json results/cells/roles_r2_669_masks_built_in_1_669.json; do python3 -c "import json,sys; d=json.load(open(sys.argv[1])); c=d['per_class']; print(f\"  - {sys.argv[1].split('/')[-1]}: {d['frames']} frames, points on their class {d['points_on_their_class_or_behind_a_nearer_surface']:.5f} (arm {c['arm']['fraction']:.5f}, plug {c['plug']['fraction']:.5f}), asteroid IoU at least {d['iou_min']:.5f}\")" "$f" 2>/dev/null; done)
+  The script's 0.99 target for all points is missed at 1/669 in both cells alike: the plug's
+  misses are edge pixels of a small silhouette (as in the rail-under-robot-2 section above).
 
 $(sed 1,2d results/cells/roles_r2_compare.md 2>/dev/null || echo "_not run yet: scripts/roles_check.sh_")
 
 $(sed 1,2d results/cells/roles_r2_669_compare.md 2>/dev/null || echo "_not run yet: SCALES=669 scripts/roles_check.sh_")
 
 $(sed 1,6d results/cells/roles_r2.md 2>/dev/null || echo "_not run yet: scripts/roles_check.sh_")
+
+$(sed 1,6d results/cells/roles_r2_669.md 2>/dev/null || echo "_not run yet: SCALES=669 scripts/roles_check.sh_")
 
 ## Curves for the free DOFs and the moving rail at 1/669 (issue 28)
 

@@ -8,7 +8,8 @@
 # INFORM job the same apart from the lab numbers), the swapped cell's per-piece URDFs in
 # pinocchio (FK of r2_camera and r1_mockup) and its full-scene masks in OpenCV. Writes
 # $OUT.{md,json} (the feasible-vs-runnable table of the swapped cell), ${OUT}_compare.{md,json},
-# ${OUT}_urdf.txt and ${OUT}_masks_1_<scale>.json (OUT default results/cells/roles_r2).
+# ${OUT}_urdf.txt, ${OUT}_masks_1_<scale>.json and ${OUT}_masks_built_in_1_<scale>.json (OUT
+# default results/cells/roles_r2).
 #
 #   RAFFAELLO=target/release/raffaello WORK=/tmp/raffaello-roles scripts/roles_check.sh
 #   SCALES=669 MISSIONS="demo_itokawa demo_bennu" OUT=results/cells/roles_r2_669 \
@@ -51,9 +52,14 @@ for s in $SCALES; do
     python3 scripts/check_urdf_pinocchio.py "$W/swapped/${m}_1_$s/map" "$W/swapped/${m}_1_$s/robot" --every 5 | tail -n 1
   done
 done > "${O}_urdf.txt"
-# The full-scene masks in OpenCV on the Bennu map (it crosses the equator: both hemispheres).
+# The full-scene masks in OpenCV on the Bennu map (it crosses the equator: both hemispheres), in
+# the swapped cell and, on the same frames, in the built-in one (BUILT_IN_MASKS=0 skips it).
 for s in $SCALES; do
   python3 scripts/check_masks.py "$W/swapped/demo_bennu_1_$s/map" --bin "$B" --work "$W/masks_$s" \
     --every $(( s == 669 ? 10 : 20 )) --json "${O}_masks_1_$s.json" > /dev/null \
     || echo "check_masks.py at 1/$s exited $? (a target missed, or a failure): see its JSON" >&2
+  [ "${BUILT_IN_MASKS:-1}" = 0 ] && continue
+  python3 scripts/check_masks.py "$W/built_in/demo_bennu_1_$s/map" --bin "$B" --work "$W/masks_${s}_built_in" \
+    --every $(( s == 669 ? 10 : 20 )) --json "${O}_masks_built_in_1_$s.json" > /dev/null \
+    || echo "check_masks.py (built-in cell) at 1/$s exited $?: see its JSON" >&2
 done
