@@ -13,7 +13,8 @@ same numbers and only the lab's names may move. Per mission and scale, for every
   BUILT's column of the other lab robot (q1_* <-> q2_*, dq1_* <-> dq2_*, mu1_r1 <-> mu1_r2), every
   other column equal;
 - `robot/ID.JBI`: GROUP1's positions C00000.. of SWAPPED equal to BUILT's GROUP2 ones and back,
-  the base axis BC.. equal, `///GROUP1 RB1` / `///GROUP2 RB2,BS1` (the rail with robot 2), and
+  the base axis BC.. equal, the base axis (BS1) in the other group than BUILT's (it goes with
+  the rail's arm), and
   every line that is not a position, a group header or a comment equal once the motion lines'
   positions are dropped (their speeds VJ compared as a set);
 - `replay.json` (pinocchio + coal): the same pass or fail per run.
@@ -179,8 +180,11 @@ def compare_jbi(pa, pb):
     a, ga, ra, va, n = jbi(pa)
     b, gb, rb, vb, _ = jbi(pb)
     out = []
-    if "///GROUP2 RB2,BS1" not in gb or "///GROUP1 RB1" not in gb:
-        out.append(f"groups {gb}")
+    # The control groups follow the lab numbers (GROUP1 is RB1 in both); the base axis BS1 goes
+    # with the rail's robot, so to the other group.
+    want = sorted(f"///GROUP{g} RB{g}" + (",BS1" if f"///GROUP{3 - g} RB{3 - g},BS1" in ga else "") for g in (1, 2))
+    if sorted(gb) != want:
+        out.append(f"groups {gb}, expected {want}")
     for key, v in b.items():
         if key.startswith("BC"):
             w = a.get(key)

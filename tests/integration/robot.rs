@@ -1727,3 +1727,61 @@ fn swapped_roles_give_the_built_in_numbers_under_the_lab_names() {
         assert!(!urdf.contains(&format!("\"{l}\"")), "{l}");
     }
 }
+
+/// The roles swapped with the rail under the mockup arm (lab robot 1 here): the built-in cell
+/// with the rail under robot 2 (`examples/facility_rail_r2.toml`) with its robots renumbered. The
+/// mapped joints are the same bit for bit; the rail goes with robot 1 into the exports
+/// (`///GROUP1 RB1,BS1`, `r1_rail` in the URDF beside `r2_camera`); every frame's whole pulses
+/// give the label within tolerance.
+#[test]
+fn swapped_roles_with_the_rail_under_the_mockup_arm() {
+    use raffaello::roles::Roles;
+    let every = 10;
+    let rail_r2 = include_str!("../../examples/facility_rail_r2.toml");
+    let calibration = rail_r2.split("\n[controller]\n").nth(1).unwrap();
+    let swapped = format!(
+        "[roles]\ncamera = 2\n[robot1]\nposition = [1.0, -1.0, 0.0]\nyaw_deg = 180.0\n[robot2]\nposition = [-1.0, 0.0, 0.0]\n\
+         yaw_deg = 0.0\n[rail]\nrobot = 1\naxis = [0.0, 1.0, 0.0]\ntravel = 2.0\nposition = 1.0\n[controller]\n{}",
+        calibration
+            .replace("r1_", "rX_")
+            .replace("r2_", "r1_")
+            .replace("rX_", "r2_")
+    );
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (map_a, _) = exported(a.path(), Some(rail_r2), every);
+    let (map_b, _) = exported(b.path(), Some(&swapped), every);
+    let (pa, pb) = (
+        read_piece(&map_a.join("legs/1.1")).unwrap(),
+        read_piece(&map_b.join("legs/1.1")).unwrap(),
+    );
+    assert_eq!(pb.facility.roles, Roles { camera: 2 });
+    assert_eq!(
+        (pa.facility.rail_robot(), pb.facility.rail_robot()),
+        (Robot::Mockup, Robot::Mockup)
+    );
+    assert_eq!(pa.q, pb.q, "the same mapped joints by role");
+    let jbi = std::fs::read_to_string(b.path().join("robot/1.1.JBI")).unwrap();
+    let lines: Vec<&str> = jbi.split("\r\n").collect();
+    assert!(
+        lines.contains(&"///GROUP1 RB1,BS1") && lines.contains(&"///GROUP2 RB2"),
+        "{jbi:.600}"
+    );
+    let n = pb.len();
+    for (k, l) in lines.iter().filter(|l| l.starts_with("MOVJ ")).enumerate() {
+        assert!(l.starts_with(&format!("MOVJ C{k:05} BC{k:05} VJ=")), "{l}");
+    }
+    let frames = pulses_against_labels(&lines, &pb);
+    assert_eq!(frames.len(), (0..n).step_by(every).count());
+    for &(k, rail, mm, deg) in &frames {
+        assert!((rail - pb.rail_state(k)[0]).abs() <= 0.5e-5, "sample {k}: rail {rail}");
+        assert!(
+            mm <= 1e3 * pb.facility.motion.frame_tolerance_m && deg <= pb.facility.motion.frame_tolerance_deg,
+            "sample {k}: {mm} mm, {deg} deg"
+        );
+    }
+    let urdf = std::fs::read_to_string(b.path().join("robot/1.1.urdf")).unwrap();
+    for l in ["r1_rail", "r1_rail_carriage", "r2_camera", "r1_mockup"] {
+        assert!(urdf.contains(&format!("\"{l}\"")), "{l}");
+    }
+    assert!(!urdf.contains("\"r2_rail\""));
+}
