@@ -366,7 +366,9 @@ Tested in \`tests/integration/robot.rs\`
 (\`swapped_roles_give_the_built_in_numbers_under_the_lab_names\`: the mapped joints bit for bit,
 trajectory.csv's \`q1_*\` the mockup arm's, the JointTrajectory positions equal under swapped names,
 the JBI's GROUP1 the built-in's GROUP2, every frame's whole pulses within tolerance of its label,
-\`r2_camera\` and \`r1_mockup\` in the URDF), \`tests/integration/relabel.rs\` (a recording under the
+\`r2_camera\` and \`r1_mockup\` in the URDF; \`swapped_roles_with_the_rail_under_the_mockup_arm\`:
+the same with the rail under lab robot 1, \`///GROUP1 RB1,BS1\` and \`r1_rail\`),
+\`tests/integration/relabel.rs\` (a recording under the
 lab's names is read by them) and \`facility::tests\` (\`roles.camera = 3\` refused, naming it).
 
 What it shows:
