@@ -266,55 +266,42 @@ pub fn row_unit(row: &str) -> &'static str {
         .unwrap_or("")
 }
 
-/// A row name of the built-in numbering (`robot1` the camera arm) in the lab numbering of
-/// `roles`: `robot1` and `robot2` trade places when the camera is on robot 2.
-fn lab_named(name: String, roles: Roles) -> String {
-    if roles.number(Robot::Camera) == 1 {
-        return name;
-    }
-    name.replace("robot1", "\u{0}")
-        .replace("robot2", "robot1")
-        .replace('\u{0}', "robot2")
-}
-
 /// The 161 row names, in row order (the thesis' order: the camera arm's rows first), each robot
-/// named by its lab number (`roles`).
+/// named by its lab number (`roles`: `robot1` is the camera arm in the built-in cell; pair rows
+/// name the camera arm first).
 pub fn names(roles: Roles) -> Vec<String> {
-    builtin_names().into_iter().map(|n| lab_named(n, roles)).collect()
-}
-
-/// The 161 row names of the built-in numbering.
-fn builtin_names() -> Vec<String> {
+    let lab = Robot::BOTH.map(|r| roles.number(r));
+    let (c, m) = (lab[0], lab[1]);
     let mut v = Vec::with_capacity(ROWS);
-    for r in 1..=2 {
+    for r in lab {
         for j in 1..=6 {
             v.push(format!("robot{r}.joint{j}.upper"));
             v.push(format!("robot{r}.joint{j}.lower"));
         }
     }
-    for r in 1..=2 {
+    for r in lab {
         for j in 1..=6 {
             v.push(format!("robot{r}.joint{j}.speed_pos"));
             v.push(format!("robot{r}.joint{j}.speed_neg"));
         }
     }
-    for r in 1..=2 {
+    for r in lab {
         v.push(format!("robot{r}.reach.max"));
         v.push(format!("robot{r}.reach.min"));
     }
     for a in CAPSULES {
         for b in CAPSULES {
-            v.push(format!("robots.robot1.{a}.robot2.{b}"));
+            v.push(format!("robots.robot{c}.{a}.robot{m}.{b}"));
         }
     }
-    for r in 1..=2 {
+    for r in lab {
         for c in &CAPSULES[1..] {
             for p in CAGE_PLANES {
                 v.push(format!("cage.{p}.robot{r}.{c}"));
             }
         }
     }
-    for r in 1..=2 {
+    for r in lab {
         for c in CAPSULES {
             v.push(format!("lamp.robot{r}.{c}"));
         }
@@ -325,13 +312,9 @@ fn builtin_names() -> Vec<String> {
 
 /// The path row names, in row order (numbers `ROWS..ALL_ROWS`), by the lab numbers of `roles`.
 pub fn path_names(roles: Roles) -> Vec<String> {
-    builtin_path_names().into_iter().map(|n| lab_named(n, roles)).collect()
-}
-
-fn builtin_path_names() -> Vec<String> {
     let mut v = Vec::with_capacity(PATH_ROWS);
     for what in ["acceleration", "jerk"] {
-        for r in 1..=2 {
+        for r in Robot::BOTH.map(|r| roles.number(r)) {
             for j in 1..=6 {
                 v.push(format!("robot{r}.joint{j}.{what}"));
             }
@@ -1039,6 +1022,26 @@ mod tests {
             let (sa, sb) = (a.finish(), b.finish());
             assert_eq!(format!("{sa:?}"), format!("{sb:?}"), "case {case}");
         }
+    }
+
+    #[test]
+    fn names_follow_the_lab_numbers() {
+        // With the camera on robot 2 every name is the built-in one with robot1 and robot2
+        // swapped, row by row (the rows stay in role order).
+        let swap = |n: &str| {
+            n.replace("robot1", "\u{0}")
+                .replace("robot2", "robot1")
+                .replace('\u{0}', "robot2")
+        };
+        let (b, s) = (all_names(Roles::BUILT_IN), all_names(Roles { camera: 2 }));
+        assert_eq!(b.len(), ALL_ROWS);
+        for (x, y) in b.iter().zip(&s) {
+            assert_eq!(&swap(x), y);
+        }
+        assert_eq!(s[0], "robot2.joint1.upper");
+        assert!(s.contains(&"robots.robot2.payload.robot1.payload".to_string()));
+        assert_eq!(row_unit("robots.robot2.turret.robot1.wrist"), "m");
+        assert_eq!(row_unit("robot3.joint1.upper"), "");
     }
 
     #[test]

@@ -19,7 +19,7 @@ use crate::facility::{Facility, FacilityError};
 use crate::kinematics::Joints;
 use crate::optimize::{IterationLog, SqpStatus};
 use crate::refine::Outcome;
-use crate::roles::{Hemisphere, Robot, Roles};
+use crate::roles::{Hemisphere, Roles};
 use crate::rotation::{quat_to_matrix, Pose};
 use crate::validate::ValidationSummary;
 use crate::verdict::StartBranch;
@@ -901,6 +901,16 @@ impl MappedPiece {
     }
 }
 
+/// Per-row pairs (role order) as one column per role.
+fn by_role(pairs: impl Iterator<Item = [Joints; 2]>) -> [Vec<Joints>; 2] {
+    let mut out: [Vec<Joints>; 2] = [Vec::new(), Vec::new()];
+    for [a, b] in pairs {
+        out[0].push(a);
+        out[1].push(b);
+    }
+    out
+}
+
 /// Read `dir/{trajectory.csv, facility.toml, solution.json}`.
 pub fn read_piece(dir: &Path) -> Result<MappedPiece, PieceError> {
     let folder = dir
@@ -919,8 +929,8 @@ pub fn read_piece(dir: &Path) -> Result<MappedPiece, PieceError> {
         scale: sol.scale,
         hemisphere: sol.hemisphere,
         t_facility: rows.iter().map(|r| r.t_facility).collect(),
-        q: Robot::BOTH.map(|r| rows.iter().map(|w| w.q(roles)[r.index()]).collect()),
-        dq: Robot::BOTH.map(|r| rows.iter().map(|w| w.dq(roles)[r.index()]).collect()),
+        q: by_role(rows.iter().map(|w| w.q(roles))),
+        dq: by_role(rows.iter().map(|w| w.dq(roles))),
         g_max: Some(rows.iter().map(|r| r.g_max).collect()),
         x: sol.x,
         curves: sol.curves,

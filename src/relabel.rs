@@ -30,7 +30,6 @@ use crate::io::{fmt_f64, write_csv, write_json, IoError};
 use crate::kinematics::ArmSpec;
 use crate::leg::LegModel;
 use crate::products::{read_piece, MappedPiece, PieceError, ProductError};
-use crate::robot::poly::{rail_joint, robot_joint_names};
 use crate::roles::{Robot, Roles};
 use crate::rotation::{angle_between, matrix_to_quat, quat_wxyz, Pose};
 use std::path::{Path, PathBuf};
@@ -73,13 +72,9 @@ pub struct RecordedState {
 
 /// The joint columns of a recording, in the order of [`RecordedState`]: the rail (under robot
 /// `rail`), then the camera arm's and the mockup arm's joints, under the URDF names of `arm`'s
-/// joints by the lab's numbers of `roles` ([`robot_joint_names`], [`rail_joint`]).
+/// joints by the lab's numbers of `roles`: the run's axes ([`crate::robot::poly::axis_names`]).
 pub fn joint_columns(arm: &ArmSpec, roles: Roles, rail: Robot) -> Vec<&'static str> {
-    let mut v = vec![rail_joint(roles, rail)];
-    for robot in Robot::BOTH {
-        v.extend(robot_joint_names(arm, roles, robot));
-    }
-    v
+    crate::robot::poly::axis_names(arm, roles, rail).to_vec()
 }
 
 /// What a header column is.

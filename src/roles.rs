@@ -63,6 +63,10 @@ impl Robot {
     }
 }
 
+/// The prefix of lab robot 1's and lab robot 2's links and joints (URDF, JointTrajectory), in lab
+/// order ([`Roles::prefix`] gives a role's).
+pub const LAB_PREFIXES: [&str; 2] = ["r1_", "r2_"];
+
 /// Which lab robot has which role: the facility's `[roles]` table. The lab numbers its two
 /// robots (the controller's R1 and R2, the facility file's `[robot1]` and `[robot2]`); `camera`
 /// says which of them carries the camera, and the other carries the mockup.
@@ -129,10 +133,7 @@ impl Roles {
     /// `r1_` / `r2_`: the prefix of role `robot`'s links and joints in the URDF and in
     /// JointTrajectory goals.
     pub const fn prefix(self, robot: Robot) -> &'static str {
-        match self.number(robot) {
-            1 => "r1_",
-            _ => "r2_",
-        }
+        LAB_PREFIXES[self.number(robot) as usize - 1]
     }
 
     /// Two per-robot values in role order, from the file's lab order (`[lab1, lab2]`).

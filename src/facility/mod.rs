@@ -613,12 +613,6 @@ impl Facility {
         }
     }
 
-    /// The lab name (`robot1` / `robot2`) of role `robot`: the name of its table, its rows and
-    /// its files ([`Roles::name`]).
-    pub fn robot_name(&self, robot: Robot) -> String {
-        self.roles.name(robot)
-    }
-
     /// The park pose of both arms in role order (`[motion] park_r1, park_r2` are by lab number).
     pub fn parks(&self) -> [[f64; 6]; 2] {
         self.roles.from_lab([self.motion.park_r1, self.motion.park_r2])

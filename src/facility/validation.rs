@@ -354,7 +354,7 @@ impl Facility {
                 } else {
                     format!(" (rail at {rail_pos} m, the end of its travel)")
                 };
-                let field = format!("{}.position", self.robot_name(robot));
+                let field = format!("{}.position", self.roles.name(robot));
                 if !self.cage.contains(&p) {
                     return Err(c.bad(&field, format!("base at {:?}{at} is outside the cage", p.as_slice())));
                 }
@@ -383,7 +383,7 @@ impl Facility {
             let d = (self.base_position(on, rail_pos) - fixed).norm();
             if d < 2.0 * self.links.base {
                 return Err(c.bad(
-                    &format!("{}.position", self.robot_name(on)),
+                    &format!("{}.position", self.roles.name(on)),
                     format!(
                         "bases overlap: {d:.3} m apart (rail at {rail_pos} m), need at least {:.3} m",
                         2.0 * self.links.base

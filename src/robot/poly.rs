@@ -64,7 +64,7 @@ pub fn joint_names(arm: &ArmSpec) -> [[&'static str; 6]; 2] {
         .lock()
         .unwrap_or_else(|e| e.into_inner());
     *built.entry(key).or_insert_with(|| {
-        ["r1_", "r2_"].map(|prefix| key.map(|n| &*Box::leak(format!("{prefix}{n}").into_boxed_str())))
+        crate::roles::LAB_PREFIXES.map(|prefix| key.map(|n| &*Box::leak(format!("{prefix}{n}").into_boxed_str())))
     })
 }
 

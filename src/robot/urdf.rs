@@ -56,7 +56,7 @@ use std::path::Path;
 
 /// Prefix of every link and joint of lab robot 1 and lab robot 2 (lab order; which carries the
 /// camera is the facility's [`Roles`], [`Roles::prefix`]).
-pub const ROBOT_PREFIXES: [&str; 2] = ["r1_", "r2_"];
+pub use crate::roles::LAB_PREFIXES as ROBOT_PREFIXES;
 
 pub use crate::robot::poly::{joint_names, rail_joint, robot_joint_names, JOINT_NAMES, RAIL_JOINT};
 
