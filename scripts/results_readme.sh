@@ -385,6 +385,10 @@ $(awk '/^\+ /{split($3, a, "/"); run=a[1]} /^worst: /{sub(/^worst: /, ""); print
 $(for f in results/cells/roles_r2_masks_1_2000.json results/cells/roles_r2_masks_built_in_1_2000.json results/cells/roles_r2_669_masks_1_669.json results/cells/roles_r2_669_masks_built_in_1_669.json; do python3 -c "import json,sys; d=json.load(open(sys.argv[1])); c=d['per_class']; print(f\"  - {sys.argv[1].split('/')[-1]}: {d['frames']} frames, points on their class {d['points_on_their_class_or_behind_a_nearer_surface']:.5f} (arm {c['arm']['fraction']:.5f}, plug {c['plug']['fraction']:.5f}), asteroid IoU at least {d['iou_min']:.5f}\")" "$f" 2>/dev/null; done)
   The script's 0.99 target for all points is missed at 1/669 in both cells alike: the plug's
   misses are edge pixels of a small silhouette (as in the rail-under-robot-2 section above).
+- On a close mission not tuned to (close-c, both hemispheres, 1/669,
+  \`results/cells/roles_r2_trial_close_c.md\`): \`map\` calls 3 pieces feasible and says that
+  \`robot\` would refuse one from the park (1.4, its approach); \`robot\` runs the other 2 and
+  refuses 1.4 with the same row, value and time.
 
 $(sed 1,2d results/cells/roles_r2_compare.md 2>/dev/null || echo "_not run yet: scripts/roles_check.sh_")
 
